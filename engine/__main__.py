@@ -1,0 +1,5 @@
+"""``python -m penwalk``: the same as the ``penwalk`` command."""
+
+from .cli.main import main
+
+raise SystemExit(main())

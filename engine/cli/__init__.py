@@ -1,0 +1,1 @@
+"""The ``penwalk`` command: one thin module per verb (``penwalk.cli.<verb>``)."""

@@ -1,0 +1,102 @@
+"""Events in pyglet's shape (``on_*`` handlers), without importing pyglet.
+
+>>> from penwalk.events import EventDispatcher
+>>> class Engine(EventDispatcher):
+...     event_types = ("on_footprint",)
+>>> engine = Engine()
+>>> seen = []
+>>> engine.push_handlers(on_footprint=seen.append)
+>>> engine.dispatch_event("on_footprint", "fp0")
+>>> seen
+['fp0']
+
+The engine's events (SPEC section 2) and their arguments:
+
+==========================  ==================================================
+``on_pen_enter(pen)``       a tool came into proximity (``PenInfo``)
+``on_pen_leave(pen)``       it left
+``on_foot_down(fp)``        contact began: a provisional ``Footprint`` (end = start)
+``on_foot_up(fp)``          contact ended (the committed footprint follows)
+``on_footprint(fp)``        footprint committed (a ``penwalk.footprints.Footprint``)
+``on_footprint_removed(fp)`` undo removed it
+``on_stride_warning(fp, stride_m, low_m, high_m)`` stride outside the range
+``on_disconnect(reason)``   the device was lost; the take is being saved
+==========================  ==================================================
+
+Handlers run in the asyncio consumer.  A handler that raises does not leave the
+ring half drained: the dispatcher keeps calling the other handlers of the batch
+and the consumer re-raises it afterwards as ``HandlerError`` (STYLE rule 10).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+from .errors import HandlerError
+
+ENGINE_EVENTS = (
+    "on_pen_enter",
+    "on_pen_leave",
+    "on_foot_down",
+    "on_foot_up",
+    "on_footprint",
+    "on_footprint_removed",
+    "on_stride_warning",
+    "on_disconnect",
+)
+
+
+class EventDispatcher:
+    """A minimal event dispatcher: handlers are registered per event name."""
+
+    event_types: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self) -> None:
+        self._handlers: dict[str, list[Callable[..., Any]]] = {}
+        self._deferred_error: BaseException | None = None
+
+    def push_handlers(self, *objects: object, **handlers: Callable[..., Any]) -> None:
+        """Register handlers: objects' ``on_*`` methods and/or keyword callables."""
+        for obj in objects:
+            for name in self.event_types:
+                method = getattr(obj, name, None)
+                if method is not None:
+                    self._add(name, method)
+        for name, fn in handlers.items():
+            self._add(name, fn)
+
+    def remove_handlers(self, *objects: object, **handlers: Callable[..., Any]) -> None:
+        """Unregister what ``push_handlers`` registered."""
+        for obj in objects:
+            for name in self.event_types:
+                method = getattr(obj, name, None)
+                if method is not None and method in self._handlers.get(name, []):
+                    self._handlers[name].remove(method)
+        for name, fn in handlers.items():
+            if fn in self._handlers.get(name, []):
+                self._handlers[name].remove(fn)
+
+    def _add(self, name: str, fn: Callable[..., Any]) -> None:
+        if name not in self.event_types:
+            raise ValueError(f"{type(self).__name__} has no event {name!r} (known: {', '.join(self.event_types)})")
+        self._handlers.setdefault(name, []).append(fn)
+
+    def dispatch_event(self, name: str, *args: Any) -> None:
+        """Call every handler of ``name``; the first exception is kept for later."""
+        for fn in list(self._handlers.get(name, ())):
+            try:
+                fn(*args)
+            except Exception as exc:  # noqa: BLE001 - deferred, re-raised by raise_deferred
+                if self._deferred_error is None:
+                    self._deferred_error = exc
+
+    def raise_deferred(self) -> None:
+        """Raise the first handler exception since the last call, as HandlerError.
+
+        Raises:
+            HandlerError: chained to the handler's exception.
+        """
+        exc, self._deferred_error = self._deferred_error, None
+        if exc is not None:
+            raise HandlerError(f"an event handler raised {type(exc).__name__}: {exc}") from exc

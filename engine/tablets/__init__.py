@@ -1,0 +1,130 @@
+"""The tablets penwalk knows: Wacom Intuos (GD) and Intuos2 (XD), as data.
+
+>>> from penwalk.tablets import find_tablet, tablet_by_model
+>>> spec = find_tablet(0x056A, 0x0043)
+>>> spec.model, spec.width_mm, spec.height_mm
+('XD-0912-U', 304.8, 240.6)
+>>> tablet_by_model("XD-0912-U").product_id == 0x43
+True
+
+Each tablet is one JSON file under ``tablets/wacom/`` (PROTOCOL.md section 6,
+kernel ``wacom_features_0x20`` ... ``0x47``).  Adding a model means adding a file;
+``tests/test_tablets.py`` checks every file is canonical, every parser exists and
+no (vendor, product, report length) is claimed twice.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from typing import Final
+
+WACOM_VENDOR_ID: Final = 0x056A
+PARSERS: Final = frozenset({"intuos"})
+
+
+@dataclass(frozen=True)
+class TabletSpec:
+    """Geometry and protocol facts of one tablet model."""
+
+    model: str
+    name: str
+    vendor_id: int
+    product_id: int
+    family: str
+    parser: str
+    report_id: int
+    report_length: int
+    counts_per_mm: int
+    x_max: int
+    y_max: int
+    pressure_max: int
+    distance_max: int
+    dual_track: bool
+    init_features: tuple[tuple[int, ...], ...]
+    source: str
+
+    @property
+    def width_mm(self) -> float:
+        """Active area width in millimetres."""
+        return self.x_max / self.counts_per_mm
+
+    @property
+    def height_mm(self) -> float:
+        """Active area height in millimetres."""
+        return self.y_max / self.counts_per_mm
+
+    def to_json(self) -> dict:
+        """The fields a take records about its tablet."""
+        return {
+            "model": self.model,
+            "name": self.name,
+            "vendor_id": f"0x{self.vendor_id:04x}",
+            "product_id": f"0x{self.product_id:04x}",
+            "counts_per_mm": self.counts_per_mm,
+            "x_max": self.x_max,
+            "y_max": self.y_max,
+            "width_mm": self.width_mm,
+            "height_mm": self.height_mm,
+            "pressure_max": self.pressure_max,
+            "distance_max": self.distance_max,
+        }
+
+
+def _from_json(data: dict) -> TabletSpec:
+    return TabletSpec(
+        model=data["model"],
+        name=data["name"],
+        vendor_id=int(data["vendor_id"], 16),
+        product_id=int(data["product_id"], 16),
+        family=data["family"],
+        parser=data["parser"],
+        report_id=int(data["report_id"]),
+        report_length=int(data["report_length"]),
+        counts_per_mm=int(data["counts_per_mm"]),
+        x_max=int(data["x_max"]),
+        y_max=int(data["y_max"]),
+        pressure_max=int(data["pressure_max"]),
+        distance_max=int(data["distance_max"]),
+        dual_track=bool(data["dual_track"]),
+        init_features=tuple(tuple(int(b) for b in f) for f in data["init_features"]),
+        source=data["source"],
+    )
+
+
+@lru_cache(maxsize=1)
+def all_tablets() -> tuple[TabletSpec, ...]:
+    """Every known tablet, sorted by product id."""
+    folder = resources.files(__package__) / "wacom"
+    specs = [
+        _from_json(json.loads(entry.read_text(encoding="utf-8")))
+        for entry in folder.iterdir()
+        if entry.name.endswith(".json")
+    ]
+    return tuple(sorted(specs, key=lambda s: (s.vendor_id, s.product_id)))
+
+
+def find_tablet(vendor_id: int, product_id: int) -> TabletSpec | None:
+    """The tablet with these USB ids, or None if penwalk does not know it."""
+    for spec in all_tablets():
+        if spec.vendor_id == vendor_id and spec.product_id == product_id:
+            return spec
+    return None
+
+
+def tablet_by_model(model: str) -> TabletSpec:
+    """The first tablet of a model name such as ``"XD-0912-U"`` (case-insensitive).
+
+    Raises:
+        KeyError: no such model.
+    """
+    for spec in all_tablets():
+        if spec.model.lower() == model.lower():
+            return spec
+    raise KeyError(f"unknown tablet model {model!r}")
+
+
+DEFAULT_TABLET_MODEL: Final = "XD-0912-U"
+"""The model of the bundled descriptor fixture and of simulated captures."""
