@@ -1,0 +1,28 @@
+"""The penwalk window (SPEC section 7): floor plan, live pens, footprints, gait timeline, status.
+
+>>> from penwalk.view import Layout, StaticSession
+>>> session = StaticSession()                       # a session fed by hand
+>>> lay = Layout(800, 600, session.tablet.width_mm, session.tablet.height_mm)
+>>> lay.area.width > lay.area.height                # the 9x12 area is landscape
+True
+
+Modules, one concern each:
+
+* ``layout`` -- tablet mm <-> window pixels (pure);
+* ``session`` -- the ``Session`` protocol the engine implements, and ``StaticSession``;
+* ``window`` -- ``PenwalkWindow``, ``run_window`` (the asyncio stepping task) and
+  ``render_screenshot``; importing it configures pyglet (``penwalk.view.glsetup``);
+* ``scene`` and its layers ``floor``, ``marks`` (footprints), ``pens``, ``timeline``,
+  ``hud`` -- what is drawn, in one ``pyglet.graphics.Batch``;
+* ``footshape``, ``gait``, ``status``, ``palette``, ``plan`` -- pure helpers;
+* ``tone`` -- the stride warning's beep.
+
+Importing ``penwalk.view`` itself does not import pyglet.
+"""
+
+from __future__ import annotations
+
+from .layout import Layout, Rect
+from .session import PenState, PenView, Session, StaticSession
+
+__all__ = ["Layout", "PenState", "PenView", "Rect", "Session", "StaticSession"]

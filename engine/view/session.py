@@ -1,0 +1,217 @@
+"""What the window reads and calls: the ``Session`` protocol, and ``StaticSession``, fed by hand.
+
+>>> from penwalk.footprints import Footprint
+>>> from penwalk.view.session import StaticSession
+>>> session = StaticSession()
+>>> seen = []
+>>> session.push_handlers(on_footprint=seen.append)
+>>> fp = session.add_footprint(Footprint(0, "left", 0.0, 0.6, 140.0, 150.0, 0.0, serial=1))
+>>> seen == [fp], session.now
+(True, 0.6)
+>>> session.set_pen(1, foot="left", x_mm=141.0, y_mm=120.0, state="IN_RANGE", distance=12)
+>>> session.pens[1].distance
+12
+>>> session.toggle_recording(); session.status["recording"], session.calls
+(True, ['toggle_recording'])
+
+The engine (penwalk's pipeline) implements ``Session``; the window holds one and,
+each frame, reads the latest ``pens``, ``take``, ``status`` and ``now`` -- it never
+waits for the engine and the engine never waits for it.  Footprint events arrive
+through ``push_handlers`` (an ``on_*`` dispatcher, penwalk.events): ``on_footprint``,
+``on_footprint_removed`` and ``on_stride_warning``.
+
+``status`` keys: ``device`` (str), ``reports_per_s`` (dict: foot name or tool serial
+-> reports/s), ``dropped`` (int), ``latency_p99_ms`` (float or None), ``recording``
+(bool), ``full_frame`` (bool).  Missing keys read as unknown.
+
+``StaticSession`` is a complete, real session without a tablet: tests, the
+benchmark and screenshots of a saved take feed it footprints and pen states by
+hand, and it records which control methods the window called.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any, Literal, Protocol, runtime_checkable
+
+from ..events import ENGINE_EVENTS, EventDispatcher
+from ..footprints import Footprint, Take, save_take
+from ..stride import StrideChecker
+from ..tablets import TabletSpec, tablet_by_model
+
+PenStateName = Literal["OUT_OF_RANGE", "IN_RANGE", "IN_CONTACT"]
+
+
+@runtime_checkable
+class PenView(Protocol):
+    """The latest state of one pen, as the window reads it."""
+
+    foot: str | None  # "left", "right", or None while unbound
+    x_mm: float
+    y_mm: float
+    pressure: float  # 0..1, normalised
+    tilt_x: int  # -64..63, + = leaning right (PROTOCOL.md section 4.4)
+    tilt_y: int  # -64..63, + = leaning forwards, toward the top edge
+    distance: int  # 0..31, larger = higher above the surface
+    state: str  # "OUT_OF_RANGE" | "IN_RANGE" | "IN_CONTACT"
+    t: float  # seconds since t0 of this pen's latest sample
+
+
+@runtime_checkable
+class Session(Protocol):
+    """A recording or replay as the window sees it (implemented by the engine)."""
+
+    tablet: TabletSpec
+    take: Take
+    pens: dict[int, Any]  # serial -> PenView
+    status: dict[str, Any]
+    now: float  # seconds since t0 of the latest sample
+
+    def push_handlers(self, *objects: object, **handlers: Any) -> None:
+        """Subscribe ``on_footprint``, ``on_footprint_removed``, ``on_stride_warning``."""
+
+    def remove_handlers(self, *objects: object, **handlers: Any) -> None:
+        """Unsubscribe."""
+
+    def toggle_recording(self) -> None:
+        """Space: start or stop recording."""
+
+    def toggle_full_frame(self) -> None:
+        """F: full-frame mode on or off (SPEC section 6)."""
+
+    def swap_feet(self) -> None:
+        """S: swap the left/right binding of the two pens."""
+
+    def undo(self) -> None:
+        """Backspace: remove the last footprint (the engine dispatches on_footprint_removed)."""
+
+    def save(self) -> None:
+        """Ctrl+S: save the take now."""
+
+    def request_quit(self) -> None:
+        """Esc: finish the take and stop."""
+
+
+@dataclass
+class PenState:
+    """A pen's state for ``StaticSession`` (satisfies ``PenView``)."""
+
+    foot: str | None = None
+    x_mm: float = 0.0
+    y_mm: float = 0.0
+    pressure: float = 0.0
+    tilt_x: int = 0
+    tilt_y: int = 0
+    distance: int = 0
+    state: str = "IN_RANGE"
+    t: float = 0.0
+
+
+def default_status(device: str) -> dict[str, Any]:
+    """A status dict with every key present."""
+    return {
+        "device": device,
+        "reports_per_s": {},
+        "dropped": 0,
+        "latency_p99_ms": None,
+        "recording": False,
+        "full_frame": False,
+    }
+
+
+class StaticSession(EventDispatcher):
+    """A session fed by hand: footprints, pens and status are set by the caller.
+
+    Args:
+        take: the take to show (a new empty one for ``tablet`` when None).
+        tablet: the tablet; by default the take's model.
+        stride: when given, ``add_footprint`` checks each footprint and dispatches
+            ``on_stride_warning`` as the engine does.
+        save_path: where ``save()`` writes the take's footprints JSON (None: only recorded).
+
+    Attributes:
+        calls: names of the control methods called, in order.
+        quit_requested: ``request_quit()`` was called.
+    """
+
+    event_types = ENGINE_EVENTS
+
+    def __init__(
+        self,
+        take: Take | None = None,
+        *,
+        tablet: TabletSpec | None = None,
+        stride: StrideChecker | None = None,
+        save_path: str | None = None,
+    ) -> None:
+        super().__init__()
+        if take is None:
+            take = Take.new(spec=tablet) if tablet is not None else Take.new()
+        self.take = take
+        self.tablet = tablet or tablet_by_model(str(take.tablet["model"]))
+        self.stride = stride
+        self.save_path = save_path
+        self.pens: dict[int, PenState] = {}
+        self.status: dict[str, Any] = default_status(self.tablet.model)
+        self.now = max((f.end for f in take.footprints), default=0.0)
+        self.calls: list[str] = []
+        self.quit_requested = False
+
+    # -- feeding ---------------------------------------------------------------------------
+
+    def add_footprint(self, fp: Footprint) -> Footprint:
+        """Commit a footprint: add it to the take, advance ``now``, dispatch the events."""
+        self.take.add(fp)
+        self.now = max(self.now, fp.end)
+        self.dispatch_event("on_footprint", fp)
+        if self.stride is not None:
+            result = self.stride.check(self.take, fp)
+            if result is not None:
+                self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)
+        self.raise_deferred()
+        return fp
+
+    def set_pen(self, serial: int, **fields: Any) -> None:
+        """Create or update a pen's state (fields of ``PenState``)."""
+        pen = self.pens.get(serial, PenState())
+        self.pens[serial] = replace(pen, **fields)
+
+    # -- controls (the window's keys) ------------------------------------------------------
+
+    def toggle_recording(self) -> None:
+        """Flip ``status['recording']``."""
+        self.calls.append("toggle_recording")
+        self.status["recording"] = not self.status.get("recording", False)
+
+    def toggle_full_frame(self) -> None:
+        """Flip ``status['full_frame']``."""
+        self.calls.append("toggle_full_frame")
+        self.status["full_frame"] = not self.status.get("full_frame", False)
+
+    def swap_feet(self) -> None:
+        """Swap the feet of the pens and of the take's bindings."""
+        self.calls.append("swap_feet")
+        other = {"left": "right", "right": "left"}
+        for serial, pen in self.pens.items():
+            if pen.foot in other:
+                self.pens[serial] = replace(pen, foot=other[pen.foot])
+        self.take.bindings = {s: other[f] for s, f in self.take.bindings.items()}  # type: ignore[misc]
+
+    def undo(self) -> None:
+        """Remove the last footprint and dispatch ``on_footprint_removed``."""
+        self.calls.append("undo")
+        fp = self.take.remove_last()
+        if fp is not None:
+            self.dispatch_event("on_footprint_removed", fp)
+            self.raise_deferred()
+
+    def save(self) -> None:
+        """Write the take to ``save_path`` (when set)."""
+        self.calls.append("save")
+        if self.save_path is not None:
+            save_take(self.take, self.save_path)
+
+    def request_quit(self) -> None:
+        """Note that the user asked to quit."""
+        self.calls.append("request_quit")
+        self.quit_requested = True
