@@ -22,14 +22,16 @@ def extensions():
 
     ext = Extension(
         "penwalk._intuos",
-        sources=["ext/_intuos.pyx", "ext/parse_intuos.c", "ext/reader.c", "ext/hidrecord.c"],
+        sources=["ext/_intuos.pyx", "ext/parse_intuos.c", "ext/reader.c", "ext/hidrecord.c",
+                 "ext/bench_producer.c"],
         include_dirs=["ext", numpy.get_include()],
         define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")],
-        extra_compile_args=["-O3", "-std=c11", "-Wall", "-Wextra", "-Wno-unused-function"],
+        extra_compile_args=["-O3", "-std=gnu11", "-Wall", "-Wextra", "-Wno-unused-function"],
         libraries=["pthread"],
     )
     return cythonize(
         [ext],
+        include_path=["ext"],
         compiler_directives={"language_level": "3", "embedsignature": True, "boundscheck": False, "wraparound": False},
         annotate=os.environ.get("PENWALK_ANNOTATE") == "1",
     )

@@ -1,0 +1,517 @@
+# cython: language_level=3, embedsignature=True
+"""Native core of penwalk: Intuos decoder, SPSC ring, reader thread, capture parser.
+
+>>> import numpy as np
+>>> from penwalk._intuos import Decoder, Ring
+>>> dec = Decoder()
+>>> ring = Ring(1024)
+>>> ring.push(dec.decode(bytes.fromhex("02c28521234567800000"), t_ns=0))
+1
+>>> hex(int(ring.drain()[0]["serial"]))
+'0x12345678'
+
+Realtime rules: the C code under this module (ext/*.c, ext/ring.h) never touches
+Python; this file is only the Python face, and it releases the GIL around every
+loop over reports or samples.  The API documentation lives in engine/_intuos.pyi.
+"""
+
+cimport numpy as cnp
+from libc.stdint cimport int64_t, uint8_t, uint16_t, uint64_t
+from libc.stdlib cimport free, malloc
+from libc.string cimport memcpy, memset
+
+cimport intuos as c
+
+import numpy as np
+
+from penwalk._dtypes import DECODER_COUNTERS, SAMPLE_DTYPE
+
+cnp.import_array()
+
+SAMPLE_SIZE = c.PW_SAMPLE_SIZE
+MAX_REPORT = c.PW_HIDRECORD_MAX_REPORT
+
+_STATE_NAMES = {
+    c.PW_READER_IDLE: "idle",
+    c.PW_READER_RUNNING: "running",
+    c.PW_READER_DEVICE_LOST: "device_lost",
+    c.PW_READER_STOPPED: "stopped",
+}
+
+# struct pw_reader_counters order (ext/reader.h), then the decoder's counters.
+_READER_COUNTERS = (
+    "reads", "samples", "dropped", "wakeups", "wake_errors",
+    "feature5_ioctls", "feature5_failed", "feature5_injected", "mode_lost",
+)
+
+
+def sample_offsets():
+    """``{field: offsetof(struct pen_sample, field)}`` plus ``"sizeof"``, from the C compiler."""
+    cdef c.pen_sample s
+    cdef char *base = <char *>&s
+    return {
+        "t_ns": <char *>&s.t_ns - base,
+        "serial": <char *>&s.serial - base,
+        "tool_id": <char *>&s.tool_id - base,
+        "x": <char *>&s.x - base,
+        "y": <char *>&s.y - base,
+        "pressure": <char *>&s.pressure - base,
+        "tilt_x": <char *>&s.tilt_x - base,
+        "tilt_y": <char *>&s.tilt_y - base,
+        "wheel": <char *>&s.wheel - base,
+        "rotation": <char *>&s.rotation - base,
+        "buttons": <char *>&s.buttons - base,
+        "channel": <char *>&s.channel - base,
+        "kind": <char *>&s.kind - base,
+        "tool_class": <char *>&s.tool_class - base,
+        "distance": <char *>&s.distance - base,
+        "proximity": <char *>&s.proximity - base,
+        "flags": <char *>&s.flags - base,
+        "reserved": <char *>&s.reserved[0] - base,
+        "sizeof": sizeof(c.pen_sample),
+    }
+
+
+def decoder_counter_offsets():
+    """``{counter: offsetof(struct pw_decoder_stats, counter)}``, from the C compiler."""
+    cdef c.pw_decoder_stats s
+    cdef char *base = <char *>&s
+    return {
+        "reports": <char *>&s.reports - base,
+        "samples": <char *>&s.samples - base,
+        "err_length": <char *>&s.err_length - base,
+        "err_report_id": <char *>&s.err_report_id - base,
+        "err_boot_mouse": <char *>&s.err_boot_mouse - base,
+        "err_no_tool": <char *>&s.err_no_tool - base,
+        "err_unknown_packet": <char *>&s.err_unknown_packet - base,
+        "ignored_exit": <char *>&s.ignored_exit - base,
+        "ignored_in_range": <char *>&s.ignored_in_range - base,
+        "unused_type": <char *>&s.unused_type - base,
+        "feature5_requests": <char *>&s.feature5_requests - base,
+    }
+
+
+cdef inline object _records(const c.pen_sample *src, Py_ssize_t n):
+    """A new SAMPLE_DTYPE array holding a copy of n C records."""
+    out = np.empty(n, SAMPLE_DTYPE)
+    if n:
+        memcpy(cnp.PyArray_DATA(out), src, n * sizeof(c.pen_sample))
+    return out
+
+
+cdef object _check_samples(object arr, bint writeable):
+    """arr as a 1-D C-contiguous SAMPLE_DTYPE ndarray, or a TypeError/ValueError naming the problem."""
+    if not isinstance(arr, np.ndarray):
+        raise TypeError(f"expected a numpy array of SAMPLE_DTYPE, got {type(arr).__name__}")
+    if arr.dtype != SAMPLE_DTYPE:
+        raise TypeError(f"expected dtype SAMPLE_DTYPE (48-byte pen_sample), got {arr.dtype}")
+    if arr.ndim != 1:
+        raise ValueError(f"expected a 1-D array of samples, got {arr.ndim} dimensions")
+    if not arr.flags.c_contiguous:
+        if writeable:
+            raise ValueError("output array of samples must be C-contiguous")
+        arr = np.ascontiguousarray(arr)
+    if writeable and not arr.flags.writeable:
+        raise ValueError("output array of samples is read-only")
+    return arr
+
+
+cdef class Decoder:
+    """Native twin of penwalk.decode.ReferenceDecoder (documented in _intuos.pyi)."""
+
+    cdef c.pw_decoder dec
+
+    def __cinit__(self):
+        c.pw_decoder_init(&self.dec)
+
+    def decode(self, report, t_ns):
+        cdef const uint8_t[::1] d = _as_bytes(report)
+        cdef c.pen_sample out[2]
+        cdef int64_t t = t_ns
+        cdef int n
+        n = c.pw_decode(&self.dec, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0], t, out)
+        return _records(out, n)
+
+    def decode_many(self, reports, times_ns):
+        reports = [_as_bytes(r) for r in reports]
+        times = list(times_ns)
+        if len(times) != len(reports):
+            raise ValueError(f"decode_many: {len(reports)} reports but {len(times)} times")
+        out = np.empty(2 * len(reports), SAMPLE_DTYPE)
+        cdef c.pen_sample *dst = <c.pen_sample *>cnp.PyArray_DATA(out)
+        cdef Py_ssize_t n = 0
+        cdef const uint8_t[::1] d
+        for rep, t in zip(reports, times):
+            d = rep
+            n += c.pw_decode(&self.dec, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0], <int64_t>t,
+                             dst + n)
+        return out[:n].copy()
+
+    def decode_array(self, reports, lengths, times_ns):
+        cdef const uint8_t[:, ::1] rep = np.ascontiguousarray(reports, dtype=np.uint8)
+        cdef const uint16_t[::1] lens = np.ascontiguousarray(lengths, dtype=np.uint16)
+        cdef const int64_t[::1] times = np.ascontiguousarray(times_ns, dtype=np.int64)
+        cdef Py_ssize_t n = rep.shape[0]
+        if lens.shape[0] != n or times.shape[0] != n:
+            raise ValueError(f"decode_array: {n} reports, {lens.shape[0]} lengths, {times.shape[0]} times")
+        _check_lengths(lens, rep.shape[1])
+        out = np.empty(2 * n, SAMPLE_DTYPE)
+        cdef c.pen_sample *dst = <c.pen_sample *>cnp.PyArray_DATA(out)
+        cdef size_t written = 0
+        if n:
+            with nogil:
+                written = c.pw_decode_batch(&self.dec, &rep[0, 0], rep.shape[1], &lens[0], &times[0], n, dst)
+        return out[:written]
+
+    def feed_feature5(self, reply, t_ns):
+        cdef const uint8_t[::1] d = _as_bytes(reply)
+        cdef c.pen_sample out[2]
+        cdef int n = c.pw_feed_feature5(&self.dec, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0],
+                                        <int64_t>t_ns, out)
+        return _records(out, n)
+
+    def take_feature5_requests(self):
+        return c.pw_take_feature5_requests(&self.dec)
+
+    def take_mode_lost(self):
+        return bool(c.pw_take_mode_lost(&self.dec))
+
+    @property
+    def stats(self):
+        cdef const uint64_t *v = <const uint64_t *>&self.dec.stats
+        return {name: v[i] for i, name in enumerate(DECODER_COUNTERS)}
+
+
+cdef object _as_bytes(object report):
+    """Bytes-like (bytes, bytearray, memoryview, uint8 array, list of ints) as a contiguous byte buffer."""
+    if isinstance(report, (bytes, bytearray)):
+        return report
+    if isinstance(report, np.ndarray):
+        return np.ascontiguousarray(report, dtype=np.uint8).tobytes()
+    return bytes(report)
+
+
+cdef int _check_lengths(const uint16_t[::1] lens, Py_ssize_t width) except -1:
+    cdef Py_ssize_t i
+    cdef Py_ssize_t bad = -1
+    with nogil:
+        for i in range(lens.shape[0]):
+            if lens[i] > width:
+                bad = i
+                break
+    if bad >= 0:
+        raise ValueError(f"lengths[{bad}] = {lens[bad]} exceeds the report row width {width}")
+    return 0
+
+
+cdef class Ring:
+    """Lock-free SPSC ring of pen samples (documented in _intuos.pyi)."""
+
+    cdef c.pw_ring *ring
+    cdef c.pen_sample *slots
+    cdef object producer  # who holds the producer side: None, "push", or a Reader / feeder / _Producer
+    cdef bint draining
+
+    def __cinit__(self, capacity):
+        cdef uint64_t cap = 2
+        capacity = int(capacity)
+        if capacity < 1 or capacity > (1 << 28):
+            raise ValueError(f"ring capacity must be between 1 and 2**28 samples, got {capacity}")
+        while cap < <uint64_t>capacity:
+            cap <<= 1
+        self.ring = <c.pw_ring *>c.aligned_alloc(64, (sizeof(c.pw_ring) + 63) // 64 * 64)
+        self.slots = <c.pen_sample *>c.aligned_alloc(64, cap * sizeof(c.pen_sample))
+        if self.ring == NULL or self.slots == NULL:
+            raise MemoryError(f"cannot allocate a ring of {cap} samples")
+        # Touch every page now so the realtime producer never takes a page fault.
+        memset(self.slots, 0, cap * sizeof(c.pen_sample))
+        c.pw_ring_init(self.ring, self.slots, cap)
+        self.producer = None
+        self.draining = False
+
+    def __dealloc__(self):
+        free(self.ring)
+        free(self.slots)
+
+    @property
+    def capacity(self):
+        return self.ring.capacity
+
+    def __len__(self):
+        return c.pw_ring_size(self.ring)
+
+    cdef int _claim(self, object who) except -1:
+        if self.producer is not None and self.producer is not who:
+            raise RuntimeError(f"the ring already has a producer ({self.producer!r}); it is single-producer")
+        self.producer = who
+        return 0
+
+    cdef void _release(self, object who):
+        if self.producer is who:
+            self.producer = None
+
+    def push(self, records):
+        arr = _check_samples(records, False)
+        cdef Py_ssize_t n = arr.shape[0]
+        self._claim("push")
+        try:
+            return c.pw_ring_push(self.ring, <const c.pen_sample *>cnp.PyArray_DATA(arr), n)
+        finally:
+            self._release("push")
+
+    def drain_into(self, out):
+        out = _check_samples(out, True)
+        if self.draining:
+            raise RuntimeError("Ring.drain_into called from two threads at once; the ring is single-consumer")
+        cdef c.pen_sample *dst = <c.pen_sample *>cnp.PyArray_DATA(out)
+        cdef size_t max_n = out.shape[0]
+        cdef size_t n
+        self.draining = True
+        try:
+            with nogil:
+                n = c.pw_ring_drain(self.ring, dst, max_n)
+        finally:
+            self.draining = False
+        return n
+
+    def drain(self, max_n=None):
+        cdef uint64_t avail = c.pw_ring_size(self.ring)
+        if max_n is not None:
+            if max_n < 0:
+                raise ValueError(f"max_n must be >= 0, got {max_n}")
+            avail = min(avail, <uint64_t>max_n)
+        out = np.empty(avail, SAMPLE_DTYPE)
+        n = self.drain_into(out)
+        return out[:n]
+
+    def stats(self):
+        cdef c.pw_ring_stats s
+        c.pw_ring_get_stats(self.ring, &s)
+        return {"written": s.written, "dropped": s.dropped, "high_water": s.high_water, "size": s.size,
+                "capacity": self.ring.capacity}
+
+    def _bench_produce(self, n, *, wait_when_full=False):
+        p = _Producer(self, n, wait_when_full)
+        return p
+
+
+cdef class _Producer:
+    """A native producer thread pushing bench_sample(i), i < n (see bench_producer.h)."""
+
+    cdef c.pw_bench_producer *p
+    cdef Ring ring
+
+    def __cinit__(self, Ring ring, n, bint wait_when_full):
+        if n < 0:
+            raise ValueError(f"sample count must be >= 0, got {n}")
+        self.p = <c.pw_bench_producer *>malloc(sizeof(c.pw_bench_producer))
+        if self.p == NULL:
+            raise MemoryError()
+        memset(self.p, 0, sizeof(c.pw_bench_producer))
+        ring._claim(self)
+        self.ring = ring
+        rc = c.pw_bench_producer_start(self.p, ring.ring, n, wait_when_full)
+        if rc != 0:
+            ring._release(self)
+            raise OSError(rc, "cannot start the producer thread")
+
+    def __dealloc__(self):
+        if self.p != NULL:
+            with nogil:
+                c.pw_bench_producer_join(self.p)
+            free(self.p)
+
+    @property
+    def done(self):
+        return bool(c.pw_bench_producer_done(self.p))
+
+    def join(self):
+        with nogil:
+            c.pw_bench_producer_join(self.p)
+        self.ring._release(self)
+        return {"pushed": c.pw_bench_producer_pushed(self.p), "dropped": c.pw_bench_producer_dropped(self.p),
+                "seconds": (self.p.t_end_ns - self.p.t_start_ns) / 1e9}
+
+
+def bench_samples(start, n):
+    """The samples the benchmark producer pushes, indices start..start+n-1 (for checks)."""
+    i = np.arange(start, start + n, dtype=np.uint64)
+    out = np.zeros(n, SAMPLE_DTYPE)
+    out["t_ns"] = i.astype(np.int64)
+    out["serial"] = (i * np.uint64(2654435761)).astype(np.uint32)
+    out["tool_id"] = 0x852
+    out["x"] = (i % np.uint64(30480)).astype(np.int32)
+    out["y"] = ((i // np.uint64(7)) % np.uint64(24060)).astype(np.int32)
+    out["pressure"] = (i & np.uint64(1023)).astype(np.int16)
+    out["channel"] = (i & np.uint64(1)).astype(np.uint8)
+    out["kind"] = 3
+    out["tool_class"] = 1
+    out["proximity"] = 1
+    return out
+
+
+def feed_reports(Ring ring, Decoder decoder, reports, lengths, times_ns, int wake_fd=-1):
+    """Decode reports and push their samples into ring from this thread (replay path).
+
+    Stops early, dropping nothing, when the ring has no room for a report's samples;
+    returns the number of reports fed.  Writes 1 to wake_fd (if >= 0) when any sample
+    was pushed.  Documented in _intuos.pyi.
+    """
+    cdef const uint8_t[:, ::1] rep = np.ascontiguousarray(reports, dtype=np.uint8)
+    cdef const uint16_t[::1] lens = np.ascontiguousarray(lengths, dtype=np.uint16)
+    cdef const int64_t[::1] times = np.ascontiguousarray(times_ns, dtype=np.int64)
+    cdef Py_ssize_t n = rep.shape[0]
+    cdef Py_ssize_t width = rep.shape[1]
+    if lens.shape[0] != n or times.shape[0] != n:
+        raise ValueError(f"feed_reports: {n} reports, {lens.shape[0]} lengths, {times.shape[0]} times")
+    _check_lengths(lens, width)
+    cdef c.pen_sample out[2]
+    cdef Py_ssize_t i = 0
+    cdef int k
+    cdef size_t pushed = 0
+    cdef uint64_t one = 1
+    ring._claim(decoder)
+    try:
+        with nogil:
+            while i < n:
+                if c.pw_ring_room(ring.ring) < 2:
+                    break
+                k = c.pw_decode(&decoder.dec, &rep[i, 0], lens[i], times[i], out)
+                if k:
+                    pushed += c.pw_ring_push(ring.ring, out, k)
+                i += 1
+            if pushed and wake_fd >= 0:
+                c.c_write(wake_fd, &one, sizeof(one))
+    finally:
+        ring._release(decoder)
+    return i
+
+
+cdef class Reader:
+    """Native reader thread on a file descriptor (documented in _intuos.pyi)."""
+
+    cdef c.pw_reader *r
+    cdef Ring ring
+    cdef bint claimed
+
+    def __cinit__(self, int fd, Ring ring not None, *, bint hidraw=False):
+        if fd < 0:
+            raise ValueError(f"Reader needs an open file descriptor, got {fd}")
+        self.r = <c.pw_reader *>malloc(sizeof(c.pw_reader))
+        if self.r == NULL:
+            raise MemoryError()
+        rc = c.pw_reader_init(self.r, fd, ring.ring, hidraw)
+        if rc < 0:
+            free(self.r)
+            self.r = NULL
+            raise OSError(-rc, "cannot create the reader's eventfds")
+        self.ring = ring
+        self.claimed = False
+
+    def __dealloc__(self):
+        if self.r != NULL:
+            with nogil:
+                c.pw_reader_stop(self.r)
+                c.pw_reader_destroy(self.r)
+            free(self.r)
+
+    def start(self):
+        self.ring._claim(self)
+        self.claimed = True
+        rc = c.pw_reader_start(self.r)
+        if rc != 0:
+            self.ring._release(self)
+            self.claimed = False
+            if rc == 22:  # EINVAL: not idle
+                raise RuntimeError(f"Reader.start: the reader is {self.state}, it can start only once")
+            raise OSError(rc, "cannot start the reader thread")
+        return self
+
+    def stop(self):
+        with nogil:
+            c.pw_reader_stop(self.r)
+        if self.claimed:
+            self.ring._release(self)
+            self.claimed = False
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+        return False
+
+    @property
+    def wake_fd(self):
+        return self.r.wake_fd
+
+    @property
+    def fd(self):
+        return self.r.fd
+
+    @property
+    def hidraw(self):
+        return bool(self.r.hidraw)
+
+    @property
+    def state(self):
+        return _STATE_NAMES[c.pw_reader_state(self.r)]
+
+    @property
+    def errno(self):
+        return c.pw_reader_errno(self.r)
+
+    def stats(self):
+        cdef uint64_t v[c.PW_READER_NCOUNTERS]
+        c.pw_reader_get_counters(self.r, v)
+        names = _READER_COUNTERS + tuple("decoder_" + n for n in DECODER_COUNTERS)
+        out = {name: v[i] for i, name in enumerate(names)}
+        out["decode_errors"] = {n: out["decoder_" + n] for n in DECODER_COUNTERS if n.startswith("err_")}
+        ring = self.ring.stats()
+        out["high_water"] = ring["high_water"]
+        out["ring_dropped"] = ring["dropped"]
+        out["state"] = self.state
+        out["errno"] = self.errno
+        return out
+
+    def inject_feature5(self, reply):
+        cdef const uint8_t[::1] d = _as_bytes(reply)
+        if d.shape[0] > 64:
+            raise ValueError(f"a GET_FEATURE 5 reply is 9 bytes, got {d.shape[0]}")
+        rc = c.pw_reader_inject_feature5(self.r, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0])
+        return rc == 0
+
+    def take_feature5_requests(self):
+        return c.pw_reader_take_feature5_requests(self.r)
+
+    def take_mode_lost(self):
+        return bool(c.pw_reader_take_mode_lost(self.r))
+
+
+def parse_hidrecord_events(chunk, long first_line=1):
+    """Parse the complete ``E:`` lines of a hid-recorder text chunk (documented in _intuos.pyi)."""
+    cdef const unsigned char[::1] buf
+    if isinstance(chunk, str):
+        chunk = chunk.encode()
+    buf = chunk
+    cdef size_t length = buf.shape[0]
+    cdef const char *p = <const char *>&buf[0] if length else <const char *>b""
+    cdef size_t cap
+    with nogil:
+        cap = c.pw_hidrecord_max_events(p, length)
+    times = np.empty(cap, np.int64)
+    reports = np.empty((cap, c.PW_HIDRECORD_MAX_REPORT), np.uint8)
+    lengths = np.empty(cap, np.uint16)
+    cdef c.pw_hidrecord_result res
+    cdef int64_t *tp = <int64_t *>cnp.PyArray_DATA(times)
+    cdef uint8_t *rp = <uint8_t *>cnp.PyArray_DATA(reports)
+    cdef uint16_t *lp = <uint16_t *>cnp.PyArray_DATA(lengths)
+    with nogil:
+        c.pw_hidrecord_parse(p, length, first_line, tp, rp, lp, cap, &res)
+    n = res.events
+    error = None
+    if res.error_line:
+        error = (res.error_line, res.reason.decode("ascii", "replace"))
+    if n < cap:
+        times, reports, lengths = times[:n].copy(), reports[:n].copy(), lengths[:n].copy()
+    return times, reports, lengths, res.consumed, error

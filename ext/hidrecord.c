@@ -1,0 +1,162 @@
+/* hidrecord.c — fast parser of hid-recorder `E:` lines (PROTOCOL.md section 8).
+ *
+ * Realtime rules: replay path, GIL released; no malloc, no Python, no locks.
+ * Format facts from bentiss/hid-tools hidtools/hidraw.py (zero-padded seconds) and
+ * bentiss/hid-replay src/hid-recorder.c (unpadded seconds), per PROTOCOL.md 8.
+ */
+#include "hidrecord.h"
+
+#include <stdio.h>
+#include <string.h>
+
+size_t pw_hidrecord_max_events(const char *buf, size_t len)
+{
+    size_t n = 0;
+    const char *p = buf, *end = buf + len;
+    while (p < end && (p = memchr(p, '\n', (size_t)(end - p))) != NULL) {
+        n++;
+        p++;
+    }
+    return n;
+}
+
+static inline int hexval(unsigned char c)
+{
+    if (c >= '0' && c <= '9')
+        return c - '0';
+    c |= 0x20; /* fold to lower case */
+    if (c >= 'a' && c <= 'f')
+        return c - 'a' + 10;
+    return -1;
+}
+
+static inline int is_space(char c) { return c == ' ' || c == '\t'; }
+
+/* Parse one E: line [p, end) (no newline, CR stripped).  Returns NULL on
+ * success or a printf-style reason with its integer argument in *arg. */
+static const char *parse_event(const char *p, const char *end, int64_t *t_ns, uint8_t *row, uint16_t *length,
+                               long *arg)
+{
+    p += 2; /* "E:" */
+    if (p >= end || !is_space(*p))
+        return "expected a space after 'E:'";
+    while (p < end && is_space(*p))
+        p++;
+    /* <sec>.<usec> */
+    uint64_t sec = 0;
+    const char *digits = p;
+    while (p < end && *p >= '0' && *p <= '9') {
+        sec = sec * 10 + (uint64_t)(*p - '0');
+        if (sec > 9000000000ull) /* keeps sec * 1e9 inside int64 */
+            return "timestamp seconds too large";
+        p++;
+    }
+    if (p == digits || p >= end || *p != '.')
+        return "bad timestamp (expected <sec>.<usec>)";
+    p++;
+    uint64_t usec = 0;
+    for (int i = 0; i < 6; i++, p++) {
+        if (p >= end || *p < '0' || *p > '9')
+            return "bad timestamp (usec must be 6 digits)";
+        usec = usec * 10 + (uint64_t)(*p - '0');
+    }
+    if (p < end && !is_space(*p))
+        return "bad timestamp (usec must be 6 digits)";
+    *t_ns = (int64_t)(sec * 1000000000ull + usec * 1000ull);
+    /* <len> */
+    while (p < end && is_space(*p))
+        p++;
+    long n = 0;
+    digits = p;
+    while (p < end && *p >= '0' && *p <= '9') {
+        n = n * 10 + (*p - '0');
+        if (n > 100000)
+            break;
+        p++;
+    }
+    if (p == digits || (p < end && !is_space(*p)))
+        return "bad report length (expected a decimal number)";
+    if (n > PW_HIDRECORD_MAX_REPORT) {
+        *arg = n;
+        return "report length %ld exceeds 64 bytes";
+    }
+    /* <b0> ... */
+    long count = 0;
+    for (;;) {
+        while (p < end && is_space(*p))
+            p++;
+        if (p >= end)
+            break;
+        if (end - p < 2 || (end - p > 2 && !is_space(p[2]))) {
+            *arg = count + 1;
+            return "byte %ld is not two hex digits";
+        }
+        int hi = hexval((unsigned char)p[0]), lo = hexval((unsigned char)p[1]);
+        if (hi < 0 || lo < 0) {
+            *arg = count + 1;
+            return "byte %ld is not two hex digits";
+        }
+        if (count >= n) {
+            *arg = n;
+            return "more bytes than the length %ld";
+        }
+        row[count++] = (uint8_t)(hi << 4 | lo);
+        p += 2;
+    }
+    if (count != n) {
+        *arg = n;
+        return count < n ? "fewer bytes than the length %ld" : "more bytes than the length %ld";
+    }
+    *length = (uint16_t)n;
+    return NULL;
+}
+
+void pw_hidrecord_parse(const char *buf, size_t len, long first_line, int64_t *times_ns, uint8_t *reports,
+                        uint16_t *lengths, size_t cap, struct pw_hidrecord_result *res)
+{
+    const char *p = buf, *end = buf + len;
+    long line = first_line;
+    size_t n = 0;
+    int64_t last_t = INT64_MIN;
+    res->events = 0;
+    res->consumed = 0;
+    res->error_line = 0;
+    res->reason[0] = '\0';
+    while (p < end) {
+        const char *nl = memchr(p, '\n', (size_t)(end - p));
+        if (nl == NULL)
+            break; /* partial line: the caller brings the rest in the next chunk */
+        const char *eol = nl;
+        if (eol > p && eol[-1] == '\r')
+            eol--;
+        const char *q = p;
+        while (q < eol && is_space(*q))
+            q++;
+        if (q == eol || *p == '#') {
+            /* blank line or comment */
+        } else if (eol - p >= 2 && p[0] == 'E' && p[1] == ':') {
+            if (n >= cap)
+                break; /* cannot happen with cap = pw_hidrecord_max_events(); stop cleanly */
+            uint8_t *row = reports + n * PW_HIDRECORD_MAX_REPORT;
+            memset(row, 0, PW_HIDRECORD_MAX_REPORT);
+            long arg = 0;
+            const char *why = parse_event(p, eol, &times_ns[n], row, &lengths[n], &arg);
+            if (why == NULL && times_ns[n] < last_t) {
+                why = "time goes backwards";
+            }
+            if (why != NULL) {
+                res->error_line = line;
+                snprintf(res->reason, sizeof res->reason, why, arg);
+                break;
+            }
+            last_t = times_ns[n];
+            n++;
+        } else {
+            break; /* a header or D: line: the caller's pure-Python reader handles it */
+        }
+        p = nl + 1;
+        line++;
+        res->consumed = (size_t)(p - buf);
+    }
+    res->events = n;
+}

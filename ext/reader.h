@@ -1,0 +1,98 @@
+/* reader.h — the native reader thread: device fd -> decoder -> ring -> eventfd.
+ *
+ * Realtime rules: pw_reader_run's thread never touches Python and never takes a
+ * lock; it does no malloc.  It waits in poll() on the device fd and a control
+ * eventfd together (stop and feature-5 mailbox), so stop/join is clean even when
+ * no report ever arrives.  Everything another thread reads is an atomic.
+ *
+ * Thread ownership:
+ *   reader thread: dec, ring producer side, every counter below (stores relaxed),
+ *                  state (release), err (before state), the mailbox's emptying.
+ *   control thread (Python): start/stop, the mailbox's filling, the take_* exchanges.
+ */
+#ifndef PW_READER_H
+#define PW_READER_H
+
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdint.h>
+
+#include "parse_intuos.h"
+#include "ring.h"
+
+enum pw_reader_state {
+    PW_READER_IDLE = 0,        /* created, not started */
+    PW_READER_RUNNING = 1,     /* thread waiting for reports */
+    PW_READER_DEVICE_LOST = 2, /* EOF or read error; err holds errno (0 for EOF); thread ended */
+    PW_READER_STOPPED = 3      /* pw_reader_stop joined the thread (or it never ran) */
+};
+
+/* Mailbox states: one GET_FEATURE 5 reply handed in from another thread. */
+enum pw_mailbox { PW_MAILBOX_EMPTY = 0, PW_MAILBOX_FULL = 1 };
+
+#define PW_MAILBOX_SIZE 64
+#define PW_READ_BUFFER 4096 /* larger than any HID report (kernel HID_MAX_BUFFER_SIZE) */
+
+/* Reader counters, published after every report for stats() from other threads. */
+struct pw_reader_counters {
+    _Atomic uint64_t reads;            /* reports read (one read() each) */
+    _Atomic uint64_t samples;          /* samples pushed into the ring */
+    _Atomic uint64_t dropped;          /* samples the ring had no room for */
+    _Atomic uint64_t wakeups;          /* eventfd writes to the consumer */
+    _Atomic uint64_t wake_errors;      /* failed eventfd writes (never expected) */
+    _Atomic uint64_t feature5_ioctls;  /* HIDIOCGFEATURE(5) replies fed to the decoder */
+    _Atomic uint64_t feature5_failed;  /* HIDIOCGFEATURE(5) calls that failed */
+    _Atomic uint64_t feature5_injected;/* mailbox replies applied */
+    _Atomic uint64_t mode_lost;        /* boot-mouse reports that reset the decoder */
+    _Atomic uint64_t decoder[PW_DECODER_NCOUNTERS]; /* struct pw_decoder_stats, same order */
+};
+
+struct pw_reader {
+    int fd;      /* device fd (hidraw node or a SOCK_SEQPACKET socket); not owned */
+    int ctl_fd;  /* eventfd: wakes the thread for stop or a mailbox delivery; owned */
+    int wake_fd; /* eventfd: written after each published report; owned, read by the consumer */
+    int hidraw;  /* 1: the thread itself issues HIDIOCGFEATURE(5) when the decoder wants it */
+    struct pw_ring *ring;  /* producer side used by the reader thread only */
+    struct pw_decoder dec; /* reader thread only, after start */
+    pthread_t thread;
+    int thread_started; /* control thread only */
+
+    _Atomic int state;       /* enum pw_reader_state; reader stores DEVICE_LOST with release */
+    _Atomic int err;         /* errno of the failure that ended the thread, stored before state */
+    _Atomic int stop;        /* control thread sets 1 (release), then writes ctl_fd */
+    _Atomic unsigned feature5_wanted; /* channels waiting for a reply (OR by reader, exchange by Python) */
+    _Atomic int mode_lost_flag;       /* reader sets 1 on a boot-mouse report; Python exchanges to 0 */
+
+    /* Single-slot mailbox: the control thread writes mailbox/mailbox_len/mailbox_t_ns
+     * only while state is EMPTY, then stores FULL (release); the reader loads FULL
+     * (acquire), applies it, then stores EMPTY (release). */
+    _Atomic int mailbox_state;
+    uint8_t mailbox[PW_MAILBOX_SIZE];
+    size_t mailbox_len;
+
+    struct pw_reader_counters counters;
+};
+
+/* Returns 0, or -errno if an eventfd could not be created. */
+int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw);
+/* Returns 0, or an errno value from pthread_create (EINVAL if already started). */
+int pw_reader_start(struct pw_reader *r);
+/* Signals the thread and joins it (blocking; call without the GIL). Idempotent. */
+void pw_reader_stop(struct pw_reader *r);
+/* Closes the eventfds; the thread must be stopped. */
+void pw_reader_destroy(struct pw_reader *r);
+/* Hands a GET_FEATURE 5 reply to the thread.  0 = queued, -EBUSY = previous one
+ * not applied yet, -EINVAL = too long. */
+int pw_reader_inject_feature5(struct pw_reader *r, const uint8_t *reply, size_t len);
+
+/* Snapshot of struct pw_reader_counters as plain numbers, same field order. */
+#define PW_READER_NCOUNTERS (9 + PW_DECODER_NCOUNTERS)
+void pw_reader_get_counters(struct pw_reader *r, uint64_t out[PW_READER_NCOUNTERS]);
+int pw_reader_state(struct pw_reader *r);
+int pw_reader_errno(struct pw_reader *r);
+/* Channels whose GET_FEATURE 5 request Python must serve (non-hidraw fds); clears them. */
+unsigned pw_reader_take_feature5_requests(struct pw_reader *r);
+/* 1 once after a boot-mouse report (the device layer redoes the mode switch). */
+int pw_reader_take_mode_lost(struct pw_reader *r);
+
+#endif
