@@ -82,8 +82,11 @@ FEET = ("left", "right")
 Vec3 = tuple[float, float, float]
 ZERO: Vec3 = (0.0, 0.0, 0.0)
 
-# Times closer than this are "the same instant" (seconds; far below any frame).
-_SAME_TIME_S = 1e-9
+# Times closer than this are "the same instant" (seconds).  Far below the 5 ms
+# between tablet reports (SPEC section 1: at most 200 reports/s), so no two real
+# events are this close; and above float32 spacing up to t = 1024 s, so keys kept
+# apart here stay apart in glTF's float32 times on takes up to 17 minutes.
+_SAME_TIME_S = 1e-4
 
 
 @dataclass(frozen=True)
