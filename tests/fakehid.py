@@ -1,0 +1,369 @@
+"""A fake of hidapi's module surface over a scripted Wacom Intuos2 9x12 (XD-0912-U).
+
+Used as ``backend=`` of ``penwalk.device`` (or by monkeypatching ``penwalk.device._backend``).
+It implements what penwalk calls on ``hidraw`` / ``hid`` (trezor/cython-hidapi hid.pyx):
+``enumerate(vid, pid)`` -> list of dicts, ``device()`` objects with ``open_path(bytes)``,
+``send_feature_report(list) -> int`` (-1 on failure, it does not raise),
+``get_feature_report(id, length) -> list`` (raises ``OSError``), ``read(max_length,
+timeout_ms) -> list`` (``[]`` on timeout, ``OSError('read error')`` once the device is gone),
+``error()``, ``get_report_descriptor()``, ``close()``.  Plus ``open_fd(node) -> int``: one end
+of an ``AF_UNIX`` / ``SOCK_SEQPACKET`` socketpair (report boundaries kept, like hidraw),
+into whose other end the device writes every report: everything after that descriptor is
+real code.
+
+The device behaves like the tablet of PROTOCOL.md: it starts in boot-mouse mode, where a
+tool's data packets come out as 5-byte report 1 (proximity packets produce nothing, as a
+mouse has none); feature ``02 02`` switches it to Wacom mode (10-byte report 2), unless
+told to fail that many read-backs first; ``lose_mode()`` drops it back to boot mode; it
+tracks which tool is on which channel, so GET_FEATURE 5 answers with the current tool
+(the channel that sent data last; which one a real tablet answers for when two are in
+proximity is UNVERIFIED), or with ``feature5`` when set; ``unplug()`` makes it vanish.
+
+Time: hid ``read`` runs on a virtual clock (``FakeClock``).  A report scheduled at
+``t_ns`` is returned by the read whose timeout reaches it, and the clock jumps to
+``t_ns``: a bench over "10 s" of scripted reports runs in milliseconds and is exact.
+With nothing queued, ``read`` waits (real time, up to its timeout) for ``emit``.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+from collections import deque
+from collections.abc import Iterable
+from pathlib import Path
+
+WACOM = 0x056A
+XD_0912_U = 0x0043
+READBACK_FAILED = 0x00  # what a tablet still in boot mode answers for feature 2 (assumed)
+
+# Feature report lengths including the id byte (PROTOCOL.md section 1, from the descriptor).
+FEATURE_LENGTHS = {2: 2, 3: 2, 4: 2, 5: 9, 6: 9, 7: 5, 8: 5, 9: 2, 10: 3, 11: 2}
+
+
+def intuos2_descriptor() -> bytes:
+    """The real XD-0912-U report descriptor (package data, else the shared fixture)."""
+    try:
+        from penwalk.data import intuos2_descriptor as packaged
+    except ImportError:
+        return Path("/work/shared/fixtures/intuos2-9x12.rdesc").read_bytes()
+    return packaged()
+
+
+class FakeClock:
+    """A monotonic nanosecond clock that moves only when told (call it for the time)."""
+
+    def __init__(self, start_ns: int = 1_000_000_000) -> None:
+        self.now_ns = start_ns
+
+    def __call__(self) -> int:
+        return self.now_ns
+
+    def advance_to(self, t_ns: int) -> None:
+        self.now_ns = max(self.now_ns, t_ns)
+
+
+def enter_packet(channel: int, tool_id: int, serial: int) -> bytes:
+    """A 10-byte enter-proximity report (PROTOCOL.md 4.1)."""
+    d = bytearray(10)
+    d[0] = 0x02
+    d[1] = 0xC2 | (channel & 1)
+    d[2] = (tool_id >> 4) & 0xFF
+    d[3] = ((tool_id & 0x0F) << 4) | ((serial >> 28) & 0x0F)
+    d[4] = (serial >> 20) & 0xFF
+    d[5] = (serial >> 12) & 0xFF
+    d[6] = (serial >> 4) & 0xFF
+    d[7] = ((serial & 0x0F) << 4) | ((tool_id >> 16) & 0x0F)
+    d[8] = ((tool_id >> 8) & 0xF0)
+    return bytes(d)
+
+
+def exit_packet(channel: int) -> bytes:
+    """A 10-byte exit-proximity report (PROTOCOL.md 4.2)."""
+    return bytes([0x02, 0x80 | (channel & 1)]) + bytes(8)
+
+
+def pen_packet(channel: int, x: int, y: int, pressure: int = 0, tilt_x: int = 0, tilt_y: int = 0,
+               distance: int = 0) -> bytes:
+    """A 10-byte general pen packet (PROTOCOL.md 4.3, 4.4), in proximity, no switches."""
+    tx = tilt_x + 64
+    ty = tilt_y + 64
+    return bytes([
+        0x02, 0xE0 | (channel & 1), (x >> 8) & 0xFF, x & 0xFF, (y >> 8) & 0xFF, y & 0xFF,
+        (pressure >> 2) & 0xFF, ((pressure & 0x03) << 6) | ((tx >> 1) & 0x3F), ((tx & 1) << 7) | (ty & 0x7F),
+        (distance & 0x1F) << 3,
+    ])
+
+
+class FakeIntuos2:
+    """The scripted tablet.
+
+    Attributes:
+        path: its node path (bytes, as hidapi reports it); may be a real file.
+        mode: 0 boot mouse, 2 Wacom mode.
+        fail_readbacks: how many ``02 02`` requests still fail to take effect.
+        fail_sends: how many SET_FEATUREs still return -1.
+        feature4: the value feature 4 reads back.
+        feature5: a fixed GET_FEATURE 5 reply (None: derived from the tools present).
+        plugged: False after ``unplug()``.
+        set_features: every SET_FEATURE received, in order.
+        get_features: every GET_FEATURE report id asked for, in order.
+        fd_drops: reports a full socket refused (hidraw drops too when a reader lags).
+    """
+
+    def __init__(self, path: bytes | str = b"/dev/fakehidraw0", *, product_id: int = XD_0912_U,
+                 clock: FakeClock | None = None, product: str = "XD-0912-U", manufacturer: str = "Tablet") -> None:
+        self.path = path if isinstance(path, bytes) else os.fsencode(path)
+        self.product_id = product_id
+        self.product = product
+        self.manufacturer = manufacturer
+        self.clock = clock or FakeClock()
+        self.mode = 0
+        self.fail_readbacks = 0
+        self.fail_sends = 0
+        self.feature4 = 1
+        self.feature5: bytes | None = None
+        self.plugged = True
+        self.set_features: list[bytes] = []
+        self.get_features: list[int] = []
+        self.fd_drops = 0
+        self._tools: dict[int, tuple[int, int]] = {}  # channel -> (tool_id, serial)
+        self._last_channel = 0
+        self._handles: list[FakeDevice] = []
+        self._sockets: list[socket.socket] = []
+        self._cond = threading.Condition()
+
+    # -- the script
+
+    def _transform(self, report: bytes) -> bytes | None:
+        """What the tablet sends for a tool report in its current mode (None: nothing)."""
+        if report[:1] != b"\x02" or len(report) != 10:
+            return report  # garbage is passed through as is
+        d1 = report[1]
+        channel = d1 & 1
+        if (d1 & 0xFC) == 0xC0:
+            self._tools[channel] = _enter_fields(report)
+        elif (d1 & 0xFE) == 0x80:
+            self._tools.pop(channel, None)
+        else:
+            self._last_channel = channel
+        if self.mode == 2:
+            return report
+        if (d1 & 0xFC) == 0xC0 or (d1 & 0xFE) == 0x80:
+            return None
+        # Boot mouse: left button while the pen presses (pressure as in PROTOCOL.md 4.4).
+        pressure = (report[6] << 2) | (report[7] >> 6)
+        return bytes([0x01, 0x01 if pressure > 10 else 0x00, 0, 0, 0])
+
+    def emit(self, report: bytes) -> None:
+        """Send one report now (at the clock's current time)."""
+        self.schedule([(self.clock(), report)])
+
+    def schedule(self, items: Iterable[tuple[int, bytes]]) -> None:
+        """Queue reports at virtual times (hid readers) and write them to every open fd now."""
+        with self._cond:
+            if not self.plugged:
+                return
+            for t_ns, report in items:
+                out = self._transform(bytes(report))
+                if out is None:
+                    continue
+                for handle in self._handles:
+                    handle.queue.append((int(t_ns), out))
+                for sock in list(self._sockets):
+                    try:
+                        sock.send(out)
+                    except BlockingIOError:
+                        self.fd_drops += 1
+                    except OSError:
+                        self._sockets.remove(sock)
+            self._cond.notify_all()
+
+    def lose_mode(self) -> None:
+        """The tablet resets to boot-mouse mode (e.g. a power glitch)."""
+        with self._cond:
+            self.mode = 0
+
+    def unplug(self) -> None:
+        """The tablet goes away: reads fail, fds see end of file, enumeration omits it."""
+        with self._cond:
+            self.plugged = False
+            for sock in self._sockets:
+                sock.close()
+            self._sockets.clear()
+            self._cond.notify_all()
+
+    # -- feature reports
+
+    def set_feature(self, data: bytes) -> int:
+        with self._cond:
+            if not self.plugged:
+                return -1
+            self.set_features.append(data)
+            if self.fail_sends > 0:
+                self.fail_sends -= 1
+                return -1
+            if data[:1] == b"\x02" and len(data) == 2 and data[1] == 2:
+                if self.fail_readbacks > 0:
+                    self.fail_readbacks -= 1  # the request did not take effect
+                else:
+                    self.mode = 2
+            elif data[:1] == b"\x04" and len(data) == 2:
+                self.feature4 = data[1]
+            return len(data)
+
+    def get_feature(self, report_id: int, length: int) -> bytes:
+        with self._cond:
+            if not self.plugged:
+                raise OSError("read error")
+            self.get_features.append(report_id)
+            if report_id not in FEATURE_LENGTHS:
+                raise OSError("read error")  # hidraw: the device stalls an unknown report
+            if report_id == 2:
+                data = bytes([2, 2 if self.mode == 2 else READBACK_FAILED])
+            elif report_id == 4:
+                data = bytes([4, self.feature4])
+            elif report_id == 5:
+                data = self.feature5 if self.feature5 is not None else self._current_tool()
+            else:
+                data = bytes([report_id]) + bytes(FEATURE_LENGTHS[report_id] - 1)
+            return data[:length]
+
+    def _current_tool(self) -> bytes:
+        channel = self._last_channel if self._last_channel in self._tools else min(self._tools, default=None)
+        if channel is None:
+            return bytes([5]) + bytes(8)
+        tool_id, serial = self._tools[channel]
+        return bytes([5]) + enter_packet(channel, tool_id, serial)[1:9]
+
+    # -- enumeration entries (one per top-level collection, as hidapi's hidraw backend does)
+
+    def entries(self) -> list[dict]:
+        base = {
+            "path": self.path, "vendor_id": WACOM, "product_id": self.product_id, "serial_number": "",
+            "release_number": 0x0115, "manufacturer_string": self.manufacturer, "product_string": self.product,
+            "interface_number": 0, "bus_type": 1,
+        }
+        return [dict(base, usage_page=0x01, usage=0x02), dict(base, usage_page=0x0D, usage=0x01)]
+
+
+def _enter_fields(report: bytes) -> tuple[int, int]:
+    d = report
+    tool_id = (d[2] << 4) | (d[3] >> 4) | ((d[7] & 0x0F) << 16) | ((d[8] & 0xF0) << 8)
+    serial = ((d[3] & 0x0F) << 28) | (d[4] << 20) | (d[5] << 12) | (d[6] << 4) | (d[7] >> 4)
+    return tool_id, serial
+
+
+class FakeDevice:
+    """``hidraw.device()`` / ``hid.device()`` of the fake backend."""
+
+    def __init__(self, backend: FakeHidapi) -> None:
+        self._backend = backend
+        self.tablet: FakeIntuos2 | None = None
+        self.queue: deque[tuple[int, bytes]] = deque()
+        self._error = ""
+
+    def _dev(self) -> FakeIntuos2:
+        if self.tablet is None:
+            raise ValueError("not open")
+        return self.tablet
+
+    def open_path(self, path: bytes) -> None:
+        if not isinstance(path, bytes):
+            raise TypeError("open_path wants bytes")  # as cython-hidapi's signature
+        tablet = self._backend.find(path)
+        if tablet is None or not tablet.plugged:
+            raise OSError("open failed")
+        if path.startswith(b"/") and os.path.exists(path) and not os.access(path, os.R_OK | os.W_OK):
+            raise OSError("open failed")  # what hid_open_path says for EACCES: no errno
+        with tablet._cond:
+            tablet._handles.append(self)
+        self.tablet = tablet
+
+    def close(self) -> None:
+        tablet, self.tablet = self.tablet, None
+        if tablet is not None:
+            with tablet._cond:
+                if self in tablet._handles:
+                    tablet._handles.remove(self)
+
+    def send_feature_report(self, buff) -> int:
+        result = self._dev().set_feature(bytes(buff))
+        self._error = "" if result >= 0 else "hid_send_feature_report failed"
+        return result
+
+    def get_feature_report(self, report_num: int, max_length: int) -> list[int]:
+        return list(self._dev().get_feature(report_num, max_length))
+
+    def get_report_descriptor(self) -> list[int]:
+        self._dev()
+        return list(intuos2_descriptor())
+
+    def get_product_string(self) -> str:
+        return self._dev().product
+
+    def get_manufacturer_string(self) -> str:
+        return self._dev().manufacturer
+
+    def get_serial_number_string(self) -> str:
+        self._dev()
+        return ""
+
+    def error(self) -> str:
+        return self._error
+
+    def read(self, max_length: int, timeout_ms: int = 0) -> list[int]:
+        tablet = self._dev()
+        clock = tablet.clock
+        with tablet._cond:
+            if not self.queue and tablet.plugged:
+                # Real time: a thread may emit meanwhile.  timeout 0 = blocking (hid_read).
+                tablet._cond.wait_for(lambda: self.queue or not tablet.plugged,
+                                      timeout=None if timeout_ms <= 0 else timeout_ms / 1000)
+            if not tablet.plugged:
+                self._error = "hid_read_timeout: unexpected poll error (device disconnected)"
+                raise OSError("read error")
+            if self.queue and (timeout_ms <= 0 or self.queue[0][0] <= clock() + timeout_ms * 1_000_000):
+                t_ns, report = self.queue.popleft()
+                clock.advance_to(t_ns)
+                return list(report[:max_length])
+            clock.advance_to(clock() + timeout_ms * 1_000_000)
+            return []
+
+
+class FakeHidapi:
+    """The fake module: ``enumerate``, ``device``, plus ``open_fd`` and the plugged tablets."""
+
+    def __init__(self, *tablets: FakeIntuos2) -> None:
+        self.tablets: list[FakeIntuos2] = list(tablets)
+        self.extra_entries: list[dict] = []  # other HID devices (e.g. a keyboard, an unknown Wacom)
+
+    def plug(self, tablet: FakeIntuos2) -> FakeIntuos2:
+        self.tablets.append(tablet)
+        return tablet
+
+    def find(self, path: bytes) -> FakeIntuos2 | None:
+        for tablet in self.tablets:
+            if tablet.path == path and tablet.plugged:
+                return tablet
+        return None
+
+    def enumerate(self, vendor_id: int = 0, product_id: int = 0) -> list[dict]:
+        entries = [e for t in self.tablets if t.plugged for e in t.entries()] + list(self.extra_entries)
+        return [e for e in entries if vendor_id in (0, e["vendor_id"]) and product_id in (0, e["product_id"])]
+
+    def device(self) -> FakeDevice:
+        return FakeDevice(self)
+
+    def open_fd(self, node: str) -> int:
+        """One end of a SOCK_SEQPACKET socketpair that receives every report from now on."""
+        tablet = self.find(os.fsencode(node))
+        if tablet is None:
+            raise FileNotFoundError(2, "No such device", node)
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        ours.setblocking(False)
+        theirs.setblocking(False)
+        with tablet._cond:
+            tablet._sockets.append(ours)
+        return theirs.detach()
