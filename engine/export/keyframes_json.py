@@ -1,0 +1,169 @@
+"""The keyframes JSON (``*.keyframes.json``): the synthesised keys with their tangents.
+
+>>> import os, tempfile
+>>> from penwalk.export.keyframes import synthesize
+>>> from penwalk.export.keyframes_json import read_keyframes, write_keyframes
+>>> anim = synthesize([{"foot": "left", "start": 0.0, "end": 0.5, "x": 0.0, "y": 0.0, "heading_deg": 0.0},
+...                    {"foot": "left", "start": 1.0, "end": 1.5, "x": 0.0, "y": 0.6, "heading_deg": 30.0}])
+>>> path = os.path.join(tempfile.mkdtemp(), "walk.keyframes.json")
+>>> write_keyframes(anim, path, source={"take": "walk.footprints.json"})
+>>> again = read_keyframes(path)
+>>> again.tracks["left_foot"].keys == anim.tracks["left_foot"].keys
+True
+>>> again.tracks["left_foot"].keys[1].out_tangent    # 4 * 0.08 m / 0.5 s upward
+(0.0, 0.0, 0.64)
+
+Format version 1 (documented in docs/keyframes.md)::
+
+    {"format": "penwalk.keyframes", "version": 1,
+     "units": "m", "up": "Z", "heading": "deg, about +Z, counterclockwise, 0 = +Y",
+     "interpolation": "cubic-hermite", "tangents": "per second",
+     "fps": 30.0,
+     "params": {"lift_m", "pelvis_phase", "pelvis_weight", "pelvis_height_m", "fps"},
+     "source": {...},                              # optional provenance, e.g. the take file
+     "tracks": {"left_foot" | "right_foot" | "pelvis":
+                {"keys": [{"t", "position": [x, y, z], "heading_deg",
+                           "in_tangent": [dx, dy, dz], "out_tangent": [dx, dy, dz],
+                           "heading_in_tangent", "heading_out_tangent", "footprint"}]}}}
+
+Values are written with full float precision, so reading a file gives back the
+very keys that were written.  Between keys ``t0`` and ``t1`` (``dt = t1 - t0``,
+``s = (t - t0) / dt``) each coordinate is the cubic Hermite
+``p0 + (p1 - p0)(3s^2 - 2s^3) + dt (m0 (s^3 - 2s^2 + s) + m1 (s^3 - s^2))``
+with ``m0`` the first key's ``out_tangent`` and ``m1`` the second's ``in_tangent``:
+the convention of glTF's CUBICSPLINE; outside the keys the value holds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from typing import Any, Final
+
+from ..errors import TakeFormatError
+from ..fileio import atomic_write_text
+from .keyframes import TRACK_NAMES, Animation, Key, KeyframeParams, Track
+
+FORMAT: Final = "penwalk.keyframes"
+VERSION: Final = 1
+HEADER: Final = {
+    "units": "m",
+    "up": "Z",
+    "heading": "deg, about +Z, counterclockwise, 0 = +Y",
+    "interpolation": "cubic-hermite",
+    "tangents": "per second",
+}
+
+
+def _key_json(k: Key) -> dict[str, Any]:
+    return {
+        "t": k.time_s,
+        "position": list(k.position),
+        "heading_deg": k.heading_deg,
+        "in_tangent": list(k.in_tangent),
+        "out_tangent": list(k.out_tangent),
+        "heading_in_tangent": k.heading_in_tangent,
+        "heading_out_tangent": k.heading_out_tangent,
+        "footprint": k.footprint,
+    }
+
+
+def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The animation as the version-1 keyframes JSON object.
+
+    Args:
+        anim: the synthesised keyframes.
+        source: optional provenance (e.g. ``{"take": "walk.footprints.json"}``).
+    """
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        **HEADER,
+        "fps": anim.params.fps,
+        "params": anim.params.to_json(),
+        "source": dict(source or {}),
+        "tracks": {name: {"keys": [_key_json(k) for k in anim.tracks[name].keys]} for name in TRACK_NAMES},
+    }
+
+
+def write_keyframes(anim: Animation, path: str | os.PathLike[str], source: dict[str, Any] | None = None) -> None:
+    """Write the keyframes JSON atomically (see ``keyframes_to_json``)."""
+    atomic_write_text(path, json.dumps(keyframes_to_json(anim, source), indent=1) + "\n")
+
+
+def _vec3(value: Any, what: str) -> tuple[float, float, float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ValueError(f"{what} must be a list of 3 numbers, not {value!r}")
+    return (_num(value[0], what), _num(value[1], what), _num(value[2], what))
+
+
+def _num(value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, not {value!r}")
+    return float(value)
+
+
+def _key_from_json(k: Any, what: str) -> Key:
+    if not isinstance(k, dict):
+        raise ValueError(f"{what} must be an object")
+    footprint = k.get("footprint")
+    if footprint is not None and (isinstance(footprint, bool) or not isinstance(footprint, int)):
+        raise ValueError(f"{what}.footprint must be an integer or null, not {footprint!r}")
+    return Key(
+        time_s=_num(k.get("t"), f"{what}.t"),
+        position=_vec3(k.get("position"), f"{what}.position"),
+        heading_deg=_num(k.get("heading_deg"), f"{what}.heading_deg"),
+        in_tangent=_vec3(k.get("in_tangent", [0, 0, 0]), f"{what}.in_tangent"),
+        out_tangent=_vec3(k.get("out_tangent", [0, 0, 0]), f"{what}.out_tangent"),
+        heading_in_tangent=_num(k.get("heading_in_tangent", 0.0), f"{what}.heading_in_tangent"),
+        heading_out_tangent=_num(k.get("heading_out_tangent", 0.0), f"{what}.heading_out_tangent"),
+        footprint=footprint,
+    )
+
+
+def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
+    """An ``Animation`` from a parsed keyframes JSON, checking everything.
+
+    Raises:
+        TakeFormatError: naming ``where`` and the first thing that is wrong
+            (format, version, a missing track, a bad key, times not increasing).
+    """
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise TakeFormatError(f"{where}: not a penwalk keyframes file (format must be {FORMAT!r})")
+    if data.get("version") != VERSION:
+        raise TakeFormatError(f"{where}: unsupported version {data.get('version')!r} (this penwalk reads {VERSION})")
+    for field, value in HEADER.items():
+        if field in ("units", "up") and data.get(field) != value:
+            raise TakeFormatError(f"{where}: {field} must be {value!r}, not {data.get(field)!r}")
+    try:
+        params = KeyframeParams(**{k: _num(v, f"params.{k}") for k, v in dict(data.get("params", {})).items()})
+        tracks_json = data["tracks"]
+        tracks: dict[str, Track] = {}
+        for name in TRACK_NAMES:
+            if name not in tracks_json:
+                raise ValueError(f"track {name!r} is missing")
+            keys = [_key_from_json(k, f"tracks.{name}.keys[{i}]") for i, k in enumerate(tracks_json[name]["keys"])]
+            for i in range(1, len(keys)):
+                if not keys[i].time_s > keys[i - 1].time_s:
+                    raise ValueError(f"tracks.{name}.keys[{i}].t {keys[i].time_s} is not after the previous key's")
+            tracks[name] = Track(name, keys)
+    except KeyError as exc:
+        raise TakeFormatError(f"{where}: malformed keyframes (missing field {exc})") from exc
+    except (TypeError, ValueError) as exc:
+        raise TakeFormatError(f"{where}: malformed keyframes ({exc})") from exc
+    return Animation(tracks, params)
+
+
+def read_keyframes(path: str | os.PathLike[str]) -> Animation:
+    """Read a ``*.keyframes.json`` file.
+
+    Raises:
+        TakeFormatError: invalid JSON (naming the line) or not a version-1 keyframes file.
+    """
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+    except json.JSONDecodeError as exc:
+        raise TakeFormatError(f"{path}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
+    return keyframes_from_json(data, str(path))

@@ -1,0 +1,92 @@
+"""Keyframes JSON: versioned, documented, exact round trip, clear errors."""
+
+import json
+
+import pytest
+from penwalk.errors import TakeFormatError
+from penwalk.export.keyframes import KeyframeParams, evaluate, synthesize
+from penwalk.export.keyframes_json import FORMAT, VERSION, keyframes_to_json, read_keyframes, write_keyframes
+
+
+def walk():
+    return [{"foot": "left" if i % 2 == 0 else "right", "start": 0.45 * i, "end": 0.45 * i + 0.6,
+             "x": 0.1 * (-1) ** (i + 1), "y": 0.31 * i, "heading_deg": 175.0 + 7.3 * i} for i in range(7)]
+
+
+@pytest.fixture
+def anim():
+    return synthesize(walk(), KeyframeParams(lift_m=0.07, pelvis_phase=0.3, pelvis_weight=0.55, fps=24.0))
+
+
+def test_round_trip_is_exact(tmp_path, anim):
+    path = tmp_path / "walk.keyframes.json"
+    write_keyframes(anim, path, source={"take": "walk.footprints.json"})
+    again = read_keyframes(path)
+    assert again.params == anim.params
+    for name, track in anim.tracks.items():
+        assert again.tracks[name].keys == track.keys
+        assert again.tracks[name].name == name
+    assert [evaluate(again.tracks["pelvis"], t / 10) for t in range(40)] == [
+        evaluate(anim.tracks["pelvis"], t / 10) for t in range(40)]
+
+
+def test_file_layout(tmp_path, anim):
+    path = tmp_path / "walk.keyframes.json"
+    write_keyframes(anim, path, source={"take": "walk.footprints.json"})
+    data = json.loads(path.read_text())
+    assert (data["format"], data["version"], data["units"], data["up"]) == ("penwalk.keyframes", 1, "m", "Z")
+    assert data["fps"] == 24.0 and data["params"]["pelvis_weight"] == 0.55
+    assert data["source"] == {"take": "walk.footprints.json"}
+    assert list(data["tracks"]) == ["left_foot", "right_foot", "pelvis"]
+    key = data["tracks"]["left_foot"]["keys"][1]
+    assert set(key) == {"t", "position", "heading_deg", "in_tangent", "out_tangent", "heading_in_tangent",
+                        "heading_out_tangent", "footprint"}
+    assert key["t"] == 0.6 and key["footprint"] == 0
+    assert key["out_tangent"] == [0.0, 0.0, pytest.approx(4 * 0.07 / 0.3)]  # gap 0.6 .. 0.9
+
+
+def test_documented_fields_match_the_doc():
+    """docs/keyframes.md documents every field the writer emits."""
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "keyframes.md").read_text()
+    data = keyframes_to_json(synthesize(walk()))
+    fields = set(data) | set(data["params"]) | set(data["tracks"]["pelvis"]["keys"][0])
+    missing = [f for f in sorted(fields) if f"`{f}`" not in doc]
+    assert not missing, f"docs/keyframes.md does not mention {missing}"
+
+
+def corrupt(tmp_path, anim, change):
+    data = keyframes_to_json(anim)
+    change(data)
+    path = tmp_path / "bad.keyframes.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.update(format="penwalk.footprints"), "not a penwalk keyframes file"),
+    (lambda d: d.update(version=2), "unsupported version 2"),
+    (lambda d: d.update(up="Y"), "up must be 'Z'"),
+    (lambda d: d["tracks"].pop("pelvis"), "track 'pelvis' is missing"),
+    (lambda d: d.pop("tracks"), "missing field 'tracks'"),
+    (lambda d: d["tracks"]["left_foot"]["keys"][2].update(t=0.1), r"tracks.left_foot.keys\[2\].t 0.1 is not after"),
+    (lambda d: d["tracks"]["right_foot"]["keys"][0].update(position=[1, 2]), r"keys\[0\].position must be a list of 3"),
+    (lambda d: d["tracks"]["pelvis"]["keys"][0].update(heading_deg="north"), "heading_deg must be a finite number"),
+    (lambda d: d["params"].update(pelvis_weight=2.0), "KeyframeParams.pelvis_weight must be between 0 and 1"),
+])
+def test_bad_files_are_named(tmp_path, anim, change, message):
+    path = corrupt(tmp_path, anim, change)
+    with pytest.raises(TakeFormatError, match=message) as info:
+        read_keyframes(path)
+    assert str(path) in str(info.value)
+
+
+def test_invalid_json_names_the_line(tmp_path):
+    path = tmp_path / "broken.keyframes.json"
+    path.write_text('{"format": "penwalk.keyframes",\n "version": 1,\n oops}\n')
+    with pytest.raises(TakeFormatError, match=r"broken.keyframes.json:3: invalid JSON"):
+        read_keyframes(path)
+
+
+def test_constants():
+    assert (FORMAT, VERSION) == ("penwalk.keyframes", 1)
