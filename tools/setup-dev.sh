@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Set up everything the test suite needs on a fresh Debian machine (idempotent):
+#   system libraries for headless pyglet (EGL, Mesa's software rasteriser), Node.js + the
+#   Khronos glTF-Validator (npm), the project venv (.venv, editable install with test
+#   extras) and the Blender venv (.venv-blender, PyPI bpy for the add-on tests).
+# Usage: bash tools/setup-dev.sh            (run from the repository root)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+for lib in libEGL.so.1 libGL.so.1 libEGL_mesa.so.0; do
+  ldconfig -p 2>/dev/null | grep -q "$lib" || need_apt+=("$lib")
+done
+command -v node >/dev/null 2>&1 || need_apt+=(node)
+if [ ${#need_apt[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "setup: installing system packages (missing: ${need_apt[*]})" >&2
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+      libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgles2 nodejs npm >/dev/null
+  else
+    echo "setup: missing ${need_apt[*]}; install libegl1 libgl1-mesa-dri nodejs npm" >&2
+  fi
+fi
+
+PY=${PYTHON:-python3}
+[ -x .venv/bin/python ] || "$PY" -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip setuptools wheel
+.venv/bin/python -m pip install -q -e '.[test]'
+
+if [ -f package.json ] && command -v npm >/dev/null 2>&1; then
+  npm install --no-audit --no-fund --loglevel=error >/dev/null
+fi
+
+if [ -x tools/blender_venv.sh ] || [ -f tools/blender_venv.sh ]; then
+  bash tools/blender_venv.sh .venv-blender
+fi
+echo "setup: done (.venv ready; run .venv/bin/python -m pytest)" >&2
