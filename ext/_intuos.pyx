@@ -240,6 +240,9 @@ cdef class Ring:
     def __len__(self):
         return c.pw_ring_size(self.ring)
 
+    def fill(self):
+        return c.pw_ring_size(self.ring)
+
     cdef int _claim(self, object who) except -1:
         if self.producer is not None and self.producer is not who:
             raise RuntimeError(f"the ring already has a producer ({self.producer!r}); it is single-producer")
@@ -287,7 +290,7 @@ cdef class Ring:
     def stats(self):
         cdef c.pw_ring_stats s
         c.pw_ring_get_stats(self.ring, &s)
-        return {"written": s.written, "dropped": s.dropped, "high_water": s.high_water, "size": s.size,
+        return {"written": s.written, "dropped": s.dropped, "high_water": s.high_water, "fill": s.size,
                 "capacity": self.ring.capacity}
 
     def _bench_produce(self, n, *, wait_when_full=False):
@@ -353,9 +356,10 @@ def bench_samples(start, n):
 def feed_reports(Ring ring, Decoder decoder, reports, lengths, times_ns, int wake_fd=-1):
     """Decode reports and push their samples into ring from this thread (replay path).
 
-    Stops early, dropping nothing, when the ring has no room for a report's samples;
-    returns the number of reports fed.  Writes 1 to wake_fd (if >= 0) when any sample
-    was pushed.  Documented in _intuos.pyi.
+    Every report is decoded (the decoder's state stays right); samples the ring has no
+    room for are dropped and counted by the ring, like any producer.  Writes 1 to
+    wake_fd (if >= 0) when a sample was pushed.  Returns the samples pushed.
+    Documented in _intuos.pyi.
     """
     cdef const uint8_t[:, ::1] rep = np.ascontiguousarray(reports, dtype=np.uint8)
     cdef const uint16_t[::1] lens = np.ascontiguousarray(lengths, dtype=np.uint16)
@@ -366,25 +370,22 @@ def feed_reports(Ring ring, Decoder decoder, reports, lengths, times_ns, int wak
         raise ValueError(f"feed_reports: {n} reports, {lens.shape[0]} lengths, {times.shape[0]} times")
     _check_lengths(lens, width)
     cdef c.pen_sample out[2]
-    cdef Py_ssize_t i = 0
+    cdef Py_ssize_t i
     cdef int k
     cdef size_t pushed = 0
     cdef uint64_t one = 1
     ring._claim(decoder)
     try:
         with nogil:
-            while i < n:
-                if c.pw_ring_room(ring.ring) < 2:
-                    break
+            for i in range(n):
                 k = c.pw_decode(&decoder.dec, &rep[i, 0], lens[i], times[i], out)
                 if k:
                     pushed += c.pw_ring_push(ring.ring, out, k)
-                i += 1
             if pushed and wake_fd >= 0:
                 c.c_write(wake_fd, &one, sizeof(one))
     finally:
         ring._release(decoder)
-    return i
+    return pushed
 
 
 cdef class Reader:
@@ -394,13 +395,15 @@ cdef class Reader:
     cdef Ring ring
     cdef bint claimed
 
-    def __cinit__(self, int fd, Ring ring not None, *, bint hidraw=False):
+    def __cinit__(self, int fd, Ring ring not None, *, wake_fd=None, bint hidraw=False):
         if fd < 0:
             raise ValueError(f"Reader needs an open file descriptor, got {fd}")
+        if wake_fd is not None and wake_fd < 0:
+            raise ValueError(f"wake_fd must be an open eventfd, got {wake_fd}")
         self.r = <c.pw_reader *>malloc(sizeof(c.pw_reader))
         if self.r == NULL:
             raise MemoryError()
-        rc = c.pw_reader_init(self.r, fd, ring.ring, hidraw)
+        rc = c.pw_reader_init(self.r, fd, ring.ring, hidraw, -1 if wake_fd is None else wake_fd)
         if rc < 0:
             free(self.r)
             self.r = NULL

@@ -29,7 +29,7 @@ static int64_t monotonic_ns(void)
 #define RELAXED_ADD(field, n) \
     atomic_store_explicit(&(field), atomic_load_explicit(&(field), memory_order_relaxed) + (n), memory_order_relaxed)
 
-int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw)
+int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw, int wake_fd)
 {
     memset(r, 0, sizeof *r);
     r->fd = fd;
@@ -49,6 +49,11 @@ int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw
         return -errno;
     /* Non-blocking so the consumer's read() after a spurious readiness never hangs;
      * the reader's write() cannot block either (the count saturates at 2^64 - 2). */
+    if (wake_fd >= 0) {
+        r->wake_fd = wake_fd;
+        return 0;
+    }
+    r->own_wake_fd = 1;
     r->wake_fd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     if (r->wake_fd < 0) {
         int e = errno;
@@ -254,7 +259,7 @@ void pw_reader_destroy(struct pw_reader *r)
 {
     if (r->ctl_fd >= 0)
         close(r->ctl_fd);
-    if (r->wake_fd >= 0)
+    if (r->wake_fd >= 0 && r->own_wake_fd)
         close(r->wake_fd);
     r->ctl_fd = r->wake_fd = -1;
 }

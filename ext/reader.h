@@ -50,7 +50,8 @@ struct pw_reader_counters {
 struct pw_reader {
     int fd;      /* device fd (hidraw node or a SOCK_SEQPACKET socket); not owned */
     int ctl_fd;  /* eventfd: wakes the thread for stop or a mailbox delivery; owned */
-    int wake_fd; /* eventfd: written after each published report; owned, read by the consumer */
+    int wake_fd; /* eventfd: written after each published report, read by the consumer */
+    int own_wake_fd; /* 1 if pw_reader_init created wake_fd (then destroy closes it) */
     int hidraw;  /* 1: the thread itself issues HIDIOCGFEATURE(5) when the decoder wants it */
     struct pw_ring *ring;  /* producer side used by the reader thread only */
     struct pw_decoder dec; /* reader thread only, after start */
@@ -73,8 +74,9 @@ struct pw_reader {
     struct pw_reader_counters counters;
 };
 
-/* Returns 0, or -errno if an eventfd could not be created. */
-int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw);
+/* wake_fd < 0: create (and own) the consumer's eventfd; else write to the caller's.
+ * Returns 0, or -errno if an eventfd could not be created. */
+int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw, int wake_fd);
 /* Returns 0, or an errno value from pthread_create (EINVAL if already started). */
 int pw_reader_start(struct pw_reader *r);
 /* Signals the thread and joins it (blocking; call without the GIL). Idempotent. */
