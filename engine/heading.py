@@ -1,0 +1,140 @@
+"""Footprint headings: tilt, 4D-mouse rotation and direction of travel (SPEC section 3).
+
+>>> import numpy as np
+>>> from penwalk.heading import tilt_heading, travel_heading
+>>> tilt_heading(np.array([0, 0]), np.array([30, 30]))     # pen top leans toward the top edge
+0.0
+>>> tilt_heading(np.array([-30]), np.array([0]))           # leans left: toes point left, CCW +90
+90.0
+>>> round(tilt_heading(np.array([10, 10]), np.array([-30, -30]), backward=True), 6)
+18.434949
+>>> tilt_heading(np.array([3, -2]), np.array([4, 1]), min_tilt=10) is None   # too upright
+True
+>>> travel_heading((100.0, 100.0), (100.0, 70.0))          # stepped 30 mm toward the top edge
+0.0
+
+Conventions (SPEC section 3, PROTOCOL.md 4.4): tablet x grows to the right and y
+toward the user; heading 0 = toes toward the tablet's top edge (-y), positive
+counterclockwise seen from above, so heading 90 points to -x.  ``tilt_x`` > 0 means
+the top of the pen leans right (+x) and ``tilt_y`` > 0 that it leans forwards
+(toward the top edge, -y).  A tilt vector (tx, ty) therefore points along tablet
+(tx, -ty), whose heading is ``atan2(-tx, ty)``; a travel vector (dx, dy) in tablet
+millimetres has heading ``atan2(-dx, -dy)``.
+
+Every result is folded into (-180, 180] degrees and is a plain ``float``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Final
+
+import numpy as np
+
+from .footprints import normalize_heading
+
+MIN_TILT: Final = 10
+"""Tilt magnitude (device units) below which a sample carries no direction (SPEC 3)."""
+
+ROTATION_UNITS_PER_TURN: Final = 1800
+"""4D mouse rotation: kernel axis -900..899, about 0.2 degree per unit (PROTOCOL.md 4.6)."""
+
+ROTATION_SIGN: Final = -1
+"""Heading = ROTATION_SIGN x rotation angle.
+
+UNVERIFIED (no public capture): we assume the 4D mouse's rotation grows clockwise
+seen from above (the screen sense of the kernel's ABS_RZ) and is 0 with the puck's
+nose toward the tablet's top edge; penwalk headings grow counterclockwise, hence -1.
+"""
+
+MIN_TRAVEL_MM: Final = 1.0
+"""Shorter displacements than this have no usable direction of travel."""
+
+# A mean resultant this short means the directions cancel out: no heading.
+_MIN_RESULTANT: Final = 1e-9
+
+
+def circular_mean_deg(angles_deg: np.ndarray) -> float | None:
+    """Circular mean of angles in degrees; None if empty or the directions cancel.
+
+    >>> circular_mean_deg(np.array([170.0, -170.0]))     # across the +-180 seam
+    180.0
+    """
+    if len(angles_deg) == 0:
+        return None
+    a = np.radians(np.asarray(angles_deg, dtype=np.float64))
+    s, c = float(np.sin(a).sum()), float(np.cos(a).sum())
+    if math.hypot(s, c) <= _MIN_RESULTANT * len(a):
+        return None
+    return _fold(math.degrees(math.atan2(s, c)))
+
+
+def tilt_heading(
+    tilt_x: np.ndarray, tilt_y: np.ndarray, *, min_tilt: float = MIN_TILT, backward: bool = False
+) -> float | None:
+    """Heading of the circular mean tilt direction of contact samples.
+
+    Samples whose tilt magnitude is below ``min_tilt`` carry no direction and are
+    ignored; each remaining sample counts once, whatever its magnitude (the mean
+    of unit vectors).
+
+    Args:
+        tilt_x: tilt x per sample (device units, + = pen top leans right).
+        tilt_y: tilt y per sample (+ = pen top leans toward the top edge).
+        min_tilt: magnitude threshold (SPEC: 10 units).
+        backward: the pen leans toward the heels (``--tilt backward``): add 180 degrees.
+
+    Returns:
+        Degrees in (-180, 180], or None when no sample carries a direction.
+    """
+    tx = np.asarray(tilt_x, dtype=np.float64)
+    ty = np.asarray(tilt_y, dtype=np.float64)
+    mag = np.hypot(tx, ty)
+    keep = mag >= min_tilt
+    if min_tilt <= 0:
+        keep &= mag > 0
+    n = int(np.count_nonzero(keep))
+    if n == 0:
+        return None
+    ux = float((tx[keep] / mag[keep]).sum())
+    uy = float((ty[keep] / mag[keep]).sum())
+    if math.hypot(ux, uy) <= _MIN_RESULTANT * n:
+        return None
+    heading = math.degrees(math.atan2(-ux, uy))
+    return _fold(heading + 180.0 if backward else heading)
+
+
+def rotation_heading(rotation: np.ndarray) -> float | None:
+    """Heading from 4D mouse rotation samples (circular mean); None if there are none.
+
+    >>> rotation_heading(np.array([-450, -450]))          # a quarter turn: 90 degrees
+    90.0
+    """
+    r = np.asarray(rotation, dtype=np.float64)
+    if len(r) == 0:
+        return None
+    mean = circular_mean_deg(r * (360.0 / ROTATION_UNITS_PER_TURN))
+    return None if mean is None else _fold(ROTATION_SIGN * mean)
+
+
+def travel_heading(frm: tuple[float, float], to: tuple[float, float]) -> float | None:
+    """Heading of the step from ``frm`` to ``to`` (tablet mm); None if shorter than MIN_TRAVEL_MM."""
+    dx, dy = to[0] - frm[0], to[1] - frm[1]
+    if math.hypot(dx, dy) < MIN_TRAVEL_MM:
+        return None
+    return _fold(math.degrees(math.atan2(-dx, -dy)))
+
+
+def heading_vector(heading_deg: float) -> tuple[float, float]:
+    """Unit vector (tablet x, y) pointing along a heading.
+
+    >>> heading_vector(90.0)        # toward -x
+    (-1.0, 0.0)
+    """
+    h = math.radians(heading_deg)
+    return (round(-math.sin(h), 15) + 0.0, round(-math.cos(h), 15) + 0.0)
+
+
+def _fold(deg: float) -> float:
+    """Fold into (-180, 180] and round off float noise below 1e-9 degree."""
+    return normalize_heading(round(float(deg), 9)) + 0.0

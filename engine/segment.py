@@ -1,0 +1,998 @@
+"""Footprint segmentation: one explicit state machine per pen serial (SPEC section 3).
+
+>>> import numpy as np
+>>> from penwalk import SAMPLE_DTYPE, Kind, Take, ToolClass
+>>> from penwalk.segment import Segmenter, SegmenterParams
+>>> def pen(t_ms, x_mm, y_mm, pressure, kind=Kind.PEN):
+...     r = np.zeros(1, SAMPLE_DTYPE)
+...     r[["t_ns", "serial", "tool_id", "x", "y", "pressure", "tilt_y", "kind", "tool_class"]] = (
+...         t_ms * 1_000_000, 0x1234, 0x852, x_mm * 100, y_mm * 100, pressure, 30, kind, ToolClass.PEN)
+...     return r
+>>> seg = Segmenter(Take.new("XD-0912-U"), SegmenterParams(left_serial=0x1234), t0_ns=0)
+>>> seg.push_handlers(on_footprint=lambda fp: print("footprint", fp.index, fp.foot, fp.start, fp.end))
+>>> seg.feed(np.concatenate([pen(0, 0, 0, 0, Kind.ENTER)] +
+...          [pen(t, 150, 120, 500) for t in range(10, 500, 10)] + [pen(500, 150, 130, 0)]))
+footprint 0 left 0.01 0.49
+>>> print(seg.pens[0x1234].state, seg.take.footprints[0].heading_deg, seg.take.bindings)
+IN_RANGE 0.0 {4660: 'left'}
+>>> seg.counts["touch_down"], seg.counts["lift"]
+(1, 1)
+
+**Input**: NumPy batches of ``penwalk._dtypes.SAMPLE_DTYPE`` records in time order
+(what the decoder produces).  ``feed`` may be called with batches of any size: the
+result never depends on where the batches are cut (the replay of a take reproduces
+the live take), because everything is defined as if samples were processed one at
+a time in time order.
+
+**States** of a pen, keyed by its serial (never by channel): ``OUT_OF_RANGE``,
+``IN_RANGE`` and ``IN_CONTACT`` (:class:`State`).  Every change is one of the named
+transitions of :data:`TRANSITIONS`; ``Segmenter.counts`` counts each by name, plus the
+tolerated oddities of :data:`TOLERATED` and a few event counters.
+
+**Contact** (pens, erasers, airbrushes...): the tool's general pen records
+(``Kind.PEN``) carry the pressure; ``p = raw / pressure_max``.  Contact begins at
+``p >= press_on`` and ends at the first record with ``p < press_off``; in between it
+keeps its previous state (hysteresis).  Airbrush fingerwheel records (``Kind.AIRBRUSH``)
+update the live pen state only.  **Pucks** (4D mouse, 2D mouse, lens cursor) are in
+contact while their left button is held; the 4D mouse reports buttons only in its
+``MOUSE4D`` records, so its ``ROTATION`` records keep the last known state.
+
+**Footprints**: a contact's samples are its contact records (for pucks every record
+while the button is held).  ``start`` is the time of the first contact sample and
+``end`` the time of the last one, in seconds since ``t0_ns``; a contact whose
+``end - start`` is below ``min_contact_s`` is noise and dropped (counted
+``short_contact``).  Slide rule: the footprint is anchored at its first sample; the
+first later sample more than ``slide_threshold_mm`` from the anchor ends it (its
+``end`` is that sample's time, so the pieces of a sliding contact touch) and begins a
+new footprint of the same foot anchored there, with ``slide=True``.  Position is the
+median of the footprint's samples, heading the circular mean tilt direction
+(``penwalk.heading``; samples below ``min_tilt`` ignored; ``tilt="backward"`` adds 180
+degrees), for a 4D mouse the mean rotation.  With neither, the heading is the
+direction of travel from the previous footprint of the same pen (serial), else from
+the latest footprint of another pen (steps shorter than 1 mm do not count), else the
+heading of the pen's previous footprint, else 0.
+
+**Left / right**: bindings serial -> foot live in ``take.bindings`` and are kept for
+the whole take (a pen that leaves and re-enters, on either channel, keeps its foot;
+a Segmenter given a Take with bindings keeps them).  A pen without a binding gets
+one at its first footprint, by the first rule that applies: ``left_serial`` (that
+serial is left, any other right; it also overrides bindings the Take came with);
+elimination (one foot is bound to another pen: take the other foot); replacement
+(both feet are bound to other pens: take the foot whose pen reported least
+recently); otherwise wait until a second unbound pen has made a footprint and apply
+``penwalk.binding`` ("left of the walking direction", defined there).  Footprints of
+unbound pens are held, not committed, until the binding is known.  ``finish`` binds a
+pen still waiting: by elimination, else (only one pen ever stepped) it is ``left``;
+two pens without a walking direction are decided with heading 0.  ``swap_feet``
+flips every binding, and the automatic choices still to come.
+
+**Commit order**: footprints are committed (``take.add``, then ``on_footprint``) in
+start-time order: a finished footprint waits while a contact that started earlier
+(on another pen) is still open, or while its own pen is unbound.
+
+**Events** (``penwalk.events``): ``on_pen_enter(pen)`` / ``on_pen_leave(pen)`` with the
+live :class:`PenState`; ``on_foot_down(fp)`` at each touch-down (and slide) with a
+provisional ``Footprint`` (``index`` -1, ``end == start``, anchor position, the first
+sample's tilt heading, a tentative foot while unbound); ``on_foot_up(fp)`` with the same
+object, completed, when that footprint ends; ``on_footprint(fp)`` when it is committed
+(a short contact gets ``on_foot_up`` and no ``on_footprint``); ``on_footprint_removed(fp)``
+on undo.  Handlers that raise do not stop the segmenter: the exception is kept and the
+consumer raises it with ``raise_deferred()`` after the batch (STYLE rule 10).
+
+**Undo** (``undo()``, or a pen's upper side switch: each rising edge of
+``Button.UPPER`` in its pen records) removes the most recent footprint: the latest held
+one if any (it was never announced, so no event), else the last committed one
+(``on_footprint_removed``).  A contact in progress is not touched.
+
+**Drops**: ``note_dropped(n, t_ns)`` says the ring lost samples before the next batch;
+every open contact is closed there with ``truncated=True`` (no interpolation), and a
+contact found already pressed on the first record after the gap is truncated too.
+"""
+
+from __future__ import annotations
+
+import bisect
+import enum
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, Final, Literal
+
+import numpy as np
+
+from ._dtypes import Button, Kind, ToolClass
+from .binding import DEFAULT_WALKING_DIRECTION, FirstStep, choose_left, walking_direction
+from .errors import ParameterError
+from .events import ENGINE_EVENTS, EventDispatcher
+from .footprints import Foot, Footprint, Take
+from .heading import rotation_heading, tilt_heading, travel_heading
+
+
+class State(enum.StrEnum):
+    """The state of one pen (compares equal to its name)."""
+
+    OUT_OF_RANGE = "OUT_OF_RANGE"
+    IN_RANGE = "IN_RANGE"
+    IN_CONTACT = "IN_CONTACT"
+
+
+_OUT, _RANGE, _CONTACT = State.OUT_OF_RANGE, State.IN_RANGE, State.IN_CONTACT
+
+#: Named transitions: name -> (states it may leave, state it enters).
+TRANSITIONS: Final[dict[str, tuple[frozenset[State], State]]] = {
+    "enter": (frozenset({_OUT}), _RANGE),  # ENTER record
+    "implicit_enter": (frozenset({_OUT}), _RANGE),  # tolerated: data before its enter (lost enter)
+    "reenter": (frozenset({_RANGE, _CONTACT}), _RANGE),  # tolerated: ENTER while in range (lost exit)
+    "touch_down": (frozenset({_RANGE}), _CONTACT),  # p >= press_on, or a puck's left button
+    "slide": (frozenset({_CONTACT}), _CONTACT),  # slide rule: new footprint, same contact
+    "lift": (frozenset({_CONTACT}), _RANGE),  # p < press_off, or the button released
+    "drop": (frozenset({_CONTACT}), _RANGE),  # samples were dropped: closed, truncated
+    "finish": (frozenset({_CONTACT}), _RANGE),  # end of take
+    "leave": (frozenset({_RANGE}), _OUT),  # EXIT record
+    "leave_in_contact": (frozenset({_CONTACT}), _OUT),  # tolerated: EXIT while in contact
+}
+
+#: Tolerated oddities, counted in ``Segmenter.counts`` (the first three are transitions).
+TOLERATED: Final = (
+    "implicit_enter",
+    "reenter",
+    "leave_in_contact",
+    "exit_while_out",  # EXIT for a pen not in range: ignored
+    "other_channel",  # a pen entered on another channel than last time: same pen
+    "ignored_record",  # kind NONE / OTHER: nothing to segment
+)
+
+#: Other counters of ``Segmenter.counts``.
+EVENT_COUNTERS: Final = (
+    "short_contact",  # contacts dropped as noise (min_contact_s)
+    "truncated",  # footprints closed or begun at a drop
+    "dropped_samples",  # total n of note_dropped
+    "undo",  # undo of a committed footprint
+    "undo_held",  # undo of a held footprint
+    "undo_button",  # upper side switch presses
+    "swap",
+    "heading_tilt",
+    "heading_rotation",
+    "heading_travel",
+    "heading_default",
+    "binding_left_serial",
+    "binding_elimination",
+    "binding_replace",
+    "binding_auto",
+    "binding_finish",
+)
+
+_OTHER_FOOT: Final[dict[str, Foot]] = {"left": "right", "right": "left"}
+
+
+@dataclass(frozen=True)
+class SegmenterParams:
+    """Segmentation parameters (SPEC section 3; CLI options of SPEC section 8).
+
+    Attributes:
+        press_on: normalised pressure at which contact begins.
+        press_off: normalised pressure below which contact ends (<= press_on).
+        min_contact_s: contacts shorter than this are noise.
+        slide_threshold_mm: distance from the anchor that starts a new footprint.
+        tilt: "forward" (pen leans toward the toes) or "backward".
+        min_tilt: tilt magnitude (device units) below which a sample has no direction.
+        left_serial: serial of the left pen, or None to decide automatically.
+        pressure_max: the tablet's raw pressure maximum.
+
+    Raises:
+        ParameterError: naming the parameter and the rule it breaks.
+    """
+
+    press_on: float = 0.08
+    press_off: float = 0.04
+    min_contact_s: float = 0.030
+    slide_threshold_mm: float = 5.0
+    tilt: Literal["forward", "backward"] = "forward"
+    min_tilt: float = 10
+    left_serial: int | None = None
+    pressure_max: int = 1023
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.press_on <= 1.0:
+            raise ParameterError(f"press_on must be in (0, 1], not {self.press_on!r}")
+        if not 0.0 < self.press_off <= self.press_on:
+            raise ParameterError(
+                f"press_off must be in (0, press_on={self.press_on}], not {self.press_off!r} (hysteresis)"
+            )
+        if not self.min_contact_s >= 0.0:
+            raise ParameterError(f"min_contact_s must be >= 0 seconds, not {self.min_contact_s!r}")
+        if not self.slide_threshold_mm > 0.0:
+            raise ParameterError(f"slide_threshold_mm must be positive, not {self.slide_threshold_mm!r}")
+        if self.tilt not in ("forward", "backward"):
+            raise ParameterError(f"tilt must be 'forward' or 'backward', not {self.tilt!r}")
+        if not self.min_tilt >= 0:
+            raise ParameterError(f"min_tilt must be >= 0, not {self.min_tilt!r}")
+        if self.left_serial is not None and not 0 <= self.left_serial <= 0xFFFFFFFF:
+            raise ParameterError(f"left_serial must be a 32-bit tool serial, not {self.left_serial!r}")
+        if not (isinstance(self.pressure_max, int) and self.pressure_max > 0):
+            raise ParameterError(f"pressure_max must be a positive integer, not {self.pressure_max!r}")
+
+    def to_json(self) -> dict[str, Any]:
+        """The parameters as the footprints JSON ``params`` object."""
+        return {
+            "press_on": self.press_on,
+            "press_off": self.press_off,
+            "min_contact_s": self.min_contact_s,
+            "slide_threshold_mm": self.slide_threshold_mm,
+            "tilt": self.tilt,
+            "min_tilt": self.min_tilt,
+            "left_serial": self.left_serial,
+            "pressure_max": self.pressure_max,
+        }
+
+
+@dataclass(slots=True)
+class PenState:
+    """Live state of one pen, for the window (updated with each batch).
+
+    Attributes:
+        serial: tool serial (the pen's identity).
+        tool_id: tool id of the latest enter (tip and eraser differ).
+        tool_class: ``ToolClass`` value.
+        foot: "left", "right", or None while unbound.
+        state: a :class:`State` (equal to its name string).
+        x_mm: latest position, tablet mm.
+        y_mm: latest position, tablet mm.
+        pressure: latest normalised pressure, 0..1.
+        tilt_x: latest tilt x, -64..63.
+        tilt_y: latest tilt y, -64..63.
+        distance: latest hover distance, 0..31 (larger = farther).
+        buttons: latest ``Button`` bits.
+        t: seconds since t0 of the latest record.
+        reports: records seen for this pen.
+        channel: dual-track channel of the latest enter (transport only).
+    """
+
+    serial: int
+    tool_id: int = 0
+    tool_class: int = ToolClass.NONE
+    foot: Foot | None = None
+    state: State = State.OUT_OF_RANGE
+    x_mm: float = 0.0
+    y_mm: float = 0.0
+    pressure: float = 0.0
+    tilt_x: int = 0
+    tilt_y: int = 0
+    distance: int = 0
+    buttons: int = 0
+    t: float = 0.0
+    reports: int = 0
+    channel: int = -1
+
+
+# -- internals ------------------------------------------------------------------------
+
+# Action codes exchanged between the pen machines and the segmenter.
+_A_ENTER, _A_LEAVE, _A_DOWN, _A_UP, _A_CONFIRM, _A_UNDO = range(6)
+
+_CONTROL_KIND = np.zeros(256, dtype=bool)
+_CONTROL_KIND[[Kind.NONE, Kind.ENTER, Kind.EXIT, Kind.OTHER]] = True
+_BUTTON_KIND = np.zeros(256, dtype=bool)  # records that carry a puck's buttons
+_BUTTON_KIND[[Kind.MOUSE4D, Kind.MOUSE, Kind.LENS]] = True
+
+
+@dataclass(frozen=True)
+class _Config:
+    """Parameters in the units the machines use."""
+
+    press_on: float
+    press_off: float
+    pressure_max: float
+    min_contact_ns: int
+    slide2: float  # squared slide threshold, counts^2
+    min_tilt: float
+    backward: bool
+    counts_per_mm: float
+
+
+class _Piece:
+    """One footprint while it is being built (samples kept raw until it closes)."""
+
+    __slots__ = ("serial", "contact", "start_ns", "end_ns", "ax", "ay", "slide", "truncated", "first_heading",
+                 "xs", "ys", "hx", "hy", "rot", "status", "fp", "own_heading", "seq")  # fmt: skip
+
+    def __init__(self, serial: int, contact: int, start_ns: int, ax: int, ay: int, slide: bool, truncated: bool):
+        self.serial, self.contact, self.start_ns, self.end_ns = serial, contact, start_ns, start_ns
+        self.ax, self.ay, self.slide, self.truncated = ax, ay, slide, truncated
+        self.first_heading: float | None = None
+        self.xs: list[np.ndarray] = []
+        self.ys: list[np.ndarray] = []
+        self.hx: list[np.ndarray] = []  # tilt x (pens) ...
+        self.hy: list[np.ndarray] = []  # ... and tilt y
+        self.rot: list[np.ndarray] = []  # rotation of ROTATION records (4D mouse)
+        self.status = "open"  # then "confirmed" | "pending" (contact not yet long enough) | "short"
+        self.fp: Footprint | None = None
+        self.own_heading: float | None = None
+        self.seq = 0
+
+
+_Emit = Callable[[int, int, "_PenMachine", Any], None]
+_A = np.ndarray
+_Rot = tuple[np.ndarray, np.ndarray]  # rotation values, mask of ROTATION records
+
+
+class _PenMachine:
+    """The state machine of one pen serial: pen-local work only (no other pen, no binding)."""
+
+    def __init__(self, serial: int, cfg: _Config, counts: dict[str, int], t0_ns: int) -> None:
+        self.serial = serial
+        self.cfg = cfg
+        self.counts = counts
+        self.t0_ns = t0_ns
+        self.pen = PenState(serial)
+        self.is_puck = False
+        self.channel: int | None = None
+        self.contact_id = 0
+        self.contact_start = 0
+        self.confirmed = False
+        self.last_contact_ns = 0
+        self.piece: _Piece | None = None
+        self.upper = False  # last state of the upper side switch (undo button)
+        self.resync = False  # samples were dropped just before the next record
+        self.last_ns = -(2**62)
+        self.first_ns: int | None = None
+
+    @property
+    def state(self) -> State:
+        return self.pen.state
+
+    def go(self, name: str) -> None:
+        """Take the named transition (an internal error if it is illegal from here)."""
+        frm, to = TRANSITIONS[name]
+        if self.pen.state not in frm:
+            raise AssertionError(f"pen {self.serial:#x}: transition {name!r} from {self.pen.state}")
+        self.pen.state = to
+        self.counts[name] += 1
+
+    # -- records ------------------------------------------------------------------------
+
+    def feed(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
+        """Process this pen's records of a batch (``g``: their indices in the batch)."""
+        self.pen.reports += len(rec)
+        if self.first_ns is None:
+            self.first_ns = int(rec["t_ns"][0])
+        ctrl = np.flatnonzero(_CONTROL_KIND[rec["kind"]])
+        lo = 0
+        for c in ctrl.tolist():
+            if c > lo:
+                self._data(rec[lo:c], g[lo:c], emit)
+            self._control(rec[c], int(g[c]), emit)
+            lo = c + 1
+        if lo < len(rec):
+            self._data(rec[lo:], g[lo:], emit)
+        self.last_ns = int(rec["t_ns"][-1])
+        self.pen.t = (self.last_ns - self.t0_ns) / 1e9
+
+    def _identify(self, r: np.void) -> None:
+        channel = int(r["channel"])
+        if self.channel is not None and channel != self.channel:
+            self.counts["other_channel"] += 1
+        self.channel = channel
+        self.pen.channel = channel
+        self.pen.tool_id = int(r["tool_id"])
+        self.pen.tool_class = int(r["tool_class"])
+        self.is_puck = ToolClass(self.pen.tool_class).is_puck if self.pen.tool_class < 9 else False
+
+    def _control(self, r: np.void, g: int, emit: _Emit) -> None:
+        kind = int(r["kind"])
+        if kind == Kind.ENTER:
+            self._identify(r)
+            if self.state is _OUT:
+                self.go("enter")
+                emit(g, _A_ENTER, self, None)
+            else:
+                if self.state is _CONTACT:
+                    self._end_contact(g, emit)
+                self.go("reenter")
+        elif kind == Kind.EXIT:
+            if self.state is _OUT:
+                self.counts["exit_while_out"] += 1
+                return
+            if self.state is _CONTACT:
+                self._end_contact(g, emit)
+                self.go("leave_in_contact")
+            else:
+                self.go("leave")
+            self.upper = False
+            self.pen.pressure = 0.0
+            emit(g, _A_LEAVE, self, None)
+        else:
+            self.counts["ignored_record"] += 1
+
+    def _data(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
+        if self.state is _OUT:
+            self._identify(rec[0])
+            self.go("implicit_enter")
+            emit(int(g[0]), _A_ENTER, self, None)
+        self._live(rec)
+        if self.is_puck:
+            buttons = rec["buttons"]
+            decisive = _BUTTON_KIND[rec["kind"]]
+            value = (buttons & Button.LEFT) != 0
+            rot_mask = rec["kind"] == Kind.ROTATION
+            self._contact(rec, g, decisive, value, None, rot_mask, emit)
+            return
+        carriers = rec["kind"] == Kind.PEN
+        if not carriers.all():
+            rec, g = rec[carriers], g[carriers]
+            if len(rec) == 0:
+                return
+        up = (rec["buttons"] & Button.UPPER) != 0
+        prev = np.empty_like(up)
+        prev[0] = self.upper
+        prev[1:] = up[:-1]
+        for i in np.flatnonzero(up & ~prev).tolist():
+            self.counts["undo_button"] += 1
+            emit(int(g[i]), _A_UNDO, self, None)
+        self.upper = bool(up[-1])
+        p = rec["pressure"] / self.cfg.pressure_max  # SPEC 3: p = raw / pressure_max
+        on = p >= self.cfg.press_on
+        decisive = on | (p < self.cfg.press_off)
+        self._contact(rec, g, decisive, on, p, None, emit)
+
+    def _live(self, rec: np.ndarray) -> None:
+        """Copy the latest record's fields into the live PenState (cheap: one record)."""
+        pen, cpm, last = self.pen, self.cfg.counts_per_mm, rec[-1]
+        pen.x_mm = int(last["x"]) / cpm
+        pen.y_mm = int(last["y"]) / cpm
+        pen.distance = int(last["distance"])
+        kind = int(last["kind"])
+        if kind in (Kind.PEN, Kind.AIRBRUSH):
+            pen.tilt_x = int(last["tilt_x"])
+            pen.tilt_y = int(last["tilt_y"])
+        if kind == Kind.PEN:
+            pen.pressure = int(last["pressure"]) / self.cfg.pressure_max
+        if kind != Kind.ROTATION and kind != Kind.AIRBRUSH:
+            pen.buttons = int(last["buttons"])
+
+    # -- contact ------------------------------------------------------------------------
+
+    def _contact(
+        self,
+        rec: np.ndarray,
+        g: np.ndarray,
+        decisive: np.ndarray,
+        value: np.ndarray,
+        p: np.ndarray | None,
+        rot_mask: np.ndarray | None,
+        emit: _Emit,
+    ) -> None:
+        """Run hysteresis, min-contact and the slide rule over one run of data records."""
+        n = len(rec)
+        was = self.state is _CONTACT
+        if decisive.all():
+            state = value
+        else:  # non-decisive records keep the state of the last decisive one (hysteresis)
+            idx = np.where(decisive, np.arange(n), -1)
+            np.maximum.accumulate(idx, out=idx)
+            state = np.where(idx >= 0, value[np.maximum(idx, 0)], was)
+        resync, self.resync = self.resync, False
+        if not was and not state.any():
+            return
+        prev = np.empty(n, dtype=bool)
+        prev[0] = was
+        prev[1:] = state[:-1]
+        edges = np.flatnonzero(state != prev).tolist()
+        t = rec["t_ns"]
+        x = rec["x"].astype(np.int64)
+        y = rec["y"].astype(np.int64)
+        hx: _A | None = None
+        hy: _A | None = None
+        rot: _Rot | None = None
+        if rot_mask is None:
+            hx, hy = rec["tilt_x"], rec["tilt_y"]
+        else:
+            rot = (rec["rotation"], rot_mask)
+        start = 0 if was else -1
+        spans: list[tuple[int, int, bool]] = []
+        for e in edges:
+            if state[e]:
+                start = e
+            else:
+                spans.append((start, e, not (was and start == 0)))
+                start = -1
+        if start >= 0:
+            spans.append((start, n, not (was and start == 0)))
+        for s, e, new in spans:
+            if new:
+                self._touch_down(t, x, y, hx, hy, g, s, resync and s == 0, emit)
+            self._advance(t, x, y, hx, hy, rot, g, s, e, emit)
+            if e < n:
+                self._end_contact(int(g[e]), emit)
+                self.go("lift")
+
+    def _touch_down(
+        self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, g: _A, s: int, truncated: bool, emit: _Emit
+    ) -> None:
+        self.contact_id += 1
+        self.contact_start = int(t[s])
+        self.confirmed = False
+        piece = _Piece(self.serial, self.contact_id, int(t[s]), int(x[s]), int(y[s]), False, truncated)
+        if hx is not None:
+            piece.first_heading = self._tilt_heading(hx[s : s + 1], hy[s : s + 1])
+        if truncated:
+            self.counts["truncated"] += 1
+        self.piece = piece
+        self.go("touch_down")
+        emit(int(g[s]), _A_DOWN, self, piece)
+
+    def _advance(
+        self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, g: _A, s: int, e: int, emit: _Emit
+    ) -> None:
+        """Contact samples s..e-1 of the open piece: confirmation and slides."""
+        cfg = self.cfg
+        confirm_at = -1
+        if not self.confirmed:
+            j = s + int(np.searchsorted(t[s:e], self.contact_start + cfg.min_contact_ns))
+            confirm_at = j if j < e else -1
+        pfrom = lo = s
+        piece = self.piece
+        assert piece is not None
+        while lo < e:
+            dx = x[lo:e] - piece.ax
+            dy = y[lo:e] - piece.ay
+            over = np.flatnonzero(dx * dx + dy * dy > cfg.slide2)
+            if not len(over):
+                break
+            i = lo + int(over[0])
+            if 0 <= confirm_at <= i:
+                self._confirm(int(g[confirm_at]), emit)
+                confirm_at = -1
+            self._take(piece, hx, hy, rot, x, y, pfrom, i)
+            piece.end_ns = int(t[i])  # SPEC 3: "the footprint ends at that sample"
+            piece.status = "confirmed" if self.confirmed else "pending"
+            emit(int(g[i]), _A_UP, self, piece)
+            self.go("slide")
+            piece = _Piece(self.serial, self.contact_id, int(t[i]), int(x[i]), int(y[i]), True, False)
+            if hx is not None:
+                piece.first_heading = self._tilt_heading(hx[i : i + 1], hy[i : i + 1])
+            self.piece = piece
+            emit(int(g[i]), _A_DOWN, self, piece)
+            pfrom, lo = i, i + 1
+        if confirm_at >= 0:
+            self._confirm(int(g[confirm_at]), emit)
+        self._take(piece, hx, hy, rot, x, y, pfrom, e)
+        self.last_contact_ns = int(t[e - 1])
+
+    def _confirm(self, g: int, emit: _Emit) -> None:
+        self.confirmed = True
+        emit(g, _A_CONFIRM, self, self.contact_id)
+
+    @staticmethod
+    def _take(piece: _Piece, hx: _A | None, hy: _A | None, rot: _Rot | None, x: _A, y: _A, a: int, b: int) -> None:
+        """Keep samples a..b-1 (copies: the batch buffer may be reused)."""
+        if b <= a:
+            return
+        piece.xs.append(np.array(x[a:b]))
+        piece.ys.append(np.array(y[a:b]))
+        if hx is not None:
+            piece.hx.append(np.array(hx[a:b]))
+            piece.hy.append(np.array(hy[a:b]))
+        if rot is not None:
+            values, mask = rot
+            piece.rot.append(np.array(values[a:b][mask[a:b]]))
+
+    def _end_contact(self, g: int, emit: _Emit, *, truncated: bool = False) -> None:
+        """Close the open contact at its last contact sample (the caller names the transition)."""
+        piece = self.piece
+        assert piece is not None
+        piece.end_ns = self.last_contact_ns
+        if truncated:
+            piece.truncated = True
+            self.counts["truncated"] += 1
+        if self.confirmed:
+            piece.status = "confirmed"
+        else:
+            piece.status = "short"
+            self.counts["short_contact"] += 1
+        self.piece = None
+        emit(g, _A_UP, self, piece)
+
+    def _tilt_heading(self, hx: np.ndarray, hy: np.ndarray) -> float | None:
+        return tilt_heading(hx, hy, min_tilt=self.cfg.min_tilt, backward=self.cfg.backward)
+
+    def close_piece(self, piece: _Piece) -> None:
+        """Compute position and own heading of a closed piece from its raw samples."""
+        cpm = self.cfg.counts_per_mm
+        xs = piece.xs[0] if len(piece.xs) == 1 else np.concatenate(piece.xs) if piece.xs else None
+        if xs is None:  # no sample kept (cannot happen for a real contact): the anchor
+            piece.fp.x_mm, piece.fp.y_mm = piece.ax / cpm, piece.ay / cpm  # type: ignore[union-attr]
+        else:
+            ys = piece.ys[0] if len(piece.ys) == 1 else np.concatenate(piece.ys)
+            piece.fp.x_mm = float(np.median(xs)) / cpm  # type: ignore[union-attr]
+            piece.fp.y_mm = float(np.median(ys)) / cpm  # type: ignore[union-attr]
+        if piece.hx:
+            piece.own_heading = self._tilt_heading(np.concatenate(piece.hx), np.concatenate(piece.hy))
+            if piece.own_heading is not None:
+                self.counts["heading_tilt"] += 1
+        elif piece.rot:
+            piece.own_heading = rotation_heading(np.concatenate(piece.rot))
+            if piece.own_heading is not None:
+                self.counts["heading_rotation"] += 1
+        piece.xs = piece.ys = piece.hx = piece.hy = piece.rot = []  # free the samples
+
+
+class Segmenter(EventDispatcher):
+    """Turns sample batches into footprints of a take (see the module docstring).
+
+    Args:
+        take: the take to fill (its ``bindings`` are kept; ``params`` is updated).
+        params: segmentation parameters.
+        t0_ns: the take's t0; footprint times are seconds since it.
+
+    Attributes:
+        take: the take being filled.
+        params: the parameters.
+        counts: transition and event counters by name.
+    """
+
+    event_types = ENGINE_EVENTS
+
+    def __init__(self, take: Take, params: SegmenterParams | None = None, t0_ns: int = 0) -> None:
+        super().__init__()
+        self.take = take
+        self.params = params = params or SegmenterParams()
+        self.t0_ns = int(t0_ns)
+        self._cfg = _Config(
+            press_on=params.press_on,
+            press_off=params.press_off,
+            pressure_max=float(params.pressure_max),
+            min_contact_ns=round(params.min_contact_s * 1e9),
+            slide2=(params.slide_threshold_mm * float(take.tablet.get("counts_per_mm", 100))) ** 2,
+            min_tilt=params.min_tilt,
+            backward=params.tilt == "backward",
+            counts_per_mm=float(take.tablet.get("counts_per_mm", 100)),
+        )
+        self.counts: dict[str, int] = dict.fromkeys((*TRANSITIONS, *TOLERATED, *EVENT_COUNTERS), 0)
+        self._machines: dict[int, _PenMachine] = {}
+        self._pending: list[_Piece] = []  # finished, in start order, not yet committed
+        self._parked: dict[int, list[_Piece]] = {}  # finished pieces of a contact not yet long enough
+        self._open: dict[int, _Piece] = {}  # the open piece of each pen in contact
+        self._first: dict[int, _Piece] = {}  # first footprint of each pen waiting for the auto binding
+        self._second: dict[int, _Piece] = {}  # and its second one (walking direction, rule 2)
+        self._swapped = False
+        self._seq = 0
+        take.params.update(params.to_json())
+        if params.left_serial is not None:  # the override also wins over remembered bindings
+            for serial in take.bindings:
+                take.bindings[serial] = "left" if serial == params.left_serial else "right"
+
+    # -- public API -------------------------------------------------------------------
+
+    @property
+    def pens(self) -> dict[int, PenState]:
+        """Live state per serial (pens that left stay, as OUT_OF_RANGE)."""
+        return {s: m.pen for s, m in self._machines.items()}
+
+    def feed(self, batch: np.ndarray) -> None:
+        """Process a batch of SAMPLE_DTYPE records (in time order), dispatching events."""
+        n = len(batch)
+        if n == 0:
+            return
+        actions: list[tuple[int, int, int, _PenMachine, Any]] = []
+
+        def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
+            actions.append((g, len(actions), code, machine, payload))
+
+        serials = batch["serial"]
+        first = serials[0]
+        if n == 1 or (serials == first).all():
+            self._machine(int(first)).feed(batch, np.arange(n), emit)
+        else:
+            for serial in np.unique(serials).tolist():
+                g = np.flatnonzero(serials == serial)
+                self._machine(serial).feed(batch[g], g, emit)
+        if len(actions) > 1:
+            actions.sort(key=lambda a: (a[0], a[1]))
+        self._apply(actions)
+
+    def note_dropped(self, n: int, t_ns: int) -> None:
+        """Samples were lost before the next batch: close open contacts as truncated.
+
+        Args:
+            n: how many samples the ring dropped.
+            t_ns: when the loss was noticed (the footprints still end at their last
+                contact sample: nothing is interpolated).
+        """
+        self.counts["dropped_samples"] += int(n)
+        actions: list[tuple[int, int, int, _PenMachine, Any]] = []
+
+        def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
+            actions.append((g, len(actions), code, machine, payload))
+
+        for m in self._machines.values():
+            m.resync = m.state is not _OUT
+            if m.state is _CONTACT:
+                m._end_contact(0, emit, truncated=True)
+                m.go("drop")
+        self._apply(actions)
+
+    def finish(self, t_ns: int) -> None:
+        """End of take: close open contacts, bind waiting pens, commit everything held.
+
+        Args:
+            t_ns: time of the end of the take (sets ``take.duration`` if later).
+        """
+        actions: list[tuple[int, int, int, _PenMachine, Any]] = []
+
+        def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
+            actions.append((g, len(actions), code, machine, payload))
+
+        for m in self._machines.values():
+            if m.state is _CONTACT:
+                m._end_contact(0, emit)
+                m.go("finish")
+        self._apply(actions)
+        self._bind_at_finish()
+        self._commit()
+        self.take.duration = max(self.take.duration, (int(t_ns) - self.t0_ns) / 1e9)
+
+    def undo(self) -> Footprint | None:
+        """Remove the most recent footprint (held or committed); None if there is none."""
+        if self._pending:
+            piece = self._pending.pop()
+            for waiting in (self._first, self._second):
+                if waiting.get(piece.serial) is piece:
+                    del waiting[piece.serial]
+            self.counts["undo_held"] += 1
+            return piece.fp
+        fp = self.take.remove_last()
+        if fp is not None:
+            self.counts["undo"] += 1
+            self.dispatch_event("on_footprint_removed", fp)
+        return fp
+
+    def swap_feet(self) -> None:
+        """Swap left and right: every binding, every footprint's foot, future automatic choices.
+
+        Committed footprints are relabelled in place (no per-footprint event): the
+        caller that asked for the swap refreshes its views.
+        """
+        self._swapped = not self._swapped
+        bindings = self.take.bindings
+        for serial, foot in bindings.items():
+            bindings[serial] = _OTHER_FOOT[foot]
+        for fp in self._all_footprints():
+            fp.foot = bindings.get(fp.serial) or _OTHER_FOOT[fp.foot]
+        for m in self._machines.values():
+            m.pen.foot = bindings.get(m.serial)
+        self.counts["swap"] += 1
+
+    # -- the segmenter's own work (cross-pen, in time order) ---------------------------
+
+    def _machine(self, serial: int) -> _PenMachine:
+        m = self._machines.get(serial)
+        if m is None:
+            m = self._machines[serial] = _PenMachine(serial, self._cfg, self.counts, self.t0_ns)
+            m.pen.foot = self.take.bindings.get(serial)
+        return m
+
+    def _apply(self, actions: list[tuple[int, int, int, _PenMachine, Any]]) -> None:
+        for _g, _seq, code, m, payload in actions:
+            if code == _A_DOWN:
+                self._down(m, payload)
+            elif code == _A_UP:
+                self._up(m, payload)
+            elif code == _A_CONFIRM:
+                for piece in self._parked.pop(m.serial, []):
+                    self._to_history(piece)
+                self._commit()
+            elif code == _A_ENTER:
+                self.dispatch_event("on_pen_enter", m.pen)
+            elif code == _A_LEAVE:
+                self.dispatch_event("on_pen_leave", m.pen)
+            elif code == _A_UNDO:
+                self.undo()
+
+    def _seconds(self, t_ns: int) -> float:
+        return (t_ns - self.t0_ns) / 1e9
+
+    def _down(self, m: _PenMachine, piece: _Piece) -> None:
+        cpm = self._cfg.counts_per_mm
+        piece.fp = Footprint(
+            index=-1,
+            foot=self._foot_of(m.serial),
+            start=self._seconds(piece.start_ns),
+            end=self._seconds(piece.start_ns),
+            x_mm=piece.ax / cpm,
+            y_mm=piece.ay / cpm,
+            heading_deg=piece.first_heading if piece.first_heading is not None else 0.0,
+            serial=m.serial,
+            slide=piece.slide,
+            truncated=piece.truncated,
+        )
+        self._seq += 1
+        piece.seq = self._seq
+        self._open[m.serial] = piece
+        self.dispatch_event("on_foot_down", piece.fp)
+
+    def _up(self, m: _PenMachine, piece: _Piece) -> None:
+        fp = piece.fp
+        assert fp is not None
+        if self._open.get(m.serial) is piece:
+            del self._open[m.serial]
+        fp.end = self._seconds(piece.end_ns)
+        fp.truncated = piece.truncated
+        m.close_piece(piece)
+        fp.heading_deg = piece.own_heading if piece.own_heading is not None else self._fallback_heading(fp)
+        self.dispatch_event("on_foot_up", fp)
+        if piece.status == "confirmed":
+            self._to_history(piece)
+        elif piece.status == "pending":
+            self._parked.setdefault(m.serial, []).append(piece)
+        else:  # short: noise, with any earlier pieces of the same contact
+            self._parked.pop(m.serial, None)
+        self._commit()
+
+    def _newest_first(self) -> Iterator[Footprint]:
+        """Finished footprints (held, then committed), newest start first."""
+        for piece in reversed(self._pending):
+            assert piece.fp is not None
+            yield piece.fp
+        yield from reversed(self.take.footprints)
+
+    def _fallback_heading(self, fp: Footprint) -> float:
+        """Direction of travel (SPEC 3) for a footprint without a heading of its own."""
+        same = other = None
+        for h in self._newest_first():
+            if h.start > fp.start:
+                continue
+            if h.serial == fp.serial:
+                same = same or h
+            else:
+                other = other or h
+            if same is not None and other is not None:
+                break
+        for prev in (same, other):
+            if prev is not None:
+                heading = travel_heading((prev.x_mm, prev.y_mm), (fp.x_mm, fp.y_mm))
+                if heading is not None:
+                    self.counts["heading_travel"] += 1
+                    return heading
+        self.counts["heading_default"] += 1
+        return same.heading_deg if same is not None else 0.0
+
+    def _to_history(self, piece: _Piece) -> None:
+        bisect.insort(self._pending, piece, key=lambda p: (p.start_ns, p.seq))
+        if piece.serial not in self.take.bindings:
+            self._bind(piece)
+
+    def _all_footprints(self) -> list[Footprint]:
+        pieces = [*self._pending, *self._open.values(), *(p for ps in self._parked.values() for p in ps)]
+        return [*self.take.footprints, *(p.fp for p in pieces if p.fp is not None)]
+
+    def _foot_of(self, serial: int) -> Foot:
+        """The pen's foot, or a tentative one while it is unbound."""
+        bound = self.take.bindings.get(serial)
+        if bound is not None:
+            return bound
+        taken = set(self.take.bindings.values())
+        if len(taken) == 1:
+            return _OTHER_FOOT[next(iter(taken))]
+        if self.params.left_serial is not None:
+            return self._oriented("left" if serial == self.params.left_serial else "right")
+        waiting = sorted((m.first_ns, s) for s, m in self._machines.items() if s not in self.take.bindings)
+        return self._oriented("left" if not waiting or waiting[0][1] == serial else "right")
+
+    def _oriented(self, foot: Foot) -> Foot:
+        return _OTHER_FOOT[foot] if self._swapped else foot
+
+    def _set_binding(self, serial: int, foot: Foot, counter: str) -> None:
+        self.take.bindings[serial] = foot
+        self.counts[counter] += 1
+        if serial in self._machines:
+            self._machines[serial].pen.foot = foot
+        for fp in self._all_footprints():
+            if fp.serial == serial:
+                fp.foot = foot
+        self._first.pop(serial, None)
+        self._second.pop(serial, None)
+
+    def _bind(self, piece: _Piece) -> None:
+        """Bind the pen of its first finished footprint, or wait (module docstring)."""
+        serial, bindings = piece.serial, self.take.bindings
+        if self.params.left_serial is not None:
+            foot: Foot = "left" if serial == self.params.left_serial else "right"
+            self._set_binding(serial, self._oriented(foot), "binding_left_serial")
+            return
+        taken = set(bindings.values())
+        if len(taken) == 1:
+            self._set_binding(serial, _OTHER_FOOT[next(iter(taken))], "binding_elimination")
+            return
+        if len(taken) == 2:
+            self._set_binding(serial, self._least_recent_foot(serial), "binding_replace")
+            return
+        if serial not in self._first:
+            self._first[serial] = piece
+        elif serial not in self._second:
+            self._second[serial] = piece
+        self._bind_auto(final=False)
+
+    def _least_recent_foot(self, newcomer: int) -> Foot:
+        """The foot whose (other) pens stepped least recently; left if neither stepped."""
+        latest: dict[str, float] = {"left": -math.inf, "right": -math.inf}
+        for fp in self._newest_first():
+            foot = self.take.bindings.get(fp.serial)
+            if fp.serial != newcomer and foot is not None and latest[foot] == -math.inf:
+                latest[foot] = fp.start
+        return "left" if latest["left"] <= latest["right"] else "right"
+
+    def _step(self, piece: _Piece) -> FirstStep:
+        fp = piece.fp
+        assert fp is not None
+        return FirstStep(piece.serial, fp.x_mm, fp.y_mm, piece.own_heading)
+
+    def _bind_auto(self, *, final: bool) -> None:
+        """Apply the walking-direction rule once two unbound pens have a first footprint."""
+        firsts = sorted(self._first.values(), key=lambda p: (p.start_ns, p.seq))
+        if len(firsts) < 2:
+            return
+        a, b = firsts[0], firsts[1]
+        seconds = sorted((p for s, p in self._second.items() if s in (a.serial, b.serial)), key=lambda p: p.end_ns)
+        second = None
+        if seconds:
+            first_of = a if seconds[0].serial == a.serial else b
+            fp2 = seconds[0].fp
+            assert fp2 is not None
+            second = (self._step(first_of), (fp2.x_mm, fp2.y_mm))
+        heading = walking_direction(self._step(a), self._step(b), second)
+        if heading is None:
+            if not final:
+                return
+            heading = DEFAULT_WALKING_DIRECTION
+        left = choose_left(self._step(a), self._step(b), heading)
+        for p in (a, b):
+            foot: Foot = "left" if p.serial == left else "right"
+            self._set_binding(p.serial, self._oriented(foot), "binding_auto")
+
+    def _bind_at_finish(self) -> None:
+        self._bind_auto(final=True)
+        for serial in list(self._first):  # a pen that stepped alone
+            taken = set(self.take.bindings.values())
+            foot: Foot = _OTHER_FOOT[next(iter(taken))] if len(taken) == 1 else self._oriented("left")
+            self._set_binding(serial, foot, "binding_finish")
+
+    def _commit(self) -> None:
+        """Commit held footprints in start order, as far as open contacts and bindings allow."""
+        pending = self._pending
+        if not pending:
+            return
+        # The earliest start of a footprint not finished yet (open, or waiting for its
+        # contact to last min_contact_s): nothing that started later may go first.
+        unfinished = [p.start_ns for p in self._open.values()]
+        unfinished += [ps[0].start_ns for ps in self._parked.values() if ps]
+        limit = min(unfinished) if unfinished else None
+        bindings = self.take.bindings
+        n = 0
+        for piece in pending:
+            if piece.serial not in bindings or (limit is not None and piece.start_ns > limit):
+                break
+            n += 1
+        if not n:
+            return
+        done, self._pending = pending[:n], pending[n:]
+        for piece in done:
+            fp = piece.fp
+            assert fp is not None
+            self.take.add(fp)
+            self.dispatch_event("on_footprint", fp)
+
+
+def segment_array(samples: np.ndarray, take: Take, params: SegmenterParams | None = None, t0_ns: int = 0) -> Take:
+    """Segment a whole sample array into ``take`` in one go (feed + finish); returns it.
+
+    >>> from penwalk import SAMPLE_DTYPE, Take
+    >>> import numpy as np
+    >>> len(segment_array(np.zeros(0, SAMPLE_DTYPE), Take.new()).footprints)
+    0
+    """
+    seg = Segmenter(take, params, t0_ns)
+    seg.feed(samples)
+    last = int(samples["t_ns"][-1]) if len(samples) else t0_ns
+    seg.finish(last)
+    return take
