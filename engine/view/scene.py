@@ -1,0 +1,147 @@
+"""Everything the window draws, in one ``pyglet.graphics.Batch``, and the footprint events.
+
+>>> from penwalk.view.scene import GROUP_ORDER
+>>> GROUP_ORDER
+('floor', 'footprints', 'timeline', 'pens', 'banner', 'text')
+
+A ``Scene`` owns the batch and its layers (``floor``, ``marks``, ``timeline``,
+``pens``, ``hud``), one ``pyglet.graphics.Group`` each, drawn in ``GROUP_ORDER``.
+It is the subscriber of the session's events:
+
+* ``on_footprint(fp)`` -- the footprint appears (drawn once into the footprint texture);
+* ``on_footprint_removed(fp)`` -- it disappears (undo); a banner about it goes too;
+* ``on_stride_warning(fp, stride_m, low_m, high_m)`` -- it turns red, the banner
+  shows, and the tone plays.
+
+Each frame ``update()`` reads the session's latest pens, take, status and ``now``
+(nothing is queued between engine and window) and ``draw()`` makes one
+``batch.draw()`` call.  A banner stays ``BANNER_S`` seconds of take time and at
+least ``BANNER_MIN_FRAMES`` frames, so a replay at full speed still shows it.
+A scene built for a take that already has footprints shows them; given a
+``StrideChecker`` it also restores their red marks and the latest banner.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Final
+
+from . import glsetup
+
+glsetup.configure()
+
+import pyglet  # noqa: E402 - pyglet's options must be set first (glsetup)
+
+from ..footprints import Footprint  # noqa: E402
+from ..stride import StrideChecker  # noqa: E402
+from .floor import FloorLayer  # noqa: E402
+from .hud import Hud, banner_text  # noqa: E402
+from .layout import Layout  # noqa: E402
+from .marks import FootprintLayer, mark_key  # noqa: E402
+from .pens import PenLayer  # noqa: E402
+from .status import format_status  # noqa: E402
+from .timeline import TimelineLayer  # noqa: E402
+from .tone import TonePlayer  # noqa: E402
+
+GROUP_ORDER: Final = ("floor", "footprints", "timeline", "pens", "banner", "text")
+BANNER_S: Final = 3.0
+BANNER_MIN_FRAMES: Final = 90
+
+
+class Scene:
+    """The window's content for one session.
+
+    Args:
+        session: the ``penwalk.view.session.Session`` shown.
+        layout: where things go.
+        framebuffer_size: the window's framebuffer in pixels.
+        floorplan: a pyglet image, or None for the grid.
+        tone: plays on each stride warning (None: silent).
+        stride: checks footprints already in the take when the scene is built.
+    """
+
+    def __init__(self, session: Any, layout: Layout, framebuffer_size: tuple[int, int], *, floorplan: Any = None,
+                 tone: TonePlayer | None = None, stride: StrideChecker | None = None) -> None:
+        self.session, self.layout, self.tone = session, layout, tone
+        self.batch = pyglet.graphics.Batch()
+        self.groups = {name: pyglet.graphics.Group(order=i) for i, name in enumerate(GROUP_ORDER)}
+        g = self.groups
+        take = session.take
+        self.floor = FloorLayer(self.batch, g["floor"], layout, take.mapping, floorplan)
+        self.marks = FootprintLayer(self.batch, g["footprints"], layout, take.scale, framebuffer_size)
+        self.timeline = TimelineLayer(self.batch, g["timeline"], layout)
+        self.pens = PenLayer(self.batch, g["pens"], layout)
+        self.hud = Hud(self.batch, g["banner"], g["text"], layout)
+        self.warnings = 0
+        self._banner_key: tuple[int, str, float] | None = None
+        self._banner_until = 0.0
+        self._banner_frames = 0
+        for fp in take.footprints:
+            result = stride.check(take, fp) if stride is not None else None
+            self.marks.add(fp, warning=result is not None)
+            if result is not None and session.now - fp.end <= BANNER_S:
+                self._show_banner(fp, result.stride_m, result.low_m, result.high_m)
+            elif result is not None:
+                self._hide_banner()
+
+    # -- engine events ----------------------------------------------------------------------
+
+    def on_footprint(self, fp: Footprint) -> None:
+        """A footprint was committed."""
+        self.marks.add(fp)
+
+    def on_footprint_removed(self, fp: Footprint) -> None:
+        """A footprint was undone."""
+        self.marks.remove(fp)
+        if self._banner_key == mark_key(fp):
+            self._hide_banner()
+
+    def on_stride_warning(self, fp: Footprint, stride_m: float, low_m: float, high_m: float) -> None:
+        """A footprint's stride is out of range: red footprint, banner, tone."""
+        self.warnings += 1
+        self.marks.set_warning(fp)
+        self._show_banner(fp, stride_m, low_m, high_m)
+        if self.tone is not None:
+            self.tone.play()
+
+    def _show_banner(self, fp: Footprint, stride_m: float, low_m: float, high_m: float) -> None:
+        self.hud.show_banner(banner_text(fp.index, stride_m, low_m, high_m))
+        self._banner_key = mark_key(fp)
+        self._banner_until = max(float(self.session.now), fp.end) + BANNER_S
+        self._banner_frames = BANNER_MIN_FRAMES
+
+    def _hide_banner(self) -> None:
+        self.hud.show_banner("")
+        self._banner_key = None
+
+    # -- frames -----------------------------------------------------------------------------
+
+    def update(self) -> None:
+        """Read the session's latest state into the layers."""
+        s = self.session
+        now = float(s.now)
+        self.pens.update(s.pens)
+        self.timeline.update(s.take, now, s.pens)
+        self.hud.set_status(format_status(s.status), bool(s.status.get("recording")))
+        if self._banner_key is not None:
+            self._banner_frames -= 1
+            if now > self._banner_until and self._banner_frames <= 0:
+                self._hide_banner()
+
+    def draw(self) -> None:
+        """Draw the frame: refresh the footprint texture, then the one batch."""
+        self.marks.flush()
+        self.batch.draw()
+
+    def relayout(self, layout: Layout, framebuffer_size: tuple[int, int]) -> None:
+        """Move everything to a new layout (window resized)."""
+        self.layout = layout
+        self.floor.relayout(layout)
+        self.marks.relayout(layout, framebuffer_size)
+        self.timeline.relayout(layout)
+        self.pens.relayout(layout)
+        self.hud.relayout(layout)
+
+    def delete(self) -> None:
+        """Free every shape and the footprint texture."""
+        for layer in (self.floor, self.marks, self.timeline, self.pens, self.hud):
+            layer.delete()

@@ -1,0 +1,165 @@
+"""The gait timeline strip: each foot's stance bars over the last seconds, double support marked.
+
+>>> from penwalk.view.timeline import TimeAxis
+>>> axis = TimeAxis(x0=100.0, width=400.0, now=10.0, span_s=8.0)
+>>> axis.x(10.0), axis.x(2.0), axis.x(6.0)
+(500.0, 100.0, 300.0)
+
+Two rows, left foot above right, over the time window ``[now - span_s, now]``
+that scrolls with the session's ``now``: a bar per footprint (``penwalk.view.gait``)
+and, for a pen in contact now, a live bar growing from its touch-down.  Where both
+feet are down (double support) a band in ``palette.DOUBLE_SUPPORT`` joins the two
+rows, showing in the gap between them.  Thin ticks mark whole seconds.  Shapes are
+pooled: a frame moves a few dozen rectangles and creates none once warm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Final
+
+from . import glsetup
+
+glsetup.configure()
+
+import pyglet  # noqa: E402 - pyglet's options must be set first (glsetup)
+
+from ..footprints import Take  # noqa: E402
+from . import palette  # noqa: E402
+from .gait import Interval, double_support, stance_intervals  # noqa: E402
+from .layout import Layout, Rect  # noqa: E402
+
+SPAN_S: Final = 8.0
+LABEL_W: Final = 18.0
+PAD: Final = 6.0
+GAP: Final = 8.0
+
+
+@dataclass(frozen=True)
+class TimeAxis:
+    """Seconds <-> x pixels over the visible window ``[now - span_s, now]``."""
+
+    x0: float
+    width: float
+    now: float
+    span_s: float
+
+    def x(self, t: float) -> float:
+        """Pixel x of a time."""
+        return self.x0 + (t - (self.now - self.span_s)) / self.span_s * self.width
+
+
+def rows(rect: Rect) -> dict[str, Rect]:
+    """The bar rows of a timeline rectangle: left on top, right below, ``GAP`` between."""
+    h = (rect.height - 2 * PAD - GAP) / 2
+    x, w = rect.x + LABEL_W, rect.width - LABEL_W - PAD
+    return {"left": Rect(x, rect.y + PAD + h + GAP, w, h), "right": Rect(x, rect.y + PAD, w, h)}
+
+
+class _Pool:
+    """Rectangles reused frame to frame; extra ones are hidden."""
+
+    def __init__(self, batch: Any, group: Any) -> None:
+        self.batch, self.group = batch, group
+        self.items: list[Any] = []
+
+    def place(self, boxes: list[tuple[float, float, float, float, palette.Color]]) -> None:
+        while len(self.items) < len(boxes):
+            self.items.append(pyglet.shapes.Rectangle(0, 0, 1, 1, batch=self.batch, group=self.group))
+        for rect, (x, y, w, h, color) in zip(self.items, boxes, strict=False):
+            rect.position = (x, y)
+            rect.width, rect.height = max(1.0, w), h
+            rect.color = color
+            rect.visible = True
+        for rect in self.items[len(boxes):]:
+            rect.visible = False
+
+    def delete(self) -> None:
+        for rect in self.items:
+            rect.delete()
+        self.items.clear()
+
+
+class TimelineLayer:
+    """The gait diagram at the bottom of the window.
+
+    Args:
+        batch: the window's batch.
+        group: the timeline group; its children order background, band, bars.
+        layout: where the strip is (``layout.timeline``).
+        span_s: seconds shown.
+    """
+
+    def __init__(self, batch: Any, group: Any, layout: Layout, span_s: float = SPAN_S) -> None:
+        self.batch, self.span_s = batch, span_s
+        self._g_bg = pyglet.graphics.Group(order=0, parent=group)
+        self._g_band = pyglet.graphics.Group(order=1, parent=group)
+        self._g_bar = pyglet.graphics.Group(order=2, parent=group)
+        self._bands = _Pool(batch, self._g_band)
+        self._bars = _Pool(batch, self._g_bar)
+        self._ticks = _Pool(batch, self._g_band)
+        self._static: list[Any] = []
+        self._contact_since: dict[int, float] = {}
+        self.bars: dict[str, list[Interval]] = {"left": [], "right": []}
+        self.double: list[Interval] = []
+        self.relayout(layout)
+
+    def relayout(self, layout: Layout) -> None:
+        """Rebuild the static parts for a new layout."""
+        for shape in self._static:
+            shape.delete()
+        self.rect = layout.timeline
+        self.rows = rows(self.rect)
+        r = self.rect
+        self._static = [pyglet.shapes.Rectangle(r.x, r.y, r.width, r.height, color=palette.TIMELINE_BG,
+                                                batch=self.batch, group=self._g_bg)]
+        for foot, letter in (("left", "L"), ("right", "R")):
+            row = self.rows[foot]
+            self._static.append(pyglet.text.Label(letter, x=r.x + LABEL_W / 2, y=row.y + row.height / 2,
+                                                  anchor_x="center", anchor_y="center", font_size=9,
+                                                  color=palette.foot_color(foot), batch=self.batch,
+                                                  group=self._g_bar))
+        top = self.rows["left"]
+        self._static.append(pyglet.shapes.Rectangle(top.right - 1, self.rows["right"].y, 2, top.top - self.rows["right"].y,
+                                                    color=palette.TIMELINE_NOW, batch=self.batch, group=self._g_bar))
+
+    def axis(self, now: float) -> TimeAxis:
+        """The time axis for a given ``now``."""
+        row = self.rows["left"]
+        return TimeAxis(row.x, row.width, now, self.span_s)
+
+    def update(self, take: Take, now: float, pens: dict[int, Any]) -> None:
+        """Place bars, bands and ticks for the window ending at ``now``."""
+        t0, t1 = now - self.span_s, now
+        bars = stance_intervals(take.footprints, t0, t1)
+        for serial, pen in pens.items():  # live contacts: from first seen in contact until now
+            if pen.state == "IN_CONTACT":
+                since = self._contact_since.setdefault(serial, min(now, float(pen.t)))
+                if pen.foot in bars:
+                    bars[pen.foot].append((max(since, t0), t1))
+            else:
+                self._contact_since.pop(serial, None)
+        self.bars = {foot: sorted(iv) for foot, iv in bars.items() if foot in ("left", "right")}
+        self.double = double_support(self.bars.get("left", []), self.bars.get("right", []))
+        axis = self.axis(now)
+        boxes = []
+        for foot, intervals in self.bars.items():
+            row = self.rows[foot]
+            color = palette.foot_color(foot)
+            for a, b in intervals:
+                boxes.append((axis.x(a), row.y, axis.x(b) - axis.x(a), row.height, color))
+        self._bars.place(boxes)
+        low, high = self.rows["right"], self.rows["left"]
+        self._bands.place([(axis.x(a), low.y, axis.x(b) - axis.x(a), high.top - low.y, palette.DOUBLE_SUPPORT)
+                           for a, b in self.double])
+        ticks = [(axis.x(float(s)), low.y + low.height, 1.0, GAP, palette.GRID_MAJOR)
+                 for s in range(math.ceil(t0), math.floor(t1) + 1)]
+        self._ticks.place(ticks)
+
+    def delete(self) -> None:
+        """Remove all shapes."""
+        for shape in self._static:
+            shape.delete()
+        for pool in (self._bands, self._bars, self._ticks):
+            pool.delete()

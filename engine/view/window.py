@@ -1,0 +1,246 @@
+"""The penwalk window: ``PenwalkWindow``, its asyncio stepping task, and headless screenshots.
+
+>>> import os, tempfile
+>>> from PIL import Image
+>>> from penwalk.footprints import Footprint
+>>> from penwalk.view.session import StaticSession
+>>> from penwalk.view.window import render_screenshot
+>>> session = StaticSession()
+>>> _ = session.add_footprint(Footprint(0, "left", 0.0, 0.6, 140.0, 150.0, 0.0, serial=1))
+>>> path = os.path.join(tempfile.mkdtemp(), "shot.png")
+>>> render_screenshot(session, path, size=(640, 480))
+>>> Image.open(path).size
+(640, 480)
+
+How it runs (STYLE rule 9): asyncio owns the process; ``run_window`` is a task that
+steps the window at display rate -- per frame: ``switch_to()``,
+``dispatch_events()`` (keys, resize, close), the scene reads the session's latest
+state, one batched draw, ``flip()``, ``pyglet.clock.tick()`` -- and sleeps until
+the next frame.  The engine never waits for the window: it only dispatches
+footprint events, which the scene turns into shapes.  Pen input never comes from
+``pyglet.input`` (a TabletCanvas carries one cursor; penwalk reads the tablet itself).
+
+Keys (SPEC section 7): space -> ``toggle_recording()``, F -> ``toggle_full_frame()``,
+S -> ``swap_feet()``, backspace -> ``undo()``, Ctrl+S (Cmd+S on macOS) -> ``save()``,
+Esc (or closing the window) -> ``request_quit()``, and the window closes.
+
+Screenshots render the scene into an offscreen framebuffer, so they work the same
+headless (EGL) and on a desktop, visible window or not.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+from typing import Any, Final
+
+from . import glsetup
+
+glsetup.configure()
+
+import pyglet  # noqa: E402 - pyglet's options must be set first (glsetup)
+from pyglet import gl  # noqa: E402
+from pyglet.window import key  # noqa: E402
+
+from ..stride import StrideChecker  # noqa: E402
+from . import palette  # noqa: E402
+from .floor import load_floorplan  # noqa: E402
+from .layout import Layout  # noqa: E402
+from .scene import Scene  # noqa: E402
+from .tone import SineTone, TonePlayer  # noqa: E402
+
+DEFAULT_SIZE: Final = (1024, 768)
+FPS: Final = 60.0
+
+
+class PenwalkWindow:
+    """A pyglet window showing a session.
+
+    Args:
+        session: what to show and whom to tell about keys (``penwalk.view.session.Session``).
+        floorplan: path of a PNG/JPEG floor plan, a pyglet image, or None for the grid.
+        width: window width in pixels.
+        height: window height in pixels.
+        headless: render offscreen through EGL (True), on a display (False), or decide
+            from the environment (None, ``penwalk.view.glsetup.want_headless``).
+        tone: plays on stride warnings; default a ``SineTone``.
+        stride: restores red marks of a take that already has footprints.
+        visible: show the window on a display (ignored headless).
+
+    Raises:
+        ParameterError: the floor plan cannot be read.
+        RuntimeError: ``headless`` contradicts how pyglet was already set up.
+    """
+
+    def __init__(self, session: Any, *, floorplan: Any = None, width: int = DEFAULT_SIZE[0],
+                 height: int = DEFAULT_SIZE[1], headless: bool | None = None, tone: TonePlayer | None = None,
+                 stride: StrideChecker | None = None, visible: bool = True) -> None:
+        self.headless = glsetup.configure(headless)
+        image = load_floorplan(floorplan) if isinstance(floorplan, (str, os.PathLike)) else floorplan
+        self.session = session
+        self.window = pyglet.window.Window(width, height, caption="penwalk", resizable=not self.headless,
+                                           visible=visible and not self.headless, config=glsetup.gl_config())
+        self.frames = 0
+        self.closed = False
+        self.window.switch_to()
+        self.scene = Scene(session, self.layout(), self.window.get_framebuffer_size(), floorplan=image,
+                           tone=SineTone() if tone is None else tone, stride=stride)
+        self.window.push_handlers(self)
+        session.push_handlers(self.scene)
+
+    # -- geometry ---------------------------------------------------------------------------
+
+    def layout(self) -> Layout:
+        """The layout for the window's current size."""
+        t = self.session.tablet
+        return Layout(self.window.width, self.window.height, t.width_mm, t.height_mm)
+
+    # -- pyglet window events (pushed onto self.window) -------------------------------------
+
+    def on_resize(self, width: int, height: int) -> None:
+        """Lay everything out again (pyglet's own handler still sets the viewport)."""
+        if width > 0 and height > 0 and not self.closed:
+            self.scene.relayout(self.layout(), self.window.get_framebuffer_size())
+
+    def on_key_press(self, symbol: int, modifiers: int) -> bool:
+        """The keys of SPEC section 7; returns True (handled) so pyglet's Esc-closes default stays out."""
+        s = self.session
+        accel = modifiers & (key.MOD_ACCEL | key.MOD_CTRL)
+        if symbol == key.SPACE:
+            s.toggle_recording()
+        elif symbol == key.F and not accel:
+            s.toggle_full_frame()
+        elif symbol == key.S and accel:
+            s.save()
+        elif symbol == key.S:
+            s.swap_feet()
+        elif symbol == key.BACKSPACE:
+            s.undo()
+        elif symbol == key.ESCAPE:
+            self._quit()
+        else:
+            return False
+        return True
+
+    def on_close(self) -> bool:
+        """The window's close button: quit the session too."""
+        self._quit()
+        return True
+
+    def _quit(self) -> None:
+        if not self.window.has_exit:
+            self.session.request_quit()
+        self.window.has_exit = True
+
+    # -- frames -----------------------------------------------------------------------------
+
+    @property
+    def has_exit(self) -> bool:
+        """Esc or the close button was used (the stepping task then closes the window)."""
+        return self.closed or bool(self.window.has_exit)
+
+    def draw(self) -> None:
+        """Draw one frame into the current framebuffer (the scene reads the session first)."""
+        self.scene.update()
+        c = palette.BACKGROUND
+        gl.glClearColor(c[0] / 255, c[1] / 255, c[2] / 255, 1.0)
+        self.window.clear()
+        self.scene.draw()
+
+    def step(self) -> None:
+        """One frame: handle window events, draw, flip, tick the clock."""
+        if self.closed:
+            return
+        self.window.switch_to()
+        self.window.dispatch_events()
+        if self.has_exit:
+            return
+        self.draw()
+        self.window.flip()
+        pyglet.clock.tick()
+        self.frames += 1
+
+    def snapshot(self) -> Any:
+        """The current frame rendered offscreen, as ``pyglet.image.ImageData`` (RGBA, bottom row first)."""
+        self.window.switch_to()
+        w, h = self.window.get_framebuffer_size()
+        texture = pyglet.image.Texture.create(w, h)
+        fbo = pyglet.image.Framebuffer()
+        fbo.attach_texture(texture)
+        self.scene.marks.flush()  # brings its own texture up to date outside our framebuffer
+        fbo.bind()
+        try:
+            gl.glViewport(0, 0, w, h)
+            self.draw()
+        finally:
+            fbo.unbind()
+        image = texture.get_image_data()
+        fbo.delete()
+        return image
+
+    def save_screenshot(self, path: str | os.PathLike[str]) -> None:
+        """Render the current frame offscreen and write it as a PNG."""
+        from ..fileio import atomic_open
+
+        image = self.snapshot()
+        with atomic_open(path, "wb") as f:
+            image.save(os.fspath(path), file=f)
+
+    def close(self) -> None:
+        """Unsubscribe from the session, free the scene and close the window (idempotent)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self.session.remove_handlers(self.scene)
+        finally:
+            self.window.switch_to()
+            self.scene.delete()
+            self.window.close()
+
+
+async def run_window(window: PenwalkWindow, stop_event: asyncio.Event, *, fps: float = FPS) -> int:
+    """Step ``window`` at ``fps`` until ``stop_event`` is set or the user quits; then close it.
+
+    Frames are paced by deadline (a late frame does not push the next ones later),
+    and the task always yields to the loop between frames, so the engine's tasks run.
+
+    Returns:
+        The number of frames drawn.
+    """
+    loop = asyncio.get_running_loop()
+    period = 1.0 / fps
+    deadline = loop.time()
+    try:
+        while not stop_event.is_set() and not window.has_exit:
+            window.step()
+            deadline += period
+            delay = deadline - loop.time()
+            if delay < 0:  # fell behind (a slow frame): start a fresh schedule
+                deadline, delay = loop.time(), 0.0
+            await asyncio.sleep(delay)
+    finally:
+        window.close()
+    return window.frames
+
+
+def render_screenshot(session: Any, path: str | os.PathLike[str], floorplan: Any = None,
+                      size: tuple[int, int] = DEFAULT_SIZE, *, stride: StrideChecker | None = None) -> None:
+    """Render a session's final frame to a PNG, offscreen (``--screenshot``).
+
+    Args:
+        session: the session (after its replay), e.g. a ``StaticSession`` of a saved take.
+        path: the PNG to write (atomically).
+        floorplan: as for ``PenwalkWindow``.
+        size: image size in pixels (width, height).
+        stride: a ``StrideChecker`` to restore red marks and the banner of the take.
+    """
+    from .tone import CountingTone
+
+    window = PenwalkWindow(session, floorplan=floorplan, width=size[0], height=size[1], tone=CountingTone(),
+                           stride=stride, visible=False)
+    try:
+        window.step()
+        window.save_screenshot(path)
+    finally:
+        window.close()
