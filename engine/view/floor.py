@@ -1,9 +1,9 @@
 """The floor layer: the floor plan image over the active area, or a metre grid with a scale bar.
 
 >>> from penwalk.view.floor import grid_step_m, scale_bar_m
->>> grid_step_m(px_per_m=120.0)          # one line per 0.25 m keeps lines >= 24 px apart
+>>> grid_step_m(px_per_m=100.0)          # one line per 0.25 m keeps lines >= 24 px apart
 0.25
->>> scale_bar_m(px_per_m=120.0)          # the longest nice length up to 160 px
+>>> scale_bar_m(px_per_m=100.0)          # the longest nice length up to 160 px
 1.0
 
 The image (PNG or JPEG, anything ``pyglet.image.load`` reads) is stretched onto the
