@@ -1,0 +1,683 @@
+"""Read and write captures in the hid-recorder text format (PROTOCOL.md section 8).
+
+>>> import io
+>>> from penwalk.capture import CaptureReader, CaptureWriter
+>>> buf = io.BytesIO()
+>>> with CaptureWriter(buf, b"\\x05\\x01", "Tablet XD-0912-U", bus=3, vendor_id=0x56A, product_id=0x43) as w:
+...     w.write(1_000_000_000, bytes.fromhex("02c28521234567800000"))
+...     w.write(1_005_000_000, bytes.fromhex("02e027b01fb880166300"))
+>>> print(buf.getvalue().decode(), end="")
+D: 0
+R: 2 05 01
+N: Tablet XD-0912-U
+I: 3 056a 0043
+D: 0
+E: 0.000000 10 02 c2 85 21 23 45 67 80 00 00
+E: 0.005000 10 02 e0 27 b0 1f b8 80 16 63 00
+>>> reader = CaptureReader(io.BytesIO(buf.getvalue()))
+>>> reader.header.name, hex(reader.header.product_id)
+('Tablet XD-0912-U', '0x43')
+>>> [(t, report.hex()[:4]) for t, report in reader]
+[(0, '02c2'), (5000000, '02e0')]
+
+A capture is a header (``D:`` device index, ``R:`` report descriptor, ``N:`` name,
+optional ``P:`` physical path, ``I:`` bus / vendor / product) followed by ``E:`` lines,
+one input report each, report-ID byte first.  ``#`` comments (at the start of a
+line) and blank lines are allowed anywhere, and so are ``D:`` lines naming the
+header's device; a capture of several devices is rejected.
+
+Reading streams: ``CaptureReader`` parses the header when it opens the file, then
+``iter_events()`` yields ``(t_ns, report)`` line by line, and
+``iter_event_arrays(chunk_reports)`` yields ``(times_ns int64[N], reports uint8[N, 64],
+lengths uint16[N])`` chunks parsed from fixed-size blocks of the file, so a one-hour
+capture is never held in memory.  Times count from the first report.  The block
+parser is ``penwalk._intuos.parse_hidrecord_events`` when the extension has it (and
+``PENWALK_PUREPYTHON=1`` is not set), else ``parse_hidrecord_events`` below (same
+contract, same error reasons).
+
+Every malformed line raises ``penwalk.errors.CaptureFormatError(path, line, reason)``:
+an unknown prefix, a length that differs from the byte count, a byte that is not two
+hex digits, a bad timestamp, a time before the previous report's, a header line
+after the first event, a missing header, or a last line cut off without its newline
+(``allow_truncated_tail=True`` drops such a line instead: a take that crashed
+mid-write stays replayable).
+
+Event-line grammar (shared with ``ext/hidrecord.c``): ``E:`` at the start of the
+line, then spaces or tabs; ``<sec>.<usec>`` with decimal seconds at most
+9 000 000 000, zero-padded (hid-tools) or not (C hid-recorder), and exactly six
+digits of microseconds; the length in decimal, at most 64; then that many bytes of
+two hex digits (either case), separated by spaces or tabs.  Trailing spaces and a CR
+before the newline are allowed.
+
+``CaptureWriter`` writes what the C hid-recorder writes (unpadded seconds, ``D: 0``
+before the header and before the first event) incrementally, flushing to the OS at
+least once per second of wall time (checked on every write, or by
+``flush_if_due()``), and fsyncs on ``close()``.
+"""
+
+from __future__ import annotations
+
+import binascii
+import os
+import re
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, BinaryIO, Final
+
+import numpy as np
+
+from .errors import CaptureFormatError
+
+MAX_REPORT: Final = 64  # bytes per row of the array API (ext/hidrecord.h PW_HIDRECORD_MAX_REPORT)
+MAX_SECONDS: Final = 9_000_000_000  # keeps seconds * 1e9 inside int64 (as ext/hidrecord.c)
+MAX_DESCRIPTOR: Final = 4096  # HID_MAX_DESCRIPTOR_SIZE, include/uapi/linux/hid.h
+_SPACE: Final = b" \t"
+
+# The fast path for a well-formed event line; anything it rejects goes to _diagnose_event,
+# a line-by-line port of ext/hidrecord.c parse_event, so both parsers give the same reason.
+_EVENT_RE: Final = re.compile(rb"E:[ \t]+([0-9]+)\.([0-9]{6})[ \t]+([0-9]+)((?:[ \t]+[0-9A-Fa-f]{2})*)[ \t]*")
+
+
+@dataclass(frozen=True)
+class CaptureHeader:
+    """The device a capture was recorded from.
+
+    Attributes:
+        descriptor: the report descriptor bytes (``R:``).
+        name: HID name (``N:``), e.g. ``"Tablet XD-0912-U"``.
+        bus: bus type (``I:``; 3 = USB).
+        vendor_id: USB vendor id.
+        product_id: USB product id.
+        phys: physical path (``P:``) or None when the capture has none.
+        device: device index (``D:``), 0 when absent.
+    """
+
+    descriptor: bytes
+    name: str
+    bus: int
+    vendor_id: int
+    product_id: int
+    phys: str | None = None
+    device: int = 0
+
+
+class _LineError(Exception):
+    """A malformed line; the caller adds path and line number."""
+
+
+def _diagnose_event(text: bytes) -> str | None:
+    """Why ``text`` (one ``E:`` line without newline / CR) is malformed, or None if it is fine.
+
+    Mirrors ext/hidrecord.c ``parse_event`` check for check so the native and the
+    pure-Python parsers report the same reason for the same line.
+    """
+    end = len(text)
+    p = 2
+    if p >= end or text[p] not in _SPACE:
+        return "expected a space after 'E:'"
+    while p < end and text[p] in _SPACE:
+        p += 1
+    sec, digits = 0, p
+    while p < end and 48 <= text[p] <= 57:
+        sec = sec * 10 + text[p] - 48
+        if sec > MAX_SECONDS:
+            return "timestamp seconds too large"
+        p += 1
+    if p == digits or p >= end or text[p] != 0x2E:
+        return "bad timestamp (expected <sec>.<usec>)"
+    p += 1
+    for _ in range(6):
+        if p >= end or not 48 <= text[p] <= 57:
+            return "bad timestamp (usec must be 6 digits)"
+        p += 1
+    if p < end and text[p] not in _SPACE:
+        return "bad timestamp (usec must be 6 digits)"
+    while p < end and text[p] in _SPACE:
+        p += 1
+    n, digits = 0, p
+    while p < end and 48 <= text[p] <= 57:
+        n = n * 10 + text[p] - 48
+        if n > 100000:
+            break
+        p += 1
+    if p == digits or (p < end and text[p] not in _SPACE):
+        return "bad report length (expected a decimal number)"
+    if n > MAX_REPORT:
+        return f"report length {n} exceeds {MAX_REPORT} bytes"
+    count = 0
+    hexdigits = b"0123456789abcdefABCDEF"
+    while True:
+        while p < end and text[p] in _SPACE:
+            p += 1
+        if p >= end:
+            break
+        if end - p < 2 or (end - p > 2 and text[p + 2] not in _SPACE):
+            return f"byte {count + 1} is not two hex digits"
+        if text[p] not in hexdigits or text[p + 1] not in hexdigits:
+            return f"byte {count + 1} is not two hex digits"
+        if count >= n:
+            return f"more bytes than the length {n}"
+        count += 1
+        p += 2
+    if count != n:
+        return f"fewer bytes than the length {n}" if count < n else f"more bytes than the length {n}"
+    return None
+
+
+def _parse_event(text: bytes) -> tuple[int, bytes]:
+    """``(time_ns as written, report)`` of one ``E:`` line (no newline, no CR).
+
+    Raises:
+        _LineError: the line is malformed.
+    """
+    m = _EVENT_RE.fullmatch(text)
+    if m is not None:
+        sec = int(m[1])
+        n = int(m[3])
+        data = bytes.fromhex(m[4].decode("ascii"))  # fromhex skips the spaces / tabs
+        if sec <= MAX_SECONDS and n <= MAX_REPORT and len(data) == n:
+            return (sec * 1_000_000 + int(m[2])) * 1000, data
+    raise _LineError(_diagnose_event(text) or "malformed event line")
+
+
+def _strip_eol(line: bytes) -> bytes:
+    """The line without its newline and one CR before it (as ext/hidrecord.c)."""
+    if line.endswith(b"\n"):
+        line = line[:-1]
+    if line.endswith(b"\r"):
+        line = line[:-1]
+    return line
+
+
+def _is_skipped(text: bytes) -> bool:
+    """A comment (``#`` in column 0) or a blank line (spaces and tabs only)."""
+    return text[:1] == b"#" or not text.strip(_SPACE)
+
+
+def parse_hidrecord_events(
+    chunk: bytes, first_line: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, tuple[int, str] | None]:
+    """Parse the complete ``E:`` / ``#`` / blank lines at the start of ``chunk``.
+
+    Pure-Python twin of ``penwalk._intuos.parse_hidrecord_events`` (ext/hidrecord.c).
+    Stops before the first line that is neither (a header or ``D:`` line, left to the
+    caller), before a final line without newline, or at a malformed event line.
+    Times must not decrease within the chunk.
+
+    Args:
+        chunk: bytes of the capture, starting at the beginning of a line.
+        first_line: the 1-based line number of the chunk's first line.
+
+    Returns:
+        ``(times_ns, reports, lengths, consumed, error)``: times as written in the
+        file (``int64[N]``, ns), ``uint8[N, 64]`` reports zero-filled past their
+        length, ``uint16[N]`` lengths, the number of bytes of complete lines
+        consumed, and ``(line, reason)`` for a malformed line (``consumed`` then
+        stops before it) or None.
+    """
+    chunk = bytes(chunk)
+    times: list[int] = []
+    rows: list[bytes] = []
+    lengths: list[int] = []
+    pos = consumed = 0
+    line = first_line
+    error: tuple[int, str] | None = None
+    last_t = -(1 << 63)
+    size = len(chunk)
+    while pos < size:
+        nl = chunk.find(b"\n", pos)
+        if nl < 0:
+            break  # partial line: the caller brings the rest with the next block
+        text = _strip_eol(chunk[pos : nl + 1])
+        if _is_skipped(text):
+            pass
+        elif text[:2] == b"E:":
+            try:
+                t_ns, data = _parse_event(text)
+            except _LineError as exc:
+                error = (line, str(exc))
+                break
+            if t_ns < last_t:
+                error = (line, "time goes backwards")
+                break
+            last_t = t_ns
+            times.append(t_ns)
+            rows.append(data.ljust(MAX_REPORT, b"\0"))
+            lengths.append(len(data))
+        else:
+            break
+        pos = nl + 1
+        line += 1
+        consumed = pos
+    reports = np.frombuffer(b"".join(rows), np.uint8).reshape(len(rows), MAX_REPORT).copy()
+    return np.array(times, np.int64), reports, np.array(lengths, np.uint16), consumed, error
+
+
+_native_parse_hidrecord_events: Callable[..., tuple] | None = None
+if os.environ.get("PENWALK_PUREPYTHON") != "1":  # the same switch as penwalk.Decoder
+    try:  # the extension's block parser (ext/hidrecord.c), same contract
+        from ._intuos import parse_hidrecord_events as _native_parse_hidrecord_events  # type: ignore[no-redef]
+    except (ImportError, AttributeError):  # not built, or built without the parser
+        pass
+
+NATIVE_PARSER: Final = _native_parse_hidrecord_events is not None
+"""True when ``iter_event_arrays`` uses the native block parser."""
+_parse_block: Callable[..., tuple] = _native_parse_hidrecord_events or parse_hidrecord_events
+
+
+class CaptureReader:
+    """A hid-recorder capture opened for streaming reads.
+
+    The header is parsed on open; events are read lazily, from the file, each time
+    one of the iterators runs (so a capture can be iterated more than once).
+
+    Args:
+        source: a path, or a binary file object positioned at the start of the capture.
+        allow_truncated_tail: drop a last line that lacks its newline instead of raising.
+
+    Attributes:
+        path: the file's name, for error messages.
+        header: the parsed ``CaptureHeader``.
+        truncated_tail: set once an iterator has dropped a truncated last line.
+
+    Raises:
+        CaptureFormatError: a malformed header line, or no complete header.
+        OSError: the file cannot be opened.
+    """
+
+    def __init__(self, source: str | os.PathLike[str] | BinaryIO, *, allow_truncated_tail: bool = False) -> None:
+        if hasattr(source, "read"):
+            self._file: BinaryIO = source  # type: ignore[assignment]
+            self._owns = False
+            self.path = str(getattr(source, "name", "<stream>"))
+        else:
+            self._file = open(source, "rb")  # noqa: SIM115 - closed by close()
+            self._owns = True
+            self.path = str(source)
+        self.allow_truncated_tail = allow_truncated_tail
+        self.truncated_tail = False
+        self._start = self._file.tell()
+        try:
+            self.header, self._events_offset, self._events_line = self._read_header()
+        except BaseException:
+            self.close()
+            raise
+
+    # -- context manager and iteration ------------------------------------------------
+
+    def __enter__(self) -> CaptureReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the file (if this reader opened it)."""
+        if self._owns and not self._file.closed:
+            self._file.close()
+
+    def __iter__(self) -> Iterator[tuple[int, bytes]]:
+        return self.iter_events()
+
+    def iter_events(self) -> Iterator[tuple[int, bytes]]:
+        """Yield ``(t_ns, report)`` for every ``E:`` line, t_ns counted from the first report.
+
+        Raises:
+            CaptureFormatError: at the first malformed line.
+        """
+        f = self._file
+        f.seek(self._events_offset)
+        lineno = self._events_line - 1
+        t_first: int | None = None
+        last_t = -(1 << 63)
+        for raw in f:
+            lineno += 1
+            if not raw.endswith(b"\n"):
+                self._truncated(raw, lineno)
+                return
+            text = _strip_eol(raw)
+            if text[:2] == b"E:":
+                try:
+                    t_ns, data = _parse_event(text)
+                except _LineError as exc:
+                    raise CaptureFormatError(self.path, lineno, str(exc)) from None
+                if t_ns < last_t:
+                    raise CaptureFormatError(self.path, lineno, "time goes backwards")
+                last_t = t_ns
+                if t_first is None:
+                    t_first = t_ns
+                yield t_ns - t_first, data
+            elif not _is_skipped(text):
+                self._event_phase_line(text, lineno)
+
+    def iter_event_arrays(self, chunk_reports: int = 65536) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Yield the events as arrays of at most ``chunk_reports`` rows.
+
+        Args:
+            chunk_reports: the most rows per yielded chunk.
+
+        Yields:
+            ``(times_ns int64[N], reports uint8[N, 64], lengths uint16[N])``, times
+            counted from the first report, reports zero-filled past their length.
+
+        Raises:
+            CaptureFormatError: at the first malformed line.
+        """
+        if chunk_reports < 1:
+            raise ValueError(f"chunk_reports must be at least 1, not {chunk_reports}")
+        f = self._file
+        f.seek(self._events_offset)
+        block = max(4096, min(chunk_reports * 48, 1 << 24))  # a 10-byte E: line is ~45 bytes
+        lineno = self._events_line
+        buf = b""
+        t_first: int | None = None
+        last_t = -(1 << 63)
+        while True:
+            data = f.read(block)
+            buf = buf + data if buf else data
+            while True:
+                times, reports, lengths, consumed, error = _parse_block(buf, lineno)
+                if len(times):
+                    if times[0] < last_t:
+                        raise CaptureFormatError(self.path, lineno + _first_event_offset(buf), "time goes backwards")
+                    if t_first is None:
+                        t_first = int(times[0])
+                    last_t = int(times[-1])
+                    rel = times - t_first
+                    for i in range(0, len(rel), chunk_reports):
+                        yield rel[i : i + chunk_reports], reports[i : i + chunk_reports], lengths[i : i + chunk_reports]
+                if consumed:
+                    lineno += buf.count(b"\n", 0, consumed)
+                    buf = buf[consumed:]
+                if error is not None:
+                    raise CaptureFormatError(self.path, int(error[0]), str(error[1]))
+                nl = buf.find(b"\n")
+                if nl < 0:
+                    break  # a partial line: read on
+                self._event_phase_line(_strip_eol(buf[: nl + 1]), lineno)
+                lineno += 1
+                buf = buf[nl + 1 :]
+            if not data:
+                if buf:
+                    self._truncated(buf, lineno)
+                return
+
+    # -- parsing helpers --------------------------------------------------------------
+
+    def _truncated(self, raw: bytes, lineno: int) -> None:
+        """Handle a last line without newline: blank is fine, anything else is truncated."""
+        if not raw.strip(b" \t\r"):
+            return
+        if not self.allow_truncated_tail:
+            raise CaptureFormatError(self.path, lineno, "truncated last line (no newline at end of file)")
+        self.truncated_tail = True
+
+    def _event_phase_line(self, text: bytes, lineno: int) -> None:
+        """A line after the first event that is neither an event, a comment nor blank."""
+        prefix = text[:2]
+        if prefix == b"D:":
+            device = _parse_device(text, self.path, lineno)
+            if device != self.header.device:
+                raise CaptureFormatError(
+                    self.path, lineno, f"capture holds several devices (D: {device} after D: {self.header.device})"
+                )
+            return
+        if prefix in (b"R:", b"N:", b"P:", b"I:"):
+            raise CaptureFormatError(self.path, lineno, f"header line {prefix.decode()} after the first event")
+        raise CaptureFormatError(self.path, lineno, f"unknown line prefix {_show(text[:3])}")
+
+    def _read_header(self) -> tuple[CaptureHeader, int, int]:
+        f = self._file
+        path = self.path
+        fields: dict[str, object] = {}
+        device: int | None = None
+        lineno = 0
+        while True:
+            offset = f.tell()
+            raw = f.readline()
+            if not raw:
+                break
+            lineno += 1
+            if not raw.endswith(b"\n"):
+                if not raw.strip(b" \t\r"):
+                    break
+                raise CaptureFormatError(path, lineno, "truncated last line (no newline at end of file)")
+            text = _strip_eol(raw)
+            if _is_skipped(text):
+                continue
+            prefix = text[:2]
+            if prefix == b"E:":
+                _require_header(fields, path, lineno)
+                return _make_header(fields, device), offset, lineno
+            if prefix == b"D:":
+                index = _parse_device(text, path, lineno)
+                if device is None:
+                    device = index
+                elif index != device:
+                    raise CaptureFormatError(
+                        path, lineno, f"capture holds several devices (D: {index} after D: {device})"
+                    )
+                continue
+            key = prefix.decode("ascii", "replace")
+            if key not in ("R:", "N:", "P:", "I:"):
+                raise CaptureFormatError(path, lineno, f"unknown line prefix {_show(text[:3])}")
+            if key in fields:
+                raise CaptureFormatError(path, lineno, f"second {key} line in the header")
+            if text[2:3] not in (b" ", b""):
+                raise CaptureFormatError(path, lineno, f"expected a space after {key!r}")
+            body = text[3:]
+            if key == "R:":
+                fields[key] = _parse_descriptor(body, path, lineno)
+            elif key == "I:":
+                fields[key] = _parse_ids(body, path, lineno)
+            else:
+                fields[key] = body.decode("utf-8", "replace")
+        if lineno == 0:
+            raise CaptureFormatError(path, 0, "empty file: not a hid-recorder capture")
+        _require_header(fields, path, 0)
+        end = f.tell()
+        return _make_header(fields, device), end, lineno + 1
+
+
+def _first_event_offset(buf: bytes) -> int:
+    """How many lines of ``buf`` precede its first ``E:`` line."""
+    pos = 0 if buf.startswith(b"E:") else buf.find(b"\nE:") + 1
+    return buf.count(b"\n", 0, pos)
+
+
+def _show(prefix: bytes) -> str:
+    return repr(prefix.decode("utf-8", "replace"))
+
+
+def _parse_device(text: bytes, path: str, lineno: int) -> int:
+    body = text[2:].strip(_SPACE)
+    if not body.isdigit():
+        raise CaptureFormatError(path, lineno, f"D: expects a decimal device index, not {_show(body)}")
+    return int(body)
+
+
+def _parse_descriptor(body: bytes, path: str, lineno: int) -> bytes:
+    tokens = body.split()
+    if not tokens or not tokens[0].isdigit():
+        raise CaptureFormatError(path, lineno, "R: expects '<length> <bytes>'")
+    n = int(tokens[0])
+    if n > MAX_DESCRIPTOR:
+        raise CaptureFormatError(path, lineno, f"R: descriptor length {n} exceeds {MAX_DESCRIPTOR}")
+    hexbytes = tokens[1:]
+    for i, tok in enumerate(hexbytes):
+        if len(tok) != 2 or not all(c in b"0123456789abcdefABCDEF" for c in tok):
+            raise CaptureFormatError(path, lineno, f"R: byte {i + 1} is not two hex digits")
+    if len(hexbytes) != n:
+        raise CaptureFormatError(path, lineno, f"R: length {n} but {len(hexbytes)} bytes follow")
+    return bytes.fromhex(b"".join(hexbytes).decode("ascii"))
+
+
+def _parse_ids(body: bytes, path: str, lineno: int) -> tuple[int, int, int]:
+    tokens = body.split()
+    try:
+        if len(tokens) != 3:
+            raise ValueError
+        bus, vid, pid = (int(t, 16) for t in tokens)
+    except ValueError:
+        raise CaptureFormatError(path, lineno, "I: expects '<bus> <vendor> <product>' in hex") from None
+    if not (0 <= vid <= 0xFFFF and 0 <= pid <= 0xFFFF and bus >= 0):
+        raise CaptureFormatError(path, lineno, "I: vendor and product must be 16-bit hex")
+    return bus, vid, pid
+
+
+def _require_header(fields: dict[str, object], path: str, lineno: int) -> None:
+    missing = [k for k in ("R:", "N:", "I:") if k not in fields]
+    if missing:
+        where = "before the first event" if lineno else "in the file"
+        raise CaptureFormatError(path, lineno, f"missing header: no {', '.join(missing)} line {where}")
+
+
+def _make_header(fields: dict[str, object], device: int | None) -> CaptureHeader:
+    bus, vid, pid = fields["I:"]  # type: ignore[misc]
+    phys = fields.get("P:")
+    return CaptureHeader(
+        descriptor=fields["R:"],  # type: ignore[arg-type]
+        name=fields["N:"],  # type: ignore[arg-type]
+        bus=bus,
+        vendor_id=vid,
+        product_id=pid,
+        phys=phys if isinstance(phys, str) else None,
+        device=device or 0,
+    )
+
+
+def open_capture(path: str | os.PathLike[str], **kwargs: bool) -> CaptureReader:
+    """Open a capture for reading (``CaptureReader(path, **kwargs)``)."""
+    return CaptureReader(path, **kwargs)
+
+
+def read_header(path: str | os.PathLike[str]) -> CaptureHeader:
+    """The header of a capture, reading no further than its first event."""
+    with CaptureReader(path) as reader:
+        return reader.header
+
+
+class CaptureWriter:
+    """Write a capture incrementally, as the C hid-recorder does.
+
+    Cheap per report: one formatted line into a buffered file.  The buffer goes to the
+    OS at least once per ``flush_interval_s`` (checked on each ``write`` and by
+    ``flush_if_due``), so a crash of the process loses at most that much; ``close``
+    also fsyncs, so the file survives a power loss once the take is closed.
+
+    Args:
+        target: a path (created or truncated) or an open binary file (left open).
+        descriptor: the report descriptor bytes.
+        name: HID name (one line).
+        bus: bus type (3 = USB).
+        vendor_id: USB vendor id.
+        product_id: USB product id.
+        phys: physical path, or None to omit the ``P:`` line.
+        flush_interval_s: the longest time written reports may wait in the buffer.
+        clock: monotonic seconds, for the flush policy (tests inject their own).
+
+    Attributes:
+        reports_written: ``E:`` lines written.
+        clamped: reports whose time was before the previous one's and was written
+            as the previous time, so the capture stays valid.
+    """
+
+    def __init__(
+        self,
+        target: str | os.PathLike[str] | IO[bytes],
+        descriptor: bytes,
+        name: str,
+        bus: int,
+        vendor_id: int,
+        product_id: int,
+        phys: str | None = None,
+        *,
+        flush_interval_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        for label, text in (("name", name), ("phys", phys or "")):
+            if "\n" in text or "\r" in text:
+                raise ValueError(f"capture {label} must be one line, got {text!r}")
+        if len(descriptor) > MAX_DESCRIPTOR:
+            raise ValueError(f"descriptor of {len(descriptor)} bytes exceeds {MAX_DESCRIPTOR}")
+        if not (0 <= vendor_id <= 0xFFFF and 0 <= product_id <= 0xFFFF and bus >= 0):
+            raise ValueError("bus must be >= 0 and vendor / product ids 16-bit")
+        if hasattr(target, "write"):
+            self._file: IO[bytes] = target  # type: ignore[assignment]
+            self._owns = False
+            self.path = str(getattr(target, "name", "<stream>"))
+        else:
+            Path(target).parent.mkdir(parents=True, exist_ok=True)  # type: ignore[arg-type]
+            self._file = open(target, "wb")  # noqa: SIM115 - closed by close()
+            self._owns = True
+            self.path = str(target)
+        self._clock = clock
+        self.flush_interval_s = flush_interval_s
+        self.reports_written = 0
+        self.clamped = 0
+        self._t0: int | None = None
+        self._last_rel = 0
+        self._closed = False
+        # Header order of the C hid-recorder (PROTOCOL.md section 8; the PenPartner fixture).
+        lines = [b"D: 0", b"R: %d %s" % (len(descriptor), binascii.hexlify(bytes(descriptor), b" "))]
+        lines.append(b"N: " + name.encode("utf-8"))
+        if phys is not None:
+            lines.append(b"P: " + phys.encode("utf-8"))
+        lines += [b"I: %x %04x %04x" % (bus, vendor_id, product_id), b"D: 0", b""]
+        self._file.write(b"\n".join(lines))
+        self.flush()
+
+    def __enter__(self) -> CaptureWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def write(self, t_ns: int, report: bytes) -> None:
+        """Append one report stamped ``t_ns`` (any clock; the first report becomes 0.000000).
+
+        Raises:
+            ValueError: the report is longer than 64 bytes, or the writer is closed.
+        """
+        if self._closed:
+            raise ValueError(f"capture writer for {self.path} is closed")
+        n = len(report)
+        if n > MAX_REPORT:
+            raise ValueError(f"report of {n} bytes exceeds {MAX_REPORT}")
+        if self._t0 is None:
+            self._t0 = t_ns
+        rel = t_ns - self._t0
+        if rel < self._last_rel:  # a clock step back must not make the capture unreadable
+            rel = self._last_rel
+            self.clamped += 1
+        self._last_rel = rel
+        us = rel // 1000
+        self._file.write(b"E: %d.%06d %d %s\n" % (us // 1_000_000, us % 1_000_000, n, binascii.hexlify(report, b" ")))
+        self.reports_written += 1
+        self.flush_if_due()
+
+    def flush_if_due(self) -> bool:
+        """Flush if the last flush is ``flush_interval_s`` or more ago; True if it flushed."""
+        if self._clock() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+            return True
+        return False
+
+    def flush(self) -> None:
+        """Hand everything written so far to the operating system."""
+        self._file.flush()
+        self._last_flush = self._clock()
+
+    def close(self) -> None:
+        """Flush, fsync (when this writer opened the file) and close; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self.flush()
+        if self._owns:
+            try:
+                os.fsync(self._file.fileno())
+            finally:
+                self._file.close()
