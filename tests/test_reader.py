@@ -1,0 +1,218 @@
+"""The native reader thread on real file descriptors (a SOCK_SEQPACKET socketpair stands in for hidraw)."""
+
+import errno
+import os
+import select
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from penwalk._dtypes import SAMPLE_DTYPE, Flag, Kind
+from penwalk.decode import ReferenceDecoder
+
+if os.environ.get("PENWALK_PUREPYTHON") == "1":
+    pytest.skip("PENWALK_PUREPYTHON=1: the native reader is not used", allow_module_level=True)
+_intuos = pytest.importorskip("penwalk._intuos", reason="native extension not built")
+
+ENTER0 = bytes.fromhex("02c28521234567800000")
+PEN0 = bytes.fromhex("02e027b01fb880166300")
+ENTER1 = bytes.fromhex("02c38529abcdef100000")
+PEN1 = bytes.fromhex("02e127b01fb880166300")
+FEATURE5_CH0 = bytes.fromhex("05c285212345678000")
+WAIT_S = 10.0  # generous guard so a hang fails the test instead of blocking the suite
+
+
+@pytest.fixture
+def pair():
+    a, b = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    yield a, b
+    a.close()
+    b.close()
+
+
+def wait_readable(fd, timeout=WAIT_S):
+    ready = select.select([fd], [], [], timeout)[0]
+    assert ready, f"fd {fd} not readable within {timeout} s"
+
+
+def collect(reader, ring, n_samples):
+    """Wait on the wake eventfd and drain until n_samples arrived; returns them and the wake count."""
+    got, wakes = [], 0
+    have = 0
+    while have < n_samples:
+        wait_readable(reader.wake_fd)
+        wakes += os.eventfd_read(reader.wake_fd)
+        batch = ring.drain()
+        got.append(batch)
+        have += len(batch)
+    return np.concatenate(got) if got else np.zeros(0, SAMPLE_DTYPE), wakes
+
+
+def test_reports_are_stamped_decoded_and_published(pair):
+    a, b = pair
+    ring = _intuos.Ring(256)
+    reports = [ENTER0, PEN0, ENTER1, PEN1, bytes.fromhex("0200"), PEN0, bytes.fromhex("02810000000000000000")]
+    with _intuos.Reader(a.fileno(), ring) as reader:
+        assert reader.state == "running"
+        before = time.monotonic_ns()
+        for r in reports:
+            b.send(r)
+        got, _ = collect(reader, ring, 6)
+        after = time.monotonic_ns()
+        while reader.stats()["reads"] < len(reports):  # the bad report yields no sample
+            time.sleep(0.001)
+        st = reader.stats()
+    assert reader.state == "stopped"
+    ref = ReferenceDecoder()
+    expected = ref.decode_many(reports, [0] * len(reports))
+    for name in SAMPLE_DTYPE.names:
+        if name != "t_ns":
+            assert got[name].tolist() == expected[name].tolist(), name
+    t = got["t_ns"]
+    assert before <= t[0] and t[-1] <= after and (np.diff(t) >= 0).all()  # CLOCK_MONOTONIC stamps
+    assert st["reads"] == 7 and st["samples"] == 6 and st["dropped"] == 0
+    assert {k: st["decoder_" + k] for k in ref.stats} == ref.stats
+    assert st["decode_errors"]["err_length"] == 1
+    assert st["high_water"] >= 1 and st["state"] == "running"
+
+
+def test_eof_is_device_lost_not_a_crash(pair):
+    a, b = pair
+    ring = _intuos.Ring(64)
+    reader = _intuos.Reader(a.fileno(), ring).start()
+    b.send(ENTER0)
+    b.close()
+    deadline = time.monotonic() + WAIT_S
+    while reader.state == "running" and time.monotonic() < deadline:
+        wait_readable(reader.wake_fd)
+        os.eventfd_read(reader.wake_fd)
+    assert reader.state == "device_lost" and reader.errno == 0
+    assert len(ring.drain()) == 1  # what arrived before the EOF is kept
+    reader.stop()
+    assert reader.state == "device_lost"  # stop keeps the reason
+
+
+def test_read_error_keeps_errno():
+    fd = os.open("/", os.O_RDONLY)  # poll() says readable, read() fails with EISDIR
+    try:
+        reader = _intuos.Reader(fd, _intuos.Ring(8)).start()
+        wait_readable(reader.wake_fd)
+        reader.stop()
+        assert reader.state == "device_lost" and reader.errno == errno.EISDIR
+        assert reader.stats()["errno"] == errno.EISDIR
+    finally:
+        os.close(fd)
+
+
+def test_stop_while_idle_and_while_blocked(pair):
+    a, _ = pair
+    idle = _intuos.Reader(a.fileno(), _intuos.Ring(8))
+    assert idle.state == "idle"
+    idle.stop()
+    assert idle.state == "stopped"
+    with pytest.raises(RuntimeError, match="only once"):
+        idle.start()
+
+    ring = _intuos.Ring(8)
+    blocked = _intuos.Reader(a.fileno(), ring).start()
+    time.sleep(0.05)  # let the thread reach poll() with nothing to read
+    assert blocked.state == "running"
+    blocked.stop()  # returns only after the join
+    assert blocked.state == "stopped" and blocked.stats()["reads"] == 0
+    blocked.stop()  # idempotent
+    assert ring.push(np.zeros(1, SAMPLE_DTYPE)) == 1  # the producer side was released
+
+
+def test_feature5_request_and_injected_reply_recover_the_channel(pair):
+    a, b = pair
+    ring = _intuos.Ring(64)
+    with _intuos.Reader(a.fileno(), ring) as reader:
+        b.send(PEN0)  # data before any enter: dropped, GET_FEATURE 5 wanted
+        wait_readable(reader.wake_fd)
+        os.eventfd_read(reader.wake_fd)
+        st = reader.stats()
+        assert st["decoder_err_no_tool"] == 1 and st["decoder_feature5_requests"] == 1
+        assert reader.take_feature5_requests() == 0b01 and reader.take_feature5_requests() == 0
+        assert reader.inject_feature5(FEATURE5_CH0) is True
+        rec, _ = collect(reader, ring, 1)  # applied by the thread without another report
+        assert rec["kind"].tolist() == [Kind.ENTER] and rec["flags"][0] & Flag.FEATURE5
+        assert int(rec["serial"][0]) == 0x12345678
+        b.send(PEN0)
+        rec, _ = collect(reader, ring, 1)
+        assert rec["kind"].tolist() == [Kind.PEN] and int(rec["pressure"][0]) == 512
+        assert reader.stats()["feature5_injected"] == 1
+
+
+def test_hidraw_mode_issues_the_ioctl_itself(pair):
+    a, b = pair  # a socket is not a hidraw node: HIDIOCGFEATURE fails, and the failure is counted
+    with _intuos.Reader(a.fileno(), _intuos.Ring(16), hidraw=True) as reader:
+        for expected in (1, 2):
+            b.send(PEN0)
+            deadline = time.monotonic() + WAIT_S
+            while reader.stats()["reads"] < expected and time.monotonic() < deadline:
+                time.sleep(0.001)
+            st = reader.stats()
+            # The channel is re-armed after a failed call, so each data packet asks again.
+            assert st["feature5_failed"] == expected and st["decoder_feature5_requests"] == expected
+        assert reader.take_feature5_requests() == 0  # handled by the thread, not handed to Python
+
+
+def test_boot_mouse_report_is_visible_to_python(pair):
+    a, b = pair
+    ring = _intuos.Ring(16)
+    with _intuos.Reader(a.fileno(), ring) as reader:
+        b.send(ENTER0)
+        collect(reader, ring, 1)
+        b.send(bytes.fromhex("0100000000"))
+        rec, _ = collect(reader, ring, 1)  # the implicit exit of the forgotten tool
+        assert rec["kind"].tolist() == [Kind.EXIT] and rec["flags"][0] & Flag.IMPLICIT
+        assert reader.take_mode_lost() is True and reader.take_mode_lost() is False
+        assert reader.stats()["mode_lost"] == 1
+
+
+def test_caller_supplied_wake_fd(pair):
+    a, b = pair
+    wake = os.eventfd(0, os.EFD_NONBLOCK)
+    try:
+        ring = _intuos.Ring(16)
+        with _intuos.Reader(a.fileno(), ring, wake_fd=wake) as reader:
+            assert reader.wake_fd == wake
+            b.send(ENTER0)
+            wait_readable(wake)
+            assert os.eventfd_read(wake) == 1 and len(ring.drain()) == 1
+        os.fstat(wake)  # not closed by the reader
+    finally:
+        os.close(wake)
+
+
+def test_no_wakeup_lost_under_many_small_writes(pair):
+    a, b = pair
+    n = 20_000
+    ring = _intuos.Ring(1 << 15)
+    pens = [bytes([0x02, 0xE0 | (i & 1), (i >> 8) & 0xFF, i & 0xFF, 0, 0, 0x80, 0x16, 0x63, 0]) for i in range(n)]
+
+    def writer():
+        b.send(ENTER0)
+        b.send(ENTER1)
+        for p in pens:
+            b.send(p)
+
+    with _intuos.Reader(a.fileno(), ring) as reader:
+        t = threading.Thread(target=writer)
+        t.start()
+        got, wakes = collect(reader, ring, n + 2)  # fails on timeout if any wakeup went missing
+        t.join()
+    # The thread is joined: a write for the last report may have landed after our last drain.
+    try:
+        wakes += os.eventfd_read(reader.wake_fd)
+    except BlockingIOError:
+        pass
+    st = reader.stats()
+    assert len(got) == n + 2 and st["dropped"] == 0
+    xs = (got["x"][2:]).astype(np.int64)
+    assert xs.tolist() == [i & 0xFFFF for i in range(n)]  # every report, in order
+    # One eventfd write per published report, and the consumer saw every one of them.
+    assert wakes == st["wakeups"] == st["reads"] == n + 2
