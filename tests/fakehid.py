@@ -107,6 +107,8 @@ class FakeIntuos2:
         feature4: the value feature 4 reads back.
         feature5: a fixed GET_FEATURE 5 reply (None: derived from the tools present).
         plugged: False after ``unplug()``.
+        unplug_at_ns: unplug when a read reaches this virtual time (None: never).
+        unplug_after_reads: unplug at the read after this many reads (None: never).
         set_features: every SET_FEATURE received, in order.
         get_features: every GET_FEATURE report id asked for, in order.
         fd_drops: reports a full socket refused (hidraw drops too when a reader lags).
@@ -125,29 +127,35 @@ class FakeIntuos2:
         self.feature4 = 1
         self.feature5: bytes | None = None
         self.plugged = True
+        self.unplug_at_ns: int | None = None
+        self.unplug_after_reads: int | None = None
+        self.reads = 0
         self.set_features: list[bytes] = []
         self.get_features: list[int] = []
         self.fd_drops = 0
-        self._tools: dict[int, tuple[int, int]] = {}  # channel -> (tool_id, serial)
-        self._last_channel = 0
+        self._events: list[tuple[int, str, int, tuple[int, int] | None]] = []  # (t_ns, what, channel, tool)
         self._handles: list[FakeDevice] = []
         self._sockets: list[socket.socket] = []
         self._cond = threading.Condition()
 
     # -- the script
 
-    def _transform(self, report: bytes) -> bytes | None:
-        """What the tablet sends for a tool report in its current mode (None: nothing)."""
+    def _transform(self, t_ns: int, report: bytes) -> bytes | None:
+        """What the tablet sends for a tool report in its current mode (None: nothing).
+
+        The mode is the one at queueing time; tool presence is logged at the report's
+        virtual time, so GET_FEATURE 5 answers for the tools present at the clock's time.
+        """
         if report[:1] != b"\x02" or len(report) != 10:
             return report  # garbage is passed through as is
         d1 = report[1]
         channel = d1 & 1
         if (d1 & 0xFC) == 0xC0:
-            self._tools[channel] = _enter_fields(report)
+            self._events.append((t_ns, "enter", channel, _enter_fields(report)))
         elif (d1 & 0xFE) == 0x80:
-            self._tools.pop(channel, None)
+            self._events.append((t_ns, "exit", channel, None))
         else:
-            self._last_channel = channel
+            self._events.append((t_ns, "data", channel, None))
         if self.mode == 2:
             return report
         if (d1 & 0xFC) == 0xC0 or (d1 & 0xFE) == 0x80:
@@ -166,7 +174,7 @@ class FakeIntuos2:
             if not self.plugged:
                 return
             for t_ns, report in items:
-                out = self._transform(bytes(report))
+                out = self._transform(int(t_ns), bytes(report))
                 if out is None:
                     continue
                 for handle in self._handles:
@@ -231,10 +239,22 @@ class FakeIntuos2:
             return data[:length]
 
     def _current_tool(self) -> bytes:
-        channel = self._last_channel if self._last_channel in self._tools else min(self._tools, default=None)
+        tools: dict[int, tuple[int, int]] = {}  # channel -> (tool_id, serial) at the clock's time
+        last_channel = 0
+        now = self.clock()
+        for t_ns, what, ch, tool in sorted(self._events, key=lambda e: e[0]):
+            if t_ns > now:
+                break
+            if what == "enter" and tool is not None:
+                tools[ch] = tool
+            elif what == "exit":
+                tools.pop(ch, None)
+            else:
+                last_channel = ch
+        channel = last_channel if last_channel in tools else min(tools, default=None)
         if channel is None:
             return bytes([5]) + bytes(8)
-        tool_id, serial = self._tools[channel]
+        tool_id, serial = tools[channel]
         return bytes([5]) + enter_packet(channel, tool_id, serial)[1:9]
 
     # -- enumeration entries (one per top-level collection, as hidapi's hidraw backend does)
@@ -317,10 +337,16 @@ class FakeDevice:
         tablet = self._dev()
         clock = tablet.clock
         with tablet._cond:
+            tablet.reads += 1
+            if tablet.unplug_after_reads is not None and tablet.reads > tablet.unplug_after_reads:
+                tablet.unplug()
             if not self.queue and tablet.plugged:
                 # Real time: a thread may emit meanwhile.  timeout 0 = blocking (hid_read).
                 tablet._cond.wait_for(lambda: self.queue or not tablet.plugged,
                                       timeout=None if timeout_ms <= 0 else timeout_ms / 1000)
+            if tablet.unplug_at_ns is not None and self.queue and self.queue[0][0] >= tablet.unplug_at_ns:
+                clock.advance_to(tablet.unplug_at_ns)
+                tablet.unplug()
             if not tablet.plugged:
                 self._error = "hid_read_timeout: unexpected poll error (device disconnected)"
                 raise OSError("read error")
