@@ -525,6 +525,8 @@ class _PenMachine:
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, g: _A, s: int, e: int, emit: _Emit
     ) -> None:
         """Contact samples s..e-1 of the open piece: confirmation and slides."""
+        if e <= s:  # the run opens with the record that ends the contact
+            return
         cfg = self.cfg
         confirm_at = -1
         if not self.confirmed:
@@ -770,6 +772,8 @@ class Segmenter(EventDispatcher):
         if m is None:
             m = self._machines[serial] = _PenMachine(serial, self._cfg, self.counts, self.t0_ns)
             m.pen.foot = self.take.bindings.get(serial)
+            if m.pen.foot is None and self.params.left_serial is not None:  # known before its first step
+                m.pen.foot = self._oriented("left" if serial == self.params.left_serial else "right")
         return m
 
     def _apply(self, actions: list[tuple[int, int, int, _PenMachine, Any]]) -> None:
