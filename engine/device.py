@@ -346,6 +346,14 @@ def check_permission(node: str) -> None:
 # -- the open tablet ------------------------------------------------------------------------
 
 
+def _handle_error(handle: Any) -> str:
+    """The last error text hidapi gives for a handle ('' when it has none)."""
+    try:
+        return str(handle.error() or "")
+    except Exception:  # noqa: BLE001 - hid.pyx raises ValueError on a closed handle
+        return ""
+
+
 def _default_open_fd(node: str) -> int:
     """A non-blocking read-only descriptor on the hidraw node, for the native reader."""
     return os.open(node, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
@@ -483,7 +491,7 @@ class Tablet:
             try:
                 sent = handle.send_feature_report(list(feature))
                 if sent is not None and sent < 0:  # hidapi returns -1, it does not raise
-                    last = f"SET_FEATURE failed ({handle.error() if hasattr(handle, 'error') else ''})"
+                    last = f"SET_FEATURE failed ({_handle_error(handle)})"
                     continue
                 buf = bytes(handle.get_feature_report(report_id, len(feature)))
             except (OSError, ValueError) as exc:
@@ -504,15 +512,19 @@ class Tablet:
         )
 
     def _send_fast_rate(self) -> None:
+        """SET_FEATURE ``04 00``, then record what feature 4 reads back."""
         handle = self._live_handle()
         report_id = FAST_RATE_FEATURE[0]
         try:
             sent = handle.send_feature_report(list(FAST_RATE_FEATURE))
         except (OSError, ValueError) as exc:
-            raise self._mark_lost("SET_FEATURE 04 00", exc) if self._gone() else ModeSwitchError(
-                f"{self.node}: SET_FEATURE 04 00 failed ({exc})") from exc
+            if self._gone():
+                raise self._mark_lost("SET_FEATURE 04 00", exc) from exc
+            sent, detail = -1, f" ({exc})"
+        else:
+            detail = f" ({_handle_error(handle)})"
         if sent is not None and sent < 0:
-            raise ModeSwitchError(f"{self.node}: SET_FEATURE 04 00 failed", hint="retry without fast_rate")
+            raise ModeSwitchError(f"{self.node}: SET_FEATURE 04 00 failed{detail}", hint="retry without fast_rate")
         try:
             buf = bytes(handle.get_feature_report(report_id, len(FAST_RATE_FEATURE)))
         except (OSError, ValueError):

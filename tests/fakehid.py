@@ -104,6 +104,7 @@ class FakeIntuos2:
         mode: 0 boot mouse, 2 Wacom mode.
         fail_readbacks: how many ``02 02`` requests still fail to take effect.
         fail_sends: how many SET_FEATUREs still return -1.
+        refuse_features: report ids whose SET_FEATURE always returns -1.
         feature4: the value feature 4 reads back.
         feature5: a fixed GET_FEATURE 5 reply (None: derived from the tools present).
         plugged: False after ``unplug()``.
@@ -124,6 +125,7 @@ class FakeIntuos2:
         self.mode = 0
         self.fail_readbacks = 0
         self.fail_sends = 0
+        self.refuse_features: set[int] = set()
         self.feature4 = 1
         self.feature5: bytes | None = None
         self.plugged = True
@@ -209,8 +211,8 @@ class FakeIntuos2:
             if not self.plugged:
                 return -1
             self.set_features.append(data)
-            if self.fail_sends > 0:
-                self.fail_sends -= 1
+            if self.fail_sends > 0 or data[:1] and data[0] in self.refuse_features:
+                self.fail_sends = max(0, self.fail_sends - 1)
                 return -1
             if data[:1] == b"\x02" and len(data) == 2 and data[1] == 2:
                 if self.fail_readbacks > 0:

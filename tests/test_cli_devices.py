@@ -8,8 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import penwalk.device as device
 import pytest
+
+import penwalk.device as device
 from penwalk.cli.main import main
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -16,8 +16,9 @@ import threading
 import time
 from pathlib import Path
 
-import penwalk.device as device
 import pytest
+
+import penwalk.device as device
 from penwalk._dtypes import Flag, Kind
 from penwalk.decode import ReferenceDecoder
 from penwalk.device import (
@@ -212,6 +213,23 @@ def test_fast_rate_sends_04_00_and_records_read_back(fake):
         assert tablet.set_features == [b"\x02\x02", b"\x04\x00"]
         assert t.feature4 == 0 and t.fast_rate
         assert t.describe()["feature4"] == 0
+
+
+def test_fast_rate_refused_is_a_mode_switch_error(fake):
+    backend, tablet = fake
+    tablet.refuse_features = {4}
+    with pytest.raises(ModeSwitchError, match="/dev/fakehidraw0: SET_FEATURE 04 00 failed "
+                                              r"\(hid_send_feature_report failed\)"):
+        open_tablet(backend=backend, fast_rate=True)
+    assert tablet._handles == []
+
+
+def test_refused_mode_feature_names_the_failure(fake):
+    backend, tablet = fake
+    tablet.refuse_features = {2}
+    with pytest.raises(ModeSwitchError, match=r"SET_FEATURE failed \(hid_send_feature_report failed\)"):
+        open_tablet(backend=backend)
+    assert tablet.get_features == []
 
 
 def test_settle_delay_comes_before_the_mode_switch(fake):

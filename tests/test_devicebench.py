@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from penwalk.device import open_tablet
 from penwalk.devicebench import add_device_arguments, format_device_report, measure_device, run_device_bench
 from penwalk.errors import ParameterError
