@@ -146,17 +146,28 @@ def test_weight_zero_uses_the_other_foot_in_the_air():
 
 
 def test_circular_average_across_180():
-    steps = [fp("left", 0.0, 1.0, -0.1, 0, 170.0), fp("right", 0.0, 1.0, 0.1, 0, -170.0)]
-    for weight, expected in ((0.5, 180.0), (0.75, 175.0), (0.25, -175.0)):
+    # Left at 170 deg from 0 to 1 s, right at -170 deg from 0.5 to 1.5 s: pelvis keys at 0.2 and 0.7.
+    steps = [fp("left", 0.0, 1.0, -0.1, 0, 170.0), fp("right", 0.5, 1.5, 0.1, 0, -170.0)]
+    # 0.2: 170 + (1 - w) * wrap(-170 - 170 = 20); 0.7: -170 + (1 - w) * (-20), unwrapped near the first.
+    for weight, expected in ((0.5, [180.0, 180.0]), (0.75, [175.0, 185.0]), (0.25, [185.0, 175.0]),
+                             (1.0, [170.0, 190.0]), (0.0, [190.0, 170.0])):
         pelvis = synthesize(steps, KeyframeParams(pelvis_weight=weight)).tracks["pelvis"].keys
-        # Both footprints key the pelvis at 0.2: merged into one key.
-        assert len(pelvis) == 1
-        heading = pelvis[0].heading_deg
-        # left current: 170 + 0.5 * wrap(-170 - 170) = 180; right current: -170 - 0.5 * 20 = -180; merged.
-        assert kf.wrap_deg(heading - expected) == pytest.approx(0.0, abs=1e-9) or weight != 0.5
+        assert [k.time_s for k in pelvis] == pytest.approx([0.2, 0.7])
+        assert [k.heading_deg for k in pelvis] == pytest.approx(expected)
+    # A naive arithmetic mean would give 0 (facing the other way).
     assert kf.blend_heading(170.0, -170.0, 0.5) == 180.0
-    assert kf.blend_heading(170.0, -170.0, 0.75) == 175.0
     assert kf.blend_heading(-10.0, 10.0, 0.5) == 0.0
+    assert kf.blend_heading(90.0, -90.0 + 1e-9, 0.5) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_pelvis_keys_at_one_instant_are_merged():
+    steps = [fp("left", 0.0, 1.0, -0.1, 0, 170.0), fp("right", 0.0, 1.0, 0.1, 0.2, -170.0)]
+    pelvis = synthesize(steps, KeyframeParams(pelvis_weight=0.75)).tracks["pelvis"].keys
+    # 175 (left current) and -175 (right current) merge on the circle to 180; x, y to the mean.
+    assert len(pelvis) == 1
+    assert pelvis[0].time_s == pytest.approx(0.2)
+    assert pelvis[0].heading_deg == pytest.approx(180.0)
+    assert pelvis[0].position == pytest.approx((0.0, 0.1, 0.9))
 
 
 def test_headings_unwrap_across_the_seam():

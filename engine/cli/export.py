@@ -4,9 +4,9 @@
     penwalk export walk.hid --maxscript walk.ms --units cm --fps 25
     penwalk export walk.footprints.json          # every export beside the take
 
-A ``*.json`` input is read as a footprints JSON; anything else is a capture
+A *.json input is read as a footprints JSON; anything else is a capture
 (hid-recorder text, PROTOCOL.md section 8) segmented with default parameters at
-``--scale``.  Without any output option every default export is written beside
+--scale.  Without any output option every default export is written beside
 the input: TAKE.glb, TAKE.keyframes.json, TAKE.ms and TAKE.stp.  The STP grammar
 is UNVERIFIED against files saved by 3ds Max (see penwalk.export.stp); the
 MAXScript path builds the footsteps through documented calls and can save a

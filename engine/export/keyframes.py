@@ -261,6 +261,10 @@ def hermite_slope(p0: float, m0: float, p1: float, m1: float, dt: float, s: floa
     return (p1 - p0) / dt * (6 * s - 6 * s2) + m0 * (3 * s2 - 4 * s + 1) + m1 * (3 * s2 - 2 * s)
 
 
+def _time_of(key: Key) -> float:
+    return key.time_s
+
+
 def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
     """The key pair around ``t`` and its parameter, or the key that holds at ``t``."""
     keys = track.keys
@@ -270,7 +274,7 @@ def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
         return keys[0]
     if t >= keys[-1].time_s:
         return keys[-1]
-    i = bisect.bisect_right(track.times, t) - 1
+    i = bisect.bisect_right(keys, t, key=_time_of) - 1  # O(log n): long takes evaluate often
     k0, k1 = keys[i], keys[i + 1]
     return k0, k1, (t - k0.time_s) / (k1.time_s - k0.time_s)
 

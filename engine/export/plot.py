@@ -31,6 +31,7 @@ BACKGROUND: Final = (255, 255, 255)
 AXIS: Final = (60, 60, 60)
 GRID: Final = (225, 225, 225)
 _MARGIN: Final = 48
+MAX_SAMPLES: Final = 20000  # per curve
 
 
 def plot_image(anim: Animation, size: tuple[int, int] = (960, 720), samples_per_s: float = 200.0) -> Any:
@@ -54,7 +55,8 @@ def plot_image(anim: Animation, size: tuple[int, int] = (960, 720), samples_per_
     draw = ImageDraw.Draw(img)
     t0, t1 = anim.start_s, anim.end_s
     t1 = t1 if t1 > t0 else t0 + 1.0
-    n = max(2, int((t1 - t0) * samples_per_s))
+    # Far more samples than pixels on long takes would only cost time.
+    n = max(2, min(int((t1 - t0) * samples_per_s), MAX_SAMPLES))
     times = [t0 + (t1 - t0) * i / n for i in range(n + 1)]
     curves = {name: [evaluate(anim.tracks[name], t) for t in times] for name in anim.tracks if anim.tracks[name].keys}
 
