@@ -1,0 +1,463 @@
+"""The window rendered for real under pyglet's headless EGL mode: pixels of real frames.
+
+Pixels are read from the window's colour buffer (pyglet's buffer manager) right after a
+frame is drawn, or from the PNG that ``render_screenshot`` / ``save_screenshot`` write.
+Expected positions come from the window's ``Layout``; expected colours from
+``penwalk.view.palette`` or, for the floor plan, from the plan image itself.
+"""
+
+import asyncio
+import math
+
+import pytest
+from PIL import Image
+
+from penwalk.footprints import Footprint, load_take
+from penwalk.stride import StrideChecker
+from penwalk.view import palette
+from penwalk.view.footshape import sole_length_px
+from penwalk.view.hud import banner_rect
+from penwalk.view.layout import heading_vector
+from penwalk.view.pens import pen_marker
+from penwalk.view.plan import DEMO_PLAN, demo_floorplan_path
+from penwalk.view.session import StaticSession
+from penwalk.view.timeline import rows
+from penwalk.view.tone import CountingTone
+from penwalk.view.window import PenwalkWindow, render_screenshot, run_window
+
+W, H = 800, 600
+
+
+class Frame:
+    """RGBA pixels of the colour buffer, addressed in window coordinates (y up)."""
+
+    def __init__(self, image):
+        self.w, self.h = image.width, image.height
+        self.data = image.get_data("RGBA", image.width * 4)
+
+    def __call__(self, x, y):
+        i = (int(round(y)) * self.w + int(round(x))) * 4
+        return tuple(self.data[i:i + 4])
+
+
+def draw(win):
+    """Step the window once and read back the frame it drew."""
+    import pyglet
+
+    win.window.switch_to()
+    win.window.dispatch_events()
+    win.draw()
+    frame = Frame(pyglet.image.get_buffer_manager().get_color_buffer().get_image_data())
+    win.window.flip()
+    return frame
+
+
+def near(frame, x, y, colour, r=1, tol=20):
+    """Whether ``colour`` is within ``r`` pixels horizontally of (x, y) (thin lines land on either side)."""
+    return any(close_to(frame(x + dx, y), colour, tol) for dx in range(-r, r + 1))
+
+
+def close_to(a, b, tol=6):
+    return all(abs(int(p) - int(q)) <= tol for p, q in zip(a[:3], b[:3], strict=True))
+
+
+@pytest.fixture
+def session():
+    return StaticSession()
+
+
+@pytest.fixture
+def make_window():
+    made = []
+
+    def make(session, **kw):
+        kw.setdefault("tone", CountingTone())
+        win = PenwalkWindow(session, width=W, height=H, headless=True, **kw)
+        made.append(win)
+        return win
+
+    yield make
+    for win in made:
+        win.close()
+
+
+def foot(i, which, x, y, heading=0.0, start=None):
+    start = i * 0.5 if start is None else start
+    return Footprint(i, which, start, start + 0.65, x, y, heading, serial=1 if which == "left" else 2)
+
+
+def sole_point(win, fp, along=0.2):
+    """A window point inside the sole: ``along`` foot lengths from its centre toward the toes."""
+    lay = win.layout()
+    x, y = lay.to_screen(fp.x_mm, fp.y_mm)
+    length = sole_length_px(win.session.take.scale, lay.px_per_mm)
+    hx, hy = heading_vector(fp.heading_deg)
+    return x + hx * along * length, y + hy * along * length
+
+
+# -- floor --------------------------------------------------------------------------------
+
+
+def test_floor_plan_pixels_land_at_their_tablet_positions(session, make_window):
+    plan = Image.open(demo_floorplan_path()).convert("RGB")
+    kx, ky = plan.width / DEMO_PLAN.width_mm, plan.height / DEMO_PLAN.height_mm
+    win = make_window(session, floorplan=demo_floorplan_path())
+    frame, lay = draw(win), win.layout()
+    checked, colours = 0, set()
+    for gx in range(8, 300, 9):
+        for gy in range(8, 236, 9):
+            px, py = gx * kx, gy * ky
+            block = {plan.getpixel((min(plan.width - 1, int(px) + dx), min(plan.height - 1, int(py) + dy)))
+                     for dx in range(-8, 9) for dy in range(-8, 9)}
+            if len(block) != 1:  # near an edge of the drawing: filtering blurs it
+                continue
+            (expected,) = block
+            got = frame(*lay.to_screen(gx, gy))
+            assert close_to(got, expected), f"plan ({gx}, {gy}) mm: {got} on screen, {expected} in the image"
+            checked += 1
+            colours.add(expected)
+    assert checked > 200 and len(colours) >= 6  # rooms, walls, furniture all sampled
+
+
+def test_grid_and_scale_bar_without_a_floor_plan(session, make_window):
+    win = make_window(session)
+    frame, lay = draw(win), win.layout()
+    step_m = win.scene.floor.grid_step_m
+    step_mm = step_m / session.take.mapping.metres_per_mm
+    cx, cy = lay.to_screen(SPEC_W / 2, SPEC_H / 2)
+    # the world axes through the centre are major lines, a minor line one step off, paper in between
+    assert near(frame, cx, cy + 37, palette.GRID_MAJOR)
+    assert near(frame, cx + lay.mm_to_px(step_mm), cy + 37, palette.GRID)
+    assert not near(frame, cx + lay.mm_to_px(step_mm), cy + 37, palette.GRID_MAJOR)
+    assert frame(cx + lay.mm_to_px(step_mm / 2), cy + lay.mm_to_px(step_mm / 2))[:3] == palette.PAPER[:3]
+    bar_px = win.scene.floor.bar_m / session.take.mapping.metres_per_mm * lay.px_per_mm
+    a = lay.area
+    assert frame(a.x + 12 + bar_px / 2, a.y + 14)[:3] == palette.SCALE_BAR[:3]
+    assert frame(a.x + 12 + bar_px + 4, a.y + 14)[:3] != palette.SCALE_BAR[:3]
+
+
+SPEC_W, SPEC_H = 304.8, 240.6
+
+
+# -- footprints ---------------------------------------------------------------------------
+
+
+def test_footprints_appear_at_their_positions_in_their_colours(session, make_window):
+    win = make_window(session)
+    left = session.add_footprint(foot(0, "left", 100.0, 150.0, heading=0.0))
+    right = session.add_footprint(foot(1, "right", 115.0, 130.0, heading=90.0))  # toes to the left
+    frame = draw(win)
+    assert frame(*sole_point(win, left, 0.2))[:3] == palette.LEFT[:3]
+    assert frame(*sole_point(win, left, -0.3))[:3] == palette.LEFT[:3]  # heel
+    assert frame(*sole_point(win, left, 0.7))[:3] != palette.LEFT[:3]  # beyond the toes
+    assert frame(*sole_point(win, right, 0.3))[:3] == palette.RIGHT[:3]  # toward the left of the screen
+    rx, ry = win.layout().to_screen(right.x_mm, right.y_mm)
+    length = sole_length_px(session.take.scale, win.layout().px_per_mm)
+    assert frame(rx, ry + 0.35 * length)[:3] != palette.RIGHT[:3]  # across a sideways foot: floor
+    assert frame(rx - 0.35 * length, ry)[:3] == palette.RIGHT[:3]
+
+
+def test_footprints_are_numbered(session, make_window):
+    win = make_window(session)
+    fp = session.add_footprint(foot(0, "left", 150.0, 120.0))
+    frame, lay = draw(win), win.layout()
+    x, y = lay.to_screen(fp.x_mm, fp.y_mm)
+    length = sole_length_px(session.take.scale, lay.px_per_mm)
+    nx = x - (0.22 * length + 7)  # the left foot's number sits on its outer (left) side
+    dark = [frame(nx + dx, y + dy) for dx in range(-5, 6) for dy in range(-6, 7)]
+    assert sum(1 for p in dark if max(p[:3]) < 120) >= 4  # glyph ink on the paper
+
+
+def test_undo_key_removes_the_footprint(session, make_window):
+    win = make_window(session)
+    first = session.add_footprint(foot(0, "left", 100.0, 150.0))
+    second = session.add_footprint(foot(1, "right", 110.0, 130.0))
+    frame = draw(win)
+    assert frame(*sole_point(win, second))[:3] == palette.RIGHT[:3]
+    win.window.dispatch_event("on_key_press", KEY.BACKSPACE, 0)
+    frame = draw(win)  # the key is handled in this frame's dispatch_events
+    assert session.calls == ["undo"] and len(session.take.footprints) == 1
+    assert frame(*sole_point(win, second))[:3] == palette.PAPER[:3]
+    assert frame(*sole_point(win, first))[:3] == palette.LEFT[:3]
+    assert len(win.scene.marks) == 1
+
+
+def test_many_footprints_are_drawn_incrementally(session, make_window):
+    win = make_window(session)
+    fps = [session.add_footprint(foot(i, "left" if i % 2 == 0 else "right", 20.0 + (i % 20) * 13.0,
+                                      30.0 + (i // 20) * 24.0)) for i in range(160)]
+    draw(win)
+    rebuilds = win.scene.marks.redraws
+    more = [session.add_footprint(foot(160 + i, "left", 30.0 + i * 40.0, 225.0)) for i in range(3)]
+    frame = draw(win)
+    assert win.scene.marks.redraws == rebuilds  # new footprints did not redraw the old ones
+    for fp in fps[::17] + more:
+        colour = palette.LEFT if fp.foot == "left" else palette.RIGHT
+        assert frame(*sole_point(win, fp))[:3] == colour[:3]
+
+
+# -- stride warning -----------------------------------------------------------------------
+
+
+def test_too_long_stride_turns_red_with_banner_and_tone(make_window):
+    session = StaticSession(stride=StrideChecker(leg_length_m=0.9))
+    tone = CountingTone()
+    win = make_window(session, tone=tone)
+    session.add_footprint(foot(0, "left", 150.0, 200.0))
+    ok = session.add_footprint(foot(1, "right", 156.0, 180.0))  # 0.52 m: fine
+    frame = draw(win)
+    assert tone.plays == 0 and frame(*sole_point(win, ok))[:3] == palette.RIGHT[:3]
+    b = banner_rect(win.layout())
+    assert frame(b.x + 5, b.y + 5)[:3] != palette.WARNING[:3]  # no banner yet
+    far = session.add_footprint(foot(2, "left", 150.0, 120.0))  # 60.3 mm = 1.51 m: too long
+    frame = draw(win)
+    assert tone.plays == 1 and win.scene.warnings == 1
+    assert frame(*sole_point(win, far))[:3] == palette.WARNING[:3]
+    assert frame(*sole_point(win, ok))[:3] == palette.RIGHT[:3]
+    assert frame(b.x + 5, b.y + 5)[:3] == palette.WARNING[:3]
+    assert "step 2 is 1.51 m, longer than 0.90 m" in win.scene.hud.banner
+    text = [frame(x, b.y + b.height / 2) for x in range(int(b.x), int(b.right))]
+    assert any(p[:3] == palette.WARNING_TEXT[:3] for p in text)  # the banner's words
+    session.undo()  # undoing the offending step takes its banner with it
+    frame = draw(win)
+    assert frame(b.x + 5, b.y + 5)[:3] != palette.WARNING[:3]
+    assert frame(*sole_point(win, far))[:3] == palette.PAPER[:3]
+
+
+def test_banner_expires_with_take_time(make_window):
+    session = StaticSession(stride=StrideChecker())
+    win = make_window(session)
+    session.add_footprint(foot(0, "left", 150.0, 200.0))
+    session.add_footprint(foot(1, "right", 150.0, 100.0))
+    draw(win)
+    assert win.scene.hud.banner
+    session.now += 60.0
+    for _ in range(win.scene._banner_frames + 1):
+        win.scene.update()
+    assert win.scene.hud.banner == ""
+
+
+def test_screenshot_of_a_take_restores_red_marks_and_banner(tmp_path):
+    session = StaticSession()
+    session.add_footprint(foot(0, "left", 150.0, 200.0))
+    far = session.add_footprint(foot(1, "right", 150.0, 120.0))
+    path = tmp_path / "final.png"
+    render_screenshot(session, path, size=(W, H), stride=StrideChecker())
+    img = Image.open(path).convert("RGBA")
+    assert img.size == (W, H)
+    from penwalk.view.layout import Layout
+
+    lay = Layout(W, H, session.tablet.width_mm, session.tablet.height_mm)
+    x, y = lay.to_screen(far.x_mm, far.y_mm + 1.0)
+    assert img.getpixel((round(x), H - 1 - round(y)))[:3] == palette.WARNING[:3]
+    b = banner_rect(lay)
+    assert img.getpixel((round(b.x + 5), H - 1 - round(b.y + 5)))[:3] == palette.WARNING[:3]
+
+
+# -- timeline -----------------------------------------------------------------------------
+
+
+def test_timeline_shows_stance_bars_and_double_support(session, make_window):
+    win = make_window(session)
+    session.add_footprint(foot(0, "left", 150.0, 200.0, start=1.0))  # 1.00 .. 1.65
+    session.add_footprint(foot(1, "right", 155.0, 180.0, start=1.5))  # 1.50 .. 2.15: both down 1.50 .. 1.65
+    session.now = 4.0
+    frame = draw(win)
+    r = rows(win.layout().timeline)
+    axis = win.scene.timeline.axis(session.now)
+    mid = lambda row: row.y + row.height / 2  # noqa: E731
+    gap_y = (r["right"].top + r["left"].y) / 2
+    assert frame(axis.x(1.2), mid(r["left"]))[:3] == palette.LEFT[:3]
+    assert frame(axis.x(1.2), mid(r["right"]))[:3] == palette.TIMELINE_BG[:3]
+    assert frame(axis.x(2.0), mid(r["right"]))[:3] == palette.RIGHT[:3]
+    assert frame(axis.x(1.58), gap_y)[:3] == palette.DOUBLE_SUPPORT[:3]
+    assert frame(axis.x(1.3), gap_y)[:3] != palette.DOUBLE_SUPPORT[:3]  # single support
+    assert frame(axis.x(3.0), mid(r["left"]))[:3] == palette.TIMELINE_BG[:3]
+    session.now = 20.0  # the window scrolls on: the bars leave it
+    frame = draw(win)
+    assert all(frame(axis.x(t), mid(r["left"]))[:3] == palette.TIMELINE_BG[:3] for t in (1.2, 2.0, 3.0))
+
+
+def test_live_contact_grows_a_bar(session, make_window):
+    win = make_window(session)
+    session.set_pen(7, foot="right", x_mm=150.0, y_mm=120.0, state="IN_CONTACT", pressure=0.5, t=3.0)
+    session.now = 3.0
+    draw(win)
+    session.now = 4.0
+    frame = draw(win)
+    r = rows(win.layout().timeline)
+    axis = win.scene.timeline.axis(4.0)
+    assert frame(axis.x(3.5), r["right"].y + r["right"].height / 2)[:3] == palette.RIGHT[:3]
+    assert frame(axis.x(2.5), r["right"].y + r["right"].height / 2)[:3] == palette.TIMELINE_BG[:3]
+
+
+# -- live pens ----------------------------------------------------------------------------
+
+
+def test_live_pens_show_position_pressure_tilt_and_hover(session, make_window):
+    win = make_window(session)
+    session.set_pen(1, foot="left", x_mm=80.0, y_mm=120.0, state="IN_CONTACT", pressure=1.0, tilt_x=0, tilt_y=64)
+    session.set_pen(2, foot="right", x_mm=220.0, y_mm=120.0, state="IN_CONTACT", pressure=0.0)
+    session.set_pen(3, foot=None, x_mm=150.0, y_mm=60.0, state="IN_RANGE", distance=25)
+    session.set_pen(4, foot="left", x_mm=150.0, y_mm=200.0, state="OUT_OF_RANGE")
+    frame, lay = draw(win), win.layout()
+    x1, y1 = lay.to_screen(80.0, 120.0)
+    x2, y2 = lay.to_screen(220.0, 120.0)
+    assert frame(x1, y1)[:3] == palette.LEFT[:3] and frame(x2, y2)[:3] == palette.RIGHT[:3]
+    # full pressure: ring at 24 px; no pressure: ring at 6 px
+    assert frame(x1 - 24, y1)[:3] == palette.LEFT[:3] and frame(x2 - 24, y2)[:3] == palette.PAPER[:3]
+    assert frame(x2 - 6, y2)[:3] == palette.RIGHT[:3]
+    # tilt forwards: a line up the screen; nothing below
+    assert frame(x1, y1 + 15)[:3] == palette.LEFT[:3] and frame(x1, y1 - 15)[:3] == palette.PAPER[:3]
+    # hovering, unbound: a grey halo, blended over the paper with the opacity of its height
+    x3, y3 = lay.to_screen(150.0, 60.0)
+    marker = pen_marker(session.pens[3])
+    a = marker.halo_alpha / 255
+    blend = tuple(round(p * (1 - a) + g * a) for p, g in zip(palette.PAPER[:3], palette.UNBOUND[:3], strict=True))
+    assert close_to(frame(x3 + marker.halo_px - 3, y3), blend, 3)
+    assert frame(x3 + marker.halo_px + 3, y3)[:3] == palette.PAPER[:3]
+    x4, y4 = lay.to_screen(150.0, 200.0)
+    assert frame(x4, y4)[:3] == palette.PAPER[:3]  # out of range: not shown
+    session.pens[1].state = "OUT_OF_RANGE"
+    frame = draw(win)
+    assert frame(x1, y1)[:3] == palette.PAPER[:3]
+
+
+# -- status -------------------------------------------------------------------------------
+
+
+def test_status_line_shows_the_session_status(session, make_window):
+    win = make_window(session)
+    session.status.update(device="XD-0912-U", reports_per_s={"left": 100.0}, dropped=3, latency_p99_ms=2.0,
+                          recording=True, full_frame=True)
+    frame, lay = draw(win), win.layout()
+    assert win.scene.hud.status_text == ("XD-0912-U | L 100/s | dropped 3 | latency p99 2.0 ms | REC | "
+                                         "full-frame on")
+    s = lay.status
+    assert frame(s.x + 6, s.y + s.height / 2)[:3] == palette.RECORDING[:3]  # the recording dot
+    lit = [frame(x, s.y + s.height / 2) for x in range(int(s.x + 16), int(s.x + 300))]
+    assert sum(1 for p in lit if p[0] > 150) > 10  # text drawn
+    session.toggle_recording()
+    frame = draw(win)
+    assert frame(s.x + 6, s.y + s.height / 2)[:3] == palette.BACKGROUND[:3]
+
+
+# -- keys ---------------------------------------------------------------------------------
+
+from pyglet.window import key as KEY  # noqa: E402
+
+
+def test_keys_call_the_session(session, make_window, tmp_path):
+    session.save_path = str(tmp_path / "take.footprints.json")
+    session.add_footprint(foot(0, "left", 150.0, 120.0))
+    session.set_pen(1, foot="left", state="IN_RANGE")
+    win = make_window(session)
+    presses = [(KEY.SPACE, 0), (KEY.F, 0), (KEY.S, 0), (KEY.S, KEY.MOD_CTRL), (KEY.F, KEY.MOD_CTRL),
+               (KEY.BACKSPACE, 0), (KEY.SPACE, 0)]
+    for symbol, mods in presses:
+        win.window.dispatch_event("on_key_press", symbol, mods)
+    assert session.calls == []  # queued: handled at the next frame's dispatch_events
+    win.step()
+    assert session.calls == ["toggle_recording", "toggle_full_frame", "swap_feet", "save", "undo",
+                             "toggle_recording"]
+    assert session.pens[1].foot == "right" and session.status["full_frame"] is True
+    assert len(load_take(session.save_path).footprints) == 1  # saved before the undo
+    assert not win.has_exit
+
+
+def test_escape_quits_and_closes(session, make_window):
+    win = make_window(session)
+
+    async def main():
+        stop = asyncio.Event()
+        task = asyncio.create_task(run_window(win, stop))
+        await asyncio.sleep(0)
+        win.window.dispatch_event("on_key_press", KEY.ESCAPE, 0)
+        return await asyncio.wait_for(task, timeout=30)  # a hang guard, not a timing check
+
+    frames = asyncio.run(main())
+    assert session.calls == ["request_quit"] and session.quit_requested
+    assert win.closed and frames >= 1
+
+
+def test_close_button_quits(session, make_window):
+    win = make_window(session)
+    win.window.dispatch_event("on_close")
+    win.step()
+    assert session.calls == ["request_quit"] and win.has_exit
+
+
+# -- asyncio stepping during a replay -----------------------------------------------------
+
+
+def test_window_runs_beside_a_replay_task(tmp_path, make_window):
+    """An engine-like task commits footprints while run_window steps; the final frame shows them all."""
+    session = StaticSession(stride=StrideChecker())
+    tone = CountingTone()
+    win = make_window(session, tone=tone)
+    steps = [("left" if i % 2 == 0 else "right", 140.0 + (i % 2) * 12.0, 220.0 - i * 16.0) for i in range(12)]
+    steps[9] = (steps[9][0], steps[9][1], steps[9][2] - 45.0)  # one leap
+
+    async def replay(stop):
+        for i, (which, x, y) in enumerate(steps):
+            session.set_pen(1 if which == "left" else 2, foot=which, x_mm=x, y_mm=y, state="IN_CONTACT",
+                            pressure=0.6, t=i * 0.5)
+            session.add_footprint(foot(i, which, x, y))
+            await asyncio.sleep(0.01)
+        while win.frames < 3:  # let the window catch up with the last footprint
+            await asyncio.sleep(0.01)
+        win.save_screenshot(tmp_path / "replay.png")
+        stop.set()
+
+    async def main():
+        stop = asyncio.Event()
+        return await asyncio.gather(run_window(win, stop, fps=120), replay(stop))
+
+    frames, _ = asyncio.run(main())
+    assert frames >= 3 and win.closed
+    img = Image.open(tmp_path / "replay.png").convert("RGBA")
+    from penwalk.view.layout import Layout
+
+    lay = Layout(W, H, session.tablet.width_mm, session.tablet.height_mm)
+    length = sole_length_px(session.take.scale, lay.px_per_mm)
+    red = 0
+    for fp in session.take.footprints:
+        x, y = lay.to_screen(fp.x_mm, fp.y_mm)
+        y += 0.2 * length
+        got = img.getpixel((round(x), H - 1 - round(y)))[:3]
+        warned = fp.index == 9  # the leap (the step after it, from there, is fine again)
+        expected = palette.WARNING if warned else (palette.LEFT if fp.foot == "left" else palette.RIGHT)
+        assert got == expected[:3], f"footprint {fp.index}"
+        red += warned
+    assert tone.plays == red == 1
+
+
+def test_snapshot_matches_the_live_frame(session, make_window):
+    win = make_window(session, floorplan=demo_floorplan_path())
+    session.add_footprint(foot(0, "left", 100.0, 150.0))
+    frame = draw(win)
+    shot = Frame(win.snapshot())
+    for x, y in [(100, 100), (400, 300), (sole_point(win, session.take.footprints[0]))]:
+        assert shot(x, y) [:3] == frame(x, y)[:3]
+
+
+def test_missing_floor_plan_is_a_clear_error(session):
+    from penwalk.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="nope.png: no such file"):
+        PenwalkWindow(session, floorplan="nope.png", headless=True)
+
+
+def test_render_screenshot_writes_a_png(tmp_path):
+    session = StaticSession()
+    fp = session.add_footprint(foot(0, "right", 152.4, 120.3))
+    path = tmp_path / "shot.png"
+    render_screenshot(session, path, floorplan=demo_floorplan_path(), size=(640, 400))
+    img = Image.open(path)
+    assert img.format == "PNG" and img.size == (640, 400)
+    from penwalk.view.layout import Layout
+
+    lay = Layout(640, 400, session.tablet.width_mm, session.tablet.height_mm)
+    x, y = lay.to_screen(fp.x_mm, fp.y_mm + 1.0)
+    assert img.convert("RGB").getpixel((round(x), 399 - round(y))) == palette.RIGHT[:3]
+    assert not math.isnan(x)
