@@ -1,5 +1,6 @@
 """`penwalk export` end to end on a footprints JSON made with penwalk.footprints.Take; the plot."""
 
+import importlib
 import importlib.util
 import json
 import sys
@@ -181,20 +182,69 @@ def test_take_stem():
     assert take_stem("walk.json") == Path("walk")
 
 
-def test_capture_input(tmp_path, capsys):
-    pipeline = importlib.util.find_spec("penwalk.pipeline")
-    simulate = importlib.util.find_spec("penwalk.simulate")
-    if pipeline is None or simulate is None:
-        pytest.skip("penwalk.pipeline.segment_capture / penwalk.simulate not available yet")
-    from penwalk import simulate as sim
+def write_walk_capture(path):
+    """A real hid-recorder capture of two pens walking: 3 left and 2 right contacts, hovering between.
 
-    if not hasattr(sim, "write_capture"):
-        pytest.skip("penwalk.simulate has no write_capture to make a capture file")
+    Built with penwalk.encode (the decoder's exact inverse) and penwalk.capture.CaptureWriter.
+    """
+    import penwalk
+    from penwalk import encode
+    from penwalk.capture import CaptureWriter
+    from penwalk.tablets import tablet_by_model
+
+    spec = tablet_by_model("XD-0912-U")
+    rdesc = (Path(penwalk.__file__).parent / "data" / "intuos2-9x12.rdesc").read_bytes()
+    # Per channel: contacts (start s, end s, x mm, y mm); the pen hovers in a straight line between them.
+    plan = {0: [(0.1, 0.5, 140.0, 150.0), (1.1, 1.5, 140.0, 120.0), (2.1, 2.5, 140.0, 90.0)],
+            1: [(0.6, 1.0, 165.0, 135.0), (1.6, 2.0, 165.0, 105.0)]}
+    with CaptureWriter(path, rdesc, spec.name, 3, spec.vendor_id, spec.product_id) as w:
+        t_ns = 0
+        for ch, serial in ((0, 0x1111), (1, 0x2222)):
+            w.write(t_ns, encode.enter(ch, tool_id=0x852, serial=serial))
+            t_ns += 5_000_000
+        for step in range(300):  # 3 s; the two pens alternate, each reports every 10 ms
+            t = step * 0.01
+            for ch in (0, 1):
+                contacts = plan[ch]
+                x, y, pressure, distance = contacts[-1][2], contacts[-1][3], 0, 12
+                for k, (a, b, cx, cy) in enumerate(contacts):
+                    if a <= t <= b:
+                        x, y, pressure, distance = cx, cy, 600, 0
+                        break
+                    if t < a:
+                        if k > 0:
+                            pa, pb, px, py = contacts[k - 1]
+                            s = (t - pb) / (a - pb)
+                            x, y = px + s * (cx - px), py + s * (cy - py)
+                        else:
+                            x, y = cx, cy
+                        break
+                # Tilt toward the tablet's top edge: toes forward, heading 0 (SPEC section 3).
+                w.write(t_ns, encode.pen(ch, x=round(x * 100), y=round(y * 100), pressure=pressure,
+                                         tilt_x=0, tilt_y=30, distance=distance))
+                t_ns += 5_000_000
+
+
+def test_capture_input_is_segmented_then_exported(tmp_path):
+    pipeline = importlib.import_module("penwalk.pipeline") if importlib.util.find_spec("penwalk.pipeline") else None
+    if pipeline is None or not hasattr(pipeline, "segment_capture"):
+        pytest.skip("penwalk.pipeline.segment_capture is not available")
     capture = tmp_path / "walk.hid"
-    sim.write_capture(capture, path="straight", steps=6, seed=1)
-    assert run_cli(capture, "--keyframes", tmp_path / "k.json") == 0
+    write_walk_capture(capture)
+    assert run_cli(capture, "--keyframes", tmp_path / "k.json", "--gltf", tmp_path / "walk.glb",
+                   "--scale", "25") == 0
     anim = read_keyframes(tmp_path / "k.json")
-    assert len(anim.tracks["pelvis"].keys) == 6
+    assert len(anim.tracks["pelvis"].keys) == 5
+    left = anim.tracks["left_foot"].keys
+    assert len(left) == 6 and len(anim.tracks["right_foot"].keys) == 4
+    # The first left contact at tablet (140, 150) mm: world ((140 - 152.4) * 0.025, (120.3 - 150) * 0.025).
+    assert left[0].position == pytest.approx((-0.31, -0.7425, 0.0))
+    assert left[0].time_s == pytest.approx(0.1, abs=0.02)
+    assert all(k.heading_deg == pytest.approx(0.0, abs=1.0) for k in left)
+    expected = synthesize(pipeline.segment_capture(capture, None, scale=25.0, fps=30.0))
+    assert anim.tracks["left_foot"].keys == expected.tracks["left_foot"].keys
+    (report,) = validate(tmp_path / "walk.glb")
+    assert_clean(report)
 
 
 # --- the plot ---------------------------------------------------------------------------------------
