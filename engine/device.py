@@ -93,11 +93,13 @@ UDEV_RULES_DIR: Final = "/etc/udev/rules.d"
 
 
 class Decoder(Protocol):
-    """The part of a decoder (reference or native) that tool recovery needs."""
+    """The part of a decoder (reference or native) that tool recovery needs.
+
+    The native reader (``penwalk._intuos.Reader``) qualifies too: it has
+    ``take_feature5_requests`` and ``inject_feature5(reply)`` instead of ``feed_feature5``.
+    """
 
     def take_feature5_requests(self) -> int: ...  # noqa: D102
-
-    def feed_feature5(self, reply: bytes, t_ns: int) -> np.ndarray: ...  # noqa: D102
 
 
 # -- backend and udev rule ------------------------------------------------------------------
@@ -355,8 +357,12 @@ def _handle_error(handle: Any) -> str:
 
 
 def _default_open_fd(node: str) -> int:
-    """A non-blocking read-only descriptor on the hidraw node, for the native reader."""
-    return os.open(node, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    """A non-blocking descriptor on the hidraw node for the native reader.
+
+    Read-write like hidapi's own (``hid_open_path``), so the reader's ``HIDIOCGFEATURE``
+    ioctl (GET_FEATURE 5 in ``hidraw=True`` mode) is allowed whatever the kernel checks.
+    """
+    return os.open(node, os.O_RDWR | os.O_NONBLOCK | os.O_CLOEXEC)
 
 
 class Tablet:
@@ -546,16 +552,33 @@ class Tablet:
             except (OSError, ValueError) as exc:
                 raise self._mark_lost("GET_FEATURE 5", exc) from exc
 
-    def recover_tools(self, decoder: Decoder, t_ns: int) -> np.ndarray:
-        """Answer the decoder's GET_FEATURE 5 requests (one reply per requesting channel).
+    def recover_tools(self, target: Decoder, t_ns: int = 0) -> np.ndarray:
+        """Answer GET_FEATURE 5 requests (one reply per requesting channel).
 
         Which channel a reply describes comes from the reply itself (PROTOCOL.md section 2).
 
+        Args:
+            target: a decoder (``feed_feature5``: the records are returned) or the native
+                reader (``inject_feature5``: its thread decodes the reply and publishes the
+                record through the ring).  A reader in ``hidraw=True`` mode issues the
+                ioctl itself and never asks.
+            t_ns: time stamp for the recovered records (decoders only).
+
         Returns:
-            The recovered enter records (``SAMPLE_DTYPE``; empty when nothing was asked).
+            The recovered enter records (``SAMPLE_DTYPE``; empty when nothing was asked or
+            the target is a reader).
         """
-        wanted = decoder.take_feature5_requests()
-        parts = [decoder.feed_feature5(self.get_current_tool(), t_ns) for bit in (1, 2) if wanted & bit]
+        wanted = target.take_feature5_requests()
+        parts = []
+        for bit in (1, 2):
+            if not wanted & bit:
+                continue
+            reply = self.get_current_tool()
+            feed = getattr(target, "feed_feature5", None)
+            if feed is not None:
+                parts.append(feed(reply, t_ns))
+            else:
+                target.inject_feature5(reply)  # type: ignore[attr-defined]
         return np.concatenate(parts) if parts else np.zeros(0, SAMPLE_DTYPE)
 
     # -- input reports
@@ -577,7 +600,7 @@ class Tablet:
         return bytes(data)
 
     def fileno(self) -> int:
-        """A non-blocking read-only descriptor on the node, for the native reader (opened once).
+        """A non-blocking read-write descriptor on the node, for the native reader (opened once).
 
         The tablet owns it: :meth:`close` closes it, so stop the reader first.  On real
         hidraw an unplug makes ``read`` fail with ``EIO`` and ``poll`` report

@@ -34,6 +34,9 @@ from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
 
+from penwalk import encode
+from penwalk.decode import parse_enter
+
 WACOM = 0x056A
 XD_0912_U = 0x0043
 READBACK_FAILED = 0x00  # what a tablet still in boot mode answers for feature 2 (assumed)
@@ -66,34 +69,18 @@ class FakeClock:
 
 def enter_packet(channel: int, tool_id: int, serial: int) -> bytes:
     """A 10-byte enter-proximity report (PROTOCOL.md 4.1)."""
-    d = bytearray(10)
-    d[0] = 0x02
-    d[1] = 0xC2 | (channel & 1)
-    d[2] = (tool_id >> 4) & 0xFF
-    d[3] = ((tool_id & 0x0F) << 4) | ((serial >> 28) & 0x0F)
-    d[4] = (serial >> 20) & 0xFF
-    d[5] = (serial >> 12) & 0xFF
-    d[6] = (serial >> 4) & 0xFF
-    d[7] = ((serial & 0x0F) << 4) | ((tool_id >> 16) & 0x0F)
-    d[8] = ((tool_id >> 8) & 0xF0)
-    return bytes(d)
+    return encode.enter(channel, tool_id, serial)
 
 
 def exit_packet(channel: int) -> bytes:
     """A 10-byte exit-proximity report (PROTOCOL.md 4.2)."""
-    return bytes([0x02, 0x80 | (channel & 1)]) + bytes(8)
+    return encode.exit(channel)
 
 
 def pen_packet(channel: int, x: int, y: int, pressure: int = 0, tilt_x: int = 0, tilt_y: int = 0,
                distance: int = 0) -> bytes:
     """A 10-byte general pen packet (PROTOCOL.md 4.3, 4.4), in proximity, no switches."""
-    tx = tilt_x + 64
-    ty = tilt_y + 64
-    return bytes([
-        0x02, 0xE0 | (channel & 1), (x >> 8) & 0xFF, x & 0xFF, (y >> 8) & 0xFF, y & 0xFF,
-        (pressure >> 2) & 0xFF, ((pressure & 0x03) << 6) | ((tx >> 1) & 0x3F), ((tx & 1) << 7) | (ty & 0x7F),
-        (distance & 0x1F) << 3,
-    ])
+    return encode.pen(channel, x, y, pressure, tilt_x, tilt_y, distance)
 
 
 class FakeIntuos2:
@@ -153,7 +140,7 @@ class FakeIntuos2:
         d1 = report[1]
         channel = d1 & 1
         if (d1 & 0xFC) == 0xC0:
-            self._events.append((t_ns, "enter", channel, _enter_fields(report)))
+            self._events.append((t_ns, "enter", channel, parse_enter(report)))
         elif (d1 & 0xFE) == 0x80:
             self._events.append((t_ns, "exit", channel, None))
         else:
@@ -164,7 +151,7 @@ class FakeIntuos2:
             return None
         # Boot mouse: left button while the pen presses (pressure as in PROTOCOL.md 4.4).
         pressure = (report[6] << 2) | (report[7] >> 6)
-        return bytes([0x01, 0x01 if pressure > 10 else 0x00, 0, 0, 0])
+        return encode.boot_mouse(buttons=0x01 if pressure > 10 else 0x00)
 
     def emit(self, report: bytes) -> None:
         """Send one report now (at the clock's current time)."""
@@ -257,7 +244,7 @@ class FakeIntuos2:
         if channel is None:
             return bytes([5]) + bytes(8)
         tool_id, serial = tools[channel]
-        return bytes([5]) + enter_packet(channel, tool_id, serial)[1:9]
+        return encode.feature5(channel, tool_id, serial)
 
     # -- enumeration entries (one per top-level collection, as hidapi's hidraw backend does)
 
@@ -268,13 +255,6 @@ class FakeIntuos2:
             "interface_number": 0, "bus_type": 1,
         }
         return [dict(base, usage_page=0x01, usage=0x02), dict(base, usage_page=0x0D, usage=0x01)]
-
-
-def _enter_fields(report: bytes) -> tuple[int, int]:
-    d = report
-    tool_id = (d[2] << 4) | (d[3] >> 4) | ((d[7] & 0x0F) << 16) | ((d[8] & 0xF0) << 8)
-    serial = ((d[3] & 0x0F) << 28) | (d[4] << 20) | (d[5] << 12) | (d[6] << 4) | (d[7] >> 4)
-    return tool_id, serial
 
 
 class FakeDevice:

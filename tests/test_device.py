@@ -577,3 +577,52 @@ def test_tablet_rejects_unsupported_info(fake):
 def test_permission_check_ignores_absent_and_non_path_nodes(tmp_path):
     device.check_permission("DevSrvsID:4294968934")  # macOS-style path
     device.check_permission(str(tmp_path / "missing"))  # the backend's open reports it
+
+
+# -- the native reader on the tablet's descriptor -------------------------------------------
+
+
+def _wait_for(predicate, what: str, timeout_s: float = 10.0) -> None:
+    """Poll until predicate() holds; the timeout only keeps a hang from blocking the suite."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.001)
+
+
+def test_native_reader_on_the_tablet_fd_recovers_tools_and_mode(fake):
+    if os.environ.get("PENWALK_PUREPYTHON") == "1":
+        pytest.skip("PENWALK_PUREPYTHON=1: the native reader is not used")
+    _intuos = pytest.importorskip("penwalk._intuos", reason="native extension not built")
+    backend, dev = fake
+    dev.emit(V1)  # the pen was in proximity before the switch: its enter went nowhere
+    with open_tablet(backend=backend) as t:
+        ring = _intuos.Ring(64)
+        reader = _intuos.Reader(t.fileno(), ring).start()
+        try:
+            dev.emit(V2)  # data on a channel with no known tool: dropped, GET_FEATURE 5 wanted
+            _wait_for(lambda: reader.stats()["decoder_feature5_requests"] == 1, "the feature 5 request")
+            assert len(t.recover_tools(reader)) == 0  # injected: the reader publishes the record
+            _wait_for(lambda: len(ring) == 1, "the recovered enter")
+            (enter,) = ring.drain()
+            assert enter["kind"] == Kind.ENTER and enter["flags"] & Flag.FEATURE5
+            assert int(enter["serial"]) == SERIAL and dev.get_features.count(5) == 1
+            dev.emit(V2)
+            _wait_for(lambda: len(ring) == 1, "the pen sample")
+            (pen,) = ring.drain()
+            assert int(pen["serial"]) == SERIAL and int(pen["pressure"]) == 512
+
+            dev.lose_mode()
+            dev.emit(V2)  # now a boot-mouse report: the decoder forgets the pen
+            _wait_for(lambda: reader.stats()["mode_lost"] == 1, "the mode loss")
+            assert reader.take_mode_lost() is True
+            t.redo_mode_switch()
+            assert dev.mode == 2 and t.mode_switches == 2
+            _wait_for(lambda: len(ring) == 1, "the implicit exit")
+            (gone,) = ring.drain()
+            assert gone["kind"] == Kind.EXIT and gone["flags"] & Flag.IMPLICIT
+
+            dev.unplug()
+            _wait_for(lambda: reader.state == "device_lost", "the disconnect")
+        finally:
+            reader.stop()
