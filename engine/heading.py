@@ -87,20 +87,28 @@ def tilt_heading(
     Returns:
         Degrees in (-180, 180], or None when no sample carries a direction.
     """
+    ux, uy = unit_tilt(tilt_x, tilt_y, min_tilt)
+    return heading_of_resultant(float(ux.sum()), float(uy.sum()), len(ux), backward=backward)
+
+
+def unit_tilt(tilt_x: np.ndarray, tilt_y: np.ndarray, min_tilt: float = MIN_TILT) -> tuple[np.ndarray, np.ndarray]:
+    """Unit tilt direction vectors per sample; (0, 0) for samples below ``min_tilt``.
+
+    The segmenter computes these once per batch and sums them per footprint.
+    """
     tx = np.asarray(tilt_x, dtype=np.float64)
     ty = np.asarray(tilt_y, dtype=np.float64)
-    mag = np.hypot(tx, ty)
-    keep = mag >= min_tilt
-    if min_tilt <= 0:
-        keep &= mag > 0
-    n = int(np.count_nonzero(keep))
-    if n == 0:
+    mag = np.sqrt(tx * tx + ty * ty)
+    keep = mag >= max(min_tilt, 1e-12)  # a zero vector has no direction whatever min_tilt is
+    inv = np.divide(1.0, mag, out=np.zeros_like(mag), where=keep)
+    return tx * inv, ty * inv
+
+
+def heading_of_resultant(sum_x: float, sum_y: float, n: int, *, backward: bool = False) -> float | None:
+    """Heading of a sum of ``n`` unit tilt vectors; None if it is empty or cancels out."""
+    if n == 0 or math.hypot(sum_x, sum_y) <= _MIN_RESULTANT * n:
         return None
-    ux = float((tx[keep] / mag[keep]).sum())
-    uy = float((ty[keep] / mag[keep]).sum())
-    if math.hypot(ux, uy) <= _MIN_RESULTANT * n:
-        return None
-    heading = math.degrees(math.atan2(-ux, uy))
+    heading = math.degrees(math.atan2(-sum_x, sum_y))
     return _fold(heading + 180.0 if backward else heading)
 
 

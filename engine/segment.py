@@ -105,7 +105,7 @@ from .binding import DEFAULT_WALKING_DIRECTION, FirstStep, choose_left, walking_
 from .errors import ParameterError
 from .events import ENGINE_EVENTS, EventDispatcher
 from .footprints import Foot, Footprint, Take
-from .heading import rotation_heading, tilt_heading, travel_heading
+from .heading import heading_of_resultant, rotation_heading, travel_heading, unit_tilt
 
 
 class State(enum.StrEnum):
@@ -302,13 +302,21 @@ class _Piece:
         self.first_heading: float | None = None
         self.xs: list[np.ndarray] = []
         self.ys: list[np.ndarray] = []
-        self.hx: list[np.ndarray] = []  # tilt x (pens) ...
-        self.hy: list[np.ndarray] = []  # ... and tilt y
+        self.hx: list[np.ndarray] = []  # unit tilt vectors x (pens; 0 below min_tilt) ...
+        self.hy: list[np.ndarray] = []  # ... and y
         self.rot: list[np.ndarray] = []  # rotation of ROTATION records (4D mouse)
         self.status = "open"  # then "confirmed" | "pending" (contact not yet long enough) | "short"
         self.fp: Footprint | None = None
         self.own_heading: float | None = None
         self.seq = 0
+
+
+def _median(a: np.ndarray) -> float:
+    """Median of a non-empty array (np.median's result, without its overhead on short arrays)."""
+    a = np.sort(a)
+    n = len(a)
+    mid = n // 2
+    return float(a[mid]) if n % 2 else (float(a[mid - 1]) + float(a[mid])) / 2.0
 
 
 _Emit = Callable[[int, int, "_PenMachine", Any], None]
@@ -485,7 +493,8 @@ class _PenMachine:
         hy: _A | None = None
         rot: _Rot | None = None
         if rot_mask is None:
-            hx, hy = rec["tilt_x"], rec["tilt_y"]
+            tx, ty = rec["tilt_x"], rec["tilt_y"]
+            hx, hy = unit_tilt(tx, ty, self.cfg.min_tilt)
         else:
             rot = (rec["rotation"], rot_mask)
         start = 0 if was else -1
@@ -514,7 +523,7 @@ class _PenMachine:
         self.confirmed = False
         piece = _Piece(self.serial, self.contact_id, int(t[s]), int(x[s]), int(y[s]), False, truncated)
         if hx is not None:
-            piece.first_heading = self._tilt_heading(hx[s : s + 1], hy[s : s + 1])
+            piece.first_heading = self._tilt_heading_one(hx, hy, s)
         if truncated:
             self.counts["truncated"] += 1
         self.piece = piece
@@ -552,7 +561,7 @@ class _PenMachine:
             self.go("slide")
             piece = _Piece(self.serial, self.contact_id, int(t[i]), int(x[i]), int(y[i]), True, False)
             if hx is not None:
-                piece.first_heading = self._tilt_heading(hx[i : i + 1], hy[i : i + 1])
+                piece.first_heading = self._tilt_heading_one(hx, hy, i)
             self.piece = piece
             emit(int(g[i]), _A_DOWN, self, piece)
             pfrom, lo = i, i + 1
@@ -595,8 +604,9 @@ class _PenMachine:
         self.piece = None
         emit(g, _A_UP, self, piece)
 
-    def _tilt_heading(self, hx: np.ndarray, hy: np.ndarray) -> float | None:
-        return tilt_heading(hx, hy, min_tilt=self.cfg.min_tilt, backward=self.cfg.backward)
+    def _tilt_heading_one(self, hx: np.ndarray, hy: np.ndarray, i: int) -> float | None:
+        """Heading of one sample's unit tilt vector (the provisional heading at touch-down)."""
+        return heading_of_resultant(float(hx[i]), float(hy[i]), 1, backward=self.cfg.backward)
 
     def close_piece(self, piece: _Piece) -> None:
         """Compute position and own heading of a closed piece from its raw samples."""
@@ -606,10 +616,13 @@ class _PenMachine:
             piece.fp.x_mm, piece.fp.y_mm = piece.ax / cpm, piece.ay / cpm  # type: ignore[union-attr]
         else:
             ys = piece.ys[0] if len(piece.ys) == 1 else np.concatenate(piece.ys)
-            piece.fp.x_mm = float(np.median(xs)) / cpm  # type: ignore[union-attr]
-            piece.fp.y_mm = float(np.median(ys)) / cpm  # type: ignore[union-attr]
-        if piece.hx:
-            piece.own_heading = self._tilt_heading(np.concatenate(piece.hx), np.concatenate(piece.hy))
+            piece.fp.x_mm = _median(xs) / cpm  # type: ignore[union-attr]
+            piece.fp.y_mm = _median(ys) / cpm  # type: ignore[union-attr]
+        if piece.hx:  # the circular mean of penwalk.heading.tilt_heading, from per-batch unit vectors
+            ux, uy = np.concatenate(piece.hx), np.concatenate(piece.hy)
+            piece.own_heading = heading_of_resultant(
+                float(ux.sum()), float(uy.sum()), len(ux), backward=self.cfg.backward
+            )
             if piece.own_heading is not None:
                 self.counts["heading_tilt"] += 1
         elif piece.rot:
