@@ -13,7 +13,6 @@ import argparse
 import time
 
 import numpy as np
-
 from penwalk import SAMPLE_DTYPE, Kind, Take, ToolClass
 from penwalk.segment import Segmenter, SegmenterParams
 
