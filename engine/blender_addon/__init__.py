@@ -1,0 +1,58 @@
+"""penwalk's Blender add-on: File > Import of penwalk footprints and keyframes.
+
+>>> from penwalk.blender_addon import ADDON_MODULE, bl_info
+>>> ADDON_MODULE, bl_info["category"], bl_info["blender"]
+('penwalk_blender', 'Import-Export', (5, 0, 0))
+
+Install: ``penwalk blender-addon -o penwalk_blender.zip``, then in Blender Edit >
+Preferences > Add-ons > Install from Disk (the zip), and enable "penwalk".  It is a
+legacy add-on (a ``bl_info`` dictionary, no ``blender_manifest.toml``), which Blender
+4.2 and later still install from a zip ("Installing Legacy Add-ons", Blender manual,
+Preferences > Add-ons); it was tested with Blender 5.0.1 (PyPI ``bpy``).
+
+File > Import then offers:
+
+* **penwalk footprints (.footprints.json)**: synthesises the keyframes from the
+  footprints (``penwalk.export.keyframes``, vendored into the zip) with the operator's
+  options - floor-plan scale, start frame, fps, lift, pelvis phase, pelvis weight, pelvis
+  height, and "create leg rig";
+* **penwalk keyframes (.keyframes.json)**: takes the keys of a keyframes JSON as they are
+  (start frame, fps, leg rig).
+
+Both create a collection with three empties, ``left_foot``, ``right_foot`` and
+``pelvis``, whose Bezier keyframes carry the bent tangents; the leg rig is an armature
+following the pelvis with two IK legs targeting the foot empties.  The operators are
+undoable (``bl_options = {'REGISTER', 'UNDO'}``); a file that cannot be read is reported
+with ``self.report({'ERROR'}, ...)`` and nothing is added to the scene.
+
+This package's ``__init__`` imports no bpy at module level, so ``penwalk.blender_addon``
+imports anywhere; ``register`` loads the bpy parts.  ``parse`` is bpy-free.
+"""
+
+from __future__ import annotations
+
+ADDON_MODULE = "penwalk_blender"  # the package name inside the zip, and in Blender
+
+bl_info = {
+    "name": "penwalk",
+    "author": "penwalk",
+    "version": (0, 1, 0),
+    "blender": (5, 0, 0),
+    "location": "File > Import > penwalk footprints (.footprints.json) / penwalk keyframes (.keyframes.json)",
+    "description": "Import footprints walked with two pens on a Wacom tablet as foot and pelvis animation",
+    "category": "Import-Export",
+}
+
+
+def register() -> None:
+    """Register the import operators and their File > Import menu entries (Blender)."""
+    from . import operators
+
+    operators.register()
+
+
+def unregister() -> None:
+    """Remove the import operators and menu entries (Blender)."""
+    from . import operators
+
+    operators.unregister()

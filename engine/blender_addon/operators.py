@@ -1,0 +1,158 @@
+"""The add-on's import operators and File > Import menu entries (needs bpy).
+
+Both operators parse and check the whole file first (``parse``, no bpy) and touch the
+scene only when that succeeded; if building fails half-way, what was built is removed.
+So an error leaves the scene unchanged, and a success is one undo step
+(``bl_options = {'REGISTER', 'UNDO'}``).  Errors are reported with
+``self.report({'ERROR'}, message)`` and the operator returns ``{'CANCELLED'}``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import bpy
+from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
+from bpy_extras.io_utils import ImportHelper
+
+from . import parse, scene
+
+
+def _scene_fps(context: Any) -> float:
+    render = context.scene.render
+    return render.fps / render.fps_base
+
+
+def _frame_rate(context: Any, fps: int) -> float:
+    """The frame rate to use: the option's, or the scene's when the option is 0."""
+    return float(fps) if fps > 0 else _scene_fps(context)
+
+
+class _PenwalkImport(ImportHelper):
+    start_frame: IntProperty(name="Start Frame", description="Frame of the take's time 0", default=1)
+    fps: IntProperty(
+        name="Frame Rate",
+        description="Frames per second; also set on the scene (0: keep the scene's frame rate)",
+        default=0,
+        min=0,
+        max=1000,
+    )
+    create_rig: BoolProperty(
+        name="Create Leg Rig",
+        description="Add an armature that follows the pelvis, with two IK legs targeting the foot empties",
+        default=False,
+    )
+
+    def _finish(self, context: Any, name: str, anim: Any, fps: float, pelvis_height: float) -> set[str]:
+        try:
+            built = scene.build(
+                context,
+                name,
+                anim,
+                fps=fps,
+                start_frame=float(self.start_frame),
+                rig=self.create_rig,
+                pelvis_height_m=pelvis_height,
+            )
+        except Exception as exc:  # noqa: BLE001 - any Blender failure becomes a report, not a traceback
+            self.report({"ERROR"}, f"penwalk: could not build the scene ({type(exc).__name__}: {exc})")
+            return {"CANCELLED"}
+        if self.fps > 0:  # only now: a failed import leaves the scene's frame rate alone
+            context.scene.render.fps = self.fps
+            context.scene.render.fps_base = 1.0
+        keys = sum(len(t.keys) for t in anim.tracks.values())
+        self.report({"INFO"}, f"penwalk: imported {name} ({keys} keys on 3 empties)")
+        return {"FINISHED"}
+
+
+class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
+    """Import a penwalk take (.footprints.json) as keyed foot and pelvis empties."""
+
+    bl_idname = "import_anim.penwalk_footprints"
+    bl_label = "Import penwalk footprints"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filename_ext = ".json"
+    filter_glob: StringProperty(default="*.footprints.json;*.json", options={"HIDDEN"})
+
+    scale: FloatProperty(
+        name="Floor-Plan Scale",
+        description="1 tablet mm = this many world mm (0: the take's own scale)",
+        default=0.0,
+        min=0.0,
+    )
+    lift: FloatProperty(name="Lift", description="Apex height of a foot between footprints", default=0.08,
+                        min=0.0, unit="LENGTH")
+    pelvis_phase: FloatProperty(name="Pelvis Phase", description="Where in each footprint the pelvis key falls",
+                                default=0.2, min=0.0, max=1.0)
+    pelvis_weight: FloatProperty(name="Pelvis Weight",
+                                 description="Weight of the current foot in the pelvis position (0.5 heavy, 0.6 light)",
+                                 default=0.5, min=0.0, max=1.0)
+    pelvis_height: FloatProperty(name="Pelvis Height", description="Fixed height of the pelvis", default=0.9,
+                                 min=0.0, unit="LENGTH")
+
+    def execute(self, context: Any) -> set[str]:
+        """Parse, synthesise, then build; report errors instead of raising."""
+        try:
+            take = parse.load_footprints(self.filepath)
+            fps = _frame_rate(context, self.fps)
+            anim = parse.synthesize_footprints(
+                parse.world_footprints(take, self.scale),
+                lift_m=self.lift,
+                pelvis_phase=self.pelvis_phase,
+                pelvis_weight=self.pelvis_weight,
+                pelvis_height_m=self.pelvis_height,
+                fps=fps,
+            )
+        except parse.ParseError as exc:
+            self.report({"ERROR"}, f"penwalk: {exc}")
+            return {"CANCELLED"}
+        return self._finish(context, take.name, anim, fps, self.pelvis_height)
+
+
+class IMPORT_ANIM_OT_penwalk_keyframes(bpy.types.Operator, _PenwalkImport):
+    """Import penwalk keyframes (.keyframes.json) as keyed foot and pelvis empties."""
+
+    bl_idname = "import_anim.penwalk_keyframes"
+    bl_label = "Import penwalk keyframes"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filename_ext = ".json"
+    filter_glob: StringProperty(default="*.keyframes.json;*.json", options={"HIDDEN"})
+
+    def execute(self, context: Any) -> set[str]:
+        """Parse, then build; report errors instead of raising."""
+        try:
+            anim = parse.load_keyframes(self.filepath)
+        except parse.ParseError as exc:
+            self.report({"ERROR"}, f"penwalk: {exc}")
+            return {"CANCELLED"}
+        fps = _frame_rate(context, self.fps)
+        return self._finish(context, parse.take_name(self.filepath), anim, fps, anim.params.pelvis_height_m)
+
+
+def _menu_footprints(self: Any, context: Any) -> None:
+    self.layout.operator(IMPORT_ANIM_OT_penwalk_footprints.bl_idname, text="penwalk footprints (.footprints.json)")
+
+
+def _menu_keyframes(self: Any, context: Any) -> None:
+    self.layout.operator(IMPORT_ANIM_OT_penwalk_keyframes.bl_idname, text="penwalk keyframes (.keyframes.json)")
+
+
+CLASSES = (IMPORT_ANIM_OT_penwalk_footprints, IMPORT_ANIM_OT_penwalk_keyframes)
+
+
+def register() -> None:
+    """Register the operators and append them to File > Import."""
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.TOPBAR_MT_file_import.append(_menu_footprints)
+    bpy.types.TOPBAR_MT_file_import.append(_menu_keyframes)
+
+
+def unregister() -> None:
+    """Remove the menu entries and the operators."""
+    bpy.types.TOPBAR_MT_file_import.remove(_menu_keyframes)
+    bpy.types.TOPBAR_MT_file_import.remove(_menu_footprints)
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,230 @@
+"""Run inside real Blender (PyPI bpy): install the penwalk add-on zip and import files.
+
+Usage (from tests/test_blender_addon.py)::
+
+    .venv-blender/bin/python tests/blender/check_import.py --zip penwalk_blender.zip \
+        --footprints walk.footprints.json --keyframes walk.keyframes.json --gltf walk.gltf \
+        --malformed bad1.json bad2.json --out results.json
+
+Prints nothing on success but writes one JSON object of measurements to ``--out``; the
+pytest side makes the assertions.  Each import starts from a factory-empty scene.
+Positions are read from the evaluated depsgraph after ``scene.frame_set`` at the
+(fractional) frame, i.e. what Blender itself shows at that instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import traceback
+
+import bpy
+
+ADDON = "penwalk_blender"
+TRACKS = ("left_foot", "right_foot", "pelvis")
+
+
+def fresh_scene() -> None:
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    if ADDON not in bpy.context.preferences.addons:
+        bpy.ops.preferences.addon_enable(module=ADDON)
+
+
+def snapshot() -> dict[str, list[str]]:
+    return {
+        "objects": sorted(o.name for o in bpy.data.objects),
+        "actions": sorted(a.name for a in bpy.data.actions),
+        "collections": sorted(c.name for c in bpy.data.collections),
+        "armatures": sorted(a.name for a in bpy.data.armatures),
+    }
+
+
+def world_position(obj, frame: float) -> list[float]:
+    scene = bpy.context.scene
+    whole = math.floor(frame)
+    scene.frame_set(int(whole), subframe=frame - whole)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    return list(obj.evaluated_get(depsgraph).matrix_world.translation)
+
+
+def find_tracks(by_property: bool) -> dict[str, object]:
+    found = {}
+    for obj in bpy.data.objects:
+        name = obj.get("penwalk_track") if by_property else obj.name
+        if name in TRACKS:
+            found[name] = obj
+    return found
+
+
+def sample_keys(objs: dict[str, object], key_times: dict[str, list[float]], fps: float, offset: float) -> dict:
+    """Each track's position at each of its own key times."""
+    return {
+        name: [world_position(objs[name], offset + t * fps) for t in times]
+        for name, times in key_times.items()
+        if name in objs
+    }
+
+
+def sample(objs: dict[str, object], footprints: list[dict], fps: float, offset: float) -> dict[str, list]:
+    """Positions at footprint mid-times and at the middle of each same-foot gap."""
+    mids, swings = [], []
+    for i, f in enumerate(footprints):
+        obj = objs.get(f"{f['foot']}_foot")
+        mid = 0.5 * (f["start"] + f["end"])
+        if obj is not None:
+            mids.append({"footprint": i, "foot": f["foot"], "expected": [f["world"]["x"], f["world"]["y"], 0.0],
+                         "got": world_position(obj, offset + mid * fps)})
+    for foot in ("left", "right"):
+        mine = [f for f in footprints if f["foot"] == foot]
+        obj = objs.get(f"{foot}_foot")
+        for a, b in zip(mine, mine[1:]):
+            t = 0.5 * (a["end"] + b["start"])
+            if obj is not None and not b.get("slide"):
+                swings.append({"foot": foot, "time": t, "got": world_position(obj, offset + t * fps)})
+    return {"mids": mids, "swings": swings}
+
+
+def check_footprints(path: str, footprints: list[dict], fps: float, start_frame: int, key_times: dict) -> dict:
+    fresh_scene()
+    before = snapshot()
+    result = bpy.ops.import_anim.penwalk_footprints(filepath=path, create_rig=True, fps=int(fps),
+                                                  start_frame=start_frame)
+    objs = find_tracks(by_property=True)
+    out = {"result": sorted(result), "before": before, "after": snapshot(),
+           "tracks": sorted(objs), "scene_fps": bpy.context.scene.render.fps}
+    out.update(sample(objs, footprints, fps, start_frame))
+    out["at_keys"] = sample_keys(objs, key_times, fps, start_frame)
+    # handles really are FREE Bezier handles at a third of each segment
+    fcurves = []
+    for obj in objs.values():
+        anim = obj.animation_data
+        if anim and anim.action:
+            from bpy_extras import anim_utils
+
+            bag = anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot)
+            for fc in bag.fcurves:
+                kps = fc.keyframe_points
+                fcurves.append({
+                    "path": fc.data_path, "index": fc.array_index,
+                    "interpolation": sorted({k.interpolation for k in kps}),
+                    "handle_types": sorted({k.handle_left_type for k in kps} | {k.handle_right_type for k in kps}),
+                    "thirds": [
+                        [(kps[j].handle_right[0] - kps[j].co[0]) / (kps[j + 1].co[0] - kps[j].co[0]),
+                         (kps[j + 1].co[0] - kps[j + 1].handle_left[0]) / (kps[j + 1].co[0] - kps[j].co[0])]
+                        for j in range(len(kps) - 1)
+                    ],
+                })
+    out["fcurves"] = fcurves
+    rigs = [o for o in bpy.data.objects if o.type == "ARMATURE"]
+    out["rig"] = [
+        {
+            "name": rig.name,
+            "parent": rig.parent.get("penwalk_track") if rig.parent else None,
+            "constraints": [
+                {"bone": pb.name, "type": c.type, "target": c.target.get("penwalk_track") if c.target else None,
+                 "chain_count": getattr(c, "chain_count", None)}
+                for pb in rig.pose.bones for c in pb.constraints
+            ],
+        }
+        for rig in rigs
+    ]
+    # the rig follows: at a footprint mid-time the IK'd shin ends where the foot target is
+    if rigs:
+        rig = rigs[0]
+        f = footprints[len(footprints) // 2]
+        side = "L" if f["foot"] == "left" else "R"
+        frame = start_frame + 0.5 * (f["start"] + f["end"]) * fps
+        world_position(rig, frame)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        ev = rig.evaluated_get(depsgraph)
+        tail = ev.matrix_world @ ev.pose.bones[f"shin.{side}"].tail
+        out["rig_foot"] = {"expected": [f["world"]["x"], f["world"]["y"], 0.0], "got": list(tail)}
+    return out
+
+
+def check_malformed(paths: list[str]) -> list[dict]:
+    fresh_scene()
+    outcomes = []
+    for path in paths:
+        before = snapshot()
+        message, result = "", None
+        try:
+            result = sorted(bpy.ops.import_anim.penwalk_footprints(filepath=path))
+        except RuntimeError as exc:  # bpy.ops turns an ERROR report into RuntimeError
+            message = str(exc)
+        outcomes.append({"path": path, "result": result, "message": message, "same": before == snapshot()})
+    return outcomes
+
+
+def check_keyframes(path: str, footprints: list[dict], fps: float) -> dict:
+    fresh_scene()
+    result = bpy.ops.import_anim.penwalk_keyframes(filepath=path, fps=int(fps), start_frame=1)
+    objs = find_tracks(by_property=True)
+    out = {"result": sorted(result), "tracks": sorted(objs)}
+    out.update(sample(objs, footprints, fps, 1))
+    return out
+
+
+def check_gltf(path: str, footprints: list[dict], fps: float, key_times: dict) -> dict:
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.context.scene.render.fps = int(fps)
+    result = bpy.ops.import_scene.gltf(filepath=path)
+    objs = find_tracks(by_property=False)
+    # The importer keys glTF time t at frame t * fps (scene fps); find its offset from
+    # the first key of the left foot, whose glTF time is the first footprint's start.
+    first_key = None
+    obj = objs.get("left_foot")
+    if obj is not None and obj.animation_data and obj.animation_data.action:
+        first_key = min(obj.animation_data.action.frame_range)
+    lefts = [f for f in footprints if f["foot"] == "left"]
+    offset = (first_key - lefts[0]["start"] * fps) if first_key is not None else 0.0
+    out = {"result": sorted(result), "tracks": sorted(objs), "offset": offset}
+    # Blender's importer keeps the CUBICSPLINE key values but not their tangents (it gives
+    # the keys AUTO handles: io_scene_gltf2/blender/imp/animation_node.py, "TODO manage
+    # tangent?"), so the glTF and the add-on agree at the keys, not between them.
+    out["at_keys"] = sample_keys(objs, key_times, fps, offset)
+    return out
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--zip", required=True)
+    ap.add_argument("--footprints", required=True)
+    ap.add_argument("--keyframes")
+    ap.add_argument("--gltf")
+    ap.add_argument("--malformed", nargs="*", default=[])
+    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--start-frame", type=int, default=1)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    with open(args.footprints, encoding="utf-8") as f:
+        footprints = json.load(f)["footprints"]
+    key_times: dict[str, list[float]] = {}
+    if args.keyframes:
+        with open(args.keyframes, encoding="utf-8") as f:
+            tracks = json.load(f)["tracks"]
+        key_times = {name: [k["t"] for k in tracks[name]["keys"]] for name in TRACKS}
+    results: dict = {"blender": bpy.app.version_string}
+    try:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.preferences.addon_install(filepath=args.zip, overwrite=True)
+        bpy.ops.preferences.addon_enable(module=ADDON)
+        results["enabled"] = ADDON in bpy.context.preferences.addons
+        results["menu"] = [getattr(f, "__name__", "") for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
+        results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
+        results["malformed"] = check_malformed(args.malformed)
+        if args.keyframes:
+            results["keyframes"] = check_keyframes(args.keyframes, footprints, args.fps)
+        if args.gltf:
+            results["gltf"] = check_gltf(args.gltf, footprints, args.fps, key_times)
+    except Exception:  # report, so the pytest side shows what failed inside Blender
+        results["error"] = traceback.format_exc()
+    with open(args.out, "w", encoding="utf-8") as f:
+        json.dump(results, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,305 @@
+"""The Blender add-on: bpy-free parsing and curve maths here, then the real thing in Blender.
+
+The Blender part runs tests/blender/check_import.py with the Python of the Blender venv
+(PyPI bpy 5.0.1, made by tools/blender_venv.sh; PENWALK_BLENDER_PYTHON overrides the
+interpreter) and skips, saying so, when that venv is missing.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import penwalk
+from penwalk.blender_addon import ADDON_MODULE, bl_info
+from penwalk.blender_addon import parse
+from penwalk.blender_addon.bundle import addon_zip_bytes, build_zip
+from penwalk.cli.main import main as cli_main
+from penwalk.export import keyframes as kf
+from penwalk.export.gltf import write_gltf
+from penwalk.export.keyframes_json import write_keyframes
+from penwalk.footprints import Footprint, Take, save_take
+
+ROOT = Path(__file__).resolve().parent.parent
+BLENDER_PYTHON = Path(os.environ.get("PENWALK_BLENDER_PYTHON", ROOT / ".venv-blender" / "bin" / "python"))
+CHECK = ROOT / "tests" / "blender" / "check_import.py"
+FPS = 30
+
+
+def walk_take() -> Take:
+    """Ten alternating footprints, feet 0.2 m apart, 0.35 m steps, turning left slowly."""
+    take = Take.new(model="XD-0912-U", scale=25, fps=FPS)
+    cx, cy = take.mapping.width_mm / 2, take.mapping.height_mm / 2
+    t = 0.2
+    for i in range(10):
+        foot = "left" if i % 2 == 0 else "right"
+        heading = 3.0 * i
+        side = -4.0 if foot == "left" else 4.0  # 4 tablet mm = 0.1 m at 1:25
+        along = -60.0 + 14.0 * i  # 14 mm = 0.35 m per step, toward the top edge
+        h = math.radians(heading)
+        x = cx + side * math.cos(h) - along * math.sin(h)
+        y = cy - (side * math.sin(h) + along * math.cos(h))
+        take.add(Footprint(0, foot, t, t + 0.62, x, y, heading, serial=1 if foot == "left" else 2))
+        t += 0.5
+    return take
+
+
+# --- bpy-free: parsing, curves, the zip ------------------------------------------------------
+
+
+def test_load_footprints_matches_the_take(tmp_path):
+    take = walk_take()
+    save_take(take, tmp_path / "walk.footprints.json")
+    parsed = parse.load_footprints(tmp_path / "walk.footprints.json")
+    assert parsed.name == "walk" and parsed.scale == 25 and parsed.fps == FPS
+    assert len(parsed.footprints) == len(take.footprints)
+    for p, f in zip(parsed.footprints, take.footprints, strict=True):
+        assert (p["foot"], p["start"], p["end"]) == (f.foot, round(f.start, 6), round(f.end, 6))
+        assert p["world"]["x"] == pytest.approx(f.world.x, abs=1e-6)
+        assert p["world"]["y"] == pytest.approx(f.world.y, abs=1e-6)
+
+
+def test_scale_option_maps_tablet_mm_again(tmp_path):
+    take = walk_take()
+    save_take(take, tmp_path / "walk.footprints.json")
+    parsed = parse.load_footprints(tmp_path / "walk.footprints.json")
+    same = parse.world_footprints(parsed, 0.0)
+    assert [f["world"] for f in same] == [f["world"] for f in parsed.footprints]
+    double = parse.world_footprints(parsed, 50.0)
+    take.scale = 50.0
+    for p, f in zip(double, take.footprints, strict=True):
+        x, y = take.mapping.to_world(f.x_mm, f.y_mm)
+        # the file keeps x_mm, y_mm to 4 decimals: 0.05 um, 2.5 um of world at 1:50
+        assert p["world"]["x"] == pytest.approx(x, abs=1e-5) and p["world"]["y"] == pytest.approx(y, abs=1e-5)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('{"format": "penwalk.footprints", "version": 1,\n "footprints": [', "x.json:2: invalid JSON"),
+        ('{"format": "something.else", "version": 1}', "not a penwalk.footprints file"),
+        ('{"format": "penwalk.footprints", "version": 7}', "unsupported version 7"),
+        ('{"format": "penwalk.footprints", "version": 1, "footprints": []}', "missing field 'tablet'"),
+        (
+            '{"format": "penwalk.footprints", "version": 1, "tablet": {"width_mm": 300, "height_mm": 200},'
+            ' "footprints": [{"foot": "middle", "start": 0, "end": 1}]}',
+            "footprints[0].foot must be 'left' or 'right'",
+        ),
+        (
+            '{"format": "penwalk.footprints", "version": 1, "tablet": {"width_mm": 300, "height_mm": 200},'
+            ' "footprints": []}',
+            "no footprints",
+        ),
+    ],
+)
+def test_bad_footprints_files_raise_parse_error_naming_the_file(tmp_path, text, message):
+    (tmp_path / "x.json").write_text(text)
+    with pytest.raises(parse.ParseError) as err:
+        parse.load_footprints(tmp_path / "x.json")
+    assert message in str(err.value) and str(err.value).startswith("x.json")
+
+
+def test_load_keyframes_reads_what_keyframes_json_writes(tmp_path):
+    anim = kf.synthesize(walk_take(), kf.KeyframeParams(fps=FPS))
+    write_keyframes(anim, tmp_path / "walk.keyframes.json")
+    back = parse.load_keyframes(tmp_path / "walk.keyframes.json")
+    for name in kf.TRACK_NAMES:
+        assert back.tracks[name].keys == anim.tracks[name].keys
+    assert back.params == anim.params
+    (tmp_path / "bad.keyframes.json").write_text('{"format": "penwalk.keyframes", "version": 1, "tracks": {}}')
+    with pytest.raises(parse.ParseError, match="bad.keyframes.json: malformed keyframes"):
+        parse.load_keyframes(tmp_path / "bad.keyframes.json")
+
+
+def _bezier_value(points: list[parse.BezierPoint], frame: float) -> float:
+    """Evaluate Blender-style Bezier keys; x is linear in the parameter when handles sit at thirds."""
+    if frame <= points[0].co[0]:
+        return points[0].co[1]
+    for a, b in zip(points, points[1:]):
+        if frame <= b.co[0]:
+            x = [a.co[0], a.right[0], b.left[0], b.co[0]]
+            assert x[1] - x[0] == pytest.approx((x[3] - x[0]) / 3) and x[3] - x[2] == pytest.approx((x[3] - x[0]) / 3)
+            s = (frame - x[0]) / (x[3] - x[0])
+            y = [a.co[1], a.right[1], b.left[1], b.co[1]]
+            return (1 - s) ** 3 * y[0] + 3 * (1 - s) ** 2 * s * y[1] + 3 * (1 - s) * s**2 * y[2] + s**3 * y[3]
+    return points[-1].co[1]
+
+
+def test_bezier_handles_reproduce_the_hermite_curves_exactly():
+    anim = kf.synthesize(walk_take(), kf.KeyframeParams(fps=FPS, lift_m=0.1))
+    start = 11.0
+    channels = parse.bezier_channels(anim, fps=FPS, start_frame=start)
+    for name in kf.TRACK_NAMES:
+        track = anim.tracks[name]
+        t_end = track.keys[-1].time_s + 0.3
+        for i in range(400):
+            t = t_end * i / 399
+            x, y, z, heading = kf.evaluate(track, t)
+            frame = start + t * FPS
+            got = [_bezier_value(channels[name][ch], frame) for ch in parse.CHANNELS]
+            assert got[:3] == pytest.approx([x, y, z], abs=1e-9)
+            assert got[3] == pytest.approx(math.radians(heading), abs=1e-9)
+
+
+def test_addon_package_imports_without_bpy_and_matches_penwalk_version():
+    assert ADDON_MODULE == "penwalk_blender"
+    assert ".".join(map(str, bl_info["version"])) == penwalk.__version__
+    assert bl_info["blender"] >= (5, 0, 0)
+    assert "bpy" not in sys.modules or not sys.modules["bpy"]  # nothing here pulled in bpy
+
+
+def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
+    names = build_zip(tmp_path / "a.zip")
+    assert sorted(names) == [f"penwalk_blender/{n}" for n in
+                             ("__init__.py", "keyframes.py", "operators.py", "parse.py", "scene.py")]
+    with zipfile.ZipFile(tmp_path / "a.zip") as zf:
+        vendored = zf.read("penwalk_blender/keyframes.py")
+    assert vendored == (ROOT / "engine" / "export" / "keyframes.py").read_bytes()
+    assert (tmp_path / "a.zip").read_bytes() == addon_zip_bytes()
+
+
+def test_unzipped_addon_parses_with_its_vendored_keyframes(tmp_path):
+    """Outside penwalk, as in Blender: parse must find keyframes next to itself."""
+    with zipfile.ZipFile(io.BytesIO(addon_zip_bytes())) as zf:
+        zf.extractall(tmp_path / "addons")
+    save_take(walk_take(), tmp_path / "walk.footprints.json")
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[1]); import penwalk_blender, penwalk_blender.parse as p;"
+        "assert p.kf.__name__ == 'penwalk_blender.keyframes', p.kf.__name__;"
+        "t = p.load_footprints(sys.argv[2]); a = p.synthesize_footprints(t.footprints);"
+        "print(len(a.tracks['pelvis'].keys), 'penwalk' in sys.modules, 'bpy' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-I", "-c", code, str(tmp_path / "addons"), str(tmp_path / "walk.footprints.json")],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["10", "False", "False"]
+
+
+def test_cli_writes_the_zip(tmp_path, capsys):
+    assert cli_main(["blender-addon", "-o", str(tmp_path / "penwalk_blender.zip")]) == 0
+    assert (tmp_path / "penwalk_blender.zip").read_bytes() == addon_zip_bytes()
+    assert "Install from Disk" in capsys.readouterr().err
+
+
+# --- real Blender ------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def blender(tmp_path_factory):
+    if not BLENDER_PYTHON.exists():
+        pytest.skip(f"Blender venv missing ({BLENDER_PYTHON}): create it with tools/blender_venv.sh")
+    d = tmp_path_factory.mktemp("blender")
+    take = walk_take()
+    save_take(take, d / "walk.footprints.json")
+    anim = kf.synthesize(take, kf.KeyframeParams(fps=FPS))
+    write_keyframes(anim, d / "walk.keyframes.json")
+    write_gltf(anim, d / "walk.gltf")
+    (d / "truncated.footprints.json").write_text('{"format": "penwalk.footprints", "version": 1, "footprints": [')
+    (d / "badfoot.footprints.json").write_text(
+        '{"format": "penwalk.footprints", "version": 1, "tablet": {"width_mm": 300, "height_mm": 200},'
+        ' "footprints": [{"foot": "middle", "start": 0, "end": 1}]}'
+    )
+    build_zip(d / "penwalk_blender.zip")
+    env = {**os.environ, "HOME": str(d / "home")}  # Blender's user config and add-ons go here
+    proc = subprocess.run(
+        [str(BLENDER_PYTHON), str(CHECK), "--zip", str(d / "penwalk_blender.zip"),
+         "--footprints", str(d / "walk.footprints.json"), "--keyframes", str(d / "walk.keyframes.json"),
+         "--gltf", str(d / "walk.gltf"), "--fps", str(FPS), "--start-frame", "1",
+         "--malformed", str(d / "truncated.footprints.json"), str(d / "badfoot.footprints.json"),
+         "--out", str(d / "results.json")],
+        capture_output=True, text=True, env=env, cwd=d, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = json.loads((d / "results.json").read_text())
+    assert "error" not in results, results["error"]
+    results["_stderr"] = proc.stderr
+    results["_anim"] = anim
+    return results
+
+
+def test_addon_installs_from_zip_and_adds_import_menu_entries(blender):
+    assert blender["blender"].startswith("5.0")
+    assert blender["enabled"]
+    assert {"_menu_footprints", "_menu_keyframes"} <= set(blender["menu"])
+
+
+def test_footprints_import_creates_three_empties(blender):
+    r = blender["footprints"]
+    assert r["result"] == ["FINISHED"]
+    assert r["tracks"] == ["left_foot", "pelvis", "right_foot"]
+    assert r["before"]["objects"] == [] and r["scene_fps"] == FPS
+
+
+def test_feet_stand_on_their_footprints_at_mid_times(blender):
+    mids = blender["footprints"]["mids"]
+    assert len(mids) == 10
+    for m in mids:
+        assert m["got"] == pytest.approx(m["expected"], abs=1e-3), m
+
+
+def test_feet_rise_between_footprints(blender):
+    swings = blender["footprints"]["swings"]
+    assert len(swings) == 8
+    for s in swings:
+        assert s["got"][2] > 0.0, s
+    # the apex is the lift (0.08 m) at the middle of the gap
+    assert max(s["got"][2] for s in swings) == pytest.approx(0.08, abs=1e-3)
+
+
+def test_fcurves_are_bezier_with_free_handles_at_thirds(blender):
+    fcurves = blender["footprints"]["fcurves"]
+    assert {(f["path"], f["index"]) for f in fcurves} >= {("location", 0), ("location", 1), ("location", 2),
+                                                          ("rotation_euler", 2)}
+    for f in fcurves:
+        assert f["interpolation"] == ["BEZIER"] and f["handle_types"] == ["FREE"]
+        for left, right in f["thirds"]:
+            assert left == pytest.approx(1 / 3, abs=1e-6) and right == pytest.approx(1 / 3, abs=1e-6)
+
+
+def test_rig_option_makes_an_armature_with_ik_legs_on_the_foot_targets(blender):
+    (rig,) = blender["footprints"]["rig"]
+    assert rig["parent"] == "pelvis"
+    iks = sorted((c["bone"], c["target"], c["chain_count"]) for c in rig["constraints"] if c["type"] == "IK")
+    assert iks == [("shin.L", "left_foot", 2), ("shin.R", "right_foot", 2)]
+    foot = blender["footprints"]["rig_foot"]
+    assert foot["got"] == pytest.approx(foot["expected"], abs=0.01)  # the IK'd leg reaches its footprint
+
+
+def test_malformed_files_report_an_error_without_traceback_and_change_nothing(blender):
+    outcomes = blender["malformed"]
+    assert len(outcomes) == 2
+    for o in outcomes:
+        assert o["result"] is None  # bpy.ops raised: the operator reported an ERROR and cancelled
+        assert o["message"].startswith("Error: penwalk: "), o
+        assert "Traceback" not in o["message"] and "Traceback" not in blender["_stderr"]
+        assert o["same"], o
+    assert "invalid JSON" in outcomes[0]["message"]
+    assert "foot must be 'left' or 'right'" in outcomes[1]["message"]
+
+
+def test_keyframes_import_gives_the_same_positions(blender):
+    r = blender["keyframes"]
+    assert r["result"] == ["FINISHED"] and r["tracks"] == ["left_foot", "pelvis", "right_foot"]
+    for m in r["mids"]:
+        assert m["got"] == pytest.approx(m["expected"], abs=1e-3), m
+    for a, b in zip(r["swings"], blender["footprints"]["swings"], strict=True):
+        assert a["got"] == pytest.approx(b["got"], abs=1e-6)
+
+
+def test_gltf_import_gives_the_same_positions_at_the_keys(blender):
+    anim = blender["_anim"]
+    g, own = blender["gltf"], blender["footprints"]
+    assert g["result"] == ["FINISHED"] and g["tracks"] == ["left_foot", "pelvis", "right_foot"]
+    for name in kf.TRACK_NAMES:
+        expected = [list(k.position) for k in anim.tracks[name].keys]
+        assert len(g["at_keys"][name]) == len(expected)
+        for got_gltf, got_addon, want in zip(g["at_keys"][name], own["at_keys"][name], expected, strict=True):
+            assert got_gltf == pytest.approx(want, abs=1e-3), name
+            assert got_addon == pytest.approx(want, abs=1e-3), name
