@@ -236,3 +236,26 @@ def test_refusals(tmp_path, anim):
     with pytest.raises(ValueError, match="track 'left_foot' translation keys at .* same time in float32"):
         write_gltf(synthesize(close), tmp_path / "close.gltf")
     assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+def test_long_turning_take_stays_valid_and_continuous(tmp_path):
+    """Three full turns (headings unwrap past 1000 degrees) over 100 s: valid, no quaternion flips."""
+    steps = []
+    for i in range(200):
+        a = i / 10
+        side = 0.1 if i % 2 else -0.1
+        steps.append({"foot": "right" if i % 2 else "left", "start": 0.5 * i, "end": 0.5 * i + 0.7,
+                      "x": (3 + side) * math.cos(a), "y": (3 + side) * math.sin(a),
+                      "heading_deg": (math.degrees(a) + 90 + 180) % 360 - 180})
+    anim = synthesize(steps)
+    assert anim.tracks["pelvis"].keys[-1].heading_deg > 1000  # unwrapped, not folded
+    path = tmp_path / "spiral.glb"
+    write_gltf(anim, path)
+    (report,) = validate(path)
+    assert_clean(report)
+    _, curves = read_gltf(path)
+    for name in ("left_foot", "right_foot", "pelvis"):
+        out = curves[(name, "rotation")][2]
+        values = out[1::3]
+        assert all(sum(a * b for a, b in zip(p, q, strict=True)) > 0.99 for p, q in zip(values, values[1:],
+                                                                                        strict=False))

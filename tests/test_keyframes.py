@@ -251,6 +251,11 @@ def test_input_order_does_not_matter_and_take_objects_work():
     from_dicts = synthesize(dicts)
     for name in kf.TRACK_NAMES:
         assert from_take.tracks[name].keys == from_dicts.tracks[name].keys
+    # The parsed footprints JSON works too (its footprints carry nested "world" poses).
+    from_json = synthesize(take.to_json())
+    for name in kf.TRACK_NAMES:  # to_json rounds world coordinates to micrometres
+        pairs = list(zip(from_json.tracks[name].keys, from_take.tracks[name].keys, strict=True))
+        assert all(a.time_s == b.time_s and a.position == pytest.approx(b.position, abs=1e-6) for a, b in pairs)
     # World coordinates are used, not tablet millimetres.
     first = take.footprints[0].world
     assert from_take.tracks["left_foot"].keys[0].position[:2] == (first.x, first.y)
