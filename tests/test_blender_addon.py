@@ -272,6 +272,23 @@ def test_rig_option_makes_an_armature_with_ik_legs_on_the_foot_targets(blender):
     assert foot["got"] == pytest.approx(foot["expected"], abs=0.01)  # the IK'd leg reaches its footprint
 
 
+def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
+    r = blender["options"]  # imported with scale 50, start frame 101, 24 fps, lift 0.12, pelvis 1.1 m
+    assert r["result"] == ["FINISHED"]
+    assert r["bl_options"] == ["REGISTER", "UNDO"]
+    assert set(r["properties"]) >= {"filepath", "scale", "start_frame", "fps", "lift", "pelvis_phase",
+                                    "pelvis_weight", "pelvis_height", "create_rig"}
+    assert r["scene_fps"] == 24
+    take = walk_take()
+    take.scale = 50.0
+    for m, f in zip(r["mids"], take.footprints, strict=True):
+        x, y = take.mapping.to_world(f.x_mm, f.y_mm)
+        assert m["got"] == pytest.approx([x, y, 0.0], abs=1e-3), m
+    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(0.12, abs=1e-3)
+    assert r["pelvis_z"] == pytest.approx(1.1, abs=1e-6)
+    assert r["frame_end"] >= 101 + take.footprints[-1].end * 24
+
+
 def test_malformed_files_report_an_error_without_traceback_and_change_nothing(blender):
     outcomes = blender["malformed"]
     assert len(outcomes) == 2

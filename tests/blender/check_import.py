@@ -144,6 +144,23 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
     return out
 
 
+def check_options(path: str, footprints: list[dict], *, scale: float, start_frame: int, fps: int,
+                  lift: float, pelvis_height: float) -> dict:
+    """Import again with non-default options; positions in the pytest side's terms."""
+    fresh_scene()
+    op = bpy.ops.import_anim.penwalk_footprints
+    props = sorted(p.identifier for p in op.get_rna_type().properties if p.identifier != "rna_type")
+    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift,
+                pelvis_height=pelvis_height)
+    objs = find_tracks(by_property=True)
+    out = {"result": sorted(result), "bl_options": sorted(op.bl_options), "properties": props,
+           "scene_fps": bpy.context.scene.render.fps, "frame_end": bpy.context.scene.frame_end}
+    out.update(sample(objs, footprints, fps, start_frame))
+    f = footprints[0]
+    out["pelvis_z"] = world_position(objs["pelvis"], start_frame + f["start"] * fps)[2]
+    return out
+
+
 def check_malformed(paths: list[str]) -> list[dict]:
     fresh_scene()
     outcomes = []
@@ -215,6 +232,8 @@ def main(argv: list[str]) -> int:
         results["menu"] = [getattr(f, "__name__", "") for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
         results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
         results["malformed"] = check_malformed(args.malformed)
+        results["options"] = check_options(args.footprints, footprints, scale=50.0, start_frame=101, fps=24,
+                                           lift=0.12, pelvis_height=1.1)
         if args.keyframes:
             results["keyframes"] = check_keyframes(args.keyframes, footprints, args.fps)
         if args.gltf:
