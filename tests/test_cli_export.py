@@ -234,6 +234,7 @@ def test_capture_input_is_segmented_then_exported(tmp_path):
     assert run_cli(capture, "--keyframes", tmp_path / "k.json", "--gltf", tmp_path / "walk.glb",
                    "--scale", "25") == 0
     anim = read_keyframes(tmp_path / "k.json")
+    assert json.loads((tmp_path / "k.json").read_text())["source"] == {"take": str(capture), "capture": str(capture)}
     assert len(anim.tracks["pelvis"].keys) == 5
     left = anim.tracks["left_foot"].keys
     assert len(left) == 6 and len(anim.tracks["right_foot"].keys) == 4

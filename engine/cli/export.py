@@ -214,7 +214,7 @@ def export_take(take: Take, outputs: dict[str, str], params: KeyframeParams, *, 
             cache.append(_synthesize(take, params, where))
         return cache[0]
 
-    source = {"take": where}
+    source = {"take": where, **(take.source or {})}  # plus the capture it came from, if any
     jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=source)
     from tqdm import tqdm
 
