@@ -911,24 +911,30 @@ class Segmenter(EventDispatcher):
         self._second.pop(serial, None)
 
     def _bind(self, piece: _Piece) -> None:
-        """Bind the pen of its first finished footprint, or wait (module docstring)."""
-        serial, bindings = piece.serial, self.take.bindings
-        if self.params.left_serial is not None:
-            foot: Foot = "left" if serial == self.params.left_serial else "right"
-            self._set_binding(serial, self._oriented(foot), "binding_left_serial")
-            return
-        taken = set(bindings.values())
-        if len(taken) == 1:
-            self._set_binding(serial, _OTHER_FOOT[next(iter(taken))], "binding_elimination")
-            return
-        if len(taken) == 2:
-            self._set_binding(serial, self._least_recent_foot(serial), "binding_replace")
+        """Bind the pen of a finished footprint, or let it wait (module docstring)."""
+        serial = piece.serial
+        if self._bind_by_rules(serial):
             return
         if serial not in self._first:
             self._first[serial] = piece
         elif serial not in self._second:
             self._second[serial] = piece
         self._bind_auto(final=False)
+
+    def _bind_by_rules(self, serial: int) -> bool:
+        """The left_serial, elimination and replacement rules; False if none applies."""
+        if self.params.left_serial is not None:
+            foot: Foot = "left" if serial == self.params.left_serial else "right"
+            self._set_binding(serial, self._oriented(foot), "binding_left_serial")
+            return True
+        taken = set(self.take.bindings.values())
+        if len(taken) == 1:
+            self._set_binding(serial, _OTHER_FOOT[next(iter(taken))], "binding_elimination")
+            return True
+        if len(taken) == 2:
+            self._set_binding(serial, self._least_recent_foot(serial), "binding_replace")
+            return True
+        return False
 
     def _least_recent_foot(self, newcomer: int) -> Foot:
         """The foot whose (other) pens stepped least recently; left if neither stepped."""
@@ -966,13 +972,14 @@ class Segmenter(EventDispatcher):
         for p in (a, b):
             foot: Foot = "left" if p.serial == left else "right"
             self._set_binding(p.serial, self._oriented(foot), "binding_auto")
+        for serial in list(self._first):  # a third pen that stepped while waiting
+            self._bind_by_rules(serial)
 
     def _bind_at_finish(self) -> None:
         self._bind_auto(final=True)
         for serial in list(self._first):  # a pen that stepped alone
-            taken = set(self.take.bindings.values())
-            foot: Foot = _OTHER_FOOT[next(iter(taken))] if len(taken) == 1 else self._oriented("left")
-            self._set_binding(serial, foot, "binding_finish")
+            if not self._bind_by_rules(serial):
+                self._set_binding(serial, self._oriented("left"), "binding_finish")
 
     def _commit(self) -> None:
         """Commit held footprints in start order, as far as open contacts and bindings allow."""

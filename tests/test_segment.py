@@ -713,3 +713,15 @@ def test_through_the_encoder_and_reference_decoder():
     assert [(fp.serial, fp.foot, fp.x_mm, fp.y_mm, fp.heading_deg) for fp in fps] == [
         (A, "left", 140.0, 150.0, 0.0), (B, "right", 160.0, 130.0, 0.0), (A, "left", 140.0, 110.0, 0.0)]  # fmt: skip
     assert [fp.start for fp in fps] == pytest.approx([0.03, 0.43, 0.83])
+
+
+def test_a_third_pen_waiting_for_the_auto_binding_is_bound_with_the_others():
+    s = Stream().enter(0, A).enter(1, B, channel=1)
+    s.step(A, 10, 200, 160, 150, heading=None).step(B, 300, 500, 140, 140, heading=None, channel=1)
+    s.step(C, 600, 800, 150, 100, heading=None, channel=1)  # no tilt, no second step yet: all wait
+    seg, rec = run(s, finish=False)
+    assert seg.take.bindings == {} and rec.args("on_footprint") == []
+    seg.feed(Stream().step(A, 900, 1100, 160, 120, heading=None).array())  # A walks toward the top edge
+    assert seg.take.bindings[A] == "right" and seg.take.bindings[B] == "left"
+    assert C in seg.take.bindings and seg.counts["binding_replace"] == 1
+    assert len(rec.args("on_footprint")) == 4
