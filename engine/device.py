@@ -22,9 +22,10 @@ Both expose the same module surface (``enumerate()``, ``device()`` with ``open_p
 (``tests/fakehid.py``); a backend may also offer ``open_fd(node) -> int``, which then
 replaces ``os.open`` for :meth:`Tablet.fileno` (the fake hands out a socketpair end).
 
-What happens on open (PROTOCOL.md section 2): an optional settle delay (the kernel waits
-1 s after probe before switching), then for every ``init_features`` entry of the tablet's
-JSON (``02 02`` on every Intuos/Intuos2) SET_FEATURE and GET_FEATURE read-back until
+What happens on open (PROTOCOL.md section 2): a settle delay while the node is younger
+than 1 s (the kernel waits that long after probe before switching; :func:`settle_delay`),
+then for every ``init_features`` entry of the tablet's JSON (``02 02`` on every
+Intuos/Intuos2) SET_FEATURE and GET_FEATURE read-back until
 ``buf[1]`` holds the value, at most :data:`MODE_SWITCH_RETRIES` retries, else
 :class:`~penwalk.errors.ModeSwitchError`.  OpenTabletDriver's ``04 00`` (maybe 200 Hz,
 maybe at the cost of dual track; UNVERIFIED) is sent only with ``fast_rate=True`` and its
@@ -623,12 +624,29 @@ class Tablet:
         return self._fd
 
 
+def settle_delay(node: str, *, now: float | None = None) -> float:
+    """Seconds still to wait before switching a tablet whose node appeared recently.
+
+    The kernel defers its own switch by 1 s after probe (PROTOCOL.md section 2).  The
+    node's modification time is when devtmpfs created it (udev's chmod and ACLs change
+    only its ctime); a path that is not a file-system node gives 0.
+    """
+    if not _is_fs_node(node):
+        return 0.0
+    try:
+        born = os.stat(node).st_mtime
+    except OSError:
+        return 0.0
+    age = (time.time() if now is None else now) - born
+    return min(SETTLE_S, max(0.0, SETTLE_S - age))
+
+
 def open_tablet(
     node: str | None = None,
     *,
     backend: Any = None,
     fast_rate: bool = False,
-    settle_s: float = 0.0,
+    settle_s: float | None = None,
     sleep: Callable[[float], None] = time.sleep,
 ) -> Tablet:
     """Find, open and mode-switch a tablet.
@@ -638,8 +656,9 @@ def open_tablet(
             supported tablet.
         backend: a hidapi-like module; default :func:`_backend`.
         fast_rate: also send OpenTabletDriver's ``04 00`` (UNVERIFIED; may cost dual track).
-        settle_s: wait this long before the mode switch; pass :data:`SETTLE_S` when the
-            tablet has just been plugged in (the kernel waits as long).
+        settle_s: wait this long before the mode switch; None (default): whatever is left
+            of :data:`SETTLE_S` since the node appeared (:func:`settle_delay`), so a tablet
+            plugged in a moment ago gets the kernel's one second and an old one none.
         sleep: the sleep function.
 
     Returns:
@@ -665,7 +684,7 @@ def open_tablet(
         raise DeviceNotFoundError(f"{info.node}: hidapi could not open the tablet ({exc})") from exc
     tablet = Tablet(info, handle, be, fast_rate=fast_rate)
     try:
-        tablet.switch_mode(settle_s=settle_s, sleep=sleep)
+        tablet.switch_mode(settle_s=settle_delay(info.node) if settle_s is None else settle_s, sleep=sleep)
     except BaseException:
         tablet.close()
         raise

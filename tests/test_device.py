@@ -147,7 +147,7 @@ def test_node_symlink_selects_its_target(tmp_path):
     link = tmp_path / "wacom"
     link.symlink_to(node)
     backend = FakeHidapi(FakeIntuos2(str(node)))
-    with open_tablet(str(link), backend=backend) as tablet:
+    with open_tablet(str(link), backend=backend, settle_s=0) as tablet:
         assert tablet.node == str(node)
 
 
@@ -241,6 +241,23 @@ def test_settle_delay_comes_before_the_mode_switch(fake):
     assert tablet.set_features == [b"\x02\x02"]
 
 
+def test_default_settle_waits_out_the_first_second_of_a_new_node(tmp_path):
+    node = tmp_path / "hidraw0"
+    node.write_bytes(b"")
+    born = os.stat(node).st_mtime
+    assert device.settle_delay(str(node), now=born + 0.25) == pytest.approx(0.75)
+    assert device.settle_delay(str(node), now=born + 5) == 0.0
+    assert device.settle_delay(str(node), now=born - 3) == SETTLE_S  # clock skew: never more than 1 s
+    assert device.settle_delay("/dev/fakehidraw0") == 0.0  # not a file-system node
+    slept: list[float] = []
+    open_tablet(backend=FakeHidapi(FakeIntuos2(str(node))), sleep=slept.append).close()
+    assert len(slept) == 1 and 0 < slept[0] <= SETTLE_S  # just created: most of the second is left
+    os.utime(node, (born - 60, born - 60))  # a tablet plugged in a minute ago
+    slept.clear()
+    open_tablet(backend=FakeHidapi(FakeIntuos2(str(node))), sleep=slept.append).close()
+    assert slept == []
+
+
 def test_boot_mouse_until_switched_then_wacom_reports_on_the_fd(fake):
     backend, tablet = fake
     fd = backend.open_fd("/dev/fakehidraw0")  # a reader that was there before penwalk switched
@@ -283,7 +300,7 @@ def test_fileno_opens_the_node_with_os_open_without_a_fake_fd(tmp_path):
     node.write_bytes(b"\x02" * 10)
     backend = FakeHidapi(FakeIntuos2(str(node)))
     backend.open_fd = None  # a real hidapi module has no open_fd
-    with open_tablet(backend=backend) as t:
+    with open_tablet(backend=backend, settle_s=0) as t:
         fd = t.fileno()
         assert os.read(fd, 64) == b"\x02" * 10
         assert os.path.samefile(f"/proc/self/fd/{fd}", node)
@@ -470,7 +487,7 @@ def _permission_checks(work: str) -> dict:
     open(later, "w").close()
     backend = FakeHidapi(FakeIntuos2(later))
     backend.open_fd = None
-    tablet = open_tablet(backend=backend)
+    tablet = open_tablet(backend=backend, settle_s=0)
     os.chmod(later, 0)
     try:
         tablet.fileno()

@@ -192,3 +192,19 @@ def test_device_arguments():
     args = parser.parse_args(["--device", "--seconds", "3"])
     assert args.device == "" and args.seconds == 3.0
     assert parser.parse_args(["--device", "/dev/hidraw4"]).device == "/dev/hidraw4"
+
+
+@pytest.mark.hardware
+def test_a_connected_tablet_measures_cleanly():
+    """With a real Intuos / Intuos2 plugged in (hover a pen over it): the whole path, no fake."""
+    from penwalk.device import list_tablets
+
+    tablets = [i for i in list_tablets() if i.supported and i.readable]
+    if not tablets:
+        pytest.skip("no readable Intuos / Intuos2 connected")
+    with open_tablet(tablets[0].node) as tablet:
+        result = measure_device(tablet, 2.0)
+    assert result["disconnected"] is None
+    assert result["device"]["mode_attempts"] >= 1 and result["decode_errors"] == 0
+    for pen in result["pens"]:
+        assert pen["rate_hz"] <= 200 * 1.05  # the endpoint's 5 ms interval bounds the device (PROTOCOL.md 1)
