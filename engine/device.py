@@ -84,7 +84,6 @@ SETTLE_S: Final = 1.0
 FAST_RATE_FEATURE: Final = (0x04, 0x00)
 """OpenTabletDriver's extra init (PROTOCOL.md section 2, UNVERIFIED); opt-in only."""
 
-FEATURE_MODE: Final = 0x02
 FEATURE_CURRENT_TOOL: Final = 0x05
 FEATURE_CURRENT_TOOL_LENGTH: Final = 9  # report id + 8 bytes laid out like an enter packet
 BOOT_MOUSE_REPORT: Final = (0x01, 5)  # (report id, length): the tablet is not in Wacom mode
@@ -93,10 +92,11 @@ UDEV_RULE_NAME: Final = "99-penwalk-wacom.rules"
 UDEV_RULES_DIR: Final = "/etc/udev/rules.d"
 
 
-class Decoder(Protocol):
-    """The part of a decoder (reference or native) that tool recovery needs.
+class Feature5Target(Protocol):
+    """What :meth:`Tablet.recover_tools` answers: a decoder, or the native reader.
 
-    The native reader (``penwalk._intuos.Reader``) qualifies too: it has
+    A decoder (reference or native) has ``take_feature5_requests`` and
+    ``feed_feature5(reply, t_ns)``.  The native reader (``penwalk._intuos.Reader``) qualifies too: it has
     ``take_feature5_requests`` and ``inject_feature5(reply)`` instead of ``feed_feature5``.
     """
 
@@ -553,7 +553,7 @@ class Tablet:
             except (OSError, ValueError) as exc:
                 raise self._mark_lost("GET_FEATURE 5", exc) from exc
 
-    def recover_tools(self, target: Decoder, t_ns: int = 0) -> np.ndarray:
+    def recover_tools(self, target: Feature5Target, t_ns: int = 0) -> np.ndarray:
         """Answer GET_FEATURE 5 requests (one reply per requesting channel).
 
         Which channel a reply describes comes from the reply itself (PROTOCOL.md section 2).
