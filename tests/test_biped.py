@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from penwalk.errors import ParameterError
 from penwalk.export.biped import (
     Footstep,
@@ -22,7 +21,7 @@ def make_take(prints, fps=30):
     take = Take.new(model="XD-0912-U", scale=25, fps=fps)
     for p in prints:
         foot, start, end, *rest = p
-        x, y, h = (rest + [150.0, 120.0, 0.0][len(rest):]) if rest else (150.0, 120.0, 0.0)
+        x, y, h = (rest + [150.0, 120.0, 0.0][len(rest) :]) if rest else (150.0, 120.0, 0.0)
         take.add(Footprint(0, foot, start, end, x, y, h, serial=1))
     return take
 

@@ -16,11 +16,9 @@ import sys
 import zipfile
 from pathlib import Path
 
-import pytest
-
 import penwalk
-from penwalk.blender_addon import ADDON_MODULE, bl_info
-from penwalk.blender_addon import parse
+import pytest
+from penwalk.blender_addon import ADDON_MODULE, bl_info, parse
 from penwalk.blender_addon.bundle import addon_zip_bytes, build_zip
 from penwalk.cli.main import main as cli_main
 from penwalk.export import keyframes as kf
@@ -123,7 +121,7 @@ def _bezier_value(points: list[parse.BezierPoint], frame: float) -> float:
     """Evaluate Blender-style Bezier keys; x is linear in the parameter when handles sit at thirds."""
     if frame <= points[0].co[0]:
         return points[0].co[1]
-    for a, b in zip(points, points[1:]):
+    for a, b in zip(points, points[1:], strict=False):
         if frame <= b.co[0]:
             x = [a.co[0], a.right[0], b.left[0], b.co[0]]
             assert x[1] - x[0] == pytest.approx((x[3] - x[0]) / 3) and x[3] - x[2] == pytest.approx((x[3] - x[0]) / 3)
@@ -158,8 +156,9 @@ def test_addon_package_imports_without_bpy_and_matches_penwalk_version():
 
 def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
     names = build_zip(tmp_path / "a.zip")
-    assert sorted(names) == [f"penwalk_blender/{n}" for n in
-                             ("__init__.py", "keyframes.py", "operators.py", "parse.py", "scene.py")]
+    assert sorted(names) == [
+        f"penwalk_blender/{n}" for n in ("__init__.py", "keyframes.py", "operators.py", "parse.py", "scene.py")
+    ]
     with zipfile.ZipFile(tmp_path / "a.zip") as zf:
         vendored = zf.read("penwalk_blender/keyframes.py")
     assert vendored == (ROOT / "engine" / "export" / "keyframes.py").read_bytes()
@@ -177,8 +176,8 @@ def test_unzipped_addon_parses_with_its_vendored_keyframes(tmp_path):
         "t = p.load_footprints(sys.argv[2]); a = p.synthesize_footprints(t.footprints);"
         "print(len(a.tracks['pelvis'].keys), 'penwalk' in sys.modules, 'bpy' in sys.modules)"
     )
-    out = subprocess.run([sys.executable, "-I", "-c", code, str(tmp_path / "addons"), str(tmp_path / "walk.footprints.json")],
-                         capture_output=True, text=True, check=True)
+    args = [sys.executable, "-I", "-c", code, str(tmp_path / "addons"), str(tmp_path / "walk.footprints.json")]
+    out = subprocess.run(args, capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["10", "False", "False"]
 
 
@@ -209,12 +208,32 @@ def blender(tmp_path_factory):
     build_zip(d / "penwalk_blender.zip")
     env = {**os.environ, "HOME": str(d / "home")}  # Blender's user config and add-ons go here
     proc = subprocess.run(
-        [str(BLENDER_PYTHON), str(CHECK), "--zip", str(d / "penwalk_blender.zip"),
-         "--footprints", str(d / "walk.footprints.json"), "--keyframes", str(d / "walk.keyframes.json"),
-         "--gltf", str(d / "walk.gltf"), "--fps", str(FPS), "--start-frame", "1",
-         "--malformed", str(d / "truncated.footprints.json"), str(d / "badfoot.footprints.json"),
-         "--out", str(d / "results.json")],
-        capture_output=True, text=True, env=env, cwd=d, timeout=600,
+        [
+            str(BLENDER_PYTHON),
+            str(CHECK),
+            "--zip",
+            str(d / "penwalk_blender.zip"),
+            "--footprints",
+            str(d / "walk.footprints.json"),
+            "--keyframes",
+            str(d / "walk.keyframes.json"),
+            "--gltf",
+            str(d / "walk.gltf"),
+            "--fps",
+            str(FPS),
+            "--start-frame",
+            "1",
+            "--malformed",
+            str(d / "truncated.footprints.json"),
+            str(d / "badfoot.footprints.json"),
+            "--out",
+            str(d / "results.json"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=d,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     results = json.loads((d / "results.json").read_text())
@@ -255,8 +274,12 @@ def test_feet_rise_between_footprints(blender):
 
 def test_fcurves_are_bezier_with_free_handles_at_thirds(blender):
     fcurves = blender["footprints"]["fcurves"]
-    assert {(f["path"], f["index"]) for f in fcurves} >= {("location", 0), ("location", 1), ("location", 2),
-                                                          ("rotation_euler", 2)}
+    assert {(f["path"], f["index"]) for f in fcurves} >= {
+        ("location", 0),
+        ("location", 1),
+        ("location", 2),
+        ("rotation_euler", 2),
+    }
     for f in fcurves:
         assert f["interpolation"] == ["BEZIER"] and f["handle_types"] == ["FREE"]
         for left, right in f["thirds"]:
@@ -276,8 +299,17 @@ def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
     r = blender["options"]  # imported with scale 50, start frame 101, 24 fps, lift 0.12, pelvis 1.1 m
     assert r["result"] == ["FINISHED"]
     assert r["bl_options"] == ["REGISTER", "UNDO"]
-    assert set(r["properties"]) >= {"filepath", "scale", "start_frame", "fps", "lift", "pelvis_phase",
-                                    "pelvis_weight", "pelvis_height", "create_rig"}
+    assert set(r["properties"]) >= {
+        "filepath",
+        "scale",
+        "start_frame",
+        "fps",
+        "lift",
+        "pelvis_phase",
+        "pelvis_weight",
+        "pelvis_height",
+        "create_rig",
+    }
     assert r["scene_fps"] == 24
     take = walk_take()
     take.scale = 50.0

@@ -5,7 +5,6 @@ from __future__ import annotations
 import re
 
 import pytest
-
 from penwalk.errors import ParameterError, TakeFormatError
 from penwalk.export.biped import plan_footsteps, validate
 from penwalk.export.maxscript import (
@@ -19,8 +18,29 @@ from penwalk.export.maxscript import (
 from penwalk.footprints import Footprint, Take
 
 MAXSCRIPT_KEYWORDS = {
-    "if", "then", "else", "do", "for", "in", "to", "by", "while", "collect", "local", "and", "or",
-    "not", "true", "false", "undefined", "undo", "on", "off", "as", "string", "integer",
+    "if",
+    "then",
+    "else",
+    "do",
+    "for",
+    "in",
+    "to",
+    "by",
+    "while",
+    "collect",
+    "local",
+    "and",
+    "or",
+    "not",
+    "true",
+    "false",
+    "undefined",
+    "undo",
+    "on",
+    "off",
+    "as",
+    "string",
+    "integer",
 }
 
 
@@ -154,6 +174,7 @@ def test_bad_options_and_rule_breaks_are_rejected(tmp_path):
 def test_read_data_rejects_damaged_sections():
     with pytest.raises(TakeFormatError, match="no penwalk data"):
         read_data("-- nothing here")
-    bad = f'{DATA_BEGIN}\nlocal pwUnitName = "cm"\nlocal pwFps = 30\nlocal pwFootsteps = #(\n#(0, #left, 0)\n)\n{DATA_END}'
+    rows = "local pwFootsteps = #(\n#(0, #left, 0)\n)"
+    bad = f'{DATA_BEGIN}\nlocal pwUnitName = "cm"\nlocal pwFps = 30\n{rows}\n{DATA_END}'
     with pytest.raises(TakeFormatError, match="row 1"):
         read_data(bad)

@@ -10,8 +10,18 @@ set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 dir="${1:-$here/.venv-blender}"
-py="${PYTHON311:-python3.11}"
 bpy_version="5.0.1"
+# CPython 3.11: $PYTHON311, else python3.11, else python3 when it is 3.11.
+py="${PYTHON311:-}"
+if [ -z "$py" ]; then
+    if command -v python3.11 >/dev/null 2>&1; then
+        py=python3.11
+    elif python3 -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
+        py=python3
+    else
+        py=python3.11
+    fi
+fi
 
 if [ -x "$dir/bin/python" ] && "$dir/bin/python" -c "import bpy, sys; sys.exit(0 if bpy.app.version_string.startswith('$bpy_version'.rsplit('.',1)[0]) else 1)" >/dev/null 2>&1; then
     echo "blender venv ok: $dir" >&2

@@ -45,7 +45,7 @@ class _PenwalkImport(ImportHelper):
 
     def _finish(self, context: Any, name: str, anim: Any, fps: float, pelvis_height: float) -> set[str]:
         try:
-            built = scene.build(
+            scene.build(
                 context,
                 name,
                 anim,
@@ -81,15 +81,22 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
         default=0.0,
         min=0.0,
     )
-    lift: FloatProperty(name="Lift", description="Apex height of a foot between footprints", default=0.08,
-                        min=0.0, unit="LENGTH")
-    pelvis_phase: FloatProperty(name="Pelvis Phase", description="Where in each footprint the pelvis key falls",
-                                default=0.2, min=0.0, max=1.0)
-    pelvis_weight: FloatProperty(name="Pelvis Weight",
-                                 description="Weight of the current foot in the pelvis position (0.5 heavy, 0.6 light)",
-                                 default=0.5, min=0.0, max=1.0)
-    pelvis_height: FloatProperty(name="Pelvis Height", description="Fixed height of the pelvis", default=0.9,
-                                 min=0.0, unit="LENGTH")
+    lift: FloatProperty(
+        name="Lift", description="Apex height of a foot between footprints", default=0.08, min=0.0, unit="LENGTH"
+    )
+    pelvis_phase: FloatProperty(
+        name="Pelvis Phase", description="Where in each footprint the pelvis key falls", default=0.2, min=0.0, max=1.0
+    )
+    pelvis_weight: FloatProperty(
+        name="Pelvis Weight",
+        description="Weight of the current foot in the pelvis position (0.5 heavy, 0.6 light)",
+        default=0.5,
+        min=0.0,
+        max=1.0,
+    )
+    pelvis_height: FloatProperty(
+        name="Pelvis Height", description="Fixed height of the pelvis", default=0.9, min=0.0, unit="LENGTH"
+    )
 
     def execute(self, context: Any) -> set[str]:
         """Parse, synthesise, then build; report errors instead of raising."""

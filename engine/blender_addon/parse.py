@@ -109,7 +109,7 @@ def _read_json(path: str | os.PathLike[str], fmt: str) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise ParseError(f"{where}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
     if not isinstance(data, dict) or data.get("format") != fmt:
-        raise ParseError(f"{where}: not a {fmt} file (its \"format\" must be {fmt!r})")
+        raise ParseError(f'{where}: not a {fmt} file (its "format" must be {fmt!r})')
     if data.get("version") != VERSION:
         raise ParseError(f"{where}: unsupported version {data.get('version')!r} (this add-on reads {VERSION})")
     return data
@@ -271,9 +271,7 @@ def _channel_keys(track: Any, channel: tuple[str, int]) -> list[tuple[float, flo
     if path == "location":
         return [(k.time_s, k.position[i], k.in_tangent[i], k.out_tangent[i]) for k in track.keys]
     r = math.pi / 180.0
-    return [
-        (k.time_s, k.heading_deg * r, k.heading_in_tangent * r, k.heading_out_tangent * r) for k in track.keys
-    ]
+    return [(k.time_s, k.heading_deg * r, k.heading_in_tangent * r, k.heading_out_tangent * r) for k in track.keys]
 
 
 def hermite_to_bezier(

@@ -15,7 +15,10 @@ from ..blender_addon.bundle import build_zip
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``penwalk blender-addon``."""
     parser.add_argument(
-        "-o", "--output", default="penwalk_blender.zip", metavar="ZIP",
+        "-o",
+        "--output",
+        default="penwalk_blender.zip",
+        metavar="ZIP",
         help="the zip to write (default: penwalk_blender.zip)",
     )
 
@@ -23,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the zip and say where it went."""
     names = build_zip(args.output)
-    print(f"penwalk: wrote {args.output} ({len(names)} files); in Blender: Edit > Preferences > "
-          "Add-ons > Install from Disk, then enable 'penwalk'", file=sys.stderr)
+    print(
+        f"penwalk: wrote {args.output} ({len(names)} files); in Blender: Edit > Preferences > "
+        "Add-ons > Install from Disk, then enable 'penwalk'",
+        file=sys.stderr,
+    )
     return 0

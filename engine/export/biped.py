@@ -154,7 +154,9 @@ def validate(footsteps: Sequence[Footstep]) -> list[Problem]:
         if fs.foot not in FEET:
             problems.append(Problem("foot", (fs.index,), f"footstep {fs.index}: foot {fs.foot!r} is not left/right"))
         if fs.start_frame < 0:
-            problems.append(Problem("negative", (fs.index,), f"footstep {fs.index} starts at frame {fs.start_frame} < 0"))
+            problems.append(
+                Problem("negative", (fs.index,), f"footstep {fs.index} starts at frame {fs.start_frame} < 0")
+            )
         if fs.length_frames < MIN_FOOTSTEP_FRAMES:
             problems.append(
                 Problem(
@@ -228,8 +230,7 @@ def plan_footsteps(take: Take, fps: float, *, repair: bool = True) -> list[Foots
             by_index = {f.index: f.footprint_index for f in ordered}
             lines = [_name_footprints(p, by_index) for p in problems]
             raise ParameterError(
-                "the take breaks Biped's footstep rules at "
-                f"{fps:g} fps: " + "; ".join(lines),
+                f"the take breaks Biped's footstep rules at {fps:g} fps: " + "; ".join(lines),
                 hint="export with repair enabled, or fix those footprints",
             )
         return ordered
@@ -269,7 +270,8 @@ def _stretch(steps: list[Footstep]) -> list[Footstep]:
     out = []
     for f in steps:
         if f.length_frames < MIN_FOOTSTEP_FRAMES:
-            f = _note(f, end_frame=f.start_frame + MIN_FOOTSTEP_FRAMES - 1, why=f"stretched to {MIN_FOOTSTEP_FRAMES} frames")
+            end = f.start_frame + MIN_FOOTSTEP_FRAMES - 1
+            f = _note(f, end_frame=end, why=f"stretched to {MIN_FOOTSTEP_FRAMES} frames")
         out.append(f)
     return out
 

@@ -296,12 +296,18 @@ _TEMPLATE = """\
 
 \t-- units.SystemType / units.SystemScale: {ref_ms} (Units); queryBox: (Standard Modal Dialog Boxes)
 \tif ok and (units.SystemType != pwSystemType or units.SystemScale != 1.0) do
-\t\tok = queryBox ("penwalk wrote positions for a system unit of 1 " + pwUnitName + "; this scene's system unit is " + (units.SystemScale as string) + " " + (units.SystemType as string) + ". Add the footsteps anyway?") title:"penwalk"
+\t(
+\t\tlocal msg = "penwalk wrote positions for a system unit of 1 " + pwUnitName
+\t\tmsg += "; this scene's system unit is " + (units.SystemScale as string) + " " + (units.SystemType as string)
+\t\tok = queryBox (msg + ". Add the footsteps anyway?") title:"penwalk"
+\t)
 
 \t-- frameRate: {ref_ms} (Animation Time globals)
 \tif ok and frameRate != pwFps do
 \t(
-\t\tok = queryBox ("penwalk wrote frame numbers at " + (pwFps as string) + " fps; this scene runs at " + (frameRate as string) + " fps. Set the scene to " + (pwFps as string) + " fps?") title:"penwalk"
+\t\tlocal msg = "penwalk wrote frame numbers at " + (pwFps as string) + " fps; this scene runs at "
+\t\tmsg += (frameRate as string) + " fps. Set the scene to " + (pwFps as string) + " fps?"
+\t\tok = queryBox msg title:"penwalk"
 \t\tif ok do frameRate = pwFps
 \t)
 
@@ -319,7 +325,8 @@ _TEMPLATE = """\
 \t\telse if (numKeys fsNode.transform.controller) > 0 do
 \t\t(
 \t\t\tok = false
-\t\t\tmessageBox "penwalk: this Biped already has footsteps. Delete them (Footstep mode) or use a new Biped, then run this script again." title:"penwalk"
+\t\t\tlocal msg = "penwalk: this Biped already has footsteps. Delete them (Footstep mode) or use a new Biped, "
+\t\t\tmessageBox (msg + "then run this script again.") title:"penwalk"
 \t\t)
 \t)
 
@@ -351,12 +358,14 @@ _TEMPLATE = """\
 \t\t\tlocal nRight = 0
 \t\t\tfor f in pwFootsteps do
 \t\t\t(
-\t\t\t\tif f[2] == #left then (nLeft += 1; append keyOf leftKeys[nLeft]) else (nRight += 1; append keyOf rightKeys[nRight])
+\t\t\t\tif f[2] == #left then (nLeft += 1; append keyOf leftKeys[nLeft])
+\t\t\t\telse (nRight += 1; append keyOf rightKeys[nRight])
 \t\t\t)
 \t\t\tif nLeft != leftKeys.count or nRight != rightKeys.count then
 \t\t\t(
 \t\t\t\tok = false
-\t\t\t\tmessageBox "penwalk: Biped did not create one footstep per row; nothing was changed (Edit > Undo if needed)." title:"penwalk"
+\t\t\t\tlocal msg = "penwalk: Biped made " + ((leftKeys.count + rightKeys.count) as string) + " footsteps for "
+\t\t\t\tmessageBox (msg + (pwFootsteps.count as string) + " rows; Edit > Undo removes them.") title:"penwalk"
 \t\t\t)
 \t\t\telse
 \t\t\t(
@@ -394,7 +403,8 @@ _TEMPLATE = """\
 
 \tif ok do
 \t(
-\t\tif queryBox ("penwalk added " + (pwFootsteps.count as string) + " footsteps. Save them as a Biped step file (.stp)?") title:"penwalk" do
+\t\tlocal msg = "penwalk added " + (pwFootsteps.count as string) + " footsteps. Save them as a Biped step file (.stp)?"
+\t\tif queryBox msg title:"penwalk" do
 \t\t(
 \t\t\t-- getSaveFileName: {ref_file_dialogs}
 \t\t\tlocal stpFile = getSaveFileName caption:"Save Biped footsteps" types:"Step Files (*.stp)|*.stp|"

@@ -1,7 +1,7 @@
-"""STP (Character Studio step file) writer and reader, in penwalk's documented grammar.
+r"""STP (Character Studio step file) writer and reader, in penwalk's documented grammar.
 
 **UNVERIFIED**: Autodesk documents the STP grammar only in ``stp.rtf``, a file shipped
-with 3ds Max (``cstudio\\docs``), which this project has not seen.  The grammar below is
+with 3ds Max (``cstudio\docs``), which this project has not seen.  The grammar below is
 penwalk's own, written from what the public 3ds Max help says about STP files (ASCII;
 footstep timing and location; no body keys) and documented in ``docs/STP.md``.  It has
 not been checked against a file saved by 3ds Max, and 3ds Max may not load it.  For a

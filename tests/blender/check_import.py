@@ -74,12 +74,18 @@ def sample(objs: dict[str, object], footprints: list[dict], fps: float, offset: 
         obj = objs.get(f"{f['foot']}_foot")
         mid = 0.5 * (f["start"] + f["end"])
         if obj is not None:
-            mids.append({"footprint": i, "foot": f["foot"], "expected": [f["world"]["x"], f["world"]["y"], 0.0],
-                         "got": world_position(obj, offset + mid * fps)})
+            mids.append(
+                {
+                    "footprint": i,
+                    "foot": f["foot"],
+                    "expected": [f["world"]["x"], f["world"]["y"], 0.0],
+                    "got": world_position(obj, offset + mid * fps),
+                }
+            )
     for foot in ("left", "right"):
         mine = [f for f in footprints if f["foot"] == foot]
         obj = objs.get(f"{foot}_foot")
-        for a, b in zip(mine, mine[1:]):
+        for a, b in zip(mine, mine[1:], strict=False):
             t = 0.5 * (a["end"] + b["start"])
             if obj is not None and not b.get("slide"):
                 swings.append({"foot": foot, "time": t, "got": world_position(obj, offset + t * fps)})
@@ -89,11 +95,17 @@ def sample(objs: dict[str, object], footprints: list[dict], fps: float, offset: 
 def check_footprints(path: str, footprints: list[dict], fps: float, start_frame: int, key_times: dict) -> dict:
     fresh_scene()
     before = snapshot()
-    result = bpy.ops.import_anim.penwalk_footprints(filepath=path, create_rig=True, fps=int(fps),
-                                                  start_frame=start_frame)
+    result = bpy.ops.import_anim.penwalk_footprints(
+        filepath=path, create_rig=True, fps=int(fps), start_frame=start_frame
+    )
     objs = find_tracks(by_property=True)
-    out = {"result": sorted(result), "before": before, "after": snapshot(),
-           "tracks": sorted(objs), "scene_fps": bpy.context.scene.render.fps}
+    out = {
+        "result": sorted(result),
+        "before": before,
+        "after": snapshot(),
+        "tracks": sorted(objs),
+        "scene_fps": bpy.context.scene.render.fps,
+    }
     out.update(sample(objs, footprints, fps, start_frame))
     out["at_keys"] = sample_keys(objs, key_times, fps, start_frame)
     # handles really are FREE Bezier handles at a third of each segment
@@ -106,16 +118,21 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
             bag = anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot)
             for fc in bag.fcurves:
                 kps = fc.keyframe_points
-                fcurves.append({
-                    "path": fc.data_path, "index": fc.array_index,
-                    "interpolation": sorted({k.interpolation for k in kps}),
-                    "handle_types": sorted({k.handle_left_type for k in kps} | {k.handle_right_type for k in kps}),
-                    "thirds": [
-                        [(kps[j].handle_right[0] - kps[j].co[0]) / (kps[j + 1].co[0] - kps[j].co[0]),
-                         (kps[j + 1].co[0] - kps[j + 1].handle_left[0]) / (kps[j + 1].co[0] - kps[j].co[0])]
-                        for j in range(len(kps) - 1)
-                    ],
-                })
+                fcurves.append(
+                    {
+                        "path": fc.data_path,
+                        "index": fc.array_index,
+                        "interpolation": sorted({k.interpolation for k in kps}),
+                        "handle_types": sorted({k.handle_left_type for k in kps} | {k.handle_right_type for k in kps}),
+                        "thirds": [
+                            [
+                                (kps[j].handle_right[0] - kps[j].co[0]) / (kps[j + 1].co[0] - kps[j].co[0]),
+                                (kps[j + 1].co[0] - kps[j + 1].handle_left[0]) / (kps[j + 1].co[0] - kps[j].co[0]),
+                            ]
+                            for j in range(len(kps) - 1)
+                        ],
+                    }
+                )
     out["fcurves"] = fcurves
     rigs = [o for o in bpy.data.objects if o.type == "ARMATURE"]
     out["rig"] = [
@@ -123,9 +140,14 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
             "name": rig.name,
             "parent": rig.parent.get("penwalk_track") if rig.parent else None,
             "constraints": [
-                {"bone": pb.name, "type": c.type, "target": c.target.get("penwalk_track") if c.target else None,
-                 "chain_count": getattr(c, "chain_count", None)}
-                for pb in rig.pose.bones for c in pb.constraints
+                {
+                    "bone": pb.name,
+                    "type": c.type,
+                    "target": c.target.get("penwalk_track") if c.target else None,
+                    "chain_count": getattr(c, "chain_count", None),
+                }
+                for pb in rig.pose.bones
+                for c in pb.constraints
             ],
         }
         for rig in rigs
@@ -144,17 +166,22 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
     return out
 
 
-def check_options(path: str, footprints: list[dict], *, scale: float, start_frame: int, fps: int,
-                  lift: float, pelvis_height: float) -> dict:
+def check_options(
+    path: str, footprints: list[dict], *, scale: float, start_frame: int, fps: int, lift: float, pelvis_height: float
+) -> dict:
     """Import again with non-default options; positions in the pytest side's terms."""
     fresh_scene()
     op = bpy.ops.import_anim.penwalk_footprints
     props = sorted(p.identifier for p in op.get_rna_type().properties if p.identifier != "rna_type")
-    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift,
-                pelvis_height=pelvis_height)
+    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift, pelvis_height=pelvis_height)
     objs = find_tracks(by_property=True)
-    out = {"result": sorted(result), "bl_options": sorted(op.bl_options), "properties": props,
-           "scene_fps": bpy.context.scene.render.fps, "frame_end": bpy.context.scene.frame_end}
+    out = {
+        "result": sorted(result),
+        "bl_options": sorted(op.bl_options),
+        "properties": props,
+        "scene_fps": bpy.context.scene.render.fps,
+        "frame_end": bpy.context.scene.frame_end,
+    }
     out.update(sample(objs, footprints, fps, start_frame))
     f = footprints[0]
     out["pelvis_z"] = world_position(objs["pelvis"], start_frame + f["start"] * fps)[2]
@@ -232,8 +259,9 @@ def main(argv: list[str]) -> int:
         results["menu"] = [getattr(f, "__name__", "") for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
         results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
         results["malformed"] = check_malformed(args.malformed)
-        results["options"] = check_options(args.footprints, footprints, scale=50.0, start_frame=101, fps=24,
-                                           lift=0.12, pelvis_height=1.1)
+        results["options"] = check_options(
+            args.footprints, footprints, scale=50.0, start_frame=101, fps=24, lift=0.12, pelvis_height=1.1
+        )
         if args.keyframes:
             results["keyframes"] = check_keyframes(args.keyframes, footprints, args.fps)
         if args.gltf:
