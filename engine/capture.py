@@ -658,6 +658,13 @@ class CaptureWriter:
         self.reports_written += 1
         self.flush_if_due()
 
+    def comment(self, text: str) -> None:
+        """Write ``# text`` lines (readers skip them; hid-tools uses them for decoded views)."""
+        if self._closed:
+            raise ValueError(f"capture writer for {self.path} is closed")
+        for line in text.splitlines() or [""]:
+            self._file.write(b"# " + line.encode("utf-8") + b"\n")
+
     def flush_if_due(self) -> bool:
         """Flush if the last flush is ``flush_interval_s`` or more ago; True if it flushed."""
         if self._clock() - self._last_flush >= self.flush_interval_s:

@@ -426,6 +426,15 @@ def test_writer_rejects_long_reports(tmp_path):
         w.write(0, bytes(65))
 
 
+def test_writer_comments_are_skipped_by_readers(tmp_path):
+    path = tmp_path / "c.hid"
+    with CaptureWriter(path, b"\x05", "t", 3, 0x56A, 0x43) as w:
+        w.comment("synthetic walk\nsecond line")
+        w.write(0, b"\x02\x80")
+    assert "# synthetic walk\n# second line\nE: 0.000000 2 02 80\n" in path.read_text()
+    assert events_line_api(path) == events_array_api(path) == [(0, b"\x02\x80")]
+
+
 def test_writer_into_an_open_file_leaves_it_open():
     buf = io.BytesIO()
     with CaptureWriter(buf, b"\x05", "t", 3, 0x56A, 0x43) as w:
