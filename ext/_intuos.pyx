@@ -147,7 +147,7 @@ cdef class Decoder:
                              dst + n)
         return out[:n].copy()
 
-    def decode_array(self, reports, lengths, times_ns):
+    def decode_array(self, reports, lengths, times_ns, out=None):
         cdef const uint8_t[:, ::1] rep = np.ascontiguousarray(reports, dtype=np.uint8)
         cdef const uint16_t[::1] lens = np.ascontiguousarray(lengths, dtype=np.uint16)
         cdef const int64_t[::1] times = np.ascontiguousarray(times_ns, dtype=np.int64)
@@ -155,13 +155,33 @@ cdef class Decoder:
         if lens.shape[0] != n or times.shape[0] != n:
             raise ValueError(f"decode_array: {n} reports, {lens.shape[0]} lengths, {times.shape[0]} times")
         _check_lengths(lens, rep.shape[1])
-        out = np.empty(2 * n, SAMPLE_DTYPE)
-        cdef c.pen_sample *dst = <c.pen_sample *>cnp.PyArray_DATA(out)
-        cdef size_t written = 0
-        if n:
-            with nogil:
-                written = c.pw_decode_batch(&self.dec, &rep[0, 0], rep.shape[1], &lens[0], &times[0], n, dst)
-        return out[:written]
+        cdef size_t cap
+        cdef bint callers_out = out is not None
+        if out is None:
+            # Nearly every report gives one record; two only for an enter that replaces a
+            # tool or a reset, so start with a little slack and grow in the rare case.
+            out = np.empty(n + n // 32 + 2, SAMPLE_DTYPE)
+        else:
+            out = _check_samples(out, True)
+        cap = out.shape[0]
+        cdef size_t written = 0, done = 0, consumed = 0
+        cdef c.pen_sample *dst
+        while True:
+            dst = <c.pen_sample *>cnp.PyArray_DATA(out)
+            if <size_t>n > done:
+                with nogil:
+                    written += c.pw_decode_batch(&self.dec, &rep[done, 0], rep.shape[1], &lens[done], &times[done],
+                                                 n - done, dst + written, cap - written, &consumed)
+                done += consumed
+            if done == <size_t>n:
+                return out[:written]
+            if callers_out:
+                raise ValueError(f"decode_array: out has room for {cap} records, the reports need more "
+                                 f"(give at least 2 * len(reports) = {2 * n})")
+            grown = np.empty(2 * n + 2, SAMPLE_DTYPE)
+            memcpy(cnp.PyArray_DATA(grown), cnp.PyArray_DATA(out), written * sizeof(c.pen_sample))
+            out = grown
+            cap = out.shape[0]
 
     def feed_feature5(self, reply, t_ns):
         cdef const uint8_t[::1] d = _as_bytes(reply)
@@ -293,9 +313,8 @@ cdef class Ring:
         return {"written": s.written, "dropped": s.dropped, "high_water": s.high_water, "fill": s.size,
                 "capacity": self.ring.capacity}
 
-    def _bench_produce(self, n, *, wait_when_full=False):
-        p = _Producer(self, n, wait_when_full)
-        return p
+    def _bench_produce(self, n, *, wait_when_full=False, rate=0.0):
+        return _Producer(self, n, wait_when_full, rate)
 
 
 cdef class _Producer:
@@ -304,16 +323,18 @@ cdef class _Producer:
     cdef c.pw_bench_producer *p
     cdef Ring ring
 
-    def __cinit__(self, Ring ring, n, bint wait_when_full):
+    def __cinit__(self, Ring ring, n, bint wait_when_full, double rate):
         if n < 0:
             raise ValueError(f"sample count must be >= 0, got {n}")
+        if rate < 0:
+            raise ValueError(f"rate must be >= 0 samples/s, got {rate}")
         self.p = <c.pw_bench_producer *>malloc(sizeof(c.pw_bench_producer))
         if self.p == NULL:
             raise MemoryError()
         memset(self.p, 0, sizeof(c.pw_bench_producer))
         ring._claim(self)
         self.ring = ring
-        rc = c.pw_bench_producer_start(self.p, ring.ring, n, wait_when_full)
+        rc = c.pw_bench_producer_start(self.p, ring.ring, n, wait_when_full, rate)
         if rc != 0:
             ring._release(self)
             raise OSError(rc, "cannot start the producer thread")

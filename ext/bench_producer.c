@@ -21,7 +21,13 @@ static void *producer_main(void *arg)
     struct pen_sample s;
     uint64_t pushed = 0, dropped = 0;
     p->t_start_ns = now_ns();
+    double ns_per_sample = p->rate > 0 ? 1e9 / p->rate : 0;
     for (uint64_t i = 0; i < p->n; i++) {
+        if (ns_per_sample > 0 && (i & 255u) == 0) {
+            int64_t due = p->t_start_ns + (int64_t)((double)i * ns_per_sample);
+            while (now_ns() < due) {
+            }
+        }
         pw_bench_sample(i, &s);
         if (p->wait_when_full) {
             while (pw_ring_room(p->ring) == 0)
@@ -43,12 +49,14 @@ static void *producer_main(void *arg)
     return NULL;
 }
 
-int pw_bench_producer_start(struct pw_bench_producer *p, struct pw_ring *ring, uint64_t n, int wait_when_full)
+int pw_bench_producer_start(struct pw_bench_producer *p, struct pw_ring *ring, uint64_t n, int wait_when_full,
+                            double rate)
 {
     memset(p, 0, sizeof *p);
     p->ring = ring;
     p->n = n;
     p->wait_when_full = wait_when_full;
+    p->rate = rate;
     atomic_init(&p->done, 0);
     atomic_init(&p->pushed, 0);
     atomic_init(&p->dropped, 0);

@@ -4,7 +4,9 @@
  * Python, no locks, no malloc; it pushes pw_bench_sample(i) for i = 0..n-1, one
  * sample per push (the reader's pattern), dropping when full unless
  * wait_when_full is set (then it spins with sched_yield until there is room —
- * a test mode; the reader never waits).
+ * a test mode; the reader never waits).  With rate > 0 it offers that many
+ * samples per second (spinning on CLOCK_MONOTONIC every 256 samples), so the
+ * benchmark can show the losses at a given load.
  */
 #ifndef PW_BENCH_PRODUCER_H
 #define PW_BENCH_PRODUCER_H
@@ -19,6 +21,7 @@ struct pw_bench_producer {
     struct pw_ring *ring;
     uint64_t n;
     int wait_when_full;
+    double rate;              /* samples/s to offer; 0 = as fast as possible */
     pthread_t thread;
     int started;
     _Atomic int done;         /* set (release) when the thread finished */
@@ -56,7 +59,8 @@ static inline uint64_t pw_bench_producer_dropped(struct pw_bench_producer *p)
     return atomic_load_explicit(&p->dropped, memory_order_relaxed);
 }
 
-int pw_bench_producer_start(struct pw_bench_producer *p, struct pw_ring *ring, uint64_t n, int wait_when_full);
+int pw_bench_producer_start(struct pw_bench_producer *p, struct pw_ring *ring, uint64_t n, int wait_when_full,
+                            double rate);
 void pw_bench_producer_join(struct pw_bench_producer *p);
 
 #endif

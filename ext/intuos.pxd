@@ -61,7 +61,8 @@ cdef extern from "parse_intuos.h":
     void pw_decoder_init(pw_decoder *dec) nogil
     int pw_decode(pw_decoder *dec, const uint8_t *report, size_t length, int64_t t_ns, pen_sample *out) nogil
     size_t pw_decode_batch(pw_decoder *dec, const uint8_t *reports, size_t stride, const uint16_t *lengths,
-                           const int64_t *times_ns, size_t n, pen_sample *out) nogil
+                           const int64_t *times_ns, size_t n, pen_sample *out, size_t cap,
+                           size_t *consumed) nogil
     int pw_feed_feature5(pw_decoder *dec, const uint8_t *reply, size_t length, int64_t t_ns, pen_sample *out) nogil
     unsigned pw_take_feature5_requests(pw_decoder *dec) nogil
     int pw_take_mode_lost(pw_decoder *dec) nogil
@@ -113,7 +114,8 @@ cdef extern from "bench_producer.h":
         uint64_t n
         int64_t t_start_ns
         int64_t t_end_ns
-    int pw_bench_producer_start(pw_bench_producer *p, pw_ring *ring, uint64_t n, int wait_when_full) nogil
+    int pw_bench_producer_start(pw_bench_producer *p, pw_ring *ring, uint64_t n, int wait_when_full,
+                                double rate) nogil
     void pw_bench_producer_join(pw_bench_producer *p) nogil
     int pw_bench_producer_done "pw_bench_producer_done"(pw_bench_producer *p) nogil
     uint64_t pw_bench_producer_pushed(pw_bench_producer *p) nogil

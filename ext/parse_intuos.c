@@ -9,6 +9,22 @@
 
 #include <string.h>
 
+#if defined(__x86_64__) && defined(__SSE2__)
+#include <emmintrin.h>
+/* Streaming (non-temporal) stores for decode_array's output: it is written once
+ * and read later, and skipping the read-for-ownership of each line roughly halves
+ * the memory traffic (measured by penwalk.benchmarks.decode). */
+#define PW_STORE64(p, v) _mm_stream_si64((long long *)(void *)(p), (long long)(v))
+#define PW_STORE_FENCE() _mm_sfence()
+#else
+#define PW_STORE64(p, v)         \
+    do {                         \
+        uint64_t pw_v_ = (v);    \
+        memcpy((p), &pw_v_, 8);  \
+    } while (0)
+#define PW_STORE_FENCE() ((void)0)
+#endif
+
 void pw_decoder_init(struct pw_decoder *dec)
 {
     memset(dec, 0, sizeof *dec);
@@ -223,18 +239,90 @@ int pw_decode(struct pw_decoder *dec, const uint8_t *report, size_t len, int64_t
     return decode_one(dec, report, len, t_ns, out);
 }
 
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define PW_FAST_PEN 1
+#else
+#define PW_FAST_PEN 0
+#endif
+
+#if PW_FAST_PEN
+/* Fast path of pw_decode_batch: a run of general pen packets (types 0-3: d[1] bits
+ * 7 and 5 set, bits 4 and 3 clear) on occupied channels.  Such packets change no
+ * decoder state, so the slots' parts of the record are computed once per run and
+ * each record is written as six little-endian 64-bit words in the struct pen_sample
+ * layout of sample.h.  Same result as decode_one + data_record (the differential
+ * tests compare pw_decode_batch with the reference decoder). */
+static size_t fast_pen_run(const struct pw_decoder *dec, const uint8_t *reports, size_t stride,
+                           const uint16_t *lengths, const int64_t *times_ns, size_t i, size_t n,
+                           struct pen_sample *out)
+{
+    uint64_t w1[2], w4[2], w5[2];
+    unsigned occupied = 0;
+    for (unsigned c = 0; c < 2; c++) {
+        const struct pw_slot *slot = &dec->slot[c];
+        occupied |= (slot->tool_class != PW_TOOL_NONE) << c;
+        w1[c] = (uint64_t)slot->serial | ((uint64_t)slot->tool_id << 32);
+        w4[c] = ((uint64_t)c << 32) | ((uint64_t)PW_KIND_PEN << 40) | ((uint64_t)slot->tool_class << 48);
+        w5[c] = (uint64_t)slot->tool_flags << 8;
+    }
+    size_t start = i;
+    char *o = (char *)out;
+    for (; i < n; i++, o += sizeof(struct pen_sample)) {
+        const uint8_t *d = reports + i * stride;
+        unsigned d1 = d[1];
+        unsigned c = d1 & 1u;
+        if (lengths[i] != PW_TOOL_REPORT_LENGTH || d[0] != PW_REPORT_ID_TOOL || (d1 & 0xB8u) != 0xA0u ||
+            !((occupied >> c) & 1u))
+            break;
+        uint64_t ten_bit = ((uint64_t)d[6] << 2) | ((uint64_t)d[7] >> 6);
+        uint64_t tilt_x = (uint16_t)(((((unsigned)d[7] & 0x3Fu) << 1) | ((unsigned)d[8] >> 7)) - 64);
+        uint64_t tilt_y = (uint16_t)((int)(d[8] & 0x7Fu) - 64);
+        uint64_t buttons = (d1 >> 1) & 3u; /* d1 bit 1 -> LOWER (bit 0), bit 2 -> UPPER (bit 1) */
+        uint64_t touch = ten_bit > PW_TOUCH_PRESSURE ? (uint64_t)PW_FLAG_TOUCH << 8 : 0;
+        uint64_t w0 = (uint64_t)times_ns[i];
+        uint64_t w2 = (((uint64_t)d[2] << 8) | d[3]) | ((((uint64_t)d[4] << 8) | d[5]) << 32);
+        uint64_t w3 = ten_bit | (tilt_x << 16) | (tilt_y << 32); /* wheel 0 */
+        uint64_t w4c = w4[c] | (buttons << 16) | ((uint64_t)(d[9] >> 3) << 56); /* rotation 0 */
+        uint64_t w5c = w5[c] | ((d1 >> 6) & 1u) | touch; /* proximity, flags, reserved 0 */
+        PW_STORE64(o, w0);
+        PW_STORE64(o + 8, w1[c]);
+        PW_STORE64(o + 16, w2);
+        PW_STORE64(o + 24, w3);
+        PW_STORE64(o + 32, w4c);
+        PW_STORE64(o + 40, w5c);
+    }
+    PW_STORE_FENCE(); /* order the streaming stores before anything that publishes out */
+    return i - start;
+}
+_Static_assert(sizeof(struct pen_sample) == 6 * sizeof(uint64_t), "fast_pen_run writes six words");
+_Static_assert(offsetof(struct pen_sample, pressure) == 24 && offsetof(struct pen_sample, rotation) == 32 &&
+                   offsetof(struct pen_sample, channel) == 36 && offsetof(struct pen_sample, proximity) == 40,
+               "fast_pen_run follows the sample.h layout");
+#endif
+
 size_t pw_decode_batch(struct pw_decoder *dec, const uint8_t *reports, size_t stride,
                        const uint16_t *lengths, const int64_t *times_ns, size_t n,
-                       struct pen_sample *out)
+                       struct pen_sample *out, size_t cap, size_t *consumed)
 {
-    /* Work on a local copy so the compiler can keep the state in registers: the
-     * uint8_t report bytes may alias anything, which would otherwise force the
-     * counters and slots back to memory after every store. */
-    struct pw_decoder local = *dec;
     size_t written = 0;
-    for (size_t i = 0; i < n; i++)
-        written += (size_t)decode_one(&local, reports + i * stride, lengths[i], times_ns[i], out + written);
-    *dec = local;
+    size_t i = 0;
+    while (i < n) {
+#if PW_FAST_PEN
+        size_t limit = n - i < cap - written ? n : i + (cap - written); /* one record per fast report */
+        size_t run = fast_pen_run(dec, reports, stride, lengths, times_ns, i, limit, out + written);
+        dec->stats.reports += run;
+        dec->stats.samples += run;
+        written += run;
+        i += run;
+        if (i == n)
+            break;
+#endif
+        if (cap - written < PW_MAX_SAMPLES_PER_REPORT)
+            break; /* the caller grows out and calls again from *consumed */
+        written += (size_t)decode_one(dec, reports + i * stride, lengths[i], times_ns[i], out + written);
+        i++;
+    }
+    *consumed = i;
     return written;
 }
 

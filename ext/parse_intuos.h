@@ -62,10 +62,12 @@ int pw_decode(struct pw_decoder *dec, const uint8_t *report, size_t len, int64_t
               struct pen_sample out[PW_MAX_SAMPLES_PER_REPORT]);
 
 /* Decode n reports stored one per row of `stride` bytes (lengths[i] <= stride is
- * the caller's duty).  out must hold 2 * n records; returns the number written. */
+ * the caller's duty) into out, which has room for cap records.  Stops early when
+ * out may be too small for the next report (2 * n records are always enough);
+ * *consumed tells how many reports were decoded.  Returns the records written. */
 size_t pw_decode_batch(struct pw_decoder *dec, const uint8_t *reports, size_t stride,
                        const uint16_t *lengths, const int64_t *times_ns, size_t n,
-                       struct pen_sample *out);
+                       struct pen_sample *out, size_t cap, size_t *consumed);
 
 /* Apply a GET_FEATURE 5 reply (05 + 8 bytes laid out like an enter packet). */
 int pw_feed_feature5(struct pw_decoder *dec, const uint8_t *reply, size_t len, int64_t t_ns,

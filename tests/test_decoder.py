@@ -336,3 +336,19 @@ def test_decode_array_rejects_bad_shapes():
         dec.decode_array(np.zeros((2, 10), np.uint8), np.array([10], np.uint16), np.zeros(2, np.int64))
     with pytest.raises(ValueError, match="times"):
         dec.decode_many([b(V[1])], [])
+
+
+@needs_native
+def test_decode_array_grows_for_two_record_reports_and_fills_callers_out():
+    # 40 enters on an occupied channel give 79 records from 40 reports (more than the first guess).
+    reports = [_enter(0, 0x852, serial) for serial in range(40)]
+    rows = np.frombuffer(b"".join(reports), np.uint8).reshape(40, 10)
+    lengths, times = np.full(40, 10, np.uint16), np.arange(40, dtype=np.int64)
+    got = NativeDecoder().decode_array(rows, lengths, times)
+    _same(got, ReferenceDecoder().decode_many(reports, times.tolist()), "decode_array growth")
+    assert len(got) == 79
+    out = np.zeros(80, SAMPLE_DTYPE)
+    into = NativeDecoder().decode_array(rows, lengths, times, out=out)
+    assert into.base is out and into.tobytes() == got.tobytes()
+    with pytest.raises(ValueError, match="room for 10 records"):
+        NativeDecoder().decode_array(rows, lengths, times, out=np.zeros(10, SAMPLE_DTYPE))
