@@ -23,9 +23,18 @@ def make_take(n=6, fps=30.0):
     take = Take.new(model="XD-0912-U", scale=25, fps=fps)
     for i in range(n):
         foot = "left" if i % 2 == 0 else "right"
-        take.add(Footprint(index=i, foot=foot, start=0.5 * i, end=0.5 * i + 0.7,
-                           x_mm=148.0 if foot == "left" else 157.0, y_mm=160.0 - 12.0 * i,
-                           heading_deg=4.0 * i, serial=0x1000 if foot == "left" else 0x2000))
+        take.add(
+            Footprint(
+                index=i,
+                foot=foot,
+                start=0.5 * i,
+                end=0.5 * i + 0.7,
+                x_mm=148.0 if foot == "left" else 157.0,
+                y_mm=160.0 - 12.0 * i,
+                heading_deg=4.0 * i,
+                serial=0x1000 if foot == "left" else 0x2000,
+            )
+        )
     take.duration = 0.5 * n + 0.7
     return take
 
@@ -43,15 +52,41 @@ def run_cli(*argv):
 
 def test_every_exporter_end_to_end(tmp_path, take_file, capsys):
     out = tmp_path / "out"
-    status = run_cli(take_file, "--gltf", out / "walk.glb", "--keyframes", out / "walk.keyframes.json",
-                     "--maxscript", out / "walk.ms", "--stp", out / "walk.stp", "--plot", out / "walk.png",
-                     "--lift", "0.1", "--pelvis-weight", "0.6", "--pelvis-phase", "0.3", "--pelvis-height", "1.0",
-                     "--fps", "25", "--units", "cm")
+    status = run_cli(
+        take_file,
+        "--gltf",
+        out / "walk.glb",
+        "--keyframes",
+        out / "walk.keyframes.json",
+        "--maxscript",
+        out / "walk.ms",
+        "--stp",
+        out / "walk.stp",
+        "--plot",
+        out / "walk.png",
+        "--lift",
+        "0.1",
+        "--pelvis-weight",
+        "0.6",
+        "--pelvis-phase",
+        "0.3",
+        "--pelvis-height",
+        "1.0",
+        "--fps",
+        "25",
+        "--units",
+        "cm",
+    )
     assert status == 0
     err = capsys.readouterr().err
     assert "exported 6 footprints" in err
-    assert sorted(p.name for p in out.iterdir()) == ["walk.glb", "walk.keyframes.json", "walk.ms", "walk.png",
-                                                     "walk.stp"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "walk.glb",
+        "walk.keyframes.json",
+        "walk.ms",
+        "walk.png",
+        "walk.stp",
+    ]
     for name in ("walk.glb", "walk.keyframes.json", "walk.ms", "walk.stp", "walk.png"):
         assert f"wrote {out / name}" in err
     # The keys are the synthesis of the loaded take with the options given.
@@ -106,15 +141,18 @@ def test_take_fps_is_the_default(tmp_path):
     assert read_stp(tmp_path / "s.stp").fps == 24
 
 
-@pytest.mark.parametrize("option, value, message", [
-    ("--pelvis-weight", "1.5", "--pelvis-weight must be between 0 and 1, not 1.5"),
-    ("--pelvis-weight", "-0.1", "--pelvis-weight must be between 0 and 1"),
-    ("--pelvis-phase", "2", "--pelvis-phase must be between 0 and 1, not 2.0"),
-    ("--lift", "-0.01", "--lift must be >= 0 metres"),
-    ("--lift", "nan", "--lift must be >= 0 metres, not nan"),
-    ("--fps", "0", "--fps must be positive, not 0.0"),
-    ("--units", "furlongs", "--units must be one of inches, feet, mm, cm, m, not 'furlongs'"),
-])
+@pytest.mark.parametrize(
+    "option, value, message",
+    [
+        ("--pelvis-weight", "1.5", "--pelvis-weight must be between 0 and 1, not 1.5"),
+        ("--pelvis-weight", "-0.1", "--pelvis-weight must be between 0 and 1"),
+        ("--pelvis-phase", "2", "--pelvis-phase must be between 0 and 1, not 2.0"),
+        ("--lift", "-0.01", "--lift must be >= 0 metres"),
+        ("--lift", "nan", "--lift must be >= 0 metres, not nan"),
+        ("--fps", "0", "--fps must be positive, not 0.0"),
+        ("--units", "furlongs", "--units must be one of inches, feet, mm, cm, m, not 'furlongs'"),
+    ],
+)
 def test_invalid_options_exit_2_with_a_reason(tmp_path, take_file, capsys, option, value, message):
     status = run_cli(take_file, option, value, "--keyframes", tmp_path / "k.json", "--maxscript", tmp_path / "t.ms")
     assert status == 2
@@ -195,8 +233,10 @@ def write_walk_capture(path):
     spec = tablet_by_model("XD-0912-U")
     rdesc = (Path(penwalk.__file__).parent / "data" / "intuos2-9x12.rdesc").read_bytes()
     # Per channel: contacts (start s, end s, x mm, y mm); the pen hovers in a straight line between them.
-    plan = {0: [(0.1, 0.5, 140.0, 150.0), (1.1, 1.5, 140.0, 120.0), (2.1, 2.5, 140.0, 90.0)],
-            1: [(0.6, 1.0, 165.0, 135.0), (1.6, 2.0, 165.0, 105.0)]}
+    plan = {
+        0: [(0.1, 0.5, 140.0, 150.0), (1.1, 1.5, 140.0, 120.0), (2.1, 2.5, 140.0, 90.0)],
+        1: [(0.6, 1.0, 165.0, 135.0), (1.6, 2.0, 165.0, 105.0)],
+    }
     with CaptureWriter(path, rdesc, spec.name, 3, spec.vendor_id, spec.product_id) as w:
         t_ns = 0
         for ch, serial in ((0, 0x1111), (1, 0x2222)):
@@ -220,8 +260,18 @@ def write_walk_capture(path):
                             x, y = cx, cy
                         break
                 # Tilt toward the tablet's top edge: toes forward, heading 0 (SPEC section 3).
-                w.write(t_ns, encode.pen(ch, x=round(x * 100), y=round(y * 100), pressure=pressure,
-                                         tilt_x=0, tilt_y=30, distance=distance))
+                w.write(
+                    t_ns,
+                    encode.pen(
+                        ch,
+                        x=round(x * 100),
+                        y=round(y * 100),
+                        pressure=pressure,
+                        tilt_x=0,
+                        tilt_y=30,
+                        distance=distance,
+                    ),
+                )
                 t_ns += 5_000_000
 
 
@@ -231,8 +281,7 @@ def test_capture_input_is_segmented_then_exported(tmp_path):
         pytest.skip("penwalk.pipeline.segment_capture is not available")
     capture = tmp_path / "walk.hid"
     write_walk_capture(capture)
-    assert run_cli(capture, "--keyframes", tmp_path / "k.json", "--gltf", tmp_path / "walk.glb",
-                   "--scale", "25") == 0
+    assert run_cli(capture, "--keyframes", tmp_path / "k.json", "--gltf", tmp_path / "walk.glb", "--scale", "25") == 0
     anim = read_keyframes(tmp_path / "k.json")
     assert json.loads((tmp_path / "k.json").read_text())["source"] == {"take": str(capture), "capture": str(capture)}
     assert len(anim.tracks["pelvis"].keys) == 5
@@ -252,9 +301,11 @@ def test_capture_input_is_segmented_then_exported(tmp_path):
 
 
 def test_plot_shows_arcs_and_paths():
-    steps = [{"foot": "left", "start": 0.0, "end": 0.5, "x": -0.1, "y": 0.0, "heading_deg": 0.0},
-             {"foot": "right", "start": 0.4, "end": 1.0, "x": 0.1, "y": 0.3, "heading_deg": 0.0},
-             {"foot": "left", "start": 0.9, "end": 1.5, "x": -0.1, "y": 0.6, "heading_deg": 0.0}]
+    steps = [
+        {"foot": "left", "start": 0.0, "end": 0.5, "x": -0.1, "y": 0.0, "heading_deg": 0.0},
+        {"foot": "right", "start": 0.4, "end": 1.0, "x": 0.1, "y": 0.3, "heading_deg": 0.0},
+        {"foot": "left", "start": 0.9, "end": 1.5, "x": -0.1, "y": 0.6, "heading_deg": 0.0},
+    ]
     img = plot_image(synthesize(steps, KeyframeParams(lift_m=0.08)), size=(600, 500))
     px = img.load()
     blue = COLOURS["left_foot"]

@@ -30,8 +30,16 @@ def walk(n=8, turn=25.0):
     steps = []
     for i in range(n):
         foot = "left" if i % 2 == 0 else "right"
-        steps.append({"foot": foot, "start": 0.5 * i, "end": 0.5 * i + 0.75, "heading_deg": 120.0 + turn * i,
-                      "x": (-0.125 if foot == "left" else 0.125) + 0.0625 * i, "y": 0.25 * i})
+        steps.append(
+            {
+                "foot": foot,
+                "start": 0.5 * i,
+                "end": 0.5 * i + 0.75,
+                "heading_deg": 120.0 + turn * i,
+                "x": (-0.125 if foot == "left" else 0.125) + 0.0625 * i,
+                "y": 0.25 * i,
+            }
+        )
     return steps
 
 
@@ -74,13 +82,16 @@ def read_gltf(path):
         assert acc.componentType == 5126 and view.byteStride is None
         start = view.byteOffset + (acc.byteOffset or 0)
         flat = struct.unpack_from(f"<{acc.count * width}f", data, start)
-        return [flat[k * width:(k + 1) * width] for k in range(acc.count)] if width > 1 else list(flat)
+        return [flat[k * width : (k + 1) * width] for k in range(acc.count)] if width > 1 else list(flat)
 
     curves = {}
     for ch in gltf.animations[0].channels:
         s = gltf.animations[0].samplers[ch.sampler]
-        curves[(gltf.nodes[ch.target.node].name, ch.target.path)] = (s.interpolation, accessor(s.input),
-                                                                     accessor(s.output))
+        curves[(gltf.nodes[ch.target.node].name, ch.target.path)] = (
+            s.interpolation,
+            accessor(s.input),
+            accessor(s.output),
+        )
     return gltf, curves
 
 
@@ -99,8 +110,10 @@ def sample(curve, t):
     s = (t - times[k]) / td
     vk, bk, ak1, vk1 = out[3 * k + 1], out[3 * k + 2], out[3 * (k + 1)], out[3 * (k + 1) + 1]
     return tuple(
-        (2 * s**3 - 3 * s**2 + 1) * vk[c] + td * (s**3 - 2 * s**2 + s) * bk[c]
-        + (-2 * s**3 + 3 * s**2) * vk1[c] + td * (s**3 - s**2) * ak1[c]
+        (2 * s**3 - 3 * s**2 + 1) * vk[c]
+        + td * (s**3 - 2 * s**2 + s) * bk[c]
+        + (-2 * s**3 + 3 * s**2) * vk1[c]
+        + td * (s**3 - s**2) * ak1[c]
         for c in range(len(vk))
     )
 
@@ -141,7 +154,8 @@ def test_validator_actually_catches_errors(tmp_path, anim):
     bad.write_text(json.dumps(doc))
     (report,) = validate(bad)
     assert "ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION" in {
-        m["code"] for m in report["issues"]["messages"]}
+        m["code"] for m in report["issues"]["messages"]
+    }
 
 
 @pytest.mark.parametrize("kind", ["embedded", "separate", "glb"])
@@ -172,8 +186,10 @@ def test_exported_curves_equal_evaluate(tmp_path, anim, kind):
 
 def test_axes_and_arcs_in_gltf_frame(tmp_path):
     """World Z-up becomes glTF Y-up: the foot rises along +Y, walking forward goes to -Z."""
-    steps = [{"foot": "left", "start": 0.0, "end": 0.5, "x": 0.25, "y": 0.0, "heading_deg": 90.0},
-             {"foot": "left", "start": 1.0, "end": 1.5, "x": 0.25, "y": 1.0, "heading_deg": 90.0}]
+    steps = [
+        {"foot": "left", "start": 0.0, "end": 0.5, "x": 0.25, "y": 0.0, "heading_deg": 90.0},
+        {"foot": "left", "start": 1.0, "end": 1.5, "x": 0.25, "y": 1.0, "heading_deg": 90.0},
+    ]
     path = tmp_path / "arc.gltf"
     write_gltf(synthesize(steps, KeyframeParams(lift_m=0.08)), path)
     gltf, curves = read_gltf(path)
@@ -192,8 +208,10 @@ def test_axes_and_arcs_in_gltf_frame(tmp_path):
 
 
 def test_rotation_subkeys_are_spaced_and_tangents_are_exact(tmp_path):
-    steps = [{"foot": "right", "start": 0.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0.0},
-             {"foot": "right", "start": 1.0, "end": 1.5, "x": 0, "y": 0.5, "heading_deg": 90.0}]
+    steps = [
+        {"foot": "right", "start": 0.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0.0},
+        {"foot": "right", "start": 1.0, "end": 1.5, "x": 0, "y": 0.5, "heading_deg": 90.0},
+    ]
     path = tmp_path / "turn.gltf"
     write_gltf(synthesize(steps), path)
     _, curves = read_gltf(path)
@@ -229,8 +247,10 @@ def test_refusals(tmp_path, anim):
     with pytest.raises(ValueError, match="must end in .gltf or .glb"):
         write_gltf(anim, tmp_path / "take.fbx")
     with pytest.raises(ValueError, match="cannot be negative"):
-        write_gltf(synthesize([{"foot": "left", "start": -1.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0}]),
-                   tmp_path / "neg.gltf")
+        write_gltf(
+            synthesize([{"foot": "left", "start": -1.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0}]),
+            tmp_path / "neg.gltf",
+        )
     # Keys 0.2 ms apart at t = 5000 s are one float32 value (spacing 0.49 ms there): refused, naming the track.
     close = [{"foot": "left", "start": 5000.0, "end": 5000.0002, "x": 0, "y": 0, "heading_deg": 0}]
     with pytest.raises(ValueError, match="track 'left_foot' translation keys at .* same time in float32"):
@@ -244,9 +264,16 @@ def test_long_turning_take_stays_valid_and_continuous(tmp_path):
     for i in range(200):
         a = i / 10
         side = 0.1 if i % 2 else -0.1
-        steps.append({"foot": "right" if i % 2 else "left", "start": 0.5 * i, "end": 0.5 * i + 0.7,
-                      "x": (3 + side) * math.cos(a), "y": (3 + side) * math.sin(a),
-                      "heading_deg": (math.degrees(a) + 90 + 180) % 360 - 180})
+        steps.append(
+            {
+                "foot": "right" if i % 2 else "left",
+                "start": 0.5 * i,
+                "end": 0.5 * i + 0.7,
+                "x": (3 + side) * math.cos(a),
+                "y": (3 + side) * math.sin(a),
+                "heading_deg": (math.degrees(a) + 90 + 180) % 360 - 180,
+            }
+        )
     anim = synthesize(steps)
     assert anim.tracks["pelvis"].keys[-1].heading_deg > 1000  # unwrapped, not folded
     path = tmp_path / "spiral.glb"
@@ -257,5 +284,6 @@ def test_long_turning_take_stays_valid_and_continuous(tmp_path):
     for name in ("left_foot", "right_foot", "pelvis"):
         out = curves[(name, "rotation")][2]
         values = out[1::3]
-        assert all(sum(a * b for a, b in zip(p, q, strict=True)) > 0.99 for p, q in zip(values, values[1:],
-                                                                                        strict=False))
+        assert all(
+            sum(a * b for a, b in zip(p, q, strict=True)) > 0.99 for p, q in zip(values, values[1:], strict=False)
+        )

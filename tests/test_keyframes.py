@@ -79,7 +79,10 @@ def test_three_footprints_hand_computed():
     y_mid = 0.5 * (0.3 + 0.6 * smoothstep(0.05))
     assert y_mid == pytest.approx(0.152175)
     assert [k.position for k in pelvis] == [
-        pytest.approx((0.0, 0.15, 0.9)), pytest.approx((0.0, y_mid, 0.9)), pytest.approx((0.0, 0.45, 0.9))]
+        pytest.approx((0.0, 0.15, 0.9)),
+        pytest.approx((0.0, y_mid, 0.9)),
+        pytest.approx((0.0, 0.45, 0.9)),
+    ]
     # Middle pelvis slope: Fritsch-Butland weighted harmonic mean of the secants.
     h0, h1 = 0.42, 0.5
     d0, d1 = (y_mid - 0.15) / h0, (0.45 - y_mid) / h1
@@ -149,8 +152,13 @@ def test_circular_average_across_180():
     # Left at 170 deg from 0 to 1 s, right at -170 deg from 0.5 to 1.5 s: pelvis keys at 0.2 and 0.7.
     steps = [fp("left", 0.0, 1.0, -0.1, 0, 170.0), fp("right", 0.5, 1.5, 0.1, 0, -170.0)]
     # 0.2: 170 + (1 - w) * wrap(-170 - 170 = 20); 0.7: -170 + (1 - w) * (-20), unwrapped near the first.
-    for weight, expected in ((0.5, [180.0, 180.0]), (0.75, [175.0, 185.0]), (0.25, [185.0, 175.0]),
-                             (1.0, [170.0, 190.0]), (0.0, [190.0, 170.0])):
+    for weight, expected in (
+        (0.5, [180.0, 180.0]),
+        (0.75, [175.0, 185.0]),
+        (0.25, [185.0, 175.0]),
+        (1.0, [170.0, 190.0]),
+        (0.0, [190.0, 170.0]),
+    ):
         pelvis = synthesize(steps, KeyframeParams(pelvis_weight=weight)).tracks["pelvis"].keys
         assert [k.time_s for k in pelvis] == pytest.approx([0.2, 0.7])
         assert [k.heading_deg for k in pelvis] == pytest.approx(expected)
@@ -171,8 +179,12 @@ def test_pelvis_keys_at_one_instant_are_merged():
 
 
 def test_headings_unwrap_across_the_seam():
-    steps = [fp("left", 0.0, 0.4, 0, 0, 170.0), fp("left", 0.8, 1.2, 0, 0.5, -170.0),
-             fp("left", 1.6, 2.0, 0, 1.0, -150.0), fp("right", 0.4, 0.8, 0.2, 0.25, 175.0)]
+    steps = [
+        fp("left", 0.0, 0.4, 0, 0, 170.0),
+        fp("left", 0.8, 1.2, 0, 0.5, -170.0),
+        fp("left", 1.6, 2.0, 0, 1.0, -150.0),
+        fp("right", 0.4, 0.8, 0.2, 0.25, 175.0),
+    ]
     anim = synthesize(steps)
     assert [k.heading_deg for k in anim.tracks["left_foot"].keys] == [170, 170, 190, 190, 210, 210]
     assert evaluate(anim.tracks["left_foot"], 0.6)[3] == pytest.approx(180.0)  # through 180, not through 0
@@ -240,14 +252,32 @@ def test_empty_take():
 
 def test_input_order_does_not_matter_and_take_objects_work():
     take = Take.new(model="XD-0912-U", scale=25)
-    for i, (foot, start, x, y, h) in enumerate([("left", 0.0, 140, 150, 0), ("right", 0.5, 165, 140, -5),
-                                                ("left", 1.0, 140, 125, 10)]):
-        take.add(Footprint(index=i, foot=foot, start=start, end=start + 0.6, x_mm=x, y_mm=y, heading_deg=h,
-                           serial=1 if foot == "left" else 2))
+    for i, (foot, start, x, y, h) in enumerate(
+        [("left", 0.0, 140, 150, 0), ("right", 0.5, 165, 140, -5), ("left", 1.0, 140, 125, 10)]
+    ):
+        take.add(
+            Footprint(
+                index=i,
+                foot=foot,
+                start=start,
+                end=start + 0.6,
+                x_mm=x,
+                y_mm=y,
+                heading_deg=h,
+                serial=1 if foot == "left" else 2,
+            )
+        )
     from_take = synthesize(take)
-    dicts = [{"foot": f.foot, "start": f.start, "end": f.end, "index": f.index,
-              "world": {"x": f.world.x, "y": f.world.y, "heading_deg": f.world.heading_deg}}
-             for f in reversed(take.footprints)]
+    dicts = [
+        {
+            "foot": f.foot,
+            "start": f.start,
+            "end": f.end,
+            "index": f.index,
+            "world": {"x": f.world.x, "y": f.world.y, "heading_deg": f.world.heading_deg},
+        }
+        for f in reversed(take.footprints)
+    ]
     from_dicts = synthesize(dicts)
     for name in kf.TRACK_NAMES:
         assert from_take.tracks[name].keys == from_dicts.tracks[name].keys
@@ -261,19 +291,31 @@ def test_input_order_does_not_matter_and_take_objects_work():
     assert from_take.tracks["left_foot"].keys[0].position[:2] == (first.x, first.y)
 
 
-@pytest.mark.parametrize("bad, message", [
-    ({"foot": "middle"}, "footprint 0: foot must be 'left' or 'right'"),
-    ({"start": "soon"}, "footprint 0: needs numeric"),
-    ({"end": -1.0}, "footprint 0: end -1.0 is before start 0.0"),
-    ({"x": math.nan}, "must be finite"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"foot": "middle"}, "footprint 0: foot must be 'left' or 'right'"),
+        ({"start": "soon"}, "footprint 0: needs numeric"),
+        ({"end": -1.0}, "footprint 0: end -1.0 is before start 0.0"),
+        ({"x": math.nan}, "must be finite"),
+    ],
+)
 def test_bad_footprints_are_named(bad, message):
     with pytest.raises(ValueError, match=message):
         synthesize([{**fp("left", 0.0, 0.5, 0, 0), **bad}])
 
 
-@pytest.mark.parametrize("kwargs", [{"lift_m": -0.1}, {"pelvis_phase": 1.5}, {"pelvis_weight": -0.01},
-                                    {"pelvis_weight": math.nan}, {"fps": 0}, {"pelvis_height_m": math.inf}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"lift_m": -0.1},
+        {"pelvis_phase": 1.5},
+        {"pelvis_weight": -0.01},
+        {"pelvis_weight": math.nan},
+        {"fps": 0},
+        {"pelvis_height_m": math.inf},
+    ],
+)
 def test_invalid_params(kwargs):
     name = next(iter(kwargs))
     with pytest.raises(ValueError, match=f"KeyframeParams.{name}"):

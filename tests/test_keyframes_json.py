@@ -9,8 +9,17 @@ from penwalk.export.keyframes_json import FORMAT, VERSION, keyframes_to_json, re
 
 
 def walk():
-    return [{"foot": "left" if i % 2 == 0 else "right", "start": 0.45 * i, "end": 0.45 * i + 0.6,
-             "x": 0.1 * (-1) ** (i + 1), "y": 0.31 * i, "heading_deg": 175.0 + 7.3 * i} for i in range(7)]
+    return [
+        {
+            "foot": "left" if i % 2 == 0 else "right",
+            "start": 0.45 * i,
+            "end": 0.45 * i + 0.6,
+            "x": 0.1 * (-1) ** (i + 1),
+            "y": 0.31 * i,
+            "heading_deg": 175.0 + 7.3 * i,
+        }
+        for i in range(7)
+    ]
 
 
 @pytest.fixture
@@ -27,7 +36,8 @@ def test_round_trip_is_exact(tmp_path, anim):
         assert again.tracks[name].keys == track.keys
         assert again.tracks[name].name == name
     assert [evaluate(again.tracks["pelvis"], t / 10) for t in range(40)] == [
-        evaluate(anim.tracks["pelvis"], t / 10) for t in range(40)]
+        evaluate(anim.tracks["pelvis"], t / 10) for t in range(40)
+    ]
 
 
 def test_file_layout(tmp_path, anim):
@@ -39,8 +49,16 @@ def test_file_layout(tmp_path, anim):
     assert data["source"] == {"take": "walk.footprints.json"}
     assert list(data["tracks"]) == ["left_foot", "right_foot", "pelvis"]
     key = data["tracks"]["left_foot"]["keys"][1]
-    assert set(key) == {"t", "position", "heading_deg", "in_tangent", "out_tangent", "heading_in_tangent",
-                        "heading_out_tangent", "footprint"}
+    assert set(key) == {
+        "t",
+        "position",
+        "heading_deg",
+        "in_tangent",
+        "out_tangent",
+        "heading_in_tangent",
+        "heading_out_tangent",
+        "footprint",
+    }
     assert key["t"] == 0.6 and key["footprint"] == 0
     assert key["out_tangent"] == [0.0, 0.0, pytest.approx(4 * 0.07 / 0.3)]  # gap 0.6 .. 0.9
 
@@ -48,6 +66,7 @@ def test_file_layout(tmp_path, anim):
 def test_documented_fields_match_the_doc():
     """docs/keyframes.md documents every field the writer emits."""
     from pathlib import Path
+
     doc = (Path(__file__).resolve().parents[1] / "docs" / "keyframes.md").read_text()
     data = keyframes_to_json(synthesize(walk()))
     fields = set(data) | set(data["params"]) | set(data["tracks"]["pelvis"]["keys"][0])
@@ -63,17 +82,23 @@ def corrupt(tmp_path, anim, change):
     return path
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda d: d.update(format="penwalk.footprints"), "not a penwalk keyframes file"),
-    (lambda d: d.update(version=2), "unsupported version 2"),
-    (lambda d: d.update(up="Y"), "up must be 'Z'"),
-    (lambda d: d["tracks"].pop("pelvis"), "track 'pelvis' is missing"),
-    (lambda d: d.pop("tracks"), "missing field 'tracks'"),
-    (lambda d: d["tracks"]["left_foot"]["keys"][2].update(t=0.1), r"tracks.left_foot.keys\[2\].t 0.1 is not after"),
-    (lambda d: d["tracks"]["right_foot"]["keys"][0].update(position=[1, 2]), r"keys\[0\].position must be a list of 3"),
-    (lambda d: d["tracks"]["pelvis"]["keys"][0].update(heading_deg="north"), "heading_deg must be a finite number"),
-    (lambda d: d["params"].update(pelvis_weight=2.0), "KeyframeParams.pelvis_weight must be between 0 and 1"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d.update(format="penwalk.footprints"), "not a penwalk keyframes file"),
+        (lambda d: d.update(version=2), "unsupported version 2"),
+        (lambda d: d.update(up="Y"), "up must be 'Z'"),
+        (lambda d: d["tracks"].pop("pelvis"), "track 'pelvis' is missing"),
+        (lambda d: d.pop("tracks"), "missing field 'tracks'"),
+        (lambda d: d["tracks"]["left_foot"]["keys"][2].update(t=0.1), r"tracks.left_foot.keys\[2\].t 0.1 is not after"),
+        (
+            lambda d: d["tracks"]["right_foot"]["keys"][0].update(position=[1, 2]),
+            r"keys\[0\].position must be a list of 3",
+        ),
+        (lambda d: d["tracks"]["pelvis"]["keys"][0].update(heading_deg="north"), "heading_deg must be a finite number"),
+        (lambda d: d["params"].update(pelvis_weight=2.0), "KeyframeParams.pelvis_weight must be between 0 and 1"),
+    ],
+)
 def test_bad_files_are_named(tmp_path, anim, change, message):
     path = corrupt(tmp_path, anim, change)
     with pytest.raises(TakeFormatError, match=message) as info:

@@ -39,26 +39,53 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the export options."""
     p.add_argument("take", metavar="TAKE.footprints.json|CAPTURE", help="footprints JSON, or a capture to segment")
     p.add_argument("--gltf", metavar="F", help="glTF 2.0: F.glb (binary) or F.gltf (JSON, buffer embedded)")
-    p.add_argument("--gltf-bin", action="store_true",
-                   help="with --gltf F.gltf: write the buffer to a side-car F.bin instead of embedding it")
+    p.add_argument(
+        "--gltf-bin",
+        action="store_true",
+        help="with --gltf F.gltf: write the buffer to a side-car F.bin instead of embedding it",
+    )
     p.add_argument("--keyframes", metavar="F", help="keyframes JSON (docs/keyframes.md)")
     p.add_argument("--maxscript", metavar="F", help="3ds Max script that builds the footsteps on a selected Biped")
     p.add_argument("--stp", metavar="F", help="Character Studio STP file (grammar UNVERIFIED against 3ds Max)")
     p.add_argument("--plot", metavar="F.png", help="PNG plot: feet height over time and paths from above")
-    p.add_argument("--pelvis-phase", type=float, default=0.2, metavar="F",
-                   help="pelvis key at start + F x duration of each footprint, 0..1 (default 0.2)")
-    p.add_argument("--pelvis-weight", type=float, default=0.5, metavar="W",
-                   help="weight of the current foot in the pelvis, 0 (other foot) .. 1 (current foot); default 0.5")
+    p.add_argument(
+        "--pelvis-phase",
+        type=float,
+        default=0.2,
+        metavar="F",
+        help="pelvis key at start + F x duration of each footprint, 0..1 (default 0.2)",
+    )
+    p.add_argument(
+        "--pelvis-weight",
+        type=float,
+        default=0.5,
+        metavar="W",
+        help="weight of the current foot in the pelvis, 0 (other foot) .. 1 (current foot); default 0.5",
+    )
     p.add_argument("--pelvis-height", type=float, default=0.9, metavar="M", help="pelvis height, metres (0.9)")
-    p.add_argument("--lift", type=float, default=0.08, metavar="M",
-                   help="apex height of a foot between footprints, metres (default 0.08)")
+    p.add_argument(
+        "--lift",
+        type=float,
+        default=0.08,
+        metavar="M",
+        help="apex height of a foot between footprints, metres (default 0.08)",
+    )
     p.add_argument("--fps", type=float, default=None, metavar="N", help="frame rate (default: the take's, else 30)")
-    p.add_argument("--units", default=DEFAULT_UNITS, metavar="U",
-                   help="3ds Max system unit for --maxscript/--stp: inches (default), feet, mm, cm, m")
-    p.add_argument("--scale", type=float, default=25.0, metavar="N",
-                   help="for a capture: 1 tablet mm = N world mm (default 25)")
-    p.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
-                   help=f"progress bar on stderr: auto = on a terminal for takes of {LONG_TAKE_FOOTPRINTS}+ footprints")
+    p.add_argument(
+        "--units",
+        default=DEFAULT_UNITS,
+        metavar="U",
+        help="3ds Max system unit for --maxscript/--stp: inches (default), feet, mm, cm, m",
+    )
+    p.add_argument(
+        "--scale", type=float, default=25.0, metavar="N", help="for a capture: 1 tablet mm = N world mm (default 25)"
+    )
+    p.add_argument(
+        "--progress",
+        choices=("auto", "on", "off"),
+        default="auto",
+        help=f"progress bar on stderr: auto = on a terminal for takes of {LONG_TAKE_FOOTPRINTS}+ footprints",
+    )
 
 
 def _check(cond: bool, message: str) -> None:
@@ -78,8 +105,13 @@ def keyframe_params(args: argparse.Namespace, fps: float) -> KeyframeParams:
     _check(finite(args.lift) and args.lift >= 0, f"--lift must be >= 0 metres, not {args.lift}")
     _check(finite(args.pelvis_height), f"--pelvis-height must be a number of metres, not {args.pelvis_height}")
     _check(finite(fps) and fps > 0, f"--fps must be positive, not {fps}")
-    return KeyframeParams(lift_m=args.lift, pelvis_phase=args.pelvis_phase, pelvis_weight=args.pelvis_weight,
-                          pelvis_height_m=args.pelvis_height, fps=fps)
+    return KeyframeParams(
+        lift_m=args.lift,
+        pelvis_phase=args.pelvis_phase,
+        pelvis_weight=args.pelvis_weight,
+        pelvis_height_m=args.pelvis_height,
+        fps=fps,
+    )
 
 
 def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take:
@@ -127,8 +159,16 @@ def _whole_fps(fps: float) -> int:
     return int(fps)
 
 
-def _jobs(take: Take, outputs: dict[str, str], *, fps: float, units: str, gltf_bin: bool,
-          anim: Callable[[], Animation], source: dict[str, Any]) -> list[tuple[str, Callable[[], list[Path]]]]:
+def _jobs(
+    take: Take,
+    outputs: dict[str, str],
+    *,
+    fps: float,
+    units: str,
+    gltf_bin: bool,
+    anim: Callable[[], Animation],
+    source: dict[str, Any],
+) -> list[tuple[str, Callable[[], list[Path]]]]:
     """(label, writer) per requested output; each writer returns the files it wrote."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
     if "gltf" in outputs:
@@ -185,8 +225,16 @@ def _jobs(take: Take, outputs: dict[str, str], *, fps: float, units: str, gltf_b
     return jobs
 
 
-def export_take(take: Take, outputs: dict[str, str], params: KeyframeParams, *, units: str = DEFAULT_UNITS,
-                gltf_bin: bool = False, progress: bool = False, where: str = "take") -> list[Path]:
+def export_take(
+    take: Take,
+    outputs: dict[str, str],
+    params: KeyframeParams,
+    *,
+    units: str = DEFAULT_UNITS,
+    gltf_bin: bool = False,
+    progress: bool = False,
+    where: str = "take",
+) -> list[Path]:
     """Write the requested exports of a take.
 
     Args:
@@ -219,8 +267,9 @@ def export_take(take: Take, outputs: dict[str, str], params: KeyframeParams, *, 
     from tqdm import tqdm
 
     written: list[Path] = []
-    with tqdm(total=len(jobs) + 1, desc="export", unit="step", file=sys.stderr, disable=not progress,
-              leave=False) as bar:
+    with tqdm(
+        total=len(jobs) + 1, desc="export", unit="step", file=sys.stderr, disable=not progress, leave=False
+    ) as bar:
         if any(label in ("glTF", "keyframes", "plot") for label, _ in jobs):
             bar.set_postfix_str("keyframes")
             anim()
@@ -232,8 +281,14 @@ def export_take(take: Take, outputs: dict[str, str], params: KeyframeParams, *, 
     return written
 
 
-def write_default_exports(take: Take, stem: str | os.PathLike[str], *, fps: float | None = None,
-                          params: KeyframeParams | None = None, units: str = DEFAULT_UNITS) -> list[Path]:
+def write_default_exports(
+    take: Take,
+    stem: str | os.PathLike[str],
+    *,
+    fps: float | None = None,
+    params: KeyframeParams | None = None,
+    units: str = DEFAULT_UNITS,
+) -> list[Path]:
     """Every default export beside a take stem (``walk`` -> walk.glb, .keyframes.json, .ms, .stp).
 
     Used after ``record``/``replay``/``demo``: the take itself is already saved, so an
@@ -274,8 +329,9 @@ def run(args: argparse.Namespace) -> int:
         progress = sys.stderr.isatty() and len(take.footprints) >= LONG_TAKE_FOOTPRINTS
     else:
         progress = args.progress == "on"
-    written = export_take(take, outputs, params, units=args.units, gltf_bin=args.gltf_bin, progress=progress,
-                          where=args.take)
+    written = export_take(
+        take, outputs, params, units=args.units, gltf_bin=args.gltf_bin, progress=progress, where=args.take
+    )
     print(f"penwalk: exported {len(take.footprints)} footprints from {args.take}", file=sys.stderr)
     for path in written:
         print(f"  wrote {path}", file=sys.stderr)
