@@ -178,3 +178,34 @@ def test_read_data_rejects_damaged_sections():
     bad = f'{DATA_BEGIN}\nlocal pwUnitName = "cm"\nlocal pwFps = 30\n{rows}\n{DATA_END}'
     with pytest.raises(TakeFormatError, match="row 1"):
         read_data(bad)
+
+
+def test_footprint_transform_points_the_toes_along_the_heading(tmp_path):
+    """Evaluate the script's own matrix3 expression for each row (3ds Max: points are rows, p * m)."""
+    import math
+
+    path = tmp_path / "walk.ms"
+    write_maxscript(walk_take(), path, units="m")
+    script = path.read_text()
+    expr = re.search(r"biped\.addFootprint bipCtrl \(matrix3 (.*)\) append:true", script).group(1)
+    rows_src = re.findall(r"\[([^\[\]]*(?:\[\d\][^\[\]]*)*)\]", expr)
+    assert len(rows_src) == 4
+    for index, side, start, end, x, y, heading in read_data(script).rows:
+        env = {"c": math.cos(math.radians(heading)), "s": math.sin(math.radians(heading))}
+        f = [None, index, side, start, end, x, y, heading]  # MAXScript arrays are 1-based
+        rows = []
+        for src in rows_src:
+            src = re.sub(r"f\[(\d)\]", lambda m: repr(f[int(m.group(1))]), src)
+            rows.append([eval(part, {}, env) for part in src.split(",")])  # noqa: S307 - our own numbers
+        x_axis, toes, up, position = rows
+        h = math.radians(heading)
+        assert toes == pytest.approx([-math.sin(h), math.cos(h), 0.0])  # heading 0 = +Y, CCW positive
+        assert x_axis == pytest.approx([math.cos(h), math.sin(h), 0.0])  # the foot's right-hand side
+        assert up == [0, 0, 1] and position == pytest.approx([x, y, 0])
+        # a right-handed frame: X cross Y = Z
+        cross = [
+            x_axis[1] * toes[2] - x_axis[2] * toes[1],
+            x_axis[2] * toes[0] - x_axis[0] * toes[2],
+            x_axis[0] * toes[1] - x_axis[1] * toes[0],
+        ]
+        assert cross == pytest.approx([0, 0, 1])

@@ -20,8 +20,9 @@ The script, run in 3ds Max (MAXScript > Run Script) with the Biped's centre of m
    otherwise; warns when the scene's system unit or frame rate differ from the export's
    (offering to set the frame rate); refuses a Biped that already has footsteps;
 2. inside one undo block: appends one footprint per footstep with
-   ``biped.addFootprint`` (side chosen with ``biped.fsAddSide``, transform = rotation
-   about Z by the heading, then translation to the footprint's position), then sets each
+   ``biped.addFootprint`` (side chosen with ``biped.fsAddSide``; transform built row by
+   row: the footstep's Y axis along the toes, X to their right, at the footprint's
+   position), then sets each
    footstep's time and duration through its ``BipedFSKey`` (``biped.getKey`` on the
    footsteps controller), and creates the keys for the new, inactive footsteps
    (``biped.newFootprintKeys``);
@@ -39,8 +40,8 @@ Known limits, to check in 3ds Max: the page listing ``biped.newFootprintKeys`` w
 only in part (its name is confirmed by the MAXScript function list and the SDK's
 ``IBipMaster::NewFprintKeys``); the script sets a footstep's ``duration`` to its frame
 count (``end - start + 1``), the reading of "the number of frames in each footstep" in
-the ``BipedFSKey`` reference; and it assumes a footstep made from the identity transform
-points its toes along +Y.
+the ``BipedFSKey`` reference; and it assumes a footstep's local +Y axis points along
+its toes.
 """
 
 from __future__ import annotations
@@ -120,8 +121,9 @@ DOCUMENTED_CALLS: Final[dict[str, str]] = {
     "frameRate": REF_MAXSCRIPT + " topic 'Animation Time' global variables (frameRate)",
     "animationRange": REF_MAXSCRIPT + " topic 'Animation Time' global variables (animationRange)",
     "interval": REF_MAXSCRIPT + " topic 'Interval Values' (interval <start> <end>)",
-    "rotateZMatrix": REF_MAXSCRIPT + " topic 'Matrix3 Values' (rotateZMatrix)",
-    "transMatrix": REF_MAXSCRIPT + " topic 'Matrix3 Values' (transMatrix)",
+    "matrix3": REF_MAXSCRIPT + " topic 'Matrix3 Values' (matrix3 <row1> <row2> <row3> <row4>)",
+    "cos": REF_MAXSCRIPT + " topic 'Number Values' (cos, in degrees)",
+    "sin": REF_MAXSCRIPT + " topic 'Number Values' (sin, in degrees)",
     "amax": REF_MAXSCRIPT + " topic 'Number Values' (amax)",
     "append": REF_MAXSCRIPT + " topic 'Array Values' (append)",
 }
@@ -339,8 +341,12 @@ _TEMPLATE = """\
 \t\t\t(
 \t\t\t\t-- biped.fsAddSide: 1 = left, 0 = right footstep next; biped.addFootprint: {ref_footprints}
 \t\t\t\tif f[2] == #left then biped.fsAddSide = 1 else biped.fsAddSide = 0
-\t\t\t\t-- rotateZMatrix, transMatrix: {ref_ms} (Matrix3 Values)
-\t\t\t\tbiped.addFootprint bipCtrl ((rotateZMatrix f[7]) * (transMatrix [f[5], f[6], 0])) append:true
+\t\t\t\t-- Rows are the footstep's X axis, Y axis (toes), Z axis and position (3ds Max
+\t\t\t\t-- transforms points as rows: p * m); heading h turns the toes from +Y toward -X.
+\t\t\t\t-- matrix3: {ref_ms} (Matrix3 Values); cos, sin take degrees: (Number Values)
+\t\t\t\tlocal c = cos f[7]
+\t\t\t\tlocal s = sin f[7]
+\t\t\t\tbiped.addFootprint bipCtrl (matrix3 [c, s, 0] [-s, c, 0] [0, 0, 1] [f[5], f[6], 0]) append:true
 \t\t\t)
 \t\t\tlocal fsCtrl = fsNode.transform.controller
 \t\t\tlocal leftKeys = #()
