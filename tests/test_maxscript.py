@@ -195,7 +195,7 @@ def test_footprint_transform_points_the_toes_along_the_heading(tmp_path):
         f = [None, index, side, start, end, x, y, heading]  # MAXScript arrays are 1-based
         rows = []
         for src in rows_src:
-            src = re.sub(r"f\[(\d)\]", lambda m: repr(f[int(m.group(1))]), src)
+            src = re.sub(r"f\[(\d)\]", lambda m, f=f: repr(f[int(m.group(1))]), src)
             rows.append([eval(part, {}, env) for part in src.split(",")])  # noqa: S307 - our own numbers
         x_axis, toes, up, position = rows
         h = math.radians(heading)
