@@ -461,3 +461,17 @@ def test_render_screenshot_writes_a_png(tmp_path):
     x, y = lay.to_screen(fp.x_mm, fp.y_mm + 1.0)
     assert img.convert("RGB").getpixel((round(x), 399 - round(y))) == palette.RIGHT[:3]
     assert not math.isnan(x)
+
+
+def test_warning_on_an_old_footprint_redraws_the_board(session, make_window):
+    win = make_window(session)
+    fps = [session.add_footprint(foot(i, "left" if i % 2 == 0 else "right", 20.0 + (i % 20) * 13.0,
+                                      30.0 + (i // 20) * 24.0)) for i in range(100)]
+    draw(win)
+    before = win.scene.marks.redraws
+    old = fps[3]  # long sealed into an older batch
+    win.scene.on_stride_warning(old, 1.5, 0.27, 0.9)
+    frame = draw(win)
+    assert win.scene.marks.redraws == before + 1 and win.scene.marks.is_warning(old)
+    assert frame(*sole_point(win, old))[:3] == palette.WARNING[:3]
+    assert frame(*sole_point(win, fps[4]))[:3] == palette.RIGHT[:3]

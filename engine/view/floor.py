@@ -74,8 +74,8 @@ class FloorLayer:
     """Draws the floor: paper, then the image or the grid and scale bar.
 
     Args:
-        batch: the window's batch.
-        group: the floor group (drawn first).
+        batch: the board batch it is drawn in (penwalk.view.marks: cached in a texture).
+        group: the floor group of that batch (drawn first).
         layout: where the active area is.
         mapping: tablet -> world mapping of the take (for the grid and scale bar).
         image: a pyglet image, or None for the grid.

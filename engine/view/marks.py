@@ -1,24 +1,33 @@
-"""The footprint layer: one sole shape and number per footprint, cached in a texture.
+"""The board: floor and footprints, drawn once into a texture that each frame shows as one sprite.
 
 >>> from penwalk.view.marks import mark_key
 >>> from penwalk.footprints import Footprint
 >>> mark_key(Footprint(3, "left", 1.25, 1.9, 100.0, 80.0, 10.0, serial=7))
 (3, 'left', 1.25)
 
-Footprints only ever arrive, turn red, or go (undo), so the layer draws each new
-footprint once into an offscreen texture (a pyglet ``Framebuffer``) and the frame
-shows that texture as one sprite in the window's batch: the cost of a frame does
-not grow with the number of footprints.  A new footprint is drawn on top of the
-texture; a stride warning redraws just that footprint in red on top; an undo or a
-resize redraws the texture from all the footprints' shapes, which the layer keeps
-in its own batch.  Footprints are matched by ``mark_key`` (index, foot, start), so
-an undo event may carry a copy of the footprint.
+The floor never changes and footprints only arrive, turn red, or go (undo), so the
+board keeps their shapes in batches of its own and draws them into an offscreen texture (a pyglet ``Framebuffer`` the size of the active
+area); the frame shows that texture as one opaque sprite in the window's batch.  A
+frame's cost therefore does not grow with the number of footprints, and the floor
+plan is not resampled every frame (a full-area textured quad is the dearest thing a
+software rasterizer such as Mesa's llvmpipe draws).
+
+New footprints go into a small "fresh" batch; a flush draws the fresh batch on top
+of the texture (its older members again, harmlessly: same pixels, and newer
+footprints still end on top).  When ``BULK`` footprints have gathered, the fresh
+batch is sealed and a new one begins -- shapes never move between batches.  A stride
+warning recolours a footprint and redraws its batch on top; an undo or a resize
+redraws the texture from the floor batch and every sealed batch.  Footprints outside
+the active area are clipped at its edge.
+Footprints are matched by ``mark_key`` (index, foot, start), so an undo event may
+carry a copy of the footprint.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from . import glsetup
 
@@ -26,11 +35,15 @@ glsetup.configure()
 
 import pyglet  # noqa: E402 - pyglet's options must be set first (glsetup)
 from pyglet import gl  # noqa: E402
+from pyglet.math import Mat4  # noqa: E402
 
 from ..footprints import Footprint  # noqa: E402
 from . import palette  # noqa: E402
 from .footshape import lateral_point, place_sole, sole_length_px  # noqa: E402
-from .layout import Layout  # noqa: E402
+from .layout import Layout, Rect  # noqa: E402
+
+BULK: Final = 64
+"""Footprints per batch: a flush redraws at most this many; a full redraw draws n / BULK batches."""
 
 MarkKey = tuple[int, str, float]
 
@@ -46,51 +59,71 @@ class _Mark:
     warning: bool
     sole: Any
     number: Any
+    batch: Any  # the board batch holding its shapes
 
 
 class FootprintLayer:
-    """Footprints as foot shapes at their heading, numbered, in the foot's colour (red if warned).
+    """The floor and the footprints (foot shapes at their heading, numbered, red if warned), cached.
 
     Args:
+        window: the pyglet window (its projection is borrowed while drawing the texture).
         batch: the window's batch (gets one sprite: the cached texture).
-        group: the footprints group.
+        group: the board's group in that batch.
         layout: where the active area is.
         scale: the take's floor-plan scale (sets the drawn foot size).
-        framebuffer_size: the window's framebuffer size in pixels (texture size).
+
+    Attributes:
+        floor_batch: the floor layer's batch (drawn first, only on full redraws), with ``floor_group``.
+        redraws: full texture redraws so far (undo, resize); for tests and the benchmark.
     """
 
-    def __init__(self, batch: Any, group: Any, layout: Layout, scale: float,
-                 framebuffer_size: tuple[int, int]) -> None:
-        self.batch, self.group, self.scale = batch, group, scale
-        self._store = pyglet.graphics.Batch()  # shapes already in the texture
-        self._pending = pyglet.graphics.Batch()  # shapes to draw into it at the next flush
-        self._sole_group = pyglet.graphics.Group(order=0)
-        self._number_group = pyglet.graphics.Group(order=1)
+    def __init__(self, window: Any, batch: Any, group: Any, layout: Layout, scale: float) -> None:
+        self.window, self.batch, self.group, self.scale = window, batch, group, scale
+        self.floor_batch = pyglet.graphics.Batch()
+        self.floor_group = pyglet.graphics.Group(order=0)
+        self._sealed: list[Any] = []  # full batches of older footprints, oldest first
+        self._undrawn: list[Any] = []  # sealed since the last flush, not yet in the texture
+        self._fresh = pyglet.graphics.Batch()
+        self._fresh_count = 0
+        self._dirty = False  # the fresh batch has something the texture lacks
+        self._sole_group = pyglet.graphics.Group(order=1)
+        self._number_group = pyglet.graphics.Group(order=2)
         self._marks: dict[MarkKey, _Mark] = {}
-        self._waiting: list[_Mark] = []
         self._full = True
         self._texture: Any = None
         self._fbo: Any = None
         self._sprite: Any = None
+        self.redraws = 0
         self.layout = layout
-        self.redraws = 0  # full texture rebuilds (undo, resize), for tests and the benchmark
-        self._make_target(layout, framebuffer_size)
+        self._make_target(layout)
 
     def __len__(self) -> int:
         return len(self._marks)
 
-    def _make_target(self, layout: Layout, fb: tuple[int, int]) -> None:
+    @staticmethod
+    def board_rect(layout: Layout) -> Rect:
+        """The active area snapped outward to whole pixels (so texels map 1:1 to pixels)."""
+        a = layout.area
+        x, y = math.floor(a.x), math.floor(a.y)
+        return Rect(x, y, math.ceil(a.right) - x, math.ceil(a.top) - y)
+
+    def _make_target(self, layout: Layout) -> None:
         if self._fbo is not None:
             self._fbo.delete()
-        self._texture = pyglet.image.Texture.create(fb[0], fb[1], min_filter=gl.GL_NEAREST, mag_filter=gl.GL_NEAREST)
+        r = self.rect = self.board_rect(layout)
+        fb_w, _ = self.window.get_framebuffer_size()
+        ratio = fb_w / self.window.width  # 2 on a HiDPI display, 1 headless
+        w, h = max(1, round(r.width * ratio)), max(1, round(r.height * ratio))
+        self._texture = pyglet.image.Texture.create(w, h, min_filter=gl.GL_NEAREST, mag_filter=gl.GL_NEAREST)
         self._fbo = pyglet.image.Framebuffer()
         self._fbo.attach_texture(self._texture)
-        if self._sprite is None:
-            self._sprite = pyglet.sprite.Sprite(self._texture, 0, 0, batch=self.batch, group=self.group)
-        else:
-            self._sprite.image = self._texture
-        self._sprite.scale_x = layout.width / fb[0]
-        self._sprite.scale_y = layout.height / fb[1]
+        if self._sprite is not None:
+            self._sprite.delete()
+        # Opaque (no blending): the board covers its rectangle completely.
+        self._sprite = pyglet.sprite.Sprite(self._texture, r.x, r.y, batch=self.batch, group=self.group,
+                                            blend_src=gl.GL_ONE, blend_dest=gl.GL_ZERO)
+        self._sprite.scale_x = r.width / w
+        self._sprite.scale_y = r.height / h
         self._full = True
 
     # -- changes ----------------------------------------------------------------------------
@@ -100,17 +133,25 @@ class FootprintLayer:
         key = mark_key(fp)
         if key in self._marks:
             self.remove(fp)
-        mark = self._build(fp, warning, self._pending)
-        self._marks[key] = mark
-        self._waiting.append(mark)
+        self._marks[key] = self._build(fp, warning, self._fresh)
+        self._fresh_count += 1
+        self._dirty = True
+        if self._fresh_count >= BULK:
+            self._seal()
+
+    def _seal(self) -> None:
+        if self._dirty:
+            self._undrawn.append(self._fresh)
+        self._sealed.append(self._fresh)
+        self._fresh = pyglet.graphics.Batch()
+        self._fresh_count = 0
+        self._dirty = False
 
     def remove(self, fp: Footprint) -> bool:
         """Hide a footprint (undo); False if it was not shown."""
         mark = self._marks.pop(mark_key(fp), None)
         if mark is None:
             return False
-        if mark in self._waiting:
-            self._waiting.remove(mark)
         mark.sole.delete()
         mark.number.delete()
         self._full = True
@@ -123,10 +164,10 @@ class FootprintLayer:
             return False
         mark.warning = warning
         mark.sole.color = palette.WARNING if warning else palette.foot_color(mark.fp.foot)
-        if mark not in self._waiting:  # overdraw it in its new colour; same shape, so it covers the old one
-            mark.sole.batch = self._pending
-            mark.number.batch = self._pending
-            self._waiting.append(mark)
+        if mark.batch is self._fresh:
+            self._dirty = True  # overdrawn with its batch; same shape, so it covers the old colour
+        elif not any(mark.batch is b for b in self._undrawn):
+            self._full = True
         return True
 
     def is_warning(self, fp: Footprint) -> bool | None:
@@ -134,27 +175,35 @@ class FootprintLayer:
         mark = self._marks.get(mark_key(fp))
         return None if mark is None else mark.warning
 
-    def relayout(self, layout: Layout, framebuffer_size: tuple[int, int]) -> None:
-        """Rebuild every shape and the texture for a new layout (on resize)."""
-        self.layout = layout
+    def invalidate(self) -> None:
+        """Redraw the whole board at the next flush (the floor changed)."""
+        self._full = True
+
+    def _clear_marks(self) -> list[_Mark]:
         marks = list(self._marks.values())
         for mark in marks:
             mark.sole.delete()
             mark.number.delete()
         self._marks.clear()
-        self._waiting.clear()
-        self._make_target(layout, framebuffer_size)
+        self._sealed.clear()
+        self._undrawn.clear()
+        self._fresh = pyglet.graphics.Batch()
+        self._fresh_count = 0
+        self._dirty = False
+        return marks
+
+    def relayout(self, layout: Layout) -> None:
+        """Rebuild every footprint's shapes and the texture for a new layout (on resize)."""
+        self.layout = layout
+        marks = self._clear_marks()
+        self._make_target(layout)
         for mark in marks:
             self.add(mark.fp, mark.warning)
         self._full = True
 
     def delete(self) -> None:
         """Free the shapes, the sprite and the texture."""
-        for mark in self._marks.values():
-            mark.sole.delete()
-            mark.number.delete()
-        self._marks.clear()
-        self._waiting.clear()
+        self._clear_marks()
         if self._sprite is not None:
             self._sprite.delete()
             self._sprite = None
@@ -174,26 +223,43 @@ class FootprintLayer:
         nx, ny = lateral_point(fp.foot, x, y, fp.heading_deg, 0.22 * length + 7)
         number = pyglet.text.Label(str(fp.index), x=nx, y=ny, font_size=7, anchor_x="center", anchor_y="center",
                                    color=palette.NUMBER, batch=batch, group=self._number_group)
-        return _Mark(fp, warning, sole, number)
+        return _Mark(fp, warning, sole, number, batch)
+
+    def draw_board(self) -> None:
+        """Draw the floor and every footprint into the current framebuffer (a full redraw)."""
+        self.floor_batch.draw()
+        for batch in self._sealed:
+            batch.draw()
+        self._fresh.draw()
 
     def flush(self) -> None:
-        """Bring the texture up to date: draw waiting footprints, or everything after an undo/resize.
+        """Bring the texture up to date: draw new or recoloured footprints, or everything.
 
         Call with the window's GL context current, before the window's batch draws.
         """
-        if not (self._full or self._waiting):
+        if not (self._full or self._undrawn or self._dirty):
             return
+        r = self.rect
+        saved = self.window.projection
         self._fbo.bind()
-        gl.glViewport(0, 0, self._texture.width, self._texture.height)
-        if self._full:
-            gl.glClearColor(0.0, 0.0, 0.0, 0.0)
-            gl.glClear(gl.GL_COLOR_BUFFER_BIT)
-            self._store.draw()
-            self.redraws += 1
-        self._pending.draw()
-        self._fbo.unbind()
-        for mark in self._waiting:
-            mark.sole.batch = self._store
-            mark.number.batch = self._store
-        self._waiting.clear()
+        try:
+            gl.glViewport(0, 0, self._texture.width, self._texture.height)
+            self.window.projection = Mat4.orthogonal_projection(r.x, r.right, r.y, r.top, -255, 255)
+            if self._full:
+                gl.glClearColor(*(c / 255 for c in palette.PAPER))
+                gl.glClear(gl.GL_COLOR_BUFFER_BIT)
+                self.draw_board()
+                self.redraws += 1
+            else:
+                for batch in self._undrawn:
+                    batch.draw()
+                if self._dirty:
+                    self._fresh.draw()
+        finally:
+            self._fbo.unbind()
+            self.window.projection = saved
+            fb_w, fb_h = self.window.get_framebuffer_size()
+            gl.glViewport(0, 0, fb_w, fb_h)
+        self._undrawn.clear()
+        self._dirty = False
         self._full = False

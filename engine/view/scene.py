@@ -2,10 +2,11 @@
 
 >>> from penwalk.view.scene import GROUP_ORDER
 >>> GROUP_ORDER
-('floor', 'footprints', 'timeline', 'pens', 'banner', 'text')
+('board', 'timeline', 'pens', 'banner', 'text')
 
-A ``Scene`` owns the batch and its layers (``floor``, ``marks``, ``timeline``,
-``pens``, ``hud``), one ``pyglet.graphics.Group`` each, drawn in ``GROUP_ORDER``.
+A ``Scene`` owns the batch and its layers, one ``pyglet.graphics.Group`` each, drawn
+in ``GROUP_ORDER``: the board (``marks``: the floor layer ``floor`` and the footprints,
+cached in one texture -- see penwalk.view.marks), ``timeline``, ``pens`` and ``hud``.
 It is the subscriber of the session's events:
 
 * ``on_footprint(fp)`` -- the footprint appears (drawn once into the footprint texture);
@@ -42,7 +43,7 @@ from .status import format_status  # noqa: E402
 from .timeline import TimelineLayer  # noqa: E402
 from .tone import TonePlayer  # noqa: E402
 
-GROUP_ORDER: Final = ("floor", "footprints", "timeline", "pens", "banner", "text")
+GROUP_ORDER: Final = ("board", "timeline", "pens", "banner", "text")
 BANNER_S: Final = 3.0
 BANNER_MIN_FRAMES: Final = 90
 
@@ -51,23 +52,23 @@ class Scene:
     """The window's content for one session.
 
     Args:
+        window: the pyglet window drawn into.
         session: the ``penwalk.view.session.Session`` shown.
         layout: where things go.
-        framebuffer_size: the window's framebuffer in pixels.
         floorplan: a pyglet image, or None for the grid.
         tone: plays on each stride warning (None: silent).
         stride: checks footprints already in the take when the scene is built.
     """
 
-    def __init__(self, session: Any, layout: Layout, framebuffer_size: tuple[int, int], *, floorplan: Any = None,
+    def __init__(self, window: Any, session: Any, layout: Layout, *, floorplan: Any = None,
                  tone: TonePlayer | None = None, stride: StrideChecker | None = None) -> None:
         self.session, self.layout, self.tone = session, layout, tone
         self.batch = pyglet.graphics.Batch()
         self.groups = {name: pyglet.graphics.Group(order=i) for i, name in enumerate(GROUP_ORDER)}
         g = self.groups
         take = session.take
-        self.floor = FloorLayer(self.batch, g["floor"], layout, take.mapping, floorplan)
-        self.marks = FootprintLayer(self.batch, g["footprints"], layout, take.scale, framebuffer_size)
+        self.marks = FootprintLayer(window, self.batch, g["board"], layout, take.scale)
+        self.floor = FloorLayer(self.marks.floor_batch, self.marks.floor_group, layout, take.mapping, floorplan)
         self.timeline = TimelineLayer(self.batch, g["timeline"], layout)
         self.pens = PenLayer(self.batch, g["pens"], layout)
         self.hud = Hud(self.batch, g["banner"], g["text"], layout)
@@ -132,11 +133,11 @@ class Scene:
         self.marks.flush()
         self.batch.draw()
 
-    def relayout(self, layout: Layout, framebuffer_size: tuple[int, int]) -> None:
+    def relayout(self, layout: Layout) -> None:
         """Move everything to a new layout (window resized)."""
         self.layout = layout
         self.floor.relayout(layout)
-        self.marks.relayout(layout, framebuffer_size)
+        self.marks.relayout(layout)
         self.timeline.relayout(layout)
         self.pens.relayout(layout)
         self.hud.relayout(layout)

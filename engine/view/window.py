@@ -83,7 +83,7 @@ class PenwalkWindow:
         self.frames = 0
         self.closed = False
         self.window.switch_to()
-        self.scene = Scene(session, self.layout(), self.window.get_framebuffer_size(), floorplan=image,
+        self.scene = Scene(self.window, session, self.layout(), floorplan=image,
                            tone=SineTone() if tone is None else tone, stride=stride)
         self.window.push_handlers(self)
         session.push_handlers(self.scene)
@@ -100,7 +100,7 @@ class PenwalkWindow:
     def on_resize(self, width: int, height: int) -> None:
         """Lay everything out again (pyglet's own handler still sets the viewport)."""
         if width > 0 and height > 0 and not self.closed:
-            self.scene.relayout(self.layout(), self.window.get_framebuffer_size())
+            self.scene.relayout(self.layout())
 
     def on_key_press(self, symbol: int, modifiers: int) -> bool:
         """The keys of SPEC section 7; returns True (handled) so pyglet's Esc-closes default stays out."""
