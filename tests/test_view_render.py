@@ -474,4 +474,4 @@ def test_warning_on_an_old_footprint_redraws_the_board(session, make_window):
     frame = draw(win)
     assert win.scene.marks.redraws == before + 1 and win.scene.marks.is_warning(old)
     assert frame(*sole_point(win, old))[:3] == palette.WARNING[:3]
-    assert frame(*sole_point(win, fps[4]))[:3] == palette.RIGHT[:3]
+    assert frame(*sole_point(win, fps[4]))[:3] == palette.LEFT[:3]
