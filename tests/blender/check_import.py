@@ -253,8 +253,9 @@ def main(argv: list[str]) -> int:
     results: dict = {"blender": bpy.app.version_string}
     try:
         bpy.ops.wm.read_factory_settings(use_empty=True)
-        bpy.ops.preferences.addon_install(filepath=args.zip, overwrite=True)
-        bpy.ops.preferences.addon_enable(module=ADDON)
+        # What Preferences > Add-ons > Install from Disk runs in Blender 4.2+: it sees a zip
+        # without blender_manifest.toml and installs it as a legacy add-on, enabled.
+        bpy.ops.extensions.package_install_files(filepath=args.zip, repo="user_default", enable_on_install=True)
         results["enabled"] = ADDON in bpy.context.preferences.addons
         results["menu"] = [getattr(f, "__name__", "") for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
         results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
