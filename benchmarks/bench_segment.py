@@ -13,6 +13,7 @@ import argparse
 import time
 
 import numpy as np
+
 from penwalk import SAMPLE_DTYPE, Kind, Take, ToolClass
 from penwalk.segment import Segmenter, SegmenterParams
 

@@ -7,6 +7,7 @@ import random
 
 import numpy as np
 import pytest
+
 from penwalk import SAMPLE_DTYPE, Button, Kind, Take, ToolClass, encode
 from penwalk.decode import ReferenceDecoder
 from penwalk.errors import HandlerError, ParameterError

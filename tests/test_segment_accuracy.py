@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+
 from penwalk import Kind, Take
 from penwalk.decode import ReferenceDecoder
 from penwalk.segment import Segmenter, SegmenterParams
