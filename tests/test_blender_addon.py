@@ -333,6 +333,12 @@ def test_malformed_files_report_an_error_without_traceback_and_change_nothing(bl
     assert "foot must be 'left' or 'right'" in outcomes[1]["message"]
 
 
+def test_a_failure_while_building_removes_what_was_built(blender):
+    r = blender["build_failure"]
+    assert "could not build the scene (RuntimeError: injected rig failure)" in r["message"]
+    assert r["same"], r["after"]
+
+
 def test_keyframes_import_gives_the_same_positions(blender):
     r = blender["keyframes"]
     assert r["result"] == ["FINISHED"] and r["tracks"] == ["left_foot", "pelvis", "right_foot"]

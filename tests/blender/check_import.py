@@ -202,6 +202,29 @@ def check_malformed(paths: list[str]) -> list[dict]:
     return outcomes
 
 
+def check_build_failure(path: str) -> dict:
+    """A failure half-way through building (injected into the rig step) must undo itself."""
+    fresh_scene()
+    import importlib
+
+    scene_mod = importlib.import_module(f"{ADDON}.scene")
+    real = scene_mod._build_rig
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("injected rig failure")
+
+    scene_mod._build_rig = broken
+    before = snapshot()
+    message = ""
+    try:
+        bpy.ops.import_anim.penwalk_footprints(filepath=path, create_rig=True)
+    except RuntimeError as exc:
+        message = str(exc)
+    finally:
+        scene_mod._build_rig = real
+    return {"message": message, "same": before == snapshot(), "after": snapshot()}
+
+
 def check_keyframes(path: str, footprints: list[dict], fps: float) -> dict:
     fresh_scene()
     result = bpy.ops.import_anim.penwalk_keyframes(filepath=path, fps=int(fps), start_frame=1)
@@ -260,6 +283,7 @@ def main(argv: list[str]) -> int:
         results["menu"] = [getattr(f, "__name__", "") for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
         results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
         results["malformed"] = check_malformed(args.malformed)
+        results["build_failure"] = check_build_failure(args.footprints)
         results["options"] = check_options(
             args.footprints, footprints, scale=50.0, start_frame=101, fps=24, lift=0.12, pelvis_height=1.1
         )
