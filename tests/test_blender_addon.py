@@ -16,8 +16,9 @@ import sys
 import zipfile
 from pathlib import Path
 
-import penwalk
 import pytest
+
+import penwalk
 from penwalk.blender_addon import ADDON_MODULE, bl_info, parse
 from penwalk.blender_addon.bundle import addon_zip_bytes, build_zip
 from penwalk.cli.main import main as cli_main
