@@ -152,6 +152,13 @@ def test_script_checks_selection_wraps_in_undo_and_offers_stp(tmp_path):
     assert undo_at < script.index("biped.addFootprint") < script.index("biped.newFootprintKeys")
     assert script.index("getSaveFileName") < script.index("biped.saveStpFile")
     assert 'types:"Step Files (*.stp)|*.stp|"' in script
+    # warns about a different system unit or frame rate, refuses a Biped with footsteps
+    assert "units.SystemType != pwSystemType or units.SystemScale != 1.0" in script
+    assert "frameRate != pwFps" in script and "frameRate = pwFps" in script
+    assert "(numKeys fsNode.transform.controller) > 0" in script
+    # times and durations are set on every footstep, then keys are created for them
+    assert script.index("k.time = f[3]") < script.index("k.duration = f[4] - f[3] + 1")
+    assert script.index("k.duration = f[4] - f[3] + 1") < script.index("biped.newFootprintKeys bipCtrl")
     # parentheses balance outside strings and comments, so the script parses as one block
     code = re.sub(r"--[^\n]*", "", re.sub(r'"(?:[^"\\]|\\.)*"', '""', script))
     depth = 0
