@@ -126,7 +126,7 @@ PEN_PATH_DTYPE: Final = np.dtype(
 )
 """Rows of ``SimulatedWalk.pen_path``: the intended motion at each of a pen's reports."""
 
-_MARGIN_MM: Final = 12.0  # walks keep their footprints this far inside the active area
+_MARGIN_MM: Final = 8.0  # walks keep their footprints this far inside the active area
 _APPROACH_FROM_MM: Final = 14.0  # pens start (and end) this high: out of range
 _HIGH_LIFT_MM: Final = (13.0, 20.0)
 _LOW_LIFT_MM: Final = (3.0, 7.0)
@@ -429,7 +429,10 @@ def _centreline(path: str, steps: int, rng: np.random.Generator, spec: TabletSpe
     w, h = spec.width_mm, spec.height_mm
     centre = np.array([w / 2, h / 2])
     lo, hi = np.array([_MARGIN_MM, _MARGIN_MM]), np.array([w - _MARGIN_MM, h - _MARGIN_MM])
-    lengths = step_mm * (1 + np.clip(rng.normal(0, 0.03, steps), -0.06, 0.06))
+    jitter = np.clip(rng.normal(0, 0.03, steps), -0.06, 0.06)
+    if steps > 1:  # uneven steps, but the walk's length as planned
+        jitter[:-1] -= jitter[:-1].mean()
+    lengths = step_mm * (1 + jitter)
     if path in ("curve", "tour", "run"):
         if path == "curve":
             radius = 0.38 * min(w, h)
@@ -471,7 +474,9 @@ def _centreline(path: str, steps: int, rng: np.random.Generator, spec: TabletSpe
             continue
         diff = float(_wrap(_heading_of(centre - p) - hd))
         hd = hd + math.copysign(min(abs(diff), 45.0), diff if abs(diff) > 1e-6 else 1.0)
-        p = p + _forward(hd) * 0.12 * lengths[i]
+        shuffle = p + _forward(hd) * 0.12 * lengths[i]  # turning steps barely advance
+        if inside(shuffle):
+            p = shuffle
     return points
 
 
@@ -749,7 +754,8 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
     def capture_time(tau: float) -> float:  # simulation seconds -> seconds on the capture's clock
         return float(tau + delay - a_first)
 
-    t_ns_all = np.rint((arrival - a_first) * 1e9).astype(np.int64)
+    # Whole microseconds, the resolution of the capture format, so a written capture reads back exactly.
+    t_ns_all = np.rint((arrival - a_first) * 1e6).astype(np.int64) * 1000
     events: dict[int, bytes] = {}
     paths: dict[int, np.ndarray] = {}
     serial_of = {foot: tracks[foot].serial for foot in feet}
