@@ -100,7 +100,7 @@ from typing import Any, Final, Literal
 
 import numpy as np
 
-from ._dtypes import Button, Kind, ToolClass
+from ._dtypes import SAMPLE_DTYPE, Button, Kind, ToolClass
 from .binding import DEFAULT_WALKING_DIRECTION, FirstStep, choose_left, walking_direction
 from .errors import ParameterError
 from .events import ENGINE_EVENTS, EventDispatcher
@@ -270,6 +270,23 @@ class PenState:
 # Action codes exchanged between the pen machines and the segmenter.
 _A_ENTER, _A_LEAVE, _A_DOWN, _A_UP, _A_CONFIRM, _A_UNDO = range(6)
 
+# Plain ints: enum attribute lookups cost a microsecond each on the live path.
+_PEN, _AIRBRUSH, _ROTATION = int(Kind.PEN), int(Kind.AIRBRUSH), int(Kind.ROTATION)
+_ENTER, _EXIT = int(Kind.ENTER), int(Kind.EXIT)
+_UPPER, _LEFT = int(Button.UPPER), int(Button.LEFT)
+# Field positions in a record's .item() tuple (SAMPLE_DTYPE order).
+_F = {name: i for i, name in enumerate(SAMPLE_DTYPE.names)}
+_FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
+    _F["x"],
+    _F["y"],
+    _F["pressure"],
+    _F["tilt_x"],
+    _F["tilt_y"],
+    _F["buttons"],
+    _F["kind"],
+    _F["distance"],
+)
+
 _CONTROL_KIND = np.zeros(256, dtype=bool)
 _CONTROL_KIND[[Kind.NONE, Kind.ENTER, Kind.EXIT, Kind.OTHER]] = True
 _BUTTON_KIND = np.zeros(256, dtype=bool)  # records that carry a puck's buttons
@@ -364,9 +381,14 @@ class _PenMachine:
         self.pen.reports += len(rec)
         if self.first_ns is None:
             self.first_ns = int(rec["t_ns"][0])
-        ctrl = np.flatnonzero(_CONTROL_KIND[rec["kind"]])
+        ctrl = _CONTROL_KIND[rec["kind"]]
+        if not ctrl.any():  # the usual case: data records only
+            self._data(rec, g, emit)
+            self.last_ns = int(rec["t_ns"][-1])
+            self.pen.t = (self.last_ns - self.t0_ns) / 1e9
+            return
         lo = 0
-        for c in ctrl.tolist():
+        for c in np.flatnonzero(ctrl).tolist():
             if c > lo:
                 self._data(rec[lo:c], g[lo:c], emit)
             self._control(rec[c], int(g[c]), emit)
@@ -388,7 +410,7 @@ class _PenMachine:
 
     def _control(self, r: np.void, g: int, emit: _Emit) -> None:
         kind = int(r["kind"])
-        if kind == Kind.ENTER:
+        if kind == _ENTER:
             self._identify(r)
             if self.state is _OUT:
                 self.go("enter")
@@ -397,7 +419,7 @@ class _PenMachine:
                 if self.state is _CONTACT:
                     self._end_contact(g, emit)
                 self.go("reenter")
-        elif kind == Kind.EXIT:
+        elif kind == _EXIT:
             if self.state is _OUT:
                 self.counts["exit_while_out"] += 1
                 return
@@ -421,22 +443,24 @@ class _PenMachine:
         if self.is_puck:
             buttons = rec["buttons"]
             decisive = _BUTTON_KIND[rec["kind"]]
-            value = (buttons & Button.LEFT) != 0
-            rot_mask = rec["kind"] == Kind.ROTATION
+            value = (buttons & _LEFT) != 0
+            rot_mask = rec["kind"] == _ROTATION
             self._contact(rec, g, decisive, value, None, rot_mask, emit)
             return
-        carriers = rec["kind"] == Kind.PEN
+        carriers = rec["kind"] == _PEN
         if not carriers.all():
             rec, g = rec[carriers], g[carriers]
             if len(rec) == 0:
                 return
-        up = (rec["buttons"] & Button.UPPER) != 0
+        up = (rec["buttons"] & _UPPER) != 0
         prev = np.empty_like(up)
         prev[0] = self.upper
         prev[1:] = up[:-1]
-        for i in np.flatnonzero(up & ~prev).tolist():
-            self.counts["undo_button"] += 1
-            emit(int(g[i]), _A_UNDO, self, None)
+        rising = up & ~prev
+        if rising.any():
+            for i in np.flatnonzero(rising).tolist():
+                self.counts["undo_button"] += 1
+                emit(int(g[i]), _A_UNDO, self, None)
         self.upper = bool(up[-1])
         p = rec["pressure"] / self.cfg.pressure_max  # SPEC 3: p = raw / pressure_max
         on = p >= self.cfg.press_on
@@ -445,18 +469,18 @@ class _PenMachine:
 
     def _live(self, rec: np.ndarray) -> None:
         """Copy the latest record's fields into the live PenState (cheap: one record)."""
-        pen, cpm, last = self.pen, self.cfg.counts_per_mm, rec[-1]
-        pen.x_mm = int(last["x"]) / cpm
-        pen.y_mm = int(last["y"]) / cpm
-        pen.distance = int(last["distance"])
-        kind = int(last["kind"])
-        if kind in (Kind.PEN, Kind.AIRBRUSH):
-            pen.tilt_x = int(last["tilt_x"])
-            pen.tilt_y = int(last["tilt_y"])
-        if kind == Kind.PEN:
-            pen.pressure = int(last["pressure"]) / self.cfg.pressure_max
-        if kind != Kind.ROTATION and kind != Kind.AIRBRUSH:
-            pen.buttons = int(last["buttons"])
+        pen, cpm, last = self.pen, self.cfg.counts_per_mm, rec[-1].item()
+        pen.x_mm = last[_FX] / cpm
+        pen.y_mm = last[_FY] / cpm
+        pen.distance = last[_FD]
+        kind = last[_FK]
+        if kind == _PEN or kind == _AIRBRUSH:
+            pen.tilt_x = last[_FTX]
+            pen.tilt_y = last[_FTY]
+        if kind == _PEN:
+            pen.pressure = last[_FP] / self.cfg.pressure_max
+        if kind != _ROTATION and kind != _AIRBRUSH:  # those records carry no buttons
+            pen.buttons = last[_FB]
 
     # -- contact ------------------------------------------------------------------------
 
