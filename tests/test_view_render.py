@@ -475,3 +475,19 @@ def test_warning_on_an_old_footprint_redraws_the_board(session, make_window):
     assert win.scene.marks.redraws == before + 1 and win.scene.marks.is_warning(old)
     assert frame(*sole_point(win, old))[:3] == palette.WARNING[:3]
     assert frame(*sole_point(win, fps[4]))[:3] == palette.LEFT[:3]
+
+
+def test_screenshot_uses_the_sessions_own_stride_checker(tmp_path):
+    session = StaticSession(stride=StrideChecker(leg_length_m=0.9))
+    session.add_footprint(foot(0, "left", 150.0, 200.0))
+    far = session.add_footprint(foot(1, "right", 150.0, 120.0))
+    path = tmp_path / "final.png"
+    render_screenshot(session, path, size=(W, H))  # no checker passed: the session's is used
+    from penwalk.view.layout import Layout
+
+    lay = Layout(W, H, session.tablet.width_mm, session.tablet.height_mm)
+    x, y = lay.to_screen(far.x_mm, far.y_mm + 1.0)
+    assert Image.open(path).convert("RGB").getpixel((round(x), H - 1 - round(y))) == palette.WARNING[:3]
+    session.stride = None
+    render_screenshot(session, path, size=(W, H))
+    assert Image.open(path).convert("RGB").getpixel((round(x), H - 1 - round(y))) == palette.RIGHT[:3]

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import asyncio
 import os
+from collections.abc import Callable
 from typing import Any, Final
 
 from . import glsetup
@@ -53,6 +54,14 @@ DEFAULT_SIZE: Final = (1024, 768)
 FPS: Final = 60.0
 
 
+def session_stride(session: Any, stride: StrideChecker | None = None) -> StrideChecker | None:
+    """``stride`` if given, else the session's ``stride`` attribute if it is a StrideChecker."""
+    if stride is not None:
+        return stride
+    own = getattr(session, "stride", None)
+    return own if isinstance(own, StrideChecker) else None
+
+
 class PenwalkWindow:
     """A pyglet window showing a session.
 
@@ -64,7 +73,8 @@ class PenwalkWindow:
         headless: render offscreen through EGL (True), on a display (False), or decide
             from the environment (None, ``penwalk.view.glsetup.want_headless``).
         tone: plays on stride warnings; default a ``SineTone``.
-        stride: restores red marks of a take that already has footprints.
+        stride: restores red marks of a take that already has footprints; by default the
+            session's own ``stride`` attribute when it has one (the engine's checker).
         visible: show the window on a display (ignored headless).
 
     Raises:
@@ -84,7 +94,7 @@ class PenwalkWindow:
         self.closed = False
         self.window.switch_to()
         self.scene = Scene(self.window, session, self.layout(), floorplan=image,
-                           tone=SineTone() if tone is None else tone, stride=stride)
+                           tone=SineTone() if tone is None else tone, stride=session_stride(session, stride))
         self.window.push_handlers(self)
         session.push_handlers(self.scene)
 
@@ -199,11 +209,21 @@ class PenwalkWindow:
             self.window.close()
 
 
-async def run_window(window: PenwalkWindow, stop_event: asyncio.Event, *, fps: float = FPS) -> int:
+async def run_window(window: PenwalkWindow, stop_event: asyncio.Event, *, fps: float = FPS,
+                     before_close: Callable[[PenwalkWindow], None] | None = None) -> int:
     """Step ``window`` at ``fps`` until ``stop_event`` is set or the user quits; then close it.
 
     Frames are paced by deadline (a late frame does not push the next ones later),
     and the task always yields to the loop between frames, so the engine's tasks run.
+
+    Args:
+        window: the window to step.
+        stop_event: set by the engine when the take is over.
+        fps: frames per second (display rate).
+        before_close: called with the window once the loop ends, before it closes --
+            e.g. ``lambda w: w.save_screenshot(path)`` for the final frame of a live run.
+            When the engine stopped the loop, one more frame is drawn first, so the
+            final state is on screen.
 
     Returns:
         The number of frames drawn.
@@ -219,6 +239,10 @@ async def run_window(window: PenwalkWindow, stop_event: asyncio.Event, *, fps: f
             if delay < 0:  # fell behind (a slow frame): start a fresh schedule
                 deadline, delay = loop.time(), 0.0
             await asyncio.sleep(delay)
+        if before_close is not None:
+            if not window.has_exit:
+                window.step()
+            before_close(window)
     finally:
         window.close()
     return window.frames
@@ -233,7 +257,8 @@ def render_screenshot(session: Any, path: str | os.PathLike[str], floorplan: Any
         path: the PNG to write (atomically).
         floorplan: as for ``PenwalkWindow``.
         size: image size in pixels (width, height).
-        stride: a ``StrideChecker`` to restore red marks and the banner of the take.
+        stride: a ``StrideChecker`` to restore red marks and the banner of the take; by
+            default the session's own ``stride`` (see ``session_stride``).
     """
     from .tone import CountingTone
 
