@@ -410,6 +410,8 @@ class _PenMachine:
 
     def _control(self, r: np.void, g: int, emit: _Emit) -> None:
         kind = int(r["kind"])
+        if kind in (_ENTER, _EXIT):  # a proximity change resyncs the pen: nothing truncated after it
+            self.resync = False
         if kind == _ENTER:
             self._identify(r)
             if self.state is _OUT:
@@ -445,7 +447,7 @@ class _PenMachine:
             decisive = _BUTTON_KIND[rec["kind"]]
             value = (buttons & _LEFT) != 0
             rot_mask = rec["kind"] == _ROTATION
-            self._contact(rec, g, decisive, value, None, rot_mask, emit)
+            self._contact(rec, g, decisive, value, rot_mask, emit)
             return
         carriers = rec["kind"] == _PEN
         if not carriers.all():
@@ -465,7 +467,7 @@ class _PenMachine:
         p = rec["pressure"] / self.cfg.pressure_max  # SPEC 3: p = raw / pressure_max
         on = p >= self.cfg.press_on
         decisive = on | (p < self.cfg.press_off)
-        self._contact(rec, g, decisive, on, p, None, emit)
+        self._contact(rec, g, decisive, on, None, emit)
 
     def _live(self, rec: np.ndarray) -> None:
         """Copy the latest record's fields into the live PenState (cheap: one record)."""
@@ -490,11 +492,19 @@ class _PenMachine:
         g: np.ndarray,
         decisive: np.ndarray,
         value: np.ndarray,
-        p: np.ndarray | None,
         rot_mask: np.ndarray | None,
         emit: _Emit,
     ) -> None:
-        """Run hysteresis, min-contact and the slide rule over one run of data records."""
+        """Run hysteresis, min-contact and the slide rule over one run of data records.
+
+        Args:
+            rec: the pen's contact-relevant records (pens: PEN records; pucks: all data).
+            g: their indices in the batch (event order).
+            decisive: records that decide the contact state (the others keep it).
+            value: the state they decide (pressure over press_on, or left button).
+            rot_mask: pucks: which records carry a rotation; None for pens (tilt).
+            emit: where the actions go.
+        """
         n = len(rec)
         was = self.state is _CONTACT
         if decisive.all():

@@ -726,3 +726,11 @@ def test_a_third_pen_waiting_for_the_auto_binding_is_bound_with_the_others():
     assert seg.take.bindings[A] == "right" and seg.take.bindings[B] == "left"
     assert C in seg.take.bindings and seg.counts["binding_replace"] == 1
     assert len(rec.args("on_footprint")) == 4
+
+
+def test_a_fresh_enter_after_a_drop_is_not_truncated():
+    seg, _ = run(Stream().enter(0, A).step(A, 10, 100, 150, 150, hover=False), LEFT_A, finish=False)
+    seg.note_dropped(40, 300 * MS)  # the pen left and came back during the gap
+    seg.feed(Stream().exit(400, A).enter(500, A).step(A, 600, 800, 150, 120, hover=False).array())
+    seg.finish(900 * MS)
+    assert [fp.truncated for fp in seg.take.footprints] == [True, False]
