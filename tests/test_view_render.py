@@ -491,3 +491,26 @@ def test_screenshot_uses_the_sessions_own_stride_checker(tmp_path):
     session.stride = None
     render_screenshot(session, path, size=(W, H))
     assert Image.open(path).convert("RGB").getpixel((round(x), H - 1 - round(y))) == palette.RIGHT[:3]
+
+
+def test_relayout_moves_floor_footprints_and_timeline(session, make_window):
+    """What a window resize does (a headless window cannot change size, so the scene is relaid directly)."""
+    from penwalk.view.layout import Layout
+
+    win = make_window(session)
+    fp = session.add_footprint(foot(0, "left", 200.0, 60.0))
+    old = sole_point(win, fp)
+    draw(win)  # handles the window's own first on_resize
+    small = Layout(560, 420, session.tablet.width_mm, session.tablet.height_mm)
+    win.scene.relayout(small)
+    frame = draw(win)
+    x, y = small.to_screen(fp.x_mm, fp.y_mm)
+    length = sole_length_px(session.take.scale, small.px_per_mm)
+    assert frame(x, y + 0.2 * length)[:3] == palette.LEFT[:3]
+    assert frame(*old)[:3] == palette.BACKGROUND[:3]  # outside the smaller area now
+    a = small.area
+    assert frame(a.x + 20, a.top - 20)[:3] == palette.PAPER[:3]
+    assert frame(a.right + 4, a.top - 20)[:3] == palette.BACKGROUND[:3]
+    t = small.timeline
+    assert frame(t.x + 2, t.y + 2)[:3] == palette.TIMELINE_BG[:3]
+    assert frame(t.right + 4, t.y + 2)[:3] == palette.BACKGROUND[:3]
