@@ -514,3 +514,23 @@ def test_relayout_moves_floor_footprints_and_timeline(session, make_window):
     t = small.timeline
     assert frame(t.x + 2, t.y + 2)[:3] == palette.TIMELINE_BG[:3]
     assert frame(t.right + 4, t.y + 2)[:3] == palette.BACKGROUND[:3]
+
+
+def test_event_handlers_defer_the_work_to_the_next_frame(session, make_window):
+    """The handlers run inside the engine's consumer: they only note the event."""
+    from penwalk.view.scene import EVENTS_PER_FRAME
+
+    tone = CountingTone()
+    win = make_window(session, tone=tone)
+    fp = session.add_footprint(foot(0, "left", 100.0, 150.0))
+    win.scene.on_stride_warning(fp, 2.0, 0.27, 0.9)
+    assert len(win.scene.marks) == 0 and win.scene.pending_events == 2 and tone.plays == 0
+    draw(win)
+    assert len(win.scene.marks) == 1 and win.scene.pending_events == 0 and tone.plays == 1
+    burst = [session.add_footprint(foot(1 + i, "right", 20.0 + (i % 40) * 7.0, 20.0 + (i // 40) * 9.0))
+             for i in range(EVENTS_PER_FRAME + 10)]
+    draw(win)
+    assert win.scene.pending_events == 10  # a burst is spread over frames
+    shot = Frame(win.snapshot())  # a screenshot takes everything
+    assert win.scene.pending_events == 0
+    assert shot(*sole_point(win, burst[-1]))[:3] == palette.RIGHT[:3]

@@ -14,7 +14,9 @@ cached texture) show what the cache saves.  Figures (milliseconds):
 
 * ``frame_mean_ms`` / ``frame_p99_ms`` -- steady frames with everything on screen;
 * ``direct_mean_ms`` -- one draw of all footprint shapes, as a frame would cost uncached;
-* ``commit_us_per_footprint`` -- handling ``on_footprint`` (building the shapes);
+* ``commit_us_per_footprint`` -- the engine's side: ``add_footprint`` with the window's
+  handler (it only notes the event);
+* ``build_us_per_footprint`` -- the window's side: building a footprint's shapes;
 * ``first_flush_ms`` -- drawing all new footprints into the texture once;
 * ``rebuild_ms`` -- an undo: the texture redrawn from all footprints.
 
@@ -79,6 +81,9 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         commit_s = time.perf_counter() - t0
         win.window.switch_to()
         t0 = time.perf_counter()
+        win.scene.apply_events(None)
+        build_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
         win.scene.marks.flush()
         gl.glFinish()
         first_flush_s = time.perf_counter() - t0
@@ -122,6 +127,7 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         "frame_max_ms": max(ms),
         "direct_mean_ms": statistics.fmean(direct) * 1000,
         "commit_us_per_footprint": commit_s / footprints * 1e6,
+        "build_us_per_footprint": build_s / footprints * 1e6,
         "first_flush_ms": first_flush_s * 1000,
         "rebuild_ms": rebuild_s * 1000,
         "target_ms": 16.0,
@@ -139,7 +145,8 @@ def print_table(r: dict[str, Any]) -> None:
         ("rebuild after undo", f"{r['rebuild_ms']:8.2f}", "", ""),
     ]
     print(f"window: {r['footprints']} footprints, {r['window']}, {r['frames']} frames, headless; "
-          f"commit {r['commit_us_per_footprint']:.0f} us/footprint")
+          f"engine-side commit {r['commit_us_per_footprint']:.1f} us/footprint, "
+          f"window-side build {r['build_us_per_footprint']:.0f} us/footprint")
     print(f"{'':28}{'mean ms':>8}{'p99 ms':>9}{'max ms':>9}")
     for name, *vals in rows:
         print(f"{name:28}" + "".join(f"{v:>9}" if i else f"{v:>8}" for i, v in enumerate(vals)))

@@ -14,9 +14,12 @@ It is the subscriber of the session's events:
 * ``on_stride_warning(fp, stride_m, low_m, high_m)`` -- it turns red, the banner
   shows, and the tone plays.
 
-Each frame ``update()`` reads the session's latest pens, take, status and ``now``
-(nothing is queued between engine and window) and ``draw()`` makes one
-``batch.draw()`` call.  A banner stays ``BANNER_S`` seconds of take time and at
+The handlers only note the event (an append to a deque): they run inside the
+engine's consumer, and building shapes there would slow it.  Each frame
+``update()`` applies the noted events -- at most ``EVENTS_PER_FRAME``, so a burst
+(a replay at full speed) cannot stall a frame; ``update(complete=True)`` applies all,
+for a screenshot -- and reads the session's latest pens, take, status and ``now``;
+``draw()`` makes one ``batch.draw()`` call.  A banner stays ``BANNER_S`` seconds of take time and at
 least ``BANNER_MIN_FRAMES`` frames, so a replay at full speed still shows it.
 A scene built for a take that already has footprints shows them; given a
 ``StrideChecker`` it also restores their red marks and the latest banner.
@@ -24,6 +27,7 @@ A scene built for a take that already has footprints shows them; given a
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any, Final
 
 from . import glsetup
@@ -46,6 +50,7 @@ from .tone import TonePlayer  # noqa: E402
 GROUP_ORDER: Final = ("board", "timeline", "pens", "banner", "text")
 BANNER_S: Final = 3.0
 BANNER_MIN_FRAMES: Final = 90
+EVENTS_PER_FRAME: Final = 256
 
 
 class Scene:
@@ -76,6 +81,7 @@ class Scene:
         self._banner_key: tuple[int, str, float] | None = None
         self._banner_until = 0.0
         self._banner_frames = 0
+        self._events: deque[tuple[str, Footprint, tuple[float, ...]]] = deque()
         for fp in take.footprints:
             result = stride.check(take, fp) if stride is not None else None
             self.marks.add(fp, warning=result is not None)
@@ -87,27 +93,48 @@ class Scene:
     # -- engine events ----------------------------------------------------------------------
 
     def on_footprint(self, fp: Footprint) -> None:
-        """A footprint was committed."""
-        self.marks.add(fp)
+        """A footprint was committed: it appears at the next frame."""
+        self._events.append(("add", fp, ()))
 
     def on_footprint_removed(self, fp: Footprint) -> None:
-        """A footprint was undone."""
-        self.marks.remove(fp)
-        if self._banner_key == mark_key(fp):
-            self._hide_banner()
+        """A footprint was undone: it disappears at the next frame."""
+        self._events.append(("remove", fp, ()))
 
     def on_stride_warning(self, fp: Footprint, stride_m: float, low_m: float, high_m: float) -> None:
-        """A footprint's stride is out of range: red footprint, banner, tone."""
-        self.warnings += 1
-        self.marks.set_warning(fp)
-        self._show_banner(fp, stride_m, low_m, high_m)
-        if self.tone is not None:
-            self.tone.play()
+        """A footprint's stride is out of range: at the next frame, red footprint, banner, tone."""
+        self._events.append(("warn", fp, (stride_m, low_m, high_m, float(self.session.now))))
 
-    def _show_banner(self, fp: Footprint, stride_m: float, low_m: float, high_m: float) -> None:
+    @property
+    def pending_events(self) -> int:
+        """Events noted and not yet applied."""
+        return len(self._events)
+
+    def apply_events(self, limit: int | None = EVENTS_PER_FRAME) -> int:
+        """Apply noted events in order (at most ``limit``; None: all); returns how many."""
+        n = 0
+        while self._events and (limit is None or n < limit):
+            kind, fp, args = self._events.popleft()
+            n += 1
+            if kind == "add":
+                self.marks.add(fp)
+            elif kind == "remove":
+                self.marks.remove(fp)
+                if self._banner_key == mark_key(fp):
+                    self._hide_banner()
+            else:
+                stride_m, low_m, high_m, now = args
+                self.warnings += 1
+                self.marks.set_warning(fp)
+                self._show_banner(fp, stride_m, low_m, high_m, now)
+                if self.tone is not None:
+                    self.tone.play()
+        return n
+
+    def _show_banner(self, fp: Footprint, stride_m: float, low_m: float, high_m: float,
+                     now: float | None = None) -> None:
         self.hud.show_banner(banner_text(fp.index, stride_m, low_m, high_m))
         self._banner_key = mark_key(fp)
-        self._banner_until = max(float(self.session.now), fp.end) + BANNER_S
+        self._banner_until = max(float(self.session.now if now is None else now), fp.end) + BANNER_S
         self._banner_frames = BANNER_MIN_FRAMES
 
     def _hide_banner(self) -> None:
@@ -116,8 +143,9 @@ class Scene:
 
     # -- frames -----------------------------------------------------------------------------
 
-    def update(self) -> None:
-        """Read the session's latest state into the layers."""
+    def update(self, complete: bool = False) -> None:
+        """Apply noted events (all of them if ``complete``) and read the session's latest state."""
+        self.apply_events(None if complete else EVENTS_PER_FRAME)
         s = self.session
         now = float(s.now)
         self.pens.update(s.pens)

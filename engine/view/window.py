@@ -149,9 +149,13 @@ class PenwalkWindow:
         """Esc or the close button was used (the stepping task then closes the window)."""
         return self.closed or bool(self.window.has_exit)
 
-    def draw(self) -> None:
-        """Draw one frame into the current framebuffer (the scene reads the session first)."""
-        self.scene.update()
+    def draw(self, complete: bool = False) -> None:
+        """Draw one frame into the current framebuffer (the scene reads the session first).
+
+        Args:
+            complete: apply every pending footprint event first, not just a frame's share.
+        """
+        self.scene.update(complete)
         c = palette.BACKGROUND
         gl.glClearColor(c[0] / 255, c[1] / 255, c[2] / 255, 1.0)
         self.window.clear()
@@ -177,11 +181,12 @@ class PenwalkWindow:
         texture = pyglet.image.Texture.create(w, h)
         fbo = pyglet.image.Framebuffer()
         fbo.attach_texture(texture)
+        self.scene.apply_events(None)  # the whole take, however fast it arrived
         self.scene.marks.flush()  # brings its own texture up to date outside our framebuffer
         fbo.bind()
         try:
             gl.glViewport(0, 0, w, h)
-            self.draw()
+            self.draw(complete=True)
         finally:
             fbo.unbind()
         image = texture.get_image_data()
