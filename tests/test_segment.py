@@ -734,3 +734,11 @@ def test_a_fresh_enter_after_a_drop_is_not_truncated():
     seg.feed(Stream().exit(400, A).enter(500, A).step(A, 600, 800, 150, 120, hover=False).array())
     seg.finish(900 * MS)
     assert [fp.truncated for fp in seg.take.footprints] == [True, False]
+
+
+def test_left_serial_overrides_the_bindings_a_take_came_with():
+    take = Take.new("XD-0912-U")
+    take.bindings = {A: "right", B: "left"}
+    seg, _ = run(_two_pens(160, 150, 140, 130), SegmenterParams(left_serial=A), take=take)
+    assert take.bindings == {A: "left", B: "right"}
+    assert [(fp.serial, fp.foot) for fp in take.footprints] == [(A, "left"), (B, "right")]
