@@ -27,7 +27,18 @@ a time in time order.
 **States** of a pen, keyed by its serial (never by channel): ``OUT_OF_RANGE``,
 ``IN_RANGE`` and ``IN_CONTACT`` (:class:`State`).  Every change is one of the named
 transitions of :data:`TRANSITIONS`; ``Segmenter.counts`` counts each by name, plus the
-tolerated oddities of :data:`TOLERATED` and a few event counters.
+tolerated oddities of :data:`TOLERATED` and the counters of :data:`EVENT_COUNTERS`.
+Tolerated: data before the pen's enter (``implicit_enter``: the enter was lost, e.g.
+dropped), an enter while in range (``reenter``: the exit was lost; an open contact is
+closed), an exit while in contact (``leave_in_contact``: the footprint ends at its
+last contact sample), an exit of a pen not in range (``exit_while_out``), a pen that
+comes back on the other channel (``other_channel``: the same pen, same foot).
+
+Internally each pen's machine (``_PenMachine``) works on that pen's records of a batch
+at once with NumPy (hysteresis by forward fill, slide search per footprint) and emits
+time-stamped actions; the ``Segmenter`` replays the actions of all pens in record
+order for everything that involves more than one pen (binding, commit order, undo,
+the travel-direction fallback).
 
 **Contact** (pens, erasers, airbrushes...): the tool's general pen records
 (``Kind.PEN``) carry the pressure; ``p = raw / pressure_max``.  Contact begins at
