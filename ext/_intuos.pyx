@@ -28,6 +28,8 @@ from penwalk._dtypes import DECODER_COUNTERS, SAMPLE_DTYPE
 
 cnp.import_array()
 
+_SAMPLE_DTYPE = SAMPLE_DTYPE
+
 SAMPLE_SIZE = c.PW_SAMPLE_SIZE
 MAX_REPORT = c.PW_HIDRECORD_MAX_REPORT
 
@@ -101,6 +103,9 @@ cdef inline object _records(const c.pen_sample *src, Py_ssize_t n):
 
 cdef object _check_samples(object arr, bint writeable):
     """arr as a 1-D C-contiguous SAMPLE_DTYPE ndarray, or a TypeError/ValueError naming the problem."""
+    if type(arr) is np.ndarray and arr.dtype is _SAMPLE_DTYPE and arr.ndim == 1 and arr.flags.c_contiguous \
+            and (arr.flags.writeable or not writeable):
+        return arr  # the common case, checked cheaply: drain_into runs once per wakeup
     if not isinstance(arr, np.ndarray):
         raise TypeError(f"expected a numpy array of SAMPLE_DTYPE, got {type(arr).__name__}")
     if arr.dtype != SAMPLE_DTYPE:

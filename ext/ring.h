@@ -33,7 +33,7 @@ struct pw_ring {
     uint64_t tail_cache;                          /* producer-private copy of tail, refreshed when the ring looks full */
     _Atomic uint64_t written;                     /* producer: samples accepted (relaxed; stats only) */
     _Atomic uint64_t dropped;                     /* producer: samples dropped because the ring was full (relaxed) */
-    _Atomic uint64_t high_water;                  /* producer: most slots ever in use at a push (relaxed) */
+    _Atomic uint64_t high_water;                  /* producer: most slots ever in use just after a push (relaxed) */
     /* Consumer's cache line. */
     _Alignas(PW_CACHELINE) _Atomic uint64_t tail; /* written by the consumer (release), read by the producer (acquire) */
     uint64_t head_cache;                          /* consumer-private copy of head */
@@ -81,9 +81,17 @@ static inline size_t pw_ring_push(struct pw_ring *r, const struct pen_sample *sa
         atomic_store_explicit(&r->head, head + take, memory_order_release);
         atomic_store_explicit(&r->written, atomic_load_explicit(&r->written, memory_order_relaxed) + take,
                               memory_order_relaxed);
-        uint64_t used = head + take - r->tail_cache; /* upper bound of the occupancy right now */
-        if (used > atomic_load_explicit(&r->high_water, memory_order_relaxed))
-            atomic_store_explicit(&r->high_water, used, memory_order_relaxed);
+        /* Occupancy after this push.  tail_cache may be stale (too small), so a
+         * would-be new mark is confirmed with a fresh tail before it is stored:
+         * the mark stays exact without loading tail on every push. */
+        uint64_t used = head + take - r->tail_cache;
+        uint64_t mark = atomic_load_explicit(&r->high_water, memory_order_relaxed);
+        if (used > mark) {
+            r->tail_cache = atomic_load_explicit(&r->tail, memory_order_acquire);
+            used = head + take - r->tail_cache;
+            if (used > mark)
+                atomic_store_explicit(&r->high_water, used, memory_order_relaxed);
+        }
     }
     if (take < n)
         atomic_store_explicit(&r->dropped,

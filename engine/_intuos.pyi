@@ -1,0 +1,294 @@
+"""Native core of penwalk (ext/): Intuos decoder, SPSC ring, reader thread, capture parser.
+
+This stub is the extension's API documentation (STYLE.md section 5).  Every loop
+over reports or samples runs in C with the GIL released; the C code never touches
+Python.  ``import penwalk`` picks ``Decoder`` from here when the extension is built
+and ``PENWALK_PUREPYTHON`` is not ``1``.
+
+Threading: a ``Decoder`` belongs to one thread at a time.  A ``Ring`` has exactly
+one producer (a ``Reader`` thread, ``feed_reports``, ``push`` or a benchmark
+producer; a second one raises ``RuntimeError``) and one consumer (``drain_into`` /
+``drain``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+SAMPLE_SIZE: Final[int]
+"""``sizeof(struct pen_sample)``: 48."""
+
+MAX_REPORT: Final[int]
+"""Bytes per report row returned by ``parse_hidrecord_events``: 64."""
+
+def sample_offsets() -> dict[str, int]:
+    """``offsetof(struct pen_sample, f)`` for every field, plus ``"reserved"`` and ``"sizeof"``.
+
+    ``tests/test_dtypes.py`` checks ``penwalk._dtypes.SAMPLE_DTYPE`` against it.
+    """
+
+def decoder_counter_offsets() -> dict[str, int]:
+    """``offsetof(struct pw_decoder_stats, c)`` for every counter of ``DECODER_COUNTERS``."""
+
+class Decoder:
+    """Native twin of ``penwalk.decode.ReferenceDecoder``: same methods, bit-identical records.
+
+    Per-channel tool state as PROTOCOL.md section 7.  Records are ``SAMPLE_DTYPE`` with
+    the reserved bytes zero.  Malformed input is counted in ``stats`` and skipped.
+    """
+
+    def __init__(self) -> None: ...
+    def decode(self, report: bytes | bytearray | memoryview | Iterable[int], t_ns: int) -> np.ndarray:
+        """Decode one report (report-ID byte first); zero, one or two records stamped ``t_ns``."""
+
+    def decode_many(self, reports: Iterable[bytes], times_ns: Iterable[int]) -> np.ndarray:
+        """Decode a sequence of reports; all their records, in order.
+
+        Raises:
+            ValueError: the two sequences differ in length.
+        """
+
+    def decode_array(
+        self,
+        reports: npt.NDArray[np.uint8],
+        lengths: npt.NDArray[np.uint16],
+        times_ns: npt.NDArray[np.int64],
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Decode ``N`` reports held one per row of ``reports`` (``uint8[N, W]``); the fast path.
+
+        Row ``i`` holds ``lengths[i] <= W`` bytes of report ``i``, stamped ``times_ns[i]``.
+        The loop runs in C without the GIL (general pen packets take a streaming-store
+        fast path).  Without ``out`` the records come in a new array; with ``out``
+        (``SAMPLE_DTYPE``, C-contiguous, at least ``2 * N`` records is always enough)
+        they are written into it and a view ``out[:n]`` is returned, so a replay loop
+        need not allocate.
+
+        Raises:
+            ValueError: mismatched lengths, ``lengths[i] > W``, or ``out`` too small.
+        """
+
+    def feed_feature5(self, reply: bytes, t_ns: int) -> np.ndarray:
+        """Apply a GET_FEATURE 5 reply (``05`` + 8 bytes like an enter packet); the recovered enter."""
+
+    def take_feature5_requests(self) -> int:
+        """Channels (bit mask) that newly need a GET_FEATURE 5 request; clears the mask."""
+
+    def take_mode_lost(self) -> bool:
+        """True once after a boot-mouse report showed the tablet left Wacom mode."""
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """Counters named by ``penwalk._dtypes.DECODER_COUNTERS`` (a fresh dict each time)."""
+
+class Ring:
+    """Lock-free single-producer / single-consumer ring of 48-byte samples (ext/ring.h).
+
+    C11 atomics, free-running 64-bit indices, power-of-two capacity.  The producer
+    never blocks: samples that do not fit are dropped and counted.  The memory is
+    touched at creation so the realtime producer takes no page faults.
+
+    Args:
+        capacity: samples; rounded up to a power of two (1 .. 2**28).
+
+    Raises:
+        ValueError: capacity out of range.
+    """
+
+    def __init__(self, capacity: int) -> None: ...
+    @property
+    def capacity(self) -> int:
+        """Slots (a power of two)."""
+
+    def __len__(self) -> int:
+        """Samples waiting (a snapshot)."""
+
+    def fill(self) -> int:
+        """Samples waiting (a snapshot); same as ``len(ring)``."""
+
+    def push(self, records: np.ndarray) -> int:
+        """Producer hook for Python producers and tests: append records, drop what does not fit.
+
+        Returns:
+            How many were accepted (the oldest of ``records`` first).
+
+        Raises:
+            TypeError: not a ``SAMPLE_DTYPE`` array.
+            RuntimeError: another producer (a running ``Reader``) holds the ring.
+        """
+
+    def drain_into(self, out: np.ndarray) -> int:
+        """Copy up to ``len(out)`` waiting samples, oldest first, into ``out``; how many.
+
+        ``out`` must be a writeable, C-contiguous, 1-D ``SAMPLE_DTYPE`` array (preallocate
+        it once; the copy runs without the GIL).
+        """
+
+    def drain(self, max_n: int | None = None) -> np.ndarray:
+        """The waiting samples (at most ``max_n``) in a new array."""
+
+    def stats(self) -> dict[str, int]:
+        """``written``, ``dropped``, ``high_water`` (most slots in use), ``fill``, ``capacity``."""
+
+    def _bench_produce(self, n: int, *, wait_when_full: bool = False, rate: float = 0.0) -> _Producer:
+        """Start a native producer thread pushing ``bench_samples(0, n)`` one at a time.
+
+        For the ring test and benchmark.  ``wait_when_full``: spin until there is room
+        instead of dropping (a test mode; the reader never waits).  ``rate``: offered
+        samples/s (0 = flat out).  The ring is held as producer until ``join()``.
+        """
+
+class _Producer:
+    """Handle of a ``Ring._bench_produce`` thread."""
+
+    @property
+    def done(self) -> bool:
+        """The thread has pushed (or dropped) all its samples."""
+
+    def join(self) -> dict[str, Any]:
+        """Wait for the thread; ``pushed``, ``dropped`` and ``seconds`` (its own clock)."""
+
+def bench_samples(start: int, n: int) -> np.ndarray:
+    """The samples the benchmark producer pushes, indices ``start .. start+n-1``."""
+
+def feed_reports(
+    ring: Ring,
+    decoder: Decoder,
+    reports: npt.NDArray[np.uint8],
+    lengths: npt.NDArray[np.uint16],
+    times_ns: npt.NDArray[np.int64],
+    wake_fd: int = -1,
+) -> int:
+    """Decode reports and push their samples into ``ring`` from the calling thread (GIL released).
+
+    The replay path: captures go through the same ring and consumer as live input.
+    Every report is decoded, so the decoder's state stays right; samples that do not
+    fit are dropped and counted by the ring (check ``ring.fill()`` first to never
+    drop).  Writes 1 to the eventfd ``wake_fd`` (if >= 0) when a sample was pushed.
+
+    Returns:
+        The number of samples pushed.
+
+    Raises:
+        ValueError: mismatched array lengths or ``lengths[i]`` wider than a row.
+        RuntimeError: another producer holds the ring.
+    """
+
+class Reader:
+    """Native reader thread on a file descriptor: poll, read, stamp, decode, push, wake.
+
+    The thread waits in ``poll()`` on ``fd`` and a control eventfd together; each
+    ``read()`` is one report (hidraw, or a ``SOCK_SEQPACKET`` socket in tests), stamped
+    with ``CLOCK_MONOTONIC`` ns (the clock of ``time.monotonic_ns()``), decoded by the
+    thread's own decoder and pushed into ``ring``.  After each report that published a
+    sample (or raised a request, or the mode loss) it writes 1 to the wake eventfd, so
+    a consumer that reads the eventfd and then drains never misses a sample.  EOF or
+    a read error ends the thread with state ``"device_lost"`` (``errno`` kept, 0 for
+    EOF) and one last wake-up.
+
+    GET_FEATURE 5: with ``hidraw=True`` the thread itself issues
+    ``ioctl(fd, HIDIOCGFEATURE(9))`` with ``buf[0] = 5`` when its decoder asks, feeds
+    the reply, and re-arms the channel if it is still empty.  Otherwise the request
+    shows in ``take_feature5_requests()`` / ``stats()`` and Python hands the reply in
+    with ``inject_feature5``.
+
+    Args:
+        fd: open device fd (not closed by the reader; keep it open until ``stop``).
+        ring: the ring to publish into (held as its producer while running).
+        wake_fd: an eventfd to write instead of the reader's own (not closed by it).
+        hidraw: ``fd`` is a hidraw node.
+
+    Raises:
+        ValueError: negative fd or wake_fd.
+        OSError: the eventfds could not be created.
+    """
+
+    def __init__(self, fd: int, ring: Ring, *, wake_fd: int | None = None, hidraw: bool = False) -> None: ...
+    def start(self) -> Reader:
+        """Start the thread (once); returns self.
+
+        Raises:
+            RuntimeError: already started or stopped, or the ring has another producer.
+        """
+
+    def stop(self) -> None:
+        """Signal the thread through the control eventfd and join it; idempotent, safe while idle.
+
+        State becomes ``"stopped"`` unless the device was lost (that state is kept).
+        """
+
+    def __enter__(self) -> Reader: ...
+    def __exit__(self, *exc: object) -> bool: ...
+    @property
+    def wake_fd(self) -> int:
+        """The eventfd to register with ``loop.add_reader``; reading it returns the count."""
+
+    @property
+    def fd(self) -> int:
+        """The device fd."""
+
+    @property
+    def hidraw(self) -> bool:
+        """Whether the thread issues GET_FEATURE 5 itself."""
+
+    @property
+    def state(self) -> str:
+        """``"idle"``, ``"running"``, ``"device_lost"`` or ``"stopped"``."""
+
+    @property
+    def errno(self) -> int:
+        """errno of the read error that ended the thread (0: none, or EOF)."""
+
+    def stats(self) -> dict[str, Any]:
+        """Counters, published by the thread after every report.
+
+        ``reads``, ``samples`` (pushed), ``dropped`` (ring full), ``wakeups``,
+        ``wake_errors``, ``feature5_ioctls``, ``feature5_failed``, ``feature5_injected``,
+        ``mode_lost``, ``decoder_<counter>`` for every ``DECODER_COUNTERS`` entry,
+        ``decode_errors`` (the ``err_*`` counters by cause), ``high_water`` and
+        ``ring_dropped`` (the ring's), ``state`` and ``errno``.
+        """
+
+    def inject_feature5(self, reply: bytes) -> bool:
+        """Hand a GET_FEATURE 5 reply to the thread (single-slot mailbox, applied before its next decode).
+
+        The thread is woken to apply it at once, so the recovered enter is published
+        even if no report follows.  Returns False if the previous reply is still waiting.
+
+        Raises:
+            ValueError: longer than 64 bytes.
+        """
+
+    def take_feature5_requests(self) -> int:
+        """Channels (bit mask) whose GET_FEATURE 5 Python must serve (non-hidraw fds); clears it."""
+
+    def take_mode_lost(self) -> bool:
+        """True once after a boot-mouse report (the device layer redoes the mode switch)."""
+
+def parse_hidrecord_events(
+    chunk: bytes | bytearray | memoryview | str, first_line: int = 1
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.uint8], npt.NDArray[np.uint16], int, tuple[int, str] | None]:
+    """Parse the complete ``E:`` lines of a hid-recorder text chunk (PROTOCOL.md section 8).
+
+    Only lines ending in ``\\n`` are parsed (a trailing partial line is left for the next
+    chunk; at end of file add the newline).  ``#`` and blank lines are skipped.  Parsing
+    stops before the first line that is not an ``E:`` line (``D:``, ``R:`` ... are the
+    Python reader's) and at the first malformed ``E:`` line.  Times ``sec.usec`` (either
+    padding, usec 6 digits) become ns; ``len`` must equal the number of 2-hex-digit
+    bytes and be <= 64; times must not decrease within the chunk (the caller checks
+    across chunks).
+
+    Args:
+        chunk: the text (ASCII).
+        first_line: 1-based line number of the chunk's first line (for error messages).
+
+    Returns:
+        ``(times_ns int64[N], reports uint8[N, 64] zero-filled, lengths uint16[N],
+        consumed, error)``: ``consumed`` is the number of bytes of complete lines used
+        (events, comments, blanks); ``error`` is ``(line_number, reason)`` for a
+        malformed line (then ``consumed`` stops before it) or None.
+    """

@@ -1,0 +1,225 @@
+"""Benchmark: decode throughput, native vs reference vs a NumPy-vectorised baseline (SPEC section 9).
+
+>>> from penwalk.benchmarks.decode import make_reports, numpy_decode
+>>> reports, lengths, times = make_reports(1000)
+>>> reports.shape, int(lengths[0]), int(times[1])
+((1000, 10), 10, 5000000)
+>>> fields = numpy_decode(reports)
+>>> sorted(fields)[:3]
+['buttons', 'channel', 'distance']
+
+Input: a large synthetic dual-pen report array (``make_reports``): two enter packets,
+then the two pens' general pen packets interleaved at 200 reports/s in total, with
+random-walk position, pressure, tilt and hover distance, and every 10 000 reports
+one pen leaving and coming back (exit + enter), as on the wire.
+
+Contenders, side by side in one run:
+
+* ``reference`` -- ``penwalk.decode.ReferenceDecoder.decode_many`` (pure Python), on a
+  prefix of the array (it is slow);
+* ``numpy`` -- ``numpy_decode``: the fastest thing a Python user could write in an
+  afternoon, column slicing over the ``(N, 10)`` uint8 array; stateless (no tool
+  identity, no packet types, no error handling), pen fields only, one array each;
+* ``native`` -- ``penwalk._intuos.Decoder.decode_array``: full stateful decoding into
+  48-byte ``SAMPLE_DTYPE`` records, GIL released.
+
+Each is timed on the whole array and in chunks of 65 536 reports (what replay
+feeds); ``native, out=`` decodes the chunks into one reused output array.  Times are
+the best of several repeats (the machine is shared and noisy); ratios compare rows
+of the same shape.  Targets (issue 2): native >= 50x reference, native >= numpy.
+
+Run: ``python -m penwalk.benchmarks.decode [--quick]`` or ``penwalk bench``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..decode import ReferenceDecoder
+from .table import format_result
+
+CHUNK = 65_536
+REPORT_INTERVAL_NS = 5_000_000  # 200 reports/s for the whole device (PROTOCOL.md section 1)
+
+_ENTER = (bytes.fromhex("02c28521234567800000"), bytes.fromhex("02c38529abcdef100000"))  # V1, V4
+_EXIT = (bytes.fromhex("02800000000000000000"), bytes.fromhex("02810000000000000000"))
+
+
+def make_reports(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A synthetic dual-pen stream of ``n`` 10-byte reports.
+
+    Returns:
+        ``(reports uint8[n, 10], lengths uint16[n], times_ns int64[n])``.
+    """
+    rng = np.random.default_rng(seed)
+    i = np.arange(n)
+    ch = (i & 1).astype(np.uint8)
+    x = np.clip(15000 + np.cumsum(rng.integers(-40, 41, n)), 0, 30480)
+    y = np.clip(12000 + np.cumsum(rng.integers(-40, 41, n)), 0, 24060)
+    pressure = np.clip(512 + np.cumsum(rng.integers(-30, 31, n)) % 1400 - 300, 0, 1023)
+    tilt_x = rng.integers(-64, 64, n) + 64
+    tilt_y = rng.integers(-64, 64, n) + 64
+    distance = np.where(pressure > 0, 0, rng.integers(0, 32, n))
+    switches = (rng.random(n) < 0.02).astype(np.uint8) << 1
+    r = np.zeros((n, 10), np.uint8)
+    r[:, 0] = 2
+    r[:, 1] = 0xE0 | switches | ch
+    r[:, 2], r[:, 3] = x >> 8, x & 0xFF
+    r[:, 4], r[:, 5] = y >> 8, y & 0xFF
+    r[:, 6] = pressure >> 2
+    r[:, 7] = ((pressure & 3) << 6) | (tilt_x >> 1)
+    r[:, 8] = ((tilt_x & 1) << 7) | tilt_y
+    r[:, 9] = distance << 3
+    for k in range(2):
+        if k < n:
+            r[k] = np.frombuffer(_ENTER[k], np.uint8)
+    for k in range(10_000, n - 1, 10_000):  # a pen leaves and comes back
+        c = k & 1
+        r[k] = np.frombuffer(_EXIT[c], np.uint8)
+        r[k + 2 if k + 2 < n else k] = np.frombuffer(_ENTER[c], np.uint8)
+    return r, np.full(n, 10, np.uint16), i.astype(np.int64) * REPORT_INTERVAL_NS
+
+
+def numpy_decode(r: np.ndarray) -> dict[str, np.ndarray]:
+    """Stateless NumPy decode of the pen fields of every row (PROTOCOL.md 4.3, 4.4).
+
+    The honest afternoon baseline: column slices of the ``(N, 10)`` uint8 array and
+    whole-array integer arithmetic, one output array per field.
+    """
+    d1 = r[:, 1]
+    d7 = r[:, 7]
+    d8 = r[:, 8]
+    return {
+        "x": (r[:, 2].astype(np.int32) << 8) | r[:, 3],
+        "y": (r[:, 4].astype(np.int32) << 8) | r[:, 5],
+        "pressure": (r[:, 6].astype(np.int16) << 2) | (d7 >> 6),
+        "tilt_x": (((d7 & 0x3F).astype(np.int16) << 1) | (d8 >> 7)) - 64,
+        "tilt_y": (d8 & 0x7F).astype(np.int16) - 64,
+        "distance": r[:, 9] >> 3,
+        "channel": d1 & 1,
+        "proximity": (d1 >> 6) & 1,
+        "buttons": (d1 >> 1) & 3,
+    }
+
+
+def _best(fn: Callable[[], Any], repeats: int) -> float:
+    """Best wall time of ``repeats`` calls after one warm-up call."""
+    fn()
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _chunked(fn: Callable[[slice], Any], n: int) -> Callable[[], None]:
+    def go() -> None:
+        for lo in range(0, n, CHUNK):
+            fn(slice(lo, min(lo + CHUNK, n)))
+
+    return go
+
+
+def _native() -> Any:
+    if os.environ.get("PENWALK_PUREPYTHON") == "1":
+        return None
+    try:
+        from .. import _intuos
+    except ImportError:
+        return None
+    return _intuos
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Measure every contender; the result dict (title, columns, rows, figures, targets)."""
+    n = 200_000 if quick else 2_000_000
+    n_ref = 10_000 if quick else 50_000
+    repeats = 3 if quick else 5
+    reports, lengths, times = make_reports(n)
+    ref_reports = [bytes(reports[i]) for i in range(n_ref)]
+    ref_times = times[:n_ref].tolist()
+    rates: dict[str, float] = {}
+
+    t = _best(lambda: ReferenceDecoder().decode_many(ref_reports, ref_times), max(1, repeats // 2))
+    rates["reference"] = n_ref / t
+    rates["numpy"] = n / _best(lambda: numpy_decode(reports), repeats)
+    rates["numpy_chunked"] = n / _best(_chunked(lambda s: numpy_decode(reports[s]), n), repeats)
+
+    notes = [f"{n} reports ({n_ref} for the reference); best of {repeats}; chunks of {CHUNK}"]
+    intuos = _native()
+    if intuos is not None:
+        # Not timed: the native records must equal the reference's before their speed counts.
+        ref = ReferenceDecoder().decode_many(ref_reports, ref_times)
+        nat = intuos.Decoder().decode_array(reports[:n_ref], lengths[:n_ref], times[:n_ref])
+        if nat.tobytes() != ref.tobytes():
+            raise AssertionError("native and reference decoders disagree on the benchmark input")
+        rates["native"] = n / _best(lambda: intuos.Decoder().decode_array(reports, lengths, times), repeats)
+
+        def chunks(out: np.ndarray | None) -> Callable[[], None]:
+            def go() -> None:
+                dec = intuos.Decoder()  # one decoder for the whole stream: its state carries over
+                for lo in range(0, n, CHUNK):
+                    s = slice(lo, min(lo + CHUNK, n))
+                    dec.decode_array(reports[s], lengths[s], times[s], out=out)
+
+            return go
+
+        rates["native_chunked"] = n / _best(chunks(None), repeats)
+        rates["native_chunked_out"] = n / _best(chunks(np.empty(2 * CHUNK, ref.dtype)), repeats)
+    else:
+        notes.append("native extension not in use (not built, or PENWALK_PUREPYTHON=1): native rows skipped")
+
+    def row(label: str, key: str, numpy_key: str | None) -> list[Any]:
+        rate = rates.get(key)
+        if rate is None:
+            return [label, None, None, None]
+        vs_np = rate / rates[numpy_key] if numpy_key else None
+        return [label, rate, rate / rates["reference"], vs_np]
+
+    rows = [
+        row("reference (pure Python)", "reference", None),
+        row("numpy, whole array", "numpy", None),
+        row("numpy, chunks", "numpy_chunked", None),
+        row("native, whole array", "native", "numpy"),
+        row("native, chunks", "native_chunked", "numpy_chunked"),
+        row("native, chunks, out=", "native_chunked_out", "numpy_chunked"),
+    ]
+    targets = {}
+    if "native" in rates:
+        targets = {
+            "native_vs_reference_50x": rates["native_chunked"] / rates["reference"] >= 50,
+            "native_ge_numpy_whole": rates["native"] >= rates["numpy"],
+            "native_ge_numpy_chunks": rates["native_chunked"] >= rates["numpy_chunked"],
+        }
+        notes.append("targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items()))
+    return {
+        "name": "decode",
+        "title": "decode: reports/s (higher is better)",
+        "columns": ["decoder", "reports/s", "x reference", "x numpy"],
+        "rows": rows,
+        "reports_per_s": rates,
+        "targets": targets,
+        "notes": notes,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: ``python -m penwalk.benchmarks.decode [--quick]``."""
+    parser = argparse.ArgumentParser(description="penwalk decode benchmark")
+    parser.add_argument("--quick", action="store_true", help="smaller input, fewer repeats")
+    args = parser.parse_args(argv)
+    print(format_result(run(args.quick)))
+    sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
