@@ -352,3 +352,17 @@ def test_decode_array_grows_for_two_record_reports_and_fills_callers_out():
     assert into.base is out and into.tobytes() == got.tobytes()
     with pytest.raises(ValueError, match="room for 10 records"):
         NativeDecoder().decode_array(rows, lengths, times, out=np.zeros(10, SAMPLE_DTYPE))
+
+
+@needs_native
+def test_decode_array_on_a_long_dual_pen_stream_equals_reference():
+    # Long runs of pen packets on both channels (the fast path) broken by exits and
+    # enters every 10 000 reports (the general path), as in the decode benchmark.
+    from penwalk.benchmarks.decode import make_reports
+
+    reports, lengths, times = make_reports(30_000, seed=3)
+    nat, ref = NativeDecoder(), ReferenceDecoder()
+    got = nat.decode_array(reports, lengths, times)
+    expected = ref.decode_many([bytes(r) for r in reports], times.tolist())
+    _same(got, expected, "benchmark stream")
+    assert nat.stats == ref.stats and nat.stats["samples"] == len(got) > 29_000
