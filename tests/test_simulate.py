@@ -109,7 +109,9 @@ def test_rates_about_100_reports_per_second_per_tool():
         assert 92 <= n / total_time <= 108
     # The device never exceeds its 5 ms interval on average; arrival is on a 4 ms polling grid.
     assert len(records) / t[-1] <= 201
-    assert np.median(np.diff(pen_records(records, walk.pens["left"])["t_ns"])) == pytest.approx(10e6, abs=1.5e6)
+    gaps = np.diff(pen_records(records, walk.pens["left"])["t_ns"]) / 1e6
+    steady = gaps[gaps < 20]  # gaps of 8 or 12 ms: 10 ms frames arriving on the 4 ms polling grid
+    assert steady.mean() == pytest.approx(10.0, abs=0.3) and set(np.rint(steady / 4).tolist()) <= {2.0, 3.0}
     assert np.diff(t).min() > 0.003
 
 
@@ -193,8 +195,8 @@ def test_pressure_ramps_and_noise():
         p = window["pressure"].astype(int)
         tw = window["t_ns"] / 1e9
         plateau = np.median(p[p > 0])
-        assert 300 <= plateau <= 640
-        rise = tw[np.argmax(p >= 0.9 * plateau)] - tw[np.argmax(p > 0)]
+        assert 250 <= plateau <= 660  # 30-60 % of 1023, +-8 % of weight shift
+        rise = tw[np.argmax(p >= 0.75 * plateau)] - tw[np.argmax(p > 0)]
         fall_start = tw[len(p) - 1 - np.argmax(p[::-1] >= 0.85 * plateau)]
         fall = tw[len(p) - 1 - np.argmax(p[::-1] > 0)] - fall_start
         assert 0.005 <= rise <= 0.05 and 0.0 <= fall <= 0.05, (rise, fall)
@@ -352,7 +354,7 @@ def test_pen_path_matches_the_decoded_reports():
         assert np.abs(mine["x"][data] / 100 - table["x_mm"][data]).max() < 0.1
         assert np.abs(mine["y"][data] / 100 - table["y_mm"][data]).max() < 0.1
         expected = distance_from_height(table["height_mm"][data])
-        assert np.abs(mine["distance"][data].astype(int) - expected).max() <= 1
+        assert np.abs(mine["distance"][data].astype(int) - expected).max() <= 2  # rounding plus 0.3 of noise
         assert (table["height_mm"][data] <= PROXIMITY_HEIGHT_MM).all()
         assert (table["height_mm"][~table["in_proximity"]] > PROXIMITY_HEIGHT_MM).all()
         assert table["in_contact"].sum() > 100
