@@ -1,9 +1,11 @@
 """Segmenter throughput: samples/s for several batch sizes, side by side in one run.
 
-Run: ``.venv/bin/python benchmarks/bench_segment.py [--samples N]``.  The input is a
-synthetic two-pen walk built with NumPy (interleaved records as on the wire, ~100
-records/s per pen, 0.6 s contacts, tilt noise, a slide every tenth step), so the
-figures measure the segmenter alone.  Batch 65536 is what a replay at max speed
+Run: ``.venv/bin/python benchmarks/bench_segment.py [--samples N] [--steps N]``.  Two
+inputs: a dense synthetic two-pen walk built with NumPy (interleaved records as on the
+wire, 0.6 s contacts, tilt noise, a slide every tenth step: about 70 samples per
+footprint, the hard case), and a realistic one, the simulator's tour walk decoded
+(about 115 samples per footprint).  Decoding is not timed: the figures measure the
+segmenter alone (best of three).  Batch 65536 is what a replay at max speed
 feeds; batches of 1-2 are what the live consumer sees at 200 reports/s.
 """
 
@@ -63,16 +65,26 @@ def run(samples: np.ndarray, batch: int) -> tuple[float, int]:
     return time.perf_counter() - t, len(seg.take.footprints)
 
 
+def simulated_walk(steps: int) -> np.ndarray:
+    """A realistic walk: ``penwalk.simulate`` tour path, decoded by ``penwalk.Decoder``."""
+    import penwalk
+    from penwalk.simulate import simulate_walk
+
+    walk = simulate_walk(path="tour", steps=steps, seed=1)
+    return penwalk.Decoder().decode_many([r for _, r in walk.events], [t for t, _ in walk.events])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=400_000)
+    ap.add_argument("--steps", type=int, default=2000, help="steps of the simulated tour walk")
     args = ap.parse_args()
-    samples = synthetic_walk(args.samples)
-    print(f"{'batch':>8} {'samples':>9} {'seconds':>9} {'samples/s':>12} {'footprints':>11}")
-    for batch in (65536, 4096, 256, 16, 2):
-        n = len(samples) if batch >= 16 else min(len(samples), 40_000)
-        secs, fps = run(samples[:n], batch)
-        print(f"{batch:>8} {n:>9} {secs:>9.3f} {n / secs:>12,.0f} {fps:>11}")
+    print(f"{'input':>10} {'batch':>8} {'samples':>9} {'seconds':>9} {'samples/s':>12} {'footprints':>11}")
+    for name, samples in (("synthetic", synthetic_walk(args.samples)), ("simulated", simulated_walk(args.steps))):
+        for batch in (65536, 4096, 256, 16, 2):
+            n = len(samples) if batch >= 16 else min(len(samples), 40_000)
+            secs, fps = min(run(samples[:n], batch) for _ in range(3))
+            print(f"{name:>10} {batch:>8} {n:>9} {secs:>9.3f} {n / secs:>12,.0f} {fps:>11}")
 
 
 if __name__ == "__main__":

@@ -621,17 +621,22 @@ class _PenMachine:
 
     @staticmethod
     def _take(piece: _Piece, hx: _A | None, hy: _A | None, rot: _Rot | None, x: _A, y: _A, a: int, b: int) -> None:
-        """Keep samples a..b-1 (copies: the batch buffer may be reused)."""
+        """Keep samples a..b-1.
+
+        ``x``, ``y``, ``hx``, ``hy`` are arrays computed from the batch, never views of
+        it, and boolean indexing copies the rotations: nothing kept points into the
+        caller's (reusable) batch buffer.
+        """
         if b <= a:
             return
-        piece.xs.append(np.array(x[a:b]))
-        piece.ys.append(np.array(y[a:b]))
-        if hx is not None:
-            piece.hx.append(np.array(hx[a:b]))
-            piece.hy.append(np.array(hy[a:b]))
+        piece.xs.append(x[a:b])
+        piece.ys.append(y[a:b])
+        if hx is not None and hy is not None:
+            piece.hx.append(hx[a:b])
+            piece.hy.append(hy[a:b])
         if rot is not None:
             values, mask = rot
-            piece.rot.append(np.array(values[a:b][mask[a:b]]))
+            piece.rot.append(values[a:b][mask[a:b]])
 
     def _end_contact(self, g: int, emit: _Emit, *, truncated: bool = False) -> None:
         """Close the open contact at its last contact sample (the caller names the transition)."""
@@ -664,7 +669,11 @@ class _PenMachine:
             piece.fp.x_mm = _median(xs) / cpm  # type: ignore[union-attr]
             piece.fp.y_mm = _median(ys) / cpm  # type: ignore[union-attr]
         if piece.hx:  # the circular mean of penwalk.heading.tilt_heading, from per-batch unit vectors
-            ux, uy = np.concatenate(piece.hx), np.concatenate(piece.hy)
+            ux, uy = (
+                (piece.hx[0], piece.hy[0])
+                if len(piece.hx) == 1
+                else (np.concatenate(piece.hx), np.concatenate(piece.hy))
+            )
             piece.own_heading = heading_of_resultant(
                 float(ux.sum()), float(uy.sum()), len(ux), backward=self.cfg.backward
             )

@@ -742,3 +742,18 @@ def test_left_serial_overrides_the_bindings_a_take_came_with():
     seg, _ = run(_two_pens(160, 150, 140, 130), SegmenterParams(left_serial=A), take=take)
     assert take.bindings == {A: "left", B: "right"}
     assert [(fp.serial, fp.foot) for fp in take.footprints] == [(A, "left"), (B, "right")]
+
+
+def test_nothing_kept_points_into_a_reused_batch_buffer():
+    first = Stream().enter(0, A).step(A, 10, 100, 150, 150, hover=False).array()
+    seg, _ = make(LEFT_A)
+    buffer = first.copy()
+    seg.feed(buffer)  # the contact is still open: its samples are kept
+    buffer["x"][:] = 0  # the consumer reuses its buffer for the next drain
+    buffer["y"][:] = 0
+    buffer["tilt_x"][:] = 40
+    buffer["rotation"][:] = 0
+    seg.feed(Stream().step(A, 110, 200, 150, 150, hover=False).pen(210, A, 150, 150, 0).array())
+    seg.finish(300 * MS)
+    (fp,) = seg.take.footprints
+    assert (fp.x_mm, fp.y_mm, fp.heading_deg) == (150.0, 150.0, 0.0)
