@@ -757,3 +757,52 @@ def test_nothing_kept_points_into_a_reused_batch_buffer():
     seg.finish(300 * MS)
     (fp,) = seg.take.footprints
     assert (fp.x_mm, fp.y_mm, fp.heading_deg) == (150.0, 150.0, 0.0)
+
+
+# -- heading and binding helpers ------------------------------------------------------
+
+
+def test_tilt_heading_matches_the_unit_vector_path():
+    from penwalk.heading import heading_of_resultant, tilt_heading, unit_tilt
+
+    rng = np.random.default_rng(3)
+    tx, ty = rng.integers(-64, 64, 200), rng.integers(-64, 64, 200)
+    ux, uy = unit_tilt(tx, ty, 10)
+    assert np.all((ux == 0) & (uy == 0) | np.isclose(np.hypot(ux, uy), 1.0))
+    assert not np.any(ux[np.hypot(tx, ty) < 10]) and not np.any(uy[np.hypot(tx, ty) < 10])
+    assert tilt_heading(tx, ty) == heading_of_resultant(float(ux.sum()), float(uy.sum()), 200)
+    assert tilt_heading(np.array([20, -20]), np.array([0, 0])) is None  # opposite leans cancel
+
+
+def test_rotation_heading_and_travel_heading():
+    from penwalk.heading import circular_mean_deg, rotation_heading, travel_heading
+
+    assert rotation_heading(np.array([0, 0])) == 0.0
+    assert rotation_heading(np.array([450])) == -90.0  # ROTATION_SIGN: rotation grows clockwise
+    assert abs(rotation_heading(np.array([899, -900]))) == pytest.approx(179.9)  # the axis wraps at +-180
+    assert rotation_heading(np.array([], dtype=np.int16)) is None
+    assert travel_heading((0.0, 0.0), (0.0, 30.0)) == 180.0  # toward the user
+    assert travel_heading((0.0, 0.0), (30.0, 0.0)) == -90.0  # to the right: clockwise
+    assert travel_heading((0.0, 0.0), (0.5, 0.5)) is None
+    assert circular_mean_deg(np.array([350.0, 10.0])) == 0.0
+
+
+def test_walking_direction_rules():
+    from penwalk.binding import FirstStep, choose_left, walking_direction
+
+    a = FirstStep(A, 100.0, 100.0, None)
+    b = FirstStep(B, 80.0, 110.0, None)
+    assert walking_direction(a, b) is None
+    assert walking_direction(a, b, (a, (100.0, 70.0))) == 0.0  # rule 2: a's first to its second
+    assert walking_direction(FirstStep(A, 100.0, 100.0, 30.0), b) == 30.0  # rule 1: one own heading is enough
+    assert choose_left(a, b, 0.0) == B and choose_left(a, b, 180.0) == A
+    assert choose_left(a, FirstStep(B, 100.0, 80.0, None), 0.0) == A  # straight ahead: a tie, the first wins
+
+
+def test_eraser_end_of_the_same_pen_keeps_the_foot():
+    s = _two_pens(160, 150, 140, 130)
+    s.exit(600, A).enter(700, A, tool_id=0x85A, tool_class=ToolClass.ERASER)  # the pen turned over
+    s.step(A, 800, 1000, 160, 100)
+    seg, _ = run(s)
+    assert [fp.foot for fp in seg.take.footprints if fp.serial == A] == ["right", "right"]
+    assert seg.pens[A].tool_id == 0x85A and seg.pens[A].tool_class == ToolClass.ERASER
