@@ -9,23 +9,28 @@ demo floor plan, commits ``footprints`` footprints through the session's events
 (as the engine does), then steps frames while two live pens move and the timeline
 scrolls.  Each frame is ``window.step()`` (events, one batched draw, flip) followed
 by ``glFinish()``, so the time includes the rasterizer's work (Mesa llvmpipe here).
-Side by side, the same footprints drawn directly from their shapes every frame (no
-cached texture) show what the cache saves.  Figures (milliseconds):
+Side by side, in the same run:
 
-* ``frame_mean_ms`` / ``frame_p99_ms`` -- steady frames with everything on screen;
-* ``direct_mean_ms`` -- one draw of all footprint shapes, as a frame would cost uncached;
-* ``commit_us_per_footprint`` -- the engine's side: ``add_footprint`` with the window's
-  handler (it only notes the event);
-* ``build_us_per_footprint`` -- the window's side: building a footprint's shapes;
-* ``first_flush_ms`` -- drawing all new footprints into the texture once;
-* ``rebuild_ms`` -- an undo: the texture redrawn from all footprints.
+* ``frame_mean_ms`` / ``frame_p99_ms`` / ``frame_max_ms`` -- steady frames with all
+  footprints on screen (target: 16 ms);
+* ``direct_mean_ms`` -- one draw of the floor and all footprint shapes, what every
+  frame would cost without the board texture (penwalk.view.marks);
+* ``commit_us_per_footprint`` -- the engine's side of a footprint event with the
+  window subscribed (the handler only notes it);
+* ``build_us_per_footprint`` -- the window's side, at its next frame: the shapes;
+* ``first_flush_ms`` -- drawing all of them into the board texture once;
+* ``rebuild_ms`` -- an undo: the board redrawn from every footprint;
+* ``lag_p99_ms`` (``lag_idle_p99_ms``) -- how late a 1 ms asyncio timer fires with
+  the window task running at 60 fps (without it): the delay the window can add to the
+  engine's consumer, which shares the event loop; it must stay within one frame.
 
-Run: ``python -m penwalk.benchmarks.window [--quick]``.
+Run: ``penwalk bench --only window`` or ``python -m penwalk.benchmarks.window [--quick]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import math
 import random
 import statistics
@@ -59,8 +64,42 @@ def _footprints(n: int, width_mm: float, height_mm: float, seed: int = 5) -> lis
     return out
 
 
+def _move_pens(session: Any, i: int) -> None:
+    a = i / 30.0
+    session.set_pen(1, x_mm=150 + 80 * math.cos(a), y_mm=120 + 60 * math.sin(a), t=session.now)
+    session.set_pen(2, x_mm=150 + 80 * math.cos(a + 0.4), y_mm=120 + 60 * math.sin(a + 0.4), t=session.now)
+    session.now += 1 / 60
+
+
+async def _loop_lag(samples: int, window: Any = None, session: Any = None) -> list[float]:
+    """Lateness (ms) of a 1 ms asyncio sleep, ``samples`` times, optionally beside ``run_window``."""
+    from ..view.window import run_window
+
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    task = None
+    if window is not None:
+        async def pens() -> None:
+            i = 0
+            while not stop.is_set():
+                _move_pens(session, i)
+                i += 1
+                await asyncio.sleep(1 / 60)
+
+        task = asyncio.gather(run_window(window, stop), pens())
+    lags = []
+    for _ in range(samples):
+        t = loop.time()
+        await asyncio.sleep(0.001)
+        lags.append((loop.time() - t - 0.001) * 1000)
+    stop.set()
+    if task is not None:
+        await task
+    return lags
+
+
 def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] = (1024, 768)) -> dict[str, Any]:
-    """Measure; returns the figures (see the module docstring) and prints a table."""
+    """Measure; returns the figures (see the module docstring) and the table's rows."""
     glsetup.configure(True)
     from pyglet import gl
 
@@ -91,10 +130,7 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         session.set_pen(2, foot="right", state="IN_RANGE", distance=12, tilt_x=-15, tilt_y=25)
         times = []
         for i in range(frames + 5):
-            a = i / 30.0
-            session.set_pen(1, x_mm=150 + 80 * math.cos(a), y_mm=120 + 60 * math.sin(a), t=session.now)
-            session.set_pen(2, x_mm=150 + 80 * math.cos(a + 0.4), y_mm=120 + 60 * math.sin(a + 0.4), t=session.now)
-            session.now += 1 / 60
+            _move_pens(session, i)
             t0 = time.perf_counter()
             win.step()
             gl.glFinish()
@@ -108,17 +144,21 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
             marks.draw_board()  # the floor and every footprint shape, as an uncached frame would draw them
             gl.glFinish()
             direct.append(time.perf_counter() - t0)
-        last = session.take.footprints[-1]
         session.undo()
         t0 = time.perf_counter()
+        win.scene.apply_events(None)
         marks.flush()
         gl.glFinish()
         rebuild_s = time.perf_counter() - t0
-        assert len(marks) == footprints - 1 and last not in session.take.footprints
+        if len(marks) != footprints - 1:
+            raise RuntimeError(f"undo left {len(marks)} footprints on screen, not {footprints - 1}")
+        lag_samples = 300 if quick else 1500
+        idle = asyncio.run(_loop_lag(lag_samples))
+        busy = asyncio.run(_loop_lag(lag_samples, win, session))  # run_window closes the window at the end
     finally:
         win.close()
     ms = [t * 1000 for t in times]
-    result = {
+    r: dict[str, Any] = {
         "footprints": footprints,
         "frames": len(ms),
         "window": f"{size[0]}x{size[1]}",
@@ -130,26 +170,32 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         "build_us_per_footprint": build_s / footprints * 1e6,
         "first_flush_ms": first_flush_s * 1000,
         "rebuild_ms": rebuild_s * 1000,
+        "lag_p99_ms": percentile(busy, 99),
+        "lag_idle_p99_ms": percentile(idle, 99),
         "target_ms": 16.0,
     }
-    print_table(result)
-    return result
+    r["title"] = (f"window: {footprints} footprints on screen, {r['window']} headless, {len(ms)} frames "
+                  f"(target <= 16 ms per frame)")
+    r["columns"] = ["measure", "mean ms", "p99 ms", "max ms"]
+    r["rows"] = [
+        ["frame (board texture, 1 batch draw)", r["frame_mean_ms"], r["frame_p99_ms"], r["frame_max_ms"]],
+        ["uncached: all shapes drawn", r["direct_mean_ms"], None, None],
+        ["first flush into the board", r["first_flush_ms"], None, None],
+        ["board rebuild after an undo", r["rebuild_ms"], None, None],
+        ["asyncio lag, window running", percentile(busy, 50), r["lag_p99_ms"], max(busy)],
+        ["asyncio lag, no window", percentile(idle, 50), r["lag_idle_p99_ms"], max(idle)],
+    ]
+    r["notes"] = [f"per footprint: engine-side event {r['commit_us_per_footprint']:.1f} us, "
+                  f"window-side shapes {r['build_us_per_footprint']:.0f} us (next frame)",
+                  "asyncio lag rows show p50 in the mean column"]
+    return r
 
 
 def print_table(r: dict[str, Any]) -> None:
-    """The figures as one fixed-width table."""
-    rows = [
-        ("frame (cached footprints)", f"{r['frame_mean_ms']:8.2f}", f"{r['frame_p99_ms']:8.2f}", f"{r['frame_max_ms']:8.2f}"),
-        ("direct draw of all shapes", f"{r['direct_mean_ms']:8.2f}", "", ""),
-        ("first flush into texture", f"{r['first_flush_ms']:8.2f}", "", ""),
-        ("rebuild after undo", f"{r['rebuild_ms']:8.2f}", "", ""),
-    ]
-    print(f"window: {r['footprints']} footprints, {r['window']}, {r['frames']} frames, headless; "
-          f"engine-side commit {r['commit_us_per_footprint']:.1f} us/footprint, "
-          f"window-side build {r['build_us_per_footprint']:.0f} us/footprint")
-    print(f"{'':28}{'mean ms':>8}{'p99 ms':>9}{'max ms':>9}")
-    for name, *vals in rows:
-        print(f"{name:28}" + "".join(f"{v:>9}" if i else f"{v:>8}" for i, v in enumerate(vals)))
+    """Print the result as one fixed-width table."""
+    from .table import format_result
+
+    print(format_result(r))
 
 
 def main() -> int:
@@ -158,7 +204,7 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--footprints", type=int, default=10_000)
     args = parser.parse_args()
-    run(args.quick, footprints=args.footprints)
+    print_table(run(args.quick, footprints=args.footprints))
     return 0
 
 

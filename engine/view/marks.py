@@ -39,8 +39,9 @@ from pyglet.math import Mat4  # noqa: E402
 
 from ..footprints import Footprint  # noqa: E402
 from . import palette  # noqa: E402
-from .footshape import lateral_point, place_sole, sole_length_px  # noqa: E402
+from .footshape import lateral_point, sole_length_px  # noqa: E402
 from .layout import Layout, Rect  # noqa: E402
+from .stamps import NumberStamps, SoleStamps  # noqa: E402
 
 BULK: Final = 64
 """Footprints per batch: a flush redraws at most this many; a full redraw draws n / BULK batches."""
@@ -57,9 +58,9 @@ def mark_key(fp: Footprint) -> MarkKey:
 class _Mark:
     fp: Footprint
     warning: bool
-    sole: Any
+    sole: Any  # vertex lists (penwalk.view.stamps)
     number: Any
-    batch: Any  # the board batch holding its shapes
+    batch: Any  # the board batch holding them
 
 
 class FootprintLayer:
@@ -86,8 +87,8 @@ class FootprintLayer:
         self._fresh = pyglet.graphics.Batch()
         self._fresh_count = 0
         self._dirty = False  # the fresh batch has something the texture lacks
-        self._sole_group = pyglet.graphics.Group(order=1)
-        self._number_group = pyglet.graphics.Group(order=2)
+        self._soles = SoleStamps(pyglet.graphics.Group(order=1))
+        self._numbers = NumberStamps(pyglet.graphics.Group(order=2))
         self._marks: dict[MarkKey, _Mark] = {}
         self._full = True
         self._texture: Any = None
@@ -163,7 +164,7 @@ class FootprintLayer:
         if mark is None:
             return False
         mark.warning = warning
-        mark.sole.color = palette.WARNING if warning else palette.foot_color(mark.fp.foot)
+        self._soles.recolor(mark.sole, palette.WARNING if warning else palette.foot_color(mark.fp.foot))
         if mark.batch is self._fresh:
             self._dirty = True  # overdrawn with its batch; same shape, so it covers the old colour
         elif not any(mark.batch is b for b in self._undrawn):
@@ -218,11 +219,9 @@ class FootprintLayer:
         x, y = lay.to_screen(fp.x_mm, fp.y_mm)
         length = sole_length_px(self.scale, lay.px_per_mm)
         color = palette.WARNING if warning else palette.foot_color(fp.foot)
-        sole = pyglet.shapes.Polygon(*place_sole(fp.foot, x, y, fp.heading_deg, length), color=color,
-                                     batch=batch, group=self._sole_group)
+        sole = self._soles.make(batch, fp.foot, x, y, fp.heading_deg, length, color)
         nx, ny = lateral_point(fp.foot, x, y, fp.heading_deg, 0.22 * length + 7)
-        number = pyglet.text.Label(str(fp.index), x=nx, y=ny, font_size=7, anchor_x="center", anchor_y="center",
-                                   color=palette.NUMBER, batch=batch, group=self._number_group)
+        number = self._numbers.make(batch, fp.index, nx, ny, palette.NUMBER)
         return _Mark(fp, warning, sole, number, batch)
 
     def draw_board(self) -> None:
