@@ -1,4 +1,4 @@
-"""Stride feedback: is a new step's length plausible for the character? (SPEC section 7)
+"""Stride feedback: is a new step's length plausible for the character (SPEC section 7)?
 
 >>> from penwalk.footprints import Footprint, Take
 >>> from penwalk.stride import StrideChecker

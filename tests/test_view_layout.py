@@ -30,7 +30,8 @@ def test_area_keeps_the_tablet_aspect_and_fits(size):
     assert a.x >= MARGIN - 1e-9 and a.right <= size[0] - MARGIN + 1e-9
     assert a.y >= layout.timeline.top and a.top <= layout.status.y
     # it touches the limiting pair of sides: as large as possible
-    assert math.isclose(a.width, size[0] - 2 * MARGIN) or math.isclose(a.height, (layout.status.y - MARGIN) - (layout.timeline.top + MARGIN))
+    room_h = (layout.status.y - MARGIN) - (layout.timeline.top + MARGIN)
+    assert math.isclose(a.width, size[0] - 2 * MARGIN) or math.isclose(a.height, room_h)
 
 
 def test_corners_and_y_flip():
@@ -138,7 +139,8 @@ def test_double_support_and_flight():
 def test_status_line_names_everything():
     text = format_status({"device": "XD-0912-U", "reports_per_s": {0x9ABCDEF1: 50.4, "left": 98.0},
                           "dropped": 7, "latency_p99_ms": 3.25, "recording": False, "full_frame": True})
-    assert text == "XD-0912-U | L 98/s  0x9ABCDEF1 50/s | dropped 7 | latency p99 3.2 ms | not recording | full-frame on"
+    assert text == ("XD-0912-U | L 98/s  0x9ABCDEF1 50/s | dropped 7 | latency p99 3.2 ms | not recording | "
+                    "full-frame on")
     assert format_status({}) == "no device | no pens | dropped ? | latency p99 ? | not recording | full-frame off"
     assert format_rates({"right": 1, "left": 2}) == "L 2/s  R 1/s"
 

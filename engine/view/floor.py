@@ -99,7 +99,8 @@ class FloorLayer:
         self.delete()
         a = layout.area
         add = self._shapes.append
-        add(pyglet.shapes.Rectangle(a.x, a.y, a.width, a.height, color=palette.PAPER, batch=self.batch, group=self.group))
+        add(pyglet.shapes.Rectangle(a.x, a.y, a.width, a.height, color=palette.PAPER, batch=self.batch,
+                                    group=self.group))
         if self.image is not None:
             sprite = pyglet.sprite.Sprite(self.image, a.x, a.y, batch=self.batch, group=self.group)
             sprite.scale_x = a.width / self.image.width

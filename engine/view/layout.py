@@ -44,12 +44,12 @@ class Rect:
 
     @property
     def right(self) -> float:
-        """x of the right edge."""
+        """The x of the right edge."""
         return self.x + self.width
 
     @property
     def top(self) -> float:
-        """y of the top edge."""
+        """The y of the top edge."""
         return self.y + self.height
 
     def contains(self, px: float, py: float) -> bool:

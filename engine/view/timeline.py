@@ -121,8 +121,9 @@ class TimelineLayer:
                                                   color=palette.foot_color(foot), batch=self.batch,
                                                   group=self._g_bar))
         top = self.rows["left"]
-        self._static.append(pyglet.shapes.Rectangle(top.right - 1, self.rows["right"].y, 2, top.top - self.rows["right"].y,
-                                                    color=palette.TIMELINE_NOW, batch=self.batch, group=self._g_bar))
+        low = self.rows["right"].y
+        self._static.append(pyglet.shapes.Rectangle(top.right - 1, low, 2, top.top - low, color=palette.TIMELINE_NOW,
+                                                    batch=self.batch, group=self._g_bar))
 
     def axis(self, now: float) -> TimeAxis:
         """The time axis for a given ``now``."""
