@@ -8,9 +8,10 @@
 The floor never changes and footprints only arrive, turn red, or go (undo), so the
 board keeps their shapes in batches of its own and draws them into an offscreen
 texture (a pyglet ``Framebuffer`` the size of the active area); the frame shows
-that texture as one opaque sprite in the window's batch.  A frame's cost therefore does not grow with the number of footprints, and the floor
-plan is not resampled every frame (a full-area textured quad is the dearest thing a
-software rasterizer such as Mesa's llvmpipe draws).
+that texture as one opaque sprite in the window's batch.  A frame's cost therefore
+does not grow with the number of footprints, and the floor plan is not resampled
+every frame (a full-area textured quad is the dearest thing a software rasterizer
+such as Mesa's llvmpipe draws).
 
 New footprints go into a small "fresh" batch; a flush draws the fresh batch on top
 of the texture (its older members again, harmlessly: same pixels, and newer
