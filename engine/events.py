@@ -13,7 +13,7 @@
 The engine's events (SPEC section 2) and their arguments:
 
 ==========================  ==================================================
-``on_pen_enter(pen)``       a tool came into proximity (``PenInfo``)
+``on_pen_enter(pen)``       a tool came into proximity (``penwalk.segment.PenState``)
 ``on_pen_leave(pen)``       it left
 ``on_foot_down(fp)``        contact began: a provisional ``Footprint`` (end = start)
 ``on_foot_up(fp)``          contact ended (the committed footprint follows)

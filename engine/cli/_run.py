@@ -1,0 +1,83 @@
+"""What ``record``, ``replay`` and ``demo`` share: the window, the take, the exports, the summary."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..pipeline import TakeConfig, TakeSession, run_take
+from ..tablets import TabletSpec
+from ._takeopts import display_available
+
+
+class WindowRunner:
+    """Adapts the pyglet window to ``run_take``: created lazily so headless runs never import pyglet."""
+
+    def __init__(self, session: TakeSession, floorplan: str | None) -> None:
+        from ..view.window import PenwalkWindow
+
+        self.window = PenwalkWindow(session, floorplan=floorplan)
+
+    async def run(self, stop: asyncio.Event) -> None:
+        """Step the window until the take ends or the user closes it."""
+        from ..view.window import run_window
+
+        await run_window(self.window, stop)
+
+
+def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, *, device: str,
+                     live: bool = False) -> TakeSession:
+    """Run a take for a CLI verb: window if wanted and possible, files, exports, screenshot, summary."""
+    session = TakeSession(spec, config, device=device, live=live)
+    window = None
+    if not args.no_window and display_available():
+        window = WindowRunner(session, args.floorplan)
+    elif not args.no_window and not args.screenshot:
+        print("penwalk: no display; running headless (use --screenshot F.png to see the final frame)",
+              file=sys.stderr)
+    try:
+        asyncio.run(run_take(source, spec, config, session=session, window=window))
+    except KeyboardInterrupt:
+        # run_take saved the files in its finally block; make the exports too.
+        print("penwalk: interrupted", file=sys.stderr)
+    written = finish_outputs(session, args)
+    summarize(session, written)
+    return session
+
+
+def finish_outputs(session: TakeSession, args: Any) -> list[Path]:
+    """Exports next to the take and the optional screenshot; returns what was written."""
+    written: list[Path] = []
+    cfg = session.config
+    if cfg.footprints_path is not None:
+        written.append(cfg.footprints_path)
+    hid = cfg.path(".hid")
+    if hid is not None and hid.exists():
+        written.append(hid)
+    if cfg.output is not None:
+        from .export import write_default_exports
+
+        written.extend(write_default_exports(session.take, Path(os.fspath(cfg.output)), fps=cfg.fps))
+    if getattr(args, "screenshot", None):
+        from ..view.window import render_screenshot
+
+        render_screenshot(session, args.screenshot, floorplan=args.floorplan)
+        written.append(Path(args.screenshot))
+    return written
+
+
+def summarize(session: TakeSession, written: list[Path]) -> None:
+    """One-paragraph summary on stderr."""
+    take = session.take
+    n_left = len(take.of_foot("left"))
+    n_right = len(take.of_foot("right"))
+    print(f"penwalk: {len(take.footprints)} footprints ({n_left} left, {n_right} right) "
+          f"in {take.duration:.1f} s from {session.samples_seen} samples", file=sys.stderr)
+    if session.lost:
+        print(f"penwalk: the device was lost ({session.lost}); everything recorded so far is saved",
+              file=sys.stderr)
+    for path in written:
+        print(f"  wrote {path}", file=sys.stderr)

@@ -1,0 +1,36 @@
+"""Replay a capture through the whole pipeline (footprints, exports, window).
+
+Reads a hid-recorder capture (PROTOCOL.md section 8) at recorded speed, a factor or as
+fast as possible, through the same ring, consumer and segmenter as a live tablet, and
+writes TAKE.hid (a copy of the input), TAKE.footprints.json and the exports.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..capture import CaptureReader
+from ..source import CaptureReplaySource, parse_speed
+from ..tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+from ._run import run_take_command
+from ._takeopts import add_take_arguments, config_from_args, display_available
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``penwalk replay``."""
+    p.add_argument("capture", metavar="CAPTURE", help="hid-recorder capture (.hid)")
+    p.add_argument("--speed", default=None, metavar="realtime|max|FACTOR",
+                   help="replay pace (default: realtime with a window, max without)")
+    add_take_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Replay the capture; 0 on success."""
+    header = CaptureReader(args.capture).header  # fails early, with the line, on a bad header
+    spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
+    windowed = not args.no_window and display_available()
+    speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
+    config = config_from_args(args, capture_copy_from=args.capture)
+    source = CaptureReplaySource(args.capture, speed=speed)
+    run_take_command(source, spec, config, args, device=f"replay of {args.capture}")
+    return 0

@@ -1,0 +1,337 @@
+"""A take from start to finish: source -> segmenter -> footprints, capture and exports.
+
+>>> import asyncio, tempfile, os
+>>> from penwalk.simulate import simulate_walk
+>>> from penwalk.pipeline import TakeConfig, run_take
+>>> from penwalk.source import MemoryReplaySource
+>>> walk = simulate_walk(path="straight", steps=4, seed=3)
+>>> out = os.path.join(tempfile.mkdtemp(), "walk")
+>>> session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(output=out)))
+>>> len(session.take.footprints)
+4
+>>> os.path.exists(out + ".footprints.json")
+True
+
+``TakeSession`` is the engine's face: it consumes a source's batches, feeds the
+segmenter, checks strides, keeps the live status the window draws (it implements the
+window's session protocol: ``tablet``, ``take``, ``pens``, ``status``, ``now`` and the
+control methods the keys call) and re-dispatches every engine event to its own
+subscribers.  ``run_take`` drives one take and always saves what was recorded, also
+after an unplug, an error or Ctrl-C (SPEC section 10: nothing recorded is lost).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import os
+import shutil
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._dtypes import Kind
+from .errors import CaptureFormatError
+from .events import ENGINE_EVENTS, EventDispatcher
+from .footprints import Footprint, Take, save_take
+from .segment import Segmenter, SegmenterParams
+from .stride import StrideChecker
+from .tablets import TabletSpec
+
+RATE_WINDOW_S = 1.0  # reports/s per pen are counted over the last second
+
+
+@dataclass
+class TakeConfig:
+    """Everything a take needs besides its source and tablet.
+
+    Attributes:
+        output: path stem of the take (``TAKE`` -> ``TAKE.hid``, ``TAKE.footprints.json``); None keeps it in memory.
+        footprints: explicit footprints JSON path (default ``<output>.footprints.json``).
+        scale: floor-plan scale (1 tablet mm = scale world mm).
+        fps: frame rate recorded in the take for the exporters.
+        params: segmentation parameters.
+        leg_length_m: character leg length for stride feedback.
+        full_frame: keep every decoded sample (``TAKE.samples.npz``).
+        capture_copy_from: for replays, the input capture copied to ``TAKE.hid``.
+    """
+
+    output: str | os.PathLike[str] | None = None
+    footprints: str | os.PathLike[str] | None = None
+    scale: float = 25.0
+    fps: float = 30.0
+    params: SegmenterParams = field(default_factory=SegmenterParams)
+    leg_length_m: float = 0.9
+    full_frame: bool = False
+    capture_copy_from: str | os.PathLike[str] | None = None
+
+    def path(self, suffix: str) -> Path | None:
+        """``<output><suffix>`` or None without an output."""
+        return None if self.output is None else Path(f"{os.fspath(self.output)}{suffix}")
+
+    @property
+    def footprints_path(self) -> Path | None:
+        """Where the footprints JSON goes."""
+        return Path(self.footprints) if self.footprints is not None else self.path(".footprints.json")
+
+
+class TakeSession(EventDispatcher):
+    """The running take: what the consumer updates and the window reads."""
+
+    event_types = ENGINE_EVENTS
+
+    def __init__(self, spec: TabletSpec, config: TakeConfig, *, device: str = "", live: bool = False) -> None:
+        super().__init__()
+        self.tablet = spec
+        self.config = config
+        self.device = device or spec.name
+        self.live = live
+        self.take = Take.new(spec=spec, scale=config.scale, fps=config.fps,
+                             params=dataclasses.asdict(config.params))
+        self.segmenter: Segmenter | None = None
+        self.stride = StrideChecker(leg_length_m=config.leg_length_m)
+        self.recording = True
+        self.full_frame = config.full_frame
+        self.quit_requested = False
+        self.lost: str | None = None
+        self.samples_seen = 0
+        self.t0_ns: int | None = None
+        self.now = 0.0
+        self.dropped = 0
+        self._frames: list[np.ndarray] = []
+        self._rates: dict[int, deque[float]] = {}
+        self._latency_ms: deque[float] = deque(maxlen=2000)
+        self.on_save: Callable[[], None] | None = None
+
+    # -- engine side ------------------------------------------------------------------
+
+    def _ensure_segmenter(self, t0_ns: int) -> Segmenter:
+        if self.segmenter is None:
+            self.t0_ns = t0_ns
+            self.segmenter = Segmenter(self.take, self.config.params, t0_ns)
+            forward = {name: self._forwarder(name) for name in ENGINE_EVENTS}
+            self.segmenter.push_handlers(**forward)
+        return self.segmenter
+
+    def _forwarder(self, name: str) -> Callable[..., None]:
+        def forward(*args: Any) -> None:
+            self.dispatch_event(name, *args)
+            if name == "on_footprint":
+                self._check_stride(args[0])
+
+        return forward
+
+    def _check_stride(self, fp: Footprint) -> None:
+        result = self.stride.check(self.take, fp)
+        if result is not None:
+            self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)
+
+    def feed(self, batch: np.ndarray, *, dropped_total: int = 0) -> None:
+        """Consume one batch of samples (called by ``consume`` for each batch)."""
+        if not len(batch):
+            return
+        seg = self._ensure_segmenter(int(batch["t_ns"][0]))
+        if dropped_total > self.dropped:
+            seg.note_dropped(dropped_total - self.dropped, int(batch["t_ns"][0]))
+            self.dropped = dropped_total
+        seg.feed(batch)
+        self.samples_seen += len(batch)
+        t_last = int(batch["t_ns"][-1])
+        self.now = (t_last - (self.t0_ns or 0)) / 1e9
+        if self.live:
+            self._latency_ms.append((time.monotonic_ns() - t_last) / 1e6)
+        if self.full_frame:
+            self._frames.append(batch)
+        self._count_rates(batch)
+        # Handler errors were deferred so the batch was finished; surface them now.
+        seg.raise_deferred()
+        self.raise_deferred()
+
+    def _count_rates(self, batch: np.ndarray) -> None:
+        data = batch[batch["kind"] >= Kind.PEN]
+        if not len(data):
+            return
+        t = data["t_ns"] / 1e9
+        for serial in np.unique(data["serial"]):
+            q = self._rates.setdefault(int(serial), deque())
+            q.extend(t[data["serial"] == serial].tolist())
+        horizon = t[-1] - RATE_WINDOW_S
+        for q in self._rates.values():
+            while q and q[0] < horizon:
+                q.popleft()
+
+    def finish(self) -> None:
+        """Close open contacts at the end of the take."""
+        if self.segmenter is not None:
+            t_end = self.t0_ns + int(self.now * 1e9) if self.t0_ns is not None else 0
+            self.segmenter.finish(t_end)
+            self.segmenter.raise_deferred()
+        self.take.duration = self.now
+
+    async def consume(self, source: Any) -> None:
+        """Drain ``source`` until it ends or ``request_quit`` is called."""
+        async for batch in source:
+            dropped = int(source.stats().get("dropped", 0)) if self.live else 0
+            self.feed(batch, dropped_total=dropped)
+            if self.quit_requested:
+                break
+        if getattr(source, "lost", None):
+            self.lost = source.lost
+            self.dispatch_event("on_disconnect", source.lost)
+            self.raise_deferred()
+        error = getattr(source, "error", None)
+        if error is not None:
+            raise error
+
+    # -- window-facing state ------------------------------------------------------------
+
+    @property
+    def pens(self) -> dict[int, Any]:
+        """Live pen states by serial (the segmenter's ``PenState`` objects)."""
+        return self.segmenter.pens if self.segmenter is not None else {}
+
+    @property
+    def status(self) -> dict[str, Any]:
+        """Status line facts: device, reports/s per pen, drops, latency, recording, full-frame."""
+        rates = {}
+        for serial, q in self._rates.items():
+            pen = self.pens.get(serial)
+            label = getattr(pen, "foot", None) or f"{serial:#x}"
+            rates[label] = len(q) / RATE_WINDOW_S
+        lat = float(np.percentile(self._latency_ms, 99)) if self._latency_ms else None
+        return {
+            "device": self.device,
+            "reports_per_s": rates,
+            "dropped": self.dropped,
+            "latency_p99_ms": lat,
+            "recording": self.recording,
+            "full_frame": self.full_frame,
+            "footprints": len(self.take.footprints),
+            "lost": self.lost,
+        }
+
+    # -- controls (keys) ----------------------------------------------------------------
+
+    def toggle_recording(self) -> None:
+        """Pause or resume recording (space)."""
+        self.recording = not self.recording
+
+    def toggle_full_frame(self) -> None:
+        """Switch full-frame sample keeping on or off (F)."""
+        self.full_frame = not self.full_frame
+
+    def swap_feet(self) -> None:
+        """Swap the left/right binding of the pens (S)."""
+        if self.segmenter is not None:
+            self.segmenter.swap_feet()
+
+    def undo(self) -> Footprint | None:
+        """Remove the last footprint (backspace)."""
+        return self.segmenter.undo() if self.segmenter is not None else self.take.remove_last()
+
+    def save(self) -> list[Path]:
+        """Write the footprints JSON (and samples in full-frame mode) now (Ctrl+S)."""
+        return write_take_files(self)
+
+    def request_quit(self) -> None:
+        """Stop the take after the current batch (Esc)."""
+        self.quit_requested = True
+
+    def samples(self) -> np.ndarray:
+        """Every sample kept in full-frame mode, in order."""
+        from ._dtypes import SAMPLE_DTYPE
+
+        return np.concatenate(self._frames) if self._frames else np.zeros(0, SAMPLE_DTYPE)
+
+
+def write_take_files(session: TakeSession) -> list[Path]:
+    """Save what the take has so far; returns the paths written (all atomic)."""
+    written: list[Path] = []
+    cfg = session.config
+    fp_path = cfg.footprints_path
+    if fp_path is not None:
+        save_take(session.take, fp_path)
+        written.append(fp_path)
+    hid = cfg.path(".hid")
+    if hid is not None and cfg.capture_copy_from is not None:
+        src = Path(cfg.capture_copy_from)
+        if src.resolve() != hid.resolve():
+            tmp = hid.with_name(f".{hid.name}.tmp")
+            shutil.copyfile(src, tmp)
+            os.replace(tmp, hid)
+        written.append(hid)
+    if session.full_frame or session._frames:
+        npz = cfg.path(".samples.npz")
+        if npz is not None:
+            from .fileio import atomic_open
+
+            with atomic_open(npz, "wb") as f:
+                np.savez_compressed(f, samples=session.samples(), t0_ns=np.int64(session.t0_ns or 0))
+            written.append(npz)
+    if session.on_save is not None:
+        session.on_save()
+    return written
+
+
+async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device: str = "", live: bool = False,
+                   session: TakeSession | None = None, window: Any = None) -> TakeSession:
+    """Run one take to its end and save it, whatever happens.
+
+    Args:
+        source: a ``penwalk.source`` source (entered and closed here).
+        spec: the tablet the reports come from.
+        config: outputs and parameters.
+        device: name for the status line.
+        live: the source is a real-time device (latency and drops are measured).
+        session: an existing session to drive (the window may already hold it).
+        window: an optional object with ``async run(stop_event)`` stepped alongside.
+
+    Returns:
+        The finished session (its ``take`` holds the footprints).
+    """
+    session = session or TakeSession(spec, config, device=device, live=live)
+    stop = asyncio.Event()
+    window_task = asyncio.create_task(window.run(stop)) if window is not None else None
+    input_error = False
+    try:
+        async with source:
+            await session.consume(source)
+    except CaptureFormatError:
+        # The input capture is damaged: nothing was recorded, so write nothing (no half outputs).
+        input_error = True
+        raise
+    finally:
+        session.finish()
+        if not input_error and (config.output is not None or config.footprints is not None):
+            write_take_files(session)
+        stop.set()
+        if window_task is not None:
+            with contextlib.suppress(asyncio.CancelledError):
+                await window_task
+    return session
+
+
+def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,
+                    scale: float = 25.0, fps: float = 30.0) -> Take:
+    """Segment a capture file flat out, with no window and no outputs; returns its take."""
+    from .capture import CaptureReader
+    from .source import CaptureReplaySource
+    from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+
+    header = CaptureReader(path).header
+    spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
+    cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams())
+    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, cfg))
+    session.take.source = {"capture": os.fspath(path)}
+    return session.take
+
+
+def _warn(message: str) -> None:
+    print(f"penwalk: {message}", file=sys.stderr)
