@@ -366,3 +366,17 @@ def test_decode_array_on_a_long_dual_pen_stream_equals_reference():
     expected = ref.decode_many([bytes(r) for r in reports], times.tolist())
     _same(got, expected, "benchmark stream")
     assert nat.stats == ref.stats and nat.stats["samples"] == len(got) > 29_000
+
+
+def test_numpy_benchmark_baseline_decodes_pen_fields_like_the_reference():
+    # The benchmark's NumPy baseline must compute the same pen fields, or its speed means nothing.
+    from penwalk.benchmarks.decode import make_reports, numpy_decode
+
+    reports, lengths, times = make_reports(5_000, seed=1)
+    ref = ReferenceDecoder().decode_many([bytes(r) for r in reports], times.tolist())
+    pens = ref[ref["kind"] == Kind.PEN]
+    rows = reports[(reports[:, 1] & 0xB8) == 0xA0]  # the general pen packets (types 0-3)
+    base = numpy_decode(rows)
+    assert len(pens) == len(rows) > 4_900
+    for name in ("x", "y", "pressure", "tilt_x", "tilt_y", "distance", "channel", "proximity", "buttons"):
+        assert base[name].astype(np.int64).tolist() == pens[name].astype(np.int64).tolist(), name

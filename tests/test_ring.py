@@ -184,3 +184,13 @@ def test_feed_reports_keeps_decoding_when_the_ring_is_full():
     assert _intuos.feed_reports(ring, dec, rows, lengths, np.zeros(len(SEQ), np.int64)) == 2
     assert ring.stats()["dropped"] == 6
     assert dec.stats["samples"] == 8  # the decoder saw every report: its state stays right
+
+
+def test_ring_benchmark_accounts_for_every_sample():
+    # The benchmark's own bookkeeping (it raises if received + dropped != offered, or order breaks).
+    from penwalk.benchmarks import ring as bench
+
+    waited = bench._two_threads(_intuos, 200_000, wait=True)
+    assert waited["received"] == 200_000 and waited["dropped"] == 0
+    flat = bench._two_threads(_intuos, 200_000, wait=False)
+    assert flat["received"] + flat["dropped"] == 200_000

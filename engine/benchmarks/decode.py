@@ -24,7 +24,10 @@ Contenders, side by side in one run:
   48-byte ``SAMPLE_DTYPE`` records, GIL released.
 
 Each is timed on the whole array and in chunks of 65 536 reports (what replay
-feeds); ``native, out=`` decodes the chunks into one reused output array.  Times are
+feeds); ``out=`` rows decode into one reused output array.  The native records are
+48 bytes per report against about 16 for the baseline's arrays, so on a large whole
+array the fresh output memory (the kernel zeroing new pages) can cost more than the
+decoding itself; the ``out=`` row shows the decoding alone.  Times are
 the best of several repeats (the machine is shared and noisy); ratios compare rows
 of the same shape.  Targets (issue 2): native >= 50x reference, native >= numpy.
 
@@ -162,6 +165,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         if nat.tobytes() != ref.tobytes():
             raise AssertionError("native and reference decoders disagree on the benchmark input")
         rates["native"] = n / _best(lambda: intuos.Decoder().decode_array(reports, lengths, times), repeats)
+        whole_out = np.empty(n + n // 32 + 2, ref.dtype)
+        rates["native_out"] = n / _best(
+            lambda: intuos.Decoder().decode_array(reports, lengths, times, out=whole_out), repeats)
 
         def chunks(out: np.ndarray | None) -> Callable[[], None]:
             def go() -> None:
@@ -189,6 +195,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         row("numpy, whole array", "numpy", None),
         row("numpy, chunks", "numpy_chunked", None),
         row("native, whole array", "native", "numpy"),
+        row("native, whole array, out=", "native_out", "numpy"),
         row("native, chunks", "native_chunked", "numpy_chunked"),
         row("native, chunks, out=", "native_chunked_out", "numpy_chunked"),
     ]
