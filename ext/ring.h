@@ -31,7 +31,6 @@ struct pw_ring {
     /* Producer's cache line. */
     _Alignas(PW_CACHELINE) _Atomic uint64_t head; /* written by the producer (release), read by the consumer (acquire) */
     uint64_t tail_cache;                          /* producer-private copy of tail, refreshed when the ring looks full */
-    _Atomic uint64_t written;                     /* producer: samples accepted (relaxed; stats only) */
     _Atomic uint64_t dropped;                     /* producer: samples dropped because the ring was full (relaxed) */
     _Atomic uint64_t high_water;                  /* producer: most slots ever in use just after a push (relaxed) */
     /* Consumer's cache line. */
@@ -48,7 +47,6 @@ static inline void pw_ring_init(struct pw_ring *r, struct pen_sample *slots, uin
 {
     atomic_init(&r->head, 0);
     atomic_init(&r->tail, 0);
-    atomic_init(&r->written, 0);
     atomic_init(&r->dropped, 0);
     atomic_init(&r->high_water, 0);
     r->tail_cache = 0;
@@ -79,8 +77,6 @@ static inline size_t pw_ring_push(struct pw_ring *r, const struct pen_sample *sa
             memcpy(&r->slots[0], samples + until_end, (take - until_end) * sizeof *samples);
         }
         atomic_store_explicit(&r->head, head + take, memory_order_release);
-        atomic_store_explicit(&r->written, atomic_load_explicit(&r->written, memory_order_relaxed) + take,
-                              memory_order_relaxed);
         /* Occupancy after this push.  tail_cache may be stale (too small), so a
          * would-be new mark is confirmed with a fresh tail before it is stored:
          * the mark stays exact without loading tail on every push. */
@@ -142,7 +138,7 @@ struct pw_ring_stats {
 
 static inline void pw_ring_get_stats(struct pw_ring *r, struct pw_ring_stats *out)
 {
-    out->written = atomic_load_explicit(&r->written, memory_order_relaxed);
+    out->written = atomic_load_explicit(&r->head, memory_order_acquire); /* head counts every accepted sample */
     out->dropped = atomic_load_explicit(&r->dropped, memory_order_relaxed);
     out->high_water = atomic_load_explicit(&r->high_water, memory_order_relaxed);
     uint64_t tail = atomic_load_explicit(&r->tail, memory_order_acquire);
