@@ -1,9 +1,9 @@
-"""Read and write captures in the hid-recorder text format (PROTOCOL.md section 8).
+r"""Read and write captures in the hid-recorder text format (PROTOCOL.md section 8).
 
 >>> import io
 >>> from penwalk.capture import CaptureReader, CaptureWriter
 >>> buf = io.BytesIO()
->>> with CaptureWriter(buf, b"\\x05\\x01", "Tablet XD-0912-U", bus=3, vendor_id=0x56A, product_id=0x43) as w:
+>>> with CaptureWriter(buf, b"\x05\x01", "Tablet XD-0912-U", bus=3, vendor_id=0x56A, product_id=0x43) as w:
 ...     w.write(1_000_000_000, bytes.fromhex("02c28521234567800000"))
 ...     w.write(1_005_000_000, bytes.fromhex("02e027b01fb880166300"))
 >>> print(buf.getvalue().decode(), end="")

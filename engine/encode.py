@@ -166,8 +166,13 @@ def mouse4d(channel: int, x: int, y: int, buttons: int, throttle: int, distance:
     """4D mouse packet 1, type 4: buttons and thumbwheel (PROTOCOL.md 4.6).
 
     Args:
+        channel: 0 or 1.
+        x: 0..65535 counts.
+        y: 0..65535 counts.
         buttons: normalised mask LEFT, MIDDLE, RIGHT, EXTRA, SIDE (0..0x1F).
         throttle: -1023..1023; negative sets d[8] bit 3 ("rolled forwards").
+        distance: 0..31.
+        proximity: the "ready" bit 6.
     """
     d = _common(channel, x, y, distance, proximity, _TYPE_MOUSE4D)
     buttons = _check("buttons", buttons, 0, 0x1F)
@@ -195,8 +200,13 @@ def mouse2d(channel: int, x: int, y: int, buttons: int, wheel: int, distance: in
     """2D mouse packet, type 8 (PROTOCOL.md 4.7): d[8] bit 2..4 buttons, bits 0/1 wheel step.
 
     Args:
+        channel: 0 or 1.
+        x: 0..65535 counts.
+        y: 0..65535 counts.
         buttons: LEFT, MIDDLE, RIGHT (0..7).
         wheel: relative step -1, 0 or +1.
+        distance: 0..31.
+        proximity: the "ready" bit 6.
     """
     d = _common(channel, x, y, distance, proximity, _TYPE_MOUSE2D)
     buttons = _check("buttons", buttons, 0, 0x07)
@@ -261,7 +271,8 @@ def pen_many(
     txo, tyo = tx + 64, ty + 64
     out = np.empty((ch.size, TOOL_REPORT_LENGTH), np.uint8)
     out[:, 0] = REPORT_ID_TOOL
-    out[:, 1] = _DATA | np.where(prox, _PROXIMITY, 0) | np.where(lo, _SWITCH_LOWER, 0) | np.where(up, _SWITCH_UPPER, 0) | ch
+    switches = np.where(lo, _SWITCH_LOWER, 0) | np.where(up, _SWITCH_UPPER, 0)
+    out[:, 1] = _DATA | np.where(prox, _PROXIMITY, 0) | switches | ch
     out[:, 2], out[:, 3] = xs >> 8, xs & 0xFF
     out[:, 4], out[:, 5] = ys >> 8, ys & 0xFF
     out[:, 6] = p >> 2

@@ -671,7 +671,7 @@ def simulate_walk(
         back = c0.anchor - _forward(c0.heading) * float(rng.uniform(5, 9)) + _right(c0.heading) * rng.normal(0, 1.5)
         track.pieces.append(_Air(c0.t_down - approach, c0.t_down, back, c0.anchor, _APPROACH_FROM_MM, 0.0, 0.0,
                                  c0.heading, c0.heading, c0.tilt_mag, c0.tilt_mag))  # fmt: skip
-        for a, b in zip(mine, mine[1:]):
+        for a, b in zip(mine, mine[1:], strict=False):
             track.pieces.append(a)
             swings.append((track, len(track.pieces)))
             track.pieces.append(_Air(a.t_up, b.t_down, a.end_position, b.anchor, 0.0, 0.0, 0.0,
@@ -688,7 +688,7 @@ def simulate_walk(
     high = [path == "run" or rng.random() < high_lift_probability for _ in swings]
     if path != "run" and len(swings) >= 2 and not any(high):
         high[len(swings) // 2] = True
-    for (track, idx), is_high in zip(swings, high):
+    for (track, idx), is_high in zip(swings, high, strict=False):
         air = track.pieces[idx]
         across_pause = pause_after >= 0 and air.t0 <= contacts[pause_after].t_up + 1e-9 < air.t1
         if across_pause or (is_high and path != "run"):
@@ -778,9 +778,9 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         dist = np.clip(np.rint(st["h"][kd] * (DISTANCE_MAX / PROXIMITY_HEIGHT_MM) + rng.normal(0, 0.3, n)), 0, 31)
         dist = np.where(p_free > 0, 0, dist)
         packets = encode.pen_many(chans[data], x, y, pressure, tilt_x, tilt_y, dist)
-        for k, packet in zip(kd, packets):
+        for k, packet in zip(kd, packets, strict=False):
             events[int(k)] = packet.tobytes()
-        for k, kind, c in zip(ks, kinds, chans):
+        for k, kind, c in zip(ks, kinds, chans, strict=False):
             if kind == Kind.ENTER:
                 events[int(k)] = encode.enter(int(c), GRIP_PEN_ID, serial_of[foot])
             elif kind == Kind.EXIT:
@@ -789,7 +789,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         pen_p = st["p"][ks]
         in_contact = np.zeros(len(ks), bool)
         down = False
-        for i, (kind, p) in enumerate(zip(kinds, pen_p)):
+        for i, (kind, p) in enumerate(zip(kinds, pen_p, strict=False)):
             if kind == Kind.PEN:
                 down = p >= press_on if not down else p >= press_off
             else:

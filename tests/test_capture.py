@@ -118,7 +118,7 @@ def test_penpartner_fixture_parses(read):
     events = read(PENPARTNER)
     assert len(events) == 874 and {len(r) for _, r in events} == {8}
     assert events[0][0] == 0 and events[-1][0] == 12_687_850_000
-    assert all(a[0] <= b[0] for a, b in zip(events, events[1:]))
+    assert all(a[0] <= b[0] for a, b in zip(events, events[1:], strict=False))
 
 
 @pytest.mark.parametrize("decoder", [ReferenceDecoder, penwalk.Decoder], ids=["reference", "default"])
@@ -278,7 +278,7 @@ def test_whole_capture_with_bounded_memory(big_capture):
 
 
 def test_block_parser_stops_before_other_lines_and_partial_lines():
-    chunk = f"# c\nE: 1.000000 2 02 c2\n\nD: 0\nE: 2.000000 1 01\nE: 3.0000".encode()
+    chunk = b"# c\nE: 1.000000 2 02 c2\n\nD: 0\nE: 2.000000 1 01\nE: 3.0000"
     times, reports, lengths, consumed, error = parse_hidrecord_events(chunk, 40)
     assert error is None and times.tolist() == [1_000_000_000] and lengths.tolist() == [2]
     assert reports[0, :3].tolist() == [2, 0xC2, 0] and chunk[consumed:].startswith(b"D: 0\n")

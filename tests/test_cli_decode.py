@@ -78,12 +78,14 @@ def test_decode_streams_a_simulated_walk_and_matches_the_reference(tmp_path, cap
     with CaptureReader(capture_path) as r:
         expected = [rec for t, rep in r for rec in dec.decode(rep, t)]
     assert len(rows) == len(expected) == len(walk.events)
-    for row, rec in zip(rows[::97], expected[::97]):
+    for row, rec in zip(rows[::97], expected[::97], strict=False):
         f = row.split(",")
         assert int(round(float(f[0]) * 1e6)) == int(rec["t_ns"]) // 1000
         assert f[2] == Kind(int(rec["kind"])).label
-        assert [int(v) for v in f[3:]] == [int(rec[k]) for k in ("serial", "tool_id", "x", "y", "pressure", "tilt_x",
-                                                                   "tilt_y", "distance", "buttons", "proximity")]
+        assert [int(v) for v in f[3:]] == [
+            int(rec[k])
+            for k in ("serial", "tool_id", "x", "y", "pressure", "tilt_x", "tilt_y", "distance", "buttons", "proximity")
+        ]
 
 
 def test_decode_penpartner_is_not_an_intuos(capsys):

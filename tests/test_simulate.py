@@ -2,7 +2,7 @@
 
 import json
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -26,7 +26,7 @@ from penwalk.simulate import (
 WALKING = ("straight", "curve", "turn", "run", "tour")
 
 
-@lru_cache(maxsize=None)
+@cache
 def walk_and_records(path="straight", steps=10, seed=0, **kw):
     walk = simulate_walk(path, steps, seed, **dict(kw))
     dec = penwalk.Decoder()
@@ -81,7 +81,7 @@ def both_in_range_mask(records):
     """Per record: are both channels occupied (after applying this record)?"""
     occupied = [False, False]
     out = np.zeros(len(records), bool)
-    for i, (kind, ch) in enumerate(zip(records["kind"], records["channel"])):
+    for i, (kind, ch) in enumerate(zip(records["kind"], records["channel"], strict=False)):
         if kind == Kind.ENTER:
             occupied[ch] = True
         elif kind == Kind.EXIT:
@@ -99,7 +99,7 @@ def test_rates_about_100_reports_per_second_per_tool():
     total_time = 0.0
     counts = dict.fromkeys(walk.pens.values(), 0)
     edges = [0, *list(spans + 1), len(records)]
-    for a, b in zip(edges, edges[1:]):
+    for a, b in zip(edges, edges[1:], strict=False):
         if both[a] and b - a > 20:
             total_time += t[b - 1] - t[a]
             for serial in counts:
@@ -120,7 +120,7 @@ def test_channels_interleave_while_both_pens_are_in_range():
     both = both_in_range_mask(records)
     data = (records["kind"] == Kind.PEN) & both
     idx = np.flatnonzero(data)
-    pairs = [(a, b) for a, b in zip(idx, idx[1:]) if b == a + 1]
+    pairs = [(a, b) for a, b in zip(idx, idx[1:], strict=False) if b == a + 1]
     assert len(pairs) > 300
     assert all(records["channel"][a] != records["channel"][b] for a, b in pairs)
 
@@ -178,7 +178,7 @@ def test_hover_arcs_between_steps():
         touching = pens["pressure"] > 0
         edges = np.flatnonzero(np.diff(touching.astype(int)))
         # Between a lift-off and the next touch-down the pen is in the air, height in the distance field.
-        for lift, land in zip(edges[1::2], edges[2::2]):
+        for lift, land in zip(edges[1::2], edges[2::2], strict=False):
             gap = pens[lift + 1 : land + 1]
             if len(gap) and (np.diff(gap["t_ns"]) < 15e6).all():  # a swing that stayed in range
                 assert (gap["pressure"] == 0).all() and gap["distance"].max() >= 8
@@ -259,7 +259,7 @@ def test_slide_truth_follows_the_slide_rule_on_the_noise_free_path():
         mine = [f for f in fps if f["foot"] == foot]
         table = walk.pen_path(walk.pens[foot])
         t = table["t_ns"] / 1e9
-        for prev, fp in zip(mine, mine[1:]):
+        for prev, fp in zip(mine, mine[1:], strict=False):
             if fp["slide"]:  # begins at a sample, exactly where the previous one ended
                 assert fp["start"] == prev["end"]
                 row = table[np.argmin(np.abs(t - fp["start"]))]
@@ -303,19 +303,19 @@ def test_truth_start_and_end_are_the_pressure_crossings():
 def test_run_has_flight_phases_and_walks_double_support():
     for path, flight in (("run", True), ("straight", False)):
         fps = simulate_walk(path, 10, 0).truth["footprints"]
-        gaps = [b["start"] - a["end"] for a, b in zip(fps, fps[1:])]
+        gaps = [b["start"] - a["end"] for a, b in zip(fps, fps[1:], strict=False)]
         # Run: the next foot lands after the last one left (both up); walk: it lands before.
         assert all(g > 0 for g in gaps) if flight else all(g < 0 for g in gaps[:4])
 
 
 def test_turn_on_the_spot_and_curve_turn_left():
     turn = simulate_walk("turn", 8, 0).truth["footprints"]
-    steps = [angle_diff(b["heading_deg"], a["heading_deg"]) for a, b in zip(turn, turn[1:])]
+    steps = [angle_diff(b["heading_deg"], a["heading_deg"]) for a, b in zip(turn, turn[1:], strict=False)]
     assert all(20 < s < 50 for s in steps)  # 35 degrees per step, +-8 of alternating toe-out, noise
     xs, ys = [f["x_mm"] for f in turn], [f["y_mm"] for f in turn]
     assert max(xs) - min(xs) < 20 and max(ys) - min(ys) < 20
     curve = simulate_walk("curve", 10, 0).truth["footprints"]
-    total = sum(angle_diff(b["heading_deg"], a["heading_deg"]) for a, b in zip(curve, curve[1:]))
+    total = sum(angle_diff(b["heading_deg"], a["heading_deg"]) for a, b in zip(curve, curve[1:], strict=False))
     assert 90 < total < 180  # counterclockwise
 
 
@@ -323,7 +323,7 @@ def test_tour_walks_the_loop_around_the_centre():
     loop = tour_loop()
     steps = int(loop["perimeter_mm"] / 24) + 1
     fps = simulate_walk("tour", steps, 0).truth["footprints"]
-    total = sum(angle_diff(b["heading_deg"], a["heading_deg"]) for a, b in zip(fps, fps[1:]))
+    total = sum(angle_diff(b["heading_deg"], a["heading_deg"]) for a, b in zip(fps, fps[1:], strict=False))
     assert 300 < total < 400  # one full counterclockwise loop
     cx, cy = loop["centre_mm"]
     for f in fps:
@@ -337,9 +337,9 @@ def test_straight_walk_keeps_its_heading_and_step_length():
     lefts = [f for f in fps if f["foot"] == "left"]
     rights = [f for f in fps if f["foot"] == "right"]
     assert all(abs(f["heading_deg"] - 4) < 5 for f in lefts) and all(abs(f["heading_deg"] + 4) < 5 for f in rights)
-    assert all(f["x_mm"] < 152.4 < g["x_mm"] for f, g in zip(lefts, rights))  # left foot on the left
+    assert all(f["x_mm"] < 152.4 < g["x_mm"] for f, g in zip(lefts, rights, strict=False))  # left foot on the left
     ys = [f["y_mm"] for f in fps]
-    assert all(20 < a - b < 28 for a, b in zip(ys, ys[1:]))  # 0.6 m at 1:25 = 24 mm toward the top edge
+    assert all(20 < a - b < 28 for a, b in zip(ys, ys[1:], strict=False))  # 0.6 m at 1:25 = 24 mm toward the top edge
 
 
 def test_pen_path_matches_the_decoded_reports():
@@ -396,7 +396,7 @@ def test_options_change_the_walk():
     big = simulate_walk("straight", 4, 0, scale=50).truth["footprints"]  # 0.6 m is 12 mm at 1:50
     assert 10 < big[0]["y_mm"] - big[1]["y_mm"] < 14
     late = simulate_walk("straight", 4, 0, press_on=0.3, press_off=0.2).truth["footprints"]
-    assert all(a["start"] > b["start"] and a["end"] < b["end"] for a, b in zip(late, fast))
+    assert all(a["start"] > b["start"] and a["end"] < b["end"] for a, b in zip(late, fast, strict=False))
     half = simulate_walk("straight", 4, 0, report_rate=100)
     _, rec = walk_and_records("straight", 4, 0)
     assert len(half.events) < 0.6 * len(rec)

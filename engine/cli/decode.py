@@ -58,7 +58,7 @@ def _decode_chunk(decoder, times: np.ndarray, reports: np.ndarray, lengths: np.n
     """Records of one chunk: the native batch call when there is one, else report by report."""
     if hasattr(decoder, "decode_array"):
         return decoder.decode_array(reports, lengths, times)
-    return decoder.decode_many([row[:n].tobytes() for row, n in zip(reports, lengths)], times.tolist())
+    return decoder.decode_many([row[:n].tobytes() for row, n in zip(reports, lengths, strict=False)], times.tolist())
 
 
 def _seconds(t_ns: int) -> str:
@@ -71,10 +71,12 @@ def write_records(records: np.ndarray, out: IO[str], csv: bool) -> None:
     columns = [records[name].tolist() for name in _FIELDS]
     lines = []
     if csv:
-        for t, ch, kind, serial, tool, x, y, p, tx, ty, dist, btn, prox in zip(*columns):
-            lines.append(f"{_seconds(t)},{ch},{_LABELS[kind]},{serial},{tool},{x},{y},{p},{tx},{ty},{dist},{btn},{prox}")
+        for t, ch, kind, serial, tool, x, y, p, tx, ty, dist, btn, prox in zip(*columns, strict=False):
+            lines.append(
+                f"{_seconds(t)},{ch},{_LABELS[kind]},{serial},{tool},{x},{y},{p},{tx},{ty},{dist},{btn},{prox}"
+            )
     else:
-        for t, ch, kind, serial, tool, x, y, p, tx, ty, dist, btn, prox in zip(*columns):
+        for t, ch, kind, serial, tool, x, y, p, tx, ty, dist, btn, prox in zip(*columns, strict=False):
             lines.append(f"{_seconds(t):>12} {ch:>7} {_LABELS[kind]:<8} {serial:>10} {tool:>#8x} {x:>6} {y:>6} "
                          f"{p:>8} {tx:>6} {ty:>6} {dist:>8} {btn:>7} {prox:>9}")  # fmt: skip
     if lines:
@@ -100,7 +102,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         reader = CaptureReader(args.capture, allow_truncated_tail=args.allow_truncated)
     except OSError as exc:
-        raise PenwalkError(f"cannot read {args.capture}: {exc.strerror or exc}", hint="check the capture's path") from exc
+        raise PenwalkError(
+            f"cannot read {args.capture}: {exc.strerror or exc}", hint="check the capture's path"
+        ) from exc
     with reader:
         header = reader.header
         out.write((CSV_HEADER if args.csv else _TABLE_HEADER) + "\n")

@@ -22,11 +22,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--path", choices=PATHS, default="straight", help="what the walker does (default: straight)")
     p.add_argument("--steps", type=int, default=10, help="footprints to plant (default: 10)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    p.add_argument("--scale", type=float, default=25.0, help="floor-plan scale, 1 tablet mm = N world mm (default: 25)")
+    p.add_argument("--scale", type=float, default=25.0, help="floor-plan scale: 1 tablet mm = N world mm (default 25)")
     p.add_argument("--tablet", default=DEFAULT_TABLET_MODEL, metavar="MODEL", help="tablet model (default: XD-0912-U)")
     p.add_argument("--heading", type=float, default=0.0, metavar="DEG",
                    help="initial heading, 0 = toward the top edge, + = counterclockwise")  # fmt: skip
-    p.add_argument("--slide-threshold", type=float, default=5.0, metavar="MM", help="slide rule threshold for the truth")
+    p.add_argument(
+        "--slide-threshold", type=float, default=5.0, metavar="MM", help="slide rule threshold for the truth"
+    )
     p.add_argument("--press-on", type=float, default=0.08, metavar="P", help="contact threshold for the truth")
     p.add_argument("--press-off", type=float, default=0.04, metavar="P", help="release threshold for the truth")
     p.add_argument("--no-pause", action="store_true", help="no mid-walk pause with both pens lifted away")

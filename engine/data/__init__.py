@@ -35,5 +35,7 @@ def intuos2_descriptor() -> bytes:
     data = resources.files(__package__).joinpath(INTUOS2_9X12_RDESC).read_bytes()
     digest = hashlib.sha256(data).hexdigest()
     if digest != INTUOS2_9X12_SHA256:
-        raise RuntimeError(f"package data {INTUOS2_9X12_RDESC} is damaged: sha256 {digest}, expected {INTUOS2_9X12_SHA256}")
+        raise RuntimeError(
+            f"package data {INTUOS2_9X12_RDESC} is damaged: sha256 {digest}, expected {INTUOS2_9X12_SHA256}"
+        )
     return data
