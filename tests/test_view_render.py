@@ -534,3 +534,29 @@ def test_event_handlers_defer_the_work_to_the_next_frame(session, make_window):
     shot = Frame(win.snapshot())  # a screenshot takes everything
     assert win.scene.pending_events == 0
     assert shot(*sole_point(win, burst[-1]))[:3] == palette.RIGHT[:3]
+
+
+def test_jpeg_floor_plan_and_unreadable_images(session, make_window, tmp_path):
+    from penwalk.errors import ParameterError
+
+    plan = Image.open(demo_floorplan_path()).convert("RGB")
+    jpeg = tmp_path / "plan.jpg"
+    plan.save(jpeg, quality=95)
+    win = make_window(session, floorplan=str(jpeg))
+    frame, lay = draw(win), win.layout()
+    kx, ky = plan.width / DEMO_PLAN.width_mm, plan.height / DEMO_PLAN.height_mm
+    for item in DEMO_PLAN.furniture + DEMO_PLAN.rooms[1:]:
+        x0, y0, x1, y1 = item.rect
+        cx, cy = (x0 + x1) / 2, y0 + 0.25 * (y1 - y0)  # clear of the name written in the middle
+        assert close_to(frame(*lay.to_screen(cx, cy)), plan.getpixel((int(cx * kx), int(cy * ky))), 10), item.name
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"not an image at all")
+    with pytest.raises(ParameterError, match="bad.png: not a readable image"):
+        make_window(session, floorplan=bad)
+
+
+def test_static_session_satisfies_the_protocol():
+    from penwalk.view.session import PenState, PenView, Session
+
+    assert isinstance(StaticSession(), Session)
+    assert isinstance(PenState(), PenView)

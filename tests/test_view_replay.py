@@ -63,3 +63,10 @@ def test_replayed_walk_shows_every_footprint(tmp_path):
             assert got == expected[:3], f"footprint {fp.index} ({fp.foot})"
             checked += 1
     assert checked >= len(take.footprints) // 2
+
+
+def test_the_engine_session_satisfies_the_window_protocol():
+    from penwalk.tablets import tablet_by_model
+    from penwalk.view.session import Session
+
+    assert isinstance(pipeline.TakeSession(tablet_by_model("XD-0912-U"), pipeline.TakeConfig()), Session)
