@@ -5,6 +5,7 @@ Everything else lives in pyproject.toml.  PENWALK_PUREPYTHON=1 skips the extensi
 annotated HTML next to the sources so the reader path can be checked for Python calls.
 """
 
+import glob
 import os
 
 from setuptools import find_packages, setup
@@ -24,6 +25,8 @@ def extensions():
         "penwalk._intuos",
         sources=["ext/_intuos.pyx", "ext/parse_intuos.c", "ext/reader.c", "ext/hidrecord.c",
                  "ext/bench_producer.c"],
+        # Headers and the .pxd: rebuild when they change, and ship them in the sdist.
+        depends=sorted(glob.glob("ext/*.h")) + ["ext/intuos.pxd", "ext/_intuos.pyx"],
         include_dirs=["ext", numpy.get_include()],
         define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")],
         extra_compile_args=["-O3", "-std=gnu11", "-Wall", "-Wextra", "-Wno-unused-function"],
