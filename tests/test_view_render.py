@@ -560,3 +560,23 @@ def test_static_session_satisfies_the_protocol():
 
     assert isinstance(StaticSession(), Session)
     assert isinstance(PenState(), PenView)
+
+
+def test_device_lost_shows_a_lasting_banner(session, make_window):
+    win = make_window(session)
+    session.dispatch_event("on_disconnect", "read error: No such device")
+    frame = draw(win)
+    b = banner_rect(win.layout())
+    assert frame(b.x + 5, b.y + 5)[:3] == palette.WARNING[:3]
+    assert win.scene.hud.banner.startswith("Device lost (read error: No such device)")
+    session.now += 60.0
+    for _ in range(200):
+        win.scene.update()
+    assert win.scene.hud.banner.startswith("Device lost")
+
+
+def test_key_events_through_the_penwalk_window(session, make_window):
+    win = make_window(session)
+    win.dispatch_event("on_key_press", KEY.SPACE, 0)
+    win.step()
+    assert session.calls == ["toggle_recording"]

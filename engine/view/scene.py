@@ -12,7 +12,8 @@ It is the subscriber of the session's events:
 * ``on_footprint(fp)`` -- the footprint appears (drawn once into the footprint texture);
 * ``on_footprint_removed(fp)`` -- it disappears (undo); a banner about it goes too;
 * ``on_stride_warning(fp, stride_m, low_m, high_m)`` -- it turns red, the banner
-  shows, and the tone plays.
+  shows, and the tone plays;
+* ``on_disconnect(reason)`` -- the banner says the device was lost (and stays).
 
 The handlers only note the event (an append to a deque): they run inside the
 engine's consumer, and building shapes there would slow it.  Each frame
@@ -81,7 +82,8 @@ class Scene:
         self._banner_key: tuple[int, str, float] | None = None
         self._banner_until = 0.0
         self._banner_frames = 0
-        self._events: deque[tuple[str, Footprint, tuple[float, ...]]] = deque()
+        self._events: deque[tuple[str, Any, tuple[Any, ...]]] = deque()
+        self.lost: str | None = None
         for fp in take.footprints:
             result = stride.check(take, fp) if stride is not None else None
             self.marks.add(fp, warning=result is not None)
@@ -104,6 +106,10 @@ class Scene:
         """A footprint's stride is out of range: at the next frame, red footprint, banner, tone."""
         self._events.append(("warn", fp, (stride_m, low_m, high_m, float(self.session.now))))
 
+    def on_disconnect(self, reason: str) -> None:
+        """The device was lost: at the next frame, a lasting banner."""
+        self._events.append(("lost", None, (str(reason),)))
+
     @property
     def pending_events(self) -> int:
         """Events noted and not yet applied."""
@@ -115,12 +121,18 @@ class Scene:
         while self._events and (limit is None or n < limit):
             kind, fp, args = self._events.popleft()
             n += 1
+            if self.lost is not None and kind == "warn":
+                continue  # the device-lost banner outranks stride warnings
             if kind == "add":
                 self.marks.add(fp)
             elif kind == "remove":
                 self.marks.remove(fp)
                 if self._banner_key == mark_key(fp):
                     self._hide_banner()
+            elif kind == "lost":
+                self.lost = args[0]
+                self.hud.show_banner(f"Device lost ({self.lost}): everything recorded so far is saved")
+                self._banner_key = None  # not a footprint's banner: stays until the window closes
             else:
                 stride_m, low_m, high_m, now = args
                 self.warnings += 1

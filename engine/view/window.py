@@ -98,6 +98,10 @@ class PenwalkWindow:
         self.window.push_handlers(self)
         session.push_handlers(self.scene)
 
+    def dispatch_event(self, event_type: str, *args: Any) -> Any:
+        """Queue a window event (e.g. ``"on_key_press", key.SPACE, 0``); handled at the next ``step()``."""
+        return self.window.dispatch_event(event_type, *args)
+
     # -- geometry ---------------------------------------------------------------------------
 
     def layout(self) -> Layout:
