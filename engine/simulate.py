@@ -134,6 +134,7 @@ _RUN_LIFT_MM: Final = (7.0, 15.0)
 _TOE_OUT_DEG: Final = 4.0
 _TURN_STEP_DEG: Final = 35.0
 _SLIDE_FACTOR: Final = 3.4
+_ENTER, _PEN, _EXIT = int(Kind.ENTER), int(Kind.PEN), int(Kind.EXIT)  # plain ints for the frame loop
 
 
 @dataclass(frozen=True)
@@ -239,7 +240,7 @@ def tour_loop(spec: TabletSpec | None = None) -> dict:
 class _Loop:
     """A closed centreline of straight lines and left-turning arcs, by arc length."""
 
-    def __init__(self, start: np.ndarray, heading: float, parts: list[tuple[str, float]]) -> None:
+    def __init__(self, start: np.ndarray, heading: float, parts: list[tuple[str, object]]) -> None:
         # parts: ("line", length_mm) or ("arc", (radius_mm, left_turn_deg)), walked in order.
         self.segments: list[tuple[float, float, np.ndarray, float, float]] = []  # (s0, length, p0, h0, radius)
         s, p, h = 0.0, np.asarray(start, float), heading
@@ -248,7 +249,7 @@ class _Loop:
                 self.segments.append((s, value, p.copy(), h, 0.0))
                 p = p + _forward(h) * value
                 s += value
-            else:  # ("arc", radius) turning left by the angle stored after
+            else:  # ("arc", (radius, angle)): turn left by angle degrees
                 radius, angle = value  # type: ignore[misc]
                 length = math.radians(angle) * radius
                 self.segments.append((s, length, p.copy(), h, radius))
@@ -263,16 +264,16 @@ class _Loop:
         self.segments = [(s0, n, p + offset, h, r) for s0, n, p, h, r in self.segments]
 
     def at(self, s: float) -> tuple[np.ndarray, float]:
+        """Position and heading at arc length ``s`` (any real: the loop repeats)."""
         s = s % self.length
-        for s0, length, p0, h0, radius in self.segments:
-            if s <= s0 + length or (s0, length) == self.segments[-1][:2]:
-                u = s - s0
-                if radius == 0.0:
-                    return p0 + _forward(h0) * u, h0
-                centre = p0 - _right(h0) * radius
-                h = h0 + math.degrees(u / radius)
-                return centre + _right(h) * radius, h
-        raise AssertionError("unreachable")
+        segment = next((seg for seg in self.segments if s <= seg[0] + seg[1]), self.segments[-1])
+        s0, _, p0, h0, radius = segment
+        u = s - s0
+        if radius == 0.0:
+            return p0 + _forward(h0) * u, h0
+        centre = p0 - _right(h0) * radius  # left of the walker: these arcs turn left
+        h = h0 + math.degrees(u / radius)
+        return centre + _right(h) * radius, h
 
 
 def _tour(spec: TabletSpec) -> _Loop:
@@ -331,16 +332,21 @@ class _Contact:
         return self.anchor + self.slide
 
     def crossing(self, level: float, upward: bool) -> float:
-        """Time the noise-free pressure crosses ``level`` (upward on the ramp up, else down)."""
+        """Time the noise-free pressure crosses ``level`` (upward on the ramp up, else down).
+
+        The ramps are monotone over their windows; a 4096-point grid finds the crossing
+        to about 10 ns, far below the microseconds the truth is written in.
+        """
         lo, hi = (self.t_down, self.t_down + self.ramp_up) if upward else (self.t_up - self.ramp_down, self.t_up)
-        for _ in range(60):  # bisection: the ramp is monotone over its window
-            mid = (lo + hi) / 2
-            above = float(self.pressure(np.array([mid]))[0]) >= level
-            if above == upward:
-                hi = mid
-            else:
-                lo = mid
-        return (lo + hi) / 2
+        grid = np.linspace(lo, hi, 4097)
+        p = self.pressure(grid)
+        i = int(np.argmax(p >= level)) if upward else int(np.argmax(p < level))
+        if i == 0:
+            return float(grid[0])
+        # Linear interpolation between the two grid points around the crossing.
+        p0, p1 = p[i - 1], p[i]
+        frac = (level - p0) / (p1 - p0) if p1 != p0 else 0.0
+        return float(grid[i - 1] + frac * (grid[i] - grid[i - 1]))
 
 
 @dataclass
@@ -378,14 +384,16 @@ class _Track:
     pieces: list = field(default_factory=list)
 
     def state(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """Noise-free x, y, height (mm), pressure (0..1), heading and tilt magnitude at sorted times ``t``."""
         n = len(t)
         out = {"x": np.empty(n), "y": np.empty(n), "h": np.empty(n), "p": np.zeros(n), "heading": np.empty(n),
                "mag": np.empty(n)}  # fmt: skip
         starts = np.array([piece.t0 if isinstance(piece, _Air) else piece.t_down for piece in self.pieces])
         which = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.pieces) - 1)
+        bounds = np.searchsorted(which, np.arange(len(self.pieces) + 1))  # t is sorted, so each piece is a slice
         for i, piece in enumerate(self.pieces):
-            sel = np.flatnonzero(which == i)
-            if not sel.size:
+            sel = slice(int(bounds[i]), int(bounds[i + 1]))
+            if sel.start == sel.stop:
                 continue
             ts = t[sel]
             if isinstance(piece, _Air):
@@ -401,10 +409,6 @@ class _Track:
                 out["mag"][sel] = piece.tilt_mag
             out["x"][sel], out["y"][sel] = pos[:, 0], pos[:, 1]
         return out
-
-    @property
-    def contacts(self) -> list[_Contact]:
-        return [p for p in self.pieces if isinstance(p, _Contact)]
 
 
 def _check_params(path: str, steps: int, scale: float, report_rate: float, slide_threshold_mm: float,
@@ -723,9 +727,9 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         foot = holder[c]
         if foot is not None:
             if prox[foot][k]:
-                rows[foot].append((k, Kind.PEN, c))
+                rows[foot].append((k, _PEN, c))
             else:
-                rows[foot].append((k, Kind.EXIT, c))
+                rows[foot].append((k, _EXIT, c))
                 holder[c] = None
             continue
         if c == 1 and holder[0] is None:
@@ -733,7 +737,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         for cand in feet:
             if cand not in holder and prox[cand][k]:
                 holder[c] = cand
-                rows[cand].append((k, Kind.ENTER, c))
+                rows[cand].append((k, _ENTER, c))
                 break
 
     # Arrival on the host: 4 ms polling grid plus latency (PROTOCOL.md 1).
@@ -763,7 +767,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         r = np.array(rows[foot], dtype=np.int64).reshape(-1, 3)
         ks, kinds, chans = r[:, 0], r[:, 1], r[:, 2]
         st = states[foot]
-        data = np.flatnonzero(kinds == Kind.PEN)
+        data = np.flatnonzero(kinds == _PEN)
         kd = ks[data]
         n = len(kd)
         x = np.clip(np.rint(st["x"][kd] * spec.counts_per_mm + rng.normal(0, 1.5, n)), 0, spec.x_max)
@@ -781,16 +785,16 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         for k, packet in zip(kd, packets, strict=False):
             events[int(k)] = packet.tobytes()
         for k, kind, c in zip(ks, kinds, chans, strict=False):
-            if kind == Kind.ENTER:
+            if kind == _ENTER:
                 events[int(k)] = encode.enter(int(c), GRIP_PEN_ID, serial_of[foot])
-            elif kind == Kind.EXIT:
+            elif kind == _EXIT:
                 events[int(k)] = encode.exit(int(c))
         # Noise-free path at the pen's reports, with the hysteresis contact state.
         pen_p = st["p"][ks]
         in_contact = np.zeros(len(ks), bool)
         down = False
         for i, (kind, p) in enumerate(zip(kinds, pen_p, strict=False)):
-            if kind == Kind.PEN:
+            if kind == _PEN:
                 down = p >= press_on if not down else p >= press_off
             else:
                 down = False
@@ -799,7 +803,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         table["t_ns"] = t_ns_all[ks]
         table["x_mm"], table["y_mm"], table["height_mm"] = st["x"][ks], st["y"][ks], st["h"][ks]
         table["in_contact"] = in_contact
-        table["in_proximity"] = kinds != Kind.EXIT
+        table["in_proximity"] = kinds != _EXIT
         table["kind"] = kinds
         table["pressure"] = pen_p
         table["heading_deg"] = _wrap(st["heading"][ks])
@@ -837,14 +841,16 @@ def _truth_footprints(contacts: list[_Contact], paths: dict[int, np.ndarray], se
                       capture_time, press_on: float, press_off: float, threshold: float) -> list[dict]:  # fmt: skip
     """The footprints the slide rule gives on the noise-free path (see the module docstring)."""
     out = []
+    seconds = {serial: table["t_ns"] / 1e9 for serial, table in paths.items()}
     for c in contacts:
         serial = serial_of[c.foot]
         table = paths[serial]
-        t_s = table["t_ns"] / 1e9
+        t_s = seconds[serial]
         start = capture_time(c.crossing(press_on, upward=True))
         end = capture_time(c.crossing(press_off, upward=False))
         # This contact's samples: the hysteresis says down, within the contact's span.
-        sel = np.flatnonzero(table["in_contact"] & (t_s >= start - 0.02) & (t_s <= end + 0.02))
+        a, b = np.searchsorted(t_s, [start - 0.02, end + 0.02], side="left")
+        sel = a + np.flatnonzero(table["in_contact"][a:b])
         pieces: list[dict] = []
         anchor = c.anchor
         cur = {"start": start, "anchor": anchor, "slide": False, "rows": []}
