@@ -12,10 +12,12 @@ Modules, one concern each:
 * ``session`` -- the ``Session`` protocol the engine implements, and ``StaticSession``;
 * ``window`` -- ``PenwalkWindow``, ``run_window`` (the asyncio stepping task) and
   ``render_screenshot``; importing it configures pyglet (``penwalk.view.glsetup``);
-* ``scene`` and its layers ``floor``, ``marks`` (footprints), ``pens``, ``timeline``,
-  ``hud`` -- what is drawn, in one ``pyglet.graphics.Batch``;
+* ``scene`` and its layers ``marks`` (the board: ``floor`` and footprints, cached in
+  a texture; shapes from ``stamps``), ``timeline``, ``pens``, ``hud`` -- what is drawn,
+  in one ``pyglet.graphics.Batch``;
 * ``footshape``, ``gait``, ``status``, ``palette``, ``plan`` -- pure helpers;
-* ``tone`` -- the stride warning's beep.
+* ``tone`` -- the stride warning's beep;
+* ``glsetup`` -- pyglet's headless and audio options, set before pyglet's GL loads.
 
 Importing ``penwalk.view`` itself does not import pyglet.
 """
