@@ -253,11 +253,13 @@ class Reader:
         ``ring_dropped`` (the ring's), ``state`` and ``errno``.
         """
 
-    def inject_feature5(self, reply: bytes) -> bool:
+    def inject_feature5(self, reply: bytes, timeout: float = 1.0) -> bool:
         """Hand a GET_FEATURE 5 reply to the thread (single-slot mailbox, applied before its next decode).
 
         The thread is woken to apply it at once, so the recovered enter is published
-        even if no report follows.  Returns False if the previous reply is still waiting.
+        even if no report follows.  If the previous reply is still waiting (both
+        channels asked), waits up to ``timeout`` s (GIL released) while the thread
+        runs.  Returns False if the reply could not be queued (mailbox still full).
 
         Raises:
             ValueError: longer than 64 bytes.

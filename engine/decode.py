@@ -153,7 +153,10 @@ class ReferenceDecoder:
         # Reuse the enter parser: pad to a tool report's length so indices match.
         tool_id, _ = parse_enter(d + b"\x00")
         if tool_id == 0:
+            # "No tool": the request of that channel is answered, so it is no longer
+            # outstanding and the next data packet may ask again (PROTOCOL.md section 2).
             self.stats["err_no_tool"] += 1
+            self._feature5_pending &= ~(1 << (d[1] & 1))
             return _to_array([])
         out = self._enter(d + b"\x00", t_ns, Flag.FEATURE5)
         self.stats["samples"] += len(out)
@@ -189,6 +192,9 @@ class ReferenceDecoder:
             out = [self._exit_record(c, t_ns, Flag.IMPLICIT) for c in (0, 1) if self._slots[c].occupied]
             for slot in self._slots:
                 slot.clear()
+            # A reset also voids outstanding GET_FEATURE 5 requests: after the new mode
+            # switch, data on a still-present tool must be able to ask again (section 2).
+            self._feature5_pending = self._feature5_wanted = 0
             stats["samples"] += len(out)
             return out
         if report_id != REPORT_ID_TOOL:

@@ -503,11 +503,16 @@ cdef class Reader:
         out["errno"] = self.errno
         return out
 
-    def inject_feature5(self, reply):
+    def inject_feature5(self, reply, timeout=1.0):
         cdef const uint8_t[::1] d = _as_bytes(reply)
         if d.shape[0] > 64:
             raise ValueError(f"a GET_FEATURE 5 reply is 9 bytes, got {d.shape[0]}")
-        rc = c.pw_reader_inject_feature5(self.r, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0])
+        cdef const uint8_t *p = &d[0] if d.shape[0] else <const uint8_t *>b""
+        cdef size_t length = d.shape[0]
+        cdef int64_t timeout_ns = <int64_t>(max(0.0, timeout) * 1e9)
+        cdef int rc
+        with nogil:
+            rc = c.pw_reader_inject_feature5_wait(self.r, p, length, timeout_ns)
         return rc == 0
 
     def take_feature5_requests(self):

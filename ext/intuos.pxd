@@ -102,6 +102,7 @@ cdef extern from "reader.h":
     void pw_reader_stop(pw_reader *r) nogil
     void pw_reader_destroy(pw_reader *r) nogil
     int pw_reader_inject_feature5(pw_reader *r, const uint8_t *reply, size_t length) nogil
+    int pw_reader_inject_feature5_wait(pw_reader *r, const uint8_t *reply, size_t length, int64_t timeout_ns) nogil
     void pw_reader_get_counters(pw_reader *r, uint64_t *out) nogil
     int pw_reader_state(pw_reader *r) nogil
     int pw_reader_errno(pw_reader *r) nogil

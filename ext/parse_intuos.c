@@ -181,6 +181,10 @@ static inline int decode_one(struct pw_decoder *dec, const uint8_t *d, size_t le
                                 (uint8_t)(slot->tool_flags | PW_FLAG_IMPLICIT));
             memset(slot, 0, sizeof *slot);
         }
+        /* A reset also voids outstanding GET_FEATURE 5 requests: after the new mode
+         * switch, data on a still-present tool must be able to ask again (section 2). */
+        dec->feature5_pending = 0;
+        dec->feature5_wanted = 0;
         st->samples += (uint64_t)n;
         return n;
     }
@@ -343,7 +347,10 @@ int pw_feed_feature5(struct pw_decoder *dec, const uint8_t *reply, size_t len, i
     uint32_t tool_id = ((uint32_t)d[2] << 4) | ((uint32_t)d[3] >> 4) | (((uint32_t)d[7] & 0x0Fu) << 16) |
                        (((uint32_t)d[8] & 0xF0u) << 8);
     if (tool_id == 0) {
+        /* "No tool": that channel's request is answered, so it is no longer
+         * outstanding and the next data packet may ask again (PROTOCOL.md section 2). */
         dec->stats.err_no_tool++;
+        dec->feature5_pending &= (uint8_t)~(1u << (d[1] & 1u));
         return 0;
     }
     int n = enter(dec, d, t_ns, PW_FLAG_FEATURE5, out);

@@ -264,6 +264,21 @@ void pw_reader_destroy(struct pw_reader *r)
     r->ctl_fd = r->wake_fd = -1;
 }
 
+int pw_reader_inject_feature5_wait(struct pw_reader *r, const uint8_t *reply, size_t len, int64_t timeout_ns)
+{
+    /* Two channels may ask at once: wait for the thread to take the previous reply
+     * (it is woken at once, so this is short), but only while it runs. */
+    int64_t deadline = monotonic_ns() + timeout_ns;
+    for (;;) {
+        int rc = pw_reader_inject_feature5(r, reply, len);
+        if (rc != -EBUSY || atomic_load_explicit(&r->state, memory_order_acquire) != PW_READER_RUNNING ||
+            monotonic_ns() >= deadline)
+            return rc;
+        struct timespec pause = {0, 50000}; /* 50 us */
+        nanosleep(&pause, NULL);
+    }
+}
+
 int pw_reader_inject_feature5(struct pw_reader *r, const uint8_t *reply, size_t len)
 {
     if (len > PW_MAILBOX_SIZE)

@@ -86,6 +86,9 @@ void pw_reader_destroy(struct pw_reader *r);
 /* Hands a GET_FEATURE 5 reply to the thread.  0 = queued, -EBUSY = previous one
  * not applied yet, -EINVAL = too long. */
 int pw_reader_inject_feature5(struct pw_reader *r, const uint8_t *reply, size_t len);
+/* The same, but while the thread runs, waits up to timeout_ns for the previous
+ * reply to be applied (control thread only; call without the GIL). */
+int pw_reader_inject_feature5_wait(struct pw_reader *r, const uint8_t *reply, size_t len, int64_t timeout_ns);
 
 /* Snapshot of struct pw_reader_counters as plain numbers, same field order. */
 #define PW_READER_NCOUNTERS (9 + PW_DECODER_NCOUNTERS)

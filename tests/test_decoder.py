@@ -380,3 +380,23 @@ def test_numpy_benchmark_baseline_decodes_pen_fields_like_the_reference():
     assert len(pens) == len(rows) > 4_900
     for name in ("x", "y", "pressure", "tilt_x", "tilt_y", "distance", "channel", "proximity", "buttons"):
         assert base[name].astype(np.int64).tolist() == pens[name].astype(np.int64).tolist(), name
+
+
+def test_a_reset_voids_outstanding_feature5_requests(make_decoder):
+    dec = make_decoder()
+    dec.decode(b(V[2]), 0)  # channel 0 asks; the request is never answered
+    assert dec.take_feature5_requests() == 0b01
+    dec.decode(b("01 00 00 00 00"), 1)  # the tablet reset; the device layer redoes the mode switch
+    dec.decode(b(V[2]), 2)  # the pen is still there: it must be able to ask again
+    assert dec.take_feature5_requests() == 0b01 and dec.stats["feature5_requests"] == 2
+
+
+def test_a_no_tool_reply_answers_the_request(make_decoder):
+    dec = make_decoder()
+    dec.decode(b(V[2]), 0)
+    assert dec.take_feature5_requests() == 0b01
+    assert len(dec.feed_feature5(b("05 c2 00 00 00 00 00 00 00"), 1)) == 0  # "no tool on channel 0"
+    dec.decode(b(V[2]), 2)
+    assert dec.take_feature5_requests() == 0b01  # asked again, not stuck
+    dec.decode(b(V[2]), 3)
+    assert dec.take_feature5_requests() == 0  # but only one outstanding request at a time

@@ -216,3 +216,34 @@ def test_no_wakeup_lost_under_many_small_writes(pair):
     assert xs.tolist() == [i & 0xFFFF for i in range(n)]  # every report, in order
     # One eventfd write per published report, and the consumer saw every one of them.
     assert wakes == st["wakeups"] == st["reads"] == n + 2
+
+
+FEATURE5_CH1 = bytes.fromhex("05c38529abcdef1000")
+
+
+def test_two_injected_replies_in_a_row_are_both_applied(pair):
+    a, b = pair
+    ring = _intuos.Ring(64)
+    with _intuos.Reader(a.fileno(), ring) as reader:
+        b.send(PEN0)
+        b.send(PEN1)  # both channels ask
+        deadline = time.monotonic() + WAIT_S
+        while reader.stats()["decoder_feature5_requests"] < 2 and time.monotonic() < deadline:
+            time.sleep(0.001)
+        assert reader.take_feature5_requests() == 0b11
+        # The second call waits for the thread to take the first reply instead of failing.
+        assert reader.inject_feature5(FEATURE5_CH0) and reader.inject_feature5(FEATURE5_CH1)
+        rec, _ = collect(reader, ring, 2)
+        assert sorted(rec["channel"].tolist()) == [0, 1] and (rec["kind"] == Kind.ENTER).all()
+        assert reader.stats()["feature5_injected"] == 2
+
+
+def test_inject_before_start_is_applied_at_start(pair):
+    a, _ = pair
+    ring = _intuos.Ring(16)
+    reader = _intuos.Reader(a.fileno(), ring)
+    assert reader.inject_feature5(FEATURE5_CH0) is True
+    assert reader.inject_feature5(FEATURE5_CH1, timeout=5) is False  # idle: the slot is full, no waiting
+    with reader:
+        rec, _ = collect(reader, ring, 1)
+    assert rec["kind"].tolist() == [Kind.ENTER] and int(rec["channel"][0]) == 0
