@@ -1,4 +1,7 @@
-"""Thin wrapper: ``python benchmarks/bench_decode.py [--quick]`` runs penwalk.benchmarks.decode (also in ``penwalk bench``)."""
+"""Thin wrapper: ``python benchmarks/bench_decode.py [--quick]``.
+
+Runs penwalk.benchmarks.decode (also part of ``penwalk bench``).
+"""
 
 import sys
 

@@ -1,4 +1,7 @@
-"""Thin wrapper: ``python benchmarks/bench_hidrecord.py [--quick]`` runs penwalk.benchmarks.hidrecord (also in ``penwalk bench``)."""
+"""Thin wrapper: ``python benchmarks/bench_hidrecord.py [--quick]``.
+
+Runs penwalk.benchmarks.hidrecord (also part of ``penwalk bench``).
+"""
 
 import sys
 

@@ -1,4 +1,7 @@
-"""Thin wrapper: ``python benchmarks/bench_ring.py [--quick]`` runs penwalk.benchmarks.ring (also in ``penwalk bench``)."""
+"""Thin wrapper: ``python benchmarks/bench_ring.py [--quick]``.
+
+Runs penwalk.benchmarks.ring (also part of ``penwalk bench``).
+"""
 
 import sys
 

@@ -241,7 +241,7 @@ class Reader:
 
     @property
     def errno(self) -> int:
-        """errno of the read error that ended the thread (0: none, or EOF)."""
+        """The errno of the read error that ended the thread (0: none, or EOF)."""
 
     def stats(self) -> dict[str, Any]:
         """Counters, published by the thread after every report.
@@ -274,9 +274,9 @@ class Reader:
 def parse_hidrecord_events(
     chunk: bytes | bytearray | memoryview | str, first_line: int = 1
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.uint8], npt.NDArray[np.uint16], int, tuple[int, str] | None]:
-    """Parse the complete ``E:`` lines of a hid-recorder text chunk (PROTOCOL.md section 8).
+    r"""Parse the complete ``E:`` lines of a hid-recorder text chunk (PROTOCOL.md section 8).
 
-    Only lines ending in ``\\n`` are parsed (a trailing partial line is left for the next
+    Only lines ending in ``\n`` are parsed (a trailing partial line is left for the next
     chunk; at end of file add the newline).  ``#`` and blank lines are skipped.  Parsing
     stops before the first line that is not an ``E:`` line (``D:``, ``R:`` ... are the
     Python reader's) and at the first malformed ``E:`` line.  Times ``sec.usec`` (either

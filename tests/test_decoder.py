@@ -200,10 +200,17 @@ def _enter(channel, tool_id, serial=0x01020304):
 @pytest.mark.parametrize(
     ("tool_id", "cls", "flags"),
     [
-        (0x852, ToolClass.PEN, 0), (0x85A, ToolClass.ERASER, 0), (0x09C, ToolClass.MOUSE4D, 0),
-        (0x094, ToolClass.MOUSE4D, 0), (0x007, ToolClass.MOUSE2D, 0), (0x096, ToolClass.LENS, 0),
-        (0x812, ToolClass.PENCIL, 0), (0x032, ToolClass.BRUSH, 0), (0xD12, ToolClass.AIRBRUSH, 0),
-        (0x0FA, ToolClass.ERASER, 0), (0x123, ToolClass.PEN, Flag.UNKNOWN_TOOL),
+        (0x852, ToolClass.PEN, 0),
+        (0x85A, ToolClass.ERASER, 0),
+        (0x09C, ToolClass.MOUSE4D, 0),
+        (0x094, ToolClass.MOUSE4D, 0),
+        (0x007, ToolClass.MOUSE2D, 0),
+        (0x096, ToolClass.LENS, 0),
+        (0x812, ToolClass.PENCIL, 0),
+        (0x032, ToolClass.BRUSH, 0),
+        (0xD12, ToolClass.AIRBRUSH, 0),
+        (0x0FA, ToolClass.ERASER, 0),
+        (0x123, ToolClass.PEN, Flag.UNKNOWN_TOOL),
         (0x12D, ToolClass.ERASER, Flag.UNKNOWN_TOOL),
         (0x30852, ToolClass.PEN, Flag.UNKNOWN_TOOL | Flag.ID_HIGH_BITS),
     ],
@@ -251,11 +258,32 @@ def test_decode_many_matches_decode(make_decoder):
 # d[1] values of the packet table (PROTOCOL.md section 3), both channels.
 PACKET_D1 = sorted(
     {0xC0, 0xC1, 0xC2, 0xC3, 0x80, 0x81, 0x20, 0x21}
-    | set(range(0xA0, 0xA8)) | set(range(0xE0, 0xE8))
+    | set(range(0xA0, 0xA8))
+    | set(range(0xE0, 0xE8))
     | {0xE8, 0xE9, 0xEA, 0xEB, 0xF0, 0xF1, 0xF4, 0xF5, 0xA8, 0xAA, 0xB0, 0xB4, 0xEC, 0xEE, 0xF2, 0xF6, 0xF8, 0xFE}
 )
-TOOL_IDS = [0x822, 0x82A, 0x852, 0x85A, 0x842, 0x812, 0x012, 0x832, 0x022, 0x912, 0xD12, 0x112, 0x0FA, 0x094,
-            0x09C, 0x007, 0x096, 0x123, 0x000, 0xFFFFF]
+TOOL_IDS = [
+    0x822,
+    0x82A,
+    0x852,
+    0x85A,
+    0x842,
+    0x812,
+    0x012,
+    0x832,
+    0x022,
+    0x912,
+    0xD12,
+    0x112,
+    0x0FA,
+    0x094,
+    0x09C,
+    0x007,
+    0x096,
+    0x123,
+    0x000,
+    0xFFFFF,
+]
 
 random_bytes = st.binary(min_size=0, max_size=16)
 packet = st.builds(
@@ -264,8 +292,9 @@ packet = st.builds(
     st.sampled_from(PACKET_D1) | st.integers(0, 255),
     st.binary(min_size=8, max_size=8),
 )
-enter_packet = st.builds(lambda ch, tid, ser: _enter(ch, tid, ser), st.integers(0, 1), st.sampled_from(TOOL_IDS),
-                         st.integers(0, 2**32 - 1))
+enter_packet = st.builds(
+    lambda ch, tid, ser: _enter(ch, tid, ser), st.integers(0, 1), st.sampled_from(TOOL_IDS), st.integers(0, 2**32 - 1)
+)
 boot_mouse = st.builds(lambda rest: b"\x01" + rest, st.binary(min_size=4, max_size=4))
 report = st.one_of(packet, packet, packet, enter_packet, random_bytes, boot_mouse)
 feature5 = st.builds(lambda rest: b"\x05" + rest, st.binary(min_size=0, max_size=9)) | random_bytes

@@ -22,7 +22,7 @@ def python_parse(text, first_line=1):
     times, rows, lengths = [], [], []
     consumed = 0
     pos = 0
-    for i, line in enumerate(text.split(b"\n")[:-1]):  # complete lines only
+    for line in text.split(b"\n")[:-1]:  # complete lines only
         s = line.decode()
         if s.strip() == "" or s.startswith("#"):
             pass
@@ -52,16 +52,26 @@ def event_line(t_us, data, padded, upper, spaces):
 
 
 line_st = st.one_of(
-    st.tuples(st.just("E"), st.integers(0, 5_000_000), st.binary(min_size=0, max_size=64), st.booleans(),
-              st.booleans(), st.integers(1, 2), st.booleans()),
+    st.tuples(
+        st.just("E"),
+        st.integers(0, 5_000_000),
+        st.binary(min_size=0, max_size=64),
+        st.booleans(),
+        st.booleans(),
+        st.integers(1, 2),
+        st.booleans(),
+    ),
     st.tuples(st.just("#"), st.text(st.characters(min_codepoint=32, max_codepoint=126), max_size=30)),
     st.tuples(st.just("blank"), st.sampled_from(["", "  ", "\t"])),
 )
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(line_st, max_size=40), st.sampled_from(["", "D: 0\n", "E: 1.0000", "R: 3 01 02 03\n"]),
-       st.integers(1, 10_000))
+@given(
+    st.lists(line_st, max_size=40),
+    st.sampled_from(["", "D: 0\n", "E: 1.0000", "R: 3 01 02 03\n"]),
+    st.integers(1, 10_000),
+)
 def test_matches_python_parse_on_generated_text(lines, tail, first_line):
     out, t = [], 0
     for spec in lines:

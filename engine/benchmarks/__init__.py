@@ -53,8 +53,9 @@ def run_one(module: str, quick: bool) -> tuple[Any, dict[str, Any]]:
     return mod, mod.run(quick)
 
 
-def run_all(quick: bool = False, names: Iterable[str] | None = None,
-            progress: Callable[[int, int, str], None] | None = None) -> dict[str, dict[str, Any]]:
+def run_all(
+    quick: bool = False, names: Iterable[str] | None = None, progress: Callable[[int, int, str], None] | None = None
+) -> dict[str, dict[str, Any]]:
     """Run the selected benchmarks; ``{short name: result}``.  Errors propagate."""
     modules = select(names)
     results = {}

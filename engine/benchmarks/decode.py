@@ -167,7 +167,8 @@ def run(quick: bool = False) -> dict[str, Any]:
         rates["native"] = n / _best(lambda: intuos.Decoder().decode_array(reports, lengths, times), repeats)
         whole_out = np.empty(n + n // 32 + 2, ref.dtype)
         rates["native_out"] = n / _best(
-            lambda: intuos.Decoder().decode_array(reports, lengths, times, out=whole_out), repeats)
+            lambda: intuos.Decoder().decode_array(reports, lengths, times, out=whole_out), repeats
+        )
 
         def chunks(out: np.ndarray | None) -> Callable[[], None]:
             def go() -> None:

@@ -73,7 +73,9 @@ def run(quick: bool = False) -> dict[str, Any]:
     t0 = time.perf_counter()
     python_parse(py_text)
     rates["python"] = n_py / (time.perf_counter() - t0)
-    notes = [f"{n} E: lines ({len(text) / 1e6:.1f} MB; {n_py} for plain Python); native in {CHUNK_BYTES >> 20} MiB chunks"]
+    notes = [
+        f"{n} E: lines ({len(text) / 1e6:.1f} MB; {n_py} for plain Python); native in {CHUNK_BYTES >> 20} MiB chunks"
+    ]
     intuos = _native()
     if intuos is not None:
         best = float("inf")
@@ -100,9 +102,15 @@ def run(quick: bool = False) -> dict[str, Any]:
     targets = {"native_ge_1M_reports_per_s": rates["native"] >= 1e6} if "native" in rates else {}
     if targets:
         notes.append("targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items()))
-    return {"name": "hidrecord", "title": "hid-recorder E: lines parsed per second", "columns":
-            ["parser", "reports/s", "x python"], "rows": rows, "reports_per_s": rates, "targets": targets,
-            "notes": notes}
+    return {
+        "name": "hidrecord",
+        "title": "hid-recorder E: lines parsed per second",
+        "columns": ["parser", "reports/s", "x python"],
+        "rows": rows,
+        "reports_per_s": rates,
+        "targets": targets,
+        "notes": notes,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -78,9 +78,15 @@ def _two_threads(intuos: Any, n: int, *, wait: bool, rate: float = 0.0) -> dict[
     st = ring.stats()
     if received != res["pushed"] or received + st["dropped"] != n or not in_order:
         raise AssertionError(f"ring benchmark lost track: received {received}, stats {st}, producer {res}")
-    return {"samples": n, "received": received, "dropped": st["dropped"], "seconds": seconds,
-            "rate": received / seconds, "producer_rate": n / res["seconds"] if res["seconds"] else 0.0,
-            "high_water": st["high_water"]}
+    return {
+        "samples": n,
+        "received": received,
+        "dropped": st["dropped"],
+        "seconds": seconds,
+        "rate": received / seconds,
+        "producer_rate": n / res["seconds"] if res["seconds"] else 0.0,
+        "high_water": st["high_water"],
+    }
 
 
 def _same_thread(intuos: Any, n: int) -> dict[str, Any]:
@@ -93,8 +99,15 @@ def _same_thread(intuos: Any, n: int) -> dict[str, Any]:
         ring.push(batch)
         moved += ring.drain_into(out)
     seconds = time.perf_counter() - t0
-    return {"samples": moved, "received": moved, "dropped": ring.stats()["dropped"], "seconds": seconds,
-            "rate": moved / seconds, "producer_rate": moved / seconds, "high_water": ring.stats()["high_water"]}
+    return {
+        "samples": moved,
+        "received": moved,
+        "dropped": ring.stats()["dropped"],
+        "seconds": seconds,
+        "rate": moved / seconds,
+        "producer_rate": moved / seconds,
+        "high_water": ring.stats()["high_water"],
+    }
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -102,25 +115,39 @@ def run(quick: bool = False) -> dict[str, Any]:
     intuos = _native()
     columns = ["configuration", "samples", "received/s", "offered/s", "dropped", "high water"]
     if intuos is None:
-        return {"name": "ring", "title": "ring: samples/s", "columns": columns, "rows": [],
-                "samples_per_s": {}, "targets": {},
-                "notes": ["native extension not in use (not built, or PENWALK_PUREPYTHON=1): skipped"]}
+        return {
+            "name": "ring",
+            "title": "ring: samples/s",
+            "columns": columns,
+            "rows": [],
+            "samples_per_s": {},
+            "targets": {},
+            "notes": ["native extension not in use (not built, or PENWALK_PUREPYTHON=1): skipped"],
+        }
     n = 2_000_000 if quick else 20_000_000
     runs = {
         "same_thread": ("same thread, push then drain", _same_thread(intuos, n)),
         "threads_wait": ("two threads, producer waits", _two_threads(intuos, n, wait=True)),
         "threads_flat_out": ("two threads, flat out (drops)", _two_threads(intuos, n, wait=False)),
-        "threads_paced": (f"two threads, paced at {PACED_RATE / 1e6:g} M/s",
-                          _two_threads(intuos, n // 2, wait=False, rate=PACED_RATE)),
+        "threads_paced": (
+            f"two threads, paced at {PACED_RATE / 1e6:g} M/s",
+            _two_threads(intuos, n // 2, wait=False, rate=PACED_RATE),
+        ),
     }
-    rows = [[label, r["samples"], r["rate"], r["producer_rate"], r["dropped"], r["high_water"]]
-            for label, r in runs.values()]
+    rows = [
+        [label, r["samples"], r["rate"], r["producer_rate"], r["dropped"], r["high_water"]]
+        for label, r in runs.values()
+    ]
     paced = runs["threads_paced"][1]
-    targets = {"ring_10M_per_s_zero_loss": paced["producer_rate"] >= TARGET_RATE and paced["dropped"] == 0,
-               "producer_waits_ge_10M_per_s": runs["threads_wait"][1]["rate"] >= 1e7}
-    notes = [f"ring of {RING_CAPACITY} samples, drained in batches of {DRAIN_BATCH}; one sample per push",
-             "received/s: samples drained / consumer wall time (incl. thread start); offered/s: producer's own clock",
-             "targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items())]
+    targets = {
+        "ring_10M_per_s_zero_loss": paced["producer_rate"] >= TARGET_RATE and paced["dropped"] == 0,
+        "producer_waits_ge_10M_per_s": runs["threads_wait"][1]["rate"] >= 1e7,
+    }
+    notes = [
+        f"ring of {RING_CAPACITY} samples, drained in batches of {DRAIN_BATCH}; one sample per push",
+        "received/s: samples drained / consumer wall time (incl. thread start); offered/s: producer's own clock",
+        "targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items()),
+    ]
     return {
         "name": "ring",
         "title": "ring: producer thread -> consumer drain",

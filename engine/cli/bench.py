@@ -28,9 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``penwalk bench``."""
     parser.add_argument("--json", action="store_true", help="print the figures as JSON instead of tables")
     parser.add_argument("--quick", action="store_true", help="smaller inputs, fewer repeats (a rough check)")
-    parser.add_argument("--only", action="append", metavar="NAME",
-                        help="run only this benchmark (repeatable): "
-                             + ", ".join(benchmarks.short_name(m) for m in benchmarks.BENCHMARKS))
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="NAME",
+        help="run only this benchmark (repeatable): "
+        + ", ".join(benchmarks.short_name(m) for m in benchmarks.BENCHMARKS),
+    )
     try:
         from ..devicebench import add_device_arguments
     except ImportError:  # the device bench is optional
