@@ -93,5 +93,7 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> TakeConfig:
 
 
 def display_available() -> bool:
-    """True when a window can be shown on a real screen."""
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    """True when a window can be shown on a real screen (PENWALK_HEADLESS=1 forces no)."""
+    from ..view.glsetup import want_headless  # pure: does not import pyglet
+
+    return not want_headless()
