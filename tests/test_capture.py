@@ -440,3 +440,48 @@ def test_writer_into_an_open_file_leaves_it_open():
     with CaptureWriter(buf, b"\x05", "t", 3, 0x56A, 0x43) as w:
         w.write(7, b"\x02\x80")
     assert not buf.closed and buf.getvalue().endswith(b"E: 0.000000 2 02 80\n")
+
+
+# -- hand-made fixtures ------------------------------------------------------------------
+
+
+@BOTH_APIS
+def test_section9_fixture_decodes_to_the_protocol_vectors(read):
+    path = FIXTURES / "section9-vectors.hid"
+    header = capture.read_header(path)
+    assert header.descriptor == intuos2_descriptor() and header.name == "Tablet XD-0912-U"
+    events = read(path)
+    assert [t for t, _ in events] == [i * 5_000_000 for i in range(10)]
+    dec = ReferenceDecoder()
+    recs = [rec for t, r in events for rec in dec.decode(r, t)]
+    labels = [penwalk.Kind(int(r["kind"])).label for r in recs]
+    assert labels == ["enter", "pen", "pen", "enter", "pen", "pen", "exit", "exit", "enter", "airbrush"]
+    assert [int(recs[4][f]) for f in ("channel", "serial", "pressure", "buttons")] == [1, 0x9ABCDEF1, 512, 0]
+    assert int(recs[5]["buttons"]) == penwalk.Button.LOWER
+    assert [int(recs[9][f]) for f in ("x", "y", "wheel", "tilt_x", "tilt_y", "distance")] == [15240, 12030, 701, 15,
+                                                                                               -7, 5]  # fmt: skip
+
+
+@BOTH_APIS
+def test_hidtools_fixture_with_boot_mouse_and_missed_enter(read):
+    path = FIXTURES / "hidtools-two-pens.hid"
+    assert capture.read_header(path).phys == "usb-0000:00:14.0-2/input0"
+    events = read(path)
+    assert [len(r) for _, r in events] == [5] + [10] * 8
+    assert events[1][0] == 1_200_000_000 and events[-1][0] == 1_235_000_000
+    dec = ReferenceDecoder()
+    recs = [rec for t, r in events for rec in dec.decode(r, t)]
+    labels = [penwalk.Kind(int(r["kind"])).label for r in recs]
+    assert labels == ["enter", "pen", "enter", "pen", "pen", "exit", "exit"]
+    stats = dec.stats
+    assert (stats["err_boot_mouse"], stats["err_no_tool"], stats["feature5_requests"]) == (1, 1, 1)
+    assert [int(r["serial"]) for r in recs[-2:]] == [0x9ABCDEF1, 0x12345678]
+
+
+def test_truncated_take_fixture():
+    path = FIXTURES / "truncated-take.hid"
+    for read in (events_line_api, events_array_api, events_array_api_python):
+        with pytest.raises(CaptureFormatError, match="truncated last line") as info:
+            read(path)
+        assert info.value.line == len(path.read_bytes().splitlines())
+        assert len(read(path, allow_truncated_tail=True)) == 9
