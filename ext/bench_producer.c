@@ -5,6 +5,7 @@
 #include "bench_producer.h"
 
 #include <sched.h>
+#include <signal.h>
 #include <string.h>
 #include <time.h>
 
@@ -19,6 +20,9 @@ static void *producer_main(void *arg)
 {
     struct pw_bench_producer *p = arg;
     struct pen_sample s;
+    sigset_t all; /* signals belong to Python's main thread */
+    sigfillset(&all);
+    pthread_sigmask(SIG_BLOCK, &all, NULL);
     uint64_t pushed = 0, dropped = 0;
     p->t_start_ns = now_ns();
     double ns_per_sample = p->rate > 0 ? 1e9 / p->rate : 0;

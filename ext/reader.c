@@ -13,6 +13,7 @@
 #include <errno.h>
 #include <linux/hidraw.h>
 #include <poll.h>
+#include <signal.h>
 #include <string.h>
 #include <sys/eventfd.h>
 #include <sys/ioctl.h>
@@ -179,6 +180,10 @@ static void *reader_main(void *arg)
 {
     struct pw_reader *r = arg;
     uint8_t buf[PW_READ_BUFFER];
+    /* Signals (Ctrl-C) belong to Python's main thread, never to this one. */
+    sigset_t all;
+    sigfillset(&all);
+    pthread_sigmask(SIG_BLOCK, &all, NULL);
     struct pollfd pfd[2] = {{.fd = r->fd, .events = POLLIN}, {.fd = r->ctl_fd, .events = POLLIN}};
     if (apply_mailbox(r)) /* a reply injected before start */
         wake_consumer(r);

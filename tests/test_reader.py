@@ -247,3 +247,45 @@ def test_inject_before_start_is_applied_at_start(pair):
     with reader:
         rec, _ = collect(reader, ring, 1)
     assert rec["kind"].tolist() == [Kind.ENTER] and int(rec["channel"][0]) == 0
+
+
+def _reader_reports():
+    from hypothesis import strategies as st
+
+    # Any non-empty report (an empty SOCK_SEQPACKET message reads as EOF; hidraw never
+    # returns one), biased toward the packet table as in tests/test_decoder.py.
+    d1 = st.sampled_from([0xC2, 0xC3, 0x80, 0x81, 0x20, 0xE0, 0xE1, 0xE3, 0xE5, 0xE8, 0xEB, 0xF0, 0xF5, 0xA1, 0x55])
+    packet = st.builds(lambda rid, a, rest: bytes([rid, a]) + rest, st.sampled_from([2, 2, 2, 2, 1, 7]), d1,
+                       st.binary(min_size=8, max_size=8))
+    return st.lists(st.one_of(packet, packet, st.binary(min_size=1, max_size=12)), min_size=1, max_size=40)
+
+
+def test_reader_output_equals_reference_on_random_streams():
+    from hypothesis import HealthCheck, given, settings
+
+    @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(_reader_reports())
+    def check(reports):
+        ref = ReferenceDecoder()
+        expected = ref.decode_many(reports, [0] * len(reports))
+        a, b = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        try:
+            ring = _intuos.Ring(256)
+            with _intuos.Reader(a.fileno(), ring) as reader:
+                for r in reports:
+                    b.send(r)
+                deadline = time.monotonic() + WAIT_S
+                while reader.stats()["reads"] < len(reports) and time.monotonic() < deadline:
+                    time.sleep(0.0005)
+                st = reader.stats()
+            got = ring.drain()
+        finally:
+            a.close()
+            b.close()
+        assert st["reads"] == len(reports)
+        for name in SAMPLE_DTYPE.names:
+            if name != "t_ns":
+                assert got[name].tolist() == expected[name].tolist(), name
+        assert {k: st["decoder_" + k] for k in ref.stats} == ref.stats
+
+    check()
