@@ -412,7 +412,7 @@ class _Track:
 
 
 def _check_params(path: str, steps: int, scale: float, report_rate: float, slide_threshold_mm: float,
-                  press_on: float, press_off: float) -> None:  # fmt: skip
+                  press_on: float, press_off: float, usb_poll_ms: float) -> None:  # fmt: skip
     if path not in PATHS:
         raise ParameterError(f"unknown path {path!r}; choose one of {', '.join(PATHS)}")
     if int(steps) != steps or steps < 1:
@@ -421,6 +421,12 @@ def _check_params(path: str, steps: int, scale: float, report_rate: float, slide
         raise ParameterError(f"scale must be positive, not {scale!r}")
     if not 10.0 <= report_rate <= 1000.0:
         raise ParameterError(f"report_rate must be between 10 and 1000 reports/s, not {report_rate!r}")
+    if usb_poll_ms < 0 or (usb_poll_ms > 0 and 1000.0 / report_rate < usb_poll_ms):
+        # An interrupt endpoint delivers at most one packet per poll: the device cannot outrun the host.
+        raise ParameterError(
+            f"report_rate {report_rate:g}/s is faster than one report per {usb_poll_ms:g} ms poll; "
+            "lower it or set usb_poll_ms=0"
+        )
     if not slide_threshold_mm > 0:
         raise ParameterError(f"slide_threshold_mm must be positive, not {slide_threshold_mm!r}")
     if not 0 < press_off <= press_on <= 0.6:
@@ -597,7 +603,7 @@ def simulate_walk(
     Raises:
         ParameterError: an invalid argument, or a walk that would leave the tablet.
     """
-    _check_params(path, steps, scale, report_rate, slide_threshold_mm, press_on, press_off)
+    _check_params(path, steps, scale, report_rate, slide_threshold_mm, press_on, press_off, usb_poll_ms)
     try:
         spec = tablet_by_model(tablet_model)
     except KeyError:
@@ -760,6 +766,8 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
 
     # Whole microseconds, the resolution of the capture format, so a written capture reads back exactly.
     t_ns_all = np.rint((arrival - a_first) * 1e6).astype(np.int64) * 1000
+    if len(used) > 1 and not (np.diff(t_ns_all[used]) > 0).all():
+        raise AssertionError("internal: simulated arrival times are not strictly increasing")
     events: dict[int, bytes] = {}
     paths: dict[int, np.ndarray] = {}
     serial_of = {foot: tracks[foot].serial for foot in feet}

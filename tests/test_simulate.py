@@ -397,6 +397,8 @@ def test_options_change_the_walk():
     assert 10 < big[0]["y_mm"] - big[1]["y_mm"] < 14
     late = simulate_walk("straight", 4, 0, press_on=0.3, press_off=0.2).truth["footprints"]
     assert all(a["start"] > b["start"] and a["end"] < b["end"] for a, b in zip(late, fast, strict=False))
+    fast_tablet = simulate_walk("straight", 4, 0, report_rate=1000, usb_poll_ms=0)
+    assert len(fast_tablet.events) > 4 * len(walk_and_records("straight", 4, 0)[1])
     half = simulate_walk("straight", 4, 0, report_rate=100)
     _, rec = walk_and_records("straight", 4, 0)
     assert len(half.events) < 0.6 * len(rec)
@@ -415,6 +417,7 @@ def test_options_change_the_walk():
         ({"start": (400.0, 10.0)}, "outside"),
         ({"path": "curve", "start": (20.0, 20.0)}, "leaves the"),
         ({"report_rate": 5}, "report_rate"),
+        ({"report_rate": 400}, "faster than one report per 4 ms poll"),
     ],
 )
 def test_invalid_parameters_are_clear_errors(kwargs, match):
