@@ -39,7 +39,10 @@ What the simulation models, and why:
   anchor), leans toward the toes (tilt magnitude 25-40 units, +-1.5 units of noise),
   swings to its next footprint on a hover arc (apex 3-7 mm: visible in the distance
   field), and now and then lifts high above the proximity height between steps (exit
-  and enter packets).  After its last footprint it rises out of range.
+  and enter packets).  After its last footprint it rises out of range.  In walks of
+  six or more steps the animator pauses once, after a left footprint mid-walk,
+  lifting both pens out of range for about a second; the right pen comes back first,
+  takes channel 0, and the pens have swapped channels (``pause=False`` turns it off).
 * **Heading and tilt** (SPEC 3): heading 0 = toes toward the tablet's top edge
   (-y), positive counterclockwise seen from above; the pen top leans toward the toes,
   so tilt (x, y) ~ (-sin h, cos h) x magnitude.  Toes turn out by 4 degrees.
