@@ -20,9 +20,6 @@ static void *producer_main(void *arg)
 {
     struct pw_bench_producer *p = arg;
     struct pen_sample s;
-    sigset_t all; /* signals belong to Python's main thread */
-    sigfillset(&all);
-    pthread_sigmask(SIG_BLOCK, &all, NULL);
     uint64_t pushed = 0, dropped = 0;
     p->t_start_ns = now_ns();
     double ns_per_sample = p->rate > 0 ? 1e9 / p->rate : 0;
@@ -64,7 +61,11 @@ int pw_bench_producer_start(struct pw_bench_producer *p, struct pw_ring *ring, u
     atomic_init(&p->done, 0);
     atomic_init(&p->pushed, 0);
     atomic_init(&p->dropped, 0);
+    sigset_t all, old; /* the thread starts with every signal blocked: they are Python's */
+    sigfillset(&all);
+    pthread_sigmask(SIG_BLOCK, &all, &old);
     int rc = pthread_create(&p->thread, NULL, producer_main, p);
+    pthread_sigmask(SIG_SETMASK, &old, NULL);
     if (rc == 0)
         p->started = 1;
     return rc;

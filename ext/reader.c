@@ -180,10 +180,6 @@ static void *reader_main(void *arg)
 {
     struct pw_reader *r = arg;
     uint8_t buf[PW_READ_BUFFER];
-    /* Signals (Ctrl-C) belong to Python's main thread, never to this one. */
-    sigset_t all;
-    sigfillset(&all);
-    pthread_sigmask(SIG_BLOCK, &all, NULL);
     struct pollfd pfd[2] = {{.fd = r->fd, .events = POLLIN}, {.fd = r->ctl_fd, .events = POLLIN}};
     if (apply_mailbox(r)) /* a reply injected before start */
         wake_consumer(r);
@@ -233,7 +229,13 @@ int pw_reader_start(struct pw_reader *r)
     int expected = PW_READER_IDLE;
     if (r->thread_started || !atomic_compare_exchange_strong(&r->state, &expected, PW_READER_RUNNING))
         return EINVAL;
+    /* Signals (Ctrl-C) belong to Python's main thread: the new thread starts with
+     * all of them blocked (it inherits this mask), so poll() is never interrupted. */
+    sigset_t all, old;
+    sigfillset(&all);
+    pthread_sigmask(SIG_BLOCK, &all, &old);
     int rc = pthread_create(&r->thread, NULL, reader_main, r);
+    pthread_sigmask(SIG_SETMASK, &old, NULL);
     if (rc != 0) {
         atomic_store(&r->state, PW_READER_IDLE);
         return rc;
