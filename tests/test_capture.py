@@ -317,11 +317,16 @@ AGREEMENT_CHUNKS = [
 ] + [(HEADER + _many_events(50)).encode()[i:] for i in (len(HEADER), len(HEADER) + 17)]
 
 
-@pytest.mark.skipif(not capture.NATIVE_PARSER, reason="extension without parse_hidrecord_events")
+try:  # the extension's parser, even when PENWALK_PUREPYTHON=1 keeps capture.py from using it
+    from penwalk._intuos import parse_hidrecord_events as native_parser
+except (ImportError, AttributeError):
+    native_parser = None
+
+
+@pytest.mark.skipif(native_parser is None, reason="extension not built, or built without parse_hidrecord_events")
 @pytest.mark.parametrize("chunk", AGREEMENT_CHUNKS)
 def test_native_block_parser_agrees_with_python(chunk):
-    from penwalk._intuos import parse_hidrecord_events as native
-
+    native = native_parser
     py = parse_hidrecord_events(chunk, 7)
     nat = native(chunk, 7)
     for a, b in zip(py[:3], nat[:3], strict=True):
