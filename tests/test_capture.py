@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import penwalk
 from penwalk import capture
@@ -490,3 +492,33 @@ def test_truncated_take_fixture():
             read(path)
         assert info.value.line == len(path.read_bytes().splitlines())
         assert len(read(path, allow_truncated_tail=True)) == 9
+
+
+_TOKENS = ["E:", " ", "  ", "\t", "0", "1", "12", "000001", ".", ".000000", ".005000", ".00500", "10", "2", "65",
+           "02", "e0", "C2", "zz", "0", "\r", "#", "D: 0", "R: 1 05", "x"]  # fmt: skip
+
+
+@pytest.mark.skipif(native_parser is None, reason="extension not built, or built without parse_hidrecord_events")
+@settings(max_examples=400, deadline=None)
+@given(
+    st.lists(
+        st.one_of(
+            st.lists(st.sampled_from(_TOKENS), max_size=14).map("".join),
+            st.builds(
+                lambda t, n: f"E: {t // 10**6}.{t % 10**6:06d} {n} " + " ".join(["a5"] * n),
+                st.integers(0, 10**8),
+                st.integers(0, 12),
+            ),  # fmt: skip
+        ),
+        max_size=12,
+    ),
+    st.booleans(),
+    st.integers(1, 10**6),
+)
+def test_native_and_python_block_parsers_agree_on_random_lines(lines, final_newline, first_line):
+    chunk = "\n".join(lines).encode() + (b"\n" if final_newline else b"")
+    py = parse_hidrecord_events(chunk, first_line)
+    nat = native_parser(chunk, first_line)
+    for a, b in zip(py[:3], nat[:3], strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert (py[3], py[4]) == (nat[3], None if nat[4] is None else (int(nat[4][0]), str(nat[4][1])))
