@@ -106,7 +106,7 @@ class TakeSession(EventDispatcher):
         self.now = 0.0
         self.dropped = 0
         self._frames: list[np.ndarray] = []
-        self._rates: dict[int, deque[float]] = {}
+        self._rates: dict[int, np.ndarray] = {}
         self._latency_ms: deque[float] = deque(maxlen=2000)
         self.on_save: Callable[[], None] | None = None
 
@@ -155,17 +155,21 @@ class TakeSession(EventDispatcher):
         self.raise_deferred()
 
     def _count_rates(self, batch: np.ndarray) -> None:
+        """Keep, per pen, the stamps of its data reports of the last RATE_WINDOW_S seconds."""
         data = batch[batch["kind"] >= Kind.PEN]
         if not len(data):
             return
-        t = data["t_ns"] / 1e9
-        for serial in np.unique(data["serial"]):
-            q = self._rates.setdefault(int(serial), deque())
-            q.extend(t[data["serial"] == serial].tolist())
-        horizon = t[-1] - RATE_WINDOW_S
-        for q in self._rates.values():
-            while q and q[0] < horizon:
-                q.popleft()
+        t = data["t_ns"]
+        horizon = int(t[-1]) - int(RATE_WINDOW_S * 1e9)
+        serials = data["serial"]
+        for serial in np.unique(serials):
+            mine = t[serials == serial]
+            old = self._rates.get(int(serial))
+            joined = mine if old is None else np.concatenate((old, mine))
+            self._rates[int(serial)] = joined[np.searchsorted(joined, horizon, side="right"):]
+        for key, stamps in self._rates.items():
+            if len(stamps) and stamps[-1] <= horizon:
+                self._rates[key] = stamps[:0]
 
     def finish(self) -> None:
         """Close open contacts at the end of the take."""

@@ -110,13 +110,13 @@ class StrideChecker:
         ``fp`` may already be in the take or not yet; footprints touching down at the
         same instant as ``fp`` count as before it.
         """
-        best: Footprint | None = None
-        for other in take.footprints:
+        # Takes hold footprints in start-time order (the segmenter commits them so), so the
+        # newest candidate is found walking back from the end: O(1) per step, not O(n).
+        for other in reversed(take.footprints):
             if other is fp or other.foot == fp.foot or other.start > fp.start:
                 continue
-            if best is None or other.start >= best.start:
-                best = other
-        return best
+            return other
+        return None
 
     def measure(self, take: Take, fp: Footprint) -> tuple[float, Footprint] | None:
         """The step length of ``fp`` in world metres and the footprint it is measured from."""
