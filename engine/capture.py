@@ -197,7 +197,7 @@ def _is_skipped(text: bytes) -> bool:
 
 
 def parse_hidrecord_events(
-    chunk: bytes, first_line: int
+    chunk: bytes | bytearray | memoryview | str, first_line: int = 1
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, tuple[int, str] | None]:
     """Parse the complete ``E:`` / ``#`` / blank lines at the start of ``chunk``.
 
@@ -207,7 +207,7 @@ def parse_hidrecord_events(
     Times must not decrease within the chunk.
 
     Args:
-        chunk: bytes of the capture, starting at the beginning of a line.
+        chunk: bytes of the capture (or ASCII text), starting at the beginning of a line.
         first_line: the 1-based line number of the chunk's first line.
 
     Returns:
@@ -217,7 +217,7 @@ def parse_hidrecord_events(
         consumed, and ``(line, reason)`` for a malformed line (``consumed`` then
         stops before it) or None.
     """
-    chunk = bytes(chunk)
+    chunk = chunk.encode("utf-8") if isinstance(chunk, str) else bytes(chunk)
     times: list[int] = []
     rows: list[bytes] = []
     lengths: list[int] = []

@@ -92,6 +92,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
@@ -849,7 +850,8 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
 
 
 def _truth_footprints(contacts: list[_Contact], paths: dict[int, np.ndarray], serial_of: dict[str, int],
-                      capture_time, press_on: float, press_off: float, threshold: float) -> list[dict]:  # fmt: skip
+                      capture_time: Callable[[float], float], press_on: float, press_off: float,
+                      threshold: float) -> list[dict]:  # fmt: skip
     """The footprints the slide rule gives on the noise-free path (see the module docstring)."""
     out = []
     seconds = {serial: table["t_ns"] / 1e9 for serial, table in paths.items()}

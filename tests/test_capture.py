@@ -296,6 +296,14 @@ def test_block_parser_reports_absolute_line_and_consumes_up_to_it():
     assert chunk[consumed:].startswith(b"E: 0.5")
 
 
+def test_block_parser_takes_text_and_counts_from_line_1():
+    times, _, lengths, consumed, error = parse_hidrecord_events("E: 0.000001 1 02\nE: 0.0 1 02\n")
+    assert times.tolist() == [1000] and lengths.tolist() == [1] and consumed == 17
+    assert error == (2, "bad timestamp (usec must be 6 digits)")
+    if native_parser is not None:
+        assert native_parser("E: 0.000001 1 02\nE: 0.0 1 02\n")[3:] == (consumed, error)
+
+
 def test_block_parser_returns_empty_arrays_of_the_right_shape():
     times, reports, lengths, consumed, error = parse_hidrecord_events(b"R: 1 05\n", 1)
     assert (times.shape, reports.shape, lengths.shape, consumed, error) == ((0,), (0, 64), (0,), 0, None)
