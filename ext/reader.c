@@ -290,7 +290,10 @@ int pw_reader_inject_feature5(struct pw_reader *r, const uint8_t *reply, size_t 
 {
     if (len > PW_MAILBOX_SIZE)
         return -EINVAL;
-    if (atomic_load_explicit(&r->mailbox_state, memory_order_acquire) != PW_MAILBOX_EMPTY)
+    /* Claim the slot (EMPTY -> FILLING) so two control threads cannot both write it. */
+    int expected = PW_MAILBOX_EMPTY;
+    if (!atomic_compare_exchange_strong_explicit(&r->mailbox_state, &expected, PW_MAILBOX_FILLING,
+                                                 memory_order_acquire, memory_order_relaxed))
         return -EBUSY;
     memcpy(r->mailbox, reply, len);
     r->mailbox_len = len;

@@ -28,7 +28,7 @@ enum pw_reader_state {
 };
 
 /* Mailbox states: one GET_FEATURE 5 reply handed in from another thread. */
-enum pw_mailbox { PW_MAILBOX_EMPTY = 0, PW_MAILBOX_FULL = 1 };
+enum pw_mailbox { PW_MAILBOX_EMPTY = 0, PW_MAILBOX_FULL = 1, PW_MAILBOX_FILLING = 2 };
 
 #define PW_MAILBOX_SIZE 64
 #define PW_READ_BUFFER 4096 /* larger than any HID report (kernel HID_MAX_BUFFER_SIZE) */
@@ -64,8 +64,8 @@ struct pw_reader {
     _Atomic unsigned feature5_wanted; /* channels waiting for a reply (OR by reader, exchange by Python) */
     _Atomic int mode_lost_flag;       /* reader sets 1 on a boot-mouse report; Python exchanges to 0 */
 
-    /* Single-slot mailbox: the control thread writes mailbox/mailbox_len/mailbox_t_ns
-     * only while state is EMPTY, then stores FULL (release); the reader loads FULL
+    /* Single-slot mailbox: a control thread claims it EMPTY -> FILLING (CAS, acquire),
+     * writes mailbox/mailbox_len, then stores FULL (release); the reader loads FULL
      * (acquire), applies it, then stores EMPTY (release). */
     _Atomic int mailbox_state;
     uint8_t mailbox[PW_MAILBOX_SIZE];
