@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         metavar="NAME",
         help="run only this benchmark (repeatable): "
-        + ", ".join(benchmarks.short_name(m) for m in benchmarks.BENCHMARKS),
+        + ", ".join(benchmarks.short_name(m) for m in benchmarks.select()),
     )
     try:
         from ..devicebench import add_device_arguments
