@@ -92,7 +92,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
@@ -107,7 +107,7 @@ from .errors import ParameterError
 from .fileio import atomic_open, atomic_write_text
 from .tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
 
-PATHS: Final = ("straight", "curve", "turn", "slide", "run", "tour")
+PATHS: Final = ("straight", "curve", "turn", "slide", "run", "tour", "route")
 GRIP_PEN_ID: Final = 0x852  # Intuos2 grip pen XP-501E (PROTOCOL.md 5)
 PROXIMITY_HEIGHT_MM: Final = 10.0  # modelled reading height; above it the pen is out of proximity
 DISTANCE_MAX: Final = 31
@@ -152,6 +152,7 @@ _GAITS: Final = {
     "straight": _Gait(0.6, 0.6, 1.25),
     "curve": _Gait(0.6, 0.6, 1.25),
     "tour": _Gait(0.6, 0.6, 1.25),
+    "route": _Gait(0.6, 0.6, 1.25),
     "turn": _Gait(0.1, 0.7, 1.2),
     "slide": _Gait(0.45, 0.9, 1.3),
     "run": _Gait(1.1, 0.35, 0.6),
@@ -288,6 +289,49 @@ def _tour(spec: TabletSpec) -> _Loop:
         parts += [("arc", (r, 90.0)), ("line", straight)]
     parts += [("arc", (r, 90.0)), ("line", b - r)]
     return _Loop(np.array([cx + a, cy]), 0.0, parts)
+
+
+class _Polyline:
+    """A walk along waypoints (tablet mm), corners rounded, by arc length (``route`` path).
+
+    Chaikin corner cutting (four rounds) turns the waypoints into a smooth curve whose
+    tangent gives the heading, so turns are gradual like a person's; a route whose last
+    waypoint equals its first is a closed loop and is walked round and round.
+    """
+
+    def __init__(self, waypoints: Sequence[tuple[float, float]]) -> None:
+        pts = np.asarray(waypoints, float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+            raise ParameterError("route needs at least two (x_mm, y_mm) waypoints")
+        closed = len(pts) > 2 and np.allclose(pts[0], pts[-1])
+        for _ in range(4):
+            if closed:
+                ring = np.vstack([pts[:-1], pts[1:2]])
+                q = 0.75 * ring[:-1] + 0.25 * ring[1:]
+                r = 0.25 * ring[:-1] + 0.75 * ring[1:]
+                pts = np.empty((2 * len(q), 2))
+                pts[0::2], pts[1::2] = q, r
+                pts = np.vstack([pts, pts[:1]])
+            else:
+                q = 0.75 * pts[:-1] + 0.25 * pts[1:]
+                r = 0.25 * pts[:-1] + 0.75 * pts[1:]
+                mid = np.empty((2 * len(q), 2))
+                mid[0::2], mid[1::2] = q, r
+                pts = np.vstack([pts[:1], mid[1:-1], pts[-1:]])
+        seg = np.diff(pts, axis=0)
+        keep = np.hypot(seg[:, 0], seg[:, 1]) > 1e-9
+        self.points = np.vstack([pts[:1], pts[1:][keep]])
+        seg = np.diff(self.points, axis=0)
+        self.cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+        self.length = float(self.cum[-1])
+        self.closed = closed
+
+    def at(self, s: float) -> tuple[np.ndarray, float]:
+        s = s % self.length if self.closed else min(max(s, 0.0), self.length)
+        i = int(np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.points) - 2))
+        a, b = self.points[i], self.points[i + 1]
+        u = (s - self.cum[i]) / (self.cum[i + 1] - self.cum[i])
+        return a + (b - a) * u, _heading_of(b - a)
 
 
 def _circle(centre: np.ndarray, radius: float, heading: float) -> _Loop:
@@ -438,7 +482,8 @@ def _check_params(path: str, steps: int, scale: float, report_rate: float, slide
 
 
 def _centreline(path: str, steps: int, rng: np.random.Generator, spec: TabletSpec, start: np.ndarray | None,
-                heading: float, step_mm: float, extra_mm: float) -> list[tuple[np.ndarray, float]]:  # fmt: skip
+                heading: float, step_mm: float, extra_mm: float,
+                route: Sequence[tuple[float, float]] | None = None) -> list[tuple[np.ndarray, float]]:  # fmt: skip
     """Centre-of-body points and headings, one per footprint."""
     w, h = spec.width_mm, spec.height_mm
     centre = np.array([w / 2, h / 2])
@@ -447,6 +492,14 @@ def _centreline(path: str, steps: int, rng: np.random.Generator, spec: TabletSpe
     if steps > 1:  # uneven steps, but the walk's length as planned
         jitter[:-1] -= jitter[:-1].mean()
     lengths = step_mm * (1 + jitter)
+    if path == "route":
+        if route is None:
+            raise ParameterError("path 'route' needs route=[(x_mm, y_mm), ...] waypoints")
+        line = _Polyline(route)
+        offsets = np.concatenate([[0.0], np.cumsum(lengths[:-1])])
+        if not line.closed and offsets[-1] > line.length:
+            raise ParameterError(f"{steps} steps of {step_mm:.1f} mm do not fit the {line.length:.0f} mm route")
+        return [line.at(float(s)) for s in offsets]
     if path in ("curve", "tour", "run"):
         if path == "curve":
             radius = 0.38 * min(w, h)
@@ -579,6 +632,7 @@ def simulate_walk(
     high_lift_probability: float = 0.2,
     pause: bool = True,
     usb_poll_ms: float = 4.0,
+    route: Sequence[tuple[float, float]] | None = None,
 ) -> SimulatedWalk:
     """Simulate two pens walking ``steps`` footprints along ``path``.
 
@@ -603,6 +657,8 @@ def simulate_walk(
             for about a second after a left footprint in the middle; the right pen comes
             back first and so takes channel 0 (the pens swap channels).
         usb_poll_ms: host polling interval that quantizes arrival times (0: none).
+        route: waypoints in tablet mm for ``path="route"`` (first == last: a closed loop),
+            e.g. ``penwalk.view.plan.DEMO_ROUTE`` through the demo flat's doorways.
 
     Raises:
         ParameterError: an invalid argument, or a walk that would leave the tablet.
@@ -634,7 +690,7 @@ def simulate_walk(
     tracks = {foot: _Track(foot, serials[foot]) for foot in ("left", "right")}
 
     # Footprints along the centreline, alternating feet, left first.
-    points = _centreline(path, steps, rng, spec, start_arr, heading_deg, step_mm, slide_mm)
+    points = _centreline(path, steps, rng, spec, start_arr, heading_deg, step_mm, slide_mm, route)
     slip_max = min(2.5, 0.5 * slide_threshold_mm)
     t = 0.6  # the first pen's approach starts at 0
     contacts: list[_Contact] = []
