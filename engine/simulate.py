@@ -493,8 +493,10 @@ def _centreline(path: str, steps: int, rng: np.random.Generator, spec: TabletSpe
         jitter[:-1] -= jitter[:-1].mean()
     lengths = step_mm * (1 + jitter)
     if path == "route":
-        if route is None:
-            raise ParameterError("path 'route' needs route=[(x_mm, y_mm), ...] waypoints")
+        if route is None:  # default: a closed loop through the corners of a centred rectangle
+            a, b = 0.3 * w, 0.3 * h
+            cx, cy = centre
+            route = [(cx + a, cy), (cx + a, cy - b), (cx - a, cy - b), (cx - a, cy + b), (cx + a, cy + b), (cx + a, cy)]
         line = _Polyline(route)
         offsets = np.concatenate([[0.0], np.cumsum(lengths[:-1])])
         if not line.closed and offsets[-1] > line.length:
@@ -658,7 +660,8 @@ def simulate_walk(
             back first and so takes channel 0 (the pens swap channels).
         usb_poll_ms: host polling interval that quantizes arrival times (0: none).
         route: waypoints in tablet mm for ``path="route"`` (first == last: a closed loop),
-            e.g. ``penwalk.view.plan.DEMO_ROUTE`` through the demo flat's doorways.
+            e.g. ``penwalk.view.plan.DEMO_ROUTE`` through the demo flat's doorways; by
+            default a closed loop round a centred rectangle.
 
     Raises:
         ParameterError: an invalid argument, or a walk that would leave the tablet.

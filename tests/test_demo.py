@@ -67,10 +67,10 @@ def test_route_path_follows_its_waypoints():
         assert abs(((f["heading_deg"] + 90) + 180) % 360 - 180) < 8  # walking toward +x: heading -90
 
 
-def test_route_path_needs_waypoints():
+def test_route_path_checks_its_waypoints():
     from penwalk.errors import ParameterError
 
-    with pytest.raises(ParameterError, match="route"):
-        simulate_walk(path="route", steps=4)
+    with pytest.raises(ParameterError, match="two"):
+        simulate_walk(path="route", route=[(100.0, 100.0)], steps=4)
     with pytest.raises(ParameterError, match="do not fit"):
         simulate_walk(path="route", route=[(100.0, 100.0), (110.0, 100.0)], steps=8)
