@@ -39,6 +39,11 @@ appendix C "Interpolation"):
   time derivative ``dq/dt = (0, cos(h/2), 0, -sin(h/2)) / 2 * dh/dt`` as tangents.
   The player's quaternion then matches ``evaluate``'s heading to float32
   precision (components within 1e-6; about 3e-5 degrees).
+* **Sampled animations** (full-frame mode, ``penwalk.fullframe``: one key per
+  frame) are written with ``sampled=True``: LINEAR samplers holding each key's
+  position and heading quaternion, no tangents and no rotation sub-keys.  Between
+  two frames players interpolate linearly (spherical for the quaternions, spec
+  appendix C), which is the recorded motion at the frame rate.
 * Binary data are little-endian float32 (spec 3.6); animation inputs carry the
   min/max the spec requires; key times must stay strictly increasing in float32.
 """
@@ -184,13 +189,23 @@ def _check_times(name: str, path: str, times: list[float]) -> None:
             )
 
 
-def build_gltf(anim: Animation, *, buffer_uri: str | None = None) -> tuple[dict[str, Any], bytes]:
+def _sampled_rows(track: Track, path: str) -> tuple[list[float], list[tuple[float, ...]]]:
+    """Key times and values only (LINEAR samplers of a sampled animation)."""
+    times = [k.time_s for k in track.keys]
+    if path == "translation":
+        return times, [world_to_gltf(k.position) for k in track.keys]
+    return times, [heading_quaternion(k.heading_deg) for k in track.keys]
+
+
+def build_gltf(anim: Animation, *, buffer_uri: str | None = None, sampled: bool = False) -> tuple[dict[str, Any], bytes]:
     """The glTF JSON document and its binary buffer for an animation.
 
     Args:
         anim: the synthesised keyframes.
         buffer_uri: the buffer's ``uri`` (a data URI or a side-car file name);
             None leaves it out, as a GLB's buffer requires (spec section 4.4).
+        sampled: one key per frame (full-frame mode): LINEAR samplers of the key
+            values instead of CUBICSPLINE with tangents.
 
     Returns:
         (document, buffer bytes).
@@ -216,12 +231,15 @@ def build_gltf(anim: Animation, *, buffer_uri: str | None = None) -> tuple[dict[
         if not track.keys:
             continue
         for path, rows_of in (("translation", _translation_rows), ("rotation", _rotation_rows)):
-            times, rows = rows_of(track)
-            _check_times(name, path, times)
-            if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
-                rows, interpolation = [rows[1]], "STEP"
+            if sampled:
+                times, rows = _sampled_rows(track, path)
+                interpolation = "LINEAR" if len(times) > 1 else "STEP"
             else:
+                times, rows = rows_of(track)
                 interpolation = "CUBICSPLINE"
+                if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
+                    rows, interpolation = [rows[1]], "STEP"
+            _check_times(name, path, times)
             sampler = {
                 "input": buf.add(times, "SCALAR", bounds=True),
                 "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4"),
@@ -239,6 +257,7 @@ def build_gltf(anim: Animation, *, buffer_uri: str | None = None) -> tuple[dict[
             "extras": {
                 "penwalk": {
                     "params": anim.params.to_json(),
+                    "sampled": sampled,
                     "world": "penwalk world Z-up converted to glTF Y-up: (X, Y, Z) -> (X, Z, -Y), metres",
                 }
             },
@@ -269,7 +288,8 @@ def glb_bytes(doc: dict[str, Any], data: bytes) -> bytes:
     )
 
 
-def write_gltf(anim: Animation, path: str | os.PathLike[str], *, separate_buffer: bool = False) -> list[Path]:
+def write_gltf(anim: Animation, path: str | os.PathLike[str], *, separate_buffer: bool = False,
+               sampled: bool = False) -> list[Path]:
     """Write the animation as glTF 2.0, atomically; the format follows the suffix.
 
     Args:
@@ -277,6 +297,7 @@ def write_gltf(anim: Animation, path: str | os.PathLike[str], *, separate_buffer
         path: ``*.glb`` for binary glTF, ``*.gltf`` for JSON.
         separate_buffer: for ``.gltf``, write the buffer to ``<stem>.bin`` beside it
             instead of embedding it as a base64 data URI.
+        sampled: one key per frame: LINEAR samplers (see ``build_gltf``).
 
     Returns:
         The files written (the .bin first, so the .gltf never points at a missing one).
@@ -287,18 +308,18 @@ def write_gltf(anim: Animation, path: str | os.PathLike[str], *, separate_buffer
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix == ".glb":
-        doc, data = build_gltf(anim)
+        doc, data = build_gltf(anim, sampled=sampled)
         atomic_write_bytes(target, glb_bytes(doc, data))
         return [target]
     if suffix != ".gltf":
         raise ValueError(f"glTF export: {target.name}: the file name must end in .gltf or .glb")
     if separate_buffer:
         bin_path = target.with_suffix(".bin")
-        doc, data = build_gltf(anim, buffer_uri=quote(bin_path.name))
+        doc, data = build_gltf(anim, buffer_uri=quote(bin_path.name), sampled=sampled)
         atomic_write_bytes(bin_path, data)
         atomic_write_text(target, json.dumps(doc, indent=1) + "\n")
         return [bin_path, target]
-    doc, data = build_gltf(anim, buffer_uri="")
+    doc, data = build_gltf(anim, buffer_uri="", sampled=sampled)
     doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")
     atomic_write_text(target, json.dumps(doc, indent=1) + "\n")
     return [target]

@@ -1,0 +1,490 @@
+"""Full-frame synthesis: every recorded sample -> foot targets and pelvis at every frame (SPEC section 6).
+
+>>> import asyncio
+>>> from penwalk.simulate import simulate_walk
+>>> from penwalk.pipeline import TakeConfig, run_take
+>>> from penwalk.source import MemoryReplaySource
+>>> from penwalk.fullframe import FullFrameParams, synthesize_fullframe
+>>> walk = simulate_walk("straight", steps=4, seed=3)
+>>> session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(full_frame=True)))
+>>> anim = synthesize_fullframe(session.samples(), session.take, FullFrameParams(fps=60), t0_ns=session.t0_ns)
+>>> keys = anim.tracks["left_foot"].keys
+>>> len(keys) == int(session.take.duration * 60) + 1, keys[3].time_s == 3 / 60
+(True, True)
+>>> min(k.position[2] for k in keys) >= 0.0, max(k.position[2] for k in keys) > 0.05   # hover arcs, world m
+(True, True)
+
+Keyframe mode (``penwalk.export.keyframes``) keys the feet only at footprints and
+invents the swing; full-frame mode keeps every decoded sample of both pens
+(``TAKE.samples.npz``, ``penwalk.fullframe_samples``) and resamples the pens' real
+motion at the output frame rate: sliding feet slide, lifted feet travel the path
+and height the pen did.  Inputs are the samples (with the take's t0) and the take
+(``penwalk.footprints.Take``: tablet, scale, bindings, footprints).  The output is an
+``Animation`` of the same classes as keyframe mode, one key per frame on every track,
+so the glTF (``write_gltf(..., sampled=True)``: LINEAR samplers), keyframes JSON,
+plot and Blender add-on writers all take it.
+
+Rules (tablet mm in, world metres out through the take's ``WorldMapping``):
+
+* **Frames**: times ``k / fps`` for ``k = 0 .. floor(duration * fps)``, ``duration``
+  the take's (or the last sample's time, if later): no frame missing or repeated.
+* **Which pen is which foot**: by tool serial, ``take.bindings`` first, then the
+  serials of the take's footprints (SPEC section 3: never by channel).  Samples of
+  other serials are ignored.
+* **Position** follows the pen: the data samples (pen, airbrush and puck packets)
+  of the foot's serial, linearly interpolated at each frame; before the first and
+  after the last sample the foot holds.
+* **Height**: 0 while the frame lies in one of the foot's footprints (contact, as
+  the segmenter decided it, slides included); in the air, ``calibration.height``
+  of the linearly interpolated distance field (``penwalk.fullframe_calib``; default
+  the simulator's documented model), times the scale.  So the height is a strictly
+  monotonic function of the distance field, and 0 at touch-down, where the
+  distance reads 0.
+* **Gaps**: where the pen left proximity between two samples (an exit packet of
+  its serial in between), or no sample came for more than ``max_gap_s`` (drops,
+  full-frame switched off), the foot travels a cubic: horizontally the Hermite
+  from the last to the next sample with the pen's velocities there (limited so
+  the curve cannot overshoot the chord), vertically the smoothstep between the two
+  heights plus, for an exit, a parabola whose top puts the middle of the gap at
+  ``calibration.out_of_range_mm`` -- the pen was above the reading range.
+* **Heading**: in contact, the footprint's heading, held (no lag or wobble at
+  touch-down).  In the air, the direction of the pen's tilt (SPEC section 3,
+  ``penwalk.heading`` conventions, ``--tilt backward`` and ``min_tilt`` from the
+  take's parameters), smoothed with a centred triangular window of half-width
+  ``heading_window_s`` over the unit tilt vectors: a symmetric (zero-phase) filter,
+  so it does not lag.  Within ``heading_blend_s`` of a touch-down or lift-off the
+  air heading is blended into the footprint's along the shorter arc
+  (``keyframes.blend_heading``), so the heading is continuous.  Frames with no
+  direction (pucks, an upright pen, gaps) interpolate between their neighbours.
+  Headings are unwrapped along the track.
+* **Pelvis**: keyframe mode's rule (``keyframes._pelvis_track``): one key per
+  footprint at ``start + pelvis_phase * duration``, weight ``pelvis_weight`` on the
+  footprint's pose and the rest on the other foot at that instant -- here the other
+  foot's full-frame position, in the air where it really was --, monotone cubic
+  between keys, at ``pelvis_height_m``; then sampled at every frame.
+* **Tangents** of the per-frame keys are monotone cubic slopes (Fritsch-Butland,
+  as keyframe mode's pelvis), so curves between frames never overshoot the
+  samples: a foot never dips below the floor.
+
+``write_fullframe_exports`` writes ``TAKE.fullframe.glb`` and
+``TAKE.fullframe.keyframes.json`` for a finished full-frame take.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from ._dtypes import Kind
+from .export import keyframes as kf
+from .footprints import Footprint, Take
+from .fullframe_calib import HeightCalibration
+from .fullframe_samples import SampleTable
+
+DEFAULT_FPS: Final = 60.0
+FULLFRAME_SUFFIXES: Final = (".fullframe.glb", ".fullframe.keyframes.json")
+
+# Packets that carry a position (PROTOCOL.md 4): pens, airbrush, pucks.  The 4D
+# mouse's second packet (ROTATION) and enter/exit carry none.
+_POSITION_KINDS: Final = np.array([Kind.PEN, Kind.AIRBRUSH, Kind.MOUSE4D, Kind.MOUSE, Kind.LENS], dtype=np.uint8)
+
+
+@dataclass(frozen=True)
+class FullFrameParams:
+    """Parameters of the full-frame synthesis (module docstring).
+
+    Attributes:
+        fps: output frame rate (SPEC: 60 by default in full-frame mode).
+        pelvis_phase: pelvis key at start + phase x duration of each footprint.
+        pelvis_weight: weight of the current foot in the pelvis, 0..1.
+        pelvis_height_m: the pelvis's fixed height, world metres.
+        heading_window_s: half-width of the centred triangular heading filter.
+        heading_blend_s: air heading blended into the footprint's within this time of contact.
+        max_gap_s: a pause between two samples of a pen longer than this is a gap.
+        calibration: distance field -> height.
+    """
+
+    fps: float = DEFAULT_FPS
+    pelvis_phase: float = 0.2
+    pelvis_weight: float = 0.5
+    pelvis_height_m: float = 0.9
+    heading_window_s: float = 0.06
+    heading_blend_s: float = 0.12
+    max_gap_s: float = 0.1
+    calibration: HeightCalibration = field(default_factory=HeightCalibration.default)
+
+    def __post_init__(self) -> None:
+        for name in ("heading_window_s", "heading_blend_s", "max_gap_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"FullFrameParams.{name} must be > 0 seconds, not {value!r}")
+        self.keyframe_params()  # checks fps and the pelvis options
+
+    def keyframe_params(self) -> kf.KeyframeParams:
+        """The ``KeyframeParams`` stored with the animation (and checked by it)."""
+        return kf.KeyframeParams(pelvis_phase=self.pelvis_phase, pelvis_weight=self.pelvis_weight,
+                                 pelvis_height_m=self.pelvis_height_m, fps=self.fps)  # fmt: skip
+
+
+def frame_times(duration_s: float, fps: float) -> np.ndarray:
+    """``k / fps`` for ``k = 0 .. floor(duration_s * fps)`` (float64 seconds).
+
+    >>> frame_times(0.05, 60.0).tolist() == [0.0, 1 / 60, 2 / 60, 3 / 60]
+    True
+    """
+    n = int(math.floor(max(0.0, duration_s) * fps + 1e-9)) + 1
+    return np.arange(n) / fps
+
+
+def foot_serials(take: Take) -> dict[int, str]:
+    """Serial -> foot: the take's bindings, completed from its footprints' serials."""
+    out = {int(s): str(f) for s, f in take.bindings.items()}
+    for fp in take.footprints:
+        out.setdefault(int(fp.serial), fp.foot)
+    return out
+
+
+def monotone_slopes(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Fritsch-Butland monotone cubic slopes, zero at the ends and at extrema.
+
+    The scheme of ``keyframes._pchip_slopes`` (same formula), vectorised for the
+    tens of thousands of keys of a long take.
+    """
+    n = len(values)
+    slopes = np.zeros(n)
+    if n < 3:
+        return slopes
+    h = np.diff(times)
+    d = np.diff(values) / h
+    h0, h1, d0, d1 = h[:-1], h[1:], d[:-1], d[1:]
+    ok = d0 * d1 > 0
+    w0, w1 = 2 * h1 + h0, h1 + 2 * h0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inner = (w0 + w1) / (w0 / d0 + w1 / d1)
+    slopes[1:-1] = np.where(ok, inner, 0.0)
+    return slopes
+
+
+def _smoothstep(u: np.ndarray) -> np.ndarray:
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _hermite(p0: np.ndarray, m0: np.ndarray, p1: np.ndarray, m1: np.ndarray, dt: np.ndarray,
+             s: np.ndarray) -> np.ndarray:  # fmt: skip
+    """``keyframes.hermite`` on arrays (the same polynomial form)."""
+    s2 = s * s
+    s3 = s2 * s
+    return p0 + (p1 - p0) * (3 * s2 - 2 * s3) + dt * (m0 * (s3 - 2 * s2 + s) + m1 * (s3 - s2))
+
+
+def _tilt_heading_deg(sx: np.ndarray, sy: np.ndarray, backward: bool) -> np.ndarray:
+    """Heading of summed unit tilt vectors, NaN where they cancel (``heading.heading_of_resultant``)."""
+    h = np.degrees(np.arctan2(-sx, sy)) + (180.0 if backward else 0.0)
+    return np.where(np.hypot(sx, sy) > 1e-9, h, np.nan)
+
+
+def _triangular_sum(ts: np.ndarray, u: np.ndarray, tq: np.ndarray, half: float) -> np.ndarray:
+    """``sum_i max(0, half - |tq - ts_i|) u_i`` at each query time (O(n log n), prefix sums).
+
+    Left of ``tq`` the weight is ``half - tq + ts_i``, right of it ``half + tq - ts_i``;
+    both are linear in ``ts_i``, so prefix sums of ``u`` and ``ts * u`` give the window sums.
+    """
+    cu = np.concatenate([[0.0], np.cumsum(u)])
+    ctu = np.concatenate([[0.0], np.cumsum(ts * u)])
+    a = np.searchsorted(ts, tq - half, side="left")
+    b = np.searchsorted(ts, tq, side="right")
+    c = np.searchsorted(ts, tq + half, side="right")
+    left = (half - tq) * (cu[b] - cu[a]) + (ctu[b] - ctu[a])
+    right = (half + tq) * (cu[c] - cu[b]) - (ctu[c] - ctu[b])
+    return left + right
+
+
+def _fill_angles(h: np.ndarray) -> np.ndarray:
+    """NaN headings interpolated (unwrapped) between their valid neighbours, held at the ends."""
+    ok = np.flatnonzero(~np.isnan(h))
+    if len(ok) == 0:
+        return np.zeros_like(h)
+    valid = np.unwrap(h[ok], period=360.0)
+    return np.interp(np.arange(len(h)), ok, valid)
+
+
+@dataclass
+class PenFrames:
+    """One pen resampled at the frames (tablet units; see ``pen_frames``).
+
+    Attributes:
+        x_mm: position per frame, tablet mm.
+        y_mm: position per frame, tablet mm.
+        height_mm: height above the surface per frame, tablet mm.
+        heading_deg: heading per frame, degrees, unwrapped.
+        footprint: index of the footprint the frame lies in, -1 in the air.
+        gap: the frame lies in a gap bridged by an arc (no samples around it).
+    """
+
+    x_mm: np.ndarray
+    y_mm: np.ndarray
+    height_mm: np.ndarray
+    heading_deg: np.ndarray
+    footprint: np.ndarray
+    gap: np.ndarray
+
+
+def pen_frames(samples: np.ndarray, t0_ns: int, footprints: list[Footprint], times: np.ndarray,
+               params: FullFrameParams, *, counts_per_mm: float = 100.0, min_tilt: float = 10.0,
+               backward: bool = False) -> PenFrames | None:  # fmt: skip
+    """Resample one pen (all ``samples`` are of its serial) at ``times``.
+
+    Args:
+        samples: the pen's ``SAMPLE_DTYPE`` records in time order (enter, data, exit).
+        t0_ns: the take's t0.
+        footprints: the pen's footprints, in time order.
+        times: frame times, seconds since t0.
+        params: synthesis parameters.
+        counts_per_mm: the tablet's resolution.
+        min_tilt: tilt magnitude below which a sample has no direction.
+        backward: the pen leans toward the heels.
+
+    Returns:
+        The frames, or None when the pen has no data sample.
+    """
+    data = samples[np.isin(samples["kind"], _POSITION_KINDS)]
+    if len(data) == 0:
+        return None
+    ts = (data["t_ns"] - t0_ns) / 1e9
+    px = data["x"] / counts_per_mm
+    py = data["y"] / counts_per_mm
+    ph = params.calibration.height(data["distance"].astype(float))
+    exits = np.sort((samples["t_ns"][samples["kind"] == Kind.EXIT] - t0_ns) / 1e9)
+    n = len(ts)
+
+    # Segment of each frame: data sample j .. j + 1 (holding before the first / after the last).
+    j = np.clip(np.searchsorted(ts, times, side="right") - 1, 0, max(n - 2, 0))
+    x, y, h = np.empty(len(times)), np.empty(len(times)), np.empty(len(times))
+    gap = np.zeros(len(times), bool)
+    if n == 1:
+        x[:], y[:], h[:] = px[0], py[0], ph[0]
+    else:
+        dt = np.diff(ts)
+        n_exit = np.searchsorted(exits, ts, side="right")
+        exited = np.diff(n_exit) > 0
+        is_gap = exited | (dt > params.max_gap_s)
+        t0s, dts = ts[j], dt[j]
+        u = np.clip((times - t0s) / dts, 0.0, 1.0)
+        x = px[j] + (px[j + 1] - px[j]) * u
+        y = py[j] + (py[j + 1] - py[j]) * u
+        # Height is a function of the interpolated distance field (monotonic in it).
+        d = data["distance"].astype(float)
+        h = params.calibration.height(d[j] + (d[j + 1] - d[j]) * u)
+        inside = (times > ts[0]) & (times < ts[-1])
+        g = inside & is_gap[j]
+        gap = g
+        if g.any():
+            x[g], y[g], h[g] = _arcs(j[g], u[g], ts, px, py, ph, is_gap, exited, params.calibration.out_of_range_mm)
+        before, after = times <= ts[0], times >= ts[-1]
+        x[before], y[before], h[before] = px[0], py[0], ph[0]
+        x[after], y[after], h[after] = px[-1], py[-1], ph[-1]
+
+    # Contact: the frame lies in one of the pen's footprints (the segmenter's decision).
+    fp_index = np.full(len(times), -1, dtype=np.int64)
+    fp_heading = np.zeros(len(times))
+    starts = np.array([f.start for f in footprints])
+    ends = np.array([f.end for f in footprints])
+    if len(footprints):
+        k = np.searchsorted(starts, times, side="right") - 1
+        in_fp = (k >= 0) & (times <= ends[np.maximum(k, 0)])
+        fp_index[in_fp] = np.array([f.index for f in footprints])[k[in_fp]]
+        fp_heading[in_fp] = np.array([f.heading_deg for f in footprints])[k[in_fp]]
+        h[in_fp] = 0.0
+    contact = fp_index >= 0
+
+    heading = _headings(data, ts, times, contact, fp_heading, starts, ends, footprints, params, min_tilt, backward)
+    return PenFrames(x, y, h, heading, fp_index, gap)
+
+
+def _arcs(j: np.ndarray, u: np.ndarray, ts: np.ndarray, px: np.ndarray, py: np.ndarray, ph: np.ndarray,
+          is_gap: np.ndarray, exited: np.ndarray, apex_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Positions and heights on the arcs bridging gaps (module docstring, "Gaps")."""
+    n = len(ts)
+    T = ts[j + 1] - ts[j]
+
+    def velocity(k: np.ndarray, valid: np.ndarray, coord: np.ndarray) -> np.ndarray:
+        # Finite difference over the segment k .. k + 1, where it exists and is not a gap itself.
+        kk = np.clip(k, 0, n - 2)
+        v = (coord[kk + 1] - coord[kk]) / (ts[kk + 1] - ts[kk])
+        return np.where(valid & ~is_gap[kk], v, 0.0)
+
+    before_ok, after_ok = j - 1 >= 0, j + 1 <= n - 2
+    vx0, vy0 = velocity(j - 1, before_ok, px), velocity(j - 1, before_ok, py)
+    vx1, vy1 = velocity(j + 1, after_ok, px), velocity(j + 1, after_ok, py)
+    chord = np.maximum(np.hypot(px[j + 1] - px[j], py[j + 1] - py[j]), 1.0)
+    for vx, vy in ((vx0, vy0), (vx1, vy1)):
+        # Limit the tangent's reach (|v| T) to the chord: no loops or overshoot on long gaps.
+        reach = np.hypot(vx, vy) * T
+        k = np.where(reach > chord, chord / np.maximum(reach, 1e-12), 1.0)
+        vx *= k
+        vy *= k
+    x = _hermite(px[j], vx0, px[j + 1], vx1, T, u)
+    y = _hermite(py[j], vy0, py[j + 1], vy1, T, u)
+    h0, h1 = ph[j], ph[j + 1]
+    base = h0 + (h1 - h0) * _smoothstep(u)
+    lift = np.where(exited[j], np.maximum(0.0, apex_mm - 0.5 * (h0 + h1)), 0.0)
+    return x, y, base + lift * 4.0 * u * (1.0 - u)
+
+
+def _headings(data: np.ndarray, ts: np.ndarray, times: np.ndarray, contact: np.ndarray, fp_heading: np.ndarray,
+              starts: np.ndarray, ends: np.ndarray, footprints: list[Footprint], params: FullFrameParams,
+              min_tilt: float, backward: bool) -> np.ndarray:  # fmt: skip
+    """Per-frame heading: footprint heading in contact, smoothed tilt in the air, blended between."""
+    from .heading import unit_tilt
+
+    ux, uy = unit_tilt(data["tilt_x"], data["tilt_y"], min_tilt)
+    half = params.heading_window_s
+    air = _tilt_heading_deg(_triangular_sum(ts, ux, times, half), _triangular_sum(ts, uy, times, half), backward)
+    air[contact] = fp_heading[contact]
+    air = _fill_angles(air)  # continuous (unwrapped) through frames without a direction
+    out = air.copy()
+    out[contact] = fp_heading[contact]
+    if len(footprints) and params.heading_blend_s > 0:
+        headings = np.array([f.heading_deg for f in footprints])
+        k = np.searchsorted(starts, times, side="right") - 1  # footprint at or before each frame
+        near_prev = np.where(k >= 0, times - ends[np.maximum(k, 0)], np.inf)
+        nxt = k + 1
+        near_next = np.where(nxt < len(footprints), starts[np.minimum(nxt, len(footprints) - 1)] - times, np.inf)
+        use_next = near_next < near_prev
+        dist = np.where(use_next, near_next, near_prev)
+        which = np.where(use_next, nxt, k)
+        blend = np.flatnonzero(~contact & (dist < params.heading_blend_s))
+        for i in blend.tolist():  # a few frames per step: the scalar helper keeps one rule for blending
+            w = 1.0 - float(_smoothstep(np.array(dist[i] / params.heading_blend_s)))
+            out[i] = kf.blend_heading(float(headings[which[i]]), float(air[i]), w)
+    return np.unwrap(out, period=360.0)
+
+
+def _track(name: str, times: np.ndarray, pos: tuple[np.ndarray, np.ndarray, np.ndarray], heading: np.ndarray,
+           footprint: np.ndarray | None = None) -> kf.Track:  # fmt: skip
+    """A track of one key per frame with monotone tangents."""
+    slopes = [monotone_slopes(times, v) for v in (*pos, heading)]
+    fps_of = footprint.tolist() if footprint is not None else [-1] * len(times)
+    keys = [
+        kf.Key(t, (x, y, z), hd, (sx, sy, sz), (sx, sy, sz), sh, sh, None if f < 0 else f)
+        for t, x, y, z, hd, sx, sy, sz, sh, f in zip(
+            times.tolist(), pos[0].tolist(), pos[1].tolist(), pos[2].tolist(), heading.tolist(),
+            slopes[0].tolist(), slopes[1].tolist(), slopes[2].tolist(), slopes[3].tolist(), fps_of, strict=True)
+    ]  # fmt: skip
+    return kf.Track(name, keys)
+
+
+def _as_table(source: Any, t0_ns: int | None) -> SampleTable:
+    if isinstance(source, SampleTable):
+        return source if t0_ns is None else SampleTable(source.samples, int(t0_ns), source.tablet)
+    if hasattr(source, "samples") and callable(source.samples):  # a pipeline TakeSession
+        t0 = t0_ns if t0_ns is not None else getattr(source, "t0_ns", None)
+        samples = source.samples()
+    else:
+        samples, t0 = np.asarray(source), t0_ns
+    if t0 is None:
+        t0 = int(samples["t_ns"][0]) if len(samples) else 0
+    return SampleTable(samples, int(t0))
+
+
+def synthesize_fullframe(samples: Any, take: Take, params: FullFrameParams | None = None, *,
+                         t0_ns: int | None = None) -> kf.Animation:  # fmt: skip
+    """Foot targets and pelvis at every frame from a take's samples (module docstring).
+
+    Args:
+        samples: a ``SampleTable``, a ``SAMPLE_DTYPE`` array, or a pipeline ``TakeSession``.
+        take: the take (tablet, scale, bindings, footprints, duration).
+        params: synthesis parameters (defaults: 60 fps, the default calibration).
+        t0_ns: the take's t0 for a bare array (default: the table's or session's t0,
+            else the first sample's time).
+
+    Returns:
+        An ``Animation`` with one key per frame on ``left_foot``, ``right_foot`` and ``pelvis``.
+    """
+    params = params or FullFrameParams()
+    table = _as_table(samples, t0_ns)
+    rows = table.samples
+    last_s = float((rows["t_ns"][-1] - table.t0_ns) / 1e9) if len(rows) else 0.0
+    times = frame_times(max(float(take.duration), last_s), params.fps)
+    mapping = take.mapping
+    k = mapping.metres_per_mm
+    cpm = float(take.tablet.get("counts_per_mm", 100.0))
+    tparams = take.params or {}
+    min_tilt = float(tparams.get("min_tilt", 10.0))
+    backward = tparams.get("tilt", "forward") == "backward"
+    serials = foot_serials(take)
+    feet: dict[str, kf.Track] = {}
+    for foot in kf.FEET:
+        mine = [s for s, f in serials.items() if f == foot]
+        frames = None
+        if mine:
+            serial = mine[0]
+            own = rows[rows["serial"] == np.uint32(serial)]
+            fps_own = sorted((f for f in take.footprints if f.serial == serial), key=lambda f: f.start)
+            frames = pen_frames(own, table.t0_ns, fps_own, times, params, counts_per_mm=cpm, min_tilt=min_tilt,
+                                backward=backward)  # fmt: skip
+        name = f"{foot}_foot"
+        if frames is None:
+            feet[name] = kf.Track(name)
+            continue
+        wx = (frames.x_mm - mapping.width_mm / 2) * k
+        wy = (mapping.height_mm / 2 - frames.y_mm) * k
+        feet[name] = _track(name, times, (wx, wy, frames.height_mm * k), frames.heading_deg, frames.footprint)
+    for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
+        if not feet[name].keys and feet[other].keys:  # as keyframe mode: stand where the other foot starts
+            first = feet[other].keys[0]
+            feet[name].keys.append(kf.Key(first.time_s, first.position, first.heading_deg))
+    kparams = params.keyframe_params()
+    pelvis_keys = kf._pelvis_track(kf._steps(take), feet, kparams)
+    pelvis = kf.Track("pelvis")
+    if pelvis_keys.keys:
+        px, py, pz, ph = (np.empty(len(times)) for _ in range(4))
+        for i, t in enumerate(times.tolist()):
+            px[i], py[i], pz[i], ph[i] = kf.evaluate(pelvis_keys, t)
+        pelvis = _track("pelvis", times, (px, py, pz), ph)
+    return kf.Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, kparams)
+
+
+def fullframe_source(params: FullFrameParams, samples_name: str | None = None) -> dict[str, Any]:
+    """Provenance stored in the full-frame keyframes JSON (``source``)."""
+    out: dict[str, Any] = {"mode": "full-frame", "interpolation": "one key per frame",
+                           "calibration": params.calibration.to_json()}  # fmt: skip
+    if samples_name is not None:
+        out["samples"] = samples_name
+    return out
+
+
+def write_fullframe_exports(source: Any, take: Take, stem: str | os.PathLike[str], fps: float = DEFAULT_FPS, *,
+                            params: FullFrameParams | None = None, t0_ns: int | None = None) -> list[Path]:  # fmt: skip
+    """Write ``STEM.fullframe.glb`` (LINEAR sampled glTF) and ``STEM.fullframe.keyframes.json``.
+
+    Args:
+        source: a pipeline ``TakeSession``, a ``SampleTable`` or a ``SAMPLE_DTYPE`` array.
+        take: the take the samples belong to.
+        stem: path stem of the take (``walk`` -> ``walk.fullframe.glb``).
+        fps: output frame rate (ignored when ``params`` is given).
+        params: full synthesis parameters.
+        t0_ns: the take's t0 for a bare array.
+
+    Returns:
+        The files written (atomically); none when the take has no samples.
+    """
+    from .export.gltf import write_gltf
+    from .export.keyframes_json import write_keyframes
+
+    params = params or FullFrameParams(fps=float(fps))
+    table = _as_table(source, t0_ns)
+    if not len(table.samples):
+        return []
+    anim = synthesize_fullframe(table, take, params)
+    stem = Path(stem)
+    glb = stem.with_name(stem.name + FULLFRAME_SUFFIXES[0])
+    keys = stem.with_name(stem.name + FULLFRAME_SUFFIXES[1])
+    written = write_gltf(anim, glb, sampled=True)
+    write_keyframes(anim, keys, source=fullframe_source(params, stem.name + ".samples.npz"))
+    return [*written, keys]

@@ -1,0 +1,151 @@
+"""Hover height from the distance field: the calibration full-frame mode uses (SPEC section 6).
+
+>>> from penwalk.fullframe_calib import HeightCalibration
+>>> cal = HeightCalibration.default()
+>>> round(float(cal.height(0)), 3), round(float(cal.height(31)), 3), cal.out_of_range_mm
+(0.0, 10.0, 15.0)
+>>> table = HeightCalibration(distance=(0, 10, 31), height_mm=(0.0, 2.0, 12.0), out_of_range_mm=18.0)
+>>> float(table.height(20.5))
+7.0
+>>> HeightCalibration.from_json(table.to_json()) == table
+True
+
+The tablet reports how far the pen is above the surface as a distance field, 0..31,
+larger = farther (PROTOCOL.md section 4.4).  How many millimetres one unit is, and
+whether the curve is linear, no public source says for the Intuos2, so the mapping is
+data: a ``HeightCalibration`` is a table of (distance, height in tablet mm) points,
+interpolated linearly and held constant beyond its ends.  Heights must increase
+strictly with distance, so the height is a strictly monotonic function of the
+distance field.  ``out_of_range_mm`` is the apex of the arc that bridges a gap in
+which the pen left the proximity range (it was higher than the last table point).
+
+The default is the simulator's documented model (``penwalk.simulate``:
+``height_from_distance``, linear, 0 at the surface and ``PROXIMITY_HEIGHT_MM`` = 10 mm
+at 31; UNVERIFIED on hardware) with an out-of-range apex of 1.5 x that height.  To
+calibrate a real tablet, hold the pen at known heights, note the distance field
+(``penwalk decode``) and write the points as JSON::
+
+    {"format": "penwalk.height-calibration", "version": 1,
+     "distance": [0, 8, 16, 31], "height_mm": [0.0, 2.1, 4.6, 9.4],
+     "out_of_range_mm": 14.0, "source": "XD-0912-U, grip pen, ruler"}
+
+and pass it to ``penwalk export --full-frame --calibration FILE``.  World heights are
+these tablet millimetres times the take's floor-plan scale (SPEC section 4).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+
+from .errors import ParameterError, TakeFormatError
+
+FORMAT: Final = "penwalk.height-calibration"
+VERSION: Final = 1
+DISTANCE_MAX: Final = 31  # the field is 5 bits (PROTOCOL.md 4.4)
+
+
+@dataclass(frozen=True)
+class HeightCalibration:
+    """Distance field -> height above the surface (tablet mm).
+
+    Attributes:
+        distance: distance-field values, strictly increasing.
+        height_mm: the height at each of them, strictly increasing, >= 0.
+        out_of_range_mm: apex height of an arc across an out-of-proximity gap
+            (at least the last table height).
+        source: where the points come from.
+
+    Raises:
+        ParameterError: the table is too short, not strictly increasing, or not finite.
+    """
+
+    distance: tuple[float, ...]
+    height_mm: tuple[float, ...]
+    out_of_range_mm: float
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.distance, dtype=float)
+        h = np.asarray(self.height_mm, dtype=float)
+        if d.ndim != 1 or len(d) < 2 or d.shape != h.shape:
+            raise ParameterError("height calibration: need at least two (distance, height_mm) points of equal count")
+        if not (np.isfinite(d).all() and np.isfinite(h).all() and math.isfinite(self.out_of_range_mm)):
+            raise ParameterError("height calibration: every value must be a finite number")
+        if not (np.diff(d) > 0).all():
+            raise ParameterError(f"height calibration: distances must increase strictly, not {list(self.distance)}")
+        if not (np.diff(h) > 0).all() or h[0] < 0:
+            raise ParameterError(
+                f"height calibration: heights must be >= 0 and increase strictly with distance, not {list(self.height_mm)}"
+            )
+        if self.out_of_range_mm < h[-1]:
+            raise ParameterError(
+                f"height calibration: out_of_range_mm {self.out_of_range_mm} is below the highest reading {h[-1]}"
+            )
+        object.__setattr__(self, "distance", tuple(float(v) for v in d))
+        object.__setattr__(self, "height_mm", tuple(float(v) for v in h))
+        object.__setattr__(self, "out_of_range_mm", float(self.out_of_range_mm))
+
+    @classmethod
+    def default(cls) -> HeightCalibration:
+        """The simulator's documented linear model (``penwalk.simulate.height_from_distance``)."""
+        from .simulate import PROXIMITY_HEIGHT_MM, height_from_distance
+
+        d = np.arange(DISTANCE_MAX + 1, dtype=float)
+        return cls(tuple(d), tuple(np.asarray(height_from_distance(d), dtype=float)), 1.5 * PROXIMITY_HEIGHT_MM,
+                   "penwalk.simulate.height_from_distance (model, UNVERIFIED on hardware)")  # fmt: skip
+
+    def height(self, distance: float | np.ndarray) -> np.ndarray:
+        """Heights in tablet mm of distance-field values (linear between points, held beyond)."""
+        return np.interp(np.asarray(distance, dtype=float), self.distance, self.height_mm)
+
+    def __call__(self, distance: float | np.ndarray) -> np.ndarray:
+        """Same as ``height``."""
+        return self.height(distance)
+
+    def to_json(self) -> dict[str, Any]:
+        """The calibration as its JSON object (module docstring)."""
+        return {"format": FORMAT, "version": VERSION, "distance": list(self.distance),
+                "height_mm": list(self.height_mm), "out_of_range_mm": self.out_of_range_mm, "source": self.source}  # fmt: skip
+
+    @classmethod
+    def from_json(cls, data: Any, where: str = "<json>") -> HeightCalibration:
+        """A calibration from its parsed JSON.
+
+        Raises:
+            TakeFormatError: wrong format or version, or a bad table (naming ``where``).
+        """
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise TakeFormatError(f"{where}: not a height calibration (format must be {FORMAT!r})")
+        if data.get("version") != VERSION:
+            raise TakeFormatError(f"{where}: unsupported version {data.get('version')!r} (this penwalk reads {VERSION})")
+        try:
+            return cls(tuple(data["distance"]), tuple(data["height_mm"]), float(data["out_of_range_mm"]),
+                       str(data.get("source", "")))  # fmt: skip
+        except KeyError as exc:
+            raise TakeFormatError(f"{where}: height calibration is missing {exc}") from exc
+        except (TypeError, ValueError) as exc:  # ParameterError is a ValueError
+            raise TakeFormatError(f"{where}: bad height calibration ({exc})") from exc
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> HeightCalibration:
+        """Read a calibration JSON file.
+
+        Raises:
+            ParameterError: no such file.
+            TakeFormatError: not valid JSON or not a calibration.
+        """
+        if not os.path.isfile(path):
+            raise ParameterError(f"{os.fspath(path)}: no such calibration file")
+        try:
+            with open(path, encoding="utf-8") as f:
+                data = json.load(f)
+        except json.JSONDecodeError as exc:
+            raise TakeFormatError(f"{os.fspath(path)}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
+        return cls.from_json(data, os.fspath(path))
+
