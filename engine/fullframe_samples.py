@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from ._dtypes import SAMPLE_DTYPE
+from ._dtypes import SAMPLE_DTYPE, SAMPLE_FIELDS
 from .errors import ParameterError, TakeFormatError
 from .fileio import atomic_open
 
@@ -112,10 +112,18 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise TakeFormatError(f"{where}: not a readable .npz sample table ({type(exc).__name__}: {exc})") from exc
-    if samples.ndim != 1 or samples.dtype.names != SAMPLE_DTYPE.names or samples.dtype.itemsize != SAMPLE_DTYPE.itemsize:
+    if samples.ndim != 1 or samples.dtype.names != SAMPLE_DTYPE.names:
         raise TakeFormatError(f"{where}: 'samples' must be a 1-D array of SAMPLE_DTYPE records (got {samples.dtype})")
-    if samples.dtype != SAMPLE_DTYPE:  # same names and size but other field types or offsets
-        raise TakeFormatError(f"{where}: 'samples' fields differ from SAMPLE_DTYPE (ext/sample.h)")
+    for name in SAMPLE_FIELDS:
+        got, want = samples.dtype.fields[name][0], SAMPLE_DTYPE.fields[name][0]
+        if got != want:
+            raise TakeFormatError(f"{where}: 'samples' field {name!r} is {got}, not {want} (ext/sample.h)")
+    if samples.dtype != SAMPLE_DTYPE:
+        # .npy may store the records packed (no reserved tail); same fields: re-lay them out.
+        laid = np.zeros(len(samples), SAMPLE_DTYPE)
+        for name in SAMPLE_FIELDS:
+            laid[name] = samples[name]
+        samples = laid
     if t0.shape != () or not np.issubdtype(t0.dtype, np.integer):
         raise TakeFormatError(f"{where}: 't0_ns' must be an integer scalar, not {t0.dtype} with shape {t0.shape}")
     if len(samples) > 1:
