@@ -488,3 +488,28 @@ def write_fullframe_exports(source: Any, take: Take, stem: str | os.PathLike[str
     written = write_gltf(anim, glb, sampled=True)
     write_keyframes(anim, keys, source=fullframe_source(params, stem.name + ".samples.npz"))
     return [*written, keys]
+
+
+def record_capture(path: str | os.PathLike[str], *, scale: float = 25.0,
+                   fps: float = DEFAULT_FPS) -> tuple[Take, SampleTable]:  # fmt: skip
+    """Replay a capture flat out in full-frame mode: its take and every decoded sample.
+
+    The same pipeline as ``penwalk replay --full-frame`` (no window, no files), so a
+    raw capture (SPEC section 5: it always exists) gives full-frame exports too.
+
+    Raises:
+        CaptureFormatError: the capture is damaged (names the line).
+    """
+    import asyncio
+
+    from .capture import CaptureReader
+    from .pipeline import TakeConfig, run_take
+    from .source import CaptureReplaySource
+    from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+
+    header = CaptureReader(path).header
+    spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
+    config = TakeConfig(scale=scale, fps=fps, full_frame=True)
+    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, config))
+    session.take.source = {"capture": os.fspath(path)}
+    return session.take, SampleTable(session.samples(), int(session.t0_ns or 0), spec.to_json())

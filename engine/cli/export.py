@@ -3,6 +3,8 @@
     penwalk export walk.footprints.json --gltf walk.glb --keyframes walk.keyframes.json
     penwalk export walk.hid --maxscript walk.ms --units cm --fps 25
     penwalk export walk.footprints.json          # every export beside the take
+    penwalk export walk.footprints.json --full-frame   # per-frame motion from walk.samples.npz
+    penwalk export walk.samples.npz --keyframes walk.fullframe.keyframes.json
 
 A *.json input is read as a footprints JSON; anything else is a capture
 (hid-recorder text, PROTOCOL.md section 8) segmented with default parameters at
@@ -11,6 +13,15 @@ the input: TAKE.glb, TAKE.keyframes.json, TAKE.ms and TAKE.stp.  The STP grammar
 is UNVERIFIED against files saved by 3ds Max (see penwalk.export.stp); the
 MAXScript path builds the footsteps through documented calls and can save a
 native .stp from inside 3ds Max.  All files are written atomically.
+
+Full-frame (SPEC section 6, penwalk.fullframe): ``--full-frame`` reads the take's
+sample table (``TAKE.samples.npz`` beside the footprints JSON, or ``--samples F``;
+a ``*.samples.npz`` input reads the footprints JSON beside it; a capture is replayed
+in full-frame mode) and the glTF, keyframes JSON and plot then hold one key per frame
+at ``--fps`` (default 60) -- the pens' recorded motion, heights from the distance
+field through ``--calibration F`` (default: the simulator's documented model).
+MAXScript and STP stay footstep exports of the footprints.  Default outputs:
+TAKE.fullframe.glb, TAKE.fullframe.keyframes.json, TAKE.ms and TAKE.stp.
 """
 
 from __future__ import annotations
@@ -33,11 +44,22 @@ LONG_TAKE_FOOTPRINTS: Final = 500
 
 # Default exports beside a take stem: (suffix, what).
 DEFAULT_EXPORTS: Final = ((".glb", "gltf"), (".keyframes.json", "keyframes"), (".ms", "maxscript"), (".stp", "stp"))
+FULLFRAME_EXPORTS: Final = (
+    (".fullframe.glb", "gltf"),
+    (".fullframe.keyframes.json", "keyframes"),
+    (".ms", "maxscript"),
+    (".stp", "stp"),
+)
+FULLFRAME_FPS: Final = 60.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the export options."""
-    p.add_argument("take", metavar="TAKE.footprints.json|CAPTURE", help="footprints JSON, or a capture to segment")
+    p.add_argument(
+        "take",
+        metavar="TAKE.footprints.json|TAKE.samples.npz|CAPTURE",
+        help="footprints JSON, a full-frame sample table, or a capture to segment",
+    )
     p.add_argument("--gltf", metavar="F", help="glTF 2.0: F.glb (binary) or F.gltf (JSON, buffer embedded)")
     p.add_argument(
         "--gltf-bin",
@@ -79,6 +101,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--scale", type=float, default=25.0, metavar="N", help="for a capture: 1 tablet mm = N world mm (default 25)"
+    )
+    p.add_argument(
+        "--full-frame",
+        action="store_true",
+        help="per-frame motion from the take's samples (TAKE.samples.npz beside it); --fps defaults to 60",
+    )
+    p.add_argument("--samples", metavar="F", help="with --full-frame: the sample table (default TAKE.samples.npz)")
+    p.add_argument(
+        "--calibration", metavar="F", help="with --full-frame: height calibration JSON (docs/fullframe.md)"
     )
     p.add_argument(
         "--progress",
@@ -133,9 +164,9 @@ def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take
 
 
 def take_stem(path: str | os.PathLike[str]) -> Path:
-    """The path stem of a take file: ``walk.footprints.json`` / ``walk.hid`` -> ``walk``."""
+    """The path stem of a take file: ``walk.footprints.json`` / ``walk.samples.npz`` / ``walk.hid`` -> ``walk``."""
     p = Path(path)
-    for suffix in (".footprints.json", ".json", ".hid"):
+    for suffix in (".footprints.json", ".samples.npz", ".json", ".hid"):
         if p.name.lower().endswith(suffix) and len(p.name) > len(suffix):
             return p.with_name(p.name[: -len(suffix)])
     return p.with_suffix("")
@@ -168,6 +199,7 @@ def _jobs(
     gltf_bin: bool,
     anim: Callable[[], Animation],
     source: dict[str, Any],
+    sampled: bool = False,
 ) -> list[tuple[str, Callable[[], list[Path]]]]:
     """(label, writer) per requested output; each writer returns the files it wrote."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
@@ -182,7 +214,7 @@ def _jobs(
 
         def gltf() -> list[Path]:
             try:
-                return write_gltf(anim(), path, separate_buffer=gltf_bin)
+                return write_gltf(anim(), path, separate_buffer=gltf_bin, sampled=sampled)
             except ValueError as exc:
                 raise ParameterError(f"--gltf {path}: {exc}") from exc
 
@@ -234,6 +266,8 @@ def export_take(
     gltf_bin: bool = False,
     progress: bool = False,
     where: str = "take",
+    animation: Callable[[], Animation] | None = None,
+    source: dict[str, Any] | None = None,
 ) -> list[Path]:
     """Write the requested exports of a take.
 
@@ -245,6 +279,9 @@ def export_take(
         gltf_bin: a ``.gltf`` gets a side-car ``.bin``.
         progress: show a tqdm progress bar on stderr.
         where: the take's name for error messages.
+        animation: makes the animation instead of keyframe synthesis from the
+            footprints (full-frame mode: one key per frame, glTF samplers LINEAR).
+        source: extra provenance for the keyframes JSON.
 
     Returns:
         The files written.
@@ -259,11 +296,12 @@ def export_take(
 
     def anim() -> Animation:
         if not cache:
-            cache.append(_synthesize(take, params, where))
+            cache.append(animation() if animation is not None else _synthesize(take, params, where))
         return cache[0]
 
-    source = {"take": where, **(take.source or {})}  # plus the capture it came from, if any
-    jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=source)
+    provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
+    jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=provenance,
+                 sampled=animation is not None)  # fmt: skip
     from tqdm import tqdm
 
     written: list[Path] = []
@@ -314,25 +352,89 @@ def write_default_exports(
     return written
 
 
+def _full_frame_input(args: argparse.Namespace) -> tuple[Take, Any, str]:
+    """The take, its sample table and the samples' name for a full-frame export.
+
+    Raises:
+        ParameterError: a file is missing (with a hint), or the scale is bad.
+        TakeFormatError: the footprints JSON or the sample table is malformed.
+    """
+    from ..fullframe import record_capture
+    from ..fullframe_samples import load_samples, samples_path_for
+
+    path = args.take
+    if not os.path.isfile(path):
+        raise ParameterError(f"{path}: no such file", hint="give a TAKE.footprints.json, TAKE.samples.npz or capture")
+    lower = path.lower()
+    if lower.endswith(".samples.npz"):
+        beside = Path(path[: -len(".samples.npz")] + ".footprints.json")
+        if not beside.is_file():
+            raise ParameterError(f"{path}: its take {beside} is missing",
+                                 hint="export the TAKE.footprints.json written with it, with --full-frame")  # fmt: skip
+        samples_path = Path(args.samples) if args.samples else Path(path)
+        take = load_take(beside)
+    elif lower.endswith(".json"):
+        take = load_take(path)
+        samples_path = Path(args.samples) if args.samples else samples_path_for(path)
+    else:  # a capture: replay it in full-frame mode
+        _check(math.isfinite(args.scale) and args.scale > 0, f"--scale must be positive, not {args.scale}")
+        if args.samples:
+            raise ParameterError("--samples goes with a footprints JSON, not with a capture (it is decoded again)")
+        take, table = record_capture(path, scale=args.scale, fps=args.fps or FULLFRAME_FPS)
+        return take, table, os.path.basename(path)
+    table = load_samples(samples_path)
+    return take, table, samples_path.name
+
+
 def run(args: argparse.Namespace) -> int:
     """Load the take, validate the options, write the exports; report them on stderr."""
-    take = load_input(args.take, scale=args.scale, fps=args.fps)
-    fps = float(args.fps) if args.fps is not None else float(take.fps or 30.0)
+    full_frame = bool(args.full_frame or args.samples or args.take.lower().endswith(".samples.npz"))
+    if args.calibration and not full_frame:
+        raise ParameterError("--calibration needs --full-frame")
+    animation = None
+    extra_source: dict[str, Any] = {}
+    if full_frame:
+        take, table, samples_name = _full_frame_input(args)
+        fps = float(args.fps) if args.fps is not None else FULLFRAME_FPS
+    else:
+        take = load_input(args.take, scale=args.scale, fps=args.fps)
+        fps = float(args.fps) if args.fps is not None else float(take.fps or 30.0)
     params = keyframe_params(args, fps)
+    if full_frame:
+        from ..fullframe import FullFrameParams, fullframe_source, synthesize_fullframe
+        from ..fullframe_calib import HeightCalibration
+
+        calibration = HeightCalibration.load(args.calibration) if args.calibration else HeightCalibration.default()
+        ff = FullFrameParams(fps=fps, pelvis_phase=params.pelvis_phase, pelvis_weight=params.pelvis_weight,
+                             pelvis_height_m=params.pelvis_height_m, calibration=calibration)  # fmt: skip
+        extra_source = fullframe_source(ff, samples_name)
+
+        def animation() -> Animation:
+            return synthesize_fullframe(table, take, ff)
     outputs = {k: getattr(args, k) for k in ("gltf", "keyframes", "maxscript", "stp", "plot") if getattr(args, k)}
     if args.gltf_bin and "gltf" not in outputs:
         raise ParameterError("--gltf-bin needs --gltf F.gltf")
     if not outputs:
         stem = take_stem(args.take)
-        outputs = {kind: str(stem.with_name(stem.name + suffix)) for suffix, kind in DEFAULT_EXPORTS}
+        defaults = FULLFRAME_EXPORTS if full_frame else DEFAULT_EXPORTS
+        outputs = {kind: str(stem.with_name(stem.name + suffix)) for suffix, kind in defaults}
     if args.progress == "auto":
         progress = sys.stderr.isatty() and len(take.footprints) >= LONG_TAKE_FOOTPRINTS
     else:
         progress = args.progress == "on"
     written = export_take(
-        take, outputs, params, units=args.units, gltf_bin=args.gltf_bin, progress=progress, where=args.take
+        take,
+        outputs,
+        params,
+        units=args.units,
+        gltf_bin=args.gltf_bin,
+        progress=progress,
+        where=args.take,
+        animation=animation,
+        source=extra_source,
     )
-    print(f"penwalk: exported {len(take.footprints)} footprints from {args.take}", file=sys.stderr)
+    what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
+    print(f"penwalk: exported {what} from {args.take}", file=sys.stderr)
     for path in written:
         print(f"  wrote {path}", file=sys.stderr)
     return 0

@@ -1,0 +1,139 @@
+"""Full-frame exports: sampled glTF (Khronos validator), keyframes JSON, MAXScript, `penwalk export`."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from penwalk.cli.main import main
+from penwalk.export.gltf import heading_quaternion, quaternion_heading, world_to_gltf
+from penwalk.export.keyframes import TRACK_NAMES
+from penwalk.export.keyframes_json import read_keyframes
+from penwalk.export.maxscript import write_maxscript
+from penwalk.footprints import load_take
+from penwalk.fullframe import FullFrameParams, synthesize_fullframe, write_fullframe_exports
+from penwalk.fullframe_calib import HeightCalibration
+from penwalk.fullframe_samples import load_samples
+from penwalk.pipeline import TakeConfig, run_take
+from penwalk.simulate import simulate_walk
+from penwalk.source import MemoryReplaySource
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_gltf import assert_clean, read_gltf, validate  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """A full-frame take written by the pipeline: walk.footprints.json, walk.samples.npz (+ the capture)."""
+    d = tmp_path_factory.mktemp("ff")
+    walk = simulate_walk("straight", steps=8, seed=2)
+    walk.write(d / "walk.hid")
+    session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec,
+                                   TakeConfig(full_frame=True, output=d / "walk", fps=60.0)))  # fmt: skip
+    return d, session
+
+
+def test_write_fullframe_exports_sampled_gltf_and_keyframes(recorded, tmp_path):
+    _d, session = recorded
+    written = write_fullframe_exports(session, session.take, tmp_path / "walk", 60.0)
+    assert [p.name for p in written] == ["walk.fullframe.glb", "walk.fullframe.keyframes.json"]
+    (report,) = validate(tmp_path / "walk.fullframe.glb")
+    assert_clean(report)
+    anim = synthesize_fullframe(session, session.take, FullFrameParams(fps=60.0))
+    _gltf, curves = read_gltf(tmp_path / "walk.fullframe.glb")
+    for name in TRACK_NAMES:
+        keys = anim.tracks[name].keys
+        interp, times, values = curves[(name, "translation")]
+        assert interp == "LINEAR" and len(times) == len(keys)  # one key per frame
+        assert times == pytest.approx([k.time_s for k in keys], abs=1e-5)
+        assert np.asarray(values) == pytest.approx(np.array([world_to_gltf(k.position) for k in keys]), abs=1e-6)
+        interp, _times, quats = curves[(name, "rotation")]
+        assert interp == "LINEAR" and len(quats) == len(keys)
+        for q, k in zip(quats[::25], keys[::25], strict=True):
+            assert q == pytest.approx(heading_quaternion(k.heading_deg), abs=1e-6)
+            assert math.remainder(quaternion_heading(q) - k.heading_deg, 360.0) == pytest.approx(0.0, abs=1e-3)
+    back = read_keyframes(tmp_path / "walk.fullframe.keyframes.json")
+    for name in TRACK_NAMES:
+        assert back.tracks[name].keys == anim.tracks[name].keys  # full precision round trip
+    doc = json.loads((tmp_path / "walk.fullframe.keyframes.json").read_text())
+    assert doc["source"]["mode"] == "full-frame" and doc["fps"] == 60.0
+    assert doc["source"]["calibration"] == HeightCalibration.default().to_json()
+
+
+def test_nothing_is_written_without_samples(recorded, tmp_path):
+    _d, session = recorded
+    empty = session.samples()[:0]
+    assert write_fullframe_exports(empty, session.take, tmp_path / "walk", t0_ns=0) == []
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_export_full_frame_beside_the_take(recorded, capsys):
+    d, session = recorded
+    assert main(["export", str(d / "walk.footprints.json"), "--full-frame"]) == 0
+    err = capsys.readouterr().err
+    assert "every frame at 60 fps" in err
+    for name in ("walk.fullframe.glb", "walk.fullframe.keyframes.json", "walk.ms", "walk.stp"):
+        assert (d / name).is_file(), name
+    (report,) = validate(d / "walk.fullframe.glb")
+    assert_clean(report)
+    kf = read_keyframes(d / "walk.fullframe.keyframes.json")
+    take = load_take(d / "walk.footprints.json")
+    assert len(kf.tracks["left_foot"].keys) == math.floor(take.duration * 60 + 1e-9) + 1
+    # MAXScript stays the footsteps of the take's footprints, at the full-frame fps
+    write_maxscript(take, d / "expected.ms", fps=60)
+    assert (d / "walk.ms").read_text() == (d / "expected.ms").read_text()
+
+
+def test_export_from_the_sample_table_and_from_the_capture(recorded, tmp_path):
+    d, _session = recorded
+    a, b = tmp_path / "a.keyframes.json", tmp_path / "b.keyframes.json"
+    assert main(["export", str(d / "walk.samples.npz"), "--keyframes", str(a), "--fps", "30"]) == 0
+    assert main(["export", str(d / "walk.hid"), "--full-frame", "--keyframes", str(b), "--fps", "30"]) == 0
+    ka, kb = read_keyframes(a), read_keyframes(b)
+    assert ka.params.fps == 30.0
+    for name in TRACK_NAMES:  # the capture replayed in full-frame mode gives the very same motion
+        pa = np.array([k.position for k in ka.tracks[name].keys])
+        pb = np.array([k.position for k in kb.tracks[name].keys])
+        assert pa.shape == pb.shape and np.abs(pa - pb).max() < 1e-9
+
+
+def test_export_calibration_option_sets_the_heights(recorded, tmp_path):
+    d, _session = recorded
+    cal = HeightCalibration((0, 31), (0.0, 20.0), 30.0, "test: 2x the default")
+    (tmp_path / "cal.json").write_text(json.dumps(cal.to_json()))
+    one, two = tmp_path / "one.keyframes.json", tmp_path / "two.keyframes.json"
+    assert main(["export", str(d / "walk.footprints.json"), "--full-frame", "--keyframes", str(one)]) == 0
+    assert main(["export", str(d / "walk.footprints.json"), "--full-frame", "--keyframes", str(two),
+                 "--calibration", str(tmp_path / "cal.json")]) == 0  # fmt: skip
+    z1 = max(k.position[2] for k in read_keyframes(one).tracks["left_foot"].keys)
+    z2 = max(k.position[2] for k in read_keyframes(two).tracks["left_foot"].keys)
+    assert z2 == pytest.approx(2 * z1, rel=1e-6)  # the highest frame is the out-of-range apex: 30 vs 15 mm
+
+
+def test_export_full_frame_errors_name_the_problem(recorded, tmp_path, capsys):
+    d, _session = recorded
+    lone = tmp_path / "lone.footprints.json"
+    lone.write_text((d / "walk.footprints.json").read_text())
+    assert main(["export", str(lone), "--full-frame"]) != 0
+    err = capsys.readouterr().err
+    assert "lone.samples.npz: no such file" in err and "--full-frame" in err
+    (tmp_path / "orphan.samples.npz").write_bytes((d / "walk.samples.npz").read_bytes())
+    assert main(["export", str(tmp_path / "orphan.samples.npz")]) != 0
+    assert "its take" in capsys.readouterr().err
+    (tmp_path / "bad.samples.npz").write_bytes(b"garbage")
+    assert main(["export", str(d / "walk.footprints.json"), "--samples", str(tmp_path / "bad.samples.npz")]) != 0
+    assert "not a readable .npz" in capsys.readouterr().err
+    assert main(["export", str(d / "walk.footprints.json"), "--calibration", "x.json"]) != 0
+    assert "--calibration needs --full-frame" in capsys.readouterr().err
+
+
+def test_sample_table_written_by_the_pipeline_loads(recorded):
+    d, session = recorded
+    table = load_samples(d / "walk.samples.npz")
+    assert np.array_equal(table.samples, session.samples()) and table.t0_ns == session.t0_ns
