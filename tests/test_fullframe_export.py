@@ -137,3 +137,14 @@ def test_sample_table_written_by_the_pipeline_loads(recorded):
     d, session = recorded
     table = load_samples(d / "walk.samples.npz")
     assert np.array_equal(table.samples, session.samples()) and table.t0_ns == session.t0_ns
+
+
+def test_bench_registers_and_runs_the_full_frame_benchmark(capsys):
+    from penwalk.benchmarks import BENCHMARKS
+
+    assert "penwalk.benchmarks.fullframe" in BENCHMARKS
+    assert main(["bench", "--only", "fullframe", "--quick", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)["fullframe"]
+    assert result["take_s"] >= 60.0 and result["frames"] == math.floor(result["take_s"] * 60 + 1e-9) + 1
+    assert set(result["seconds"]) == {"synthesis", "glTF .glb (LINEAR)", "keyframes JSON", "write_fullframe_exports"}
+    assert all(s > 0 for s in result["seconds"].values())

@@ -1,0 +1,107 @@
+"""Benchmark: full-frame synthesis and export of a long take (SPEC section 6, issue 6).
+
+>>> from penwalk.benchmarks.fullframe import make_take
+>>> take, table, seconds = make_take(20.0)
+>>> seconds >= 20.0, len(table.samples) > 3000, len(take.footprints) > 20
+(True, True, True)
+
+The take is a simulated walk (``simulate_walk("tour", ...)``: two pens at 200
+reports/s, hover arcs, lifts out of range, a pause) of about ten minutes (one in
+``--quick``), replayed through the real pipeline in full-frame mode, so the sample
+table is what ``penwalk replay --full-frame`` keeps.  Then, each timed on its own:
+``synthesize_fullframe`` at 60 fps, the sampled glTF (``.glb``, LINEAR samplers), the
+keyframes JSON, and ``write_fullframe_exports`` (synthesis + both files) -- the work
+``penwalk export --full-frame`` does.  Files go to a temporary directory.
+Run: ``python -m penwalk.benchmarks.fullframe [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import math
+import os
+import sys
+import tempfile
+import time
+from typing import Any
+
+from ..footprints import Take
+from ..fullframe import FullFrameParams, synthesize_fullframe, write_fullframe_exports
+from ..fullframe_samples import SampleTable
+from .table import format_result
+
+FPS = 60.0
+STEP_TIME_S = 0.6  # the tour gait: one footprint every 0.6 s
+
+
+def make_take(duration_s: float, seed: int = 11) -> tuple[Take, SampleTable, float]:
+    """A simulated full-frame take of at least ``duration_s``: (take, samples, its duration)."""
+    from ..pipeline import TakeConfig, run_take
+    from ..simulate import simulate_walk
+    from ..source import MemoryReplaySource
+
+    steps = max(2, math.ceil(duration_s / STEP_TIME_S))
+    walk = simulate_walk("tour", steps=steps, seed=seed)
+    config = TakeConfig(full_frame=True, fps=FPS)
+    session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, config))
+    return session.take, SampleTable(session.samples(), int(session.t0_ns or 0)), session.take.duration
+
+
+def _timed(fn: Any) -> tuple[float, Any]:
+    t0 = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t0, out
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Time synthesis and exports of a 10-minute (quick: 1-minute) full-frame take."""
+    from ..export.gltf import write_gltf
+    from ..export.keyframes_json import write_keyframes
+
+    target_s = 60.0 if quick else 600.0
+    prep_s, (take, table, duration) = _timed(lambda: make_take(target_s))
+    params = FullFrameParams(fps=FPS)
+    rows: list[list[Any]] = []
+    figures: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="penwalk-bench-") as folder:
+        stem = os.path.join(folder, "take")
+        synth_s, anim = _timed(lambda: synthesize_fullframe(table, take, params))
+        frames = len(anim.tracks["left_foot"].keys)
+        glb_s, _ = _timed(lambda: write_gltf(anim, stem + ".glb", sampled=True))
+        json_s, _ = _timed(lambda: write_keyframes(anim, stem + ".keyframes.json"))
+        all_s, written = _timed(lambda: write_fullframe_exports(table, take, stem, FPS))
+        sizes = {os.path.basename(p): os.path.getsize(p) for p in written}
+    for label, seconds in (("synthesis", synth_s), ("glTF .glb (LINEAR)", glb_s), ("keyframes JSON", json_s),
+                           ("write_fullframe_exports", all_s)):  # fmt: skip
+        rows.append([label, seconds, frames / seconds, seconds / duration * 60.0])
+        figures[label] = seconds
+    notes = [
+        f"take: {duration:.0f} s simulated tour walk, {len(take.footprints)} footprints, "
+        f"{len(table.samples)} samples, {frames} frames per track at {FPS:g} fps (made in {prep_s:.1f} s)",
+        "files: " + ", ".join(f"{name} {size / 1e6:.1f} MB" for name, size in sizes.items()),
+    ]
+    return {
+        "name": "fullframe",
+        "title": f"full-frame synthesis and export of a {duration / 60:.0f}-minute take",
+        "columns": ["step", "seconds", "frames/s", "s per take minute"],
+        "rows": rows,
+        "take_s": duration,
+        "samples": int(len(table.samples)),
+        "frames": frames,
+        "seconds": figures,
+        "file_bytes": sizes,
+        "notes": notes,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: ``python -m penwalk.benchmarks.fullframe [--quick]``."""
+    parser = argparse.ArgumentParser(description="penwalk full-frame benchmark")
+    parser.add_argument("--quick", action="store_true", help="a 1-minute take instead of 10 minutes")
+    print(format_result(run(parser.parse_args(argv).quick)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
