@@ -2,11 +2,12 @@
 
 >>> from penwalk.view.scene import GROUP_ORDER
 >>> GROUP_ORDER
-('board', 'timeline', 'pens', 'banner', 'text')
+('board', 'timeline', 'trail', 'pens', 'banner', 'text')
 
 A ``Scene`` owns the batch and its layers, one ``pyglet.graphics.Group`` each, drawn
 in ``GROUP_ORDER``: the board (``marks``: the floor layer ``floor`` and the footprints,
-cached in one texture -- see penwalk.view.marks), ``timeline``, ``pens`` and ``hud``.
+cached in one texture -- see penwalk.view.marks), ``timeline``, ``trail`` (in full-frame
+mode, the lifted feet's recorded paths -- penwalk.view.trail), ``pens`` and ``hud``.
 It is the subscriber of the session's events:
 
 * ``on_footprint(fp)`` -- the footprint appears (drawn once into the footprint texture);
@@ -47,8 +48,9 @@ from .pens import PenLayer  # noqa: E402
 from .status import format_status  # noqa: E402
 from .timeline import TimelineLayer  # noqa: E402
 from .tone import TonePlayer  # noqa: E402
+from .trail import TrailLayer  # noqa: E402
 
-GROUP_ORDER: Final = ("board", "timeline", "pens", "banner", "text")
+GROUP_ORDER: Final = ("board", "timeline", "trail", "pens", "banner", "text")
 BANNER_S: Final = 3.0
 BANNER_MIN_FRAMES: Final = 90
 EVENTS_PER_FRAME: Final = 256
@@ -76,6 +78,7 @@ class Scene:
         self.marks = FootprintLayer(window, self.batch, g["board"], layout, take.scale)
         self.floor = FloorLayer(self.marks.floor_batch, self.marks.floor_group, layout, take.mapping, floorplan)
         self.timeline = TimelineLayer(self.batch, g["timeline"], layout)
+        self.trail = TrailLayer(self.batch, g["trail"], layout)
         self.pens = PenLayer(self.batch, g["pens"], layout)
         self.hud = Hud(self.batch, g["banner"], g["text"], layout)
         self.warnings = 0
@@ -160,6 +163,7 @@ class Scene:
         self.apply_events(None if complete else EVENTS_PER_FRAME)
         s = self.session
         now = float(s.now)
+        self.trail.update(s.pens, now, bool(s.status.get("full_frame")))
         self.pens.update(s.pens)
         self.timeline.update(s.take, now, s.pens)
         self.hud.set_status(format_status(s.status), bool(s.status.get("recording")))
@@ -179,10 +183,11 @@ class Scene:
         self.floor.relayout(layout)
         self.marks.relayout(layout)
         self.timeline.relayout(layout)
+        self.trail.relayout(layout)
         self.pens.relayout(layout)
         self.hud.relayout(layout)
 
     def delete(self) -> None:
         """Free every shape and the footprint texture."""
-        for layer in (self.floor, self.marks, self.timeline, self.pens, self.hud):
+        for layer in (self.floor, self.marks, self.timeline, self.trail, self.pens, self.hud):
             layer.delete()
