@@ -6,6 +6,11 @@ Usage (from tests/test_blender_addon.py)::
         --footprints walk.footprints.json --keyframes walk.keyframes.json --gltf walk.gltf \
         --malformed bad1.json bad2.json --out results.json
 
+and from tests/test_fullframe_blender.py (full-frame keyframes, one key per frame)::
+
+    .venv-blender/bin/python tests/blender/check_import.py --zip penwalk_blender.zip \
+        --fullframe walk.fullframe.keyframes.json --probe-times times.json --out results.json
+
 Prints nothing on success but writes one JSON object of measurements to ``--out``; the
 pytest side makes the assertions.  Each import starts from a factory-empty scene.
 Positions are read from the evaluated depsgraph after ``scene.frame_set`` at the
@@ -255,10 +260,43 @@ def check_gltf(path: str, footprints: list[dict], fps: float, key_times: dict) -
     return out
 
 
+def check_fullframe(path: str, probe_times: list[float]) -> dict:
+    """Import full-frame keyframes (one key per frame) and read each empty at ``probe_times`` (s)."""
+    fresh_scene()
+    with open(path, encoding="utf-8") as f:
+        fps = float(json.load(f)["fps"])
+    result = bpy.ops.import_anim.penwalk_keyframes(filepath=path, fps=int(fps), start_frame=1)
+    objs = find_tracks(by_property=True)
+    keys = {}
+    for name, obj in objs.items():
+        anim = obj.animation_data
+        if anim and anim.action:
+            from bpy_extras import anim_utils
+
+            bag = anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot)
+            keys[name] = {f"{fc.data_path}[{fc.array_index}]": len(fc.keyframe_points) for fc in bag.fcurves}
+    return {
+        "result": sorted(result),
+        "tracks": sorted(objs),
+        "scene_fps": bpy.context.scene.render.fps,
+        "keys": keys,
+        "poses": {name: [world_pose(obj, 1 + t * fps) for t in probe_times] for name, obj in objs.items()},
+    }
+
+
+def world_pose(obj, frame: float) -> list[float]:
+    """Evaluated world (x, y, z) and rotation about Z (radians) at a fractional frame."""
+    location = world_position(obj, frame)
+    ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    return [*location, ev.matrix_world.to_euler()[2]]
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--zip", required=True)
-    ap.add_argument("--footprints", required=True)
+    ap.add_argument("--footprints")
+    ap.add_argument("--fullframe", help="full-frame keyframes JSON (one key per frame) to import")
+    ap.add_argument("--probe-times", help="JSON list of take times (s) at which to read the full-frame import")
     ap.add_argument("--keyframes")
     ap.add_argument("--gltf")
     ap.add_argument("--malformed", nargs="*", default=[])
@@ -266,8 +304,10 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--start-frame", type=int, default=1)
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
-    with open(args.footprints, encoding="utf-8") as f:
-        footprints = json.load(f)["footprints"]
+    footprints = []
+    if args.footprints:
+        with open(args.footprints, encoding="utf-8") as f:
+            footprints = json.load(f)["footprints"]
     key_times: dict[str, list[float]] = {}
     if args.keyframes:
         with open(args.keyframes, encoding="utf-8") as f:
@@ -281,16 +321,21 @@ def main(argv: list[str]) -> int:
         bpy.ops.extensions.package_install_files(filepath=args.zip, repo="user_default", enable_on_install=True)
         results["enabled"] = ADDON in bpy.context.preferences.addons
         results["menu"] = [getattr(f, "__name__", "") for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
-        results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
-        results["malformed"] = check_malformed(args.malformed)
-        results["build_failure"] = check_build_failure(args.footprints)
-        results["options"] = check_options(
-            args.footprints, footprints, scale=50.0, start_frame=101, fps=24, lift=0.12, pelvis_height=1.1
-        )
+        if args.footprints:
+            results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
+            results["malformed"] = check_malformed(args.malformed)
+            results["build_failure"] = check_build_failure(args.footprints)
+            results["options"] = check_options(
+                args.footprints, footprints, scale=50.0, start_frame=101, fps=24, lift=0.12, pelvis_height=1.1
+            )
         if args.keyframes:
             results["keyframes"] = check_keyframes(args.keyframes, footprints, args.fps)
         if args.gltf:
             results["gltf"] = check_gltf(args.gltf, footprints, args.fps, key_times)
+        if args.fullframe:
+            with open(args.probe_times, encoding="utf-8") as f:
+                probe_times = json.load(f)
+            results["fullframe"] = check_fullframe(args.fullframe, probe_times)
     except Exception:  # report, so the pytest side shows what failed inside Blender
         results["error"] = traceback.format_exc()
     with open(args.out, "w", encoding="utf-8") as f:
