@@ -127,8 +127,12 @@ class FullFrameParams:
 
     def keyframe_params(self) -> kf.KeyframeParams:
         """The ``KeyframeParams`` stored with the animation (and checked by it)."""
-        return kf.KeyframeParams(pelvis_phase=self.pelvis_phase, pelvis_weight=self.pelvis_weight,
-                                 pelvis_height_m=self.pelvis_height_m, fps=self.fps)  # fmt: skip
+        return kf.KeyframeParams(
+            pelvis_phase=self.pelvis_phase,
+            pelvis_weight=self.pelvis_weight,
+            pelvis_height_m=self.pelvis_height_m,
+            fps=self.fps,
+        )
 
 
 def frame_times(duration_s: float, fps: float) -> np.ndarray:
@@ -174,8 +178,9 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
     return u * u * (3.0 - 2.0 * u)
 
 
-def _hermite(p0: np.ndarray, m0: np.ndarray, p1: np.ndarray, m1: np.ndarray, dt: np.ndarray,
-             s: np.ndarray) -> np.ndarray:  # fmt: skip
+def _hermite(
+    p0: np.ndarray, m0: np.ndarray, p1: np.ndarray, m1: np.ndarray, dt: np.ndarray, s: np.ndarray
+) -> np.ndarray:
     """``keyframes.hermite`` on arrays (the same polynomial form)."""
     s2 = s * s
     s3 = s2 * s
@@ -234,9 +239,17 @@ class PenFrames:
     gap: np.ndarray
 
 
-def pen_frames(samples: np.ndarray, t0_ns: int, footprints: list[Footprint], times: np.ndarray,
-               params: FullFrameParams, *, counts_per_mm: float = 100.0, min_tilt: float = 10.0,
-               backward: bool = False) -> PenFrames | None:  # fmt: skip
+def pen_frames(
+    samples: np.ndarray,
+    t0_ns: int,
+    footprints: list[Footprint],
+    times: np.ndarray,
+    params: FullFrameParams,
+    *,
+    counts_per_mm: float = 100.0,
+    min_tilt: float = 10.0,
+    backward: bool = False,
+) -> PenFrames | None:
     """Resample one pen (all ``samples`` are of its serial) at ``times``.
 
     Args:
@@ -306,8 +319,17 @@ def pen_frames(samples: np.ndarray, t0_ns: int, footprints: list[Footprint], tim
     return PenFrames(x, y, h, heading, fp_index, gap)
 
 
-def _arcs(j: np.ndarray, u: np.ndarray, ts: np.ndarray, px: np.ndarray, py: np.ndarray, ph: np.ndarray,
-          is_gap: np.ndarray, exited: np.ndarray, apex_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+def _arcs(
+    j: np.ndarray,
+    u: np.ndarray,
+    ts: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    ph: np.ndarray,
+    is_gap: np.ndarray,
+    exited: np.ndarray,
+    apex_mm: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Positions and heights on the arcs bridging gaps (module docstring, "Gaps")."""
     n = len(ts)
     T = ts[j + 1] - ts[j]
@@ -336,9 +358,19 @@ def _arcs(j: np.ndarray, u: np.ndarray, ts: np.ndarray, px: np.ndarray, py: np.n
     return x, y, base + lift * 4.0 * u * (1.0 - u)
 
 
-def _headings(data: np.ndarray, ts: np.ndarray, times: np.ndarray, contact: np.ndarray, fp_heading: np.ndarray,
-              starts: np.ndarray, ends: np.ndarray, footprints: list[Footprint], params: FullFrameParams,
-              min_tilt: float, backward: bool) -> np.ndarray:  # fmt: skip
+def _headings(
+    data: np.ndarray,
+    ts: np.ndarray,
+    times: np.ndarray,
+    contact: np.ndarray,
+    fp_heading: np.ndarray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    footprints: list[Footprint],
+    params: FullFrameParams,
+    min_tilt: float,
+    backward: bool,
+) -> np.ndarray:
     """Per-frame heading: footprint heading in contact, smoothed tilt in the air, blended between."""
     from .heading import unit_tilt
 
@@ -365,17 +397,32 @@ def _headings(data: np.ndarray, ts: np.ndarray, times: np.ndarray, contact: np.n
     return np.unwrap(out, period=360.0)
 
 
-def _track(name: str, times: np.ndarray, pos: tuple[np.ndarray, np.ndarray, np.ndarray], heading: np.ndarray,
-           footprint: np.ndarray | None = None) -> kf.Track:  # fmt: skip
+def _track(
+    name: str,
+    times: np.ndarray,
+    pos: tuple[np.ndarray, np.ndarray, np.ndarray],
+    heading: np.ndarray,
+    footprint: np.ndarray | None = None,
+) -> kf.Track:
     """A track of one key per frame with monotone tangents."""
     slopes = [monotone_slopes(times, v) for v in (*pos, heading)]
     fps_of = footprint.tolist() if footprint is not None else [-1] * len(times)
     keys = [
         kf.Key(t, (x, y, z), hd, (sx, sy, sz), (sx, sy, sz), sh, sh, None if f < 0 else f)
         for t, x, y, z, hd, sx, sy, sz, sh, f in zip(
-            times.tolist(), pos[0].tolist(), pos[1].tolist(), pos[2].tolist(), heading.tolist(),
-            slopes[0].tolist(), slopes[1].tolist(), slopes[2].tolist(), slopes[3].tolist(), fps_of, strict=True)
-    ]  # fmt: skip
+            times.tolist(),
+            pos[0].tolist(),
+            pos[1].tolist(),
+            pos[2].tolist(),
+            heading.tolist(),
+            slopes[0].tolist(),
+            slopes[1].tolist(),
+            slopes[2].tolist(),
+            slopes[3].tolist(),
+            fps_of,
+            strict=True,
+        )
+    ]
     return kf.Track(name, keys)
 
 
@@ -392,8 +439,9 @@ def _as_table(source: Any, t0_ns: int | None) -> SampleTable:
     return SampleTable(samples, int(t0))
 
 
-def synthesize_fullframe(samples: Any, take: Take, params: FullFrameParams | None = None, *,
-                         t0_ns: int | None = None) -> kf.Animation:  # fmt: skip
+def synthesize_fullframe(
+    samples: Any, take: Take, params: FullFrameParams | None = None, *, t0_ns: int | None = None
+) -> kf.Animation:
     """Foot targets and pelvis at every frame from a take's samples (module docstring).
 
     Args:
@@ -426,8 +474,9 @@ def synthesize_fullframe(samples: Any, take: Take, params: FullFrameParams | Non
             serial = mine[0]
             own = rows[rows["serial"] == np.uint32(serial)]
             fps_own = sorted((f for f in take.footprints if f.serial == serial), key=lambda f: f.start)
-            frames = pen_frames(own, table.t0_ns, fps_own, times, params, counts_per_mm=cpm, min_tilt=min_tilt,
-                                backward=backward)  # fmt: skip
+            frames = pen_frames(
+                own, table.t0_ns, fps_own, times, params, counts_per_mm=cpm, min_tilt=min_tilt, backward=backward
+            )
         name = f"{foot}_foot"
         if frames is None:
             feet[name] = kf.Track(name)
@@ -452,15 +501,25 @@ def synthesize_fullframe(samples: Any, take: Take, params: FullFrameParams | Non
 
 def fullframe_source(params: FullFrameParams, samples_name: str | None = None) -> dict[str, Any]:
     """Provenance stored in the full-frame keyframes JSON (``source``)."""
-    out: dict[str, Any] = {"mode": "full-frame", "interpolation": "one key per frame",
-                           "calibration": params.calibration.to_json()}  # fmt: skip
+    out: dict[str, Any] = {
+        "mode": "full-frame",
+        "interpolation": "one key per frame",
+        "calibration": params.calibration.to_json(),
+    }
     if samples_name is not None:
         out["samples"] = samples_name
     return out
 
 
-def write_fullframe_exports(source: Any, take: Take, stem: str | os.PathLike[str], fps: float = DEFAULT_FPS, *,
-                            params: FullFrameParams | None = None, t0_ns: int | None = None) -> list[Path]:  # fmt: skip
+def write_fullframe_exports(
+    source: Any,
+    take: Take,
+    stem: str | os.PathLike[str],
+    fps: float = DEFAULT_FPS,
+    *,
+    params: FullFrameParams | None = None,
+    t0_ns: int | None = None,
+) -> list[Path]:
     """Write ``STEM.fullframe.glb`` (LINEAR sampled glTF) and ``STEM.fullframe.keyframes.json``.
 
     Args:
@@ -490,8 +549,9 @@ def write_fullframe_exports(source: Any, take: Take, stem: str | os.PathLike[str
     return [*written, keys]
 
 
-def record_capture(path: str | os.PathLike[str], *, scale: float = 25.0,
-                   fps: float = DEFAULT_FPS) -> tuple[Take, SampleTable]:  # fmt: skip
+def record_capture(
+    path: str | os.PathLike[str], *, scale: float = 25.0, fps: float = DEFAULT_FPS
+) -> tuple[Take, SampleTable]:
     """Replay a capture flat out in full-frame mode: its take and every decoded sample.
 
     The same pipeline as ``penwalk replay --full-frame`` (no window, no files), so a

@@ -81,7 +81,8 @@ class HeightCalibration:
             raise ParameterError(f"height calibration: distances must increase strictly, not {list(self.distance)}")
         if not (np.diff(h) > 0).all() or h[0] < 0:
             raise ParameterError(
-                f"height calibration: heights must be >= 0 and increase strictly with distance, not {list(self.height_mm)}"
+                "height calibration: heights must be >= 0 and increase strictly with distance, "
+                f"not {list(self.height_mm)}"
             )
         if self.out_of_range_mm < h[-1]:
             raise ParameterError(
@@ -97,8 +98,12 @@ class HeightCalibration:
         from .simulate import PROXIMITY_HEIGHT_MM, height_from_distance
 
         d = np.arange(DISTANCE_MAX + 1, dtype=float)
-        return cls(tuple(d), tuple(np.asarray(height_from_distance(d), dtype=float)), 1.5 * PROXIMITY_HEIGHT_MM,
-                   "penwalk.simulate.height_from_distance (model, UNVERIFIED on hardware)")  # fmt: skip
+        return cls(
+            tuple(d),
+            tuple(np.asarray(height_from_distance(d), dtype=float)),
+            1.5 * PROXIMITY_HEIGHT_MM,
+            "penwalk.simulate.height_from_distance (model, UNVERIFIED on hardware)",
+        )
 
     def height(self, distance: float | np.ndarray) -> np.ndarray:
         """Heights in tablet mm of distance-field values (linear between points, held beyond)."""
@@ -110,8 +115,14 @@ class HeightCalibration:
 
     def to_json(self) -> dict[str, Any]:
         """The calibration as its JSON object (module docstring)."""
-        return {"format": FORMAT, "version": VERSION, "distance": list(self.distance),
-                "height_mm": list(self.height_mm), "out_of_range_mm": self.out_of_range_mm, "source": self.source}  # fmt: skip
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "distance": list(self.distance),
+            "height_mm": list(self.height_mm),
+            "out_of_range_mm": self.out_of_range_mm,
+            "source": self.source,
+        }
 
     @classmethod
     def from_json(cls, data: Any, where: str = "<json>") -> HeightCalibration:
@@ -123,10 +134,16 @@ class HeightCalibration:
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise TakeFormatError(f"{where}: not a height calibration (format must be {FORMAT!r})")
         if data.get("version") != VERSION:
-            raise TakeFormatError(f"{where}: unsupported version {data.get('version')!r} (this penwalk reads {VERSION})")
+            raise TakeFormatError(
+                f"{where}: unsupported version {data.get('version')!r} (this penwalk reads {VERSION})"
+            )
         try:
-            return cls(tuple(data["distance"]), tuple(data["height_mm"]), float(data["out_of_range_mm"]),
-                       str(data.get("source", "")))  # fmt: skip
+            return cls(
+                tuple(data["distance"]),
+                tuple(data["height_mm"]),
+                float(data["out_of_range_mm"]),
+                str(data.get("source", "")),
+            )
         except KeyError as exc:
             raise TakeFormatError(f"{where}: height calibration is missing {exc}") from exc
         except (TypeError, ValueError) as exc:  # ParameterError is a ValueError
@@ -148,4 +165,3 @@ class HeightCalibration:
         except json.JSONDecodeError as exc:
             raise TakeFormatError(f"{os.fspath(path)}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
         return cls.from_json(data, os.fspath(path))
-

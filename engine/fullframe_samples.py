@@ -71,8 +71,9 @@ class SampleTable:
         return (self.samples["t_ns"] - self.t0_ns) / 1e9
 
 
-def save_samples(path: str | os.PathLike[str], samples: np.ndarray, *, t0_ns: int,
-                 tablet: dict[str, Any] | None = None) -> None:
+def save_samples(
+    path: str | os.PathLike[str], samples: np.ndarray, *, t0_ns: int, tablet: dict[str, Any] | None = None
+) -> None:
     """Write a sample table atomically (the layout of the module docstring).
 
     Raises:
@@ -98,7 +99,9 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
     """
     where = os.fspath(path)
     if not Path(where).is_file():
-        raise ParameterError(f"{where}: no such file", hint="record or replay with --full-frame to get TAKE.samples.npz")
+        raise ParameterError(
+            f"{where}: no such file", hint="record or replay with --full-frame to get TAKE.samples.npz"
+        )
     try:
         with np.load(where, allow_pickle=False) as npz:
             names = set(npz.files)

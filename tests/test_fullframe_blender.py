@@ -47,15 +47,36 @@ def imported(tmp_path_factory):
     (d / "times.json").write_text(json.dumps(on_frames + between))
     build_zip(d / "penwalk_blender.zip")
     proc = subprocess.run(
-        [str(BLENDER_PYTHON), str(CHECK), "--zip", str(d / "penwalk_blender.zip"), "--fullframe", str(keyframes),
-         "--probe-times", str(d / "times.json"), "--out", str(d / "results.json")],
-        capture_output=True, text=True, env={**os.environ, "HOME": str(d / "home")}, cwd=d, timeout=600,
-    )  # fmt: skip
+        [
+            str(BLENDER_PYTHON),
+            str(CHECK),
+            "--zip",
+            str(d / "penwalk_blender.zip"),
+            "--fullframe",
+            str(keyframes),
+            "--probe-times",
+            str(d / "times.json"),
+            "--out",
+            str(d / "results.json"),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "HOME": str(d / "home")},
+        cwd=d,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     results = json.loads((d / "results.json").read_text())
     assert "error" not in results, results["error"]
-    return {"r": results["fullframe"], "anim": anim, "on": on_frames, "between": between, "session": session,
-            "walk": walk, "frames": n}  # fmt: skip
+    return {
+        "r": results["fullframe"],
+        "anim": anim,
+        "on": on_frames,
+        "between": between,
+        "session": session,
+        "walk": walk,
+        "frames": n,
+    }
 
 
 def test_import_makes_three_empties_with_a_key_per_frame(imported):

@@ -34,8 +34,9 @@ def recorded(tmp_path_factory):
     d = tmp_path_factory.mktemp("ff")
     walk = simulate_walk("straight", steps=8, seed=2)
     walk.write(d / "walk.hid")
-    session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec,
-                                   TakeConfig(full_frame=True, output=d / "walk", fps=60.0)))  # fmt: skip
+    session = asyncio.run(
+        run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(full_frame=True, output=d / "walk", fps=60.0))
+    )
     return d, session
 
 
@@ -109,8 +110,20 @@ def test_export_calibration_option_sets_the_heights(recorded, tmp_path):
     (tmp_path / "cal.json").write_text(json.dumps(cal.to_json()))
     one, two = tmp_path / "one.keyframes.json", tmp_path / "two.keyframes.json"
     assert main(["export", str(d / "walk.footprints.json"), "--full-frame", "--keyframes", str(one)]) == 0
-    assert main(["export", str(d / "walk.footprints.json"), "--full-frame", "--keyframes", str(two),
-                 "--calibration", str(tmp_path / "cal.json")]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "export",
+                str(d / "walk.footprints.json"),
+                "--full-frame",
+                "--keyframes",
+                str(two),
+                "--calibration",
+                str(tmp_path / "cal.json"),
+            ]
+        )
+        == 0
+    )
     z1 = max(k.position[2] for k in read_keyframes(one).tracks["left_foot"].keys)
     z2 = max(k.position[2] for k in read_keyframes(two).tracks["left_foot"].keys)
     assert z2 == pytest.approx(2 * z1, rel=1e-6)  # the highest frame is the out-of-range apex: 30 vs 15 mm

@@ -72,8 +72,12 @@ def run(quick: bool = False) -> dict[str, Any]:
         json_s, _ = _timed(lambda: write_keyframes(anim, stem + ".keyframes.json"))
         all_s, written = _timed(lambda: write_fullframe_exports(table, take, stem, FPS))
         sizes = {os.path.basename(p): os.path.getsize(p) for p in written}
-    for label, seconds in (("synthesis", synth_s), ("glTF .glb (LINEAR)", glb_s), ("keyframes JSON", json_s),
-                           ("write_fullframe_exports", all_s)):  # fmt: skip
+    for label, seconds in (
+        ("synthesis", synth_s),
+        ("glTF .glb (LINEAR)", glb_s),
+        ("keyframes JSON", json_s),
+        ("write_fullframe_exports", all_s),
+    ):
         rows.append([label, seconds, frames / seconds, seconds / duration * 60.0])
         figures[label] = seconds
     notes = [

@@ -108,9 +108,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="per-frame motion from the take's samples (TAKE.samples.npz beside it); --fps defaults to 60",
     )
     p.add_argument("--samples", metavar="F", help="with --full-frame: the sample table (default TAKE.samples.npz)")
-    p.add_argument(
-        "--calibration", metavar="F", help="with --full-frame: height calibration JSON (docs/fullframe.md)"
-    )
+    p.add_argument("--calibration", metavar="F", help="with --full-frame: height calibration JSON (docs/fullframe.md)")
     p.add_argument(
         "--progress",
         choices=("auto", "on", "off"),
@@ -411,6 +409,7 @@ def run(args: argparse.Namespace) -> int:
 
         def animation() -> Animation:
             return synthesize_fullframe(table, take, ff)
+
     outputs = {k: getattr(args, k) for k in ("gltf", "keyframes", "maxscript", "stp", "plot") if getattr(args, k)}
     if args.gltf_bin and "gltf" not in outputs:
         raise ParameterError("--gltf-bin needs --gltf F.gltf")

@@ -197,7 +197,9 @@ def _sampled_rows(track: Track, path: str) -> tuple[list[float], list[tuple[floa
     return times, [heading_quaternion(k.heading_deg) for k in track.keys]
 
 
-def build_gltf(anim: Animation, *, buffer_uri: str | None = None, sampled: bool = False) -> tuple[dict[str, Any], bytes]:
+def build_gltf(
+    anim: Animation, *, buffer_uri: str | None = None, sampled: bool = False
+) -> tuple[dict[str, Any], bytes]:
     """The glTF JSON document and its binary buffer for an animation.
 
     Args:
@@ -288,8 +290,9 @@ def glb_bytes(doc: dict[str, Any], data: bytes) -> bytes:
     )
 
 
-def write_gltf(anim: Animation, path: str | os.PathLike[str], *, separate_buffer: bool = False,
-               sampled: bool = False) -> list[Path]:
+def write_gltf(
+    anim: Animation, path: str | os.PathLike[str], *, separate_buffer: bool = False, sampled: bool = False
+) -> list[Path]:
     """Write the animation as glTF 2.0, atomically; the format follows the suffix.
 
     Args:

@@ -156,8 +156,9 @@ class TrailLayer:
             x1, y1 = self.layout.to_screen(xb, yb)
             line = lines.get(slot)
             if line is None:
-                line = lines[slot] = pyglet.shapes.Line(x0, y0, x1, y1, thickness=TRAIL_PX, color=color,
-                                                        batch=self.batch, group=self.group)  # fmt: skip
+                line = lines[slot] = pyglet.shapes.Line(
+                    x0, y0, x1, y1, thickness=TRAIL_PX, color=color, batch=self.batch, group=self.group
+                )
             else:
                 line.position = (x0, y0)
                 line.x2, line.y2 = x1, y1
