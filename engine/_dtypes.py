@@ -56,6 +56,18 @@ SAMPLE_DTYPE: Final = np.dtype(
 
 SAMPLE_FIELDS: Final = tuple(f[0] for f in _FIELDS)
 
+RAW_REPORT_MAX: Final = 38
+RAW_DTYPE: Final = np.dtype(
+    {
+        "names": ["t_ns", "len", "truncated", "data"],
+        "formats": ["<i8", "u1", "u1", (np.uint8, RAW_REPORT_MAX)],
+        "offsets": [0, 8, 9, 10],
+        "itemsize": SAMPLE_SIZE,
+    }
+)
+"""``struct pw_raw_report``: one report as read, for the capture tee.  It rides in a
+sample-sized ring slot, so a drained ``SAMPLE_DTYPE`` array is viewed with this dtype."""
+
 
 class Kind(enum.IntEnum):
     """Packet kind of a sample (``enum pw_kind``)."""

@@ -201,13 +201,19 @@ class Reader:
         ring: the ring to publish into (held as its producer while running).
         wake_fd: an eventfd to write instead of the reader's own (not closed by it).
         hidraw: ``fd`` is a hidraw node.
+        raw_ring: optional capture tee: a second Ring that receives every report as
+            read (``struct pw_raw_report``, view drained records with
+            ``penwalk._dtypes.RAW_DTYPE``), stamped like its samples; a full tee drops
+            and counts (``stats()["raw_dropped"]``), it never blocks the reader.
 
     Raises:
-        ValueError: negative fd or wake_fd.
+        ValueError: negative fd or wake_fd, or raw_ring is the sample ring.
         OSError: the eventfds could not be created.
     """
 
-    def __init__(self, fd: int, ring: Ring, *, wake_fd: int | None = None, hidraw: bool = False) -> None: ...
+    def __init__(
+        self, fd: int, ring: Ring, *, wake_fd: int | None = None, hidraw: bool = False, raw_ring: Ring | None = None
+    ) -> None: ...
     def start(self) -> Reader:
         """Start the thread (once); returns self.
 

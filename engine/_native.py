@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ._dtypes import SAMPLE_DTYPE
+from ._dtypes import RAW_DTYPE, RAW_REPORT_MAX, SAMPLE_DTYPE
 from .decode import ReferenceDecoder
 
 try:
@@ -93,8 +93,8 @@ class PyRing:
 class PyReader:
     """Python stand-in for the native reader thread (select on the fd and a stop pipe)."""
 
-    def __init__(self, fd: int, ring: Any, wake_fd: int, *, hidraw: bool = False) -> None:
-        self.fd, self.ring, self.wake_fd, self.hidraw = fd, ring, wake_fd, hidraw
+    def __init__(self, fd: int, ring: Any, wake_fd: int, *, hidraw: bool = False, raw_ring: Any = None) -> None:
+        self.fd, self.ring, self.wake_fd, self.hidraw, self.raw_ring = fd, ring, wake_fd, hidraw, raw_ring
         self.decoder = ReferenceDecoder()
         self.state = "idle"
         self.errno = 0
@@ -148,6 +148,8 @@ class PyReader:
                     self.state = "device_lost"
                     return
                 self.reads += 1
+                if self.raw_ring is not None:
+                    self.raw_ring.push(raw_record(t_ns, data))
                 if self._inject is not None:
                     reply, self._inject = self._inject, None
                     self.ring.push(self.decoder.feed_feature5(reply, t_ns))
@@ -155,6 +157,16 @@ class PyReader:
                 os.eventfd_write(self.wake_fd, 1)
         finally:
             os.eventfd_write(self.wake_fd, 1)  # let the consumer see the final state
+
+
+def raw_record(t_ns: int, data: bytes) -> np.ndarray:
+    """One report as a ``RAW_DTYPE`` record in a sample-sized array (the capture tee's slot)."""
+    out = np.zeros(1, SAMPLE_DTYPE)
+    raw = out.view(RAW_DTYPE)
+    kept = bytes(data[:RAW_REPORT_MAX])
+    raw["t_ns"], raw["len"], raw["truncated"] = t_ns, len(kept), len(data) > RAW_REPORT_MAX
+    raw["data"][0, : len(kept)] = np.frombuffer(kept, np.uint8)
+    return out
 
 
 def make_ring(capacity: int) -> Any:
@@ -167,11 +179,11 @@ def make_decoder() -> Any:
     return _intuos.Decoder() if NATIVE else ReferenceDecoder()
 
 
-def make_reader(fd: int, ring: Any, wake_fd: int, *, hidraw: bool = False) -> Any:
-    """A reader thread on ``fd`` publishing into ``ring`` and waking ``wake_fd``."""
+def make_reader(fd: int, ring: Any, wake_fd: int, *, hidraw: bool = False, raw_ring: Any = None) -> Any:
+    """A reader thread on ``fd`` publishing into ``ring`` (and every raw report into ``raw_ring``)."""
     if NATIVE and isinstance(ring, _intuos.Ring):
-        return _intuos.Reader(fd, ring, wake_fd=wake_fd, hidraw=hidraw)
-    return PyReader(fd, ring, wake_fd, hidraw=hidraw)
+        return _intuos.Reader(fd, ring, wake_fd=wake_fd, hidraw=hidraw, raw_ring=raw_ring)
+    return PyReader(fd, ring, wake_fd, hidraw=hidraw, raw_ring=raw_ring)
 
 
 def feed_reports(ring: Any, decoder: Any, reports: np.ndarray, lengths: np.ndarray, times_ns: np.ndarray,

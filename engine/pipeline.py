@@ -109,6 +109,7 @@ class TakeSession(EventDispatcher):
         self._rates: dict[int, np.ndarray] = {}
         self._latency_ms: deque[float] = deque(maxlen=2000)
         self.on_save: Callable[[], None] | None = None
+        self._source: Any = None
 
     # -- engine side ------------------------------------------------------------------
 
@@ -133,11 +134,18 @@ class TakeSession(EventDispatcher):
         if result is not None:
             self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)
 
-    def feed(self, batch: np.ndarray, *, dropped_total: int = 0) -> None:
-        """Consume one batch of samples (called by ``consume`` for each batch)."""
+    def feed(self, batch: np.ndarray, *, dropped_total: int = 0, t0_ns: int | None = None) -> None:
+        """Consume one batch of samples (called by ``consume`` for each batch).
+
+        Args:
+            batch: ``SAMPLE_DTYPE`` records in order.
+            dropped_total: the source's drop count so far (new drops close open footprints).
+            t0_ns: the take's t0 (the first report's time) if the source knows it; else the
+                first sample's time.
+        """
         if not len(batch):
             return
-        seg = self._ensure_segmenter(int(batch["t_ns"][0]))
+        seg = self._ensure_segmenter(int(batch["t_ns"][0]) if t0_ns is None else t0_ns)
         if dropped_total > self.dropped:
             seg.note_dropped(dropped_total - self.dropped, int(batch["t_ns"][0]))
             self.dropped = dropped_total
@@ -181,11 +189,10 @@ class TakeSession(EventDispatcher):
 
     async def consume(self, source: Any) -> None:
         """Drain ``source`` until it ends or ``request_quit`` is called."""
+        self._source = source
         async for batch in source:
             dropped = int(source.stats().get("dropped", 0)) if self.live else 0
-            self.feed(batch, dropped_total=dropped)
-            if self.quit_requested:
-                break
+            self.feed(batch, dropped_total=dropped, t0_ns=getattr(source, "first_report_ns", None))
         if getattr(source, "lost", None):
             self.lost = source.lost
             self.dispatch_event("on_disconnect", source.lost)
@@ -245,8 +252,10 @@ class TakeSession(EventDispatcher):
         return write_take_files(self)
 
     def request_quit(self) -> None:
-        """Stop the take after the current batch (Esc)."""
+        """End the take (Esc): the producer stops, what it published is consumed, files are saved."""
         self.quit_requested = True
+        if self._source is not None:
+            self._source.request_stop()
 
     def samples(self) -> np.ndarray:
         """Every sample kept in full-frame mode, in order."""

@@ -33,13 +33,13 @@ import asyncio
 import os
 import threading
 import time
-from collections.abc import AsyncIterator, Iterable, Sequence
+from collections.abc import AsyncIterator, Callable, Iterable, Sequence
 from typing import Any, Final
 
 import numpy as np
 
 from . import _native
-from ._dtypes import SAMPLE_DTYPE
+from ._dtypes import RAW_DTYPE, SAMPLE_DTYPE
 from .decode import ReferenceDecoder
 from .errors import ParameterError
 
@@ -97,9 +97,21 @@ class RingSource:
     def _producer_done(self) -> bool:
         raise NotImplementedError
 
+    def _on_wake(self) -> None:
+        """Work to do on each wake before the samples are drained (the capture tee)."""
+
+    def _adjust(self, batch: np.ndarray) -> np.ndarray:
+        """A hook to adjust a drained batch before it is yielded."""
+        return batch
+
     def wake(self) -> None:
         """Wake the consumer (eventfd write; safe from any thread)."""
         os.eventfd_write(self.wake_fd, 1)
+
+    def request_stop(self) -> None:
+        """Ask the producer to end early (the user quit); the consumer then finishes."""
+        self._stop()
+        self.wake()
 
     # -- consumer side ------------------------------------------------------------------
 
@@ -134,16 +146,18 @@ class RingSource:
                 # Clear before draining: a push after the drain writes the eventfd, which sets
                 # `woken` again, so no wakeup can be lost between the drain and the wait.
                 woken.clear()
+                self._on_wake()
                 n = self.ring.drain_into(self._buffer)
                 if n:
                     self.drained += n
-                    yield self._buffer[:n].copy()
+                    yield self._adjust(self._buffer[:n].copy())
                     continue
                 if self._producer_done():
+                    self._on_wake()
                     n = self.ring.drain_into(self._buffer)  # anything pushed just before the end
                     if n:
                         self.drained += n
-                        yield self._buffer[:n].copy()
+                        yield self._adjust(self._buffer[:n].copy())
                         continue
                     break
                 await woken.wait()
@@ -171,21 +185,68 @@ class FdSource(RingSource):
     The fd is a hidraw node on Linux; tests use one end of a SOCK_SEQPACKET socketpair,
     which keeps report boundaries the same way.
 
+    With ``capture`` (a ``penwalk.capture.CaptureWriter``) every report read is also
+    written to the capture: the reader thread tees the raw bytes, stamped like their
+    samples, into a second ring that the consumer empties into the writer on each wake
+    (so disk writes never touch the reader thread).  The samples' times are then
+    truncated to the capture's microseconds, relative to the first report, so that
+    replaying the capture reproduces the take exactly.
+
     Args:
         fd: the open descriptor (not closed by the source).
         hidraw: the fd is a real hidraw node (the reader may then issue GET_FEATURE 5 itself).
+        capture: where to write every raw report, or None.
+        service: called with the source on every wake, in the consumer (e.g. to answer
+            the reader's GET_FEATURE 5 requests or redo a lost mode switch).
     """
 
-    def __init__(self, fd: int, *, hidraw: bool = False, **kwargs: Any) -> None:
+    def __init__(self, fd: int, *, hidraw: bool = False, capture: Any = None,
+                 service: Callable[[FdSource], None] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.fd = fd
-        self.reader = _native.make_reader(fd, self.ring, self.wake_fd, hidraw=hidraw)
+        self.capture = capture
+        self.service = service  # device upkeep on each wake (GET_FEATURE 5 answers, mode switch)
+        self.first_report_ns: int | None = None
+        self.raw_ring = _native.make_ring(self.ring.capacity) if capture is not None else None
+        self._raw_buffer = np.zeros(len(self._buffer), SAMPLE_DTYPE)
+        self.reader = _native.make_reader(fd, self.ring, self.wake_fd, hidraw=hidraw, raw_ring=self.raw_ring)
+
+    def _on_wake(self) -> None:
+        if self.service is not None:
+            self.service(self)
+        if self.raw_ring is None:
+            return
+        while True:
+            n = self.raw_ring.drain_into(self._raw_buffer)
+            if not n:
+                break
+            raw = self._raw_buffer[:n].view(RAW_DTYPE)
+            if self.first_report_ns is None:
+                self.first_report_ns = int(raw["t_ns"][0])
+            write = self.capture.write
+            for t_ns, length, data in zip(raw["t_ns"].tolist(), raw["len"].tolist(), raw["data"], strict=True):
+                write(t_ns, data[:length].tobytes())
+        self.capture.flush_if_due()
+
+    def _adjust(self, batch: np.ndarray) -> np.ndarray:
+        if self.first_report_ns is not None:
+            # The capture keeps whole microseconds from its first report; so do the samples.
+            rel = batch["t_ns"] - self.first_report_ns
+            batch["t_ns"] = self.first_report_ns + (rel // 1000) * 1000
+        return batch
 
     def _start(self) -> None:
         self.reader.start()
 
     def _stop(self) -> None:
         self.reader.stop()
+
+    def stop_reading(self) -> None:
+        """End the take from any thread: stop the reader, then wake the consumer to finish."""
+        self.reader.stop()
+        self.wake()
+
+    request_stop = stop_reading
 
     def _producer_done(self) -> bool:
         state = self.reader.state
@@ -260,10 +321,13 @@ class ReplaySource(_ThreadedFeedSource):
         self.speed = parse_speed(speed)
         self._chunks = chunks
         self.reports = 0
+        self.first_report_ns: int | None = None  # the take's t0 (a capture's first report)
 
     def _produce(self) -> None:
         start = time.monotonic_ns()
         for times_ns, reports, lengths in self._chunks:
+            if self.first_report_ns is None and len(times_ns):
+                self.first_report_ns = int(times_ns[0])
             for lo in range(0, len(times_ns), REPLAY_CHUNK):
                 if self._stop_event.is_set():
                     return

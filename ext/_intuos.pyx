@@ -43,7 +43,7 @@ _STATE_NAMES = {
 # struct pw_reader_counters order (ext/reader.h), then the decoder's counters.
 _READER_COUNTERS = (
     "reads", "samples", "dropped", "wakeups", "wake_errors",
-    "feature5_ioctls", "feature5_failed", "feature5_injected", "mode_lost",
+    "feature5_ioctls", "feature5_failed", "feature5_injected", "mode_lost", "raw_dropped",
 )
 
 
@@ -419,9 +419,10 @@ cdef class Reader:
 
     cdef c.pw_reader *r
     cdef Ring ring
+    cdef Ring raw_ring
     cdef bint claimed
 
-    def __cinit__(self, int fd, Ring ring not None, *, wake_fd=None, bint hidraw=False):
+    def __cinit__(self, int fd, Ring ring not None, *, wake_fd=None, bint hidraw=False, Ring raw_ring=None):
         if fd < 0:
             raise ValueError(f"Reader needs an open file descriptor, got {fd}")
         if wake_fd is not None and wake_fd < 0:
@@ -435,6 +436,11 @@ cdef class Reader:
             self.r = NULL
             raise OSError(-rc, "cannot create the reader's eventfds")
         self.ring = ring
+        self.raw_ring = raw_ring
+        if raw_ring is not None:
+            if raw_ring is ring:
+                raise ValueError("raw_ring must be a ring of its own, not the sample ring")
+            c.pw_reader_set_raw_ring(self.r, raw_ring.ring)
         self.claimed = False
 
     def __dealloc__(self):
@@ -446,22 +452,32 @@ cdef class Reader:
 
     def start(self):
         self.ring._claim(self)
+        if self.raw_ring is not None:
+            try:
+                self.raw_ring._claim(self)
+            except RuntimeError:
+                self.ring._release(self)
+                raise
         self.claimed = True
         rc = c.pw_reader_start(self.r)
         if rc != 0:
-            self.ring._release(self)
-            self.claimed = False
+            self._release_rings()
             if rc == 22:  # EINVAL: not idle
                 raise RuntimeError(f"Reader.start: the reader is {self.state}, it can start only once")
             raise OSError(rc, "cannot start the reader thread")
         return self
 
+    cdef void _release_rings(self):
+        self.ring._release(self)
+        if self.raw_ring is not None:
+            self.raw_ring._release(self)
+        self.claimed = False
+
     def stop(self):
         with nogil:
             c.pw_reader_stop(self.r)
         if self.claimed:
-            self.ring._release(self)
-            self.claimed = False
+            self._release_rings()
 
     def __enter__(self):
         return self.start()

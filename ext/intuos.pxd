@@ -98,6 +98,7 @@ cdef extern from "reader.h":
         PW_READER_STOPPED
         PW_READER_NCOUNTERS
     int pw_reader_init(pw_reader *r, int fd, pw_ring *ring, int hidraw, int wake_fd) nogil
+    void pw_reader_set_raw_ring(pw_reader *r, pw_ring *raw_ring) nogil
     int pw_reader_start(pw_reader *r) nogil
     void pw_reader_stop(pw_reader *r) nogil
     void pw_reader_destroy(pw_reader *r) nogil

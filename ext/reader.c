@@ -143,10 +143,35 @@ static int feature5_ioctl(struct pw_reader *r, unsigned wanted)
     return news;
 }
 
+void pw_reader_set_raw_ring(struct pw_reader *r, struct pw_ring *raw_ring)
+{
+    r->raw_ring = raw_ring;
+}
+
+/* The capture tee: the report as read, with the samples' own stamp, so a replay of
+ * the capture reproduces the take.  Built on the stack; the ring copies it. */
+static int tee_raw(struct pw_reader *r, const uint8_t *buf, size_t len, int64_t t_ns)
+{
+    struct pw_raw_report raw;
+    memset(&raw, 0, sizeof raw);
+    raw.t_ns = t_ns;
+    raw.len = (uint8_t)(len < PW_RAW_REPORT_MAX ? len : PW_RAW_REPORT_MAX);
+    raw.truncated = len > PW_RAW_REPORT_MAX;
+    memcpy(raw.data, buf, raw.len);
+    struct pen_sample slot; /* same size and alignment; the ring only copies bytes */
+    memcpy(&slot, &raw, sizeof slot);
+    if (pw_ring_push(r->raw_ring, &slot, 1) == 1)
+        return 1;
+    RELAXED_ADD(r->counters.raw_dropped, 1);
+    return 0;
+}
+
 static void handle_report(struct pw_reader *r, const uint8_t *buf, size_t len, int64_t t_ns)
 {
     struct pen_sample out[PW_MAX_SAMPLES_PER_REPORT];
     int news = apply_mailbox(r); /* a waiting reply goes before the next decode */
+    if (r->raw_ring != NULL)
+        news |= tee_raw(r, buf, len, t_ns);
     int n = pw_decode(&r->dec, buf, len, t_ns, out);
     RELAXED_ADD(r->counters.reads, 1);
     news |= push(r, out, n) > 0;

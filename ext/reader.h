@@ -44,6 +44,7 @@ struct pw_reader_counters {
     _Atomic uint64_t feature5_failed;  /* HIDIOCGFEATURE(5) calls that failed */
     _Atomic uint64_t feature5_injected;/* mailbox replies applied */
     _Atomic uint64_t mode_lost;        /* boot-mouse reports that reset the decoder */
+    _Atomic uint64_t raw_dropped;      /* raw reports the capture tee had no room for */
     _Atomic uint64_t decoder[PW_DECODER_NCOUNTERS]; /* struct pw_decoder_stats, same order */
 };
 
@@ -54,6 +55,7 @@ struct pw_reader {
     int own_wake_fd; /* 1 if pw_reader_init created wake_fd (then destroy closes it) */
     int hidraw;  /* 1: the thread itself issues HIDIOCGFEATURE(5) when the decoder wants it */
     struct pw_ring *ring;  /* producer side used by the reader thread only */
+    struct pw_ring *raw_ring; /* optional capture tee (slots hold struct pw_raw_report); reader thread produces */
     struct pw_decoder dec; /* reader thread only, after start */
     pthread_t thread;
     int thread_started; /* control thread only */
@@ -77,6 +79,9 @@ struct pw_reader {
 /* wake_fd < 0: create (and own) the consumer's eventfd; else write to the caller's.
  * Returns 0, or -errno if an eventfd could not be created. */
 int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw, int wake_fd);
+/* Before start: also push every report read, as struct pw_raw_report, into raw_ring
+ * (the capture tee; NULL = none).  Never blocks: a full tee drops and counts. */
+void pw_reader_set_raw_ring(struct pw_reader *r, struct pw_ring *raw_ring);
 /* Returns 0, or an errno value from pthread_create (EINVAL if already started). */
 int pw_reader_start(struct pw_reader *r);
 /* Signals the thread and joins it (blocking; call without the GIL). Idempotent. */
@@ -91,7 +96,7 @@ int pw_reader_inject_feature5(struct pw_reader *r, const uint8_t *reply, size_t 
 int pw_reader_inject_feature5_wait(struct pw_reader *r, const uint8_t *reply, size_t len, int64_t timeout_ns);
 
 /* Snapshot of struct pw_reader_counters as plain numbers, same field order. */
-#define PW_READER_NCOUNTERS (9 + PW_DECODER_NCOUNTERS)
+#define PW_READER_NCOUNTERS (10 + PW_DECODER_NCOUNTERS)
 void pw_reader_get_counters(struct pw_reader *r, uint64_t out[PW_READER_NCOUNTERS]);
 int pw_reader_state(struct pw_reader *r);
 int pw_reader_errno(struct pw_reader *r);

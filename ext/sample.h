@@ -81,6 +81,18 @@ struct pen_sample {
 };
 
 #define PW_SAMPLE_SIZE 48
+
+/* One report exactly as read() returned it, for the capture tee (TAKE.hid): the reader
+ * thread stamps it with the same t_ns as its samples.  Same size as a sample, so the
+ * same ring code carries it (a second struct pw_ring whose slots hold these). */
+#define PW_RAW_REPORT_MAX 38 /* bytes kept; Intuos reports are 10, boot-mouse 5 */
+struct pw_raw_report {
+    int64_t t_ns;     /*  0: CLOCK_MONOTONIC ns at read() */
+    uint8_t len;      /*  8: bytes kept in data (min(read length, PW_RAW_REPORT_MAX)) */
+    uint8_t truncated;/*  9: 1 if read() returned more than PW_RAW_REPORT_MAX bytes */
+    uint8_t data[PW_RAW_REPORT_MAX]; /* 10 */
+};
+_Static_assert(sizeof(struct pw_raw_report) == PW_SAMPLE_SIZE, "raw reports ride in sample-sized ring slots");
 #define PW_MAX_SAMPLES_PER_REPORT 2 /* an enter on an occupied channel, or a reset, adds an exit */
 
 #endif

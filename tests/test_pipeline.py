@@ -1,0 +1,187 @@
+"""The take pipeline end to end: sources -> consumer -> segmenter -> files, and bad input."""
+
+import asyncio
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from penwalk import encode
+from penwalk.cli.main import main
+from penwalk.errors import HandlerError
+from penwalk.footprints import load_take
+from penwalk.pipeline import TakeConfig, TakeSession, run_take, segment_capture
+from penwalk.simulate import simulate_walk
+from penwalk.source import CaptureReplaySource, FdSource, MemoryReplaySource, parse_speed
+from penwalk.tablets import tablet_by_model
+
+SPEC = tablet_by_model("XD-0912-U")
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return simulate_walk(path="curve", steps=8, seed=4)
+
+
+@pytest.fixture
+def capture(tmp_path, walk):
+    path = tmp_path / "walk.hid"
+    walk.write(path)
+    return path
+
+
+def test_replay_writes_the_take_and_its_own_capture_replays_identically(capture, tmp_path):
+    assert main(["replay", str(capture), "-o", str(tmp_path / "one"), "--no-window"]) == 0
+    assert (tmp_path / "one.hid").read_bytes() == capture.read_bytes()  # replay copies its input
+    assert main(["replay", str(tmp_path / "one.hid"), "-o", str(tmp_path / "two"), "--no-window"]) == 0
+    one = json.loads((tmp_path / "one.footprints.json").read_text())
+    two = json.loads((tmp_path / "two.footprints.json").read_text())
+    assert one["footprints"] == two["footprints"] and len(one["footprints"]) == 8
+    assert one["format"] == "penwalk.footprints" and one["version"] == 1
+    assert one["tablet"]["model"] == "XD-0912-U" and one["params"]["slide_threshold_mm"] == 5.0
+
+
+def test_replay_options_reach_the_segmenter_and_the_take(capture, tmp_path):
+    out = tmp_path / "opt"
+    assert main(["replay", str(capture), "-o", str(out), "--no-window", "--scale", "50", "--fps", "24",
+                 "--slide-threshold", "7.5", "--press-on", "0.1", "--press-off", "0.05",
+                 "--footprints", str(tmp_path / "elsewhere.json")]) == 0
+    take = load_take(tmp_path / "elsewhere.json")
+    assert take.scale == 50 and take.fps == 24
+    assert take.params["slide_threshold_mm"] == 7.5 and take.params["press_on"] == 0.1
+    fp = take.footprints[0]
+    assert fp.world.x == pytest.approx((fp.x_mm - 152.4) * 0.05)
+
+
+def test_replay_at_realtime_takes_the_recorded_time(walk):
+    short = walk.events[:400]  # about two seconds of reports
+    t = time.monotonic()
+    session = asyncio.run(run_take(MemoryReplaySource(short, speed=4.0), SPEC, TakeConfig()))
+    elapsed = time.monotonic() - t
+    assert session.samples_seen > 300
+    assert elapsed >= short[-1][0] / 1e9 / 4.0 * 0.9  # paced, not flat out (a floor, not a timing bound)
+
+
+def test_quit_ends_a_realtime_replay_early_and_keeps_what_was_recorded(walk, tmp_path):
+    cfg = TakeConfig(output=tmp_path / "quit")
+    session = TakeSession(SPEC, cfg)
+
+    async def go():
+        asyncio.get_running_loop().call_later(1.5, session.request_quit)
+        await run_take(MemoryReplaySource(walk.events, speed="realtime"), SPEC, cfg, session=session)
+
+    asyncio.run(go())
+    assert session.now < walk.events[-1][0] / 1e9  # stopped before the end
+    saved = load_take(tmp_path / "quit.footprints.json")
+    assert len(saved.footprints) == len(session.take.footprints)
+
+
+def test_a_raising_handler_surfaces_after_the_batch_and_the_take_is_saved(walk, tmp_path):
+    cfg = TakeConfig(output=tmp_path / "boom")
+    session = TakeSession(SPEC, cfg)
+
+    def explode(fp):
+        raise RuntimeError("handler bug")
+
+    session.push_handlers(on_footprint=explode)
+    with pytest.raises(HandlerError, match="handler bug"):
+        asyncio.run(run_take(MemoryReplaySource(walk.events), SPEC, cfg, session=session))
+    assert load_take(tmp_path / "boom.footprints.json").footprints  # nothing recorded was lost
+
+
+def test_corrupt_capture_exits_2_naming_the_line_and_writes_nothing(capture, tmp_path, capsys):
+    lines = capture.read_text().splitlines(keepends=True)
+    lines[40] = lines[40].replace(" 10 ", " 11 ", 1)  # the length no longer matches the bytes
+    bad = tmp_path / "bad.hid"
+    bad.write_text("".join(lines))
+    assert main(["replay", str(bad), "-o", str(tmp_path / "out"), "--no-window"]) == 2
+    err = capsys.readouterr().err
+    assert f"bad.hid:41:" in err and "hint:" in err
+    assert not list(tmp_path.glob("out*"))
+
+
+def test_truncated_capture_exits_2(capture, tmp_path, capsys):
+    data = capture.read_bytes()
+    cut = tmp_path / "cut.hid"
+    cut.write_bytes(data[: len(data) // 2 - 7])  # ends mid-line
+    assert main(["replay", str(cut), "-o", str(tmp_path / "out"), "--no-window"]) == 2
+    assert "cut.hid:" in capsys.readouterr().err
+    assert not list(tmp_path.glob("out*"))
+
+
+def test_garbage_reports_are_counted_and_the_walk_still_segments(walk, tmp_path):
+    rng = np.random.default_rng(0)
+    noisy = []
+    for i, (t, r) in enumerate(walk.events):
+        noisy.append((t, r))
+        if i % 7 == 3:
+            noisy.append((t + 1, bytes(rng.integers(0, 256, int(rng.integers(1, 20))).astype(np.uint8))))
+    source = MemoryReplaySource(noisy)
+    session = asyncio.run(run_take(source, SPEC, TakeConfig()))
+    stats = source.decoder_stats()
+    assert sum(v for k, v in stats.items() if k.startswith("err_")) > 100
+    assert len(session.take.footprints) == 8
+
+
+@pytest.mark.parametrize("args, option", [
+    (["--scale", "0"], "--scale"),
+    (["--slide-threshold", "-2"], "--slide-threshold"),
+    (["--press-on", "1.5"], "--press-on"),
+    (["--fps", "0"], "--fps"),
+    (["--left-serial", "zz"], "--left-serial"),
+    (["--speed", "fast"], "--speed"),
+    (["--floorplan", "/nonexistent.png"], "--floorplan"),
+])
+def test_invalid_options_exit_2_with_the_option_named(capture, tmp_path, capsys, args, option):
+    assert main(["replay", str(capture), "-o", str(tmp_path / "x"), "--no-window", *args]) == 2
+    assert option in capsys.readouterr().err
+    assert not list(tmp_path.glob("x*"))
+
+
+def test_parse_speed():
+    assert parse_speed("realtime") == 1.0 and parse_speed("max") == 0.0 and parse_speed("2.5") == 2.5
+
+
+def test_ctrl_c_finishes_the_files_and_exits_0(capture, tmp_path):
+    out = tmp_path / "int"
+    proc = subprocess.Popen([sys.executable, "-m", "penwalk", "replay", str(capture), "-o", str(out),
+                             "--no-window", "--speed", "realtime"], stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "interrupted" in err
+    take = load_take(out.with_suffix(".footprints.json"))
+    assert 0 < len(take.footprints) < 8
+
+
+def test_segment_capture_matches_replay(capture, tmp_path):
+    take = segment_capture(capture)
+    assert main(["replay", str(capture), "-o", str(tmp_path / "r"), "--no-window"]) == 0
+    replayed = load_take(tmp_path / "r.footprints.json")
+    assert [f.to_json() for f in take.footprints] == [f.to_json() for f in replayed.footprints]
+
+
+def test_fd_source_on_a_socketpair_ends_on_eof_as_device_lost():
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    reports = [encode.enter(0, 0x852, 77)] + [encode.pen(0, 1000 + i, 2000, 500, 0, 20, 0) for i in range(50)]
+
+    async def go():
+        source = FdSource(ours.fileno())
+        got = []
+        async with source:
+            asyncio.get_running_loop().call_later(0.05, lambda: ([theirs.send(r) for r in reports], theirs.close()))
+            async for batch in source:
+                got.append(batch)
+        return source, np.concatenate(got)
+
+    source, samples = asyncio.run(go())
+    ours.close()
+    assert len(samples) == 51 and source.lost and "closed" in source.lost
+    assert samples["serial"][-1] == 77 and samples["x"][-1] == 1049
