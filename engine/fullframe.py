@@ -55,7 +55,9 @@ Rules (tablet mm in, world metres out through the take's ``WorldMapping``):
   so it does not lag.  Within ``heading_blend_s`` of a touch-down or lift-off the
   air heading is blended into the footprint's along the shorter arc
   (``keyframes.blend_heading``), so the heading is continuous.  Frames with no
-  direction (pucks, an upright pen, gaps) interpolate between their neighbours.
+  direction (2D mice and lens cursors, an upright pen, gaps) interpolate between
+  their neighbours.  A 4D mouse's direction is its rotation (``heading.rotation_heading``'s
+  convention), smoothed the same way.
   Headings are unwrapped along the track.
 * **Pelvis**: keyframe mode's rule (``keyframes._pelvis_track``): one key per
   footprint at ``start + pelvis_phase * duration``, weight ``pelvis_weight`` on the
@@ -80,7 +82,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ._dtypes import Kind
+from ._dtypes import Kind, ToolClass
 from .export import keyframes as kf
 from .footprints import Footprint, Take
 from .fullframe_calib import HeightCalibration
@@ -89,9 +91,12 @@ from .fullframe_samples import SampleTable
 DEFAULT_FPS: Final = 60.0
 FULLFRAME_SUFFIXES: Final = (".fullframe.glb", ".fullframe.keyframes.json")
 
-# Packets that carry a position (PROTOCOL.md 4): pens, airbrush, pucks.  The 4D
-# mouse's second packet (ROTATION) and enter/exit carry none.
-_POSITION_KINDS: Final = np.array([Kind.PEN, Kind.AIRBRUSH, Kind.MOUSE4D, Kind.MOUSE, Kind.LENS], dtype=np.uint8)
+# Packets that carry a position (PROTOCOL.md 4.3-4.7): pens, airbrush and pucks, both
+# 4D mouse packets included ("x, y, distance as in 4.3 in both", 4.6); enter and exit
+# packets carry none.
+_POSITION_KINDS: Final = np.array(
+    [Kind.PEN, Kind.AIRBRUSH, Kind.MOUSE4D, Kind.ROTATION, Kind.MOUSE, Kind.LENS], dtype=np.uint8
+)
 
 
 @dataclass(frozen=True)
@@ -372,9 +377,17 @@ def _headings(
     backward: bool,
 ) -> np.ndarray:
     """Per-frame heading: footprint heading in contact, smoothed tilt in the air, blended between."""
-    from .heading import unit_tilt
+    from .heading import ROTATION_SIGN, ROTATION_UNITS_PER_TURN, unit_tilt
 
-    ux, uy = unit_tilt(data["tilt_x"], data["tilt_y"], min_tilt)
+    if (data["tool_class"] == ToolClass.MOUSE4D).any():
+        # A 4D mouse: the direction is its rotation (heading.rotation_heading's convention),
+        # carried by the ROTATION packets only; as unit vectors whose "tilt heading" it is.
+        rot = data["kind"] == Kind.ROTATION
+        ts = ts[rot]
+        h = np.radians(ROTATION_SIGN * data["rotation"][rot] * (360.0 / ROTATION_UNITS_PER_TURN))
+        ux, uy, backward = -np.sin(h), np.cos(h), False
+    else:
+        ux, uy = unit_tilt(data["tilt_x"], data["tilt_y"], min_tilt)
     half = params.heading_window_s
     air = _tilt_heading_deg(_triangular_sum(ts, ux, times, half), _triangular_sum(ts, uy, times, half), backward)
     air[contact] = fp_heading[contact]
@@ -531,7 +544,8 @@ def write_fullframe_exports(
         t0_ns: the take's t0 for a bare array.
 
     Returns:
-        The files written (atomically); none when the take has no samples.
+        The files written (atomically); none when the take has no samples, or none
+        of a pen bound to a foot (nothing to animate).
     """
     from .export.gltf import write_gltf
     from .export.keyframes_json import write_keyframes
@@ -541,6 +555,8 @@ def write_fullframe_exports(
     if not len(table.samples):
         return []
     anim = synthesize_fullframe(table, take, params)
+    if not any(track.keys for track in anim.tracks.values()):
+        return []
     stem = Path(stem)
     glb = stem.with_name(stem.name + FULLFRAME_SUFFIXES[0])
     keys = stem.with_name(stem.name + FULLFRAME_SUFFIXES[1])

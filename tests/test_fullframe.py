@@ -468,3 +468,42 @@ def test_bad_params_are_refused(name, value):
 def _wrong_type():
     dt = np.dtype([(n, "<f8" if n == "x" else SAMPLE_DTYPE.fields[n][0]) for n in SAMPLE_DTYPE.names])
     return np.zeros(2, dt)
+
+
+def _puck_rows(tool_class, n=100):
+    """A puck hovering along +x for n x 10 ms, alternating packet kinds, rotation ramping a quarter turn."""
+    rows = np.zeros(n + 1, SAMPLE_DTYPE)
+    rows["serial"] = 7
+    rows["tool_class"] = tool_class
+    rows["t_ns"] = np.arange(n + 1) * 10_000_000
+    rows["kind"][0] = Kind.ENTER
+    data = rows[1:]
+    data["kind"] = np.where(np.arange(n) % 2, Kind.ROTATION, Kind.MOUSE4D)
+    data["x"] = 10000 + 10 * np.arange(n)  # 100 mm + 0.1 mm per record
+    data["y"] = 12000
+    data["distance"] = 10
+    data["rotation"] = np.where(data["kind"] == Kind.ROTATION, np.rint(-450 * np.arange(n) / (n - 1)), 0)
+    return rows
+
+
+def test_a_4d_mouse_turns_by_its_rotation_in_the_air():
+    from penwalk._dtypes import ToolClass
+
+    times = frame_times(1.0, 60.0)
+    frames = pen_frames(_puck_rows(ToolClass.MOUSE4D), 0, [], times, FullFrameParams())
+    # heading = -rotation x 0.2 deg (heading.ROTATION_SIGN): 0 -> 90 degrees over the second
+    mid = np.flatnonzero((times > 0.2) & (times < 0.8))
+    expected = 90.0 * (times[mid] - 0.01) / 0.99
+    assert frames.heading_deg[mid] == pytest.approx(expected, abs=1.5)
+    # both packet kinds carry the position: x follows every record
+    assert frames.x_mm[mid] == pytest.approx(100.0 + 10.0 * (times[mid] - 0.01), abs=1e-9)
+    assert (frames.height_mm[mid] > 0).all()
+
+
+def test_a_2d_mouse_has_no_direction_of_its_own():
+    from penwalk._dtypes import ToolClass
+
+    rows = _puck_rows(ToolClass.MOUSE2D)
+    rows["kind"][1:] = Kind.MOUSE
+    frames = pen_frames(rows, 0, [], frame_times(1.0, 60.0), FullFrameParams())
+    assert (frames.heading_deg == 0.0).all()  # rotation values are ignored: nothing turns it

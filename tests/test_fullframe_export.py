@@ -16,7 +16,7 @@ from penwalk.export.gltf import heading_quaternion, quaternion_heading, world_to
 from penwalk.export.keyframes import TRACK_NAMES
 from penwalk.export.keyframes_json import read_keyframes
 from penwalk.export.maxscript import write_maxscript
-from penwalk.footprints import load_take
+from penwalk.footprints import Take, load_take
 from penwalk.fullframe import FullFrameParams, synthesize_fullframe, write_fullframe_exports
 from penwalk.fullframe_calib import HeightCalibration
 from penwalk.fullframe_samples import load_samples
@@ -71,6 +71,8 @@ def test_nothing_is_written_without_samples(recorded, tmp_path):
     _d, session = recorded
     empty = session.samples()[:0]
     assert write_fullframe_exports(empty, session.take, tmp_path / "walk", t0_ns=0) == []
+    unbound = Take.new(spec=session.tablet)  # samples, but no pen bound to a foot
+    assert write_fullframe_exports(session, unbound, tmp_path / "walk") == []
     assert list(tmp_path.iterdir()) == []
 
 
