@@ -179,6 +179,45 @@ class RingSource:
         await self.aclose()
 
 
+class CaptureTee:
+    """Every raw report of a live source, written to a capture by the consumer.
+
+    The producer (the native reader thread, or the hidapi read thread) pushes each
+    report as read, stamped like its samples, into ``ring`` (``RAW_DTYPE`` records in
+    sample-sized slots); the consumer empties it into the ``CaptureWriter`` on each wake,
+    so disk writes never touch the producer.  ``quantize`` truncates sample times to the
+    capture's whole microseconds from its first report, so that replaying the capture
+    reproduces the take exactly.
+    """
+
+    def __init__(self, writer: Any, capacity: int) -> None:
+        self.writer = writer
+        self.ring = _native.make_ring(capacity)
+        self.first_report_ns: int | None = None
+        self._buffer = np.zeros(min(capacity, DEFAULT_BATCH), SAMPLE_DTYPE)
+
+    def drain(self) -> None:
+        """Write every report waiting in the ring (consumer side)."""
+        while True:
+            n = self.ring.drain_into(self._buffer)
+            if not n:
+                break
+            raw = self._buffer[:n].view(RAW_DTYPE)
+            if self.first_report_ns is None:
+                self.first_report_ns = int(raw["t_ns"][0])
+            write = self.writer.write
+            for t_ns, length, data in zip(raw["t_ns"].tolist(), raw["len"].tolist(), raw["data"], strict=True):
+                write(t_ns, data[:length].tobytes())
+        self.writer.flush_if_due()
+
+    def quantize(self, batch: np.ndarray) -> np.ndarray:
+        """Sample times in the capture's resolution (whole microseconds from its first report)."""
+        if self.first_report_ns is not None:
+            rel = batch["t_ns"] - self.first_report_ns
+            batch["t_ns"] = self.first_report_ns + (rel // 1000) * 1000
+        return batch
+
+
 class FdSource(RingSource):
     """Live reports read from a file descriptor by the native reader thread.
 
@@ -186,11 +225,7 @@ class FdSource(RingSource):
     which keeps report boundaries the same way.
 
     With ``capture`` (a ``penwalk.capture.CaptureWriter``) every report read is also
-    written to the capture: the reader thread tees the raw bytes, stamped like their
-    samples, into a second ring that the consumer empties into the writer on each wake
-    (so disk writes never touch the reader thread).  The samples' times are then
-    truncated to the capture's microseconds, relative to the first report, so that
-    replaying the capture reproduces the take exactly.
+    written to the capture, through a ``CaptureTee`` the reader thread fills.
 
     Args:
         fd: the open descriptor (not closed by the source).
@@ -204,36 +239,24 @@ class FdSource(RingSource):
                  service: Callable[[FdSource], None] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.fd = fd
-        self.capture = capture
         self.service = service  # device upkeep on each wake (GET_FEATURE 5 answers, mode switch)
-        self.first_report_ns: int | None = None
-        self.raw_ring = _native.make_ring(self.ring.capacity) if capture is not None else None
-        self._raw_buffer = np.zeros(len(self._buffer), SAMPLE_DTYPE)
-        self.reader = _native.make_reader(fd, self.ring, self.wake_fd, hidraw=hidraw, raw_ring=self.raw_ring)
+        self.tee = CaptureTee(capture, self.ring.capacity) if capture is not None else None
+        self.reader = _native.make_reader(fd, self.ring, self.wake_fd, hidraw=hidraw,
+                                          raw_ring=self.tee.ring if self.tee else None)
+
+    @property
+    def first_report_ns(self) -> int | None:
+        """Time of the first report read (the take's t0), once the tee has seen it."""
+        return self.tee.first_report_ns if self.tee else None
 
     def _on_wake(self) -> None:
         if self.service is not None:
             self.service(self)
-        if self.raw_ring is None:
-            return
-        while True:
-            n = self.raw_ring.drain_into(self._raw_buffer)
-            if not n:
-                break
-            raw = self._raw_buffer[:n].view(RAW_DTYPE)
-            if self.first_report_ns is None:
-                self.first_report_ns = int(raw["t_ns"][0])
-            write = self.capture.write
-            for t_ns, length, data in zip(raw["t_ns"].tolist(), raw["len"].tolist(), raw["data"], strict=True):
-                write(t_ns, data[:length].tobytes())
-        self.capture.flush_if_due()
+        if self.tee is not None:
+            self.tee.drain()
 
     def _adjust(self, batch: np.ndarray) -> np.ndarray:
-        if self.first_report_ns is not None:
-            # The capture keeps whole microseconds from its first report; so do the samples.
-            rel = batch["t_ns"] - self.first_report_ns
-            batch["t_ns"] = self.first_report_ns + (rel // 1000) * 1000
-        return batch
+        return self.tee.quantize(batch) if self.tee else batch
 
     def _start(self) -> None:
         self.reader.start()
@@ -403,8 +426,19 @@ class CallbackSource(_ThreadedFeedSource):
     """Reports handed in from another thread (the portable hidapi read loop).
 
     ``push_report(t_ns, data)`` may be called from any one producer thread; ``end(reason)``
-    finishes the source (``reason`` set means the device was lost).
+    finishes the source (``reason`` set means the device was lost).  With ``capture`` every
+    report is also written to it, through a ``CaptureTee``.
     """
+
+    def __init__(self, *, capture: Any = None, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.tee = CaptureTee(capture, self.ring.capacity) if capture is not None else None
+        self.feature5: Callable[[Any, int], np.ndarray] | None = None  # answers GET_FEATURE 5 requests
+
+    @property
+    def first_report_ns(self) -> int | None:
+        """Time of the first report (the take's t0), once the tee has seen it."""
+        return self.tee.first_report_ns if self.tee else None
 
     def _start(self) -> None:
         """Nothing to start: the caller's thread produces."""
@@ -413,10 +447,23 @@ class CallbackSource(_ThreadedFeedSource):
         self._done.set()
         self.wake()
 
+    def _on_wake(self) -> None:
+        if self.tee is not None:
+            self.tee.drain()
+
+    def _adjust(self, batch: np.ndarray) -> np.ndarray:
+        return self.tee.quantize(batch) if self.tee else batch
+
     def push_report(self, t_ns: int, data: bytes) -> None:
         """Decode one report and publish it (never blocks: a full ring drops and counts)."""
+        if self.tee is not None:
+            self.tee.ring.push(_native.raw_record(t_ns, data))
         times, reports, lengths = events_to_arrays([(t_ns, data)])
         _native.feed_reports(self.ring, self.decoder, reports, lengths, times, self.wake_fd)
+        if self.feature5 is not None and self.decoder.take_feature5_requests():
+            # Data on a channel with no known tool: ask the tablet which tool it is (PROTOCOL.md 2).
+            self.ring.push(self.feature5(self.decoder, t_ns))
+            self.wake()
 
     def end(self, reason: str | None = None) -> None:
         """The producer is finished; ``reason`` says why the device was lost, if it was."""
@@ -426,8 +473,46 @@ class CallbackSource(_ThreadedFeedSource):
         self.wake()
 
 
+class HidapiSource(CallbackSource):
+    """A tablet read through hidapi on a thread: the portable path where there is no hidraw fd.
+
+    Same decoder, ring and consumer as the native reader; the read thread is
+    ``penwalk.device.HidapiReadLoop`` (stamps with time.monotonic_ns right after read).
+
+    Args:
+        tablet: an open ``penwalk.device.Tablet``.
+        capture: optional ``CaptureWriter`` receiving every report.
+    """
+
+    def __init__(self, tablet: Any, *, capture: Any = None, **kwargs: Any) -> None:
+        super().__init__(capture=capture, **kwargs)
+        self.tablet = tablet
+        self.feature5 = lambda decoder, t_ns: tablet.recover_tools(decoder, t_ns)
+        self._loop: Any = None
+
+    def _start(self) -> None:
+        from .device import HidapiReadLoop
+
+        self._loop = HidapiReadLoop(self.tablet, self.push_report, self._stop_event,
+                                    on_lost=lambda exc: self.end(str(exc)))
+        self._loop.start()
+
+    def _stop(self) -> None:
+        self._stop_event.set()
+        if self._loop is not None:
+            self._loop.join()
+        if not self._done.is_set():
+            self.end()
+
+    def stop_reading(self) -> None:
+        """End the take from any thread."""
+        self._stop()
+
+
 __all__ = [
     "CallbackSource",
+    "CaptureTee",
+    "HidapiSource",
     "CaptureReplaySource",
     "FdSource",
     "MemoryReplaySource",

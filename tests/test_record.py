@@ -22,10 +22,12 @@ from fakehid import FakeHidapi, FakeIntuos2
 SPEEDUP = 4.0
 
 
-def _player(tablet: FakeIntuos2, events, done: threading.Event, *, unplug: bool = True):
+def _player(tablet: FakeIntuos2, events, done: threading.Event, *, unplug: bool = True, wait_for_fd: bool = True):
     def play():
         deadline = time.monotonic() + 10
-        while not tablet._sockets and time.monotonic() < deadline:  # wait for the recorder's fd
+        while time.monotonic() < deadline:  # wait until the recorder reads (its fd, or its hid handle)
+            if (tablet._sockets if wait_for_fd else tablet.mode == 2 and tablet._handles):
+                break
             time.sleep(0.005)
         time.sleep(0.05)
         start = time.monotonic()
@@ -52,12 +54,13 @@ def fake_tablet(monkeypatch):
     return tablet
 
 
-def test_record_until_unplug_saves_everything_and_replays_identically(fake_tablet, tmp_path, capsys):
+@pytest.mark.parametrize("path", ["native", "hidapi"])
+def test_record_until_unplug_saves_everything_and_replays_identically(fake_tablet, tmp_path, capsys, path):
     walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
     done = threading.Event()
-    player = _player(fake_tablet, walk.events, done)
+    player = _player(fake_tablet, walk.events, done, wait_for_fd=path == "native")
     out = tmp_path / "take"
-    status = main(["record", "-o", str(out), "--no-window"])
+    status = main(["record", "-o", str(out), "--no-window", *(["--hidapi"] if path == "hidapi" else [])])
     player.join()
     err = capsys.readouterr().err
     assert status == 1  # the tablet went away: a failure, but the take is saved

@@ -21,7 +21,7 @@ from typing import Any
 from ..capture import CaptureWriter
 from ..errors import ParameterError
 from ..hidraw_info import device_header_for
-from ..source import FdSource
+from ..source import FdSource, HidapiSource
 from ._run import run_take_command
 from ._takeopts import add_take_arguments, config_from_args
 
@@ -30,6 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk record``."""
     p.add_argument("-d", "--device", metavar="NODE", help="the tablet's node (default: the only one connected)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: Esc / Ctrl-C)")
+    p.add_argument("--hidapi", action="store_true",
+                   help="read through hidapi on a thread instead of the native reader on the hidraw node "
+                        "(the default where there is no hidraw node)")
     p.add_argument("--fast-rate", action="store_true",
                    help="also send OpenTabletDriver's 04 00 init (UNVERIFIED: may trade dual track for rate)")
     add_take_arguments(p)
@@ -66,8 +69,9 @@ def run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     tablet = device.open_tablet(args.device, fast_rate=args.fast_rate)
     try:
-        fd = tablet.fileno()
-        hidraw = _is_hidraw(fd)
+        native_path = not args.hidapi and sys.platform.startswith("linux")
+        fd = tablet.fileno() if native_path else None
+        hidraw = fd is not None and _is_hidraw(fd)
         header = device_header_for(fd if hidraw else None, tablet.spec)
         hid_path = config.path(".hid")
         assert hid_path is not None  # -o is required
@@ -76,11 +80,15 @@ def run(args: argparse.Namespace) -> int:
         with CaptureWriter(hid_path, header.descriptor, header.name, header.bus, header.vendor_id,
                            header.product_id, header.phys) as writer:
             writer.comment("penwalk record " + json.dumps(tablet.describe(), sort_keys=True))
-            source = FdSource(fd, hidraw=hidraw, capture=writer, service=device_service(tablet))
+            source: Any
+            if fd is not None:
+                source = FdSource(fd, hidraw=hidraw, capture=writer, service=device_service(tablet))
+            else:
+                source = HidapiSource(tablet, capture=writer)
             timer = None
             if args.duration is not None:
                 # Ends the take as a normal stop: the reader stops, the consumer drains and finishes.
-                timer = threading.Timer(args.duration, source.stop_reading)
+                timer = threading.Timer(args.duration, source.request_stop)
                 timer.daemon = True
                 timer.start()
             print(f"penwalk: recording from {tablet.spec.model} on {tablet.node} into {hid_path} "
