@@ -40,6 +40,7 @@ def imported(tmp_path_factory):
     session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(full_frame=True)))
     written = write_fullframe_exports(session, session.take, d / "walk", FPS)
     keyframes = next(p for p in written if p.name.endswith(".keyframes.json"))
+    glb = next(p for p in written if p.suffix == ".glb")
     anim = synthesize_fullframe(session, session.take, FullFrameParams(fps=FPS))
     n = len(anim.tracks["left_foot"].keys)
     on_frames = [k / FPS for k in range(0, n, 5)]
@@ -56,6 +57,8 @@ def imported(tmp_path_factory):
             str(keyframes),
             "--probe-times",
             str(d / "times.json"),
+            "--fullframe-gltf",
+            str(glb),
             "--out",
             str(d / "results.json"),
         ],
@@ -70,6 +73,7 @@ def imported(tmp_path_factory):
     assert "error" not in results, results["error"]
     return {
         "r": results["fullframe"],
+        "gltf": results["fullframe_gltf"],
         "anim": anim,
         "on": on_frames,
         "between": between,
@@ -123,3 +127,14 @@ def test_feet_follow_the_recorded_samples(imported):
             assert math.hypot(x_mm - ex, y_mm - ey) < 1.0, (foot, t)  # within 1 tablet mm of the samples
             checked += 1
         assert checked > 0.5 * len(times)
+
+
+def test_blenders_gltf_importer_plays_the_sampled_gltf_frame_by_frame(imported):
+    g, anim = imported["gltf"], imported["anim"]
+    assert g["result"] == ["FINISHED"] and g["tracks"] == ["left_foot", "pelvis", "right_foot"]
+    n = len(imported["on"])
+    for name in kf.TRACK_NAMES:
+        for t, got in zip(imported["on"], g["poses"][name][:n], strict=True):
+            x, y, z, heading = kf.evaluate(anim.tracks[name], t)
+            assert got[:3] == pytest.approx([x, y, z], abs=1e-4), (name, t)
+            assert math.remainder(got[3] - math.radians(heading), 2 * math.pi) == pytest.approx(0.0, abs=1e-3)

@@ -284,6 +284,23 @@ def check_fullframe(path: str, probe_times: list[float]) -> dict:
     }
 
 
+def check_fullframe_gltf(path: str, fps: float, probe_times: list[float]) -> dict:
+    """Import a sampled (LINEAR, one key per frame) glTF with Blender's own importer; read it at probe times."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.context.scene.render.fps = int(fps)
+    result = bpy.ops.import_scene.gltf(filepath=path)
+    objs = find_tracks(by_property=False)
+    # The importer keys glTF time t at frame t * fps plus an offset: its first key is time 0.
+    obj = objs["left_foot"]
+    offset = min(obj.animation_data.action.frame_range)
+    return {
+        "result": sorted(result),
+        "tracks": sorted(objs),
+        "offset": offset,
+        "poses": {name: [world_pose(o, offset + t * fps) for t in probe_times] for name, o in objs.items()},
+    }
+
+
 def world_pose(obj, frame: float) -> list[float]:
     """Evaluated world (x, y, z) and rotation about Z (radians) at a fractional frame."""
     location = world_position(obj, frame)
@@ -297,6 +314,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--footprints")
     ap.add_argument("--fullframe", help="full-frame keyframes JSON (one key per frame) to import")
     ap.add_argument("--probe-times", help="JSON list of take times (s) at which to read the full-frame import")
+    ap.add_argument("--fullframe-gltf", help="full-frame sampled glTF to import with Blender's glTF importer")
     ap.add_argument("--keyframes")
     ap.add_argument("--gltf")
     ap.add_argument("--malformed", nargs="*", default=[])
@@ -336,6 +354,9 @@ def main(argv: list[str]) -> int:
             with open(args.probe_times, encoding="utf-8") as f:
                 probe_times = json.load(f)
             results["fullframe"] = check_fullframe(args.fullframe, probe_times)
+            if args.fullframe_gltf:
+                fps = results["fullframe"]["scene_fps"]
+                results["fullframe_gltf"] = check_fullframe_gltf(args.fullframe_gltf, fps, probe_times)
     except Exception:  # report, so the pytest side shows what failed inside Blender
         results["error"] = traceback.format_exc()
     with open(args.out, "w", encoding="utf-8") as f:
