@@ -132,3 +132,42 @@ def test_air_trail_ignores_repeated_states():
     assert not trail.add(t=0.0, x_mm=1.0, y_mm=2.0, state="IN_RANGE")  # the same sample, drawn twice
     assert trail.add(t=0.01, x_mm=2.0, y_mm=2.0, state="IN_RANGE")
     assert trail.segments(now=0.01) == [((1.0, 2.0), (2.0, 2.0))]
+
+
+def test_a_replayed_take_draws_the_swinging_pens_path(make_window):
+    """The engine's own session (penwalk.pipeline.TakeSession) fed a simulated walk, a frame per 1/60 s."""
+    import numpy as np
+
+    from penwalk.decode import ReferenceDecoder
+    from penwalk.pipeline import TakeConfig, TakeSession
+    from penwalk.simulate import simulate_walk
+
+    walk = simulate_walk("straight", steps=8, seed=5)
+    rows = ReferenceDecoder().decode_many([r for _, r in walk.events], [t for t, _ in walk.events])
+    session = TakeSession(walk.spec, TakeConfig(full_frame=True))
+    win = make_window(session)
+    # a moment late in the walk when the left pen is high in a swing, 0.15 s after lift-off
+    path = walk.pen_path(walk.pens["left"])
+    t_path = path["t_ns"] / 1e9
+    lift_offs = t_path[np.flatnonzero(path["in_contact"][:-1] & ~path["in_contact"][1:]) + 1]
+    t_stop = next(t + 0.15 for t in lift_offs if t > 3.0)
+    at = np.searchsorted(t_path, t_stop)
+    assert path["in_proximity"][at] and not path["in_contact"][at] and path["height_mm"][at] > 1.0
+    t_ns = rows["t_ns"] - rows["t_ns"][0]
+    fed, frame = 0, None
+    for k in range(1, int(t_stop * 60) + 1):
+        upto = int(np.searchsorted(t_ns, k / 60 * 1e9))
+        if upto > fed:
+            session.feed(rows[fed:upto].copy())
+            fed = upto
+        frame = draw(win)
+    assert session.pens[walk.pens["left"]].foot == "left" and "full-frame on" in format_status(session.status)
+    lay = win.layout()
+    own = rows[(rows["serial"] == walk.pens["left"]) & (rows["kind"] == 3)]
+    t_own = (own["t_ns"] - rows["t_ns"][0]) / 1e9
+    behind = own[(t_own > t_stop - 0.12) & (t_own < t_stop - 0.04)]  # in the air, behind the pen
+    assert len(behind) >= 5
+    for x_mm, y_mm in zip(behind["x"] / 100.0, behind["y"] / 100.0, strict=True):
+        x, y = lay.to_screen(x_mm, y_mm)
+        assert any(close_to(frame(x + dx, y + dy), palette.LEFT, 12) for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+    assert win.scene.trail.visible_segments > 0
