@@ -292,7 +292,8 @@ def pen_frames(
         exited = np.diff(n_exit) > 0
         is_gap = exited | (dt > params.max_gap_s)
         t0s, dts = ts[j], dt[j]
-        u = np.clip((times - t0s) / dts, 0.0, 1.0)
+        # Two records of one pen at the same instant (dt 0) are one point: take the later.
+        u = np.clip(np.divide(times - t0s, dts, out=np.ones_like(times), where=dts > 0), 0.0, 1.0)
         x = px[j] + (px[j + 1] - px[j]) * u
         y = py[j] + (py[j + 1] - py[j]) * u
         # Height is a function of the interpolated distance field (monotonic in it).

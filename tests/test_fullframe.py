@@ -507,3 +507,13 @@ def test_a_2d_mouse_has_no_direction_of_its_own():
     rows["kind"][1:] = Kind.MOUSE
     frames = pen_frames(rows, 0, [], frame_times(1.0, 60.0), FullFrameParams())
     assert (frames.heading_deg == 0.0).all()  # rotation values are ignored: nothing turns it
+
+
+def test_records_at_the_same_instant_do_not_break_the_frames():
+    from penwalk._dtypes import ToolClass
+
+    rows = _puck_rows(ToolClass.PEN)
+    rows["kind"][1:] = Kind.PEN
+    rows["t_ns"][5] = rows["t_ns"][4]  # two reports stamped alike
+    frames = pen_frames(rows, 0, [], frame_times(1.0, 60.0), FullFrameParams())
+    assert np.isfinite(frames.x_mm).all() and np.isfinite(frames.height_mm).all()
