@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -514,6 +515,9 @@ def test_records_at_the_same_instant_do_not_break_the_frames():
 
     rows = _puck_rows(ToolClass.PEN)
     rows["kind"][1:] = Kind.PEN
-    rows["t_ns"][5] = rows["t_ns"][4]  # two reports stamped alike
-    frames = pen_frames(rows, 0, [], frame_times(1.0, 60.0), FullFrameParams())
+    rows["t_ns"][5] = rows["t_ns"][4]  # two reports stamped alike, in the middle
+    rows["t_ns"][-1] = rows["t_ns"][-2]  # and at the end (the last segment has no length)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no 0 / 0 on the way
+        frames = pen_frames(rows, 0, [], frame_times(1.2, 60.0), FullFrameParams())
     assert np.isfinite(frames.x_mm).all() and np.isfinite(frames.height_mm).all()
