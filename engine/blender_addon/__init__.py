@@ -17,7 +17,8 @@ File > Import then offers:
   options - floor-plan scale, start frame, fps, lift, pelvis phase, pelvis weight, pelvis
   height, and "create leg rig";
 * **penwalk keyframes (.keyframes.json)**: takes the keys of a keyframes JSON as they are
-  (start frame, fps, leg rig).
+  (start frame, fps, leg rig) -- also full-frame mode's ``TAKE.fullframe.keyframes.json``
+  (``penwalk.fullframe``: one key per frame, the pens' recorded motion; docs/fullframe.md).
 
 Both create a collection with three empties, ``left_foot``, ``right_foot`` and
 ``pelvis``, whose Bezier keyframes carry the bent tangents; the leg rig is an armature
