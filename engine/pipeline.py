@@ -98,6 +98,7 @@ class TakeSession(EventDispatcher):
         self.segmenter: Segmenter | None = None
         self.stride = StrideChecker(leg_length_m=config.leg_length_m)
         self.recording = True
+        self.paused: list[list[float | None]] = []  # [start, end] seconds since t0; end None while paused
         self.full_frame = config.full_frame
         self.quit_requested = False
         self.lost: str | None = None
@@ -117,6 +118,7 @@ class TakeSession(EventDispatcher):
         if self.segmenter is None:
             self.t0_ns = t0_ns
             self.segmenter = Segmenter(self.take, self.config.params, t0_ns)
+            self.segmenter.accept = self._recorded
             forward = {name: self._forwarder(name) for name in ENGINE_EVENTS}
             self.segmenter.push_handlers(**forward)
         return self.segmenter
@@ -231,8 +233,23 @@ class TakeSession(EventDispatcher):
     # -- controls (keys) ----------------------------------------------------------------
 
     def toggle_recording(self) -> None:
-        """Pause or resume recording (space)."""
+        """Pause or resume recording (space).
+
+        While paused the pens are still shown live and the raw capture still receives
+        every report (nothing is ever lost), but footprints that touch down during the
+        pause are not committed.  The paused spans (seconds since t0) are kept in the
+        take (``source["paused"]``) so a re-segmentation of the capture can honour them.
+        """
         self.recording = not self.recording
+        if not self.recording:
+            self.paused.append([self.now, None])
+        elif self.paused and self.paused[-1][1] is None:
+            self.paused[-1][1] = self.now
+        self.take.source["paused"] = [list(span) for span in self.paused]
+
+    def _recorded(self, fp: Footprint) -> bool:
+        """Whether a footprint touched down while recording (not in a paused span)."""
+        return not any(a <= fp.start and (b is None or fp.start < b) for a, b in self.paused)
 
     def toggle_full_frame(self) -> None:
         """Switch full-frame sample keeping on or off (F)."""

@@ -171,6 +171,7 @@ EVENT_COUNTERS: Final = (
     "binding_replace",
     "binding_auto",
     "binding_finish",
+    "not_accepted",  # finished footprints the accept hook turned away (recording paused)
 )
 
 _OTHER_FOOT: Final[dict[str, Foot]] = {"left": "right", "right": "left"}
@@ -718,6 +719,9 @@ class Segmenter(EventDispatcher):
             counts_per_mm=float(take.tablet.get("counts_per_mm", 100)),
         )
         self.counts: dict[str, int] = dict.fromkeys((*TRANSITIONS, *TOLERATED, *EVENT_COUNTERS), 0)
+        # Optional filter on finished footprints before they are committed (the session
+        # turns away footprints that began while recording was paused).
+        self.accept: Callable[[Footprint], bool] | None = None
         self._machines: dict[int, _PenMachine] = {}
         self._pending: list[_Piece] = []  # finished, in start order, not yet committed
         self._parked: dict[int, list[_Piece]] = {}  # finished pieces of a contact not yet long enough
@@ -1057,6 +1061,9 @@ class Segmenter(EventDispatcher):
         for piece in done:
             fp = piece.fp
             assert fp is not None
+            if self.accept is not None and not self.accept(fp):
+                self.counts["not_accepted"] += 1
+                continue
             self.take.add(fp)
             self.dispatch_event("on_footprint", fp)
 

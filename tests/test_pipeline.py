@@ -185,3 +185,30 @@ def test_fd_source_on_a_socketpair_ends_on_eof_as_device_lost():
     ours.close()
     assert len(samples) == 51 and source.lost and "closed" in source.lost
     assert samples["serial"][-1] == 77 and samples["x"][-1] == 1049
+
+
+def test_pausing_keeps_the_pens_live_but_commits_no_footprint_that_touches_down_meanwhile(walk):
+    from penwalk.decode import ReferenceDecoder
+
+    events = walk.events
+    full = asyncio.run(run_take(MemoryReplaySource(events), SPEC, TakeConfig())).take
+    times = [t for t, _ in events]
+    samples = ReferenceDecoder().decode_many([r for _, r in events], times)
+    pause_at, resume_at = times[-1] * 0.3 / 1e9, times[-1] * 0.6 / 1e9
+    session = TakeSession(SPEC, TakeConfig())
+    for i in range(0, len(samples), 50):  # small batches, so the toggles land mid-take
+        chunk = samples[i : i + 50]
+        t = chunk["t_ns"][0] / 1e9
+        if session.recording and pause_at <= t < resume_at:
+            session.toggle_recording()
+        elif not session.recording and t >= resume_at:
+            session.toggle_recording()
+        session.feed(chunk, t0_ns=0)
+    session.finish()
+    kept = session.take.footprints
+    ((a, b),) = session.take.source["paused"]
+    assert a is not None and b is not None and a < b
+    assert all(not (a <= f.start < b) for f in kept)
+    assert len(kept) == sum(1 for f in full.footprints if not (a <= f.start < b))
+    assert session.segmenter.counts["not_accepted"] == len(full.footprints) - len(kept) > 0
+    assert session.pens  # the pens were still tracked while paused
