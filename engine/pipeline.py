@@ -274,11 +274,20 @@ class TakeSession(EventDispatcher):
         if self._source is not None:
             self._source.request_stop()
 
+    @property
+    def has_samples(self) -> bool:
+        """Whether full-frame mode kept any samples in this take."""
+        return bool(self._frames)
+
     def samples(self) -> np.ndarray:
         """Every sample kept in full-frame mode, in order."""
         from ._dtypes import SAMPLE_DTYPE
 
-        return np.concatenate(self._frames) if self._frames else np.zeros(0, SAMPLE_DTYPE)
+        out = np.zeros(sum(len(f) for f in self._frames), SAMPLE_DTYPE)
+        if self._frames:
+            # Into a SAMPLE_DTYPE array: a plain concatenate would pack the records (no padding).
+            np.concatenate(self._frames, out=out)
+        return out
 
 
 def write_take_files(session: TakeSession) -> list[Path]:
@@ -297,13 +306,12 @@ def write_take_files(session: TakeSession) -> list[Path]:
             shutil.copyfile(src, tmp)
             os.replace(tmp, hid)
         written.append(hid)
-    if session.full_frame or session._frames:
+    if session.full_frame or session.has_samples:
         npz = cfg.path(".samples.npz")
         if npz is not None:
-            from .fileio import atomic_open
+            from .fullframe_samples import save_samples
 
-            with atomic_open(npz, "wb") as f:
-                np.savez_compressed(f, samples=session.samples(), t0_ns=np.int64(session.t0_ns or 0))
+            save_samples(npz, session.samples(), t0_ns=session.t0_ns or 0, tablet=session.tablet.to_json())
             written.append(npz)
     if session.on_save is not None:
         session.on_save()

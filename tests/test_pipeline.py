@@ -212,3 +212,17 @@ def test_pausing_keeps_the_pens_live_but_commits_no_footprint_that_touches_down_
     assert len(kept) == sum(1 for f in full.footprints if not (a <= f.start < b))
     assert session.segmenter.counts["not_accepted"] == len(full.footprints) - len(kept) > 0
     assert session.pens  # the pens were still tracked while paused
+
+
+def test_full_frame_replay_keeps_every_sample_and_writes_the_sampled_exports(capture, tmp_path, walk):
+    from penwalk.fullframe_samples import load_samples
+
+    out = tmp_path / "ff"
+    assert main(["replay", str(capture), "-o", str(out), "--no-window", "--full-frame"]) == 0
+    table = load_samples(tmp_path / "ff.samples.npz")
+    assert len(table.samples) == len(walk.events)  # one record per report of this clean walk
+    assert table.tablet["model"] == "XD-0912-U"
+    for suffix in (".fullframe.glb", ".fullframe.keyframes.json"):
+        assert (tmp_path / f"ff{suffix}").stat().st_size > 0
+    take = load_take(tmp_path / "ff.footprints.json")
+    assert take.fps == 60  # full-frame's default frame rate

@@ -60,7 +60,15 @@ def finish_outputs(session: TakeSession, args: Any) -> list[Path]:
     if cfg.output is not None:
         from .export import write_default_exports
 
-        written.extend(write_default_exports(session.take, Path(os.fspath(cfg.output)), fps=cfg.fps))
+        stem = Path(os.fspath(cfg.output))
+        written.extend(write_default_exports(session.take, stem, fps=cfg.fps))
+        npz = cfg.path(".samples.npz")
+        if npz is not None and npz.exists():
+            written.append(npz)
+        if session.has_samples:
+            from ..fullframe import write_fullframe_exports
+
+            written.extend(write_fullframe_exports(session, session.take, stem, cfg.fps))
     if getattr(args, "screenshot", None):
         from ..view.window import render_screenshot
 
