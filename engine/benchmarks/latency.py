@@ -25,7 +25,7 @@ import asyncio
 import os
 import socket
 import tempfile
-import threading
+import multiprocessing
 import time
 from typing import Any
 
@@ -71,9 +71,13 @@ def _percentiles(values_ms: np.ndarray) -> dict[str, float]:
     }
 
 
-def _writer(sock: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: np.ndarray,
-            started: threading.Event) -> None:
-    started.wait()
+def _writer(sock: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: Any, go: Any) -> None:
+    """The stand-in tablet, in a process of its own (as a real device is outside Python).
+
+    A thread here would hold our GIL while it spins for an exact send time, and the
+    consumer would measure the interpreter's switch interval (5 ms), not penwalk.
+    """
+    go.wait()
     period = 1e9 / rate_hz
     t0 = time.monotonic_ns()
     for i, report in enumerate(reports):
@@ -93,7 +97,8 @@ def _writer(sock: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: 
 async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, Any]:
     reports = stepping_stream(n_reports, rate_hz)
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-    sent_ns = np.zeros(len(reports), np.int64)
+    ctx = multiprocessing.get_context("fork")
+    shared_sent = ctx.Array("q", len(reports), lock=False)
     foot_down: list[tuple[int, int]] = []  # (handler time, sample stamp) per event
     delivered: list[np.ndarray] = []
     spec = tablet_by_model("XD-0912-U")
@@ -111,9 +116,10 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
         delivered.append(np.full(len(batch), time.monotonic_ns(), np.int64) - batch["t_ns"])
 
     session.feed = feed  # type: ignore[method-assign]
-    started = threading.Event()
-    writer = threading.Thread(target=_writer, args=(theirs, reports, rate_hz, sent_ns, started), daemon=True)
+    go = ctx.Event()
+    writer = ctx.Process(target=_writer, args=(theirs, reports, rate_hz, shared_sent, go), daemon=True)
     writer.start()
+    theirs.close()  # the writer process holds its own copy: EOF comes when it shuts down
     win = None
     if window:
         from ..view.window import PenwalkWindow, run_window
@@ -129,11 +135,11 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
         runner = None
     source = FdSource(ours.fileno())
     loop = asyncio.get_running_loop()
-    loop.call_later(0.05, started.set)
+    loop.call_later(0.05, go.set)
     await run_take(source, spec, TakeConfig(), session=session, window=runner)
     writer.join()
     ours.close()
-    theirs.close()
+    sent_ns = np.frombuffer(shared_sent, np.int64)
     stamps = np.array([s for _, s in foot_down], np.int64)
     handled = np.array([h for h, _ in foot_down], np.int64)
     # The report that put a foot down is the last one written at or before its stamp.
