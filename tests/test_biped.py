@@ -10,6 +10,7 @@ from penwalk.export.biped import (
     Footstep,
     frame_of,
     plan_footsteps,
+    plan_for_max,
     ticks_per_frame,
     validate,
 )
@@ -147,6 +148,31 @@ def test_empty_take_and_bad_times_are_rejected():
     take.footprints[0].end = float("nan")
     with pytest.raises(ParameterError, match="footprint 0"):
         plan_footsteps(take, 30)
+
+
+def test_plan_for_max_checks_units_and_whole_fps_before_planning():
+    take = make_take([("left", 0.0, 0.5), ("right", 0.4, 1.0)])
+    assert plan_for_max(take, 30.0, "cm") == (plan_footsteps(take, 30), 30)
+    assert isinstance(plan_for_max(take, 30.0, "cm")[1], int)
+    with pytest.raises(ParameterError, match="units must be one of inches, feet, mm, cm, m, not 'furlongs'"):
+        plan_for_max(take, 30, "furlongs")
+    with pytest.raises(ParameterError, match="whole number of frames per second for 3ds Max, not 29.97"):
+        plan_for_max(take, 29.97, "inches")
+
+
+@pytest.mark.parametrize("writer", ["maxscript", "stp"])
+def test_both_3ds_max_writers_reject_bad_units_and_fps_and_write_nothing(writer, tmp_path):
+    from penwalk.export.maxscript import write_maxscript
+    from penwalk.export.stp import write_stp
+
+    write = {"maxscript": write_maxscript, "stp": write_stp}[writer]
+    take = make_take([("left", 0.0, 0.5)])
+    path = tmp_path / "out"
+    with pytest.raises(ParameterError, match="units must be one of"):
+        write(take, path, units="yards")
+    with pytest.raises(ParameterError, match="whole number"):
+        write(take, path, fps=12.5)
+    assert not path.exists()
 
 
 @settings(max_examples=200, deadline=None)

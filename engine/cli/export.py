@@ -178,7 +178,7 @@ def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
 
 
 def _check_units(units: str) -> None:
-    from ..export.maxscript import UNITS
+    from ..export.biped import UNITS
 
     _check(units in UNITS, f"--units must be one of {', '.join(UNITS)}, not {units!r}")
 

@@ -61,6 +61,15 @@ MAX_TICKS_PER_SECOND: Final = 4800  # 3ds Max's time unit (SDK: TIME_TICKSPERSEC
 MIN_FOOTSTEP_FRAMES: Final = 2
 MIN_SAME_FOOT_GAP_FRAMES: Final = 1
 
+# World metres -> system units (3ds Max "System Unit Setup"; 1 in = 25.4 mm exactly).
+UNITS: Final[dict[str, float]] = {
+    "inches": 1000.0 / 25.4,
+    "feet": 1000.0 / (25.4 * 12),
+    "mm": 1000.0,
+    "cm": 100.0,
+    "m": 1.0,
+}
+
 Side = Literal["left", "right"]
 Rule = Literal["numbering", "order", "length", "gap", "negative", "foot", "fps"]
 
@@ -239,6 +248,29 @@ def plan_footsteps(take: Take, fps: float, *, repair: bool = True) -> list[Foots
     if problems:  # the repairs above always converge; this guards a future rule
         raise ParameterError("could not repair the take for Biped: " + "; ".join(map(str, problems)))
     return repaired
+
+
+def plan_for_max(take: Take, fps: float, units: str, *, repair: bool = True) -> tuple[list[Footstep], int]:
+    """Check a 3ds Max export's units and fps, then plan the footsteps (MAXScript and STP).
+
+    Args:
+        take: the take.
+        fps: frame rate of the 3ds Max scene: a whole number that divides 4800.
+        units: the scene's system unit, a key of ``UNITS``.
+        repair: as for ``plan_footsteps``.
+
+    Returns:
+        ``(footsteps, fps as an int)``.
+
+    Raises:
+        ParameterError: unknown units, a fractional or unusable fps, an empty take, or a
+            take that breaks Biped's rules with ``repair=False``.
+    """
+    if units not in UNITS:
+        raise ParameterError(f"units must be one of {', '.join(UNITS)}, not {units!r}")
+    if int(fps) != fps:
+        raise ParameterError(f"fps must be a whole number of frames per second for 3ds Max, not {fps!r}")
+    return plan_footsteps(take, int(fps), repair=repair), int(fps)
 
 
 def _side_rank(foot: str) -> int:

@@ -53,19 +53,11 @@ from dataclasses import dataclass
 from typing import Final
 
 from .. import __version__
-from ..errors import ParameterError, TakeFormatError
+from ..errors import TakeFormatError
 from ..fileio import atomic_write_text
 from ..footprints import Take
-from .biped import Footstep, plan_footsteps
+from .biped import UNITS, Footstep, plan_for_max
 
-# World metres -> system units (3ds Max "System Unit Setup"; 1 in = 25.4 mm exactly).
-UNITS: Final[dict[str, float]] = {
-    "inches": 1000.0 / 25.4,
-    "feet": 1000.0 / (25.4 * 12),
-    "mm": 1000.0,
-    "cm": 100.0,
-    "m": 1.0,
-}
 # Our unit names -> the name units.SystemType returns for them (MAXScript "Units" struct).
 SYSTEM_TYPE: Final[dict[str, str]] = {
     "inches": "inches",
@@ -211,13 +203,9 @@ def write_maxscript(
         ParameterError: unknown units, unusable fps, an empty take, or a take that breaks
             Biped's rules with ``repair=False``.
     """
-    if units not in UNITS:
-        raise ParameterError(f"units must be one of {', '.join(UNITS)}, not {units!r}")
-    if int(fps) != fps:
-        raise ParameterError(f"fps must be a whole number of frames per second for 3ds Max, not {fps!r}")
-    steps = plan_footsteps(take, int(fps), repair=repair)
+    steps, fps = plan_for_max(take, fps, units, repair=repair)
     source = str(take.source.get("capture", "")) if take.source else ""
-    atomic_write_text(path, render_maxscript(steps, fps=int(fps), units=units, source=source))
+    atomic_write_text(path, render_maxscript(steps, fps=fps, units=units, source=source))
     return steps
 
 

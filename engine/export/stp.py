@@ -50,8 +50,7 @@ from typing import Final
 from ..errors import ParameterError, TakeFormatError
 from ..fileio import atomic_write_text
 from ..footprints import Take
-from .biped import Footstep, plan_footsteps, ticks_per_frame, validate
-from .maxscript import UNITS
+from .biped import UNITS, Footstep, plan_for_max, ticks_per_frame, validate
 
 MAGIC: Final = "STP penwalk 1"
 SIDES: Final = {"left": "L", "right": "R"}
@@ -127,12 +126,8 @@ def write_stp(
         ParameterError: unknown units, unusable fps, empty take, or rules broken with
             ``repair=False``.
     """
-    if units not in UNITS:
-        raise ParameterError(f"units must be one of {', '.join(UNITS)}, not {units!r}")
-    if int(fps) != fps:
-        raise ParameterError(f"fps must be a whole number of frames per second for 3ds Max, not {fps!r}")
-    steps = plan_footsteps(take, int(fps), repair=repair)
-    atomic_write_text(path, render_stp(steps, fps=int(fps), units=units))
+    steps, fps = plan_for_max(take, fps, units, repair=repair)
+    atomic_write_text(path, render_stp(steps, fps=fps, units=units))
     return steps
 
 
