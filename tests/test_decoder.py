@@ -163,9 +163,9 @@ def test_malformed_reports_are_counted_and_skipped(make_decoder, report, counter
 
 
 def test_penpartner_reports_are_rejected_without_crash(make_decoder):
-    path = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "fixtures", "penpartner-hidrecord.txt")
+    path = os.path.join(os.path.dirname(__file__), "fixtures", "penpartner-hidrecord.txt")  # copy of the shared fixture
     if not os.path.exists(path):
-        pytest.skip("shared fixture penpartner-hidrecord.txt not present")
+        pytest.fail("tests/fixtures/penpartner-hidrecord.txt is missing")
     dec = make_decoder()
     n = 0
     with open(path) as f:

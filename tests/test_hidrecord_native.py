@@ -13,7 +13,7 @@ if os.environ.get("PENWALK_PUREPYTHON") == "1":
 _intuos = pytest.importorskip("penwalk._intuos", reason="native extension not built")
 parse = _intuos.parse_hidrecord_events
 
-FIXTURE = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "fixtures", "penpartner-hidrecord.txt")
+FIXTURE = os.path.join(os.path.dirname(__file__), "fixtures", "penpartner-hidrecord.txt")  # copy of the shared fixture
 EVENT = re.compile(r"E:[ \t]+(\d+)\.(\d{6})[ \t]+(\d+)((?:[ \t]+[0-9a-fA-F]{2})*)[ \t]*\r?")
 
 
@@ -142,7 +142,7 @@ def test_malformed_line_reports_line_number_and_reason(bad, reason):
 
 def test_penpartner_fixture_events():
     if not os.path.exists(FIXTURE):
-        pytest.skip("shared fixture penpartner-hidrecord.txt not present")
+        pytest.fail("tests/fixtures/penpartner-hidrecord.txt is missing")
     data = open(FIXTURE, "rb").read()
     start = data.index(b"\nE:") + 1  # the Python reader handles the header lines itself
     times, reports, lengths, consumed, error = parse(data[start:], 1)
