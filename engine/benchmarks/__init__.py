@@ -13,14 +13,23 @@ optional ``notes`` (see ``penwalk.benchmarks.table``); a module may instead offe
 name to ``BENCHMARKS``: ``penwalk bench`` runs them in this order, prints one table
 each (or JSON with ``--json``) and shows progress on stderr.  A listed module that
 is not present in this installation is left out.
+
+Shared by the benchmark modules: ``native_extension()`` (the compiled extension the
+engine uses, or None), ``NATIVE_MISSING`` (the note a benchmark adds when it skips the
+native rows) and ``command_line`` (the ``python -m penwalk.benchmarks.<name> [--quick]``
+entry point).
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import importlib.util
+import sys
 from collections.abc import Callable, Iterable
 from typing import Any, Final
+
+from .table import format_result
 
 BENCHMARKS: Final = (
     "penwalk.benchmarks.decode",  # decode: native vs reference vs NumPy baseline
@@ -30,6 +39,37 @@ BENCHMARKS: Final = (
     "penwalk.benchmarks.window",  # window frame time with 10 000 footprints (headless GL)
     "penwalk.benchmarks.fullframe",  # full-frame synthesis and export of a 10-minute take
 )
+
+NATIVE_MISSING: Final = "native extension not in use (not built, or PENWALK_PUREPYTHON=1): native rows skipped"
+
+
+def native_extension() -> Any:
+    """The compiled extension module (``penwalk._intuos``) the engine uses, or None.
+
+    None when it is not built or ``PENWALK_PUREPYTHON=1`` is set: ``penwalk._native``
+    makes that choice once at import, so the benchmarks measure what the engine runs.
+    """
+    from .. import _native
+
+    return _native._intuos if _native.NATIVE else None
+
+
+def command_line(
+    run: Callable[[bool], dict[str, Any]], description: str, quick_help: str, argv: list[str] | None = None
+) -> int:
+    """A benchmark module's ``main``: parse ``[--quick]``, run, print the table; exit status 0.
+
+    Args:
+        run: the module's ``run(quick)``.
+        description: the ``--help`` description.
+        quick_help: what ``--quick`` makes smaller.
+        argv: the arguments (default ``sys.argv[1:]``).
+    """
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    print(format_result(run(parser.parse_args(argv).quick)))
+    sys.stdout.flush()
+    return 0
 
 
 def short_name(module: str) -> str:

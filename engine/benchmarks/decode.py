@@ -36,8 +36,6 @@ Run: ``python -m penwalk.benchmarks.decode [--quick]`` or ``penwalk bench``.
 
 from __future__ import annotations
 
-import argparse
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -46,7 +44,8 @@ from typing import Any
 import numpy as np
 
 from ..decode import ReferenceDecoder
-from .table import format_result
+from . import NATIVE_MISSING, command_line, native_extension
+from .table import targets_note
 
 CHUNK = 65_536
 REPORT_INTERVAL_NS = 5_000_000  # 200 reports/s for the whole device (PROTOCOL.md section 1)
@@ -131,16 +130,6 @@ def _chunked(fn: Callable[[slice], Any], n: int) -> Callable[[], None]:
     return go
 
 
-def _native() -> Any:
-    if os.environ.get("PENWALK_PUREPYTHON") == "1":
-        return None
-    try:
-        from .. import _intuos
-    except ImportError:
-        return None
-    return _intuos
-
-
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure every contender; the result dict (title, columns, rows, figures, targets)."""
     n = 200_000 if quick else 2_000_000
@@ -157,7 +146,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     rates["numpy_chunked"] = n / _best(_chunked(lambda s: numpy_decode(reports[s]), n), repeats)
 
     notes = [f"{n} reports ({n_ref} for the reference); best of {repeats}; chunks of {CHUNK}"]
-    intuos = _native()
+    intuos = native_extension()
     if intuos is not None:
         # Not timed: the native records must equal the reference's before their speed counts.
         ref = ReferenceDecoder().decode_many(ref_reports, ref_times)
@@ -182,7 +171,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         rates["native_chunked"] = n / _best(chunks(None), repeats)
         rates["native_chunked_out"] = n / _best(chunks(np.empty(2 * CHUNK, ref.dtype)), repeats)
     else:
-        notes.append("native extension not in use (not built, or PENWALK_PUREPYTHON=1): native rows skipped")
+        notes.append(NATIVE_MISSING)
 
     def row(label: str, key: str, numpy_key: str | None) -> list[Any]:
         rate = rates.get(key)
@@ -207,7 +196,7 @@ def run(quick: bool = False) -> dict[str, Any]:
             "native_ge_numpy_whole": rates["native"] >= rates["numpy"],
             "native_ge_numpy_chunks": rates["native_chunked"] >= rates["numpy_chunked"],
         }
-        notes.append("targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items()))
+        notes.append(targets_note(targets))
     return {
         "name": "decode",
         "title": "decode: reports/s (higher is better)",
@@ -221,12 +210,7 @@ def run(quick: bool = False) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: ``python -m penwalk.benchmarks.decode [--quick]``."""
-    parser = argparse.ArgumentParser(description="penwalk decode benchmark")
-    parser.add_argument("--quick", action="store_true", help="smaller input, fewer repeats")
-    args = parser.parse_args(argv)
-    print(format_result(run(args.quick)))
-    sys.stdout.flush()
-    return 0
+    return command_line(run, "penwalk decode benchmark", "smaller input, fewer repeats", argv)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,6 @@ Run: ``python -m penwalk.benchmarks.fullframe [--quick]``.
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import math
 import os
@@ -29,7 +28,7 @@ from typing import Any
 from ..footprints import Take
 from ..fullframe import FullFrameParams, synthesize_fullframe, write_fullframe_exports
 from ..fullframe_samples import SampleTable
-from .table import format_result
+from . import command_line
 
 FPS = 60.0
 STEP_TIME_S = 0.6  # the tour gait: one footprint every 0.6 s
@@ -101,10 +100,7 @@ def run(quick: bool = False) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: ``python -m penwalk.benchmarks.fullframe [--quick]``."""
-    parser = argparse.ArgumentParser(description="penwalk full-frame benchmark")
-    parser.add_argument("--quick", action="store_true", help="a 1-minute take instead of 10 minutes")
-    print(format_result(run(parser.parse_args(argv).quick)))
-    return 0
+    return command_line(run, "penwalk full-frame benchmark", "a 1-minute take instead of 10 minutes", argv)
 
 
 if __name__ == "__main__":

@@ -16,15 +16,14 @@ parser replays >= 1 million reports/s.  Run: ``python -m penwalk.benchmarks.hidr
 
 from __future__ import annotations
 
-import argparse
-import os
 import sys
 import time
 from typing import Any
 
 import numpy as np
 
-from .table import format_result
+from . import NATIVE_MISSING, command_line, native_extension
+from .table import targets_note
 
 CHUNK_BYTES = 4 << 20
 
@@ -53,16 +52,6 @@ def python_parse(text: bytes) -> tuple[list[int], list[bytes]]:
     return times, reports
 
 
-def _native() -> Any:
-    if os.environ.get("PENWALK_PUREPYTHON") == "1":
-        return None
-    try:
-        from .. import _intuos
-    except ImportError:
-        return None
-    return _intuos
-
-
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure both parsers on the same text; the result dict."""
     n = 200_000 if quick else 1_000_000
@@ -76,7 +65,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     notes = [
         f"{n} E: lines ({len(text) / 1e6:.1f} MB; {n_py} for plain Python); native in {CHUNK_BYTES >> 20} MiB chunks"
     ]
-    intuos = _native()
+    intuos = native_extension()
     if intuos is not None:
         best = float("inf")
         for _ in range(3):
@@ -95,13 +84,13 @@ def run(quick: bool = False) -> dict[str, Any]:
             raise AssertionError(f"native parser returned {total} events, expected {n}")
         rates["native"] = n / best
     else:
-        notes.append("native extension not in use: native row skipped")
+        notes.append(NATIVE_MISSING)
     rows = [["plain Python split()", rates["python"], 1.0]]
     if "native" in rates:
         rows.append(["native parse_hidrecord_events", rates["native"], rates["native"] / rates["python"]])
     targets = {"native_ge_1M_reports_per_s": rates["native"] >= 1e6} if "native" in rates else {}
     if targets:
-        notes.append("targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items()))
+        notes.append(targets_note(targets))
     return {
         "name": "hidrecord",
         "title": "hid-recorder E: lines parsed per second",
@@ -115,10 +104,7 @@ def run(quick: bool = False) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: ``python -m penwalk.benchmarks.hidrecord [--quick]``."""
-    parser = argparse.ArgumentParser(description="penwalk capture parsing benchmark")
-    parser.add_argument("--quick", action="store_true", help="fewer lines")
-    print(format_result(run(parser.parse_args(argv).quick)))
-    return 0
+    return command_line(run, "penwalk capture parsing benchmark", "fewer lines", argv)
 
 
 if __name__ == "__main__":

@@ -25,8 +25,6 @@ up.  Run: ``python -m penwalk.benchmarks.ring [--quick]`` or ``penwalk bench``.
 
 from __future__ import annotations
 
-import argparse
-import os
 import sys
 import time
 from typing import Any
@@ -34,22 +32,13 @@ from typing import Any
 import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE
-from .table import format_result
+from . import NATIVE_MISSING, command_line, native_extension
+from .table import targets_note
 
 RING_CAPACITY = 1 << 20  # 48 MiB: 100 ms at 10 M samples/s, longer than a scheduler stall here
 DRAIN_BATCH = 1 << 15
 PACED_RATE = 12_000_000.0  # offered load; the target is >= 10 M/s with zero loss
 TARGET_RATE = 10_000_000.0
-
-
-def _native() -> Any:
-    if os.environ.get("PENWALK_PUREPYTHON") == "1":
-        return None
-    try:
-        from .. import _intuos
-    except ImportError:
-        return None
-    return _intuos
 
 
 def _two_threads(intuos: Any, n: int, *, wait: bool, rate: float = 0.0) -> dict[str, Any]:
@@ -112,7 +101,7 @@ def _same_thread(intuos: Any, n: int) -> dict[str, Any]:
 
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure the four configurations; the result dict (title, columns, rows, figures, targets)."""
-    intuos = _native()
+    intuos = native_extension()
     columns = ["configuration", "samples", "received/s", "offered/s", "dropped", "high water"]
     if intuos is None:
         return {
@@ -122,7 +111,7 @@ def run(quick: bool = False) -> dict[str, Any]:
             "rows": [],
             "samples_per_s": {},
             "targets": {},
-            "notes": ["native extension not in use (not built, or PENWALK_PUREPYTHON=1): skipped"],
+            "notes": [NATIVE_MISSING],
         }
     n = 2_000_000 if quick else 20_000_000
     runs = {
@@ -146,7 +135,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     notes = [
         f"ring of {RING_CAPACITY} samples, drained in batches of {DRAIN_BATCH}; one sample per push",
         "received/s: samples drained / consumer wall time (incl. thread start); offered/s: producer's own clock",
-        "targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items()),
+        targets_note(targets),
     ]
     return {
         "name": "ring",
@@ -163,11 +152,7 @@ def run(quick: bool = False) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: ``python -m penwalk.benchmarks.ring [--quick]``."""
-    parser = argparse.ArgumentParser(description="penwalk ring benchmark")
-    parser.add_argument("--quick", action="store_true", help="fewer samples")
-    args = parser.parse_args(argv)
-    print(format_result(run(args.quick)))
-    return 0
+    return command_line(run, "penwalk ring benchmark", "fewer samples", argv)
 
 
 if __name__ == "__main__":

@@ -51,6 +51,15 @@ def format_table(title: str, columns: Sequence[str], rows: Sequence[Sequence[Any
     return "\n".join(lines)
 
 
+def targets_note(targets: dict[str, bool]) -> str:
+    """The ``notes`` line that says which targets a run met.
+
+    >>> targets_note({"ge_1M": True, "zero_loss": False})
+    'targets: ge_1M=met, zero_loss=MISSED'
+    """
+    return "targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in targets.items())
+
+
 def format_result(result: dict[str, Any]) -> str:
     """The table of a benchmark result dict, followed by its ``notes`` lines, if any."""
     text = format_table(result.get("title", "benchmark"), result["columns"], result["rows"])
