@@ -192,8 +192,10 @@ class TakeSession(EventDispatcher):
     async def consume(self, source: Any) -> None:
         """Drain ``source`` until it ends or ``request_quit`` is called."""
         self._source = source
+        # The ring's drop counter alone: the full stats() dict costs more than a batch of one.
+        dropped_of = getattr(source, "dropped", None) or (lambda: int(source.stats().get("dropped", 0)))
         async for batch in source:
-            dropped = int(source.stats().get("dropped", 0)) if self.live else 0
+            dropped = dropped_of() if self.live else 0
             self.feed(batch, dropped_total=dropped, t0_ns=getattr(source, "first_report_ns", None))
         if getattr(source, "lost", None):
             self.lost = source.lost

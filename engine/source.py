@@ -85,6 +85,7 @@ class RingSource:
         self._closed = False
         self.lost: str | None = None  # why the device went away, if it did
         self.drained = 0  # samples handed to the consumer
+        self.wake_ns = 0  # CLOCK_MONOTONIC time of the consumer's latest wake (latency attribution)
 
     # -- producer side, for subclasses ------------------------------------------------
 
@@ -115,6 +116,10 @@ class RingSource:
 
     # -- consumer side ------------------------------------------------------------------
 
+    def dropped(self) -> int:
+        """Samples the ring has dropped so far (cheap: the consumer asks on every batch)."""
+        return int(self.ring.stats()["dropped"])
+
     def stats(self) -> dict[str, Any]:
         """Ring counters (written, dropped, high water ...) plus what the consumer drained."""
         out = dict(self.ring.stats())
@@ -130,6 +135,7 @@ class RingSource:
         woken = asyncio.Event()
 
         def on_wake() -> None:
+            self.wake_ns = time.monotonic_ns()
             # Read the eventfd here: it is level-triggered and would fire again otherwise.
             try:
                 os.eventfd_read(self.wake_fd)

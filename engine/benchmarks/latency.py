@@ -5,15 +5,26 @@
 >>> len(reports), reports[0][:2].hex()
 (40, '02c2')
 
-Latency: a writer thread sends reports into one end of a SOCK_SEQPACKET socketpair
+Latency: a writer process sends reports into one end of a SOCK_SEQPACKET socketpair
 (standing in for hidraw, which keeps report boundaries the same way) at a fixed rate;
 the native reader thread on the other end stamps, decodes and publishes them; the
 asyncio consumer feeds the segmenter, whose ``on_foot_down`` handler notes the time.
 Latency = handler time - write time of the report that put the foot down, both on
 CLOCK_MONOTONIC.  The stream is two pens stepping in place (contacts of a few
-reports), so a run of 10 000 reports yields hundreds of foot-down events.  Every
-report's own delivery latency (write -> batch consumed) is measured too.  Runs at
+reports), so a run of 10 000 reports yields hundreds of foot-down events.  Runs at
 200 and 1000 reports/s, without and with the window stepping in the same loop.
+
+Control, in the same run: right after each report the writer also writes its index to
+a second socketpair, on which a separate process that runs no penwalk code waits; its
+write -> awake latency is the floor the machine's scheduler sets for one wake (the
+live path has two: the reader thread, then the event loop).  A control wake later than
+``STALL_MS`` marks a stall of the machine itself (on this 2-core VM, steal time); the
+table shows the footprint-event percentiles of all events, how many overlapped such a
+stall, and the percentiles of the others, side by side (nothing is dropped).
+
+Per report, the time is split into stages (``_stages``): write -> reader stamp (kernel
+and the reader thread's wake), stamp -> consumer wake (eventfd, event loop), wake ->
+``TakeSession.feed`` (asyncio hand-off, drain, copy), and feed itself (the segmenter).
 
 Replay: a long simulated capture (written to a temporary file) through
 ``CaptureReplaySource`` at ``--speed max`` and the whole ``TakeSession``.
@@ -22,10 +33,10 @@ Replay: a long simulated capture (written to a temporary file) through
 from __future__ import annotations
 
 import asyncio
+import multiprocessing
 import os
 import socket
 import tempfile
-import multiprocessing
 import time
 from typing import Any
 
@@ -35,6 +46,7 @@ from .. import encode
 from ..pipeline import TakeConfig, TakeSession, run_take
 from ..source import CaptureReplaySource, FdSource
 from ..tablets import tablet_by_model
+from .table import format_table
 
 SERIALS = (0x1A2B3C4D, 0x5E6F7081)
 PEN_ID = 0x852
@@ -60,6 +72,9 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
     return out[:n_reports]
 
 
+STALL_MS = 1.0  # a control wake this late means the machine itself stalled (its p50 is ~0.05-0.1 ms)
+
+
 def _percentiles(values_ms: np.ndarray) -> dict[str, float]:
     if not len(values_ms):
         return {"n": 0, "p50_ms": float("nan"), "p99_ms": float("nan"), "max_ms": float("nan")}
@@ -71,11 +86,13 @@ def _percentiles(values_ms: np.ndarray) -> dict[str, float]:
     }
 
 
-def _writer(sock: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: Any, go: Any) -> None:
+def _writer(sock: socket.socket, ctl: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: Any,
+            go: Any) -> None:
     """The stand-in tablet, in a process of its own (as a real device is outside Python).
 
     A thread here would hold our GIL while it spins for an exact send time, and the
     consumer would measure the interpreter's switch interval (5 ms), not penwalk.
+    Right after each report it also writes the report's index to the control socket.
     """
     go.wait()
     period = 1e9 / rate_hz
@@ -90,19 +107,77 @@ def _writer(sock: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: 
                 time.sleep((delay - 300_000) / 1e9)
         sent_ns[i] = time.monotonic_ns()
         sock.send(report)
+        ctl.send(i.to_bytes(4, "little"))
     time.sleep(0.05)
     sock.shutdown(socket.SHUT_WR)  # EOF: the reader reports device_lost and the take ends
+    ctl.shutdown(socket.SHUT_WR)
+
+
+def _control(ctl: socket.socket, woke_ns: Any) -> None:
+    """The jitter floor: a process doing nothing but wake on the writer's control writes.
+
+    It is woken by the same writer at the same instants as penwalk's reader, through the
+    same kind of socket, and runs none of penwalk's code, so its latency (write -> awake)
+    is what the machine's scheduler alone costs for one wake; when it is late by
+    milliseconds, the VM (steal time, another tenant) stalled, not penwalk.
+    """
+    while True:
+        msg = ctl.recv(16)
+        now = time.monotonic_ns()
+        if not msg:
+            return
+        woke_ns[int.from_bytes(msg, "little")] = now
+
+
+def _stalled(start_ns: np.ndarray, end_ns: np.ndarray, stall_lo: np.ndarray, stall_hi: np.ndarray) -> np.ndarray:
+    """Which intervals [start, end] overlap any control stall interval [lo, hi] (sorted by lo)."""
+    if not len(stall_lo):
+        return np.zeros(len(start_ns), bool)
+    hi_max = np.maximum.accumulate(stall_hi)
+    # The stalls that began before each interval ended; the latest-ending of them decides.
+    k = np.searchsorted(stall_lo, end_ns, side="right") - 1
+    return (k >= 0) & (hi_max[np.maximum(k, 0)] >= start_ns)
+
+
+def _stages(sent_ns: np.ndarray, batches: list[tuple[np.ndarray, int, int, int]]) -> dict[str, dict[str, float]]:
+    """Where each sample's time went: write -> reader stamp -> consumer wake -> drained -> segmented.
+
+    ``batches`` holds, per consumed batch, its samples' stamps, the consumer's latest
+    wake, the time the batch reached ``TakeSession.feed`` and the time feed returned.
+    A sample stamped after the wake was picked up by the same drain (no wake of its own).
+    """
+    if not batches:
+        return {}
+    t = np.concatenate([b[0] for b in batches])
+    count = [len(b[0]) for b in batches]
+    wake = np.repeat(np.array([b[1] for b in batches], np.int64), count)
+    drained = np.repeat(np.array([b[2] for b in batches], np.int64), count)
+    done = np.repeat(np.array([b[3] for b in batches], np.int64), count)
+    idx = np.searchsorted(sent_ns, t, side="right") - 1
+    ok = idx >= 0
+    t, wake, drained, done, sent = t[ok], wake[ok], drained[ok], done[ok], sent_ns[idx[ok]]
+    wake = np.maximum(wake, t)
+    return {
+        "write->stamp": _percentiles((t - sent) / 1e6),  # kernel + the native reader thread's wake
+        "stamp->wake": _percentiles((wake - t) / 1e6),  # ring push + eventfd + the event loop's wake
+        "wake->feed": _percentiles((drained - wake) / 1e6),  # asyncio hand-off, drain, copy
+        "feed": _percentiles((done - drained) / 1e6),  # TakeSession.feed: segmenter and bookkeeping
+        "total": _percentiles((done - sent) / 1e6),
+    }
 
 
 async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, Any]:
     reports = stepping_stream(n_reports, rate_hz)
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    ctl_in, ctl_out = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     ctx = multiprocessing.get_context("fork")
     shared_sent = ctx.Array("q", len(reports), lock=False)
+    shared_woke = ctx.Array("q", len(reports), lock=False)
     foot_down: list[tuple[int, int]] = []  # (handler time, sample stamp) per event
-    delivered: list[np.ndarray] = []
+    batches: list[tuple[np.ndarray, int, int, int]] = []
     spec = tablet_by_model("XD-0912-U")
     session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
+    source = FdSource(ours.fileno())
 
     def on_foot_down(fp: Any) -> None:
         now = time.monotonic_ns()
@@ -112,14 +187,19 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
     original_feed = session.feed
 
     def feed(batch: np.ndarray, **kwargs: Any) -> None:
+        drained = time.monotonic_ns()
         original_feed(batch, **kwargs)
-        delivered.append(np.full(len(batch), time.monotonic_ns(), np.int64) - batch["t_ns"])
+        batches.append((batch["t_ns"].copy(), source.wake_ns, drained, time.monotonic_ns()))
 
     session.feed = feed  # type: ignore[method-assign]
     go = ctx.Event()
-    writer = ctx.Process(target=_writer, args=(theirs, reports, rate_hz, shared_sent, go), daemon=True)
+    writer = ctx.Process(target=_writer, args=(theirs, ctl_out, reports, rate_hz, shared_sent, go), daemon=True)
+    control = ctx.Process(target=_control, args=(ctl_in, shared_woke), daemon=True)
     writer.start()
+    control.start()
     theirs.close()  # the writer process holds its own copy: EOF comes when it shuts down
+    ctl_in.close()
+    ctl_out.close()
     win = None
     if window:
         from ..view.window import PenwalkWindow, run_window
@@ -133,28 +213,39 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
         runner: Any = _Runner()
     else:
         runner = None
-    source = FdSource(ours.fileno())
     loop = asyncio.get_running_loop()
     loop.call_later(0.05, go.set)
     await run_take(source, spec, TakeConfig(), session=session, window=runner)
     writer.join()
+    control.join()
     ours.close()
     sent_ns = np.frombuffer(shared_sent, np.int64)
+    woke_ns = np.frombuffer(shared_woke, np.int64)
     stamps = np.array([s for _, s in foot_down], np.int64)
     handled = np.array([h for h, _ in foot_down], np.int64)
     # The report that put a foot down is the last one written at or before its stamp.
     idx = np.searchsorted(sent_ns, stamps, side="right") - 1
     ok = idx >= 0
-    event_ms = (handled[ok] - sent_ns[idx[ok]]) / 1e6
-    deliver_ms = np.concatenate(delivered) / 1e6 if delivered else np.zeros(0)
-    stats = source.stats()
+    ev_start, ev_end = sent_ns[idx[ok]], handled[ok]
+    event_ms = (ev_end - ev_start) / 1e6
+    got = woke_ns > 0
+    control_ms = (woke_ns[got] - sent_ns[got]) / 1e6
+    late = got & ((woke_ns - sent_ns) > STALL_MS * 1e6)
+    stalled = _stalled(ev_start, ev_end, sent_ns[late], woke_ns[late])
+    stages = _stages(sent_ns, batches)
     return {
         "rate_hz": rate_hz,
         "window": window,
         "reports": len(reports),
         "footprint_event": _percentiles(event_ms),
-        "report_delivery": _percentiles(deliver_ms),
-        "dropped": int(stats.get("dropped", 0)),
+        # The same events without those that overlap a stall the control saw (shown beside, never instead).
+        "footprint_event_outside_stalls": _percentiles(event_ms[~stalled]),
+        "events_in_stalls": int(stalled.sum()),
+        "control": _percentiles(control_ms),
+        "control_stalls": int(late.sum()),
+        "report_delivery": stages.get("total", _percentiles(np.zeros(0))),
+        "stages": stages,
+        "dropped": source.dropped(),
         "footprints": len(session.take.footprints),
     }
 
@@ -198,14 +289,24 @@ def run(quick: bool = False) -> dict[str, Any]:
     replay = measure_replay(120.0 if quick else 1800.0)
     rows = []
     for r in runs:
-        ev, dl = r["footprint_event"], r["report_delivery"]
-        rows.append([f"{r['rate_hz']:.0f}/s" + (" +window" if r["window"] else ""), r["reports"], ev["n"],
-                     ev["p50_ms"], ev["p99_ms"], ev["max_ms"], dl["p99_ms"], r["dropped"]])
+        ev, ctl, clean = r["footprint_event"], r["control"], r["footprint_event_outside_stalls"]
+        rows.append([_label(r), ev["n"], ev["p50_ms"], ev["p99_ms"], ev["max_ms"],
+                     ctl["p50_ms"], ctl["p99_ms"], ctl["max_ms"], f"{r['events_in_stalls']}/{ev['n']}",
+                     clean["p50_ms"], clean["p99_ms"], clean["max_ms"], r["dropped"]])
+    stage_names = ["write->stamp", "stamp->wake", "wake->feed", "feed", "total"]
+    stage_rows = [[_label(r)] + [f"{r['stages'][k]['p50_ms']:.3f}/{r['stages'][k]['p99_ms']:.2f}"
+                                 for k in stage_names] for r in runs if r["stages"]]
     return {
         "title": "end-to-end latency: report written into a socketpair -> footprint event in asyncio (ms)",
-        "columns": ["rate", "reports", "events", "p50", "p99", "max", "report p99", "dropped"],
+        "columns": ["rate", "events", "p50", "p99", "max", "control p50", "control p99", "control max",
+                    "in stalls", "p50 outside", "p99 outside", "max outside", "dropped"],
         "rows": rows,
         "notes": [
+            f"control: a process woken by the same writer at the same instants, running no penwalk code; "
+            f"a stall = a control wake later than {STALL_MS:g} ms; 'in stalls' = events whose interval overlaps "
+            f"one; 'outside' = the percentiles of the other events",
+            *format_table("where each report's time goes, p50/p99 ms", ["rate", *stage_names], stage_rows)
+            .splitlines(),
             f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
             f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline",
@@ -213,3 +314,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "latency": runs,
         "replay": replay,
     }
+
+
+def _label(r: dict[str, Any]) -> str:
+    return f"{r['rate_hz']:.0f}/s" + (" +window" if r["window"] else "")
