@@ -118,6 +118,34 @@ def test_load_keyframes_reads_what_keyframes_json_writes(tmp_path):
         parse.load_keyframes(tmp_path / "bad.keyframes.json")
 
 
+@pytest.mark.parametrize(
+    "mutate, reason",
+    [
+        (lambda d: d["tracks"].pop("pelvis"), "track 'pelvis' is missing"),
+        (lambda d: d["tracks"]["left_foot"]["keys"][1].update(footprint="7"), "keys[1].footprint must be an integer"),
+        (lambda d: d["tracks"]["left_foot"]["keys"][1].update(t=-1.0), "keys[1].t -1.0 is not after"),
+        (lambda d: d["tracks"]["pelvis"]["keys"][0].update(position=[0, 0]), "keys[0].position must be a list of 3"),
+        (lambda d: d["params"].update(lift_m=float("nan")), "params.lift_m must be a finite number"),
+        (lambda d: d["params"].update(spin=1.0), "spin"),
+    ],
+)
+def test_add_on_and_engine_reject_bad_keyframes_for_the_same_reason(tmp_path, mutate, reason):
+    # One reader (keyframes.animation_from_json) serves both; only the error class differs.
+    from penwalk.errors import TakeFormatError
+    from penwalk.export.keyframes_json import keyframes_to_json, read_keyframes
+
+    data = keyframes_to_json(kf.synthesize(walk_take(), kf.KeyframeParams(fps=FPS)))
+    mutate(data)
+    path = tmp_path / "bad.keyframes.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(parse.ParseError) as addon_err:
+        parse.load_keyframes(path)
+    with pytest.raises(TakeFormatError) as engine_err:
+        read_keyframes(path)
+    assert reason in str(addon_err.value) and reason in str(engine_err.value)
+    assert str(addon_err.value).startswith("bad.keyframes.json: malformed keyframes (")
+
+
 def _bezier_value(points: list[parse.BezierPoint], frame: float) -> float:
     """Evaluate Blender-style Bezier keys; x is linear in the parameter when handles sit at thirds."""
     if frame <= points[0].co[0]:

@@ -50,6 +50,7 @@ FOOTPRINTS_FORMAT = "penwalk.footprints"
 KEYFRAMES_FORMAT = "penwalk.keyframes"
 VERSION = 1
 TRACK_NAMES: tuple[str, ...] = tuple(kf.TRACK_NAMES)
+_num = kf.json_number  # the one finite-number check, shared with the keyframes reader
 CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2))
 
 
@@ -113,12 +114,6 @@ def _read_json(path: str | os.PathLike[str], fmt: str) -> dict[str, Any]:
     if data.get("version") != VERSION:
         raise ParseError(f"{where}: unsupported version {data.get('version')!r} (this add-on reads {VERSION})")
     return data
-
-
-def _num(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"{what} must be a finite number, not {value!r}")
-    return float(value)
 
 
 def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
@@ -216,12 +211,6 @@ def synthesize_footprints(
         raise ParseError(str(exc)) from exc
 
 
-def _vec3(value: Any, what: str) -> tuple[float, float, float]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise ValueError(f"{what} must be a list of 3 numbers, not {value!r}")
-    return (_num(value[0], what), _num(value[1], what), _num(value[2], what))
-
-
 def load_keyframes(path: str | os.PathLike[str]) -> Any:
     """Read and check a ``*.keyframes.json`` into a ``keyframes.Animation``.
 
@@ -233,36 +222,14 @@ def load_keyframes(path: str | os.PathLike[str]) -> Any:
     try:
         if data.get("units") != "m" or data.get("up") != "Z":
             raise ValueError(f"units must be 'm' and up 'Z', not {data.get('units')!r} / {data.get('up')!r}")
-        params = kf.KeyframeParams(**{k: _num(v, f"params.{k}") for k, v in dict(data.get("params", {})).items()})
-        tracks = {}
-        for name in TRACK_NAMES:
-            keys = []
-            for i, k in enumerate(data["tracks"][name]["keys"]):
-                what = f"tracks.{name}.keys[{i}]"
-                if not isinstance(k, dict):
-                    raise ValueError(f"{what} must be an object")
-                keys.append(
-                    kf.Key(
-                        time_s=_num(k.get("t"), f"{what}.t"),
-                        position=_vec3(k.get("position"), f"{what}.position"),
-                        heading_deg=_num(k.get("heading_deg"), f"{what}.heading_deg"),
-                        in_tangent=_vec3(k.get("in_tangent", [0, 0, 0]), f"{what}.in_tangent"),
-                        out_tangent=_vec3(k.get("out_tangent", [0, 0, 0]), f"{what}.out_tangent"),
-                        heading_in_tangent=_num(k.get("heading_in_tangent", 0.0), f"{what}.heading_in_tangent"),
-                        heading_out_tangent=_num(k.get("heading_out_tangent", 0.0), f"{what}.heading_out_tangent"),
-                        footprint=k.get("footprint"),
-                    )
-                )
-                if i and not keys[i].time_s > keys[i - 1].time_s:
-                    raise ValueError(f"{what}.t {keys[i].time_s} is not after the previous key's")
-            tracks[name] = kf.Track(name, keys)
+        anim = kf.animation_from_json(data)
     except KeyError as exc:
         raise ParseError(f"{where}: malformed keyframes (missing field {exc})") from exc
     except (TypeError, ValueError) as exc:
         raise ParseError(f"{where}: malformed keyframes ({exc})") from exc
-    if not any(t.keys for t in tracks.values()):
+    if not any(t.keys for t in anim.tracks.values()):
         raise ParseError(f"{where}: the keyframes file has no keys")
-    return kf.Animation(tracks, params)
+    return anim
 
 
 def _channel_keys(track: Any, channel: tuple[str, int]) -> list[tuple[float, float, float, float]]:

@@ -154,6 +154,19 @@ class Key:
     heading_out_tangent: float = 0.0
     footprint: int | None = None
 
+    def to_json(self) -> dict[str, Any]:
+        """The key as a keyframes-JSON key object (docs/keyframes.md; ``animation_from_json`` reads it)."""
+        return {
+            "t": self.time_s,
+            "position": list(self.position),
+            "heading_deg": self.heading_deg,
+            "in_tangent": list(self.in_tangent),
+            "out_tangent": list(self.out_tangent),
+            "heading_in_tangent": self.heading_in_tangent,
+            "heading_out_tangent": self.heading_out_tangent,
+            "footprint": self.footprint,
+        }
+
 
 @dataclass
 class Track:
@@ -200,6 +213,77 @@ class _Step:
     y: float
     heading_deg: float
     slide: bool
+
+
+# ---------------------------------------------------------------------------
+# the keyframes JSON's params and tracks, read back (here, not in keyframes_json,
+# because the Blender add-on vendors only this file and reads the same objects)
+
+
+def json_number(value: Any, what: str) -> float:
+    """A finite JSON number as a float.
+
+    Raises:
+        ValueError: naming ``what``, for a bool, a non-number, NaN or an infinity.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, not {value!r}")
+    return float(value)
+
+
+def _json_vec3(value: Any, what: str) -> Vec3:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ValueError(f"{what} must be a list of 3 numbers, not {value!r}")
+    return (json_number(value[0], what), json_number(value[1], what), json_number(value[2], what))
+
+
+def _key_from_json(k: Any, what: str) -> Key:
+    if not isinstance(k, dict):
+        raise ValueError(f"{what} must be an object")
+    footprint = k.get("footprint")
+    if footprint is not None and (isinstance(footprint, bool) or not isinstance(footprint, int)):
+        raise ValueError(f"{what}.footprint must be an integer or null, not {footprint!r}")
+    return Key(
+        time_s=json_number(k.get("t"), f"{what}.t"),
+        position=_json_vec3(k.get("position"), f"{what}.position"),
+        heading_deg=json_number(k.get("heading_deg"), f"{what}.heading_deg"),
+        in_tangent=_json_vec3(k.get("in_tangent", [0, 0, 0]), f"{what}.in_tangent"),
+        out_tangent=_json_vec3(k.get("out_tangent", [0, 0, 0]), f"{what}.out_tangent"),
+        heading_in_tangent=json_number(k.get("heading_in_tangent", 0.0), f"{what}.heading_in_tangent"),
+        heading_out_tangent=json_number(k.get("heading_out_tangent", 0.0), f"{what}.heading_out_tangent"),
+        footprint=footprint,
+    )
+
+
+def animation_from_json(data: Mapping[str, Any]) -> Animation:
+    """The ``params`` and ``tracks`` of a keyframes JSON object as an ``Animation``.
+
+    The caller checks the header (format, version, units) and names the file.
+
+    >>> anim = animation_from_json({"params": {"fps": 24}, "tracks": {
+    ...     "left_foot": {"keys": [{"t": 0, "position": [0, 0, 0], "heading_deg": 0}]},
+    ...     "right_foot": {"keys": []}, "pelvis": {"keys": []}}})
+    >>> anim.params.fps, anim.tracks["left_foot"].keys[0].position
+    (24.0, (0.0, 0.0, 0.0))
+
+    Raises:
+        ValueError: a missing track, a bad value or key times not increasing (naming
+            the field, e.g. ``tracks.pelvis.keys[3].t``).
+        KeyError: a missing ``tracks`` or ``keys`` field.
+        TypeError: an unknown parameter.
+    """
+    params = KeyframeParams(**{k: json_number(v, f"params.{k}") for k, v in dict(data.get("params", {})).items()})
+    tracks_json = data["tracks"]
+    tracks: dict[str, Track] = {}
+    for name in TRACK_NAMES:
+        if name not in tracks_json:
+            raise ValueError(f"track {name!r} is missing")
+        keys = [_key_from_json(k, f"tracks.{name}.keys[{i}]") for i, k in enumerate(tracks_json[name]["keys"])]
+        for i in range(1, len(keys)):
+            if not keys[i].time_s > keys[i - 1].time_s:
+                raise ValueError(f"tracks.{name}.keys[{i}].t {keys[i].time_s} is not after the previous key's")
+        tracks[name] = Track(name, keys)
+    return Animation(tracks, params)
 
 
 # ---------------------------------------------------------------------------

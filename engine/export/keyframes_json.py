@@ -37,13 +37,12 @@ the convention of glTF's CUBICSPLINE; outside the keys the value holds.
 from __future__ import annotations
 
 import json
-import math
 import os
 from typing import Any, Final
 
 from ..errors import TakeFormatError
 from ..fileio import atomic_write_text
-from .keyframes import TRACK_NAMES, Animation, Key, KeyframeParams, Track
+from .keyframes import TRACK_NAMES, Animation, animation_from_json
 
 FORMAT: Final = "penwalk.keyframes"
 VERSION: Final = 1
@@ -54,19 +53,6 @@ HEADER: Final = {
     "interpolation": "cubic-hermite",
     "tangents": "per second",
 }
-
-
-def _key_json(k: Key) -> dict[str, Any]:
-    return {
-        "t": k.time_s,
-        "position": list(k.position),
-        "heading_deg": k.heading_deg,
-        "in_tangent": list(k.in_tangent),
-        "out_tangent": list(k.out_tangent),
-        "heading_in_tangent": k.heading_in_tangent,
-        "heading_out_tangent": k.heading_out_tangent,
-        "footprint": k.footprint,
-    }
 
 
 def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -83,43 +69,13 @@ def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> 
         "fps": anim.params.fps,
         "params": anim.params.to_json(),
         "source": dict(source or {}),
-        "tracks": {name: {"keys": [_key_json(k) for k in anim.tracks[name].keys]} for name in TRACK_NAMES},
+        "tracks": {name: {"keys": [k.to_json() for k in anim.tracks[name].keys]} for name in TRACK_NAMES},
     }
 
 
 def write_keyframes(anim: Animation, path: str | os.PathLike[str], source: dict[str, Any] | None = None) -> None:
     """Write the keyframes JSON atomically (see ``keyframes_to_json``)."""
     atomic_write_text(path, json.dumps(keyframes_to_json(anim, source), indent=1) + "\n")
-
-
-def _vec3(value: Any, what: str) -> tuple[float, float, float]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise ValueError(f"{what} must be a list of 3 numbers, not {value!r}")
-    return (_num(value[0], what), _num(value[1], what), _num(value[2], what))
-
-
-def _num(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"{what} must be a finite number, not {value!r}")
-    return float(value)
-
-
-def _key_from_json(k: Any, what: str) -> Key:
-    if not isinstance(k, dict):
-        raise ValueError(f"{what} must be an object")
-    footprint = k.get("footprint")
-    if footprint is not None and (isinstance(footprint, bool) or not isinstance(footprint, int)):
-        raise ValueError(f"{what}.footprint must be an integer or null, not {footprint!r}")
-    return Key(
-        time_s=_num(k.get("t"), f"{what}.t"),
-        position=_vec3(k.get("position"), f"{what}.position"),
-        heading_deg=_num(k.get("heading_deg"), f"{what}.heading_deg"),
-        in_tangent=_vec3(k.get("in_tangent", [0, 0, 0]), f"{what}.in_tangent"),
-        out_tangent=_vec3(k.get("out_tangent", [0, 0, 0]), f"{what}.out_tangent"),
-        heading_in_tangent=_num(k.get("heading_in_tangent", 0.0), f"{what}.heading_in_tangent"),
-        heading_out_tangent=_num(k.get("heading_out_tangent", 0.0), f"{what}.heading_out_tangent"),
-        footprint=footprint,
-    )
 
 
 def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
@@ -137,22 +93,11 @@ def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
         if field in ("units", "up") and data.get(field) != value:
             raise TakeFormatError(f"{where}: {field} must be {value!r}, not {data.get(field)!r}")
     try:
-        params = KeyframeParams(**{k: _num(v, f"params.{k}") for k, v in dict(data.get("params", {})).items()})
-        tracks_json = data["tracks"]
-        tracks: dict[str, Track] = {}
-        for name in TRACK_NAMES:
-            if name not in tracks_json:
-                raise ValueError(f"track {name!r} is missing")
-            keys = [_key_from_json(k, f"tracks.{name}.keys[{i}]") for i, k in enumerate(tracks_json[name]["keys"])]
-            for i in range(1, len(keys)):
-                if not keys[i].time_s > keys[i - 1].time_s:
-                    raise ValueError(f"tracks.{name}.keys[{i}].t {keys[i].time_s} is not after the previous key's")
-            tracks[name] = Track(name, keys)
+        return animation_from_json(data)
     except KeyError as exc:
         raise TakeFormatError(f"{where}: malformed keyframes (missing field {exc})") from exc
     except (TypeError, ValueError) as exc:
         raise TakeFormatError(f"{where}: malformed keyframes ({exc})") from exc
-    return Animation(tracks, params)
 
 
 def read_keyframes(path: str | os.PathLike[str]) -> Animation:
