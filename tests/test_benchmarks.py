@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from penwalk import _native
 from penwalk.benchmarks import NATIVE_MISSING, command_line, native_extension
 from penwalk.benchmarks.table import targets_note

@@ -86,6 +86,12 @@ def foot(i, which, x, y, heading=0.0, start=None):
     return Footprint(i, which, start, start + 0.65, x, y, heading, serial=1 if which == "left" else 2)
 
 
+def add_grid(session, n):
+    """Commit ``n`` footprints, feet alternating, in rows of 20 across the tablet."""
+    feet = ("left", "right")
+    return [session.add_footprint(foot(i, feet[i % 2], 20 + (i % 20) * 13.0, 30 + (i // 20) * 24.0)) for i in range(n)]
+
+
 def sole_point(win, fp, along=0.2):
     """A window point inside the sole: ``along`` foot lengths from its centre toward the toes."""
     lay = win.layout()
@@ -184,8 +190,7 @@ def test_undo_key_removes_the_footprint(session, make_window):
 
 def test_many_footprints_are_drawn_incrementally(session, make_window):
     win = make_window(session)
-    fps = [session.add_footprint(foot(i, "left" if i % 2 == 0 else "right", 20.0 + (i % 20) * 13.0,
-                                      30.0 + (i // 20) * 24.0)) for i in range(160)]
+    fps = add_grid(session, 160)
     draw(win)
     rebuilds = win.scene.marks.redraws
     more = [session.add_footprint(foot(160 + i, "left", 30.0 + i * 40.0, 225.0)) for i in range(3)]
@@ -465,8 +470,7 @@ def test_render_screenshot_writes_a_png(tmp_path):
 
 def test_warning_on_an_old_footprint_redraws_the_board(session, make_window):
     win = make_window(session)
-    fps = [session.add_footprint(foot(i, "left" if i % 2 == 0 else "right", 20.0 + (i % 20) * 13.0,
-                                      30.0 + (i // 20) * 24.0)) for i in range(100)]
+    fps = add_grid(session, 100)
     draw(win)
     before = win.scene.marks.redraws
     old = fps[3]  # long sealed into an older batch

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from ..decode import ReferenceDecoder
+from ..encode import pen_many
 from . import NATIVE_MISSING, command_line, native_extension
 from .table import targets_note
 
@@ -66,19 +67,11 @@ def make_reports(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndar
     x = np.clip(15000 + np.cumsum(rng.integers(-40, 41, n)), 0, 30480)
     y = np.clip(12000 + np.cumsum(rng.integers(-40, 41, n)), 0, 24060)
     pressure = np.clip(512 + np.cumsum(rng.integers(-30, 31, n)) % 1400 - 300, 0, 1023)
-    tilt_x = rng.integers(-64, 64, n) + 64
-    tilt_y = rng.integers(-64, 64, n) + 64
+    tilt_x = rng.integers(-64, 64, n)
+    tilt_y = rng.integers(-64, 64, n)
     distance = np.where(pressure > 0, 0, rng.integers(0, 32, n))
-    switches = (rng.random(n) < 0.02).astype(np.uint8) << 1
-    r = np.zeros((n, 10), np.uint8)
-    r[:, 0] = 2
-    r[:, 1] = 0xE0 | switches | ch
-    r[:, 2], r[:, 3] = x >> 8, x & 0xFF
-    r[:, 4], r[:, 5] = y >> 8, y & 0xFF
-    r[:, 6] = pressure >> 2
-    r[:, 7] = ((pressure & 3) << 6) | (tilt_x >> 1)
-    r[:, 8] = ((tilt_x & 1) << 7) | tilt_y
-    r[:, 9] = distance << 3
+    lower = rng.random(n) < 0.02  # the lower side switch, now and then
+    r = pen_many(ch, x, y, pressure, tilt_x, tilt_y, distance, lower=lower)
     for k in range(2):
         if k < n:
             r[k] = np.frombuffer(_ENTER[k], np.uint8)
