@@ -548,11 +548,6 @@ def _make_header(fields: dict[str, object], device: int | None) -> CaptureHeader
     )
 
 
-def open_capture(path: str | os.PathLike[str], **kwargs: bool) -> CaptureReader:
-    """Open a capture for reading (``CaptureReader(path, **kwargs)``)."""
-    return CaptureReader(path, **kwargs)
-
-
 def read_header(path: str | os.PathLike[str]) -> CaptureHeader:
     """The header of a capture, reading no further than its first event."""
     with CaptureReader(path) as reader:
@@ -602,8 +597,11 @@ class CaptureWriter:
                 raise ValueError(f"capture {label} must be one line, got {text!r}")
         if len(descriptor) > MAX_DESCRIPTOR:
             raise ValueError(f"descriptor of {len(descriptor)} bytes exceeds {MAX_DESCRIPTOR}")
-        if not (0 <= vendor_id <= 0xFFFF and 0 <= product_id <= 0xFFFF and bus >= 0):
-            raise ValueError("bus must be >= 0 and vendor / product ids 16-bit")
+        if bus < 0:
+            raise ValueError(f"capture bus must be >= 0, not {bus}")
+        for label, value in (("vendor_id", vendor_id), ("product_id", product_id)):
+            if not 0 <= value <= 0xFFFF:
+                raise ValueError(f"capture {label} must be 16-bit (0..0xFFFF), not {value:#x}")
         if hasattr(target, "write"):
             self._file: IO[bytes] = target  # type: ignore[assignment]
             self._owns = False

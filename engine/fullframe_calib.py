@@ -74,7 +74,10 @@ class HeightCalibration:
         d = np.asarray(self.distance, dtype=float)
         h = np.asarray(self.height_mm, dtype=float)
         if d.ndim != 1 or len(d) < 2 or d.shape != h.shape:
-            raise ParameterError("height calibration: need at least two (distance, height_mm) points of equal count")
+            raise ParameterError(
+                "height calibration: need at least two (distance, height_mm) points of equal count, "
+                f"not {d.size} distance(s) and {h.size} height(s)"
+            )
         if not (np.isfinite(d).all() and np.isfinite(h).all() and math.isfinite(self.out_of_range_mm)):
             raise ParameterError("height calibration: every value must be a finite number")
         if not (np.diff(d) > 0).all():

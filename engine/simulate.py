@@ -676,8 +676,10 @@ def simulate_walk(
     mm = 1000.0 / scale  # tablet mm per world metre
     step_mm = (step_length_m if step_length_m is not None else gait.step_length_m) * mm
     period = step_time_s if step_time_s is not None else gait.step_time_s
-    if not (step_mm > 0 and 0.15 <= period <= 5.0):
-        raise ParameterError("step_length_m must be positive and step_time_s between 0.15 and 5 s")
+    if not step_mm > 0:
+        raise ParameterError(f"step_length_m must be positive, not {step_length_m!r}")
+    if not 0.15 <= period <= 5.0:
+        raise ParameterError(f"step_time_s must be between 0.15 and 5 s, not {period!r}")
     half_width = stance_width_m * mm / 2
     slide_mm = _SLIDE_FACTOR * slide_threshold_mm if path == "slide" else 0.0
     if path == "slide":  # a foot must land ahead of where its previous slide ended

@@ -427,7 +427,9 @@ def test_writer_keeps_times_non_decreasing(tmp_path):
         ({"name": "two\nlines"}, "name must be one line"),
         ({"phys": "a\rb"}, "phys must be one line"),
         ({"descriptor": bytes(4097)}, "exceeds 4096"),
-        ({"vendor_id": 0x10000}, "16-bit"),
+        ({"vendor_id": 0x10000}, "vendor_id must be 16-bit .*, not 0x10000"),
+        ({"product_id": -1}, "product_id must be 16-bit .*, not -0x1"),
+        ({"bus": -3}, "bus must be >= 0, not -3"),
     ],
 )
 def test_writer_rejects_bad_headers(tmp_path, kwargs, match):

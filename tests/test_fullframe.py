@@ -184,6 +184,7 @@ def test_default_calibration_is_the_simulators_documented_model():
     "distance, height, apex, message",
     [
         ((0,), (0.0,), 5.0, "at least two"),
+        ((0, 5, 9), (0.0, 2.0), 5.0, "not 3 distance\\(s\\) and 2 height\\(s\\)"),
         ((0, 5, 5), (0.0, 1.0, 2.0), 5.0, "distances must increase strictly"),
         ((0, 5, 9), (0.0, 2.0, 2.0), 5.0, "heights must be >= 0 and increase strictly"),
         ((0, 5), (-1.0, 2.0), 5.0, "heights must be >= 0"),

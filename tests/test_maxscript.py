@@ -185,6 +185,9 @@ def test_read_data_rejects_damaged_sections():
     bad = f'{DATA_BEGIN}\nlocal pwUnitName = "cm"\nlocal pwFps = 30\n{rows}\n{DATA_END}'
     with pytest.raises(TakeFormatError, match="row 1"):
         read_data(bad)
+    no_fps = f'{DATA_BEGIN}\nlocal pwUnitName = "cm"\n{rows}\n{DATA_END}'
+    with pytest.raises(TakeFormatError, match="lacks pwFps$"):
+        read_data(no_fps)
 
 
 def test_footprint_transform_points_the_toes_along_the_heading(tmp_path):

@@ -418,6 +418,8 @@ def test_options_change_the_walk():
         ({"path": "curve", "start": (20.0, 20.0)}, "leaves the"),
         ({"report_rate": 5}, "report_rate"),
         ({"report_rate": 400}, "faster than one report per 4 ms poll"),
+        ({"step_length_m": -0.2}, "step_length_m must be positive, not -0.2"),
+        ({"step_time_s": 9.0}, "step_time_s must be between 0.15 and 5 s, not 9.0"),
     ],
 )
 def test_invalid_parameters_are_clear_errors(kwargs, match):

@@ -99,15 +99,3 @@ def run_one(module: str, quick: bool) -> tuple[Any, dict[str, Any]]:
     mod = importlib.import_module(module)
     return mod, mod.run(quick)
 
-
-def run_all(
-    quick: bool = False, names: Iterable[str] | None = None, progress: Callable[[int, int, str], None] | None = None
-) -> dict[str, dict[str, Any]]:
-    """Run the selected benchmarks; ``{short name: result}``.  Errors propagate."""
-    modules = select(names)
-    results = {}
-    for i, module in enumerate(modules):
-        if progress:
-            progress(i, len(modules), short_name(module))
-        results[short_name(module)] = run_one(module, quick)[1]
-    return results

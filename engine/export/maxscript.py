@@ -229,7 +229,8 @@ def read_data(script: str) -> ScriptData:
     fps = re.search(r"local pwFps = (\d+)", body)
     array = re.search(r"local pwFootsteps = #\((.*)\)\s*$", body, re.S)
     if not (units and fps and array):
-        raise TakeFormatError("penwalk data section lacks pwUnitName, pwFps or pwFootsteps")
+        missing = [name for name, m in (("pwUnitName", units), ("pwFps", fps), ("pwFootsteps", array)) if not m]
+        raise TakeFormatError(f"penwalk data section lacks {', '.join(missing)}")
     rows = []
     for line_no, line in enumerate(array.group(1).strip().splitlines(), 1):
         m = _ROW.fullmatch(line.strip().rstrip(","))

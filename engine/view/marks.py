@@ -177,10 +177,6 @@ class FootprintLayer:
         mark = self._marks.get(mark_key(fp))
         return None if mark is None else mark.warning
 
-    def invalidate(self) -> None:
-        """Redraw the whole board at the next flush (the floor changed)."""
-        self._full = True
-
     def _clear_marks(self) -> list[_Mark]:
         marks = list(self._marks.values())
         for mark in marks:
