@@ -46,6 +46,9 @@ from .stride import StrideChecker
 from .tablets import TabletSpec
 
 RATE_WINDOW_S = 1.0  # reports/s per pen are counted over the last second
+_RATE_WINDOW_NS = int(RATE_WINDOW_S * 1e9)
+_DATA_KIND = np.zeros(256, bool)  # records that count as a pen's reports: data, not enter/exit
+_DATA_KIND[int(Kind.PEN):] = True
 
 
 @dataclass
@@ -107,7 +110,9 @@ class TakeSession(EventDispatcher):
         self.now = 0.0
         self.dropped = 0
         self._frames: list[np.ndarray] = []
-        self._rates: dict[int, np.ndarray] = {}
+        # (last stamp, batch) of the batches of the last RATE_WINDOW_S: the rates are counted
+        # from them when the status is asked for (per frame), not per batch.
+        self._recent: deque[tuple[int, np.ndarray]] = deque()
         self._latency_ms: deque[float] = deque(maxlen=2000)
         self.on_save: Callable[[], None] | None = None
         self._source: Any = None
@@ -147,39 +152,43 @@ class TakeSession(EventDispatcher):
         """
         if not len(batch):
             return
-        seg = self._ensure_segmenter(int(batch["t_ns"][0]) if t0_ns is None else t0_ns)
+        t = batch["t_ns"]
+        t_first, t_last = int(t[0]), int(t[-1])
+        seg = self.segmenter or self._ensure_segmenter(t_first if t0_ns is None else t0_ns)
         if dropped_total > self.dropped:
-            seg.note_dropped(dropped_total - self.dropped, int(batch["t_ns"][0]))
+            seg.note_dropped(dropped_total - self.dropped, t_first)
             self.dropped = dropped_total
         seg.feed(batch)
         self.samples_seen += len(batch)
-        t_last = int(batch["t_ns"][-1])
         self.now = (t_last - (self.t0_ns or 0)) / 1e9
         if self.live:
             self._latency_ms.append((time.monotonic_ns() - t_last) / 1e6)
         if self.full_frame:
             self._frames.append(batch)
-        self._count_rates(batch)
+        recent = self._recent
+        recent.append((t_last, batch))
+        while recent[0][0] <= t_last - _RATE_WINDOW_NS:  # the newest batch always stays
+            recent.popleft()
         # Handler errors were deferred so the batch was finished; surface them now.
         seg.raise_deferred()
         self.raise_deferred()
 
-    def _count_rates(self, batch: np.ndarray) -> None:
-        """Keep, per pen, the stamps of its data reports of the last RATE_WINDOW_S seconds."""
-        data = batch[batch["kind"] >= Kind.PEN]
-        if not len(data):
-            return
-        t = data["t_ns"]
-        horizon = int(t[-1]) - int(RATE_WINDOW_S * 1e9)
-        serials = data["serial"]
-        for serial in np.unique(serials):
-            mine = t[serials == serial]
-            old = self._rates.get(int(serial))
-            joined = mine if old is None else np.concatenate((old, mine))
-            self._rates[int(serial)] = joined[np.searchsorted(joined, horizon, side="right"):]
-        for key, stamps in self._rates.items():
-            if len(stamps) and stamps[-1] <= horizon:
-                self._rates[key] = stamps[:0]
+    def reports_per_s(self) -> dict[int, float]:
+        """Data reports per second of each pen the segmenter knows, over the last RATE_WINDOW_S.
+
+        Counted over the samples of the last second before the newest one (enter/exit
+        records do not count); a known pen with none has rate 0.
+        """
+        if not self._recent:
+            return {}
+        horizon = self._recent[-1][0] - _RATE_WINDOW_NS
+        batches = [b for _, b in self._recent]
+        t = np.concatenate([b["t_ns"] for b in batches])
+        mine = (t > horizon) & _DATA_KIND[np.concatenate([b["kind"] for b in batches])]
+        serials, counts = np.unique(np.concatenate([b["serial"] for b in batches])[mine], return_counts=True)
+        rates = dict.fromkeys(self.pens, 0.0)
+        rates.update((int(s), int(c) / RATE_WINDOW_S) for s, c in zip(serials, counts, strict=True))
+        return rates
 
     def finish(self) -> None:
         """Close open contacts at the end of the take."""
@@ -216,10 +225,10 @@ class TakeSession(EventDispatcher):
     def status(self) -> dict[str, Any]:
         """Status line facts: device, reports/s per pen, drops, latency, recording, full-frame."""
         rates = {}
-        for serial, q in self._rates.items():
+        for serial, rate in self.reports_per_s().items():
             pen = self.pens.get(serial)
             label = getattr(pen, "foot", None) or f"{serial:#x}"
-            rates[label] = len(q) / RATE_WINDOW_S
+            rates[label] = rate
         lat = float(np.percentile(self._latency_ms, 99)) if self._latency_ms else None
         return {
             "device": self.device,

@@ -288,7 +288,9 @@ _ENTER, _EXIT = int(Kind.ENTER), int(Kind.EXIT)
 _UPPER, _LEFT = int(Button.UPPER), int(Button.LEFT)
 # Field positions in a record's .item() tuple (SAMPLE_DTYPE order).
 _F = {name: i for i, name in enumerate(SAMPLE_DTYPE.names)}
-_FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
+_FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
+    _F["t_ns"],
+    _F["serial"],
     _F["x"],
     _F["y"],
     _F["pressure"],
@@ -298,6 +300,9 @@ _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["kind"],
     _F["distance"],
 )
+
+_ONE = np.zeros(1, np.intp)  # the batch index of a one-record batch (read-only: shared)
+_ONE.flags.writeable = False
 
 _CONTROL_KIND = np.zeros(256, dtype=bool)
 _CONTROL_KIND[[Kind.NONE, Kind.ENTER, Kind.EXIT, Kind.OTHER]] = True
@@ -329,15 +334,37 @@ class _Piece:
         self.serial, self.contact, self.start_ns, self.end_ns = serial, contact, start_ns, start_ns
         self.ax, self.ay, self.slide, self.truncated = ax, ay, slide, truncated
         self.first_heading: float | None = None
-        self.xs: list[np.ndarray] = []
-        self.ys: list[np.ndarray] = []
-        self.hx: list[np.ndarray] = []  # unit tilt vectors x (pens; 0 below min_tilt) ...
-        self.hy: list[np.ndarray] = []  # ... and y
+        # Chunks of samples in order: arrays from batches, or lists that one-record batches
+        # grow (``_PenMachine._take_one``); joined only when the piece closes.
+        self.xs: list[np.ndarray | list[int]] = []
+        self.ys: list[np.ndarray | list[int]] = []
+        self.hx: list[np.ndarray | list[float]] = []  # unit tilt vectors x (pens; 0 below min_tilt) ...
+        self.hy: list[np.ndarray | list[float]] = []  # ... and y
         self.rot: list[np.ndarray] = []  # rotation of ROTATION records (4D mouse)
         self.status = "open"  # then "confirmed" | "pending" (contact not yet long enough) | "short"
         self.fp: Footprint | None = None
         self.own_heading: float | None = None
         self.seq = 0
+
+
+def _joined(chunks: list[Any]) -> np.ndarray:
+    """The samples of a piece's chunks (arrays and lists) as one array, in order."""
+    return np.asarray(chunks[0]) if len(chunks) == 1 else np.concatenate(chunks)
+
+
+def _unit_tilt_one(tx: int, ty: int, min_tilt: float) -> tuple[float, float]:
+    """``penwalk.heading.unit_tilt`` of one sample, on Python floats (bit-identical: the
+    same IEEE operations, sqrt and division correctly rounded; 0 * negative gives -0.0 too)."""
+    fx, fy = float(tx), float(ty)
+    mag = math.sqrt(fx * fx + fy * fy)
+    inv = 1.0 / mag if mag >= max(min_tilt, 1e-12) else 0.0
+    return fx * inv, fy * inv
+
+
+def _last_where(mask: np.ndarray) -> int:
+    """Index of the last True of ``mask``, or -1."""
+    hits = np.flatnonzero(mask)
+    return int(hits[-1]) if len(hits) else -1
 
 
 def _median(a: np.ndarray) -> float:
@@ -409,6 +436,76 @@ class _PenMachine:
             self._data(rec[lo:], g[lo:], emit)
         self.last_ns = int(rec["t_ns"][-1])
         self.pen.t = (self.last_ns - self.t0_ns) / 1e9
+
+    def feed_one(self, rec: np.ndarray, r: tuple[Any, ...], emit: _Emit) -> None:
+        """Process a one-record batch (``r``: its ``.item()`` tuple): the live case, where
+        each wake of the consumer drains a single report.
+
+        A pen's PEN record while in range takes the same transitions as ``feed`` on
+        Python scalars (a NumPy call per step costs more than the whole step on one
+        record); anything else goes through ``feed``.  The batch-invariance tests feed
+        walks whole and one record at a time and require identical results.
+        """
+        if r[_FK] != _PEN or self.is_puck or self.pen.state is _OUT:
+            self.feed(rec, _ONE, emit)
+            return
+        pen = self.pen
+        pen.reports += 1
+        self._live_item(r)
+        self._pen_one(r, emit)
+        self.last_ns = r[_FT]
+        pen.t = (self.last_ns - self.t0_ns) / 1e9
+
+    def _pen_one(self, r: tuple[Any, ...], emit: _Emit) -> None:
+        """``_data`` for one PEN record of a pen in range (batch index 0)."""
+        up = (r[_FB] & _UPPER) != 0
+        if up and not self.upper:
+            self.counts["undo_button"] += 1
+            emit(0, _A_UNDO, self, None)
+        self.upper = up
+        cfg = self.cfg
+        p = r[_FP] / cfg.pressure_max  # SPEC 3: p = raw / pressure_max
+        on = p >= cfg.press_on
+        was = self.pen.state is _CONTACT
+        state = on if (on or p < cfg.press_off) else was  # hysteresis: keep the state in between
+        resync, self.resync = self.resync, False
+        if not state:
+            if was:
+                self._end_contact(0, emit)
+                self.go("lift")
+            return
+        t, x, y = r[_FT], r[_FX], r[_FY]
+        hx, hy = _unit_tilt_one(r[_FTX], r[_FTY], cfg.min_tilt)
+        if not was:
+            self._touch_down_at(t, x, y, heading_of_resultant(hx, hy, 1, backward=cfg.backward), 0, resync, emit)
+        # _advance for one contact sample: confirmation, then the slide rule.
+        confirm = not self.confirmed and t >= self.contact_start + cfg.min_contact_ns
+        piece = self.piece
+        assert piece is not None
+        dx, dy = x - piece.ax, y - piece.ay
+        if dx * dx + dy * dy > cfg.slide2:
+            if confirm:
+                self._confirm(0, emit)
+                confirm = False
+            piece = self._slide(piece, t, x, y, heading_of_resultant(hx, hy, 1, backward=cfg.backward), 0, emit)
+        if confirm:
+            self._confirm(0, emit)
+        self._take_one(piece, x, y, hx, hy)
+        self.last_contact_ns = t
+
+    @staticmethod
+    def _take_one(piece: _Piece, x: int, y: int, hx: float, hy: float) -> None:
+        """Keep one pen sample (``_take`` of a one-record batch): grow the last list chunk."""
+        if piece.xs and piece.xs[-1].__class__ is list:
+            piece.xs[-1].append(x)  # type: ignore[union-attr]
+            piece.ys[-1].append(y)  # type: ignore[union-attr]
+            piece.hx[-1].append(hx)  # type: ignore[union-attr]
+            piece.hy[-1].append(hy)  # type: ignore[union-attr]
+        else:
+            piece.xs.append([x])
+            piece.ys.append([y])
+            piece.hx.append([hx])
+            piece.hy.append([hy])
 
     def _identify(self, r: np.void) -> None:
         channel = int(r["channel"])
@@ -482,8 +579,33 @@ class _PenMachine:
         self._contact(rec, g, decisive, on, None, emit)
 
     def _live(self, rec: np.ndarray) -> None:
-        """Copy the latest record's fields into the live PenState (cheap: one record)."""
-        pen, cpm, last = self.pen, self.cfg.counts_per_mm, rec[-1].item()
+        """Copy the latest record's fields into the live PenState (cheap: one record).
+
+        A field the last record does not carry (a rotation record's buttons, an airbrush
+        record's pressure) comes from the latest record that does, as if the records had
+        come one at a time.
+        """
+        last = rec[-1].item()
+        self._live_item(last)
+        kind = last[_FK]
+        if len(rec) == 1 or kind == _PEN:
+            return
+        kinds, pen = rec["kind"], self.pen
+        if kind != _AIRBRUSH:
+            i = _last_where((kinds == _PEN) | (kinds == _AIRBRUSH))
+            if i >= 0:
+                pen.tilt_x, pen.tilt_y = int(rec["tilt_x"][i]), int(rec["tilt_y"][i])
+        i = _last_where(kinds == _PEN)
+        if i >= 0:
+            pen.pressure = int(rec["pressure"][i]) / self.cfg.pressure_max
+        if kind == _ROTATION or kind == _AIRBRUSH:
+            i = _last_where((kinds != _ROTATION) & (kinds != _AIRBRUSH))
+            if i >= 0:
+                pen.buttons = int(rec["buttons"][i])
+
+    def _live_item(self, last: tuple[Any, ...]) -> None:
+        """``_live`` from a record's ``.item()`` tuple."""
+        pen, cpm = self.pen, self.cfg.counts_per_mm
         pen.x_mm = last[_FX] / cpm
         pen.y_mm = last[_FY] / cpm
         pen.distance = last[_FD]
@@ -564,17 +686,34 @@ class _PenMachine:
     def _touch_down(
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, g: _A, s: int, truncated: bool, emit: _Emit
     ) -> None:
+        heading = self._tilt_heading_one(hx, hy, s) if hx is not None and hy is not None else None
+        self._touch_down_at(int(t[s]), int(x[s]), int(y[s]), heading, int(g[s]), truncated, emit)
+
+    def _touch_down_at(self, t: int, x: int, y: int, heading: float | None, g: int, truncated: bool,
+                       emit: _Emit) -> None:
+        """Open a contact and its first piece at one sample (both paths)."""
         self.contact_id += 1
-        self.contact_start = int(t[s])
+        self.contact_start = t
         self.confirmed = False
-        piece = _Piece(self.serial, self.contact_id, int(t[s]), int(x[s]), int(y[s]), False, truncated)
-        if hx is not None:
-            piece.first_heading = self._tilt_heading_one(hx, hy, s)
+        piece = _Piece(self.serial, self.contact_id, t, x, y, False, truncated)
+        piece.first_heading = heading
         if truncated:
             self.counts["truncated"] += 1
         self.piece = piece
         self.go("touch_down")
-        emit(int(g[s]), _A_DOWN, self, piece)
+        emit(g, _A_DOWN, self, piece)
+
+    def _slide(self, piece: _Piece, t: int, x: int, y: int, heading: float | None, g: int, emit: _Emit) -> _Piece:
+        """End ``piece`` at this sample and begin the next piece of the contact there (both paths)."""
+        piece.end_ns = t  # SPEC 3: "the footprint ends at that sample"
+        piece.status = "confirmed" if self.confirmed else "pending"
+        emit(g, _A_UP, self, piece)
+        self.go("slide")
+        new = _Piece(self.serial, self.contact_id, t, x, y, True, False)
+        new.first_heading = heading
+        self.piece = new
+        emit(g, _A_DOWN, self, new)
+        return new
 
     def _advance(
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, g: _A, s: int, e: int, emit: _Emit
@@ -601,15 +740,8 @@ class _PenMachine:
                 self._confirm(int(g[confirm_at]), emit)
                 confirm_at = -1
             self._take(piece, hx, hy, rot, x, y, pfrom, i)
-            piece.end_ns = int(t[i])  # SPEC 3: "the footprint ends at that sample"
-            piece.status = "confirmed" if self.confirmed else "pending"
-            emit(int(g[i]), _A_UP, self, piece)
-            self.go("slide")
-            piece = _Piece(self.serial, self.contact_id, int(t[i]), int(x[i]), int(y[i]), True, False)
-            if hx is not None:
-                piece.first_heading = self._tilt_heading_one(hx, hy, i)
-            self.piece = piece
-            emit(int(g[i]), _A_DOWN, self, piece)
+            heading = self._tilt_heading_one(hx, hy, i) if hx is not None and hy is not None else None
+            piece = self._slide(piece, int(t[i]), int(x[i]), int(y[i]), heading, int(g[i]), emit)
             pfrom, lo = i, i + 1
         if confirm_at >= 0:
             self._confirm(int(g[confirm_at]), emit)
@@ -662,19 +794,14 @@ class _PenMachine:
     def close_piece(self, piece: _Piece) -> None:
         """Compute position and own heading of a closed piece from its raw samples."""
         cpm = self.cfg.counts_per_mm
-        xs = piece.xs[0] if len(piece.xs) == 1 else np.concatenate(piece.xs) if piece.xs else None
-        if xs is None:  # no sample kept (cannot happen for a real contact): the anchor
+        if not piece.xs:  # no sample kept (cannot happen for a real contact): the anchor
             piece.fp.x_mm, piece.fp.y_mm = piece.ax / cpm, piece.ay / cpm  # type: ignore[union-attr]
         else:
-            ys = piece.ys[0] if len(piece.ys) == 1 else np.concatenate(piece.ys)
-            piece.fp.x_mm = _median(xs) / cpm  # type: ignore[union-attr]
-            piece.fp.y_mm = _median(ys) / cpm  # type: ignore[union-attr]
-        if piece.hx:  # the circular mean of penwalk.heading.tilt_heading, from per-batch unit vectors
-            ux, uy = (
-                (piece.hx[0], piece.hy[0])
-                if len(piece.hx) == 1
-                else (np.concatenate(piece.hx), np.concatenate(piece.hy))
-            )
+            piece.fp.x_mm = _median(_joined(piece.xs)) / cpm  # type: ignore[union-attr]
+            piece.fp.y_mm = _median(_joined(piece.ys)) / cpm  # type: ignore[union-attr]
+        if piece.hx:  # the circular mean of penwalk.heading.tilt_heading, from per-sample unit vectors
+            # One array in sample order, however the batches were cut: the same sum to the bit.
+            ux, uy = _joined(piece.hx), _joined(piece.hy)
             piece.own_heading = heading_of_resultant(
                 float(ux.sum()), float(uy.sum()), len(ux), backward=self.cfg.backward
             )
@@ -752,12 +879,21 @@ class Segmenter(EventDispatcher):
         def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
             actions.append((g, len(actions), code, machine, payload))
 
+        if n == 1:  # live: one report per wake; its actions are all at index 0, in order
+            r = batch[0].item()
+            self._machine(r[_FS]).feed_one(batch, r, emit)
+            self._apply(actions)
+            return
         serials = batch["serial"]
         first = serials[0]
-        if n == 1 or (serials == first).all():
+        if (serials == first).all():
             self._machine(int(first)).feed(batch, np.arange(n), emit)
         else:
-            for serial in np.unique(serials).tolist():
+            # In order of first appearance: the machines (and so the order of what
+            # note_dropped and finish close at one instant) are then created as if the
+            # records came one at a time, wherever the batches are cut.
+            unique, first_at = np.unique(serials, return_index=True)
+            for serial in unique[np.argsort(first_at)].tolist():
                 g = np.flatnonzero(serials == serial)
                 self._machine(serial).feed(batch[g], g, emit)
         if len(actions) > 1:

@@ -226,3 +226,39 @@ def test_full_frame_replay_keeps_every_sample_and_writes_the_sampled_exports(cap
         assert (tmp_path / f"ff{suffix}").stat().st_size > 0
     take = load_take(tmp_path / "ff.footprints.json")
     assert take.fps == 60  # full-frame's default frame rate
+
+
+def _pen_records(serial, times_ms, kind=None):
+    from penwalk import SAMPLE_DTYPE, Kind, ToolClass
+
+    out = np.zeros(len(times_ms), SAMPLE_DTYPE)
+    out["t_ns"] = np.asarray(times_ms, np.int64) * 1_000_000
+    out["serial"], out["tool_id"], out["tool_class"] = serial, 0x852, int(ToolClass.PEN)
+    out["kind"] = int(kind if kind is not None else Kind.PEN)
+    out["x"], out["y"] = 10000, 10000
+    return out
+
+
+def test_status_counts_each_pens_data_reports_of_the_last_second_however_the_batches_are_cut():
+    from penwalk import SAMPLE_DTYPE, Kind
+
+    a, b = 0x1111_0001, 0x2222_0002
+    parts = [_pen_records(a, [0], Kind.ENTER), _pen_records(b, [0], Kind.ENTER),
+             _pen_records(a, range(5, 3000, 10)),  # A: 100 reports/s for 3 s
+             _pen_records(b, range(5, 1200, 4)),  # B: 250/s, then it stops (still in range)
+             _pen_records(a, [2999], Kind.EXIT)]
+    arr = np.zeros(sum(map(len, parts)), SAMPLE_DTYPE)
+    arr[:] = np.concatenate(parts)
+    arr = arr[np.argsort(arr["t_ns"], kind="stable")]
+    expected = None
+    for cut in (len(arr), 1, 7, 333):
+        session = TakeSession(SPEC, TakeConfig())
+        assert session.reports_per_s() == {}
+        for lo in range(0, len(arr), cut):
+            session.feed(arr[lo : lo + cut].copy())
+        rates = session.reports_per_s()
+        # The last second is (1.999 s, 2.999 s]: 100 of A's reports (the exit does not count), none of B's.
+        assert rates == {a: 100.0, b: 0.0}
+        assert expected is None or session.status["reports_per_s"] == expected
+        expected = session.status["reports_per_s"]
+    assert sorted(expected.values()) == [0.0, 100.0]
