@@ -1,6 +1,8 @@
-"""The helpers the benchmark modules share (penwalk.benchmarks, penwalk.benchmarks.table)."""
+"""The helpers the benchmark modules share (penwalk.benchmarks, .table) and ``penwalk bench`` running them."""
 
 from __future__ import annotations
+
+import json
 
 import pytest
 
@@ -41,3 +43,47 @@ def test_command_line_help_shows_the_descriptions(capsys):
         command_line(lambda q: {}, "penwalk example benchmark", "fewer things", ["--help"])
     out = capsys.readouterr().out
     assert "penwalk example benchmark" in out and "fewer things" in out
+
+
+@pytest.fixture
+def fake_benchmarks(tmp_path, monkeypatch):
+    """Three real benchmark modules on sys.path: a table, a print_table one and one that fails."""
+    (tmp_path / "pwbench_table.py").write_text(
+        "def run(quick):\n"
+        "    print('chatter')  # must not reach stdout\n"
+        "    return {'title': 'tbl', 'columns': ['k', 'v'], 'rows': [['quick', quick]]}\n"
+    )
+    (tmp_path / "pwbench_own.py").write_text(
+        "def run(quick):\n    return {'n': 3}\n\ndef print_table(r):\n    print('own table', r['n'])\n"
+    )
+    (tmp_path / "pwbench_boom.py").write_text("def run(quick):\n    raise RuntimeError('no luck')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import penwalk.benchmarks as benchmarks
+
+    monkeypatch.setattr(benchmarks, "BENCHMARKS", ("pwbench_table", "pwbench_boom", "pwbench_own", "pwbench_gone"))
+
+
+def test_bench_runs_every_benchmark_even_after_one_fails(fake_benchmarks, capsys):
+    from penwalk.cli.main import main
+
+    assert main(["bench", "--quick"]) == 1  # one failed
+    out, err = capsys.readouterr()
+    assert out.split("\n\n")[:2] == ["tbl\nk      v\n-----  ---\nquick  yes", "own table 3"]
+    assert "chatter" in err and "pwbench_boom failed: no luck" in err
+    assert "pwbench_gone" not in err  # a listed module that is not installed is left out
+
+
+def test_bench_json_holds_the_error_of_a_failed_benchmark(fake_benchmarks, capsys):
+    from penwalk.cli.main import main
+
+    assert main(["bench", "--json", "--only", "pwbench_boom", "--only", "pwbench_own"]) == 1
+    results = json.loads(capsys.readouterr().out)
+    assert results["pwbench_boom"] == {"name": "pwbench_boom", "error": "RuntimeError: no luck"}
+    assert results["pwbench_own"] == {"n": 3}
+
+
+def test_bench_unknown_name_is_exit_2_listing_the_known(fake_benchmarks, capsys):
+    from penwalk.cli.main import main
+
+    assert main(["bench", "--only", "nope"]) == 2
+    assert "unknown benchmark nope; known: pwbench_boom, pwbench_own, pwbench_table" in capsys.readouterr().err
