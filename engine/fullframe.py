@@ -579,12 +579,12 @@ def record_capture(
     """
     import asyncio
 
-    from .capture import CaptureReader
+    from .capture import read_header
     from .pipeline import TakeConfig, run_take
     from .source import CaptureReplaySource
     from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 
-    header = CaptureReader(path).header
+    header = read_header(path)  # closes the file again
     spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
     config = TakeConfig(scale=scale, fps=fps, full_frame=True)
     session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, config))

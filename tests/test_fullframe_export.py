@@ -163,3 +163,23 @@ def test_bench_registers_and_runs_the_full_frame_benchmark(capsys):
     assert result["take_s"] >= 60.0 and result["frames"] == math.floor(result["take_s"] * 60 + 1e-9) + 1
     assert set(result["seconds"]) == {"synthesis", "glTF .glb (LINEAR)", "keyframes JSON", "write_fullframe_exports"}
     assert all(s > 0 for s in result["seconds"].values())
+
+
+def test_record_capture_closes_the_capture_it_reads_the_header_from(tmp_path, monkeypatch):
+    import penwalk.capture as capture
+    from penwalk.fullframe import record_capture
+
+    path, _ = simulate_walk("straight", steps=3, seed=1).write(tmp_path / "w.hid")
+    opened = []
+    real_init = capture.CaptureReader.__init__
+
+    def tracking_init(self, *args, **kwargs):
+        real_init(self, *args, **kwargs)
+        opened.append(self)
+
+    monkeypatch.setattr(capture.CaptureReader, "__init__", tracking_init)
+    take, table = record_capture(path)
+    assert take.footprints and len(table.samples)
+    # The header reader is closed; the one left open is the replay source's own
+    # (penwalk.source.CaptureReplaySource keeps its reader; not this module's to close).
+    assert len(opened) == 2 and opened[0]._file.closed

@@ -37,6 +37,7 @@ from typing import Any, Final
 from ..errors import ParameterError, TakeFormatError
 from ..export.keyframes import Animation, KeyframeParams, synthesize
 from ..footprints import Take, load_take
+from ..fullframe import DEFAULT_FPS, FULLFRAME_SUFFIXES
 
 DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
@@ -45,12 +46,11 @@ LONG_TAKE_FOOTPRINTS: Final = 500
 # Default exports beside a take stem: (suffix, what).
 DEFAULT_EXPORTS: Final = ((".glb", "gltf"), (".keyframes.json", "keyframes"), (".ms", "maxscript"), (".stp", "stp"))
 FULLFRAME_EXPORTS: Final = (
-    (".fullframe.glb", "gltf"),
-    (".fullframe.keyframes.json", "keyframes"),
+    (FULLFRAME_SUFFIXES[0], "gltf"),  # the names write_fullframe_exports gives after a take
+    (FULLFRAME_SUFFIXES[1], "keyframes"),
     (".ms", "maxscript"),
     (".stp", "stp"),
 )
-FULLFRAME_FPS: Final = 60.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -378,7 +378,7 @@ def _full_frame_input(args: argparse.Namespace) -> tuple[Take, Any, str]:
         _check(math.isfinite(args.scale) and args.scale > 0, f"--scale must be positive, not {args.scale}")
         if args.samples:
             raise ParameterError("--samples goes with a footprints JSON, not with a capture (it is decoded again)")
-        take, table = record_capture(path, scale=args.scale, fps=args.fps or FULLFRAME_FPS)
+        take, table = record_capture(path, scale=args.scale, fps=args.fps or DEFAULT_FPS)
         return take, table, os.path.basename(path)
     table = load_samples(samples_path)
     return take, table, samples_path.name
@@ -393,7 +393,7 @@ def run(args: argparse.Namespace) -> int:
     extra_source: dict[str, Any] = {}
     if full_frame:
         take, table, samples_name = _full_frame_input(args)
-        fps = float(args.fps) if args.fps is not None else FULLFRAME_FPS
+        fps = float(args.fps) if args.fps is not None else DEFAULT_FPS
     else:
         take = load_input(args.take, scale=args.scale, fps=args.fps)
         fps = float(args.fps) if args.fps is not None else float(take.fps or 30.0)
