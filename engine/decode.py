@@ -22,7 +22,8 @@ GET_FEATURE 5 recovery (``take_feature5_requests``), an exit clears the slot.
 
 from __future__ import annotations
 
-from typing import Final, Iterable
+from collections.abc import Iterable
+from typing import Final
 
 import numpy as np
 
@@ -317,7 +318,8 @@ def _tilt(d: bytes) -> tuple[int, int]:
 
 def _record(t_ns: int, slot: _Slot, channel: int, kind: Kind, *, proximity: int, flags: int) -> _Record:
     """A record that carries only the tool's identity (enter and exit)."""
-    return (t_ns, slot.serial, slot.tool_id, 0, 0, 0, 0, 0, 0, 0, 0, channel, kind, slot.tool_class, 0, proximity, flags)
+    no_fields = (0, 0, 0, 0, 0, 0, 0, 0)  # x, y, pressure, tilt_x, tilt_y, wheel, rotation, buttons
+    return (t_ns, slot.serial, slot.tool_id, *no_fields, channel, kind, slot.tool_class, 0, proximity, flags)
 
 
 def _to_array(records: list[_Record]) -> np.ndarray:

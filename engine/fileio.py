@@ -3,9 +3,9 @@
 >>> import os, tempfile
 >>> from penwalk.fileio import atomic_write_text
 >>> path = os.path.join(tempfile.mkdtemp(), "take.footprints.json")
->>> atomic_write_text(path, "{}\\n")
+>>> atomic_write_text(path, '{"format": "penwalk.footprints"}')
 >>> open(path).read()
-'{}\\n'
+'{"format": "penwalk.footprints"}'
 
 A reader never sees a half-written output: either the old file or the new one
 (SPEC section 10).  The temporary file lives in the target's folder so the
