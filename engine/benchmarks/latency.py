@@ -25,6 +25,12 @@ stall, and the percentiles of the others, side by side (nothing is dropped).
 Per report, the time is split into stages (``_stages``): write -> reader stamp (kernel
 and the reader thread's wake), stamp -> consumer wake (eventfd, event loop), wake ->
 ``TakeSession.feed`` (asyncio hand-off, drain, copy), and feed itself (the segmenter).
+Each report later than ``STALL_MS`` is given a cause (``_stages``): a stall the
+control saw, a garbage collection, the event loop thread waiting for a CPU
+(``/proc/thread-self/schedstat``), the loop thread "on CPU" far longer than a report
+costs (window frames, or its vCPU not run by the hypervisor: this guest reports no
+steal for that), or else the reader's side.  The run's machine-wide CPU busy and
+steal shares (``/proc/stat``) are shown too.
 
 Replay: a long simulated capture (written to a temporary file) through
 ``CaptureReplaySource`` at ``--speed max`` and the whole ``TakeSession``.
@@ -33,6 +39,7 @@ Replay: a long simulated capture (written to a temporary file) through
 from __future__ import annotations
 
 import asyncio
+import gc
 import multiprocessing
 import os
 import socket
@@ -129,6 +136,36 @@ def _control(ctl: socket.socket, woke_ns: Any) -> None:
         woke_ns[int.from_bytes(msg, "little")] = now
 
 
+class _SchedStat:
+    """This thread's CPU time (``CLOCK_THREAD_CPUTIME_ID``, exact) and the ns it spent runnable
+    but waiting for a CPU (Linux ``/proc/thread-self/schedstat``; 0 where that does not exist)."""
+
+    def __init__(self) -> None:
+        try:
+            self._fd: int | None = os.open("/proc/thread-self/schedstat", os.O_RDONLY | os.O_CLOEXEC)
+        except OSError:
+            self._fd = None
+
+    def read(self) -> tuple[int, int]:
+        cpu = time.thread_time_ns()  # schedstat's own CPU figure only moves at ticks
+        if self._fd is None:
+            return cpu, 0
+        return cpu, int(os.pread(self._fd, 96, 0).split()[1])
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+
+
+def _machine_times() -> np.ndarray:
+    """All CPUs' jiffies from /proc/stat: user nice system idle iowait irq softirq steal (zeros elsewhere)."""
+    try:
+        with open("/proc/stat") as f:
+            return np.array(f.readline().split()[1:9], np.int64)
+    except (OSError, ValueError):
+        return np.zeros(8, np.int64)
+
+
 def _stalled(start_ns: np.ndarray, end_ns: np.ndarray, stall_lo: np.ndarray, stall_hi: np.ndarray) -> np.ndarray:
     """Which intervals [start, end] overlap any control stall interval [lo, hi] (sorted by lo)."""
     if not len(stall_lo):
@@ -139,31 +176,70 @@ def _stalled(start_ns: np.ndarray, end_ns: np.ndarray, stall_lo: np.ndarray, sta
     return (k >= 0) & (hi_max[np.maximum(k, 0)] >= start_ns)
 
 
-def _stages(sent_ns: np.ndarray, batches: list[tuple[np.ndarray, int, int, int]]) -> dict[str, dict[str, float]]:
-    """Where each sample's time went: write -> reader stamp -> consumer wake -> drained -> segmented.
+_Batch = tuple[np.ndarray, int, int, int, int, int, int, int]  # stamps, wake, feed in/out, sched before/after
+
+#: Causes of a late report, in the order they are tried (see ``_stages``).
+CAUSES = ("machine", "gc", "loop waited", "loop on CPU", "other")
+
+
+def _stages(sent_ns: np.ndarray, batches: list[_Batch], stalls: tuple[np.ndarray, np.ndarray],
+            gc_pauses: tuple[np.ndarray, np.ndarray]) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
+    """Where each sample's time went, and why the late ones were late.
 
     ``batches`` holds, per consumed batch, its samples' stamps, the consumer's latest
-    wake, the time the batch reached ``TakeSession.feed`` and the time feed returned.
-    A sample stamped after the wake was picked up by the same drain (no wake of its own).
+    wake, the times the batch entered and left ``TakeSession.feed``, and the event
+    loop thread's (CPU ns, runnable-waiting ns) at both.  A sample stamped after the
+    wake was picked up by the same drain (no wake of its own).
+
+    Stages: write -> reader stamp -> consumer wake -> feed entered -> feed left.
+    A sample later than ``STALL_MS`` (write -> feed left) gets the first cause that
+    applies: ``machine`` (its interval overlaps a stall the control saw), ``gc`` (a
+    collection ran meanwhile), ``loop waited`` (since the previous batch the loop thread
+    was runnable but without a CPU for over 0.5 ms: other processes had both cores),
+    ``loop on CPU`` (the loop thread was on a CPU, as the guest kernel counts it, for
+    over 1 ms since the previous batch, where a report costs ~0.1 ms: window frames,
+    or the hypervisor not running that vCPU, which this guest does not report as steal),
+    else ``other`` (the reader thread's side).
     """
     if not batches:
-        return {}
-    t = np.concatenate([b[0] for b in batches])
+        return {}, {}
+    cols = [np.array([b[k] for b in batches], np.int64) for k in range(1, 8)]
+    wake_b, drained_b, done_b, cpu0, wait0, cpu1, wait1 = cols
+    cycle_wait = np.diff(wait1, prepend=wait0[0])  # since the previous batch left feed
+    cycle_cpu = np.diff(cpu1, prepend=cpu0[0])
     count = [len(b[0]) for b in batches]
-    wake = np.repeat(np.array([b[1] for b in batches], np.int64), count)
-    drained = np.repeat(np.array([b[2] for b in batches], np.int64), count)
-    done = np.repeat(np.array([b[3] for b in batches], np.int64), count)
+    t = np.concatenate([b[0] for b in batches])
+    per_sample = [np.repeat(c, count) for c in (wake_b, drained_b, done_b, cycle_wait, cycle_cpu)]
     idx = np.searchsorted(sent_ns, t, side="right") - 1
     ok = idx >= 0
-    t, wake, drained, done, sent = t[ok], wake[ok], drained[ok], done[ok], sent_ns[idx[ok]]
+    t = t[ok]
+    wake, drained, done, c_wait, c_cpu = (a[ok] for a in per_sample)
+    sent = sent_ns[idx[ok]]
     wake = np.maximum(wake, t)
-    return {
+    total = done - sent
+    stages = {
         "write->stamp": _percentiles((t - sent) / 1e6),  # kernel + the native reader thread's wake
         "stamp->wake": _percentiles((wake - t) / 1e6),  # ring push + eventfd + the event loop's wake
         "wake->feed": _percentiles((drained - wake) / 1e6),  # asyncio hand-off, drain, copy
         "feed": _percentiles((done - drained) / 1e6),  # TakeSession.feed: segmenter and bookkeeping
-        "total": _percentiles((done - sent) / 1e6),
+        "total": _percentiles(total / 1e6),
     }
+    late = total > STALL_MS * 1e6
+    n_late = int(late.sum())
+    lo, hi = sent[late], done[late]
+    tests = [
+        _stalled(lo, hi, *stalls),
+        _stalled(lo, hi, *gc_pauses),
+        c_wait[late] > 500_000,
+        c_cpu[late] > 1_000_000,
+        np.ones(n_late, bool),
+    ]
+    blame = {"late": n_late}
+    left = np.ones(n_late, bool)
+    for cause, hit in zip(CAUSES, tests, strict=True):
+        blame[cause] = int((left & hit).sum())
+        left &= ~hit
+    return stages, blame
 
 
 async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, Any]:
@@ -174,7 +250,14 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
     shared_sent = ctx.Array("q", len(reports), lock=False)
     shared_woke = ctx.Array("q", len(reports), lock=False)
     foot_down: list[tuple[int, int]] = []  # (handler time, sample stamp) per event
-    batches: list[tuple[np.ndarray, int, int, int]] = []
+    batches: list[_Batch] = []
+    sched = _SchedStat()  # of this thread: the event loop's
+    gc_lo: list[int] = []
+    gc_hi: list[int] = []
+
+    def on_gc(phase: str, _info: dict[str, Any]) -> None:
+        (gc_lo if phase == "start" else gc_hi).append(time.monotonic_ns())
+
     spec = tablet_by_model("XD-0912-U")
     session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
     source = FdSource(ours.fileno())
@@ -188,8 +271,11 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
 
     def feed(batch: np.ndarray, **kwargs: Any) -> None:
         drained = time.monotonic_ns()
+        cpu0, wait0 = sched.read()
         original_feed(batch, **kwargs)
-        batches.append((batch["t_ns"].copy(), source.wake_ns, drained, time.monotonic_ns()))
+        done = time.monotonic_ns()
+        cpu1, wait1 = sched.read()
+        batches.append((batch["t_ns"].copy(), source.wake_ns, drained, done, cpu0, wait0, cpu1, wait1))
 
     session.feed = feed  # type: ignore[method-assign]
     go = ctx.Event()
@@ -215,10 +301,17 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
         runner = None
     loop = asyncio.get_running_loop()
     loop.call_later(0.05, go.set)
-    await run_take(source, spec, TakeConfig(), session=session, window=runner)
+    machine0 = _machine_times()
+    gc.callbacks.append(on_gc)
+    try:
+        await run_take(source, spec, TakeConfig(), session=session, window=runner)
+    finally:
+        gc.callbacks.remove(on_gc)
+    machine = _machine_times() - machine0
     writer.join()
     control.join()
     ours.close()
+    sched.close()
     sent_ns = np.frombuffer(shared_sent, np.int64)
     woke_ns = np.frombuffer(shared_woke, np.int64)
     stamps = np.array([s for _, s in foot_down], np.int64)
@@ -232,7 +325,10 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
     control_ms = (woke_ns[got] - sent_ns[got]) / 1e6
     late = got & ((woke_ns - sent_ns) > STALL_MS * 1e6)
     stalled = _stalled(ev_start, ev_end, sent_ns[late], woke_ns[late])
-    stages = _stages(sent_ns, batches)
+    gc_n = min(len(gc_lo), len(gc_hi))
+    gc_pauses = (np.array(gc_lo[:gc_n], np.int64), np.array(gc_hi[:gc_n], np.int64))
+    stages, blame = _stages(sent_ns, batches, (sent_ns[late], woke_ns[late]), gc_pauses)
+    jiffies = max(int(machine.sum()), 1)
     return {
         "rate_hz": rate_hz,
         "window": window,
@@ -245,6 +341,11 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
         "control_stalls": int(late.sum()),
         "report_delivery": stages.get("total", _percentiles(np.zeros(0))),
         "stages": stages,
+        "late_reports": blame,
+        "gc_pauses": _percentiles((gc_pauses[1] - gc_pauses[0]) / 1e6),
+        # The whole machine during the run (all tenants): busy and stolen shares of CPU time.
+        "machine_busy": float((jiffies - machine[3] - machine[4]) / jiffies),
+        "machine_steal": float(machine[7] / jiffies),
         "dropped": source.dropped(),
         "footprints": len(session.take.footprints),
     }
@@ -295,7 +396,10 @@ def run(quick: bool = False) -> dict[str, Any]:
                      clean["p50_ms"], clean["p99_ms"], clean["max_ms"], r["dropped"]])
     stage_names = ["write->stamp", "stamp->wake", "wake->feed", "feed", "total"]
     stage_rows = [[_label(r)] + [f"{r['stages'][k]['p50_ms']:.3f}/{r['stages'][k]['p99_ms']:.2f}"
-                                 for k in stage_names] for r in runs if r["stages"]]
+                                 for k in stage_names]
+                  + [r["late_reports"][k] for k in ("late", *CAUSES)]
+                  + [f"{r['gc_pauses']['max_ms']:.2f}", f"{r['machine_busy']:.0%}", f"{r['machine_steal']:.1%}"]
+                  for r in runs if r["stages"]]
     return {
         "title": "end-to-end latency: report written into a socketpair -> footprint event in asyncio (ms)",
         "columns": ["rate", "events", "p50", "p99", "max", "control p50", "control p99", "control max",
@@ -305,7 +409,10 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"control: a process woken by the same writer at the same instants, running no penwalk code; "
             f"a stall = a control wake later than {STALL_MS:g} ms; 'in stalls' = events whose interval overlaps "
             f"one; 'outside' = the percentiles of the other events",
-            *format_table("where each report's time goes, p50/p99 ms", ["rate", *stage_names], stage_rows)
+            *format_table(f"where each report's time goes, p50/p99 ms; reports later than {STALL_MS:g} ms by "
+                          "first cause (penwalk.benchmarks.latency._stages); gc max pause ms; machine CPU busy "
+                          "(all tenants) and steal",
+                          ["rate", *stage_names, "late", *CAUSES, "gc max", "busy", "steal"], stage_rows)
             .splitlines(),
             f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
