@@ -9,6 +9,7 @@ from penwalk.errors import ParameterError
 from penwalk.export.biped import (
     Footstep,
     frame_of,
+    max_fps,
     plan_footsteps,
     plan_for_max,
     ticks_per_frame,
@@ -156,8 +157,13 @@ def test_plan_for_max_checks_units_and_whole_fps_before_planning():
     assert isinstance(plan_for_max(take, 30.0, "cm")[1], int)
     with pytest.raises(ParameterError, match="units must be one of inches, feet, mm, cm, m, not 'furlongs'"):
         plan_for_max(take, 30, "furlongs")
-    with pytest.raises(ParameterError, match="whole number of frames per second for 3ds Max, not 29.97"):
+    with pytest.raises(ParameterError, match=r"whole number of frames per second for 3ds Max \(MAXScript, STP\), not 29.97"):
         plan_for_max(take, 29.97, "inches")
+    for bad in (float("nan"), float("inf")):
+        with pytest.raises(ParameterError, match=f"not {bad}"):
+            plan_for_max(take, bad, "inches")
+    with pytest.raises(ParameterError, match="^--units must be one of"):
+        max_fps(30, "yards", option="--")
 
 
 @pytest.mark.parametrize("writer", ["maxscript", "stp"])

@@ -163,7 +163,7 @@ def test_invalid_options_exit_2_with_a_reason(tmp_path, take_file, capsys, optio
 
 def test_fractional_fps_refused_for_3ds_max_only(tmp_path, take_file, capsys):
     assert run_cli(take_file, "--fps", "29.97", "--maxscript", tmp_path / "t.ms") == 2
-    assert "--fps must be a whole number for --maxscript/--stp" in capsys.readouterr().err
+    assert "--fps must be a whole number of frames per second for 3ds Max (MAXScript, STP)" in capsys.readouterr().err
     assert run_cli(take_file, "--fps", "29.97", "--keyframes", tmp_path / "k.json") == 0
 
 

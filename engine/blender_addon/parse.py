@@ -98,7 +98,8 @@ def take_name(path: str | os.PathLike[str]) -> str:
     return base
 
 
-def _read_json(path: str | os.PathLike[str], fmt: str) -> dict[str, Any]:
+def _read_json(path: str | os.PathLike[str], fmt: str) -> tuple[dict[str, Any], str]:
+    """The checked top-level object of a version-1 ``fmt`` file, and the file's name for messages."""
     where = os.path.basename(os.fspath(path))
     try:
         with open(path, encoding="utf-8") as f:
@@ -113,7 +114,7 @@ def _read_json(path: str | os.PathLike[str], fmt: str) -> dict[str, Any]:
         raise ParseError(f'{where}: not a {fmt} file (its "format" must be {fmt!r})')
     if data.get("version") != VERSION:
         raise ParseError(f"{where}: unsupported version {data.get('version')!r} (this add-on reads {VERSION})")
-    return data
+    return data, where
 
 
 def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
@@ -122,8 +123,7 @@ def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
     Raises:
         ParseError: unreadable, not JSON, not a version-1 footprints file, or a bad field.
     """
-    data = _read_json(path, FOOTPRINTS_FORMAT)
-    where = os.path.basename(os.fspath(path))
+    data, where = _read_json(path, FOOTPRINTS_FORMAT)
     try:
         tablet = data["tablet"]
         width, height = _num(tablet["width_mm"], "tablet.width_mm"), _num(tablet["height_mm"], "tablet.height_mm")
@@ -217,8 +217,7 @@ def load_keyframes(path: str | os.PathLike[str]) -> Any:
     Raises:
         ParseError: unreadable, not JSON, not a version-1 keyframes file, or a bad key.
     """
-    data = _read_json(path, KEYFRAMES_FORMAT)
-    where = os.path.basename(os.fspath(path))
+    data, where = _read_json(path, KEYFRAMES_FORMAT)
     try:
         if data.get("units") != "m" or data.get("up") != "Z":
             raise ValueError(f"units must be 'm' and up 'Z', not {data.get('units')!r} / {data.get('up')!r}")

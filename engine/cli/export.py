@@ -177,17 +177,6 @@ def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
         raise TakeFormatError(f"{where}: {exc}") from exc
 
 
-def _check_units(units: str) -> None:
-    from ..export.biped import UNITS
-
-    _check(units in UNITS, f"--units must be one of {', '.join(UNITS)}, not {units!r}")
-
-
-def _whole_fps(fps: float) -> int:
-    _check(float(fps).is_integer(), f"--fps must be a whole number for --maxscript/--stp (3ds Max), not {fps}")
-    return int(fps)
-
-
 def _jobs(
     take: Take,
     outputs: dict[str, str],
@@ -226,8 +215,9 @@ def _jobs(
 
         jobs.append(("keyframes", keyframes))
     if "maxscript" in outputs or "stp" in outputs:
-        _check_units(units)
-        whole = _whole_fps(fps)
+        from ..export.biped import max_fps
+
+        whole = max_fps(fps, units, option="--")  # before anything is written
     if "maxscript" in outputs:
         from ..export.maxscript import write_maxscript
 

@@ -250,8 +250,29 @@ def plan_footsteps(take: Take, fps: float, *, repair: bool = True) -> list[Foots
     return repaired
 
 
+def max_fps(fps: float, units: str, *, option: str = "") -> int:
+    """Check the fps and units of a 3ds Max export (MAXScript, STP); the fps as an int.
+
+    Args:
+        fps: frame rate of the 3ds Max scene: a whole number (``ticks_per_frame`` checks
+            that it divides 4800 when planning).
+        units: the scene's system unit, a key of ``UNITS``.
+        option: put before the names in messages (``"--"`` for the command line).
+
+    Raises:
+        ParameterError: unknown units or a fractional fps, naming the value.
+    """
+    if units not in UNITS:
+        raise ParameterError(f"{option}units must be one of {', '.join(UNITS)}, not {units!r}")
+    if not float(fps).is_integer():  # also NaN and infinities, which int() cannot take
+        raise ParameterError(
+            f"{option}fps must be a whole number of frames per second for 3ds Max (MAXScript, STP), not {fps!r}"
+        )
+    return int(fps)
+
+
 def plan_for_max(take: Take, fps: float, units: str, *, repair: bool = True) -> tuple[list[Footstep], int]:
-    """Check a 3ds Max export's units and fps, then plan the footsteps (MAXScript and STP).
+    """Check a 3ds Max export's units and fps (``max_fps``), then plan the footsteps.
 
     Args:
         take: the take.
@@ -266,11 +287,8 @@ def plan_for_max(take: Take, fps: float, units: str, *, repair: bool = True) -> 
         ParameterError: unknown units, a fractional or unusable fps, an empty take, or a
             take that breaks Biped's rules with ``repair=False``.
     """
-    if units not in UNITS:
-        raise ParameterError(f"units must be one of {', '.join(UNITS)}, not {units!r}")
-    if int(fps) != fps:
-        raise ParameterError(f"fps must be a whole number of frames per second for 3ds Max, not {fps!r}")
-    return plan_footsteps(take, int(fps), repair=repair), int(fps)
+    whole = max_fps(fps, units)
+    return plan_footsteps(take, whole, repair=repair), whole
 
 
 def _side_rank(foot: str) -> int:
