@@ -320,6 +320,7 @@ class _Config:
     min_contact_ns: int
     slide2: float  # squared slide threshold, counts^2
     min_tilt: float
+    tilt_floor: float  # max(min_tilt, 1e-12): a zero vector has no direction (penwalk.heading.unit_tilt)
     backward: bool
     counts_per_mm: float
 
@@ -354,10 +355,13 @@ def _joined(chunks: list[Any]) -> np.ndarray:
 
 def _unit_tilt_one(tx: int, ty: int, min_tilt: float) -> tuple[float, float]:
     """``penwalk.heading.unit_tilt`` of one sample, on Python floats (bit-identical: the
-    same IEEE operations, sqrt and division correctly rounded; 0 * negative gives -0.0 too)."""
+    same IEEE operations, sqrt and division correctly rounded; 0 * negative gives -0.0 too).
+
+    ``min_tilt`` here is already ``max(min_tilt, 1e-12)`` (``_Config.tilt_floor``).
+    """
     fx, fy = float(tx), float(ty)
     mag = math.sqrt(fx * fx + fy * fy)
-    inv = 1.0 / mag if mag >= max(min_tilt, 1e-12) else 0.0
+    inv = 1.0 / mag if mag >= min_tilt else 0.0
     return fx * inv, fy * inv
 
 
@@ -475,7 +479,7 @@ class _PenMachine:
                 self.go("lift")
             return
         t, x, y = r[_FT], r[_FX], r[_FY]
-        hx, hy = _unit_tilt_one(r[_FTX], r[_FTY], cfg.min_tilt)
+        hx, hy = _unit_tilt_one(r[_FTX], r[_FTY], cfg.tilt_floor)
         if not was:
             self._touch_down_at(t, x, y, heading_of_resultant(hx, hy, 1, backward=cfg.backward), 0, resync, emit)
         # _advance for one contact sample: confirmation, then the slide rule.
@@ -842,6 +846,7 @@ class Segmenter(EventDispatcher):
             min_contact_ns=round(params.min_contact_s * 1e9),
             slide2=(params.slide_threshold_mm * float(take.tablet.get("counts_per_mm", 100))) ** 2,
             min_tilt=params.min_tilt,
+            tilt_floor=max(params.min_tilt, 1e-12),
             backward=params.tilt == "backward",
             counts_per_mm=float(take.tablet.get("counts_per_mm", 100)),
         )

@@ -132,16 +132,18 @@ class RingSource:
     async def batches(self) -> AsyncIterator[np.ndarray]:
         """Yield batches of samples until the producer has ended and the ring is empty."""
         loop = asyncio.get_running_loop()
-        woken = asyncio.Event()
+        waiter: asyncio.Future[None] | None = None  # set while the drain loop waits for a wake
 
         def on_wake() -> None:
+            nonlocal waiter
             self.wake_ns = time.monotonic_ns()
             # Read the eventfd here: it is level-triggered and would fire again otherwise.
             try:
                 os.eventfd_read(self.wake_fd)
             except BlockingIOError:
                 pass
-            woken.set()
+            if waiter is not None and not waiter.done():
+                waiter.set_result(None)
 
         loop.add_reader(self.wake_fd, on_wake)  # once for the whole iteration (STYLE rule 3)
         try:
@@ -149,9 +151,6 @@ class RingSource:
                 self._started = True
                 self._start()
             while True:
-                # Clear before draining: a push after the drain writes the eventfd, which sets
-                # `woken` again, so no wakeup can be lost between the drain and the wait.
-                woken.clear()
                 self._on_wake()
                 n = self.ring.drain_into(self._buffer)
                 if n:
@@ -166,7 +165,15 @@ class RingSource:
                         yield self._adjust(self._buffer[:n].copy())
                         continue
                     break
-                await woken.wait()
+                # A bare future, not an asyncio.Event (less work per wake).  No wakeup is
+                # lost: on_wake runs only while this task is suspended, so a push after
+                # the drain above fires it after the waiter exists; and a wake while the
+                # task was suspended elsewhere (at the yield) is followed by a drain.
+                waiter = loop.create_future()
+                try:
+                    await waiter
+                finally:
+                    waiter = None
         finally:
             loop.remove_reader(self.wake_fd)
 

@@ -223,6 +223,9 @@ def _stages(sent_ns: np.ndarray, batches: list[_Batch], stalls: tuple[np.ndarray
         "wake->feed": _percentiles((drained - wake) / 1e6),  # asyncio hand-off, drain, copy
         "feed": _percentiles((done - drained) / 1e6),  # TakeSession.feed: segmenter and bookkeeping
         "total": _percentiles(total / 1e6),
+        # Per batch, not per sample: the loop thread's CPU time from one batch to the next
+        # (wake, hand-off, drain, feed: penwalk's own cost, whatever the wall clock did).
+        "loop CPU": _percentiles(cycle_cpu[1:] / 1e6),
     }
     late = total > STALL_MS * 1e6
     n_late = int(late.sum())
@@ -394,7 +397,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         rows.append([_label(r), ev["n"], ev["p50_ms"], ev["p99_ms"], ev["max_ms"],
                      ctl["p50_ms"], ctl["p99_ms"], ctl["max_ms"], f"{r['events_in_stalls']}/{ev['n']}",
                      clean["p50_ms"], clean["p99_ms"], clean["max_ms"], r["dropped"]])
-    stage_names = ["write->stamp", "stamp->wake", "wake->feed", "feed", "total"]
+    stage_names = ["write->stamp", "stamp->wake", "wake->feed", "feed", "total", "loop CPU"]
     stage_rows = [[_label(r)] + [f"{r['stages'][k]['p50_ms']:.3f}/{r['stages'][k]['p99_ms']:.2f}"
                                  for k in stage_names]
                   + [r["late_reports"][k] for k in ("late", *CAUSES)]
