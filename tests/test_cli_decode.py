@@ -164,6 +164,15 @@ def test_simulate_bad_parameters_exit_2(tmp_path, capsys, argv, match):
     assert not out.exists()
 
 
+def test_simulate_help_names_the_default_tablet(capsys, monkeypatch):
+    import penwalk.cli.simulate as cli_simulate
+
+    monkeypatch.setattr(cli_simulate, "DEFAULT_TABLET_MODEL", "GD-0608-U")  # the help follows the constant
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    assert "tablet model (GD-0608-U)" in " ".join(capsys.readouterr().out.split())
+
+
 def test_simulate_unknown_path_is_an_argparse_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["simulate", "-o", str(tmp_path / "w.hid"), "--path", "moonwalk"])
