@@ -2,7 +2,8 @@
 
 import os
 import socket
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,13 +11,10 @@ import pytest
 from penwalk import _native, encode
 from penwalk._dtypes import RAW_DTYPE, SAMPLE_DTYPE
 
+sys.path.insert(0, str(Path(__file__).parent))
+from polling import wait_until  # noqa: E402
+
 pytestmark = pytest.mark.skipif(not _native.NATIVE, reason="native extension not built")
-
-
-def _wait_state(reader, n_reads, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while reader.stats()["reads"] < n_reads and time.monotonic() < deadline:
-        time.sleep(0.002)
 
 
 def test_raw_reports_match_what_was_written_and_share_the_sample_stamps():
@@ -28,7 +26,7 @@ def test_raw_reports_match_what_was_written_and_share_the_sample_stamps():
     with reader:
         for r in reports:
             theirs.send(r)
-        _wait_state(reader, len(reports))
+        wait_until(lambda: reader.stats()["reads"] >= len(reports), f"{len(reports)} reads")
     raw = np.zeros(16, SAMPLE_DTYPE)
     n = raw_ring.drain_into(raw)
     raw = raw[:n].view(RAW_DTYPE)
@@ -49,7 +47,7 @@ def test_a_full_tee_drops_and_counts_without_blocking_the_reader():
         theirs.send(encode.enter(0, 0x852, 5))
         for i in range(20):
             theirs.send(encode.pen(0, i, 0, 500, 0, 0, 0))
-        _wait_state(reader, 21)
+        wait_until(lambda: reader.stats()["reads"] >= 21, "21 reads")
         stats = reader.stats()
     assert stats["raw_dropped"] == 21 - 4
     assert stats["samples"] == 21  # the samples did not suffer

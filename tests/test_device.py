@@ -44,6 +44,7 @@ from penwalk.tablets import all_tablets
 sys.path.insert(0, str(Path(__file__).parent))
 import fakehid  # noqa: E402
 from fakehid import FakeHidapi, FakeIntuos2, enter_packet, exit_packet, pen_packet  # noqa: E402
+from polling import wait_until  # noqa: E402
 
 V1 = bytes.fromhex("02c28521234567800000")  # enter ch 0, tool 0x852, serial 0x12345678
 V2 = bytes.fromhex("02e027b01fb880166300")  # pen ch 0, x 10160 y 8120 pressure 512
@@ -416,12 +417,9 @@ def test_read_loop_redoes_the_mode_switch_after_a_boot_mouse_report(fake):
         tablet.lose_mode()
         tablet.emit(V2)  # arrives as a boot-mouse report
         loop.start()
-        deadline = time.monotonic() + 10
-        while t.mode_switches < 2 and time.monotonic() < deadline:
-            time.sleep(0.001)
+        wait_until(lambda: t.mode_switches >= 2, "the mode switch redone")
         tablet.emit(V2)
-        while len(got) < 2 and time.monotonic() < deadline:
-            time.sleep(0.001)
+        wait_until(lambda: len(got) >= 2, "the second report")
         stop.set()
         loop.join(10)
     assert got == [bytes([1, 1, 0, 0, 0]), V2]
@@ -599,14 +597,6 @@ def test_permission_check_ignores_absent_and_non_path_nodes(tmp_path):
 # -- the native reader on the tablet's descriptor -------------------------------------------
 
 
-def _wait_for(predicate, what: str, timeout_s: float = 10.0) -> None:
-    """Poll until predicate() holds; the timeout only keeps a hang from blocking the suite."""
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.001)
-
-
 def test_native_reader_on_the_tablet_fd_recovers_tools_and_mode(fake):
     if os.environ.get("PENWALK_PUREPYTHON") == "1":
         pytest.skip("PENWALK_PUREPYTHON=1: the native reader is not used")
@@ -618,28 +608,28 @@ def test_native_reader_on_the_tablet_fd_recovers_tools_and_mode(fake):
         reader = _intuos.Reader(t.fileno(), ring).start()
         try:
             dev.emit(V2)  # data on a channel with no known tool: dropped, GET_FEATURE 5 wanted
-            _wait_for(lambda: reader.stats()["decoder_feature5_requests"] == 1, "the feature 5 request")
+            wait_until(lambda: reader.stats()["decoder_feature5_requests"] == 1, "the feature 5 request")
             assert len(t.recover_tools(reader)) == 0  # injected: the reader publishes the record
-            _wait_for(lambda: len(ring) == 1, "the recovered enter")
+            wait_until(lambda: len(ring) == 1, "the recovered enter")
             (enter,) = ring.drain()
             assert enter["kind"] == Kind.ENTER and enter["flags"] & Flag.FEATURE5
             assert int(enter["serial"]) == SERIAL and dev.get_features.count(5) == 1
             dev.emit(V2)
-            _wait_for(lambda: len(ring) == 1, "the pen sample")
+            wait_until(lambda: len(ring) == 1, "the pen sample")
             (pen,) = ring.drain()
             assert int(pen["serial"]) == SERIAL and int(pen["pressure"]) == 512
 
             dev.lose_mode()
             dev.emit(V2)  # now a boot-mouse report: the decoder forgets the pen
-            _wait_for(lambda: reader.stats()["mode_lost"] == 1, "the mode loss")
+            wait_until(lambda: reader.stats()["mode_lost"] == 1, "the mode loss")
             assert reader.take_mode_lost() is True
             t.redo_mode_switch()
             assert dev.mode == 2 and t.mode_switches == 2
-            _wait_for(lambda: len(ring) == 1, "the implicit exit")
+            wait_until(lambda: len(ring) == 1, "the implicit exit")
             (gone,) = ring.drain()
             assert gone["kind"] == Kind.EXIT and gone["flags"] & Flag.IMPLICIT
 
             dev.unplug()
-            _wait_for(lambda: reader.state == "device_lost", "the disconnect")
+            wait_until(lambda: reader.state == "device_lost", "the disconnect")
         finally:
             reader.stop()

@@ -4,14 +4,19 @@ import errno
 import os
 import select
 import socket
+import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from penwalk._dtypes import SAMPLE_DTYPE, Flag, Kind
 from penwalk.decode import ReferenceDecoder
+
+sys.path.insert(0, str(Path(__file__).parent))
+from polling import WAIT_S, wait_until  # noqa: E402
 
 if os.environ.get("PENWALK_PUREPYTHON") == "1":
     pytest.skip("PENWALK_PUREPYTHON=1: the native reader is not used", allow_module_level=True)
@@ -22,7 +27,6 @@ PEN0 = bytes.fromhex("02e027b01fb880166300")
 ENTER1 = bytes.fromhex("02c38529abcdef100000")
 PEN1 = bytes.fromhex("02e127b01fb880166300")
 FEATURE5_CH0 = bytes.fromhex("05c285212345678000")
-WAIT_S = 10.0  # generous guard so a hang fails the test instead of blocking the suite
 
 
 @pytest.fixture
@@ -151,9 +155,7 @@ def test_hidraw_mode_issues_the_ioctl_itself(pair):
     with _intuos.Reader(a.fileno(), _intuos.Ring(16), hidraw=True) as reader:
         for expected in (1, 2):
             b.send(PEN0)
-            deadline = time.monotonic() + WAIT_S
-            while reader.stats()["reads"] < expected and time.monotonic() < deadline:
-                time.sleep(0.001)
+            wait_until(lambda n=expected: reader.stats()["reads"] >= n, f"read {expected}")
             st = reader.stats()
             # The channel is re-armed after a failed call, so each data packet asks again.
             assert st["feature5_failed"] == expected and st["decoder_feature5_requests"] == expected
@@ -227,9 +229,7 @@ def test_two_injected_replies_in_a_row_are_both_applied(pair):
     with _intuos.Reader(a.fileno(), ring) as reader:
         b.send(PEN0)
         b.send(PEN1)  # both channels ask
-        deadline = time.monotonic() + WAIT_S
-        while reader.stats()["decoder_feature5_requests"] < 2 and time.monotonic() < deadline:
-            time.sleep(0.001)
+        wait_until(lambda: reader.stats()["decoder_feature5_requests"] >= 2, "both feature 5 requests")
         assert reader.take_feature5_requests() == 0b11
         # The second call waits for the thread to take the first reply instead of failing.
         assert reader.inject_feature5(FEATURE5_CH0) and reader.inject_feature5(FEATURE5_CH1)
@@ -274,9 +274,7 @@ def test_reader_output_equals_reference_on_random_streams():
             with _intuos.Reader(a.fileno(), ring) as reader:
                 for r in reports:
                     b.send(r)
-                deadline = time.monotonic() + WAIT_S
-                while reader.stats()["reads"] < len(reports) and time.monotonic() < deadline:
-                    time.sleep(0.0005)
+                wait_until(lambda: reader.stats()["reads"] >= len(reports), f"{len(reports)} reads")
                 st = reader.stats()
             got = ring.drain()
         finally:
