@@ -365,6 +365,17 @@ def _unit_tilt_one(tx: int, ty: int, min_tilt: float) -> tuple[float, float]:
     return fx * inv, fy * inv
 
 
+_RECORD_BYTES = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
+
+
+def _select(batch: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``batch[index]``, moving SAMPLE_DTYPE records as opaque bytes (NumPy gathers a
+    structured array field by field: 20 times slower)."""
+    if batch.dtype == SAMPLE_DTYPE:
+        return batch.view(_RECORD_BYTES)[index].view(SAMPLE_DTYPE)
+    return batch[index]
+
+
 def _last_where(mask: np.ndarray) -> int:
     """Index of the last True of ``mask``, or -1."""
     hits = np.flatnonzero(mask)
@@ -564,7 +575,7 @@ class _PenMachine:
             return
         carriers = rec["kind"] == _PEN
         if not carriers.all():
-            rec, g = rec[carriers], g[carriers]
+            rec, g = _select(rec, carriers), g[carriers]
             if len(rec) == 0:
                 return
         up = (rec["buttons"] & _UPPER) != 0
@@ -900,7 +911,7 @@ class Segmenter(EventDispatcher):
             unique, first_at = np.unique(serials, return_index=True)
             for serial in unique[np.argsort(first_at)].tolist():
                 g = np.flatnonzero(serials == serial)
-                self._machine(serial).feed(batch[g], g, emit)
+                self._machine(serial).feed(_select(batch, g), g, emit)
         if len(actions) > 1:
             actions.sort(key=lambda a: (a[0], a[1]))
         self._apply(actions)

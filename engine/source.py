@@ -46,6 +46,9 @@ from .errors import ParameterError
 DEFAULT_RING_CAPACITY: Final = 1 << 16  # 65 536 samples: > 5 minutes of a 200 Hz tablet
 DEFAULT_BATCH: Final = 8192
 REPLAY_CHUNK: Final = 4096  # reports decoded per feed call during replay
+# The records as opaque 48-byte items: NumPy copies a structured array field by field
+# (5 us for one record, 110 us for 4096); as plain bytes it is a memcpy (1.5 us / 4.5 us).
+_RECORD_BYTES: Final = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
 
 
 def parse_speed(speed: str | float) -> float:
@@ -81,6 +84,7 @@ class RingSource:
         self.ring = _native.make_ring(capacity)
         self.wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
         self._buffer = np.zeros(batch, SAMPLE_DTYPE)
+        self._buffer_bytes = self._buffer.view(_RECORD_BYTES)
         self._started = False
         self._closed = False
         self.lost: str | None = None  # why the device went away, if it did
@@ -104,6 +108,11 @@ class RingSource:
     def _adjust(self, batch: np.ndarray) -> np.ndarray:
         """A hook to adjust a drained batch before it is yielded."""
         return batch
+
+    def _batch(self, n: int) -> np.ndarray:
+        """A copy of the first ``n`` drained records, adjusted (a memcpy: see _RECORD_BYTES)."""
+        self.drained += n
+        return self._adjust(self._buffer_bytes[:n].copy().view(SAMPLE_DTYPE))
 
     def wake(self) -> None:
         """Wake the consumer (eventfd write; safe from any thread)."""
@@ -154,15 +163,13 @@ class RingSource:
                 self._on_wake()
                 n = self.ring.drain_into(self._buffer)
                 if n:
-                    self.drained += n
-                    yield self._adjust(self._buffer[:n].copy())
+                    yield self._batch(n)
                     continue
                 if self._producer_done():
                     self._on_wake()
                     n = self.ring.drain_into(self._buffer)  # anything pushed just before the end
                     if n:
-                        self.drained += n
-                        yield self._adjust(self._buffer[:n].copy())
+                        yield self._batch(n)
                         continue
                     break
                 # A bare future, not an asyncio.Event (less work per wake).  No wakeup is
