@@ -142,15 +142,17 @@ class RingSource:
         """Yield batches of samples until the producer has ended and the ring is empty."""
         loop = asyncio.get_running_loop()
         waiter: asyncio.Future[None] | None = None  # set while the drain loop waits for a wake
+        pending = True  # a wake (or a full buffer) not yet followed by a drain
 
         def on_wake() -> None:
-            nonlocal waiter
+            nonlocal pending
             self.wake_ns = time.monotonic_ns()
             # Read the eventfd here: it is level-triggered and would fire again otherwise.
             try:
                 os.eventfd_read(self.wake_fd)
             except BlockingIOError:
                 pass
+            pending = True
             if waiter is not None and not waiter.done():
                 waiter.set_result(None)
 
@@ -160,27 +162,29 @@ class RingSource:
                 self._started = True
                 self._start()
             while True:
+                if not pending:
+                    if self._producer_done():
+                        self._on_wake()
+                        n = self.ring.drain_into(self._buffer)  # anything pushed just before the end
+                        if n:
+                            yield self._batch(n)
+                            continue
+                        break
+                    # No wakeup is lost: every push writes the eventfd, and on_wake runs
+                    # only while this task is suspended, so a push after the last drain
+                    # either set `pending` (the task was suspended at the yield) or will
+                    # complete this future.  A bare future: less work than asyncio.Event.
+                    waiter = loop.create_future()
+                    try:
+                        await waiter
+                    finally:
+                        waiter = None
+                pending = False
                 self._on_wake()
                 n = self.ring.drain_into(self._buffer)
                 if n:
+                    pending = n == len(self._buffer)  # a full buffer: the ring may hold more
                     yield self._batch(n)
-                    continue
-                if self._producer_done():
-                    self._on_wake()
-                    n = self.ring.drain_into(self._buffer)  # anything pushed just before the end
-                    if n:
-                        yield self._batch(n)
-                        continue
-                    break
-                # A bare future, not an asyncio.Event (less work per wake).  No wakeup is
-                # lost: on_wake runs only while this task is suspended, so a push after
-                # the drain above fires it after the waiter exists; and a wake while the
-                # task was suspended elsewhere (at the yield) is followed by a drain.
-                waiter = loop.create_future()
-                try:
-                    await waiter
-                finally:
-                    waiter = None
         finally:
             loop.remove_reader(self.wake_fd)
 
