@@ -219,10 +219,39 @@ def test_cli_writes_the_zip(tmp_path, capsys):
 # --- real Blender ------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def blender(tmp_path_factory):
+def require_blender() -> None:
+    """Skip, saying how to get it, when the Blender venv is missing."""
     if not BLENDER_PYTHON.exists():
         pytest.skip(f"Blender venv missing ({BLENDER_PYTHON}): create it with tools/blender_venv.sh")
+
+
+def run_blender_check(d: Path, *args: str) -> tuple[dict, str]:
+    """Install the add-on zip in real Blender and run tests/blender/check_import.py on ``args``.
+
+    Skips when the Blender venv is missing (call ``require_blender`` before costly set-up).
+    Returns (the script's results, Blender's stderr).
+    """
+    require_blender()
+    build_zip(d / "penwalk_blender.zip")
+    env = {**os.environ, "HOME": str(d / "home")}  # Blender's user config and add-ons go here
+    proc = subprocess.run(
+        [str(BLENDER_PYTHON), str(CHECK), "--zip", str(d / "penwalk_blender.zip"), *args,
+         "--out", str(d / "results.json")],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=d,
+        timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = json.loads((d / "results.json").read_text())
+    assert "error" not in results, results["error"]
+    return results, proc.stderr
+
+
+@pytest.fixture(scope="module")
+def blender(tmp_path_factory):
+    require_blender()
     d = tmp_path_factory.mktemp("blender")
     take = walk_take()
     save_take(take, d / "walk.footprints.json")
@@ -234,40 +263,16 @@ def blender(tmp_path_factory):
         '{"format": "penwalk.footprints", "version": 1, "tablet": {"width_mm": 300, "height_mm": 200},'
         ' "footprints": [{"foot": "middle", "start": 0, "end": 1}]}'
     )
-    build_zip(d / "penwalk_blender.zip")
-    env = {**os.environ, "HOME": str(d / "home")}  # Blender's user config and add-ons go here
-    proc = subprocess.run(
-        [
-            str(BLENDER_PYTHON),
-            str(CHECK),
-            "--zip",
-            str(d / "penwalk_blender.zip"),
-            "--footprints",
-            str(d / "walk.footprints.json"),
-            "--keyframes",
-            str(d / "walk.keyframes.json"),
-            "--gltf",
-            str(d / "walk.gltf"),
-            "--fps",
-            str(FPS),
-            "--start-frame",
-            "1",
-            "--malformed",
-            str(d / "truncated.footprints.json"),
-            str(d / "badfoot.footprints.json"),
-            "--out",
-            str(d / "results.json"),
-        ],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=d,
-        timeout=600,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    results = json.loads((d / "results.json").read_text())
-    assert "error" not in results, results["error"]
-    results["_stderr"] = proc.stderr
+    results, stderr = run_blender_check(
+        d,
+        "--footprints", str(d / "walk.footprints.json"),
+        "--keyframes", str(d / "walk.keyframes.json"),
+        "--gltf", str(d / "walk.gltf"),
+        "--fps", str(FPS),
+        "--start-frame", "1",
+        "--malformed", str(d / "truncated.footprints.json"), str(d / "badfoot.footprints.json"),
+    )  # fmt: skip
+    results["_stderr"] = stderr
     results["_anim"] = anim
     return results
 

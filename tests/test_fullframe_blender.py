@@ -9,8 +9,6 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -18,7 +16,6 @@ import numpy as np
 import pytest
 
 from penwalk._dtypes import Kind
-from penwalk.blender_addon.bundle import build_zip
 from penwalk.export import keyframes as kf
 from penwalk.fullframe import FullFrameParams, synthesize_fullframe, write_fullframe_exports
 from penwalk.pipeline import TakeConfig, run_take
@@ -26,15 +23,14 @@ from penwalk.simulate import simulate_walk
 from penwalk.source import MemoryReplaySource
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_blender_addon import BLENDER_PYTHON, CHECK  # noqa: E402
+from test_blender_addon import require_blender, run_blender_check  # noqa: E402
 
 FPS = 60.0
 
 
 @pytest.fixture(scope="module")
 def imported(tmp_path_factory):
-    if not BLENDER_PYTHON.exists():
-        pytest.skip(f"Blender venv missing ({BLENDER_PYTHON}): create it with tools/blender_venv.sh")
+    require_blender()  # before the costly set-up
     d = tmp_path_factory.mktemp("ffblender")
     walk = simulate_walk("straight", steps=6, seed=7)
     session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(full_frame=True)))
@@ -46,31 +42,12 @@ def imported(tmp_path_factory):
     on_frames = [k / FPS for k in range(0, n, 5)]
     between = [(k + 0.5) / FPS for k in range(1, n - 1, 11)]
     (d / "times.json").write_text(json.dumps(on_frames + between))
-    build_zip(d / "penwalk_blender.zip")
-    proc = subprocess.run(
-        [
-            str(BLENDER_PYTHON),
-            str(CHECK),
-            "--zip",
-            str(d / "penwalk_blender.zip"),
-            "--fullframe",
-            str(keyframes),
-            "--probe-times",
-            str(d / "times.json"),
-            "--fullframe-gltf",
-            str(glb),
-            "--out",
-            str(d / "results.json"),
-        ],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "HOME": str(d / "home")},
-        cwd=d,
-        timeout=600,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    results = json.loads((d / "results.json").read_text())
-    assert "error" not in results, results["error"]
+    results, _ = run_blender_check(
+        d,
+        "--fullframe", str(keyframes),
+        "--probe-times", str(d / "times.json"),
+        "--fullframe-gltf", str(glb),
+    )  # fmt: skip
     return {
         "r": results["fullframe"],
         "gltf": results["fullframe_gltf"],
