@@ -144,10 +144,19 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
     return SampleTable(np.ascontiguousarray(samples), int(t0), tablet)
 
 
+def take_stem(path: str | os.PathLike[str]) -> Path:
+    """The stem a take's files share: ``walk.footprints.json`` / ``walk.samples.npz`` / ``walk.hid`` -> ``walk``.
+
+    Any other suffix is dropped as well (``walk.cap`` -> ``walk``); a name without one is the stem.
+    """
+    p = Path(path)
+    for suffix in (".footprints.json", SUFFIX, ".json", ".hid"):
+        if p.name.lower().endswith(suffix) and len(p.name) > len(suffix):
+            return p.with_name(p.name[: -len(suffix)])
+    return p.with_suffix("")
+
+
 def samples_path_for(take_path: str | os.PathLike[str]) -> Path:
     """``walk.footprints.json`` (or ``walk.hid``, ``walk``) -> ``walk.samples.npz`` beside it."""
-    p = Path(take_path)
-    for suffix in (".footprints.json", ".samples.npz", ".hid", ".json"):
-        if p.name.lower().endswith(suffix) and len(p.name) > len(suffix):
-            return p.with_name(p.name[: -len(suffix)] + SUFFIX)
-    return p.with_name(p.name + SUFFIX)
+    stem = take_stem(take_path)
+    return stem.with_name(stem.name + SUFFIX)

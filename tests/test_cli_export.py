@@ -218,6 +218,7 @@ def test_take_stem():
     assert take_stem("a/walk.footprints.json") == Path("a/walk")
     assert take_stem("walk.hid") == Path("walk")
     assert take_stem("walk.json") == Path("walk")
+    assert take_stem("d/walk.samples.npz") == Path("d/walk") and take_stem("walk") == Path("walk")
 
 
 def write_walk_capture(path):

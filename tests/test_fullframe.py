@@ -167,6 +167,8 @@ def test_samples_path_beside_a_take():
     assert samples_path_for("d/walk.footprints.json").as_posix() == "d/walk.samples.npz"
     assert samples_path_for("d/walk.hid").as_posix() == "d/walk.samples.npz"
     assert samples_path_for("d/walk").as_posix() == "d/walk.samples.npz"
+    assert samples_path_for("d/WALK.Footprints.JSON").as_posix() == "d/WALK.samples.npz"
+    assert samples_path_for("d/walk.samples.npz").as_posix() == "d/walk.samples.npz"
 
 
 # -- the calibration ------------------------------------------------------------------------------

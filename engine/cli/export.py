@@ -38,6 +38,7 @@ from ..errors import ParameterError, TakeFormatError
 from ..export.keyframes import Animation, KeyframeParams, synthesize
 from ..footprints import Take, load_take
 from ..fullframe import DEFAULT_FPS, FULLFRAME_SUFFIXES
+from ..fullframe_samples import take_stem
 
 DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
@@ -159,15 +160,6 @@ def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take
     from ..pipeline import segment_capture
 
     return segment_capture(path, None, scale=scale, fps=fps if fps is not None else 30.0)
-
-
-def take_stem(path: str | os.PathLike[str]) -> Path:
-    """The path stem of a take file: ``walk.footprints.json`` / ``walk.samples.npz`` / ``walk.hid`` -> ``walk``."""
-    p = Path(path)
-    for suffix in (".footprints.json", ".samples.npz", ".json", ".hid"):
-        if p.name.lower().endswith(suffix) and len(p.name) > len(suffix):
-            return p.with_name(p.name[: -len(suffix)])
-    return p.with_suffix("")
 
 
 def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
@@ -355,7 +347,8 @@ def _full_frame_input(args: argparse.Namespace) -> tuple[Take, Any, str]:
         raise ParameterError(f"{path}: no such file", hint="give a TAKE.footprints.json, TAKE.samples.npz or capture")
     lower = path.lower()
     if lower.endswith(".samples.npz"):
-        beside = Path(path[: -len(".samples.npz")] + ".footprints.json")
+        stem = take_stem(path)
+        beside = stem.with_name(stem.name + ".footprints.json")
         if not beside.is_file():
             raise ParameterError(f"{path}: its take {beside} is missing",
                                  hint="export the TAKE.footprints.json written with it, with --full-frame")  # fmt: skip
