@@ -110,9 +110,12 @@ class TakeSession(EventDispatcher):
         self.now = 0.0
         self.dropped = 0
         self._frames: list[np.ndarray] = []
-        # (last stamp, batch) of the batches of the last RATE_WINDOW_S: the rates are counted
-        # from them when the status is asked for (per frame), not per batch.
+        # Reports/s per pen: the batches fed since the status last asked, as (last stamp,
+        # batch), are counted when it asks (per frame), not per batch; what is older than
+        # RATE_WINDOW_S is let go as it comes.  Then per pen the stamps of its last second.
         self._recent: deque[tuple[int, np.ndarray]] = deque()
+        self._rates: dict[int, np.ndarray] = {}
+        self._rate_t_ns: int | None = None  # the newest stamp fed
         self._latency_ms: deque[float] = deque(maxlen=2000)
         self.on_save: Callable[[], None] | None = None
         self._source: Any = None
@@ -167,6 +170,7 @@ class TakeSession(EventDispatcher):
             self._frames.append(batch)
         recent = self._recent
         recent.append((t_last, batch))
+        self._rate_t_ns = t_last
         while recent[0][0] <= t_last - _RATE_WINDOW_NS:  # the newest batch always stays
             recent.popleft()
         # Handler errors were deferred so the batch was finished; surface them now.
@@ -176,18 +180,27 @@ class TakeSession(EventDispatcher):
     def reports_per_s(self) -> dict[int, float]:
         """Data reports per second of each pen the segmenter knows, over the last RATE_WINDOW_S.
 
-        Counted over the samples of the last second before the newest one (enter/exit
+        Counted over the samples of the last second up to the newest one (enter/exit
         records do not count); a known pen with none has rate 0.
         """
-        if not self._recent:
+        if self._rate_t_ns is None:
             return {}
-        horizon = self._recent[-1][0] - _RATE_WINDOW_NS
-        batches = [b for _, b in self._recent]
-        t = np.concatenate([b["t_ns"] for b in batches])
-        mine = (t > horizon) & _DATA_KIND[np.concatenate([b["kind"] for b in batches])]
-        serials, counts = np.unique(np.concatenate([b["serial"] for b in batches])[mine], return_counts=True)
+        horizon = self._rate_t_ns - _RATE_WINDOW_NS
+        if self._recent:
+            batches = [b for _, b in self._recent]
+            self._recent.clear()
+            t = np.concatenate([b["t_ns"] for b in batches])
+            mine = _DATA_KIND[np.concatenate([b["kind"] for b in batches])]
+            serials = np.concatenate([b["serial"] for b in batches])[mine]
+            t = t[mine]
+            for serial in np.unique(serials).tolist():
+                old = self._rates.get(serial)
+                new = t[serials == serial]
+                self._rates[serial] = new if old is None else np.concatenate((old, new))
         rates = dict.fromkeys(self.pens, 0.0)
-        rates.update((int(s), int(c) / RATE_WINDOW_S) for s, c in zip(serials, counts, strict=True))
+        for serial, stamps in self._rates.items():
+            stamps = self._rates[serial] = stamps[np.searchsorted(stamps, horizon, side="right"):]
+            rates[serial] = len(stamps) / RATE_WINDOW_S
         return rates
 
     def finish(self) -> None:
@@ -229,7 +242,7 @@ class TakeSession(EventDispatcher):
             pen = self.pens.get(serial)
             label = getattr(pen, "foot", None) or f"{serial:#x}"
             rates[label] = rate
-        lat = float(np.percentile(self._latency_ms, 99)) if self._latency_ms else None
+        lat = _p99(self._latency_ms) if self._latency_ms else None
         return {
             "device": self.device,
             "reports_per_s": rates,
@@ -299,6 +312,17 @@ class TakeSession(EventDispatcher):
             # Into a SAMPLE_DTYPE array: a plain concatenate would pack the records (no padding).
             np.concatenate(self._frames, out=out)
         return out
+
+
+def _p99(values: deque[float]) -> float:
+    """99th percentile, linear between the closest ranks (np.percentile's default), by a
+    partial sort: np.percentile costs 0.1 ms, too much for every frame."""
+    a = np.fromiter(values, np.float64, len(values))
+    pos = 0.99 * (len(a) - 1)
+    lo = int(pos)
+    hi = min(lo + 1, len(a) - 1)
+    a.partition((lo, hi))
+    return float(a[lo] + (a[hi] - a[lo]) * (pos - lo))
 
 
 def write_take_files(session: TakeSession) -> list[Path]:
