@@ -275,3 +275,18 @@ def test_status_latency_is_the_99th_percentile_of_the_recent_batches(n):
     for i in range(n):
         session.feed(_pen_records(0x1111_0001, [i]))
     assert session.status["latency_p99_ms"] == pytest.approx(np.percentile(list(session._latency_ms), 99), rel=1e-12)
+
+
+def test_a_live_take_freezes_what_existed_before_it_out_of_garbage_collection(walk):
+    import gc
+
+    seen = []
+    session = TakeSession(SPEC, TakeConfig(), live=True)
+    session.push_handlers(on_foot_down=lambda fp: seen.append(gc.get_freeze_count()))
+    asyncio.run(run_take(MemoryReplaySource(walk.events[:300]), SPEC, TakeConfig(), session=session))
+    assert seen and min(seen) > 1000  # during the take: the interpreter's objects are frozen
+    assert gc.get_freeze_count() == 0  # and released after it
+    replay = TakeSession(SPEC, TakeConfig())
+    replay.push_handlers(on_foot_down=lambda fp: seen.append(gc.get_freeze_count()))
+    asyncio.run(run_take(MemoryReplaySource(walk.events[:300]), SPEC, TakeConfig(), session=replay))
+    assert seen[-1] == 0  # a replay is not live: nothing frozen
