@@ -93,6 +93,11 @@ def decoder_counter_offsets():
     }
 
 
+cdef inline const uint8_t *_first_byte(const uint8_t[::1] d) noexcept:
+    """The buffer's first byte, or a valid pointer for an empty one (&d[0] would be out of bounds)."""
+    return &d[0] if d.shape[0] else <const uint8_t *>b""
+
+
 cdef inline object _records(const c.pen_sample *src, Py_ssize_t n):
     """A new SAMPLE_DTYPE array holding a copy of n C records."""
     out = np.empty(n, SAMPLE_DTYPE)
@@ -134,7 +139,7 @@ cdef class Decoder:
         cdef c.pen_sample out[2]
         cdef int64_t t = t_ns
         cdef int n
-        n = c.pw_decode(&self.dec, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0], t, out)
+        n = c.pw_decode(&self.dec, _first_byte(d), d.shape[0], t, out)
         return _records(out, n)
 
     def decode_many(self, reports, times_ns):
@@ -148,7 +153,7 @@ cdef class Decoder:
         cdef const uint8_t[::1] d
         for rep, t in zip(reports, times):
             d = rep
-            n += c.pw_decode(&self.dec, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0], <int64_t>t,
+            n += c.pw_decode(&self.dec, _first_byte(d), d.shape[0], <int64_t>t,
                              dst + n)
         return out[:n].copy()
 
@@ -191,7 +196,7 @@ cdef class Decoder:
     def feed_feature5(self, reply, t_ns):
         cdef const uint8_t[::1] d = _as_bytes(reply)
         cdef c.pen_sample out[2]
-        cdef int n = c.pw_feed_feature5(&self.dec, &d[0] if d.shape[0] else <const uint8_t *>b"", d.shape[0],
+        cdef int n = c.pw_feed_feature5(&self.dec, _first_byte(d), d.shape[0],
                                         <int64_t>t_ns, out)
         return _records(out, n)
 
@@ -523,7 +528,7 @@ cdef class Reader:
         cdef const uint8_t[::1] d = _as_bytes(reply)
         if d.shape[0] > 64:
             raise ValueError(f"a GET_FEATURE 5 reply is 9 bytes, got {d.shape[0]}")
-        cdef const uint8_t *p = &d[0] if d.shape[0] else <const uint8_t *>b""
+        cdef const uint8_t *p = _first_byte(d)
         cdef size_t length = d.shape[0]
         cdef int64_t timeout_ns = <int64_t>(max(0.0, timeout) * 1e9)
         cdef int rc
