@@ -316,8 +316,10 @@ class TakeSession(EventDispatcher):
 
 
 def _p99(values: deque[float]) -> float:
-    """99th percentile, linear between the closest ranks (np.percentile's default), by a
-    partial sort: np.percentile costs 0.1 ms, too much for every frame."""
+    """99th percentile, linear between the closest ranks (np.percentile's default).
+
+    By a partial sort: np.percentile costs 0.1 ms, too much for every frame.
+    """
     a = np.fromiter(values, np.float64, len(values))
     pos = 0.99 * (len(a) - 1)
     lo = int(pos)

@@ -354,8 +354,10 @@ def _joined(chunks: list[Any]) -> np.ndarray:
 
 
 def _unit_tilt_one(tx: int, ty: int, min_tilt: float) -> tuple[float, float]:
-    """``penwalk.heading.unit_tilt`` of one sample, on Python floats (bit-identical: the
-    same IEEE operations, sqrt and division correctly rounded; 0 * negative gives -0.0 too).
+    """``penwalk.heading.unit_tilt`` of one sample, on Python floats.
+
+    Bit-identical: the same IEEE operations, sqrt and division correctly rounded, and
+    0 * negative gives -0.0 too.
 
     ``min_tilt`` here is already ``max(min_tilt, 1e-12)`` (``_Config.tilt_floor``).
     """
@@ -369,8 +371,10 @@ _RECORD_BYTES = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
 
 
 def _select(batch: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """``batch[index]``, moving SAMPLE_DTYPE records as opaque bytes (NumPy gathers a
-    structured array field by field: 20 times slower)."""
+    """``batch[index]``, moving SAMPLE_DTYPE records as opaque bytes.
+
+    NumPy gathers a structured array field by field: 20 times slower.
+    """
     if batch.dtype == SAMPLE_DTYPE:
         return batch.view(_RECORD_BYTES)[index].view(SAMPLE_DTYPE)
     return batch[index]
@@ -453,8 +457,9 @@ class _PenMachine:
         self.pen.t = (self.last_ns - self.t0_ns) / 1e9
 
     def feed_one(self, rec: np.ndarray, r: tuple[Any, ...], emit: _Emit) -> None:
-        """Process a one-record batch (``r``: its ``.item()`` tuple): the live case, where
-        each wake of the consumer drains a single report.
+        """Process a one-record batch (``r``: its ``.item()`` tuple).
+
+        The live case: each wake of the consumer drains a single report.
 
         A pen's PEN record while in range takes the same transitions as ``feed`` on
         Python scalars (a NumPy call per step costs more than the whole step on one
@@ -704,8 +709,9 @@ class _PenMachine:
         heading = self._tilt_heading_one(hx, hy, s) if hx is not None and hy is not None else None
         self._touch_down_at(int(t[s]), int(x[s]), int(y[s]), heading, int(g[s]), truncated, emit)
 
-    def _touch_down_at(self, t: int, x: int, y: int, heading: float | None, g: int, truncated: bool,
-                       emit: _Emit) -> None:
+    def _touch_down_at(
+        self, t: int, x: int, y: int, heading: float | None, g: int, truncated: bool, emit: _Emit
+    ) -> None:
         """Open a contact and its first piece at one sample (both paths)."""
         self.contact_id += 1
         self.contact_start = t

@@ -71,8 +71,13 @@ def segment(arr: np.ndarray, drops: list[int], params: SegmenterParams, cuts: li
     seg = Segmenter(Take.new("XD-0912-U"), params, t0_ns=0)
     events: list[tuple[str, object]] = []
     for name in seg.event_types:  # what an event says as it happens (a live PenState changes after)
-        seg.push_handlers(**{name: lambda *a, _n=name: events.append((_n, getattr(a[0], "start", None),
-                                                                       getattr(a[0], "serial", None)))})
+        seg.push_handlers(
+            **{
+                name: lambda *a, _n=name: events.append(
+                    (_n, getattr(a[0], "start", None), getattr(a[0], "serial", None))
+                )
+            }
+        )
     bounds = sorted({0, len(arr), *cuts, *drops})
     for a, b in zip(bounds, bounds[1:], strict=False):
         if a in drops:
@@ -83,11 +88,14 @@ def segment(arr: np.ndarray, drops: list[int], params: SegmenterParams, cuts: li
     return [fp.to_json() for fp in seg.take.footprints], dict(seg.take.bindings), events, dict(seg.counts), pens
 
 
-@pytest.mark.parametrize(("seed", "params"), [
-    (1, SegmenterParams()),
-    (2, SegmenterParams(tilt="backward", min_contact_s=0.012, slide_threshold_mm=3.0)),
-    (3, SegmenterParams(left_serial=B, press_on=0.09, press_off=0.05)),
-])
+@pytest.mark.parametrize(
+    ("seed", "params"),
+    [
+        (1, SegmenterParams()),
+        (2, SegmenterParams(tilt="backward", min_contact_s=0.012, slide_threshold_mm=3.0)),
+        (3, SegmenterParams(left_serial=B, press_on=0.09, press_off=0.05)),
+    ],
+)
 def test_one_record_batches_match_whole_batches(seed, params, monkeypatch):
     arr, drops = random_walk(seed)
     whole = segment(arr, drops, params, [])

@@ -93,8 +93,9 @@ def _percentiles(values_ms: np.ndarray) -> dict[str, float]:
     }
 
 
-def _writer(sock: socket.socket, ctl: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: Any,
-            go: Any) -> None:
+def _writer(
+    sock: socket.socket, ctl: socket.socket, reports: list[bytes], rate_hz: float, sent_ns: Any, go: Any
+) -> None:
     """The stand-in tablet, in a process of its own (as a real device is outside Python).
 
     A thread here would hold our GIL while it spins for an exact send time, and the
@@ -137,8 +138,11 @@ def _control(ctl: socket.socket, woke_ns: Any) -> None:
 
 
 class _SchedStat:
-    """This thread's CPU time (``CLOCK_THREAD_CPUTIME_ID``, exact) and the ns it spent runnable
-    but waiting for a CPU (Linux ``/proc/thread-self/schedstat``; 0 where that does not exist)."""
+    """This thread's CPU time and the time it spent runnable but waiting for a CPU.
+
+    CPU time from ``CLOCK_THREAD_CPUTIME_ID`` (exact); the wait from Linux
+    ``/proc/thread-self/schedstat`` (0 where that does not exist).
+    """
 
     def __init__(self) -> None:
         try:
@@ -182,8 +186,12 @@ _Batch = tuple[np.ndarray, int, int, int, int, int, int, int]  # stamps, wake, f
 CAUSES = ("machine", "gc", "loop waited", "loop on CPU", "other")
 
 
-def _stages(sent_ns: np.ndarray, batches: list[_Batch], stalls: tuple[np.ndarray, np.ndarray],
-            gc_pauses: tuple[np.ndarray, np.ndarray]) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
+def _stages(
+    sent_ns: np.ndarray,
+    batches: list[_Batch],
+    stalls: tuple[np.ndarray, np.ndarray],
+    gc_pauses: tuple[np.ndarray, np.ndarray],
+) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
     """Where each sample's time went, and why the late ones were late.
 
     ``batches`` holds, per consumed batch, its samples' stamps, the consumer's latest
@@ -394,29 +402,61 @@ def run(quick: bool = False) -> dict[str, Any]:
     rows = []
     for r in runs:
         ev, ctl, clean = r["footprint_event"], r["control"], r["footprint_event_outside_stalls"]
-        rows.append([_label(r), ev["n"], ev["p50_ms"], ev["p99_ms"], ev["max_ms"],
-                     ctl["p50_ms"], ctl["p99_ms"], ctl["max_ms"], f"{r['events_in_stalls']}/{ev['n']}",
-                     clean["p50_ms"], clean["p99_ms"], clean["max_ms"], r["dropped"]])
+        rows.append(
+            [
+                _label(r),
+                ev["n"],
+                ev["p50_ms"],
+                ev["p99_ms"],
+                ev["max_ms"],
+                ctl["p50_ms"],
+                ctl["p99_ms"],
+                ctl["max_ms"],
+                f"{r['events_in_stalls']}/{ev['n']}",
+                clean["p50_ms"],
+                clean["p99_ms"],
+                clean["max_ms"],
+                r["dropped"],
+            ]
+        )
     stage_names = ["write->stamp", "stamp->wake", "wake->feed", "feed", "total", "loop CPU"]
-    stage_rows = [[_label(r)] + [f"{r['stages'][k]['p50_ms']:.3f}/{r['stages'][k]['p99_ms']:.2f}"
-                                 for k in stage_names]
-                  + [r["late_reports"][k] for k in ("late", *CAUSES)]
-                  + [f"{r['gc_pauses']['max_ms']:.2f}", f"{r['machine_busy']:.0%}", f"{r['machine_steal']:.1%}"]
-                  for r in runs if r["stages"]]
+    stage_rows = [
+        [_label(r)]
+        + [f"{r['stages'][k]['p50_ms']:.3f}/{r['stages'][k]['p99_ms']:.2f}" for k in stage_names]
+        + [r["late_reports"][k] for k in ("late", *CAUSES)]
+        + [f"{r['gc_pauses']['max_ms']:.2f}", f"{r['machine_busy']:.0%}", f"{r['machine_steal']:.1%}"]
+        for r in runs
+        if r["stages"]
+    ]
     return {
         "title": "end-to-end latency: report written into a socketpair -> footprint event in asyncio (ms)",
-        "columns": ["rate", "events", "p50", "p99", "max", "control p50", "control p99", "control max",
-                    "in stalls", "p50 outside", "p99 outside", "max outside", "dropped"],
+        "columns": [
+            "rate",
+            "events",
+            "p50",
+            "p99",
+            "max",
+            "control p50",
+            "control p99",
+            "control max",
+            "in stalls",
+            "p50 outside",
+            "p99 outside",
+            "max outside",
+            "dropped",
+        ],
         "rows": rows,
         "notes": [
             f"control: a process woken by the same writer at the same instants, running no penwalk code; "
             f"a stall = a control wake later than {STALL_MS:g} ms; 'in stalls' = events whose interval overlaps "
             f"one; 'outside' = the percentiles of the other events",
-            *format_table(f"where each report's time goes, p50/p99 ms; reports later than {STALL_MS:g} ms by "
-                          "first cause (penwalk.benchmarks.latency._stages); gc max pause ms; machine CPU busy "
-                          "(all tenants) and steal",
-                          ["rate", *stage_names, "late", *CAUSES, "gc max", "busy", "steal"], stage_rows)
-            .splitlines(),
+            *format_table(
+                f"where each report's time goes, p50/p99 ms; reports later than {STALL_MS:g} ms by "
+                "first cause (penwalk.benchmarks.latency._stages); gc max pause ms; machine CPU busy "
+                "(all tenants) and steal",
+                ["rate", *stage_names, "late", *CAUSES, "gc max", "busy", "steal"],
+                stage_rows,
+            ).splitlines(),
             f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
             f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline",
