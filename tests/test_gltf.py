@@ -258,6 +258,22 @@ def test_refusals(tmp_path, anim):
     assert not list(tmp_path.iterdir())  # nothing half-written
 
 
+@pytest.mark.parametrize("sampled", [False, True])
+def test_non_finite_keys_are_refused_naming_the_track(tmp_path, sampled):
+    from dataclasses import replace
+
+    anim = synthesize([{"foot": "left", "start": 0.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0},
+                       {"foot": "left", "start": 1.0, "end": 1.5, "x": 0, "y": 0.6, "heading_deg": 0}])  # fmt: skip
+    keys = anim.tracks["pelvis"].keys
+    keys[1] = replace(keys[1], position=(0.0, math.nan, 0.9))
+    with pytest.raises(ValueError, match=r"track 'pelvis' translation: element \d+ is not finite \(.*nan"):
+        write_gltf(anim, tmp_path / "nan.gltf", sampled=sampled)
+    keys[1] = replace(keys[1], position=(0.0, 0.3, 0.9), time_s=math.inf)
+    with pytest.raises(ValueError, match="track 'pelvis' has a key time that is not finite \\(inf\\)"):
+        write_gltf(anim, tmp_path / "inf.gltf", sampled=sampled)
+    assert not list(tmp_path.iterdir())
+
+
 def test_long_turning_take_stays_valid_and_continuous(tmp_path):
     """Three full turns (headings unwrap past 1000 degrees) over 100 s: valid, no quaternion flips."""
     steps = []

@@ -156,11 +156,12 @@ class _Buffer:
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
-    def add(self, rows: Sequence[Sequence[float]] | Sequence[float], kind: str, bounds: bool = False) -> int:
-        flat = [float(v) for row in rows for v in row] if kind != "SCALAR" else [float(v) for v in rows]  # type: ignore[union-attr]
+    def add(self, rows: Sequence[Sequence[float]] | Sequence[float], kind: str, what: str, bounds: bool = False) -> int:
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
+        flat = [float(v) for row in rows for v in row] if kind != "SCALAR" else [float(v) for v in rows]  # type: ignore[union-attr]
         if not all(math.isfinite(v) for v in flat):
-            raise ValueError(f"glTF export: non-finite value in a {kind} accessor")
+            bad = next(i for i, v in enumerate(flat) if not math.isfinite(v)) // width
+            raise ValueError(f"glTF export: {what}: element {bad} is not finite ({rows[bad]!r})")
         self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": 4 * len(flat)})
         self.data += struct.pack(f"<{len(flat)}f", *flat)
         accessor: dict[str, Any] = {
@@ -178,6 +179,9 @@ class _Buffer:
 
 
 def _check_times(name: str, path: str, times: list[float]) -> None:
+    bad = [t for t in times if not math.isfinite(t)]
+    if bad:
+        raise ValueError(f"glTF export: track {name!r} has a key time that is not finite ({bad[0]!r})")
     stored = [_f32(t) for t in times]
     if stored and stored[0] < 0:
         raise ValueError(f"glTF export: track {name!r} has a key at {times[0]} s; glTF times cannot be negative")
@@ -243,8 +247,8 @@ def build_gltf(
                     rows, interpolation = [rows[1]], "STEP"
             _check_times(name, path, times)
             sampler = {
-                "input": buf.add(times, "SCALAR", bounds=True),
-                "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4"),
+                "input": buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True),
+                "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4", f"track {name!r} {path}"),
                 "interpolation": interpolation,
             }
             samplers.append(sampler)
