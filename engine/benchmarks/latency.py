@@ -338,6 +338,8 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
     stalled = _stalled(ev_start, ev_end, sent_ns[late], woke_ns[late])
     gc_n = min(len(gc_lo), len(gc_hi))
     gc_pauses = (np.array(gc_lo[:gc_n], np.int64), np.array(gc_hi[:gc_n], np.int64))
+    during = gc_pauses[0] >= sent_ns[0]  # not the collection before the take (run_take, live)
+    gc_pauses = (gc_pauses[0][during], gc_pauses[1][during])
     stages, blame = _stages(sent_ns, batches, (sent_ns[late], woke_ns[late]), gc_pauses)
     jiffies = max(int(machine.sum()), 1)
     return {
