@@ -8,8 +8,9 @@ writes TAKE.hid (a copy of the input), TAKE.footprints.json and the exports.
 from __future__ import annotations
 
 import argparse
+import sys
 
-from ..capture import CaptureReader
+from ..capture import read_header
 from ..source import CaptureReplaySource, parse_speed
 from ..tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 from ._run import run_take_command
@@ -26,11 +27,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Replay the capture; 0 on success."""
-    header = CaptureReader(args.capture).header  # fails early, with the line, on a bad header
+    header = read_header(args.capture)  # fails early, with the line, on a bad header
     spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
     windowed = not args.no_window and display_available()
     speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
     config = config_from_args(args, capture_copy_from=args.capture)
     source = CaptureReplaySource(args.capture, speed=speed)
+    pace = "as fast as possible" if speed == 0 else ("at recorded speed" if speed == 1 else f"at {speed:g}x")
+    print(f"penwalk: replaying {args.capture} {pace} (Ctrl-C stops and saves)", file=sys.stderr, flush=True)
     run_take_command(source, spec, config, args, device=f"replay of {args.capture}")
     return 0
