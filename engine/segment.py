@@ -301,6 +301,9 @@ _FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["distance"],
 )
 
+# Batches up to this size go record by record (``_PenMachine.feed_one``: ~3 us a record
+# warm); the vectorised path costs ~60 us a batch and only pays from ~40 records on.
+_ONE_BY_ONE: Final = 32
 _ONE = np.zeros(1, np.intp)  # the batch index of a one-record batch (read-only: shared)
 _ONE.flags.writeable = False
 
@@ -896,16 +899,15 @@ class Segmenter(EventDispatcher):
         n = len(batch)
         if n == 0:
             return
+        if n <= _ONE_BY_ONE:  # live sizes: record by record (the same results, wherever batches are cut)
+            for i in range(n):
+                self._feed_record(batch[i : i + 1])
+            return
         actions: list[tuple[int, int, int, _PenMachine, Any]] = []
 
         def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
             actions.append((g, len(actions), code, machine, payload))
 
-        if n == 1:  # live: one report per wake; its actions are all at index 0, in order
-            r = batch[0].item()
-            self._machine(r[_FS]).feed_one(batch, r, emit)
-            self._apply(actions)
-            return
         serials = batch["serial"]
         first = serials[0]
         if (serials == first).all():
@@ -920,6 +922,17 @@ class Segmenter(EventDispatcher):
                 self._machine(serial).feed(_select(batch, g), g, emit)
         if len(actions) > 1:
             actions.sort(key=lambda a: (a[0], a[1]))
+        self._apply(actions)
+
+    def _feed_record(self, rec: np.ndarray) -> None:
+        """One record (a batch of one): its actions are all at index 0, already in order."""
+        actions: list[tuple[int, int, int, _PenMachine, Any]] = []
+
+        def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
+            actions.append((g, len(actions), code, machine, payload))
+
+        r = rec[0].item()
+        self._machine(r[_FS]).feed_one(rec, r, emit)
         self._apply(actions)
 
     def note_dropped(self, n: int, t_ns: int) -> None:

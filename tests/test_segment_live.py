@@ -114,3 +114,30 @@ def test_one_record_batches_match_whole_batches(seed, params, monkeypatch):
     rng = np.random.default_rng(seed)
     cuts = sorted(int(c) for c in rng.choice(np.arange(1, len(arr)), 300, replace=False))
     assert segment(arr, drops, params, cuts) == whole  # pieces of any size, some of one record
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_vectorised_path_alone_is_batch_invariant_too(seed, monkeypatch):
+    """Batches of up to ``_ONE_BY_ONE`` records go one by one; here every batch is vectorised."""
+    import penwalk.segment as segment_module
+
+    arr, drops = random_walk(seed)
+    params = SegmenterParams()
+    whole = segment(arr, drops, params, [])
+    monkeypatch.setattr(segment_module, "_ONE_BY_ONE", 0)
+    rng = np.random.default_rng(seed + 10)
+    for n_cuts in (12, 300, len(arr) - 1):  # pieces of ~250, ~10 and 1 records
+        cuts = sorted(int(c) for c in rng.choice(np.arange(1, len(arr)), n_cuts, replace=False))
+        assert segment(arr, drops, params, cuts) == whole
+
+
+def test_mixed_batch_sizes_take_both_paths_and_agree():
+    arr, drops = random_walk(4)
+    params = SegmenterParams()
+    whole = segment(arr, drops, params, [])
+    rng = np.random.default_rng(5)
+    cuts, at = [], 0
+    while at < len(arr):  # alternate pieces below and above the one-by-one limit
+        at += int(rng.choice([1, 3, 20, 33, 90, 400]))
+        cuts.append(at)
+    assert segment(arr, drops, params, [c for c in cuts if c < len(arr)]) == whole
