@@ -38,7 +38,11 @@ Internally each pen's machine (``_PenMachine``) works on that pen's records of a
 at once with NumPy (hysteresis by forward fill, slide search per footprint) and emits
 time-stamped actions; the ``Segmenter`` replays the actions of all pens in record
 order for everything that involves more than one pen (binding, commit order, undo,
-the travel-direction fallback).
+the travel-direction fallback).  Small batches (up to ``_ONE_BY_ONE`` records: what
+the live consumer drains per wake) go record by record instead, a pen's PEN records
+on Python scalars through the same transitions (``_PenMachine.feed_one``): NumPy's
+per-call cost is larger than the whole work on one record.  Both routes are held to
+the batch-invariance rule above (tests/test_segment_live.py).
 
 **Contact** (pens, erasers, airbrushes...): the tool's general pen records
 (``Kind.PEN``) carry the pressure; ``p = raw / pressure_max``.  Contact begins at
