@@ -290,3 +290,29 @@ def test_a_live_take_freezes_what_existed_before_it_out_of_garbage_collection(wa
     replay.push_handlers(on_foot_down=lambda fp: seen.append(gc.get_freeze_count()))
     asyncio.run(run_take(MemoryReplaySource(walk.events[:300]), SPEC, TakeConfig(), session=replay))
     assert seen[-1] == 0  # a replay is not live: nothing frozen
+
+
+def test_a_wake_while_the_consumer_is_busy_is_not_lost():
+    """Each report is pushed while the consumer is suspended in its loop body; it must still come."""
+    from penwalk.source import CallbackSource
+
+    reports = [encode.enter(0, 0x852, 0x1A2B3C4D)] + [encode.pen(0, 1000 + i, 2000, 500, 0, 30, 0)
+                                                      for i in range(30)]
+    got: list[int] = []
+
+    async def go():
+        loop = asyncio.get_running_loop()
+        source = CallbackSource()
+        source.push_report(1_000_000, reports[0])
+        async with source:
+            k = 1
+            async for batch in source:
+                got.extend(batch["x"].tolist())
+                if k < len(reports):
+                    await loop.run_in_executor(None, source.push_report, (k + 1) * 1_000_000, reports[k])
+                    k += 1
+                elif not source._done.is_set():
+                    source.end()
+
+    asyncio.run(asyncio.wait_for(go(), 30))
+    assert len(got) == 31 and got[1:] == sorted(set(got[1:]))  # the enter, then every pen report in order
