@@ -2,7 +2,6 @@
 
 import asyncio
 import json
-import os
 import signal
 import socket
 import subprocess
@@ -18,7 +17,7 @@ from penwalk.errors import HandlerError
 from penwalk.footprints import load_take
 from penwalk.pipeline import TakeConfig, TakeSession, run_take, segment_capture
 from penwalk.simulate import simulate_walk
-from penwalk.source import CaptureReplaySource, FdSource, MemoryReplaySource, parse_speed
+from penwalk.source import FdSource, MemoryReplaySource, parse_speed
 from penwalk.tablets import tablet_by_model
 
 SPEC = tablet_by_model("XD-0912-U")
@@ -102,7 +101,7 @@ def test_corrupt_capture_exits_2_naming_the_line_and_writes_nothing(capture, tmp
     bad.write_text("".join(lines))
     assert main(["replay", str(bad), "-o", str(tmp_path / "out"), "--no-window"]) == 2
     err = capsys.readouterr().err
-    assert f"bad.hid:41:" in err and "hint:" in err
+    assert "bad.hid:41:" in err and "hint:" in err
     assert not list(tmp_path.glob("out*"))
 
 
