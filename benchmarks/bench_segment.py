@@ -6,7 +6,9 @@ wire, 0.6 s contacts, tilt noise, a slide every tenth step: about 70 samples per
 footprint, the hard case), and a realistic one, the simulator's tour walk decoded
 (about 115 samples per footprint).  Decoding is not timed: the figures measure the
 segmenter alone (best of three).  Batch 65536 is what a replay at max speed
-feeds; batches of 1-2 are what the live consumer sees at 200 reports/s.
+feeds; batches of 1-2 are what the live consumer sees at 200 reports/s.  Batches of
+up to 32 records go record by record (``penwalk.segment._ONE_BY_ONE``), larger ones
+through the vectorised path: the 32 and 64 rows show the two sides of that limit.
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ def main() -> None:
     args = ap.parse_args()
     print(f"{'input':>10} {'batch':>8} {'samples':>9} {'seconds':>9} {'samples/s':>12} {'footprints':>11}")
     for name, samples in (("synthetic", synthetic_walk(args.samples)), ("simulated", simulated_walk(args.steps))):
-        for batch in (65536, 4096, 256, 16, 2):
+        for batch in (65536, 4096, 256, 64, 32, 16, 2, 1):
             n = len(samples) if batch >= 16 else min(len(samples), 40_000)
             secs, fps = min(run(samples[:n], batch) for _ in range(3))
             print(f"{name:>10} {batch:>8} {n:>9} {secs:>9.3f} {n / secs:>12,.0f} {fps:>11}")
