@@ -404,11 +404,11 @@ async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device:
 def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,
                     scale: float = 25.0, fps: float = 30.0) -> Take:
     """Segment a capture file flat out, with no window and no outputs; returns its take."""
-    from .capture import CaptureReader
+    from .capture import read_header
     from .source import CaptureReplaySource
     from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 
-    header = CaptureReader(path).header
+    header = read_header(path)
     spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
     cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams())
     session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, cfg))

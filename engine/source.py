@@ -426,6 +426,10 @@ class CaptureReplaySource(ReplaySource):
         self.header = self.capture.header
         super().__init__(self.capture.iter_event_arrays(), speed=speed, **kwargs)
 
+    def _stop(self) -> None:
+        super()._stop()  # the producer thread has ended: nothing reads the file any more
+        self.capture.close()
+
 
 class MemoryReplaySource(ReplaySource):
     """Replays ``(t_ns, report_bytes)`` pairs held in memory (the simulator's output)."""

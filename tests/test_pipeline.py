@@ -151,7 +151,9 @@ def test_ctrl_c_finishes_the_files_and_exits_0(capture, tmp_path):
     out = tmp_path / "int"
     proc = subprocess.Popen([sys.executable, "-m", "penwalk", "replay", str(capture), "-o", str(out),
                              "--no-window", "--speed", "realtime"], stderr=subprocess.PIPE, text=True)
-    time.sleep(2.5)
+    first = proc.stderr.readline()  # the replay has started (a slow start must not eat the interrupt)
+    assert "replaying" in first, first
+    time.sleep(2.0)  # about a third of the walk, at recorded speed
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
