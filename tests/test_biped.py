@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from penwalk.errors import ParameterError
 from penwalk.export.biped import (
     Footstep,
@@ -157,7 +158,8 @@ def test_plan_for_max_checks_units_and_whole_fps_before_planning():
     assert isinstance(plan_for_max(take, 30.0, "cm")[1], int)
     with pytest.raises(ParameterError, match="units must be one of inches, feet, mm, cm, m, not 'furlongs'"):
         plan_for_max(take, 30, "furlongs")
-    with pytest.raises(ParameterError, match=r"whole number of frames per second for 3ds Max \(MAXScript, STP\), not 29.97"):
+    whole_fps = r"whole number of frames per second for 3ds Max \(MAXScript, STP\), not 29.97"
+    with pytest.raises(ParameterError, match=whole_fps):
         plan_for_max(take, 29.97, "inches")
     for bad in (float("nan"), float("inf")):
         with pytest.raises(ParameterError, match=f"not {bad}"):

@@ -7,13 +7,14 @@ import sys
 from pathlib import Path
 
 import pytest
+from PIL import Image
+
 from penwalk.cli.export import take_stem, write_default_exports
 from penwalk.cli.main import main
 from penwalk.export.keyframes import KeyframeParams, evaluate, synthesize
 from penwalk.export.keyframes_json import read_keyframes
 from penwalk.export.plot import COLOURS, plot_image
 from penwalk.footprints import Footprint, Take, load_take, save_take
-from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_gltf import assert_clean, read_gltf, sample, validate  # noqa: E402

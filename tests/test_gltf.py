@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pygltflib
 import pytest
+
 from penwalk.export.gltf import (
     MAX_ROTATION_STEP_DEG,
     build_gltf,

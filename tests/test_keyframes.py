@@ -5,6 +5,7 @@ import math
 from pathlib import Path
 
 import pytest
+
 from penwalk.export import keyframes as kf
 from penwalk.export.keyframes import KeyframeParams, evaluate, evaluate_velocity, synthesize
 from penwalk.footprints import Footprint, Take

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import pytest
+
 from penwalk.errors import ParameterError, TakeFormatError
 from penwalk.export.biped import plan_footsteps, validate
 from penwalk.export.maxscript import (

@@ -11,13 +11,12 @@ import threading
 import time
 
 import pytest
+from fakehid import FakeHidapi, FakeIntuos2
 
 from penwalk import device
 from penwalk.cli.main import main
 from penwalk.footprints import load_take
 from penwalk.simulate import simulate_walk
-
-from fakehid import FakeHidapi, FakeIntuos2
 
 SPEEDUP = 4.0
 

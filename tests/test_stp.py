@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from penwalk.errors import ParameterError, TakeFormatError
 from penwalk.export.biped import plan_footsteps, validate
 from penwalk.export.maxscript import UNITS
