@@ -28,7 +28,6 @@ import dataclasses
 import gc
 import os
 import shutil
-import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -414,7 +413,3 @@ def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None
     session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, cfg))
     session.take.source = {"capture": os.fspath(path)}
     return session.take
-
-
-def _warn(message: str) -> None:
-    print(f"penwalk: {message}", file=sys.stderr)

@@ -128,6 +128,9 @@ class PenwalkWindow:
             s.save()
         elif symbol == key.S:
             s.swap_feet()
+            # The engine relabels committed footprints in place, with no event per footprint:
+            # redraw them (and the timeline) in their new feet's colours.
+            self.scene.relayout(self.layout())
         elif symbol == key.BACKSPACE:
             s.undo()
         elif symbol == key.ESCAPE:
