@@ -28,12 +28,14 @@ import dataclasses
 import gc
 import os
 import shutil
+import sys
+import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -46,6 +48,9 @@ from .stride import StrideChecker
 from .tablets import TabletSpec
 
 RATE_WINDOW_S = 1.0  # reports/s per pen are counted over the last second
+STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
+CONTROL_TIMEOUT_S = 5.0  # a key's control waits at most this long for the engine's loop
+SWITCH_INTERVAL_S = 0.0005  # with the window beside the engine: hand the GIL over within 0.5 ms
 _RATE_WINDOW_NS = int(RATE_WINDOW_S * 1e9)
 _DATA_KIND = np.zeros(256, bool)  # records that count as a pen's reports: data, not enter/exit
 _DATA_KIND[int(Kind.PEN):] = True
@@ -119,6 +124,13 @@ class TakeSession(EventDispatcher):
         self._latency_ms: deque[float] = deque(maxlen=2000)
         self.on_save: Callable[[], None] | None = None
         self._source: Any = None
+        # Set when the engine runs on a thread of its own beside the window (run_beside_window):
+        # controls called from other threads then run on the engine's loop, and the status is
+        # a snapshot the engine publishes, so the window never races the consumer.
+        self._engine_loop: asyncio.AbstractEventLoop | None = None
+        self._engine_thread: int | None = None
+        self._status_snapshot: dict[str, Any] | None = None
+        self._status_published = 0.0
 
     # -- engine side ------------------------------------------------------------------
 
@@ -173,9 +185,37 @@ class TakeSession(EventDispatcher):
         self._rate_t_ns = t_last
         while recent[0][0] <= t_last - _RATE_WINDOW_NS:  # the newest batch always stays
             recent.popleft()
+        if self._engine_thread is not None and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
+            self._publish_status()
         # Handler errors were deferred so the batch was finished; surface them now.
         seg.raise_deferred()
         self.raise_deferred()
+
+    def bind_engine_loop(self, loop: asyncio.AbstractEventLoop) -> None:
+        """The engine runs on ``loop`` in the calling thread; other threads are the window's."""
+        self._engine_loop = loop
+        self._engine_thread = threading.get_ident()
+
+    def _foreign_thread(self) -> bool:
+        return self._engine_thread is not None and threading.get_ident() != self._engine_thread
+
+    def _on_engine(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Run a control on the engine's loop (waiting for it) when called from another thread."""
+        loop = self._engine_loop
+        if not self._foreign_thread() or loop is None or loop.is_closed() or not loop.is_running():
+            return fn(*args)
+
+        async def call() -> Any:
+            return fn(*args)
+
+        try:
+            return asyncio.run_coroutine_threadsafe(call(), loop).result(timeout=CONTROL_TIMEOUT_S)
+        except RuntimeError:  # the loop closed meanwhile: the take is over, run it here
+            return fn(*args)
+
+    def _publish_status(self) -> None:
+        self._status_snapshot = self._compute_status()
+        self._status_published = time.monotonic()
 
     def reports_per_s(self) -> dict[int, float]:
         """Data reports per second of each pen the segmenter knows, over the last RATE_WINDOW_S.
@@ -231,12 +271,28 @@ class TakeSession(EventDispatcher):
 
     @property
     def pens(self) -> dict[int, Any]:
-        """Live pen states by serial (the segmenter's ``PenState`` objects)."""
-        return self.segmenter.pens if self.segmenter is not None else {}
+        """Live pen states by serial (the segmenter's ``PenState`` objects).
+
+        A copy of the mapping, so a pen appearing meanwhile cannot disturb a reader on
+        another thread.
+        """
+        return dict(self.segmenter.pens) if self.segmenter is not None else {}
 
     @property
     def status(self) -> dict[str, Any]:
-        """Status line facts: device, reports/s per pen, drops, latency, recording, full-frame."""
+        """Status line facts: device, reports/s per pen, drops, latency, recording, full-frame.
+
+        From the window's thread (engine on its own thread) this is the snapshot the engine
+        published last (every STATUS_PERIOD_S), with the control flags as they are now.
+        """
+        if self._foreign_thread():
+            snap = dict(self._status_snapshot or {"device": self.device, "reports_per_s": {}, "dropped": 0,
+                                                  "latency_p99_ms": None, "footprints": 0, "lost": None})
+            snap.update(recording=self.recording, full_frame=self.full_frame, lost=self.lost)
+            return snap
+        return self._compute_status()
+
+    def _compute_status(self) -> dict[str, Any]:
         rates = {}
         for serial, rate in self.reports_per_s().items():
             pen = self.pens.get(serial)
@@ -264,6 +320,9 @@ class TakeSession(EventDispatcher):
         pause are not committed.  The paused spans (seconds since t0) are kept in the
         take (``source["paused"]``) so a re-segmentation of the capture can honour them.
         """
+        self._on_engine(self._toggle_recording)
+
+    def _toggle_recording(self) -> None:
         self.recording = not self.recording
         if not self.recording:
             self.paused.append([self.now, None])
@@ -277,26 +336,31 @@ class TakeSession(EventDispatcher):
 
     def toggle_full_frame(self) -> None:
         """Switch full-frame sample keeping on or off (F)."""
+        self._on_engine(self._toggle_full_frame)
+
+    def _toggle_full_frame(self) -> None:
         self.full_frame = not self.full_frame
 
     def swap_feet(self) -> None:
         """Swap the left/right binding of the pens (S)."""
         if self.segmenter is not None:
-            self.segmenter.swap_feet()
+            self._on_engine(self.segmenter.swap_feet)
 
     def undo(self) -> Footprint | None:
         """Remove the last footprint (backspace)."""
-        return self.segmenter.undo() if self.segmenter is not None else self.take.remove_last()
+        if self.segmenter is None:
+            return self._on_engine(self.take.remove_last)
+        return self._on_engine(self.segmenter.undo)
 
     def save(self) -> list[Path]:
         """Write the footprints JSON (and samples in full-frame mode) now (Ctrl+S)."""
-        return write_take_files(self)
+        return self._on_engine(write_take_files, self)
 
     def request_quit(self) -> None:
         """End the take (Esc): the producer stops, what it published is consumed, files are saved."""
         self.quit_requested = True
         if self._source is not None:
-            self._source.request_stop()
+            self._on_engine(self._source.request_stop)
 
     @property
     def has_samples(self) -> bool:
@@ -398,6 +462,104 @@ async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device:
         if session.live:
             gc.unfreeze()
     return session
+
+
+T = TypeVar("T")
+
+
+def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Awaitable[T]],
+                      make_window: Callable[[TakeSession], Any], *, fps: float = 60.0,
+                      before_close: Callable[[Any], None] | None = None) -> T:
+    """Run the engine on a thread of its own (its own asyncio loop) and the window on this one.
+
+    SPEC section 7: rendering never slows the engine.  On one loop every frame (a few
+    milliseconds of drawing, more under software GL) holds up the reports that arrive
+    meanwhile; here the consumer and segmenter run on the engine thread while this
+    (main) thread draws: GL calls release the GIL, and the switch interval is lowered
+    so the engine gets it back within SWITCH_INTERVAL_S of the window's Python work.
+    The window reads the latest state (pens, footprint events queued by its handlers,
+    the status snapshot); its keys' controls run on the engine's loop.
+
+    Args:
+        engine: ``engine(announce)`` is the engine's coroutine; it calls
+            ``announce(session)`` once its session exists (the window is then created).
+        make_window: builds the window for the session (on this thread).
+        fps: the window's frame rate.
+        before_close: passed to ``run_window`` (e.g. a final screenshot).
+
+    Returns:
+        What the engine's coroutine returned.  Its exception, if any, is raised here;
+        Ctrl-C here ends the take (its files are saved) and is raised after it.
+    """
+    from .view.window import run_window
+
+    announced = threading.Event()
+    ended = threading.Event()
+    holder: dict[str, Any] = {}
+    ui: dict[str, Any] = {}
+
+    def announce(session: TakeSession) -> None:
+        session.bind_engine_loop(asyncio.get_running_loop())
+        holder["session"] = session
+        announced.set()
+
+    def stop_window() -> None:
+        ended.set()
+        loop = ui.get("loop")
+        if loop is not None:
+            with contextlib.suppress(RuntimeError):  # the window's loop already closed
+                loop.call_soon_threadsafe(ui["stop"].set)
+
+    def run_engine() -> None:
+        try:
+            holder["result"] = asyncio.run(engine(announce))
+        except BaseException as exc:  # noqa: BLE001 - re-raised on the calling thread
+            holder["error"] = exc
+        finally:
+            announced.set()
+            stop_window()
+
+    thread = threading.Thread(target=run_engine, name="penwalk-engine", daemon=True)
+    thread.start()
+    announced.wait()
+    session = holder.get("session")
+
+    async def run_ui() -> None:
+        ui["stop"] = asyncio.Event()
+        ui["loop"] = asyncio.get_running_loop()
+        if ended.is_set():  # the engine was done before this loop existed
+            ui["stop"].set()
+        await run_window(make_window(session), ui["stop"], fps=fps, before_close=before_close)
+        if not ended.is_set():  # the user closed the window: end the take as well
+            session.request_quit()
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    try:
+        if session is not None:
+            asyncio.run(run_ui())
+    except KeyboardInterrupt:
+        if session is not None:
+            session.request_quit()
+        thread.join()
+        raise
+    finally:
+        sys.setswitchinterval(interval)
+        thread.join()
+    if "error" in holder:
+        raise holder["error"]
+    return holder["result"]
+
+
+def run_take_beside_window(source: Any, spec: TabletSpec, config: TakeConfig, *, session: TakeSession,
+                           make_window: Callable[[TakeSession], Any], **kwargs: Any) -> TakeSession:
+    """``run_take`` on an engine thread with the window on this thread (``run_beside_window``)."""
+
+    async def engine(announce: Callable[[TakeSession], None]) -> TakeSession:
+        announce(session)
+        return await run_take(source, spec, config, session=session)
+
+    return run_beside_window(engine, make_window, **kwargs)
 
 
 def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,

@@ -12,7 +12,8 @@ asyncio consumer feeds the segmenter, whose ``on_foot_down`` handler notes the t
 Latency = handler time - write time of the report that put the foot down, both on
 CLOCK_MONOTONIC.  The stream is two pens stepping in place (contacts of a few
 reports), so a run of 10 000 reports yields hundreds of foot-down events.  Runs at
-200 and 1000 reports/s, without and with the window stepping in the same loop.
+200 and 1000 reports/s, without and with the window (drawing on the main thread beside
+the engine's thread, as ``penwalk record`` runs them).
 
 Control, in the same run: right after each report the writer also writes its index to
 a second socketpair, on which a separate process that runs no penwalk code waits; its
@@ -45,12 +46,13 @@ import os
 import socket
 import tempfile
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from .. import encode
-from ..pipeline import TakeConfig, TakeSession, run_take
+from ..pipeline import TakeConfig, TakeSession, run_beside_window, run_take
 from ..source import CaptureReplaySource, FdSource
 from ..tablets import tablet_by_model
 from .table import format_table
@@ -253,7 +255,10 @@ def _stages(
     return stages, blame
 
 
-async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, Any]:
+async def _measure(n_reports: int, rate_hz: float,
+                   announce: Callable[[TakeSession], None] | None = None) -> dict[str, Any]:
+    """One run; with ``announce`` (run_beside_window's) the window draws beside this engine loop."""
+    window = announce is not None
     reports = stepping_stream(n_reports, rate_hz)
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     ctl_in, ctl_out = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
@@ -297,25 +302,14 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
     theirs.close()  # the writer process holds its own copy: EOF comes when it shuts down
     ctl_in.close()
     ctl_out.close()
-    win = None
-    if window:
-        from ..view.window import PenwalkWindow, run_window
-
-        win = PenwalkWindow(session, headless=True)
-
-        class _Runner:
-            async def run(self, stop: asyncio.Event) -> None:
-                await run_window(win, stop)
-
-        runner: Any = _Runner()
-    else:
-        runner = None
+    if announce is not None:
+        announce(session)  # the window is made on the calling thread, beside this loop
     loop = asyncio.get_running_loop()
     loop.call_later(0.05, go.set)
     machine0 = _machine_times()
     gc.callbacks.append(on_gc)
     try:
-        await run_take(source, spec, TakeConfig(), session=session, window=runner)
+        await run_take(source, spec, TakeConfig(), session=session)
     finally:
         gc.callbacks.remove(on_gc)
     machine = _machine_times() - machine0
@@ -365,8 +359,17 @@ async def _measure(n_reports: int, rate_hz: float, window: bool) -> dict[str, An
 
 
 def measure_latency(n_reports: int, rate_hz: float, *, window: bool = False) -> dict[str, Any]:
-    """One latency run (see the module docstring)."""
-    return asyncio.run(_measure(n_reports, rate_hz, window))
+    """One latency run (see the module docstring).
+
+    With ``window`` the engine runs as ``penwalk record`` runs it with a window: on a thread
+    of its own, the headless window stepping on this thread (``run_beside_window``).
+    """
+    if not window:
+        return asyncio.run(_measure(n_reports, rate_hz))
+    from ..view.window import PenwalkWindow
+
+    return run_beside_window(lambda announce: _measure(n_reports, rate_hz, announce),
+                             lambda session: PenwalkWindow(session, headless=True))
 
 
 def measure_replay(seconds: float) -> dict[str, Any]:

@@ -8,38 +8,31 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..pipeline import TakeConfig, TakeSession, run_take
+from ..pipeline import TakeConfig, TakeSession, run_take, run_take_beside_window
 from ..tablets import TabletSpec
 from ._takeopts import display_available
 
 
-class WindowRunner:
-    """Adapts the pyglet window to ``run_take``: created lazily so headless runs never import pyglet."""
-
-    def __init__(self, session: TakeSession, floorplan: str | None) -> None:
-        from ..view.window import PenwalkWindow
-
-        self.window = PenwalkWindow(session, floorplan=floorplan)
-
-    async def run(self, stop: asyncio.Event) -> None:
-        """Step the window until the take ends or the user closes it."""
-        from ..view.window import run_window
-
-        await run_window(self.window, stop)
-
-
 def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, *, device: str,
                      live: bool = False) -> TakeSession:
-    """Run a take for a CLI verb: window if wanted and possible, files, exports, screenshot, summary."""
+    """Run a take for a CLI verb: window if wanted and possible, files, exports, screenshot, summary.
+
+    With a window the engine runs on a thread of its own and the window on the main thread
+    (``run_take_beside_window``), so frames never delay the engine; pyglet is imported only then.
+    """
     session = TakeSession(spec, config, device=device, live=live)
-    window = None
-    if not args.no_window and display_available():
-        window = WindowRunner(session, args.floorplan)
-    elif not args.no_window and not args.screenshot:
+    windowed = not args.no_window and display_available()
+    if not windowed and not args.no_window and not args.screenshot:
         print("penwalk: no display; running headless (use --screenshot F.png to see the final frame)",
               file=sys.stderr)
     try:
-        asyncio.run(run_take(source, spec, config, session=session, window=window))
+        if windowed:
+            from ..view.window import PenwalkWindow
+
+            run_take_beside_window(source, spec, config, session=session,
+                                   make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan))
+        else:
+            asyncio.run(run_take(source, spec, config, session=session))
     except KeyboardInterrupt:
         # run_take saved the files in its finally block; make the exports too.
         print("penwalk: interrupted", file=sys.stderr)
