@@ -58,6 +58,7 @@ least once per second of wall time (checked on every write, or by
 from __future__ import annotations
 
 import binascii
+import mmap
 import os
 import re
 import time
@@ -552,6 +553,41 @@ def read_header(path: str | os.PathLike[str]) -> CaptureHeader:
     """The header of a capture, reading no further than its first event."""
     with CaptureReader(path) as reader:
         return reader.header
+
+
+PAUSE_COMMENT: Final = "penwalk: paused at"
+RESUME_COMMENT: Final = "penwalk: resumed at"
+_PAUSE_LINE = re.compile(rb"^# penwalk: (paused|resumed) at (\d+(?:\.\d+)?)", re.MULTILINE)
+
+
+def pause_comment(paused: bool, t_s: float) -> str:
+    """The comment a recorder writes when recording is paused or resumed at ``t_s`` seconds."""
+    return f"{PAUSE_COMMENT if paused else RESUME_COMMENT} {t_s:.6f}"
+
+
+def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
+    """The paused spans ``[start, end]`` (seconds; end None if never resumed) marked in a capture.
+
+    ``penwalk record`` writes ``# penwalk: paused at T`` / ``# penwalk: resumed at T`` comment
+    lines when space pauses and resumes recording; every hid-recorder reader skips them.
+    A replay applies the spans, so it reproduces the take's footprints.  The scan is a
+    regular expression over the mapped file: no line-by-line Python pass.
+    """
+    spans: list[list[float | None]] = []
+    with open(path, "rb") as f:
+        try:
+            data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        except ValueError:  # an empty file cannot be mapped
+            return spans
+        with data:
+            for match in _PAUSE_LINE.finditer(data):
+                t = float(match.group(2))
+                if match.group(1) == b"paused":
+                    if not spans or spans[-1][1] is not None:
+                        spans.append([t, None])
+                elif spans and spans[-1][1] is None:
+                    spans[-1][1] = t
+    return spans
 
 
 class CaptureWriter:

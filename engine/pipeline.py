@@ -69,6 +69,8 @@ class TakeConfig:
         leg_length_m: character leg length for stride feedback.
         full_frame: keep every decoded sample (``TAKE.samples.npz``).
         capture_copy_from: for replays, the input capture copied to ``TAKE.hid``.
+        paused: spans ``[start, end]`` (seconds since t0) when recording was paused, known up
+            front (a replay reads them from the capture's ``# penwalk: paused at`` lines).
     """
 
     output: str | os.PathLike[str] | None = None
@@ -79,6 +81,7 @@ class TakeConfig:
     leg_length_m: float = 0.9
     full_frame: bool = False
     capture_copy_from: str | os.PathLike[str] | None = None
+    paused: list[list[float | None]] = field(default_factory=list)
 
     def path(self, suffix: str) -> Path | None:
         """``<output><suffix>`` or None without an output."""
@@ -106,7 +109,12 @@ class TakeSession(EventDispatcher):
         self.segmenter: Segmenter | None = None
         self.stride = StrideChecker(leg_length_m=config.leg_length_m)
         self.recording = True
-        self.paused: list[list[float | None]] = []  # [start, end] seconds since t0; end None while paused
+        # [start, end] seconds since t0 (end None while paused); a replay starts with the capture's.
+        self.paused: list[list[float | None]] = [list(span) for span in config.paused]
+        if self.paused:
+            self.take.source["paused"] = [list(span) for span in self.paused]
+        # Told (paused, t) on each toggle: a recorder marks it in the capture, so replays agree.
+        self.on_pause_change: Callable[[bool, float], None] | None = None
         self.full_frame = config.full_frame
         self.quit_requested = False
         self.lost: str | None = None
@@ -329,6 +337,8 @@ class TakeSession(EventDispatcher):
         elif self.paused and self.paused[-1][1] is None:
             self.paused[-1][1] = self.now
         self.take.source["paused"] = [list(span) for span in self.paused]
+        if self.on_pause_change is not None:
+            self.on_pause_change(not self.recording, self.now)
 
     def _recorded(self, fp: Footprint) -> bool:
         """Whether a footprint touched down while recording (not in a paused span)."""
@@ -565,13 +575,13 @@ def run_take_beside_window(source: Any, spec: TabletSpec, config: TakeConfig, *,
 def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,
                     scale: float = 25.0, fps: float = 30.0) -> Take:
     """Segment a capture file flat out, with no window and no outputs; returns its take."""
-    from .capture import read_header
+    from .capture import read_header, read_pause_spans
     from .source import CaptureReplaySource
     from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 
     header = read_header(path)
     spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
-    cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams())
+    cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams(), paused=read_pause_spans(path))
     session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, cfg))
     session.take.source = {"capture": os.fspath(path)}
     return session.take

@@ -317,3 +317,50 @@ def test_a_wake_while_the_consumer_is_busy_is_not_lost():
 
     asyncio.run(asyncio.wait_for(go(), 30))
     assert len(got) == 31 and got[1:] == sorted(set(got[1:]))  # the enter, then every pen report in order
+
+
+def test_a_replay_honours_the_pauses_marked_in_the_capture(walk, tmp_path):
+    from penwalk.capture import CaptureReader, CaptureWriter, pause_comment, read_pause_spans
+
+    source = tmp_path / "walk.hid"
+    walk.write(source)
+    header = CaptureReader(source).header
+    end_s = walk.events[-1][0] / 1e9
+    pause_at, resume_at = round(0.3 * end_s, 6), round(0.6 * end_s, 6)
+    marked = tmp_path / "paused.hid"
+    with CaptureWriter(marked, header.descriptor, header.name, header.bus, header.vendor_id,
+                       header.product_id) as writer:
+        for t_ns, report in walk.events:  # the comments go where a recorder would write them
+            if pause_at is not None and t_ns / 1e9 > pause_at:
+                writer.comment(pause_comment(True, pause_at))
+                pause_at = None
+            if resume_at is not None and t_ns / 1e9 > resume_at:
+                writer.comment(pause_comment(False, resume_at))
+                resume_at = None
+            writer.write(t_ns, report)
+    spans = read_pause_spans(marked)
+    assert spans == [[round(0.3 * end_s, 6), round(0.6 * end_s, 6)]]
+    assert main(["replay", str(marked), "-o", str(tmp_path / "p"), "--no-window"]) == 0
+    assert main(["replay", str(source), "-o", str(tmp_path / "all"), "--no-window"]) == 0
+    kept = load_take(tmp_path / "p.footprints.json")
+    everything = load_take(tmp_path / "all.footprints.json")
+    (a, b), = spans
+    assert kept.source["paused"] == spans
+    assert [f.start for f in kept.footprints] == [f.start for f in everything.footprints if not a <= f.start < b]
+    assert len(kept.footprints) < len(everything.footprints)
+    # and the take's own .hid (a copy of the input) replays to the same footprints again
+    assert main(["replay", str(tmp_path / "p.hid"), "-o", str(tmp_path / "again"), "--no-window"]) == 0
+    assert json.loads((tmp_path / "again.footprints.json").read_text())["footprints"] == \
+        json.loads((tmp_path / "p.footprints.json").read_text())["footprints"]
+
+
+def test_pause_toggles_are_marked_for_the_capture(walk):
+    session = TakeSession(SPEC, TakeConfig())
+    marks = []
+    session.on_pause_change = lambda paused, t: marks.append((paused, t))
+    session.now = 1.5
+    session.toggle_recording()
+    session.now = 2.25
+    session.toggle_recording()
+    assert marks == [(True, 1.5), (False, 2.25)]
+    assert session.take.source["paused"] == [[1.5, 2.25]]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -14,13 +15,15 @@ from ._takeopts import display_available
 
 
 def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, *, device: str,
-                     live: bool = False) -> TakeSession:
+                     live: bool = False, configure: Callable[[TakeSession], None] | None = None) -> TakeSession:
     """Run a take for a CLI verb: window if wanted and possible, files, exports, screenshot, summary.
 
     With a window the engine runs on a thread of its own and the window on the main thread
     (``run_take_beside_window``), so frames never delay the engine; pyglet is imported only then.
     """
     session = TakeSession(spec, config, device=device, live=live)
+    if configure is not None:
+        configure(session)
     windowed = not args.no_window and display_available()
     if not windowed and not args.no_window and not args.screenshot:
         print("penwalk: no display; running headless (use --screenshot F.png to see the final frame)",

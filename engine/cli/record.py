@@ -18,7 +18,7 @@ import sys
 import threading
 from typing import Any
 
-from ..capture import CaptureWriter
+from ..capture import CaptureWriter, pause_comment
 from ..errors import ParameterError
 from ..hidraw_info import device_header_for
 from ..source import FdSource, HidapiSource
@@ -94,8 +94,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"penwalk: recording from {tablet.spec.model} on {tablet.node} into {hid_path} "
                   "(Esc or Ctrl-C to stop)", file=sys.stderr)
             try:
+                def mark_pauses(session: Any) -> None:
+                    # Space pauses/resumes: mark it in the capture so a replay reproduces the take.
+                    session.on_pause_change = lambda paused, t: writer.comment(pause_comment(paused, t))
+
                 session = run_take_command(source, tablet.spec, config, args,
-                                           device=f"{tablet.spec.model} {tablet.node}", live=True)
+                                           device=f"{tablet.spec.model} {tablet.node}", live=True,
+                                           configure=mark_pauses)
             finally:
                 if timer is not None:
                     timer.cancel()

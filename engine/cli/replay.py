@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..capture import read_header
+from ..capture import read_header, read_pause_spans
 from ..source import CaptureReplaySource, parse_speed
 from ..tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 from ._run import run_take_command
@@ -31,7 +31,8 @@ def run(args: argparse.Namespace) -> int:
     spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
     windowed = not args.no_window and display_available()
     speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
-    config = config_from_args(args, capture_copy_from=args.capture)
+    # Spans the recorder marked as paused (space): replaying honours them, so the take comes out the same.
+    config = config_from_args(args, capture_copy_from=args.capture, paused=read_pause_spans(args.capture))
     source = CaptureReplaySource(args.capture, speed=speed)
     pace = "as fast as possible" if speed == 0 else ("at recorded speed" if speed == 1 else f"at {speed:g}x")
     print(f"penwalk: replaying {args.capture} {pace} (Ctrl-C stops and saves)", file=sys.stderr, flush=True)
