@@ -9,6 +9,15 @@
 ``penwalk.Decoder`` is the native (Cython) decoder when the extension is built, and
 the pure-Python reference otherwise or when ``PENWALK_PUREPYTHON=1`` is set.
 ``penwalk.NATIVE`` says which one is in use.
+
+A whole take from Python, without a tablet:
+
+>>> import asyncio
+>>> from penwalk.source import MemoryReplaySource
+>>> walk = penwalk.simulate_walk(path="curve", steps=6, seed=1)
+>>> session = asyncio.run(penwalk.run_take(MemoryReplaySource(walk.events), walk.spec, penwalk.TakeConfig()))
+>>> [fp.foot for fp in session.take.footprints][:4]
+['left', 'right', 'left', 'right']
 """
 
 from __future__ import annotations
@@ -19,6 +28,9 @@ from ._dtypes import SAMPLE_DTYPE, Button, Flag, Kind, ToolClass
 from .decode import ReferenceDecoder
 from .errors import PenwalkError
 from .footprints import Footprint, Take, load_take, save_take
+from .pipeline import TakeConfig, TakeSession, run_take, segment_capture
+from .segment import PenState, Segmenter, SegmenterParams
+from .simulate import simulate_walk
 from .tablets import TabletSpec, find_tablet
 from .world import WorldMapping
 
@@ -42,13 +54,21 @@ __all__ = [
     "Flag",
     "Footprint",
     "Kind",
+    "PenState",
     "PenwalkError",
     "ReferenceDecoder",
+    "Segmenter",
+    "SegmenterParams",
     "TabletSpec",
     "Take",
+    "TakeConfig",
+    "TakeSession",
     "ToolClass",
     "WorldMapping",
     "find_tablet",
     "load_take",
+    "run_take",
     "save_take",
+    "segment_capture",
+    "simulate_walk",
 ]

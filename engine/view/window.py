@@ -187,18 +187,19 @@ class PenwalkWindow:
         w, h = self.window.get_framebuffer_size()
         texture = pyglet.image.Texture.create(w, h)
         fbo = pyglet.image.Framebuffer()
-        fbo.attach_texture(texture)
-        self.scene.apply_events(None)  # the whole take, however fast it arrived
-        self.scene.marks.flush()  # brings its own texture up to date outside our framebuffer
-        fbo.bind()
-        try:
-            gl.glViewport(0, 0, w, h)
-            self.draw(complete=True)
+        try:  # the framebuffer is freed even when drawing raises
+            fbo.attach_texture(texture)
+            self.scene.apply_events(None)  # the whole take, however fast it arrived
+            self.scene.marks.flush()  # brings its own texture up to date outside our framebuffer
+            fbo.bind()
+            try:
+                gl.glViewport(0, 0, w, h)
+                self.draw(complete=True)
+            finally:
+                fbo.unbind()
+            return texture.get_image_data()
         finally:
-            fbo.unbind()
-        image = texture.get_image_data()
-        fbo.delete()
-        return image
+            fbo.delete()
 
     def save_screenshot(self, path: str | os.PathLike[str]) -> None:
         """Render the current frame offscreen and write it as a PNG."""
