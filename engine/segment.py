@@ -264,7 +264,7 @@ class PenState:
         channel: dual-track channel of the latest enter (transport only).
     """
 
-    serial: int
+    serial: int = 0
     tool_id: int = 0
     tool_class: int = ToolClass.NONE
     foot: Foot | None = None

@@ -181,8 +181,8 @@ def test_pen_marker_encodes_pressure_tilt_and_hover():
     assert pen_marker(PenState(state="IN_RANGE", pressure=0.5)).ring_px == 0  # no ring while hovering
     lean = pen_marker(PenState(tilt_x=0, tilt_y=-64, state="IN_CONTACT"))
     assert (lean.tilt_dx, lean.tilt_dy) == (0.0, -TILT_PX)  # leaning toward the user: down the screen
-    assert pen_marker(PenState(tilt_x=6, tilt_y=-7)).tilt_dx == 0  # |tilt| < 10: no direction
-    low, high = pen_marker(PenState(distance=2)), pen_marker(PenState(distance=30))
+    assert pen_marker(PenState(tilt_x=6, tilt_y=-7, state="IN_RANGE")).tilt_dx == 0  # |tilt| < 10: no direction
+    low, high = pen_marker(PenState(distance=2, state="IN_RANGE")), pen_marker(PenState(distance=30, state="IN_RANGE"))
     assert high.halo_px > low.halo_px and high.halo_alpha < low.halo_alpha
     assert pen_marker(PenState(state="IN_CONTACT", distance=20)).halo_px == 0
-    assert pen_marker(PenState(foot=None)).color == palette.UNBOUND
+    assert pen_marker(PenState(foot=None, state="IN_RANGE")).color == palette.UNBOUND

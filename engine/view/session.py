@@ -31,11 +31,12 @@ hand, and it records which control methods the window called.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any, Literal, Protocol, runtime_checkable
 
 from ..events import ENGINE_EVENTS, EventDispatcher
 from ..footprints import Footprint, Take, save_take
+from ..segment import PenState, State  # the engine's own live pen state; StaticSession keeps the same
 from ..stride import StrideChecker
 from ..tablets import TabletSpec, tablet_by_model
 
@@ -90,21 +91,6 @@ class Session(Protocol):
 
     def request_quit(self) -> None:
         """Esc: finish the take and stop."""
-
-
-@dataclass
-class PenState:
-    """A pen's state for ``StaticSession`` (satisfies ``PenView``)."""
-
-    foot: str | None = None
-    x_mm: float = 0.0
-    y_mm: float = 0.0
-    pressure: float = 0.0
-    tilt_x: int = 0
-    tilt_y: int = 0
-    distance: int = 0
-    state: str = "IN_RANGE"
-    t: float = 0.0
 
 
 def default_status(device: str) -> dict[str, Any]:
@@ -173,7 +159,7 @@ class StaticSession(EventDispatcher):
 
     def set_pen(self, serial: int, **fields: Any) -> None:
         """Create or update a pen's state (fields of ``PenState``)."""
-        pen = self.pens.get(serial, PenState())
+        pen = self.pens.get(serial, PenState(serial=serial, state=State.IN_RANGE))
         self.pens[serial] = replace(pen, **fields)
 
     # -- controls (the window's keys) ------------------------------------------------------
