@@ -13,7 +13,7 @@ the pure-Python reference otherwise or when ``PENWALK_PUREPYTHON=1`` is set.
 A whole take from Python, without a tablet:
 
 >>> import asyncio
->>> from penwalk.source import MemoryReplaySource
+>>> from penwalk.sources import MemoryReplaySource
 >>> walk = penwalk.simulate_walk(path="curve", steps=6, seed=1)
 >>> session = asyncio.run(penwalk.run_take(MemoryReplaySource(walk.events), walk.spec, penwalk.TakeConfig()))
 >>> [fp.foot for fp in session.take.footprints][:4]

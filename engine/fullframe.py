@@ -3,7 +3,7 @@
 >>> import asyncio
 >>> from penwalk.simulate import simulate_walk
 >>> from penwalk.pipeline import TakeConfig, run_take
->>> from penwalk.source import MemoryReplaySource
+>>> from penwalk.sources import MemoryReplaySource
 >>> from penwalk.fullframe import FullFrameParams, synthesize_fullframe
 >>> walk = simulate_walk("straight", steps=4, seed=3)
 >>> session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(full_frame=True)))
@@ -581,7 +581,7 @@ def record_capture(
 
     from .capture import read_header
     from .pipeline import TakeConfig, run_take
-    from .source import CaptureReplaySource
+    from .sources import CaptureReplaySource
     from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 
     header = read_header(path)  # closes the file again

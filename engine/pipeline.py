@@ -3,7 +3,7 @@
 >>> import asyncio, tempfile, os
 >>> from penwalk.simulate import simulate_walk
 >>> from penwalk.pipeline import TakeConfig, run_take
->>> from penwalk.source import MemoryReplaySource
+>>> from penwalk.sources import MemoryReplaySource
 >>> walk = simulate_walk(path="straight", steps=4, seed=3)
 >>> out = os.path.join(tempfile.mkdtemp(), "walk")
 >>> session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(output=out)))
@@ -434,7 +434,7 @@ async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device:
     """Run one take to its end and save it, whatever happens.
 
     Args:
-        source: a ``penwalk.source`` source (entered and closed here).
+        source: a ``penwalk.sources`` source (entered and closed here).
         spec: the tablet the reports come from.
         config: outputs and parameters.
         device: name for the status line.
@@ -576,7 +576,7 @@ def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None
                     scale: float = 25.0, fps: float = 30.0) -> Take:
     """Segment a capture file flat out, with no window and no outputs; returns its take."""
     from .capture import read_header, read_pause_spans
-    from .source import CaptureReplaySource
+    from .sources import CaptureReplaySource
     from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 
     header = read_header(path)

@@ -8,7 +8,7 @@ from PIL import Image
 from penwalk.footprints import load_take
 from penwalk.pipeline import TakeConfig, TakeSession, run_take, run_take_beside_window
 from penwalk.simulate import simulate_walk
-from penwalk.source import MemoryReplaySource
+from penwalk.sources import MemoryReplaySource
 from penwalk.view.window import PenwalkWindow
 
 

@@ -20,7 +20,7 @@ from penwalk.export import keyframes as kf
 from penwalk.fullframe import FullFrameParams, synthesize_fullframe, write_fullframe_exports
 from penwalk.pipeline import TakeConfig, run_take
 from penwalk.simulate import simulate_walk
-from penwalk.source import MemoryReplaySource
+from penwalk.sources import MemoryReplaySource
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_blender_addon import require_blender, run_blender_check  # noqa: E402

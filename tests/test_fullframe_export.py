@@ -22,7 +22,7 @@ from penwalk.fullframe_calib import HeightCalibration
 from penwalk.fullframe_samples import load_samples
 from penwalk.pipeline import TakeConfig, run_take
 from penwalk.simulate import simulate_walk
-from penwalk.source import MemoryReplaySource
+from penwalk.sources import MemoryReplaySource
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_gltf import assert_clean, read_gltf, validate  # noqa: E402
@@ -181,5 +181,5 @@ def test_record_capture_closes_the_capture_it_reads_the_header_from(tmp_path, mo
     take, table = record_capture(path)
     assert take.footprints and len(table.samples)
     # The header reader is closed; the one left open is the replay source's own
-    # (penwalk.source.CaptureReplaySource keeps its reader; not this module's to close).
+    # (penwalk.sources.CaptureReplaySource keeps its reader; not this module's to close).
     assert len(opened) == 2 and opened[0]._file.closed

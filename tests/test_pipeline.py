@@ -17,7 +17,7 @@ from penwalk.errors import HandlerError
 from penwalk.footprints import load_take
 from penwalk.pipeline import TakeConfig, TakeSession, run_take, segment_capture
 from penwalk.simulate import simulate_walk
-from penwalk.source import FdSource, MemoryReplaySource, parse_speed
+from penwalk.sources import FdSource, MemoryReplaySource, parse_speed
 from penwalk.tablets import tablet_by_model
 
 SPEC = tablet_by_model("XD-0912-U")
@@ -295,7 +295,7 @@ def test_a_live_take_freezes_what_existed_before_it_out_of_garbage_collection(wa
 
 def test_a_wake_while_the_consumer_is_busy_is_not_lost():
     """Each report is pushed while the consumer is suspended in its loop body; it must still come."""
-    from penwalk.source import CallbackSource
+    from penwalk.sources import CallbackSource
 
     reports = [encode.enter(0, 0x852, 0x1A2B3C4D)] + [encode.pen(0, 1000 + i, 2000, 500, 0, 30, 0)
                                                       for i in range(30)]

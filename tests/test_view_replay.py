@@ -13,7 +13,7 @@ from penwalk.view.window import PenwalkWindow, run_window
 
 pipeline = pytest.importorskip("penwalk.pipeline")
 simulate = pytest.importorskip("penwalk.simulate")
-source = pytest.importorskip("penwalk.source")
+source = pytest.importorskip("penwalk.sources")
 
 W, H = 900, 700
 

@@ -6,7 +6,7 @@ from PIL import Image
 
 from penwalk.pipeline import TakeConfig, TakeSession, run_take
 from penwalk.simulate import simulate_walk
-from penwalk.source import MemoryReplaySource
+from penwalk.sources import MemoryReplaySource
 from penwalk.view import palette
 from penwalk.view.footshape import sole_length_px
 from penwalk.view.layout import Layout, heading_vector

@@ -38,7 +38,7 @@ def make_take(duration_s: float, seed: int = 11) -> tuple[Take, SampleTable, flo
     """A simulated full-frame take of at least ``duration_s``: (take, samples, its duration)."""
     from ..pipeline import TakeConfig, run_take
     from ..simulate import simulate_walk
-    from ..source import MemoryReplaySource
+    from ..sources import MemoryReplaySource
 
     steps = max(2, math.ceil(duration_s / STEP_TIME_S))
     walk = simulate_walk("tour", steps=steps, seed=seed)

@@ -53,7 +53,7 @@ import numpy as np
 
 from .. import encode
 from ..pipeline import TakeConfig, TakeSession, run_beside_window, run_take
-from ..source import CaptureReplaySource, FdSource
+from ..sources import CaptureReplaySource, FdSource
 from ..tablets import tablet_by_model
 from .table import format_table
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from importlib import resources
 
-from ..source import CaptureReplaySource, parse_speed
+from ..sources import CaptureReplaySource, parse_speed
 from ..tablets import tablet_by_model
 from ._run import run_take_command
 from ._takeopts import add_take_arguments, config_from_args, display_available

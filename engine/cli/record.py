@@ -21,7 +21,7 @@ from typing import Any
 from ..capture import CaptureWriter, pause_comment
 from ..errors import ParameterError
 from ..hidraw_info import device_header_for
-from ..source import FdSource, HidapiSource
+from ..sources import FdSource, HidapiSource
 from ._run import run_take_command
 from ._takeopts import add_take_arguments, config_from_args
 

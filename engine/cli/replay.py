@@ -11,7 +11,7 @@ import argparse
 import sys
 
 from ..capture import read_header, read_pause_spans
-from ..source import CaptureReplaySource, parse_speed
+from ..sources import CaptureReplaySource, parse_speed
 from ..tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
 from ._run import run_take_command
 from ._takeopts import add_take_arguments, config_from_args, display_available

@@ -1,0 +1,82 @@
+"""Sample sources: one module per input, each feeding sample batches to the same consumer.
+
+>>> import asyncio
+>>> from penwalk.simulate import simulate_walk
+>>> from penwalk.sources import MemoryReplaySource
+>>> walk = simulate_walk(path="straight", steps=2, seed=1)
+>>> async def count():
+...     n = 0
+...     async with MemoryReplaySource(walk.events, speed="max") as source:
+...         async for batch in source:
+...             n += len(batch)
+...     return n
+>>> asyncio.run(count()) > 100
+True
+
+Every source has the same shape (the ``Source`` protocol below): entered with
+``async with``, iterated with ``async for batch in source`` (``SAMPLE_DTYPE`` arrays,
+copies), ``stats()`` for its counters, ``lost`` for why a device went away, and
+``aclose()``.  Downstream of a source nothing knows which input it was.
+
+| module | input |
+|---|---|
+| ``base`` | the consumer all share: ring, wake eventfd, ``loop.add_reader`` drain |
+| ``native`` | a hidraw fd read by the native reader thread (``ext/reader.c``) |
+| ``hidapi`` | a hidapi read thread (the portable path) |
+| ``replay`` | captures and in-memory report lists, at recorded speed, a factor or flat out |
+| ``_tee`` | the raw-report tee a live source writes its take's capture through |
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from ._tee import CaptureTee
+from .base import RingSource, events_to_arrays
+from .hidapi import CallbackSource, HidapiSource
+from .native import FdSource
+from .replay import CaptureReplaySource, MemoryReplaySource, ReplaySource, parse_speed
+
+
+@runtime_checkable
+class Source(Protocol):
+    """What the take's consumer needs of an input (every class in this package has it)."""
+
+    lost: str | None
+    """Why the device went away (None while it is there, and for files)."""
+
+    async def __aenter__(self) -> Source: ...
+
+    async def __aexit__(self, *exc: object) -> None: ...
+
+    def __aiter__(self) -> AsyncIterator[np.ndarray]: ...
+
+    def stats(self) -> dict[str, Any]:
+        """Counters: samples written and drained, drops, decode errors, high-water mark."""
+        ...
+
+    def request_stop(self) -> None:
+        """End the input from any thread; the iteration then finishes."""
+        ...
+
+    async def aclose(self) -> None:
+        """Stop the producer and release the input."""
+        ...
+
+
+__all__ = [
+    "CallbackSource",
+    "CaptureReplaySource",
+    "CaptureTee",
+    "FdSource",
+    "HidapiSource",
+    "MemoryReplaySource",
+    "ReplaySource",
+    "RingSource",
+    "Source",
+    "events_to_arrays",
+    "parse_speed",
+]

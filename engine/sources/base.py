@@ -1,0 +1,224 @@
+"""The consumer every source shares: a ring, a wake eventfd and the asyncio drain loop.
+
+>>> import asyncio
+>>> from penwalk.simulate import simulate_walk
+>>> from penwalk.sources import MemoryReplaySource
+>>> walk = simulate_walk(path="straight", steps=2, seed=1)
+>>> async def count():
+...     n = 0
+...     async with MemoryReplaySource(walk.events, speed="max") as source:
+...         async for batch in source:
+...             n += len(batch)
+...     return n
+>>> asyncio.run(count()) > 100
+True
+
+A producer (the native reader thread, a hidapi read thread, a replay thread) writes
+fixed-size sample records into a single-producer / single-consumer ring and writes an
+eventfd; ``RingSource`` registered that eventfd with ``loop.add_reader`` once and, on
+each wake, drains everything into a NumPy batch.  ``async for batch in source`` yields
+``SAMPLE_DTYPE`` arrays (copies: keep them as long as you like) until the producer ends;
+``source.lost`` then says whether the device went away and why.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import threading
+import time
+from collections.abc import AsyncIterator, Sequence
+from typing import Any, Final
+
+import numpy as np
+
+from .. import _native
+from .._dtypes import SAMPLE_DTYPE
+
+DEFAULT_RING_CAPACITY: Final = 1 << 16  # 65 536 samples: > 5 minutes of a 200 Hz tablet
+DEFAULT_BATCH: Final = 8192
+# The records as opaque 48-byte items: NumPy copies a structured array field by field
+# (5 us for one record, 110 us for 4096); as plain bytes it is a memcpy (1.5 us / 4.5 us).
+_RECORD_BYTES: Final = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
+
+
+class RingSource:
+    """Base of every source: a ring, a wake eventfd and the asyncio drain loop.
+
+    Subclasses start a producer in ``_start()`` and make ``_producer_done()`` true
+    when it has ended (after writing the eventfd one last time).
+    """
+
+    def __init__(self, *, capacity: int = DEFAULT_RING_CAPACITY, batch: int = DEFAULT_BATCH) -> None:
+        self.ring = _native.make_ring(capacity)
+        self.wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
+        self._buffer = np.zeros(batch, SAMPLE_DTYPE)
+        self._buffer_bytes = self._buffer.view(_RECORD_BYTES)
+        self._started = False
+        self._closed = False
+        self.lost: str | None = None  # why the device went away, if it did
+        self.drained = 0  # samples handed to the consumer
+        self.wake_ns = 0  # CLOCK_MONOTONIC time of the consumer's latest wake (latency attribution)
+
+    # -- producer side, for subclasses ------------------------------------------------
+
+    def _start(self) -> None:
+        raise NotImplementedError
+
+    def _stop(self) -> None:
+        """Ask the producer to end and wait for it."""
+
+    def _producer_done(self) -> bool:
+        raise NotImplementedError
+
+    def _on_wake(self) -> None:
+        """Work to do on each wake before the samples are drained (the capture tee)."""
+
+    def _adjust(self, batch: np.ndarray) -> np.ndarray:
+        """A hook to adjust a drained batch before it is yielded."""
+        return batch
+
+    def _batch(self, n: int) -> np.ndarray:
+        """A copy of the first ``n`` drained records, adjusted (a memcpy: see _RECORD_BYTES)."""
+        self.drained += n
+        return self._adjust(self._buffer_bytes[:n].copy().view(SAMPLE_DTYPE))
+
+    def wake(self) -> None:
+        """Wake the consumer (eventfd write; safe from any thread)."""
+        os.eventfd_write(self.wake_fd, 1)
+
+    def request_stop(self) -> None:
+        """Ask the producer to end early (the user quit); the consumer then finishes."""
+        self._stop()
+        self.wake()
+
+    # -- consumer side ------------------------------------------------------------------
+
+    def dropped(self) -> int:
+        """Samples the ring has dropped so far (cheap: the consumer asks on every batch)."""
+        return int(self.ring.stats()["dropped"])
+
+    def stats(self) -> dict[str, Any]:
+        """Ring counters (written, dropped, high water ...) plus what the consumer drained."""
+        out = dict(self.ring.stats())
+        out["drained"] = self.drained
+        return out
+
+    def __aiter__(self) -> AsyncIterator[np.ndarray]:
+        return self.batches()
+
+    async def batches(self) -> AsyncIterator[np.ndarray]:
+        """Yield batches of samples until the producer has ended and the ring is empty."""
+        loop = asyncio.get_running_loop()
+        waiter: asyncio.Future[None] | None = None  # set while the drain loop waits for a wake
+        pending = True  # a wake (or a full buffer) not yet followed by a drain
+
+        def on_wake() -> None:
+            nonlocal pending
+            self.wake_ns = time.monotonic_ns()
+            # Read the eventfd here: it is level-triggered and would fire again otherwise.
+            try:
+                os.eventfd_read(self.wake_fd)
+            except BlockingIOError:
+                pass
+            pending = True
+            if waiter is not None and not waiter.done():
+                waiter.set_result(None)
+
+        loop.add_reader(self.wake_fd, on_wake)  # once for the whole iteration (STYLE rule 3)
+        try:
+            if not self._started:
+                self._started = True
+                self._start()
+            while True:
+                if not pending:
+                    if self._producer_done():
+                        self._on_wake()
+                        n = self.ring.drain_into(self._buffer)  # anything pushed just before the end
+                        if n:
+                            yield self._batch(n)
+                            continue
+                        break
+                    # No wakeup is lost: every push writes the eventfd, and on_wake runs
+                    # only while this task is suspended, so a push after the last drain
+                    # either set `pending` (the task was suspended at the yield) or will
+                    # complete this future.  A bare future: less work than asyncio.Event.
+                    waiter = loop.create_future()
+                    try:
+                        await waiter
+                    finally:
+                        waiter = None
+                pending = False
+                self._on_wake()
+                n = self.ring.drain_into(self._buffer)
+                if n:
+                    pending = n == len(self._buffer)  # a full buffer: the ring may hold more
+                    yield self._batch(n)
+        finally:
+            loop.remove_reader(self.wake_fd)
+
+    async def aclose(self) -> None:
+        """Stop the producer and release the eventfd."""
+        if self._closed:
+            return
+        self._closed = True
+        await asyncio.get_running_loop().run_in_executor(None, self._stop)
+        os.close(self.wake_fd)
+
+    async def __aenter__(self) -> RingSource:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+
+class _ThreadedFeedSource(RingSource):
+    """A Python producer thread that decodes reports into the ring."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.decoder = _native.make_decoder()
+        self._stop_event = threading.Event()
+        self._done = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+
+    def _start(self) -> None:
+        self._thread = threading.Thread(target=self._run_guarded, name=type(self).__name__, daemon=True)
+        self._thread.start()
+
+    def _stop(self) -> None:
+        self._stop_event.set()
+        if self._thread is not None:
+            self._thread.join()
+
+    def _producer_done(self) -> bool:
+        return self._done.is_set()
+
+    def _run_guarded(self) -> None:
+        try:
+            self._produce()
+        except BaseException as exc:  # noqa: BLE001 - handed to the consumer via .error
+            self.error = exc
+        finally:
+            self._done.set()
+            self.wake()
+
+    def _produce(self) -> None:
+        raise NotImplementedError
+
+    def decoder_stats(self) -> dict[str, int]:
+        """The producer's decoder counters."""
+        return dict(self.decoder.stats)
+
+
+def events_to_arrays(events: Sequence[tuple[int, bytes]], width: int = 64) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t_ns, bytes)`` pairs as the (times, reports, lengths) arrays replay feeds on."""
+    n = len(events)
+    times = np.fromiter((t for t, _ in events), np.int64, count=n)
+    lengths = np.fromiter((min(len(r), width) for _, r in events), np.uint16, count=n)
+    reports = np.zeros((n, width), np.uint8)
+    for i, (_, r) in enumerate(events):
+        b = bytes(r[:width])
+        reports[i, : len(b)] = np.frombuffer(b, np.uint8)
+    return times, reports, lengths

@@ -1,0 +1,107 @@
+"""The native path: a hidraw fd read by the reader thread in ``ext/reader.c``.
+
+>>> import asyncio, socket
+>>> from penwalk.simulate import simulate_walk
+>>> from penwalk.sources import FdSource
+>>> reports = [r for _, r in simulate_walk(path="straight", steps=1, seed=1).events[:40]]
+>>> tablet, ours = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # stands in for hidraw
+>>> async def take():
+...     n = 0
+...     async with FdSource(ours.fileno()) as source:
+...         for report in reports:
+...             tablet.send(report)
+...         tablet.close()                      # the tablet is unplugged
+...         async for batch in source:
+...             n += len(batch)
+...     return n > 0, source.lost
+>>> asyncio.run(take())
+(True, 'device closed (unplugged?)')
+>>> ours.close()
+
+The reader thread stamps each report with CLOCK_MONOTONIC, decodes it in C and publishes
+the samples to the ring without Python; a read error or EOF ends the take as a state
+(``source.lost``), never as an exception on the reader thread.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .. import _native
+from ._tee import CaptureTee
+from .base import RingSource
+
+
+class FdSource(RingSource):
+    """Live reports read from a file descriptor by the native reader thread.
+
+    The fd is a hidraw node on Linux; tests use one end of a SOCK_SEQPACKET socketpair,
+    which keeps report boundaries the same way.
+
+    With ``capture`` (a ``penwalk.capture.CaptureWriter``) every report read is also
+    written to the capture, through a ``CaptureTee`` the reader thread fills.
+
+    Args:
+        fd: the open descriptor (not closed by the source).
+        hidraw: the fd is a real hidraw node (the reader may then issue GET_FEATURE 5 itself).
+        capture: where to write every raw report, or None.
+        service: called with the source on every wake, in the consumer (e.g. to answer
+            the reader's GET_FEATURE 5 requests or redo a lost mode switch).
+    """
+
+    def __init__(self, fd: int, *, hidraw: bool = False, capture: Any = None,
+                 service: Callable[[FdSource], None] | None = None, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.fd = fd
+        self.service = service  # device upkeep on each wake (GET_FEATURE 5 answers, mode switch)
+        self.tee = CaptureTee(capture, self.ring.capacity) if capture is not None else None
+        self.reader = _native.make_reader(fd, self.ring, self.wake_fd, hidraw=hidraw,
+                                          raw_ring=self.tee.ring if self.tee else None)
+
+    @property
+    def first_report_ns(self) -> int | None:
+        """Time of the first report read (the take's t0), once the tee has seen it."""
+        return self.tee.first_report_ns if self.tee else None
+
+    def _on_wake(self) -> None:
+        if self.service is not None:
+            self.service(self)
+        if self.tee is not None:
+            self.tee.drain()
+
+    def _adjust(self, batch: np.ndarray) -> np.ndarray:
+        return self.tee.quantize(batch) if self.tee else batch
+
+    def _start(self) -> None:
+        self.reader.start()
+
+    def _stop(self) -> None:
+        self.reader.stop()
+
+    def stop_reading(self) -> None:
+        """End the take from any thread: stop the reader, then wake the consumer to finish."""
+        self.reader.stop()
+        self.wake()
+
+    request_stop = stop_reading
+
+    def _producer_done(self) -> bool:
+        state = self.reader.state
+        if state == "device_lost" and self.lost is None:
+            err = self.reader.errno
+            self.lost = f"read error: {os.strerror(err)}" if err else "device closed (unplugged?)"
+        return state in ("device_lost", "stopped")
+
+    def stats(self) -> dict[str, Any]:
+        """Reader counters (reads, decode errors by cause) and ring counters."""
+        out = dict(self.reader.stats())
+        out.update(super().stats())
+        return out
+
+    def inject_feature5(self, reply: bytes) -> None:
+        """Hand a GET_FEATURE 5 reply to the reader thread's decoder."""
+        self.reader.inject_feature5(reply)

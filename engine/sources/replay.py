@@ -1,0 +1,145 @@
+"""Capture replay: report arrays from a capture file or from memory, through the same ring and consumer.
+
+>>> import asyncio
+>>> from importlib import resources
+>>> from penwalk.sources import CaptureReplaySource, parse_speed
+>>> demo = resources.files("penwalk.data") / "demo.hid"
+>>> parse_speed("realtime"), parse_speed("max"), parse_speed("2.5")
+(1.0, 0.0, 2.5)
+>>> async def count():
+...     n = 0
+...     async with CaptureReplaySource(demo, speed="max") as source:
+...         async for batch in source:
+...             n += len(batch)
+...     return n, source.reports
+>>> samples, reports = asyncio.run(count())
+>>> samples > 0 and reports > 0
+True
+
+Replay goes through the same ring and consumer as a live tablet, so what is tested on
+captures is what runs on the device.  Live producers never block (a full ring drops and
+counts); replay instead waits for room, since a file can wait and a dropped sample would
+make replays differ.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any, Final
+
+import numpy as np
+
+from .. import _native
+from ..errors import ParameterError
+from .base import _ThreadedFeedSource, events_to_arrays
+
+REPLAY_CHUNK: Final = 4096  # reports decoded per feed call during replay
+
+
+def parse_speed(speed: str | float) -> float:
+    """Replay speed: ``"realtime"`` (1.0), ``"max"`` (0.0 = no pacing) or a positive factor.
+
+    Raises:
+        ParameterError: anything else.
+    """
+    if isinstance(speed, (int, float)):
+        value = float(speed)
+    elif speed == "realtime":
+        value = 1.0
+    elif speed == "max":
+        value = 0.0
+    else:
+        try:
+            value = float(speed)
+        except ValueError:
+            raise ParameterError(f"--speed must be realtime, max or a positive factor, not {speed!r}") from None
+    if value < 0 or not np.isfinite(value):
+        raise ParameterError(f"--speed must be realtime, max or a positive factor, not {speed!r}")
+    return value
+
+
+class ReplaySource(_ThreadedFeedSource):
+    """Replays report arrays (from a capture file or memory) at recorded timing, a factor, or flat out.
+
+    Args:
+        chunks: iterable of ``(times_ns int64[N], reports uint8[N, W], lengths uint16[N])``
+            with times relative to the first report.
+        speed: ``"realtime"``, ``"max"`` or a factor (2.0 = twice as fast).
+    """
+
+    def __init__(self, chunks: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], *, speed: str | float = "max",
+                 **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.speed = parse_speed(speed)
+        self._chunks = chunks
+        self.reports = 0
+        self.first_report_ns: int | None = None  # the take's t0 (a capture's first report)
+
+    def _produce(self) -> None:
+        start = time.monotonic_ns()
+        for times_ns, reports, lengths in self._chunks:
+            if self.first_report_ns is None and len(times_ns):
+                self.first_report_ns = int(times_ns[0])
+            for lo in range(0, len(times_ns), REPLAY_CHUNK):
+                if self._stop_event.is_set():
+                    return
+                hi = min(lo + REPLAY_CHUNK, len(times_ns))
+                t = times_ns[lo:hi]
+                if self.speed > 0:
+                    self._pace(start, t, reports[lo:hi], lengths[lo:hi])
+                else:
+                    self._feed(t, reports[lo:hi], lengths[lo:hi])
+
+    def _pace(self, start_ns: int, t: np.ndarray, reports: np.ndarray, lengths: np.ndarray) -> None:
+        """Feed reports when their (scaled) recorded time has come, in runs that are due together."""
+        i = 0
+        while i < len(t):
+            due = start_ns + int(t[i] / self.speed)
+            delay = due - time.monotonic_ns()
+            if delay > 0 and self._stop_event.wait(delay / 1e9):
+                return
+            now_rel = (time.monotonic_ns() - start_ns) * self.speed
+            j = int(np.searchsorted(t, now_rel, side="right"))
+            j = max(j, i + 1)
+            self._feed(t[i:j], reports[i:j], lengths[i:j])
+            i = j
+
+    def _feed(self, t: np.ndarray, reports: np.ndarray, lengths: np.ndarray) -> None:
+        """Decode and push, waiting for room: a replay never drops."""
+        done = 0
+        while done < len(t):
+            room = self.ring.capacity - self.ring.fill()
+            if room < len(t) - done and room < 2 * REPLAY_CHUNK:
+                # Ring nearly full: the consumer is behind; let it drain (replay may wait).
+                if self._stop_event.wait(0.0005):
+                    return
+                continue
+            n = min(len(t) - done, max(1, room // 2))  # each report yields at most 2 samples
+            _native.feed_reports(self.ring, self.decoder, reports[done : done + n], lengths[done : done + n],
+                                 t[done : done + n], self.wake_fd)
+            done += n
+            self.reports += n
+
+
+class CaptureReplaySource(ReplaySource):
+    """Replays a hid-recorder capture file through the ring (streaming: never loads it whole)."""
+
+    def __init__(self, path: str | os.PathLike[str], *, speed: str | float = "max", **kwargs: Any) -> None:
+        from ..capture import CaptureReader
+
+        self.capture = CaptureReader(path)
+        self.header = self.capture.header
+        super().__init__(self.capture.iter_event_arrays(), speed=speed, **kwargs)
+
+    def _stop(self) -> None:
+        super()._stop()  # the producer thread has ended: nothing reads the file any more
+        self.capture.close()
+
+
+class MemoryReplaySource(ReplaySource):
+    """Replays ``(t_ns, report_bytes)`` pairs held in memory (the simulator's output)."""
+
+    def __init__(self, events: Sequence[tuple[int, bytes]], *, speed: str | float = "max", **kwargs: Any) -> None:
+        super().__init__([events_to_arrays(events)], speed=speed, **kwargs)
