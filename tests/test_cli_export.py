@@ -13,7 +13,6 @@ from penwalk.cli.export import take_stem, write_default_exports
 from penwalk.cli.main import main
 from penwalk.export.keyframes import KeyframeParams, evaluate, synthesize
 from penwalk.export.keyframes_json import read_keyframes
-from penwalk.export.plot import COLOURS, plot_image
 from penwalk.footprints import Footprint, Take, load_take, save_take
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -297,33 +296,3 @@ def test_capture_input_is_segmented_then_exported(tmp_path):
     assert anim.tracks["left_foot"].keys == expected.tracks["left_foot"].keys
     (report,) = validate(tmp_path / "walk.glb")
     assert_clean(report)
-
-
-# --- the plot ---------------------------------------------------------------------------------------
-
-
-def test_plot_shows_arcs_and_paths():
-    steps = [
-        {"foot": "left", "start": 0.0, "end": 0.5, "x": -0.1, "y": 0.0, "heading_deg": 0.0},
-        {"foot": "right", "start": 0.4, "end": 1.0, "x": 0.1, "y": 0.3, "heading_deg": 0.0},
-        {"foot": "left", "start": 0.9, "end": 1.5, "x": -0.1, "y": 0.6, "heading_deg": 0.0},
-    ]
-    img = plot_image(synthesize(steps, KeyframeParams(lift_m=0.08)), size=(600, 500))
-    px = img.load()
-    blue = COLOURS["left_foot"]
-    # Side panel rows 24 .. 190 (0.38 * 500), x from 48 to 576 over t 0 .. 1.5.  The left foot's apex
-    # (t = 0.7, z = lift, drawn at 1 / 1.15 of the panel height) is blue; at mid-stance the blue
-    # curve sits on the floor line, not in the air above it.
-    x_apex = 48 + 0.7 / 1.5 * (576 - 48)
-    y_apex = 190 - (190 - 24) / 1.15
-    near = [px[int(x_apex) + dx, int(y_apex) + dy] for dx in range(-2, 3) for dy in range(-3, 4)]
-    assert blue in near
-    x_stance = int(48 + 0.25 / 1.5 * (576 - 48))
-    column = [px[x_stance, y] for y in range(30, 180)]
-    assert blue not in column
-    assert any(px[x, y] == COLOURS["pelvis"] for x in range(600) for y in range(240, 500))
-
-
-def test_plot_needs_keys():
-    with pytest.raises(ValueError, match="plot: the animation has no keys"):
-        plot_image(synthesize([]))

@@ -1,4 +1,4 @@
-"""A picture of the synthesised keyframes: side view z(t) of both feet, top view of the paths.
+"""A picture of the synthesised keyframes, drawn by matplotlib: feet height over time, paths from above.
 
 >>> import os, tempfile
 >>> from penwalk.export.keyframes import synthesize
@@ -6,16 +6,24 @@
 >>> anim = synthesize([{"foot": "left", "start": 0.0, "end": 0.5, "x": -0.1, "y": 0.0, "heading_deg": 0.0},
 ...                    {"foot": "right", "start": 0.4, "end": 1.0, "x": 0.1, "y": 0.3, "heading_deg": 0.0},
 ...                    {"foot": "left", "start": 0.9, "end": 1.5, "x": -0.1, "y": 0.6, "heading_deg": 0.0}])
->>> path = os.path.join(tempfile.mkdtemp(), "walk.png")
->>> render_plot(anim, path).size
-(960, 720)
+>>> folder = tempfile.mkdtemp()
+>>> render_plot(anim, os.path.join(folder, "walk.png"))
+'png'
+>>> render_plot(anim, os.path.join(folder, "walk.svg")), render_plot(anim, os.path.join(folder, "walk.pdf"))
+('svg', 'pdf')
 
-For humans (the README shows one): the upper panel plots each foot's height over
-time, so the arcs between footprints and the still stances are visible; the lower
-panel is the floor seen from above (world X right, Y up the page), with each foot's
-path, a tick for the heading at every footprint, and the pelvis path in grey.  The
-curves are sampled from ``keyframes.evaluate``, so the picture shows exactly what
-the exporters write.  Needs Pillow (imported when called).
+For humans (the README shows one): the upper panel plots each foot's height over time
+(seconds against metres), so the arcs between footprints and the still stances show; the
+lower panel is the floor seen from above (world X right, Y forward up the page, equal
+scale, ticks in metres and a one-metre scale bar), with each foot's path, a marker and a
+heading tick at every key (the toes' direction), and the pelvis path in grey.  The feet
+have the window's colours (``penwalk.view.palette``), so a picture and a screenshot read
+alike.  Full-frame takes carry a key per frame: their markers are thinned to at most
+``MAX_MARKERS`` per foot, the curves are not.  The curves are sampled from
+``keyframes.evaluate``, so the picture shows exactly what the exporters write.
+
+The format follows the file's extension (``.png``, ``.svg``, ``.pdf``); matplotlib draws
+on its Agg canvas without pyplot, so no display and no global figure state are involved.
 """
 
 from __future__ import annotations
@@ -24,108 +32,145 @@ import math
 import os
 from typing import Any, Final
 
+import numpy as np
+
+from ..errors import ParameterError
+from ..view.palette import LEFT, RIGHT
 from .keyframes import Animation, evaluate
 
-COLOURS: Final = {"left_foot": (40, 110, 220), "right_foot": (220, 60, 50), "pelvis": (130, 130, 130)}
-BACKGROUND: Final = (255, 255, 255)
-AXIS: Final = (60, 60, 60)
-GRID: Final = (225, 225, 225)
-_MARGIN: Final = 48
-MAX_SAMPLES: Final = 20000  # per curve
+
+def _rgb(colour: tuple[int, ...]) -> tuple[int, int, int]:
+    return (colour[0], colour[1], colour[2])
 
 
-def plot_image(anim: Animation, size: tuple[int, int] = (960, 720), samples_per_s: float = 200.0) -> Any:
-    """The plot as a Pillow ``Image`` (RGB).
+COLOURS: Final = {"left_foot": _rgb(LEFT), "right_foot": _rgb(RIGHT), "pelvis": (130, 130, 130)}
+"""Track name -> RGB 0-255: the window's foot colours, grey for the pelvis."""
+LABELS: Final = {"left_foot": "left foot", "right_foot": "right foot", "pelvis": "pelvis"}
+FORMATS: Final = ("png", "svg", "pdf")
+"""The picture formats, by file extension."""
+MAX_SAMPLES: Final = 20000
+"""Samples per curve at most: more than the pixels of a long take would only cost time."""
+MAX_MARKERS: Final = 400
+"""Key markers per foot at most (full-frame takes have a key per frame)."""
+DPI: Final = 100
 
-    Args:
-        anim: the synthesised keyframes (at least one key).
-        size: width and height in pixels.
-        samples_per_s: curve sampling density.
+
+def plot_format(path: str | os.PathLike[str]) -> str:
+    """The picture format a plot path asks for (its extension).
+
+    >>> plot_format("take.SVG")
+    'svg'
+
+    Raises:
+        ParameterError: not one of ``FORMATS``.
+    """
+    ext = os.path.splitext(os.fspath(path))[1].lower().lstrip(".")
+    if ext not in FORMATS:
+        raise ParameterError(
+            f"--plot {os.fspath(path)!r}: unknown picture format {ext or '(none)'!r}",
+            hint="name the plot file .png, .svg or .pdf",
+        )
+    return ext
+
+
+def _mpl(colour: tuple[int, int, int]) -> tuple[float, float, float]:
+    return (colour[0] / 255, colour[1] / 255, colour[2] / 255)
+
+
+def plot_figure(anim: Animation, size: tuple[int, int] = (960, 720), samples_per_s: float = 200.0) -> Any:
+    """The plot as a matplotlib ``Figure`` on an Agg canvas (``size`` in pixels at ``DPI``).
+
+    The figure's axes are ``figure.axes[0]`` (height over time) and ``figure.axes[1]``
+    (the floor from above); their ``transData`` maps data to pixels, which the tests use.
 
     Raises:
         ValueError: the animation has no keys.
     """
-    from PIL import Image, ImageDraw
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     feet = [n for n in ("left_foot", "right_foot") if anim.tracks[n].keys]
     if not feet:
         raise ValueError("plot: the animation has no keys")
-    width, height = size
-    img = Image.new("RGB", size, BACKGROUND)
-    draw = ImageDraw.Draw(img)
     t0, t1 = anim.start_s, anim.end_s
     t1 = t1 if t1 > t0 else t0 + 1.0
-    # Far more samples than pixels on long takes would only cost time.
     n = max(2, min(int((t1 - t0) * samples_per_s), MAX_SAMPLES))
-    times = [t0 + (t1 - t0) * i / n for i in range(n + 1)]
-    curves = {name: [evaluate(anim.tracks[name], t) for t in times] for name in anim.tracks if anim.tracks[name].keys}
+    times = np.linspace(t0, t1, n + 1)
+    curves = {
+        name: np.array([evaluate(track, float(t)) for t in times])
+        for name, track in anim.tracks.items()
+        if track.keys
+    }
 
-    # Upper panel: z(t) of the feet.
-    side = (_MARGIN, _MARGIN // 2, width - _MARGIN // 2, int(height * 0.38))
-    z_top = max(max(p[2] for p in curves[name]) for name in feet)
-    z_top = z_top * 1.15 if z_top > 0 else 0.1
-    _frame(draw, side, "foot height z (m) over time (s)")
+    fig = Figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    side, top = fig.subplots(2, 1, height_ratios=[1, 1.7])
 
-    def side_xy(t: float, z: float) -> tuple[float, float]:
-        x0, y0, x1, y1 = side
-        return (x0 + (t - t0) / (t1 - t0) * (x1 - x0), y1 - z / z_top * (y1 - y0))
-
-    draw.text((side[0] - 40, side[1]), f"{z_top:.2f}", fill=AXIS)
-    draw.text((side[0] - 40, side[3] - 10), "0", fill=AXIS)
-    draw.text((side[0], side[3] + 4), f"{t0:.1f}", fill=AXIS)
-    draw.text((side[2] - 30, side[3] + 4), f"{t1:.1f}", fill=AXIS)
     for name in feet:
-        draw.line([side_xy(t, p[2]) for t, p in zip(times, curves[name], strict=True)], fill=COLOURS[name], width=2)
+        side.plot(times, curves[name][:, 2], color=_mpl(COLOURS[name]), lw=1.8, label=LABELS[name])
+    z_top = max(float(curves[name][:, 2].max()) for name in feet)
+    side.set_ylim(0.0, z_top * 1.15 if z_top > 0 else 0.1)
+    side.set_xlim(t0, t1)
+    side.set_xlabel("time (s)")
+    side.set_ylabel("foot height z (m)")
+    side.set_title("feet height over time", fontsize="medium")
+    side.grid(True, color="0.88")
+    side.legend(loc="upper right", fontsize="small")
 
-    # Lower panel: the floor from above, equal scale on both axes.
-    top = (_MARGIN, int(height * 0.38) + _MARGIN, width - _MARGIN // 2, height - _MARGIN // 2)
-    _frame(draw, top, "paths seen from above (world X right, Y forward)")
-    points = [p for c in curves.values() for p in c]
-    xs, ys = [p[0] for p in points], [p[1] for p in points]
-    span = max(max(xs) - min(xs), max(ys) - min(ys), 0.1) * 1.1
-    cx, cy = (max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2
-    box_w, box_h = top[2] - top[0], top[3] - top[1]
-    k = min(box_w, box_h) / span
-    mid_x, mid_y = (top[0] + top[2]) / 2, (top[1] + top[3]) / 2
-
-    def top_xy(x: float, y: float) -> tuple[float, float]:
-        return (mid_x + (x - cx) * k, mid_y - (y - cy) * k)
-
-    for name in ("pelvis", *feet):
-        if name in curves:
-            draw.line([top_xy(p[0], p[1]) for p in curves[name]], fill=COLOURS[name], width=2)
+    if "pelvis" in curves:
+        top.plot(curves["pelvis"][:, 0], curves["pelvis"][:, 1], color=_mpl(COLOURS["pelvis"]), lw=1.4,
+                 label=LABELS["pelvis"])
     for name in feet:
-        for key in anim.tracks[name].keys:
-            x, y, _z = key.position
-            h = math.radians(key.heading_deg)
-            px, py = top_xy(x, y)
-            draw.ellipse((px - 4, py - 4, px + 4, py + 4), outline=COLOURS[name], width=2)
-            # Heading 0 = toes along +Y (up the page), counterclockwise positive.
-            draw.line((px, py, px - 14 * math.sin(h), py - 14 * math.cos(h)), fill=COLOURS[name], width=2)
-    draw.text((top[0] + 6, top[3] - 16), "left foot", fill=COLOURS["left_foot"])
-    draw.text((top[0] + 80, top[3] - 16), "right foot", fill=COLOURS["right_foot"])
-    draw.text((top[0] + 160, top[3] - 16), "pelvis", fill=COLOURS["pelvis"])
-    return img
+        colour = _mpl(COLOURS[name])
+        top.plot(curves[name][:, 0], curves[name][:, 1], color=colour, lw=1.4, label=LABELS[name])
+        keys = anim.tracks[name].keys
+        step = max(1, math.ceil(len(keys) / MAX_MARKERS))
+        shown = keys[::step]
+        kx = np.array([k.position[0] for k in shown])
+        ky = np.array([k.position[1] for k in shown])
+        heading = np.radians([k.heading_deg for k in shown])
+        top.scatter(kx, ky, s=18, facecolors="none", edgecolors=[colour], linewidths=1.2)
+        # Heading 0 = toes along +Y (up the page), counterclockwise positive: direction (-sin h, cos h).
+        top.quiver(kx, ky, -np.sin(heading), np.cos(heading), color=[colour], angles="xy",
+                   scale_units="width", scale=40, width=0.003)
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("world X (m)")
+    top.set_ylabel("world Y (m)")
+    top.set_title("paths seen from above (X right, Y forward)", fontsize="medium")
+    top.grid(True, color="0.88")
+    top.legend(loc="upper right", fontsize="small")
+    top.add_artist(AnchoredSizeBar(top.transData, 1.0, "1 m", "lower left", pad=0.4, frameon=False,
+                                   size_vertical=0.01))
+    return fig
 
 
-def _frame(draw: Any, box: tuple[int, int, int, int], title: str) -> None:
-    x0, y0, x1, y1 = box
-    for i in range(1, 4):
-        y = y0 + (y1 - y0) * i / 4
-        draw.line((x0, y, x1, y), fill=GRID)
-    draw.rectangle(box, outline=AXIS)
-    draw.text((x0 + 6, y0 + 4), title, fill=AXIS)
-
-
-def render_plot(anim: Animation, path: str | os.PathLike[str], size: tuple[int, int] = (960, 720)) -> Any:
-    """Write the plot as a PNG (atomically) and return the image.
+def plot_image(anim: Animation, size: tuple[int, int] = (960, 720), samples_per_s: float = 200.0) -> np.ndarray:
+    """The plot rendered to pixels: an RGB ``uint8`` array of shape (height, width, 3).
 
     Raises:
         ValueError: the animation has no keys.
     """
+    fig = plot_figure(anim, size, samples_per_s)
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+
+
+def render_plot(anim: Animation, path: str | os.PathLike[str], size: tuple[int, int] = (960, 720)) -> str:
+    """Write the plot (PNG, SVG or PDF by extension) atomically; returns the format.
+
+    Raises:
+        ParameterError: the extension is not a picture format penwalk writes.
+        ValueError: the animation has no keys.
+    """
+    import matplotlib
+
     from ..fileio import atomic_open
 
-    img = plot_image(anim, size)
-    with atomic_open(path, "wb") as f:
-        img.save(f, format="PNG")
-    return img
+    fmt = plot_format(path)
+    fig = plot_figure(anim, size)
+    # SVG and PDF otherwise carry the creation date and random ids: the same take gives the same bytes.
+    metadata = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})
+    with matplotlib.rc_context({"svg.hashsalt": "penwalk"}), atomic_open(path, "wb") as f:
+        fig.savefig(f, format=fmt, metadata=metadata)
+    return fmt
