@@ -1,0 +1,124 @@
+"""Benchmark: the segmenter alone, samples/s by batch size, both of its routes side by side.
+
+>>> from penwalk.benchmarks.segment import synthetic_walk, segment_seconds
+>>> samples = synthetic_walk(2000)
+>>> seconds, footprints = segment_seconds(samples, 4096)
+>>> footprints > 5
+True
+
+Two inputs: a dense synthetic two-pen walk built with NumPy (interleaved records as on
+the wire, 0.6 s contacts, tilt noise, a slide every tenth step: about 70 samples per
+footprint, the hard case), and a realistic one, the simulator's tour walk decoded
+(about 115 samples per footprint).  Decoding is not timed: the figures measure the
+segmenter alone (best of three).  Batch 65536 is what a replay at max speed feeds;
+batches of 1-2 are what the live consumer sees at 200 reports/s.  Batches of up to
+``penwalk.segment._ONE_BY_ONE`` records go record by record, larger ones through the
+vectorised route: the rows either side of that limit show the two routes on the same
+input, so a regression of either shows here.  Run: ``python -m penwalk.benchmarks.segment``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Final
+
+import numpy as np
+
+from .._dtypes import SAMPLE_DTYPE, Kind, ToolClass
+
+SERIALS: Final = (0x1111_0001, 0x2222_0002)
+BATCHES: Final = (65536, 4096, 256, 64, 32, 16, 2, 1)
+SMALL_BATCH_SAMPLES: Final = 40_000  # batches of a few records are slow to feed: fewer samples for them
+
+
+def synthetic_walk(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` interleaved records of two pens stepping (100 records per step cycle per pen)."""
+    rng = np.random.default_rng(seed)
+    out = np.zeros(n, SAMPLE_DTYPE)
+    i = np.arange(n)
+    pen = i % 2
+    k = i // 2  # record number of that pen
+    phase = (k + 50 * pen) % 100  # the pens alternate: one steps while the other swings
+    step = (k + 50 * pen) // 100
+    contact = phase < 60
+    out["t_ns"] = np.maximum.accumulate(i * 5_000_000 + rng.integers(0, 200_000, n))
+    out["serial"] = np.take(SERIALS, pen)
+    out["tool_id"] = 0x852
+    out["tool_class"] = ToolClass.PEN
+    out["kind"] = Kind.PEN
+    out["channel"] = pen
+    out["proximity"] = 1
+    x = 14000 + 2000 * pen + rng.integers(-30, 30, n)
+    y = 20000 - (step * 700) % 16000 + rng.integers(-30, 30, n)
+    sliding = contact & (step % 10 == 9)
+    y = np.where(sliding, y - phase * 40, y)  # 24 mm over the contact: several slide pieces
+    out["x"], out["y"] = x, y
+    out["pressure"] = np.where(contact, 400 + rng.integers(-50, 50, n), 0)
+    out["tilt_x"] = rng.integers(-4, 5, n)
+    out["tilt_y"] = -30 + rng.integers(-4, 5, n)  # pen tops lean toward the top edge (toes forward)
+    out["distance"] = np.where(contact, 0, 8)
+    enters = np.zeros(2, SAMPLE_DTYPE)
+    enters["serial"], enters["channel"], enters["kind"] = SERIALS, (0, 1), Kind.ENTER
+    enters["tool_id"], enters["tool_class"] = 0x852, ToolClass.PEN
+    return np.concatenate([enters, out])
+
+
+def simulated_walk(steps: int) -> np.ndarray:
+    """A realistic walk: the simulator's tour path, decoded by the engine's decoder."""
+    from .._native import make_decoder
+    from ..simulate import simulate_walk
+
+    walk = simulate_walk(path="tour", steps=steps, seed=1)
+    return make_decoder().decode_many([r for _, r in walk.events], [t for t, _ in walk.events])
+
+
+def segment_seconds(samples: np.ndarray, batch: int) -> tuple[float, int]:
+    """Seconds to segment ``samples`` fed in batches of ``batch``, and the footprint count."""
+    from ..footprints import Take
+    from ..segment import Segmenter, SegmenterParams
+
+    seg = Segmenter(Take.new("XD-0912-U"), SegmenterParams(), t0_ns=0)
+    t = time.perf_counter()
+    for a in range(0, len(samples), batch):
+        seg.feed(samples[a : a + batch])
+    seg.finish(int(samples["t_ns"][-1]))
+    return time.perf_counter() - t, len(seg.take.footprints)
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Segment both inputs at every batch size; the result dict (rows and ``rates``)."""
+    from ..segment import _ONE_BY_ONE
+
+    inputs = (("synthetic", synthetic_walk(100_000 if quick else 400_000)),
+              ("simulated", simulated_walk(300 if quick else 2000)))
+    batches = (65536, 64, 32, 1) if quick else BATCHES
+    repeats = 1 if quick else 3
+    rows: list[list[Any]] = []
+    rates: dict[str, dict[int, float]] = {}
+    for name, samples in inputs:
+        for batch in batches:
+            n = len(samples) if batch >= 16 else min(len(samples), SMALL_BATCH_SAMPLES)
+            secs, footprints = min(segment_seconds(samples[:n], batch) for _ in range(repeats))
+            route = "record by record" if batch <= _ONE_BY_ONE else "vectorised"
+            rates.setdefault(name, {})[batch] = n / secs
+            rows.append([name, batch, route, n, secs, n / secs, footprints])
+    return {
+        "title": "Segmenter alone: samples/s by batch size (batches <= "
+                 f"{_ONE_BY_ONE} go record by record, larger ones vectorised)",
+        "columns": ["input", "batch", "route", "samples", "seconds", "samples/s", "footprints"],
+        "rows": rows,
+        "rates": {name: {str(b): r for b, r in by.items()} for name, by in rates.items()},
+        "notes": [f"best of {repeats}; decoding not timed; the same footprints whatever the batch size "
+                  "(tests/test_segment.py holds the routes batch-invariant)"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m penwalk.benchmarks.segment [--quick]``."""
+    from . import command_line
+
+    return command_line(run, __doc__.splitlines()[0], "smaller inputs, four batch sizes, one repeat", argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
