@@ -23,8 +23,10 @@ entry point).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import importlib.util
+import io
 import sys
 from collections.abc import Callable, Iterable
 from typing import Any, Final
@@ -93,6 +95,45 @@ def select(names: Iterable[str] | None = None) -> list[str]:
     if unknown:
         raise ValueError(f"unknown benchmark {', '.join(unknown)}; known: {', '.join(sorted(known))}")
     return [m for m in present if short_name(m) in wanted]
+
+
+def render(module: Any, result: dict[str, Any]) -> str:
+    """The text table of one benchmark's result (its ``columns``/``rows``, or its own ``print_table``)."""
+    if "columns" in result and "rows" in result:
+        return format_result(result)
+    if hasattr(module, "print_table"):
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            module.print_table(result)
+        return buf.getvalue().rstrip("\n")
+    return "\n".join([result.get("name", "benchmark")] + [f"  {k}: {v}" for k, v in result.items()])
+
+
+def machine_facts() -> dict[str, Any]:
+    """What the figures were measured on: date, processor, cores, memory, Python, NumPy, the extension."""
+    import datetime
+    import os
+    import platform
+
+    import numpy as np
+
+    cpu = platform.processor() or platform.machine()
+    with contextlib.suppress(OSError):
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    memory_gib = None
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        memory_gib = round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1)
+    return {
+        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "memory_gib": memory_gib,
+        "system": f"{platform.system()} {platform.release()}",
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "native_extension": native_extension() is not None,
+    }
 
 
 def run_one(module: str, quick: bool) -> tuple[Any, dict[str, Any]]:

@@ -21,7 +21,6 @@ import traceback
 from typing import Any
 
 from .. import benchmarks
-from ..benchmarks.table import format_result
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,17 +39,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     except ImportError:  # the device bench is optional
         return
     add_device_arguments(parser)
-
-
-def _table(module: Any, result: dict[str, Any]) -> str:
-    if "columns" in result and "rows" in result:
-        return format_result(result)
-    if hasattr(module, "print_table"):
-        buf = __import__("io").StringIO()
-        with contextlib.redirect_stdout(buf):
-            module.print_table(result)
-        return buf.getvalue().rstrip("\n")
-    return "\n".join([result.get("name", "benchmark")] + [f"  {k}: {v}" for k, v in result.items()])
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,8 +71,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"penwalk bench: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
         results[name] = result
         if not args.json:
-            print(_table(mod, result) + "\n", flush=True)
+            print(benchmarks.render(mod, result) + "\n", flush=True)
     if args.json:
+        # Where and when: tools/bench_readme.py puts this beside the README's figures.
+        results = {"machine": benchmarks.machine_facts(), **results}
         json.dump(results, sys.stdout, indent=2, default=str)
         sys.stdout.write("\n")
     return 1 if failed else 0
