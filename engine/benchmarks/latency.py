@@ -21,7 +21,10 @@ write -> awake latency is the floor the machine's scheduler sets for one wake (t
 live path has two: the reader thread, then the event loop).  A control wake later than
 ``STALL_MS`` marks a stall of the machine itself (on this 2-core VM, steal time); the
 table shows the footprint-event percentiles of all events, how many overlapped such a
-stall, and the percentiles of the others, side by side (nothing is dropped).
+stall, and the percentiles of the others, side by side (nothing is dropped).  The headline
+columns are the differences Δp50 and Δp99: penwalk's latency minus the control's in the same
+run, checked against the targets of ``DELTA_P99_TARGET_MS`` (issue 13: 0.5 ms headless, one
+60 Hz frame with the window).
 
 Per report, the time is split into stages (``_stages``): write -> reader stamp (kernel
 and the reader thread's wake), stamp -> consumer wake (eventfd, event loop), wake ->
@@ -55,7 +58,7 @@ from .. import encode
 from ..pipeline import TakeConfig, TakeSession, run_beside_window, run_take
 from ..sources import CaptureReplaySource, FdSource
 from ..tablets import tablet_by_model
-from .table import format_table
+from .table import format_table, targets_note
 
 SERIALS = (0x1A2B3C4D, 0x5E6F7081)
 PEN_ID = 0x852
@@ -81,6 +84,8 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
     return out[:n_reports]
 
 
+# Issue 13: penwalk's own share of the p99 (event minus control): 0.5 ms headless, one 60 Hz frame with the window.
+DELTA_P99_TARGET_MS = {"headless": 0.5, "window": 1000.0 / 60.0}
 STALL_MS = 1.0  # a control wake this late means the machine itself stalled (its p50 is ~0.05-0.1 ms)
 
 
@@ -405,12 +410,21 @@ def run(quick: bool = False) -> dict[str, Any]:
             runs.append(measure_latency(n, rate, window=window))
     replay = measure_replay(120.0 if quick else 1800.0)
     rows = []
+    targets: dict[str, bool] = {}
     for r in runs:
         ev, ctl, clean = r["footprint_event"], r["control"], r["footprint_event_outside_stalls"]
+        # The headline: penwalk's own share, the event's latency minus the control process's in the
+        # same run (the VM's scheduling floor, which no code of ours can lower).
+        r["delta_p50_ms"] = ev["p50_ms"] - ctl["p50_ms"]
+        r["delta_p99_ms"] = ev["p99_ms"] - ctl["p99_ms"]
+        limit = DELTA_P99_TARGET_MS["window" if r["window"] else "headless"]
+        targets[f"{_label(r).replace(' ', '')} dp99<={limit:.3g}ms"] = r["delta_p99_ms"] <= limit
         rows.append(
             [
                 _label(r),
                 ev["n"],
+                r["delta_p50_ms"],
+                r["delta_p99_ms"],
                 ev["p50_ms"],
                 ev["p99_ms"],
                 ev["max_ms"],
@@ -438,6 +452,8 @@ def run(quick: bool = False) -> dict[str, Any]:
         "columns": [
             "rate",
             "events",
+            "Δp50",
+            "Δp99",
             "p50",
             "p99",
             "max",
@@ -452,6 +468,8 @@ def run(quick: bool = False) -> dict[str, Any]:
         ],
         "rows": rows,
         "notes": [
+            "Δ = penwalk minus the control process in the same run (the headline: the VM's own floor "
+            "taken out); " + targets_note(targets),
             f"control: a process woken by the same writer at the same instants, running no penwalk code; "
             f"a stall = a control wake later than {STALL_MS:g} ms; 'in stalls' = events whose interval overlaps "
             f"one; 'outside' = the percentiles of the other events",
@@ -467,6 +485,7 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline",
         ],
         "latency": runs,
+        "targets": targets,
         "replay": replay,
     }
 
