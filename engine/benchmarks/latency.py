@@ -86,6 +86,7 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
 
 # Issue 13: penwalk's own share of the p99 (event minus control): 0.5 ms headless, one 60 Hz frame with the window.
 DELTA_P99_TARGET_MS = {"headless": 0.5, "window": 1000.0 / 60.0}
+IDLE_CORE_SHARE_TARGET = 0.01  # issue 13: the idle engine (no pen in proximity) uses at most 1 % of a core
 STALL_MS = 1.0  # a control wake this late means the machine itself stalled (its p50 is ~0.05-0.1 ms)
 
 
@@ -377,6 +378,36 @@ def measure_latency(n_reports: int, rate_hz: float, *, window: bool = False) -> 
                              lambda session: PenwalkWindow(session, headless=True))
 
 
+async def _idle(seconds: float) -> dict[str, Any]:
+    idle_s = seconds
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    session = TakeSession(tablet_by_model("XD-0912-U"), TakeConfig(), device="socketpair", live=True)
+    source = FdSource(ours.fileno())
+    try:
+        async with source:
+            consumer = asyncio.create_task(session.consume(source))
+            wall0, cpu0 = time.monotonic(), time.process_time()
+            await asyncio.sleep(idle_s)  # the measurement itself: the engine left alone for idle_s
+            cpu = time.process_time() - cpu0
+            wall = time.monotonic() - wall0
+            source.request_stop()
+            await consumer
+    finally:
+        ours.close()
+        theirs.close()
+    return {"seconds": wall, "cpu_s": cpu, "core_share": cpu / wall}
+
+
+def measure_idle(seconds: float) -> dict[str, Any]:
+    """CPU of the whole process (reader thread and event loop) while the tablet sends nothing.
+
+    The engine has nothing to do with no pen in proximity: the reader waits in ``poll()``
+    and the loop in ``epoll``, so any CPU here is a polling timer or a busy wait (issue 13:
+    at most 1 % of a core).
+    """
+    return asyncio.run(_idle(seconds))
+
+
 def measure_replay(seconds: float) -> dict[str, Any]:
     """Whole-pipeline replay throughput of a simulated capture lasting about ``seconds``."""
     from ..simulate import simulate_walk
@@ -409,6 +440,8 @@ def run(quick: bool = False) -> dict[str, Any]:
                 continue
             runs.append(measure_latency(n, rate, window=window))
     replay = measure_replay(120.0 if quick else 1800.0)
+    idle = measure_idle(1.0 if quick else 5.0)
+    targets_idle = {"idle<=1%core": idle["core_share"] <= IDLE_CORE_SHARE_TARGET}
     rows = []
     targets: dict[str, bool] = {}
     for r in runs:
@@ -483,7 +516,10 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
             f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline",
+            f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
+            f"{idle['core_share']:.2%} of a core; " + targets_note(targets_idle),
         ],
+        "idle": idle,
         "latency": runs,
         "targets": targets,
         "replay": replay,
