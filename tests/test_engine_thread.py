@@ -6,9 +6,10 @@ import threading
 from PIL import Image
 
 from penwalk.footprints import load_take
-from penwalk.pipeline import TakeConfig, TakeSession, run_take, run_take_beside_window
+from penwalk.pipeline import TakeConfig, TakeSession, run_take
 from penwalk.simulate import simulate_walk
 from penwalk.sources import MemoryReplaySource
+from penwalk.view.beside import run_take_beside_window
 from penwalk.view.window import PenwalkWindow
 
 

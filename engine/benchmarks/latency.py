@@ -55,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from .. import encode
-from ..pipeline import TakeConfig, TakeSession, run_beside_window, run_take
+from ..pipeline import TakeConfig, TakeSession, run_take
 from ..sources import CaptureReplaySource, FdSource
 from ..tablets import tablet_by_model
 from .table import format_table, targets_note
@@ -372,6 +372,7 @@ def measure_latency(n_reports: int, rate_hz: float, *, window: bool = False) -> 
     """
     if not window:
         return asyncio.run(_measure(n_reports, rate_hz))
+    from ..view.beside import run_beside_window
     from ..view.window import PenwalkWindow
 
     return run_beside_window(lambda announce: _measure(n_reports, rate_hz, announce),

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..pipeline import TakeConfig, TakeSession, run_take, run_take_beside_window
+from ..pipeline import TakeConfig, TakeSession, run_take
 from ..tablets import TabletSpec
 from ._takeopts import display_available
 
@@ -30,6 +30,7 @@ def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: An
               file=sys.stderr)
     try:
         if windowed:
+            from ..view.beside import run_take_beside_window
             from ..view.window import PenwalkWindow
 
             run_take_beside_window(source, spec, config, session=session,

@@ -17,7 +17,7 @@ For humans (the README shows one): the upper panel plots each foot's height over
 lower panel is the floor seen from above (world X right, Y forward up the page, equal
 scale, ticks in metres and a one-metre scale bar), with each foot's path, a marker and a
 heading tick at every key (the toes' direction), and the pelvis path in grey.  The feet
-have the window's colours (``penwalk.view.palette``), so a picture and a screenshot read
+have the window's colours (``penwalk.colours``), so a picture and a screenshot read
 alike.  Full-frame takes carry a key per frame: their markers are thinned to at most
 ``MAX_MARKERS`` per foot, the curves are not.  The curves are sampled from
 ``keyframes.evaluate``, so the picture shows exactly what the exporters write.
@@ -34,8 +34,8 @@ from typing import Any, Final
 
 import numpy as np
 
+from ..colours import FOOT_RGBA
 from ..errors import ParameterError
-from ..view.palette import LEFT, RIGHT
 from .keyframes import Animation, evaluate
 
 
@@ -43,7 +43,11 @@ def _rgb(colour: tuple[int, ...]) -> tuple[int, int, int]:
     return (colour[0], colour[1], colour[2])
 
 
-COLOURS: Final = {"left_foot": _rgb(LEFT), "right_foot": _rgb(RIGHT), "pelvis": (130, 130, 130)}
+COLOURS: Final = {
+    "left_foot": _rgb(FOOT_RGBA["left"]),
+    "right_foot": _rgb(FOOT_RGBA["right"]),
+    "pelvis": (130, 130, 130),
+}
 """Track name -> RGB 0-255: the window's foot colours, grey for the pelvis."""
 LABELS: Final = {"left_foot": "left foot", "right_foot": "right foot", "pelvis": "pelvis"}
 FORMATS: Final = ("png", "svg", "pdf")

@@ -6,19 +6,18 @@
 >>> foot_color(None)                 # a pen not yet bound to a foot
 (150, 150, 150, 255)
 
-Left is blue and right is orange: two hues that stay apart for the common red-green
-colour-vision deficiencies, and neither is the warning red.
+The feet's colours come from ``penwalk.colours`` (shared with the plot and the browser page).
 """
 
 from __future__ import annotations
 
 from typing import Final
 
-Color = tuple[int, int, int, int]
+from ..colours import FOOT_RGBA, Color
 
-LEFT: Final[Color] = (40, 110, 230, 255)
+LEFT: Final[Color] = FOOT_RGBA["left"]
 """Left foot: footprints, live pen marker, timeline bars."""
-RIGHT: Final[Color] = (240, 140, 20, 255)
+RIGHT: Final[Color] = FOOT_RGBA["right"]
 """Right foot."""
 UNBOUND: Final[Color] = (150, 150, 150, 255)
 """A pen not yet bound to a foot (SPEC section 3, "Left / right")."""
