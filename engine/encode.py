@@ -139,7 +139,7 @@ def pen(
         y: 0..65535 counts.
         pressure: 0..1023.
         tilt_x: -64..63, + = pen top leans right.
-        tilt_y: -64..63, + = pen top leans toward the top edge.
+        tilt_y: -64..63, + = pen top leans toward the bottom edge, the user (kernel ABS_TILT_Y).
         distance: 0..31, larger = farther.
         proximity: the "ready" bit 6.
         lower: side switch 1 (BTN_STYLUS).

@@ -87,6 +87,7 @@ from .export import keyframes as kf
 from .footprints import Footprint, Take
 from .fullframe_calib import HeightCalibration
 from .fullframe_samples import SampleTable
+from .heading import direction_heading_deg
 
 DEFAULT_FPS: Final = 60.0
 FULLFRAME_SUFFIXES: Final = (".fullframe.glb", ".fullframe.keyframes.json")
@@ -194,7 +195,7 @@ def _hermite(
 
 def _tilt_heading_deg(sx: np.ndarray, sy: np.ndarray, backward: bool) -> np.ndarray:
     """Heading of summed unit tilt vectors, NaN where they cancel (``heading.heading_of_resultant``)."""
-    h = np.degrees(np.arctan2(-sx, sy)) + (180.0 if backward else 0.0)
+    h = direction_heading_deg(sx, sy) + (180.0 if backward else 0.0)
     return np.where(np.hypot(sx, sy) > 1e-9, h, np.nan)
 
 
@@ -386,7 +387,7 @@ def _headings(
         rot = data["kind"] == Kind.ROTATION
         ts = ts[rot]
         h = np.radians(ROTATION_SIGN * data["rotation"][rot] * (360.0 / ROTATION_UNITS_PER_TURN))
-        ux, uy, backward = -np.sin(h), np.cos(h), False
+        ux, uy, backward = -np.sin(h), -np.cos(h), False  # heading_vector(h): direction_heading_deg gives h back
     else:
         ux, uy = unit_tilt(data["tilt_x"], data["tilt_y"], min_tilt)
     half = params.heading_window_s

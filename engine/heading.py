@@ -2,11 +2,11 @@
 
 >>> import numpy as np
 >>> from penwalk.heading import tilt_heading, travel_heading
->>> tilt_heading(np.array([0, 0]), np.array([30, 30]))     # pen top leans toward the top edge
+>>> tilt_heading(np.array([0, 0]), np.array([-30, -30]))   # pen top leans toward the top edge
 0.0
->>> tilt_heading(np.array([-30]), np.array([0]))           # leans left: toes point left, CCW +90
-90.0
->>> round(tilt_heading(np.array([10, 10]), np.array([-30, -30]), backward=True), 6)
+>>> tilt_heading(np.array([30]), np.array([0]))            # leans right: toes point right, CW -90
+-90.0
+>>> round(tilt_heading(np.array([10, 10]), np.array([30, 30]), backward=True), 6)
 18.434949
 >>> tilt_heading(np.array([3, -2]), np.array([4, 1]), min_tilt=10) is None   # too upright
 True
@@ -15,11 +15,27 @@ True
 
 Conventions (SPEC section 3, PROTOCOL.md 4.4): tablet x grows to the right and y
 toward the user; heading 0 = toes toward the tablet's top edge (-y), positive
-counterclockwise seen from above, so heading 90 points to -x.  ``tilt_x`` > 0 means
-the top of the pen leans right (+x) and ``tilt_y`` > 0 that it leans forwards
-(toward the top edge, -y).  A tilt vector (tx, ty) therefore points along tablet
-(tx, -ty), whose heading is ``atan2(-tx, ty)``; a travel vector (dx, dy) in tablet
-millimetres has heading ``atan2(-dx, -dy)``.
+counterclockwise seen from above, so heading 90 points to -x.
+
+Tilt sign: ``tilt_x`` > 0 means the top of the pen leans right (+x) and ``tilt_y`` > 0
+that it leans toward the tablet's *bottom* edge, toward the user (+y).  Two
+independent public sources agree:
+
+* the Linux kernel's ``drivers/hid/wacom_wac.c`` (``wacom_intuos_general``, general
+  pen packet) reports ``(((data[7] << 1) & 0x7e) | (data[8] >> 7)) - 64`` and
+  ``(data[8] & 0x7f) - 64`` unchanged as ``ABS_TILT_X`` / ``ABS_TILT_Y``, and
+  libinput's documentation (Tablet support, "Special axes on tablet tools", and
+  ``libinput_event_tablet_tool_get_tilt_y``) states that the tilt is positive when
+  the tool's top tilts toward the logical bottom/right of the tablet;
+* the W3C Pointer Events specification defines ``tiltY`` as positive for a tilt
+  toward the user and ``tiltX`` as positive for a tilt to the right (Apple's
+  ``NSEvent.tilt`` uses the same sense).
+
+So a pen whose top leans toward the top edge reports ``tilt_y`` < 0.  A tilt vector
+(tx, ty) points along tablet (tx, ty), like a travel vector (dx, dy) in tablet
+millimetres: both have the heading ``atan2(-x, -y)`` (:func:`direction_heading_deg`,
+the one place this rule lives).  tests/test_heading_convention.py pins it with
+hand-built reports, independently of the simulator.
 
 Every result is folded into (-180, 180] degrees and is a plain ``float``.
 """
@@ -27,9 +43,10 @@ Every result is folded into (-180, 180] degrees and is a plain ``float``.
 from __future__ import annotations
 
 import math
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .footprints import normalize_heading
 
@@ -80,7 +97,7 @@ def tilt_heading(
 
     Args:
         tilt_x: tilt x per sample (device units, + = pen top leans right).
-        tilt_y: tilt y per sample (+ = pen top leans toward the top edge).
+        tilt_y: tilt y per sample (+ = pen top leans toward the bottom edge, the user).
         min_tilt: magnitude threshold (SPEC: 10 units).
         backward: the pen leans toward the heels (``--tilt backward``): add 180 degrees.
 
@@ -108,8 +125,23 @@ def heading_of_resultant(sum_x: float, sum_y: float, n: int, *, backward: bool =
     """Heading of a sum of ``n`` unit tilt vectors; None if it is empty or cancels out."""
     if n == 0 or math.hypot(sum_x, sum_y) <= _MIN_RESULTANT * n:
         return None
-    heading = math.degrees(math.atan2(-sum_x, sum_y))
+    heading = float(direction_heading_deg(sum_x, sum_y))
     return _fold(heading + 180.0 if backward else heading)
+
+
+def direction_heading_deg(x: ArrayLike, y: ArrayLike) -> Any:
+    """Heading (degrees, unfolded) of a direction in tablet coordinates, per element.
+
+    x grows to the right and y toward the user, so a direction toward the top edge
+    (-y) is heading 0 and one toward the right (+x) is -90.  Tilt vectors
+    (``tilt_x``, ``tilt_y``) and travel vectors (dx, dy) are both such directions
+    (module docstring).  Scalars give a NumPy float, arrays an array; (0, 0) has no
+    direction, so callers test the length first.
+
+    >>> float(direction_heading_deg(0.0, -1.0)), float(direction_heading_deg(1.0, 0.0))
+    (0.0, -90.0)
+    """
+    return np.degrees(np.arctan2(np.negative(x), np.negative(y))) + 0.0  # + 0.0: no -0.0 for x = 0
 
 
 def rotation_heading(rotation: np.ndarray) -> float | None:
@@ -130,7 +162,7 @@ def travel_heading(frm: tuple[float, float], to: tuple[float, float]) -> float |
     dx, dy = to[0] - frm[0], to[1] - frm[1]
     if math.hypot(dx, dy) < MIN_TRAVEL_MM:
         return None
-    return _fold(math.degrees(math.atan2(-dx, -dy)))
+    return _fold(float(direction_heading_deg(dx, dy)))
 
 
 def heading_vector(heading_deg: float) -> tuple[float, float]:

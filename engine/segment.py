@@ -6,7 +6,7 @@
 >>> def pen(t_ms, x_mm, y_mm, pressure, kind=Kind.PEN):
 ...     r = np.zeros(1, SAMPLE_DTYPE)
 ...     r[["t_ns", "serial", "tool_id", "x", "y", "pressure", "tilt_y", "kind", "tool_class"]] = (
-...         t_ms * 1_000_000, 0x1234, 0x852, x_mm * 100, y_mm * 100, pressure, 30, kind, ToolClass.PEN)
+...         t_ms * 1_000_000, 0x1234, 0x852, x_mm * 100, y_mm * 100, pressure, -30, kind, ToolClass.PEN)
 ...     return r
 >>> seg = Segmenter(Take.new("XD-0912-U"), SegmenterParams(left_serial=0x1234), t0_ns=0)
 >>> seg.push_handlers(on_footprint=lambda fp: print("footprint", fp.index, fp.foot, fp.start, fp.end))
