@@ -45,7 +45,9 @@ What the simulation models, and why:
   takes channel 0, and the pens have swapped channels (``pause=False`` turns it off).
 * **Heading and tilt** (SPEC 3): heading 0 = toes toward the tablet's top edge
   (-y), positive counterclockwise seen from above; the pen top leans toward the toes,
-  so tilt (x, y) ~ (-sin h, cos h) x magnitude.  Toes turn out by 4 degrees.
+  and a tilt points along tablet (tilt_x, tilt_y) (+y = toward the user, the kernel /
+  libinput sign: ``penwalk.heading``), so tilt (x, y) ~ (-sin h, -cos h) x magnitude:
+  walking toward the top edge gives tilt_y < 0.  Toes turn out by 4 degrees.
 
 Paths (``path=``), all inside the active area:
 
@@ -851,7 +853,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
         rad = np.radians(st["heading"][kd])
         mag = st["mag"][kd]
         tilt_x = np.clip(np.rint(-np.sin(rad) * mag + rng.normal(0, 1.5, n)), -64, 63)
-        tilt_y = np.clip(np.rint(np.cos(rad) * mag + rng.normal(0, 1.5, n)), -64, 63)
+        tilt_y = np.clip(np.rint(-np.cos(rad) * mag + rng.normal(0, 1.5, n)), -64, 63)  # + = toward the user
         dist = np.clip(np.rint(st["h"][kd] * (DISTANCE_MAX / PROXIMITY_HEIGHT_MM) + rng.normal(0, 0.3, n)), 0, 31)
         dist = np.where(p_free > 0, 0, dist)
         packets = encode.pen_many(chans[data], x, y, pressure, tilt_x, tilt_y, dist)

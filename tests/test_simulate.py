@@ -215,8 +215,9 @@ def test_tilt_leans_toward_the_truth_heading(path):
         tx, ty = c["tilt_x"].astype(float), c["tilt_y"].astype(float)
         mag = np.hypot(tx, ty)
         assert 17 <= mag.min() and mag.max() <= 46
-        # Pen top toward the toes: (tilt_x, tilt_y) ~ (-sin h, cos h) * magnitude.
-        heading = circular_mean_deg(np.degrees(np.arctan2(-tx, ty)))
+        # Pen top toward the toes: (tilt_x, tilt_y) ~ (-sin h, -cos h) * magnitude, + tilt_y
+        # toward the user (the kernel's ABS_TILT_Y sign; tests/test_heading_convention.py).
+        heading = circular_mean_deg(np.degrees(np.arctan2(-tx, -ty)))
         assert abs(angle_diff(heading, fp["heading_deg"])) < 6, (heading, fp)
 
 
