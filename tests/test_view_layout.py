@@ -179,8 +179,13 @@ def test_pen_marker_encodes_pressure_tilt_and_hover():
     hard = pen_marker(PenState(foot="right", pressure=1.0, state="IN_CONTACT"))
     assert light.color == palette.RIGHT and hard.ring_px == RING_MIN_PX + RING_GAIN_PX > light.ring_px
     assert pen_marker(PenState(state="IN_RANGE", pressure=0.5)).ring_px == 0  # no ring while hovering
-    lean = pen_marker(PenState(tilt_x=0, tilt_y=-64, state="IN_CONTACT"))
-    assert (lean.tilt_dx, lean.tilt_dy) == (0.0, -TILT_PX)  # leaning toward the user: down the screen
+    # + tilt_y leans toward the user (the kernel's ABS_TILT_Y sign): down the screen.
+    toward_user = pen_marker(PenState(tilt_x=0, tilt_y=64, state="IN_CONTACT"))
+    assert (toward_user.tilt_dx, toward_user.tilt_dy) == (0.0, -TILT_PX)
+    toward_top = pen_marker(PenState(tilt_x=0, tilt_y=-64, state="IN_CONTACT"))
+    assert (toward_top.tilt_dx, toward_top.tilt_dy) == (0.0, TILT_PX)  # toward the top edge: up the screen
+    right = pen_marker(PenState(tilt_x=64, tilt_y=0, state="IN_CONTACT"))
+    assert (right.tilt_dx, right.tilt_dy) == (TILT_PX, 0.0)
     assert pen_marker(PenState(tilt_x=6, tilt_y=-7, state="IN_RANGE")).tilt_dx == 0  # |tilt| < 10: no direction
     low, high = pen_marker(PenState(distance=2, state="IN_RANGE")), pen_marker(PenState(distance=30, state="IN_RANGE"))
     assert high.halo_px > low.halo_px and high.halo_alpha < low.halo_alpha

@@ -301,7 +301,7 @@ def test_live_contact_grows_a_bar(session, make_window):
 
 def test_live_pens_show_position_pressure_tilt_and_hover(session, make_window):
     win = make_window(session)
-    session.set_pen(1, foot="left", x_mm=80.0, y_mm=120.0, state="IN_CONTACT", pressure=1.0, tilt_x=0, tilt_y=64)
+    session.set_pen(1, foot="left", x_mm=80.0, y_mm=120.0, state="IN_CONTACT", pressure=1.0, tilt_x=0, tilt_y=-64)
     session.set_pen(2, foot="right", x_mm=220.0, y_mm=120.0, state="IN_CONTACT", pressure=0.0)
     session.set_pen(3, foot=None, x_mm=150.0, y_mm=60.0, state="IN_RANGE", distance=25)
     session.set_pen(4, foot="left", x_mm=150.0, y_mm=200.0, state="OUT_OF_RANGE")
@@ -312,7 +312,7 @@ def test_live_pens_show_position_pressure_tilt_and_hover(session, make_window):
     # full pressure: ring at 24 px; no pressure: ring at 6 px
     assert frame(x1 - 24, y1)[:3] == palette.LEFT[:3] and frame(x2 - 24, y2)[:3] == palette.PAPER[:3]
     assert frame(x2 - 6, y2)[:3] == palette.RIGHT[:3]
-    # tilt forwards: a line up the screen; nothing below
+    # top leaning toward the top edge (tilt_y < 0): a line up the screen; nothing below
     assert frame(x1, y1 + 15)[:3] == palette.LEFT[:3] and frame(x1, y1 - 15)[:3] == palette.PAPER[:3]
     # hovering, unbound: a grey halo, blended over the paper with the opacity of its height
     x3, y3 = lay.to_screen(150.0, 60.0)

@@ -14,9 +14,11 @@ Each pen in proximity (``IN_RANGE`` or ``IN_CONTACT``) shows, in its foot's colo
 * a core dot at the pen's position;
 * a ring whose radius grows with pressure (``RING_MIN_PX`` at none,
   ``RING_MIN_PX + RING_GAIN_PX`` at full pressure), drawn only in contact;
-* a tilt line toward where the pen leans -- screen (tilt_x, tilt_y): + x leans right,
-  + y leans forwards, toward the tablet's top edge (PROTOCOL.md section 4.4) --
-  long in proportion to the tilt, hidden below 10 units (no direction, SPEC section 3);
+* a tilt line toward where the pen's top leans, long in proportion to the tilt,
+  hidden below 10 units (no direction, SPEC section 3).  + tilt_x leans right and
+  + tilt_y toward the tablet's bottom edge, the user (the kernel / libinput sign,
+  ``penwalk.heading``); the window shows the tablet's top edge up (``Layout.to_screen``
+  flips y), so the line is screen (tilt_x, -tilt_y);
 * while hovering, a halo whose radius grows and whose opacity fades with the hover
   distance (0..31, larger = higher).
 """
@@ -66,7 +68,7 @@ def pen_marker(pen: Any) -> Marker:
     ring = RING_MIN_PX + RING_GAIN_PX * pressure if contact else 0.0
     tx, ty = float(pen.tilt_x), float(pen.tilt_y)
     if math.hypot(tx, ty) >= TILT_MIN:
-        dx, dy = tx / 64.0 * TILT_PX, ty / 64.0 * TILT_PX
+        dx, dy = tx / 64.0 * TILT_PX, -ty / 64.0 * TILT_PX  # screen y grows up, tablet y down
     else:
         dx = dy = 0.0
     if contact:

@@ -52,7 +52,7 @@ class PenView(Protocol):
     y_mm: float
     pressure: float  # 0..1, normalised
     tilt_x: int  # -64..63, + = leaning right (PROTOCOL.md section 4.4)
-    tilt_y: int  # -64..63, + = leaning forwards, toward the top edge
+    tilt_y: int  # -64..63, + = leaning toward the bottom edge, the user (penwalk.heading)
     distance: int  # 0..31, larger = higher above the surface
     state: str  # "OUT_OF_RANGE" | "IN_RANGE" | "IN_CONTACT"
     t: float  # seconds since t0 of this pen's latest sample
