@@ -261,7 +261,8 @@ def write_walk_capture(path):
                         else:
                             x, y = cx, cy
                         break
-                # Tilt toward the tablet's top edge: toes forward, heading 0 (SPEC section 3).
+                # Tilt toward the tablet's top edge (tilt_y < 0: + is toward the user, the
+                # kernel's ABS_TILT_Y sign): toes forward, heading 0 (SPEC section 3).
                 w.write(
                     t_ns,
                     encode.pen(
@@ -270,7 +271,7 @@ def write_walk_capture(path):
                         y=round(y * 100),
                         pressure=pressure,
                         tilt_x=0,
-                        tilt_y=30,
+                        tilt_y=-30,
                         distance=distance,
                     ),
                 )

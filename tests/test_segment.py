@@ -18,9 +18,13 @@ MS = 1_000_000
 
 
 def tilt_for(heading_deg: float, magnitude: float = 40.0) -> tuple[int, int]:
-    """Tilt (tx, ty) of a pen leaning toward a heading (SPEC 3 conventions)."""
+    """Tilt (tx, ty) of a pen leaning toward a heading (SPEC 3 conventions).
+
+    Heading 0 points to the top edge (-y), 90 to the left (-x); + tilt_y leans toward
+    the user (+y, the kernel's ABS_TILT_Y sign), so the tilt is (-sin h, -cos h) x magnitude.
+    """
     h = math.radians(heading_deg)
-    return round(-math.sin(h) * magnitude), round(math.cos(h) * magnitude)
+    return round(-math.sin(h) * magnitude), round(-math.cos(h) * magnitude)
 
 
 class Stream:
@@ -43,7 +47,7 @@ class Stream:
         return self.rec(t_ms, serial, Kind.EXIT, proximity=0, **fields)
 
     def pen(self, t_ms: float, serial: int, x_mm: float, y_mm: float, pressure: int = 0,
-            tilt: tuple[int, int] = (0, 30), **fields) -> Stream:  # fmt: skip
+            tilt: tuple[int, int] = (0, -30), **fields) -> Stream:  # fmt: skip
         return self.rec(t_ms, serial, fields.pop("kind", Kind.PEN), x=round(x_mm * 100), y=round(y_mm * 100),
                         pressure=pressure, tilt_x=tilt[0], tilt_y=tilt[1], **fields)  # fmt: skip
 
@@ -314,7 +318,7 @@ def test_median_is_robust_to_outliers():
 def test_heading_from_tilt(heading):
     seg, _ = run(Stream().enter(0, A).step(A, 10, 200, 100, 100, heading=heading), LEFT_A)
     tx, ty = tilt_for(heading)
-    expected = math.degrees(math.atan2(-tx, ty))
+    expected = math.degrees(math.atan2(-tx, -ty))
     assert seg.take.footprints[0].heading_deg == pytest.approx(expected if expected != -180 else 180, abs=1e-6)
     assert abs(((seg.take.footprints[0].heading_deg - heading + 180) % 360) - 180) < 1.0
 
@@ -364,7 +368,7 @@ def test_min_tilt_fallback_to_travel_from_the_other_foot():
 def test_min_tilt_is_configurable():
     s = Stream().enter(0, A).step(A, 10, 200, 150, 150, heading=None)  # magnitude 3.6
     seg, _ = run(s, SegmenterParams(min_tilt=3, left_serial=A))
-    assert seg.take.footprints[0].heading_deg == pytest.approx(math.degrees(math.atan2(-2, 3)))
+    assert seg.take.footprints[0].heading_deg == pytest.approx(math.degrees(math.atan2(-2, -3)))
 
 
 # -- pucks -----------------------------------------------------------------------------
@@ -703,7 +707,7 @@ def test_through_the_encoder_and_reference_decoder():
         t0 = 10 * MS + k * 400 * MS
         for i in range(30):
             pressure = 600 if 2 <= i < 26 else 0
-            events.append((t0 + i * 10 * MS, encode.pen(ch, x=x, y=y, pressure=pressure, tilt_x=0, tilt_y=30,
+            events.append((t0 + i * 10 * MS, encode.pen(ch, x=x, y=y, pressure=pressure, tilt_x=0, tilt_y=-30,
                                                         distance=0 if pressure else 6)))  # fmt: skip
     dec = ReferenceDecoder()
     arr = dec.decode_many([e[1] for e in events], [e[0] for e in events])
