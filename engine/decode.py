@@ -1,4 +1,4 @@
-"""Pure-Python reference decoder for Wacom Intuos / Intuos2 reports (PROTOCOL.md).
+"""Pure-Python reference decoder for Wacom Intuos / Intuos2 reports (docs/protocol.md).
 
 >>> from penwalk.decode import ReferenceDecoder
 >>> dec = ReferenceDecoder()
@@ -10,11 +10,11 @@
 [10160, 8120, 512, -20, 35]
 
 This module is the readable specification of the decoder: the Cython decoder in
-``ext/`` must produce bit-identical records (``tests/test_decoder_native.py``).
+``ext/`` must produce bit-identical records (``tests/test_decoder.py``).
 Contract shared by both: one report's bytes in, zero to two ``SAMPLE_DTYPE``
 records out, no I/O.  Malformed input is counted per cause (``stats``) and skipped.
 
-Per-channel state follows PROTOCOL.md section 7: an enter packet fills the slot of
+Per-channel state follows docs/protocol.md section 7: an enter packet fills the slot of
 its channel (replacing a tool emits an implicit exit first), data packets are
 decoded with the slot's tool, data on an empty slot is dropped and asks for a
 GET_FEATURE 5 recovery (``take_feature5_requests``), an exit clears the slot.
@@ -37,7 +37,7 @@ BOOT_MOUSE_REPORT_LENGTH: Final = 5
 FEATURE5_LENGTH: Final = 9
 TOUCH_PRESSURE: Final = 10  # kernel BTN_TOUCH threshold: pressure > 10
 
-# PROTOCOL.md section 5, exact matches first (the order matters: 0x09C has bit 3 set).
+# docs/protocol.md section 5, exact matches first (the order matters: 0x09C has bit 3 set).
 _EXACT_TOOL_CLASS: Final = {
     0x007: ToolClass.MOUSE2D,
     0x094: ToolClass.MOUSE4D,
@@ -51,7 +51,7 @@ _EXACT_TOOL_CLASS: Final = {
     0xD12: ToolClass.AIRBRUSH,
     0x112: ToolClass.AIRBRUSH,
 }
-# Every other id in the PROTOCOL.md table; anything else is flagged UNKNOWN_TOOL.
+# Every other id in the docs/protocol.md table; anything else is flagged UNKNOWN_TOOL.
 _KNOWN_PEN_IDS: Final = frozenset(
     {0x822, 0x82A, 0x852, 0x85A, 0x842, 0x84A, 0x022, 0x91A, 0xD1A, 0x0FA}
 )
@@ -74,7 +74,7 @@ def classify_tool(tool_id: int) -> tuple[ToolClass, bool]:
 
 
 def parse_enter(d: bytes) -> tuple[int, int]:
-    """Tool id and serial of an enter packet or GET_FEATURE 5 reply (PROTOCOL.md 4.1)."""
+    """Tool id and serial of an enter packet or GET_FEATURE 5 reply (docs/protocol.md 4.1)."""
     tool_id = (d[2] << 4) | (d[3] >> 4) | ((d[7] & 0x0F) << 16) | ((d[8] & 0xF0) << 8)
     serial = ((d[3] & 0x0F) << 28) | (d[4] << 20) | (d[5] << 12) | (d[6] << 4) | (d[7] >> 4)
     return tool_id, serial
@@ -141,7 +141,7 @@ class ReferenceDecoder:
     def feed_feature5(self, reply: bytes, t_ns: int) -> np.ndarray:
         """Apply a GET_FEATURE 5 reply (``05`` + 8 bytes laid out like an enter packet).
 
-        The channel comes from the reply's own ``d[1] & 1`` (PROTOCOL.md section 2).
+        The channel comes from the reply's own ``d[1] & 1`` (docs/protocol.md section 2).
         A reply of the wrong length or id, or with tool id 0, is counted and ignored.
 
         Returns:
@@ -155,7 +155,7 @@ class ReferenceDecoder:
         tool_id, _ = parse_enter(d + b"\x00")
         if tool_id == 0:
             # "No tool": the request of that channel is answered, so it is no longer
-            # outstanding and the next data packet may ask again (PROTOCOL.md section 2).
+            # outstanding and the next data packet may ask again (docs/protocol.md section 2).
             self.stats["err_no_tool"] += 1
             self._feature5_pending &= ~(1 << (d[1] & 1))
             return _to_array([])
@@ -187,7 +187,7 @@ class ReferenceDecoder:
                 stats["err_length"] += 1
                 return []
             # The tablet is in (or fell back to) boot-mouse mode: forget both tools and
-            # let the device layer redo the mode switch (PROTOCOL.md section 7).
+            # let the device layer redo the mode switch (docs/protocol.md section 7).
             stats["err_boot_mouse"] += 1
             self._mode_lost = True
             out = [self._exit_record(c, t_ns, Flag.IMPLICIT) for c in (0, 1) if self._slots[c].occupied]
@@ -269,7 +269,7 @@ class ReferenceDecoder:
         flags = slot.tool_flags
         pressure = tilt_x = tilt_y = wheel = rotation = buttons = 0
         ten_bit = (d[6] << 2) | (d[7] >> 6)  # pressure / wheel / throttle / rotation magnitude
-        if ptype <= 3:  # general pen packet (PROTOCOL.md 4.4)
+        if ptype <= 3:  # general pen packet (docs/protocol.md 4.4)
             kind = Kind.PEN
             pressure = ten_bit
             tilt_x, tilt_y = _tilt(d)
@@ -310,7 +310,7 @@ class ReferenceDecoder:
 
 
 def _tilt(d: bytes) -> tuple[int, int]:
-    """Offset-binary tilt of a pen or airbrush packet (PROTOCOL.md 4.4)."""
+    """Offset-binary tilt of a pen or airbrush packet (docs/protocol.md 4.4)."""
     tilt_x = (((d[7] & 0x3F) << 1) | (d[8] >> 7)) - 64
     tilt_y = (d[8] & 0x7F) - 64
     return tilt_x, tilt_y
