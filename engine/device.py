@@ -14,7 +14,7 @@ XD-0912-U /dev/hidraw3 True
 >>> with open_tablet() as tablet:  # doctest: +SKIP
 ...     report = tablet.read(timeout_ms=100)
 
-Backend (SPEC section 1): on Linux hidapi's **hidraw** backend (``import hidraw``), never
+Backend (docs/protocol.md section 1): on Linux hidapi's **hidraw** backend (``import hidraw``), never
 the libusb one (``import hid``), which detaches the kernel driver; elsewhere ``hid``.
 Both expose the same module surface (``enumerate()``, ``device()`` with ``open_path``,
 ``send_feature_report``, ``get_feature_report``, ``read``, ``close``; trezor/cython-hidapi
@@ -22,7 +22,7 @@ Both expose the same module surface (``enumerate()``, ``device()`` with ``open_p
 (``tests/fakehid.py``); a backend may also offer ``open_fd(node) -> int``, which then
 replaces ``os.open`` for :meth:`Tablet.fileno` (the fake hands out a socketpair end).
 
-What happens on open (PROTOCOL.md section 2): a settle delay while the node is younger
+What happens on open (docs/protocol.md section 2): a settle delay while the node is younger
 than 1 s (the kernel waits that long after probe before switching; :func:`settle_delay`),
 then for every ``init_features`` entry of the tablet's JSON (``02 02`` on every
 Intuos/Intuos2) SET_FEATURE and GET_FEATURE read-back until
@@ -38,7 +38,7 @@ fallback: a thread calling :meth:`Tablet.read` and handing ``(t_ns, report)`` to
 callback.  An unplug or read error never crashes: it becomes a
 :class:`~penwalk.errors.DeviceDisconnectedError` kept in :attr:`Tablet.lost` and passed to
 the loop's ``on_lost``.  A 5-byte report 1 after the switch means the tablet fell back to
-boot-mouse mode (PROTOCOL.md section 7): call :meth:`Tablet.redo_mode_switch` (the loop
+boot-mouse mode (docs/protocol.md section 7): call :meth:`Tablet.redo_mode_switch` (the loop
 does it itself).  Data on a channel with no known tool: :meth:`Tablet.recover_tools`
 answers the decoder's GET_FEATURE 5 requests.
 
@@ -54,9 +54,10 @@ from __future__ import annotations
 
 import os
 import sys
+import textwrap
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -73,16 +74,16 @@ from .errors import (
     ModeSwitchError,
     ParameterError,
 )
-from .tablets import WACOM_VENDOR_ID, TabletSpec, find_tablet
+from .tablets import WACOM_VENDOR_ID, TabletSpec, all_tablets, find_tablet
 
 MODE_SWITCH_RETRIES: Final = 5
-"""Retries after the first attempt (kernel ``WAC_MSG_RETRIES``, PROTOCOL.md section 2)."""
+"""Retries after the first attempt (kernel ``WAC_MSG_RETRIES``, docs/protocol.md section 2)."""
 
 SETTLE_S: Final = 1.0
 """Delay between a device appearing and the mode switch (kernel ``wacom_query_tablet_data``)."""
 
 FAST_RATE_FEATURE: Final = (0x04, 0x00)
-"""OpenTabletDriver's extra init (PROTOCOL.md section 2, UNVERIFIED); opt-in only."""
+"""OpenTabletDriver's extra init (docs/protocol.md section 2, UNVERIFIED); opt-in only."""
 
 FEATURE_CURRENT_TOOL: Final = 0x05
 FEATURE_CURRENT_TOOL_LENGTH: Final = 9  # report id + 8 bytes laid out like an enter packet
@@ -126,9 +127,48 @@ def udev_rule_path() -> Path:
     return Path(str(resources.files("penwalk").joinpath("data", UDEV_RULE_NAME)))
 
 
-def udev_rule_text() -> str:
-    """The udev rule that lets the logged-in user open Intuos / Intuos2 hidraw nodes."""
-    return udev_rule_path().read_text(encoding="utf-8")
+_UDEV_RULE_HEAD: Final = f"""\
+# penwalk: let the person at the seat (and the group "plugdev") read and write the hidraw
+# node of a Wacom Intuos (GD-xxxx) or Intuos2 (XD-xxxx), so penwalk can switch it to Wacom
+# mode (feature report 02 02) and read its reports without root.
+#
+# Install:  sudo cp {UDEV_RULE_NAME} {UDEV_RULES_DIR}/ && sudo udevadm control --reload && sudo udevadm trigger
+# (penwalk devices --udev-rule prints this file and that command.)
+#
+# Generated from penwalk's tablet table (penwalk/tablets/wacom/*.json, read from the Linux
+# wacom driver's wacom_features_0x.. entries in wacom_wac.c); do not edit by hand.
+#
+# Why RUN{{builtin}}+="uaccess" as well as the tag: systemd's 73-seat-late.rules turns the
+# "uaccess" tag into the ACL, and this file sorts after it (99-), so the builtin is called
+# here directly; the tag lets logind move the ACL when the active session changes.
+# The kernel wacom driver stays bound: hidraw hands every report to every reader.
+"""
+
+
+def udev_rule_text(tablets: Iterable[TabletSpec] | None = None) -> str:
+    """The udev rule that lets the logged-in user open the hidraw nodes of these tablets.
+
+    Built from the tablet table (all of it by default): one rule line per vendor,
+    matching every product id of that vendor.  The shipped
+    ``penwalk/data/99-penwalk-wacom.rules`` is this text (tests/test_tablets.py).
+
+    >>> from penwalk.tablets import tablet_by_model
+    >>> print(udev_rule_text([tablet_by_model("XD-0912-U")]).splitlines()[-1])  # doctest: +NORMALIZE_WHITESPACE
+    SUBSYSTEM=="hidraw", ATTRS{idVendor}=="056a", ATTRS{idProduct}=="0043", MODE="0660", GROUP="plugdev",
+    TAG+="uaccess", RUN{builtin}+="uaccess"
+    """
+    specs = all_tablets() if tablets is None else tuple(tablets)
+    models = sorted({spec.model for spec in specs})
+    lines = [_UDEV_RULE_HEAD.rstrip("\n"), "#"]
+    lines += textwrap.wrap("Models: " + ", ".join(models), 90, initial_indent="# ", subsequent_indent="#   ")
+    lines.append("")
+    for vendor in sorted({spec.vendor_id for spec in specs}):
+        products = "|".join(f"{pid:04x}" for pid in sorted({s.product_id for s in specs if s.vendor_id == vendor}))
+        lines.append(
+            f'SUBSYSTEM=="hidraw", ATTRS{{idVendor}}=="{vendor:04x}", ATTRS{{idProduct}}=="{products}", '
+            'MODE="0660", GROUP="plugdev", TAG+="uaccess", RUN{builtin}+="uaccess"'
+        )
+    return "\n".join(lines) + "\n"
 
 
 def install_commands() -> str:
@@ -466,7 +506,7 @@ class Tablet:
         return bytes(self._live_handle().get_feature_report(report_id, length))
 
     def switch_mode(self, *, settle_s: float = 0.0, sleep: Callable[[float], None] = time.sleep) -> None:
-        """Put the tablet in Wacom mode (PROTOCOL.md section 2); ``04 00`` if ``fast_rate``.
+        """Put the tablet in Wacom mode (docs/protocol.md section 2); ``04 00`` if ``fast_rate``.
 
         Args:
             settle_s: seconds to wait first (:data:`SETTLE_S` right after the device appeared).
@@ -536,7 +576,7 @@ class Tablet:
             buf = bytes(handle.get_feature_report(report_id, len(FAST_RATE_FEATURE)))
         except (OSError, ValueError):
             buf = b""
-        # Recorded, not required: what report 4 means is unknown (PROTOCOL.md section 2).
+        # Recorded, not required: what report 4 means is unknown (docs/protocol.md section 2).
         self.feature4 = buf[1] if len(buf) >= 2 and buf[0] == report_id else None
 
     def get_current_tool(self) -> bytes:
@@ -556,7 +596,7 @@ class Tablet:
     def recover_tools(self, target: Feature5Target, t_ns: int = 0) -> np.ndarray:
         """Answer GET_FEATURE 5 requests (one reply per requesting channel).
 
-        Which channel a reply describes comes from the reply itself (PROTOCOL.md section 2).
+        Which channel a reply describes comes from the reply itself (docs/protocol.md section 2).
 
         Args:
             target: a decoder (``feed_feature5``: the records are returned) or the native
@@ -627,7 +667,7 @@ class Tablet:
 def settle_delay(node: str, *, now: float | None = None) -> float:
     """Seconds still to wait before switching a tablet whose node appeared recently.
 
-    The kernel defers its own switch by 1 s after probe (PROTOCOL.md section 2).  The
+    The kernel defers its own switch by 1 s after probe (docs/protocol.md section 2).  The
     node's modification time is when devtmpfs created it (udev's chmod and ACLs change
     only its ctime); a path that is not a file-system node gives 0.
     """

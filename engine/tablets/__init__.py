@@ -7,10 +7,20 @@
 >>> tablet_by_model("XD-0912-U").product_id == 0x43
 True
 
-Each tablet is one JSON file under ``tablets/wacom/`` (PROTOCOL.md section 6,
-kernel ``wacom_features_0x20`` ... ``0x47``).  Adding a model means adding a file;
-``tests/test_tablets.py`` checks every file is canonical, every parser exists and
-no (vendor, product, report length) is claimed twice.
+Each tablet is one JSON file under ``tablets/wacom/``, its facts taken from the
+Linux wacom driver's ``wacom_features_0x..`` entries (``wacom_wac.c``; each file's
+``source`` names the copy and entry it was read from; docs/protocol.md section 6).
+Adding a model means adding a file written by :func:`canonical_json`; the udev rule
+is generated from this table (``penwalk.device.udev_rule_text``), and
+``tests/test_tablets.py`` checks every file is canonical, no (vendor, product, report
+length) is claimed twice, the sizes agree with the model names and the shipped rule
+is the generated one.
+
+The table names no parser: every model here speaks the one Intuos protocol (tool
+report 2, 10 bytes) that ``penwalk.decode`` and ``ext/parse_intuos.c`` decode, so
+``report_id`` and ``report_length`` record that format and the test holds them equal
+to the decoder's.  A model with another protocol adds a parser field together with
+its second decoder.
 """
 
 from __future__ import annotations
@@ -22,7 +32,6 @@ from importlib import resources
 from typing import Final
 
 WACOM_VENDOR_ID: Final = 0x056A
-PARSERS: Final = frozenset({"intuos"})
 
 
 @dataclass(frozen=True)
@@ -34,7 +43,6 @@ class TabletSpec:
     vendor_id: int
     product_id: int
     family: str
-    parser: str
     report_id: int
     report_length: int
     counts_per_mm: int
@@ -73,6 +81,18 @@ class TabletSpec:
         }
 
 
+def canonical_json(data: dict) -> str:
+    """The one text form of a tablet file: sorted keys, two-space indent, final newline.
+
+    >>> print(canonical_json({"y_max": 1, "model": "X"}), end="")
+    {
+      "model": "X",
+      "y_max": 1
+    }
+    """
+    return json.dumps(data, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+
+
 def _from_json(data: dict) -> TabletSpec:
     return TabletSpec(
         model=data["model"],
@@ -80,7 +100,6 @@ def _from_json(data: dict) -> TabletSpec:
         vendor_id=int(data["vendor_id"], 16),
         product_id=int(data["product_id"], 16),
         family=data["family"],
-        parser=data["parser"],
         report_id=int(data["report_id"]),
         report_length=int(data["report_length"]),
         counts_per_mm=int(data["counts_per_mm"]),
