@@ -22,7 +22,6 @@ from typing import Final
 import numpy as np
 
 SAMPLE_SIZE: Final = 48
-MAX_SAMPLES_PER_REPORT: Final = 2
 
 _FIELDS: Final = [
     ("t_ns", "<i8", 0),

@@ -263,8 +263,6 @@ if os.environ.get("PENWALK_PUREPYTHON") != "1":  # the same switch as penwalk.De
     except (ImportError, AttributeError):  # not built, or built without the parser
         pass
 
-NATIVE_PARSER: Final = _native_parse_hidrecord_events is not None
-"""True when ``iter_event_arrays`` uses the native block parser."""
 _parse_block: Callable[..., tuple] = _native_parse_hidrecord_events or parse_hidrecord_events
 
 

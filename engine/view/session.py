@@ -32,15 +32,13 @@ hand, and it records which control methods the window called.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any, Literal, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from ..events import ENGINE_EVENTS, EventDispatcher
 from ..footprints import Footprint, Take, save_take
 from ..segment import PenState, State  # the engine's own live pen state; StaticSession keeps the same
 from ..stride import StrideChecker
 from ..tablets import TabletSpec, tablet_by_model
-
-PenStateName = Literal["OUT_OF_RANGE", "IN_RANGE", "IN_CONTACT"]
 
 
 @runtime_checkable
