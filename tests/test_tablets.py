@@ -116,8 +116,8 @@ def test_active_area_matches_the_model_name(spec):
 def test_docs_device_table_agrees_with_the_json_files():
     # docs/protocol.md section 6 lists the same facts for people; neither may drift.
     text = (REPO / "docs" / "protocol.md").read_text(encoding="utf-8")
-    rows = re.findall(r"^\| 0x([0-9a-f]{4}) \| ([GX]D-\d{4}-U)[^|]*\| [^|]+\| (\d+) \| (\d+) \| ([\d.]+) × ([\d.]+) \|$",
-                      text, re.MULTILINE)
+    row = r"^\| 0x([0-9a-f]{4}) \| ([GX]D-\d{4}-U)[^|]*\| [^|]+\| (\d+) \| (\d+) \| ([\d.]+) × ([\d.]+) \|$"
+    rows = re.findall(row, text, re.MULTILINE)
     documented = {int(pid, 16): (model, int(x), int(y), float(w), float(h)) for pid, model, x, y, w, h in rows}
     table = {s.product_id: (s.model, s.x_max, s.y_max, round(s.width_mm, 1), round(s.height_mm, 1)) for s in SPECS}
     assert documented == table
