@@ -28,11 +28,29 @@ must tell apart.
 **Left of it**: with ``L`` the unit vector 90 degrees counterclockwise of the walking
 direction, the pen whose first footprint lies further along ``L`` is the left foot;
 an exact tie goes to the pen that stepped first.
+
+**Feet modes** (``--feet``, :data:`FEET_MODES`): ``serial`` binds pens to feet as above;
+``alternate`` gives each new footprint a foot of its own, for one pen or for fingers
+(:func:`alternate_foot`): the foot that is not down, else the other foot than the
+latest footprint's.  The first footprint's foot is the same rule's ("left of the
+walking direction"), applied to the first two footprints of different feet: a
+footprint of each foot plays the part of a pen's first footprint above.  ``auto`` is
+``serial`` when the take has two pens and ``alternate`` otherwise (decided in
+``penwalk.segment``).
+
+>>> alternate_foot(down=set(), last=None)
+'left'
+>>> alternate_foot(down={"left"}, last="left")
+'right'
+>>> alternate_foot(down={"left", "right"}, last="right")
+'left'
 """
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
+from typing import Final, Literal
 
 import numpy as np
 
@@ -40,6 +58,12 @@ from .heading import circular_mean_deg, heading_vector, travel_heading
 
 DEFAULT_WALKING_DIRECTION = 0.0
 """Used only by ``Segmenter.finish`` when nothing else tells the direction."""
+
+FeetMode = Literal["serial", "alternate", "auto"]
+FEET_MODES: Final[tuple[FeetMode, ...]] = ("serial", "alternate", "auto")
+"""How footprints get their foot (module docstring)."""
+
+_OTHER: Final = {"left": "right", "right": "left"}
 
 
 @dataclass(frozen=True)
@@ -98,3 +122,22 @@ def choose_left(a: FirstStep, b: FirstStep, walking_heading_deg: float) -> int:
     lx, ly = heading_vector(walking_heading_deg + 90.0)
     lateral = (b.x_mm - a.x_mm) * lx + (b.y_mm - a.y_mm) * ly
     return b.serial if lateral > 0 else a.serial
+
+
+def alternate_foot(down: Collection[str], last: str | None) -> Literal["left", "right"]:
+    """The foot of a new footprint in ``alternate`` mode (a slide piece keeps its own instead).
+
+    Args:
+        down: feet of the footprints in contact now (other contacts than the new one).
+        last: foot of the latest footprint before this one, or None for the first.
+
+    Returns:
+        The foot that is not down; with both or neither down, the other foot than
+        ``last``'s; ``"left"`` for the very first footprint (a guess the walking-direction
+        rule confirms or turns round once a footprint of the other foot exists).
+    """
+    if len(down) == 1:
+        return _OTHER[next(iter(down))]  # type: ignore[return-value]
+    if last is None:
+        return "left"
+    return _OTHER[last]  # type: ignore[return-value]

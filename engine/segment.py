@@ -81,6 +81,21 @@ pen still waiting: by elimination, else (only one pen ever stepped) it is ``left
 two pens without a walking direction are decided with heading 0.  ``swap_feet``
 flips every binding, and the automatic choices still to come.
 
+**Feet modes** (``SegmenterParams.feet``, ``--feet``): the above is ``serial``.  In
+``alternate`` mode (one pen, or fingers: every touch is a tool of its own) bindings are
+not used: each new footprint takes ``penwalk.binding.alternate_foot`` (the foot that is
+not down, else the other foot than the latest footprint's), a slide piece keeps its
+contact's foot, and the travel-direction fallback uses the previous footprint of the
+same *foot*.  The first footprint's foot is a guess ("left") that the walking-direction
+rule checks on the first footprints of either foot (own headings, else travel between
+a foot's first two footprints, else heading 0 at ``finish``); a wrong guess turns every
+foot round.  Footprints are held until then.  ``auto`` holds footprints until it knows
+whether the take has two pens: a pen stepping again while another pen has been in
+range means two pens (``serial``, the bindings then made as above over the held
+footprints); a pen stepping again alone, or a third tool stepping, means ``alternate``;
+at ``finish``, two tools that stepped are two pens.  A ``left_serial``, or a Take that
+comes with bindings, makes ``auto`` ``serial``.
+
 **Commit order**: footprints are committed (``take.add``, then ``on_footprint``) in
 start-time order: a finished footprint waits while a contact that started earlier
 (on another pen) is still open, or while its own pen is unbound.
@@ -116,7 +131,15 @@ from typing import Any, Final, Literal
 import numpy as np
 
 from ._dtypes import SAMPLE_DTYPE, Button, Kind, ToolClass
-from .binding import DEFAULT_WALKING_DIRECTION, FirstStep, choose_left, walking_direction
+from .binding import (
+    DEFAULT_WALKING_DIRECTION,
+    FEET_MODES,
+    FeetMode,
+    FirstStep,
+    alternate_foot,
+    choose_left,
+    walking_direction,
+)
 from .errors import ParameterError
 from .events import ENGINE_EVENTS, EventDispatcher
 from .footprints import Foot, Footprint, Take
@@ -175,6 +198,9 @@ EVENT_COUNTERS: Final = (
     "binding_replace",
     "binding_auto",
     "binding_finish",
+    "binding_alternate",  # the alternate mode's first footprint bound by the walking-direction rule
+    "feet_serial",  # --feet auto decided: two pens, feet by serial
+    "feet_alternate",  # --feet auto decided: one pen or fingers, feet alternate
     "not_accepted",  # finished footprints the accept hook turned away (recording paused)
 )
 
@@ -194,6 +220,9 @@ class SegmenterParams:
         min_tilt: tilt magnitude (device units) below which a sample has no direction.
         left_serial: serial of the left pen, or None to decide automatically.
         pressure_max: the tablet's raw pressure maximum.
+        feet: "serial" (each pen is a foot), "alternate" (each new footprint takes the
+            foot that is not down: one pen, or fingers) or "auto" (serial when the take
+            has two pens, alternate otherwise); see ``penwalk.binding``.
 
     Raises:
         ParameterError: naming the parameter and the rule it breaks.
@@ -207,6 +236,7 @@ class SegmenterParams:
     min_tilt: float = 10
     left_serial: int | None = None
     pressure_max: int = 1023
+    feet: FeetMode = "serial"
 
     def __post_init__(self) -> None:
         if not 0.0 < self.press_on <= 1.0:
@@ -227,6 +257,8 @@ class SegmenterParams:
             raise ParameterError(f"left_serial must be a 32-bit tool serial, not {self.left_serial!r}")
         if not (isinstance(self.pressure_max, int) and self.pressure_max > 0):
             raise ParameterError(f"pressure_max must be a positive integer, not {self.pressure_max!r}")
+        if self.feet not in FEET_MODES:
+            raise ParameterError(f"feet must be one of {', '.join(FEET_MODES)}, not {self.feet!r}")
 
     def to_json(self) -> dict[str, Any]:
         """The parameters as the footprints JSON ``params`` object."""
@@ -239,6 +271,7 @@ class SegmenterParams:
             "min_tilt": self.min_tilt,
             "left_serial": self.left_serial,
             "pressure_max": self.pressure_max,
+            "feet": self.feet,
         }
 
 
@@ -886,6 +919,15 @@ class Segmenter(EventDispatcher):
         self._second: dict[int, _Piece] = {}  # and its second one (walking direction, rule 2)
         self._swapped = False
         self._seq = 0
+        # The feet mode in force: "serial", "alternate", or None while --feet auto does not
+        # know yet whether the take has two pens (footprints are held meanwhile).
+        self.feet_mode: Literal["serial", "alternate"] | None = None
+        if params.feet == "serial" or (params.feet == "auto" and (params.left_serial is not None or take.bindings)):
+            self.feet_mode = "serial"
+        elif params.feet == "alternate":
+            self.feet_mode = "alternate"
+        self._alternate_bound = False  # alternate: the first footprint's foot checked by the walking-direction rule
+        self._contact_foot: dict[int, Foot] = {}  # alternate: the foot of each pen's latest contact (slides keep it)
         take.params.update(params.to_json())
         if params.left_serial is not None:  # the override also wins over remembered bindings
             for serial in take.bindings:
@@ -1007,8 +1049,10 @@ class Segmenter(EventDispatcher):
             bindings[serial] = _OTHER_FOOT[foot]
         for fp in self._all_footprints():
             fp.foot = bindings.get(fp.serial) or _OTHER_FOOT[fp.foot]
+        for serial, foot in self._contact_foot.items():
+            self._contact_foot[serial] = _OTHER_FOOT[foot]
         for m in self._machines.values():
-            m.pen.foot = bindings.get(m.serial)
+            m.pen.foot = bindings.get(m.serial) if self.feet_mode == "serial" else self._contact_foot.get(m.serial)
         self.counts["swap"] += 1
 
     # -- the segmenter's own work (cross-pen, in time order) ---------------------------
@@ -1044,9 +1088,14 @@ class Segmenter(EventDispatcher):
 
     def _down(self, m: _PenMachine, piece: _Piece) -> None:
         cpm = self._cfg.counts_per_mm
+        if self.feet_mode == "serial":
+            foot = self._foot_of(m.serial)
+        else:
+            foot = self._alternate_foot_of(m.serial, piece)
+            m.pen.foot = foot
         piece.fp = Footprint(
             index=-1,
-            foot=self._foot_of(m.serial),
+            foot=foot,
             start=self._seconds(piece.start_ns),
             end=self._seconds(piece.start_ns),
             x_mm=piece.ax / cpm,
@@ -1089,10 +1138,11 @@ class Segmenter(EventDispatcher):
     def _fallback_heading(self, fp: Footprint) -> float:
         """Direction of travel (SPEC 3) for a footprint without a heading of its own."""
         same = other = None
+        by_serial = self.feet_mode == "serial"  # else the same foot (alternate: a pen is no foot)
         for h in self._newest_first():
             if h.start > fp.start:
                 continue
-            if h.serial == fp.serial:
+            if (h.serial == fp.serial) if by_serial else (h.foot == fp.foot):
                 same = same or h
             else:
                 other = other or h
@@ -1109,8 +1159,97 @@ class Segmenter(EventDispatcher):
 
     def _to_history(self, piece: _Piece) -> None:
         bisect.insort(self._pending, piece, key=lambda p: (p.start_ns, p.seq))
-        if piece.serial not in self.take.bindings:
-            self._bind(piece)
+        if self.feet_mode is None:
+            self._decide_feet(piece)
+        if self.feet_mode == "serial":
+            if piece.serial not in self.take.bindings:
+                self._bind(piece)
+        elif not self._alternate_bound:
+            self._bind_alternate(final=False)
+
+    # -- alternate feet (module docstring, penwalk.binding) ------------------------------
+
+    def _alternate_foot_of(self, serial: int, piece: _Piece) -> Foot:
+        """The foot of a new footprint in alternate mode (or while auto is undecided)."""
+        if piece.slide and serial in self._contact_foot:
+            return self._contact_foot[serial]
+        down = {p.fp.foot for s, p in self._open.items() if s != serial and p.fp is not None}
+        last = self._latest_foot()
+        foot: Foot = alternate_foot(down, last) if last is not None or down else self._oriented("left")
+        self._contact_foot[serial] = foot
+        return foot
+
+    def _latest_foot(self) -> Foot | None:
+        """Foot of the footprint that began last (open, waiting or finished), or None."""
+        latest: tuple[float, int, Foot] | None = None
+        for p in (*self._open.values(), *(q for ps in self._parked.values() for q in ps), *self._pending):
+            if p.fp is not None and (latest is None or (p.fp.start, p.seq) > latest[:2]):
+                latest = (p.fp.start, p.seq, p.fp.foot)
+        if self.take.footprints:
+            fp = self.take.footprints[-1]
+            if latest is None or fp.start > latest[0]:
+                return fp.foot
+        return latest[2] if latest is not None else None
+
+    def _decide_feet(self, piece: _Piece | None) -> None:
+        """``--feet auto``: decide serial or alternate once the held footprints tell (None: at finish)."""
+        finished = self._pending  # nothing is committed while undecided
+        serials = {p.serial for p in finished}
+        if piece is None:
+            mode: Literal["serial", "alternate"] = "serial" if len(serials) == 2 else "alternate"
+        elif any(p.serial == piece.serial and p.contact != piece.contact for p in finished):
+            # This tool stepped again: a pen.  Another tool seen in range makes two pens.
+            mode = "serial" if any(s != piece.serial for s in self._machines) else "alternate"
+        elif len(serials) >= 3:  # a third tool stepping: fingers (each touch is a tool), not two pens
+            mode = "alternate"
+        else:
+            return
+        self.feet_mode = mode
+        self.counts[f"feet_{mode}"] += 1
+        if mode == "serial":
+            for m in self._machines.values():
+                m.pen.foot = self.take.bindings.get(m.serial)
+            for p in list(self._pending):  # what _to_history did not do while undecided, in start order
+                if p.serial not in self.take.bindings:
+                    self._bind(p)
+
+    def _bind_alternate(self, *, final: bool) -> None:
+        """Check the first footprint's guessed foot with the walking-direction rule; turn round if wrong."""
+        pieces = [p for p in self._pending if p.fp is not None]  # held until this is done
+        if not pieces:
+            if final:
+                self._alternate_bound = True
+            return
+        f1 = pieces[0]
+        f2 = next((p for p in pieces if p.fp.foot != f1.fp.foot), None)  # type: ignore[union-attr]
+        if f2 is None:
+            if final:  # one foot only: nothing tells the guess wrong
+                self._alternate_bound = True
+                self.counts["binding_finish"] += 1
+            return
+        a = FirstStep(0, f1.fp.x_mm, f1.fp.y_mm, f1.own_heading)  # type: ignore[union-attr]
+        b = FirstStep(1, f2.fp.x_mm, f2.fp.y_mm, f2.own_heading)  # type: ignore[union-attr]
+        # Rule 2: travel between one foot's first two footprints, whichever foot steps again first
+        # (pieces are in start order, so any later piece is the second of f1's foot or of f2's).
+        second = None
+        nxt = next((p for p in pieces if p is not f1 and p is not f2), None)
+        if nxt is not None and nxt.fp is not None:
+            second = (a if nxt.fp.foot == f1.fp.foot else b, (nxt.fp.x_mm, nxt.fp.y_mm))  # type: ignore[union-attr]
+        heading = walking_direction(a, b, second)
+        if heading is None:
+            if not final:
+                return
+            heading = DEFAULT_WALKING_DIRECTION
+        first_foot = self._oriented("left" if choose_left(a, b, heading) == 0 else "right")
+        if first_foot != f1.fp.foot:  # type: ignore[union-attr]
+            for fp in self._all_footprints():
+                fp.foot = _OTHER_FOOT[fp.foot]
+            for serial, foot in self._contact_foot.items():
+                self._contact_foot[serial] = _OTHER_FOOT[foot]
+            for m in self._machines.values():
+                m.pen.foot = self._contact_foot.get(m.serial)
+        self._alternate_bound = True
+        self.counts["binding_alternate"] += 1
 
     def _all_footprints(self) -> list[Footprint]:
         pieces = [*self._pending, *self._open.values(), *(p for ps in self._parked.values() for p in ps)]
@@ -1209,6 +1348,12 @@ class Segmenter(EventDispatcher):
             self._bind_by_rules(serial)
 
     def _bind_at_finish(self) -> None:
+        if self.feet_mode is None:
+            self._decide_feet(None)
+        if self.feet_mode == "alternate":
+            if not self._alternate_bound:
+                self._bind_alternate(final=True)
+            return
         self._bind_auto(final=True)
         for serial in list(self._first):  # a pen that stepped alone
             if not self._bind_by_rules(serial):
@@ -1217,8 +1362,9 @@ class Segmenter(EventDispatcher):
     def _commit(self) -> None:
         """Commit held footprints in start order, as far as open contacts and bindings allow."""
         pending = self._pending
-        if not pending:
-            return
+        if not pending or self.feet_mode is None or (self.feet_mode == "alternate" and not self._alternate_bound):
+            return  # auto undecided, or the first footprint's foot not yet checked: held
+        by_serial = self.feet_mode == "serial"
         # The earliest start of a footprint not finished yet (open, or waiting for its
         # contact to last min_contact_s): nothing that started later may go first.
         unfinished = [p.start_ns for p in self._open.values()]
@@ -1227,7 +1373,7 @@ class Segmenter(EventDispatcher):
         bindings = self.take.bindings
         n = 0
         for piece in pending:
-            if piece.serial not in bindings or (limit is not None and piece.start_ns > limit):
+            if (by_serial and piece.serial not in bindings) or (limit is not None and piece.start_ns > limit):
                 break
             n += 1
         if not n:

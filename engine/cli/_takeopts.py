@@ -7,6 +7,7 @@ import math
 import os
 from typing import Any
 
+from ..binding import FEET_MODES
 from ..errors import ParameterError
 from ..pipeline import TakeConfig
 from ..segment import SegmenterParams
@@ -27,6 +28,9 @@ def add_take_arguments(p: argparse.ArgumentParser, *, output_required: bool = Tr
     p.add_argument("--press-off", type=float, default=0.04, metavar="P", help="contact ends at pressure < P (0.04)")
     p.add_argument("--left-serial", default=None, metavar="SERIAL",
                    help="serial (decimal or 0x hex) of the pen that is the left foot")
+    p.add_argument("--feet", choices=FEET_MODES, default="auto",
+                   help="which foot a footprint is: serial (each pen is a foot), alternate (one pen or fingers: "
+                        "feet take turns) or auto (serial when the take has two pens; default)")
     p.add_argument("--tilt", choices=("forward", "backward"), default="forward",
                    help="the pen leans toward the toes (forward, default) or the heel (backward)")
     p.add_argument("--leg-length", type=float, default=0.9, metavar="M",
@@ -78,6 +82,7 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> TakeConfig:
         slide_threshold_mm=args.slide_threshold,
         tilt=args.tilt,
         left_serial=parse_serial(args.left_serial),
+        feet=args.feet,
     )
     values: dict[str, Any] = dict(
         output=args.output,
