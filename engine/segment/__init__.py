@@ -41,8 +41,10 @@ order for everything that involves more than one pen (binding, commit order, und
 the travel-direction fallback).  Small batches (up to ``_ONE_BY_ONE`` records: what
 the live consumer drains per wake) go record by record instead, a pen's PEN records
 on Python scalars through the same transitions (``_PenMachine.feed_one``): NumPy's
-per-call cost is larger than the whole work on one record.  Both routes are held to
-the batch-invariance rule above (tests/test_segment_live.py).
+per-call cost is larger than the whole work on one record.  Both routes apply the same
+rules, each defined once in ``penwalk.segment.rules`` (hysteresis, minimum contact, the
+slide predicate, unit tilt and the heading choice), and are held to the batch-invariance
+rule above (tests/test_segment_live.py).
 
 **Contact** (pens, erasers, airbrushes...): the tool's general pen records
 (``Kind.PEN``) carry the pressure; ``p = raw / pressure_max``.  Contact begins at
@@ -130,8 +132,8 @@ from typing import Any, Final, Literal
 
 import numpy as np
 
-from ._dtypes import SAMPLE_DTYPE, Button, Kind, ToolClass
-from .binding import (
+from .._dtypes import SAMPLE_DTYPE, Button, Kind, ToolClass
+from ..binding import (
     DEFAULT_WALKING_DIRECTION,
     FEET_MODES,
     FeetMode,
@@ -140,10 +142,11 @@ from .binding import (
     choose_left,
     walking_direction,
 )
-from .errors import ParameterError
-from .events import ENGINE_EVENTS, EventDispatcher
-from .footprints import Foot, Footprint, Take
-from .heading import heading_of_resultant, rotation_heading, travel_heading, unit_tilt
+from ..errors import ParameterError
+from ..events import ENGINE_EVENTS, EventDispatcher
+from ..footprints import Foot, Footprint, Take
+from ..heading import travel_heading
+from .rules import Rules
 
 
 class State(enum.StrEnum):
@@ -350,21 +353,6 @@ _BUTTON_KIND = np.zeros(256, dtype=bool)  # records that carry a puck's buttons
 _BUTTON_KIND[[Kind.MOUSE4D, Kind.MOUSE, Kind.LENS]] = True
 
 
-@dataclass(frozen=True)
-class _Config:
-    """Parameters in the units the machines use."""
-
-    press_on: float
-    press_off: float
-    pressure_max: float
-    min_contact_ns: int
-    slide2: float  # squared slide threshold, counts^2
-    min_tilt: float
-    tilt_floor: float  # max(min_tilt, 1e-12): a zero vector has no direction (penwalk.heading.unit_tilt)
-    backward: bool
-    counts_per_mm: float
-
-
 class _Piece:
     """One footprint while it is being built (samples kept raw until it closes)."""
 
@@ -391,20 +379,6 @@ class _Piece:
 def _joined(chunks: list[Any]) -> np.ndarray:
     """The samples of a piece's chunks (arrays and lists) as one array, in order."""
     return np.asarray(chunks[0]) if len(chunks) == 1 else np.concatenate(chunks)
-
-
-def _unit_tilt_one(tx: int, ty: int, min_tilt: float) -> tuple[float, float]:
-    """``penwalk.heading.unit_tilt`` of one sample, on Python floats.
-
-    Bit-identical: the same IEEE operations, sqrt and division correctly rounded, and
-    0 * negative gives -0.0 too.
-
-    ``min_tilt`` here is already ``max(min_tilt, 1e-12)`` (``_Config.tilt_floor``).
-    """
-    fx, fy = float(tx), float(ty)
-    mag = math.sqrt(fx * fx + fy * fy)
-    inv = 1.0 / mag if mag >= min_tilt else 0.0
-    return fx * inv, fy * inv
 
 
 _RECORD_BYTES = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
@@ -442,7 +416,7 @@ _Rot = tuple[np.ndarray, np.ndarray]  # rotation values, mask of ROTATION record
 class _PenMachine:
     """The state machine of one pen serial: pen-local work only (no other pen, no binding)."""
 
-    def __init__(self, serial: int, cfg: _Config, counts: dict[str, int], t0_ns: int) -> None:
+    def __init__(self, serial: int, cfg: Rules, counts: dict[str, int], t0_ns: int) -> None:
         self.serial = serial
         self.cfg = cfg
         self.counts = counts
@@ -524,10 +498,9 @@ class _PenMachine:
             emit(0, _A_UNDO, self, None)
         self.upper = up
         cfg = self.cfg
-        p = r[_FP] / cfg.pressure_max  # SPEC 3: p = raw / pressure_max
-        on = p >= cfg.press_on
+        decides, on = cfg.contact(r[_FP])
         was = self.pen.state is _CONTACT
-        state = on if (on or p < cfg.press_off) else was  # hysteresis: keep the state in between
+        state = on if decides else was  # hysteresis: a record in between keeps the state
         resync, self.resync = self.resync, False
         if not state:
             if was:
@@ -535,19 +508,19 @@ class _PenMachine:
                 self.go("lift")
             return
         t, x, y = r[_FT], r[_FX], r[_FY]
-        hx, hy = _unit_tilt_one(r[_FTX], r[_FTY], cfg.tilt_floor)
+        hx, hy = cfg.unit_tilt(r[_FTX], r[_FTY])
         if not was:
-            self._touch_down_at(t, x, y, heading_of_resultant(hx, hy, 1, backward=cfg.backward), 0, resync, emit)
+            self._touch_down_at(t, x, y, cfg.tilt_heading(hx, hy, 1), 0, resync, emit)
         # _advance for one contact sample: confirmation, then the slide rule.
-        confirm = not self.confirmed and t >= self.contact_start + cfg.min_contact_ns
+        confirm = not self.confirmed and t >= cfg.confirmed_from(self.contact_start)
         piece = self.piece
         assert piece is not None
         dx, dy = x - piece.ax, y - piece.ay
-        if dx * dx + dy * dy > cfg.slide2:
+        if cfg.slid(dx, dy):
             if confirm:
                 self._confirm(0, emit)
                 confirm = False
-            piece = self._slide(piece, t, x, y, heading_of_resultant(hx, hy, 1, backward=cfg.backward), 0, emit)
+            piece = self._slide(piece, t, x, y, cfg.tilt_heading(hx, hy, 1), 0, emit)
         if confirm:
             self._confirm(0, emit)
         self._take_one(piece, x, y, hx, hy)
@@ -633,9 +606,7 @@ class _PenMachine:
                 self.counts["undo_button"] += 1
                 emit(int(g[i]), _A_UNDO, self, None)
         self.upper = bool(up[-1])
-        p = rec["pressure"] / self.cfg.pressure_max  # SPEC 3: p = raw / pressure_max
-        on = p >= self.cfg.press_on
-        decisive = on | (p < self.cfg.press_off)
+        decisive, on = self.cfg.contact(rec["pressure"])
         self._contact(rec, g, decisive, on, None, emit)
 
     def _live(self, rec: np.ndarray) -> None:
@@ -722,7 +693,7 @@ class _PenMachine:
         rot: _Rot | None = None
         if rot_mask is None:
             tx, ty = rec["tilt_x"], rec["tilt_y"]
-            hx, hy = unit_tilt(tx, ty, self.cfg.min_tilt)
+            hx, hy = self.cfg.unit_tilt(tx, ty)
         else:
             rot = (rec["rotation"], rot_mask)
         start = 0 if was else -1
@@ -785,7 +756,7 @@ class _PenMachine:
         cfg = self.cfg
         confirm_at = -1
         if not self.confirmed:
-            j = s + int(np.searchsorted(t[s:e], self.contact_start + cfg.min_contact_ns))
+            j = s + int(np.searchsorted(t[s:e], cfg.confirmed_from(self.contact_start)))
             confirm_at = j if j < e else -1
         pfrom = lo = s
         piece = self.piece
@@ -793,7 +764,7 @@ class _PenMachine:
         while lo < e:
             dx = x[lo:e] - piece.ax
             dy = y[lo:e] - piece.ay
-            over = np.flatnonzero(dx * dx + dy * dy > cfg.slide2)
+            over = np.flatnonzero(cfg.slid(dx, dy))
             if not len(over):
                 break
             i = lo + int(over[0])
@@ -850,7 +821,7 @@ class _PenMachine:
 
     def _tilt_heading_one(self, hx: np.ndarray, hy: np.ndarray, i: int) -> float | None:
         """Heading of one sample's unit tilt vector (the provisional heading at touch-down)."""
-        return heading_of_resultant(float(hx[i]), float(hy[i]), 1, backward=self.cfg.backward)
+        return self.cfg.tilt_heading(float(hx[i]), float(hy[i]), 1)
 
     def close_piece(self, piece: _Piece) -> None:
         """Compute position and own heading of a closed piece from its raw samples."""
@@ -860,18 +831,14 @@ class _PenMachine:
         else:
             piece.fp.x_mm = _median(_joined(piece.xs)) / cpm  # type: ignore[union-attr]
             piece.fp.y_mm = _median(_joined(piece.ys)) / cpm  # type: ignore[union-attr]
-        if piece.hx:  # the circular mean of penwalk.heading.tilt_heading, from per-sample unit vectors
-            # One array in sample order, however the batches were cut: the same sum to the bit.
-            ux, uy = _joined(piece.hx), _joined(piece.hy)
-            piece.own_heading = heading_of_resultant(
-                float(ux.sum()), float(uy.sum()), len(ux), backward=self.cfg.backward
-            )
-            if piece.own_heading is not None:
-                self.counts["heading_tilt"] += 1
-        elif piece.rot:
-            piece.own_heading = rotation_heading(np.concatenate(piece.rot))
-            if piece.own_heading is not None:
-                self.counts["heading_rotation"] += 1
+        # The unit tilt vectors as one array in sample order, however the batches were cut:
+        # the same sum to the bit on both routes.
+        ux = _joined(piece.hx) if piece.hx else None
+        uy = _joined(piece.hy) if piece.hy else None
+        rotations = np.concatenate(piece.rot) if piece.rot else None
+        piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
+        if piece.own_heading is not None:
+            self.counts[f"heading_{source}"] += 1
         piece.xs = piece.ys = piece.hx = piece.hy = piece.rot = []  # free the samples
 
 
@@ -896,17 +863,7 @@ class Segmenter(EventDispatcher):
         self.take = take
         self.params = params = params or SegmenterParams()
         self.t0_ns = int(t0_ns)
-        self._cfg = _Config(
-            press_on=params.press_on,
-            press_off=params.press_off,
-            pressure_max=float(params.pressure_max),
-            min_contact_ns=round(params.min_contact_s * 1e9),
-            slide2=(params.slide_threshold_mm * float(take.tablet.get("counts_per_mm", 100))) ** 2,
-            min_tilt=params.min_tilt,
-            tilt_floor=max(params.min_tilt, 1e-12),
-            backward=params.tilt == "backward",
-            counts_per_mm=float(take.tablet.get("counts_per_mm", 100)),
-        )
+        self._cfg = Rules.from_params(params, counts_per_mm=float(take.tablet.get("counts_per_mm", 100)))
         self.counts: dict[str, int] = dict.fromkeys((*TRANSITIONS, *TOLERATED, *EVENT_COUNTERS), 0)
         # Optional filter on finished footprints before they are committed (the session
         # turns away footprints that began while recording was paused).
