@@ -13,10 +13,11 @@
 True
 
 ``TakeSession`` is the engine's face: it consumes a source's batches, feeds the
-segmenter, checks strides, keeps the live status the window draws (it implements the
-window's session protocol: ``tablet``, ``take``, ``pens``, ``status``, ``now`` and the
-control methods the keys call) and re-dispatches every engine event to its own
-subscribers.  ``run_take`` drives one take and always saves what was recorded, also
+segmenter, checks strides and re-dispatches every engine event to its own subscribers.
+It implements the window's session protocol (``tablet``, ``take``, ``pens``, ``status``,
+``now`` and the control methods the keys call) by delegating: report rates and latency
+to ``penwalk.status.LiveStatus``, running a key's control on the engine's own thread to
+``penwalk.engine_loop.EngineLoop``.  ``run_take`` drives one take and always saves what was recorded, also
 after an unplug, an error or Ctrl-C (SPEC section 10: nothing recorded is lost).
 """
 
@@ -28,9 +29,7 @@ import dataclasses
 import gc
 import os
 import shutil
-import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,20 +37,16 @@ from typing import Any
 
 import numpy as np
 
-from ._dtypes import Kind
+from .engine_loop import EngineLoop
 from .errors import CaptureFormatError
 from .events import ENGINE_EVENTS, EventDispatcher
 from .footprints import Footprint, Take, save_take
 from .segment import Segmenter, SegmenterParams
+from .status import LiveStatus
 from .stride import StrideChecker
 from .tablets import TabletSpec
 
-RATE_WINDOW_S = 1.0  # reports/s per pen are counted over the last second
 STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
-CONTROL_TIMEOUT_S = 5.0  # a key's control waits at most this long for the engine's loop
-_RATE_WINDOW_NS = int(RATE_WINDOW_S * 1e9)
-_DATA_KIND = np.zeros(256, bool)  # records that count as a pen's reports: data, not enter/exit
-_DATA_KIND[int(Kind.PEN):] = True
 
 
 @dataclass
@@ -120,21 +115,14 @@ class TakeSession(EventDispatcher):
         self.t0_ns: int | None = None
         self.now = 0.0
         self.dropped = 0
-        self._frames: list[np.ndarray] = []
-        # Reports/s per pen: the batches fed since the status last asked, as (last stamp,
-        # batch), are counted when it asks (per frame), not per batch; what is older than
-        # RATE_WINDOW_S is let go as it comes.  Then per pen the stamps of its last second.
-        self._recent: deque[tuple[int, np.ndarray]] = deque()
-        self._rates: dict[int, np.ndarray] = {}
-        self._rate_t_ns: int | None = None  # the newest stamp fed
-        self._latency_ms: deque[float] = deque(maxlen=2000)
+        self._frames: list[np.ndarray] = []  # full-frame mode: every batch, kept
+        self.live_status = LiveStatus()
         self.on_save: Callable[[], None] | None = None
         self._source: Any = None
-        # Set when the engine runs on a thread of its own beside the window (run_beside_window):
+        # Bound when the engine runs on a thread of its own beside the window (penwalk.view.beside):
         # controls called from other threads then run on the engine's loop, and the status is
         # a snapshot the engine publishes, so the window never races the consumer.
-        self._engine_loop: asyncio.AbstractEventLoop | None = None
-        self._engine_thread: int | None = None
+        self.engine = EngineLoop()
         self._status_snapshot: dict[str, Any] | None = None
         self._status_published = 0.0
 
@@ -182,16 +170,10 @@ class TakeSession(EventDispatcher):
         seg.feed(batch)
         self.samples_seen += len(batch)
         self.now = (t_last - (self.t0_ns or 0)) / 1e9
-        if self.live:
-            self._latency_ms.append((time.monotonic_ns() - t_last) / 1e6)
         if self.full_frame:
             self._frames.append(batch)
-        recent = self._recent
-        recent.append((t_last, batch))
-        self._rate_t_ns = t_last
-        while recent[0][0] <= t_last - _RATE_WINDOW_NS:  # the newest batch always stays
-            recent.popleft()
-        if self._engine_thread is not None and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
+        self.live_status.observe(batch, latency_ms=(time.monotonic_ns() - t_last) / 1e6 if self.live else None)
+        if self.engine.bound and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
             self._publish_status()
         # Handler errors were deferred so the batch was finished; surface them now.
         seg.raise_deferred()
@@ -199,55 +181,15 @@ class TakeSession(EventDispatcher):
 
     def bind_engine_loop(self, loop: asyncio.AbstractEventLoop) -> None:
         """The engine runs on ``loop`` in the calling thread; other threads are the window's."""
-        self._engine_loop = loop
-        self._engine_thread = threading.get_ident()
-
-    def _foreign_thread(self) -> bool:
-        return self._engine_thread is not None and threading.get_ident() != self._engine_thread
-
-    def _on_engine(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run a control on the engine's loop (waiting for it) when called from another thread."""
-        loop = self._engine_loop
-        if not self._foreign_thread() or loop is None or loop.is_closed() or not loop.is_running():
-            return fn(*args)
-
-        async def call() -> Any:
-            return fn(*args)
-
-        try:
-            return asyncio.run_coroutine_threadsafe(call(), loop).result(timeout=CONTROL_TIMEOUT_S)
-        except RuntimeError:  # the loop closed meanwhile: the take is over, run it here
-            return fn(*args)
+        self.engine.bind(loop)
 
     def _publish_status(self) -> None:
         self._status_snapshot = self._compute_status()
         self._status_published = time.monotonic()
 
     def reports_per_s(self) -> dict[int, float]:
-        """Data reports per second of each pen the segmenter knows, over the last RATE_WINDOW_S.
-
-        Counted over the samples of the last second up to the newest one (enter/exit
-        records do not count); a known pen with none has rate 0.
-        """
-        if self._rate_t_ns is None:
-            return {}
-        horizon = self._rate_t_ns - _RATE_WINDOW_NS
-        if self._recent:
-            batches = [b for _, b in self._recent]
-            self._recent.clear()
-            t = np.concatenate([b["t_ns"] for b in batches])
-            mine = _DATA_KIND[np.concatenate([b["kind"] for b in batches])]
-            serials = np.concatenate([b["serial"] for b in batches])[mine]
-            t = t[mine]
-            for serial in np.unique(serials).tolist():
-                old = self._rates.get(serial)
-                new = t[serials == serial]
-                self._rates[serial] = new if old is None else np.concatenate((old, new))
-        rates = dict.fromkeys(self.pens, 0.0)
-        for serial, stamps in self._rates.items():
-            stamps = self._rates[serial] = stamps[np.searchsorted(stamps, horizon, side="right"):]
-            rates[serial] = len(stamps) / RATE_WINDOW_S
-        return rates
+        """Data reports per second of each pen the segmenter knows, over the last second."""
+        return self.live_status.reports_per_s(self.pens)
 
     def finish(self) -> None:
         """Close open contacts at the end of the take."""
@@ -291,7 +233,7 @@ class TakeSession(EventDispatcher):
         From the window's thread (engine on its own thread) this is the snapshot the engine
         published last (every STATUS_PERIOD_S), with the control flags as they are now.
         """
-        if self._foreign_thread():
+        if self.engine.foreign_thread():
             snap = dict(self._status_snapshot or {"device": self.device, "reports_per_s": {}, "dropped": 0,
                                                   "latency_p99_ms": None, "footprints": 0, "lost": None})
             snap.update(recording=self.recording, full_frame=self.full_frame, lost=self.lost)
@@ -304,7 +246,7 @@ class TakeSession(EventDispatcher):
             pen = self.pens.get(serial)
             label = getattr(pen, "foot", None) or f"{serial:#x}"
             rates[label] = rate
-        lat = _p99(self._latency_ms) if self._latency_ms else None
+        lat = self.live_status.latency_p99_ms()
         return {
             "device": self.device,
             "reports_per_s": rates,
@@ -326,7 +268,7 @@ class TakeSession(EventDispatcher):
         pause are not committed.  The paused spans (seconds since t0) are kept in the
         take (``source["paused"]``) so a re-segmentation of the capture can honour them.
         """
-        self._on_engine(self._toggle_recording)
+        self.engine.call(self._toggle_recording)
 
     def _toggle_recording(self) -> None:
         self.recording = not self.recording
@@ -344,7 +286,7 @@ class TakeSession(EventDispatcher):
 
     def toggle_full_frame(self) -> None:
         """Switch full-frame sample keeping on or off (F)."""
-        self._on_engine(self._toggle_full_frame)
+        self.engine.call(self._toggle_full_frame)
 
     def _toggle_full_frame(self) -> None:
         self.full_frame = not self.full_frame
@@ -352,23 +294,23 @@ class TakeSession(EventDispatcher):
     def swap_feet(self) -> None:
         """Swap the left/right binding of the pens (S)."""
         if self.segmenter is not None:
-            self._on_engine(self.segmenter.swap_feet)
+            self.engine.call(self.segmenter.swap_feet)
 
     def undo(self) -> Footprint | None:
         """Remove the last footprint (backspace)."""
         if self.segmenter is None:
-            return self._on_engine(self.take.remove_last)
-        return self._on_engine(self.segmenter.undo)
+            return self.engine.call(self.take.remove_last)
+        return self.engine.call(self.segmenter.undo)
 
     def save(self) -> list[Path]:
         """Write the footprints JSON (and samples in full-frame mode) now (Ctrl+S)."""
-        return self._on_engine(write_take_files, self)
+        return self.engine.call(write_take_files, self)
 
     def request_quit(self) -> None:
         """End the take (Esc): the producer stops, what it published is consumed, files are saved."""
         self.quit_requested = True
         if self._source is not None:
-            self._on_engine(self._source.request_stop)
+            self.engine.call(self._source.request_stop)
 
     @property
     def has_samples(self) -> bool:
@@ -384,19 +326,6 @@ class TakeSession(EventDispatcher):
             # Into a SAMPLE_DTYPE array: a plain concatenate would pack the records (no padding).
             np.concatenate(self._frames, out=out)
         return out
-
-
-def _p99(values: deque[float]) -> float:
-    """99th percentile, linear between the closest ranks (np.percentile's default).
-
-    By a partial sort: np.percentile costs 0.1 ms, too much for every frame.
-    """
-    a = np.fromiter(values, np.float64, len(values))
-    pos = 0.99 * (len(a) - 1)
-    lo = int(pos)
-    hi = min(lo + 1, len(a) - 1)
-    a.partition((lo, hi))
-    return float(a[lo] + (a[hi] - a[lo]) * (pos - lo))
 
 
 def write_take_files(session: TakeSession) -> list[Path]:

@@ -267,15 +267,12 @@ def test_status_counts_each_pens_data_reports_of_the_last_second_however_the_bat
 
 @pytest.mark.parametrize("n", [1, 2, 7, 500])
 def test_status_latency_is_the_99th_percentile_of_the_recent_batches(n):
-    from penwalk.pipeline import _p99
-
-    values = np.random.default_rng(n).exponential(2.0, n)
-    assert _p99(__import__("collections").deque(values.tolist())) == pytest.approx(np.percentile(values, 99),
-                                                                                  rel=1e-12)
     session = TakeSession(SPEC, TakeConfig(), live=True)
     for i in range(n):
         session.feed(_pen_records(0x1111_0001, [i]))
-    assert session.status["latency_p99_ms"] == pytest.approx(np.percentile(list(session._latency_ms), 99), rel=1e-12)
+    latencies = list(session.live_status._latency_ms)
+    assert len(latencies) == n
+    assert session.status["latency_p99_ms"] == pytest.approx(np.percentile(latencies, 99), rel=1e-12)
 
 
 def test_a_live_take_freezes_what_existed_before_it_out_of_garbage_collection(walk):
