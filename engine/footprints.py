@@ -33,7 +33,6 @@ Footprints are stored in start-time order and indexed from 0.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -41,6 +40,22 @@ from typing import Any, Final, Literal
 
 from .errors import TakeFormatError
 from .fileio import atomic_write_text
+from .jsonfile import (
+    MAX_DEGREES,
+    MAX_FPS,
+    MAX_INT,
+    MAX_POSITION_MM,
+    MAX_SCALE,
+    MAX_SECONDS,
+    MAX_SERIAL,
+    MAX_TABLET_MM,
+    READ_HINT,
+    Fields,
+    check_document,
+    dumps_json,
+    read_json,
+)
+from .jsonfile import shown_text as _shown_text
 from .tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
 from .world import DEFAULT_SCALE, WorldMapping
 
@@ -183,70 +198,82 @@ class Take:
         }
 
 
+def shown(value: Any) -> str:
+    """A JSON value for a one-line message (texts quoted, escaped and shortened)."""
+    return _shown_text(value) if isinstance(value, str) else _shown_text(repr(value))[1:-1]
+
+
 def save_take(take: Take, path: str | os.PathLike[str]) -> None:
-    """Write a take's footprints JSON atomically."""
-    atomic_write_text(path, json.dumps(take.to_json(), indent=1) + "\n")
+    """Write a take's footprints JSON atomically.
+
+    Raises:
+        ParameterError: a value is NaN or infinite (JSON has none), naming the field.
+    """
+    atomic_write_text(path, dumps_json(take.to_json(), os.fspath(path)) + "\n")
 
 
 def take_from_json(data: Any, where: str = "<json>") -> Take:
-    """Build a Take from its parsed JSON, checking format, version and fields.
+    """Build a Take from its parsed JSON, checking format, version, every field's type and range.
 
     Raises:
         TakeFormatError: naming ``where`` and the first thing that is wrong.
     """
+    data = check_document(data, where)
     if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise TakeFormatError(f"{where}: not a penwalk footprints file (format must be {FORMAT!r})")
+        raise TakeFormatError(f"{where}: not a penwalk footprints file (format must be {FORMAT!r})",
+                              hint="give a TAKE.footprints.json written by penwalk record or replay")  # fmt: skip
     if data.get("version") != VERSION:
-        raise TakeFormatError(f"{where}: unsupported version {data.get('version')!r} (this penwalk reads {VERSION})")
-    try:
-        tablet = dict(data["tablet"])
-        for key in ("width_mm", "height_mm"):
-            float(tablet[key])
-        take = Take(
-            tablet=tablet,
-            scale=float(data.get("scale", DEFAULT_SCALE)),
-            fps=float(data.get("fps", 30.0)),
-            params=dict(data.get("params", {})),
-            bindings={int(k): v for k, v in dict(data.get("bindings", {})).items()},
-            source=dict(data.get("source", {})),
-            duration=float(data.get("duration", 0.0)),
+        raise TakeFormatError(
+            f"{where}: unsupported version {shown(data.get('version'))} (this penwalk reads {VERSION})",
+            hint="re-export the take with this penwalk (penwalk replay CAPTURE)",
         )
-        for i, f in enumerate(data["footprints"]):
-            foot = f["foot"]
-            if foot not in FEET:
-                raise TakeFormatError(f"{where}: footprint {i}: foot must be 'left' or 'right', not {foot!r}")
-            fp = Footprint(
-                index=int(f.get("index", i)),
-                foot=foot,
-                start=float(f["start"]),
-                end=float(f["end"]),
-                x_mm=float(f["x_mm"]),
-                y_mm=float(f["y_mm"]),
-                heading_deg=float(f["heading_deg"]),
-                serial=int(f.get("serial", 0)),
-                slide=bool(f.get("slide", False)),
-                truncated=bool(f.get("truncated", False)),
-            )
-            if not fp.end >= fp.start:
-                raise TakeFormatError(f"{where}: footprint {i}: end {fp.end} is before start {fp.start}")
-            fp.world = take.world_pose(fp.x_mm, fp.y_mm, fp.heading_deg)
-            take.footprints.append(fp)
-    except TakeFormatError:
-        raise
-    except (KeyError, TypeError, ValueError) as exc:
-        raise TakeFormatError(f"{where}: malformed take ({type(exc).__name__}: {exc})") from exc
+    top = Fields(data, where)
+    tablet = top.object("tablet")
+    for key in ("width_mm", "height_mm"):
+        tablet.number(key, lo=0, hi=MAX_TABLET_MM, above=True)
+    if "counts_per_mm" in tablet.obj:
+        tablet.number("counts_per_mm", lo=0, hi=1e5, above=True)
+    if "model" in tablet.obj:
+        tablet.text("model")
+    take = Take(
+        tablet=dict(tablet.obj),
+        scale=top.number("scale", lo=0, hi=MAX_SCALE, above=True, default=DEFAULT_SCALE),
+        fps=top.number("fps", lo=0, hi=MAX_FPS, above=True, default=30.0),
+        params=top.scalars("params", default={}),
+        source=dict(top.object("source", default={}).obj),
+        duration=top.number("duration", lo=0, hi=MAX_SECONDS, default=0.0),
+    )
+    bindings = top.object("bindings", default={})
+    for key in bindings.obj:
+        if not (key.isascii() and key.isdigit() and len(key) <= 10 and int(key) <= MAX_SERIAL):
+            raise TakeFormatError(f"{where}: bindings: key {shown(key)} is not a pen serial (0..{MAX_SERIAL})",
+                                  hint=READ_HINT)  # fmt: skip
+        take.bindings[int(key)] = bindings.text(key, choices=FEET)  # type: ignore[assignment]
+    for i, f in enumerate(top.objects("footprints")):
+        fp = Footprint(
+            index=f.integer("index", lo=0, hi=MAX_INT, default=i),
+            foot=f.text("foot", choices=FEET),  # type: ignore[arg-type]
+            start=f.number("start", lo=-MAX_SECONDS, hi=MAX_SECONDS),
+            end=f.number("end", lo=-MAX_SECONDS, hi=MAX_SECONDS),
+            x_mm=f.number("x_mm", lo=-MAX_POSITION_MM, hi=MAX_POSITION_MM),
+            y_mm=f.number("y_mm", lo=-MAX_POSITION_MM, hi=MAX_POSITION_MM),
+            heading_deg=f.number("heading_deg", lo=-MAX_DEGREES, hi=MAX_DEGREES),
+            serial=f.integer("serial", lo=0, hi=MAX_SERIAL, default=0),
+            slide=f.boolean("slide", default=False),
+            truncated=f.boolean("truncated", default=False),
+        )
+        if not fp.end >= fp.start:
+            raise TakeFormatError(f"{where}: footprints[{i}]: end {fp.end} is before start {fp.start}", hint=READ_HINT)
+        fp.world = take.world_pose(fp.x_mm, fp.y_mm, fp.heading_deg)
+        take.footprints.append(fp)
     return take
 
 
 def load_take(path: str | os.PathLike[str]) -> Take:
-    """Read a ``*.footprints.json`` file.
+    """Read a ``*.footprints.json`` file (strictly: ``penwalk.jsonfile.read_json``).
 
     Raises:
-        TakeFormatError: the file is not valid JSON or not a version-1 take.
+        TakeFormatError: unreadable, not UTF-8, not valid JSON, or not a version-1 take;
+            one line naming the file and the field, with a hint.
     """
-    try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
-    except json.JSONDecodeError as exc:
-        raise TakeFormatError(f"{path}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
-    return take_from_json(data, str(path))
+    return take_from_json(read_json(path), os.fspath(path))

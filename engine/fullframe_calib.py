@@ -35,7 +35,6 @@ these tablet millimetres times the take's floor-plan scale (SPEC section 4).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -44,9 +43,11 @@ from typing import Any, Final
 import numpy as np
 
 from .errors import ParameterError, TakeFormatError
+from .jsonfile import Fields, check_document, read_json
 
 FORMAT: Final = "penwalk.height-calibration"
 VERSION: Final = 1
+CALIBRATION_HINT: Final = "write the calibration as in docs/fullframe.md (format penwalk.height-calibration)"
 DISTANCE_MAX: Final = 31  # the field is 5 bits (PROTOCOL.md 4.4)
 
 
@@ -140,17 +141,17 @@ class HeightCalibration:
             raise TakeFormatError(
                 f"{where}: unsupported version {data.get('version')!r} (this penwalk reads {VERSION})"
             )
+        data = check_document(data, where)
+        top = Fields(data, where)
         try:
             return cls(
-                tuple(data["distance"]),
-                tuple(data["height_mm"]),
-                float(data["out_of_range_mm"]),
-                str(data.get("source", "")),
+                top.numbers("distance", lo=-1e6, hi=1e6),
+                top.numbers("height_mm", lo=-1e6, hi=1e6),
+                top.number("out_of_range_mm", lo=0, hi=1e6),
+                top.text("source", default=""),
             )
-        except KeyError as exc:
-            raise TakeFormatError(f"{where}: height calibration is missing {exc}") from exc
-        except (TypeError, ValueError) as exc:  # ParameterError is a ValueError
-            raise TakeFormatError(f"{where}: bad height calibration ({exc})") from exc
+        except ParameterError as exc:
+            raise TakeFormatError(f"{where}: bad height calibration ({exc})", hint=CALIBRATION_HINT) from exc
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> HeightCalibration:
@@ -161,10 +162,5 @@ class HeightCalibration:
             TakeFormatError: not valid JSON or not a calibration.
         """
         if not os.path.isfile(path):
-            raise ParameterError(f"{os.fspath(path)}: no such calibration file")
-        try:
-            with open(path, encoding="utf-8") as f:
-                data = json.load(f)
-        except json.JSONDecodeError as exc:
-            raise TakeFormatError(f"{os.fspath(path)}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
-        return cls.from_json(data, os.fspath(path))
+            raise ParameterError(f"{os.fspath(path)}: no such calibration file", hint=CALIBRATION_HINT)
+        return cls.from_json(read_json(path), os.fspath(path))

@@ -35,7 +35,6 @@ and the first thing that is wrong.
 
 from __future__ import annotations
 
-import json
 import os
 import zipfile
 from dataclasses import dataclass
@@ -47,6 +46,7 @@ import numpy as np
 from ._dtypes import SAMPLE_DTYPE, SAMPLE_FIELDS
 from .errors import ParameterError, TakeFormatError
 from .fileio import atomic_open
+from .jsonfile import dumps_json, loads_json
 
 SUFFIX = ".samples.npz"
 
@@ -84,7 +84,7 @@ def save_samples(
         raise ValueError(f"samples must be a 1-D SAMPLE_DTYPE array, not {samples.dtype} with shape {samples.shape}")
     arrays: dict[str, Any] = {"samples": samples, "t0_ns": np.int64(t0_ns)}
     if tablet is not None:
-        arrays["tablet"] = np.str_(json.dumps(tablet, sort_keys=True))
+        arrays["tablet"] = np.str_(dumps_json(tablet, os.fspath(path), indent=None, sort_keys=True))
     with atomic_open(path, "wb") as f:
         np.savez_compressed(f, **arrays)
 
@@ -135,10 +135,7 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
             raise TakeFormatError(f"{where}: samples are not in time order (record {int(back[0]) + 1} goes back)")
     tablet = None
     if tablet_text is not None:
-        try:
-            tablet = json.loads(tablet_text)
-        except json.JSONDecodeError as exc:
-            raise TakeFormatError(f"{where}: 'tablet' is not JSON ({exc.msg})") from exc
+        tablet = loads_json(tablet_text, f"{where} (array 'tablet')")
         if not isinstance(tablet, dict):
             raise TakeFormatError(f"{where}: 'tablet' must be a JSON object")
     return SampleTable(np.ascontiguousarray(samples), int(t0), tablet)

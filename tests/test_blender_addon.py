@@ -86,7 +86,7 @@ def test_scale_option_maps_tablet_mm_again(tmp_path):
         ('{"format": "penwalk.footprints", "version": 1,\n "footprints": [', "x.json:2: invalid JSON"),
         ('{"format": "something.else", "version": 1}', "not a penwalk.footprints file"),
         ('{"format": "penwalk.footprints", "version": 7}', "unsupported version 7"),
-        ('{"format": "penwalk.footprints", "version": 1, "footprints": []}', "missing field 'tablet'"),
+        ('{"format": "penwalk.footprints", "version": 1, "footprints": []}', "tablet is missing"),
         (
             '{"format": "penwalk.footprints", "version": 1, "tablet": {"width_mm": 300, "height_mm": 200},'
             ' "footprints": [{"foot": "middle", "start": 0, "end": 1}]}',
@@ -125,7 +125,7 @@ def test_load_keyframes_reads_what_keyframes_json_writes(tmp_path):
         (lambda d: d["tracks"]["left_foot"]["keys"][1].update(footprint="7"), "keys[1].footprint must be an integer"),
         (lambda d: d["tracks"]["left_foot"]["keys"][1].update(t=-1.0), "keys[1].t -1.0 is not after"),
         (lambda d: d["tracks"]["pelvis"]["keys"][0].update(position=[0, 0]), "keys[0].position must be a list of 3"),
-        (lambda d: d["params"].update(lift_m=float("nan")), "params.lift_m must be a finite number"),
+        (lambda d: d["params"].update(lift_m="0.1"), "params.lift_m must be a finite number"),
         (lambda d: d["params"].update(spin=1.0), "spin"),
     ],
 )
@@ -186,7 +186,8 @@ def test_addon_package_imports_without_bpy_and_matches_penwalk_version():
 def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
     names = build_zip(tmp_path / "a.zip")
     assert sorted(names) == [
-        f"penwalk_blender/{n}" for n in ("__init__.py", "keyframes.py", "operators.py", "parse.py", "scene.py")
+        f"penwalk_blender/{n}"
+        for n in ("__init__.py", "errors.py", "jsonfile.py", "keyframes.py", "operators.py", "parse.py", "scene.py")
     ]
     with zipfile.ZipFile(tmp_path / "a.zip") as zf:
         vendored = zf.read("penwalk_blender/keyframes.py")

@@ -140,7 +140,7 @@ def _npz(path, **arrays):
             lambda p: _npz(p, samples=_unordered(), t0_ns=np.int64(0)),
             "not in time order (record 1 goes back)",
         ),
-        (lambda p: _npz(p, samples=np.zeros(1, SAMPLE_DTYPE), t0_ns=np.int64(0), tablet=np.str_("{")), "not JSON"),
+        (lambda p: _npz(p, samples=np.zeros(1, SAMPLE_DTYPE), t0_ns=np.int64(0), tablet=np.str_("{")), "invalid JSON"),
     ],
 )
 def test_bad_sample_files_are_take_format_errors_naming_the_file(tmp_path, make, message):
@@ -204,7 +204,7 @@ def test_calibration_json_round_trip_and_errors(tmp_path):
     (tmp_path / "cal.json").write_text(json.dumps(cal.to_json()))
     assert HeightCalibration.load(tmp_path / "cal.json") == cal
     (tmp_path / "bad.json").write_text('{"format": "penwalk.height-calibration", "version": 1, "distance": [0, 1]}')
-    with pytest.raises(TakeFormatError, match="bad.json: height calibration is missing 'height_mm'"):
+    with pytest.raises(TakeFormatError, match="bad.json: height_mm is missing"):
         HeightCalibration.load(tmp_path / "bad.json")
     (tmp_path / "down.json").write_text(json.dumps({**cal.to_json(), "height_mm": [0, 3, 2, 9.4]}))
     with pytest.raises(TakeFormatError, match="down.json: bad height calibration"):

@@ -266,12 +266,17 @@ def test_non_finite_keys_are_refused_naming_the_track(tmp_path, sampled):
     anim = synthesize([{"foot": "left", "start": 0.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0},
                        {"foot": "left", "start": 1.0, "end": 1.5, "x": 0, "y": 0.6, "heading_deg": 0}])  # fmt: skip
     keys = anim.tracks["pelvis"].keys
+    good_time = keys[1].time_s
     keys[1] = replace(keys[1], position=(0.0, math.nan, 0.9))
-    with pytest.raises(ValueError, match=r"track 'pelvis' translation: element \d+ is not finite \(.*nan"):
+    with pytest.raises(ValueError, match=r"track 'pelvis' translation: element \d+ is not a finite float32 \(.*nan"):
         write_gltf(anim, tmp_path / "nan.gltf", sampled=sampled)
     keys[1] = replace(keys[1], position=(0.0, 0.3, 0.9), time_s=math.inf)
-    with pytest.raises(ValueError, match="track 'pelvis' has a key time that is not finite \\(inf\\)"):
+    with pytest.raises(ValueError, match="track 'pelvis' has a key time that is not a finite float32 \\(inf\\)"):
         write_gltf(anim, tmp_path / "inf.gltf", sampled=sampled)
+    # finite in float64 but beyond float32: refused too (struct.pack would raise OverflowError)
+    keys[1] = replace(keys[1], position=(0.0, 1e39, 0.9), time_s=good_time)
+    with pytest.raises(ValueError, match=r"translation: element \d+ is not a finite float32"):
+        write_gltf(anim, tmp_path / "big.glb", sampled=sampled)
     assert not list(tmp_path.iterdir())
 
 

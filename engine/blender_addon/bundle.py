@@ -1,7 +1,8 @@
 """Build the installable add-on zip (``penwalk blender-addon``); standard library only.
 
 The zip holds one folder, ``penwalk_blender/``, with this package's add-on modules and
-a copy of ``penwalk/export/keyframes.py`` (the keyframe synthesis, stdlib-only) beside
+copies of ``penwalk/export/keyframes.py`` (the keyframe synthesis), ``penwalk/jsonfile.py``
+(strict JSON reading) and ``penwalk/errors.py`` (its exceptions), all stdlib-only, beside
 them, so the add-on runs inside Blender without penwalk installed.  Files are stored
 with a fixed timestamp, so the same sources give the same zip bytes.
 """
@@ -20,7 +21,11 @@ from . import ADDON_MODULE
 HERE: Final = Path(__file__).resolve().parent
 # The add-on's own modules; bundle.py (this builder) stays out of the zip.
 ADDON_FILES: Final = ("__init__.py", "parse.py", "operators.py", "scene.py")
-VENDORED: Final = {"keyframes.py": HERE.parent / "export" / "keyframes.py"}
+VENDORED: Final = {
+    "keyframes.py": HERE.parent / "export" / "keyframes.py",
+    "jsonfile.py": HERE.parent / "jsonfile.py",  # strict JSON reading, shared with penwalk
+    "errors.py": HERE.parent / "errors.py",  # jsonfile's exceptions
+}
 _EPOCH: Final = (2020, 1, 1, 0, 0, 0)
 
 

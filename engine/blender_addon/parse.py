@@ -10,11 +10,13 @@
 >>> [round(c, 6) for c in z[1].right]              # leaving the floor: 1/3 of the gap, tangent * dt / 3
 [21.0, 0.106667]
 
-Inside Blender this module is ``penwalk_blender.parse`` and its sibling
-``penwalk_blender.keyframes`` is a copy of ``penwalk.export.keyframes`` put into the
-add-on zip when it is built (``penwalk blender-addon``): the keyframe synthesis is that
-module's, not repeated here.  Under pytest the same code imports
-``penwalk.export.keyframes`` instead.
+Inside Blender this module is ``penwalk_blender.parse`` and its siblings
+``penwalk_blender.keyframes``, ``.jsonfile`` and ``.errors`` are copies of
+``penwalk.export.keyframes``, ``penwalk.jsonfile`` and ``penwalk.errors`` put into the
+add-on zip when it is built (``penwalk blender-addon``): the keyframe synthesis and the
+strict JSON reading (non-UTF-8, NaN, huge numbers, deep nesting, wrong types, ranges)
+are those modules', not repeated here.  Under pytest the same code imports the
+``penwalk`` modules instead.
 
 * ``load_footprints`` reads a ``*.footprints.json`` (format ``penwalk.footprints``,
   version 1; see ``penwalk.footprints``) and ``load_keyframes`` a ``*.keyframes.json``
@@ -35,22 +37,22 @@ module's, not repeated here.  Under pytest the same code imports
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass
 from typing import Any
 
-try:  # inside penwalk_blender.zip: the copy vendored next to this file
+try:  # inside penwalk_blender.zip: the copies vendored next to this file
+    from . import jsonfile  # type: ignore[attr-defined]
     from . import keyframes as kf  # type: ignore[attr-defined]
 except ImportError:  # inside the penwalk package
+    from .. import jsonfile
     from ..export import keyframes as kf
 
 FOOTPRINTS_FORMAT = "penwalk.footprints"
 KEYFRAMES_FORMAT = "penwalk.keyframes"
 VERSION = 1
 TRACK_NAMES: tuple[str, ...] = tuple(kf.TRACK_NAMES)
-_num = kf.json_number  # the one finite-number check, shared with the keyframes reader
 CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2))
 
 
@@ -89,31 +91,51 @@ class BezierPoint:
     right: tuple[float, float]
 
 
+# Longest data-block name the add-on makes: the 63 bytes Blender allowed before 5.0
+# (MAX_ID_NAME 66 minus the 2-byte type code and the NUL, DNA_ID.h), so no version cuts
+# a name.  The take's name leaves room for the longest suffix, " right_foot".
+MAX_ID_NAME_BYTES = 63
+MAX_TAKE_NAME_BYTES = MAX_ID_NAME_BYTES - len(" right_foot")
+
+
+def blender_name(text: str, limit: int = MAX_TAKE_NAME_BYTES) -> str:
+    r"""``text`` made a safe part of a Blender data-block name.
+
+    Characters that are not printable (line breaks, controls, NUL - which would cut the
+    name in Blender's C strings) become ``_``; the result is cut to ``limit`` UTF-8 bytes
+    on a character boundary, so "<name> right_foot" keeps its suffix.
+
+    >>> blender_name('walk\nDOSCommand "calc"\x00'), len(blender_name("é" * 100).encode())
+    ('walk_DOSCommand "calc"_', 52)
+    """
+    safe = "".join(c if c.isprintable() else "_" for c in text)
+    return safe.encode("utf-8")[:limit].decode("utf-8", "ignore") or "take"
+
+
 def take_name(path: str | os.PathLike[str]) -> str:
-    """The take name of a file: its base name without ``.footprints.json`` etc."""
+    """The take name of a file: its base name without ``.footprints.json`` etc.
+
+    Made a safe Blender name part by ``blender_name``.
+    """
     base = os.path.basename(os.fspath(path))
     for suffix in (".footprints.json", ".keyframes.json", ".json"):
         if base.endswith(suffix):
-            return base[: -len(suffix)] or base
-    return base
+            return blender_name(base[: -len(suffix)] or base)
+    return blender_name(base)
 
 
 def _read_json(path: str | os.PathLike[str], fmt: str) -> tuple[dict[str, Any], str]:
     """The checked top-level object of a version-1 ``fmt`` file, and the file's name for messages."""
-    where = os.path.basename(os.fspath(path))
+    where = jsonfile.one_line(os.path.basename(os.fspath(path)))
     try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
-    except OSError as exc:
-        raise ParseError(f"{where}: cannot read ({exc.strerror or exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ParseError(f"{where}: not a text file ({exc.reason})") from exc
-    except json.JSONDecodeError as exc:
-        raise ParseError(f"{where}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
+        data = jsonfile.read_json(path, where)
+    except ValueError as exc:  # penwalk's TakeFormatError, one line naming the file and field
+        raise ParseError(str(exc)) from exc
     if not isinstance(data, dict) or data.get("format") != fmt:
         raise ParseError(f'{where}: not a {fmt} file (its "format" must be {fmt!r})')
     if data.get("version") != VERSION:
-        raise ParseError(f"{where}: unsupported version {data.get('version')!r} (this add-on reads {VERSION})")
+        shown = jsonfile.one_line(repr(data.get("version")), 40)
+        raise ParseError(f"{where}: unsupported version {shown} (this add-on reads {VERSION})")
     return data, where
 
 
@@ -124,48 +146,44 @@ def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
         ParseError: unreadable, not JSON, not a version-1 footprints file, or a bad field.
     """
     data, where = _read_json(path, FOOTPRINTS_FORMAT)
+    lim = jsonfile
     try:
-        tablet = data["tablet"]
-        width, height = _num(tablet["width_mm"], "tablet.width_mm"), _num(tablet["height_mm"], "tablet.height_mm")
-        scale = _num(data.get("scale", 25.0), "scale")
-        fps = _num(data.get("fps", 30.0), "fps")
+        top = jsonfile.Fields(data, where)
+        tablet = top.object("tablet")
+        width = tablet.number("width_mm", lo=0, hi=lim.MAX_TABLET_MM, above=True)
+        height = tablet.number("height_mm", lo=0, hi=lim.MAX_TABLET_MM, above=True)
+        scale = top.number("scale", lo=0, hi=lim.MAX_SCALE, above=True, default=25.0)
+        fps = top.number("fps", lo=0, hi=lim.MAX_FPS, above=True, default=30.0)
         prints = []
-        for i, f in enumerate(data["footprints"]):
-            what = f"footprints[{i}]"
-            if not isinstance(f, dict):
-                raise ValueError(f"{what} must be an object")
-            if f.get("foot") not in ("left", "right"):
-                raise ValueError(f"{what}.foot must be 'left' or 'right', not {f.get('foot')!r}")
-            start, end = _num(f.get("start"), f"{what}.start"), _num(f.get("end"), f"{what}.end")
+        for i, f in enumerate(top.objects("footprints")):
+            foot = f.text("foot", choices=("left", "right"))
+            start = f.number("start", lo=-lim.MAX_SECONDS, hi=lim.MAX_SECONDS)
+            end = f.number("end", lo=-lim.MAX_SECONDS, hi=lim.MAX_SECONDS)
             if end < start:
-                raise ValueError(f"{what}: end {end} is before start {start}")
-            world = f.get("world")
-            if not isinstance(world, dict):
-                raise ValueError(f"{what}.world must be an object with x, y, heading_deg")
+                raise ParseError(f"{where}: footprints[{i}]: end {end} is before start {start}")
+            world = f.object("world")
             prints.append(
                 {
                     "index": i,
-                    "foot": f["foot"],
+                    "foot": foot,
                     "start": start,
                     "end": end,
-                    "x_mm": _num(f.get("x_mm"), f"{what}.x_mm"),
-                    "y_mm": _num(f.get("y_mm"), f"{what}.y_mm"),
-                    "slide": bool(f.get("slide", False)),
+                    "x_mm": f.number("x_mm", lo=-lim.MAX_POSITION_MM, hi=lim.MAX_POSITION_MM),
+                    "y_mm": f.number("y_mm", lo=-lim.MAX_POSITION_MM, hi=lim.MAX_POSITION_MM),
+                    "slide": f.boolean("slide", default=False),
                     "world": {
-                        "x": _num(world.get("x"), f"{what}.world.x"),
-                        "y": _num(world.get("y"), f"{what}.world.y"),
-                        "heading_deg": _num(world.get("heading_deg"), f"{what}.world.heading_deg"),
+                        "x": world.number("x", lo=-lim.MAX_WORLD_M, hi=lim.MAX_WORLD_M),
+                        "y": world.number("y", lo=-lim.MAX_WORLD_M, hi=lim.MAX_WORLD_M),
+                        "heading_deg": world.number("heading_deg", lo=-lim.MAX_DEGREES, hi=lim.MAX_DEGREES),
                     },
                 }
             )
-    except KeyError as exc:
-        raise ParseError(f"{where}: malformed footprints (missing field {exc})") from exc
-    except (TypeError, ValueError) as exc:
-        raise ParseError(f"{where}: malformed footprints ({exc})") from exc
+    except ParseError:
+        raise
+    except ValueError as exc:  # TakeFormatError from the field checks: file, field, reason
+        raise ParseError(str(exc)) from exc
     if not prints:
         raise ParseError(f"{where}: the take has no footprints")
-    if not scale > 0:
-        raise ParseError(f"{where}: scale must be positive, not {scale}")
     return FootprintsFile(take_name(path), prints, scale, fps, width, height)
 
 
@@ -219,13 +237,17 @@ def load_keyframes(path: str | os.PathLike[str]) -> Any:
     """
     data, where = _read_json(path, KEYFRAMES_FORMAT)
     try:
+        jsonfile.check_keyframes(data, where)
+    except ValueError as exc:
+        raise ParseError(str(exc)) from exc
+    try:
         if data.get("units") != "m" or data.get("up") != "Z":
             raise ValueError(f"units must be 'm' and up 'Z', not {data.get('units')!r} / {data.get('up')!r}")
         anim = kf.animation_from_json(data)
     except KeyError as exc:
         raise ParseError(f"{where}: malformed keyframes (missing field {exc})") from exc
     except (TypeError, ValueError) as exc:
-        raise ParseError(f"{where}: malformed keyframes ({exc})") from exc
+        raise ParseError(f"{where}: malformed keyframes ({jsonfile.one_line(str(exc))})") from exc
     if not any(t.keys for t in anim.tracks.values()):
         raise ParseError(f"{where}: the keyframes file has no keys")
     return anim

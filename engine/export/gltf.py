@@ -51,7 +51,6 @@ appendix C "Interpolation"):
 from __future__ import annotations
 
 import base64
-import json
 import math
 import os
 import struct
@@ -61,6 +60,7 @@ from typing import Any, Final
 from urllib.parse import quote
 
 from ..fileio import atomic_write_bytes, atomic_write_text
+from ..jsonfile import dumps_json
 from .keyframes import TRACK_NAMES, Animation, Key, Track, hermite, hermite_slope
 
 GENERATOR: Final = "penwalk glTF exporter"
@@ -69,6 +69,7 @@ MAX_ROTATION_STEP_DEG: Final = 2.0
 MIN_ROTATION_STEP_S: Final = 1e-3
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
+FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
 _GLB_MAGIC: Final = 0x46546C67  # "glTF", GLB header (spec section 4.4)
 _GLB_JSON: Final = 0x4E4F534A  # "JSON" chunk
 _GLB_BIN: Final = 0x004E4942  # "BIN\0" chunk
@@ -159,9 +160,9 @@ class _Buffer:
     def add(self, rows: Sequence[Sequence[float]] | Sequence[float], kind: str, what: str, bounds: bool = False) -> int:
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
         flat = [float(v) for row in rows for v in row] if kind != "SCALAR" else [float(v) for v in rows]  # type: ignore[union-attr]
-        if not all(math.isfinite(v) for v in flat):
-            bad = next(i for i, v in enumerate(flat) if not math.isfinite(v)) // width
-            raise ValueError(f"glTF export: {what}: element {bad} is not finite ({rows[bad]!r})")
+        if not all(abs(v) <= FLOAT32_MAX for v in flat):  # also false for NaN
+            bad = next(i for i, v in enumerate(flat) if not abs(v) <= FLOAT32_MAX) // width
+            raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({rows[bad]!r})")
         self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": 4 * len(flat)})
         self.data += struct.pack(f"<{len(flat)}f", *flat)
         accessor: dict[str, Any] = {
@@ -179,9 +180,9 @@ class _Buffer:
 
 
 def _check_times(name: str, path: str, times: list[float]) -> None:
-    bad = [t for t in times if not math.isfinite(t)]
+    bad = [t for t in times if not abs(t) <= FLOAT32_MAX]
     if bad:
-        raise ValueError(f"glTF export: track {name!r} has a key time that is not finite ({bad[0]!r})")
+        raise ValueError(f"glTF export: track {name!r} has a key time that is not a finite float32 ({bad[0]!r})")
     stored = [_f32(t) for t in times]
     if stored and stored[0] < 0:
         raise ValueError(f"glTF export: track {name!r} has a key at {times[0]} s; glTF times cannot be negative")
@@ -279,9 +280,13 @@ def build_gltf(
     return doc, bytes(buf.data)
 
 
-def glb_bytes(doc: dict[str, Any], data: bytes) -> bytes:
-    """A GLB container (spec section 4.4) of a document and its binary chunk."""
-    text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> bytes:
+    """A GLB container (spec section 4.4) of a document and its binary chunk.
+
+    Raises:
+        ParameterError: the document holds NaN or an infinity (``penwalk.jsonfile``).
+    """
+    text = dumps_json(doc, where, compact=True).encode("utf-8")
     text += b" " * (-len(text) % 4)  # JSON chunk padded with spaces
     data = data + b"\0" * (-len(data) % 4)  # BIN chunk padded with zeros
     total = 12 + 8 + len(text) + 8 + len(data)
@@ -316,17 +321,18 @@ def write_gltf(
     suffix = target.suffix.lower()
     if suffix == ".glb":
         doc, data = build_gltf(anim, sampled=sampled)
-        atomic_write_bytes(target, glb_bytes(doc, data))
+        atomic_write_bytes(target, glb_bytes(doc, data, os.fspath(target)))
         return [target]
     if suffix != ".gltf":
         raise ValueError(f"glTF export: {target.name}: the file name must end in .gltf or .glb")
     if separate_buffer:
         bin_path = target.with_suffix(".bin")
         doc, data = build_gltf(anim, buffer_uri=quote(bin_path.name), sampled=sampled)
+        text = dumps_json(doc, os.fspath(target)) + "\n"  # checked before anything is written
         atomic_write_bytes(bin_path, data)
-        atomic_write_text(target, json.dumps(doc, indent=1) + "\n")
+        atomic_write_text(target, text)
         return [bin_path, target]
     doc, data = build_gltf(anim, buffer_uri="", sampled=sampled)
     doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")
-    atomic_write_text(target, json.dumps(doc, indent=1) + "\n")
+    atomic_write_text(target, dumps_json(doc, os.fspath(target)) + "\n")
     return [target]

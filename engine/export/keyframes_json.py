@@ -36,12 +36,13 @@ the convention of glTF's CUBICSPLINE; outside the keys the value holds.
 
 from __future__ import annotations
 
-import json
 import os
 from typing import Any, Final
 
 from ..errors import TakeFormatError
 from ..fileio import atomic_write_text
+from ..footprints import shown
+from ..jsonfile import READ_HINT, check_document, check_keyframes, dumps_json, one_line, read_json
 from .keyframes import TRACK_NAMES, Animation, animation_from_json
 
 FORMAT: Final = "penwalk.keyframes"
@@ -74,8 +75,12 @@ def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> 
 
 
 def write_keyframes(anim: Animation, path: str | os.PathLike[str], source: dict[str, Any] | None = None) -> None:
-    """Write the keyframes JSON atomically (see ``keyframes_to_json``)."""
-    atomic_write_text(path, json.dumps(keyframes_to_json(anim, source), indent=1) + "\n")
+    """Write the keyframes JSON atomically (see ``keyframes_to_json``).
+
+    Raises:
+        ParameterError: a value is NaN or infinite (JSON has none), naming the field.
+    """
+    atomic_write_text(path, dumps_json(keyframes_to_json(anim, source), os.fspath(path)) + "\n")
 
 
 def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
@@ -85,30 +90,30 @@ def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
         TakeFormatError: naming ``where`` and the first thing that is wrong
             (format, version, a missing track, a bad key, times not increasing).
     """
+    data = check_document(data, where)
     if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise TakeFormatError(f"{where}: not a penwalk keyframes file (format must be {FORMAT!r})")
+        raise TakeFormatError(f"{where}: not a penwalk keyframes file (format must be {FORMAT!r})",
+                              hint="give a TAKE.keyframes.json written by penwalk export")  # fmt: skip
     if data.get("version") != VERSION:
-        raise TakeFormatError(f"{where}: unsupported version {data.get('version')!r} (this penwalk reads {VERSION})")
+        version = shown(data.get("version"))
+        raise TakeFormatError(f"{where}: unsupported version {version} (this penwalk reads {VERSION})", hint=READ_HINT)
     for field, value in HEADER.items():
         if field in ("units", "up") and data.get(field) != value:
-            raise TakeFormatError(f"{where}: {field} must be {value!r}, not {data.get(field)!r}")
+            raise TakeFormatError(f"{where}: {field} must be {value!r}, not {shown(data.get(field))}", hint=READ_HINT)
+    check_keyframes(data, where)
     try:
         return animation_from_json(data)
     except KeyError as exc:
-        raise TakeFormatError(f"{where}: malformed keyframes (missing field {exc})") from exc
+        raise TakeFormatError(f"{where}: malformed keyframes (missing field {exc})", hint=READ_HINT) from exc
     except (TypeError, ValueError) as exc:
-        raise TakeFormatError(f"{where}: malformed keyframes ({exc})") from exc
+        raise TakeFormatError(f"{where}: malformed keyframes ({one_line(str(exc))})", hint=READ_HINT) from exc
 
 
 def read_keyframes(path: str | os.PathLike[str]) -> Animation:
-    """Read a ``*.keyframes.json`` file.
+    """Read a ``*.keyframes.json`` file (strictly: ``penwalk.jsonfile.read_json``).
 
     Raises:
-        TakeFormatError: invalid JSON (naming the line) or not a version-1 keyframes file.
+        TakeFormatError: unreadable, not UTF-8, invalid JSON (naming the line) or not a
+            version-1 keyframes file.
     """
-    try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
-    except json.JSONDecodeError as exc:
-        raise TakeFormatError(f"{path}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
-    return keyframes_from_json(data, str(path))
+    return keyframes_from_json(read_json(path), os.fspath(path))

@@ -1,4 +1,4 @@
-"""MAXScript export: a script that builds a take's footsteps on a selected 3ds Max Biped.
+r"""MAXScript export: a script that builds a take's footsteps on a selected 3ds Max Biped.
 
 >>> import os, tempfile
 >>> from penwalk.footprints import Footprint, Take
@@ -35,6 +35,16 @@ and ``-- penwalk:data-end``: one row ``#(index, #left|#right, start_frame, end_f
 y, heading_deg)`` per footstep, frames at the export fps with end frames inclusive, x/y
 in the chosen system unit, heading in degrees counterclockwise from +Y seen from above.
 ``read_data`` parses it back.  Footsteps follow Biped's rules (``penwalk.export.biped``).
+
+No text from the take becomes code: every string the script holds that is not a
+constant of this module (the take's source, the unit name) is written by
+``maxscript_string`` as one MAXScript string literal, and no such text goes into a
+comment.  The escapes are the documented ones (MAXScript reference, "String
+Literals": ``\"`` a double quote, ``\\`` a backslash, ``\n`` newline, ``\r``
+carriage return, ``\t`` TAB; a backslash before any other character stays a
+backslash, which is why every backslash is doubled).  The script is plain ASCII: any
+other character (controls, NUL, non-ASCII) becomes ``?``, and a text longer than
+``MAX_TEXT`` characters is shortened, since the string is only informative.
 
 Known limits, to check in 3ds Max: the page listing ``biped.newFootprintKeys`` was seen
 only in part (its name is confirmed by the MAXScript function list and the SDK's
@@ -120,6 +130,14 @@ DOCUMENTED_CALLS: Final[dict[str, str]] = {
     "append": REF_MAXSCRIPT + " topic 'Array Values' (append)",
 }
 
+REF_STRING_LITERALS: Final = (  # String Literals (escape sequences)
+    "https://help.autodesk.com/cloudhelp/2018/ENU/MAXScript-Help/files/GUID-7F17449E-C377-445C-AC15-CD3BA88A975B.htm"
+)
+MAX_TEXT: Final = 200
+# The MAXScript escape of each character that cannot stand for itself in a "..." literal.
+_ESCAPES: Final = {'"': '\\"', "\\": "\\\\", "\n": "\\n", "\r": "\\r", "\t": "\\t"}
+_UNESCAPES: Final = {v[1]: k for k, v in _ESCAPES.items()}
+
 DATA_BEGIN: Final = "-- penwalk:data-begin"
 DATA_END: Final = "-- penwalk:data-end"
 
@@ -137,6 +155,36 @@ class ScriptData:
     units: str
     fps: int
     rows: list[tuple[int, str, int, int, float, float, float]]
+    source: str = ""
+
+
+def maxscript_string(text: str) -> str:
+    r"""``text`` as one MAXScript string literal, quotes included (see the module docstring).
+
+    >>> print(maxscript_string('walk"\n) DOSCommand "calc" --'))
+    "walk\"\n) DOSCommand \"calc\" --"
+    >>> maxscript_string("caf\u00e9\x00")
+    '"caf??"'
+    """
+    if len(text) > MAX_TEXT:
+        text = text[: MAX_TEXT - 3] + "..."
+    body = "".join(_ESCAPES.get(c, c if " " <= c <= "~" else "?") for c in text)
+    return f'"{body}"'
+
+
+def parse_maxscript_string(literal: str) -> str:
+    r"""The text of a literal written by ``maxscript_string`` (quotes included).
+
+    >>> print(parse_maxscript_string(maxscript_string('a "b" \\ c')))
+    a "b" \ c
+
+    Raises:
+        TakeFormatError: not such a literal.
+    """
+    m = re.fullmatch(r'"((?:[^"\\]|\\["\\nrt])*)"', literal)
+    if not m:
+        raise TakeFormatError(f"not a penwalk MAXScript string literal: {literal[:40]!r}")
+    return re.sub(r"\\(.)", lambda e: _UNESCAPES[e.group(1)], m.group(1))
 
 
 def _num(v: float) -> str:
@@ -151,7 +199,7 @@ def render_maxscript(footsteps: Sequence[Footstep], *, fps: int, units: str, sou
         footsteps: legal footsteps (``plan_footsteps``).
         fps: their frame rate.
         units: system unit for the positions (a key of ``UNITS``).
-        source: where the footprints came from, for the header comment.
+        source: where the footprints came from; written as the string ``pwSource``.
 
     Returns:
         The script.
@@ -165,10 +213,11 @@ def render_maxscript(footsteps: Sequence[Footstep], *, fps: int, units: str, sou
     last = max(f.end_frame for f in footsteps)
     return _TEMPLATE.format(
         version=__version__,
-        source=source or "a penwalk take",
+        source=maxscript_string(source),
         count=len(footsteps),
         fps=fps,
         units=units,
+        units_literal=maxscript_string(units),
         system_type=SYSTEM_TYPE[units],
         rows=rows,
         last=last,
@@ -226,6 +275,7 @@ def read_data(script: str) -> ScriptData:
     except IndexError as exc:
         raise TakeFormatError(f"no penwalk data section ({DATA_BEGIN} ... {DATA_END})") from exc
     units = re.search(r"local pwUnitName = \"(\w+)\"", body)
+    source = re.search(r'^\s*local pwSource = ("(?:[^"\\]|\\.)*")\s*$', body, re.M)
     fps = re.search(r"local pwFps = (\d+)", body)
     array = re.search(r"local pwFootsteps = #\((.*)\)\s*$", body, re.S)
     if not (units and fps and array):
@@ -238,7 +288,8 @@ def read_data(script: str) -> ScriptData:
             raise TakeFormatError(f"penwalk data row {line_no} is malformed: {line.strip()!r}")
         i, side, s, e, x, y, h = m.groups()
         rows.append((int(i), side, int(s), int(e), float(x), float(y), float(h)))
-    return ScriptData(units.group(1), int(fps.group(1)), rows)
+    text = parse_maxscript_string(source.group(1)) if source else ""
+    return ScriptData(units.group(1), int(fps.group(1)), rows, text)
 
 
 _REFS = {
@@ -252,11 +303,12 @@ _REFS = {
     "file_dialogs": REF_FILE_DIALOGS,
     "undo": REF_UNDO,
     "ms": REF_MAXSCRIPT,
+    "string_literals": REF_STRING_LITERALS,
 }
 
 # The script.  Braces for str.format are doubled; MAXScript itself uses none.
 _TEMPLATE = """\
--- penwalk {version}: Biped footsteps from {source}
+-- penwalk {version}: Biped footsteps; where they come from is the string pwSource below.
 -- {count} footsteps at {fps} fps, positions in {units} (1 system unit = 1 {units}).
 -- Use: select the Biped's centre of mass (e.g. Bip001), then MAXScript > Run Script.
 -- Every MAXScript call below is documented in the 3ds Max MAXScript reference; the

@@ -39,11 +39,18 @@ starting with ``;`` are comments, blank lines are ignored)::
 footprints lie on the floor).  Both the writer and the reader run the Biped validator
 (``penwalk.export.biped.validate``): the writer only writes legal sequences, and the
 reader rejects a file whose footsteps break a rule.
+
+Nothing from the take but numbers reaches the file, and every record goes through
+``_record``, which accepts only fields of the grammar's alphabet (``FIELD``: letters,
+digits, ``_ . + -``; no blank, no line break, no ``;``) and finite numbers, so no value can
+split a record, start a comment or add a line.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import re
 from dataclasses import dataclass
 from typing import Final
 
@@ -54,6 +61,7 @@ from .biped import UNITS, Footstep, plan_for_max, ticks_per_frame, validate
 
 MAGIC: Final = "STP penwalk 1"
 SIDES: Final = {"left": "L", "right": "R"}
+FIELD: Final = re.compile(r"[A-Za-z0-9_.+-]+")
 STP_HELP: Final = (
     "write a Character Studio step file (.stp) in penwalk's documented STP grammar (docs/STP.md). "
     "UNVERIFIED against a file saved by 3ds Max: 3ds Max may not load it; for a native .stp use "
@@ -77,8 +85,23 @@ class StpFile:
 
 
 def _num(v: float) -> str:
+    if not math.isfinite(v):
+        raise ParameterError(f"STP export: {v!r} is not a finite number", hint="check the take's values")
     s = f"{v:.6f}".rstrip("0").rstrip(".")
     return "0" if s in ("-0", "") else s
+
+
+def _record(*fields: object) -> str:
+    """One STP record: its fields joined by blanks, each checked against ``FIELD``.
+
+    Raises:
+        ParameterError: a field is empty or holds a character outside the grammar.
+    """
+    texts = [str(f) for f in fields]
+    for t in texts:
+        if not FIELD.fullmatch(t):
+            raise ParameterError(f"STP export: {t[:40]!r} is not a field of the STP grammar (docs/STP.md)")
+    return " ".join(texts)
 
 
 def render_stp(footsteps: list[Footstep], *, fps: int, units: str) -> str:
@@ -88,16 +111,16 @@ def render_stp(footsteps: list[Footstep], *, fps: int, units: str) -> str:
     lines = [
         MAGIC,
         "; penwalk STP grammar, docs/STP.md. UNVERIFIED against a file saved by 3ds Max.",
-        f"UNITS {units}",
-        f"FPS {fps}",
-        f"TICKS_PER_FRAME {tpf}",
-        f"FOOTSTEPS {len(footsteps)}",
+        _record("UNITS", units),
+        _record("FPS", fps),
+        _record("TICKS_PER_FRAME", tpf),
+        _record("FOOTSTEPS", len(footsteps)),
     ]
     for f in footsteps:
         lines.append(
-            f"FS {f.index} {SIDES[f.foot]} {f.start_frame} {f.end_frame} {f.start_frame * tpf} {f.end_frame * tpf} "
-            f"{_num(f.x * k)} {_num(f.y * k)} 0 {_num(f.heading_deg)}"
-        )
+            _record("FS", f.index, SIDES[f.foot], f.start_frame, f.end_frame, f.start_frame * tpf,
+                    f.end_frame * tpf, _num(f.x * k), _num(f.y * k), 0, _num(f.heading_deg))
+        )  # fmt: skip
     lines.append("END")
     return "\n".join(lines) + "\n"
 
