@@ -317,7 +317,9 @@ _TEMPLATE = """\
 \t{begin}
 \t-- one row per footstep: index (from 0, time order), side, start frame, end frame
 \t-- (inclusive), x, y (system units), heading (degrees counterclockwise from +Y)
-\tlocal pwUnitName = "{units}"
+\t-- MAXScript string literals and their escapes: {ref_string_literals}
+\tlocal pwSource = {source}
+\tlocal pwUnitName = {units_literal}
 \tlocal pwSystemType = #{system_type}
 \tlocal pwFps = {fps}
 \tlocal pwLastFrame = {last}

@@ -6,6 +6,13 @@ Usage (from tests/test_blender_addon.py)::
         --footprints walk.footprints.json --keyframes walk.keyframes.json --gltf walk.gltf \
         --malformed bad1.json bad2.json --out results.json
 
+and from tests/test_hostile_strings.py (files with hostile names and strings; the
+data-block names each import made are reported)::
+
+    .venv-blender/bin/python tests/blender/check_import.py --zip penwalk_blender.zip \
+        --hostile 'a"b.footprints.json' --hostile-keyframes 'a"b.keyframes.json' \
+        --malformed nan.footprints.json --out results.json
+
 and from tests/test_fullframe_blender.py (full-frame keyframes, one key per frame)::
 
     .venv-blender/bin/python tests/blender/check_import.py --zip penwalk_blender.zip \
@@ -207,6 +214,22 @@ def check_malformed(paths: list[str]) -> list[dict]:
     return outcomes
 
 
+def check_hostile(footprints: list[str], keyframes: list[str]) -> list[dict]:
+    """Import files whose names and strings are hostile; report every data-block name made."""
+    outcomes = []
+    for kind, paths in (("footprints", footprints), ("keyframes", keyframes)):
+        op = getattr(bpy.ops.import_anim, f"penwalk_{kind}")
+        for path in paths:
+            fresh_scene()
+            message, result = "", None
+            try:
+                result = sorted(op(filepath=path, create_rig=True))
+            except RuntimeError as exc:
+                message = str(exc)
+            outcomes.append({"path": path, "kind": kind, "result": result, "message": message, "after": snapshot()})
+    return outcomes
+
+
 def check_build_failure(path: str) -> dict:
     """A failure half-way through building (injected into the rig step) must undo itself."""
     fresh_scene()
@@ -318,6 +341,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--keyframes")
     ap.add_argument("--gltf")
     ap.add_argument("--malformed", nargs="*", default=[])
+    ap.add_argument("--hostile", nargs="*", default=[], help="footprints JSONs with hostile names or strings")
+    ap.add_argument("--hostile-keyframes", nargs="*", default=[], help="keyframes JSONs with hostile names or strings")
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--start-frame", type=int, default=1)
     ap.add_argument("--out", required=True)
@@ -346,6 +371,10 @@ def main(argv: list[str]) -> int:
             results["options"] = check_options(
                 args.footprints, footprints, scale=50.0, start_frame=101, fps=24, lift=0.12, pelvis_height=1.1
             )
+        if args.hostile or args.hostile_keyframes:
+            results["hostile"] = check_hostile(args.hostile, args.hostile_keyframes)
+        if args.malformed and not args.footprints:
+            results["malformed"] = check_malformed(args.malformed)
         if args.keyframes:
             results["keyframes"] = check_keyframes(args.keyframes, footprints, args.fps)
         if args.gltf:
