@@ -190,9 +190,10 @@ def read_json(path: str | os.PathLike[str], where: str | None = None) -> Any:
     try:
         # O_NONBLOCK: a FIFO planted as the input opens at once (and is refused below).
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise TakeFormatError(f"{where}: not a regular file", hint="give the path of a .json file")
         with os.fdopen(fd, "rb") as f:
-            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
-                raise TakeFormatError(f"{where}: not a regular file", hint="give the path of a .json file")
             raw = f.read()
     except OSError as exc:
         raise TakeFormatError(
