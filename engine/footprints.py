@@ -53,6 +53,7 @@ from .jsonfile import (
     Fields,
     check_document,
     dumps_json,
+    one_line,
     read_json,
 )
 from .jsonfile import shown_text as _shown_text
@@ -276,4 +277,5 @@ def load_take(path: str | os.PathLike[str]) -> Take:
         TakeFormatError: unreadable, not UTF-8, not valid JSON, or not a version-1 take;
             one line naming the file and the field, with a hint.
     """
-    return take_from_json(read_json(path), os.fspath(path))
+    where = one_line(os.fspath(path))
+    return take_from_json(read_json(path, where), where)

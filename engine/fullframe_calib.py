@@ -43,7 +43,7 @@ from typing import Any, Final
 import numpy as np
 
 from .errors import ParameterError, TakeFormatError
-from .jsonfile import Fields, check_document, read_json
+from .jsonfile import Fields, check_document, one_line, read_json
 
 FORMAT: Final = "penwalk.height-calibration"
 VERSION: Final = 1
@@ -163,4 +163,5 @@ class HeightCalibration:
         """
         if not os.path.isfile(path):
             raise ParameterError(f"{os.fspath(path)}: no such calibration file", hint=CALIBRATION_HINT)
-        return cls.from_json(read_json(path), os.fspath(path))
+        where = one_line(os.fspath(path))
+        return cls.from_json(read_json(path, where), where)

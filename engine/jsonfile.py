@@ -186,7 +186,7 @@ def read_json(path: str | os.PathLike[str], where: str | None = None) -> Any:
     Raises:
         TakeFormatError: not a regular file, unreadable, not UTF-8, or ``loads_json`` refuses.
     """
-    where = os.fspath(path) if where is None else where
+    where = one_line(os.fspath(path)) if where is None else where  # a file name may hold a line break
     try:
         # O_NONBLOCK: a FIFO planted as the input opens at once (and is refused below).
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))

@@ -112,6 +112,16 @@ def test_export_of_a_bad_footprints_json_is_one_error_and_a_hint(tmp_path, case)
     assert proc.returncode == 2 and sorted(os.listdir(tmp_path)) == ["bad.footprints.json", "out"]
 
 
+def test_a_file_name_with_a_line_break_stays_on_the_error_line(tmp_path):
+    take = tmp_path / 'walk\nDOSCommand "calc".footprints.json'
+    take.write_bytes(BAD_FILES["nan"][0])
+    proc = run_cli("export", str(take), "--maxscript", str(tmp_path / "t.ms"))
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 2 and len(lines) == 2, proc.stderr
+    assert 'walk\\nDOSCommand "calc".footprints.json: footprints[1].start: NaN' in lines[0]
+    assert not (tmp_path / "t.ms").exists()
+
+
 def test_a_fifo_or_a_directory_is_refused_without_blocking(tmp_path):
     fifo = tmp_path / "fifo.footprints.json"
     os.mkfifo(fifo)

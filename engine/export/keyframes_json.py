@@ -116,4 +116,5 @@ def read_keyframes(path: str | os.PathLike[str]) -> Animation:
         TakeFormatError: unreadable, not UTF-8, invalid JSON (naming the line) or not a
             version-1 keyframes file.
     """
-    return keyframes_from_json(read_json(path), os.fspath(path))
+    where = one_line(os.fspath(path))
+    return keyframes_from_json(read_json(path, where), where)
