@@ -22,9 +22,12 @@ E: 0.005000 10 02 e0 27 b0 1f b8 80 16 63 00
 
 A capture is a header (``D:`` device index, ``R:`` report descriptor, ``N:`` name,
 optional ``P:`` physical path, ``I:`` bus / vendor / product) followed by ``E:`` lines,
-one input report each, report-ID byte first.  ``#`` comments (at the start of a
-line) and blank lines are allowed anywhere, and so are ``D:`` lines naming the
-header's device; a capture of several devices is rejected.
+one input report each, report-ID byte first.  ``#`` comments (after optional spaces
+or tabs, as hid-tools' replay strips its lines) and blank lines are allowed anywhere.
+A capture of several devices (hid-recorder given several hidraw nodes) has a ``D:``
+line before each device's header and before each run of that device's events; the
+reader reads one device (``device_index``, or the one penwalk knows) and skips the
+others' lines.
 
 Reading streams: ``CaptureReader`` parses the header when it opens the file, then
 ``iter_events()`` yields ``(t_ns, report)`` line by line, and
@@ -36,7 +39,7 @@ parser is ``penwalk._intuos.parse_hidrecord_events`` when the extension has it (
 contract, same error reasons).
 
 Every malformed line raises ``penwalk.errors.CaptureFormatError(path, line, reason)``:
-an unknown prefix, a length that differs from the byte count, a byte that is not two
+an unknown prefix (a JSON file is named as such), a length that differs from the byte count, a byte that is not two
 hex digits, a bad timestamp, a time before the previous report's, a header line
 after the first event, a missing header, or a last line cut off without its newline
 (``allow_truncated_tail=True`` drops such a line instead: a take that crashed
@@ -69,7 +72,8 @@ from typing import IO, BinaryIO, Final
 
 import numpy as np
 
-from .errors import CaptureFormatError
+from .errors import CaptureFormatError, ParameterError
+from .input_files import input_error, open_input
 
 MAX_REPORT: Final = 64  # bytes per row of the array API (ext/hidrecord.h PW_HIDRECORD_MAX_REPORT)
 MAX_SECONDS: Final = 9_000_000_000  # keeps seconds * 1e9 inside int64 (as ext/hidrecord.c)
@@ -78,7 +82,10 @@ _SPACE: Final = b" \t"
 
 # The fast path for a well-formed event line; anything it rejects goes to _diagnose_event,
 # a line-by-line port of ext/hidrecord.c parse_event, so both parsers give the same reason.
-_EVENT_RE: Final = re.compile(rb"E:[ \t]+([0-9]+)\.([0-9]{6})[ \t]+([0-9]+)((?:[ \t]+[0-9A-Fa-f]{2})*)[ \t]*")
+# Digit counts are bounded so int() never sees more than 10 digits (longer goes to _diagnose_event).
+_EVENT_RE: Final = re.compile(
+    rb"E:[ \t]+0*([0-9]{1,10})\.([0-9]{6})[ \t]+0*([0-9]{1,3})((?:[ \t]+[0-9A-Fa-f]{2})*)[ \t]*"
+)
 
 
 @dataclass(frozen=True)
@@ -193,8 +200,9 @@ def _strip_eol(line: bytes) -> bytes:
 
 
 def _is_skipped(text: bytes) -> bool:
-    """A comment (``#`` in column 0) or a blank line (spaces and tabs only)."""
-    return text[:1] == b"#" or not text.strip(_SPACE)
+    """A comment (``#`` after optional spaces / tabs) or a blank line (spaces and tabs only)."""
+    rest = text.lstrip(_SPACE)
+    return not rest or rest[:1] == b"#"
 
 
 def parse_hidrecord_events(
@@ -274,37 +282,69 @@ class CaptureReader:
     The header is parsed on open; events are read lazily, from the file, each time
     one of the iterators runs (so a capture can be iterated more than once).
 
+    A capture may hold several devices (hid-recorder given several hidraw nodes writes
+    ``D: <index>`` before each device's header and before the events of a device that
+    differ from the previous event's).  The reader reads one of them: ``device_index``,
+    else the only device, else the first one whose USB ids ``penwalk.tablets`` knows
+    (else the first one); the other devices' lines are skipped unparsed.
+
     Args:
         source: a path, or a binary file object positioned at the start of the capture.
         allow_truncated_tail: drop a last line that lacks its newline instead of raising.
+        device_index: the ``D:`` index of the device to read (None: chosen as above).
 
     Attributes:
         path: the file's name, for error messages.
-        header: the parsed ``CaptureHeader``.
+        header: the parsed ``CaptureHeader`` of the device read.
+        devices: every device's header by ``D:`` index, in file order.
         truncated_tail: set once an iterator has dropped a truncated last line.
 
     Raises:
         CaptureFormatError: a malformed header line, or no complete header.
-        OSError: the file cannot be opened.
+        InputFileError: the file cannot be opened or read (missing, not a regular
+            file, unreadable, an I/O error).
+        ParameterError: ``device_index`` names no device of the capture.
     """
 
-    def __init__(self, source: str | os.PathLike[str] | BinaryIO, *, allow_truncated_tail: bool = False) -> None:
+    def __init__(self, source: str | os.PathLike[str] | BinaryIO, *, allow_truncated_tail: bool = False,
+                 device_index: int | None = None) -> None:
         if hasattr(source, "read"):
             self._file: BinaryIO = source  # type: ignore[assignment]
             self._owns = False
             self.path = str(getattr(source, "name", "<stream>"))
         else:
-            self._file = open(source, "rb")  # noqa: SIM115 - closed by close()
+            self._file = open_input(source, "capture")
             self._owns = True
             self.path = str(source)
         self.allow_truncated_tail = allow_truncated_tail
         self.truncated_tail = False
         self._start = self._file.tell()
         try:
-            self.header, self._events_offset, self._events_line = self._read_header()
+            self.devices, self._first_device, self._events_offset, self._events_line = self._read_header()
+            self.header = self.devices[self._choose_device(device_index)]
         except BaseException:
             self.close()
             raise
+
+    @property
+    def ignored_devices(self) -> list[CaptureHeader]:
+        """The capture's other devices, whose lines are skipped."""
+        return [h for i, h in self.devices.items() if i != self.header.device]
+
+    def _choose_device(self, device_index: int | None) -> int:
+        if device_index is not None:
+            if device_index not in self.devices:
+                raise ParameterError(
+                    f"{self.path}: no device {device_index} in the capture "
+                    f"(it holds {', '.join(f'D: {i}' for i in self.devices)})",
+                    hint="choose one of the capture's devices with --device-index N")
+            return device_index
+        if len(self.devices) == 1:
+            return next(iter(self.devices))
+        from .tablets import find_tablet
+
+        known = [i for i, h in self.devices.items() if find_tablet(h.vendor_id, h.product_id) is not None]
+        return known[0] if known else next(iter(self.devices))
 
     # -- context manager and iteration ------------------------------------------------
 
@@ -322,24 +362,48 @@ class CaptureReader:
     def __iter__(self) -> Iterator[tuple[int, bytes]]:
         return self.iter_events()
 
+    def _read(self, size: int = -1) -> bytes:
+        try:
+            return self._file.read(size)
+        except OSError as exc:
+            raise input_error(self.path, exc, "capture") from None
+
+    def _readline(self) -> bytes:
+        try:
+            return self._file.readline()
+        except OSError as exc:
+            raise input_error(self.path, exc, "capture") from None
+
+    def _seek_events(self) -> None:
+        try:
+            self._file.seek(self._events_offset)
+        except OSError as exc:
+            raise input_error(self.path, exc, "capture") from None
+
     def iter_events(self) -> Iterator[tuple[int, bytes]]:
         """Yield ``(t_ns, report)`` for every ``E:`` line, t_ns counted from the first report.
 
         Raises:
             CaptureFormatError: at the first malformed line.
+            InputFileError: a read failed.
         """
-        f = self._file
-        f.seek(self._events_offset)
+        self._seek_events()
         lineno = self._events_line - 1
+        selected = self.header.device
+        current = self._first_device
         t_first: int | None = None
         last_t = -(1 << 63)
-        for raw in f:
+        while raw := self._readline():
             lineno += 1
             if not raw.endswith(b"\n"):
                 self._truncated(raw, lineno)
                 return
             text = _strip_eol(raw)
-            if text[:2] == b"E:":
+            if text[:2] == b"D:":
+                current = self._device_line(text, lineno)
+            elif current != selected:
+                continue  # another device's line: skipped unparsed
+            elif text[:2] == b"E:":
                 try:
                     t_ns, data = _parse_event(text)
                 except _LineError as exc:
@@ -356,6 +420,10 @@ class CaptureReader:
     def iter_event_arrays(self, chunk_reports: int = 65536) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Yield the events as arrays of at most ``chunk_reports`` rows.
 
+        Linear in the file's size whatever its line lengths: a line longer than a block
+        is collected piece by piece and parsed once, when its newline arrives, and the
+        lines between two ``D:`` lines are handed to the block parser as one slice.
+
         Args:
             chunk_reports: the most rows per yielded chunk.
 
@@ -365,45 +433,68 @@ class CaptureReader:
 
         Raises:
             CaptureFormatError: at the first malformed line.
+            InputFileError: a read failed.
         """
         if chunk_reports < 1:
             raise ValueError(f"chunk_reports must be at least 1, not {chunk_reports}")
-        f = self._file
-        f.seek(self._events_offset)
+        self._seek_events()
         block = max(4096, min(chunk_reports * 48, 1 << 24))  # a 10-byte E: line is ~45 bytes
-        lineno = self._events_line
-        buf = b""
-        t_first: int | None = None
-        last_t = -(1 << 63)
+        state = _EventState(line=self._events_line, current=self._first_device)
+        pending: list[bytes] = []  # the pieces of a line whose newline has not been read yet
         while True:
-            data = f.read(block)
-            buf = buf + data if buf else data
-            while True:
-                times, reports, lengths, consumed, error = _parse_block(buf, lineno)
+            data = self._read(block)
+            if not data:
+                rest = b"".join(pending)
+                if rest:
+                    self._truncated(rest, state.line)
+                return
+            if pending and b"\n" not in data:
+                pending.append(data)  # still inside one long line
+                continue
+            if pending:
+                data = b"".join([*pending, data])
+                pending = []
+            cut = data.rfind(b"\n") + 1
+            if cut < len(data):
+                pending.append(data[cut:])
+                data = data[:cut]
+            for times, reports, lengths in self._complete_lines(data, state):
+                for i in range(0, len(times), chunk_reports):
+                    yield times[i : i + chunk_reports], reports[i : i + chunk_reports], lengths[i : i + chunk_reports]
+
+    def _complete_lines(self, buf: bytes, state: _EventState) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The selected device's events of ``buf`` (complete lines); advances ``state``."""
+        selected = self.header.device
+        pos, size = 0, len(buf)
+        while pos < size:
+            match = _DEVICE_LINE.search(buf, pos)
+            stop = match.start() if match is not None else size
+            if state.current != selected:  # another device's lines: skipped unparsed
+                state.line += buf.count(b"\n", pos, stop)
+            elif stop > pos:
+                segment = buf[pos:stop]
+                times, reports, lengths, consumed, error = _parse_block(segment, state.line)
                 if len(times):
-                    if times[0] < last_t:
-                        raise CaptureFormatError(self.path, lineno + _first_event_offset(buf), "time goes backwards")
-                    if t_first is None:
-                        t_first = int(times[0])
-                    last_t = int(times[-1])
-                    rel = times - t_first
-                    for i in range(0, len(rel), chunk_reports):
-                        yield rel[i : i + chunk_reports], reports[i : i + chunk_reports], lengths[i : i + chunk_reports]
-                if consumed:
-                    lineno += buf.count(b"\n", 0, consumed)
-                    buf = buf[consumed:]
+                    if times[0] < state.last_t:
+                        raise CaptureFormatError(self.path, state.line + _first_event_offset(segment),
+                                                 "time goes backwards")
+                    if state.t_first is None:
+                        state.t_first = int(times[0])
+                    state.last_t = int(times[-1])
+                    yield times - state.t_first, reports, lengths
                 if error is not None:
                     raise CaptureFormatError(self.path, int(error[0]), str(error[1]))
-                nl = buf.find(b"\n")
-                if nl < 0:
-                    break  # a partial line: read on
-                self._event_phase_line(_strip_eol(buf[: nl + 1]), lineno)
-                lineno += 1
-                buf = buf[nl + 1 :]
-            if not data:
-                if buf:
-                    self._truncated(buf, lineno)
+                if consumed < len(segment):  # a line the block parser leaves to us: never valid here
+                    nl = segment.find(b"\n", consumed)
+                    self._event_phase_line(_strip_eol(segment[consumed : nl + 1]),
+                                           state.line + segment.count(b"\n", 0, consumed))
+                state.line += segment.count(b"\n")
+            if match is None:
                 return
+            nl = buf.find(b"\n", stop)
+            state.current = self._device_line(_strip_eol(buf[stop : nl + 1]), state.line)
+            state.line += 1
+            pos = nl + 1
 
     # -- parsing helpers --------------------------------------------------------------
 
@@ -415,29 +506,31 @@ class CaptureReader:
             raise CaptureFormatError(self.path, lineno, "truncated last line (no newline at end of file)")
         self.truncated_tail = True
 
+    def _device_line(self, text: bytes, lineno: int) -> int:
+        """The device a ``D:`` line after the first event switches to."""
+        device = _parse_device(text, self.path, lineno)
+        if device not in self.devices:
+            raise CaptureFormatError(
+                self.path, lineno,
+                f"D: {device} names no device of the header (it has {', '.join(map(str, self.devices))})")
+        return device
+
     def _event_phase_line(self, text: bytes, lineno: int) -> None:
-        """A line after the first event that is neither an event, a comment nor blank."""
+        """A line after the first event that is neither an event, a ``D:`` line, a comment nor blank."""
         prefix = text[:2]
-        if prefix == b"D:":
-            device = _parse_device(text, self.path, lineno)
-            if device != self.header.device:
-                raise CaptureFormatError(
-                    self.path, lineno, f"capture holds several devices (D: {device} after D: {self.header.device})"
-                )
-            return
         if prefix in (b"R:", b"N:", b"P:", b"I:"):
             raise CaptureFormatError(self.path, lineno, f"header line {prefix.decode()} after the first event")
         raise CaptureFormatError(self.path, lineno, f"unknown line prefix {_show(text[:3])}")
 
-    def _read_header(self) -> tuple[CaptureHeader, int, int]:
-        f = self._file
+    def _read_header(self) -> tuple[dict[int, CaptureHeader], int, int, int]:
+        """``(headers by device, the device of the first event, events offset, events line)``."""
         path = self.path
-        fields: dict[str, object] = {}
+        fields: dict[int, dict[str, object]] = {}
         device: int | None = None
         lineno = 0
         while True:
-            offset = f.tell()
-            raw = f.readline()
+            offset = self._file.tell()
+            raw = self._readline()
             if not raw:
                 break
             lineno += 1
@@ -450,36 +543,46 @@ class CaptureReader:
                 continue
             prefix = text[:2]
             if prefix == b"E:":
-                _require_header(fields, path, lineno)
-                return _make_header(fields, device), offset, lineno
+                return _make_headers(fields, path, lineno), device or 0, offset, lineno
             if prefix == b"D:":
-                index = _parse_device(text, path, lineno)
-                if device is None:
-                    device = index
-                elif index != device:
-                    raise CaptureFormatError(
-                        path, lineno, f"capture holds several devices (D: {index} after D: {device})"
-                    )
+                device = _parse_device(text, path, lineno)
                 continue
             key = prefix.decode("ascii", "replace")
             if key not in ("R:", "N:", "P:", "I:"):
+                if lineno == 1 and text.lstrip(_SPACE)[:1] in (b"{", b"["):
+                    raise CaptureFormatError(
+                        path, lineno, "this is a JSON file (a footprints JSON?), not a hid-recorder capture",
+                        hint=f"export a footprints JSON with `penwalk export {path}`; replay reads .hid captures")
                 raise CaptureFormatError(path, lineno, f"unknown line prefix {_show(text[:3])}")
-            if key in fields:
+            own = fields.setdefault(device or 0, {})
+            if key in own:
                 raise CaptureFormatError(path, lineno, f"second {key} line in the header")
             if text[2:3] not in (b" ", b""):
                 raise CaptureFormatError(path, lineno, f"expected a space after {key!r}")
             body = text[3:]
             if key == "R:":
-                fields[key] = _parse_descriptor(body, path, lineno)
+                own[key] = _parse_descriptor(body, path, lineno)
             elif key == "I:":
-                fields[key] = _parse_ids(body, path, lineno)
+                own[key] = _parse_ids(body, path, lineno)
             else:
-                fields[key] = body.decode("utf-8", "replace")
+                own[key] = body.decode("utf-8", "replace")
         if lineno == 0:
             raise CaptureFormatError(path, 0, "empty file: not a hid-recorder capture")
-        _require_header(fields, path, 0)
-        end = f.tell()
-        return _make_header(fields, device), end, lineno + 1
+        end = self._file.tell()
+        return _make_headers(fields, path, 0), device or 0, end, lineno + 1
+
+
+@dataclass
+class _EventState:
+    """Where ``iter_event_arrays`` is: line number, current device, times so far."""
+
+    line: int
+    current: int
+    t_first: int | None = None
+    last_t: int = -(1 << 63)
+
+
+_DEVICE_LINE: Final = re.compile(rb"^D:", re.MULTILINE)
 
 
 def _first_event_offset(buf: bytes) -> int:
@@ -492,10 +595,17 @@ def _show(prefix: bytes) -> str:
     return repr(prefix.decode("utf-8", "replace"))
 
 
+# Decimal fields are checked for length before int(): Python refuses to convert more
+# than sys.get_int_max_str_digits() (4300) digits, and no valid value comes close.
+_MAX_DEVICE_DIGITS: Final = 6
+
+
 def _parse_device(text: bytes, path: str, lineno: int) -> int:
     body = text[2:].strip(_SPACE)
     if not body.isdigit():
-        raise CaptureFormatError(path, lineno, f"D: expects a decimal device index, not {_show(body)}")
+        raise CaptureFormatError(path, lineno, f"D: expects a decimal device index, not {_show(body[:20])}")
+    if len(body) > _MAX_DEVICE_DIGITS:
+        raise CaptureFormatError(path, lineno, f"D: device index of {len(body)} digits is too large")
     return int(body)
 
 
@@ -503,6 +613,8 @@ def _parse_descriptor(body: bytes, path: str, lineno: int) -> bytes:
     tokens = body.split()
     if not tokens or not tokens[0].isdigit():
         raise CaptureFormatError(path, lineno, "R: expects '<length> <bytes>'")
+    if len(tokens[0]) > len(str(MAX_DESCRIPTOR)):
+        raise CaptureFormatError(path, lineno, f"R: a length of {len(tokens[0])} digits exceeds {MAX_DESCRIPTOR}")
     n = int(tokens[0])
     if n > MAX_DESCRIPTOR:
         raise CaptureFormatError(path, lineno, f"R: descriptor length {n} exceeds {MAX_DESCRIPTOR}")
@@ -528,30 +640,34 @@ def _parse_ids(body: bytes, path: str, lineno: int) -> tuple[int, int, int]:
     return bus, vid, pid
 
 
-def _require_header(fields: dict[str, object], path: str, lineno: int) -> None:
-    missing = [k for k in ("R:", "N:", "I:") if k not in fields]
-    if missing:
-        where = "before the first event" if lineno else "in the file"
-        raise CaptureFormatError(path, lineno, f"missing header: no {', '.join(missing)} line {where}")
+def _make_headers(fields: dict[int, dict[str, object]], path: str, lineno: int) -> dict[int, CaptureHeader]:
+    """Every device's header; each must have its ``R:``, ``N:`` and ``I:`` lines."""
+    if not fields:
+        fields = {0: {}}
+    headers = {}
+    for device, own in fields.items():
+        missing = [k for k in ("R:", "N:", "I:") if k not in own]
+        if missing:
+            where = "before the first event" if lineno else "in the file"
+            of = f" of device D: {device}" if len(fields) > 1 else ""
+            raise CaptureFormatError(path, lineno, f"missing header{of}: no {', '.join(missing)} line {where}")
+        bus, vid, pid = own["I:"]  # type: ignore[misc]
+        phys = own.get("P:")
+        headers[device] = CaptureHeader(
+            descriptor=own["R:"],  # type: ignore[arg-type]
+            name=own["N:"],  # type: ignore[arg-type]
+            bus=bus,
+            vendor_id=vid,
+            product_id=pid,
+            phys=phys if isinstance(phys, str) else None,
+            device=device,
+        )
+    return headers
 
 
-def _make_header(fields: dict[str, object], device: int | None) -> CaptureHeader:
-    bus, vid, pid = fields["I:"]  # type: ignore[misc]
-    phys = fields.get("P:")
-    return CaptureHeader(
-        descriptor=fields["R:"],  # type: ignore[arg-type]
-        name=fields["N:"],  # type: ignore[arg-type]
-        bus=bus,
-        vendor_id=vid,
-        product_id=pid,
-        phys=phys if isinstance(phys, str) else None,
-        device=device or 0,
-    )
-
-
-def read_header(path: str | os.PathLike[str]) -> CaptureHeader:
-    """The header of a capture, reading no further than its first event."""
-    with CaptureReader(path) as reader:
+def read_header(path: str | os.PathLike[str], device_index: int | None = None) -> CaptureHeader:
+    """The header of a capture's device (chosen as ``CaptureReader`` does), reading no further than its first event."""
+    with CaptureReader(path, device_index=device_index) as reader:
         return reader.header
 
 
@@ -574,7 +690,7 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
     regular expression over the mapped file: no line-by-line Python pass.
     """
     spans: list[list[float | None]] = []
-    with open(path, "rb") as f:
+    with open_input(path, "capture") as f:
         try:
             data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
         except ValueError:  # an empty file cannot be mapped
@@ -716,9 +832,10 @@ class CaptureWriter:
         if self._closed:
             return
         self._closed = True
-        self.flush()
-        if self._owns:
-            try:
+        try:
+            self.flush()
+            if self._owns:
                 os.fsync(self._file.fileno())
-            finally:
-                self._file.close()
+        finally:
+            if self._owns:
+                self._file.close()  # also when the flush or the fsync failed (a full disk): no leaked file

@@ -71,12 +71,33 @@ class CaptureFormatError(PenwalkError, ValueError):
 
     exit_status = 2
 
-    def __init__(self, path: object, line: int, reason: str) -> None:
+    def __init__(self, path: object, line: int, reason: str, *, hint: str = "") -> None:
         self.path = str(path)
         self.line = line
         self.reason = reason
         where = f"{self.path}:{line}" if line else self.path
-        super().__init__(f"{where}: {reason}", hint="the capture is damaged; re-record or repair that line")
+        super().__init__(f"{where}: {reason}", hint=hint or "the capture is damaged; re-record or repair that line")
+
+
+class InputFileError(PenwalkError, OSError):
+    """An input file cannot be read: missing, not a regular file, unreadable, or a read failed.
+
+    Attributes:
+        path: the file as given.
+    """
+
+    exit_status = 2
+
+    def __init__(self, path: object, reason: str, *, hint: str = "") -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}", hint=hint or "check the file's path")
+
+
+class UnsupportedTabletError(PenwalkError, LookupError):
+    """A capture (or device) of a tablet penwalk does not know how to read."""
+
+    exit_status = 2
 
 
 class ParameterError(PenwalkError, ValueError):

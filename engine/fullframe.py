@@ -567,7 +567,8 @@ def write_fullframe_exports(
 
 
 def record_capture(
-    path: str | os.PathLike[str], *, scale: float = 25.0, fps: float = DEFAULT_FPS
+    path: str | os.PathLike[str], *, scale: float = 25.0, fps: float = DEFAULT_FPS, tablet: str | None = None,
+    device_index: int | None = None,
 ) -> tuple[Take, SampleTable]:
     """Replay a capture flat out in full-frame mode: its take and every decoded sample.
 
@@ -582,11 +583,11 @@ def record_capture(
     from .capture import read_header
     from .pipeline import TakeConfig, run_take
     from .sources import CaptureReplaySource
-    from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+    from .tablets import tablet_for_capture
 
-    header = read_header(path)  # closes the file again
-    spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
+    header = read_header(path, device_index)  # closes the file again
+    spec = tablet_for_capture(header, os.fspath(path), tablet)  # as segment_capture: unknown ids are refused
     config = TakeConfig(scale=scale, fps=fps, full_frame=True)
-    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, config))
+    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max", device_index=header.device), spec, config))
     session.take.source = {"capture": os.fspath(path)}
     return session.take, SampleTable(session.samples(), int(session.t0_ns or 0), spec.to_json())

@@ -157,14 +157,20 @@ class HeightCalibration:
         """Read a calibration JSON file.
 
         Raises:
-            ParameterError: no such file.
-            TakeFormatError: not valid JSON or not a calibration.
+            InputFileError: no such file, not a regular file, or unreadable.
+            TakeFormatError: not UTF-8 JSON (a binary file) or not a calibration.
         """
-        if not os.path.isfile(path):
-            raise ParameterError(f"{os.fspath(path)}: no such calibration file")
+        from .input_files import read_input
+
+        raw = read_input(path, "calibration")
+        hint = "a calibration is a JSON file, see docs/fullframe.md"
         try:
-            with open(path, encoding="utf-8") as f:
-                data = json.load(f)
+            data = json.loads(raw.decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            raise TakeFormatError(f"{os.fspath(path)}: not a calibration JSON (byte {exc.start} is not UTF-8 text)",
+                                  hint=hint) from None
         except json.JSONDecodeError as exc:
-            raise TakeFormatError(f"{os.fspath(path)}:{exc.lineno}: invalid JSON ({exc.msg})") from exc
+            raise TakeFormatError(f"{os.fspath(path)}:{exc.lineno}: invalid JSON ({exc.msg})", hint=hint) from exc
+        except RecursionError:
+            raise TakeFormatError(f"{os.fspath(path)}: JSON nested too deeply for a calibration", hint=hint) from None
         return cls.from_json(data, os.fspath(path))

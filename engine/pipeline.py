@@ -573,15 +573,20 @@ def run_take_beside_window(source: Any, spec: TabletSpec, config: TakeConfig, *,
 
 
 def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,
-                    scale: float = 25.0, fps: float = 30.0) -> Take:
-    """Segment a capture file flat out, with no window and no outputs; returns its take."""
+                    scale: float = 25.0, fps: float = 30.0, tablet: str | None = None,
+                    device_index: int | None = None) -> Take:
+    """Segment a capture file flat out, with no window and no outputs; returns its take.
+
+    ``tablet`` forces a model, ``device_index`` the device of a multi-device capture
+    (``penwalk.tablets.tablet_for_capture``, ``penwalk.capture.CaptureReader``).
+    """
     from .capture import read_header, read_pause_spans
     from .sources import CaptureReplaySource
-    from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+    from .tablets import tablet_for_capture
 
-    header = read_header(path)
-    spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
+    header = read_header(path, device_index)
+    spec = tablet_for_capture(header, os.fspath(path), tablet)
     cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams(), paused=read_pause_spans(path))
-    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, cfg))
+    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max", device_index=header.device), spec, cfg))
     session.take.source = {"capture": os.fspath(path)}
     return session.take

@@ -132,8 +132,8 @@ void pw_hidrecord_parse(const char *buf, size_t len, long first_line, int64_t *t
         const char *q = p;
         while (q < eol && is_space(*q))
             q++;
-        if (q == eol || *p == '#') {
-            /* blank line or comment */
+        if (q == eol || *q == '#') {
+            /* blank line, or a comment after optional spaces / tabs (hid-tools' replay strips lines) */
         } else if (eol - p >= 2 && p[0] == 'E' && p[1] == ':') {
             if (n >= cap)
                 break; /* cannot happen with cap = pw_hidrecord_max_events(); stop cleanly */

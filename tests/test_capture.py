@@ -168,7 +168,7 @@ MALFORMED = {
     "descriptor hex": ("D: 0\nR: 2 05 1\nN: x\nI: 3 056a 0043\n", 2, "R: byte 2 is not two hex digits"),
     "bad ids": ("D: 0\nR: 1 05\nN: x\nI: 3 056a\n", 4, "I: expects '<bus> <vendor> <product>' in hex"),
     "bad device index": (HEADER + f"D: one\nE: 0.000000 10 {ENTER}\n", 6, "D: expects a decimal device index"),
-    "second device": (HEADER + f"E: 0.000000 10 {ENTER}\nD: 1\n", 7, "capture holds several devices (D: 1 after D: 0)"),
+    "undeclared device": (HEADER + f"E: 0.000000 10 {ENTER}\nD: 1\n", 7, "D: 1 names no device of the header"),
     "truncated last line": (HEADER + f"E: 0.000000 10 {ENTER}\nE: 0.005000 10 02 e0 27", 7, "truncated last line"),
     "truncated header": ("D: 0\nR: 3 05 01", 2, "truncated last line"),
     "empty file": ("", 0, "empty file"),

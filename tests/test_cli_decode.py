@@ -91,7 +91,11 @@ def test_decode_streams_a_simulated_walk_and_matches_the_reference(tmp_path, cap
 def test_decode_penpartner_is_not_an_intuos(capsys):
     status = main(["decode", str(FIXTURES / "penpartner-hidrecord.txt"), "--csv"])
     out, err = capsys.readouterr()
-    assert status == 1
+    assert status == 2 and out == ""  # refused before decoding: not a tablet penwalk knows
+    assert "device 056a:0061 'WACOM FT-0203-UV1.4-2' is not a tablet penwalk reads" in err and "--tablet" in err
+    status = main(["decode", str(FIXTURES / "penpartner-hidrecord.txt"), "--csv", "--tablet", "XD-0912-U"])
+    out, err = capsys.readouterr()
+    assert status == 2  # as export: every bad input exits 2
     assert out.splitlines() == [CSV_HEADER]
     assert "874 reports, 0 records; errors: length 757, report_id 117" in err
     assert "not an Intuos capture" in err and "056a:0061" in err
@@ -118,8 +122,8 @@ def test_decode_truncated_capture(tmp_path, capsys):
 
 
 def test_decode_missing_file_is_an_error(tmp_path, capsys):
-    assert main(["decode", str(tmp_path / "nope.hid")]) == 1
-    assert f"penwalk: error: cannot read {tmp_path / 'nope.hid'}: No such file or directory" in capsys.readouterr().err
+    assert main(["decode", str(tmp_path / "nope.hid")]) == 2
+    assert f"penwalk: error: {tmp_path / 'nope.hid'}: no such capture file" in capsys.readouterr().err
 
 
 def test_simulate_writes_capture_and_truth(tmp_path, capsys):
@@ -152,9 +156,9 @@ def test_simulate_then_decode_round_trip(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv,match",
     [
-        (["--steps", "0"], "steps must be a positive"),
+        (["--steps", "0"], "--steps must be >= 1 and <= 100000"),
         (["--press-on", "0.01", "--press-off", "0.05"], "press_off <= press_on"),
-        (["--tablet", "XD-9999-U"], "unknown tablet model"),
+        (["--tablet", "XD-9999-U"], "--tablet 'XD-9999-U': unknown model; known models: GD-0405-U"),
     ],
 )
 def test_simulate_bad_parameters_exit_2(tmp_path, capsys, argv, match):

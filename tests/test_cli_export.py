@@ -148,9 +148,11 @@ def test_take_fps_is_the_default(tmp_path):
         ("--pelvis-weight", "1.5", "--pelvis-weight must be between 0 and 1, not 1.5"),
         ("--pelvis-weight", "-0.1", "--pelvis-weight must be between 0 and 1"),
         ("--pelvis-phase", "2", "--pelvis-phase must be between 0 and 1, not 2.0"),
-        ("--lift", "-0.01", "--lift must be >= 0 metres"),
-        ("--lift", "nan", "--lift must be >= 0 metres, not nan"),
-        ("--fps", "0", "--fps must be positive, not 0.0"),
+        ("--lift", "-0.01", "--lift must be >= 0 and <= 10 (metres)"),
+        ("--lift", "nan", "--lift must be >= 0 and <= 10 (metres), not nan"),
+        ("--fps", "0", "--fps must be >= 1 and <= 1000 (frames per second), not 0"),
+        ("--pelvis-height", "1e308", "--pelvis-height must be >= 0 and <= 100 (metres), not 1e+308"),
+        ("--fps", "1e308", "--fps must be >= 1 and <= 1000"),
         ("--units", "furlongs", "--units must be one of inches, feet, mm, cm, m, not 'furlongs'"),
     ],
 )
@@ -170,7 +172,7 @@ def test_fractional_fps_refused_for_3ds_max_only(tmp_path, take_file, capsys):
 
 def test_input_errors(tmp_path, capsys):
     assert run_cli(tmp_path / "missing.footprints.json", "--keyframes", tmp_path / "k.json") == 2
-    assert "missing.footprints.json: no such file" in capsys.readouterr().err
+    assert "missing.footprints.json: no such take or capture file" in capsys.readouterr().err
     bad = tmp_path / "bad.footprints.json"
     bad.write_text('{"format": "something else"}')
     assert run_cli(bad, "--keyframes", tmp_path / "k.json") == 2

@@ -18,7 +18,7 @@ import pytest
 
 from penwalk._dtypes import SAMPLE_DTYPE, Kind
 from penwalk.decode import ReferenceDecoder
-from penwalk.errors import ParameterError, TakeFormatError
+from penwalk.errors import InputFileError, ParameterError, TakeFormatError
 from penwalk.export import keyframes as kf
 from penwalk.fullframe import (
     FullFrameParams,
@@ -211,7 +211,7 @@ def test_calibration_json_round_trip_and_errors(tmp_path):
         HeightCalibration.load(tmp_path / "down.json")
     with pytest.raises(TakeFormatError, match="not a height calibration"):
         HeightCalibration.from_json({"format": "x"}, "x.json")
-    with pytest.raises(ParameterError, match="no such calibration file"):
+    with pytest.raises(InputFileError, match="no such calibration file"):
         HeightCalibration.load(tmp_path / "none.json")
 
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
-import os
 from typing import Any
 
 from ..errors import ParameterError
@@ -18,9 +16,10 @@ def add_take_arguments(p: argparse.ArgumentParser, *, output_required: bool = Tr
                    help="path stem of the take: writes TAKE.hid, TAKE.footprints.json and the exports")
     p.add_argument("--footprints", metavar="F", help="footprints JSON path (default TAKE.footprints.json)")
     p.add_argument("--floorplan", metavar="IMG", help="floor plan image (PNG/JPEG) shown on the tablet's area")
-    p.add_argument("--scale", type=float, default=25.0, metavar="N", help="1 tablet mm = N world mm (default 25)")
+    p.add_argument("--scale", type=float, default=25.0, metavar="N",
+                   help="1 tablet mm = N world mm, 0 < N <= 100000 (default 25)")
     p.add_argument("--fps", type=float, default=None, metavar="N",
-                   help="frame rate of the exports (default 30; 60 in full-frame mode)")
+                   help="frame rate of the exports, 1..1000 (default 30; 60 in full-frame mode)")
     p.add_argument("--slide-threshold", type=float, default=5.0, metavar="MM",
                    help="slide rule distance in tablet mm (default 5)")
     p.add_argument("--press-on", type=float, default=0.08, metavar="P", help="contact begins at pressure >= P (0.08)")
@@ -33,7 +32,7 @@ def add_take_arguments(p: argparse.ArgumentParser, *, output_required: bool = Tr
                    help="character leg length in metres for stride feedback (default 0.9)")
     p.add_argument("--full-frame", action="store_true", help="keep every sample (TAKE.samples.npz)")
     p.add_argument("--no-window", action="store_true", help="run headless, without the window")
-    p.add_argument("--screenshot", metavar="F.png", help="render the take's final frame to a PNG")
+    p.add_argument("--screenshot", metavar="F.png", help="render the take's final frame to a PNG (name ends in .png)")
 
 
 def parse_serial(text: str | None) -> int | None:
@@ -57,21 +56,17 @@ def _check(cond: bool, message: str) -> None:
 def config_from_args(args: argparse.Namespace, **overrides: Any) -> TakeConfig:
     """Validate the take options and build the TakeConfig.
 
+    The ranges of ``--scale``, ``--fps``, ``--slide-threshold``, ``--leg-length`` and the
+    input files were checked by ``penwalk.cli._validate`` before the verb ran; the
+    thresholds, which depend on each other, are checked here.
+
     Raises:
         ParameterError: naming the option that is out of range.
     """
-    finite = math.isfinite
-    _check(finite(args.scale) and args.scale > 0, f"--scale must be positive, not {args.scale}")
-    _check(finite(args.slide_threshold) and args.slide_threshold > 0,
-           f"--slide-threshold must be positive (mm), not {args.slide_threshold}")
     _check(0 < args.press_on <= 1, f"--press-on must be in (0, 1], not {args.press_on}")
     _check(0 < args.press_off <= args.press_on,
            f"--press-off must be in (0, --press-on={args.press_on}], not {args.press_off}")
-    _check(finite(args.leg_length) and args.leg_length > 0, f"--leg-length must be positive, not {args.leg_length}")
     fps = args.fps if args.fps is not None else (60.0 if args.full_frame else 30.0)
-    _check(finite(fps) and fps > 0, f"--fps must be positive, not {fps}")
-    if args.floorplan is not None and not os.path.isfile(args.floorplan):
-        raise ParameterError(f"--floorplan {args.floorplan!r}: no such file")
     params = SegmenterParams(
         press_on=args.press_on,
         press_off=args.press_off,

@@ -11,8 +11,10 @@ and bit 1 the upper one, for pucks bits 0..4 are left, middle, right, extra, sid
 A report can give two lines (an enter that replaces a tool gives an implicit exit
 first) or none (a malformed report).  The decoder's counters, errors by cause, go
 to stderr at the end.  The capture is streamed, never loaded whole; a malformed
-line stops the run with its line number (exit status 2).  A capture none of whose
-reports decode is not an Intuos capture (exit status 1).
+line stops the run with its line number.  A capture of a device penwalk does not
+know is refused before any line is printed (``--tablet MODEL`` decodes it anyway),
+and one none of whose reports decode is not an Intuos capture.  Every such error
+exits with status 2, as ``export`` and ``replay`` do.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from .._dtypes import DECODER_COUNTERS, ERROR_COUNTERS, Kind
 from ..capture import CaptureReader
 from ..errors import PenwalkError
 from ..tablets import find_tablet
+from ._capture_args import add_capture_arguments, open_capture
 
 CSV_HEADER = "t,channel,kind,serial,tool_id,x,y,pressure,tilt_x,tilt_y,distance,buttons,proximity"
 _LABELS = [Kind(i).label for i in range(len(Kind))]
@@ -44,6 +47,7 @@ class NotAnIntuosError(PenwalkError):
     """A capture whose reports the Intuos decoder rejects, every one."""
 
     hint = "penwalk reads Wacom Intuos (GD) / Intuos2 (XD) captures in Wacom mode (10-byte reports with id 2)"
+    exit_status = 2
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -52,6 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--csv", action="store_true", help="comma-separated values with a header line")
     p.add_argument("--allow-truncated", action="store_true",
                    help="ignore a last line cut off without its newline (a take that crashed)")  # fmt: skip
+    add_capture_arguments(p)
 
 
 def _decode_chunk(decoder, times: np.ndarray, reports: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -99,13 +104,8 @@ def run(args: argparse.Namespace) -> int:
     """Decode the capture to stdout; 0 on success."""
     decoder = penwalk.Decoder()
     out = sys.stdout
-    try:
-        reader = CaptureReader(args.capture, allow_truncated_tail=args.allow_truncated)
-    except OSError as exc:
-        raise PenwalkError(
-            f"cannot read {args.capture}: {exc.strerror or exc}", hint="check the capture's path"
-        ) from exc
-    with reader:
+    chosen, _ = open_capture(args.capture, args)  # the device, refused early when penwalk does not know it
+    with CaptureReader(args.capture, allow_truncated_tail=args.allow_truncated, device_index=chosen.device) as reader:
         header = reader.header
         out.write((CSV_HEADER if args.csv else _TABLE_HEADER) + "\n")
         try:

@@ -39,6 +39,7 @@ from ..export.keyframes import Animation, KeyframeParams, synthesize
 from ..footprints import Take, load_take
 from ..fullframe import DEFAULT_FPS, FULLFRAME_SUFFIXES
 from ..fullframe_samples import take_stem
+from ._capture_args import add_capture_arguments, open_capture
 
 DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
@@ -116,6 +117,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="auto",
         help=f"progress bar on stderr: auto = on a terminal for takes of {LONG_TAKE_FOOTPRINTS}+ footprints",
     )
+    add_capture_arguments(p)
 
 
 def _check(cond: bool, message: str) -> None:
@@ -144,7 +146,8 @@ def keyframe_params(args: argparse.Namespace, fps: float) -> KeyframeParams:
     )
 
 
-def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take:
+def load_input(path: str, scale: float = 25.0, fps: float | None = None, *, tablet: str | None = None,
+               device_index: int | None = None) -> Take:
     """The take of a footprints JSON, or of a capture segmented by ``penwalk.pipeline``.
 
     Raises:
@@ -159,7 +162,8 @@ def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take
     _check(math.isfinite(scale) and scale > 0, f"--scale must be positive, not {scale}")
     from ..pipeline import segment_capture
 
-    return segment_capture(path, None, scale=scale, fps=fps if fps is not None else 30.0)
+    return segment_capture(path, None, scale=scale, fps=fps if fps is not None else 30.0, tablet=tablet,
+                           device_index=device_index)
 
 
 def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
@@ -361,7 +365,8 @@ def _full_frame_input(args: argparse.Namespace) -> tuple[Take, Any, str]:
         _check(math.isfinite(args.scale) and args.scale > 0, f"--scale must be positive, not {args.scale}")
         if args.samples:
             raise ParameterError("--samples goes with a footprints JSON, not with a capture (it is decoded again)")
-        take, table = record_capture(path, scale=args.scale, fps=args.fps or DEFAULT_FPS)
+        take, table = record_capture(path, scale=args.scale, fps=args.fps or DEFAULT_FPS, tablet=args.tablet,
+                                     device_index=args.device_index)
         return take, table, os.path.basename(path)
     table = load_samples(samples_path)
     return take, table, samples_path.name
@@ -370,6 +375,8 @@ def _full_frame_input(args: argparse.Namespace) -> tuple[Take, Any, str]:
 def run(args: argparse.Namespace) -> int:
     """Load the take, validate the options, write the exports; report them on stderr."""
     full_frame = bool(args.full_frame or args.samples or args.take.lower().endswith(".samples.npz"))
+    if not args.take.lower().endswith((".json", ".npz")):
+        open_capture(args.take, args)  # a capture: its device and tablet, refused early when unknown
     if args.calibration and not full_frame:
         raise ParameterError("--calibration needs --full-frame")
     animation = None
@@ -378,7 +385,8 @@ def run(args: argparse.Namespace) -> int:
         take, table, samples_name = _full_frame_input(args)
         fps = float(args.fps) if args.fps is not None else DEFAULT_FPS
     else:
-        take = load_input(args.take, scale=args.scale, fps=args.fps)
+        take = load_input(args.take, scale=args.scale, fps=args.fps, tablet=args.tablet,
+                          device_index=args.device_index)
         fps = float(args.fps) if args.fps is not None else float(take.fps or 30.0)
     params = keyframe_params(args, fps)
     if full_frame:

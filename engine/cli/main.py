@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import PenwalkError
+from ._validate import validate_args
 
 # Verb name -> module under penwalk.cli, in the order `penwalk --help` lists them.
 VERBS = {
@@ -68,6 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
+        validate_args(args)  # every option and input file, before the verb starts
         return int(args._run(args) or 0)
     except PenwalkError as exc:
         print(f"penwalk: error: {exc}", file=sys.stderr)

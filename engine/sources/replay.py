@@ -126,10 +126,11 @@ class ReplaySource(_ThreadedFeedSource):
 class CaptureReplaySource(ReplaySource):
     """Replays a hid-recorder capture file through the ring (streaming: never loads it whole)."""
 
-    def __init__(self, path: str | os.PathLike[str], *, speed: str | float = "max", **kwargs: Any) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, speed: str | float = "max", device_index: int | None = None,
+                 **kwargs: Any) -> None:
         from ..capture import CaptureReader
 
-        self.capture = CaptureReader(path)
+        self.capture = CaptureReader(path, device_index=device_index)  # one device of a multi-device capture
         self.header = self.capture.header
         super().__init__(self.capture.iter_event_arrays(), speed=speed, **kwargs)
 

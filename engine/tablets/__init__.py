@@ -19,7 +19,9 @@ import json
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
-from typing import Final
+from typing import Final, Protocol
+
+from ..errors import ParameterError, UnsupportedTabletError
 
 WACOM_VENDOR_ID: Final = 0x056A
 PARSERS: Final = frozenset({"intuos"})
@@ -124,6 +126,61 @@ def tablet_by_model(model: str) -> TabletSpec:
         if spec.model.lower() == model.lower():
             return spec
     raise KeyError(f"unknown tablet model {model!r}")
+
+
+def model_names() -> list[str]:
+    """Every known model name, sorted (``--tablet`` accepts these)."""
+    return sorted({spec.model for spec in all_tablets()})
+
+
+def tablet_by_option(model: str) -> TabletSpec:
+    """The tablet ``--tablet MODEL`` names.
+
+    Raises:
+        ParameterError: no such model (the message lists the known ones).
+    """
+    try:
+        return tablet_by_model(model)
+    except KeyError:
+        raise ParameterError(f"--tablet {model!r}: unknown model; known models: {', '.join(model_names())}",
+                             hint="give one of the models listed (printed on a tablet's back)") from None
+
+
+class _DeviceIds(Protocol):
+    vendor_id: int
+    product_id: int
+    name: str
+
+
+EVDEV_HINT: Final = "for other tablets, record through evdev: `penwalk record -d /dev/input/eventN`"
+
+
+def tablet_for_capture(header: _DeviceIds, where: str, model: str | None = None) -> TabletSpec:
+    """The tablet a capture was recorded from (by its ``I:`` ids), or the model ``--tablet`` forces.
+
+    A capture of a device penwalk does not know is refused rather than read as some
+    other tablet: a different tablet's counts per millimetre, pressure range and
+    report layout would give wrong footprints without any warning.
+
+    Args:
+        header: the capture's device (``penwalk.capture.CaptureHeader``).
+        where: the capture's name for the message.
+        model: the ``--tablet`` model, or None to go by the ids.
+
+    Raises:
+        UnsupportedTabletError: the ids are not in the table and no model is forced.
+        ParameterError: ``model`` is not a known model.
+    """
+    if model is not None:
+        return tablet_by_option(model)
+    spec = find_tablet(header.vendor_id, header.product_id)
+    if spec is None:
+        raise UnsupportedTabletError(
+            f"{where}: device {header.vendor_id:04x}:{header.product_id:04x} {header.name!r} is not a tablet "
+            "penwalk reads from hidraw captures (Wacom Intuos GD / Intuos2 XD)",
+            hint=f"if it is one of those, force the model with --tablet MODEL; {EVDEV_HINT}",
+        )
+    return spec
 
 
 DEFAULT_TABLET_MODEL: Final = "XD-0912-U"
