@@ -82,10 +82,13 @@ _SPACE: Final = b" \t"
 
 # The fast path for a well-formed event line; anything it rejects goes to _diagnose_event,
 # a line-by-line port of ext/hidrecord.c parse_event, so both parsers give the same reason.
-# Digit counts are bounded so int() never sees more than 10 digits (longer goes to _diagnose_event).
+# Digit counts are bounded so int() never sees more than 10 digits, and the bytes to 64 (the
+# most a line may hold) so a huge line costs no backtracking state per byte: longer lines go to
+# _diagnose_event, which says why they are wrong.
 _EVENT_RE: Final = re.compile(
-    rb"E:[ \t]+0*([0-9]{1,10})\.([0-9]{6})[ \t]+0*([0-9]{1,3})((?:[ \t]+[0-9A-Fa-f]{2})*)[ \t]*"
+    rb"E:[ \t]+0*([0-9]{1,10})\.([0-9]{6})[ \t]+0*([0-9]{1,3})((?:[ \t]+[0-9A-Fa-f]{2}){0,64})[ \t]*"
 )
+_SPACES: Final = re.compile(rb"[ \t]*")  # skips a run of blanks at C speed (a line may hold millions)
 
 
 @dataclass(frozen=True)
@@ -125,8 +128,7 @@ def _diagnose_event(text: bytes) -> str | None:
     p = 2
     if p >= end or text[p] not in _SPACE:
         return "expected a space after 'E:'"
-    while p < end and text[p] in _SPACE:
-        p += 1
+    p = _SPACES.match(text, p).end()  # type: ignore[union-attr]  # [ \t]* always matches
     sec, digits = 0, p
     while p < end and 48 <= text[p] <= 57:
         sec = sec * 10 + text[p] - 48
@@ -142,8 +144,7 @@ def _diagnose_event(text: bytes) -> str | None:
         p += 1
     if p < end and text[p] not in _SPACE:
         return "bad timestamp (usec must be 6 digits)"
-    while p < end and text[p] in _SPACE:
-        p += 1
+    p = _SPACES.match(text, p).end()  # type: ignore[union-attr]
     n, digits = 0, p
     while p < end and 48 <= text[p] <= 57:
         n = n * 10 + text[p] - 48
@@ -157,8 +158,7 @@ def _diagnose_event(text: bytes) -> str | None:
     count = 0
     hexdigits = b"0123456789abcdefABCDEF"
     while True:
-        while p < end and text[p] in _SPACE:
-            p += 1
+        p = _SPACES.match(text, p).end()  # type: ignore[union-attr]
         if p >= end:
             break
         if end - p < 2 or (end - p > 2 and text[p + 2] not in _SPACE):

@@ -28,6 +28,10 @@ Rules (tablet mm in, world metres out through the take's ``WorldMapping``):
 
 * **Frames**: times ``k / fps`` for ``k = 0 .. floor(duration * fps)``, ``duration``
   the take's (or the last sample's time, if later): no frame missing or repeated.
+  At most ``MAX_FRAMES`` (1 000 000: 4.6 hours at 60 fps; every frame costs a key
+  per track in memory): a longer span, e.g. a damaged capture with a report at
+  t = 9e9 s or a gap of a day, is refused with ``ParameterError`` before anything is
+  allocated, rather than bridged with millions of invented frames.
 * **Which pen is which foot**: by tool serial, ``take.bindings`` first, then the
   serials of the take's footprints (SPEC section 3: never by channel).  Samples of
   other serials are ignored.
@@ -83,6 +87,7 @@ from typing import Any, Final
 import numpy as np
 
 from ._dtypes import Kind, ToolClass
+from .errors import ParameterError
 from .export import keyframes as kf
 from .footprints import Footprint, Take
 from .fullframe_calib import HeightCalibration
@@ -140,13 +145,28 @@ class FullFrameParams:
         )
 
 
+MAX_FRAMES: Final = 1_000_000
+"""The most frames a full-frame animation may have (4.6 hours at 60 fps)."""
+
+
 def frame_times(duration_s: float, fps: float) -> np.ndarray:
     """``k / fps`` for ``k = 0 .. floor(duration_s * fps)`` (float64 seconds).
 
     >>> frame_times(0.05, 60.0).tolist() == [0.0, 1 / 60, 2 / 60, 3 / 60]
     True
+
+    Raises:
+        ParameterError: more than ``MAX_FRAMES`` frames (checked before allocating).
     """
-    n = int(math.floor(max(0.0, duration_s) * fps + 1e-9)) + 1
+    frames = max(0.0, duration_s) * fps + 1e-9
+    if not frames < MAX_FRAMES:  # also NaN / inf
+        raise ParameterError(
+            f"full-frame animation of {duration_s:.6g} s at {fps:g} fps would need {frames:.3g} frames; "
+            f"at most {MAX_FRAMES:,} are made",
+            hint="lower --fps, or check the capture: a report far later than the others (a damaged clock) "
+                 "stretches the take",
+        )
+    n = int(math.floor(frames)) + 1
     return np.arange(n) / fps
 
 

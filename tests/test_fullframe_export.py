@@ -144,8 +144,12 @@ def test_export_full_frame_errors_name_the_problem(recorded, tmp_path, capsys):
     (tmp_path / "bad.samples.npz").write_bytes(b"garbage")
     assert main(["export", str(d / "walk.footprints.json"), "--samples", str(tmp_path / "bad.samples.npz")]) != 0
     assert "not a readable .npz" in capsys.readouterr().err
-    assert main(["export", str(d / "walk.footprints.json"), "--calibration", "x.json"]) != 0
+    calibration = tmp_path / "x.json"
+    calibration.write_text(json.dumps(HeightCalibration.default().to_json()))
+    assert main(["export", str(d / "walk.footprints.json"), "--calibration", str(calibration)]) != 0
     assert "--calibration needs --full-frame" in capsys.readouterr().err
+    assert main(["export", str(d / "walk.footprints.json"), "--full-frame", "--calibration", "x.json"]) == 2
+    assert "--calibration x.json: no such calibration file" in capsys.readouterr().err
 
 
 def test_sample_table_written_by_the_pipeline_loads(recorded):

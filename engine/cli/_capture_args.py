@@ -52,6 +52,11 @@ def open_capture(path: str, args: argparse.Namespace) -> tuple[CaptureHeader, Ta
     if ignored:
         print(f"penwalk: {path} holds {len(ignored) + 1} devices; reading {describe(header)}, ignoring "
               f"{', '.join(describe(h) for h in ignored)} (choose with --device-index N)", file=sys.stderr)
+        known = [h for h in ignored if find_tablet(h.vendor_id, h.product_id) is not None]
+        if model is None and find_tablet(header.vendor_id, header.product_id) is None and known:
+            raise UnsupportedTabletError(
+                f"{path}: device {describe(header)} is not a tablet penwalk reads; {describe(known[0])} is",
+                hint=f"read it with --device-index {known[0].device}, or force a model with --tablet MODEL")
         if model is None and find_tablet(header.vendor_id, header.product_id) is None:
             raise UnsupportedTabletError(
                 f"{path}: none of its devices is a tablet penwalk reads from hidraw captures "

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
+
+import numpy as np
 
 from ..errors import ParameterError
 from ..pipeline import TakeConfig
@@ -92,3 +95,51 @@ def display_available() -> bool:
     from ..view.glsetup import want_headless  # pure: does not import pyglet
 
     return not want_headless()
+
+
+def _serials_text(serials: set[int]) -> str:
+    return ", ".join(f"{s} (0x{s:x})" for s in sorted(serials)) or "none"
+
+
+def capture_serials(path: str, device_index: int | None = None) -> set[int]:
+    """The tool serials of a capture's pens (a decoding pass, no take: nothing is written)."""
+    import penwalk
+
+    from ..capture import CaptureReader
+    from .decode import _decode_chunk
+
+    decoder = penwalk.Decoder()
+    serials: set[int] = set()
+    with CaptureReader(path, device_index=device_index) as reader:
+        for times, reports, lengths in reader.iter_event_arrays():
+            records = _decode_chunk(decoder, times, reports, lengths)
+            serials.update(int(s) for s in np.unique(records["serial"]) if s)
+    return serials
+
+
+def check_left_serial(args: argparse.Namespace, path: str, device_index: int | None = None) -> None:
+    """Refuse a ``--left-serial`` that no pen of the capture has, before the take runs.
+
+    Without this, the serial binds nothing and both pens become the right foot.
+
+    Raises:
+        ParameterError: listing the capture's serials.
+    """
+    wanted = parse_serial(getattr(args, "left_serial", None))
+    if wanted is None:
+        return
+    serials = capture_serials(path, device_index)
+    if wanted not in serials:
+        raise ParameterError(f"--left-serial {args.left_serial}: no pen in {path} has that serial; "
+                             f"its pens are {_serials_text(serials)}",
+                             hint="give one of those serials (`penwalk decode` lists every report's serial), "
+                                  "or leave --left-serial out to bind by walking direction")
+
+
+def warn_unknown_left_serial(args: argparse.Namespace, take: Any) -> None:
+    """After a live take: say so on stderr if ``--left-serial`` matched none of its pens."""
+    wanted = parse_serial(getattr(args, "left_serial", None))
+    serials = {int(fp.serial) for fp in take.footprints} | {int(s) for s in take.bindings}
+    if wanted is not None and serials and wanted not in serials:
+        print(f"penwalk: warning: --left-serial {args.left_serial} matched no pen of this take; "
+              f"its pens are {_serials_text(serials)} (every footprint went to the right foot)", file=sys.stderr)

@@ -23,7 +23,7 @@ from ..errors import ParameterError
 from ..hidraw_info import device_header_for
 from ..sources import FdSource, HidapiSource
 from ._run import run_take_command
-from ._takeopts import add_take_arguments, config_from_args
+from ._takeopts import add_take_arguments, config_from_args, warn_unknown_left_serial
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -106,4 +106,5 @@ def run(args: argparse.Namespace) -> int:
                     timer.cancel()
     finally:
         tablet.close()
+    warn_unknown_left_serial(args, session.take)
     return 1 if session.lost else 0

@@ -14,7 +14,7 @@ from ..capture import read_pause_spans
 from ..sources import CaptureReplaySource, parse_speed
 from ._capture_args import add_capture_arguments, open_capture
 from ._run import run_take_command
-from ._takeopts import add_take_arguments, config_from_args, display_available
+from ._takeopts import add_take_arguments, check_left_serial, config_from_args, display_available
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -29,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Replay the capture; 0 on success."""
     header, spec = open_capture(args.capture, args)  # fails early on a bad header or an unknown tablet
+    check_left_serial(args, args.capture, header.device)
     windowed = not args.no_window and display_available()
     speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
     # Spans the recorder marked as paused (space): replaying honours them, so the take comes out the same.
