@@ -61,6 +61,7 @@ least once per second of wall time (checked on every write, or by
 from __future__ import annotations
 
 import binascii
+import contextlib
 import mmap
 import os
 import re
@@ -776,8 +777,15 @@ class CaptureWriter:
         if phys is not None:
             lines.append(b"P: " + phys.encode("utf-8"))
         lines += [b"I: %x %04x %04x" % (bus, vendor_id, product_id), b"D: 0", b""]
-        self._file.write(b"\n".join(lines))
-        self.flush()
+        try:
+            self._file.write(b"\n".join(lines))
+            self.flush()
+        except BaseException:
+            if self._owns:  # the header could not be written (a full disk): do not leak the file
+                self._closed = True
+                with contextlib.suppress(OSError):  # closing flushes the same bytes again; the first error tells
+                    self._file.close()
+            raise
 
     def __enter__(self) -> CaptureWriter:
         return self
