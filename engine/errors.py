@@ -103,12 +103,14 @@ class UnsupportedTabletError(PenwalkError, LookupError):
 class ParameterError(PenwalkError, ValueError):
     """An invalid option or parameter value."""
 
+    hint = "see `penwalk VERB --help` for the options and their ranges"
     exit_status = 2
 
 
 class TakeFormatError(PenwalkError, ValueError):
     """A footprints / keyframes JSON file is not what penwalk wrote."""
 
+    hint = "give a file penwalk wrote (re-export or re-record it if it was edited or damaged)"
     exit_status = 2
 
 

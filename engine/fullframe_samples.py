@@ -114,6 +114,10 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
     except TakeFormatError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        if isinstance(exc, OSError) and exc.errno is not None:  # the read failed (EIO), not the format
+            from .input_files import input_error
+
+            raise input_error(where, exc, "sample table") from None
         raise TakeFormatError(f"{where}: not a readable .npz sample table ({type(exc).__name__}: {exc})") from exc
     if samples.ndim != 1 or samples.dtype.names != SAMPLE_DTYPE.names:
         raise TakeFormatError(f"{where}: 'samples' must be a 1-D array of SAMPLE_DTYPE records (got {samples.dtype})")

@@ -477,8 +477,10 @@ def _check_params(path: str, steps: int, scale: float, report_rate: float, slide
         )
     if not slide_threshold_mm > 0:
         raise ParameterError(f"slide_threshold_mm must be positive, not {slide_threshold_mm!r}")
-    if not 0 < press_off <= press_on <= 0.6:
-        raise ParameterError(f"need 0 < press_off <= press_on <= 0.6, got press_on={press_on}, press_off={press_off}")
+    # The plateau pressure is drawn from [max(0.3, 1.3 * press_on + 0.05), 0.6] (simulate_walk):
+    # that range is empty above press_on = 0.55 / 1.3 = 0.423.
+    if not 0 < press_off <= press_on <= 0.42:
+        raise ParameterError(f"need 0 < press_off <= press_on <= 0.42, got press_on={press_on}, press_off={press_off}")
 
 
 def _centreline(path: str, steps: int, rng: np.random.Generator, spec: TabletSpec, start: np.ndarray | None,

@@ -50,7 +50,7 @@ from pathlib import Path
 from typing import Any, Final
 
 from ..errors import InputFileError, ParameterError
-from ..input_files import check_input, open_input
+from ..input_files import check_input, input_error, open_input
 
 
 @dataclass(frozen=True)
@@ -144,6 +144,8 @@ def check_floorplan(path: str) -> None:
             raise ParameterError(f"--floorplan {path}: not an image (neither PNG nor JPEG)",
                                  hint="give a PNG or JPEG floor plan with --floorplan") from None
         except (OSError, SyntaxError, ValueError) as exc:  # what Pillow raises for a damaged image
+            if isinstance(exc, OSError) and exc.errno is not None:  # the read itself failed (EIO)
+                raise input_error(path, exc, "floor plan") from None
             raise ParameterError(f"--floorplan {path}: a damaged image ({exc})",
                                  hint="give a PNG or JPEG floor plan with --floorplan") from None
     if kind not in ("PNG", "JPEG"):

@@ -1,0 +1,318 @@
+"""Every bad input through the real CLI: one ``penwalk: error:`` line, one ``hint:`` line,
+exit 2, no traceback, and not one file written or changed."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from penwalk.capture import CaptureWriter
+from penwalk.cli.main import main
+from penwalk.data import intuos2_descriptor
+from penwalk.errors import ParameterError
+from penwalk.footprints import load_take
+from penwalk.fullframe import MAX_FRAMES, frame_times
+from penwalk.simulate import simulate_walk
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return simulate_walk(path="straight", steps=6, seed=0)
+
+
+@pytest.fixture
+def work(tmp_path, walk):
+    """A folder with a capture (walk.hid) and its take (walk.footprints.json)."""
+    walk.write(tmp_path / "walk.hid")
+    assert main(["replay", str(tmp_path / "walk.hid"), "-o", str(tmp_path / "walk"), "--no-window"]) == 0
+    for name in ("walk.glb", "walk.keyframes.json", "walk.ms", "walk.stp", "walk.truth.json"):
+        (tmp_path / name).unlink(missing_ok=True)
+    (tmp_path / "walk.hid").write_bytes((tmp_path / "walk.hid").read_bytes())
+    return tmp_path
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else b"")
+            for p in sorted(folder.rglob("*")) if not stat.S_ISFIFO(p.lstat().st_mode)}  # fmt: skip
+
+
+def check_refused(err: str, status: int) -> str:
+    """The one-error-line contract; returns stderr."""
+    assert status == 2, err
+    lines = err.splitlines()
+    errors = [line for line in lines if line.startswith("penwalk: error: ")]
+    assert len(errors) == 1, err
+    assert sum(line.startswith("hint: ") for line in lines) == 1, err
+    assert "Traceback" not in err
+    return err
+
+
+def refused(argv: list, folder: Path, capsys) -> str:
+    """Run the CLI in-process; it must refuse and leave ``folder`` exactly as it was."""
+    before = snapshot(folder)
+    capsys.readouterr()
+    status = main([str(a) for a in argv])
+    line = check_refused(capsys.readouterr().err, status)
+    assert snapshot(folder) == before
+    return line
+
+
+def refused_subprocess(argv: list, folder: Path) -> str:
+    """As ``refused``, in a child process with a deadline (a FIFO must not block it)."""
+    before = snapshot(folder)
+    env = {**os.environ, "PENWALK_HEADLESS": "1"}
+    proc = subprocess.run([sys.executable, "-m", "penwalk", *map(str, argv)], capture_output=True, text=True,
+                          timeout=120, env=env, stdin=subprocess.DEVNULL)  # fmt: skip
+    line = check_refused(proc.stderr, proc.returncode)
+    assert snapshot(folder) == before
+    return line
+
+
+# Where a verb reads a file: argv with X for the file.
+READERS = {
+    "replay": lambda w: ["replay", "X", "-o", w / "out", "--no-window"],
+    "export": lambda w: ["export", "X"],
+    "decode": lambda w: ["decode", "X"],
+    "replay --floorplan": lambda w: ["replay", w / "walk.hid", "-o", w / "out", "--no-window", "--floorplan", "X"],
+    "demo --floorplan": lambda w: ["demo", "-o", w / "out", "--no-window", "--floorplan", "X"],
+    "record --floorplan": lambda w: ["record", "-o", w / "out", "--no-window", "--floorplan", "X"],
+    "export --calibration": lambda w: ["export", w / "walk.footprints.json", "--full-frame", "--calibration", "X"],
+    "export --samples": lambda w: ["export", w / "walk.footprints.json", "--full-frame", "--samples", "X"],
+}
+
+
+def bad_file(kind: str, folder: Path) -> str:
+    if kind == "missing":
+        return str(folder / "nope.hid")
+    if kind == "directory":
+        (folder / "adir").mkdir()
+        return str(folder / "adir")
+    if kind == "long name":
+        return str(folder / ("a" * 300 + ".hid"))
+    if kind == "eio":
+        return "/proc/self/mem"  # a regular file whose first page is unmapped: read() fails with EIO
+    if kind == "unreadable":
+        if os.geteuid() != 0:
+            path = folder / "locked.hid"
+            path.write_text("D: 0\n")
+            path.chmod(0)
+            return str(path)
+        path = "/proc/sys/vm/drop_caches"  # root reads mode-0 files; a write-only sysctl it cannot
+        if not os.path.exists(path) or os.stat(path).st_mode & stat.S_IRUSR:
+            pytest.skip("no file root cannot read")
+        return path
+    raise AssertionError(kind)
+
+
+EXPECTED = {"missing": "no such", "directory": "is a directory", "long name": "file name too long",
+            "eio": "input/output error", "unreadable": "permission denied"}  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", list(EXPECTED))
+@pytest.mark.parametrize("reader", list(READERS))
+def test_every_input_file_failure(work, capsys, reader, kind):
+    path = bad_file(kind, work)
+    argv = [path if a == "X" else a for a in READERS[reader](work)]
+    line = refused(argv, work, capsys)
+    assert EXPECTED[kind] in line and path in line
+
+
+@pytest.mark.parametrize("reader", ["replay", "export", "decode", "replay --floorplan", "export --calibration"])
+def test_a_fifo_input_is_refused_without_blocking(work, reader):
+    fifo = work / "pipe.hid"
+    os.mkfifo(fifo)
+    argv = [fifo if a == "X" else a for a in READERS[reader](work)]
+    assert "is a FIFO (named pipe)" in refused_subprocess(argv, work)
+
+
+# -- options: validated before any take runs -------------------------------------------------
+
+BAD_OPTIONS = [
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--scale", "1e308"], "--scale must be > 0 and <= 100000"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--fps", "1e308"], "--fps must be >= 1 and <= 1000"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--speed", "1e-320"], "--speed must be realtime, max or"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--screenshot", "x.hid"], "must end in .png"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--screenshot", "{w}/shot.jpg"], "must end in .png"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--floorplan", "{cap}"], "not an image"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--left-serial", "123"], "no pen in"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--tablet", "XD-9999"], "unknown model"),
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--device-index", "3"], "no device 3"),
+    (["demo", "-o", "{out}", "--no-window", "--floorplan", "{cap}"], "not an image"),
+    (["export", "{fp}", "--pelvis-height", "1e308"], "--pelvis-height must be >= 0 and <= 100"),
+    (["export", "{fp}", "--fps", "1e308"], "--fps must be >= 1"),
+    (["export", "{cap}", "--scale", "1e308"], "--scale must be > 0"),
+    (["export", "{fp}", "--full-frame", "--calibration", "{bin}"], "not a calibration JSON"),
+    (["export", "{fp}", "--full-frame", "--calibration", "{cap}"], "invalid JSON"),
+    (["simulate", "-o", "{w}/s.hid", "--seed", "-1"], "--seed must be >= 0"),
+    (["simulate", "-o", "{w}/s.hid", "--heading", "nan"], "--heading must be >= -360 and <= 360"),
+    (["simulate", "-o", "{w}/s.hid", "--press-on", "0.5"], "press_on <= 0.42"),
+    (["simulate", "-o", "{w}/s.hid", "--steps", "100000000000000000000000"], "--steps must be >= 1 and <= 100000"),
+    (["record", "-o", "{out}", "--no-window", "--duration", "inf"], "--duration must be > 0"),
+]
+
+
+@pytest.mark.parametrize("argv, message", BAD_OPTIONS, ids=[" ".join(a[:1] + a[-2:]) for a, _ in BAD_OPTIONS])
+def test_every_bad_option_is_refused_before_anything_runs(work, capsys, argv, message):
+    binary = work / "cal.bin"
+    binary.write_bytes(bytes(range(256)))
+    names = {"cap": work / "walk.hid", "out": work / "out", "fp": work / "walk.footprints.json", "w": work,
+             "bin": binary}  # fmt: skip
+    line = refused([a.format(**names) for a in argv], work, capsys)
+    assert message in line
+
+
+def test_simulate_steps_given_as_a_float_is_an_argparse_error(work, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["simulate", "-o", str(work / "s.hid"), "--steps", "1e23"])
+    assert exit_.value.code == 2 and not (work / "s.hid").exists()
+    assert "invalid int value: '1e23'" in capsys.readouterr().err
+
+
+def test_left_serial_error_lists_the_take_serials(work, walk, capsys):
+    line = refused(["replay", work / "walk.hid", "-o", work / "out", "--no-window", "--left-serial", "0x7b"], work,
+                   capsys)  # fmt: skip
+    for serial in walk.pens.values():
+        assert str(serial) in line
+    right = walk.pens["left"]
+    assert main(["replay", str(work / "walk.hid"), "-o", str(work / "ok"), "--no-window", "--left-serial",
+                 str(right)]) == 0  # fmt: skip
+    assert load_take(work / "ok.footprints.json").bindings[right] == "left"
+
+
+# -- captures that are not what they seem ----------------------------------------------------
+
+
+def test_replay_of_a_footprints_json_suggests_export(work, capsys):
+    line = refused(["replay", work / "walk.footprints.json", "-o", work / "out", "--no-window"], work, capsys)
+    assert "this is a JSON file (a footprints JSON?), not a hid-recorder capture" in line
+    assert f"hint: export a footprints JSON with `penwalk export {work / 'walk.footprints.json'}`" in line
+
+
+def write_intuos5(path: Path, walk) -> None:
+    """The simulated walk's reports under an Intuos5 touch M's ids (056a:0027), which penwalk does not know."""
+    with CaptureWriter(path, intuos2_descriptor(), "Wacom Intuos5 touch M Pen", 3, 0x56A, 0x27) as w:
+        for t, report in walk.events:
+            w.write(t, report)
+
+
+@pytest.mark.parametrize("verb", ["replay", "export", "decode"])
+def test_an_unknown_tablet_is_named_and_refused(work, walk, capsys, verb):
+    write_intuos5(work / "i5.hid", walk)
+    argv = {"replay": ["replay", work / "i5.hid", "-o", work / "out", "--no-window"],
+            "export": ["export", work / "i5.hid"], "decode": ["decode", work / "i5.hid"]}[verb]  # fmt: skip
+    before = snapshot(work)
+    status = main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    line = check_refused(err, status)
+    assert snapshot(work) == before
+    assert "device 056a:0027 'Wacom Intuos5 touch M Pen' is not a tablet penwalk reads" in line
+    assert "--tablet MODEL" in err and "penwalk record -d /dev/input/eventN" in err
+
+
+def test_tablet_option_forces_the_model(work, walk, capsys):
+    write_intuos5(work / "i5.hid", walk)
+    assert main(["replay", str(work / "i5.hid"), "-o", str(work / "forced"), "--no-window",
+                 "--tablet", "XD-0912-U"]) == 0  # fmt: skip
+    forced = load_take(work / "forced.footprints.json")
+    assert forced.tablet["model"] == "XD-0912-U"
+    assert forced.footprints == load_take(work / "walk.footprints.json").footprints
+    assert main(["export", str(work / "i5.hid"), "--tablet", "XD-0912-U", "--keyframes", str(work / "k.json")]) == 0
+    assert main(["decode", str(work / "i5.hid"), "--tablet", "XD-0912-U"]) == 0
+
+
+@pytest.mark.parametrize("verb", ["replay", "export"])
+def test_penpartner_capture_is_not_a_supported_tablet(work, capsys, verb):
+    pen = FIXTURES / "penpartner-hidrecord.txt"
+    argv = ["replay", pen, "-o", work / "pp", "--no-window"] if verb == "replay" else ["export", pen, "--gltf",
+                                                                                         work / "pp.glb"]
+    line = refused(argv, work, capsys)
+    assert "056a:0061 'WACOM FT-0203-UV1.4-2' is not a tablet penwalk reads" in line
+
+
+def write_two_devices(path: Path, walk) -> None:
+    """hid-recorder of a mouse (D: 0) and the tablet (D: 1): headers, then events with D: at each change."""
+    single = path.with_name("single.hid")
+    walk.write(single)
+    lines = single.read_text().splitlines()
+    header = [line for line in lines if line[:2] in ("R:", "N:", "P:", "I:")]
+    events = [line for line in lines if line.startswith("E:")]
+    out = ["D: 0", "R: 4 05 01 09 02", "N: Logitech USB Optical Mouse", "I: 3 046d c077", "D: 1", *header]
+    current = None
+    for i, line in enumerate(events):
+        if i % 7 == 0:
+            out += ["D: 0", f"E: {line.split()[1]} 4 00 01 ff 00"]
+            current = 0
+        if current != 1:
+            out.append("D: 1")
+            current = 1
+        out.append(line)
+    path.write_text("\n".join(out) + "\n")
+    single.unlink()
+    (path.parent / "single.truth.json").unlink(missing_ok=True)
+
+
+def test_two_device_capture_replays_the_tablet(work, walk, capsys):
+    write_two_devices(work / "two.hid", walk)
+    assert main(["replay", str(work / "two.hid"), "-o", str(work / "two"), "--no-window"]) == 0
+    err = capsys.readouterr().err
+    assert ("two.hid holds 2 devices; reading D: 1 (056a:0043 'Tablet XD-0912-U'), ignoring D: 0 "
+            "(046d:c077 'Logitech USB Optical Mouse') (choose with --device-index N)") in err
+    assert load_take(work / "two.footprints.json").footprints == load_take(work / "walk.footprints.json").footprints
+    assert main(["export", str(work / "two.hid"), "--keyframes", str(work / "two.k.json")]) == 0
+    assert main(["decode", str(work / "two.hid"), "--csv"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert len(rows) == 1 + len(walk.events)
+    line = refused(["replay", work / "two.hid", "-o", work / "m", "--no-window", "--device-index", "0"], work,
+                   capsys)  # fmt: skip
+    assert "D: 0 (046d:c077 'Logitech USB Optical Mouse') is not a tablet penwalk reads; D: 1" in line
+
+
+def test_capture_header_numbers_past_the_digit_limit(work, capsys):
+    text = (work / "walk.hid").read_text().replace("D: 0\n", "D: " + "9" * 5000 + "\n", 1)
+    (work / "big.hid").write_text(text)
+    for argv in (["replay", work / "big.hid", "-o", work / "out", "--no-window"], ["decode", work / "big.hid"]):
+        assert "big.hid:1: D: device index of 5000 digits is too large" in refused(argv, work, capsys)
+
+
+def test_decode_exits_2_like_export(work, capsys):
+    bad = work / "bad.hid"
+    bad.write_text((work / "walk.hid").read_text() + "E: 99.000000 10 02\n")
+    assert "fewer bytes than the length 10" in refused(["decode", bad], work, capsys)
+    assert "fewer bytes than the length 10" in refused(["export", bad], work, capsys)
+
+
+# -- full-frame: the frame count is bounded before anything is allocated ---------------------
+
+
+def test_frame_times_are_bounded():
+    assert len(frame_times(3600.0, 60.0)) == 216_001
+    for duration, fps in ((9e9, 60.0), (100_000.0, 60.0), (float("inf"), 60.0), (MAX_FRAMES / 60.0, 60.0)):
+        with pytest.raises(ParameterError, match="at most 1,000,000 are made"):
+            frame_times(duration, fps)
+
+
+def test_full_frame_export_of_a_take_stretched_by_a_gap(work, capsys):
+    lines = (work / "walk.hid").read_text().splitlines()
+    events = [i for i, line in enumerate(lines) if line.startswith("E:")]
+    for i in events[len(events) // 2:]:  # a 100 000 s gap in the middle (a clock jump)
+        tag, t, *rest = lines[i].split(" ")
+        sec, usec = t.split(".")
+        lines[i] = " ".join([tag, f"{int(sec) + 100_000}.{usec}", *rest])
+    (work / "gap.hid").write_text("\n".join(lines) + "\n")
+    line = refused(["export", work / "gap.hid", "--full-frame"], work, capsys)
+    assert "full-frame animation of 100006 s at 60 fps would need 6e+06 frames" in line
+
+
+def test_calibration_json_that_is_not_a_calibration(work, capsys):
+    cal = work / "cal.json"
+    cal.write_text(json.dumps({"format": "something"}))
+    assert "not a height calibration" in refused(["export", work / "walk.footprints.json", "--full-frame",
+                                                   "--calibration", cal], work, capsys)  # fmt: skip
