@@ -11,11 +11,17 @@
 
 size_t pw_hidrecord_max_events(const char *buf, size_t len)
 {
+    /* Complete lines that start with "E:": exactly the lines pw_hidrecord_parse may turn into
+     * rows, so a block of comments or blank lines does not size the output arrays. */
     size_t n = 0;
     const char *p = buf, *end = buf + len;
-    while (p < end && (p = memchr(p, '\n', (size_t)(end - p))) != NULL) {
-        n++;
-        p++;
+    while (p < end) {
+        const char *nl = memchr(p, '\n', (size_t)(end - p));
+        if (nl == NULL)
+            break;
+        if (nl - p >= 2 && p[0] == 'E' && p[1] == ':')
+            n++;
+        p = nl + 1;
     }
     return n;
 }

@@ -23,11 +23,11 @@ struct pw_hidrecord_result {
     char reason[120];  /* why that line is malformed (empty when error_line == 0) */
 };
 
-/* Upper bound of the events in buf (its number of newlines). */
+/* Upper bound of the events in buf: its complete lines that start with "E:". */
 size_t pw_hidrecord_max_events(const char *buf, size_t len);
 
 /* Parse complete lines of buf (each ends in '\n'; a trailing partial line is left
- * unconsumed).  Skips `#` and blank lines, stops before the first line that is
+ * unconsumed).  Skips `#` (after optional blanks) and blank lines, stops before the first line that is
  * neither nor an `E:` line, or at a malformed `E:` line (then error_line/reason
  * are set and consumed stops before it).  Times must not decrease within buf.
  * reports has cap rows of PW_HIDRECORD_MAX_REPORT bytes (zero-filled past len). */

@@ -316,3 +316,41 @@ def test_calibration_json_that_is_not_a_calibration(work, capsys):
     cal.write_text(json.dumps({"format": "something"}))
     assert "not a height calibration" in refused(["export", work / "walk.footprints.json", "--full-frame",
                                                    "--calibration", cal], work, capsys)  # fmt: skip
+
+
+def test_live_record_warns_when_left_serial_matched_no_pen(monkeypatch, tmp_path, capsys):
+    """Live, the serials are known only at the end: the take is kept, and the user told."""
+    import threading
+    import time
+
+    from fakehid import FakeHidapi, FakeIntuos2
+
+    from penwalk import device
+
+    tablet = FakeIntuos2(b"/dev/fakehidraw0")
+    backend = FakeHidapi(tablet)
+    monkeypatch.setattr(device, "_backend", lambda platform=None: backend)
+    walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
+
+    def play():
+        from polling import wait_until
+
+        wait_until(lambda: tablet._sockets and tablet.mode == 2, "the recorder to open the tablet in Wacom mode")
+        start = time.monotonic()
+        for t_ns, report in walk.events:
+            delay = start + t_ns / 4e9 - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)  # paces the fake tablet's reports, as tests/test_record.py does
+            tablet.emit(report)
+        tablet.unplug()
+
+    player = threading.Thread(target=play, daemon=True)
+    player.start()
+    status = main(["record", "-o", str(tmp_path / "live"), "--no-window", "--left-serial", "123"])
+    player.join()
+    err = capsys.readouterr().err
+    assert status == 1 and (tmp_path / "live.footprints.json").exists()  # unplugged: saved, status 1
+    warning = [line for line in err.splitlines() if line.startswith("penwalk: warning: --left-serial 123")]
+    assert len(warning) == 1 and "matched no pen of this take; its pens are " in warning[0]
+    assert any(str(serial) in warning[0] for serial in walk.pens.values())
+    assert all(fp.foot == "right" for fp in load_take(tmp_path / "live.footprints.json").footprints)
