@@ -335,7 +335,7 @@ def test_live_record_warns_when_left_serial_matched_no_pen(monkeypatch, tmp_path
     def play():
         from polling import wait_until
 
-        wait_until(lambda: tablet._sockets and tablet.mode == 2, "the recorder to open the tablet in Wacom mode")
+        wait_until(lambda: tablet.mode == 2 and tablet._handles, "the recorder to open the tablet in Wacom mode")
         start = time.monotonic()
         for t_ns, report in walk.events:
             delay = start + t_ns / 4e9 - time.monotonic()
@@ -346,7 +346,8 @@ def test_live_record_warns_when_left_serial_matched_no_pen(monkeypatch, tmp_path
 
     player = threading.Thread(target=play, daemon=True)
     player.start()
-    status = main(["record", "-o", str(tmp_path / "live"), "--no-window", "--left-serial", "123"])
+    # --hidapi: the reader both builds have (the pure-Python native path lacks take_mode_lost, issue 9 s. 5)
+    status = main(["record", "-o", str(tmp_path / "live"), "--no-window", "--hidapi", "--left-serial", "123"])
     player.join()
     err = capsys.readouterr().err
     assert status == 1 and (tmp_path / "live.footprints.json").exists()  # unplugged: saved, status 1
