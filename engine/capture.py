@@ -43,7 +43,11 @@ an unknown prefix (a JSON file is named as such), a length that differs from the
 hex digits, a bad timestamp, a time before the previous report's, a header line
 after the first event, a missing header, or a last line cut off without its newline
 (``allow_truncated_tail=True`` drops such a line instead: a take that crashed
-mid-write stays replayable).
+mid-write stays replayable).  A path that is not a regular file, or that cannot be
+opened or read (``EIO``), raises ``penwalk.errors.InputFileError``
+(``penwalk.input_files``).  Parsing is linear in the file's size, however long its
+lines: numbers are checked for length before ``int()`` and a line longer than a block
+is parsed once, when its newline arrives.
 
 Event-line grammar (shared with ``ext/hidrecord.c``): ``E:`` at the start of the
 line, then spaces or tabs; ``<sec>.<usec>`` with decimal seconds at most
