@@ -532,7 +532,7 @@ class CaptureReader:
         path = self.path
         fields: dict[int, dict[str, object]] = {}
         device: int | None = None
-        lineno = 0
+        device_line = lineno = 0
         while True:
             offset = self._file.tell()
             raw = self._readline()
@@ -548,9 +548,13 @@ class CaptureReader:
                 continue
             prefix = text[:2]
             if prefix == b"E:":
-                return _make_headers(fields, path, lineno), device or 0, offset, lineno
+                headers = _make_headers(fields, path, lineno)
+                if (device or 0) not in headers:  # a D: switching to a device that has no header
+                    raise CaptureFormatError(path, device_line, f"D: {device} names no device of the header "
+                                                                f"(it has {', '.join(map(str, headers))})")
+                return headers, device or 0, offset, lineno
             if prefix == b"D:":
-                device = _parse_device(text, path, lineno)
+                device, device_line = _parse_device(text, path, lineno), lineno
                 continue
             key = prefix.decode("ascii", "replace")
             if key not in ("R:", "N:", "P:", "I:"):

@@ -272,3 +272,10 @@ def test_arrays_of_a_two_device_capture_match_the_tablet_alone(tmp_path, block_p
                      f"E: 0.011000 10 {PEN}\n")  # fmt: skip
     with CaptureReader(alone) as a, CaptureReader(two_device_capture(tmp_path)) as b:
         assert arrays(a) == arrays(b) and np.array_equal(a.header.descriptor, b.header.descriptor)
+
+
+def test_a_device_switch_to_a_device_without_header_is_refused(tmp_path):
+    path = tmp_path / "c.hid"
+    path.write_text(f"{TABLET_HEADER}D: 1\nE: 0.000000 10 {ENTER}\n")  # not silently an empty capture
+    with pytest.raises(CaptureFormatError, match=r"c.hid:4: D: 1 names no device of the header \(it has 0\)"):
+        CaptureReader(path)
