@@ -43,7 +43,7 @@ from typing import Any, Final
 import numpy as np
 
 from .errors import ParameterError, TakeFormatError
-from .jsonfile import Fields, check_document, one_line, read_json
+from .jsonfile import Fields, check_document, loads_json, one_line
 
 FORMAT: Final = "penwalk.height-calibration"
 VERSION: Final = 1
@@ -158,10 +158,16 @@ class HeightCalibration:
         """Read a calibration JSON file.
 
         Raises:
-            ParameterError: no such file.
-            TakeFormatError: not valid JSON or not a calibration.
+            InputFileError: no such file, not a regular file, or unreadable.
+            TakeFormatError: not UTF-8 JSON (a binary file) or not a calibration.
         """
-        if not os.path.isfile(path):
-            raise ParameterError(f"{os.fspath(path)}: no such calibration file", hint=CALIBRATION_HINT)
+        from .input_files import read_input
+
         where = one_line(os.fspath(path))
-        return cls.from_json(read_json(path, where), where)
+        raw = read_input(path, "calibration")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise TakeFormatError(f"{where}: not a calibration JSON (byte {exc.start} is not UTF-8 text)",
+                                  hint=CALIBRATION_HINT) from None
+        return cls.from_json(loads_json(text, where), where)
