@@ -15,6 +15,7 @@ Python; this file is only the Python face, and it releases the GIL around every
 loop over reports or samples.  The API documentation lives in engine/_intuos.pyi.
 """
 
+cimport cython
 cimport numpy as cnp
 from libc.stdint cimport int64_t, uint8_t, uint16_t, uint64_t
 from libc.stdlib cimport free, malloc
@@ -249,8 +250,8 @@ cdef class Ring:
             raise ValueError(f"ring capacity must be between 1 and 2**28 samples, got {capacity}")
         while cap < <uint64_t>capacity:
             cap <<= 1
-        self.ring = <c.pw_ring *>c.aligned_alloc(64, (sizeof(c.pw_ring) + 63) // 64 * 64)
-        self.slots = <c.pen_sample *>c.aligned_alloc(64, cap * sizeof(c.pen_sample))
+        self.ring = <c.pw_ring *>c.pw_cacheline_alloc(sizeof(c.pw_ring))
+        self.slots = <c.pen_sample *>c.pw_cacheline_alloc(cap * sizeof(c.pen_sample))  # rounded up: 2 slots are 96 bytes
         if self.ring == NULL or self.slots == NULL:
             raise MemoryError(f"cannot allocate a ring of {cap} samples")
         # Touch every page now so the realtime producer never takes a page fault.
@@ -327,6 +328,12 @@ cdef class Ring:
         return _Producer(self, n, wait_when_full, rate)
 
 
+# no_gc_clear: when a reference cycle through this object is collected, the garbage
+# collector would otherwise call tp_clear first, dropping self.ring (whose memory the
+# thread writes) before __dealloc__ has joined the thread.  Without tp_clear, the cycle is
+# broken at the Ring (its tp_clear drops only its `producer` reference), this object is
+# deallocated first, and its ring outlives the join (Cython docs, "Disabling cycle breaking").
+@cython.no_gc_clear
 cdef class _Producer:
     """A native producer thread pushing bench_sample(i), i < n (see bench_producer.h)."""
 
@@ -419,6 +426,7 @@ def feed_reports(Ring ring, Decoder decoder, reports, lengths, times_ns, int wak
     return pushed
 
 
+@cython.no_gc_clear  # the thread writes self.ring and self.raw_ring until __dealloc__ joins it: see _Producer
 cdef class Reader:
     """Native reader thread on a file descriptor (documented in _intuos.pyi)."""
 

@@ -81,6 +81,8 @@ cdef extern from "ring.h":
     size_t pw_ring_push(pw_ring *r, const pen_sample *samples, size_t n) nogil
     uint64_t pw_ring_room(pw_ring *r) nogil
     size_t pw_ring_drain(pw_ring *r, pen_sample *out, size_t max_n) nogil
+    size_t pw_cacheline_size(size_t size) nogil
+    void *pw_cacheline_alloc(size_t size) nogil
     uint64_t pw_ring_size(pw_ring *r) nogil
     void pw_ring_get_stats(pw_ring *r, pw_ring_stats *out) nogil
 
@@ -140,6 +142,3 @@ cdef extern from "hidrecord.h":
 cdef extern from "unistd.h":
     ssize_t c_write "write"(int fd, const void *buf, size_t count) nogil
 
-
-cdef extern from "stdlib.h":
-    void *aligned_alloc(size_t alignment, size_t size) nogil

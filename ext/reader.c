@@ -45,9 +45,15 @@ int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw
     atomic_init(&r->feature5_wanted, 0u);
     atomic_init(&r->mode_lost_flag, 0);
     atomic_init(&r->mailbox_state, PW_MAILBOX_EMPTY);
+    int rc = pthread_mutex_init(&r->lifecycle, NULL);
+    if (rc != 0)
+        return -rc;
     r->ctl_fd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
-    if (r->ctl_fd < 0)
-        return -errno;
+    if (r->ctl_fd < 0) {
+        int e = errno;
+        pthread_mutex_destroy(&r->lifecycle);
+        return -e;
+    }
     /* Non-blocking so the consumer's read() after a spurious readiness never hangs;
      * the reader's write() cannot block either (the count saturates at 2^64 - 2). */
     if (wake_fd >= 0) {
@@ -60,6 +66,7 @@ int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw
         int e = errno;
         close(r->ctl_fd);
         r->ctl_fd = -1;
+        pthread_mutex_destroy(&r->lifecycle);
         return -e;
     }
     return 0;
@@ -251,9 +258,12 @@ static void *reader_main(void *arg)
 
 int pw_reader_start(struct pw_reader *r)
 {
+    pthread_mutex_lock(&r->lifecycle);
     int expected = PW_READER_IDLE;
-    if (r->thread_started || !atomic_compare_exchange_strong(&r->state, &expected, PW_READER_RUNNING))
+    if (r->thread_started || !atomic_compare_exchange_strong(&r->state, &expected, PW_READER_RUNNING)) {
+        pthread_mutex_unlock(&r->lifecycle);
         return EINVAL;
+    }
     /* Signals (Ctrl-C) belong to Python's main thread: the new thread starts with
      * all of them blocked (it inherits this mask), so poll() is never interrupted. */
     sigset_t all, old;
@@ -261,16 +271,19 @@ int pw_reader_start(struct pw_reader *r)
     pthread_sigmask(SIG_BLOCK, &all, &old);
     int rc = pthread_create(&r->thread, NULL, reader_main, r);
     pthread_sigmask(SIG_SETMASK, &old, NULL);
-    if (rc != 0) {
+    if (rc != 0)
         atomic_store(&r->state, PW_READER_IDLE);
-        return rc;
-    }
-    r->thread_started = 1;
-    return 0;
+    else
+        r->thread_started = 1;
+    pthread_mutex_unlock(&r->lifecycle);
+    return rc;
 }
 
 void pw_reader_stop(struct pw_reader *r)
 {
+    /* The first caller joins; a concurrent caller waits on the lock until the join is
+     * done and then finds nothing left to do, so no caller returns while the thread runs. */
+    pthread_mutex_lock(&r->lifecycle);
     atomic_store_explicit(&r->stop, 1, memory_order_release);
     if (r->thread_started) {
         uint64_t one = 1;
@@ -285,6 +298,7 @@ void pw_reader_stop(struct pw_reader *r)
         expected = PW_READER_IDLE;
         atomic_compare_exchange_strong(&r->state, &expected, PW_READER_STOPPED);
     }
+    pthread_mutex_unlock(&r->lifecycle);
 }
 
 void pw_reader_destroy(struct pw_reader *r)
@@ -294,6 +308,7 @@ void pw_reader_destroy(struct pw_reader *r)
     if (r->wake_fd >= 0 && r->own_wake_fd)
         close(r->wake_fd);
     r->ctl_fd = r->wake_fd = -1;
+    pthread_mutex_destroy(&r->lifecycle);
 }
 
 int pw_reader_inject_feature5_wait(struct pw_reader *r, const uint8_t *reply, size_t len, int64_t timeout_ns)

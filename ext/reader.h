@@ -9,6 +9,10 @@
  *   reader thread: dec, ring producer side, every counter below (stores relaxed),
  *                  state (release), err (before state), the mailbox's emptying.
  *   control thread (Python): start/stop, the mailbox's filling, the take_* exchanges.
+ *   start/stop may come from several control threads at once (a user's stop() racing
+ *   __dealloc__ or a second stop()): they serialise on `lifecycle`, a mutex the reader
+ *   thread never takes, so the thread is created at most once and joined exactly once
+ *   (pthread_join on a thread already joined is undefined, POSIX pthread_join).
  */
 #ifndef PW_READER_H
 #define PW_READER_H
@@ -57,8 +61,9 @@ struct pw_reader {
     struct pw_ring *ring;  /* producer side used by the reader thread only */
     struct pw_ring *raw_ring; /* optional capture tee (slots hold struct pw_raw_report); reader thread produces */
     struct pw_decoder dec; /* reader thread only, after start */
+    pthread_mutex_t lifecycle; /* control threads only: guards thread and thread_started */
     pthread_t thread;
-    int thread_started; /* control thread only */
+    int thread_started; /* under lifecycle: 1 from a successful pthread_create until the join */
 
     _Atomic int state;       /* enum pw_reader_state; reader stores DEVICE_LOST with release */
     _Atomic int err;         /* errno of the failure that ended the thread, stored before state */
@@ -84,9 +89,11 @@ int pw_reader_init(struct pw_reader *r, int fd, struct pw_ring *ring, int hidraw
 void pw_reader_set_raw_ring(struct pw_reader *r, struct pw_ring *raw_ring);
 /* Returns 0, or an errno value from pthread_create (EINVAL if already started). */
 int pw_reader_start(struct pw_reader *r);
-/* Signals the thread and joins it (blocking; call without the GIL). Idempotent. */
+/* Signals the thread and joins it (blocking; call without the GIL).  Idempotent and
+ * safe from several threads at once: every call returns after the thread has ended. */
 void pw_reader_stop(struct pw_reader *r);
-/* Closes the eventfds; the thread must be stopped. */
+/* Closes the eventfds and frees the lock; the thread must be stopped and no other
+ * thread may still call into r. */
 void pw_reader_destroy(struct pw_reader *r);
 /* Hands a GET_FEATURE 5 reply to the thread.  0 = queued, -EBUSY = previous one
  * not applied yet, -EINVAL = too long. */

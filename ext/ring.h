@@ -21,6 +21,7 @@
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "sample.h"
@@ -41,6 +42,23 @@ struct pw_ring {
     uint64_t mask;
     struct pen_sample *slots; /* capacity records, owned by whoever called pw_ring_init */
 };
+
+/* size rounded up to a whole number of cache lines.  C11 7.22.3.1 requires the size
+ * given to aligned_alloc to be a multiple of the alignment (glibc tolerates others, but
+ * other C libraries may return NULL); 0 stays 0.  Returns 0 if the rounding overflows. */
+static inline size_t pw_cacheline_size(size_t size)
+{
+    if (size > SIZE_MAX - (PW_CACHELINE - 1))
+        return 0;
+    return (size + PW_CACHELINE - 1) / PW_CACHELINE * PW_CACHELINE;
+}
+
+/* size bytes (at least 1 cache line) on a cache-line boundary, or NULL; release with free(). */
+static inline void *pw_cacheline_alloc(size_t size)
+{
+    size_t rounded = pw_cacheline_size(size ? size : 1);
+    return rounded ? aligned_alloc(PW_CACHELINE, rounded) : NULL;
+}
 
 /* capacity must be a power of two >= 2; slots must hold capacity records. */
 static inline void pw_ring_init(struct pw_ring *r, struct pen_sample *slots, uint64_t capacity)

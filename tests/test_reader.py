@@ -130,6 +130,79 @@ def test_stop_while_idle_and_while_blocked(pair):
     assert ring.push(np.zeros(1, SAMPLE_DTYPE)) == 1  # the producer side was released
 
 
+def test_stop_from_several_threads_at_once_and_repeatedly(pair):
+    a, b = pair
+    for _ in range(30):
+        ring = _intuos.Ring(64)
+        reader = _intuos.Reader(a.fileno(), ring).start()
+        b.send(ENTER0)
+        wait_until(lambda r=reader: r.stats()["reads"] >= 1, "the first read")
+        for _ in range(4):
+            b.send(PEN0)  # the thread is busy while the stops arrive
+        ring.drain()
+        barrier = threading.Barrier(6)
+        states = []
+
+        def stop(reader=reader, barrier=barrier, states=states):
+            barrier.wait()
+            reader.stop()  # releases the GIL: the six calls meet in C
+            states.append(reader.state)  # each call returns only after the join
+
+        threads = [threading.Thread(target=stop) for _ in range(6)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(WAIT_S)
+            assert not t.is_alive(), "a concurrent stop() never returned"
+        assert states == ["stopped"] * 6
+        reader.stop()
+        assert reader.state == "stopped"
+        assert ring.push(np.zeros(1, SAMPLE_DTYPE)) == 1  # the producer side was released once
+        while select.select([a], [], [], 0)[0]:  # reports the stopped thread did not read
+            a.recv(64)
+
+
+def _native_threads():
+    return len(os.listdir("/proc/self/task"))
+
+
+def _tp_clear(cls):
+    """The type's tp_clear slot (Py_tp_clear = 51, CPython's Include/typeslots.h), or None."""
+    import ctypes
+
+    get_slot = ctypes.pythonapi.PyType_GetSlot
+    get_slot.restype, get_slot.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_int]
+    return get_slot(cls, 51)
+
+
+def test_thread_owners_have_no_tp_clear_so_gc_cannot_free_their_ring_before_the_join():
+    # gc calls tp_clear on the objects of an unreachable cycle; on a Reader or _Producer it
+    # would drop the ring the running thread writes before __dealloc__ joined it.
+    assert _tp_clear(_intuos.Reader) is None
+    assert _tp_clear(_intuos._Producer) is None
+    assert _tp_clear(_intuos.Ring) is not None  # the cycle is broken at the ring instead
+
+
+def test_a_reader_in_a_garbage_cycle_is_joined_when_gc_collects_it(pair):
+    import gc
+
+    a, b = pair
+    before = _native_threads()
+    for _ in range(5):
+        ring, raw = _intuos.Ring(8), _intuos.Ring(8)
+        reader = _intuos.Reader(a.fileno(), ring, raw_ring=raw).start()  # the rings point back at it
+        b.send(ENTER0)
+        wait_until(lambda r=reader: r.stats()["reads"] >= 1, "the first read")
+        for _ in range(16):
+            b.send(PEN0)  # overflowing the tiny rings keeps the thread writing into them
+        assert _native_threads() == before + 1
+        del reader, ring, raw  # only the cycle reader <-> ring holds them now
+        gc.collect()
+        assert _native_threads() == before  # collected: __dealloc__ stopped and joined the thread
+        while select.select([a], [], [], 0)[0]:
+            a.recv(64)
+
+
 def test_feature5_request_and_injected_reply_recover_the_channel(pair):
     a, b = pair
     ring = _intuos.Ring(64)

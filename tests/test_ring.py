@@ -34,6 +34,17 @@ def test_capacity_is_rounded_up_to_a_power_of_two():
             Ring(bad)
 
 
+@pytest.mark.parametrize("capacity", [1, 2, 3, 5, 7])
+def test_small_and_odd_capacities_keep_order_across_wraparound(capacity):
+    # 2 slots are 96 bytes: the allocation is rounded up to whole cache lines (ext/ring.h).
+    ring = Ring(capacity)
+    room = ring.capacity
+    for start in range(0, 10 * room, room):
+        assert ring.push(samples(start, room + 1)) == room  # one too many: dropped and counted
+        assert list(ring.drain()["t_ns"]) == list(range(start, start + room))
+    assert ring.stats()["dropped"] == 10
+
+
 def test_push_and_drain_keep_order_and_content_across_wraparound():
     ring = Ring(8)
     got = []
