@@ -3,12 +3,28 @@
 Everything else lives in pyproject.toml.  PENWALK_PUREPYTHON=1 skips the extension
 (the pure-Python reference decoder then serves); PENWALK_ANNOTATE=1 writes Cython's
 annotated HTML next to the sources so the reader path can be checked for Python calls.
+
+Without a working C compiler the build does not fail: like msgpack's setup.py, build_ext
+catches the compiler's failure, warns, and the package is installed pure-Python (slower,
+same results; ``penwalk.NATIVE`` is then False).  PENWALK_REQUIRE_NATIVE=1 turns that
+fallback back into an error (CI's install check uses it).
+
+What pip shows: it captures a PEP 517 backend's output and prints it only with ``-v`` or
+when the build fails, so the "compiling" line below is live only under ``pip install -v``
+(pip's own "Building wheel for penwalk ..." line stands for it otherwise).  A UserWarning
+raised in the backend is different: pip's hook runner (pyproject-hooks) records it and pip
+prints it after the build as a BuildBackendWarning, without -v (pip 26.3 does).  So the
+fallback is reported as a warning, which a user sees; the progress line cannot be.
 """
 
 import glob
 import os
+import sys
+import warnings
 
 from setuptools import find_packages, setup
+from setuptools.command.build_ext import build_ext
+from setuptools.errors import CCompilerError, CompileError, ExecError, LinkError, PlatformError
 
 PACKAGES = ["penwalk"] + ["penwalk." + p for p in find_packages("engine")]
 
@@ -40,4 +56,51 @@ def extensions():
     )
 
 
-setup(packages=PACKAGES, package_dir={"penwalk": "engine"}, ext_modules=extensions())
+FALLBACK_WARNING = (
+    "penwalk: the native extension could not be built ({reason}); installing the pure-Python "
+    "build instead. Every command works and gives the same results, but decoding and replay are "
+    "slower. Install a C compiler (e.g. apt install build-essential) and reinstall to make it fast."
+)
+
+# Only what a missing or broken compiler raises; a bug in the build script still fails.
+COMPILER_ERRORS = (CCompilerError, CompileError, LinkError, ExecError, PlatformError, OSError)
+
+
+def say(message):
+    """One line on stderr (pip shows the build's output with -v, or when the build fails)."""
+    print(message, file=sys.stderr, flush=True)
+
+
+class OptionalBuildExt(build_ext):
+    """build_ext that says it is compiling, and falls back to pure Python if it cannot."""
+
+    def run(self):
+        """Build every extension, or warn and carry on without them."""
+        try:
+            super().run()
+        except COMPILER_ERRORS as exc:  # e.g. no compiler found at all
+            self.fall_back(exc)
+
+    def build_extension(self, ext):
+        """Compile one extension, saying so first (it is the slow part of an install)."""
+        say(f"penwalk: compiling the native extension {ext.name} (C, Cython): this takes about a minute")
+        try:
+            super().build_extension(ext)
+        except COMPILER_ERRORS as exc:
+            self.fall_back(exc)
+        else:
+            say(f"penwalk: built {ext.name}")
+
+    def fall_back(self, exc):
+        """Warn that the install goes on pure-Python (or re-raise under PENWALK_REQUIRE_NATIVE=1)."""
+        if os.environ.get("PENWALK_REQUIRE_NATIVE") == "1":
+            raise exc
+        lines = str(exc).strip().splitlines()
+        reason = lines[-1] if lines else type(exc).__name__
+        reason = reason if len(reason) <= 160 else reason[:157] + "..."  # a compile error quotes the whole command
+        # A warning, not a print: pip surfaces a backend's UserWarnings without -v (see above).
+        warnings.warn(FALLBACK_WARNING.format(reason=reason), stacklevel=2)
+
+
+setup(packages=PACKAGES, package_dir={"penwalk": "engine"}, ext_modules=extensions(),
+      cmdclass={"build_ext": OptionalBuildExt})

@@ -4,27 +4,32 @@
 >>> ring = _native.make_ring(1024)
 >>> ring.capacity
 1024
+>>> isinstance(ring, _native.SampleRing)
+True
 
 The engine asks this module for rings, readers, decoders and the replay feeder.
 With the extension built (and ``PENWALK_PUREPYTHON`` unset) they are the lock-free
 C implementations; otherwise slower Python twins with the same methods serve, so
-every path still runs (CI runs the decoder suite both ways).
+every path still runs (CI runs the whole suite both ways).  ``SampleRing`` and
+``SampleReader`` are what both builds provide; code outside this module relies on
+nothing else.
 """
 
 from __future__ import annotations
 
 import collections
 import errno as errno_mod
+import fcntl
 import os
 import select
 import threading
 import time
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._dtypes import RAW_DTYPE, RAW_REPORT_MAX, SAMPLE_DTYPE
-from .decode import ReferenceDecoder
+from ._dtypes import DECODER_COUNTERS, RAW_DTYPE, RAW_REPORT_MAX, SAMPLE_DTYPE
+from .decode import FEATURE5_LENGTH, REPORT_ID_CURRENT_TOOL, ReferenceDecoder
 
 try:
     if os.environ.get("PENWALK_PUREPYTHON") == "1":
@@ -37,6 +42,103 @@ except ImportError:
     NATIVE = False
 
 REPORT_READ_SIZE = 64  # larger than any Intuos report; hidraw returns one report per read()
+MAILBOX_SIZE = 64  # longest GET_FEATURE 5 reply inject_feature5 takes (PW_MAILBOX_SIZE, ext/reader.h)
+
+# The reader's own counters, in the order of struct pw_reader_counters (ext/reader.h).
+READER_COUNTERS = ("reads", "samples", "dropped", "wakeups", "wake_errors", "feature5_ioctls",
+                   "feature5_failed", "feature5_injected", "mode_lost", "raw_dropped")
+
+
+@runtime_checkable
+class SampleRing(Protocol):
+    """A single-producer / single-consumer ring of ``SAMPLE_DTYPE`` records (``_intuos.Ring``, ``PyRing``)."""
+
+    @property
+    def capacity(self) -> int:
+        """Slots (a power of two)."""
+        ...
+
+    def push(self, records: np.ndarray) -> int:
+        """Append records; those that do not fit are dropped and counted.  Returns how many fit."""
+        ...
+
+    def drain_into(self, out: np.ndarray) -> int:
+        """Move up to ``len(out)`` records, oldest first, into ``out``; returns the count."""
+        ...
+
+    def drain(self, max_n: int | None = None) -> np.ndarray:
+        """The waiting records (at most ``max_n``) in a new array."""
+        ...
+
+    def fill(self) -> int:
+        """Records waiting (a snapshot)."""
+        ...
+
+    def stats(self) -> dict[str, int]:
+        """``capacity``, ``written``, ``dropped``, ``high_water``, ``fill``."""
+        ...
+
+
+@runtime_checkable
+class SampleReader(Protocol):
+    """A reader thread on a device fd publishing into a ring (``_intuos.Reader``, ``PyReader``).
+
+    The full contract (states, wakes, GET_FEATURE 5) is documented on
+    ``penwalk._intuos.Reader`` in engine/_intuos.pyi; ``PyReader`` follows it.
+    """
+
+    @property
+    def fd(self) -> int:
+        """The device fd (not owned)."""
+        ...
+
+    @property
+    def wake_fd(self) -> int:
+        """The eventfd written after each report that published something."""
+        ...
+
+    @property
+    def hidraw(self) -> bool:
+        """Whether the thread issues GET_FEATURE 5 itself."""
+        ...
+
+    @property
+    def state(self) -> str:
+        """``"idle"``, ``"running"``, ``"device_lost"`` or ``"stopped"``."""
+        ...
+
+    @property
+    def errno(self) -> int:
+        """The errno of the read error that ended the thread (0: none, or EOF)."""
+        ...
+
+    def start(self) -> SampleReader:
+        """Start the thread (once); returns self."""
+        ...
+
+    def stop(self) -> None:
+        """Stop and join the thread; idempotent and safe from several threads at once."""
+        ...
+
+    def __enter__(self) -> SampleReader: ...
+
+    def __exit__(self, *exc: object) -> bool: ...
+
+    def stats(self) -> dict[str, Any]:
+        """Reader counters (``READER_COUNTERS``, ``decoder_*``, ``decode_errors``), ring marks, state."""
+        ...
+
+    def inject_feature5(self, reply: bytes, timeout: float = 1.0) -> bool:
+        """Hand a GET_FEATURE 5 reply to the thread; False if the mailbox stayed full."""
+        ...
+
+    def take_feature5_requests(self) -> int:
+        """Channels (bit mask) whose GET_FEATURE 5 Python must serve; clears it."""
+        ...
+
+    def take_mode_lost(self) -> bool:
+        """True once after a boot-mouse report."""
+        ...
 
 
 class PyRing:
@@ -80,6 +182,13 @@ class PyRing:
             self._fill -= n
         return n
 
+    def drain(self, max_n: int | None = None) -> np.ndarray:
+        """The waiting records (at most ``max_n``) in a new array."""
+        if max_n is not None and max_n < 0:
+            raise ValueError(f"max_n must be >= 0, got {max_n}")
+        out = np.empty(self._fill if max_n is None else min(max_n, self._fill), SAMPLE_DTYPE)
+        return out[: self.drain_into(out)]
+
     def fill(self) -> int:
         """Records waiting."""
         return self._fill
@@ -91,72 +200,246 @@ class PyRing:
 
 
 class PyReader:
-    """Python stand-in for the native reader thread (select on the fd and a stop pipe)."""
+    """Python stand-in for the native reader thread (``ext/reader.c``), same contract.
 
-    def __init__(self, fd: int, ring: Any, wake_fd: int, *, hidraw: bool = False, raw_ring: Any = None) -> None:
-        self.fd, self.ring, self.wake_fd, self.hidraw, self.raw_ring = fd, ring, wake_fd, hidraw, raw_ring
+    The thread waits in ``select`` on the device fd and a control pipe (stop, mailbox),
+    decodes with the reference decoder, publishes into the ring and writes the wake
+    eventfd after each report that published something.  Lifecycle calls serialise on
+    a lock the thread never takes, so ``stop()`` from several threads joins once.
+    """
+
+    def __init__(self, fd: int, ring: SampleRing, *, wake_fd: int | None = None, hidraw: bool = False,
+                 raw_ring: SampleRing | None = None) -> None:
+        if fd < 0:
+            raise ValueError(f"Reader needs an open file descriptor, got {fd}")
+        if wake_fd is not None and wake_fd < 0:
+            raise ValueError(f"wake_fd must be an open eventfd, got {wake_fd}")
+        if raw_ring is not None and raw_ring is ring:
+            raise ValueError("raw_ring must be a ring of its own, not the sample ring")
+        self._own_wake_fd = wake_fd is None  # then this reader creates, and at the end closes, its own
+        if wake_fd is None:
+            wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
+        self._fd, self._wake_fd, self._hidraw = fd, wake_fd, bool(hidraw)
+        self.ring, self.raw_ring = ring, raw_ring
         self.decoder = ReferenceDecoder()
-        self.state = "idle"
-        self.errno = 0
-        self.reads = 0
-        self._stop_r, self._stop_w = os.pipe()
-        self._inject: bytes | None = None
+        self._state = "idle"
+        self._errno = 0
+        self._counters = dict.fromkeys(READER_COUNTERS, 0)
+        self._ctl_r, self._ctl_w = os.pipe2(os.O_CLOEXEC | os.O_NONBLOCK)
+        self._stopping = False
+        self._lifecycle = threading.Lock()  # start/stop only; the reader thread never takes it
+        self._mailbox = threading.Condition()  # one GET_FEATURE 5 reply waiting to be applied
+        self._reply: bytes | None = None
+        self._feature5_wanted = 0
+        self._mode_lost = False
+        self._flags = threading.Lock()  # the two take_* exchanges
         self._thread: threading.Thread | None = None
 
-    def start(self) -> None:
-        """Start the thread."""
-        self.state = "running"
-        self._thread = threading.Thread(target=self._run, name="penwalk-reader", daemon=True)
-        self._thread.start()
+    def __del__(self) -> None:
+        # A running thread holds a reference to this object, so here it has ended or never ran.
+        owned = [getattr(self, "_ctl_r", -1), getattr(self, "_ctl_w", -1)]
+        if getattr(self, "_own_wake_fd", False):
+            owned.append(self._wake_fd)
+        for fd in owned:
+            if fd >= 0:
+                os.close(fd)
+
+    @property
+    def fd(self) -> int:
+        """The device fd (not owned)."""
+        return self._fd
+
+    @property
+    def wake_fd(self) -> int:
+        """The eventfd written after each report that published something."""
+        return self._wake_fd
+
+    @property
+    def hidraw(self) -> bool:
+        """Whether the thread issues GET_FEATURE 5 itself."""
+        return self._hidraw
+
+    @property
+    def state(self) -> str:
+        """``"idle"``, ``"running"``, ``"device_lost"`` or ``"stopped"``."""
+        return self._state
+
+    @property
+    def errno(self) -> int:
+        """The errno of the read error that ended the thread (0: none, or EOF)."""
+        return self._errno
+
+    def start(self) -> PyReader:
+        """Start the thread (once); returns self."""
+        with self._lifecycle:
+            if self._state != "idle":
+                raise RuntimeError(f"Reader.start: the reader is {self._state}, it can start only once")
+            self._state = "running"
+            self._thread = threading.Thread(target=self._run, name="penwalk-reader", daemon=True)
+            self._thread.start()
+        return self
 
     def stop(self) -> None:
-        """Stop and join the thread (idempotent)."""
-        if self._thread is not None:
-            os.write(self._stop_w, b"x")
-            self._thread.join()
-            self._thread = None
-        if self.state == "running":
-            self.state = "stopped"
+        """Stop and join the thread; idempotent and safe from several threads at once."""
+        with self._lifecycle:
+            self._stopping = True
+            if self._thread is not None:
+                self._poke()
+                self._thread.join()
+                self._thread = None
+            if self._state in ("idle", "running"):
+                self._state = "stopped"  # a lost device keeps its state (and errno)
 
-    def inject_feature5(self, reply: bytes) -> None:
-        """Queue a GET_FEATURE 5 reply for the reader's decoder."""
-        self._inject = bytes(reply)
+    def __enter__(self) -> PyReader:
+        return self.start()
 
-    def stats(self) -> dict[str, int]:
-        """Reads plus the decoder's counters."""
-        out = {"reads": self.reads}
-        out.update(self.decoder.stats)
+    def __exit__(self, *exc: object) -> bool:
+        self.stop()
+        return False
+
+    def stats(self) -> dict[str, Any]:
+        """Counters with the native reader's names (see ``penwalk._intuos.Reader.stats``)."""
+        out: dict[str, Any] = dict(self._counters)
+        decoder = dict(self.decoder.stats)
+        out.update({"decoder_" + n: decoder[n] for n in DECODER_COUNTERS})
+        out["decode_errors"] = {n: decoder[n] for n in DECODER_COUNTERS if n.startswith("err_")}
+        ring = self.ring.stats()
+        out["high_water"], out["ring_dropped"] = ring["high_water"], ring["dropped"]
+        out["state"], out["errno"] = self._state, self._errno
         return out
 
-    def _run(self) -> None:
+    def inject_feature5(self, reply: bytes, timeout: float = 1.0) -> bool:
+        """Hand a GET_FEATURE 5 reply to the thread; False if the previous one stayed unapplied."""
+        reply = bytes(reply)
+        if len(reply) > MAILBOX_SIZE:
+            raise ValueError(f"a GET_FEATURE 5 reply is 9 bytes, got {len(reply)}")
+        with self._mailbox:
+            if self._reply is not None and self._state == "running":
+                self._mailbox.wait_for(lambda: self._reply is None or self._state != "running", max(0.0, timeout))
+            if self._reply is not None:
+                return False
+            self._reply = reply
+        self._poke()
+        return True
+
+    def take_feature5_requests(self) -> int:
+        """Channels (bit mask) whose GET_FEATURE 5 Python must serve (non-hidraw fds); clears it."""
+        with self._flags:
+            wanted, self._feature5_wanted = self._feature5_wanted, 0
+        return wanted
+
+    def take_mode_lost(self) -> bool:
+        """True once after a boot-mouse report (the device layer redoes the mode switch)."""
+        with self._flags:
+            lost, self._mode_lost = self._mode_lost, False
+        return lost
+
+    # -- the reader thread ------------------------------------------------------------
+
+    def _poke(self) -> None:
         try:
-            while True:
-                ready, _, _ = select.select([self.fd, self._stop_r], [], [])
-                if self._stop_r in ready:
-                    self.state = "stopped"
-                    return
+            os.write(self._ctl_w, b"x")
+        except BlockingIOError:
+            pass  # the pipe already holds wake-ups the thread has not read
+
+    def _wake(self) -> None:
+        os.eventfd_write(self._wake_fd, 1)
+        self._counters["wakeups"] += 1
+
+    def _push(self, records: np.ndarray) -> int:
+        ok = self.ring.push(records)
+        self._counters["samples"] += ok
+        self._counters["dropped"] += len(records) - ok
+        return ok
+
+    def _apply_mailbox(self) -> bool:
+        with self._mailbox:
+            reply, self._reply = self._reply, None
+            self._mailbox.notify_all()
+        if reply is None:
+            return False
+        self._counters["feature5_injected"] += 1
+        return self._push(self.decoder.feed_feature5(reply, time.monotonic_ns())) > 0
+
+    def _feature5_ioctl(self, wanted: int) -> bool:
+        """GET_FEATURE 5 on the hidraw node, as reader.c's feature5_ioctl (linux/hidraw.h)."""
+        request = (3 << 30) | (FEATURE5_LENGTH << 16) | (ord("H") << 8) | 0x07  # HIDIOCGFEATURE(9), _IOC RW
+        news = False
+        for channel in (0, 1):
+            if not wanted & (1 << channel):
+                continue
+            buf = bytearray(FEATURE5_LENGTH)
+            buf[0] = REPORT_ID_CURRENT_TOOL
+            try:
+                n = fcntl.ioctl(self._fd, request, buf, True)
+            except OSError:
+                self._counters["feature5_failed"] += 1
+            else:
+                self._counters["feature5_ioctls"] += 1
+                news |= self._push(self.decoder.feed_feature5(bytes(buf[:n]), time.monotonic_ns())) > 0
+            # Still no tool on the channel: re-arm it so its next data packet asks again, as
+            # the kernel does (wacom_intuos_schedule_prox_event on every such packet).
+            if not self.decoder._slots[channel].occupied:
+                self.decoder._feature5_pending &= ~(1 << channel)
+        return news
+
+    def _handle_report(self, data: bytes, t_ns: int) -> None:
+        news = self._apply_mailbox()  # a waiting reply goes before the next decode
+        if self.raw_ring is not None:
+            if self.raw_ring.push(raw_record(t_ns, data)):
+                news = True
+            else:
+                self._counters["raw_dropped"] += 1
+        self._counters["reads"] += 1
+        news |= self._push(self.decoder.decode(data, t_ns)) > 0
+        if self.decoder.take_mode_lost():
+            self._counters["mode_lost"] += 1
+            with self._flags:
+                self._mode_lost = True
+            news = True
+        wanted = self.decoder.take_feature5_requests()
+        if wanted:
+            if self._hidraw:
+                news |= self._feature5_ioctl(wanted)
+            else:
+                with self._flags:
+                    self._feature5_wanted |= wanted
+                news = True
+        if news:
+            self._wake()
+
+    def _lost(self, err: int) -> None:
+        self._errno = err
+        self._state = "device_lost"
+        self._wake()  # so the consumer notices even with nothing left to drain
+
+    def _run(self) -> None:
+        if self._apply_mailbox():  # a reply injected before start
+            self._wake()
+        while not self._stopping:
+            ready, _, _ = select.select([self._fd, self._ctl_r], [], [])
+            if self._ctl_r in ready:
                 try:
-                    data = os.read(self.fd, REPORT_READ_SIZE)
+                    os.read(self._ctl_r, 64)
+                except BlockingIOError:
+                    pass
+                if self._stopping:
+                    return
+                if self._apply_mailbox():
+                    self._wake()
+            if self._fd in ready:
+                try:
+                    data = os.read(self._fd, REPORT_READ_SIZE)
                 except OSError as exc:
                     if exc.errno in (errno_mod.EAGAIN, errno_mod.EINTR):
                         continue
-                    self.errno = exc.errno or 0
-                    self.state = "device_lost"
+                    self._lost(exc.errno or 0)
                     return
                 t_ns = time.monotonic_ns()
-                if not data:
-                    self.state = "device_lost"
+                if not data:  # EOF: the peer closed (or the node went away)
+                    self._lost(0)
                     return
-                self.reads += 1
-                if self.raw_ring is not None:
-                    self.raw_ring.push(raw_record(t_ns, data))
-                if self._inject is not None:
-                    reply, self._inject = self._inject, None
-                    self.ring.push(self.decoder.feed_feature5(reply, t_ns))
-                self.ring.push(self.decoder.decode(data, t_ns))
-                os.eventfd_write(self.wake_fd, 1)
-        finally:
-            os.eventfd_write(self.wake_fd, 1)  # let the consumer see the final state
+                self._handle_report(data, t_ns)
 
 
 def raw_record(t_ns: int, data: bytes) -> np.ndarray:
@@ -169,7 +452,7 @@ def raw_record(t_ns: int, data: bytes) -> np.ndarray:
     return out
 
 
-def make_ring(capacity: int) -> Any:
+def make_ring(capacity: int) -> SampleRing:
     """A ring of ``capacity`` samples (power of two): native if built."""
     return _intuos.Ring(capacity) if NATIVE else PyRing(capacity)
 
@@ -179,19 +462,25 @@ def make_decoder() -> Any:
     return _intuos.Decoder() if NATIVE else ReferenceDecoder()
 
 
-def make_reader(fd: int, ring: Any, wake_fd: int, *, hidraw: bool = False, raw_ring: Any = None) -> Any:
+def make_reader(fd: int, ring: SampleRing, wake_fd: int, *, hidraw: bool = False,
+                raw_ring: SampleRing | None = None) -> SampleReader:
     """A reader thread on ``fd`` publishing into ``ring`` (and every raw report into ``raw_ring``)."""
     if NATIVE and isinstance(ring, _intuos.Ring):
         return _intuos.Reader(fd, ring, wake_fd=wake_fd, hidraw=hidraw, raw_ring=raw_ring)
-    return PyReader(fd, ring, wake_fd, hidraw=hidraw, raw_ring=raw_ring)
+    return PyReader(fd, ring, wake_fd=wake_fd, hidraw=hidraw, raw_ring=raw_ring)
 
 
-def feed_reports(ring: Any, decoder: Any, reports: np.ndarray, lengths: np.ndarray, times_ns: np.ndarray,
-                 wake_fd: int) -> None:
-    """Decode a run of reports on the calling thread, publish the samples and wake the consumer."""
+def feed_reports(ring: SampleRing, decoder: Any, reports: np.ndarray, lengths: np.ndarray, times_ns: np.ndarray,
+                 wake_fd: int) -> int:
+    """Decode a run of reports on the calling thread and publish the samples.
+
+    Writes the eventfd ``wake_fd`` once if a sample was pushed (``-1``: the caller wakes
+    the consumer itself).  Returns the samples pushed (the ring drops what does not fit).
+    """
     if NATIVE and isinstance(ring, _intuos.Ring) and isinstance(decoder, _intuos.Decoder):
-        _intuos.feed_reports(ring, decoder, reports, lengths, times_ns, wake_fd)
-        return
+        return int(_intuos.feed_reports(ring, decoder, reports, lengths, times_ns, wake_fd))
     records = decoder.decode_many((bytes(reports[i, : lengths[i]]) for i in range(len(lengths))), times_ns)
-    ring.push(records)
-    os.eventfd_write(wake_fd, 1)
+    pushed = ring.push(records)
+    if pushed and wake_fd >= 0:
+        os.eventfd_write(wake_fd, 1)
+    return pushed

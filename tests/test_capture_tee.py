@@ -1,4 +1,4 @@
-"""The reader's capture tee: every report, as read, stamped like its samples."""
+"""The reader's capture tee: every report, as read, stamped like its samples (both builds' readers)."""
 
 import os
 import socket
@@ -13,8 +13,6 @@ from penwalk._dtypes import RAW_DTYPE, SAMPLE_DTYPE
 
 sys.path.insert(0, str(Path(__file__).parent))
 from polling import wait_until  # noqa: E402
-
-pytestmark = pytest.mark.skipif(not _native.NATIVE, reason="native extension not built")
 
 
 def test_raw_reports_match_what_was_written_and_share_the_sample_stamps():

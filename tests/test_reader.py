@@ -1,4 +1,9 @@
-"""The native reader thread on real file descriptors (a SOCK_SEQPACKET socketpair stands in for hidraw)."""
+"""The reader threads on real file descriptors (a SOCK_SEQPACKET socketpair stands in for hidraw).
+
+Every contract test runs on both builds' readers (``penwalk._native.SampleReader``): the
+native one (``ext/reader.c``) and the pure-Python ``PyReader``; the last tests are about
+the extension's own memory management and run on the native build only.
+"""
 
 import errno
 import os
@@ -18,9 +23,29 @@ from penwalk.decode import ReferenceDecoder
 sys.path.insert(0, str(Path(__file__).parent))
 from polling import WAIT_S, wait_until  # noqa: E402
 
+from penwalk import _native
+
 if os.environ.get("PENWALK_PUREPYTHON") == "1":
-    pytest.skip("PENWALK_PUREPYTHON=1: the native reader is not used", allow_module_level=True)
-_intuos = pytest.importorskip("penwalk._intuos", reason="native extension not built")
+    _intuos, NATIVE_SKIP = None, "PENWALK_PUREPYTHON=1: the native reader is not used"
+else:
+    try:
+        from penwalk import _intuos
+    except ImportError:
+        _intuos, NATIVE_SKIP = None, "native extension not built"
+    else:
+        NATIVE_SKIP = None
+needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
+
+
+class PythonBuild:
+    Ring = _native.PyRing
+    Reader = _native.PyReader
+
+
+@pytest.fixture(params=[pytest.param("native", marks=needs_native), "python"])
+def lib(request):
+    """The module whose Ring and Reader a test runs on."""
+    return _intuos if request.param == "native" else PythonBuild
 
 ENTER0 = bytes.fromhex("02c28521234567800000")
 PEN0 = bytes.fromhex("02e027b01fb880166300")
@@ -55,11 +80,37 @@ def collect(reader, ring, n_samples):
     return np.concatenate(got) if got else np.zeros(0, SAMPLE_DTYPE), wakes
 
 
-def test_reports_are_stamped_decoded_and_published(pair):
+def _members(protocol):
+    return sorted(n for n in vars(protocol) if not n.startswith("_") or n in ("__enter__", "__exit__"))
+
+
+def test_both_builds_satisfy_the_shared_protocols(lib, pair):
+    import inspect
+
+    a, _ = pair
+    ring = lib.Ring(16)
+    reader = lib.Reader(a.fileno(), ring)
+    assert isinstance(ring, _native.SampleRing) and isinstance(reader, _native.SampleReader)
+    for protocol, obj in ((_native.SampleRing, ring), (_native.SampleReader, reader)):
+        impl = type(obj)
+        for name in _members(protocol):
+            want = getattr(protocol, name)
+            assert hasattr(obj, name), f"{impl.__name__} lacks {name}"
+            if isinstance(want, property):
+                assert not callable(getattr(obj, name)), f"{impl.__name__}.{name} is not a plain value"
+                continue
+            have = getattr(impl, name)
+            wanted = [(p.name, p.kind, p.default) for p in inspect.signature(want).parameters.values()]
+            got = [(p.name, p.kind, p.default) for p in inspect.signature(have).parameters.values()]
+            assert got == wanted, f"{impl.__name__}.{name}{inspect.signature(have)}"
+    reader.stop()
+
+
+def test_reports_are_stamped_decoded_and_published(lib, pair):
     a, b = pair
-    ring = _intuos.Ring(256)
+    ring = lib.Ring(256)
     reports = [ENTER0, PEN0, ENTER1, PEN1, bytes.fromhex("0200"), PEN0, bytes.fromhex("02810000000000000000")]
-    with _intuos.Reader(a.fileno(), ring) as reader:
+    with lib.Reader(a.fileno(), ring) as reader:
         assert reader.state == "running"
         before = time.monotonic_ns()
         for r in reports:
@@ -83,10 +134,10 @@ def test_reports_are_stamped_decoded_and_published(pair):
     assert st["high_water"] >= 1 and st["state"] == "running"
 
 
-def test_eof_is_device_lost_not_a_crash(pair):
+def test_eof_is_device_lost_not_a_crash(lib, pair):
     a, b = pair
-    ring = _intuos.Ring(64)
-    reader = _intuos.Reader(a.fileno(), ring).start()
+    ring = lib.Ring(64)
+    reader = lib.Reader(a.fileno(), ring).start()
     b.send(ENTER0)
     b.close()
     deadline = time.monotonic() + WAIT_S
@@ -99,10 +150,10 @@ def test_eof_is_device_lost_not_a_crash(pair):
     assert reader.state == "device_lost"  # stop keeps the reason
 
 
-def test_read_error_keeps_errno():
+def test_read_error_keeps_errno(lib):
     fd = os.open("/", os.O_RDONLY)  # poll() says readable, read() fails with EISDIR
     try:
-        reader = _intuos.Reader(fd, _intuos.Ring(8)).start()
+        reader = lib.Reader(fd, lib.Ring(8)).start()
         wait_readable(reader.wake_fd)
         reader.stop()
         assert reader.state == "device_lost" and reader.errno == errno.EISDIR
@@ -111,17 +162,17 @@ def test_read_error_keeps_errno():
         os.close(fd)
 
 
-def test_stop_while_idle_and_while_blocked(pair):
+def test_stop_while_idle_and_while_blocked(lib, pair):
     a, _ = pair
-    idle = _intuos.Reader(a.fileno(), _intuos.Ring(8))
+    idle = lib.Reader(a.fileno(), lib.Ring(8))
     assert idle.state == "idle"
     idle.stop()
     assert idle.state == "stopped"
     with pytest.raises(RuntimeError, match="only once"):
         idle.start()
 
-    ring = _intuos.Ring(8)
-    blocked = _intuos.Reader(a.fileno(), ring).start()
+    ring = lib.Ring(8)
+    blocked = lib.Reader(a.fileno(), ring).start()
     time.sleep(0.05)  # let the thread reach poll() with nothing to read
     assert blocked.state == "running"
     blocked.stop()  # returns only after the join
@@ -130,11 +181,11 @@ def test_stop_while_idle_and_while_blocked(pair):
     assert ring.push(np.zeros(1, SAMPLE_DTYPE)) == 1  # the producer side was released
 
 
-def test_stop_from_several_threads_at_once_and_repeatedly(pair):
+def test_stop_from_several_threads_at_once_and_repeatedly(lib, pair):
     a, b = pair
     for _ in range(30):
-        ring = _intuos.Ring(64)
-        reader = _intuos.Reader(a.fileno(), ring).start()
+        ring = lib.Ring(64)
+        reader = lib.Reader(a.fileno(), ring).start()
         b.send(ENTER0)
         wait_until(lambda r=reader: r.stats()["reads"] >= 1, "the first read")
         for _ in range(4):
@@ -145,7 +196,7 @@ def test_stop_from_several_threads_at_once_and_repeatedly(pair):
 
         def stop(reader=reader, barrier=barrier, states=states):
             barrier.wait()
-            reader.stop()  # releases the GIL: the six calls meet in C
+            reader.stop()  # the native one releases the GIL: the six calls meet in C
             states.append(reader.state)  # each call returns only after the join
 
         threads = [threading.Thread(target=stop) for _ in range(6)]
@@ -162,51 +213,10 @@ def test_stop_from_several_threads_at_once_and_repeatedly(pair):
             a.recv(64)
 
 
-def _native_threads():
-    return len(os.listdir("/proc/self/task"))
-
-
-def _tp_clear(cls):
-    """The type's tp_clear slot (Py_tp_clear = 51, CPython's Include/typeslots.h), or None."""
-    import ctypes
-
-    get_slot = ctypes.pythonapi.PyType_GetSlot
-    get_slot.restype, get_slot.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_int]
-    return get_slot(cls, 51)
-
-
-def test_thread_owners_have_no_tp_clear_so_gc_cannot_free_their_ring_before_the_join():
-    # gc calls tp_clear on the objects of an unreachable cycle; on a Reader or _Producer it
-    # would drop the ring the running thread writes before __dealloc__ joined it.
-    assert _tp_clear(_intuos.Reader) is None
-    assert _tp_clear(_intuos._Producer) is None
-    assert _tp_clear(_intuos.Ring) is not None  # the cycle is broken at the ring instead
-
-
-def test_a_reader_in_a_garbage_cycle_is_joined_when_gc_collects_it(pair):
-    import gc
-
+def test_feature5_request_and_injected_reply_recover_the_channel(lib, pair):
     a, b = pair
-    before = _native_threads()
-    for _ in range(5):
-        ring, raw = _intuos.Ring(8), _intuos.Ring(8)
-        reader = _intuos.Reader(a.fileno(), ring, raw_ring=raw).start()  # the rings point back at it
-        b.send(ENTER0)
-        wait_until(lambda r=reader: r.stats()["reads"] >= 1, "the first read")
-        for _ in range(16):
-            b.send(PEN0)  # overflowing the tiny rings keeps the thread writing into them
-        assert _native_threads() == before + 1
-        del reader, ring, raw  # only the cycle reader <-> ring holds them now
-        gc.collect()
-        assert _native_threads() == before  # collected: __dealloc__ stopped and joined the thread
-        while select.select([a], [], [], 0)[0]:
-            a.recv(64)
-
-
-def test_feature5_request_and_injected_reply_recover_the_channel(pair):
-    a, b = pair
-    ring = _intuos.Ring(64)
-    with _intuos.Reader(a.fileno(), ring) as reader:
+    ring = lib.Ring(64)
+    with lib.Reader(a.fileno(), ring) as reader:
         b.send(PEN0)  # data before any enter: dropped, GET_FEATURE 5 wanted
         wait_readable(reader.wake_fd)
         os.eventfd_read(reader.wake_fd)
@@ -223,9 +233,9 @@ def test_feature5_request_and_injected_reply_recover_the_channel(pair):
         assert reader.stats()["feature5_injected"] == 1
 
 
-def test_hidraw_mode_issues_the_ioctl_itself(pair):
+def test_hidraw_mode_issues_the_ioctl_itself(lib, pair):
     a, b = pair  # a socket is not a hidraw node: HIDIOCGFEATURE fails, and the failure is counted
-    with _intuos.Reader(a.fileno(), _intuos.Ring(16), hidraw=True) as reader:
+    with lib.Reader(a.fileno(), lib.Ring(16), hidraw=True) as reader:
         for expected in (1, 2):
             b.send(PEN0)
             wait_until(lambda n=expected: reader.stats()["reads"] >= n, f"read {expected}")
@@ -235,10 +245,10 @@ def test_hidraw_mode_issues_the_ioctl_itself(pair):
         assert reader.take_feature5_requests() == 0  # handled by the thread, not handed to Python
 
 
-def test_boot_mouse_report_is_visible_to_python(pair):
+def test_boot_mouse_report_is_visible_to_python(lib, pair):
     a, b = pair
-    ring = _intuos.Ring(16)
-    with _intuos.Reader(a.fileno(), ring) as reader:
+    ring = lib.Ring(16)
+    with lib.Reader(a.fileno(), ring) as reader:
         b.send(ENTER0)
         collect(reader, ring, 1)
         b.send(bytes.fromhex("0100000000"))
@@ -248,12 +258,12 @@ def test_boot_mouse_report_is_visible_to_python(pair):
         assert reader.stats()["mode_lost"] == 1
 
 
-def test_caller_supplied_wake_fd(pair):
+def test_caller_supplied_wake_fd(lib, pair):
     a, b = pair
     wake = os.eventfd(0, os.EFD_NONBLOCK)
     try:
-        ring = _intuos.Ring(16)
-        with _intuos.Reader(a.fileno(), ring, wake_fd=wake) as reader:
+        ring = lib.Ring(16)
+        with lib.Reader(a.fileno(), ring, wake_fd=wake) as reader:
             assert reader.wake_fd == wake
             b.send(ENTER0)
             wait_readable(wake)
@@ -263,10 +273,10 @@ def test_caller_supplied_wake_fd(pair):
         os.close(wake)
 
 
-def test_no_wakeup_lost_under_many_small_writes(pair):
+def test_no_wakeup_lost_under_many_small_writes(lib, pair):
     a, b = pair
     n = 20_000
-    ring = _intuos.Ring(1 << 15)
+    ring = lib.Ring(1 << 15)
     pens = [bytes([0x02, 0xE0 | (i & 1), (i >> 8) & 0xFF, i & 0xFF, 0, 0, 0x80, 0x16, 0x63, 0]) for i in range(n)]
 
     def writer():
@@ -275,7 +285,7 @@ def test_no_wakeup_lost_under_many_small_writes(pair):
         for p in pens:
             b.send(p)
 
-    with _intuos.Reader(a.fileno(), ring) as reader:
+    with lib.Reader(a.fileno(), ring) as reader:
         t = threading.Thread(target=writer)
         t.start()
         got, wakes = collect(reader, ring, n + 2)  # fails on timeout if any wakeup went missing
@@ -296,10 +306,10 @@ def test_no_wakeup_lost_under_many_small_writes(pair):
 FEATURE5_CH1 = bytes.fromhex("05c38529abcdef1000")
 
 
-def test_two_injected_replies_in_a_row_are_both_applied(pair):
+def test_two_injected_replies_in_a_row_are_both_applied(lib, pair):
     a, b = pair
-    ring = _intuos.Ring(64)
-    with _intuos.Reader(a.fileno(), ring) as reader:
+    ring = lib.Ring(64)
+    with lib.Reader(a.fileno(), ring) as reader:
         b.send(PEN0)
         b.send(PEN1)  # both channels ask
         wait_until(lambda: reader.stats()["decoder_feature5_requests"] >= 2, "both feature 5 requests")
@@ -311,10 +321,10 @@ def test_two_injected_replies_in_a_row_are_both_applied(pair):
         assert reader.stats()["feature5_injected"] == 2
 
 
-def test_inject_before_start_is_applied_at_start(pair):
+def test_inject_before_start_is_applied_at_start(lib, pair):
     a, _ = pair
-    ring = _intuos.Ring(16)
-    reader = _intuos.Reader(a.fileno(), ring)
+    ring = lib.Ring(16)
+    reader = lib.Reader(a.fileno(), ring)
     assert reader.inject_feature5(FEATURE5_CH0) is True
     assert reader.inject_feature5(FEATURE5_CH1, timeout=5) is False  # idle: the slot is full, no waiting
     with reader:
@@ -333,7 +343,7 @@ def _reader_reports():
     return st.lists(st.one_of(packet, packet, st.binary(min_size=1, max_size=12)), min_size=1, max_size=40)
 
 
-def test_reader_output_equals_reference_on_random_streams():
+def test_reader_output_equals_reference_on_random_streams(lib):
     from hypothesis import HealthCheck, given, settings
 
     @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -343,8 +353,8 @@ def test_reader_output_equals_reference_on_random_streams():
         expected = ref.decode_many(reports, [0] * len(reports))
         a, b = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         try:
-            ring = _intuos.Ring(256)
-            with _intuos.Reader(a.fileno(), ring) as reader:
+            ring = lib.Ring(256)
+            with lib.Reader(a.fileno(), ring) as reader:
                 for r in reports:
                     b.send(r)
                 wait_until(lambda: reader.stats()["reads"] >= len(reports), f"{len(reports)} reads")
@@ -360,3 +370,46 @@ def test_reader_output_equals_reference_on_random_streams():
         assert {k: st["decoder_" + k] for k in ref.stats} == ref.stats
 
     check()
+
+
+def _native_threads():
+    return len(os.listdir("/proc/self/task"))
+
+
+def _tp_clear(cls):
+    """The type's tp_clear slot (Py_tp_clear = 51, CPython's Include/typeslots.h), or None."""
+    import ctypes
+
+    get_slot = ctypes.pythonapi.PyType_GetSlot
+    get_slot.restype, get_slot.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_int]
+    return get_slot(cls, 51)
+
+
+@needs_native
+def test_thread_owners_have_no_tp_clear_so_gc_cannot_free_their_ring_before_the_join():
+    # gc calls tp_clear on the objects of an unreachable cycle; on a Reader or _Producer it
+    # would drop the ring the running thread writes before __dealloc__ joined it.
+    assert _tp_clear(_intuos.Reader) is None
+    assert _tp_clear(_intuos._Producer) is None
+    assert _tp_clear(_intuos.Ring) is not None  # the cycle is broken at the ring instead
+
+
+@needs_native
+def test_a_reader_in_a_garbage_cycle_is_joined_when_gc_collects_it(pair):
+    import gc
+
+    a, b = pair
+    before = _native_threads()
+    for _ in range(5):
+        ring, raw = _intuos.Ring(8), _intuos.Ring(8)
+        reader = _intuos.Reader(a.fileno(), ring, raw_ring=raw).start()  # the rings point back at it
+        b.send(ENTER0)
+        wait_until(lambda r=reader: r.stats()["reads"] >= 1, "the first read")
+        for _ in range(16):
+            b.send(PEN0)  # overflowing the tiny rings keeps the thread writing into them
+        assert _native_threads() == before + 1
+        del reader, ring, raw  # only the cycle reader <-> ring holds them now
+        gc.collect()
+        assert _native_threads() == before  # collected: __dealloc__ stopped and joined the thread
+        while select.select([a], [], [], 0)[0]:
+            a.recv(64)

@@ -52,6 +52,13 @@ class RingSource:
     def __init__(self, *, capacity: int = DEFAULT_RING_CAPACITY, batch: int = DEFAULT_BATCH) -> None:
         self.ring = _native.make_ring(capacity)
         self.wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
+        # The fd number is closed only when nothing can use it any more: wake() holds this
+        # lock to write it, aclose() to close it (a closed number may already be reused by
+        # another file, so a late write must not reach it), and the loop's reader callback
+        # is removed first.
+        self._wake_lock = threading.Lock()
+        self._wake_loop: asyncio.AbstractEventLoop | None = None  # whose add_reader watches wake_fd
+        self._waiter: asyncio.Future[None] | None = None  # set while batches() waits for a wake
         self._buffer = np.zeros(batch, SAMPLE_DTYPE)
         self._buffer_bytes = self._buffer.view(_RECORD_BYTES)
         self._started = False
@@ -84,8 +91,10 @@ class RingSource:
         return self._adjust(self._buffer_bytes[:n].copy().view(SAMPLE_DTYPE))
 
     def wake(self) -> None:
-        """Wake the consumer (eventfd write; safe from any thread)."""
-        os.eventfd_write(self.wake_fd, 1)
+        """Wake the consumer (eventfd write; safe from any thread, a no-op once closed)."""
+        with self._wake_lock:
+            if self.wake_fd >= 0:
+                os.eventfd_write(self.wake_fd, 1)
 
     def request_stop(self) -> None:
         """Ask the producer to end early (the user quit); the consumer then finishes."""
@@ -108,9 +117,14 @@ class RingSource:
         return self.batches()
 
     async def batches(self) -> AsyncIterator[np.ndarray]:
-        """Yield batches of samples until the producer has ended and the ring is empty."""
+        """Yield batches of samples until the producer has ended and the ring is empty.
+
+        After ``aclose()`` (even one called while this iteration is suspended) the
+        iteration ends after a last drain of what the ring holds.
+        """
+        if self._closed:
+            return
         loop = asyncio.get_running_loop()
-        waiter: asyncio.Future[None] | None = None  # set while the drain loop waits for a wake
         pending = True  # a wake (or a full buffer) not yet followed by a drain
 
         def on_wake() -> None:
@@ -122,17 +136,18 @@ class RingSource:
             except BlockingIOError:
                 pass
             pending = True
-            if waiter is not None and not waiter.done():
-                waiter.set_result(None)
+            if self._waiter is not None and not self._waiter.done():
+                self._waiter.set_result(None)
 
         loop.add_reader(self.wake_fd, on_wake)  # once for the whole iteration (STYLE rule 3)
+        self._wake_loop = loop
         try:
             if not self._started:
                 self._started = True
                 self._start()
             while True:
                 if not pending:
-                    if self._producer_done():
+                    if self._closed or self._producer_done():
                         self._on_wake()
                         n = self.ring.drain_into(self._buffer)  # anything pushed just before the end
                         if n:
@@ -143,11 +158,11 @@ class RingSource:
                     # only while this task is suspended, so a push after the last drain
                     # either set `pending` (the task was suspended at the yield) or will
                     # complete this future.  A bare future: less work than asyncio.Event.
-                    waiter = loop.create_future()
+                    self._waiter = loop.create_future()
                     try:
-                        await waiter
+                        await self._waiter
                     finally:
-                        waiter = None
+                        self._waiter = None
                 pending = False
                 self._on_wake()
                 n = self.ring.drain_into(self._buffer)
@@ -155,15 +170,37 @@ class RingSource:
                     pending = n == len(self._buffer)  # a full buffer: the ring may hold more
                     yield self._batch(n)
         finally:
-            loop.remove_reader(self.wake_fd)
+            self._unwatch_wake_fd()
+
+    def _unwatch_wake_fd(self) -> None:
+        """Remove the loop's reader callback on the eventfd, if there is one (loop thread only)."""
+        if self._wake_loop is not None:
+            self._wake_loop.remove_reader(self.wake_fd)
+            self._wake_loop = None
 
     async def aclose(self) -> None:
-        """Stop the producer and release the eventfd."""
+        """Stop the producer and release the eventfd.
+
+        Safe while an ``async for`` over this source is suspended (it then ends) and with
+        ``wake()`` still being called from other threads (those become no-ops): the fd is
+        closed only after the producer was joined and the loop stopped watching it.
+        """
         if self._closed:
             return
         self._closed = True
-        await asyncio.get_running_loop().run_in_executor(None, self._stop)
-        os.close(self.wake_fd)
+        # On the loop's thread, before anything else: no callback may read a closed number.
+        self._unwatch_wake_fd()
+        if self._waiter is not None and not self._waiter.done():
+            self._waiter.set_result(None)  # a suspended iteration resumes, sees _closed, ends
+        # Stop and close in the executor as one job: even if this coroutine is cancelled
+        # while waiting, the fd is closed, and only after the join.
+        await asyncio.get_running_loop().run_in_executor(None, self._stop_and_close)
+
+    def _stop_and_close(self) -> None:
+        self._stop()
+        with self._wake_lock:
+            fd, self.wake_fd = self.wake_fd, -1
+        os.close(fd)
 
     async def __aenter__(self) -> RingSource:
         return self
@@ -206,6 +243,17 @@ class _ThreadedFeedSource(RingSource):
 
     def _produce(self) -> None:
         raise NotImplementedError
+
+    def _publish(self, reports: np.ndarray, lengths: np.ndarray, times_ns: np.ndarray) -> int:
+        """Decode reports into the ring and wake the consumer; returns the samples pushed.
+
+        The wake goes through ``wake()``, so a producer the source cannot join (a caller's
+        thread feeding ``CallbackSource``) never writes the eventfd's number after ``aclose``.
+        """
+        pushed = _native.feed_reports(self.ring, self.decoder, reports, lengths, times_ns, -1)
+        if pushed:
+            self.wake()
+        return pushed
 
     def decoder_stats(self) -> dict[str, int]:
         """The producer's decoder counters."""

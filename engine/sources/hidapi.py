@@ -68,7 +68,7 @@ class CallbackSource(_ThreadedFeedSource):
         if self.tee is not None:
             self.tee.ring.push(_native.raw_record(t_ns, data))
         times, reports, lengths = events_to_arrays([(t_ns, data)])
-        _native.feed_reports(self.ring, self.decoder, reports, lengths, times, self.wake_fd)
+        self._publish(reports, lengths, times)
         if self.feature5 is not None and self.decoder.take_feature5_requests():
             # Data on a channel with no known tool: ask the tablet which tool it is (PROTOCOL.md 2).
             self.ring.push(self.feature5(self.decoder, t_ns))
