@@ -42,6 +42,7 @@ except ImportError:
     NATIVE = False
 
 REPORT_READ_SIZE = 64  # larger than any Intuos report; hidraw returns one report per read()
+MAX_RING_CAPACITY = 1 << 28  # as the native Ring
 MAILBOX_SIZE = 64  # longest GET_FEATURE 5 reply inject_feature5 takes (PW_MAILBOX_SIZE, ext/reader.h)
 
 # The reader's own counters, in the order of struct pw_reader_counters (ext/reader.h).
@@ -141,20 +142,37 @@ class SampleReader(Protocol):
         ...
 
 
+def _check_samples(arr: Any, *, writeable: bool) -> None:
+    """The native ring's argument checks (``_check_samples`` in ext/_intuos.pyx), same errors."""
+    if not isinstance(arr, np.ndarray):
+        raise TypeError(f"expected a numpy array of SAMPLE_DTYPE, got {type(arr).__name__}")
+    if arr.dtype != SAMPLE_DTYPE:
+        raise TypeError(f"expected dtype SAMPLE_DTYPE (48-byte pen_sample), got {arr.dtype}")
+    if arr.ndim != 1:
+        raise ValueError(f"expected a 1-D array of samples, got {arr.ndim} dimensions")
+    if writeable and not arr.flags.writeable:
+        raise ValueError("output array of samples is read-only")
+
+
 class PyRing:
     """Python stand-in for the native SPSC ring (a lock-protected deque of arrays)."""
 
     def __init__(self, capacity: int) -> None:
-        if capacity <= 0 or capacity & (capacity - 1):
-            raise ValueError(f"ring capacity must be a power of two, not {capacity}")
-        self.capacity = capacity
+        capacity = int(capacity)
+        if capacity < 1 or capacity > MAX_RING_CAPACITY:
+            raise ValueError(f"ring capacity must be between 1 and 2**28 samples, got {capacity}")
+        self.capacity = max(2, 1 << (capacity - 1).bit_length())  # rounded up to a power of two, as native
         self._chunks: collections.deque[np.ndarray] = collections.deque()
         self._fill = 0
         self._lock = threading.Lock()
         self._written = self._dropped = self._high_water = 0
 
+    def __len__(self) -> int:
+        return self._fill
+
     def push(self, records: np.ndarray) -> int:
         """Append records; those that do not fit are dropped and counted. Returns how many fit."""
+        _check_samples(records, writeable=False)
         with self._lock:
             room = self.capacity - self._fill
             keep = records[:room]
@@ -168,6 +186,7 @@ class PyRing:
 
     def drain_into(self, out: np.ndarray) -> int:
         """Move up to ``len(out)`` records into ``out``; returns the count."""
+        _check_samples(out, writeable=True)
         n = 0
         with self._lock:
             while self._chunks and n < len(out):

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 import penwalk.device as device
+from penwalk import _native
 from penwalk._dtypes import Flag, Kind
 from penwalk.decode import ReferenceDecoder
 from penwalk.device import (
@@ -597,15 +598,14 @@ def test_permission_check_ignores_absent_and_non_path_nodes(tmp_path):
 # -- the native reader on the tablet's descriptor -------------------------------------------
 
 
-def test_native_reader_on_the_tablet_fd_recovers_tools_and_mode(fake):
-    if os.environ.get("PENWALK_PUREPYTHON") == "1":
-        pytest.skip("PENWALK_PUREPYTHON=1: the native reader is not used")
-    _intuos = pytest.importorskip("penwalk._intuos", reason="native extension not built")
+def test_the_reader_on_the_tablet_fd_recovers_tools_and_mode(fake):
+    # The build's reader (native, or PyReader under PENWALK_PUREPYTHON=1): one contract.
     backend, dev = fake
     dev.emit(V1)  # the pen was in proximity before the switch: its enter went nowhere
+    wake = os.eventfd(0, os.EFD_NONBLOCK)
     with open_tablet(backend=backend) as t:
-        ring = _intuos.Ring(64)
-        reader = _intuos.Reader(t.fileno(), ring).start()
+        ring = _native.make_ring(64)
+        reader = _native.make_reader(t.fileno(), ring, wake).start()
         try:
             dev.emit(V2)  # data on a channel with no known tool: dropped, GET_FEATURE 5 wanted
             wait_until(lambda: reader.stats()["decoder_feature5_requests"] == 1, "the feature 5 request")
@@ -633,3 +633,4 @@ def test_native_reader_on_the_tablet_fd_recovers_tools_and_mode(fake):
             wait_until(lambda: reader.state == "device_lost", "the disconnect")
         finally:
             reader.stop()
+            os.close(wake)

@@ -38,8 +38,9 @@ def _pip_wheel(src, out, **env):
     pytest.importorskip("Cython", reason="building from source needs Cython (a build requirement)")
     cmd = [sys.executable, "-m", "pip", "wheel", "--no-build-isolation", "--no-deps", "--no-index", "-w", str(out),
            str(src)]
+    inherited = {k: v for k, v in os.environ.items() if k not in ("PENWALK_PUREPYTHON", "PENWALK_REQUIRE_NATIVE")}
     return subprocess.run(cmd, capture_output=True, text=True, timeout=BUILD_TIMEOUT_S,
-                          env={**os.environ, "PIP_DISABLE_PIP_VERSION_CHECK": "1", **env})
+                          env={**inherited, "PIP_DISABLE_PIP_VERSION_CHECK": "1", **env})
 
 
 @pytest.fixture(scope="module")

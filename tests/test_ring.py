@@ -1,4 +1,4 @@
-"""The native SPSC ring: order, content, drops, and a real two-thread run of >= 5 million samples."""
+"""The SPSC rings: order, content, drops (both builds), and a real two-thread run of >= 5 million samples (native)."""
 
 import os
 import select
@@ -6,13 +6,27 @@ import select
 import numpy as np
 import pytest
 
+from penwalk import _native
 from penwalk._dtypes import SAMPLE_DTYPE
 from penwalk.decode import ReferenceDecoder
 
 if os.environ.get("PENWALK_PUREPYTHON") == "1":
-    pytest.skip("PENWALK_PUREPYTHON=1: the native ring is not used", allow_module_level=True)
-_intuos = pytest.importorskip("penwalk._intuos", reason="native extension not built")
-Ring = _intuos.Ring
+    _intuos, NATIVE_SKIP = None, "PENWALK_PUREPYTHON=1: the native ring is not used"
+else:
+    try:
+        from penwalk import _intuos
+    except ImportError:
+        _intuos, NATIVE_SKIP = None, "native extension not built"
+    else:
+        NATIVE_SKIP = None
+needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
+Ring = _intuos.Ring if _intuos is not None else None  # the native-only tests below
+
+
+@pytest.fixture(params=[pytest.param("native", marks=needs_native), "python"])
+def ring_class(request):
+    """The ring a contract test runs on: the extension's, or the pure-Python twin."""
+    return _intuos.Ring if request.param == "native" else _native.PyRing
 
 N_TWO_THREAD = 5_000_000
 
@@ -25,19 +39,19 @@ def samples(start, n):
     return out
 
 
-def test_capacity_is_rounded_up_to_a_power_of_two():
-    assert Ring(1000).capacity == 1024
-    assert Ring(1024).capacity == 1024
-    assert Ring(1).capacity == 2
+def test_capacity_is_rounded_up_to_a_power_of_two(ring_class):
+    assert ring_class(1000).capacity == 1024
+    assert ring_class(1024).capacity == 1024
+    assert ring_class(1).capacity == 2
     for bad in (0, -4, 2**29):
         with pytest.raises(ValueError, match="capacity"):
-            Ring(bad)
+            ring_class(bad)
 
 
 @pytest.mark.parametrize("capacity", [1, 2, 3, 5, 7])
-def test_small_and_odd_capacities_keep_order_across_wraparound(capacity):
+def test_small_and_odd_capacities_keep_order_across_wraparound(ring_class, capacity):
     # 2 slots are 96 bytes: the allocation is rounded up to whole cache lines (ext/ring.h).
-    ring = Ring(capacity)
+    ring = ring_class(capacity)
     room = ring.capacity
     for start in range(0, 10 * room, room):
         assert ring.push(samples(start, room + 1)) == room  # one too many: dropped and counted
@@ -45,8 +59,8 @@ def test_small_and_odd_capacities_keep_order_across_wraparound(capacity):
     assert ring.stats()["dropped"] == 10
 
 
-def test_push_and_drain_keep_order_and_content_across_wraparound():
-    ring = Ring(8)
+def test_push_and_drain_keep_order_and_content_across_wraparound(ring_class):
+    ring = ring_class(8)
     got = []
     start = 0
     for batch in (3, 5, 2, 7, 1, 8, 6):
@@ -61,8 +75,8 @@ def test_push_and_drain_keep_order_and_content_across_wraparound():
     assert ring.stats() == {"written": start, "dropped": 0, "high_water": 8, "fill": 0, "capacity": 8}
 
 
-def test_full_ring_drops_and_counts_without_blocking():
-    ring = Ring(4)
+def test_full_ring_drops_and_counts_without_blocking(ring_class):
+    ring = ring_class(4)
     assert ring.push(samples(0, 3)) == 3
     assert ring.push(samples(3, 4)) == 1  # room for one: the rest is dropped, the call returns at once
     assert ring.push(samples(7, 2)) == 0
@@ -73,8 +87,8 @@ def test_full_ring_drops_and_counts_without_blocking():
     assert ring.push(samples(9, 1)) == 1 and ring.drain(10)["t_ns"].tolist() == [9]
 
 
-def test_drain_limits_and_argument_checks():
-    ring = Ring(16)
+def test_drain_limits_and_argument_checks(ring_class):
+    ring = ring_class(16)
     ring.push(samples(0, 10))
     assert len(ring.drain(4)) == 4 and len(ring.drain(0)) == 0 and len(ring.drain()) == 6
     with pytest.raises(TypeError, match="SAMPLE_DTYPE"):
@@ -121,6 +135,7 @@ def _consume(ring, producer):
             return total, last
 
 
+@needs_native
 def test_two_threads_five_million_samples_no_loss_when_consumer_keeps_up():
     ring = Ring(1 << 16)
     # wait_when_full: the native producer waits for room instead of dropping, so the consumer
@@ -135,6 +150,7 @@ def test_two_threads_five_million_samples_no_loss_when_consumer_keeps_up():
     assert 0 < st["high_water"] <= ring.capacity
 
 
+@needs_native
 def test_two_threads_dropping_producer_loses_nothing_silently():
     ring = Ring(1 << 12)  # small: this producer never waits, so it overruns the consumer
     producer = ring._bench_produce(N_TWO_THREAD)
@@ -145,6 +161,7 @@ def test_two_threads_dropping_producer_loses_nothing_silently():
     assert total + st["dropped"] == N_TWO_THREAD and res["dropped"] == st["dropped"]
 
 
+@needs_native
 def test_ring_is_single_producer():
     ring = Ring(1 << 10)
     producer = ring._bench_produce(1 << 20, wait_when_full=True)
@@ -180,6 +197,7 @@ SEQ = [
 ]
 
 
+@needs_native
 def test_feed_reports_decodes_pushes_and_wakes():
     ring, dec = Ring(64), _intuos.Decoder()
     rows, lengths = _reports(SEQ)
@@ -197,6 +215,7 @@ def test_feed_reports_decodes_pushes_and_wakes():
     assert dec.stats == ref.stats
 
 
+@needs_native
 def test_feed_reports_keeps_decoding_when_the_ring_is_full():
     ring, dec = Ring(2), _intuos.Decoder()
     rows, lengths = _reports(SEQ)
@@ -205,6 +224,7 @@ def test_feed_reports_keeps_decoding_when_the_ring_is_full():
     assert dec.stats["samples"] == 8  # the decoder saw every report: its state stays right
 
 
+@needs_native
 def test_ring_benchmark_accounts_for_every_sample():
     # The benchmark's own bookkeeping (it raises if received + dropped != offered, or order breaks).
     from penwalk.benchmarks import ring as bench
