@@ -93,7 +93,8 @@ class Ring:
     touched at creation so the realtime producer takes no page faults.
 
     Args:
-        capacity: samples; rounded up to a power of two (1 .. 2**28).
+        capacity: samples; rounded up to a power of two (1 .. 2**28).  The slots and the
+            indices are allocated on cache-line boundaries, sizes rounded up to whole lines.
 
     Raises:
         ValueError: capacity out of range.
@@ -224,7 +225,10 @@ class Reader:
     def stop(self) -> None:
         """Signal the thread through the control eventfd and join it; idempotent, safe while idle.
 
-        State becomes ``"stopped"`` unless the device was lost (that state is kept).
+        Safe from several threads at once (and racing ``start``): the calls serialise on a
+        lock the reader thread never takes, the thread is joined exactly once, and every
+        call returns only after it has ended.  State becomes ``"stopped"`` unless the device
+        was lost (that state is kept).
         """
 
     def __enter__(self) -> Reader: ...
