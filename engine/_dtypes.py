@@ -145,5 +145,12 @@ DECODER_COUNTERS: Final = (
     "feature5_requests",  # times a channel asked for a GET_FEATURE 5 recovery
 )
 
+#: Reader counters, in the order of the native ``struct pw_reader_counters`` (ext/reader.h);
+#: ``PyReader`` keeps the same ones.
+READER_COUNTERS: Final = (
+    "reads", "samples", "dropped", "wakeups", "wake_errors",
+    "feature5_ioctls", "feature5_failed", "feature5_injected", "mode_lost", "raw_dropped",
+)
+
 #: The counters that are errors ("decode errors by cause").
 ERROR_COUNTERS: Final = tuple(c for c in DECODER_COUNTERS if c.startswith("err_"))

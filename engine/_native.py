@@ -28,7 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._dtypes import DECODER_COUNTERS, RAW_DTYPE, RAW_REPORT_MAX, SAMPLE_DTYPE
+from ._dtypes import DECODER_COUNTERS, RAW_DTYPE, RAW_REPORT_MAX, READER_COUNTERS, SAMPLE_DTYPE
 from .decode import FEATURE5_LENGTH, REPORT_ID_CURRENT_TOOL, ReferenceDecoder
 
 try:
@@ -44,10 +44,6 @@ except ImportError:
 REPORT_READ_SIZE = 64  # larger than any Intuos report; hidraw returns one report per read()
 MAX_RING_CAPACITY = 1 << 28  # as the native Ring
 MAILBOX_SIZE = 64  # longest GET_FEATURE 5 reply inject_feature5 takes (PW_MAILBOX_SIZE, ext/reader.h)
-
-# The reader's own counters, in the order of struct pw_reader_counters (ext/reader.h).
-READER_COUNTERS = ("reads", "samples", "dropped", "wakeups", "wake_errors", "feature5_ioctls",
-                   "feature5_failed", "feature5_injected", "mode_lost", "raw_dropped")
 
 
 @runtime_checkable

@@ -25,7 +25,7 @@ cimport intuos as c
 
 import numpy as np
 
-from penwalk._dtypes import DECODER_COUNTERS, SAMPLE_DTYPE
+from penwalk._dtypes import DECODER_COUNTERS, READER_COUNTERS, SAMPLE_DTYPE
 
 cnp.import_array()
 
@@ -40,12 +40,6 @@ _STATE_NAMES = {
     c.PW_READER_DEVICE_LOST: "device_lost",
     c.PW_READER_STOPPED: "stopped",
 }
-
-# struct pw_reader_counters order (ext/reader.h), then the decoder's counters.
-_READER_COUNTERS = (
-    "reads", "samples", "dropped", "wakeups", "wake_errors",
-    "feature5_ioctls", "feature5_failed", "feature5_injected", "mode_lost", "raw_dropped",
-)
 
 
 def sample_offsets():
@@ -522,7 +516,7 @@ cdef class Reader:
     def stats(self):
         cdef uint64_t v[c.PW_READER_NCOUNTERS]
         c.pw_reader_get_counters(self.r, v)
-        names = _READER_COUNTERS + tuple("decoder_" + n for n in DECODER_COUNTERS)
+        names = READER_COUNTERS + tuple("decoder_" + n for n in DECODER_COUNTERS)
         out = {name: v[i] for i, name in enumerate(names)}
         out["decode_errors"] = {n: out["decoder_" + n] for n in DECODER_COUNTERS if n.startswith("err_")}
         ring = self.ring.stats()
