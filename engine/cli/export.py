@@ -67,6 +67,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="with --gltf F.gltf: write the buffer to a side-car F.bin instead of embedding it",
     )
+    p.add_argument("--rig", action=argparse.BooleanOptionalAction, default=True,
+                   help="the glTF also holds a skinned two-leg figure posed on the targets (default; --no-rig: "
+                        "the three target nodes only)")  # fmt: skip
     p.add_argument("--keyframes", metavar="F", help="keyframes JSON (docs/keyframes.md)")
     p.add_argument("--maxscript", metavar="F", help="3ds Max script that builds the footsteps on a selected Biped")
     p.add_argument("--stp", metavar="F", help="Character Studio STP file (grammar UNVERIFIED against 3ds Max)")
@@ -179,11 +182,15 @@ def _jobs(
     anim: Callable[[], Animation],
     source: dict[str, Any],
     sampled: bool = False,
+    rig: bool = True,
 ) -> list[tuple[str, Callable[[], list[Path]]]]:
     """(label, writer) per requested output; each writer returns the files it wrote."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
     if "gltf" in outputs:
         from ..export.gltf import write_gltf
+        from ..export.rig import LegModel
+
+        legs = LegModel() if rig else None
 
         path = outputs["gltf"]
         if Path(path).suffix.lower() not in (".gltf", ".glb"):
@@ -193,7 +200,7 @@ def _jobs(
 
         def gltf() -> list[Path]:
             try:
-                return write_gltf(anim(), path, separate_buffer=gltf_bin, sampled=sampled)
+                return write_gltf(anim(), path, separate_buffer=gltf_bin, sampled=sampled, rig=legs)
             except ValueError as exc:
                 raise ParameterError(f"--gltf {path}: {exc}") from exc
 
@@ -248,6 +255,7 @@ def export_take(
     where: str = "take",
     animation: Callable[[], Animation] | None = None,
     source: dict[str, Any] | None = None,
+    rig: bool = True,
 ) -> list[Path]:
     """Write the requested exports of a take.
 
@@ -262,6 +270,7 @@ def export_take(
         animation: makes the animation instead of keyframe synthesis from the
             footprints (full-frame mode: one key per frame, glTF samplers LINEAR).
         source: extra provenance for the keyframes JSON.
+        rig: the glTF also holds the skinned figure (``penwalk.export.rig``).
 
     Returns:
         The files written.
@@ -281,7 +290,7 @@ def export_take(
 
     provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
     jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=provenance,
-                 sampled=animation is not None)  # fmt: skip
+                 sampled=animation is not None, rig=rig)  # fmt: skip
     from tqdm import tqdm
 
     written: list[Path] = []
@@ -414,6 +423,7 @@ def run(args: argparse.Namespace) -> int:
         where=args.take,
         animation=animation,
         source=extra_source,
+        rig=args.rig,
     )
     what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
     print(f"penwalk: exported {what} from {args.take}", file=sys.stderr)

@@ -46,6 +46,10 @@ appendix C "Interpolation"):
   appendix C), which is the recorded motion at the frame rate.
 * Binary data are little-endian float32 (spec 3.6); animation inputs carry the
   min/max the spec requires; key times must stay strictly increasing in float32.
+* **The figure** (``rig=LegModel(...)``, ``add_rig``): a skinned two-leg mesh whose
+  joints (``penwalk.export.rig``) are posed per frame by two-bone IK on the three
+  targets and baked as LINEAR samplers, so any glTF viewer plays the walk.  Mesh
+  data add unsigned byte joints and unsigned short indices to the float32 buffer.
 """
 
 from __future__ import annotations
@@ -60,8 +64,13 @@ from pathlib import Path
 from typing import Any, Final
 from urllib.parse import quote
 
+import numpy as np
+
+from ..colours import FOOT_RGBA
 from ..fileio import atomic_write_bytes, atomic_write_text
+from . import rig as rig_model
 from .keyframes import TRACK_NAMES, Animation, Key, Track, hermite, hermite_slope
+from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
 MAX_ROTATION_STEP_DEG: Final = 2.0
@@ -202,7 +211,7 @@ def _sampled_rows(track: Track, path: str) -> tuple[list[float], list[tuple[floa
 
 
 def build_gltf(
-    anim: Animation, *, buffer_uri: str | None = None, sampled: bool = False
+    anim: Animation, *, buffer_uri: str | None = None, sampled: bool = False, rig: LegModel | None = None
 ) -> tuple[dict[str, Any], bytes]:
     """The glTF JSON document and its binary buffer for an animation.
 
@@ -212,6 +221,8 @@ def build_gltf(
             None leaves it out, as a GLB's buffer requires (spec section 4.4).
         sampled: one key per frame (full-frame mode): LINEAR samplers of the key
             values instead of CUBICSPLINE with tangents.
+        rig: also the skinned figure with these legs (``add_rig``); None: the
+            three target nodes only.
 
     Returns:
         (document, buffer bytes).
@@ -276,6 +287,8 @@ def build_gltf(
         "bufferViews": buf.views,
         "accessors": buf.accessors,
     }
+    if rig is not None:
+        add_rig(doc, buf, anim, rig)
     return doc, bytes(buf.data)
 
 
@@ -295,7 +308,12 @@ def glb_bytes(doc: dict[str, Any], data: bytes) -> bytes:
 
 
 def write_gltf(
-    anim: Animation, path: str | os.PathLike[str], *, separate_buffer: bool = False, sampled: bool = False
+    anim: Animation,
+    path: str | os.PathLike[str],
+    *,
+    separate_buffer: bool = False,
+    sampled: bool = False,
+    rig: LegModel | None = None,
 ) -> list[Path]:
     """Write the animation as glTF 2.0, atomically; the format follows the suffix.
 
@@ -305,6 +323,7 @@ def write_gltf(
         separate_buffer: for ``.gltf``, write the buffer to ``<stem>.bin`` beside it
             instead of embedding it as a base64 data URI.
         sampled: one key per frame: LINEAR samplers (see ``build_gltf``).
+        rig: add the skinned figure with these legs (``add_rig``); None leaves it out.
 
     Returns:
         The files written (the .bin first, so the .gltf never points at a missing one).
@@ -315,18 +334,162 @@ def write_gltf(
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix == ".glb":
-        doc, data = build_gltf(anim, sampled=sampled)
+        doc, data = build_gltf(anim, sampled=sampled, rig=rig)
         atomic_write_bytes(target, glb_bytes(doc, data))
         return [target]
     if suffix != ".gltf":
         raise ValueError(f"glTF export: {target.name}: the file name must end in .gltf or .glb")
     if separate_buffer:
         bin_path = target.with_suffix(".bin")
-        doc, data = build_gltf(anim, buffer_uri=quote(bin_path.name), sampled=sampled)
+        doc, data = build_gltf(anim, buffer_uri=quote(bin_path.name), sampled=sampled, rig=rig)
         atomic_write_bytes(bin_path, data)
         atomic_write_text(target, json.dumps(doc, indent=1) + "\n")
         return [bin_path, target]
-    doc, data = build_gltf(anim, buffer_uri="", sampled=sampled)
+    doc, data = build_gltf(anim, buffer_uri="", sampled=sampled, rig=rig)
     doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")
     atomic_write_text(target, json.dumps(doc, indent=1) + "\n")
     return [target]
+
+
+# ---------------------------------------------------------------------------
+# the skinned figure (``rig``): penwalk.export.rig's skeleton, baked per frame
+
+_UNSIGNED_BYTE: Final = 5121
+_UNSIGNED_SHORT: Final = 5123
+_ARRAY_BUFFER: Final = 34962  # bufferView targets of vertex attributes and indices (spec 3.6.1.2)
+_ELEMENT_ARRAY_BUFFER: Final = 34963
+# World (X, Y, Z) -> glTF (X, Z, -Y) as a matrix (``world_to_gltf``): vectors v -> C v, rotations R -> C R C^T.
+_WORLD_TO_GLTF: Final = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+_PART_NAMES: Final = {"body": "figure body", "left": "figure left leg", "right": "figure right leg"}
+_BODY_RGBA: Final = (160, 164, 172, 255)
+
+
+def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
+               target: int | None = None, bounds: bool = False) -> int:  # fmt: skip
+    """Append one accessor of any component type (``_Buffer.add`` writes float32 only).
+
+    The bufferView starts on a 4-byte boundary, which every component type and
+    vertex attributes need (spec 3.6.2.4, "Data Alignment").
+    """
+    dtype = {_FLOAT: "<f4", _UNSIGNED_BYTE: "u1", _UNSIGNED_SHORT: "<u2"}[component]
+    if component == _FLOAT and not np.all(np.abs(array) <= np.finfo(np.float32).max):  # also false for NaN
+        raise ValueError(f"glTF export: {what}: a value is not a finite float32")
+    raw = np.ascontiguousarray(array, dtype=dtype)
+    buf.data += b"\0" * (-len(buf.data) % 4)
+    view: dict[str, Any] = {"buffer": 0, "byteOffset": len(buf.data), "byteLength": raw.nbytes}
+    if target is not None:
+        view["target"] = target
+    buf.views.append(view)
+    buf.data += raw.tobytes()
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[kind]
+    accessor: dict[str, Any] = {"bufferView": len(buf.views) - 1, "componentType": component,
+                                "count": raw.size // width, "type": kind}  # fmt: skip
+    if bounds:
+        flat = raw.reshape(-1, width)
+        accessor["min"] = [v.item() for v in flat.min(axis=0)]
+        accessor["max"] = [v.item() for v in flat.max(axis=0)]
+    buf.accessors.append(accessor)
+    return len(buf.accessors) - 1
+
+
+def _linear_rgba(rgba: Sequence[int]) -> list[float]:
+    """Colour bytes (sRGB) as the linear factors of glTF's ``baseColorFactor`` (spec 3.9.2; IEC 61966-2-1)."""
+    def linear(c: float) -> float:
+        return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+    return [round(linear(c / 255), 6) for c in rgba[:3]] + [1.0]
+
+
+def _figure_mesh(buf: _Buffer, legs: LegModel, doc: dict[str, Any]) -> int:
+    """The figure's box mesh, one primitive per colour, bound rigidly (weight 1) to its joints; returns the mesh."""
+    boxes = rig_model.figure_boxes(legs)
+    materials = doc.setdefault("materials", [])
+    primitives = []
+    colours = {"body": _BODY_RGBA, **FOOT_RGBA}
+    for part, name in _PART_NAMES.items():
+        mesh = rig_model.box_mesh([b for b in boxes if b.part == part])
+        materials.append({"name": name, "pbrMetallicRoughness": {
+            "baseColorFactor": _linear_rgba(colours[part]), "metallicFactor": 0.0, "roughnessFactor": 0.8}})
+        joints = np.zeros((len(mesh.joints), 4), dtype=np.uint8)
+        joints[:, 0] = mesh.joints
+        weights = np.zeros((len(mesh.joints), 4))
+        weights[:, 0] = 1.0
+        attributes = {
+            "POSITION": _add_array(buf, mesh.positions @ _WORLD_TO_GLTF.T, "VEC3", _FLOAT, f"figure {part} positions",
+                                   target=_ARRAY_BUFFER, bounds=True),
+            "NORMAL": _add_array(buf, mesh.normals @ _WORLD_TO_GLTF.T, "VEC3", _FLOAT, f"figure {part} normals",
+                                 target=_ARRAY_BUFFER),
+            "JOINTS_0": _add_array(buf, joints, "VEC4", _UNSIGNED_BYTE, f"figure {part} joints",
+                                   target=_ARRAY_BUFFER),
+            "WEIGHTS_0": _add_array(buf, weights, "VEC4", _FLOAT, f"figure {part} weights", target=_ARRAY_BUFFER),
+        }
+        indices = _add_array(buf, mesh.indices, "SCALAR", _UNSIGNED_SHORT, f"figure {part} indices",
+                             target=_ELEMENT_ARRAY_BUFFER)
+        primitives.append({"attributes": attributes, "indices": indices, "material": len(materials) - 1})
+    meshes = doc.setdefault("meshes", [])
+    meshes.append({"name": "figure", "primitives": primitives})
+    return len(meshes) - 1
+
+
+def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) -> None:
+    """Add the skinned two-leg figure of ``penwalk.export.rig`` to a document being built.
+
+    The figure's joints are nodes (``rig.JOINTS``, root ``hips``); a mesh node
+    ``figure`` (a scene root without a transform, as skinned meshes should be, spec
+    3.7.3) holds the box mesh and the skin, whose inverse bind matrices undo each
+    joint's rest-pose transform.  Each joint's rotation (and the root's translation)
+    is the IK pose of ``rig.pose_animation`` at every frame of ``rig.bake_times``,
+    written as LINEAR samplers in the ``penwalk`` animation; the quaternions are
+    made continuous frame to frame.  The three target nodes are left as they are.
+    ``asset.extras.penwalk.rig`` records the leg model, the frame rate and, per foot,
+    how many frames the target was out of reach and by how much at most.
+
+    Raises:
+        ValueError: the poses or the frame times cannot be stored (non-finite, or
+            two frames one float32 time).
+    """
+    times = rig_model.bake_times(anim)
+    pose = rig_model.pose_animation(anim, times, legs)
+    c = _WORLD_TO_GLTF
+    local = c @ pose.local_rotation @ c.T  # the same rotations, seen in glTF's axes
+    quats = rig_model.continuous(rig_model.quaternions(local))
+    offsets = rig_model.rest_offsets(legs) @ c.T
+    root_path = pose.position[:, 0] @ c.T
+    nodes = doc["nodes"]
+    mesh_node, first = len(nodes), len(nodes) + 1
+    nodes.append({"name": "figure", "mesh": _figure_mesh(buf, legs, doc), "skin": len(doc.get("skins", []))})
+    for j, name in enumerate(rig_model.JOINTS):
+        node: dict[str, Any] = {"name": name, "translation": (root_path[0] if j == 0 else offsets[j]).tolist(),
+                                "rotation": quats[0, j].tolist()}  # fmt: skip
+        children = [first + k for k, parent in enumerate(rig_model.PARENTS) if parent == j]
+        if children:
+            node["children"] = children
+        nodes.append(node)
+    # Inverse bind matrices: the rest pose has no rotation, so each is a translation by -rest position.
+    ibm = np.tile(np.eye(4), (len(rig_model.JOINTS), 1, 1))
+    ibm[:, :3, 3] = -(rig_model.rest_positions(legs) @ c.T)
+    column_major = np.swapaxes(ibm, 1, 2)  # glTF stores matrices column by column (spec 3.6.2.3)
+    ibm_accessor = _add_array(buf, column_major, "MAT4", _FLOAT, "figure inverse bind matrices")
+    doc.setdefault("skins", []).append({"name": "figure", "joints": list(range(first, first + len(rig_model.JOINTS))),
+                                        "skeleton": first, "inverseBindMatrices": ibm_accessor})  # fmt: skip
+    _check_times("figure", "joint", times.tolist())
+    interpolation = "LINEAR" if len(times) > 1 else "STEP"
+    time_accessor = _add_array(buf, times, "SCALAR", _FLOAT, "figure frame times", bounds=True)
+    animation = doc["animations"][0]
+    channels = [(0, "translation", root_path)]
+    channels += [(j, "rotation", quats[:, j]) for j in range(len(rig_model.JOINTS)) if j != 1]  # the spine stays
+    for j, path, values in channels:
+        kind = "VEC3" if path == "translation" else "VEC4"
+        output = _add_array(buf, values, kind, _FLOAT, f"figure {rig_model.JOINTS[j]} {path}")
+        animation["samplers"].append({"input": time_accessor, "output": output, "interpolation": interpolation})
+        animation["channels"].append({"sampler": len(animation["samplers"]) - 1,
+                                      "target": {"node": first + j, "path": path}})  # fmt: skip
+    doc["scenes"][0]["nodes"] += [mesh_node, first]
+    doc["buffers"][0]["byteLength"] = len(buf.data)
+    doc["asset"]["extras"]["penwalk"]["rig"] = {
+        **legs.to_json(),
+        "fps": anim.params.fps,
+        "frames": len(times),
+        "out_of_reach_frames": {f"{foot}_foot": int(np.sum(~ok)) for foot, ok in pose.reached.items()},
+        "max_shortfall_m": {f"{foot}_foot": round(float(np.max(s)), 6) for foot, s in pose.shortfall.items()},
+    }
