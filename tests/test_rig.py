@@ -320,3 +320,40 @@ def test_cli_rig_option(tmp_path, take_file, name, flag, skinned):
     assert [n.name for n in gltf.nodes][:3] == ["left_foot", "right_foot", "pelvis"]
     if skinned:
         assert [gltf.nodes[j].name for j in gltf.skins[0].joints] == list(JOINTS)
+
+
+# -- Blender's own glTF importer, no add-on ------------------------------------------------------
+
+
+def test_blender_importer_plays_the_figure_on_the_targets(tmp_path):
+    import os
+    import subprocess
+
+    from test_blender_addon import BLENDER_PYTHON, require_blender
+
+    require_blender()
+    anim = reaching_walk()
+    write_gltf(anim, tmp_path / "figure.glb", rig=LegModel())
+    proc = subprocess.run(
+        [str(BLENDER_PYTHON), str(Path(__file__).parent / "blender" / "check_rig.py"), "--gltf",
+         str(tmp_path / "figure.glb"), "--fps", "24", "--out", str(tmp_path / "results.json")],
+        capture_output=True, text=True, env={**os.environ, "HOME": str(tmp_path / "home")}, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert "error" not in results, results["error"]
+    assert results["result"] == ["FINISHED"] and results["bones"] == sorted(JOINTS)
+    assert len(results["skinned_meshes"]) == 1  # the box mesh, deformed by the armature
+    frames = len(results["heads"]["foot.L"])
+    assert results["first_frame"] == 0  # the importer keys glTF time t at frame t * fps
+    times = np.arange(frames) / 24.0
+    pose = pose_animation(anim, times, LegModel())
+    checked = 0
+    for foot, suffix in (("left", "L"), ("right", "R")):
+        heads = np.array(results["heads"][f"foot.{suffix}"])  # Blender world: Z-up like penwalk's
+        ok = pose.reached[foot]
+        assert np.abs(heads[ok] - pose.targets.feet[foot][ok]).max() < 1e-3
+        hips = np.array(results["heads"][f"thigh.{suffix}"])
+        assert np.abs(hips - pose.position[:, JOINTS.index(f"thigh.{suffix}")]).max() < 1e-3
+        checked += int(ok.sum())
+    assert checked > 150
