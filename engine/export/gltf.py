@@ -66,7 +66,6 @@ from urllib.parse import quote
 
 import numpy as np
 
-from ..colours import FOOT_RGBA
 from ..fileio import atomic_write_bytes, atomic_write_text
 from . import rig as rig_model
 from .keyframes import TRACK_NAMES, Animation, Key, Track, hermite, hermite_slope
@@ -361,7 +360,6 @@ _ELEMENT_ARRAY_BUFFER: Final = 34963
 # World (X, Y, Z) -> glTF (X, Z, -Y) as a matrix (``world_to_gltf``): vectors v -> C v, rotations R -> C R C^T.
 _WORLD_TO_GLTF: Final = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 _PART_NAMES: Final = {"body": "figure body", "left": "figure left leg", "right": "figure right leg"}
-_BODY_RGBA: Final = (160, 164, 172, 255)
 
 
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
@@ -405,11 +403,11 @@ def _figure_mesh(buf: _Buffer, legs: LegModel, doc: dict[str, Any]) -> int:
     boxes = rig_model.figure_boxes(legs)
     materials = doc.setdefault("materials", [])
     primitives = []
-    colours = {"body": _BODY_RGBA, **FOOT_RGBA}
     for part, name in _PART_NAMES.items():
         mesh = rig_model.box_mesh([b for b in boxes if b.part == part])
+        colour = _linear_rgba(rig_model.PART_COLOURS[part])
         materials.append({"name": name, "pbrMetallicRoughness": {
-            "baseColorFactor": _linear_rgba(colours[part]), "metallicFactor": 0.0, "roughnessFactor": 0.8}})
+            "baseColorFactor": colour, "metallicFactor": 0.0, "roughnessFactor": 0.8}})
         joints = np.zeros((len(mesh.joints), 4), dtype=np.uint8)
         joints[:, 0] = mesh.joints
         weights = np.zeros((len(mesh.joints), 4))

@@ -66,6 +66,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from ..colours import FOOT_RGBA, Color
 from .keyframes import Animation, evaluate
 
 JOINTS: Final = ("hips", "spine", "thigh.L", "shin.L", "foot.L", "thigh.R", "shin.R", "foot.R")
@@ -76,6 +77,8 @@ LEG_JOINTS: Final = {"left": (2, 3, 4), "right": (5, 6, 7)}
 """(thigh, shin, foot) joint indices of each leg."""
 SPINE_OFFSET_M: Final = 0.08
 """The spine stub's joint, above the pelvis."""
+PART_COLOURS: Final[dict[str, Color]] = {"body": (160, 164, 172, 255), **FOOT_RGBA}
+"""sRGB bytes of the figure's parts: grey body, each leg in its foot's colour (as the window draws the feet)."""
 
 # Closer than this (metres) counts as "no direction" in the IK's normalisations.
 _TINY: Final = 1e-9

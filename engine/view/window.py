@@ -22,7 +22,9 @@ footprint events, which the scene turns into shapes.  Pen input never comes from
 
 Keys (SPEC section 7): space -> ``toggle_recording()``, F -> ``toggle_full_frame()``,
 S -> ``swap_feet()``, backspace -> ``undo()``, Ctrl+S (Cmd+S on macOS) -> ``save()``,
-Esc (or closing the window) -> ``request_quit()``, and the window closes.
+Esc (or closing the window) -> ``request_quit()``, and the window closes.  V toggles the
+window's own 3D preview over the active area (``penwalk.view.preview``; the session is
+not told).
 
 Screenshots render the scene into an offscreen framebuffer, so they work the same
 headless (EGL) and on a desktop, visible window or not.
@@ -47,6 +49,7 @@ from ..stride import StrideChecker  # noqa: E402
 from . import palette  # noqa: E402
 from .floor import load_floorplan  # noqa: E402
 from .layout import Layout  # noqa: E402
+from .preview import PreviewLayer  # noqa: E402
 from .scene import Scene  # noqa: E402
 from .tone import SineTone, TonePlayer  # noqa: E402
 
@@ -95,6 +98,10 @@ class PenwalkWindow:
         self.window.switch_to()
         self.scene = Scene(self.window, session, self.layout(), floorplan=image,
                            tone=SineTone() if tone is None else tone, stride=session_stride(session, stride))
+        groups = self.scene.groups  # the preview covers the board, trail and pens; the banner stays over it
+        self.preview = PreviewLayer(self.window, self.scene.batch,
+                                    pyglet.graphics.Group(order=(groups["pens"].order + groups["banner"].order) / 2),
+                                    groups["text"], self.layout(), session)  # fmt: skip
         self.window.push_handlers(self)
         session.push_handlers(self.scene)
 
@@ -115,6 +122,7 @@ class PenwalkWindow:
         """Lay everything out again (pyglet's own handler still sets the viewport)."""
         if width > 0 and height > 0 and not self.closed:
             self.scene.relayout(self.layout())
+            self.preview.relayout(self.layout())
 
     def on_key_press(self, symbol: int, modifiers: int) -> bool:
         """The keys of SPEC section 7; returns True (handled) so pyglet's Esc-closes default stays out."""
@@ -133,6 +141,8 @@ class PenwalkWindow:
             self.scene.relayout(self.layout())
         elif symbol == key.BACKSPACE:
             s.undo()
+        elif symbol == key.V:
+            self.preview.toggle()
         elif symbol == key.ESCAPE:
             self._quit()
         else:
@@ -163,6 +173,7 @@ class PenwalkWindow:
             complete: apply every pending footprint event first, not just a frame's share.
         """
         self.scene.update(complete)
+        self.preview.render()  # into its own texture, before the frame shows it
         c = palette.BACKGROUND
         gl.glClearColor(c[0] / 255, c[1] / 255, c[2] / 255, 1.0)
         self.window.clear()
@@ -218,6 +229,7 @@ class PenwalkWindow:
             self.session.remove_handlers(self.scene)
         finally:
             self.window.switch_to()
+            self.preview.delete()
             self.scene.delete()
             self.window.close()
 
