@@ -185,6 +185,7 @@ def test_v_shows_the_figure_where_its_joints_project_and_v_again_restores_the_pl
     shot = draw(win)
     frame = win.preview.frame
     assert win.preview.active and frame is not None
+    assert not any(win.scene.groups[g].visible for g in ("board", "trail", "pens"))  # under the preview: not drawn
     assert frame.time == pytest.approx(session.now - 0.5)  # one step behind
     for point, colour in figure_points(frame):
         x, y = project(frame.camera, point, rect)
@@ -206,7 +207,7 @@ def test_v_shows_the_figure_where_its_joints_project_and_v_again_restores_the_pl
     assert shot(t.x + 2, t.y + 2)[:3] == palette.TIMELINE_BG[:3]
     press_v(win)
     back = draw(win)
-    assert not win.preview.active
+    assert not win.preview.active and all(g.visible for g in win.scene.groups.values())
     assert bytes(shot.data) != bytes(plan.data)
     assert bytes(back.data) == bytes(plan.data)  # the plan view exactly as before
 

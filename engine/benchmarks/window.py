@@ -20,6 +20,10 @@ Side by side, in the same run:
 * ``build_us_per_footprint`` -- the window's side, at its next frame: the shapes;
 * ``first_flush_ms`` -- drawing all of them into the board texture once;
 * ``rebuild_ms`` -- an undo: the board redrawn from every footprint;
+* ``preview_mean_ms`` / ``preview_p99_ms`` -- steady frames with the 3D preview on
+  (key V, penwalk.view.preview): the figure posed and drawn every frame;
+* ``preview_commit_ms`` -- the preview's frame after a new footprint: it re-synthesises
+  the latest footprints (a fixed number, however long the take);
 * ``lag_p99_ms`` (``lag_idle_p99_ms``) -- how late a 1 ms asyncio timer fires with
   the window task running at 60 fps (without it): the delay the window can add to the
   engine's consumer, which shares the event loop; it must stay within one frame.
@@ -152,6 +156,27 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         rebuild_s = time.perf_counter() - t0
         if len(marks) != footprints - 1:
             raise RuntimeError(f"undo left {len(marks)} footprints on screen, not {footprints - 1}")
+        win.preview.toggle()
+        preview = []
+        for i in range(frames // 2 + 5):
+            _move_pens(session, i)
+            t0 = time.perf_counter()
+            win.step()
+            gl.glFinish()
+            if i >= 5:
+                preview.append(time.perf_counter() - t0)
+        syntheses = win.preview.model.syntheses
+        from ..footprints import Footprint
+
+        t_next = session.now
+        session.add_footprint(Footprint(0, "left", t_next, t_next + 0.65, 150.0, 120.0, 0.0, serial=1))
+        t0 = time.perf_counter()
+        win.step()
+        gl.glFinish()
+        preview_commit_s = time.perf_counter() - t0
+        if win.preview.model.syntheses != syntheses + 1:
+            raise RuntimeError("the 3D preview did not re-synthesise after a new footprint")
+        win.preview.toggle()
         lag_samples = 300 if quick else 1500
         idle = asyncio.run(_loop_lag(lag_samples))
         busy = asyncio.run(_loop_lag(lag_samples, win, session))  # run_window closes the window at the end
@@ -170,6 +195,9 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         "build_us_per_footprint": build_s / footprints * 1e6,
         "first_flush_ms": first_flush_s * 1000,
         "rebuild_ms": rebuild_s * 1000,
+        "preview_mean_ms": statistics.fmean(preview) * 1000,
+        "preview_p99_ms": percentile([t * 1000 for t in preview], 99),
+        "preview_commit_ms": preview_commit_s * 1000,
         "lag_p99_ms": percentile(busy, 99),
         "lag_idle_p99_ms": percentile(idle, 99),
         "target_ms": 16.0,
@@ -182,6 +210,8 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         ["uncached: all shapes drawn", r["direct_mean_ms"], None, None],
         ["first flush into the board", r["first_flush_ms"], None, None],
         ["board rebuild after an undo", r["rebuild_ms"], None, None],
+        ["frame with the 3D preview (V)", r["preview_mean_ms"], r["preview_p99_ms"], max(preview) * 1000],
+        ["3D preview frame after a footprint", r["preview_commit_ms"], None, None],
         ["asyncio lag, window running", percentile(busy, 50), r["lag_p99_ms"], max(busy)],
         ["asyncio lag, no window", percentile(idle, 50), r["lag_idle_p99_ms"], max(idle)],
     ]

@@ -493,8 +493,11 @@ def bake_times(anim: Animation) -> np.ndarray:
 def skinned_vertices(pose: Pose, mesh: Mesh, legs: LegModel, frame: int = 0) -> np.ndarray:
     """The mesh's vertices at one frame of a pose (rigid skinning: joint transform x inverse bind).
 
-    Each vertex follows its joint: ``R_j (v - rest_j) + p_j``, glTF 2.0 section 3.7.3
-    ("Skins": joint matrix = global transform x inverse bind matrix) with weight 1.
+    Each vertex follows its joint: ``R_j (v - rest_j) + p_j``, i.e. the joint's global
+    transform times its inverse bind matrix (a translation by ``-rest_j`` here) applied
+    with weight 1 -- glTF 2.0 specification section 3.7.3 "Skins", and Khronos'
+    glTF-Tutorials, "Skins" (gltfTutorial_020_Skins.md), which spell out the same
+    joint matrix.
     """
     rest = rest_positions(legs)[mesh.joints]
     r = pose.rotation[frame][mesh.joints]

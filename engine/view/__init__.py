@@ -15,6 +15,8 @@ Modules, one concern each:
 * ``scene`` and its layers ``marks`` (the board: ``floor`` and footprints, cached in
   a texture; shapes from ``stamps``), ``timeline``, ``pens``, ``hud`` -- what is drawn,
   in one ``pyglet.graphics.Batch``;
+* ``preview`` -- the 3D preview (key V), drawing what ``preview_model`` (pure) computes
+  with the synthesis and the rig of the exports;
 * ``footshape``, ``gait``, ``status``, ``palette``, ``plan`` -- pure helpers;
 * ``tone`` -- the stride warning's beep;
 * ``glsetup`` -- pyglet's headless and audio options, set before pyglet's GL loads.

@@ -120,15 +120,18 @@ class PreviewLayer:
         text_group: the help line's group (above the sprite).
         layout: where the active area is.
         session: the session shown (its take and ``now`` are read at each ``render``).
+        covers: groups of the window's batch that the preview hides while it is on (what
+            lies under it in the active area: not drawing them spares the rasterizer).
 
     Attributes:
         model: the geometry (``PreviewModel``).
         frame: the last frame rendered (None before, or without footprints).
     """
 
-    def __init__(self, window: Any, batch: Any, group: Any, text_group: Any, layout: Layout, session: Any) -> None:
+    def __init__(self, window: Any, batch: Any, group: Any, text_group: Any, layout: Layout, session: Any,
+                 covers: tuple[Any, ...] = ()) -> None:  # fmt: skip
         self.window, self.batch, self.group, self.text_group = window, batch, group, text_group
-        self.session = session
+        self.session, self.covers = session, covers
         self.model = PreviewModel()
         self.active = False
         self.frame: Any = None
@@ -206,6 +209,8 @@ class PreviewLayer:
     def _show(self) -> None:
         self._sprite.visible = self.active
         self._label.visible = self.active
+        for group in self.covers:
+            group.visible = not self.active
 
     # -- use --------------------------------------------------------------------------------
 
