@@ -256,3 +256,49 @@ def test_readme_and_window_name_the_v_key():
     import penwalk.view.window as window_module
 
     assert "V toggles" in window_module.__doc__
+
+
+def test_the_floor_plan_lies_on_the_3d_floor(window):
+    from PIL import Image
+
+    from penwalk.view.plan import DEMO_PLAN, demo_floorplan_path
+    from penwalk.view.tone import CountingTone
+    from penwalk.view.window import PenwalkWindow
+
+    session = StaticSession()
+    for i in range(8):
+        session.add_footprint(step(i))
+    win = PenwalkWindow(session, floorplan=demo_floorplan_path(), width=W, height=H, headless=True,
+                        tone=CountingTone())  # fmt: skip
+    try:
+        press_v(win)
+        shot = draw(win)
+        frame, rect = win.preview.frame, win.preview.rect
+        plan = Image.open(demo_floorplan_path()).convert("RGB")
+        kx, ky = plan.width / DEMO_PLAN.width_mm, plan.height / DEMO_PLAN.height_mm
+        mapping = session.take.mapping
+        figure = np.array([project(frame.camera, v, rect) for v in frame.vertices])
+        (fx0, fy0), (fx1, fy1) = figure.min(axis=0) - 6, figure.max(axis=0) + 6
+        soles = [(fp.world.x, fp.world.y) for fp in session.take.footprints]
+        checked, colours = 0, set()
+        # Floor points around the figure (tablet mm), away from the legs, where the plan is one colour.
+        for gx in range(60, 240, 12):
+            for gy in range(60, 230, 12):
+                px, py = gx * kx, gy * ky
+                block = {plan.getpixel((int(px) + dx, int(py) + dy)) for dx in range(-10, 11) for dy in range(-10, 11)}
+                if len(block) != 1:
+                    continue
+                wx, wy = mapping.to_world(gx, gy)
+                x, y = project(frame.camera, (wx, wy, 0.0), rect)
+                if not (rect.x + 10 < x < rect.right - 10 and rect.y + 30 < y < rect.top - 10):
+                    continue
+                if fx0 < x < fx1 and fy0 < y < fy1 or min(math.dist(c, (wx, wy)) for c in soles) < 0.3:
+                    continue  # the figure stands in front, or a sole lies there
+                (expected,) = block
+                got = shot(x, y)[:3]
+                assert all(abs(a - b) <= 12 for a, b in zip(got, expected, strict=True)), ((gx, gy), got, expected)
+                checked += 1
+                colours.add(expected)
+        assert checked >= 20 and len(colours) >= 2, colours  # more than one room: the plan's orientation shows
+    finally:
+        win.close()

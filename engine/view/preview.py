@@ -7,10 +7,11 @@
 ``PreviewLayer`` draws what ``penwalk.view.preview_model`` computes (the synthesis and
 the rig of the exports, one step behind the performance) with pyglet 2.1's shader
 API: one ``ShaderProgram`` (position and colour per vertex, one model-view-projection
-uniform), two groups in a batch of its own -- the floor (the tablet's area, its grid
-and the soles, drawn first without depth testing: everything else stands on it) and
-the figure (depth-tested boxes) -- rendered into an offscreen texture with a depth
-renderbuffer, the size of the active area.  The window's batch shows that texture
+uniform), groups in a batch of its own -- the floor (the tablet's area: the floor
+plan image stretched over it as in the plan view, through a second, textured program,
+or paper with a grid every 0.5 m; then the soles; drawn first without depth testing:
+everything else stands on it) and the figure (depth-tested boxes) -- rendered into
+an offscreen texture with a depth renderbuffer, the size of the active area.  The window's batch shows that texture
 as one opaque sprite over the active area, above the board, the trail and the pens
 and below the banner and the status text, so warnings stay visible.  The matrices are
 pyglet's ``Mat4.look_at`` and ``Mat4.perspective_projection`` (the conventions of
@@ -66,6 +67,24 @@ void main() {
     final_colors = vertex_colors;
 }
 """
+_PLAN_VERTEX_SOURCE: Final = """#version 150 core
+in vec3 position;
+in vec3 tex_coords;
+out vec2 plan_coords;
+uniform mat4 mvp;
+void main() {
+    gl_Position = mvp * vec4(position, 1.0);
+    plan_coords = tex_coords.xy;
+}
+"""
+_PLAN_FRAGMENT_SOURCE: Final = """#version 150 core
+in vec2 plan_coords;
+out vec4 final_colors;
+uniform sampler2D floor_plan;
+void main() {
+    final_colors = texture(floor_plan, plan_coords);
+}
+"""
 
 
 def view_projection(camera: Camera, aspect: float) -> Mat4:
@@ -78,12 +97,15 @@ def view_projection(camera: Camera, aspect: float) -> Mat4:
 class _WorldGroup(pyglet.graphics.Group):
     """The preview's program with the frame's matrix; depth-tested or not."""
 
-    def __init__(self, program: ShaderProgram, order: int, depth: bool) -> None:
+    def __init__(self, program: ShaderProgram, order: int, depth: bool, texture: Any = None) -> None:
         super().__init__(order=order)
-        self.program, self.depth = program, depth
+        self.program, self.depth, self.texture = program, depth, texture
         self.mvp = Mat4()
 
     def set_state(self) -> None:
+        if self.texture is not None:
+            gl.glActiveTexture(gl.GL_TEXTURE0)
+            gl.glBindTexture(self.texture.target, self.texture.id)
         self.program.use()
         self.program["mvp"] = self.mvp
         if self.depth:
@@ -122,6 +144,7 @@ class PreviewLayer:
         session: the session shown (its take and ``now`` are read at each ``render``).
         covers: groups of the window's batch that the preview hides while it is on (what
             lies under it in the active area: not drawing them spares the rasterizer).
+        floorplan: the floor plan (a pyglet image) to lay on the floor, or None for the grid.
 
     Attributes:
         model: the geometry (``PreviewModel``).
@@ -129,16 +152,17 @@ class PreviewLayer:
     """
 
     def __init__(self, window: Any, batch: Any, group: Any, text_group: Any, layout: Layout, session: Any,
-                 covers: tuple[Any, ...] = ()) -> None:  # fmt: skip
+                 covers: tuple[Any, ...] = (), floorplan: Any = None) -> None:  # fmt: skip
         self.window, self.batch, self.group, self.text_group = window, batch, group, text_group
-        self.session, self.covers = session, covers
+        self.session, self.covers, self.floorplan = session, covers, floorplan
         self.model = PreviewModel()
         self.active = False
         self.frame: Any = None
         self._program = ShaderProgram(Shader(_VERTEX_SOURCE, "vertex"), Shader(_FRAGMENT_SOURCE, "fragment"))
         self._world = pyglet.graphics.Batch()
-        self._floor_group = _WorldGroup(self._program, 0, depth=False)
-        self._figure_group = _WorldGroup(self._program, 1, depth=True)
+        self._floor_group = _WorldGroup(self._program, 1, depth=False)
+        self._figure_group = _WorldGroup(self._program, 2, depth=True)
+        self._groups = [self._floor_group, self._figure_group]
         self._floor = self._build_floor()
         self._soles: list[Any] = []
         mesh = self.model.mesh
@@ -157,10 +181,18 @@ class PreviewLayer:
 
     def _build_floor(self) -> list[Any]:
         x0, y0, x1, y1 = floor_area(self.session.take)
+        corners = [x0, y0, 0.0, x1, y0, 0.0, x1, y1, 0.0, x0, y1, 0.0]
+        if self.floorplan is not None:  # stretched over the area as in the plan view (penwalk.view.floor)
+            texture = self.floorplan.get_texture()
+            program = ShaderProgram(Shader(_PLAN_VERTEX_SOURCE, "vertex"), Shader(_PLAN_FRAGMENT_SOURCE, "fragment"))
+            group = _WorldGroup(program, 0, depth=False, texture=texture)
+            self._groups.append(group)
+            plan = program.vertex_list_indexed(4, gl.GL_TRIANGLES, [0, 1, 2, 0, 2, 3], self._world, group,
+                                               position=("f", corners), tex_coords=("f", texture.tex_coords))
+            return [plan]
         paper = self._program.vertex_list_indexed(
             4, gl.GL_TRIANGLES, [0, 1, 2, 0, 2, 3], self._world, self._floor_group,
-            position=("f", [x0, y0, 0.0, x1, y0, 0.0, x1, y1, 0.0, x0, y1, 0.0]),
-            colors=("Bn", _rgba(palette.PAPER, 4)))  # fmt: skip
+            position=("f", corners), colors=("Bn", _rgba(palette.PAPER, 4)))  # fmt: skip
         lines = grid_lines((x0, y0, x1, y1))
         position, colours = [], []
         for ax, ay, bx, by in lines:
@@ -232,7 +264,9 @@ class PreviewLayer:
             camera = self.frame.camera
         else:  # no footprints yet: look at the middle of the floor
             camera = Camera((1.7, -2.6, 1.75), (0.0, 0.0, 0.55))
-        self._figure_group.mvp = self._floor_group.mvp = view_projection(camera, self.rect.width / self.rect.height)
+        mvp = view_projection(camera, self.rect.width / self.rect.height)
+        for group in self._groups:
+            group.mvp = mvp
         self._figure_group.visible = self.frame is not None
         framebuffer = gl.GLint()
         viewport = (gl.GLint * 4)()

@@ -101,7 +101,7 @@ class PenwalkWindow:
         groups = self.scene.groups  # the preview covers the board, trail and pens; the banner stays over it
         self.preview = PreviewLayer(self.window, self.scene.batch,
                                     pyglet.graphics.Group(order=(groups["pens"].order + groups["banner"].order) / 2),
-                                    groups["text"], self.layout(), session,
+                                    groups["text"], self.layout(), session, floorplan=image,
                                     covers=(groups["board"], groups["trail"], groups["pens"]))  # fmt: skip
         self.window.push_handlers(self)
         session.push_handlers(self.scene)
