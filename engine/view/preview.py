@@ -175,6 +175,8 @@ class PreviewLayer:
         self._depth: Any = None
         self._sprite: Any = None
         self._label: Any = None
+        self._backdrop: Any = None
+        self._backdrop_group = pyglet.graphics.Group(order=1, parent=group)  # after the sprite (its group: order 0)
         self.relayout(layout)
 
     # -- building ---------------------------------------------------------------------------
@@ -217,7 +219,7 @@ class PreviewLayer:
 
     def relayout(self, layout: Layout) -> None:
         """Size the texture and the sprite to the active area."""
-        for thing in (self._fbo, self._depth, self._sprite, self._label):
+        for thing in (self._fbo, self._depth, self._sprite, self._label, self._backdrop):
             if thing is not None:
                 thing.delete()
         a = layout.area
@@ -236,11 +238,16 @@ class PreviewLayer:
         self._sprite.scale_y = self.rect.height / h
         self._label = pyglet.text.Label(PREVIEW_HELP, x=self.rect.x + 8, y=self.rect.y + 8, font_size=10,
                                         color=palette.SCALE_BAR, batch=self.batch, group=self.text_group)
+        # Paper behind the help line, so it reads over any floor plan.
+        self._backdrop = pyglet.shapes.Rectangle(self.rect.x, self.rect.y, self._label.content_width + 16,
+                                                 self._label.content_height + 12, color=palette.PAPER,
+                                                 batch=self.batch, group=self._backdrop_group)  # fmt: skip
         self._show()
 
     def _show(self) -> None:
         self._sprite.visible = self.active
         self._label.visible = self.active
+        self._backdrop.visible = self.active
         for group in self.covers:
             group.visible = not self.active
 
@@ -284,8 +291,9 @@ class PreviewLayer:
 
     def delete(self) -> None:
         """Free the shapes, the texture and the framebuffer."""
-        for thing in (*self._floor, *self._soles, self._figure, self._sprite, self._label, self._fbo, self._depth):
+        for thing in (*self._floor, *self._soles, self._figure, self._sprite, self._label, self._backdrop,
+                      self._fbo, self._depth):  # fmt: skip
             if thing is not None:
                 thing.delete()
         self._soles = []
-        self._sprite = self._label = self._fbo = self._depth = None
+        self._sprite = self._label = self._backdrop = self._fbo = self._depth = None
