@@ -142,7 +142,7 @@ class PenwalkWindow:
             self.scene.relayout(self.layout())
         elif symbol == key.BACKSPACE:
             s.undo()
-        elif symbol == key.V:
+        elif symbol == key.V and not accel:
             self.preview.toggle()
         elif symbol == key.ESCAPE:
             self._quit()
