@@ -85,6 +85,12 @@ class ParameterError(PenwalkError, ValueError):
     exit_status = 2
 
 
+class OutputError(PenwalkError, OSError):
+    """An output cannot or may not be written (exists, is an input, not a regular file, disk full...)."""
+
+    exit_status = 2
+
+
 class TakeFormatError(PenwalkError, ValueError):
     """A footprints / keyframes JSON file is not what penwalk wrote."""
 

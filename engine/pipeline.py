@@ -27,7 +27,6 @@ import contextlib
 import dataclasses
 import gc
 import os
-import shutil
 import sys
 import threading
 import time
@@ -35,13 +34,14 @@ from collections import deque
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import IO, Any, TypeVar
 
 import numpy as np
 
 from ._dtypes import Kind
 from .errors import CaptureFormatError
 from .events import ENGINE_EVENTS, EventDispatcher
+from .fileio import atomic_open
 from .footprints import Footprint, Take, save_take
 from .segment import Segmenter, SegmenterParams
 from .stride import StrideChecker
@@ -402,7 +402,12 @@ def _p99(values: deque[float]) -> float:
 
 
 def write_take_files(session: TakeSession) -> list[Path]:
-    """Save what the take has so far; returns the paths written (all atomic)."""
+    """Save what the take has so far; returns the paths written (all atomic).
+
+    Inside an ``OutputPlan`` (``penwalk.fileio``) the files are staged into it and
+    renamed together with the take's exports.  A replay's ``TAKE.hid`` holds exactly
+    the reports that were replayed (``copy_replayed_capture``).
+    """
     written: list[Path] = []
     cfg = session.config
     fp_path = cfg.footprints_path
@@ -412,10 +417,9 @@ def write_take_files(session: TakeSession) -> list[Path]:
     hid = cfg.path(".hid")
     if hid is not None and cfg.capture_copy_from is not None:
         src = Path(cfg.capture_copy_from)
-        if src.resolve() != hid.resolve():
-            tmp = hid.with_name(f".{hid.name}.tmp")
-            shutil.copyfile(src, tmp)
-            os.replace(tmp, hid)
+        if not (hid.exists() and os.path.samefile(src, hid)):  # a plan refuses that; the library keeps it
+            with atomic_open(hid, "wb") as out:
+                copy_replayed_capture(src, out, getattr(session._source, "reports", None))
         written.append(hid)
     if session.full_frame or session.has_samples:
         npz = cfg.path(".samples.npz")
@@ -429,8 +433,41 @@ def write_take_files(session: TakeSession) -> list[Path]:
     return written
 
 
+def copy_replayed_capture(src: str | os.PathLike[str], out: IO[bytes], reports: int | None = None) -> int:
+    """Copy a capture's lines up to its ``reports``-th ``E:`` line (all of them if None).
+
+    Header and comment lines before that event are kept, and after the last event too
+    when every report was replayed; a last line cut off without its newline (a take
+    that ended mid-write) is not copied, since it was not replayed.  So the copy is the
+    capture of exactly what a (perhaps interrupted) replay fed to the segmenter.
+
+    Returns:
+        The number of ``E:`` lines copied.
+    """
+    copied = 0
+    tail: list[bytes] = []  # lines after the last copied event: kept only if no event follows
+    with open(src, "rb") as f:
+        for line in f:
+            if not line.endswith(b"\n"):
+                break
+            if line.startswith(b"E:"):
+                if reports is not None and copied >= reports:
+                    tail.clear()
+                    break
+                out.writelines(tail)
+                tail.clear()
+                out.write(line)
+                copied += 1
+            elif copied:
+                tail.append(line)
+            else:
+                out.write(line)
+    out.writelines(tail)
+    return copied
+
+
 async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device: str = "", live: bool = False,
-                   session: TakeSession | None = None, window: Any = None) -> TakeSession:
+                   session: TakeSession | None = None, window: Any = None, save: bool = True) -> TakeSession:
     """Run one take to its end and save it, whatever happens.
 
     Args:
@@ -441,6 +478,8 @@ async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device:
         live: the source is a real-time device (latency and drops are measured).
         session: an existing session to drive (the window may already hold it).
         window: an optional object with ``async run(stop_event)`` stepped alongside.
+        save: write the take's files at the end (``write_take_files``); the CLI passes
+            False and writes them with its exports, all or none, on its own thread.
 
     Returns:
         The finished session (its ``take`` holds the footprints).
@@ -463,7 +502,7 @@ async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device:
         raise
     finally:
         session.finish()
-        if not input_error and (config.output is not None or config.footprints is not None):
+        if save and not input_error and (config.output is not None or config.footprints is not None):
             write_take_files(session)
         stop.set()
         if window_task is not None:
@@ -562,19 +601,26 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Awaitabl
 
 
 def run_take_beside_window(source: Any, spec: TabletSpec, config: TakeConfig, *, session: TakeSession,
-                           make_window: Callable[[TakeSession], Any], **kwargs: Any) -> TakeSession:
+                           make_window: Callable[[TakeSession], Any], save: bool = True,
+                           **kwargs: Any) -> TakeSession:
     """``run_take`` on an engine thread with the window on this thread (``run_beside_window``)."""
 
     async def engine(announce: Callable[[TakeSession], None]) -> TakeSession:
         announce(session)
-        return await run_take(source, spec, config, session=session)
+        return await run_take(source, spec, config, session=session, save=save)
 
     return run_beside_window(engine, make_window, **kwargs)
 
 
 def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,
-                    scale: float = 25.0, fps: float = 30.0) -> Take:
-    """Segment a capture file flat out, with no window and no outputs; returns its take."""
+                    scale: float = 25.0, fps: float = 30.0,
+                    on_truncated: Callable[[int], None] | None = None) -> Take:
+    """Segment a capture file flat out, with no window and no outputs; returns its take.
+
+    A last line cut off without its newline (a take that ended mid-write, e.g. on a
+    full disk) is dropped and the rest is segmented; ``on_truncated(reports)`` is then
+    told how many reports were recovered.
+    """
     from .capture import read_header, read_pause_spans
     from .sources import CaptureReplaySource
     from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
@@ -582,6 +628,10 @@ def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None
     header = read_header(path)
     spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
     cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams(), paused=read_pause_spans(path))
-    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, cfg))
+    source = CaptureReplaySource(path, speed="max")
+    source.capture.allow_truncated_tail = True
+    session = asyncio.run(run_take(source, spec, cfg))
+    if source.capture.truncated_tail and on_truncated is not None:
+        on_truncated(source.reports)
     session.take.source = {"capture": os.fspath(path)}
     return session.take

@@ -21,7 +21,8 @@ def test_demo_writes_every_output_and_finds_the_intended_footprints(tmp_path, ca
     assert main(["demo", "--no-window", "-o", str(out)]) == 0
     err = capsys.readouterr().err
     assert "16 footprints (8 left, 8 right)" in err
-    for suffix in (".footprints.json", ".hid", ".glb", ".keyframes.json", ".ms", ".stp"):
+    assert not (tmp_path / "demo.stp").exists()  # the unverified STP only with --stp
+    for suffix in (".footprints.json", ".hid", ".glb", ".keyframes.json", ".ms"):
         assert (tmp_path / f"demo{suffix}").stat().st_size > 0, suffix
     take = load_take(tmp_path / "demo.footprints.json")
     truth = _truth()["footprints"]

@@ -78,10 +78,12 @@ def test_nothing_is_written_without_samples(recorded, tmp_path):
 
 def test_export_full_frame_beside_the_take(recorded, capsys):
     d, session = recorded
-    assert main(["export", str(d / "walk.footprints.json"), "--full-frame"]) == 0
+    # The take's replay wrote walk.ms: replacing it needs --force.
+    assert main(["export", str(d / "walk.footprints.json"), "--full-frame", "--force"]) == 0
     err = capsys.readouterr().err
     assert "every frame at 60 fps" in err
-    for name in ("walk.fullframe.glb", "walk.fullframe.keyframes.json", "walk.ms", "walk.stp"):
+    assert not (d / "walk.stp").exists()
+    for name in ("walk.fullframe.glb", "walk.fullframe.keyframes.json", "walk.ms"):
         assert (d / name).is_file(), name
     (report,) = validate(d / "walk.fullframe.glb")
     assert_clean(report)
@@ -142,7 +144,8 @@ def test_export_full_frame_errors_name_the_problem(recorded, tmp_path, capsys):
     assert main(["export", str(tmp_path / "orphan.samples.npz")]) != 0
     assert "its take" in capsys.readouterr().err
     (tmp_path / "bad.samples.npz").write_bytes(b"garbage")
-    assert main(["export", str(d / "walk.footprints.json"), "--samples", str(tmp_path / "bad.samples.npz")]) != 0
+    assert main(["export", str(d / "walk.footprints.json"), "--samples", str(tmp_path / "bad.samples.npz"),
+                 "--force"]) != 0
     assert "not a readable .npz" in capsys.readouterr().err
     assert main(["export", str(d / "walk.footprints.json"), "--calibration", "x.json"]) != 0
     assert "--calibration needs --full-frame" in capsys.readouterr().err

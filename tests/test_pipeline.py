@@ -105,13 +105,19 @@ def test_corrupt_capture_exits_2_naming_the_line_and_writes_nothing(capture, tmp
     assert not list(tmp_path.glob("out*"))
 
 
-def test_truncated_capture_exits_2(capture, tmp_path, capsys):
+def test_a_capture_cut_mid_line_replays_up_to_its_last_whole_line(capture, tmp_path, capsys):
     data = capture.read_bytes()
     cut = tmp_path / "cut.hid"
-    cut.write_bytes(data[: len(data) // 2 - 7])  # ends mid-line
-    assert main(["replay", str(cut), "-o", str(tmp_path / "out"), "--no-window"]) == 2
-    assert "cut.hid:" in capsys.readouterr().err
-    assert not list(tmp_path.glob("out*"))
+    cut.write_bytes(data[: len(data) // 2 - 7])  # ends mid-line: a take that stopped mid-write
+    whole = data[: len(data) // 2 - 7].rsplit(b"\n", 1)[0] + b"\n"
+    assert main(["replay", str(cut), "-o", str(tmp_path / "out"), "--no-window"]) == 0
+    err = capsys.readouterr().err
+    n_whole = whole.count(b"\nE:")
+    assert f"recovered the {n_whole} whole reports" in err
+    assert (tmp_path / "out.hid").read_bytes() == whole  # the take's capture: exactly what was replayed
+    assert cut.read_bytes() == data[: len(data) // 2 - 7]
+    assert main(["export", str(cut), "--keyframes", str(tmp_path / "k.json")]) == 0
+    assert "recovered" in capsys.readouterr().err
 
 
 def test_garbage_reports_are_counted_and_the_walk_still_segments(walk, tmp_path):

@@ -10,6 +10,7 @@ import argparse
 import sys
 
 from ..blender_addon.bundle import build_zip
+from ..fileio import OutputPlan
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,11 +22,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="ZIP",
         help="the zip to write (default: penwalk_blender.zip)",
     )
+    parser.add_argument("--force", action="store_true", help="replace the zip if it exists")
 
 
 def run(args: argparse.Namespace) -> int:
     """Write the zip and say where it went."""
-    names = build_zip(args.output)
+    plan = OutputPlan(force=args.force)
+    plan.add(args.output, "-o")  # an existing zip only with --force; never a folder or a special file
+    with plan:
+        names = build_zip(args.output)
     print(
         f"penwalk: wrote {args.output} ({len(names)} files); in Blender: Edit > Preferences > "
         "Add-ons > Install from Disk, then enable 'penwalk'",

@@ -9,10 +9,17 @@
 A *.json input is read as a footprints JSON; anything else is a capture
 (hid-recorder text, PROTOCOL.md section 8) segmented with default parameters at
 --scale.  Without any output option every default export is written beside
-the input: TAKE.glb, TAKE.keyframes.json, TAKE.ms and TAKE.stp.  The STP grammar
-is UNVERIFIED against files saved by 3ds Max (see penwalk.export.stp); the
-MAXScript path builds the footsteps through documented calls and can save a
-native .stp from inside 3ds Max.  All files are written atomically.
+the input: TAKE.glb, TAKE.keyframes.json and TAKE.ms (TAKE.stp only when asked
+for with --stp F).  The STP grammar is UNVERIFIED against files saved by 3ds Max
+(see penwalk.export.stp); the MAXScript is the route into 3ds Max: it builds the
+footsteps through documented calls and can save a native .stp from inside 3ds Max.
+A capture whose last line was cut off (a take that ended mid-write) is read up to it.
+
+Outputs: every option and output is checked before anything is written; an output
+that exists is refused (exit 2) unless --force, and one that is an input always is.
+The files are staged and renamed together: all of them are written, or none (a
+failed or interrupted export leaves every file as it was; Ctrl-C exits 130,
+SIGTERM 143, SIGHUP 129).
 
 Full-frame (SPEC section 6, penwalk.fullframe): ``--full-frame`` reads the take's
 sample table (``TAKE.samples.npz`` beside the footprints JSON, or ``--samples F``;
@@ -21,7 +28,7 @@ in full-frame mode) and the glTF, keyframes JSON and plot then hold one key per 
 at ``--fps`` (default 60) -- the pens' recorded motion, heights from the distance
 field through ``--calibration F`` (default: the simulator's documented model).
 MAXScript and STP stay footstep exports of the footprints.  Default outputs:
-TAKE.fullframe.glb, TAKE.fullframe.keyframes.json, TAKE.ms and TAKE.stp.
+TAKE.fullframe.glb, TAKE.fullframe.keyframes.json and TAKE.ms.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from typing import Any, Final
 
 from ..errors import ParameterError, TakeFormatError
 from ..export.keyframes import Animation, KeyframeParams, synthesize
+from ..fileio import OutputPlan
 from ..footprints import Take, load_take
 from ..fullframe import DEFAULT_FPS, FULLFRAME_SUFFIXES
 from ..fullframe_samples import take_stem
@@ -44,14 +52,15 @@ DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
 LONG_TAKE_FOOTPRINTS: Final = 500
 
-# Default exports beside a take stem: (suffix, what).
-DEFAULT_EXPORTS: Final = ((".glb", "gltf"), (".keyframes.json", "keyframes"), (".ms", "maxscript"), (".stp", "stp"))
+# Default exports beside a take stem: (suffix, what).  The STP (grammar unverified) only on request.
+DEFAULT_EXPORTS: Final = ((".glb", "gltf"), (".keyframes.json", "keyframes"), (".ms", "maxscript"))
+STP_EXPORT: Final = (".stp", "stp")
 FULLFRAME_EXPORTS: Final = (
     (FULLFRAME_SUFFIXES[0], "gltf"),  # the names write_fullframe_exports gives after a take
     (FULLFRAME_SUFFIXES[1], "keyframes"),
     (".ms", "maxscript"),
-    (".stp", "stp"),
 )
+OUTPUT_KINDS: Final = ("gltf", "keyframes", "maxscript", "stp", "plot")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -110,6 +119,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--samples", metavar="F", help="with --full-frame: the sample table (default TAKE.samples.npz)")
     p.add_argument("--calibration", metavar="F", help="with --full-frame: height calibration JSON (docs/fullframe.md)")
+    p.add_argument("--force", action="store_true", help="replace outputs that exist (never the inputs)")
     p.add_argument(
         "--progress",
         choices=("auto", "on", "off"),
@@ -144,8 +154,18 @@ def keyframe_params(args: argparse.Namespace, fps: float) -> KeyframeParams:
     )
 
 
+def _say_recovered(path: str) -> Callable[[int], None]:
+    def say(reports: int) -> None:
+        print(f"penwalk: {path}: the last line was cut off (the take ended mid-write); "
+              f"recovered the {reports} whole reports before it", file=sys.stderr)
+
+    return say
+
+
 def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take:
     """The take of a footprints JSON, or of a capture segmented by ``penwalk.pipeline``.
+
+    A capture whose last line was cut off is segmented up to it (said on stderr).
 
     Raises:
         ParameterError: the file does not exist, or the scale is not positive.
@@ -159,7 +179,8 @@ def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take
     _check(math.isfinite(scale) and scale > 0, f"--scale must be positive, not {scale}")
     from ..pipeline import segment_capture
 
-    return segment_capture(path, None, scale=scale, fps=fps if fps is not None else 30.0)
+    return segment_capture(path, None, scale=scale, fps=fps if fps is not None else 30.0,
+                           on_truncated=_say_recovered(path))
 
 
 def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
@@ -306,8 +327,9 @@ def write_default_exports(
     fps: float | None = None,
     params: KeyframeParams | None = None,
     units: str = DEFAULT_UNITS,
+    stp: bool = False,
 ) -> list[Path]:
-    """Every default export beside a take stem (``walk`` -> walk.glb, .keyframes.json, .ms, .stp).
+    """Every default export beside a take stem (``walk`` -> walk.glb, .keyframes.json, .ms; .stp if ``stp``).
 
     Used after ``record``/``replay``/``demo``: the take itself is already saved, so an
     export that cannot be made (no footprints, a frame rate 3ds Max cannot use, a
@@ -323,7 +345,7 @@ def write_default_exports(
         return []
     stem = Path(stem)
     written: list[Path] = []
-    for suffix, kind in DEFAULT_EXPORTS:
+    for suffix, kind in (*DEFAULT_EXPORTS, *((STP_EXPORT,) if stp else ())):
         path = stem.with_name(stem.name + suffix)
         try:
             written += export_take(take, {kind: str(path)}, params, units=units, where=str(stem))
@@ -367,11 +389,41 @@ def _full_frame_input(args: argparse.Namespace) -> tuple[Take, Any, str]:
     return take, table, samples_path.name
 
 
+def plan_outputs(args: argparse.Namespace, full_frame: bool) -> tuple[dict[str, str], OutputPlan]:
+    """The requested (or default) outputs, each checked against the rules of ``penwalk.fileio``.
+
+    Raises:
+        ParameterError: an option that needs another is alone.
+        OutputError: an output is empty, exists (without --force), is an input, or cannot be written.
+    """
+    from ..fullframe_samples import samples_path_for
+
+    outputs = {kind: getattr(args, kind) for kind in OUTPUT_KINDS if getattr(args, kind) is not None}
+    if args.gltf_bin and "gltf" not in outputs:
+        raise ParameterError("--gltf-bin needs --gltf F.gltf")
+    stem = take_stem(args.take)
+    inputs = [args.take, args.samples, args.calibration, samples_path_for(args.take),
+              stem.with_name(stem.name + ".footprints.json") if args.take.lower().endswith(".samples.npz") else None]
+    plan = OutputPlan(inputs=[p for p in inputs if p], force=args.force)
+    if outputs:
+        for kind, path in outputs.items():
+            plan.add(path, f"--{kind}")
+    else:
+        defaults = FULLFRAME_EXPORTS if full_frame else DEFAULT_EXPORTS
+        outputs = {kind: str(stem.with_name(stem.name + suffix)) for suffix, kind in defaults}
+        for path in outputs.values():
+            plan.add(path, "export")
+    if args.gltf_bin and Path(outputs["gltf"]).suffix.lower() == ".gltf":
+        plan.add(Path(outputs["gltf"]).with_suffix(".bin"), "--gltf-bin")
+    return outputs, plan
+
+
 def run(args: argparse.Namespace) -> int:
-    """Load the take, validate the options, write the exports; report them on stderr."""
+    """Check the outputs, load the take, validate the options, write the exports (all or none)."""
     full_frame = bool(args.full_frame or args.samples or args.take.lower().endswith(".samples.npz"))
     if args.calibration and not full_frame:
         raise ParameterError("--calibration needs --full-frame")
+    outputs, plan = plan_outputs(args, full_frame)
     animation = None
     extra_source: dict[str, Any] = {}
     if full_frame:
@@ -393,30 +445,25 @@ def run(args: argparse.Namespace) -> int:
         def animation() -> Animation:
             return synthesize_fullframe(table, take, ff)
 
-    outputs = {k: getattr(args, k) for k in ("gltf", "keyframes", "maxscript", "stp", "plot") if getattr(args, k)}
-    if args.gltf_bin and "gltf" not in outputs:
-        raise ParameterError("--gltf-bin needs --gltf F.gltf")
-    if not outputs:
-        stem = take_stem(args.take)
-        defaults = FULLFRAME_EXPORTS if full_frame else DEFAULT_EXPORTS
-        outputs = {kind: str(stem.with_name(stem.name + suffix)) for suffix, kind in defaults}
     if args.progress == "auto":
         progress = sys.stderr.isatty() and len(take.footprints) >= LONG_TAKE_FOOTPRINTS
     else:
         progress = args.progress == "on"
-    written = export_take(
-        take,
-        outputs,
-        params,
-        units=args.units,
-        gltf_bin=args.gltf_bin,
-        progress=progress,
-        where=args.take,
-        animation=animation,
-        source=extra_source,
-    )
+    # Staged: an error or an interrupt anywhere in here leaves every file as it was.
+    with plan:
+        export_take(
+            take,
+            outputs,
+            params,
+            units=args.units,
+            gltf_bin=args.gltf_bin,
+            progress=progress,
+            where=args.take,
+            animation=animation,
+            source=extra_source,
+        )
     what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
     print(f"penwalk: exported {what} from {args.take}", file=sys.stderr)
-    for path in written:
+    for path in plan.written:
         print(f"  wrote {path}", file=sys.stderr)
     return 0

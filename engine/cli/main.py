@@ -8,20 +8,29 @@ Each verb is a module ``penwalk.cli.<name>`` with ``add_arguments(parser)`` and
 ``run(args) -> int`` (its docstring's first line is the verb's help).  Verbs are
 imported lazily so ``penwalk decode`` never loads pyglet.  Data goes to stdout or
 files, messages to stderr.  A ``PenwalkError`` becomes one line ``penwalk: error:
-<reason>`` plus a ``hint:`` line and the error's exit status; Ctrl-C exits 0 after
-the verb has finished its files.
+<reason>`` plus a ``hint:`` line and the error's exit status; so does a failed write
+to stdout (closed, ``/dev/full``, a full disk): exit 2, never a traceback.
+
+Signals (``penwalk.cli._signals``): a take (``record``, ``replay``, ``demo``) ended by
+Ctrl-C, SIGTERM or SIGHUP writes its files and exits 0 (Ctrl-C) or 128 + the signal's
+number (143, 129).  Any other verb interrupted by one writes no file (its outputs are
+staged) and exits 130, 143 or 129.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import importlib
 import importlib.util
+import os
 import sys
 from collections.abc import Sequence
 
 from .. import __version__
-from ..errors import PenwalkError
+from ..errors import OutputError, PenwalkError
+from ._signals import Interrupted, exit_status, signals_interrupt
 
 # Verb name -> module under penwalk.cli, in the order `penwalk --help` lists them.
 VERBS = {
@@ -60,28 +69,99 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _ClosedStream:
+    """Stands for a standard stream that was closed when penwalk started: writing to it fails."""
+
+    closed = False
+
+    def write(self, text: str) -> int:
+        raise OSError(errno.EBADF, "the stream was closed when penwalk started")
+
+    def flush(self) -> None:
+        """Nothing is buffered."""
+
+    def isatty(self) -> bool:
+        return False
+
+    def fileno(self) -> int:
+        raise OSError(errno.EBADF, "the stream was closed when penwalk started")
+
+
+def _guard_standard_streams() -> None:
+    """A closed fd 0/1/2 gets /dev/null, so no file penwalk opens lands on it.
+
+    Otherwise a tablet or a take opened as fd 1 would receive whatever is printed.  A
+    closed stdout then still fails (``_ClosedStream``): data is never dropped silently;
+    a closed stderr takes the messages to /dev/null.
+    """
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            null = os.open(os.devnull, os.O_RDWR)
+            if null != fd:
+                os.dup2(null, fd)
+                os.close(null)
+            if fd == 1:
+                sys.stdout = _ClosedStream()  # type: ignore[assignment]
+            elif fd == 2:
+                sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - the process's stderr from now on
+    if sys.stdout is None:
+        sys.stdout = _ClosedStream()  # type: ignore[assignment]
+    if sys.stderr is None:
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115
+
+
+def _stdout_error(exc: OSError) -> OutputError:
+    """The error for a failed write to stdout; later writes at exit go to /dev/null."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())  # the interpreter's final flush must not fail again
+        os.close(null)
+    return OutputError(f"cannot write to stdout: {exc.strerror or exc}",
+                       hint="write to a file or a pipe that can take it (`> out.txt`)")
+
+
+def _report(exc: PenwalkError) -> int:
+    print(f"penwalk: error: {exc}", file=sys.stderr)
+    if exc.hint:
+        print(f"hint: {exc.hint}", file=sys.stderr)
+    return exc.exit_status
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``penwalk`` command line; returns the exit status."""
+    _guard_standard_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return 2
     try:
-        return int(args._run(args) or 0)
+        with signals_interrupt():
+            status = int(args._run(args) or 0)
+            sys.stdout.flush()  # a full stdout must fail here, not in the interpreter's exit
+        return status
     except PenwalkError as exc:
-        print(f"penwalk: error: {exc}", file=sys.stderr)
-        if exc.hint:
-            print(f"hint: {exc.hint}", file=sys.stderr)
-        return exc.exit_status
-    except KeyboardInterrupt:
-        # Verbs finish their files in `finally` blocks; an interrupt is a normal stop.
-        print("penwalk: interrupted; files written", file=sys.stderr)
-        return 0
+        return _report(exc)
+    except KeyboardInterrupt as exc:
+        # Take verbs end their take and write it themselves; anything else that is interrupted
+        # has written no file (outputs are staged, penwalk.fileio).
+        signum = exc.signum if isinstance(exc, Interrupted) else 2
+        print("penwalk: interrupted; no files written", file=sys.stderr)
+        return exit_status(signum)
     except BrokenPipeError:
         # `penwalk decode | head`: the reader went away; not an error.
         sys.stderr.close()
         return 0
+    except OSError as exc:
+        if exc.filename is None and exc.errno in _STDOUT_ERRNOS:
+            return _report(_stdout_error(exc))
+        raise
+
+
+# A write to stdout fails with these (closed, /dev/full, a full disk, a quota, a hung-up terminal).
+_STDOUT_ERRNOS = {errno.EBADF, errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO}
 
 
 if __name__ == "__main__":

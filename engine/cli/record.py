@@ -4,8 +4,16 @@ Opens the Wacom Intuos/Intuos2 (``-d NODE``, or the only one connected), switche
 Wacom mode, and runs the native reader thread on its hidraw node: the window shows the
 pens and footprints live; TAKE.hid receives every report as it arrives (flushed at
 least once a second, so a crash loses at most a second); TAKE.footprints.json and the
-exports are written when the take ends: Esc or Ctrl-C, --duration, or an unplug (the
-take so far is saved and you are told).
+exports (TAKE.glb, TAKE.keyframes.json, TAKE.ms; TAKE.stp with --stp) are written when
+the take ends: Esc or Ctrl-C, --duration, SIGTERM or SIGHUP, or an unplug (the take so
+far is saved and you are told).
+
+A take that exists is never overwritten: record refuses (exit 2, before the tablet is
+opened) unless --force, which records into a new file beside the old take and replaces
+the whole take when it ends.  Exit status: 0; 1 after an unplug; 2 when a file could
+not be written; 143 after SIGTERM, 129 after SIGHUP (the files are written first).
+A full disk does not end the take: the capture keeps what fitted (replay and export
+read it), the footprints stay in memory and are written when the take ends, if they fit.
 """
 
 from __future__ import annotations
@@ -19,11 +27,16 @@ import threading
 from typing import Any
 
 from ..capture import CaptureWriter, pause_comment
-from ..errors import ParameterError
+from ..errors import OutputError, ParameterError
+from ..fileio import GuardedWriter, OutputPlan, output_error
+from ..footprints import save_take
 from ..hidraw_info import device_header_for
 from ..sources import FdSource, HidapiSource
-from ._run import run_take_command
+from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, config_from_args
+
+# The system call the capture is written with (tests swap in one that fills the disk).
+capture_write = os.write
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,6 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fast-rate", action="store_true",
                    help="also send OpenTabletDriver's 04 00 init (UNVERIFIED: may trade dual track for rate)")
     add_take_arguments(p)
+    add_output_arguments(p)
 
 
 def _is_hidraw(fd: int) -> bool:
@@ -60,6 +74,13 @@ def device_service(tablet: Any) -> Any:
     return service
 
 
+def _count_reports(path: str) -> int:
+    """``E:`` lines in a capture file (what a full disk let it keep)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    return data.count(b"\nE:") + data.startswith(b"E:")
+
+
 def run(args: argparse.Namespace) -> int:
     """Record until the user stops, the duration ends or the tablet goes away."""
     from .. import device
@@ -67,43 +88,88 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise ParameterError(f"--duration must be positive seconds, not {args.duration}")
     config = config_from_args(args)
+    plan = plan_take_outputs(config, args, inputs=[args.floorplan])  # before the tablet is even opened
+    hid_path = config.path(".hid")
+    assert hid_path is not None  # -o is required
     tablet = device.open_tablet(args.device, fast_rate=args.fast_rate)
+    sessions: list[Any] = []
     try:
         native_path = not args.hidapi and sys.platform.startswith("linux")
         fd = tablet.fileno() if native_path else None
         hidraw = fd is not None and _is_hidraw(fd)
         header = device_header_for(fd if hidraw else None, tablet.spec)
-        hid_path = config.path(".hid")
-        assert hid_path is not None  # -o is required
-        hid_path.parent.mkdir(parents=True, exist_ok=True)
-        # Not atomic on purpose: the capture grows as the take goes, so a crash keeps it.
-        with CaptureWriter(hid_path, header.descriptor, header.name, header.bus, header.vendor_id,
-                           header.product_id, header.phys) as writer:
-            writer.comment("penwalk record " + json.dumps(tablet.describe(), sort_keys=True))
-            source: Any
-            if fd is not None:
-                source = FdSource(fd, hidraw=hidraw, capture=writer, service=device_service(tablet))
-            else:
-                source = HidapiSource(tablet, capture=writer)
-            timer = None
-            if args.duration is not None:
-                # Ends the take as a normal stop: the reader stops, the consumer drains and finishes.
-                timer = threading.Timer(args.duration, source.request_stop)
-                timer.daemon = True
-                timer.start()
-            print(f"penwalk: recording from {tablet.spec.model} on {tablet.node} into {hid_path} "
-                  "(Esc or Ctrl-C to stop)", file=sys.stderr)
-            try:
-                def mark_pauses(session: Any) -> None:
-                    # Space pauses/resumes: mark it in the capture so a replay reproduces the take.
-                    session.on_pause_change = lambda paused, t: writer.comment(pause_comment(paused, t))
+        # Not staged on purpose: the capture grows as the take goes, so a crash keeps it.
+        out_fd, capture_file = plan.create_in_place(hid_path)
 
-                session = run_take_command(source, tablet.spec, config, args,
-                                           device=f"{tablet.spec.model} {tablet.node}", live=True,
-                                           configure=mark_pauses)
-            finally:
-                if timer is not None:
-                    timer.cancel()
+        def disk_full(exc: OSError) -> None:
+            print(f"penwalk: cannot write {capture_file} ({exc.strerror}): the capture stops here; the take "
+                  "goes on in memory and its footprints are written when it ends", file=sys.stderr, flush=True)
+
+        sink = GuardedWriter(out_fd, str(capture_file), write=capture_write, on_error=disk_full)
+        try:
+            writer = CaptureWriter(sink, header.descriptor, header.name, header.bus, header.vendor_id,
+                                   header.product_id, header.phys)
+            writer.comment("penwalk record " + json.dumps(tablet.describe(), sort_keys=True))
+        except BaseException:
+            sink.close()
+            raise
+        source: Any
+        if fd is not None:
+            source = FdSource(fd, hidraw=hidraw, capture=writer, service=device_service(tablet))
+        else:
+            source = HidapiSource(tablet, capture=writer)
+        timer = None
+        if args.duration is not None:
+            # Ends the take as a normal stop: the reader stops, the consumer drains and finishes.
+            timer = threading.Timer(args.duration, source.request_stop)
+            timer.daemon = True
+            timer.start()
+        replacing = "" if capture_file == hid_path else f" (replaces {hid_path} and its take when it ends)"
+        print(f"penwalk: recording from {tablet.spec.model} on {tablet.node} into {capture_file}{replacing} "
+              "(Esc or Ctrl-C to stop)", file=sys.stderr)
+
+        def configure(session: Any) -> None:
+            sessions.append(session)
+            # Space pauses/resumes: mark it in the capture so a replay reproduces the take.
+            session.on_pause_change = lambda paused, t: writer.comment(pause_comment(paused, t))
+
+        def end_capture(session: Any) -> None:
+            if timer is not None:
+                timer.cancel()
+            writer.close()
+            sink.close()
+
+        try:
+            session, status = run_take_command(source, tablet.spec, config, args,
+                                               device=f"{tablet.spec.model} {tablet.node}", live=True,
+                                               plan=plan, configure=configure, on_take_end=end_capture)
+        except OutputError as exc:
+            if sink.error is None or not sessions:
+                raise
+            raise _disk_full_error(sink, hid_path, sessions[0], config, str(exc)) from exc
+        if sink.error is not None:
+            raise _disk_full_error(sink, hid_path, session, config, None)
     finally:
         tablet.close()
-    return 1 if session.lost else 0
+    return status or (1 if session.lost else 0)
+
+
+def _disk_full_error(sink: GuardedWriter, hid_path: Any, session: Any, config: Any,
+                     outputs_failed: str | None) -> OutputError:
+    """Say what a take that hit a full disk kept; write its footprints alone if the take's files failed."""
+    kept = _count_reports(sink.name)
+    where = sink.name if str(sink.name) == str(hid_path) else f"{sink.name} (not renamed to {hid_path})"
+    n = len(session.take.footprints)
+    if outputs_failed is None:
+        saved = f"the take's other files hold all {n} footprints"
+    else:
+        fp_path = config.footprints_path
+        try:
+            with OutputPlan(force=True) as alone:
+                save_take(session.take, fp_path)
+            saved = f"{alone.written[0]} holds all {n} footprints (the exports did not fit: {outputs_failed})"
+        except OutputError as again:
+            saved = f"the footprints could not be written either ({again}): they are lost"
+    error = output_error(sink.error, sink.name)
+    return OutputError(f"{error}: the capture {where} holds only its first {kept} reports; {saved}",
+                       hint=f"free space, then `penwalk replay {sink.name}` recovers the footprints it holds")

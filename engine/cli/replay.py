@@ -2,7 +2,15 @@
 
 Reads a hid-recorder capture (PROTOCOL.md section 8) at recorded speed, a factor or as
 fast as possible, through the same ring, consumer and segmenter as a live tablet, and
-writes TAKE.hid (a copy of the input), TAKE.footprints.json and the exports.
+writes TAKE.hid (a copy of what was replayed), TAKE.footprints.json and the exports
+(TAKE.glb, TAKE.keyframes.json, TAKE.ms; TAKE.stp with --stp).
+
+A take that exists is never overwritten: the replay refuses (exit 2) unless --force,
+which replaces the whole take; no output may be the input.  Every file is written
+at the end, all or none.  Ctrl-C, SIGTERM or SIGHUP end the replay early and write the
+take so far: TAKE.hid then holds exactly the reports that were replayed.  Exit
+status 0, or 128 + the signal's number for SIGTERM (143) and SIGHUP (129).  A capture
+whose last line was cut off (a take that ended mid-write) is replayed up to it.
 """
 
 from __future__ import annotations
@@ -13,7 +21,7 @@ import sys
 from ..capture import read_header, read_pause_spans
 from ..sources import CaptureReplaySource, parse_speed
 from ..tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
-from ._run import run_take_command
+from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, config_from_args, display_available
 
 
@@ -23,6 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", default=None, metavar="realtime|max|FACTOR",
                    help="replay pace (default: realtime with a window, max without)")
     add_take_arguments(p)
+    add_output_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,8 +42,18 @@ def run(args: argparse.Namespace) -> int:
     speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
     # Spans the recorder marked as paused (space): replaying honours them, so the take comes out the same.
     config = config_from_args(args, capture_copy_from=args.capture, paused=read_pause_spans(args.capture))
+    plan = plan_take_outputs(config, args, inputs=[args.capture, args.floorplan])
     source = CaptureReplaySource(args.capture, speed=speed)
+    source.capture.allow_truncated_tail = True  # a take cut off mid-write replays up to its last whole line
     pace = "as fast as possible" if speed == 0 else ("at recorded speed" if speed == 1 else f"at {speed:g}x")
     print(f"penwalk: replaying {args.capture} {pace} (Ctrl-C stops and saves)", file=sys.stderr, flush=True)
-    run_take_command(source, spec, config, args, device=f"replay of {args.capture}")
-    return 0
+    _, status = run_take_command(source, spec, config, args, device=f"replay of {args.capture}", plan=plan,
+                                 on_take_end=lambda session: report_truncation(source, args.capture))
+    return status
+
+
+def report_truncation(source: CaptureReplaySource, name: str) -> None:
+    """Say so when the capture's last line was cut off and dropped."""
+    if source.capture.truncated_tail:
+        print(f"penwalk: {name}: the last line was cut off (the take ended mid-write); "
+              f"recovered the {source.reports} whole reports before it", file=sys.stderr)
