@@ -162,12 +162,14 @@ class OutputPlan:
                               hint="choose another folder") from None
         except OSError as exc:
             raise output_error(exc, target) from None
-        with contextlib.suppress(OSError):
-            followed = os.stat(target)
-            for name, st_in in self._inputs:
-                if _is_same_file(followed, st_in):
-                    raise OutputError(f"{option} {target} would overwrite the input {name}",
-                                      hint="write the output under another name")
+        try:
+            followed: os.stat_result | None = os.stat(target)
+        except OSError:  # a dangling symlink: refused below
+            followed = None
+        for name, st_in in self._inputs:
+            if followed is not None and _is_same_file(followed, st_in):
+                raise OutputError(f"{option} {target} would overwrite the input {name}",
+                                  hint="write the output under another name")
         if stat.S_ISDIR(st.st_mode):
             raise OutputError(f"{option} {target} is a directory", hint=f"give {option} a file name inside it")
         if not stat.S_ISREG(st.st_mode):
@@ -437,18 +439,17 @@ class GuardedWriter:
 
     def flush(self) -> None:
         """Write the buffer out; on the first error keep it in ``error`` and stop."""
-        view = memoryview(self._buffer)
+        data = bytes(self._buffer)  # a copy: an error's traceback may keep views of it alive
+        del self._buffer[:]
         done = 0
         try:
-            while done < len(view) and self.error is None:
-                done += self._write(self._fd, view[done:])
+            while done < len(data) and self.error is None:
+                done += self._write(self._fd, memoryview(data)[done:])
         except OSError as exc:
             self.error = exc
-            self.bytes_dropped += len(view) - done
+            self.bytes_dropped += len(data) - done
         finally:
-            view.release()
             self.bytes_written += done
-            del self._buffer[:]
         if self.error is not None and self._on_error is not None:
             on_error, self._on_error = self._on_error, None
             on_error(self.error)

@@ -102,3 +102,130 @@ def test_record_rejects_bad_options(fake_tablet, tmp_path, capsys):
     assert main(["record", "-o", str(tmp_path / "t"), "--no-window", "--press-on", "0.01",
                  "--press-off", "0.5"]) == 2
     assert "--press-off" in capsys.readouterr().err
+
+
+# -- take safety: never overwritten, signals, a full disk (issue: nothing a user made is destroyed) --
+
+
+def test_record_refuses_an_existing_take_before_opening_the_tablet(fake_tablet, tmp_path, capsys):
+    old = {"t.hid": b"E: old capture\n", "t.footprints.json": b"{}", "t.glb": b"glTF"}
+    for name, data in old.items():
+        (tmp_path / name).write_bytes(data)
+    assert main(["record", "-o", str(tmp_path / "t"), "--no-window", "--duration", "0.2"]) == 2
+    err = capsys.readouterr().err
+    assert "penwalk: error:" in err and "already exists" in err and "--force" in err and "Traceback" not in err
+    assert fake_tablet.set_features == []  # refused before the tablet was touched
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == old
+
+
+def test_record_force_replaces_the_whole_take_when_it_ends(fake_tablet, tmp_path, capsys):
+    walk = simulate_walk(path="straight", steps=2, seed=3, pause=False)
+    old = {"t.hid": b"E: old capture\n", "t.stp": b"old stp", "t.keyframes.json": b"{}"}
+    for name, data in old.items():
+        (tmp_path / name).write_bytes(data)
+    done = threading.Event()
+    _player(fake_tablet, walk.events, done)
+    assert main(["record", "-o", str(tmp_path / "t"), "--no-window", "--force"]) == 1  # ends by unplug
+    err = capsys.readouterr().err
+    assert "replaces" in err and "removed" in err
+    hid = (tmp_path / "t.hid").read_bytes()
+    assert hid.count(b"\nE: ") == len(walk.events)
+    assert not (tmp_path / "t.stp").exists()  # the old take's STP does not stay beside the new take
+    assert (tmp_path / "t.keyframes.json").read_bytes() != b"{}"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize("signum, status", [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_a_signal_ends_the_take_like_ctrl_c(fake_tablet, tmp_path, capsys, signum, status):
+    import os
+    import signal
+
+    from polling import wait_until
+
+    walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
+    half = len(walk.events) // 2
+    done = threading.Event()
+    _player(fake_tablet, walk.events[:half], done, unplug=False)
+
+    def terminate():
+        wait_until(done.is_set, "the player to play half the walk", timeout_s=30)
+        wait_until(lambda: fake_tablet._sockets, "the recorder to read")
+        os.kill(os.getpid(), getattr(signal, signum))
+
+    killer = threading.Thread(target=terminate, daemon=True)
+    killer.start()
+    # --duration only keeps a lost signal from hanging the suite: the signal ends the take.
+    assert main(["record", "-o", str(tmp_path / "t"), "--no-window", "--duration", "60"]) == status
+    killer.join()
+    err = capsys.readouterr().err
+    assert f"interrupted ({signum})" in err and "Traceback" not in err
+    take = load_take(tmp_path / "t.footprints.json")
+    assert take.footprints
+    assert main(["replay", str(tmp_path / "t.hid"), "-o", str(tmp_path / "again"), "--no-window"]) == 0
+    again = load_take(tmp_path / "again.footprints.json")
+    assert [f.to_json() for f in again.footprints] == [f.to_json() for f in take.footprints]
+
+
+def test_a_full_disk_keeps_the_take_in_memory_and_the_capture_replays(fake_tablet, tmp_path, capsys,
+                                                                       monkeypatch):
+    import errno
+    import os
+
+    from penwalk.cli import record
+
+    room = [6000]  # bytes the disk has left for the capture: the header and the first reports
+
+    def small_disk(fd, data):
+        if room[0] <= 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        n = os.write(fd, bytes(data[: room[0]]))
+        room[0] -= n
+        return n
+
+    monkeypatch.setattr(record, "capture_write", small_disk)
+    walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
+    done = threading.Event()
+    _player(fake_tablet, walk.events, done)
+    assert main(["record", "-o", str(tmp_path / "t"), "--no-window"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert "the capture stops here; the take goes on in memory" in err
+    assert "penwalk: error: cannot write" in err and "No space left on device" in err
+    assert "holds only its first" in err and "hint:" in err
+    hid = (tmp_path / "t.hid").read_bytes()
+    assert len(hid) == 6000 and not hid.endswith(b"\n")  # what fitted, its last line cut
+    take = load_take(tmp_path / "t.footprints.json")  # every footprint, from memory
+    assert [f.foot for f in take.footprints] == [f["foot"] for f in walk.truth["footprints"]]
+    kept = hid[: hid.rfind(b"\n") + 1].count(b"\nE: ")  # whole lines
+    assert f"holds only its first {kept} reports" in err
+    assert main(["replay", str(tmp_path / "t.hid"), "-o", str(tmp_path / "again"), "--no-window"]) == 0
+    assert f"recovered the {kept} whole reports" in capsys.readouterr().err
+    assert main(["export", str(tmp_path / "t.hid"), "--keyframes", str(tmp_path / "k.json")]) in (0, 2)
+    assert "recovered" in capsys.readouterr().err
+
+
+def test_record_onto_a_tiny_tmpfs_says_what_it_kept(fake_tablet, tmp_path, capsys):
+    import os
+    import subprocess
+
+    if os.geteuid() != 0:
+        pytest.skip("needs root to mount a tmpfs")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16k", "tmpfs", str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs")
+    try:
+        walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
+        done = threading.Event()
+        _player(fake_tablet, walk.events, done)
+        assert main(["record", "-o", str(disk / "t"), "--no-window"]) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and "No space left on device" in err and "holds only its first" in err
+        kept = (disk / "t.hid").read_bytes()
+        assert 0 < kept.count(b"\nE: ") < len(walk.events)
+        assert not [p for p in disk.iterdir() if p.name.endswith(".tmp")]
+        assert main(["replay", str(disk / "t.hid"), "-o", str(tmp_path / "again"), "--no-window"]) == 0
+        assert "recovered" in capsys.readouterr().err or kept.endswith(b"\n")
+    finally:
+        subprocess.run(["umount", str(disk)], check=True)

@@ -122,10 +122,11 @@ def _stdout_error(exc: OSError) -> OutputError:
                        hint="write to a file or a pipe that can take it (`> out.txt`)")
 
 
-def _report(exc: PenwalkError) -> int:
+def _report(exc: PenwalkError, verb: str | None = None) -> int:
     print(f"penwalk: error: {exc}", file=sys.stderr)
-    if exc.hint:
-        print(f"hint: {exc.hint}", file=sys.stderr)
+    # Every error comes with a hint; one raised without its own points to the verb's options.
+    hint = exc.hint or f"see `penwalk {verb or ''} --help`".replace("  ", " ")
+    print(f"hint: {hint}", file=sys.stderr)
     return exc.exit_status
 
 
@@ -143,7 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.flush()  # a full stdout must fail here, not in the interpreter's exit
         return status
     except PenwalkError as exc:
-        return _report(exc)
+        return _report(exc, args.verb)
     except KeyboardInterrupt as exc:
         # Take verbs end their take and write it themselves; anything else that is interrupted
         # has written no file (outputs are staged, penwalk.fileio).
@@ -156,7 +157,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except OSError as exc:
         if exc.filename is None and exc.errno in _STDOUT_ERRNOS:
-            return _report(_stdout_error(exc))
+            return _report(_stdout_error(exc), args.verb)
         raise
 
 

@@ -75,9 +75,10 @@ def device_service(tablet: Any) -> Any:
 
 
 def _count_reports(path: str) -> int:
-    """``E:`` lines in a capture file (what a full disk let it keep)."""
+    """Whole ``E:`` lines in a capture file (what a full disk let it keep; a cut last line is not one)."""
     with open(path, "rb") as f:
         data = f.read()
+    data = data[: data.rfind(b"\n") + 1]
     return data.count(b"\nE:") + data.startswith(b"E:")
 
 

@@ -1,0 +1,456 @@
+"""Nothing a user made is destroyed: the real CLI on real files, old files checked byte for byte.
+
+Every refused or failed run must leave each file exactly as it was (and no temporary
+file behind); a run that succeeds writes all of its take's files.  Full disks are a
+tiny tmpfs when the tests may mount one (root), and a fake ``write`` at the capture's
+boundary otherwise; interrupts are real signals.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import stat
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+from polling import wait_until
+
+from penwalk.cli import export as export_cli
+from penwalk.cli.main import main
+from penwalk.fileio import GuardedWriter, OutputPlan, atomic_write_text
+from penwalk.footprints import load_take
+from penwalk.pipeline import TakeSession
+from penwalk.simulate import simulate_walk
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return simulate_walk(path="curve", steps=8, seed=4)
+
+
+@pytest.fixture
+def capture(tmp_path, walk):
+    path = tmp_path / "cap.hid"
+    walk.write(path)
+    return path
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` (symlinks as their link text), by relative name."""
+    out = {}
+    for root, dirs, files in os.walk(folder):
+        for name in files + [d for d in dirs if os.path.islink(os.path.join(root, d))]:
+            p = Path(root, name)
+            rel = str(p.relative_to(folder))
+            if p.is_symlink():
+                out[rel] = b"->" + os.readlink(p).encode()
+            elif p.is_file():
+                out[rel] = p.read_bytes()
+            else:
+                out[rel] = b"<special>"
+    return out
+
+
+def no_temporaries(folder: Path) -> bool:
+    return not [p for p in folder.rglob(".*") if p.name.endswith(".tmp")]
+
+
+def refused(capsys, *texts: str) -> str:
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.startswith("penwalk: error:")]
+    assert len(lines) == 1, err
+    assert "\nhint: " in err, err
+    for text in texts:
+        assert text in lines[0], err
+    return err
+
+
+def replay(capture: Path, out: Path, *extra: str) -> int:
+    return main(["replay", str(capture), "-o", str(out), "--no-window", *extra])
+
+
+# -- a take is never overwritten implicitly ----------------------------------------------------
+
+
+def test_replay_refuses_an_existing_take_and_force_replaces_it_whole(capture, tmp_path, capsys):
+    assert replay(capture, tmp_path / "t", "--stp") == 0
+    assert (tmp_path / "t.stp").is_file()
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    assert replay(capture, tmp_path / "t") == 2
+    refused(capsys, "already exists")
+    assert snapshot(tmp_path) == before
+    # Only the footprints JSON of an old take exists: still a take of that name.
+    (tmp_path / "u.footprints.json").write_bytes(b"mine")
+    assert replay(capture, tmp_path / "u") == 2
+    refused(capsys, "u.footprints.json already exists")
+    assert (tmp_path / "u.footprints.json").read_bytes() == b"mine" and not (tmp_path / "u.hid").exists()
+    # --force replaces the whole take: the old take's STP (not asked for now) goes too.
+    assert replay(capture, tmp_path / "t", "--force", "--press-on", "0.2", "--press-off", "0.1") == 0
+    err = capsys.readouterr().err
+    assert "removed" in err and not (tmp_path / "t.stp").exists()
+    assert (tmp_path / "t.hid").read_bytes() == capture.read_bytes()
+    assert load_take(tmp_path / "t.footprints.json").params["press_on"] == 0.2
+    assert no_temporaries(tmp_path)
+
+
+def test_export_refuses_existing_outputs_unless_force(capture, tmp_path, capsys):
+    assert replay(capture, tmp_path / "t") == 0
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    assert main(["export", str(tmp_path / "t.footprints.json"), "--fps", "25"]) == 2
+    refused(capsys, "t.glb already exists", "")
+    assert snapshot(tmp_path) == before
+    assert main(["export", str(tmp_path / "t.footprints.json"), "--fps", "25", "--force"]) == 0
+    assert "wrote" in capsys.readouterr().err
+    assert (tmp_path / "t.ms").read_bytes() != before["t.ms"]  # 25 fps now
+
+
+def test_demo_replaces_its_own_folder_but_not_a_take_elsewhere(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["demo", "--no-window"]) == 0
+    first = snapshot(tmp_path / "penwalk-demo")
+    assert main(["demo", "--no-window"]) == 0  # its own folder: replaced, the same take again
+    assert snapshot(tmp_path / "penwalk-demo") == first
+    capsys.readouterr()
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "walk.hid").write_bytes(b"my take")
+    assert main(["demo", "--no-window", "-o", str(mine / "walk")]) == 2
+    refused(capsys, "walk.hid already exists")
+    assert snapshot(mine) == {"walk.hid": b"my take"}
+
+
+def test_blender_addon_refuses_an_existing_zip(tmp_path, capsys):
+    zip_path = tmp_path / "addon.zip"
+    zip_path.write_bytes(b"an older zip")
+    assert main(["blender-addon", "-o", str(zip_path)]) == 2
+    refused(capsys, "already exists")
+    assert zip_path.read_bytes() == b"an older zip"
+    assert main(["blender-addon", "-o", str(zip_path), "--force"]) == 0
+    assert zip_path.read_bytes()[:2] == b"PK"
+
+
+# -- an output that is an input ------------------------------------------------------------------
+
+
+def test_an_output_that_is_an_input_is_refused_under_any_name(capture, tmp_path, capsys):
+    assert replay(capture, tmp_path / "t") == 0
+    fp = tmp_path / "t.footprints.json"
+    (tmp_path / "sym.hid").symlink_to(capture)
+    os.link(capture, tmp_path / "hard.hid")
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    cases = [
+        ["replay", str(capture), "-o", str(tmp_path / "n"), "--footprints", str(capture)],
+        ["replay", str(capture), "-o", str(tmp_path / "n"), "--footprints", str(tmp_path / "hard.hid")],
+        ["replay", str(capture), "-o", str(tmp_path / "n"), "--footprints", str(tmp_path / "." / "cap.hid")],
+        ["replay", str(capture), "-o", str(tmp_path / "cap")],  # cap.hid, the take's capture, is the input
+        ["replay", str(tmp_path / "sym.hid"), "-o", str(tmp_path / "n"), "--screenshot", str(capture)],
+        ["export", str(capture), "--maxscript", str(capture), "--force"],
+        ["export", str(capture), "--maxscript", str(tmp_path / "sym.hid"), "--force"],
+        ["export", str(fp), "--keyframes", str(fp), "--force"],
+        ["export", str(fp), "--keyframes", str(tmp_path / "k.json"), "--gltf", str(tmp_path / "k.json")],
+    ]
+    for argv in cases:
+        assert main([*argv, *(["--no-window"] if argv[0] == "replay" else [])]) == 2, argv
+        err = refused(capsys)
+        assert "would overwrite the input" in err or "cannot be two outputs" in err, (argv, err)
+        assert snapshot(tmp_path) == before, argv
+    assert no_temporaries(tmp_path)
+
+
+# -- symlinks, special files, temporary files ----------------------------------------------------
+
+
+def test_a_planted_symlink_is_never_written_through(capture, tmp_path, capsys):
+    victim = tmp_path / "victim.txt"
+    victim.write_bytes(b"precious")
+    out = tmp_path / "out"
+    out.mkdir()
+    # The old fixed temporary name, and temporaries' usual prefix: planted links are never followed.
+    (out / ".t.hid.tmp").symlink_to(victim)
+    assert replay(capture, out / "t") == 0
+    assert victim.read_bytes() == b"precious"
+    assert (out / "t.hid").read_bytes() == capture.read_bytes()
+    assert os.readlink(out / ".t.hid.tmp") == str(victim)
+    # A symlink as a target is refused, even with --force; its target is left alone.
+    (out / "u.glb").symlink_to(victim)
+    capsys.readouterr()
+    assert main(["export", str(out / "t.footprints.json"), "--gltf", str(out / "u.glb"), "--force"]) == 2
+    refused(capsys, "symlink")
+    assert victim.read_bytes() == b"precious" and (out / "u.glb").is_symlink()
+
+
+def test_special_files_and_directories_are_refused(capture, tmp_path, capsys):
+    assert replay(capture, tmp_path / "t") == 0
+    fp = str(tmp_path / "t.footprints.json")
+    os.mkfifo(tmp_path / "fifo.glb")
+    (tmp_path / "dir.glb").mkdir()
+    targets = {"fifo.glb": "not a regular file", "dir.glb": "is a directory"}
+    try:
+        os.mknod(tmp_path / "null.glb", stat.S_IFCHR | 0o666, os.makedev(1, 3))  # /dev/null's numbers
+        targets["null.glb"] = "not a regular file"
+    except PermissionError:
+        pass  # not root: the FIFO stands for special files
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    for name, reason in targets.items():
+        assert main(["export", fp, "--gltf", str(tmp_path / name), "--force"]) == 2
+        refused(capsys, reason)
+        assert stat.S_IFMT(os.lstat(tmp_path / name).st_mode) != stat.S_IFREG
+    assert snapshot(tmp_path) == before and no_temporaries(tmp_path)
+
+
+def test_temporary_files_are_exclusive_and_never_left_behind(tmp_path):
+    target = tmp_path / "a.json"
+    plan = OutputPlan()
+    plan.add(target)
+    with pytest.raises(RuntimeError), plan:
+        atomic_write_text(target, "staged")
+        assert len(list(tmp_path.iterdir())) == 1  # the staged temporary
+        raise RuntimeError("the run fails")
+    assert list(tmp_path.iterdir()) == []
+    plan = OutputPlan()
+    plan.add(target)
+    with pytest.raises(KeyboardInterrupt), plan:
+        atomic_write_text(target, "staged")
+        raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- all of a take's files or none ---------------------------------------------------------------
+
+
+def test_a_failing_export_replaces_nothing(capture, tmp_path, capsys):
+    assert replay(capture, tmp_path / "t") == 0
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    # 7 fps passes the first checks; 3ds Max's 4800 ticks/s then refuse it, after the glTF is made.
+    assert main(["export", str(tmp_path / "t.footprints.json"), "--fps", "7", "--force"]) == 2
+    refused(capsys)
+    assert snapshot(tmp_path) == before and no_temporaries(tmp_path)
+
+
+def test_an_interrupted_export_writes_nothing_and_says_so(capture, tmp_path, capsys, monkeypatch):
+    assert replay(capture, tmp_path / "t") == 0
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    from penwalk.export import maxscript
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt  # Ctrl-C while the MAXScript is written, after the glTF and keyframes
+
+    monkeypatch.setattr(maxscript, "write_maxscript", interrupted)
+    assert main(["export", str(tmp_path / "t.footprints.json"), "--force"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted; no files written" in err and "wrote" not in err
+    assert snapshot(tmp_path) == before and no_temporaries(tmp_path)
+
+
+def test_an_empty_capture_with_force_replaces_the_whole_take(capture, tmp_path, capsys):
+    assert replay(capture, tmp_path / "t", "--stp") == 0
+    header = b"".join(line for line in capture.read_bytes().splitlines(keepends=True) if not line.startswith(b"E:"))
+    empty = tmp_path / "empty.hid"
+    empty.write_bytes(header)
+    capsys.readouterr()
+    assert replay(empty, tmp_path / "t", "--force") == 0
+    assert (tmp_path / "t.hid").read_bytes() == header
+    assert load_take(tmp_path / "t.footprints.json").footprints == []
+    for suffix in (".glb", ".keyframes.json", ".ms", ".stp"):  # the old take's exports do not stay
+        assert not (tmp_path / f"t{suffix}").exists(), suffix
+
+
+def test_a_new_output_folder_with_footprints_elsewhere(capture, tmp_path, capsys):
+    out = tmp_path / "new" / "deeper" / "t"
+    fp = tmp_path / "other" / "new" / "t.json"
+    assert replay(capture, out, "--footprints", str(fp)) == 0
+    assert load_take(fp).footprints and (out.parent / "t.hid").read_bytes() == capture.read_bytes()
+    assert (out.parent / "t.glb").is_file() and not (out.parent / "t.footprints.json").exists()
+    # A refused run creates no folder.
+    (tmp_path / "flat").write_bytes(b"a file")
+    capsys.readouterr()
+    assert replay(capture, tmp_path / "fresh" / "t", "--footprints", str(tmp_path / "flat" / "x.json")) == 2
+    refused(capsys, "not a folder")
+    assert not (tmp_path / "fresh").exists()
+
+
+# -- interrupts end a take like Ctrl-C -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 0)])
+def test_a_signal_ends_the_replay_and_its_capture_holds_exactly_what_was_replayed(
+        capture, tmp_path, capsys, monkeypatch, signum, status):
+    fed = []
+    feed = TakeSession.feed
+
+    def counting_feed(self, batch, **kwargs):
+        feed(self, batch, **kwargs)
+        fed.append(len(batch))
+
+    monkeypatch.setattr(TakeSession, "feed", counting_feed)
+
+    def interrupt():
+        wait_until(lambda: sum(fed) >= 400, "the replay to be under way")
+        os.kill(os.getpid(), signum)
+
+    killer = threading.Thread(target=interrupt, daemon=True)
+    killer.start()
+    out = tmp_path / "t"
+    assert replay(capture, out, "--speed", "realtime") == status
+    killer.join()
+    err = capsys.readouterr().err
+    assert f"interrupted ({signal.Signals(signum).name})" in err
+    take = load_take(out.with_suffix(".footprints.json"))
+    assert 0 < len(take.footprints) < 8
+    copy = out.with_suffix(".hid").read_bytes()
+    original = capture.read_bytes()
+    assert original.startswith(copy) and copy.endswith(b"\n") and len(copy) < len(original)
+    # Replaying the take's capture gives the take's footprints: it holds exactly what was replayed.
+    assert replay(out.with_suffix(".hid"), tmp_path / "again") == 0
+    again = load_take(tmp_path / "again.footprints.json")
+    assert [f.to_json() for f in again.footprints] == [f.to_json() for f in take.footprints]
+
+
+def test_sigterm_during_export_leaves_nothing(capture, tmp_path, monkeypatch, capsys):
+    assert replay(capture, tmp_path / "t") == 0
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    from penwalk.export import maxscript
+
+    def terminated(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)  # the handler raises here, in the main thread
+        raise AssertionError("SIGTERM did not interrupt the export")
+
+    monkeypatch.setattr(maxscript, "write_maxscript", terminated)
+    assert main(["export", str(tmp_path / "t.footprints.json"), "--force"]) == 143
+    assert "no files written" in capsys.readouterr().err
+    assert snapshot(tmp_path) == before and no_temporaries(tmp_path)
+
+
+# -- output errors: one line, a hint, exit 2 -------------------------------------------------------
+
+
+@pytest.fixture
+def read_only_dir(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    if os.geteuid() == 0:
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)],
+                          capture_output=True).returncode != 0:
+            pytest.skip("root, but cannot mount a read-only tmpfs")
+        yield ro
+        subprocess.run(["umount", str(ro)], check=True)
+    else:
+        ro.chmod(0o555)
+        yield ro
+        ro.chmod(0o755)
+
+
+def test_output_errors_are_one_line_and_exit_2_for_every_verb(capture, tmp_path, read_only_dir, capsys):
+    assert replay(capture, tmp_path / "t") == 0
+    fp = str(tmp_path / "t.footprints.json")
+    (tmp_path / "adir").mkdir()
+    ro = read_only_dir
+    cases = [
+        (["replay", str(capture), "-o", str(ro / "t"), "--no-window"], "cannot write in"),
+        (["demo", "--no-window", "-o", str(ro / "t")], "cannot write in"),
+        (["export", fp, "--gltf", str(ro / "t.glb")], "cannot write in"),
+        (["blender-addon", "-o", str(ro / "a.zip")], "cannot write in"),
+        (["simulate", "-o", str(ro / "w.hid")], "cannot write"),
+        (["replay", str(capture), "-o", "", "--no-window"], "-o is empty"),
+        (["replay", str(capture), "-o", str(tmp_path / "sub") + "/", "--no-window"], "names a folder"),
+        (["replay", str(capture), "-o", str(tmp_path / "adir"), "--no-window", "--footprints",
+          str(tmp_path / "adir")], "is a directory"),
+        (["export", fp, "--keyframes", ""], "--keyframes is empty"),
+        (["export", fp, "--gltf", str(tmp_path / "adir")], ""),
+        (["blender-addon", "-o", str(tmp_path / "adir")], "is a directory"),
+        (["blender-addon", "-o", ""], "-o is empty"),
+    ]
+    for argv, text in cases:
+        before = snapshot(tmp_path)
+        assert main(argv) == 2, argv
+        refused(capsys, text)
+        assert snapshot(tmp_path) == before, argv
+    assert list(ro.iterdir()) == []
+    assert not (tmp_path / "sub").exists() and not (tmp_path / "sub" / ".hid").exists()
+
+
+def _penwalk(args: list[str], **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "penwalk", *args], capture_output=kwargs.pop("capture", False),
+                          text=True, timeout=120, **kwargs)
+
+
+@pytest.mark.parametrize("argv", [["devices", "--json"], ["decode", "CAPTURE"], ["bench", "--only", "decode",
+                                                                                   "--quick", "--json"]])
+def test_stdout_full_or_closed_is_one_error_line(argv, capture):
+    argv = [str(capture) if a == "CAPTURE" else a for a in argv]
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "penwalk", *argv], stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr
+    assert "penwalk: error: cannot write to stdout" in proc.stderr and "hint:" in proc.stderr
+    closed = subprocess.run(f'"{sys.executable}" -m penwalk {" ".join(argv)} >&-', shell=True,
+                            stderr=subprocess.PIPE, text=True, timeout=300)
+    assert closed.returncode == 2, closed.stderr
+    assert "penwalk: error: cannot write to stdout" in closed.stderr and "Traceback" not in closed.stderr
+
+
+# -- a full disk ---------------------------------------------------------------------------------
+
+
+def test_guarded_writer_keeps_what_fitted_and_drops_the_rest(tmp_path):
+    fd = os.open(tmp_path / "c.hid", os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+    room = [100]
+    seen = []
+
+    def small_disk(fd: int, data) -> int:
+        if room[0] <= 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        n = os.write(fd, bytes(data[: room[0]]))
+        room[0] -= n
+        return n
+
+    w = GuardedWriter(fd, "c.hid", write=small_disk, on_error=seen.append)
+    w.write(b"x" * 70)
+    w.flush()
+    w.write(b"y" * 70)
+    w.flush()
+    w.write(b"z" * 10)
+    w.close()
+    assert (tmp_path / "c.hid").read_bytes() == b"x" * 70 + b"y" * 30
+    assert w.bytes_written == 100 and w.bytes_dropped == 50
+    assert [e.errno for e in seen] == [errno.ENOSPC]
+
+
+def test_export_reports_a_full_disk_and_leaves_nothing(capture, tmp_path, capsys):
+    if os.geteuid() != 0:
+        pytest.skip("needs root to mount a tiny tmpfs")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8k", "tmpfs", str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs")
+    try:
+        assert main(["export", str(capture), "--gltf", str(disk / "t.glb"), "--keyframes",
+                     str(disk / "t.keyframes.json")]) == 2
+        refused(capsys, "No space left on device")
+        assert list(disk.iterdir()) == []
+    finally:
+        subprocess.run(["umount", str(disk)], check=True)
+
+
+def test_export_option_validation_happens_before_any_output(monkeypatch, capture, tmp_path, capsys):
+    # A bad option is found before the capture is even segmented, and nothing is written.
+    calls = []
+    monkeypatch.setattr(export_cli, "load_input", lambda *a, **k: calls.append(a))
+    assert main(["export", str(capture), "--gltf", str(tmp_path / "x.txt"), "--keyframes", ""]) == 2
+    refused(capsys, "--keyframes is empty")
+    assert calls == [] and sorted(os.listdir(tmp_path)) == ["cap.hid", "cap.truth.json"]
