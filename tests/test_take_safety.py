@@ -359,6 +359,10 @@ def test_output_errors_are_one_line_and_exit_2_for_every_verb(capture, tmp_path,
     (tmp_path / "adir").mkdir()
     ro = read_only_dir
     cases = [
+        (["record", "-o", str(ro / "t"), "--no-window"], "cannot write in"),  # refused before any tablet
+        (["record", "-o", "", "--no-window"], "-o is empty"),
+        (["record", "-o", str(tmp_path / "t"), "--no-window", "--footprints", str(tmp_path / "adir")],
+         "is a directory"),
         (["replay", str(capture), "-o", str(ro / "t"), "--no-window"], "cannot write in"),
         (["demo", "--no-window", "-o", str(ro / "t")], "cannot write in"),
         (["export", fp, "--gltf", str(ro / "t.glb")], "cannot write in"),
