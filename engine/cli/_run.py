@@ -147,7 +147,11 @@ def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: An
             with signals_deferred(signals):
                 if on_take_end is not None:
                     on_take_end(session)
-                written = finish_outputs(session, args, plan)
+                try:
+                    written = finish_outputs(session, args, plan)
+                except BaseException:
+                    summarize(session, [])  # what the take found, before the error that follows
+                    raise
                 summarize(session, written, plan.removed)
     first = signals.first
     return session, 0 if first in (None, 2) else exit_status(first)

@@ -170,7 +170,7 @@ def _disk_full_error(sink: GuardedWriter, hid_path: Any, session: Any, config: A
                 save_take(session.take, fp_path)
             saved = f"{alone.written[0]} holds all {n} footprints (the exports did not fit: {outputs_failed})"
         except OutputError as again:
-            saved = f"the footprints could not be written either ({again}): they are lost"
+            saved = f"the footprints could not be written either ({again})"
     error = output_error(sink.error, sink.name)
     return OutputError(f"{error}: the capture {where} holds only its first {kept} reports; {saved}",
                        hint=f"free space, then `penwalk replay {sink.name}` recovers the footprints it holds")
