@@ -118,12 +118,16 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Awaitabl
 
 
 def run_take_beside_window(source: Any, spec: TabletSpec, config: TakeConfig, *, session: TakeSession,
-                           make_window: Callable[[TakeSession], Any], **kwargs: Any) -> TakeSession:
-    """``run_take`` on an engine thread with the window on this thread (``run_beside_window``)."""
+                           make_window: Callable[[TakeSession], Any], save: bool = True,
+                           **kwargs: Any) -> TakeSession:
+    """``run_take`` on an engine thread with the window on this thread (``run_beside_window``).
+
+    ``save`` as for ``run_take`` (the CLI writes the take's files itself, with its exports).
+    """
 
     async def engine(announce: Callable[[TakeSession], None]) -> TakeSession:
         announce(session)
-        return await run_take(source, spec, config, session=session)
+        return await run_take(source, spec, config, session=session, save=save)
 
     return run_beside_window(engine, make_window, **kwargs)
 
