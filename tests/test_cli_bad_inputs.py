@@ -32,10 +32,11 @@ def walk():
 def work(tmp_path, walk):
     """A folder with a capture (walk.hid) and its take (walk.footprints.json)."""
     walk.write(tmp_path / "walk.hid")
-    assert main(["replay", str(tmp_path / "walk.hid"), "-o", str(tmp_path / "walk"), "--no-window"]) == 0
-    for name in ("walk.glb", "walk.keyframes.json", "walk.ms", "walk.stp", "walk.truth.json"):
-        (tmp_path / name).unlink(missing_ok=True)
-    (tmp_path / "walk.hid").write_bytes((tmp_path / "walk.hid").read_bytes())
+    # A take is never written over its own capture: replay into another stem, keep only the footprints.
+    assert main(["replay", str(tmp_path / "walk.hid"), "-o", str(tmp_path / "take"), "--no-window"]) == 0
+    (tmp_path / "take.footprints.json").rename(tmp_path / "walk.footprints.json")
+    for path in [*tmp_path.glob("take.*"), tmp_path / "walk.truth.json"]:
+        path.unlink(missing_ok=True)
     return tmp_path
 
 
@@ -261,11 +262,12 @@ def write_two_devices(path: Path, walk) -> None:
 
 def test_two_device_capture_replays_the_tablet(work, walk, capsys):
     write_two_devices(work / "two.hid", walk)
-    assert main(["replay", str(work / "two.hid"), "-o", str(work / "two"), "--no-window"]) == 0
+    assert main(["replay", str(work / "two.hid"), "-o", str(work / "two-take"), "--no-window"]) == 0
     err = capsys.readouterr().err
     assert ("two.hid holds 2 devices; reading D: 1 (056a:0043 'Tablet XD-0912-U'), ignoring D: 0 "
             "(046d:c077 'Logitech USB Optical Mouse') (choose with --device-index N)") in err
-    assert load_take(work / "two.footprints.json").footprints == load_take(work / "walk.footprints.json").footprints
+    two = load_take(work / "two-take.footprints.json")
+    assert two.footprints == load_take(work / "walk.footprints.json").footprints
     assert main(["export", str(work / "two.hid"), "--keyframes", str(work / "two.k.json")]) == 0
     assert main(["decode", str(work / "two.hid"), "--csv"]) == 0
     rows = capsys.readouterr().out.splitlines()

@@ -145,6 +145,7 @@ def test_an_output_that_is_an_input_is_refused_under_any_name(capture, tmp_path,
     fp = tmp_path / "t.footprints.json"
     (tmp_path / "sym.hid").symlink_to(capture)
     os.link(capture, tmp_path / "hard.hid")
+    (tmp_path / "shot.png").symlink_to(capture)  # a screenshot name that is the capture under a .png name
     before = snapshot(tmp_path)
     capsys.readouterr()
     cases = [
@@ -152,7 +153,7 @@ def test_an_output_that_is_an_input_is_refused_under_any_name(capture, tmp_path,
         ["replay", str(capture), "-o", str(tmp_path / "n"), "--footprints", str(tmp_path / "hard.hid")],
         ["replay", str(capture), "-o", str(tmp_path / "n"), "--footprints", str(tmp_path / "." / "cap.hid")],
         ["replay", str(capture), "-o", str(tmp_path / "cap")],  # cap.hid, the take's capture, is the input
-        ["replay", str(tmp_path / "sym.hid"), "-o", str(tmp_path / "n"), "--screenshot", str(capture)],
+        ["replay", str(tmp_path / "sym.hid"), "-o", str(tmp_path / "n"), "--screenshot", str(tmp_path / "shot.png")],
         ["export", str(capture), "--maxscript", str(capture), "--force"],
         ["export", str(capture), "--maxscript", str(tmp_path / "sym.hid"), "--force"],
         ["export", str(fp), "--keyframes", str(fp), "--force"],
