@@ -25,6 +25,9 @@ copies), ``stats()`` for its counters, ``lost`` for why a device went away, and
 | ``hidapi`` | a hidapi read thread (the portable path) |
 | ``replay`` | captures and in-memory report lists, at recorded speed, a factor or flat out |
 | ``_tee`` | the raw-report tee a live source writes its take's capture through |
+| ``evdev`` | a Linux evdev node (pen tablet, touch screen, touchpad) read with python-evdev on the loop |
+| ``evemu`` | evemu-record captures, through the evdev source's frame decoder |
+| ``formats`` | the capture formats (evemu, hid-recorder), told apart by content |
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ import numpy as np
 
 from ._tee import CaptureTee
 from .base import RingSource, events_to_arrays
+from .evdev import EvdevSource
+from .evemu import EvemuReplaySource
+from .formats import CAPTURE_FORMATS, CaptureFormat, capture_format
 from .hidapi import CallbackSource, HidapiSource
 from .native import FdSource
 from .replay import CaptureReplaySource, MemoryReplaySource, ReplaySource, parse_speed
@@ -68,15 +74,20 @@ class Source(Protocol):
 
 
 __all__ = [
+    "CAPTURE_FORMATS",
     "CallbackSource",
+    "CaptureFormat",
     "CaptureReplaySource",
     "CaptureTee",
+    "EvdevSource",
+    "EvemuReplaySource",
     "FdSource",
     "HidapiSource",
     "MemoryReplaySource",
     "ReplaySource",
     "RingSource",
     "Source",
+    "capture_format",
     "events_to_arrays",
     "parse_speed",
 ]

@@ -1,0 +1,149 @@
+"""evemu capture replay: a kernel input device's recorded events through the same frame decoder and ring.
+
+>>> import asyncio
+>>> from importlib import resources
+>>> from penwalk.sources.evemu import EvemuReplaySource
+>>> walk = resources.files("penwalk.data") / "touch-walk.evemu"
+>>> async def count():
+...     n = 0
+...     async with EvemuReplaySource(walk, speed="max") as source:
+...         async for batch in source:
+...             n += len(batch)
+...     return n, source.spec.family, source.decoder_stats()["frames"] > 0
+>>> samples, family, framed = asyncio.run(count())
+>>> samples > 100, family, framed
+(True, 'evdev-touchscreen', True)
+
+The events are read line by line (``penwalk.evemu.EvemuReader``) on a producer thread,
+turned into samples by ``penwalk.evframes.FrameDecoder`` (the live evdev source's own
+decoder) and pushed into the ring the consumer drains, at the capture's pace, a
+factor of it, or flat out.  Like every replay it waits for room in the ring instead
+of dropping.  Sample times are the capture's own (``first_report_ns`` = its first
+event), so footprint times are the capture's timestamps.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator
+from typing import Any, Final
+
+import numpy as np
+
+from .. import evcodes as ec
+from ..errors import CaptureFormatError
+from ..evemu import EvemuReader
+from ..evframes import FrameDecoder, UnsupportedDeviceError
+from ..tablets import TabletSpec
+from .base import _ThreadedFeedSource
+from .replay import parse_speed
+
+CHUNK_EVENTS: Final = 4096  # events decoded per push when replaying flat out
+
+
+def open_evemu(path: str | os.PathLike[str]) -> tuple[EvemuReader, FrameDecoder]:
+    """The capture's reader (header read) and a frame decoder for its device.
+
+    Raises:
+        CaptureFormatError: a malformed header, or a device penwalk cannot read (line 0).
+    """
+    reader = EvemuReader(path)
+    try:
+        return reader, FrameDecoder(reader.description)
+    except UnsupportedDeviceError as exc:
+        reader.close()
+        raise CaptureFormatError(path, 0, str(exc)) from None
+
+
+def evemu_spec(path: str | os.PathLike[str]) -> TabletSpec:
+    """The tablet geometry of an evemu capture's device (reads only the header)."""
+    reader, frames = open_evemu(path)
+    reader.close()
+    return frames.spec
+
+
+def iter_evemu_samples(path: str | os.PathLike[str], chunk_events: int = CHUNK_EVENTS) -> Iterator[np.ndarray]:
+    """Decode a whole capture, streaming: ``SAMPLE_DTYPE`` arrays, times relative to its first event."""
+    reader, frames = open_evemu(path)
+    with reader:
+        chunk: list[tuple[int, int, int, int]] = []
+        for event in reader:
+            chunk.append(event)
+            if len(chunk) >= chunk_events:
+                yield frames.feed(chunk)
+                chunk = []
+        yield frames.feed(chunk)
+
+
+class EvemuReplaySource(_ThreadedFeedSource):
+    """Replays an evemu capture at recorded timing, a factor, or flat out (``speed``).
+
+    Args:
+        path: the capture.
+        speed: ``"realtime"``, ``"max"`` or a factor.
+
+    Attributes:
+        spec: the device's geometry (``FrameDecoder.spec``).
+        description: the capture's device description.
+        first_report_ns: the capture's first event (the take's t0), once read.
+
+    Raises:
+        CaptureFormatError: on open for the header; later lines raise on the producer
+            thread and reach the consumer as ``error``.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, speed: str | float = "max", **kwargs: Any) -> None:
+        self.reader, self.frames = open_evemu(path)
+        self.description = self.reader.description
+        self.spec = self.frames.spec
+        super().__init__(**kwargs)
+        self.speed = parse_speed(speed)
+        self.first_report_ns: int | None = None
+        self.events = 0
+
+    def _produce(self) -> None:
+        start = time.monotonic_ns()
+        chunk: list[tuple[int, int, int, int]] = []
+        paced = self.speed > 0
+        for event in self.reader:
+            if self._stop_event.is_set():
+                return
+            if self.first_report_ns is None:
+                self.first_report_ns = event[0]
+            chunk.append(event)
+            if paced:
+                if event[1] != ec.EV_SYN:
+                    continue
+                delay = start + int(event[0] / self.speed) - time.monotonic_ns()
+                if delay > 0 and self._stop_event.wait(delay / 1e9):
+                    return
+            elif len(chunk) < CHUNK_EVENTS:
+                continue
+            self._push(self.frames.feed(chunk))
+            self.events += len(chunk)
+            chunk = []
+        self._push(self.frames.feed(chunk))
+        self.events += len(chunk)
+
+    def _push(self, records: np.ndarray) -> None:
+        """Publish records, waiting for room: a replay never drops."""
+        done = 0
+        while done < len(records):
+            room = self.ring.capacity - self.ring.fill()
+            if room == 0:
+                if self._stop_event.wait(0.0005):  # the consumer is behind: let it drain
+                    return
+                continue
+            n = min(room, len(records) - done)
+            self.ring.push(records[done : done + n])
+            done += n
+            self.wake()
+
+    def _stop(self) -> None:
+        super()._stop()  # the producer thread has ended: nothing reads the file any more
+        self.reader.close()
+
+    def decoder_stats(self) -> dict[str, int]:
+        """The frame decoder's counters (events, frames, records, syn_dropped, contacts)."""
+        return dict(self.frames.stats)
