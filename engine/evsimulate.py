@@ -32,6 +32,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -83,12 +84,16 @@ class EvdevWalk:
         """Write the evemu capture and ``<stem>.truth.json`` beside it (each atomically)."""
         path = Path(capture_path)
         truth = path.with_name(path.name.rsplit(".", 1)[0] + ".truth.json")
-        tmp = path.with_name(f".{path.name}.tmp")
-        with EvemuWriter(tmp, self.description) as writer:
-            writer.comment(f"penwalk simulate --device {self.device}: {len(self.truth['footprints'])} footprints")
-            for event in self.events:
-                writer.write(*event)
-        os.replace(tmp, path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")  # created exclusively
+        try:
+            with os.fdopen(fd, "wb") as f, EvemuWriter(f, self.description) as writer:
+                writer.comment(f"penwalk simulate --device {self.device}: {len(self.truth['footprints'])} footprints")
+                for event in self.events:
+                    writer.write(*event)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
         atomic_write_text(truth, json.dumps(self.truth, indent=2) + "\n")
         return path, truth
 

@@ -579,14 +579,12 @@ def record_capture(
     """
     import asyncio
 
-    from .capture import read_header
     from .pipeline import TakeConfig, run_take
-    from .sources import CaptureReplaySource
-    from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+    from .sources.formats import capture_format
 
-    header = read_header(path)  # closes the file again
-    spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
+    fmt = capture_format(path)  # evemu or hid-recorder, told by content
+    spec = fmt.spec(path)
     config = TakeConfig(scale=scale, fps=fps, full_frame=True)
-    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, config))
+    session = asyncio.run(run_take(fmt.source(path, speed="max"), spec, config))
     session.take.source = {"capture": os.fspath(path)}
     return session.take, SampleTable(session.samples(), int(session.t0_ns or 0), spec.to_json())

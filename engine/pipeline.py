@@ -68,7 +68,8 @@ class TakeConfig:
         params: segmentation parameters.
         leg_length_m: character leg length for stride feedback.
         full_frame: keep every decoded sample (``TAKE.samples.npz``).
-        capture_copy_from: for replays, the input capture copied to ``TAKE.hid``.
+        capture_copy_from: for replays, the input capture copied to ``TAKE<capture_suffix>``.
+        capture_suffix: the take's capture file (``.hid``; ``.evemu`` for an evdev take).
         paused: spans ``[start, end]`` (seconds since t0) when recording was paused, known up
             front (a replay reads them from the capture's ``# penwalk: paused at`` lines).
     """
@@ -81,6 +82,7 @@ class TakeConfig:
     leg_length_m: float = 0.9
     full_frame: bool = False
     capture_copy_from: str | os.PathLike[str] | None = None
+    capture_suffix: str = ".hid"
     paused: list[list[float | None]] = field(default_factory=list)
 
     def path(self, suffix: str) -> Path | None:
@@ -409,7 +411,7 @@ def write_take_files(session: TakeSession) -> list[Path]:
     if fp_path is not None:
         save_take(session.take, fp_path)
         written.append(fp_path)
-    hid = cfg.path(".hid")
+    hid = cfg.path(cfg.capture_suffix)
     if hid is not None and cfg.capture_copy_from is not None:
         src = Path(cfg.capture_copy_from)
         if src.resolve() != hid.resolve():
@@ -575,13 +577,11 @@ def run_take_beside_window(source: Any, spec: TabletSpec, config: TakeConfig, *,
 def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,
                     scale: float = 25.0, fps: float = 30.0) -> Take:
     """Segment a capture file flat out, with no window and no outputs; returns its take."""
-    from .capture import read_header, read_pause_spans
-    from .sources import CaptureReplaySource
-    from .tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+    from .sources.formats import capture_format
 
-    header = read_header(path)
-    spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
-    cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams(), paused=read_pause_spans(path))
-    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, cfg))
+    fmt = capture_format(path)  # evemu or hid-recorder, told by content
+    spec = fmt.spec(path)
+    cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams(), paused=fmt.pause_spans(path))
+    session = asyncio.run(run_take(fmt.source(path, speed="max"), spec, cfg))
     session.take.source = {"capture": os.fspath(path)}
     return session.take

@@ -50,7 +50,7 @@ def finish_outputs(session: TakeSession, args: Any) -> list[Path]:
     cfg = session.config
     if cfg.footprints_path is not None:
         written.append(cfg.footprints_path)
-    hid = cfg.path(".hid")
+    hid = cfg.path(cfg.capture_suffix)
     if hid is not None and hid.exists():
         written.append(hid)
     if cfg.output is not None:

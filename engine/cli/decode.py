@@ -28,7 +28,9 @@ import penwalk
 from .._dtypes import DECODER_COUNTERS, ERROR_COUNTERS, Kind
 from ..capture import CaptureReader
 from ..errors import PenwalkError
+from ..sources.formats import capture_format
 from ..tablets import find_tablet
+from . import _evdevcli
 
 CSV_HEADER = "t,channel,kind,serial,tool_id,x,y,pressure,tilt_x,tilt_y,distance,buttons,proximity"
 _LABELS = [Kind(i).label for i in range(len(Kind))]
@@ -48,7 +50,7 @@ class NotAnIntuosError(PenwalkError):
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk decode``."""
-    p.add_argument("capture", metavar="CAPTURE", help="hid-recorder capture (.hid)")
+    p.add_argument("capture", metavar="CAPTURE", help="hid-recorder (.hid) or evemu-record capture")
     p.add_argument("--csv", action="store_true", help="comma-separated values with a header line")
     p.add_argument("--allow-truncated", action="store_true",
                    help="ignore a last line cut off without its newline (a take that crashed)")  # fmt: skip
@@ -99,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
     """Decode the capture to stdout; 0 on success."""
     decoder = penwalk.Decoder()
     out = sys.stdout
+    if capture_format(args.capture).name == "evemu":  # told by content: kernel events, not HID reports
+        return _evdevcli.decode(args.capture, out, args.csv, CSV_HEADER if args.csv else _TABLE_HEADER)
     try:
         reader = CaptureReader(args.capture, allow_truncated_tail=args.allow_truncated)
     except OSError as exc:

@@ -1,8 +1,12 @@
-"""List the Wacom tablets connected: model, node, readable, dual track, name.
+"""List the Wacom tablets connected, and the evdev pen tablets, touch screens and touchpads.
+
+Wacom Intuos / Intuos2: model, node, readable, dual track, name.  evdev devices: node,
+kind, readable, axes with resolution, name, and which one ``record`` uses.
 
 Unsupported Wacom models are listed too.  A node that is not readable needs the udev
 rule shipped with penwalk: `penwalk devices --udev-rule` prints it (stdout) and how to
-install it (stderr).  No tablet at hand?  `penwalk demo` runs the whole pipeline without one.
+install it (stderr); `--udev-rule evdev` prints the one for evdev nodes.  No tablet at
+hand?  `penwalk demo` runs the whole pipeline without one.
 """
 
 from __future__ import annotations
@@ -12,13 +16,16 @@ import json
 import sys
 
 from .. import device
+from . import _evdevcli
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``penwalk devices``."""
     parser.add_argument("--json", action="store_true", help="print the list as JSON")
-    parser.add_argument("--udev-rule", action="store_true",
-                        help="print the udev rule that gives the logged-in user access, and how to install it")
+    parser.add_argument("--udev-rule", nargs="?", const="wacom", choices=("wacom", "evdev"),
+                        help="print the udev rule that gives the logged-in user access, and how to install it "
+                             "(wacom: the Intuos hidraw nodes, the default; evdev: pen tablets, touch screens, "
+                             "touchpads)")
 
 
 def _yes(flag: bool) -> str:
@@ -36,6 +43,9 @@ def format_table(infos: list[device.TabletInfo]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """List the tablets (or print the udev rule); exit status 0 even when none is found."""
+    if args.udev_rule == "evdev":
+        _evdevcli.print_udev_rule()
+        return 0
     if args.udev_rule:
         sys.stdout.write(device.udev_rule_text())
         target = f"{device.UDEV_RULES_DIR}/{device.UDEV_RULE_NAME}"
@@ -44,10 +54,15 @@ def run(args: argparse.Namespace) -> int:
         return 0
     infos = device.list_tablets()
     if args.json:
-        json.dump([i.to_json() for i in infos], sys.stdout, indent=2)
+        evdev_devices = _evdevcli.print_devices(as_json=True)
+        json.dump([i.to_json() for i in infos] + evdev_devices, sys.stdout, indent=2)
         sys.stdout.write("\n")
     elif infos:
         print(format_table(infos))
+    if not args.json:  # pen tablets, touch screens and touchpads through evdev
+        evdev_devices = _evdevcli.print_devices(as_json=False)
+    if not infos and evdev_devices:
+        return 0
     if not infos:
         print("penwalk: no Wacom tablet found; run `penwalk demo` to try penwalk without one", file=sys.stderr)
         return 0

@@ -22,19 +22,24 @@ from ..capture import CaptureWriter, pause_comment
 from ..errors import ParameterError
 from ..hidraw_info import device_header_for
 from ..sources import FdSource, HidapiSource
+from . import _evdevcli
 from ._run import run_take_command
 from ._takeopts import add_take_arguments, config_from_args
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk record``."""
-    p.add_argument("-d", "--device", metavar="NODE", help="the tablet's node (default: the only one connected)")
+    p.add_argument("-d", "--device", metavar="NODE",
+                   help="the tablet's node: a hidraw node, or /dev/input/eventN for an evdev pen tablet, touch "
+                        "screen or touchpad (default: the only Intuos connected, else the device `penwalk devices` "
+                        "says record uses)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: Esc / Ctrl-C)")
     p.add_argument("--hidapi", action="store_true",
                    help="read through hidapi on a thread instead of the native reader on the hidraw node "
                         "(the default where there is no hidraw node)")
     p.add_argument("--fast-rate", action="store_true",
                    help="also send OpenTabletDriver's 04 00 init (UNVERIFIED: may trade dual track for rate)")
+    _evdevcli.add_record_arguments(p)
     add_take_arguments(p)
 
 
@@ -64,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
     """Record until the user stops, the duration ends or the tablet goes away."""
     from .. import device
 
+    if _evdevcli.wants_evdev(args):  # an evdev pen tablet, touch screen or touchpad
+        return _evdevcli.record(args)
     if args.duration is not None and not args.duration > 0:
         raise ParameterError(f"--duration must be positive seconds, not {args.duration}")
     config = config_from_args(args)

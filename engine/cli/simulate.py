@@ -12,8 +12,10 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..evsimulate import DEVICES
 from ..simulate import PATHS, simulate_walk
 from ..tablets import DEFAULT_TABLET_MODEL
+from . import _evdevcli
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -32,10 +34,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--press-on", type=float, default=0.08, metavar="P", help="contact threshold for the truth")
     p.add_argument("--press-off", type=float, default=0.04, metavar="P", help="release threshold for the truth")
     p.add_argument("--no-pause", action="store_true", help="no mid-walk pause with both pens lifted away")
+    p.add_argument("--device", choices=("intuos2", *DEVICES), default="intuos2",
+                   help="intuos2: a hid-recorder capture of two pens (default); touch: an evemu capture of two "
+                        "fingers on a touch screen; pen-evdev: an evemu capture of one pen on a modern tablet")
 
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; 0 on success."""
+    if args.device != "intuos2":
+        return _evdevcli.simulate(args)
     walk = simulate_walk(
         args.path,
         args.steps,

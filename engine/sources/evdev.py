@@ -69,7 +69,7 @@ UDEV_RULE: Final = (
 ``ID_INPUT_*`` properties come from udev's input_id builtin)."""
 UDEV_RULE_NAME: Final = "70-penwalk-evdev.rules"
 PERMISSION_HINT: Final = ("add yourself to the 'input' group (sudo usermod -aG input $USER, then log in again) "
-                          "or install the udev rule printed by `penwalk devices --udev-rule`")
+                          "or install the udev rule printed by `penwalk devices --udev-rule evdev`")
 _KIND_ORDER: Final = {"pen": 0, "touchscreen": 1, "touchpad": 2}
 
 

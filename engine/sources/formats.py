@@ -27,7 +27,7 @@ from typing import Any, Final
 import numpy as np
 
 from ..capture import read_header, read_pause_spans
-from ..errors import ParameterError
+from ..errors import PenwalkError
 from ..evemu import SUFFIX as EVEMU_SUFFIX
 from ..evemu import looks_like_evemu
 from ..tablets import DEFAULT_TABLET_MODEL, TabletSpec, find_tablet, tablet_by_model
@@ -90,13 +90,13 @@ def capture_format(path: Path) -> CaptureFormat:
     """The format of a capture file, from its first bytes.
 
     Raises:
-        ParameterError: the file cannot be read.
+        PenwalkError: the file cannot be read.
     """
     try:
         with open(path, "rb") as f:
             head = f.read(SNIFF_BYTES)
     except OSError as exc:
-        raise ParameterError(f"cannot read {os.fspath(path)}: {exc.strerror or exc}",
+        raise PenwalkError(f"cannot read {os.fspath(path)}: {exc.strerror or exc}",
                              hint="give an evemu or hid-recorder capture") from None  # fmt: skip
     for fmt in CAPTURE_FORMATS:
         if fmt.sniff(head):

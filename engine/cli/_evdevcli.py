@@ -1,0 +1,197 @@
+"""The evdev side of ``record``, ``devices``, ``simulate`` and ``decode``: pen tablets, touch screens, touchpads.
+
+Each verb keeps its own module and calls in here with one line when the input is an
+evdev node or an evemu capture, so the Intuos paths stay as they are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+from typing import IO, Any
+
+from ..errors import DeviceNotFoundError, ParameterError
+from ..evemu import SUFFIX, EvemuWriter
+from ..sources.evdev import (
+    INPUT_DIR,
+    PERMISSION_HINT,
+    UDEV_RULE,
+    UDEV_RULE_NAME,
+    EvdevDeviceInfo,
+    EvdevSource,
+    choose_device,
+    describe,
+    list_evdev_devices,
+    open_input_device,
+)
+
+EVDEV_NODE_PREFIX = INPUT_DIR + "/event"
+
+
+def add_record_arguments(p: argparse.ArgumentParser) -> None:
+    """``record``'s evdev options (``-d /dev/input/eventN`` is the shared ``--device``)."""
+    p.add_argument("--device-name", metavar="SUBSTRING",
+                   help="record from the evdev pen tablet / touch screen / touchpad whose name contains this")
+    p.add_argument("--grab", action="store_true",
+                   help="evdev: take the device for penwalk alone while recording (default: the desktop keeps it)")
+
+
+def wants_evdev(args: argparse.Namespace) -> bool:
+    """Whether ``record`` reads an evdev node: named by ``-d`` or ``--device-name``, or no Intuos is connected."""
+    node = getattr(args, "device", None)
+    if getattr(args, "device_name", None) is not None or (node is not None and "/input/" in node):
+        return True
+    if node is not None or not sys.platform.startswith("linux"):
+        return False
+    from .. import device
+
+    if any(i.supported for i in device.list_tablets()):
+        return False
+    return choose_device(_safe_list()) is not None
+
+
+def _safe_list() -> list[EvdevDeviceInfo]:
+    try:
+        return list_evdev_devices()
+    except DeviceNotFoundError:  # python-evdev not installed
+        return []
+
+
+def _pick(args: argparse.Namespace) -> str:
+    if args.device is not None:
+        return args.device
+    infos = list_evdev_devices()
+    chosen = choose_device(infos, name=args.device_name)
+    if chosen is not None:
+        return chosen.node
+    closed = [i.node for i in infos if not i.readable]
+    what = f" named like {args.device_name!r}" if args.device_name else ""
+    if closed:
+        raise DeviceNotFoundError(f"no readable pen tablet, touch screen or touchpad{what} "
+                                  f"(not readable: {', '.join(closed)})", hint=PERMISSION_HINT)  # fmt: skip
+    raise DeviceNotFoundError(f"no pen tablet, touch screen or touchpad{what} found",
+                              hint="see `penwalk devices`, or try `penwalk demo`")  # fmt: skip
+
+
+def record(args: argparse.Namespace) -> int:
+    """``penwalk record`` on an evdev node: TAKE.evemu grows as the take goes, then the footprints and exports."""
+    from ..capture import pause_comment
+    from ..evframes import FrameDecoder
+    from ._run import run_take_command
+    from ._takeopts import config_from_args
+
+    if args.duration is not None and not args.duration > 0:
+        raise ParameterError(f"--duration must be positive seconds, not {args.duration}")
+    config = config_from_args(args, capture_suffix=SUFFIX)
+    node = _pick(args)
+    device = open_input_device(node)
+    try:
+        desc = describe(device)
+        FrameDecoder(desc)  # an unusable device fails here, before any file is made
+        evemu_path = config.path(SUFFIX)
+        assert evemu_path is not None  # -o is required
+        # Not atomic on purpose: the capture grows as the take goes, so a crash keeps it.
+        with EvemuWriter(evemu_path, desc) as writer:
+            writer.comment("penwalk record " + json.dumps({"node": node, "name": desc.name}, sort_keys=True))
+            source = EvdevSource(device, capture=writer, grab=args.grab)
+            timer = None
+            if args.duration is not None:
+                timer = threading.Timer(args.duration, source.request_stop)
+                timer.daemon = True
+                timer.start()
+            print(f"penwalk: recording from {desc.name!r} ({source.frames.kind}) on {node} into {evemu_path} "
+                  f"(Esc or Ctrl-C to stop{'; grabbed' if args.grab else ''})", file=sys.stderr)  # fmt: skip
+
+            def mark_pauses(session: Any) -> None:
+                session.on_pause_change = lambda paused, t: writer.comment(pause_comment(paused, t))
+
+            try:
+                session = run_take_command(source, source.spec, config, args, device=f"{desc.name} {node}",
+                                           live=True, configure=mark_pauses)  # fmt: skip
+            finally:
+                if timer is not None:
+                    timer.cancel()
+        stats = source.stats()
+        if stats["syn_dropped"]:
+            print(f"penwalk: the kernel dropped events {stats['syn_dropped']} times (SYN_DROPPED); "
+                  f"the device state was re-read each time", file=sys.stderr)  # fmt: skip
+    finally:
+        device.close()
+    return 1 if session.lost else 0
+
+
+# -- devices -----------------------------------------------------------------------
+
+
+def format_evdev_table(infos: list[EvdevDeviceInfo]) -> str:
+    """The evdev part of ``penwalk devices``: node, kind, readable, axes with resolution, name."""
+    rows = [("NODE", "KIND", "READABLE", "AXES (resolution)", "NAME")]
+    for i in infos:
+        axes = " ".join(f"{name}:{res}" for name, res in i.axes.items()) or "-"
+        rows.append((i.node, i.kind or "?", "yes" if i.readable else "no", axes, i.name))
+    widths = [max(len(row[c]) for row in rows) for c in range(4)]
+    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row[:4], widths, strict=True)) + "  " + row[4]
+                     for row in rows)  # fmt: skip
+
+
+def print_devices(as_json: bool, out: IO[str] | None = None) -> list[dict[str, Any]]:
+    """List the evdev devices (tables on ``out``, default stdout; notes on stderr); their JSON objects."""
+    out = out or sys.stdout
+    infos = _safe_list()
+    chosen = choose_device(infos)
+    objs = [dict(i.to_json(), record_uses=chosen is not None and i.node == chosen.node) for i in infos]
+    if as_json:
+        return objs
+    if infos:
+        print("\n" + format_evdev_table(infos), file=out)
+    if chosen is not None:
+        print(f"penwalk: `penwalk record` without an Intuos uses {chosen.node} ({chosen.kind}, {chosen.name!r}); "
+              "choose another with -d NODE or --device-name SUBSTRING", file=sys.stderr)  # fmt: skip
+    closed = [i.node for i in infos if not i.readable]
+    if closed:
+        print(f"penwalk: not readable by this user: {', '.join(closed)}; {PERMISSION_HINT}", file=sys.stderr)
+    return objs
+
+
+def print_udev_rule() -> None:
+    """The evdev udev rule on stdout, how to install it on stderr."""
+    sys.stdout.write(UDEV_RULE)
+    print(f"penwalk: install the evdev rule as /etc/udev/rules.d/{UDEV_RULE_NAME} (it must sort before "
+          "73-seat-late.rules for uaccess), then `sudo udevadm control --reload && sudo udevadm trigger`; "
+          "or join the 'input' group: sudo usermod -aG input $USER", file=sys.stderr)  # fmt: skip
+
+
+# -- simulate ----------------------------------------------------------------------
+
+
+def simulate(args: argparse.Namespace) -> int:
+    """``penwalk simulate --device touch|pen-evdev``: an evemu walk plus its truth."""
+    from ..evsimulate import simulate_evdev_walk
+
+    walk = simulate_evdev_walk(args.device, args.steps, args.seed)
+    target, truth_path = walk.write(args.output)
+    print(f"penwalk simulate: wrote {target} ({len(walk.events)} events, {walk.description.name!r}) and "
+          f"{truth_path} ({len(walk.truth['footprints'])} footprints, seed {args.seed})", file=sys.stderr)
+    return 0
+
+
+# -- decode ------------------------------------------------------------------------
+
+
+def decode(path: str, out: IO[str], csv: bool, header: str) -> int:
+    """``penwalk decode`` of an evemu capture: its frames' sample records, one line each."""
+    from ..sources.evemu import iter_evemu_samples
+    from .decode import write_records
+
+    out.write(header + "\n")
+    n = 0
+    try:
+        for records in iter_evemu_samples(path):
+            write_records(records, out, csv)
+            n += len(records)
+    finally:
+        out.flush()
+        print(f"penwalk decode: {n} records from kernel frames (evemu capture)", file=sys.stderr)
+    return 0
