@@ -37,10 +37,17 @@ hold for every device; an axis without a resolution is assumed ``ASSUMED_WIDTH_M
 wide (with square units).  Pressure is normalised by its range onto 0..1023
 (``PRESSURE_MAX``), so the contact thresholds of SPEC section 3 apply as on an Intuos.
 Tilt stays in device units with the kernel's sign: positive ``ABS_TILT_X`` / ``ABS_TILT_Y``
-means the pen's top leans toward the tablet's right / bottom edge (libinput
-documentation, "Tablet support", section "Special axes on tablet tools"; the kernel's
-wacom driver reports the Intuos' offset-binary tilt unchanged, docs/PROTOCOL notes
-in the repository).  Times are the events' kernel timestamps.
+means the pen's top leans toward the tablet's right / bottom edge.  Sources: libinput,
+which passes the evdev sign on (libinput.h, ``libinput_event_tablet_tool_get_tilt_x``
+/ ``_y``: "if the top tilts towards the logical bottom/right of the tablet, the x/y
+tilt angles are positive"; its documentation, "Tablet support", "Special axes on tablet
+tools"), and OpenTabletDriver's maintainers for what a Linux tablet driver must send
+(OpenTabletDriver/OpenTabletDriver pull request 1841: "negative for tilt to the left or
+up, positive for tilt to the right or down").  The kernel's wacom driver reports the
+Intuos' own tilt centred on 0 and otherwise unchanged (kernel commit "HID: wacom:
+Report ABS_TILT_{X,Y} as signed values", 2014), so evdev and hidraw samples agree;
+``tests/fixtures/pen-tilt-top-edge.evemu`` pins it.  Times are the events' kernel
+timestamps.
 
 **Pens** (``BTN_TOOL_PEN`` ... ``BTN_TOOL_LENS``): the tool is the ``BTN_TOOL_*`` key
 that is down; its identity the frame's ``MSC_SERIAL`` where the device sends one (a

@@ -119,8 +119,8 @@ HEADING_SIGN_FIXED = tilt_heading(np.array([0]), np.array([-30])) == 0.0
 @pytest.mark.xfail(not HEADING_SIGN_FIXED, strict=True,
                    reason="penwalk.heading still reads ABS_TILT_Y > 0 as 'toward the top edge' (tilt branch fixes it)")
 def test_sign_pen_top_toward_the_top_edge_is_heading_0():
-    # libinput docs ("Special axes on tablet tools"): + tilt = top toward the right / bottom edge;
-    # PROTOCOL.md 4.4 (the kernel passes the Intuos' tilt unchanged).  ABS_TILT_Y = -30 here.
+    # libinput.h (libinput_event_tablet_tool_get_tilt_y): + tilt = top toward the bottom/right;
+    # OpenTabletDriver pull request 1841: negative = tilt up.  ABS_TILT_Y = -30 here: toes to the top edge.
     session, _ = replay_take(FIXTURES / "pen-tilt-top-edge.evemu")
     (fp,) = session.take.footprints
     assert (fp.start, fp.end, fp.x_mm, fp.y_mm) == (0.01, 0.05, 75.0, 50.0)
