@@ -59,8 +59,11 @@ dual-track Intuos1/2 reports both tools on one node, every frame carrying its to
 **Multi-touch** (protocol type B, Documentation/input/multi-touch-protocol.rst):
 ``ABS_MT_SLOT`` selects a slot, ``ABS_MT_TRACKING_ID`` >= 0 starts a contact there and
 -1 lifts it.  Each contact is a tool of its own (a serial counted from 1 per take):
-in contact as long as its tracking id lives, at full pressure unless the device has
-``ABS_MT_PRESSURE``.  A tracking id used again later is a new contact.
+in contact as long as its tracking id lives, at full pressure.  Where the device says
+more, it refines that: ``ABS_MT_PRESSURE`` is the pressure (normalised like a pen's);
+without it, a ``ABS_MT_TOUCH_MAJOR`` of 0 or an ``ABS_MT_DISTANCE`` above 0 is a
+hovering contact, pressure 0 (multi-touch-protocol.rst, ABS_MT_DISTANCE: zero distance
+is touching the surface, a positive one hovering above it).  A tracking id used again later is a new contact.
 ``ABS_MT_ORIENTATION`` is the contact ellipse's orientation, not where the toes
 point: it is not read.  A touchpad is read the same way, in its own coordinates.
 
@@ -358,6 +361,8 @@ class FrameDecoder:
             if self._p_span:
                 pressure = _clamp((v.get(pcode, self._p_min) - self._p_min) * PRESSURE_MAX // self._p_span,
                                   0, PRESSURE_MAX)
+            elif v.get(ec.ABS_MT_TOUCH_MAJOR, 1) == 0 or v.get(ec.ABS_MT_DISTANCE, 0) > 0:
+                pressure = 0  # a tracked contact hovering, not touching
             else:
                 pressure = PRESSURE_MAX  # a live tracking id is the contact
             out.append((t_ns, slot.serial, 0, sx(v.get(ec.ABS_MT_POSITION_X, sx.minimum)),

@@ -155,3 +155,18 @@ def test_resync_events_are_the_differences_from_the_kept_state():
     values = {c: frames.abs[c] for c in desc.absinfo} | {ec.ABS_PRESSURE: 0, ec.ABS_TILT_Y: -12}
     assert frames.resync_events([ec.BTN_TOOL_PEN], values) == [
         (ec.EV_KEY, ec.BTN_TOUCH, 0), (ec.EV_ABS, ec.ABS_PRESSURE, 0), (ec.EV_ABS, ec.ABS_TILT_Y, -12)]
+
+
+def test_touch_major_and_distance_refine_contact_where_there_is_no_pressure_axis():
+    axes = {c: AbsAxis(0, 1000, resolution=10) for c in (ec.ABS_MT_POSITION_X, ec.ABS_MT_POSITION_Y)}
+    axes.update({ec.ABS_MT_SLOT: AbsAxis(0, 4), ec.ABS_MT_TRACKING_ID: AbsAxis(-1, 65535),
+                 ec.ABS_MT_TOUCH_MAJOR: AbsAxis(0, 255), ec.ABS_MT_DISTANCE: AbsAxis(0, 10)})
+    frames = FrameDecoder(DeviceDescription("pad", absinfo=axes))
+
+    def frame(t, *evs):
+        return [(t, ec.EV_ABS, c, v) for c, v in evs] + [(t, ec.EV_SYN, ec.SYN_REPORT, 0)]
+
+    recs = frames.feed(frame(0, (ec.ABS_MT_TRACKING_ID, 3), (ec.ABS_MT_DISTANCE, 4))  # tracked, hovering
+                       + frame(10, (ec.ABS_MT_DISTANCE, 0), (ec.ABS_MT_TOUCH_MAJOR, 20))  # touching
+                       + frame(20, (ec.ABS_MT_TOUCH_MAJOR, 0)))  # contact area gone
+    assert recs[recs["kind"] == PEN]["pressure"].tolist() == [0, PRESSURE_MAX, 0]
