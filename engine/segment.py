@@ -259,6 +259,10 @@ class SegmenterParams:
             raise ParameterError(f"pressure_max must be a positive integer, not {self.pressure_max!r}")
         if self.feet not in FEET_MODES:
             raise ParameterError(f"feet must be one of {', '.join(FEET_MODES)}, not {self.feet!r}")
+        if self.feet == "alternate" and self.left_serial is not None:
+            raise ParameterError("left_serial (--left-serial) binds a pen to the left foot, but with "
+                                 "feet='alternate' feet are not bound to pens",
+                                 hint="drop --left-serial, or use --feet serial or --feet auto")
 
     def to_json(self) -> dict[str, Any]:
         """The parameters as the footprints JSON ``params`` object."""

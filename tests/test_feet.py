@@ -154,6 +154,8 @@ def test_auto_with_left_serial_is_serial():
 def test_feet_parameter_is_validated():
     with pytest.raises(ParameterError, match="feet"):
         SegmenterParams(feet="both")  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="not bound to pens"):
+        SegmenterParams(feet="alternate", left_serial=A)
 
 
 def test_cli_option():
