@@ -90,6 +90,7 @@ def test_record_duration_stops_cleanly(fake_tablet, tmp_path, capsys):
 
 def test_record_without_a_tablet_says_so(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(device, "_backend", lambda platform=None: FakeHidapi())
+    monkeypatch.setattr("penwalk.cli._evdevcli.list_evdev_devices", lambda: [])  # nor an evdev pen / touch node
     assert main(["record", "-o", str(tmp_path / "t"), "--no-window"]) == 1
     err = capsys.readouterr().err
     assert "penwalk: error:" in err and "hint:" in err
