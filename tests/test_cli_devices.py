@@ -17,6 +17,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 from fakehid import FakeHidapi, FakeIntuos2  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def no_evdev_nodes(monkeypatch):
+    """These tests are about the Wacom hidraw table: no evdev node of the machine joins in."""
+    monkeypatch.setattr("penwalk.cli._evdevcli.list_evdev_devices", lambda: [])
+
+
 @pytest.fixture
 def backend(monkeypatch):
     fake = FakeHidapi()

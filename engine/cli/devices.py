@@ -54,15 +54,12 @@ def run(args: argparse.Namespace) -> int:
         return 0
     infos = device.list_tablets()
     if args.json:
-        evdev_devices = _evdevcli.print_devices(as_json=True)
-        json.dump([i.to_json() for i in infos] + evdev_devices, sys.stdout, indent=2)
+        json.dump([i.to_json() for i in infos] + _evdevcli.print_devices(as_json=True), sys.stdout, indent=2)
         sys.stdout.write("\n")
     elif infos:
         print(format_table(infos))
     if not args.json:  # pen tablets, touch screens and touchpads through evdev
-        evdev_devices = _evdevcli.print_devices(as_json=False)
-    if not infos and evdev_devices:
-        return 0
+        _evdevcli.print_devices(as_json=False)
     if not infos:
         print("penwalk: no Wacom tablet found; run `penwalk demo` to try penwalk without one", file=sys.stderr)
         return 0
