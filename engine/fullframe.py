@@ -599,16 +599,8 @@ def record_capture(
     Raises:
         CaptureFormatError: the capture is damaged (names the line).
     """
-    import asyncio
+    from .pipeline import TakeConfig, replay_capture
 
-    from .capture import read_header
-    from .pipeline import TakeConfig, run_take
-    from .sources import CaptureReplaySource
-    from .tablets import tablet_for_capture
-
-    header = read_header(path, device_index)  # closes the file again
-    spec = tablet_for_capture(header, os.fspath(path), tablet)  # as segment_capture: unknown ids are refused
     config = TakeConfig(scale=scale, fps=fps, full_frame=True)
-    session = asyncio.run(run_take(CaptureReplaySource(path, speed="max", device_index=header.device), spec, config))
-    session.take.source = {"capture": os.fspath(path)}
-    return session.take, SampleTable(session.samples(), int(session.t0_ns or 0), spec.to_json())
+    session = replay_capture(path, config, tablet=tablet, device_index=device_index)
+    return session.take, SampleTable(session.samples(), int(session.t0_ns or 0), session.tablet.to_json())

@@ -61,7 +61,8 @@ class TakeConfig:
         params: segmentation parameters.
         leg_length_m: character leg length for stride feedback.
         full_frame: keep every decoded sample (``TAKE.samples.npz``).
-        capture_copy_from: for replays, the input capture copied to ``TAKE.hid``.
+        capture_copy_from: for replays, the input capture copied to ``TAKE<capture_suffix>``.
+        capture_suffix: the take's capture file (``.hid``; ``.evemu`` for an evdev take).
         paused: spans ``[start, end]`` (seconds since t0) when recording was paused, known up
             front (a replay reads them from the capture's ``# penwalk: paused at`` lines).
     """
@@ -74,6 +75,7 @@ class TakeConfig:
     leg_length_m: float = 0.9
     full_frame: bool = False
     capture_copy_from: str | os.PathLike[str] | None = None
+    capture_suffix: str = ".hid"
     paused: list[list[float | None]] = field(default_factory=list)
 
     def path(self, suffix: str) -> Path | None:
@@ -341,7 +343,7 @@ def write_take_files(session: TakeSession) -> list[Path]:
     if fp_path is not None:
         save_take(session.take, fp_path)
         written.append(fp_path)
-    hid = cfg.path(".hid")
+    hid = cfg.path(cfg.capture_suffix)
     if hid is not None and cfg.capture_copy_from is not None:
         src = Path(cfg.capture_copy_from)
         if not (hid.exists() and os.path.samefile(src, hid)):  # a plan refuses that; the library keeps it
@@ -442,26 +444,40 @@ async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device:
 
 def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None = None, *,
                     scale: float = 25.0, fps: float = 30.0, tablet: str | None = None,
-                    device_index: int | None = None, on_truncated: Callable[[int], None] | None = None) -> Take:
+                    device_index: int | None = None, on_truncated: Callable[[int], None] | None = None,
+                    note: Callable[[str], None] | None = None) -> Take:
     """Segment a capture file flat out, with no window and no outputs; returns its take.
 
-    ``tablet`` forces a model, ``device_index`` the device of a multi-device capture
-    (``penwalk.tablets.tablet_for_capture``, ``penwalk.capture.CaptureReader``).
-    A last line cut off without its newline (a take that ended mid-write, e.g. on a
-    full disk) is dropped and the rest is segmented; ``on_truncated(reports)`` is then
-    told how many reports were recovered.
+    ``replay_capture`` with default settings (see there).
     """
-    from .capture import read_header, read_pause_spans
-    from .sources import CaptureReplaySource
-    from .tablets import tablet_for_capture
+    config = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams())
+    session = replay_capture(path, config, tablet=tablet, device_index=device_index, on_truncated=on_truncated,
+                             note=note)
+    return session.take
 
-    header = read_header(path, device_index)
-    spec = tablet_for_capture(header, os.fspath(path), tablet)
-    cfg = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams(), paused=read_pause_spans(path))
-    source = CaptureReplaySource(path, speed="max", device_index=header.device)
-    source.capture.allow_truncated_tail = True
-    session = asyncio.run(run_take(source, spec, cfg))
-    if source.capture.truncated_tail and on_truncated is not None:
+
+def replay_capture(path: str | os.PathLike[str], config: TakeConfig, *, tablet: str | None = None,
+                   device_index: int | None = None, on_truncated: Callable[[int], None] | None = None,
+                   note: Callable[[str], None] | None = None) -> TakeSession:
+    """Replay a capture of any format flat out through a take; the one way every caller re-segments one.
+
+    ``penwalk export`` and full-frame exports of a capture go through here (``penwalk
+    replay`` opens it the same way, ``penwalk.sources.open_capture``): the capture's
+    format is told by its content, its tablet by its device (``tablet`` forces a model,
+    ``device_index`` chooses the device of a multi-device capture), and the spans
+    ``penwalk record`` marked as paused are honoured, so every route gives the same
+    footprints.  ``config.paused`` is replaced by the capture's spans.  A last line cut
+    off without its newline (a take that ended mid-write, e.g. on a full disk) is dropped
+    and the rest replayed; ``on_truncated(reports)`` is then told how many reports were
+    recovered.  Nothing is written unless ``config`` names outputs.
+    """
+    from .sources import open_capture
+
+    capture = open_capture(path, tablet=tablet, device_index=device_index, note=note)
+    config = dataclasses.replace(config, paused=capture.paused)
+    source = capture.source(speed="max")
+    session = asyncio.run(run_take(source, capture.spec, config))
+    if getattr(source, "truncated_tail", False) and on_truncated is not None:
         on_truncated(source.reports)
     session.take.source = {"capture": os.fspath(path)}
-    return session.take
+    return session

@@ -27,8 +27,8 @@ from ..tablets import TabletSpec
 from ._signals import SignalLog, exit_status, signals_deferred, take_stop_signals
 from ._takeopts import display_available
 
-# Files named after the take stem, besides the footprints JSON and the exports.
-CAPTURE_SUFFIX = ".hid"
+# Files named after the take stem, besides the footprints JSON, the capture (TakeConfig.capture_suffix)
+# and the exports.
 SAMPLES_SUFFIX = ".samples.npz"
 STP_SUFFIX = ".stp"
 
@@ -70,7 +70,7 @@ def plan_take_outputs(config: TakeConfig, args: Any, *, inputs: Iterable[str | o
         plan.add(args.footprints, "--footprints")
     else:
         plan.add(take_file(stem, ".footprints.json"), "-o")
-    suffixes = [CAPTURE_SUFFIX, *(s for s, _ in DEFAULT_EXPORTS), SAMPLES_SUFFIX, *FULLFRAME_SUFFIXES]
+    suffixes = [config.capture_suffix, *(s for s, _ in DEFAULT_EXPORTS), SAMPLES_SUFFIX, *FULLFRAME_SUFFIXES]
     if getattr(args, "stp", False):
         suffixes.append(STP_SUFFIX)
     for suffix in suffixes:

@@ -106,23 +106,15 @@ def _serials_text(serials: set[int]) -> str:
     return ", ".join(f"{s} (0x{s:x})" for s in sorted(serials)) or "none"
 
 
-def capture_serials(path: str, device_index: int | None = None) -> set[int]:
-    """The tool serials of a capture's pens (a decoding pass, no take: nothing is written)."""
-    import penwalk
-
-    from ..capture import CaptureReader
-    from .decode import _decode_chunk
-
-    decoder = penwalk.Decoder()
+def capture_serials(capture: Any) -> set[int]:
+    """The tool serials of a capture's pens (``penwalk.sources.OpenedCapture``; a decoding pass, no take)."""
     serials: set[int] = set()
-    with CaptureReader(path, device_index=device_index) as reader:
-        for times, reports, lengths in reader.iter_event_arrays():
-            records = _decode_chunk(decoder, times, reports, lengths)
-            serials.update(int(s) for s in np.unique(records["serial"]) if s)
+    for records in capture.samples():
+        serials.update(int(s) for s in np.unique(records["serial"]) if s)
     return serials
 
 
-def check_left_serial(args: argparse.Namespace, path: str, device_index: int | None = None) -> None:
+def check_left_serial(args: argparse.Namespace, capture: Any) -> None:
     """Refuse a ``--left-serial`` that no pen of the capture has, before the take runs.
 
     Without this, the serial binds nothing and both pens become the right foot.
@@ -133,9 +125,9 @@ def check_left_serial(args: argparse.Namespace, path: str, device_index: int | N
     wanted = parse_serial(getattr(args, "left_serial", None))
     if wanted is None:
         return
-    serials = capture_serials(path, device_index)
+    serials = capture_serials(capture)
     if wanted not in serials:
-        raise ParameterError(f"--left-serial {args.left_serial}: no pen in {path} has that serial; "
+        raise ParameterError(f"--left-serial {args.left_serial}: no pen in {capture.path} has that serial; "
                              f"its pens are {_serials_text(serials)}",
                              hint="give one of those serials (`penwalk decode` lists every report's serial), "
                                   "or leave --left-serial out to bind by walking direction")

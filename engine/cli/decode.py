@@ -31,6 +31,7 @@ from .._dtypes import DECODER_COUNTERS, ERROR_COUNTERS, Kind
 from ..capture import CaptureReader
 from ..errors import PenwalkError
 from ..tablets import find_tablet
+from . import _evdevcli
 from ._capture_args import add_capture_arguments, open_capture
 
 CSV_HEADER = "t,channel,kind,serial,tool_id,x,y,pressure,tilt_x,tilt_y,distance,buttons,proximity"
@@ -52,7 +53,7 @@ class NotAnIntuosError(PenwalkError):
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk decode``."""
-    p.add_argument("capture", metavar="CAPTURE", help="hid-recorder capture (.hid)")
+    p.add_argument("capture", metavar="CAPTURE", help="hid-recorder (.hid) or evemu-record capture")
     p.add_argument("--csv", action="store_true", help="comma-separated values with a header line")
     p.add_argument("--allow-truncated", action="store_true",
                    help="ignore a last line cut off without its newline (a take that crashed)")  # fmt: skip
@@ -104,8 +105,11 @@ def run(args: argparse.Namespace) -> int:
     """Decode the capture to stdout; 0 on success."""
     decoder = penwalk.Decoder()
     out = sys.stdout
-    chosen, _ = open_capture(args.capture, args)  # the device, refused early when penwalk does not know it
-    with CaptureReader(args.capture, allow_truncated_tail=args.allow_truncated, device_index=chosen.device) as reader:
+    capture = open_capture(args.capture, args)  # format, device and tablet; refused early when unknown
+    if capture.format.name == "evemu":  # told by content: kernel events, not HID reports
+        return _evdevcli.decode(args.capture, out, args.csv, CSV_HEADER if args.csv else _TABLE_HEADER)
+    with CaptureReader(args.capture, allow_truncated_tail=args.allow_truncated,
+                       device_index=capture.device_index) as reader:
         header = reader.header
         out.write((CSV_HEADER if args.csv else _TABLE_HEADER) + "\n")
         try:

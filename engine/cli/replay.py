@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
-from ..capture import read_pause_spans
-from ..sources import CaptureReplaySource, parse_speed
+from ..sources import parse_speed
 from ._capture_args import add_capture_arguments, open_capture
 from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, check_left_serial, config_from_args, display_available
@@ -27,7 +27,7 @@ from ._takeopts import add_take_arguments, check_left_serial, config_from_args, 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk replay``."""
-    p.add_argument("capture", metavar="CAPTURE", help="hid-recorder capture (.hid)")
+    p.add_argument("capture", metavar="CAPTURE", help="hid-recorder (.hid) or evemu-record capture")
     p.add_argument("--speed", default=None, metavar="realtime|max|FACTOR",
                    help="replay pace (default: realtime with a window, max without)")
     add_take_arguments(p)
@@ -37,15 +37,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Replay the capture; 0 on success."""
-    header, spec = open_capture(args.capture, args)  # fails early on a bad header or an unknown tablet
-    check_left_serial(args, args.capture, header.device)
+    capture = open_capture(args.capture, args)  # format by content; fails early on a bad header or unknown tablet
+    spec = capture.spec
+    check_left_serial(args, capture)
     windowed = not args.no_window and display_available()
     speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
     # Spans the recorder marked as paused (space): replaying honours them, so the take comes out the same.
-    config = config_from_args(args, capture_copy_from=args.capture, paused=read_pause_spans(args.capture))
+    config = config_from_args(args, capture_copy_from=args.capture, paused=capture.paused,
+                              capture_suffix=capture.format.suffix)
     plan = plan_take_outputs(config, args, inputs=[args.capture, args.floorplan])
-    source = CaptureReplaySource(args.capture, speed=speed, device_index=header.device)
-    source.capture.allow_truncated_tail = True  # a take cut off mid-write replays up to its last whole line
+    source = capture.source(speed)  # a take cut off mid-write replays up to its last whole line
     pace = "as fast as possible" if speed == 0 else ("at recorded speed" if speed == 1 else f"at {speed:g}x")
     print(f"penwalk: replaying {args.capture} {pace} (Ctrl-C stops and saves)", file=sys.stderr, flush=True)
     _, status = run_take_command(source, spec, config, args, device=f"replay of {args.capture}", plan=plan,
@@ -53,8 +54,8 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def report_truncation(source: CaptureReplaySource, name: str) -> None:
+def report_truncation(source: Any, name: str) -> None:
     """Say so when the capture's last line was cut off and dropped."""
-    if source.capture.truncated_tail:
+    if getattr(source, "truncated_tail", False):
         print(f"penwalk: {name}: the last line was cut off (the take ended mid-write); "
               f"recovered the {source.reports} whole reports before it", file=sys.stderr)

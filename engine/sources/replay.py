@@ -124,15 +124,29 @@ class ReplaySource(_ThreadedFeedSource):
 
 
 class CaptureReplaySource(ReplaySource):
-    """Replays a hid-recorder capture file through the ring (streaming: never loads it whole)."""
+    """Replays a hid-recorder capture file through the ring (streaming: never loads it whole).
+
+    Args:
+        path: the capture.
+        speed: as for ``ReplaySource``.
+        device_index: the device to read of a capture holding several (``D:`` lines).
+        allow_truncated_tail: a last line cut off without its newline (a take that ended
+            mid-write) is dropped instead of refused; ``truncated_tail`` then says so.
+    """
 
     def __init__(self, path: str | os.PathLike[str], *, speed: str | float = "max", device_index: int | None = None,
-                 **kwargs: Any) -> None:
+                 allow_truncated_tail: bool = False, **kwargs: Any) -> None:
         from ..capture import CaptureReader
 
         self.capture = CaptureReader(path, device_index=device_index)  # one device of a multi-device capture
+        self.capture.allow_truncated_tail = allow_truncated_tail
         self.header = self.capture.header
         super().__init__(self.capture.iter_event_arrays(), speed=speed, **kwargs)
+
+    @property
+    def truncated_tail(self) -> bool:
+        """Whether the capture's cut-off last line was dropped."""
+        return bool(self.capture.truncated_tail)
 
     def _stop(self) -> None:
         super()._stop()  # the producer thread has ended: nothing reads the file any more

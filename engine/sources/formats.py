@@ -1,0 +1,206 @@
+"""Capture formats: which one a file is (told by its content), and how to replay it.
+
+>>> from importlib import resources
+>>> from penwalk.sources.formats import CAPTURE_FORMATS, capture_format
+>>> [f.name for f in CAPTURE_FORMATS]
+['evemu', 'hid-recorder']
+>>> capture_format(resources.files("penwalk.data") / "demo.hid").name
+'hid-recorder'
+>>> fmt = capture_format(resources.files("penwalk.data") / "touch-walk.evemu")
+>>> fmt.name, fmt.suffix, fmt.spec(resources.files("penwalk.data") / "touch-walk.evemu").family
+('evemu', '.evemu', 'evdev-touchscreen')
+
+``replay``, ``decode`` and ``export`` accept any capture in this table wherever they
+accept one; the first format whose ``sniff`` accepts the start of the file is used,
+never the file's name.  hid-recorder is last and takes anything else, so a damaged
+file still gets hid-recorder's line-numbered errors.  A new format is one module
+under ``penwalk.sources`` and one line here.
+
+``open_capture`` is the one way into a capture for every caller (``penwalk replay``,
+``penwalk.pipeline.replay_capture`` behind ``export`` and full-frame): its format, the
+tablet it was recorded from, the device of a multi-device capture, the paused spans
+``penwalk record`` marked in it, and a replay source that drops a cut-off last line.
+
+>>> capture = open_capture(resources.files("penwalk.data") / "demo.hid")
+>>> capture.format.name, capture.spec.model, capture.device_index, capture.paused
+('hid-recorder', 'XD-0912-U', 0, [])
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+
+from ..capture import CaptureHeader, CaptureReader, read_pause_spans
+from ..errors import ParameterError, UnsupportedTabletError
+from ..evemu import SUFFIX as EVEMU_SUFFIX
+from ..evemu import looks_like_evemu
+from ..input_files import input_error, open_input
+from ..tablets import EVDEV_HINT, TabletSpec, find_tablet, tablet_for_capture
+from .evemu import EvemuReplaySource, evemu_spec, iter_evemu_samples
+from .replay import CaptureReplaySource
+
+SNIFF_BYTES: Final = 65536  # enough for any header (evemu's B: lines are the longest)
+
+Path = str | os.PathLike[str]
+
+
+@dataclass(frozen=True)
+class CaptureFormat:
+    """One capture format.
+
+    Attributes:
+        name: the format's name.
+        suffix: what a take's copy of such a capture is called (``TAKE<suffix>``).
+        sniff: ``sniff(first bytes)`` is True for a file of this format.
+        spec: ``spec(path, tablet, device_index, note)``: the tablet geometry of the capture's
+            device and the index of that device (None where the format has one device).
+        source: ``source(path, speed=..., device_index=...)``: a replay source
+            (``penwalk.sources.Source``) that drops a cut-off last line.
+        samples: ``samples(path, device_index)``: the decoded samples, streamed (a pass over
+            the capture without a take).
+        pause_spans: ``pause_spans(path)``: spans ``penwalk record`` marked as paused.
+    """
+
+    name: str
+    suffix: str
+    sniff: Callable[[bytes], bool]
+    spec: Callable[[Path, str | None, int | None, Callable[[str], None] | None], tuple[TabletSpec, int | None]]
+    source: Callable[..., Any]
+    samples: Callable[[Path, int | None], Iterator[np.ndarray]]
+    pause_spans: Callable[[Path], list[list[float | None]]]
+
+
+def describe(header: CaptureHeader) -> str:
+    """``D: 1 (056a:0043 'Tablet XD-0912-U')``."""
+    return f"D: {header.device} ({header.vendor_id:04x}:{header.product_id:04x} {header.name!r})"
+
+
+def _hid_spec(path: Path, tablet: str | None, device_index: int | None,
+              note: Callable[[str], None] | None) -> tuple[TabletSpec, int | None]:
+    """The tablet of a hid-recorder capture's device (refused when unknown, unless ``tablet`` forces one).
+
+    Of a capture holding several devices (hid-recorder given several hidraw nodes:
+    ``D: 0`` ... ``D: 1``) the one that is a supported tablet is read, unless
+    ``device_index`` chooses; ``note`` is told which devices were ignored.
+    """
+    where = os.fspath(path)
+    with CaptureReader(path, device_index=device_index) as reader:
+        header, ignored = reader.header, reader.ignored_devices
+    if ignored:
+        if note is not None:
+            note(f"{where} holds {len(ignored) + 1} devices; reading {describe(header)}, ignoring "
+                 f"{', '.join(describe(h) for h in ignored)} (choose with --device-index N)")
+        known = [h for h in ignored if find_tablet(h.vendor_id, h.product_id) is not None]
+        if tablet is None and find_tablet(header.vendor_id, header.product_id) is None and known:
+            raise UnsupportedTabletError(
+                f"{where}: device {describe(header)} is not a tablet penwalk reads; {describe(known[0])} is",
+                hint=f"read it with --device-index {known[0].device}, or force a model with --tablet MODEL")
+        if tablet is None and find_tablet(header.vendor_id, header.product_id) is None:
+            raise UnsupportedTabletError(
+                f"{where}: none of its devices is a tablet penwalk reads from hidraw captures "
+                f"({', '.join(describe(h) for h in [header, *ignored])})",
+                hint=f"choose a device with --device-index N and force its model with --tablet MODEL; {EVDEV_HINT}")
+    return tablet_for_capture(header, where, tablet), header.device
+
+
+def _hid_source(path: Path, *, speed: str | float = "max", device_index: int | None = None) -> CaptureReplaySource:
+    return CaptureReplaySource(path, speed=speed, device_index=device_index, allow_truncated_tail=True)
+
+
+def _evemu_spec(path: Path, tablet: str | None, device_index: int | None,
+                note: Callable[[str], None] | None) -> tuple[TabletSpec, int | None]:
+    """An evemu capture's device: its axes say its geometry (``--tablet``/``--device-index`` do not apply)."""
+    if tablet is not None or device_index is not None:
+        option = "--tablet" if tablet is not None else "--device-index"
+        raise ParameterError(f"{option} applies to hid-recorder captures; {os.fspath(path)} is an evemu capture",
+                             hint="an evemu capture names its device and axes itself: leave the option out")
+    return evemu_spec(path), None
+
+
+def _evemu_samples(path: Path, device_index: int | None = None) -> Iterator[np.ndarray]:
+    return iter_evemu_samples(path)
+
+
+def _evemu_source(path: Path, *, speed: str | float = "max", device_index: int | None = None) -> EvemuReplaySource:
+    return EvemuReplaySource(path, speed=speed)
+
+
+def _hid_samples(path: Path, device_index: int | None = None) -> Iterator[np.ndarray]:
+    from .. import _native
+
+    decoder = _native.make_decoder()
+    with CaptureReader(path, device_index=device_index) as reader:
+        for times, reports, lengths in reader.iter_event_arrays():
+            yield decoder.decode_many([row[:n].tobytes() for row, n in zip(reports, lengths, strict=True)],
+                                      times.tolist())  # fmt: skip
+
+
+CAPTURE_FORMATS: Final[tuple[CaptureFormat, ...]] = (
+    CaptureFormat("evemu", EVEMU_SUFFIX, looks_like_evemu, _evemu_spec, _evemu_source, _evemu_samples,
+                  read_pause_spans),
+    CaptureFormat("hid-recorder", ".hid", lambda head: True, _hid_spec, _hid_source, _hid_samples,
+                  read_pause_spans),
+)  # fmt: skip
+
+
+def capture_format(path: Path) -> CaptureFormat:
+    """The format of a capture file, from its first bytes.
+
+    Raises:
+        InputFileError: the file is missing, not a regular file, or cannot be read.
+    """
+    with open_input(path, "capture") as f:  # a FIFO or a directory is refused without reading
+        try:
+            head = f.read(SNIFF_BYTES)
+        except OSError as exc:
+            raise input_error(path, exc, "capture") from None
+    for fmt in CAPTURE_FORMATS:
+        if fmt.sniff(head):
+            return fmt
+    raise AssertionError("the last format accepts every file")
+
+
+@dataclass(frozen=True)
+class OpenedCapture:
+    """A capture ready to replay: its format, tablet, device and paused spans (``open_capture``)."""
+
+    path: Path
+    format: CaptureFormat
+    spec: TabletSpec
+    device_index: int | None
+    paused: list[list[float | None]]
+
+    def source(self, speed: str | float = "max") -> Any:
+        """A new replay source of the capture (``penwalk.sources.Source``)."""
+        return self.format.source(self.path, speed=speed, device_index=self.device_index)
+
+    def samples(self) -> Iterator[np.ndarray]:
+        """The capture's decoded samples in chunks, without a take (e.g. to list its pens)."""
+        return self.format.samples(self.path, self.device_index)
+
+
+def open_capture(path: Path, *, tablet: str | None = None, device_index: int | None = None,
+                 note: Callable[[str], None] | None = None) -> OpenedCapture:
+    """Open a capture of any format the way every caller does (module docstring).
+
+    Args:
+        path: the capture.
+        tablet: a model that overrides the capture's USB ids (hid-recorder; ``--tablet``).
+        device_index: the device of a multi-device capture (hid-recorder; ``--device-index``).
+        note: told, in one line, what the reading chose (e.g. the devices ignored).
+
+    Raises:
+        InputFileError: the file cannot be read.
+        CaptureFormatError: a malformed header (names the line).
+        ParameterError: ``device_index`` names no device, ``tablet`` no model, or an
+            option that does not apply to the format.
+        UnsupportedTabletError: the device is not a tablet penwalk reads.
+    """
+    fmt = capture_format(path)
+    spec, device = fmt.spec(path, tablet, device_index, note)
+    return OpenedCapture(path, fmt, spec, device, fmt.pause_spans(path))
