@@ -6,8 +6,8 @@
 ['evemu', 'hid-recorder']
 >>> capture_format(resources.files("penwalk.data") / "demo.hid").name
 'hid-recorder'
->>> fmt = capture_format(resources.files("penwalk.data") / "touch-walk.evemu")
->>> fmt.name, fmt.suffix, fmt.spec(resources.files("penwalk.data") / "touch-walk.evemu").family
+>>> touch = open_capture(resources.files("penwalk.data") / "touch-walk.evemu")
+>>> touch.format.name, touch.format.suffix, touch.spec.family
 ('evemu', '.evemu', 'evdev-touchscreen')
 
 ``replay``, ``decode`` and ``export`` accept any capture in this table wherever they
