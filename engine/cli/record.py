@@ -23,6 +23,7 @@ from ..errors import ParameterError
 from ..hidraw_info import device_header_for
 from ..sources import FdSource, HidapiSource
 from ._run import run_take_command
+from ._web import add_web_arguments
 from ._takeopts import add_take_arguments, config_from_args
 
 
@@ -35,6 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(the default where there is no hidraw node)")
     p.add_argument("--fast-rate", action="store_true",
                    help="also send OpenTabletDriver's 04 00 init (UNVERIFIED: may trade dual track for rate)")
+    add_web_arguments(p)
     add_take_arguments(p)
 
 
@@ -64,6 +66,10 @@ def run(args: argparse.Namespace) -> int:
     """Record until the user stops, the duration ends or the tablet goes away."""
     from .. import device
 
+    if args.web:  # the take comes from a page on a touch screen, not from a tablet
+        from ._web import run_web
+
+        return run_web(args)
     if args.duration is not None and not args.duration > 0:
         raise ParameterError(f"--duration must be positive seconds, not {args.duration}")
     config = config_from_args(args)

@@ -1,0 +1,17 @@
+"""The floor plan in a browser: a page on any touch screen streams Pointer Events to the engine.
+
+>>> from penwalk.web import messages
+>>> messages.PROTOCOL_VERSION
+1
+
+| module | owns |
+|---|---|
+| ``messages`` | the page's messages: schema, limits, validation (``MessageError``) |
+| ``clock`` | mapping the page's clock onto the engine's monotonic clock |
+| ``pointerlog`` | ``TAKE.pointer.jsonl``: the raw messages of a take, written and read back |
+| ``server`` | the aiohttp server (page, floor plan, WebSocket) on the engine's own loop |
+| ``page/`` | the static page bundle (HTML, JS, CSS; no build step) |
+
+The source that turns the messages into samples is ``penwalk.sources.web``; the
+message format is documented in docs/web.md.
+"""

@@ -1,0 +1,329 @@
+"""The page's server: aiohttp on the engine's own asyncio loop, one performer, a per-take token.
+
+>>> from penwalk.web.server import WebServer, bind_socket
+>>> sock = bind_socket("127.0.0.1", 0)            # bound before any file is written
+>>> server = WebServer(sock, token="s3cret", page_config={"width_mm": 304.8, "height_mm": 240.6})
+>>> server.url.startswith("http://127.0.0.1:") and server.url.endswith("/?token=s3cret")
+True
+>>> sock.close()
+
+Routes (nothing else is served; there is no directory route, so no path can reach
+outside the bundle):
+
+* ``GET /`` the page (``penwalk/web/page/index.html``); ``GET /index.js``, ``/index.css``;
+* ``GET /floorplan`` the ``--floorplan`` image (404 without one: the page draws the grid);
+* ``GET /ws`` the WebSocket of the performer (``penwalk.web.messages`` inbound; outbound
+  ``welcome``, ``footprint``, ``removed``, ``stride``, ``foot_down``, ``state``,
+  ``pong``, ``busy``, ``finished``, documented in docs/web.md).
+
+**Access**: every request needs the take's random token, in the query (``?token=``,
+as the printed URL has it) or in the ``penwalk_token`` cookie the page is served with
+(HttpOnly, SameSite=Strict); the ``Host`` must be an address the server is bound to.
+Otherwise the answer is 403 with nothing else.  The WebSocket's ``Origin`` must be this
+very server (``http://`` + its Host), which stops another site's page in the same
+browser from connecting (RFC 6455 section 10.2: servers check Origin).
+
+**One performer**: a second WebSocket gets ``{"type": "busy"}`` and is closed (code
+4409) unless it asks to take over (``/ws?takeover=1``, token required like any
+request); the first is then closed (4001) and its pointers are lifted.  A message over
+``MAX_MESSAGE_BYTES`` (aiohttp's ``max_msg_size``: close 1009), a flood beyond the
+token-bucket ``RateLimit``, malformed JSON (1007) or a value out of range (1008)
+closes that connection with the reason; the take goes on and the page may reconnect.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import hmac
+import ipaddress
+import json
+import mimetypes
+import socket
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Final
+
+from aiohttp import WSMsgType, web
+
+from .messages import CLOSE_POLICY, MAX_MESSAGE_BYTES, PROTOCOL_VERSION, MessageError, RateLimit, parse_message
+
+TOKEN_COOKIE: Final = "penwalk_token"
+CLOSE_BUSY: Final = 4409  # RFC 6455 7.4.2: 4000-4999 are for applications
+CLOSE_TAKEN_OVER: Final = 4001
+CLOSE_FINISHED: Final = 1001  # going away: the take is over
+PAGE_FILES: Final = {
+    "/": ("index.html", "text/html; charset=utf-8"),
+    "/index.js": ("index.js", "text/javascript; charset=utf-8"),
+    "/index.css": ("index.css", "text/css; charset=utf-8"),
+}
+CLOSE_FLUSH_S: Final = 1.0  # at most this long for queued messages to leave before a close
+_NO_STORE: Final = {"Cache-Control": "no-store", "X-Content-Type-Options": "nosniff", "Referrer-Policy": "no-referrer"}
+_MAX_REASON: Final = 120  # a close frame's reason is at most 123 bytes (RFC 6455 5.5.1)
+
+
+def bind_socket(host: str, port: int) -> socket.socket:
+    """A listening TCP socket on ``host:port`` (0 = any free port), bound now.
+
+    Raises:
+        OSError: the address cannot be bound (in use, not an address of this machine).
+    """
+    infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    family, kind, proto, _, address = infos[0]
+    sock = socket.socket(family, kind, proto)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind(address)
+        sock.listen(16)
+        sock.setblocking(False)
+    except BaseException:
+        sock.close()
+        raise
+    return sock
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine only (127.0.0.0/8, ::1, localhost)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def lan_addresses() -> list[str]:
+    """The IPv4 addresses of this machine other than loopback (where a phone can reach it)."""
+    found: set[str] = set()
+    with contextlib.suppress(OSError):
+        for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET):
+            found.add(str(info[4][0]))
+    with contextlib.suppress(OSError, ImportError):
+        import fcntl
+        import struct
+
+        siocgifaddr = 0x8915  # linux/sockios.h SIOCGIFADDR
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            for _, name in socket.if_nameindex():
+                with contextlib.suppress(OSError):
+                    req = struct.pack("256s", name.encode()[:15])
+                    found.add(socket.inet_ntoa(fcntl.ioctl(s.fileno(), siocgifaddr, req)[20:24]))
+    return sorted(a for a in found if not ipaddress.ip_address(a).is_loopback)
+
+
+@dataclass
+class _Connection:
+    ws: web.WebSocketResponse
+    outbox: asyncio.Queue[str] = field(default_factory=asyncio.Queue)
+    ended: bool = False
+    writer: asyncio.Task[None] | None = None
+
+
+class WebServer:
+    """The page, the floor plan and the performer's WebSocket, for one take.
+
+    Args:
+        sock: the listening socket (``bind_socket``), so a busy port fails before the take.
+        token: the take's random access token.
+        floorplan: the ``--floorplan`` image, or None (the page draws the metre grid).
+        page_config: what the page needs to draw (``width_mm``, ``height_mm``, ``scale``,
+            ``leg_length_m``), sent in the ``welcome`` message.
+    """
+
+    def __init__(self, sock: socket.socket, *, token: str, floorplan: str | Path | None = None,
+                 page_config: dict[str, Any] | None = None) -> None:
+        self.sock = sock
+        self.token = token
+        self.floorplan = Path(floorplan) if floorplan is not None else None
+        self.page_config = dict(page_config or {})
+        host, port = sock.getsockname()[:2]
+        self.port = int(port)
+        self.bound_host = str(host)
+        wildcard = ipaddress.ip_address(self.bound_host).is_unspecified
+        self.lan = lan_addresses() if wildcard else ([] if is_loopback(self.bound_host) else [self.bound_host])
+        names = {self.bound_host, f"[{self.bound_host}]"} | set(self.lan)
+        if is_loopback(self.bound_host) or wildcard:
+            names |= {"localhost", "127.0.0.1", "[::1]"}
+        self.allowed_hosts = frozenset(names)
+        self.source: Any = None
+        self._runner: web.AppRunner | None = None
+        self._performer: _Connection | None = None
+        self._connections: set[_Connection] = set()
+        self.refused: dict[str, int] = {"token": 0, "host": 0, "origin": 0, "busy": 0}
+        self.closed_reasons: list[tuple[int, str]] = []
+
+    # -- addresses ------------------------------------------------------------------------
+
+    def url_for(self, host: str) -> str:
+        """The page's URL on ``host``, with the token."""
+        shown = f"[{host}]" if ":" in host else host
+        return f"http://{shown}:{self.port}/?token={self.token}"
+
+    @property
+    def url(self) -> str:
+        """The URL to open (the first LAN address when bound to all of them)."""
+        host = self.bound_host
+        if ipaddress.ip_address(host).is_unspecified:
+            host = self.lan[0] if self.lan else "127.0.0.1"
+        return self.url_for(host)
+
+    # -- lifecycle (on the engine's loop) -----------------------------------------------
+
+    async def start(self, source: Any) -> dict[str, Any]:
+        """Serve on the running loop, feeding ``source`` (a ``penwalk.sources.web.WebSource``)."""
+        self.source = source
+        source.on_output = self.send
+        app = web.Application(middlewares=[self._guard], client_max_size=MAX_MESSAGE_BYTES)
+        app.router.add_get("/", self._page)
+        app.router.add_get("/index.js", self._page)
+        app.router.add_get("/index.css", self._page)
+        app.router.add_get("/floorplan", self._floorplan)
+        app.router.add_get("/ws", self._websocket)
+        self._runner = web.AppRunner(app, handle_signals=False, access_log=None)
+        await self._runner.setup()
+        await web.SockSite(self._runner, self.sock, shutdown_timeout=1.0).start()
+        return {"url": self.url, "port": self.port}
+
+    async def stop(self) -> None:
+        """Tell the performer the take is over, close every connection, stop serving."""
+        for conn in list(self._connections):
+            self._queue(conn, {"type": "finished"})
+            await self._close(conn, CLOSE_FINISHED, "the take is finished")
+        if self._runner is not None:
+            await self._runner.cleanup()
+            self._runner = None
+
+    # -- HTTP -------------------------------------------------------------------------------
+
+    @web.middleware
+    async def _guard(self, request: web.Request, handler: Any) -> web.StreamResponse:
+        """403 and nothing else without the token or on a Host this server is not."""
+        given = request.query.get("token") or request.cookies.get(TOKEN_COOKIE) or ""
+        if not hmac.compare_digest(given.encode(), self.token.encode()):
+            self.refused["token"] += 1
+            return web.Response(status=403, text="forbidden\n", headers=_NO_STORE)
+        host = request.host.rsplit(":", 1)[0] if not request.host.endswith("]") else request.host
+        if host not in self.allowed_hosts:
+            self.refused["host"] += 1
+            return web.Response(status=403, text="forbidden\n", headers=_NO_STORE)
+        return await handler(request)
+
+    async def _page(self, request: web.Request) -> web.Response:
+        name, content_type = PAGE_FILES[request.path]
+        body = (resources.files(__package__) / "page" / name).read_bytes()
+        response = web.Response(body=body, headers={**_NO_STORE, "Content-Type": content_type})
+        if request.path == "/":
+            # The page's own requests (script, style, plan, WebSocket) then carry the token.
+            response.set_cookie(TOKEN_COOKIE, self.token, httponly=True, samesite="Strict", path="/")
+        return response
+
+    async def _floorplan(self, request: web.Request) -> web.Response:
+        if self.floorplan is None:
+            raise web.HTTPNotFound(text="no floor plan: the page draws the metre grid\n")
+        content_type = mimetypes.guess_type(self.floorplan.name)[0] or "application/octet-stream"
+        body = await asyncio.get_running_loop().run_in_executor(None, self.floorplan.read_bytes)
+        return web.Response(body=body, headers={**_NO_STORE, "Content-Type": content_type})
+
+    # -- the performer's WebSocket -------------------------------------------------------
+
+    async def _websocket(self, request: web.Request) -> web.StreamResponse:
+        if request.headers.get("Origin") != f"http://{request.host}":
+            self.refused["origin"] += 1
+            return web.Response(status=403, text="forbidden\n", headers=_NO_STORE)
+        ws = web.WebSocketResponse(max_msg_size=MAX_MESSAGE_BYTES, heartbeat=None, compress=False)
+        await ws.prepare(request)
+        conn = _Connection(ws)
+        self._connections.add(conn)
+        conn.writer = asyncio.get_running_loop().create_task(self._write(conn))
+        try:
+            current = self._performer
+            if current is not None and not current.ended:
+                if request.query.get("takeover") != "1":
+                    self.refused["busy"] += 1
+                    self._queue(conn, {"type": "busy", "reason": "another device is performing this take"})
+                    await self._close(conn, CLOSE_BUSY, "busy: another device is performing")
+                    return ws
+                self._end(current, "taken over by another device")
+                await self._close(current, CLOSE_TAKEN_OVER, "taken over by another device")
+            await self._receive(conn)
+        finally:
+            self._end(conn, "connection closed")
+            self._connections.discard(conn)
+            if conn.writer is not None:
+                conn.writer.cancel()
+        return ws
+
+    async def _receive(self, conn: _Connection) -> None:
+        ws, limit, greeted = conn.ws, RateLimit(), False
+        self._performer = conn
+        async for frame in ws:
+            arrival = time.monotonic_ns()
+            if frame.type != WSMsgType.TEXT:
+                if frame.type == WSMsgType.BINARY:
+                    await self._close(conn, 1003, "binary messages are not accepted")
+                break  # ERROR (e.g. too big: aiohttp closes with 1009) or CLOSE
+            if not limit.allow(arrival):
+                await self._close(conn, CLOSE_POLICY, "rate limit: too many messages per second")
+                break
+            try:
+                msg = parse_message(frame.data)
+                if not greeted and msg["type"] != "hello":
+                    raise MessageError("the first message must be hello")
+            except MessageError as exc:
+                await self._close(conn, exc.code, str(exc))
+                break
+            if msg["type"] == "hello":
+                if greeted:
+                    await self._close(conn, CLOSE_POLICY, "hello sent twice")
+                    break
+                greeted = True
+                self.source.connect(arrival, {"ua": msg["ua"]})
+                self.source.message(msg, arrival)
+                self._queue(conn, {"type": "welcome", "v": PROTOCOL_VERSION, **self.page_config,
+                                   "floorplan": self.floorplan is not None, **self.source.welcome()})
+                continue
+            self.source.message(msg, arrival)
+            if msg["type"] == "ping":
+                self._queue(conn, {"type": "pong", "id": msg["id"], "t": msg["t"]})
+
+    def _end(self, conn: _Connection, reason: str) -> None:
+        """The connection is no longer the performer's: lift its pointers (once)."""
+        if conn.ended:
+            return
+        conn.ended = True
+        if self._performer is conn:
+            self._performer = None
+            self.source.disconnect(time.monotonic_ns(), reason)
+
+    async def _close(self, conn: _Connection, code: int, reason: str) -> None:
+        self.closed_reasons.append((code, reason))
+        if conn.writer is not None and not conn.writer.done():
+            # What was queued for the page (busy, finished) goes out before the close frame.
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(conn.outbox.join(), CLOSE_FLUSH_S)
+        with contextlib.suppress(ConnectionError, RuntimeError):
+            await conn.ws.close(code=code, message=reason.encode()[:_MAX_REASON])
+
+    # -- outbound ---------------------------------------------------------------------------
+
+    def _queue(self, conn: _Connection, payload: dict[str, Any]) -> None:
+        conn.outbox.put_nowait(json.dumps(payload, separators=(",", ":")))
+
+    def send(self, payload: dict[str, Any]) -> None:
+        """Send to the performer's page (from the engine's handlers; never blocks)."""
+        conn = self._performer
+        if conn is not None and not conn.ended:
+            self._queue(conn, payload)
+
+    async def _write(self, conn: _Connection) -> None:
+        """One writer per connection, so messages leave in the order they were queued."""
+        with contextlib.suppress(ConnectionError, RuntimeError):
+            while True:
+                text = await conn.outbox.get()
+                try:
+                    if not conn.ws.closed:
+                        await conn.ws.send_str(text)
+                finally:
+                    conn.outbox.task_done()
