@@ -16,11 +16,10 @@ import threading
 from typing import IO, Any
 
 from ..errors import ParameterError
-from ..sources.web import WebSource, virtual_tablet
-from ..web.pointerlog import PointerLogWriter
-from ..web.server import WebServer, bind_socket, is_loopback
 from ._run import run_take_command
 from ._takeopts import config_from_args
+
+# aiohttp and the page are imported by run_web, not here: `penwalk --help` needs neither.
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
@@ -38,8 +37,10 @@ def add_web_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"with --web: TCP port (default {DEFAULT_PORT}; 0 = any free port)")
 
 
-def announce(server: WebServer, out: IO[str]) -> None:
+def announce(server: Any, out: IO[str]) -> None:
     """The URL to open; on a LAN address also every address and a QR code of the URL."""
+    from ..web.server import is_loopback
+
     print(f"penwalk: open {server.url} on the touch device", file=out)
     if is_loopback(server.bound_host):
         return
@@ -54,6 +55,10 @@ def announce(server: WebServer, out: IO[str]) -> None:
 
 def run_web(args: argparse.Namespace) -> int:
     """Record a take from the page; 0 on success."""
+    from ..sources.web import WebSource, virtual_tablet
+    from ..web.pointerlog import PointerLogWriter
+    from ..web.server import WebServer, bind_socket
+
     if args.duration is not None and not args.duration > 0:
         raise ParameterError(f"--duration must be positive seconds, not {args.duration}")
     if not 0 <= args.port <= 65535:
@@ -102,3 +107,21 @@ def run_web(args: argparse.Namespace) -> int:
         sock.close()
         print(f"  wrote {log_path}", file=sys.stderr)
     return 0 if session is not None else 1
+
+
+def run_pointer_replay(args: argparse.Namespace) -> int:
+    """``penwalk replay TAKE.pointer.jsonl``: the browser take again, through the same pipeline."""
+    from ..sources import parse_speed
+    from ..sources.web import PointerLogReplaySource
+    from ._takeopts import display_available
+
+    windowed = not args.no_window and display_available()
+    speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
+    config = config_from_args(args)
+    source = PointerLogReplaySource(args.capture, speed=speed)
+    pace = "as fast as possible" if speed == 0 else ("at recorded speed" if speed == 1 else f"at {speed:g}x")
+    print(f"penwalk: replaying the browser take {args.capture} {pace} (Ctrl-C stops and saves)",
+          file=sys.stderr, flush=True)
+    run_take_command(source, source.spec, config, args, device=f"replay of {args.capture}",
+                     configure=source.bind_session)
+    return 0

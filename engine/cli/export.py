@@ -157,6 +157,12 @@ def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take
     if path.lower().endswith(".json"):
         return load_take(path)
     _check(math.isfinite(scale) and scale > 0, f"--scale must be positive, not {scale}")
+    from ..web.pointerlog import is_pointer_log
+
+    if is_pointer_log(path):  # a browser take's TAKE.pointer.jsonl, told by its content
+        from ..web.replay import segment_pointer_log
+
+        return segment_pointer_log(path, scale=scale, fps=fps if fps is not None else 30.0)
     from ..pipeline import segment_capture
 
     return segment_capture(path, None, scale=scale, fps=fps if fps is not None else 30.0)

@@ -23,8 +23,8 @@ from ..errors import ParameterError
 from ..hidraw_info import device_header_for
 from ..sources import FdSource, HidapiSource
 from ._run import run_take_command
-from ._web import add_web_arguments
 from ._takeopts import add_take_arguments, config_from_args
+from ._web import add_web_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -13,6 +13,7 @@ import sys
 from ..capture import read_header, read_pause_spans
 from ..sources import CaptureReplaySource, parse_speed
 from ..tablets import DEFAULT_TABLET_MODEL, find_tablet, tablet_by_model
+from ..web.pointerlog import is_pointer_log
 from ._run import run_take_command
 from ._takeopts import add_take_arguments, config_from_args, display_available
 
@@ -27,6 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Replay the capture; 0 on success."""
+    if is_pointer_log(args.capture):  # a browser take (penwalk.web), told by its content
+        from ._web import run_pointer_replay
+
+        return run_pointer_replay(args)
     header = read_header(args.capture)  # fails early, with the line, on a bad header
     spec = find_tablet(header.vendor_id, header.product_id) or tablet_by_model(DEFAULT_TABLET_MODEL)
     windowed = not args.no_window and display_available()

@@ -20,6 +20,7 @@
 ...     print(r)
 (1, 1, 15240, 0)
 (3, 1, 15240, 1023)
+(3, 1, 15240, 1023)
 (3, 1, 15240, 0)
 (2, 1, 15240, 0)
 
@@ -31,8 +32,9 @@ a real one): x and y are the plan fractions times the area, in the records' coun
 
 * **touch** (and mouse): every ``down`` starts a new tool (a new serial, so one
   pointer id is one contact only, as ``--feet alternate`` expects); ``ENTER``, then
-  pen records at full pressure while it is down, then one at zero pressure and
-  ``EXIT`` at ``up`` / ``cancel``.  Contact is the pointer being down: W3C Pointer
+  pen records at full pressure while it is down (the last one at the ``up``: a
+  finger held still sends no moves, yet it was down until then), then one at zero
+  pressure and ``EXIT`` at ``up`` / ``cancel``.  Contact is the pointer being down: W3C Pointer
   Events give a touch without a pressure sensor ``pressure`` 0.5 while down
   (https://www.w3.org/TR/pointerevents3/#dom-pointerevent-pressure), which is no
   measurement, so the segmenter's pressure thresholds never see it.
@@ -193,7 +195,8 @@ class PointerDecoder:
             return  # a mouse hovering, or a move of a touch we never saw go down: not a contact
         elif kind == "move":
             self._row(t, p, Kind.PEN, x, y, full, 0, 0)
-        else:  # up, cancel, leave
+        else:  # up, cancel, leave: in contact until this very moment, then lifted
+            self._row(t, p, Kind.PEN, x, y, full, 0, 0)
             self._lift(key, p, t, x, y, 0, 0)
             return
         p.last = (t, x, y, 0, 0)
@@ -210,6 +213,8 @@ class PointerDecoder:
         if kind == "down":
             p.down = True
         elif kind == "up":
+            if p.down and not p.real_pressure:  # down / up contact: it lasted until now
+                self._row(t, p, Kind.PEN, x, y, self.pressure_max, tx, ty)
             p.down = False
         if p.down and pressure not in PLACEHOLDER_PRESSURES:
             p.real_pressure = True

@@ -113,7 +113,7 @@ def lan_addresses() -> list[str]:
     return sorted(a for a in found if not ipaddress.ip_address(a).is_loopback)
 
 
-@dataclass
+@dataclass(eq=False)  # hashed by identity: kept in a set
 class _Connection:
     ws: web.WebSocketResponse
     outbox: asyncio.Queue[str] = field(default_factory=asyncio.Queue)

@@ -42,7 +42,7 @@
     const aspect = cfg ? cfg.width_mm / cfg.height_mm : 304.8 / 240.6;
     const w = window.innerWidth - 2 * MARGIN, h = window.innerHeight - BAR_HEIGHT - 2 * MARGIN;
     const pw = Math.min(w, h * aspect), ph = pw / aspect;
-    plan = { x: MARGIN + (w - pw) / 2, y: MARGIN + (h - ph) / 2, w: pw, h: ph };
+    plan = state.plan = { x: MARGIN + (w - pw) / 2, y: MARGIN + (h - ph) / 2, w: pw, h: ph };
     dirty = true;
   }
 
