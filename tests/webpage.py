@@ -1,0 +1,67 @@
+"""What the browser tests share: the system Chromium (or a clear skip), and a live ``record --web`` run."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from penwalk.web.browserwalk import find_chromium
+
+URL_LINE = re.compile(r"^penwalk: open (\S+) on the touch device$")
+
+
+def require_browser() -> None:
+    """Skip without Chromium or Playwright, with the reason; under CI=true fail instead."""
+    missing = []
+    if find_chromium() is None:
+        missing.append("Debian's chromium (tools/setup-dev.sh installs it: apt-get install chromium)")
+    try:
+        import playwright.async_api  # noqa: F401
+    except ImportError:
+        missing.append("Playwright for Python (pip install -e '.[test]')")
+    if missing:
+        reason = "no real browser: missing " + " and ".join(missing)
+        if os.environ.get("CI") == "true":
+            pytest.fail(reason)
+        pytest.skip(reason)
+
+
+class RecordWeb:
+    """``penwalk record --web`` in a subprocess, with the URL it printed."""
+
+    def __init__(self, take: Path, *extra: str) -> None:
+        env = dict(os.environ, PENWALK_HEADLESS="1")
+        self.proc = subprocess.Popen([sys.executable, "-m", "penwalk", "record", "--web", "--no-window",
+                                      "--port", "0", "-o", str(take), *extra],
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     text=True, env=env)
+        self.lines: list[str] = []
+        self.url = ""
+        for line in self.proc.stderr:  # the URL line comes first (or the error)
+            self.lines.append(line.rstrip("\n"))
+            m = URL_LINE.match(self.lines[-1])
+            if m:
+                self.url = m.group(1)
+                break
+        assert self.url, f"no URL printed: {self.lines}"
+
+    def finish(self, timeout: float = 30.0) -> tuple[int, str]:
+        """Wait for the take to end; its exit status and the rest of stderr."""
+        try:
+            _, rest = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            _, rest = self.proc.communicate()
+            raise AssertionError(f"record --web did not end: {rest}") from None
+        return self.proc.returncode, "\n".join(self.lines) + "\n" + rest
+
+    def kill(self) -> None:
+        """Make sure the process is gone (a failing test)."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.communicate()
