@@ -10,10 +10,10 @@ import sys
 
 import pytest
 from PIL import Image
+from webpage import RecordWeb, require_browser
 
 from penwalk.view import palette
 from penwalk.web.browserwalk import open_page, plan_walk, walk_in_browser
-from webpage import RecordWeb, require_browser
 
 STEPS = 6
 
@@ -86,8 +86,8 @@ def test_two_finger_walk_in_chromium(tmp_path):
         # within the clock-offset bound on loopback (2 ms), and the footprints' 6-digit rounding
         assert fp["start"] == pytest.approx((down - downs[0]) / 1000, abs=0.002)
         assert fp["end"] == pytest.approx((up - downs[0]) / 1000, abs=0.002)
-    for fp, s in zip(fps, steps, strict=True):  # and the simulated walk's schedule, loosely
-        assert fp["end"] - fp["start"] == pytest.approx((s.up_ms - s.down_ms) / 1000, abs=0.1)
+    # double support, as walked: each foot lands before the other lifts (DevTools may play late, never reordered)
+    assert all(b["start"] < a["end"] for a, b in zip(fps, fps[1:], strict=False))
     # the page got the same footprints back
     assert [(f["index"], f["foot"]) for f in state["footprints"]] == [(f["index"], f["foot"]) for f in fps]
     # ... and drew them: the sole's centre has the foot's colour, the paper between them is paper

@@ -10,6 +10,7 @@ window, Ctrl-C, --duration, or Finish on the page).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import secrets
 import sys
 import threading
@@ -35,6 +36,25 @@ def add_web_arguments(p: argparse.ArgumentParser) -> None:
                         "0.0.0.0 for a phone or tablet on the same network)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, metavar="N",
                    help=f"with --web: TCP port (default {DEFAULT_PORT}; 0 = any free port)")
+
+
+def web_feet(feet: str) -> str:
+    """The feet mode of a browser take: every touch is a tool of its own, so feet alternate.
+
+    ``--feet auto`` (the default) is ``alternate`` here from the first footprint, so the
+    page gets its footprints as they are made; ``--feet serial`` cannot tell feet by touches.
+
+    Raises:
+        ParameterError: ``--feet serial``.
+    """
+    if feet == "serial":
+        raise ParameterError("--feet serial does not work in the browser: every touch is a new tool",
+                             hint="leave --feet out (alternate: the feet take turns)")
+    return "alternate"
+
+
+def _with_feet(config: Any, feet: str) -> Any:
+    return dataclasses.replace(config, params=dataclasses.replace(config.params, feet=feet))
 
 
 def announce(server: Any, out: IO[str]) -> None:
@@ -63,7 +83,8 @@ def run_web(args: argparse.Namespace) -> int:
         raise ParameterError(f"--duration must be positive seconds, not {args.duration}")
     if not 0 <= args.port <= 65535:
         raise ParameterError(f"--port must be 0..65535, not {args.port}")
-    config = config_from_args(args)
+    feet = web_feet(args.feet)
+    config = _with_feet(config_from_args(args), feet)
     log_path = config.path(POINTER_LOG_SUFFIX)
     assert log_path is not None  # -o is required
     if log_path.exists():
@@ -81,7 +102,7 @@ def run_web(args: argparse.Namespace) -> int:
     })
     try:
         log_path.parent.mkdir(parents=True, exist_ok=True)
-        log = PointerLogWriter(log_path, tablet=spec.to_json())
+        log = PointerLogWriter(log_path, tablet=spec.to_json(), feet=feet)
     except BaseException:
         sock.close()
         raise
@@ -117,8 +138,8 @@ def run_pointer_replay(args: argparse.Namespace) -> int:
 
     windowed = not args.no_window and display_available()
     speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
-    config = config_from_args(args)
     source = PointerLogReplaySource(args.capture, speed=speed)
+    config = _with_feet(config_from_args(args), web_feet(args.feet))
     pace = "as fast as possible" if speed == 0 else ("at recorded speed" if speed == 1 else f"at {speed:g}x")
     print(f"penwalk: replaying the browser take {args.capture} {pace} (Ctrl-C stops and saves)",
           file=sys.stderr, flush=True)

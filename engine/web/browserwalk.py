@@ -24,7 +24,7 @@ from typing import Any, Final
 
 STEP_MS: Final = 250  # one step every 250 ms: 4 steps a second, a brisk walk of two fingers
 CONTACT_MS: Final = 320  # each finger is down 320 ms: 70 ms of double support
-MOVE_MS: Final = 20  # a touchMove of every point down this often (fingers are never quite still)
+MOVE_MS: Final = 40  # a touchMove of every point down this often (fingers are never quite still)
 CHROMIUM_PATHS: Final = ("/usr/bin/chromium", "/usr/bin/chromium-browser")
 
 
@@ -94,12 +94,15 @@ async def play(cdp: Any, frames: list[tuple[int, str, list[dict[str, Any]]]]) ->
 
 
 async def open_page(playwright: Any, url: str, *, width: int = 1024, height: int = 768) -> tuple[Any, Any, Any]:
-    """Launch the system Chromium headless on ``url``; returns ``(browser, page, cdp)`` once connected."""
+    """Launch the system Chromium headless on ``url``; ``(browser, page, cdp)`` once the page is ready.
+
+    Ready: connected and its clock warm-up sent (as a performer sees "recording").
+    """
     browser = await playwright.chromium.launch(executable_path=find_chromium(), args=["--no-sandbox"])
     context = await browser.new_context(viewport={"width": width, "height": height}, has_touch=True)
     page = await context.new_page()
     await page.goto(url)
-    await page.wait_for_function("window.penwalk && window.penwalk.connected && window.penwalk.plan")
+    await page.wait_for_function("window.penwalk && window.penwalk.ready && window.penwalk.plan")
     cdp = await context.new_cdp_session(page)
     return browser, page, cdp
 

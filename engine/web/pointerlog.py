@@ -15,7 +15,8 @@ r"""``TAKE.pointer.jsonl``: every message of a browser take, as it arrived (docs
 (1, [['at', 'open'], ['at', 'msg']])
 
 One JSON object a line.  The first is the header (``format`` ``"penwalk.pointer"``,
-``version``, the virtual ``tablet``); every other line has ``at``, the arrival time on
+``version``, the virtual ``tablet``, and ``feet``: the feet mode of the take, which a
+replay uses unless told otherwise); every other line has ``at``, the arrival time on
 the engine's ``CLOCK_MONOTONIC`` (ns), and one of:
 
 * ``open``: a performer's connection was accepted (its ``hello``: ``{"ua": ...}``);
@@ -58,12 +59,14 @@ class PointerLogWriter:
         target: a path (created exclusively: an existing file is never overwritten) or a
             text stream.
         tablet: the virtual tablet's JSON (``TabletSpec.to_json()``) for the header.
+        feet: the feet mode the take was segmented with (``--feet``), for replays.
 
     Raises:
         FileExistsError: the path exists.
     """
 
-    def __init__(self, target: str | os.PathLike[str] | IO[str], *, tablet: dict[str, Any]) -> None:
+    def __init__(self, target: str | os.PathLike[str] | IO[str], *, tablet: dict[str, Any],
+                 feet: str | None = None) -> None:
         if hasattr(target, "write"):
             self._file: IO[str] = target  # type: ignore[assignment]
             self._owns = False
@@ -74,7 +77,10 @@ class PointerLogWriter:
             self._owns = True
             self.path = os.fspath(target)
         self.lines = 0
-        self.write({"format": FORMAT, "version": VERSION, "tablet": tablet})
+        header: dict[str, Any] = {"format": FORMAT, "version": VERSION, "tablet": tablet}
+        if feet is not None:
+            header["feet"] = feet
+        self.write(header)
 
     def write(self, entry: dict[str, Any]) -> None:
         """Append one line (flushed to the OS: line buffered)."""

@@ -31,7 +31,9 @@ def segment_pointer_log(path: str | os.PathLike[str], params: SegmenterParams | 
                         scale: float = 25.0, fps: float = 30.0) -> Take:
     """Segment a pointer log flat out, with no window and no outputs; returns its take."""
     source = PointerLogReplaySource(path, speed="max")
-    config = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams())
+    if params is None:  # the feet the take was recorded with (a browser take alternates)
+        params = SegmenterParams(feet=source.header.get("feet", "alternate"))
+    config = TakeConfig(scale=scale, fps=fps, params=params)
     session = TakeSession(source.spec, config)
     source.bind_session(session)
     session = asyncio.run(run_take(source, source.spec, config, session=session))

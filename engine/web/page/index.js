@@ -11,6 +11,9 @@
   const WARNING = "rgb(220,20,30)", PAPER = "rgb(250,250,246)", GRID = "rgb(205,208,214)";
   const GRID_MAJOR = "rgb(150,156,168)", BACKGROUND = "rgb(48,50,56)", NUMBER = "rgb(15,15,20)";
   const BAR_HEIGHT = 48, MARGIN = 8, PING_MS = 2000;
+  // On connecting, a burst of pings gives the engine's clock estimate (penwalk/web/clock.py:
+  // the fastest message's delay) a good minimum before the first touch.
+  const WARMUP_PINGS = 10, WARMUP_MS = 30;
   const EVENT_TYPES = { pointerdown: "down", pointermove: "move", pointerup: "up", pointercancel: "cancel",
                         pointerleave: "leave" };
 
@@ -25,7 +28,7 @@
   // What tests and `penwalk bench` read back (Runtime.evaluate): the page's view of the take.
   const state = window.penwalk = {
     connected: false, config: null, footprints: [], warnings: {}, recording: true, closed: null,
-    contacts: {}, roundTripsMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false,
+    contacts: {}, roundTripsMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false,
   };
 
   const now = () => performance.timeOrigin + performance.now();   // the page's clock, ms
@@ -183,6 +186,7 @@
     ws.onmessage = (event) => receive(JSON.parse(event.data));
     ws.onclose = (event) => {
       state.connected = false;
+      state.ready = false;
       state.closed = { code: event.code, reason: event.reason };
       state.contacts = {};
       dirty = true;
@@ -201,6 +205,7 @@
     switch (msg.type) {
       case "welcome":
         state.connected = true;
+        warmUp(WARMUP_PINGS);
         state.config = msg;
         state.recording = msg.recording;
         state.footprints = msg.footprints.slice();
@@ -251,10 +256,18 @@
     }
   }
 
+  function warmUp(left) {
+    if (!state.connected) return;
+    if (left <= 0) { state.ready = true; updateStatus(); return; }
+    send({ type: "ping", t: now(), id: ++pingId });
+    setTimeout(() => warmUp(left - 1), WARMUP_MS);
+  }
+
   function updateStatus() {
     pauseButton.textContent = state.recording ? "Pause" : "Resume";
     pauseButton.classList.toggle("on", !state.recording);
-    setStatus(`${state.recording ? "recording" : "paused"} · ${state.footprints.length} footprints`);
+    const what = !state.ready ? "syncing clock…" : state.recording ? "recording" : "paused";
+    setStatus(`${what} · ${state.footprints.length} footprints`);
   }
 
   // -- pointers: every coalesced sample, stamped with the page's clock --------------------
