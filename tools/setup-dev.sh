@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up everything the test suite needs on a fresh Debian machine (idempotent):
-#   system libraries for headless pyglet (EGL, Mesa's software rasteriser), Node.js + the
+#   system libraries for headless pyglet (EGL, Mesa's software rasteriser), Debian's chromium
+#   (the browser tests; Playwright drives it, no browser download), Node.js + the
 #   Khronos glTF-Validator (npm), the project venv (.venv, editable install with test
 #   extras) and the Blender venv (.venv-blender, PyPI bpy for the add-on tests).
 # Usage: bash tools/setup-dev.sh            (run from the repository root)
@@ -12,14 +13,16 @@ for lib in libEGL.so.1 libGL.so.1 libEGL_mesa.so.0; do
   ldconfig -p 2>/dev/null | grep -q "$lib" || need_apt+=("$lib")
 done
 command -v node >/dev/null 2>&1 || need_apt+=(node)
+# The browser tests (tests/test_web_browser.py) drive Debian's chromium through Playwright.
+command -v chromium >/dev/null 2>&1 || need_apt+=(chromium)
 if [ ${#need_apt[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     echo "setup: installing system packages (missing: ${need_apt[*]})" >&2
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-      libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgles2 nodejs npm >/dev/null
+      libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgles2 nodejs npm chromium >/dev/null
   else
-    echo "setup: missing ${need_apt[*]}; install libegl1 libgl1-mesa-dri nodejs npm" >&2
+    echo "setup: missing ${need_apt[*]}; install libegl1 libgl1-mesa-dri nodejs npm chromium" >&2
   fi
 fi
 
