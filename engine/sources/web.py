@@ -143,7 +143,10 @@ class PointerDecoder:
 
     def _records(self) -> np.ndarray:
         rows, self._rows = self._rows, []
-        return np.array(rows, dtype=SAMPLE_DTYPE) if rows else np.zeros(0, SAMPLE_DTYPE)
+        out = np.zeros(len(rows), SAMPLE_DTYPE)  # zeroed: the reserved bytes too (ext/sample.h)
+        if rows:
+            out[:] = rows
+        return out
 
     def observe(self, msg: dict[str, Any], arrival_ns: int) -> None:
         """A message's send time, for the clock offset."""

@@ -172,7 +172,11 @@ def read_pointer_log(source: str | os.PathLike[str] | IO[str]) -> tuple[dict[str
                 if not line.strip():
                     continue
                 try:
-                    entry = _check_entry(json.loads(line))
+                    entry = json.loads(line)
+                except ValueError as exc:
+                    raise CaptureFormatError(name, number, f"malformed JSON: {exc}") from None
+                try:
+                    entry = _check_entry(entry)
                 except ValueError as exc:
                     raise CaptureFormatError(name, number, str(exc)) from None
                 yield entry
