@@ -181,9 +181,9 @@ class WebServer:
         app.router.add_get("/index.css", self._page)
         app.router.add_get("/floorplan", self._floorplan)
         app.router.add_get("/ws", self._websocket)
-        self._runner = web.AppRunner(app, handle_signals=False, access_log=None)
+        self._runner = web.AppRunner(app, handle_signals=False, access_log=None, shutdown_timeout=1.0)
         await self._runner.setup()
-        await web.SockSite(self._runner, self.sock, shutdown_timeout=1.0).start()
+        await web.SockSite(self._runner, self.sock).start()
         return {"url": self.url, "port": self.port}
 
     async def stop(self) -> None:
@@ -299,6 +299,7 @@ class WebServer:
 
     async def _close(self, conn: _Connection, code: int, reason: str) -> None:
         self.closed_reasons.append((code, reason))
+        self._end(conn, reason)  # its pointers are lifted now, not when the page answers the close
         if conn.writer is not None and not conn.writer.done():
             # What was queued for the page (busy, finished) goes out before the close frame.
             with contextlib.suppress(TimeoutError):

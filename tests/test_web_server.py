@@ -1,0 +1,301 @@
+"""The page's server: token on every request, Host and Origin, one performer, limits, nothing else served."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import time
+
+import aiohttp
+import pytest
+from yarl import URL
+
+from penwalk.pipeline import TakeConfig, TakeSession, run_take
+from penwalk.segment import SegmenterParams
+from penwalk.sources.web import WebSource, virtual_tablet
+from penwalk.web.messages import MAX_MESSAGE_BYTES
+from penwalk.web.server import CLOSE_BUSY, CLOSE_TAKEN_OVER, WebServer, bind_socket
+
+TOKEN = "t0ken-for-tests"
+SPEC = virtual_tablet()
+DEADLINE_S = 10.0  # a test that waits this long has failed
+
+
+class Live:
+    """A running take with its server on loopback, and an HTTP client."""
+
+    def __init__(self, server, source, session, http):
+        self.server, self.source, self.session, self.http = server, source, session, http
+        self.base = f"http://127.0.0.1:{server.port}"
+
+    async def get(self, path, *, token=TOKEN, headers=None, **kw):
+        url = URL(self.base + path, encoded=True)
+        if token is not None:
+            url = url.update_query(token=token)
+        async with self.http.get(url, headers=headers, allow_redirects=False, **kw) as r:
+            return r.status, await r.read(), r
+
+    async def ws(self, *, token=TOKEN, origin="same", takeover=False, hello=True):
+        query = {"token": token} if token is not None else {}
+        if takeover:
+            query["takeover"] = "1"
+        headers = {} if origin is None else {"Origin": self.base if origin == "same" else origin}
+        ws = await self.http.ws_connect(URL(self.base + "/ws").with_query(query), headers=headers,
+                                        autoclose=False)
+        if hello:
+            await ws.send_json({"type": "hello", "v": 1, "t": page_now(), "ua": "test"})
+        return ws
+
+
+def page_now():
+    return time.time() * 1000.0
+
+
+async def until(predicate, what):
+    """Return once ``predicate()`` holds (the server runs on this loop); fail after DEADLINE_S."""
+    deadline = time.monotonic() + DEADLINE_S
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        await asyncio.sleep(0.001)
+
+
+async def receive_type(ws, kind):
+    """The next message of ``kind`` (others skipped); fails after DEADLINE_S."""
+    async with asyncio.timeout(DEADLINE_S):
+        while True:
+            msg = await ws.receive()
+            if msg.type != aiohttp.WSMsgType.TEXT:
+                raise AssertionError(f"connection ended ({msg.type}, {ws.close_code}) before a {kind!r} message")
+            data = json.loads(msg.data)
+            if data["type"] == kind:
+                return data
+
+
+async def closed(ws):
+    """The close code and reason the server sent."""
+    async with asyncio.timeout(DEADLINE_S):
+        while True:
+            msg = await ws.receive()
+            if msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED, aiohttp.WSMsgType.CLOSING):
+                code = ws.close_code
+                await ws.close()  # answer the close, as a browser does
+                return code, msg.extra or ""
+
+
+async def step(ws, pid, u, v, *, contact_s=0.06):
+    """One footprint by a finger: down, held, up (really held: the page clock is real time)."""
+    t = page_now()
+    await ws.send_json({"type": "pointers", "t": t, "ev": [["down", pid, "touch", t, u, v, 0.5, 0, 0]]})
+    await asyncio.sleep(contact_s)  # the finger's own time on the floor, not a wait for a result
+    t = page_now()
+    await ws.send_json({"type": "pointers", "t": t, "ev": [["up", pid, "touch", t, u, v, 0.0, 0, 0]]})
+
+
+@contextlib.asynccontextmanager
+async def live_take(floorplan=None):
+    sock = bind_socket("127.0.0.1", 0)
+    server = WebServer(sock, token=TOKEN, floorplan=floorplan,
+                       page_config={"width_mm": SPEC.width_mm, "height_mm": SPEC.height_mm, "scale": 25.0})
+    source = WebSource(SPEC)
+    config = TakeConfig(params=SegmenterParams(feet="alternate", min_contact_s=0.03))
+    session = TakeSession(SPEC, config, live=True)
+    source.bind_session(session)
+    await server.start(source)  # what WebSource.__aenter__ does with its server
+    task = asyncio.create_task(run_take(source, SPEC, config, session=session))
+    try:
+        async with aiohttp.ClientSession() as http:
+            yield Live(server, source, session, http)
+    finally:
+        await server.stop()
+        source.request_stop()
+        await task
+        sock.close()
+
+
+def run(coro):
+    asyncio.run(asyncio.wait_for(coro, 60))
+
+
+# -- HTTP: the token, the Host, and nothing but the page and the plan ---------------------------
+
+
+def test_every_request_needs_the_token_else_403_and_nothing_else():
+    async def check(live):
+        for path in ("/", "/index.js", "/index.css", "/floorplan", "/ws", "/no-such-page", "/../etc/passwd"):
+            for token in (None, "", "wrong", TOKEN + "x"):
+                status, body, _ = await live.get(path, token=token)
+                assert (status, body) == (403, b"forbidden\n"), (path, token)
+        status, body, r = await live.get("/")
+        assert status == 200 and b"<canvas" in body
+        assert r.cookies["penwalk_token"].value == TOKEN and r.cookies["penwalk_token"]["httponly"]
+        # the page's own requests carry the cookie instead of the query
+        status, body, r = await live.get("/index.js", token=None, headers={"Cookie": f"penwalk_token={TOKEN}"})
+        assert status == 200 and b"getCoalescedEvents" in body and "javascript" in r.headers["Content-Type"]
+        assert live.server.refused["token"] == 28
+
+    async def main():
+        async with live_take() as live:
+            await check(live)
+
+    run(main())
+
+
+def test_no_path_outside_the_page_and_the_floor_plan_is_served(tmp_path):
+    plan = tmp_path / "plan.png"
+    plan.write_bytes(b"\x89PNG\r\n\x1a\n" + b"plan" * 10)
+
+    async def main():
+        async with live_take(floorplan=plan) as live:
+            status, body, r = await live.get("/floorplan")
+            assert (status, body, r.headers["Content-Type"]) == (200, plan.read_bytes(), "image/png")
+            for path in ("/../pyproject.toml", "/%2e%2e/%2e%2e/etc/passwd", "/index.js/../../server.py",
+                         "/page/index.html", "/web/server.py", "/floorplan/../../plan.png", "/..%2fplan.png",
+                         "/static/../../etc/passwd", "//etc/passwd", "/index.html"):
+                status, body, _ = await live.get(path)
+                assert status == 404, path
+                assert b"import" not in body and b"root:" not in body and b"plan" not in body
+
+    run(main())
+
+
+def test_without_a_floor_plan_the_plan_is_404_and_the_page_draws_the_grid():
+    async def main():
+        async with live_take() as live:
+            status, _, _ = await live.get("/floorplan")
+            assert status == 404
+            ws = await live.ws()
+            welcome = await receive_type(ws, "welcome")
+            assert welcome["floorplan"] is False and welcome["width_mm"] == 304.8
+
+    run(main())
+
+
+def test_a_host_this_server_is_not_gets_403():  # DNS rebinding: another name resolving to 127.0.0.1
+    async def main():
+        async with live_take() as live:
+            status, body, _ = await live.get("/", headers={"Host": f"evil.example:{live.server.port}"})
+            assert (status, body) == (403, b"forbidden\n")
+            status, body, _ = await live.get("/", headers={"Host": f"localhost:{live.server.port}"})
+            assert status == 200, (body, live.server.refused)
+
+    run(main())
+
+
+# -- the WebSocket ------------------------------------------------------------------------------
+
+
+def test_the_websocket_needs_the_token_and_its_own_origin():
+    async def main():
+        async with live_take() as live:
+            for kwargs in ({"token": None}, {"token": "wrong"}, {"origin": None},
+                           {"origin": "http://evil.example"}, {"origin": f"http://localhost:{live.server.port}"}):
+                with pytest.raises(aiohttp.WSServerHandshakeError) as info:
+                    await live.ws(hello=False, **kwargs)
+                assert info.value.status == 403, kwargs
+            assert live.server.refused["origin"] == 3
+            ws = await live.ws()
+            assert (await receive_type(ws, "welcome"))["v"] == 1
+            await ws.close()
+
+    run(main())
+
+
+def test_footprints_come_back_to_the_page_and_a_reconnecting_page_gets_them_all():
+    async def main():
+        async with live_take() as live:
+            ws = await live.ws()
+            await receive_type(ws, "welcome")
+            for k in range(3):
+                await step(ws, k + 1, 0.47 if k % 2 == 0 else 0.53, 0.8 - 0.08 * k)
+            fp = (await receive_type(ws, "footprint"))["fp"]
+            assert fp["index"] == 0 and fp["foot"] in ("left", "right")
+            await ws.close()
+            again = await live.ws()
+            welcome = await receive_type(again, "welcome")
+            assert [f["index"] for f in welcome["footprints"]] == [f.index for f in live.session.take.footprints]
+            await again.close()
+
+    run(main())
+
+
+def test_one_performer_a_second_device_is_busy_and_takes_over_only_when_asked():
+    async def main():
+        async with live_take() as live:
+            first = await live.ws()
+            await receive_type(first, "welcome")
+            t = page_now()
+            await first.send_json({"type": "pointers", "t": t, "ev": [["down", 1, "touch", t, 0.5, 0.5, 0.5, 0, 0]]})
+            second = await live.ws()
+            busy = await receive_type(second, "busy")
+            assert "another device" in busy["reason"]
+            assert (await closed(second))[0] == CLOSE_BUSY
+            third = await live.ws(takeover=True)
+            assert (await receive_type(third, "welcome"))["v"] == 1
+            code, reason = await closed(first)
+            assert (code, reason) == (CLOSE_TAKEN_OVER, "taken over by another device")
+            await until(lambda: live.source.decoder.pointers_down == 0, "the first device's finger lifted")
+            await third.close()
+
+    run(main())
+
+
+@pytest.mark.parametrize(("payload", "code", "reason"), [
+    ("x" * (MAX_MESSAGE_BYTES + 1), 1009, ""),
+    ("{not json", 1007, "malformed JSON"),
+    ('{"type": "pointers", "t": 1e12, "ev": [["down", 1, "touch", 1e12, 7, 0.5, 0.5, 0, 0]]}', 1008, "x 7 outside"),
+    ('{"type": "pointers", "t": 1e12, "ev": [["down", 1, "touch", 1e12, 0.5, 0.5, 0.5, 0, 95]]}', 1008, "tiltY 95"),
+    ('{"type": "pointers", "t": 1e12, "ev": [["down", 1, "touch", 1e12, NaN, 0.5, 0.5, 0, 0]]}', 1007,
+     "malformed JSON"),
+    ('{"type": "control", "t": 1e12, "action": "format-disk"}', 1008, "action must be"),
+    ('{"type": "hello", "v": 1, "t": 1e12, "ua": "again"}', 1008, "hello sent twice"),
+    (b"\x00\x01binary", 1003, "binary"),
+])
+def test_a_bad_message_closes_that_connection_with_a_reason_and_the_take_goes_on(payload, code, reason):
+    async def main():
+        async with live_take() as live:
+            ws = await live.ws()
+            await receive_type(ws, "welcome")
+            await step(ws, 1, 0.47, 0.8)  # a footprint before the bad message
+            t = page_now()  # and a finger down when it comes
+            await ws.send_json({"type": "pointers", "t": t, "ev": [["down", 2, "touch", t, 0.53, 0.72, 0.5, 0, 0]]})
+            await until(lambda: live.source.decoder.events == 3, "the step and the finger down")
+            events = live.source.decoder.events
+            await (ws.send_bytes(payload) if isinstance(payload, bytes) else ws.send_str(payload))
+            got_code, got_reason = await closed(ws)
+            assert got_code == code and reason in got_reason
+            assert live.source.decoder.events == events  # nothing of the bad message reached the take
+            await until(lambda: live.source.decoder.pointers_down == 0, "the finger that was down lifted")
+            again = await live.ws()  # the page may reconnect and walk on
+            await receive_type(again, "welcome")
+            await step(again, 3, 0.47, 0.64)
+            await again.close()
+        # the interrupted finger's last known time was its touch-down: too short for a footprint
+        assert len(live.session.take.footprints) == 2
+
+    run(main())
+
+
+def test_the_first_message_must_be_hello():
+    async def main():
+        async with live_take() as live:
+            ws = await live.ws(hello=False)
+            await ws.send_json({"type": "ping", "t": page_now(), "id": 1})
+            assert await closed(ws) == (1008, "the first message must be hello")
+
+    run(main())
+
+
+def test_a_flood_beyond_the_rate_limit_closes_the_connection():
+    async def main():
+        async with live_take() as live:
+            ws = await live.ws()
+            await receive_type(ws, "welcome")
+            t = page_now()
+            for i in range(1000):  # a page at 240 Hz sends 240 a second; this is 1000 at once
+                await ws.send_json({"type": "ping", "t": t, "id": i})
+            code, reason = await closed(ws)
+            assert code == 1008 and "rate limit" in reason
+            assert live.source.messages < 400
+
+    run(main())
