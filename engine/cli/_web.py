@@ -57,19 +57,17 @@ def _with_feet(config: Any, feet: str) -> Any:
     return dataclasses.replace(config, params=dataclasses.replace(config.params, feet=feet))
 
 
-def announce(server: Any, out: IO[str]) -> None:
-    """The URL to open; on a LAN address also every address and a QR code of the URL."""
-    from ..web.server import is_loopback
-
-    print(f"penwalk: open {server.url} on the touch device", file=out)
-    if is_loopback(server.bound_host):
+def announce(url: str, lan_urls: list[str], out: IO[str]) -> None:
+    """The URL to open; on a LAN address also every address and a QR code of the URL (segno)."""
+    print(f"penwalk: open {url} on the touch device", file=out)
+    if not lan_urls:
         return
     import segno
 
-    for address in server.lan:
-        print(f"penwalk:   on this network: {server.url_for(address)}", file=out)
+    for other in lan_urls:
+        print(f"penwalk:   on this network: {other}", file=out)
     print("penwalk: or scan this code with the phone or tablet's camera:", file=out)
-    segno.make(server.url, error="m").terminal(out=out, compact=True)
+    segno.make(url, error="m").terminal(out=out, compact=True)
     out.flush()
 
 
@@ -77,7 +75,7 @@ def run_web(args: argparse.Namespace) -> int:
     """Record a take from the page; 0 on success."""
     from ..sources.web import WebSource, virtual_tablet
     from ..web.pointerlog import PointerLogWriter
-    from ..web.server import WebServer, bind_socket
+    from ..web.server import WebServer, bind_socket, is_loopback
 
     if args.duration is not None and not args.duration > 0:
         raise ParameterError(f"--duration must be positive seconds, not {args.duration}")
@@ -114,7 +112,8 @@ def run_web(args: argparse.Namespace) -> int:
             timer = threading.Timer(args.duration, source.request_stop)
             timer.daemon = True
             timer.start()
-        announce(server, sys.stderr)
+        lan_urls = [] if is_loopback(server.bound_host) else [server.url_for(a) for a in server.lan]
+        announce(server.url, lan_urls, sys.stderr)
         print(f"penwalk: recording the page's pointers into {log_path} "
               "(Finish on the page, Esc or Ctrl-C to stop)", file=sys.stderr, flush=True)
         try:

@@ -1,0 +1,159 @@
+"""``penwalk record --web``: the URL, the QR code, the ways a take ends, refusals; replay and export of its log."""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+
+import aiohttp
+import pytest
+import segno
+from test_web_source import SPEC, run_messages, walk_messages
+from webpage import RecordWeb
+
+from penwalk.cli._web import announce
+from penwalk.web.pointerlog import PointerLogWriter
+
+
+def _penwalk(*args, **kw):
+    env = dict(os.environ, PENWALK_HEADLESS="1")
+    return subprocess.run([sys.executable, "-m", "penwalk", *args], capture_output=True, text=True, env=env,
+                          timeout=120, **kw)
+
+
+def test_announce_prints_the_url_and_on_a_lan_the_addresses_and_a_qr_code():
+    url = "http://192.168.1.20:8765/?token=abc"
+    out = io.StringIO()
+    announce(url, [url, "http://10.0.0.5:8765/?token=abc"], out)
+    lines = out.getvalue().splitlines()
+    assert lines[0] == f"penwalk: open {url} on the touch device"
+    assert f"penwalk:   on this network: {url}" in lines
+    assert "penwalk:   on this network: http://10.0.0.5:8765/?token=abc" in lines
+    qr = lines[lines.index("penwalk: or scan this code with the phone or tablet's camera:") + 1:]
+    size = segno.make(url, error="m").symbol_size()[0]  # modules with the quiet zone
+    assert len(qr) == (size + 1) // 2  # two module rows a text line (compact)
+    assert all(set(row) <= set(" █▀▄") for row in qr) and any("█" in row for row in qr)
+    loopback = io.StringIO()
+    announce("http://127.0.0.1:8765/?token=abc", [], loopback)
+    assert loopback.getvalue() == "penwalk: open http://127.0.0.1:8765/?token=abc on the touch device\n"
+
+
+def test_record_web_serves_on_loopback_with_the_token_and_duration_ends_the_take(tmp_path):
+    run = RecordWeb(tmp_path / "t", "--duration", "3")
+    try:
+        assert run.url.startswith("http://127.0.0.1:") and "?token=" in run.url
+        with urllib.request.urlopen(run.url, timeout=10) as r:
+            assert r.status == 200 and b"<canvas" in r.read()
+        with pytest.raises(urllib.error.HTTPError) as info:
+            urllib.request.urlopen(run.url.split("?")[0], timeout=10)
+        assert info.value.code == 403
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert status == 0, err
+    assert (tmp_path / "t.footprints.json").exists() and (tmp_path / "t.pointer.jsonl").exists()
+    assert "wrote" in err and "t.pointer.jsonl" in err
+
+
+def test_ctrl_c_ends_the_take_and_writes_the_files(tmp_path):
+    run = RecordWeb(tmp_path / "c")
+    try:
+        with urllib.request.urlopen(run.url, timeout=10) as r:  # serving: the engine's loop runs
+            assert r.status == 200
+        run.proc.send_signal(signal.SIGINT)
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert status == 0, err
+    assert json.loads((tmp_path / "c.footprints.json").read_text())["footprints"] == []
+
+
+def test_the_pages_finish_button_ends_the_take(tmp_path):
+    run = RecordWeb(tmp_path / "f")
+
+    async def walk_and_finish():
+        base = run.url.split("/?")[0]
+        async with aiohttp.ClientSession() as http:
+            async with http.ws_connect(run.url.replace("/?", "/ws?"), headers={"Origin": base}) as ws:
+                msgs = walk_messages(4)
+                # the page's clock now, with the simulated walk's spacing
+                shift = time.time() * 1000 - msgs[0]["t"]
+                await ws.send_json({"type": "hello", "v": 1, "t": msgs[0]["t"] + shift, "ua": "test"})
+                start = time.monotonic()
+                for m in msgs:
+                    due = start + (m["t"] - msgs[0]["t"]) / 1000
+                    await asyncio.sleep(max(0.0, due - time.monotonic()))  # the walk's own pace
+                    await ws.send_json({"type": "pointers", "t": m["t"] + shift,
+                                        "ev": [[*e[:3], e[3] + shift, *e[4:]] for e in m["ev"]]})
+                await ws.send_json({"type": "control", "t": msgs[-1]["t"] + shift, "action": "finish"})
+                async for _ in ws:  # until the server closes: the take is finished
+                    pass
+                return ws.close_code
+
+    try:
+        code = asyncio.run(asyncio.wait_for(walk_and_finish(), 60))
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert code == 1001 and status == 0, err
+    data = json.loads((tmp_path / "f.footprints.json").read_text())
+    assert [fp["foot"] for fp in data["footprints"]] == ["left", "right", "left", "right"]
+    assert data["params"]["feet"] == "alternate"
+    for suffix in (".glb", ".keyframes.json", ".ms", ".stp"):
+        assert (tmp_path / f"f{suffix}").exists()
+    log = (tmp_path / "f.pointer.jsonl").read_text().splitlines()
+    assert json.loads(log[0])["feet"] == "alternate"
+    assert [e["action"] for e in map(json.loads, log[1:]) if "action" in e] == ["finish"]
+
+
+def test_an_existing_pointer_log_is_never_overwritten(tmp_path):
+    (tmp_path / "old.pointer.jsonl").write_text("precious\n")
+    r = _penwalk("record", "--web", "--no-window", "--port", "0", "-o", str(tmp_path / "old"))
+    assert r.returncode == 2 and r.stderr.startswith("penwalk: error: ") and "hint: " in r.stderr
+    assert "exists" in r.stderr and "Traceback" not in r.stderr
+    assert (tmp_path / "old.pointer.jsonl").read_text() == "precious\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.pointer.jsonl"]
+
+
+def test_a_busy_port_is_refused_before_any_file_is_written(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        port = taken.getsockname()[1]
+        r = _penwalk("record", "--web", "--no-window", "--port", str(port), "-o", str(tmp_path / "t"))
+    assert r.returncode == 2 and f"--port {port}" in r.stderr and "hint: " in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "what"), [
+    (["--feet", "serial"], "--feet serial"),
+    (["--port", "70000"], "--port"),
+    (["--duration", "0"], "--duration"),
+])
+def test_bad_web_options_are_one_line_errors(tmp_path, args, what):
+    r = _penwalk("record", "--web", "--no-window", "-o", str(tmp_path / "t"), *args)
+    assert r.returncode == 2 and r.stderr.startswith(f"penwalk: error: {what}") and "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_replay_and_export_accept_a_pointer_log_told_by_its_content(tmp_path):
+    log_path = tmp_path / "walk.data"  # not the usual name: the content tells
+    with PointerLogWriter(log_path, tablet=SPEC.to_json(), feet="alternate") as log:
+        live = run_messages(walk_messages(4), log=log)
+    r = _penwalk("replay", str(log_path), "--no-window", "-o", str(tmp_path / "again"))
+    assert r.returncode == 0, r.stderr
+    again = json.loads((tmp_path / "again.footprints.json").read_text())["footprints"]
+    assert json.dumps(again) == json.dumps([fp.to_json() for fp in live.footprints])
+    r = _penwalk("export", str(log_path), "--keyframes", str(tmp_path / "k.json"))
+    assert r.returncode == 0, r.stderr
+    keys = json.loads((tmp_path / "k.json").read_text())
+    assert keys["source"]["pointer_log"] == str(log_path) and keys["tracks"]  # the browser take, animated
