@@ -38,6 +38,7 @@ BENCHMARKS: Final = (
     "penwalk.benchmarks.hidrecord",  # capture parsing: native vs plain Python
     "penwalk.benchmarks.window",  # window frame time with 10 000 footprints (headless GL)
     "penwalk.benchmarks.fullframe",  # full-frame synthesis and export of a 10-minute take
+    "penwalk.benchmarks.web",  # browser path: message -> footprint event, page round trip
 )
 
 NATIVE_MISSING: Final = "native extension not in use (not built, or PENWALK_PUREPYTHON=1): native rows skipped"

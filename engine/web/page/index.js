@@ -221,7 +221,9 @@
         state.footprints = state.footprints.filter((f) => f.index !== msg.fp.index);
         state.footprints.push(msg.fp);
         if (lastUpSentAt !== null) pendingRoundTrip.push(lastUpSentAt);
-        dirty = true;
+        // Drawn at once, not at the next animation frame: the footprint appears under the
+        // finger as soon as the engine has made it (the screen shows it at its next refresh).
+        render();
         updateStatus();
         break;
       }
@@ -308,15 +310,17 @@
         if (events.some((ev) => ev[0] === "up" || ev[0] === "cancel")) lastUpSentAt = t;
       }
     }
-    if (dirty) {
-      dirty = false;
-      draw();
-      // The footprints that arrived since the last frame are now on the screen.
-      const drawn = now();
-      for (const sent of pendingRoundTrip) state.roundTripsMs.push(drawn - sent);
-      pendingRoundTrip = [];
-    }
+    if (dirty) render();
     requestAnimationFrame(frame);
+  }
+
+  function render() {
+    dirty = false;
+    draw();
+    // The footprints that arrived since the last drawing are now drawn (penwalk bench reads these).
+    const drawn = now();
+    for (const sent of pendingRoundTrip) state.roundTripsMs.push(drawn - sent);
+    pendingRoundTrip = [];
   }
 
   for (const name of Object.keys(EVENT_TYPES)) canvas.addEventListener(name, onPointer, { passive: false });
