@@ -106,3 +106,71 @@ def test_two_finger_walk_in_chromium(tmp_path):
     assert replay.returncode == 0, replay.stderr
     again = json.loads((tmp_path / "again.footprints.json").read_text())
     assert json.dumps(again["footprints"]) == json.dumps(fps)
+
+
+async def _controls(url: str):
+    from playwright.async_api import async_playwright
+
+    async with async_playwright() as p:
+        browser, page, cdp = await open_page(p, url)
+        try:
+            style = await page.evaluate("""[getComputedStyle(document.getElementById('floor')).touchAction,
+                getComputedStyle(document.body).touchAction, getComputedStyle(document.body).overflow,
+                document.querySelector('meta[name=viewport]').content]""")
+            # a leap: 0.3 of the plan's height is 72 mm on the tablet, 1.8 m in the world
+            await walk_in_browser(page, cdp, plan_walk(4, v0=0.95, step_v=0.3))
+            await page.wait_for_function("Object.keys(window.penwalk.warnings).length > 0")
+            await page.wait_for_function("window.penwalk.roundTripsMs.length >= 4")
+            state = await page.evaluate("({plan: window.penwalk.plan, footprints: window.penwalk.footprints,"
+                                        " warnings: window.penwalk.warnings, status: document.getElementById('status')"
+                                        ".textContent})")
+            png = await page.screenshot()
+            await page.click("#undo")
+            await page.wait_for_function("window.penwalk.footprints.length === 3")
+            await page.click("#pause")
+            await page.wait_for_function("window.penwalk.recording === false")
+            paused = await page.evaluate("[document.getElementById('pause').textContent,"
+                                         " document.getElementById('status').textContent]")
+            await page.click("#finish")
+            await page.wait_for_function("window.penwalk.closed !== null")
+        finally:
+            await browser.close()
+    return style, state, png, paused
+
+
+def test_the_page_blocks_scrolling_warns_of_a_leap_and_its_buttons_drive_the_take(tmp_path):
+    require_browser()
+    run = RecordWeb(tmp_path / "c")
+    try:
+        style, state, png, paused = asyncio.run(_controls(run.url))
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert status == 0, err
+    assert style[:3] == ["none", "none", "hidden"] and "user-scalable=no" in style[3]
+    assert state["status"].startswith("step ") and "outside" in state["status"]  # the stride line, in red
+    image = Image.open(io.BytesIO(png)).convert("RGB")
+    plan, w, h = state["plan"], 304.8, 240.6
+    for fp in state["footprints"]:
+        x = round(plan["x"] + fp["x_mm"] / w * plan["w"])
+        y = round(plan["y"] + fp["y_mm"] / h * plan["h"])
+        warned = str(fp["index"]) in state["warnings"]
+        expected = palette.WARNING if warned else (palette.LEFT if fp["foot"] == "left" else palette.RIGHT)
+        assert image.getpixel((x, y)) == expected[:3], fp
+    assert paused[0] == "Resume" and paused[1].startswith("paused")
+    data = json.loads((tmp_path / "c.footprints.json").read_text())
+    assert len(data["footprints"]) == 3  # one undone on the page
+    actions = [json.loads(line) for line in (tmp_path / "c.pointer.jsonl").read_text().splitlines()]
+    assert [a["action"] for a in actions if "action" in a] == ["undo", "pause", "finish"]
+
+
+def test_without_a_browser_the_tests_skip_with_the_reason_and_fail_under_ci(monkeypatch):
+    import webpage
+
+    monkeypatch.setattr(webpage, "find_chromium", lambda: None)
+    monkeypatch.delenv("CI", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="no real browser: missing Debian's chromium"):
+        require_browser()
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="no real browser"):
+        require_browser()
