@@ -17,6 +17,7 @@ from penwalk.web.server import WebServer, bind_socket
 
 
 async def main(out: Path) -> None:
+    """Walk eight steps on the page and write its screenshot to ``out``."""
     from playwright.async_api import async_playwright
 
     spec = virtual_tablet()

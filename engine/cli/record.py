@@ -5,7 +5,8 @@ Wacom mode, and runs the native reader thread on its hidraw node: the window sho
 pens and footprints live; TAKE.hid receives every report as it arrives (flushed at
 least once a second, so a crash loses at most a second); TAKE.footprints.json and the
 exports are written when the take ends: Esc or Ctrl-C, --duration, or an unplug (the
-take so far is saved and you are told).
+take so far is saved and you are told).  With --web the take comes from a page on a
+touch screen instead (penwalk.cli._web; docs/web.md).
 """
 
 from __future__ import annotations
