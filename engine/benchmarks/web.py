@@ -15,8 +15,9 @@ process, so the kernel's loopback and both event loops are in it), and -> the
 Page (a real headless Chromium, when installed): the page walks by DevTools touch
 events (``penwalk.web.browserwalk``); for each footprint the page itself measures from
 sending the frame that lifted the finger to the animation frame that drew the
-footprint it got back (``window.penwalk.roundTripsMs``, ``performance.now``).  The
-target is a p50 under 5 ms on loopback.
+footprint it got back (``window.penwalk.roundTripsMs``, ``performance.now``), and to
+the moment that message arrived (``arrivalsMs``: the rest is drawing).  The target is a
+p50 under 5 ms on loopback.
 """
 
 from __future__ import annotations
@@ -111,8 +112,8 @@ def engine_latency(steps: int) -> dict[str, list[float]]:
     }
 
 
-def page_round_trip(steps: int) -> list[float] | None:
-    """The page's own send-of-lift -> footprint-drawn times in Chromium (ms), or None without a browser."""
+def page_round_trip(steps: int) -> list[list[float]] | None:
+    """The page's own send-of-lift -> footprint received, and -> drawn, in Chromium (ms); None without one."""
     from ..web.browserwalk import find_chromium
 
     try:
@@ -136,7 +137,7 @@ def page_round_trip(steps: int) -> list[float] | None:
     session = TakeSession(spec, config, live=True)
     source.bind_session(session)
 
-    async def main() -> list[float]:
+    async def main() -> list[list[float]]:
         take = asyncio.create_task(run_take(source, spec, config, session=session))
         while not hasattr(source, "server_info"):  # run_take enters the source: the server starts
             await asyncio.sleep(0.001)
@@ -144,12 +145,12 @@ def page_round_trip(steps: int) -> list[float] | None:
             browser, page, cdp = await open_page(p, server.url)
             try:
                 await walk_in_browser(page, cdp, plan_walk(steps, v0=0.9, step_v=0.8 / steps))
-                times = await page.evaluate("window.penwalk.roundTripsMs")
+                times = await page.evaluate("[window.penwalk.arrivalsMs, window.penwalk.roundTripsMs]")
             finally:
                 await browser.close()
         source.request_stop()
         await take
-        return [float(t) for t in times]
+        return [[float(t) for t in ts] for ts in times]
 
     try:
         return asyncio.run(main())
@@ -171,9 +172,13 @@ def run(quick: bool = False) -> dict[str, Any]:
     notes = []
     page = page_round_trip(12 if quick else 40)
     if page:
-        p50, p99 = percentiles(page)
-        rows.append(["page: lift sent -> footprint drawn (Chromium)", len(page), p50, p99])
-        figures["page"] = {"n": len(page), "p50_ms": p50, "p99_ms": p99}
+        arrived, drawn = page
+        p50, p99 = percentiles(arrived)
+        rows.append(["page: lift sent -> footprint received (Chromium)", len(arrived), p50, p99])
+        figures["page_received"] = {"n": len(arrived), "p50_ms": p50, "p99_ms": p99}
+        p50, p99 = percentiles(drawn)
+        rows.append(["page: lift sent -> footprint drawn (Chromium)", len(drawn), p50, p99])
+        figures["page"] = {"n": len(drawn), "p50_ms": p50, "p99_ms": p99}
         figures["targets"] = {"page_p50_under_5_ms": p50 < TARGET_P50_MS}
         notes.append(targets_note(figures["targets"]))
     else:

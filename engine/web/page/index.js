@@ -28,7 +28,7 @@
   // What tests and `penwalk bench` read back (Runtime.evaluate): the page's view of the take.
   const state = window.penwalk = {
     connected: false, config: null, footprints: [], warnings: {}, recording: true, closed: null,
-    contacts: {}, roundTripsMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false,
+    contacts: {}, roundTripsMs: [], arrivalsMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false,
   };
 
   const now = () => performance.timeOrigin + performance.now();   // the page's clock, ms
@@ -46,6 +46,7 @@
     const w = window.innerWidth - 2 * MARGIN, h = window.innerHeight - BAR_HEIGHT - 2 * MARGIN;
     const pw = Math.min(w, h * aspect), ph = pw / aspect;
     plan = state.plan = { x: MARGIN + (w - pw) / 2, y: MARGIN + (h - ph) / 2, w: pw, h: ph };
+    background = null;
     dirty = true;
   }
 
@@ -106,7 +107,14 @@
     ctx.fillText(String(fp.index + 1), x + length * 0.45, y - length * 0.3);
   }
 
-  function draw() {
+  // The plan (image or grid) is drawn once per layout into an offscreen canvas; each frame
+  // copies it (one blit) and draws the footprints and contacts over it.
+  let background = null;
+
+  function drawBackground() {
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.clearRect(0, 0, canvas.width, canvas.height);
+    ctx.setTransform(window.devicePixelRatio || 1, 0, 0, window.devicePixelRatio || 1, 0, 0);
     ctx.fillStyle = BACKGROUND;
     ctx.fillRect(0, 0, window.innerWidth, window.innerHeight);
     if (image && image.complete && image.naturalWidth) {
@@ -116,6 +124,17 @@
     } else {
       drawGrid();
     }
+    background = document.createElement("canvas");
+    background.width = canvas.width;
+    background.height = canvas.height;
+    background.getContext("2d").drawImage(canvas, 0, 0);
+  }
+
+  function draw() {
+    if (!background || background.width !== canvas.width || background.height !== canvas.height) drawBackground();
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.drawImage(background, 0, 0);
+    ctx.setTransform(window.devicePixelRatio || 1, 0, 0, window.devicePixelRatio || 1, 0, 0);
     if (state.config) for (const fp of state.footprints) drawFootprint(fp);
     for (const c of Object.values(state.contacts)) {           // what is down right now
       ctx.strokeStyle = c.type === "pen" ? "rgb(20,20,24)" : "rgba(20,20,24,0.7)";
@@ -211,7 +230,7 @@
         state.footprints = msg.footprints.slice();
         if (msg.floorplan && !image) {
           image = new Image();
-          image.onload = () => { dirty = true; };
+          image.onload = () => { background = null; dirty = true; };
           image.src = "/floorplan";
         }
         layout();
@@ -220,7 +239,10 @@
       case "footprint": {
         state.footprints = state.footprints.filter((f) => f.index !== msg.fp.index);
         state.footprints.push(msg.fp);
-        if (lastUpSentAt !== null) pendingRoundTrip.push(lastUpSentAt);
+        if (lastUpSentAt !== null) {
+          pendingRoundTrip.push(lastUpSentAt);
+          state.arrivalsMs.push(now() - lastUpSentAt);
+        }
         // Drawn at once, not at the next animation frame: the footprint appears under the
         // finger as soon as the engine has made it (the screen shows it at its next refresh).
         render();
