@@ -117,6 +117,8 @@ async def _controls(url: str):
             style = await page.evaluate("""[getComputedStyle(document.getElementById('floor')).touchAction,
                 getComputedStyle(document.body).touchAction, getComputedStyle(document.body).overflow,
                 document.querySelector('meta[name=viewport]').content]""")
+            # the --floorplan image, fetched by the page with its cookie
+            await page.wait_for_function("window.penwalk.floorplanLoaded")
             # a leap: 0.3 of the plan's height is 72 mm on the tablet, 1.8 m in the world
             await walk_in_browser(page, cdp, plan_walk(4, v0=0.95, step_v=0.3))
             await page.wait_for_function("Object.keys(window.penwalk.warnings).length > 0")
@@ -140,7 +142,9 @@ async def _controls(url: str):
 
 def test_the_page_blocks_scrolling_warns_of_a_leap_and_its_buttons_drive_the_take(tmp_path):
     require_browser()
-    run = RecordWeb(tmp_path / "c")
+    floor = Image.new("RGB", (400, 316), (200, 230, 200))  # a plain green floor plan
+    floor.save(tmp_path / "plan.png")
+    run = RecordWeb(tmp_path / "c", "--floorplan", str(tmp_path / "plan.png"))
     try:
         style, state, png, paused = asyncio.run(_controls(run.url))
         status, err = run.finish()
@@ -157,6 +161,8 @@ def test_the_page_blocks_scrolling_warns_of_a_leap_and_its_buttons_drive_the_tak
         warned = str(fp["index"]) in state["warnings"]
         expected = palette.WARNING if warned else (palette.LEFT if fp["foot"] == "left" else palette.RIGHT)
         assert image.getpixel((x, y)) == expected[:3], fp
+    corner = (round(plan["x"] + 0.05 * plan["w"]), round(plan["y"] + 0.05 * plan["h"]))
+    assert image.getpixel(corner) == (200, 230, 200)  # the floor plan, not the grid
     assert paused[0] == "Resume" and paused[1].startswith("paused")
     data = json.loads((tmp_path / "c.footprints.json").read_text())
     assert len(data["footprints"]) == 3  # one undone on the page

@@ -29,8 +29,7 @@ async def main(out: Path) -> None:
     session = TakeSession(spec, config, live=True)
     source.bind_session(session)
     take = asyncio.create_task(run_take(source, spec, config, session=session))
-    while not hasattr(source, "server_info"):
-        await asyncio.sleep(0.001)
+    await source.serving.wait()
     async with async_playwright() as p:
         browser, page, cdp = await open_page(p, server.url, width=1024, height=720)
         await walk_in_browser(page, cdp, plan_walk(8, v0=0.85, step_v=0.09, lateral=0.035))

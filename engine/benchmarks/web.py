@@ -139,8 +139,7 @@ def page_round_trip(steps: int) -> list[list[float]] | None:
 
     async def main() -> list[list[float]]:
         take = asyncio.create_task(run_take(source, spec, config, session=session))
-        while not hasattr(source, "server_info"):  # run_take enters the source: the server starts
-            await asyncio.sleep(0.001)
+        await source.serving.wait()  # run_take enters the source: the server starts
         async with async_playwright() as p:
             browser, page, cdp = await open_page(p, server.url)
             try:

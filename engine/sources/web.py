@@ -262,6 +262,8 @@ class WebSource(RingSource):
         self._actions: deque[tuple[int, str]] = deque()  # (after records, action) not yet applied
         self.on_action: Callable[[str], None] | None = None  # the take's controls (bind_session)
         self.on_output: Callable[[dict[str, Any]], None] | None = None  # what the page is told
+        self.session: Any = None  # the take it drives (bind_session)
+        self.serving = asyncio.Event()  # set once the server accepts connections
 
     # -- inputs (the server's calls, on the engine's loop) ------------------------------
 
@@ -358,7 +360,7 @@ class WebSource(RingSource):
 
     def welcome(self) -> dict[str, Any]:
         """The take's state for a page that (re)connects: recording or paused, the footprints so far."""
-        session = getattr(self, "session", None)
+        session = self.session
         if session is None:
             return {"recording": True, "footprints": []}
         return {"recording": session.recording,
@@ -407,7 +409,8 @@ class WebSource(RingSource):
 
     async def __aenter__(self) -> WebSource:
         if self.server is not None:
-            self.server_info = await self.server.start(self)
+            await self.server.start(self)
+            self.serving.set()
         return self
 
     async def aclose(self) -> None:

@@ -28,7 +28,7 @@
   // What tests and `penwalk bench` read back (Runtime.evaluate): the page's view of the take.
   const state = window.penwalk = {
     connected: false, config: null, footprints: [], warnings: {}, recording: true, closed: null,
-    contacts: {}, roundTripsMs: [], arrivalsMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false,
+    contacts: {}, roundTripsMs: [], arrivalsMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false, floorplanLoaded: false,
   };
 
   const now = () => performance.timeOrigin + performance.now();   // the page's clock, ms
@@ -230,7 +230,7 @@
         state.footprints = msg.footprints.slice();
         if (msg.floorplan && !image) {
           image = new Image();
-          image.onload = () => { background = null; dirty = true; };
+          image.onload = () => { state.floorplanLoaded = true; background = null; dirty = true; };
           image.src = "/floorplan";
         }
         layout();
