@@ -127,6 +127,8 @@ async def _controls(url: str):
                                         " warnings: window.penwalk.warnings, status: document.getElementById('status')"
                                         ".textContent})")
             png = await page.screenshot()
+            await page.click("#save")
+            await page.wait_for_function("document.getElementById('status').textContent.startsWith('saved')")
             await page.click("#undo")
             await page.wait_for_function("window.penwalk.footprints.length === 3")
             await page.click("#pause")

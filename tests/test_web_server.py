@@ -15,7 +15,7 @@ from penwalk.pipeline import TakeConfig, TakeSession, run_take
 from penwalk.segment import SegmenterParams
 from penwalk.sources.web import WebSource, virtual_tablet
 from penwalk.web.messages import MAX_MESSAGE_BYTES
-from penwalk.web.server import CLOSE_BUSY, CLOSE_TAKEN_OVER, WebServer, bind_socket
+from penwalk.web.server import CLOSE_BUSY, CLOSE_TAKEN_OVER, FRAME_CAP_BYTES, WebServer, bind_socket
 
 TOKEN = "t0ken-for-tests"
 SPEC = virtual_tablet()
@@ -241,7 +241,8 @@ def test_one_performer_a_second_device_is_busy_and_takes_over_only_when_asked():
 
 
 @pytest.mark.parametrize(("payload", "code", "reason"), [
-    ("x" * (MAX_MESSAGE_BYTES + 1), 1009, ""),
+    ("x" * (MAX_MESSAGE_BYTES + 1), 1009, f"message of {MAX_MESSAGE_BYTES + 1} bytes (at most {MAX_MESSAGE_BYTES})"),
+    ("x" * (FRAME_CAP_BYTES + 1), 1009, ""),  # not even read: aiohttp's cap
     ("{not json", 1007, "malformed JSON"),
     ('{"type": "pointers", "t": 1e12, "ev": [["down", 1, "touch", 1e12, 7, 0.5, 0.5, 0, 0]]}', 1008, "x 7 outside"),
     ('{"type": "pointers", "t": 1e12, "ev": [["down", 1, "touch", 1e12, 0.5, 0.5, 0.5, 0, 95]]}', 1008, "tiltY 95"),

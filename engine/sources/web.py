@@ -327,7 +327,8 @@ class WebSource(RingSource):
             elif action == "swap":
                 session.swap_feet()
             elif action == "save":
-                session.save()
+                written = session.save()
+                self._tell({"type": "saved", "files": [str(p) for p in written]})
             elif action == "pause":  # the page's button: pause or resume
                 session.toggle_recording()
             elif action in ("paused", "recording"):  # a replayed pause / resume: that state

@@ -14,7 +14,7 @@ outside the bundle):
 * ``GET /floorplan`` the ``--floorplan`` image (404 without one: the page draws the grid);
 * ``GET /ws`` the WebSocket of the performer (``penwalk.web.messages`` inbound; outbound
   ``welcome``, ``footprint``, ``removed``, ``stride``, ``foot_down``, ``state``,
-  ``pong``, ``busy``, ``finished``, documented in docs/web.md).
+  ``saved``, ``pong``, ``busy``, ``finished``, documented in docs/web.md).
 
 **Access**: every request needs the take's random token, in the query (``?token=``,
 as the printed URL has it) or in the ``penwalk_token`` cookie the page is served with
@@ -26,7 +26,8 @@ browser from connecting (RFC 6455 section 10.2: servers check Origin).
 **One performer**: a second WebSocket gets ``{"type": "busy"}`` and is closed (code
 4409) unless it asks to take over (``/ws?takeover=1``, token required like any
 request); the first is then closed (4001) and its pointers are lifted.  A message over
-``MAX_MESSAGE_BYTES`` (aiohttp's ``max_msg_size``: close 1009), a flood beyond the
+``MAX_MESSAGE_BYTES`` (close 1009 with the size; beyond ``FRAME_CAP_BYTES`` aiohttp's
+``max_msg_size`` closes it unread), a flood beyond the
 token-bucket ``RateLimit``, malformed JSON (1007) or a value out of range (1008)
 closes that connection with the reason; the take goes on and the page may reconnect.
 """
@@ -59,6 +60,9 @@ PAGE_FILES: Final = {
     "/index.js": ("index.js", "text/javascript; charset=utf-8"),
     "/index.css": ("index.css", "text/css; charset=utf-8"),
 }
+FRAME_CAP_BYTES: Final = 16 * MAX_MESSAGE_BYTES
+"""aiohttp's own cap (its ``max_msg_size``: close 1009 without a reason); up to it, a message
+over ``MAX_MESSAGE_BYTES`` is refused by ``parse_message`` with 1009 and the reason."""
 CLOSE_FLUSH_S: Final = 1.0  # at most this long for queued messages to leave before a close
 _NO_STORE: Final = {"Cache-Control": "no-store", "X-Content-Type-Options": "nosniff", "Referrer-Policy": "no-referrer"}
 _MAX_REASON: Final = 120  # a close frame's reason is at most 123 bytes (RFC 6455 5.5.1)
@@ -232,7 +236,7 @@ class WebServer:
         if request.headers.get("Origin") != f"http://{request.host}":
             self.refused["origin"] += 1
             return web.Response(status=403, text="forbidden\n", headers=_NO_STORE)
-        ws = web.WebSocketResponse(max_msg_size=MAX_MESSAGE_BYTES, heartbeat=None, compress=False)
+        ws = web.WebSocketResponse(max_msg_size=FRAME_CAP_BYTES, heartbeat=None, compress=False)
         await ws.prepare(request)
         conn = _Connection(ws)
         self._connections.add(conn)

@@ -272,6 +272,9 @@
         state.busy = true;
         showOverlay("Another device is performing this take.", "Take over", () => { state.busy = false; connect(true); });
         break;
+      case "saved":
+        setStatus(`saved on the computer · ${state.footprints.length} footprints`);
+        break;
       case "finished":
         setStatus("take finished");
         break;
