@@ -78,7 +78,7 @@ def test_ctrl_c_ends_the_take_and_writes_the_files(tmp_path):
 
 
 def test_the_pages_finish_button_ends_the_take(tmp_path):
-    run = RecordWeb(tmp_path / "f")
+    run = RecordWeb(tmp_path / "f", "--full-frame", "--screenshot", str(tmp_path / "f.png"))
 
     async def walk_and_finish():
         base = run.url.split("/?")[0]
@@ -108,7 +108,7 @@ def test_the_pages_finish_button_ends_the_take(tmp_path):
     data = json.loads((tmp_path / "f.footprints.json").read_text())
     assert [fp["foot"] for fp in data["footprints"]] == ["left", "right", "left", "right"]
     assert data["params"]["feet"] == "alternate"
-    for suffix in (".glb", ".keyframes.json", ".ms", ".stp"):
+    for suffix in (".glb", ".keyframes.json", ".ms", ".stp", ".samples.npz", ".fullframe.glb", ".png"):
         assert (tmp_path / f"f{suffix}").exists()
     log = (tmp_path / "f.pointer.jsonl").read_text().splitlines()
     assert json.loads(log[0])["feet"] == "alternate"

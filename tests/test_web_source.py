@@ -54,7 +54,8 @@ def test_touch_contact_is_down_to_up_at_full_pressure_whatever_the_touch_reports
     rec = np.concatenate([a, b, c])
     assert rec["kind"].tolist() == [Kind.ENTER, Kind.PEN, Kind.PEN, Kind.PEN, Kind.PEN, Kind.EXIT]
     assert rec["pressure"].tolist() == [0, 1023, 1023, 1023, 0, 0]  # down ... up, then lifted
-    assert (rec["t_ns"][4] - rec["t_ns"][1]) == 300 * MS
+    assert (rec["t_ns"][3] - rec["t_ns"][1]) == 300 * MS  # in contact until the up
+    assert (rec["t_ns"][4] - rec["t_ns"][3]) == 1000  # lifted 1 us later: a tool's samples never share a time
     assert len(set(rec["serial"].tolist())) == 1
 
 
@@ -67,6 +68,18 @@ def test_each_touch_is_a_tool_of_its_own_even_when_the_browser_reuses_its_pointe
             r = decode_one(d, pointers(t + dt, (kind, 1, "touch", t + dt, 0.5, 0.5, 0.5, 0, 0)))
             serials += r["serial"].tolist()
     assert sorted(set(serials)) == [1, 2, 3]
+
+
+def test_a_tools_samples_never_share_a_time_and_the_stream_never_goes_back():
+    d = PointerDecoder(SPEC)
+    same = PAGE0 + 5
+    r = decode_one(d, pointers(same, ("down", 1, "pen", PAGE0, 0.5, 0.5, 0.4, 0, 0),
+                               ("move", 1, "pen", same, 0.5, 0.5, 0.4, 0, 0),
+                               ("move", 1, "pen", same, 0.51, 0.5, 0.4, 0, 0),  # two coalesced samples, one time
+                               ("down", 2, "touch", PAGE0 + 1, 0.2, 0.5, 0.5, 0, 0)))
+    pen = r[(r["serial"] == 1) & (r["kind"] == Kind.PEN)]["t_ns"]
+    assert np.all(np.diff(pen) > 0) and int(pen[-1] - pen[-2]) == 1000
+    assert np.all(np.diff(r["t_ns"]) >= 0)
 
 
 def test_a_hovering_mouse_and_stray_moves_are_no_contact():
@@ -82,7 +95,7 @@ def test_disconnect_lifts_what_is_down_at_its_last_time():
     lifted = d.disconnect()
     assert lifted["kind"].tolist() == [Kind.PEN, Kind.EXIT]
     assert lifted["pressure"].tolist() == [0, 0]
-    assert lifted["t_ns"].tolist() == [r["t_ns"][0]] * 2 and d.pointers_down == 0
+    assert lifted["t_ns"].tolist() == [r["t_ns"][0] + 1000] * 2 and d.pointers_down == 0
 
 
 # -- pens: pressure where real, tilt ------------------------------------------------------------

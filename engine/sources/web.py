@@ -86,6 +86,7 @@ from ..web.clock import ClockOffset
 from .base import RingSource
 
 NS_PER_MS: Final = 1_000_000
+MIN_STEP_NS: Final = 1_000  # a tool's records are at least 1 us apart (a capture's resolution)
 TILT_MIN, TILT_MAX = -64, 63  # the Intuos range of the records' tilt fields (ext/sample.h)
 PLACEHOLDER_PRESSURES: Final = (0.0, 0.5)  # W3C: 0.5 while down, 0 otherwise, without a sensor
 _REPLAYED_ACTIONS: Final = {"pause": "paused", "resume": "recording"}  # log line -> state to set
@@ -111,6 +112,7 @@ class _Pointer:
     down: bool = False
     real_pressure: bool = False
     last: tuple[int, int, int, int, int] = (0, 0, 0, 0, 0)  # t_ns, x, y, tilt_x, tilt_y
+    t_last: int = -(1 << 62)  # time of its latest position record
 
 
 class PointerDecoder:
@@ -128,6 +130,7 @@ class PointerDecoder:
         self._pointers: dict[tuple[str, int], _Pointer] = {}
         self._next_serial = 1
         self._rows: list[tuple[Any, ...]] = []
+        self._t_last = -(1 << 62)
         self.events = 0
 
     @property
@@ -136,6 +139,15 @@ class PointerDecoder:
         return sum(p.down for p in self._pointers.values())
 
     def _row(self, t: int, p: _Pointer, kind: Kind, x: int, y: int, pressure: int, tx: int, ty: int) -> None:
+        # A tool's position records are strictly later than its previous one (by the 1 us of a
+        # capture's resolution if need be: two coalesced samples, or a contact's last record and
+        # its lift, may carry one time), and the stream never goes back in time.
+        if kind == Kind.PEN and t <= p.t_last:
+            t = p.t_last + MIN_STEP_NS
+        t = max(t, self._t_last)
+        if kind == Kind.PEN:
+            p.t_last = t
+        self._t_last = t
         # SAMPLE_DTYPE field order: t_ns serial tool_id x y pressure tilt_x tilt_y wheel rotation
         # buttons channel kind tool_class distance proximity flags
         self._rows.append((t, p.serial, TOOL_IDS[p.kind], x, y, pressure, tx, ty, 0, 0, 0, 0, int(kind),
