@@ -450,7 +450,8 @@ def segment_capture(path: str | os.PathLike[str], params: SegmenterParams | None
 
     ``replay_capture`` with default settings (see there).
     """
-    config = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams())
+    # Without parameters, the CLI's defaults: feet by serial for two pens, alternating for one pen or fingers.
+    config = TakeConfig(scale=scale, fps=fps, params=params or SegmenterParams(feet="auto"))
     session = replay_capture(path, config, tablet=tablet, device_index=device_index, on_truncated=on_truncated,
                              note=note)
     return session.take
@@ -474,9 +475,14 @@ def replay_capture(path: str | os.PathLike[str], config: TakeConfig, *, tablet: 
     from .sources import open_capture
 
     capture = open_capture(path, tablet=tablet, device_index=device_index, note=note)
-    config = dataclasses.replace(config, paused=capture.paused)
+    params = dataclasses.replace(config.params, feet=capture.feet_for(config.params.feet))
+    config = dataclasses.replace(config, paused=capture.paused, params=params)
     source = capture.source(speed="max")
-    session = asyncio.run(run_take(source, capture.spec, config))
+    session = TakeSession(capture.spec, config)
+    bind = getattr(source, "bind_session", None)  # a browser take's page actions (undo, swap, pause)
+    if bind is not None:
+        bind(session)
+    session = asyncio.run(run_take(source, capture.spec, config, session=session))
     if getattr(source, "truncated_tail", False) and on_truncated is not None:
         on_truncated(source.reports)
     session.take.source = {"capture": os.fspath(path)}

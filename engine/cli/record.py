@@ -6,7 +6,8 @@ pens and footprints live; TAKE.hid receives every report as it arrives (flushed 
 least once a second, so a crash loses at most a second); TAKE.footprints.json and the
 exports (TAKE.glb, TAKE.keyframes.json, TAKE.ms; TAKE.stp with --stp) are written when
 the take ends: Esc or Ctrl-C, --duration, SIGTERM or SIGHUP, or an unplug (the take so
-far is saved and you are told).
+far is saved and you are told).  With --web the take comes from a page on a
+touch screen instead (penwalk.cli._web; docs/web.md).
 
 A take that exists is never overwritten: record refuses (exit 2, before the tablet is
 opened) unless --force, which records into a new file beside the old take and replaces
@@ -35,6 +36,7 @@ from ..sources import FdSource, HidapiSource
 from . import _evdevcli
 from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, config_from_args, warn_unknown_left_serial
+from ._web import add_web_arguments
 
 # The system call the capture is written with (tests swap in one that fills the disk).
 capture_write = os.write
@@ -53,6 +55,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fast-rate", action="store_true",
                    help="also send OpenTabletDriver's 04 00 init (UNVERIFIED: may trade dual track for rate)")
     _evdevcli.add_record_arguments(p)
+    add_web_arguments(p)
     add_take_arguments(p)
     add_output_arguments(p)
 
@@ -91,6 +94,10 @@ def run(args: argparse.Namespace) -> int:
     """Record until the user stops, the duration ends or the tablet goes away."""
     from .. import device
 
+    if args.web:  # the take comes from a page on a touch screen, not from a tablet
+        from ._web import run_web
+
+        return run_web(args)
     if _evdevcli.wants_evdev(args):  # an evdev pen tablet, touch screen or touchpad
         return _evdevcli.record(args)
     if args.duration is not None and not args.duration > 0:

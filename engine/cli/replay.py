@@ -16,6 +16,7 @@ whose last line was cut off (a take that ended mid-write) is replayed up to it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from typing import Any
 
@@ -45,11 +46,14 @@ def run(args: argparse.Namespace) -> int:
     # Spans the recorder marked as paused (space): replaying honours them, so the take comes out the same.
     config = config_from_args(args, capture_copy_from=args.capture, paused=capture.paused,
                               capture_suffix=capture.format.suffix)
+    config = dataclasses.replace(config, params=dataclasses.replace(config.params,
+                                                                    feet=capture.feet_for(config.params.feet)))
     plan = plan_take_outputs(config, args, inputs=[args.capture, args.floorplan])
     source = capture.source(speed)  # a take cut off mid-write replays up to its last whole line
     pace = "as fast as possible" if speed == 0 else ("at recorded speed" if speed == 1 else f"at {speed:g}x")
     print(f"penwalk: replaying {args.capture} {pace} (Ctrl-C stops and saves)", file=sys.stderr, flush=True)
     _, status = run_take_command(source, spec, config, args, device=f"replay of {args.capture}", plan=plan,
+                                 configure=getattr(source, "bind_session", None),  # a browser take's page actions
                                  on_take_end=lambda session: report_truncation(source, args.capture))
     return status
 

@@ -3,7 +3,7 @@
 >>> from importlib import resources
 >>> from penwalk.sources.formats import CAPTURE_FORMATS, capture_format
 >>> [f.name for f in CAPTURE_FORMATS]
-['evemu', 'hid-recorder']
+['pointer-log', 'evemu', 'hid-recorder']
 >>> capture_format(resources.files("penwalk.data") / "demo.hid").name
 'hid-recorder'
 >>> touch = open_capture(resources.files("penwalk.data") / "touch-walk.evemu")
@@ -28,6 +28,7 @@ tablet it was recorded from, the device of a multi-device capture, the paused sp
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -64,6 +65,8 @@ class CaptureFormat:
         samples: ``samples(path, device_index)``: the decoded samples, streamed (a pass over
             the capture without a take).
         pause_spans: ``pause_spans(path)``: spans ``penwalk record`` marked as paused.
+        feet: ``feet(path)``: the feet mode the capture's take needs (``"alternate"`` for a
+            browser take, whose every touch is a tool of its own), or None: the user's choice.
     """
 
     name: str
@@ -73,6 +76,7 @@ class CaptureFormat:
     source: Callable[..., Any]
     samples: Callable[[Path, int | None], Iterator[np.ndarray]]
     pause_spans: Callable[[Path], list[list[float | None]]]
+    feet: Callable[[Path], str | None] = lambda path: None
 
 
 def describe(header: CaptureHeader) -> str:
@@ -140,7 +144,53 @@ def _hid_samples(path: Path, device_index: int | None = None) -> Iterator[np.nda
                                       times.tolist())  # fmt: skip
 
 
+def _pointer_sniff(head: bytes) -> bool:
+    from ..web.pointerlog import FORMAT
+
+    text = head[:256].lstrip().decode("utf-8", "replace")
+    return text.startswith("{") and f'"format":"{FORMAT}"' in text.replace(" ", "")
+
+
+def _pointer_header(path: Path) -> dict[str, Any]:
+    from ..web.pointerlog import read_pointer_log
+
+    with open_input(path, "pointer log") as raw, io.TextIOWrapper(raw, encoding="utf-8", newline="") as f:
+        header, _ = read_pointer_log(f)  # the header line only: the entries are never read
+    return header
+
+
+def _pointer_spec(path: Path, tablet: str | None, device_index: int | None,
+                  note: Callable[[str], None] | None) -> tuple[TabletSpec, int | None]:
+    """A browser take's virtual tablet (``--tablet``/``--device-index`` do not apply)."""
+    from .web import pointer_log_spec
+
+    if tablet is not None or device_index is not None:
+        option = "--tablet" if tablet is not None else "--device-index"
+        raise ParameterError(f"{option} applies to hid-recorder captures; {os.fspath(path)} is a browser take",
+                             hint="a pointer log carries its page's geometry: leave the option out")
+    return pointer_log_spec(_pointer_header(path)), None
+
+
+def _pointer_source(path: Path, *, speed: str | float = "max", device_index: int | None = None) -> Any:
+    from .web import PointerLogReplaySource
+
+    return PointerLogReplaySource(path, speed=speed)
+
+
+def _pointer_samples(path: Path, device_index: int | None = None) -> Iterator[np.ndarray]:
+    from .web import iter_pointer_log_samples
+
+    return iter_pointer_log_samples(path)
+
+
+def _no_pause_spans(path: Path) -> list[list[float | None]]:
+    """A browser take's pauses are actions in the log, applied by its replay source where they happened."""
+    return []
+
+
 CAPTURE_FORMATS: Final[tuple[CaptureFormat, ...]] = (
+    CaptureFormat("pointer-log", ".pointer.jsonl", _pointer_sniff, _pointer_spec, _pointer_source, _pointer_samples,
+                  _no_pause_spans, feet=lambda path: str(_pointer_header(path).get("feet", "alternate"))),
     CaptureFormat("evemu", EVEMU_SUFFIX, looks_like_evemu, _evemu_spec, _evemu_source, _evemu_samples,
                   read_pause_spans),
     CaptureFormat("hid-recorder", ".hid", lambda head: True, _hid_spec, _hid_source, _hid_samples,
@@ -174,6 +224,21 @@ class OpenedCapture:
     spec: TabletSpec
     device_index: int | None
     paused: list[list[float | None]]
+    feet: str | None = None
+
+    def feet_for(self, asked: str) -> str:
+        """The feet mode of a take of this capture, when the user asked for ``asked``.
+
+        Raises:
+            ParameterError: the capture's take cannot bind feet that way (a browser take by serial).
+        """
+        if self.feet is None or asked == self.feet:
+            return asked
+        if asked == "auto":
+            return self.feet
+        raise ParameterError(f"--feet {asked} does not work for {os.fspath(self.path)}: its take needs "
+                             f"--feet {self.feet} (every touch is a tool of its own)",
+                             hint=f"leave --feet out ({self.feet})")
 
     def source(self, speed: str | float = "max") -> Any:
         """A new replay source of the capture (``penwalk.sources.Source``)."""
@@ -203,4 +268,4 @@ def open_capture(path: Path, *, tablet: str | None = None, device_index: int | N
     """
     fmt = capture_format(path)
     spec, device = fmt.spec(path, tablet, device_index, note)
-    return OpenedCapture(path, fmt, spec, device, fmt.pause_spans(path))
+    return OpenedCapture(path, fmt, spec, device, fmt.pause_spans(path), fmt.feet(path))

@@ -1,0 +1,144 @@
+"""``penwalk record --web``: the take comes from a page on a touch screen (``penwalk.web``).
+
+Serves the page on ``--host`` (loopback by default) and ``--port``, prints the URL with
+the take's token (and, on a LAN address, the addresses and a QR code to scan), and
+records like a tablet take: TAKE.pointer.jsonl receives every message as it arrives;
+TAKE.footprints.json and the exports are written when the take ends (Esc in the
+window, Ctrl-C, --duration, or Finish on the page).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import secrets
+import sys
+import threading
+from typing import IO, Any
+
+from ..errors import ParameterError
+from ._run import run_take_command
+from ._takeopts import config_from_args
+
+# aiohttp and the page are imported by run_web, not here: `penwalk --help` needs neither.
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8765
+POINTER_LOG_SUFFIX = ".pointer.jsonl"
+
+
+def add_web_arguments(p: argparse.ArgumentParser) -> None:
+    """``--web``, ``--host``, ``--port`` of ``penwalk record``."""
+    p.add_argument("--web", action="store_true",
+                   help="record from a browser on a touch screen: serve the floor plan page (penwalk.web)")
+    p.add_argument("--host", default=DEFAULT_HOST, metavar="ADDR",
+                   help=f"with --web: address to serve on (default {DEFAULT_HOST}, this machine only; "
+                        "0.0.0.0 for a phone or tablet on the same network)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, metavar="N",
+                   help=f"with --web: TCP port (default {DEFAULT_PORT}; 0 = any free port)")
+
+
+def web_feet(feet: str) -> str:
+    """The feet mode of a browser take: every touch is a tool of its own, so feet alternate.
+
+    ``--feet auto`` (the default) is ``alternate`` here from the first footprint, so the
+    page gets its footprints as they are made; ``--feet serial`` cannot tell feet by touches.
+
+    Raises:
+        ParameterError: ``--feet serial``.
+    """
+    if feet == "serial":
+        raise ParameterError("--feet serial does not work in the browser: every touch is a new tool",
+                             hint="leave --feet out (alternate: the feet take turns)")
+    return "alternate"
+
+
+def _with_feet(config: Any, feet: str) -> Any:
+    return dataclasses.replace(config, params=dataclasses.replace(config.params, feet=feet))
+
+
+def announce(url: str, lan_urls: list[str], out: IO[str]) -> None:
+    """The URL to open; on a LAN address also every address and a QR code of the URL (segno)."""
+    print(f"penwalk: open {url} on the touch device", file=out)
+    if not lan_urls:
+        return
+    import segno
+
+    for other in lan_urls:
+        print(f"penwalk:   on this network: {other}", file=out)
+    print("penwalk: or scan this code with the phone or tablet's camera:", file=out)
+    segno.make(url, error="m").terminal(out=out, compact=True)
+    out.flush()
+
+
+def run_web(args: argparse.Namespace) -> int:
+    """Record a take from the page; 0 on success.
+
+    The same take safety as a tablet's take (``penwalk.cli.record``): every output is
+    checked before the server starts, the pointer log is created exclusively (or staged
+    beside an old take with ``--force``) and grows as the take goes, and the take's other
+    files are written all or none when it ends.
+    """
+    import os
+
+    from ..sources.web import WebSource, virtual_tablet
+    from ..web.pointerlog import PointerLogWriter
+    from ..web.server import WebServer, bind_socket, is_loopback
+    from ._run import plan_take_outputs
+
+    if not 0 <= args.port <= 65535:
+        raise ParameterError(f"--port must be 0..65535, not {args.port}")
+    feet = web_feet(args.feet)
+    config = _with_feet(config_from_args(args, capture_suffix=POINTER_LOG_SUFFIX), feet)
+    plan = plan_take_outputs(config, args, inputs=[args.floorplan])  # before the server is even started
+    log_path = config.path(POINTER_LOG_SUFFIX)
+    assert log_path is not None  # -o is required
+    try:
+        sock = bind_socket(args.host, args.port)
+    except OSError as exc:
+        raise ParameterError(f"--host {args.host} --port {args.port}: cannot serve there ({exc.strerror or exc})",
+                             hint="pick another --port (0 = any free one) or an address of this machine") from None
+    spec = virtual_tablet()
+    server = WebServer(sock, token=secrets.token_urlsafe(18), floorplan=args.floorplan, page_config={
+        "width_mm": spec.width_mm, "height_mm": spec.height_mm, "scale": config.scale,
+        "leg_length_m": config.leg_length_m,
+    })
+    try:
+        # Not staged on purpose: the log grows as the take goes, so a crash keeps it.
+        out_fd, log_file = plan.create_in_place(log_path)
+        # Line buffered: each message reaches the OS as it is logged (a crash loses none).
+        stream = os.fdopen(out_fd, "w", encoding="utf-8", newline="", buffering=1)
+        log = PointerLogWriter(stream, tablet=spec.to_json(), feet=feet)
+    except BaseException:
+        sock.close()
+        raise
+
+    def close_log() -> None:
+        if not stream.closed:
+            log.close()
+            os.fsync(stream.fileno())
+            stream.close()
+
+    try:
+        source = WebSource(spec, server=server, log=log)
+        timer = None
+        if args.duration is not None:
+            timer = threading.Timer(args.duration, source.request_stop)
+            timer.daemon = True
+            timer.start()
+        lan_urls = [] if is_loopback(server.bound_host) else [server.url_for(a) for a in server.lan]
+        announce(server.url, lan_urls, sys.stderr)
+        print(f"penwalk: recording the page's pointers into {log_file} "
+              "(Finish on the page, Esc or Ctrl-C to stop)", file=sys.stderr, flush=True)
+
+        def end_log(session: Any) -> None:
+            if timer is not None:
+                timer.cancel()
+            close_log()
+
+        _, status = run_take_command(source, spec, config, args, device="web page", live=True, plan=plan,
+                                     configure=source.bind_session, on_take_end=end_log)
+    finally:
+        close_log()
+        sock.close()
+    return status
