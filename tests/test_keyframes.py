@@ -7,12 +7,17 @@ from pathlib import Path
 import pytest
 
 from penwalk.export import keyframes as kf
+from penwalk.export import legs
 from penwalk.export.keyframes import KeyframeParams, evaluate, evaluate_velocity, synthesize
 from penwalk.footprints import Footprint, Take
 
 
 def fp(foot, start, end, x, y, heading=0.0, **extra):
     return {"foot": foot, "start": start, "end": end, "x": x, "y": y, "heading_deg": heading, **extra}
+
+
+# The paper's rule exactly (SPEC section 5): fixed pelvis height, flights keyed as walked.
+PAPER = {"pelvis_mode": "fixed", "pause": "flight"}
 
 
 def smoothstep(s):
@@ -26,22 +31,28 @@ def frange(a, b, n):
 THREE = [fp("left", 0.0, 0.5, -0.1, 0.0), fp("right", 0.4, 1.0, 0.1, 0.3), fp("left", 0.9, 1.5, -0.1, 0.6)]
 
 
-def test_module_uses_only_the_standard_library():
-    """The Blender add-on vendors keyframes.py: it must import nothing outside the stdlib."""
-    tree = ast.parse(Path(kf.__file__).read_text())
+@pytest.mark.parametrize("module", [kf, legs])
+def test_module_uses_only_the_standard_library(module):
+    """The Blender add-on vendors keyframes.py and legs.py: they import nothing outside the stdlib.
+
+    The one relative import allowed is keyframes.py's of its vendored sibling legs.py.
+    """
+    tree = ast.parse(Path(module.__file__).read_text())
     imported = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             imported |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
-            assert node.level == 0, "no relative imports in keyframes.py"
+            if node.level:
+                assert (module, node.level, node.module) == (kf, 1, "legs"), "only keyframes.py's `from .legs`"
+                continue
             imported.add(node.module.split(".")[0])
     assert imported <= {"__future__", "bisect", "math", "collections", "dataclasses", "typing"}, imported
 
 
 def test_two_footprints_hand_computed():
     # One foot, two footprints 0.5 s apart, turning 0 -> 90 degrees.
-    anim = synthesize([fp("left", 0.0, 0.5, 0.0, 0.0, 0.0), fp("left", 1.0, 1.5, 0.0, 0.5, 90.0)], KeyframeParams())
+    anim = synthesize([fp("left", 0.0, 0.5, 0.0, 0.0, 0.0), fp("left", 1.0, 1.5, 0.0, 0.5, 90.0)], KeyframeParams(**PAPER))
     keys = anim.tracks["left_foot"].keys
     assert [k.time_s for k in keys] == [0.0, 0.5, 1.0, 1.5]
     assert [k.position for k in keys] == [(0, 0, 0), (0, 0, 0), (0, 0.5, 0), (0, 0.5, 0)]
@@ -65,7 +76,7 @@ def test_two_footprints_hand_computed():
 
 
 def test_three_footprints_hand_computed():
-    anim = synthesize(THREE, KeyframeParams(lift_m=0.08, pelvis_phase=0.2, pelvis_weight=0.5))
+    anim = synthesize(THREE, KeyframeParams(lift_m=0.08, pelvis_phase=0.2, pelvis_weight=0.5, **PAPER))
     left, right, pelvis = (anim.tracks[n].keys for n in ("left_foot", "right_foot", "pelvis"))
     assert [k.time_s for k in left] == [0.0, 0.5, 0.9, 1.5]
     assert left[1].out_tangent[2] == pytest.approx(0.8)  # 4 * 0.08 / 0.4
@@ -127,7 +138,7 @@ def test_vertical_tangent_matches_the_curve():
 
 @pytest.mark.parametrize("weight", [0.0, 1.0])
 def test_weights_zero_and_one(weight):
-    anim = synthesize(THREE, KeyframeParams(pelvis_weight=weight, pelvis_phase=0.5))
+    anim = synthesize(THREE, KeyframeParams(pelvis_weight=weight, pelvis_phase=0.5, **PAPER))
     by_fp = {k.footprint: k for k in anim.tracks["pelvis"].keys}
     for i, step in enumerate(THREE):
         key = by_fp[i]
@@ -143,7 +154,7 @@ def test_weights_zero_and_one(weight):
 def test_weight_zero_uses_the_other_foot_in_the_air():
     # The right footprint's pelvis key falls while the left foot is mid-swing.
     steps = [fp("left", 0.0, 0.4, 0, 0), fp("right", 0.3, 1.3, 0.2, 0.4), fp("left", 0.6, 1.0, 0, 0.8)]
-    anim = synthesize(steps, KeyframeParams(pelvis_weight=0.0, pelvis_phase=0.2))
+    anim = synthesize(steps, KeyframeParams(pelvis_weight=0.0, pelvis_phase=0.2, **PAPER))
     key = [k for k in anim.tracks["pelvis"].keys if k.footprint == 1][0]
     assert key.time_s == pytest.approx(0.5)  # mid-gap of the left foot (0.4 .. 0.6)
     assert key.position == pytest.approx((0.0, 0.4, 0.9))  # left foot half way from y=0 to y=0.8
@@ -160,7 +171,7 @@ def test_circular_average_across_180():
         (1.0, [170.0, 190.0]),
         (0.0, [190.0, 170.0]),
     ):
-        pelvis = synthesize(steps, KeyframeParams(pelvis_weight=weight)).tracks["pelvis"].keys
+        pelvis = synthesize(steps, KeyframeParams(pelvis_weight=weight, **PAPER)).tracks["pelvis"].keys
         assert [k.time_s for k in pelvis] == pytest.approx([0.2, 0.7])
         assert [k.heading_deg for k in pelvis] == pytest.approx(expected)
     # A naive arithmetic mean would give 0 (facing the other way).
@@ -171,7 +182,7 @@ def test_circular_average_across_180():
 
 def test_pelvis_keys_at_one_instant_are_merged():
     steps = [fp("left", 0.0, 1.0, -0.1, 0, 170.0), fp("right", 0.0, 1.0, 0.1, 0.2, -170.0)]
-    pelvis = synthesize(steps, KeyframeParams(pelvis_weight=0.75)).tracks["pelvis"].keys
+    pelvis = synthesize(steps, KeyframeParams(pelvis_weight=0.75, **PAPER)).tracks["pelvis"].keys
     # 175 (left current) and -175 (right current) merge on the circle to 180; x, y to the mean.
     assert len(pelvis) == 1
     assert pelvis[0].time_s == pytest.approx(0.2)
@@ -200,7 +211,7 @@ def test_double_support_and_pelvis_monotone():
     for i in range(8):
         foot = "left" if i % 2 == 0 else "right"
         steps.append(fp(foot, 0.5 * i, 0.5 * i + 0.7, -0.1 if foot == "left" else 0.1, 0.3 * i))
-    anim = synthesize(steps)
+    anim = synthesize(steps, KeyframeParams(**PAPER))
     pelvis = anim.tracks["pelvis"]
     ys = [evaluate(pelvis, t)[1] for t in frange(0, 4.5, 900)]
     assert all(b >= a - 1e-12 for a, b in zip(ys, ys[1:], strict=False))  # never walks backwards
@@ -236,7 +247,7 @@ def test_zero_length_footprint_gives_one_key():
 
 
 def test_one_footprint_take():
-    anim = synthesize([fp("right", 2.0, 2.5, 1.0, 2.0, 45.0)])
+    anim = synthesize([fp("right", 2.0, 2.5, 1.0, 2.0, 45.0)], KeyframeParams(**PAPER))
     for name in ("left_foot", "right_foot"):
         assert evaluate(anim.tracks[name], 0.0) == (1.0, 2.0, 0.0, 45.0)
     assert [k.time_s for k in anim.tracks["right_foot"].keys] == [2.0, 2.5]

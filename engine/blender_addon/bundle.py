@@ -1,7 +1,7 @@
 """Build the installable add-on zip (``penwalk blender-addon``); standard library only.
 
 The zip holds one folder, ``penwalk_blender/``, with this package's add-on modules and
-copies of ``penwalk/export/keyframes.py`` (the keyframe synthesis), ``penwalk/jsonfile.py``
+copies of ``penwalk/export/keyframes.py`` (the keyframe synthesis) and ``legs.py`` (its leg model), ``penwalk/jsonfile.py``
 (strict JSON reading) and ``penwalk/errors.py`` (its exceptions), all stdlib-only, beside
 them, so the add-on runs inside Blender without penwalk installed.  Files are stored
 with a fixed timestamp, so the same sources give the same zip bytes.
@@ -23,6 +23,7 @@ HERE: Final = Path(__file__).resolve().parent
 ADDON_FILES: Final = ("__init__.py", "parse.py", "operators.py", "scene.py")
 VENDORED: Final = {
     "keyframes.py": HERE.parent / "export" / "keyframes.py",
+    "legs.py": HERE.parent / "export" / "legs.py",  # the leg model keyframes.py imports
     "jsonfile.py": HERE.parent / "jsonfile.py",  # strict JSON reading, shared with penwalk
     "errors.py": HERE.parent / "errors.py",  # jsonfile's exceptions
 }

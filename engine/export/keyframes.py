@@ -1,6 +1,6 @@
 """Keyframe synthesis: footprints -> keyed foot targets and pelvis (SPEC section 5).
 
->>> from penwalk.export.keyframes import KeyframeParams, evaluate, synthesize
+>>> from penwalk.export.keyframes import KeyframeParams, evaluate, reach_check, synthesize
 >>> steps = [
 ...     {"foot": "left", "start": 0.0, "end": 0.5, "x": -0.1, "y": 0.0, "heading_deg": 0.0},
 ...     {"foot": "right", "start": 0.4, "end": 1.0, "x": 0.1, "y": 0.3, "heading_deg": 0.0},
@@ -13,12 +13,17 @@
 >>> round(y, 6), round(z, 6)
 (0.3, 0.08)
 >>> [round(c, 6) for c in evaluate(anim.tracks["pelvis"], 0.1)]  # left foot's key at 0.0 + 0.2 * 0.5
+[0.0, 0.15, 0.87728, 0.0]
+>>> paper = synthesize(steps, KeyframeParams(lift_m=0.08, pelvis_mode="fixed"))
+>>> [round(c, 6) for c in evaluate(paper.tracks["pelvis"], 0.1)]          # the paper's fixed height
 [0.0, 0.15, 0.9, 0.0]
+>>> reach_check(paper)[0].describe()        # whose legs would not reach at 0.9 m
+'reach: right leg 2.1 cm short at 0.00 s'
 
 This module is the single source of the animation maths: glTF, the keyframes
 JSON and the Blender add-on all use it.  It depends on the Python standard
-library only, because the add-on vendors this very file into its zip and runs it
-inside Blender.
+library and its sibling ``legs`` only, because the add-on vendors both files into
+its zip and runs them inside Blender.
 
 Input: any iterable of footprints, each an object or a dict with ``foot``
 (``"left"``/``"right"``), ``start`` and ``end`` (seconds) and a world pose, either
@@ -26,8 +31,8 @@ nested as ``world`` (with ``x``, ``y``, ``heading_deg``; as
 ``penwalk.footprints.Footprint`` has it) or flat (``x``, ``y``, ``heading_deg``).
 World: metres, X right, Y forward, Z up; heading in degrees, 0 = toes along +Y,
 counterclockwise positive (SPEC section 4).  A ``Take`` is accepted too (its
-``footprints`` are used).  Optional fields: ``slide`` (began by the slide rule)
-and ``index``.
+``footprints`` are used).  Optional fields: ``slide`` (began by the slide rule),
+``index``, ``pressure_peak`` (0..1 or None) and ``jump``.
 
 Output: an ``Animation`` with three ``Track`` s, ``left_foot``, ``right_foot`` and
 ``pelvis``.  A track is a list of ``Key`` s with strictly increasing times; each
@@ -51,7 +56,7 @@ Rules (SPEC section 5):
   one frame is widened to one frame around its middle, borrowing at most half of
   each neighbouring stance; a zero-length footprint gives one key.
 * **Pelvis**: one key per footprint at ``start + pelvis_phase * duration``, at
-  ``pelvis_height_m``.  Its x, y and heading are the weighted average of the
+  ``pelvis_height_m`` less the footprint's weight dip.  Its x, y and heading are the weighted average of the
   current foot (the footprint's own pose, weight ``pelvis_weight``) and the other
   foot at that instant on its own keyed path (weight ``1 - pelvis_weight``).
   Headings are averaged on the circle, along the shorter arc:
@@ -59,6 +64,24 @@ Rules (SPEC section 5):
   Pelvis tangents are monotone cubic (Fritsch-Butland / PCHIP, the scheme of
   SciPy's ``PchipInterpolator``) so the pelvis never overshoots its keys; zero at
   the first and last key.  Keys that fall at the same instant are merged.
+* **Reach** (``pelvis_mode="reach"``, the default; ``"fixed"`` is the rule above
+  exactly): with the legs of ``penwalk.export.legs`` (hips at the pelvis's height,
+  ``hip_width_m / 2`` either side along its lateral axis, reach 0.99 x ``leg_length_m``)
+  the pelvis height is lowered, C1 and only where needed, so that at every instant
+  both hips reach their foot targets (``_lowered``: a monotone-cubic lowering on a
+  1/30 s grid, each knot covering the largest need on both its segments; it never
+  goes below half the leg length).  ``reach_check`` samples any animation and names
+  the footprints whose leg does not reach.
+* **Pauses**: both feet in the air longer than ``max_flight_s`` (``find_pauses``; only
+  in takes where both feet step).  With ``pause="hold"`` (default) the feet stay on
+  their last footprints and lift off only the take's median swing time before their
+  next touch-down, and the pelvis keeps over them until then; a pause ending in a
+  jump landing is never held.  Shorter flights (running) are keyed as walked.
+* **Pressure and buttons**: a footprint's ``pressure_peak`` (normalised, from the
+  segmenter) dips the pelvis at its key by ``weight_dips``: ``weight_dip_m x
+  min(1, max(0, peak / median - 1))``, so a stamp reads heavier and a take without
+  pressure is untouched; a footprint marked ``jump`` (the pen's lower switch held at
+  touch-down) is a jump landing: the swing into it arcs to ``jump_lift_m``.
 * **Headings** of every track are unwrapped (each key within 180 degrees of the
   one before), so no track spins through 360 degrees at the +-180 seam; values
   may therefore leave (-180, 180].
@@ -73,8 +96,10 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
+
+from .legs import LegModel, hip_positions, max_hip_height  # the add-on's zip holds legs.py beside this file
 
 TRACK_NAMES = ("left_foot", "right_foot", "pelvis")
 FEET = ("left", "right")
@@ -89,16 +114,43 @@ ZERO: Vec3 = (0.0, 0.0, 0.0)
 _SAME_TIME_S = 1e-4
 
 
+PELVIS_MODES = ("reach", "fixed")
+PAUSE_MODES = ("hold", "flight")
+# Text parameters (the others are numbers): their allowed values.
+_TEXT_PARAMS = {"pelvis_mode": PELVIS_MODES, "pause": PAUSE_MODES}
+# A footprint's weight dip saturates at this many medians above the take's median pressure.
+_DIP_FULL_AT = 1.0
+# Reach mode never lowers the pelvis below this fraction of the leg length: a foot that even
+# then is out of reach is reported (``reach_check``) rather than followed to the floor.
+_LOWEST_PELVIS = 0.5
+# Reach mode's grid (seconds between the lowering's keys) and its samples per grid step.
+_LOWER_STEP_S = 1.0 / 30.0
+_LOWER_SAMPLES = 8
+# Extra lowering beyond the reach bound, metres: covers what sampling between the grid's
+# samples can miss (second order near a smooth maximum) and glTF's float32 rounding.
+_LOWER_MARGIN_M = 1e-3
+# A held foot's swing when the take has no ordinary swing to measure one from, seconds.
+_DEFAULT_SWING_S = 0.4
+
+
 @dataclass(frozen=True)
 class KeyframeParams:
-    """Parameters of the synthesis (SPEC section 5 defaults).
+    """Parameters of the synthesis (SPEC section 5 defaults; issue 12's motion controls).
 
     Attributes:
         lift_m: apex height of a foot between footprints, world metres (>= 0).
         pelvis_phase: where in each footprint the pelvis key falls, 0 = start, 1 = end.
         pelvis_weight: weight of the current foot in the pelvis average, 0..1.
-        pelvis_height_m: the pelvis's fixed height, world metres.
+        pelvis_height_m: the pelvis's height (``fixed``: always; ``reach``: at most), world metres.
         fps: output frame rate; one frame is the shortest foot transition.
+        pelvis_mode: ``reach`` lowers the pelvis smoothly where a leg could not reach its
+            foot; ``fixed`` keeps the paper's fixed height.
+        leg_length_m: the character's leg, hip joint to ankle (``penwalk.export.legs``).
+        hip_width_m: distance between the hip joints.
+        max_flight_s: both feet in the air longer than this is a pause, seconds.
+        pause: ``hold`` keeps the feet planted through a pause; ``flight`` keys it as walked.
+        weight_dip_m: the pelvis's extra dip at a footstep pressed hardest, metres (>= 0).
+        jump_lift_m: apex of the swing into a jump landing, metres (>= 0).
     """
 
     lift_m: float = 0.08
@@ -106,28 +158,103 @@ class KeyframeParams:
     pelvis_weight: float = 0.5
     pelvis_height_m: float = 0.9
     fps: float = 30.0
+    pelvis_mode: str = "reach"
+    leg_length_m: float = 0.9
+    hip_width_m: float = 0.2
+    max_flight_s: float = 0.25
+    pause: str = "hold"
+    weight_dip_m: float = 0.03
+    jump_lift_m: float = 0.3
 
     def __post_init__(self) -> None:
+        for name, choices in _TEXT_PARAMS.items():
+            if getattr(self, name) not in choices:
+                shown = getattr(self, name)
+                raise ValueError(f"KeyframeParams.{name} must be one of {', '.join(choices)}, not {shown!r}")
         checks = (
             ("lift_m", self.lift_m >= 0, "must be >= 0"),
             ("pelvis_phase", 0 <= self.pelvis_phase <= 1, "must be between 0 and 1"),
             ("pelvis_weight", 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
             ("pelvis_height_m", math.isfinite(self.pelvis_height_m), "must be a finite number"),
             ("fps", self.fps > 0 and math.isfinite(self.fps), "must be > 0"),
+            ("leg_length_m", self.leg_length_m > 0 and math.isfinite(self.leg_length_m), "must be > 0"),
+            ("hip_width_m", self.hip_width_m >= 0 and math.isfinite(self.hip_width_m), "must be >= 0"),
+            ("max_flight_s", self.max_flight_s >= 0 and math.isfinite(self.max_flight_s), "must be >= 0"),
+            ("weight_dip_m", self.weight_dip_m >= 0 and math.isfinite(self.weight_dip_m), "must be >= 0"),
+            ("jump_lift_m", self.jump_lift_m >= 0 and math.isfinite(self.jump_lift_m), "must be >= 0"),
         )
         for name, ok, why in checks:
             if not ok:  # also catches NaN, for which every comparison is False
                 raise ValueError(f"KeyframeParams.{name} {why}, not {getattr(self, name)!r}")
 
-    def to_json(self) -> dict[str, float]:
-        """The parameters as a plain dict."""
+    @property
+    def legs(self) -> LegModel:
+        """The leg model of these parameters."""
+        return LegModel(leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m)
+
+    def to_json(self) -> dict[str, float | str]:
+        """The parameters as a plain dict (``pelvis_mode`` says which pelvis rule made the keys)."""
         return {
             "lift_m": self.lift_m,
             "pelvis_phase": self.pelvis_phase,
             "pelvis_weight": self.pelvis_weight,
             "pelvis_height_m": self.pelvis_height_m,
             "fps": self.fps,
+            "pelvis_mode": self.pelvis_mode,
+            "leg_length_m": self.leg_length_m,
+            "hip_width_m": self.hip_width_m,
+            "max_flight_s": self.max_flight_s,
+            "pause": self.pause,
+            "weight_dip_m": self.weight_dip_m,
+            "jump_lift_m": self.jump_lift_m,
         }
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any], what: str = "params") -> KeyframeParams:
+        """Parameters from ``to_json``'s dict; absent ones take their defaults (older files).
+
+        Raises:
+            ValueError: a bad value, naming it (``params.fps``).
+            TypeError: an unknown parameter.
+        """
+        values: dict[str, Any] = {}
+        for k, v in dict(data).items():
+            if k in _TEXT_PARAMS:
+                if not isinstance(v, str):
+                    raise ValueError(f"{what}.{k} must be a text, not {v!r}")
+                values[k] = v
+            else:
+                values[k] = json_number(v, f"{what}.{k}")
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class Pause:
+    """A span with both feet in the air longer than ``max_flight_s``.
+
+    Attributes:
+        start_s: the last lift-off before it, seconds.
+        end_s: the touch-down that ends it, seconds.
+        landing: index of the footprint that touches down at ``end_s``.
+        held: the feet stay planted through it (``pause="hold"`` and not a jump landing).
+        jump: it ends in a jump landing (never held).
+    """
+
+    start_s: float
+    end_s: float
+    landing: int
+    held: bool
+    jump: bool
+
+    @property
+    def duration_s(self) -> float:
+        """Seconds with both feet in the air."""
+        return self.end_s - self.start_s
+
+    def to_json(self) -> dict[str, Any]:
+        """As an entry of the footprints JSON's ``pauses`` list."""
+        return {"start": round(self.start_s, 6), "end": round(self.end_s, 6), "landing": self.landing,
+                "held": self.held, "jump": self.jump}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -183,10 +310,11 @@ class Track:
 
 @dataclass
 class Animation:
-    """The three tracks of a take and the parameters that made them."""
+    """The three tracks of a take, the parameters that made them and the take's pauses."""
 
     tracks: dict[str, Track]
     params: KeyframeParams
+    pauses: list[Pause] = field(default_factory=list)
 
     @property
     def start_s(self) -> float:
@@ -213,6 +341,8 @@ class _Step:
     y: float
     heading_deg: float
     slide: bool
+    pressure_peak: float | None = None
+    jump: bool = False
 
 
 # ---------------------------------------------------------------------------
@@ -272,7 +402,7 @@ def animation_from_json(data: Mapping[str, Any]) -> Animation:
         KeyError: a missing ``tracks`` or ``keys`` field.
         TypeError: an unknown parameter.
     """
-    params = KeyframeParams(**{k: json_number(v, f"params.{k}") for k, v in dict(data.get("params", {})).items()})
+    params = KeyframeParams.from_json(data.get("params", {}))
     tracks_json = data["tracks"]
     tracks: dict[str, Track] = {}
     for name in TRACK_NAMES:
@@ -425,7 +555,16 @@ def _as_step(obj: Any, position: int) -> _Step:
         raise ValueError(f"footprint {index}: start, end, x, y and heading_deg must be finite")
     if end < start:
         raise ValueError(f"footprint {index}: end {end} is before start {start}")
-    return _Step(index, foot, start, end, x, y, heading, bool(_field(obj, "slide", False)))
+    peak = _field(obj, "pressure_peak", None)
+    if peak is not None:
+        try:
+            peak = float(peak)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"footprint {index}: pressure_peak must be a number ({exc})") from exc
+        if not (math.isfinite(peak) and peak >= 0):
+            raise ValueError(f"footprint {index}: pressure_peak must be a finite number >= 0, not {peak!r}")
+    slide, jump = bool(_field(obj, "slide", False)), bool(_field(obj, "jump", False))
+    return _Step(index, foot, start, end, x, y, heading, slide, peak, jump)
 
 
 def _steps(footprints: Any) -> list[_Step]:
@@ -464,10 +603,66 @@ def _foot_times(steps: list[_Step], frame_s: float, foot: str) -> list[tuple[flo
     return times
 
 
-def _foot_track(name: str, steps: list[_Step], params: KeyframeParams) -> Track:
+def find_pauses(footprints: Any, params: KeyframeParams | None = None) -> list[Pause]:
+    """The take's pauses: spans with both feet in the air longer than ``params.max_flight_s``.
+
+    >>> steps = [{"foot": "left", "start": 0.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0},
+    ...          {"foot": "right", "start": 2.0, "end": 2.5, "x": 0.2, "y": 0.3, "heading_deg": 0}]
+    >>> find_pauses(steps)
+    [Pause(start_s=0.5, end_s=2.0, landing=1, held=True, jump=False)]
+
+    A pause ending in a jump landing (``jump``) is never held; with ``pause="flight"`` none is.
+    """
+    params = params or KeyframeParams()
+    return _pauses(_steps(footprints), params)
+
+
+def _pauses(steps: list[_Step], params: KeyframeParams) -> list[Pause]:
+    pauses: list[Pause] = []
+    if {s.foot for s in steps} != set(FEET):  # the foot that never steps stands: no flight
+        return pauses
+    ground_until: float | None = None  # the latest end of a contact so far
+    for s in steps:  # in start order
+        if ground_until is not None and s.start - ground_until > params.max_flight_s:
+            held = params.pause == "hold" and not s.jump
+            pauses.append(Pause(ground_until, s.start, s.index, held, s.jump))
+        ground_until = s.end if ground_until is None else max(ground_until, s.end)
+    return pauses
+
+
+def _typical_swing_s(feet_steps: list[list[_Step]], pauses: list[Pause], frame_s: float) -> float:
+    """The median swing of the take outside its pauses (``_DEFAULT_SWING_S`` when there is none)."""
+    swings = []
+    for steps in feet_steps:
+        for a, b in zip(steps, steps[1:], strict=False):
+            gap = b.start - a.end
+            if gap >= frame_s and not b.slide and not any(a.end < p.end_s and b.start > p.start_s for p in pauses):
+                swings.append(gap)
+    if not swings:
+        return _DEFAULT_SWING_S
+    swings.sort()
+    n = len(swings)
+    return swings[n // 2] if n % 2 else 0.5 * (swings[n // 2 - 1] + swings[n // 2])
+
+
+def _hold(steps: list[_Step], times: list[tuple[float, float]], held: list[Pause],
+          swing_s: float) -> list[tuple[float, float]]:  # fmt: skip
+    """Key times with each swing across a held pause starting only ``swing_s`` before its touch-down."""
+    out = list(times)
+    for i in range(len(steps) - 1):
+        a1, b0 = out[i][1], out[i + 1][0]
+        if any(a1 < p.end_s and b0 > p.start_s for p in held):
+            out[i] = (out[i][0], max(a1, b0 - swing_s))
+    return out
+
+
+def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
+                held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
     """Keys of one foot from its own footprints (time order)."""
     frame_s = 1.0 / params.fps
     times = _foot_times(steps, frame_s, name.split("_")[0])
+    if held:
+        times = _hold(steps, times, list(held), swing_s)
     headings: list[float] = []
     for s in steps:
         headings.append(s.heading_deg if not headings else unwrap_near(s.heading_deg, headings[-1]))
@@ -476,7 +671,8 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams) -> Track:
     for i in range(len(steps) - 1):
         gap = times[i + 1][0] - times[i][1]
         slide = steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s
-        rise.append(0.0 if slide else 4.0 * params.lift_m / gap)
+        lift = params.jump_lift_m if steps[i + 1].jump else params.lift_m
+        rise.append(0.0 if slide else 4.0 * lift / gap)
     keys: list[Key] = []
     for i, s in enumerate(steps):
         pos = (s.x, s.y, 0.0)
@@ -513,23 +709,69 @@ def _pchip_slopes(times: list[float], values: list[float]) -> list[float]:
     return slopes
 
 
-def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams) -> Track:
+def weight_dips(footprints: Any, params: KeyframeParams | None = None) -> dict[int, float]:
+    """The pelvis's extra dip at each footprint (index -> metres) from its peak pressure.
+
+    ``weight_dip_m x min(1, max(0, peak / median - 1))``: a footprint pressed at or below the
+    take's median peak pressure dips nothing, one pressed twice as hard (or harder) the whole
+    ``weight_dip_m``.  Footprints without a pressure (fingers, pucks, older files), or takes
+    whose median is 0, dip nothing: the control is neutral.
+
+    >>> steps = [{"foot": f, "start": t, "end": t + 0.4, "x": 0, "y": t, "heading_deg": 0,
+    ...           "pressure_peak": p} for f, t, p in (("left", 0, 0.4), ("right", 0.5, 0.4), ("left", 1, 0.6))]
+    >>> {i: round(d, 6) for i, d in weight_dips(steps).items()}
+    {0: 0.0, 1: 0.0, 2: 0.015}
+    """
+    params = params or KeyframeParams()
+    return _weight_dips(_steps(footprints), params)
+
+
+def _weight_dips(steps: list[_Step], params: KeyframeParams) -> dict[int, float]:
+    peaks = sorted(s.pressure_peak for s in steps if s.pressure_peak is not None)
+    if not peaks or params.weight_dip_m == 0:
+        return {s.index: 0.0 for s in steps}
+    n = len(peaks)
+    median = peaks[n // 2] if n % 2 else 0.5 * (peaks[n // 2 - 1] + peaks[n // 2])
+    dips = {}
+    for s in steps:
+        if s.pressure_peak is None or median <= 0:
+            dips[s.index] = 0.0
+        else:
+            excess = min(_DIP_FULL_AT, max(0.0, s.pressure_peak / median - 1.0)) / _DIP_FULL_AT
+            dips[s.index] = params.weight_dip_m * excess
+    return dips
+
+
+def _pelvis_pose(x: float, y: float, heading: float, other: Track, t: float, w: float) -> tuple[float, float, float]:
+    """The paper's pelvis rule: ``w`` x the current foot's pose + ``1 - w`` x the other foot's at ``t``."""
+    if not other.keys:  # the other foot never steps: follow the one that does
+        return x, y, heading
+    ox, oy, _oz, oh = evaluate(other, t)
+    return w * x + (1 - w) * ox, w * y + (1 - w) * oy, blend_heading(heading, oh, w)
+
+
+def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams,
+                  held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
     w = params.pelvis_weight
-    raw: list[tuple[float, float, float, float, int]] = []  # t, x, y, heading, footprint
+    dips = _weight_dips(steps, params)
+    raw: list[tuple[float, float, float, float, int | None]] = []  # t, x, y, heading, footprint
     for s in steps:
         t = s.start + params.pelvis_phase * (s.end - s.start)
         other = feet["right_foot" if s.foot == "left" else "left_foot"]
-        if other.keys:
-            ox, oy, _oz, oh = evaluate(other, t)
-            x, y = w * s.x + (1 - w) * ox, w * s.y + (1 - w) * oy
-            h = blend_heading(s.heading_deg, oh, w)
-        else:  # the other foot never steps: follow the one that does
-            x, y, h = s.x, s.y, s.heading_deg
-        raw.append((t, x, y, h, s.index))
+        raw.append((t, *_pelvis_pose(s.x, s.y, s.heading_deg, other, t, w), s.index))
+    # A held pause: the pelvis stays over the planted feet until the first swing out of it.
+    for p in held:
+        last = max((s for s in steps if s.end <= p.start_s + _SAME_TIME_S), key=lambda s: s.end)
+        current = feet[f"{last.foot}_foot"]
+        other = feet["right_foot" if last.foot == "left" else "left_foot"]
+        for t in (p.start_s, p.end_s - swing_s):
+            if p.start_s <= t and not any(abs(t - r[0]) <= _SAME_TIME_S for r in raw):
+                cx, cy, _cz, ch = evaluate(current, t)
+                raw.append((t, *_pelvis_pose(cx, cy, ch, other, t, w), None))
     # Steps are in start order but keys are at start + phase * duration: re-sort,
     # then merge footprints keyed at one instant (glTF needs increasing times).
     raw.sort(key=lambda r: r[0])
-    merged: list[tuple[float, float, float, float, int]] = []
+    merged: list[tuple[float, float, float, float, int | None]] = []
     for r in raw:
         if merged and r[0] - merged[-1][0] <= _SAME_TIME_S:
             pt, px, py, ph, pi = merged[-1]
@@ -542,13 +784,185 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     hs: list[float] = []
     for r in merged:
         hs.append(r[3] if not hs else unwrap_near(r[3], hs[-1]))
+    # The weight dips: merged keys dip as deep as the deepest footprint among them.
+    deepest: dict[float, float] = {}
+    for r in raw:
+        t = next(m[0] for m in merged if abs(m[0] - r[0]) <= _SAME_TIME_S or m[0] == r[0])
+        deepest[t] = max(deepest.get(t, 0.0), dips.get(r[4], 0.0))
+    zs = [params.pelvis_height_m - deepest.get(t, 0.0) for t in times]
     mx, my, mh = _pchip_slopes(times, xs), _pchip_slopes(times, ys), _pchip_slopes(times, hs)
-    z = params.pelvis_height_m
+    mz = _pchip_slopes(times, zs)
     keys = []
     for k, r in enumerate(merged):
-        tangent = (mx[k], my[k], 0.0)
-        keys.append(Key(times[k], (xs[k], ys[k], z), hs[k], tangent, tangent, mh[k], mh[k], footprint=r[4]))
+        tangent = (mx[k], my[k], mz[k])
+        keys.append(Key(times[k], (xs[k], ys[k], zs[k]), hs[k], tangent, tangent, mh[k], mh[k], footprint=r[4]))
+    pelvis = Track("pelvis", keys)
+    if params.pelvis_mode == "reach" and keys:
+        pelvis = _lowered(pelvis, feet, params)
+    return pelvis
+
+
+# ---------------------------------------------------------------------------
+# reach: the pelvis lowered where a leg would not reach (penwalk.export.legs)
+
+
+def _sample_times(tracks: Iterable[Track], step_s: float) -> list[float]:
+    """A grid over the tracks' keyed range at ``step_s``, plus every key time (the kinks)."""
+    keyed = [k.time_s for t in tracks for k in t.keys]
+    if not keyed:
+        return []
+    t0, t1 = min(keyed), max(keyed)
+    n = max(1, math.ceil((t1 - t0) / step_s))
+    return sorted({*(t0 + (t1 - t0) * i / n for i in range(n + 1)), *keyed})
+
+
+def _ceiling(pelvis: Track, feet: dict[str, Track], model: LegModel, t: float) -> float:
+    """The highest the pelvis may be at ``t`` with both legs reaching (the floor if they cannot)."""
+    x, y, _z, h = evaluate(pelvis, t)
+    lowest = _LOWEST_PELVIS * model.leg_length_m
+    ceiling = math.inf
+    for hip, name in zip(hip_positions((x, y, 0.0), h, model), ("left_foot", "right_foot"), strict=True):
+        if not feet[name].keys:
+            continue
+        fx, fy, fz, _fh = evaluate(feet[name], t)
+        top = max_hip_height((hip[0], hip[1]), (fx, fy, fz), model)
+        ceiling = min(ceiling, lowest if top is None else max(top, lowest))
+    return ceiling
+
+
+def _lowered(pelvis: Track, feet: dict[str, Track], params: KeyframeParams) -> Track:
+    """The pelvis with its height lowered, C1 and only where needed, so both legs reach.
+
+    The lowering ``l(t)`` is a monotone cubic (the slopes of ``_pchip_slopes``) through
+    knots on a grid of ``_LOWER_STEP_S``; knot ``j`` takes the largest need (wanted height
+    minus the reach ceiling, plus ``_LOWER_MARGIN_M``) sampled over both segments beside
+    it.  A monotone cubic stays between its two knots' values, and both cover their
+    segment's largest need, so ``l`` covers the need at every instant, not only at the
+    samples; where nothing is needed the knots are 0 and ``l`` is exactly 0.  The result
+    ``z - l`` is keyed on the union of the pelvis's and the lowering's knots with the
+    values and slopes of both curves, which reproduces each cubic piece exactly.
+    """
+    model = params.legs
+    step = _LOWER_STEP_S
+    keyed = [k.time_s for t in (pelvis, *feet.values()) for k in t.keys]
+    t0, t1 = min(keyed), max(keyed)
+    n_segments = max(1, math.ceil((t1 - t0) / step))
+    fine = step / _LOWER_SAMPLES
+    samples = sorted({*(t0 + i * fine for i in range(n_segments * _LOWER_SAMPLES + 1)), *keyed})
+    need = [0.0] * n_segments  # need[j]: the largest need in segment [knot j, knot j + 1], ends included
+    for t in samples:
+        excess = evaluate(pelvis, t)[2] - _ceiling(pelvis, feet, model, t)
+        if excess <= -_LOWER_MARGIN_M:
+            continue
+        at = (t - t0) / step
+        j = round(at)
+        segments = (j - 1, j) if abs(at - j) < 1e-9 else (math.floor(at),)  # a knot's sample: both sides
+        for seg in segments:
+            if 0 <= seg < n_segments:
+                need[seg] = max(need[seg], excess + _LOWER_MARGIN_M)
+    values = [max(need[j - 1] if j > 0 else 0.0, need[j] if j < n_segments else 0.0) for j in range(n_segments + 1)]
+    if not any(values):
+        return pelvis
+    if all(v == values[0] for v in values):  # one constant lowering (a take standing still): no new keys
+        return Track("pelvis", [replace(k, position=(k.position[0], k.position[1], k.position[2] - values[0]))
+                                for k in pelvis.keys])  # fmt: skip
+    # Inside a run of equal knots the slopes are 0 and the curve is flat: such knots add
+    # nothing (long stretches of no lowering, or a constant one, need no keys).
+    kept = [j for j in range(n_segments + 1) if j in (0, n_segments) or not values[j - 1] == values[j] == values[j + 1]]
+    knot_t = [t0 + j * step for j in kept]
+    knot_v = [values[j] for j in kept]
+    slopes = _pchip_slopes(knot_t, knot_v)
+    lowering = Track("lowering", [Key(t, (0.0, 0.0, v), 0.0, (0.0, 0.0, m), (0.0, 0.0, m))
+                                  for t, v, m in zip(knot_t, knot_v, slopes, strict=True)])  # fmt: skip
+    own = {round(k.time_s, 9): k for k in pelvis.keys}
+    union = sorted({*(k.time_s for k in pelvis.keys), *(t for t in knot_t if not _near_any(t, pelvis.keys))})
+    keys: list[Key] = []
+    for t in union:
+        x, y, z, h = evaluate(pelvis, t)
+        vx, vy, vz, vh = evaluate_velocity(pelvis, t)
+        key = own.get(round(t, 9))
+        if key is not None:  # a pelvis key keeps its exact values and tangents
+            x, y, z, h = (*key.position, key.heading_deg)
+            vx, vy, vz, vh = (*key.out_tangent, key.heading_out_tangent)
+        lz = evaluate(lowering, t)[2]
+        lvz = evaluate_velocity(lowering, t)[2]
+        tangent = (vx, vy, vz - lvz)
+        keys.append(Key(t, (x, y, z - lz), h, tangent, tangent, vh, vh, key.footprint if key else None))
     return Track("pelvis", keys)
+
+
+def _near_any(t: float, keys: list[Key]) -> bool:
+    """A key of ``keys`` at ``t`` (within ``_SAME_TIME_S``)."""
+    i = bisect.bisect_left(keys, t, key=_time_of)
+    return any(0 <= j < len(keys) and abs(keys[j].time_s - t) <= _SAME_TIME_S for j in (i - 1, i))
+
+
+@dataclass(frozen=True)
+class ReachFailure:
+    """A leg out of reach: the worst instant of one foot's footprint.
+
+    Attributes:
+        footprint: the footprint the foot stands on or swings to.
+        foot: ``left`` or ``right``.
+        time_s: the worst instant, seconds.
+        excess_m: how far beyond the reach the hip was, metres.
+    """
+
+    footprint: int
+    foot: str
+    time_s: float
+    excess_m: float
+
+    def describe(self) -> str:
+        """One line, e.g. ``reach: left leg 5.7 cm short at 1.23 s``."""
+        return f"reach: {self.foot} leg {100 * self.excess_m:.1f} cm short at {self.time_s:.2f} s"
+
+
+def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float = 200.0,
+                tolerance_m: float = 1e-4) -> list[ReachFailure]:  # fmt: skip
+    """Where the legs cannot reach their foot targets, sampled at ``rate_hz`` (and at every key).
+
+    A hip farther than ``model.reach_m`` (+ ``tolerance_m``) from its foot target is a
+    failure, attributed to the foot's footprint at that instant (the one it stands on, or
+    the one it is swinging to); one ``ReachFailure`` per footprint, its worst instant.
+
+    Args:
+        anim: the animation.
+        model: the legs; default the animation's own (``params.legs``).
+        rate_hz: samples per second.
+        tolerance_m: slack for float rounding, metres.
+
+    Returns:
+        The failures in time order; empty when every leg reaches.
+    """
+    model = model or anim.params.legs
+    pelvis = anim.tracks["pelvis"]
+    feet = {name: anim.tracks[name] for name in ("left_foot", "right_foot")}
+    if not pelvis.keys:
+        return []
+    worst: dict[int, ReachFailure] = {}
+    for t in _sample_times([pelvis, *feet.values()], 1.0 / rate_hz):
+        x, y, z, h = evaluate(pelvis, t)
+        for hip, name in zip(hip_positions((x, y, z), h, model), feet, strict=True):
+            track = feet[name]
+            if not track.keys:
+                continue
+            fx, fy, fz, _fh = evaluate(track, t)
+            excess = math.dist(hip, (fx, fy, fz)) - model.reach_m
+            if excess <= tolerance_m:
+                continue
+            index = _footprint_at(track, t)
+            if index is not None and (index not in worst or excess > worst[index].excess_m):
+                worst[index] = ReachFailure(index, name.split("_")[0], t, excess)
+    return sorted(worst.values(), key=lambda f: f.time_s)
+
+
+def _footprint_at(track: Track, t: float) -> int | None:
+    """The footprint a foot stands on at ``t``, or is swinging to."""
+    seg = _segment(track, t)
+    if isinstance(seg, Key):
+        return seg.footprint
+    return seg[1].footprint
 
 
 # ---------------------------------------------------------------------------
@@ -571,10 +985,16 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
     """
     params = params or KeyframeParams()
     steps = _steps(footprints)
-    feet = {f"{foot}_foot": _foot_track(f"{foot}_foot", [s for s in steps if s.foot == foot], params) for foot in FEET}
-    pelvis = _pelvis_track(steps, feet, params)
+    pauses = _pauses(steps, params)
+    held = [p for p in pauses if p.held]
+    by_foot = [[s for s in steps if s.foot == foot] for foot in FEET]
+    swing_s = _typical_swing_s(by_foot, pauses, 1.0 / params.fps)
+    feet = {f"{foot}_foot": _foot_track(f"{foot}_foot", own, params, held, swing_s)
+            for foot, own in zip(FEET, by_foot, strict=True)}  # fmt: skip
+    pelvis = _pelvis_track(steps, feet, params, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
             first = feet[other].keys[0]
             feet[name].keys.append(Key(first.time_s, first.position, first.heading_deg))
-    return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params)
+    return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params,
+                     pauses)  # fmt: skip
