@@ -22,13 +22,21 @@ File format (version 1)::
      "bindings": {"<serial>": "left" | "right"},
      "source": {"capture": "walk.hid", ...},     # optional provenance
      "duration": 12.34,        # seconds from t0 to the last report
+     "pauses": [{"start", "end", "landing", "held", "jump"}],   # both feet in the air too long
      "footprints": [{"index", "foot", "start", "end", "x_mm", "y_mm", "heading_deg",
                      "serial", "slide", "truncated",
+                     "pressure_peak", "pressure_mean",   # normalised 0..1, null without pressure
+                     "jump",                             # lower side switch at touch-down
+                     "warnings": ["stride: ...", "reach: ..."],
                      "world": {"x", "y", "heading_deg"}}]}
 
 Times are seconds since the take's t0 (a capture's first report); positions are
 tablet millimetres (x right, y toward the user) and world metres (penwalk.world).
-Footprints are stored in start-time order and indexed from 0.
+Footprints are stored in start-time order and indexed from 0.  ``pauses``,
+``pressure_peak``, ``pressure_mean``, ``jump`` and ``warnings`` are optional on reading
+(files written before them load with none, null, false and none); ``params`` also holds
+the motion parameters the warnings and pauses were computed with (``pelvis_mode``,
+``leg_length_m``...; ``penwalk.takecheck``).
 """
 
 from __future__ import annotations
@@ -53,6 +61,7 @@ from .jsonfile import (
     Fields,
     check_document,
     dumps_json,
+    field_name,
     one_line,
     read_json,
 )
@@ -91,6 +100,10 @@ class Footprint:
     slide: bool = False
     truncated: bool = False  # closed early because samples were dropped
     world: WorldPose = field(default=WorldPose(0.0, 0.0, 0.0))
+    pressure_peak: float | None = None  # normalised 0..1 over the contact samples; None: no pressure
+    pressure_mean: float | None = None
+    jump: bool = False  # the pen's lower side switch held at touch-down: a jump landing
+    warnings: list[str] = field(default_factory=list)  # stride and reach checks (penwalk.takecheck)
 
     @property
     def duration(self) -> float:
@@ -115,6 +128,10 @@ class Footprint:
             "serial": self.serial,
             "slide": self.slide,
             "truncated": self.truncated,
+            "pressure_peak": None if self.pressure_peak is None else round(self.pressure_peak, 6),
+            "pressure_mean": None if self.pressure_mean is None else round(self.pressure_mean, 6),
+            "jump": self.jump,
+            "warnings": list(self.warnings),
             "world": {
                 "x": round(self.world.x, 6),
                 "y": round(self.world.y, 6),
@@ -145,6 +162,7 @@ class Take:
     source: dict[str, Any] = field(default_factory=dict)
     duration: float = 0.0
     footprints: list[Footprint] = field(default_factory=list)
+    pauses: list[dict[str, Any]] = field(default_factory=list)  # penwalk.export.keyframes.Pause.to_json
 
     @classmethod
     def new(cls, model: str = DEFAULT_TABLET_MODEL, *, spec: TabletSpec | None = None, **kwargs: Any) -> Take:
@@ -195,6 +213,7 @@ class Take:
             "bindings": {str(k): v for k, v in sorted(self.bindings.items())},
             "source": self.source,
             "duration": round(self.duration, 6),
+            "pauses": [dict(p) for p in self.pauses],
             "footprints": [f.to_json() for f in self.footprints],
         }
 
@@ -262,12 +281,41 @@ def take_from_json(data: Any, where: str = "<json>") -> Take:
             serial=f.integer("serial", lo=0, hi=MAX_SERIAL, default=0),
             slide=f.boolean("slide", default=False),
             truncated=f.boolean("truncated", default=False),
+            pressure_peak=_optional_pressure(f, "pressure_peak"),
+            pressure_mean=_optional_pressure(f, "pressure_mean"),
+            jump=f.boolean("jump", default=False),
+            warnings=_texts(f, "warnings"),
         )
         if not fp.end >= fp.start:
             raise TakeFormatError(f"{where}: footprints[{i}]: end {fp.end} is before start {fp.start}", hint=READ_HINT)
         fp.world = take.world_pose(fp.x_mm, fp.y_mm, fp.heading_deg)
         take.footprints.append(fp)
+    if "pauses" in data:
+        for p in top.objects("pauses"):
+            take.pauses.append({
+                "start": p.number("start", lo=-MAX_SECONDS, hi=MAX_SECONDS),
+                "end": p.number("end", lo=-MAX_SECONDS, hi=MAX_SECONDS),
+                "landing": p.integer("landing", lo=0, hi=MAX_INT),
+                "held": p.boolean("held"),
+                "jump": p.boolean("jump", default=False),
+            })
     return take
+
+
+def _optional_pressure(f: Fields, key: str) -> float | None:
+    """A normalised pressure 0..1, or None when absent or null."""
+    return None if f.obj.get(key) is None else f.number(key, lo=0, hi=1)
+
+
+def _texts(f: Fields, key: str) -> list[str]:
+    """A list of texts (empty when absent)."""
+    if key not in f.obj:
+        return []
+    value = f.obj[key]
+    if not isinstance(value, list):
+        raise TakeFormatError(f"{f.where}: {field_name((*f.path, key))} must be a list of texts", hint=READ_HINT)
+    items = Fields(dict(enumerate(value)), f.where, (*f.path, key))
+    return [items.text(i) for i in range(len(value))]  # type: ignore[arg-type]
 
 
 def load_take(path: str | os.PathLike[str]) -> Take:

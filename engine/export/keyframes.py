@@ -199,7 +199,6 @@ class KeyframeParams:
             "pelvis_phase": self.pelvis_phase,
             "pelvis_weight": self.pelvis_weight,
             "pelvis_height_m": self.pelvis_height_m,
-            "fps": self.fps,
             "pelvis_mode": self.pelvis_mode,
             "leg_length_m": self.leg_length_m,
             "hip_width_m": self.hip_width_m,
@@ -207,6 +206,7 @@ class KeyframeParams:
             "pause": self.pause,
             "weight_dip_m": self.weight_dip_m,
             "jump_lift_m": self.jump_lift_m,
+            "fps": self.fps,
         }
 
     @classmethod

@@ -357,7 +357,7 @@ class _Piece:
     """One footprint while it is being built (samples kept raw until it closes)."""
 
     __slots__ = ("serial", "contact", "start_ns", "end_ns", "ax", "ay", "slide", "truncated", "first_heading",
-                 "xs", "ys", "hx", "hy", "rot", "status", "fp", "own_heading", "seq")  # fmt: skip
+                 "xs", "ys", "hx", "hy", "rot", "ps", "jump", "status", "fp", "own_heading", "seq")  # fmt: skip
 
     def __init__(self, serial: int, contact: int, start_ns: int, ax: int, ay: int, slide: bool, truncated: bool):
         self.serial, self.contact, self.start_ns, self.end_ns = serial, contact, start_ns, start_ns
@@ -370,6 +370,8 @@ class _Piece:
         self.hx: list[np.ndarray | list[float]] = []  # unit tilt vectors x (pens; 0 below min_tilt) ...
         self.hy: list[np.ndarray | list[float]] = []  # ... and y
         self.rot: list[np.ndarray] = []  # rotation of ROTATION records (4D mouse)
+        self.ps: list[np.ndarray | list[int]] = []  # raw pressure of the contact samples (pens)
+        self.jump = False  # the lower side switch was held at touch-down (a jump landing)
         self.status = "open"  # then "confirmed" | "pending" (contact not yet long enough) | "short"
         self.fp: Footprint | None = None
         self.own_heading: float | None = None
@@ -510,7 +512,7 @@ class _PenMachine:
         t, x, y = r[_FT], r[_FX], r[_FY]
         hx, hy = cfg.unit_tilt(r[_FTX], r[_FTY])
         if not was:
-            self._touch_down_at(t, x, y, cfg.tilt_heading(hx, hy, 1), 0, resync, emit)
+            self._touch_down_at(t, x, y, cfg.tilt_heading(hx, hy, 1), 0, resync, emit, r[_FB])
         # _advance for one contact sample: confirmation, then the slide rule.
         confirm = not self.confirmed and t >= cfg.confirmed_from(self.contact_start)
         piece = self.piece
@@ -523,22 +525,24 @@ class _PenMachine:
             piece = self._slide(piece, t, x, y, cfg.tilt_heading(hx, hy, 1), 0, emit)
         if confirm:
             self._confirm(0, emit)
-        self._take_one(piece, x, y, hx, hy)
+        self._take_one(piece, x, y, hx, hy, r[_FP])
         self.last_contact_ns = t
 
     @staticmethod
-    def _take_one(piece: _Piece, x: int, y: int, hx: float, hy: float) -> None:
+    def _take_one(piece: _Piece, x: int, y: int, hx: float, hy: float, pressure: int) -> None:
         """Keep one pen sample (``_take`` of a one-record batch): grow the last list chunk."""
         if piece.xs and piece.xs[-1].__class__ is list:
             piece.xs[-1].append(x)  # type: ignore[union-attr]
             piece.ys[-1].append(y)  # type: ignore[union-attr]
             piece.hx[-1].append(hx)  # type: ignore[union-attr]
             piece.hy[-1].append(hy)  # type: ignore[union-attr]
+            piece.ps[-1].append(pressure)  # type: ignore[union-attr]
         else:
             piece.xs.append([x])
             piece.ys.append([y])
             piece.hx.append([hx])
             piece.hy.append([hy])
+            piece.ps.append([pressure])
 
     def _identify(self, r: np.void) -> None:
         channel = int(r["channel"])
@@ -691,9 +695,13 @@ class _PenMachine:
         hx: _A | None = None
         hy: _A | None = None
         rot: _Rot | None = None
+        ps: _A | None = None  # pens: raw pressures (a copy, never a view of the batch)
+        buttons: _A | None = None
         if rot_mask is None:
             tx, ty = rec["tilt_x"], rec["tilt_y"]
             hx, hy = self.cfg.unit_tilt(tx, ty)
+            ps = rec["pressure"].astype(np.int64)
+            buttons = rec["buttons"]
         else:
             rot = (rec["rotation"], rot_mask)
         start = 0 if was else -1
@@ -708,27 +716,30 @@ class _PenMachine:
             spans.append((start, n, not (was and start == 0)))
         for s, e, new in spans:
             if new:
-                self._touch_down(t, x, y, hx, hy, g, s, resync and s == 0, emit)
-            self._advance(t, x, y, hx, hy, rot, g, s, e, emit)
+                self._touch_down(t, x, y, hx, hy, g, s, resync and s == 0, emit,
+                                 0 if buttons is None else int(buttons[s]))  # fmt: skip
+            self._advance(t, x, y, hx, hy, rot, ps, g, s, e, emit)
             if e < n:
                 self._end_contact(int(g[e]), emit)
                 self.go("lift")
 
     def _touch_down(
-        self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, g: _A, s: int, truncated: bool, emit: _Emit
+        self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, g: _A, s: int, truncated: bool, emit: _Emit,
+        buttons: int = 0,
     ) -> None:
         heading = self._tilt_heading_one(hx, hy, s) if hx is not None and hy is not None else None
-        self._touch_down_at(int(t[s]), int(x[s]), int(y[s]), heading, int(g[s]), truncated, emit)
+        self._touch_down_at(int(t[s]), int(x[s]), int(y[s]), heading, int(g[s]), truncated, emit, buttons)
 
     def _touch_down_at(
-        self, t: int, x: int, y: int, heading: float | None, g: int, truncated: bool, emit: _Emit
+        self, t: int, x: int, y: int, heading: float | None, g: int, truncated: bool, emit: _Emit, buttons: int = 0
     ) -> None:
-        """Open a contact and its first piece at one sample (both paths)."""
+        """Open a contact and its first piece at one sample (both paths; ``buttons``: that sample's)."""
         self.contact_id += 1
         self.contact_start = t
         self.confirmed = False
         piece = _Piece(self.serial, self.contact_id, t, x, y, False, truncated)
         piece.first_heading = heading
+        piece.jump = not self.is_puck and self.cfg.jump(buttons)
         if truncated:
             self.counts["truncated"] += 1
         self.piece = piece
@@ -748,7 +759,8 @@ class _PenMachine:
         return new
 
     def _advance(
-        self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, g: _A, s: int, e: int, emit: _Emit
+        self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, ps: _A | None, g: _A, s: int,
+        e: int, emit: _Emit,
     ) -> None:
         """Contact samples s..e-1 of the open piece: confirmation and slides."""
         if e <= s:  # the run opens with the record that ends the contact
@@ -771,13 +783,13 @@ class _PenMachine:
             if 0 <= confirm_at <= i:
                 self._confirm(int(g[confirm_at]), emit)
                 confirm_at = -1
-            self._take(piece, hx, hy, rot, x, y, pfrom, i)
+            self._take(piece, hx, hy, rot, ps, x, y, pfrom, i)
             heading = self._tilt_heading_one(hx, hy, i) if hx is not None and hy is not None else None
             piece = self._slide(piece, int(t[i]), int(x[i]), int(y[i]), heading, int(g[i]), emit)
             pfrom, lo = i, i + 1
         if confirm_at >= 0:
             self._confirm(int(g[confirm_at]), emit)
-        self._take(piece, hx, hy, rot, x, y, pfrom, e)
+        self._take(piece, hx, hy, rot, ps, x, y, pfrom, e)
         self.last_contact_ns = int(t[e - 1])
 
     def _confirm(self, g: int, emit: _Emit) -> None:
@@ -785,17 +797,20 @@ class _PenMachine:
         emit(g, _A_CONFIRM, self, self.contact_id)
 
     @staticmethod
-    def _take(piece: _Piece, hx: _A | None, hy: _A | None, rot: _Rot | None, x: _A, y: _A, a: int, b: int) -> None:
+    def _take(piece: _Piece, hx: _A | None, hy: _A | None, rot: _Rot | None, ps: _A | None, x: _A, y: _A,
+              a: int, b: int) -> None:  # fmt: skip
         """Keep samples a..b-1.
 
-        ``x``, ``y``, ``hx``, ``hy`` are arrays computed from the batch, never views of
-        it, and boolean indexing copies the rotations: nothing kept points into the
+        ``x``, ``y``, ``hx``, ``hy``, ``ps`` are arrays computed from the batch, never views
+        of it, and boolean indexing copies the rotations: nothing kept points into the
         caller's (reusable) batch buffer.
         """
         if b <= a:
             return
         piece.xs.append(x[a:b])
         piece.ys.append(y[a:b])
+        if ps is not None:
+            piece.ps.append(ps[a:b])
         if hx is not None and hy is not None:
             piece.hx.append(hx[a:b])
             piece.hy.append(hy[a:b])
@@ -839,7 +854,10 @@ class _PenMachine:
         piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
         if piece.own_heading is not None:
             self.counts[f"heading_{source}"] += 1
-        piece.xs = piece.ys = piece.hx = piece.hy = piece.rot = []  # free the samples
+        # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
+        piece.fp.pressure_peak, piece.fp.pressure_mean = self.cfg.pressure_stats(  # type: ignore[union-attr]
+            _joined(piece.ps) if piece.ps else None)
+        piece.xs = piece.ys = piece.hx = piece.hy = piece.rot = piece.ps = []  # free the samples
 
 
 class Segmenter(EventDispatcher):
@@ -1061,6 +1079,7 @@ class Segmenter(EventDispatcher):
             serial=m.serial,
             slide=piece.slide,
             truncated=piece.truncated,
+            jump=piece.jump,
         )
         self._seq += 1
         piece.seq = self._seq

@@ -13,6 +13,10 @@
 (False, False)
 >>> bool(rules.slid(400, 301))
 True
+>>> rules.pressure_stats([512, 1023, 767])   # a contact's raw pressures: peak and mean, normalised
+(1.0, 0.75)
+>>> rules.jump(0x01), rules.jump(0x02)       # lower side switch held at touch-down: a jump landing
+(True, False)
 
 The segmenter runs every record through the same rules whether it takes a batch at once
 (NumPy arrays: replays, large drains) or record by record (Python scalars: the live
@@ -30,6 +34,10 @@ one edit and the two routes cannot drift apart; the route-invariance tests
 * Heading: the circular mean of the unit tilt vectors of the contact samples (samples
   with a tilt below ``min_tilt`` carry no direction, ``unit_tilt``), else a 4D mouse's
   rotation (``own_heading``); the segmenter falls back to the direction of travel.
+* Pressure (a motion control, docs/keyframes.md): a footprint's peak and mean normalised
+  pressure over its contact samples (``pressure_stats``); None for tools without pressure.
+* Jump: the pen's lower side switch (``Button.LOWER``) held on the touch-down sample marks
+  the footprint as a jump landing (``jump``).
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from .._dtypes import Button
 from ..heading import heading_of_resultant, rotation_heading
 
 # A zero tilt vector has no direction whatever min_tilt is (penwalk.heading.unit_tilt).
@@ -137,3 +146,18 @@ class Rules:
         if rotations is not None and len(rotations):
             return rotation_heading(rotations), "rotation"
         return None, "none"
+
+    def pressure_stats(self, pressure_raw: Any) -> tuple[float | None, float | None]:
+        """Peak and mean normalised pressure of a footprint's contact samples (None, None without any).
+
+        Integer sums, so the batch and the record-by-record routes agree to the bit.
+        """
+        if pressure_raw is None or len(pressure_raw) == 0:
+            return None, None
+        raw = np.asarray(pressure_raw, dtype=np.int64)
+        return int(raw.max()) / self.pressure_max, int(raw.sum()) / len(raw) / self.pressure_max
+
+    @staticmethod
+    def jump(buttons: int) -> bool:
+        """Whether a pen's touch-down sample, with these ``Button`` bits, lands a jump (lower switch held)."""
+        return bool(int(buttons) & Button.LOWER)
