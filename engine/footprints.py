@@ -224,11 +224,18 @@ def shown(value: Any) -> str:
 
 
 def save_take(take: Take, path: str | os.PathLike[str]) -> None:
-    """Write a take's footprints JSON atomically.
+    """Write a take's footprints JSON atomically, its warnings and pauses checked afresh.
+
+    ``penwalk.takecheck.check_take`` first sets each footprint's ``warnings`` and the
+    take's ``pauses`` from its footprints and the motion parameters in ``take.params``,
+    so a saved take always says what its footprints are.
 
     Raises:
         ParameterError: a value is NaN or infinite (JSON has none), naming the field.
     """
+    from .takecheck import check_take  # takecheck imports this module
+
+    check_take(take)
     atomic_write_text(path, dumps_json(take.to_json(), os.fspath(path)) + "\n")
 
 

@@ -21,9 +21,10 @@ implausible: feet nearly on top of each other, or a leap.
 
 Footprints begun by the slide rule (``fp.slide``, SPEC section 3) continue a step
 rather than start one, and so are never checked.  ``check`` returns a
-``StrideResult`` only for a warning and None otherwise; ``measure`` gives the step
-length of any footprint.  The engine calls ``check`` for each committed footprint and
-dispatches ``on_stride_warning(fp, stride_m, low_m, high_m)`` (penwalk.events).
+``StrideResult`` only for a warning and None otherwise; ``check_all`` checks a whole
+take headless; ``measure`` gives the step length of any footprint.  The engine calls
+``check`` for each committed footprint and dispatches
+``on_stride_warning(fp, stride_m, low_m, high_m)`` (penwalk.events).
 """
 
 from __future__ import annotations
@@ -70,6 +71,10 @@ class StrideResult:
         else:
             bound = f"shorter than {self.low_m:.2f} m"
         return f"step {self.footprint.index}: {self.stride_m:.2f} m, {bound}"
+
+    def warning(self) -> str:
+        """The footprint's warning text, e.g. ``stride: 1.58 m, longer than 0.90 m``."""
+        return "stride: " + self.describe().split(": ", 1)[1]
 
 
 class StrideChecker:
@@ -127,6 +132,20 @@ class StrideChecker:
         x0, y0 = mapping.to_world(prev.x_mm, prev.y_mm)
         x1, y1 = mapping.to_world(fp.x_mm, fp.y_mm)
         return math.hypot(x1 - x0, y1 - y0), prev
+
+    def check_all(self, take: Take) -> list[StrideResult]:
+        """Every out-of-range step of a whole take (headless: exports and the CLI use it).
+
+        Each footprint is measured against the footprints before it, as ``check`` does
+        when the engine commits it, so a take checked afterwards gets the warnings the
+        window showed live.
+        """
+        results = []
+        for fp in take.footprints:
+            result = self.check(take, fp)
+            if result is not None:
+                results.append(result)
+        return results
 
     def check(self, take: Take, fp: Footprint) -> StrideResult | None:
         """A ``StrideResult`` when ``fp``'s step is out of range; None when fine or not a step."""

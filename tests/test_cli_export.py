@@ -286,7 +286,8 @@ def test_capture_input_is_segmented_then_exported(tmp_path):
     assert run_cli(capture, "--keyframes", tmp_path / "k.json", "--gltf", tmp_path / "walk.glb", "--scale", "25") == 0
     anim = read_keyframes(tmp_path / "k.json")
     assert json.loads((tmp_path / "k.json").read_text())["source"] == {"take": str(capture), "capture": str(capture)}
-    assert len(anim.tracks["pelvis"].keys) == 5
+    # One pelvis key per footprint (--pelvis reach adds keys of its lowering, footprint None).
+    assert len([k for k in anim.tracks["pelvis"].keys if k.footprint is not None]) == 5
     left = anim.tracks["left_foot"].keys
     assert len(left) == 6 and len(anim.tracks["right_foot"].keys) == 4
     # The first left contact at tablet (140, 150) mm: world ((140 - 152.4) * 0.025, (120.3 - 150) * 0.025).

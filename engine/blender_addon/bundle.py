@@ -1,10 +1,10 @@
 """Build the installable add-on zip (``penwalk blender-addon``); standard library only.
 
 The zip holds one folder, ``penwalk_blender/``, with this package's add-on modules and
-copies of ``penwalk/export/keyframes.py`` (the keyframe synthesis) and ``legs.py`` (its leg model), ``penwalk/jsonfile.py``
-(strict JSON reading) and ``penwalk/errors.py`` (its exceptions), all stdlib-only, beside
-them, so the add-on runs inside Blender without penwalk installed.  Files are stored
-with a fixed timestamp, so the same sources give the same zip bytes.
+copies of ``penwalk/export/keyframes.py`` (the keyframe synthesis), ``penwalk/export/legs.py``
+(its leg model), ``penwalk/jsonfile.py`` (strict JSON reading) and ``penwalk/errors.py``
+(its exceptions), all stdlib-only, beside them, so the add-on runs inside Blender without
+penwalk installed.  Files are stored with a fixed timestamp, so the same sources give the same zip bytes.
 """
 
 from __future__ import annotations

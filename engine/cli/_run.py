@@ -11,7 +11,7 @@ from typing import Any
 
 from ..pipeline import TakeConfig, TakeSession, run_take
 from ..tablets import TabletSpec
-from ._takeopts import display_available
+from ._takeopts import display_available, motion_from_args
 
 
 def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, *, device: str,
@@ -22,6 +22,7 @@ def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: An
     (``run_take_beside_window``), so frames never delay the engine; pyglet is imported only then.
     """
     session = TakeSession(spec, config, device=device, live=live)
+    session.take.params.update(motion_from_args(args))  # the take records its motion options
     if configure is not None:
         configure(session)
     windowed = not args.no_window and display_available()
@@ -74,13 +75,20 @@ def finish_outputs(session: TakeSession, args: Any) -> list[Path]:
     return written
 
 
+def check_summary(take: Any) -> str:
+    """The take's warnings and pauses (``penwalk.takecheck``), e.g. ``2 warnings, 1 pause (1 held)``."""
+    from ..takecheck import check_take
+
+    return check_take(take).summary()
+
+
 def summarize(session: TakeSession, written: list[Path]) -> None:
     """One-paragraph summary on stderr."""
     take = session.take
     n_left = len(take.of_foot("left"))
     n_right = len(take.of_foot("right"))
     print(f"penwalk: {len(take.footprints)} footprints ({n_left} left, {n_right} right) "
-          f"in {take.duration:.1f} s from {session.samples_seen} samples", file=sys.stderr)
+          f"in {take.duration:.1f} s from {session.samples_seen} samples; {check_summary(take)}", file=sys.stderr)
     if session.lost:
         print(f"penwalk: the device was lost ({session.lost}); everything recorded so far is saved",
               file=sys.stderr)

@@ -9,6 +9,7 @@ from typing import Any
 
 from ..binding import FEET_MODES
 from ..errors import ParameterError
+from ..export.keyframes import PAUSE_MODES, PELVIS_MODES
 from ..pipeline import TakeConfig
 from ..segment import SegmenterParams
 
@@ -34,10 +35,57 @@ def add_take_arguments(p: argparse.ArgumentParser, *, output_required: bool = Tr
     p.add_argument("--tilt", choices=("forward", "backward"), default="forward",
                    help="the pen leans toward the toes (forward, default) or the heel (backward)")
     p.add_argument("--leg-length", type=float, default=0.9, metavar="M",
-                   help="character leg length in metres for stride feedback (default 0.9)")
+                   help="character leg length in metres for stride feedback and the leg model (default 0.9)")
+    add_motion_arguments(p)
     p.add_argument("--full-frame", action="store_true", help="keep every sample (TAKE.samples.npz)")
     p.add_argument("--no-window", action="store_true", help="run headless, without the window")
     p.add_argument("--screenshot", metavar="F.png", help="render the take's final frame to a PNG")
+
+
+def add_motion_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the motion options (docs/keyframes.md) shared by the take verbs and ``export``.
+
+    Their defaults are None: a take keeps what it recorded, else the synthesis defaults.
+    """
+    p.add_argument("--pelvis", choices=PELVIS_MODES, default=None,
+                   help="reach: lower the pelvis smoothly where a leg would not reach (default); "
+                        "fixed: the paper's fixed --pelvis-height")
+    p.add_argument("--hip-width", type=float, default=None, metavar="M",
+                   help="distance between the hip joints, metres (default 0.2)")
+    p.add_argument("--max-flight", type=float, default=None, metavar="S",
+                   help="both feet in the air longer than S seconds is a pause (default 0.25)")
+    p.add_argument("--pause", choices=PAUSE_MODES, default=None,
+                   help="hold: feet stay planted through a pause (default); flight: keyed as walked")
+    p.add_argument("--weight-dip", type=float, default=None, metavar="M",
+                   help="pelvis dip at a footstep pressed twice the median pressure, metres (default 0.03)")
+    p.add_argument("--jump-lift", type=float, default=None, metavar="M",
+                   help="apex of the swing into a jump landing (lower switch held), metres (default 0.3)")
+
+
+def motion_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """The motion options given, as ``KeyframeParams`` fields (absent ones left out).
+
+    Raises:
+        ParameterError: naming the option that is out of range.
+    """
+    finite = math.isfinite
+    values: dict[str, Any] = {}
+    for option, name in (("hip_width", "hip_width_m"), ("max_flight", "max_flight_s"),
+                         ("weight_dip", "weight_dip_m"), ("jump_lift", "jump_lift_m")):  # fmt: skip
+        value = getattr(args, option, None)
+        if value is not None:
+            flag = "--" + option.replace("_", "-")
+            _check(finite(value) and value >= 0, f"{flag} must be a number >= 0, not {value}")
+            values[name] = float(value)
+    if getattr(args, "pelvis", None) is not None:
+        values["pelvis_mode"] = args.pelvis
+    if getattr(args, "pause", None) is not None:
+        values["pause"] = args.pause
+    leg = getattr(args, "leg_length", None)
+    if leg is not None:
+        _check(finite(leg) and leg > 0, f"--leg-length must be positive, not {leg}")
+        values["leg_length_m"] = float(leg)
+    return values
 
 
 def parse_serial(text: str | None) -> int | None:
@@ -72,6 +120,7 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> TakeConfig:
     _check(0 < args.press_off <= args.press_on,
            f"--press-off must be in (0, --press-on={args.press_on}], not {args.press_off}")
     _check(finite(args.leg_length) and args.leg_length > 0, f"--leg-length must be positive, not {args.leg_length}")
+    motion_from_args(args)  # validated before anything is written
     fps = args.fps if args.fps is not None else (60.0 if args.full_frame else 30.0)
     _check(finite(fps) and fps > 0, f"--fps must be positive, not {fps}")
     if args.floorplan is not None and not os.path.isfile(args.floorplan):

@@ -39,6 +39,8 @@ from ..export.keyframes import Animation, KeyframeParams, synthesize
 from ..footprints import Take, load_take
 from ..fullframe import DEFAULT_FPS, FULLFRAME_SUFFIXES
 from ..fullframe_samples import take_stem
+from ..takecheck import check_take, motion_params
+from ._takeopts import add_motion_arguments, motion_from_args
 
 DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
@@ -94,6 +96,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="apex height of a foot between footprints, metres (default 0.08)",
     )
     p.add_argument("--fps", type=float, default=None, metavar="N", help="frame rate (default: the take's, else 30)")
+    p.add_argument("--leg-length", type=float, default=None, metavar="M",
+                   help="character leg length, metres (default: the take's, else 0.9)")
+    add_motion_arguments(p)
     p.add_argument(
         "--units",
         default=DEFAULT_UNITS,
@@ -123,7 +128,7 @@ def _check(cond: bool, message: str) -> None:
         raise ParameterError(message)
 
 
-def keyframe_params(args: argparse.Namespace, fps: float) -> KeyframeParams:
+def keyframe_params(args: argparse.Namespace, fps: float, take: Take | None = None) -> KeyframeParams:
     """Validate the synthesis options into ``KeyframeParams``.
 
     Raises:
@@ -135,13 +140,15 @@ def keyframe_params(args: argparse.Namespace, fps: float) -> KeyframeParams:
     _check(finite(args.lift) and args.lift >= 0, f"--lift must be >= 0 metres, not {args.lift}")
     _check(finite(args.pelvis_height), f"--pelvis-height must be a number of metres, not {args.pelvis_height}")
     _check(finite(fps) and fps > 0, f"--fps must be positive, not {fps}")
-    return KeyframeParams(
-        lift_m=args.lift,
-        pelvis_phase=args.pelvis_phase,
-        pelvis_weight=args.pelvis_weight,
-        pelvis_height_m=args.pelvis_height,
-        fps=fps,
-    )
+    motion = motion_from_args(args)  # the motion options given win over what the take recorded
+    options = dict(lift_m=args.lift, pelvis_phase=args.pelvis_phase, pelvis_weight=args.pelvis_weight,
+                   pelvis_height_m=args.pelvis_height, **motion)  # fmt: skip
+    if take is None:
+        return KeyframeParams(fps=fps, **options)
+    try:
+        return motion_params(take, fps, **options)
+    except ValueError as exc:
+        raise TakeFormatError(f"the take's params: {exc}") from exc
 
 
 def load_input(path: str, scale: float = 25.0, fps: float | None = None) -> Take:
@@ -179,6 +186,7 @@ def _jobs(
     anim: Callable[[], Animation],
     source: dict[str, Any],
     sampled: bool = False,
+    params: KeyframeParams | None = None,
 ) -> list[tuple[str, Callable[[], list[Path]]]]:
     """(label, writer) per requested output; each writer returns the files it wrote."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
@@ -214,7 +222,7 @@ def _jobs(
         from ..export.maxscript import write_maxscript
 
         def maxscript() -> list[Path]:
-            write_maxscript(take, outputs["maxscript"], fps=whole, units=units)
+            write_maxscript(take, outputs["maxscript"], fps=whole, units=units, params=params)
             return [Path(outputs["maxscript"])]
 
         jobs.append(("MAXScript", maxscript))
@@ -281,7 +289,7 @@ def export_take(
 
     provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
     jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=provenance,
-                 sampled=animation is not None)  # fmt: skip
+                 sampled=animation is not None, params=params)  # fmt: skip
     from tqdm import tqdm
 
     written: list[Path] = []
@@ -317,7 +325,7 @@ def write_default_exports(
         The files written.
     """
     fps = float(fps if fps is not None else take.fps)
-    params = params or KeyframeParams(fps=fps)
+    params = params or motion_params(take, fps)
     if not take.footprints:
         print("penwalk: no footprints recorded; no animation exports written", file=sys.stderr)
         return []
@@ -380,7 +388,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         take = load_input(args.take, scale=args.scale, fps=args.fps)
         fps = float(args.fps) if args.fps is not None else float(take.fps or 30.0)
-    params = keyframe_params(args, fps)
+    params = keyframe_params(args, fps, take)
     if full_frame:
         from ..fullframe import FullFrameParams, fullframe_source, synthesize_fullframe
         from ..fullframe_calib import HeightCalibration
@@ -416,7 +424,8 @@ def run(args: argparse.Namespace) -> int:
         source=extra_source,
     )
     what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
-    print(f"penwalk: exported {what} from {args.take}", file=sys.stderr)
+    checked = check_take(take, params)  # the export's own warnings and pauses (the file is not changed)
+    print(f"penwalk: exported {what} from {args.take}; {checked.summary()}", file=sys.stderr)
     for path in written:
         print(f"  wrote {path}", file=sys.stderr)
     return 0

@@ -67,6 +67,7 @@ from ..errors import TakeFormatError
 from ..fileio import atomic_write_text
 from ..footprints import Take
 from .biped import UNITS, Footstep, plan_for_max
+from .keyframes import KeyframeParams, weight_dips
 
 # Our unit names -> the name units.SystemType returns for them (MAXScript "Units" struct).
 SYSTEM_TYPE: Final[dict[str, str]] = {
@@ -192,7 +193,8 @@ def _num(v: float) -> str:
     return "0.0" if s in ("-0", "0") else (s if "." in s else s + ".0")
 
 
-def render_maxscript(footsteps: Sequence[Footstep], *, fps: int, units: str, source: str = "") -> str:
+def render_maxscript(footsteps: Sequence[Footstep], *, fps: int, units: str, source: str = "",
+                     notes: dict[int, str] | None = None, motion: str = "") -> str:  # fmt: skip
     """The MAXScript text for planned footsteps.
 
     Args:
@@ -200,21 +202,28 @@ def render_maxscript(footsteps: Sequence[Footstep], *, fps: int, units: str, sou
         fps: their frame rate.
         units: system unit for the positions (a key of ``UNITS``).
         source: where the footprints came from; written as the string ``pwSource``.
+        notes: a comment per footprint index, written after its row (penwalk's own
+            words and numbers only, never text from a file: a comment ends at a line break).
+        motion: the synthesis parameters, for the header's comment.
 
     Returns:
         The script.
     """
     k = UNITS[units]
-    rows = ",\n".join(
-        f"\t\t#({f.index}, #{f.foot}, {f.start_frame}, {f.end_frame}, {_num(f.x * k)}, {_num(f.y * k)}, "
-        f"{_num(f.heading_deg)})"
-        for f in footsteps
-    )
+    notes = notes or {}
+    lines = []
+    for n, f in enumerate(footsteps):
+        row = (f"\t\t#({f.index}, #{f.foot}, {f.start_frame}, {f.end_frame}, {_num(f.x * k)}, {_num(f.y * k)}, "
+               f"{_num(f.heading_deg)})" + ("," if n < len(footsteps) - 1 else ""))  # fmt: skip
+        note = notes.get(f.footprint_index)
+        lines.append(f"{row} -- {note}" if note else row)
+    rows = "\n".join(lines)
     last = max(f.end_frame for f in footsteps)
     return _TEMPLATE.format(
         version=__version__,
         source=maxscript_string(source),
         count=len(footsteps),
+        motion=motion or "penwalk's synthesis defaults",
         fps=fps,
         units=units,
         units_literal=maxscript_string(units),
@@ -234,6 +243,7 @@ def write_maxscript(
     fps: int = 30,
     units: str = "inches",
     repair: bool = True,
+    params: KeyframeParams | None = None,
 ) -> list[Footstep]:
     """Write the MAXScript that adds the take's footsteps to a selected Biped.
 
@@ -244,6 +254,8 @@ def write_maxscript(
         units: the scene's system unit: ``inches`` (3ds Max's default), ``feet``, ``mm``,
             ``cm`` or ``m``.
         repair: repair takes that break Biped's rules (see ``penwalk.export.biped``).
+        params: the synthesis parameters whose pelvis mode, weight dips and jump lift the
+            comments state (default ``KeyframeParams(fps=fps)``).
 
     Returns:
         The footsteps written.
@@ -254,8 +266,42 @@ def write_maxscript(
     """
     steps, fps = plan_for_max(take, fps, units, repair=repair)
     source = str(take.source.get("capture", "")) if take.source else ""
-    atomic_write_text(path, render_maxscript(steps, fps=fps, units=units, source=source))
+    params = params or KeyframeParams(fps=fps)
+    text = render_maxscript(steps, fps=fps, units=units, source=source, notes=footstep_notes(take, params),
+                            motion=describe_motion(params))  # fmt: skip
+    atomic_write_text(path, text)
     return steps
+
+
+def describe_motion(params: KeyframeParams) -> str:
+    """The synthesis parameters in words, e.g. ``--pelvis reach (leg 0.9 m, hips 0.2 m), --pause hold``."""
+    return (f"--pelvis {params.pelvis_mode} (leg {params.leg_length_m:g} m, hips {params.hip_width_m:g} m, "
+            f"height {params.pelvis_height_m:g} m), --pause {params.pause} (over {params.max_flight_s:g} s), "
+            f"--weight-dip {params.weight_dip_m:g} m, --jump-lift {params.jump_lift_m:g} m")  # fmt: skip
+
+
+def footstep_notes(take: Take, params: KeyframeParams) -> dict[int, str]:
+    """A comment per footprint index: pressure, pelvis dip, jump landing, warnings (penwalk's words only).
+
+    >>> from penwalk.footprints import Footprint, Take
+    >>> take = Take.new()
+    >>> fp = take.add(Footprint(0, "left", 0.0, 0.5, 100.0, 100.0, 0.0, serial=1, pressure_peak=0.8, jump=True))
+    >>> footstep_notes(take, KeyframeParams())
+    {0: 'footprint 0: pressure peak 0.80, pelvis dip 0.0 cm, jump landing (swing apex 0.30 m)'}
+    """
+    dips = weight_dips(take, params)
+    notes = {}
+    for fp in take.footprints:
+        parts = []
+        if fp.pressure_peak is not None:
+            parts.append(f"pressure peak {fp.pressure_peak:.2f}, pelvis dip {100 * dips.get(fp.index, 0.0):.1f} cm")
+        if fp.jump:
+            parts.append(f"jump landing (swing apex {params.jump_lift_m:.2f} m)")
+        kinds = sorted({w.split(":", 1)[0] for w in fp.warnings if w.split(":", 1)[0] in ("stride", "reach")})
+        parts += [f"{kind} warning" for kind in kinds]
+        if parts:
+            notes[fp.index] = f"footprint {fp.index}: " + ", ".join(parts)
+    return notes
 
 
 _ROW = re.compile(
@@ -283,7 +329,7 @@ def read_data(script: str) -> ScriptData:
         raise TakeFormatError(f"penwalk data section lacks {', '.join(missing)}")
     rows = []
     for line_no, line in enumerate(array.group(1).strip().splitlines(), 1):
-        m = _ROW.fullmatch(line.strip().rstrip(","))
+        m = _ROW.fullmatch(line.split("--", 1)[0].strip().rstrip(","))  # a note may follow the row
         if not m:
             raise TakeFormatError(f"penwalk data row {line_no} is malformed: {line.strip()!r}")
         i, side, s, e, x, y, h = m.groups()
@@ -310,6 +356,8 @@ _REFS = {
 _TEMPLATE = """\
 -- penwalk {version}: Biped footsteps; where they come from is the string pwSource below.
 -- {count} footsteps at {fps} fps, positions in {units} (1 system unit = 1 {units}).
+-- Motion: {motion}; Biped makes its own body motion, the notes after the rows say
+-- where penwalk dips the pelvis (a hard stamp) or lands a jump.
 -- Use: select the Biped's centre of mass (e.g. Bip001), then MAXScript > Run Script.
 -- Every MAXScript call below is documented in the 3ds Max MAXScript reference; the
 -- page is cited in a comment where the call is made.

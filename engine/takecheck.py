@@ -1,0 +1,108 @@
+"""Headless checks of a whole take: stride and reach warnings, pauses (issue 12, docs/keyframes.md).
+
+>>> from penwalk.footprints import Footprint, Take
+>>> from penwalk.takecheck import check_take, motion_params
+>>> take = Take.new(scale=25)
+>>> for i, (foot, t, y_mm) in enumerate((("left", 0.0, 150.0), ("right", 0.5, 90.0), ("left", 2.0, 70.0))):
+...     _ = take.add(Footprint(i, foot, t, t + 0.6, 140.0 + 20 * (foot == "right"), y_mm, 0.0, serial=1 + i % 2))
+>>> result = check_take(take, motion_params(take))
+>>> take.footprints[1].warnings
+['stride: 1.58 m, longer than 0.90 m']
+>>> result.warnings, len(take.pauses), result.summary()
+(1, 1, '1 warning, 1 pause (1 held)')
+
+``check_take`` sets each footprint's ``warnings`` afresh (``stride: ...`` from
+``penwalk.stride``, ``reach: ...`` from ``penwalk.export.keyframes.reach_check`` on the
+take's synthesised keyframes) and the take's ``pauses``, and writes the motion
+parameters it used into ``take.params``, so the footprints JSON says what made them.
+``penwalk.footprints.save_take`` calls it, so every saved take carries them;
+``penwalk export`` and the CLI summary count them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from .export.keyframes import KeyframeParams, reach_check, synthesize
+from .footprints import Take
+from .stride import StrideChecker
+
+# The synthesis parameters a take records (its own ``fps`` is the take's).
+MOTION_KEYS = tuple(f.name for f in dataclasses.fields(KeyframeParams) if f.name != "fps")
+
+
+def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
+    """The synthesis parameters a take recorded (defaults for those it lacks), with overrides.
+
+    Args:
+        take: the take; its ``params`` may hold ``MOTION_KEYS`` (older takes hold none).
+        fps: the frame rate (default the take's).
+        overrides: parameters that win (None values are ignored).
+
+    Raises:
+        ValueError: a recorded or overriding value is out of range, naming it.
+    """
+    recorded = {k: take.params[k] for k in MOTION_KEYS if k in take.params}
+    values = KeyframeParams.from_json(recorded, "params").to_json()
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    values["fps"] = float(fps if fps is not None else take.fps or 30.0)
+    return KeyframeParams.from_json(values)
+
+
+@dataclass(frozen=True)
+class TakeCheck:
+    """What ``check_take`` found.
+
+    Attributes:
+        stride: footprints with a stride warning.
+        reach: footprints with a reach warning.
+        warnings: footprints with any warning.
+        pauses: pauses found.
+        held: of those, held.
+    """
+
+    stride: int
+    reach: int
+    warnings: int
+    pauses: int
+    held: int
+
+    def summary(self) -> str:
+        """For the CLI's summary line, e.g. ``2 warnings, 1 pause (1 held)``."""
+        def count(n: int, word: str) -> str:
+            return f"{n} {word}{'' if n == 1 else 's'}"
+
+        return f"{count(self.warnings, 'warning')}, {count(self.pauses, 'pause')} ({self.held} held)"
+
+
+def check_take(take: Take, params: KeyframeParams | None = None) -> TakeCheck:
+    """Set the take's footprint warnings and pauses from its footprints; returns the counts.
+
+    Args:
+        take: the take (changed in place: ``fp.warnings``, ``take.pauses``, ``take.params``).
+        params: the motion parameters; default ``motion_params(take)``.
+    """
+    params = params or motion_params(take)
+    warnings: dict[int, list[str]] = {fp.index: [] for fp in take.footprints}
+    stride = StrideChecker(leg_length_m=params.leg_length_m).check_all(take)
+    for result in stride:
+        warnings[result.footprint.index].append(result.warning())
+    reach = []
+    pauses = []
+    try:
+        anim = synthesize(take, params) if take.footprints else None
+    except ValueError:  # footprints the synthesis refuses (exports name them): no keys to check
+        anim = None
+    if anim is not None:
+        reach = reach_check(anim)
+        for failure in reach:
+            warnings.setdefault(failure.footprint, []).append(failure.describe())
+        pauses = anim.pauses
+    for fp in take.footprints:
+        fp.warnings = warnings.get(fp.index, [])
+    take.pauses = [p.to_json() for p in pauses]
+    take.params.update({k: v for k, v in params.to_json().items() if k in MOTION_KEYS})
+    flagged = sum(1 for fp in take.footprints if fp.warnings)
+    return TakeCheck(len(stride), len(reach), flagged, len(pauses), sum(p.held for p in pauses))
