@@ -128,8 +128,9 @@ class Footprint:
             "serial": self.serial,
             "slide": self.slide,
             "truncated": self.truncated,
-            "pressure_peak": None if self.pressure_peak is None else round(self.pressure_peak, 6),
-            "pressure_mean": None if self.pressure_mean is None else round(self.pressure_mean, 6),
+            # Full precision: the weight dip computed from a loaded take equals the live one.
+            "pressure_peak": self.pressure_peak,
+            "pressure_mean": self.pressure_mean,
             "jump": self.jump,
             "warnings": list(self.warnings),
             "world": {

@@ -103,7 +103,11 @@ def test_export_from_the_sample_table_and_from_the_capture(recorded, tmp_path):
     for name in TRACK_NAMES:  # the capture replayed in full-frame mode gives the very same motion
         pa = np.array([k.position for k in ka.tracks[name].keys])
         pb = np.array([k.position for k in kb.tracks[name].keys])
-        assert pa.shape == pb.shape and np.abs(pa - pb).max() < 1e-9
+        # The pelvis's reach lowering (--pelvis reach) depends on the hips, which turn with the
+        # footprints' headings: the footprints JSON keeps those to 1e-4 degrees, which moves a
+        # hip 0.1 m from the centre by ~2e-8 m.
+        tolerance = 1e-7 if name == "pelvis" else 1e-9
+        assert pa.shape == pb.shape and np.abs(pa - pb).max() < tolerance
 
 
 def test_export_calibration_option_sets_the_heights(recorded, tmp_path):

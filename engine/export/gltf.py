@@ -264,6 +264,9 @@ def build_gltf(
             "extras": {
                 "penwalk": {
                     "params": anim.params.to_json(),
+                    "pelvis_mode": anim.params.pelvis_mode,  # which pelvis rule made the pelvis curve
+                    "pauses": [p.to_json() for p in anim.pauses],
+                    "footsteps": [dict(f) for f in anim.footsteps],  # pressure, pelvis dip, jump per footprint
                     "sampled": sampled,
                     "world": "penwalk world Z-up converted to glTF Y-up: (X, Y, Z) -> (X, Z, -Y), metres",
                 }

@@ -315,6 +315,8 @@ class Animation:
     tracks: dict[str, Track]
     params: KeyframeParams
     pauses: list[Pause] = field(default_factory=list)
+    # Per footprint, in time order: what the motion controls did with it (``footstep_notes``).
+    footsteps: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def start_s(self) -> float:
@@ -413,7 +415,42 @@ def animation_from_json(data: Mapping[str, Any]) -> Animation:
             if not keys[i].time_s > keys[i - 1].time_s:
                 raise ValueError(f"tracks.{name}.keys[{i}].t {keys[i].time_s} is not after the previous key's")
         tracks[name] = Track(name, keys)
-    return Animation(tracks, params)
+    pauses = [_pause_from_json(p, f"pauses[{i}]") for i, p in enumerate(_json_list(data, "pauses"))]
+    footsteps = [_footstep_from_json(f, f"footsteps[{i}]") for i, f in enumerate(_json_list(data, "footsteps"))]
+    return Animation(tracks, params, pauses, footsteps)
+
+
+def _json_list(data: Mapping[str, Any], name: str) -> list[Any]:
+    value = data.get(name, [])
+    if not isinstance(value, list):
+        raise ValueError(f"{name} must be a list")
+    return value
+
+
+def _pause_from_json(p: Any, what: str) -> Pause:
+    if not isinstance(p, dict):
+        raise ValueError(f"{what} must be an object")
+    landing = p.get("landing")
+    if isinstance(landing, bool) or not isinstance(landing, int):
+        raise ValueError(f"{what}.landing must be an integer, not {landing!r}")
+    flags = [p.get(k, False) for k in ("held", "jump")]
+    if not all(isinstance(f, bool) for f in flags):
+        raise ValueError(f"{what}.held and .jump must be true or false")
+    return Pause(json_number(p.get("start"), f"{what}.start"), json_number(p.get("end"), f"{what}.end"), landing,
+                 flags[0], flags[1])  # fmt: skip
+
+
+def _footstep_from_json(f: Any, what: str) -> dict[str, Any]:
+    if not isinstance(f, dict):
+        raise ValueError(f"{what} must be an object")
+    out: dict[str, Any] = {}
+    for k, v in f.items():
+        if v is not None and not isinstance(v, bool | int | float | str):
+            raise ValueError(f"{what}.{k} must be a number, text, boolean or null")
+        out[k] = json_number(v, f"{what}.{k}") if isinstance(v, int | float) and not isinstance(v, bool) else v
+    if isinstance(out.get("footprint"), float):
+        out["footprint"] = int(out["footprint"])
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -844,7 +881,9 @@ def _lowered(pelvis: Track, feet: dict[str, Track], params: KeyframeParams) -> T
     """
     model = params.legs
     step = _LOWER_STEP_S
-    keyed = [k.time_s for t in (pelvis, *feet.values()) for k in t.keys]
+    # The feet's key times: where the need can have a kink (the pelvis is C1 and keyed
+    # inside the feet's range), so they and a fine grid are the samples.
+    keyed = [k.time_s for t in feet.values() for k in t.keys]
     t0, t1 = min(keyed), max(keyed)
     n_segments = max(1, math.ceil((t1 - t0) / step))
     fine = step / _LOWER_SAMPLES
@@ -996,5 +1035,9 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
         if not feet[name].keys and feet[other].keys:
             first = feet[other].keys[0]
             feet[name].keys.append(Key(first.time_s, first.position, first.heading_deg))
+    dips = _weight_dips(steps, params)
+    footsteps = [{"footprint": s.index, "foot": s.foot, "start": s.start, "end": s.end,
+                  "pressure_peak": s.pressure_peak, "pelvis_dip_m": dips.get(s.index, 0.0), "jump": s.jump}
+                 for s in steps]  # fmt: skip
     return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params,
-                     pauses)  # fmt: skip
+                     pauses, footsteps)  # fmt: skip

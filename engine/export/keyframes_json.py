@@ -19,8 +19,13 @@ Format version 1 (documented in docs/keyframes.md)::
      "units": "m", "up": "Z", "heading": "deg, about +Z, counterclockwise, 0 = +Y",
      "interpolation": "cubic-hermite", "tangents": "per second",
      "fps": 30.0,
-     "params": {"lift_m", "pelvis_phase", "pelvis_weight", "pelvis_height_m", "fps"},
+     "params": {"lift_m", "pelvis_phase", "pelvis_weight", "pelvis_height_m", "pelvis_mode",
+                "leg_length_m", "hip_width_m", "max_flight_s", "pause", "weight_dip_m",
+                "jump_lift_m", "fps"},            # pelvis_mode: "reach" or "fixed"
      "source": {...},                              # optional provenance, e.g. the take file
+     "pauses": [{"start", "end", "landing", "held", "jump"}],        # optional on reading
+     "footsteps": [{"footprint", "foot", "start", "end", "pressure_peak",
+                    "pelvis_dip_m", "jump"}],      # optional on reading
      "tracks": {"left_foot" | "right_foot" | "pelvis":
                 {"keys": [{"t", "position": [x, y, z], "heading_deg",
                            "in_tangent": [dx, dy, dz], "out_tangent": [dx, dy, dz],
@@ -70,6 +75,8 @@ def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> 
         "fps": anim.params.fps,
         "params": anim.params.to_json(),
         "source": dict(source or {}),
+        "pauses": [p.to_json() for p in anim.pauses],
+        "footsteps": [dict(f) for f in anim.footsteps],
         "tracks": {name: {"keys": [k.to_json() for k in anim.tracks[name].keys]} for name in TRACK_NAMES},
     }
 
