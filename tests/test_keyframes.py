@@ -52,7 +52,8 @@ def test_module_uses_only_the_standard_library(module):
 
 def test_two_footprints_hand_computed():
     # One foot, two footprints 0.5 s apart, turning 0 -> 90 degrees.
-    anim = synthesize([fp("left", 0.0, 0.5, 0.0, 0.0, 0.0), fp("left", 1.0, 1.5, 0.0, 0.5, 90.0)], KeyframeParams(**PAPER))
+    steps = [fp("left", 0.0, 0.5, 0.0, 0.0, 0.0), fp("left", 1.0, 1.5, 0.0, 0.5, 90.0)]
+    anim = synthesize(steps, KeyframeParams(**PAPER))
     keys = anim.tracks["left_foot"].keys
     assert [k.time_s for k in keys] == [0.0, 0.5, 1.0, 1.5]
     assert [k.position for k in keys] == [(0, 0, 0), (0, 0, 0), (0, 0.5, 0), (0, 0.5, 0)]

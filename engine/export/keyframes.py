@@ -56,7 +56,7 @@ Rules (SPEC section 5):
   one frame is widened to one frame around its middle, borrowing at most half of
   each neighbouring stance; a zero-length footprint gives one key.
 * **Pelvis**: one key per footprint at ``start + pelvis_phase * duration``, at
-  ``pelvis_height_m`` less the footprint's weight dip.  Its x, y and heading are the weighted average of the
+  ``pelvis_height_m``.  Its x, y and heading are the weighted average of the
   current foot (the footprint's own pose, weight ``pelvis_weight``) and the other
   foot at that instant on its own keyed path (weight ``1 - pelvis_weight``).
   Headings are averaged on the circle, along the shorter arc:
@@ -70,8 +70,9 @@ Rules (SPEC section 5):
   the pelvis height is lowered, C1 and only where needed, so that at every instant
   both hips reach their foot targets (``_lowered``: a monotone-cubic lowering on a
   1/30 s grid, each knot covering the largest need on both its segments; it never
-  goes below half the leg length).  ``reach_check`` samples any animation and names
-  the footprints whose leg does not reach.
+  goes below half the leg length); then each footprint's weight dip (below) is taken
+  off at its pelvis key, a monotone cubic between them.  ``reach_check`` samples any
+  animation and names the footprints whose leg does not reach.
 * **Pauses**: both feet in the air longer than ``max_flight_s`` (``find_pauses``; only
   in takes where both feet step).  With ``pause="hold"`` (default) the feet stay on
   their last footprints and lift off only the take's median swing time before their
@@ -752,7 +753,8 @@ def weight_dips(footprints: Any, params: KeyframeParams | None = None) -> dict[i
     ``weight_dip_m x min(1, max(0, peak / median - 1))``: a footprint pressed at or below the
     take's median peak pressure dips nothing, one pressed twice as hard (or harder) the whole
     ``weight_dip_m``.  Footprints without a pressure (fingers, pucks, older files), or takes
-    whose median is 0, dip nothing: the control is neutral.
+    whose median is 0, dip nothing: the control is neutral.  The synthesis applies them
+    with ``pelvis_mode="reach"``; ``"fixed"`` is the paper's fixed height.
 
     >>> steps = [{"foot": f, "start": t, "end": t + 0.4, "x": 0, "y": t, "heading_deg": 0,
     ...           "pressure_peak": p} for f, t, p in (("left", 0, 0.4), ("right", 0.5, 0.4), ("left", 1, 0.6))]
@@ -790,7 +792,8 @@ def _pelvis_pose(x: float, y: float, heading: float, other: Track, t: float, w: 
 def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams,
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
     w = params.pelvis_weight
-    dips = _weight_dips(steps, params)
+    # The weight dips shape the reach pelvis; the fixed one is the paper's height exactly.
+    dips = _weight_dips(steps, params) if params.pelvis_mode == "reach" else {}
     raw: list[tuple[float, float, float, float, int | None]] = []  # t, x, y, heading, footprint
     for s in steps:
         t = s.start + params.pelvis_phase * (s.end - s.start)
@@ -826,17 +829,30 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     for r in raw:
         t = next(m[0] for m in merged if abs(m[0] - r[0]) <= _SAME_TIME_S or m[0] == r[0])
         deepest[t] = max(deepest.get(t, 0.0), dips.get(r[4], 0.0))
-    zs = [params.pelvis_height_m - deepest.get(t, 0.0) for t in times]
     mx, my, mh = _pchip_slopes(times, xs), _pchip_slopes(times, ys), _pchip_slopes(times, hs)
-    mz = _pchip_slopes(times, zs)
+    z = params.pelvis_height_m
     keys = []
     for k, r in enumerate(merged):
-        tangent = (mx[k], my[k], mz[k])
-        keys.append(Key(times[k], (xs[k], ys[k], zs[k]), hs[k], tangent, tangent, mh[k], mh[k], footprint=r[4]))
+        tangent = (mx[k], my[k], 0.0)
+        keys.append(Key(times[k], (xs[k], ys[k], z), hs[k], tangent, tangent, mh[k], mh[k], footprint=r[4]))
     pelvis = Track("pelvis", keys)
-    if params.pelvis_mode == "reach" and keys:
-        pelvis = _lowered(pelvis, feet, params)
-    return pelvis
+    if params.pelvis_mode != "reach" or not keys:
+        return pelvis
+    pelvis = _lowered(pelvis, feet, params)
+    if not any(deepest.values()):
+        return pelvis
+    # The dips on top of the lowering (lower is always within reach): a monotone cubic
+    # through the pelvis keys, exact on the lowered track's keys, which include them all.
+    dip_z = [deepest.get(t, 0.0) for t in times]
+    dip = Track("dip", [Key(t, (0.0, 0.0, d), 0.0, (0.0, 0.0, m), (0.0, 0.0, m))
+                        for t, d, m in zip(times, dip_z, _pchip_slopes(times, dip_z), strict=True)])  # fmt: skip
+    dipped = []
+    for k in pelvis.keys:
+        d, dv = evaluate(dip, k.time_s)[2], evaluate_velocity(dip, k.time_s)[2]
+        tangent = (k.out_tangent[0], k.out_tangent[1], k.out_tangent[2] - dv)
+        dipped.append(replace(k, position=(k.position[0], k.position[1], k.position[2] - d),
+                              in_tangent=tangent, out_tangent=tangent))  # fmt: skip
+    return Track("pelvis", dipped)
 
 
 # ---------------------------------------------------------------------------
@@ -1035,7 +1051,7 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
         if not feet[name].keys and feet[other].keys:
             first = feet[other].keys[0]
             feet[name].keys.append(Key(first.time_s, first.position, first.heading_deg))
-    dips = _weight_dips(steps, params)
+    dips = _weight_dips(steps, params) if params.pelvis_mode == "reach" else {}
     footsteps = [{"footprint": s.index, "foot": s.foot, "start": s.start, "end": s.end,
                   "pressure_peak": s.pressure_peak, "pelvis_dip_m": dips.get(s.index, 0.0), "jump": s.jump}
                  for s in steps]  # fmt: skip

@@ -1,0 +1,406 @@
+"""Issue 12: legs that reach, pauses, pressure and the jump switch, warnings everywhere.
+
+The reach tests evaluate the *exported* curves (glTF re-evaluated from its CUBICSPLINE
+samplers as a player does, glTF 2.0 appendix C; and the keyframes JSON) at 250 Hz and
+check both hip-to-foot distances on every sample, with hips computed here from the
+pelvis pose independently of penwalk.export.legs.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import struct
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pygltflib
+import pytest
+
+from penwalk import SAMPLE_DTYPE, Button, Kind, Take, ToolClass
+from penwalk.cli.main import main
+from penwalk.export import legs
+from penwalk.export.gltf import write_gltf
+from penwalk.export.keyframes import (
+    KeyframeParams,
+    evaluate,
+    evaluate_velocity,
+    find_pauses,
+    reach_check,
+    synthesize,
+)
+from penwalk.export.keyframes_json import read_keyframes, write_keyframes
+from penwalk.export.maxscript import read_data, write_maxscript
+from penwalk.footprints import Footprint, load_take, save_take, take_from_json
+from penwalk.pipeline import segment_capture
+from penwalk.segment import Segmenter, SegmenterParams
+
+LEG, HIPS = 0.9, 0.2
+REACH = 0.99 * LEG
+RATE_HZ = 250.0
+
+
+@pytest.fixture(scope="module")
+def demo():
+    """The bundled demo take: 16 footprints with a 1.4 s pause (both pens out of range)."""
+    return segment_capture(str(resources.files("penwalk.data") / "demo.hid"))
+
+
+def fp(foot, start, end, x, y, heading=0.0, **extra):
+    return {"foot": foot, "start": start, "end": end, "x": x, "y": y, "heading_deg": heading, **extra}
+
+
+def walk(n=10, step=0.35, period=0.5, stance=0.7, first=0.0, **extra_of):
+    """A straight walk along +Y; ``extra_of[i]`` adds fields to footprint i."""
+    out = []
+    for i in range(n):
+        foot = "left" if i % 2 == 0 else "right"
+        t = first + period * i
+        out.append(fp(foot, t, t + stance, -0.1 if foot == "left" else 0.1, step * i, **extra_of.get(str(i), {})))
+    return out
+
+
+def hips_of(x, y, z, heading_deg):
+    """Hip joints 0.1 m either side along the pelvis's right (cos h, sin h): heading 0 faces +Y, right is +X."""
+    h = math.radians(heading_deg)
+    rx, ry = math.cos(h), math.sin(h)
+    return (x - HIPS / 2 * rx, y - HIPS / 2 * ry, z), (x + HIPS / 2 * rx, y + HIPS / 2 * ry, z)
+
+
+def frange(a, b, rate):
+    n = max(1, math.ceil((b - a) * rate))
+    return [a + (b - a) * i / n for i in range(n + 1)]
+
+
+# -- glTF, re-evaluated as a player does ----------------------------------------------
+
+
+def gltf_curves(path):
+    gltf = pygltflib.GLTF2().load(str(path))
+    data = gltf.binary_blob() if gltf.buffers[0].uri is None else base64.b64decode(gltf.buffers[0].uri.split(",")[1])
+
+    def accessor(i):
+        acc = gltf.accessors[i]
+        view = gltf.bufferViews[acc.bufferView]
+        width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc.type]
+        flat = struct.unpack_from(f"<{acc.count * width}f", data, view.byteOffset + (acc.byteOffset or 0))
+        return [flat[k * width : (k + 1) * width] for k in range(acc.count)] if width > 1 else list(flat)
+
+    curves = {}
+    anim = gltf.animations[0]
+    for ch in anim.channels:
+        s = anim.samplers[ch.sampler]
+        curves[(gltf.nodes[ch.target.node].name, ch.target.path)] = (s.interpolation, accessor(s.input),
+                                                                     accessor(s.output))  # fmt: skip
+    return gltf, curves
+
+
+def play(curve, t):
+    """CUBICSPLINE (or STEP) value at t, glTF 2.0 appendix C."""
+    interpolation, times, out = curve
+    if interpolation == "STEP":
+        return out[0]
+    n = len(times)
+    if t <= times[0]:
+        return out[1]
+    if t >= times[-1]:
+        return out[3 * (n - 1) + 1]
+    k = int(np.searchsorted(times, t, side="right")) - 1
+    td = times[k + 1] - times[k]
+    s = (t - times[k]) / td
+    vk, bk, ak1, vk1 = out[3 * k + 1], out[3 * k + 2], out[3 * (k + 1)], out[3 * (k + 1) + 1]
+    return tuple((2 * s**3 - 3 * s**2 + 1) * vk[c] + td * (s**3 - 2 * s**2 + s) * bk[c]
+                 + (-2 * s**3 + 3 * s**2) * vk1[c] + td * (s**3 - s**2) * ak1[c] for c in range(len(vk)))  # fmt: skip
+
+
+def gltf_pose(curves, name, t):
+    """World (x, y, z, heading) of a node: glTF (X, Y, Z) is world (X, -Z, Y); q = (0, sin h/2, 0, cos h/2)."""
+    gx, gy, gz = play(curves[(name, "translation")], t)
+    q = play(curves[(name, "rotation")], t)
+    return gx, -gz, gy, math.degrees(2 * math.atan2(q[1], q[3]))
+
+
+def worst_reach(pose_of, t0, t1):
+    """The largest hip-to-foot distance over samples at RATE_HZ, and how many samples."""
+    worst, n = 0.0, 0
+    for t in frange(t0, t1, RATE_HZ):
+        lh, rh = hips_of(*pose_of("pelvis", t))
+        for hip, foot in ((lh, "left_foot"), (rh, "right_foot")):
+            worst = max(worst, math.dist(hip, pose_of(foot, t)[:3]))
+        n += 1
+    return worst, n
+
+
+# -- 1. legs that reach -----------------------------------------------------------------
+
+
+def test_hip_positions_along_the_pelvis_lateral_axis():
+    model = legs.LegModel()
+    assert (model.leg_length_m, model.hip_width_m) == (LEG, HIPS)
+    for heading in (0.0, 90.0, 180.0, -135.0, 33.0):
+        got = legs.hip_positions((1.0, 2.0, 0.8), heading, model)
+        want = hips_of(1.0, 2.0, 0.8, heading)
+        assert all(g == pytest.approx(w, abs=1e-12) for g, w in zip(got, want, strict=True))
+    # Facing -X (heading 90): the right hip is toward +Y, the left toward -Y (seen from above, Z up).
+    left, right = legs.hip_positions((0.0, 0.0, 1.0), 90.0, model)
+    assert right[1] == pytest.approx(0.1) and left[1] == pytest.approx(-0.1)
+    assert legs.max_hip_height((0.0, 0.0), (0.0, 0.95, 0.0), model) is None  # too far whatever the height
+
+
+def test_reach_bound_holds_on_every_sample_of_the_exported_gltf_and_keyframes_json(demo, tmp_path):
+    anim = synthesize(demo)  # the default: --pelvis reach, --pause hold
+    assert anim.params.pelvis_mode == "reach"
+    write_gltf(anim, tmp_path / "demo.glb")
+    write_keyframes(anim, tmp_path / "demo.keyframes.json")
+    again = read_keyframes(tmp_path / "demo.keyframes.json")
+    assert again.params.pelvis_mode == "reach"
+
+    def json_pose(name, t):
+        return evaluate(again.tracks[name], t)
+
+    worst, n = worst_reach(json_pose, anim.start_s - 0.5, anim.end_s + 0.5)
+    assert n >= RATE_HZ * 11 and worst <= REACH + 1e-9, worst
+    gltf, curves = gltf_curves(tmp_path / "demo.glb")
+    assert gltf.asset.extras["penwalk"]["pelvis_mode"] == "reach"
+    assert gltf.asset.extras["penwalk"]["params"]["pelvis_mode"] == "reach"
+    worst, n = worst_reach(lambda name, t: gltf_pose(curves, name, t), anim.start_s - 0.5, anim.end_s + 0.5)
+    assert worst <= REACH + 2e-6, worst  # float32 positions in the .glb
+    assert reach_check(anim) == []
+
+
+def test_fixed_pelvis_is_the_paper_rule_and_does_not_reach(demo, tmp_path):
+    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed"))
+    assert {k.position[2] for k in fixed.tracks["pelvis"].keys} == {0.9}
+    worst, _n = worst_reach(lambda name, t: evaluate(fixed.tracks[name], t), fixed.start_s, fixed.end_s)
+    assert worst > REACH + 0.04  # heel strikes more than 4 cm short: what --pelvis reach fixes
+    failures = reach_check(fixed)
+    assert len(failures) >= 10 and all(f.excess_m > 0 for f in failures)
+    write_keyframes(fixed, tmp_path / "fixed.keyframes.json")
+    assert json.loads((tmp_path / "fixed.keyframes.json").read_text())["params"]["pelvis_mode"] == "fixed"
+
+
+def test_reach_pelvis_is_c1_and_keeps_the_paper_x_y_heading(demo):
+    reach = synthesize(demo)
+    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed"))
+    pelvis = reach.tracks["pelvis"]
+    for k in pelvis.keys:  # C1: one tangent at each key
+        assert k.in_tangent == k.out_tangent and k.heading_in_tangent == k.heading_out_tangent
+    times = [k.time_s for k in pelvis.keys]
+    for t1 in times[1:-1]:  # the slope is continuous across every key
+        left = evaluate_velocity(pelvis, t1 - 1e-7)
+        right = evaluate_velocity(pelvis, t1)
+        assert left == pytest.approx(right, abs=1e-4)
+    for t in frange(reach.start_s, reach.end_s, RATE_HZ):
+        a, b = evaluate(pelvis, t), evaluate(fixed.tracks["pelvis"], t)
+        assert (a[0], a[1], a[3]) == pytest.approx((b[0], b[1], b[3]), abs=1e-9)  # x, y, heading: the paper's
+        assert a[2] <= 0.9 + 1e-12 and a[2] >= 0.45
+
+
+def test_reach_lowers_only_where_needed():
+    # Long legs reach everywhere: the reach pelvis is the fixed one, key for key.
+    steps = walk()
+    long_legs = synthesize(steps, KeyframeParams(leg_length_m=1.3))
+    fixed = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_mode="fixed"))
+    assert long_legs.tracks["pelvis"].keys == fixed.tracks["pelvis"].keys
+    # Longer strides: lowered at double support (feet far apart), untouched mid-stance.
+    steps = walk(step=0.55)
+    reach = synthesize(steps, KeyframeParams(pelvis_height_m=0.84))
+    fixed = synthesize(steps, KeyframeParams(pelvis_height_m=0.84, pelvis_mode="fixed"))
+    lowered_at, needed_at = [], []
+    for t in frange(0.0, reach.end_s, 500):
+        lh, rh = hips_of(*evaluate(fixed.tracks["pelvis"], t))
+        if max(math.dist(lh, evaluate(fixed.tracks["left_foot"], t)[:3]),
+               math.dist(rh, evaluate(fixed.tracks["right_foot"], t)[:3])) > REACH - 1e-3:  # fmt: skip
+            needed_at.append(t)
+        if evaluate(reach.tracks["pelvis"], t)[2] < 0.84 - 1e-12:
+            lowered_at.append(t)
+    assert needed_at and lowered_at and len(lowered_at) < 0.9 * len(frange(0.0, reach.end_s, 500))
+    near = np.asarray(needed_at)
+    for t in lowered_at:  # within two grid steps (1/30 s) of an instant that needs it
+        assert np.abs(near - t).min() <= 2 / 30 + 1e-9
+
+
+# -- 2. pauses ------------------------------------------------------------------------
+
+
+def test_demo_pause_is_found_and_held(demo):
+    (pause,) = find_pauses(demo)
+    assert pause.held and not pause.jump and pause.duration_s == pytest.approx(1.44, abs=0.05)
+    held = synthesize(demo)
+    flight = synthesize(demo, KeyframeParams(pause="flight"))
+    mid = pause.start_s + 0.4
+    for name in ("left_foot", "right_foot"):
+        assert evaluate(held.tracks[name], mid)[2] == 0.0  # planted
+    assert max(evaluate(flight.tracks[name], mid)[2] for name in ("left_foot", "right_foot")) > 0.02  # floating
+    # Held until the next touch-down is near: each foot planted where it last stood.
+    for name in ("left_foot", "right_foot"):
+        track = held.tracks[name]
+        before = evaluate(track, pause.start_s + 1e-3)
+        assert before[2] == 0.0
+        for t in frange(pause.start_s, pause.start_s + 0.6, 100):
+            assert evaluate(track, t) == before
+
+
+def test_running_gait_is_untouched():
+    run = walk(period=0.35, stance=0.25)  # 0.1 s flights between footsteps
+    assert find_pauses(run) == []
+    assert synthesize(run).tracks == synthesize(run, KeyframeParams(pause="flight")).tracks
+
+
+def test_jump_landing_arcs_high_and_is_never_held():
+    steps = walk(n=8, first=0.0)
+    # Footprint 5 lands a jump after 0.6 s with both feet in the air.
+    steps = [s if i < 5 else {**s, "start": s["start"] + 0.8, "end": s["end"] + 0.8} for i, s in enumerate(steps)]
+    steps[5]["jump"] = True
+    (pause,) = find_pauses(steps)
+    assert pause.jump and not pause.held and pause.landing == 5
+    anim = synthesize(steps, KeyframeParams(jump_lift_m=0.3, lift_m=0.08))
+    swing = anim.tracks["right_foot"]
+    t0, t1 = steps[3]["end"], steps[5]["start"]
+    apex = max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000))
+    assert apex == pytest.approx(0.3, rel=1e-3)
+    t0, t1 = steps[1]["end"], steps[3]["start"]
+    assert max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000)) == pytest.approx(0.08, rel=1e-3)
+    # Without the jump the same flight is a held pause.
+    steps[5]["jump"] = False
+    assert find_pauses(steps)[0].held
+
+
+# -- 3. pressure and the lower switch ---------------------------------------------------
+
+
+def test_weight_dip_in_proportion_to_pressure_over_the_median():
+    presses = {str(i): {"pressure_peak": 0.4} for i in range(10)}
+    presses["4"] = {"pressure_peak": 0.6}  # 1.5 x the median: half the dip
+    presses["6"] = {"pressure_peak": 1.0}  # 2.5 x: the whole dip
+    params = KeyframeParams(leg_length_m=1.3, weight_dip_m=0.03)  # legs that reach without lowering
+    pelvis = {k.footprint: k for k in synthesize(walk(**presses), params).tracks["pelvis"].keys}
+    assert pelvis[4].position[2] == pytest.approx(0.9 - 0.015)
+    assert pelvis[6].position[2] == pytest.approx(0.9 - 0.03)
+    assert pelvis[3].position[2] == pelvis[5].position[2] == 0.9
+    # Neutral: no pressure (fingers, pucks, old files), or all pressed alike.
+    plain = synthesize(walk(), params).tracks
+    assert synthesize(walk(**{str(i): {"pressure_peak": 0.7} for i in range(10)}), params).tracks == plain
+    assert synthesize(walk(**{str(i): {"pressure_peak": None} for i in range(10)}), params).tracks == plain
+    assert synthesize(walk(**presses), KeyframeParams(leg_length_m=1.3, weight_dip_m=0.0)).tracks == plain
+    # --pelvis fixed is the paper's height exactly; with --pelvis reach the dip adds to the lowering.
+    assert synthesize(walk(**presses), KeyframeParams(pelvis_mode="fixed")).tracks == synthesize(
+        walk(), KeyframeParams(pelvis_mode="fixed")).tracks
+    reach = {k.footprint: k for k in synthesize(walk(**presses)).tracks["pelvis"].keys}
+    plain_reach = {k.footprint: k for k in synthesize(walk()).tracks["pelvis"].keys}
+    assert reach[6].position[2] == pytest.approx(plain_reach[6].position[2] - 0.03)
+    assert reach[5].position[2] == plain_reach[5].position[2]
+
+
+MS = 1_000_000
+
+
+def pen_records(contacts, serial=0x1234):
+    """PEN records of one pen: ``contacts`` = [(t0_ms, x_mm, pressures, buttons_at_each)], 10 ms apart."""
+    rows = [(0, serial, 0, 0, 0, 0, int(Kind.ENTER))]
+    for t0, x_mm, pressures, buttons in contacts:
+        rows.append((t0 - 10, serial, x_mm * 100, 10000, 0, 0, int(Kind.PEN)))  # hovering
+        for i, (p, b) in enumerate(zip(pressures, buttons, strict=True)):
+            rows.append((t0 + 10 * i, serial, x_mm * 100, 10000, p, b, int(Kind.PEN)))
+        rows.append((t0 + 10 * len(pressures), serial, x_mm * 100, 10000, 0, 0, int(Kind.PEN)))
+    out = np.zeros(len(rows), SAMPLE_DTYPE)
+    for r, (t, s, x, y, p, b, k) in zip(out, rows, strict=True):
+        r["t_ns"], r["serial"], r["x"], r["y"], r["pressure"], r["buttons"], r["kind"] = t * MS, s, x, y, p, b, k
+        r["tool_id"], r["tool_class"], r["tilt_y"] = 0x852, ToolClass.PEN, -30
+    return out
+
+
+def test_segmenter_records_pressure_and_the_jump_switch_on_both_routes():
+    lower = int(Button.LOWER)
+    contacts = [
+        (100, 100, [200, 600, 1023, 400, 200], [0] * 5),  # peak 1.0, mean 2423 / 5 / 1023
+        (600, 140, [300] * 5, [lower, lower, 0, 0, 0]),  # lower switch held at touch-down: a jump
+        (1100, 180, [300, 500, 300, 300, 300], [0, lower, lower, 0, 0]),  # pressed only later: not a jump
+    ]
+    records = pen_records(contacts)
+    results = []
+    for batch in (len(records), 1):  # the batch route and the record-by-record route
+        seg = Segmenter(Take.new("XD-0912-U"), SegmenterParams(left_serial=0x1234))
+        for i in range(0, len(records), batch):
+            seg.feed(records[i : i + batch])
+        seg.finish(int(records["t_ns"][-1]))
+        results.append([(f.pressure_peak, f.pressure_mean, f.jump) for f in seg.take.footprints])
+    assert results[0] == results[1]
+    assert results[0] == [
+        (1.0, 2423 / 5 / 1023, False),
+        (300 / 1023, 300 / 1023, True),
+        (500 / 1023, 1700 / 5 / 1023, False),
+    ]
+
+
+def test_footprints_json_new_fields_round_trip_and_old_files_load(tmp_path):
+    take = Take.new(scale=25)
+    take.add(Footprint(0, "left", 0.0, 0.6, 140.0, 150.0, 0.0, serial=1, pressure_peak=0.8, pressure_mean=0.5))
+    take.add(Footprint(0, "right", 0.5, 1.1, 160.0, 90.0, 0.0, serial=2, jump=True))
+    save_take(take, tmp_path / "t.footprints.json")
+    again = load_take(tmp_path / "t.footprints.json")
+    a, b = again.footprints
+    assert (a.pressure_peak, a.pressure_mean, a.jump, b.pressure_peak, b.jump) == (0.8, 0.5, False, None, True)
+    assert b.warnings == ["stride: 1.58 m, longer than 0.90 m"]
+    assert again.params["pelvis_mode"] == "reach" and again.params["leg_length_m"] == 0.9
+    # A file from before issue 12: no pressure, jump, warnings or pauses.
+    data = json.loads((tmp_path / "t.footprints.json").read_text())
+    del data["pauses"]
+    for f in data["footprints"]:
+        for key in ("pressure_peak", "pressure_mean", "jump", "warnings"):
+            del f[key]
+    old = take_from_json(data, "old.footprints.json")
+    assert [(f.pressure_peak, f.jump, f.warnings) for f in old.footprints] == [(None, False, [])] * 2
+    assert old.pauses == []
+
+
+# -- 4. warnings everywhere -------------------------------------------------------------
+
+
+def test_warnings_in_footprints_json_and_the_summary_lines(demo, tmp_path, capsys):
+    path = tmp_path / "demo.footprints.json"
+    demo.params["pelvis_mode"] = "fixed"  # the paper's rule: legs short at heel strike
+    try:
+        save_take(demo, path)
+    finally:
+        demo.params.pop("pelvis_mode")
+    data = json.loads(path.read_text())
+    flagged = [f for f in data["footprints"] if f["warnings"]]
+    assert len(flagged) >= 10 and all(w.startswith(("reach: ", "stride: ")) for f in flagged for w in f["warnings"])
+    assert data["pauses"] == [{**data["pauses"][0], "held": True, "jump": False}]
+    assert main(["export", str(path), "--keyframes", str(tmp_path / "k.json")]) == 0
+    err = capsys.readouterr().err
+    assert f"; {len(flagged)} warnings, 1 pause (1 held)" in err  # the take recorded --pelvis fixed
+    assert main(["export", str(path), "--pelvis", "reach", "--keyframes", str(tmp_path / "k.json")]) == 0
+    assert "; 0 warnings, 1 pause (1 held)" in capsys.readouterr().err
+    assert read_keyframes(tmp_path / "k.json").params.pelvis_mode == "reach"
+
+
+def test_maxscript_states_the_mode_and_notes_each_footstep(tmp_path):
+    take = Take.new(scale=25)
+    take.add(Footprint(0, "left", 0.0, 0.6, 140.0, 150.0, 0.0, serial=1, pressure_peak=0.4))
+    take.add(Footprint(0, "right", 0.5, 1.1, 160.0, 140.0, 0.0, serial=2, pressure_peak=0.8, jump=True))
+    take.add(Footprint(0, "left", 1.0, 1.6, 140.0, 130.0, 0.0, serial=1, pressure_peak=0.4))
+    path = tmp_path / "t.ms"
+    write_maxscript(take, path, fps=30, params=KeyframeParams())
+    text = path.read_text()
+    assert "-- Motion: --pelvis reach (leg 0.9 m, hips 0.2 m, height 0.9 m), --pause hold" in text
+    assert "#(1, #right, 15, 33, " in text
+    assert "-- footprint 1: pressure peak 0.80, pelvis dip 3.0 cm, jump landing (swing apex 0.30 m)" in text
+    assert [row[0] for row in read_data(text).rows] == [0, 1, 2]  # the notes do not disturb the data
+
+
+def test_take_verbs_accept_the_motion_options(tmp_path, capsys):
+    out = tmp_path / "walk"
+    status = main(["demo", "-o", str(out), "--no-window", "--pelvis", "fixed", "--hip-width", "0.25"])
+    assert status == 0
+    err = capsys.readouterr().err
+    saved = json.loads(Path(f"{out}.footprints.json").read_text())
+    assert saved["params"]["pelvis_mode"] == "fixed" and saved["params"]["hip_width_m"] == 0.25
+    n = sum(1 for f in saved["footprints"] if f["warnings"])
+    assert f"; {n} warnings, 1 pause (1 held)" in err
+    assert main(["demo", "-o", str(tmp_path / "bad"), "--no-window", "--weight-dip", "-1"]) == 2
+    assert "--weight-dip must be a number >= 0" in capsys.readouterr().err
+    assert not list(tmp_path.glob("bad*"))
