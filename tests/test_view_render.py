@@ -92,13 +92,18 @@ def add_grid(session, n):
     return [session.add_footprint(foot(i, feet[i % 2], 20 + (i % 20) * 13.0, 30 + (i // 20) * 24.0)) for i in range(n)]
 
 
-def sole_point(win, fp, along=0.2):
-    """A window point inside the sole: ``along`` foot lengths from its centre toward the toes."""
+def sole_point(win, fp, along=0.2, beyond_px=0.0):
+    """A window point ``along`` foot lengths from the sole's centre toward the toes (plus ``beyond_px``)."""
     lay = win.layout()
     x, y = lay.to_screen(fp.x_mm, fp.y_mm)
     length = sole_length_px(win.session.take.scale, lay.px_per_mm)
     hx, hy = heading_vector(fp.heading_deg)
-    return x + hx * along * length, y + hy * along * length
+    return x + hx * (along * length + beyond_px), y + hy * (along * length + beyond_px)
+
+
+def heel_rim(win, fp):
+    """A point 1.5 px behind the heel (the sole's heel is half a foot length behind its centre)."""
+    return sole_point(win, fp, along=-0.5, beyond_px=-1.5)
 
 
 # -- floor --------------------------------------------------------------------------------
@@ -204,7 +209,7 @@ def test_many_footprints_are_drawn_incrementally(session, make_window):
 # -- stride warning -----------------------------------------------------------------------
 
 
-def test_too_long_stride_turns_red_with_banner_and_tone(make_window):
+def test_too_long_stride_gets_a_red_outline_with_banner_and_tone(make_window):
     session = StaticSession(stride=StrideChecker(leg_length_m=0.9))
     tone = CountingTone()
     win = make_window(session, tone=tone)
@@ -217,8 +222,14 @@ def test_too_long_stride_turns_red_with_banner_and_tone(make_window):
     far = session.add_footprint(foot(2, "left", 150.0, 120.0))  # 60.3 mm = 1.51 m: too long
     frame = draw(win)
     assert tone.plays == 1 and win.scene.warnings == 1
-    assert frame(*sole_point(win, far))[:3] == palette.WARNING[:3]
+    # The flagged sole keeps its foot's colour (left stays left) inside a red outline.
+    assert frame(*sole_point(win, far))[:3] == palette.LEFT[:3]
+    assert frame(*sole_point(win, far, along=-0.3))[:3] == palette.LEFT[:3]
+    assert frame(*heel_rim(win, far))[:3] == palette.WARNING[:3]
+    assert frame(*sole_point(win, far, along=0.5, beyond_px=1.5))[:3] == palette.WARNING[:3]  # at the toes too
+    assert frame(*sole_point(win, far, along=-0.5, beyond_px=-6))[:3] == palette.PAPER[:3]  # the rim is thin
     assert frame(*sole_point(win, ok))[:3] == palette.RIGHT[:3]
+    assert frame(*heel_rim(win, ok))[:3] == palette.PAPER[:3]  # a fine step has no outline
     assert frame(b.x + 5, b.y + 5)[:3] == palette.WARNING[:3]
     assert "step 2 is 1.51 m, longer than 0.90 m" in win.scene.hud.banner
     text = [frame(x, b.y + b.height / 2) for x in range(int(b.x), int(b.right))]
@@ -242,7 +253,7 @@ def test_banner_expires_with_take_time(make_window):
     assert win.scene.hud.banner == ""
 
 
-def test_screenshot_of_a_take_restores_red_marks_and_banner(tmp_path):
+def test_screenshot_of_a_take_restores_red_outlines_and_banner(tmp_path):
     session = StaticSession()
     session.add_footprint(foot(0, "left", 150.0, 200.0))
     far = session.add_footprint(foot(1, "right", 150.0, 120.0))
@@ -254,7 +265,11 @@ def test_screenshot_of_a_take_restores_red_marks_and_banner(tmp_path):
 
     lay = Layout(W, H, session.tablet.width_mm, session.tablet.height_mm)
     x, y = lay.to_screen(far.x_mm, far.y_mm + 1.0)
-    assert img.getpixel((round(x), H - 1 - round(y)))[:3] == palette.WARNING[:3]
+    assert img.getpixel((round(x), H - 1 - round(y)))[:3] == palette.RIGHT[:3]  # the sole keeps its foot's colour
+    length = sole_length_px(session.take.scale, lay.px_per_mm)
+    x, y = lay.to_screen(far.x_mm, far.y_mm)
+    rim_y = y - (0.5 * length + 1.5)  # heading 0: the heel is straight down the screen
+    assert img.getpixel((round(x), H - 1 - round(rim_y)))[:3] == palette.WARNING[:3]
     b = banner_rect(lay)
     assert img.getpixel((round(b.x + 5), H - 1 - round(b.y + 5)))[:3] == palette.WARNING[:3]
 
@@ -431,8 +446,10 @@ def test_window_runs_beside_a_replay_task(tmp_path, make_window):
         y += 0.2 * length
         got = img.getpixel((round(x), H - 1 - round(y)))[:3]
         warned = fp.index == 9  # the leap (the step after it, from there, is fine again)
-        expected = palette.WARNING if warned else (palette.LEFT if fp.foot == "left" else palette.RIGHT)
+        expected = palette.LEFT if fp.foot == "left" else palette.RIGHT  # flagged or not: the foot's colour
         assert got == expected[:3], f"footprint {fp.index}"
+        rim = img.getpixel((round(x), H - 1 - round(y - 0.7 * length - 1.5)))[:3]  # 1.5 px behind the heel
+        assert (rim == palette.WARNING[:3]) == warned, f"footprint {fp.index}"
         red += warned
     assert tone.plays == red == 1
 
@@ -477,7 +494,8 @@ def test_warning_on_an_old_footprint_redraws_the_board(session, make_window):
     win.scene.on_stride_warning(old, 1.5, 0.27, 0.9)
     frame = draw(win)
     assert win.scene.marks.redraws == before + 1 and win.scene.marks.is_warning(old)
-    assert frame(*sole_point(win, old))[:3] == palette.WARNING[:3]
+    assert frame(*sole_point(win, old))[:3] == palette.RIGHT[:3]
+    assert frame(*heel_rim(win, old))[:3] == palette.WARNING[:3]
     assert frame(*sole_point(win, fps[4]))[:3] == palette.LEFT[:3]
 
 
@@ -490,11 +508,12 @@ def test_screenshot_uses_the_sessions_own_stride_checker(tmp_path):
     from penwalk.view.layout import Layout
 
     lay = Layout(W, H, session.tablet.width_mm, session.tablet.height_mm)
-    x, y = lay.to_screen(far.x_mm, far.y_mm + 1.0)
+    x, y = lay.to_screen(far.x_mm, far.y_mm)
+    y -= 0.5 * sole_length_px(session.take.scale, lay.px_per_mm) + 1.5  # 1.5 px behind the heel
     assert Image.open(path).convert("RGB").getpixel((round(x), H - 1 - round(y))) == palette.WARNING[:3]
     session.stride = None
     render_screenshot(session, path, size=(W, H))
-    assert Image.open(path).convert("RGB").getpixel((round(x), H - 1 - round(y))) == palette.RIGHT[:3]
+    assert Image.open(path).convert("RGB").getpixel((round(x), H - 1 - round(y))) == palette.PAPER[:3]
 
 
 def test_relayout_moves_floor_footprints_and_timeline(session, make_window):

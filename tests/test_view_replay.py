@@ -52,15 +52,16 @@ def test_replayed_walk_shows_every_footprint(tmp_path):
         x, y = lay.to_screen(fp.x_mm, fp.y_mm)
         hx, hy = heading_vector(fp.heading_deg)
         got = img.getpixel((round(x + hx * 0.2 * length), H - 1 - round(y + hy * 0.2 * length)))
-        if fp.index in warned:
-            expected = palette.WARNING
-        else:
-            expected = palette.LEFT if fp.foot == "left" else palette.RIGHT
+        expected = palette.LEFT if fp.foot == "left" else palette.RIGHT  # a flagged sole keeps its colour
+        behind = -(0.5 * length + 1.5)  # its red outline, 1.5 px behind the heel
+        rim = img.getpixel((round(x + hx * behind), H - 1 - round(y + hy * behind)))
         # a later footprint may overlap an earlier one's sampled point; the newest wins
         later = [f for f in take.footprints if f.index > fp.index
                  and abs(f.x_mm - fp.x_mm) < 12 and abs(f.y_mm - fp.y_mm) < 12]
         if not later:
             assert got == expected[:3], f"footprint {fp.index} ({fp.foot})"
+            if fp.index in warned:
+                assert rim == palette.WARNING[:3], f"footprint {fp.index} ({fp.foot})"
             checked += 1
     assert checked >= len(take.footprints) // 2
 

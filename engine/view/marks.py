@@ -5,7 +5,7 @@
 >>> mark_key(Footprint(3, "left", 1.25, 1.9, 100.0, 80.0, 10.0, serial=7))
 (3, 'left', 1.25)
 
-The floor never changes and footprints only arrive, turn red, or go (undo), so the
+The floor never changes and footprints only arrive, get a red outline, or go (undo), so the
 board keeps their shapes in batches of its own and draws them into an offscreen
 texture (a pyglet ``Framebuffer`` the size of the active area); the frame shows
 that texture as one opaque sprite in the window's batch.  A frame's cost therefore
@@ -16,8 +16,10 @@ such as Mesa's llvmpipe draws).
 New footprints go into a small "fresh" batch; a flush draws the fresh batch on top
 of the texture (its older members again, harmlessly: same pixels, and newer
 footprints still end on top).  When ``BULK`` footprints have gathered, the fresh
-batch is sealed and a new one begins -- shapes never move between batches.  A stride
-warning recolours a footprint and redraws its batch on top; an undo or a resize
+batch is sealed and a new one begins -- shapes never move between batches.  A warning
+(stride, SPEC section 7) gives a footprint a red outline -- its sole grown by
+``OUTLINE_PX`` in red, drawn under the sole, which keeps its foot's colour so left and
+right stay readable -- and redraws its batch on top; an undo or a resize
 redraws the texture from the floor batch and every sealed batch.  Footprints outside
 the active area are clipped at its edge.
 Footprints are matched by ``mark_key`` (index, foot, start), so an undo event may
@@ -47,6 +49,9 @@ from .stamps import NumberStamps, SoleStamps  # noqa: E402
 BULK: Final = 64
 """Footprints per batch: a flush redraws at most this many; a full redraw draws n / BULK batches."""
 
+OUTLINE_PX: Final = 3.0
+"""Width of a flagged footprint's red outline, window pixels."""
+
 MarkKey = tuple[int, str, float]
 
 
@@ -62,10 +67,11 @@ class _Mark:
     sole: Any  # vertex lists (penwalk.view.stamps)
     number: Any
     batch: Any  # the board batch holding them
+    outline: Any = None  # the red rim under a flagged sole, or None
 
 
 class FootprintLayer:
-    """The floor and the footprints (foot shapes at their heading, numbered, red if warned), cached.
+    """The floor and the footprints (foot shapes at their heading, numbered, red-outlined if warned), cached.
 
     Args:
         window: the pyglet window (its projection is borrowed while drawing the texture).
@@ -88,8 +94,10 @@ class FootprintLayer:
         self._fresh = pyglet.graphics.Batch()
         self._fresh_count = 0
         self._dirty = False  # the fresh batch has something the texture lacks
-        self._soles = SoleStamps(pyglet.graphics.Group(order=1))
-        self._numbers = NumberStamps(pyglet.graphics.Group(order=2))
+        # A flagged sole keeps its foot's colour over a red rim (so left/right stays readable).
+        self._outlines = SoleStamps(pyglet.graphics.Group(order=1))
+        self._soles = SoleStamps(pyglet.graphics.Group(order=2))
+        self._numbers = NumberStamps(pyglet.graphics.Group(order=3))
         self._marks: dict[MarkKey, _Mark] = {}
         self._full = True
         self._texture: Any = None
@@ -154,34 +162,47 @@ class FootprintLayer:
         mark = self._marks.pop(mark_key(fp), None)
         if mark is None:
             return False
-        mark.sole.delete()
-        mark.number.delete()
+        self._delete_shapes(mark)
         self._full = True
         return True
 
+    @staticmethod
+    def _delete_shapes(mark: _Mark) -> None:
+        mark.sole.delete()
+        mark.number.delete()
+        if mark.outline is not None:
+            mark.outline.delete()
+            mark.outline = None
+
     def set_warning(self, fp: Footprint, warning: bool = True) -> bool:
-        """Turn a footprint red (or back); False if it is not shown."""
+        """Give a footprint its red outline (or take it away); False if it is not shown."""
         mark = self._marks.get(mark_key(fp))
         if mark is None:
             return False
+        if warning == mark.warning:
+            return True
         mark.warning = warning
-        self._soles.recolor(mark.sole, palette.WARNING if warning else palette.foot_color(mark.fp.foot))
-        if mark.batch is self._fresh:
-            self._dirty = True  # overdrawn with its batch; same shape, so it covers the old colour
-        elif not any(mark.batch is b for b in self._undrawn):
-            self._full = True
+        if warning:
+            mark.outline = self._outline(mark.fp, mark.batch)
+            if mark.batch is self._fresh:
+                self._dirty = True  # drawn with its batch; the sole goes over the rim again
+            elif not any(mark.batch is b for b in self._undrawn):
+                self._full = True
+        else:
+            mark.outline.delete()
+            mark.outline = None
+            self._full = True  # the rim is in the texture: only a full redraw takes it away
         return True
 
     def is_warning(self, fp: Footprint) -> bool | None:
-        """Whether a shown footprint is drawn red (None if not shown)."""
+        """Whether a shown footprint has its red outline (None if not shown)."""
         mark = self._marks.get(mark_key(fp))
         return None if mark is None else mark.warning
 
     def _clear_marks(self) -> list[_Mark]:
         marks = list(self._marks.values())
         for mark in marks:
-            mark.sole.delete()
-            mark.number.delete()
+            self._delete_shapes(mark)
         self._marks.clear()
         self._sealed.clear()
         self._undrawn.clear()
@@ -215,11 +236,17 @@ class FootprintLayer:
         lay = self.layout
         x, y = lay.to_screen(fp.x_mm, fp.y_mm)
         length = sole_length_px(self.scale, lay.px_per_mm)
-        color = palette.WARNING if warning else palette.foot_color(fp.foot)
-        sole = self._soles.make(batch, fp.foot, x, y, fp.heading_deg, length, color)
+        sole = self._soles.make(batch, fp.foot, x, y, fp.heading_deg, length, palette.foot_color(fp.foot))
         nx, ny = lateral_point(fp.foot, x, y, fp.heading_deg, 0.22 * length + 7)
         number = self._numbers.make(batch, fp.index, nx, ny, palette.NUMBER)
-        return _Mark(fp, warning, sole, number, batch)
+        return _Mark(fp, warning, sole, number, batch, self._outline(fp, batch) if warning else None)
+
+    def _outline(self, fp: Footprint, batch: Any) -> Any:
+        """The red rim of a flagged footprint: its sole grown by ``OUTLINE_PX``, drawn under it."""
+        lay = self.layout
+        x, y = lay.to_screen(fp.x_mm, fp.y_mm)
+        length = sole_length_px(self.scale, lay.px_per_mm)
+        return self._outlines.make(batch, fp.foot, x, y, fp.heading_deg, length, palette.WARNING, grow_px=OUTLINE_PX)
 
     def draw_board(self) -> None:
         """Draw the floor and every footprint into the current framebuffer (a full redraw)."""

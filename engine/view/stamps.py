@@ -17,6 +17,7 @@ one ``vertex_list_indexed`` call; colours can be changed in place.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from typing import Any
 
@@ -37,6 +38,36 @@ def sole_triangles(foot: str) -> tuple[int, ...]:
     """Triangle indices of a foot's sole outline (earcut, computed once per foot)."""
     flat = [c for point in sole_outline(foot) for c in point]
     return tuple(earcut.earcut(flat))
+
+
+def grown_outline(points: list[tuple[float, float]], grow_px: float) -> list[tuple[float, float]]:
+    """A closed outline with every vertex moved ``grow_px`` outward along its vertex normal.
+
+    The normal is the mean of the two neighbouring edges' outward normals (either winding),
+    so a smooth outline grows by about ``grow_px`` all round; a small growth keeps the
+    shape, and so its triangulation (``sole_triangles``), valid.
+
+    >>> grown_outline([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)], 0.0)[2]
+    (2.0, 2.0)
+    >>> square = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)]
+    >>> [tuple(round(c, 3) for c in p) for p in grown_outline(square, 1.0)][:2]
+    [(-0.707, -0.707), (2.707, -0.707)]
+    """
+    if grow_px == 0.0:
+        return points
+    n = len(points)
+    area2 = sum(points[i][0] * points[(i + 1) % n][1] - points[(i + 1) % n][0] * points[i][1] for i in range(n))
+    sign = 1.0 if area2 > 0 else -1.0  # counterclockwise: the outward normal of (dx, dy) is (dy, -dx)
+    out = []
+    for i in range(n):
+        (ax, ay), (bx, by), (cx, cy) = points[i - 1], points[i], points[(i + 1) % n]
+        nx, ny = 0.0, 0.0
+        for dx, dy in ((bx - ax, by - ay), (cx - bx, cy - by)):
+            length = math.hypot(dx, dy) or 1.0
+            nx, ny = nx + sign * dy / length, ny - sign * dx / length
+        norm = math.hypot(nx, ny) or 1.0
+        out.append((bx + grow_px * nx / norm, by + grow_px * ny / norm))
+    return out
 
 
 class _BlendGroup(pyglet.graphics.Group):
@@ -70,9 +101,13 @@ class SoleStamps:
         self.group = _BlendGroup(self.program, parent)
 
     def make(self, batch: Any, foot: str, x: float, y: float, heading_deg: float, length_px: float,
-             color: palette.Color) -> Any:
-        """A filled sole centred at window (x, y), toes along the heading; returns its vertex list."""
-        points = place_sole(foot, 0.0, 0.0, heading_deg, length_px)
+             color: palette.Color, grow_px: float = 0.0) -> Any:
+        """A filled sole centred at window (x, y), toes along the heading; returns its vertex list.
+
+        ``grow_px`` pushes the outline outward by that many pixels (``grown_outline``): drawn
+        under the sole, such a sole shows as a rim of its colour round it.
+        """
+        points = grown_outline(place_sole(foot, 0.0, 0.0, heading_deg, length_px), grow_px)
         n = len(points)
         return self.program.vertex_list_indexed(
             n, gl.GL_TRIANGLES, sole_triangles(foot), batch, self.group,
