@@ -187,11 +187,14 @@ def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
     names = build_zip(tmp_path / "a.zip")
     assert sorted(names) == [
         f"penwalk_blender/{n}"
-        for n in ("__init__.py", "errors.py", "jsonfile.py", "keyframes.py", "operators.py", "parse.py", "scene.py")
+        for n in ("__init__.py", "errors.py", "jsonfile.py", "keyframes.py", "legs.py", "operators.py", "parse.py",
+                  "scene.py")  # fmt: skip
     ]
     with zipfile.ZipFile(tmp_path / "a.zip") as zf:
         vendored = zf.read("penwalk_blender/keyframes.py")
+        vendored_legs = zf.read("penwalk_blender/legs.py")
     assert vendored == (ROOT / "engine" / "export" / "keyframes.py").read_bytes()
+    assert vendored_legs == (ROOT / "engine" / "export" / "legs.py").read_bytes()
     assert (tmp_path / "a.zip").read_bytes() == addon_zip_bytes()
 
 
@@ -204,7 +207,9 @@ def test_unzipped_addon_parses_with_its_vendored_keyframes(tmp_path):
         "import sys; sys.path.insert(0, sys.argv[1]); import penwalk_blender, penwalk_blender.parse as p;"
         "assert p.kf.__name__ == 'penwalk_blender.keyframes', p.kf.__name__;"
         "t = p.load_footprints(sys.argv[2]); a = p.synthesize_footprints(t.footprints);"
-        "print(len(a.tracks['pelvis'].keys), 'penwalk' in sys.modules, 'bpy' in sys.modules)"
+        # one pelvis key per footprint (--pelvis reach adds keys of its lowering, footprint None)
+        "print(sum(k.footprint is not None for k in a.tracks['pelvis'].keys), 'penwalk' in sys.modules,"
+        " 'bpy' in sys.modules)"
     )
     args = [sys.executable, "-I", "-c", code, str(tmp_path / "addons"), str(tmp_path / "walk.footprints.json")]
     out = subprocess.run(args, capture_output=True, text=True, check=True)
@@ -318,7 +323,9 @@ def test_fcurves_are_bezier_with_free_handles_at_thirds(blender):
     for f in fcurves:
         assert f["interpolation"] == ["BEZIER"] and f["handle_types"] == ["FREE"]
         for left, right in f["thirds"]:
-            assert left == pytest.approx(1 / 3, abs=1e-6) and right == pytest.approx(1 / 3, abs=1e-6)
+            # Blender keeps frames in float32: on the one-frame segments of the reach pelvis's
+            # lowering (keys 1/30 s apart) that is ~1e-5 of the segment.
+            assert left == pytest.approx(1 / 3, abs=1e-4) and right == pytest.approx(1 / 3, abs=1e-4)
 
 
 def test_rig_option_makes_an_armature_with_ik_legs_on_the_foot_targets(blender):
@@ -393,3 +400,119 @@ def test_gltf_import_gives_the_same_positions_at_the_keys(blender):
         for got_gltf, got_addon, want in zip(g["at_keys"][name], own["at_keys"][name], expected, strict=True):
             assert got_gltf == pytest.approx(want, abs=1e-3), name
             assert got_addon == pytest.approx(want, abs=1e-3), name
+
+
+# --- issue 12: the rig on a take with a pause and a jump ---------------------------------------
+
+MOTION_FPS = 25
+
+
+def pause_jump_take() -> Take:
+    """Twelve alternating steps at 25 fps: both feet up for 1.2 s after step 5, step 9 lands a jump."""
+    take = Take.new(model="XD-0912-U", scale=25, fps=MOTION_FPS)
+    cx, cy = take.mapping.width_mm / 2, take.mapping.height_mm / 2
+    t = 0.2
+    for i in range(12):
+        foot = "left" if i % 2 == 0 else "right"
+        heading = 4.0 * i
+        side = -4.0 if foot == "left" else 4.0
+        along = -70.0 + 14.0 * i
+        h = math.radians(heading)
+        x = cx + side * math.cos(h) - along * math.sin(h)
+        y = cy - (side * math.sin(h) + along * math.cos(h))
+        if i == 6:
+            t += 1.2  # the pause: both pens lifted
+        if i == 9:
+            t += 0.4  # a leap: both feet in the air 0.52 s, landing a jump (lower switch held)
+        take.add(Footprint(0, foot, t, t + 0.62, x, y, heading, serial=1 if foot == "left" else 2,
+                           pressure_peak=0.5 + 0.05 * (i % 3), jump=i == 9))  # fmt: skip
+        t += 0.5
+    return take
+
+
+@pytest.fixture(scope="module")
+def motion(tmp_path_factory):
+    require_blender()
+    d = tmp_path_factory.mktemp("motion")
+    take = pause_jump_take()
+    save_take(take, d / "pj.footprints.json")
+    anim = kf.synthesize(take, kf.KeyframeParams(fps=MOTION_FPS))
+    probes = [round(x * 0.04, 6) for x in range(int(anim.end_s / 0.04) + 1)]  # every frame
+    (d / "probes.json").write_text(json.dumps(probes))
+    results, _ = run_blender_check(d, "--motion", str(d / "pj.footprints.json"), "--probe-times",
+                                   str(d / "probes.json"))  # fmt: skip
+    return results["motion"] | {"_anim": anim, "_take": take}
+
+
+def test_rig_has_foot_bones_and_pole_targets(motion):
+    assert motion["result"] == ["FINISHED"]
+    assert motion["bones"] == ["foot.L", "foot.R", "hips", "shin.L", "shin.R", "thigh.L", "thigh.R"]
+    assert [c for c in motion["constraints"] if c[1] == "IK"] == [
+        ["shin.L", "IK", "left_foot", "left_foot.knee_pole"],
+        ["shin.R", "IK", "right_foot", "right_foot.knee_pole"],
+    ]
+    assert [c for c in motion["constraints"] if c[1] == "COPY_ROTATION"] == [
+        ["foot.L", "COPY_ROTATION", "left_foot", None],
+        ["foot.R", "COPY_ROTATION", "right_foot", None],
+    ]
+
+
+def test_import_uses_the_takes_frame_rate(motion):
+    assert motion["scene_fps"] == [MOTION_FPS, 1.0]  # the scene was at 60 fps before the import
+    assert motion["params"]["fps"] == MOTION_FPS and motion["params"]["pelvis_mode"] == "reach"
+
+
+def test_the_ik_reaches_every_frame_through_the_pause_and_the_jump(motion):
+    assert motion["unreachable"] == []
+    assert len(motion["probes"]) > 100
+    for p in motion["probes"]:
+        for foot in ("left_foot", "right_foot"):
+            q = p[foot]
+            assert math.dist(q["ankle"], q["target"]) < 1e-3, (p["t"], foot)  # the shin ends on the target
+            # The knee bends forward, toward the toes, off the hip-ankle line.
+            toes = (-math.sin(q["target_heading"]), math.cos(q["target_heading"]))
+            mid = [(a + b) / 2 for a, b in zip(q["hip"], q["ankle"], strict=True)]
+            assert (q["knee"][0] - mid[0]) * toes[0] + (q["knee"][1] - mid[1]) * toes[1] > 0.01, (p["t"], foot)
+
+
+def test_foot_arrows_and_foot_bones_point_along_the_toes(motion):
+    assert motion["arrows"] == {"left_foot.toes": ["SINGLE_ARROW", "left_foot"],
+                                "right_foot.toes": ["SINGLE_ARROW", "right_foot"]}  # fmt: skip
+    take = motion["_take"]
+    for p in motion["probes"]:
+        for foot in ("left_foot", "right_foot"):
+            q = p[foot]
+            toes = (-math.sin(q["target_heading"]), math.cos(q["target_heading"]), 0.0)
+            assert q["arrow_axis"] == pytest.approx(list(toes), abs=1e-5)
+            bone = [b - a for a, b in zip(q["ankle"], q["toe"], strict=True)]
+            norm = math.hypot(*bone)
+            assert [c / norm for c in bone] == pytest.approx(list(toes), abs=1e-4)
+    # At a footprint's middle the arrow has its heading (SPEC section 4: heading 0 = toes along +Y).
+    fp = take.footprints[4]
+    probe = min(motion["probes"], key=lambda p: abs(p["t"] - fp.mid))
+    h = math.radians(fp.world.heading_deg)
+    assert probe[f"{fp.foot}_foot"]["arrow_axis"][:2] == pytest.approx([-math.sin(h), math.cos(h)], abs=1e-5)
+
+
+def test_pause_is_held_and_the_jump_arcs_high_in_blender(motion):
+    take = motion["_take"]
+    (pause, leap) = motion["pauses"]
+    assert pause["held"] and not pause["jump"] and leap["jump"] and not leap["held"] and leap["landing"] == 9
+    during = [p for p in motion["probes"] if pause["start"] + 0.05 < p["t"] < pause["start"] + 0.6]
+    assert during and all(p[f]["target"][2] == pytest.approx(0.0, abs=1e-6) for p in during
+                          for f in ("left_foot", "right_foot"))  # fmt: skip
+    jump = take.footprints[9]
+    before = take.footprints[7]  # the same foot's previous footprint
+    swing = [p[f"{jump.foot}_foot"]["target"][2] for p in motion["probes"] if before.end < p["t"] < jump.start]
+    assert max(swing) == pytest.approx(0.3, abs=0.01)  # --jump-lift
+    assert [f["jump"] for f in motion["footsteps"]] == [i == 9 for i in range(12)]
+
+
+def test_unreachable_frames_are_found_for_the_fixed_pelvis():
+    take = pause_jump_take()
+    fixed = kf.synthesize(take, kf.KeyframeParams(fps=MOTION_FPS, pelvis_mode="fixed"))
+    frames = parse.unreachable_frames(fixed, fixed.params.legs, fps=MOTION_FPS, start_frame=1)
+    assert len(frames) > 10
+    reach = kf.synthesize(take, kf.KeyframeParams(fps=MOTION_FPS))
+    assert parse.unreachable_frames(reach, reach.params.legs, fps=MOTION_FPS, start_frame=1) == []
+    assert parse.frame_list(frames).count(",") <= 8

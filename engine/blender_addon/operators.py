@@ -5,6 +5,11 @@ scene only when that succeeded; if building fails half-way, what was built is re
 So an error leaves the scene unchanged, and a success is one undo step
 (``bl_options = {'REGISTER', 'UNDO'}``).  Errors are reported with
 ``self.report({'ERROR'}, message)`` and the operator returns ``{'CANCELLED'}``.
+
+Frame rate: by default (``fps`` 0) the take's own (the footprints JSON's ``fps``, the
+keyframes JSON's), set on the scene (``render.fps`` / ``render.fps_base``).  After a
+successful import the frames at which a leg of the leg model cannot reach its foot
+target are reported (``{'WARNING'}``, and the collection's ``penwalk_unreachable_frames``).
 """
 
 from __future__ import annotations
@@ -12,27 +17,22 @@ from __future__ import annotations
 from typing import Any
 
 import bpy
-from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from . import parse, scene
 
 
-def _scene_fps(context: Any) -> float:
-    render = context.scene.render
-    return render.fps / render.fps_base
-
-
-def _frame_rate(context: Any, fps: int) -> float:
-    """The frame rate to use: the option's, or the scene's when the option is 0."""
-    return float(fps) if fps > 0 else _scene_fps(context)
+def _frame_rate(fps: int, take_fps: float) -> float:
+    """The frame rate to use: the option's, or the take's when the option is 0."""
+    return float(fps) if fps > 0 else float(take_fps)
 
 
 class _PenwalkImport(ImportHelper):
     start_frame: IntProperty(name="Start Frame", description="Frame of the take's time 0", default=1)
     fps: IntProperty(
         name="Frame Rate",
-        description="Frames per second; also set on the scene (0: keep the scene's frame rate)",
+        description="Frames per second, also set on the scene (0: the take's own frame rate)",
         default=0,
         min=0,
         max=1000,
@@ -45,7 +45,7 @@ class _PenwalkImport(ImportHelper):
 
     def _finish(self, context: Any, name: str, anim: Any, fps: float, pelvis_height: float) -> set[str]:
         try:
-            scene.build(
+            built = scene.build(
                 context,
                 name,
                 anim,
@@ -57,11 +57,18 @@ class _PenwalkImport(ImportHelper):
         except Exception as exc:  # noqa: BLE001 - any Blender failure becomes a report, not a traceback
             self.report({"ERROR"}, f"penwalk: could not build the scene ({type(exc).__name__}: {exc})")
             return {"CANCELLED"}
-        if self.fps > 0:  # only now: a failed import leaves the scene's frame rate alone
-            context.scene.render.fps = self.fps
-            context.scene.render.fps_base = 1.0
+        # Only now: a failed import leaves the scene's frame rate alone.
+        context.scene.render.fps, context.scene.render.fps_base = parse.scene_frame_rate(fps)
         keys = sum(len(t.keys) for t in anim.tracks.values())
-        self.report({"INFO"}, f"penwalk: imported {name} ({keys} keys on 3 empties)")
+        held = sum(p.held for p in anim.pauses)
+        self.report({"INFO"}, f"penwalk: imported {name} ({keys} keys on 3 empties, {fps:g} fps, "
+                              f"pelvis {anim.params.pelvis_mode}, {len(anim.pauses)} pauses, {held} held)")  # fmt: skip
+        unreachable = parse.unreachable_frames(anim, anim.params.legs, fps=fps, start_frame=float(self.start_frame))
+        built.collection["penwalk_unreachable_frames"] = unreachable
+        if unreachable:
+            frames = parse.frame_list(unreachable)
+            self.report({"WARNING"}, f"penwalk: the IK cannot reach the foot targets at {len(unreachable)} "
+                                     f"frames ({frames}); Pelvis: Reach lowers the pelvis to reach")  # fmt: skip
         return {"FINISHED"}
 
 
@@ -95,14 +102,47 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
         max=1.0,
     )
     pelvis_height: FloatProperty(
-        name="Pelvis Height", description="Fixed height of the pelvis", default=0.9, min=0.0, unit="LENGTH"
+        name="Pelvis Height", description="Height of the pelvis (reach: at most)", default=0.9, min=0.0,
+        unit="LENGTH",
+    )
+    pelvis_mode: EnumProperty(
+        name="Pelvis",
+        items=(("reach", "Reach", "Lower the pelvis smoothly where a leg would not reach its foot"),
+               ("fixed", "Fixed", "The paper's fixed pelvis height")),
+        default="reach",
+    )  # fmt: skip
+    leg_length: FloatProperty(
+        name="Leg Length", description="Hip joint to ankle (0: the take's, else 0.9 m)", default=0.0, min=0.0,
+        unit="LENGTH",
+    )
+    hip_width: FloatProperty(
+        name="Hip Width", description="Distance between the hip joints", default=0.2, min=0.0, unit="LENGTH"
+    )
+    pause: EnumProperty(
+        name="Pauses",
+        items=(("hold", "Hold", "Feet stay planted while both are in the air longer than Max Flight"),
+               ("flight", "Flight", "Keyed as walked")),
+        default="hold",
+    )  # fmt: skip
+    max_flight: FloatProperty(
+        name="Max Flight", description="Both feet in the air longer than this is a pause (seconds)", default=0.25,
+        min=0.0,
+    )
+    weight_dip: FloatProperty(
+        name="Weight Dip", description="Pelvis dip at a footstep pressed twice the median pressure", default=0.03,
+        min=0.0, unit="LENGTH",
+    )
+    jump_lift: FloatProperty(
+        name="Jump Lift", description="Apex of the swing into a jump landing", default=0.3, min=0.0, unit="LENGTH"
     )
 
     def execute(self, context: Any) -> set[str]:
         """Parse, synthesise, then build; report errors instead of raising."""
         try:
             take = parse.load_footprints(self.filepath)
-            fps = _frame_rate(context, self.fps)
+            fps = _frame_rate(self.fps, take.fps)
+            recorded_leg = (take.params or {}).get("leg_length_m")
+            leg = self.leg_length if self.leg_length > 0 else recorded_leg
             anim = parse.synthesize_footprints(
                 parse.world_footprints(take, self.scale),
                 lift_m=self.lift,
@@ -110,6 +150,13 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
                 pelvis_weight=self.pelvis_weight,
                 pelvis_height_m=self.pelvis_height,
                 fps=fps,
+                pelvis_mode=self.pelvis_mode,
+                leg_length_m=leg if isinstance(leg, int | float) and not isinstance(leg, bool) and leg > 0 else 0.9,
+                hip_width_m=self.hip_width,
+                pause=self.pause,
+                max_flight_s=self.max_flight,
+                weight_dip_m=self.weight_dip,
+                jump_lift_m=self.jump_lift,
             )
         except parse.ParseError as exc:
             self.report({"ERROR"}, f"penwalk: {exc}")
@@ -134,7 +181,7 @@ class IMPORT_ANIM_OT_penwalk_keyframes(bpy.types.Operator, _PenwalkImport):
         except parse.ParseError as exc:
             self.report({"ERROR"}, f"penwalk: {exc}")
             return {"CANCELLED"}
-        fps = _frame_rate(context, self.fps)
+        fps = _frame_rate(self.fps, anim.params.fps)
         return self._finish(context, parse.take_name(self.filepath), anim, fps, anim.params.pelvis_height_m)
 
 

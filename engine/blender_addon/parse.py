@@ -43,11 +43,15 @@ from dataclasses import dataclass
 from typing import Any
 
 try:  # inside penwalk_blender.zip: the copies vendored next to this file
-    from . import jsonfile  # type: ignore[attr-defined]
+    from . import (
+        jsonfile,  # type: ignore[attr-defined]
+        legs,  # type: ignore[attr-defined]
+    )
     from . import keyframes as kf  # type: ignore[attr-defined]
 except ImportError:  # inside the penwalk package
     from .. import jsonfile
     from ..export import keyframes as kf
+    from ..export import legs
 
 FOOTPRINTS_FORMAT = "penwalk.footprints"
 KEYFRAMES_FORMAT = "penwalk.keyframes"
@@ -72,6 +76,7 @@ class FootprintsFile:
         fps: the take's frame rate.
         width_mm: tablet active-area width.
         height_mm: tablet active-area height.
+        params: the take's recorded parameters (the motion ones are ``KeyframeParams`` fields).
     """
 
     name: str
@@ -80,6 +85,7 @@ class FootprintsFile:
     fps: float
     width_mm: float
     height_mm: float
+    params: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -154,6 +160,7 @@ def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
         height = tablet.number("height_mm", lo=0, hi=lim.MAX_TABLET_MM, above=True)
         scale = top.number("scale", lo=0, hi=lim.MAX_SCALE, above=True, default=25.0)
         fps = top.number("fps", lo=0, hi=lim.MAX_FPS, above=True, default=30.0)
+        params = top.scalars("params", default={})
         prints = []
         for i, f in enumerate(top.objects("footprints")):
             foot = f.text("foot", choices=("left", "right"))
@@ -171,6 +178,9 @@ def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
                     "x_mm": f.number("x_mm", lo=-lim.MAX_POSITION_MM, hi=lim.MAX_POSITION_MM),
                     "y_mm": f.number("y_mm", lo=-lim.MAX_POSITION_MM, hi=lim.MAX_POSITION_MM),
                     "slide": f.boolean("slide", default=False),
+                    "jump": f.boolean("jump", default=False),
+                    "pressure_peak": None if f.obj.get("pressure_peak") is None
+                    else f.number("pressure_peak", lo=0, hi=1),
                     "world": {
                         "x": world.number("x", lo=-lim.MAX_WORLD_M, hi=lim.MAX_WORLD_M),
                         "y": world.number("y", lo=-lim.MAX_WORLD_M, hi=lim.MAX_WORLD_M),
@@ -184,7 +194,7 @@ def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
         raise ParseError(str(exc)) from exc
     if not prints:
         raise ParseError(f"{where}: the take has no footprints")
-    return FootprintsFile(take_name(path), prints, scale, fps, width, height)
+    return FootprintsFile(take_name(path), prints, scale, fps, width, height, params)
 
 
 def world_footprints(take: FootprintsFile, scale: float = 0.0) -> list[dict[str, Any]]:
@@ -216,17 +226,72 @@ def synthesize_footprints(
     pelvis_weight: float = 0.5,
     pelvis_height_m: float = 0.9,
     fps: float = 30.0,
+    **motion: Any,
 ) -> Any:
     """The keyframes of ``penwalk.export.keyframes.synthesize`` for these footprints.
+
+    ``motion``: further ``KeyframeParams`` fields (``pelvis_mode``, ``leg_length_m``,
+    ``hip_width_m``, ``max_flight_s``, ``pause``, ``weight_dip_m``, ``jump_lift_m``).
 
     Raises:
         ParseError: a parameter is out of range or a footprint is unusable.
     """
     try:
-        params = kf.KeyframeParams(lift_m, pelvis_phase, pelvis_weight, pelvis_height_m, fps)
+        params = kf.KeyframeParams(lift_m, pelvis_phase, pelvis_weight, pelvis_height_m, fps, **motion)
         return kf.synthesize(footprints, params)
-    except ValueError as exc:
+    except (TypeError, ValueError) as exc:
         raise ParseError(str(exc)) from exc
+
+
+def scene_frame_rate(fps: float) -> tuple[int, float]:
+    """Blender's ``(render.fps, render.fps_base)`` for a frame rate: ``fps / fps_base`` is it.
+
+    >>> scene_frame_rate(25.0), scene_frame_rate(29.97)
+    ((25, 1.0), (30, 1.001001001001001))
+    """
+    whole = max(1, round(fps))
+    return whole, whole / fps
+
+
+def unreachable_frames(anim: Any, model: Any, *, fps: float, start_frame: float,
+                       tolerance_m: float = 1e-4) -> list[int]:  # fmt: skip
+    """The whole frames at which a leg of ``model`` (``legs.LegModel``) cannot reach its foot.
+
+    The hips are the leg model's (``penwalk.export.legs.hip_positions``) on the pelvis
+    track; a frame is listed when either hip is farther than ``model.reach_m``
+    (+ ``tolerance_m``) from its foot target.
+    """
+    tracks = anim.tracks
+    if not all(tracks[n].keys for n in TRACK_NAMES):
+        return []
+    first = math.ceil(frame_of(anim.start_s, fps=fps, start_frame=start_frame))
+    last = math.floor(frame_of(anim.end_s, fps=fps, start_frame=start_frame))
+    out = []
+    for frame in range(first, last + 1):
+        t = (frame - start_frame) / fps
+        x, y, z, h = kf.evaluate(tracks["pelvis"], t)
+        hips = legs.hip_positions((x, y, z), h, model)
+        for hip, name in zip(hips, ("left_foot", "right_foot"), strict=True):
+            if legs.hip_to_foot(hip, kf.evaluate(tracks[name], t)[:3]) > model.reach_m + tolerance_m:
+                out.append(frame)
+                break
+    return out
+
+
+def frame_list(frames: list[int], limit: int = 8) -> str:
+    """Frames for a report: ``12-14, 30, 41`` (runs joined), at most ``limit`` items then ``...``.
+
+    >>> frame_list([12, 13, 14, 30, 41])
+    '12-14, 30, 41'
+    """
+    runs: list[list[int]] = []
+    for f in frames:
+        if runs and f == runs[-1][1] + 1:
+            runs[-1][1] = f
+        else:
+            runs.append([f, f])
+    items = [f"{a}-{b}" if b > a else str(a) for a, b in runs]
+    return ", ".join(items[:limit]) + (", ..." if len(items) > limit else "")
 
 
 def load_keyframes(path: str | os.PathLike[str]) -> Any:

@@ -3,6 +3,19 @@
 Everything created is collected in ``Built.ids`` so a failure half-way can remove it
 again (``Built.remove``): the operator then leaves the scene as it found it.
 
+Each foot empty gets a child arrow (``SINGLE_ARROW``, which Blender draws along the
+empty's local +Z) turned -90 degrees about X, so it points along the foot's local +Y,
+the toes (SPEC section 4: heading 0 = toes along +Y); the foot empty's own rotation stays
+the heading about Z, as keyed.
+
+The leg rig follows the leg model of ``penwalk.export.legs`` (the same the synthesis
+lowers the pelvis for): an armature riding on the pelvis empty, hips ``hip_width_m / 2``
+either side along its X (the pelvis's lateral axis), thigh and shin of
+``leg_length_m / 2`` each with the knee bent forward, an IK constraint on each shin
+targeting its foot empty with a pole target (an empty in front of the foot, child of
+the foot empty, so the knee points the way the toes do), and a foot bone from the ankle
+toward the toes that copies the foot empty's rotation.
+
 F-curves are made with ``Action.fcurve_ensure_for_datablock`` (Blender 4.4+ layered
 actions: it creates the action's layer, strip, slot and channelbag as needed) and filled
 with ``keyframe_points.add``; every key is BEZIER with FREE handles placed by
@@ -11,6 +24,8 @@ with ``keyframe_points.add``; every key is BEZIER with FREE handles placed by
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,10 +33,17 @@ import bpy
 
 from . import parse
 
-EMPTY_DISPLAY = {"left_foot": "SINGLE_ARROW", "right_foot": "SINGLE_ARROW", "pelvis": "CUBE"}
-HIP_HALF_WIDTH_M = 0.1  # leg rig: half the distance between the hip joints
-LEG_REACH = 1.05  # leg length / pelvis height: a little slack so the IK reaches the floor mid-stride
+EMPTY_DISPLAY = {"left_foot": "PLAIN_AXES", "right_foot": "PLAIN_AXES", "pelvis": "CUBE"}
 KNEE_FORWARD_M = 0.05  # rest-pose knee offset (+Y): the IK bends knees forward
+FOOT_BONE_M = 0.15  # ankle to toes
+POLE_AHEAD_M = 1.0  # pole target: this far ahead of the foot (along the toes) ...
+POLE_UP = 0.5  # ... at this fraction of the leg length above it
+# Blender's IK pole angle turns the chain about its root-to-target axis relative to the
+# pole; for these bones (hanging along -Z, rest X axes along +X) +90 degrees puts the
+# knee on the pole's side, ahead: tests/test_blender_addon.py pins the knee ahead of the
+# hip-ankle line, toward the toes, on every frame.
+POLE_ANGLE = math.pi / 2
+SIDES = (("L", "left_foot"), ("R", "right_foot"))
 
 
 @dataclass
@@ -65,7 +87,11 @@ def _fill_fcurve(fcurve: Any, points: list[parse.BezierPoint]) -> None:
 def build(
     context: Any, name: str, anim: Any, *, fps: float, start_frame: float, rig: bool, pelvis_height_m: float
 ) -> Built:
-    """Create the collection, the three keyed empties and optionally the leg rig.
+    """Create the collection, the three keyed empties, their heading arrows and optionally the leg rig.
+
+    The collection records the synthesis parameters (``penwalk_params``, with the pelvis
+    mode), the pauses and what the motion controls did per footprint (``penwalk_pauses``,
+    ``penwalk_footsteps``: JSON texts, as in the keyframes JSON).
 
     Raises:
         Exception: whatever Blender raises; the caller removes ``Built.ids`` then.
@@ -76,6 +102,9 @@ def build(
         built.collection = bpy.data.collections.new(f"penwalk {name}")
         built.ids.append(built.collection)
         scene.collection.children.link(built.collection)
+        built.collection["penwalk_params"] = json.dumps(anim.params.to_json())
+        built.collection["penwalk_pauses"] = json.dumps([p.to_json() for p in anim.pauses])
+        built.collection["penwalk_footsteps"] = json.dumps(anim.footsteps)
         channels = parse.bezier_channels(anim, fps=fps, start_frame=start_frame)
         last = start_frame
         for track_name in parse.TRACK_NAMES:
@@ -86,6 +115,8 @@ def build(
             obj["penwalk_track"] = track_name
             built.collection.objects.link(obj)
             built.empties[track_name] = obj
+            if track_name != "pelvis":
+                _heading_arrow(built, obj)
             if not anim.tracks[track_name].keys:
                 continue
             action = bpy.data.actions.new(f"{name} {track_name}")
@@ -98,7 +129,7 @@ def build(
             obj.location = first.position
             obj.rotation_euler = (0.0, 0.0, first.heading_deg * 3.141592653589793 / 180.0)
         if rig:
-            built.rig = _build_rig(context, built, name, pelvis_height_m)
+            built.rig = _build_rig(context, built, name, anim.params.legs)
         scene.frame_end = max(scene.frame_end, int(last + 0.999999))
         return built
     except Exception:
@@ -106,8 +137,34 @@ def build(
         raise
 
 
-def _build_rig(context: Any, built: Built, name: str, height: float) -> Any:
-    """An armature parented to the pelvis empty, two legs with IK on the foot empties."""
+def _heading_arrow(built: Built, foot: Any) -> Any:
+    """A child arrow of a foot empty pointing along its toes (local +Y)."""
+    arrow = bpy.data.objects.new(f"{foot.name}.toes", None)
+    built.ids.append(arrow)
+    arrow.empty_display_type = "SINGLE_ARROW"  # drawn along its local +Z ...
+    arrow.empty_display_size = 0.2
+    arrow.rotation_euler = (-math.pi / 2, 0.0, 0.0)  # ... which this turns onto the parent's +Y
+    arrow.parent = foot
+    arrow["penwalk_role"] = "heading"
+    built.collection.objects.link(arrow)
+    return arrow
+
+
+def _pole_target(built: Built, foot: Any, leg_length_m: float) -> Any:
+    """An empty ahead of a foot and up at knee height, child of the foot empty: the knee's pole."""
+    pole = bpy.data.objects.new(f"{foot.name}.knee_pole", None)
+    built.ids.append(pole)
+    pole.empty_display_type = "SPHERE"
+    pole.empty_display_size = 0.05
+    pole.location = (0.0, POLE_AHEAD_M, POLE_UP * leg_length_m)
+    pole.parent = foot
+    pole["penwalk_role"] = "pole"
+    built.collection.objects.link(pole)
+    return pole
+
+
+def _build_rig(context: Any, built: Built, name: str, model: Any) -> Any:
+    """An armature parented to the pelvis empty: two legs with IK and pole targets, foot bones."""
     arm = bpy.data.armatures.new(f"{name} legs")
     built.ids.append(arm)
     obj = bpy.data.objects.new("penwalk_rig", arm)
@@ -123,22 +180,41 @@ def _build_rig(context: Any, built: Built, name: str, height: float) -> Any:
         bones = arm.edit_bones
         hips = bones.new("hips")
         hips.head, hips.tail = (0.0, 0.0, 0.0), (0.0, 0.0, 0.15)
-        leg = LEG_REACH * height
-        for side, x in (("L", -HIP_HALF_WIDTH_M), ("R", HIP_HALF_WIDTH_M)):  # left foot is -X
-            knee = (x, KNEE_FORWARD_M, -leg / 2)
+        half = model.leg_length_m / 2  # thigh and shin: the chain straightened is the leg length
+        drop = math.sqrt(half * half - KNEE_FORWARD_M * KNEE_FORWARD_M)
+        for (side, _foot), hip in zip(SIDES, legs_at(model), strict=True):  # left hip is -X
+            x = hip[0]
+            knee = (x, KNEE_FORWARD_M, -drop)
+            ankle = (x, 0.0, -2 * drop)
             thigh = bones.new(f"thigh.{side}")
             thigh.head, thigh.tail = (x, 0.0, 0.0), knee
             thigh.parent = hips
             shin = bones.new(f"shin.{side}")
-            shin.head, shin.tail = knee, (x, 0.0, -leg)
+            shin.head, shin.tail = knee, ankle
             shin.parent = thigh
             shin.use_connect = True
+            foot_bone = bones.new(f"foot.{side}")
+            foot_bone.head, foot_bone.tail = ankle, (x, FOOT_BONE_M, -2 * drop)
+            foot_bone.parent = shin
+            foot_bone.use_connect = True
     finally:
         bpy.ops.object.mode_set(mode="OBJECT")
         view_layer.objects.active = previous
-    for side, foot in (("L", "left_foot"), ("R", "right_foot")):
+    obj["penwalk_leg_length_m"] = model.leg_length_m
+    obj["penwalk_hip_width_m"] = model.hip_width_m
+    for side, foot in SIDES:
         ik = obj.pose.bones[f"shin.{side}"].constraints.new("IK")
         ik.name = f"IK {foot}"
         ik.target = built.empties[foot]
+        ik.pole_target = _pole_target(built, built.empties[foot], model.leg_length_m)
+        ik.pole_angle = POLE_ANGLE
         ik.chain_count = 2
+        turn = obj.pose.bones[f"foot.{side}"].constraints.new("COPY_ROTATION")
+        turn.name = f"Heading {foot}"
+        turn.target = built.empties[foot]  # world space: the foot bone turns with the foot's heading
     return obj
+
+
+def legs_at(model: Any) -> tuple[Any, Any]:
+    """The rest-pose hip joints in the armature (the pelvis's frame: heading 0, origin 0)."""
+    return parse.legs.hip_positions((0.0, 0.0, 0.0), 0.0, model)

@@ -185,7 +185,8 @@ def check_options(
     fresh_scene()
     op = bpy.ops.import_anim.penwalk_footprints
     props = sorted(p.identifier for p in op.get_rna_type().properties if p.identifier != "rna_type")
-    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift, pelvis_height=pelvis_height)
+    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift, pelvis_height=pelvis_height,
+                pelvis_mode="fixed")  # fmt: skip
     objs = find_tracks(by_property=True)
     out = {
         "result": sorted(result),
@@ -324,6 +325,56 @@ def check_fullframe_gltf(path: str, fps: float, probe_times: list[float]) -> dic
     }
 
 
+def check_motion(path: str, probe_times: list[float]) -> dict:
+    """Import a take with a pause and a jump with the rig at the take's own frame rate; read the rig."""
+    fresh_scene()
+    bpy.context.scene.render.fps = 60  # the import must replace it with the take's
+    result = bpy.ops.import_anim.penwalk_footprints(filepath=path, create_rig=True)
+    scene = bpy.context.scene
+    fps = scene.render.fps / scene.render.fps_base
+    objs = find_tracks(by_property=True)
+    (rig,) = [o for o in bpy.data.objects if o.type == "ARMATURE"]
+    coll = objs["pelvis"].users_collection[0]
+    out = {
+        "result": sorted(result),
+        "scene_fps": [scene.render.fps, scene.render.fps_base],
+        "bones": sorted(b.name for b in rig.data.bones),
+        "constraints": sorted(
+            [pb.name, c.type, c.target.name if c.target else None,
+             getattr(c, "pole_target", None).name if getattr(c, "pole_target", None) else None]
+            for pb in rig.pose.bones for c in pb.constraints),  # fmt: skip
+        "arrows": {o.name: [o.empty_display_type, o.parent.name if o.parent else None]
+                   for o in bpy.data.objects if o.get("penwalk_role") == "heading"},  # fmt: skip
+        "unreachable": list(coll["penwalk_unreachable_frames"]),
+        "params": json.loads(coll["penwalk_params"]),
+        "pauses": json.loads(coll["penwalk_pauses"]),
+        "footsteps": json.loads(coll["penwalk_footsteps"]),
+        "probes": [],
+    }
+    for t in probe_times:
+        frame = 1 + t * fps
+        world_position(rig, frame)  # sets the frame
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        ev = rig.evaluated_get(depsgraph)
+        probe = {"t": t}
+        for side, foot in (("L", "left_foot"), ("R", "right_foot")):
+            target = objs[foot].evaluated_get(depsgraph)
+            arrow = bpy.data.objects[f"{objs[foot].name}.toes"].evaluated_get(depsgraph)
+            bones = {n: ev.pose.bones[f"{n}.{side}"] for n in ("thigh", "shin", "foot")}
+            mw = ev.matrix_world
+            probe[foot] = {
+                "target": list(target.matrix_world.translation),
+                "target_heading": target.matrix_world.to_euler()[2],
+                "arrow_axis": list(arrow.matrix_world.to_3x3().col[2].normalized()),  # drawn along local +Z
+                "hip": list(mw @ bones["thigh"].head),
+                "knee": list(mw @ bones["thigh"].tail),
+                "ankle": list(mw @ bones["shin"].tail),
+                "toe": list(mw @ bones["foot"].tail),
+            }
+        out["probes"].append(probe)
+    return out
+
+
 def world_pose(obj, frame: float) -> list[float]:
     """Evaluated world (x, y, z) and rotation about Z (radians) at a fractional frame."""
     location = world_position(obj, frame)
@@ -343,6 +394,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--malformed", nargs="*", default=[])
     ap.add_argument("--hostile", nargs="*", default=[], help="footprints JSONs with hostile names or strings")
     ap.add_argument("--hostile-keyframes", nargs="*", default=[], help="keyframes JSONs with hostile names or strings")
+    ap.add_argument("--motion", help="footprints JSON with a pause and a jump, imported with the rig")
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--start-frame", type=int, default=1)
     ap.add_argument("--out", required=True)
@@ -379,6 +431,10 @@ def main(argv: list[str]) -> int:
             results["keyframes"] = check_keyframes(args.keyframes, footprints, args.fps)
         if args.gltf:
             results["gltf"] = check_gltf(args.gltf, footprints, args.fps, key_times)
+        if args.motion:
+            with open(args.probe_times, encoding="utf-8") as f:
+                probe_times = json.load(f)
+            results["motion"] = check_motion(args.motion, probe_times)
         if args.fullframe:
             with open(args.probe_times, encoding="utf-8") as f:
                 probe_times = json.load(f)
