@@ -408,7 +408,8 @@ def test_pelvis_follows_the_keyframe_weighting_rule_with_full_frame_feet(straigh
         assert x == pytest.approx(w * fp.world.x + (1 - w) * ox, abs=2e-3)
         assert y == pytest.approx(w * fp.world.y + (1 - w) * oy, abs=2e-3)
         assert kf.wrap_deg(h - kf.blend_heading(fp.world.heading_deg, oh, w)) == pytest.approx(0.0, abs=0.5)
-        assert z == pytest.approx(p.pelvis_height_m)
+        # The keyframe synthesis's default --pelvis reach lowers the pelvis where a leg would not reach.
+        assert 0.5 * kf.KeyframeParams().leg_length_m <= z <= p.pelvis_height_m + 1e-12
 
 
 def test_pelvis_weight_moves_the_pelvis_toward_the_current_foot(straight):

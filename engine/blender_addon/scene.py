@@ -24,7 +24,6 @@ with ``keyframe_points.add``; every key is BEZIER with FREE handles placed by
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -102,9 +101,9 @@ def build(
         built.collection = bpy.data.collections.new(f"penwalk {name}")
         built.ids.append(built.collection)
         scene.collection.children.link(built.collection)
-        built.collection["penwalk_params"] = json.dumps(anim.params.to_json())
-        built.collection["penwalk_pauses"] = json.dumps([p.to_json() for p in anim.pauses])
-        built.collection["penwalk_footsteps"] = json.dumps(anim.footsteps)
+        for key, value in (("params", anim.params.to_json()), ("pauses", [p.to_json() for p in anim.pauses]),
+                           ("footsteps", anim.footsteps)):  # fmt: skip
+            built.collection[f"penwalk_{key}"] = parse.jsonfile.dumps_json(value, f"penwalk_{key}", compact=True)
         channels = parse.bezier_channels(anim, fps=fps, start_frame=start_frame)
         last = start_frame
         for track_name in parse.TRACK_NAMES:

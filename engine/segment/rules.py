@@ -13,7 +13,7 @@
 (False, False)
 >>> bool(rules.slid(400, 301))
 True
->>> rules.pressure_stats([512, 1023, 767])   # a contact's raw pressures: peak and mean, normalised
+>>> rules.pressure_stats([1023, 511, 1023, 512])   # a contact's raw pressures: peak and mean, normalised
 (1.0, 0.75)
 >>> rules.jump(0x01), rules.jump(0x02)       # lower side switch held at touch-down: a jump landing
 (True, False)
