@@ -14,15 +14,22 @@ File > Import then offers:
 
 * **penwalk footprints (.footprints.json)**: synthesises the keyframes from the
   footprints (``penwalk.export.keyframes``, vendored into the zip) with the operator's
-  options - floor-plan scale, start frame, fps, lift, pelvis phase, pelvis weight, pelvis
-  height, and "create leg rig";
+  options - floor-plan scale, start frame, fps (0: the take's own, set on the scene), lift,
+  pelvis phase, pelvis weight, pelvis height, the motion controls (pelvis reach/fixed, leg
+  length, hip width, pauses hold/flight, max flight, weight dip, jump lift; docs/keyframes.md)
+  and "create leg rig";
 * **penwalk keyframes (.keyframes.json)**: takes the keys of a keyframes JSON as they are
   (start frame, fps, leg rig) -- also full-frame mode's ``TAKE.fullframe.keyframes.json``
   (``penwalk.fullframe``: one key per frame, the pens' recorded motion; docs/fullframe.md).
 
 Both create a collection with three empties, ``left_foot``, ``right_foot`` and
-``pelvis``, whose Bezier keyframes carry the bent tangents; the leg rig is an armature
-following the pelvis with two IK legs targeting the foot empties.  The operators are
+``pelvis``, whose Bezier keyframes carry the bent tangents, and an arrow on each foot
+empty pointing along its toes; the leg rig is an armature following the pelvis, built
+from the leg model (``penwalk.export.legs``), with two IK legs targeting the foot
+empties, knee pole targets ahead of the feet and foot bones turning with the feet.
+After an import the frames at which a leg cannot reach its target are reported (a
+warning) and kept on the collection (``penwalk_unreachable_frames``), with the pauses
+and the per-footprint pressure, dip and jump (``penwalk_pauses``, ``penwalk_footsteps``).  The operators are
 undoable (``bl_options = {'REGISTER', 'UNDO'}``); a file that cannot be read is reported
 with ``self.report({'ERROR'}, ...)`` and nothing is added to the scene.
 
