@@ -542,11 +542,35 @@ def evaluate(track: Track, t: float) -> tuple[float, float, float, float]:
     seg = _segment(track, t)
     if isinstance(seg, Key):
         return (*seg.position, seg.heading_deg)
-    k0, k1, s = seg
+    return _between(*seg)
+
+
+def _between(k0: Key, k1: Key, s: float) -> tuple[float, float, float, float]:
+    """The curve at parameter ``s`` of the segment ``k0``..``k1``."""
     dt = k1.time_s - k0.time_s
     pos = [hermite(k0.position[i], k0.out_tangent[i], k1.position[i], k1.in_tangent[i], dt, s) for i in range(3)]
     heading = hermite(k0.heading_deg, k0.heading_out_tangent, k1.heading_deg, k1.heading_in_tangent, dt, s)
     return (pos[0], pos[1], pos[2], heading)
+
+
+class _Cursor:
+    """``evaluate`` at non-decreasing times, walking the keys instead of searching them (the same values)."""
+
+    def __init__(self, track: Track) -> None:
+        self.track = track
+        self.keys = track.keys
+        self.i = 0
+
+    def at(self, t: float) -> tuple[float, float, float, float]:
+        keys = self.keys
+        if not keys or t <= keys[0].time_s or t >= keys[-1].time_s:
+            return evaluate(self.track, t)
+        i = self.i
+        while keys[i + 1].time_s <= t:
+            i += 1
+        self.i = i
+        k0, k1 = keys[i], keys[i + 1]
+        return _between(k0, k1, (t - k0.time_s) / (k1.time_s - k0.time_s))
 
 
 def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, float]:
@@ -869,15 +893,16 @@ def _sample_times(tracks: Iterable[Track], step_s: float) -> list[float]:
     return sorted({*(t0 + (t1 - t0) * i / n for i in range(n + 1)), *keyed})
 
 
-def _ceiling(pelvis: Track, feet: dict[str, Track], model: LegModel, t: float) -> float:
-    """The highest the pelvis may be at ``t`` with both legs reaching (the floor if they cannot)."""
-    x, y, _z, h = evaluate(pelvis, t)
+def _ceiling(pelvis: tuple[float, float, float, float], feet: dict[str, _Cursor], model: LegModel,
+             t: float) -> float:  # fmt: skip
+    """The highest the pelvis (x, y, z, heading) may be at ``t`` with both legs reaching (the floor if they cannot)."""
+    x, y, _z, h = pelvis
     lowest = _LOWEST_PELVIS * model.leg_length_m
     ceiling = math.inf
     for hip, name in zip(hip_positions((x, y, 0.0), h, model), ("left_foot", "right_foot"), strict=True):
         if not feet[name].keys:
             continue
-        fx, fy, fz, _fh = evaluate(feet[name], t)
+        fx, fy, fz, _fh = feet[name].at(t)
         top = max_hip_height((hip[0], hip[1]), (fx, fy, fz), model)
         ceiling = min(ceiling, lowest if top is None else max(top, lowest))
     return ceiling
@@ -905,8 +930,11 @@ def _lowered(pelvis: Track, feet: dict[str, Track], params: KeyframeParams) -> T
     fine = step / _LOWER_SAMPLES
     samples = sorted({*(t0 + i * fine for i in range(n_segments * _LOWER_SAMPLES + 1)), *keyed})
     need = [0.0] * n_segments  # need[j]: the largest need in segment [knot j, knot j + 1], ends included
+    at_pelvis = _Cursor(pelvis)
+    at_feet = {name: _Cursor(track) for name, track in feet.items()}
     for t in samples:
-        excess = evaluate(pelvis, t)[2] - _ceiling(pelvis, feet, model, t)
+        pose = at_pelvis.at(t)
+        excess = pose[2] - _ceiling(pose, at_feet, model, t)
         if excess <= -_LOWER_MARGIN_M:
             continue
         at = (t - t0) / step
@@ -996,13 +1024,15 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
     if not pelvis.keys:
         return []
     worst: dict[int, ReachFailure] = {}
+    at_pelvis = _Cursor(pelvis)
+    at_feet = {name: _Cursor(track) for name, track in feet.items()}
     for t in _sample_times([pelvis, *feet.values()], 1.0 / rate_hz):
-        x, y, z, h = evaluate(pelvis, t)
+        x, y, z, h = at_pelvis.at(t)
         for hip, name in zip(hip_positions((x, y, z), h, model), feet, strict=True):
             track = feet[name]
             if not track.keys:
                 continue
-            fx, fy, fz, _fh = evaluate(track, t)
+            fx, fy, fz, _fh = at_feet[name].at(t)
             excess = math.dist(hip, (fx, fy, fz)) - model.reach_m
             if excess <= tolerance_m:
                 continue
