@@ -404,3 +404,13 @@ def test_take_verbs_accept_the_motion_options(tmp_path, capsys):
     assert main(["demo", "-o", str(tmp_path / "bad"), "--no-window", "--weight-dip", "-1"]) == 2
     assert "--weight-dip must be a number >= 0" in capsys.readouterr().err
     assert not list(tmp_path.glob("bad*"))
+
+
+def test_full_frame_export_refuses_the_motion_options(tmp_path, capsys):
+    take = Take.new(scale=25)
+    take.add(Footprint(0, "left", 0.0, 0.6, 140.0, 150.0, 0.0, serial=1))
+    save_take(take, tmp_path / "t.footprints.json")
+    status = main(["export", str(tmp_path / "t.footprints.json"), "--full-frame", "--pelvis", "fixed"])
+    err = capsys.readouterr().err
+    assert status == 2 and "go with keyframe exports, not with --full-frame" in err and "hint:" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.footprints.json"]
