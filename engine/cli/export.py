@@ -381,9 +381,11 @@ def run(args: argparse.Namespace) -> int:
     if args.calibration and not full_frame:
         raise ParameterError("--calibration needs --full-frame")
     if full_frame and motion_from_args(args):
-        raise ParameterError("the motion options (--pelvis, --leg-length, --hip-width, --max-flight, --pause, "
-                             "--weight-dip, --jump-lift) go with keyframe exports, not with --full-frame",
-                             hint="full-frame mode keys the recorded motion; its pelvis uses the default legs")  # fmt: skip
+        raise ParameterError(
+            "the motion options (--pelvis, --leg-length, --hip-width, --max-flight, --pause, --weight-dip, "
+            "--jump-lift) go with keyframe exports, not with --full-frame",
+            hint="full-frame mode keys the recorded motion; its pelvis uses the default leg model",
+        )
     animation = None
     extra_source: dict[str, Any] = {}
     if full_frame:
