@@ -32,6 +32,10 @@ option                range                            why the bounds
 --seed                0 .. 2**64 - 1                   numpy seeds are non-negative
 --heading             -360 .. 360 (degrees)            finite
 --device-index        0 .. 999 999                     hid-recorder's D: index
+--hip-width           0 <= M <= 10 (metres)            float32 glTF positions
+--max-flight          0 <= S <= 3600                   a pause longer than an hour is no gait
+--weight-dip          0 <= M <= 10 (metres)            float32 glTF positions
+--jump-lift           0 <= M <= 10 (metres)            float32 glTF positions
 --screenshot          a name ending in .png            the frame is RGBA (PNG keeps it)
 ====================  ===============================  =====================================
 
@@ -98,6 +102,10 @@ RANGES: Final[dict[str, Range]] = {
     "seed": Range(0, 2**64 - 1, "a random seed", integer=True),
     "heading": Range(-360, 360, "degrees"),
     "device_index": Range(0, 999_999, "a D: device index", integer=True),
+    "hip_width": Range(0, 10, "metres"),
+    "max_flight": Range(0, 3600, "seconds"),
+    "weight_dip": Range(0, 10, "metres"),
+    "jump_lift": Range(0, 10, "metres"),
 }
 """Numeric options by argparse destination."""
 

@@ -47,7 +47,9 @@ from ..fileio import OutputPlan
 from ..footprints import Take, load_take
 from ..fullframe import DEFAULT_FPS, FULLFRAME_SUFFIXES
 from ..fullframe_samples import take_stem
+from ..takecheck import check_take, motion_params
 from ._capture_args import add_capture_arguments, open_capture
+from ._takeopts import add_motion_arguments, motion_from_args
 
 DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
@@ -107,6 +109,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="apex height of a foot between footprints, metres (default 0.08)",
     )
     p.add_argument("--fps", type=float, default=None, metavar="N", help="frame rate (default: the take's, else 30)")
+    p.add_argument("--leg-length", type=float, default=None, metavar="M",
+                   help="character leg length, metres (default: the take's, else 0.9)")
+    add_motion_arguments(p)
     p.add_argument(
         "--units",
         default=DEFAULT_UNITS,
@@ -138,7 +143,7 @@ def _check(cond: bool, message: str) -> None:
         raise ParameterError(message)
 
 
-def keyframe_params(args: argparse.Namespace, fps: float) -> KeyframeParams:
+def keyframe_params(args: argparse.Namespace, fps: float, take: Take | None = None) -> KeyframeParams:
     """Validate the synthesis options into ``KeyframeParams``.
 
     Raises:
@@ -150,13 +155,15 @@ def keyframe_params(args: argparse.Namespace, fps: float) -> KeyframeParams:
     _check(finite(args.lift) and args.lift >= 0, f"--lift must be >= 0 metres, not {args.lift}")
     _check(finite(args.pelvis_height), f"--pelvis-height must be a number of metres, not {args.pelvis_height}")
     _check(finite(fps) and fps > 0, f"--fps must be positive, not {fps}")
-    return KeyframeParams(
-        lift_m=args.lift,
-        pelvis_phase=args.pelvis_phase,
-        pelvis_weight=args.pelvis_weight,
-        pelvis_height_m=args.pelvis_height,
-        fps=fps,
-    )
+    motion = motion_from_args(args)  # the motion options given win over what the take recorded
+    options = dict(lift_m=args.lift, pelvis_phase=args.pelvis_phase, pelvis_weight=args.pelvis_weight,
+                   pelvis_height_m=args.pelvis_height, **motion)  # fmt: skip
+    if take is None:
+        return KeyframeParams(fps=fps, **options)
+    try:
+        return motion_params(take, fps, **options)
+    except ValueError as exc:
+        raise TakeFormatError(f"the take's params: {exc}") from exc
 
 
 def _say_recovered(path: str) -> Callable[[int], None]:
@@ -207,6 +214,7 @@ def _jobs(
     source: dict[str, Any],
     sampled: bool = False,
     rig: bool = True,
+    params: KeyframeParams | None = None,
 ) -> list[tuple[str, Callable[[], list[Path]]]]:
     """(label, writer) per requested output; each writer returns the files it wrote."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
@@ -245,7 +253,7 @@ def _jobs(
         from ..export.maxscript import write_maxscript
 
         def maxscript() -> list[Path]:
-            write_maxscript(take, outputs["maxscript"], fps=whole, units=units)
+            write_maxscript(take, outputs["maxscript"], fps=whole, units=units, params=params)
             return [Path(outputs["maxscript"])]
 
         jobs.append(("MAXScript", maxscript))
@@ -314,7 +322,7 @@ def export_take(
 
     provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
     jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=provenance,
-                 sampled=animation is not None, rig=rig)  # fmt: skip
+                 sampled=animation is not None, rig=rig, params=params)  # fmt: skip
     from tqdm import tqdm
 
     written: list[Path] = []
@@ -351,7 +359,7 @@ def write_default_exports(
         The files written.
     """
     fps = float(fps if fps is not None else take.fps)
-    params = params or KeyframeParams(fps=fps)
+    params = params or motion_params(take, fps)
     if not take.footprints:
         print("penwalk: no footprints recorded; no animation exports written", file=sys.stderr)
         return []
@@ -438,6 +446,12 @@ def run(args: argparse.Namespace) -> int:
         open_capture(args.take, args)  # a capture: its device and tablet, refused early when unknown
     if args.calibration and not full_frame:
         raise ParameterError("--calibration needs --full-frame")
+    if full_frame and motion_from_args(args):
+        raise ParameterError(
+            "the motion options (--pelvis, --leg-length, --hip-width, --max-flight, --pause, --weight-dip, "
+            "--jump-lift) go with keyframe exports, not with --full-frame",
+            hint="full-frame mode keys the recorded motion; its pelvis uses the default leg model",
+        )
     outputs, plan = plan_outputs(args, full_frame)
     animation = None
     extra_source: dict[str, Any] = {}
@@ -448,7 +462,7 @@ def run(args: argparse.Namespace) -> int:
         take = load_input(args.take, scale=args.scale, fps=args.fps, tablet=args.tablet,
                           device_index=args.device_index)
         fps = float(args.fps) if args.fps is not None else float(take.fps or 30.0)
-    params = keyframe_params(args, fps)
+    params = keyframe_params(args, fps, take)
     if full_frame:
         from ..fullframe import FullFrameParams, fullframe_source, synthesize_fullframe
         from ..fullframe_calib import HeightCalibration
@@ -480,7 +494,8 @@ def run(args: argparse.Namespace) -> int:
             rig=args.rig,
         )
     what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
-    print(f"penwalk: exported {what} from {args.take}", file=sys.stderr)
+    checked = check_take(take, params)  # the export's own warnings and pauses (the file is not changed)
+    print(f"penwalk: exported {what} from {args.take}; {checked.summary()}", file=sys.stderr)
     for path in plan.written:
         print(f"  wrote {path}", file=sys.stderr)
     return 0
