@@ -220,9 +220,9 @@ def _jobs(
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
     if "gltf" in outputs:
         from ..export.gltf import write_gltf
-        from ..export.rig import LegModel
 
-        legs = LegModel() if rig else None
+        # The figure has the legs the pelvis was synthesised for (--leg-length, --hip-width).
+        legs = (params.legs if params is not None else KeyframeParams(fps=fps).legs) if rig else None
 
         path = outputs["gltf"]
         if Path(path).suffix.lower() not in (".gltf", ".glb"):

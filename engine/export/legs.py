@@ -50,6 +50,10 @@ class LegModel:
     Attributes:
         leg_length_m: hip joint to ankle with the leg straight, world metres (``--leg-length``).
         hip_width_m: distance between the two hip joints, world metres (``--hip-width``).
+        thigh_fraction: the thigh's share of the leg (the figure's knee); the default 0.5
+            follows anthropometric tables that give thigh and shank nearly equal (0.245 and
+            0.246 of body height: Winter, "Biomechanics and Motor Control of Human
+            Movement", segment lengths after Drillis and Contini).
 
     Raises:
         ValueError: a length that is not a positive finite number (hip width may be 0).
@@ -57,6 +61,7 @@ class LegModel:
 
     leg_length_m: float = 0.9
     hip_width_m: float = 0.2
+    thigh_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         if not (isinstance(self.leg_length_m, int | float) and math.isfinite(self.leg_length_m)
@@ -65,6 +70,23 @@ class LegModel:
         if not (isinstance(self.hip_width_m, int | float) and math.isfinite(self.hip_width_m)
                 and self.hip_width_m >= 0):  # fmt: skip
             raise ValueError(f"LegModel.hip_width_m must be >= 0, not {self.hip_width_m!r}")
+        if not 0 < self.thigh_fraction < 1:  # also false for NaN
+            raise ValueError(f"LegModel.thigh_fraction must be in (0, 1), not {self.thigh_fraction!r}")
+
+    @property
+    def thigh_m(self) -> float:
+        """Hip to knee, metres (the figure of ``penwalk.export.rig``)."""
+        return self.leg_length_m * self.thigh_fraction
+
+    @property
+    def shin_m(self) -> float:
+        """Knee to ankle, metres."""
+        return self.leg_length_m - self.thigh_m
+
+    def to_json(self) -> dict[str, float]:
+        """The model as a plain dict."""
+        return {"leg_length_m": self.leg_length_m, "hip_width_m": self.hip_width_m,
+                "thigh_m": self.thigh_m, "shin_m": self.shin_m}  # fmt: skip
 
     @property
     def reach_m(self) -> float:

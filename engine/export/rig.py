@@ -68,6 +68,7 @@ import numpy as np
 
 from ..colours import FOOT_RGBA, Color
 from .keyframes import Animation, evaluate
+from .legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 
 JOINTS: Final = ("hips", "spine", "thigh.L", "shin.L", "foot.L", "thigh.R", "shin.R", "foot.R")
 """Joint names (Blender's .L/.R suffixes let its tools mirror the legs)."""
@@ -82,49 +83,6 @@ PART_COLOURS: Final[dict[str, Color]] = {"body": (160, 164, 172, 255), **FOOT_RG
 
 # Closer than this (metres) counts as "no direction" in the IK's normalisations.
 _TINY: Final = 1e-9
-
-
-@dataclass(frozen=True)
-class LegModel:
-    """The character's legs.
-
-    Attributes:
-        leg_length_m: hip joint to ankle with the knee straight, metres.
-        hip_width_m: distance between the two hip joints, metres.
-        thigh_fraction: the thigh's share of the leg; the default 0.5 follows
-            anthropometric tables that give thigh and shank nearly equal
-            (0.245 and 0.246 of body height: Winter, "Biomechanics and Motor
-            Control of Human Movement", segment lengths after Drillis and Contini).
-    """
-
-    leg_length_m: float = 0.9
-    hip_width_m: float = 0.2
-    thigh_fraction: float = 0.5
-
-    def __post_init__(self) -> None:
-        checks = (
-            ("leg_length_m", self.leg_length_m > 0 and math.isfinite(self.leg_length_m), "must be > 0"),
-            ("hip_width_m", self.hip_width_m >= 0 and math.isfinite(self.hip_width_m), "must be >= 0"),
-            ("thigh_fraction", 0 < self.thigh_fraction < 1, "must be between 0 and 1 (exclusive)"),
-        )
-        for name, ok, why in checks:
-            if not ok:  # also catches NaN
-                raise ValueError(f"LegModel.{name} {why}, not {getattr(self, name)!r}")
-
-    @property
-    def thigh_m(self) -> float:
-        """Hip to knee, metres."""
-        return self.leg_length_m * self.thigh_fraction
-
-    @property
-    def shin_m(self) -> float:
-        """Knee to ankle, metres."""
-        return self.leg_length_m - self.thigh_m
-
-    def to_json(self) -> dict[str, float]:
-        """The model as a plain dict."""
-        return {"leg_length_m": self.leg_length_m, "hip_width_m": self.hip_width_m,
-                "thigh_m": self.thigh_m, "shin_m": self.shin_m}  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
