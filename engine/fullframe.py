@@ -89,13 +89,14 @@ import numpy as np
 from ._dtypes import Kind, ToolClass
 from .errors import ParameterError
 from .export import keyframes as kf
+from .export.registry import FULLFRAME_GLB, FULLFRAME_KEYFRAMES
 from .footprints import Footprint, Take
 from .fullframe_calib import HeightCalibration
 from .fullframe_samples import SampleTable
 from .heading import direction_heading_deg
 
 DEFAULT_FPS: Final = 60.0
-FULLFRAME_SUFFIXES: Final = (".fullframe.glb", ".fullframe.keyframes.json")
+FULLFRAME_SUFFIXES: Final = (FULLFRAME_GLB, FULLFRAME_KEYFRAMES)  # the names penwalk.export.registry gives them
 
 # Packets that carry a position (PROTOCOL.md 4.3-4.7): pens, airbrush and pucks, both
 # 4D mouse packets included ("x, y, distance as in 4.3 in both", 4.6); enter and exit

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CaptureFormatError
+from ..export.registry import BY_KIND, default_exports
 from ..fileio import OutputPlan, check_output_name
-from ..fullframe import FULLFRAME_SUFFIXES
 from ..pipeline import TakeConfig, TakeSession, run_take
 from ..tablets import TabletSpec
 from ._signals import SignalLog, exit_status, signals_deferred, take_stop_signals
@@ -30,7 +30,7 @@ from ._takeopts import display_available, motion_from_args
 # Files named after the take stem, besides the footprints JSON, the capture (TakeConfig.capture_suffix)
 # and the exports.
 SAMPLES_SUFFIX = ".samples.npz"
-STP_SUFFIX = ".stp"
+STP_SUFFIX = BY_KIND["stp"].suffix  # written on request only (--stp)
 
 
 def add_output_arguments(p: argparse.ArgumentParser) -> None:
@@ -62,15 +62,14 @@ def plan_take_outputs(config: TakeConfig, args: Any, *, inputs: Iterable[str | o
         OutputError: an output exists (without --force), is an input, is not a regular
             file, or cannot be written.
     """
-    from .export import DEFAULT_EXPORTS
-
     plan = OutputPlan(inputs=[p for p in inputs if p], force=bool(args.force if force is None else force))
     stem = check_output_name(os.fspath(config.output) if config.output is not None else "", "-o")
     if args.footprints is not None:
         plan.add(args.footprints, "--footprints")
     else:
         plan.add(take_file(stem, ".footprints.json"), "-o")
-    suffixes = [config.capture_suffix, *(s for s, _ in DEFAULT_EXPORTS), SAMPLES_SUFFIX, *FULLFRAME_SUFFIXES]
+    suffixes = list(dict.fromkeys([config.capture_suffix, *(s for s, _ in default_exports()), SAMPLES_SUFFIX,
+                                   *(s for s, _ in default_exports(full_frame=True))]))  # each once
     if getattr(args, "stp", False):
         suffixes.append(STP_SUFFIX)
     for suffix in suffixes:

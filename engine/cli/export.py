@@ -34,6 +34,7 @@ TAKE.fullframe.glb, TAKE.fullframe.keyframes.json and TAKE.ms.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import sys
@@ -43,9 +44,10 @@ from typing import Any, Final
 
 from ..errors import ParameterError, TakeFormatError
 from ..export.keyframes import Animation, KeyframeParams, synthesize
+from ..export.registry import BY_KIND, EXPORTERS, ExportContext, default_exports
 from ..fileio import OutputPlan
 from ..footprints import Take, load_take
-from ..fullframe import DEFAULT_FPS, FULLFRAME_SUFFIXES
+from ..fullframe import DEFAULT_FPS
 from ..fullframe_samples import take_stem
 from ..takecheck import check_take, motion_params
 from ._capture_args import add_capture_arguments, open_capture
@@ -55,15 +57,9 @@ DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
 LONG_TAKE_FOOTPRINTS: Final = 500
 
-# Default exports beside a take stem: (suffix, what).  The STP (grammar unverified) only on request.
-DEFAULT_EXPORTS: Final = ((".glb", "gltf"), (".keyframes.json", "keyframes"), (".ms", "maxscript"))
-STP_EXPORT: Final = (".stp", "stp")
-FULLFRAME_EXPORTS: Final = (
-    (FULLFRAME_SUFFIXES[0], "gltf"),  # the names write_fullframe_exports gives after a take
-    (FULLFRAME_SUFFIXES[1], "keyframes"),
-    (".ms", "maxscript"),
-)
-OUTPUT_KINDS: Final = ("gltf", "keyframes", "maxscript", "stp", "plot")
+# Default exports beside a take stem: (suffix, kind), from the registry.  The STP (grammar unverified) only on request.
+DEFAULT_EXPORTS: Final = default_exports()
+OUTPUT_KINDS: Final = tuple(e.kind for e in EXPORTERS)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -73,7 +69,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="TAKE.footprints.json|TAKE.samples.npz|CAPTURE",
         help="footprints JSON, a full-frame sample table, or a capture to segment",
     )
-    p.add_argument("--gltf", metavar="F", help="glTF 2.0: F.glb (binary) or F.gltf (JSON, buffer embedded)")
+    for exporter in EXPORTERS:  # one option per format (penwalk.export.registry)
+        p.add_argument(f"--{exporter.kind}", metavar=exporter.metavar, help=exporter.help)
     p.add_argument(
         "--gltf-bin",
         action="store_true",
@@ -82,10 +79,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rig", action=argparse.BooleanOptionalAction, default=True,
                    help="the glTF also holds a skinned two-leg figure posed on the targets (default; --no-rig: "
                         "the three target nodes only)")  # fmt: skip
-    p.add_argument("--keyframes", metavar="F", help="keyframes JSON (docs/keyframes.md)")
-    p.add_argument("--maxscript", metavar="F", help="3ds Max script that builds the footsteps on a selected Biped")
-    p.add_argument("--stp", metavar="F", help="Character Studio STP file (grammar UNVERIFIED against 3ds Max)")
-    p.add_argument("--plot", metavar="F.png", help="PNG plot: feet height over time and paths from above")
     p.add_argument(
         "--pelvis-phase",
         type=float,
@@ -203,76 +196,20 @@ def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
         raise TakeFormatError(f"{where}: {exc}") from exc
 
 
-def _jobs(
-    take: Take,
-    outputs: dict[str, str],
-    *,
-    fps: float,
-    units: str,
-    gltf_bin: bool,
-    anim: Callable[[], Animation],
-    source: dict[str, Any],
-    sampled: bool = False,
-    rig: bool = True,
-    params: KeyframeParams | None = None,
-) -> list[tuple[str, Callable[[], list[Path]]]]:
-    """(label, writer) per requested output; each writer returns the files it wrote."""
+def _jobs(ctx: ExportContext, outputs: dict[str, str], fps: float) -> list[tuple[str, Callable[[], list[Path]]]]:
+    """(label, writer) per requested output, each checked before anything is written."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
-    if "gltf" in outputs:
-        from ..export.gltf import write_gltf
+    for exporter in EXPORTERS:
+        if exporter.kind not in outputs:
+            continue
+        path = outputs[exporter.kind]
+        if exporter.needs_max_fps and ctx.max_fps is None:
+            from ..export.biped import max_fps
 
-        # The figure has the legs the pelvis was synthesised for (--leg-length, --hip-width).
-        legs = (params.legs if params is not None else KeyframeParams(fps=fps).legs) if rig else None
-
-        path = outputs["gltf"]
-        if Path(path).suffix.lower() not in (".gltf", ".glb"):
-            raise ParameterError(f"--gltf {path!r}: the file name must end in .gltf or .glb")
-        if gltf_bin and Path(path).suffix.lower() != ".gltf":
-            raise ParameterError("--gltf-bin needs --gltf F.gltf (a .glb holds its buffer itself)")
-
-        def gltf() -> list[Path]:
-            try:
-                return write_gltf(anim(), path, separate_buffer=gltf_bin, sampled=sampled, rig=legs)
-            except ValueError as exc:
-                raise ParameterError(f"--gltf {path}: {exc}") from exc
-
-        jobs.append(("glTF", gltf))
-    if "keyframes" in outputs:
-        from ..export.keyframes_json import write_keyframes
-
-        def keyframes() -> list[Path]:
-            write_keyframes(anim(), outputs["keyframes"], source=source)
-            return [Path(outputs["keyframes"])]
-
-        jobs.append(("keyframes", keyframes))
-    if "maxscript" in outputs or "stp" in outputs:
-        from ..export.biped import max_fps
-
-        whole = max_fps(fps, units, option="--")  # before anything is written
-    if "maxscript" in outputs:
-        from ..export.maxscript import write_maxscript
-
-        def maxscript() -> list[Path]:
-            write_maxscript(take, outputs["maxscript"], fps=whole, units=units, params=params)
-            return [Path(outputs["maxscript"])]
-
-        jobs.append(("MAXScript", maxscript))
-    if "stp" in outputs:
-        from ..export.stp import write_stp
-
-        def stp() -> list[Path]:
-            write_stp(take, outputs["stp"], fps=whole, units=units)
-            return [Path(outputs["stp"])]
-
-        jobs.append(("STP", stp))
-    if "plot" in outputs:
-        from ..export.plot import render_plot
-
-        def plot() -> list[Path]:
-            render_plot(anim(), outputs["plot"])
-            return [Path(outputs["plot"])]
-
-        jobs.append(("plot", plot))
+            ctx.max_fps = max_fps(fps, ctx.units, option="--")  # before anything is written
+        if exporter.check is not None:
+            exporter.check(ctx, path)
+        jobs.append((exporter.label, functools.partial(exporter.write, ctx, path)))
     return jobs
 
 
@@ -321,15 +258,16 @@ def export_take(
         return cache[0]
 
     provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
-    jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=provenance,
-                 sampled=animation is not None, rig=rig, params=params)  # fmt: skip
+    ctx = ExportContext(take, anim, params, units, gltf_bin=gltf_bin, sampled=animation is not None, rig=rig,
+                        source=provenance)  # fmt: skip
+    jobs = _jobs(ctx, outputs, params.fps)
     from tqdm import tqdm
 
     written: list[Path] = []
     with tqdm(
         total=len(jobs) + 1, desc="export", unit="step", file=sys.stderr, disable=not progress, leave=False
     ) as bar:
-        if any(label in ("glTF", "keyframes", "plot") for label, _ in jobs):
+        if any(BY_KIND[kind].uses_keys for kind in outputs):
             bar.set_postfix_str("keyframes")
             anim()
         bar.update(1)
@@ -365,7 +303,7 @@ def write_default_exports(
         return []
     stem = Path(stem)
     written: list[Path] = []
-    for suffix, kind in (*DEFAULT_EXPORTS, *((STP_EXPORT,) if stp else ())):
+    for suffix, kind in default_exports(stp=stp):
         path = stem.with_name(stem.name + suffix)
         try:
             written += export_take(take, {kind: str(path)}, params, units=units, where=str(stem))
@@ -430,7 +368,7 @@ def plan_outputs(args: argparse.Namespace, full_frame: bool) -> tuple[dict[str, 
         for kind, path in outputs.items():
             plan.add(path, f"--{kind}")
     else:
-        defaults = FULLFRAME_EXPORTS if full_frame else DEFAULT_EXPORTS
+        defaults = default_exports(full_frame=full_frame)
         outputs = {kind: str(stem.with_name(stem.name + suffix)) for suffix, kind in defaults}
         for path in outputs.values():
             plan.add(path, "export")
