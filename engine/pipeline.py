@@ -32,15 +32,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
 from .engine_loop import EngineLoop
 from .errors import CaptureFormatError
 from .events import ENGINE_EVENTS, EventDispatcher
-from .fileio import atomic_open
-from .footprints import Footprint, Take, save_take
+from .footprints import Footprint, Take
+from .record import write_take_files
 from .segment import Segmenter, SegmenterParams
 from .status import LiveStatus
 from .stride import StrideChecker
@@ -328,71 +328,6 @@ class TakeSession(EventDispatcher):
             # Into a SAMPLE_DTYPE array: a plain concatenate would pack the records (no padding).
             np.concatenate(self._frames, out=out)
         return out
-
-
-def write_take_files(session: TakeSession) -> list[Path]:
-    """Save what the take has so far; returns the paths written (all atomic).
-
-    Inside an ``OutputPlan`` (``penwalk.fileio``) the files are staged into it and
-    renamed together with the take's exports.  A replay's ``TAKE.hid`` holds exactly
-    the reports that were replayed (``copy_replayed_capture``).
-    """
-    written: list[Path] = []
-    cfg = session.config
-    fp_path = cfg.footprints_path
-    if fp_path is not None:
-        save_take(session.take, fp_path)
-        written.append(fp_path)
-    hid = cfg.path(cfg.capture_suffix)
-    if hid is not None and cfg.capture_copy_from is not None:
-        src = Path(cfg.capture_copy_from)
-        if not (hid.exists() and os.path.samefile(src, hid)):  # a plan refuses that; the library keeps it
-            with atomic_open(hid, "wb") as out:
-                copy_replayed_capture(src, out, getattr(session._source, "reports", None))
-        written.append(hid)
-    if session.full_frame or session.has_samples:
-        npz = cfg.path(".samples.npz")
-        if npz is not None:
-            from .fullframe_samples import save_samples
-
-            save_samples(npz, session.samples(), t0_ns=session.t0_ns or 0, tablet=session.tablet.to_json())
-            written.append(npz)
-    if session.on_save is not None:
-        session.on_save()
-    return written
-
-
-def copy_replayed_capture(src: str | os.PathLike[str], out: IO[bytes], reports: int | None = None) -> int:
-    """Copy a capture's lines up to its ``reports``-th ``E:`` line (all of them if None).
-
-    Header and comment lines before that event are kept, and after the last event too
-    when every report was replayed; a last line cut off without its newline (a take
-    that ended mid-write) is not copied, since it was not replayed.  So the copy is the
-    capture of exactly what a (perhaps interrupted) replay fed to the segmenter.
-
-    Returns:
-        The number of ``E:`` lines copied.
-    """
-    copied = 0
-    tail: list[bytes] = []  # lines after the last copied event: kept only if no event follows
-    with open(src, "rb") as f:
-        for line in f:
-            if not line.endswith(b"\n"):
-                break
-            if line.startswith(b"E:"):
-                if reports is not None and copied >= reports:
-                    tail.clear()
-                    break
-                out.writelines(tail)
-                tail.clear()
-                out.write(line)
-                copied += 1
-            elif copied:
-                tail.append(line)
-            else:
-                out.write(line)
-    out.writelines(tail)
-    return copied
 
 
 async def run_take(source: Any, spec: TabletSpec, config: TakeConfig, *, device: str = "", live: bool = False,

@@ -83,9 +83,9 @@ def record(args: argparse.Namespace) -> int:
     beside an old take with ``--force``), a full disk stops the capture but not the take,
     and the take's other files are written all or none.
     """
-    from ..capture import pause_comment
     from ..evframes import FrameDecoder
     from ..fileio import GuardedWriter
+    from ..record import mark_pauses
     from . import record as hid_record
     from ._run import plan_take_outputs, run_take_command
     from ._takeopts import config_from_args
@@ -125,7 +125,7 @@ def record(args: argparse.Namespace) -> int:
 
         def configure(session: Any) -> None:
             sessions.append(session)
-            session.on_pause_change = lambda paused, t: writer.comment(pause_comment(paused, t))
+            mark_pauses(session, writer)
 
         def end_capture(session: Any) -> None:
             if timer is not None:

@@ -168,7 +168,7 @@ def finish_outputs(session: TakeSession, args: Any, plan: OutputPlan) -> list[Pa
     Raises:
         OutputError: a file could not be written (disk full...): then none was.
     """
-    from ..pipeline import write_take_files
+    from ..record import write_take_files
     from .export import write_default_exports
 
     cfg = session.config

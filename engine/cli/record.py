@@ -27,11 +27,12 @@ import sys
 import threading
 from typing import Any
 
-from ..capture import CaptureWriter, pause_comment
+from ..capture import CaptureWriter
 from ..errors import OutputError, ParameterError
 from ..fileio import GuardedWriter, OutputPlan, output_error
 from ..footprints import save_take
 from ..hidraw_info import device_header_for
+from ..record import mark_pauses
 from ..sources import FdSource, HidapiSource
 from . import _evdevcli
 from ._run import add_output_arguments, plan_take_outputs, run_take_command
@@ -146,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
         def configure(session: Any) -> None:
             sessions.append(session)
             # Space pauses/resumes: mark it in the capture so a replay reproduces the take.
-            session.on_pause_change = lambda paused, t: writer.comment(pause_comment(paused, t))
+            mark_pauses(session, writer)
 
         def end_capture(session: Any) -> None:
             if timer is not None:

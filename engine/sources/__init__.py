@@ -24,7 +24,6 @@ copies), ``stats()`` for its counters, ``lost`` for why a device went away, and
 | ``native`` | a hidraw fd read by the native reader thread (``ext/reader.c``) |
 | ``hidapi`` | a hidapi read thread (the portable path) |
 | ``replay`` | captures and in-memory report lists, at recorded speed, a factor or flat out |
-| ``_tee`` | the raw-report tee a live source writes its take's capture through |
 | ``evdev`` | a Linux evdev node (pen tablet, touch screen, touchpad) read with python-evdev on the loop |
 | ``evemu`` | evemu-record captures, through the evdev source's frame decoder |
 | ``formats`` | the capture formats (evemu, hid-recorder), told apart by content |
@@ -37,7 +36,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._tee import CaptureTee
+from ..record import CaptureTee
 from .base import RingSource, events_to_arrays
 from .evdev import EvdevSource
 from .evemu import EvemuReplaySource

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .. import _native
-from ._tee import CaptureTee
+from ..record import CaptureTee  # the recorder stage's part that a live reader feeds
 from .base import RingSource
 
 

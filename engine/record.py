@@ -1,0 +1,151 @@
+"""The recorder stage: a take's capture as it is recorded, its pause marks, and its files.
+
+>>> import asyncio, os, tempfile
+>>> from penwalk.pipeline import TakeConfig, run_take
+>>> from penwalk.record import write_take_files
+>>> from penwalk.simulate import simulate_walk
+>>> from penwalk.sources import MemoryReplaySource
+>>> walk = simulate_walk(path="straight", steps=2, seed=4)
+>>> stem = os.path.join(tempfile.mkdtemp(), "walk")
+>>> session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(output=stem), save=False))
+>>> [os.path.basename(p) for p in write_take_files(session)]
+['walk.footprints.json']
+
+What a take leaves on disk, in one place:
+
+* ``CaptureTee``: every raw report of a live source, pushed by the reader thread into a
+  ring of its own and written into the take's capture (``penwalk.capture.CaptureWriter``)
+  by the consumer, so disk writes never touch the reader.
+* ``mark_pauses``: space pauses and resumes a take; the pause is marked in the capture
+  (a comment line) so a replay of the capture gives the same footprints.
+* ``write_take_files``: the footprints JSON, a replay's copy of exactly what was
+  replayed, and full-frame mode's sample table; staged with the exports when an
+  ``OutputPlan`` (``penwalk.fileio``) is active.
+
+The stage is fed by the engine (``penwalk.pipeline``) and never reaches back into it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from . import _native
+from ._dtypes import RAW_DTYPE, SAMPLE_DTYPE
+from .capture import pause_comment
+from .fileio import atomic_open
+from .footprints import save_take
+
+TEE_BATCH = 8192  # raw reports moved per drain of the tee's ring
+
+
+class CaptureTee:
+    """Every raw report of a live source, written to a capture by the consumer.
+
+    The producer (the native reader thread, or the hidapi read thread) pushes each
+    report as read, stamped like its samples, into ``ring`` (``RAW_DTYPE`` records in
+    sample-sized slots); the consumer empties it into the ``CaptureWriter`` on each wake,
+    so disk writes never touch the producer.  ``quantize`` truncates sample times to the
+    capture's whole microseconds from its first report, so that replaying the capture
+    reproduces the take exactly.
+    """
+
+    def __init__(self, writer: Any, capacity: int) -> None:
+        self.writer = writer
+        self.ring = _native.make_ring(capacity)
+        self.first_report_ns: int | None = None
+        self._buffer = np.zeros(min(capacity, TEE_BATCH), SAMPLE_DTYPE)
+
+    def drain(self) -> None:
+        """Write every report waiting in the ring (consumer side)."""
+        while True:
+            n = self.ring.drain_into(self._buffer)
+            if not n:
+                break
+            raw = self._buffer[:n].view(RAW_DTYPE)
+            if self.first_report_ns is None:
+                self.first_report_ns = int(raw["t_ns"][0])
+            write = self.writer.write
+            for t_ns, length, data in zip(raw["t_ns"].tolist(), raw["len"].tolist(), raw["data"], strict=True):
+                write(t_ns, data[:length].tobytes())
+        self.writer.flush_if_due()
+
+    def quantize(self, batch: np.ndarray) -> np.ndarray:
+        """Sample times in the capture's resolution (whole microseconds from its first report)."""
+        if self.first_report_ns is not None:
+            rel = batch["t_ns"] - self.first_report_ns
+            batch["t_ns"] = self.first_report_ns + (rel // 1000) * 1000
+        return batch
+
+
+def mark_pauses(session: Any, writer: Any) -> None:
+    """Mark each pause and resume of ``session`` in the capture ``writer`` (a comment line with its time)."""
+    session.on_pause_change = lambda paused, t: writer.comment(pause_comment(paused, t))
+
+
+def write_take_files(session: Any) -> list[Path]:
+    """Save what the take has so far; returns the paths written (all atomic).
+
+    Inside an ``OutputPlan`` (``penwalk.fileio``) the files are staged into it and
+    renamed together with the take's exports.  A replay's ``TAKE.hid`` holds exactly
+    the reports that were replayed (``copy_replayed_capture``).
+    """
+    written: list[Path] = []
+    cfg = session.config
+    fp_path = cfg.footprints_path
+    if fp_path is not None:
+        save_take(session.take, fp_path)
+        written.append(fp_path)
+    hid = cfg.path(cfg.capture_suffix)
+    if hid is not None and cfg.capture_copy_from is not None:
+        src = Path(cfg.capture_copy_from)
+        if not (hid.exists() and os.path.samefile(src, hid)):  # a plan refuses that; the library keeps it
+            with atomic_open(hid, "wb") as out:
+                copy_replayed_capture(src, out, getattr(session._source, "reports", None))
+        written.append(hid)
+    if session.full_frame or session.has_samples:
+        npz = cfg.path(".samples.npz")
+        if npz is not None:
+            from .fullframe_samples import save_samples
+
+            save_samples(npz, session.samples(), t0_ns=session.t0_ns or 0, tablet=session.tablet.to_json())
+            written.append(npz)
+    if session.on_save is not None:
+        session.on_save()
+    return written
+
+
+def copy_replayed_capture(src: str | os.PathLike[str], out: IO[bytes], reports: int | None = None) -> int:
+    """Copy a capture's lines up to its ``reports``-th ``E:`` line (all of them if None).
+
+    Header and comment lines before that event are kept, and after the last event too
+    when every report was replayed; a last line cut off without its newline (a take
+    that ended mid-write) is not copied, since it was not replayed.  So the copy is the
+    capture of exactly what a (perhaps interrupted) replay fed to the segmenter.
+
+    Returns:
+        The number of ``E:`` lines copied.
+    """
+    copied = 0
+    tail: list[bytes] = []  # lines after the last copied event: kept only if no event follows
+    with open(src, "rb") as f:
+        for line in f:
+            if not line.endswith(b"\n"):
+                break
+            if line.startswith(b"E:"):
+                if reports is not None and copied >= reports:
+                    tail.clear()
+                    break
+                out.writelines(tail)
+                tail.clear()
+                out.write(line)
+                copied += 1
+            elif copied:
+                tail.append(line)
+            else:
+                out.write(line)
+    out.writelines(tail)
+    return copied
