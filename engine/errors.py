@@ -49,18 +49,6 @@ class ModeSwitchError(PenwalkError, OSError):
     """The tablet did not confirm Wacom mode after the retries."""
 
 
-class DecodeError(PenwalkError, ValueError):
-    """A report could not be decoded; keeps the bytes.
-
-    Attributes:
-        report: the offending bytes.
-    """
-
-    def __init__(self, message: str, report: bytes = b"") -> None:
-        super().__init__(message)
-        self.report = bytes(report)
-
-
 class CaptureFormatError(PenwalkError, ValueError):
     """A capture file is malformed; names the file and line.
 
