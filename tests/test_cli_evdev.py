@@ -6,17 +6,14 @@ import json
 import threading
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from penwalk.cli import _evdevcli
 from penwalk.cli.main import main
 from penwalk.evemu import EvemuReader
-from penwalk.heading import tilt_heading
 from penwalk.sources.evdev import EvdevDeviceInfo
 
 FIXTURES = Path(__file__).parent / "fixtures"
-HEADING_SIGN_FIXED = tilt_heading(np.array([0]), np.array([-30])) == 0.0
 
 
 def footprints(path: Path) -> list[dict]:
@@ -45,9 +42,7 @@ def test_simulate_then_replay_matches_the_truth(tmp_path, device, capsys):
     assert not (tmp_path / "take.hid").exists()
     feet = [fp["foot"] for fp in fps]
     assert all(a != b for a, b in zip(feet, feet[1:], strict=False))  # one pen or fingers: feet alternate
-    if device == "pen-evdev" and not HEADING_SIGN_FIXED:
-        # The pen's tilt gives the walking direction that binds the first foot: the sign fix decides it.
-        pytest.xfail("penwalk.heading still reads ABS_TILT_Y > 0 as 'toward the top edge' (tilt branch fixes it)")
+    # The pen's tilt gives the walking direction that binds the first foot (kernel tilt sign).
     assert feet == [fp["foot"] for fp in truth]  # the first foot by the walking direction
 
 

@@ -13,7 +13,6 @@ from penwalk import evcodes as ec
 from penwalk.errors import CaptureFormatError
 from penwalk.evemu import AbsAxis, DeviceDescription, EvemuReader
 from penwalk.evframes import PRESSURE_MAX, FrameDecoder, UnsupportedDeviceError, device_kind
-from penwalk.heading import tilt_heading
 from penwalk.pipeline import TakeConfig, run_take
 from penwalk.segment import SegmenterParams
 from penwalk.sources.evemu import EvemuReplaySource, iter_evemu_samples
@@ -113,11 +112,6 @@ def test_footprints_of_the_hand_written_captures():
                                                                                ("right", 0.2, 0.3)]
 
 
-HEADING_SIGN_FIXED = tilt_heading(np.array([0]), np.array([-30])) == 0.0
-
-
-@pytest.mark.xfail(not HEADING_SIGN_FIXED, strict=True,
-                   reason="penwalk.heading still reads ABS_TILT_Y > 0 as 'toward the top edge' (tilt branch fixes it)")
 def test_sign_pen_top_toward_the_top_edge_is_heading_0():
     # libinput.h (libinput_event_tablet_tool_get_tilt_y): + tilt = top toward the bottom/right;
     # OpenTabletDriver pull request 1841: negative = tilt up.  ABS_TILT_Y = -30 here: toes to the top edge.
