@@ -67,7 +67,7 @@ struct pen_sample {
     int32_t y;          /* 20: counts, 100 per mm, growing toward the user */
     int16_t pressure;   /* 24: 0..1023 (pen packets only, else 0) */
     int16_t tilt_x;     /* 26: -64..63, + = top of the pen leans right */
-    int16_t tilt_y;     /* 28: -64..63, + = top of the pen leans forwards */
+    int16_t tilt_y;     /* 28: -64..63, + = top of the pen leans toward the bottom edge (the user): the kernel and libinput sign, docs/protocol.md 4.4 */
     int16_t wheel;      /* 30: airbrush fingerwheel 0..1023, 4D throttle +-1023, 2D wheel step */
     int16_t rotation;   /* 32: 4D mouse rotation, about 0.2 degree per unit */
     uint16_t buttons;   /* 34: PW_BTN_* */
