@@ -73,7 +73,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, BinaryIO, Final
+from typing import IO, BinaryIO, Final, Self
 
 import numpy as np
 
@@ -713,13 +713,114 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
     return spans
 
 
-class CaptureWriter:
+class LineWriter:
+    """What every capture writer shares: a line file that grows as the take goes, never lost.
+
+    Cheap per line: one formatted line into a buffered file.  The buffer goes to the OS
+    at least once per ``flush_interval_s`` (checked on each write and by
+    ``flush_if_due``), so a crash of the process loses at most that much; ``close`` also
+    fsyncs (a file this writer opened), so the capture survives a power loss once the
+    take is closed.  Times are written relative to the first one and never go back (a
+    clock step back is written as the previous time and counted in ``clamped``), so the
+    capture stays valid.  ``CaptureWriter`` (hid-recorder) and
+    ``penwalk.evemu.EvemuWriter`` are the formats.
+
+    Args:
+        target: a path (created or truncated) or an open binary file (left open).
+        flush_interval_s: the longest time written lines may wait in the buffer.
+        clock: monotonic seconds, for the flush policy (tests inject their own).
+    """
+
+    _format = "capture"  # for messages
+
+    def __init__(self, target: str | os.PathLike[str] | IO[bytes], *, flush_interval_s: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if hasattr(target, "write"):
+            self._file: IO[bytes] = target  # type: ignore[assignment]
+            self._owns = False
+            self.path = str(getattr(target, "name", "<stream>"))
+        else:
+            Path(target).parent.mkdir(parents=True, exist_ok=True)  # type: ignore[arg-type]
+            self._file = open(target, "wb")  # noqa: SIM115 - closed by close()
+            self._owns = True
+            self.path = os.fspath(target)  # type: ignore[arg-type]
+        self._clock = clock
+        self.flush_interval_s = flush_interval_s
+        self.clamped = 0
+        self._t0: int | None = None
+        self._last_rel = 0
+        self._last_flush = clock()
+        self._closed = False
+
+    def _write_header(self, data: bytes) -> None:
+        """Write and flush the header; on failure (a full disk) close a file of our own first."""
+        try:
+            self._file.write(data)
+            self.flush()
+        except BaseException:
+            if self._owns:  # the header could not be written: do not leak the file
+                self._closed = True
+                with contextlib.suppress(OSError):  # closing flushes the same bytes again; the first error tells
+                    self._file.close()
+            raise
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ValueError(f"{self._format} writer for {self.path} is closed")
+
+    def _relative_ns(self, t_ns: int) -> int:
+        """``t_ns`` from the first time written, never before the previous one."""
+        if self._t0 is None:
+            self._t0 = t_ns
+        rel = t_ns - self._t0
+        if rel < self._last_rel:  # a clock step back must not make the capture unreadable
+            rel = self._last_rel
+            self.clamped += 1
+        self._last_rel = rel
+        return rel
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def comment(self, text: str) -> None:
+        """Write ``# text`` lines (every reader of these formats skips them)."""
+        self._check_open()
+        for line in text.splitlines() or [""]:
+            self._file.write(b"# " + line.encode("utf-8") + b"\n")
+
+    def flush_if_due(self) -> bool:
+        """Flush if the last flush is ``flush_interval_s`` or more ago; True if it flushed."""
+        if self._clock() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+            return True
+        return False
+
+    def flush(self) -> None:
+        """Hand everything written so far to the operating system."""
+        self._file.flush()
+        self._last_flush = self._clock()
+
+    def close(self) -> None:
+        """Flush, fsync (when this writer opened the file) and close; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.flush()
+            if self._owns:
+                os.fsync(self._file.fileno())
+        finally:
+            if self._owns:
+                self._file.close()  # also when the flush or the fsync failed (a full disk): no leaked file
+
+
+class CaptureWriter(LineWriter):
     """Write a capture incrementally, as the C hid-recorder does.
 
-    Cheap per report: one formatted line into a buffered file.  The buffer goes to the
-    OS at least once per ``flush_interval_s`` (checked on each ``write`` and by
-    ``flush_if_due``), so a crash of the process loses at most that much; ``close``
-    also fsyncs, so the file survives a power loss once the take is closed.
+    The file, its flush policy, comments and closing are ``LineWriter``'s.
 
     Args:
         target: a path (created or truncated) or an open binary file (left open).
@@ -761,43 +862,15 @@ class CaptureWriter:
         for label, value in (("vendor_id", vendor_id), ("product_id", product_id)):
             if not 0 <= value <= 0xFFFF:
                 raise ValueError(f"capture {label} must be 16-bit (0..0xFFFF), not {value:#x}")
-        if hasattr(target, "write"):
-            self._file: IO[bytes] = target  # type: ignore[assignment]
-            self._owns = False
-            self.path = str(getattr(target, "name", "<stream>"))
-        else:
-            Path(target).parent.mkdir(parents=True, exist_ok=True)  # type: ignore[arg-type]
-            self._file = open(target, "wb")  # noqa: SIM115 - closed by close()
-            self._owns = True
-            self.path = str(target)
-        self._clock = clock
-        self.flush_interval_s = flush_interval_s
+        super().__init__(target, flush_interval_s=flush_interval_s, clock=clock)
         self.reports_written = 0
-        self.clamped = 0
-        self._t0: int | None = None
-        self._last_rel = 0
-        self._closed = False
         # Header order of the C hid-recorder (PROTOCOL.md section 8; the PenPartner fixture).
         lines = [b"D: 0", b"R: %d %s" % (len(descriptor), binascii.hexlify(bytes(descriptor), b" "))]
         lines.append(b"N: " + name.encode("utf-8"))
         if phys is not None:
             lines.append(b"P: " + phys.encode("utf-8"))
         lines += [b"I: %x %04x %04x" % (bus, vendor_id, product_id), b"D: 0", b""]
-        try:
-            self._file.write(b"\n".join(lines))
-            self.flush()
-        except BaseException:
-            if self._owns:  # the header could not be written (a full disk): do not leak the file
-                self._closed = True
-                with contextlib.suppress(OSError):  # closing flushes the same bytes again; the first error tells
-                    self._file.close()
-            raise
-
-    def __enter__(self) -> CaptureWriter:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+        self._write_header(b"\n".join(lines))
 
     def write(self, t_ns: int, report: bytes) -> None:
         """Append one report stamped ``t_ns`` (any clock; the first report becomes 0.000000).
@@ -805,51 +878,11 @@ class CaptureWriter:
         Raises:
             ValueError: the report is longer than 64 bytes, or the writer is closed.
         """
-        if self._closed:
-            raise ValueError(f"capture writer for {self.path} is closed")
+        self._check_open()
         n = len(report)
         if n > MAX_REPORT:
             raise ValueError(f"report of {n} bytes exceeds {MAX_REPORT}")
-        if self._t0 is None:
-            self._t0 = t_ns
-        rel = t_ns - self._t0
-        if rel < self._last_rel:  # a clock step back must not make the capture unreadable
-            rel = self._last_rel
-            self.clamped += 1
-        self._last_rel = rel
-        us = rel // 1000
+        us = self._relative_ns(t_ns) // 1000
         self._file.write(b"E: %d.%06d %d %s\n" % (us // 1_000_000, us % 1_000_000, n, binascii.hexlify(report, b" ")))
         self.reports_written += 1
         self.flush_if_due()
-
-    def comment(self, text: str) -> None:
-        """Write ``# text`` lines (readers skip them; hid-tools uses them for decoded views)."""
-        if self._closed:
-            raise ValueError(f"capture writer for {self.path} is closed")
-        for line in text.splitlines() or [""]:
-            self._file.write(b"# " + line.encode("utf-8") + b"\n")
-
-    def flush_if_due(self) -> bool:
-        """Flush if the last flush is ``flush_interval_s`` or more ago; True if it flushed."""
-        if self._clock() - self._last_flush >= self.flush_interval_s:
-            self.flush()
-            return True
-        return False
-
-    def flush(self) -> None:
-        """Hand everything written so far to the operating system."""
-        self._file.flush()
-        self._last_flush = self._clock()
-
-    def close(self) -> None:
-        """Flush, fsync (when this writer opened the file) and close; idempotent."""
-        if self._closed:
-            return
-        self._closed = True
-        try:
-            self.flush()
-            if self._owns:
-                os.fsync(self._file.fileno())
-        finally:
-            if self._owns:
-                self._file.close()  # also when the flush or the fsync failed (a full disk): no leaked file

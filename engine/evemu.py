@@ -50,10 +50,10 @@ import re
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import IO, BinaryIO, Final
 
 from . import evcodes as ec
+from .capture import LineWriter
 from .errors import CaptureFormatError
 
 MAGIC: Final = b"# EVEMU 1.3"
@@ -346,8 +346,10 @@ def event_comment(ev_type: int, code: int, value: int, since_syn_ms: int) -> str
     return f"{ec.type_name(ev_type)} / {ec.code_name(ev_type, code)}  {value}"
 
 
-class EvemuWriter:
+class EvemuWriter(LineWriter):
     """Write an evemu capture incrementally, as evemu-record does.
+
+    The file, its flush policy, comments and closing are ``penwalk.capture.LineWriter``'s.
 
     Args:
         target: a path (created or truncated) or an open binary file (left open).
@@ -360,35 +362,16 @@ class EvemuWriter:
         clamped: events whose time was before the previous one's, written at the previous time.
     """
 
+    _format = "evemu"  # for messages
+
     def __init__(self, target: str | os.PathLike[str] | IO[bytes], description: DeviceDescription, *,
                  flush_interval_s: float = 1.0, clock: Callable[[], float] = time.monotonic) -> None:
         if "\n" in description.name or "\r" in description.name:
             raise ValueError(f"device name must be one line, got {description.name!r}")
-        if hasattr(target, "write"):
-            self._file: IO[bytes] = target  # type: ignore[assignment]
-            self._owns = False
-            self.path = str(getattr(target, "name", "<stream>"))
-        else:
-            Path(target).parent.mkdir(parents=True, exist_ok=True)  # type: ignore[arg-type]
-            self._file = open(target, "wb")  # noqa: SIM115 - closed by close()
-            self._owns = True
-            self.path = os.fspath(target)  # type: ignore[arg-type]
-        self._clock = clock
-        self.flush_interval_s = flush_interval_s
+        super().__init__(target, flush_interval_s=flush_interval_s, clock=clock)
         self.events_written = 0
-        self.clamped = 0
-        self._t0: int | None = None
-        self._last_rel = 0
         self._last_syn_us = 0
-        self._closed = False
-        self._file.write(header_text(description).encode("utf-8"))
-        self.flush()
-
-    def __enter__(self) -> EvemuWriter:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+        self._write_header(header_text(description).encode("utf-8"))
 
     def write(self, t_ns: int, ev_type: int, code: int, value: int) -> None:
         """Append one event stamped ``t_ns`` (any clock; the first event becomes 0.000000).
@@ -396,16 +379,8 @@ class EvemuWriter:
         Raises:
             ValueError: the writer is closed.
         """
-        if self._closed:
-            raise ValueError(f"evemu writer for {self.path} is closed")
-        if self._t0 is None:
-            self._t0 = t_ns
-        rel = t_ns - self._t0
-        if rel < self._last_rel:  # a clock step back must not make the capture unreadable
-            rel = self._last_rel
-            self.clamped += 1
-        self._last_rel = rel
-        us = rel // 1000
+        self._check_open()
+        us = self._relative_ns(t_ns) // 1000
         since = (us - self._last_syn_us) // 1000
         if ev_type == ec.EV_SYN and code == ec.SYN_REPORT:
             self._last_syn_us = us
@@ -414,37 +389,6 @@ class EvemuWriter:
             event_comment(ev_type, code, value, since).encode()))  # fmt: skip
         self.events_written += 1
         self.flush_if_due()
-
-    def comment(self, text: str) -> None:
-        """Write ``# text`` lines (every evemu reader skips them)."""
-        if self._closed:
-            raise ValueError(f"evemu writer for {self.path} is closed")
-        for line in text.splitlines() or [""]:
-            self._file.write(b"# " + line.encode("utf-8") + b"\n")
-
-    def flush_if_due(self) -> bool:
-        """Flush if the last flush is ``flush_interval_s`` or more ago; True if it flushed."""
-        if self._clock() - self._last_flush >= self.flush_interval_s:
-            self.flush()
-            return True
-        return False
-
-    def flush(self) -> None:
-        """Hand everything written so far to the operating system."""
-        self._file.flush()
-        self._last_flush = self._clock()
-
-    def close(self) -> None:
-        """Flush, fsync (when this writer opened the file) and close; idempotent."""
-        if self._closed:
-            return
-        self._closed = True
-        self.flush()
-        if self._owns:
-            try:
-                os.fsync(self._file.fileno())
-            finally:
-                self._file.close()
 
 
 def header_text(desc: DeviceDescription) -> str:
