@@ -9,10 +9,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import threading
 from typing import IO, Any
 
-from ..errors import DeviceNotFoundError, OutputError
+from ..errors import DeviceNotFoundError
 from ..evemu import SUFFIX, EvemuWriter
 from ..sources.evdev import (
     INPUT_DIR,
@@ -84,65 +83,26 @@ def record(args: argparse.Namespace) -> int:
     and the take's other files are written all or none.
     """
     from ..evframes import FrameDecoder
-    from ..fileio import GuardedWriter
-    from ..record import mark_pauses
     from . import record as hid_record
-    from ._run import plan_take_outputs, run_take_command
+    from ._run import plan_take_outputs
     from ._takeopts import config_from_args
 
     config = config_from_args(args, capture_suffix=SUFFIX)
     plan = plan_take_outputs(config, args, inputs=[args.floorplan])  # before the device is even opened
     node = _pick(args)
     device = open_input_device(node)
-    sessions: list[Any] = []
     try:
         desc = describe(device)
         FrameDecoder(desc)  # an unusable device fails here, before any file is made
         evemu_path = config.path(SUFFIX)
         assert evemu_path is not None  # -o is required
-        # Not staged on purpose: the capture grows as the take goes, so a crash keeps it.
-        out_fd, capture_file = plan.create_in_place(evemu_path)
-
-        def disk_full(exc: OSError) -> None:
-            print(f"penwalk: cannot write {capture_file} ({exc.strerror}): the capture stops here; the take "
-                  "goes on in memory and its footprints are written when it ends", file=sys.stderr, flush=True)
-
-        sink = GuardedWriter(out_fd, str(capture_file), write=hid_record.capture_write, on_error=disk_full)
-        try:
-            writer = EvemuWriter(sink, desc)  # type: ignore[arg-type]
-            writer.comment("penwalk record " + json.dumps({"node": node, "name": desc.name}, sort_keys=True))
-        except BaseException:
-            sink.close()
-            raise
+        live = hid_record.LiveCapture(plan, evemu_path)
+        writer = live.open_writer(lambda sink: EvemuWriter(sink, desc))
+        writer.comment("penwalk record " + json.dumps({"node": node, "name": desc.name}, sort_keys=True))
         source = EvdevSource(device, capture=writer, grab=args.grab)
-        timer = None
-        if args.duration is not None:
-            timer = threading.Timer(args.duration, source.request_stop)
-            timer.daemon = True
-            timer.start()
-        print(f"penwalk: recording from {desc.name!r} ({source.frames.kind}) on {node} into {capture_file} "
+        print(f"penwalk: recording from {desc.name!r} ({source.frames.kind}) on {node} into {live.describe()} "
               f"(Esc or Ctrl-C to stop{'; grabbed' if args.grab else ''})", file=sys.stderr)  # fmt: skip
-
-        def configure(session: Any) -> None:
-            sessions.append(session)
-            mark_pauses(session, writer)
-
-        def end_capture(session: Any) -> None:
-            if timer is not None:
-                timer.cancel()
-            writer.close()
-            sink.close()
-
-        try:
-            session, status = run_take_command(source, source.spec, config, args, device=f"{desc.name} {node}",
-                                               live=True, plan=plan, configure=configure,
-                                               on_take_end=end_capture)  # fmt: skip
-        except OutputError as exc:
-            if sink.error is None or not sessions:
-                raise
-            raise hid_record._disk_full_error(sink, evemu_path, sessions[0], config, str(exc)) from exc
-        if sink.error is not None:
-            raise hid_record._disk_full_error(sink, evemu_path, session, config, None)
+        session, status = live.run(source, source.spec, config, args, device=f"{desc.name} {node}")
         stats = source.stats()
         if stats["syn_dropped"]:
             print(f"penwalk: the kernel dropped events {stats['syn_dropped']} times (SYN_DROPPED); "

@@ -108,67 +108,111 @@ def run(args: argparse.Namespace) -> int:
     hid_path = config.path(".hid")
     assert hid_path is not None  # -o is required
     tablet = device.open_tablet(args.device, fast_rate=args.fast_rate)
-    sessions: list[Any] = []
     try:
         native_path = not args.hidapi and sys.platform.startswith("linux")
         fd = tablet.fileno() if native_path else None
         hidraw = fd is not None and _is_hidraw(fd)
         header = device_header_for(fd if hidraw else None, tablet.spec)
-        # Not staged on purpose: the capture grows as the take goes, so a crash keeps it.
-        out_fd, capture_file = plan.create_in_place(hid_path)
-
-        def disk_full(exc: OSError) -> None:
-            print(f"penwalk: cannot write {capture_file} ({exc.strerror}): the capture stops here; the take "
-                  "goes on in memory and its footprints are written when it ends", file=sys.stderr, flush=True)
-
-        sink = GuardedWriter(out_fd, str(capture_file), write=capture_write, on_error=disk_full)
-        try:
-            writer = CaptureWriter(sink, header.descriptor, header.name, header.bus, header.vendor_id,
-                                   header.product_id, header.phys)
-            writer.comment("penwalk record " + json.dumps(tablet.describe(), sort_keys=True))
-        except BaseException:
-            sink.close()
-            raise
+        live = LiveCapture(plan, hid_path)
+        writer = live.open_writer(lambda sink: CaptureWriter(sink, header.descriptor, header.name, header.bus,
+                                                            header.vendor_id, header.product_id, header.phys))
+        writer.comment("penwalk record " + json.dumps(tablet.describe(), sort_keys=True))
         source: Any
         if fd is not None:
             source = FdSource(fd, hidraw=hidraw, capture=writer, service=device_service(tablet))
         else:
             source = HidapiSource(tablet, capture=writer)
+        print(f"penwalk: recording from {tablet.spec.model} on {tablet.node} into {live.describe()} "
+              "(Esc or Ctrl-C to stop)", file=sys.stderr)
+        session, status = live.run(source, tablet.spec, config, args, device=f"{tablet.spec.model} {tablet.node}")
+    finally:
+        tablet.close()
+    warn_unknown_left_serial(args, session.take)
+    return status or (1 if session.lost else 0)
+
+
+class LiveCapture:
+    """A live take's capture: it grows as the take goes, and a full disk stops it but not the take.
+
+    Shared by every live input (``record`` on a tablet, on an evdev node): the file is one
+    of the take's planned outputs, created exclusively at its own name (or staged beside
+    an old take with ``--force``) and never staged, so a crash keeps it; writes go through
+    a ``GuardedWriter``, so a full disk stops the capture (said at once) while the take
+    goes on in memory; ``run`` runs the take, marks its pauses in the capture, stops it at
+    ``--duration`` and says what a full disk kept.
+
+    Args:
+        plan: the take's output plan (``penwalk.fileio.OutputPlan``).
+        path: the capture's name (``TAKE.hid``, ``TAKE.evemu``).
+    """
+
+    def __init__(self, plan: OutputPlan, path: Any) -> None:
+        self.plan = plan
+        self.path = path
+        out_fd, self.file = plan.create_in_place(path)
+        self.sink = GuardedWriter(out_fd, str(self.file), write=capture_write, on_error=self._disk_full)
+        self.writer: Any = None
+
+    def _disk_full(self, exc: OSError) -> None:
+        print(f"penwalk: cannot write {self.file} ({exc.strerror}): the capture stops here; the take "
+              "goes on in memory and its footprints are written when it ends", file=sys.stderr, flush=True)
+
+    def open_writer(self, make: Any) -> Any:
+        """``make(sink)``: the format's writer on the guarded file (the file is closed if it fails)."""
+        try:
+            self.writer = make(self.sink)
+        except BaseException:
+            self.sink.close()
+            raise
+        return self.writer
+
+    def describe(self) -> str:
+        """Where the capture goes, for the start message."""
+        if self.file == self.path:
+            return str(self.file)
+        return f"{self.file} (replaces {self.path} and its take when it ends)"
+
+    def run(self, source: Any, spec: Any, config: Any, args: argparse.Namespace, *, device: str,
+            configure: Any = None) -> tuple[Any, int]:
+        """Run the take from ``source``; ``(session, exit status)``.
+
+        Raises:
+            OutputError: a file could not be written; after a full disk, saying what was kept.
+        """
+        sessions: list[Any] = []
         timer = None
         if args.duration is not None:
             # Ends the take as a normal stop: the reader stops, the consumer drains and finishes.
             timer = threading.Timer(args.duration, source.request_stop)
             timer.daemon = True
             timer.start()
-        replacing = "" if capture_file == hid_path else f" (replaces {hid_path} and its take when it ends)"
-        print(f"penwalk: recording from {tablet.spec.model} on {tablet.node} into {capture_file}{replacing} "
-              "(Esc or Ctrl-C to stop)", file=sys.stderr)
 
-        def configure(session: Any) -> None:
+        def on_session(session: Any) -> None:
             sessions.append(session)
             # Space pauses/resumes: mark it in the capture so a replay reproduces the take.
-            mark_pauses(session, writer)
+            mark_pauses(session, self.writer)
+            if configure is not None:
+                configure(session)
 
         def end_capture(session: Any) -> None:
             if timer is not None:
                 timer.cancel()
-            writer.close()
-            sink.close()
+            self.writer.close()
+            self.sink.close()
 
         try:
-            session, status = run_take_command(source, tablet.spec, config, args,
-                                               device=f"{tablet.spec.model} {tablet.node}", live=True,
-                                               plan=plan, configure=configure, on_take_end=end_capture)
+            session, status = run_take_command(source, spec, config, args, device=device, live=True, plan=self.plan,
+                                               configure=on_session, on_take_end=end_capture)
         except OutputError as exc:
-            if sink.error is None or not sessions:
+            if self.sink.error is None or not sessions:
                 raise
-            raise _disk_full_error(sink, hid_path, sessions[0], config, str(exc)) from exc
-        if sink.error is not None:
-            raise _disk_full_error(sink, hid_path, session, config, None)
-    finally:
-        tablet.close()
-    warn_unknown_left_serial(args, session.take)
-    return status or (1 if session.lost else 0)
+            raise _disk_full_error(self.sink, self.path, sessions[0], config, str(exc)) from exc
+        finally:
+            if timer is not None:
+                timer.cancel()
+        if self.sink.error is not None:
+            raise _disk_full_error(self.sink, self.path, session, config, None)
+        return session, status
 
 
 def _disk_full_error(sink: GuardedWriter, hid_path: Any, session: Any, config: Any,

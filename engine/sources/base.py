@@ -4,14 +4,15 @@
 >>> from penwalk.simulate import simulate_walk
 >>> from penwalk.sources import MemoryReplaySource
 >>> walk = simulate_walk(path="straight", steps=2, seed=1)
->>> async def count():
-...     n = 0
+>>> async def drain():
+...     sizes = []
 ...     async with MemoryReplaySource(walk.events, speed="max") as source:
-...         async for batch in source:
-...             n += len(batch)
-...     return n
->>> asyncio.run(count()) > 100
-True
+...         async for batch in source:      # each wake drains everything the producer published
+...             sizes.append(len(batch))
+...     stats = source.stats()
+...     return sum(sizes) == source.drained, stats["dropped"]
+>>> asyncio.run(drain())                # a replay waits for room: nothing is ever dropped
+(True, 0)
 
 A producer (the native reader thread, a hidapi read thread, a replay thread) writes
 fixed-size sample records into a single-producer / single-consumer ring and writes an
