@@ -17,6 +17,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from tiers import missing_tool
 
 import penwalk
 from penwalk.blender_addon import ADDON_MODULE, bl_info, parse
@@ -228,7 +229,7 @@ def test_cli_writes_the_zip(tmp_path, capsys):
 def require_blender() -> None:
     """Skip, saying how to get it, when the Blender venv is missing."""
     if not BLENDER_PYTHON.exists():
-        pytest.skip(f"Blender venv missing ({BLENDER_PYTHON}): create it with tools/blender_venv.sh")
+        missing_tool(f"Blender venv missing ({BLENDER_PYTHON}): create it with tools/blender_venv.sh")
 
 
 def run_blender_check(d: Path, *args: str) -> tuple[dict, str]:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pygltflib
 import pytest
+from tiers import missing_tool
 
 from penwalk.export.gltf import (
     MAX_ROTATION_STEP_DEG,
@@ -47,9 +48,9 @@ def walk(n=8, turn=25.0):
 def validate(*files):
     """The Khronos glTF-Validator's reports, run through node."""
     if shutil.which("node") is None:
-        pytest.skip("node is not installed: cannot run the Khronos glTF-Validator (npm gltf-validator)")
+        missing_tool("node is not installed: cannot run the Khronos glTF-Validator (npm gltf-validator)")
     if not VALIDATOR_PKG.exists():
-        pytest.skip("npm package gltf-validator missing: run `npm install --no-audit --no-fund` in the repo root")
+        missing_tool("npm package gltf-validator missing: run `npm install --no-audit --no-fund` in the repo root")
     out = subprocess.run(["node", str(VALIDATOR_JS), *map(str, files)], capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
 

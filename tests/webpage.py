@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from tiers import missing_tool
 
 from penwalk.web.browserwalk import find_chromium
 
@@ -25,10 +25,7 @@ def require_browser() -> None:
     except ImportError:
         missing.append("Playwright for Python (pip install -e '.[test]')")
     if missing:
-        reason = "no real browser: missing " + " and ".join(missing)
-        if os.environ.get("CI") == "true":
-            pytest.fail(reason)
-        pytest.skip(reason)
+        missing_tool("no real browser: missing " + " and ".join(missing))
 
 
 class RecordWeb:
