@@ -172,6 +172,7 @@ def test_ring_is_single_producer():
         while not producer.done:
             ring.drain()
         producer.join()
+    ring.drain()  # the producer's last records may still fill the ring after its end was seen
     assert ring.push(samples(0, 1)) == 1  # released after join
 
 
