@@ -1,6 +1,6 @@
 """Native core of penwalk (ext/): Intuos decoder, SPSC ring, reader thread, capture parser.
 
-This stub is the extension's API documentation (STYLE.md section 5).  Every loop
+This stub is the extension's API documentation (PEP 484 stub files).  Every loop
 over reports or samples runs in C with the GIL released; the C code never touches
 Python.  ``import penwalk`` picks ``Decoder`` from here when the extension is built
 and ``PENWALK_PUREPYTHON`` is not ``1``.
@@ -37,7 +37,7 @@ def decoder_counter_offsets() -> dict[str, int]:
 class Decoder:
     """Native twin of ``penwalk.decode.ReferenceDecoder``: same methods, bit-identical records.
 
-    Per-channel tool state as PROTOCOL.md section 7.  Records are ``SAMPLE_DTYPE`` with
+    Per-channel tool state as docs/protocol.md section 7.  Records are ``SAMPLE_DTYPE`` with
     the reserved bytes zero.  Malformed input is counted in ``stats`` and skipped.
     """
 
@@ -284,7 +284,7 @@ class Reader:
 def parse_hidrecord_events(
     chunk: bytes | bytearray | memoryview | str, first_line: int = 1
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.uint8], npt.NDArray[np.uint16], int, tuple[int, str] | None]:
-    r"""Parse the complete ``E:`` lines of a hid-recorder text chunk (PROTOCOL.md section 8).
+    r"""Parse the complete ``E:`` lines of a hid-recorder text chunk (docs/protocol.md section 8).
 
     Only lines ending in ``\n`` are parsed (a trailing partial line is left for the next
     chunk; at end of file add the newline).  ``#`` and blank lines are skipped.  Parsing

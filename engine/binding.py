@@ -1,4 +1,4 @@
-"""Which pen is the left foot: the "left of the walking direction" rule (SPEC section 3).
+"""Which pen is the left foot: the "left of the walking direction" rule (docs/segmentation.md section 8).
 
 >>> from penwalk.binding import FirstStep, choose_left, walking_direction
 >>> a = FirstStep(serial=1, x_mm=150.0, y_mm=120.0, own_heading=2.0)    # first to step
@@ -114,7 +114,7 @@ def choose_left(a: FirstStep, b: FirstStep, walking_heading_deg: float) -> int:
     Args:
         a: the first footprint made first (wins an exact tie).
         b: the other pen's first footprint.
-        walking_heading_deg: the walking direction (degrees, SPEC convention).
+        walking_heading_deg: the walking direction (degrees, docs/segmentation.md section 1).
 
     Returns:
         ``a.serial`` or ``b.serial``.

@@ -1,4 +1,4 @@
-r"""Read and write captures in the hid-recorder text format (PROTOCOL.md section 8).
+r"""Read and write captures in the hid-recorder text format (docs/protocol.md section 8).
 
 >>> import io
 >>> from penwalk.capture import CaptureReader, CaptureWriter
@@ -777,7 +777,7 @@ class CaptureWriter:
         self._t0: int | None = None
         self._last_rel = 0
         self._closed = False
-        # Header order of the C hid-recorder (PROTOCOL.md section 8; the PenPartner fixture).
+        # Header order of the C hid-recorder (docs/protocol.md section 8; the PenPartner fixture).
         lines = [b"D: 0", b"R: %d %s" % (len(descriptor), binascii.hexlify(bytes(descriptor), b" "))]
         lines.append(b"N: " + name.encode("utf-8"))
         if phys is not None:

@@ -11,7 +11,7 @@
 >>> print(format_device_report(result).splitlines()[0])
 device bench: 100 reports in 1.000 s (100.0 reports/s)
 
-What is measured, from real reports read for ``seconds`` (PROTOCOL.md sections 1 and 7):
+What is measured, from real reports read for ``seconds`` (docs/protocol.md sections 1 and 7):
 
 * per pen, keyed by tool serial: its data reports, its rate while in proximity
   (intervals / time they span), and the p50 / p99 / max of its report intervals.  An
@@ -30,7 +30,7 @@ with ``clock()`` as it returns; the Python stamp adds scheduling noise of the or
 tens of microseconds to each interval, small beside the tablet's 5 ms) or any iterable
 of ``(t_ns, report)``, e.g. a capture or the native reader's stamps; its time then comes
 from the stamps.  Expectations: one tool alone up to 200 reports/s (100 after ``02 02``
-only, per OpenTabletDriver contributors); two tools share that (PROTOCOL.md section 7).
+only, per OpenTabletDriver contributors); two tools share that (docs/protocol.md section 7).
 """
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ def measure_device(
             samples = dec.decode(report, t_ns)
             if tablet is not None:
                 # What a take does too: a boot-mouse report means the mode was lost
-                # (PROTOCOL.md section 7); data without a tool asks for GET_FEATURE 5.
+                # (docs/protocol.md section 7); data without a tool asks for GET_FEATURE 5.
                 if dec.take_mode_lost():
                     mode_losses += 1
                     tablet.redo_mode_switch()

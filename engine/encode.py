@@ -9,7 +9,7 @@
 '02 81 00 00 00 00 00 00 00 00'
 
 Each function returns the bytes a hidraw ``read()`` gives for that packet, report-ID
-byte first (PROTOCOL.md sections 3 and 4); feeding them to
+byte first (docs/protocol.md sections 3 and 4); feeding them to
 ``penwalk.decode.ReferenceDecoder`` gives back the same field values.  Unused bits are
 zero, as in a real tablet's packets (KTF bit maps).  Every argument is range-checked:
 a value that does not fit its wire field raises ``ValueError`` naming the field, so a
@@ -31,7 +31,7 @@ REPORT_ID_TOOL: Final = 0x02
 REPORT_ID_CURRENT_TOOL: Final = 0x05
 TOOL_REPORT_LENGTH: Final = 10
 
-# d[1] bases (PROTOCOL.md section 3): bit 7 always set, bit 6 = proximity, bit 5 = data packet,
+# d[1] bases (docs/protocol.md section 3): bit 7 always set, bit 6 = proximity, bit 5 = data packet,
 # bits 4..1 = packet type, bit 0 = channel.
 _ENTER: Final = 0xC2  # the "f" bit (bit 1) is set on real tablets (KTF ToolReportFlag)
 _EXIT: Final = 0x80
@@ -84,7 +84,7 @@ def _tilt(d: bytearray, tilt_x: int, tilt_y: int) -> None:
 
 
 def enter(channel: int, tool_id: int, serial: int) -> bytes:
-    """Enter-proximity packet: tool id (up to 20 bits) and 32-bit serial (PROTOCOL.md 4.1).
+    """Enter-proximity packet: tool id (up to 20 bits) and 32-bit serial (docs/protocol.md 4.1).
 
     Args:
         channel: dual-track channel 0 or 1.
@@ -114,8 +114,8 @@ def feature5(channel: int, tool_id: int, serial: int) -> bytes:
     return bytes((REPORT_ID_CURRENT_TOOL,)) + enter(channel, tool_id, serial)[1:9]
 
 
-def exit(channel: int) -> bytes:  # noqa: A001 - the packet's name in PROTOCOL.md 4.2
-    """Exit-proximity packet; only the channel bit carries information (PROTOCOL.md 4.2)."""
+def exit(channel: int) -> bytes:  # noqa: A001 - the packet's name in docs/protocol.md 4.2
+    """Exit-proximity packet; only the channel bit carries information (docs/protocol.md 4.2)."""
     return bytes((REPORT_ID_TOOL, _EXIT | _channel(channel))) + bytes(8)
 
 
@@ -131,7 +131,7 @@ def pen(
     lower: bool = False,
     upper: bool = False,
 ) -> bytes:
-    """General pen packet, type 0..3 (PROTOCOL.md 4.4); the side switches select the type.
+    """General pen packet, type 0..3 (docs/protocol.md 4.4); the side switches select the type.
 
     Args:
         channel: 0 or 1.
@@ -163,7 +163,7 @@ def airbrush2(
 
 
 def mouse4d(channel: int, x: int, y: int, buttons: int, throttle: int, distance: int, proximity: bool = True) -> bytes:
-    """4D mouse packet 1, type 4: buttons and thumbwheel (PROTOCOL.md 4.6).
+    """4D mouse packet 1, type 4: buttons and thumbwheel (docs/protocol.md 4.6).
 
     Args:
         channel: 0 or 1.
@@ -184,7 +184,7 @@ def mouse4d(channel: int, x: int, y: int, buttons: int, throttle: int, distance:
 
 
 def rotation(channel: int, x: int, y: int, rotation: int, distance: int, proximity: bool = True) -> bytes:
-    """4D mouse packet 2, type 5: rotation -1023..1023, sign in d[7] bit 5 (PROTOCOL.md 4.6).
+    """4D mouse packet 2, type 5: rotation -1023..1023, sign in d[7] bit 5 (docs/protocol.md 4.6).
 
     Rotation 0 is sent with the sign bit set (+0).
     """
@@ -197,7 +197,7 @@ def rotation(channel: int, x: int, y: int, rotation: int, distance: int, proximi
 
 
 def mouse2d(channel: int, x: int, y: int, buttons: int, wheel: int, distance: int, proximity: bool = True) -> bytes:
-    """2D mouse packet, type 8 (PROTOCOL.md 4.7): d[8] bit 2..4 buttons, bits 0/1 wheel step.
+    """2D mouse packet, type 8 (docs/protocol.md 4.7): d[8] bit 2..4 buttons, bits 0/1 wheel step.
 
     Args:
         channel: 0 or 1.
@@ -216,7 +216,7 @@ def mouse2d(channel: int, x: int, y: int, buttons: int, wheel: int, distance: in
 
 
 def lens(channel: int, x: int, y: int, buttons: int, distance: int, proximity: bool = True) -> bytes:
-    """Lens cursor packet, type 8 (PROTOCOL.md 4.7): d[8] bits 0..4 = LEFT..SIDE."""
+    """Lens cursor packet, type 8 (docs/protocol.md 4.7): d[8] bits 0..4 = LEFT..SIDE."""
     d = _common(channel, x, y, distance, proximity, _TYPE_MOUSE2D)
     d[8] = _check("buttons", buttons, 0, 0x1F)
     return bytes(d)

@@ -10,7 +10,7 @@
 >>> seen
 ['fp0']
 
-The engine's events (SPEC section 2) and their arguments:
+The engine's events (README "How it works") and their arguments:
 
 ==========================  ==================================================
 ``on_pen_enter(pen)``       a tool came into proximity (``penwalk.segment.PenState``)
@@ -25,7 +25,7 @@ The engine's events (SPEC section 2) and their arguments:
 
 Handlers run in the asyncio consumer.  A handler that raises does not leave the
 ring half drained: the dispatcher keeps calling the other handlers of the batch
-and the consumer re-raises it afterwards as ``HandlerError`` (STYLE rule 10).
+and the consumer re-raises it afterwards as ``HandlerError``.
 """
 
 from __future__ import annotations

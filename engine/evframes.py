@@ -35,7 +35,7 @@ units per millimetre): x and y become hundredths of a millimetre from the axis
 minimum (``COUNTS_PER_MM`` = 100, as on an Intuos), so the segmenter's millimetres
 hold for every device; an axis without a resolution is assumed ``ASSUMED_WIDTH_MM``
 wide (with square units).  Pressure is normalised by its range onto 0..1023
-(``PRESSURE_MAX``), so the contact thresholds of SPEC section 3 apply as on an Intuos.
+(``PRESSURE_MAX``), so the contact thresholds of docs/segmentation.md section 3 apply as on an Intuos.
 Tilt stays in device units with the kernel's sign: positive ``ABS_TILT_X`` / ``ABS_TILT_Y``
 means the pen's top leans toward the tablet's right / bottom edge.  Sources: libinput,
 which passes the evdev sign on (libinput.h, ``libinput_event_tablet_tool_get_tilt_x``

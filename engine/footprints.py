@@ -1,4 +1,4 @@
-"""The canonical record of a take: ``*.footprints.json`` (SPEC sections 3 and 5).
+"""The canonical record of a take: ``*.footprints.json`` (docs/segmentation.md section 11).
 
 >>> import tempfile, os
 >>> from penwalk.footprints import Footprint, Take, load_take, save_take

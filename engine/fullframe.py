@@ -1,4 +1,4 @@
-"""Full-frame synthesis: every recorded sample -> foot targets and pelvis at every frame (SPEC section 6).
+"""Full-frame synthesis: every recorded sample -> foot targets and pelvis at every frame (docs/fullframe.md).
 
 >>> import asyncio
 >>> from penwalk.simulate import simulate_walk
@@ -33,7 +33,7 @@ Rules (tablet mm in, world metres out through the take's ``WorldMapping``):
   t = 9e9 s or a gap of a day, is refused with ``ParameterError`` before anything is
   allocated, rather than bridged with millions of invented frames.
 * **Which pen is which foot**: by tool serial, ``take.bindings`` first, then the
-  serials of the take's footprints (SPEC section 3: never by channel).  Samples of
+  serials of the take's footprints (docs/segmentation.md section 2: never by channel).  Samples of
   other serials are ignored.
 * **Position** follows the pen: the data samples (pen, airbrush and puck packets)
   of the foot's serial, linearly interpolated at each frame; before the first and
@@ -52,7 +52,7 @@ Rules (tablet mm in, world metres out through the take's ``WorldMapping``):
   heights plus, for an exit, a parabola whose top puts the middle of the gap at
   ``calibration.out_of_range_mm`` -- the pen was above the reading range.
 * **Heading**: in contact, the footprint's heading, held (no lag or wobble at
-  touch-down).  In the air, the direction of the pen's tilt (SPEC section 3,
+  touch-down).  In the air, the direction of the pen's tilt (docs/segmentation.md section 6,
   ``penwalk.heading`` conventions, ``--tilt backward`` and ``min_tilt`` from the
   take's parameters), smoothed with a centred triangular window of half-width
   ``heading_window_s`` over the unit tilt vectors: a symmetric (zero-phase) filter,
@@ -97,7 +97,7 @@ from .heading import direction_heading_deg
 DEFAULT_FPS: Final = 60.0
 FULLFRAME_SUFFIXES: Final = (".fullframe.glb", ".fullframe.keyframes.json")
 
-# Packets that carry a position (PROTOCOL.md 4.3-4.7): pens, airbrush and pucks, both
+# Packets that carry a position (docs/protocol.md 4.3-4.7): pens, airbrush and pucks, both
 # 4D mouse packets included ("x, y, distance as in 4.3 in both", 4.6); enter and exit
 # packets carry none.
 _POSITION_KINDS: Final = np.array(
@@ -110,7 +110,7 @@ class FullFrameParams:
     """Parameters of the full-frame synthesis (module docstring).
 
     Attributes:
-        fps: output frame rate (SPEC: 60 by default in full-frame mode).
+        fps: output frame rate (docs/fullframe.md: 60 by default in full-frame mode).
         pelvis_phase: pelvis key at start + phase x duration of each footprint.
         pelvis_weight: weight of the current foot in the pelvis, 0..1.
         pelvis_height_m: the pelvis's fixed height, world metres.
@@ -594,7 +594,7 @@ def record_capture(
     """Replay a capture flat out in full-frame mode: its take and every decoded sample.
 
     The same pipeline as ``penwalk replay --full-frame`` (no window, no files), so a
-    raw capture (SPEC section 5: it always exists) gives full-frame exports too.
+    raw capture (README "Outputs": ``TAKE.hid`` always exists) gives full-frame exports too.
 
     Raises:
         CaptureFormatError: the capture is damaged (names the line).

@@ -1,4 +1,4 @@
-"""Hover height from the distance field: the calibration full-frame mode uses (SPEC section 6).
+"""Hover height from the distance field: the calibration full-frame mode uses (docs/fullframe.md).
 
 >>> from penwalk.fullframe_calib import HeightCalibration
 >>> cal = HeightCalibration.default()
@@ -11,7 +11,7 @@
 True
 
 The tablet reports how far the pen is above the surface as a distance field, 0..31,
-larger = farther (PROTOCOL.md section 4.4).  How many millimetres one unit is, and
+larger = farther (docs/protocol.md section 4.4).  How many millimetres one unit is, and
 whether the curve is linear, no public source says for the Intuos2, so the mapping is
 data: a ``HeightCalibration`` is a table of (distance, height in tablet mm) points,
 interpolated linearly and held constant beyond its ends.  Heights must increase
@@ -30,7 +30,7 @@ calibrate a real tablet, hold the pen at known heights, note the distance field
      "out_of_range_mm": 14.0, "source": "XD-0912-U, grip pen, ruler"}
 
 and pass it to ``penwalk export --full-frame --calibration FILE``.  World heights are
-these tablet millimetres times the take's floor-plan scale (SPEC section 4).
+these tablet millimetres times the take's floor-plan scale (docs/segmentation.md section 10).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ from .jsonfile import Fields, check_document, loads_json, one_line
 FORMAT: Final = "penwalk.height-calibration"
 VERSION: Final = 1
 CALIBRATION_HINT: Final = "write the calibration as in docs/fullframe.md (format penwalk.height-calibration)"
-DISTANCE_MAX: Final = 31  # the field is 5 bits (PROTOCOL.md 4.4)
+DISTANCE_MAX: Final = 31  # the field is 5 bits (docs/protocol.md 4.4)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Footprint headings: tilt, 4D-mouse rotation and direction of travel (SPEC section 3).
+"""Footprint headings: tilt, 4D-mouse rotation and direction of travel (docs/segmentation.md section 6).
 
 >>> import numpy as np
 >>> from penwalk.heading import tilt_heading, travel_heading
@@ -13,7 +13,7 @@ True
 >>> travel_heading((100.0, 100.0), (100.0, 70.0))          # stepped 30 mm toward the top edge
 0.0
 
-Conventions (SPEC section 3, PROTOCOL.md 4.4): tablet x grows to the right and y
+Conventions (docs/segmentation.md sections 1 and 6, docs/protocol.md 4.4): tablet x grows to the right and y
 toward the user; heading 0 = toes toward the tablet's top edge (-y), positive
 counterclockwise seen from above, so heading 90 points to -x.
 
@@ -51,10 +51,10 @@ from numpy.typing import ArrayLike
 from .footprints import normalize_heading
 
 MIN_TILT: Final = 10
-"""Tilt magnitude (device units) below which a sample carries no direction (SPEC 3)."""
+"""Tilt magnitude (device units) below which a sample carries no direction (docs/segmentation.md section 6)."""
 
 ROTATION_UNITS_PER_TURN: Final = 1800
-"""4D mouse rotation: kernel axis -900..899, about 0.2 degree per unit (PROTOCOL.md 4.6)."""
+"""4D mouse rotation: kernel axis -900..899, about 0.2 degree per unit (docs/protocol.md 4.6)."""
 
 ROTATION_SIGN: Final = -1
 """Heading = ROTATION_SIGN x rotation angle.
@@ -98,7 +98,7 @@ def tilt_heading(
     Args:
         tilt_x: tilt x per sample (device units, + = pen top leans right).
         tilt_y: tilt y per sample (+ = pen top leans toward the bottom edge, the user).
-        min_tilt: magnitude threshold (SPEC: 10 units).
+        min_tilt: magnitude threshold (docs/segmentation.md section 6: 10 units).
         backward: the pen leans toward the heels (``--tilt backward``): add 180 degrees.
 
     Returns:

@@ -6,7 +6,7 @@
 >>> header.name, hex(header.product_id), len(header.descriptor)
 ('Tablet XD-0912-U', '0x43', 154)
 
-A capture's header (PROTOCOL.md section 8: ``R:``, ``N:``, ``P:``, ``I:``) is read from
+A capture's header (docs/protocol.md section 8: ``R:``, ``N:``, ``P:``, ``I:``) is read from
 the node with the hidraw ioctls hid-recorder uses (linux/hidraw.h: HIDIOCGRDESCSIZE,
 HIDIOCGRDESC, HIDIOCGRAWINFO, HIDIOCGRAWNAME, HIDIOCGRAWPHYS; bentiss/hid-tools
 hidtools/hidraw.py).  Where the descriptor cannot be read (not a hidraw node: a test's

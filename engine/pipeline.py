@@ -18,7 +18,7 @@ It implements the window's session protocol (``tablet``, ``take``, ``pens``, ``s
 ``now`` and the control methods the keys call) by delegating: report rates and latency
 to ``penwalk.status.LiveStatus``, running a key's control on the engine's own thread to
 ``penwalk.engine_loop.EngineLoop``.  ``run_take`` drives one take and always saves what was recorded, also
-after an unplug, an error or Ctrl-C (SPEC section 10: nothing recorded is lost).
+after an unplug, an error or Ctrl-C (nothing recorded is lost).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 >>> from penwalk.simulate import simulate_walk
 >>> walk = simulate_walk("straight", steps=4, seed=1)
 >>> t_ns, report = walk.events[0]
->>> t_ns, report.hex(" ")[:5]               # the first report: a pen enters (PROTOCOL.md 4.1)
+>>> t_ns, report.hex(" ")[:5]               # the first report: a pen enters (docs/protocol.md 4.1)
 (0, '02 c2')
 >>> len(walk.truth["footprints"]), walk.truth["footprints"][0]["foot"]
 (4, 'left')
@@ -20,7 +20,7 @@ capture (hid-recorder format, the real XD-0912-U descriptor) and ``walk.truth.js
 What the simulation models, and why:
 
 * **Report stream.**  One report per 5 ms frame at 200 reports/s for the whole
-  device (PROTOCOL.md 1); frames alternate between channel 0 and channel 1, so each
+  device (docs/protocol.md 1); frames alternate between channel 0 and channel 1, so each
   tool gets about 100 reports/s (7: "expected upper bound", UNVERIFIED on hardware);
   a frame whose channel holds no tool sends nothing.  A tool arriving takes the
   lowest free channel (KTF: a lone tool enters on channel 0), so a pen that leaves
@@ -29,7 +29,7 @@ What the simulation models, and why:
   before its first data packet; the first frame that finds the pen above the
   proximity height sends the exit packet.
 * **Timestamps.**  The tablet's crystal drifts (up to +-100 ppm); Linux xHCI polls
-  the 5 ms endpoint every 4 ms (PROTOCOL.md 1, xhci_parse_frame_interval), so reports
+  the 5 ms endpoint every 4 ms (docs/protocol.md 1, xhci_parse_frame_interval), so reports
   arrive on a 4 ms grid (intervals of 4 or 8 ms), plus 50-350 us of host latency.
 * **Pens.**  Each pen comes down from out of range (distance field from 31 down to
   0, the hover approach), presses with a raised-cosine pressure ramp of 20-40 ms up
@@ -43,7 +43,7 @@ What the simulation models, and why:
   six or more steps the animator pauses once, after a left footprint mid-walk,
   lifting both pens out of range for about a second; the right pen comes back first,
   takes channel 0, and the pens have swapped channels (``pause=False`` turns it off).
-* **Heading and tilt** (SPEC 3): heading 0 = toes toward the tablet's top edge
+* **Heading and tilt** (docs/segmentation.md section 1): heading 0 = toes toward the tablet's top edge
   (-y), positive counterclockwise seen from above; the pen top leans toward the toes,
   and a tilt points along tablet (tilt_x, tilt_y) (+y = toward the user, the kernel /
   libinput sign: ``penwalk.heading``), so tilt (x, y) ~ (-sin h, -cos h) x magnitude:
@@ -57,7 +57,7 @@ Paths (``path=``), all inside the active area:
   the centre (or through ``start``), so any number of steps stays on the tablet.
 * ``turn``: turning on the spot, 35 degrees left per step.
 * ``slide``: short shuffling steps; in every contact the pen slides 3.4 x the slide
-  threshold forward, so the slide rule (SPEC 3) cuts several footprints per contact.
+  threshold forward, so the slide rule (docs/segmentation.md section 4) cuts several footprints per contact.
 * ``run``: 1.1 m steps, short contacts (60 % of the step time) with a flight phase
   with both pens up, high swings; along the tour loop.
 * ``tour``: a counterclockwise loop around the tablet centre (``tour_loop``: a
@@ -110,7 +110,7 @@ from .fileio import atomic_open, atomic_write_text
 from .tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
 
 PATHS: Final = ("straight", "curve", "turn", "slide", "run", "tour", "route")
-GRIP_PEN_ID: Final = 0x852  # Intuos2 grip pen XP-501E (PROTOCOL.md 5)
+GRIP_PEN_ID: Final = 0x852  # Intuos2 grip pen XP-501E (docs/protocol.md 5)
 PROXIMITY_HEIGHT_MM: Final = 10.0  # modelled reading height; above it the pen is out of proximity
 DISTANCE_MAX: Final = 31
 USB_BUS: Final = 3
@@ -193,7 +193,7 @@ def in_proximity(height_mm: float | np.ndarray) -> bool | np.ndarray:
     return bool(r) if r.ndim == 0 else r
 
 
-# -- geometry (tablet mm, x right, y toward the user; headings per SPEC 3) ------------------
+# -- geometry (tablet mm, x right, y toward the user; headings per docs/segmentation.md section 1) -------
 
 
 def _forward(h_deg: float) -> np.ndarray:
@@ -654,7 +654,7 @@ def simulate_walk(
         press_off: contact ends below this normalised pressure (truth end times).
         start: centre of the body at the first footprint (tablet mm), or None for the
             path's default (centred).
-        heading_deg: the walk's initial heading (SPEC 3 convention).
+        heading_deg: the walk's initial heading (docs/segmentation.md section 1).
         step_length_m: world step length (default per path: 0.6 walk, 0.45 slide, 1.1 run).
         step_time_s: seconds between footprints (default per path).
         stance_width_m: world distance between the two feet's lines.
@@ -794,7 +794,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
     states = {foot: tracks[foot].state(g) for foot in feet}
     prox = {foot: in_proximity(states[foot]["h"]) for foot in feet}
 
-    # The tablet's channel slots, frame by frame (PROTOCOL.md 7): frame k serves channel k % 2.
+    # The tablet's channel slots, frame by frame (docs/protocol.md 7): frame k serves channel k % 2.
     holder: list[str | None] = [None, None]
     rows: dict[str, list[tuple[int, int, int]]] = {foot: [] for foot in feet}  # (frame, kind, channel)
     for k in range(len(k_all)):
@@ -815,7 +815,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
                 rows[cand].append((k, _ENTER, c))
                 break
 
-    # Arrival on the host: 4 ms polling grid plus latency (PROTOCOL.md 1).
+    # Arrival on the host: 4 ms polling grid plus latency (docs/protocol.md 1).
     if usb_poll_ms > 0:
         poll = usb_poll_ms / 1000.0
         phase = float(rng.uniform(0, poll))

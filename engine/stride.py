@@ -1,4 +1,4 @@
-"""Stride feedback: is a new step's length plausible for the character (SPEC section 7)?
+"""Stride feedback: is a new step's length plausible for the character (README "The window")?
 
 >>> from penwalk.footprints import Footprint, Take
 >>> from penwalk.stride import StrideChecker
@@ -19,7 +19,7 @@ down last before it.  A step is fine when it lies in ``[low, high] x leg_length_
 0.4 leg lengths (slow) to 0.9 (brisk), so the default range flags only the
 implausible: feet nearly on top of each other, or a leap.
 
-Footprints begun by the slide rule (``fp.slide``, SPEC section 3) continue a step
+Footprints begun by the slide rule (``fp.slide``, docs/segmentation.md section 4) continue a step
 rather than start one, and so are never checked.  ``check`` returns a
 ``StrideResult`` only for a warning and None otherwise; ``check_all`` checks a whole
 take headless; ``measure`` gives the step length of any footprint.  The engine calls

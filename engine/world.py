@@ -1,4 +1,4 @@
-"""Tablet millimetres to world metres (SPEC section 4).
+"""Tablet millimetres to world metres (docs/segmentation.md section 10).
 
 >>> from penwalk.world import WorldMapping
 >>> m = WorldMapping(width_mm=304.8, height_mm=240.6, scale=25)

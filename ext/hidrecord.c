@@ -1,8 +1,8 @@
-/* hidrecord.c — fast parser of hid-recorder `E:` lines (PROTOCOL.md section 8).
+/* hidrecord.c — fast parser of hid-recorder `E:` lines (docs/protocol.md section 8).
  *
  * Realtime rules: replay path, GIL released; no malloc, no Python, no locks.
  * Format facts from bentiss/hid-tools hidtools/hidraw.py (zero-padded seconds) and
- * bentiss/hid-replay src/hid-recorder.c (unpadded seconds), per PROTOCOL.md 8.
+ * bentiss/hid-replay src/hid-recorder.c (unpadded seconds), per docs/protocol.md 8.
  */
 #include "hidrecord.h"
 

@@ -1,4 +1,4 @@
-/* hidrecord.h — fast parser of hid-recorder `E:` lines (PROTOCOL.md section 8).
+/* hidrecord.h — fast parser of hid-recorder `E:` lines (docs/protocol.md section 8).
  *
  * Realtime rules: runs on the replay path with the GIL released; no malloc, no
  * Python, no locks.  Pure function of its input buffer.

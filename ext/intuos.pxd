@@ -1,5 +1,5 @@
 # cython: language_level=3
-# intuos.pxd — C declarations of ext/ for _intuos.pyx (STYLE.md 5: cdef extern only here).
+# intuos.pxd — C declarations of ext/ for _intuos.pyx (the one place for cdef extern).
 #
 # Realtime rules: nothing here runs; it only names the C structs and functions.  The
 # functions marked nogil never touch Python (no malloc, no locks on the reader path).

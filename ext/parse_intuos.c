@@ -1,4 +1,4 @@
-/* parse_intuos.c — Wacom Intuos / Intuos2 report decoder (PROTOCOL.md sections 3-7).
+/* parse_intuos.c — Wacom Intuos / Intuos2 report decoder (docs/protocol.md sections 3-7).
  *
  * Realtime rules: called on the reader thread, on the replay feeder and under the
  * Python Decoder with the GIL released.  No malloc, no Python, no locks, no I/O.
@@ -32,7 +32,7 @@ void pw_decoder_init(struct pw_decoder *dec)
 
 uint8_t pw_classify_tool(uint32_t tool_id, int *known)
 {
-    /* PROTOCOL.md section 5: exact matches first (0x09C has bit 3 set but is a
+    /* docs/protocol.md section 5: exact matches first (0x09C has bit 3 set but is a
      * mouse), then eraser by bit 3 (kernel wacom_intuos_get_tool_type). */
     *known = 1;
     switch (tool_id) {
@@ -66,7 +66,7 @@ static inline void identity_record(struct pen_sample *s, const struct pw_slot *s
     s->flags = flags;
 }
 
-/* Enter packet or GET_FEATURE 5 reply (PROTOCOL.md 4.1); d has at least 9 bytes. */
+/* Enter packet or GET_FEATURE 5 reply (docs/protocol.md 4.1); d has at least 9 bytes. */
 static int enter(struct pw_decoder *dec, const uint8_t *d, int64_t t_ns, uint8_t extra_flags,
                  struct pen_sample *out)
 {
@@ -97,7 +97,7 @@ static int enter(struct pw_decoder *dec, const uint8_t *d, int64_t t_ns, uint8_t
     return n;
 }
 
-/* Data packet on an occupied channel (PROTOCOL.md 4.3-4.7). */
+/* Data packet on an occupied channel (docs/protocol.md 4.3-4.7). */
 static inline void data_record(struct pw_decoder *dec, const uint8_t *d, unsigned channel,
                                const struct pw_slot *slot, int64_t t_ns, struct pen_sample *out)
 {
@@ -170,7 +170,7 @@ static inline int decode_one(struct pw_decoder *dec, const uint8_t *d, size_t le
             return 0;
         }
         /* Boot-mouse mode (not switched, or the tablet reset): forget both tools
-         * and let the device layer redo the mode switch (PROTOCOL.md section 7). */
+         * and let the device layer redo the mode switch (docs/protocol.md section 7). */
         st->err_boot_mouse++;
         dec->mode_lost = 1;
         int n = 0;
@@ -200,7 +200,7 @@ static inline int decode_one(struct pw_decoder *dec, const uint8_t *d, size_t le
     unsigned channel = d1 & 1u;
     struct pw_slot *slot = &dec->slot[channel];
     int n;
-    /* Classification order of PROTOCOL.md section 3 (kernel wacom_intuos_inout,
+    /* Classification order of docs/protocol.md section 3 (kernel wacom_intuos_inout,
      * then wacom_intuos_general).  Data packets first only as a fast path: the
      * tests below are disjoint, so the order does not change the result. */
     if ((d1 & 0xA0u) == 0xA0u) {
@@ -348,7 +348,7 @@ int pw_feed_feature5(struct pw_decoder *dec, const uint8_t *reply, size_t len, i
                        (((uint32_t)d[8] & 0xF0u) << 8);
     if (tool_id == 0) {
         /* "No tool": that channel's request is answered, so it is no longer
-         * outstanding and the next data packet may ask again (PROTOCOL.md section 2). */
+         * outstanding and the next data packet may ask again (docs/protocol.md section 2). */
         dec->stats.err_no_tool++;
         dec->feature5_pending &= (uint8_t)~(1u << (d[1] & 1u));
         return 0;

@@ -1,4 +1,4 @@
-/* parse_intuos.h — Wacom Intuos / Intuos2 report decoder (PROTOCOL.md sections 3-7).
+/* parse_intuos.h — Wacom Intuos / Intuos2 report decoder (docs/protocol.md sections 3-7).
  *
  * Realtime rules: runs on the reader thread (ext/reader.c), on the replay feeder
  * and under the Python Decoder with the GIL released.  No malloc, no Python, no
@@ -38,7 +38,7 @@ struct pw_decoder_stats {
 };
 #define PW_DECODER_NCOUNTERS 11
 
-/* The tool on one dual-track channel (PROTOCOL.md section 7). */
+/* The tool on one dual-track channel (docs/protocol.md section 7). */
 struct pw_slot {
     uint32_t serial;
     uint32_t tool_id;
@@ -89,8 +89,8 @@ static inline int pw_take_mode_lost(struct pw_decoder *dec)
     return lost;
 }
 
-/* Class of a tool id by the kernel's rule (PROTOCOL.md section 5); *known is
- * set to 0 for ids outside the PROTOCOL.md table. */
+/* Class of a tool id by the kernel's rule (docs/protocol.md section 5); *known is
+ * set to 0 for ids outside the docs/protocol.md table. */
 uint8_t pw_classify_tool(uint32_t tool_id, int *known);
 
 #endif

@@ -3,7 +3,7 @@
  * Realtime rules: reader_main runs on its own pthread and never touches Python,
  * never takes a lock and never allocates; its only system calls are poll(), read(),
  * write() on the eventfds, clock_gettime() and, for a hidraw node, the
- * HIDIOCGFEATURE ioctl of the GET_FEATURE 5 recovery (PROTOCOL.md section 2).
+ * HIDIOCGFEATURE ioctl of the GET_FEATURE 5 recovery (docs/protocol.md section 2).
  * A failure never aborts the process: it sets state DEVICE_LOST with errno kept,
  * wakes the consumer once more, and ends the thread.
  */

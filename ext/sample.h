@@ -25,7 +25,7 @@ enum pw_kind {
     PW_KIND_OTHER = 9     /* well-formed data packet of a type Intuos1/2 do not use */
 };
 
-/* Tool classes (field `tool_class`), PROTOCOL.md section 5 classification rule. */
+/* Tool classes (field `tool_class`), docs/protocol.md section 5 classification rule. */
 enum pw_tool_class {
     PW_TOOL_NONE = 0,
     PW_TOOL_PEN = 1,
@@ -44,7 +44,7 @@ enum pw_flag {
     PW_FLAG_IMPLICIT = 1 << 1,      /* exit synthesised: enter on an occupied channel, or tablet reset */
     PW_FLAG_FEATURE5 = 1 << 2,      /* enter recovered from a GET_FEATURE 5 reply */
     PW_FLAG_ID_HIGH_BITS = 1 << 3,  /* tool id has bits 12..19 set (not expected on Intuos1/2) */
-    PW_FLAG_UNKNOWN_TOOL = 1 << 4   /* tool id not in the PROTOCOL.md table; classed by bit 3 */
+    PW_FLAG_UNKNOWN_TOOL = 1 << 4   /* tool id not in the docs/protocol.md table; classed by bit 3 */
 };
 
 /* Buttons (field `buttons`), normalised so one bit means one thing per tool family:

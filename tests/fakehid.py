@@ -11,7 +11,7 @@ of an ``AF_UNIX`` / ``SOCK_SEQPACKET`` socketpair (report boundaries kept, like 
 into whose other end the device writes every report: everything after that descriptor is
 real code.
 
-The device behaves like the tablet of PROTOCOL.md: it starts in boot-mouse mode, where a
+The device behaves like the tablet of docs/protocol.md: it starts in boot-mouse mode, where a
 tool's data packets come out as 5-byte report 1 (proximity packets produce nothing, as a
 mouse has none); feature ``02 02`` switches it to Wacom mode (10-byte report 2), unless
 told to fail that many read-backs first; ``lose_mode()`` drops it back to boot mode; it
@@ -41,7 +41,7 @@ WACOM = 0x056A
 XD_0912_U = 0x0043
 READBACK_FAILED = 0x00  # what a tablet still in boot mode answers for feature 2 (assumed)
 
-# Feature report lengths including the id byte (PROTOCOL.md section 1, from the descriptor).
+# Feature report lengths including the id byte (docs/protocol.md section 1, from the descriptor).
 FEATURE_LENGTHS = {2: 2, 3: 2, 4: 2, 5: 9, 6: 9, 7: 5, 8: 5, 9: 2, 10: 3, 11: 2}
 
 
@@ -68,18 +68,18 @@ class FakeClock:
 
 
 def enter_packet(channel: int, tool_id: int, serial: int) -> bytes:
-    """A 10-byte enter-proximity report (PROTOCOL.md 4.1)."""
+    """A 10-byte enter-proximity report (docs/protocol.md 4.1)."""
     return encode.enter(channel, tool_id, serial)
 
 
 def exit_packet(channel: int) -> bytes:
-    """A 10-byte exit-proximity report (PROTOCOL.md 4.2)."""
+    """A 10-byte exit-proximity report (docs/protocol.md 4.2)."""
     return encode.exit(channel)
 
 
 def pen_packet(channel: int, x: int, y: int, pressure: int = 0, tilt_x: int = 0, tilt_y: int = 0,
                distance: int = 0) -> bytes:
-    """A 10-byte general pen packet (PROTOCOL.md 4.3, 4.4), in proximity, no switches."""
+    """A 10-byte general pen packet (docs/protocol.md 4.3, 4.4), in proximity, no switches."""
     return encode.pen(channel, x, y, pressure, tilt_x, tilt_y, distance)
 
 
@@ -149,7 +149,7 @@ class FakeIntuos2:
             return report
         if (d1 & 0xFC) == 0xC0 or (d1 & 0xFE) == 0x80:
             return None
-        # Boot mouse: left button while the pen presses (pressure as in PROTOCOL.md 4.4).
+        # Boot mouse: left button while the pen presses (pressure as in docs/protocol.md 4.4).
         pressure = (report[6] << 2) | (report[7] >> 6)
         return encode.boot_mouse(buttons=0x01 if pressure > 10 else 0x00)
 

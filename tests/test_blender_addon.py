@@ -487,7 +487,7 @@ def test_foot_arrows_and_foot_bones_point_along_the_toes(motion):
             bone = [b - a for a, b in zip(q["ankle"], q["toe"], strict=True)]
             norm = math.hypot(*bone)
             assert [c / norm for c in bone] == pytest.approx(list(toes), abs=1e-4)
-    # At a footprint's middle the arrow has its heading (SPEC section 4: heading 0 = toes along +Y).
+    # At a footprint's middle the arrow has its heading (docs/segmentation.md section 10: heading 0 = toes along +Y).
     fp = take.footprints[4]
     probe = min(motion["probes"], key=lambda p: abs(p["t"] - fp.mid))
     h = math.radians(fp.world.heading_deg)

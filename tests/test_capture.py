@@ -1,4 +1,4 @@
-"""hid-recorder captures: reader, writer, block parser (PROTOCOL.md section 8)."""
+"""hid-recorder captures: reader, writer, block parser (docs/protocol.md section 8)."""
 
 import io
 import os

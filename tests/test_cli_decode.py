@@ -19,7 +19,7 @@ FIXTURES = Path(__file__).parent / "fixtures"
 
 @pytest.fixture
 def vectors_capture(tmp_path):
-    """PROTOCOL.md section 9 vectors V1..V10 at 5 ms intervals, plus a report 1 and a short report."""
+    """docs/protocol.md section 9 vectors V1..V10 at 5 ms intervals, plus a report 1 and a short report."""
     path = tmp_path / "vectors.hid"
     reports = [
         encode.enter(0, 0x852, 0x12345678),

@@ -266,7 +266,7 @@ def write_walk_capture(path):
                             x, y = cx, cy
                         break
                 # Tilt toward the tablet's top edge (tilt_y < 0: + is toward the user, the
-                # kernel's ABS_TILT_Y sign): toes forward, heading 0 (SPEC section 3).
+                # kernel's ABS_TILT_Y sign): toes forward, heading 0 (docs/segmentation.md section 6).
                 w.write(
                     t_ns,
                     encode.pen(

@@ -1,4 +1,4 @@
-"""Both decoders on the PROTOCOL.md section 9 vectors, the negative cases, and against each other.
+"""Both decoders on the docs/protocol.md section 9 vectors, the negative cases, and against each other.
 
 Every test that takes ``make_decoder`` runs for the pure-Python ReferenceDecoder and for
 the native penwalk._intuos.Decoder; the differential tests require the two to give
@@ -255,7 +255,7 @@ def test_decode_many_matches_decode(make_decoder):
 
 # -- differential: native == reference ------------------------------------------------------
 
-# d[1] values of the packet table (PROTOCOL.md section 3), both channels.
+# d[1] values of the packet table (docs/protocol.md section 3), both channels.
 PACKET_D1 = sorted(
     {0xC0, 0xC1, 0xC2, 0xC3, 0x80, 0x81, 0x20, 0x21}
     | set(range(0xA0, 0xA8))

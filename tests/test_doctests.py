@@ -1,4 +1,4 @@
-"""Every public module's docstring example runs (STYLE: modules open with an example)."""
+"""Every public module's docstring example runs (modules open with an example)."""
 
 import doctest
 import importlib

@@ -1,4 +1,4 @@
-"""encode.py is the exact inverse of the reference decoder (PROTOCOL.md sections 3, 4, 9)."""
+"""encode.py is the exact inverse of the reference decoder (docs/protocol.md sections 3, 4, 9)."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,7 @@ from penwalk import encode
 from penwalk._dtypes import Button, Kind, ToolClass
 from penwalk.decode import ReferenceDecoder
 
-# PROTOCOL.md section 9, V1..V10, built from the field values in the "decoded" column.
+# docs/protocol.md section 9, V1..V10, built from the field values in the "decoded" column.
 SECTION9 = [
     ("02 c2 85 21 23 45 67 80 00 00", lambda: encode.enter(0, 0x852, 0x12345678)),
     ("02 e0 27 b0 1f b8 80 16 63 00", lambda: encode.pen(0, 10160, 8120, 512, -20, 35, 0)),

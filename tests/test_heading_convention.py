@@ -2,7 +2,7 @@
 
 The simulator and the decoder once agreed on the wrong tilt sign, so every test agreed
 with both.  Here the reports are put together byte by byte from the packet layout
-(PROTOCOL.md 4.1-4.4), checked against the protocol's own test vectors, and the sign
+(docs/protocol.md 4.1-4.4), checked against the protocol's own test vectors, and the sign
 comes from two independent public sources:
 
 * the Linux kernel, drivers/hid/wacom_wac.c ``wacom_intuos_general``: ABS_TILT_Y is
@@ -62,7 +62,7 @@ else:
 
 
 def enter_report(channel: int, tool_id: int, serial: int) -> bytes:
-    """Enter proximity (PROTOCOL.md 4.1): tool ID and serial spread over d[2..8]."""
+    """Enter proximity (docs/protocol.md 4.1): tool ID and serial spread over d[2..8]."""
     return bytes([
         0x02,
         0xC2 | channel,
@@ -78,12 +78,12 @@ def enter_report(channel: int, tool_id: int, serial: int) -> bytes:
 
 
 def exit_report(channel: int) -> bytes:
-    """Exit proximity (PROTOCOL.md 4.2)."""
+    """Exit proximity (docs/protocol.md 4.2)."""
     return bytes([0x02, 0x80 | channel, 0, 0, 0, 0, 0, 0, 0, 0])
 
 
 def pen_report(channel: int, x: int, y: int, pressure: int, tilt_x: int, tilt_y: int, distance: int = 0) -> bytes:
-    """General pen packet, type 0, in proximity, no switches (PROTOCOL.md 4.3, 4.4).
+    """General pen packet, type 0, in proximity, no switches (docs/protocol.md 4.3, 4.4).
 
     Tilt is offset binary: the 7-bit fields hold tilt + 64.
     """

@@ -18,7 +18,7 @@ EVENT = re.compile(r"E:[ \t]+(\d+)\.(\d{6})[ \t]+(\d+)((?:[ \t]+[0-9a-fA-F]{2})*
 
 
 def python_parse(text, first_line=1):
-    """Independent plain-Python reading of PROTOCOL.md section 8, for comparison."""
+    """Independent plain-Python reading of docs/protocol.md section 8, for comparison."""
     times, rows, lengths = [], [], []
     consumed = 0
     pos = 0

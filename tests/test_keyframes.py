@@ -1,4 +1,4 @@
-"""Keyframe synthesis (SPEC section 5): hand-computed cases and the gait rules."""
+"""Keyframe synthesis (docs/keyframes.md): hand-computed cases and the gait rules."""
 
 import ast
 import math
@@ -16,7 +16,7 @@ def fp(foot, start, end, x, y, heading=0.0, **extra):
     return {"foot": foot, "start": start, "end": end, "x": x, "y": y, "heading_deg": heading, **extra}
 
 
-# The paper's rule exactly (SPEC section 5): fixed pelvis height, flights keyed as walked.
+# The paper's rule exactly (docs/keyframes.md, "Synthesis"): fixed pelvis height, flights keyed as walked.
 PAPER = {"pelvis_mode": "fixed", "pause": "flight"}
 
 

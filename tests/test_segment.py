@@ -18,7 +18,7 @@ MS = 1_000_000
 
 
 def tilt_for(heading_deg: float, magnitude: float = 40.0) -> tuple[int, int]:
-    """Tilt (tx, ty) of a pen leaning toward a heading (SPEC 3 conventions).
+    """Tilt (tx, ty) of a pen leaning toward a heading (docs/segmentation.md section 6 conventions).
 
     Heading 0 points to the top edge (-y), 90 to the left (-x); + tilt_y leans toward
     the user (+y, the kernel's ABS_TILT_Y sign), so the tilt is (-sin h, -cos h) x magnitude.

@@ -115,7 +115,7 @@ def test_walk_accuracy(path, seed):
         assert fp.foot == want["foot"], f"{fp} should be {want['foot']}"
         assert fp.slide == want["slide"], f"{fp}: slide should be {want['slide']}"
         d_start, d_end = abs(fp.start - want["start"]), abs(fp.end - want["end"])
-        # Position: the median of the footprint's samples (SPEC 3).  For a planted
+        # Position: the median of the footprint's samples (docs/segmentation.md section 5).  For a planted
         # footprint that is its anchor; a slide piece's samples slide, and the truth
         # gives their noise-free median.
         dpos = math.hypot(fp.x_mm - want["median_x_mm"], fp.y_mm - want["median_y_mm"])
@@ -136,7 +136,7 @@ def test_walk_accuracy(path, seed):
 
 
 def _reference_cuts(samples: np.ndarray, serial: int, params: SegmenterParams, t0_ns: int) -> list[float]:
-    """The slide rule written out sample by sample (SPEC 3), independently of penwalk.segment."""
+    """The slide rule sample by sample (docs/segmentation.md section 4), independently of penwalk.segment."""
     cuts, down, anchor = [], False, (0, 0)
     thr = params.slide_threshold_mm * 100  # counts
     for r in samples[(samples["serial"] == serial) & (samples["kind"] == Kind.PEN)]:

@@ -1,4 +1,4 @@
-"""StrideChecker: step length (world metres) against the leg-length range (SPEC section 7)."""
+"""StrideChecker: step length (world metres) against the leg-length range (README "The window")."""
 
 import pytest
 

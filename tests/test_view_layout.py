@@ -70,7 +70,7 @@ def test_too_small_window_is_a_clear_error():
 
 
 def test_heading_vector_convention():
-    # SPEC 3: 0 deg = toward the top edge, counterclockwise positive seen from above
+    # docs/segmentation.md section 1: 0 deg = toward the top edge, counterclockwise positive seen from above
     assert heading_vector(0) == pytest.approx((0, 1))
     assert heading_vector(90) == pytest.approx((-1, 0))
     assert heading_vector(-90) == pytest.approx((1, 0))

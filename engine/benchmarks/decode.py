@@ -1,4 +1,4 @@
-"""Benchmark: decode throughput, native vs reference vs a NumPy-vectorised baseline (SPEC section 9).
+"""Benchmark: decode throughput, native vs reference vs a NumPy-vectorised baseline (README "Performance").
 
 >>> from penwalk.benchmarks.decode import make_reports, numpy_decode
 >>> reports, lengths, times = make_reports(1000)
@@ -49,7 +49,7 @@ from . import NATIVE_MISSING, command_line, native_extension
 from .table import targets_note
 
 CHUNK = 65_536
-REPORT_INTERVAL_NS = 5_000_000  # 200 reports/s for the whole device (PROTOCOL.md section 1)
+REPORT_INTERVAL_NS = 5_000_000  # 200 reports/s for the whole device (docs/protocol.md section 1)
 
 _ENTER = (bytes.fromhex("02c28521234567800000"), bytes.fromhex("02c38529abcdef100000"))  # V1, V4
 _EXIT = (bytes.fromhex("02800000000000000000"), bytes.fromhex("02810000000000000000"))
@@ -83,7 +83,7 @@ def make_reports(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def numpy_decode(r: np.ndarray) -> dict[str, np.ndarray]:
-    """Stateless NumPy decode of the pen fields of every row (PROTOCOL.md 4.3, 4.4).
+    """Stateless NumPy decode of the pen fields of every row (docs/protocol.md 4.3, 4.4).
 
     The honest afternoon baseline: column slices of the ``(N, 10)`` uint8 array and
     whole-array integer arithmetic, one output array per field.

@@ -1,4 +1,4 @@
-"""Benchmark: full-frame synthesis and export of a long take (SPEC section 6, issue 6).
+"""Benchmark: full-frame synthesis and export of a long take (docs/fullframe.md, issue 6).
 
 >>> from penwalk.benchmarks.fullframe import make_take
 >>> take, table, seconds = make_take(20.0)

@@ -1,4 +1,4 @@
-"""Benchmark: parsing hid-recorder ``E:`` lines, native vs a plain Python parse (PROTOCOL.md section 8).
+"""Benchmark: parsing hid-recorder ``E:`` lines, native vs a plain Python parse (docs/protocol.md section 8).
 
 >>> from penwalk.benchmarks.hidrecord import make_capture_text, python_parse
 >>> text = make_capture_text(3)

@@ -1,4 +1,4 @@
-"""End-to-end latency and whole-pipeline replay throughput (SPEC section 9).
+"""End-to-end latency and whole-pipeline replay throughput (README "Performance").
 
 >>> from penwalk.benchmarks.latency import stepping_stream
 >>> reports = stepping_stream(40, rate_hz=200.0)

@@ -1,4 +1,4 @@
-"""Benchmark: ring throughput, a native producer thread against a Python consumer (SPEC section 9).
+"""Benchmark: ring throughput, a native producer thread against a Python consumer (README "Performance").
 
 >>> from penwalk.benchmarks.ring import run
 >>> result = run(quick=True)  # doctest: +SKIP

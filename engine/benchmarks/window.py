@@ -1,4 +1,4 @@
-"""Benchmark: the window's frame time with 10 000 footprints on screen, headless (SPEC section 9).
+"""Benchmark: the window's frame time with 10 000 footprints on screen, headless (README "Performance").
 
 >>> from penwalk.benchmarks.window import percentile
 >>> percentile([1.0, 2.0, 3.0, 4.0], 50)

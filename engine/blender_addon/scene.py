@@ -5,7 +5,7 @@ again (``Built.remove``): the operator then leaves the scene as it found it.
 
 Each foot empty gets a child arrow (``SINGLE_ARROW``, which Blender draws along the
 empty's local +Z) turned -90 degrees about X, so it points along the foot's local +Y,
-the toes (SPEC section 4: heading 0 = toes along +Y); the foot empty's own rotation stays
+the toes (docs/segmentation.md section 10: heading 0 = toes along +Y); the foot empty's own rotation stays
 the heading about Z, as keyed.
 
 The leg rig follows the leg model of ``penwalk.export.legs`` (the same the synthesis

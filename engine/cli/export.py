@@ -7,7 +7,7 @@
     penwalk export walk.samples.npz --keyframes walk.fullframe.keyframes.json
 
 A *.json input is read as a footprints JSON; anything else is a capture
-(hid-recorder text, PROTOCOL.md section 8) segmented with default parameters at
+(hid-recorder text, docs/protocol.md section 8) segmented with default parameters at
 --scale.  Without any output option every default export is written beside
 the input: TAKE.glb, TAKE.keyframes.json and TAKE.ms (TAKE.stp only when asked
 for with --stp F).  The STP grammar is UNVERIFIED against files saved by 3ds Max
@@ -21,7 +21,7 @@ The files are staged and renamed together: all of them are written, or none (a
 failed or interrupted export leaves every file as it was; Ctrl-C exits 130,
 SIGTERM 143, SIGHUP 129).
 
-Full-frame (SPEC section 6, penwalk.fullframe): ``--full-frame`` reads the take's
+Full-frame (docs/fullframe.md, penwalk.fullframe): ``--full-frame`` reads the take's
 sample table (``TAKE.samples.npz`` beside the footprints JSON, or ``--samples F``;
 a ``*.samples.npz`` input reads the footprints JSON beside it; a capture is replayed
 in full-frame mode) and the glTF, keyframes JSON and plot then hold one key per frame
@@ -52,7 +52,7 @@ from ._capture_args import add_capture_arguments, open_capture
 from ._takeopts import add_motion_arguments, motion_from_args
 
 DEFAULT_UNITS: Final = "inches"
-# Takes with at least this many footprints count as "long": the progress bar shows (SPEC section 8).
+# Takes with at least this many footprints count as "long": the progress bar shows.
 LONG_TAKE_FOOTPRINTS: Final = 500
 
 # Default exports beside a take stem: (suffix, what).  The STP (grammar unverified) only on request.

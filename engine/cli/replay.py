@@ -1,6 +1,6 @@
 """Replay a capture through the whole pipeline (footprints, exports, window).
 
-Reads a hid-recorder capture (PROTOCOL.md section 8) at recorded speed, a factor or as
+Reads a hid-recorder capture (docs/protocol.md section 8) at recorded speed, a factor or as
 fast as possible, through the same ring, consumer and segmenter as a live tablet, and
 writes TAKE.hid (a copy of what was replayed), TAKE.footprints.json and the exports
 (TAKE.glb, TAKE.keyframes.json, TAKE.ms; TAKE.stp with --stp).

@@ -8,7 +8,7 @@
 'Tablet XD-0912-U'
 
 ``intuos2-9x12.rdesc`` is the 154-byte descriptor read from a real XD-0912-U
-(linuxwacom/wacom-hid-descriptors, "Wacom Intuos2 9x12"; PROTOCOL.md sections 1 and 8).
+(linuxwacom/wacom-hid-descriptors, "Wacom Intuos2 9x12"; docs/protocol.md sections 1 and 8).
 Simulated captures carry it in their ``R:`` line.  The file is checked against its
 published sha256 on every read, so a damaged copy is an error, not a silent change.
 """
@@ -22,7 +22,7 @@ from typing import Final
 
 INTUOS2_9X12_RDESC: Final = "intuos2-9x12.rdesc"
 INTUOS2_9X12_SHA256: Final = "38fd3e21a929d2c2e5af8908fd6108b49e8f8b248a77cb3bf72f6f5ca73577c2"
-INTUOS2_9X12_HID_NAME: Final = "Tablet XD-0912-U"  # HIDIOCGRAWNAME of the real unit (PROTOCOL.md section 1)
+INTUOS2_9X12_HID_NAME: Final = "Tablet XD-0912-U"  # HIDIOCGRAWNAME of the real unit (docs/protocol.md section 1)
 
 
 @lru_cache(maxsize=1)

@@ -1,4 +1,4 @@
-"""Exporters: one output format per module (SPEC section 5).
+"""Exporters: one output format per module (README "Outputs").
 
 >>> from penwalk.export import KeyframeParams, synthesize
 >>> anim = synthesize([{"foot": "left", "start": 0.0, "end": 0.4, "x": 0.0, "y": 0.0, "heading_deg": 0.0}])

@@ -1,4 +1,4 @@
-"""Keyframe synthesis: footprints -> keyed foot targets and pelvis (SPEC section 5).
+"""Keyframe synthesis: footprints -> keyed foot targets and pelvis (docs/keyframes.md).
 
 >>> from penwalk.export.keyframes import KeyframeParams, evaluate, reach_check, synthesize
 >>> steps = [
@@ -30,7 +30,7 @@ Input: any iterable of footprints, each an object or a dict with ``foot``
 nested as ``world`` (with ``x``, ``y``, ``heading_deg``; as
 ``penwalk.footprints.Footprint`` has it) or flat (``x``, ``y``, ``heading_deg``).
 World: metres, X right, Y forward, Z up; heading in degrees, 0 = toes along +Y,
-counterclockwise positive (SPEC section 4).  A ``Take`` is accepted too (its
+counterclockwise positive (docs/segmentation.md section 10).  A ``Take`` is accepted too (its
 ``footprints`` are used).  Optional fields: ``slide`` (began by the slide rule),
 ``index``, ``pressure_peak`` (0..1 or None) and ``jump``.
 
@@ -41,7 +41,7 @@ units per second (the convention of glTF's CUBICSPLINE sampler, glTF 2.0 spec
 appendix C).  ``evaluate(track, t)`` is the curve: cubic Hermite between keys,
 constant before the first key and after the last.
 
-Rules (SPEC section 5):
+Rules (docs/keyframes.md, "Synthesis"):
 
 * **Foot**: a key at the start and one at the end of each of its footprints,
   at z = 0, all tangents zero inside a stance, so the foot stands still.  Between
@@ -109,7 +109,7 @@ Vec3 = tuple[float, float, float]
 ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 # Times closer than this are "the same instant" (seconds).  Far below the 5 ms
-# between tablet reports (SPEC section 1: at most 200 reports/s), so no two real
+# between tablet reports (docs/protocol.md section 1: at most 200 reports/s), so no two real
 # events are this close; and above float32 spacing up to t = 1024 s, so keys kept
 # apart here stay apart in glTF's float32 times on takes up to 17 minutes.
 _SAME_TIME_S = 1e-4
@@ -136,7 +136,7 @@ _DEFAULT_SWING_S = 0.4
 
 @dataclass(frozen=True)
 class KeyframeParams:
-    """Parameters of the synthesis (SPEC section 5 defaults; issue 12's motion controls).
+    """Parameters of the synthesis (the defaults of docs/keyframes.md; issue 12's motion controls).
 
     Attributes:
         lift_m: apex height of a foot between footprints, world metres (>= 0).
@@ -1059,7 +1059,7 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
     Args:
         footprints: an iterable of footprints (objects or dicts; see the module
             docstring) or a ``Take``.
-        params: synthesis parameters; the SPEC defaults when None.
+        params: synthesis parameters; the defaults of docs/keyframes.md when None.
 
     Returns:
         The ``Animation`` with tracks ``left_foot``, ``right_foot`` and ``pelvis``.

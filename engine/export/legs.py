@@ -20,7 +20,7 @@ node's origin, the ankle.  A leg *reaches* when the hip-to-target distance is at
 then never straightens fully, so an IK solver (Blender's, or the baked glTF rig) has
 a defined knee direction and the foot lands exactly on its target.
 
-Conventions (SPEC section 4, the same as ``penwalk.export.keyframes``): world
+Conventions (docs/segmentation.md section 10, the same as ``penwalk.export.keyframes``): world
 metres, X right, Y forward, Z up; heading in degrees about +Z, counterclockwise seen
 from above, 0 = toes along +Y.  Facing heading ``h`` the forward vector is
 ``(-sin h, cos h)`` and the right (lateral) vector ``(cos h, sin h)``: at 0 the
@@ -87,7 +87,7 @@ def hip_positions(pelvis_xyz: Vec3, heading_deg: float, model: LegModel) -> tupl
 
     Args:
         pelvis_xyz: the pelvis node's position, world metres.
-        heading_deg: the pelvis's heading, degrees (SPEC section 4).
+        heading_deg: the pelvis's heading, degrees (docs/segmentation.md section 10).
         model: the legs.
 
     Returns:

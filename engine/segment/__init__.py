@@ -1,4 +1,4 @@
-"""Footprint segmentation: one explicit state machine per pen serial (SPEC section 3).
+"""Footprint segmentation: one explicit state machine per pen serial (docs/segmentation.md section 2).
 
 >>> import numpy as np
 >>> from penwalk import SAMPLE_DTYPE, Kind, Take, ToolClass
@@ -109,7 +109,7 @@ sample's tilt heading, a tentative foot while unbound); ``on_foot_up(fp)`` with 
 object, completed, when that footprint ends; ``on_footprint(fp)`` when it is committed
 (a short contact gets ``on_foot_up`` and no ``on_footprint``); ``on_footprint_removed(fp)``
 on undo.  Handlers that raise do not stop the segmenter: the exception is kept and the
-consumer raises it with ``raise_deferred()`` after the batch (STYLE rule 10).
+consumer raises it with ``raise_deferred()`` after the batch.
 
 **Undo** (``undo()``, or a pen's upper side switch: each rising edge of
 ``Button.UPPER`` in its pen records) removes the most recent footprint: the latest held
@@ -212,7 +212,7 @@ _OTHER_FOOT: Final[dict[str, Foot]] = {"left": "right", "right": "left"}
 
 @dataclass(frozen=True)
 class SegmenterParams:
-    """Segmentation parameters (SPEC section 3; CLI options of SPEC section 8).
+    """Segmentation parameters (docs/segmentation.md; CLI options of README "Command line").
 
     Attributes:
         press_on: normalised pressure at which contact begins.
@@ -752,7 +752,7 @@ class _PenMachine:
 
     def _slide(self, piece: _Piece, t: int, x: int, y: int, heading: float | None, g: int, emit: _Emit) -> _Piece:
         """End ``piece`` at this sample and begin the next piece of the contact there (both paths)."""
-        piece.end_ns = t  # SPEC 3: "the footprint ends at that sample"
+        piece.end_ns = t  # docs/segmentation.md section 4: "the footprint ends at that sample"
         piece.status = "confirmed" if self.confirmed else "pending"
         emit(g, _A_UP, self, piece)
         self.go("slide")
@@ -1116,7 +1116,7 @@ class Segmenter(EventDispatcher):
         yield from reversed(self.take.footprints)
 
     def _fallback_heading(self, fp: Footprint) -> float:
-        """Direction of travel (SPEC 3) for a footprint without a heading of its own."""
+        """Direction of travel (docs/segmentation.md section 6) for a footprint without a heading of its own."""
         same = other = None
         by_serial = self.feet_mode == "serial"  # else the same foot (alternate: a pen is no foot)
         for h in self._newest_first():

@@ -139,7 +139,7 @@ class RingSource:
             if self._waiter is not None and not self._waiter.done():
                 self._waiter.set_result(None)
 
-        loop.add_reader(self.wake_fd, on_wake)  # once for the whole iteration (STYLE rule 3)
+        loop.add_reader(self.wake_fd, on_wake)  # once for the whole iteration, not per wake-up
         self._wake_loop = loop
         try:
             if not self._started:

@@ -158,7 +158,7 @@ class EvdevSource(RingSource):
         if self.grab:
             self.device.grab()
             self._grabbed = True
-        self._loop.add_reader(self.fd, self._on_readable)  # once for the whole take (STYLE rule 3)
+        self._loop.add_reader(self.fd, self._on_readable)  # once for the whole take, not per read
         self._reading = True
 
     def _on_readable(self) -> None:

@@ -70,7 +70,7 @@ class CallbackSource(_ThreadedFeedSource):
         times, reports, lengths = events_to_arrays([(t_ns, data)])
         self._publish(reports, lengths, times)
         if self.feature5 is not None and self.decoder.take_feature5_requests():
-            # Data on a channel with no known tool: ask the tablet which tool it is (PROTOCOL.md 2).
+            # Data on a channel with no known tool: ask the tablet which tool it is (docs/protocol.md 2).
             self.ring.push(self.feature5(self.decoder, t_ns))
             self.wake()
 

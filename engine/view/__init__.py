@@ -1,4 +1,4 @@
-"""The penwalk window (SPEC section 7): floor plan, live pens, footprints, gait timeline, status.
+"""The penwalk window (README "The window"): floor plan, live pens, footprints, gait timeline, status.
 
 >>> from penwalk.view import Layout, StaticSession
 >>> session = StaticSession()                       # a session fed by hand

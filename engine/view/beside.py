@@ -38,7 +38,7 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Awaitabl
                       before_close: Callable[[Any], None] | None = None) -> T:
     """Run the engine on a thread of its own (its own asyncio loop) and the window on this one.
 
-    SPEC section 7: rendering never slows the engine.  On one loop every frame (a few
+    Rendering never slows the engine (README "How it works").  On one loop every frame (a few
     milliseconds of drawing, more under software GL) holds up the reports that arrive
     meanwhile; here the consumer and segmenter run on the engine thread while this
     (main) thread draws: GL calls release the GIL, and the switch interval is lowered

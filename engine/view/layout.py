@@ -14,8 +14,8 @@ The window is split, top to bottom, into the status line, the tablet's active ar
 (fitted with its own aspect ratio and centred) and the gait timeline strip.  Window
 coordinates are pyglet's: pixels, origin at the bottom-left, y up.  Tablet
 coordinates are millimetres, origin at the active area's top-left, y toward the user
-(SPEC section 3), so y flips.  Headings (degrees, 0 = toes toward the tablet's top
-edge, counterclockwise positive seen from above; SPEC section 3) need no flip: the
+(docs/segmentation.md section 1), so y flips.  Headings (degrees, 0 = toes toward the tablet's top
+edge, counterclockwise positive seen from above; docs/segmentation.md section 1) need no flip: the
 screen shows the tablet seen from above.
 """
 

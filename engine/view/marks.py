@@ -17,7 +17,7 @@ New footprints go into a small "fresh" batch; a flush draws the fresh batch on t
 of the texture (its older members again, harmlessly: same pixels, and newer
 footprints still end on top).  When ``BULK`` footprints have gathered, the fresh
 batch is sealed and a new one begins -- shapes never move between batches.  A warning
-(stride, SPEC section 7) gives a footprint a red outline -- its sole grown by
+(stride, README "The window") gives a footprint a red outline -- its sole grown by
 ``OUTLINE_PX`` in red, drawn under the sole, which keeps its foot's colour so left and
 right stay readable -- and redraws its batch on top; an undo or a resize
 redraws the texture from the floor batch and every sealed batch.  Footprints outside

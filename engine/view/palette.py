@@ -20,9 +20,9 @@ LEFT: Final[Color] = FOOT_RGBA["left"]
 RIGHT: Final[Color] = FOOT_RGBA["right"]
 """Right foot."""
 UNBOUND: Final[Color] = (150, 150, 150, 255)
-"""A pen not yet bound to a foot (SPEC section 3, "Left / right")."""
+"""A pen not yet bound to a foot (docs/segmentation.md section 8, "Left and right")."""
 WARNING: Final[Color] = (220, 20, 30, 255)
-"""A footprint whose stride is out of range, and the banner (SPEC section 7)."""
+"""A footprint whose stride is out of range, and the banner (README "The window")."""
 WARNING_TEXT: Final[Color] = (255, 255, 255, 255)
 """Text on the warning banner."""
 BACKGROUND: Final[Color] = (48, 50, 56, 255)

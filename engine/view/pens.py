@@ -15,7 +15,7 @@ Each pen in proximity (``IN_RANGE`` or ``IN_CONTACT``) shows, in its foot's colo
 * a ring whose radius grows with pressure (``RING_MIN_PX`` at none,
   ``RING_MIN_PX + RING_GAIN_PX`` at full pressure), drawn only in contact;
 * a tilt line toward where the pen's top leans, long in proportion to the tilt,
-  hidden below 10 units (no direction, SPEC section 3).  + tilt_x leans right and
+  hidden below 10 units (no direction, docs/segmentation.md section 6).  + tilt_x leans right and
   + tilt_y toward the tablet's bottom edge, the user (the kernel / libinput sign,
   ``penwalk.heading``); the window shows the tablet's top edge up (``Layout.to_screen``
   flips y), so the line is screen (tilt_x, -tilt_y);
@@ -42,7 +42,7 @@ CORE_PX: Final = 4.0
 RING_MIN_PX: Final = 6.0
 RING_GAIN_PX: Final = 18.0
 TILT_PX: Final = 36.0  # length of the tilt line at full tilt (64 units)
-TILT_MIN: Final = 10.0  # below this tilt magnitude there is no direction (SPEC section 3)
+TILT_MIN: Final = 10.0  # below this tilt magnitude there is no direction (docs/segmentation.md section 6)
 HALO_MIN_PX: Final = 8.0
 HALO_GAIN_PX: Final = 1.2  # pixels of halo radius per distance unit
 DISTANCE_MAX: Final = 31

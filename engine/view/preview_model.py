@@ -146,7 +146,7 @@ class PreviewModel:
 
     Args:
         legs: the figure's legs.
-        params: synthesis parameters; by default the SPEC's, at the take's fps.
+        params: synthesis parameters; by default those of docs/keyframes.md, at the take's fps.
     """
 
     def __init__(self, legs: LegModel | None = None, params: KeyframeParams | None = None) -> None:

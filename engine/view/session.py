@@ -49,7 +49,7 @@ class PenView(Protocol):
     x_mm: float
     y_mm: float
     pressure: float  # 0..1, normalised
-    tilt_x: int  # -64..63, + = leaning right (PROTOCOL.md section 4.4)
+    tilt_x: int  # -64..63, + = leaning right (docs/protocol.md section 4.4)
     tilt_y: int  # -64..63, + = leaning toward the bottom edge, the user (penwalk.heading)
     distance: int  # 0..31, larger = higher above the surface
     state: str  # "OUT_OF_RANGE" | "IN_RANGE" | "IN_CONTACT"
@@ -76,7 +76,7 @@ class Session(Protocol):
         """Space: start or stop recording."""
 
     def toggle_full_frame(self) -> None:
-        """F: full-frame mode on or off (SPEC section 6)."""
+        """F: full-frame mode on or off (docs/fullframe.md)."""
 
     def swap_feet(self) -> None:
         """S: swap the left/right binding of the two pens."""

@@ -7,7 +7,7 @@
 
 Unknown or missing values read as ``?`` so a half-filled status still shows.
 Rate keys are foot names (``left``/``right``, shown ``L``/``R``) or tool serials
-(shown in hex, as PROTOCOL.md prints them).
+(shown in hex, as docs/protocol.md prints them).
 """
 
 from __future__ import annotations

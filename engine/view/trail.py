@@ -9,7 +9,7 @@
 >>> trail.segments(now=1.35)                                          # older than span_s: gone
 [((40.0, 0.0), (50.0, 0.0))]
 
-Full-frame mode records the lifted foot's path (SPEC section 6), so while it is on
+Full-frame mode records the lifted foot's path (docs/fullframe.md), so while it is on
 the window draws, for every pen, a polyline through the positions it had in the air
 (``IN_RANGE``) over the last ``TRAIL_S`` seconds of take time, in the foot's colour
 (grey while unbound), under the pen markers.  Contact ends a stretch of trail (the
@@ -17,7 +17,7 @@ footprint itself is drawn by the footprint layer), and so does leaving proximity
 line is drawn across a gap the pen was not seen in.
 
 The window samples the session's latest pen state once per frame (it never waits for
-the engine, SPEC section 7), so the trail has a point per displayed frame.  Drawing is
+the engine, README "How it works"), so the trail has a point per displayed frame.  Drawing is
 incremental: each new point adds one ``pyglet.shapes.Line`` from a per-pen pool and
 expired segments are hidden, so a frame costs a couple of shape updates, not a
 rebuild.  ``AirTrail`` is the pure bookkeeping, ``TrailLayer`` the shapes.

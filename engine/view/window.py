@@ -12,7 +12,7 @@
 >>> Image.open(path).size
 (640, 480)
 
-How it runs (STYLE rule 9): asyncio owns the process; ``run_window`` is a task that
+How it runs: asyncio owns the process; ``run_window`` is a task that
 steps the window at display rate -- per frame: ``switch_to()``,
 ``dispatch_events()`` (keys, resize, close), the scene reads the session's latest
 state, one batched draw, ``flip()``, ``pyglet.clock.tick()`` -- and sleeps until
@@ -20,7 +20,7 @@ the next frame.  The engine never waits for the window: it only dispatches
 footprint events, which the scene turns into shapes.  Pen input never comes from
 ``pyglet.input`` (a TabletCanvas carries one cursor; penwalk reads the tablet itself).
 
-Keys (SPEC section 7): space -> ``toggle_recording()``, F -> ``toggle_full_frame()``,
+Keys (README "The window"): space -> ``toggle_recording()``, F -> ``toggle_full_frame()``,
 S -> ``swap_feet()``, backspace -> ``undo()``, Ctrl+S (Cmd+S on macOS) -> ``save()``,
 Esc (or closing the window) -> ``request_quit()``, and the window closes.  V toggles the
 window's own 3D preview over the active area (``penwalk.view.preview``; the session is
@@ -126,7 +126,7 @@ class PenwalkWindow:
             self.preview.relayout(self.layout())
 
     def on_key_press(self, symbol: int, modifiers: int) -> bool:
-        """The keys of SPEC section 7; returns True (handled) so pyglet's Esc-closes default stays out."""
+        """The keys of README "The window"; returns True (handled) so pyglet's Esc-closes default stays out."""
         s = self.session
         accel = modifiers & (key.MOD_ACCEL | key.MOD_CTRL)
         if symbol == key.SPACE:
