@@ -38,7 +38,8 @@ NATIVE = False
 Decoder = ReferenceDecoder
 if os.environ.get("PENWALK_PUREPYTHON") != "1":
     try:
-        from ._intuos import Decoder  # type: ignore[no-redef]  # noqa: F811
+        # The native Decoder has the reference decoder's interface (tests/test_decoder.py holds them equal).
+        from ._intuos import Decoder  # type: ignore[assignment]  # noqa: F811
 
         NATIVE = True
     except ImportError:  # extension not built: the reference decoder serves

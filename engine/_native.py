@@ -24,7 +24,7 @@ import os
 import select
 import threading
 import time
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, cast, runtime_checkable
 
 import numpy as np
 
@@ -308,7 +308,7 @@ class PyReader:
     def __enter__(self) -> PyReader:
         return self.start()
 
-    def __exit__(self, *exc: object) -> bool:
+    def __exit__(self, *exc: object) -> Literal[False]:
         self.stop()
         return False
 
@@ -481,7 +481,9 @@ def make_reader(fd: int, ring: SampleRing, wake_fd: int, *, hidraw: bool = False
                 raw_ring: SampleRing | None = None) -> SampleReader:
     """A reader thread on ``fd`` publishing into ``ring`` (and every raw report into ``raw_ring``)."""
     if NATIVE and isinstance(ring, _intuos.Ring):
-        return _intuos.Reader(fd, ring, wake_fd=wake_fd, hidraw=hidraw, raw_ring=raw_ring)
+        # Both rings come from make_ring, so the tee's ring is native too.
+        native_raw = cast("_intuos.Ring | None", raw_ring)
+        return _intuos.Reader(fd, ring, wake_fd=wake_fd, hidraw=hidraw, raw_ring=native_raw)
     return PyReader(fd, ring, wake_fd=wake_fd, hidraw=hidraw, raw_ring=raw_ring)
 
 

@@ -73,7 +73,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, BinaryIO, Final
+from typing import IO, BinaryIO, Final, cast
 
 import numpy as np
 
@@ -658,11 +658,12 @@ def _make_headers(fields: dict[int, dict[str, object]], path: str, lineno: int) 
             where = "before the first event" if lineno else "in the file"
             of = f" of device D: {device}" if len(fields) > 1 else ""
             raise CaptureFormatError(path, lineno, f"missing header{of}: no {', '.join(missing)} line {where}")
-        bus, vid, pid = own["I:"]  # type: ignore[misc]
+        # The header lines' parsers fill ``own``: R: bytes, N: str, I: (bus, vendor, product).
+        bus, vid, pid = cast("tuple[int, int, int]", own["I:"])
         phys = own.get("P:")
         headers[device] = CaptureHeader(
-            descriptor=own["R:"],  # type: ignore[arg-type]
-            name=own["N:"],  # type: ignore[arg-type]
+            descriptor=cast(bytes, own["R:"]),
+            name=cast(str, own["N:"]),
             bus=bus,
             vendor_id=vid,
             product_id=pid,

@@ -116,7 +116,7 @@ def measure_device(
     tablet = source if isinstance(source, Tablet) else None
     state: dict[str, Any] = {}
     stream: Iterable[tuple[int, bytes]] = (
-        _tablet_stream(tablet, seconds, clock, state) if tablet is not None else source  # type: ignore[arg-type]
+        _tablet_stream(source, seconds, clock, state) if isinstance(source, Tablet) else source
     )
     pens: dict[int, _Pen] = {}
     report_ids: dict[str, int] = {}

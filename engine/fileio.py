@@ -415,7 +415,7 @@ class GuardedWriter:
         bytes_dropped: bytes given after the error.
     """
 
-    def __init__(self, fd: int, name: str, *, write: Callable[[int, bytes], int] = os.write,
+    def __init__(self, fd: int, name: str, *, write: Callable[[int, memoryview], int] = os.write,
                  on_error: Callable[[OSError], None] | None = None) -> None:
         self._fd = fd
         self._on_error = on_error

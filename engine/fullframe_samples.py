@@ -122,7 +122,7 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
     if samples.ndim != 1 or samples.dtype.names != SAMPLE_DTYPE.names:
         raise TakeFormatError(f"{where}: 'samples' must be a 1-D array of SAMPLE_DTYPE records (got {samples.dtype})")
     for name in SAMPLE_FIELDS:
-        got, want = samples.dtype.fields[name][0], SAMPLE_DTYPE.fields[name][0]
+        got, want = samples.dtype[name], SAMPLE_DTYPE[name]
         if got != want:
             raise TakeFormatError(f"{where}: 'samples' field {name!r} is {got}, not {want} (ext/sample.h)")
     if samples.dtype != SAMPLE_DTYPE:

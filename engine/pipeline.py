@@ -284,7 +284,7 @@ class TakeSession(EventDispatcher):
 
     def _recorded(self, fp: Footprint) -> bool:
         """Whether a footprint touched down while recording (not in a paused span)."""
-        return not any(a <= fp.start and (b is None or fp.start < b) for a, b in self.paused)
+        return not any(a is not None and a <= fp.start and (b is None or fp.start < b) for a, b in self.paused)
 
     def toggle_full_frame(self) -> None:
         """Switch full-frame sample keeping on or off (F)."""

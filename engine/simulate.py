@@ -97,7 +97,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Final
+from typing import Any, Final, cast
 
 import numpy as np
 
@@ -247,17 +247,18 @@ def tour_loop(spec: TabletSpec | None = None) -> dict:
 class _Loop:
     """A closed centreline of straight lines and left-turning arcs, by arc length."""
 
-    def __init__(self, start: np.ndarray, heading: float, parts: list[tuple[str, object]]) -> None:
+    def __init__(self, start: np.ndarray, heading: float, parts: list[tuple[str, float | tuple[float, float]]]) -> None:
         # parts: ("line", length_mm) or ("arc", (radius_mm, left_turn_deg)), walked in order.
         self.segments: list[tuple[float, float, np.ndarray, float, float]] = []  # (s0, length, p0, h0, radius)
         s, p, h = 0.0, np.asarray(start, float), heading
         for kind, value in parts:
             if kind == "line":
-                self.segments.append((s, value, p.copy(), h, 0.0))
-                p = p + _forward(h) * value
-                s += value
+                length = cast(float, value)
+                self.segments.append((s, length, p.copy(), h, 0.0))
+                p = p + _forward(h) * length
+                s += length
             else:  # ("arc", (radius, angle)): turn left by angle degrees
-                radius, angle = value  # type: ignore[misc]
+                radius, angle = cast("tuple[float, float]", value)
                 length = math.radians(angle) * radius
                 self.segments.append((s, length, p.copy(), h, radius))
                 centre = p - _right(h) * radius
@@ -689,7 +690,8 @@ def simulate_walk(
     if path == "slide":  # a foot must land ahead of where its previous slide ended
         step_mm = max(step_mm, (slide_mm + 6.0) / 2)
     start_arr = None if start is None else np.asarray(start, float)
-    if start_arr is not None and not (0 <= start_arr[0] <= spec.width_mm and 0 <= start_arr[1] <= spec.height_mm):
+    if start is not None and start_arr is not None and not (0 <= start_arr[0] <= spec.width_mm
+                                                            and 0 <= start_arr[1] <= spec.height_mm):
         raise ParameterError(f"start {tuple(start)} is outside the {spec.width_mm} x {spec.height_mm} mm active area")
 
     # Distinct serials; the right one has bit 31 set, so readers must keep serials unsigned.
@@ -792,7 +794,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
     g = t_begin + k_all * frame * (1 + drift)  # generation time of each frame (simulation seconds)
     feet = ("left", "right")
     states = {foot: tracks[foot].state(g) for foot in feet}
-    prox = {foot: in_proximity(states[foot]["h"]) for foot in feet}
+    prox = {foot: np.asarray(in_proximity(states[foot]["h"])) for foot in feet}
 
     # The tablet's channel slots, frame by frame (docs/protocol.md 7): frame k serves channel k % 2.
     holder: list[str | None] = [None, None]
@@ -929,9 +931,9 @@ def _truth_footprints(contacts: list[_Contact], paths: dict[int, np.ndarray], se
         # This contact's samples: the hysteresis says down, within the contact's span.
         a, b = np.searchsorted(t_s, [start - 0.02, end + 0.02], side="left")
         sel = a + np.flatnonzero(table["in_contact"][a:b])
-        pieces: list[dict] = []
+        pieces: list[dict[str, Any]] = []
         anchor = c.anchor
-        cur = {"start": start, "anchor": anchor, "slide": False, "rows": []}
+        cur: dict[str, Any] = {"start": start, "anchor": anchor, "slide": False, "rows": []}
         for i in sel:
             pos = np.array([table["x_mm"][i], table["y_mm"][i]])
             if np.hypot(*(pos - cur["anchor"])) > threshold:

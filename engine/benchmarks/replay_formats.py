@@ -43,7 +43,7 @@ def replay_rate(path: str | os.PathLike[str], repeats: int = 1) -> dict[str, Any
         t0 = time.perf_counter()
         session = asyncio.run(run_take(source, capture.spec, TakeConfig(params=SegmenterParams(feet="auto"))))
         dt = time.perf_counter() - t0
-        units = getattr(source, "events", None) or getattr(source, "reports", 0)
+        units = getattr(source, "events", 0) or getattr(source, "reports", 0)
         rate = {"format": fmt.name, "input": units, "input_per_s": units / dt,
                 "samples_per_s": session.samples_seen / dt, "footprints": len(session.take.footprints)}  # fmt: skip
         if not best or rate["input_per_s"] > best["input_per_s"]:

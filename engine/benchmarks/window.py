@@ -56,12 +56,12 @@ def percentile(values: list[float], q: float) -> float:
 
 def _footprints(n: int, width_mm: float, height_mm: float, seed: int = 5) -> list[Any]:
     """``n`` footprints walking back and forth across the area (a long take)."""
-    from ..footprints import Footprint
+    from ..footprints import Foot, Footprint
 
     rng = random.Random(seed)
     out = []
     for i in range(n):
-        foot = "left" if i % 2 == 0 else "right"
+        foot: Foot = "left" if i % 2 == 0 else "right"
         x = 10.0 + (i * 7.3) % (width_mm - 20.0)
         y = 10.0 + ((i * 7.3) // (width_mm - 20.0) * 11.0) % (height_mm - 20.0) + (3.0 if foot == "left" else -3.0)
         out.append(Footprint(i, foot, i * 0.5, i * 0.5 + 0.65, x, y, rng.uniform(-180.0, 180.0), serial=i % 2 + 1))

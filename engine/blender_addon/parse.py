@@ -43,10 +43,7 @@ from dataclasses import dataclass
 from typing import Any
 
 try:  # inside penwalk_blender.zip: the copies vendored next to this file
-    from . import (
-        jsonfile,  # type: ignore[attr-defined]
-        legs,  # type: ignore[attr-defined]
-    )
+    from . import jsonfile, legs  # type: ignore[attr-defined]  # the vendored copies exist only in the zip
     from . import keyframes as kf  # type: ignore[attr-defined]
 except ImportError:  # inside the penwalk package
     from .. import jsonfile

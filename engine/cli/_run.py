@@ -15,7 +15,7 @@ import asyncio
 import os
 import signal
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -196,7 +196,7 @@ def check_summary(take: Any) -> str:
     return check_take(take).summary()
 
 
-def summarize(session: TakeSession, written: list[Path], removed: list[Path] = ()) -> None:
+def summarize(session: TakeSession, written: list[Path], removed: Sequence[Path] = ()) -> None:
     """One-paragraph summary on stderr."""
     take = session.take
     n_left = len(take.of_foot("left"))

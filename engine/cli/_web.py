@@ -14,7 +14,7 @@ import dataclasses
 import secrets
 import sys
 import threading
-from typing import IO, Any
+from typing import Any, TextIO
 
 from ..errors import ParameterError
 from ._run import run_take_command
@@ -57,7 +57,7 @@ def _with_feet(config: Any, feet: str) -> Any:
     return dataclasses.replace(config, params=dataclasses.replace(config.params, feet=feet))
 
 
-def announce(url: str, lan_urls: list[str], out: IO[str]) -> None:
+def announce(url: str, lan_urls: list[str], out: TextIO) -> None:
     """The URL to open; on a LAN address also every address and a QR code of the URL (segno)."""
     print(f"penwalk: open {url} on the touch device", file=out)
     if not lan_urls:

@@ -25,7 +25,7 @@ import os
 import stat
 import sys
 import threading
-from typing import Any
+from typing import IO, Any, cast
 
 from ..capture import CaptureWriter, pause_comment
 from ..errors import OutputError, ParameterError
@@ -122,7 +122,9 @@ def run(args: argparse.Namespace) -> int:
 
         sink = GuardedWriter(out_fd, str(capture_file), write=capture_write, on_error=disk_full)
         try:
-            writer = CaptureWriter(sink, header.descriptor, header.name, header.bus, header.vendor_id,
+            # GuardedWriter has what CaptureWriter uses of a stream it does not own: write, flush, name.
+            stream = cast("IO[bytes]", sink)
+            writer = CaptureWriter(stream, header.descriptor, header.name, header.bus, header.vendor_id,
                                    header.product_id, header.phys)
             writer.comment("penwalk record " + json.dumps(tablet.describe(), sort_keys=True))
         except BaseException:
@@ -186,6 +188,7 @@ def _disk_full_error(sink: GuardedWriter, hid_path: Any, session: Any, config: A
             saved = f"{alone.written[0]} holds all {n} footprints (the exports did not fit: {outputs_failed})"
         except OutputError as again:
             saved = f"the footprints could not be written either ({again})"
+    assert sink.error is not None  # both callers checked: the capture stopped on this error
     error = output_error(sink.error, sink.name)
     return OutputError(f"{error}: the capture {where} holds only its first {kept} reports; {saved}",
                        hint=f"free space, then `penwalk replay {sink.name}` recovers the footprints it holds")

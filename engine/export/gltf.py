@@ -167,7 +167,8 @@ class _Buffer:
 
     def add(self, rows: Sequence[Sequence[float]] | Sequence[float], kind: str, what: str, bounds: bool = False) -> int:
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
-        flat = [float(v) for row in rows for v in row] if kind != "SCALAR" else [float(v) for v in rows]  # type: ignore[union-attr]
+        # ``kind`` says which of the two shapes ``rows`` has; the annotation cannot tie them.
+        flat = [float(v) for row in rows for v in row] if kind != "SCALAR" else [float(v) for v in rows]  # type: ignore[union-attr, arg-type]
         if not all(abs(v) <= FLOAT32_MAX for v in flat):  # also false for NaN
             bad = next(i for i, v in enumerate(flat) if not abs(v) <= FLOAT32_MAX) // width
             raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({rows[bad]!r})")

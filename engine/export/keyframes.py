@@ -852,7 +852,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     deepest: dict[float, float] = {}
     for r in raw:
         t = next(m[0] for m in merged if abs(m[0] - r[0]) <= _SAME_TIME_S or m[0] == r[0])
-        deepest[t] = max(deepest.get(t, 0.0), dips.get(r[4], 0.0))
+        deepest[t] = max(deepest.get(t, 0.0), 0.0 if r[4] is None else dips.get(r[4], 0.0))
     mx, my, mh = _pchip_slopes(times, xs), _pchip_slopes(times, ys), _pchip_slopes(times, hs)
     z = params.pelvis_height_m
     keys = []
@@ -871,10 +871,10 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     dip = Track("dip", [Key(t, (0.0, 0.0, d), 0.0, (0.0, 0.0, m), (0.0, 0.0, m))
                         for t, d, m in zip(times, dip_z, _pchip_slopes(times, dip_z), strict=True)])  # fmt: skip
     dipped = []
-    for k in pelvis.keys:
-        d, dv = evaluate(dip, k.time_s)[2], evaluate_velocity(dip, k.time_s)[2]
-        tangent = (k.out_tangent[0], k.out_tangent[1], k.out_tangent[2] - dv)
-        dipped.append(replace(k, position=(k.position[0], k.position[1], k.position[2] - d),
+    for key in pelvis.keys:
+        d, dv = evaluate(dip, key.time_s)[2], evaluate_velocity(dip, key.time_s)[2]
+        tangent = (key.out_tangent[0], key.out_tangent[1], key.out_tangent[2] - dv)
+        dipped.append(replace(key, position=(key.position[0], key.position[1], key.position[2] - d),
                               in_tangent=tangent, out_tangent=tangent))  # fmt: skip
     return Track("pelvis", dipped)
 

@@ -296,7 +296,10 @@ class Mesh:
 
 def box_mesh(boxes: list[Box]) -> Mesh:
     """The triangles of ``boxes``."""
-    pos, nrm, jnt, idx = [], [], [], []
+    pos: list[np.ndarray] = []
+    nrm: list[tuple[float, float, float]] = []
+    jnt: list[int] = []
+    idx: list[int] = []
     for box in boxes:
         lo, hi = np.array(box.lo), np.array(box.hi)
         for normal, corners in _FACES:

@@ -132,7 +132,7 @@ from typing import Any, Final, Literal
 
 import numpy as np
 
-from .._dtypes import SAMPLE_DTYPE, Button, Kind, ToolClass
+from .._dtypes import SAMPLE_DTYPE, SAMPLE_FIELDS, Button, Kind, ToolClass
 from ..binding import (
     DEFAULT_WALKING_DIRECTION,
     FEET_MODES,
@@ -331,7 +331,7 @@ _PEN, _AIRBRUSH, _ROTATION = int(Kind.PEN), int(Kind.AIRBRUSH), int(Kind.ROTATIO
 _ENTER, _EXIT = int(Kind.ENTER), int(Kind.EXIT)
 _UPPER, _LEFT = int(Button.UPPER), int(Button.LEFT)
 # Field positions in a record's .item() tuple (SAMPLE_DTYPE order).
-_F = {name: i for i, name in enumerate(SAMPLE_DTYPE.names)}
+_F = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 _FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["t_ns"],
     _F["serial"],
@@ -861,7 +861,7 @@ class _PenMachine:
         # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
         piece.fp.pressure_peak, piece.fp.pressure_mean = self.cfg.pressure_stats(  # type: ignore[union-attr]
             _joined(piece.ps) if piece.ps else None)
-        piece.xs = piece.ys = piece.hx = piece.hy = piece.rot = piece.ps = []  # free the samples
+        piece.xs, piece.ys, piece.hx, piece.hy, piece.rot, piece.ps = [], [], [], [], [], []  # free the samples
 
 
 class Segmenter(EventDispatcher):

@@ -125,9 +125,9 @@ class Rules:
             inv = np.divide(1.0, mag, out=np.zeros_like(mag), where=mag >= self.tilt_floor)
             return tx * inv, ty * inv
         fx, fy = float(tilt_x), float(tilt_y)
-        mag = math.sqrt(fx * fx + fy * fy)
-        inv = 1.0 / mag if mag >= self.tilt_floor else 0.0
-        return fx * inv, fy * inv
+        magnitude = math.sqrt(fx * fx + fy * fy)
+        scale = 1.0 / magnitude if magnitude >= self.tilt_floor else 0.0
+        return fx * scale, fy * scale
 
     def tilt_heading(self, sum_x: float, sum_y: float, n: int) -> float | None:
         """Heading of ``n`` unit tilt vectors summed (None: no sample had a direction)."""

@@ -274,7 +274,7 @@ class EvdevSource(RingSource):
 
     def stats(self) -> dict[str, Any]:
         """Ring counters plus the decoder's (frames, syn_dropped ...), resyncs and the clock."""
-        out = dict(self.frames.stats)
+        out: dict[str, Any] = dict(self.frames.stats)
         out.update(super().stats())
         out.update(resyncs=self.resyncs, clock=self.clock)
         return out

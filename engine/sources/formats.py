@@ -32,10 +32,11 @@ import io
 import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import Any, Final, cast
 
 import numpy as np
 
+from ..binding import FeetMode
 from ..capture import CaptureHeader, CaptureReader, read_pause_spans
 from ..errors import ParameterError, UnsupportedTabletError
 from ..evemu import SUFFIX as EVEMU_SUFFIX
@@ -226,7 +227,7 @@ class OpenedCapture:
     paused: list[list[float | None]]
     feet: str | None = None
 
-    def feet_for(self, asked: str) -> str:
+    def feet_for(self, asked: FeetMode) -> FeetMode:
         """The feet mode of a take of this capture, when the user asked for ``asked``.
 
         Raises:
@@ -235,7 +236,8 @@ class OpenedCapture:
         if self.feet is None or asked == self.feet:
             return asked
         if asked == "auto":
-            return self.feet
+            # The capture's header says which mode; SegmenterParams refuses one not in FEET_MODES.
+            return cast(FeetMode, self.feet)
         raise ParameterError(f"--feet {asked} does not work for {os.fspath(self.path)}: its take needs "
                              f"--feet {self.feet} (every touch is a tool of its own)",
                              hint=f"leave --feet out ({self.feet})")

@@ -166,9 +166,12 @@ def tablet_by_option(model: str) -> TabletSpec:
 
 
 class _DeviceIds(Protocol):
-    vendor_id: int
-    product_id: int
-    name: str
+    @property
+    def vendor_id(self) -> int: ...
+    @property
+    def product_id(self) -> int: ...
+    @property
+    def name(self) -> str: ...
 
 
 EVDEV_HINT: Final = "for other tablets, record through evdev: `penwalk record -d /dev/input/eventN`"

@@ -22,7 +22,7 @@ import asyncio
 import contextlib
 import sys
 import threading
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable, Coroutine
 from typing import Any, Final, TypeVar
 
 from ..pipeline import TakeConfig, TakeSession, run_take
@@ -33,7 +33,7 @@ SWITCH_INTERVAL_S: Final = 0.0005  # with the window beside the engine: hand the
 T = TypeVar("T")
 
 
-def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Awaitable[T]],
+def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Coroutine[Any, Any, T]],
                       make_window: Callable[[TakeSession], Any], *, fps: float = 60.0,
                       before_close: Callable[[Any], None] | None = None) -> T:
     """Run the engine on a thread of its own (its own asyncio loop) and the window on this one.
@@ -88,9 +88,9 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Awaitabl
     thread = threading.Thread(target=run_engine, name="penwalk-engine", daemon=True)
     thread.start()
     announced.wait()
-    session = holder.get("session")
+    session: TakeSession | None = holder.get("session")
 
-    async def run_ui() -> None:
+    async def run_ui(session: TakeSession) -> None:
         ui["stop"] = asyncio.Event()
         ui["loop"] = asyncio.get_running_loop()
         if ended.is_set():  # the engine was done before this loop existed
@@ -103,7 +103,7 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Awaitabl
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     try:
         if session is not None:
-            asyncio.run(run_ui())
+            asyncio.run(run_ui(session))
     except KeyboardInterrupt:
         if session is not None:
             session.request_quit()

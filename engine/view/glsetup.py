@@ -93,4 +93,5 @@ def gl_config() -> Any:
     configure()
     from pyglet import gl
 
-    return gl.Config(red_size=8, green_size=8, blue_size=8, alpha_size=8, double_buffer=True)
+    # pyglet.gl.Config is the platform's concrete class at run time; its stub is the abstract base.
+    return gl.Config(red_size=8, green_size=8, blue_size=8, alpha_size=8, double_buffer=True)  # type: ignore[abstract]

@@ -167,7 +167,8 @@ class PreviewLayer:
         self._soles: list[Any] = []
         mesh = self.model.mesh
         n = len(mesh.positions)
-        self._figure = self._program.vertex_list_indexed(
+        # Its attributes (position, colors) are named by the shader's inputs, unknown to a type checker.
+        self._figure: Any = self._program.vertex_list_indexed(
             n, gl.GL_TRIANGLES, mesh.indices.tolist(), self._world, self._figure_group,
             position=("f", [0.0] * (3 * n)), colors=("Bn", [0] * (4 * n)))  # fmt: skip
         self._fbo: Any = None

@@ -35,7 +35,7 @@ from dataclasses import replace
 from typing import Any, Protocol, runtime_checkable
 
 from ..events import ENGINE_EVENTS, EventDispatcher
-from ..footprints import Footprint, Take, save_take
+from ..footprints import Foot, Footprint, Take, save_take
 from ..segment import PenState, State  # the engine's own live pen state; StaticSession keeps the same
 from ..stride import StrideChecker
 from ..tablets import TabletSpec, tablet_by_model
@@ -175,11 +175,11 @@ class StaticSession(EventDispatcher):
     def swap_feet(self) -> None:
         """Swap the feet of the pens and of the take's bindings."""
         self.calls.append("swap_feet")
-        other = {"left": "right", "right": "left"}
+        other: dict[Foot, Foot] = {"left": "right", "right": "left"}
         for serial, pen in self.pens.items():
-            if pen.foot in other:
+            if pen.foot is not None:
                 self.pens[serial] = replace(pen, foot=other[pen.foot])
-        self.take.bindings = {s: other[f] for s, f in self.take.bindings.items()}  # type: ignore[misc]
+        self.take.bindings = {s: other[f] for s, f in self.take.bindings.items()}
 
     def undo(self) -> None:
         """Remove the last footprint and dispatch ``on_footprint_removed``."""

@@ -68,7 +68,9 @@ class SineTone:
         from pyglet.media import StaticSource, synthesis
 
         sine = synthesis.Sine(
-            self.duration_s, frequency=self.frequency_hz, envelope=synthesis.LinearDecayEnvelope(self.volume)
+            # pyglet annotates an int frequency; its synthesis computes with any number (880.0, 587.3 ...).
+            self.duration_s, frequency=self.frequency_hz,  # type: ignore[arg-type]
+            envelope=synthesis.LinearDecayEnvelope(self.volume),
         )
         return StaticSource(sine)  # decoded once; each play() reuses the samples
 

@@ -99,8 +99,8 @@ class PenwalkWindow:
         self.scene = Scene(self.window, session, self.layout(), floorplan=image,
                            tone=SineTone() if tone is None else tone, stride=session_stride(session, stride))
         groups = self.scene.groups  # the preview covers the board, trail and pens; the banner stays over it
-        self.preview = PreviewLayer(self.window, self.scene.batch,
-                                    pyglet.graphics.Group(order=(groups["pens"].order + groups["banner"].order) / 2),
+        between: Any = (groups["pens"].order + groups["banner"].order) / 2  # pyglet sorts by any number (stub: int)
+        self.preview = PreviewLayer(self.window, self.scene.batch, pyglet.graphics.Group(order=between),
                                     groups["text"], self.layout(), session, floorplan=image,
                                     covers=(groups["board"], groups["trail"], groups["pens"]))  # fmt: skip
         self.window.push_handlers(self)
