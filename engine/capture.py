@@ -1,4 +1,4 @@
-r"""Read and write captures in the hid-recorder text format (PROTOCOL.md section 8).
+r"""Read and write captures in the hid-recorder text format (docs/protocol.md section 8).
 
 >>> import io
 >>> from penwalk.capture import CaptureReader, CaptureWriter
@@ -73,7 +73,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, BinaryIO, Final, Self
+from typing import IO, BinaryIO, Final, Self, cast
 
 import numpy as np
 
@@ -658,11 +658,12 @@ def _make_headers(fields: dict[int, dict[str, object]], path: str, lineno: int) 
             where = "before the first event" if lineno else "in the file"
             of = f" of device D: {device}" if len(fields) > 1 else ""
             raise CaptureFormatError(path, lineno, f"missing header{of}: no {', '.join(missing)} line {where}")
-        bus, vid, pid = own["I:"]  # type: ignore[misc]
+        # The header lines' parsers fill ``own``: R: bytes, N: str, I: (bus, vendor, product).
+        bus, vid, pid = cast("tuple[int, int, int]", own["I:"])
         phys = own.get("P:")
         headers[device] = CaptureHeader(
-            descriptor=own["R:"],  # type: ignore[arg-type]
-            name=own["N:"],  # type: ignore[arg-type]
+            descriptor=cast(bytes, own["R:"]),
+            name=cast(str, own["N:"]),
             bus=bus,
             vendor_id=vid,
             product_id=pid,
@@ -864,7 +865,7 @@ class CaptureWriter(LineWriter):
                 raise ValueError(f"capture {label} must be 16-bit (0..0xFFFF), not {value:#x}")
         super().__init__(target, flush_interval_s=flush_interval_s, clock=clock)
         self.reports_written = 0
-        # Header order of the C hid-recorder (PROTOCOL.md section 8; the PenPartner fixture).
+        # Header order of the C hid-recorder (docs/protocol.md section 8; the PenPartner fixture).
         lines = [b"D: 0", b"R: %d %s" % (len(descriptor), binascii.hexlify(bytes(descriptor), b" "))]
         lines.append(b"N: " + name.encode("utf-8"))
         if phys is not None:

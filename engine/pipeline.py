@@ -18,7 +18,7 @@ It implements the window's session protocol (``tablet``, ``take``, ``pens``, ``s
 ``now`` and the control methods the keys call) by delegating: report rates and latency
 to ``penwalk.status.LiveStatus``, running a key's control on the engine's own thread to
 ``penwalk.engine_loop.EngineLoop``.  ``run_take`` drives one take and always saves what was recorded, also
-after an unplug, an error or Ctrl-C (SPEC section 10: nothing recorded is lost).
+after an unplug, an error or Ctrl-C (nothing recorded is lost).
 """
 
 from __future__ import annotations
@@ -284,7 +284,7 @@ class TakeSession(EventDispatcher):
 
     def _recorded(self, fp: Footprint) -> bool:
         """Whether a footprint touched down while recording (not in a paused span)."""
-        return not any(a <= fp.start and (b is None or fp.start < b) for a, b in self.paused)
+        return not any(a is not None and a <= fp.start and (b is None or fp.start < b) for a, b in self.paused)
 
     def toggle_full_frame(self) -> None:
         """Switch full-frame sample keeping on or off (F)."""

@@ -3,7 +3,7 @@
 >>> from penwalk.simulate import simulate_walk
 >>> walk = simulate_walk("straight", steps=4, seed=1)
 >>> t_ns, report = walk.events[0]
->>> t_ns, report.hex(" ")[:5]               # the first report: a pen enters (PROTOCOL.md 4.1)
+>>> t_ns, report.hex(" ")[:5]               # the first report: a pen enters (docs/protocol.md 4.1)
 (0, '02 c2')
 >>> len(walk.truth["footprints"]), walk.truth["footprints"][0]["foot"]
 (4, 'left')
@@ -20,7 +20,7 @@ capture (hid-recorder format, the real XD-0912-U descriptor) and ``walk.truth.js
 What the simulation models, and why:
 
 * **Report stream.**  One report per 5 ms frame at 200 reports/s for the whole
-  device (PROTOCOL.md 1); frames alternate between channel 0 and channel 1, so each
+  device (docs/protocol.md 1); frames alternate between channel 0 and channel 1, so each
   tool gets about 100 reports/s (7: "expected upper bound", UNVERIFIED on hardware);
   a frame whose channel holds no tool sends nothing.  A tool arriving takes the
   lowest free channel (KTF: a lone tool enters on channel 0), so a pen that leaves
@@ -29,7 +29,7 @@ What the simulation models, and why:
   before its first data packet; the first frame that finds the pen above the
   proximity height sends the exit packet.
 * **Timestamps.**  The tablet's crystal drifts (up to +-100 ppm); Linux xHCI polls
-  the 5 ms endpoint every 4 ms (PROTOCOL.md 1, xhci_parse_frame_interval), so reports
+  the 5 ms endpoint every 4 ms (docs/protocol.md 1, xhci_parse_frame_interval), so reports
   arrive on a 4 ms grid (intervals of 4 or 8 ms), plus 50-350 us of host latency.
 * **Pens.**  Each pen comes down from out of range (distance field from 31 down to
   0, the hover approach), presses with a raised-cosine pressure ramp of 20-40 ms up
@@ -43,7 +43,7 @@ What the simulation models, and why:
   six or more steps the animator pauses once, after a left footprint mid-walk,
   lifting both pens out of range for about a second; the right pen comes back first,
   takes channel 0, and the pens have swapped channels (``pause=False`` turns it off).
-* **Heading and tilt** (SPEC 3): heading 0 = toes toward the tablet's top edge
+* **Heading and tilt** (docs/segmentation.md section 1): heading 0 = toes toward the tablet's top edge
   (-y), positive counterclockwise seen from above; the pen top leans toward the toes,
   and a tilt points along tablet (tilt_x, tilt_y) (+y = toward the user, the kernel /
   libinput sign: ``penwalk.heading``), so tilt (x, y) ~ (-sin h, -cos h) x magnitude:
@@ -57,7 +57,7 @@ Paths (``path=``), all inside the active area:
   the centre (or through ``start``), so any number of steps stays on the tablet.
 * ``turn``: turning on the spot, 35 degrees left per step.
 * ``slide``: short shuffling steps; in every contact the pen slides 3.4 x the slide
-  threshold forward, so the slide rule (SPEC 3) cuts several footprints per contact.
+  threshold forward, so the slide rule (docs/segmentation.md section 4) cuts several footprints per contact.
 * ``run``: 1.1 m steps, short contacts (60 % of the step time) with a flight phase
   with both pens up, high swings; along the tour loop.
 * ``tour``: a counterclockwise loop around the tablet centre (``tour_loop``: a
@@ -97,7 +97,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Final
+from typing import Any, Final, cast
 
 import numpy as np
 
@@ -110,7 +110,7 @@ from .fileio import atomic_open, atomic_write_text
 from .tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
 
 PATHS: Final = ("straight", "curve", "turn", "slide", "run", "tour", "route")
-GRIP_PEN_ID: Final = 0x852  # Intuos2 grip pen XP-501E (PROTOCOL.md 5)
+GRIP_PEN_ID: Final = 0x852  # Intuos2 grip pen XP-501E (docs/protocol.md 5)
 PROXIMITY_HEIGHT_MM: Final = 10.0  # modelled reading height; above it the pen is out of proximity
 DISTANCE_MAX: Final = 31
 USB_BUS: Final = 3
@@ -193,7 +193,7 @@ def in_proximity(height_mm: float | np.ndarray) -> bool | np.ndarray:
     return bool(r) if r.ndim == 0 else r
 
 
-# -- geometry (tablet mm, x right, y toward the user; headings per SPEC 3) ------------------
+# -- geometry (tablet mm, x right, y toward the user; headings per docs/segmentation.md section 1) -------
 
 
 def _forward(h_deg: float) -> np.ndarray:
@@ -247,17 +247,18 @@ def tour_loop(spec: TabletSpec | None = None) -> dict:
 class _Loop:
     """A closed centreline of straight lines and left-turning arcs, by arc length."""
 
-    def __init__(self, start: np.ndarray, heading: float, parts: list[tuple[str, object]]) -> None:
+    def __init__(self, start: np.ndarray, heading: float, parts: list[tuple[str, float | tuple[float, float]]]) -> None:
         # parts: ("line", length_mm) or ("arc", (radius_mm, left_turn_deg)), walked in order.
         self.segments: list[tuple[float, float, np.ndarray, float, float]] = []  # (s0, length, p0, h0, radius)
         s, p, h = 0.0, np.asarray(start, float), heading
         for kind, value in parts:
             if kind == "line":
-                self.segments.append((s, value, p.copy(), h, 0.0))
-                p = p + _forward(h) * value
-                s += value
+                length = cast(float, value)
+                self.segments.append((s, length, p.copy(), h, 0.0))
+                p = p + _forward(h) * length
+                s += length
             else:  # ("arc", (radius, angle)): turn left by angle degrees
-                radius, angle = value  # type: ignore[misc]
+                radius, angle = cast("tuple[float, float]", value)
                 length = math.radians(angle) * radius
                 self.segments.append((s, length, p.copy(), h, radius))
                 centre = p - _right(h) * radius
@@ -654,7 +655,7 @@ def simulate_walk(
         press_off: contact ends below this normalised pressure (truth end times).
         start: centre of the body at the first footprint (tablet mm), or None for the
             path's default (centred).
-        heading_deg: the walk's initial heading (SPEC 3 convention).
+        heading_deg: the walk's initial heading (docs/segmentation.md section 1).
         step_length_m: world step length (default per path: 0.6 walk, 0.45 slide, 1.1 run).
         step_time_s: seconds between footprints (default per path).
         stance_width_m: world distance between the two feet's lines.
@@ -689,7 +690,8 @@ def simulate_walk(
     if path == "slide":  # a foot must land ahead of where its previous slide ended
         step_mm = max(step_mm, (slide_mm + 6.0) / 2)
     start_arr = None if start is None else np.asarray(start, float)
-    if start_arr is not None and not (0 <= start_arr[0] <= spec.width_mm and 0 <= start_arr[1] <= spec.height_mm):
+    if start is not None and start_arr is not None and not (0 <= start_arr[0] <= spec.width_mm
+                                                            and 0 <= start_arr[1] <= spec.height_mm):
         raise ParameterError(f"start {tuple(start)} is outside the {spec.width_mm} x {spec.height_mm} mm active area")
 
     # Distinct serials; the right one has bit 31 set, so readers must keep serials unsigned.
@@ -792,9 +794,9 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
     g = t_begin + k_all * frame * (1 + drift)  # generation time of each frame (simulation seconds)
     feet = ("left", "right")
     states = {foot: tracks[foot].state(g) for foot in feet}
-    prox = {foot: in_proximity(states[foot]["h"]) for foot in feet}
+    prox = {foot: np.asarray(in_proximity(states[foot]["h"])) for foot in feet}
 
-    # The tablet's channel slots, frame by frame (PROTOCOL.md 7): frame k serves channel k % 2.
+    # The tablet's channel slots, frame by frame (docs/protocol.md 7): frame k serves channel k % 2.
     holder: list[str | None] = [None, None]
     rows: dict[str, list[tuple[int, int, int]]] = {foot: [] for foot in feet}  # (frame, kind, channel)
     for k in range(len(k_all)):
@@ -815,7 +817,7 @@ def _render(path: str, steps: int, seed: int, spec: TabletSpec, scale: float, re
                 rows[cand].append((k, _ENTER, c))
                 break
 
-    # Arrival on the host: 4 ms polling grid plus latency (PROTOCOL.md 1).
+    # Arrival on the host: 4 ms polling grid plus latency (docs/protocol.md 1).
     if usb_poll_ms > 0:
         poll = usb_poll_ms / 1000.0
         phase = float(rng.uniform(0, poll))
@@ -929,9 +931,9 @@ def _truth_footprints(contacts: list[_Contact], paths: dict[int, np.ndarray], se
         # This contact's samples: the hysteresis says down, within the contact's span.
         a, b = np.searchsorted(t_s, [start - 0.02, end + 0.02], side="left")
         sel = a + np.flatnonzero(table["in_contact"][a:b])
-        pieces: list[dict] = []
+        pieces: list[dict[str, Any]] = []
         anchor = c.anchor
-        cur = {"start": start, "anchor": anchor, "slide": False, "rows": []}
+        cur: dict[str, Any] = {"start": start, "anchor": anchor, "slide": False, "rows": []}
         for i in sel:
             pos = np.array([table["x_mm"][i], table["y_mm"][i]])
             if np.hypot(*(pos - cur["anchor"])) > threshold:

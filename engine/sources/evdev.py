@@ -158,7 +158,7 @@ class EvdevSource(RingSource):
         if self.grab:
             self.device.grab()
             self._grabbed = True
-        self._loop.add_reader(self.fd, self._on_readable)  # once for the whole take (STYLE rule 3)
+        self._loop.add_reader(self.fd, self._on_readable)  # once for the whole take, not per read
         self._reading = True
 
     def _on_readable(self) -> None:
@@ -274,7 +274,7 @@ class EvdevSource(RingSource):
 
     def stats(self) -> dict[str, Any]:
         """Ring counters plus the decoder's (frames, syn_dropped ...), resyncs and the clock."""
-        out = dict(self.frames.stats)
+        out: dict[str, Any] = dict(self.frames.stats)
         out.update(super().stats())
         out.update(resyncs=self.resyncs, clock=self.clock)
         return out

@@ -35,7 +35,7 @@ from dataclasses import replace
 from typing import Any, Protocol, runtime_checkable
 
 from ..events import ENGINE_EVENTS, EventDispatcher
-from ..footprints import Footprint, Take, save_take
+from ..footprints import Foot, Footprint, Take, save_take
 from ..segment import PenState, State  # the engine's own live pen state; StaticSession keeps the same
 from ..stride import StrideChecker
 from ..tablets import TabletSpec, tablet_by_model
@@ -49,7 +49,7 @@ class PenView(Protocol):
     x_mm: float
     y_mm: float
     pressure: float  # 0..1, normalised
-    tilt_x: int  # -64..63, + = leaning right (PROTOCOL.md section 4.4)
+    tilt_x: int  # -64..63, + = leaning right (docs/protocol.md section 4.4)
     tilt_y: int  # -64..63, + = leaning toward the bottom edge, the user (penwalk.heading)
     distance: int  # 0..31, larger = higher above the surface
     state: str  # "OUT_OF_RANGE" | "IN_RANGE" | "IN_CONTACT"
@@ -76,7 +76,7 @@ class Session(Protocol):
         """Space: start or stop recording."""
 
     def toggle_full_frame(self) -> None:
-        """F: full-frame mode on or off (SPEC section 6)."""
+        """F: full-frame mode on or off (docs/fullframe.md)."""
 
     def swap_feet(self) -> None:
         """S: swap the left/right binding of the two pens."""
@@ -175,11 +175,11 @@ class StaticSession(EventDispatcher):
     def swap_feet(self) -> None:
         """Swap the feet of the pens and of the take's bindings."""
         self.calls.append("swap_feet")
-        other = {"left": "right", "right": "left"}
+        other: dict[Foot, Foot] = {"left": "right", "right": "left"}
         for serial, pen in self.pens.items():
-            if pen.foot in other:
+            if pen.foot is not None:
                 self.pens[serial] = replace(pen, foot=other[pen.foot])
-        self.take.bindings = {s: other[f] for s, f in self.take.bindings.items()}  # type: ignore[misc]
+        self.take.bindings = {s: other[f] for s, f in self.take.bindings.items()}
 
     def undo(self) -> None:
         """Remove the last footprint and dispatch ``on_footprint_removed``."""
