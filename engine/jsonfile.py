@@ -34,11 +34,12 @@ This module uses the standard library only: the Blender add-on vendors it (with
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
 import stat
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Final, TypeVar
 
 from .errors import ParameterError, TakeFormatError
@@ -222,15 +223,74 @@ def dumps_json(data: Any, where: str, *, indent: int | None = 1, compact: bool =
     Raises:
         ParameterError: naming the field that is NaN, infinite, or nested too deeply.
     """
+    _check_writable(data, where)
+    if compact:
+        return json.dumps(data, allow_nan=False, separators=(",", ":"), sort_keys=sort_keys)
+    return json.dumps(data, allow_nan=False, indent=indent, sort_keys=sort_keys)
+
+
+def _check_writable(data: Any, where: str, prefix: tuple[str | int, ...] = ()) -> None:
+    """Raise ``ParameterError`` naming the first field of ``data`` (at ``prefix``) JSON cannot hold."""
     for path, v in _walk(data):
         reason = _problem(path, v)
         if reason:
             if isinstance(v, float):
                 reason = f"is {v!r}, and JSON has no NaN or infinities"
-            raise ParameterError(f"cannot write {where}: {field_name(path)} {reason}", hint=WRITE_HINT)
-    if compact:
-        return json.dumps(data, allow_nan=False, separators=(",", ":"), sort_keys=sort_keys)
-    return json.dumps(data, allow_nan=False, indent=indent, sort_keys=sort_keys)
+            raise ParameterError(f"cannot write {where}: {field_name(prefix + path)} {reason}", hint=WRITE_HINT)
+
+
+def write_json_list(
+    write: Callable[[str], Any],
+    items: Iterable[Any],
+    where: str,
+    *,
+    path: tuple[str | int, ...],
+    indent: int | None,
+    level: int,
+    chunk: int = 512,
+) -> None:
+    """Stream a JSON list of numeric records, ``chunk`` items per ``json.dumps`` call.
+
+    The text is exactly what ``dumps_json`` gives for that list inside its document
+    (compact separators when ``indent`` is None), so a whole file can be written piece
+    by piece without ever holding its text.  Meant for records of numbers (no texts):
+    the C encoder itself refuses NaN and infinities, and only then is the chunk walked
+    to name the field.
+
+    >>> out = []
+    >>> write_json_list(out.append, ({"t": i / 2} for i in range(3)), "k.json", path=("keys",),
+    ...                 indent=None, level=1, chunk=2)
+    >>> "".join(out)
+    '[{"t":0.0},{"t":0.5},{"t":1.0}]'
+
+    Args:
+        write: takes each piece of text in order.
+        items: the list's items (any iterable: consumed once).
+        where: the file, for the message.
+        path: the list's field path in its document, for the message.
+        indent: spaces per level, as ``json.dumps`` (None: compact).
+        level: the nesting level of the list's opening bracket (the document's top level is 0).
+        chunk: items serialised per call.
+
+    Raises:
+        ParameterError: an item holds a NaN or an infinity, naming the field.
+    """
+    pad = "" if indent is None else "\n" + " " * (indent * level)  # json.dumps lays a chunk out at level 0
+    source = iter(items)
+    done = 0
+    while part := list(itertools.islice(source, chunk)):
+        try:
+            if indent is None:
+                body = json.dumps(part, allow_nan=False, separators=(",", ":"))[1:-1]
+            else:  # "[\n  item,\n  item\n]" without its brackets, shifted right to this level
+                body = json.dumps(part, allow_nan=False, indent=indent)[1:-2].replace("\n", pad)
+        except ValueError:
+            for i, item in enumerate(part):
+                _check_writable(item, where, (*path, done + i))
+            raise
+        write(("," if done else "[") + body)
+        done += len(part)
+    write(pad + "]" if done else "[]")
 
 
 # --- typed fields of a checked document ---------------------------------------------------

@@ -131,6 +131,15 @@ def test_no_output_options_write_every_default_export_beside_the_take(tmp_path, 
     assert names == ["walk.footprints.json", "walk.glb", "walk.keyframes.json", "walk.ms"]  # STP only on request
 
 
+def test_keyframes_compact_unless_indent(tmp_path, take_file):
+    assert run_cli(take_file, "--keyframes", tmp_path / "c.json") == 0
+    assert run_cli(take_file, "--keyframes", tmp_path / "i.json", "--indent", "2") == 0
+    compact, indented = (tmp_path / "c.json").read_text(), (tmp_path / "i.json").read_text()
+    assert json.loads(compact) == json.loads(indented)
+    assert compact == json.dumps(json.loads(compact), separators=(",", ":")) + "\n"
+    assert indented == json.dumps(json.loads(indented), indent=2) + "\n"
+
+
 def test_take_fps_is_the_default(tmp_path):
     path = tmp_path / "slow.footprints.json"
     save_take(make_take(fps=24.0), path)
@@ -153,6 +162,8 @@ def test_take_fps_is_the_default(tmp_path):
         ("--pelvis-height", "1e308", "--pelvis-height must be >= 0 and <= 100 (metres), not 1e+308"),
         ("--fps", "1e308", "--fps must be >= 1 and <= 1000"),
         ("--units", "furlongs", "--units must be one of inches, feet, mm, cm, m, not 'furlongs'"),
+        ("--indent", "17", "--indent must be >= 0 and <= 16 (spaces per level), not 17"),
+        ("--indent", "-1", "--indent must be >= 0 and <= 16"),
     ],
 )
 def test_invalid_options_exit_2_with_a_reason(tmp_path, take_file, capsys, option, value, message):

@@ -154,7 +154,7 @@ KEYFRAME_CASES = [
 @pytest.mark.parametrize("mutate, message", KEYFRAME_CASES)
 def test_bad_keyframes_json_is_refused_by_engine_and_add_on(tmp_path, mutate, message):
     path = tmp_path / "bad.keyframes.json"
-    write_keyframes(synthesize(walk_take(), KeyframeParams(fps=30)), path)
+    write_keyframes(synthesize(walk_take(), KeyframeParams(fps=30)), path, indent=1)  # mutated by text
     text = path.read_text()
     assert mutate(text) != text
     path.write_text(mutate(text))

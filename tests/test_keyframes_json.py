@@ -116,3 +116,46 @@ def test_invalid_json_names_the_line(tmp_path):
 
 def test_constants():
     assert (FORMAT, VERSION) == ("penwalk.keyframes", 1)
+
+
+def _long_anim():
+    steps = [{"foot": "left" if i % 2 == 0 else "right", "start": 0.45 * i, "end": 0.45 * i + 0.6,
+              "x": 0.1 * (-1) ** (i + 1), "y": 0.31 * i, "heading_deg": 175.0 + 7.3 * i}
+             for i in range(1500)]  # fmt: skip
+    return synthesize(steps, KeyframeParams(fps=30.0))
+
+
+@pytest.mark.parametrize("indent", [None, 0, 1, 2, 4])
+def test_streamed_text_is_json_dumps_of_the_document(tmp_path, anim, indent):
+    # Several chunks of keys (1500 footprints > CHUNK_KEYS) and the small take: byte for byte.
+    for i, animation in enumerate((anim, _long_anim())):
+        path = tmp_path / f"{i}.keyframes.json"
+        source = {"take": "walk.footprints.json", "odd": 'a "quoted"\n\u2028 name'}
+        write_keyframes(animation, path, source=source, indent=indent)
+        doc = keyframes_to_json(animation, source)
+        if indent is None:
+            expected = json.dumps(doc, separators=(",", ":")) + "\n"
+        else:
+            expected = json.dumps(doc, indent=indent) + "\n"
+        assert path.read_text() == expected
+        assert read_keyframes(path).tracks["pelvis"].keys == animation.tracks["pelvis"].keys
+
+
+def test_compact_by_default(tmp_path, anim):
+    path = tmp_path / "walk.keyframes.json"
+    write_keyframes(anim, path)
+    text = path.read_text()
+    assert text == json.dumps(json.loads(text), separators=(",", ":")) + "\n"  # no whitespace between tokens
+
+
+def test_a_nan_in_a_key_is_named_and_nothing_written(tmp_path, anim):
+    import dataclasses
+
+    from penwalk.errors import ParameterError
+
+    keys = anim.tracks["left_foot"].keys
+    keys[1] = dataclasses.replace(keys[1], heading_deg=float("nan"))
+    path = tmp_path / "walk.keyframes.json"
+    with pytest.raises(ParameterError, match=r"tracks.*left_foot.*keys.*1.*heading_deg"):
+        write_keyframes(anim, path)
+    assert list(tmp_path.iterdir()) == []

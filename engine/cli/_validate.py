@@ -36,6 +36,7 @@ option                range                            why the bounds
 --max-flight          0 <= S <= 3600                   a pause longer than an hour is no gait
 --weight-dip          0 <= M <= 10 (metres)            float32 glTF positions
 --jump-lift           0 <= M <= 10 (metres)            float32 glTF positions
+--indent              0 .. 16 (spaces)                 a readable file, not a padded one
 --screenshot          a name ending in .png            the frame is RGBA (PNG keeps it)
 ====================  ===============================  =====================================
 
@@ -103,6 +104,7 @@ RANGES: Final[dict[str, Range]] = {
     "heading": Range(-360, 360, "degrees"),
     "device_index": Range(0, 999_999, "a D: device index", integer=True),
     "hip_width": Range(0, 10, "metres"),
+    "indent": Range(0, 16, "spaces per level", integer=True),
     "max_flight": Range(0, 3600, "seconds"),
     "weight_dip": Range(0, 10, "metres"),
     "jump_lift": Range(0, 10, "metres"),

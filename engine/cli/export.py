@@ -83,6 +83,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the glTF also holds a skinned two-leg figure posed on the targets (default; --no-rig: "
                         "the three target nodes only)")  # fmt: skip
     p.add_argument("--keyframes", metavar="F", help="keyframes JSON (docs/keyframes.md)")
+    p.add_argument("--indent", type=int, default=None, metavar="N",
+                   help="indent the keyframes JSON by N spaces per level, 0..16 (default: compact, no whitespace)")
     p.add_argument("--maxscript", metavar="F", help="3ds Max script that builds the footsteps on a selected Biped")
     p.add_argument("--stp", metavar="F", help="Character Studio STP file (grammar UNVERIFIED against 3ds Max)")
     p.add_argument("--plot", metavar="F.png", help="PNG plot: feet height over time and paths from above")
@@ -215,6 +217,7 @@ def _jobs(
     sampled: bool = False,
     rig: bool = True,
     params: KeyframeParams | None = None,
+    indent: int | None = None,
 ) -> list[tuple[str, Callable[[], list[Path]]]]:
     """(label, writer) per requested output; each writer returns the files it wrote."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
@@ -241,7 +244,7 @@ def _jobs(
         from ..export.keyframes_json import write_keyframes
 
         def keyframes() -> list[Path]:
-            write_keyframes(anim(), outputs["keyframes"], source=source)
+            write_keyframes(anim(), outputs["keyframes"], source=source, indent=indent)
             return [Path(outputs["keyframes"])]
 
         jobs.append(("keyframes", keyframes))
@@ -288,6 +291,7 @@ def export_take(
     animation: Callable[[], Animation] | None = None,
     source: dict[str, Any] | None = None,
     rig: bool = True,
+    indent: int | None = None,
 ) -> list[Path]:
     """Write the requested exports of a take.
 
@@ -303,6 +307,7 @@ def export_take(
             footprints (full-frame mode: one key per frame, glTF samplers LINEAR).
         source: extra provenance for the keyframes JSON.
         rig: the glTF also holds the skinned figure (``penwalk.export.rig``).
+        indent: the keyframes JSON's indentation (None: compact).
 
     Returns:
         The files written.
@@ -322,7 +327,7 @@ def export_take(
 
     provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
     jobs = _jobs(take, outputs, fps=params.fps, units=units, gltf_bin=gltf_bin, anim=anim, source=provenance,
-                 sampled=animation is not None, rig=rig, params=params)  # fmt: skip
+                 sampled=animation is not None, rig=rig, params=params, indent=indent)  # fmt: skip
     from tqdm import tqdm
 
     written: list[Path] = []
@@ -492,6 +497,7 @@ def run(args: argparse.Namespace) -> int:
             animation=animation,
             source=extra_source,
             rig=args.rig,
+            indent=args.indent,
         )
     what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
     checked = check_take(take, params)  # the export's own warnings and pauses (the file is not changed)

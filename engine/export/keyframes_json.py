@@ -31,7 +31,9 @@ Format version 1 (documented in docs/keyframes.md)::
                            "in_tangent": [dx, dy, dz], "out_tangent": [dx, dy, dz],
                            "heading_in_tangent", "heading_out_tangent", "footprint"}]}}}
 
-Values are written with full float precision, so reading a file gives back the
+The file is compact (no whitespace) unless an ``indent`` is asked for
+(``penwalk export --indent N``); either way it is streamed to disk in chunks of
+keys, never held whole in memory.  Values are written with full float precision, so reading a file gives back the
 very keys that were written.  Between keys ``t0`` and ``t1`` (``dt = t1 - t0``,
 ``s = (t - t0) / dt``) each coordinate is the cubic Hermite
 ``p0 + (p1 - p0)(3s^2 - 2s^3) + dt (m0 (s^3 - 2s^2 + s) + m1 (s^3 - s^2))``
@@ -42,12 +44,13 @@ the convention of glTF's CUBICSPLINE; outside the keys the value holds.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any, Final
 
 from ..errors import TakeFormatError
-from ..fileio import atomic_write_text
+from ..fileio import atomic_open
 from ..footprints import shown
-from ..jsonfile import READ_HINT, check_document, check_keyframes, dumps_json, one_line, read_json
+from ..jsonfile import READ_HINT, check_document, check_keyframes, dumps_json, one_line, read_json, write_json_list
 from .keyframes import TRACK_NAMES, Animation, animation_from_json
 
 FORMAT: Final = "penwalk.keyframes"
@@ -69,6 +72,14 @@ def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> 
         source: optional provenance (e.g. ``{"take": "walk.footprints.json"}``).
     """
     return {
+        **_head(anim, source),
+        "tracks": {name: {"keys": [k.to_json() for k in anim.tracks[name].keys]} for name in TRACK_NAMES},
+    }
+
+
+def _head(anim: Animation, source: dict[str, Any] | None) -> dict[str, Any]:
+    """Every field of the document before ``tracks`` (the last one)."""
+    return {
         "format": FORMAT,
         "version": VERSION,
         **HEADER,
@@ -77,17 +88,52 @@ def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> 
         "source": dict(source or {}),
         "pauses": [p.to_json() for p in anim.pauses],
         "footsteps": [dict(f) for f in anim.footsteps],
-        "tracks": {name: {"keys": [k.to_json() for k in anim.tracks[name].keys]} for name in TRACK_NAMES},
     }
 
 
-def write_keyframes(anim: Animation, path: str | os.PathLike[str], source: dict[str, Any] | None = None) -> None:
-    """Write the keyframes JSON atomically (see ``keyframes_to_json``).
+def write_keyframes(
+    anim: Animation,
+    path: str | os.PathLike[str],
+    source: dict[str, Any] | None = None,
+    *,
+    indent: int | None = None,
+) -> None:
+    """Write the keyframes JSON atomically, streamed (the document of ``keyframes_to_json``).
+
+    The text is exactly ``dumps_json`` of that document (compact separators without
+    ``indent``) plus a newline, but each track's keys are serialised a chunk at a time.
+
+    Args:
+        anim: the synthesised keyframes.
+        path: the file.
+        source: optional provenance.
+        indent: spaces per level (None: compact, no whitespace).
 
     Raises:
         ParameterError: a value is NaN or infinite (JSON has none), naming the field.
     """
-    atomic_write_text(path, dumps_json(keyframes_to_json(anim, source), os.fspath(path)) + "\n")
+    where = os.fspath(path)
+    head_text = dumps_json(_head(anim, source), where, indent=indent, compact=indent is None)  # checks the header
+    with atomic_open(path, "w") as f:
+        f.write(head_text[:-1].rstrip())  # everything but the closing brace: "tracks" comes last
+        _write_tracks(f.write, anim, where, indent)
+        f.write("}\n" if indent is None else "\n}\n")
+
+
+def _write_tracks(write: Callable[[str], Any], anim: Animation, where: str, indent: int | None) -> None:
+    """``,"tracks":{...}`` laid out at ``indent`` as ``dumps_json`` lays out the whole document."""
+    colon = ":" if indent is None else ": "
+
+    def newline(level: int) -> str:
+        return "" if indent is None else "\n" + " " * (indent * level)
+
+    write("," + newline(1) + '"tracks"' + colon + "{")
+    for i, name in enumerate(TRACK_NAMES):
+        write(("," if i else "") + newline(2) + dumps_json(name, where) + colon + "{" + newline(3) + '"keys"' + colon)
+        keys = (k.to_json() for k in anim.tracks[name].keys)
+        write_json_list(write, keys, where, path=("tracks", name, "keys"), indent=indent, level=3)
+        write(newline(2) + "}")
+    write(newline(1) + "}")
 
 
 def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
