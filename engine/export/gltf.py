@@ -68,7 +68,7 @@ import numpy as np
 from ..fileio import atomic_write_bytes, atomic_write_text
 from ..jsonfile import dumps_json
 from . import rig as rig_model
-from .keyframes import TRACK_NAMES, Animation, Key, Track, hermite, hermite_slope
+from .keyframes import TRACK_NAMES, Animation, Track, hermite, hermite_slope
 from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
@@ -118,43 +118,75 @@ def _f32(x: float) -> float:
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
-def _translation_rows(track: Track) -> tuple[list[float], list[tuple[float, ...]]]:
-    times = [k.time_s for k in track.keys]
-    rows: list[tuple[float, ...]] = []
-    for k in track.keys:
-        rows += [world_to_gltf(k.in_tangent), world_to_gltf(k.position), world_to_gltf(k.out_tangent)]
-    return times, rows
+def _world_to_gltf_rows(v: np.ndarray) -> np.ndarray:
+    """``world_to_gltf`` on rows of world vectors: (X, Y, Z) -> (X, Z, -Y)."""
+    return np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1)
 
 
-def _rotation_subkeys(k0: Key, k1: Key) -> list[tuple[float, float, float, float]]:
-    """(t, heading, rate in, rate out) at the start of each rotation sub-segment of k0..k1."""
-    dt = k1.time_s - k0.time_s
-    args = (k0.heading_deg, k0.heading_out_tangent, k1.heading_deg, k1.heading_in_tangent, dt)
-    # Enough equal-time sub-segments that the fastest turning part (the largest
-    # heading rate, sampled finely along the cubic) moves at most the step.
-    fastest = max(abs(hermite_slope(*args, i / 64)) for i in range(65)) * dt
-    n = max(1, math.ceil(fastest / MAX_ROTATION_STEP_DEG))
-    n = max(1, min(n, int(dt / MIN_ROTATION_STEP_S)))
-    out = [(k0.time_s, k0.heading_deg, k0.heading_in_tangent, k0.heading_out_tangent)]
-    for j in range(1, n):
-        s = j / n
-        rate = hermite_slope(*args, s)
-        out.append((k0.time_s + s * dt, hermite(*args, s), rate, rate))
-    return out
-
-
-def _rotation_rows(track: Track) -> tuple[list[float], list[tuple[float, ...]]]:
+def _translation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
+    """Key times and the (in-tangent, position, out-tangent) rows of a CUBICSPLINE translation."""
     keys = track.keys
-    samples: list[tuple[float, float, float, float]] = []
-    for k0, k1 in zip(keys, keys[1:], strict=False):
-        samples += _rotation_subkeys(k0, k1)
-    last = keys[-1]
-    samples.append((last.time_s, last.heading_deg, last.heading_in_tangent, last.heading_out_tangent))
-    times = [s[0] for s in samples]
-    rows: list[tuple[float, ...]] = []
-    for _t, h, rate_in, rate_out in samples:
-        rows += [heading_quaternion_rate(h, rate_in), heading_quaternion(h), heading_quaternion_rate(h, rate_out)]
-    return times, rows
+    times = np.array([k.time_s for k in keys], dtype=np.float64)
+    triplets = np.array([(k.in_tangent, k.position, k.out_tangent) for k in keys], dtype=np.float64)  # (n, 3, 3)
+    return times, _world_to_gltf_rows(triplets.reshape(-1, 3))
+
+
+# The 65 points along a segment where the heading rate is sampled for its fastest part.
+_RATE_PROBES: Final = np.arange(65) / 64
+
+
+def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t, heading, rate in, rate out) of every rotation key: each key and its sub-keys.
+
+    Each key interval gets enough equal-time sub-segments that its fastest turning
+    part (the largest heading rate, sampled finely along the cubic) moves at most
+    ``MAX_ROTATION_STEP_DEG``, and none shorter than ``MIN_ROTATION_STEP_S``.
+    """
+    keys = track.keys
+    columns = np.array([(k.time_s, k.heading_deg, k.heading_in_tangent, k.heading_out_tangent) for k in keys],
+                       dtype=np.float64)  # fmt: skip
+    t, h, rate_in, rate_out = columns.T
+    if len(keys) == 1:
+        return t, h, rate_in, rate_out
+    t0, dt = t[:-1], t[1:] - t[:-1]
+    p0, m0, p1, m1 = h[:-1], rate_out[:-1], h[1:], rate_in[1:]
+    # keyframes.hermite and hermite_slope are plain arithmetic: on arrays they do, element by element,
+    # the very IEEE 754 operations they do on floats, so every value is the one the scalar route gives.
+    probes = hermite_slope(p0[:, None], m0[:, None], p1[:, None], m1[:, None], dt[:, None], _RATE_PROBES[None, :])
+    fastest = np.max(np.abs(probes), axis=1) * dt
+    with np.errstate(invalid="ignore"):  # a non-finite heading is refused when the buffer is packed
+        n = np.maximum(1, np.minimum(np.maximum(1, np.ceil(fastest / MAX_ROTATION_STEP_DEG)),
+                                     np.trunc(dt / MIN_ROTATION_STEP_S)))  # fmt: skip
+    n = np.where(np.isfinite(n), n, 1).astype(np.int64)
+    segment = np.repeat(np.arange(len(dt)), n)  # the key interval of each sample
+    j = np.arange(len(segment)) - np.repeat(np.cumsum(n) - n, n)  # 0 = the interval's first key
+    s = j / n[segment]
+    args = (p0[segment], m0[segment], p1[segment], m1[segment], dt[segment])
+    value, slope = hermite(*args, s), hermite_slope(*args, s)
+    first = j == 0
+    times = np.append(np.where(first, t0[segment], t0[segment] + s * dt[segment]), t[-1])
+    heading = np.append(np.where(first, p0[segment], value), h[-1])
+    into = np.append(np.where(first, rate_in[:-1][segment], slope), rate_in[-1])
+    out = np.append(np.where(first, m0[segment], slope), rate_out[-1])
+    return times, heading, into, out
+
+
+def _rotation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
+    """Key times and the (d/dt in, quaternion, d/dt out) rows of a CUBICSPLINE rotation.
+
+    ``heading_quaternion`` and ``heading_quaternion_rate`` on arrays, the same operations.
+    """
+    times, heading, rate_in, rate_out = _rotation_samples(track)
+    half = heading * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
+    sin, cos = np.sin(half), np.cos(half)
+    zero = np.zeros_like(half)
+    k_in, k_out = 0.5 * (rate_in * (math.pi / 180)), 0.5 * (rate_out * (math.pi / 180))
+    rows = np.stack([
+        np.stack([zero, k_in * cos, zero, -k_in * sin], axis=1),
+        np.stack([zero, sin, zero, cos], axis=1),
+        np.stack([zero, k_out * cos, zero, -k_out * sin], axis=1),
+    ], axis=1)  # fmt: skip
+    return times, rows.reshape(-1, 4)
 
 
 class _Buffer:
@@ -165,41 +197,48 @@ class _Buffer:
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
-    def add(self, rows: Sequence[Sequence[float]] | Sequence[float], kind: str, what: str, bounds: bool = False) -> int:
+    def add(self, rows: Sequence[Sequence[float]] | Sequence[float] | np.ndarray, kind: str, what: str,
+            bounds: bool = False) -> int:  # fmt: skip
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
-        flat = [float(v) for row in rows for v in row] if kind != "SCALAR" else [float(v) for v in rows]  # type: ignore[union-attr]
-        if not all(abs(v) <= FLOAT32_MAX for v in flat):  # also false for NaN
-            bad = next(i for i, v in enumerate(flat) if not abs(v) <= FLOAT32_MAX) // width
-            raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({rows[bad]!r})")
-        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": 4 * len(flat)})
-        self.data += struct.pack(f"<{len(flat)}f", *flat)
+        values = np.asarray(rows, dtype=np.float64).reshape(-1, width)
+        finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
+        if not finite.all():
+            bad = int(np.argmin(finite.all(axis=1)))
+            shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
+            raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
+        stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
+        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": stored.nbytes})
+        self.data += stored.tobytes()
         accessor: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": _FLOAT,
-            "count": len(flat) // width,
+            "count": len(stored),
             "type": kind,
         }
         if bounds:  # required on animation inputs; must equal the stored float32 values
-            stored = [_f32(v) for v in flat]
-            accessor["min"] = [min(stored[i::width]) for i in range(width)]
-            accessor["max"] = [max(stored[i::width]) for i in range(width)]
+            accessor["min"] = stored.min(axis=0).tolist()
+            accessor["max"] = stored.max(axis=0).tolist()
         self.accessors.append(accessor)
         return len(self.accessors) - 1
 
 
-def _check_times(name: str, path: str, times: list[float]) -> None:
-    bad = [t for t in times if not abs(t) <= FLOAT32_MAX]
-    if bad:
-        raise ValueError(f"glTF export: track {name!r} has a key time that is not a finite float32 ({bad[0]!r})")
-    stored = [_f32(t) for t in times]
-    if stored and stored[0] < 0:
-        raise ValueError(f"glTF export: track {name!r} has a key at {times[0]} s; glTF times cannot be negative")
-    for a, b, ta, tb in zip(stored, stored[1:], times, times[1:], strict=False):
-        if not b > a:
-            raise ValueError(
-                f"glTF export: track {name!r} {path} keys at {ta!r} s and {tb!r} s are the same time in float32; "
-                "glTF needs strictly increasing key times"
-            )
+def _check_times(name: str, path: str, times: Sequence[float] | np.ndarray) -> None:
+    values = np.asarray(times, dtype=np.float64)
+    bad = ~(np.abs(values) <= FLOAT32_MAX)
+    if bad.any():
+        first_bad = values[int(np.argmax(bad))].item()
+        raise ValueError(f"glTF export: track {name!r} has a key time that is not a finite float32 ({first_bad!r})")
+    stored = values.astype(np.float32)
+    if len(stored) and stored[0] < 0:
+        first = values[0].item()
+        raise ValueError(f"glTF export: track {name!r} has a key at {first} s; glTF times cannot be negative")
+    same = ~(stored[1:] > stored[:-1])
+    if same.any():
+        i = int(np.argmax(same))
+        raise ValueError(
+            f"glTF export: track {name!r} {path} keys at {values[i].item()!r} s and {values[i + 1].item()!r} s "
+            "are the same time in float32; glTF needs strictly increasing key times"
+        )
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[list[float], list[tuple[float, ...]]]:

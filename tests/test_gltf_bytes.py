@@ -1,0 +1,114 @@
+"""The vectorised glTF accessors are byte for byte those of the per-key reference below.
+
+The reference is the exporter as it was written per key with ``struct`` and ``math``
+(kept here, not in the engine, only to pin the NumPy route to it): every accessor,
+its min/max and the whole GLB must be the same bytes, on small walks, a take that
+turns fast and crosses the +-180 seam, and a long take of 3 000 footprints
+(much longer ones: their pelvis keys collapse into one float32 time).
+"""
+
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from penwalk.export import gltf
+from penwalk.export.keyframes import KeyframeParams, hermite, hermite_slope, synthesize
+
+
+def _ref_translation_rows(track):
+    times = [k.time_s for k in track.keys]
+    rows = []
+    for k in track.keys:
+        rows += [gltf.world_to_gltf(k.in_tangent), gltf.world_to_gltf(k.position), gltf.world_to_gltf(k.out_tangent)]
+    return times, rows
+
+
+def _ref_rotation_subkeys(k0, k1):
+    dt = k1.time_s - k0.time_s
+    args = (k0.heading_deg, k0.heading_out_tangent, k1.heading_deg, k1.heading_in_tangent, dt)
+    fastest = max(abs(hermite_slope(*args, i / 64)) for i in range(65)) * dt
+    n = max(1, math.ceil(fastest / gltf.MAX_ROTATION_STEP_DEG))
+    n = max(1, min(n, int(dt / gltf.MIN_ROTATION_STEP_S)))
+    out = [(k0.time_s, k0.heading_deg, k0.heading_in_tangent, k0.heading_out_tangent)]
+    for j in range(1, n):
+        s = j / n
+        rate = hermite_slope(*args, s)
+        out.append((k0.time_s + s * dt, hermite(*args, s), rate, rate))
+    return out
+
+
+def _ref_rotation_rows(track):
+    keys = track.keys
+    samples = []
+    for k0, k1 in zip(keys, keys[1:], strict=False):
+        samples += _ref_rotation_subkeys(k0, k1)
+    last = keys[-1]
+    samples.append((last.time_s, last.heading_deg, last.heading_in_tangent, last.heading_out_tangent))
+    rows = []
+    for _t, h, rate_in, rate_out in samples:
+        rows += [gltf.heading_quaternion_rate(h, rate_in), gltf.heading_quaternion(h),
+                 gltf.heading_quaternion_rate(h, rate_out)]  # fmt: skip
+    return [s[0] for s in samples], rows
+
+
+def _f32(x):
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
+def _ref_add(self, rows, kind, what, bounds=False):
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
+    flat = [float(v) for row in rows for v in row] if kind != "SCALAR" else [float(v) for v in rows]
+    assert all(abs(v) <= gltf.FLOAT32_MAX for v in flat)
+    self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": 4 * len(flat)})
+    self.data += struct.pack(f"<{len(flat)}f", *flat)
+    accessor = {"bufferView": len(self.views) - 1, "componentType": 5126, "count": len(flat) // width, "type": kind}
+    if bounds:
+        stored = [_f32(v) for v in flat]
+        accessor["min"] = [min(stored[i::width]) for i in range(width)]
+        accessor["max"] = [max(stored[i::width]) for i in range(width)]
+    self.accessors.append(accessor)
+    return len(self.accessors) - 1
+
+
+def _steps(n, turn, seed=0):
+    rng = np.random.default_rng(seed)
+    out, heading = [], 170.0
+    for i in range(n):
+        heading += turn * rng.uniform(-1, 1.5)
+        foot = "left" if i % 2 == 0 else "right"
+        out.append({"foot": foot, "start": 0.55 * i, "end": 0.55 * i + rng.uniform(0.6, 0.7),
+                    "x": 0.1 * math.sin(i / 40) + (0.09 if foot == "right" else -0.09), "y": 0.3 * i,
+                    "heading_deg": heading})  # fmt: skip
+    return out
+
+
+TAKES = {
+    "single": lambda: [{"foot": "left", "start": 0.0, "end": 0.5, "x": 0.0, "y": 0.0, "heading_deg": 33.0}],
+    "walk": lambda: _steps(9, 25.0),
+    "fast turns across the seam": lambda: _steps(40, 170.0, seed=3),
+    "long take, 3 000 footprints": lambda: _steps(3_000, 30.0, seed=7),
+}
+
+
+@pytest.mark.parametrize("name", list(TAKES))
+def test_glb_bytes_equal_the_per_key_reference(name, monkeypatch):
+    anim = synthesize(TAKES[name](), KeyframeParams(fps=30.0))
+    new = gltf.glb_bytes(*gltf.build_gltf(anim, rig=None))
+    with monkeypatch.context() as m:
+        m.setattr(gltf, "_translation_rows", _ref_translation_rows)
+        m.setattr(gltf, "_rotation_rows", _ref_rotation_rows)
+        m.setattr(gltf._Buffer, "add", _ref_add)
+        reference = gltf.glb_bytes(*gltf.build_gltf(anim, rig=None))
+    assert new == reference
+    if name.startswith("fast"):  # the case where sub-keys matter: there are many
+        times, _ = gltf._rotation_rows(anim.tracks["left_foot"])
+        assert len(times) > 3 * len(anim.tracks["left_foot"].keys)
+
+
+def test_sampled_glb_is_unchanged_by_the_vectorised_buffer(monkeypatch):
+    anim = synthesize(_steps(200, 40.0, seed=5), KeyframeParams(fps=30.0))
+    new = gltf.glb_bytes(*gltf.build_gltf(anim, sampled=True, rig=None))
+    monkeypatch.setattr(gltf._Buffer, "add", _ref_add)
+    assert new == gltf.glb_bytes(*gltf.build_gltf(anim, sampled=True, rig=None))
