@@ -87,3 +87,18 @@ def test_bench_unknown_name_is_exit_2_listing_the_known(fake_benchmarks, capsys)
 
     assert main(["bench", "--only", "nope"]) == 2
     assert "unknown benchmark nope; known: pwbench_boom, pwbench_own, pwbench_table" in capsys.readouterr().err
+
+
+def test_take_benchmark_caches_its_capture_and_replays_it_with_every_export(tmp_path, monkeypatch):
+    from penwalk.benchmarks import take
+
+    monkeypatch.setattr(take.tempfile, "tempdir", str(tmp_path))
+    path, made = take.ensure_capture(6)
+    assert made and path.parent == tmp_path and "\nE: " in path.read_text()  # hid-recorder events
+    before = path.stat().st_mtime_ns
+    assert take.ensure_capture(6) == (path, False) and path.stat().st_mtime_ns == before  # reused, not rewritten
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]  # no staging file left
+    assert take.line_split_seconds(path) > 0
+    child = take.replay_in_child(path, tmp_path / "out" / "walk")
+    assert child["status"] == 0 and child["max_rss_kib"] > 10_000
+    assert {p.name for p in (tmp_path / "out").iterdir()} >= {"walk.glb", "walk.keyframes.json", "walk.ms"}

@@ -42,6 +42,7 @@ BENCHMARKS: Final = (
     "penwalk.benchmarks.replay_formats",  # whole-pipeline replay: evemu beside hid-recorder
     "penwalk.benchmarks.window",  # window frame time with 10 000 footprints (headless GL)
     "penwalk.benchmarks.fullframe",  # full-frame synthesis and export of a 10-minute take
+    "penwalk.benchmarks.take",  # a whole 2.5-hour take: replay + default exports beside a line split
     "penwalk.benchmarks.web",  # browser path: message -> footprint event, page round trip
 )
 
