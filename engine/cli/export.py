@@ -79,6 +79,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rig", action=argparse.BooleanOptionalAction, default=True,
                    help="the glTF also holds a skinned two-leg figure posed on the targets (default; --no-rig: "
                         "the three target nodes only)")  # fmt: skip
+    p.add_argument("--indent", type=int, default=None, metavar="N",
+                   help="indent the keyframes JSON by N spaces per level, 0..16 (default: compact, no whitespace)")
     p.add_argument(
         "--pelvis-phase",
         type=float,
@@ -225,6 +227,7 @@ def export_take(
     animation: Callable[[], Animation] | None = None,
     source: dict[str, Any] | None = None,
     rig: bool = True,
+    indent: int | None = None,
 ) -> list[Path]:
     """Write the requested exports of a take.
 
@@ -240,6 +243,7 @@ def export_take(
             footprints (full-frame mode: one key per frame, glTF samplers LINEAR).
         source: extra provenance for the keyframes JSON.
         rig: the glTF also holds the skinned figure (``penwalk.export.rig``).
+        indent: the keyframes JSON's indentation (None: compact).
 
     Returns:
         The files written.
@@ -259,7 +263,7 @@ def export_take(
 
     provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
     ctx = ExportContext(take, anim, params, units, gltf_bin=gltf_bin, sampled=animation is not None, rig=rig,
-                        source=provenance)  # fmt: skip
+                        source=provenance, indent=indent)  # fmt: skip
     jobs = _jobs(ctx, outputs, params.fps)
     from tqdm import tqdm
 
@@ -430,6 +434,7 @@ def run(args: argparse.Namespace) -> int:
             animation=animation,
             source=extra_source,
             rig=args.rig,
+            indent=args.indent,
         )
     what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
     checked = check_take(take, params)  # the export's own warnings and pauses (the file is not changed)

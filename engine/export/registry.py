@@ -45,6 +45,7 @@ class ExportContext:
         rig: the glTF also holds the skinned figure.
         source: provenance written into the keyframes JSON.
         max_fps: Character Studio's whole frame rate (set for exporters that need it).
+        indent: the keyframes JSON's indent (None: compact).
     """
 
     take: Any
@@ -56,6 +57,7 @@ class ExportContext:
     rig: bool = True
     source: dict[str, Any] = field(default_factory=dict)
     max_fps: int | None = None
+    indent: int | None = None
 
 
 @dataclass(frozen=True)
@@ -97,7 +99,7 @@ def _write_gltf(ctx: ExportContext, path: str) -> list[Path]:
 def _write_keyframes(ctx: ExportContext, path: str) -> list[Path]:
     from .keyframes_json import write_keyframes
 
-    write_keyframes(ctx.anim(), path, source=ctx.source)
+    write_keyframes(ctx.anim(), path, source=ctx.source, indent=ctx.indent)
     return [Path(path)]
 
 
