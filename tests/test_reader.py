@@ -410,6 +410,8 @@ def test_a_reader_in_a_garbage_cycle_is_joined_when_gc_collects_it(pair):
         assert _native_threads() == before + 1
         del reader, ring, raw  # only the cycle reader <-> ring holds them now
         gc.collect()
-        assert _native_threads() == before  # collected: __dealloc__ stopped and joined the thread
+        # Collected: __dealloc__ stopped and joined the thread.  Waited for, since a thread another
+        # test left (a timer ending late) may still be on its way out of the process.
+        wait_until(lambda: _native_threads() <= before, "the collected reader's thread to be joined")
         while select.select([a], [], [], 0)[0]:
             a.recv(64)
