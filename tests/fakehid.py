@@ -27,9 +27,13 @@ With nothing queued, ``read`` waits (real time, up to its timeout) for ``emit``.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import socket
+import struct
+import termios
 import threading
+import time
 from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
@@ -375,3 +379,66 @@ class FakeHidapi:
         with tablet._cond:
             tablet._sockets.append(ours)
         return theirs.detach()
+
+
+def _unread_bytes(sock: socket.socket) -> int:
+    """Bytes the recorder has not read yet from this socket's peer.
+
+    SIOCOUTQ (== TIOCOUTQ) on an AF_UNIX socket is the sender's unreleased write memory,
+    which the kernel releases as the receiver consumes each datagram (unix(7), "ioctls").
+    """
+    try:
+        return struct.unpack("i", fcntl.ioctl(sock.fileno(), termios.TIOCOUTQ, b"\0\0\0\0"))[0]
+    except OSError:  # closed by unplug(), or the peer went away: nothing is waiting
+        return 0
+
+
+def recorder_has_read_everything(tablet: FakeIntuos2, *, over_fd: bool) -> bool:
+    """Every report emitted so far was taken by the recorder: from its fds, or its hid handles.
+
+    One or the other: the fd reader keeps a hid handle open for feature reports only, and
+    never reads that handle's queue.
+    """
+    with tablet._cond:
+        if over_fd:
+            return all(_unread_bytes(s) == 0 for s in tablet._sockets)
+        return not any(h.queue for h in tablet._handles)
+
+
+def play_reports(tablet: FakeIntuos2, events, *, unplug: bool = True, over_fd: bool = True,
+                 speedup: float = 4.0) -> tuple[threading.Thread, threading.Event]:
+    """Play ``(t_ns, report)`` events into ``tablet`` from a thread, as a hand would, faster.
+
+    The thread waits until the recorder has opened the tablet in Wacom mode (its fd when
+    ``over_fd``, else its hid handle) and has read the first report, so the reader is
+    running before the walk's clock starts; then it paces the reports at ``speedup`` times
+    their recorded speed (the live engine stamps them as they arrive, so the pacing is the
+    walk's timing, not a wait for a result); finally it waits until the recorder has read
+    them all and, when ``unplug``, pulls the tablet.  Returns the thread and an event set
+    when the last report was taken.  Every wait fails loudly after ``polling.WAIT_S``.
+    """
+    from polling import wait_until
+
+    done = threading.Event()
+
+    def play() -> None:
+        opened = (lambda: tablet._sockets) if over_fd else (lambda: tablet._handles)
+        wait_until(lambda: tablet.mode == 2 and bool(opened()), "the recorder to open the tablet in Wacom mode")
+        (_, first), *rest = events
+        read_all = lambda: recorder_has_read_everything(tablet, over_fd=over_fd)  # noqa: E731
+        tablet.emit(first)
+        wait_until(read_all, "the recorder to read the first report")
+        start = time.monotonic() - events[0][0] / 1e9 / speedup
+        for t_ns, report in rest:
+            delay = start + t_ns / 1e9 / speedup - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)  # the walk's pace (see the docstring), not a wait for a condition
+            tablet.emit(report)
+        wait_until(read_all, "the recorder to read every report")
+        done.set()
+        if unplug:
+            tablet.unplug()
+
+    thread = threading.Thread(target=play, daemon=True, name="fake tablet player")
+    thread.start()
+    return thread, done

@@ -322,10 +322,7 @@ def test_calibration_json_that_is_not_a_calibration(work, capsys):
 
 def test_live_record_warns_when_left_serial_matched_no_pen(monkeypatch, tmp_path, capsys):
     """Live, the serials are known only at the end: the take is kept, and the user told."""
-    import threading
-    import time
-
-    from fakehid import FakeHidapi, FakeIntuos2
+    from fakehid import FakeHidapi, FakeIntuos2, play_reports
 
     from penwalk import device
 
@@ -333,21 +330,7 @@ def test_live_record_warns_when_left_serial_matched_no_pen(monkeypatch, tmp_path
     backend = FakeHidapi(tablet)
     monkeypatch.setattr(device, "_backend", lambda platform=None: backend)
     walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
-
-    def play():
-        from polling import wait_until
-
-        wait_until(lambda: tablet.mode == 2 and tablet._handles, "the recorder to open the tablet in Wacom mode")
-        start = time.monotonic()
-        for t_ns, report in walk.events:
-            delay = start + t_ns / 4e9 - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)  # paces the fake tablet's reports, as tests/test_record.py does
-            tablet.emit(report)
-        tablet.unplug()
-
-    player = threading.Thread(target=play, daemon=True)
-    player.start()
+    player, _ = play_reports(tablet, walk.events, over_fd=False)
     # --hidapi: the reader both builds have (the pure-Python native path lacks take_mode_lost, issue 9 s. 5)
     status = main(["record", "-o", str(tmp_path / "live"), "--no-window", "--hidapi", "--left-serial", "123"])
     player.join()

@@ -37,6 +37,19 @@ else:
 needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
 
 
+def _thread_ids() -> set[str]:
+    """This process's threads (kernel task ids), native ones included."""
+    return set(os.listdir("/proc/self/task"))
+
+
+def _blocked_in_poll(tid: str) -> bool:
+    """The thread sleeps in poll(2) (its kernel wait channel, proc(5) /proc/pid/wchan)."""
+    try:
+        return "poll" in Path(f"/proc/self/task/{tid}/wchan").read_text()
+    except OSError:  # the thread has ended
+        return False
+
+
 class PythonBuild:
     Ring = _native.PyRing
     Reader = _native.PyReader
@@ -117,8 +130,8 @@ def test_reports_are_stamped_decoded_and_published(lib, pair):
             b.send(r)
         got, _ = collect(reader, ring, 6)
         after = time.monotonic_ns()
-        while reader.stats()["reads"] < len(reports):  # the bad report yields no sample
-            time.sleep(0.001)
+        # The bad report yields no sample, so only the read count shows it was taken.
+        wait_until(lambda: reader.stats()["reads"] >= len(reports), "the reader to read every report")
         st = reader.stats()
     assert reader.state == "stopped"
     ref = ReferenceDecoder()
@@ -172,8 +185,10 @@ def test_stop_while_idle_and_while_blocked(lib, pair):
         idle.start()
 
     ring = lib.Ring(8)
+    before = _thread_ids()
     blocked = lib.Reader(a.fileno(), ring).start()
-    time.sleep(0.05)  # let the thread reach poll() with nothing to read
+    wait_until(lambda: any(_blocked_in_poll(tid) for tid in _thread_ids() - before),
+               "the reader thread to block in poll() with nothing to read")
     assert blocked.state == "running"
     blocked.stop()  # returns only after the join
     assert blocked.state == "stopped" and blocked.stats()["reads"] == 0

@@ -2,47 +2,20 @@
 
 The fake Intuos2 (tests/fakehid.py) hands the recorder one end of a SOCK_SEQPACKET
 socketpair; a thread plays a simulated two-pen walk into the other end in real time
-(four times faster), then unplugs the tablet.  The native reader thread, the capture
+(four times faster; `fakehid.play_reports`), then unplugs the tablet.  The native reader thread, the capture
 tee, the asyncio consumer, the segmenter and the take files are the real code.
 """
 
 import json
 import threading
-import time
 
 import pytest
-from fakehid import FakeHidapi, FakeIntuos2
+from fakehid import FakeHidapi, FakeIntuos2, play_reports
 
 from penwalk import device
 from penwalk.cli.main import main
 from penwalk.footprints import load_take
 from penwalk.simulate import simulate_walk
-
-SPEEDUP = 4.0
-
-
-def _player(tablet: FakeIntuos2, events, done: threading.Event, *, unplug: bool = True, wait_for_fd: bool = True):
-    def play():
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline:  # wait until the recorder reads (its fd, or its hid handle)
-            if (tablet._sockets if wait_for_fd else tablet.mode == 2 and tablet._handles):
-                break
-            time.sleep(0.005)
-        time.sleep(0.05)
-        start = time.monotonic()
-        for t_ns, report in events:
-            delay = start + t_ns / 1e9 / SPEEDUP - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            tablet.emit(report)
-        time.sleep(0.1)
-        if unplug:
-            tablet.unplug()
-        done.set()
-
-    thread = threading.Thread(target=play, daemon=True)
-    thread.start()
-    return thread
 
 
 @pytest.fixture
@@ -56,8 +29,7 @@ def fake_tablet(monkeypatch):
 @pytest.mark.parametrize("path", ["native", "hidapi"])
 def test_record_until_unplug_saves_everything_and_replays_identically(fake_tablet, tmp_path, capsys, path):
     walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
-    done = threading.Event()
-    player = _player(fake_tablet, walk.events, done, wait_for_fd=path == "native")
+    player, _ = play_reports(fake_tablet, walk.events, over_fd=path == "native")
     out = tmp_path / "take"
     status = main(["record", "-o", str(out), "--no-window", *(["--hidapi"] if path == "hidapi" else [])])
     player.join()
@@ -80,8 +52,7 @@ def test_record_until_unplug_saves_everything_and_replays_identically(fake_table
 
 def test_record_duration_stops_cleanly(fake_tablet, tmp_path, capsys):
     walk = simulate_walk(path="straight", steps=2, seed=3, pause=False)
-    done = threading.Event()
-    _player(fake_tablet, walk.events[:50], done, unplug=False)
+    play_reports(fake_tablet, walk.events[:50], unplug=False)
     out = tmp_path / "short"
     assert main(["record", "-o", str(out), "--no-window", "--duration", "0.6"]) == 0
     assert out.with_suffix(".hid").exists() and out.with_suffix(".footprints.json").exists()
@@ -124,8 +95,7 @@ def test_record_force_replaces_the_whole_take_when_it_ends(fake_tablet, tmp_path
     old = {"t.hid": b"E: old capture\n", "t.stp": b"old stp", "t.keyframes.json": b"{}"}
     for name, data in old.items():
         (tmp_path / name).write_bytes(data)
-    done = threading.Event()
-    _player(fake_tablet, walk.events, done)
+    play_reports(fake_tablet, walk.events)
     assert main(["record", "-o", str(tmp_path / "t"), "--no-window", "--force"]) == 1  # ends by unplug
     err = capsys.readouterr().err
     assert "replaces" in err and "removed" in err
@@ -145,8 +115,7 @@ def test_a_signal_ends_the_take_like_ctrl_c(fake_tablet, tmp_path, capsys, signu
 
     walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
     half = len(walk.events) // 2
-    done = threading.Event()
-    _player(fake_tablet, walk.events[:half], done, unplug=False)
+    _, done = play_reports(fake_tablet, walk.events[:half], unplug=False)
 
     def terminate():
         wait_until(done.is_set, "the player to play half the walk", timeout_s=30)
@@ -185,8 +154,7 @@ def test_a_full_disk_keeps_the_take_in_memory_and_the_capture_replays(fake_table
 
     monkeypatch.setattr(record, "capture_write", small_disk)
     walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
-    done = threading.Event()
-    _player(fake_tablet, walk.events, done)
+    play_reports(fake_tablet, walk.events)
     assert main(["record", "-o", str(tmp_path / "t"), "--no-window"]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err
@@ -218,8 +186,7 @@ def test_record_onto_a_tiny_tmpfs_says_what_it_kept(fake_tablet, tmp_path, capsy
         pytest.skip("cannot mount a tmpfs")
     try:
         walk = simulate_walk(path="straight", steps=4, seed=11, pause=False, step_time_s=1.0)
-        done = threading.Event()
-        _player(fake_tablet, walk.events, done)
+        play_reports(fake_tablet, walk.events)
         assert main(["record", "-o", str(disk / "t"), "--no-window"]) == 2
         err = capsys.readouterr().err
         assert "Traceback" not in err and "No space left on device" in err and "holds only its first" in err

@@ -8,6 +8,7 @@ Expected positions come from the window's ``Layout``; expected colours from
 
 import asyncio
 import math
+import time
 
 import pytest
 from PIL import Image
@@ -424,7 +425,9 @@ def test_window_runs_beside_a_replay_task(tmp_path, make_window):
                             pressure=0.6, t=i * 0.5)
             session.add_footprint(foot(i, which, x, y))
             await asyncio.sleep(0.01)
+        deadline = time.monotonic() + 10.0
         while win.frames < 3:  # let the window catch up with the last footprint
+            assert time.monotonic() < deadline, "timed out waiting for the window's first three frames"
             await asyncio.sleep(0.01)
         win.save_screenshot(tmp_path / "replay.png")
         stop.set()
