@@ -9,20 +9,15 @@ import os
 
 import numpy as np
 import pytest
+from builds import native_extension
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from penwalk._dtypes import DECODER_COUNTERS, SAMPLE_DTYPE, Button, Flag, Kind, ToolClass
 from penwalk.decode import ReferenceDecoder
 
-NATIVE_SKIP = None
-if os.environ.get("PENWALK_PUREPYTHON") == "1":
-    NATIVE_SKIP = "PENWALK_PUREPYTHON=1: native decoder not used"
-else:
-    try:
-        from penwalk._intuos import Decoder as NativeDecoder
-    except ImportError:
-        NATIVE_SKIP = "native extension not built"
+_intuos, NATIVE_SKIP = native_extension("decoder")
+NativeDecoder = _intuos.Decoder if _intuos is not None else None
 
 needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
 

@@ -22,11 +22,11 @@ replayed capture, the left/right binding, full-frame headings and the window's m
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from builds import native_extension
 
 import penwalk
 from penwalk import Take
@@ -48,14 +48,8 @@ LEANS = {
     "left": ((-30, 0), 90.0),
 }
 
-NATIVE_SKIP = None
-if os.environ.get("PENWALK_PUREPYTHON") == "1":
-    NATIVE_SKIP = "PENWALK_PUREPYTHON=1: native decoder not used"
-else:
-    try:
-        from penwalk._intuos import Decoder as NativeDecoder
-    except ImportError:
-        NATIVE_SKIP = "native extension not built"
+_intuos, NATIVE_SKIP = native_extension("decoder")
+NativeDecoder = _intuos.Decoder if _intuos is not None else None
 
 
 # -- reports, byte by byte -------------------------------------------------------------------

@@ -21,19 +21,12 @@ from penwalk._dtypes import SAMPLE_DTYPE, Flag, Kind
 from penwalk.decode import ReferenceDecoder
 
 sys.path.insert(0, str(Path(__file__).parent))
+from builds import native_extension  # noqa: E402
 from polling import WAIT_S, wait_until  # noqa: E402
 
 from penwalk import _native
 
-if os.environ.get("PENWALK_PUREPYTHON") == "1":
-    _intuos, NATIVE_SKIP = None, "PENWALK_PUREPYTHON=1: the native reader is not used"
-else:
-    try:
-        from penwalk import _intuos
-    except ImportError:
-        _intuos, NATIVE_SKIP = None, "native extension not built"
-    else:
-        NATIVE_SKIP = None
+_intuos, NATIVE_SKIP = native_extension("reader")
 needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
 
 

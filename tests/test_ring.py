@@ -5,20 +5,13 @@ import select
 
 import numpy as np
 import pytest
+from builds import native_extension
 
 from penwalk import _native
 from penwalk._dtypes import SAMPLE_DTYPE
 from penwalk.decode import ReferenceDecoder
 
-if os.environ.get("PENWALK_PUREPYTHON") == "1":
-    _intuos, NATIVE_SKIP = None, "PENWALK_PUREPYTHON=1: the native ring is not used"
-else:
-    try:
-        from penwalk import _intuos
-    except ImportError:
-        _intuos, NATIVE_SKIP = None, "native extension not built"
-    else:
-        NATIVE_SKIP = None
+_intuos, NATIVE_SKIP = native_extension("ring")
 needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
 Ring = _intuos.Ring if _intuos is not None else None  # the native-only tests below
 
