@@ -30,9 +30,11 @@ The rules (what every verb that writes files follows):
   temporary file created exclusively (``mkstemp``: ``O_CREAT | O_EXCL``, so a planted
   symlink is never followed) in the target's folder.
 * **All or none**: when the block ends normally the temporary files are renamed onto
-  their targets one after the other (``os.replace``, atomic each); when it raises
-  (an error, Ctrl-C, a signal turned into an exception) every temporary file is
-  removed, folders the run created are removed again, and no target changes.
+  their targets one after the other (``os.replace``, atomic each), the files they
+  replace kept under a second name until the last rename succeeded: if one fails,
+  the targets renamed so far are put back as they were; when the block raises (an
+  error, Ctrl-C, a signal turned into an exception) every temporary file is removed,
+  folders the run created are removed again, and no target changes.
 * Outside a plan, ``atomic_open`` is a plan of one file that may replace its target
   (the library's behaviour: ``save_take(take, path)`` overwrites).
 
@@ -45,6 +47,7 @@ import contextlib
 import contextvars
 import errno
 import os
+import secrets
 import stat
 import tempfile
 from collections.abc import Callable, Iterable, Iterator
@@ -322,9 +325,22 @@ class OutputPlan:
                     raise OutputError(f"{target} is not a regular file (it appeared during the run)",
                                       hint="remove it and run again")
         written = [target for target in self._in_place if all(target != tmp for tmp, _ in self._staged)]
+        # The old files stay reachable (hard links beside them) until every rename has
+        # succeeded: a rename that fails puts them all back, and a crash in between
+        # leaves each one under a hidden ``.NAME.*.old`` name instead of losing it.
+        renamed: list[tuple[Path, Path, _Aside]] = []
         for tmp, target in self._staged:
-            os.replace(tmp, target)
+            aside = _Aside.of(target)
+            try:
+                os.replace(tmp, target)
+            except OSError as exc:
+                aside.drop()
+                self._roll_back(renamed)
+                raise output_error(exc, target) from None
+            renamed.append((tmp, target, aside))
             written.append(target)
+        for _, _, aside in renamed:
+            aside.drop()
         mine = set(map(os.path.abspath, written))
         for path in self._stale:
             if os.path.abspath(path) not in mine:
@@ -335,6 +351,23 @@ class OutputPlan:
         self._made_dirs.clear()
         self.written = [p for p in self.outputs if os.path.abspath(p) in mine]
         return self.written
+
+    def _roll_back(self, renamed: list[tuple[Path, Path, _Aside]]) -> None:
+        """Undo a commit that failed part way: every target as it was, no temporary file left.
+
+        A growing capture staged beside its old file goes back to its temporary name
+        (and is kept, as ``abort`` keeps it): a recording is never thrown away.
+        """
+        for tmp, target, aside in reversed(renamed):
+            with contextlib.suppress(OSError):
+                if tmp in self._in_place:
+                    os.replace(target, tmp)
+                if aside.path is not None:
+                    os.replace(aside.path, target)
+                elif not aside.existed and tmp not in self._in_place:
+                    os.unlink(target)
+                # else: the file system has no hard links, so the old file is gone; keep the new one
+        self.abort()
 
     def abort(self) -> None:
         """Remove every staged temporary file and the folders this run made; no target changes.
@@ -351,6 +384,37 @@ class OutputPlan:
             with contextlib.suppress(OSError):  # not empty: something of ours is kept there
                 os.rmdir(folder)
         self._made_dirs.clear()
+
+
+class _Aside:
+    """A target's old file under a second name (a hard link) while the commit runs."""
+
+    def __init__(self, existed: bool, path: Path | None) -> None:
+        self.existed = existed  # the target was there before the commit
+        self.path = path  # its second name; None if it had none, or hard links are not possible
+
+    @classmethod
+    def of(cls, target: Path) -> _Aside:
+        """Give an existing ``target`` a hidden second name beside it (created exclusively)."""
+        if not os.path.lexists(target):
+            return cls(False, None)
+        for _ in range(100):
+            aside = target.with_name(f".{target.name}.{secrets.token_hex(4)}.old")
+            try:
+                os.link(target, aside, follow_symlinks=False)  # fails rather than replace a name
+                return cls(True, aside)
+            except FileExistsError:
+                continue
+            except OSError:  # no hard links here (some FUSE/FAT mounts): a plain os.replace
+                break
+        return cls(True, None)
+
+    def drop(self) -> None:
+        """The second name is no longer needed."""
+        if self.path is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.path)
+            self.path = None
 
 
 def active_plan() -> OutputPlan | None:

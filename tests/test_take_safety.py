@@ -22,6 +22,7 @@ from polling import wait_until
 
 from penwalk.cli import export as export_cli
 from penwalk.cli.main import main
+from penwalk.errors import OutputError
 from penwalk.fileio import GuardedWriter, OutputPlan, atomic_write_text
 from penwalk.footprints import load_take
 from penwalk.pipeline import TakeSession
@@ -253,6 +254,63 @@ def test_an_interrupted_export_writes_nothing_and_says_so(capture, tmp_path, cap
     err = capsys.readouterr().err
     assert "interrupted; no files written" in err and "wrote" not in err
     assert snapshot(tmp_path) == before and no_temporaries(tmp_path)
+
+
+def failing_rename(monkeypatch, nth: int) -> None:
+    """The ``nth`` os.replace of the run fails (EIO), once; the others work."""
+    real, calls = os.replace, [0]
+
+    def replace(src, dst, **kwargs):
+        calls[0] += 1
+        if calls[0] == nth:
+            raise OSError(errno.EIO, os.strerror(errno.EIO), str(dst))
+        return real(src, dst, **kwargs)
+
+    monkeypatch.setattr(os, "replace", replace)
+
+
+@pytest.mark.parametrize("force", [False, True])
+@pytest.mark.parametrize("nth", [1, 2, 3])
+def test_a_rename_failing_part_way_through_the_commit_puts_every_file_back(tmp_path, monkeypatch, force, nth):
+    names = ["t.footprints.json", "t.glb", "t.ms"]
+    if force:
+        for name in names:
+            (tmp_path / name).write_text(f"old {name}")
+    before = snapshot(tmp_path)
+    plan = OutputPlan(force=force)
+    targets = [plan.add(tmp_path / name, "-o") for name in names]
+    failing_rename(monkeypatch, nth)
+    with pytest.raises(OutputError, match="Input/output error"):
+        with plan:
+            for target in targets:
+                atomic_write_text(target, f"new {target.name}")
+    assert snapshot(tmp_path) == before  # the old files back (or none, as before), nothing else
+
+
+def test_a_commit_that_succeeds_leaves_no_second_names(tmp_path):
+    (tmp_path / "t.ms").write_text("old")
+    plan = OutputPlan(force=True)
+    target = plan.add(tmp_path / "t.ms", "-o")
+    with plan:
+        atomic_write_text(target, "new")
+    assert snapshot(tmp_path) == {"t.ms": b"new"}
+
+
+def test_a_growing_capture_survives_a_failed_commit_beside_the_old_one(tmp_path, monkeypatch):
+    (tmp_path / "t.hid").write_text("old capture")
+    (tmp_path / "t.ms").write_text("old script")
+    plan = OutputPlan(force=True)
+    hid, ms = plan.add(tmp_path / "t.hid", "-o"), plan.add(tmp_path / "t.ms", "-o")
+    failing_rename(monkeypatch, 2)
+    with pytest.raises(OutputError):
+        with plan:
+            fd, growing = plan.create_in_place(hid)
+            os.write(fd, b"the new recording")
+            os.close(fd)
+            atomic_write_text(ms, "new script")
+    assert hid.read_text() == "old capture" and ms.read_text() == "old script"
+    assert growing.read_bytes() == b"the new recording"  # kept under its temporary name, never thrown away
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".old")]
 
 
 def test_an_empty_capture_with_force_replaces_the_whole_take(capture, tmp_path, capsys):
