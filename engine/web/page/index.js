@@ -1,7 +1,8 @@
 // penwalk's page: the floor plan under the fingers.  Pointer Events of touch and pen
 // (W3C Pointer Events, https://www.w3.org/TR/pointerevents3/) go to the engine over one
-// WebSocket, batched per animation frame, with every coalesced sample and the page's
-// high-resolution time; committed footprints come back and are drawn where they were made.
+// WebSocket with every coalesced sample and the page's high-resolution time: moves batched
+// per animation frame, a down or a lift sent at once; committed footprints come back and are
+// drawn where they were made as soon as they arrive.
 // Message formats: docs/web.md (and penwalk/web/messages.py, which checks them).
 "use strict";
 
@@ -23,16 +24,18 @@
   const overlay = document.getElementById("overlay");
   const overlayText = document.getElementById("overlay-text");
   const overlayButton = document.getElementById("overlay-button");
+  const contactLayer = document.getElementById("contacts");
   const pauseButton = document.getElementById("pause");
 
   // What tests and `penwalk bench` read back (Runtime.evaluate): the page's view of the take.
   const state = window.penwalk = {
     connected: false, config: null, footprints: [], warnings: {}, recording: true, closed: null,
-    contacts: {}, roundTripsMs: [], arrivalsMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false, floorplanLoaded: false,
+    contacts: {}, roundTripsMs: [], arrivalsMs: [], liftToDrawnMs: [], shownMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false, floorplanLoaded: false,
   };
 
   const now = () => performance.timeOrigin + performance.now();   // the page's clock, ms
-  let ws = null, queue = [], lastUpSentAt = null, pendingRoundTrip = [], plan = null, image = null;
+  // The latest lift: when its message was sent and the pointerup's own time (penwalk bench).
+  let ws = null, queue = [], lastUp = null, pendingRoundTrip = [], plan = null, image = null;
   let audio = null, dirty = true, pingId = 0;
 
   // -- geometry: the plan fitted to the screen with the tablet's aspect -------------------
@@ -136,13 +139,6 @@
     ctx.drawImage(background, 0, 0);
     ctx.setTransform(window.devicePixelRatio || 1, 0, 0, window.devicePixelRatio || 1, 0, 0);
     if (state.config) for (const fp of state.footprints) drawFootprint(fp);
-    for (const c of Object.values(state.contacts)) {           // what is down right now
-      ctx.strokeStyle = c.type === "pen" ? "rgb(20,20,24)" : "rgba(20,20,24,0.7)";
-      ctx.lineWidth = 3;
-      ctx.beginPath();
-      ctx.arc(c.x, c.y, c.type === "pen" ? 10 : 26, 0, 2 * Math.PI);
-      ctx.stroke();
-    }
     if (!state.recording) {
       ctx.fillStyle = "rgba(220,20,30,0.9)";
       ctx.font = "bold 18px system-ui, sans-serif";
@@ -207,8 +203,7 @@
       state.connected = false;
       state.ready = false;
       state.closed = { code: event.code, reason: event.reason };
-      state.contacts = {};
-      dirty = true;
+      for (const key of Object.keys(state.contacts)) hideContact(key);
       if (state.busy) return;
       if (event.code === 1001) {
         setStatus("take finished");
@@ -239,9 +234,9 @@
       case "footprint": {
         state.footprints = state.footprints.filter((f) => f.index !== msg.fp.index);
         state.footprints.push(msg.fp);
-        if (lastUpSentAt !== null) {
-          pendingRoundTrip.push(lastUpSentAt);
-          state.arrivalsMs.push(now() - lastUpSentAt);
+        if (lastUp !== null) {
+          pendingRoundTrip.push(lastUp);
+          state.arrivalsMs.push(now() - lastUp.sent);
         }
         // Drawn at once, not at the next animation frame: the footprint appears under the
         // finger as soon as the engine has made it (the screen shows it at its next refresh).
@@ -317,24 +312,53 @@
                   clamp(s.tiltX || 0, -90, 90), clamp(s.tiltY || 0, -90, 90)]);
     }
     const key = pointerType + e.pointerId;
-    if (type === "up" || type === "cancel" || type === "leave") delete state.contacts[key];
+    if (type === "up" || type === "cancel" || type === "leave") hideContact(key);
     else if (type === "down" || state.contacts[key] || pointerType === "pen")
-      if (type === "down" || e.buttons) state.contacts[key] = { type: pointerType, x: e.clientX, y: e.clientY };
-    dirty = true;
+      if (type === "down" || e.buttons) showContact(key, pointerType, e.clientX, e.clientY);
+    if (type !== "move") {
+      // A down or a lift goes now, with the moves queued before it: the lift is what commits a
+      // footprint, so it does not wait up to a frame for the next animation frame.
+      flush(type === "up" || type === "cancel" ? performance.timeOrigin + e.timeStamp : null);
+    }
+  }
+
+  // The rings under the fingers are elements moved by a CSS transform, not drawn into the
+  // canvas: a moving finger then costs no canvas redraw (the compositor moves them), and the
+  // canvas (the plan and the footprints) is drawn only when a footprint or the state changes.
+  const contactRings = {};
+
+  function showContact(key, pointerType, x, y) {
+    let ring = contactRings[key];
+    if (!ring) {
+      ring = contactRings[key] = document.createElement("div");
+      ring.className = pointerType === "pen" ? "contact pen" : "contact";
+      contactLayer.appendChild(ring);
+    }
+    ring.style.transform = `translate(${x}px, ${y}px)`;
+    state.contacts[key] = { type: pointerType, x: x, y: y };
+  }
+
+  function hideContact(key) {
+    if (contactRings[key]) { contactRings[key].remove(); delete contactRings[key]; }
+    delete state.contacts[key];
   }
 
   function clamp(value, lo, hi) { return Math.min(hi, Math.max(lo, Number.isFinite(value) ? value : 0)); }
 
-  function frame() {
-    if (queue.length) {
-      const events = queue;
-      queue = [];
-      const t = now();
-      if (send({ type: "pointers", t: t, ev: events })) {
-        state.sentEvents += events.length;
-        if (events.some((ev) => ev[0] === "up" || ev[0] === "cancel")) lastUpSentAt = t;
-      }
+  // One "pointers" message with the queued events (liftAt: the time of a lift among them).
+  function flush(liftAt) {
+    if (!queue.length) return;
+    const events = queue;
+    queue = [];
+    const t = now();
+    if (send({ type: "pointers", t: t, ev: events })) {
+      state.sentEvents += events.length;
+      if (liftAt !== null) lastUp = { sent: t, lift: liftAt };
     }
+  }
+
+  function frame() {
+    flush(null);                                     // the moves of this frame
     if (dirty) render();
     requestAnimationFrame(frame);
   }
@@ -342,10 +366,16 @@
   function render() {
     dirty = false;
     draw();
-    // The footprints that arrived since the last drawing are now drawn (penwalk bench reads these).
+    // The footprints that arrived since the last drawing are now drawn into the canvas, and on
+    // the screen from the next frame on (penwalk bench reads these).
     const drawn = now();
-    for (const sent of pendingRoundTrip) state.roundTripsMs.push(drawn - sent);
+    const done = pendingRoundTrip;
     pendingRoundTrip = [];
+    for (const up of done) {
+      state.roundTripsMs.push(drawn - up.sent);
+      state.liftToDrawnMs.push(drawn - up.lift);
+    }
+    if (done.length) requestAnimationFrame(() => { for (const up of done) state.shownMs.push(now() - up.sent); });
   }
 
   for (const name of Object.keys(EVENT_TYPES)) canvas.addEventListener(name, onPointer, { passive: false });
