@@ -13,7 +13,7 @@ from PIL import Image
 from webpage import RecordWeb, require_browser
 
 from penwalk.view import palette
-from penwalk.web.browserwalk import open_page, plan_walk, walk_in_browser
+from penwalk.web.browserwalk import NO_WORKER_CANVAS, open_page, plan_walk, walk_in_browser
 
 STEPS = 6
 
@@ -29,18 +29,18 @@ def _page_events(log_path):
     return out
 
 
-async def _walk_and_finish(url: str, shot_path):
+async def _walk_and_finish(url: str, shot_path, init_script=None):
     from playwright.async_api import async_playwright
 
     async with async_playwright() as p:
-        browser, page, cdp = await open_page(p, url)
+        browser, page, cdp = await open_page(p, url, init_script=init_script)
         try:
             await walk_in_browser(page, cdp, plan_walk(STEPS))
             await page.wait_for_function("window.penwalk.drawnFrames > 0")
             # A frame drawn after the last footprint arrived (the page counts its round trips).
             await page.wait_for_function(f"window.penwalk.roundTripsMs.length >= {STEPS}")
             state = await page.evaluate("({plan: window.penwalk.plan, footprints: window.penwalk.footprints,"
-                                        " config: window.penwalk.config})")
+                                        " config: window.penwalk.config, worker: window.penwalk.linkInWorker})")
             png = await page.screenshot()
             shot_path.write_bytes(png)
             await page.click("#finish")
@@ -51,16 +51,20 @@ async def _walk_and_finish(url: str, shot_path):
     return state, png, closed
 
 
-def test_two_finger_walk_in_chromium(tmp_path):
+@pytest.mark.parametrize("link", ["worker", "main thread"])
+def test_two_finger_walk_in_chromium(tmp_path, link):
+    """The same walk with the page's link (WebSocket and canvas) in a worker, and on the main thread."""
     require_browser()
     take = tmp_path / "walk"
     run = RecordWeb(take)
     try:
-        state, png, closed = asyncio.run(_walk_and_finish(run.url, tmp_path / "page.png"))
+        init = NO_WORKER_CANVAS if link == "main thread" else None
+        state, png, closed = asyncio.run(_walk_and_finish(run.url, tmp_path / "page.png", init))
         status, err = run.finish()
     finally:
         run.kill()
     assert status == 0, err
+    assert state["worker"] is (link == "worker")
     assert closed["code"] == 1001  # the take is finished: the server went away cleanly
     data = json.loads((tmp_path / "walk.footprints.json").read_text())
     fps = data["footprints"]

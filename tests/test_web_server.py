@@ -122,7 +122,8 @@ def run(coro):
 
 def test_every_request_needs_the_token_else_403_and_nothing_else():
     async def check(live):
-        for path in ("/", "/index.js", "/index.css", "/floorplan", "/ws", "/no-such-page", "/../etc/passwd"):
+        for path in ("/", "/index.js", "/index.css", "/link.js", "/floorplan", "/ws", "/no-such-page",
+                     "/../etc/passwd"):
             for token in (None, "", "wrong", TOKEN + "x"):
                 status, body, _ = await live.get(path, token=token)
                 assert (status, body) == (403, b"forbidden\n"), (path, token)
@@ -132,7 +133,9 @@ def test_every_request_needs_the_token_else_403_and_nothing_else():
         # the page's own requests carry the cookie instead of the query
         status, body, r = await live.get("/index.js", token=None, headers={"Cookie": f"penwalk_token={TOKEN}"})
         assert status == 200 and b"getCoalescedEvents" in body and "javascript" in r.headers["Content-Type"]
-        assert live.server.refused["token"] == 28
+        status, body, r = await live.get("/link.js", token=None, headers={"Cookie": f"penwalk_token={TOKEN}"})
+        assert status == 200 and b"WebSocket" in body and "javascript" in r.headers["Content-Type"]
+        assert live.server.refused["token"] == 32
 
     async def main():
         async with live_take() as live:

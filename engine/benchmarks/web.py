@@ -12,12 +12,18 @@ runs them.  Rows: client send of the message with a finger's ``up`` -> the engin
 process, so the kernel's loopback and both event loops are in it), and -> the
 ``footprint`` message back at the client (the round trip).
 
-Page (a real headless Chromium, when installed): the page walks by DevTools touch
-events (``penwalk.web.browserwalk``); for each footprint the page itself measures from
-sending the frame that lifted the finger to the animation frame that drew the
-footprint it got back (``window.penwalk.roundTripsMs``, ``performance.now``), and to
-the moment that message arrived (``arrivalsMs``: the rest is drawing).  The target is a
-p50 under 5 ms on loopback.
+Page (a real headless Chromium, when installed, with its default features and frame
+rate: ``penwalk.web.browserwalk.open_page``): the page walks by DevTools touch events;
+for each footprint the page itself measures (``performance``, ms) from sending the
+message with the lift to the footprint it got back arriving (``window.penwalk.arrivalsMs``)
+and being drawn into the canvas (``roundTripsMs``; the compositor shows it at its next
+frame), and from the ``pointerup`` event's own time to drawn (``liftToDrawnMs``: with the
+browser's input delivery, DevTools-dispatched touches here, and the page's handling).  The
+page sends a lift at once and its link (link.js) runs in a worker that owns the canvas;
+the last row runs the link on the page's main thread (``NO_WORKER_CANVAS``, as in a
+browser without a worker canvas), where Chromium holds the footprint's message back after
+the lift until its next frame (``kDeferRendererTasksAfterInput``).  The target is a p50
+under 5 ms on loopback for lift sent -> footprint drawn.
 """
 
 from __future__ import annotations
@@ -112,8 +118,11 @@ def engine_latency(steps: int) -> dict[str, list[float]]:
     }
 
 
-def page_round_trip(steps: int) -> list[list[float]] | None:
-    """The page's own send-of-lift -> footprint received, and -> drawn, in Chromium (ms); None without one."""
+def page_round_trip(steps: int, *, init_script: str | None = None) -> list[list[float]] | None:
+    """The page's own lift sent -> footprint received, -> drawn, and pointerup -> drawn, in Chromium (ms).
+
+    None without Chromium or Playwright.  ``init_script``: see ``browserwalk.open_page``.
+    """
     from ..web.browserwalk import find_chromium
 
     try:
@@ -141,10 +150,11 @@ def page_round_trip(steps: int) -> list[list[float]] | None:
         take = asyncio.create_task(run_take(source, spec, config, session=session))
         await source.serving.wait()  # run_take enters the source: the server starts
         async with async_playwright() as p:
-            browser, page, cdp = await open_page(p, server.url)
+            browser, page, cdp = await open_page(p, server.url, init_script=init_script)
             try:
                 await walk_in_browser(page, cdp, plan_walk(steps, v0=0.9, step_v=0.8 / steps))
-                times = await page.evaluate("[window.penwalk.arrivalsMs, window.penwalk.roundTripsMs]")
+                times = await page.evaluate("[window.penwalk.arrivalsMs, window.penwalk.roundTripsMs,"
+                                            " window.penwalk.liftToDrawnMs]")
             finally:
                 await browser.close()
         source.request_stop()
@@ -169,16 +179,22 @@ def run(quick: bool = False) -> dict[str, Any]:
         rows.append([label, len(engine[key]), p50, p99])
         figures[key] = {"n": len(engine[key]), "p50_ms": p50, "p99_ms": p99}
     notes = []
-    page = page_round_trip(12 if quick else 40)
+    page_steps = 12 if quick else 40
+    page = page_round_trip(page_steps)
     if page:
-        arrived, drawn = page
-        p50, p99 = percentiles(arrived)
-        rows.append(["page: lift sent -> footprint received (Chromium)", len(arrived), p50, p99])
-        figures["page_received"] = {"n": len(arrived), "p50_ms": p50, "p99_ms": p99}
-        p50, p99 = percentiles(drawn)
-        rows.append(["page: lift sent -> footprint drawn (Chromium)", len(drawn), p50, p99])
-        figures["page"] = {"n": len(drawn), "p50_ms": p50, "p99_ms": p99}
-        figures["targets"] = {"page_p50_under_5_ms": p50 < TARGET_P50_MS}
+        from ..web.browserwalk import NO_WORKER_CANVAS
+
+        measured = [("page_received", "page: lift sent -> footprint received (Chromium)", page[0]),
+                    ("page", "page: lift sent -> footprint drawn (Chromium)", page[1]),
+                    ("page_lift", "page: pointerup -> footprint drawn (Chromium)", page[2])]
+        main_thread = page_round_trip(page_steps, init_script=NO_WORKER_CANVAS)
+        if main_thread:
+            measured.append(("page_main_thread", "page, link on the main thread: lift sent -> drawn", main_thread[1]))
+        for key, label, values in measured:
+            p50, p99 = percentiles(values)
+            rows.append([label, len(values), p50, p99])
+            figures[key] = {"n": len(values), "p50_ms": p50, "p99_ms": p99}
+        figures["targets"] = {"page_p50_under_5_ms": figures["page"]["p50_ms"] < TARGET_P50_MS}
         notes.append(targets_note(figures["targets"]))
     else:
         notes.append("page row skipped: no Chromium / Playwright (tools/setup-dev.sh installs them)")

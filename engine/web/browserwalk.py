@@ -93,13 +93,23 @@ async def play(cdp: Any, frames: list[tuple[int, str, list[dict[str, Any]]]]) ->
         await cdp.send("Input.dispatchTouchEvent", {"type": kind, "touchPoints": points})
 
 
-async def open_page(playwright: Any, url: str, *, width: int = 1024, height: int = 768) -> tuple[Any, Any, Any]:
+NO_WORKER_CANVAS: Final = "delete HTMLCanvasElement.prototype.transferControlToOffscreen;"
+"""An init script for ``open_page``: the page then runs its link (link.js) on the main thread, as
+in a browser that cannot hand a canvas to a worker."""
+
+
+async def open_page(playwright: Any, url: str, *, width: int = 1024, height: int = 768,
+                    init_script: str | None = None) -> tuple[Any, Any, Any]:
     """Launch the system Chromium headless on ``url``; ``(browser, page, cdp)`` once the page is ready.
 
-    Ready: connected and its clock warm-up sent (as a performer sees "recording").
+    Ready: connected and its clock warm-up sent (as a performer sees "recording").  The browser
+    runs with its default features and frame rate (only ``--no-sandbox``, for containers), so
+    the timings are those of a Chromium on a device.  ``init_script`` runs before the page's own.
     """
     browser = await playwright.chromium.launch(executable_path=find_chromium(), args=["--no-sandbox"])
     context = await browser.new_context(viewport={"width": width, "height": height}, has_touch=True)
+    if init_script is not None:
+        await context.add_init_script(init_script)
     page = await context.new_page()
     await page.goto(url)
     await page.wait_for_function("window.penwalk && window.penwalk.ready && window.penwalk.plan")

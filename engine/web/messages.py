@@ -45,7 +45,8 @@ MAX_MESSAGE_BYTES: Final = 64 * 1024
 MAX_EVENTS: Final = 1024
 """Pointer events in one message at most (a frame at 60 Hz of 10 pointers at 1 kHz is ~170)."""
 RATE_MESSAGES_PER_S: Final = 500.0
-"""Sustained messages per second allowed (the page sends one per animation frame: 60-240 Hz)."""
+"""Sustained messages per second allowed (the page sends one per animation frame while fingers
+move, 60-240 Hz, and one more per finger down and lift: a brisk walk of two fingers adds ~8)."""
 RATE_BURST: Final = 250
 """Messages allowed at once above the sustained rate (a tab that was throttled catching up)."""
 EVENT_TYPES: Final = frozenset({"down", "move", "up", "cancel", "leave"})

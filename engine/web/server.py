@@ -10,7 +10,8 @@ True
 Routes (nothing else is served; there is no directory route, so no path can reach
 outside the bundle):
 
-* ``GET /`` the page (``penwalk/web/page/index.html``); ``GET /index.js``, ``/index.css``;
+* ``GET /`` the page (``penwalk/web/page/index.html``); ``GET /index.js``, ``/index.css``,
+  ``/link.js`` (the WebSocket and the canvas, run in a worker where the browser can);
 * ``GET /floorplan`` the ``--floorplan`` image (404 without one: the page draws the grid);
 * ``GET /ws`` the WebSocket of the performer (``penwalk.web.messages`` inbound; outbound
   ``welcome``, ``footprint``, ``removed``, ``stride``, ``foot_down``, ``state``,
@@ -59,6 +60,7 @@ PAGE_FILES: Final = {
     "/": ("index.html", "text/html; charset=utf-8"),
     "/index.js": ("index.js", "text/javascript; charset=utf-8"),
     "/index.css": ("index.css", "text/css; charset=utf-8"),
+    "/link.js": ("link.js", "text/javascript; charset=utf-8"),
 }
 FRAME_CAP_BYTES: Final = 16 * MAX_MESSAGE_BYTES
 """aiohttp's own cap (its ``max_msg_size``: close 1009 without a reason); up to it, a message
@@ -183,6 +185,7 @@ class WebServer:
         app.router.add_get("/", self._page)
         app.router.add_get("/index.js", self._page)
         app.router.add_get("/index.css", self._page)
+        app.router.add_get("/link.js", self._page)
         app.router.add_get("/floorplan", self._floorplan)
         app.router.add_get("/ws", self._websocket)
         self._runner = web.AppRunner(app, handle_signals=False, access_log=None, shutdown_timeout=1.0)

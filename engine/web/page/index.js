@@ -2,24 +2,18 @@
 // (W3C Pointer Events, https://www.w3.org/TR/pointerevents3/) go to the engine over one
 // WebSocket with every coalesced sample and the page's high-resolution time: moves batched
 // per animation frame, a down or a lift sent at once; committed footprints come back and are
-// drawn where they were made as soon as they arrive.
+// drawn where they were made as soon as they arrive.  This file is the page's main thread
+// (input, buttons, status, sound); the WebSocket and the canvas are link.js's, in a worker
+// where the browser can hand the canvas to one.
 // Message formats: docs/web.md (and penwalk/web/messages.py, which checks them).
 "use strict";
 
 (function () {
-  const PROTOCOL_VERSION = 1;
-  const LEFT = "rgb(40,110,230)", RIGHT = "rgb(240,140,20)", UNBOUND = "rgb(150,150,150)";
-  const WARNING = "rgb(220,20,30)", PAPER = "rgb(250,250,246)", GRID = "rgb(205,208,214)";
-  const GRID_MAJOR = "rgb(150,156,168)", BACKGROUND = "rgb(48,50,56)", NUMBER = "rgb(15,15,20)";
-  const BAR_HEIGHT = 48, MARGIN = 8, PING_MS = 2000;
-  // On connecting, a burst of pings gives the engine's clock estimate (penwalk/web/clock.py:
-  // the fastest message's delay) a good minimum before the first touch.
-  const WARMUP_PINGS = 10, WARMUP_MS = 30;
+  const BAR_HEIGHT = 48, MARGIN = 8;
   const EVENT_TYPES = { pointerdown: "down", pointermove: "move", pointerup: "up", pointercancel: "cancel",
                         pointerleave: "leave" };
 
   const canvas = document.getElementById("floor");
-  const ctx = canvas.getContext("2d");
   const statusEl = document.getElementById("status");
   const overlay = document.getElementById("overlay");
   const overlayText = document.getElementById("overlay-text");
@@ -28,124 +22,72 @@
   const pauseButton = document.getElementById("pause");
 
   // What tests and `penwalk bench` read back (Runtime.evaluate): the page's view of the take.
+  // The round trips of the lifts (ms): sent -> footprint arrived, sent -> drawn, pointerup -> drawn.
   const state = window.penwalk = {
     connected: false, config: null, footprints: [], warnings: {}, recording: true, closed: null,
-    contacts: {}, roundTripsMs: [], arrivalsMs: [], liftToDrawnMs: [], shownMs: [], drawnFrames: 0, sentMessages: 0, sentEvents: 0, busy: false, ready: false, floorplanLoaded: false,
+    contacts: {}, arrivalsMs: [], roundTripsMs: [], liftToDrawnMs: [], drawnFrames: 0, sentEvents: 0,
+    busy: false, ready: false, floorplanLoaded: false, linkInWorker: false,
   };
 
-  const now = () => performance.timeOrigin + performance.now();   // the page's clock, ms
-  // The latest lift: when its message was sent and the pointerup's own time (penwalk bench).
-  let ws = null, queue = [], lastUp = null, pendingRoundTrip = [], plan = null, image = null;
-  let audio = null, dirty = true, pingId = 0;
+  let queue = [], plan = null, audio = null, frameRequested = false;
+
+  // -- the link (link.js): in a worker that owns the canvas, else here ----------------------
+  const toLink = (function () {
+    const inWorker = typeof Worker !== "undefined" && !!canvas.transferControlToOffscreen
+      && typeof OffscreenCanvasRenderingContext2D !== "undefined";
+    const ua = navigator.userAgent.slice(0, 500);
+    if (inWorker) {
+      try {
+        const worker = new Worker("/link.js");
+        const offscreen = canvas.transferControlToOffscreen();
+        worker.onmessage = (event) => fromLink(event.data);
+        worker.postMessage({ op: "start", canvas: offscreen, ua: ua }, [offscreen]);
+        state.linkInWorker = true;
+        return (message) => worker.postMessage(message);
+      } catch (e) {
+        // no worker after all (a canvas transferred already cannot come back): fall through
+      }
+    }
+    const handle = penwalkLink((message) => fromLink(message));
+    handle({ op: "start", canvas: canvas, ua: ua });
+    return handle;
+  })();
+
+  function fromLink(m) {
+    switch (m.op) {
+      case "open":
+        overlay.hidden = true;
+        break;
+      case "msg":
+        receive(m.msg, m.timing);
+        break;
+      case "drawn":
+        state.drawnFrames = m.frames;
+        break;
+      case "ready":
+        state.ready = true;
+        updateStatus();
+        break;
+      case "floorplan":
+        state.floorplanLoaded = true;
+        break;
+      case "closed":
+        closed(m.code, m.reason);
+        break;
+      default:
+        break;
+    }
+  }
 
   // -- geometry: the plan fitted to the screen with the tablet's aspect -------------------
   function layout() {
-    const dpr = window.devicePixelRatio || 1;
-    canvas.width = Math.round(window.innerWidth * dpr);
-    canvas.height = Math.round(window.innerHeight * dpr);
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     const cfg = state.config;
     const aspect = cfg ? cfg.width_mm / cfg.height_mm : 304.8 / 240.6;
     const w = window.innerWidth - 2 * MARGIN, h = window.innerHeight - BAR_HEIGHT - 2 * MARGIN;
     const pw = Math.min(w, h * aspect), ph = pw / aspect;
     plan = state.plan = { x: MARGIN + (w - pw) / 2, y: MARGIN + (h - ph) / 2, w: pw, h: ph };
-    background = null;
-    dirty = true;
-  }
-
-  function toScreen(xmm, ymm) {
-    return [plan.x + xmm / state.config.width_mm * plan.w, plan.y + ymm / state.config.height_mm * plan.h];
-  }
-
-  // -- drawing ---------------------------------------------------------------------------
-  function drawGrid() {
-    const cfg = state.config;
-    ctx.fillStyle = PAPER;
-    ctx.fillRect(plan.x, plan.y, plan.w, plan.h);
-    if (!cfg) return;
-    const mmPerMetre = 1000 / cfg.scale;                 // 1 tablet mm = scale world mm
-    const px = mmPerMetre / cfg.width_mm * plan.w;       // screen px per world metre
-    const step = px >= 24 ? 1 : px >= 6 ? 5 : 10;
-    ctx.lineWidth = 1;
-    for (let i = 0, x = plan.x + plan.w / 2; ; i++) {    // world origin at the plan's centre
-      const off = i * step * px;
-      if (off > plan.w / 2 && off > plan.h / 2) break;
-      ctx.strokeStyle = i % 5 === 0 ? GRID_MAJOR : GRID;
-      for (const s of i === 0 ? [1] : [1, -1]) {
-        const gx = x + s * off, gy = plan.y + plan.h / 2 + s * off;
-        if (gx >= plan.x && gx <= plan.x + plan.w) line(gx, plan.y, gx, plan.y + plan.h);
-        if (gy >= plan.y && gy <= plan.y + plan.h) line(plan.x, gy, plan.x + plan.w, gy);
-      }
-    }
-  }
-
-  function line(x0, y0, x1, y1) {
-    ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); ctx.stroke();
-  }
-
-  function footColor(foot) { return foot === "left" ? LEFT : foot === "right" ? RIGHT : UNBOUND; }
-
-  function drawFootprint(fp) {
-    const [x, y] = toScreen(fp.x_mm, fp.y_mm);
-    const cfg = state.config;
-    // A sole 26 cm long in the world, but never smaller than a fingertip on the screen.
-    const length = Math.max(18, 260 / cfg.scale / cfg.width_mm * plan.w);
-    // Heading 0 = toes toward the top edge, counterclockwise positive (penwalk's convention).
-    const a = -fp.heading_deg * Math.PI / 180;
-    ctx.save();
-    ctx.translate(x, y);
-    ctx.rotate(a);
-    ctx.fillStyle = state.warnings[fp.index] ? WARNING : footColor(fp.foot);
-    ctx.beginPath();
-    ctx.ellipse(0, 0, length * 0.2, length * 0.5, 0, 0, 2 * Math.PI);
-    ctx.fill();
-    ctx.fillStyle = "rgba(255,255,255,0.85)";                 // the toe: which way it points
-    ctx.beginPath();
-    ctx.moveTo(0, -length * 0.48); ctx.lineTo(length * 0.12, -length * 0.28); ctx.lineTo(-length * 0.12, -length * 0.28);
-    ctx.closePath(); ctx.fill();
-    ctx.restore();
-    ctx.fillStyle = NUMBER;
-    ctx.font = "bold 12px system-ui, sans-serif";
-    ctx.textAlign = "center";
-    ctx.fillText(String(fp.index + 1), x + length * 0.45, y - length * 0.3);
-  }
-
-  // The plan (image or grid) is drawn once per layout into an offscreen canvas; each frame
-  // copies it (one blit) and draws the footprints and contacts over it.
-  let background = null;
-
-  function drawBackground() {
-    ctx.setTransform(1, 0, 0, 1, 0, 0);
-    ctx.clearRect(0, 0, canvas.width, canvas.height);
-    ctx.setTransform(window.devicePixelRatio || 1, 0, 0, window.devicePixelRatio || 1, 0, 0);
-    ctx.fillStyle = BACKGROUND;
-    ctx.fillRect(0, 0, window.innerWidth, window.innerHeight);
-    if (image && image.complete && image.naturalWidth) {
-      ctx.fillStyle = PAPER;
-      ctx.fillRect(plan.x, plan.y, plan.w, plan.h);
-      ctx.drawImage(image, plan.x, plan.y, plan.w, plan.h);
-    } else {
-      drawGrid();
-    }
-    background = document.createElement("canvas");
-    background.width = canvas.width;
-    background.height = canvas.height;
-    background.getContext("2d").drawImage(canvas, 0, 0);
-  }
-
-  function draw() {
-    if (!background || background.width !== canvas.width || background.height !== canvas.height) drawBackground();
-    ctx.setTransform(1, 0, 0, 1, 0, 0);
-    ctx.drawImage(background, 0, 0);
-    ctx.setTransform(window.devicePixelRatio || 1, 0, 0, window.devicePixelRatio || 1, 0, 0);
-    if (state.config) for (const fp of state.footprints) drawFootprint(fp);
-    if (!state.recording) {
-      ctx.fillStyle = "rgba(220,20,30,0.9)";
-      ctx.font = "bold 18px system-ui, sans-serif";
-      ctx.textAlign = "left";
-      ctx.fillText("PAUSED", plan.x + 10, plan.y + 26);
-    }
-    state.drawnFrames++;
+    toLink({ op: "layout", width: window.innerWidth, height: window.innerHeight, dpr: window.devicePixelRatio || 1,
+             plan: plan });
   }
 
   function setStatus(text, warning) {
@@ -178,90 +120,58 @@
     if (Ctx) { try { audio = new Ctx(); } catch (e) { audio = null; } }
   }
 
-  // -- the WebSocket -------------------------------------------------------------------
-  function send(payload) {
-    if (!ws || ws.readyState !== WebSocket.OPEN) return false;
-    ws.send(JSON.stringify(payload));
-    state.sentMessages++;
-    return true;
-  }
-
+  // -- the connection ------------------------------------------------------------------
   function connect(takeover) {
     const params = new URLSearchParams(location.search);
     const query = new URLSearchParams();
     if (params.get("token")) query.set("token", params.get("token"));
     if (takeover) query.set("takeover", "1");
     const scheme = location.protocol === "https:" ? "wss:" : "ws:";
-    ws = new WebSocket(`${scheme}//${location.host}/ws?${query}`);
     setStatus("connecting…");
-    ws.onopen = () => {
-      overlay.hidden = true;
-      send({ type: "hello", v: PROTOCOL_VERSION, t: now(), ua: navigator.userAgent.slice(0, 500) });
-    };
-    ws.onmessage = (event) => receive(JSON.parse(event.data));
-    ws.onclose = (event) => {
-      state.connected = false;
-      state.ready = false;
-      state.closed = { code: event.code, reason: event.reason };
-      for (const key of Object.keys(state.contacts)) hideContact(key);
-      if (state.busy) return;
-      if (event.code === 1001) {
-        setStatus("take finished");
-        showOverlay("The take is finished and saved on the computer.", "Close", () => { overlay.hidden = true; });
-      } else {
-        setStatus("disconnected");
-        showOverlay(`Disconnected${event.reason ? ": " + event.reason : ""}.`, "Reconnect", () => connect(false));
-      }
-    };
+    toLink({ op: "connect", url: `${scheme}//${location.host}/ws?${query}` });
   }
 
-  function receive(msg) {
+  function closed(code, reason) {
+    state.connected = false;
+    state.ready = false;
+    state.closed = { code: code, reason: reason };
+    for (const key of Object.keys(state.contacts)) hideContact(key);
+    if (state.busy) return;
+    if (code === 1001) {
+      setStatus("take finished");
+      showOverlay("The take is finished and saved on the computer.", "Close", () => { overlay.hidden = true; });
+    } else {
+      setStatus("disconnected");
+      showOverlay(`Disconnected${reason ? ": " + reason : ""}.`, "Reconnect", () => connect(false));
+    }
+  }
+
+  // A message from the engine, after the link has drawn what it changes (timing: of a footprint).
+  function receive(msg, timing) {
+    applyTakeMessage(state, msg);
     switch (msg.type) {
       case "welcome":
         state.connected = true;
-        warmUp(WARMUP_PINGS);
-        state.config = msg;
-        state.recording = msg.recording;
-        state.footprints = msg.footprints.slice();
-        if (msg.floorplan && !image) {
-          image = new Image();
-          image.onload = () => { state.floorplanLoaded = true; background = null; dirty = true; };
-          image.src = "/floorplan";
-        }
         layout();
         updateStatus();
         break;
-      case "footprint": {
-        state.footprints = state.footprints.filter((f) => f.index !== msg.fp.index);
-        state.footprints.push(msg.fp);
-        if (lastUp !== null) {
-          pendingRoundTrip.push(lastUp);
-          state.arrivalsMs.push(now() - lastUp.sent);
+      case "footprint":
+        if (timing) {
+          state.arrivalsMs.push(timing.arrived - timing.sent);
+          state.roundTripsMs.push(timing.drawn - timing.sent);
+          state.liftToDrawnMs.push(timing.drawn - timing.lift);
         }
-        // Drawn at once, not at the next animation frame: the footprint appears under the
-        // finger as soon as the engine has made it (the screen shows it at its next refresh).
-        render();
         updateStatus();
         break;
-      }
       case "removed":
-        state.footprints = state.footprints.filter((f) => f.index !== msg.index);
-        delete state.warnings[msg.index];
-        dirty = true;
+      case "state":
         updateStatus();
         break;
       case "stride":
-        state.warnings[msg.index] = msg;
         setStatus(`step ${msg.stride_m.toFixed(2)} m: outside ${msg.low_m.toFixed(2)}–${msg.high_m.toFixed(2)} m`, true);
         document.body.classList.add("stride-warning");
         setTimeout(() => document.body.classList.remove("stride-warning"), 600);
         tone();
-        dirty = true;
-        break;
-      case "state":
-        state.recording = msg.recording;
-        dirty = true;
-        updateStatus();
         break;
       case "busy":
         state.busy = true;
@@ -274,15 +184,8 @@
         setStatus("take finished");
         break;
       default:
-        break;   // pong, foot_down: nothing to draw
+        break;   // pong, foot_down: nothing to show
     }
-  }
-
-  function warmUp(left) {
-    if (!state.connected) return;
-    if (left <= 0) { state.ready = true; updateStatus(); return; }
-    send({ type: "ping", t: now(), id: ++pingId });
-    setTimeout(() => warmUp(left - 1), WARMUP_MS);
   }
 
   function updateStatus() {
@@ -319,6 +222,9 @@
       // A down or a lift goes now, with the moves queued before it: the lift is what commits a
       // footprint, so it does not wait up to a frame for the next animation frame.
       flush(type === "up" || type === "cancel" ? performance.timeOrigin + e.timeStamp : null);
+    } else if (!frameRequested) {
+      frameRequested = true;
+      requestAnimationFrame(frame);
     }
   }
 
@@ -350,32 +256,13 @@
     if (!queue.length) return;
     const events = queue;
     queue = [];
-    const t = now();
-    if (send({ type: "pointers", t: t, ev: events })) {
-      state.sentEvents += events.length;
-      if (liftAt !== null) lastUp = { sent: t, lift: liftAt };
-    }
+    state.sentEvents += events.length;
+    toLink({ op: "pointers", ev: events, lift: liftAt });
   }
 
   function frame() {
-    flush(null);                                     // the moves of this frame
-    if (dirty) render();
-    requestAnimationFrame(frame);
-  }
-
-  function render() {
-    dirty = false;
-    draw();
-    // The footprints that arrived since the last drawing are now drawn into the canvas, and on
-    // the screen from the next frame on (penwalk bench reads these).
-    const drawn = now();
-    const done = pendingRoundTrip;
-    pendingRoundTrip = [];
-    for (const up of done) {
-      state.roundTripsMs.push(drawn - up.sent);
-      state.liftToDrawnMs.push(drawn - up.lift);
-    }
-    if (done.length) requestAnimationFrame(() => { for (const up of done) state.shownMs.push(now() - up.sent); });
+    frameRequested = false;
+    flush(null);                                     // the moves of this frame, one message
   }
 
   for (const name of Object.keys(EVENT_TYPES)) canvas.addEventListener(name, onPointer, { passive: false });
@@ -384,7 +271,7 @@
     document.addEventListener(name, (e) => { if (e.target === canvas) e.preventDefault(); }, { passive: false });
   document.addEventListener("contextmenu", (e) => e.preventDefault());
 
-  const control = (action) => () => send({ type: "control", t: now(), action: action });
+  const control = (action) => () => toLink({ op: "control", action: action });
   document.getElementById("pause").onclick = control("pause");
   document.getElementById("undo").onclick = control("undo");
   document.getElementById("swap").onclick = control("swap");
@@ -396,10 +283,7 @@
     const result = request ? request.call(el) : null;                // Safari's webkit one returns nothing
     if (result && result.catch) result.catch(() => setStatus("full screen refused by the browser", true));
   };
-  // Keep the clock estimate fresh while nobody walks (penwalk/web/clock.py).
-  setInterval(() => send({ type: "ping", t: now(), id: ++pingId }), PING_MS);
   window.addEventListener("resize", layout);
   layout();
   connect(false);
-  requestAnimationFrame(frame);
 })();

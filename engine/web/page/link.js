@@ -1,0 +1,271 @@
+// penwalk's link to the engine: the WebSocket and the floor plan's canvas.  It runs in a
+// dedicated Worker that owns the canvas (transferControlToOffscreen) where the browser offers
+// that, else on the page's main thread (index.js loads this file and calls penwalkLink).
+// Why a worker: a browser may hold a main-thread task back after an input event until its next
+// frame (Chromium defers them, kDeferRendererTasksAfterInput in its
+// third_party/blink/public/common/features.h), so a footprint answering a lift would reach the
+// page, and be drawn, a frame late; the worker gets it at once and draws it into the canvas,
+// which the compositor shows at its next frame without waiting for the main thread.
+// Messages with the engine: docs/web.md; with index.js: the `op` objects below (docs/web.md).
+"use strict";
+
+// What a message from the engine changes in a take's view (config, footprints, warnings,
+// recording); the link and the page (window.penwalk) both keep one.  True if it was one of those.
+function applyTakeMessage(take, msg) {
+  switch (msg.type) {
+    case "welcome":
+      take.config = msg;
+      take.recording = msg.recording;
+      take.footprints = msg.footprints.slice();
+      return true;
+    case "footprint":
+      take.footprints = take.footprints.filter((f) => f.index !== msg.fp.index);
+      take.footprints.push(msg.fp);
+      return true;
+    case "removed":
+      take.footprints = take.footprints.filter((f) => f.index !== msg.index);
+      delete take.warnings[msg.index];
+      return true;
+    case "stride":
+      take.warnings[msg.index] = msg;
+      return true;
+    case "state":
+      take.recording = msg.recording;
+      return true;
+    default:
+      return false;
+  }
+}
+
+// The link; `post(message)` tells the page.  Returns the function that takes the page's messages.
+function penwalkLink(post) {
+  const PROTOCOL_VERSION = 1;
+  const LEFT = "rgb(40,110,230)", RIGHT = "rgb(240,140,20)", UNBOUND = "rgb(150,150,150)";
+  const WARNING = "rgb(220,20,30)", PAPER = "rgb(250,250,246)", GRID = "rgb(205,208,214)";
+  const GRID_MAJOR = "rgb(150,156,168)", BACKGROUND = "rgb(48,50,56)", NUMBER = "rgb(15,15,20)";
+  const PING_MS = 2000;
+  // On connecting, a burst of pings gives the engine's clock estimate (penwalk/web/clock.py:
+  // the fastest message's delay) a good minimum before the first touch.
+  const WARMUP_PINGS = 10, WARMUP_MS = 30;
+
+  const take = { config: null, footprints: [], warnings: {}, recording: true };
+  let canvas = null, ctx = null, view = null, plan = null, image = null, background = null;
+  let ws = null, connected = false, pingId = 0, drawnFrames = 0, ua = "";
+  let lastUp = null;   // the latest lift: when its message was sent and the pointerup's own time
+  // Page time: performance.timeOrigin is on the clock the page's event times are on (W3C High
+  // Resolution Time, https://www.w3.org/TR/hr-time-3/#dom-performance-timeorigin), in a worker too.
+  const now = () => performance.timeOrigin + performance.now();
+
+  function makeCanvas(width, height) {
+    if (typeof OffscreenCanvas !== "undefined") return new OffscreenCanvas(width, height);
+    const c = document.createElement("canvas");
+    c.width = width;
+    c.height = height;
+    return c;
+  }
+
+  // -- drawing ---------------------------------------------------------------------------
+  function toScreen(xmm, ymm) {
+    return [plan.x + xmm / take.config.width_mm * plan.w, plan.y + ymm / take.config.height_mm * plan.h];
+  }
+
+  function line(x0, y0, x1, y1) {
+    ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); ctx.stroke();
+  }
+
+  function drawGrid() {
+    const cfg = take.config;
+    ctx.fillStyle = PAPER;
+    ctx.fillRect(plan.x, plan.y, plan.w, plan.h);
+    if (!cfg) return;
+    const mmPerMetre = 1000 / cfg.scale;                 // 1 tablet mm = scale world mm
+    const px = mmPerMetre / cfg.width_mm * plan.w;       // screen px per world metre
+    const step = px >= 24 ? 1 : px >= 6 ? 5 : 10;
+    ctx.lineWidth = 1;
+    for (let i = 0, x = plan.x + plan.w / 2; ; i++) {    // world origin at the plan's centre
+      const off = i * step * px;
+      if (off > plan.w / 2 && off > plan.h / 2) break;
+      ctx.strokeStyle = i % 5 === 0 ? GRID_MAJOR : GRID;
+      for (const s of i === 0 ? [1] : [1, -1]) {
+        const gx = x + s * off, gy = plan.y + plan.h / 2 + s * off;
+        if (gx >= plan.x && gx <= plan.x + plan.w) line(gx, plan.y, gx, plan.y + plan.h);
+        if (gy >= plan.y && gy <= plan.y + plan.h) line(plan.x, gy, plan.x + plan.w, gy);
+      }
+    }
+  }
+
+  function footColor(foot) { return foot === "left" ? LEFT : foot === "right" ? RIGHT : UNBOUND; }
+
+  function drawFootprint(fp) {
+    const [x, y] = toScreen(fp.x_mm, fp.y_mm);
+    const cfg = take.config;
+    // A sole 26 cm long in the world, but never smaller than a fingertip on the screen.
+    const length = Math.max(18, 260 / cfg.scale / cfg.width_mm * plan.w);
+    // Heading 0 = toes toward the top edge, counterclockwise positive (penwalk's convention).
+    const a = -fp.heading_deg * Math.PI / 180;
+    ctx.save();
+    ctx.translate(x, y);
+    ctx.rotate(a);
+    ctx.fillStyle = take.warnings[fp.index] ? WARNING : footColor(fp.foot);
+    ctx.beginPath();
+    ctx.ellipse(0, 0, length * 0.2, length * 0.5, 0, 0, 2 * Math.PI);
+    ctx.fill();
+    ctx.fillStyle = "rgba(255,255,255,0.85)";                 // the toe: which way it points
+    ctx.beginPath();
+    ctx.moveTo(0, -length * 0.48); ctx.lineTo(length * 0.12, -length * 0.28); ctx.lineTo(-length * 0.12, -length * 0.28);
+    ctx.closePath(); ctx.fill();
+    ctx.restore();
+    ctx.fillStyle = NUMBER;
+    ctx.font = "bold 12px system-ui, sans-serif";
+    ctx.textAlign = "center";
+    ctx.fillText(String(fp.index + 1), x + length * 0.45, y - length * 0.3);
+  }
+
+  // The plan (image or grid) is drawn once per layout into a canvas of its own; each drawing
+  // copies it (one blit) and draws the footprints over it.
+  function drawBackground() {
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.clearRect(0, 0, canvas.width, canvas.height);
+    ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
+    ctx.fillStyle = BACKGROUND;
+    ctx.fillRect(0, 0, view.width, view.height);
+    if (image) {
+      ctx.fillStyle = PAPER;
+      ctx.fillRect(plan.x, plan.y, plan.w, plan.h);
+      ctx.drawImage(image, plan.x, plan.y, plan.w, plan.h);
+    } else {
+      drawGrid();
+    }
+    background = makeCanvas(canvas.width, canvas.height);
+    background.getContext("2d").drawImage(canvas, 0, 0);
+  }
+
+  // Draws at once: the canvas changes only when a footprint or the take's state does.
+  function draw() {
+    if (!ctx || !plan) return;
+    if (!background || background.width !== canvas.width || background.height !== canvas.height) drawBackground();
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.drawImage(background, 0, 0);
+    ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
+    if (take.config) for (const fp of take.footprints) drawFootprint(fp);
+    if (!take.recording) {
+      ctx.fillStyle = "rgba(220,20,30,0.9)";
+      ctx.font = "bold 18px system-ui, sans-serif";
+      ctx.textAlign = "left";
+      ctx.fillText("PAUSED", plan.x + 10, plan.y + 26);
+    }
+    drawn();
+  }
+
+  // A new footprint over what is drawn: the same pixels as drawing them all (it is the last one,
+  // drawn on top), without the copy of the whole plan.
+  function drawNew(fp) {
+    ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
+    drawFootprint(fp);
+    drawn();
+  }
+
+  function drawn() {
+    drawnFrames++;
+    post({ op: "drawn", frames: drawnFrames });
+  }
+
+  // The --floorplan image, fetched with the page's cookie (same origin).
+  function loadFloorplan() {
+    fetch("/floorplan", { credentials: "same-origin" })
+      .then((r) => (r.ok ? r.blob() : Promise.reject(new Error(r.status))))
+      .then((blob) => createImageBitmap(blob))
+      .then((bitmap) => { image = bitmap; background = null; draw(); post({ op: "floorplan" }); })
+      .catch(() => {});                                   // the grid stays
+  }
+
+  // -- the WebSocket -------------------------------------------------------------------
+  function send(payload) {
+    if (!ws || ws.readyState !== WebSocket.OPEN) return false;
+    ws.send(JSON.stringify(payload));
+    return true;
+  }
+
+  function connect(url) {
+    const socket = ws = new WebSocket(url);
+    socket.onopen = () => {
+      post({ op: "open" });
+      send({ type: "hello", v: PROTOCOL_VERSION, t: now(), ua: ua });
+    };
+    socket.onmessage = (event) => receive(JSON.parse(event.data));
+    socket.onclose = (event) => {
+      if (socket !== ws) return;                          // an older connection, replaced
+      connected = false;
+      post({ op: "closed", code: event.code, reason: event.reason });
+    };
+  }
+
+  function receive(msg) {
+    const arrived = now();
+    // A footprint of a new index, while recording, goes on top of the others: drawn alone.
+    const fresh = msg.type === "footprint" && take.recording && !!background
+      && !take.footprints.some((f) => f.index === msg.fp.index);
+    const changed = applyTakeMessage(take, msg);
+    let timing = null;
+    if (msg.type === "welcome") {
+      connected = true;
+      warmUp(WARMUP_PINGS);
+      if (msg.floorplan && !image) loadFloorplan();
+      background = null;
+    }
+    // A footprint appears under the finger as soon as the engine made it.
+    if (fresh && ctx && plan) drawNew(msg.fp);
+    else if (changed) draw();
+    if (msg.type === "footprint" && lastUp !== null) {
+      timing = { sent: lastUp.sent, lift: lastUp.lift, arrived: arrived, drawn: now() };
+    }
+    post({ op: "msg", msg: msg, timing: timing });
+  }
+
+  function warmUp(left) {
+    if (!connected) return;
+    if (left <= 0) { post({ op: "ready" }); return; }
+    send({ type: "ping", t: now(), id: ++pingId });
+    setTimeout(() => warmUp(left - 1), WARMUP_MS);
+  }
+
+  // Keep the clock estimate fresh while nobody walks (penwalk/web/clock.py).
+  setInterval(() => send({ type: "ping", t: now(), id: ++pingId }), PING_MS);
+
+  // -- the page's messages ---------------------------------------------------------------
+  return function handle(m) {
+    switch (m.op) {
+      case "start":        // the canvas (an OffscreenCanvas in a worker) and the browser's name
+        canvas = m.canvas;
+        ctx = canvas.getContext("2d");
+        ua = m.ua;
+        break;
+      case "layout":       // the viewport (CSS px), its pixel ratio, the plan's rectangle on it
+        view = { width: m.width, height: m.height, dpr: m.dpr };
+        plan = m.plan;
+        canvas.width = Math.round(m.width * m.dpr);
+        canvas.height = Math.round(m.height * m.dpr);
+        background = null;
+        draw();
+        break;
+      case "connect":
+        connect(m.url);
+        break;
+      case "pointers": {   // events to send now; `lift`: the time of a lift among them, or null
+        const t = now();
+        if (send({ type: "pointers", t: t, ev: m.ev }) && m.lift !== null) lastUp = { sent: t, lift: m.lift };
+        break;
+      }
+      case "control":
+        send({ type: "control", t: now(), action: m.action });
+        break;
+      default:
+        break;
+    }
+  };
+}
+
+if (typeof WorkerGlobalScope !== "undefined" && self instanceof WorkerGlobalScope) {
+  const handle = penwalkLink((message) => self.postMessage(message));
+  self.onmessage = (event) => handle(event.data);
+}
