@@ -90,6 +90,11 @@ def test_two_finger_walk_in_chromium(tmp_path, link):
         # within the clock-offset bound on loopback (2 ms), and the footprints' 6-digit rounding
         assert fp["start"] == pytest.approx((down - downs[0]) / 1000, abs=0.002)
         assert fp["end"] == pytest.approx((up - downs[0]) / 1000, abs=0.002)
+    # a down or a lift is sent at once: it ends its message (moves before it wait for the next frame)
+    lines = (tmp_path / "walk.pointer.jsonl").read_text().splitlines()[1:]
+    messages = [json.loads(line).get("msg", {}) for line in lines]
+    kinds = [[ev[0] for ev in m["ev"]] for m in messages if m.get("type") == "pointers"]
+    assert all(k == "move" for ks in kinds for k in ks[:-1]) and sum(ks[-1] != "move" for ks in kinds) == 2 * STEPS
     # double support, as walked: each foot lands before the other lifts (DevTools may play late, never reordered)
     assert all(b["start"] < a["end"] for a, b in zip(fps, fps[1:], strict=False))
     # the page got the same footprints back

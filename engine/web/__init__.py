@@ -10,7 +10,7 @@
 | ``clock`` | mapping the page's clock onto the engine's monotonic clock |
 | ``pointerlog`` | ``TAKE.pointer.jsonl``: the raw messages of a take, written and read back |
 | ``server`` | the aiohttp server (page, floor plan, WebSocket) on the engine's own loop |
-| ``page/`` | the static page bundle (HTML, JS, CSS; no build step) |
+| ``page/`` | the static page bundle (HTML, JS, CSS; no build step), docs/web.md "The page" |
 
 The source that turns the messages into samples is ``penwalk.sources.web``; the
 message format is documented in docs/web.md.
