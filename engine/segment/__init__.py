@@ -361,7 +361,8 @@ class _Piece:
     """One footprint while it is being built (samples kept raw until it closes)."""
 
     __slots__ = ("serial", "contact", "start_ns", "end_ns", "ax", "ay", "slide", "truncated", "first_heading",
-                 "xs", "ys", "hx", "hy", "rot", "ps", "jump", "status", "fp", "own_heading", "seq")  # fmt: skip
+                 "xs", "ys", "hx", "hy", "rot", "ps", "jump", "status", "fp", "own_heading", "seq",
+                 "agg")  # fmt: skip
 
     def __init__(self, serial: int, contact: int, start_ns: int, ax: int, ay: int, slide: bool, truncated: bool):
         self.serial, self.contact, self.start_ns, self.end_ns = serial, contact, start_ns, start_ns
@@ -380,6 +381,9 @@ class _Piece:
         self.fp: Footprint | None = None
         self.own_heading: float | None = None
         self.seq = 0
+        # (median x, median y, (peak, sum, count) of the raw pressures or None) when the
+        # batch route summed the piece up with the others of its batch (_PenMachine._aggregate).
+        self.agg: tuple[float, float, tuple[int, int, int] | None] | None = None
 
 
 def _joined(chunks: list[Any]) -> np.ndarray:
@@ -412,6 +416,26 @@ def _median(a: np.ndarray) -> float:
     n = len(a)
     mid = n // 2
     return float(a[mid]) if n % 2 else (float(a[mid - 1]) + float(a[mid])) / 2.0
+
+
+def _first_per_span(hits: np.ndarray, at: np.ndarray, lens: np.ndarray, starts: np.ndarray) -> list[int]:
+    """Per span of ``hits`` (spans laid end to end: ``at``, ``lens``), the batch index of its first True, or -1."""
+    where = np.flatnonzero(hits)
+    pos = np.searchsorted(where, at)
+    first = where[np.minimum(pos, len(where) - 1)] if len(where) else np.full(len(at), -1)
+    ok = (pos < len(where)) & (first < at + lens)
+    return np.where(ok, first - at + starts, -1).tolist()
+
+
+def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float]:
+    """``_median`` of each span of ``values`` (int32-range integers; spans laid end to end), with one sort."""
+    span = np.repeat(np.arange(len(lens), dtype=np.int64), lens)
+    key = np.sort((span << 34) + (values + (1 << 33)))  # by span, then by value
+    ordered = key - (span << 34) - (1 << 33)
+    mid = at + lens // 2
+    upper = ordered[mid].astype(np.float64)
+    lower = ordered[mid - 1 + (lens % 2)].astype(np.float64)  # odd: the middle one twice
+    return np.where(lens % 2 == 1, upper, (lower + upper) / 2.0).tolist()
 
 
 _Emit = Callable[[int, int, "_PenMachine", Any], None]
@@ -718,14 +742,41 @@ class _PenMachine:
                 start = -1
         if start >= 0:
             spans.append((start, n, not (was and start == 0)))
-        for s, e, new in spans:
+        slides, confirms = self._firsts(t, x, y, spans)
+        taken: list[tuple[_Piece, int, int]] = []  # every piece's samples kept in this run, as slices
+        for (s, e, new), slide_at, confirm_at in zip(spans, slides, confirms):
             if new:
                 self._touch_down(t, x, y, hx, hy, g, s, resync and s == 0, emit,
                                  0 if buttons is None else int(buttons[s]))  # fmt: skip
-            self._advance(t, x, y, hx, hy, rot, ps, g, s, e, emit)
+            self._advance(t, x, y, hx, hy, rot, ps, g, s, e, emit, slide_at, confirm_at, taken)
             if e < n:
                 self._end_contact(int(g[e]), emit)
                 self.go("lift")
+        self._aggregate(x, y, ps, taken)
+
+    def _firsts(self, t: _A, x: _A, y: _A, spans: list[tuple[int, int, bool]]) -> tuple[list[int], list[int]]:
+        """Per contact span, its first sample beyond the slide threshold from the span's anchor and
+        its first sample at or after the contact's confirmation time (-1: none), for all spans at once.
+
+        The same rules as the record-by-record route (``Rules.slid``, ``Rules.confirmed_from``),
+        on every span's samples in one go: a NumPy call costs more than a span's Python work.
+        """
+        cfg = self.cfg
+        starts = np.fromiter((s for s, _, _ in spans), np.intp, count=len(spans))
+        ends = np.fromiter((e for _, e, _ in spans), np.intp, count=len(spans))
+        lens = ends - starts
+        at = np.cumsum(lens) - lens  # where each span begins among the spans' samples
+        idx = np.arange(int(lens.sum()), dtype=np.intp) + np.repeat(starts - at, lens)  # the samples, in batch
+        ax, ay, t0 = x[starts], y[starts], t[starts]
+        if not spans[0][2]:  # the contact goes on from an earlier batch: its open piece's anchor and start
+            piece = self.piece
+            assert piece is not None
+            ax[0], ay[0], t0[0] = piece.ax, piece.ay, self.contact_start
+        over = cfg.slid(x[idx] - np.repeat(ax, lens), y[idx] - np.repeat(ay, lens))
+        due = t[idx] >= np.repeat(cfg.confirmed_from(t0), lens)
+        if not spans[0][2] and self.confirmed:
+            due[: lens[0]] = False
+        return _first_per_span(over, at, lens, starts), _first_per_span(due, at, lens, starts)
 
     def _touch_down(
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, g: _A, s: int, truncated: bool, emit: _Emit,
@@ -764,37 +815,60 @@ class _PenMachine:
 
     def _advance(
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, ps: _A | None, g: _A, s: int,
-        e: int, emit: _Emit,
+        e: int, emit: _Emit, slide_at: int, confirm_at: int, taken: list[tuple[_Piece, int, int]],
     ) -> None:
-        """Contact samples s..e-1 of the open piece: confirmation and slides."""
+        """Contact samples s..e-1 of the open piece: confirmation and slides.
+
+        ``slide_at`` and ``confirm_at`` (``_firsts``): the span's first sample beyond the slide
+        threshold from the piece's anchor, and its first confirmed sample (-1: none).
+        """
         if e <= s:  # the run opens with the record that ends the contact
             return
         cfg = self.cfg
-        confirm_at = -1
-        if not self.confirmed:
-            j = s + int(np.searchsorted(t[s:e], cfg.confirmed_from(self.contact_start)))
-            confirm_at = j if j < e else -1
-        pfrom = lo = s
+        pfrom = s
         piece = self.piece
         assert piece is not None
-        while lo < e:
-            dx = x[lo:e] - piece.ax
-            dy = y[lo:e] - piece.ay
-            over = np.flatnonzero(cfg.slid(dx, dy))
-            if not len(over):
-                break
-            i = lo + int(over[0])
+        i = slide_at
+        while i >= 0:
             if 0 <= confirm_at <= i:
                 self._confirm(int(g[confirm_at]), emit)
                 confirm_at = -1
             self._take(piece, hx, hy, rot, ps, x, y, pfrom, i)
+            if i > pfrom:
+                taken.append((piece, pfrom, i))
             heading = self._tilt_heading_one(hx, hy, i) if hx is not None and hy is not None else None
             piece = self._slide(piece, int(t[i]), int(x[i]), int(y[i]), heading, int(g[i]), emit)
-            pfrom, lo = i, i + 1
+            pfrom = lo = i
+            # The new piece is anchored at sample i: search on from the next one.
+            over = np.flatnonzero(cfg.slid(x[lo + 1 : e] - piece.ax, y[lo + 1 : e] - piece.ay))
+            i = lo + 1 + int(over[0]) if len(over) else -1
         if confirm_at >= 0:
             self._confirm(int(g[confirm_at]), emit)
         self._take(piece, hx, hy, rot, ps, x, y, pfrom, e)
+        taken.append((piece, pfrom, e))
         self.last_contact_ns = int(t[e - 1])
+
+    def _aggregate(self, x: _A, y: _A, ps: _A | None, taken: list[tuple[_Piece, int, int]]) -> None:
+        """Median position and pressure sums of the pieces closed in this run, all at once.
+
+        Only pieces whose samples are all in this run (one slice): a piece that began in an
+        earlier batch, or ends later, is summed up from its chunks by ``close_piece``.  The
+        results are the same to the bit (the same values, the same operations).
+        """
+        done = [(p, a, b) for p, a, b in taken if p.status != "open" and len(p.xs) == 1]
+        if not done:
+            return
+        a_ = np.fromiter((a for _, a, _ in done), np.intp, count=len(done))
+        lens = np.fromiter((b for _, _, b in done), np.intp, count=len(done)) - a_
+        at = np.cumsum(lens) - lens
+        idx = np.arange(int(lens.sum()), dtype=np.intp) + np.repeat(a_ - at, lens)
+        xm, ym = _medians(x[idx], at, lens), _medians(y[idx], at, lens)
+        if ps is not None:
+            p = ps[idx]
+            peaks, totals = np.maximum.reduceat(p, at).tolist(), np.add.reduceat(p, at).tolist()
+        n = lens.tolist()
+        for k, (piece, _, _) in enumerate(done):
+            piece.agg = (xm[k], ym[k], (peaks[k], totals[k], n[k]) if ps is not None else None)
 
     def _confirm(self, g: int, emit: _Emit) -> None:
         self.confirmed = True
@@ -845,11 +919,16 @@ class _PenMachine:
     def close_piece(self, piece: _Piece) -> None:
         """Compute position and own heading of a closed piece from its raw samples."""
         cpm = self.cfg.counts_per_mm
-        if not piece.xs:  # no sample kept (cannot happen for a real contact): the anchor
-            piece.fp.x_mm, piece.fp.y_mm = piece.ax / cpm, piece.ay / cpm  # type: ignore[union-attr]
+        fp = piece.fp
+        assert fp is not None
+        agg = piece.agg
+        if agg is not None:  # summed up with the other pieces of its batch (_aggregate)
+            fp.x_mm, fp.y_mm = agg[0] / cpm, agg[1] / cpm
+        elif not piece.xs:  # no sample kept (cannot happen for a real contact): the anchor
+            fp.x_mm, fp.y_mm = piece.ax / cpm, piece.ay / cpm
         else:
-            piece.fp.x_mm = _median(_joined(piece.xs)) / cpm  # type: ignore[union-attr]
-            piece.fp.y_mm = _median(_joined(piece.ys)) / cpm  # type: ignore[union-attr]
+            fp.x_mm = _median(_joined(piece.xs)) / cpm
+            fp.y_mm = _median(_joined(piece.ys)) / cpm
         # The unit tilt vectors as one array in sample order, however the batches were cut:
         # the same sum to the bit on both routes.
         ux = _joined(piece.hx) if piece.hx else None
@@ -859,9 +938,12 @@ class _PenMachine:
         if piece.own_heading is not None:
             self.counts[f"heading_{source}"] += 1
         # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
-        piece.fp.pressure_peak, piece.fp.pressure_mean = self.cfg.pressure_stats(  # type: ignore[union-attr]
-            _joined(piece.ps) if piece.ps else None)
+        if agg is not None:
+            fp.pressure_peak, fp.pressure_mean = self.cfg.pressure_of(*agg[2]) if agg[2] else (None, None)
+        else:
+            fp.pressure_peak, fp.pressure_mean = self.cfg.pressure_stats(_joined(piece.ps) if piece.ps else None)
         piece.xs, piece.ys, piece.hx, piece.hy, piece.rot, piece.ps = [], [], [], [], [], []  # free the samples
+        piece.agg = None
 
 
 class Segmenter(EventDispatcher):

@@ -15,6 +15,8 @@
 True
 >>> rules.pressure_stats([1023, 511, 1023, 512])   # a contact's raw pressures: peak and mean, normalised
 (1.0, 0.75)
+>>> rules.pressure_of(1023, 2046, 4)   # the same from the raw peak, sum and count (the batch route's sums)
+(1.0, 0.5)
 >>> rules.jump(0x01), rules.jump(0x02)       # lower side switch held at touch-down: a jump landing
 (True, False)
 
@@ -155,7 +157,11 @@ class Rules:
         if pressure_raw is None or len(pressure_raw) == 0:
             return None, None
         raw = np.asarray(pressure_raw, dtype=np.int64)
-        return int(raw.max()) / self.pressure_max, int(raw.sum()) / len(raw) / self.pressure_max
+        return self.pressure_of(int(raw.max()), int(raw.sum()), len(raw))
+
+    def pressure_of(self, peak_raw: int, sum_raw: int, n: int) -> tuple[float, float]:
+        """Peak and mean normalised pressure from the raw peak, the raw sum and the count (``pressure_stats``)."""
+        return peak_raw / self.pressure_max, sum_raw / n / self.pressure_max
 
     @staticmethod
     def jump(buttons: int) -> bool:
