@@ -141,6 +141,10 @@ def direction_heading_deg(x: ArrayLike, y: ArrayLike) -> Any:
     >>> float(direction_heading_deg(0.0, -1.0)), float(direction_heading_deg(1.0, 0.0))
     (0.0, -90.0)
     """
+    if type(x) is float and type(y) is float:
+        # One direction (a footprint's resultant, a step): math costs 0.2 us where NumPy's scalar
+        # ufuncs cost 7; the same IEEE operations (atan2, then * 180/pi), so the same bits.
+        return np.float64(math.degrees(math.atan2(-x, -y)) + 0.0)
     return np.degrees(np.arctan2(np.negative(x), np.negative(y))) + 0.0  # + 0.0: no -0.0 for x = 0
 
 

@@ -463,6 +463,9 @@ class _PenMachine:
         self.resync = False  # samples were dropped just before the next record
         self.last_ns = -(2**62)
         self.first_ns: int | None = None
+        # The pieces whose samples a batch kept, with those samples' (x, y, pressure) chunks:
+        # what ``_aggregate`` sums up for the pieces the batch closed.
+        self._taken: list[_Piece] = []
 
     @property
     def state(self) -> State:
@@ -480,6 +483,12 @@ class _PenMachine:
 
     def feed(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
         """Process this pen's records of a batch (``g``: their indices in the batch)."""
+        self._taken = []
+        self._feed(rec, g, emit)
+        self._aggregate(self._taken)
+        self._taken = []
+
+    def _feed(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
         self.pen.reports += len(rec)
         if self.first_ns is None:
             self.first_ns = int(rec["t_ns"][0])
@@ -743,16 +752,14 @@ class _PenMachine:
         if start >= 0:
             spans.append((start, n, not (was and start == 0)))
         slides, confirms = self._firsts(t, x, y, spans)
-        taken: list[tuple[_Piece, int, int]] = []  # every piece's samples kept in this run, as slices
         for (s, e, new), slide_at, confirm_at in zip(spans, slides, confirms):
             if new:
                 self._touch_down(t, x, y, hx, hy, g, s, resync and s == 0, emit,
                                  0 if buttons is None else int(buttons[s]))  # fmt: skip
-            self._advance(t, x, y, hx, hy, rot, ps, g, s, e, emit, slide_at, confirm_at, taken)
+            self._advance(t, x, y, hx, hy, rot, ps, g, s, e, emit, slide_at, confirm_at)
             if e < n:
                 self._end_contact(int(g[e]), emit)
                 self.go("lift")
-        self._aggregate(x, y, ps, taken)
 
     def _firsts(self, t: _A, x: _A, y: _A, spans: list[tuple[int, int, bool]]) -> tuple[list[int], list[int]]:
         """Per contact span, its first sample beyond the slide threshold from the span's anchor and
@@ -815,7 +822,7 @@ class _PenMachine:
 
     def _advance(
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, ps: _A | None, g: _A, s: int,
-        e: int, emit: _Emit, slide_at: int, confirm_at: int, taken: list[tuple[_Piece, int, int]],
+        e: int, emit: _Emit, slide_at: int, confirm_at: int,
     ) -> None:
         """Contact samples s..e-1 of the open piece: confirmation and slides.
 
@@ -835,7 +842,7 @@ class _PenMachine:
                 confirm_at = -1
             self._take(piece, hx, hy, rot, ps, x, y, pfrom, i)
             if i > pfrom:
-                taken.append((piece, pfrom, i))
+                self._taken.append(piece)
             heading = self._tilt_heading_one(hx, hy, i) if hx is not None and hy is not None else None
             piece = self._slide(piece, int(t[i]), int(x[i]), int(y[i]), heading, int(g[i]), emit)
             pfrom = lo = i
@@ -845,30 +852,34 @@ class _PenMachine:
         if confirm_at >= 0:
             self._confirm(int(g[confirm_at]), emit)
         self._take(piece, hx, hy, rot, ps, x, y, pfrom, e)
-        taken.append((piece, pfrom, e))
+        self._taken.append(piece)
         self.last_contact_ns = int(t[e - 1])
 
-    def _aggregate(self, x: _A, y: _A, ps: _A | None, taken: list[tuple[_Piece, int, int]]) -> None:
-        """Median position and pressure sums of the pieces closed in this run, all at once.
+    def _aggregate(self, taken: list[_Piece]) -> None:
+        """Median position and pressure sums of the pieces a batch closed, all at once.
 
-        Only pieces whose samples are all in this run (one slice): a piece that began in an
-        earlier batch, or ends later, is summed up from its chunks by ``close_piece``.  The
-        results are the same to the bit (the same values, the same operations).
+        Only pieces whose samples are all in this batch (one chunk): a piece that began in
+        an earlier batch is summed up from its chunks by ``close_piece``.  The results are
+        the same to the bit (the same values, the same operations).
         """
-        done = [(p, a, b) for p, a, b in taken if p.status != "open" and len(p.xs) == 1]
+        done = [p for p in taken if p.status != "open" and len(p.xs) == 1]
         if not done:
             return
-        a_ = np.fromiter((a for _, a, _ in done), np.intp, count=len(done))
-        lens = np.fromiter((b for _, _, b in done), np.intp, count=len(done)) - a_
+        lens = np.fromiter((len(p.xs[0]) for p in done), np.intp, count=len(done))
         at = np.cumsum(lens) - lens
-        idx = np.arange(int(lens.sum()), dtype=np.intp) + np.repeat(a_ - at, lens)
-        xm, ym = _medians(x[idx], at, lens), _medians(y[idx], at, lens)
-        if ps is not None:
-            p = ps[idx]
-            peaks, totals = np.maximum.reduceat(p, at).tolist(), np.add.reduceat(p, at).tolist()
+        xm = _medians(np.concatenate([p.xs[0] for p in done]), at, lens)
+        ym = _medians(np.concatenate([p.ys[0] for p in done]), at, lens)
         n = lens.tolist()
-        for k, (piece, _, _) in enumerate(done):
-            piece.agg = (xm[k], ym[k], (peaks[k], totals[k], n[k]) if ps is not None else None)
+        pens = [k for k, p in enumerate(done) if p.ps]  # pucks keep no pressure
+        pressure: list[tuple[int, int, int] | None] = [None] * len(done)
+        if pens:
+            raw = np.concatenate([done[k].ps[0] for k in pens])
+            at_pens = np.cumsum(lens[pens]) - lens[pens]
+            peaks, totals = np.maximum.reduceat(raw, at_pens).tolist(), np.add.reduceat(raw, at_pens).tolist()
+            for j, k in enumerate(pens):
+                pressure[k] = (peaks[j], totals[j], n[k])
+        for k, piece in enumerate(done):
+            piece.agg = (xm[k], ym[k], pressure[k])
 
     def _confirm(self, g: int, emit: _Emit) -> None:
         self.confirmed = True

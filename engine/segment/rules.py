@@ -53,6 +53,7 @@ import numpy as np
 from .._dtypes import Button
 from ..heading import heading_of_resultant, rotation_heading
 
+_LOWER: int = int(Button.LOWER)  # a plain int: an IntFlag's & costs a microsecond and a half
 # A zero tilt vector has no direction whatever min_tilt is (penwalk.heading.unit_tilt).
 _TILT_FLOOR_MIN = 1e-12
 
@@ -144,7 +145,8 @@ class Rules:
         then uses the direction of travel).
         """
         if ux is not None and uy is not None and len(ux):
-            return self.tilt_heading(float(ux.sum()), float(uy.sum()), len(ux)), "tilt"
+            # np.add.reduce is what ndarray.sum calls (the same pairwise sum), without its wrapper.
+            return self.tilt_heading(float(np.add.reduce(ux)), float(np.add.reduce(uy)), len(ux)), "tilt"
         if rotations is not None and len(rotations):
             return rotation_heading(rotations), "rotation"
         return None, "none"
@@ -166,4 +168,4 @@ class Rules:
     @staticmethod
     def jump(buttons: int) -> bool:
         """Whether a pen's touch-down sample, with these ``Button`` bits, lands a jump (lower switch held)."""
-        return bool(int(buttons) & Button.LOWER)
+        return bool(int(buttons) & _LOWER)

@@ -36,6 +36,11 @@ from ..errors import ParameterError
 from .base import _ThreadedFeedSource, events_to_arrays
 
 REPLAY_CHUNK: Final = 4096  # reports decoded per feed call during replay
+# A replay at max speed hands the consumer batches as large as the ring holds: the segmenter's
+# batch route pays per batch and per footprint, not per sample (penwalk.benchmarks.latency,
+# "whole-pipeline replay"), so larger batches than a live tablet's are cheaper per sample.
+REPLAY_RING_CAPACITY: Final = 1 << 17  # 131 072 samples, 6 MB
+REPLAY_BATCH: Final = 1 << 16
 
 
 def parse_speed(speed: str | float) -> float:
@@ -71,6 +76,8 @@ class ReplaySource(_ThreadedFeedSource):
 
     def __init__(self, chunks: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], *, speed: str | float = "max",
                  **kwargs: Any) -> None:
+        kwargs.setdefault("capacity", REPLAY_RING_CAPACITY)
+        kwargs.setdefault("batch", REPLAY_BATCH)
         super().__init__(**kwargs)
         self.speed = parse_speed(speed)
         self._chunks = chunks
