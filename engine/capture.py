@@ -681,7 +681,10 @@ def read_header(path: str | os.PathLike[str], device_index: int | None = None) -
 
 PAUSE_COMMENT: Final = "penwalk: paused at"
 RESUME_COMMENT: Final = "penwalk: resumed at"
-_PAUSE_LINE = re.compile(rb"^# penwalk: (paused|resumed) at (\d+(?:\.\d+)?)", re.MULTILINE)
+# No "^" anchor: a pattern that opens with a literal is searched for at memchr speed, one
+# anchored at line starts is tried at every byte (0.7 s on a 80 MB capture); the line start
+# is checked on each match instead.
+_PAUSE_LINE = re.compile(rb"# penwalk: (paused|resumed) at (\d+(?:\.\d+)?)")
 
 
 def pause_comment(paused: bool, t_s: float) -> str:
@@ -705,6 +708,8 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
             return spans
         with data:
             for match in _PAUSE_LINE.finditer(data):
+                if match.start() and data[match.start() - 1] != 0x0A:  # not at a line's start
+                    continue
                 t = float(match.group(2))
                 if match.group(1) == b"paused":
                     if not spans or spans[-1][1] is not None:

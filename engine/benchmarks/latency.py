@@ -36,8 +36,12 @@ costs (window frames, or its vCPU not run by the hypervisor: this guest reports 
 steal for that), or else the reader's side.  The run's machine-wide CPU busy and
 steal shares (``/proc/stat``) are shown too.
 
-Replay: a long simulated capture (written to a temporary file) through
-``CaptureReplaySource`` at ``--speed max`` and the whole ``TakeSession``.
+Replay: a long simulated capture (written to a temporary file) replayed the way ``penwalk
+replay --speed max`` does (``penwalk.pipeline.replay_capture``: the capture opened by its
+content, ``CaptureReplaySource``, the ring, the consumer and the whole ``TakeSession``),
+checked against issue 13's 1.4 M samples/s; and a shorter one the same way beside its replay
+with the consumer's batches held to the segmenter's record-by-record size (the live route),
+so a regression of either route shows.
 """
 
 from __future__ import annotations
@@ -409,26 +413,55 @@ def measure_idle(seconds: float) -> dict[str, Any]:
     return asyncio.run(_idle(seconds))
 
 
-def measure_replay(seconds: float) -> dict[str, Any]:
-    """Whole-pipeline replay throughput of a simulated capture lasting about ``seconds``."""
+REPLAY_TARGET_SAMPLES_PER_S = 1.4e6  # issue 13: the whole pipeline at --speed max, segmentation included
+
+
+def _replay_seconds(path: str, *, batch: int | None = None) -> tuple[float, TakeSession]:
+    """Seconds to replay ``path`` flat out through a whole take, and the finished session.
+
+    ``batch=None``: ``penwalk.pipeline.replay_capture``, the route ``penwalk replay --speed max``
+    and ``segment_capture`` take (format by content, pause spans, ``CaptureReplaySource`` and its
+    ring batches, the consumer, ``TakeSession``); else the same source with the consumer's
+    batches held to ``batch`` records (the segmenter's record-by-record route at ``_ONE_BY_ONE``).
+    """
+    from ..pipeline import replay_capture
+    from ..sources import open_capture
+
+    t = time.perf_counter()
+    if batch is None:
+        session = replay_capture(path, TakeConfig())
+    else:
+        spec = open_capture(path).spec
+        session = asyncio.run(run_take(CaptureReplaySource(path, speed="max", batch=batch), spec, TakeConfig()))
+    return time.perf_counter() - t, session
+
+
+def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
+    """Whole-pipeline replay throughput: a simulated capture of about ``seconds`` the way
+    ``penwalk replay`` takes it, and a ``short_seconds`` one batched and record by record."""
+    from ..segment import _ONE_BY_ONE
     from ..simulate import simulate_walk
 
-    steps = max(4, int(seconds / 0.55))
-    walk = simulate_walk(path="tour", steps=steps, seed=7)
+    rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "long.hid")
-        walk.write(path)
-        spec = walk.spec
-        t = time.perf_counter()
-        session = asyncio.run(run_take(CaptureReplaySource(path, speed="max"), spec, TakeConfig()))
-        elapsed = time.perf_counter() - t
-    return {
-        "capture_s": walk.events[-1][0] / 1e9,
-        "samples": session.samples_seen,
-        "footprints": len(session.take.footprints),
-        "seconds": elapsed,
-        "samples_per_s": session.samples_seen / elapsed,
-    }
+        for name, length in (("long", seconds), ("short", short_seconds)):
+            walk = simulate_walk(path="tour", steps=max(4, int(length / 0.55)), seed=7)
+            path = os.path.join(tmp, f"{name}.hid")
+            walk.write(path)
+            routes = [("batched (penwalk replay)", None)]
+            if name == "short":
+                routes.append((f"record by record (batches <= {_ONE_BY_ONE})", _ONE_BY_ONE))
+            for route, batch in routes:
+                elapsed, session = _replay_seconds(path, batch=batch)
+                rows.append({
+                    "route": route,
+                    "capture_s": walk.events[-1][0] / 1e9,
+                    "samples": session.samples_seen,
+                    "footprints": len(session.take.footprints),
+                    "seconds": elapsed,
+                    "samples_per_s": session.samples_seen / elapsed,
+                })
+    return {**rows[0], "routes": rows}
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -440,11 +473,12 @@ def run(quick: bool = False) -> dict[str, Any]:
             if window and quick and rate == 200.0:
                 continue
             runs.append(measure_latency(n, rate, window=window))
-    replay = measure_replay(120.0 if quick else 1800.0)
+    replay = measure_replay(120.0 if quick else 1800.0, 20.0 if quick else 120.0)
     idle = measure_idle(1.0 if quick else 5.0)
     targets_idle = {"idle<=1%core": idle["core_share"] <= IDLE_CORE_SHARE_TARGET}
     rows = []
     targets: dict[str, bool] = {}
+    targets_replay = {"replay>=1.4M/s": replay["samples_per_s"] >= REPLAY_TARGET_SAMPLES_PER_S}
     for r in runs:
         ev, ctl, clean = r["footprint_event"], r["control"], r["footprint_event_outside_stalls"]
         # The headline: penwalk's own share, the event's latency minus the control process's in the
@@ -514,15 +548,22 @@ def run(quick: bool = False) -> dict[str, Any]:
                 ["rate", *stage_names, "late", *CAUSES, "gc max", "busy", "steal"],
                 stage_rows,
             ).splitlines(),
+            *format_table(
+                "whole-pipeline replay at --speed max, segmentation included "
+                "(a simulated tour capture; the first row is penwalk replay's own route)",
+                ["route", "capture s", "samples", "footprints", "seconds", "samples/s"],
+                [[r["route"], round(r["capture_s"]), r["samples"], r["footprints"], r["seconds"],
+                  r["samples_per_s"]] for r in replay["routes"]],
+            ).splitlines(),
             f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
-            f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline",
+            f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline; " + targets_note(targets_replay),
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
             f"{idle['core_share']:.2%} of a core; " + targets_note(targets_idle),
         ],
         "idle": idle,
         "latency": runs,
-        "targets": targets,
+        "targets": {**targets, **targets_replay},
         "replay": replay,
     }
 

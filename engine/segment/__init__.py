@@ -353,6 +353,10 @@ _ONE.flags.writeable = False
 
 _CONTROL_KIND = np.zeros(256, dtype=bool)
 _CONTROL_KIND[[Kind.NONE, Kind.ENTER, Kind.EXIT, Kind.OTHER]] = True
+_CONTACT_KIND = np.zeros(256, dtype=bool)  # a pen's records its contact depends on
+_CONTACT_KIND[[Kind.PEN, Kind.ENTER, Kind.EXIT]] = True
+_PUCK_CLASS = np.zeros(256, dtype=bool)
+_PUCK_CLASS[[ToolClass.MOUSE4D, ToolClass.MOUSE2D, ToolClass.LENS]] = True
 _BUTTON_KIND = np.zeros(256, dtype=bool)  # records that carry a puck's buttons
 _BUTTON_KIND[[Kind.MOUSE4D, Kind.MOUSE, Kind.LENS]] = True
 
@@ -416,6 +420,64 @@ def _median(a: np.ndarray) -> float:
     n = len(a)
     mid = n // 2
     return float(a[mid]) if n % 2 else (float(a[mid - 1]) + float(a[mid])) / 2.0
+
+
+def _by_serial(serials: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """Each serial of a batch with its records' indices, in order of first appearance.
+
+    A pass per serial (a batch holds two pens, or a few fingers): ``np.unique`` with
+    ``return_index`` sorts the whole batch (12 ms for 65536 records) to find the same.
+    """
+    groups: list[tuple[int, np.ndarray]] = []
+    seen = np.zeros(len(serials), dtype=bool)
+    at = 0
+    while True:
+        mine = serials == serials[at]
+        groups.append((int(serials[at]), np.flatnonzero(mine)))
+        seen |= mine
+        at = int(np.argmin(seen))  # the first record of a serial not seen yet
+        if seen[at]:
+            return groups
+        if len(groups) >= 16:  # many tools in one batch (fingers): sort once instead
+            unique, first_at = np.unique(serials[~seen], return_index=True)
+            rest = np.flatnonzero(~seen)
+            for serial in unique[np.argsort(first_at)].tolist():
+                groups.append((serial, rest[serials[rest] == serial]))
+            return groups
+
+
+def _held(decisive: np.ndarray, value: np.ndarray, was: bool) -> np.ndarray:
+    """Hysteresis: each record's state, where records that do not decide keep the last decided one.
+
+    ``was``: the state before the first record.
+    """
+    if decisive.all():
+        return value
+    idx = np.where(decisive, np.arange(len(decisive)), -1)
+    np.maximum.accumulate(idx, out=idx)
+    return np.where(idx >= 0, value[np.maximum(idx, 0)], was)
+
+
+def _spans(state: np.ndarray, was: bool) -> list[tuple[int, int, bool]]:
+    """The runs of True of ``state`` as ``(start, end, new)`` (end exclusive).
+
+    With ``was`` (in contact before the first record) the first span starts at 0 and is
+    not new (it may be empty: the first record ends the contact).
+    """
+    prev = np.empty(len(state), dtype=bool)
+    prev[0] = was
+    prev[1:] = state[:-1]
+    start = 0 if was else -1
+    spans: list[tuple[int, int, bool]] = []
+    for e in np.flatnonzero(state != prev).tolist():
+        if state[e]:
+            start = e
+        else:
+            spans.append((start, e, not (was and start == 0)))
+            start = -1
+    if start >= 0:
+        spans.append((start, len(state), not (was and start == 0)))
+    return spans
 
 
 def _first_per_span(hits: np.ndarray, at: np.ndarray, lens: np.ndarray, starts: np.ndarray) -> list[int]:
@@ -498,16 +560,107 @@ class _PenMachine:
             self.last_ns = int(rec["t_ns"][-1])
             self.pen.t = (self.last_ns - self.t0_ns) / 1e9
             return
-        lo = 0
-        for c in np.flatnonzero(ctrl).tolist():
-            if c > lo:
-                self._data(rec[lo:c], g[lo:c], emit)
-            self._control(rec[c], int(g[c]), emit)
-            lo = c + 1
-        if lo < len(rec):
-            self._data(rec[lo:], g[lo:], emit)
+        if len(rec) > 1 and not self.is_puck and not _PUCK_CLASS[rec["tool_class"]].any():
+            self._pens(rec, g, np.flatnonzero(ctrl).tolist(), emit)
+        else:
+            lo = 0
+            for c in np.flatnonzero(ctrl).tolist():
+                if c > lo:
+                    self._data(rec[lo:c], g[lo:c], emit)
+                self._control(rec[c], int(g[c]), emit)
+                lo = c + 1
+            if lo < len(rec):
+                self._data(rec[lo:], g[lo:], emit)
         self.last_ns = int(rec["t_ns"][-1])
         self.pen.t = (self.last_ns - self.t0_ns) / 1e9
+
+    def _pens(self, rec: np.ndarray, g: np.ndarray, controls: list[int], emit: _Emit) -> None:
+        """A pen's batch with control records (enter, exit ...) among its data, at once.
+
+        What ``_data`` and ``_control`` do run by run, on the whole batch: an enter or an
+        exit ends a contact, so over the PEN, ENTER and EXIT records hysteresis is one
+        forward fill where those two decide "lifted" (``_held``), and every contact span
+        of the batch is found, and searched for slides and its confirmation, in one go.
+        The control records then run in record order between the spans.  The actions are
+        the same, at the same records, in the same order per record (implicit enters,
+        then undo presses, then the contact's), as run by run: the batch-invariance
+        tests hold it.
+        """
+        kinds = rec["kind"]
+        w = np.flatnonzero(_CONTACT_KIND[kinds])  # PEN, ENTER, EXIT: the records contact depends on
+        wrec = _select(rec, w)
+        wk, gw = wrec["kind"], g[w]
+        pen_rec = wk == _PEN
+        exits = wk == _EXIT
+        # Undo presses: rising edges of the upper switch over PEN records; an exit releases it.
+        up = _held(pen_rec | exits, ((wrec["buttons"] & _UPPER) != 0) & pen_rec, self.upper)
+        rising = np.flatnonzero(up & ~np.concatenate(([self.upper], up[:-1])) & pen_rec)
+        # Implicit enters: the first data record while out of range (the enter was lost).
+        entries: list[int] = []
+        out = self.state is _OUT
+        lo = 0
+        for c in [*controls, len(rec)]:
+            if c > lo and out:
+                entries.append(lo)
+                out = False
+            if c < len(rec):
+                kind = int(kinds[c])
+                out = (kind == _EXIT) or (out and kind != _ENTER)
+            lo = c + 1
+        # Their actions first (per record: the enter, then the press, as _data emits them).
+        pressed = gw[rising].tolist()
+        self.counts["undo_button"] += len(pressed)
+        for i in sorted([*((int(g[k]), 0) for k in entries), *((p, 1) for p in pressed)]):
+            emit(i[0], _A_ENTER if i[1] == 0 else _A_UNDO, self, None)
+        if len(up):
+            self.upper = bool(up[-1])
+        # Contact over PEN records; ENTER and EXIT decide "lifted".
+        decides, on = self.cfg.contact(wrec["pressure"])
+        was = self.state is _CONTACT
+        state = _held((decides & pen_rec) | ~pen_rec, on & pen_rec, was)
+        resync = self.resync
+        if pen_rec.any():
+            self.resync = False
+        spans = _spans(state, was) if len(state) and (was or state.any()) else []
+        t = wrec["t_ns"]
+        x = wrec["x"].astype(np.int64)
+        y = wrec["y"].astype(np.int64)
+        hx, hy = self.cfg.unit_tilt(wrec["tilt_x"], wrec["tilt_y"])
+        ps = wrec["pressure"].astype(np.int64)
+        buttons = wrec["buttons"]
+        slides, confirms = self._firsts(t, x, y, spans) if spans else ([], [])
+        # Record order: spans (by their first record; a contact going on from the last
+        # batch first), implicit enters (just before a span at the same record), controls.
+        wpos = w.tolist()
+        events = [(wpos[s] if new else -1, 1, k) for k, (s, _, new) in enumerate(spans)]
+        events += [(k, 0, -1) for k in entries]
+        events += [(c, 2, -1) for c in controls]
+        events.sort()
+        leave_at = -1
+        for at, what, k in events:
+            if what == 0:
+                self._identify(rec[at])
+                self.go("implicit_enter")
+            elif what == 2:
+                if int(kinds[at]) == _EXIT and self.state is not _OUT:
+                    leave_at = at
+                self._control(rec[at], int(g[at]), emit)
+            else:
+                s, e, new = spans[k]
+                if new:
+                    self._touch_down(t, x, y, hx, hy, gw, s, resync and s == 0, emit, int(buttons[s]))
+                self._advance(t, x, y, hx, hy, None, ps, gw, s, e, emit, slides[k], confirms[k])
+                if e < len(state) and pen_rec[e]:  # else the enter or exit there ends it (_control)
+                    self._end_contact(int(gw[e]), emit)
+                    self.go("lift")
+        # The live state: the latest record that carries each field, as run by run; an exit
+        # after the latest PEN record leaves the pressure at 0.
+        data = np.flatnonzero(~_CONTROL_KIND[kinds])
+        if len(data):
+            self._live(_select(rec, data))
+            pens = np.flatnonzero(kinds == _PEN)
+            if leave_at >= 0 and (not len(pens) or pens[-1] < leave_at):
+                self.pen.pressure = 0.0
 
     def feed_one(self, rec: np.ndarray, r: tuple[Any, ...], emit: _Emit) -> None:
         """Process a one-record batch (``r``: its ``.item()`` tuple).
@@ -713,19 +866,10 @@ class _PenMachine:
         """
         n = len(rec)
         was = self.state is _CONTACT
-        if decisive.all():
-            state = value
-        else:  # non-decisive records keep the state of the last decisive one (hysteresis)
-            idx = np.where(decisive, np.arange(n), -1)
-            np.maximum.accumulate(idx, out=idx)
-            state = np.where(idx >= 0, value[np.maximum(idx, 0)], was)
+        state = _held(decisive, value, was)
         resync, self.resync = self.resync, False
         if not was and not state.any():
             return
-        prev = np.empty(n, dtype=bool)
-        prev[0] = was
-        prev[1:] = state[:-1]
-        edges = np.flatnonzero(state != prev).tolist()
         t = rec["t_ns"]
         x = rec["x"].astype(np.int64)
         y = rec["y"].astype(np.int64)
@@ -741,16 +885,7 @@ class _PenMachine:
             buttons = rec["buttons"]
         else:
             rot = (rec["rotation"], rot_mask)
-        start = 0 if was else -1
-        spans: list[tuple[int, int, bool]] = []
-        for e in edges:
-            if state[e]:
-                start = e
-            else:
-                spans.append((start, e, not (was and start == 0)))
-                start = -1
-        if start >= 0:
-            spans.append((start, n, not (was and start == 0)))
+        spans = _spans(state, was)
         slides, confirms = self._firsts(t, x, y, spans)
         for (s, e, new), slide_at, confirm_at in zip(spans, slides, confirms):
             if new:
@@ -1034,9 +1169,7 @@ class Segmenter(EventDispatcher):
             # In order of first appearance: the machines (and so the order of what
             # note_dropped and finish close at one instant) are then created as if the
             # records came one at a time, wherever the batches are cut.
-            unique, first_at = np.unique(serials, return_index=True)
-            for serial in unique[np.argsort(first_at)].tolist():
-                g = np.flatnonzero(serials == serial)
+            for serial, g in _by_serial(serials):
                 self._machine(serial).feed(_select(batch, g), g, emit)
         if len(actions) > 1:
             actions.sort(key=lambda a: (a[0], a[1]))
