@@ -141,3 +141,47 @@ def test_mixed_batch_sizes_take_both_paths_and_agree():
         at += int(rng.choice([1, 3, 20, 33, 90, 400]))
         cuts.append(at)
     assert segment(arr, drops, params, [c for c in cuts if c < len(arr)]) == whole
+
+
+@pytest.mark.parametrize("seed", [6, 7])
+def test_a_pens_batch_with_control_records_in_one_pass_matches_record_by_record(seed, monkeypatch):
+    """A pen's batch holding enters, exits and ignored records goes through ``_PenMachine._pens``
+    (one hysteresis pass, control records in record order between the spans); fed whole it must
+    give what the records give one at a time, with ignored records in mid-contact too."""
+    arr, drops = random_walk(seed)
+    rng = np.random.default_rng(seed)
+    pens = np.flatnonzero(arr["kind"] == Kind.PEN)
+    ignored = rng.choice(pens, len(pens) // 40, replace=False)  # some in contact: a run cut in two
+    arr["kind"][ignored] = rng.choice([Kind.NONE, Kind.OTHER], len(ignored))
+    params = SegmenterParams()
+    one_by_one = segment(arr, drops, params, list(range(1, len(arr))))
+    assert one_by_one[3]["ignored_record"] == len(ignored) and one_by_one[3]["implicit_enter"]
+    calls = {"n": 0}
+    whole_batch = _PenMachine._pens
+
+    def counted(self, rec, g, controls, emit):
+        calls["n"] += 1
+        return whole_batch(self, rec, g, controls, emit)
+
+    monkeypatch.setattr(_PenMachine, "_pens", counted)
+    assert segment(arr, drops, params, []) == one_by_one
+    assert calls["n"] >= 2  # both pens' records went through it
+    cuts = sorted(int(c) for c in rng.choice(np.arange(1, len(arr)), 20, replace=False))
+    assert segment(arr, drops, params, cuts) == one_by_one
+
+
+def test_live_pressure_after_an_exit_is_zero_whichever_route(monkeypatch):
+    """An exit zeroes the live pressure; records after it without pressure (airbrush) keep it zero."""
+    import penwalk.segment as segment_module
+
+    kinds = [Kind.ENTER, Kind.PEN, Kind.PEN, Kind.PEN, Kind.EXIT, Kind.AIRBRUSH, Kind.AIRBRUSH]
+    arr = np.zeros(len(kinds), SAMPLE_DTYPE)
+    arr["t_ns"] = np.arange(len(kinds)) * 10 * MS
+    arr["serial"], arr["tool_id"], arr["tool_class"] = A, 0x852, int(ToolClass.PEN)
+    arr["kind"] = [int(k) for k in kinds]
+    arr["pressure"] = [0, 500, 500, 500, 0, 0, 0]
+    arr["x"], arr["y"], arr["tilt_y"] = 10000, 10000, -30
+    one_by_one = segment(arr, [], SegmenterParams(), list(range(1, len(arr))))
+    assert one_by_one[4][A]["pressure"] == 0.0 and one_by_one[3]["implicit_enter"] == 1
+    monkeypatch.setattr(segment_module, "_ONE_BY_ONE", 0)  # seven records: vectorised, in one pass
+    assert segment(arr, [], SegmenterParams(), []) == one_by_one
