@@ -437,8 +437,11 @@ def _replay_seconds(path: str, *, batch: int | None = None) -> tuple[float, Take
 
 
 def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
-    """Whole-pipeline replay throughput: a simulated capture of about ``seconds`` the way
-    ``penwalk replay`` takes it, and a ``short_seconds`` one batched and record by record."""
+    """Whole-pipeline replay throughput of simulated captures.
+
+    One of about ``seconds`` replayed the way ``penwalk replay`` takes it, and one of about
+    ``short_seconds`` replayed that way and record by record.
+    """
     from ..segment import _ONE_BY_ONE
     from ..simulate import simulate_walk
 
@@ -448,7 +451,7 @@ def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
             walk = simulate_walk(path="tour", steps=max(4, int(length / 0.55)), seed=7)
             path = os.path.join(tmp, f"{name}.hid")
             walk.write(path)
-            routes = [("batched (penwalk replay)", None)]
+            routes: list[tuple[str, int | None]] = [("batched (penwalk replay)", None)]
             if name == "short":
                 routes.append((f"record by record (batches <= {_ONE_BY_ONE})", _ONE_BY_ONE))
             for route, batch in routes:

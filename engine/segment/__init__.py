@@ -588,7 +588,7 @@ class _PenMachine:
         """
         kinds = rec["kind"]
         w = np.flatnonzero(_CONTACT_KIND[kinds])  # PEN, ENTER, EXIT: the records contact depends on
-        wrec = _select(rec, w)
+        wrec = rec if len(w) == len(rec) else _select(rec, w)
         wk, gw = wrec["kind"], g[w]
         pen_rec = wk == _PEN
         exits = wk == _EXIT
@@ -629,6 +629,16 @@ class _PenMachine:
         ps = wrec["pressure"].astype(np.int64)
         buttons = wrec["buttons"]
         slides, confirms = self._firsts(t, x, y, spans) if spans else ([], [])
+        # Each span's first record and the record that ends it, as Python scalars (one NumPy
+        # call per field for the batch, not one per span).
+        first = np.fromiter((s for s, _, _ in spans), np.intp, count=len(spans))
+        down = zip(t[first].tolist(), x[first].tolist(), y[first].tolist(), hx[first].tolist(),
+                   hy[first].tolist(), gw[first].tolist(), buttons[first].tolist(), strict=True)
+        starts = list(down)
+        last = np.fromiter((e for _, e, _ in spans), np.intp, count=len(spans))
+        nw = len(state)
+        lifted = (pen_rec[np.minimum(last, nw - 1)] & (last < nw)).tolist() if nw else []
+        lift_g = gw[np.minimum(last, nw - 1)].tolist() if nw else []
         # Record order: spans (by their first record; a contact going on from the last
         # batch first), implicit enters (just before a span at the same record), controls.
         wpos = w.tolist()
@@ -648,17 +658,20 @@ class _PenMachine:
             else:
                 s, e, new = spans[k]
                 if new:
-                    self._touch_down(t, x, y, hx, hy, gw, s, resync and s == 0, emit, int(buttons[s]))
+                    t0, x0, y0, hx0, hy0, g0, b0 = starts[k]
+                    self._touch_down_at(t0, x0, y0, self.cfg.tilt_heading(hx0, hy0, 1), g0, resync and s == 0, emit,
+                                        b0)  # fmt: skip
                 self._advance(t, x, y, hx, hy, None, ps, gw, s, e, emit, slides[k], confirms[k])
-                if e < len(state) and pen_rec[e]:  # else the enter or exit there ends it (_control)
-                    self._end_contact(int(gw[e]), emit)
+                if lifted[k]:  # else the enter or exit there ends it (_control), or the batch does
+                    self._end_contact(lift_g[k], emit)
                     self.go("lift")
         # The live state: the latest record that carries each field, as run by run; an exit
         # after the latest PEN record leaves the pressure at 0.
         data = np.flatnonzero(~_CONTROL_KIND[kinds])
         if len(data):
-            self._live(_select(rec, data))
             pens = np.flatnonzero(kinds == _PEN)
+            # From the latest PEN record on: it carries every field _live looks back for.
+            self._live(_select(rec, data[np.searchsorted(data, pens[-1]):] if len(pens) else data))
             if leave_at >= 0 and (not len(pens) or pens[-1] < leave_at):
                 self.pen.pressure = 0.0
 
@@ -887,7 +900,7 @@ class _PenMachine:
             rot = (rec["rotation"], rot_mask)
         spans = _spans(state, was)
         slides, confirms = self._firsts(t, x, y, spans)
-        for (s, e, new), slide_at, confirm_at in zip(spans, slides, confirms):
+        for (s, e, new), slide_at, confirm_at in zip(spans, slides, confirms, strict=True):
             if new:
                 self._touch_down(t, x, y, hx, hy, g, s, resync and s == 0, emit,
                                  0 if buttons is None else int(buttons[s]))  # fmt: skip
@@ -897,11 +910,12 @@ class _PenMachine:
                 self.go("lift")
 
     def _firsts(self, t: _A, x: _A, y: _A, spans: list[tuple[int, int, bool]]) -> tuple[list[int], list[int]]:
-        """Per contact span, its first sample beyond the slide threshold from the span's anchor and
-        its first sample at or after the contact's confirmation time (-1: none), for all spans at once.
+        """Per contact span, its first slid sample and its first confirmed one (-1: none), at once.
 
-        The same rules as the record-by-record route (``Rules.slid``, ``Rules.confirmed_from``),
-        on every span's samples in one go: a NumPy call costs more than a span's Python work.
+        Slid: beyond the slide threshold from the span's anchor; confirmed: at or after the
+        contact's confirmation time.  The same rules as the record-by-record route
+        (``Rules.slid``, ``Rules.confirmed_from``), on every span's samples in one go: a NumPy
+        call costs more than a span's Python work.
         """
         cfg = self.cfg
         starts = np.fromiter((s for s, _, _ in spans), np.intp, count=len(spans))

@@ -106,8 +106,8 @@ class Rules:
         on = p >= self.press_on
         return on | (p < self.press_off), on
 
-    def confirmed_from(self, touch_down_ns: int) -> int:
-        """The time from which a contact that touched down at ``touch_down_ns`` is a footprint."""
+    def confirmed_from(self, touch_down_ns: Any) -> Any:
+        """The time from which a contact that touched down at ``touch_down_ns`` is a footprint (ints or arrays)."""
         return touch_down_ns + self.min_contact_ns
 
     def slid(self, dx: Any, dy: Any) -> Any:
