@@ -262,3 +262,17 @@ def test_the_tilt_marker_points_where_the_decoded_pen_leans():
         assert (np.sign(m.tilt_dx), np.sign(m.tilt_dy)) == (np.sign(x1 - x0), np.sign(y1 - y0)), lean
     up = pen_marker(PenState(state="IN_CONTACT", tilt_x=0, tilt_y=-30))
     assert up.tilt_dx == 0 and up.tilt_dy > 0  # the top edge is up the window
+
+
+def test_one_direction_gives_the_bits_of_the_array_route():
+    """``direction_heading_deg`` of Python floats (math) equals its array route (NumPy) bit for bit."""
+    from penwalk.heading import direction_heading_deg
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(20000) * rng.choice([1e-6, 1.0, 40.0, 1e4], 20000)
+    y = rng.standard_normal(20000) * rng.choice([1e-6, 1.0, 40.0], 20000)
+    x[:40], y[:20], x[40:60] = 0.0, 0.0, -0.0  # the axes and the origin, signed zeros too
+    array_route = direction_heading_deg(x, y)
+    scalar_route = np.array([direction_heading_deg(a, b) for a, b in zip(x.tolist(), y.tolist(), strict=True)])
+    assert type(direction_heading_deg(1.0, 2.0)) is np.float64  # a NumPy float either way
+    assert array_route.tobytes() == scalar_route.tobytes()
