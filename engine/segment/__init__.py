@@ -35,11 +35,13 @@ last contact sample), an exit of a pen not in range (``exit_while_out``), a pen 
 comes back on the other channel (``other_channel``: the same pen, same foot).
 
 Internally each pen's machine (``_PenMachine``) works on that pen's records of a batch
-at once with NumPy (hysteresis by forward fill, slide search per footprint) and emits
-time-stamped actions; the ``Segmenter`` replays the actions of all pens in record
-order for everything that involves more than one pen (binding, commit order, undo,
-the travel-direction fallback).  Small batches (up to ``_ONE_BY_ONE`` records: what
-the live consumer drains per wake) go record by record instead, a pen's PEN records
+at once with NumPy (hysteresis by forward fill over its PEN, ENTER and EXIT records, the
+slide and confirmation search of every contact span in one go, the medians and pressure
+sums of the footprints the batch closed in one sort) and emits time-stamped actions;
+the ``Segmenter`` replays the actions of all pens in record order for everything that
+involves more than one pen (binding, commit order, undo, the travel-direction fallback).
+Small batches (up to ``_ONE_BY_ONE`` records: what the live consumer drains per wake)
+go record by record instead, a pen's PEN records
 on Python scalars through the same transitions (``_PenMachine.feed_one``): NumPy's
 per-call cost is larger than the whole work on one record.  Both routes apply the same
 rules, each defined once in ``penwalk.segment.rules`` (hysteresis, minimum contact, the
@@ -353,6 +355,10 @@ _ONE.flags.writeable = False
 
 _CONTROL_KIND = np.zeros(256, dtype=bool)
 _CONTROL_KIND[[Kind.NONE, Kind.ENTER, Kind.EXIT, Kind.OTHER]] = True
+_CONTACT_KIND = np.zeros(256, dtype=bool)  # a pen's records its contact depends on
+_CONTACT_KIND[[Kind.PEN, Kind.ENTER, Kind.EXIT]] = True
+_PUCK_CLASS = np.zeros(256, dtype=bool)
+_PUCK_CLASS[[ToolClass.MOUSE4D, ToolClass.MOUSE2D, ToolClass.LENS]] = True
 _BUTTON_KIND = np.zeros(256, dtype=bool)  # records that carry a puck's buttons
 _BUTTON_KIND[[Kind.MOUSE4D, Kind.MOUSE, Kind.LENS]] = True
 
@@ -361,7 +367,8 @@ class _Piece:
     """One footprint while it is being built (samples kept raw until it closes)."""
 
     __slots__ = ("serial", "contact", "start_ns", "end_ns", "ax", "ay", "slide", "truncated", "first_heading",
-                 "xs", "ys", "hx", "hy", "rot", "ps", "jump", "status", "fp", "own_heading", "seq")  # fmt: skip
+                 "xs", "ys", "hx", "hy", "rot", "ps", "jump", "status", "fp", "own_heading", "seq",
+                 "agg")  # fmt: skip
 
     def __init__(self, serial: int, contact: int, start_ns: int, ax: int, ay: int, slide: bool, truncated: bool):
         self.serial, self.contact, self.start_ns, self.end_ns = serial, contact, start_ns, start_ns
@@ -380,6 +387,9 @@ class _Piece:
         self.fp: Footprint | None = None
         self.own_heading: float | None = None
         self.seq = 0
+        # (median x, median y, (peak, sum, count) of the raw pressures or None) when the
+        # batch route summed the piece up with the others of its batch (_PenMachine._aggregate).
+        self.agg: tuple[float, float, tuple[int, int, int] | None] | None = None
 
 
 def _joined(chunks: list[Any]) -> np.ndarray:
@@ -414,6 +424,84 @@ def _median(a: np.ndarray) -> float:
     return float(a[mid]) if n % 2 else (float(a[mid - 1]) + float(a[mid])) / 2.0
 
 
+def _by_serial(serials: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """Each serial of a batch with its records' indices, in order of first appearance.
+
+    A pass per serial (a batch holds two pens, or a few fingers): ``np.unique`` with
+    ``return_index`` sorts the whole batch (12 ms for 65536 records) to find the same.
+    """
+    groups: list[tuple[int, np.ndarray]] = []
+    seen = np.zeros(len(serials), dtype=bool)
+    at = 0
+    while True:
+        mine = serials == serials[at]
+        groups.append((int(serials[at]), np.flatnonzero(mine)))
+        seen |= mine
+        at = int(np.argmin(seen))  # the first record of a serial not seen yet
+        if seen[at]:
+            return groups
+        if len(groups) >= 16:  # many tools in one batch (fingers): sort once instead
+            unique, first_at = np.unique(serials[~seen], return_index=True)
+            rest = np.flatnonzero(~seen)
+            for serial in unique[np.argsort(first_at)].tolist():
+                groups.append((serial, rest[serials[rest] == serial]))
+            return groups
+
+
+def _held(decisive: np.ndarray, value: np.ndarray, was: bool) -> np.ndarray:
+    """Hysteresis: each record's state, where records that do not decide keep the last decided one.
+
+    ``was``: the state before the first record.
+    """
+    if decisive.all():
+        return value
+    idx = np.where(decisive, np.arange(len(decisive)), -1)
+    np.maximum.accumulate(idx, out=idx)
+    return np.where(idx >= 0, value[np.maximum(idx, 0)], was)
+
+
+def _spans(state: np.ndarray, was: bool) -> list[tuple[int, int, bool]]:
+    """The runs of True of ``state`` as ``(start, end, new)`` (end exclusive).
+
+    With ``was`` (in contact before the first record) the first span starts at 0 and is
+    not new (it may be empty: the first record ends the contact).
+    """
+    prev = np.empty(len(state), dtype=bool)
+    prev[0] = was
+    prev[1:] = state[:-1]
+    start = 0 if was else -1
+    spans: list[tuple[int, int, bool]] = []
+    for e in np.flatnonzero(state != prev).tolist():
+        if state[e]:
+            start = e
+        else:
+            spans.append((start, e, not (was and start == 0)))
+            start = -1
+    if start >= 0:
+        spans.append((start, len(state), not (was and start == 0)))
+    return spans
+
+
+def _first_per_span(hits: np.ndarray, at: np.ndarray, lens: np.ndarray, starts: np.ndarray) -> list[int]:
+    """Per span of ``hits`` (spans laid end to end: ``at``, ``lens``), the batch index of its first True, or -1."""
+    where = np.flatnonzero(hits)
+    pos = np.searchsorted(where, at)
+    first = where[np.minimum(pos, len(where) - 1)] if len(where) else np.full(len(at), -1)
+    ok = (pos < len(where)) & (first < at + lens)
+    return np.where(ok, first - at + starts, -1).tolist()
+
+
+def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float]:
+    """``_median`` of each span of ``values`` (int32-range integers; spans laid end to end), with one sort."""
+    span = np.repeat(np.arange(len(lens), dtype=np.int64), lens)
+    key = np.sort((span << 34) + (values + (1 << 33)))  # by span, then by value
+    ordered = key - (span << 34) - (1 << 33)
+    mid = at + lens // 2
+    upper = ordered[mid].astype(np.float64)
+    lower = ordered[mid - 1 + (lens % 2)].astype(np.float64)  # odd: the middle one twice
+    return np.where(lens % 2 == 1, upper, (lower + upper) / 2.0).tolist()
+
+
 _Emit = Callable[[int, int, "_PenMachine", Any], None]
 _A = np.ndarray
 _Rot = tuple[np.ndarray, np.ndarray]  # rotation values, mask of ROTATION records
@@ -439,6 +527,9 @@ class _PenMachine:
         self.resync = False  # samples were dropped just before the next record
         self.last_ns = -(2**62)
         self.first_ns: int | None = None
+        # The pieces whose samples a batch kept, with those samples' (x, y, pressure) chunks:
+        # what ``_aggregate`` sums up for the pieces the batch closed.
+        self._taken: list[_Piece] = []
 
     @property
     def state(self) -> State:
@@ -456,6 +547,12 @@ class _PenMachine:
 
     def feed(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
         """Process this pen's records of a batch (``g``: their indices in the batch)."""
+        self._taken = []
+        self._feed(rec, g, emit)
+        self._aggregate(self._taken)
+        self._taken = []
+
+    def _feed(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
         self.pen.reports += len(rec)
         if self.first_ns is None:
             self.first_ns = int(rec["t_ns"][0])
@@ -465,16 +562,120 @@ class _PenMachine:
             self.last_ns = int(rec["t_ns"][-1])
             self.pen.t = (self.last_ns - self.t0_ns) / 1e9
             return
-        lo = 0
-        for c in np.flatnonzero(ctrl).tolist():
-            if c > lo:
-                self._data(rec[lo:c], g[lo:c], emit)
-            self._control(rec[c], int(g[c]), emit)
-            lo = c + 1
-        if lo < len(rec):
-            self._data(rec[lo:], g[lo:], emit)
+        if len(rec) > 1 and not self.is_puck and not _PUCK_CLASS[rec["tool_class"]].any():
+            self._pens(rec, g, np.flatnonzero(ctrl).tolist(), emit)
+        else:
+            lo = 0
+            for c in np.flatnonzero(ctrl).tolist():
+                if c > lo:
+                    self._data(rec[lo:c], g[lo:c], emit)
+                self._control(rec[c], int(g[c]), emit)
+                lo = c + 1
+            if lo < len(rec):
+                self._data(rec[lo:], g[lo:], emit)
         self.last_ns = int(rec["t_ns"][-1])
         self.pen.t = (self.last_ns - self.t0_ns) / 1e9
+
+    def _pens(self, rec: np.ndarray, g: np.ndarray, controls: list[int], emit: _Emit) -> None:
+        """A pen's batch with control records (enter, exit ...) among its data, at once.
+
+        What ``_data`` and ``_control`` do run by run, on the whole batch: an enter or an
+        exit ends a contact, so over the PEN, ENTER and EXIT records hysteresis is one
+        forward fill where those two decide "lifted" (``_held``), and every contact span
+        of the batch is found, and searched for slides and its confirmation, in one go.
+        The control records then run in record order between the spans.  The actions are
+        the same, at the same records, in the same order per record (implicit enters,
+        then undo presses, then the contact's), as run by run: the batch-invariance
+        tests hold it.
+        """
+        kinds = rec["kind"]
+        w = np.flatnonzero(_CONTACT_KIND[kinds])  # PEN, ENTER, EXIT: the records contact depends on
+        wrec = rec if len(w) == len(rec) else _select(rec, w)
+        wk, gw = wrec["kind"], g[w]
+        pen_rec = wk == _PEN
+        exits = wk == _EXIT
+        # Undo presses: rising edges of the upper switch over PEN records; an exit releases it.
+        up = _held(pen_rec | exits, ((wrec["buttons"] & _UPPER) != 0) & pen_rec, self.upper)
+        rising = np.flatnonzero(up & ~np.concatenate(([self.upper], up[:-1])) & pen_rec)
+        # Implicit enters: the first data record while out of range (the enter was lost).
+        entries: list[int] = []
+        out = self.state is _OUT
+        lo = 0
+        for c in [*controls, len(rec)]:
+            if c > lo and out:
+                entries.append(lo)
+                out = False
+            if c < len(rec):
+                kind = int(kinds[c])
+                out = (kind == _EXIT) or (out and kind != _ENTER)
+            lo = c + 1
+        # Their actions first (per record: the enter, then the press, as _data emits them).
+        pressed = gw[rising].tolist()
+        self.counts["undo_button"] += len(pressed)
+        for i in sorted([*((int(g[k]), 0) for k in entries), *((p, 1) for p in pressed)]):
+            emit(i[0], _A_ENTER if i[1] == 0 else _A_UNDO, self, None)
+        if len(up):
+            self.upper = bool(up[-1])
+        # Contact over PEN records; ENTER and EXIT decide "lifted".
+        decides, on = self.cfg.contact(wrec["pressure"])
+        was = self.state is _CONTACT
+        state = _held((decides & pen_rec) | ~pen_rec, on & pen_rec, was)
+        resync = self.resync
+        if pen_rec.any():
+            self.resync = False
+        spans = _spans(state, was) if len(state) and (was or state.any()) else []
+        t = wrec["t_ns"]
+        x = wrec["x"].astype(np.int64)
+        y = wrec["y"].astype(np.int64)
+        hx, hy = self.cfg.unit_tilt(wrec["tilt_x"], wrec["tilt_y"])
+        ps = wrec["pressure"].astype(np.int64)
+        buttons = wrec["buttons"]
+        slides, confirms = self._firsts(t, x, y, spans) if spans else ([], [])
+        # Each span's first record and the record that ends it, as Python scalars (one NumPy
+        # call per field for the batch, not one per span).
+        first = np.fromiter((s for s, _, _ in spans), np.intp, count=len(spans))
+        down = zip(t[first].tolist(), x[first].tolist(), y[first].tolist(), hx[first].tolist(),
+                   hy[first].tolist(), gw[first].tolist(), buttons[first].tolist(), strict=True)
+        starts = list(down)
+        last = np.fromiter((e for _, e, _ in spans), np.intp, count=len(spans))
+        nw = len(state)
+        lifted = (pen_rec[np.minimum(last, nw - 1)] & (last < nw)).tolist() if nw else []
+        lift_g = gw[np.minimum(last, nw - 1)].tolist() if nw else []
+        # Record order: spans (by their first record; a contact going on from the last
+        # batch first), implicit enters (just before a span at the same record), controls.
+        wpos = w.tolist()
+        events = [(wpos[s] if new else -1, 1, k) for k, (s, _, new) in enumerate(spans)]
+        events += [(k, 0, -1) for k in entries]
+        events += [(c, 2, -1) for c in controls]
+        events.sort()
+        leave_at = -1
+        for at, what, k in events:
+            if what == 0:
+                self._identify(rec[at])
+                self.go("implicit_enter")
+            elif what == 2:
+                if int(kinds[at]) == _EXIT and self.state is not _OUT:
+                    leave_at = at
+                self._control(rec[at], int(g[at]), emit)
+            else:
+                s, e, new = spans[k]
+                if new:
+                    t0, x0, y0, hx0, hy0, g0, b0 = starts[k]
+                    self._touch_down_at(t0, x0, y0, self.cfg.tilt_heading(hx0, hy0, 1), g0, resync and s == 0, emit,
+                                        b0)  # fmt: skip
+                self._advance(t, x, y, hx, hy, None, ps, gw, s, e, emit, slides[k], confirms[k])
+                if lifted[k]:  # else the enter or exit there ends it (_control), or the batch does
+                    self._end_contact(lift_g[k], emit)
+                    self.go("lift")
+        # The live state: the latest record that carries each field, as run by run; an exit
+        # after the latest PEN record leaves the pressure at 0.
+        data = np.flatnonzero(~_CONTROL_KIND[kinds])
+        if len(data):
+            pens = np.flatnonzero(kinds == _PEN)
+            # From the latest PEN record on: it carries every field _live looks back for.
+            self._live(_select(rec, data[np.searchsorted(data, pens[-1]):] if len(pens) else data))
+            if leave_at >= 0 and (not len(pens) or pens[-1] < leave_at):
+                self.pen.pressure = 0.0
 
     def feed_one(self, rec: np.ndarray, r: tuple[Any, ...], emit: _Emit) -> None:
         """Process a one-record batch (``r``: its ``.item()`` tuple).
@@ -680,19 +881,10 @@ class _PenMachine:
         """
         n = len(rec)
         was = self.state is _CONTACT
-        if decisive.all():
-            state = value
-        else:  # non-decisive records keep the state of the last decisive one (hysteresis)
-            idx = np.where(decisive, np.arange(n), -1)
-            np.maximum.accumulate(idx, out=idx)
-            state = np.where(idx >= 0, value[np.maximum(idx, 0)], was)
+        state = _held(decisive, value, was)
         resync, self.resync = self.resync, False
         if not was and not state.any():
             return
-        prev = np.empty(n, dtype=bool)
-        prev[0] = was
-        prev[1:] = state[:-1]
-        edges = np.flatnonzero(state != prev).tolist()
         t = rec["t_ns"]
         x = rec["x"].astype(np.int64)
         y = rec["y"].astype(np.int64)
@@ -708,24 +900,41 @@ class _PenMachine:
             buttons = rec["buttons"]
         else:
             rot = (rec["rotation"], rot_mask)
-        start = 0 if was else -1
-        spans: list[tuple[int, int, bool]] = []
-        for e in edges:
-            if state[e]:
-                start = e
-            else:
-                spans.append((start, e, not (was and start == 0)))
-                start = -1
-        if start >= 0:
-            spans.append((start, n, not (was and start == 0)))
-        for s, e, new in spans:
+        spans = _spans(state, was)
+        slides, confirms = self._firsts(t, x, y, spans)
+        for (s, e, new), slide_at, confirm_at in zip(spans, slides, confirms, strict=True):
             if new:
                 self._touch_down(t, x, y, hx, hy, g, s, resync and s == 0, emit,
                                  0 if buttons is None else int(buttons[s]))  # fmt: skip
-            self._advance(t, x, y, hx, hy, rot, ps, g, s, e, emit)
+            self._advance(t, x, y, hx, hy, rot, ps, g, s, e, emit, slide_at, confirm_at)
             if e < n:
                 self._end_contact(int(g[e]), emit)
                 self.go("lift")
+
+    def _firsts(self, t: _A, x: _A, y: _A, spans: list[tuple[int, int, bool]]) -> tuple[list[int], list[int]]:
+        """Per contact span, its first slid sample and its first confirmed one (-1: none), at once.
+
+        Slid: beyond the slide threshold from the span's anchor; confirmed: at or after the
+        contact's confirmation time.  The same rules as the record-by-record route
+        (``Rules.slid``, ``Rules.confirmed_from``), on every span's samples in one go: a NumPy
+        call costs more than a span's Python work.
+        """
+        cfg = self.cfg
+        starts = np.fromiter((s for s, _, _ in spans), np.intp, count=len(spans))
+        ends = np.fromiter((e for _, e, _ in spans), np.intp, count=len(spans))
+        lens = ends - starts
+        at = np.cumsum(lens) - lens  # where each span begins among the spans' samples
+        idx = np.arange(int(lens.sum()), dtype=np.intp) + np.repeat(starts - at, lens)  # the samples, in batch
+        ax, ay, t0 = x[starts], y[starts], t[starts]
+        if not spans[0][2]:  # the contact goes on from an earlier batch: its open piece's anchor and start
+            piece = self.piece
+            assert piece is not None
+            ax[0], ay[0], t0[0] = piece.ax, piece.ay, self.contact_start
+        over = cfg.slid(x[idx] - np.repeat(ax, lens), y[idx] - np.repeat(ay, lens))
+        due = t[idx] >= np.repeat(cfg.confirmed_from(t0), lens)
+        if not spans[0][2] and self.confirmed:
+            due[: lens[0]] = False
+        return _first_per_span(over, at, lens, starts), _first_per_span(due, at, lens, starts)
 
     def _touch_down(
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, g: _A, s: int, truncated: bool, emit: _Emit,
@@ -764,37 +973,64 @@ class _PenMachine:
 
     def _advance(
         self, t: _A, x: _A, y: _A, hx: _A | None, hy: _A | None, rot: _Rot | None, ps: _A | None, g: _A, s: int,
-        e: int, emit: _Emit,
+        e: int, emit: _Emit, slide_at: int, confirm_at: int,
     ) -> None:
-        """Contact samples s..e-1 of the open piece: confirmation and slides."""
+        """Contact samples s..e-1 of the open piece: confirmation and slides.
+
+        ``slide_at`` and ``confirm_at`` (``_firsts``): the span's first sample beyond the slide
+        threshold from the piece's anchor, and its first confirmed sample (-1: none).
+        """
         if e <= s:  # the run opens with the record that ends the contact
             return
         cfg = self.cfg
-        confirm_at = -1
-        if not self.confirmed:
-            j = s + int(np.searchsorted(t[s:e], cfg.confirmed_from(self.contact_start)))
-            confirm_at = j if j < e else -1
-        pfrom = lo = s
+        pfrom = s
         piece = self.piece
         assert piece is not None
-        while lo < e:
-            dx = x[lo:e] - piece.ax
-            dy = y[lo:e] - piece.ay
-            over = np.flatnonzero(cfg.slid(dx, dy))
-            if not len(over):
-                break
-            i = lo + int(over[0])
+        i = slide_at
+        while i >= 0:
             if 0 <= confirm_at <= i:
                 self._confirm(int(g[confirm_at]), emit)
                 confirm_at = -1
             self._take(piece, hx, hy, rot, ps, x, y, pfrom, i)
+            if i > pfrom:
+                self._taken.append(piece)
             heading = self._tilt_heading_one(hx, hy, i) if hx is not None and hy is not None else None
             piece = self._slide(piece, int(t[i]), int(x[i]), int(y[i]), heading, int(g[i]), emit)
-            pfrom, lo = i, i + 1
+            pfrom = lo = i
+            # The new piece is anchored at sample i: search on from the next one.
+            over = np.flatnonzero(cfg.slid(x[lo + 1 : e] - piece.ax, y[lo + 1 : e] - piece.ay))
+            i = lo + 1 + int(over[0]) if len(over) else -1
         if confirm_at >= 0:
             self._confirm(int(g[confirm_at]), emit)
         self._take(piece, hx, hy, rot, ps, x, y, pfrom, e)
+        self._taken.append(piece)
         self.last_contact_ns = int(t[e - 1])
+
+    def _aggregate(self, taken: list[_Piece]) -> None:
+        """Median position and pressure sums of the pieces a batch closed, all at once.
+
+        Only pieces whose samples are all in this batch (one chunk): a piece that began in
+        an earlier batch is summed up from its chunks by ``close_piece``.  The results are
+        the same to the bit (the same values, the same operations).
+        """
+        done = [p for p in taken if p.status != "open" and len(p.xs) == 1]
+        if not done:
+            return
+        lens = np.fromiter((len(p.xs[0]) for p in done), np.intp, count=len(done))
+        at = np.cumsum(lens) - lens
+        xm = _medians(np.concatenate([p.xs[0] for p in done]), at, lens)
+        ym = _medians(np.concatenate([p.ys[0] for p in done]), at, lens)
+        n = lens.tolist()
+        pens = [k for k, p in enumerate(done) if p.ps]  # pucks keep no pressure
+        pressure: list[tuple[int, int, int] | None] = [None] * len(done)
+        if pens:
+            raw = np.concatenate([done[k].ps[0] for k in pens])
+            at_pens = np.cumsum(lens[pens]) - lens[pens]
+            peaks, totals = np.maximum.reduceat(raw, at_pens).tolist(), np.add.reduceat(raw, at_pens).tolist()
+            for j, k in enumerate(pens):
+                pressure[k] = (peaks[j], totals[j], n[k])
+        for k, piece in enumerate(done):
+            piece.agg = (xm[k], ym[k], pressure[k])
 
     def _confirm(self, g: int, emit: _Emit) -> None:
         self.confirmed = True
@@ -845,11 +1081,16 @@ class _PenMachine:
     def close_piece(self, piece: _Piece) -> None:
         """Compute position and own heading of a closed piece from its raw samples."""
         cpm = self.cfg.counts_per_mm
-        if not piece.xs:  # no sample kept (cannot happen for a real contact): the anchor
-            piece.fp.x_mm, piece.fp.y_mm = piece.ax / cpm, piece.ay / cpm  # type: ignore[union-attr]
+        fp = piece.fp
+        assert fp is not None
+        agg = piece.agg
+        if agg is not None:  # summed up with the other pieces of its batch (_aggregate)
+            fp.x_mm, fp.y_mm = agg[0] / cpm, agg[1] / cpm
+        elif not piece.xs:  # no sample kept (cannot happen for a real contact): the anchor
+            fp.x_mm, fp.y_mm = piece.ax / cpm, piece.ay / cpm
         else:
-            piece.fp.x_mm = _median(_joined(piece.xs)) / cpm  # type: ignore[union-attr]
-            piece.fp.y_mm = _median(_joined(piece.ys)) / cpm  # type: ignore[union-attr]
+            fp.x_mm = _median(_joined(piece.xs)) / cpm
+            fp.y_mm = _median(_joined(piece.ys)) / cpm
         # The unit tilt vectors as one array in sample order, however the batches were cut:
         # the same sum to the bit on both routes.
         ux = _joined(piece.hx) if piece.hx else None
@@ -859,9 +1100,12 @@ class _PenMachine:
         if piece.own_heading is not None:
             self.counts[f"heading_{source}"] += 1
         # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
-        piece.fp.pressure_peak, piece.fp.pressure_mean = self.cfg.pressure_stats(  # type: ignore[union-attr]
-            _joined(piece.ps) if piece.ps else None)
+        if agg is not None:
+            fp.pressure_peak, fp.pressure_mean = self.cfg.pressure_of(*agg[2]) if agg[2] else (None, None)
+        else:
+            fp.pressure_peak, fp.pressure_mean = self.cfg.pressure_stats(_joined(piece.ps) if piece.ps else None)
         piece.xs, piece.ys, piece.hx, piece.hy, piece.rot, piece.ps = [], [], [], [], [], []  # free the samples
+        piece.agg = None
 
 
 class Segmenter(EventDispatcher):
@@ -941,9 +1185,7 @@ class Segmenter(EventDispatcher):
             # In order of first appearance: the machines (and so the order of what
             # note_dropped and finish close at one instant) are then created as if the
             # records came one at a time, wherever the batches are cut.
-            unique, first_at = np.unique(serials, return_index=True)
-            for serial in unique[np.argsort(first_at)].tolist():
-                g = np.flatnonzero(serials == serial)
+            for serial, g in _by_serial(serials):
                 self._machine(serial).feed(_select(batch, g), g, emit)
         if len(actions) > 1:
             actions.sort(key=lambda a: (a[0], a[1]))

@@ -15,6 +15,8 @@
 True
 >>> rules.pressure_stats([1023, 511, 1023, 512])   # a contact's raw pressures: peak and mean, normalised
 (1.0, 0.75)
+>>> rules.pressure_of(1023, 2046, 4)   # the same from the raw peak, sum and count (the batch route's sums)
+(1.0, 0.5)
 >>> rules.jump(0x01), rules.jump(0x02)       # lower side switch held at touch-down: a jump landing
 (True, False)
 
@@ -51,6 +53,7 @@ import numpy as np
 from .._dtypes import Button
 from ..heading import heading_of_resultant, rotation_heading
 
+_LOWER: int = int(Button.LOWER)  # a plain int: an IntFlag's & costs a microsecond and a half
 # A zero tilt vector has no direction whatever min_tilt is (penwalk.heading.unit_tilt).
 _TILT_FLOOR_MIN = 1e-12
 
@@ -103,8 +106,8 @@ class Rules:
         on = p >= self.press_on
         return on | (p < self.press_off), on
 
-    def confirmed_from(self, touch_down_ns: int) -> int:
-        """The time from which a contact that touched down at ``touch_down_ns`` is a footprint."""
+    def confirmed_from(self, touch_down_ns: Any) -> Any:
+        """The time from which a contact that touched down at ``touch_down_ns`` is a footprint (ints or arrays)."""
         return touch_down_ns + self.min_contact_ns
 
     def slid(self, dx: Any, dy: Any) -> Any:
@@ -142,7 +145,8 @@ class Rules:
         then uses the direction of travel).
         """
         if ux is not None and uy is not None and len(ux):
-            return self.tilt_heading(float(ux.sum()), float(uy.sum()), len(ux)), "tilt"
+            # np.add.reduce is what ndarray.sum calls (the same pairwise sum), without its wrapper.
+            return self.tilt_heading(float(np.add.reduce(ux)), float(np.add.reduce(uy)), len(ux)), "tilt"
         if rotations is not None and len(rotations):
             return rotation_heading(rotations), "rotation"
         return None, "none"
@@ -155,9 +159,13 @@ class Rules:
         if pressure_raw is None or len(pressure_raw) == 0:
             return None, None
         raw = np.asarray(pressure_raw, dtype=np.int64)
-        return int(raw.max()) / self.pressure_max, int(raw.sum()) / len(raw) / self.pressure_max
+        return self.pressure_of(int(raw.max()), int(raw.sum()), len(raw))
+
+    def pressure_of(self, peak_raw: int, sum_raw: int, n: int) -> tuple[float, float]:
+        """Peak and mean normalised pressure from the raw peak, the raw sum and the count (``pressure_stats``)."""
+        return peak_raw / self.pressure_max, sum_raw / n / self.pressure_max
 
     @staticmethod
     def jump(buttons: int) -> bool:
         """Whether a pen's touch-down sample, with these ``Button`` bits, lands a jump (lower switch held)."""
-        return bool(int(buttons) & Button.LOWER)
+        return bool(int(buttons) & _LOWER)
