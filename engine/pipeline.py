@@ -206,9 +206,15 @@ class TakeSession(EventDispatcher):
         self._source = source
         # The ring's drop counter alone: the full stats() dict costs more than a batch of one.
         dropped_of = getattr(source, "dropped", None) or (lambda: int(source.stats().get("dropped", 0)))
-        async for batch in source:
-            dropped = dropped_of() if self.live else 0
-            self.feed(batch, dropped_total=dropped, t0_ns=getattr(source, "first_report_ns", None))
+        consume_each = getattr(source, "consume_each", None) if self.live else None
+        if consume_each is not None:
+            # Live: each batch fed from the wake callback itself (no task switch per report).
+            await consume_each(lambda batch: self.feed(batch, dropped_total=dropped_of(),
+                                                       t0_ns=getattr(source, "first_report_ns", None)))
+        else:
+            async for batch in source:
+                dropped = dropped_of() if self.live else 0
+                self.feed(batch, dropped_total=dropped, t0_ns=getattr(source, "first_report_ns", None))
         if getattr(source, "lost", None):
             self.lost = source.lost
             self.dispatch_event("on_disconnect", source.lost)

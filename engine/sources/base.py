@@ -28,7 +28,7 @@ import asyncio
 import os
 import threading
 import time
-from collections.abc import AsyncIterator, Sequence
+from collections.abc import AsyncIterator, Callable, Sequence
 from typing import Any, Final
 
 import numpy as np
@@ -171,6 +171,70 @@ class RingSource:
                     pending = n == len(self._buffer)  # a full buffer: the ring may hold more
                     yield self._batch(n)
         finally:
+            self._unwatch_wake_fd()
+
+    async def consume_each(self, sink: Callable[[np.ndarray], None]) -> None:
+        """``async for batch in self: sink(batch)``, with ``sink`` called in the wake callback itself.
+
+        The live consumer's route: the same batches in the same order, cut the same way
+        (each wake drains everything, a full buffer is drained again at once), but no
+        future, task switch and generator resumption per wake: on this 2-core VM those cost
+        about 40 us of the event loop thread's CPU per report, more than the segmenter's work
+        on it (``penwalk bench --only latency``, "CPU per report").  An exception from
+        ``sink`` ends the iteration and is raised here, as it would be from the loop body.
+        A subclass that cuts the batches its own way (its own ``__aiter__``) is iterated.
+        """
+        if type(self).__aiter__ is not RingSource.__aiter__:
+            async for batch in self:
+                sink(batch)
+            return
+        if self._closed:
+            return
+        loop = asyncio.get_running_loop()
+        done: asyncio.Future[None] = loop.create_future()
+
+        def drain_all() -> None:
+            while True:
+                self._on_wake()
+                n = self.ring.drain_into(self._buffer)
+                if n:
+                    sink(self._batch(n))
+                if n < len(self._buffer):  # not a full buffer: the ring held no more
+                    return
+
+        def on_wake() -> None:
+            self.wake_ns = time.monotonic_ns()
+            try:
+                os.eventfd_read(self.wake_fd)  # level-triggered: it would fire again otherwise
+            except BlockingIOError:
+                pass
+            if done.done():
+                return
+            try:
+                # Asked before the drain: whatever the producer pushed before it ended is drained now.
+                finished = self._closed or self._producer_done()
+                drain_all()
+            except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer below
+                self._unwatch_wake_fd()
+                done.set_exception(exc)
+                return
+            if finished:
+                self._unwatch_wake_fd()
+                done.set_result(None)
+
+        loop.add_reader(self.wake_fd, on_wake)
+        self._wake_loop = loop
+        self._waiter = done  # aclose() completes it: then a last drain, as batches() does
+        try:
+            if not self._started:
+                self._started = True
+                self._start()
+            on_wake()  # what was published before the reader callback was watching
+            await done
+            if self._closed:
+                drain_all()
+        finally:
+            self._waiter = None
             self._unwatch_wake_fd()
 
     def _unwatch_wake_fd(self) -> None:
