@@ -161,20 +161,23 @@ class TakeSession(EventDispatcher):
             t0_ns: the take's t0 (the first report's time) if the source knows it; else the
                 first sample's time.
         """
-        if not len(batch):
+        n = len(batch)
+        if not n:
             return
         t = batch["t_ns"]
-        t_first, t_last = int(t[0]), int(t[-1])
+        t_first = int(t[0])
+        t_last = t_first if n == 1 else int(t[-1])  # live batches hold one record: one NumPy index less
         seg = self.segmenter or self._ensure_segmenter(t_first if t0_ns is None else t0_ns)
         if dropped_total > self.dropped:
             seg.note_dropped(dropped_total - self.dropped, t_first)
             self.dropped = dropped_total
         seg.feed(batch)
-        self.samples_seen += len(batch)
+        self.samples_seen += n
         self.now = (t_last - (self.t0_ns or 0)) / 1e9
         if self.full_frame:
             self._frames.append(batch)
-        self.live_status.observe(batch, latency_ms=(time.monotonic_ns() - t_last) / 1e6 if self.live else None)
+        self.live_status.observe(batch, latency_ms=(time.monotonic_ns() - t_last) / 1e6 if self.live else None,
+                                 t_last_ns=t_last)
         if self.engine.bound and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
             self._publish_status()
         # Handler errors were deferred so the batch was finished; surface them now.

@@ -46,9 +46,14 @@ class LiveStatus:
         self._rate_t_ns: int | None = None  # the newest stamp fed
         self._latency_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
 
-    def observe(self, batch: np.ndarray, *, latency_ms: float | None = None) -> None:
-        """Note one non-empty batch (and, live, the latency of its newest sample)."""
-        t_last = int(batch["t_ns"][-1])
+    def observe(self, batch: np.ndarray, *, latency_ms: float | None = None, t_last_ns: int | None = None) -> None:
+        """Note one non-empty batch (and, live, the latency of its newest sample).
+
+        ``t_last_ns``: the batch's newest stamp, when the caller has it already (it is
+        read from the batch otherwise): a NumPy index costs more than the rest of this
+        on a live batch of one record.
+        """
+        t_last = int(batch["t_ns"][-1]) if t_last_ns is None else t_last_ns
         if latency_ms is not None:
             self._latency_ms.append(latency_ms)
         recent = self._recent

@@ -38,9 +38,9 @@ from .._dtypes import SAMPLE_DTYPE
 
 DEFAULT_RING_CAPACITY: Final = 1 << 16  # 65 536 samples: > 5 minutes of a 200 Hz tablet
 DEFAULT_BATCH: Final = 8192
-# The records as opaque 48-byte items: NumPy copies a structured array field by field
-# (5 us for one record, 110 us for 4096); as plain bytes it is a memcpy (1.5 us / 4.5 us).
-_RECORD_BYTES: Final = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
+# The records copied as plain bytes: NumPy copies a structured array field by field
+# (5 us for one record, 110 us for 4096); as bytes it is a memcpy (1.5 us / 4.5 us).
+_RECORD_SIZE: Final = SAMPLE_DTYPE.itemsize
 
 
 class RingSource:
@@ -61,7 +61,7 @@ class RingSource:
         self._wake_loop: asyncio.AbstractEventLoop | None = None  # whose add_reader watches wake_fd
         self._waiter: asyncio.Future[None] | None = None  # set while batches() waits for a wake
         self._buffer = np.zeros(batch, SAMPLE_DTYPE)
-        self._buffer_bytes = self._buffer.view(_RECORD_BYTES)
+        self._buffer_raw = memoryview(self._buffer.view(np.uint8))
         self._started = False
         self._closed = False
         self.lost: str | None = None  # why the device went away, if it did
@@ -87,9 +87,14 @@ class RingSource:
         return batch
 
     def _batch(self, n: int) -> np.ndarray:
-        """A copy of the first ``n`` drained records, adjusted (a memcpy: see _RECORD_BYTES)."""
+        """A copy of the first ``n`` drained records, adjusted (a memcpy: see _RECORD_SIZE).
+
+        Copied as a bytearray and read back with ``frombuffer``: ``ndarray.view`` with another
+        dtype runs NumPy's Python-level safety check, which costs more than the copy itself
+        on a live batch of one record (about 25 us of the 65 us when the caches are cold).
+        """
         self.drained += n
-        return self._adjust(self._buffer_bytes[:n].copy().view(SAMPLE_DTYPE))
+        return self._adjust(np.frombuffer(bytearray(self._buffer_raw[: n * _RECORD_SIZE]), SAMPLE_DTYPE))
 
     def wake(self) -> None:
         """Wake the consumer (eventfd write; safe from any thread, a no-op once closed)."""
