@@ -22,9 +22,15 @@ live path has two: the reader thread, then the event loop).  A control wake late
 ``STALL_MS`` marks a stall of the machine itself (on this 2-core VM, steal time); the
 table shows the footprint-event percentiles of all events, how many overlapped such a
 stall, and the percentiles of the others, side by side (nothing is dropped).  The headline
-columns are the differences Δp50 and Δp99: penwalk's latency minus the control's in the same
-run, checked against the targets of ``DELTA_P99_TARGET_MS`` (issue 13: 0.5 ms headless, one
-60 Hz frame with the window).
+columns are Δp50 and Δp99: per footprint event, its latency minus the control's wake on the
+very report that put the foot down (the same writer at the same instant), and the percentiles
+of those differences, checked against ``DELTA_P99_TARGET_MS`` (issue 13: 0.5 ms headless, one
+60 Hz frame with the window).  The JSON keeps the difference of the two distributions'
+percentiles beside it (``delta_of_percentiles_ms``).
+
+CPU per report (``measure_cpu``): the engine loop thread's CPU time per report while
+recording at 200 reports/s, beside the same batches fed back to back and the control's CPU
+per wake; and the idle engine's CPU share (``measure_idle``).
 
 Per report, the time is split into stages (``_stages``): write -> reader stamp (kernel
 and the reader thread's wake), stamp -> consumer wake (eventfd, event loop), wake ->
@@ -86,6 +92,7 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
 
 # Issue 13: penwalk's own share of the p99 (event minus control): 0.5 ms headless, one 60 Hz frame with the window.
 DELTA_P99_TARGET_MS = {"headless": 0.5, "window": 1000.0 / 60.0}
+CPU_PER_REPORT_TARGET_US = 50.0  # issue 13: engine loop CPU per report, p50, recording at 200 reports/s
 IDLE_CORE_SHARE_TARGET = 0.01  # issue 13: the idle engine (no pen in proximity) uses at most 1 % of a core
 STALL_MS = 1.0  # a control wake this late means the machine itself stalled (its p50 is ~0.05-0.1 ms)
 
@@ -129,20 +136,24 @@ def _writer(
     ctl.shutdown(socket.SHUT_WR)
 
 
-def _control(ctl: socket.socket, woke_ns: Any) -> None:
+def _control(ctl: socket.socket, woke_ns: Any, cpu_ns: Any = None) -> None:
     """The jitter floor: a process doing nothing but wake on the writer's control writes.
 
     It is woken by the same writer at the same instants as penwalk's reader, through the
     same kind of socket, and runs none of penwalk's code, so its latency (write -> awake)
     is what the machine's scheduler alone costs for one wake; when it is late by
-    milliseconds, the VM (steal time, another tenant) stalled, not penwalk.
+    milliseconds, the VM (steal time, another tenant) stalled, not penwalk.  Its thread's
+    CPU time over the run goes to ``cpu_ns`` (a shared value): the CPU one wake costs here.
     """
+    cpu0 = time.thread_time_ns()
     while True:
         msg = ctl.recv(16)
         now = time.monotonic_ns()
         if not msg:
-            return
+            break
         woke_ns[int.from_bytes(msg, "little")] = now
+    if cpu_ns is not None:
+        cpu_ns.value = time.thread_time_ns() - cpu0
 
 
 class _SchedStat:
@@ -334,6 +345,12 @@ async def _measure(n_reports: int, rate_hz: float,
     event_ms = (ev_end - ev_start) / 1e6
     got = woke_ns > 0
     control_ms = (woke_ns[got] - sent_ns[got]) / 1e6
+    # Paired: each event minus the control's wake on the very report that put the foot down
+    # (same writer, same instant), so a stall that hit both cancels and one that hit only
+    # penwalk counts against it.
+    ev_idx = idx[ok]
+    paired = got[ev_idx]
+    delta_ms = event_ms[paired] - (woke_ns[ev_idx[paired]] - sent_ns[ev_idx[paired]]) / 1e6
     late = got & ((woke_ns - sent_ns) > STALL_MS * 1e6)
     stalled = _stalled(ev_start, ev_end, sent_ns[late], woke_ns[late])
     gc_n = min(len(gc_lo), len(gc_hi))
@@ -347,6 +364,7 @@ async def _measure(n_reports: int, rate_hz: float,
         "window": window,
         "reports": len(reports),
         "footprint_event": _percentiles(event_ms),
+        "delta": _percentiles(delta_ms),  # per event: penwalk minus the control on the same report
         # The same events without those that overlap a stall the control saw (shown beside, never instead).
         "footprint_event_outside_stalls": _percentiles(event_ms[~stalled]),
         "events_in_stalls": int(stalled.sum()),
@@ -409,6 +427,78 @@ def measure_idle(seconds: float) -> dict[str, Any]:
     return asyncio.run(_idle(seconds))
 
 
+async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
+    reports = stepping_stream(n_reports, rate_hz)
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    ctl_in, ctl_out = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    ctx = multiprocessing.get_context("fork")
+    shared_sent = ctx.Array("q", len(reports), lock=False)
+    shared_woke = ctx.Array("q", len(reports), lock=False)
+    control_cpu = ctx.Value("q", 0, lock=False)
+    spec = tablet_by_model("XD-0912-U")
+    session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
+    source = FdSource(ours.fileno())
+    marks: list[tuple[int, int]] = []  # (this thread's CPU ns when a batch left feed, its records)
+    kept: list[np.ndarray] = []
+    original_feed = session.feed
+
+    def feed(batch: np.ndarray, **kwargs: Any) -> None:
+        original_feed(batch, **kwargs)
+        marks.append((time.thread_time_ns(), len(batch)))  # the only instrumentation: one clock read
+        kept.append(batch)
+
+    session.feed = feed  # type: ignore[method-assign]
+    go = ctx.Event()
+    writer = ctx.Process(target=_writer, args=(theirs, ctl_out, reports, rate_hz, shared_sent, go), daemon=True)
+    control = ctx.Process(target=_control, args=(ctl_in, shared_woke, control_cpu), daemon=True)
+    writer.start()
+    control.start()
+    theirs.close()
+    ctl_in.close()
+    ctl_out.close()
+    asyncio.get_running_loop().call_later(0.05, go.set)
+    cpu0, process0 = time.thread_time_ns(), time.process_time_ns()
+    await run_take(source, spec, TakeConfig(), session=session)
+    cpu, process = time.thread_time_ns() - cpu0, time.process_time_ns() - process0
+    writer.join()
+    control.join()
+    ours.close()
+    m = np.array(marks, np.int64).reshape(-1, 2)
+    per_report_us = np.diff(m[:, 0]) / m[1:, 1] / 1e3  # one batch's end to the next: wake, drain, feed
+    # The same batches fed back to back on a fresh session: the code's own cost with warm caches.
+    warm = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
+    warm0 = time.thread_time_ns()
+    for batch in kept:
+        warm.feed(batch)
+    warm_us = (time.thread_time_ns() - warm0) / max(len(kept), 1) / 1e3
+    n = max(session.samples_seen, 1)
+    return {
+        "rate_hz": rate_hz,
+        "reports": session.samples_seen,
+        "batches": len(marks),
+        "loop_us_per_report_p50": float(np.median(per_report_us)) if len(per_report_us) else float("nan"),
+        "loop_us_per_report_mean": cpu / n / 1e3,
+        "process_us_per_report_mean": process / n / 1e3,
+        "warm_feed_us_per_batch": warm_us,
+        "control_us_per_wake": control_cpu.value / max(len(reports), 1) / 1e3,
+        "footprints": len(session.take.footprints),
+    }
+
+
+def measure_cpu(n_reports: int, rate_hz: float = 200.0) -> dict[str, Any]:
+    """CPU per report while recording (issue 13: the engine loop's p50 at most 50 us at 200 reports/s).
+
+    The engine loop thread's CPU (``CLOCK_THREAD_CPUTIME_ID``) from one batch leaving
+    ``TakeSession.feed`` to the next, divided by the batch's records (one, at this rate):
+    the wake, the drain and the feed.  Beside it, in the same run: the whole run's mean,
+    the whole process's (the native reader thread included), the same batches fed back to
+    back on a fresh session (warm caches: the code's own cost; on this loaded VM a wake every
+    5 ms finds them cold, which multiplies it), and the CPU one wake costs the control
+    process, which runs no penwalk code (the machine's floor for a wake).
+    """
+    return asyncio.run(_cpu(n_reports, rate_hz))
+
+
 def measure_replay(seconds: float) -> dict[str, Any]:
     """Whole-pipeline replay throughput of a simulated capture lasting about ``seconds``."""
     from ..simulate import simulate_walk
@@ -442,15 +532,22 @@ def run(quick: bool = False) -> dict[str, Any]:
             runs.append(measure_latency(n, rate, window=window))
     replay = measure_replay(120.0 if quick else 1800.0)
     idle = measure_idle(1.0 if quick else 5.0)
-    targets_idle = {"idle<=1%core": idle["core_share"] <= IDLE_CORE_SHARE_TARGET}
+    cpu = measure_cpu(2000 if quick else 6000)
+    targets_cpu = {
+        f"cpu/report p50<={CPU_PER_REPORT_TARGET_US:g}us": cpu["loop_us_per_report_p50"] <= CPU_PER_REPORT_TARGET_US,
+        "idle<=1%core": idle["core_share"] <= IDLE_CORE_SHARE_TARGET,
+    }
     rows = []
     targets: dict[str, bool] = {}
     for r in runs:
         ev, ctl, clean = r["footprint_event"], r["control"], r["footprint_event_outside_stalls"]
         # The headline: penwalk's own share, the event's latency minus the control process's in the
         # same run (the VM's scheduling floor, which no code of ours can lower).
-        r["delta_p50_ms"] = ev["p50_ms"] - ctl["p50_ms"]
-        r["delta_p99_ms"] = ev["p99_ms"] - ctl["p99_ms"]
+        r["delta_p50_ms"] = r["delta"]["p50_ms"]
+        r["delta_p99_ms"] = r["delta"]["p99_ms"]
+        # Beside it, for comparison: the difference of the two distributions' percentiles
+        # (the control's over every report), which a stall of the control alone makes negative.
+        r["delta_of_percentiles_ms"] = [ev["p50_ms"] - ctl["p50_ms"], ev["p99_ms"] - ctl["p99_ms"]]
         limit = DELTA_P99_TARGET_MS["window" if r["window"] else "headless"]
         targets[f"{_label(r).replace(' ', '')} dp99<={limit:.3g}ms"] = r["delta_p99_ms"] <= limit
         rows.append(
@@ -502,8 +599,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         ],
         "rows": rows,
         "notes": [
-            "Δ = penwalk minus the control process in the same run (the headline: the VM's own floor "
-            "taken out); " + targets_note(targets),
+            "Δ = per footprint event, its latency minus the control process's wake on the same report "
+            "(same writer, same instant: the VM's own floor taken out), p50 and p99 of those; "
+            + targets_note(targets),
             f"control: a process woken by the same writer at the same instants, running no penwalk code; "
             f"a stall = a control wake later than {STALL_MS:g} ms; 'in stalls' = events whose interval overlaps "
             f"one; 'outside' = the percentiles of the other events",
@@ -517,12 +615,19 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
             f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline",
+            f"CPU per report at {cpu['rate_hz']:.0f}/s ({cpu['reports']} reports, {cpu['batches']} batches): "
+            f"engine loop thread p50 {cpu['loop_us_per_report_p50']:.0f} us, "
+            f"mean {cpu['loop_us_per_report_mean']:.0f} us; "
+            f"whole process (reader thread too) mean {cpu['process_us_per_report_mean']:.0f} us; the same batches "
+            f"fed back to back (warm caches) {cpu['warm_feed_us_per_batch']:.0f} us; the control's CPU per wake "
+            f"(no penwalk code) {cpu['control_us_per_wake']:.0f} us",
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
-            f"{idle['core_share']:.2%} of a core; " + targets_note(targets_idle),
+            f"{idle['core_share']:.2%} of a core; " + targets_note(targets_cpu),
         ],
         "idle": idle,
+        "cpu": cpu,
         "latency": runs,
-        "targets": targets,
+        "targets": {**targets, **targets_cpu},
         "replay": replay,
     }
 

@@ -12,9 +12,10 @@ by ``glFinish()``, so the time includes the rasterizer's work (Mesa llvmpipe her
 Side by side, in the same run:
 
 * ``frame_mean_ms`` / ``frame_p99_ms`` / ``frame_max_ms`` -- steady frames with all
-  footprints on screen (target: 16 ms);
-* ``direct_mean_ms`` -- one draw of the floor and all footprint shapes, what every
-  frame would cost without the board texture (penwalk.view.marks);
+  footprints on screen (target, issue 13: a mean of at most ``FRAME_MEAN_TARGET_MS``);
+* ``uncached_frame_mean_ms`` -- the same scene's frames with the board cache off
+  (``FootprintLayer.cached``: the floor and every footprint shape drawn each frame), what
+  every frame would cost without the board texture (penwalk.view.marks);
 * ``commit_us_per_footprint`` -- the engine's side of a footprint event with the
   window subscribed (the handler only notes it);
 * ``build_us_per_footprint`` -- the window's side, at its next frame: the shapes;
@@ -42,7 +43,9 @@ import time
 from typing import Any
 
 from ..view import glsetup
+from .table import targets_note
 
+FRAME_MEAN_TARGET_MS = 8.0  # issue 13: 10 000 footprints, headless (llvmpipe), frame mean
 
 def percentile(values: list[float], q: float) -> float:
     """The q-th percentile (linear interpolation between closest ranks)."""
@@ -140,14 +143,18 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
             gl.glFinish()
             if i >= 5:  # the first frames warm pyglet's caches
                 times.append(time.perf_counter() - t0)
-        direct = []
+        uncached = []
         marks = win.scene.marks
-        for _ in range(3 if quick else 10):
-            win.window.switch_to()
-            t0 = time.perf_counter()
-            marks.draw_board()  # the floor and every footprint shape, as an uncached frame would draw them
-            gl.glFinish()
-            direct.append(time.perf_counter() - t0)
+        marks.cached = False  # the same frames, the floor and every footprint shape drawn in each
+        try:
+            for i in range(3 if quick else 10):
+                _move_pens(session, i)
+                t0 = time.perf_counter()
+                win.step()
+                gl.glFinish()
+                uncached.append(time.perf_counter() - t0)
+        finally:
+            marks.cached = True
         session.undo()
         t0 = time.perf_counter()
         win.scene.apply_events(None)
@@ -183,6 +190,7 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
     finally:
         win.close()
     ms = [t * 1000 for t in times]
+    uncached_ms = [t * 1000 for t in uncached]
     r: dict[str, Any] = {
         "footprints": footprints,
         "frames": len(ms),
@@ -190,7 +198,7 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         "frame_mean_ms": statistics.fmean(ms),
         "frame_p99_ms": percentile(ms, 99),
         "frame_max_ms": max(ms),
-        "direct_mean_ms": statistics.fmean(direct) * 1000,
+        "uncached_frame_mean_ms": statistics.fmean(uncached) * 1000,
         "commit_us_per_footprint": commit_s / footprints * 1e6,
         "build_us_per_footprint": build_s / footprints * 1e6,
         "first_flush_ms": first_flush_s * 1000,
@@ -200,14 +208,16 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
         "preview_commit_ms": preview_commit_s * 1000,
         "lag_p99_ms": percentile(busy, 99),
         "lag_idle_p99_ms": percentile(idle, 99),
-        "target_ms": 16.0,
+        "target_ms": FRAME_MEAN_TARGET_MS,
     }
+    r["targets"] = {f"frame mean<={FRAME_MEAN_TARGET_MS:g}ms": r["frame_mean_ms"] <= FRAME_MEAN_TARGET_MS}
     r["title"] = (f"window: {footprints} footprints on screen, {r['window']} headless, {len(ms)} frames "
-                  f"(target <= 16 ms per frame)")
+                  f"(target: frame mean <= {FRAME_MEAN_TARGET_MS:g} ms)")
     r["columns"] = ["measure", "mean ms", "p99 ms", "max ms"]
     r["rows"] = [
-        ["frame (board texture, 1 batch draw)", r["frame_mean_ms"], r["frame_p99_ms"], r["frame_max_ms"]],
-        ["uncached: all shapes drawn", r["direct_mean_ms"], None, None],
+        ["frame (board texture blitted, 1 batch draw)", r["frame_mean_ms"], r["frame_p99_ms"], r["frame_max_ms"]],
+        ["same frame without the board cache", r["uncached_frame_mean_ms"], percentile(uncached_ms, 99),
+         max(uncached_ms)],
         ["first flush into the board", r["first_flush_ms"], None, None],
         ["board rebuild after an undo", r["rebuild_ms"], None, None],
         ["frame with the 3D preview (V)", r["preview_mean_ms"], r["preview_p99_ms"], max(preview) * 1000],
@@ -217,7 +227,7 @@ def run(quick: bool = False, *, footprints: int = 10_000, size: tuple[int, int] 
     ]
     r["notes"] = [f"per footprint: engine-side event {r['commit_us_per_footprint']:.1f} us, "
                   f"window-side shapes {r['build_us_per_footprint']:.0f} us (next frame)",
-                  "asyncio lag rows show p50 in the mean column"]
+                  "asyncio lag rows show p50 in the mean column", targets_note(r["targets"])]
     return r
 
 

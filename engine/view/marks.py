@@ -7,11 +7,14 @@
 
 The floor never changes and footprints only arrive, get a red outline, or go (undo), so the
 board keeps their shapes in batches of its own and draws them into an offscreen
-texture (a pyglet ``Framebuffer`` the size of the active area); the frame shows
-that texture as one opaque sprite in the window's batch.  A frame's cost therefore
-does not grow with the number of footprints, and the floor plan is not resampled
-every frame (a full-area textured quad is the dearest thing a software rasterizer
-such as Mesa's llvmpipe draws).
+texture (a pyglet ``Framebuffer`` the size of the active area); each frame copies
+that texture into the frame with ``glBlitFramebuffer`` (``blit``, before the window's
+batch draws), texel for pixel.  A frame's cost therefore does not grow with the number
+of footprints, and the floor plan is not resampled every frame: a full-area textured
+quad is the dearest thing a software rasterizer such as Mesa's llvmpipe draws, and a
+same-format, unscaled blit spares even the one quad a sprite of the texture would be.
+With ``cached`` False, ``blit`` draws the floor and every shape straight into the frame
+instead (what a frame would cost without the board cache: ``penwalk bench --only window``).
 
 New footprints go into a small "fresh" batch; a flush draws the fresh batch on top
 of the texture (its older members again, harmlessly: same pixels, and newer
@@ -75,7 +78,7 @@ class FootprintLayer:
 
     Args:
         window: the pyglet window (its projection is borrowed while drawing the texture).
-        batch: the window's batch (gets one sprite: the cached texture).
+        batch: the window's batch (the board itself is blitted before that batch draws).
         group: the board's group in that batch.
         layout: where the active area is.
         scale: the take's floor-plan scale (sets the drawn foot size).
@@ -83,6 +86,8 @@ class FootprintLayer:
     Attributes:
         floor_batch: the floor layer's batch (drawn first, only on full redraws), with ``floor_group``.
         redraws: full texture redraws so far (undo, resize); for tests and the benchmark.
+        cached: show the board from its texture (True) or draw it whole every frame (False:
+            the benchmark's comparison).
     """
 
     def __init__(self, window: Any, batch: Any, group: Any, layout: Layout, scale: float) -> None:
@@ -102,8 +107,8 @@ class FootprintLayer:
         self._full = True
         self._texture: Any = None
         self._fbo: Any = None
-        self._sprite: Any = None
         self.redraws = 0
+        self.cached = True
         self.layout = layout
         self._make_target(layout)
 
@@ -127,13 +132,8 @@ class FootprintLayer:
         self._texture = pyglet.image.Texture.create(w, h, min_filter=gl.GL_NEAREST, mag_filter=gl.GL_NEAREST)
         self._fbo = pyglet.image.Framebuffer()
         self._fbo.attach_texture(self._texture)
-        if self._sprite is not None:
-            self._sprite.delete()
-        # Opaque (no blending): the board covers its rectangle completely.
-        self._sprite = pyglet.sprite.Sprite(self._texture, r.x, r.y, batch=self.batch, group=self.group,
-                                            blend_src=gl.GL_ONE, blend_dest=gl.GL_ZERO)
-        self._sprite.scale_x = r.width / w
-        self._sprite.scale_y = r.height / h
+        # Where the texture lands, in framebuffer pixels (2 per window unit on a HiDPI display).
+        self._dest = (round(r.x * ratio), round(r.y * ratio), round(r.x * ratio) + w, round(r.y * ratio) + h)
         self._full = True
 
     # -- changes ----------------------------------------------------------------------------
@@ -221,11 +221,8 @@ class FootprintLayer:
         self._full = True
 
     def delete(self) -> None:
-        """Free the shapes, the sprite and the texture."""
+        """Free the shapes and the texture."""
         self._clear_marks()
-        if self._sprite is not None:
-            self._sprite.delete()
-            self._sprite = None
         if self._fbo is not None:
             self._fbo.delete()
             self._fbo = None
@@ -254,6 +251,24 @@ class FootprintLayer:
         for batch in self._sealed:
             batch.draw()
         self._fresh.draw()
+
+    def blit(self) -> None:
+        """Put the board into the current framebuffer (after ``flush``, before the window's batch).
+
+        An opaque copy of the texture; not ``cached``, the floor and every shape drawn there.
+        Everything else the frame shows goes on top of the board.
+        """
+        if not self.cached:
+            self.draw_board()
+            return
+        current = gl.GLint()
+        gl.glGetIntegerv(gl.GL_DRAW_FRAMEBUFFER_BINDING, current)  # the window's, or a screenshot's
+        gl.glBindFramebuffer(gl.GL_READ_FRAMEBUFFER, self._fbo.id)
+        try:
+            gl.glBlitFramebuffer(0, 0, self._texture.width, self._texture.height, *self._dest,
+                                 gl.GL_COLOR_BUFFER_BIT, gl.GL_NEAREST)
+        finally:
+            gl.glBindFramebuffer(gl.GL_READ_FRAMEBUFFER, current.value)
 
     def flush(self) -> None:
         """Bring the texture up to date: draw new or recoloured footprints, or everything.

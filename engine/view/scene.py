@@ -173,8 +173,9 @@ class Scene:
                 self._hide_banner()
 
     def draw(self) -> None:
-        """Draw the frame: refresh the footprint texture, then the one batch."""
+        """Draw the frame: refresh the footprint texture, copy it in, then the one batch."""
         self.marks.flush()
+        self.marks.blit()
         self.batch.draw()
 
     def relayout(self, layout: Layout) -> None:
