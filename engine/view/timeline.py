@@ -58,27 +58,47 @@ def rows(rect: Rect) -> dict[str, Rect]:
 
 
 class _Pool:
-    """Rectangles reused frame to frame; extra ones are hidden."""
+    """Rectangles reused frame to frame; extra ones are hidden.
+
+    Each pyglet property set rewrites the shape's vertices, so a rectangle is only told
+    what changed since the last frame (a scrolling bar moves; its size and colour stay).
+    """
 
     def __init__(self, batch: Any, group: Any) -> None:
         self.batch, self.group = batch, group
         self.items: list[Any] = []
+        self._shown: list[tuple[float, float, float, float, palette.Color] | None] = []  # per item, or hidden
 
     def place(self, boxes: list[tuple[float, float, float, float, palette.Color]]) -> None:
         while len(self.items) < len(boxes):
             self.items.append(pyglet.shapes.Rectangle(0, 0, 1, 1, batch=self.batch, group=self.group))
-        for rect, (x, y, w, h, color) in zip(self.items, boxes, strict=False):
-            rect.position = (x, y)
-            rect.width, rect.height = max(1.0, w), h
-            rect.color = color
-            rect.visible = True
-        for rect in self.items[len(boxes):]:
-            rect.visible = False
+            self._shown.append(None)
+            self.items[-1].visible = False
+        shown = self._shown
+        for i, (rect, box) in enumerate(zip(self.items, boxes, strict=False)):
+            old = shown[i]
+            if old == box:
+                continue
+            x, y, w, h, color = box
+            if old is None or old[:2] != (x, y):
+                rect.position = (x, y)
+            if old is None or old[2:4] != (w, h):
+                rect.width, rect.height = max(1.0, w), h
+            if old is None or old[4] != color:
+                rect.color = color
+            if old is None:
+                rect.visible = True
+            shown[i] = box
+        for i in range(len(boxes), len(self.items)):
+            if shown[i] is not None:
+                self.items[i].visible = False
+                shown[i] = None
 
     def delete(self) -> None:
         for rect in self.items:
             rect.delete()
         self.items.clear()
+        self._shown.clear()
 
 
 class TimelineLayer:
