@@ -61,7 +61,7 @@ class RingSource:
         self._wake_loop: asyncio.AbstractEventLoop | None = None  # whose add_reader watches wake_fd
         self._waiter: asyncio.Future[None] | None = None  # set while batches() waits for a wake
         self._buffer = np.zeros(batch, SAMPLE_DTYPE)
-        self._buffer_raw = memoryview(self._buffer.view(np.uint8))
+        self._buffer_raw = self._buffer.view(np.uint8).data  # a memoryview of the bytes
         self._started = False
         self._closed = False
         self.lost: str | None = None  # why the device went away, if it did
