@@ -28,7 +28,7 @@ import asyncio
 import os
 import threading
 import time
-from collections.abc import AsyncIterator, Sequence
+from collections.abc import AsyncIterator, Callable, Sequence
 from typing import Any, Final
 
 import numpy as np
@@ -38,9 +38,9 @@ from .._dtypes import SAMPLE_DTYPE
 
 DEFAULT_RING_CAPACITY: Final = 1 << 16  # 65 536 samples: > 5 minutes of a 200 Hz tablet
 DEFAULT_BATCH: Final = 8192
-# The records as opaque 48-byte items: NumPy copies a structured array field by field
-# (5 us for one record, 110 us for 4096); as plain bytes it is a memcpy (1.5 us / 4.5 us).
-_RECORD_BYTES: Final = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
+# The records copied as plain bytes: NumPy copies a structured array field by field
+# (5 us for one record, 110 us for 4096); as bytes it is a memcpy (1.5 us / 4.5 us).
+_RECORD_SIZE: Final = SAMPLE_DTYPE.itemsize
 
 
 class RingSource:
@@ -61,7 +61,7 @@ class RingSource:
         self._wake_loop: asyncio.AbstractEventLoop | None = None  # whose add_reader watches wake_fd
         self._waiter: asyncio.Future[None] | None = None  # set while batches() waits for a wake
         self._buffer = np.zeros(batch, SAMPLE_DTYPE)
-        self._buffer_bytes = self._buffer.view(_RECORD_BYTES)
+        self._buffer_raw = self._buffer.view(np.uint8).data  # a memoryview of the bytes
         self._started = False
         self._closed = False
         self.lost: str | None = None  # why the device went away, if it did
@@ -87,9 +87,14 @@ class RingSource:
         return batch
 
     def _batch(self, n: int) -> np.ndarray:
-        """A copy of the first ``n`` drained records, adjusted (a memcpy: see _RECORD_BYTES)."""
+        """A copy of the first ``n`` drained records, adjusted (a memcpy: see _RECORD_SIZE).
+
+        Copied as a bytearray and read back with ``frombuffer``: ``ndarray.view`` with another
+        dtype runs NumPy's Python-level safety check, which costs more than the copy itself
+        on a live batch of one record (about 25 us of the 65 us when the caches are cold).
+        """
         self.drained += n
-        return self._adjust(self._buffer_bytes[:n].copy().view(SAMPLE_DTYPE))
+        return self._adjust(np.frombuffer(bytearray(self._buffer_raw[: n * _RECORD_SIZE]), SAMPLE_DTYPE))
 
     def wake(self) -> None:
         """Wake the consumer (eventfd write; safe from any thread, a no-op once closed)."""
@@ -171,6 +176,70 @@ class RingSource:
                     pending = n == len(self._buffer)  # a full buffer: the ring may hold more
                     yield self._batch(n)
         finally:
+            self._unwatch_wake_fd()
+
+    async def consume_each(self, sink: Callable[[np.ndarray], None]) -> None:
+        """``async for batch in self: sink(batch)``, with ``sink`` called in the wake callback itself.
+
+        The live consumer's route: the same batches in the same order, cut the same way
+        (each wake drains everything, a full buffer is drained again at once), but no
+        future, task switch and generator resumption per wake: on this 2-core VM those cost
+        about 40 us of the event loop thread's CPU per report, more than the segmenter's work
+        on it (``penwalk bench --only latency``, "CPU per report").  An exception from
+        ``sink`` ends the iteration and is raised here, as it would be from the loop body.
+        A subclass that cuts the batches its own way (its own ``__aiter__``) is iterated.
+        """
+        if type(self).__aiter__ is not RingSource.__aiter__:
+            async for batch in self:
+                sink(batch)
+            return
+        if self._closed:
+            return
+        loop = asyncio.get_running_loop()
+        done: asyncio.Future[None] = loop.create_future()
+
+        def drain_all() -> None:
+            while True:
+                self._on_wake()
+                n = self.ring.drain_into(self._buffer)
+                if n:
+                    sink(self._batch(n))
+                if n < len(self._buffer):  # not a full buffer: the ring held no more
+                    return
+
+        def on_wake() -> None:
+            self.wake_ns = time.monotonic_ns()
+            try:
+                os.eventfd_read(self.wake_fd)  # level-triggered: it would fire again otherwise
+            except BlockingIOError:
+                pass
+            if done.done():
+                return
+            try:
+                # Asked before the drain: whatever the producer pushed before it ended is drained now.
+                finished = self._closed or self._producer_done()
+                drain_all()
+            except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer below
+                self._unwatch_wake_fd()
+                done.set_exception(exc)
+                return
+            if finished:
+                self._unwatch_wake_fd()
+                done.set_result(None)
+
+        loop.add_reader(self.wake_fd, on_wake)
+        self._wake_loop = loop
+        self._waiter = done  # aclose() completes it: then a last drain, as batches() does
+        try:
+            if not self._started:
+                self._started = True
+                self._start()
+            on_wake()  # what was published before the reader callback was watching
+            await done
+            if self._closed:
+                drain_all()
+        finally:
+            self._waiter = None
             self._unwatch_wake_fd()
 
     def _unwatch_wake_fd(self) -> None:
