@@ -13,7 +13,8 @@
 
 ``check_take`` sets each footprint's ``warnings`` afresh (``stride: ...`` from
 ``penwalk.stride``, ``reach: ...`` from ``penwalk.export.keyframes.reach_check`` on the
-take's synthesised keyframes) and the take's ``pauses``, and writes the motion
+take's synthesised keyframes, ``take_animation``: made once and shared with the take's
+exports) and the take's ``pauses``, and writes the motion
 parameters it used into ``take.params``, so the footprints JSON says what made them.
 ``penwalk.footprints.save_take`` calls it, so every saved take carries them;
 ``penwalk export`` and the CLI summary count them.
@@ -25,12 +26,24 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from .export.keyframes import KeyframeParams, reach_check, synthesize
+from .export.keyframes import Animation, KeyframeParams, SynthesisCache, reach_check
 from .footprints import Take
 from .stride import StrideChecker
 
 # The synthesis parameters a take records (its own ``fps`` is the take's).
 MOTION_KEYS = tuple(f.name for f in dataclasses.fields(KeyframeParams) if f.name != "fps")
+
+# The take's keys, made once for its check, its saved footprints JSON's check and its exports.
+TAKE_KEYS = SynthesisCache()
+
+
+def take_animation(take: Take, params: KeyframeParams) -> Animation:
+    """The take's synthesised keys, shared with every other reader of the same take and parameters.
+
+    Raises:
+        ValueError: footprints the synthesis refuses (naming the footprint).
+    """
+    return TAKE_KEYS.synthesize(take, params)
 
 
 def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
@@ -92,7 +105,7 @@ def check_take(take: Take, params: KeyframeParams | None = None) -> TakeCheck:
     reach = []
     pauses = []
     try:
-        anim = synthesize(take, params) if take.footprints else None
+        anim = take_animation(take, params) if take.footprints else None
     except ValueError:  # footprints the synthesis refuses (exports name them): no keys to check
         anim = None
     if anim is not None:

@@ -32,10 +32,12 @@ THREE = [fp("left", 0.0, 0.5, -0.1, 0.0), fp("right", 0.4, 1.0, 0.1, 0.3), fp("l
 
 
 @pytest.mark.parametrize("module", [kf, legs])
-def test_module_uses_only_the_standard_library(module):
-    """The Blender add-on vendors keyframes.py and legs.py: they import nothing outside the stdlib.
+def test_module_uses_only_the_standard_library_and_numpy(module):
+    """The Blender add-on vendors keyframes.py and legs.py: they import nothing but the stdlib and NumPy.
 
-    The one relative import allowed is keyframes.py's of its vendored sibling legs.py.
+    Blender's Python has NumPy (the bpy wheel requires it; tests/test_blender_addon.py runs
+    the vendored files in it).  The one relative import allowed is keyframes.py's of its
+    vendored sibling legs.py.
     """
     tree = ast.parse(Path(module.__file__).read_text())
     imported = set()
@@ -47,7 +49,7 @@ def test_module_uses_only_the_standard_library(module):
                 assert (module, node.level, node.module) == (kf, 1, "legs"), "only keyframes.py's `from .legs`"
                 continue
             imported.add(node.module.split(".")[0])
-    assert imported <= {"__future__", "bisect", "math", "collections", "dataclasses", "typing"}, imported
+    assert imported <= {"__future__", "bisect", "math", "collections", "dataclasses", "typing", "numpy"}, imported
 
 
 def test_two_footprints_hand_computed():

@@ -43,13 +43,13 @@ from pathlib import Path
 from typing import Any, Final
 
 from ..errors import ParameterError, TakeFormatError
-from ..export.keyframes import Animation, KeyframeParams, synthesize
+from ..export.keyframes import Animation, KeyframeParams
 from ..export.registry import BY_KIND, EXPORTERS, ExportContext, default_exports
 from ..fileio import OutputPlan
 from ..footprints import Take, load_take
 from ..fullframe import DEFAULT_FPS
 from ..fullframe_samples import take_stem
-from ..takecheck import check_take, motion_params
+from ..takecheck import check_take, motion_params, take_animation
 from ._capture_args import add_capture_arguments, open_capture
 from ._takeopts import add_motion_arguments, motion_from_args
 
@@ -193,7 +193,7 @@ def load_input(path: str, scale: float = 25.0, fps: float | None = None, *, tabl
 
 def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
     try:
-        return synthesize(take, params)
+        return take_animation(take, params)  # the keys the take's check made, when it was checked
     except ValueError as exc:
         raise TakeFormatError(f"{where}: {exc}") from exc
 

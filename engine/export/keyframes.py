@@ -22,8 +22,11 @@
 
 This module is the single source of the animation maths: glTF, the keyframes
 JSON and the Blender add-on all use it.  It depends on the Python standard
-library and its sibling ``legs`` only, because the add-on vendors both files into
-its zip and runs them inside Blender.
+library, NumPy and its sibling ``legs`` only, because the add-on vendors both files
+into its zip and runs them inside Blender, whose Python has NumPy (``penwalk.export.legs``).
+The reach lowering and the reach check evaluate the tracks at many instants at once
+with NumPy (``_evaluate_columns``), giving the very floats of ``evaluate`` one
+instant at a time.
 
 Input: any iterable of footprints, each an object or a dict with ``foot``
 (``"left"``/``"right"``), ``start`` and ``end`` (seconds) and a world pose, either
@@ -97,10 +100,12 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
-from .legs import LegModel, hip_positions, max_hip_height  # the add-on's zip holds legs.py beside this file
+import numpy as np
+
+from .legs import LegModel, hip_positions, hip_to_foot, max_hip_height  # the add-on's zip holds legs.py beside it
 
 TRACK_NAMES = ("left_foot", "right_foot", "pelvis")
 FEET = ("left", "right")
@@ -130,6 +135,8 @@ _LOWER_SAMPLES = 8
 # Extra lowering beyond the reach bound, metres: covers what sampling between the grid's
 # samples can miss (second order near a smooth maximum) and glTF's float32 rounding.
 _LOWER_MARGIN_M = 1e-3
+# Instants evaluated at once by the reach lowering and check (a long take's are cut into pieces: memory).
+_CHUNK = 1 << 16
 # A held foot's swing when the take has no ordinary swing to measure one from, seconds.
 _DEFAULT_SWING_S = 0.4
 
@@ -458,12 +465,15 @@ def _footstep_from_json(f: Any, what: str) -> dict[str, Any]:
 # small maths
 
 
-def wrap_deg(a: float) -> float:
-    """An angle folded into (-180, 180] degrees.
+def wrap_deg(a: Any) -> Any:
+    """An angle folded into (-180, 180] degrees (a float, or each of an array).
 
-    >>> wrap_deg(190.0), wrap_deg(-180.0)
-    (-170.0, 180.0)
+    >>> wrap_deg(190.0), wrap_deg(-180.0), wrap_deg(np.array([190.0, -180.0])).tolist()
+    (-170.0, 180.0, [-170.0, 180.0])
     """
+    if isinstance(a, np.ndarray):
+        a = np.fmod(a, 360.0)
+        return np.where(a <= -180.0, a + 360.0, np.where(a > 180.0, a - 360.0, a))
     a = math.fmod(a, 360.0)
     if a <= -180.0:
         a += 360.0
@@ -551,26 +561,6 @@ def _between(k0: Key, k1: Key, s: float) -> tuple[float, float, float, float]:
     pos = [hermite(k0.position[i], k0.out_tangent[i], k1.position[i], k1.in_tangent[i], dt, s) for i in range(3)]
     heading = hermite(k0.heading_deg, k0.heading_out_tangent, k1.heading_deg, k1.heading_in_tangent, dt, s)
     return (pos[0], pos[1], pos[2], heading)
-
-
-class _Cursor:
-    """``evaluate`` at non-decreasing times, walking the keys instead of searching them (the same values)."""
-
-    def __init__(self, track: Track) -> None:
-        self.track = track
-        self.keys = track.keys
-        self.i = 0
-
-    def at(self, t: float) -> tuple[float, float, float, float]:
-        keys = self.keys
-        if not keys or t <= keys[0].time_s or t >= keys[-1].time_s:
-            return evaluate(self.track, t)
-        i = self.i
-        while keys[i + 1].time_s <= t:
-            i += 1
-        self.i = i
-        k0, k1 = keys[i], keys[i + 1]
-        return _between(k0, k1, (t - k0.time_s) / (k1.time_s - k0.time_s))
 
 
 def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, float]:
@@ -753,21 +743,24 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
 # pelvis
 
 
-def _pchip_slopes(times: list[float], values: list[float]) -> list[float]:
+def _pchip_slopes(times: Any, values: Any) -> np.ndarray:
     """Monotone cubic slopes (Fritsch-Butland weighted harmonic mean), zero at the ends.
 
     Where the neighbouring secants differ in sign (a local extremum) the slope is
-    zero, so the curve never overshoots its keys.
+    zero, so the curve never overshoots its keys.  Sequences or arrays; an array back.
     """
-    n = len(values)
-    slopes = [0.0] * n
-    for k in range(1, n - 1):
-        h0, h1 = times[k] - times[k - 1], times[k + 1] - times[k]
-        d0, d1 = (values[k] - values[k - 1]) / h0, (values[k + 1] - values[k]) / h1
-        if d0 * d1 <= 0.0:
-            continue
-        w0, w1 = 2 * h1 + h0, h1 + 2 * h0
-        slopes[k] = (w0 + w1) / (w0 / d0 + w1 / d1)
+    times = np.asarray(times, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    slopes = np.zeros(len(values))
+    if len(values) < 3:
+        return slopes
+    h = np.diff(times)
+    d = np.diff(values) / h
+    h0, h1, d0, d1 = h[:-1], h[1:], d[:-1], d[1:]
+    w0, w1 = 2 * h1 + h0, h1 + 2 * h0
+    with np.errstate(divide="ignore", invalid="ignore"):  # the extrema, whose slope is 0 anyway
+        inner = (w0 + w1) / (w0 / d0 + w1 / d1)
+    slopes[1:-1] = np.where(d0 * d1 > 0.0, inner, 0.0)
     return slopes
 
 
@@ -813,16 +806,32 @@ def _pelvis_pose(x: float, y: float, heading: float, other: Track, t: float, w: 
     return w * x + (1 - w) * ox, w * y + (1 - w) * oy, blend_heading(heading, oh, w)
 
 
+def _footprint_poses(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams) -> list[tuple[float, ...]]:
+    """(t, x, y, heading) of each footprint's pelvis key, in step order: ``_pelvis_pose`` for all at once."""
+    w = params.pelvis_weight
+    t = np.array([s.start + params.pelvis_phase * (s.end - s.start) for s in steps], dtype=np.float64)
+    x = np.array([s.x for s in steps], dtype=np.float64)
+    y = np.array([s.y for s in steps], dtype=np.float64)
+    h = np.array([s.heading_deg for s in steps], dtype=np.float64)
+    for foot, other_name in (("left", "right_foot"), ("right", "left_foot")):
+        other = feet[other_name]
+        mine = np.array([s.foot == foot for s in steps], dtype=bool)
+        if not other.keys or not mine.any():  # the other foot never steps: follow the one that does
+            continue
+        o = _evaluate_columns(_columns(other), t[mine])
+        x[mine] = w * x[mine] + (1 - w) * o[:, 0]
+        y[mine] = w * y[mine] + (1 - w) * o[:, 1]
+        h[mine] = blend_heading(h[mine], o[:, 3], w)
+    return list(zip(t.tolist(), x.tolist(), y.tolist(), h.tolist(), strict=True))
+
+
 def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams,
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
     w = params.pelvis_weight
     # The weight dips shape the reach pelvis; the fixed one is the paper's height exactly.
     dips = _weight_dips(steps, params) if params.pelvis_mode == "reach" else {}
-    raw: list[tuple[float, float, float, float, int | None]] = []  # t, x, y, heading, footprint
-    for s in steps:
-        t = s.start + params.pelvis_phase * (s.end - s.start)
-        other = feet["right_foot" if s.foot == "left" else "left_foot"]
-        raw.append((t, *_pelvis_pose(s.x, s.y, s.heading_deg, other, t, w), s.index))
+    raw: list[tuple[float, float, float, float, int | None]] = [  # t, x, y, heading, footprint
+        (*pose, s.index) for pose, s in zip(_footprint_poses(steps, feet, params), steps, strict=True)]  # fmt: skip
     # A held pause: the pelvis stays over the planted feet until the first swing out of it.
     for p in held:
         last = max((s for s in steps if s.end <= p.start_s + _SAME_TIME_S), key=lambda s: s.end)
@@ -836,79 +845,152 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     # then merge footprints keyed at one instant (glTF needs increasing times).
     raw.sort(key=lambda r: r[0])
     merged: list[tuple[float, float, float, float, int | None]] = []
+    # The weight dips: merged keys dip as deep as the deepest footprint among them.
+    deepest: list[float] = []
     for r in raw:
         if merged and r[0] - merged[-1][0] <= _SAME_TIME_S:
             pt, px, py, ph, pi = merged[-1]
             merged[-1] = (pt, 0.5 * (px + r[1]), 0.5 * (py + r[2]), blend_heading(ph, r[3], 0.5), pi)
         else:
             merged.append(r)
-    times = [r[0] for r in merged]
+            deepest.append(0.0)
+        deepest[-1] = max(deepest[-1], 0.0 if r[4] is None else dips.get(r[4], 0.0))
+    times = np.array([r[0] for r in merged], dtype=np.float64)
     xs = [r[1] for r in merged]
     ys = [r[2] for r in merged]
     hs: list[float] = []
     for r in merged:
         hs.append(r[3] if not hs else unwrap_near(r[3], hs[-1]))
-    # The weight dips: merged keys dip as deep as the deepest footprint among them.
-    deepest: dict[float, float] = {}
-    for r in raw:
-        t = next(m[0] for m in merged if abs(m[0] - r[0]) <= _SAME_TIME_S or m[0] == r[0])
-        deepest[t] = max(deepest.get(t, 0.0), 0.0 if r[4] is None else dips.get(r[4], 0.0))
-    mx, my, mh = _pchip_slopes(times, xs), _pchip_slopes(times, ys), _pchip_slopes(times, hs)
     z = params.pelvis_height_m
+    values = np.column_stack([xs, ys, np.full(len(merged), z), hs]).reshape(-1, 4)
+    tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
+                                _pchip_slopes(times, hs)]).reshape(-1, 4)  # fmt: skip
+    footprints = [r[4] for r in merged]
+    if params.pelvis_mode == "reach" and merged:
+        times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
+                                                       feet, params)  # fmt: skip
+        if any(deepest):
+            # The dips on top of the lowering (lower is always within reach): a monotone cubic
+            # through the pelvis keys, exact on the lowered track's keys, which include them all.
+            key_t = np.array([r[0] for r in merged], dtype=np.float64)
+            dip_z = np.zeros((len(merged), 4))
+            dip_z[:, 2] = deepest
+            slopes = np.zeros((len(merged), 4))
+            slopes[:, 2] = _pchip_slopes(key_t, deepest)
+            dip = _Columns(key_t, dip_z, slopes, slopes)
+            values[:, 2] -= _evaluate_columns(dip, times)[:, 2]
+            tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 2]
+    return Track("pelvis", _keys_of(times, values, tangents, footprints))
+
+
+def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: list[int | None]) -> list[Key]:
+    """Keys from columns whose in and out tangents are the same (the pelvis's)."""
     keys = []
-    for k, r in enumerate(merged):
-        tangent = (mx[k], my[k], 0.0)
-        keys.append(Key(times[k], (xs[k], ys[k], z), hs[k], tangent, tangent, mh[k], mh[k], footprint=r[4]))
-    pelvis = Track("pelvis", keys)
-    if params.pelvis_mode != "reach" or not keys:
-        return pelvis
-    pelvis = _lowered(pelvis, feet, params)
-    if not any(deepest.values()):
-        return pelvis
-    # The dips on top of the lowering (lower is always within reach): a monotone cubic
-    # through the pelvis keys, exact on the lowered track's keys, which include them all.
-    dip_z = [deepest.get(t, 0.0) for t in times]
-    dip = Track("dip", [Key(t, (0.0, 0.0, d), 0.0, (0.0, 0.0, m), (0.0, 0.0, m))
-                        for t, d, m in zip(times, dip_z, _pchip_slopes(times, dip_z), strict=True)])  # fmt: skip
-    dipped = []
-    for key in pelvis.keys:
-        d, dv = evaluate(dip, key.time_s)[2], evaluate_velocity(dip, key.time_s)[2]
-        tangent = (key.out_tangent[0], key.out_tangent[1], key.out_tangent[2] - dv)
-        dipped.append(replace(key, position=(key.position[0], key.position[1], key.position[2] - d),
-                              in_tangent=tangent, out_tangent=tangent))  # fmt: skip
-    return Track("pelvis", dipped)
+    for t, (x, y, z, h), (tx, ty, tz, th), fp in zip(times.tolist(), values.tolist(), tangents.tolist(), footprints,
+                                                     strict=True):  # fmt: skip
+        tangent = (tx, ty, tz)
+        keys.append(Key(t, (x, y, z), h, tangent, tangent, th, th, fp))
+    return keys
+
+
+# ---------------------------------------------------------------------------
+# many instants at once: a track's keys as arrays
+
+
+@dataclass(frozen=True)
+class _Columns:
+    """A track's keys as arrays (``_columns``): ``evaluate`` at many instants at once.
+
+    Attributes:
+        times: key times, shape (n,).
+        values: x, y, z, heading of each key, shape (n, 4).
+        in_tangents: their arriving tangents, shape (n, 4).
+        out_tangents: their leaving tangents, shape (n, 4).
+    """
+
+    times: np.ndarray
+    values: np.ndarray
+    in_tangents: np.ndarray
+    out_tangents: np.ndarray
+
+
+def _columns(track: Track) -> _Columns:
+    keys = track.keys
+    return _Columns(
+        np.array([k.time_s for k in keys], dtype=np.float64),
+        np.array([(*k.position, k.heading_deg) for k in keys], dtype=np.float64).reshape(-1, 4),
+        np.array([(*k.in_tangent, k.heading_in_tangent) for k in keys], dtype=np.float64).reshape(-1, 4),
+        np.array([(*k.out_tangent, k.heading_out_tangent) for k in keys], dtype=np.float64).reshape(-1, 4),
+    )
+
+
+def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False) -> np.ndarray:
+    """``evaluate`` (``velocity``: ``evaluate_velocity``) at each instant of ``t``: rows of the same floats.
+
+    The same segment (the last key at or before ``t``), parameter and ``hermite`` polynomial
+    as one instant at a time; constant (velocity zero) outside the keyed range.
+    """
+    times = track.times
+    n = len(times)
+    if not n:
+        raise ValueError("a track with no keys cannot be evaluated")
+    out = np.empty((len(t), 4))
+    if n == 1:
+        out[:] = 0.0 if velocity else track.values[0]
+        return out
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, n - 2)
+    j = i + 1
+    t0 = times[i]
+    dt = times[j] - t0
+    s = (t - t0) / dt
+    curve = hermite_slope if velocity else hermite
+    for c in range(4):
+        out[:, c] = curve(track.values[i, c], track.out_tangents[i, c], track.values[j, c], track.in_tangents[j, c],
+                          dt, s)  # fmt: skip
+    before, after = t <= times[0], t >= times[-1]
+    if velocity:
+        out[before | after] = 0.0
+    else:
+        out[before] = track.values[0]
+        out[after] = track.values[-1]
+    return out
+
+
+def _chunks(n: int) -> Iterable[slice]:
+    """Slices of ``range(n)`` of ``_CHUNK``: long takes are evaluated piece by piece (memory)."""
+    return (slice(a, min(a + _CHUNK, n)) for a in range(0, n, _CHUNK))
 
 
 # ---------------------------------------------------------------------------
 # reach: the pelvis lowered where a leg would not reach (penwalk.export.legs)
 
 
-def _sample_times(tracks: Iterable[Track], step_s: float) -> list[float]:
-    """A grid over the tracks' keyed range at ``step_s``, plus every key time (the kinks)."""
-    keyed = [k.time_s for t in tracks for k in t.keys]
-    if not keyed:
-        return []
-    t0, t1 = min(keyed), max(keyed)
+def _sample_times(tracks: Iterable[Track], step_s: float) -> np.ndarray:
+    """A grid over the tracks' keyed range at ``step_s``, plus every key time (the kinks), sorted, each once."""
+    keyed = np.array([k.time_s for t in tracks for k in t.keys], dtype=np.float64)
+    if not len(keyed):
+        return keyed
+    t0, t1 = float(keyed.min()), float(keyed.max())
     n = max(1, math.ceil((t1 - t0) / step_s))
-    return sorted({*(t0 + (t1 - t0) * i / n for i in range(n + 1)), *keyed})
+    return np.unique(np.concatenate([t0 + (t1 - t0) * np.arange(n + 1, dtype=np.float64) / n, keyed]))
 
 
-def _ceiling(pelvis: tuple[float, float, float, float], feet: dict[str, _Cursor], model: LegModel,
-             t: float) -> float:  # fmt: skip
-    """The highest the pelvis (x, y, z, heading) may be at ``t`` with both legs reaching (the floor if they cannot)."""
-    x, y, _z, h = pelvis
+def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: np.ndarray) -> np.ndarray:
+    """The highest the pelvis (rows of x, y, z, heading) may be at ``t`` with both legs reaching (the floor if not)."""
     lowest = _LOWEST_PELVIS * model.leg_length_m
-    ceiling = math.inf
-    for hip, name in zip(hip_positions((x, y, 0.0), h, model), ("left_foot", "right_foot"), strict=True):
-        if not feet[name].keys:
+    ceiling = np.full(len(t), math.inf)
+    hips = hip_positions((pelvis[:, 0], pelvis[:, 1], 0.0), pelvis[:, 3], model)
+    for hip, name in zip(hips, ("left_foot", "right_foot"), strict=True):
+        if name not in feet:
             continue
-        fx, fy, fz, _fh = feet[name].at(t)
-        top = max_hip_height((hip[0], hip[1]), (fx, fy, fz), model)
-        ceiling = min(ceiling, lowest if top is None else max(top, lowest))
+        foot = _evaluate_columns(feet[name], t)
+        top = max_hip_height((hip[0], hip[1]), (foot[:, 0], foot[:, 1], foot[:, 2]), model)
+        ceiling = np.minimum(ceiling, np.where(np.isnan(top), lowest, np.maximum(top, lowest)))
     return ceiling
 
 
-def _lowered(pelvis: Track, feet: dict[str, Track], params: KeyframeParams) -> Track:
+def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Track],
+             params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int | None]]:  # fmt: skip
     """The pelvis with its height lowered, C1 and only where needed, so both legs reach.
 
     The lowering ``l(t)`` is a monotone cubic (the slopes of ``_pchip_slopes``) through
@@ -919,65 +1001,82 @@ def _lowered(pelvis: Track, feet: dict[str, Track], params: KeyframeParams) -> T
     samples; where nothing is needed the knots are 0 and ``l`` is exactly 0.  The result
     ``z - l`` is keyed on the union of the pelvis's and the lowering's knots with the
     values and slopes of both curves, which reproduces each cubic piece exactly.
+
+    Args:
+        pelvis: the pelvis's keys (in and out tangents the same).
+        footprints: the footprint of each pelvis key.
+        feet: the foot tracks.
+        params: the synthesis parameters (the legs).
+
+    Returns:
+        times, values (x, y, z, heading), tangents and footprints of the lowered keys.
     """
     model = params.legs
     step = _LOWER_STEP_S
     # The feet's key times: where the need can have a kink (the pelvis is C1 and keyed
     # inside the feet's range), so they and a fine grid are the samples.
-    keyed = [k.time_s for t in feet.values() for k in t.keys]
-    t0, t1 = min(keyed), max(keyed)
+    keyed = np.array([k.time_s for t in feet.values() for k in t.keys], dtype=np.float64)
+    t0, t1 = float(keyed.min()), float(keyed.max())
     n_segments = max(1, math.ceil((t1 - t0) / step))
     fine = step / _LOWER_SAMPLES
-    samples = sorted({*(t0 + i * fine for i in range(n_segments * _LOWER_SAMPLES + 1)), *keyed})
-    need = [0.0] * n_segments  # need[j]: the largest need in segment [knot j, knot j + 1], ends included
-    at_pelvis = _Cursor(pelvis)
-    at_feet = {name: _Cursor(track) for name, track in feet.items()}
-    for t in samples:
-        pose = at_pelvis.at(t)
-        excess = pose[2] - _ceiling(pose, at_feet, model, t)
-        if excess <= -_LOWER_MARGIN_M:
-            continue
+    n_grid = n_segments * _LOWER_SAMPLES + 1
+    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
+    need = np.zeros(n_segments)  # need[j]: the largest need in segment [knot j, knot j + 1], ends included
+    pieces = [t0 + np.arange(part.start, part.stop, dtype=np.float64) * fine for part in _chunks(n_grid)]
+    for t in [*pieces, keyed]:
+        pose = _evaluate_columns(pelvis, t)
+        excess = pose[:, 2] - _ceiling(pose, at_feet, model, t)
+        wanted = excess > -_LOWER_MARGIN_M
+        t, amount = t[wanted], excess[wanted] + _LOWER_MARGIN_M
         at = (t - t0) / step
-        j = round(at)
-        segments = (j - 1, j) if abs(at - j) < 1e-9 else (math.floor(at),)  # a knot's sample: both sides
-        for seg in segments:
-            if 0 <= seg < n_segments:
-                need[seg] = max(need[seg], excess + _LOWER_MARGIN_M)
-    values = [max(need[j - 1] if j > 0 else 0.0, need[j] if j < n_segments else 0.0) for j in range(n_segments + 1)]
-    if not any(values):
-        return pelvis
-    if all(v == values[0] for v in values):  # one constant lowering (a take standing still): no new keys
-        return Track("pelvis", [replace(k, position=(k.position[0], k.position[1], k.position[2] - values[0]))
-                                for k in pelvis.keys])  # fmt: skip
+        j = np.rint(at)  # half to even, as round()
+        on_knot = np.abs(at - j) < 1e-9  # a knot's sample counts for both segments beside it
+        for seg in (np.where(on_knot, j - 1, np.floor(at)), np.where(on_knot, j, -1.0)):
+            ok = (seg >= 0) & (seg < n_segments)
+            np.maximum.at(need, seg[ok].astype(np.intp), amount[ok])
+    padded = np.concatenate([[0.0], need, [0.0]])
+    values = np.maximum(padded[:-1], padded[1:])  # knot j: the segments on both sides
+    if not values.any():
+        return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
+    if (values == values[0]).all():  # one constant lowering (a take standing still): no new keys
+        lowered = pelvis.values.copy()
+        lowered[:, 2] -= values[0]
+        return pelvis.times, lowered, pelvis.out_tangents.copy(), footprints
     # Inside a run of equal knots the slopes are 0 and the curve is flat: such knots add
     # nothing (long stretches of no lowering, or a constant one, need no keys).
-    kept = [j for j in range(n_segments + 1) if j in (0, n_segments) or not values[j - 1] == values[j] == values[j + 1]]
-    knot_t = [t0 + j * step for j in kept]
-    knot_v = [values[j] for j in kept]
-    slopes = _pchip_slopes(knot_t, knot_v)
-    lowering = Track("lowering", [Key(t, (0.0, 0.0, v), 0.0, (0.0, 0.0, m), (0.0, 0.0, m))
-                                  for t, v, m in zip(knot_t, knot_v, slopes, strict=True)])  # fmt: skip
-    own = {round(k.time_s, 9): k for k in pelvis.keys}
-    union = sorted({*(k.time_s for k in pelvis.keys), *(t for t in knot_t if not _near_any(t, pelvis.keys))})
-    keys: list[Key] = []
-    for t in union:
-        x, y, z, h = evaluate(pelvis, t)
-        vx, vy, vz, vh = evaluate_velocity(pelvis, t)
-        key = own.get(round(t, 9))
-        if key is not None:  # a pelvis key keeps its exact values and tangents
-            x, y, z, h = (*key.position, key.heading_deg)
-            vx, vy, vz, vh = (*key.out_tangent, key.heading_out_tangent)
-        lz = evaluate(lowering, t)[2]
-        lvz = evaluate_velocity(lowering, t)[2]
-        tangent = (vx, vy, vz - lvz)
-        keys.append(Key(t, (x, y, z - lz), h, tangent, tangent, vh, vh, key.footprint if key else None))
-    return Track("pelvis", keys)
+    flat = np.zeros(len(values), dtype=bool)
+    flat[1:-1] = (values[:-2] == values[1:-1]) & (values[1:-1] == values[2:])
+    kept = np.flatnonzero(~flat)
+    knot_t = t0 + kept.astype(np.float64) * step
+    knot_v = np.zeros((len(kept), 4))
+    knot_v[:, 2] = values[kept]
+    slopes = np.zeros((len(kept), 4))
+    slopes[:, 2] = _pchip_slopes(knot_t, values[kept])
+    lowering = _Columns(knot_t, knot_v, slopes, slopes)
+    # The union of the pelvis's keys and the knots not at one of them; a pelvis key keeps
+    # its exact values and tangents, a knot takes the pelvis's curve there.
+    own_t = pelvis.times
+    union = np.sort(np.concatenate([own_t, knot_t[~_near_any(knot_t, own_t)]]))
+    where = np.clip(np.searchsorted(own_t, union), 0, len(own_t) - 1)
+    own = own_t[where] == union
+    values_at = _evaluate_columns(pelvis, union)
+    tangents_at = _evaluate_columns(pelvis, union, velocity=True)
+    values_at[own] = pelvis.values[where[own]]
+    tangents_at[own] = pelvis.out_tangents[where[own]]
+    values_at[:, 2] -= _evaluate_columns(lowering, union)[:, 2]
+    tangents_at[:, 2] -= _evaluate_columns(lowering, union, velocity=True)[:, 2]
+    union_footprints = [footprints[w] if o else None for w, o in zip(where.tolist(), own.tolist(), strict=True)]
+    return union, values_at, tangents_at, union_footprints
 
 
-def _near_any(t: float, keys: list[Key]) -> bool:
-    """A key of ``keys`` at ``t`` (within ``_SAME_TIME_S``)."""
-    i = bisect.bisect_left(keys, t, key=_time_of)
-    return any(0 <= j < len(keys) and abs(keys[j].time_s - t) <= _SAME_TIME_S for j in (i - 1, i))
+def _near_any(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """For each of ``t``: a key time of ``times`` (sorted) within ``_SAME_TIME_S``."""
+    i = np.searchsorted(times, t, side="left")
+    near = np.zeros(len(t), dtype=bool)
+    for j in (i - 1, i):
+        ok = (j >= 0) & (j < len(times))
+        near[ok] |= np.abs(times[j[ok]] - t[ok]) <= _SAME_TIME_S
+    return near
 
 
 @dataclass(frozen=True)
@@ -1007,7 +1106,8 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
 
     A hip farther than ``model.reach_m`` (+ ``tolerance_m``) from its foot target is a
     failure, attributed to the foot's footprint at that instant (the one it stands on, or
-    the one it is swinging to); one ``ReachFailure`` per footprint, its worst instant.
+    the one it is swinging to); one ``ReachFailure`` per footprint, its worst instant
+    (the earliest of equal ones).
 
     Args:
         anim: the animation.
@@ -1016,38 +1116,54 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
         tolerance_m: slack for float rounding, metres.
 
     Returns:
-        The failures in time order; empty when every leg reaches.
+        The failures in time order (of equal times, the footprint that failed first first);
+        empty when every leg reaches.
     """
     model = model or anim.params.legs
     pelvis = anim.tracks["pelvis"]
     feet = {name: anim.tracks[name] for name in ("left_foot", "right_foot")}
     if not pelvis.keys:
         return []
-    worst: dict[int, ReachFailure] = {}
-    at_pelvis = _Cursor(pelvis)
-    at_feet = {name: _Cursor(track) for name, track in feet.items()}
-    for t in _sample_times([pelvis, *feet.values()], 1.0 / rate_hz):
-        x, y, z, h = at_pelvis.at(t)
-        for hip, name in zip(hip_positions((x, y, z), h, model), feet, strict=True):
-            track = feet[name]
-            if not track.keys:
+    times = _sample_times([pelvis, *feet.values()], 1.0 / rate_hz)
+    at_pelvis = _columns(pelvis)
+    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
+    # Per foot, every failing sample: its time, excess and footprint (-1: none).
+    failing: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {name: [] for name in at_feet}
+    for part in _chunks(len(times)):
+        t = times[part]
+        pose = _evaluate_columns(at_pelvis, t)
+        hips = hip_positions((pose[:, 0], pose[:, 1], pose[:, 2]), pose[:, 3], model)
+        for hip, name in zip(hips, feet, strict=True):
+            if name not in at_feet:
                 continue
-            fx, fy, fz, _fh = at_feet[name].at(t)
-            excess = math.dist(hip, (fx, fy, fz)) - model.reach_m
-            if excess <= tolerance_m:
-                continue
-            index = _footprint_at(track, t)
-            if index is not None and (index not in worst or excess > worst[index].excess_m):
-                worst[index] = ReachFailure(index, name.split("_")[0], t, excess)
-    return sorted(worst.values(), key=lambda f: f.time_s)
+            foot = _evaluate_columns(at_feet[name], t)
+            excess = hip_to_foot(hip, (foot[:, 0], foot[:, 1], foot[:, 2])) - model.reach_m
+            bad = excess > tolerance_m
+            if bad.any():
+                failing[name].append((t[bad], excess[bad], _footprints_at(feet[name], at_feet[name], t[bad])))
+    found: list[tuple[float, float, int, ReachFailure]] = []  # (worst time, first failure, foot order, failure)
+    for order, (name, parts) in enumerate(failing.items()):
+        if not parts:
+            continue
+        t, excess, index = (np.concatenate(column) for column in zip(*parts, strict=True))
+        t, excess, index = t[index >= 0], excess[index >= 0], index[index >= 0]
+        by = np.lexsort((t, -excess, index))  # per footprint: the largest excess first, of equal ones the earliest
+        first = np.flatnonzero(np.r_[True, index[by][1:] != index[by][:-1]])
+        earliest = np.minimum.reduceat(t[by], first)
+        for k, e in zip(by[first].tolist(), earliest.tolist(), strict=True):
+            failure = ReachFailure(int(index[k]), name.split("_")[0], float(t[k]), float(excess[k]))
+            found.append((failure.time_s, e, order, failure))
+    found.sort(key=lambda f: f[:3])
+    return [f[3] for f in found]
 
 
-def _footprint_at(track: Track, t: float) -> int | None:
-    """The footprint a foot stands on at ``t``, or is swinging to."""
-    seg = _segment(track, t)
-    if isinstance(seg, Key):
-        return seg.footprint
-    return seg[1].footprint
+def _footprints_at(track: Track, columns: _Columns, t: np.ndarray) -> np.ndarray:
+    """The footprint a foot stands on at each of ``t``, or is swinging to (-1: none)."""
+    index = np.array([-1 if k.footprint is None else k.footprint for k in track.keys], dtype=np.int64)
+    times = columns.times
+    at = np.clip(np.searchsorted(times, t, side="right"), 0, len(times) - 1)  # the key that ends the segment
+    at[t <= times[0]] = 0
+    return index[at]
 
 
 # ---------------------------------------------------------------------------
@@ -1068,8 +1184,10 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
         ValueError: a footprint lacks a field, has a bad value, or overlaps the
             previous footprint of the same foot; the message names the footprint.
     """
-    params = params or KeyframeParams()
-    steps = _steps(footprints)
+    return _synthesize(_steps(footprints), params or KeyframeParams())
+
+
+def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
     pauses = _pauses(steps, params)
     held = [p for p in pauses if p.held]
     by_foot = [[s for s in steps if s.foot == foot] for foot in FEET]
@@ -1087,3 +1205,33 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
                  for s in steps]  # fmt: skip
     return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params,
                      pauses, footsteps)  # fmt: skip
+
+
+class SynthesisCache:
+    """The last synthesis, kept: asked again for the same footprints and parameters, the same ``Animation``.
+
+    A take's keys feed its checks (``penwalk.takecheck``) and each of its exports; made
+    once, they are shared.  The footprints are compared as the synthesis reads them (every
+    field it uses), so a take changed in between (an undo, a new footprint) is synthesised
+    afresh.  The ``Animation`` given out is shared: its readers must not change it.
+
+    >>> cache = SynthesisCache()
+    >>> steps = [{"foot": "left", "start": 0.0, "end": 0.4, "x": 0.0, "y": 0.0, "heading_deg": 0.0}]
+    >>> cache.synthesize(steps) is cache.synthesize(list(steps)), cache.made
+    (True, 1)
+    """
+
+    def __init__(self) -> None:
+        self._key: tuple[KeyframeParams, list[_Step]] | None = None
+        self._anim: Animation | None = None
+        self.made = 0  # syntheses made (the others were kept ones)
+
+    def synthesize(self, footprints: Any, params: KeyframeParams | None = None) -> Animation:
+        """``synthesize(footprints, params)``, or the kept result when they are the same as last time."""
+        key = (params or KeyframeParams(), _steps(footprints))
+        if self._anim is None or self._key != key:
+            self._anim, self._key = None, None  # a failing synthesis keeps nothing
+            self._anim = _synthesize(key[1], key[0])
+            self._key = key
+            self.made += 1
+        return self._anim

@@ -26,14 +26,21 @@ from above, 0 = toes along +Y.  Facing heading ``h`` the forward vector is
 ``(-sin h, cos h)`` and the right (lateral) vector ``(cos h, sin h)``: at 0 the
 right is +X, at 90 (facing -X) it is +Y.
 
-Standard library only: the Blender add-on vendors this file beside the keyframe
-synthesis, which uses it.
+The standard library and NumPy only: the Blender add-on vendors this file beside the
+keyframe synthesis, which uses it, and Blender's Python has NumPy (the ``bpy`` wheel
+on PyPI requires it; Blender's own glTF add-on imports it).  The functions take floats
+or NumPy arrays of them (one value per instant); on arrays they give exactly the floats
+they give one at a time (``hypot``), so a synthesis vectorised over a long take is the
+synthesis of the short one.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 Vec3 = tuple[float, float, float]
 
@@ -41,6 +48,14 @@ REACH_FRACTION = 0.99
 """A leg reaches a target no farther than this fraction of its length from the hip."""
 
 LEG_NAMES = ("left", "right")
+
+# ``math.radians``'s own factor (CPython multiplies by pi / 180), so arrays convert as floats do.
+_RADIANS_PER_DEGREE = math.pi / 180.0
+# Veltkamp's constant 2**27 + 1: splits a float into two halves whose products are exact.
+_SPLIT = 134217729.0
+# ``hypot``: a root whose correction is within this fraction of a unit in the last place of
+# half a unit is too near a midpoint to be sure of (the correction is good to about 1e-15 of one).
+_UNSURE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -94,13 +109,66 @@ class LegModel:
         return REACH_FRACTION * self.leg_length_m
 
 
-def lateral_axis(heading_deg: float) -> tuple[float, float]:
-    """The unit vector (x, y) pointing to the right of something facing ``heading_deg``.
+def hypot(*components: Any) -> Any:
+    """``math.hypot`` of floats, or of NumPy arrays element by element: the same floats.
+
+    ``math.hypot`` is correctly rounded, ``np.hypot`` is not always (one value in a
+    few hundred differs in its last bit), and the reach lowering's keys must not depend
+    on whether a take was evaluated at once or instant by instant.  So on arrays the
+    float root ``h`` of the rounded sum of squares is corrected: the squares' and the
+    sum's rounding errors are recovered exactly (Veltkamp's split and Dekker's exact
+    product, T. J. Dekker, "A floating-point technique for extending the available
+    precision", Numer. Math. 18, 1971; Knuth's two-sum, TAOCP vol. 2, 4.2.2), which
+    gives ``sqrt(sum) - h`` to far better than a unit in the last place, hence the
+    correctly rounded root; the rare root too near a midpoint between two floats to be
+    sure of is left to ``math.hypot`` itself.
+
+    >>> hypot(3.0, 4.0), hypot(np.array([3.0, 0.5]), np.array([4.0, 0.25])).tolist()
+    (5.0, [5.0, 0.5590169943749475])
+    """
+    if not isinstance(components[0], np.ndarray):
+        return math.hypot(*components)
+    floats = [np.asarray(c, dtype=np.float64) for c in components]
+    squares = [c * c for c in floats]
+    total = squares[0]
+    carry = sum(_square_error(c, q) for c, q in zip(floats, squares, strict=True))
+    for q in squares[1:]:  # two-sum: total + q exactly as a float plus its error
+        s = total + q
+        back = s - total
+        carry = carry + ((total - (s - back)) + (q - back))
+        total = s
+    root = np.sqrt(total)
+    root_sq = root * root
+    residual = (total - root_sq) + (carry - _square_error(root, root_sq))  # sum of squares - root^2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        gap = residual / (2.0 * root)  # exact root - root, to first order
+    up = np.spacing(root)
+    down = root - np.nextafter(root, 0.0)
+    out = np.where(gap > 0.5 * up, root + up, np.where(gap < -0.5 * down, root - down, root))
+    unsure = (np.abs(np.abs(gap) - 0.5 * up) < _UNSURE * up) | (np.abs(np.abs(gap) - 0.5 * down) < _UNSURE * down)
+    unsure |= (np.abs(gap) > 1.5 * down) | ~np.isfinite(gap)
+    for i in np.flatnonzero(unsure & (root > 0)).tolist():
+        out[i] = math.hypot(*(float(c[i]) for c in floats))
+    return out
+
+
+def _square_error(a: np.ndarray, square: np.ndarray) -> np.ndarray:
+    """``a * a - square`` exactly, ``square`` being the rounded ``a * a`` (Dekker's product)."""
+    t = _SPLIT * a
+    hi = t - (t - a)
+    lo = a - hi
+    return ((hi * hi - square) + 2.0 * hi * lo) + lo * lo
+
+
+def lateral_axis(heading_deg: Any) -> tuple[Any, Any]:
+    """The unit vector (x, y) pointing to the right of something facing ``heading_deg`` (float or array).
 
     >>> lateral_axis(0.0)
     (1.0, 0.0)
     """
-    h = math.radians(heading_deg)
+    h = heading_deg * _RADIANS_PER_DEGREE
+    if isinstance(h, np.ndarray):
+        return (np.cos(h), np.sin(h))
     return (math.cos(h), math.sin(h))
 
 
@@ -108,7 +176,7 @@ def hip_positions(pelvis_xyz: Vec3, heading_deg: float, model: LegModel) -> tupl
     """The (left, right) hip joints of a pelvis at ``pelvis_xyz`` facing ``heading_deg``.
 
     Args:
-        pelvis_xyz: the pelvis node's position, world metres.
+        pelvis_xyz: the pelvis node's position, world metres (floats or arrays).
         heading_deg: the pelvis's heading, degrees (docs/segmentation.md section 10).
         model: the legs.
 
@@ -122,7 +190,9 @@ def hip_positions(pelvis_xyz: Vec3, heading_deg: float, model: LegModel) -> tupl
 
 
 def hip_to_foot(hip: Vec3, foot: Vec3) -> float:
-    """Distance from a hip joint to its foot target, metres."""
+    """Distance from a hip joint to its foot target, metres (``math.dist``; arrays: ``hypot``)."""
+    if isinstance(hip[0], np.ndarray) or isinstance(foot[0], np.ndarray):
+        return hypot(*(h - f for h, f in zip(hip, foot, strict=True)))
     return math.dist(hip, foot)
 
 
@@ -131,10 +201,13 @@ def max_hip_height(hip_xy: tuple[float, float], foot_xyz: Vec3, model: LegModel)
 
     Returns:
         ``foot z + sqrt(reach^2 - horizontal distance^2)``; None when the foot is farther
-        than the reach horizontally, so no hip height reaches it.
+        than the reach horizontally, so no hip height reaches it (on arrays: NaN there).
     """
-    horizontal = math.hypot(foot_xyz[0] - hip_xy[0], foot_xyz[1] - hip_xy[1])
+    horizontal = hypot(foot_xyz[0] - hip_xy[0], foot_xyz[1] - hip_xy[1])
     reach = model.reach_m
+    if isinstance(horizontal, np.ndarray):
+        with np.errstate(invalid="ignore"):  # the unreachable ones: NaN, as said
+            return np.where(horizontal >= reach, np.nan, foot_xyz[2] + np.sqrt(reach * reach - horizontal * horizontal))
     if horizontal >= reach:
         return None
     return foot_xyz[2] + math.sqrt(reach * reach - horizontal * horizontal)
