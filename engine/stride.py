@@ -29,6 +29,7 @@ take headless; ``measure`` gives the step length of any footprint.  The engine c
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -123,9 +124,12 @@ class StrideChecker:
             return other
         return None
 
-    def measure(self, take: Take, fp: Footprint) -> tuple[float, Footprint] | None:
-        """The step length of ``fp`` in world metres and the footprint it is measured from."""
-        prev = self.previous_other(take, fp)
+    def measure(self, take: Take, fp: Footprint, prev: Footprint | None = None) -> tuple[float, Footprint] | None:
+        """The step length of ``fp`` in world metres and the footprint it is measured from.
+
+        ``prev``: that footprint when the caller knows it (``previous_other``'s).
+        """
+        prev = prev if prev is not None else self.previous_other(take, fp)
         if prev is None:
             return None
         mapping = take.mapping
@@ -141,20 +145,45 @@ class StrideChecker:
         window showed live.
         """
         results = []
-        for fp in take.footprints:
-            result = self.check(take, fp)
+        for fp, prev in zip(take.footprints, _previous_others(take), strict=True):
+            result = self.check(take, fp, prev) if prev is not None else None
             if result is not None:
                 results.append(result)
         return results
 
-    def check(self, take: Take, fp: Footprint) -> StrideResult | None:
-        """A ``StrideResult`` when ``fp``'s step is out of range; None when fine or not a step."""
+    def check(self, take: Take, fp: Footprint, prev: Footprint | None = None) -> StrideResult | None:
+        """A ``StrideResult`` when ``fp``'s step is out of range; None when fine or not a step.
+
+        ``prev``: the footprint it is measured from, when the caller knows it (``previous_other``'s).
+        """
         if fp.slide:
             return None
-        measured = self.measure(take, fp)
+        measured = self.measure(take, fp, prev)
         if measured is None:
             return None
         stride_m, prev = measured
         if self.low_m <= stride_m <= self.high_m:
             return None
         return StrideResult(fp, prev, stride_m, self.low_m, self.high_m)
+
+
+def _previous_others(take: Take) -> list[Footprint | None]:
+    """``StrideChecker.previous_other`` of every footprint of the take, in one pass.
+
+    In a take whose feet each touch down in order (what the segmenter commits) that is
+    the other foot's last footprint starting at or before it, found by bisection; a take
+    in any other order is asked footprint by footprint.
+    """
+    starts: dict[str, list[float]] = {}
+    of_foot: dict[str, list[Footprint]] = {}
+    for fp in take.footprints:
+        starts.setdefault(fp.foot, []).append(fp.start)
+        of_foot.setdefault(fp.foot, []).append(fp)
+    if not all(a <= b for s in starts.values() for a, b in zip(s, s[1:], strict=False)):
+        return [StrideChecker.previous_other(take, fp) for fp in take.footprints]
+    out: list[Footprint | None] = []
+    for fp in take.footprints:
+        other = "right" if fp.foot == "left" else "left"
+        k = bisect.bisect_right(starts.get(other, []), fp.start) - 1
+        out.append(of_foot[other][k] if k >= 0 else None)
+    return out

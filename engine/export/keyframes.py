@@ -116,7 +116,8 @@ ZERO: Vec3 = (0.0, 0.0, 0.0)
 # Times closer than this are "the same instant" (seconds).  Far below the 5 ms
 # between tablet reports (docs/protocol.md section 1: at most 200 reports/s), so no two real
 # events are this close; and above float32 spacing up to t = 1024 s, so keys kept
-# apart here stay apart in glTF's float32 times on takes up to 17 minutes.
+# apart here stay apart in glTF's float32 times on takes up to 17 minutes.  Later in
+# a take two times that are one float32 are the same instant too (``_same_instant``).
 _SAME_TIME_S = 1e-4
 
 
@@ -523,6 +524,18 @@ def hermite_slope(p0: float, m0: float, p1: float, m1: float, dt: float, s: floa
     return (p1 - p0) / dt * (6 * s - 6 * s2) + m0 * (3 * s2 - 4 * s + 1) + m1 * (3 * s2 - 2 * s)
 
 
+def _same_instant(a: float, b: float) -> bool:
+    """Two key times that must be one key: within ``_SAME_TIME_S``, or one float32 value.
+
+    glTF stores key times as float32 and needs them strictly increasing (glTF 2.0 spec,
+    3.11 "Animations": input times strictly increasing; 3.6: float32 components).  Past
+    t = 1024 s the float32 spacing (2**-13 s there, about 1 ms at 2.5 hours) exceeds
+    ``_SAME_TIME_S``, so keys that far into a long take are merged when their float32
+    times are equal: every export of the take then has the same keys.
+    """
+    return abs(a - b) <= _SAME_TIME_S or np.float32(a) == np.float32(b)
+
+
 def _time_of(key: Key) -> float:
     return key.time_s
 
@@ -731,7 +744,7 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
         arrive = (0.0, 0.0, -rise[i - 1]) if i > 0 else ZERO
         leave = (0.0, 0.0, rise[i]) if i < len(rise) else ZERO
         t0, t1 = times[i]
-        if t1 - t0 <= _SAME_TIME_S:  # zero-length footprint: one key, arc in and arc out
+        if _same_instant(t0, t1):  # zero-length footprint: one key, arc in and arc out
             keys.append(Key(t0, pos, headings[i], arrive, leave, footprint=s.index))
         else:
             keys.append(Key(t0, pos, headings[i], arrive, ZERO, footprint=s.index))
@@ -838,7 +851,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
         current = feet[f"{last.foot}_foot"]
         other = feet["right_foot" if last.foot == "left" else "left_foot"]
         for t in (p.start_s, p.end_s - swing_s):
-            if p.start_s <= t and not any(abs(t - r[0]) <= _SAME_TIME_S for r in raw):
+            if p.start_s <= t and not any(_same_instant(t, r[0]) for r in raw):
                 cx, cy, _cz, ch = evaluate(current, t)
                 raw.append((t, *_pelvis_pose(cx, cy, ch, other, t, w), None))
     # Steps are in start order but keys are at start + phase * duration: re-sort,
@@ -848,7 +861,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     # The weight dips: merged keys dip as deep as the deepest footprint among them.
     deepest: list[float] = []
     for r in raw:
-        if merged and r[0] - merged[-1][0] <= _SAME_TIME_S:
+        if merged and _same_instant(r[0], merged[-1][0]):
             pt, px, py, ph, pi = merged[-1]
             merged[-1] = (pt, 0.5 * (px + r[1]), 0.5 * (py + r[2]), blend_heading(ph, r[3], 0.5), pi)
         else:
@@ -1070,12 +1083,13 @@ def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Tra
 
 
 def _near_any(t: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """For each of ``t``: a key time of ``times`` (sorted) within ``_SAME_TIME_S``."""
+    """For each of ``t``: a key time of ``times`` (sorted) at the same instant (``_same_instant``)."""
     i = np.searchsorted(times, t, side="left")
     near = np.zeros(len(t), dtype=bool)
     for j in (i - 1, i):
         ok = (j >= 0) & (j < len(times))
-        near[ok] |= np.abs(times[j[ok]] - t[ok]) <= _SAME_TIME_S
+        a, b = times[j[ok]], t[ok]
+        near[ok] |= (np.abs(a - b) <= _SAME_TIME_S) | (a.astype(np.float32) == b.astype(np.float32))
     return near
 
 
