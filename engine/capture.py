@@ -684,6 +684,25 @@ RESUME_COMMENT: Final = "penwalk: resumed at"
 _PAUSE_LINE = re.compile(rb"^# penwalk: (paused|resumed) at (\d+(?:\.\d+)?)", re.MULTILINE)
 
 
+_PAUSE_START = b"# penwalk: "  # what every line _PAUSE_LINE matches starts with
+
+
+def _pause_lines(data: bytes | mmap.mmap) -> Iterator[re.Match[bytes]]:
+    """The ``_PAUSE_LINE`` matches of ``data`` in order, found by their lines' common start."""
+    start = 0 if data[: len(_PAUSE_START)] == _PAUSE_START else _next_pause_line(data, 0)
+    while start >= 0:
+        match = _PAUSE_LINE.match(data, start)
+        if match is not None:
+            yield match
+        start = _next_pause_line(data, start)
+
+
+def _next_pause_line(data: bytes | mmap.mmap, after: int) -> int:
+    """Where the next line starting with ``_PAUSE_START`` after offset ``after`` starts (-1: none)."""
+    i = data.find(b"\n" + _PAUSE_START, after)
+    return i + 1 if i >= 0 else -1
+
+
 def pause_comment(paused: bool, t_s: float) -> str:
     """The comment a recorder writes when recording is paused or resumed at ``t_s`` seconds."""
     return f"{PAUSE_COMMENT if paused else RESUME_COMMENT} {t_s:.6f}"
@@ -694,8 +713,10 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
 
     ``penwalk record`` writes ``# penwalk: paused at T`` / ``# penwalk: resumed at T`` comment
     lines when space pauses and resumes recording; every hid-recorder reader skips them.
-    A replay applies the spans, so it reproduces the take's footprints.  The scan is a
-    regular expression over the mapped file: no line-by-line Python pass.
+    A replay applies the spans, so it reproduces the take's footprints.  The scan looks
+    for the comments' common start in the mapped file (``find``, at memory speed; a
+    regular expression anchored at every line start is tried at every byte) and parses
+    only those lines: no line-by-line Python pass.
     """
     spans: list[list[float | None]] = []
     with open_input(path, "capture") as f:
@@ -704,7 +725,7 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
         except ValueError:  # an empty file cannot be mapped
             return spans
         with data:
-            for match in _PAUSE_LINE.finditer(data):
+            for match in _pause_lines(data):
                 t = float(match.group(2))
                 if match.group(1) == b"paused":
                     if not spans or spans[-1][1] is not None:

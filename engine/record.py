@@ -40,6 +40,7 @@ from .fileio import atomic_open
 from .footprints import save_take
 
 TEE_BATCH = 8192  # raw reports moved per drain of the tee's ring
+COPY_BLOCK = 1 << 20  # bytes read at a time copying a replayed capture
 
 
 class CaptureTee:
@@ -124,28 +125,49 @@ def copy_replayed_capture(src: str | os.PathLike[str], out: IO[bytes], reports: 
     Header and comment lines before that event are kept, and after the last event too
     when every report was replayed; a last line cut off without its newline (a take
     that ended mid-write) is not copied, since it was not replayed.  So the copy is the
-    capture of exactly what a (perhaps interrupted) replay fed to the segmenter.
+    capture of exactly what a (perhaps interrupted) replay fed to the segmenter.  The
+    file is copied in blocks of whole lines, the events counted by ``bytes.count``: a
+    long take's capture is never held whole, nor split into lines in Python.
 
     Returns:
         The number of ``E:`` lines copied.
     """
     copied = 0
-    tail: list[bytes] = []  # lines after the last copied event: kept only if no event follows
+    tail = b""  # whole lines after the last copied event: written only if another event is copied
+    partial = b""  # a line whose end is in the next block
     with open(src, "rb") as f:
-        for line in f:
-            if not line.endswith(b"\n"):
-                break
-            if line.startswith(b"E:"):
-                if reports is not None and copied >= reports:
-                    tail.clear()
-                    break
-                out.writelines(tail)
-                tail.clear()
-                out.write(line)
-                copied += 1
+        while chunk := f.read(COPY_BLOCK):
+            block = partial + chunk
+            end = block.rfind(b"\n") + 1
+            block, partial = block[:end], block[end:]
+            events = block.count(b"\nE:") + block.startswith(b"E:")  # a block starts at a line's start
+            if reports is not None and copied + events > reports:
+                keep = reports - copied  # this block's events still copied
+                if keep == 0:  # the lines before its first event: the header, or a tail dropped
+                    if not copied:
+                        out.write(block[: _event_start(block, 0)])
+                    return copied
+                out.write(tail)
+                out.write(block[: block.index(b"\n", _event_start(block, keep - 1)) + 1])
+                return reports
+            if events:
+                last = block.rfind(b"\nE:") + 1  # 0 when the only event starts the block
+                stop = block.index(b"\n", last) + 1
+                out.write(tail)
+                out.write(block[:stop])
+                tail = block[stop:]
+                copied += events
             elif copied:
-                tail.append(line)
+                tail += block
             else:
-                out.write(line)
-    out.writelines(tail)
+                out.write(block)
+    out.write(tail)  # every event was copied: the lines after the last one too (not a cut-off last line)
     return copied
+
+
+def _event_start(block: bytes, k: int) -> int:
+    """Where the ``k``-th (from 0) ``E:`` line of a block of whole lines starts."""
+    at = 0 if block.startswith(b"E:") else block.index(b"\nE:") + 1
+    for _ in range(k):
+        at = block.index(b"\nE:", at) + 1
+    return at
