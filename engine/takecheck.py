@@ -26,7 +26,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from .export.keyframes import Animation, KeyframeParams, SynthesisCache, reach_check
+from .export.keyframes import Animation, KeyframeParams, ReachFailure, SynthesisCache, reach_check
 from .footprints import Take
 from .stride import StrideChecker
 
@@ -44,6 +44,17 @@ def take_animation(take: Take, params: KeyframeParams) -> Animation:
         ValueError: footprints the synthesis refuses (naming the footprint).
     """
     return TAKE_KEYS.synthesize(take, params)
+
+
+# The reach failures of the last animation checked: a take is checked when saved and again
+# for the CLI's summary, on the same shared keys (``take_animation``).
+_last_reach: list[tuple[Animation, list[ReachFailure]]] = []
+
+
+def _reach_failures(anim: Animation) -> list[ReachFailure]:
+    if not _last_reach or _last_reach[0][0] is not anim:
+        _last_reach[:] = [(anim, reach_check(anim))]
+    return _last_reach[0][1]
 
 
 def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
@@ -109,7 +120,7 @@ def check_take(take: Take, params: KeyframeParams | None = None) -> TakeCheck:
     except ValueError:  # footprints the synthesis refuses (exports name them): no keys to check
         anim = None
     if anim is not None:
-        reach = reach_check(anim)
+        reach = _reach_failures(anim)
         for failure in reach:
             warnings.setdefault(failure.footprint, []).append(failure.describe())
         pauses = anim.pauses

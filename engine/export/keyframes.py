@@ -969,6 +969,21 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
     return out
 
 
+def evaluate_many(track: Track, times: Any) -> np.ndarray:
+    """``evaluate`` at each of ``times``: rows of (x, y, z, heading_deg), the very floats one at a time gives.
+
+    >>> track = Track("t", [Key(0.0, (0.0, 0.0, 0.0), 0.0), Key(1.0, (1.0, 0.0, 0.0), 90.0)])
+    >>> evaluate_many(track, [0.5]).tolist() == [list(evaluate(track, 0.5))]
+    True
+
+    Raises:
+        ValueError: the track has no keys.
+    """
+    if not track.keys:
+        raise ValueError(f"track {track.name!r} has no keys to evaluate")
+    return _evaluate_columns(_columns(track), np.asarray(times, dtype=np.float64).reshape(-1))
+
+
 def _chunks(n: int) -> Iterable[slice]:
     """Slices of ``range(n)`` of ``_CHUNK``: long takes are evaluated piece by piece (memory)."""
     return (slice(a, min(a + _CHUNK, n)) for a in range(0, n, _CHUNK))

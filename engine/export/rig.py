@@ -67,7 +67,7 @@ from typing import Any, Final
 import numpy as np
 
 from ..colours import FOOT_RGBA, Color
-from .keyframes import Animation, evaluate
+from .keyframes import Animation, evaluate_many
 from .legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 
 JOINTS: Final = ("hips", "spine", "thigh.L", "shin.L", "foot.L", "thigh.R", "shin.R", "foot.R")
@@ -293,7 +293,7 @@ class Targets:
 
 
 def sample_targets(anim: Animation, times: Any) -> Targets:
-    """The animation's pelvis and foot targets at ``times`` (through ``keyframes.evaluate``).
+    """The animation's pelvis and foot targets at ``times`` (``keyframes.evaluate_many``: ``evaluate``'s floats).
 
     Raises:
         ValueError: a track has no keys.
@@ -301,7 +301,7 @@ def sample_targets(anim: Animation, times: Any) -> Targets:
     t = np.atleast_1d(np.asarray(times, dtype=float))
 
     def track(name: str) -> np.ndarray:
-        return np.array([evaluate(anim.tracks[name], float(x)) for x in t]).reshape(len(t), 4)
+        return evaluate_many(anim.tracks[name], t)
 
     pelvis, left, right = track("pelvis"), track("left_foot"), track("right_foot")
     return Targets(t, pelvis[:, :3], pelvis[:, 3], {"left": left[:, :3], "right": right[:, :3]},
