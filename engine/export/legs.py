@@ -56,6 +56,8 @@ _SPLIT = 134217729.0
 # ``hypot``: a root whose correction is within this fraction of a unit in the last place of
 # half a unit is too near a midpoint to be sure of (the correction is good to about 1e-15 of one).
 _UNSURE = 1e-6
+# Roots whose squares and splits ``hypot`` computes exactly in floats (no under- or overflow).
+_EXACT_RANGE = (2.0**-450, 2.0**450)
 
 
 @dataclass(frozen=True)
@@ -129,25 +131,27 @@ def hypot(*components: Any) -> Any:
     if not isinstance(components[0], np.ndarray):
         return math.hypot(*components)
     floats = [np.asarray(c, dtype=np.float64) for c in components]
-    squares = [c * c for c in floats]
-    total = squares[0]
-    carry = sum(_square_error(c, q) for c, q in zip(floats, squares, strict=True))
-    for q in squares[1:]:  # two-sum: total + q exactly as a float plus its error
-        s = total + q
-        back = s - total
-        carry = carry + ((total - (s - back)) + (q - back))
-        total = s
-    root = np.sqrt(total)
-    root_sq = root * root
-    residual = (total - root_sq) + (carry - _square_error(root, root_sq))  # sum of squares - root^2
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):  # those: math.hypot's
+        squares = [c * c for c in floats]
+        total = squares[0]
+        carry = sum(_square_error(c, q) for c, q in zip(floats, squares, strict=True))
+        for q in squares[1:]:  # two-sum: total + q exactly as a float plus its error
+            s = total + q
+            back = s - total
+            carry = carry + ((total - (s - back)) + (q - back))
+            total = s
+        root = np.sqrt(total)
+        root_sq = root * root
+        residual = (total - root_sq) + (carry - _square_error(root, root_sq))  # sum of squares - root^2
         gap = residual / (2.0 * root)  # exact root - root, to first order
-    up = np.spacing(root)
-    down = root - np.nextafter(root, 0.0)
-    out = np.where(gap > 0.5 * up, root + up, np.where(gap < -0.5 * down, root - down, root))
-    unsure = (np.abs(np.abs(gap) - 0.5 * up) < _UNSURE * up) | (np.abs(np.abs(gap) - 0.5 * down) < _UNSURE * down)
-    unsure |= (np.abs(gap) > 1.5 * down) | ~np.isfinite(gap)
-    for i in np.flatnonzero(unsure & (root > 0)).tolist():
+        up = np.spacing(root)
+        down = root - np.nextafter(root, 0.0)
+        out = np.where(gap > 0.5 * up, root + up, np.where(gap < -0.5 * down, root - down, root))
+        unsure = (np.abs(np.abs(gap) - 0.5 * up) < _UNSURE * up) | (np.abs(np.abs(gap) - 0.5 * down) < _UNSURE * down)
+        unsure |= (np.abs(gap) > 1.5 * down) | ~np.isfinite(gap)
+        unsure |= (root < _EXACT_RANGE[0]) | (root > _EXACT_RANGE[1])  # squares that under- or overflow: not exact
+    unsure &= np.logical_or.reduce([c != 0.0 for c in floats])  # all zero: exactly 0
+    for i in np.flatnonzero(unsure).tolist():
         out[i] = math.hypot(*(float(c[i]) for c in floats))
     return out
 

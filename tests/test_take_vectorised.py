@@ -1,0 +1,169 @@
+"""A whole take made fast (issue 13.2) without changing a byte of what it writes.
+
+The exports of simulated takes hash to what the per-instant synthesis wrote before the
+reach lowering, the reach check and the rig's sampling were vectorised (the digests
+below were taken with penwalk at commit 8b10ff7); the pieces are pinned to their
+one-at-a-time forms (``math.hypot``, ``evaluate``, the line-by-line capture copy,
+``previous_other``); a take synthesises once however many readers its keys have; and a
+take longer than 17 minutes exports a glTF whose key times stay strictly increasing in
+float32 (the Khronos validator).
+"""
+
+import asyncio
+import hashlib
+import io
+import math
+import random
+
+import numpy as np
+import pytest
+from test_gltf import assert_clean, validate
+
+from penwalk import takecheck
+from penwalk.cli.main import main
+from penwalk.export import legs
+from penwalk.export.gltf import write_gltf
+from penwalk.export.keyframes import KeyframeParams, evaluate, evaluate_many, reach_check, synthesize
+from penwalk.export.keyframes_json import write_keyframes
+from penwalk.footprints import load_take
+from penwalk.pipeline import TakeConfig, run_take
+from penwalk.record import copy_replayed_capture
+from penwalk.segment import SegmenterParams
+from penwalk.simulate import simulate_walk
+from penwalk.sources import MemoryReplaySource
+from penwalk.stride import StrideChecker, _previous_others
+
+# (path, steps, synthesis parameters) -> sha256[:16] of the keyframes JSON and the .glb, and the first reach warnings.
+BEFORE = {
+    ("route", 120, ()): ("2ee600cb31e6af55", "34c73b26f6fad7a9", []),
+    ("run", 40, ()): ("1d17a07795c703a3", "1cef6912e18be297", []),
+    ("slide", 30, (("pause", "flight"), ("hip_width_m", 0.3))): ("8d1cf8682f0b1cdb", "24f2cf56855158d1", []),
+    ("turn", 60, (("leg_length_m", 1.0), ("weight_dip_m", 0.05))): ("be15c7fd724ac203", "373a929227fd315a", []),
+    ("curve", 50, (("pelvis_mode", "fixed"),)): ("16fb07694a3bc1d4", "84524f922a0acfbe", [
+        "reach: right leg 5.5 cm short at 0.31 s", "reach: left leg 5.5 cm short at 1.06 s",
+        "reach: left leg 10.6 cm short at 1.55 s"]),
+}  # fmt: skip
+
+
+def simulated_take(path, steps):
+    walk = simulate_walk(path=path, steps=steps, seed=5)
+    config = TakeConfig(params=SegmenterParams(feet="auto"))
+    return asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, config, save=False)).take
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+@pytest.mark.parametrize("case", sorted(BEFORE), ids=lambda c: f"{c[0]}-{c[1]}")
+def test_exports_are_the_bytes_of_the_per_instant_synthesis(case, tmp_path):
+    path, steps, params = case
+    params = KeyframeParams(**dict(params))
+    anim = synthesize(simulated_take(path, steps), params)
+    write_keyframes(anim, tmp_path / "k.json", source={"take": "t"})
+    write_gltf(anim, tmp_path / "k.glb", rig=params.legs)
+    got = (digest(tmp_path / "k.json"), digest(tmp_path / "k.glb"), [f.describe() for f in reach_check(anim)][:3])
+    assert got == BEFORE[case]
+
+
+def test_hypot_on_arrays_is_math_hypot_bit_for_bit():
+    rng = np.random.default_rng(13)
+    for scale in (1e-3, 0.5, 20.0):
+        dx, dy, dz = (rng.normal(0.0, scale, 200_000) for _ in range(3))
+        columns = [c.tolist() for c in (dx, dy, dz)]
+        assert legs.hypot(dx, dy).tolist() == [math.hypot(*v) for v in zip(*columns[:2], strict=True)]
+        assert legs.hypot(dx, dy, dz).tolist() == [math.hypot(*v) for v in zip(*columns, strict=True)]
+    edge = np.array([0.0, -0.0, 3.0, 1e-160, 1e-170, 0.1, 1e200])  # squares that underflow or overflow too
+    assert legs.hypot(edge, edge[::-1]).tolist() == [math.hypot(*v) for v in zip(edge, edge[::-1], strict=True)]
+
+
+def test_evaluate_many_is_evaluate_at_every_instant():
+    anim = synthesize(simulated_take("turn", 30))
+    for track in anim.tracks.values():
+        keyed = [k.time_s for k in track.keys]
+        times = [keyed[0] - 1.0, *keyed, *np.linspace(keyed[0], keyed[-1], 997).tolist(), keyed[-1] + 1.0]
+        assert evaluate_many(track, times).tolist() == [list(evaluate(track, t)) for t in times]
+
+
+def reference_copy(src, out, reports=None):
+    """The capture copy as it was, line by line (the rule the block copy must keep)."""
+    copied, tail = 0, []
+    with open(src, "rb") as f:
+        for line in f:
+            if not line.endswith(b"\n"):
+                break
+            if line.startswith(b"E:"):
+                if reports is not None and copied >= reports:
+                    tail.clear()
+                    break
+                out.writelines(tail)
+                tail.clear()
+                out.write(line)
+                copied += 1
+            elif copied:
+                tail.append(line)
+            else:
+                out.write(line)
+    out.writelines(tail)
+    return copied
+
+
+def test_capture_copy_in_blocks_is_the_line_by_line_copy(tmp_path, monkeypatch):
+    rng = random.Random(3)
+    lines = [b"E: 0.1 3 01 02 03\n", b"# penwalk: paused at 1.0\n", b"# a comment\n", b"D: 0\n"]
+    src = tmp_path / "c.hid"
+    for trial in range(300):
+        data = b"R: 1 00\nN: x\n" * (trial % 3 > 0) + b"".join(rng.choice(lines) for _ in range(rng.randint(0, 30)))
+        data += rng.choice([b"", b"E: 0.2 3 0", b"# cut"])  # a last line cut off, or not
+        src.write_bytes(data)
+        total = data.count(b"\nE:") + data.startswith(b"E:")
+        for reports in (None, 0, 1, rng.randint(0, total + 1), total):
+            for block in (1, 5, 64, 1 << 20):
+                monkeypatch.setattr("penwalk.record.COPY_BLOCK", block)
+                want, got = io.BytesIO(), io.BytesIO()
+                assert copy_replayed_capture(src, got, reports) == reference_copy(src, want, reports)
+                assert got.getvalue() == want.getvalue(), (data, reports, block)
+
+
+def test_stride_check_all_pairs_each_footprint_as_previous_other_does():
+    take = simulated_take("route", 80)
+    for shuffle in (False, True):
+        if shuffle:  # a take not in start order: asked one by one
+            random.Random(1).shuffle(take.footprints)
+        pairs = _previous_others(take)
+        assert all(a is b for a, b in zip(pairs, [StrideChecker.previous_other(take, fp) for fp in take.footprints],
+                                          strict=True))  # fmt: skip
+        assert sum(p is not None for p in pairs) >= len(take.footprints) - 2
+
+
+def test_a_replay_synthesises_its_keys_once(tmp_path):
+    capture = tmp_path / "walk.hid"
+    simulate_walk(path="route", steps=40, seed=2).write(capture)
+    made = takecheck.TAKE_KEYS.made
+    assert main(["replay", str(capture), "--no-window", "--speed", "max", "-o", str(tmp_path / "take")]) == 0
+    # The take's check, its saved footprints JSON's check, the .glb, the keyframes JSON and the summary: one synthesis.
+    assert takecheck.TAKE_KEYS.made == made + 1
+    take = load_take(tmp_path / "take.footprints.json")
+    take.footprints.pop()  # a changed take is synthesised afresh
+    takecheck.check_take(take)
+    assert takecheck.TAKE_KEYS.made == made + 2
+
+
+def test_a_take_past_17_minutes_keeps_float32_key_times_increasing(tmp_path):
+    """Pelvis keys 0.11 ms apart 40 minutes in are one float32 time: one key, and the glTF is valid."""
+
+    def fp(foot, start, x, y):
+        return {"foot": foot, "start": start, "end": start + 0.6, "x": x, "y": y, "heading_deg": 0.0}
+
+    steps = [fp(("left", "right")[i % 2], 2390.0 + 0.5 * i, 0.1 * (-1) ** (i + 1), 0.3 * i) for i in range(10)]
+    # Both feet touch down 0.11 ms apart: pelvis keys (start + 0.2 x 0.6 s) either side of 2400 s,
+    # farther apart than _SAME_TIME_S but one float32 value (spacing 2**-12 s there).
+    steps += [fp("left", 2399.88 - 0.55e-4, -0.1, 3.0), fp("right", 2399.88 + 0.55e-4, 0.1, 3.1),
+              fp("left", 2401.0, -0.1, 3.4), fp("right", 2401.5, 0.1, 3.7)]  # fmt: skip
+    anim = synthesize(steps)
+    for track in anim.tracks.values():
+        f32 = np.array([k.time_s for k in track.keys], dtype=np.float32)
+        assert (np.diff(f32) > 0).all(), track.name
+    assert np.float32(2400.0) in np.array(anim.tracks["pelvis"].times, dtype=np.float32)  # the two keys, merged
+    write_gltf(anim, tmp_path / "long.glb")
+    assert_clean(validate(tmp_path / "long.glb")[0])
