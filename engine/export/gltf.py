@@ -75,6 +75,8 @@ GENERATOR: Final = "penwalk glTF exporter"
 MAX_ROTATION_STEP_DEG: Final = 2.0
 # Shortest rotation sub-key interval; keeps float32 times distinct on long takes.
 MIN_ROTATION_STEP_S: Final = 1e-3
+# Frames of the figure posed at a time (``_baked_pose``): memory, not results.
+BAKE_FRAMES: Final = 8192
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
@@ -498,12 +500,9 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
             two frames one float32 time).
     """
     times = rig_model.bake_times(anim)
-    pose = rig_model.pose_animation(anim, times, legs)
     c = _WORLD_TO_GLTF
-    local = c @ pose.local_rotation @ c.T  # the same rotations, seen in glTF's axes
-    quats = rig_model.continuous(rig_model.quaternions(local))
+    quats, root_path, out_of_reach, shortfall = _baked_pose(anim, times, legs)
     offsets = rig_model.rest_offsets(legs) @ c.T
-    root_path = pose.position[:, 0] @ c.T
     nodes = doc["nodes"]
     mesh_node, first = len(nodes), len(nodes) + 1
     nodes.append({"name": "figure", "mesh": _figure_mesh(buf, legs, doc), "skin": len(doc.get("skins", []))})
@@ -539,6 +538,37 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
         **legs.to_json(),
         "fps": anim.params.fps,
         "frames": len(times),
-        "out_of_reach_frames": {f"{foot}_foot": int(np.sum(~ok)) for foot, ok in pose.reached.items()},
-        "max_shortfall_m": {f"{foot}_foot": round(float(np.max(s)), 6) for foot, s in pose.shortfall.items()},
+        "out_of_reach_frames": {f"{foot}_foot": n for foot, n in out_of_reach.items()},
+        "max_shortfall_m": {f"{foot}_foot": round(m, 6) for foot, m in shortfall.items()},
     }
+
+
+def _baked_pose(anim: Animation, times: np.ndarray,
+                legs: LegModel) -> tuple[np.ndarray, np.ndarray, dict[str, int], dict[str, float]]:  # fmt: skip
+    """The figure's continuous joint quaternions (glTF axes), root path, frames out of reach and worst shortfall.
+
+    Posed ``BAKE_FRAMES`` frames at a time (each frame's pose is its own; only the
+    quaternions' signs carry over, ``rig.continuous`` across the pieces), so a long
+    take's bake never holds every frame's rotation matrices at once.
+    """
+    c = _WORLD_TO_GLTF
+    quats = np.empty((len(times), len(rig_model.JOINTS), 4))
+    root_path = np.empty((len(times), 3))
+    out_of_reach: dict[str, int] = {}
+    shortfall: dict[str, float] = {}
+    previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
+    sign = np.ones((len(rig_model.JOINTS), 1))
+    for start in range(0, len(times), BAKE_FRAMES):
+        part = slice(start, min(start + BAKE_FRAMES, len(times)))
+        pose = rig_model.pose_animation(anim, times[part], legs)
+        raw = rig_model.quaternions(c @ pose.local_rotation @ c.T)  # the same rotations, seen in glTF's axes
+        signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
+        quats[part] = (signed if previous is None else signed[1:]) * sign
+        previous = raw[-1]
+        sign = np.where(np.sum(quats[part][-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
+        root_path[part] = pose.position[:, 0] @ c.T
+        for foot, ok in pose.reached.items():
+            out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
+            worst = float(np.max(pose.shortfall[foot]))
+            shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
+    return quats, root_path, out_of_reach, shortfall

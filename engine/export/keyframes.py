@@ -1176,6 +1176,8 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
             continue
         t, excess, index = (np.concatenate(column) for column in zip(*parts, strict=True))
         t, excess, index = t[index >= 0], excess[index >= 0], index[index >= 0]
+        if not len(t):  # out of reach only where no footprint holds the foot
+            continue
         by = np.lexsort((t, -excess, index))  # per footprint: the largest excess first, of equal ones the earliest
         first = np.flatnonzero(np.r_[True, index[by][1:] != index[by][:-1]])
         earliest = np.minimum.reduceat(t[by], first)
