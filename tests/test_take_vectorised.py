@@ -1,8 +1,8 @@
 """A whole take made fast (issue 13.2) without changing a byte of what it writes.
 
 The exports of simulated takes hash to what the per-instant synthesis wrote before the
-reach lowering, the reach check and the rig's sampling were vectorised (the digests
-below were taken with penwalk at commit 8b10ff7); the pieces are pinned to their
+reach lowering, the reach check and the rig's sampling were vectorised and the compact
+keys formatted directly (the digests below were taken with penwalk at commit 8b10ff7); the pieces are pinned to their
 one-at-a-time forms (``math.hypot``, ``evaluate``, the line-by-line capture copy,
 ``previous_other``); a take synthesises once however many readers its keys have; and a
 take longer than 17 minutes exports a glTF whose key times stay strictly increasing in
@@ -12,6 +12,7 @@ float32 (the Khronos validator).
 import asyncio
 import hashlib
 import io
+import json
 import math
 import random
 
@@ -21,9 +22,19 @@ from test_gltf import assert_clean, validate
 
 from penwalk import takecheck
 from penwalk.cli.main import main
+from penwalk.errors import ParameterError
 from penwalk.export import legs
 from penwalk.export.gltf import write_gltf
-from penwalk.export.keyframes import KeyframeParams, evaluate, evaluate_many, reach_check, synthesize
+from penwalk.export.keyframes import (
+    Animation,
+    Key,
+    KeyframeParams,
+    Track,
+    evaluate,
+    evaluate_many,
+    reach_check,
+    synthesize,
+)
 from penwalk.export.keyframes_json import write_keyframes
 from penwalk.footprints import load_take
 from penwalk.pipeline import TakeConfig, run_take
@@ -167,3 +178,17 @@ def test_a_take_past_17_minutes_keeps_float32_key_times_increasing(tmp_path):
     assert np.float32(2400.0) in np.array(anim.tracks["pelvis"].times, dtype=np.float32)  # the two keys, merged
     write_gltf(anim, tmp_path / "long.glb")
     assert_clean(validate(tmp_path / "long.glb")[0])
+
+
+def test_compact_keys_are_json_dumps_text_and_bad_values_are_named(tmp_path):
+    odd = [Key(0.0, (0.0, -0.0, 1e-300), 0.0, footprint=2), Key(1.0, (np.float64(1.5), 0, 0), True),
+           Key(2, (1, 2, 3), 4)]  # fmt: skip
+    anim = Animation({"left_foot": Track("left_foot", odd), "right_foot": Track("right_foot", []),
+                      "pelvis": Track("pelvis", odd[:1])}, KeyframeParams())  # fmt: skip
+    write_keyframes(anim, tmp_path / "k.json")
+    text = (tmp_path / "k.json").read_text()
+    keys = [k.to_json() for k in odd]
+    assert '"left_foot":{"keys":' + json.dumps(keys, separators=(",", ":")) + "}" in text
+    odd.append(Key(3.0, (0.0, math.inf, 0.0), 0.0))
+    with pytest.raises(ParameterError, match=r"tracks\.left_foot\.keys\[3\]\.position\[1\] is inf"):
+        write_keyframes(anim, tmp_path / "bad.json")

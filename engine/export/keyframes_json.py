@@ -33,9 +33,10 @@ Format version 1 (documented in docs/keyframes.md)::
 
 The file is compact (no whitespace) unless an ``indent`` is asked for
 (``penwalk export --indent N``); either way it is streamed to disk in chunks of
-keys, never held whole in memory.  Values are written with full float precision, so reading a file gives back the
-very keys that were written.  Between keys ``t0`` and ``t1`` (``dt = t1 - t0``,
-``s = (t - t0) / dt``) each coordinate is the cubic Hermite
+keys, never held whole in memory (compact keys formatted directly: the text
+``json.dumps`` gives, without a dict per key).  Values are written with full float
+precision, so reading a file gives back the very keys that were written.  Between
+keys ``t0`` and ``t1`` (``dt = t1 - t0``, ``s = (t - t0) / dt``) each coordinate is the cubic Hermite
 ``p0 + (p1 - p0)(3s^2 - 2s^3) + dt (m0 (s^3 - 2s^2 + s) + m1 (s^3 - s^2))``
 with ``m0`` the first key's ``out_tangent`` and ``m1`` the second's ``in_tangent``:
 the convention of glTF's CUBICSPLINE; outside the keys the value holds.
@@ -51,7 +52,7 @@ from ..errors import TakeFormatError
 from ..fileio import atomic_open
 from ..footprints import shown
 from ..jsonfile import READ_HINT, check_document, check_keyframes, dumps_json, one_line, read_json, write_json_list
-from .keyframes import TRACK_NAMES, Animation, animation_from_json
+from .keyframes import TRACK_NAMES, Animation, Key, animation_from_json
 
 FORMAT: Final = "penwalk.keyframes"
 VERSION: Final = 1
@@ -130,10 +131,46 @@ def _write_tracks(write: Callable[[str], Any], anim: Animation, where: str, inde
     write("," + newline(1) + '"tracks"' + colon + "{")
     for i, name in enumerate(TRACK_NAMES):
         write(("," if i else "") + newline(2) + dumps_json(name, where) + colon + "{" + newline(3) + '"keys"' + colon)
-        keys = (k.to_json() for k in anim.tracks[name].keys)
-        write_json_list(write, keys, where, path=("tracks", name, "keys"), indent=indent, level=3)
+        keys = anim.tracks[name].keys
+        if indent is None:
+            _write_compact_keys(write, keys, where, name)
+        else:
+            write_json_list(write, (k.to_json() for k in keys), where, path=("tracks", name, "keys"), indent=indent,
+                            level=3)  # fmt: skip
         write(newline(2) + "}")
     write(newline(1) + "}")
+
+
+# ``Key.to_json`` compact, as ``json.dumps`` writes it: floats and ints as their ``repr``
+# (what the json module writes for them), the footprint an int or null.
+_KEY_TEXT = ('{"t":%r,"position":[%r,%r,%r],"heading_deg":%r,"in_tangent":[%r,%r,%r],"out_tangent":[%r,%r,%r],'
+             '"heading_in_tangent":%r,"heading_out_tangent":%r,"footprint":%s}')  # fmt: skip
+# In a chunk of ``_KEY_TEXT``: a NaN or infinity (``nan``, ``inf``), a bool (``True``), a NumPy
+# scalar (``np.float64(...)``): texts json.dumps writes otherwise, or refuses.
+_NOT_JSON = ("nan", "inf", "True", "False", "(")
+
+
+def _write_compact_keys(write: Callable[[str], Any], keys: list[Key], where: str, name: str, chunk: int = 512) -> None:
+    """A track's keys as ``write_json_list`` writes them compact, formatted directly (the same text, faster).
+
+    A chunk whose text is not what ``json.dumps`` would write (``_NOT_JSON``) goes through
+    ``write_json_list``'s route, which writes it right or names the bad field.
+    """
+    write("[")
+    for start in range(0, len(keys), chunk):
+        part = keys[start : start + chunk]
+        body = ",".join(_KEY_TEXT % (k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent,
+                                     k.heading_in_tangent, k.heading_out_tangent,
+                                     "null" if k.footprint is None else int(k.footprint)) for k in part)  # fmt: skip
+        if any(bad in body for bad in _NOT_JSON):
+            path = ("tracks", name, "keys")
+            # The whole track through json: a NaN or an infinity raises, naming its key from 0 ...
+            write_json_list(lambda _text: None, (k.to_json() for k in keys), where, path=path, indent=None, level=3)
+            pieces: list[str] = []  # ... else this chunk as json.dumps writes it (bools, NumPy scalars)
+            write_json_list(pieces.append, (k.to_json() for k in part), where, path=path, indent=None, level=3)
+            body = "".join(pieces)[1:-1]
+        write(("," if start else "") + body)
+    write("]")
 
 
 def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
