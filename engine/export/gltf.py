@@ -558,9 +558,10 @@ def _baked_pose(anim: Animation, times: np.ndarray,
     shortfall: dict[str, float] = {}
     previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
     sign = np.ones((len(rig_model.JOINTS), 1))
+    targets = rig_model.sample_targets(anim, times)
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
-        pose = rig_model.pose_animation(anim, times[part], legs)
+        pose = rig_model.pose_targets(rig_model.targets_between(targets, part), legs)
         raw = rig_model.quaternions(c @ pose.local_rotation @ c.T)  # the same rotations, seen in glTF's axes
         signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
         quats[part] = (signed if previous is None else signed[1:]) * sign

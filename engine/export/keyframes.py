@@ -893,7 +893,9 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
             dip = _Columns(key_t, dip_z, slopes, slopes)
             values[:, 2] -= _evaluate_columns(dip, times)[:, 2]
             tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 2]
-    return Track("pelvis", _keys_of(times, values, tangents, footprints))
+    pelvis = Track("pelvis", _keys_of(times, values, tangents, footprints))
+    _keep_columns(pelvis, _Columns(times, values, tangents, tangents))  # for the reach check and the figure's bake
+    return pelvis
 
 
 def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: list[int | None]) -> list[Key]:
@@ -928,13 +930,28 @@ class _Columns:
 
 
 def _columns(track: Track) -> _Columns:
+    """The track's keys as arrays, made once per keys list (kept on the track, ``_keep_columns``)."""
+    kept = track.__dict__.get("_columns")
     keys = track.keys
-    return _Columns(
+    if kept is not None and kept[0] is keys and kept[1] == len(keys):
+        return kept[2]
+    columns = _Columns(
         np.array([k.time_s for k in keys], dtype=np.float64),
         np.array([(*k.position, k.heading_deg) for k in keys], dtype=np.float64).reshape(-1, 4),
         np.array([(*k.in_tangent, k.heading_in_tangent) for k in keys], dtype=np.float64).reshape(-1, 4),
         np.array([(*k.out_tangent, k.heading_out_tangent) for k in keys], dtype=np.float64).reshape(-1, 4),
     )
+    _keep_columns(track, columns)
+    return columns
+
+
+def _keep_columns(track: Track, columns: _Columns) -> None:
+    """Keep ``columns`` (the very floats of ``track.keys``) on the track for ``_columns``.
+
+    They stand for that keys list while it keeps its length (a key appended or removed
+    makes them anew); the synthesis never changes a key in place, nor should a reader.
+    """
+    track.__dict__["_columns"] = (track.keys, len(track.keys), columns)
 
 
 def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False) -> np.ndarray:

@@ -308,6 +308,13 @@ def sample_targets(anim: Animation, times: Any) -> Targets:
                    {"left": left[:, 3], "right": right[:, 3]})  # fmt: skip
 
 
+def targets_between(targets: Targets, frames: slice) -> Targets:
+    """The targets of some frames (a slice of them)."""
+    return Targets(targets.times[frames], targets.pelvis[frames], targets.pelvis_heading_deg[frames],
+                   {f: a[frames] for f, a in targets.feet.items()},
+                   {f: a[frames] for f, a in targets.foot_heading_deg.items()})  # fmt: skip
+
+
 @dataclass(frozen=True)
 class LegSolution:
     """Two-bone IK of one leg at N frames.
