@@ -20,7 +20,7 @@ from penwalk.export.gltf import (
     world_to_gltf,
     write_gltf,
 )
-from penwalk.export.keyframes import KeyframeParams, evaluate, synthesize
+from penwalk.export.keyframes import Key, KeyframeParams, evaluate, synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 VALIDATOR_JS = ROOT / "tests" / "gltf_validate.mjs"
@@ -253,10 +253,14 @@ def test_refusals(tmp_path, anim):
             synthesize([{"foot": "left", "start": -1.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0}]),
             tmp_path / "neg.gltf",
         )
-    # Keys 0.2 ms apart at t = 5000 s are one float32 value (spacing 0.49 ms there): refused, naming the track.
+    # Keys 0.2 ms apart at t = 5000 s are one float32 value (spacing 0.49 ms there): the synthesis makes them
+    # one key (tests/test_take_vectorised.py); keyed so by hand, they are refused, naming the track.
     close = [{"foot": "left", "start": 5000.0, "end": 5000.0002, "x": 0, "y": 0, "heading_deg": 0}]
+    assert len(synthesize(close).tracks["left_foot"].keys) == 1
+    anim = synthesize(close)
+    anim.tracks["left_foot"].keys.append(Key(5000.0002, (0.0, 0.0, 0.0), 0.0))
     with pytest.raises(ValueError, match="track 'left_foot' translation keys at .* same time in float32"):
-        write_gltf(synthesize(close), tmp_path / "close.gltf")
+        write_gltf(anim, tmp_path / "close.gltf")
     assert not list(tmp_path.iterdir())  # nothing half-written
 
 

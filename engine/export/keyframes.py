@@ -488,7 +488,7 @@ def unwrap_near(a: float, ref: float) -> float:
     return ref + wrap_deg(a - ref)
 
 
-def blend_heading(current: float, other: float, weight: float) -> float:
+def blend_heading(current: Any, other: Any, weight: float) -> Any:
     """Weighted average of two headings on the circle, along the shorter arc.
 
     Args:
@@ -819,7 +819,8 @@ def _pelvis_pose(x: float, y: float, heading: float, other: Track, t: float, w: 
     return w * x + (1 - w) * ox, w * y + (1 - w) * oy, blend_heading(heading, oh, w)
 
 
-def _footprint_poses(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams) -> list[tuple[float, ...]]:
+def _footprint_poses(steps: list[_Step], feet: dict[str, Track],
+                     params: KeyframeParams) -> list[tuple[float, float, float, float]]:  # fmt: skip
     """(t, x, y, heading) of each footprint's pelvis key, in step order: ``_pelvis_pose`` for all at once."""
     w = params.pelvis_weight
     t = np.array([s.start + params.pelvis_phase * (s.end - s.start) for s in steps], dtype=np.float64)

@@ -34,7 +34,7 @@ Format version 1 (documented in docs/keyframes.md)::
 The file is compact (no whitespace) unless an ``indent`` is asked for
 (``penwalk export --indent N``); either way it is streamed to disk in chunks of
 keys, never held whole in memory (compact keys formatted directly: the text
-``json.dumps`` gives, without a dict per key).  Values are written with full float
+``dumps_json`` gives, without a dict per key).  Values are written with full float
 precision, so reading a file gives back the very keys that were written.  Between
 keys ``t0`` and ``t1`` (``dt = t1 - t0``, ``s = (t - t0) / dt``) each coordinate is the cubic Hermite
 ``p0 + (p1 - p0)(3s^2 - 2s^3) + dt (m0 (s^3 - 2s^2 + s) + m1 (s^3 - s^2))``
@@ -141,19 +141,19 @@ def _write_tracks(write: Callable[[str], Any], anim: Animation, where: str, inde
     write(newline(1) + "}")
 
 
-# ``Key.to_json`` compact, as ``json.dumps`` writes it: floats and ints as their ``repr``
+# ``Key.to_json`` compact, as ``dumps_json`` writes it: floats and ints as their ``repr``
 # (what the json module writes for them), the footprint an int or null.
 _KEY_TEXT = ('{"t":%r,"position":[%r,%r,%r],"heading_deg":%r,"in_tangent":[%r,%r,%r],"out_tangent":[%r,%r,%r],'
              '"heading_in_tangent":%r,"heading_out_tangent":%r,"footprint":%s}')  # fmt: skip
 # In a chunk of ``_KEY_TEXT``: a NaN or infinity (``nan``, ``inf``), a bool (``True``), a NumPy
-# scalar (``np.float64(...)``): texts json.dumps writes otherwise, or refuses.
+# scalar (``np.float64(...)``): texts the json module writes otherwise, or refuses.
 _NOT_JSON = ("nan", "inf", "True", "False", "(")
 
 
 def _write_compact_keys(write: Callable[[str], Any], keys: list[Key], where: str, name: str, chunk: int = 512) -> None:
     """A track's keys as ``write_json_list`` writes them compact, formatted directly (the same text, faster).
 
-    A chunk whose text is not what ``json.dumps`` would write (``_NOT_JSON``) goes through
+    A chunk whose text is not what ``dumps_json`` would write (``_NOT_JSON``) goes through
     ``write_json_list``'s route, which writes it right or names the bad field.
     """
     write("[")
@@ -166,7 +166,7 @@ def _write_compact_keys(write: Callable[[str], Any], keys: list[Key], where: str
             path = ("tracks", name, "keys")
             # The whole track through json: a NaN or an infinity raises, naming its key from 0 ...
             write_json_list(lambda _text: None, (k.to_json() for k in keys), where, path=path, indent=None, level=3)
-            pieces: list[str] = []  # ... else this chunk as json.dumps writes it (bools, NumPy scalars)
+            pieces: list[str] = []  # ... else this chunk as the json module writes it (bools, NumPy scalars)
             write_json_list(pieces.append, (k.to_json() for k in part), where, path=path, indent=None, level=3)
             body = "".join(pieces)[1:-1]
         write(("," if start else "") + body)

@@ -176,7 +176,7 @@ def lateral_axis(heading_deg: Any) -> tuple[Any, Any]:
     return (math.cos(h), math.sin(h))
 
 
-def hip_positions(pelvis_xyz: Vec3, heading_deg: float, model: LegModel) -> tuple[Vec3, Vec3]:
+def hip_positions(pelvis_xyz: Vec3 | tuple[Any, Any, Any], heading_deg: Any, model: LegModel) -> tuple[Any, Any]:
     """The (left, right) hip joints of a pelvis at ``pelvis_xyz`` facing ``heading_deg``.
 
     Args:
@@ -193,14 +193,14 @@ def hip_positions(pelvis_xyz: Vec3, heading_deg: float, model: LegModel) -> tupl
     return (px - half * rx, py - half * ry, pz), (px + half * rx, py + half * ry, pz)
 
 
-def hip_to_foot(hip: Vec3, foot: Vec3) -> float:
+def hip_to_foot(hip: Vec3 | tuple[Any, Any, Any], foot: Vec3 | tuple[Any, Any, Any]) -> Any:
     """Distance from a hip joint to its foot target, metres (``math.dist``; arrays: ``hypot``)."""
     if isinstance(hip[0], np.ndarray) or isinstance(foot[0], np.ndarray):
         return hypot(*(h - f for h, f in zip(hip, foot, strict=True)))
     return math.dist(hip, foot)
 
 
-def max_hip_height(hip_xy: tuple[float, float], foot_xyz: Vec3, model: LegModel) -> float | None:
+def max_hip_height(hip_xy: tuple[Any, Any], foot_xyz: Vec3 | tuple[Any, Any, Any], model: LegModel) -> Any:
     """The highest a hip at ``hip_xy`` may be and still reach ``foot_xyz``.
 
     Returns:
