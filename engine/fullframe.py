@@ -181,24 +181,8 @@ def foot_serials(take: Take) -> dict[int, str]:
 
 
 def monotone_slopes(times: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Fritsch-Butland monotone cubic slopes, zero at the ends and at extrema.
-
-    The scheme of ``keyframes._pchip_slopes`` (same formula), vectorised for the
-    tens of thousands of keys of a long take.
-    """
-    n = len(values)
-    slopes = np.zeros(n)
-    if n < 3:
-        return slopes
-    h = np.diff(times)
-    d = np.diff(values) / h
-    h0, h1, d0, d1 = h[:-1], h[1:], d[:-1], d[1:]
-    ok = d0 * d1 > 0
-    w0, w1 = 2 * h1 + h0, h1 + 2 * h0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inner = (w0 + w1) / (w0 / d0 + w1 / d1)
-    slopes[1:-1] = np.where(ok, inner, 0.0)
-    return slopes
+    """Fritsch-Butland monotone cubic slopes, zero at the ends and at extrema (``keyframes._pchip_slopes``)."""
+    return kf._pchip_slopes(times, values)
 
 
 def _smoothstep(u: np.ndarray) -> np.ndarray:
