@@ -697,8 +697,9 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
 
     ``penwalk record`` writes ``# penwalk: paused at T`` / ``# penwalk: resumed at T`` comment
     lines when space pauses and resumes recording; every hid-recorder reader skips them.
-    A replay applies the spans, so it reproduces the take's footprints.  The scan is a
-    regular expression over the mapped file: no line-by-line Python pass.
+    A replay applies the spans, so it reproduces the take's footprints.  The scan is one
+    unanchored regular expression over the mapped file (see ``_PAUSE_LINE``), each match
+    checked to start a line: no line-by-line Python pass.
     """
     spans: list[list[float | None]] = []
     with open_input(path, "capture") as f:

@@ -67,7 +67,7 @@ from typing import Any, Final
 import numpy as np
 
 from ..colours import FOOT_RGBA, Color
-from .keyframes import Animation, evaluate
+from .keyframes import Animation, evaluate_many
 from .legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 
 JOINTS: Final = ("hips", "spine", "thigh.L", "shin.L", "foot.L", "thigh.R", "shin.R", "foot.R")
@@ -293,7 +293,7 @@ class Targets:
 
 
 def sample_targets(anim: Animation, times: Any) -> Targets:
-    """The animation's pelvis and foot targets at ``times`` (through ``keyframes.evaluate``).
+    """The animation's pelvis and foot targets at ``times`` (``keyframes.evaluate_many``: ``evaluate``'s floats).
 
     Raises:
         ValueError: a track has no keys.
@@ -301,11 +301,18 @@ def sample_targets(anim: Animation, times: Any) -> Targets:
     t = np.atleast_1d(np.asarray(times, dtype=float))
 
     def track(name: str) -> np.ndarray:
-        return np.array([evaluate(anim.tracks[name], float(x)) for x in t]).reshape(len(t), 4)
+        return evaluate_many(anim.tracks[name], t)
 
     pelvis, left, right = track("pelvis"), track("left_foot"), track("right_foot")
     return Targets(t, pelvis[:, :3], pelvis[:, 3], {"left": left[:, :3], "right": right[:, :3]},
                    {"left": left[:, 3], "right": right[:, 3]})  # fmt: skip
+
+
+def targets_between(targets: Targets, frames: slice) -> Targets:
+    """The targets of some frames (a slice of them)."""
+    return Targets(targets.times[frames], targets.pelvis[frames], targets.pelvis_heading_deg[frames],
+                   {f: a[frames] for f, a in targets.feet.items()},
+                   {f: a[frames] for f, a in targets.foot_heading_deg.items()})  # fmt: skip
 
 
 @dataclass(frozen=True)
