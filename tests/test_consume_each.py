@@ -106,3 +106,17 @@ def test_aclose_while_consume_each_waits_ends_it_after_a_last_drain():
         return got
 
     assert asyncio.run(scenario()) == []
+
+
+@pytest.mark.parametrize("live", [False, True])
+def test_a_stop_before_the_take_starts_ends_it_empty(live):
+    """``record --duration`` may fire before the reader thread started: no error, an empty take."""
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    try:
+        source = FdSource(ours.fileno())
+        source.request_stop()  # the timer thread, before run_take entered the source
+        session = asyncio.run(run_take(source, WALK.spec, TakeConfig(), live=live, save=False))
+        assert source.reader.state == "stopped" and session.samples_seen == 0 and not session.take.footprints
+    finally:
+        ours.close()
+        theirs.close()

@@ -77,7 +77,13 @@ class FdSource(RingSource):
         return self.tee.quantize(batch) if self.tee else batch
 
     def _start(self) -> None:
-        self.reader.start()
+        try:
+            self.reader.start()
+        except RuntimeError:
+            # A stop came first (``record --duration`` ending before the take began):
+            # a stopped reader cannot start again, and the take simply ends empty.
+            if self.reader.state != "stopped":
+                raise
 
     def _stop(self) -> None:
         self.reader.stop()
