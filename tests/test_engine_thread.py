@@ -25,18 +25,30 @@ def test_a_take_beside_the_window_finds_what_a_headless_take_finds(tmp_path):
     session.push_handlers(on_footprint=lambda fp: threads.setdefault("engine", threading.get_ident()))
     made = {}
 
+    drawn_with: list[int] = []  # footprints in the take at each frame
+
     def make_window(s):
         made["thread"] = threading.get_ident()
-        made["window"] = PenwalkWindow(s, width=640, height=480, headless=True)
-        return made["window"]
+        made["window"] = win = PenwalkWindow(s, width=640, height=480, headless=True)
+        original_step = win.step
+
+        def step():
+            drawn_with.append(len(s.take.footprints))
+            original_step()
+
+        win.step = step
+        return win
 
     shot = tmp_path / "final.png"
-    run_take_beside_window(MemoryReplaySource(walk.events, speed=8.0), walk.spec, TakeConfig(), session=session,
+    # Twice the recorded speed: the take lasts about two seconds, time for frames while it runs.
+    run_take_beside_window(MemoryReplaySource(walk.events, speed=2.0), walk.spec, TakeConfig(), session=session,
                            make_window=make_window, before_close=lambda w: w.save_screenshot(shot))
     assert [f.to_json() for f in session.take.footprints] == [f.to_json() for f in alone.footprints]
     assert made["thread"] == threading.get_ident()  # the window lives on the calling (main) thread
     assert threads["engine"] != threading.get_ident()  # the engine's events fired on its own thread
-    assert made["window"].closed and made["window"].frames > 3
+    assert made["window"].closed
+    # The window drew while footprints were still being made, not only once the take was over.
+    assert any(n < len(alone.footprints) for n in drawn_with), drawn_with
     assert Image.open(shot).size == (640, 480)
 
 
