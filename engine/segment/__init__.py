@@ -677,8 +677,8 @@ class _PenMachine:
             if leave_at >= 0 and (not len(pens) or pens[-1] < leave_at):
                 self.pen.pressure = 0.0
 
-    def feed_one(self, rec: np.ndarray, r: tuple[Any, ...], emit: _Emit) -> None:
-        """Process a one-record batch (``r``: its ``.item()`` tuple).
+    def feed_one(self, batch: np.ndarray, i: int, r: tuple[Any, ...], emit: _Emit) -> None:
+        """Process record ``i`` of ``batch`` as a one-record batch (``r``: its ``.item()`` tuple).
 
         The live case: each wake of the consumer drains a single report.
 
@@ -687,10 +687,10 @@ class _PenMachine:
         record); anything else goes through ``feed``.  The batch-invariance tests feed
         walks whole and one record at a time and require identical results.
         """
-        if r[_FK] != _PEN or self.is_puck or self.pen.state is _OUT:
-            self.feed(rec, _ONE, emit)
-            return
         pen = self.pen
+        if r[_FK] != _PEN or self.is_puck or pen.state is _OUT:
+            self.feed(batch[i : i + 1], _ONE, emit)  # sliced only here: the fast path needs no array
+            return
         pen.reports += 1
         self._live_item(r)
         self._pen_one(r, emit)
@@ -1169,8 +1169,10 @@ class Segmenter(EventDispatcher):
         if n == 0:
             return
         if n <= _ONE_BY_ONE:  # live sizes: record by record (the same results, wherever batches are cut)
-            for i in range(n):
-                self._feed_record(batch[i : i + 1])
+            # One .tolist() for the batch gives every record's .item() tuple (the same Python
+            # scalars) without a NumPy scalar per record.
+            for i, r in enumerate(batch.tolist()):
+                self._feed_record(batch, i, r)
             return
         actions: list[tuple[int, int, int, _PenMachine, Any]] = []
 
@@ -1191,16 +1193,18 @@ class Segmenter(EventDispatcher):
             actions.sort(key=lambda a: (a[0], a[1]))
         self._apply(actions)
 
-    def _feed_record(self, rec: np.ndarray) -> None:
-        """One record (a batch of one): its actions are all at index 0, already in order."""
+    def _feed_record(self, batch: np.ndarray, i: int, r: tuple[Any, ...]) -> None:
+        """Record ``i`` of ``batch`` as a batch of one (``r``: its ``.item()`` tuple): its actions, in order."""
         actions: list[tuple[int, int, int, _PenMachine, Any]] = []
 
         def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
             actions.append((g, len(actions), code, machine, payload))
 
-        r = rec[0].item()
-        self._machine(r[_FS]).feed_one(rec, r, emit)
-        self._apply(actions)
+        serial = r[_FS]
+        machine = self._machines.get(serial)
+        (machine or self._machine(serial)).feed_one(batch, i, r, emit)
+        if actions:  # most records change nothing the segmenter dispatches
+            self._apply(actions)
 
     def note_dropped(self, n: int, t_ns: int) -> None:
         """Samples were lost before the next batch: close open contacts as truncated.
