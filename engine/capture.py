@@ -469,31 +469,34 @@ class CaptureReader:
         """The selected device's events of ``buf`` (complete lines); advances ``state``."""
         selected = self.header.device
         pos, size = 0, len(buf)
+        view = memoryview(buf)  # the block parser reads slices of it without copying them
         while pos < size:
-            match = _DEVICE_LINE.search(buf, pos)
-            stop = match.start() if match is not None else size
             if state.current != selected:  # another device's lines: skipped unparsed
-                state.line += buf.count(b"\n", pos, stop)
-            elif stop > pos:
-                segment = buf[pos:stop]
-                times, reports, lengths, consumed, error = _parse_block(segment, state.line)
+                stop = _next_device_line(buf, pos)
+                state.line += buf.count(b"\n", pos, stop if stop >= 0 else size)
+                if stop < 0:
+                    return
+            else:
+                # The block parser stops by itself before a line that is not an event, a
+                # comment or blank (a D: line), so the selected device's lines need no search.
+                times, reports, lengths, consumed, error = _parse_block(view[pos:], state.line)
+                stop = pos + consumed
                 if len(times):
                     if times[0] < state.last_t:
-                        raise CaptureFormatError(self.path, state.line + _first_event_offset(segment),
+                        raise CaptureFormatError(self.path, state.line + _first_event_offset(buf[pos:stop]),
                                                  "time goes backwards")
                     if state.t_first is None:
                         state.t_first = int(times[0])
                     state.last_t = int(times[-1])
-                    yield times - state.t_first, reports, lengths
+                    times -= state.t_first  # the parser's own array: no copy
+                    yield times, reports, lengths
                 if error is not None:
                     raise CaptureFormatError(self.path, int(error[0]), str(error[1]))
-                if consumed < len(segment):  # a line the block parser leaves to us: never valid here
-                    nl = segment.find(b"\n", consumed)
-                    self._event_phase_line(_strip_eol(segment[consumed : nl + 1]),
-                                           state.line + segment.count(b"\n", 0, consumed))
-                state.line += segment.count(b"\n")
-            if match is None:
-                return
+                state.line += buf.count(b"\n", pos, stop)
+                if stop == size:
+                    return
+                if not buf.startswith(b"D:", stop):  # a line the block parser leaves to us: never valid here
+                    self._event_phase_line(_strip_eol(buf[stop : buf.find(b"\n", stop) + 1]), state.line)
             nl = buf.find(b"\n", stop)
             state.current = self._device_line(_strip_eol(buf[stop : nl + 1]), state.line)
             state.line += 1
@@ -589,7 +592,19 @@ class _EventState:
     last_t: int = -(1 << 63)
 
 
-_DEVICE_LINE: Final = re.compile(rb"^D:", re.MULTILINE)
+
+
+def _next_device_line(buf: bytes, pos: int) -> int:
+    """Where the first ``D:`` line at or after ``pos`` (a line's start) begins, or -1.
+
+    A substring search for ``"\\nD:"`` runs at memchr speed; a regular expression anchored
+    at line starts (``^D:`` with MULTILINE) is tried at every byte and cost most of a
+    replay's time (see ``_PAUSE_LINE``).
+    """
+    if buf.startswith(b"D:", pos):
+        return pos
+    found = buf.find(b"\nD:", pos)
+    return found + 1 if found >= 0 else -1
 
 
 def _first_event_offset(buf: bytes) -> int:
