@@ -459,20 +459,20 @@ class CaptureReader:
                 pending = []
             cut = data.rfind(b"\n") + 1
             if cut < len(data):
-                pending.append(data[cut:])
-                data = data[:cut]
-            for times, reports, lengths in self._complete_lines(data, state):
+                pending.append(data[cut:])  # the block's complete lines end at cut: no copy of them
+            for times, reports, lengths in self._complete_lines(data, cut, state):
                 for i in range(0, len(times), chunk_reports):
                     yield times[i : i + chunk_reports], reports[i : i + chunk_reports], lengths[i : i + chunk_reports]
 
-    def _complete_lines(self, buf: bytes, state: _EventState) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The selected device's events of ``buf`` (complete lines); advances ``state``."""
+    def _complete_lines(self, buf: bytes, size: int,
+                        state: _EventState) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The selected device's events of ``buf[:size]`` (complete lines); advances ``state``."""
         selected = self.header.device
-        pos, size = 0, len(buf)
-        view = memoryview(buf)  # the block parser reads slices of it without copying them
+        pos = 0
+        view = memoryview(buf)[:size]  # the block parser reads slices of it without copying them
         while pos < size:
             if state.current != selected:  # another device's lines: skipped unparsed
-                stop = _next_device_line(buf, pos)
+                stop = _next_device_line(buf, pos, size)
                 state.line += buf.count(b"\n", pos, stop if stop >= 0 else size)
                 if stop < 0:
                     return
@@ -594,8 +594,8 @@ class _EventState:
 
 
 
-def _next_device_line(buf: bytes, pos: int) -> int:
-    """Where the first ``D:`` line at or after ``pos`` (a line's start) begins, or -1.
+def _next_device_line(buf: bytes, pos: int, end: int) -> int:
+    """Where the first ``D:`` line of ``buf[pos:end]`` (``pos`` a line's start) begins, or -1.
 
     A substring search for ``"\\nD:"`` runs at memchr speed; a regular expression anchored
     at line starts (``^D:`` with MULTILINE) is tried at every byte and cost most of a
@@ -603,7 +603,7 @@ def _next_device_line(buf: bytes, pos: int) -> int:
     """
     if buf.startswith(b"D:", pos):
         return pos
-    found = buf.find(b"\nD:", pos)
+    found = buf.find(b"\nD:", pos, end)
     return found + 1 if found >= 0 else -1
 
 

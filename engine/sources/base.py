@@ -38,9 +38,6 @@ from .._dtypes import SAMPLE_DTYPE
 
 DEFAULT_RING_CAPACITY: Final = 1 << 16  # 65 536 samples: > 5 minutes of a 200 Hz tablet
 DEFAULT_BATCH: Final = 8192
-# The records as opaque 48-byte items: NumPy copies a structured array field by field
-# (5 us for one record, 110 us for 4096); as plain bytes it is a memcpy (1.5 us / 4.5 us).
-_RECORD_BYTES: Final = np.dtype((np.void, SAMPLE_DTYPE.itemsize))
 
 
 class RingSource:
@@ -60,8 +57,7 @@ class RingSource:
         self._wake_lock = threading.Lock()
         self._wake_loop: asyncio.AbstractEventLoop | None = None  # whose add_reader watches wake_fd
         self._waiter: asyncio.Future[None] | None = None  # set while batches() waits for a wake
-        self._buffer = np.zeros(batch, SAMPLE_DTYPE)
-        self._buffer_bytes = self._buffer.view(_RECORD_BYTES)
+        self._batch_size = batch  # the most records one drain hands the consumer
         self._started = False
         self._closed = False
         self.lost: str | None = None  # why the device went away, if it did
@@ -86,10 +82,18 @@ class RingSource:
         """A hook to adjust a drained batch before it is yielded."""
         return batch
 
-    def _batch(self, n: int) -> np.ndarray:
-        """A copy of the first ``n`` drained records, adjusted (a memcpy: see _RECORD_BYTES)."""
+    def _drain(self) -> np.ndarray:
+        """What the ring holds (at most one batch), adjusted, in a new array the consumer may keep.
+
+        The ring copies its records straight into the array it returns (one memcpy, in C): no
+        staging buffer and second copy (which cost a replay at max speed a tenth of its time).
+        """
+        # Zeros (calloc: no cost for fresh pages), not empty: the pure-Python ring copies field
+        # by field, and a record's padding bytes must not be left as whatever memory held.
+        out = np.zeros(min(self.ring.fill(), self._batch_size), SAMPLE_DTYPE)
+        n = self.ring.drain_into(out)
         self.drained += n
-        return self._adjust(self._buffer_bytes[:n].copy().view(SAMPLE_DTYPE))
+        return self._adjust(out if n == len(out) else out[:n])
 
     def wake(self) -> None:
         """Wake the consumer (eventfd write; safe from any thread, a no-op once closed)."""
@@ -150,9 +154,9 @@ class RingSource:
                 if not pending:
                     if self._closed or self._producer_done():
                         self._on_wake()
-                        n = self.ring.drain_into(self._buffer)  # anything pushed just before the end
-                        if n:
-                            yield self._batch(n)
+                        batch = self._drain()  # anything pushed just before the end
+                        if len(batch):
+                            yield batch
                             continue
                         break
                     # No wakeup is lost: every push writes the eventfd, and on_wake runs
@@ -166,10 +170,10 @@ class RingSource:
                         self._waiter = None
                 pending = False
                 self._on_wake()
-                n = self.ring.drain_into(self._buffer)
-                if n:
-                    pending = n == len(self._buffer)  # a full buffer: the ring may hold more
-                    yield self._batch(n)
+                batch = self._drain()
+                if len(batch):
+                    pending = len(batch) == self._batch_size  # a full batch: the ring may hold more
+                    yield batch
         finally:
             self._unwatch_wake_fd()
 
