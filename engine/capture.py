@@ -597,9 +597,9 @@ class _EventState:
 def _next_device_line(buf: bytes, pos: int, end: int) -> int:
     """Where the first ``D:`` line of ``buf[pos:end]`` (``pos`` a line's start) begins, or -1.
 
-    A substring search for ``"\\nD:"`` runs at memchr speed; a regular expression anchored
-    at line starts (``^D:`` with MULTILINE) is tried at every byte and cost most of a
-    replay's time (see ``_PAUSE_LINE``).
+    A substring search (a newline, then ``D:``) runs in C over the block; a regular
+    expression anchored at line starts (``^D:`` with MULTILINE) is tried at every byte
+    and cost most of a replay's time (see ``_PAUSE_LINE``).
     """
     if buf.startswith(b"D:", pos):
         return pos
