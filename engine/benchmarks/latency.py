@@ -39,9 +39,10 @@ steal shares (``/proc/stat``) are shown too.
 Replay: a long simulated capture (written to a temporary file) replayed the way ``penwalk
 replay --speed max`` does (``penwalk.pipeline.replay_capture``: the capture opened by its
 content, ``CaptureReplaySource``, the ring, the consumer and the whole ``TakeSession``),
-checked against issue 13's 1.4 M samples/s; and a shorter one the same way beside its replay
-with the consumer's batches held to the segmenter's record-by-record size (the live route),
-so a regression of either route shows.
+checked against issue 13's 1.4 M samples/s, beside its replay source alone (drained into
+nothing: ``penwalk.benchmarks.replay_formats.source_rate``), so the source's share shows; and a
+shorter one the same way beside its replay with the consumer's batches held to the segmenter's
+record-by-record size (the live route), so a regression of either route shows.
 """
 
 from __future__ import annotations
@@ -444,6 +445,7 @@ def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
     """
     from ..segment import _ONE_BY_ONE
     from ..simulate import simulate_walk
+    from .replay_formats import source_rate
 
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -464,6 +466,13 @@ def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
                     "seconds": elapsed,
                     "samples_per_s": session.samples_seen / elapsed,
                 })
+            if name == "long":
+                # The same source with nothing behind its consumer: the part of the replay's
+                # time that reading, parsing, decoding and the ring take (best of 3).
+                alone = source_rate(path, repeats=3)
+                rows.append({"route": "source alone (no segmenter)", "capture_s": walk.events[-1][0] / 1e9,
+                             "samples": alone["samples"], "footprints": "", "seconds": alone["seconds"],
+                             "samples_per_s": alone["samples_per_s"]})  # fmt: skip
     return {**rows[0], "routes": rows}
 
 
