@@ -442,14 +442,15 @@ class CaptureReader:
             raise ValueError(f"chunk_reports must be at least 1, not {chunk_reports}")
         self._seek_events()
         block = max(4096, min(chunk_reports * 48, 1 << 24))  # a 10-byte E: line is ~45 bytes
-        state = _EventState(line=self._events_line, current=self._first_device)
+        state = _EventState(offset=self._events_offset, current=self._first_device)
         pending: list[bytes] = []  # the pieces of a line whose newline has not been read yet
         while True:
             data = self._read(block)
             if not data:
                 rest = b"".join(pending)
-                if rest:
-                    self._truncated(rest, state.line)
+                if rest and not self.allow_truncated_tail and rest.strip(b" \t\r"):
+                    self._truncated(rest, self._line_at(state.offset))  # raises
+                self._truncated(rest, 0)
                 return
             if pending and b"\n" not in data:
                 pending.append(data)  # still inside one long line
@@ -463,6 +464,7 @@ class CaptureReader:
             for times, reports, lengths in self._complete_lines(data, cut, state):
                 for i in range(0, len(times), chunk_reports):
                     yield times[i : i + chunk_reports], reports[i : i + chunk_reports], lengths[i : i + chunk_reports]
+            state.offset += cut  # where the next block's data (the cut-off line first) starts
 
     def _complete_lines(self, buf: bytes, size: int,
                         state: _EventState) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -470,20 +472,24 @@ class CaptureReader:
         selected = self.header.device
         pos = 0
         view = memoryview(buf)[:size]  # the block parser reads slices of it without copying them
+
+        def line_at(at: int) -> int:
+            return self._line_at(state.offset + at)
+
         while pos < size:
             if state.current != selected:  # another device's lines: skipped unparsed
                 stop = _next_device_line(buf, pos, size)
-                state.line += buf.count(b"\n", pos, stop if stop >= 0 else size)
                 if stop < 0:
                     return
             else:
                 # The block parser stops by itself before a line that is not an event, a
                 # comment or blank (a D: line), so the selected device's lines need no search.
-                times, reports, lengths, consumed, error = _parse_block(view[pos:], state.line)
+                # Its line numbers count from the slice (first_line 1): made absolute on error.
+                times, reports, lengths, consumed, error = _parse_block(view[pos:], 1)
                 stop = pos + consumed
                 if len(times):
                     if times[0] < state.last_t:
-                        raise CaptureFormatError(self.path, state.line + _first_event_offset(buf[pos:stop]),
+                        raise CaptureFormatError(self.path, line_at(pos) + _first_event_offset(buf[pos:stop]),
                                                  "time goes backwards")
                     if state.t_first is None:
                         state.t_first = int(times[0])
@@ -491,16 +497,35 @@ class CaptureReader:
                     times -= state.t_first  # the parser's own array: no copy
                     yield times, reports, lengths
                 if error is not None:
-                    raise CaptureFormatError(self.path, int(error[0]), str(error[1]))
-                state.line += buf.count(b"\n", pos, stop)
+                    raise CaptureFormatError(self.path, line_at(pos) + int(error[0]) - 1, str(error[1]))
                 if stop == size:
                     return
                 if not buf.startswith(b"D:", stop):  # a line the block parser leaves to us: never valid here
-                    self._event_phase_line(_strip_eol(buf[stop : buf.find(b"\n", stop) + 1]), state.line)
+                    self._event_phase_line(_strip_eol(buf[stop : buf.find(b"\n", stop) + 1]), line_at(stop))
             nl = buf.find(b"\n", stop)
-            state.current = self._device_line(_strip_eol(buf[stop : nl + 1]), state.line)
-            state.line += 1
+            try:
+                state.current = self._device_line(_strip_eol(buf[stop : nl + 1]), 0)
+            except CaptureFormatError as exc:  # now its line number is worth counting
+                raise CaptureFormatError(self.path, line_at(stop), exc.reason) from None
             pos = nl + 1
+
+    def _line_at(self, offset: int) -> int:
+        """The number of the line starting at file offset ``offset`` (at or after the first event).
+
+        Counted from the file when a message needs it: the block reader keeps no running
+        count, which would cost a pass over every block for an error that rarely comes.
+        """
+        here = self._file.tell()
+        self._seek_events()
+        line, remaining = self._events_line, offset - self._events_offset
+        while remaining > 0:
+            data = self._read(min(remaining, 1 << 20))
+            if not data:
+                break
+            line += data.count(b"\n")
+            remaining -= len(data)
+        self._file.seek(here)
+        return line
 
     # -- parsing helpers --------------------------------------------------------------
 
@@ -584,9 +609,9 @@ class CaptureReader:
 
 @dataclass
 class _EventState:
-    """Where ``iter_event_arrays`` is: line number, current device, times so far."""
+    """Where ``iter_event_arrays`` is: file offset of the block's start, current device, times so far."""
 
-    line: int
+    offset: int
     current: int
     t_first: int | None = None
     last_t: int = -(1 << 63)
