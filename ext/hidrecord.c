@@ -26,14 +26,33 @@ size_t pw_hidrecord_max_events(const char *buf, size_t len)
     return n;
 }
 
-static inline int hexval(unsigned char c)
+/* One more than the value of a hex digit (either case), 0 for any other byte (so the
+ * table needs no initialiser for them). */
+static const uint8_t HEX_PLUS_ONE[256] = {
+    ['0'] = 1, ['1'] = 2, ['2'] = 3, ['3'] = 4, ['4'] = 5, ['5'] = 6, ['6'] = 7, ['7'] = 8, ['8'] = 9, ['9'] = 10,
+    ['a'] = 11, ['b'] = 12, ['c'] = 13, ['d'] = 14, ['e'] = 15, ['f'] = 16,
+    ['A'] = 11, ['B'] = 12, ['C'] = 13, ['D'] = 14, ['E'] = 15, ['F'] = 16,
+};
+
+/* The value of a hex digit, or -1. */
+static inline int hexval(unsigned char c) { return (int)HEX_PLUS_ONE[c] - 1; }
+
+/* The bytes of a line in the layout every writer uses (hid-recorder, hid-tools, penwalk):
+ * exactly " hh" n times up to the end of the line.  Checked as a whole, without a branch
+ * per byte (this loop is most of a replay's parsing time); returns 0 when the line has
+ * another layout or a bad digit, and the general loop then parses it (and names the fault). */
+static inline int parse_canonical_bytes(const char *p, const char *end, long n, uint8_t *row)
 {
-    if (c >= '0' && c <= '9')
-        return c - '0';
-    c |= 0x20; /* fold to lower case */
-    if (c >= 'a' && c <= 'f')
-        return c - 'a' + 10;
-    return -1;
+    if (end - p != 3 * n)
+        return 0;
+    const unsigned char *q = (const unsigned char *)p;
+    unsigned bad = 0;
+    for (long i = 0; i < n; i++, q += 3) {
+        unsigned hi = HEX_PLUS_ONE[q[1]], lo = HEX_PLUS_ONE[q[2]];
+        bad |= (unsigned)(q[0] != ' ') | (unsigned)(hi == 0) | (unsigned)(lo == 0);
+        row[i] = (uint8_t)((hi - 1) << 4 | (lo - 1));
+    }
+    return !bad;
 }
 
 static inline int is_space(char c) { return c == ' ' || c == '\t'; }
@@ -87,7 +106,11 @@ static const char *parse_event(const char *p, const char *end, int64_t *t_ns, ui
         return "report length %ld exceeds 64 bytes";
     }
     /* <b0> ... */
-    long count = 0;
+    if (parse_canonical_bytes(p, end, n, row)) {
+        *length = (uint16_t)n;
+        return NULL;
+    }
+    long count = 0; /* the general loop rewrites row from its start */
     for (;;) {
         while (p < end && is_space(*p))
             p++;
