@@ -66,7 +66,6 @@ from __future__ import annotations
 
 import binascii
 import contextlib
-import mmap
 import os
 import re
 import time
@@ -725,6 +724,7 @@ RESUME_COMMENT: Final = "penwalk: resumed at"
 # anchored at line starts is tried at every byte (0.7 s on a 80 MB capture); the line start
 # is checked on each match instead.
 _PAUSE_LINE = re.compile(rb"# penwalk: (paused|resumed) at (\d+(?:\.\d+)?)")
+_PAUSE_SCAN_BLOCK: Final = 1 << 20
 
 
 def pause_comment(paused: bool, t_s: float) -> str:
@@ -738,16 +738,21 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
     ``penwalk record`` writes ``# penwalk: paused at T`` / ``# penwalk: resumed at T`` comment
     lines when space pauses and resumes recording; every hid-recorder reader skips them.
     A replay applies the spans, so it reproduces the take's footprints.  The scan is a
-    regular expression over the mapped file: no line-by-line Python pass.
+    regular expression over blocks of whole lines (``_PAUSE_SCAN_BLOCK``): no line-by-line
+    Python pass, and no more of the file in memory than a block (a mapping of the whole
+    file would count it all in the replay's peak resident memory).
     """
     spans: list[list[float | None]] = []
     with open_input(path, "capture") as f:
-        try:
-            data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
-        except ValueError:  # an empty file cannot be mapped
-            return spans
-        with data:
-            for match in _PAUSE_LINE.finditer(data):
+        carry = b""  # a line cut off at the end of the previous block
+        while True:
+            try:
+                block = f.read(_PAUSE_SCAN_BLOCK)
+            except OSError as exc:
+                raise input_error(path, exc, "capture") from None
+            data = carry + block if carry else block
+            cut = data.rfind(b"\n") + 1 if block else len(data)  # at the end, the last line too
+            for match in _PAUSE_LINE.finditer(data, 0, cut):
                 if match.start() and data[match.start() - 1] != 0x0A:  # not at a line's start
                     continue
                 t = float(match.group(2))
@@ -756,7 +761,9 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
                         spans.append([t, None])
                 elif spans and spans[-1][1] is None:
                     spans[-1][1] = t
-    return spans
+            if not block:
+                return spans
+            carry = data[cut:]
 
 
 class LineWriter:

@@ -6,12 +6,15 @@ the pure-Python ``ReferenceDecoder``.  The source reads the file in blocks (the 
 block parser when the extension is built), decodes in its feeder thread and hands the
 samples through the ring in batches.  The capture is larger than one read block
 (``iter_event_arrays``: 65 536 reports x 48 bytes), so a line is cut between two blocks,
-and it holds comments, blank lines and pause marks, which both routes skip.
+and it holds comments, blank lines and pause marks, which both routes skip.  The pause
+marks are found by a scan in blocks too, whatever lines the blocks cut.
 """
 
 from __future__ import annotations
 
 import asyncio
+
+import pytest
 
 from penwalk._dtypes import SAMPLE_DTYPE
 from penwalk.capture import CaptureReader, CaptureWriter, pause_comment
@@ -65,3 +68,14 @@ def test_replay_source_delivers_the_samples_of_the_line_by_line_decode(tmp_path)
     # Every byte of every record (np.concatenate would drop the dtype's padding bytes).
     assert b"".join(batch.tobytes() for batch in batches) == expected.tobytes()
     assert source.stats()["dropped"] == 0
+
+
+def test_pause_spans_are_found_whatever_the_scan_block_cuts(tmp_path, monkeypatch):
+    from penwalk import capture
+
+    path = _write_capture(tmp_path / "walk.hid")
+    spans = capture.read_pause_spans(path)  # the whole file through 1 MB blocks
+    assert len(spans) == 4 and all(end == pytest.approx(start + 1.0) for start, end in spans)
+    for block in (7, 61, 4096):  # a block smaller than a line, and blocks cutting lines anywhere
+        monkeypatch.setattr(capture, "_PAUSE_SCAN_BLOCK", block)
+        assert capture.read_pause_spans(path) == spans
