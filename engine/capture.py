@@ -66,7 +66,6 @@ from __future__ import annotations
 
 import binascii
 import contextlib
-import mmap
 import os
 import re
 import time
@@ -442,14 +441,15 @@ class CaptureReader:
             raise ValueError(f"chunk_reports must be at least 1, not {chunk_reports}")
         self._seek_events()
         block = max(4096, min(chunk_reports * 48, 1 << 24))  # a 10-byte E: line is ~45 bytes
-        state = _EventState(line=self._events_line, current=self._first_device)
+        state = _EventState(offset=self._events_offset, current=self._first_device)
         pending: list[bytes] = []  # the pieces of a line whose newline has not been read yet
         while True:
             data = self._read(block)
             if not data:
                 rest = b"".join(pending)
-                if rest:
-                    self._truncated(rest, state.line)
+                if rest and not self.allow_truncated_tail and rest.strip(b" \t\r"):
+                    self._truncated(rest, self._line_at(state.offset))  # raises
+                self._truncated(rest, 0)
                 return
             if pending and b"\n" not in data:
                 pending.append(data)  # still inside one long line
@@ -459,45 +459,72 @@ class CaptureReader:
                 pending = []
             cut = data.rfind(b"\n") + 1
             if cut < len(data):
-                pending.append(data[cut:])
-                data = data[:cut]
-            for times, reports, lengths in self._complete_lines(data, state):
+                pending.append(data[cut:])  # the block's complete lines end at cut: no copy of them
+            for times, reports, lengths in self._complete_lines(data, cut, state):
                 for i in range(0, len(times), chunk_reports):
                     yield times[i : i + chunk_reports], reports[i : i + chunk_reports], lengths[i : i + chunk_reports]
+            state.offset += cut  # where the next block's data (the cut-off line first) starts
 
-    def _complete_lines(self, buf: bytes, state: _EventState) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The selected device's events of ``buf`` (complete lines); advances ``state``."""
+    def _complete_lines(self, buf: bytes, size: int,
+                        state: _EventState) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The selected device's events of ``buf[:size]`` (complete lines); advances ``state``."""
         selected = self.header.device
-        pos, size = 0, len(buf)
+        pos = 0
+        view = memoryview(buf)[:size]  # the block parser reads slices of it without copying them
+
+        def line_at(at: int) -> int:
+            return self._line_at(state.offset + at)
+
         while pos < size:
-            match = _DEVICE_LINE.search(buf, pos)
-            stop = match.start() if match is not None else size
             if state.current != selected:  # another device's lines: skipped unparsed
-                state.line += buf.count(b"\n", pos, stop)
-            elif stop > pos:
-                segment = buf[pos:stop]
-                times, reports, lengths, consumed, error = _parse_block(segment, state.line)
+                stop = _next_device_line(buf, pos, size)
+                if stop < 0:
+                    return
+            else:
+                # The block parser stops by itself before a line that is not an event, a
+                # comment or blank (a D: line), so the selected device's lines need no search.
+                # Its line numbers count from the slice (first_line 1): made absolute on error.
+                times, reports, lengths, consumed, error = _parse_block(view[pos:], 1)
+                stop = pos + consumed
                 if len(times):
                     if times[0] < state.last_t:
-                        raise CaptureFormatError(self.path, state.line + _first_event_offset(segment),
+                        raise CaptureFormatError(self.path, line_at(pos) + _first_event_offset(buf[pos:stop]),
                                                  "time goes backwards")
                     if state.t_first is None:
                         state.t_first = int(times[0])
                     state.last_t = int(times[-1])
-                    yield times - state.t_first, reports, lengths
+                    times -= state.t_first  # the parser's own array: no copy
+                    yield times, reports, lengths
                 if error is not None:
-                    raise CaptureFormatError(self.path, int(error[0]), str(error[1]))
-                if consumed < len(segment):  # a line the block parser leaves to us: never valid here
-                    nl = segment.find(b"\n", consumed)
-                    self._event_phase_line(_strip_eol(segment[consumed : nl + 1]),
-                                           state.line + segment.count(b"\n", 0, consumed))
-                state.line += segment.count(b"\n")
-            if match is None:
-                return
+                    raise CaptureFormatError(self.path, line_at(pos) + int(error[0]) - 1, str(error[1]))
+                if stop == size:
+                    return
+                if not buf.startswith(b"D:", stop):  # a line the block parser leaves to us: never valid here
+                    self._event_phase_line(_strip_eol(buf[stop : buf.find(b"\n", stop) + 1]), line_at(stop))
             nl = buf.find(b"\n", stop)
-            state.current = self._device_line(_strip_eol(buf[stop : nl + 1]), state.line)
-            state.line += 1
+            try:
+                state.current = self._device_line(_strip_eol(buf[stop : nl + 1]), 0)
+            except CaptureFormatError as exc:  # now its line number is worth counting
+                raise CaptureFormatError(self.path, line_at(stop), exc.reason) from None
             pos = nl + 1
+
+    def _line_at(self, offset: int) -> int:
+        """The number of the line starting at file offset ``offset`` (at or after the first event).
+
+        Counted from the file when a message needs it: the block reader keeps no running
+        count, which would cost a pass over every block for an error that rarely comes.
+        """
+        here = self._file.tell()
+        self._seek_events()
+        line, remaining = self._events_line, offset - self._events_offset
+        while remaining > 0:
+            data = self._read(min(remaining, 1 << 20))
+            if not data:
+                break
+            line += data.count(b"\n")
+            remaining -= len(data)
+        self._file.seek(here)
+        return line
 
     # -- parsing helpers --------------------------------------------------------------
 
@@ -581,15 +608,27 @@ class CaptureReader:
 
 @dataclass
 class _EventState:
-    """Where ``iter_event_arrays`` is: line number, current device, times so far."""
+    """Where ``iter_event_arrays`` is: file offset of the block's start, current device, times so far."""
 
-    line: int
+    offset: int
     current: int
     t_first: int | None = None
     last_t: int = -(1 << 63)
 
 
-_DEVICE_LINE: Final = re.compile(rb"^D:", re.MULTILINE)
+
+
+def _next_device_line(buf: bytes, pos: int, end: int) -> int:
+    """Where the first ``D:`` line of ``buf[pos:end]`` (``pos`` a line's start) begins, or -1.
+
+    A substring search (a newline, then ``D:``) runs in C over the block; a regular
+    expression anchored at line starts (``^D:`` with MULTILINE) is tried at every byte
+    and cost most of a replay's time (see ``_PAUSE_LINE``).
+    """
+    if buf.startswith(b"D:", pos):
+        return pos
+    found = buf.find(b"\nD:", pos, end)
+    return found + 1 if found >= 0 else -1
 
 
 def _first_event_offset(buf: bytes) -> int:
@@ -685,6 +724,7 @@ RESUME_COMMENT: Final = "penwalk: resumed at"
 # anchored at line starts is tried at every byte (0.7 s on a 80 MB capture); the line start
 # is checked on each match instead.
 _PAUSE_LINE = re.compile(rb"# penwalk: (paused|resumed) at (\d+(?:\.\d+)?)")
+_PAUSE_SCAN_BLOCK: Final = 1 << 20
 
 
 def pause_comment(paused: bool, t_s: float) -> str:
@@ -698,17 +738,21 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
     ``penwalk record`` writes ``# penwalk: paused at T`` / ``# penwalk: resumed at T`` comment
     lines when space pauses and resumes recording; every hid-recorder reader skips them.
     A replay applies the spans, so it reproduces the take's footprints.  The scan is one
-    unanchored regular expression over the mapped file (see ``_PAUSE_LINE``), each match
-    checked to start a line: no line-by-line Python pass.
+    unanchored regular expression (``_PAUSE_LINE``) over blocks of whole lines (``_PAUSE_SCAN_BLOCK``): no line-by-line
+    Python pass, and no more of the file in memory than a block (a mapping of the whole
+    file would count it all in the replay's peak resident memory).
     """
     spans: list[list[float | None]] = []
     with open_input(path, "capture") as f:
-        try:
-            data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
-        except ValueError:  # an empty file cannot be mapped
-            return spans
-        with data:
-            for match in _PAUSE_LINE.finditer(data):
+        carry = b""  # a line cut off at the end of the previous block
+        while True:
+            try:
+                block = f.read(_PAUSE_SCAN_BLOCK)
+            except OSError as exc:
+                raise input_error(path, exc, "capture") from None
+            data = carry + block if carry else block
+            cut = data.rfind(b"\n") + 1 if block else len(data)  # at the end, the last line too
+            for match in _PAUSE_LINE.finditer(data, 0, cut):
                 if match.start() and data[match.start() - 1] != 0x0A:  # not at a line's start
                     continue
                 t = float(match.group(2))
@@ -717,7 +761,9 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
                         spans.append([t, None])
                 elif spans and spans[-1][1] is None:
                     spans[-1][1] = t
-    return spans
+            if not block:
+                return spans
+            carry = data[cut:]
 
 
 class LineWriter:
