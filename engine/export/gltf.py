@@ -65,10 +65,10 @@ from urllib.parse import quote
 
 import numpy as np
 
-from ..fileio import atomic_write_bytes, atomic_write_text
+from ..fileio import atomic_open, atomic_write_bytes, atomic_write_text
 from ..jsonfile import dumps_json
 from . import rig as rig_model
-from .keyframes import TRACK_NAMES, Animation, Track, hermite, hermite_slope
+from .keyframes import TRACK_NAMES, Animation, Track, hermite, hermite_slope, track_columns
 from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
@@ -76,7 +76,7 @@ MAX_ROTATION_STEP_DEG: Final = 2.0
 # Shortest rotation sub-key interval; keeps float32 times distinct on long takes.
 MIN_ROTATION_STEP_S: Final = 1e-3
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
-BAKE_FRAMES: Final = 8192
+BAKE_FRAMES: Final = 2048
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
@@ -127,14 +127,15 @@ def _world_to_gltf_rows(v: np.ndarray) -> np.ndarray:
 
 def _translation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
     """Key times and the (in-tangent, position, out-tangent) rows of a CUBICSPLINE translation."""
-    keys = track.keys
-    times = np.array([k.time_s for k in keys], dtype=np.float64)
-    triplets = np.array([(k.in_tangent, k.position, k.out_tangent) for k in keys], dtype=np.float64)  # (n, 3, 3)
-    return times, _world_to_gltf_rows(triplets.reshape(-1, 3))
+    columns = track_columns(track)
+    triplets = np.stack([columns.in_tangents[:, :3], columns.values[:, :3], columns.out_tangents[:, :3]], axis=1)
+    return columns.times, _world_to_gltf_rows(triplets.reshape(-1, 3))
 
 
 # The 65 points along a segment where the heading rate is sampled for its fastest part.
 _RATE_PROBES: Final = np.arange(65) / 64
+# Segments whose probes are evaluated at once (``_rotation_samples``): memory, not results.
+_PROBE_SEGMENTS: Final = 4096
 
 
 def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -144,19 +145,21 @@ def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     part (the largest heading rate, sampled finely along the cubic) moves at most
     ``MAX_ROTATION_STEP_DEG``, and none shorter than ``MIN_ROTATION_STEP_S``.
     """
-    keys = track.keys
-    columns = np.array([(k.time_s, k.heading_deg, k.heading_in_tangent, k.heading_out_tangent) for k in keys],
-                       dtype=np.float64)  # fmt: skip
-    t, h, rate_in, rate_out = columns.T
-    if len(keys) == 1:
+    columns = track_columns(track)
+    t, h, rate_in, rate_out = columns.times, columns.values[:, 3], columns.in_tangents[:, 3], columns.out_tangents[:, 3]
+    if len(t) == 1:
         return t, h, rate_in, rate_out
     t0, dt = t[:-1], t[1:] - t[:-1]
     p0, m0, p1, m1 = h[:-1], rate_out[:-1], h[1:], rate_in[1:]
     # keyframes.hermite and hermite_slope are plain arithmetic: on arrays they do, element by element,
     # the very IEEE 754 operations they do on floats, so every value is the one the scalar route gives.
     slope_of = cast(Callable[..., np.ndarray], hermite_slope)  # annotated for floats; the same arithmetic on arrays
-    probes = slope_of(p0[:, None], m0[:, None], p1[:, None], m1[:, None], dt[:, None], _RATE_PROBES[None, :])
-    fastest = np.max(np.abs(probes), axis=1) * dt
+    fastest = np.empty(len(dt))
+    for start in range(0, len(dt), _PROBE_SEGMENTS):  # a piece at a time: the probes of every segment are large
+        part = slice(start, start + _PROBE_SEGMENTS)
+        probes = slope_of(p0[part, None], m0[part, None], p1[part, None], m1[part, None], dt[part, None],
+                          _RATE_PROBES[None, :])  # fmt: skip
+        fastest[part] = np.max(np.abs(probes), axis=1) * dt[part]
     with np.errstate(invalid="ignore"):  # a non-finite heading is refused when the buffer is packed
         n = np.maximum(1, np.minimum(np.maximum(1, np.ceil(fastest / MAX_ROTATION_STEP_DEG)),
                                      np.trunc(dt / MIN_ROTATION_STEP_S)))  # fmt: skip
@@ -211,7 +214,7 @@ class _Buffer:
             raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
         stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
         self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": stored.nbytes})
-        self.data += stored.tobytes()
+        self.data += memoryview(stored)  # appended without a bytes copy
         accessor: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": _FLOAT,
@@ -273,6 +276,13 @@ def build_gltf(
         ValueError: the animation has no keys, a key time is negative, or two key
             times collapse to one float32 value.
     """
+    doc, buf = _build(anim, buffer_uri=buffer_uri, sampled=sampled, rig=rig)
+    return doc, bytes(buf.data)
+
+
+def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool,
+           rig: LegModel | None) -> tuple[dict[str, Any], _Buffer]:  # fmt: skip
+    """``build_gltf``'s document and its buffer, not copied (``write_gltf`` streams it into a .glb)."""
     if not any(anim.tracks[name].keys for name in TRACK_NAMES):
         raise ValueError("glTF export: the take has no footprints, so there is nothing to animate")
     buf = _Buffer()
@@ -336,7 +346,7 @@ def build_gltf(
     }
     if rig is not None:
         add_rig(doc, buf, anim, rig)
-    return doc, bytes(buf.data)
+    return doc, buf
 
 
 def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> bytes:
@@ -345,17 +355,21 @@ def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> byte
     Raises:
         ParameterError: the document holds NaN or an infinity (``penwalk.jsonfile``).
     """
+    pieces: list[bytes] = []
+    _glb_pieces(pieces.append, doc, data, where)
+    return b"".join(pieces)
+
+
+def _glb_pieces(write: Callable[[bytes], Any], doc: dict[str, Any], data: bytes | bytearray, where: str) -> None:
+    """``glb_bytes``'s container given to ``write`` piece by piece, ``data`` not copied."""
     text = dumps_json(doc, where, compact=True).encode("utf-8")
     text += b" " * (-len(text) % 4)  # JSON chunk padded with spaces
-    data = data + b"\0" * (-len(data) % 4)  # BIN chunk padded with zeros
-    total = 12 + 8 + len(text) + 8 + len(data)
-    return (
-        struct.pack("<III", _GLB_MAGIC, 2, total)
-        + struct.pack("<II", len(text), _GLB_JSON)
-        + text
-        + struct.pack("<II", len(data), _GLB_BIN)
-        + data
-    )
+    padding = b"\0" * (-len(data) % 4)  # BIN chunk padded with zeros
+    total = 12 + 8 + len(text) + 8 + len(data) + len(padding)
+    write(struct.pack("<III", _GLB_MAGIC, 2, total) + struct.pack("<II", len(text), _GLB_JSON) + text)
+    write(struct.pack("<II", len(data) + len(padding), _GLB_BIN))
+    write(bytes(memoryview(data)) if isinstance(data, bytes) else memoryview(data))
+    write(padding)
 
 
 def write_gltf(
@@ -385,8 +399,9 @@ def write_gltf(
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix == ".glb":
-        doc, data = build_gltf(anim, sampled=sampled, rig=rig)
-        atomic_write_bytes(target, glb_bytes(doc, data, os.fspath(target)))
+        doc, buf = _build(anim, buffer_uri=None, sampled=sampled, rig=rig)
+        with atomic_open(target, "wb") as f:  # streamed, the buffer never copied; a refusal (NaN) leaves no file
+            _glb_pieces(f.write, doc, buf.data, os.fspath(target))
         return [target]
     if suffix != ".gltf":
         raise ValueError(f"glTF export: {target.name}: the file name must end in .gltf or .glb")
@@ -431,7 +446,7 @@ def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what:
     if target is not None:
         view["target"] = target
     buf.views.append(view)
-    buf.data += raw.tobytes()
+    buf.data += memoryview(raw.reshape(-1))  # appended without a bytes copy
     width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[kind]
     accessor: dict[str, Any] = {"bufferView": len(buf.views) - 1, "componentType": component,
                                 "count": raw.size // width, "type": kind}  # fmt: skip

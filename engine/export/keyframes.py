@@ -99,7 +99,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -309,7 +309,7 @@ class Track:
     """The keys of one animated object, in strictly increasing time."""
 
     name: str
-    keys: list[Key] = field(default_factory=list)
+    keys: list[Key] | KeyColumns = field(default_factory=list)  # KeyColumns: the pelvis's, as arrays
 
     @property
     def times(self) -> list[float]:
@@ -894,19 +894,81 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
             dip = _Columns(key_t, dip_z, slopes, slopes)
             values[:, 2] -= _evaluate_columns(dip, times)[:, 2]
             tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 2]
-    pelvis = Track("pelvis", _keys_of(times, values, tangents, footprints))
-    _keep_columns(pelvis, _Columns(times, values, tangents, tangents))  # for the reach check and the figure's bake
-    return pelvis
+    return Track("pelvis", _keys_of(times, values, tangents, footprints))
 
 
-def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: list[int | None]) -> list[Key]:
-    """Keys from columns whose in and out tangents are the same (the pelvis's)."""
-    keys = []
-    for t, (x, y, z, h), (tx, ty, tz, th), fp in zip(times.tolist(), values.tolist(), tangents.tolist(), footprints,
-                                                     strict=True):  # fmt: skip
-        tangent = (tx, ty, tz)
-        keys.append(Key(t, (x, y, z), h, tangent, tangent, th, th, fp))
-    return keys
+def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: list[int | None]) -> KeyColumns:
+    """Keys from columns whose in and out tangents are the same (the pelvis's), kept as arrays."""
+    index = np.array([-1 if fp is None else fp for fp in footprints], dtype=np.int64)
+    return KeyColumns(_Columns(times, values, tangents, tangents), index)
+
+
+class KeyColumns(Sequence[Key]):
+    """A track's keys held as arrays, read as a sequence of ``Key`` s (made when asked for).
+
+    The reach pelvis of a long take has a key every ``_LOWER_STEP_S``: hundreds of
+    thousands, which as one ``Key`` object each would be most of a replay's memory.
+    Indexing, slicing, iterating, comparing with a list of ``Key`` s, setting a key and
+    appending one behave as that list would (a set key is stored in the arrays).
+
+    >>> cols = _Columns(np.array([0.0, 1.0]), np.zeros((2, 4)), np.zeros((2, 4)), np.zeros((2, 4)))
+    >>> keys = KeyColumns(cols, np.array([3, -1]))
+    >>> len(keys), keys[0].footprint, keys[-1].footprint, keys[1:] == [keys[1]]
+    (2, 3, None, True)
+    """
+
+    __hash__ = None  # type: ignore[assignment]  # compared by value, as a list
+
+    def __init__(self, columns: _Columns, footprints: np.ndarray) -> None:
+        self.columns = columns
+        self.footprints = footprints  # per key, -1: none
+
+    def __len__(self) -> int:
+        return len(self.columns.times)
+
+    def _key(self, i: int) -> Key:
+        c = self.columns
+        x, y, z, h = c.values[i].tolist()
+        ix, iy, iz, ih = c.in_tangents[i].tolist()
+        ox, oy, oz, oh = c.out_tangents[i].tolist()
+        fp = int(self.footprints[i])
+        return Key(c.times[i].item(), (x, y, z), h, (ix, iy, iz), (ox, oy, oz), ih, oh, None if fp < 0 else fp)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self._key(j) for j in range(*i.indices(len(self)))]
+        return self._key(range(len(self))[i])  # an IndexError as a list's
+
+    def __setitem__(self, i: int, key: Key) -> None:
+        c = self.columns
+        if c.in_tangents is c.out_tangents:  # shared while they are equal (``_keys_of``): no longer
+            c = self.columns = _Columns(c.times, c.values, c.in_tangents.copy(), c.out_tangents)
+        j = range(len(self))[i]
+        c.times[j] = key.time_s
+        c.values[j] = (*key.position, key.heading_deg)
+        c.in_tangents[j] = (*key.in_tangent, key.heading_in_tangent)
+        c.out_tangents[j] = (*key.out_tangent, key.heading_out_tangent)
+        self.footprints[j] = -1 if key.footprint is None else key.footprint
+
+    def append(self, key: Key) -> None:
+        """Add ``key`` at the end (the arrays are made anew: for a few keys, not a track's worth)."""
+        c = self.columns
+        self.columns = _Columns(np.append(c.times, key.time_s),
+                                np.vstack([c.values, (*key.position, key.heading_deg)]),
+                                np.vstack([c.in_tangents, (*key.in_tangent, key.heading_in_tangent)]),
+                                np.vstack([c.out_tangents, (*key.out_tangent, key.heading_out_tangent)]))  # fmt: skip
+        self.footprints = np.append(self.footprints, -1 if key.footprint is None else key.footprint)
+
+    def __iter__(self) -> Iterator[Key]:
+        return (self._key(j) for j in range(len(self)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence) or isinstance(other, str):
+            return NotImplemented
+        return len(self) == len(other) and all(a == b for a, b in zip(self, other, strict=True))
+
+    def __repr__(self) -> str:
+        return f"KeyColumns({len(self)} keys)"
 
 
 # ---------------------------------------------------------------------------
@@ -934,6 +996,8 @@ def _columns(track: Track) -> _Columns:
     """The track's keys as arrays, made once per keys list (kept on the track, ``_keep_columns``)."""
     kept = track.__dict__.get("_columns")
     keys = track.keys
+    if isinstance(keys, KeyColumns):
+        return keys.columns
     if kept is not None and kept[0] is keys and kept[1] == len(keys):
         return kept[2]
     columns = _Columns(
@@ -944,6 +1008,15 @@ def _columns(track: Track) -> _Columns:
     )
     _keep_columns(track, columns)
     return columns
+
+
+def track_columns(track: Track) -> _Columns:
+    """The track's keys as arrays, the very floats of its keys, made once and kept.
+
+    ``times`` has shape (n,); ``values``, ``in_tangents`` and ``out_tangents`` are rows
+    of x, y, z, heading, shape (n, 4).
+    """
+    return _columns(track)
 
 
 def _keep_columns(track: Track, columns: _Columns) -> None:
