@@ -368,7 +368,7 @@ def _glb_pieces(write: Callable[[bytes], Any], doc: dict[str, Any], data: bytes 
     total = 12 + 8 + len(text) + 8 + len(data) + len(padding)
     write(struct.pack("<III", _GLB_MAGIC, 2, total) + struct.pack("<II", len(text), _GLB_JSON) + text)
     write(struct.pack("<II", len(data) + len(padding), _GLB_BIN))
-    write(bytes(memoryview(data)) if isinstance(data, bytes) else memoryview(data))
+    write(data)
     write(padding)
 
 
