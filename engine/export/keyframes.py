@@ -1086,7 +1086,7 @@ def _chunks(n: int) -> Iterable[slice]:
 
 def _sample_times(tracks: Iterable[Track], step_s: float) -> np.ndarray:
     """A grid over the tracks' keyed range at ``step_s``, plus every key time (the kinks), sorted, each once."""
-    keyed = np.array([k.time_s for t in tracks for k in t.keys], dtype=np.float64)
+    keyed = np.concatenate([np.empty(0), *(_columns(t).times for t in tracks if t.keys)])
     if not len(keyed):
         return keyed
     t0, t1 = float(keyed.min()), float(keyed.max())

@@ -52,7 +52,7 @@ from ..errors import TakeFormatError
 from ..fileio import atomic_open
 from ..footprints import shown
 from ..jsonfile import READ_HINT, check_document, check_keyframes, dumps_json, one_line, read_json, write_json_list
-from .keyframes import TRACK_NAMES, Animation, Key, animation_from_json
+from .keyframes import TRACK_NAMES, Animation, Key, KeyColumns, animation_from_json
 
 FORMAT: Final = "penwalk.keyframes"
 VERSION: Final = 1
@@ -150,7 +150,8 @@ _KEY_TEXT = ('{"t":%r,"position":[%r,%r,%r],"heading_deg":%r,"in_tangent":[%r,%r
 _NOT_JSON = ("nan", "inf", "True", "False", "(")
 
 
-def _write_compact_keys(write: Callable[[str], Any], keys: list[Key], where: str, name: str, chunk: int = 512) -> None:
+def _write_compact_keys(write: Callable[[str], Any], keys: list[Key] | KeyColumns, where: str, name: str,
+                        chunk: int = 512) -> None:  # fmt: skip
     """A track's keys as ``write_json_list`` writes them compact, formatted directly (the same text, faster).
 
     A chunk whose text is not what ``dumps_json`` would write (``_NOT_JSON``) goes through
@@ -158,19 +159,34 @@ def _write_compact_keys(write: Callable[[str], Any], keys: list[Key], where: str
     """
     write("[")
     for start in range(0, len(keys), chunk):
-        part = keys[start : start + chunk]
-        body = ",".join(_KEY_TEXT % (k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent,
-                                     k.heading_in_tangent, k.heading_out_tangent,
-                                     "null" if k.footprint is None else int(k.footprint)) for k in part)  # fmt: skip
+        if isinstance(keys, KeyColumns):  # straight from its arrays: the floats its keys would hold
+            body = ",".join(_KEY_TEXT % row for row in _column_rows(keys, start, start + chunk))
+        else:
+            part = keys[start : start + chunk]
+            body = ",".join(_KEY_TEXT % (k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent,
+                                         k.heading_in_tangent, k.heading_out_tangent,
+                                         "null" if k.footprint is None else int(k.footprint))
+                            for k in part)  # fmt: skip
         if any(bad in body for bad in _NOT_JSON):
             path = ("tracks", name, "keys")
             # The whole track through json: a NaN or an infinity raises, naming its key from 0 ...
             write_json_list(lambda _text: None, (k.to_json() for k in keys), where, path=path, indent=None, level=3)
             pieces: list[str] = []  # ... else this chunk as the json module writes it (bools, NumPy scalars)
-            write_json_list(pieces.append, (k.to_json() for k in part), where, path=path, indent=None, level=3)
+            write_json_list(pieces.append, (k.to_json() for k in keys[start : start + chunk]), where, path=path,
+                            indent=None, level=3)  # fmt: skip
             body = "".join(pieces)[1:-1]
         write(("," if start else "") + body)
     write("]")
+
+
+def _column_rows(keys: KeyColumns, start: int, stop: int) -> list[tuple[Any, ...]]:
+    """Keys ``start:stop`` of ``keys`` as ``_KEY_TEXT``'s values, in its order."""
+    c = keys.columns
+    times = c.times[start:stop].tolist()
+    values, into, out = (a[start:stop].tolist() for a in (c.values, c.in_tangents, c.out_tangents))
+    footprints = ["null" if f < 0 else f for f in keys.footprints[start:stop].tolist()]
+    return [(t, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], f)
+            for t, v, i, o, f in zip(times, values, into, out, footprints, strict=True)]  # fmt: skip
 
 
 def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
