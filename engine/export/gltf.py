@@ -58,9 +58,10 @@ import base64
 import math
 import os
 import struct
+import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Final, cast
+from typing import IO, Any, Final, cast
 from urllib.parse import quote
 
 import numpy as np
@@ -195,11 +196,39 @@ def _rotation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
     return times, rows.reshape(-1, 4)
 
 
-class _Buffer:
-    """Accumulates float32 accessors in one buffer, one bufferView each."""
+class _SpooledBytes:
+    """Bytes appended (``+=``, ``len`` as a bytearray's) to an anonymous temporary file, not kept in memory.
 
-    def __init__(self) -> None:
-        self.data = bytearray()
+    A long take's .glb buffer is tens of megabytes: ``write_gltf`` spools it here as
+    each accessor is made, then copies it into the file a block at a time.
+    """
+
+    def __init__(self, file: IO[bytes]) -> None:
+        self._file = file
+        self._size = 0
+
+    def __iadd__(self, data: Any) -> _SpooledBytes:
+        view = memoryview(data)
+        self._file.write(view)
+        self._size += view.nbytes
+        return self
+
+    def __len__(self) -> int:
+        return self._size
+
+    def copy_to(self, write: Callable[[bytes], Any], block: int = 1 << 20) -> None:
+        """Give every byte to ``write``, ``block`` bytes at a time."""
+        self._file.flush()
+        self._file.seek(0)
+        while chunk := self._file.read(block):
+            write(chunk)
+
+
+class _Buffer:
+    """Accumulates float32 accessors in one buffer, one bufferView each (in memory, or spooled)."""
+
+    def __init__(self, data: bytearray | _SpooledBytes | None = None) -> None:
+        self.data = bytearray() if data is None else data
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
@@ -277,15 +306,15 @@ def build_gltf(
             times collapse to one float32 value.
     """
     doc, buf = _build(anim, buffer_uri=buffer_uri, sampled=sampled, rig=rig)
-    return doc, bytes(buf.data)
+    return doc, bytes(cast(bytearray, buf.data))
 
 
-def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool,
-           rig: LegModel | None) -> tuple[dict[str, Any], _Buffer]:  # fmt: skip
-    """``build_gltf``'s document and its buffer, not copied (``write_gltf`` streams it into a .glb)."""
+def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegModel | None,
+           data: _SpooledBytes | None = None) -> tuple[dict[str, Any], _Buffer]:  # fmt: skip
+    """``build_gltf``'s document and its buffer (in memory, or into ``data``: ``write_gltf``'s .glb)."""
     if not any(anim.tracks[name].keys for name in TRACK_NAMES):
         raise ValueError("glTF export: the take has no footprints, so there is nothing to animate")
-    buf = _Buffer()
+    buf = _Buffer(data)
     nodes: list[dict[str, Any]] = []
     samplers: list[dict[str, Any]] = []
     channels: list[dict[str, Any]] = []
@@ -360,7 +389,8 @@ def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> byte
     return b"".join(pieces)
 
 
-def _glb_pieces(write: Callable[[bytes], Any], doc: dict[str, Any], data: bytes | bytearray, where: str) -> None:
+def _glb_pieces(write: Callable[[bytes], Any], doc: dict[str, Any], data: bytes | bytearray | _SpooledBytes,
+                where: str) -> None:  # fmt: skip
     """``glb_bytes``'s container given to ``write`` piece by piece, ``data`` not copied."""
     text = dumps_json(doc, where, compact=True).encode("utf-8")
     text += b" " * (-len(text) % 4)  # JSON chunk padded with spaces
@@ -368,7 +398,10 @@ def _glb_pieces(write: Callable[[bytes], Any], doc: dict[str, Any], data: bytes 
     total = 12 + 8 + len(text) + 8 + len(data) + len(padding)
     write(struct.pack("<III", _GLB_MAGIC, 2, total) + struct.pack("<II", len(text), _GLB_JSON) + text)
     write(struct.pack("<II", len(data) + len(padding), _GLB_BIN))
-    write(data)
+    if isinstance(data, _SpooledBytes):
+        data.copy_to(write)
+    else:
+        write(data)
     write(padding)
 
 
@@ -399,9 +432,12 @@ def write_gltf(
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix == ".glb":
-        doc, buf = _build(anim, buffer_uri=None, sampled=sampled, rig=rig)
-        with atomic_open(target, "wb") as f:  # streamed, the buffer never copied; a refusal (NaN) leaves no file
-            _glb_pieces(f.write, doc, buf.data, os.fspath(target))
+        # The buffer spooled to an unnamed temporary file beside the target (O_EXCL, gone when
+        # closed), then copied after the JSON chunk: a long take's buffer is never held whole.
+        with tempfile.TemporaryFile(dir=target.parent) as spool:
+            doc, buf = _build(anim, buffer_uri=None, sampled=sampled, rig=rig, data=_SpooledBytes(spool))
+            with atomic_open(target, "wb") as f:  # a refusal (NaN) leaves no file
+                _glb_pieces(f.write, doc, buf.data, os.fspath(target))
         return [target]
     if suffix != ".gltf":
         raise ValueError(f"glTF export: {target.name}: the file name must end in .gltf or .glb")
