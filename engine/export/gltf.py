@@ -552,14 +552,14 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     """
     times = rig_model.bake_times(anim)
     c = _WORLD_TO_GLTF
-    quats, root_path, out_of_reach, shortfall = _baked_pose(anim, times, legs)
+    quats, first_quats, root_path, out_of_reach, shortfall = _baked_pose(anim, times, legs)
     offsets = rig_model.rest_offsets(legs) @ c.T
     nodes = doc["nodes"]
     mesh_node, first = len(nodes), len(nodes) + 1
     nodes.append({"name": "figure", "mesh": _figure_mesh(buf, legs, doc), "skin": len(doc.get("skins", []))})
     for j, name in enumerate(rig_model.JOINTS):
         node: dict[str, Any] = {"name": name, "translation": (root_path[0] if j == 0 else offsets[j]).tolist(),
-                                "rotation": quats[0, j].tolist()}  # fmt: skip
+                                "rotation": first_quats[j].tolist()}  # fmt: skip
         children = [first + k for k, parent in enumerate(rig_model.PARENTS) if parent == j]
         if children:
             node["children"] = children
@@ -594,33 +594,43 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     }
 
 
-def _baked_pose(anim: Animation, times: np.ndarray,
-                legs: LegModel) -> tuple[np.ndarray, np.ndarray, dict[str, int], dict[str, float]]:  # fmt: skip
+def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int], dict[str, float]]:  # fmt: skip
     """The figure's continuous joint quaternions (glTF axes), root path, frames out of reach and worst shortfall.
 
-    Posed ``BAKE_FRAMES`` frames at a time (each frame's pose is its own; only the
-    quaternions' signs carry over, ``rig.continuous`` across the pieces), so a long
-    take's bake never holds every frame's rotation matrices at once.
+    Posed ``BAKE_FRAMES`` frames at a time, the targets sampled per piece too (each
+    frame's pose is its own; only the quaternions' signs carry over, ``rig.continuous``
+    across the pieces), so a long take's bake never holds every frame's targets or
+    rotation matrices at once.  The quaternions are kept as float32, the precision the
+    buffer stores (the same rounding as ``_add_array``'s), and the first frame's also
+    at full precision, for the joints' rest rotations in the document.
+
+    Returns:
+        (quaternions (frames, joints, 4) float32, the first frame's (joints, 4), root path,
+        frames out of reach, worst shortfall).
     """
     c = _WORLD_TO_GLTF
-    quats = np.empty((len(times), len(rig_model.JOINTS), 4))
+    quats = np.empty((len(times), len(rig_model.JOINTS), 4), dtype=np.float32)
+    first = np.empty((len(rig_model.JOINTS), 4))
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
     shortfall: dict[str, float] = {}
     previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
     sign = np.ones((len(rig_model.JOINTS), 1))
-    targets = rig_model.sample_targets(anim, times)
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
-        pose = rig_model.pose_targets(rig_model.targets_between(targets, part), legs)
+        pose = rig_model.pose_targets(rig_model.sample_targets(anim, times[part]), legs)
         raw = rig_model.quaternions(c @ pose.local_rotation @ c.T)  # the same rotations, seen in glTF's axes
         signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
-        quats[part] = (signed if previous is None else signed[1:]) * sign
+        piece = (signed if previous is None else signed[1:]) * sign
+        if previous is None:
+            first[:] = piece[0]
+        quats[part] = piece
         previous = raw[-1]
-        sign = np.where(np.sum(quats[part][-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
+        sign = np.where(np.sum(piece[-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
         for foot, ok in pose.reached.items():
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
             worst = float(np.max(pose.shortfall[foot]))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
-    return quats, root_path, out_of_reach, shortfall
+    return quats, first, root_path, out_of_reach, shortfall
