@@ -186,13 +186,11 @@ def _rotation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
     times, heading, rate_in, rate_out = _rotation_samples(track)
     half = heading * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
     sin, cos = np.sin(half), np.cos(half)
-    zero = np.zeros_like(half)
     k_in, k_out = 0.5 * (rate_in * (math.pi / 180)), 0.5 * (rate_out * (math.pi / 180))
-    rows = np.stack([
-        np.stack([zero, k_in * cos, zero, -k_in * sin], axis=1),
-        np.stack([zero, sin, zero, cos], axis=1),
-        np.stack([zero, k_out * cos, zero, -k_out * sin], axis=1),
-    ], axis=1)  # fmt: skip
+    rows = np.zeros((len(times), 3, 4))  # per key: d/dt in, quaternion, d/dt out; x and z stay 0
+    rows[:, 0, 1], rows[:, 0, 3] = k_in * cos, -k_in * sin
+    rows[:, 1, 1], rows[:, 1, 3] = sin, cos
+    rows[:, 2, 1], rows[:, 2, 3] = k_out * cos, -k_out * sin
     return times, rows.reshape(-1, 4)
 
 
