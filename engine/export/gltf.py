@@ -430,9 +430,10 @@ def write_gltf(
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix == ".glb":
-        # The buffer spooled to an unnamed temporary file beside the target (O_EXCL, gone when
-        # closed), then copied after the JSON chunk: a long take's buffer is never held whole.
-        with tempfile.TemporaryFile(dir=target.parent) as spool:
+        # The buffer spooled to an unnamed scratch file (created exclusively, gone when closed; in
+        # the temporary directory, as the target's may not exist yet while the outputs are
+        # staged), then copied after the JSON chunk: a long take's buffer is never held whole.
+        with tempfile.TemporaryFile() as spool:
             doc, buf = _build(anim, buffer_uri=None, sampled=sampled, rig=rig, data=_SpooledBytes(spool))
             with atomic_open(target, "wb") as f:  # a refusal (NaN) leaves no file
                 _glb_pieces(f.write, doc, buf.data, os.fspath(target))
