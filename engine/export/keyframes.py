@@ -98,7 +98,6 @@ Rules (docs/keyframes.md, "Synthesis"):
 from __future__ import annotations
 
 import bisect
-import itertools
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -1143,7 +1142,7 @@ def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Tra
     at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
     need = np.zeros(n_segments)  # need[j]: the largest need in segment [knot j, knot j + 1], ends included
     pieces = (t0 + np.arange(part.start, part.stop, dtype=np.float64) * fine for part in _chunks(n_grid))
-    for t in itertools.chain(pieces, [keyed]):  # the grid made a piece at a time (a long take's is large)
+    for t in (t for group in (pieces, [keyed]) for t in group):  # the grid made a piece at a time (it is large)
         pose = _evaluate_columns(pelvis, t)
         excess = pose[:, 2] - _ceiling(pose, at_feet, model, t)
         wanted = excess > -_LOWER_MARGIN_M
