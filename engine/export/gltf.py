@@ -169,7 +169,7 @@ def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     j = np.arange(len(segment)) - np.repeat(np.cumsum(n) - n, n)  # 0 = the interval's first key
     s = j / n[segment]
     args = (p0[segment], m0[segment], p1[segment], m1[segment], dt[segment])
-    value, slope = hermite(*args, s), hermite_slope(*args, s)
+    value, slope = cast(Callable[..., np.ndarray], hermite)(*args, s), slope_of(*args, s)
     first = j == 0
     times = np.append(np.where(first, t0[segment], t0[segment] + s * dt[segment]), t[-1])
     heading = np.append(np.where(first, p0[segment], value), h[-1])
@@ -226,7 +226,8 @@ class _Buffer:
     """Accumulates float32 accessors in one buffer, one bufferView each (in memory, or spooled)."""
 
     def __init__(self, data: bytearray | _SpooledBytes | None = None) -> None:
-        self.data = bytearray() if data is None else data
+        # A bytearray or a _SpooledBytes: the same ``+=`` and ``len`` (Any: mypy takes ``+=`` on a union for ``+``).
+        self.data: Any = bytearray() if data is None else data
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
@@ -241,7 +242,7 @@ class _Buffer:
             raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
         stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
         self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": stored.nbytes})
-        self.data += memoryview(stored)  # appended without a bytes copy
+        self.data += stored.data  # appended without a bytes copy
         accessor: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": _FLOAT,
@@ -382,12 +383,12 @@ def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> byte
     Raises:
         ParameterError: the document holds NaN or an infinity (``penwalk.jsonfile``).
     """
-    pieces: list[bytes] = []
+    pieces: list[bytes | bytearray] = []
     _glb_pieces(pieces.append, doc, data, where)
     return b"".join(pieces)
 
 
-def _glb_pieces(write: Callable[[bytes], Any], doc: dict[str, Any], data: bytes | bytearray | _SpooledBytes,
+def _glb_pieces(write: Callable[[bytes | bytearray], Any], doc: dict[str, Any], data: bytes | bytearray | _SpooledBytes,
                 where: str) -> None:  # fmt: skip
     """``glb_bytes``'s container given to ``write`` piece by piece, ``data`` not copied."""
     text = dumps_json(doc, where, compact=True).encode("utf-8")
@@ -481,7 +482,7 @@ def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what:
     if target is not None:
         view["target"] = target
     buf.views.append(view)
-    buf.data += memoryview(raw.reshape(-1))  # appended without a bytes copy
+    buf.data += raw.reshape(-1).data  # appended without a bytes copy
     width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[kind]
     accessor: dict[str, Any] = {"bufferView": len(buf.views) - 1, "componentType": component,
                                 "count": raw.size // width, "type": kind}  # fmt: skip
