@@ -58,17 +58,18 @@ import base64
 import math
 import os
 import struct
+import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Final, cast
+from typing import IO, Any, Final, cast
 from urllib.parse import quote
 
 import numpy as np
 
-from ..fileio import atomic_write_bytes, atomic_write_text
+from ..fileio import atomic_open, atomic_write_bytes, atomic_write_text
 from ..jsonfile import dumps_json
 from . import rig as rig_model
-from .keyframes import TRACK_NAMES, Animation, Track, hermite, hermite_slope
+from .keyframes import TRACK_NAMES, Animation, Track, hermite, hermite_slope, track_columns
 from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
@@ -76,7 +77,7 @@ MAX_ROTATION_STEP_DEG: Final = 2.0
 # Shortest rotation sub-key interval; keeps float32 times distinct on long takes.
 MIN_ROTATION_STEP_S: Final = 1e-3
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
-BAKE_FRAMES: Final = 8192
+BAKE_FRAMES: Final = 2048
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
@@ -127,14 +128,15 @@ def _world_to_gltf_rows(v: np.ndarray) -> np.ndarray:
 
 def _translation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
     """Key times and the (in-tangent, position, out-tangent) rows of a CUBICSPLINE translation."""
-    keys = track.keys
-    times = np.array([k.time_s for k in keys], dtype=np.float64)
-    triplets = np.array([(k.in_tangent, k.position, k.out_tangent) for k in keys], dtype=np.float64)  # (n, 3, 3)
-    return times, _world_to_gltf_rows(triplets.reshape(-1, 3))
+    columns = track_columns(track)
+    triplets = np.stack([columns.in_tangents[:, :3], columns.values[:, :3], columns.out_tangents[:, :3]], axis=1)
+    return columns.times, _world_to_gltf_rows(triplets.reshape(-1, 3))
 
 
 # The 65 points along a segment where the heading rate is sampled for its fastest part.
 _RATE_PROBES: Final = np.arange(65) / 64
+# Segments whose probes are evaluated at once (``_rotation_samples``): memory, not results.
+_PROBE_SEGMENTS: Final = 4096
 
 
 def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -144,19 +146,21 @@ def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     part (the largest heading rate, sampled finely along the cubic) moves at most
     ``MAX_ROTATION_STEP_DEG``, and none shorter than ``MIN_ROTATION_STEP_S``.
     """
-    keys = track.keys
-    columns = np.array([(k.time_s, k.heading_deg, k.heading_in_tangent, k.heading_out_tangent) for k in keys],
-                       dtype=np.float64)  # fmt: skip
-    t, h, rate_in, rate_out = columns.T
-    if len(keys) == 1:
+    columns = track_columns(track)
+    t, h, rate_in, rate_out = columns.times, columns.values[:, 3], columns.in_tangents[:, 3], columns.out_tangents[:, 3]
+    if len(t) == 1:
         return t, h, rate_in, rate_out
     t0, dt = t[:-1], t[1:] - t[:-1]
     p0, m0, p1, m1 = h[:-1], rate_out[:-1], h[1:], rate_in[1:]
     # keyframes.hermite and hermite_slope are plain arithmetic: on arrays they do, element by element,
     # the very IEEE 754 operations they do on floats, so every value is the one the scalar route gives.
     slope_of = cast(Callable[..., np.ndarray], hermite_slope)  # annotated for floats; the same arithmetic on arrays
-    probes = slope_of(p0[:, None], m0[:, None], p1[:, None], m1[:, None], dt[:, None], _RATE_PROBES[None, :])
-    fastest = np.max(np.abs(probes), axis=1) * dt
+    fastest = np.empty(len(dt))
+    for start in range(0, len(dt), _PROBE_SEGMENTS):  # a piece at a time: the probes of every segment are large
+        part = slice(start, start + _PROBE_SEGMENTS)
+        probes = slope_of(p0[part, None], m0[part, None], p1[part, None], m1[part, None], dt[part, None],
+                          _RATE_PROBES[None, :])  # fmt: skip
+        fastest[part] = np.max(np.abs(probes), axis=1) * dt[part]
     with np.errstate(invalid="ignore"):  # a non-finite heading is refused when the buffer is packed
         n = np.maximum(1, np.minimum(np.maximum(1, np.ceil(fastest / MAX_ROTATION_STEP_DEG)),
                                      np.trunc(dt / MIN_ROTATION_STEP_S)))  # fmt: skip
@@ -165,7 +169,7 @@ def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     j = np.arange(len(segment)) - np.repeat(np.cumsum(n) - n, n)  # 0 = the interval's first key
     s = j / n[segment]
     args = (p0[segment], m0[segment], p1[segment], m1[segment], dt[segment])
-    value, slope = hermite(*args, s), hermite_slope(*args, s)
+    value, slope = cast(Callable[..., np.ndarray], hermite)(*args, s), slope_of(*args, s)
     first = j == 0
     times = np.append(np.where(first, t0[segment], t0[segment] + s * dt[segment]), t[-1])
     heading = np.append(np.where(first, p0[segment], value), h[-1])
@@ -182,21 +186,48 @@ def _rotation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
     times, heading, rate_in, rate_out = _rotation_samples(track)
     half = heading * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
     sin, cos = np.sin(half), np.cos(half)
-    zero = np.zeros_like(half)
     k_in, k_out = 0.5 * (rate_in * (math.pi / 180)), 0.5 * (rate_out * (math.pi / 180))
-    rows = np.stack([
-        np.stack([zero, k_in * cos, zero, -k_in * sin], axis=1),
-        np.stack([zero, sin, zero, cos], axis=1),
-        np.stack([zero, k_out * cos, zero, -k_out * sin], axis=1),
-    ], axis=1)  # fmt: skip
+    rows = np.zeros((len(times), 3, 4))  # per key: d/dt in, quaternion, d/dt out; x and z stay 0
+    rows[:, 0, 1], rows[:, 0, 3] = k_in * cos, -k_in * sin
+    rows[:, 1, 1], rows[:, 1, 3] = sin, cos
+    rows[:, 2, 1], rows[:, 2, 3] = k_out * cos, -k_out * sin
     return times, rows.reshape(-1, 4)
 
 
-class _Buffer:
-    """Accumulates float32 accessors in one buffer, one bufferView each."""
+class _SpooledBytes:
+    """Bytes appended (``+=``, ``len`` as a bytearray's) to an anonymous temporary file, not kept in memory.
 
-    def __init__(self) -> None:
-        self.data = bytearray()
+    A long take's .glb buffer is tens of megabytes: ``write_gltf`` spools it here as
+    each accessor is made, then copies it into the file a block at a time.
+    """
+
+    def __init__(self, file: IO[bytes]) -> None:
+        self._file = file
+        self._size = 0
+
+    def __iadd__(self, data: Any) -> _SpooledBytes:
+        view = memoryview(data)
+        self._file.write(view)
+        self._size += view.nbytes
+        return self
+
+    def __len__(self) -> int:
+        return self._size
+
+    def copy_to(self, write: Callable[[bytes], Any], block: int = 1 << 20) -> None:
+        """Give every byte to ``write``, ``block`` bytes at a time."""
+        self._file.flush()
+        self._file.seek(0)
+        while chunk := self._file.read(block):
+            write(chunk)
+
+
+class _Buffer:
+    """Accumulates float32 accessors in one buffer, one bufferView each (in memory, or spooled)."""
+
+    def __init__(self, data: bytearray | _SpooledBytes | None = None) -> None:
+        # A bytearray or a _SpooledBytes: the same ``+=`` and ``len`` (Any: mypy takes ``+=`` on a union for ``+``).
+        self.data: Any = bytearray() if data is None else data
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
@@ -211,7 +242,7 @@ class _Buffer:
             raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
         stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
         self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": stored.nbytes})
-        self.data += stored.tobytes()
+        self.data += stored.data  # appended without a bytes copy
         accessor: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": _FLOAT,
@@ -273,9 +304,16 @@ def build_gltf(
         ValueError: the animation has no keys, a key time is negative, or two key
             times collapse to one float32 value.
     """
+    doc, buf = _build(anim, buffer_uri=buffer_uri, sampled=sampled, rig=rig)
+    return doc, bytes(cast(bytearray, buf.data))
+
+
+def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegModel | None,
+           data: _SpooledBytes | None = None) -> tuple[dict[str, Any], _Buffer]:  # fmt: skip
+    """``build_gltf``'s document and its buffer (in memory, or into ``data``: ``write_gltf``'s .glb)."""
     if not any(anim.tracks[name].keys for name in TRACK_NAMES):
         raise ValueError("glTF export: the take has no footprints, so there is nothing to animate")
-    buf = _Buffer()
+    buf = _Buffer(data)
     nodes: list[dict[str, Any]] = []
     samplers: list[dict[str, Any]] = []
     channels: list[dict[str, Any]] = []
@@ -336,7 +374,7 @@ def build_gltf(
     }
     if rig is not None:
         add_rig(doc, buf, anim, rig)
-    return doc, bytes(buf.data)
+    return doc, buf
 
 
 def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> bytes:
@@ -345,17 +383,25 @@ def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> byte
     Raises:
         ParameterError: the document holds NaN or an infinity (``penwalk.jsonfile``).
     """
+    pieces: list[bytes | bytearray] = []
+    _glb_pieces(pieces.append, doc, data, where)
+    return b"".join(pieces)
+
+
+def _glb_pieces(write: Callable[[bytes | bytearray], Any], doc: dict[str, Any], data: bytes | bytearray | _SpooledBytes,
+                where: str) -> None:  # fmt: skip
+    """``glb_bytes``'s container given to ``write`` piece by piece, ``data`` not copied."""
     text = dumps_json(doc, where, compact=True).encode("utf-8")
     text += b" " * (-len(text) % 4)  # JSON chunk padded with spaces
-    data = data + b"\0" * (-len(data) % 4)  # BIN chunk padded with zeros
-    total = 12 + 8 + len(text) + 8 + len(data)
-    return (
-        struct.pack("<III", _GLB_MAGIC, 2, total)
-        + struct.pack("<II", len(text), _GLB_JSON)
-        + text
-        + struct.pack("<II", len(data), _GLB_BIN)
-        + data
-    )
+    padding = b"\0" * (-len(data) % 4)  # BIN chunk padded with zeros
+    total = 12 + 8 + len(text) + 8 + len(data) + len(padding)
+    write(struct.pack("<III", _GLB_MAGIC, 2, total) + struct.pack("<II", len(text), _GLB_JSON) + text)
+    write(struct.pack("<II", len(data) + len(padding), _GLB_BIN))
+    if isinstance(data, _SpooledBytes):
+        data.copy_to(write)
+    else:
+        write(data)
+    write(padding)
 
 
 def write_gltf(
@@ -385,8 +431,13 @@ def write_gltf(
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix == ".glb":
-        doc, data = build_gltf(anim, sampled=sampled, rig=rig)
-        atomic_write_bytes(target, glb_bytes(doc, data, os.fspath(target)))
+        # The buffer spooled to an unnamed scratch file (created exclusively, gone when closed; in
+        # the temporary directory, as the target's may not exist yet while the outputs are
+        # staged), then copied after the JSON chunk: a long take's buffer is never held whole.
+        with tempfile.TemporaryFile() as spool:
+            doc, buf = _build(anim, buffer_uri=None, sampled=sampled, rig=rig, data=_SpooledBytes(spool))
+            with atomic_open(target, "wb") as f:  # a refusal (NaN) leaves no file
+                _glb_pieces(f.write, doc, buf.data, os.fspath(target))
         return [target]
     if suffix != ".gltf":
         raise ValueError(f"glTF export: {target.name}: the file name must end in .gltf or .glb")
@@ -431,7 +482,7 @@ def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what:
     if target is not None:
         view["target"] = target
     buf.views.append(view)
-    buf.data += raw.tobytes()
+    buf.data += raw.reshape(-1).data  # appended without a bytes copy
     width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[kind]
     accessor: dict[str, Any] = {"bufferView": len(buf.views) - 1, "componentType": component,
                                 "count": raw.size // width, "type": kind}  # fmt: skip
@@ -501,14 +552,14 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     """
     times = rig_model.bake_times(anim)
     c = _WORLD_TO_GLTF
-    quats, root_path, out_of_reach, shortfall = _baked_pose(anim, times, legs)
+    quats, first_quats, root_path, out_of_reach, shortfall = _baked_pose(anim, times, legs)
     offsets = rig_model.rest_offsets(legs) @ c.T
     nodes = doc["nodes"]
     mesh_node, first = len(nodes), len(nodes) + 1
     nodes.append({"name": "figure", "mesh": _figure_mesh(buf, legs, doc), "skin": len(doc.get("skins", []))})
     for j, name in enumerate(rig_model.JOINTS):
         node: dict[str, Any] = {"name": name, "translation": (root_path[0] if j == 0 else offsets[j]).tolist(),
-                                "rotation": quats[0, j].tolist()}  # fmt: skip
+                                "rotation": first_quats[j].tolist()}  # fmt: skip
         children = [first + k for k, parent in enumerate(rig_model.PARENTS) if parent == j]
         if children:
             node["children"] = children
@@ -543,33 +594,43 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     }
 
 
-def _baked_pose(anim: Animation, times: np.ndarray,
-                legs: LegModel) -> tuple[np.ndarray, np.ndarray, dict[str, int], dict[str, float]]:  # fmt: skip
+def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int], dict[str, float]]:  # fmt: skip
     """The figure's continuous joint quaternions (glTF axes), root path, frames out of reach and worst shortfall.
 
-    Posed ``BAKE_FRAMES`` frames at a time (each frame's pose is its own; only the
-    quaternions' signs carry over, ``rig.continuous`` across the pieces), so a long
-    take's bake never holds every frame's rotation matrices at once.
+    Posed ``BAKE_FRAMES`` frames at a time, the targets sampled per piece too (each
+    frame's pose is its own; only the quaternions' signs carry over, ``rig.continuous``
+    across the pieces), so a long take's bake never holds every frame's targets or
+    rotation matrices at once.  The quaternions are kept as float32, the precision the
+    buffer stores (the same rounding as ``_add_array``'s), and the first frame's also
+    at full precision, for the joints' rest rotations in the document.
+
+    Returns:
+        (quaternions (frames, joints, 4) float32, the first frame's (joints, 4), root path,
+        frames out of reach, worst shortfall).
     """
     c = _WORLD_TO_GLTF
-    quats = np.empty((len(times), len(rig_model.JOINTS), 4))
+    quats = np.empty((len(times), len(rig_model.JOINTS), 4), dtype=np.float32)
+    first = np.empty((len(rig_model.JOINTS), 4))
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
     shortfall: dict[str, float] = {}
     previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
     sign = np.ones((len(rig_model.JOINTS), 1))
-    targets = rig_model.sample_targets(anim, times)
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
-        pose = rig_model.pose_targets(rig_model.targets_between(targets, part), legs)
+        pose = rig_model.pose_targets(rig_model.sample_targets(anim, times[part]), legs)
         raw = rig_model.quaternions(c @ pose.local_rotation @ c.T)  # the same rotations, seen in glTF's axes
         signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
-        quats[part] = (signed if previous is None else signed[1:]) * sign
+        piece = (signed if previous is None else signed[1:]) * sign
+        if previous is None:
+            first[:] = piece[0]
+        quats[part] = piece
         previous = raw[-1]
-        sign = np.where(np.sum(quats[part][-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
+        sign = np.where(np.sum(piece[-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
         for foot, ok in pose.reached.items():
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
             worst = float(np.max(pose.shortfall[foot]))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
-    return quats, root_path, out_of_reach, shortfall
+    return quats, first, root_path, out_of_reach, shortfall
