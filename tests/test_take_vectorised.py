@@ -28,6 +28,7 @@ from penwalk.export.gltf import write_gltf
 from penwalk.export.keyframes import (
     Animation,
     Key,
+    KeyColumns,
     KeyframeParams,
     Track,
     evaluate,
@@ -94,6 +95,17 @@ def test_evaluate_many_is_evaluate_at_every_instant():
         keyed = [k.time_s for k in track.keys]
         times = [keyed[0] - 1.0, *keyed, *np.linspace(keyed[0], keyed[-1], 997).tolist(), keyed[-1] + 1.0]
         assert evaluate_many(track, times).tolist() == [list(evaluate(track, t)) for t in times]
+
+
+def test_evaluate_on_key_columns_is_evaluate_on_the_list_of_their_keys():
+    """The pelvis's keys held as arrays search their times; the same values as a list of Keys."""
+    anim = synthesize(simulated_take("turn", 30))
+    pelvis = anim.tracks["pelvis"]
+    assert isinstance(pelvis.keys, KeyColumns)
+    listed = Track(pelvis.name, list(pelvis.keys))
+    keyed = [k.time_s for k in listed.keys]
+    times = [keyed[0] - 1.0, *keyed, *np.linspace(keyed[0], keyed[-1], 997).tolist(), keyed[-1] + 1.0]
+    assert [evaluate(pelvis, t) for t in times] == [evaluate(listed, t) for t in times]
 
 
 def reference_copy(src, out, reports=None):

@@ -545,6 +545,14 @@ def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
     keys = track.keys
     if not keys:
         raise ValueError(f"track {track.name!r} has no keys to evaluate")
+    if isinstance(keys, KeyColumns):  # search its times: a bisection over Keys would make one per step
+        times = keys.columns.times
+        if t <= times[0]:
+            return keys[0]
+        if t >= times[-1]:
+            return keys[-1]
+        i = int(np.searchsorted(times, t, side="right")) - 1  # bisect_right's index
+        return keys[i], keys[i + 1], (t - times[i].item()) / (times[i + 1].item() - times[i].item())
     if t <= keys[0].time_s:
         return keys[0]
     if t >= keys[-1].time_s:
