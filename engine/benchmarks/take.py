@@ -9,7 +9,7 @@ about 2.5 hours at 200 reports/s; ``--quick``: 300 footprints), written once and
 kept in the temporary directory for the next run.  Timed, side by side in the same
 run: ``penwalk replay CAPTURE --no-window --speed max -o TAKE`` (the take and every
 default export: .glb, .keyframes.json, .ms) in a fresh interpreter, whose own peak
-RSS (``resource.getrusage``) is the memory figure; and a plain-Python line split of
+RSS (its own ``VmHWM``) is the memory figure; and a plain-Python line split of
 the same file (``for line in f: line.split()``), the floor any text reader pays.
 Targets (issue 13): the replay with its exports <= 2 s, >= 5x faster than the split,
 peak RSS <= 150 MB.  Run: ``python -m penwalk.benchmarks.take [--quick]``.
@@ -36,14 +36,21 @@ TARGET_RATIO: Final = 5.0
 TARGET_RSS_MB: Final = 150.0
 
 # Runs in the child: the replay in-process, then its wall time and its own peak RSS as JSON.
+# The peak is the process image's own high-water mark (VmHWM, proc(5)): ``ru_maxrss`` would not
+# do, since Linux carries the larger of the pre-exec image's peak into it, and the child is
+# forked from this benchmark process, which is several hundred MB by then in a full run.
 _CHILD: Final = """
 import json, resource, sys, time
 from penwalk.cli.main import main
 t0 = time.perf_counter()
 status = main(sys.argv[1:])
 seconds = time.perf_counter() - t0
-print(json.dumps({"status": status, "seconds": seconds,
-                  "max_rss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+try:
+    with open("/proc/self/status") as status_file:
+        hwm = next(int(line.split()[1]) for line in status_file if line.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # no procfs: an upper bound
+print(json.dumps({"status": status, "seconds": seconds, "max_rss_kib": hwm}))
 """
 
 
