@@ -277,16 +277,64 @@ def _stages(
     return stages, blame
 
 
+class _WriterAndControl:
+    """The stand-in tablet (``_writer``) and the jitter floor (``_control``), as processes.
+
+    ``source_fd`` is the end penwalk reads.  ``start()`` launches both processes (forked
+    before anything else starts a thread) and closes the ends they hold; ``go()`` lets
+    the writer begin 50 ms later on the running loop; ``join()`` waits for both and
+    closes penwalk's end.  Afterwards ``sent_ns`` and
+    ``woke_ns`` hold each report's send and control-wake times, ``control_cpu_ns`` the
+    control's CPU time.
+    """
+
+    def __init__(self, reports: list[bytes], rate_hz: float) -> None:
+        self._ours, self._theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self._ctl_in, self._ctl_out = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        ctx = multiprocessing.get_context("fork")
+        self._sent = ctx.Array("q", len(reports), lock=False)
+        self._woke = ctx.Array("q", len(reports), lock=False)
+        self._control_cpu = ctx.Value("q", 0, lock=False)
+        self._go = ctx.Event()
+        self._writer = ctx.Process(target=_writer, args=(self._theirs, self._ctl_out, reports, rate_hz, self._sent,
+                                                         self._go), daemon=True)  # fmt: skip
+        self._control = ctx.Process(target=_control, args=(self._ctl_in, self._woke, self._control_cpu), daemon=True)
+        self.source_fd = self._ours.fileno()
+
+    def start(self) -> None:
+        self._writer.start()
+        self._control.start()
+        self._theirs.close()  # the writer process holds its own copy: EOF comes when it shuts down
+        self._ctl_in.close()
+        self._ctl_out.close()
+
+    def go(self) -> None:
+        asyncio.get_running_loop().call_later(0.05, self._go.set)
+
+    def join(self) -> None:
+        self._writer.join()
+        self._control.join()
+        self._ours.close()
+
+    @property
+    def sent_ns(self) -> np.ndarray:
+        return np.frombuffer(self._sent, np.int64)
+
+    @property
+    def woke_ns(self) -> np.ndarray:
+        return np.frombuffer(self._woke, np.int64)
+
+    @property
+    def control_cpu_ns(self) -> int:
+        return int(self._control_cpu.value)
+
+
 async def _measure(n_reports: int, rate_hz: float,
                    announce: Callable[[TakeSession], None] | None = None) -> dict[str, Any]:
     """One run; with ``announce`` (run_beside_window's) the window draws beside this engine loop."""
     window = announce is not None
     reports = stepping_stream(n_reports, rate_hz)
-    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-    ctl_in, ctl_out = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-    ctx = multiprocessing.get_context("fork")
-    shared_sent = ctx.Array("q", len(reports), lock=False)
-    shared_woke = ctx.Array("q", len(reports), lock=False)
+    rig = _WriterAndControl(reports, rate_hz)
     foot_down: list[tuple[int, int]] = []  # (handler time, sample stamp) per event
     batches: list[_Batch] = []
     sched = _SchedStat()  # of this thread: the event loop's
@@ -298,7 +346,7 @@ async def _measure(n_reports: int, rate_hz: float,
 
     spec = tablet_by_model("XD-0912-U")
     session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
-    source = FdSource(ours.fileno())
+    source = FdSource(rig.source_fd)
 
     def on_foot_down(fp: Any) -> None:
         now = time.monotonic_ns()
@@ -316,18 +364,10 @@ async def _measure(n_reports: int, rate_hz: float,
         batches.append((batch["t_ns"].copy(), source.wake_ns, drained, done, cpu0, wait0, cpu1, wait1))
 
     session.feed = feed  # type: ignore[method-assign]
-    go = ctx.Event()
-    writer = ctx.Process(target=_writer, args=(theirs, ctl_out, reports, rate_hz, shared_sent, go), daemon=True)
-    control = ctx.Process(target=_control, args=(ctl_in, shared_woke), daemon=True)
-    writer.start()
-    control.start()
-    theirs.close()  # the writer process holds its own copy: EOF comes when it shuts down
-    ctl_in.close()
-    ctl_out.close()
+    rig.start()
     if announce is not None:
         announce(session)  # the window is made on the calling thread, beside this loop
-    loop = asyncio.get_running_loop()
-    loop.call_later(0.05, go.set)
+    rig.go()
     machine0 = _machine_times()
     gc.callbacks.append(on_gc)
     try:
@@ -335,12 +375,9 @@ async def _measure(n_reports: int, rate_hz: float,
     finally:
         gc.callbacks.remove(on_gc)
     machine = _machine_times() - machine0
-    writer.join()
-    control.join()
-    ours.close()
+    rig.join()
     sched.close()
-    sent_ns = np.frombuffer(shared_sent, np.int64)
-    woke_ns = np.frombuffer(shared_woke, np.int64)
+    sent_ns, woke_ns = rig.sent_ns, rig.woke_ns
     stamps = np.array([s for _, s in foot_down], np.int64)
     handled = np.array([h for h, _ in foot_down], np.int64)
     # The report that put a foot down is the last one written at or before its stamp.
@@ -434,15 +471,10 @@ def measure_idle(seconds: float) -> dict[str, Any]:
 
 async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
     reports = stepping_stream(n_reports, rate_hz)
-    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-    ctl_in, ctl_out = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-    ctx = multiprocessing.get_context("fork")
-    shared_sent = ctx.Array("q", len(reports), lock=False)
-    shared_woke = ctx.Array("q", len(reports), lock=False)
-    control_cpu = ctx.Value("q", 0, lock=False)
+    rig = _WriterAndControl(reports, rate_hz)
     spec = tablet_by_model("XD-0912-U")
     session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
-    source = FdSource(ours.fileno())
+    source = FdSource(rig.source_fd)
     marks: list[tuple[int, int]] = []  # (this thread's CPU ns when a batch left feed, its records)
     kept: list[np.ndarray] = []
     original_feed = session.feed
@@ -453,21 +485,12 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
         kept.append(batch)
 
     session.feed = feed  # type: ignore[method-assign]
-    go = ctx.Event()
-    writer = ctx.Process(target=_writer, args=(theirs, ctl_out, reports, rate_hz, shared_sent, go), daemon=True)
-    control = ctx.Process(target=_control, args=(ctl_in, shared_woke, control_cpu), daemon=True)
-    writer.start()
-    control.start()
-    theirs.close()
-    ctl_in.close()
-    ctl_out.close()
-    asyncio.get_running_loop().call_later(0.05, go.set)
+    rig.start()
+    rig.go()
     cpu0, process0 = time.thread_time_ns(), time.process_time_ns()
     await run_take(source, spec, TakeConfig(), session=session)
     cpu, process = time.thread_time_ns() - cpu0, time.process_time_ns() - process0
-    writer.join()
-    control.join()
-    ours.close()
+    rig.join()
     m = np.array(marks, np.int64).reshape(-1, 2)
     per_report_us = np.diff(m[:, 0]) / m[1:, 1] / 1e3  # one batch's end to the next: wake, drain, feed
     # The same batches fed back to back on a fresh session: the code's own cost with warm caches.
@@ -485,7 +508,7 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
         "loop_us_per_report_mean": cpu / n / 1e3,
         "process_us_per_report_mean": process / n / 1e3,
         "warm_feed_us_per_batch": warm_us,
-        "control_us_per_wake": control_cpu.value / max(len(reports), 1) / 1e3,
+        "control_us_per_wake": rig.control_cpu_ns / max(len(reports), 1) / 1e3,
         "footprints": len(session.take.footprints),
     }
 
