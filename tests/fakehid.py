@@ -417,7 +417,7 @@ def play_reports(tablet: FakeIntuos2, events, *, unplug: bool = True, over_fd: b
     them all and, when ``unplug``, pulls the tablet.  Returns the thread and an event set
     when the last report was taken.  Every wait fails loudly after ``polling.WAIT_S``.
     """
-    from polling import wait_until
+    from polling import pace_until, wait_until
 
     done = threading.Event()
 
@@ -428,11 +428,9 @@ def play_reports(tablet: FakeIntuos2, events, *, unplug: bool = True, over_fd: b
         read_all = lambda: recorder_has_read_everything(tablet, over_fd=over_fd)  # noqa: E731
         tablet.emit(first)
         wait_until(read_all, "the recorder to read the first report")
-        start = time.monotonic() - events[0][0] / 1e9 / speedup
+        start_ns = time.monotonic_ns() - round(events[0][0] / speedup)
         for t_ns, report in rest:
-            delay = start + t_ns / 1e9 / speedup - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)  # the walk's pace (see the docstring), not a wait for a condition
+            pace_until(start_ns + round(t_ns / speedup))
             tablet.emit(report)
         wait_until(read_all, "the recorder to read every report")
         done.set()

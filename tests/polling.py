@@ -17,3 +17,14 @@ def wait_until(predicate: Callable[[], bool], what: str, timeout_s: float = WAIT
     while not predicate():
         assert time.monotonic() < deadline, f"timed out after {timeout_s:g} s waiting for {what}"
         time.sleep(poll_s)
+
+
+def pace_until(due_ns: int) -> None:
+    """Hold a simulated hand until ``due_ns`` (CLOCK_MONOTONIC), the walk's own timing.
+
+    Not a wait for a result: the live engine stamps reports as they arrive, so a fake
+    device must send them at their recorded pace.  The one place tests pace a device.
+    """
+    delay = due_ns - time.monotonic_ns()
+    if delay > 0:
+        time.sleep(delay / 1e9)

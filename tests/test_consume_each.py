@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+from polling import pace_until
 
 from penwalk.pipeline import TakeConfig, TakeSession, run_take
 from penwalk.simulate import simulate_walk
@@ -50,9 +51,9 @@ def test_a_live_take_through_consume_each_segments_as_the_batch_route():
     tablet, ours = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
 
     def tablet_at_its_pace() -> None:
-        t0, start = walk.events[0][0], time.monotonic_ns()
+        start = time.monotonic_ns() - walk.events[0][0]
         for t, report in walk.events:
-            time.sleep(max(0.0, (t - t0 - (time.monotonic_ns() - start)) / 1e9))
+            pace_until(start + t)
             tablet.send(report)
         tablet.close()  # unplugged
 

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from polling import pace_until
 
 from penwalk import evcodes as ec
 from penwalk.cli.main import main
@@ -48,11 +49,9 @@ def virtual_device(evdev, name: str):
 
 def play(ui, events, start_s: float) -> None:
     """Write the events with their recorded timing (SYN_REPORTs by ui.syn())."""
-    t0 = time.monotonic() + start_s
+    t0_ns = time.monotonic_ns() + round(start_s * 1e9)
     for t_ns, ev_type, code, value in events:
-        delay = t0 + t_ns / 1e9 - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)  # pacing the virtual device like the hand, not waiting for a condition
+        pace_until(t0_ns + t_ns)
         if ev_type == ec.EV_SYN:
             if code == ec.SYN_REPORT:
                 ui.syn()
