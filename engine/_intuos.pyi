@@ -132,6 +132,22 @@ class Ring:
     def drain(self, max_n: int | None = None) -> np.ndarray:
         """The waiting samples (at most ``max_n``) in a new array."""
 
+    def take(self, max_n: int) -> np.ndarray | None:
+        """The waiting samples (at most ``max_n``) in a new array, or None when none wait.
+
+        The consumer's call on each wake: one call and one copy, the array made from the
+        dtype without a NumPy call, the GIL kept for a small copy (releasing it costs more
+        than copying a live wake's one record).  The records are whole copies of the
+        slots, padding included, as ``drain_into`` gives them.
+
+        Raises:
+            ValueError: ``max_n`` below 0.
+        """
+
+    @property
+    def dropped(self) -> int:
+        """Samples dropped so far (``stats()["dropped"]`` without building the dict)."""
+
     def stats(self) -> dict[str, int]:
         """``written``, ``dropped``, ``high_water`` (most slots in use), ``fill``, ``capacity``."""
 

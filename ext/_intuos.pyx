@@ -22,6 +22,7 @@ from libc.stdlib cimport free, malloc
 from libc.string cimport memcpy, memset
 
 cimport intuos as c
+from cpython.ref cimport Py_INCREF
 
 import numpy as np
 
@@ -29,7 +30,17 @@ from penwalk._dtypes import DECODER_COUNTERS, READER_COUNTERS, SAMPLE_DTYPE
 
 cnp.import_array()
 
+cdef extern from "numpy/arrayobject.h":
+    # Commented out in numpy's own .pxd because it steals a reference to the dtype: the caller adds one.
+    object _array_empty "PyArray_Empty" (int nd, cnp.npy_intp *dims, cnp.dtype descr, int fortran)
+
 _SAMPLE_DTYPE = SAMPLE_DTYPE
+cdef cnp.dtype _SAMPLE_DESCR = SAMPLE_DTYPE  # Ring.take makes its arrays from it without a NumPy call
+
+# Ring.take copies this many records or fewer with the GIL held: releasing and taking it
+# back costs more than the copy (a live wake drains one record), and a large copy (a
+# replay's full batch) lets other threads run meanwhile.
+_TAKE_NOGIL_MIN = 256
 
 SAMPLE_SIZE = c.PW_SAMPLE_SIZE
 MAX_REPORT = c.PW_HIDRECORD_MAX_REPORT
@@ -301,6 +312,40 @@ cdef class Ring:
         finally:
             self.draining = False
         return n
+
+    def take(self, Py_ssize_t max_n):
+        if max_n < 0:
+            raise ValueError(f"max_n must be >= 0, got {max_n}")
+        cdef uint64_t avail = c.pw_ring_size(self.ring)
+        if avail == 0:
+            return None
+        if avail > <uint64_t>max_n:
+            avail = <uint64_t>max_n
+        if self.draining:
+            raise RuntimeError("Ring.take called from two threads at once; the ring is single-consumer")
+        cdef cnp.npy_intp dims[1]
+        dims[0] = <cnp.npy_intp>avail
+        Py_INCREF(_SAMPLE_DESCR)  # _array_empty steals a reference
+        out = _array_empty(1, dims, _SAMPLE_DESCR, 0)
+        cdef c.pen_sample *dst = <c.pen_sample *>cnp.PyArray_DATA(out)
+        cdef size_t n
+        self.draining = True
+        try:
+            if avail < _TAKE_NOGIL_MIN:
+                n = c.pw_ring_drain(self.ring, dst, avail)
+            else:
+                with nogil:
+                    n = c.pw_ring_drain(self.ring, dst, avail)
+        finally:
+            self.draining = False
+        # Single consumer: the records counted above are all still there (n == avail).
+        return out if n == avail else out[:n]
+
+    @property
+    def dropped(self):
+        cdef c.pw_ring_stats s
+        c.pw_ring_get_stats(self.ring, &s)
+        return s.dropped
 
     def drain(self, max_n=None):
         cdef uint64_t avail = c.pw_ring_size(self.ring)

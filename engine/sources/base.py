@@ -38,6 +38,8 @@ from .._dtypes import SAMPLE_DTYPE
 
 DEFAULT_RING_CAPACITY: Final = 1 << 16  # 65 536 samples: > 5 minutes of a 200 Hz tablet
 DEFAULT_BATCH: Final = 8192
+_NO_SAMPLES: Final = np.zeros(0, SAMPLE_DTYPE)  # what a drain of an empty ring returns (read-only)
+_NO_SAMPLES.flags.writeable = False
 
 
 class RingSource:
@@ -49,6 +51,8 @@ class RingSource:
 
     def __init__(self, *, capacity: int = DEFAULT_RING_CAPACITY, batch: int = DEFAULT_BATCH) -> None:
         self.ring = _native.make_ring(capacity)
+        # The native ring's one-call drain (``Ring.take``), None for the pure-Python ring.
+        self._take: Callable[[int], np.ndarray | None] | None = getattr(self.ring, "take", None)
         self.wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
         # The fd number is closed only when nothing can use it any more: wake() holds this
         # lock to write it, aclose() to close it (a closed number may already be reused by
@@ -87,7 +91,17 @@ class RingSource:
 
         The ring copies its records straight into the array it returns (one memcpy, in C): no
         staging buffer and second copy (which cost a replay at max speed a tenth of its time).
+        The native ring does it in one call (``Ring.take``): on a live wake, a cold-cache
+        ``np.zeros`` of the record dtype and the buffer checks of ``drain_into`` cost the
+        event loop thread about 30 us per report on this project's 2-core VM, for one record
+        (``penwalk bench --only latency``, "CPU per report").
         """
+        if self._take is not None:
+            taken = self._take(self._batch_size)
+            if taken is None:
+                return _NO_SAMPLES
+            self.drained += len(taken)
+            return self._adjust(taken)
         # Zeros (calloc: no cost for fresh pages), not empty: the pure-Python ring copies field
         # by field, and a record's padding bytes must not be left as whatever memory held.
         out = np.zeros(min(self.ring.fill(), self._batch_size), SAMPLE_DTYPE)
@@ -110,6 +124,8 @@ class RingSource:
 
     def dropped(self) -> int:
         """Samples the ring has dropped so far (cheap: the consumer asks on every batch)."""
+        if self._take is not None:
+            return self.ring.dropped  # the native ring's counter alone, no stats dict
         return int(self.ring.stats()["dropped"])
 
     def stats(self) -> dict[str, Any]:
