@@ -475,13 +475,15 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
     spec = tablet_by_model("XD-0912-U")
     session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
     source = FdSource(rig.source_fd)
-    marks: list[tuple[int, int]] = []  # (this thread's CPU ns when a batch left feed, its records)
+    # Per batch: this thread's CPU ns when the batch entered and left feed, and its records.
+    marks: list[tuple[int, int, int]] = []
     kept: list[np.ndarray] = []
     original_feed = session.feed
 
     def feed(batch: np.ndarray, **kwargs: Any) -> None:
+        entered = time.thread_time_ns()
         original_feed(batch, **kwargs)
-        marks.append((time.thread_time_ns(), len(batch)))  # the only instrumentation: one clock read
+        marks.append((entered, time.thread_time_ns(), len(batch)))  # the only instrumentation: two clock reads
         kept.append(batch)
 
     session.feed = feed  # type: ignore[method-assign]
@@ -491,8 +493,13 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
     await run_take(source, spec, TakeConfig(), session=session)
     cpu, process = time.thread_time_ns() - cpu0, time.process_time_ns() - process0
     rig.join()
-    m = np.array(marks, np.int64).reshape(-1, 2)
-    per_report_us = np.diff(m[:, 0]) / m[1:, 1] / 1e3  # one batch's end to the next: wake, drain, feed
+    m = np.array(marks, np.int64).reshape(-1, 3)
+    records = m[1:, 2]
+    per_report_us = np.diff(m[:, 1]) / records / 1e3  # one batch's end to the next: wake, drain, feed
+    # That interval in two: from the previous batch leaving feed to this one entering it (the
+    # event loop's wake, the source's drain and hand-off) and feed itself (the segmenter and the take).
+    wake_us = (m[1:, 0] - m[:-1, 1]) / records / 1e3
+    feed_us = (m[1:, 1] - m[1:, 0]) / records / 1e3
     # The same batches fed back to back on a fresh session: the code's own cost with warm caches.
     warm = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
     warm0 = time.thread_time_ns()
@@ -506,6 +513,8 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
         "batches": len(marks),
         "loop_us_per_report_p50": float(np.median(per_report_us)) if len(per_report_us) else float("nan"),
         "loop_us_per_report_mean": cpu / n / 1e3,
+        "wake_us_per_report_p50": float(np.median(wake_us)) if len(wake_us) else float("nan"),
+        "feed_us_per_report_p50": float(np.median(feed_us)) if len(feed_us) else float("nan"),
         "process_us_per_report_mean": process / n / 1e3,
         "warm_feed_us_per_batch": warm_us,
         "control_us_per_wake": rig.control_cpu_ns / max(len(reports), 1) / 1e3,
@@ -518,7 +527,9 @@ def measure_cpu(n_reports: int, rate_hz: float = 200.0) -> dict[str, Any]:
 
     The engine loop thread's CPU (``CLOCK_THREAD_CPUTIME_ID``) from one batch leaving
     ``TakeSession.feed`` to the next, divided by the batch's records (one, at this rate):
-    the wake, the drain and the feed.  Beside it, in the same run: the whole run's mean,
+    the wake, the drain and the feed; split at the batch entering feed into the wake and
+    drain (event loop, eventfd, ring, hand-off) and feed (segmenter and take), the p50 of
+    each part (so the two need not add up to the p50 of the whole).  Beside it, in the same run: the whole run's mean,
     the whole process's (the native reader thread included), the same batches fed back to
     back on a fresh session (warm caches: the code's own cost; on this loaded VM a wake every
     5 ms finds them cold, which multiplies it), and the CPU one wake costs the control
@@ -692,8 +703,9 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
             f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline; " + targets_note(targets_replay),
             f"CPU per report at {cpu['rate_hz']:.0f}/s ({cpu['reports']} reports, {cpu['batches']} batches): "
-            f"engine loop thread p50 {cpu['loop_us_per_report_p50']:.0f} us, "
-            f"mean {cpu['loop_us_per_report_mean']:.0f} us; "
+            f"engine loop thread p50 {cpu['loop_us_per_report_p50']:.0f} us (wake and drain "
+            f"{cpu['wake_us_per_report_p50']:.0f} us + TakeSession.feed {cpu['feed_us_per_report_p50']:.0f} us, "
+            f"p50 each), mean {cpu['loop_us_per_report_mean']:.0f} us; "
             f"whole process (reader thread too) mean {cpu['process_us_per_report_mean']:.0f} us; the same batches "
             f"fed back to back (warm caches) {cpu['warm_feed_us_per_batch']:.0f} us; the control's CPU per wake "
             f"(no penwalk code) {cpu['control_us_per_wake']:.0f} us",

@@ -213,26 +213,34 @@ class RingSource:
         loop = asyncio.get_running_loop()
         done: asyncio.Future[None] = loop.create_future()
 
+        # Bound once: this runs on every wake, where each lookup and call finds the caches
+        # cold (a live wake every 5 ms on a loaded machine), so it costs several times its
+        # warm price.
+        before_drain, drain, producer_done = self._on_wake, self._drain, self._producer_done
+        batch_size = self._batch_size
+        monotonic_ns, eventfd_read = time.monotonic_ns, os.eventfd_read
+
         def drain_all() -> None:
             while True:
-                self._on_wake()
-                batch = self._drain()
-                if len(batch):
+                before_drain()
+                batch = drain()
+                n = len(batch)
+                if n:
                     sink(batch)
-                if len(batch) < self._batch_size:  # not a full batch: the ring held no more
+                if n < batch_size:  # not a full batch: the ring held no more
                     return
 
         def on_wake() -> None:
-            self.wake_ns = time.monotonic_ns()
+            self.wake_ns = monotonic_ns()
             try:
-                os.eventfd_read(self.wake_fd)  # level-triggered: it would fire again otherwise
+                eventfd_read(self.wake_fd)  # level-triggered: it would fire again otherwise
             except BlockingIOError:
                 pass
             if done.done():
                 return
             try:
                 # Asked before the drain: whatever the producer pushed before it ended is drained now.
-                finished = self._closed or self._producer_done()
+                finished = self._closed or producer_done()
                 drain_all()
             except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer below
                 self._unwatch_wake_fd()
