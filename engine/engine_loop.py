@@ -37,16 +37,15 @@ class EngineLoop:
     def __init__(self) -> None:
         self.loop: asyncio.AbstractEventLoop | None = None
         self.thread: int | None = None
+        # Whether the engine runs on a thread of its own (beside a window).  A plain attribute,
+        # not a property: the live consumer asks it on every batch (one call less per report).
+        self.bound = False
 
     def bind(self, loop: asyncio.AbstractEventLoop) -> None:
         """The engine runs on ``loop`` in the calling thread; other threads are the window's."""
         self.loop = loop
         self.thread = threading.get_ident()
-
-    @property
-    def bound(self) -> bool:
-        """Whether the engine runs on a thread of its own (beside a window)."""
-        return self.thread is not None
+        self.bound = True
 
     def foreign_thread(self) -> bool:
         """Whether the caller is another thread than the engine's (bound only)."""
