@@ -76,8 +76,8 @@ def test_a_live_source_yields_the_same_records_by_either_drain(route):
         got = []
         async with FdSource(ours.fileno()) as source:
             if route == "drain_into":
-                source._take = None  # the pure-Python ring's route, on whichever ring this build has
-            assert (source._take is not None) == (route == "take")
+                source._native_ring = None  # the pure-Python ring's route, on whichever ring this build has
+            assert (source._native_ring is not None) == (route == "take")
             for report in reports:
                 tablet.send(report)
             tablet.close()

@@ -51,8 +51,9 @@ class RingSource:
 
     def __init__(self, *, capacity: int = DEFAULT_RING_CAPACITY, batch: int = DEFAULT_BATCH) -> None:
         self.ring = _native.make_ring(capacity)
-        # The native ring's one-call drain (``Ring.take``), None for the pure-Python ring.
-        self._take: Callable[[int], np.ndarray | None] | None = getattr(self.ring, "take", None)
+        # The native ring (``penwalk._intuos.Ring``: its one-call drain ``take`` and its drop
+        # counter), None for the pure-Python ring.
+        self._native_ring: Any = self.ring if hasattr(self.ring, "take") else None
         self.wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
         # The fd number is closed only when nothing can use it any more: wake() holds this
         # lock to write it, aclose() to close it (a closed number may already be reused by
@@ -96,8 +97,8 @@ class RingSource:
         event loop thread about 30 us per report on this project's 2-core VM, for one record
         (``penwalk bench --only latency``, "CPU per report").
         """
-        if self._take is not None:
-            taken = self._take(self._batch_size)
+        if self._native_ring is not None:
+            taken = self._native_ring.take(self._batch_size)
             if taken is None:
                 return _NO_SAMPLES
             self.drained += len(taken)
@@ -124,8 +125,8 @@ class RingSource:
 
     def dropped(self) -> int:
         """Samples the ring has dropped so far (cheap: the consumer asks on every batch)."""
-        if self._take is not None:
-            return self.ring.dropped  # the native ring's counter alone, no stats dict
+        if self._native_ring is not None:
+            return int(self._native_ring.dropped)  # the counter alone, no stats dict
         return int(self.ring.stats()["dropped"])
 
     def stats(self) -> dict[str, Any]:
