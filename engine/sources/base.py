@@ -38,6 +38,8 @@ from .._dtypes import SAMPLE_DTYPE
 
 DEFAULT_RING_CAPACITY: Final = 1 << 16  # 65 536 samples: > 5 minutes of a 200 Hz tablet
 DEFAULT_BATCH: Final = 8192
+_NO_SAMPLES: Final = np.zeros(0, SAMPLE_DTYPE)  # what a drain of an empty ring returns (read-only)
+_NO_SAMPLES.flags.writeable = False
 
 
 class RingSource:
@@ -49,6 +51,9 @@ class RingSource:
 
     def __init__(self, *, capacity: int = DEFAULT_RING_CAPACITY, batch: int = DEFAULT_BATCH) -> None:
         self.ring = _native.make_ring(capacity)
+        # The native ring (``penwalk._intuos.Ring``: its one-call drain ``take`` and its drop
+        # counter), None for the pure-Python ring.
+        self._native_ring: Any = self.ring if hasattr(self.ring, "take") else None
         self.wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
         # The fd number is closed only when nothing can use it any more: wake() holds this
         # lock to write it, aclose() to close it (a closed number may already be reused by
@@ -87,7 +92,17 @@ class RingSource:
 
         The ring copies its records straight into the array it returns (one memcpy, in C): no
         staging buffer and second copy (which cost a replay at max speed a tenth of its time).
+        The native ring does it in one call (``Ring.take``): on a live wake, a cold-cache
+        ``np.zeros`` of the record dtype and the buffer checks of ``drain_into`` cost the
+        event loop thread about 30 us per report on this project's 2-core VM, for one record
+        (``penwalk bench --only latency``, "CPU per report").
         """
+        if self._native_ring is not None:
+            taken = self._native_ring.take(self._batch_size)
+            if taken is None:
+                return _NO_SAMPLES
+            self.drained += len(taken)
+            return self._adjust(taken)
         # Zeros (calloc: no cost for fresh pages), not empty: the pure-Python ring copies field
         # by field, and a record's padding bytes must not be left as whatever memory held.
         out = np.zeros(min(self.ring.fill(), self._batch_size), SAMPLE_DTYPE)
@@ -110,6 +125,8 @@ class RingSource:
 
     def dropped(self) -> int:
         """Samples the ring has dropped so far (cheap: the consumer asks on every batch)."""
+        if self._native_ring is not None:
+            return int(self._native_ring.dropped)  # the counter alone, no stats dict
         return int(self.ring.stats()["dropped"])
 
     def stats(self) -> dict[str, Any]:
@@ -197,26 +214,34 @@ class RingSource:
         loop = asyncio.get_running_loop()
         done: asyncio.Future[None] = loop.create_future()
 
+        # Bound once: this runs on every wake, where each lookup and call finds the caches
+        # cold (a live wake every 5 ms on a loaded machine), so it costs several times its
+        # warm price.
+        before_drain, drain, producer_done = self._on_wake, self._drain, self._producer_done
+        batch_size = self._batch_size
+        monotonic_ns, eventfd_read = time.monotonic_ns, os.eventfd_read
+
         def drain_all() -> None:
             while True:
-                self._on_wake()
-                batch = self._drain()
-                if len(batch):
+                before_drain()
+                batch = drain()
+                n = len(batch)
+                if n:
                     sink(batch)
-                if len(batch) < self._batch_size:  # not a full batch: the ring held no more
+                if n < batch_size:  # not a full batch: the ring held no more
                     return
 
         def on_wake() -> None:
-            self.wake_ns = time.monotonic_ns()
+            self.wake_ns = monotonic_ns()
             try:
-                os.eventfd_read(self.wake_fd)  # level-triggered: it would fire again otherwise
+                eventfd_read(self.wake_fd)  # level-triggered: it would fire again otherwise
             except BlockingIOError:
                 pass
             if done.done():
                 return
             try:
                 # Asked before the drain: whatever the producer pushed before it ended is drained now.
-                finished = self._closed or self._producer_done()
+                finished = self._closed or producer_done()
                 drain_all()
             except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer below
                 self._unwatch_wake_fd()
