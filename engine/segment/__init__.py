@@ -127,6 +127,7 @@ from __future__ import annotations
 
 import bisect
 import enum
+import gc
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -661,7 +662,7 @@ class _PenMachine:
                 s, e, new = spans[k]
                 if new:
                     t0, x0, y0, hx0, hy0, g0, b0 = starts[k]
-                    self._touch_down_at(t0, x0, y0, self.cfg.tilt_heading(hx0, hy0, 1), g0, resync and s == 0, emit,
+                    self._touch_down_at(t0, x0, y0, self.cfg.sample_heading(hx0, hy0), g0, resync and s == 0, emit,
                                         b0)  # fmt: skip
                 self._advance(t, x, y, hx, hy, None, ps, gw, s, e, emit, slides[k], confirms[k])
                 if lifted[k]:  # else the enter or exit there ends it (_control), or the batch does
@@ -717,7 +718,7 @@ class _PenMachine:
         t, x, y = r[_FT], r[_FX], r[_FY]
         hx, hy = cfg.unit_tilt(r[_FTX], r[_FTY])
         if not was:
-            self._touch_down_at(t, x, y, cfg.tilt_heading(hx, hy, 1), 0, resync, emit, r[_FB])
+            self._touch_down_at(t, x, y, cfg.sample_heading(hx, hy), 0, resync, emit, r[_FB])
         # _advance for one contact sample: confirmation, then the slide rule.
         confirm = not self.confirmed and t >= cfg.confirmed_from(self.contact_start)
         piece = self.piece
@@ -727,7 +728,7 @@ class _PenMachine:
             if confirm:
                 self._confirm(0, emit)
                 confirm = False
-            piece = self._slide(piece, t, x, y, cfg.tilt_heading(hx, hy, 1), 0, emit)
+            piece = self._slide(piece, t, x, y, cfg.sample_heading(hx, hy), 0, emit)
         if confirm:
             self._confirm(0, emit)
         self._take_one(piece, x, y, hx, hy, r[_FP])
@@ -1076,7 +1077,7 @@ class _PenMachine:
 
     def _tilt_heading_one(self, hx: np.ndarray, hy: np.ndarray, i: int) -> float | None:
         """Heading of one sample's unit tilt vector (the provisional heading at touch-down)."""
-        return self.cfg.tilt_heading(float(hx[i]), float(hy[i]), 1)
+        return self.cfg.sample_heading(float(hx[i]), float(hy[i]))
 
     def close_piece(self, piece: _Piece) -> None:
         """Compute position and own heading of a closed piece from its raw samples."""
@@ -1174,6 +1175,23 @@ class Segmenter(EventDispatcher):
             for i, r in enumerate(batch.tolist()):
                 self._feed_record(batch, i, r)
             return
+        # A large batch allocates a few objects per footprint (pieces, footprints, their
+        # lists), which would run the cyclic collector's young generations hundreds of times
+        # per replay and the full one over the whole take: nothing the segmenter makes is a
+        # cycle, so collection waits for the end of the batch (gc.disable / gc.enable, as
+        # the Python docs' gc module describes; the allocations still count, so the first
+        # allocation after the batch collects once).
+        collecting = gc.isenabled()
+        if collecting:
+            gc.disable()
+        try:
+            self._feed_batch(batch)
+        finally:
+            if collecting:
+                gc.enable()
+
+    def _feed_batch(self, batch: np.ndarray) -> None:
+        """``feed`` of a batch larger than ``_ONE_BY_ONE``: each pen's records at once, then the actions in order."""
         actions: list[tuple[int, int, int, _PenMachine, Any]] = []
 
         def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
@@ -1182,7 +1200,7 @@ class Segmenter(EventDispatcher):
         serials = batch["serial"]
         first = serials[0]
         if (serials == first).all():
-            self._machine(int(first)).feed(batch, np.arange(n), emit)
+            self._machine(int(first)).feed(batch, np.arange(len(batch)), emit)
         else:
             # In order of first appearance: the machines (and so the order of what
             # note_dropped and finish close at one instant) are then created as if the
@@ -1190,7 +1208,7 @@ class Segmenter(EventDispatcher):
             for serial, g in _by_serial(serials):
                 self._machine(serial).feed(_select(batch, g), g, emit)
         if len(actions) > 1:
-            actions.sort(key=lambda a: (a[0], a[1]))
+            actions.sort()  # by record, then emission order (unique: nothing after it is compared)
         self._apply(actions)
 
     def _feed_record(self, batch: np.ndarray, i: int, r: tuple[Any, ...]) -> None:
@@ -1384,7 +1402,12 @@ class Segmenter(EventDispatcher):
         return same.heading_deg if same is not None else 0.0
 
     def _to_history(self, piece: _Piece) -> None:
-        bisect.insort(self._pending, piece, key=lambda p: (p.start_ns, p.seq))
+        pending = self._pending
+        last = pending[-1] if pending else None
+        if last is None or (last.start_ns, last.seq) <= (piece.start_ns, piece.seq):
+            pending.append(piece)  # the usual case, where insort would put it too: at the end
+        else:
+            bisect.insort(pending, piece, key=lambda p: (p.start_ns, p.seq))
         if self.feet_mode is None:
             self._decide_feet(piece)
         if self.feet_mode == "serial":
@@ -1593,9 +1616,13 @@ class Segmenter(EventDispatcher):
         by_serial = self.feet_mode == "serial"
         # The earliest start of a footprint not finished yet (open, or waiting for its
         # contact to last min_contact_s): nothing that started later may go first.
-        unfinished = [p.start_ns for p in self._open.values()]
-        unfinished += [ps[0].start_ns for ps in self._parked.values() if ps]
-        limit = min(unfinished) if unfinished else None
+        limit: int | None = None
+        for p in self._open.values():
+            if limit is None or p.start_ns < limit:
+                limit = p.start_ns
+        for ps in self._parked.values():
+            if ps and (limit is None or ps[0].start_ns < limit):
+                limit = ps[0].start_ns
         bindings = self.take.bindings
         n = 0
         for piece in pending:
@@ -1604,14 +1631,18 @@ class Segmenter(EventDispatcher):
             n += 1
         if not n:
             return
-        done, self._pending = pending[:n], pending[n:]
+        if n == len(pending):
+            done, self._pending = pending, []
+        else:
+            done, self._pending = pending[:n], pending[n:]
+        accept, add, counts = self.accept, self.take.add, self.counts
         for piece in done:
             fp = piece.fp
             assert fp is not None
-            if self.accept is not None and not self.accept(fp):
-                self.counts["not_accepted"] += 1
+            if accept is not None and not accept(fp):
+                counts["not_accepted"] += 1
                 continue
-            self.take.add(fp)
+            add(fp)
             self.dispatch_event("on_footprint", fp)
 
 

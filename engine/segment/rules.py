@@ -45,7 +45,7 @@ one edit and the two routes cannot drift apart; the route-invariance tests
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -81,6 +81,10 @@ class Rules:
     tilt_floor: float
     backward: bool
     counts_per_mm: float
+    # ``sample_heading``'s results by unit tilt vector: tilts are small integers in the
+    # tablet's units, so a take has a few hundred distinct vectors (a bounded memo).
+    _sample_headings: dict[tuple[float, float], float | None] = field(
+        default_factory=dict, init=False, repr=False, compare=False, hash=False)
 
     @classmethod
     def from_params(cls, params: Any, counts_per_mm: float) -> Rules:
@@ -135,6 +139,26 @@ class Rules:
     def tilt_heading(self, sum_x: float, sum_y: float, n: int) -> float | None:
         """Heading of ``n`` unit tilt vectors summed (None: no sample had a direction)."""
         return heading_of_resultant(sum_x, sum_y, n, backward=self.backward)
+
+    def sample_heading(self, ux: float, uy: float) -> float | None:
+        """``tilt_heading`` of one sample's unit tilt vector (a footprint's provisional heading).
+
+        Memoised: ``tilt_heading`` is a pure function of the vector, and a replay asks for
+        it at every touch-down and slide.  0.0 and -0.0 share an entry, which is exact: a
+        zero component gives the same heading whatever its sign (atan2 of a signed zero
+        gives 0 or 180 degrees either way once folded into (-180, 180]).
+
+        >>> from penwalk.segment import SegmenterParams
+        >>> rules = Rules.from_params(SegmenterParams(), counts_per_mm=100.0)
+        >>> rules.sample_heading(-0.6, -0.8), rules.sample_heading(-0.6, -0.8) == rules.tilt_heading(-0.6, -0.8, 1)
+        (36.869897646, True)
+        """
+        key = (ux, uy)
+        cache = self._sample_headings
+        if key in cache:
+            return cache[key]
+        heading = cache[key] = self.tilt_heading(ux, uy, 1)
+        return heading
 
     def own_heading(self, ux: np.ndarray | None, uy: np.ndarray | None,
                     rotations: np.ndarray | None) -> tuple[float | None, str]:
