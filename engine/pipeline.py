@@ -140,10 +140,19 @@ class TakeSession(EventDispatcher):
         return self.segmenter
 
     def _forwarder(self, name: str) -> Callable[..., None]:
+        # A headless replay has no subscribers: a segmenter event then costs a dict lookup
+        # here, not a dispatch (several events per footprint).
+        if name == "on_footprint":
+            def forward_footprint(fp: Footprint) -> None:
+                if self._handlers.get(name):
+                    self.dispatch_event(name, fp)
+                self._check_stride(fp)
+
+            return forward_footprint
+
         def forward(*args: Any) -> None:
-            self.dispatch_event(name, *args)
-            if name == "on_footprint":
-                self._check_stride(args[0])
+            if self._handlers.get(name):
+                self.dispatch_event(name, *args)
 
         return forward
 
@@ -293,6 +302,8 @@ class TakeSession(EventDispatcher):
 
     def _recorded(self, fp: Footprint) -> bool:
         """Whether a footprint touched down while recording (not in a paused span)."""
+        if not self.paused:  # the usual case: asked at every footprint
+            return True
         return not any(a is not None and a <= fp.start and (b is None or fp.start < b) for a, b in self.paused)
 
     def toggle_full_frame(self) -> None:

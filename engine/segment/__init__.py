@@ -503,6 +503,8 @@ def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float
     return np.where(lens % 2 == 1, upper, (lower + upper) / 2.0).tolist()
 
 
+_HEADING_COUNTER: Final = {"tilt": "heading_tilt", "rotation": "heading_rotation"}  # Rules.own_heading's sources
+
 _Emit = Callable[[int, int, "_PenMachine", Any], None]
 _A = np.ndarray
 _Rot = tuple[np.ndarray, np.ndarray]  # rotation values, mask of ROTATION records
@@ -1093,13 +1095,15 @@ class _PenMachine:
             fp.x_mm = _median(_joined(piece.xs)) / cpm
             fp.y_mm = _median(_joined(piece.ys)) / cpm
         # The unit tilt vectors as one array in sample order, however the batches were cut:
-        # the same sum to the bit on both routes.
-        ux = _joined(piece.hx) if piece.hx else None
-        uy = _joined(piece.hy) if piece.hy else None
+        # the same sum to the bit on both routes (a single chunk as it is: NumPy's sum of a
+        # list is the sum of the array it makes).
+        hx, hy = piece.hx, piece.hy
+        ux = (hx[0] if len(hx) == 1 else np.concatenate(hx)) if hx else None
+        uy = (hy[0] if len(hy) == 1 else np.concatenate(hy)) if hy else None
         rotations = np.concatenate(piece.rot) if piece.rot else None
         piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
         if piece.own_heading is not None:
-            self.counts[f"heading_{source}"] += 1
+            self.counts[_HEADING_COUNTER[source]] += 1
         # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
         if agg is not None:
             fp.pressure_peak, fp.pressure_mean = self.cfg.pressure_of(*agg[2]) if agg[2] else (None, None)
@@ -1336,11 +1340,12 @@ class Segmenter(EventDispatcher):
         else:
             foot = self._alternate_foot_of(m.serial, piece)
             m.pen.foot = foot
+        start = self._seconds(piece.start_ns)
         piece.fp = Footprint(
             index=-1,
             foot=foot,
-            start=self._seconds(piece.start_ns),
-            end=self._seconds(piece.start_ns),
+            start=start,
+            end=start,
             x_mm=piece.ax / cpm,
             y_mm=piece.ay / cpm,
             heading_deg=piece.first_heading if piece.first_heading is not None else 0.0,

@@ -160,7 +160,7 @@ class Rules:
         heading = cache[key] = self.tilt_heading(ux, uy, 1)
         return heading
 
-    def own_heading(self, ux: np.ndarray | None, uy: np.ndarray | None,
+    def own_heading(self, ux: np.ndarray | list[float] | None, uy: np.ndarray | list[float] | None,
                     rotations: np.ndarray | None) -> tuple[float | None, str]:
         """A footprint's heading from its own samples, and where it came from.
 
