@@ -1320,9 +1320,11 @@ class Segmenter(EventDispatcher):
             elif code == _A_UP:
                 self._up(m, payload)
             elif code == _A_CONFIRM:
-                for piece in self._parked.pop(m.serial, []):
-                    self._to_history(piece)
-                self._commit()
+                parked = self._parked.pop(m.serial, None)
+                if parked:  # else nothing a commit depends on changed since _up's last one
+                    for piece in parked:
+                        self._to_history(piece)
+                    self._commit()
             elif code == _A_ENTER:
                 self.dispatch_event("on_pen_enter", m.pen)
             elif code == _A_LEAVE:
