@@ -1364,9 +1364,10 @@ class Segmenter(EventDispatcher):
     def _up(self, m: _PenMachine, piece: _Piece) -> None:
         fp = piece.fp
         assert fp is not None
-        if self._open.get(m.serial) is piece:
-            del self._open[m.serial]
-        fp.end = self._seconds(piece.end_ns)
+        open_pieces = self._open
+        if open_pieces.get(m.serial) is piece:
+            del open_pieces[m.serial]
+        fp.end = (piece.end_ns - self.t0_ns) / 1e9  # _seconds, inline: once per footprint
         fp.truncated = piece.truncated
         m.close_piece(piece)
         fp.heading_deg = piece.own_heading if piece.own_heading is not None else self._fallback_heading(fp)
