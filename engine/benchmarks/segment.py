@@ -2,7 +2,7 @@
 
 >>> from penwalk.benchmarks.segment import synthetic_walk, segment_seconds
 >>> samples = synthetic_walk(2000)
->>> seconds, footprints = segment_seconds(samples, 4096)
+>>> seconds, cpu_seconds, footprints = segment_seconds(samples, 4096)
 >>> footprints > 5
 True
 
@@ -10,8 +10,10 @@ Two inputs: a dense synthetic two-pen walk built with NumPy (interleaved records
 the wire, 0.6 s contacts, tilt noise, a slide every tenth step: about 70 samples per
 footprint, the hard case), and a realistic one, the simulator's tour walk decoded
 (about 115 samples per footprint).  Decoding is not timed: the figures measure the
-segmenter alone (best of three).  Batch 65536 is what a replay at max speed feeds;
-batches of 1-2 are what the live consumer sees at 200 reports/s.  Batches of up to
+segmenter alone (best of three), in wall-clock seconds and in the CPU seconds of the
+thread that ran it (``time.thread_time``: on a machine shared with other work, the
+wall-clock figure also counts the time others held the cores).  Batch 65536 is what a
+replay at max speed feeds; batches of 1-2 are what the live consumer sees at 200 reports/s.  Batches of up to
 ``penwalk.segment._ONE_BY_ONE`` records go record by record, larger ones through the
 vectorised route: the rows either side of that limit show the two routes on the same
 input, so a regression of either shows here.  Run: ``python -m penwalk.benchmarks.segment``.
@@ -72,17 +74,17 @@ def simulated_walk(steps: int) -> np.ndarray:
     return make_decoder().decode_many([r for _, r in walk.events], [t for t, _ in walk.events])
 
 
-def segment_seconds(samples: np.ndarray, batch: int) -> tuple[float, int]:
-    """Seconds to segment ``samples`` fed in batches of ``batch``, and the footprint count."""
+def segment_seconds(samples: np.ndarray, batch: int) -> tuple[float, float, int]:
+    """Seconds to segment ``samples`` in batches of ``batch``: wall clock, this thread's CPU, footprints."""
     from ..footprints import Take
     from ..segment import Segmenter, SegmenterParams
 
     seg = Segmenter(Take.new("XD-0912-U"), SegmenterParams(), t0_ns=0)
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.thread_time()
     for a in range(0, len(samples), batch):
         seg.feed(samples[a : a + batch])
     seg.finish(int(samples["t_ns"][-1]))
-    return time.perf_counter() - t, len(seg.take.footprints)
+    return time.perf_counter() - t, time.thread_time() - cpu, len(seg.take.footprints)
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -98,18 +100,20 @@ def run(quick: bool = False) -> dict[str, Any]:
     for name, samples in inputs:
         for batch in batches:
             n = len(samples) if batch >= 16 else min(len(samples), SMALL_BATCH_SAMPLES)
-            secs, footprints = min(segment_seconds(samples[:n], batch) for _ in range(repeats))
+            runs = [segment_seconds(samples[:n], batch) for _ in range(repeats)]
+            secs, cpu_secs, footprints = min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
             route = "record by record" if batch <= _ONE_BY_ONE else "vectorised"
             rates.setdefault(name, {})[batch] = n / secs
-            rows.append([name, batch, route, n, secs, n / secs, footprints])
+            rows.append([name, batch, route, n, secs, n / secs, n / cpu_secs, footprints])
     return {
         "title": "Segmenter alone: samples/s by batch size (batches <= "
                  f"{_ONE_BY_ONE} go record by record, larger ones vectorised)",
-        "columns": ["input", "batch", "route", "samples", "seconds", "samples/s", "footprints"],
+        "columns": ["input", "batch", "route", "samples", "seconds", "samples/s", "samples/CPU s", "footprints"],
         "rows": rows,
         "rates": {name: {str(b): r for b, r in by.items()} for name, by in rates.items()},
         "notes": [f"best of {repeats}; decoding not timed; the same footprints whatever the batch size "
-                  "(tests/test_segment.py holds the routes batch-invariant)"],
+                  "(tests/test_segment.py holds the routes batch-invariant); samples/CPU s: per CPU second "
+                  "of the segmenting thread"],
     }
 
 
