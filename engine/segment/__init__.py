@@ -127,6 +127,7 @@ from __future__ import annotations
 
 import bisect
 import enum
+import gc
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -502,6 +503,8 @@ def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float
     return np.where(lens % 2 == 1, upper, (lower + upper) / 2.0).tolist()
 
 
+_HEADING_COUNTER: Final = {"tilt": "heading_tilt", "rotation": "heading_rotation"}  # Rules.own_heading's sources
+
 _Emit = Callable[[int, int, "_PenMachine", Any], None]
 _A = np.ndarray
 _Rot = tuple[np.ndarray, np.ndarray]  # rotation values, mask of ROTATION records
@@ -661,7 +664,7 @@ class _PenMachine:
                 s, e, new = spans[k]
                 if new:
                     t0, x0, y0, hx0, hy0, g0, b0 = starts[k]
-                    self._touch_down_at(t0, x0, y0, self.cfg.tilt_heading(hx0, hy0, 1), g0, resync and s == 0, emit,
+                    self._touch_down_at(t0, x0, y0, self.cfg.sample_heading(hx0, hy0), g0, resync and s == 0, emit,
                                         b0)  # fmt: skip
                 self._advance(t, x, y, hx, hy, None, ps, gw, s, e, emit, slides[k], confirms[k])
                 if lifted[k]:  # else the enter or exit there ends it (_control), or the batch does
@@ -717,7 +720,7 @@ class _PenMachine:
         t, x, y = r[_FT], r[_FX], r[_FY]
         hx, hy = cfg.unit_tilt(r[_FTX], r[_FTY])
         if not was:
-            self._touch_down_at(t, x, y, cfg.tilt_heading(hx, hy, 1), 0, resync, emit, r[_FB])
+            self._touch_down_at(t, x, y, cfg.sample_heading(hx, hy), 0, resync, emit, r[_FB])
         # _advance for one contact sample: confirmation, then the slide rule.
         confirm = not self.confirmed and t >= cfg.confirmed_from(self.contact_start)
         piece = self.piece
@@ -727,7 +730,7 @@ class _PenMachine:
             if confirm:
                 self._confirm(0, emit)
                 confirm = False
-            piece = self._slide(piece, t, x, y, cfg.tilt_heading(hx, hy, 1), 0, emit)
+            piece = self._slide(piece, t, x, y, cfg.sample_heading(hx, hy), 0, emit)
         if confirm:
             self._confirm(0, emit)
         self._take_one(piece, x, y, hx, hy, r[_FP])
@@ -1076,7 +1079,7 @@ class _PenMachine:
 
     def _tilt_heading_one(self, hx: np.ndarray, hy: np.ndarray, i: int) -> float | None:
         """Heading of one sample's unit tilt vector (the provisional heading at touch-down)."""
-        return self.cfg.tilt_heading(float(hx[i]), float(hy[i]), 1)
+        return self.cfg.sample_heading(float(hx[i]), float(hy[i]))
 
     def close_piece(self, piece: _Piece) -> None:
         """Compute position and own heading of a closed piece from its raw samples."""
@@ -1092,13 +1095,15 @@ class _PenMachine:
             fp.x_mm = _median(_joined(piece.xs)) / cpm
             fp.y_mm = _median(_joined(piece.ys)) / cpm
         # The unit tilt vectors as one array in sample order, however the batches were cut:
-        # the same sum to the bit on both routes.
-        ux = _joined(piece.hx) if piece.hx else None
-        uy = _joined(piece.hy) if piece.hy else None
+        # the same sum to the bit on both routes (a single chunk as it is: NumPy's sum of a
+        # list is the sum of the array it makes).
+        hx, hy = piece.hx, piece.hy
+        ux = (hx[0] if len(hx) == 1 else np.concatenate(hx)) if hx else None
+        uy = (hy[0] if len(hy) == 1 else np.concatenate(hy)) if hy else None
         rotations = np.concatenate(piece.rot) if piece.rot else None
         piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
         if piece.own_heading is not None:
-            self.counts[f"heading_{source}"] += 1
+            self.counts[_HEADING_COUNTER[source]] += 1
         # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
         if agg is not None:
             fp.pressure_peak, fp.pressure_mean = self.cfg.pressure_of(*agg[2]) if agg[2] else (None, None)
@@ -1174,6 +1179,23 @@ class Segmenter(EventDispatcher):
             for i, r in enumerate(batch.tolist()):
                 self._feed_record(batch, i, r)
             return
+        # A large batch allocates a few objects per footprint (pieces, footprints, their
+        # lists), which would run the cyclic collector's young generations hundreds of times
+        # per replay and the full one over the whole take: nothing the segmenter makes is a
+        # cycle, so collection waits for the end of the batch (gc.disable / gc.enable, as
+        # the Python docs' gc module describes; the allocations still count, so the first
+        # allocation after the batch collects once).
+        collecting = gc.isenabled()
+        if collecting:
+            gc.disable()
+        try:
+            self._feed_batch(batch)
+        finally:
+            if collecting:
+                gc.enable()
+
+    def _feed_batch(self, batch: np.ndarray) -> None:
+        """``feed`` of a batch larger than ``_ONE_BY_ONE``: each pen's records at once, then the actions in order."""
         actions: list[tuple[int, int, int, _PenMachine, Any]] = []
 
         def emit(g: int, code: int, machine: _PenMachine, payload: Any) -> None:
@@ -1182,7 +1204,7 @@ class Segmenter(EventDispatcher):
         serials = batch["serial"]
         first = serials[0]
         if (serials == first).all():
-            self._machine(int(first)).feed(batch, np.arange(n), emit)
+            self._machine(int(first)).feed(batch, np.arange(len(batch)), emit)
         else:
             # In order of first appearance: the machines (and so the order of what
             # note_dropped and finish close at one instant) are then created as if the
@@ -1190,7 +1212,7 @@ class Segmenter(EventDispatcher):
             for serial, g in _by_serial(serials):
                 self._machine(serial).feed(_select(batch, g), g, emit)
         if len(actions) > 1:
-            actions.sort(key=lambda a: (a[0], a[1]))
+            actions.sort()  # by record, then emission order (unique: nothing after it is compared)
         self._apply(actions)
 
     def _feed_record(self, batch: np.ndarray, i: int, r: tuple[Any, ...]) -> None:
@@ -1298,9 +1320,11 @@ class Segmenter(EventDispatcher):
             elif code == _A_UP:
                 self._up(m, payload)
             elif code == _A_CONFIRM:
-                for piece in self._parked.pop(m.serial, []):
-                    self._to_history(piece)
-                self._commit()
+                parked = self._parked.pop(m.serial, None)
+                if parked:  # else nothing a commit depends on changed since _up's last one
+                    for piece in parked:
+                        self._to_history(piece)
+                    self._commit()
             elif code == _A_ENTER:
                 self.dispatch_event("on_pen_enter", m.pen)
             elif code == _A_LEAVE:
@@ -1318,11 +1342,12 @@ class Segmenter(EventDispatcher):
         else:
             foot = self._alternate_foot_of(m.serial, piece)
             m.pen.foot = foot
+        start = self._seconds(piece.start_ns)
         piece.fp = Footprint(
             index=-1,
             foot=foot,
-            start=self._seconds(piece.start_ns),
-            end=self._seconds(piece.start_ns),
+            start=start,
+            end=start,
             x_mm=piece.ax / cpm,
             y_mm=piece.ay / cpm,
             heading_deg=piece.first_heading if piece.first_heading is not None else 0.0,
@@ -1339,9 +1364,10 @@ class Segmenter(EventDispatcher):
     def _up(self, m: _PenMachine, piece: _Piece) -> None:
         fp = piece.fp
         assert fp is not None
-        if self._open.get(m.serial) is piece:
-            del self._open[m.serial]
-        fp.end = self._seconds(piece.end_ns)
+        open_pieces = self._open
+        if open_pieces.get(m.serial) is piece:
+            del open_pieces[m.serial]
+        fp.end = (piece.end_ns - self.t0_ns) / 1e9  # _seconds, inline: once per footprint
         fp.truncated = piece.truncated
         m.close_piece(piece)
         fp.heading_deg = piece.own_heading if piece.own_heading is not None else self._fallback_heading(fp)
@@ -1384,7 +1410,12 @@ class Segmenter(EventDispatcher):
         return same.heading_deg if same is not None else 0.0
 
     def _to_history(self, piece: _Piece) -> None:
-        bisect.insort(self._pending, piece, key=lambda p: (p.start_ns, p.seq))
+        pending = self._pending
+        last = pending[-1] if pending else None
+        if last is None or (last.start_ns, last.seq) <= (piece.start_ns, piece.seq):
+            pending.append(piece)  # the usual case, where insort would put it too: at the end
+        else:
+            bisect.insort(pending, piece, key=lambda p: (p.start_ns, p.seq))
         if self.feet_mode is None:
             self._decide_feet(piece)
         if self.feet_mode == "serial":
@@ -1593,9 +1624,13 @@ class Segmenter(EventDispatcher):
         by_serial = self.feet_mode == "serial"
         # The earliest start of a footprint not finished yet (open, or waiting for its
         # contact to last min_contact_s): nothing that started later may go first.
-        unfinished = [p.start_ns for p in self._open.values()]
-        unfinished += [ps[0].start_ns for ps in self._parked.values() if ps]
-        limit = min(unfinished) if unfinished else None
+        limit: int | None = None
+        for p in self._open.values():
+            if limit is None or p.start_ns < limit:
+                limit = p.start_ns
+        for ps in self._parked.values():
+            if ps and (limit is None or ps[0].start_ns < limit):
+                limit = ps[0].start_ns
         bindings = self.take.bindings
         n = 0
         for piece in pending:
@@ -1604,14 +1639,18 @@ class Segmenter(EventDispatcher):
             n += 1
         if not n:
             return
-        done, self._pending = pending[:n], pending[n:]
+        if n == len(pending):
+            done, self._pending = pending, []
+        else:
+            done, self._pending = pending[:n], pending[n:]
+        accept, add, counts = self.accept, self.take.add, self.counts
         for piece in done:
             fp = piece.fp
             assert fp is not None
-            if self.accept is not None and not self.accept(fp):
-                self.counts["not_accepted"] += 1
+            if accept is not None and not accept(fp):
+                counts["not_accepted"] += 1
                 continue
-            self.take.add(fp)
+            add(fp)
             self.dispatch_event("on_footprint", fp)
 
 
