@@ -411,9 +411,8 @@ def _headings(
         dist = np.where(use_next, near_next, near_prev)
         which = np.where(use_next, nxt, k)
         blend = np.flatnonzero(~contact & (dist < params.heading_blend_s))
-        for i in blend.tolist():  # a few frames per step: the scalar helper keeps one rule for blending
-            w = 1.0 - float(_smoothstep(np.array(dist[i] / params.heading_blend_s)))
-            out[i] = kf.blend_heading(float(headings[which[i]]), float(air[i]), w)
+        w = 1.0 - _smoothstep(dist[blend] / params.heading_blend_s)
+        out[blend] = kf.blend_heading(headings[which[blend]], air[blend], w)  # the keyframe rule, on arrays
     return np.unwrap(out, period=360.0)
 
 
@@ -424,26 +423,25 @@ def _track(
     heading: np.ndarray,
     footprint: np.ndarray | None = None,
 ) -> kf.Track:
-    """A track of one key per frame with monotone tangents."""
-    slopes = [monotone_slopes(times, v) for v in (*pos, heading)]
-    fps_of = footprint.tolist() if footprint is not None else [-1] * len(times)
+    """A track of one key per frame with monotone tangents (in and out the same).
+
+    The keys' arrays are kept on the track (``keyframes._keep_columns``: the very floats
+    of its keys), so what evaluates the track at many instants (the pelvis, the reach
+    check) reads them instead of making them anew from 36 000 keys per 10 minutes.
+    """
+    values = np.column_stack([*pos, heading]).astype(np.float64, copy=False).reshape(-1, 4)
+    slopes = np.column_stack([monotone_slopes(times, v) for v in (*pos, heading)]).reshape(-1, 4)
+    times = np.asarray(times, dtype=np.float64)
+    footprints = footprint.tolist() if footprint is not None else [-1] * len(times)
     keys = [
-        kf.Key(t, (x, y, z), hd, (sx, sy, sz), (sx, sy, sz), sh, sh, None if f < 0 else f)
-        for t, x, y, z, hd, sx, sy, sz, sh, f in zip(
-            times.tolist(),
-            pos[0].tolist(),
-            pos[1].tolist(),
-            pos[2].tolist(),
-            heading.tolist(),
-            slopes[0].tolist(),
-            slopes[1].tolist(),
-            slopes[2].tolist(),
-            slopes[3].tolist(),
-            fps_of,
-            strict=True,
+        kf.Key(t, (x, y, z), h, (sx, sy, sz), (sx, sy, sz), sh, sh, None if f < 0 else f)
+        for t, (x, y, z, h), (sx, sy, sz, sh), f in zip(
+            times.tolist(), values.tolist(), slopes.tolist(), footprints, strict=True
         )
     ]
-    return kf.Track(name, keys)
+    track = kf.Track(name, keys)
+    kf._keep_columns(track, kf._Columns(times, values, slopes, slopes))
+    return track
 
 
 def _as_table(source: Any, t0_ns: int | None) -> SampleTable:
@@ -512,9 +510,8 @@ def synthesize_fullframe(
     pelvis_keys = kf._pelvis_track(kf._steps(take), feet, kparams)
     pelvis = kf.Track("pelvis")
     if pelvis_keys.keys:
-        px, py, pz, ph = (np.empty(len(times)) for _ in range(4))
-        for i, t in enumerate(times.tolist()):
-            px[i], py[i], pz[i], ph[i] = kf.evaluate(pelvis_keys, t)
+        # All frames at once: the floats ``kf.evaluate`` gives one instant at a time.
+        px, py, pz, ph = kf.evaluate_many(pelvis_keys, times).T
         pelvis = _track("pelvis", times, (px, py, pz), ph)
     return kf.Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, kparams)
 
