@@ -11,7 +11,8 @@ reports/s, hover arcs, lifts out of range, a pause) of about ten minutes (one in
 table is what ``penwalk replay --full-frame`` keeps.  Then, each timed on its own:
 ``synthesize_fullframe`` at 60 fps, the sampled glTF (``.glb``, LINEAR samplers), the
 keyframes JSON, and ``write_fullframe_exports`` (synthesis + both files) -- the work
-``penwalk export --full-frame`` does.  Files go to a temporary directory.
+``penwalk export --full-frame`` does.  Each figure is the best of ``REPEATS`` rounds
+(one in ``--quick``): the machine is shared and noisy.  Files go to a temporary directory.
 Run: ``python -m penwalk.benchmarks.fullframe [--quick]``.
 """
 
@@ -32,6 +33,7 @@ from . import command_line
 
 FPS = 60.0
 STEP_TIME_S = 0.6  # the tour gait: one footprint every 0.6 s
+REPEATS = 3
 
 
 def make_take(duration_s: float, seed: int = 11) -> tuple[Take, SampleTable, float]:
@@ -53,35 +55,44 @@ def _timed(fn: Any) -> tuple[float, Any]:
     return time.perf_counter() - t0, out
 
 
-def run(quick: bool = False) -> dict[str, Any]:
-    """Time synthesis and exports of a 10-minute (quick: 1-minute) full-frame take."""
+def _steps(table: SampleTable, take: Take, params: FullFrameParams, stem: str) -> tuple[dict[str, float], int]:
+    """Synthesis, .glb and keyframes JSON timed one by one: (seconds per step, frames per track)."""
     from ..export.gltf import write_gltf
     from ..export.keyframes_json import write_keyframes
 
+    synth_s, anim = _timed(lambda: synthesize_fullframe(table, take, params))
+    glb_s, _ = _timed(lambda: write_gltf(anim, stem + ".glb", sampled=True))
+    json_s, _ = _timed(lambda: write_keyframes(anim, stem + ".keyframes.json"))
+    steps = {"synthesis": synth_s, "glTF .glb (LINEAR)": glb_s, "keyframes JSON": json_s}
+    return steps, len(anim.tracks["left_foot"].keys)
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Time synthesis and exports of a 10-minute (quick: 1-minute) full-frame take."""
     target_s = 60.0 if quick else 600.0
     prep_s, (take, table, duration) = _timed(lambda: make_take(target_s))
     params = FullFrameParams(fps=FPS)
+    repeats = 1 if quick else REPEATS
     rows: list[list[Any]] = []
     figures: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="penwalk-bench-") as folder:
         stem = os.path.join(folder, "take")
-        synth_s, anim = _timed(lambda: synthesize_fullframe(table, take, params))
-        frames = len(anim.tracks["left_foot"].keys)
-        glb_s, _ = _timed(lambda: write_gltf(anim, stem + ".glb", sampled=True))
-        json_s, _ = _timed(lambda: write_keyframes(anim, stem + ".keyframes.json"))
-        all_s, written = _timed(lambda: write_fullframe_exports(table, take, stem, FPS))
+        for _ in range(repeats):
+            # The animation of the separate steps is gone before the whole export is timed:
+            # one alive at a time, as in ``penwalk replay``.
+            steps, frames = _steps(table, take, params, stem)
+            steps["write_fullframe_exports"], written = _timed(
+                lambda: write_fullframe_exports(table, take, stem, FPS)
+            )
+            for label, step_s in steps.items():
+                figures[label] = min(figures.get(label, math.inf), step_s)
         sizes = {os.path.basename(p): os.path.getsize(p) for p in written}
-    for label, seconds in (
-        ("synthesis", synth_s),
-        ("glTF .glb (LINEAR)", glb_s),
-        ("keyframes JSON", json_s),
-        ("write_fullframe_exports", all_s),
-    ):
+    for label, seconds in figures.items():
         rows.append([label, seconds, frames / seconds, seconds / duration * 60.0])
-        figures[label] = seconds
     notes = [
         f"take: {duration:.0f} s simulated tour walk, {len(take.footprints)} footprints, "
-        f"{len(table.samples)} samples, {frames} frames per track at {FPS:g} fps (made in {prep_s:.1f} s)",
+        f"{len(table.samples)} samples, {frames} frames per track at {FPS:g} fps (made in {prep_s:.1f} s); "
+        f"best of {repeats}",
         "files: " + ", ".join(f"{name} {size / 1e6:.1f} MB" for name, size in sizes.items()),
     ]
     return {
