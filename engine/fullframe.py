@@ -78,11 +78,8 @@ Rules (tablet mm in, world metres out through the take's ``WorldMapping``):
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import math
 import os
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
@@ -421,26 +418,6 @@ def _headings(
     return np.unwrap(out, period=360.0)
 
 
-@contextlib.contextmanager
-def _collector_paused() -> Iterator[None]:
-    """The cyclic garbage collector paused while a track's keys are made (then as it was).
-
-    A 10-minute take makes 36 000 ``Key`` s per track; so many new objects set off the
-    collector's passes again and again, each walking every live object (the take, the
-    samples, the tracks already made): on this project's machine most of the keys' cost
-    (three tracks: 1.6-2.0 s collecting, 0.74 s paused).  Keys hold numbers and tuples
-    of numbers, no cycle for the collector to find.  ``penwalk.pipeline`` freezes the
-    collector's old objects for a live take for the same reason.
-    """
-    was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was_enabled:
-            gc.enable()
-
-
 def _track(
     name: str,
     times: np.ndarray,
@@ -459,15 +436,12 @@ def _track(
     times = np.asarray(times, dtype=np.float64)
     footprints = footprint.tolist() if footprint is not None else [-1] * len(times)
     column = [values[:, c].tolist() for c in range(4)] + [slopes[:, c].tolist() for c in range(4)]
-    with _collector_paused():
-        positions = zip(*column[:3], strict=True)
-        tangents = zip(*column[4:7], strict=True)  # one tuple for the in and the out tangent
-        keys = [
-            kf.Key(t, p, h, m, m, mh, mh, None if f < 0 else f)
-            for t, p, h, m, mh, f in zip(
-                times.tolist(), positions, column[3], tangents, column[7], footprints, strict=True
-            )
-        ]
+    positions = zip(*column[:3], strict=True)
+    tangents = zip(*column[4:7], strict=True)  # one tuple for the in and the out tangent
+    keys = [
+        kf.Key(t, p, h, m, m, mh, mh, None if f < 0 else f)
+        for t, p, h, m, mh, f in zip(times.tolist(), positions, column[3], tangents, column[7], footprints, strict=True)
+    ]
     track = kf.Track(name, keys)
     kf._keep_columns(track, kf._Columns(times, values, slopes, slopes))
     return track
