@@ -153,12 +153,42 @@ def _problem(path: tuple[str | int, ...], v: Any, keys: dict[str, Any] | None = 
     return None
 
 
+def _within_limits(data: Any) -> bool:
+    """Whether no value of ``data`` has a ``_problem``, found without paths (the common case, fast).
+
+    The same rules as ``_problem`` over ``_walk``'s values, level by level; only when
+    this says no is the document walked again with paths, to name the first field.
+    """
+    level = [data]
+    for _depth in range(MAX_DEPTH + 1):
+        deeper: list[Any] = []
+        for v in level:
+            if isinstance(v, float):
+                if not math.isfinite(v):
+                    return False
+            elif isinstance(v, str):
+                if len(v) > MAX_STRING:
+                    return False
+            elif isinstance(v, dict):
+                deeper.extend(v.values())
+            elif isinstance(v, list | tuple):
+                deeper.extend(v)
+            elif isinstance(v, _Rejected):
+                return False
+        if not deeper:
+            return True
+        level = deeper
+    return False  # values nested deeper than MAX_DEPTH
+
+
 def check_document(data: Any, where: str) -> Any:
     """``data`` after checking every value against the limits (module docstring).
 
     Raises:
         TakeFormatError: naming ``where`` and the first field that breaks a limit.
     """
+    if _within_limits(data):
+        return data
     for path, v in _walk(data):
         reason = _problem(path, v)
         if reason:
@@ -231,6 +261,8 @@ def dumps_json(data: Any, where: str, *, indent: int | None = 1, compact: bool =
 
 def _check_writable(data: Any, where: str, prefix: tuple[str | int, ...] = ()) -> None:
     """Raise ``ParameterError`` naming the first field of ``data`` (at ``prefix``) JSON cannot hold."""
+    if _within_limits(data):
+        return
     for path, v in _walk(data):
         reason = _problem(path, v)
         if reason:

@@ -99,7 +99,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -603,24 +603,30 @@ def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, floa
 # input
 
 
-def _field(obj: Any, name: str, default: Any = None) -> Any:
+def _fields(obj: Any) -> Callable[[str, Any], Any]:
+    """How to read ``obj``'s fields, ``(name, default)``: a mapping's ``get``, else its attributes."""
     if isinstance(obj, Mapping):
-        return obj.get(name, default)
-    return getattr(obj, name, default)
+        return obj.get
+    return lambda name, default: getattr(obj, name, default)
+
+
+def _field(obj: Any, name: str, default: Any = None) -> Any:
+    return _fields(obj)(name, default)
 
 
 def _as_step(obj: Any, position: int) -> _Step:
     """One input footprint as a ``_Step``; names the footprint on bad input."""
-    index = _field(obj, "index", None)
+    get = _fields(obj)  # once per footprint: a long take's footprints are read several times
+    index = get("index", None)
     index = position if index is None else int(index)
-    foot = _field(obj, "foot")
+    foot = get("foot", None)
     if foot not in FEET:
         raise ValueError(f"footprint {index}: foot must be 'left' or 'right', not {foot!r}")
-    world = _field(obj, "world", None)
-    pose = world if world is not None else obj
+    world = get("world", None)
+    pose = get if world is None else _fields(world)
     try:
-        values = [float(_field(obj, n)) for n in ("start", "end")]
-        values += [float(_field(pose, n)) for n in ("x", "y", "heading_deg")]
+        values = [float(get("start", None)), float(get("end", None)),
+                  float(pose("x", None)), float(pose("y", None)), float(pose("heading_deg", None))]  # fmt: skip
     except (TypeError, ValueError) as exc:
         raise ValueError(f"footprint {index}: needs numeric start, end, x, y, heading_deg ({exc})") from exc
     start, end, x, y, heading = values
@@ -628,7 +634,7 @@ def _as_step(obj: Any, position: int) -> _Step:
         raise ValueError(f"footprint {index}: start, end, x, y and heading_deg must be finite")
     if end < start:
         raise ValueError(f"footprint {index}: end {end} is before start {start}")
-    peak = _field(obj, "pressure_peak", None)
+    peak = get("pressure_peak", None)
     if peak is not None:
         try:
             peak = float(peak)
@@ -636,7 +642,7 @@ def _as_step(obj: Any, position: int) -> _Step:
             raise ValueError(f"footprint {index}: pressure_peak must be a number ({exc})") from exc
         if not (math.isfinite(peak) and peak >= 0):
             raise ValueError(f"footprint {index}: pressure_peak must be a finite number >= 0, not {peak!r}")
-    slide, jump = bool(_field(obj, "slide", False)), bool(_field(obj, "jump", False))
+    slide, jump = bool(get("slide", False)), bool(get("jump", False))
     return _Step(index, foot, start, end, x, y, heading, slide, peak, jump)
 
 
@@ -1046,8 +1052,8 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
     n = len(times)
     if not n:
         raise ValueError("a track with no keys cannot be evaluated")
-    out = np.empty((len(t), 4))
     if n == 1:
+        out = np.empty((len(t), 4))
         out[:] = 0.0 if velocity else track.values[0]
         return out
     i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, n - 2)
@@ -1056,9 +1062,10 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
     dt = times[j] - t0
     s = (t - t0) / dt
     curve = hermite_slope if velocity else hermite
-    for c in range(4):
-        out[:, c] = curve(track.values[i, c], track.out_tangents[i, c], track.values[j, c], track.in_tangents[j, c],
-                          dt, s)  # fmt: skip
+    # Whole rows at once, ``dt`` and ``s`` broadcast over the four columns: each element
+    # is the same operations on the same floats as one column (or one instant) at a time.
+    out = np.asarray(curve(track.values[i], track.out_tangents[i], track.values[j], track.in_tangents[j],
+                           dt[:, None], s[:, None]), dtype=np.float64)  # fmt: skip
     before, after = t <= times[0], t >= times[-1]
     if velocity:
         out[before | after] = 0.0

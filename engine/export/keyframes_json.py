@@ -48,6 +48,8 @@ import os
 from collections.abc import Callable
 from typing import Any, Final
 
+import numpy as np
+
 from ..errors import TakeFormatError
 from ..fileio import atomic_open
 from ..footprints import shown
@@ -151,32 +153,76 @@ _NOT_JSON = ("nan", "inf", "True", "False", "(")
 
 
 def _write_compact_keys(write: Callable[[str], Any], keys: list[Key] | KeyColumns, where: str, name: str,
-                        chunk: int = 512) -> None:  # fmt: skip
+                        chunk: int = 4096) -> None:  # fmt: skip
     """A track's keys as ``write_json_list`` writes them compact, formatted directly (the same text, faster).
 
-    A chunk whose text is not what ``dumps_json`` would write (``_NOT_JSON``) goes through
-    ``write_json_list``'s route, which writes it right or names the bad field.
+    A ``KeyColumns`` chunk of finite values is formatted a column at a time (``_column_text``);
+    any other chunk key by key, and one whose text is not what ``dumps_json`` would write
+    (``_NOT_JSON``) goes through ``write_json_list``'s route, which writes it right or names
+    the bad field.
     """
     write("[")
     for start in range(0, len(keys), chunk):
-        if isinstance(keys, KeyColumns):  # straight from its arrays: the floats its keys would hold
-            body = ",".join(_KEY_TEXT % row for row in _column_rows(keys, start, start + chunk))
-        else:
-            part = keys[start : start + chunk]
-            body = ",".join(_KEY_TEXT % (k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent,
-                                         k.heading_in_tangent, k.heading_out_tangent,
-                                         "null" if k.footprint is None else int(k.footprint))
-                            for k in part)  # fmt: skip
-        if any(bad in body for bad in _NOT_JSON):
-            path = ("tracks", name, "keys")
-            # The whole track through json: a NaN or an infinity raises, naming its key from 0 ...
-            write_json_list(lambda _text: None, (k.to_json() for k in keys), where, path=path, indent=None, level=3)
-            pieces: list[str] = []  # ... else this chunk as the json module writes it (bools, NumPy scalars)
-            write_json_list(pieces.append, (k.to_json() for k in keys[start : start + chunk]), where, path=path,
-                            indent=None, level=3)  # fmt: skip
-            body = "".join(pieces)[1:-1]
+        body = _column_text(keys, start, start + chunk) if isinstance(keys, KeyColumns) else None
+        if body is None:
+            body = _checked_chunk_text(keys, start, start + chunk, where, name)
         write(("," if start else "") + body)
     write("]")
+
+
+def _checked_chunk_text(keys: list[Key] | KeyColumns, start: int, stop: int, where: str, name: str) -> str:
+    """Keys ``start:stop`` as ``write_json_list`` writes them compact, key by key.
+
+    Raises:
+        ParameterError: a value of the track is NaN or infinite, naming its key.
+    """
+    if isinstance(keys, KeyColumns):  # straight from its arrays: the floats its keys would hold
+        body = ",".join(_KEY_TEXT % row for row in _column_rows(keys, start, stop))
+    else:
+        body = ",".join(_KEY_TEXT % (k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent,
+                                     k.heading_in_tangent, k.heading_out_tangent,
+                                     "null" if k.footprint is None else int(k.footprint))
+                        for k in keys[start:stop])  # fmt: skip
+    if any(bad in body for bad in _NOT_JSON):
+        path = ("tracks", name, "keys")
+        # The whole track through json: a NaN or an infinity raises, naming its key from 0 ...
+        write_json_list(lambda _text: None, (k.to_json() for k in keys), where, path=path, indent=None, level=3)
+        pieces: list[str] = []  # ... else this chunk as the json module writes it (bools, NumPy scalars)
+        write_json_list(pieces.append, (k.to_json() for k in keys[start:stop]), where, path=path, indent=None,
+                        level=3)  # fmt: skip
+        body = "".join(pieces)[1:-1]
+    return body
+
+
+# ``_KEY_TEXT`` with each value's text given (``%s``): ``_column_text`` formats whole columns.
+_KEY_FIELDS = _KEY_TEXT.replace("%r", "%s")
+
+
+def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
+    """Keys ``start:stop`` of ``keys`` as ``_KEY_TEXT`` writes them, formatted a column at a time.
+
+    Each float is its ``repr`` (``float.__repr__`` of the array's value, as ``_KEY_TEXT``'s
+    ``%r`` and the json module write it); a track whose in and out tangents are one array
+    (the pelvis's) has them formatted once.  None when a value is NaN or infinite: the
+    caller's checked route then names it.
+    """
+    c = keys.columns
+    part = slice(start, stop)
+    shared = c.in_tangents is c.out_tangents
+    arrays = (c.times[part], c.values[part], c.in_tangents[part], *(() if shared else (c.out_tangents[part],)))
+    if not all(np.isfinite(a).all() for a in arrays):
+        return None
+
+    def texts(column: np.ndarray) -> list[str]:
+        return list(map(float.__repr__, column.tolist()))
+
+    times, values, into = texts(arrays[0]), arrays[1], arrays[2]
+    v = [texts(values[:, k]) for k in range(4)]
+    i = [texts(into[:, k]) for k in range(4)]
+    o = i if shared else [texts(arrays[3][:, k]) for k in range(4)]
+    footprints = ["null" if f < 0 else str(f) for f in keys.footprints[part].tolist()]
+    columns = (times, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], footprints)
+    return ",".join(map(_KEY_FIELDS.__mod__, zip(*columns, strict=True)))
 
 
 def _column_rows(keys: KeyColumns, start: int, stop: int) -> list[tuple[Any, ...]]:
