@@ -1052,19 +1052,28 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
     n = len(times)
     if not n:
         raise ValueError("a track with no keys cannot be evaluated")
+    out = np.empty((len(t), 4))
     if n == 1:
-        out = np.empty((len(t), 4))
         out[:] = 0.0 if velocity else track.values[0]
         return out
-    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, n - 2)
+    for part in _chunks(len(t)):  # the temporaries a chunk at a time: a long take's instants are many
+        out[part] = _evaluate_piece(track, t[part], velocity)
+    return out
+
+
+def _evaluate_piece(track: _Columns, t: np.ndarray, velocity: bool) -> np.ndarray:
+    """``_evaluate_columns`` of a track of two keys or more at the instants ``t``."""
+    times = track.times
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
     j = i + 1
-    t0 = times[i]
-    dt = times[j] - t0
+    t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
+    dt = times.take(j) - t0
     s = (t - t0) / dt
     curve = hermite_slope if velocity else hermite
     # Whole rows at once, ``dt`` and ``s`` broadcast over the four columns: each element
     # is the same operations on the same floats as one column (or one instant) at a time.
-    out = np.asarray(curve(track.values[i], track.out_tangents[i], track.values[j], track.in_tangents[j],
+    out = np.asarray(curve(track.values.take(i, axis=0), track.out_tangents.take(i, axis=0),
+                           track.values.take(j, axis=0), track.in_tangents.take(j, axis=0),
                            dt[:, None], s[:, None]), dtype=np.float64)  # fmt: skip
     before, after = t <= times[0], t >= times[-1]
     if velocity:
