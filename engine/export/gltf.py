@@ -137,6 +137,8 @@ def _translation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
 _RATE_PROBES: Final = np.arange(65) / 64
 # Segments whose probes are evaluated at once (``_rotation_samples``): memory, not results.
 _PROBE_SEGMENTS: Final = 4096
+# Rows ``_Buffer.add`` converts to float32 at once: memory, not results.
+_ADD_ROWS: Final = 1 << 16
 
 
 def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -235,23 +237,30 @@ class _Buffer:
             bounds: bool = False) -> int:  # fmt: skip
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
         values = np.asarray(rows, dtype=np.float64).reshape(-1, width)
-        finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
-        if not finite.all():
-            bad = int(np.argmin(finite.all(axis=1)))
-            shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
-            raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
-        stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
-        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": stored.nbytes})
-        self.data += stored.data  # appended without a bytes copy
+        # Checked, then converted and appended, ``_ADD_ROWS`` rows at a time: a long take's
+        # pelvis rows are tens of megabytes, and whole-array temporaries would double them.
+        pieces = [slice(start, start + _ADD_ROWS) for start in range(0, len(values), _ADD_ROWS)]
+        for part in pieces:
+            finite = np.abs(values[part]) <= FLOAT32_MAX  # also false for NaN
+            if not finite.all():
+                bad = part.start + int(np.argmin(finite.all(axis=1)))
+                shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
+                raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
+        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": values.size * 4})
         accessor: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": _FLOAT,
-            "count": len(stored),
+            "count": len(values),
             "type": kind,
         }
-        if bounds:  # required on animation inputs; must equal the stored float32 values
+        if bounds:  # required on animation inputs; must equal the stored float32 values (key times: small)
+            stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
+            self.data += stored.data  # appended without a bytes copy
             accessor["min"] = stored.min(axis=0).tolist()
             accessor["max"] = stored.max(axis=0).tolist()
+        else:
+            for part in pieces:
+                self.data += values[part].astype("<f4").data
         self.accessors.append(accessor)
         return len(self.accessors) - 1
 
