@@ -473,6 +473,21 @@ _ELEMENT_ARRAY_BUFFER: Final = 34963
 # World (X, Y, Z) -> glTF (X, Z, -Y) as a matrix (``world_to_gltf``): vectors v -> C v, rotations R -> C R C^T.
 _WORLD_TO_GLTF: Final = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 _PART_NAMES: Final = {"body": "figure body", "left": "figure left leg", "right": "figure right leg"}
+# ``_WORLD_TO_GLTF`` as a reordering of axes and their signs: row i of it is ``_GLTF_SIGNS[i]`` times
+# the unit vector along world axis ``_GLTF_AXES[i]``.
+_GLTF_AXES: Final = np.array([0, 2, 1])
+_GLTF_SIGNS: Final = np.array([1.0, 1.0, -1.0])
+
+
+def _rotations_to_gltf(m: np.ndarray) -> np.ndarray:
+    """``_WORLD_TO_GLTF @ m @ _WORLD_TO_GLTF.T`` for matrices ``m`` (..., 3, 3), the very floats, without matmuls.
+
+    Each element of that product is one element of ``m`` times +-1 (the other products
+    are by exact zeros); the matmul adds those zeros to it, which changes nothing but a
+    -0.0 into 0.0, hence the ``+ 0.0``.  A stack of 3x3 matmuls is several times slower.
+    """
+    picked = m.take(_GLTF_AXES, axis=-2).take(_GLTF_AXES, axis=-1)
+    return picked * (_GLTF_SIGNS[:, None] * _GLTF_SIGNS[None, :]) + 0.0
 
 
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
@@ -629,7 +644,7 @@ def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         pose = rig_model.pose_targets(rig_model.sample_targets(anim, times[part]), legs)
-        raw = rig_model.quaternions(c @ pose.local_rotation @ c.T)  # the same rotations, seen in glTF's axes
+        raw = rig_model.quaternions(_rotations_to_gltf(pose.local_rotation))  # the same rotations, in glTF's axes
         signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
         piece = (signed if previous is None else signed[1:]) * sign
         if previous is None:
