@@ -101,7 +101,7 @@ import bisect
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -1069,7 +1069,8 @@ def _evaluate_piece(track: _Columns, t: np.ndarray, velocity: bool) -> np.ndarra
     t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
     dt = times.take(j) - t0
     s = (t - t0) / dt
-    curve = hermite_slope if velocity else hermite
+    # ``hermite`` is annotated for floats; on arrays it does the same arithmetic element by element.
+    curve = cast(Callable[..., np.ndarray], hermite_slope if velocity else hermite)
     # Whole rows at once, ``dt`` and ``s`` broadcast over the four columns: each element
     # is the same operations on the same floats as one column (or one instant) at a time.
     out = np.asarray(curve(track.values.take(i, axis=0), track.out_tangents.take(i, axis=0),
