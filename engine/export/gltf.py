@@ -336,24 +336,8 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
         nodes.append(node)
         if not track.keys:
             continue
-        for path, rows_of in (("translation", _translation_rows), ("rotation", _rotation_rows)):
-            times: Any  # lists (sampled) or arrays (keyed): buf.add takes either
-            rows: Any
-            if sampled:
-                times, rows = _sampled_rows(track, path)
-                interpolation = "LINEAR" if len(times) > 1 else "STEP"
-            else:
-                times, rows = rows_of(track)
-                interpolation = "CUBICSPLINE"
-                if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
-                    rows, interpolation = [rows[1]], "STEP"
-            _check_times(name, path, times)
-            sampler = {
-                "input": buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True),
-                "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4", f"track {name!r} {path}"),
-                "interpolation": interpolation,
-            }
-            samplers.append(sampler)
+        for path in ("translation", "rotation"):
+            samplers.append(_add_sampler(buf, name, track, path, sampled))
             channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": path}})
     buffer: dict[str, Any] = {"byteLength": len(buf.data)}
     if buffer_uri is not None:
@@ -384,6 +368,30 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
     if rig is not None:
         add_rig(doc, buf, anim, rig)
     return doc, buf
+
+
+def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, sampled: bool) -> dict[str, Any]:
+    """Track ``name``'s ``translation`` or ``rotation`` keys in the buffer, as a sampler (``_build``).
+
+    A function of its own, so that a long take's rows are gone before the next ones
+    (and the figure's bake) are made.
+    """
+    times: Any  # lists (sampled) or arrays (keyed): buf.add takes either
+    rows: Any
+    if sampled:
+        times, rows = _sampled_rows(track, path)
+        interpolation = "LINEAR" if len(times) > 1 else "STEP"
+    else:
+        times, rows = (_translation_rows if path == "translation" else _rotation_rows)(track)
+        interpolation = "CUBICSPLINE"
+        if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
+            rows, interpolation = [rows[1]], "STEP"
+    _check_times(name, path, times)
+    return {
+        "input": buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True),
+        "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4", f"track {name!r} {path}"),
+        "interpolation": interpolation,
+    }
 
 
 def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> bytes:
@@ -595,7 +603,7 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     ibm_accessor = _add_array(buf, column_major, "MAT4", _FLOAT, "figure inverse bind matrices")
     doc.setdefault("skins", []).append({"name": "figure", "joints": list(range(first, first + len(rig_model.JOINTS))),
                                         "skeleton": first, "inverseBindMatrices": ibm_accessor})  # fmt: skip
-    _check_times("figure", "joint", times.tolist())
+    _check_times("figure", "joint", times)
     interpolation = "LINEAR" if len(times) > 1 else "STEP"
     time_accessor = _add_array(buf, times, "SCALAR", _FLOAT, "figure frame times", bounds=True)
     animation = doc["animations"][0]
