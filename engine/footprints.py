@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 from typing import Any, Final, Literal
 
 from .errors import TakeFormatError
-from .fileio import atomic_write_text
+from .fileio import atomic_open
 from .jsonfile import (
     MAX_DEGREES,
     MAX_FPS,
@@ -60,10 +60,10 @@ from .jsonfile import (
     READ_HINT,
     Fields,
     check_document,
-    dumps_json,
     field_name,
     one_line,
     read_json,
+    write_json,
 )
 from .jsonfile import shown_text as _shown_text
 from .tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
@@ -237,7 +237,11 @@ def save_take(take: Take, path: str | os.PathLike[str]) -> None:
     from .takecheck import check_take  # takecheck imports this module
 
     check_take(take)
-    atomic_write_text(path, dumps_json(take.to_json(), os.fspath(path)) + "\n")
+    document = take.to_json()
+    where = os.fspath(path)
+    with atomic_open(path, "w") as f:  # streamed: the text ``dumps_json`` gives, never held whole
+        write_json(f.write, document, where)
+        f.write("\n")
 
 
 def take_from_json(data: Any, where: str = "<json>") -> Take:

@@ -259,6 +259,29 @@ def dumps_json(data: Any, where: str, *, indent: int | None = 1, compact: bool =
     return json.dumps(data, allow_nan=False, indent=indent, sort_keys=sort_keys)
 
 
+def write_json(write: Callable[[str], Any], data: Any, where: str, *, indent: int | None = 1,
+               batch: int = 8192) -> None:  # fmt: skip
+    """Give ``dumps_json(data, where, indent=indent)`` to ``write`` piece by piece, never held whole.
+
+    The text is the same (``json.dumps`` joins the very pieces the encoder yields here);
+    ``data`` is checked before the first piece is written.  An indented document's
+    pieces are many and small (a long take's footprints JSON: over a million), so they
+    are joined ``batch`` at a time: all of them at once would be most of a replay's memory.
+
+    >>> out = []
+    >>> write_json(out.append, {"fps": 30.0, "feet": ["left"]}, "take.json", batch=2)
+    >>> "".join(out) == dumps_json({"fps": 30.0, "feet": ["left"]}, "take.json"), len(out) > 1
+    (True, True)
+
+    Raises:
+        ParameterError: naming the field that is NaN, infinite, or nested too deeply.
+    """
+    _check_writable(data, where)
+    pieces = json.JSONEncoder(allow_nan=False, indent=indent).iterencode(data)
+    while part := list(itertools.islice(pieces, batch)):
+        write("".join(part))
+
+
 def _check_writable(data: Any, where: str, prefix: tuple[str | int, ...] = ()) -> None:
     """Raise ``ParameterError`` naming the first field of ``data`` (at ``prefix``) JSON cannot hold."""
     if _within_limits(data):

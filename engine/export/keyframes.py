@@ -137,7 +137,7 @@ _LOWER_SAMPLES = 8
 # samples can miss (second order near a smooth maximum) and glTF's float32 rounding.
 _LOWER_MARGIN_M = 1e-3
 # Instants evaluated at once by the reach lowering and check (a long take's are cut into pieces: memory).
-_CHUNK = 1 << 16
+_CHUNK = 1 << 14
 # A held foot's swing when the take has no ordinary swing to measure one from, seconds.
 _DEFAULT_SWING_S = 0.4
 
@@ -893,7 +893,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     values = np.column_stack([xs, ys, np.full(len(merged), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
                                 _pchip_slopes(times, hs)]).reshape(-1, 4)  # fmt: skip
-    footprints = [r[4] for r in merged]
+    footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
     if params.pelvis_mode == "reach" and merged:
         times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
                                                        feet, params)  # fmt: skip
@@ -911,10 +911,12 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
 
 
-def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: list[int | None]) -> KeyColumns:
-    """Keys from columns whose in and out tangents are the same (the pelvis's), kept as arrays."""
-    index = np.array([-1 if fp is None else fp for fp in footprints], dtype=np.int64)
-    return KeyColumns(_Columns(times, values, tangents, tangents), index)
+def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: np.ndarray) -> KeyColumns:
+    """Keys from columns whose in and out tangents are the same (the pelvis's), kept as arrays.
+
+    ``footprints``: each key's footprint, -1 for none.
+    """
+    return KeyColumns(_Columns(times, values, tangents, tangents), footprints)
 
 
 class KeyColumns(Sequence[Key]):
@@ -1133,8 +1135,8 @@ def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: 
     return ceiling
 
 
-def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Track],
-             params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int | None]]:  # fmt: skip
+def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
+             params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """The pelvis with its height lowered, C1 and only where needed, so both legs reach.
 
     The lowering ``l(t)`` is a monotone cubic (the slopes of ``_pchip_slopes``) through
@@ -1148,7 +1150,7 @@ def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Tra
 
     Args:
         pelvis: the pelvis's keys (in and out tangents the same).
-        footprints: the footprint of each pelvis key.
+        footprints: the footprint of each pelvis key (-1: none).
         feet: the foot tracks.
         params: the synthesis parameters (the legs).
 
@@ -1209,8 +1211,7 @@ def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Tra
     tangents_at[own] = pelvis.out_tangents[where[own]]
     values_at[:, 2] -= _evaluate_columns(lowering, union)[:, 2]
     tangents_at[:, 2] -= _evaluate_columns(lowering, union, velocity=True)[:, 2]
-    union_footprints = [footprints[w] if o else None for w, o in zip(where.tolist(), own.tolist(), strict=True)]
-    return union, values_at, tangents_at, union_footprints
+    return union, values_at, tangents_at, np.where(own, footprints.take(where), -1)
 
 
 def _near_any(t: np.ndarray, times: np.ndarray) -> np.ndarray:
