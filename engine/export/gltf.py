@@ -583,8 +583,17 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
             two frames one float32 time).
     """
     times = rig_model.bake_times(anim)
+    with tempfile.TemporaryFile() as scratch:  # the joints' quaternions while posed: tens of MB for a long take
+        baked = _baked_pose(anim, times, legs, scratch)
+        _add_figure(doc, buf, anim, legs, times, baked)
+
+
+def _add_figure(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel, times: np.ndarray,
+                baked: tuple[Callable[[int], np.ndarray], np.ndarray, np.ndarray, dict[str, int], dict[str, float]]
+                ) -> None:  # fmt: skip
+    """``add_rig``'s nodes, skin and channels of the baked figure (``_baked_pose``'s)."""
     c = _WORLD_TO_GLTF
-    quats, first_quats, root_path, out_of_reach, shortfall = _baked_pose(anim, times, legs)
+    rotations, first_quats, root_path, out_of_reach, shortfall = baked
     offsets = rig_model.rest_offsets(legs) @ c.T
     nodes = doc["nodes"]
     mesh_node, first = len(nodes), len(nodes) + 1
@@ -607,10 +616,10 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     interpolation = "LINEAR" if len(times) > 1 else "STEP"
     time_accessor = _add_array(buf, times, "SCALAR", _FLOAT, "figure frame times", bounds=True)
     animation = doc["animations"][0]
-    channels = [(0, "translation", root_path)]
-    channels += [(j, "rotation", quats[:, j]) for j in range(len(rig_model.JOINTS)) if j != 1]  # the spine stays
-    for j, path, values in channels:
+    channels = [(0, "translation")] + [(j, "rotation") for j in range(len(rig_model.JOINTS)) if j != 1]  # no spine
+    for j, path in channels:
         kind = "VEC3" if path == "translation" else "VEC4"
+        values = root_path if path == "translation" else rotations(j)  # one joint's frames at a time
         output = _add_array(buf, values, kind, _FLOAT, f"figure {rig_model.JOINTS[j]} {path}")
         animation["samplers"].append({"input": time_accessor, "output": output, "interpolation": interpolation})
         animation["channels"].append({"sampler": len(animation["samplers"]) - 1,
@@ -626,23 +635,25 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     }
 
 
-def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int], dict[str, float]]:  # fmt: skip
+def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel, scratch: IO[bytes]
+                ) -> tuple[Callable[[int], np.ndarray], np.ndarray, np.ndarray, dict[str, int],
+                           dict[str, float]]:  # fmt: skip
     """The figure's continuous joint quaternions (glTF axes), root path, frames out of reach and worst shortfall.
 
     Posed ``BAKE_FRAMES`` frames at a time, the targets sampled per piece too (each
     frame's pose is its own; only the quaternions' signs carry over, ``rig.continuous``
     across the pieces), so a long take's bake never holds every frame's targets or
     rotation matrices at once.  The quaternions are kept as float32, the precision the
-    buffer stores (the same rounding as ``_add_array``'s), and the first frame's also
-    at full precision, for the joints' rest rotations in the document.
+    buffer stores (the same rounding as ``_add_array``'s), each joint's frames one after
+    the other in ``scratch`` (a binary file), not in memory; the first frame's also at
+    full precision, for the joints' rest rotations in the document.
 
     Returns:
-        (quaternions (frames, joints, 4) float32, the first frame's (joints, 4), root path,
-        frames out of reach, worst shortfall).
+        (joint -> its quaternions (frames, 4) float32, read back from ``scratch``; the first
+        frame's (joints, 4); root path; frames out of reach; worst shortfall).
     """
     c = _WORLD_TO_GLTF
-    quats = np.empty((len(times), len(rig_model.JOINTS), 4), dtype=np.float32)
+    frames, quaternion = len(times), 4 * np.dtype(np.float32).itemsize  # bytes of one stored quaternion
     first = np.empty((len(rig_model.JOINTS), 4))
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
@@ -657,7 +668,10 @@ def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
         piece = (signed if previous is None else signed[1:]) * sign
         if previous is None:
             first[:] = piece[0]
-        quats[part] = piece
+        stored = piece.astype(np.float32)
+        for j in range(len(rig_model.JOINTS)):  # joint j's frames are at [j * frames, (j + 1) * frames)
+            scratch.seek((j * frames + start) * quaternion)
+            scratch.write(np.ascontiguousarray(stored[:, j]).tobytes())
         previous = raw[-1]
         sign = np.where(np.sum(piece[-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
@@ -665,4 +679,12 @@ def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
             worst = float(np.max(pose.shortfall[foot]))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
-    return quats, first, root_path, out_of_reach, shortfall
+
+    def rotations(j: int) -> np.ndarray:
+        scratch.seek(j * frames * quaternion)
+        data = scratch.read(frames * quaternion)
+        if len(data) != frames * quaternion:
+            raise OSError(f"glTF export: the figure's scratch file gave {len(data)} bytes, not {frames * quaternion}")
+        return np.frombuffer(data, dtype=np.float32).reshape(frames, 4)
+
+    return rotations, first, root_path, out_of_reach, shortfall
