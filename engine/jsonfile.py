@@ -153,12 +153,42 @@ def _problem(path: tuple[str | int, ...], v: Any, keys: dict[str, Any] | None = 
     return None
 
 
+def _within_limits(data: Any) -> bool:
+    """Whether no value of ``data`` has a ``_problem``, found without paths (the common case, fast).
+
+    The same rules as ``_problem`` over ``_walk``'s values, level by level; only when
+    this says no is the document walked again with paths, to name the first field.
+    """
+    level = [data]
+    for _depth in range(MAX_DEPTH + 1):
+        deeper: list[Any] = []
+        for v in level:
+            if isinstance(v, float):
+                if not math.isfinite(v):
+                    return False
+            elif isinstance(v, str):
+                if len(v) > MAX_STRING:
+                    return False
+            elif isinstance(v, dict):
+                deeper.extend(v.values())
+            elif isinstance(v, list | tuple):
+                deeper.extend(v)
+            elif isinstance(v, _Rejected):
+                return False
+        if not deeper:
+            return True
+        level = deeper
+    return False  # values nested deeper than MAX_DEPTH
+
+
 def check_document(data: Any, where: str) -> Any:
     """``data`` after checking every value against the limits (module docstring).
 
     Raises:
         TakeFormatError: naming ``where`` and the first field that breaks a limit.
     """
+    if _within_limits(data):
+        return data
     for path, v in _walk(data):
         reason = _problem(path, v)
         if reason:
@@ -229,8 +259,33 @@ def dumps_json(data: Any, where: str, *, indent: int | None = 1, compact: bool =
     return json.dumps(data, allow_nan=False, indent=indent, sort_keys=sort_keys)
 
 
+def write_json(write: Callable[[str], Any], data: Any, where: str, *, indent: int | None = 1,
+               batch: int = 8192) -> None:  # fmt: skip
+    """Give ``dumps_json(data, where, indent=indent)`` to ``write`` piece by piece, never held whole.
+
+    The text is the same (``json.dumps`` joins the very pieces the encoder yields here);
+    ``data`` is checked before the first piece is written.  An indented document's
+    pieces are many and small (a long take's footprints JSON: over a million), so they
+    are joined ``batch`` at a time: all of them at once would be most of a replay's memory.
+
+    >>> out = []
+    >>> write_json(out.append, {"fps": 30.0, "feet": ["left"]}, "take.json", batch=2)
+    >>> "".join(out) == dumps_json({"fps": 30.0, "feet": ["left"]}, "take.json"), len(out) > 1
+    (True, True)
+
+    Raises:
+        ParameterError: naming the field that is NaN, infinite, or nested too deeply.
+    """
+    _check_writable(data, where)
+    pieces = json.JSONEncoder(allow_nan=False, indent=indent).iterencode(data)
+    while part := list(itertools.islice(pieces, batch)):
+        write("".join(part))
+
+
 def _check_writable(data: Any, where: str, prefix: tuple[str | int, ...] = ()) -> None:
     """Raise ``ParameterError`` naming the first field of ``data`` (at ``prefix``) JSON cannot hold."""
+    if _within_limits(data):
+        return
     for path, v in _walk(data):
         reason = _problem(path, v)
         if reason:

@@ -137,6 +137,8 @@ def _translation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
 _RATE_PROBES: Final = np.arange(65) / 64
 # Segments whose probes are evaluated at once (``_rotation_samples``): memory, not results.
 _PROBE_SEGMENTS: Final = 4096
+# Rows ``_Buffer.add`` converts to float32 at once: memory, not results.
+_ADD_ROWS: Final = 1 << 16
 
 
 def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -235,23 +237,30 @@ class _Buffer:
             bounds: bool = False) -> int:  # fmt: skip
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
         values = np.asarray(rows, dtype=np.float64).reshape(-1, width)
-        finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
-        if not finite.all():
-            bad = int(np.argmin(finite.all(axis=1)))
-            shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
-            raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
-        stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
-        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": stored.nbytes})
-        self.data += stored.data  # appended without a bytes copy
+        # Checked, then converted and appended, ``_ADD_ROWS`` rows at a time: a long take's
+        # pelvis rows are tens of megabytes, and whole-array temporaries would double them.
+        pieces = [slice(start, start + _ADD_ROWS) for start in range(0, len(values), _ADD_ROWS)]
+        for part in pieces:
+            finite = np.abs(values[part]) <= FLOAT32_MAX  # also false for NaN
+            if not finite.all():
+                bad = part.start + int(np.argmin(finite.all(axis=1)))
+                shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
+                raise ValueError(f"glTF export: {what}: element {bad} is not a finite float32 ({shown!r})")
+        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": values.size * 4})
         accessor: dict[str, Any] = {
             "bufferView": len(self.views) - 1,
             "componentType": _FLOAT,
-            "count": len(stored),
+            "count": len(values),
             "type": kind,
         }
-        if bounds:  # required on animation inputs; must equal the stored float32 values
+        if bounds:  # required on animation inputs; must equal the stored float32 values (key times: small)
+            stored = values.astype("<f4")  # round to nearest, as struct's "<f" does
+            self.data += stored.data  # appended without a bytes copy
             accessor["min"] = stored.min(axis=0).tolist()
             accessor["max"] = stored.max(axis=0).tolist()
+        else:
+            for part in pieces:
+                self.data += values[part].astype("<f4").data
         self.accessors.append(accessor)
         return len(self.accessors) - 1
 
@@ -327,24 +336,8 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
         nodes.append(node)
         if not track.keys:
             continue
-        for path, rows_of in (("translation", _translation_rows), ("rotation", _rotation_rows)):
-            times: Any  # lists (sampled) or arrays (keyed): buf.add takes either
-            rows: Any
-            if sampled:
-                times, rows = _sampled_rows(track, path)
-                interpolation = "LINEAR" if len(times) > 1 else "STEP"
-            else:
-                times, rows = rows_of(track)
-                interpolation = "CUBICSPLINE"
-                if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
-                    rows, interpolation = [rows[1]], "STEP"
-            _check_times(name, path, times)
-            sampler = {
-                "input": buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True),
-                "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4", f"track {name!r} {path}"),
-                "interpolation": interpolation,
-            }
-            samplers.append(sampler)
+        for path in ("translation", "rotation"):
+            samplers.append(_add_sampler(buf, name, track, path, sampled))
             channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": path}})
     buffer: dict[str, Any] = {"byteLength": len(buf.data)}
     if buffer_uri is not None:
@@ -375,6 +368,30 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
     if rig is not None:
         add_rig(doc, buf, anim, rig)
     return doc, buf
+
+
+def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, sampled: bool) -> dict[str, Any]:
+    """Track ``name``'s ``translation`` or ``rotation`` keys in the buffer, as a sampler (``_build``).
+
+    A function of its own, so that a long take's rows are gone before the next ones
+    (and the figure's bake) are made.
+    """
+    times: Any  # lists (sampled) or arrays (keyed): buf.add takes either
+    rows: Any
+    if sampled:
+        times, rows = _sampled_rows(track, path)
+        interpolation = "LINEAR" if len(times) > 1 else "STEP"
+    else:
+        times, rows = (_translation_rows if path == "translation" else _rotation_rows)(track)
+        interpolation = "CUBICSPLINE"
+        if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
+            rows, interpolation = [rows[1]], "STEP"
+    _check_times(name, path, times)
+    return {
+        "input": buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True),
+        "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4", f"track {name!r} {path}"),
+        "interpolation": interpolation,
+    }
 
 
 def glb_bytes(doc: dict[str, Any], data: bytes, where: str = "the .glb") -> bytes:
@@ -464,6 +481,21 @@ _ELEMENT_ARRAY_BUFFER: Final = 34963
 # World (X, Y, Z) -> glTF (X, Z, -Y) as a matrix (``world_to_gltf``): vectors v -> C v, rotations R -> C R C^T.
 _WORLD_TO_GLTF: Final = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 _PART_NAMES: Final = {"body": "figure body", "left": "figure left leg", "right": "figure right leg"}
+# ``_WORLD_TO_GLTF`` as a reordering of axes and their signs: row i of it is ``_GLTF_SIGNS[i]`` times
+# the unit vector along world axis ``_GLTF_AXES[i]``.
+_GLTF_AXES: Final = np.array([0, 2, 1])
+_GLTF_SIGNS: Final = np.array([1.0, 1.0, -1.0])
+
+
+def _rotations_to_gltf(m: np.ndarray) -> np.ndarray:
+    """``_WORLD_TO_GLTF @ m @ _WORLD_TO_GLTF.T`` for matrices ``m`` (..., 3, 3), the very floats, without matmuls.
+
+    Each element of that product is one element of ``m`` times +-1 (the other products
+    are by exact zeros); the matmul adds those zeros to it, which changes nothing but a
+    -0.0 into 0.0, hence the ``+ 0.0``.  A stack of 3x3 matmuls is several times slower.
+    """
+    picked = m.take(_GLTF_AXES, axis=-2).take(_GLTF_AXES, axis=-1)
+    return picked * (_GLTF_SIGNS[:, None] * _GLTF_SIGNS[None, :]) + 0.0
 
 
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
@@ -551,8 +583,17 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
             two frames one float32 time).
     """
     times = rig_model.bake_times(anim)
+    with tempfile.TemporaryFile() as scratch:  # the joints' quaternions while posed: tens of MB for a long take
+        baked = _baked_pose(anim, times, legs, scratch)
+        _add_figure(doc, buf, anim, legs, times, baked)
+
+
+def _add_figure(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel, times: np.ndarray,
+                baked: tuple[Callable[[int], np.ndarray], np.ndarray, np.ndarray, dict[str, int], dict[str, float]]
+                ) -> None:  # fmt: skip
+    """``add_rig``'s nodes, skin and channels of the baked figure (``_baked_pose``'s)."""
     c = _WORLD_TO_GLTF
-    quats, first_quats, root_path, out_of_reach, shortfall = _baked_pose(anim, times, legs)
+    rotations, first_quats, root_path, out_of_reach, shortfall = baked
     offsets = rig_model.rest_offsets(legs) @ c.T
     nodes = doc["nodes"]
     mesh_node, first = len(nodes), len(nodes) + 1
@@ -571,14 +612,14 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     ibm_accessor = _add_array(buf, column_major, "MAT4", _FLOAT, "figure inverse bind matrices")
     doc.setdefault("skins", []).append({"name": "figure", "joints": list(range(first, first + len(rig_model.JOINTS))),
                                         "skeleton": first, "inverseBindMatrices": ibm_accessor})  # fmt: skip
-    _check_times("figure", "joint", times.tolist())
+    _check_times("figure", "joint", times)
     interpolation = "LINEAR" if len(times) > 1 else "STEP"
     time_accessor = _add_array(buf, times, "SCALAR", _FLOAT, "figure frame times", bounds=True)
     animation = doc["animations"][0]
-    channels = [(0, "translation", root_path)]
-    channels += [(j, "rotation", quats[:, j]) for j in range(len(rig_model.JOINTS)) if j != 1]  # the spine stays
-    for j, path, values in channels:
+    channels = [(0, "translation")] + [(j, "rotation") for j in range(len(rig_model.JOINTS)) if j != 1]  # no spine
+    for j, path in channels:
         kind = "VEC3" if path == "translation" else "VEC4"
+        values = root_path if path == "translation" else rotations(j)  # one joint's frames at a time
         output = _add_array(buf, values, kind, _FLOAT, f"figure {rig_model.JOINTS[j]} {path}")
         animation["samplers"].append({"input": time_accessor, "output": output, "interpolation": interpolation})
         animation["channels"].append({"sampler": len(animation["samplers"]) - 1,
@@ -594,23 +635,25 @@ def add_rig(doc: dict[str, Any], buf: _Buffer, anim: Animation, legs: LegModel) 
     }
 
 
-def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int], dict[str, float]]:  # fmt: skip
+def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel, scratch: IO[bytes]
+                ) -> tuple[Callable[[int], np.ndarray], np.ndarray, np.ndarray, dict[str, int],
+                           dict[str, float]]:  # fmt: skip
     """The figure's continuous joint quaternions (glTF axes), root path, frames out of reach and worst shortfall.
 
     Posed ``BAKE_FRAMES`` frames at a time, the targets sampled per piece too (each
     frame's pose is its own; only the quaternions' signs carry over, ``rig.continuous``
     across the pieces), so a long take's bake never holds every frame's targets or
     rotation matrices at once.  The quaternions are kept as float32, the precision the
-    buffer stores (the same rounding as ``_add_array``'s), and the first frame's also
-    at full precision, for the joints' rest rotations in the document.
+    buffer stores (the same rounding as ``_add_array``'s), each joint's frames one after
+    the other in ``scratch`` (a binary file), not in memory; the first frame's also at
+    full precision, for the joints' rest rotations in the document.
 
     Returns:
-        (quaternions (frames, joints, 4) float32, the first frame's (joints, 4), root path,
-        frames out of reach, worst shortfall).
+        (joint -> its quaternions (frames, 4) float32, read back from ``scratch``; the first
+        frame's (joints, 4); root path; frames out of reach; worst shortfall).
     """
     c = _WORLD_TO_GLTF
-    quats = np.empty((len(times), len(rig_model.JOINTS), 4), dtype=np.float32)
+    frames, quaternion = len(times), 4 * np.dtype(np.float32).itemsize  # bytes of one stored quaternion
     first = np.empty((len(rig_model.JOINTS), 4))
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
@@ -620,12 +663,15 @@ def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         pose = rig_model.pose_targets(rig_model.sample_targets(anim, times[part]), legs)
-        raw = rig_model.quaternions(c @ pose.local_rotation @ c.T)  # the same rotations, seen in glTF's axes
+        raw = rig_model.quaternions(_rotations_to_gltf(pose.local_rotation))  # the same rotations, in glTF's axes
         signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
         piece = (signed if previous is None else signed[1:]) * sign
         if previous is None:
             first[:] = piece[0]
-        quats[part] = piece
+        stored = piece.astype(np.float32)
+        for j in range(len(rig_model.JOINTS)):  # joint j's frames are at [j * frames, (j + 1) * frames)
+            scratch.seek((j * frames + start) * quaternion)
+            scratch.write(np.ascontiguousarray(stored[:, j]).tobytes())
         previous = raw[-1]
         sign = np.where(np.sum(piece[-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
@@ -633,4 +679,12 @@ def _baked_pose(anim: Animation, times: np.ndarray, legs: LegModel
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
             worst = float(np.max(pose.shortfall[foot]))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
-    return quats, first, root_path, out_of_reach, shortfall
+
+    def rotations(j: int) -> np.ndarray:
+        scratch.seek(j * frames * quaternion)
+        data = scratch.read(frames * quaternion)
+        if len(data) != frames * quaternion:
+            raise OSError(f"glTF export: the figure's scratch file gave {len(data)} bytes, not {frames * quaternion}")
+        return np.frombuffer(data, dtype=np.float32).reshape(frames, 4)
+
+    return rotations, first, root_path, out_of_reach, shortfall

@@ -99,9 +99,9 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -137,7 +137,7 @@ _LOWER_SAMPLES = 8
 # samples can miss (second order near a smooth maximum) and glTF's float32 rounding.
 _LOWER_MARGIN_M = 1e-3
 # Instants evaluated at once by the reach lowering and check (a long take's are cut into pieces: memory).
-_CHUNK = 1 << 16
+_CHUNK = 1 << 14
 # A held foot's swing when the take has no ordinary swing to measure one from, seconds.
 _DEFAULT_SWING_S = 0.4
 
@@ -603,24 +603,30 @@ def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, floa
 # input
 
 
-def _field(obj: Any, name: str, default: Any = None) -> Any:
+def _fields(obj: Any) -> Callable[[str, Any], Any]:
+    """How to read ``obj``'s fields, ``(name, default)``: a mapping's ``get``, else its attributes."""
     if isinstance(obj, Mapping):
-        return obj.get(name, default)
-    return getattr(obj, name, default)
+        return obj.get
+    return lambda name, default: getattr(obj, name, default)
+
+
+def _field(obj: Any, name: str, default: Any = None) -> Any:
+    return _fields(obj)(name, default)
 
 
 def _as_step(obj: Any, position: int) -> _Step:
     """One input footprint as a ``_Step``; names the footprint on bad input."""
-    index = _field(obj, "index", None)
+    get = _fields(obj)  # once per footprint: a long take's footprints are read several times
+    index = get("index", None)
     index = position if index is None else int(index)
-    foot = _field(obj, "foot")
+    foot = get("foot", None)
     if foot not in FEET:
         raise ValueError(f"footprint {index}: foot must be 'left' or 'right', not {foot!r}")
-    world = _field(obj, "world", None)
-    pose = world if world is not None else obj
+    world = get("world", None)
+    pose = get if world is None else _fields(world)
     try:
-        values = [float(_field(obj, n)) for n in ("start", "end")]
-        values += [float(_field(pose, n)) for n in ("x", "y", "heading_deg")]
+        values = [float(get("start", None)), float(get("end", None)),
+                  float(pose("x", None)), float(pose("y", None)), float(pose("heading_deg", None))]  # fmt: skip
     except (TypeError, ValueError) as exc:
         raise ValueError(f"footprint {index}: needs numeric start, end, x, y, heading_deg ({exc})") from exc
     start, end, x, y, heading = values
@@ -628,7 +634,7 @@ def _as_step(obj: Any, position: int) -> _Step:
         raise ValueError(f"footprint {index}: start, end, x, y and heading_deg must be finite")
     if end < start:
         raise ValueError(f"footprint {index}: end {end} is before start {start}")
-    peak = _field(obj, "pressure_peak", None)
+    peak = get("pressure_peak", None)
     if peak is not None:
         try:
             peak = float(peak)
@@ -636,7 +642,7 @@ def _as_step(obj: Any, position: int) -> _Step:
             raise ValueError(f"footprint {index}: pressure_peak must be a number ({exc})") from exc
         if not (math.isfinite(peak) and peak >= 0):
             raise ValueError(f"footprint {index}: pressure_peak must be a finite number >= 0, not {peak!r}")
-    slide, jump = bool(_field(obj, "slide", False)), bool(_field(obj, "jump", False))
+    slide, jump = bool(get("slide", False)), bool(get("jump", False))
     return _Step(index, foot, start, end, x, y, heading, slide, peak, jump)
 
 
@@ -887,7 +893,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     values = np.column_stack([xs, ys, np.full(len(merged), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
                                 _pchip_slopes(times, hs)]).reshape(-1, 4)  # fmt: skip
-    footprints = [r[4] for r in merged]
+    footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
     if params.pelvis_mode == "reach" and merged:
         times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
                                                        feet, params)  # fmt: skip
@@ -905,10 +911,12 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
 
 
-def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: list[int | None]) -> KeyColumns:
-    """Keys from columns whose in and out tangents are the same (the pelvis's), kept as arrays."""
-    index = np.array([-1 if fp is None else fp for fp in footprints], dtype=np.int64)
-    return KeyColumns(_Columns(times, values, tangents, tangents), index)
+def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: np.ndarray) -> KeyColumns:
+    """Keys from columns whose in and out tangents are the same (the pelvis's), kept as arrays.
+
+    ``footprints``: each key's footprint, -1 for none.
+    """
+    return KeyColumns(_Columns(times, values, tangents, tangents), footprints)
 
 
 class KeyColumns(Sequence[Key]):
@@ -1050,15 +1058,26 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
     if n == 1:
         out[:] = 0.0 if velocity else track.values[0]
         return out
-    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, n - 2)
+    for part in _chunks(len(t)):  # the temporaries a chunk at a time: a long take's instants are many
+        out[part] = _evaluate_piece(track, t[part], velocity)
+    return out
+
+
+def _evaluate_piece(track: _Columns, t: np.ndarray, velocity: bool) -> np.ndarray:
+    """``_evaluate_columns`` of a track of two keys or more at the instants ``t``."""
+    times = track.times
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
     j = i + 1
-    t0 = times[i]
-    dt = times[j] - t0
+    t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
+    dt = times.take(j) - t0
     s = (t - t0) / dt
-    curve = hermite_slope if velocity else hermite
-    for c in range(4):
-        out[:, c] = curve(track.values[i, c], track.out_tangents[i, c], track.values[j, c], track.in_tangents[j, c],
-                          dt, s)  # fmt: skip
+    # ``hermite`` is annotated for floats; on arrays it does the same arithmetic element by element.
+    curve = cast(Callable[..., np.ndarray], hermite_slope if velocity else hermite)
+    # Whole rows at once, ``dt`` and ``s`` broadcast over the four columns: each element
+    # is the same operations on the same floats as one column (or one instant) at a time.
+    out = np.asarray(curve(track.values.take(i, axis=0), track.out_tangents.take(i, axis=0),
+                           track.values.take(j, axis=0), track.in_tangents.take(j, axis=0),
+                           dt[:, None], s[:, None]), dtype=np.float64)  # fmt: skip
     before, after = t <= times[0], t >= times[-1]
     if velocity:
         out[before | after] = 0.0
@@ -1116,8 +1135,8 @@ def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: 
     return ceiling
 
 
-def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Track],
-             params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int | None]]:  # fmt: skip
+def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
+             params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """The pelvis with its height lowered, C1 and only where needed, so both legs reach.
 
     The lowering ``l(t)`` is a monotone cubic (the slopes of ``_pchip_slopes``) through
@@ -1131,7 +1150,7 @@ def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Tra
 
     Args:
         pelvis: the pelvis's keys (in and out tangents the same).
-        footprints: the footprint of each pelvis key.
+        footprints: the footprint of each pelvis key (-1: none).
         feet: the foot tracks.
         params: the synthesis parameters (the legs).
 
@@ -1192,8 +1211,7 @@ def _lowered(pelvis: _Columns, footprints: list[int | None], feet: dict[str, Tra
     tangents_at[own] = pelvis.out_tangents[where[own]]
     values_at[:, 2] -= _evaluate_columns(lowering, union)[:, 2]
     tangents_at[:, 2] -= _evaluate_columns(lowering, union, velocity=True)[:, 2]
-    union_footprints = [footprints[w] if o else None for w, o in zip(where.tolist(), own.tolist(), strict=True)]
-    return union, values_at, tangents_at, union_footprints
+    return union, values_at, tangents_at, np.where(own, footprints.take(where), -1)
 
 
 def _near_any(t: np.ndarray, times: np.ndarray) -> np.ndarray:
