@@ -173,8 +173,14 @@ class Take:
 
     @property
     def mapping(self) -> WorldMapping:
-        """The tablet-to-world mapping of this take."""
-        return WorldMapping(float(self.tablet["width_mm"]), float(self.tablet["height_mm"]), float(self.scale))
+        """The tablet-to-world mapping of this take (made anew when the tablet's size or the scale changes)."""
+        # Asked for several times per footprint (its world pose, the stride check): kept
+        # beside the values it was made from rather than rebuilt and re-validated each time.
+        made_from = (self.tablet["width_mm"], self.tablet["height_mm"], self.scale)
+        kept = self.__dict__.get("_mapping")
+        if kept is None or kept[0] != made_from:
+            kept = self.__dict__["_mapping"] = (made_from, WorldMapping(*(float(v) for v in made_from)))
+        return kept[1]
 
     def world_pose(self, x_mm: float, y_mm: float, heading_deg: float) -> WorldPose:
         """World pose of a tablet position and heading."""
