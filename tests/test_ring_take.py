@@ -6,6 +6,7 @@ import socket
 import numpy as np
 import pytest
 from builds import native_extension
+from test_ring import samples
 
 from penwalk._dtypes import SAMPLE_DTYPE
 from penwalk.sources import FdSource
@@ -13,14 +14,6 @@ from penwalk.sources.base import DEFAULT_BATCH
 
 _intuos, NATIVE_SKIP = native_extension("ring")
 needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
-
-
-def samples(start, n):
-    out = np.zeros(n, SAMPLE_DTYPE)
-    out["t_ns"] = np.arange(start, start + n)
-    out["x"] = np.arange(start, start + n) % 977
-    out["serial"] = 0xBEEF0000 + np.arange(start, start + n) % 65536
-    return out
 
 
 @needs_native
