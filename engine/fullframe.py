@@ -425,26 +425,18 @@ def _track(
     heading: np.ndarray,
     footprint: np.ndarray | None = None,
 ) -> kf.Track:
-    """A track of one key per frame with monotone tangents (in and out the same).
+    """A track of one key per frame with monotone tangents (in and out the same), held as arrays.
 
-    The keys' arrays are kept on the track (``keyframes._keep_columns``: the very floats
-    of its keys), so what evaluates the track at many instants (the pelvis, the reach
-    check) reads them instead of making them anew from 36 000 keys per 10 minutes.
+    The keys are a ``keyframes.KeyColumns`` (as keyframe mode's pelvis): 36 000 per track
+    per 10 minutes, which the writers (the glTF's samplers, the keyframes JSON) and what
+    evaluates the track at many instants (the pelvis, the reach check) read as columns;
+    a ``Key`` is made only where one is asked for.
     """
     values = np.column_stack([*pos, heading]).astype(np.float64, copy=False).reshape(-1, 4)
     slopes = np.column_stack([monotone_slopes(times, v) for v in (*pos, heading)]).reshape(-1, 4)
     times = np.asarray(times, dtype=np.float64)
-    footprints = footprint.tolist() if footprint is not None else [-1] * len(times)
-    column = [values[:, c].tolist() for c in range(4)] + [slopes[:, c].tolist() for c in range(4)]
-    positions = zip(*column[:3], strict=True)
-    tangents = zip(*column[4:7], strict=True)  # one tuple for the in and the out tangent
-    keys = [
-        kf.Key(t, p, h, m, m, mh, mh, None if f < 0 else f)
-        for t, p, h, m, mh, f in zip(times.tolist(), positions, column[3], tangents, column[7], footprints, strict=True)
-    ]
-    track = kf.Track(name, keys)
-    kf._keep_columns(track, kf._Columns(times, values, slopes, slopes))
-    return track
+    footprints = np.full(len(times), -1, dtype=np.int64) if footprint is None else footprint.astype(np.int64)
+    return kf.Track(name, kf._keys_of(times, values, slopes, footprints))
 
 
 def _as_table(source: Any, t0_ns: int | None) -> SampleTable:

@@ -284,12 +284,20 @@ def _check_times(name: str, path: str, times: Sequence[float] | np.ndarray) -> N
         )
 
 
-def _sampled_rows(track: Track, path: str) -> tuple[list[float], list[tuple[float, ...]]]:
-    """Key times and values only (LINEAR samplers of a sampled animation)."""
-    times = [k.time_s for k in track.keys]
+def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Key times and values only (LINEAR samplers of a sampled animation).
+
+    From the track's arrays (``track_columns``: the very floats of its keys), not one
+    ``Key`` at a time: a full-frame track has a key per frame.  ``world_to_gltf`` and
+    ``heading_quaternion`` on arrays, the same operations (``_rotation_rows``).
+    """
+    columns = track_columns(track)
     if path == "translation":
-        return times, [world_to_gltf(k.position) for k in track.keys]
-    return times, [heading_quaternion(k.heading_deg) for k in track.keys]
+        return columns.times, _world_to_gltf_rows(columns.values[:, :3])
+    half = columns.values[:, 3] * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
+    rows = np.zeros((len(columns.times), 4))  # x and z stay 0
+    rows[:, 1], rows[:, 3] = np.sin(half), np.cos(half)
+    return columns.times, rows
 
 
 def build_gltf(

@@ -1160,13 +1160,14 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     model = params.legs
     step = _LOWER_STEP_S
     # The feet's key times: where the need can have a kink (the pelvis is C1 and keyed
-    # inside the feet's range), so they and a fine grid are the samples.
-    keyed = np.array([k.time_s for t in feet.values() for k in t.keys], dtype=np.float64)
+    # inside the feet's range), so they and a fine grid are the samples; read from the
+    # feet's arrays, not their keys (a full-frame foot has a key per frame).
+    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
+    keyed = np.concatenate([np.empty(0), *(columns.times for columns in at_feet.values())])
     t0, t1 = float(keyed.min()), float(keyed.max())
     n_segments = max(1, math.ceil((t1 - t0) / step))
     fine = step / _LOWER_SAMPLES
     n_grid = n_segments * _LOWER_SAMPLES + 1
-    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
     need = np.zeros(n_segments)  # need[j]: the largest need in segment [knot j, knot j + 1], ends included
     pieces = (t0 + np.arange(part.start, part.stop, dtype=np.float64) * fine for part in _chunks(n_grid))
     for t in (t for group in (pieces, [keyed]) for t in group):  # the grid made a piece at a time (it is large)
