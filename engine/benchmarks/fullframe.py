@@ -12,7 +12,10 @@ table is what ``penwalk replay --full-frame`` keeps.  Then, each timed on its ow
 ``synthesize_fullframe`` at 60 fps, the sampled glTF (``.glb``, LINEAR samplers), the
 keyframes JSON, and ``write_fullframe_exports`` (synthesis + both files) -- the work
 ``penwalk export --full-frame`` does.  Each figure is the best of ``REPEATS`` rounds
-(one in ``--quick``): the machine is shared and noisy.  Files go to a temporary directory.
+(one in ``--quick``): the machine is shared and noisy.  Both wall time (``seconds``) and
+the process's CPU time (``cpu_seconds``: without the waits for the disk, e.g. the
+fsyncs of the atomic writes, and for other processes) are given.  Files go to a
+temporary directory.
 Run: ``python -m penwalk.benchmarks.fullframe [--quick]``.
 """
 
@@ -55,14 +58,22 @@ def _timed(fn: Any) -> tuple[float, Any]:
     return time.perf_counter() - t0, out
 
 
-def _steps(table: SampleTable, take: Take, params: FullFrameParams, stem: str) -> tuple[dict[str, float], int]:
-    """Synthesis, .glb and keyframes JSON timed one by one: (seconds per step, frames per track)."""
+def _timed_cpu(fn: Any) -> tuple[tuple[float, float], Any]:
+    """``fn()`` timed: ((wall seconds, process CPU seconds), its result)."""
+    cpu0 = time.process_time()
+    wall_s, out = _timed(fn)
+    return (wall_s, time.process_time() - cpu0), out
+
+
+def _steps(table: SampleTable, take: Take, params: FullFrameParams,
+           stem: str) -> tuple[dict[str, tuple[float, float]], int]:  # fmt: skip
+    """Synthesis, .glb and keyframes JSON timed one by one: ((wall, CPU) seconds per step, frames per track)."""
     from ..export.gltf import write_gltf
     from ..export.keyframes_json import write_keyframes
 
-    synth_s, anim = _timed(lambda: synthesize_fullframe(table, take, params))
-    glb_s, _ = _timed(lambda: write_gltf(anim, stem + ".glb", sampled=True))
-    json_s, _ = _timed(lambda: write_keyframes(anim, stem + ".keyframes.json"))
+    synth_s, anim = _timed_cpu(lambda: synthesize_fullframe(table, take, params))
+    glb_s, _ = _timed_cpu(lambda: write_gltf(anim, stem + ".glb", sampled=True))
+    json_s, _ = _timed_cpu(lambda: write_keyframes(anim, stem + ".keyframes.json"))
     steps = {"synthesis": synth_s, "glTF .glb (LINEAR)": glb_s, "keyframes JSON": json_s}
     return steps, len(anim.tracks["left_foot"].keys)
 
@@ -75,20 +86,22 @@ def run(quick: bool = False) -> dict[str, Any]:
     repeats = 1 if quick else REPEATS
     rows: list[list[Any]] = []
     figures: dict[str, float] = {}
+    cpu: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="penwalk-bench-") as folder:
         stem = os.path.join(folder, "take")
         for _ in range(repeats):
             # The animation of the separate steps is gone before the whole export is timed:
             # one alive at a time, as in ``penwalk replay``.
             steps, frames = _steps(table, take, params, stem)
-            steps["write_fullframe_exports"], written = _timed(
+            steps["write_fullframe_exports"], written = _timed_cpu(
                 lambda: write_fullframe_exports(table, take, stem, FPS)
             )
-            for label, step_s in steps.items():
-                figures[label] = min(figures.get(label, math.inf), step_s)
+            for label, (wall_s, cpu_s) in steps.items():
+                figures[label] = min(figures.get(label, math.inf), wall_s)
+                cpu[label] = min(cpu.get(label, math.inf), cpu_s)
         sizes = {os.path.basename(p): os.path.getsize(p) for p in written}
     for label, seconds in figures.items():
-        rows.append([label, seconds, frames / seconds, seconds / duration * 60.0])
+        rows.append([label, seconds, cpu[label], frames / seconds, seconds / duration * 60.0])
     notes = [
         f"take: {duration:.0f} s simulated tour walk, {len(take.footprints)} footprints, "
         f"{len(table.samples)} samples, {frames} frames per track at {FPS:g} fps (made in {prep_s:.1f} s); "
@@ -98,12 +111,13 @@ def run(quick: bool = False) -> dict[str, Any]:
     return {
         "name": "fullframe",
         "title": f"full-frame synthesis and export of a {duration / 60:.0f}-minute take",
-        "columns": ["step", "seconds", "frames/s", "s per take minute"],
+        "columns": ["step", "seconds", "CPU seconds", "frames/s", "s per take minute"],
         "rows": rows,
         "take_s": duration,
         "samples": int(len(table.samples)),
         "frames": frames,
         "seconds": figures,
+        "cpu_seconds": cpu,
         "file_bytes": sizes,
         "notes": notes,
     }
