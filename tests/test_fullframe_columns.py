@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 
+import numpy as np
 import pytest
 
 from penwalk.benchmarks import fullframe as bench
@@ -81,3 +82,19 @@ def test_the_benchmark_gives_cpu_seconds_for_every_step(monkeypatch):
     assert set(result["cpu_seconds"]) == set(result["seconds"]) and len(result["seconds"]) == 4
     assert all(s > 0 for s in result["cpu_seconds"].values())
     assert result["columns"][2] == "CPU seconds" and all(row[2] > 0 for row in result["rows"])
+
+
+def test_evaluating_columns_gives_the_floats_of_their_key_list(tour):
+    """``evaluate`` and ``evaluate_velocity`` read the arrays: the very floats the ``Key`` s give."""
+    table, take = tour
+    anim = synthesize_fullframe(table, take, FullFrameParams(fps=60.0))
+    for name in kf.TRACK_NAMES:
+        columns = anim.tracks[name]
+        as_list = kf.Track(name, list(columns.keys))
+        key_times = kf.track_columns(columns).times.tolist()
+        instants = [-1.0, *key_times[:50], *(t + 0.004 for t in key_times[::97]), key_times[-1], 1e6]
+        for t in instants:
+            assert kf.evaluate(columns, t) == kf.evaluate(as_list, t)
+            assert kf.evaluate_velocity(columns, t) == kf.evaluate_velocity(as_list, t)
+    with pytest.raises(ValueError, match="no keys"):
+        kf.evaluate(kf.Track("empty", kf.KeyColumns(kf.track_columns(kf.Track("e")), np.empty(0, np.int64))), 0.0)

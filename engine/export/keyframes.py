@@ -541,18 +541,10 @@ def _time_of(key: Key) -> float:
 
 
 def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
-    """The key pair around ``t`` and its parameter, or the key that holds at ``t``."""
+    """The key pair around ``t`` and its parameter, or the key that holds at ``t`` (a list of ``Key`` s)."""
     keys = track.keys
     if not keys:
         raise ValueError(f"track {track.name!r} has no keys to evaluate")
-    if isinstance(keys, KeyColumns):  # search its times: a bisection over Keys would make one per step
-        times = keys.columns.times
-        if t <= times[0]:
-            return keys[0]
-        if t >= times[-1]:
-            return keys[-1]
-        i = int(np.searchsorted(times, t, side="right")) - 1  # bisect_right's index
-        return keys[i], keys[i + 1], (t - times[i].item()) / (times[i + 1].item() - times[i].item())
     if t <= keys[0].time_s:
         return keys[0]
     if t >= keys[-1].time_s:
@@ -560,6 +552,31 @@ def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
     i = bisect.bisect_right(keys, t, key=_time_of) - 1  # O(log n): long takes evaluate often
     k0, k1 = keys[i], keys[i + 1]
     return k0, k1, (t - k0.time_s) / (k1.time_s - k0.time_s)
+
+
+def _column_curve(keys: KeyColumns, t: float, velocity: bool) -> tuple[float, float, float, float]:
+    """``evaluate`` (``velocity``: ``evaluate_velocity``) of keys held as arrays, without making a ``Key``.
+
+    The same segment (its times searched, as ``bisect_right`` over the keys would find
+    it), parameter and ``hermite`` on the same floats (the arrays' elements as Python
+    floats, which the keys would hold): a long track is evaluated at many instants.
+    """
+    c = keys.columns
+    times = c.times
+    if t <= times[0] or t >= times[-1]:  # the first or last key holds
+        if velocity:
+            return (0.0, 0.0, 0.0, 0.0)
+        x, y, z, h = c.values[0 if t <= times[0] else -1].tolist()
+        return (x, y, z, h)
+    i = int(np.searchsorted(times, t, side="right")) - 1  # bisect_right's index
+    t0, t1 = times[i].item(), times[i + 1].item()
+    s = (t - t0) / (t1 - t0)
+    dt = t1 - t0
+    p0, m0 = c.values[i].tolist(), c.out_tangents[i].tolist()
+    p1, m1 = c.values[i + 1].tolist(), c.in_tangents[i + 1].tolist()
+    curve = hermite_slope if velocity else hermite
+    x, y, z, h = (curve(p0[k], m0[k], p1[k], m1[k], dt, s) for k in range(4))
+    return (x, y, z, h)
 
 
 def evaluate(track: Track, t: float) -> tuple[float, float, float, float]:
@@ -570,6 +587,8 @@ def evaluate(track: Track, t: float) -> tuple[float, float, float, float]:
     Raises:
         ValueError: the track has no keys.
     """
+    if isinstance(track.keys, KeyColumns) and len(track.keys):
+        return _column_curve(track.keys, t, velocity=False)
     seg = _segment(track, t)
     if isinstance(seg, Key):
         return (*seg.position, seg.heading_deg)
@@ -589,6 +608,8 @@ def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, floa
 
     Zero outside the keyed range; at a key, the slope of the segment that starts there.
     """
+    if isinstance(track.keys, KeyColumns) and len(track.keys):
+        return _column_curve(track.keys, t, velocity=True)
     seg = _segment(track, t)
     if isinstance(seg, Key):
         return (0.0, 0.0, 0.0, 0.0)
