@@ -98,3 +98,16 @@ def test_evaluating_columns_gives_the_floats_of_their_key_list(tour):
             assert kf.evaluate_velocity(columns, t) == kf.evaluate_velocity(as_list, t)
     with pytest.raises(ValueError, match="no keys"):
         kf.evaluate(kf.Track("empty", kf.KeyColumns(kf.track_columns(kf.Track("e")), np.empty(0, np.int64))), 0.0)
+
+
+def test_reach_check_of_columns_names_the_footprints_their_key_list_names(tour):
+    """Shorter legs than the pelvis was lowered for: the failures read the footprints' array."""
+    from penwalk.export.legs import LegModel
+
+    table, take = tour
+    anim = synthesize_fullframe(table, take, FullFrameParams(fps=60.0))
+    as_lists = kf.Animation({name: kf.Track(name, list(t.keys)) for name, t in anim.tracks.items()}, anim.params)
+    short = LegModel(leg_length_m=0.8)
+    failures = kf.reach_check(anim, short)
+    assert failures and all(f.footprint >= 0 for f in failures)
+    assert failures == kf.reach_check(as_lists, short)

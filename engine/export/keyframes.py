@@ -1329,7 +1329,11 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
 
 def _footprints_at(track: Track, columns: _Columns, t: np.ndarray) -> np.ndarray:
     """The footprint a foot stands on at each of ``t``, or is swinging to (-1: none)."""
-    index = np.array([-1 if k.footprint is None else k.footprint for k in track.keys], dtype=np.int64)
+    keys = track.keys
+    if isinstance(keys, KeyColumns):  # its footprints are an array already (a full-frame foot: a key per frame)
+        index = keys.footprints
+    else:
+        index = np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
     times = columns.times
     at = np.clip(np.searchsorted(times, t, side="right"), 0, len(times) - 1)  # the key that ends the segment
     at[t <= times[0]] = 0
