@@ -541,18 +541,10 @@ def _time_of(key: Key) -> float:
 
 
 def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
-    """The key pair around ``t`` and its parameter, or the key that holds at ``t``."""
+    """The key pair around ``t`` and its parameter, or the key that holds at ``t`` (a list of ``Key`` s)."""
     keys = track.keys
     if not keys:
         raise ValueError(f"track {track.name!r} has no keys to evaluate")
-    if isinstance(keys, KeyColumns):  # search its times: a bisection over Keys would make one per step
-        times = keys.columns.times
-        if t <= times[0]:
-            return keys[0]
-        if t >= times[-1]:
-            return keys[-1]
-        i = int(np.searchsorted(times, t, side="right")) - 1  # bisect_right's index
-        return keys[i], keys[i + 1], (t - times[i].item()) / (times[i + 1].item() - times[i].item())
     if t <= keys[0].time_s:
         return keys[0]
     if t >= keys[-1].time_s:
@@ -560,6 +552,31 @@ def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
     i = bisect.bisect_right(keys, t, key=_time_of) - 1  # O(log n): long takes evaluate often
     k0, k1 = keys[i], keys[i + 1]
     return k0, k1, (t - k0.time_s) / (k1.time_s - k0.time_s)
+
+
+def _column_curve(keys: KeyColumns, t: float, velocity: bool) -> tuple[float, float, float, float]:
+    """``evaluate`` (``velocity``: ``evaluate_velocity``) of keys held as arrays, without making a ``Key``.
+
+    The same segment (its times searched, as ``bisect_right`` over the keys would find
+    it), parameter and ``hermite`` on the same floats (the arrays' elements as Python
+    floats, which the keys would hold): a long track is evaluated at many instants.
+    """
+    c = keys.columns
+    times = c.times
+    if t <= times[0] or t >= times[-1]:  # the first or last key holds
+        if velocity:
+            return (0.0, 0.0, 0.0, 0.0)
+        x, y, z, h = c.values[0 if t <= times[0] else -1].tolist()
+        return (x, y, z, h)
+    i = int(np.searchsorted(times, t, side="right")) - 1  # bisect_right's index
+    t0, t1 = times[i].item(), times[i + 1].item()
+    s = (t - t0) / (t1 - t0)
+    dt = t1 - t0
+    p0, m0 = c.values[i].tolist(), c.out_tangents[i].tolist()
+    p1, m1 = c.values[i + 1].tolist(), c.in_tangents[i + 1].tolist()
+    curve = hermite_slope if velocity else hermite
+    x, y, z, h = (curve(p0[k], m0[k], p1[k], m1[k], dt, s) for k in range(4))
+    return (x, y, z, h)
 
 
 def evaluate(track: Track, t: float) -> tuple[float, float, float, float]:
@@ -570,6 +587,8 @@ def evaluate(track: Track, t: float) -> tuple[float, float, float, float]:
     Raises:
         ValueError: the track has no keys.
     """
+    if isinstance(track.keys, KeyColumns) and len(track.keys):
+        return _column_curve(track.keys, t, velocity=False)
     seg = _segment(track, t)
     if isinstance(seg, Key):
         return (*seg.position, seg.heading_deg)
@@ -589,6 +608,8 @@ def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, floa
 
     Zero outside the keyed range; at a key, the slope of the segment that starts there.
     """
+    if isinstance(track.keys, KeyColumns) and len(track.keys):
+        return _column_curve(track.keys, t, velocity=True)
     seg = _segment(track, t)
     if isinstance(seg, Key):
         return (0.0, 0.0, 0.0, 0.0)
@@ -1160,13 +1181,14 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     model = params.legs
     step = _LOWER_STEP_S
     # The feet's key times: where the need can have a kink (the pelvis is C1 and keyed
-    # inside the feet's range), so they and a fine grid are the samples.
-    keyed = np.array([k.time_s for t in feet.values() for k in t.keys], dtype=np.float64)
+    # inside the feet's range), so they and a fine grid are the samples; read from the
+    # feet's arrays, not their keys (a full-frame foot has a key per frame).
+    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
+    keyed = np.concatenate([np.empty(0), *(columns.times for columns in at_feet.values())])
     t0, t1 = float(keyed.min()), float(keyed.max())
     n_segments = max(1, math.ceil((t1 - t0) / step))
     fine = step / _LOWER_SAMPLES
     n_grid = n_segments * _LOWER_SAMPLES + 1
-    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
     need = np.zeros(n_segments)  # need[j]: the largest need in segment [knot j, knot j + 1], ends included
     pieces = (t0 + np.arange(part.start, part.stop, dtype=np.float64) * fine for part in _chunks(n_grid))
     for t in (t for group in (pieces, [keyed]) for t in group):  # the grid made a piece at a time (it is large)
@@ -1307,7 +1329,11 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
 
 def _footprints_at(track: Track, columns: _Columns, t: np.ndarray) -> np.ndarray:
     """The footprint a foot stands on at each of ``t``, or is swinging to (-1: none)."""
-    index = np.array([-1 if k.footprint is None else k.footprint for k in track.keys], dtype=np.int64)
+    keys = track.keys
+    if isinstance(keys, KeyColumns):  # its footprints are an array already (a full-frame foot: a key per frame)
+        index = keys.footprints
+    else:
+        index = np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
     times = columns.times
     at = np.clip(np.searchsorted(times, t, side="right"), 0, len(times) - 1)  # the key that ends the segment
     at[t <= times[0]] = 0
