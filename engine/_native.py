@@ -24,6 +24,7 @@ import os
 import select
 import threading
 import time
+from collections.abc import Iterable, Sequence
 from typing import Any, Literal, Protocol, cast, runtime_checkable
 
 import numpy as np
@@ -501,3 +502,21 @@ def feed_reports(ring: SampleRing, decoder: Any, reports: np.ndarray, lengths: n
     if pushed and wake_fd >= 0:
         os.eventfd_write(wake_fd, 1)
     return pushed
+
+
+def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[Any, ...]], sep: str) -> str | None:
+    """Rows as ``sep.join(template % row for row in rows)``, formatted natively; None when it cannot.
+
+    ``template`` is ``pieces`` joined by ``%r`` / ``%s`` as ``conversions`` says (one
+    letter per value).  The native build writes exact floats (finite) by the call behind
+    ``float.__repr__``, exact ints as their digits and, for ``%s``, ASCII strings as they
+    are; a row holding anything else (a NaN, a bool, a NumPy scalar ...) gives None, as
+    does the pure build: the caller's own Python route then writes the rows.
+
+    >>> text = format_rows(("[", ",", "]"), "rs", [(0.1 + 0.2, "null"), (-0.0, 7)], ";")
+    >>> text == ("[0.30000000000000004,null];[-0.0,7]" if NATIVE else None)
+    True
+    """
+    if not NATIVE:
+        return None
+    return cast("str | None", _intuos.format_rows(pieces, conversions, rows, sep))

@@ -45,11 +45,12 @@ the convention of glTF's CUBICSPLINE; outside the keys the value holds.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, Final
 
 import numpy as np
 
+from .._native import NATIVE, format_rows
 from ..errors import TakeFormatError
 from ..fileio import atomic_open
 from ..footprints import shown
@@ -176,13 +177,12 @@ def _checked_chunk_text(keys: list[Key] | KeyColumns, start: int, stop: int, whe
     Raises:
         ParameterError: a value of the track is NaN or infinite, naming its key.
     """
-    if isinstance(keys, KeyColumns):  # straight from its arrays: the floats its keys would hold
-        body = ",".join(_KEY_TEXT % row for row in _column_rows(keys, start, stop))
-    else:
-        body = ",".join(_KEY_TEXT % (k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent,
-                                     k.heading_in_tangent, k.heading_out_tangent,
-                                     "null" if k.footprint is None else int(k.footprint))
-                        for k in keys[start:stop])  # fmt: skip
+    # Natively when built: the text of ``_KEY_TEXT`` for rows of exact floats, ints and "null";
+    # None for anything else (and in the pure build), which the json module's route below decides.
+    native = format_rows(_KEY_PIECES, _KEY_CONVERSIONS, _chunk_rows(keys, start, stop), ",")
+    if native is not None:
+        return native
+    body = ",".join(_KEY_TEXT % row for row in _chunk_rows(keys, start, stop))
     if any(bad in body for bad in _NOT_JSON):
         path = ("tracks", name, "keys")
         # The whole track through json: a NaN or an infinity raises, naming its key from 0 ...
@@ -194,8 +194,20 @@ def _checked_chunk_text(keys: list[Key] | KeyColumns, start: int, stop: int, whe
     return body
 
 
+def _chunk_rows(keys: list[Key] | KeyColumns, start: int, stop: int) -> Iterable[tuple[Any, ...]]:
+    """Keys ``start:stop`` as ``_KEY_TEXT``'s values (a ``Key``'s shared tangent: the same objects)."""
+    if isinstance(keys, KeyColumns):  # straight from its arrays: the floats its keys would hold
+        return _column_rows(keys, start, stop)
+    return ((k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent, k.heading_in_tangent,
+             k.heading_out_tangent, "null" if k.footprint is None else int(k.footprint))
+            for k in keys[start:stop])  # fmt: skip
+
+
 # ``_KEY_TEXT`` with each value's text given (``%s``): ``_column_text`` formats whole columns.
 _KEY_FIELDS = _KEY_TEXT.replace("%r", "%s")
+# ``_KEY_TEXT`` for ``format_rows``: the literal text around each value, and each value's conversion.
+_KEY_PIECES = tuple(_KEY_FIELDS.split("%s"))
+_KEY_CONVERSIONS = "".join(_KEY_TEXT[i + 1] for i in range(len(_KEY_TEXT) - 1) if _KEY_TEXT[i] == "%")
 
 
 def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
@@ -213,8 +225,9 @@ def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
     if not all(np.isfinite(a).all() for a in arrays):
         return None
 
-    def texts(column: np.ndarray) -> list[str]:
-        return list(map(float.__repr__, column.tolist()))
+    def texts(column: np.ndarray) -> list[Any]:
+        # Natively: the floats, which ``format_rows`` writes as their repr; else the repr texts.
+        return column.tolist() if NATIVE else list(map(float.__repr__, column.tolist()))
 
     times, values, into = texts(arrays[0]), arrays[1], arrays[2]
     v = [texts(values[:, k]) for k in range(4)]
@@ -222,6 +235,8 @@ def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
     o = i if shared else [texts(arrays[3][:, k]) for k in range(4)]
     footprints = ["null" if f < 0 else str(f) for f in keys.footprints[part].tolist()]
     columns = (times, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], footprints)
+    if NATIVE:  # shared tangents are the same float objects in a row: format_rows writes their text once
+        return format_rows(_KEY_PIECES, _KEY_CONVERSIONS, zip(*columns, strict=True), ",")
     return ",".join(map(_KEY_FIELDS.__mod__, zip(*columns, strict=True)))
 
 
