@@ -34,7 +34,8 @@ Format version 1 (documented in docs/keyframes.md)::
 The file is compact (no whitespace) unless an ``indent`` is asked for
 (``penwalk export --indent N``); either way it is streamed to disk in chunks of
 keys, never held whole in memory (compact keys formatted directly: the text
-``dumps_json`` gives, without a dict per key).  Values are written with full float
+``dumps_json`` gives, without a dict per key; by ``penwalk._native.format_rows``
+when the extension is built).  Values are written with full float
 precision, so reading a file gives back the very keys that were written.  Between
 keys ``t0`` and ``t1`` (``dt = t1 - t0``, ``s = (t - t0) / dt``) each coordinate is the cubic Hermite
 ``p0 + (p1 - p0)(3s^2 - 2s^3) + dt (m0 (s^3 - 2s^2 + s) + m1 (s^3 - s^2))``
@@ -214,9 +215,9 @@ def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
     """Keys ``start:stop`` of ``keys`` as ``_KEY_TEXT`` writes them, formatted a column at a time.
 
     Each float is its ``repr`` (``float.__repr__`` of the array's value, as ``_KEY_TEXT``'s
-    ``%r`` and the json module write it); a track whose in and out tangents are one array
-    (the pelvis's) has them formatted once.  None when a value is NaN or infinite: the
-    caller's checked route then names it.
+    ``%r`` and the json module write it; natively, ``format_rows``'s same text); a track
+    whose in and out tangents are one array (the pelvis's) has them formatted once.  None
+    when a value is NaN or infinite: the caller's checked route then names it.
     """
     c = keys.columns
     part = slice(start, stop)
