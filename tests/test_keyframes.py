@@ -49,7 +49,8 @@ def test_module_uses_only_the_standard_library_and_numpy(module):
                 assert (module, node.level, node.module) == (kf, 1, "legs"), "only keyframes.py's `from .legs`"
                 continue
             imported.add(node.module.split(".")[0])
-    assert imported <= {"__future__", "bisect", "math", "collections", "dataclasses", "typing", "numpy"}, imported
+    stdlib = {"__future__", "bisect", "math", "collections", "dataclasses", "operator", "typing"}
+    assert imported <= stdlib | {"numpy"}, imported
 
 
 def test_two_footprints_hand_computed():

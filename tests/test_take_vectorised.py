@@ -172,6 +172,37 @@ def test_a_replay_synthesises_its_keys_once(tmp_path):
     assert takecheck.TAKE_KEYS.made == made + 2
 
 
+@pytest.mark.parametrize("change", ["foot", "start", "end", "world", "pressure_peak", "slide", "jump", "index"])
+def test_a_take_changed_in_place_is_synthesised_afresh(tmp_path, change):
+    """The kept keys stand for the footprints' fields read at C speed: any field changed in place is seen."""
+    from penwalk.footprints import WorldPose
+
+    capture = tmp_path / "walk.hid"
+    simulate_walk(path="route", steps=12, seed=2).write(capture)
+    assert main(["replay", str(capture), "--no-window", "--speed", "max", "-o", str(tmp_path / "take")]) == 0
+    take = load_take(tmp_path / "take.footprints.json")
+    cache = takecheck.SynthesisCache()
+    params = takecheck.motion_params(take)
+    first = cache.synthesize(take, params)
+    assert cache.synthesize(take, params) is first and cache.made == 1
+    fp = take.footprints[5]
+    if change == "world":
+        fp.world = WorldPose(fp.world.x + 0.01, fp.world.y, fp.world.heading_deg)
+    elif change == "foot":
+        fp.foot = "right" if fp.foot == "left" else "left"
+        take.footprints[6].foot = "right" if take.footprints[6].foot == "left" else "left"  # still alternating
+    elif change in ("slide", "jump"):
+        setattr(fp, change, not getattr(fp, change))
+    elif change == "index":
+        fp.index = 99
+    else:
+        setattr(fp, change, getattr(fp, change) + 0.01)
+    again = cache.synthesize(take, params)
+    assert cache.made == 2 and again is not first
+    fresh = takecheck.SynthesisCache().synthesize(take, params)
+    assert [list(t.keys) for t in again.tracks.values()] == [list(t.keys) for t in fresh.tracks.values()]
+
+
 def test_a_take_past_17_minutes_keeps_float32_key_times_increasing(tmp_path):
     """Pelvis keys 0.11 ms apart 40 minutes in are one float32 time: one key, and the glTF is valid."""
 
