@@ -23,7 +23,7 @@ from test_gltf import assert_clean, validate
 from penwalk import takecheck
 from penwalk.cli.main import main
 from penwalk.errors import ParameterError
-from penwalk.export import legs
+from penwalk.export import keyframes, legs
 from penwalk.export.gltf import write_gltf
 from penwalk.export.keyframes import (
     Animation,
@@ -185,6 +185,8 @@ def test_a_take_changed_in_place_is_synthesised_afresh(tmp_path, change):
     params = takecheck.motion_params(take)
     first = cache.synthesize(take, params)
     assert cache.synthesize(take, params) is first and cache.made == 1
+    steps = keyframes._steps(take)
+    assert all(a is b for a, b in zip(keyframes._steps(take), steps, strict=True))  # unchanged: last time's steps
     fp = take.footprints[5]
     if change == "world":
         fp.world = WorldPose(fp.world.x + 0.01, fp.world.y, fp.world.heading_deg)

@@ -668,12 +668,60 @@ def _as_step(obj: Any, position: int) -> _Step:
     return _Step(index, foot, start, end, x, y, heading, slide, peak, jump)
 
 
+# Every field ``_as_step`` reads of a footprint object and of its ``world`` pose.
+_STEP_FIELDS = attrgetter("index", "foot", "start", "end", "world", "pressure_peak", "slide", "jump")
+_POSE_FIELDS = attrgetter("x", "y", "heading_deg")
+
+
+def _snapshot(footprints: Any) -> list[tuple[Any, ...]] | None:
+    """The fields the synthesis reads of each footprint, as values that cannot change in place; None: not readable so.
+
+    Only footprint objects whose every field is an attribute (penwalk's ``Footprint``)
+    and whose pose (its ``world``, else its own x, y, heading_deg) is an object too: a
+    mapping could change under a kept reference, so mappings (and anything else) are
+    read as steps each time.
+
+    >>> from types import SimpleNamespace as Obj
+    >>> fp = Obj(index=0, foot="left", start=0.0, end=0.4, world=Obj(x=1.0, y=2.0, heading_deg=0.0),
+    ...          pressure_peak=None, slide=False, jump=False)
+    >>> _snapshot([fp]), _snapshot([{"foot": "left"}])
+    ([(0, 'left', 0.0, 0.4, (1.0, 2.0, 0.0), None, False, False)], None)
+    """
+    items = footprints if isinstance(footprints, list) else getattr(footprints, "footprints", None)
+    if not isinstance(items, list):
+        return None
+    try:
+        rows = list(map(_STEP_FIELDS, items))
+        poses = [_POSE_FIELDS(obj if row[4] is None else row[4]) for obj, row in zip(items, rows, strict=True)]
+    except AttributeError:
+        return None
+    immutable = (str, int, float, bool, type(None))
+    if not all(type(v) in immutable for row in rows for i, v in enumerate(row) if i != 4):
+        return None
+    if not all(type(v) in immutable for pose in poses for v in pose):
+        return None
+    return [(*row[:4], pose, *row[5:]) for row, pose in zip(rows, poses, strict=True)]
+
+
 def _steps(footprints: Any) -> list[_Step]:
+    """The footprints as steps in time order (a new list; the steps of unchanged footprints are the last call's)."""
+    # A take's footprints are read as steps several times per replay (its checks, each
+    # export, the weight dips): read at C speed (``_snapshot``) and equal to last time's,
+    # they are last time's steps (a quarter of a second for a 2.5-hour take, each time).
+    seen = _snapshot(footprints)
+    last = _last_steps[0]  # one read: another thread may replace it meanwhile
+    if seen is not None and last is not None and last[0] == seen:
+        return list(last[1])
     items = _field(footprints, "footprints", None) if not isinstance(footprints, list | tuple) else None
     source: Iterable[Any] = items if items is not None else footprints
     steps = [_as_step(obj, i) for i, obj in enumerate(source)]
     steps.sort(key=lambda s: (s.start, s.foot, s.index))
-    return steps
+    _last_steps[0] = None if seen is None else (seen, steps)
+    return list(steps)
+
+
+# The last footprints read as steps by ``_steps``: (their ``_snapshot``, the steps), or None.
+_last_steps: list[tuple[list[tuple[Any, ...]], list[_Step]] | None] = [None]
 
 
 # ---------------------------------------------------------------------------
@@ -1398,59 +1446,19 @@ class SynthesisCache:
 
     def __init__(self) -> None:
         self._key: tuple[KeyframeParams, list[_Step]] | None = None
-        self._seen: tuple[KeyframeParams, list[tuple[Any, ...]]] | None = None
         self._anim: Animation | None = None
         self.made = 0  # syntheses made (the others were kept ones)
 
     def synthesize(self, footprints: Any, params: KeyframeParams | None = None) -> Animation:
         """``synthesize(footprints, params)``, or the kept result when they are the same as last time."""
-        params = params or KeyframeParams()
-        # A take is asked for its keys five times per replay (its checks and its exports):
-        # its fields read at C speed and compared with last time's stand for reading
-        # them again as steps (a quarter of a second for a 2.5-hour take, each time).
-        seen = _snapshot(footprints)
-        if self._anim is not None and seen is not None and self._seen == (params, seen):
-            return self._anim
-        key = (params, _steps(footprints))
+        # Unchanged footprints read as the very ``_Step`` objects of last time (``_steps``),
+        # so comparing the steps is a pass over identities, not field by field.
+        key = (params or KeyframeParams(), _steps(footprints))
         if self._anim is None or self._key != key:
-            self._anim, self._key, self._seen = None, None, None  # a failing synthesis keeps nothing
+            self._anim, self._key = None, None  # a failing synthesis keeps nothing
             self._anim = _synthesize(key[1], key[0])
             self._key = key
             self.made += 1
-        self._seen = None if seen is None else (params, seen)
         return self._anim
 
 
-# Every field ``_as_step`` reads of a footprint object and of its ``world`` pose.
-_STEP_FIELDS = attrgetter("index", "foot", "start", "end", "world", "pressure_peak", "slide", "jump")
-_POSE_FIELDS = attrgetter("x", "y", "heading_deg")
-
-
-def _snapshot(footprints: Any) -> list[tuple[Any, ...]] | None:
-    """The fields the synthesis reads of each footprint, as values that cannot change in place; None: not readable so.
-
-    Only footprint objects whose every field is an attribute (penwalk's ``Footprint``)
-    and whose pose (its ``world``, else its own x, y, heading_deg) is an object too: a
-    mapping could change under a kept reference, so mappings (and anything else) are
-    read as steps each time.
-
-    >>> from types import SimpleNamespace as Obj
-    >>> fp = Obj(index=0, foot="left", start=0.0, end=0.4, world=Obj(x=1.0, y=2.0, heading_deg=0.0),
-    ...          pressure_peak=None, slide=False, jump=False)
-    >>> _snapshot([fp]), _snapshot([{"foot": "left"}])
-    ([(0, 'left', 0.0, 0.4, (1.0, 2.0, 0.0), None, False, False)], None)
-    """
-    items = footprints if isinstance(footprints, list) else getattr(footprints, "footprints", None)
-    if not isinstance(items, list):
-        return None
-    try:
-        rows = list(map(_STEP_FIELDS, items))
-        poses = [_POSE_FIELDS(obj if row[4] is None else row[4]) for obj, row in zip(items, rows, strict=True)]
-    except AttributeError:
-        return None
-    immutable = (str, int, float, bool, type(None))
-    if not all(type(v) in immutable for row in rows for i, v in enumerate(row) if i != 4):
-        return None
-    if not all(type(v) in immutable for pose in poses for v in pose):
-        return None
-    return [(*row[:4], pose, *row[5:]) for row, pose in zip(rows, poses, strict=True)]
