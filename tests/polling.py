@@ -20,11 +20,14 @@ def wait_until(predicate: Callable[[], bool], what: str, timeout_s: float = WAIT
 
 
 def pace_until(due_ns: int) -> None:
-    """Hold a simulated hand until ``due_ns`` (CLOCK_MONOTONIC), the walk's own timing.
+    """Hold a simulated hand until the walk's clock reaches ``due_ns`` (CLOCK_MONOTONIC).
 
-    Not a wait for a result: the live engine stamps reports as they arrive, so a fake
-    device must send them at their recorded pace.  The one place tests pace a device.
+    The live engine stamps reports as they arrive, so a fake device sends them at their
+    recorded pace: each waits on the condition "the clock has reached its time", through
+    ``wait_until`` (a due time far beyond the walk's own fails loudly instead of
+    hanging).  Polled every 0.2 ms: finer than the reports' spacing at 4x speed-up
+    (1.25 ms).  The one place tests pace a device.
     """
-    delay = due_ns - time.monotonic_ns()
-    if delay > 0:
-        time.sleep(delay / 1e9)
+    remaining_s = max(0.0, (due_ns - time.monotonic_ns()) / 1e9)
+    wait_until(lambda: time.monotonic_ns() >= due_ns, "the walk's clock to reach the next report's time",
+               timeout_s=remaining_s + WAIT_S, poll_s=0.0002)
