@@ -151,12 +151,7 @@ class RingSource:
 
         def on_wake() -> None:
             nonlocal pending
-            self.wake_ns = time.monotonic_ns()
-            # Read the eventfd here: it is level-triggered and would fire again otherwise.
-            try:
-                os.eventfd_read(self.wake_fd)
-            except BlockingIOError:
-                pass
+            self._acknowledge_wake()
             pending = True
             if self._waiter is not None and not self._waiter.done():
                 self._waiter.set_result(None)
@@ -218,8 +213,7 @@ class RingSource:
         # cold (a live wake every 5 ms on a loaded machine), so it costs several times its
         # warm price.
         before_drain, drain, producer_done = self._on_wake, self._drain, self._producer_done
-        batch_size = self._batch_size
-        monotonic_ns, eventfd_read = time.monotonic_ns, os.eventfd_read
+        acknowledge, batch_size = self._acknowledge_wake, self._batch_size
 
         def drain_all() -> None:
             while True:
@@ -232,11 +226,7 @@ class RingSource:
                     return
 
         def on_wake() -> None:
-            self.wake_ns = monotonic_ns()
-            try:
-                eventfd_read(self.wake_fd)  # level-triggered: it would fire again otherwise
-            except BlockingIOError:
-                pass
+            acknowledge()
             if done.done():
                 return
             try:
@@ -265,6 +255,17 @@ class RingSource:
         finally:
             self._waiter = None
             self._unwatch_wake_fd()
+
+    def _acknowledge_wake(self) -> None:
+        """A wake's first step, for both consumers: stamp it and read the eventfd.
+
+        The eventfd is level-triggered: unread, it would fire again.
+        """
+        self.wake_ns = time.monotonic_ns()
+        try:
+            os.eventfd_read(self.wake_fd)
+        except BlockingIOError:
+            pass
 
     def _unwatch_wake_fd(self) -> None:
         """Remove the loop's reader callback on the eventfd, if there is one (loop thread only)."""
