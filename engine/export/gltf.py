@@ -186,14 +186,19 @@ def _rotation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
     ``heading_quaternion`` and ``heading_quaternion_rate`` on arrays, the same operations.
     """
     times, heading, rate_in, rate_out = _rotation_samples(track)
-    half = heading * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
-    sin, cos = np.sin(half), np.cos(half)
+    sin, cos = _half_heading(heading)
     k_in, k_out = 0.5 * (rate_in * (math.pi / 180)), 0.5 * (rate_out * (math.pi / 180))
     rows = np.zeros((len(times), 3, 4))  # per key: d/dt in, quaternion, d/dt out; x and z stay 0
     rows[:, 0, 1], rows[:, 0, 3] = k_in * cos, -k_in * sin
     rows[:, 1, 1], rows[:, 1, 3] = sin, cos
     rows[:, 2, 1], rows[:, 2, 3] = k_out * cos, -k_out * sin
     return times, rows.reshape(-1, 4)
+
+
+def _half_heading(heading_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sine and cosine of half of each heading: ``heading_quaternion``'s operations on an array."""
+    half = heading_deg * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
+    return np.sin(half), np.cos(half)
 
 
 class _SpooledBytes:
@@ -294,9 +299,8 @@ def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
     columns = track_columns(track)
     if path == "translation":
         return columns.times, _world_to_gltf_rows(columns.values[:, :3])
-    half = columns.values[:, 3] * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
     rows = np.zeros((len(columns.times), 4))  # x and z stay 0
-    rows[:, 1], rows[:, 3] = np.sin(half), np.cos(half)
+    rows[:, 1], rows[:, 3] = _half_heading(columns.values[:, 3])
     return columns.times, rows
 
 
@@ -489,10 +493,10 @@ _ELEMENT_ARRAY_BUFFER: Final = 34963
 # World (X, Y, Z) -> glTF (X, Z, -Y) as a matrix (``world_to_gltf``): vectors v -> C v, rotations R -> C R C^T.
 _WORLD_TO_GLTF: Final = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 _PART_NAMES: Final = {"body": "figure body", "left": "figure left leg", "right": "figure right leg"}
-# ``_WORLD_TO_GLTF`` as a reordering of axes and their signs: row i of it is ``_GLTF_SIGNS[i]`` times
-# the unit vector along world axis ``_GLTF_AXES[i]``.
-_GLTF_AXES: Final = np.array([0, 2, 1])
-_GLTF_SIGNS: Final = np.array([1.0, 1.0, -1.0])
+# ``_WORLD_TO_GLTF`` as a reordering of axes and their signs, read from it: row i of it is
+# ``_GLTF_SIGNS[i]`` times the unit vector along world axis ``_GLTF_AXES[i]``.
+_GLTF_AXES: Final = np.argmax(np.abs(_WORLD_TO_GLTF), axis=1)
+_GLTF_SIGNS: Final = _WORLD_TO_GLTF[np.arange(3), _GLTF_AXES]
 
 
 def _rotations_to_gltf(m: np.ndarray) -> np.ndarray:
