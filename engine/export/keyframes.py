@@ -541,43 +541,39 @@ def _time_of(key: Key) -> float:
     return key.time_s
 
 
-def _segment(track: Track, t: float) -> tuple[Key, Key, float] | Key:
-    """The key pair around ``t`` and its parameter, or the key that holds at ``t`` (a list of ``Key`` s)."""
+# A segment's ends (``_segment``): first key's values and out tangent, second key's values and in tangent
+# (rows of x, y, z, heading), the segment's duration and the instant's parameter in it.
+_Ends = tuple[list[float], list[float], list[float], list[float], float, float]
+
+
+def _segment(track: Track, t: float) -> _Ends | list[float]:
+    """The segment around ``t`` (``_Ends``), or the values of the key that holds at ``t``.
+
+    Keys held as arrays (``KeyColumns``) are read from the arrays, the same floats
+    their keys would hold, without making a ``Key``: a long track is evaluated at many
+    instants.  ``evaluate`` and ``evaluate_velocity`` take either from here.
+    """
     keys = track.keys
     if not keys:
         raise ValueError(f"track {track.name!r} has no keys to evaluate")
+    if isinstance(keys, KeyColumns):
+        c = keys.columns
+        times = c.times
+        if t <= times[0] or t >= times[-1]:  # the first or last key holds
+            return cast(list[float], c.values[0 if t <= times[0] else -1].tolist())
+        i = int(np.searchsorted(times, t, side="right")) - 1  # bisect_right's index
+        t0, t1 = times[i].item(), times[i + 1].item()
+        return (c.values[i].tolist(), c.out_tangents[i].tolist(), c.values[i + 1].tolist(),
+                c.in_tangents[i + 1].tolist(), t1 - t0, (t - t0) / (t1 - t0))  # fmt: skip
     if t <= keys[0].time_s:
-        return keys[0]
+        return [*keys[0].position, keys[0].heading_deg]
     if t >= keys[-1].time_s:
-        return keys[-1]
+        return [*keys[-1].position, keys[-1].heading_deg]
     i = bisect.bisect_right(keys, t, key=_time_of) - 1  # O(log n): long takes evaluate often
     k0, k1 = keys[i], keys[i + 1]
-    return k0, k1, (t - k0.time_s) / (k1.time_s - k0.time_s)
-
-
-def _column_curve(keys: KeyColumns, t: float, velocity: bool) -> tuple[float, float, float, float]:
-    """``evaluate`` (``velocity``: ``evaluate_velocity``) of keys held as arrays, without making a ``Key``.
-
-    The same segment (its times searched, as ``bisect_right`` over the keys would find
-    it), parameter and ``hermite`` on the same floats (the arrays' elements as Python
-    floats, which the keys would hold): a long track is evaluated at many instants.
-    """
-    c = keys.columns
-    times = c.times
-    if t <= times[0] or t >= times[-1]:  # the first or last key holds
-        if velocity:
-            return (0.0, 0.0, 0.0, 0.0)
-        x, y, z, h = c.values[0 if t <= times[0] else -1].tolist()
-        return (x, y, z, h)
-    i = int(np.searchsorted(times, t, side="right")) - 1  # bisect_right's index
-    t0, t1 = times[i].item(), times[i + 1].item()
-    s = (t - t0) / (t1 - t0)
-    dt = t1 - t0
-    p0, m0 = c.values[i].tolist(), c.out_tangents[i].tolist()
-    p1, m1 = c.values[i + 1].tolist(), c.in_tangents[i + 1].tolist()
-    curve = hermite_slope if velocity else hermite
-    x, y, z, h = (curve(p0[k], m0[k], p1[k], m1[k], dt, s) for k in range(4))
-    return (x, y, z, h)
+    return ([*k0.position, k0.heading_deg], [*k0.out_tangent, k0.heading_out_tangent], [*k1.position, k1.heading_deg],
+            [*k1.in_tangent, k1.heading_in_tangent], k1.time_s - k0.time_s,
+            (t - k0.time_s) / (k1.time_s - k0.time_s))  # fmt: skip
 
 
 def evaluate(track: Track, t: float) -> tuple[float, float, float, float]:
@@ -588,20 +584,13 @@ def evaluate(track: Track, t: float) -> tuple[float, float, float, float]:
     Raises:
         ValueError: the track has no keys.
     """
-    if isinstance(track.keys, KeyColumns) and len(track.keys):
-        return _column_curve(track.keys, t, velocity=False)
     seg = _segment(track, t)
-    if isinstance(seg, Key):
-        return (*seg.position, seg.heading_deg)
-    return _between(*seg)
-
-
-def _between(k0: Key, k1: Key, s: float) -> tuple[float, float, float, float]:
-    """The curve at parameter ``s`` of the segment ``k0``..``k1``."""
-    dt = k1.time_s - k0.time_s
-    pos = [hermite(k0.position[i], k0.out_tangent[i], k1.position[i], k1.in_tangent[i], dt, s) for i in range(3)]
-    heading = hermite(k0.heading_deg, k0.heading_out_tangent, k1.heading_deg, k1.heading_in_tangent, dt, s)
-    return (pos[0], pos[1], pos[2], heading)
+    if len(seg) == 4:
+        x, y, z, h = cast(list[float], seg)
+        return (x, y, z, h)
+    p0, m0, p1, m1, dt, s = cast(_Ends, seg)
+    x, y, z, h = (hermite(p0[k], m0[k], p1[k], m1[k], dt, s) for k in range(4))
+    return (x, y, z, h)
 
 
 def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, float]:
@@ -609,16 +598,12 @@ def evaluate_velocity(track: Track, t: float) -> tuple[float, float, float, floa
 
     Zero outside the keyed range; at a key, the slope of the segment that starts there.
     """
-    if isinstance(track.keys, KeyColumns) and len(track.keys):
-        return _column_curve(track.keys, t, velocity=True)
     seg = _segment(track, t)
-    if isinstance(seg, Key):
+    if len(seg) == 4:
         return (0.0, 0.0, 0.0, 0.0)
-    k0, k1, s = seg
-    dt = k1.time_s - k0.time_s
-    vel = [hermite_slope(k0.position[i], k0.out_tangent[i], k1.position[i], k1.in_tangent[i], dt, s) for i in range(3)]
-    dh = hermite_slope(k0.heading_deg, k0.heading_out_tangent, k1.heading_deg, k1.heading_in_tangent, dt, s)
-    return (vel[0], vel[1], vel[2], dh)
+    p0, m0, p1, m1, dt, s = cast(_Ends, seg)
+    x, y, z, h = (hermite_slope(p0[k], m0[k], p1[k], m1[k], dt, s) for k in range(4))
+    return (x, y, z, h)
 
 
 # ---------------------------------------------------------------------------
