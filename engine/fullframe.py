@@ -412,9 +412,7 @@ def _headings(
         which = np.where(use_next, nxt, k)
         blend = np.flatnonzero(~contact & (dist < params.heading_blend_s))
         w = 1.0 - _smoothstep(dist[blend] / params.heading_blend_s)
-        # The keyframe rule on arrays: blend_heading is arithmetic on all three arguments,
-        # though its weight is annotated as a float.
-        out[blend] = kf.blend_heading(headings[which[blend]], air[blend], w)  # type: ignore[arg-type]
+        out[blend] = kf.blend_heading(headings[which[blend]], air[blend], w)  # the keyframe rule, on arrays
     return np.unwrap(out, period=360.0)
 
 

@@ -489,8 +489,10 @@ def unwrap_near(a: float, ref: float) -> float:
     return ref + wrap_deg(a - ref)
 
 
-def blend_heading(current: Any, other: Any, weight: float) -> Any:
+def blend_heading(current: Any, other: Any, weight: Any) -> Any:
     """Weighted average of two headings on the circle, along the shorter arc.
+
+    Floats, or NumPy arrays of them (the same arithmetic element by element).
 
     Args:
         current: heading with weight ``weight``, degrees.
