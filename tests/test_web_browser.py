@@ -14,18 +14,30 @@ from webpage import RecordWeb, require_browser
 
 from penwalk.view import palette
 from penwalk.web.browserwalk import NO_WORKER_CANVAS, open_page, plan_walk, walk_in_browser
+from penwalk.web.clock import ClockOffset
 
 STEPS = 6
 
 
 def _page_events(log_path):
-    """(type, pointerId, page time ms) of every down / up in the pointer log."""
+    """(type, pointerId, page time ms, engine time ns) of every down / up in the pointer log.
+
+    The engine time is the page time mapped as the web source maps it: ``ClockOffset``
+    fed with the log's messages in arrival order (each message's send time ``t`` against
+    its arrival ``at``) before the message's events are mapped, in page-time order.
+    """
     out = []
+    clock = ClockOffset()
     for line in log_path.read_text().splitlines()[1:]:
         entry = json.loads(line)
-        for ev in entry.get("msg", {}).get("ev", []):
+        msg = entry.get("msg")
+        if msg is None:
+            continue
+        clock.observe(round(msg["t"] * 1_000_000), entry["at"])
+        for ev in sorted(msg.get("ev", []), key=lambda e: e[3]):
+            engine_ns = clock.to_engine(round(ev[3] * 1_000_000))
             if ev[0] in ("down", "up"):
-                out.append((ev[0], ev[1], ev[3]))
+                out.append((ev[0], ev[1], ev[3], engine_ns))
     return out
 
 
@@ -83,13 +95,18 @@ def test_two_finger_walk_in_chromium(tmp_path, link):
         assert fp["y_mm"] == pytest.approx(s.v * h, abs=h / plan["h"] + 0.3)
     # timing: the page's own event times (in the pointer log), mapped onto the take's clock
     events = _page_events(tmp_path / "walk.pointer.jsonl")
-    downs = [t for kind, _, t in events if kind == "down"]
-    ups = [t for kind, _, t in events if kind == "up"]
+    downs = [(t, engine_ns) for kind, _, t, engine_ns in events if kind == "down"]
+    ups = [(t, engine_ns) for kind, _, t, engine_ns in events if kind == "up"]
     assert len(downs) == len(ups) == STEPS
-    for fp, down, up in zip(fps, downs, ups, strict=True):
-        # within the clock-offset bound on loopback (2 ms), and the footprints' 6-digit rounding
-        assert fp["start"] == pytest.approx((down - downs[0]) / 1000, abs=0.002)
-        assert fp["end"] == pytest.approx((up - downs[0]) / 1000, abs=0.002)
+    for fp, (_, down), (_, up) in zip(fps, downs, ups, strict=True):
+        # The page's own event times on the take's clock; tolerance: 6-digit rounding (1 us) at both ends.
+        assert fp["start"] - fps[0]["start"] == pytest.approx((down - downs[0][1]) / 1e9, abs=3e-6)
+        assert fp["end"] - fps[0]["start"] == pytest.approx((up - downs[0][1]) / 1e9, abs=3e-6)
+    # The mapping moves only when a faster message lowers the offset estimate
+    # (penwalk.web.clock): on loopback the page's intervals stay the take's within milliseconds,
+    # however loaded the machine (a loaded one delays the first messages most).
+    for t_ms, engine_ns in downs + ups:
+        assert (engine_ns - downs[0][1]) / 1e6 == pytest.approx(t_ms - downs[0][0], abs=50.0)
     # a down or a lift is sent at once: it ends its message (moves before it wait for the next frame)
     lines = (tmp_path / "walk.pointer.jsonl").read_text().splitlines()[1:]
     messages = [json.loads(line).get("msg", {}) for line in lines]
