@@ -53,7 +53,10 @@ class EventDispatcher:
     event_types: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self) -> None:
-        self._handlers: dict[str, list[Callable[..., Any]]] = {}
+        # Tuples, replaced whole on each change: a dispatch iterates the handlers it found
+        # without copying them (a handler may push or remove handlers meanwhile), and an
+        # event nobody handles costs one dict lookup (a replay dispatches several per footprint).
+        self._handlers: dict[str, tuple[Callable[..., Any], ...]] = {}
         self._deferred_error: BaseException | None = None
 
     def push_handlers(self, *objects: object, **handlers: Callable[..., Any]) -> None:
@@ -71,20 +74,26 @@ class EventDispatcher:
         for obj in objects:
             for name in self.event_types:
                 method = getattr(obj, name, None)
-                if method is not None and method in self._handlers.get(name, []):
-                    self._handlers[name].remove(method)
+                if method is not None:
+                    self._remove(name, method)
         for name, fn in handlers.items():
-            if fn in self._handlers.get(name, []):
-                self._handlers[name].remove(fn)
+            self._remove(name, fn)
+
+    def _remove(self, name: str, fn: Callable[..., Any]) -> None:
+        """Unregister the first registration of ``fn`` for ``name`` (none: nothing)."""
+        registered = self._handlers.get(name, ())
+        if fn in registered:
+            at = registered.index(fn)
+            self._handlers[name] = registered[:at] + registered[at + 1 :]
 
     def _add(self, name: str, fn: Callable[..., Any]) -> None:
         if name not in self.event_types:
             raise ValueError(f"{type(self).__name__} has no event {name!r} (known: {', '.join(self.event_types)})")
-        self._handlers.setdefault(name, []).append(fn)
+        self._handlers[name] = (*self._handlers.get(name, ()), fn)
 
     def dispatch_event(self, name: str, *args: Any) -> None:
         """Call every handler of ``name``; the first exception is kept for later."""
-        for fn in list(self._handlers.get(name, ())):
+        for fn in self._handlers.get(name, ()):
             try:
                 fn(*args)
             except Exception as exc:  # noqa: BLE001 - deferred, re-raised by raise_deferred

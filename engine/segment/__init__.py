@@ -388,9 +388,10 @@ class _Piece:
         self.fp: Footprint | None = None
         self.own_heading: float | None = None
         self.seq = 0
-        # (median x, median y, (peak, sum, count) of the raw pressures or None) when the
-        # batch route summed the piece up with the others of its batch (_PenMachine._aggregate).
-        self.agg: tuple[float, float, tuple[int, int, int] | None] | None = None
+        # (median x, median y, (peak, sum, count) of the raw pressures or None, (sum x, sum y,
+        # count) of the unit tilt vectors or None) when the batch route summed the piece up
+        # with the others of its batch (_PenMachine._aggregate).
+        self.agg: tuple[float, float, tuple[int, int, int] | None, tuple[float, float, int] | None] | None = None
 
 
 def _joined(chunks: list[Any]) -> np.ndarray:
@@ -501,6 +502,48 @@ def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float
     upper = ordered[mid].astype(np.float64)
     lower = ordered[mid - 1 + (lens % 2)].astype(np.float64)  # odd: the middle one twice
     return np.where(lens % 2 == 1, upper, (lower + upper) / 2.0).tolist()
+
+
+# NumPy's float sums (``np.add.reduce``, what ``Rules.own_heading`` sums a footprint's tilt
+# vectors with) add a pairwise sum to the identity 0.0: below 8 values one running sum; up to
+# ``_PAIRWISE_BLOCK`` values eight running sums over the values taken eight at a time,
+# combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the last n % 8 added in
+# order; longer arrays are split in two (numpy/_core/src/umath/loops_utils.h.src,
+# ``pairwise_sum``).  ``_sums`` does the same additions in the same order for every span of a
+# batch at once; tests/test_segment_live.py holds it to np.add.reduce, bit for bit.
+_PAIRWISE_BLOCK: Final = 128
+_EIGHT = np.arange(8)
+
+
+def _sums(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float]:
+    """``np.add.reduce`` of each span of float64 ``values`` (spans laid end to end), to the bit, at once."""
+    out = np.empty(len(lens))
+    last = len(values) - 1
+    few = lens < 8
+    if few.any():
+        a, n = at[few], lens[few]
+        total = values[a]
+        for q in range(1, int(n.max())):
+            total = np.where(n > q, total + values[np.minimum(a + q, last)], total)
+        out[few] = total
+    block = ~few & (lens <= _PAIRWISE_BLOCK)
+    if block.any():
+        a, n = at[block], lens[block]
+        whole = n - n % 8  # values summed eight at a time
+        r = values[a[:, None] + _EIGHT]
+        for i in range(8, int(whole.max()), 8):
+            r = np.where((whole > i)[:, None], r + values[np.minimum(a[:, None] + (i + _EIGHT), last)], r)
+        total = ((r[:, 0] + r[:, 1]) + (r[:, 2] + r[:, 3])) + ((r[:, 4] + r[:, 5]) + (r[:, 6] + r[:, 7]))
+        for q in range(7):
+            rest = n - whole > q
+            if not rest.any():
+                break
+            total = np.where(rest, total + values[np.minimum(a + whole + q, last)], total)
+        out[block] = total
+    for k in np.flatnonzero(lens > _PAIRWISE_BLOCK).tolist():  # rare: one NumPy sum each
+        out[k] = np.add.reduce(values[at[k] : at[k] + lens[k]])
+    out += 0.0  # the identity the sums are added to (it turns a sum of -0.0 into 0.0, as NumPy's does)
+    return out.tolist()
 
 
 _HEADING_COUNTER: Final = {"tilt": "heading_tilt", "rotation": "heading_rotation"}  # Rules.own_heading's sources
@@ -1024,16 +1067,21 @@ class _PenMachine:
         xm = _medians(np.concatenate([p.xs[0] for p in done]), at, lens)
         ym = _medians(np.concatenate([p.ys[0] for p in done]), at, lens)
         n = lens.tolist()
-        pens = [k for k, p in enumerate(done) if p.ps]  # pucks keep no pressure
+        pens = [k for k, p in enumerate(done) if p.ps]  # pucks keep no pressure (nor tilt)
         pressure: list[tuple[int, int, int] | None] = [None] * len(done)
+        tilt: list[tuple[float, float, int] | None] = [None] * len(done)
         if pens:
             raw = np.concatenate([done[k].ps[0] for k in pens])
-            at_pens = np.cumsum(lens[pens]) - lens[pens]
+            lens_pens = lens[pens]
+            at_pens = np.cumsum(lens_pens) - lens_pens
             peaks, totals = np.maximum.reduceat(raw, at_pens).tolist(), np.add.reduceat(raw, at_pens).tolist()
+            sum_x = _sums(np.concatenate([done[k].hx[0] for k in pens]), at_pens, lens_pens)
+            sum_y = _sums(np.concatenate([done[k].hy[0] for k in pens]), at_pens, lens_pens)
             for j, k in enumerate(pens):
                 pressure[k] = (peaks[j], totals[j], n[k])
+                tilt[k] = (sum_x[j], sum_y[j], n[k])
         for k, piece in enumerate(done):
-            piece.agg = (xm[k], ym[k], pressure[k])
+            piece.agg = (xm[k], ym[k], pressure[k], tilt[k])
 
     def _confirm(self, g: int, emit: _Emit) -> None:
         self.confirmed = True
@@ -1097,11 +1145,14 @@ class _PenMachine:
         # The unit tilt vectors as one array in sample order, however the batches were cut:
         # the same sum to the bit on both routes (a single chunk as it is: NumPy's sum of a
         # list is the sum of the array it makes).
-        hx, hy = piece.hx, piece.hy
-        ux = (hx[0] if len(hx) == 1 else np.concatenate(hx)) if hx else None
-        uy = (hy[0] if len(hy) == 1 else np.concatenate(hy)) if hy else None
-        rotations = np.concatenate(piece.rot) if piece.rot else None
-        piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
+        if agg is not None and agg[3] is not None:  # the tilt sums of its batch (_aggregate: the same bits)
+            piece.own_heading, source = self.cfg.tilt_heading(*agg[3]), "tilt"
+        else:
+            hx, hy = piece.hx, piece.hy
+            ux = (hx[0] if len(hx) == 1 else np.concatenate(hx)) if hx else None
+            uy = (hy[0] if len(hy) == 1 else np.concatenate(hy)) if hy else None
+            rotations = np.concatenate(piece.rot) if piece.rot else None
+            piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
         if piece.own_heading is not None:
             self.counts[_HEADING_COUNTER[source]] += 1
         # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
