@@ -335,6 +335,8 @@ _ENTER, _EXIT = int(Kind.ENTER), int(Kind.EXIT)
 _UPPER, _LEFT = int(Button.UPPER), int(Button.LEFT)
 # Field positions in a record's .item() tuple (SAMPLE_DTYPE order).
 _F = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
+_FC, _FTID, _FTC = _F["channel"], _F["tool_id"], _F["tool_class"]
+_PUCK_CLASSES: Final = frozenset(int(c) for c in ToolClass if c.is_puck)
 _FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["t_ns"],
     _F["serial"],
@@ -510,37 +512,36 @@ def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float
 # combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the last n % 8 added in
 # order; longer arrays are split in two (numpy/_core/src/umath/loops_utils.h.src,
 # ``pairwise_sum``).  ``_sums`` does the same additions in the same order for every span of a
-# batch at once; tests/test_segment_live.py holds it to np.add.reduce, bit for bit.
+# batch at once, the spans padded with 0.0: adding 0.0 changes at most the sign of a zero, and
+# a zero's sign only reaches the result through zeros, where the identity 0.0 ends it.
+# tests/test_segment_live.py holds it to np.add.reduce, bit for bit.
 _PAIRWISE_BLOCK: Final = 128
-_EIGHT = np.arange(8)
+_BLOCK_AT = np.arange(_PAIRWISE_BLOCK)
+_REST_AT = np.arange(7)
 
 
 def _sums(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float]:
     """``np.add.reduce`` of each span of float64 ``values`` (spans laid end to end), to the bit, at once."""
     out = np.empty(len(lens))
     last = len(values) - 1
-    few = lens < 8
-    if few.any():
-        a, n = at[few], lens[few]
-        total = values[a]
-        for q in range(1, int(n.max())):
-            total = np.where(n > q, total + values[np.minimum(a + q, last)], total)
-        out[few] = total
-    block = ~few & (lens <= _PAIRWISE_BLOCK)
+    block = lens <= _PAIRWISE_BLOCK
     if block.any():
         a, n = at[block], lens[block]
-        whole = n - n % 8  # values summed eight at a time
-        r = values[a[:, None] + _EIGHT]
-        for i in range(8, int(whole.max()), 8):
-            r = np.where((whole > i)[:, None], r + values[np.minimum(a[:, None] + (i + _EIGHT), last)], r)
+        whole = np.where(n >= 8, n - n % 8, 0)  # values summed eight at a time (none below 8)
+        width = max(8, int(whole.max()))
+        upto = _BLOCK_AT[:width]
+        eights = np.where(upto < whole[:, None], values[np.minimum(a[:, None] + upto, last)], 0.0)
+        eights = eights.reshape(len(a), width // 8, 8)
+        r = eights[:, 0].copy()
+        for i in range(1, width // 8):
+            r += eights[:, i]
         total = ((r[:, 0] + r[:, 1]) + (r[:, 2] + r[:, 3])) + ((r[:, 4] + r[:, 5]) + (r[:, 6] + r[:, 7]))
-        for q in range(7):
-            rest = n - whole > q
-            if not rest.any():
-                break
-            total = np.where(rest, total + values[np.minimum(a + whole + q, last)], total)
+        rest = np.where(_REST_AT < (n - whole)[:, None], values[np.minimum((a + whole)[:, None] + _REST_AT, last)],
+                        0.0)  # fmt: skip
+        for q in range(int((n - whole).max())):
+            total += rest[:, q]
         out[block] = total
-    for k in np.flatnonzero(lens > _PAIRWISE_BLOCK).tolist():  # rare: one NumPy sum each
+    for k in np.flatnonzero(~block).tolist():  # rare: one NumPy sum each
         out[k] = np.add.reduce(values[at[k] : at[k] + lens[k]])
     out += 0.0  # the identity the sums are added to (it turns a sum of -0.0 into 0.0, as NumPy's does)
     return out.tolist()
@@ -615,7 +616,7 @@ class _PenMachine:
             for c in np.flatnonzero(ctrl).tolist():
                 if c > lo:
                     self._data(rec[lo:c], g[lo:c], emit)
-                self._control(rec[c], int(g[c]), emit)
+                self._control(rec[c].item(), int(g[c]), emit)
                 lo = c + 1
             if lo < len(rec):
                 self._data(rec[lo:], g[lo:], emit)
@@ -694,15 +695,20 @@ class _PenMachine:
         events += [(k, 0, -1) for k in entries]
         events += [(c, 2, -1) for c in controls]
         events.sort()
+        # The control records as .item() tuples, and their batch indices (one NumPy call each).
+        at_controls = np.fromiter(controls, np.intp, count=len(controls))
+        control_records = dict(zip(controls, _select(rec, at_controls).tolist(), strict=True))
+        control_g = dict(zip(controls, g[at_controls].tolist(), strict=True))
         leave_at = -1
         for at, what, k in events:
             if what == 0:
-                self._identify(rec[at])
+                self._identify(rec[at].item())
                 self.go("implicit_enter")
             elif what == 2:
-                if int(kinds[at]) == _EXIT and self.state is not _OUT:
+                r = control_records[at]
+                if r[_FK] == _EXIT and self.state is not _OUT:
                     leave_at = at
-                self._control(rec[at], int(g[at]), emit)
+                self._control(r, control_g[at], emit)
             else:
                 s, e, new = spans[k]
                 if new:
@@ -795,18 +801,20 @@ class _PenMachine:
             piece.hy.append([hy])
             piece.ps.append([pressure])
 
-    def _identify(self, r: np.void) -> None:
-        channel = int(r["channel"])
+    def _identify(self, r: tuple[Any, ...]) -> None:
+        """The tool of an enter (or of the first record after a lost one), from its ``.item()`` tuple."""
+        channel = r[_FC]
         if self.channel is not None and channel != self.channel:
             self.counts["other_channel"] += 1
         self.channel = channel
         self.pen.channel = channel
-        self.pen.tool_id = int(r["tool_id"])
-        self.pen.tool_class = int(r["tool_class"])
-        self.is_puck = ToolClass(self.pen.tool_class).is_puck if self.pen.tool_class < 9 else False
+        self.pen.tool_id = r[_FTID]
+        self.pen.tool_class = r[_FTC]
+        self.is_puck = r[_FTC] in _PUCK_CLASSES
 
-    def _control(self, r: np.void, g: int, emit: _Emit) -> None:
-        kind = int(r["kind"])
+    def _control(self, r: tuple[Any, ...], g: int, emit: _Emit) -> None:
+        """An ENTER, EXIT or ignored record (``r``: its ``.item()`` tuple)."""
+        kind = r[_FK]
         if kind in (_ENTER, _EXIT):  # a proximity change resyncs the pen: nothing truncated after it
             self.resync = False
         if kind == _ENTER:
@@ -835,7 +843,7 @@ class _PenMachine:
 
     def _data(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
         if self.state is _OUT:
-            self._identify(rec[0])
+            self._identify(rec[0].item())
             self.go("implicit_enter")
             emit(int(g[0]), _A_ENTER, self, None)
         self._live(rec)
