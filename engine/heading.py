@@ -125,7 +125,7 @@ def heading_of_resultant(sum_x: float, sum_y: float, n: int, *, backward: bool =
     """Heading of a sum of ``n`` unit tilt vectors; None if it is empty or cancels out."""
     if n == 0 or math.hypot(sum_x, sum_y) <= _MIN_RESULTANT * n:
         return None
-    heading = float(direction_heading_deg(sum_x, sum_y))
+    heading = _direction_heading(float(sum_x), float(sum_y))
     return _fold(heading + 180.0 if backward else heading)
 
 
@@ -142,10 +142,17 @@ def direction_heading_deg(x: ArrayLike, y: ArrayLike) -> Any:
     (0.0, -90.0)
     """
     if type(x) is float and type(y) is float:
-        # One direction (a footprint's resultant, a step): math costs 0.2 us where NumPy's scalar
-        # ufuncs cost 7; the same IEEE operations (atan2, then * 180/pi), so the same bits.
-        return np.float64(math.degrees(math.atan2(-x, -y)) + 0.0)
+        return np.float64(_direction_heading(x, y))
     return np.degrees(np.arctan2(np.negative(x), np.negative(y))) + 0.0  # + 0.0: no -0.0 for x = 0
+
+
+def _direction_heading(x: float, y: float) -> float:
+    """``direction_heading_deg`` of one direction, as a Python float.
+
+    One direction (a footprint's resultant, a step): math costs 0.2 us where NumPy's scalar
+    ufuncs cost 7; the same IEEE operations (atan2, then * 180/pi), so the same bits.
+    """
+    return math.degrees(math.atan2(-x, -y)) + 0.0
 
 
 def rotation_heading(rotation: np.ndarray) -> float | None:
@@ -166,7 +173,7 @@ def travel_heading(frm: tuple[float, float], to: tuple[float, float]) -> float |
     dx, dy = to[0] - frm[0], to[1] - frm[1]
     if math.hypot(dx, dy) < MIN_TRAVEL_MM:
         return None
-    return _fold(float(direction_heading_deg(dx, dy)))
+    return _fold(_direction_heading(float(dx), float(dy)))
 
 
 def heading_vector(heading_deg: float) -> tuple[float, float]:
