@@ -185,3 +185,42 @@ def test_live_pressure_after_an_exit_is_zero_whichever_route(monkeypatch):
     assert one_by_one[4][A]["pressure"] == 0.0 and one_by_one[3]["implicit_enter"] == 1
     monkeypatch.setattr(segment_module, "_ONE_BY_ONE", 0)  # seven records: vectorised, in one pass
     assert segment(arr, [], SegmenterParams(), []) == one_by_one
+
+
+def test_a_batchs_tilt_sums_are_numpys_sums_to_the_bit():
+    """``_sums`` adds every footprint's tilt vectors of a batch at once, in NumPy's pairwise order:
+    each sum is ``np.add.reduce`` of its span, the same float with the same sign of zero, for spans
+    shorter than NumPy's 8-value unroll, up to its 128-value block, and longer (split in two)."""
+    from penwalk.segment import _sums
+
+    rng = np.random.default_rng(11)
+    lens = np.concatenate([np.arange(1, 300), rng.integers(1, 140, 200)])
+    values = rng.normal(size=int(lens.sum())) * 10.0 ** rng.integers(-3, 4, int(lens.sum()))
+    values[rng.random(len(values)) < 0.2] = -0.0  # unit tilt vectors are 0 * tilt below min_tilt
+    values[rng.random(len(values)) < 0.1] = 0.0
+    at = np.cumsum(lens) - lens
+    zeros = np.flatnonzero(lens % 17 == 3)  # some spans of signed zeros only
+    for k in zeros.tolist():
+        values[at[k] : at[k] + lens[k]] = -0.0
+    got = _sums(values, at, lens)
+    want = [float(np.add.reduce(values[a : a + n])) for a, n in zip(at.tolist(), lens.tolist(), strict=True)]
+    assert [v.hex() for v in got] == [v.hex() for v in want]
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_headings_are_the_same_floats_on_both_routes(seed):
+    """The batch route's headings (tilt sums of a batch at once) equal the record-by-record route's
+    to the bit, not only as the JSON rounds them."""
+    arr, drops = random_walk(seed)
+
+    def headings(cuts: list[int]) -> list[str]:
+        seg = Segmenter(Take.new("XD-0912-U"), SegmenterParams(), t0_ns=0)
+        bounds = sorted({0, len(arr), *cuts})
+        for a, b in zip(bounds, bounds[1:], strict=False):
+            seg.feed(arr[a:b])
+        seg.finish(int(arr["t_ns"][-1]))
+        return [fp.heading_deg.hex() for fp in seg.take.footprints]
+
+    whole = headings([])
+    assert len(whole) > 20
+    assert headings(list(range(1, len(arr)))) == whole
