@@ -16,7 +16,11 @@ wall-clock figure also counts the time others held the cores).  Batch 65536 is w
 replay at max speed feeds; batches of 1-2 are what the live consumer sees at 200 reports/s.  Batches of up to
 ``penwalk.segment._ONE_BY_ONE`` records go record by record, larger ones through the
 vectorised route: the rows either side of that limit show the two routes on the same
-input, so a regression of either shows here.  Run: ``python -m penwalk.benchmarks.segment``.
+input, so a regression of either shows here.  Beside them, the whole pipeline the segmenter
+sits in (``penwalk.benchmarks.latency.measure_replay``, the rows that module's table shows too):
+a simulated capture replayed the way ``penwalk replay --speed max`` does, a shorter one also
+with the consumer's batches held to the record-by-record size, and the replay source alone.
+Run: ``python -m penwalk.benchmarks.segment``.
 """
 
 from __future__ import annotations
@@ -105,6 +109,11 @@ def run(quick: bool = False) -> dict[str, Any]:
             route = "record by record" if batch <= _ONE_BY_ONE else "vectorised"
             rates.setdefault(name, {})[batch] = n / secs
             rows.append([name, batch, route, n, secs, n / secs, n / cpu_secs, footprints])
+    from .latency import REPLAY_TARGET_SAMPLES_PER_S, measure_replay
+    from .table import format_table, targets_note
+
+    replay = measure_replay(120.0 if quick else 1800.0, 20.0 if quick else 120.0)
+    targets = {"replay>=1.4M/s": replay["samples_per_s"] >= REPLAY_TARGET_SAMPLES_PER_S}
     return {
         "title": "Segmenter alone: samples/s by batch size (batches <= "
                  f"{_ONE_BY_ONE} go record by record, larger ones vectorised)",
@@ -113,7 +122,17 @@ def run(quick: bool = False) -> dict[str, Any]:
         "rates": {name: {str(b): r for b, r in by.items()} for name, by in rates.items()},
         "notes": [f"best of {repeats}; decoding not timed; the same footprints whatever the batch size "
                   "(tests/test_segment.py holds the routes batch-invariant); samples/CPU s: per CPU second "
-                  "of the segmenting thread"],
+                  "of the segmenting thread",
+                  *format_table(
+                      "whole pipeline at --speed max, segmentation included (penwalk.benchmarks.latency."
+                      "measure_replay: a simulated tour capture; the first row is penwalk replay's own route)",
+                      ["route", "capture s", "samples", "footprints", "seconds", "samples/s"],
+                      [[r["route"], round(r["capture_s"]), r["samples"], r["footprints"], r["seconds"],
+                        r["samples_per_s"]] for r in replay["routes"]],
+                  ).splitlines(),
+                  f"whole pipeline: {replay['samples_per_s']:.3g} samples/s; " + targets_note(targets)],
+        "replay": replay,
+        "targets": targets,
     }
 
 
