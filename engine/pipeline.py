@@ -157,6 +157,8 @@ class TakeSession(EventDispatcher):
         return forward
 
     def _check_stride(self, fp: Footprint) -> None:
+        if not self._handlers.get("on_stride_warning"):
+            return  # the check only tells its handlers (a headless replay has none): nothing to measure
         result = self.stride.check(self.take, fp)
         if result is not None:
             self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)

@@ -1397,11 +1397,11 @@ class Segmenter(EventDispatcher):
     def _down(self, m: _PenMachine, piece: _Piece) -> None:
         cpm = self._cfg.counts_per_mm
         if self.feet_mode == "serial":
-            foot = self._foot_of(m.serial)
+            foot = self.take.bindings.get(m.serial) or self._foot_of(m.serial)  # bound: the usual case
         else:
             foot = self._alternate_foot_of(m.serial, piece)
             m.pen.foot = foot
-        start = self._seconds(piece.start_ns)
+        start = (piece.start_ns - self.t0_ns) / 1e9  # _seconds, inline: once per footprint
         piece.fp = Footprint(
             index=-1,
             foot=foot,
