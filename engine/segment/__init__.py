@@ -473,16 +473,16 @@ def _spans(state: np.ndarray, was: bool) -> list[tuple[int, int, bool]]:
     prev = np.empty(len(state), dtype=bool)
     prev[0] = was
     prev[1:] = state[:-1]
-    start = 0 if was else -1
-    spans: list[tuple[int, int, bool]] = []
-    for e in np.flatnonzero(state != prev).tolist():
-        if state[e]:
-            start = e
-        else:
-            spans.append((start, e, not (was and start == 0)))
-            start = -1
-    if start >= 0:
-        spans.append((start, len(state), not (was and start == 0)))
+    edges = np.flatnonzero(state != prev)  # alternately a span's start and its end
+    rises = state[edges]
+    starts, ends = edges[rises].tolist(), edges[~rises].tolist()
+    if was:
+        starts.insert(0, 0)
+    if len(ends) < len(starts):  # the last span runs to the end
+        ends.append(len(state))
+    spans = list(zip(starts, ends, [True] * len(starts), strict=True))
+    if was:
+        spans[0] = (0, ends[0], False)
     return spans
 
 
@@ -690,8 +690,8 @@ class _PenMachine:
         lift_g = gw[np.minimum(last, nw - 1)].tolist() if nw else []
         # Record order: spans (by their first record; a contact going on from the last
         # batch first), implicit enters (just before a span at the same record), controls.
-        wpos = w.tolist()
-        events = [(wpos[s] if new else -1, 1, k) for k, (s, _, new) in enumerate(spans)]
+        span_at = w[first].tolist()  # each span's first record, in the pen's records
+        events = [(span_at[k] if new else -1, 1, k) for k, (_, _, new) in enumerate(spans)]
         events += [(k, 0, -1) for k in entries]
         events += [(c, 2, -1) for c in controls]
         events.sort()
