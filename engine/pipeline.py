@@ -28,6 +28,7 @@ import contextlib
 import dataclasses
 import gc
 import os
+import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ._dtypes import SAMPLE_DTYPE
 from .engine_loop import EngineLoop
 from .errors import CaptureFormatError
 from .events import ENGINE_EVENTS, EventDispatcher
@@ -46,6 +48,9 @@ from .status import LiveStatus
 from .stride import StrideChecker
 from .tablets import TabletSpec
 
+# A record's ``t_ns``: SAMPLE_DTYPE's first field, a little-endian int64 (``struct`` code "<q").
+_STAMP = struct.Struct("<q")
+assert SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0)
 STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
 
 
@@ -175,9 +180,13 @@ class TakeSession(EventDispatcher):
         n = len(batch)
         if not n:
             return
-        t = batch["t_ns"]
-        t_first = int(t[0])
-        t_last = t_first if n == 1 else int(t[-1])  # live batches hold one record: one NumPy index less
+        if n == 1 and batch.dtype is SAMPLE_DTYPE and batch.flags.c_contiguous:
+            # Live batches hold one record: its stamp read from its bytes (a NumPy field view
+            # and index cost several times more with the cold caches a wake finds).
+            t_first = t_last = _STAMP.unpack_from(batch)[0]
+        else:
+            t = batch["t_ns"]
+            t_first, t_last = int(t[0]), int(t[-1])
         seg = self.segmenter or self._ensure_segmenter(t_first if t0_ns is None else t0_ns)
         if dropped_total > self.dropped:
             seg.note_dropped(dropped_total - self.dropped, t_first)

@@ -224,3 +224,20 @@ def test_headings_are_the_same_floats_on_both_routes(seed):
     whole = headings([])
     assert len(whole) > 20
     assert headings(list(range(1, len(arr)))) == whole
+
+
+def test_record_tuples_are_what_tolist_gives():
+    """The live route reads a small batch's records with ``struct``; the tuples are ``tolist``'s,
+    field for field, at every field's extremes, for one record, several, and a strided view."""
+    from penwalk.segment import record_tuples
+
+    rng = np.random.default_rng(3)
+    arr = np.zeros(40, SAMPLE_DTYPE)
+    for name in SAMPLE_DTYPE.names:
+        kind = SAMPLE_DTYPE[name]
+        info = np.iinfo(kind)
+        arr[name] = rng.integers(info.min, info.max, len(arr), endpoint=True, dtype=kind)
+        arr[name][:2] = info.min, info.max
+    for batch in (arr[:1], arr[1:2], arr[:7], arr, arr[::3]):
+        assert record_tuples(batch) == batch.tolist()
+        assert all(type(v) is int for r in record_tuples(batch) for v in r)

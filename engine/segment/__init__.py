@@ -129,6 +129,7 @@ import bisect
 import enum
 import gc
 import math
+import struct
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Final, Literal
@@ -349,6 +350,42 @@ _FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["kind"],
     _F["distance"],
 )
+
+
+
+def _record_struct(dtype: np.dtype) -> struct.Struct:
+    """A ``struct`` layout of one record of ``dtype`` (integer fields at their offsets, padding skipped)."""
+    layout, at = ["<"], 0
+    for name in dtype.names:
+        field, offset = dtype.fields[name][:2]
+        layout.append(f"{offset - at}x" if offset > at else "")
+        layout.append(_STRUCT_CODE[field.str.lstrip("<>|=")])
+        at = offset + field.itemsize
+    layout.append(f"{dtype.itemsize - at}x" if dtype.itemsize > at else "")
+    return struct.Struct("".join(layout))
+
+
+# The struct module's codes of SAMPLE_DTYPE's field types (Python docs, struct: "Format Characters").
+_STRUCT_CODE: Final = {"i8": "q", "u8": "Q", "i4": "i", "u4": "I", "i2": "h", "u2": "H", "i1": "b", "u1": "B"}
+_RECORD: Final = _record_struct(SAMPLE_DTYPE)
+
+
+def record_tuples(batch: np.ndarray) -> list[tuple[Any, ...]]:
+    """Each record's ``.item()`` tuple (Python ints, as ``batch.tolist()`` gives them).
+
+    A live batch holds one or two records: there ``struct`` reads a record's bytes in one
+    call, where NumPy's ``tolist`` goes field by field through its scalar machinery (about
+    three times the CPU time with the cold caches a wake finds).  tests/test_segment_live.py
+    holds the two equal.
+
+    >>> record_tuples(np.zeros(1, SAMPLE_DTYPE))[0][:3]
+    (0, 0, 0)
+    """
+    if (batch.dtype is SAMPLE_DTYPE or batch.dtype == SAMPLE_DTYPE) and batch.flags.c_contiguous:
+        size = SAMPLE_DTYPE.itemsize
+        return [_RECORD.unpack_from(batch, k * size) for k in range(len(batch))]
+    return batch.tolist()
+
 
 # Batches up to this size go record by record (``_PenMachine.feed_one``: ~3 us a record
 # warm); the vectorised path costs ~60 us a batch and only pays from ~40 records on.
@@ -1233,9 +1270,7 @@ class Segmenter(EventDispatcher):
         if n == 0:
             return
         if n <= _ONE_BY_ONE:  # live sizes: record by record (the same results, wherever batches are cut)
-            # One .tolist() for the batch gives every record's .item() tuple (the same Python
-            # scalars) without a NumPy scalar per record.
-            for i, r in enumerate(batch.tolist()):
+            for i, r in enumerate(record_tuples(batch)):
                 self._feed_record(batch, i, r)
             return
         # A large batch allocates a few objects per footprint (pieces, footprints, their
