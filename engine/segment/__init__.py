@@ -605,6 +605,9 @@ class _PenMachine:
         self.contact_id = 0
         self.contact_start = 0
         self.confirmed = False
+        # Pieces of the open contact ended (slid) before it was confirmed: the segmenter parks
+        # them until the confirmation (_A_CONFIRM), which is only emitted then.
+        self.parked = False
         self.last_contact_ns = 0
         self.piece: _Piece | None = None
         self.upper = False  # last state of the upper side switch (undo button)
@@ -1041,6 +1044,7 @@ class _PenMachine:
         self.contact_id += 1
         self.contact_start = t
         self.confirmed = False
+        self.parked = False
         piece = _Piece(self.serial, self.contact_id, t, x, y, False, truncated)
         piece.first_heading = heading
         piece.jump = not self.is_puck and self.cfg.jump(buttons)
@@ -1054,6 +1058,7 @@ class _PenMachine:
         """End ``piece`` at this sample and begin the next piece of the contact there (both paths)."""
         piece.end_ns = t  # docs/segmentation.md section 4: "the footprint ends at that sample"
         piece.status = "confirmed" if self.confirmed else "pending"
+        self.parked = self.parked or not self.confirmed
         emit(g, _A_UP, self, piece)
         self.go("slide")
         new = _Piece(self.serial, self.contact_id, t, x, y, True, False)
@@ -1130,7 +1135,8 @@ class _PenMachine:
 
     def _confirm(self, g: int, emit: _Emit) -> None:
         self.confirmed = True
-        emit(g, _A_CONFIRM, self, self.contact_id)
+        if self.parked:  # the segmenter holds pieces of this contact until now; else nothing to tell it
+            emit(g, _A_CONFIRM, self, self.contact_id)
 
     @staticmethod
     def _take(piece: _Piece, hx: _A | None, hy: _A | None, rot: _Rot | None, ps: _A | None, x: _A, y: _A,
