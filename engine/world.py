@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Final
 
 DEFAULT_SCALE: Final = 25.0
-_RECENT_POINTS: Final = 64  # to_world's results kept (the steps a stride check looks back over are the last few)
 
 
 @dataclass(frozen=True)
@@ -37,14 +36,9 @@ class WorldMapping:
     def __post_init__(self) -> None:
         if not self.scale > 0:
             raise ValueError(f"scale must be positive, not {self.scale!r}")
-        # The terms of to_world, computed once (the same floats it computed each time), and
-        # its latest results by tablet point: a footprint's position is converted for its
-        # world pose, then again by the stride checks of it and of the next step (the
-        # rounding is most of a conversion's cost).  Not kept when a centre coordinate is
-        # 0, where -0.0 and 0.0, equal as keys, would convert to zeros of other signs.
-        half_w, half_h = self.width_mm / 2, self.height_mm / 2
-        object.__setattr__(self, "_terms", (half_w, half_h, self.scale / 1000.0))
-        object.__setattr__(self, "_recent", {} if half_w and half_h else None)
+        # The terms of to_world, computed once (the same floats it computed each time): it
+        # runs for every footprint of a take.
+        object.__setattr__(self, "_terms", (self.width_mm / 2, self.height_mm / 2, self.scale / 1000.0))
 
     @property
     def metres_per_mm(self) -> float:
@@ -53,18 +47,8 @@ class WorldMapping:
 
     def to_world(self, x_mm: float, y_mm: float) -> tuple[float, float]:
         """World (X, Y) in metres of a tablet point."""
-        recent: dict[tuple[float, float], tuple[float, float]] | None = self._recent  # type: ignore[attr-defined]
-        if recent is not None:
-            known = recent.get((x_mm, y_mm))
-            if known is not None:
-                return known
         half_w, half_h, k = self._terms  # type: ignore[attr-defined]
-        world = (round((x_mm - half_w) * k, 12), round((half_h - y_mm) * k, 12))
-        if recent is not None:
-            if len(recent) >= _RECENT_POINTS:
-                recent.clear()
-            recent[(x_mm, y_mm)] = world
-        return world
+        return (round((x_mm - half_w) * k, 12), round((half_h - y_mm) * k, 12))
 
     def to_tablet(self, x_m: float, y_m: float) -> tuple[float, float]:
         """Tablet (x, y) in millimetres of a world point."""
