@@ -48,10 +48,12 @@ from .status import LiveStatus
 from .stride import StrideChecker
 from .tablets import TabletSpec
 
+STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
+
+
 # A record's ``t_ns``: SAMPLE_DTYPE's first field, a little-endian int64 (``struct`` code "<q").
 _STAMP = struct.Struct("<q")
-assert SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0)
-STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
+assert SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0), "TakeSession.feed reads t_ns at offset 0"
 
 
 @dataclass

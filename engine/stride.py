@@ -98,26 +98,16 @@ class StrideChecker:
         self.leg_length_m = float(leg_length_m)
         self.low = float(low)
         self.high = float(high)
-        self._range_of: tuple[tuple[float, float, float], float, float] | None = None
 
     @property
     def low_m(self) -> float:
         """Shortest fine step in metres."""
-        return self._range()[0]
+        return round(self.low * self.leg_length_m, 9)
 
     @property
     def high_m(self) -> float:
         """Longest fine step in metres."""
-        return self._range()[1]
-
-    def _range(self) -> tuple[float, float]:
-        """``(low_m, high_m)``, rounded once for the values they are made from (checked at every step)."""
-        made_from = (self.low, self.high, self.leg_length_m)
-        kept = self._range_of
-        if kept is None or kept[0] != made_from:
-            kept = self._range_of = (made_from, round(self.low * self.leg_length_m, 9),
-                                     round(self.high * self.leg_length_m, 9))
-        return kept[1], kept[2]
+        return round(self.high * self.leg_length_m, 9)
 
     @staticmethod
     def previous_other(take: Take, fp: Footprint) -> Footprint | None:
@@ -172,10 +162,9 @@ class StrideChecker:
         if measured is None:
             return None
         stride_m, prev = measured
-        low_m, high_m = self._range()
-        if low_m <= stride_m <= high_m:
+        if self.low_m <= stride_m <= self.high_m:
             return None
-        return StrideResult(fp, prev, stride_m, low_m, high_m)
+        return StrideResult(fp, prev, stride_m, self.low_m, self.high_m)
 
 
 def _previous_others(take: Take) -> list[Footprint | None]:

@@ -351,6 +351,8 @@ _FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["distance"],
 )
 
+# The struct module's codes of SAMPLE_DTYPE's field types (Python docs, struct: "Format Characters").
+_STRUCT_CODE: Final = {"i8": "q", "u8": "Q", "i4": "i", "u4": "I", "i2": "h", "u2": "H", "i1": "b", "u1": "B"}
 
 
 def _record_struct(dtype: np.dtype) -> struct.Struct:
@@ -365,9 +367,7 @@ def _record_struct(dtype: np.dtype) -> struct.Struct:
     return struct.Struct("".join(layout))
 
 
-# The struct module's codes of SAMPLE_DTYPE's field types (Python docs, struct: "Format Characters").
-_STRUCT_CODE: Final = {"i8": "q", "u8": "Q", "i4": "i", "u4": "I", "i2": "h", "u2": "H", "i1": "b", "u1": "B"}
-_RECORD: Final = _record_struct(SAMPLE_DTYPE)
+_RECORD: Final = _record_struct(SAMPLE_DTYPE)  # one SAMPLE_DTYPE record's bytes
 
 
 def record_tuples(batch: np.ndarray) -> list[tuple[Any, ...]]:
