@@ -53,7 +53,7 @@ STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (en
 
 # A record's ``t_ns``: SAMPLE_DTYPE's first field, a little-endian int64 (``struct`` code "<q").
 _STAMP = struct.Struct("<q")
-assert SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0), "TakeSession.feed reads t_ns at offset 0"
+assert SAMPLE_DTYPE.fields is not None and SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0), "t_ns at offset 0"
 
 
 @dataclass
@@ -185,7 +185,7 @@ class TakeSession(EventDispatcher):
         if n == 1 and batch.dtype is SAMPLE_DTYPE and batch.flags.c_contiguous:
             # Live batches hold one record: its stamp read from its bytes (a NumPy field view
             # and index cost several times more with the cold caches a wake finds).
-            t_first = t_last = _STAMP.unpack_from(batch)[0]
+            t_first = t_last = _STAMP.unpack_from(batch)[0]  # type: ignore[arg-type]  # an ndarray is a buffer
         else:
             t = batch["t_ns"]
             t_first, t_last = int(t[0]), int(t[-1])

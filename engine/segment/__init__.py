@@ -357,9 +357,11 @@ _STRUCT_CODE: Final = {"i8": "q", "u8": "Q", "i4": "i", "u4": "I", "i2": "h", "u
 
 def _record_struct(dtype: np.dtype) -> struct.Struct:
     """A ``struct`` layout of one record of ``dtype`` (integer fields at their offsets, padding skipped)."""
+    fields = dtype.fields
+    assert fields is not None, "a structured dtype"
     layout, at = ["<"], 0
-    for name in dtype.names:
-        field, offset = dtype.fields[name][:2]
+    for name in fields:
+        field, offset = fields[name][:2]
         layout.append(f"{offset - at}x" if offset > at else "")
         layout.append(_STRUCT_CODE[field.str.lstrip("<>|=")])
         at = offset + field.itemsize
@@ -383,7 +385,7 @@ def record_tuples(batch: np.ndarray) -> list[tuple[Any, ...]]:
     """
     if (batch.dtype is SAMPLE_DTYPE or batch.dtype == SAMPLE_DTYPE) and batch.flags.c_contiguous:
         size = SAMPLE_DTYPE.itemsize
-        return [_RECORD.unpack_from(batch, k * size) for k in range(len(batch))]
+        return [_RECORD.unpack_from(batch, k * size) for k in range(len(batch))]  # type: ignore[arg-type]
     return batch.tolist()
 
 
