@@ -204,6 +204,7 @@ def test_a_batchs_tilt_sums_are_numpys_sums_to_the_bit():
         values[at[k] : at[k] + lens[k]] = -0.0
     got = _sums(values, at, lens)
     want = [float(np.add.reduce(values[a : a + n])) for a, n in zip(at.tolist(), lens.tolist(), strict=True)]
+    assert len(lens) > 100  # all at once, not a sum per span (small batches)
     assert [v.hex() for v in got] == [v.hex() for v in want]
 
 

@@ -383,9 +383,11 @@ def record_tuples(batch: np.ndarray) -> list[tuple[Any, ...]]:
     >>> record_tuples(np.zeros(1, SAMPLE_DTYPE))[0][:3]
     (0, 0, 0)
     """
-    if (batch.dtype is SAMPLE_DTYPE or batch.dtype == SAMPLE_DTYPE) and batch.flags.c_contiguous:
-        size = SAMPLE_DTYPE.itemsize
-        return [_RECORD.unpack_from(batch, k * size) for k in range(len(batch))]  # type: ignore[arg-type]
+    # The sources' batches carry SAMPLE_DTYPE itself (comparing equal dtypes costs more than a tolist).
+    if batch.dtype is SAMPLE_DTYPE and batch.flags.c_contiguous:  # an ndarray is a buffer:
+        if len(batch) == 1:
+            return [_RECORD.unpack_from(batch)]  # type: ignore[arg-type]
+        return list(_RECORD.iter_unpack(batch))  # type: ignore[arg-type]
     return batch.tolist()
 
 
@@ -512,13 +514,12 @@ def _spans(state: np.ndarray, was: bool) -> list[tuple[int, int, bool]]:
     prev = np.empty(len(state), dtype=bool)
     prev[0] = was
     prev[1:] = state[:-1]
-    edges = np.flatnonzero(state != prev)  # alternately a span's start and its end
-    rises = state[edges]
-    starts, ends = edges[rises].tolist(), edges[~rises].tolist()
+    edges = np.flatnonzero(state != prev).tolist()  # alternately a span's start and its end
     if was:
-        starts.insert(0, 0)
-    if len(ends) < len(starts):  # the last span runs to the end
-        ends.append(len(state))
+        edges.insert(0, 0)
+    if len(edges) % 2:  # the last span runs to the end
+        edges.append(len(state))
+    starts, ends = edges[0::2], edges[1::2]
     spans = list(zip(starts, ends, [True] * len(starts), strict=True))
     if was:
         spans[0] = (0, ends[0], False)
@@ -555,12 +556,15 @@ def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float
 # a zero's sign only reaches the result through zeros, where the identity 0.0 ends it.
 # tests/test_segment_live.py holds it to np.add.reduce, bit for bit.
 _PAIRWISE_BLOCK: Final = 128
+_SUMS_AT_ONCE_FROM: Final = 48  # spans; below, a sum per span is cheaper than _sums' fixed ~40 us
 _BLOCK_AT = np.arange(_PAIRWISE_BLOCK)
 _REST_AT = np.arange(7)
 
 
 def _sums(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float]:
     """``np.add.reduce`` of each span of float64 ``values`` (spans laid end to end), to the bit, at once."""
+    if len(lens) < _SUMS_AT_ONCE_FROM:  # a small batch: NumPy's own sum of each span costs less
+        return [float(np.add.reduce(values[a : a + n])) for a, n in zip(at.tolist(), lens.tolist(), strict=True)]
     out = np.empty(len(lens))
     last = len(values) - 1
     block = lens <= _PAIRWISE_BLOCK
