@@ -36,8 +36,8 @@ comes back on the other channel (``other_channel``: the same pen, same foot).
 
 Internally each pen's machine (``_PenMachine``) works on that pen's records of a batch
 at once with NumPy (hysteresis by forward fill over its PEN, ENTER and EXIT records, the
-slide and confirmation search of every contact span in one go, the medians and pressure
-sums of the footprints the batch closed in one sort) and emits time-stamped actions;
+slide and confirmation search of every contact span in one go, the medians, pressure
+sums and tilt sums of the footprints the batch closed at once) and emits time-stamped actions;
 the ``Segmenter`` replays the actions of all pens in record order for everything that
 involves more than one pen (binding, commit order, undo, the travel-direction fallback).
 Small batches (up to ``_ONE_BY_ONE`` records: what the live consumer drains per wake)
