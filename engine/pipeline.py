@@ -28,6 +28,7 @@ import contextlib
 import dataclasses
 import gc
 import os
+import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ._dtypes import SAMPLE_DTYPE
 from .engine_loop import EngineLoop
 from .errors import CaptureFormatError
 from .events import ENGINE_EVENTS, EventDispatcher
@@ -47,6 +49,11 @@ from .stride import StrideChecker
 from .tablets import TabletSpec
 
 STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
+
+
+# A record's ``t_ns``: SAMPLE_DTYPE's first field, a little-endian int64 (``struct`` code "<q").
+_STAMP = struct.Struct("<q")
+assert SAMPLE_DTYPE.fields is not None and SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0), "t_ns at offset 0"
 
 
 @dataclass
@@ -157,6 +164,8 @@ class TakeSession(EventDispatcher):
         return forward
 
     def _check_stride(self, fp: Footprint) -> None:
+        if not self._handlers.get("on_stride_warning"):
+            return  # the check only tells its handlers (a headless replay has none): nothing to measure
         result = self.stride.check(self.take, fp)
         if result is not None:
             self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)
@@ -173,9 +182,13 @@ class TakeSession(EventDispatcher):
         n = len(batch)
         if not n:
             return
-        t = batch["t_ns"]
-        t_first = int(t[0])
-        t_last = t_first if n == 1 else int(t[-1])  # live batches hold one record: one NumPy index less
+        if n == 1 and batch.dtype is SAMPLE_DTYPE and batch.flags.c_contiguous:
+            # Live batches hold one record: its stamp read from its bytes (a NumPy field view
+            # and index cost several times more with the cold caches a wake finds).
+            t_first = t_last = _STAMP.unpack_from(batch)[0]  # type: ignore[arg-type]  # an ndarray is a buffer
+        else:
+            t = batch["t_ns"]
+            t_first, t_last = int(t[0]), int(t[-1])
         seg = self.segmenter or self._ensure_segmenter(t_first if t0_ns is None else t0_ns)
         if dropped_total > self.dropped:
             seg.note_dropped(dropped_total - self.dropped, t_first)

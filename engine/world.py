@@ -36,6 +36,9 @@ class WorldMapping:
     def __post_init__(self) -> None:
         if not self.scale > 0:
             raise ValueError(f"scale must be positive, not {self.scale!r}")
+        # The terms of to_world, computed once (the same floats it computed each time): it
+        # runs for every footprint of a take.
+        object.__setattr__(self, "_terms", (self.width_mm / 2, self.height_mm / 2, self.scale / 1000.0))
 
     @property
     def metres_per_mm(self) -> float:
@@ -44,8 +47,8 @@ class WorldMapping:
 
     def to_world(self, x_mm: float, y_mm: float) -> tuple[float, float]:
         """World (X, Y) in metres of a tablet point."""
-        k = self.metres_per_mm
-        return (round((x_mm - self.width_mm / 2) * k, 12), round((self.height_mm / 2 - y_mm) * k, 12))
+        half_w, half_h, k = self._terms  # type: ignore[attr-defined]
+        return (round((x_mm - half_w) * k, 12), round((half_h - y_mm) * k, 12))
 
     def to_tablet(self, x_m: float, y_m: float) -> tuple[float, float]:
         """Tablet (x, y) in millimetres of a world point."""

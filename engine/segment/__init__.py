@@ -36,8 +36,8 @@ comes back on the other channel (``other_channel``: the same pen, same foot).
 
 Internally each pen's machine (``_PenMachine``) works on that pen's records of a batch
 at once with NumPy (hysteresis by forward fill over its PEN, ENTER and EXIT records, the
-slide and confirmation search of every contact span in one go, the medians and pressure
-sums of the footprints the batch closed in one sort) and emits time-stamped actions;
+slide and confirmation search of every contact span in one go, the medians, pressure
+sums and tilt sums of the footprints the batch closed at once) and emits time-stamped actions;
 the ``Segmenter`` replays the actions of all pens in record order for everything that
 involves more than one pen (binding, commit order, undo, the travel-direction fallback).
 Small batches (up to ``_ONE_BY_ONE`` records: what the live consumer drains per wake)
@@ -129,6 +129,7 @@ import bisect
 import enum
 import gc
 import math
+import struct
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Final, Literal
@@ -335,6 +336,8 @@ _ENTER, _EXIT = int(Kind.ENTER), int(Kind.EXIT)
 _UPPER, _LEFT = int(Button.UPPER), int(Button.LEFT)
 # Field positions in a record's .item() tuple (SAMPLE_DTYPE order).
 _F = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
+_FC, _FTID, _FTC = _F["channel"], _F["tool_id"], _F["tool_class"]
+_PUCK_CLASSES: Final = frozenset(int(c) for c in ToolClass if c.is_puck)
 _FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["t_ns"],
     _F["serial"],
@@ -347,6 +350,46 @@ _FT, _FS, _FX, _FY, _FP, _FTX, _FTY, _FB, _FK, _FD = (
     _F["kind"],
     _F["distance"],
 )
+
+# The struct module's codes of SAMPLE_DTYPE's field types (Python docs, struct: "Format Characters").
+_STRUCT_CODE: Final = {"i8": "q", "u8": "Q", "i4": "i", "u4": "I", "i2": "h", "u2": "H", "i1": "b", "u1": "B"}
+
+
+def _record_struct(dtype: np.dtype) -> struct.Struct:
+    """A ``struct`` layout of one record of ``dtype`` (integer fields at their offsets, padding skipped)."""
+    fields = dtype.fields
+    assert fields is not None, "a structured dtype"
+    layout, at = ["<"], 0
+    for name in fields:
+        field, offset = fields[name][:2]
+        layout.append(f"{offset - at}x" if offset > at else "")
+        layout.append(_STRUCT_CODE[field.str.lstrip("<>|=")])
+        at = offset + field.itemsize
+    layout.append(f"{dtype.itemsize - at}x" if dtype.itemsize > at else "")
+    return struct.Struct("".join(layout))
+
+
+_RECORD: Final = _record_struct(SAMPLE_DTYPE)  # one SAMPLE_DTYPE record's bytes
+
+
+def record_tuples(batch: np.ndarray) -> list[tuple[Any, ...]]:
+    """Each record's ``.item()`` tuple (Python ints, as ``batch.tolist()`` gives them).
+
+    A live batch holds one or two records: there ``struct`` reads a record's bytes in one
+    call, where NumPy's ``tolist`` goes field by field through its scalar machinery (about
+    three times the CPU time with the cold caches a wake finds).  tests/test_segment_live.py
+    holds the two equal.
+
+    >>> record_tuples(np.zeros(1, SAMPLE_DTYPE))[0][:3]
+    (0, 0, 0)
+    """
+    # The sources' batches carry SAMPLE_DTYPE itself (comparing equal dtypes costs more than a tolist).
+    if batch.dtype is SAMPLE_DTYPE and batch.flags.c_contiguous:  # an ndarray is a buffer:
+        if len(batch) == 1:
+            return [_RECORD.unpack_from(batch)]  # type: ignore[arg-type]
+        return list(_RECORD.iter_unpack(batch))  # type: ignore[arg-type]
+    return batch.tolist()
+
 
 # Batches up to this size go record by record (``_PenMachine.feed_one``: ~3 us a record
 # warm); the vectorised path costs ~60 us a batch and only pays from ~40 records on.
@@ -388,9 +431,10 @@ class _Piece:
         self.fp: Footprint | None = None
         self.own_heading: float | None = None
         self.seq = 0
-        # (median x, median y, (peak, sum, count) of the raw pressures or None) when the
-        # batch route summed the piece up with the others of its batch (_PenMachine._aggregate).
-        self.agg: tuple[float, float, tuple[int, int, int] | None] | None = None
+        # (median x, median y, (peak, sum, count) of the raw pressures or None, (sum x, sum y,
+        # count) of the unit tilt vectors or None) when the batch route summed the piece up
+        # with the others of its batch (_PenMachine._aggregate).
+        self.agg: tuple[float, float, tuple[int, int, int] | None, tuple[float, float, int] | None] | None = None
 
 
 def _joined(chunks: list[Any]) -> np.ndarray:
@@ -470,16 +514,15 @@ def _spans(state: np.ndarray, was: bool) -> list[tuple[int, int, bool]]:
     prev = np.empty(len(state), dtype=bool)
     prev[0] = was
     prev[1:] = state[:-1]
-    start = 0 if was else -1
-    spans: list[tuple[int, int, bool]] = []
-    for e in np.flatnonzero(state != prev).tolist():
-        if state[e]:
-            start = e
-        else:
-            spans.append((start, e, not (was and start == 0)))
-            start = -1
-    if start >= 0:
-        spans.append((start, len(state), not (was and start == 0)))
+    edges = np.flatnonzero(state != prev).tolist()  # alternately a span's start and its end
+    if was:
+        edges.insert(0, 0)
+    if len(edges) % 2:  # the last span runs to the end
+        edges.append(len(state))
+    starts, ends = edges[0::2], edges[1::2]
+    spans = list(zip(starts, ends, [True] * len(starts), strict=True))
+    if was:
+        spans[0] = (0, ends[0], False)
     return spans
 
 
@@ -503,6 +546,50 @@ def _medians(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float
     return np.where(lens % 2 == 1, upper, (lower + upper) / 2.0).tolist()
 
 
+# NumPy's float sums (``np.add.reduce``, what ``Rules.own_heading`` sums a footprint's tilt
+# vectors with) add a pairwise sum to the identity 0.0: below 8 values one running sum; up to
+# ``_PAIRWISE_BLOCK`` values eight running sums over the values taken eight at a time,
+# combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the last n % 8 added in
+# order; longer arrays are split in two (numpy/_core/src/umath/loops_utils.h.src,
+# ``pairwise_sum``).  ``_sums`` does the same additions in the same order for every span of a
+# batch at once, the spans padded with 0.0: adding 0.0 changes at most the sign of a zero, and
+# a zero's sign only reaches the result through zeros, where the identity 0.0 ends it.
+# tests/test_segment_live.py holds it to np.add.reduce, bit for bit.
+_PAIRWISE_BLOCK: Final = 128
+_SUMS_AT_ONCE_FROM: Final = 48  # spans; below, a sum per span is cheaper than _sums' fixed ~40 us
+_BLOCK_AT = np.arange(_PAIRWISE_BLOCK)
+_REST_AT = np.arange(7)
+
+
+def _sums(values: np.ndarray, at: np.ndarray, lens: np.ndarray) -> list[float]:
+    """``np.add.reduce`` of each span of float64 ``values`` (spans laid end to end), to the bit, at once."""
+    if len(lens) < _SUMS_AT_ONCE_FROM:  # a small batch: NumPy's own sum of each span costs less
+        return [float(np.add.reduce(values[a : a + n])) for a, n in zip(at.tolist(), lens.tolist(), strict=True)]
+    out = np.empty(len(lens))
+    last = len(values) - 1
+    block = lens <= _PAIRWISE_BLOCK
+    if block.any():
+        a, n = at[block], lens[block]
+        whole = np.where(n >= 8, n - n % 8, 0)  # values summed eight at a time (none below 8)
+        width = max(8, int(whole.max()))
+        upto = _BLOCK_AT[:width]
+        eights = np.where(upto < whole[:, None], values[np.minimum(a[:, None] + upto, last)], 0.0)
+        eights = eights.reshape(len(a), width // 8, 8)
+        r = eights[:, 0].copy()
+        for i in range(1, width // 8):
+            r += eights[:, i]
+        total = ((r[:, 0] + r[:, 1]) + (r[:, 2] + r[:, 3])) + ((r[:, 4] + r[:, 5]) + (r[:, 6] + r[:, 7]))
+        rest = np.where(_REST_AT < (n - whole)[:, None], values[np.minimum((a + whole)[:, None] + _REST_AT, last)],
+                        0.0)  # fmt: skip
+        for q in range(int((n - whole).max())):
+            total += rest[:, q]
+        out[block] = total
+    for k in np.flatnonzero(~block).tolist():  # rare: one NumPy sum each
+        out[k] = np.add.reduce(values[at[k] : at[k] + lens[k]])
+    out += 0.0  # the identity the sums are added to (it turns a sum of -0.0 into 0.0, as NumPy's does)
+    return out.tolist()
+
+
 _HEADING_COUNTER: Final = {"tilt": "heading_tilt", "rotation": "heading_rotation"}  # Rules.own_heading's sources
 
 _Emit = Callable[[int, int, "_PenMachine", Any], None]
@@ -524,6 +611,9 @@ class _PenMachine:
         self.contact_id = 0
         self.contact_start = 0
         self.confirmed = False
+        # Pieces of the open contact ended (slid) before it was confirmed: the segmenter parks
+        # them until the confirmation (_A_CONFIRM), which is only emitted then.
+        self.parked = False
         self.last_contact_ns = 0
         self.piece: _Piece | None = None
         self.upper = False  # last state of the upper side switch (undo button)
@@ -572,7 +662,7 @@ class _PenMachine:
             for c in np.flatnonzero(ctrl).tolist():
                 if c > lo:
                     self._data(rec[lo:c], g[lo:c], emit)
-                self._control(rec[c], int(g[c]), emit)
+                self._control(rec[c].item(), int(g[c]), emit)
                 lo = c + 1
             if lo < len(rec):
                 self._data(rec[lo:], g[lo:], emit)
@@ -646,20 +736,25 @@ class _PenMachine:
         lift_g = gw[np.minimum(last, nw - 1)].tolist() if nw else []
         # Record order: spans (by their first record; a contact going on from the last
         # batch first), implicit enters (just before a span at the same record), controls.
-        wpos = w.tolist()
-        events = [(wpos[s] if new else -1, 1, k) for k, (s, _, new) in enumerate(spans)]
+        span_at = w[first].tolist()  # each span's first record, in the pen's records
+        events = [(span_at[k] if new else -1, 1, k) for k, (_, _, new) in enumerate(spans)]
         events += [(k, 0, -1) for k in entries]
         events += [(c, 2, -1) for c in controls]
         events.sort()
+        # The control records as .item() tuples, and their batch indices (one NumPy call each).
+        at_controls = np.fromiter(controls, np.intp, count=len(controls))
+        control_records = dict(zip(controls, _select(rec, at_controls).tolist(), strict=True))
+        control_g = dict(zip(controls, g[at_controls].tolist(), strict=True))
         leave_at = -1
         for at, what, k in events:
             if what == 0:
-                self._identify(rec[at])
+                self._identify(rec[at].item())
                 self.go("implicit_enter")
             elif what == 2:
-                if int(kinds[at]) == _EXIT and self.state is not _OUT:
+                r = control_records[at]
+                if r[_FK] == _EXIT and self.state is not _OUT:
                     leave_at = at
-                self._control(rec[at], int(g[at]), emit)
+                self._control(r, control_g[at], emit)
             else:
                 s, e, new = spans[k]
                 if new:
@@ -752,18 +847,20 @@ class _PenMachine:
             piece.hy.append([hy])
             piece.ps.append([pressure])
 
-    def _identify(self, r: np.void) -> None:
-        channel = int(r["channel"])
+    def _identify(self, r: tuple[Any, ...]) -> None:
+        """The tool of an enter (or of the first record after a lost one), from its ``.item()`` tuple."""
+        channel = r[_FC]
         if self.channel is not None and channel != self.channel:
             self.counts["other_channel"] += 1
         self.channel = channel
         self.pen.channel = channel
-        self.pen.tool_id = int(r["tool_id"])
-        self.pen.tool_class = int(r["tool_class"])
-        self.is_puck = ToolClass(self.pen.tool_class).is_puck if self.pen.tool_class < 9 else False
+        self.pen.tool_id = r[_FTID]
+        self.pen.tool_class = r[_FTC]
+        self.is_puck = r[_FTC] in _PUCK_CLASSES
 
-    def _control(self, r: np.void, g: int, emit: _Emit) -> None:
-        kind = int(r["kind"])
+    def _control(self, r: tuple[Any, ...], g: int, emit: _Emit) -> None:
+        """An ENTER, EXIT or ignored record (``r``: its ``.item()`` tuple)."""
+        kind = r[_FK]
         if kind in (_ENTER, _EXIT):  # a proximity change resyncs the pen: nothing truncated after it
             self.resync = False
         if kind == _ENTER:
@@ -792,7 +889,7 @@ class _PenMachine:
 
     def _data(self, rec: np.ndarray, g: np.ndarray, emit: _Emit) -> None:
         if self.state is _OUT:
-            self._identify(rec[0])
+            self._identify(rec[0].item())
             self.go("implicit_enter")
             emit(int(g[0]), _A_ENTER, self, None)
         self._live(rec)
@@ -953,6 +1050,7 @@ class _PenMachine:
         self.contact_id += 1
         self.contact_start = t
         self.confirmed = False
+        self.parked = False
         piece = _Piece(self.serial, self.contact_id, t, x, y, False, truncated)
         piece.first_heading = heading
         piece.jump = not self.is_puck and self.cfg.jump(buttons)
@@ -966,6 +1064,7 @@ class _PenMachine:
         """End ``piece`` at this sample and begin the next piece of the contact there (both paths)."""
         piece.end_ns = t  # docs/segmentation.md section 4: "the footprint ends at that sample"
         piece.status = "confirmed" if self.confirmed else "pending"
+        self.parked = self.parked or not self.confirmed
         emit(g, _A_UP, self, piece)
         self.go("slide")
         new = _Piece(self.serial, self.contact_id, t, x, y, True, False)
@@ -1024,20 +1123,26 @@ class _PenMachine:
         xm = _medians(np.concatenate([p.xs[0] for p in done]), at, lens)
         ym = _medians(np.concatenate([p.ys[0] for p in done]), at, lens)
         n = lens.tolist()
-        pens = [k for k, p in enumerate(done) if p.ps]  # pucks keep no pressure
+        pens = [k for k, p in enumerate(done) if p.ps]  # pucks keep no pressure (nor tilt)
         pressure: list[tuple[int, int, int] | None] = [None] * len(done)
+        tilt: list[tuple[float, float, int] | None] = [None] * len(done)
         if pens:
             raw = np.concatenate([done[k].ps[0] for k in pens])
-            at_pens = np.cumsum(lens[pens]) - lens[pens]
+            lens_pens = lens[pens]
+            at_pens = np.cumsum(lens_pens) - lens_pens
             peaks, totals = np.maximum.reduceat(raw, at_pens).tolist(), np.add.reduceat(raw, at_pens).tolist()
+            sum_x = _sums(np.concatenate([done[k].hx[0] for k in pens]), at_pens, lens_pens)
+            sum_y = _sums(np.concatenate([done[k].hy[0] for k in pens]), at_pens, lens_pens)
             for j, k in enumerate(pens):
                 pressure[k] = (peaks[j], totals[j], n[k])
+                tilt[k] = (sum_x[j], sum_y[j], n[k])
         for k, piece in enumerate(done):
-            piece.agg = (xm[k], ym[k], pressure[k])
+            piece.agg = (xm[k], ym[k], pressure[k], tilt[k])
 
     def _confirm(self, g: int, emit: _Emit) -> None:
         self.confirmed = True
-        emit(g, _A_CONFIRM, self, self.contact_id)
+        if self.parked:  # the segmenter holds pieces of this contact until now; else nothing to tell it
+            emit(g, _A_CONFIRM, self, self.contact_id)
 
     @staticmethod
     def _take(piece: _Piece, hx: _A | None, hy: _A | None, rot: _Rot | None, ps: _A | None, x: _A, y: _A,
@@ -1097,11 +1202,14 @@ class _PenMachine:
         # The unit tilt vectors as one array in sample order, however the batches were cut:
         # the same sum to the bit on both routes (a single chunk as it is: NumPy's sum of a
         # list is the sum of the array it makes).
-        hx, hy = piece.hx, piece.hy
-        ux = (hx[0] if len(hx) == 1 else np.concatenate(hx)) if hx else None
-        uy = (hy[0] if len(hy) == 1 else np.concatenate(hy)) if hy else None
-        rotations = np.concatenate(piece.rot) if piece.rot else None
-        piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
+        if agg is not None and agg[3] is not None:  # the tilt sums of its batch (_aggregate: the same bits)
+            piece.own_heading, source = self.cfg.tilt_heading(*agg[3]), "tilt"
+        else:
+            hx, hy = piece.hx, piece.hy
+            ux = (hx[0] if len(hx) == 1 else np.concatenate(hx)) if hx else None
+            uy = (hy[0] if len(hy) == 1 else np.concatenate(hy)) if hy else None
+            rotations = np.concatenate(piece.rot) if piece.rot else None
+            piece.own_heading, source = self.cfg.own_heading(ux, uy, rotations)
         if piece.own_heading is not None:
             self.counts[_HEADING_COUNTER[source]] += 1
         # Pens' contact pressures (pucks have none: None, the motion controls' neutral).
@@ -1174,9 +1282,7 @@ class Segmenter(EventDispatcher):
         if n == 0:
             return
         if n <= _ONE_BY_ONE:  # live sizes: record by record (the same results, wherever batches are cut)
-            # One .tolist() for the batch gives every record's .item() tuple (the same Python
-            # scalars) without a NumPy scalar per record.
-            for i, r in enumerate(batch.tolist()):
+            for i, r in enumerate(record_tuples(batch)):
                 self._feed_record(batch, i, r)
             return
         # A large batch allocates a few objects per footprint (pieces, footprints, their
@@ -1338,11 +1444,11 @@ class Segmenter(EventDispatcher):
     def _down(self, m: _PenMachine, piece: _Piece) -> None:
         cpm = self._cfg.counts_per_mm
         if self.feet_mode == "serial":
-            foot = self._foot_of(m.serial)
+            foot = self.take.bindings.get(m.serial) or self._foot_of(m.serial)  # bound: the usual case
         else:
             foot = self._alternate_foot_of(m.serial, piece)
             m.pen.foot = foot
-        start = self._seconds(piece.start_ns)
+        start = (piece.start_ns - self.t0_ns) / 1e9  # _seconds, inline: once per footprint
         piece.fp = Footprint(
             index=-1,
             foot=foot,
