@@ -391,9 +391,11 @@ def record_tuples(batch: np.ndarray) -> list[tuple[Any, ...]]:
     return batch.tolist()
 
 
-# Batches up to this size go record by record (``_PenMachine.feed_one``: ~3 us a record
-# warm); the vectorised path costs ~60 us a batch and only pays from ~40 records on.
-_ONE_BY_ONE: Final = 32
+# Batches up to this size go record by record (``_PenMachine.feed_one``: ~4 us a record
+# warm); the vectorised path's cost per batch only pays from ~128 records on (both routes
+# timed at batches of 48 to 192 on the bench's two inputs, 2026-12-17: equal at 128,
+# record by record 1.4-2.3x faster at 48-96, vectorised 1.4x faster at 192).
+_ONE_BY_ONE: Final = 128
 _ONE = np.zeros(1, np.intp)  # the batch index of a one-record batch (read-only: shared)
 _ONE.flags.writeable = False
 
