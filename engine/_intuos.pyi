@@ -133,12 +133,15 @@ class Ring:
         """The waiting samples (at most ``max_n``) in a new array."""
 
     def take(self, max_n: int) -> np.ndarray | None:
-        """The waiting samples (at most ``max_n``) in a new array, or None when none wait.
+        """The waiting samples (at most ``max_n``) in an array of their own, or None when none wait.
 
         The consumer's call on each wake: one call and one copy, the array made from the
         dtype without a NumPy call, the GIL kept for a small copy (releasing it costs more
         than copying a live wake's one record).  The records are whole copies of the
-        slots, padding included, as ``drain_into`` gives them.
+        slots, padding included, as ``drain_into`` gives them.  For a few records (a live
+        wake's) the array may be one an earlier ``take`` returned that nothing references
+        any more (its reference count back to the ring's own): keep a batch, or any view of
+        it, and it is never handed out again.
 
         Raises:
             ValueError: ``max_n`` below 0.
@@ -268,6 +271,27 @@ class Reader:
     @property
     def errno(self) -> int:
         """The errno of the read error that ended the thread (0: none, or EOF)."""
+
+    def wake_take(self, max_n: int) -> np.ndarray | None:
+        """The consumer's side of one wake in one call: ``ring.take(max_n)`` after acknowledging it.
+
+        Stamps the wake (``wake_ns``), reads the wake eventfd (non-blocking: nothing to read
+        is fine) and notes whether the thread has ended (``ended``), in that order and
+        before the drain: every sample pushed before an end seen here is in the batch or
+        still in the ring, and an end not seen here writes the eventfd again.  Only on the
+        consumer's thread, while the wake eventfd is open.
+
+        Raises:
+            ValueError: ``max_n`` below 0.
+        """
+
+    @property
+    def ended(self) -> bool:
+        """Whether the thread had ended (``"device_lost"`` or ``"stopped"``) at the latest ``wake_take``."""
+
+    @property
+    def wake_ns(self) -> int:
+        """``CLOCK_MONOTONIC`` ns of the latest ``wake_take`` (0 before any)."""
 
     def stats(self) -> dict[str, Any]:
         """Counters, published by the thread after every report.

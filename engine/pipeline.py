@@ -221,8 +221,17 @@ class TakeSession(EventDispatcher):
         consume_each = getattr(source, "consume_each", None) if self.live else None
         if consume_each is not None:
             # Live: each batch fed from the wake callback itself (no task switch per report).
-            await consume_each(lambda batch: self.feed(batch, dropped_total=dropped_of(),
-                                                       t0_ns=getattr(source, "first_report_ns", None)))
+            feed = self.feed
+
+            def feed_live(batch: np.ndarray) -> None:
+                # t0 counts only until the segmenter exists (the first batch): asked only then,
+                # the source's property is one Python call less on every later wake.
+                if self.segmenter is not None:
+                    feed(batch, dropped_total=dropped_of())
+                else:
+                    feed(batch, dropped_total=dropped_of(), t0_ns=getattr(source, "first_report_ns", None))
+
+            await consume_each(feed_live)
         else:
             async for batch in source:
                 dropped = dropped_of() if self.live else 0

@@ -51,6 +51,21 @@ cdef cnp.dtype _SAMPLE_DESCR = SAMPLE_DTYPE  # Ring.take makes its arrays from i
 # replay's full batch) lets other threads run meanwhile.
 _TAKE_NOGIL_MIN = 256
 
+# Ring.take hands out again, for a batch of at most _REUSE_MAX_RECORDS records, an array it
+# made before once nothing but the ring references it any more (reference count 1): a live
+# wake then costs a 48-byte copy instead of a new NumPy array (about 25 us of the event
+# loop's CPU at a cold live wake on this project's 2-core VM, ``penwalk bench --only
+# latency``).  The ring keeps the small arrays it handed out in order, oldest first, and
+# tries the oldest: the queue grows to what the consumer holds at once (the status keeps a
+# second of batches), at most _REUSE_SLOTS, beyond which the oldest is let go (a consumer
+# that keeps every batch, as full-frame does, only makes take allocate as before).
+DEF _REUSE_SLOTS = 4096  # a power of two
+DEF _REUSE_MAX_RECORDS = 8
+
+cdef extern from "Python.h":
+    Py_ssize_t _refcount "Py_REFCNT" (PyObject *o)
+    void _xdecref "Py_XDECREF" (PyObject *o)
+
 SAMPLE_SIZE = c.PW_SAMPLE_SIZE
 MAX_REPORT = c.PW_HIDRECORD_MAX_REPORT
 
@@ -249,6 +264,15 @@ cdef int _check_lengths(const uint16_t[::1] lens, Py_ssize_t width) except -1:
     return 0
 
 
+cdef inline bint _is_plain_batch(cnp.ndarray arr, uint64_t n):
+    # Still what _array_for made, n records long: a holder may have changed its shape,
+    # strides or dtype in place (ndarray allows it) before letting it go.
+    return (type(arr) is cnp.ndarray and cnp.PyArray_NDIM(arr) == 1 and cnp.PyArray_DIMS(arr)[0] == <cnp.npy_intp>n
+            and cnp.PyArray_STRIDES(arr)[0] == <cnp.npy_intp>sizeof(c.pen_sample)
+            and <PyObject *>cnp.PyArray_DESCR(arr) == <PyObject *>_SAMPLE_DESCR
+            and cnp.PyArray_CHKFLAGS(arr, cnp.NPY_ARRAY_OWNDATA))
+
+
 cdef class Ring:
     """Lock-free SPSC ring of pen samples (documented in _intuos.pyi)."""
 
@@ -256,6 +280,11 @@ cdef class Ring:
     cdef c.pen_sample *slots
     cdef object producer  # who holds the producer side: None, "push", or a Reader / feeder / _Producer
     cdef bint draining
+    # The small arrays take handed out, oldest first (owned references): a circular queue of
+    # reuse_count entries from reuse_head.
+    cdef PyObject *reusable[_REUSE_SLOTS]
+    cdef Py_ssize_t reuse_head
+    cdef Py_ssize_t reuse_count
 
     def __cinit__(self, capacity):
         cdef uint64_t cap = 2
@@ -277,6 +306,9 @@ cdef class Ring:
     def __dealloc__(self):
         free(self.ring)
         free(self.slots)
+        for i in range(_REUSE_SLOTS):
+            _xdecref(self.reusable[i])
+            self.reusable[i] = NULL
 
     @property
     def capacity(self):
@@ -323,6 +355,10 @@ cdef class Ring:
         return n
 
     def take(self, Py_ssize_t max_n):
+        return self._take(max_n)
+
+    cdef object _take(self, Py_ssize_t max_n):
+        # Ring.take and Reader.wake_take: the waiting records (at most max_n) in a new array, or None.
         if max_n < 0:
             raise ValueError(f"max_n must be >= 0, got {max_n}")
         cdef uint64_t avail = c.pw_ring_size(self.ring)
@@ -332,10 +368,7 @@ cdef class Ring:
             avail = <uint64_t>max_n
         if self.draining:
             raise RuntimeError("Ring.take called from two threads at once; the ring is single-consumer")
-        cdef cnp.npy_intp dims[1]
-        dims[0] = <cnp.npy_intp>avail
-        Py_INCREF(_SAMPLE_DESCR)  # _array_empty steals a reference
-        out = _array_empty(1, dims, _SAMPLE_DESCR, 0)
+        out = self._array_for(avail)
         cdef c.pen_sample *dst = <c.pen_sample *>cnp.PyArray_DATA(out)
         cdef size_t n
         self.draining = True
@@ -349,6 +382,44 @@ cdef class Ring:
             self.draining = False
         # Single consumer: the records counted above are all still there (n == avail).
         return out if n == avail else out[:n]
+
+    cdef object _array_for(self, uint64_t n):
+        # A SAMPLE_DTYPE array of n records for _take: the oldest small one handed out, once no
+        # one else references it any more, or a new one (queued for reuse if small).
+        cdef cnp.npy_intp dims[1]
+        cdef PyObject *oldest = NULL
+        cdef Py_ssize_t mask = _REUSE_SLOTS - 1
+        if n <= _REUSE_MAX_RECORDS and self.reuse_count:
+            oldest = self.reusable[self.reuse_head]
+            if _refcount(oldest) == 1 and _is_plain_batch(<cnp.ndarray>oldest, n):
+                # From the queue's head to its tail (the same slot when the queue is full).
+                self.reusable[self.reuse_head] = NULL
+                self.reuse_head = (self.reuse_head + 1) & mask
+                self.reusable[(self.reuse_head + self.reuse_count - 1) & mask] = oldest
+                out = <object>oldest
+                # Whoever had it may have made it read-only before letting it go; it owns its data.
+                cnp.PyArray_ENABLEFLAGS(out, cnp.NPY_ARRAY_WRITEABLE)
+                return out
+            # Still held: queued last, to be tried again after the others (one batch kept for
+            # good must not stop the reuse of those behind it).
+            self.reusable[self.reuse_head] = NULL
+            self.reuse_head = (self.reuse_head + 1) & mask
+            self.reusable[(self.reuse_head + self.reuse_count - 1) & mask] = oldest
+            oldest = NULL
+        dims[0] = <cnp.npy_intp>n
+        Py_INCREF(_SAMPLE_DESCR)  # _array_empty steals a reference
+        out = _array_empty(1, dims, _SAMPLE_DESCR, 0)
+        if n <= _REUSE_MAX_RECORDS:
+            Py_INCREF(out)
+            if self.reuse_count < _REUSE_SLOTS:
+                self.reusable[(self.reuse_head + self.reuse_count) & mask] = <PyObject *>out
+                self.reuse_count += 1
+            else:  # full: the oldest (still held elsewhere) is let go, the new one queued last
+                oldest = self.reusable[self.reuse_head]
+                self.reusable[self.reuse_head] = <PyObject *>out
+                self.reuse_head = (self.reuse_head + 1) & mask
+                _xdecref(oldest)  # after the queue is whole again: a free runs no code reaching this ring
+        return out
 
     @property
     def dropped(self):
@@ -482,6 +553,8 @@ cdef class Reader:
     cdef Ring ring
     cdef Ring raw_ring
     cdef bint claimed
+    cdef readonly bint ended  # as the latest wake_take saw the thread: device lost or stopped
+    cdef readonly int64_t wake_ns  # CLOCK_MONOTONIC ns of the latest wake_take
 
     def __cinit__(self, int fd, Ring ring not None, *, wake_fd=None, bint hidraw=False, Ring raw_ring=None):
         if fd < 0:
@@ -566,6 +639,13 @@ cdef class Reader:
     @property
     def errno(self):
         return c.pw_reader_errno(self.r)
+
+    def wake_take(self, Py_ssize_t max_n):
+        # One C call for what the consumer's wake callback did in five Python calls (stamp,
+        # eventfd read, state, drain): at a live wake every call finds the caches cold.
+        cdef int state = c.pw_reader_acknowledge_wake(self.r, &self.wake_ns)
+        self.ended = state == c.PW_READER_DEVICE_LOST or state == c.PW_READER_STOPPED
+        return self.ring._take(max_n)
 
     def stats(self):
         cdef uint64_t v[c.PW_READER_NCOUNTERS]

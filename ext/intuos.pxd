@@ -108,6 +108,7 @@ cdef extern from "reader.h":
     int pw_reader_inject_feature5_wait(pw_reader *r, const uint8_t *reply, size_t length, int64_t timeout_ns) nogil
     void pw_reader_get_counters(pw_reader *r, uint64_t *out) nogil
     int pw_reader_state(pw_reader *r) nogil
+    int pw_reader_acknowledge_wake(pw_reader *r, int64_t *wake_ns) nogil
     int pw_reader_errno(pw_reader *r) nogil
     unsigned pw_reader_take_feature5_requests(pw_reader *r) nogil
     int pw_reader_take_mode_lost(pw_reader *r) nogil

@@ -356,6 +356,17 @@ int pw_reader_state(struct pw_reader *r)
     return atomic_load_explicit(&r->state, memory_order_acquire);
 }
 
+int pw_reader_acknowledge_wake(struct pw_reader *r, int64_t *wake_ns)
+{
+    uint64_t count;
+    *wake_ns = monotonic_ns();
+    /* eventfd(2): a read returns the counter and resets it, or fails with EAGAIN when it
+     * is 0 (EFD_NONBLOCK); either way the fd is no longer readable until the next write. */
+    if (r->wake_fd >= 0)
+        (void)!read(r->wake_fd, &count, sizeof count);
+    return atomic_load_explicit(&r->state, memory_order_acquire);
+}
+
 int pw_reader_errno(struct pw_reader *r)
 {
     (void)atomic_load_explicit(&r->state, memory_order_acquire); /* err was stored before state */

@@ -106,6 +106,12 @@ int pw_reader_inject_feature5_wait(struct pw_reader *r, const uint8_t *reply, si
 #define PW_READER_NCOUNTERS (10 + PW_DECODER_NCOUNTERS)
 void pw_reader_get_counters(struct pw_reader *r, uint64_t out[PW_READER_NCOUNTERS]);
 int pw_reader_state(struct pw_reader *r);
+/* The consumer's side of a wake, in one call (its event loop thread, while wake_fd is
+ * open): reads wake_fd (non-blocking; nothing to read is fine), stores the time of the
+ * wake (CLOCK_MONOTONIC ns) in *wake_ns, and returns the state, loaded after the read:
+ * a consumer that drains after this call has every sample pushed before an end it sees,
+ * and if it sees none, a later end writes wake_fd again. */
+int pw_reader_acknowledge_wake(struct pw_reader *r, int64_t *wake_ns);
 int pw_reader_errno(struct pw_reader *r);
 /* Channels whose GET_FEATURE 5 request Python must serve (non-hidraw fds); clears them. */
 unsigned pw_reader_take_feature5_requests(struct pw_reader *r);

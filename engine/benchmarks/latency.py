@@ -29,8 +29,11 @@ of those differences, checked against ``DELTA_P99_TARGET_MS`` (issue 13: 0.5 ms 
 percentiles beside it (``delta_of_percentiles_ms``).
 
 CPU per report (``measure_cpu``): the engine loop thread's CPU time per report while
-recording at 200 reports/s, beside the same batches fed back to back and the control's CPU
-per wake; and the idle engine's CPU share (``measure_idle``).
+recording at 200 reports/s, beside the same batches fed back to back, the control's CPU
+per wake, and two floors from the same rig: the loop thread's CPU per wake with a bare
+``add_reader`` callback on the reader's eventfd (one asyncio wake per report, no consumer:
+``_wake_floor``) and with the live source's consumer feeding an empty sink
+(``_wake_and_drain``); and the idle engine's CPU share (``measure_idle``).
 
 Per report, the time is split into stages (``_stages``): write -> reader stamp (kernel
 and the reader thread's wake), stamp -> consumer wake (eventfd, event loop), wake ->
@@ -65,9 +68,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import encode
+from .. import _native, encode
+from .._dtypes import SAMPLE_DTYPE
 from ..pipeline import TakeConfig, TakeSession, run_take
 from ..sources import CaptureReplaySource, FdSource
+from ..sources.base import DEFAULT_RING_CAPACITY
 from ..tablets import tablet_by_model
 from .table import format_table, targets_note
 
@@ -477,14 +482,16 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
     source = FdSource(rig.source_fd)
     # Per batch: this thread's CPU ns when the batch entered and left feed, and its records.
     marks: list[tuple[int, int, int]] = []
-    kept: list[np.ndarray] = []
+    kept: list[bytes] = []
     original_feed = session.feed
 
     def feed(batch: np.ndarray, **kwargs: Any) -> None:
         entered = time.thread_time_ns()
         original_feed(batch, **kwargs)
         marks.append((entered, time.thread_time_ns(), len(batch)))  # the only instrumentation: two clock reads
-        kept.append(batch)
+        # Its bytes, not the batch: a batch kept would keep the ring from handing its array
+        # out again (``Ring.take``), which a take does not keep either.
+        kept.append(batch.tobytes())
 
     session.feed = feed  # type: ignore[method-assign]
     rig.start()
@@ -502,11 +509,15 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
     feed_us = (m[1:, 1] - m[1:, 0]) / records / 1e3
     # The same batches fed back to back on a fresh session: the code's own cost with warm caches.
     warm = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
+    warm_batches = [np.frombuffer(b, SAMPLE_DTYPE).copy() for b in kept]
     warm0 = time.thread_time_ns()
-    for batch in kept:
+    for batch in warm_batches:
         warm.feed(batch)
     warm_us = (time.thread_time_ns() - warm0) / max(len(kept), 1) / 1e3
     n = max(session.samples_seen, 1)
+    floor_reports = max(n_reports // 3, 200)
+    floor_us = await _wake_floor(floor_reports, rate_hz)
+    drain_us = await _wake_and_drain(floor_reports, rate_hz)
     return {
         "rate_hz": rate_hz,
         "reports": session.samples_seen,
@@ -518,8 +529,76 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
         "process_us_per_report_mean": process / n / 1e3,
         "warm_feed_us_per_batch": warm_us,
         "control_us_per_wake": rig.control_cpu_ns / max(len(reports), 1) / 1e3,
+        "asyncio_floor_us_per_wake_p50": floor_us,
+        "source_alone_us_per_report_p50": drain_us,
         "footprints": len(session.take.footprints),
     }
+
+
+def _per_report_p50(marks: list[tuple[int, int]]) -> float:
+    """p50 of the thread CPU from one mark to the next per record, marks (thread ns, records)."""
+    m = np.array(marks, np.int64).reshape(-1, 2)[1:]  # the first interval holds the start
+    if len(m) < 2:
+        return float("nan")
+    return float(np.median(np.diff(m[:, 0]) / np.maximum(m[1:, 1], 1) / 1e3))
+
+
+async def _wake_floor(n_reports: int, rate_hz: float) -> float:
+    """The event loop thread's CPU per wake with nothing of penwalk's consumer on the loop.
+
+    The same writer, socketpair and native reader thread as ``_cpu``, and the reader's
+    eventfd watched by ``loop.add_reader`` as the live source watches it, but the callback
+    only reads the eventfd and asks whether the reader ended: the cost of one asyncio wake
+    per report (epoll, selector, handle dispatch), which no change to the consumer can
+    lower.  The p50 of the thread CPU from one callback to the next (one clock read each).
+    """
+    reports = stepping_stream(n_reports, rate_hz)
+    rig = _WriterAndControl(reports, rate_hz)
+    ring = _native.make_ring(DEFAULT_RING_CAPACITY)  # room for every sample: nothing drains it
+    wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
+    reader = _native.make_reader(rig.source_fd, ring, wake_fd)
+    loop = asyncio.get_running_loop()
+    ended: asyncio.Future[None] = loop.create_future()
+    marks: list[tuple[int, int]] = []
+
+    def on_wake() -> None:
+        marks.append((time.thread_time_ns(), 1))
+        try:
+            os.eventfd_read(wake_fd)
+        except BlockingIOError:
+            pass
+        if reader.state != "running" and not ended.done():
+            ended.set_result(None)
+
+    rig.start()  # forked before the reader's thread starts
+    loop.add_reader(wake_fd, on_wake)
+    try:
+        reader.start()
+        rig.go()
+        await ended
+    finally:
+        loop.remove_reader(wake_fd)
+        reader.stop()
+        os.close(wake_fd)
+        rig.join()
+    return _per_report_p50(marks[:-1])  # the last wake is the end's
+
+
+async def _wake_and_drain(n_reports: int, rate_hz: float) -> float:
+    """The live source's consumer side alone: ``FdSource.consume_each`` into a sink that only notes the time.
+
+    Everything between the loop thread waking and ``TakeSession.feed`` (the eventfd, the
+    state, the drain, the hand-off), without the segmenter: per report, p50.
+    """
+    rig = _WriterAndControl(stepping_stream(n_reports, rate_hz), rate_hz)
+    source = FdSource(rig.source_fd)
+    marks: list[tuple[int, int]] = []
+    rig.start()
+    rig.go()
+    async with source:
+        await source.consume_each(lambda batch: marks.append((time.thread_time_ns(), len(batch))))
+    rig.join()
+    return _per_report_p50(marks)
 
 
 def measure_cpu(n_reports: int, rate_hz: float = 200.0) -> dict[str, Any]:
@@ -708,7 +787,10 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"p50 each), mean {cpu['loop_us_per_report_mean']:.0f} us; "
             f"whole process (reader thread too) mean {cpu['process_us_per_report_mean']:.0f} us; the same batches "
             f"fed back to back (warm caches) {cpu['warm_feed_us_per_batch']:.0f} us; the control's CPU per wake "
-            f"(no penwalk code) {cpu['control_us_per_wake']:.0f} us",
+            f"(no penwalk code) {cpu['control_us_per_wake']:.0f} us; in the same run, the loop thread per wake with "
+            f"a bare add_reader callback on the reader's eventfd (asyncio's floor, no consumer) "
+            f"{cpu['asyncio_floor_us_per_wake_p50']:.0f} us, and with the live source's consumer into an empty sink "
+            f"(wake and drain, no segmenter) {cpu['source_alone_us_per_report_p50']:.0f} us, p50 each",
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
             f"{idle['core_share']:.2%} of a core; " + targets_note(targets_cpu),
         ],

@@ -25,6 +25,7 @@ each wake, drains everything into a NumPy batch.  ``async for batch in source`` 
 from __future__ import annotations
 
 import asyncio
+import functools
 import os
 import threading
 import time
@@ -54,6 +55,10 @@ class RingSource:
         # The native ring (``penwalk._intuos.Ring``: its one-call drain ``take`` and its drop
         # counter), None for the pure-Python ring.
         self._native_ring: Any = self.ring if hasattr(self.ring, "take") else None
+        if self._native_ring is not None:
+            # The live consumer asks on every batch: the native counter read by a C-level call
+            # (no Python frame, which a cold live wake pays several microseconds for).
+            self.dropped = functools.partial(getattr, self._native_ring, "dropped")  # type: ignore[method-assign]
         self.wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
         # The fd number is closed only when nothing can use it any more: wake() holds this
         # lock to write it, aclose() to close it (a closed number may already be reused by
@@ -68,6 +73,7 @@ class RingSource:
         self.lost: str | None = None  # why the device went away, if it did
         self.drained = 0  # samples handed to the consumer
         self.wake_ns = 0  # CLOCK_MONOTONIC time of the consumer's latest wake (latency attribution)
+        self._producer_ended = False  # whether the producer had ended at the latest wake (consume_each)
 
     # -- producer side, for subclasses ------------------------------------------------
 
@@ -124,9 +130,10 @@ class RingSource:
     # -- consumer side ------------------------------------------------------------------
 
     def dropped(self) -> int:
-        """Samples the ring has dropped so far (cheap: the consumer asks on every batch)."""
-        if self._native_ring is not None:
-            return int(self._native_ring.dropped)  # the counter alone, no stats dict
+        """Samples the ring has dropped so far (cheap: the consumer asks on every batch).
+
+        The native ring's counter alone, no stats dict (bound in ``__init__``).
+        """
         return int(self.ring.stats()["dropped"])
 
     def stats(self) -> dict[str, Any]:
@@ -212,27 +219,28 @@ class RingSource:
         # Bound once: this runs on every wake, where each lookup and call finds the caches
         # cold (a live wake every 5 ms on a loaded machine), so it costs several times its
         # warm price.
-        before_drain, drain, producer_done = self._on_wake, self._drain, self._producer_done
-        acknowledge, batch_size = self._acknowledge_wake, self._batch_size
+        wake_batch, drain_batch, batch_size = self._wake_batch, self._drain_batch, self._batch_size
 
         def drain_all() -> None:
             while True:
-                before_drain()
-                batch = drain()
-                n = len(batch)
-                if n:
-                    sink(batch)
-                if n < batch_size:  # not a full batch: the ring held no more
+                batch = drain_batch()
+                if batch is None:
+                    return
+                sink(batch)
+                if len(batch) < batch_size:  # not a full batch: the ring held no more
                     return
 
         def on_wake() -> None:
-            acknowledge()
             if done.done():
                 return
             try:
+                batch = wake_batch()
                 # Asked before the drain: whatever the producer pushed before it ended is drained now.
-                finished = self._closed or producer_done()
-                drain_all()
+                finished = self._closed or self._producer_ended
+                if batch is not None:
+                    sink(batch)
+                    if len(batch) == batch_size:  # a full batch: the ring may hold more
+                        drain_all()
             except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer below
                 self._unwatch_wake_fd()
                 done.set_exception(exc)
@@ -255,6 +263,24 @@ class RingSource:
         finally:
             self._waiter = None
             self._unwatch_wake_fd()
+
+    def _wake_batch(self) -> np.ndarray | None:
+        """A wake of ``consume_each``: acknowledge it, ask whether the producer ended, drain one batch.
+
+        Returns at most one batch (None: the ring held nothing) and sets ``_producer_ended``,
+        asked after the eventfd was read and before the drain: whatever the producer pushed
+        before an end seen here is in this batch or still in the ring, and an end not seen
+        here writes the eventfd again.  ``FdSource`` does the three in one native call.
+        """
+        self._acknowledge_wake()
+        self._producer_ended = self._producer_done()
+        return self._drain_batch()
+
+    def _drain_batch(self) -> np.ndarray | None:
+        """``_on_wake`` then ``_drain``: at most one batch, None when the ring held nothing."""
+        self._on_wake()
+        batch = self._drain()
+        return batch if len(batch) else None
 
     def _acknowledge_wake(self) -> None:
         """A wake's first step, for both consumers: stamp it and read the eventfd.

@@ -61,6 +61,10 @@ class FdSource(RingSource):
         self.tee = CaptureTee(capture, self.ring.capacity) if capture is not None else None
         self.reader = _native.make_reader(fd, self.ring, self.wake_fd, hidraw=hidraw,
                                           raw_ring=self.tee.ring if self.tee else None)
+        # The native reader (``penwalk._intuos.Reader``: its one-call wake ``wake_take``), None for
+        # the pure-Python reader.
+        self._native_reader: Any = self.reader if hasattr(self.reader, "wake_take") else None
+        self._upkeep = service is not None or self.tee is not None  # _on_wake has work on each wake
 
     @property
     def first_report_ns(self) -> int | None:
@@ -72,6 +76,31 @@ class FdSource(RingSource):
             self.service(self)
         if self.tee is not None:
             self.tee.drain()
+
+    def _wake_batch(self) -> np.ndarray | None:
+        """``RingSource._wake_batch`` with the native reader: stamp, eventfd read, state and drain in one call.
+
+        At a live wake (every 5 ms, caches cold) on this project's 2-core VM the separate
+        calls (stamp, eventfd read, state, drain into a new array) cost the event loop thread
+        about 55 us, this one call (with ``Ring.take``'s arrays handed out again) about 20
+        (stage marks of ``penwalk bench --only latency``'s "CPU per report" run).  The
+        upkeep (``_on_wake``: the capture tee, the device's service) runs after the drain
+        here: the reader pushes a report's raw copy to the tee before its samples, so the
+        tee then holds the report of every sample taken, and knows the take's first
+        report before its first batch is fed.
+        """
+        reader = self._native_reader
+        if reader is None:
+            return super()._wake_batch()
+        batch = reader.wake_take(self._batch_size)
+        self.wake_ns = reader.wake_ns
+        self._producer_ended = reader.ended and self._producer_done()  # the lost message, set once it ended
+        if self._upkeep:
+            self._on_wake()
+        if batch is None:
+            return None
+        self.drained += len(batch)
+        return batch if self.tee is None else self._adjust(batch)
 
     def _adjust(self, batch: np.ndarray) -> np.ndarray:
         return self.tee.quantize(batch) if self.tee else batch
