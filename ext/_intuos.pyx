@@ -59,8 +59,9 @@ _TAKE_NOGIL_MIN = 256
 # tries the oldest: the queue grows to what the consumer holds at once (the status keeps a
 # second of batches), at most _REUSE_SLOTS, beyond which the oldest is let go (a consumer
 # that keeps every batch, as full-frame does, only makes take allocate as before).
-DEF _REUSE_SLOTS = 4096  # a power of two
-DEF _REUSE_MAX_RECORDS = 8
+cdef enum:
+    _REUSE_SLOTS = 4096  # a power of two
+    _REUSE_MAX_RECORDS = 8
 
 cdef extern from "Python.h":
     Py_ssize_t _refcount "Py_REFCNT" (PyObject *o)
@@ -304,6 +305,7 @@ cdef class Ring:
         self.draining = False
 
     def __dealloc__(self):
+        cdef Py_ssize_t i
         free(self.ring)
         free(self.slots)
         for i in range(_REUSE_SLOTS):
@@ -358,7 +360,7 @@ cdef class Ring:
         return self._take(max_n)
 
     cdef object _take(self, Py_ssize_t max_n):
-        # Ring.take and Reader.wake_take: the waiting records (at most max_n) in a new array, or None.
+        # Ring.take and Reader.wake_take: the waiting records (at most max_n) in an array of their own, or None.
         if max_n < 0:
             raise ValueError(f"max_n must be >= 0, got {max_n}")
         cdef uint64_t avail = c.pw_ring_size(self.ring)
@@ -390,21 +392,18 @@ cdef class Ring:
         cdef PyObject *oldest = NULL
         cdef Py_ssize_t mask = _REUSE_SLOTS - 1
         if n <= _REUSE_MAX_RECORDS and self.reuse_count:
+            # The oldest moves from the queue's head to its tail (the same slot when the queue
+            # is full) either way: handed out now, or still held and tried again after the
+            # others (one batch kept for good must not stop the reuse of those behind it).
             oldest = self.reusable[self.reuse_head]
+            self.reusable[self.reuse_head] = NULL
+            self.reuse_head = (self.reuse_head + 1) & mask
+            self.reusable[(self.reuse_head + self.reuse_count - 1) & mask] = oldest
             if _refcount(oldest) == 1 and _is_plain_batch(<cnp.ndarray>oldest, n):
-                # From the queue's head to its tail (the same slot when the queue is full).
-                self.reusable[self.reuse_head] = NULL
-                self.reuse_head = (self.reuse_head + 1) & mask
-                self.reusable[(self.reuse_head + self.reuse_count - 1) & mask] = oldest
                 out = <object>oldest
                 # Whoever had it may have made it read-only before letting it go; it owns its data.
                 cnp.PyArray_ENABLEFLAGS(out, cnp.NPY_ARRAY_WRITEABLE)
                 return out
-            # Still held: queued last, to be tried again after the others (one batch kept for
-            # good must not stop the reuse of those behind it).
-            self.reusable[self.reuse_head] = NULL
-            self.reuse_head = (self.reuse_head + 1) & mask
-            self.reusable[(self.reuse_head + self.reuse_count - 1) & mask] = oldest
             oldest = NULL
         dims[0] = <cnp.npy_intp>n
         Py_INCREF(_SAMPLE_DESCR)  # _array_empty steals a reference

@@ -30,10 +30,11 @@ percentiles beside it (``delta_of_percentiles_ms``).
 
 CPU per report (``measure_cpu``): the engine loop thread's CPU time per report while
 recording at 200 reports/s, beside the same batches fed back to back, the control's CPU
-per wake, and two floors from the same rig: the loop thread's CPU per wake with a bare
-``add_reader`` callback on the reader's eventfd (one asyncio wake per report, no consumer:
-``_wake_floor``) and with the live source's consumer feeding an empty sink
-(``_wake_and_drain``); and the idle engine's CPU share (``measure_idle``).
+per wake, and two floors from the same rig: the loop thread's CPU per wake with
+``os.eventfd_read`` itself as the ``add_reader`` callback on the reader's eventfd (one
+asyncio wake per report, no Python code of ours: ``_wake_floor``) and with the live
+source's consumer feeding an empty sink (``_wake_and_drain``); and the idle engine's CPU
+share (``measure_idle``).
 
 Per report, the time is split into stages (``_stages``): write -> reader stamp (kernel
 and the reader thread's wake), stamp -> consumer wake (eventfd, event loop), wake ->
@@ -517,7 +518,7 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
     n = max(session.samples_seen, 1)
     floor_reports = max(n_reports // 3, 200)
     floor_us = await _wake_floor(floor_reports, rate_hz)
-    drain_us = await _wake_and_drain(floor_reports, rate_hz)
+    drain_p50_us, drain_mean_us = await _wake_and_drain(floor_reports, rate_hz)
     return {
         "rate_hz": rate_hz,
         "reports": session.samples_seen,
@@ -529,8 +530,9 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
         "process_us_per_report_mean": process / n / 1e3,
         "warm_feed_us_per_batch": warm_us,
         "control_us_per_wake": rig.control_cpu_ns / max(len(reports), 1) / 1e3,
-        "asyncio_floor_us_per_wake_p50": floor_us,
-        "source_alone_us_per_report_p50": drain_us,
+        "asyncio_floor_us_per_wake_mean": floor_us,
+        "source_alone_us_per_report_p50": drain_p50_us,
+        "source_alone_us_per_report_mean": drain_mean_us,
         "footprints": len(session.take.footprints),
     }
 
@@ -544,13 +546,15 @@ def _per_report_p50(marks: list[tuple[int, int]]) -> float:
 
 
 async def _wake_floor(n_reports: int, rate_hz: float) -> float:
-    """The event loop thread's CPU per wake with nothing of penwalk's consumer on the loop.
+    """The event loop thread's CPU per wake with no Python code of penwalk's on the loop: mean, us.
 
     The same writer, socketpair and native reader thread as ``_cpu``, and the reader's
     eventfd watched by ``loop.add_reader`` as the live source watches it, but the callback
-    only reads the eventfd and asks whether the reader ended: the cost of one asyncio wake
-    per report (epoll, selector, handle dispatch), which no change to the consumer can
-    lower.  The p50 of the thread CPU from one callback to the next (one clock read each).
+    is ``os.eventfd_read`` itself (a C function: no frame of ours): the cost of one asyncio
+    wake per report (epoll, selector, handle dispatch, the eventfd read), which no change
+    to the consumer can lower.  Its thread CPU over the run divided by the reader's wakes
+    (no per-wake clock read, so a mean, not a p50).  The loop learns of the end from an
+    executor thread joining the writer, which stays blocked until then.
     """
     reports = stepping_stream(n_reports, rate_hz)
     rig = _WriterAndControl(reports, rate_hz)
@@ -558,47 +562,39 @@ async def _wake_floor(n_reports: int, rate_hz: float) -> float:
     wake_fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
     reader = _native.make_reader(rig.source_fd, ring, wake_fd)
     loop = asyncio.get_running_loop()
-    ended: asyncio.Future[None] = loop.create_future()
-    marks: list[tuple[int, int]] = []
-
-    def on_wake() -> None:
-        marks.append((time.thread_time_ns(), 1))
-        try:
-            os.eventfd_read(wake_fd)
-        except BlockingIOError:
-            pass
-        if reader.state != "running" and not ended.done():
-            ended.set_result(None)
-
-    rig.start()  # forked before the reader's thread starts
-    loop.add_reader(wake_fd, on_wake)
+    rig.start()  # forked before the reader's (and the executor's) threads start
+    loop.add_reader(wake_fd, os.eventfd_read, wake_fd)  # the readable eventfd never holds 0: no EAGAIN
     try:
         reader.start()
         rig.go()
-        await ended
+        cpu0 = time.thread_time_ns()
+        await loop.run_in_executor(None, rig.join)
+        cpu = time.thread_time_ns() - cpu0
     finally:
         loop.remove_reader(wake_fd)
         reader.stop()
         os.close(wake_fd)
-        rig.join()
-    return _per_report_p50(marks[:-1])  # the last wake is the end's
+    return cpu / max(int(reader.stats()["wakeups"]), 1) / 1e3
 
 
-async def _wake_and_drain(n_reports: int, rate_hz: float) -> float:
+async def _wake_and_drain(n_reports: int, rate_hz: float) -> tuple[float, float]:
     """The live source's consumer side alone: ``FdSource.consume_each`` into a sink that only notes the time.
 
     Everything between the loop thread waking and ``TakeSession.feed`` (the eventfd, the
-    state, the drain, the hand-off), without the segmenter: per report, p50.
+    state, the drain, the hand-off), without the segmenter: per report, p50 (from one
+    clock read per batch) and mean (the run's thread CPU over its reports), us.
     """
     rig = _WriterAndControl(stepping_stream(n_reports, rate_hz), rate_hz)
     source = FdSource(rig.source_fd)
     marks: list[tuple[int, int]] = []
     rig.start()
     rig.go()
+    cpu0 = time.thread_time_ns()
     async with source:
         await source.consume_each(lambda batch: marks.append((time.thread_time_ns(), len(batch))))
+    cpu = time.thread_time_ns() - cpu0
     rig.join()
-    return _per_report_p50(marks)
+    return _per_report_p50(marks), cpu / max(source.drained, 1) / 1e3
 
 
 def measure_cpu(n_reports: int, rate_hz: float = 200.0) -> dict[str, Any]:
@@ -788,9 +784,10 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"whole process (reader thread too) mean {cpu['process_us_per_report_mean']:.0f} us; the same batches "
             f"fed back to back (warm caches) {cpu['warm_feed_us_per_batch']:.0f} us; the control's CPU per wake "
             f"(no penwalk code) {cpu['control_us_per_wake']:.0f} us; in the same run, the loop thread per wake with "
-            f"a bare add_reader callback on the reader's eventfd (asyncio's floor, no consumer) "
-            f"{cpu['asyncio_floor_us_per_wake_p50']:.0f} us, and with the live source's consumer into an empty sink "
-            f"(wake and drain, no segmenter) {cpu['source_alone_us_per_report_p50']:.0f} us, p50 each",
+            f"os.eventfd_read itself as the add_reader callback on the reader's eventfd (asyncio's floor: no Python "
+            f"of ours) mean {cpu['asyncio_floor_us_per_wake_mean']:.0f} us, and with the live source's consumer into "
+            f"an empty sink (wake and drain, no segmenter) p50 {cpu['source_alone_us_per_report_p50']:.0f} us, "
+            f"mean {cpu['source_alone_us_per_report_mean']:.0f} us",
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
             f"{idle['core_share']:.2%} of a core; " + targets_note(targets_cpu),
         ],
