@@ -222,7 +222,7 @@ def plan_footsteps(take: Take, fps: float, *, repair: bool = True) -> list[Foots
             raise ParameterError(f"footprint {i}: start/end time is not a finite number")
         raw.append(
             Footstep(
-                index=0,
+                index=i,  # numbered in time order below; a take's footprints mostly are in time order already
                 foot=fp.foot,
                 start_frame=frame_of(fp.start, fps),
                 end_frame=frame_of(fp.end, fps),
@@ -297,7 +297,8 @@ def _side_rank(foot: str) -> int:
 
 def _renumber(steps: Iterable[Footstep]) -> list[Footstep]:
     ordered = sorted(steps, key=lambda f: (f.start_frame, _side_rank(f.foot), f.footprint_index))
-    return [replace(f, index=i) for i, f in enumerate(ordered)]
+    # A footstep already numbered so is kept (they are frozen): most are, when renumbered after repairs.
+    return [f if f.index == i else replace(f, index=i) for i, f in enumerate(ordered)]
 
 
 def _note(fs: Footstep, **changes: object) -> Footstep:

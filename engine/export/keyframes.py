@@ -101,8 +101,8 @@ import bisect
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from operator import attrgetter
-from typing import Any, cast
+from operator import attrgetter, itemgetter
+from typing import Any, Final, cast
 
 import numpy as np
 
@@ -137,6 +137,9 @@ _LOWER_SAMPLES = 8
 # Extra lowering beyond the reach bound, metres: covers what sampling between the grid's
 # samples can miss (second order near a smooth maximum) and glTF's float32 rounding.
 _LOWER_MARGIN_M = 1e-3
+# How far (relative) a plain root's distance may be from the correctly rounded one and
+# still be trusted to say a leg reaches (``_maybe_beyond``): far above its few units in the last place.
+_ROUGH_SLACK = 1e-9
 # Instants evaluated at once by the reach lowering and check (a long take's are cut into pieces: memory).
 _CHUNK = 1 << 14
 # A held foot's swing when the take has no ordinary swing to measure one from, seconds.
@@ -658,10 +661,15 @@ def _as_step(obj: Any, position: int) -> _Step:
 # Every field ``_as_step`` reads of a footprint object and of its ``world`` pose.
 _STEP_FIELDS = attrgetter("index", "foot", "start", "end", "world", "pressure_peak", "slide", "jump")
 _POSE_FIELDS = attrgetter("x", "y", "heading_deg")
+# ``_STEP_FIELDS`` but its ``world`` (read as ``_POSE_FIELDS``), and the types a snapshot may hold.
+_PLAIN_FIELDS = itemgetter(0, 1, 2, 3, 5, 6, 7)
+_IMMUTABLE: Final = frozenset((str, int, float, bool, type(None)))
 
 
-def _snapshot(footprints: Any) -> list[tuple[Any, ...]] | None:
+def _snapshot(footprints: Any) -> list[tuple[tuple[Any, ...], tuple[Any, ...]]] | None:
     """The fields the synthesis reads of each footprint, as values that cannot change in place; None: not readable so.
+
+    Per footprint: (its own fields but ``world``, its pose's x, y and heading).
 
     Only footprint objects whose every field is an attribute (penwalk's ``Footprint``)
     and whose pose (its ``world``, else its own x, y, heading_deg) is an object too: a
@@ -672,7 +680,7 @@ def _snapshot(footprints: Any) -> list[tuple[Any, ...]] | None:
     >>> fp = Obj(index=0, foot="left", start=0.0, end=0.4, world=Obj(x=1.0, y=2.0, heading_deg=0.0),
     ...          pressure_peak=None, slide=False, jump=False)
     >>> _snapshot([fp]), _snapshot([{"foot": "left"}])
-    ([(0, 'left', 0.0, 0.4, (1.0, 2.0, 0.0), None, False, False)], None)
+    ([((0, 'left', 0.0, 0.4, None, False, False), (1.0, 2.0, 0.0))], None)
     """
     items = footprints if isinstance(footprints, list) else getattr(footprints, "footprints", None)
     if not isinstance(items, list):
@@ -682,12 +690,11 @@ def _snapshot(footprints: Any) -> list[tuple[Any, ...]] | None:
         poses = [_POSE_FIELDS(obj if row[4] is None else row[4]) for obj, row in zip(items, rows, strict=True)]
     except AttributeError:
         return None
-    immutable = (str, int, float, bool, type(None))
-    if not all(type(v) in immutable for row in rows for i, v in enumerate(row) if i != 4):
+    # Every value's type, gathered into one set (not an ``all`` over a generator: a long take's footprints are many).
+    fields = list(map(_PLAIN_FIELDS, rows))
+    if not {type(v) for row in fields for v in row} | {type(v) for pose in poses for v in pose} <= _IMMUTABLE:
         return None
-    if not all(type(v) in immutable for pose in poses for v in pose):
-        return None
-    return [(*row[:4], pose, *row[5:]) for row, pose in zip(rows, poses, strict=True)]
+    return list(zip(fields, poses, strict=True))
 
 
 def _steps(footprints: Any) -> list[_Step]:
@@ -708,7 +715,7 @@ def _steps(footprints: Any) -> list[_Step]:
 
 
 # The last footprints read as steps by ``_steps``: (their ``_snapshot``, the steps), or None.
-_last_steps: list[tuple[list[tuple[Any, ...]], list[_Step]] | None] = [None]
+_last_steps: list[tuple[list[tuple[tuple[Any, ...], tuple[Any, ...]]], list[_Step]] | None] = [None]
 
 
 # ---------------------------------------------------------------------------
@@ -1111,7 +1118,7 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
     n = len(times)
     if not n:
         raise ValueError("a track with no keys cannot be evaluated")
-    out = np.empty((len(t), 4))
+    out = np.empty((len(t), track.values.shape[1]))  # four columns, or the three of ``_positions``
     if n == 1:
         out[:] = 0.0 if velocity else track.values[0]
         return out
@@ -1123,7 +1130,7 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
 def _evaluate_piece(track: _Columns, t: np.ndarray, velocity: bool) -> np.ndarray:
     """``_evaluate_columns`` of a track of two keys or more at the instants ``t``."""
     times = track.times
-    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    i = np.clip(_segment_ends(times, t) - 1, 0, len(times) - 2)
     j = i + 1
     t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
     dt = times.take(j) - t0
@@ -1144,6 +1151,22 @@ def _evaluate_piece(track: _Columns, t: np.ndarray, velocity: bool) -> np.ndarra
     return out
 
 
+def _segment_ends(times: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(times, t, side="right")``, searched among the keys between ``t``'s least and greatest only.
+
+    A piece of a long take's instants spans a few of its hundreds of thousands of keys:
+    every key before that span is at or before each instant, every key after it later,
+    so counting within the span and adding the keys before it is the same count.
+    """
+    if not len(t):
+        return np.searchsorted(times, t, side="right")
+    least, greatest = t.min(), t.max()
+    if not least <= greatest:  # a NaN instant: NumPy sorts it after every key; searched among them all
+        return np.searchsorted(times, t, side="right")
+    lo, hi = np.searchsorted(times, [least, greatest], side="right").tolist()
+    return np.searchsorted(times[lo:hi], t, side="right") + lo
+
+
 def evaluate_many(track: Track, times: Any) -> np.ndarray:
     """``evaluate`` at each of ``times``: rows of (x, y, z, heading_deg), the very floats one at a time gives.
 
@@ -1159,6 +1182,17 @@ def evaluate_many(track: Track, times: Any) -> np.ndarray:
     return _evaluate_columns(_columns(track), np.asarray(times, dtype=np.float64).reshape(-1))
 
 
+def _positions(columns: _Columns) -> _Columns:
+    """The x, y and z columns of a track's keys, without the heading.
+
+    For readers of positions only (the reach lowering and check read the feet so): one
+    column in four less to evaluate, each element the same floats.  Copied contiguous
+    (far fewer keys than the instants evaluated): rows are gathered from them many times.
+    """
+    return _Columns(columns.times, *(np.ascontiguousarray(c[:, :3])
+                                     for c in (columns.values, columns.in_tangents, columns.out_tangents)))  # fmt: skip
+
+
 def _chunks(n: int) -> Iterable[slice]:
     """Slices of ``range(n)`` of ``_CHUNK``: long takes are evaluated piece by piece (memory)."""
     return (slice(a, min(a + _CHUNK, n)) for a in range(0, n, _CHUNK))
@@ -1168,14 +1202,21 @@ def _chunks(n: int) -> Iterable[slice]:
 # reach: the pelvis lowered where a leg would not reach (penwalk.export.legs)
 
 
-def _sample_times(tracks: Iterable[Track], step_s: float) -> np.ndarray:
-    """A grid over the tracks' keyed range at ``step_s``, plus every key time (the kinks), sorted, each once."""
+def _sample_pieces(tracks: Iterable[Track], step_s: float) -> Iterator[np.ndarray]:
+    """A grid over the tracks' keyed range at ``step_s``, then every key time (the kinks), a chunk at a time.
+
+    Made a piece at a time (a long take's grid is millions of instants) and not merged:
+    a key time on the grid comes twice, which a per-instant check does not mind.
+    """
     keyed = np.concatenate([np.empty(0), *(_columns(t).times for t in tracks if t.keys)])
     if not len(keyed):
-        return keyed
+        return
     t0, t1 = float(keyed.min()), float(keyed.max())
     n = max(1, math.ceil((t1 - t0) / step_s))
-    return np.unique(np.concatenate([t0 + (t1 - t0) * np.arange(n + 1, dtype=np.float64) / n, keyed]))
+    for part in _chunks(n + 1):
+        yield t0 + (t1 - t0) * np.arange(part.start, part.stop, dtype=np.float64) / n
+    for part in _chunks(len(keyed)):
+        yield keyed[part]
 
 
 def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: np.ndarray) -> np.ndarray:
@@ -1219,7 +1260,7 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     # The feet's key times: where the need can have a kink (the pelvis is C1 and keyed
     # inside the feet's range), so they and a fine grid are the samples; read from the
     # feet's arrays, not their keys (a full-frame foot has a key per frame).
-    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
+    at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
     keyed = np.concatenate([np.empty(0), *(columns.times for columns in at_feet.values())])
     t0, t1 = float(keyed.min()), float(keyed.max())
     n_segments = max(1, math.ceil((t1 - t0) / step))
@@ -1328,23 +1369,28 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
     feet = {name: anim.tracks[name] for name in ("left_foot", "right_foot")}
     if not pelvis.keys:
         return []
-    times = _sample_times([pelvis, *feet.values()], 1.0 / rate_hz)
     at_pelvis = _columns(pelvis)
-    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
-    # Per foot, every failing sample: its time, excess and footprint (-1: none).
+    at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
+    # Per foot, every failing sample: its time, excess and footprint (-1: none).  An instant
+    # sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
     failing: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {name: [] for name in at_feet}
-    for part in _chunks(len(times)):
-        t = times[part]
+    for t in _sample_pieces([pelvis, *feet.values()], 1.0 / rate_hz):
         pose = _evaluate_columns(at_pelvis, t)
         hips = hip_positions((pose[:, 0], pose[:, 1], pose[:, 2]), pose[:, 3], model)
         for hip, name in zip(hips, feet, strict=True):
             if name not in at_feet:
                 continue
             foot = _evaluate_columns(at_feet[name], t)
-            excess = hip_to_foot(hip, (foot[:, 0], foot[:, 1], foot[:, 2])) - model.reach_m
-            bad = excess > tolerance_m
-            if bad.any():
-                failing[name].append((t[bad], excess[bad], _footprints_at(feet[name], at_feet[name], t[bad])))
+            # The correctly rounded distance (``hip_to_foot``) only where a plain root says it may fail.
+            maybe = _maybe_beyond(hip, foot, model.reach_m + tolerance_m)
+            if not len(maybe):
+                continue
+            excess = hip_to_foot([h[maybe] for h in hip], (foot[maybe, 0], foot[maybe, 1], foot[maybe, 2]))
+            excess -= model.reach_m
+            bad = maybe[excess > tolerance_m]
+            if len(bad):
+                failing[name].append((t[bad], excess[excess > tolerance_m],
+                                      _footprints_at(feet[name], at_feet[name], t[bad])))  # fmt: skip
     found: list[tuple[float, float, int, ReachFailure]] = []  # (worst time, first failure, foot order, failure)
     for order, (name, parts) in enumerate(failing.items()):
         if not parts:
@@ -1361,6 +1407,21 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
             found.append((failure.time_s, e, order, failure))
     found.sort(key=lambda f: f[:3])
     return [f[3] for f in found]
+
+
+def _maybe_beyond(hip: tuple[np.ndarray, np.ndarray, np.ndarray], foot: np.ndarray, limit: float) -> np.ndarray:
+    """The rows where the hip may be farther than ``limit`` from the foot (rows of x, y, z...): a superset.
+
+    ``hip_to_foot`` is correctly rounded and several times dearer than the plain root of
+    the rounded sum of squares, which is within a few units in the last place of it
+    (IEEE 754 sums, squares and roots are each correctly rounded; N. J. Higham, "Accuracy
+    and Stability of Numerical Algorithms", 2nd ed., 2002, section 3.1): with
+    ``_ROUGH_SLACK`` (relative) to spare, a row left out is surely within ``limit``.
+    """
+    d = [h - foot[:, k] for k, h in enumerate(hip)]
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflowing square: inf, kept (refined exactly)
+        rough = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        return np.flatnonzero(~(rough <= limit - _ROUGH_SLACK * (1.0 + rough)))
 
 
 def _footprints_at(track: Track, columns: _Columns, t: np.ndarray) -> np.ndarray:

@@ -1,0 +1,105 @@
+"""The long-take shortcuts of the exporters give exactly what the plain routes give (issue 13).
+
+Each shortcut is checked against the route it replaces on inputs made to hit its edges:
+``write_json``'s indented pieces against ``json.dumps``; the narrowed key search against
+``np.searchsorted``; the plain-root prefilter of the reach check against the correctly
+rounded distance; a snapshot of footprints against a changed footprint.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from penwalk.export import keyframes as kf
+from penwalk.export.legs import hip_to_foot
+from penwalk.jsonfile import write_json
+
+_SCALARS = [None, True, False, 0, -3, 2**40, 1.5, -0.0, 1e-300, 3.141592653589793, 1e16, "",
+            "a\nb\"c\\\u00e9\U0001f600", "x" * 5]  # fmt: skip
+
+
+def _document(rng: random.Random, depth: int = 0):
+    r = rng.random()
+    if depth > 5 or r < 0.4:
+        return rng.choice(_SCALARS)
+    if r < 0.7:
+        return [_document(rng, depth + 1) for _ in range(rng.randint(0, 4))]
+    if r < 0.75:
+        return tuple(_document(rng, depth + 1) for _ in range(rng.randint(0, 3)))
+    keys = ["k", "\u00e9", "a b", "\n"]
+    return {rng.choice(keys) + str(i): _document(rng, depth + 1) for i in range(rng.randint(0, 4))}
+
+
+def _written(data, indent, batch=8192) -> str:
+    out: list[str] = []
+    write_json(out.append, data, "t.json", indent=indent, batch=batch)
+    return "".join(out)
+
+
+@pytest.mark.parametrize("indent", [None, 0, 1, 2, 4])
+def test_write_json_is_json_dumps_text(indent):
+    rng = random.Random(indent)
+    for _ in range(400):
+        doc = _document(rng)
+        assert _written(doc, indent, batch=rng.randint(1, 6)) == json.dumps(doc, indent=indent, allow_nan=False)
+
+
+def test_write_json_non_text_keys_and_a_long_list_as_json_dumps():
+    doc = {1: "a", 2.5: [1, (2, 3)], None: (), False: {"x": []}, "footprints": [{"i": i, "w": {"x": i / 3}}
+                                                                               for i in range(50)]}  # fmt: skip
+    for indent in (None, 1, 3):
+        assert _written(doc, indent, batch=7) == json.dumps(doc, indent=indent)
+
+
+def test_write_json_refuses_what_json_dumps_refuses():
+    for bad in ({"a": [object()]}, {"a": {(1, 2): 3}}):
+        with pytest.raises(TypeError) as ours:
+            _written(bad, 1)
+        with pytest.raises(TypeError) as theirs:
+            json.dumps(bad, indent=1)
+        assert str(ours.value) == str(theirs.value)
+
+
+def test_segment_ends_is_searchsorted():
+    rng = np.random.default_rng(3)
+    times = np.sort(rng.uniform(0.0, 100.0, 500))
+    times[100:103] = times[100]  # equal key times
+    cases = [np.sort(rng.uniform(20.0, 30.0, 64)), rng.uniform(-5.0, 105.0, 64), times[95:110].copy(),
+             np.array([]), np.array([times[0], times[-1]]), np.array([-np.inf, 50.0, np.inf]),
+             np.array([10.0, np.nan, 20.0]), np.array([np.nan])]  # fmt: skip
+    for t in cases:
+        assert np.array_equal(kf._segment_ends(times, t), np.searchsorted(times, t, side="right")), t
+
+
+def test_maybe_beyond_keeps_every_row_the_exact_distance_puts_beyond():
+    rng = np.random.default_rng(5)
+    limit = 0.8
+    n = 20000
+    hip = tuple(rng.uniform(-1.0, 1.0, n) for _ in range(3))
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    # Feet at the limit to a few units in the last place either side, and a few far off or not finite.
+    distance = limit * (1.0 + rng.integers(-8, 9, n) * np.finfo(float).eps)
+    foot = np.stack(hip, axis=1) + direction * distance[:, None]
+    foot[:10] = [np.nan, 0.0, 0.0]
+    foot[10:20] = [1e200, 0.0, 0.0]
+    exact = hip_to_foot(hip, (foot[:, 0], foot[:, 1], foot[:, 2]))
+    beyond = np.flatnonzero(exact > limit)
+    assert len(beyond) > n // 4  # the sample does test the edge
+    assert set(beyond.tolist()) <= set(kf._maybe_beyond(hip, foot, limit).tolist())
+
+
+def test_snapshot_sees_a_changed_footprint_and_refuses_mutable_values():
+    world = SimpleNamespace(x=1.0, y=2.0, heading_deg=0.0)
+    fp = SimpleNamespace(index=0, foot="left", start=0.0, end=0.4, world=world, pressure_peak=None, slide=False,
+                         jump=False)  # fmt: skip
+    before = kf._snapshot([fp])
+    world.x = 1.5
+    assert kf._snapshot([fp]) != before
+    fp.pressure_peak = [0.5]  # a value that could change in place: not snapshotted
+    assert kf._snapshot([fp]) is None
