@@ -59,7 +59,7 @@ import math
 import os
 import struct
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any, Final, cast
 from urllib.parse import quote
@@ -126,11 +126,21 @@ def _world_to_gltf_rows(v: np.ndarray) -> np.ndarray:
     return np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1)
 
 
-def _translation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
-    """Key times and the (in-tangent, position, out-tangent) rows of a CUBICSPLINE translation."""
+def _translation_rows(track: Track) -> tuple[np.ndarray, Iterator[np.ndarray]]:
+    """Key times and the (in-tangent, position, out-tangent) rows of a CUBICSPLINE translation.
+
+    The rows come ``_ADD_ROWS`` keys at a time (a long take's pelvis: tens of megabytes whole).
+    """
     columns = track_columns(track)
-    triplets = np.stack([columns.in_tangents[:, :3], columns.values[:, :3], columns.out_tangents[:, :3]], axis=1)
-    return columns.times, _world_to_gltf_rows(triplets.reshape(-1, 3))
+
+    def rows() -> Iterator[np.ndarray]:
+        for start in range(0, len(columns.times), _ADD_ROWS):
+            part = slice(start, start + _ADD_ROWS)
+            triplets = np.stack([columns.in_tangents[part, :3], columns.values[part, :3],
+                                 columns.out_tangents[part, :3]], axis=1)  # fmt: skip
+            yield _world_to_gltf_rows(triplets.reshape(-1, 3))
+
+    return columns.times, rows()
 
 
 # The 65 points along a segment where the heading rate is sampled for its fastest part.
@@ -141,25 +151,27 @@ _PROBE_SEGMENTS: Final = 4096
 _ADD_ROWS: Final = 1 << 16
 
 
-def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(t, heading, rate in, rate out) of every rotation key: each key and its sub-keys.
+def _rotation_samples(track: Track) -> tuple[np.ndarray, Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+    """The times of every rotation key (each key and its sub-keys), and their (heading, rate in, rate out).
 
     Each key interval gets enough equal-time sub-segments that its fastest turning
     part (the largest heading rate, sampled finely along the cubic) moves at most
-    ``MAX_ROTATION_STEP_DEG``, and none shorter than ``MIN_ROTATION_STEP_S``.
+    ``MAX_ROTATION_STEP_DEG``, and none shorter than ``MIN_ROTATION_STEP_S``.  The
+    times are made whole (the sampler's input, checked and bounded before its rows);
+    the values ``_PROBE_SEGMENTS`` key intervals at a time, in the same order.
     """
     columns = track_columns(track)
     t, h, rate_in, rate_out = columns.times, columns.values[:, 3], columns.in_tangents[:, 3], columns.out_tangents[:, 3]
     if len(t) == 1:
-        return t, h, rate_in, rate_out
+        return t, iter([(h, rate_in, rate_out)])
     t0, dt = t[:-1], t[1:] - t[:-1]
     p0, m0, p1, m1 = h[:-1], rate_out[:-1], h[1:], rate_in[1:]
     # keyframes.hermite and hermite_slope are plain arithmetic: on arrays they do, element by element,
     # the very IEEE 754 operations they do on floats, so every value is the one the scalar route gives.
     slope_of = cast(Callable[..., np.ndarray], hermite_slope)  # annotated for floats; the same arithmetic on arrays
     fastest = np.empty(len(dt))
-    for start in range(0, len(dt), _PROBE_SEGMENTS):  # a piece at a time: the probes of every segment are large
-        part = slice(start, start + _PROBE_SEGMENTS)
+    pieces = [slice(start, start + _PROBE_SEGMENTS) for start in range(0, len(dt), _PROBE_SEGMENTS)]
+    for part in pieces:  # a piece at a time: the probes of every segment are large
         probes = slope_of(p0[part, None], m0[part, None], p1[part, None], m1[part, None], dt[part, None],
                           _RATE_PROBES[None, :])  # fmt: skip
         fastest[part] = np.max(np.abs(probes), axis=1) * dt[part]
@@ -167,32 +179,49 @@ def _rotation_samples(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray,
         n = np.maximum(1, np.minimum(np.maximum(1, np.ceil(fastest / MAX_ROTATION_STEP_DEG)),
                                      np.trunc(dt / MIN_ROTATION_STEP_S)))  # fmt: skip
     n = np.where(np.isfinite(n), n, 1).astype(np.int64)
-    segment = np.repeat(np.arange(len(dt)), n)  # the key interval of each sample
-    j = np.arange(len(segment)) - np.repeat(np.cumsum(n) - n, n)  # 0 = the interval's first key
-    s = j / n[segment]
-    args = (p0[segment], m0[segment], p1[segment], m1[segment], dt[segment])
-    value, slope = cast(Callable[..., np.ndarray], hermite)(*args, s), slope_of(*args, s)
-    first = j == 0
-    times = np.append(np.where(first, t0[segment], t0[segment] + s * dt[segment]), t[-1])
-    heading = np.append(np.where(first, p0[segment], value), h[-1])
-    into = np.append(np.where(first, rate_in[:-1][segment], slope), rate_in[-1])
-    out = np.append(np.where(first, m0[segment], slope), rate_out[-1])
-    return times, heading, into, out
+
+    def sub_keys(part: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(key interval, step within it, its parameter s) of each sample of the key intervals ``part``."""
+        counts = n[part]
+        segment = np.repeat(np.arange(part.start, part.start + len(counts)), counts)  # the key interval of each sample
+        j = np.arange(len(segment)) - np.repeat(np.cumsum(counts) - counts, counts)  # 0 = the interval's first key
+        return segment, j, j / n[segment]
+
+    def sample_times(part: slice) -> np.ndarray:
+        segment, j, s = sub_keys(part)
+        return np.where(j == 0, t0[segment], t0[segment] + s * dt[segment])
+
+    def values() -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        for part in pieces:
+            segment, j, s = sub_keys(part)
+            args = (p0[segment], m0[segment], p1[segment], m1[segment], dt[segment])
+            value, slope = cast(Callable[..., np.ndarray], hermite)(*args, s), slope_of(*args, s)
+            first = j == 0
+            yield (np.where(first, p0[segment], value), np.where(first, rate_in[:-1][segment], slope),
+                   np.where(first, m0[segment], slope))  # fmt: skip
+        yield h[-1:], rate_in[-1:], rate_out[-1:]
+
+    return np.concatenate([*(sample_times(part) for part in pieces), t[-1:]]), values()
 
 
-def _rotation_rows(track: Track) -> tuple[np.ndarray, np.ndarray]:
-    """Key times and the (d/dt in, quaternion, d/dt out) rows of a CUBICSPLINE rotation.
+def _rotation_rows(track: Track) -> tuple[np.ndarray, Iterator[np.ndarray]]:
+    """Key times and the (d/dt in, quaternion, d/dt out) rows of a CUBICSPLINE rotation, a piece at a time.
 
     ``heading_quaternion`` and ``heading_quaternion_rate`` on arrays, the same operations.
     """
-    times, heading, rate_in, rate_out = _rotation_samples(track)
-    sin, cos = _half_heading(heading)
-    k_in, k_out = 0.5 * (rate_in * (math.pi / 180)), 0.5 * (rate_out * (math.pi / 180))
-    rows = np.zeros((len(times), 3, 4))  # per key: d/dt in, quaternion, d/dt out; x and z stay 0
-    rows[:, 0, 1], rows[:, 0, 3] = k_in * cos, -k_in * sin
-    rows[:, 1, 1], rows[:, 1, 3] = sin, cos
-    rows[:, 2, 1], rows[:, 2, 3] = k_out * cos, -k_out * sin
-    return times, rows.reshape(-1, 4)
+    times, samples = _rotation_samples(track)
+
+    def rows() -> Iterator[np.ndarray]:
+        for heading, rate_in, rate_out in samples:
+            sin, cos = _half_heading(heading)
+            k_in, k_out = 0.5 * (rate_in * (math.pi / 180)), 0.5 * (rate_out * (math.pi / 180))
+            piece = np.zeros((len(heading), 3, 4))  # per key: d/dt in, quaternion, d/dt out; x and z stay 0
+            piece[:, 0, 1], piece[:, 0, 3] = k_in * cos, -k_in * sin
+            piece[:, 1, 1], piece[:, 1, 3] = sin, cos
+            piece[:, 2, 1], piece[:, 2, 3] = k_out * cos, -k_out * sin
+            yield piece.reshape(-1, 4)
+
+    return times, rows()
 
 
 def _half_heading(heading_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -238,8 +267,11 @@ class _Buffer:
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
-    def add(self, rows: Sequence[Sequence[float]] | Sequence[float] | np.ndarray, kind: str, what: str,
-            bounds: bool = False) -> int:  # fmt: skip
+    def add(self, rows: Sequence[Sequence[float]] | Sequence[float] | np.ndarray | Iterator[np.ndarray], kind: str,
+            what: str, bounds: bool = False) -> int:  # fmt: skip
+        """One float32 accessor of ``rows`` (an iterator: blocks of rows, ``_add_blocks``); its index."""
+        if isinstance(rows, Iterator):
+            return self._add_blocks(rows, kind, what)
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
         values = np.asarray(rows, dtype=np.float64).reshape(-1, width)
         # Checked, then converted and appended, ``_ADD_ROWS`` rows at a time: a long take's
@@ -267,6 +299,30 @@ class _Buffer:
             for part in pieces:
                 self.data += values[part].astype("<f4").data
         self.accessors.append(accessor)
+        return len(self.accessors) - 1
+
+    def _add_blocks(self, pieces: Iterator[np.ndarray], kind: str, what: str) -> int:
+        """``add`` of the rows of ``pieces`` one after the other, never all of them at once (no bounds).
+
+        A piece that is not finite float32 fails as ``add`` would (naming the element);
+        the buffer is then part-filled, and the export it was for is abandoned.
+        """
+        width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[kind]
+        view: dict[str, Any] = {"buffer": 0, "byteOffset": len(self.data), "byteLength": 0}
+        count = 0
+        for piece in pieces:
+            values = np.asarray(piece, dtype=np.float64).reshape(-1, width)
+            finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
+            if not finite.all():
+                bad = int(np.argmin(finite.all(axis=1)))
+                shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
+                raise ValueError(f"glTF export: {what}: element {count + bad} is not a finite float32 ({shown!r})")
+            self.data += values.astype("<f4").data
+            count += len(values)
+        view["byteLength"] = count * width * 4
+        self.views.append(view)
+        self.accessors.append({"bufferView": len(self.views) - 1, "componentType": _FLOAT, "count": count,
+                               "type": kind})  # fmt: skip
         return len(self.accessors) - 1
 
 
@@ -389,7 +445,7 @@ def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, sampled: bool
     (and the figure's bake) are made.
     """
     times: Any  # lists (sampled) or arrays (keyed): buf.add takes either
-    rows: Any
+    rows: Any  # rows, or an iterator of blocks of rows (keyed: a long take's are made a piece at a time)
     if sampled:
         times, rows = _sampled_rows(track, path)
         interpolation = "LINEAR" if len(times) > 1 else "STEP"
@@ -397,7 +453,8 @@ def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, sampled: bool
         times, rows = (_translation_rows if path == "translation" else _rotation_rows)(track)
         interpolation = "CUBICSPLINE"
         if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
-            rows, interpolation = [rows[1]], "STEP"
+            whole = np.concatenate(list(rows)) if isinstance(rows, Iterator) else rows
+            rows, interpolation = [whole[1]], "STEP"
     _check_times(name, path, times)
     return {
         "input": buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True),
