@@ -1118,7 +1118,7 @@ def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False)
     n = len(times)
     if not n:
         raise ValueError("a track with no keys cannot be evaluated")
-    out = np.empty((len(t), track.values.shape[1]))  # four columns, or the three of ``_positions``
+    out = np.empty((len(t), track.values.shape[1]))  # four columns, or fewer (``_positions``, the reach lowering)
     if n == 1:
         out[:] = 0.0 if velocity else track.values[0]
         return out
@@ -1293,10 +1293,9 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     flat[1:-1] = (values[:-2] == values[1:-1]) & (values[1:-1] == values[2:])
     kept = np.flatnonzero(~flat)
     knot_t = t0 + kept.astype(np.float64) * step
-    knot_v = np.zeros((len(kept), 4))
-    knot_v[:, 2] = values[kept]
-    slopes = np.zeros((len(kept), 4))
-    slopes[:, 2] = _pchip_slopes(knot_t, values[kept])
+    # The lowering keyed in z only (one column: the other three would be zeros, evaluated for nothing).
+    knot_v = values[kept].reshape(-1, 1)
+    slopes = _pchip_slopes(knot_t, values[kept]).reshape(-1, 1)
     lowering = _Columns(knot_t, knot_v, slopes, slopes)
     # The union of the pelvis's keys and the knots not at one of them; a pelvis key keeps
     # its exact values and tangents, a knot takes the pelvis's curve there.
@@ -1308,8 +1307,8 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     tangents_at = _evaluate_columns(pelvis, union, velocity=True)
     values_at[own] = pelvis.values[where[own]]
     tangents_at[own] = pelvis.out_tangents[where[own]]
-    values_at[:, 2] -= _evaluate_columns(lowering, union)[:, 2]
-    tangents_at[:, 2] -= _evaluate_columns(lowering, union, velocity=True)[:, 2]
+    values_at[:, 2] -= _evaluate_columns(lowering, union)[:, 0]
+    tangents_at[:, 2] -= _evaluate_columns(lowering, union, velocity=True)[:, 0]
     return union, values_at, tangents_at, np.where(own, footprints.take(where), -1)
 
 
