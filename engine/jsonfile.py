@@ -261,13 +261,14 @@ def dumps_json(data: Any, where: str, *, indent: int | None = 1, compact: bool =
 
 
 def write_json(write: Callable[[str], Any], data: Any, where: str, *, indent: int | None = 1,
-               batch: int = 8192) -> None:  # fmt: skip
+               batch: int = 256) -> None:  # fmt: skip
     """Give ``dumps_json(data, where, indent=indent)`` to ``write`` piece by piece, never held whole.
 
-    The text is the same (``json.dumps`` joins the very pieces the encoder yields here);
-    ``data`` is checked before the first piece is written.  An indented document's
-    pieces are many and small (a long take's footprints JSON: over a million), so they
-    are joined ``batch`` at a time: all of them at once would be most of a replay's memory.
+    The text is the same (``json.dumps`` joins the very pieces the encoder yields);
+    ``data`` is checked before the first piece is written.  The pieces (an indented
+    document's: one per element of its top two levels, ``_pieces``; a long take's
+    footprints JSON: one per footprint) are joined ``batch`` at a time: all of them at
+    once would be the whole text.
 
     >>> out = []
     >>> write_json(out.append, {"fps": 30.0, "feet": ["left"]}, "take.json", batch=2)
