@@ -24,10 +24,11 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import Any
 
 from .export.keyframes import Animation, KeyframeParams, ReachFailure, SynthesisCache, reach_check
-from .footprints import Take
+from .footprints import Footprint, Take, WorldPose
 from .stride import StrideChecker
 
 # The synthesis parameters a take records (its own ``fps`` is the take's).
@@ -55,6 +56,35 @@ def _reach_failures(anim: Animation) -> list[ReachFailure]:
     if not _last_reach or _last_reach[0][0] is not anim:
         _last_reach[:] = [(anim, reach_check(anim))]
     return _last_reach[0][1]
+
+
+# Every field of a footprint but the warnings a check writes: whatever a check may read of it.
+_FOOTPRINT_STATE = attrgetter(*(f.name for f in dataclasses.fields(Footprint) if f.name != "warnings"))
+_POSE_STATE = attrgetter(*(f.name for f in dataclasses.fields(WorldPose)))
+_PLAIN = frozenset((str, int, float, bool, type(None)))
+
+# The last check: (the state of the take it checked, its counts, the warnings and pauses it set).
+# A take saved is checked again for the CLI's summary: unchanged, it is not checked twice.
+_last_check: list[tuple[tuple[Any, ...], TakeCheck, dict[int, list[str]], list[dict[str, Any]]] | None] = [None]
+
+
+def _check_state(take: Take, params: KeyframeParams) -> tuple[Any, ...] | None:
+    """What a check of ``take`` reads (its footprints, tablet, scale; the parameters), as values; None: not so readable.
+
+    Only takes of ``Footprint`` s whose every field (but the warnings) is a plain value and
+    whose world pose is one of plain values: nothing in it can change unseen in place.
+    """
+    try:
+        rows = list(map(_FOOTPRINT_STATE, take.footprints))
+        poses = [_POSE_STATE(pose) for pose in (v for row in rows for v in row if type(v) is WorldPose)]
+    except AttributeError:
+        return None
+    tablet = tuple(take.tablet.items())
+    plain = _PLAIN | {WorldPose}
+    if not ({type(v) for row in rows for v in row} <= plain and {type(v) for pose in poses for v in pose} <= _PLAIN
+            and {type(v) for item in tablet for v in item} <= _PLAIN and type(take.scale) in _PLAIN):  # fmt: skip
+        return None
+    return (params, take.scale, tablet, rows, poses)
 
 
 def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
@@ -109,6 +139,24 @@ def check_take(take: Take, params: KeyframeParams | None = None) -> TakeCheck:
         params: the motion parameters; default ``motion_params(take)``.
     """
     params = params or motion_params(take)
+    state = _check_state(take, params)
+    last = _last_check[0]  # one read: another thread may replace it meanwhile
+    if state is not None and last is not None and last[0] == state:
+        _, found, warnings, pauses = last
+    else:
+        warnings, pauses, counts = _find(take, params)
+        flagged = sum(1 for fp in take.footprints if warnings.get(fp.index))
+        found = TakeCheck(counts[0], counts[1], flagged, len(pauses), sum(p["held"] for p in pauses))
+        _last_check[0] = None if state is None else (state, found, warnings, pauses)
+    for fp in take.footprints:
+        fp.warnings = list(warnings.get(fp.index, []))  # each its own list, as a footprint's warnings are
+    take.pauses = [dict(p) for p in pauses]
+    take.params.update({k: v for k, v in params.to_json().items() if k in MOTION_KEYS})
+    return found
+
+
+def _find(take: Take, params: KeyframeParams) -> tuple[dict[int, list[str]], list[dict[str, Any]], tuple[int, int]]:
+    """``check_take``'s findings: warnings per footprint index, the pauses (JSON), (stride, reach) counts."""
     warnings: dict[int, list[str]] = {fp.index: [] for fp in take.footprints}
     stride = StrideChecker(leg_length_m=params.leg_length_m).check_all(take)
     for result in stride:
@@ -124,9 +172,4 @@ def check_take(take: Take, params: KeyframeParams | None = None) -> TakeCheck:
         for failure in reach:
             warnings.setdefault(failure.footprint, []).append(failure.describe())
         pauses = anim.pauses
-    for fp in take.footprints:
-        fp.warnings = warnings.get(fp.index, [])
-    take.pauses = [p.to_json() for p in pauses]
-    take.params.update({k: v for k, v in params.to_json().items() if k in MOTION_KEYS})
-    flagged = sum(1 for fp in take.footprints if fp.warnings)
-    return TakeCheck(len(stride), len(reach), flagged, len(pauses), sum(p.held for p in pauses))
+    return warnings, [p.to_json() for p in pauses], (len(stride), len(reach))

@@ -103,3 +103,55 @@ def test_snapshot_sees_a_changed_footprint_and_refuses_mutable_values():
     assert kf._snapshot([fp]) != before
     fp.pressure_peak = [0.5]  # a value that could change in place: not snapshotted
     assert kf._snapshot([fp]) is None
+
+
+def _checked_take():
+    from penwalk.footprints import Footprint, Take
+
+    take = Take.new(scale=25)
+    for i, (foot, t, y_mm) in enumerate((("left", 0.0, 150.0), ("right", 0.5, 90.0), ("left", 2.0, 70.0))):
+        take.add(Footprint(i, foot, t, t + 0.6, 140.0 + 20 * (foot == "right"), y_mm, 0.0, serial=1 + i % 2))
+    return take
+
+
+def test_a_take_checked_again_unchanged_gets_the_same_findings_afresh():
+    from penwalk.takecheck import check_take
+
+    take = _checked_take()
+    first = check_take(take)
+    warnings = [list(fp.warnings) for fp in take.footprints]
+    take.footprints[1].warnings.append("stale")  # what a check writes is written again, not kept
+    take.pauses.clear()
+    again = check_take(take)
+    assert again == first and [fp.warnings for fp in take.footprints] == warnings and len(take.pauses) == 1
+    assert take.footprints[0].warnings is not take.footprints[2].warnings
+
+
+def test_a_take_changed_since_its_last_check_is_checked_anew():
+    from penwalk import takecheck
+
+    def fresh(take):  # what a check finds with nothing kept from before
+        takecheck._last_check[0] = None
+        return takecheck.check_take(take), [list(fp.warnings) for fp in take.footprints]
+
+    take = _checked_take()
+    before = takecheck.check_take(take)
+    moved = take.footprints[1]
+    moved.y_mm = 140.0  # the long step made short, the next one long
+    moved.world = take.world_pose(moved.x_mm, moved.y_mm, moved.heading_deg)
+    found = takecheck.check_take(take), [list(fp.warnings) for fp in take.footprints]
+    assert found == fresh(take) and found[1] != [["stride: 1.58 m, longer than 0.90 m"]] and found[0] != before
+    kept = takecheck.check_take(take), [list(fp.warnings) for fp in take.footprints]
+    take.scale = 10.0  # the same footprints on a smaller floor: every step shorter
+    found = takecheck.check_take(take), [list(fp.warnings) for fp in take.footprints]
+    assert found == fresh(take) and found != kept
+
+
+def test_a_take_holding_a_changeable_value_is_checked_each_time():
+    from penwalk.takecheck import _check_state, check_take, motion_params
+
+    take = _checked_take()
+    take.footprints[0].pressure_peak = [0.5]  # not a plain value: it could change unseen
+    assert _check_state(take, motion_params(take)) is None
+    check_take(take)
+    assert check_take(take).stride == 1
