@@ -1384,7 +1384,8 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
             maybe = _maybe_beyond(hip, foot, model.reach_m + tolerance_m)
             if not len(maybe):
                 continue
-            excess = hip_to_foot([h[maybe] for h in hip], (foot[maybe, 0], foot[maybe, 1], foot[maybe, 2]))
+            near = foot[maybe]
+            excess = hip_to_foot((hip[0][maybe], hip[1][maybe], hip[2][maybe]), (near[:, 0], near[:, 1], near[:, 2]))
             excess -= model.reach_m
             bad = maybe[excess > tolerance_m]
             if len(bad):
