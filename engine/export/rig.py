@@ -136,16 +136,12 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     xz = m[..., 0, 2] + m[..., 2, 0]
     yz = m[..., 1, 2] + m[..., 2, 1]
     k = 0.25 / r
-    candidates = np.stack(
-        [
-            np.stack([a * k, b * k, c * k, r], -1),  # from w
-            np.stack([r, xy * k, xz * k, a * k], -1),  # from x
-            np.stack([xy * k, r, yz * k, b * k], -1),  # from y
-            np.stack([xz * k, yz * k, r, c * k], -1),  # from z
-        ],
-        -2,
-    )
-    q = np.take_along_axis(candidates, pick[..., None, None], -2)[..., 0, :]
+    ak, bk, ck, xyk, xzk, yzk = a * k, b * k, c * k, xy * k, xz * k, yz * k
+    # Each row: the quaternion from w, x, y or z; the one ``pick`` says is taken.
+    rows = ((ak, bk, ck, r), (r, xyk, xzk, ak), (xyk, r, yzk, bk), (xzk, yzk, r, ck))
+    q = np.empty((*r.shape, 4))
+    for component in range(4):  # each component chosen among its four candidates (no stack of them all)
+        q[..., component] = np.choose(pick, [row[component] for row in rows])
     return _unit(q)[0]
 
 
