@@ -964,14 +964,13 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
         if any(deepest):
             # The dips on top of the lowering (lower is always within reach): a monotone cubic
             # through the pelvis keys, exact on the lowered track's keys, which include them all.
+            # Keyed in z alone, as the lowering (its other columns would be zeros, evaluated for nothing).
             key_t = np.array([r[0] for r in merged], dtype=np.float64)
-            dip_z = np.zeros((len(merged), 4))
-            dip_z[:, 2] = deepest
-            slopes = np.zeros((len(merged), 4))
-            slopes[:, 2] = _pchip_slopes(key_t, deepest)
+            dip_z = np.array(deepest, dtype=np.float64).reshape(-1, 1)
+            slopes = _pchip_slopes(key_t, deepest).reshape(-1, 1)
             dip = _Columns(key_t, dip_z, slopes, slopes)
-            values[:, 2] -= _evaluate_columns(dip, times)[:, 2]
-            tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 2]
+            values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
+            tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
 
 
