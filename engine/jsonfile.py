@@ -40,7 +40,6 @@ import math
 import os
 import stat
 from collections.abc import Callable, Iterable, Iterator
-from json.encoder import encode_basestring_ascii  # the encoder's own (C when built)
 from typing import Any, Final, TypeVar
 
 from .errors import ParameterError, TakeFormatError
@@ -261,14 +260,13 @@ def dumps_json(data: Any, where: str, *, indent: int | None = 1, compact: bool =
 
 
 def write_json(write: Callable[[str], Any], data: Any, where: str, *, indent: int | None = 1,
-               batch: int = 256) -> None:  # fmt: skip
+               batch: int = 8192) -> None:  # fmt: skip
     """Give ``dumps_json(data, where, indent=indent)`` to ``write`` piece by piece, never held whole.
 
-    The text is the same (``json.dumps`` joins the very pieces the encoder yields);
-    ``data`` is checked before the first piece is written.  The pieces (an indented
-    document's: one per element of its top two levels, ``_pieces``; a long take's
-    footprints JSON: one per footprint) are joined ``batch`` at a time: all of them at
-    once would be the whole text.
+    The text is the same (``json.dumps`` joins the very pieces the encoder yields here);
+    ``data`` is checked before the first piece is written.  An indented document's
+    pieces are many and small (a long take's footprints JSON: over a million), so they
+    are joined ``batch`` at a time: all of them at once would be most of a replay's memory.
 
     >>> out = []
     >>> write_json(out.append, {"fps": 30.0, "feet": ["left"]}, "take.json", batch=2)
@@ -279,83 +277,9 @@ def write_json(write: Callable[[str], Any], data: Any, where: str, *, indent: in
         ParameterError: naming the field that is NaN, infinite, or nested too deeply.
     """
     _check_writable(data, where)
-    pieces = _pieces(data, indent, 0) if indent is not None else json.JSONEncoder(allow_nan=False).iterencode(data)
+    pieces = json.JSONEncoder(allow_nan=False, indent=indent).iterencode(data)
     while part := list(itertools.islice(pieces, batch)):
         write("".join(part))
-
-
-# Containers nearer the top than this are given piece by piece (a long take's footprints
-# list), deeper ones as one text each (a footprint): few pieces, none large.
-_STREAMED_LEVELS: Final = 2
-
-
-def _pieces(value: Any, indent: int, level: int) -> Iterator[str]:
-    """``json.JSONEncoder(indent=indent).iterencode(value)``'s text, in fewer and larger pieces.
-
-    The standard library's indented encoder is Python yielding a piece per value (over a
-    million for a long take's footprints JSON); this builds each deep container's text with
-    one ``join`` (``_indented``), the same layout rules (``json.encoder._make_iterencode``).
-    """
-    if level >= _STREAMED_LEVELS or not isinstance(value, list | tuple | dict) or not value:
-        yield _indented(value, " " * indent, level)
-        return
-    pad = " " * indent
-    inner = "\n" + pad * (level + 1)
-    if isinstance(value, dict):
-        yield "{"
-        for i, (key, item) in enumerate(value.items()):
-            yield ("," if i else "") + inner + _key_text(key) + ": "
-            yield from _pieces(item, indent, level + 1)
-        yield "\n" + pad * level + "}"
-        return
-    yield "["
-    for i, item in enumerate(value):
-        yield "," + inner if i else inner
-        yield from _pieces(item, indent, level + 1)
-    yield "\n" + pad * level + "]"
-
-
-def _indented(value: Any, pad: str, level: int) -> str:
-    """The indented JSON text of ``value`` at ``level`` as ``json.dumps`` lays it out (its type tests, its order)."""
-    if isinstance(value, str):
-        return encode_basestring_ascii(value)
-    if value is None:
-        return "null"
-    if value is True:
-        return "true"
-    if value is False:
-        return "false"
-    if isinstance(value, int):
-        return int.__repr__(value)
-    if isinstance(value, float):  # finite: checked before writing (``_check_writable``)
-        return float.__repr__(value)
-    inner = "\n" + pad * (level + 1)
-    if isinstance(value, list | tuple):
-        if not value:
-            return "[]"
-        items = [_indented(item, pad, level + 1) for item in value]
-        return "[" + inner + ("," + inner).join(items) + "\n" + pad * level + "]"
-    if isinstance(value, dict):
-        if not value:
-            return "{}"
-        items = [_key_text(key) + ": " + _indented(item, pad, level + 1) for key, item in value.items()]
-        return "{" + inner + ("," + inner).join(items) + "\n" + pad * level + "}"
-    raise TypeError(f"Object of type {value.__class__.__name__} is not JSON serializable")
-
-
-def _key_text(key: Any) -> str:
-    """An object key as ``json.dumps`` writes it (texts; numbers, booleans and null as their JSON text, quoted)."""
-    if isinstance(key, str):
-        return encode_basestring_ascii(key)
-    if isinstance(key, float):
-        if not math.isfinite(key):
-            raise ValueError("Out of range float values are not JSON compliant: " + repr(key))
-        return '"' + float.__repr__(key) + '"'
-    if key is True or key is False or key is None:
-        return {True: '"true"', False: '"false"', None: '"null"'}[key]
-    if isinstance(key, int):
-        return '"' + int.__repr__(key) + '"'
-    raise TypeError(f"keys must be str, int, float, bool or None, not {key.__class__.__name__}")
 
 
 def _check_writable(data: Any, where: str, prefix: tuple[str | int, ...] = ()) -> None:

@@ -1,68 +1,19 @@
 """The long-take shortcuts of the exporters give exactly what the plain routes give (issue 13).
 
 Each shortcut is checked against the route it replaces on inputs made to hit its edges:
-``write_json``'s indented pieces against ``json.dumps``; the narrowed key search against
-``np.searchsorted``; the plain-root prefilter of the reach check against the correctly
-rounded distance; a snapshot of footprints against a changed footprint.
+the narrowed key search against ``np.searchsorted``; the plain-root prefilter of the reach
+check against the correctly rounded distance; a snapshot of footprints against a changed
+footprint; a take's check kept for an unchanged take against a fresh check.
 """
 
 from __future__ import annotations
 
-import json
-import random
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 
 from penwalk.export import keyframes as kf
 from penwalk.export.legs import hip_to_foot
-from penwalk.jsonfile import write_json
-
-_SCALARS = [None, True, False, 0, -3, 2**40, 1.5, -0.0, 1e-300, 3.141592653589793, 1e16, "",
-            "a\nb\"c\\\u00e9\U0001f600", "x" * 5]  # fmt: skip
-
-
-def _document(rng: random.Random, depth: int = 0):
-    r = rng.random()
-    if depth > 5 or r < 0.4:
-        return rng.choice(_SCALARS)
-    if r < 0.7:
-        return [_document(rng, depth + 1) for _ in range(rng.randint(0, 4))]
-    if r < 0.75:
-        return tuple(_document(rng, depth + 1) for _ in range(rng.randint(0, 3)))
-    keys = ["k", "\u00e9", "a b", "\n"]
-    return {rng.choice(keys) + str(i): _document(rng, depth + 1) for i in range(rng.randint(0, 4))}
-
-
-def _written(data, indent, batch=8192) -> str:
-    out: list[str] = []
-    write_json(out.append, data, "t.json", indent=indent, batch=batch)
-    return "".join(out)
-
-
-@pytest.mark.parametrize("indent", [None, 0, 1, 2, 4])
-def test_write_json_is_json_dumps_text(indent):
-    rng = random.Random(indent)
-    for _ in range(400):
-        doc = _document(rng)
-        assert _written(doc, indent, batch=rng.randint(1, 6)) == json.dumps(doc, indent=indent, allow_nan=False)
-
-
-def test_write_json_non_text_keys_and_a_long_list_as_json_dumps():
-    doc = {1: "a", 2.5: [1, (2, 3)], None: (), False: {"x": []}, "footprints": [{"i": i, "w": {"x": i / 3}}
-                                                                               for i in range(50)]}  # fmt: skip
-    for indent in (None, 1, 3):
-        assert _written(doc, indent, batch=7) == json.dumps(doc, indent=indent)
-
-
-def test_write_json_refuses_what_json_dumps_refuses():
-    for bad in ({"a": [object()]}, {"a": {(1, 2): 3}}):
-        with pytest.raises(TypeError) as ours:
-            _written(bad, 1)
-        with pytest.raises(TypeError) as theirs:
-            json.dumps(bad, indent=1)
-        assert str(ours.value) == str(theirs.value)
 
 
 def test_segment_ends_is_searchsorted():
