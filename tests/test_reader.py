@@ -380,10 +380,6 @@ def test_reader_output_equals_reference_on_random_streams(lib):
     check()
 
 
-def _native_threads():
-    return len(os.listdir("/proc/self/task"))
-
-
 def _tp_clear(cls):
     """The type's tp_clear slot (Py_tp_clear = 51, CPython's Include/typeslots.h), or None."""
     import ctypes
@@ -407,19 +403,22 @@ def test_a_reader_in_a_garbage_cycle_is_joined_when_gc_collects_it(pair):
     import gc
 
     a, b = pair
-    before = _native_threads()
     for _ in range(5):
+        before = _thread_ids()
         ring, raw = _intuos.Ring(8), _intuos.Ring(8)
         reader = _intuos.Reader(a.fileno(), ring, raw_ring=raw).start()  # the rings point back at it
+        # The reader's own thread, told by its id: a thread another test left (a timer ending
+        # late) may leave the process meanwhile, so counting the process's threads would race.
+        ours = _thread_ids() - before
+        assert len(ours) == 1, ours
         b.send(ENTER0)
         wait_until(lambda r=reader: r.stats()["reads"] >= 1, "the first read")
         for _ in range(16):
             b.send(PEN0)  # overflowing the tiny rings keeps the thread writing into them
-        assert _native_threads() == before + 1
         del reader, ring, raw  # only the cycle reader <-> ring holds them now
         gc.collect()
-        # Collected: __dealloc__ stopped and joined the thread.  Waited for, since a thread another
-        # test left (a timer ending late) may still be on its way out of the process.
-        wait_until(lambda: _native_threads() <= before, "the collected reader's thread to be joined")
+        # Collected: __dealloc__ stopped and joined the thread (waited for: the join ends it, and
+        # the kernel lists it under /proc until it has fully exited).
+        wait_until(lambda ours=ours: not (ours & _thread_ids()), "the collected reader's thread to be joined")
         while select.select([a], [], [], 0)[0]:
             a.recv(64)
