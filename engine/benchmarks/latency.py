@@ -28,6 +28,11 @@ of those differences, checked against ``DELTA_P99_TARGET_MS`` (issue 13: 0.5 ms 
 60 Hz frame with the window).  The JSON keeps the difference of the two distributions'
 percentiles beside it (``delta_of_percentiles_ms``).
 
+Every latency run and the headline CPU run drive the source the way ``penwalk record``
+does, its capture tee writing every report to a capture (in a temporary folder:
+``_recording_source``, record's own wiring); the CPU run without the tee is shown beside it,
+labelled, for comparison only.
+
 CPU per report (``measure_cpu``): the engine loop thread's CPU time per report while
 recording at 200 reports/s, beside the same batches fed back to back, the control's CPU
 per wake, and two floors from the same rig: the loop thread's CPU per wake with
@@ -58,20 +63,26 @@ record-by-record size (the live route), so a regression of either route shows.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import gc
 import multiprocessing
 import os
 import socket
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .. import _native, encode
 from .._dtypes import SAMPLE_DTYPE
+from ..capture import CaptureWriter
+from ..fileio import OutputPlan
+from ..hidraw_info import device_header_for
 from ..pipeline import TakeConfig, TakeSession, run_take
+from ..record import mark_pauses
 from ..sources import CaptureReplaySource, FdSource
 from ..sources.base import DEFAULT_RING_CAPACITY
 from ..tablets import tablet_by_model
@@ -335,6 +346,32 @@ class _WriterAndControl:
         return int(self._control_cpu.value)
 
 
+@contextlib.contextmanager
+def _recording_source(fd: int, spec: Any, session: TakeSession | None = None) -> Iterator[FdSource]:
+    """An ``FdSource`` on ``fd`` with the capture tee ``penwalk record`` runs: the same wiring, into a temp dir.
+
+    ``penwalk.cli.record``'s own pieces: the capture a ``LiveCapture`` (created in place by an
+    ``OutputPlan``, written through its ``GuardedWriter``), a ``CaptureWriter`` with the header
+    ``device_header_for`` gives a node that is not hidraw, handed to the source as ``capture``
+    (so the reader thread fills a ``CaptureTee`` the consumer drains on each wake), the
+    session's pauses marked in it; closed when the take ends, as ``LiveCapture.run`` does.
+    """
+    from ..cli.record import LiveCapture
+
+    header = device_header_for(None, spec)
+    with tempfile.TemporaryDirectory() as tmp, OutputPlan() as plan:
+        live = LiveCapture(plan, Path(tmp) / "take.hid")
+        writer = live.open_writer(lambda sink: CaptureWriter(sink, header.descriptor, header.name, header.bus,
+                                                            header.vendor_id, header.product_id, header.phys))
+        if session is not None:
+            mark_pauses(session, writer)
+        try:
+            yield FdSource(fd, capture=writer)
+        finally:
+            writer.close()
+            live.sink.close()
+
+
 async def _measure(n_reports: int, rate_hz: float,
                    announce: Callable[[TakeSession], None] | None = None) -> dict[str, Any]:
     """One run; with ``announce`` (run_beside_window's) the window draws beside this engine loop."""
@@ -352,34 +389,35 @@ async def _measure(n_reports: int, rate_hz: float,
 
     spec = tablet_by_model("XD-0912-U")
     session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
-    source = FdSource(rig.source_fd)
+    # As penwalk record runs the take: the capture tee included.
+    with _recording_source(rig.source_fd, spec, session) as source:
 
-    def on_foot_down(fp: Any) -> None:
-        now = time.monotonic_ns()
-        foot_down.append((now, (session.t0_ns or 0) + round(fp.start * 1e9)))
+        def on_foot_down(fp: Any) -> None:
+            now = time.monotonic_ns()
+            foot_down.append((now, (session.t0_ns or 0) + round(fp.start * 1e9)))
 
-    session.push_handlers(on_foot_down=on_foot_down)
-    original_feed = session.feed
+        session.push_handlers(on_foot_down=on_foot_down)
+        original_feed = session.feed
 
-    def feed(batch: np.ndarray, **kwargs: Any) -> None:
-        drained = time.monotonic_ns()
-        cpu0, wait0 = sched.read()
-        original_feed(batch, **kwargs)
-        done = time.monotonic_ns()
-        cpu1, wait1 = sched.read()
-        batches.append((batch["t_ns"].copy(), source.wake_ns, drained, done, cpu0, wait0, cpu1, wait1))
+        def feed(batch: np.ndarray, **kwargs: Any) -> None:
+            drained = time.monotonic_ns()
+            cpu0, wait0 = sched.read()
+            original_feed(batch, **kwargs)
+            done = time.monotonic_ns()
+            cpu1, wait1 = sched.read()
+            batches.append((batch["t_ns"].copy(), source.wake_ns, drained, done, cpu0, wait0, cpu1, wait1))
 
-    session.feed = feed  # type: ignore[method-assign]
-    rig.start()
-    if announce is not None:
-        announce(session)  # the window is made on the calling thread, beside this loop
-    rig.go()
-    machine0 = _machine_times()
-    gc.callbacks.append(on_gc)
-    try:
-        await run_take(source, spec, TakeConfig(), session=session)
-    finally:
-        gc.callbacks.remove(on_gc)
+        session.feed = feed  # type: ignore[method-assign]
+        rig.start()
+        if announce is not None:
+            announce(session)  # the window is made on the calling thread, beside this loop
+        rig.go()
+        machine0 = _machine_times()
+        gc.callbacks.append(on_gc)
+        try:
+            await run_take(source, spec, TakeConfig(), session=session)
+        finally:
+            gc.callbacks.remove(on_gc)
     machine = _machine_times() - machine0
     rig.join()
     sched.close()
@@ -475,12 +513,20 @@ def measure_idle(seconds: float) -> dict[str, Any]:
     return asyncio.run(_idle(seconds))
 
 
-async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
+async def _cpu(n_reports: int, rate_hz: float, tee: bool) -> dict[str, Any]:
     reports = stepping_stream(n_reports, rate_hz)
     rig = _WriterAndControl(reports, rate_hz)
     spec = tablet_by_model("XD-0912-U")
     session = TakeSession(spec, TakeConfig(), device="socketpair", live=True)
-    source = FdSource(rig.source_fd)
+    with contextlib.ExitStack() as stack:
+        source = (stack.enter_context(_recording_source(rig.source_fd, spec, session)) if tee
+                  else FdSource(rig.source_fd))
+        return await _cpu_run(rig, reports, spec, session, source, rate_hz, tee)
+
+
+async def _cpu_run(rig: _WriterAndControl, reports: list[bytes], spec: Any, session: TakeSession, source: FdSource,
+                   rate_hz: float, tee: bool) -> dict[str, Any]:
+    n_reports = len(reports)
     # Per batch: this thread's CPU ns when the batch entered and left feed, and its records.
     marks: list[tuple[int, int, int]] = []
     kept: list[bytes] = []
@@ -518,9 +564,11 @@ async def _cpu(n_reports: int, rate_hz: float) -> dict[str, Any]:
     n = max(session.samples_seen, 1)
     floor_reports = max(n_reports // 3, 200)
     floor_us = await _wake_floor(floor_reports, rate_hz)
-    drain_p50_us, drain_mean_us = await _wake_and_drain(floor_reports, rate_hz)
+    drain_p50_us, drain_mean_us = await _wake_and_drain(floor_reports, rate_hz, tee)
     return {
         "rate_hz": rate_hz,
+        "capture_tee": tee,
+        "capture_reports": source.tee.writer.reports_written if source.tee is not None else None,
         "reports": session.samples_seen,
         "batches": len(marks),
         "loop_us_per_report_p50": float(np.median(per_report_us)) if len(per_report_us) else float("nan"),
@@ -577,27 +625,30 @@ async def _wake_floor(n_reports: int, rate_hz: float) -> float:
     return cpu / max(int(reader.stats()["wakeups"]), 1) / 1e3
 
 
-async def _wake_and_drain(n_reports: int, rate_hz: float) -> tuple[float, float]:
+async def _wake_and_drain(n_reports: int, rate_hz: float, tee: bool) -> tuple[float, float]:
     """The live source's consumer side alone: ``FdSource.consume_each`` into a sink that only notes the time.
 
     Everything between the loop thread waking and ``TakeSession.feed`` (the eventfd, the
-    state, the drain, the hand-off), without the segmenter: per report, p50 (from one
-    clock read per batch) and mean (the run's thread CPU over its reports), us.
+    state, the drain, the hand-off; with ``tee`` the capture tee's drain and writes too, as
+    ``penwalk record`` runs), without the segmenter: per report, p50 (from one clock read
+    per batch) and mean (the run's thread CPU over its reports), us.
     """
     rig = _WriterAndControl(stepping_stream(n_reports, rate_hz), rate_hz)
-    source = FdSource(rig.source_fd)
     marks: list[tuple[int, int]] = []
-    rig.start()
-    rig.go()
-    cpu0 = time.thread_time_ns()
-    async with source:
-        await source.consume_each(lambda batch: marks.append((time.thread_time_ns(), len(batch))))
-    cpu = time.thread_time_ns() - cpu0
+    with contextlib.ExitStack() as stack:
+        source = (stack.enter_context(_recording_source(rig.source_fd, tablet_by_model("XD-0912-U"))) if tee
+                  else FdSource(rig.source_fd))
+        rig.start()
+        rig.go()
+        cpu0 = time.thread_time_ns()
+        async with source:
+            await source.consume_each(lambda batch: marks.append((time.thread_time_ns(), len(batch))))
+        cpu = time.thread_time_ns() - cpu0
     rig.join()
     return _per_report_p50(marks), cpu / max(source.drained, 1) / 1e3
 
 
-def measure_cpu(n_reports: int, rate_hz: float = 200.0) -> dict[str, Any]:
+def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True) -> dict[str, Any]:
     """CPU per report while recording (issue 13: the engine loop's p50 at most 50 us at 200 reports/s).
 
     The engine loop thread's CPU (``CLOCK_THREAD_CPUTIME_ID``) from one batch leaving
@@ -609,8 +660,12 @@ def measure_cpu(n_reports: int, rate_hz: float = 200.0) -> dict[str, Any]:
     back on a fresh session (warm caches: the code's own cost; on this loaded VM a wake every
     5 ms finds them cold, which multiplies it), and the CPU one wake costs the control
     process, which runs no penwalk code (the machine's floor for a wake).
+
+    With ``tee`` (the default) the source runs as ``penwalk record`` runs it, its capture tee
+    writing every report to a capture in a temporary folder (``_recording_source``); without,
+    the source alone (no capture written: what no real recording does, shown for comparison).
     """
-    return asyncio.run(_cpu(n_reports, rate_hz))
+    return asyncio.run(_cpu(n_reports, rate_hz, tee))
 
 
 REPLAY_TARGET_SAMPLES_PER_S = 1.4e6  # issue 13: the whole pipeline at --speed max, segmentation included
@@ -686,7 +741,8 @@ def run(quick: bool = False) -> dict[str, Any]:
             runs.append(measure_latency(n, rate, window=window))
     replay = measure_replay(120.0 if quick else 1800.0, 20.0 if quick else 120.0)
     idle = measure_idle(1.0 if quick else 5.0)
-    cpu = measure_cpu(2000 if quick else 6000)
+    cpu = measure_cpu(2000 if quick else 6000)  # the headline: as penwalk record runs, capture tee included
+    cpu_no_tee = measure_cpu(2000 if quick else 6000, tee=False)  # beside it: the source alone, no capture
     targets_cpu = {
         f"cpu/report p50<={CPU_PER_REPORT_TARGET_US:g}us": cpu["loop_us_per_report_p50"] <= CPU_PER_REPORT_TARGET_US,
         "idle<=1%core": idle["core_share"] <= IDLE_CORE_SHARE_TARGET,
@@ -734,7 +790,8 @@ def run(quick: bool = False) -> dict[str, Any]:
         if r["stages"]
     ]
     return {
-        "title": "end-to-end latency: report written into a socketpair -> footprint event in asyncio (ms)",
+        "title": "end-to-end latency: report written into a socketpair -> footprint event in asyncio (ms); "
+                 "every run as penwalk record runs, capture tee included",
         "columns": [
             "rate",
             "events",
@@ -777,26 +834,36 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
             f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
             f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline; " + targets_note(targets_replay),
-            f"CPU per report at {cpu['rate_hz']:.0f}/s ({cpu['reports']} reports, {cpu['batches']} batches): "
-            f"engine loop thread p50 {cpu['loop_us_per_report_p50']:.0f} us (wake and drain "
-            f"{cpu['wake_us_per_report_p50']:.0f} us + TakeSession.feed {cpu['feed_us_per_report_p50']:.0f} us, "
-            f"p50 each), mean {cpu['loop_us_per_report_mean']:.0f} us; "
-            f"whole process (reader thread too) mean {cpu['process_us_per_report_mean']:.0f} us; the same batches "
-            f"fed back to back (warm caches) {cpu['warm_feed_us_per_batch']:.0f} us; the control's CPU per wake "
-            f"(no penwalk code) {cpu['control_us_per_wake']:.0f} us; in the same run, the loop thread per wake with "
-            f"os.eventfd_read itself as the add_reader callback on the reader's eventfd (asyncio's floor: no Python "
-            f"of ours) mean {cpu['asyncio_floor_us_per_wake_mean']:.0f} us, and with the live source's consumer into "
-            f"an empty sink (wake and drain, no segmenter) p50 {cpu['source_alone_us_per_report_p50']:.0f} us, "
-            f"mean {cpu['source_alone_us_per_report_mean']:.0f} us",
+            _cpu_note(cpu, "with the capture tee, as penwalk record runs (the headline)"),
+            _cpu_note(cpu_no_tee, "without the capture tee (no capture written: for comparison only)"),
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
             f"{idle['core_share']:.2%} of a core; " + targets_note(targets_cpu),
         ],
         "idle": idle,
         "cpu": cpu,
+        "cpu_without_tee": cpu_no_tee,
         "latency": runs,
         "targets": {**targets, **targets_replay, **targets_cpu},
         "replay": replay,
     }
+
+
+def _cpu_note(cpu: dict[str, Any], route: str) -> str:
+    """The note of one ``measure_cpu`` run, ``route`` saying how the source ran."""
+    return (
+        f"CPU per report at {cpu['rate_hz']:.0f}/s {route} ({cpu['reports']} reports, {cpu['batches']} batches"
+        + (f", {cpu['capture_reports']} written to the capture" if cpu["capture_tee"] else "") + "): "
+        f"engine loop thread p50 {cpu['loop_us_per_report_p50']:.0f} us (wake and drain "
+        f"{cpu['wake_us_per_report_p50']:.0f} us + TakeSession.feed {cpu['feed_us_per_report_p50']:.0f} us, "
+        f"p50 each), mean {cpu['loop_us_per_report_mean']:.0f} us; "
+        f"whole process (reader thread too) mean {cpu['process_us_per_report_mean']:.0f} us; the same batches "
+        f"fed back to back (warm caches) {cpu['warm_feed_us_per_batch']:.0f} us; the control's CPU per wake "
+        f"(no penwalk code) {cpu['control_us_per_wake']:.0f} us; in the same run, the loop thread per wake with "
+        f"os.eventfd_read itself as the add_reader callback on the reader's eventfd (asyncio's floor: no Python "
+        f"of ours) mean {cpu['asyncio_floor_us_per_wake_mean']:.0f} us, and with the live source's consumer into "
+        f"an empty sink (wake and drain, no segmenter) p50 {cpu['source_alone_us_per_report_p50']:.0f} us, "
+        f"mean {cpu['source_alone_us_per_report_mean']:.0f} us"
+    )
 
 
 def _label(r: dict[str, Any]) -> str:
