@@ -59,7 +59,9 @@ before the newline are allowed.
 ``CaptureWriter`` writes what the C hid-recorder writes (unpadded seconds, ``D: 0``
 before the header and before the first event) incrementally, flushing to the OS at
 least once per second of wall time (checked on every write, or by
-``flush_if_due()``), and fsyncs on ``close()``.
+``flush_if_due()``), and fsyncs on ``close()``.  ``write_raw`` appends a capture tee's
+drained batch in one call and one write, the bytes ``write`` would give one report at a time
+(``event_line`` is the line's one rule; ext/hidrecord.c formats the same bytes natively).
 """
 
 from __future__ import annotations
@@ -76,6 +78,7 @@ from typing import IO, BinaryIO, Final, Self, cast
 
 import numpy as np
 
+from . import _native
 from .errors import CaptureFormatError, ParameterError
 from .input_files import input_error, open_input
 
@@ -766,6 +769,57 @@ def read_pause_spans(path: str | os.PathLike[str]) -> list[list[float | None]]:
             carry = data[cut:]
 
 
+def never_back(rel_ns: int, last_rel_ns: int) -> tuple[int, bool]:
+    """A time relative to the first, held at the previous one if it went back; and whether it did.
+
+    A clock step back must not make the capture unreadable (times never decrease in a
+    capture): such a time is written as the previous one and counted (``clamped``).
+    ext/hidrecord.c ``pw_hidrecord_format_raw`` applies the same rule.
+    """
+    return (last_rel_ns, True) if rel_ns < last_rel_ns else (rel_ns, False)
+
+
+def event_line(rel_ns: int, report: bytes) -> bytes:
+    """The ``E:`` line of ``report`` at ``rel_ns`` after the capture's first report, as the C hid-recorder writes it.
+
+    Seconds unpadded, microseconds truncated, lowercase hex bytes.  ext/hidrecord.c
+    ``pw_hidrecord_format_raw`` writes the same bytes (tests/test_capture_tee_batch.py
+    checks them against this).
+    """
+    us = rel_ns // 1000
+    return b"E: %d.%06d %d %s\n" % (us // 1_000_000, us % 1_000_000, len(report), binascii.hexlify(report, b" "))
+
+
+def format_raw_reports(raw: np.ndarray, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
+    """The ``E:`` lines of raw-report records, one by one: ``event_line`` after ``never_back``.
+
+    Pure-Python twin of ``penwalk._intuos.format_raw_reports`` (ext/hidrecord.c), which
+    ``penwalk._native.format_raw_reports`` calls when the extension is built.
+
+    Args:
+        raw: records with ``t_ns`` (int64), ``len`` and ``data`` fields (``RAW_DTYPE``).
+        t0_ns: the capture's first report's time; lines are relative to it.
+        last_rel_ns: the previous line's relative time (0 before the first).
+
+    Returns:
+        ``(lines, last_rel_ns, clamped)``: the text, the last line's relative time, and
+        how many times went back (written as the previous time).
+
+    Raises:
+        ValueError: a record's ``len`` exceeds its ``data`` field.
+    """
+    width = raw.dtype["data"].shape[0] if raw.dtype["data"].shape else 1
+    lines = []
+    clamped = 0
+    for t_ns, length, data in zip(raw["t_ns"].tolist(), raw["len"].tolist(), raw["data"], strict=True):
+        if length > min(width, MAX_REPORT):
+            raise ValueError(f"a report longer than {min(width, MAX_REPORT)} bytes")
+        last_rel_ns, back = never_back(t_ns - t0_ns, last_rel_ns)
+        clamped += back
+        lines.append(event_line(last_rel_ns, data[:length].tobytes()))
+    return b"".join(lines), last_rel_ns, clamped
+
+
 class LineWriter:
     """What every capture writer shares: a line file that grows as the take goes, never lost.
 
@@ -825,10 +879,8 @@ class LineWriter:
         """``t_ns`` from the first time written, never before the previous one."""
         if self._t0 is None:
             self._t0 = t_ns
-        rel = t_ns - self._t0
-        if rel < self._last_rel:  # a clock step back must not make the capture unreadable
-            rel = self._last_rel
-            self.clamped += 1
+        rel, back = never_back(t_ns - self._t0, self._last_rel)
+        self.clamped += back
         self._last_rel = rel
         return rel
 
@@ -935,7 +987,30 @@ class CaptureWriter(LineWriter):
         n = len(report)
         if n > MAX_REPORT:
             raise ValueError(f"report of {n} bytes exceeds {MAX_REPORT}")
-        us = self._relative_ns(t_ns) // 1000
-        self._file.write(b"E: %d.%06d %d %s\n" % (us // 1_000_000, us % 1_000_000, n, binascii.hexlify(report, b" ")))
+        self._file.write(event_line(self._relative_ns(t_ns), report))
         self.reports_written += 1
+        self.flush_if_due()
+
+    def write_raw(self, raw: np.ndarray) -> None:
+        """Append raw-report records (a ``CaptureTee``'s drained batch) in one write.
+
+        The same lines ``write`` would append one record at a time (times relative to the
+        first report, a time that goes back clamped and counted, the flush policy checked
+        once after them), formatted in one call (``penwalk._native.format_raw_reports``).
+
+        Args:
+            raw: ``RAW_DTYPE`` records (``t_ns``, ``len``, ``data``).
+
+        Raises:
+            ValueError: a record's length exceeds its data, or the writer is closed.
+        """
+        self._check_open()
+        if not len(raw):
+            return
+        if self._t0 is None:
+            self._t0 = int(raw["t_ns"][0])
+        text, self._last_rel, clamped = _native.format_raw_reports(raw, self._t0, self._last_rel)
+        self.clamped += clamped
+        self._file.write(text)
+        self.reports_written += len(raw)
         self.flush_if_due()

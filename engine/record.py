@@ -69,9 +69,7 @@ class CaptureTee:
             raw = self._buffer[:n].view(RAW_DTYPE)
             if self.first_report_ns is None:
                 self.first_report_ns = int(raw["t_ns"][0])
-            write = self.writer.write
-            for t_ns, length, data in zip(raw["t_ns"].tolist(), raw["len"].tolist(), raw["data"], strict=True):
-                write(t_ns, data[:length].tobytes())
+            self.writer.write_raw(raw)  # the batch's lines in one call and one write
         self.writer.flush_if_due()
 
     def quantize(self, batch: np.ndarray) -> np.ndarray:

@@ -707,6 +707,30 @@ def parse_hidrecord_events(chunk, long first_line=1):
     return times, reports, lengths, res.consumed, error
 
 
+def format_raw_reports(records, Py_ssize_t n, Py_ssize_t stride, int64_t t0_ns, int64_t last_rel_ns):
+    """Capture ``E:`` lines of ``n`` raw-report records in one call (documented in _intuos.pyi)."""
+    cdef const uint8_t[::1] buf = records
+    if n < 0 or stride < 10 or n * stride > buf.shape[0]:
+        raise ValueError(f"{n} records of {stride} bytes do not fit in a buffer of {buf.shape[0]} bytes")
+    if n == 0:
+        return b"", last_rel_ns, 0
+    cdef char *out = <char *>malloc(<size_t>n * c.PW_HIDRECORD_LINE_MAX)
+    if out == NULL:
+        raise MemoryError()
+    cdef size_t clamped = 0
+    cdef long written
+    try:
+        with nogil:
+            written = c.pw_hidrecord_format_raw(&buf[0], <size_t>n, <size_t>stride, t0_ns, &last_rel_ns, &clamped,
+                                                out)
+        if written < 0:
+            raise ValueError(f"a report longer than {min(stride - 10, c.PW_HIDRECORD_MAX_REPORT)} bytes, "
+                             "or a time too far from the first")
+        return out[:written], last_rel_ns, clamped
+    finally:
+        free(out)
+
+
 # -- text formatting (the keyframes JSON writer) ----------------------------------------
 #
 # Unlike the reader code above this touches Python objects throughout (and keeps the

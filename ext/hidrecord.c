@@ -189,3 +189,70 @@ void pw_hidrecord_parse(const char *buf, size_t len, long first_line, int64_t *t
     }
     res->events = n;
 }
+
+/* Writes v in decimal (no padding) at out; returns the digits written. */
+static inline size_t put_decimal(char *out, uint64_t v)
+{
+    char tmp[20];
+    size_t k = 0;
+    do {
+        tmp[k++] = (char)('0' + v % 10);
+        v /= 10;
+    } while (v);
+    for (size_t i = 0; i < k; i++)
+        out[i] = tmp[k - 1 - i];
+    return k;
+}
+
+long pw_hidrecord_format_raw(const uint8_t *records, size_t n, size_t stride, int64_t t0_ns, int64_t *last_rel_ns,
+                             size_t *clamped, char *out)
+{
+    static const char HEX[] = "0123456789abcdef";
+    size_t max_len = stride > 10 ? stride - 10 : 0;
+    if (max_len > PW_HIDRECORD_MAX_REPORT)
+        max_len = PW_HIDRECORD_MAX_REPORT;
+    int64_t last = *last_rel_ns;
+    size_t steps_back = 0;
+    char *o = out;
+    for (size_t i = 0; i < n; i++) {
+        const uint8_t *rec = records + i * stride;
+        int64_t t_ns, rel;
+        memcpy(&t_ns, rec, sizeof t_ns);
+        size_t len = rec[8];
+        if (len > max_len || __builtin_sub_overflow(t_ns, t0_ns, &rel))
+            return -1;
+        if (rel < last) { /* a clock step back must not make the capture unreadable */
+            rel = last;
+            steps_back++;
+        }
+        last = rel;
+        uint64_t us = (uint64_t)rel / 1000; /* rel >= last >= 0 */
+        memcpy(o, "E: ", 3);
+        o += 3;
+        o += put_decimal(o, us / 1000000);
+        uint64_t usec = us % 1000000;
+        *o++ = '.';
+        for (int d = 5; d >= 0; d--) {
+            o[d] = (char)('0' + usec % 10);
+            usec /= 10;
+        }
+        o += 6;
+        *o++ = ' ';
+        o += put_decimal(o, len);
+        *o++ = ' ';
+        const uint8_t *data = rec + 10;
+        for (size_t k = 0; k < len; k++) {
+            o[0] = HEX[data[k] >> 4];
+            o[1] = HEX[data[k] & 15];
+            o[2] = ' ';
+            o += 3;
+        }
+        if (len)
+            o[-1] = '\n'; /* in place of the space after the last byte */
+        else
+            *o++ = '\n'; /* an empty report keeps the space after its length, as CaptureWriter.write */
+    }
+    *last_rel_ns = last;
+    *clamped += steps_back;
+    return (long)(o - out);
+}

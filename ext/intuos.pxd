@@ -138,6 +138,10 @@ cdef extern from "hidrecord.h":
     size_t pw_hidrecord_max_events(const char *buf, size_t length) nogil
     void pw_hidrecord_parse(const char *buf, size_t length, long first_line, int64_t *times_ns, uint8_t *reports,
                             uint16_t *lengths, size_t cap, pw_hidrecord_result *res) nogil
+    enum:
+        PW_HIDRECORD_LINE_MAX
+    long pw_hidrecord_format_raw(const uint8_t *records, size_t n, size_t stride, int64_t t0_ns,
+                                 int64_t *last_rel_ns, size_t *clamped, char *out) nogil
 
 
 cdef extern from "unistd.h":
