@@ -345,14 +345,11 @@ def parse_hidrecord_events(
         malformed line (then ``consumed`` stops before it) or None.
     """
 
-def format_raw_reports(
-    records: bytes | bytearray | memoryview | npt.NDArray[np.uint8], n: int, stride: int, t0_ns: int,
-    last_rel_ns: int,
-) -> tuple[bytes, int, int]:
-    """The capture ``E:`` lines of ``n`` raw-report records, in one call (ext/hidrecord.c).
+def format_raw_reports(records: npt.NDArray[Any], n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
+    """The capture ``E:`` lines of the first ``n`` raw-report records, in one call (ext/hidrecord.c).
 
-    Record ``i`` is ``records[i * stride:(i + 1) * stride]``: int64 ``t_ns`` at 0, uint8
-    ``len`` at 8, the bytes at 10 (``RAW_DTYPE`` when ``stride`` is its itemsize).  The
+    ``records`` is a one-dimensional C-contiguous array whose items lay out int64 ``t_ns``
+    at 0, uint8 ``len`` at 8 and the bytes at 10 (``RAW_DTYPE``; the stride its itemsize).  The
     bytes are ``penwalk.capture.format_raw_reports``'s: each time relative to ``t0_ns``,
     truncated to microseconds, a time before ``last_rel_ns`` (the previous line's) written
     as it and counted.
@@ -361,7 +358,7 @@ def format_raw_reports(
         ``(lines, last_rel_ns, clamped)``.
 
     Raises:
-        ValueError: the records do not fit in ``records``, a ``len`` exceeds ``stride - 10``
+        ValueError: ``records`` is not such an array or holds fewer than ``n``, a ``len`` exceeds ``itemsize - 10``
             or 64, or a time minus ``t0_ns`` overflows int64.
     """
 

@@ -522,25 +522,24 @@ def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[An
     return cast("str | None", _intuos.format_rows(pieces, conversions, rows, sep))
 
 
-def format_raw_reports(raw: np.ndarray, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
-    """The capture ``E:`` lines of ``RAW_DTYPE`` records, in one native call when the extension is built.
+def format_raw_reports(raw: np.ndarray, n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
+    """The capture ``E:`` lines of the first ``n`` ``RAW_DTYPE`` records, natively when the extension is built.
 
     ``penwalk._intuos.format_raw_reports`` (ext/hidrecord.c); its pure-Python twin, the
     line format's one rule, is ``penwalk.capture.format_raw_reports`` (same arguments,
     same result, same errors).
 
     Args:
-        raw: ``RAW_DTYPE`` records.
+        raw: ``RAW_DTYPE`` records (a C-contiguous array).
+        n: how many of them, from the first.
         t0_ns: the capture's first report's time.
         last_rel_ns: the previous line's time relative to it (0 before the first).
 
     Returns:
         ``(lines, last_rel_ns, clamped)``.
     """
-    if _intuos is None or raw.dtype != RAW_DTYPE:
+    if _intuos is None or (raw.dtype is not RAW_DTYPE and raw.dtype != RAW_DTYPE):  # ``is``: the tee's own view
         from .capture import format_raw_reports as one_by_one
 
-        return one_by_one(raw, t0_ns, last_rel_ns)
-    raw = np.ascontiguousarray(raw)
-    return cast("tuple[bytes, int, int]",
-                _intuos.format_raw_reports(raw.view(np.uint8), len(raw), RAW_DTYPE.itemsize, t0_ns, last_rel_ns))
+        return one_by_one(raw, n, t0_ns, last_rel_ns)
+    return cast("tuple[bytes, int, int]", _intuos.format_raw_reports(raw, n, t0_ns, last_rel_ns))

@@ -790,14 +790,15 @@ def event_line(rel_ns: int, report: bytes) -> bytes:
     return b"E: %d.%06d %d %s\n" % (us // 1_000_000, us % 1_000_000, len(report), binascii.hexlify(report, b" "))
 
 
-def format_raw_reports(raw: np.ndarray, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
-    """The ``E:`` lines of raw-report records, one by one: ``event_line`` after ``never_back``.
+def format_raw_reports(raw: np.ndarray, n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
+    """The ``E:`` lines of the first ``n`` raw-report records, one by one: ``event_line`` after ``never_back``.
 
     Pure-Python twin of ``penwalk._intuos.format_raw_reports`` (ext/hidrecord.c), which
     ``penwalk._native.format_raw_reports`` calls when the extension is built.
 
     Args:
         raw: records with ``t_ns`` (int64), ``len`` and ``data`` fields (``RAW_DTYPE``).
+        n: how many of them, from the first.
         t0_ns: the capture's first report's time; lines are relative to it.
         last_rel_ns: the previous line's relative time (0 before the first).
 
@@ -808,6 +809,7 @@ def format_raw_reports(raw: np.ndarray, t0_ns: int, last_rel_ns: int) -> tuple[b
     Raises:
         ValueError: a record's ``len`` exceeds its ``data`` field.
     """
+    raw = raw[:n]
     width = raw.dtype["data"].shape[0] if raw.dtype["data"].shape else 1
     lines = []
     clamped = 0
@@ -991,26 +993,27 @@ class CaptureWriter(LineWriter):
         self.reports_written += 1
         self.flush_if_due()
 
-    def write_raw(self, raw: np.ndarray) -> None:
-        """Append raw-report records (a ``CaptureTee``'s drained batch) in one write.
+    def write_raw(self, raw: np.ndarray, n: int) -> None:
+        """Append the first ``n`` raw-report records (a ``CaptureTee``'s drained batch) in one write.
 
         The same lines ``write`` would append one record at a time (times relative to the
         first report, a time that goes back clamped and counted, the flush policy checked
         once after them), formatted in one call (``penwalk._native.format_raw_reports``).
 
         Args:
-            raw: ``RAW_DTYPE`` records (``t_ns``, ``len``, ``data``).
+            raw: ``RAW_DTYPE`` records (``t_ns``, ``len``, ``data``), a C-contiguous array.
+            n: how many of them, from the first.
 
         Raises:
             ValueError: a record's length exceeds its data, or the writer is closed.
         """
         self._check_open()
-        if not len(raw):
+        if not n:
             return
         if self._t0 is None:
             self._t0 = int(raw["t_ns"][0])
-        text, self._last_rel, clamped = _native.format_raw_reports(raw, self._t0, self._last_rel)
+        text, self._last_rel, clamped = _native.format_raw_reports(raw, n, self._t0, self._last_rel)
         self.clamped += clamped
         self._file.write(text)
-        self.reports_written += len(raw)
+        self.reports_written += n
         self.flush_if_due()

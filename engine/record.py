@@ -59,6 +59,7 @@ class CaptureTee:
         self.ring = _native.make_ring(capacity)
         self.first_report_ns: int | None = None
         self._buffer = np.zeros(min(capacity, TEE_BATCH), SAMPLE_DTYPE)
+        self._raw = self._buffer.view(RAW_DTYPE)  # made once: a view per wake costs more than the write
 
     def drain(self) -> None:
         """Write every report waiting in the ring (consumer side)."""
@@ -66,10 +67,9 @@ class CaptureTee:
             n = self.ring.drain_into(self._buffer)
             if not n:
                 break
-            raw = self._buffer[:n].view(RAW_DTYPE)
             if self.first_report_ns is None:
-                self.first_report_ns = int(raw["t_ns"][0])
-            self.writer.write_raw(raw)  # the batch's lines in one call and one write
+                self.first_report_ns = int(self._raw["t_ns"][0])
+            self.writer.write_raw(self._raw, n)  # the batch's lines in one call and one write
         self.writer.flush_if_due()
 
     def quantize(self, batch: np.ndarray) -> np.ndarray:

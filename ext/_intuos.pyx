@@ -707,13 +707,17 @@ def parse_hidrecord_events(chunk, long first_line=1):
     return times, reports, lengths, res.consumed, error
 
 
-def format_raw_reports(records, Py_ssize_t n, Py_ssize_t stride, int64_t t0_ns, int64_t last_rel_ns):
-    """Capture ``E:`` lines of ``n`` raw-report records in one call (documented in _intuos.pyi)."""
-    cdef const uint8_t[::1] buf = records
-    if n < 0 or stride < 10 or n * stride > buf.shape[0]:
-        raise ValueError(f"{n} records of {stride} bytes do not fit in a buffer of {buf.shape[0]} bytes")
+def format_raw_reports(cnp.ndarray records, Py_ssize_t n, int64_t t0_ns, int64_t last_rel_ns):
+    """Capture ``E:`` lines of the first ``n`` raw-report records in one call (documented in _intuos.pyi)."""
+    # The array's own memory, no buffer export: this runs on every live wake, caches cold.
+    if not cnp.PyArray_IS_C_CONTIGUOUS(records) or cnp.PyArray_NDIM(records) != 1:
+        raise ValueError("records must be a one-dimensional C-contiguous array")
+    cdef Py_ssize_t stride = cnp.PyArray_ITEMSIZE(records)
+    if n < 0 or stride < 10 or n > cnp.PyArray_DIM(records, 0):
+        raise ValueError(f"{n} records of {stride} bytes do not fit in an array of {cnp.PyArray_DIM(records, 0)}")
     if n == 0:
         return b"", last_rel_ns, 0
+    cdef const uint8_t *first = <const uint8_t *>cnp.PyArray_DATA(records)
     cdef char *out = <char *>malloc(<size_t>n * c.PW_HIDRECORD_LINE_MAX)
     if out == NULL:
         raise MemoryError()
@@ -721,7 +725,7 @@ def format_raw_reports(records, Py_ssize_t n, Py_ssize_t stride, int64_t t0_ns, 
     cdef long written
     try:
         with nogil:
-            written = c.pw_hidrecord_format_raw(&buf[0], <size_t>n, <size_t>stride, t0_ns, &last_rel_ns, &clamped,
+            written = c.pw_hidrecord_format_raw(first, <size_t>n, <size_t>stride, t0_ns, &last_rel_ns, &clamped,
                                                 out)
         if written < 0:
             raise ValueError(f"a report longer than {min(stride - 10, c.PW_HIDRECORD_MAX_REPORT)} bytes, "

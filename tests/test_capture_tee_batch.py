@@ -68,7 +68,9 @@ def _batched(batches, comments=None):
     buf = io.BytesIO()
     with CaptureWriter(buf, *HEADER) as w:
         for i, batch in enumerate(batches):
-            w.write_raw(_records(batch))
+            # In a buffer longer than the batch, as the tee's: the rows after it are not written.
+            raw = _records([*batch, (0, b"\xee" * 3)])
+            w.write_raw(raw, len(batch))
             if comments and i in comments:
                 w.comment(comments[i])
     return buf.getvalue(), w.clamped, w.reports_written
@@ -100,13 +102,15 @@ def test_native_formatting_matches_the_pure_twin_up_to_the_longest_report():
     times = np.cumsum(rng.integers(-3_000_000, 9_000_000, len(lengths))) + 7_000_000_123
     batch = [(int(t), rng.integers(0, 256, n, dtype=np.uint8).tobytes()) for t, n in zip(times, lengths, strict=True)]
     raw = _records(batch, width=MAX_REPORT)
-    native = _intuos.format_raw_reports(raw.view(np.uint8), len(raw), raw.itemsize, int(times[0]), 0)
-    pure = capture.format_raw_reports(raw, int(times[0]), 0)
+    native = _intuos.format_raw_reports(raw, len(raw), int(times[0]), 0)
+    pure = capture.format_raw_reports(raw, len(raw), int(times[0]), 0)
     assert native == pure
     assert native[2] > 0  # the sequence does step back
     assert native[0] == _one_by_one([batch])[0].split(b"D: 0\n")[-1]  # and is CaptureWriter.write's text
     # Carried over: the previous line's time held against the next batch.
-    assert _intuos.format_raw_reports(raw.view(np.uint8)[:74], 1, 74, 0, 10**12)[1:] == (10**12, 1)
+    assert _intuos.format_raw_reports(raw, 1, 0, 10**12)[1:] == (10**12, 1)
+    with pytest.raises(ValueError, match="fit"):
+        _intuos.format_raw_reports(raw, len(raw) + 1, 0, 0)
 
 
 @pytest.mark.parametrize("route", ROUTES)
@@ -115,7 +119,7 @@ def test_a_record_longer_than_its_data_is_refused(monkeypatch, route):
     raw = _records([(0, b"\x01")])
     raw["len"] = RAW_REPORT_MAX + 1
     with pytest.raises(ValueError, match=f"longer than {RAW_REPORT_MAX} bytes"):
-        _native.format_raw_reports(raw, 0, 0)
+        _native.format_raw_reports(raw, 1, 0, 0)
 
 
 class _Flushes(io.BytesIO):
@@ -134,10 +138,10 @@ def test_a_batch_flushes_when_the_interval_is_due(monkeypatch, route):
     out = _Flushes()
     w = CaptureWriter(out, *HEADER, flush_interval_s=1.0, clock=lambda: now[0])
     header_flushes = len(out.flushed)
-    w.write_raw(_records(BATCHES[0]))
+    w.write_raw(_records(BATCHES[0]), len(BATCHES[0]))
     assert len(out.flushed) == header_flushes  # not due: the lines wait in the buffer
     now[0] = 1.0
-    w.write_raw(_records(BATCHES[1]))
+    w.write_raw(_records(BATCHES[1]), len(BATCHES[1]))
     assert out.flushed[-1] == len(out.getvalue())  # due: the whole batch went out with it
     w.close()
 
