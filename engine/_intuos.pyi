@@ -345,6 +345,16 @@ def parse_hidrecord_events(
         malformed line (then ``consumed`` stops before it) or None.
     """
 
+def quantize_times(samples: npt.NDArray[Any], first_ns: int) -> None:
+    """Truncate the samples' ``t_ns`` (their first field) in place to whole microseconds from ``first_ns``.
+
+    Floor division, as ``penwalk._native.quantize_times``' NumPy twin.
+
+    Raises:
+        ValueError: ``samples`` is not a writeable one-dimensional C-contiguous array.
+    """
+
+
 def format_raw_reports(records: npt.NDArray[Any], n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
     """The capture ``E:`` lines of the first ``n`` raw-report records, in one call (ext/hidrecord.c).
 

@@ -522,6 +522,20 @@ def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[An
     return cast("str | None", _intuos.format_rows(pieces, conversions, rows, sep))
 
 
+def quantize_times(samples: np.ndarray, first_ns: int) -> None:
+    """Truncate ``SAMPLE_DTYPE`` samples' ``t_ns`` in place to whole microseconds from ``first_ns``.
+
+    ``penwalk._intuos.quantize_times`` (one loop, no temporaries: it runs on every live wake
+    of a recording, where the NumPy expression's four operations cost tens of microseconds
+    with cold caches); the NumPy expression below is its twin and the rule.
+    """
+    if _intuos is not None and samples.dtype is SAMPLE_DTYPE and samples.flags.c_contiguous:
+        _intuos.quantize_times(samples, first_ns)
+        return
+    rel = samples["t_ns"] - first_ns
+    samples["t_ns"] = first_ns + (rel // 1000) * 1000
+
+
 def format_raw_reports(raw: np.ndarray, n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
     """The capture ``E:`` lines of the first ``n`` ``RAW_DTYPE`` records, natively when the extension is built.
 

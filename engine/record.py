@@ -75,8 +75,7 @@ class CaptureTee:
     def quantize(self, batch: np.ndarray) -> np.ndarray:
         """Sample times in the capture's resolution (whole microseconds from its first report)."""
         if self.first_report_ns is not None:
-            rel = batch["t_ns"] - self.first_report_ns
-            batch["t_ns"] = self.first_report_ns + (rel // 1000) * 1000
+            _native.quantize_times(batch, self.first_report_ns)
         return batch
 
 

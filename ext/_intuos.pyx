@@ -735,6 +735,25 @@ def format_raw_reports(cnp.ndarray records, Py_ssize_t n, int64_t t0_ns, int64_t
         free(out)
 
 
+def quantize_times(cnp.ndarray samples, int64_t first_ns):
+    """Truncate samples' times in place to whole microseconds from ``first_ns`` (documented in _intuos.pyi)."""
+    cdef bint usable = cnp.PyArray_IS_C_CONTIGUOUS(samples) and cnp.PyArray_NDIM(samples) == 1
+    usable = usable and cnp.PyArray_ITEMSIZE(samples) >= 8 and cnp.PyArray_ISWRITEABLE(samples)
+    if not usable:
+        raise ValueError("samples must be a writeable one-dimensional C-contiguous array")
+    cdef Py_ssize_t stride = cnp.PyArray_ITEMSIZE(samples)
+    cdef Py_ssize_t n = cnp.PyArray_DIM(samples, 0)
+    cdef char *p = <char *>cnp.PyArray_DATA(samples)
+    cdef int64_t t, rel, q
+    cdef Py_ssize_t i
+    for i in range(n):
+        memcpy(&t, p + i * stride, 8)  # t_ns is the first field (ext/sample.h)
+        rel = t - first_ns
+        q = rel // 1000  # cython.cdivision off: Python's floor, as the NumPy twin
+        t = first_ns + q * 1000
+        memcpy(p + i * stride, &t, 8)
+
+
 # -- text formatting (the keyframes JSON writer) ----------------------------------------
 #
 # Unlike the reader code above this touches Python objects throughout (and keeps the

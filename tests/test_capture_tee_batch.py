@@ -176,3 +176,23 @@ def test_a_whole_record_run_writes_the_capture_one_write_per_report_would(monkey
     reader.close()
     assert w.reports_written == len(walk.events)
     assert recorded == again.getvalue()
+
+
+@pytest.mark.skipif(not _native.NATIVE, reason="the extension is not built")
+def test_native_quantize_matches_the_numpy_rule_and_touches_nothing_else(monkeypatch):
+    from penwalk import _intuos
+    from penwalk._dtypes import SAMPLE_DTYPE
+
+    samples = np.zeros(9, SAMPLE_DTYPE)
+    samples["t_ns"] = [100, 1099, 1100, 2999, 50, -1, -1000, 10**12 + 777, 2**62]  # before the first too: floor
+    for name in SAMPLE_DTYPE.names[1:]:
+        samples[name] = 3
+    native, twin = samples.copy(), samples.copy()
+    _native.quantize_times(native, 100)
+    monkeypatch.setattr(_native, "_intuos", None)  # the NumPy twin, the rule
+    _native.quantize_times(twin, 100)
+    assert native["t_ns"].tolist() == twin["t_ns"].tolist() == [100, 100, 1100, 2100, -900, -900, -1900,
+                                                                  10**12 + 100, 4611686018427387100]
+    assert (native == twin).all()
+    with pytest.raises(ValueError, match="C-contiguous"):
+        _intuos.quantize_times(samples[::2], 100)
