@@ -345,6 +345,33 @@ def parse_hidrecord_events(
         malformed line (then ``consumed`` stops before it) or None.
     """
 
+def quantize_times(samples: npt.NDArray[Any], first_ns: int) -> None:
+    """Truncate the samples' ``t_ns`` (their first field) in place to whole microseconds from ``first_ns``.
+
+    Floor division, as ``penwalk._native.quantize_times``' NumPy twin.
+
+    Raises:
+        ValueError: ``samples`` is not a writeable one-dimensional C-contiguous array.
+    """
+
+
+def format_raw_reports(records: npt.NDArray[Any], n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
+    """The capture ``E:`` lines of the first ``n`` raw-report records, in one call (ext/hidrecord.c).
+
+    ``records`` is a one-dimensional C-contiguous array whose items lay out int64 ``t_ns``
+    at 0, uint8 ``len`` at 8 and the bytes at 10 (``RAW_DTYPE``; the stride its itemsize).  The
+    bytes are ``penwalk.capture.format_raw_reports``'s: each time relative to ``t0_ns``,
+    truncated to microseconds, a time before ``last_rel_ns`` (the previous line's) written
+    as it and counted.
+
+    Returns:
+        ``(lines, last_rel_ns, clamped)``.
+
+    Raises:
+        ValueError: ``records`` is not such an array or holds fewer than ``n``, a ``len`` exceeds ``itemsize - 10``
+            or 64, or a time minus ``t0_ns`` overflows int64.
+    """
+
 def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[Any, ...]], sep: str) -> str | None:
     """Rows of values as ``sep.join(template % row for row in rows)``, in one text.
 

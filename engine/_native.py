@@ -520,3 +520,40 @@ def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[An
     if not NATIVE:
         return None
     return cast("str | None", _intuos.format_rows(pieces, conversions, rows, sep))
+
+
+def quantize_times(samples: np.ndarray, first_ns: int) -> None:
+    """Truncate ``SAMPLE_DTYPE`` samples' ``t_ns`` in place to whole microseconds from ``first_ns``.
+
+    ``penwalk._intuos.quantize_times`` (one loop, no temporaries: it runs on every live wake
+    of a recording, where the NumPy expression's four operations cost tens of microseconds
+    with cold caches); the NumPy expression below is its twin and the rule.
+    """
+    if _intuos is not None and samples.dtype is SAMPLE_DTYPE and samples.flags.c_contiguous:
+        _intuos.quantize_times(samples, first_ns)
+        return
+    rel = samples["t_ns"] - first_ns
+    samples["t_ns"] = first_ns + (rel // 1000) * 1000
+
+
+def format_raw_reports(raw: np.ndarray, n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:
+    """The capture ``E:`` lines of the first ``n`` ``RAW_DTYPE`` records, natively when the extension is built.
+
+    ``penwalk._intuos.format_raw_reports`` (ext/hidrecord.c); its pure-Python twin, the
+    line format's one rule, is ``penwalk.capture.format_raw_reports`` (same arguments,
+    same result, same errors).
+
+    Args:
+        raw: ``RAW_DTYPE`` records (a C-contiguous array).
+        n: how many of them, from the first.
+        t0_ns: the capture's first report's time.
+        last_rel_ns: the previous line's time relative to it (0 before the first).
+
+    Returns:
+        ``(lines, last_rel_ns, clamped)``.
+    """
+    if _intuos is None or (raw.dtype is not RAW_DTYPE and raw.dtype != RAW_DTYPE):  # ``is``: the tee's own view
+        from .capture import format_raw_reports as one_by_one
+
+        return one_by_one(raw, n, t0_ns, last_rel_ns)
+    return cast("tuple[bytes, int, int]", _intuos.format_raw_reports(raw, n, t0_ns, last_rel_ns))

@@ -59,6 +59,7 @@ class CaptureTee:
         self.ring = _native.make_ring(capacity)
         self.first_report_ns: int | None = None
         self._buffer = np.zeros(min(capacity, TEE_BATCH), SAMPLE_DTYPE)
+        self._raw = self._buffer.view(RAW_DTYPE)  # made once: a view per wake costs more than the write
 
     def drain(self) -> None:
         """Write every report waiting in the ring (consumer side)."""
@@ -66,19 +67,15 @@ class CaptureTee:
             n = self.ring.drain_into(self._buffer)
             if not n:
                 break
-            raw = self._buffer[:n].view(RAW_DTYPE)
             if self.first_report_ns is None:
-                self.first_report_ns = int(raw["t_ns"][0])
-            write = self.writer.write
-            for t_ns, length, data in zip(raw["t_ns"].tolist(), raw["len"].tolist(), raw["data"], strict=True):
-                write(t_ns, data[:length].tobytes())
+                self.first_report_ns = int(self._raw["t_ns"][0])
+            self.writer.write_raw(self._raw, n)  # the batch's lines in one call and one write
         self.writer.flush_if_due()
 
     def quantize(self, batch: np.ndarray) -> np.ndarray:
         """Sample times in the capture's resolution (whole microseconds from its first report)."""
         if self.first_report_ns is not None:
-            rel = batch["t_ns"] - self.first_report_ns
-            batch["t_ns"] = self.first_report_ns + (rel // 1000) * 1000
+            _native.quantize_times(batch, self.first_report_ns)
         return batch
 
 

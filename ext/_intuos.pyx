@@ -707,6 +707,53 @@ def parse_hidrecord_events(chunk, long first_line=1):
     return times, reports, lengths, res.consumed, error
 
 
+def format_raw_reports(cnp.ndarray records, Py_ssize_t n, int64_t t0_ns, int64_t last_rel_ns):
+    """Capture ``E:`` lines of the first ``n`` raw-report records in one call (documented in _intuos.pyi)."""
+    # The array's own memory, no buffer export: this runs on every live wake, caches cold.
+    if not cnp.PyArray_IS_C_CONTIGUOUS(records) or cnp.PyArray_NDIM(records) != 1:
+        raise ValueError("records must be a one-dimensional C-contiguous array")
+    cdef Py_ssize_t stride = cnp.PyArray_ITEMSIZE(records)
+    if n < 0 or stride < 10 or n > cnp.PyArray_DIM(records, 0):
+        raise ValueError(f"{n} records of {stride} bytes do not fit in an array of {cnp.PyArray_DIM(records, 0)}")
+    if n == 0:
+        return b"", last_rel_ns, 0
+    cdef const uint8_t *first = <const uint8_t *>cnp.PyArray_DATA(records)
+    cdef char *out = <char *>malloc(<size_t>n * c.PW_HIDRECORD_LINE_MAX)
+    if out == NULL:
+        raise MemoryError()
+    cdef size_t clamped = 0
+    cdef long written
+    try:
+        with nogil:
+            written = c.pw_hidrecord_format_raw(first, <size_t>n, <size_t>stride, t0_ns, &last_rel_ns, &clamped,
+                                                out)
+        if written < 0:
+            raise ValueError(f"a report longer than {min(stride - 10, c.PW_HIDRECORD_MAX_REPORT)} bytes, "
+                             "or a time too far from the first")
+        return out[:written], last_rel_ns, clamped
+    finally:
+        free(out)
+
+
+def quantize_times(cnp.ndarray samples, int64_t first_ns):
+    """Truncate samples' times in place to whole microseconds from ``first_ns`` (documented in _intuos.pyi)."""
+    cdef bint usable = cnp.PyArray_IS_C_CONTIGUOUS(samples) and cnp.PyArray_NDIM(samples) == 1
+    usable = usable and cnp.PyArray_ITEMSIZE(samples) >= 8 and cnp.PyArray_ISWRITEABLE(samples)
+    if not usable:
+        raise ValueError("samples must be a writeable one-dimensional C-contiguous array")
+    cdef Py_ssize_t stride = cnp.PyArray_ITEMSIZE(samples)
+    cdef Py_ssize_t n = cnp.PyArray_DIM(samples, 0)
+    cdef char *p = <char *>cnp.PyArray_DATA(samples)
+    cdef int64_t t, rel, q
+    cdef Py_ssize_t i
+    for i in range(n):
+        memcpy(&t, p + i * stride, 8)  # t_ns is the first field (ext/sample.h)
+        rel = t - first_ns
+        q = rel // 1000  # cython.cdivision off: Python's floor, as the NumPy twin
+        t = first_ns + q * 1000
+        memcpy(p + i * stride, &t, 8)
+
+
 # -- text formatting (the keyframes JSON writer) ----------------------------------------
 #
 # Unlike the reader code above this touches Python objects throughout (and keeps the
