@@ -1,4 +1,4 @@
-"""End-to-end latency and whole-pipeline replay throughput (README "Performance").
+"""End-to-end latency and CPU per report while recording (README "Performance").
 
 >>> from penwalk.benchmarks.latency import stepping_stream
 >>> reports = stepping_stream(40, rate_hz=200.0)
@@ -51,13 +51,7 @@ costs (window frames, or its vCPU not run by the hypervisor: this guest reports 
 steal for that), or else the reader's side.  The run's machine-wide CPU busy and
 steal shares (``/proc/stat``) are shown too.
 
-Replay: a long simulated capture (written to a temporary file) replayed the way ``penwalk
-replay --speed max`` does (``penwalk.pipeline.replay_capture``: the capture opened by its
-content, ``CaptureReplaySource``, the ring, the consumer and the whole ``TakeSession``),
-checked against issue 13's 1.4 M samples/s, beside its replay source alone (drained into
-nothing: ``penwalk.benchmarks.replay_formats.source_rate``), so the source's share shows; and a
-shorter one the same way beside its replay with the consumer's batches held to the segmenter's
-record-by-record size (the live route), so a regression of either route shows.
+Whole-pipeline replay throughput is measured by ``penwalk.benchmarks.segment``.
 """
 
 from __future__ import annotations
@@ -83,7 +77,7 @@ from ..fileio import OutputPlan
 from ..hidraw_info import device_header_for
 from ..pipeline import TakeConfig, TakeSession, run_take
 from ..record import mark_pauses
-from ..sources import CaptureReplaySource, FdSource
+from ..sources import FdSource
 from ..sources.base import DEFAULT_RING_CAPACITY
 from ..tablets import tablet_by_model
 from .table import format_table, targets_note
@@ -668,70 +662,8 @@ def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True) -> 
     return asyncio.run(_cpu(n_reports, rate_hz, tee))
 
 
-REPLAY_TARGET_SAMPLES_PER_S = 1.4e6  # issue 13: the whole pipeline at --speed max, segmentation included
-
-
-def _replay_seconds(path: str, *, batch: int | None = None) -> tuple[float, TakeSession]:
-    """Seconds to replay ``path`` flat out through a whole take, and the finished session.
-
-    ``batch=None``: ``penwalk.pipeline.replay_capture``, the route ``penwalk replay --speed max``
-    and ``segment_capture`` take (format by content, pause spans, ``CaptureReplaySource`` and its
-    ring batches, the consumer, ``TakeSession``); else the same source with the consumer's
-    batches held to ``batch`` records (the segmenter's record-by-record route at ``_ONE_BY_ONE``).
-    """
-    from ..pipeline import replay_capture
-    from ..sources import open_capture
-
-    t = time.perf_counter()
-    if batch is None:
-        session = replay_capture(path, TakeConfig())
-    else:
-        spec = open_capture(path).spec
-        session = asyncio.run(run_take(CaptureReplaySource(path, speed="max", batch=batch), spec, TakeConfig()))
-    return time.perf_counter() - t, session
-
-
-def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
-    """Whole-pipeline replay throughput of simulated captures.
-
-    One of about ``seconds`` replayed the way ``penwalk replay`` takes it, and one of about
-    ``short_seconds`` replayed that way and record by record.
-    """
-    from ..segment import _ONE_BY_ONE
-    from ..simulate import simulate_walk
-    from .replay_formats import source_rate
-
-    rows: list[dict[str, Any]] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for name, length in (("long", seconds), ("short", short_seconds)):
-            walk = simulate_walk(path="tour", steps=max(4, int(length / 0.55)), seed=7)
-            path = os.path.join(tmp, f"{name}.hid")
-            walk.write(path)
-            routes: list[tuple[str, int | None]] = [("batched (penwalk replay)", None)]
-            if name == "short":
-                routes.append((f"record by record (batches <= {_ONE_BY_ONE})", _ONE_BY_ONE))
-            for route, batch in routes:
-                elapsed, session = _replay_seconds(path, batch=batch)
-                rows.append({
-                    "route": route,
-                    "capture_s": walk.events[-1][0] / 1e9,
-                    "samples": session.samples_seen,
-                    "footprints": len(session.take.footprints),
-                    "seconds": elapsed,
-                    "samples_per_s": session.samples_seen / elapsed,
-                })
-            if name == "long":
-                # The same source with nothing behind its consumer: the part of the replay's
-                # time that reading, parsing, decoding and the ring take (best of 3).
-                alone = source_rate(path, repeats=3)
-                rows.append({"route": "source alone (no segmenter)", "capture_s": walk.events[-1][0] / 1e9,
-                             "samples": alone["samples"], "footprints": "", "seconds": alone["seconds"],
-                             "samples_per_s": alone["samples_per_s"]})  # fmt: skip
-    return {**rows[0], "routes": rows}
-
-
 def run(quick: bool = False) -> dict[str, Any]:
-    """Latency at 200 and 1000 reports/s with and without the window, and replay throughput."""
+    """Latency at 200 and 1000 reports/s with and without the window, and CPU per report."""
     n = 2000 if quick else 10_000
     runs = []
     for window in (False, True):
@@ -739,7 +671,6 @@ def run(quick: bool = False) -> dict[str, Any]:
             if window and quick and rate == 200.0:
                 continue
             runs.append(measure_latency(n, rate, window=window))
-    replay = measure_replay(120.0 if quick else 1800.0, 20.0 if quick else 120.0)
     idle = measure_idle(1.0 if quick else 5.0)
     cpu = measure_cpu(2000 if quick else 6000)  # the headline: as penwalk record runs, capture tee included
     cpu_no_tee = measure_cpu(2000 if quick else 6000, tee=False)  # beside it: the source alone, no capture
@@ -749,7 +680,6 @@ def run(quick: bool = False) -> dict[str, Any]:
     }
     rows = []
     targets: dict[str, bool] = {}
-    targets_replay = {"replay>=1.4M/s": replay["samples_per_s"] >= REPLAY_TARGET_SAMPLES_PER_S}
     for r in runs:
         ev, ctl, clean = r["footprint_event"], r["control"], r["footprint_event_outside_stalls"]
         # The headline: penwalk's own share, the event's latency minus the control process's in the
@@ -824,16 +754,6 @@ def run(quick: bool = False) -> dict[str, Any]:
                 ["rate", *stage_names, "late", *CAUSES, "gc max", "busy", "steal"],
                 stage_rows,
             ).splitlines(),
-            *format_table(
-                "whole-pipeline replay at --speed max, segmentation included "
-                "(a simulated tour capture; the first row is penwalk replay's own route)",
-                ["route", "capture s", "samples", "footprints", "seconds", "samples/s"],
-                [[r["route"], round(r["capture_s"]), r["samples"], r["footprints"], r["seconds"],
-                  r["samples_per_s"]] for r in replay["routes"]],
-            ).splitlines(),
-            f"replay: {replay['samples']} samples ({replay['capture_s']:.0f} s of capture, "
-            f"{replay['footprints']} footprints) in {replay['seconds']:.2f} s = "
-            f"{replay['samples_per_s']:.3g} samples/s through the whole pipeline; " + targets_note(targets_replay),
             _cpu_note(cpu, "with the capture tee, as penwalk record runs (the headline)"),
             _cpu_note(cpu_no_tee, "without the capture tee (no capture written: for comparison only)"),
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
@@ -843,8 +763,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "cpu": cpu,
         "cpu_without_tee": cpu_no_tee,
         "latency": runs,
-        "targets": {**targets, **targets_replay, **targets_cpu},
-        "replay": replay,
+        "targets": {**targets, **targets_cpu},
     }
 
 

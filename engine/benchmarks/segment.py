@@ -17,20 +17,30 @@ replay at max speed feeds; batches of 1-2 are what the live consumer sees at 200
 ``penwalk.segment._ONE_BY_ONE`` records go record by record, larger ones through the
 vectorised route: the rows either side of that limit show the two routes on the same
 input, so a regression of either shows here.  Beside them, the whole pipeline the segmenter
-sits in (``penwalk.benchmarks.latency.measure_replay``, the rows that module's table shows too):
-a simulated capture replayed the way ``penwalk replay --speed max`` does, a shorter one also
-with the consumer's batches held to the record-by-record size, and the replay source alone.
+sits in (``measure_replay``): a long simulated capture (written to a temporary file) replayed
+the way ``penwalk replay --speed max`` does (``penwalk.pipeline.replay_capture``: the capture
+opened by its content, ``CaptureReplaySource``, the ring, the consumer and the whole
+``TakeSession``), checked against issue 13's 1.4 M samples/s, beside its replay source alone
+(drained into nothing: ``penwalk.benchmarks.replay_formats.source_rate``), so the source's
+share shows; and a shorter one the same way beside its replay with the consumer's batches
+held to the segmenter's record-by-record size (the live route), so a regression of either
+route shows.
 Run: ``python -m penwalk.benchmarks.segment``.
 """
 
 from __future__ import annotations
 
+import asyncio
+import os
+import tempfile
 import time
 from typing import Any, Final
 
 import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE, Kind, ToolClass
+from ..pipeline import TakeConfig, TakeSession, run_take
+from ..sources import CaptureReplaySource
 
 SERIALS: Final = (0x1111_0001, 0x2222_0002)
 BATCHES: Final = (65536, 4096, 256, 64, 32, 16, 2, 1)
@@ -91,6 +101,68 @@ def segment_seconds(samples: np.ndarray, batch: int) -> tuple[float, float, int]
     return time.perf_counter() - t, time.thread_time() - cpu, len(seg.take.footprints)
 
 
+REPLAY_TARGET_SAMPLES_PER_S = 1.4e6  # issue 13: the whole pipeline at --speed max, segmentation included
+
+
+def _replay_seconds(path: str, *, batch: int | None = None) -> tuple[float, TakeSession]:
+    """Seconds to replay ``path`` flat out through a whole take, and the finished session.
+
+    ``batch=None``: ``penwalk.pipeline.replay_capture``, the route ``penwalk replay --speed max``
+    and ``segment_capture`` take (format by content, pause spans, ``CaptureReplaySource`` and its
+    ring batches, the consumer, ``TakeSession``); else the same source with the consumer's
+    batches held to ``batch`` records (the segmenter's record-by-record route at ``_ONE_BY_ONE``).
+    """
+    from ..pipeline import replay_capture
+    from ..sources import open_capture
+
+    t = time.perf_counter()
+    if batch is None:
+        session = replay_capture(path, TakeConfig())
+    else:
+        spec = open_capture(path).spec
+        session = asyncio.run(run_take(CaptureReplaySource(path, speed="max", batch=batch), spec, TakeConfig()))
+    return time.perf_counter() - t, session
+
+
+def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
+    """Whole-pipeline replay throughput of simulated captures.
+
+    One of about ``seconds`` replayed the way ``penwalk replay`` takes it, and one of about
+    ``short_seconds`` replayed that way and record by record.
+    """
+    from ..segment import _ONE_BY_ONE
+    from ..simulate import simulate_walk
+    from .replay_formats import source_rate
+
+    rows: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, length in (("long", seconds), ("short", short_seconds)):
+            walk = simulate_walk(path="tour", steps=max(4, int(length / 0.55)), seed=7)
+            path = os.path.join(tmp, f"{name}.hid")
+            walk.write(path)
+            routes: list[tuple[str, int | None]] = [("batched (penwalk replay)", None)]
+            if name == "short":
+                routes.append((f"record by record (batches <= {_ONE_BY_ONE})", _ONE_BY_ONE))
+            for route, batch in routes:
+                elapsed, session = _replay_seconds(path, batch=batch)
+                rows.append({
+                    "route": route,
+                    "capture_s": walk.events[-1][0] / 1e9,
+                    "samples": session.samples_seen,
+                    "footprints": len(session.take.footprints),
+                    "seconds": elapsed,
+                    "samples_per_s": session.samples_seen / elapsed,
+                })
+            if name == "long":
+                # The same source with nothing behind its consumer: the part of the replay's
+                # time that reading, parsing, decoding and the ring take (best of 3).
+                alone = source_rate(path, repeats=3)
+                rows.append({"route": "source alone (no segmenter)", "capture_s": walk.events[-1][0] / 1e9,
+                             "samples": alone["samples"], "footprints": "", "seconds": alone["seconds"],
+                             "samples_per_s": alone["samples_per_s"]})  # fmt: skip
+    return {**rows[0], "routes": rows}
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Segment both inputs at every batch size; the result dict (rows and ``rates``)."""
     from ..segment import _ONE_BY_ONE
@@ -109,7 +181,6 @@ def run(quick: bool = False) -> dict[str, Any]:
             route = "record by record" if batch <= _ONE_BY_ONE else "vectorised"
             rates.setdefault(name, {})[batch] = n / secs
             rows.append([name, batch, route, n, secs, n / secs, n / cpu_secs, footprints])
-    from .latency import REPLAY_TARGET_SAMPLES_PER_S, measure_replay
     from .table import format_table, targets_note
 
     replay = measure_replay(120.0 if quick else 1800.0, 20.0 if quick else 120.0)
@@ -124,8 +195,8 @@ def run(quick: bool = False) -> dict[str, Any]:
                   "(tests/test_segment.py holds the routes batch-invariant); samples/CPU s: per CPU second "
                   "of the segmenting thread",
                   *format_table(
-                      "whole pipeline at --speed max, segmentation included (penwalk.benchmarks.latency."
-                      "measure_replay: a simulated tour capture; the first row is penwalk replay's own route)",
+                      "whole pipeline at --speed max, segmentation included (measure_replay: a simulated "
+                      "tour capture; the first row is penwalk replay's own route)",
                       ["route", "capture s", "samples", "footprints", "seconds", "samples/s"],
                       [[r["route"], round(r["capture_s"]), r["samples"], r["footprints"], r["seconds"],
                         r["samples_per_s"]] for r in replay["routes"]],

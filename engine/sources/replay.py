@@ -37,7 +37,7 @@ from .base import _ThreadedFeedSource, events_to_arrays
 
 REPLAY_CHUNK: Final = 4096  # reports decoded per feed call during replay
 # A replay at max speed hands the consumer batches as large as the ring holds: the segmenter's
-# batch route pays per batch and per footprint, not per sample (penwalk.benchmarks.latency,
+# batch route pays per batch and per footprint, not per sample (penwalk.benchmarks.segment,
 # "whole-pipeline replay"), so larger batches than a live tablet's are cheaper per sample.
 REPLAY_RING_CAPACITY: Final = 1 << 17  # 131 072 samples, 6 MB
 REPLAY_BATCH: Final = 1 << 16
