@@ -104,6 +104,9 @@ def segment_seconds(samples: np.ndarray, batch: int) -> tuple[float, float, int]
 REPLAY_TARGET_SAMPLES_PER_S = 1.4e6  # issue 13: the whole pipeline at --speed max, segmentation included
 
 
+REPLAY_REPEATS: Final = 3  # each replay row is the best of this many
+
+
 def _replay_seconds(path: str, *, batch: int | None = None) -> tuple[float, TakeSession]:
     """Seconds to replay ``path`` flat out through a whole take, and the finished session.
 
@@ -128,7 +131,8 @@ def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
     """Whole-pipeline replay throughput of simulated captures.
 
     One of about ``seconds`` replayed the way ``penwalk replay`` takes it, and one of about
-    ``short_seconds`` replayed that way and record by record.
+    ``short_seconds`` replayed that way and record by record; each row the best of
+    ``REPLAY_REPEATS`` replays.
     """
     from ..segment import _ONE_BY_ONE
     from ..simulate import simulate_walk
@@ -144,7 +148,10 @@ def measure_replay(seconds: float, short_seconds: float) -> dict[str, Any]:
             if name == "short":
                 routes.append((f"record by record (batches <= {_ONE_BY_ONE})", _ONE_BY_ONE))
             for route, batch in routes:
-                elapsed, session = _replay_seconds(path, batch=batch)
+                # Best of 3, as every other row: one replay of this length takes a few tenths of a
+                # second, and on this shared VM the same replay ranges over nearly 2x run to run.
+                runs = [_replay_seconds(path, batch=batch) for _ in range(REPLAY_REPEATS)]
+                elapsed, session = min(runs, key=lambda run: run[0])
                 rows.append({
                     "route": route,
                     "capture_s": walk.events[-1][0] / 1e9,
@@ -196,7 +203,7 @@ def run(quick: bool = False) -> dict[str, Any]:
                   "of the segmenting thread",
                   *format_table(
                       "whole pipeline at --speed max, segmentation included (measure_replay: a simulated "
-                      "tour capture; the first row is penwalk replay's own route)",
+                      f"tour capture, best of {REPLAY_REPEATS}; the first row is penwalk replay's own route)",
                       ["route", "capture s", "samples", "footprints", "seconds", "samples/s"],
                       [[r["route"], round(r["capture_s"]), r["samples"], r["footprints"], r["seconds"],
                         r["samples_per_s"]] for r in replay["routes"]],
