@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from operator import attrgetter
 from typing import Any
 
-from .export.keyframes import Animation, KeyframeParams, ReachFailure, SynthesisCache, reach_check
+from .export.keyframes import IMMUTABLE_TYPES, Animation, KeyframeParams, ReachFailure, SynthesisCache, reach_check
 from .footprints import Footprint, Take, WorldPose
 from .stride import StrideChecker
 
@@ -61,7 +61,6 @@ def _reach_failures(anim: Animation) -> list[ReachFailure]:
 # Every field of a footprint but the warnings a check writes: whatever a check may read of it.
 _FOOTPRINT_STATE = attrgetter(*(f.name for f in dataclasses.fields(Footprint) if f.name != "warnings"))
 _POSE_STATE = attrgetter(*(f.name for f in dataclasses.fields(WorldPose)))
-_PLAIN = frozenset((str, int, float, bool, type(None)))
 
 # The last check: (the state of the take it checked, its counts, the warnings and pauses it set).
 # A take saved is checked again for the CLI's summary: unchanged, it is not checked twice.
@@ -80,9 +79,9 @@ def _check_state(take: Take, params: KeyframeParams) -> tuple[Any, ...] | None:
     except AttributeError:
         return None
     tablet = tuple(take.tablet.items())
-    plain = _PLAIN | {WorldPose}
-    if not ({type(v) for row in rows for v in row} <= plain and {type(v) for pose in poses for v in pose} <= _PLAIN
-            and {type(v) for item in tablet for v in item} <= _PLAIN and type(take.scale) in _PLAIN):  # fmt: skip
+    pose_and_tablet_types = {type(v) for pose in poses for v in pose} | {type(v) for item in tablet for v in item}
+    if not ({type(v) for row in rows for v in row} <= IMMUTABLE_TYPES | {WorldPose}
+            and pose_and_tablet_types <= IMMUTABLE_TYPES and type(take.scale) in IMMUTABLE_TYPES):  # fmt: skip
         return None
     return (params, take.scale, tablet, rows, poses)
 

@@ -38,7 +38,7 @@ class WorldMapping:
             raise ValueError(f"scale must be positive, not {self.scale!r}")
         # The terms of to_world, computed once (the same floats it computed each time): it
         # runs for every footprint of a take.
-        object.__setattr__(self, "_terms", (self.width_mm / 2, self.height_mm / 2, self.scale / 1000.0))
+        object.__setattr__(self, "_terms", (self.width_mm / 2, self.height_mm / 2, self.metres_per_mm))
 
     @property
     def metres_per_mm(self) -> float:

@@ -663,7 +663,9 @@ _STEP_FIELDS = attrgetter("index", "foot", "start", "end", "world", "pressure_pe
 _POSE_FIELDS = attrgetter("x", "y", "heading_deg")
 # ``_STEP_FIELDS`` but its ``world`` (read as ``_POSE_FIELDS``), and the types a snapshot may hold.
 _PLAIN_FIELDS = itemgetter(0, 1, 2, 3, 5, 6, 7)
-_IMMUTABLE: Final = frozenset((str, int, float, bool, type(None)))
+# The types of values that cannot change in place: a snapshot of them (``_snapshot``,
+# ``penwalk.takecheck``) compares equal only to the same values.
+IMMUTABLE_TYPES: Final = frozenset((str, int, float, bool, type(None)))
 
 
 def _snapshot(footprints: Any) -> list[tuple[tuple[Any, ...], tuple[Any, ...]]] | None:
@@ -692,7 +694,7 @@ def _snapshot(footprints: Any) -> list[tuple[tuple[Any, ...], tuple[Any, ...]]] 
         return None
     # Every value's type, gathered into one set (not an ``all`` over a generator: a long take's footprints are many).
     fields = list(map(_PLAIN_FIELDS, rows))
-    if not {type(v) for row in fields for v in row} | {type(v) for pose in poses for v in pose} <= _IMMUTABLE:
+    if not {type(v) for row in fields for v in row} | {type(v) for pose in poses for v in pose} <= IMMUTABLE_TYPES:
         return None
     return list(zip(fields, poses, strict=True))
 

@@ -1375,7 +1375,7 @@ class Segmenter(EventDispatcher):
         self._apply(actions)
         self._bind_at_finish()
         self._commit()
-        self.take.duration = max(self.take.duration, (int(t_ns) - self.t0_ns) / 1e9)
+        self.take.duration = max(self.take.duration, self._seconds(int(t_ns)))
 
     def undo(self) -> Footprint | None:
         """Remove the most recent footprint (held or committed); None if there is none."""
@@ -1446,11 +1446,11 @@ class Segmenter(EventDispatcher):
     def _down(self, m: _PenMachine, piece: _Piece) -> None:
         cpm = self._cfg.counts_per_mm
         if self.feet_mode == "serial":
-            foot = self.take.bindings.get(m.serial) or self._foot_of(m.serial)  # bound: the usual case
+            foot = self._foot_of(m.serial)
         else:
             foot = self._alternate_foot_of(m.serial, piece)
             m.pen.foot = foot
-        start = (piece.start_ns - self.t0_ns) / 1e9  # _seconds, inline: once per footprint
+        start = self._seconds(piece.start_ns)
         piece.fp = Footprint(
             index=-1,
             foot=foot,
@@ -1475,7 +1475,7 @@ class Segmenter(EventDispatcher):
         open_pieces = self._open
         if open_pieces.get(m.serial) is piece:
             del open_pieces[m.serial]
-        fp.end = (piece.end_ns - self.t0_ns) / 1e9  # _seconds, inline: once per footprint
+        fp.end = self._seconds(piece.end_ns)
         fp.truncated = piece.truncated
         m.close_piece(piece)
         fp.heading_deg = piece.own_heading if piece.own_heading is not None else self._fallback_heading(fp)
