@@ -46,6 +46,21 @@ def plan_walk(steps: int, *, u: float = 0.5, v0: float = 0.8, step_v: float = 0.
                  k * step_ms, k * step_ms + contact_ms) for k in range(steps)]
 
 
+def plan_point(plan: dict[str, Any], u: float, v: float) -> tuple[float, float]:
+    """Plan fractions ``(u, v)`` -> CSS px on the page, as the page draws its plan (``window.penwalk.plan``).
+
+    Written again here from docs/web.md, not read from the page, so the tests check the page
+    against it: a plan drawn ``rotated`` is turned a quarter turn clockwise (its top edge along the
+    screen's right edge).
+
+    >>> plan_point({"x": 10, "y": 20, "w": 300, "h": 400, "rotated": True}, 0.25, 0.0)
+    (310.0, 120.0)
+    """
+    if plan.get("rotated"):
+        return plan["x"] + (1 - v) * plan["w"], plan["y"] + u * plan["h"]
+    return plan["x"] + u * plan["w"], plan["y"] + v * plan["h"]
+
+
 def touch_frames(steps: list[Step], plan: dict[str, float]) -> list[tuple[int, str, list[dict[str, Any]]]]:
     """``(time_ms, type, touchPoints)`` for ``Input.dispatchTouchEvent``, in time order.
 
@@ -57,7 +72,8 @@ def touch_frames(steps: list[Step], plan: dict[str, float]) -> list[tuple[int, s
     def point(k: int, t: int) -> dict[str, Any]:
         s = steps[k]
         wobble = 0.5 if (t // MOVE_MS) % 2 else 0.0  # sub-millimetre: moves, never a slide
-        return {"x": plan["x"] + s.u * plan["w"] + wobble, "y": plan["y"] + s.v * plan["h"], "id": k + 1}
+        x, y = plan_point(plan, s.u, s.v)
+        return {"x": x + wobble, "y": y, "id": k + 1}
 
     marks = sorted({s.down_ms for s in steps} | {s.up_ms for s in steps}
                    | set(range(0, max(s.up_ms for s in steps), MOVE_MS)))
@@ -98,22 +114,53 @@ NO_WORKER_CANVAS: Final = "delete HTMLCanvasElement.prototype.transferControlToO
 in a browser that cannot hand a canvas to a worker."""
 
 
-async def open_page(playwright: Any, url: str, *, width: int = 1024, height: int = 768,
-                    init_script: str | None = None) -> tuple[Any, Any, Any]:
-    """Launch the system Chromium headless on ``url``; ``(browser, page, cdp)`` once the page is ready.
+@dataclass(frozen=True)
+class Screen:
+    """A device the page is shown on, for Chromium's device emulation (CSS px, pixel ratio)."""
 
-    Ready: connected and its clock warm-up sent (as a performer sees "recording").  The browser
-    runs with its default features and frame rate (only ``--no-sandbox``, for containers), so
-    the timings are those of a Chromium on a device.  ``init_script`` runs before the page's own.
+    width: int
+    height: int
+    dpr: float = 1.0
+    mobile: bool = False  # a phone's or tablet's browser: the page's viewport meta applies
+
+
+DESKTOP: Final = Screen(1024, 768)
+PHONE_PORTRAIT: Final = Screen(390, 844, 3.0, True)  # a 6.1" phone (iPhone 12 to 14: 390 x 844 at 3x)
+PHONE_LANDSCAPE: Final = Screen(844, 390, 3.0, True)
+PHONE_NARROW: Final = Screen(360, 740, 3.0, True)  # the narrowest common Android width
+TABLET_PORTRAIT: Final = Screen(820, 1180, 2.0, True)  # a 10.9" tablet (iPad Air: 820 x 1180 at 2x)
+TABLET_LANDSCAPE: Final = Screen(1180, 820, 2.0, True)
+
+
+async def open_context(browser: Any, url: str, screen: Screen = DESKTOP, *,
+                       init_script: str | None = None) -> tuple[Any, Any, Any]:
+    """``(context, page, cdp)``: ``url`` open on ``screen`` (a touch screen), once the page is ready.
+
+    Ready: connected and its clock warm-up sent (as a performer sees "recording").
+    ``init_script`` runs before the page's own.
     """
-    browser = await playwright.chromium.launch(executable_path=find_chromium(), args=["--no-sandbox"])
-    context = await browser.new_context(viewport={"width": width, "height": height}, has_touch=True)
+    context = await browser.new_context(viewport={"width": screen.width, "height": screen.height},
+                                        device_scale_factor=screen.dpr, is_mobile=screen.mobile, has_touch=True)
     if init_script is not None:
         await context.add_init_script(init_script)
     page = await context.new_page()
     await page.goto(url)
     await page.wait_for_function("window.penwalk && window.penwalk.ready && window.penwalk.plan")
     cdp = await context.new_cdp_session(page)
+    return context, page, cdp
+
+
+async def launch(playwright: Any) -> Any:
+    """The system Chromium, headless, with its default features and frame rate (only
+    ``--no-sandbox``, for containers), so the timings are those of a Chromium on a device."""
+    return await playwright.chromium.launch(executable_path=find_chromium(), args=["--no-sandbox"])
+
+
+async def open_page(playwright: Any, url: str, *, width: int = 1024, height: int = 768,
+                    init_script: str | None = None) -> tuple[Any, Any, Any]:
+    """Launch the system Chromium headless on ``url``; ``(browser, page, cdp)`` once the page is ready."""
+    browser = await launch(playwright)
+    _, page, cdp = await open_context(browser, url, Screen(width, height), init_script=init_script)
     return browser, page, cdp
 
 

@@ -9,7 +9,7 @@
 "use strict";
 
 (function () {
-  const BAR_HEIGHT = 48, MARGIN = 8;
+  const MARGIN = 8, HINT_MS = 2500;
   const EVENT_TYPES = { pointerdown: "down", pointermove: "move", pointerup: "up", pointercancel: "cancel",
                         pointerleave: "leave" };
 
@@ -21,6 +21,9 @@
   const contactLayer = document.getElementById("contacts");
   const pauseButton = document.getElementById("pause");
   const noticeEl = document.getElementById("notice");
+  const hintEl = document.getElementById("hint");
+  const barEl = document.getElementById("bar");
+  const safeEl = document.getElementById("safe");
 
   // What tests and `penwalk bench` read back (Runtime.evaluate): the page's view of the take.
   // The round trips of the lifts (ms): sent -> footprint arrived, sent -> drawn, pointerup -> drawn.
@@ -28,9 +31,10 @@
     connected: false, config: null, footprints: [], warnings: {}, recording: true, closed: null,
     contacts: {}, arrivalsMs: [], roundTripsMs: [], liftToDrawnMs: [], drawnFrames: 0, sentEvents: 0,
     busy: false, ready: false, floorplanLoaded: false, linkInWorker: false, logStopped: null,
+    hint: null, offPlan: 0,
   };
 
-  let queue = [], plan = null, audio = null, frameRequested = false;
+  let queue = [], plan = null, audio = null, frameRequested = false, hintTimer = null;
 
   // -- the link (link.js): in a worker that owns the canvas, else here ----------------------
   const toLink = (function () {
@@ -81,14 +85,34 @@
   }
 
   // -- geometry: the plan fitted to the screen with the tablet's aspect -------------------
+  // The plan takes the screen less the bar (index.css puts it at the bottom, or at the right of a
+  // low landscape screen) and a phone's notch and rounded corners (the safe area), drawn turned
+  // a quarter turn where that makes it larger (a portrait screen: link.js planToScreen).
   function layout() {
     const cfg = state.config;
     const aspect = cfg ? cfg.width_mm / cfg.height_mm : 304.8 / 240.6;
-    const w = window.innerWidth - 2 * MARGIN, h = window.innerHeight - BAR_HEIGHT - 2 * MARGIN;
-    const pw = Math.min(w, h * aspect), ph = pw / aspect;
-    plan = state.plan = { x: MARGIN + (w - pw) / 2, y: MARGIN + (h - ph) / 2, w: pw, h: ph };
-    toLink({ op: "layout", width: window.innerWidth, height: window.innerHeight, dpr: window.devicePixelRatio || 1,
-             plan: plan });
+    const screenW = window.innerWidth, screenH = window.innerHeight;
+    const safe = safeEl.getBoundingClientRect(), bar = barEl.getBoundingClientRect();
+    let right = safe.right, bottom = safe.bottom;
+    if (bar.top >= screenH / 2) bottom = Math.min(bottom, bar.top);          // a bar along the bottom
+    else if (bar.left >= screenW / 2) right = Math.min(right, bar.left);     // a bar down the right side
+    const x0 = safe.left + MARGIN, y0 = safe.top + MARGIN;
+    const w = Math.max(0, right - MARGIN - x0), h = Math.max(0, bottom - MARGIN - y0);
+    const fit = (a) => { const pw = Math.min(w, h * a); return [pw, pw / a]; };
+    const [uw, uh] = fit(aspect), [rw, rh] = fit(1 / aspect);
+    const rotated = rw * rh > 1.01 * uw * uh;                             // turned only where clearly larger
+    const [pw, ph] = rotated ? [rw, rh] : [uw, uh];
+    plan = state.plan = { x: x0 + (w - pw) / 2, y: y0 + (h - ph) / 2, w: pw, h: ph, rotated: rotated };
+    toLink({ op: "layout", width: screenW, height: screenH, dpr: window.devicePixelRatio || 1, plan: plan });
+  }
+
+  // A short line over the plan that goes by itself (a touch off the plan).
+  function hint(text) {
+    state.hint = text;
+    hintEl.textContent = text;
+    hintEl.hidden = false;
+    clearTimeout(hintTimer);
+    hintTimer = setTimeout(() => { hintEl.hidden = true; state.hint = null; }, HINT_MS);
   }
 
   function setStatus(text, warning) {
@@ -210,6 +234,11 @@
   }
 
   // -- pointers: every coalesced sample, stamped with the page's clock --------------------
+  // Only the plan is floor: a touch that goes down off it is no contact (the page says so, and
+  // nothing is sent), and a contact that slides off it is lifted where it left the plan.  A pen
+  // hovering off the plan is out of range.  So every position the engine gets is on the plan.
+  const onPlan = {};   // pointer key -> "down" (in contact) or "hover" (a pen in range), as sent
+
   function onPointer(e) {
     e.preventDefault();
     unlockAudio();
@@ -219,24 +248,48 @@
     if (type === "down") canvas.setPointerCapture(e.pointerId);
     if (pointerType !== "pen" && type === "move" && e.buttons === 0) return;   // a hovering mouse
     if (pointerType !== "pen" && type === "leave") return;                     // touch: up came first
+    const key = pointerType + e.pointerId;
     // getCoalescedEvents is for secure contexts only (localhost is one; a LAN http:// address is not).
     const samples = type === "move" && e.getCoalescedEvents ? e.getCoalescedEvents() : [];
     const rect = canvas.getBoundingClientRect();
+    let lift = null, now = false;   // the time of a lift sent, and whether to send at once
+    const send = (kind, s, u, v) => {
+      const [tiltX, tiltY] = tiltToPlan(plan, clamp(s.tiltX || 0, -90, 90), clamp(s.tiltY || 0, -90, 90));
+      const t = performance.timeOrigin + s.timeStamp;
+      queue.push([kind, e.pointerId, pointerType, t, clamp(u, 0, 1), clamp(v, 0, 1), clamp(s.pressure, 0, 1),
+                  tiltX, tiltY]);
+      if (kind !== "move") now = true;
+      if (kind === "up" || kind === "cancel") lift = t;
+    };
     for (const s of samples.length ? samples : [e]) {
-      const u = (s.clientX - rect.left - plan.x) / plan.w, v = (s.clientY - rect.top - plan.y) / plan.h;
-      queue.push([type, e.pointerId, pointerType, performance.timeOrigin + s.timeStamp,
-                  clamp(u, -1, 2), clamp(v, -1, 2), clamp(s.pressure, 0, 1),
-                  clamp(s.tiltX || 0, -90, 90), clamp(s.tiltY || 0, -90, 90)]);
+      const [u, v] = screenToPlan(plan, s.clientX - rect.left, s.clientY - rect.top);
+      const inside = u >= 0 && u <= 1 && v >= 0 && v <= 1, was = onPlan[key];
+      if (type === "up" || type === "cancel" || type === "leave") {
+        if (was && (type !== "up" || was === "down")) send(type, s, u, v);  // a pen hovering: no up
+        if (was && (type !== "up" || pointerType !== "pen")) delete onPlan[key];
+        else if (was) onPlan[key] = "hover";
+      } else if (inside) {
+        if (type === "down") { send("down", s, u, v); onPlan[key] = "down"; }
+        else if (was || pointerType === "pen") { send("move", s, u, v); onPlan[key] = was || "hover"; }
+      } else if (type === "down") {
+        state.offPlan++;
+        hint("Off the floor plan: no footprint. Walk on the plan.");
+      } else if (was === "down") {                 // a contact slid off the plan: lifted at its edge
+        send(pointerType === "pen" ? "leave" : "up", s, u, v);
+        delete onPlan[key];
+        hint("Lifted at the edge of the floor plan.");
+      } else if (was) {                            // a pen hovering off the plan: out of range
+        send("leave", s, u, v);
+        delete onPlan[key];
+      }
     }
-    const key = pointerType + e.pointerId;
-    if (type === "up" || type === "cancel" || type === "leave") hideContact(key);
-    else if (type === "down" || state.contacts[key] || pointerType === "pen")
-      if (type === "down" || e.buttons) showContact(key, pointerType, e.clientX, e.clientY);
-    if (type !== "move") {
+    if (onPlan[key] === "down") showContact(key, pointerType, e.clientX, e.clientY);
+    else hideContact(key);
+    if (now) {
       // A down or a lift goes now, with the moves queued before it: the lift is what commits a
       // footprint, so it does not wait up to a frame for the next animation frame.
-      flush(type === "up" || type === "cancel" ? performance.timeOrigin + e.timeStamp : null);
-    } else if (!frameRequested) {
+      flush(lift);
+    } else if (queue.length && !frameRequested) {
       frameRequested = true;
       requestAnimationFrame(frame);
     }
@@ -298,6 +351,8 @@
     if (result && result.catch) result.catch(() => setStatus("full screen refused by the browser", true));
   };
   window.addEventListener("resize", layout);
+  // The bar's size follows its content and the screen (it wraps on a narrow one): the plan too.
+  if (typeof ResizeObserver !== "undefined") new ResizeObserver(layout).observe(barEl);
   layout();
   connect(false);
 })();

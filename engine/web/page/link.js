@@ -37,6 +37,40 @@ function applyTakeMessage(take, msg) {
   }
 }
 
+// -- the plan on the screen (one rule for the page's input and the link's drawing) ---------
+// `plan` is the plan's rectangle on the screen in CSS px ({x, y, w, h}) and whether it is drawn
+// turned a quarter turn clockwise (`rotated`: where the screen is taller than wide, the
+// tablet-shaped plan fits better so).  Plan fractions (u to the right on the plan, v toward the
+// user; what the engine gets) do not depend on how the plan is drawn.  Turned, the plan's top
+// edge is the screen's right edge: where a phone held in landscape (turned counterclockwise)
+// shows it, so turning the phone upright leaves the plan where it was on the glass.
+
+// The canvas transform from plan px (X to the right on the plan, Y toward the user, the plan's
+// long side first when turned) to CSS px, as [a, b, c, d, e, f] for setTransform.
+function planMatrix(plan) {
+  return plan.rotated ? [0, 1, -1, 0, plan.x + plan.w, plan.y] : [1, 0, 0, 1, plan.x, plan.y];
+}
+
+// The plan's own size in plan px: [width, height] (turned, the screen rectangle's sides swap).
+function planSize(plan) { return plan.rotated ? [plan.h, plan.w] : [plan.w, plan.h]; }
+
+// Plan fractions -> CSS px on the screen.
+function planToScreen(plan, u, v) {
+  return plan.rotated ? [plan.x + (1 - v) * plan.w, plan.y + u * plan.h]
+                      : [plan.x + u * plan.w, plan.y + v * plan.h];
+}
+
+// CSS px on the screen -> plan fractions [u, v] (0..1 on the plan).
+function screenToPlan(plan, x, y) {
+  return plan.rotated ? [(y - plan.y) / plan.h, 1 - (x - plan.x) / plan.w]
+                      : [(x - plan.x) / plan.w, (y - plan.y) / plan.h];
+}
+
+// A pen's W3C tilt (degrees; +tiltX toward the screen's +x, +tiltY toward its +y) -> the plan's.
+function tiltToPlan(plan, tiltX, tiltY) {
+  return plan.rotated ? [tiltY, -tiltX] : [tiltX, tiltY];
+}
+
 // The link; `post(message)` tells the page.  Returns the function that takes the page's messages.
 function penwalkLink(post) {
   const PROTOCOL_VERSION = 1;
@@ -66,30 +100,37 @@ function penwalkLink(post) {
 
   // -- drawing ---------------------------------------------------------------------------
   function toScreen(xmm, ymm) {
-    return [plan.x + xmm / take.config.width_mm * plan.w, plan.y + ymm / take.config.height_mm * plan.h];
+    return planToScreen(plan, xmm / take.config.width_mm, ymm / take.config.height_mm);
+  }
+
+  // Draw in plan px (planMatrix) from here on, at the canvas's pixel ratio.
+  function inPlanFrame() {
+    const [a, b, c, d, e, f] = planMatrix(plan), r = view.dpr;
+    ctx.setTransform(a * r, b * r, c * r, d * r, e * r, f * r);
   }
 
   function line(x0, y0, x1, y1) {
     ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); ctx.stroke();
   }
 
+  // The paper and the metre grid, in plan px (inPlanFrame).
   function drawGrid() {
-    const cfg = take.config;
+    const cfg = take.config, [w, h] = planSize(plan);
     ctx.fillStyle = PAPER;
-    ctx.fillRect(plan.x, plan.y, plan.w, plan.h);
+    ctx.fillRect(0, 0, w, h);
     if (!cfg) return;
     const mmPerMetre = 1000 / cfg.scale;                 // 1 tablet mm = scale world mm
-    const px = mmPerMetre / cfg.width_mm * plan.w;       // screen px per world metre
+    const px = mmPerMetre / cfg.width_mm * w;            // screen px per world metre
     const step = px >= 24 ? 1 : px >= 6 ? 5 : 10;
     ctx.lineWidth = 1;
-    for (let i = 0, x = plan.x + plan.w / 2; ; i++) {    // world origin at the plan's centre
+    for (let i = 0; ; i++) {                             // world origin at the plan's centre
       const off = i * step * px;
-      if (off > plan.w / 2 && off > plan.h / 2) break;
+      if (off > w / 2 && off > h / 2) break;
       ctx.strokeStyle = i % 5 === 0 ? GRID_MAJOR : GRID;
       for (const s of i === 0 ? [1] : [1, -1]) {
-        const gx = x + s * off, gy = plan.y + plan.h / 2 + s * off;
-        if (gx >= plan.x && gx <= plan.x + plan.w) line(gx, plan.y, gx, plan.y + plan.h);
-        if (gy >= plan.y && gy <= plan.y + plan.h) line(plan.x, gy, plan.x + plan.w, gy);
+        const gx = w / 2 + s * off, gy = h / 2 + s * off;
+        if (gx >= 0 && gx <= w) line(gx, 0, gx, h);
+        if (gy >= 0 && gy <= h) line(0, gy, w, gy);
       }
     }
   }
@@ -119,7 +160,7 @@ function penwalkLink(post) {
   function soleLength() {
     const cfg = take.config;
     // A sole 26 cm long in the world, but never smaller than a fingertip on the screen.
-    return Math.max(18, 260 / cfg.scale / cfg.width_mm * plan.w);
+    return Math.max(18, 260 / cfg.scale / cfg.width_mm * planSize(plan)[0]);
   }
 
   function drawFootprint(fp, contact) {
@@ -132,8 +173,9 @@ function penwalkLink(post) {
       ctx.beginPath(); ctx.moveTo(bx, by); ctx.lineTo(x, y); ctx.stroke();
       return;
     }
-    // Heading 0 = toes toward the top edge, counterclockwise positive (penwalk's convention).
-    const a = -fp.heading_deg * Math.PI / 180;
+    // Heading 0 = toes toward the plan's top edge, counterclockwise positive (penwalk's
+    // convention); on a turned plan that edge is the screen's right one.
+    const a = (-fp.heading_deg + (plan.rotated ? 90 : 0)) * Math.PI / 180;
     ctx.save();
     ctx.translate(x, y);
     ctx.rotate(a);
@@ -160,10 +202,12 @@ function penwalkLink(post) {
     ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
     ctx.fillStyle = BACKGROUND;
     ctx.fillRect(0, 0, view.width, view.height);
+    inPlanFrame();
     if (image) {
+      const [w, h] = planSize(plan);
       ctx.fillStyle = PAPER;
-      ctx.fillRect(plan.x, plan.y, plan.w, plan.h);
-      ctx.drawImage(image, plan.x, plan.y, plan.w, plan.h);
+      ctx.fillRect(0, 0, w, h);
+      ctx.drawImage(image, 0, 0, w, h);
     } else {
       drawGrid();
     }
