@@ -39,6 +39,7 @@ BUILD_INDEPENDENT: dict[str, str] = {
     "test_fullframe_blender": f"the add-on in real Blender {_SAME_FILES}",
     "test_web_browser": "the page in real Chromium; the browser route's engine side runs in test_web_source/server/cli",
     "test_web_browser_disk": "the page's full-disk notice in real Chromium; the engine side runs in test_web_cli",
+    "test_web_phone": "the page on phones and tablets in real Chromium; its engine side runs in test_web_source/cli",
     "test_json_input": "footprints JSON refused before any twin runs",
     "test_biped": _EXPORTERS,
     "test_maxscript": _EXPORTERS,

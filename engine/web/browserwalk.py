@@ -151,8 +151,11 @@ async def open_context(browser: Any, url: str, screen: Screen = DESKTOP, *,
 
 
 async def launch(playwright: Any) -> Any:
-    """The system Chromium, headless, with its default features and frame rate (only
-    ``--no-sandbox``, for containers), so the timings are those of a Chromium on a device."""
+    """The system Chromium, headless.
+
+    With its default features and frame rate (only ``--no-sandbox``, for containers), so the
+    timings are those of a Chromium on a device.
+    """
     return await playwright.chromium.launch(executable_path=find_chromium(), args=["--no-sandbox"])
 
 

@@ -273,7 +273,7 @@
         else if (was || pointerType === "pen") { send("move", s, u, v); onPlan[key] = was || "hover"; }
       } else if (type === "down") {
         state.offPlan++;
-        hint("Off the floor plan: no footprint. Walk on the plan.");
+        hint("Off the floor plan: no footprint");
       } else if (was === "down") {                 // a contact slid off the plan: lifted at its edge
         send(pointerType === "pen" ? "leave" : "up", s, u, v);
         delete onPlan[key];

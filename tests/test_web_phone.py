@@ -1,0 +1,270 @@
+"""The page on phones and tablets, in a real headless Chromium with device emulation and DevTools touches.
+
+Chromium's emulation (Playwright ``viewport``, ``device_scale_factor``, ``is_mobile``,
+``has_touch``) of a phone held upright and sideways and of a tablet; the screenshots are
+checked by pixels: how much of the screen the plan takes, the bar inside the screen with
+every button whole, the plan drawn turned on an upright screen with a touch's world
+position the same either way, and touches off the plan not made footprints.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from PIL import Image
+from webpage import RecordWeb, require_browser
+
+from penwalk.view import palette
+from penwalk.web import browserwalk
+from penwalk.web.browserwalk import (
+    PHONE_LANDSCAPE,
+    PHONE_NARROW,
+    PHONE_PORTRAIT,
+    TABLET_LANDSCAPE,
+    TABLET_PORTRAIT,
+    Screen,
+    launch,
+    open_context,
+    plan_point,
+    plan_walk,
+    play,
+    touch_frames,
+)
+
+FLOOR = (200, 230, 200)  # the --floorplan image: one colour, so its pixels can be counted,
+MARK = (30, 60, 200)  # but for a mark in its top left corner (a tenth of each side), which way it is drawn
+BUTTON = (74, 77, 87)  # index.css #bar button: #4a4d57
+WIDTH_MM, HEIGHT_MM = 304.8, 240.6  # the virtual tablet (docs/web.md)
+# The plan's share of the screen: before the page knew phones, an upright 390 x 844 phone showed
+# it as a band over 35 % of the screen; the tablet shape turned fills about 54 % of a phone and
+# 85 % of an upright tablet (its width bounds it: the rest is the plan's aspect, not waste).
+SCREENS = {
+    "phone portrait": (PHONE_PORTRAIT, True, 0.50),
+    "phone landscape": (PHONE_LANDSCAPE, False, 0.50),
+    "phone 360 px": (PHONE_NARROW, True, 0.50),
+    "tablet portrait": (TABLET_PORTRAIT, True, 0.80),
+    "tablet landscape": (TABLET_LANDSCAPE, False, 0.70),
+}
+
+PAGE_STATE = """({plan: penwalk.plan, width: innerWidth, height: innerHeight, dpr: devicePixelRatio,
+    bar: document.getElementById('bar').getBoundingClientRect().toJSON(),
+    status: document.getElementById('status').getBoundingClientRect().toJSON(),
+    buttons: [...document.querySelectorAll('#bar button')].map((b) => ({label: b.textContent,
+        rect: b.getBoundingClientRect().toJSON(), cut: b.scrollWidth > b.clientWidth}))})"""
+
+
+def _device(png: bytes, screen: Screen) -> tuple[Image.Image, float]:
+    image = Image.open(io.BytesIO(png)).convert("RGB")
+    assert image.size == (round(screen.width * screen.dpr), round(screen.height * screen.dpr))
+    return image, screen.dpr
+
+
+def _pixel(image: Image.Image, dpr: float, x: float, y: float) -> tuple[int, int, int]:
+    """The pixel under the CSS point (x, y)."""
+    return image.getpixel((int(x * dpr), int(y * dpr)))
+
+
+def _inside(rect: dict[str, float], width: float, height: float) -> bool:
+    return rect["left"] >= 0 and rect["top"] >= 0 and rect["right"] <= width and rect["bottom"] <= height
+
+
+def _overlap(a: dict[str, float], plan: dict[str, float]) -> bool:
+    return (a["left"] < plan["x"] + plan["w"] and plan["x"] < a["right"]
+            and a["top"] < plan["y"] + plan["h"] and plan["y"] < a["bottom"])
+
+
+async def _screens(url: str, shots: Path) -> dict[str, tuple[dict[str, Any], bytes]]:
+    from playwright.async_api import async_playwright
+
+    out = {}
+    async with async_playwright() as p:
+        browser = await launch(p)
+        try:
+            for name, (screen, _, _) in SCREENS.items():
+                context, page, _ = await open_context(browser, url, screen)
+                await page.wait_for_function("window.penwalk.floorplanLoaded")
+                state = await page.evaluate(PAGE_STATE)
+                png = await page.screenshot()
+                (shots / f"{name.replace(' ', '-')}.png").write_bytes(png)
+                out[name] = (state, png)
+                await context.close()  # the performer leaves: the next device is not "busy"
+        finally:
+            await browser.close()
+    return out
+
+
+@pytest.mark.slow
+def test_the_page_uses_phone_and_tablet_screens_and_its_bar_fits(tmp_path):
+    require_browser()
+    floorplan = Image.new("RGB", (400, 316), FLOOR)
+    floorplan.paste(MARK, (0, 0, 40, 32))
+    floorplan.save(tmp_path / "plan.png")
+    run = RecordWeb(tmp_path / "s", "--floorplan", str(tmp_path / "plan.png"))
+    try:
+        seen = asyncio.run(asyncio.wait_for(_screens(run.url, tmp_path), 120))
+    finally:
+        run.kill()
+    for name, (screen, rotated, least) in SCREENS.items():
+        state, png = seen[name]
+        image, dpr = _device(png, screen)
+        plan, width, height = state["plan"], state["width"], state["height"]
+        assert (width, height, dpr) == (screen.width, screen.height, screen.dpr), name
+        # upright screens turn the plan (its long side along the screen's), sideways ones do not
+        assert plan["rotated"] is rotated, name
+        long_side, short_side = (plan["h"], plan["w"]) if rotated else (plan["w"], plan["h"])
+        assert long_side / short_side == pytest.approx(WIDTH_MM / HEIGHT_MM, rel=1e-6), name
+        # the plan's share of the screen, counted in the screenshot: the floor plan's own pixels
+        pixels = np.asarray(image)
+        floor = float((np.all(pixels == FLOOR, axis=2) | np.all(pixels == MARK, axis=2)).mean())
+        assert floor >= least, (name, floor)
+        assert floor == pytest.approx(plan["w"] * plan["h"] / (width * height), abs=0.01), name
+        # the bar: inside the screen, clear of the plan, every button whole (its label not cut)
+        assert _inside(state["bar"], width, height) and _inside(state["status"], width, height), name
+        assert not _overlap(state["bar"], plan), name
+        labels = [b["label"] for b in state["buttons"]]
+        assert labels == ["Pause", "Undo", "Swap feet", "Save", "Finish", "Full screen"], name
+        for button in state["buttons"]:
+            r = button["rect"]
+            assert _inside(r, width, height) and not button["cut"], (name, button)
+            mid_x, mid_y = (r["left"] + r["right"]) / 2, (r["top"] + r["bottom"]) / 2
+            edges = [(mid_x, r["top"] + 3), (mid_x, r["bottom"] - 3), (r["left"] + 3, mid_y), (r["right"] - 3, mid_y)]
+            assert [_pixel(image, dpr, x, y) for x, y in edges] == [BUTTON] * 4, (name, button)
+        # the floor plan's corners are on the screen, uncovered; its top left one is the screen's top
+        # right one where the plan is turned (plan_point, docs/web.md)
+        assert _pixel(image, dpr, *plan_point(plan, 0.05, 0.05)) == MARK, name
+        assert _pixel(image, dpr, *plan_point(plan, 0.05, 0.95)) == FLOOR, name
+        assert _pixel(image, dpr, *plan_point(plan, 0.99, 0.01)) == FLOOR, name
+        corner = (plan["x"] + plan["w"] - 3, plan["y"] + 3)  # the screen's top right corner of the plan
+        assert _pixel(image, dpr, *corner) == (MARK if rotated else FLOOR), name
+
+
+def _touch(x: float, y: float, *, to: tuple[float, float] | None = None, touch_id: int = 50,
+           ms: int = 240) -> list[tuple[int, str, list[dict[str, Any]]]]:
+    """DevTools frames of one finger: down at (x, y), moving on to ``to`` (or wobbling in place), up."""
+    end = to or (x, y)
+    frames = []
+    for t in range(0, ms + 1, browserwalk.MOVE_MS):
+        f = t / ms
+        px, py = x + f * (end[0] - x) + (0.5 if not to and (t // browserwalk.MOVE_MS) % 2 else 0), y + f * (end[1] - y)
+        kind = "touchStart" if t == 0 else "touchEnd" if t + browserwalk.MOVE_MS > ms else "touchMove"
+        frames.append((t, kind, [{"x": px, "y": py, "id": touch_id}]))
+    return frames
+
+
+async def _drawn_plan(page: Any, rotated: bool) -> dict[str, Any]:
+    """The plan once the page has laid it out ``rotated`` (or not) and drawn it."""
+    before = await page.evaluate("window.penwalk.drawnFrames")
+    await page.wait_for_function(f"window.penwalk.plan.rotated === {json.dumps(rotated)}"
+                                 f" && window.penwalk.drawnFrames > {before}")
+    return await page.evaluate("window.penwalk.plan")
+
+
+async def _walk(page: Any, cdp: Any, plan: dict[str, Any], u: float, v: float, committed: int) -> None:
+    """Four steps toward the plan's top edge, the first at (u, v); wait for ``committed`` footprints.
+
+    A take's first footprints are held until their foot steps again (docs/segmentation.md
+    section 6), so the page sees the first two when the walk ends."""
+    await play(cdp, touch_frames(plan_walk(4, u=u + 0.03, v0=v), plan))
+    await page.wait_for_function(f"window.penwalk.footprints.length >= {committed}"
+                                 f" && window.penwalk.roundTripsMs.length >= {committed}")
+
+
+async def _turn_the_phone(url: str, u: float, v: float, shots: Path) -> dict[str, Any]:
+    from playwright.async_api import async_playwright
+
+    async with async_playwright() as p:
+        browser = await launch(p)
+        try:
+            _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
+            upright = await page.evaluate("window.penwalk.plan")
+            await _walk(page, cdp, upright, u, v, 2)
+            upright_state = await page.evaluate("({footprints: penwalk.footprints, warnings: penwalk.warnings})")
+            upright_png = await page.screenshot()
+            (shots / "upright.png").write_bytes(upright_png)
+            # a tap below the turned plan, between it and the bar: no footprint, and the page says so
+            await play(cdp, _touch(upright["x"] + upright["w"] / 2, upright["y"] + upright["h"] + 20))
+            await page.wait_for_function("window.penwalk.offPlan === 1 && window.penwalk.hint !== null")
+            hint = await page.evaluate("[penwalk.hint, document.getElementById('hint').hidden,"
+                                       " document.getElementById('hint').getBoundingClientRect().toJSON()]")
+            (shots / "off-plan.png").write_bytes(await page.screenshot())
+            # the phone turned sideways: the same walk from the same world point
+            await page.set_viewport_size({"width": PHONE_LANDSCAPE.width, "height": PHONE_LANDSCAPE.height})
+            sideways = await _drawn_plan(page, False)
+            await _walk(page, cdp, sideways, u, v, 6)
+            sideways_state = await page.evaluate("({footprints: penwalk.footprints, warnings: penwalk.warnings})")
+            sideways_png = await page.screenshot()
+            (shots / "sideways.png").write_bytes(sideways_png)
+            # a finger sliding off the plan's bottom edge: lifted at the edge, the page says so
+            x, y = plan_point(sideways, 0.2, 0.99)  # 2.4 mm from the edge: less than a slide
+            await play(cdp, _touch(x, y, to=(x, sideways["y"] + sideways["h"] + 10), touch_id=51, ms=320))
+            await page.wait_for_function("window.penwalk.hint !== null && window.penwalk.hint.startsWith('Lifted')")
+            await page.click("#finish")
+            await page.wait_for_function("window.penwalk.closed !== null")
+        finally:
+            await browser.close()
+    return {"upright": (upright, upright_state, upright_png), "sideways": (sideways, sideways_state, sideways_png),
+            "hint": hint}
+
+
+def _colour(fp: dict[str, Any], warnings: dict[str, Any]) -> tuple[int, int, int]:
+    if str(fp["index"]) in warnings:
+        return palette.WARNING[:3]
+    return (palette.LEFT if fp["foot"] == "left" else palette.RIGHT)[:3]
+
+
+@pytest.mark.slow
+def test_a_touch_is_the_same_world_point_upright_and_sideways_and_off_the_plan_is_no_footprint(tmp_path):
+    require_browser()
+    u, v = 0.3, 0.7
+    run = RecordWeb(tmp_path / "t")
+    try:
+        seen = asyncio.run(asyncio.wait_for(_turn_the_phone(run.url, u, v, tmp_path), 120))
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert status == 0, err
+    upright, upright_state, upright_png = seen["upright"]
+    sideways, sideways_state, sideways_png = seen["sideways"]
+    assert upright["rotated"] and not sideways["rotated"]
+    fps = json.loads((tmp_path / "t.footprints.json").read_text())["footprints"]
+    assert len(fps) == 9  # two walks of four and the slide off the edge; the tap off the plan is none
+    first, again = fps[0], fps[4]  # each walk's first step, one upright, one sideways
+    # the same plan point, whichever way the plan was drawn: within a CSS px of each drawing
+    for fp, plan in ((first, upright), (again, sideways)):
+        mm_per_px = WIDTH_MM / max(plan["w"], plan["h"])
+        assert fp["x_mm"] == pytest.approx(u * WIDTH_MM, abs=mm_per_px + 0.3), fp
+        assert fp["y_mm"] == pytest.approx(v * HEIGHT_MM, abs=mm_per_px + 0.3), fp
+    assert (again["x_mm"], again["y_mm"]) == pytest.approx((first["x_mm"], first["y_mm"]), abs=2.0)
+    # drawn there upright, on the turned plan: u runs down the screen, v from right to left
+    image, dpr = _device(upright_png, PHONE_PORTRAIT)
+    shown = {f["index"]: f for f in upright_state["footprints"]}
+    x, y = plan_point(upright, first["x_mm"] / WIDTH_MM, first["y_mm"] / HEIGHT_MM)
+    assert x < upright["x"] + upright["w"] / 2 and y < upright["y"] + upright["h"] / 2
+    colour = _colour(shown[0], upright_state["warnings"])
+    assert _pixel(image, dpr, x, y) == colour
+    # its toes point along the walk, toward the plan's top edge: on a turned plan, across the screen
+    across = [px for px in range(int(x) - 30, int(x) + 31) if _pixel(image, dpr, px, y) == colour]
+    down = [py for py in range(int(y) - 30, int(y) + 31) if _pixel(image, dpr, x, py) == colour]
+    assert len(across) > 1.5 * len(down)
+    # sideways: the first walk's footprints redrawn where the second walk's first step is drawn over them
+    image, dpr = _device(sideways_png, PHONE_LANDSCAPE)
+    shown = {f["index"]: f for f in sideways_state["footprints"]}
+    x, y = plan_point(sideways, again["x_mm"] / WIDTH_MM, again["y_mm"] / HEIGHT_MM)
+    assert _pixel(image, dpr, x, y) == _colour(shown[4], sideways_state["warnings"])
+    x, y = plan_point(sideways, fps[1]["x_mm"] / WIDTH_MM, fps[1]["y_mm"] / HEIGHT_MM)
+    assert _pixel(image, dpr, x, y) == _colour(shown[1], sideways_state["warnings"])
+    # the tap off the plan: the page said so, over the top of the screen, and sent nothing
+    text, hidden, rect = seen["hint"]
+    assert "no footprint" in text and not hidden and _inside(rect, PHONE_PORTRAIT.width, PHONE_PORTRAIT.height)
+    events = [ev for line in (tmp_path / "t.pointer.jsonl").read_text().splitlines()[1:]
+              for ev in json.loads(line).get("msg", {}).get("ev", [])]
+    assert [ev[0] for ev in events].count("down") == 9
+    assert all(0 <= ev[4] <= 1 and 0 <= ev[5] <= 1 for ev in events)  # every position sent is on the plan
+    # the slide off the edge ended at the edge: its lift is the last event, on the bottom edge
+    assert events[-1][0] == "up" and events[-1][5] == 1.0
