@@ -204,7 +204,11 @@ async def _turn_the_phone(url: str, u: float, v: float, shots: Path) -> dict[str
             x, y = plan_point(sideways, 0.2, 0.99)  # 2.4 mm from the edge: less than a slide
             await play(cdp, _touch(x, y, to=(x, sideways["y"] + sideways["h"] + 10), touch_id=51, ms=320))
             await page.wait_for_function("window.penwalk.hint !== null && window.penwalk.hint.startsWith('Lifted')")
-            await page.click("#finish")
+            # the bar's buttons answer a finger: Undo takes that footprint back, Pause pauses
+            await page.tap("#undo")
+            await page.tap("#pause")
+            await page.wait_for_function("window.penwalk.recording === false")
+            await page.tap("#finish")
             await page.wait_for_function("window.penwalk.closed !== null")
         finally:
             await browser.close()
@@ -233,7 +237,10 @@ def test_a_touch_is_the_same_world_point_upright_and_sideways_and_off_the_plan_i
     sideways, sideways_state, sideways_png = seen["sideways"]
     assert upright["rotated"] and not sideways["rotated"]
     fps = json.loads((tmp_path / "t.footprints.json").read_text())["footprints"]
-    assert len(fps) == 9  # two walks of four and the slide off the edge; the tap off the plan is none
+    # two walks of four and the slide off the edge, undone by a tap on Undo; the tap off the plan is none
+    assert len(fps) == 8
+    actions = [json.loads(line).get("action") for line in (tmp_path / "t.pointer.jsonl").read_text().splitlines()]
+    assert [a for a in actions if a] == ["undo", "pause", "finish"]
     first, again = fps[0], fps[4]  # each walk's first step, one upright, one sideways
     # the same plan point, whichever way the plan was drawn: within a CSS px of each drawing
     for fp, plan in ((first, upright), (again, sideways)):
