@@ -48,6 +48,7 @@ SCREENS = {
     "phone portrait": (PHONE_PORTRAIT, True, 0.50),
     "phone landscape": (PHONE_LANDSCAPE, False, 0.50),
     "phone 360 px": (PHONE_NARROW, True, 0.50),
+    "600 px tablet portrait": (Screen(600, 960, 2.0, True), True, 0.70),  # the bar's widest wrapping width
     "tablet portrait": (TABLET_PORTRAIT, True, 0.80),
     "tablet landscape": (TABLET_LANDSCAPE, False, 0.70),
 }
