@@ -276,3 +276,69 @@ def test_a_touch_is_the_same_world_point_upright_and_sideways_and_off_the_plan_i
     assert all(0 <= ev[4] <= 1 and 0 <= ev[5] <= 1 for ev in events)  # every position sent is on the plan
     # the slide off the edge ended at the edge: its lift is the last event, on the bottom edge
     assert events[-1][0] == "up" and events[-1][5] == 1.0
+
+
+async def _pen_stroke(cdp: Any, plan: dict[str, Any], u: float, v: float, tilt: tuple[int, int]) -> None:
+    """A pen hovering in, down at (u, v) for about 200 ms with a W3C tilt (screen axes), up, hovering off the plan."""
+    x, y = plan_point(plan, u, v)
+    pen = {"pointerType": "pen", "tiltX": tilt[0], "tiltY": tilt[1]}
+    send = cdp.send
+    await send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": x, "y": y, **pen})
+    frames = [(0, {"type": "mousePressed", "button": "left", "clickCount": 1, "force": 0.5})]
+    frames += [(t, {"type": "mouseMoved", "button": "left", "buttons": 1, "force": 0.5})
+               for t in range(browserwalk.MOVE_MS, 200, browserwalk.MOVE_MS)]
+    frames += [(200, {"type": "mouseReleased", "button": "left", "clickCount": 1})]
+    start = asyncio.get_running_loop().time()
+    for t_ms, event in frames:
+        delay = start + t_ms / 1000 - asyncio.get_running_loop().time()
+        if delay > 0:
+            await asyncio.sleep(delay)  # the stroke's own timing, not a wait for a result
+        await send("Input.dispatchMouseEvent", {"x": x, "y": y, **pen, **event})
+    off = (plan["x"] + plan["w"] / 2, plan["y"] + plan["h"] + 30)  # below the plan
+    await send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": off[0], "y": off[1], **pen})
+
+
+async def _pen_both_ways(url: str) -> None:
+    from playwright.async_api import async_playwright
+
+    async with async_playwright() as p:
+        browser = await launch(p)
+        try:
+            _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
+            upright = await page.evaluate("window.penwalk.plan")
+            await _pen_stroke(cdp, upright, 0.3, 0.5, (30, 0))  # leaning toward the screen's right
+            await page.wait_for_function("window.penwalk.sentEvents >= 5")
+            await page.set_viewport_size({"width": PHONE_LANDSCAPE.width, "height": PHONE_LANDSCAPE.height})
+            sideways = await _drawn_plan(page, False)
+            await _pen_stroke(cdp, sideways, 0.7, 0.5, (0, -30))  # leaning toward the screen's top
+            await page.tap("#finish")
+            await page.wait_for_function("window.penwalk.closed !== null")
+        finally:
+            await browser.close()
+
+
+@pytest.mark.slow
+def test_a_pen_leans_the_same_way_on_the_turned_plan_and_hovering_off_it_is_out_of_range(tmp_path):
+    """On the turned plan (its top edge the screen's right) a pen leaning right leans as one leaning up sideways.
+
+    Both lean toward the plan's top edge: heading 0 (docs/segmentation.md section 6; leaning
+    toward the plan's right would be -90)."""
+    require_browser()
+    run = RecordWeb(tmp_path / "p")
+    try:
+        asyncio.run(asyncio.wait_for(_pen_both_ways(run.url), 60))
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert status == 0, err
+    fps = json.loads((tmp_path / "p.footprints.json").read_text())["footprints"]
+    assert [round(fp["x_mm"] / WIDTH_MM, 2) for fp in fps] == [0.3, 0.7]
+    assert [fp["heading_deg"] for fp in fps] == pytest.approx([0.0, 0.0], abs=1.0)  # their own tilt, the same lean
+    pens = [ev for line in (tmp_path / "p.pointer.jsonl").read_text().splitlines()[1:]
+            for ev in json.loads(line).get("msg", {}).get("ev", []) if ev[2] == "pen"]
+    downs = [ev for ev in pens if ev[0] == "down"]
+    assert [(ev[7], ev[8]) for ev in downs] == [(0.0, -30.0), (0.0, -30.0)]  # tilt in the plan's axes
+    # hovering off the plan below: out of range, on the plan's edge (u = 1 on the turned plan, v = 1 sideways)
+    leaves = [ev for ev in pens if ev[0] == "leave"]
+    assert [(ev[4], ev[5]) for ev in leaves] == [(1.0, 0.5), (0.5, 1.0)]
+    assert all(0 <= ev[4] <= 1 and 0 <= ev[5] <= 1 for ev in pens)
