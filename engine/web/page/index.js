@@ -103,6 +103,10 @@
     const rotated = rw * rh > 1.01 * uw * uh;                             // turned only where clearly larger
     const [pw, ph] = rotated ? [rw, rh] : [uw, uh];
     plan = state.plan = { x: x0 + (w - pw) / 2, y: y0 + (h - ph) / 2, w: pw, h: ph, rotated: rotated };
+    // The canvas is the window's size, as its pixels are (link.js): a phone's 100vh may be taller
+    // than the window while the browser shows its address bar.
+    canvas.style.width = `${screenW}px`;
+    canvas.style.height = `${screenH}px`;
     toLink({ op: "layout", width: screenW, height: screenH, dpr: window.devicePixelRatio || 1, plan: plan });
   }
 
