@@ -1,6 +1,7 @@
 """Make docs/web.png: the page in headless Chromium after a simulated two-finger walk.
 
-Usage: .venv/bin/python tools/web_screenshot.py [OUT.png]   (needs Debian's chromium and Playwright)
+Usage: .venv/bin/python tools/web_screenshot.py [OUT.png] [--phone]   (needs Debian's chromium and Playwright)
+``--phone``: on an upright phone (390 x 844, Chromium's device emulation), for docs/web-phone.png.
 """
 
 from __future__ import annotations
@@ -12,12 +13,12 @@ from pathlib import Path
 from penwalk.run.pipeline import TakeConfig, TakeSession, run_take
 from penwalk.segment import SegmenterParams
 from penwalk.sources.web import WebSource, virtual_tablet
-from penwalk.web.browserwalk import open_page, plan_walk, walk_in_browser
+from penwalk.web.browserwalk import DESKTOP, PHONE_PORTRAIT, Screen, launch, open_context, plan_walk, walk_in_browser
 from penwalk.web.server import WebServer, bind_socket
 
 
-async def main(out: Path) -> None:
-    """Walk eight steps on the page and write its screenshot to ``out``."""
+async def main(out: Path, screen: Screen) -> None:
+    """Walk eight steps on the page shown on ``screen`` and write its screenshot (CSS px) to ``out``."""
     from playwright.async_api import async_playwright
 
     spec = virtual_tablet()
@@ -31,9 +32,10 @@ async def main(out: Path) -> None:
     take = asyncio.create_task(run_take(source, spec, config, session=session))
     await source.serving.wait()
     async with async_playwright() as p:
-        browser, page, cdp = await open_page(p, server.url, width=1024, height=720)
+        browser = await launch(p)
+        _, page, cdp = await open_context(browser, server.url, screen)
         await walk_in_browser(page, cdp, plan_walk(8, v0=0.85, step_v=0.09, lateral=0.035))
-        out.write_bytes(await page.screenshot())
+        out.write_bytes(await page.screenshot(scale="css"))
         await browser.close()
     source.request_stop()
     await take
@@ -41,4 +43,7 @@ async def main(out: Path) -> None:
 
 
 if __name__ == "__main__":
-    asyncio.run(main(Path(sys.argv[1] if len(sys.argv) > 1 else "docs/web.png")))
+    phone = "--phone" in sys.argv[1:]
+    paths = [a for a in sys.argv[1:] if a != "--phone"]
+    default = "docs/web-phone.png" if phone else "docs/web.png"
+    asyncio.run(main(Path(paths[0] if paths else default), PHONE_PORTRAIT if phone else Screen(DESKTOP.width, 720)))
