@@ -173,6 +173,7 @@
     state.ready = false;
     state.closed = { code: code, reason: reason };
     for (const key of Object.keys(state.contacts)) hideContact(key);
+    for (const key of Object.keys(onPlan)) delete onPlan[key];   // the engine lifted them (docs/web.md)
     if (state.busy) return;
     if (code === 1001) {
       setStatus("take finished");
@@ -281,7 +282,7 @@
       } else if (was === "down") {                 // a contact slid off the plan: lifted at its edge
         send(pointerType === "pen" ? "leave" : "up", s, u, v);
         delete onPlan[key];
-        hint("Lifted at the edge of the floor plan.");
+        hint("Lifted at the edge of the floor plan");
       } else if (was) {                            // a pen hovering off the plan: out of range
         send("leave", s, u, v);
         delete onPlan[key];
