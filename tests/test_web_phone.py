@@ -44,13 +44,19 @@ WIDTH_MM, HEIGHT_MM = 304.8, 240.6  # the virtual tablet (docs/web.md)
 # The plan's share of the screen: before the page knew phones, an upright 390 x 844 phone showed
 # it as a band over 35 % of the screen; the tablet shape turned fills about 54 % of a phone and
 # 85 % of an upright tablet (its width bounds it: the rest is the plan's aspect, not waste).
-SCREENS = {
-    "phone portrait": (PHONE_PORTRAIT, True, 0.50),
-    "phone landscape": (PHONE_LANDSCAPE, False, 0.50),
-    "phone 360 px": (PHONE_NARROW, True, 0.50),
-    "600 px tablet portrait": (Screen(600, 960, 2.0, True), True, 0.70),  # the bar's widest wrapping width
-    "tablet portrait": (TABLET_PORTRAIT, True, 0.80),
-    "tablet landscape": (TABLET_LANDSCAPE, False, 0.70),
+# A phone's notch and rounded corners (CSS px; an iPhone 12's safe area insets, upright and
+# sideways), given to the page by DevTools' Emulation.setSafeAreaInsetsOverride.
+NOTCH_UPRIGHT = {"top": 47, "bottom": 34, "left": 0, "right": 0}
+NOTCH_SIDEWAYS = {"top": 0, "bottom": 21, "left": 47, "right": 47}
+SCREENS = {  # name: (screen, plan turned, least share of the screen, safe area insets)
+    "phone portrait": (PHONE_PORTRAIT, True, 0.50, None),
+    "phone landscape": (PHONE_LANDSCAPE, False, 0.50, None),
+    "phone portrait notch": (PHONE_PORTRAIT, True, 0.50, NOTCH_UPRIGHT),
+    "phone landscape notch": (PHONE_LANDSCAPE, False, 0.45, NOTCH_SIDEWAYS),
+    "phone 360 px": (PHONE_NARROW, True, 0.50, None),
+    "600 px tablet portrait": (Screen(600, 960, 2.0, True), True, 0.70, None),  # the bar's widest wrapping width
+    "tablet portrait": (TABLET_PORTRAIT, True, 0.80, None),
+    "tablet landscape": (TABLET_LANDSCAPE, False, 0.70, None),
 }
 
 PAGE_STATE = """({plan: penwalk.plan, width: innerWidth, height: innerHeight, dpr: devicePixelRatio,
@@ -87,9 +93,13 @@ async def _screens(url: str, shots: Path) -> dict[str, tuple[dict[str, Any], byt
     async with async_playwright() as p:
         browser = await launch(p)
         try:
-            for name, (screen, _, _) in SCREENS.items():
-                context, page, _ = await open_context(browser, url, screen)
+            for name, (screen, _, _, insets) in SCREENS.items():
+                context, page, cdp = await open_context(browser, url, screen)
                 await page.wait_for_function("window.penwalk.floorplanLoaded")
+                if insets is not None:
+                    before = await page.evaluate("window.penwalk.drawnFrames")
+                    await cdp.send("Emulation.setSafeAreaInsetsOverride", {"insets": insets})
+                    await page.wait_for_function(f"window.penwalk.drawnFrames > {before}")  # laid out again
                 state = await page.evaluate(PAGE_STATE)
                 png = await page.screenshot()
                 (shots / f"{name.replace(' ', '-')}.png").write_bytes(png)
@@ -111,7 +121,7 @@ def test_the_page_uses_phone_and_tablet_screens_and_its_bar_fits(tmp_path):
         seen = asyncio.run(asyncio.wait_for(_screens(run.url, tmp_path), 120))
     finally:
         run.kill()
-    for name, (screen, rotated, least) in SCREENS.items():
+    for name, (screen, rotated, least, insets) in SCREENS.items():
         state, png = seen[name]
         image, dpr = _device(png, screen)
         plan, width, height = state["plan"], state["width"], state["height"]
@@ -127,6 +137,16 @@ def test_the_page_uses_phone_and_tablet_screens_and_its_bar_fits(tmp_path):
         assert floor == pytest.approx(plan["w"] * plan["h"] / (width * height), abs=0.01), name
         # the bar: inside the screen, clear of the plan, every button whole (its label not cut)
         assert _inside(state["bar"], width, height) and _inside(state["status"], width, height), name
+        # the plan and every button clear of a notch and the rounded corners
+        inset = insets or dict.fromkeys(("top", "bottom", "left", "right"), 0)
+        safe = {"left": inset["left"], "top": inset["top"], "right": width - inset["right"],
+                "bottom": height - inset["bottom"]}
+        assert safe["left"] <= plan["x"] and plan["x"] + plan["w"] <= safe["right"], name
+        assert safe["top"] <= plan["y"] and plan["y"] + plan["h"] <= safe["bottom"], name
+        for button in state["buttons"]:
+            r = button["rect"]
+            assert safe["left"] <= r["left"] and r["right"] <= safe["right"], (name, button)
+            assert safe["top"] <= r["top"] and r["bottom"] <= safe["bottom"], (name, button)
         assert not _overlap(state["bar"], plan), name
         labels = [b["label"] for b in state["buttons"]]
         assert labels == ["Pause", "Undo", "Swap feet", "Save", "Finish", "Full screen"], name

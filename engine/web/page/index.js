@@ -357,7 +357,12 @@
   };
   window.addEventListener("resize", layout);
   // The bar's size follows its content and the screen (it wraps on a narrow one): the plan too.
-  if (typeof ResizeObserver !== "undefined") new ResizeObserver(layout).observe(barEl);
+  // So does the safe area (a phone's notch, which moves as the phone turns).
+  if (typeof ResizeObserver !== "undefined") {
+    const observer = new ResizeObserver(layout);
+    observer.observe(barEl);
+    observer.observe(safeEl);
+  }
   layout();
   connect(false);
 })();
