@@ -362,3 +362,48 @@ def test_a_pen_leans_the_same_way_on_the_turned_plan_and_hovering_off_it_is_out_
     leaves = [ev for ev in pens if ev[0] == "leave"]
     assert [(ev[4], ev[5]) for ev in leaves] == [(1.0, 0.5), (0.5, 1.0)]
     assert all(0 <= ev[4] <= 1 and 0 <= ev[5] <= 1 for ev in pens)
+
+
+async def _turn_under_a_finger(url: str, u: float, v: float) -> None:
+    from playwright.async_api import async_playwright
+
+    async with async_playwright() as p:
+        browser = await launch(p)
+        try:
+            _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
+            upright = await page.evaluate("window.penwalk.plan")
+            x, y = plan_point(upright, u, v)
+            down = _touch(x, y, ms=160)[:-1]  # down and held (no touchEnd)
+            await play(cdp, down)
+            await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 1")
+            # the phone turns under the finger: the plan moves, the finger is lifted where it was
+            await page.set_viewport_size({"width": PHONE_LANDSCAPE.width, "height": PHONE_LANDSCAPE.height})
+            await _drawn_plan(page, False)
+            await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 0")
+            await play(cdp, [(0, "touchMove", [{"x": x + 40, "y": y, "id": 50}]),
+                             (40, "touchEnd", [{"x": x + 40, "y": y, "id": 50}])])
+            await page.tap("#finish")
+            await page.wait_for_function("window.penwalk.closed !== null")
+        finally:
+            await browser.close()
+
+
+@pytest.mark.slow
+def test_a_finger_down_while_the_phone_turns_is_lifted_where_it_was(tmp_path):
+    require_browser()
+    u, v = 0.6, 0.4
+    run = RecordWeb(tmp_path / "r")
+    try:
+        asyncio.run(asyncio.wait_for(_turn_under_a_finger(run.url, u, v), 60))
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert status == 0, err
+    events = [ev for line in (tmp_path / "r.pointer.jsonl").read_text().splitlines()[1:]
+              for ev in json.loads(line).get("msg", {}).get("ev", [])]
+    # down, its moves, then cancelled where it was; nothing of it after the turn
+    assert events[0][0] == "down" and events[-1][0] == "cancel"
+    assert {ev[0] for ev in events[1:-1]} <= {"move"}
+    assert events[-1][4:6] == pytest.approx([u, v], abs=0.005)
+    fps = json.loads((tmp_path / "r.footprints.json").read_text())["footprints"]
+    assert [(round(fp["x_mm"] / WIDTH_MM, 2), round(fp["y_mm"] / HEIGHT_MM, 2)) for fp in fps] == [(u, v)]

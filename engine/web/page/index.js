@@ -102,7 +102,9 @@
     const [uw, uh] = fit(aspect), [rw, rh] = fit(1 / aspect);
     const rotated = rw * rh > 1.01 * uw * uh;                             // turned only where clearly larger
     const [pw, ph] = rotated ? [rw, rh] : [uw, uh];
+    const before = plan;
     plan = state.plan = { x: x0 + (w - pw) / 2, y: y0 + (h - ph) / 2, w: pw, h: ph, rotated: rotated };
+    if (before && ["x", "y", "w", "h", "rotated"].some((k) => before[k] !== plan[k])) liftAll();
     // The canvas is the window's size, as its pixels are (link.js): a phone's 100vh may be taller
     // than the window while the browser shows its address bar.
     canvas.style.width = `${screenW}px`;
@@ -243,6 +245,23 @@
   // nothing is sent), and a contact that slides off it is lifted where it left the plan.  A pen
   // hovering off the plan is out of range.  So every position the engine gets is on the plan.
   const onPlan = {};   // pointer key -> "down" (in contact) or "hover" (a pen in range), as sent
+  const lastSent = {}; // pointer key -> [pointerId, pointerType, u, v, pressure, tiltX, tiltY] of its latest event
+
+  // The plan moved under the fingers (the phone turned, the window changed): what is on it is
+  // lifted where it was, as the performer's fingers cannot be where the plan now puts them.
+  function liftAll() {
+    let lift = null;
+    for (const key of Object.keys(onPlan)) {
+      const [id, pointerType, u, v, , tiltX, tiltY] = lastSent[key];
+      const t = performance.timeOrigin + performance.now();
+      const kind = onPlan[key] === "down" && pointerType !== "pen" ? "cancel" : "leave";
+      queue.push([kind, id, pointerType, t, u, v, 0, tiltX, tiltY]);
+      if (kind === "cancel") lift = t;
+      delete onPlan[key];
+      hideContact(key);
+    }
+    if (queue.length) flush(lift);
+  }
 
   function onPointer(e) {
     e.preventDefault();
@@ -261,8 +280,10 @@
     const send = (kind, s, u, v) => {
       const [tiltX, tiltY] = tiltToPlan(plan, clamp(s.tiltX || 0, -90, 90), clamp(s.tiltY || 0, -90, 90));
       const t = performance.timeOrigin + s.timeStamp;
-      queue.push([kind, e.pointerId, pointerType, t, clamp(u, 0, 1), clamp(v, 0, 1), clamp(s.pressure, 0, 1),
-                  tiltX, tiltY]);
+      const event = [kind, e.pointerId, pointerType, t, clamp(u, 0, 1), clamp(v, 0, 1), clamp(s.pressure, 0, 1),
+                     tiltX, tiltY];
+      queue.push(event);
+      lastSent[key] = [event[1], event[2], ...event.slice(4)];
       if (kind !== "move") now = true;
       if (kind === "up" || kind === "cancel") lift = t;
     };
@@ -288,6 +309,7 @@
         delete onPlan[key];
       }
     }
+    if (!onPlan[key]) delete lastSent[key];
     if (onPlan[key] === "down") showContact(key, pointerType, e.clientX, e.clientY);
     else hideContact(key);
     if (now) {
