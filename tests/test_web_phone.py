@@ -407,3 +407,38 @@ def test_a_finger_down_while_the_phone_turns_is_lifted_where_it_was(tmp_path):
     assert events[-1][4:6] == pytest.approx([u, v], abs=0.005)
     fps = json.loads((tmp_path / "r.footprints.json").read_text())["footprints"]
     assert [(round(fp["x_mm"] / WIDTH_MM, 2), round(fp["y_mm"] / HEIGHT_MM, 2)) for fp in fps] == [(u, v)]
+
+
+NO_FULLSCREEN = "delete Element.prototype.requestFullscreen; delete Element.prototype.webkitRequestFullscreen;"
+"""An init script: a browser without full screen for pages (an iPhone's Safari)."""
+
+
+async def _full_screen(url: str) -> tuple[bool, str | None]:
+    from playwright.async_api import async_playwright
+
+    async with async_playwright() as p:
+        browser = await launch(p)
+        try:
+            context, page, _ = await open_context(browser, url, PHONE_PORTRAIT)
+            await page.tap("#fullscreen")
+            await page.wait_for_function("document.fullscreenElement !== null")
+            full = await page.evaluate("document.fullscreenElement === document.documentElement")
+            await context.close()
+            context, page, _ = await open_context(browser, url, PHONE_PORTRAIT, init_script=NO_FULLSCREEN)
+            await page.tap("#fullscreen")
+            await page.wait_for_function("window.penwalk.hint !== null")
+            return full, await page.evaluate("window.penwalk.hint")
+        finally:
+            await browser.close()
+
+
+@pytest.mark.slow
+def test_full_screen_on_a_phone_or_where_there_is_none_the_page_says_what_to_do(tmp_path):
+    require_browser()
+    run = RecordWeb(tmp_path / "f")
+    try:
+        full, hint = asyncio.run(asyncio.wait_for(_full_screen(run.url), 60))
+    finally:
+        run.kill()
+    assert full
+    assert hint == "No full screen in this browser: add the page to the home screen"

@@ -374,8 +374,11 @@
   document.getElementById("fullscreen").onclick = () => {
     const el = document.documentElement;
     const request = el.requestFullscreen || el.webkitRequestFullscreen;
-    const result = request ? request.call(el) : null;                // Safari's webkit one returns nothing
-    if (result && result.catch) result.catch(() => setStatus("full screen refused by the browser", true));
+    // An iPhone's Safari has none for a page; a page added to the home screen opens without the
+    // browser's bars (the apple-mobile-web-app-capable meta in index.html).
+    if (!request) { hint("No full screen in this browser: add the page to the home screen"); return; }
+    const result = request.call(el);                                  // Safari's webkit one returns nothing
+    if (result && result.catch) result.catch(() => hint("Full screen refused by the browser"));
   };
   window.addEventListener("resize", layout);
   // The bar's size follows its content and the screen (it wraps on a narrow one): the plan too.
