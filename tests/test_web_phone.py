@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import io
 import json
+from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
@@ -178,6 +179,34 @@ def _touch(x: float, y: float, *, to: tuple[float, float] | None = None, touch_i
     return frames
 
 
+async def _turn_sideways(page: Any) -> dict[str, Any]:
+    """Turn the phone sideways; the plan once the page has laid it out again and drawn it."""
+    await page.set_viewport_size({"width": PHONE_LANDSCAPE.width, "height": PHONE_LANDSCAPE.height})
+    return await _drawn_plan(page, False)
+
+
+async def _finish(page: Any) -> None:
+    """Tap Finish and wait for the take to end (the server goes away)."""
+    await page.tap("#finish")
+    await page.wait_for_function("window.penwalk.closed !== null")
+
+
+def _take(stem: Path, scenario: Callable[[str], Awaitable[Any]]) -> tuple[int, str, Any]:
+    """A ``record --web`` take played by ``scenario(url)``: its exit status, stderr, what the scenario returned."""
+    run = RecordWeb(stem)
+    try:
+        result = asyncio.run(asyncio.wait_for(scenario(run.url), 120))
+        status, err = run.finish()
+    finally:
+        run.kill()
+    return status, err, result
+
+
+def _logged_events(log: Path) -> list[list[Any]]:
+    """Every pointer event the page sent, in the order the take's pointer log holds them."""
+    return [ev for line in log.read_text().splitlines()[1:] for ev in json.loads(line).get("msg", {}).get("ev", [])]
+
+
 async def _drawn_plan(page: Any, rotated: bool) -> dict[str, Any]:
     """The plan once the page has laid it out ``rotated`` (or not) and drawn it."""
     before = await page.evaluate("window.penwalk.drawnFrames")
@@ -215,8 +244,7 @@ async def _turn_the_phone(url: str, u: float, v: float, shots: Path) -> dict[str
                                        " document.getElementById('hint').getBoundingClientRect().toJSON()]")
             (shots / "off-plan.png").write_bytes(await page.screenshot())
             # the phone turned sideways: the same walk from the same world point
-            await page.set_viewport_size({"width": PHONE_LANDSCAPE.width, "height": PHONE_LANDSCAPE.height})
-            sideways = await _drawn_plan(page, False)
+            sideways = await _turn_sideways(page)
             await _walk(page, cdp, sideways, u, v, 6)
             sideways_state = await page.evaluate("({footprints: penwalk.footprints, warnings: penwalk.warnings})")
             sideways_png = await page.screenshot()
@@ -229,8 +257,7 @@ async def _turn_the_phone(url: str, u: float, v: float, shots: Path) -> dict[str
             await page.tap("#undo")
             await page.tap("#pause")
             await page.wait_for_function("window.penwalk.recording === false")
-            await page.tap("#finish")
-            await page.wait_for_function("window.penwalk.closed !== null")
+            await _finish(page)
         finally:
             await browser.close()
     return {"upright": (upright, upright_state, upright_png), "sideways": (sideways, sideways_state, sideways_png),
@@ -247,12 +274,7 @@ def _colour(fp: dict[str, Any], warnings: dict[str, Any]) -> tuple[int, int, int
 def test_a_touch_is_the_same_world_point_upright_and_sideways_and_off_the_plan_is_no_footprint(tmp_path):
     require_browser()
     u, v = 0.3, 0.7
-    run = RecordWeb(tmp_path / "t")
-    try:
-        seen = asyncio.run(asyncio.wait_for(_turn_the_phone(run.url, u, v, tmp_path), 120))
-        status, err = run.finish()
-    finally:
-        run.kill()
+    status, err, seen = _take(tmp_path / "t", lambda url: _turn_the_phone(url, u, v, tmp_path))
     assert status == 0, err
     upright, upright_state, upright_png = seen["upright"]
     sideways, sideways_state, sideways_png = seen["sideways"]
@@ -290,8 +312,7 @@ def test_a_touch_is_the_same_world_point_upright_and_sideways_and_off_the_plan_i
     # the tap off the plan: the page said so, over the top of the screen, and sent nothing
     text, hidden, rect = seen["hint"]
     assert "no footprint" in text and not hidden and _inside(rect, PHONE_PORTRAIT.width, PHONE_PORTRAIT.height)
-    events = [ev for line in (tmp_path / "t.pointer.jsonl").read_text().splitlines()[1:]
-              for ev in json.loads(line).get("msg", {}).get("ev", [])]
+    events = _logged_events(tmp_path / "t.pointer.jsonl")
     assert [ev[0] for ev in events].count("down") == 9
     assert all(0 <= ev[4] <= 1 and 0 <= ev[5] <= 1 for ev in events)  # every position sent is on the plan
     # the slide off the edge ended at the edge: its lift is the last event, on the bottom edge
@@ -328,11 +349,9 @@ async def _pen_both_ways(url: str) -> None:
             upright = await page.evaluate("window.penwalk.plan")
             await _pen_stroke(cdp, upright, 0.3, 0.5, (30, 0))  # leaning toward the screen's right
             await page.wait_for_function("window.penwalk.sentEvents >= 5")
-            await page.set_viewport_size({"width": PHONE_LANDSCAPE.width, "height": PHONE_LANDSCAPE.height})
-            sideways = await _drawn_plan(page, False)
+            sideways = await _turn_sideways(page)
             await _pen_stroke(cdp, sideways, 0.7, 0.5, (0, -30))  # leaning toward the screen's top
-            await page.tap("#finish")
-            await page.wait_for_function("window.penwalk.closed !== null")
+            await _finish(page)
         finally:
             await browser.close()
 
@@ -344,18 +363,12 @@ def test_a_pen_leans_the_same_way_on_the_turned_plan_and_hovering_off_it_is_out_
     Both lean toward the plan's top edge: heading 0 (docs/segmentation.md section 6; leaning
     toward the plan's right would be -90)."""
     require_browser()
-    run = RecordWeb(tmp_path / "p")
-    try:
-        asyncio.run(asyncio.wait_for(_pen_both_ways(run.url), 60))
-        status, err = run.finish()
-    finally:
-        run.kill()
+    status, err, _ = _take(tmp_path / "p", _pen_both_ways)
     assert status == 0, err
     fps = json.loads((tmp_path / "p.footprints.json").read_text())["footprints"]
     assert [round(fp["x_mm"] / WIDTH_MM, 2) for fp in fps] == [0.3, 0.7]
     assert [fp["heading_deg"] for fp in fps] == pytest.approx([0.0, 0.0], abs=1.0)  # their own tilt, the same lean
-    pens = [ev for line in (tmp_path / "p.pointer.jsonl").read_text().splitlines()[1:]
-            for ev in json.loads(line).get("msg", {}).get("ev", []) if ev[2] == "pen"]
+    pens = [ev for ev in _logged_events(tmp_path / "p.pointer.jsonl") if ev[2] == "pen"]
     downs = [ev for ev in pens if ev[0] == "down"]
     assert [(ev[7], ev[8]) for ev in downs] == [(0.0, -30.0), (0.0, -30.0)]  # tilt in the plan's axes
     # hovering off the plan below: out of range, on the plan's edge (u = 1 on the turned plan, v = 1 sideways)
@@ -377,13 +390,11 @@ async def _turn_under_a_finger(url: str, u: float, v: float) -> None:
             await play(cdp, down)
             await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 1")
             # the phone turns under the finger: the plan moves, the finger is lifted where it was
-            await page.set_viewport_size({"width": PHONE_LANDSCAPE.width, "height": PHONE_LANDSCAPE.height})
-            await _drawn_plan(page, False)
+            await _turn_sideways(page)
             await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 0")
             await play(cdp, [(0, "touchMove", [{"x": x + 40, "y": y, "id": 50}]),
                              (40, "touchEnd", [{"x": x + 40, "y": y, "id": 50}])])
-            await page.tap("#finish")
-            await page.wait_for_function("window.penwalk.closed !== null")
+            await _finish(page)
         finally:
             await browser.close()
 
@@ -392,15 +403,9 @@ async def _turn_under_a_finger(url: str, u: float, v: float) -> None:
 def test_a_finger_down_while_the_phone_turns_is_lifted_where_it_was(tmp_path):
     require_browser()
     u, v = 0.6, 0.4
-    run = RecordWeb(tmp_path / "r")
-    try:
-        asyncio.run(asyncio.wait_for(_turn_under_a_finger(run.url, u, v), 60))
-        status, err = run.finish()
-    finally:
-        run.kill()
+    status, err, _ = _take(tmp_path / "r", lambda url: _turn_under_a_finger(url, u, v))
     assert status == 0, err
-    events = [ev for line in (tmp_path / "r.pointer.jsonl").read_text().splitlines()[1:]
-              for ev in json.loads(line).get("msg", {}).get("ev", [])]
+    events = _logged_events(tmp_path / "r.pointer.jsonl")
     # down, its moves, then cancelled where it was; nothing of it after the turn
     assert events[0][0] == "down" and events[-1][0] == "cancel"
     assert {ev[0] for ev in events[1:-1]} <= {"move"}
