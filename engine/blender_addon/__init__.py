@@ -61,15 +61,17 @@ bl_info = {
 
 def register() -> None:
     """Register the import operators, their File > Import menu entries and the drive panel (Blender)."""
-    from . import drive, operators
+    from . import drive, live, operators
 
     operators.register()
     drive.register()
+    live.register()  # the Connect panel (docs/blender-live.md)
 
 
 def unregister() -> None:
     """Remove the import operators, menu entries and the drive panel (Blender)."""
-    from . import drive, operators
+    from . import drive, live, operators
 
+    live.unregister()
     drive.unregister()
     operators.unregister()

@@ -21,13 +21,15 @@ from . import ADDON_MODULE
 
 HERE: Final = Path(__file__).resolve().parent
 # The add-on's own modules; bundle.py (this builder) stays out of the zip.
-ADDON_FILES: Final = ("__init__.py", "parse.py", "operators.py", "scene.py", "retarget.py", "drive.py")
+ADDON_FILES: Final = ("__init__.py", "parse.py", "operators.py", "scene.py", "retarget.py", "drive.py",
+                      "listener.py", "live.py")
 VENDORED: Final = {
     "keyframes.py": HERE.parent / "motion" / "keyframes.py",
     "legs.py": HERE.parent / "motion" / "legs.py",  # the leg model keyframes.py imports
     "_math.py": HERE.parent / "_math.py",  # angle folding and the Hermite segment keyframes.py imports
     "jsonfile.py": HERE.parent / "formats" / "jsonfile.py",  # strict JSON reading, shared with penwalk
     "errors.py": HERE.parent / "errors.py",  # jsonfile's exceptions
+    "livelink.py": HERE.parent / "formats" / "livelink.py",  # the live link's wire format, shared with penwalk
 }
 _EPOCH: Final = (2020, 1, 1, 0, 0, 0)
 

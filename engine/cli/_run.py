@@ -175,6 +175,36 @@ def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: An
                      plan: OutputPlan, live: bool = False,
                      configure: Callable[[TakeSession], None] | None = None,
                      on_take_end: Callable[[TakeSession], None] | None = None) -> tuple[TakeSession, int]:
+    """``run_verb_take`` with ``--blender``'s live link (``penwalk.run.blender_link``) when asked for.
+
+    The link hears the take's events from its start; the take as it ended (its files written)
+    is sent last, and the link is closed whatever ended the take.
+    """
+    links: list[Any] = []
+
+    def configure_with_link(session: TakeSession) -> None:
+        if configure is not None:
+            configure(session)  # first: a recorder's pause marks are chained before the link's
+        if getattr(args, "blender", None) is not None:
+            from ..run.blender_link import link_for_session
+
+            links.append(link_for_session(session, args.blender))
+
+    try:
+        session, status = run_verb_take(source, spec, config, args, device=device, plan=plan, live=live,
+                                        configure=configure_with_link, on_take_end=on_take_end)
+        for link in links:
+            link.finish(session.take)
+    finally:
+        for link in links:
+            link.close()
+    return session, status
+
+
+def run_verb_take(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, *, device: str,
+                  plan: OutputPlan, live: bool = False,
+                  configure: Callable[[TakeSession], None] | None = None,
+                  on_take_end: Callable[[TakeSession], None] | None = None) -> tuple[TakeSession, int]:
     """Run a take for a CLI verb: window if wanted and possible, then all its files, then the summary.
 
     With a window the engine runs on a thread of its own and the window on the main thread

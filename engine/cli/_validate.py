@@ -203,6 +203,10 @@ def validate_args(args: argparse.Namespace) -> None:
         from ..tablets import tablet_by_option
 
         tablet_by_option(values["tablet"])
+    if values.get("blender") is not None:
+        from ._blender import check_blender
+
+        check_blender(values["blender"])
     if values.get("left_serial") is not None:
         from ._takeopts import parse_serial
 

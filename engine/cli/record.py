@@ -36,6 +36,7 @@ from ..run.fileio import GuardedWriter, OutputPlan, output_error
 from ..run.record import CaptureTee, mark_pauses, save_checked_take
 from ..sources import FdSource, HidapiSource
 from . import _evdevcli
+from ._blender import add_blender_argument
 from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, config_from_args, warn_unknown_left_serial
 from ._web import add_web_arguments
@@ -60,6 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_web_arguments(p)
     add_take_arguments(p)
     add_output_arguments(p)
+    add_blender_argument(p)
 
 
 def _is_hidraw(fd: int) -> bool:

@@ -29,6 +29,7 @@ from typing import Any
 from ..run.fileio import same_file
 from ..sources import parse_speed
 from ..take.edits import apply_edits_beside, edits_path, load_edits
+from ._blender import add_blender_argument, check_blender_speed
 from ._capture_args import add_capture_arguments, open_capture
 from ._run import (
     add_output_arguments,
@@ -47,10 +48,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk replay``."""
     p.add_argument("capture", metavar="CAPTURE", help="hid-recorder (.hid) or evemu-record capture")
     p.add_argument("--speed", default=None, metavar="realtime|max|FACTOR",
-                   help="replay pace (default: realtime with a window, max without)")
+                   help="replay pace (default: realtime with a window or --blender, max without)")
     add_take_arguments(p, output_required=False)
     add_capture_arguments(p)
     add_output_arguments(p)
+    add_blender_argument(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -62,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
     if args.output is None:
         args.output = os.fspath(own_take)  # walk.hid -> walk.footprints.json and the exports beside it
     windowed = not args.no_window and display_available()
-    speed = parse_speed(args.speed if args.speed is not None else ("realtime" if windowed else "max"))
+    paced = windowed or args.blender is not None  # Blender sees the walk as it was walked
+    speed = parse_speed(args.speed if args.speed is not None else ("realtime" if paced else "max"))
+    check_blender_speed(args, speed)
     copy_to = take_file(args.output, capture.format.suffix)
     in_place = same_file(copy_to, args.capture)  # the take's capture is the input itself: never copied onto itself
     # Spans the recorder marked as paused (space): replaying honours them, so the take comes out the same.

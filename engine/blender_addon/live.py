@@ -1,0 +1,297 @@
+"""The Connect panel: a take walked in penwalk appears in Blender as it is walked (needs bpy).
+
+In the 3D View's sidebar, tab penwalk, **Listen** starts a ``listener.Listener`` on loopback
+and shows the ``--blender HOST:PORT:TOKEN`` to give penwalk (Copy puts it on the clipboard)::
+
+    penwalk record -o walk --blender 127.0.0.1:40123:<token>
+
+``tick`` runs on Blender's main thread by ``bpy.app.timers`` every ``TICK_S``: it applies what
+the listener received, within ``TICK_BUDGET_S``, and returns at once.  A take builds what the
+footprints import builds (``scene.build``), keys its empties as the keys arrive and adds a
+marker per footprint; at the take's end it equals an import of ``TAKE.keyframes.json``.
+Where Blender runs no event loop (``bpy`` as a module), call ``tick`` as the timers would:
+``interval = tick()`` until it returns None (docs/blender-live.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Final
+
+import bpy
+from bpy.props import IntProperty
+
+from . import listener, parse, scene
+
+TICK_S: Final = 0.05  # how often the main thread looks at the inbox: 20 times a second
+TICK_BUDGET_S: Final = 0.02  # the most a tick spends applying messages: the UI stays responsive
+MARKER_SIZE: Final = 0.06
+_state: dict[str, Any] = {"listener": None, "takes": {}, "latest": None}
+
+
+class LiveTake:
+    """One linked take in the scene: the import's collection, keyed as keys arrive, and the footprint markers."""
+
+    def __init__(self, context: Any, hello: dict[str, Any]) -> None:
+        self.name = parse.blender_name(hello["take"])
+        self.fps, self.start_frame = hello["fps"], hello["start_frame"]
+        self.params = parse.kf.KeyframeParams.from_json({**hello["params"], "fps": self.fps})
+        self.keys: dict[str, list[dict[str, Any]]] = {name: [] for name in parse.TRACK_NAMES}
+        self.markers: dict[int, Any] = {}
+        self.ended = False
+        self.paused = False
+        self.footprints = 0
+        empty = parse.kf.animation_from_json({"params": self.params.to_json(),
+                                              "tracks": {n: {"keys": []} for n in parse.TRACK_NAMES}})  # fmt: skip
+        self.built = scene.build(context, self.name, empty, fps=self.fps, start_frame=self.start_frame, rig=True,
+                                 pelvis_height_m=self.params.pelvis_height_m)
+        self.marks = bpy.data.collections.new(f"penwalk {self.name} footprints")
+        self.built.ids.append(self.marks)
+        self.built.collection.children.link(self.marks)
+        self.built.collection["penwalk_live"] = "linked"
+        context.scene.render.fps, context.scene.render.fps_base = parse.scene_frame_rate(self.fps)
+
+    def frame(self, t: float) -> float:
+        """The frame of a take time."""
+        return parse.frame_of(t, fps=self.fps, start_frame=self.start_frame)
+
+    def apply(self, context: Any, message: dict[str, Any], dirty: set[str]) -> None:
+        """One message; the tracks whose keys changed are added to ``dirty``.
+
+        Raises:
+            listener.wire.LinkError: a message that does not hold what its type needs.
+        """
+        kind = message["type"]
+        if kind == "footprint":
+            self._marker(context, listener.check_footprint(message.get("fp")))
+        elif kind == "removed":
+            index = message.get("index")
+            obj = self.markers.pop(index, None) if isinstance(index, int) else None
+            if obj is not None:
+                bpy.data.objects.remove(obj)
+        elif kind == "keys":
+            track = message.get("track")
+            if track not in self.keys:
+                raise listener.wire.LinkError(f"unknown track {str(track)[:40]!r}")
+            self.keys[track] = listener.wire.apply_keys(self.keys[track], message.get("keep"), message.get("keys"))
+            dirty.add(track)
+        elif kind == "pause":
+            self.paused = bool(message.get("paused"))
+            self.built.collection["penwalk_live"] = "paused" if self.paused else "linked"
+        elif kind == "end":
+            self._end(context, message)
+
+    def _marker(self, context: Any, fp: dict[str, Any]) -> None:
+        index = fp["index"]
+        obj = self.markers.get(index)
+        if obj is None:
+            obj = bpy.data.objects.new(f"{self.name} step {index}", None)
+            obj.empty_display_type = "CIRCLE"
+            obj.empty_display_size = MARKER_SIZE
+            obj["penwalk_footprint"] = index
+            self.marks.objects.link(obj)
+            self.markers[index] = obj
+            self.footprints = max(self.footprints, index + 1)
+            context.scene.frame_current = int(round(self.frame(fp["start"])))  # the figure on its latest step
+        obj["penwalk_foot"] = fp["foot"]
+        world = fp["world"]
+        obj.location = (world["x"], world["y"], 0.0)
+        obj.rotation_euler = (0.0, 0.0, math.radians(world["heading_deg"]))
+
+    def rebuild(self, context: Any, dirty: set[str]) -> None:
+        """Key the tracks in ``dirty`` again from their keys (the import's Bezier keys, ``parse.bezier_channels``).
+
+        Raises:
+            ValueError: keys that are not a track (times not increasing, bad values).
+        """
+        anim = parse.kf.animation_from_json({"params": self.params.to_json(),
+                                             "tracks": {n: {"keys": self.keys[n]} for n in parse.TRACK_NAMES}})
+        channels = parse.bezier_channels(anim, fps=self.fps, start_frame=self.start_frame)
+        last = float(context.scene.frame_end)
+        for name in sorted(dirty):
+            obj = self.built.empties[name]
+            keys = anim.tracks[name].keys
+            if obj.animation_data is None or obj.animation_data.action is None:
+                action = bpy.data.actions.new(f"{self.name} {name}")
+                self.built.ids.append(action)
+                obj.animation_data_create().action = action
+            action = obj.animation_data.action
+            for (path, index), points in channels[name].items():
+                fcurve = action.fcurve_ensure_for_datablock(obj, path, index=index)
+                fcurve.keyframe_points.clear()
+                if points:
+                    scene._fill_fcurve(fcurve, points)  # noqa: SLF001 - the import's own keys, one rule
+                    last = max(last, points[-1].co[0])
+            if keys:
+                obj.location = keys[0].position
+                obj.rotation_euler = (0.0, 0.0, math.radians(keys[0].heading_deg))
+        context.scene.frame_end = max(context.scene.frame_end, int(last + 0.999999))
+
+    def _end(self, context: Any, message: dict[str, Any]) -> None:
+        """The take ended: what the import records on the collection, from the take's final keys."""
+        coll = self.built.collection
+        params = parse.kf.KeyframeParams.from_json(message.get("params") or {})
+        for key, value in (("params", params.to_json()), ("pauses", message.get("pauses", [])),
+                           ("footsteps", message.get("footsteps", []))):  # fmt: skip
+            coll[f"penwalk_{key}"] = parse.jsonfile.dumps_json(value, f"penwalk_{key}", compact=True)
+        anim = parse.kf.animation_from_json({"params": params.to_json(),
+                                             "tracks": {n: {"keys": self.keys[n]} for n in parse.TRACK_NAMES}})
+        coll["penwalk_unreachable_frames"] = parse.unreachable_frames(anim, params.legs, fps=self.fps,
+                                                                      start_frame=self.start_frame)
+        coll["penwalk_live"] = "ended"
+        self.ended = True
+
+
+def _report(text: str) -> None:
+    lst = _state["listener"]
+    if lst is not None:
+        lst.notes.append(f"{time.strftime('%H:%M:%S')} {text}")
+    print(f"penwalk: {text}")
+
+
+def tick() -> float | None:
+    """Apply what arrived (``bpy.app.timers`` calls it); the seconds until the next call, None once stopped."""
+    lst = _state["listener"]
+    if lst is None:
+        return None
+    context = bpy.context
+    takes: dict[int, LiveTake] = _state["takes"]
+    until = time.monotonic() + TICK_BUDGET_S
+    dirty: dict[int, tuple[LiveTake, set[str]]] = {}  # rebuilt after the batch, even if its link closed in it
+    while time.monotonic() < until:
+        events = lst.take_events(limit=64)
+        if not events:
+            break
+        for kind, link, payload in events:
+            try:
+                if kind == "linked":
+                    takes[link] = LiveTake(context, payload)
+                    _state["latest"] = takes[link]
+                elif kind == "closed":
+                    take = takes.pop(link, None)
+                    if take is not None and not take.ended:
+                        take.built.collection["penwalk_live"] = f"disconnected: {payload}"
+                elif link in takes:
+                    takes[link].apply(context, payload, dirty.setdefault(link, (takes[link], set()))[1])
+            except (ValueError, KeyError, TypeError, RuntimeError) as exc:  # LinkError is a ValueError
+                _report(f"link {link}: {exc}; its take stops here")
+                takes.pop(link, None)
+    for link, (take, tracks) in dirty.items():
+        if not tracks:
+            continue
+        try:
+            take.rebuild(context, tracks)
+        except (ValueError, KeyError, TypeError, RuntimeError) as exc:
+            _report(f"link {link}: {exc}; its take stops here")
+            takes.pop(link, None)
+    return TICK_S
+
+
+def start_listening(port: int = 0) -> listener.Listener:
+    """Listen (loopback, ``port``; 0: any free one) and register ``tick``; returns the listener."""
+    stop_listening()
+    _state["listener"] = listener.Listener(port=port)
+    bpy.app.timers.register(tick, first_interval=0.0, persistent=True)
+    return _state["listener"]
+
+
+def stop_listening() -> None:
+    """Close the listener and its links; ``tick`` unregisters itself."""
+    lst, _state["listener"] = _state["listener"], None
+    _state["takes"].clear()
+    if lst is not None:
+        lst.close()
+    if bpy.app.timers.is_registered(tick):
+        bpy.app.timers.unregister(tick)
+
+
+class PENWALK_OT_live_listen(bpy.types.Operator):
+    """Listen for penwalk on this machine: a take recorded with --blender appears here as it is walked"""
+
+    bl_idname = "penwalk.live_listen"
+    bl_label = "Listen"
+
+    port: IntProperty(name="Port", description="TCP port (0: any free one)", default=0, min=0, max=65535)
+
+    def execute(self, context: Any) -> set[str]:
+        """Start the listener, or report why not."""
+        try:
+            lst = start_listening(self.port)
+        except OSError as exc:
+            self.report({"ERROR"}, f"penwalk: cannot listen on port {self.port} ({exc.strerror or exc})")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"penwalk: listening; give penwalk --blender {lst.address}")
+        return {"FINISHED"}
+
+
+class PENWALK_OT_live_stop(bpy.types.Operator):
+    """Stop listening and close the link"""
+
+    bl_idname = "penwalk.live_stop"
+    bl_label = "Stop"
+
+    def execute(self, context: Any) -> set[str]:
+        """Close the listener."""
+        stop_listening()
+        return {"FINISHED"}
+
+
+class PENWALK_OT_live_copy(bpy.types.Operator):
+    """Copy the --blender option for penwalk to the clipboard"""
+
+    bl_idname = "penwalk.live_copy"
+    bl_label = "Copy --blender"
+
+    def execute(self, context: Any) -> set[str]:
+        """Put ``--blender HOST:PORT:TOKEN`` on the clipboard."""
+        lst = _state["listener"]
+        if lst is None:
+            return {"CANCELLED"}
+        context.window_manager.clipboard = f"--blender {lst.address}"
+        return {"FINISHED"}
+
+
+class VIEW3D_PT_penwalk_connect(bpy.types.Panel):
+    """The sidebar's Connect panel: listen, the address and token, the linked take"""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "penwalk"
+    bl_label = "penwalk: Connect"
+
+    def draw(self, context: Any) -> None:
+        """Listen / Stop, the --blender string, the take's state and the last notes."""
+        layout = self.layout
+        lst = _state["listener"]
+        if lst is None:
+            layout.operator(PENWALK_OT_live_listen.bl_idname)
+            return
+        layout.label(text=f"Listening on {lst.host}:{lst.port}")
+        layout.label(text=f"Token: {lst.token}")
+        layout.label(text=f"--blender {lst.address}")
+        row = layout.row()
+        row.operator(PENWALK_OT_live_copy.bl_idname)
+        row.operator(PENWALK_OT_live_stop.bl_idname)
+        take = _state["latest"]
+        if take is not None:
+            state = take.built.collection.get("penwalk_live", "") if take.built.collection else ""
+            layout.label(text=f"{take.name}: {len(take.markers)} footprints, {state}")
+        for note in list(lst.notes)[-3:]:
+            layout.label(text=note)
+
+
+CLASSES = (PENWALK_OT_live_listen, PENWALK_OT_live_stop, PENWALK_OT_live_copy, VIEW3D_PT_penwalk_connect)
+
+
+def register() -> None:
+    """Register the panel and its operators."""
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+
+
+def unregister() -> None:
+    """Stop listening; remove the panel and its operators."""
+    stop_listening()
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)
