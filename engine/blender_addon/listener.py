@@ -33,7 +33,7 @@ except ImportError:  # inside the penwalk package
 
 DEFAULT_HOST: Final = "127.0.0.1"  # loopback: only this machine's penwalk can link
 INBOX_SIZE: Final = 2000  # messages waiting for the main thread; a full inbox holds the sender back (TCP)
-MAX_CONNECTIONS: Final = 8  # one penwalk needs one; more at once are closed as they come
+MAX_CONNECTIONS: Final = 8  # one penwalk needs one; past this the oldest without the token is closed
 NOTES: Final = 8  # what the panel shows of what happened
 MAX_FPS: Final = 1000.0
 
@@ -69,6 +69,7 @@ class Listener:
         self._closed = threading.Event()
         self._lock = threading.Lock()
         self._conns: set[socket.socket] = set()
+        self._untrusted: list[socket.socket] = []  # connections that have not shown the token, oldest first
         self._ids = itertools.count(1)
         self._accepting = threading.Thread(target=self._accept, name="penwalk-live-accept", daemon=True)
         self._accepting.start()
@@ -107,11 +108,18 @@ class Listener:
                 time.sleep(0.1)  # EMFILE and the like: let descriptors free up rather than spin
                 continue
             with self._lock:
-                full = len(self._conns) >= MAX_CONNECTIONS
+                evict = None
+                if len(self._conns) >= MAX_CONNECTIONS and self._untrusted:
+                    evict = self._untrusted.pop(0)  # the oldest without the token makes room: a flood never locks out
+                full = len(self._conns) >= MAX_CONNECTIONS and evict is None
                 if not full:
                     self._conns.add(conn)
+                    self._untrusted.append(conn)
+            if evict is not None:
+                with contextlib.suppress(OSError):
+                    evict.shutdown(socket.SHUT_RDWR)
             if full:
-                self._note(f"closed a connection from {peer[0]}: {MAX_CONNECTIONS} already open")
+                self._note(f"closed a connection from {peer[0]}: {MAX_CONNECTIONS} links already open")
                 conn.close()
                 continue
             threading.Thread(target=self._serve, args=(conn, peer), name="penwalk-live-link", daemon=True).start()
@@ -129,10 +137,13 @@ class Listener:
             conn.settimeout(wire.HELLO_TIMEOUT_S)
             reader = wire.Reader(wire.FROM_PENWALK)
             rate = wire.Rate(wire.RECEIVE_RATE_PER_S)
+            hello_by = time.monotonic() + wire.HELLO_TIMEOUT_S  # a byte at a time does not keep a slot either
             while not self._closed.is_set():
                 data = conn.recv(65536)
                 if not data:
                     break
+                if not linked and time.monotonic() > hello_by:
+                    raise socket.timeout
                 for message in reader.feed(data):
                     if not rate.take():
                         raise wire.LinkError(f"flood: more than {wire.RECEIVE_RATE_PER_S:g} messages a second")
@@ -141,6 +152,9 @@ class Listener:
                         conn.sendall(wire.encode({"type": "welcome"}))
                         conn.settimeout(None)  # a take may pause for hours
                         linked = True
+                        with self._lock:
+                            if conn in self._untrusted:
+                                self._untrusted.remove(conn)
                         self._note(f"linked: take {hello['take']} from {peer[0]}")
                         self._put(("linked", link, hello))
                     else:
@@ -156,6 +170,8 @@ class Listener:
         finally:
             with self._lock:
                 self._conns.discard(conn)
+                if conn in self._untrusted:
+                    self._untrusted.remove(conn)
             conn.close()
             if linked:
                 self._note(f"link {link} ended: {reason}")
