@@ -1,0 +1,242 @@
+"""The live link in real Blender: ``penwalk replay --blender`` streams a walk into a headless bpy running the listener.
+
+Blender runs ``engine/blender_addon/headless.py`` (the add-on zip installed, its Connect
+panel's listener started) in the Blender venv's Python.  ``bpy`` as a module runs no event
+loop, so that script calls the timer the panel registers (``live.tick``) as Blender's loop
+would: again after the interval it returns.  penwalk runs as a separate process, as a user
+runs it.  The take's files are compared with a replay without ``--blender``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+from polling import wait_until
+from test_blender_addon import BLENDER_PYTHON, require_blender
+
+from penwalk.blender_addon.bundle import build_zip
+from penwalk.cli.main import main as cli_main
+from penwalk.formats import livelink as wire
+from penwalk.run.blender_link import link_for_session
+from penwalk.run.pipeline import TakeConfig, TakeSession
+from penwalk.tablets import tablet_by_model
+from penwalk.take.footprints import Footprint
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parent.parent
+DRIVER = ROOT / "engine" / "blender_addon" / "headless.py"
+TAKE_FILES = (".footprints.json", ".hid", ".keyframes.json", ".glb", ".ms")
+START_S = 120.0  # bpy's start and the add-on's install, on a busy machine
+
+
+class Blender:
+    """A headless Blender listening for penwalk (``headless.py``), driven through files in its run folder."""
+
+    def __init__(self, d: Path) -> None:
+        self.run = d / "run"
+        self.run.mkdir(parents=True)
+        build_zip(d / "penwalk_blender.zip")
+        env = {**os.environ, "HOME": str(d / "home")}
+        self.proc = subprocess.Popen([str(BLENDER_PYTHON), str(DRIVER), "--zip", str(d / "penwalk_blender.zip"),
+                                      "--dir", str(self.run)], env=env, cwd=d,  # fmt: skip
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        wait_until(lambda: (self.run / "address").exists() or self.proc.poll() is not None,
+                   "Blender to listen", timeout_s=START_S, poll_s=0.05)
+        assert self.proc.poll() is None, self.failure()
+        self.address = (self.run / "address").read_text()
+
+    def failure(self) -> str:
+        error = self.run / "error"
+        return error.read_text() if error.exists() else (self.proc.stdout.read() if self.proc.stdout else "")
+
+    def progress(self) -> dict:
+        path = self.run / "progress.json"
+        return json.loads(path.read_text()) if path.exists() else {"takes": {}, "notes": []}
+
+    def wait_take(self, name: str, state: str) -> dict:
+        """Wait until the take's collection is in ``state``; its progress entry."""
+        wait_until(lambda: self.progress()["takes"].get(f"penwalk {name}", {}).get("state") == state
+                   or self.proc.poll() is not None, f"take {name} {state} in Blender", timeout_s=60, poll_s=0.02)
+        assert self.proc.poll() is None, self.failure()
+        return self.progress()["takes"][f"penwalk {name}"]
+
+    def dump(self, imports: list[Path]) -> dict:
+        out = self.run / "dump-out.json"
+        (self.run / "dump.json.tmp").write_text(json.dumps({"out": str(out), "import": [str(p) for p in imports]}))
+        os.replace(self.run / "dump.json.tmp", self.run / "dump.json")
+        wait_until(lambda: out.exists() or self.proc.poll() is not None, "Blender's dump", timeout_s=60, poll_s=0.02)
+        assert self.proc.poll() is None, self.failure()
+        data = json.loads(out.read_text())
+        out.unlink()
+        return data
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            (self.run / "stop").touch()
+            try:
+                self.proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self.proc.stdout:
+            self.proc.stdout.close()
+
+
+@pytest.fixture(scope="module")
+def walk(tmp_path_factory):
+    """A short simulated walk and its take replayed without --blender (the reference files)."""
+    d = tmp_path_factory.mktemp("walk")
+    assert cli_main(["simulate", "-o", str(d / "walk.hid"), "--steps", "6", "--no-pause"]) == 0
+    (d / "ref").mkdir()
+    assert cli_main(["replay", str(d / "walk.hid"), "-o", str(d / "ref" / "walk"), "--no-window"]) == 0
+    return d
+
+
+@pytest.fixture(scope="module")
+def blender(tmp_path_factory):
+    require_blender()
+    b = Blender(tmp_path_factory.mktemp("blender"))
+    yield b
+    b.stop()
+
+
+def replay(walk: Path, folder: str, option: str) -> subprocess.CompletedProcess:
+    """``penwalk replay walk.hid -o FOLDER/walk --blender OPTION`` as its own process (recorded speed)."""
+    (walk / folder).mkdir()
+    return subprocess.run([sys.executable, "-m", "penwalk", "replay", str(walk / "walk.hid"), "-o",
+                           str(walk / folder / "walk"), "--no-window", "--blender", option],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+
+
+def assert_same_take(walk: Path, folder: str) -> None:
+    """The take's files are the reference's: the link changes nothing (the keyframes name their folder)."""
+    for suffix in TAKE_FILES:
+        mine, ref = (walk / folder / f"walk{suffix}").read_bytes(), (walk / "ref" / f"walk{suffix}").read_bytes()
+        if suffix == ".keyframes.json":
+            mine_json, ref_json = json.loads(mine), json.loads(ref)
+            assert mine_json.pop("source") == {"take": f"{walk / folder / 'walk'}"}
+            assert ref_json.pop("source") == {"take": f"{walk / 'ref' / 'walk'}"}
+            assert mine_json == ref_json  # bytes-ok: one code path on one machine, every value as written
+        else:
+            assert mine == ref, suffix  # bytes-ok: one code path on one machine; the link changes no byte
+
+
+def flood(address: wire.Address, stop: threading.Event) -> int:
+    """Hostile clients without the token: junk, oversized frames, wrong versions, many connections; how many ran."""
+    n = 0
+    attacks = [b"GET / HTTP/1.1\r\n\r\n", struct.pack(">I", wire.MAX_MESSAGE_BYTES * 4),
+               struct.pack(">I", 22) + b'{"v":9,"type":"hello"}',
+               wire.encode({"type": "hello", "token": "x" * 24, "take": "evil", "fps": 30, "start_frame": 1,
+                            "params": {}}) * 500, b""]  # fmt: skip
+    while not stop.is_set():
+        with contextlib.suppress(OSError), socket.create_connection((address.host, address.port), timeout=2) as s:
+            s.sendall(attacks[n % len(attacks)])
+        n += 1
+    return n
+
+
+def test_a_replay_streams_the_walk_and_the_scene_equals_the_import(walk, blender):
+    address = wire.parse_address(blender.address)
+    stop = threading.Event()
+    counted: list[int] = []
+    flooder = threading.Thread(target=lambda: counted.append(flood(address, stop)))
+    flooder.start()
+    try:
+        run = replay(walk, "live", blender.address)
+    finally:
+        stop.set()
+        flooder.join()
+    assert run.returncode == 0, run.stderr
+    assert run.stderr.count("linked to Blender") == 1 and "lost" not in run.stderr, run.stderr
+    assert_same_take(walk, "live")
+    assert counted[0] > 5  # the flood ran during the take
+    progress = blender.wait_take("walk", "ended")
+    take = json.loads((walk / "live" / "walk.footprints.json").read_text())
+    assert progress["markers"] == len(take["footprints"]) == 6
+    scene = blender.dump([walk / "live" / "walk.keyframes.json"])
+    live = scene["penwalk walk"]
+    imported = next(v for k, v in scene.items() if k.startswith("penwalk walk.") and v.get("live") is None)
+    assert live["live"] == "ended" and live["rig"] and imported["rig"]
+    # the keys: every F-curve of the three empties, point for point, handles and all
+    assert set(live["tracks"]) == {"left_foot", "right_foot", "pelvis"}
+    for name, curves in imported["tracks"].items():
+        assert [c[:2] for c in live["tracks"][name]] == [c[:2] for c in curves], name
+        assert curves and all(c[2] for c in curves)
+        for mine, theirs in zip(live["tracks"][name], curves, strict=True):
+            assert len(mine[2]) == len(theirs[2]), (name, mine[:2])
+            for a, b in zip(mine[2], theirs[2], strict=True):
+                assert a[3:] == b[3:]  # interpolation and handle types
+                for pa, pb in zip(a[:3], b[:3], strict=True):
+                    assert pa == pytest.approx(pb, abs=1e-6)  # Blender stores float32 either way
+    assert set(live["props"]) == set(imported["props"]) == {"penwalk_params", "penwalk_pauses", "penwalk_footsteps"}
+    for key, value in imported["props"].items():
+        assert json.loads(live["props"][key]) == json.loads(value), key  # the same values through JSON both ways
+    assert live["unreachable"] == imported["unreachable"]
+    # a marker per footprint, on its world pose
+    assert [m[:2] for m in live["markers"]] == [[f["index"], f["foot"]] for f in take["footprints"]]
+    for m, f in zip(live["markers"], take["footprints"], strict=True):
+        assert m[2][:2] == pytest.approx([f["world"]["x"], f["world"]["y"]], abs=1e-4)
+    notes = " ".join(blender.progress()["notes"])
+    assert "refused" in notes  # the flood was turned away, and said so in the panel
+
+
+def test_a_wrong_token_is_refused_and_the_take_goes_on(walk, blender):
+    address = wire.parse_address(blender.address)
+    wrong = wire.Address(address.host, address.port, "W" * 24)
+    before = blender.progress()["takes"]
+    run = replay(walk, "wrong", str(wrong))
+    assert run.returncode == 0, run.stderr
+    assert run.stderr.count("Blender refused the link (wrong token)") == 1, run.stderr
+    assert_same_take(walk, "wrong")
+    assert blender.progress()["takes"] == before  # nothing was added to the scene
+
+
+def test_an_undo_in_penwalk_removes_the_marker_in_blender(blender):
+    session = TakeSession(tablet_by_model("XD-0912-U"), TakeConfig(output="undo"))
+    link = link_for_session(session, blender.address)
+    for i in range(3):
+        fp = Footprint(0, "left" if i % 2 == 0 else "right", 0.5 * i, 0.5 * i + 0.6, 150 + (4 if i % 2 else -4),
+                       200 - 14 * i, 0.0, serial=1)  # fmt: skip
+        session.take.add(fp)
+        session.dispatch_event("on_footprint", fp)
+    wait_until(lambda: blender.progress()["takes"].get("penwalk undo", {}).get("markers") == 3,
+               "three markers in Blender", timeout_s=60, poll_s=0.02)
+    session.undo()
+    wait_until(lambda: blender.progress()["takes"]["penwalk undo"]["markers"] == 2, "the undone marker gone",
+               timeout_s=60, poll_s=0.02)
+    link.finish(session.take)
+    link.close()
+    blender.wait_take("undo", "ended")
+    scene = blender.dump([])
+    assert [m[0] for m in scene["penwalk undo"]["markers"]] == [0, 1]
+
+
+def test_a_killed_blender_leaves_the_take_as_it_would_be(walk, tmp_path):
+    require_blender()
+    b = Blender(tmp_path / "killed")
+    try:
+        (walk / "killed").mkdir()
+        proc = subprocess.Popen([sys.executable, "-m", "penwalk", "replay", str(walk / "walk.hid"), "-o",
+                                 str(walk / "killed" / "walk"), "--no-window", "--blender", b.address],
+                                stderr=subprocess.PIPE, text=True)  # fmt: skip
+        wait_until(lambda: b.progress()["takes"].get("penwalk walk", {}).get("markers", 0) >= 1,
+                   "the first marker in Blender", timeout_s=60, poll_s=0.01)
+        b.proc.kill()
+        b.proc.wait()
+        _, stderr = proc.communicate(timeout=300)
+    finally:
+        b.stop()
+    assert proc.returncode == 0, stderr
+    assert stderr.count("the Blender link was lost") == 1, stderr
+    assert "files are unaffected" in stderr
+    assert_same_take(walk, "killed")
