@@ -1,4 +1,4 @@
-"""The live link without Blender: the wire format's bounds, the listener's guards, the sender's failures, the CLI's checks.
+"""The live link without Blender: the wire format's bounds, the listener's guards, the sender, the CLI's checks.
 
 The add-on's listener (``penwalk.blender_addon.listener``) is bpy-free: it runs here as it
 runs inside Blender.  tests/test_blender_live.py runs the whole link in real bpy.

@@ -53,7 +53,7 @@ def check_hello(message: dict[str, Any], token: str) -> dict[str, Any]:
             raise wire.LinkError(f"the hello's {what} must be a number in {lo:g}..{hi:g}")
     if not isinstance(params, dict):
         raise wire.LinkError("the hello's params must be an object")
-    return {"take": name, "fps": float(fps), "start_frame": float(start), "params": params}
+    return {"take": name, "fps": float(message["fps"]), "start_frame": float(message["start_frame"]), "params": params}
 
 
 class Listener:
@@ -90,9 +90,11 @@ class Listener:
                 conn.shutdown(socket.SHUT_RDWR)
 
     def take_events(self, limit: int = INBOX_SIZE) -> list[tuple[str, int, Any]]:
-        """What arrived, in order, without waiting: ``("linked", link, hello)``, ``("message", link, msg)``,
-        ``("closed", link, reason)``."""
-        out = []
+        """What arrived, in order, without waiting.
+
+        Events: ``("linked", link, hello)``, ``("message", link, msg)``, ``("closed", link, reason)``.
+        """
+        out: list[tuple[str, int, Any]] = []
         with contextlib.suppress(queue.Empty):
             while len(out) < limit:
                 out.append(self.inbox.get_nowait())
@@ -143,7 +145,7 @@ class Listener:
                 if not data:
                     break
                 if not linked and time.monotonic() > hello_by:
-                    raise socket.timeout
+                    raise TimeoutError
                 for message in reader.feed(data):
                     if not rate.take():
                         raise wire.LinkError(f"flood: more than {wire.RECEIVE_RATE_PER_S:g} messages a second")
@@ -159,7 +161,7 @@ class Listener:
                         self._put(("linked", link, hello))
                     else:
                         self._put(("message", link, message))
-        except socket.timeout:
+        except TimeoutError:
             reason = "no hello in time"
             self._refuse(conn, peer, reason)
         except wire.LinkError as exc:

@@ -207,12 +207,14 @@ def stop_listening() -> None:
 
 
 class PENWALK_OT_live_listen(bpy.types.Operator):
-    """Listen for penwalk on this machine: a take recorded with --blender appears here as it is walked"""
+    """Listen for penwalk on this machine: a take recorded with --blender appears here as it is walked."""
 
     bl_idname = "penwalk.live_listen"
     bl_label = "Listen"
 
-    port: IntProperty(name="Port", description="TCP port (0: any free one)", default=0, min=0, max=65535)
+    # Blender reads properties from the annotations (a call, not a type: given as a dict, as mypy reads it).
+    __annotations__ = {"port": IntProperty(name="Port", description="TCP port (0: any free one)", default=0, min=0,
+                                           max=65535)}  # fmt: skip
 
     def execute(self, context: Any) -> set[str]:
         """Start the listener, or report why not."""
@@ -226,7 +228,7 @@ class PENWALK_OT_live_listen(bpy.types.Operator):
 
 
 class PENWALK_OT_live_stop(bpy.types.Operator):
-    """Stop listening and close the link"""
+    """Stop listening and close the link."""
 
     bl_idname = "penwalk.live_stop"
     bl_label = "Stop"
@@ -238,7 +240,7 @@ class PENWALK_OT_live_stop(bpy.types.Operator):
 
 
 class PENWALK_OT_live_copy(bpy.types.Operator):
-    """Copy the --blender option for penwalk to the clipboard"""
+    """Copy the --blender option for penwalk to the clipboard."""
 
     bl_idname = "penwalk.live_copy"
     bl_label = "Copy --blender"
@@ -253,7 +255,7 @@ class PENWALK_OT_live_copy(bpy.types.Operator):
 
 
 class VIEW3D_PT_penwalk_connect(bpy.types.Panel):
-    """The sidebar's Connect panel: listen, the address and token, the linked take"""
+    """The sidebar's Connect panel: listen, the address and token, the linked take."""
 
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"

@@ -110,7 +110,8 @@ def decode(body: bytes, expected: tuple[str, ...]) -> dict[str, Any]:
     if not isinstance(message, dict):
         raise LinkError("a message must be a JSON object")
     if message.get("v") != VERSION:
-        raise LinkError(f"message version {str(message.get('v'))[:20]!r} is not {VERSION} (update penwalk or the add-on)")
+        shown = str(message.get("v"))[:20]
+        raise LinkError(f"message version {shown!r} is not {VERSION} (update penwalk or the add-on)")
     if message.get("type") not in expected:
         raise LinkError(f"unknown message type {str(message.get('type'))[:40]!r}")
     return message
@@ -148,7 +149,7 @@ class Reader:
 
 
 class Rate:
-    """A token bucket: ``rate`` messages a second, ``burst`` at once (the sender paces by it, the add-on bounds by it)."""
+    """A token bucket: ``rate`` messages a second, ``burst`` at once (the sender paces by it, the add-on bounds)."""
 
     def __init__(self, rate: float, burst: float = RATE_BURST, clock: Any = time.monotonic) -> None:
         self.rate, self.burst, self.clock = rate, float(burst), clock
