@@ -155,8 +155,10 @@ def test_the_listener_closes_a_flood_even_with_the_token(listener):
         sock.sendall(_hello() + wire.encode({"type": "pause", "paused": True, "t": 0.0}) * 1000)
         replies = _replies(sock)
     assert [r["type"] for r in replies] == ["welcome", "refused"] and "flood" in replies[1]["reason"]
-    events = listener.take_events()
-    assert events[0][0] == "linked" and events[-1][0] == "closed" and "flood" in events[-1][2]
+    events: list = []
+    wait_until(lambda: events.extend(listener.take_events()) or (events and events[-1][0] == "closed"),
+               "the link's end at the main thread")
+    assert events[0][0] == "linked" and "flood" in events[-1][2]
     assert len(events) - 2 <= wire.RATE_BURST  # what came within the bound, then nothing
 
 
