@@ -240,3 +240,14 @@ def test_a_killed_blender_leaves_the_take_as_it_would_be(walk, tmp_path):
     assert stderr.count("the Blender link was lost") == 1, stderr
     assert "files are unaffected" in stderr
     assert_same_take(walk, "killed")
+
+
+def test_the_bench_row_times_every_footprint():
+    """``penwalk bench``'s blender_live row: one latency per committed footprint (figures are the bench's)."""
+    require_blender()
+    from penwalk.benchmarks import BENCHMARKS
+    from penwalk.benchmarks.blender_live import measure
+
+    assert "penwalk.benchmarks.blender_live" in BENCHMARKS
+    latencies = measure(BLENDER_PYTHON, 5)
+    assert len(latencies) == 5 and all(t > 0 for t in latencies)

@@ -36,6 +36,7 @@ INBOX_SIZE: Final = 2000  # messages waiting for the main thread; a full inbox h
 MAX_CONNECTIONS: Final = 8  # one penwalk needs one; past this the oldest without the token is closed
 NOTES: Final = 8  # what the panel shows of what happened
 MAX_FPS: Final = 1000.0
+TICK_S: Final = 0.05  # how often Blender's main thread empties the inbox (live.tick): 20 times a second
 
 
 def check_hello(message: dict[str, Any], token: str) -> dict[str, Any]:

@@ -24,7 +24,7 @@ from bpy.props import IntProperty
 
 from . import listener, parse, scene
 
-TICK_S: Final = 0.05  # how often the main thread looks at the inbox: 20 times a second
+TICK_S: Final = listener.TICK_S
 TICK_BUDGET_S: Final = 0.02  # the most a tick spends applying messages: the UI stays responsive
 MARKER_SIZE: Final = 0.06
 _state: dict[str, Any] = {"listener": None, "takes": {}, "latest": None}
