@@ -71,8 +71,8 @@ def measure(python: Path, steps: int) -> list[float]:
             _until(lambda: link.state != "connecting", "link", 30.0)
             committed: dict[int, int] = {}
             for i in range(steps):
-                foot = "left" if i % 2 == 0 else "right"
-                fp = Footprint(0, foot, 0.5 * i, 0.5 * i + 0.6, 150 + (4 if i % 2 else -4), 200 - 1.5 * i, 0.0, 1)
+                fp = Footprint(0, "left" if i % 2 == 0 else "right", 0.5 * i, 0.5 * i + 0.6,
+                               150 + (4 if i % 2 else -4), 200 - 1.5 * i, 0.0, 1)  # fmt: skip
                 session.take.add(fp)
                 committed[fp.index] = time.monotonic_ns()
                 session.dispatch_event("on_footprint", fp)

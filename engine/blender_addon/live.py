@@ -15,6 +15,7 @@ Where Blender runs no event loop (``bpy`` as a module), call ``tick`` as the tim
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from typing import Any, Final
@@ -68,7 +69,7 @@ class LiveTake:
         elif kind == "removed":
             index = message.get("index")
             obj = self.markers.pop(index, None) if isinstance(index, int) else None
-            if obj is not None:
+            if _alive(obj):
                 bpy.data.objects.remove(obj)
         elif kind == "keys":
             track = message.get("track")
@@ -84,8 +85,8 @@ class LiveTake:
 
     def _marker(self, context: Any, fp: dict[str, Any]) -> None:
         index = fp["index"]
-        obj = self.markers.get(index)
-        if obj is None:
+        obj: Any = self.markers.get(index)
+        if not _alive(obj):
             obj = bpy.data.objects.new(f"{self.name} step {index}", None)
             obj.empty_display_type = "CIRCLE"
             obj.empty_display_size = MARKER_SIZE
@@ -143,6 +144,26 @@ class LiveTake:
         self.ended = True
 
 
+def _window_context() -> Any:
+    """A window's context for what the import runs as an operator would (the rig's edit mode); none headless.
+
+    A timer runs without a window in its context, where ``object.mode_set`` would not poll.
+    """
+    wm = bpy.context.window_manager
+    windows = list(wm.windows) if wm is not None else []
+    if not windows:
+        return contextlib.nullcontext()
+    return bpy.context.temp_override(window=windows[0], screen=windows[0].screen)
+
+
+def _alive(obj: Any) -> bool:
+    """Whether a data-block the link made still exists (the user may delete it, or undo past it)."""
+    try:
+        return obj is not None and obj.name is not None
+    except ReferenceError:
+        return False
+
+
 def _report(text: str) -> None:
     lst = _state["listener"]
     if lst is not None:
@@ -166,7 +187,8 @@ def tick() -> float | None:
         for kind, link, payload in events:
             try:
                 if kind == "linked":
-                    takes[link] = LiveTake(context, payload)
+                    with _window_context():
+                        takes[link] = LiveTake(bpy.context, payload)
                     _state["latest"] = takes[link]
                 elif kind == "closed":
                     take = takes.pop(link, None)
@@ -174,7 +196,7 @@ def tick() -> float | None:
                         take.built.collection["penwalk_live"] = f"disconnected: {payload}"
                 elif link in takes:
                     takes[link].apply(context, payload, dirty.setdefault(link, (takes[link], set()))[1])
-            except (ValueError, KeyError, TypeError, RuntimeError) as exc:  # LinkError is a ValueError
+            except Exception as exc:  # noqa: BLE001 - a timer that raises is unregistered: end this link, not all
                 _report(f"link {link}: {exc}; its take stops here")
                 takes.pop(link, None)
     for link, (take, tracks) in dirty.items():
@@ -182,7 +204,7 @@ def tick() -> float | None:
             continue
         try:
             take.rebuild(context, tracks)
-        except (ValueError, KeyError, TypeError, RuntimeError) as exc:
+        except Exception as exc:  # noqa: BLE001 - as above (the user deleted what the link keys, a bad key)
             _report(f"link {link}: {exc}; its take stops here")
             takes.pop(link, None)
     return TICK_S
@@ -276,9 +298,9 @@ class VIEW3D_PT_penwalk_connect(bpy.types.Panel):
         row.operator(PENWALK_OT_live_copy.bl_idname)
         row.operator(PENWALK_OT_live_stop.bl_idname)
         take = _state["latest"]
-        if take is not None:
-            state = take.built.collection.get("penwalk_live", "") if take.built.collection else ""
-            layout.label(text=f"{take.name}: {len(take.markers)} footprints, {state}")
+        if take is not None and _alive(take.built.collection):
+            state = take.built.collection.get("penwalk_live", "")
+            layout.label(text=f"{take.name}: {sum(map(_alive, take.markers.values()))} footprints, {state}")
         for note in list(lst.notes)[-3:]:
             layout.label(text=note)
 
