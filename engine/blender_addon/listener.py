@@ -31,7 +31,7 @@ try:  # inside penwalk_blender.zip: the vendored copy beside this file
 except ImportError:  # inside the penwalk package
     from ..formats import livelink as wire
 
-DEFAULT_HOST: Final = "127.0.0.1"  # loopback: only this machine's penwalk can link
+DEFAULT_HOST: Final = wire.DEFAULT_HOST  # loopback: only this machine's penwalk can link
 INBOX_SIZE: Final = 2000  # messages waiting for the main thread; a full inbox holds the sender back (TCP)
 MAX_CONNECTIONS: Final = 8  # one penwalk needs one; past this the oldest without the token is closed
 NOTES: Final = 8  # what the panel shows of what happened

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any, Final
 
 VERSION: Final = 1
+DEFAULT_HOST: Final = "127.0.0.1"  # loopback: the add-on listens there, and an address without a host means it
 MAX_MESSAGE_BYTES: Final = 1 << 20  # a frame's JSON; a keys message holds at most KEYS_PER_MESSAGE keys
 KEYS_PER_MESSAGE: Final = 500  # about 150 kB of keys: far below the frame bound
 SEND_RATE_PER_S: Final = 100.0  # the sender's pace (a walk needs a few messages per footprint)
@@ -54,14 +55,16 @@ class Address:
 
 
 def parse_address(text: str) -> Address:
-    """``HOST:PORT:TOKEN`` (an IPv6 host in brackets, ``[::1]:9123:TOKEN``).
+    """``HOST:PORT:TOKEN`` (an IPv6 host in brackets, ``[::1]:9123:TOKEN``); ``PORT:TOKEN`` is on ``DEFAULT_HOST``.
 
     Raises:
         LinkError: not of that form, a port outside 1..65535 or a token that is not one the panel makes.
     """
-    host, sep, rest = text.rpartition(":")
-    token = rest
-    host, sep2, port_text = host.rpartition(":") if sep else ("", "", "")
+    host, sep, token = text.rpartition(":")
+    if sep and host.isdigit():
+        host, sep2, port_text = DEFAULT_HOST, ":", host
+    else:
+        host, sep2, port_text = host.rpartition(":") if sep else ("", "", "")
     if not (sep and sep2 and host):
         raise LinkError(f"{text!r} is not HOST:PORT:TOKEN")
     if host.startswith("["):
