@@ -329,3 +329,50 @@ def test_help_cites_the_docs(capsys, verb):
     text = " ".join(capsys.readouterr().out.split())
     assert "--blender HOST:PORT:TOKEN" in text and "docs/blender-live.md" in text
 
+
+
+def test_during_a_long_take_only_the_tail_is_sent_again_and_the_end_is_exact(listener):
+    """Keys are made again from a few footprints before a change on (the link's cost per footprint stays flat):
+    close to the whole take's synthesis meanwhile, and exactly its keys (the file's) at the end."""
+    from penwalk.motion import keyframes as kf
+    from penwalk.take.checks import motion_params
+
+    session = _session()
+    link = blender_link.link_for_session(session, str(listener.address), out=io.StringIO())
+    events: list = []
+    keys: dict[str, list] = {name: [] for name in kf.TRACK_NAMES}
+    sent_per_sync: list[int] = []
+
+    def received() -> list[dict]:
+        for kind, _, m in listener.take_events():
+            events.append(m)
+            if kind == "message" and m["type"] == "keys":
+                keys[m["track"]] = wire.apply_keys(keys[m["track"]], m["keep"], m["keys"])
+                if m["track"] == "pelvis":
+                    sent_per_sync.append(len(m["keys"]))
+        return events
+
+    def synced(index: int) -> bool:
+        msgs = received()
+        at = next((i for i, m in enumerate(msgs) if m.get("type") == "footprint" and m["fp"]["index"] == index), None)
+        return at is not None and any(m.get("type") == "keys" and m["track"] == "pelvis" for m in msgs[at:])
+
+    n = 3 * blender_link.TAIL_FOOTPRINTS
+    for i in range(n):
+        _commit(session, i)
+        wait_until(lambda i=i: synced(i), f"footprint {i} and its keys at the listener")
+        whole = kf.synthesize(session.take, motion_params(session.take, 30.0))
+        mine = kf.animation_from_json({"tracks": {name: {"keys": keys[name]} for name in kf.TRACK_NAMES}})
+        for frame in range(int(whole.end_s * 30) + 1):  # what Blender shows at every frame, within 5 mm
+            for name in kf.TRACK_NAMES:
+                got, want = kf.evaluate(mine.tracks[name], frame / 30), kf.evaluate(whole.tracks[name], frame / 30)
+                assert got[:3] == pytest.approx(want[:3], abs=0.005), (i, name, frame)
+                assert got[3] == pytest.approx(want[3], abs=0.5), (i, name, frame)
+    pelvis_keys = len(keys["pelvis"])
+    assert max(sent_per_sync[-blender_link.TAIL_FOOTPRINTS :]) < pelvis_keys / 2  # the tail, not the take
+    link.finish(session.take)
+    link.close()
+    wait_until(lambda: received() and events[-1].get("type") == "end", "the take's end at the listener")
+    whole = kf.synthesize(session.take, motion_params(session.take, 30.0))
+    for name in kf.TRACK_NAMES:
+        assert keys[name] == [k.to_json() for k in whole.tracks[name].keys]  # the file's keys, every float

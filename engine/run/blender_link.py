@@ -16,6 +16,7 @@ link stops; the take never waits for it (docs/blender-live.md).
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import math
 import queue
@@ -30,7 +31,9 @@ from ..motion import keyframes as kf
 QUEUE_SIZE: Final = 10_000  # events the take may be ahead of the link (a footprint is one)
 CONNECT_TIMEOUT_S: Final = 2.0
 SEND_TIMEOUT_S: Final = 5.0  # a Blender that takes no data this long is gone
-CLOSE_TIMEOUT_S: Final = 10.0  # how long the end of a take waits for the last messages
+CLOSE_TIMEOUT_S: Final = 30.0  # how long the end of a take waits for the last messages (a long take's keys)
+TAIL_FOOTPRINTS: Final = 12  # a change synthesises again from this many footprints before it ...
+CUT_FOOTPRINTS: Final = 4  # ... and replaces the keys from the touch-down this many before it on
 START_FRAME: Final = 1.0  # the take's t = 0, as the add-on's import puts it (Start Frame 1)
 
 
@@ -70,6 +73,7 @@ class BlenderLink:
         self._mirror: dict[int, dict[str, Any]] = {}  # the take's footprints as the link knows them
         self._sent_fps: dict[int, dict[str, Any]] = {}  # ... and as Blender has them
         self._sent_keys: dict[str, list[dict[str, Any]]] = {name: [] for name in kf.TRACK_NAMES}
+        self._touched: set[int] = set()  # footprints changed since the last sync
 
     # -- the take's side: cheap, never blocking ---------------------------------------------------
 
@@ -120,7 +124,10 @@ class BlenderLink:
             if not self._dead.is_set():
                 with contextlib.suppress(queue.Full):
                     self._queue.put_nowait(("close",))
-            self._thread.join(timeout)
+            try:
+                self._thread.join(timeout)
+            except KeyboardInterrupt:  # Ctrl-C while waiting: the take's files are written already
+                self._fail("the Blender link was closed before the take's end was sent (interrupted)")
             if self._thread.is_alive():
                 self._fail(f"the Blender link did not send the take's end within {timeout:g} s: closed")
         self._close_socket()
@@ -153,10 +160,10 @@ class BlenderLink:
                     while len(events) < QUEUE_SIZE:
                         events.append(self._queue.get_nowait())
                 ended = self._apply(events)
-                self._sync()
+                anim = self._sync(whole=bool(ended))
                 if ended is not None:
                     if ended:
-                        self._send_end()
+                        self._send_end(anim)
                     self.state = "ended"
                     self._dead.set()
         except (OSError, wire.LinkError, ValueError) as exc:
@@ -210,33 +217,51 @@ class BlenderLink:
             kind = event[0]
             if kind == "footprint":
                 self._mirror[event[1]["index"]] = event[1]
+                self._touched.add(event[1]["index"])
             elif kind == "removed":
                 self._mirror.pop(event[1], None)
+                self._touched.add(event[1])
             elif kind == "pause":
                 self._send({"type": "pause", "paused": event[1], "t": event[2]})
             elif kind == "end":
                 self._mirror = {fp["index"]: fp for fp in event[1]}
+                self._touched |= set(self._mirror) | set(self._sent_fps)
                 return True
             elif kind == "close":
                 return False
         return None
 
-    def _sync(self) -> None:
-        """Send the footprints that differ from Blender's, then the keys that changed."""
-        for index in sorted(self._mirror):
-            fp = self._mirror[index]
-            if self._sent_fps.get(index) != fp:
+    def _sync(self, *, whole: bool = False) -> kf.Animation | None:
+        """Send the footprints that changed, then the keys that changed; the animation synthesised.
+
+        During the take only the keys from a few footprints before the earliest change are made
+        again (``TAIL_FOOTPRINTS``, kept from ``CUT_FOOTPRINTS`` before it on), so a long take costs
+        each footprint the same; ``whole`` synthesises the whole take (its end: the file's keys).
+        """
+        touched, self._touched = sorted(self._touched), set()
+        for index in touched:
+            fp = self._mirror.get(index)
+            if fp is not None and self._sent_fps.get(index) != fp:
                 change = "edited" if index in self._sent_fps else "committed"
                 self._send({"type": "footprint", "change": change, "fp": fp})
                 self._sent_fps[index] = fp
                 if self.on_sent is not None:
                     self.on_sent(change, index)
-        for index in sorted(set(self._sent_fps) - set(self._mirror), reverse=True):
-            self._send({"type": "removed", "index": index})
-            del self._sent_fps[index]
-        anim = self._animation()
+        for index in reversed(touched):
+            if index not in self._mirror and index in self._sent_fps:
+                self._send({"type": "removed", "index": index})
+                del self._sent_fps[index]
+        if not touched and not whole:
+            return None
+        order = sorted(self._mirror)
+        changed_at = bisect.bisect_left(order, touched[0]) if touched else len(order)
+        first = 0 if whole else max(0, changed_at - TAIL_FOOTPRINTS)
+        steps = [self._mirror[i] for i in order[first:]]
+        anim = kf.synthesize(steps, self.params) if steps else None
+        cut = self._mirror[order[changed_at - CUT_FOOTPRINTS]]["start"] if first > 0 else -math.inf
         for name in kf.TRACK_NAMES:
-            now = [k.to_json() for k in anim.tracks[name].keys] if anim is not None else []
+            made = [k.to_json() for k in anim.tracks[name].keys if k.time_s >= cut] if anim is not None else []
+            now = [k for k in self._sent_keys[name] if k["t"] < cut] + made if first > 0 else made
             keep, new = wire.keys_diff(self._sent_keys[name], now)
             if keep == len(self._sent_keys[name]) and not new:
                 continue
@@ -244,13 +269,9 @@ class BlenderLink:
                 self._send({"type": "keys", "track": name, "keep": keep + at,
                             "keys": new[at : at + wire.KEYS_PER_MESSAGE]})  # fmt: skip
             self._sent_keys[name] = now
+        return anim
 
-    def _animation(self) -> kf.Animation | None:
-        steps = [self._mirror[i] for i in sorted(self._mirror)]
-        return kf.synthesize(steps, self.params) if steps else None
-
-    def _send_end(self) -> None:
-        anim = self._animation()
+    def _send_end(self, anim: kf.Animation | None) -> None:
         pauses = [p.to_json() for p in anim.pauses] if anim is not None else []
         footsteps = [dict(f) for f in anim.footsteps] if anim is not None else []
         self._send({"type": "end", "footprints": len(self._mirror), "params": self.params.to_json(),
