@@ -57,8 +57,8 @@ class LiveTake:
         """The frame of a take time."""
         return parse.frame_of(t, fps=self.fps, start_frame=self.start_frame)
 
-    def apply(self, context: Any, message: dict[str, Any], dirty: set[str]) -> None:
-        """One message; the tracks whose keys changed are added to ``dirty``.
+    def apply(self, context: Any, message: dict[str, Any], dirty: dict[str, int]) -> None:
+        """One message; ``dirty`` gets, per track whose keys changed, the first key that changed.
 
         Raises:
             listener.wire.LinkError: a message that does not hold what its type needs.
@@ -76,7 +76,7 @@ class LiveTake:
             if track not in self.keys:
                 raise listener.wire.LinkError(f"unknown track {str(track)[:40]!r}")
             self.keys[track] = listener.wire.apply_keys(self.keys[track], message.get("keep"), message.get("keys"))
-            dirty.add(track)
+            dirty[track] = min(dirty.get(track, len(self.keys[track])), message["keep"])
         elif kind == "pause":
             self.paused = bool(message.get("paused"))
             self.built.collection["penwalk_live"] = "paused" if self.paused else "linked"
@@ -100,33 +100,40 @@ class LiveTake:
         obj.location = (world["x"], world["y"], 0.0)
         obj.rotation_euler = (0.0, 0.0, math.radians(world["heading_deg"]))
 
-    def rebuild(self, context: Any, dirty: set[str]) -> None:
-        """Key the tracks in ``dirty`` again from their keys (the import's Bezier keys, ``parse.bezier_channels``).
+    def rebuild(self, context: Any, dirty: dict[str, int]) -> None:
+        """Key the tracks in ``dirty`` again from their first changed key on (the import's Bezier keys).
+
+        A key's handles depend on its neighbours only (``parse.hermite_to_bezier``), so the F-curves
+        keep their points before the key ahead of the first one changed, and the rest is made from
+        the keys one further back on: a long take costs each tick its tail, not its whole.
 
         Raises:
             ValueError: keys that are not a track (times not increasing, bad values).
         """
-        anim = parse.kf.animation_from_json({"params": self.params.to_json(),
-                                             "tracks": {n: {"keys": self.keys[n]} for n in parse.TRACK_NAMES}})
-        channels = parse.bezier_channels(anim, fps=self.fps, start_frame=self.start_frame)
         last = float(context.scene.frame_end)
         for name in sorted(dirty):
+            keys, first = self.keys[name], min(dirty[name], len(self.keys[name]))
+            if 0 < first < len(keys) and not keys[first]["t"] > keys[first - 1]["t"]:
+                raise ValueError(f"{name}: key {first} is not after the key before it")
+            start, keep = max(0, first - 2), max(0, first - 1)  # keys read, F-curve points kept
+            tail = parse.kf.animation_from_json({"params": self.params.to_json(), "tracks": {
+                n: {"keys": keys[start:] if n == name else []} for n in parse.TRACK_NAMES}})  # fmt: skip
+            channels = parse.bezier_channels(tail, fps=self.fps, start_frame=self.start_frame)[name]
             obj = self.built.empties[name]
-            keys = anim.tracks[name].keys
             if obj.animation_data is None or obj.animation_data.action is None:
                 action = bpy.data.actions.new(f"{self.name} {name}")
                 self.built.ids.append(action)
                 obj.animation_data_create().action = action
             action = obj.animation_data.action
-            for (path, index), points in channels[name].items():
+            for (path, index), points in channels.items():
                 fcurve = action.fcurve_ensure_for_datablock(obj, path, index=index)
-                fcurve.keyframe_points.clear()
-                if points:
-                    scene._fill_fcurve(fcurve, points)  # noqa: SLF001 - the import's own keys, one rule
-                    last = max(last, points[-1].co[0])
-            if keys:
-                obj.location = keys[0].position
-                obj.rotation_euler = (0.0, 0.0, math.radians(keys[0].heading_deg))
+                fcurve.extrapolation = "CONSTANT"
+                _replace_tail(fcurve, keep, points[keep - start :])
+                if keys:
+                    last = max(last, fcurve.keyframe_points[-1].co[0])
+            if keys and first == 0:
+                obj.location = keys[0]["position"]
+                obj.rotation_euler = (0.0, 0.0, math.radians(keys[0]["heading_deg"]))
         context.scene.frame_end = max(context.scene.frame_end, int(last + 0.999999))
 
     def _end(self, context: Any, message: dict[str, Any]) -> None:
@@ -142,6 +149,20 @@ class LiveTake:
                                                                       start_frame=self.start_frame)
         coll["penwalk_live"] = "ended"
         self.ended = True
+
+
+def _replace_tail(fcurve: Any, keep: int, points: list[parse.BezierPoint]) -> None:
+    """The F-curve's points from ``keep`` on become ``points`` (FREE Bezier handles, as the import sets them)."""
+    kps = fcurve.keyframe_points
+    while len(kps) > keep:
+        kps.remove(kps[len(kps) - 1], fast=True)
+    kps.add(len(points))
+    for kp, p in zip(list(kps)[keep:], points, strict=True):
+        kp.co = p.co
+        kp.interpolation = "BEZIER"
+        kp.handle_left_type = kp.handle_right_type = "FREE"
+        kp.handle_left, kp.handle_right = p.left, p.right
+    fcurve.update()
 
 
 def _window_context() -> Any:
@@ -179,7 +200,7 @@ def tick() -> float | None:
     context = bpy.context
     takes: dict[int, LiveTake] = _state["takes"]
     until = time.monotonic() + TICK_BUDGET_S
-    dirty: dict[int, tuple[LiveTake, set[str]]] = {}  # rebuilt after the batch, even if its link closed in it
+    dirty: dict[int, tuple[LiveTake, dict[str, int]]] = {}  # rebuilt after the batch, even if its link closed
     while time.monotonic() < until:
         events = lst.take_events(limit=64)
         if not events:
@@ -195,7 +216,7 @@ def tick() -> float | None:
                     if take is not None and not take.ended:
                         take.built.collection["penwalk_live"] = f"disconnected: {payload}"
                 elif link in takes:
-                    takes[link].apply(context, payload, dirty.setdefault(link, (takes[link], set()))[1])
+                    takes[link].apply(context, payload, dirty.setdefault(link, (takes[link], {}))[1])
             except Exception as exc:  # noqa: BLE001 - a timer that raises is unregistered: end this link, not all
                 _report(f"link {link}: {exc}; its take stops here")
                 takes.pop(link, None)
