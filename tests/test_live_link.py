@@ -7,6 +7,7 @@ runs inside Blender.  tests/test_blender_live.py runs the whole link in real bpy
 from __future__ import annotations
 
 import io
+import json
 import socket
 import struct
 
@@ -376,3 +377,30 @@ def test_during_a_long_take_only_the_tail_is_sent_again_and_the_end_is_exact(lis
     whole = kf.synthesize(session.take, motion_params(session.take, 30.0))
     for name in kf.TRACK_NAMES:
         assert keys[name] == [k.to_json() for k in whole.tracks[name].keys]  # the file's keys, every float
+
+
+@pytest.mark.slow
+def test_record_streams_a_take_walked_on_the_page(tmp_path, listener):
+    """``record --web --blender``: a live take's footprints reach the listener as they are walked, then its end."""
+    import asyncio
+
+    from test_web_cli import walk_the_page
+    from test_web_source import walk_messages
+    from webpage import RecordWeb
+
+    run = RecordWeb(tmp_path / "w", "--blender", str(listener.address))
+    try:
+        code, _ = asyncio.run(asyncio.wait_for(walk_the_page(run.url, walk_messages(4)), 60))
+        status, err = run.finish()
+    finally:
+        run.kill()
+    assert code == 1001 and status == 0, err
+    assert err.count("linked to Blender") == 1, err
+    events: list = []
+    wait_until(lambda: events.extend(listener.take_events()) or (events and events[-1][0] == "closed"),
+               "the take's end at the listener")
+    take = json.loads((tmp_path / "w.footprints.json").read_text())
+    messages = [m for kind, _, m in events if kind == "message"]
+    assert events[0][2]["take"] == "w"
+    assert sorted({m["fp"]["index"] for m in messages if m["type"] == "footprint"}) == list(range(4))
+    assert messages[-1]["type"] == "end" and messages[-1]["footprints"] == len(take["footprints"]) == 4
