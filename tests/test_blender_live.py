@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import socket
 import struct
@@ -42,13 +43,13 @@ START_S = 120.0  # bpy's start and the add-on's install, on a busy machine
 class Blender:
     """A headless Blender listening for penwalk (``headless.py``), driven through files in its run folder."""
 
-    def __init__(self, d: Path) -> None:
+    def __init__(self, d: Path, *extra: str) -> None:
         self.run = d / "run"
         self.run.mkdir(parents=True)
         build_zip(d / "penwalk_blender.zip")
         env = {**os.environ, "HOME": str(d / "home")}
         self.proc = subprocess.Popen([str(BLENDER_PYTHON), str(DRIVER), "--zip", str(d / "penwalk_blender.zip"),
-                                      "--dir", str(self.run)], env=env, cwd=d,  # fmt: skip
+                                      "--dir", str(self.run), *extra], env=env, cwd=d,  # fmt: skip
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         wait_until(lambda: (self.run / "address").exists() or self.proc.poll() is not None,
                    "Blender to listen", timeout_s=START_S, poll_s=0.05)
@@ -110,11 +111,11 @@ def blender(tmp_path_factory):
     b.stop()
 
 
-def replay(walk: Path, folder: str, option: str) -> subprocess.CompletedProcess:
-    """``penwalk replay walk.hid -o FOLDER/walk --blender OPTION`` as its own process (recorded speed)."""
+def replay(walk: Path, folder: str, option: str, *extra: str, take: str = "walk") -> subprocess.CompletedProcess:
+    """``penwalk replay walk.hid -o FOLDER/TAKE --blender OPTION`` as its own process (recorded speed)."""
     (walk / folder).mkdir()
     return subprocess.run([sys.executable, "-m", "penwalk", "replay", str(walk / "walk.hid"), "-o",
-                           str(walk / folder / "walk"), "--no-window", "--blender", option],
+                           str(walk / folder / take), "--no-window", "--blender", option, *extra],
                           capture_output=True, text=True, timeout=300)  # fmt: skip
 
 
@@ -251,3 +252,23 @@ def test_the_bench_row_times_every_footprint():
     assert "penwalk.benchmarks.blender_live" in BENCHMARKS
     latencies = measure(BLENDER_PYTHON, 5)
     assert len(latencies) == 5 and all(t > 0 for t in latencies)
+
+
+def test_your_own_armature_walks_the_live_take(walk, tmp_path):
+    """Drive Armature on the live take as it appears (before any key): the armature walks as keys arrive,
+    its ankles over the footprints at foot-flat, as when it drives an imported take (tests/test_blender_addon.py)."""
+    require_blender()
+    b = Blender(tmp_path / "drive", "--setup", str(ROOT / "tests" / "blender" / "live_drive.py"))
+    try:
+        # the take made for the armature's legs (tests/blender/check_drive.py's Mixamo: 0.81 m, hips 0.18 m)
+        run = replay(walk, "drive", b.address, "--leg-length", "0.81", "--hip-width", "0.18", take="hero")
+        assert run.returncode == 0, run.stderr
+        b.wait_take("hero", "ended")
+        report = b.dump([])["setup"]
+    finally:
+        b.stop()
+    assert report["drive"] == ["FINISHED"] and report["warning"] == ""
+    assert report["state_when_driven"] == "linked" and report["markers_when_driven"] == 0
+    assert len(report["feet"]) == 6
+    for foot, marker, ankle in report["feet"]:
+        assert math.dist(ankle, (marker[0], marker[1], report["ankle_height_m"])) < 0.01, (foot, marker, ankle)

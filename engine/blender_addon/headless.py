@@ -7,7 +7,8 @@ installs the add-on zip, listens (``live.start_listening``), writes ``RUN/addres
 which ``bpy`` as a module never runs: it calls the registered ``live.tick`` and sleeps the
 interval it returns.  After each tick it stamps new footprint markers (``CLOCK_MONOTONIC``)
 and rewrites ``RUN/progress.json``; ``RUN/dump.json`` (``{"out": F, "import": [keyframes]}``)
-asks for the scene's keys (after importing those files) in ``F``; ``RUN/stop`` ends it.
+asks for the scene's keys (after importing those files) in ``F``; ``RUN/stop`` ends it;
+``--setup FILE`` runs a test's own scene on top (its ``on_tick()``, its ``report()`` in a dump).
 Not part of the add-on zip (docs/blender-live.md).
 """
 
@@ -77,11 +78,17 @@ def serve(args: argparse.Namespace) -> None:
     with open(os.path.join(args.dir, "address.tmp"), "w", encoding="utf-8") as f:
         f.write(str(listener.address))
     os.replace(os.path.join(args.dir, "address.tmp"), os.path.join(args.dir, "address"))
+    setup: dict[str, Any] = {"bpy": bpy, "live": live, "__file__": args.setup, "__name__": "penwalk_setup"}
+    if args.setup:  # a test's own scene on top (tests/blender/live_drive.py: an armature driven live)
+        with open(args.setup, encoding="utf-8") as f:
+            exec(compile(f.read(), args.setup, "exec"), setup)  # noqa: S102 - the caller's own script
     stamps: dict[str, int] = {}
     progress: dict[str, Any] = {}
     deadline = time.monotonic() + args.deadline
     while time.monotonic() < deadline and not os.path.exists(os.path.join(args.dir, "stop")):
         interval = live.tick()  # what Blender's event loop would call, when the timer falls due
+        if "on_tick" in setup:
+            setup["on_tick"]()
         now = time.monotonic_ns()
         for obj in bpy.data.objects:
             if "penwalk_footprint" in obj and obj.name not in stamps:
@@ -99,7 +106,7 @@ def serve(args: argparse.Namespace) -> None:
             os.remove(request)
             for path in asked.get("import", []):
                 bpy.ops.import_anim.penwalk_keyframes(filepath=path)
-            _write(asked["out"], scene_keys())
+            _write(asked["out"], {**scene_keys(), **({"setup": setup["report"]()} if "report" in setup else {})})
         if interval is None:
             break
         time.sleep(interval)
@@ -114,6 +121,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--dir", required=True)
     ap.add_argument("--port", type=int, default=0)
     ap.add_argument("--deadline", type=float, default=600.0)
+    ap.add_argument("--setup", help="a Python file run once listening; its on_tick() after each tick, "
+                                    "its report() into each dump")
     args = ap.parse_args(argv)
     try:
         serve(args)

@@ -96,6 +96,7 @@ class LiveTake:
             self.footprints = max(self.footprints, index + 1)
             context.scene.frame_current = int(round(self.frame(fp["start"])))  # the figure on its latest step
         obj["penwalk_foot"] = fp["foot"]
+        obj["penwalk_start"], obj["penwalk_end"] = float(fp["start"]), float(fp["end"])  # seconds of the take
         world = fp["world"]
         obj.location = (world["x"], world["y"], 0.0)
         obj.rotation_euler = (0.0, 0.0, math.radians(world["heading_deg"]))
