@@ -346,8 +346,10 @@ def test_during_a_long_take_only_the_tail_is_sent_again_and_the_end_is_exact(lis
 
     def received() -> list[dict]:
         for kind, _, m in listener.take_events():
+            if kind != "message":
+                continue  # the hello, and the end of the link (its reason)
             events.append(m)
-            if kind == "message" and m["type"] == "keys":
+            if m["type"] == "keys":
                 keys[m["track"]] = wire.apply_keys(keys[m["track"]], m["keep"], m["keys"])
                 if m["track"] == "pelvis":
                     sent_per_sync.append(len(m["keys"]))
@@ -355,8 +357,8 @@ def test_during_a_long_take_only_the_tail_is_sent_again_and_the_end_is_exact(lis
 
     def synced(index: int) -> bool:
         msgs = received()
-        at = next((i for i, m in enumerate(msgs) if m.get("type") == "footprint" and m["fp"]["index"] == index), None)
-        return at is not None and any(m.get("type") == "keys" and m["track"] == "pelvis" for m in msgs[at:])
+        at = next((i for i, m in enumerate(msgs) if m["type"] == "footprint" and m["fp"]["index"] == index), None)
+        return at is not None and any(m["type"] == "keys" and m["track"] == "pelvis" for m in msgs[at:])
 
     n = 3 * blender_link.TAIL_FOOTPRINTS
     for i in range(n):
@@ -373,7 +375,7 @@ def test_during_a_long_take_only_the_tail_is_sent_again_and_the_end_is_exact(lis
     assert max(sent_per_sync[-blender_link.TAIL_FOOTPRINTS :]) < pelvis_keys / 2  # the tail, not the take
     link.finish(session.take)
     link.close()
-    wait_until(lambda: received() and events[-1].get("type") == "end", "the take's end at the listener")
+    wait_until(lambda: received() and events[-1]["type"] == "end", "the take's end at the listener")
     whole = kf.synthesize(session.take, motion_params(session.take, 30.0))
     for name in kf.TRACK_NAMES:
         assert keys[name] == [k.to_json() for k in whole.tracks[name].keys]  # the file's keys, every float
