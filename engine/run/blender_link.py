@@ -19,10 +19,12 @@ from __future__ import annotations
 import bisect
 import contextlib
 import math
+import os
 import queue
 import socket
 import sys
 import threading
+from pathlib import Path
 from typing import Any, Final, TextIO
 
 from ..formats import livelink as wire
@@ -166,8 +168,11 @@ class BlenderLink:
                         self._send_end(anim)
                     self.state = "ended"
                     self._dead.set()
-        except (OSError, wire.LinkError, ValueError) as exc:
+        except (OSError, wire.LinkError) as exc:
             self._fail(self._lost(exc))
+        except Exception as exc:  # noqa: BLE001 - the link's own failure is said once, never a traceback
+            self._fail(f"the Blender link stopped ({type(exc).__name__}: {exc}): the take goes on without it; "
+                       "its files are unaffected")
 
     def _lost(self, exc: BaseException) -> str:
         if self.state == "connecting":
@@ -283,8 +288,9 @@ def link_for_session(session: Any, text: str, *, out: TextIO | None = None) -> B
     from ..take.checks import motion_params
 
     config = session.config
-    name = (str(config.output).replace("\\", "/").rsplit("/", 1)[-1] if config.output is not None else "take") or "take"
+    name = Path(os.fspath(config.output)).name if config.output is not None else "take"
     fps = float(config.fps) if config.fps and math.isfinite(config.fps) else None
-    link = BlenderLink(wire.parse_address(text), take_name=name, params=motion_params(session.take, fps), out=out)
+    link = BlenderLink(wire.parse_address(text), take_name=name or "take", params=motion_params(session.take, fps),
+                       out=out)
     link.attach(session)
     return link
