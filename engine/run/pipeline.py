@@ -47,6 +47,8 @@ from .._dtypes import SAMPLE_DTYPE
 from ..errors import CaptureFormatError, TakeFormatError
 from ..segment import Segmenter, SegmenterParams
 from ..tablets import TabletSpec
+from ..take.edits import Edit, edits_path
+from ..take.editor import TakeEditor
 from ..take.events import ENGINE_EVENTS, EventDispatcher
 from ..take.footprints import Footprint, Take
 from ..take.status import LiveStatus
@@ -151,6 +153,8 @@ class TakeSession(EventDispatcher):
                              params=dataclasses.asdict(config.params))
         self.segmenter: Segmenter | None = None
         self.stride = StrideChecker(leg_length_m=config.leg_length_m)
+        # Footstep edits made in the window (docs/edits.md), saved with the take as TAKE.edits.json.
+        self.editor = TakeEditor(self.take, self.dispatch_event, stem=config.output)
         self.recording = True
         # [start, end] seconds since t0 (end None while paused); a replay starts with the capture's.
         self.paused: list[list[float | None]] = [list(span) for span in config.paused]
@@ -284,7 +288,7 @@ class TakeSession(EventDispatcher):
             t_end = self.t0_ns + int(self.now * 1e9) if self.t0_ns is not None else 0
             self.segmenter.finish(t_end)
             self.segmenter.raise_deferred()
-        self.take.duration = self.now
+        self.take.duration = max(self.now, self.take.duration)  # an inserted footprint may end later
 
     async def consume(self, source: Any) -> None:
         """Drain ``source`` until it ends or ``request_quit`` is called."""
@@ -412,6 +416,26 @@ class TakeSession(EventDispatcher):
         if fp is not None:
             self.dispatch_event("on_footprint_changed", fp, "removed")
         return fp
+
+    def edit(self, edit: Edit) -> str | None:
+        """Apply a footstep edit (the window's controls); returns why it was not applied, or None."""
+        return self.engine.call(self._edit, edit)
+
+    def _edit(self, edit: Edit) -> str | None:
+        stem = self.config.output
+        plan = getattr(self, "output_plan", None)
+        if not self.editor.changed and stem is not None and edits_path(stem).exists() and not getattr(plan, "force", True):
+            return (f"{edits_path(stem)} exists (edits made before); not replaced without --force "
+                    "(`penwalk replay` applies it)")
+        return self.editor.apply(edit)
+
+    def undo_edit(self) -> bool:
+        """Take the last footstep edit back (Ctrl+Z); False when there is none."""
+        return bool(self.engine.call(self.editor.undo))
+
+    def redo_edit(self) -> bool:
+        """Apply the last undone footstep edit again (Ctrl+Shift+Z, Ctrl+Y); False when there is none."""
+        return bool(self.engine.call(self.editor.redo))
 
     def save(self) -> list[Path]:
         """Write the footprints JSON (and samples in full-frame mode) now (Ctrl+S)."""

@@ -146,6 +146,9 @@ def _write_take_files(session: Any) -> list[Path]:
 
             save_samples(npz, session.samples(), t0_ns=session.t0_ns or 0, tablet=session.tablet.to_json())
             written.append(npz)
+    editor = getattr(session, "editor", None)  # footstep edits made in the window (docs/edits.md)
+    if editor is not None and (edits := editor.save()) is not None:
+        written.append(edits)
     if session.on_save is not None:
         session.on_save()
     return written

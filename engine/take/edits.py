@@ -133,23 +133,22 @@ def load_edits(path: str | os.PathLike[str]) -> list[Edit]:
 
 def apply_edits(take: Take, edits: list[Edit]) -> list[Unmatched]:
     """Apply the operations in order to ``take`` (renumbered after); returns those that matched nothing."""
-    tolerance = TOLERANCE_FRAMES / float(take.fps or 30.0)
+    tolerance = tolerance_s(take)
     unmatched = []
     for edit in edits:
-        found = [fp for fp in take.footprints if fp.foot == edit.foot and abs(fp.start - edit.start) <= tolerance]
+        fp = find_footprint(take, edit.foot, edit.start)
         if edit.op == "insert":
-            if found:
+            if fp is not None:
                 unmatched.append(Unmatched(edit, f"a {edit.foot} footprint touches down there already"))
                 continue
             v = edit.values
             take.add(Footprint(index=0, foot=edit.foot, start=edit.start, end=v["end"], x_mm=v["x_mm"],  # type: ignore[arg-type]
                                y_mm=v["y_mm"], heading_deg=v["heading_deg"], serial=_serial(take, edit.foot)))
-        elif not found:
+        elif fp is None:
             unmatched.append(Unmatched(edit, f"no {edit.foot} footprint touches down within 1 frame "
                                              f"({tolerance:.3f} s) of it"))
             continue
         else:
-            fp = min(found, key=lambda f: abs(f.start - edit.start))
             if edit.op == "delete":
                 take.footprints.remove(fp)
             elif edit.op == "move":
@@ -162,6 +161,28 @@ def apply_edits(take: Take, edits: list[Edit]) -> list[Unmatched]:
         take.sort_and_index()
         take.duration = max([take.duration, *(fp.end for fp in take.footprints)])
     return unmatched
+
+
+def tolerance_s(take: Take) -> float:
+    """How far (seconds) an operation's touch-down time may be from its footprint's: one frame of the take."""
+    return TOLERANCE_FRAMES / float(take.fps or 30.0)
+
+
+def find_footprint(take: Take, foot: str, start: float) -> Footprint | None:
+    """The footprint of ``foot`` touching down nearest ``start``, within ``tolerance_s``; None if there is none."""
+    tolerance = tolerance_s(take)
+    found = [fp for fp in take.footprints if fp.foot == foot and abs(fp.start - start) <= tolerance]
+    return min(found, key=lambda f: abs(f.start - start)) if found else None
+
+
+def edit_to_json(edit: Edit) -> dict[str, Any]:
+    """One operation as ``TAKE.edits.json`` lists it (what ``edits_from_json`` reads back)."""
+    return {"op": edit.op, "foot": edit.foot, "start": edit.start, **edit.values}
+
+
+def edits_to_json(edits: list[Edit]) -> dict[str, Any]:
+    """A whole ``TAKE.edits.json`` of these operations."""
+    return {"format": FORMAT, "version": VERSION, "edits": [edit_to_json(e) for e in edits]}
 
 
 def _serial(take: Take, foot: str) -> int:

@@ -60,14 +60,27 @@ def _swing_s(take: Take) -> float:
 def close_stance(take: Take, hip_width_m: float | None = None) -> Footprint | None:
     """Append the closing footprint that brings the feet together; None when they already are.
 
+    The footprint is ``closing_step``'s (see there for the arguments).
+    """
+    fp = closing_step(take, hip_width_m)
+    if fp is None:
+        return None
+    take.add(fp)
+    take.duration = max(take.duration, fp.end)
+    return fp
+
+
+def closing_step(take: Take, hip_width_m: float | None = None) -> Footprint | None:
+    """The closing footprint that would bring the feet together, not added; None when they already are.
+
     Args:
         take: the ended take (its footprints in time order).
         hip_width_m: how far apart the feet stand (default: the take's motion parameter
             ``hip_width_m``, ``penwalk.take.checks.motion_params``).
 
     Returns:
-        The footprint appended (``synthetic``), or None: no footprint, or the trailing
-        foot is beside the last one already.
+        The footprint (``synthetic``; its world pose not yet filled), or None: no footprint,
+        or the trailing foot is beside the last one already.
     """
     if not take.footprints:
         return None
@@ -92,7 +105,5 @@ def close_stance(take: Take, hip_width_m: float | None = None) -> Footprint | No
     end = max(last.end, start + MIN_STAND_S, take.duration)
     serial = before.serial if before is not None else next(
         (s for s, f in sorted(take.bindings.items()) if f == foot), 0)
-    fp = take.add(Footprint(index=0, foot=foot, start=start, end=end, x_mm=x, y_mm=y,  # type: ignore[arg-type]
-                            heading_deg=last.heading_deg, serial=serial, synthetic=True))
-    take.duration = max(take.duration, end)
-    return fp
+    return Footprint(index=len(take.footprints), foot=foot, start=start, end=end, x_mm=x,  # type: ignore[arg-type]
+                     y_mm=y, heading_deg=last.heading_deg, serial=serial, synthetic=True)

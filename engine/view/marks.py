@@ -179,6 +179,9 @@ class FootprintLayer:
     def remove(self, fp: Footprint) -> bool:
         """Hide a footprint (undo); False if it was not shown."""
         mark = self._marks.pop(mark_key(fp), None)
+        if mark is None:  # its key may be older than an edit that renumbered the take: the footprint itself
+            key = next((k for k, m in self._marks.items() if m.fp is fp), None)
+            mark = self._marks.pop(key) if key is not None else None
         if mark is None:
             return False
         self._delete_shapes(mark)
@@ -193,6 +196,17 @@ class FootprintLayer:
         for mark in sorted(self._marks.values(), key=lambda m: m.fp.index):
             self._numbering.number(mark.fp)
             self._last_of_foot[mark.fp.foot] = mark.fp
+
+    def sync(self, footprints: list[Footprint]) -> None:
+        """Show exactly these footprints in their order (after a footstep edit: numbers and slide paths follow).
+
+        Footprints shown with a red outline keep it.
+        """
+        warned = {id(m.fp) for m in self._marks.values() if m.warning}
+        self._clear_marks()
+        self._full = True
+        for fp in footprints:
+            self.add(fp, id(fp) in warned)
 
     def redraw(self, fp: Footprint) -> bool:
         """Draw a shown footprint again after it changed in place (feet swapped...); False if it is not shown.
@@ -243,6 +257,11 @@ class FootprintLayer:
             mark.outline = None
             self._full = True  # the rim is in the texture: only a full redraw takes it away
         return True
+
+    def shows(self, fp: Footprint) -> bool:
+        """Whether this very footprint is shown (under its current key)."""
+        mark = self._marks.get(mark_key(fp))
+        return mark is not None and mark.fp is fp
 
     def label_of(self, fp: Footprint) -> tuple[int, tuple[float, float]] | None:
         """A shown footprint's number and the pixel it is centred on; None when it shows none."""

@@ -23,6 +23,8 @@ UNBOUND: Final[Color] = (150, 150, 150, 255)
 """A pen not yet bound to a foot (docs/segmentation.md section 8, "Left and right")."""
 WARNING: Final[Color] = (220, 20, 30, 255)
 """A footprint whose stride is out of range, and the banner (README "The window")."""
+SELECTED: Final[Color] = (255, 170, 0, 255)
+"""The footprint selected for editing: its ring, turning handle and timeline bar outline (docs/edits.md)."""
 WARNING_TEXT: Final[Color] = (255, 255, 255, 255)
 """Text on the warning banner."""
 BACKGROUND: Final[Color] = (48, 50, 56, 255)

@@ -88,6 +88,7 @@ class Scene:
         self._banner_frames = 0
         self._events: deque[tuple[str, Any, tuple[Any, ...]]] = deque()
         self.lost: str | None = None
+        self.hint = ""  # said after the status line (the footstep editing's, penwalk.view.editing)
         for fp in take.footprints:
             result = stride.check(take, fp) if stride is not None else None
             self.marks.add(fp, warning=result is not None)
@@ -127,10 +128,16 @@ class Scene:
             n += 1
             if self.lost is not None and kind == "warn":
                 continue  # the device-lost banner outranks stride warnings
-            if kind == "add":
+            if kind == "add" and self.marks.shows(fp):
+                pass  # shown already (a footstep edit showed the whole take)
+            elif kind == "add" and fp.index < len(self.marks):  # inserted before shown ones (a footstep edit)
+                self.marks.sync(list(self.session.take.footprints))
+            elif kind == "add":
                 self.marks.add(fp)
             elif kind == "remove":
                 self.marks.remove(fp)
+                if fp.index < len(self.marks):  # not the newest (a footstep edit): the later ones renumber
+                    self.marks.sync(list(self.session.take.footprints))
                 if self._banner_key == mark_key(fp):
                     self._hide_banner()
             elif kind == "redraw":
@@ -170,7 +177,8 @@ class Scene:
         self.trail.update(s.pens, now, bool(s.status.get("full_frame")))
         self.pens.update(s.pens)
         self.timeline.update(s.take, now, s.pens)
-        self.hud.set_status(format_status(s.status), bool(s.status.get("recording")))
+        status = format_status(s.status)
+        self.hud.set_status(f"{status}   |   {self.hint}" if self.hint else status, bool(s.status.get("recording")))
         if self._banner_key is not None:
             self._banner_frames -= 1
             if now > self._banner_until and self._banner_frames <= 0:

@@ -34,9 +34,12 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any, Protocol, runtime_checkable
 
+from ..fullframe.samples import take_stem
 from ..run.record import save_checked_take
 from ..segment import PenState, State  # the engine's own live pen state; StaticSession keeps the same
 from ..tablets import TabletSpec, tablet_by_model
+from ..take.edits import Edit
+from ..take.editor import TakeEditor
 from ..take.events import ENGINE_EVENTS, EventDispatcher
 from ..take.footprints import Foot, Footprint, Take
 from ..take.stride import StrideChecker
@@ -85,6 +88,15 @@ class Session(Protocol):
     def undo(self) -> None:
         """Backspace: remove the last footprint (the engine dispatches on_footprint_changed)."""
 
+    def edit(self, edit: Edit) -> str | None:
+        """A footstep edit made in the window (docs/edits.md); returns why it was not applied, or None."""
+
+    def undo_edit(self) -> bool:
+        """Ctrl+Z: take the last footstep edit back; False when there is none."""
+
+    def redo_edit(self) -> bool:
+        """Ctrl+Shift+Z or Ctrl+Y: apply the last undone footstep edit again; False when there is none."""
+
     def save(self) -> None:
         """Ctrl+S: save the take now."""
 
@@ -112,7 +124,8 @@ class StaticSession(EventDispatcher):
         tablet: the tablet; by default the take's model.
         stride: when given, ``add_footprint`` checks each footprint and dispatches
             ``on_stride_warning`` as the engine does.
-        save_path: where ``save()`` writes the take's footprints JSON (None: only recorded).
+        save_path: where ``save()`` writes the take's footprints JSON (None: only recorded), and
+            its footstep edits beside it (``TAKE.edits.json``).
 
     Attributes:
         calls: names of the control methods called, in order.
@@ -141,6 +154,8 @@ class StaticSession(EventDispatcher):
         self.now = max((f.end for f in take.footprints), default=0.0)
         self.calls: list[str] = []
         self.quit_requested = False
+        stem = take_stem(save_path) if save_path is not None else None
+        self.editor = TakeEditor(self.take, self.dispatch_event, stem=stem)
 
     # -- feeding ---------------------------------------------------------------------------
 
@@ -190,11 +205,36 @@ class StaticSession(EventDispatcher):
             self.dispatch_event("on_footprint_changed", fp, "removed")
             self.raise_deferred()
 
+    def edit(self, edit: Edit) -> str | None:
+        """Apply a footstep edit to the take (``penwalk.take.editor``)."""
+        self.calls.append("edit")
+        try:
+            return self.editor.apply(edit)
+        finally:
+            self.raise_deferred()
+
+    def undo_edit(self) -> bool:
+        """Take the last footstep edit back."""
+        self.calls.append("undo_edit")
+        try:
+            return self.editor.undo()
+        finally:
+            self.raise_deferred()
+
+    def redo_edit(self) -> bool:
+        """Apply the last undone footstep edit again."""
+        self.calls.append("redo_edit")
+        try:
+            return self.editor.redo()
+        finally:
+            self.raise_deferred()
+
     def save(self) -> None:
-        """Check the take and write it to ``save_path`` (when set)."""
+        """Check the take and write it to ``save_path`` (when set), with its edits beside it."""
         self.calls.append("save")
         if self.save_path is not None:
             save_checked_take(self.take, self.save_path)
+            self.editor.save()
 
     def request_quit(self) -> None:
         """Note that the user asked to quit."""

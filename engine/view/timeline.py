@@ -25,7 +25,7 @@ glsetup.configure()
 
 import pyglet  # noqa: E402 - pyglet's options must be set first (glsetup)
 
-from ..take.footprints import Take  # noqa: E402
+from ..take.footprints import Footprint, Take  # noqa: E402
 from . import palette  # noqa: E402
 from .gait import Interval, double_support, stance_intervals  # noqa: E402
 from .layout import Layout, Rect  # noqa: E402
@@ -34,6 +34,8 @@ SPAN_S: Final = 8.0
 LABEL_W: Final = 18.0
 PAD: Final = 6.0
 GAP: Final = 8.0
+BAR_SLACK_PX: Final = 2.0
+"""A press this many pixels beside a stance bar still takes it (a short step's bar is a few pixels wide)."""
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,10 @@ class TimeAxis:
     def x(self, t: float) -> float:
         """Pixel x of a time."""
         return self.x0 + (t - (self.now - self.span_s)) / self.span_s * self.width
+
+    def seconds(self, dx: float) -> float:
+        """The time a horizontal distance of ``dx`` pixels spans."""
+        return dx / self.width * self.span_s
 
 
 def rows(rect: Rect) -> dict[str, Rect]:
@@ -177,6 +183,17 @@ class TimelineLayer:
         ticks = [(axis.x(float(s)), low.y + low.height, 1.0, GAP, palette.GRID_MAJOR)
                  for s in range(math.ceil(t0), math.floor(t1) + 1)]
         self._ticks.place(ticks)
+
+    def footprint_at(self, take: Take, now: float, px: float, py: float) -> Footprint | None:
+        """The footprint whose stance bar is under window pixel (px, py) at ``now``, or None."""
+        axis = self.axis(now)
+        for foot, row in self.rows.items():
+            if not (row.y <= py <= row.top and row.x <= px <= row.right):
+                continue
+            hits = [fp for fp in reversed(take.footprints) if fp.foot == foot
+                    and axis.x(fp.start) - BAR_SLACK_PX <= px <= axis.x(fp.end) + BAR_SLACK_PX]
+            return min(hits, key=lambda fp: abs(axis.x((fp.start + fp.end) / 2) - px)) if hits else None
+        return None
 
     def delete(self) -> None:
         """Remove all shapes."""

@@ -49,6 +49,7 @@ from pyglet.window import key  # noqa: E402
 
 from ..take.stride import StrideChecker  # noqa: E402
 from . import palette  # noqa: E402
+from .editing import EditControls  # noqa: E402
 from .floor import load_floorplan  # noqa: E402
 from .layout import MIN_VIEW_MM, Layout, View, fit_view  # noqa: E402
 from .preview import PreviewLayer  # noqa: E402
@@ -108,6 +109,8 @@ class PenwalkWindow:
         self.preview = PreviewLayer(self.window, self.scene.batch, pyglet.graphics.Group(order=between),
                                     groups["text"], self.layout(), session, floorplan=image,
                                     covers=(groups["board"], groups["trail"], groups["pens"]))  # fmt: skip
+        # Footstep editing (docs/edits.md): over the board and the timeline, under the pens.
+        self.edits = EditControls(self, self.scene.batch, pyglet.graphics.Group(order=groups["trail"].order))
         self.window.push_handlers(self)
         session.push_handlers(self.scene)
 
@@ -157,8 +160,18 @@ class PenwalkWindow:
         self.set_view((px - (px - vx) * f, py - (py - vy) * f, vw * f, vh * f))
         return True
 
+    def on_mouse_press(self, x: int, y: int, button: int, modifiers: int) -> bool:
+        """A left press selects a footprint (its sole, its turning handle, its timeline bar) or inserts one."""
+        return button == pyglet.window.mouse.LEFT and not self.preview.active and self.edits.press(x, y)
+
+    def on_mouse_release(self, x: int, y: int, button: int, modifiers: int) -> bool:
+        """The end of a drag: a footprint moved, turned or retimed becomes one footstep edit."""
+        return button == pyglet.window.mouse.LEFT and self.edits.release()
+
     def on_mouse_drag(self, x: int, y: int, dx: int, dy: int, buttons: int, modifiers: int) -> bool:
-        """Dragging pans the view (the floor follows the pointer)."""
+        """Dragging a selected footprint (or its handle, its bar) edits it; elsewhere it pans the view."""
+        if self.edits.drag(x, y):
+            return True
         if self.view is None:
             return False  # the whole tablet is in view: nothing to pan
         k = self.layout().px_per_mm
@@ -178,6 +191,8 @@ class PenwalkWindow:
         """The keys of README "The window"; returns True (handled) so pyglet's Esc-closes default stays out."""
         s = self.session
         accel = modifiers & (key.MOD_ACCEL | key.MOD_CTRL)
+        if self.edits.key(symbol, modifiers):
+            return True  # footstep editing (docs/edits.md)
         if symbol == key.SPACE:
             s.toggle_recording()
         elif symbol == key.F and not accel:
@@ -227,7 +242,9 @@ class PenwalkWindow:
         Args:
             complete: apply every pending footprint event first, not just a frame's share.
         """
+        self.scene.hint = self.edits.hint
         self.scene.update(complete)
+        self.edits.update()
         self.preview.render()  # into its own texture, before the frame shows it
         c = palette.BACKGROUND
         gl.glClearColor(c[0] / 255, c[1] / 255, c[2] / 255, 1.0)
@@ -285,6 +302,7 @@ class PenwalkWindow:
         finally:
             self.window.switch_to()
             self.preview.delete()
+            self.edits.delete()
             self.scene.delete()
             self.window.close()
 

@@ -1,0 +1,172 @@
+"""Footstep edits made on a shown take: each applied at once, undone and redone, kept for ``TAKE.edits.json``.
+
+>>> from penwalk.take.edits import Edit
+>>> from penwalk.take.editor import TakeEditor
+>>> from penwalk.take.footprints import Footprint, Take
+>>> take = Take.new(fps=30)
+>>> _ = take.add(Footprint(0, "left", 0.0, 0.6, 100.0, 100.0, 0.0, serial=1))
+>>> told = []
+>>> editor = TakeEditor(take, lambda name, *args: told.append(name))
+>>> editor.apply(Edit("move", "left", 0.0, {"x_mm": 110.0, "y_mm": 95.0})) is None
+True
+>>> editor.undo(), take.footprints[0].x_mm, editor.redo(), take.footprints[0].x_mm
+(True, 100.0, True, 110.0)
+>>> [e.op for e in editor.edits], told
+(['move'], ['on_footprint_changed', 'on_footprint_changed', 'on_footprint_changed'])
+
+The window's controls (docs/edits.md, "In the window") build ``Edit`` operations; this
+applies them with ``penwalk.take.edits.apply_edits``, as ``export`` and ``replay`` do.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .edits import Edit, apply_edits, edits_path, edits_to_json, find_footprint
+from .events import FOOTPRINT_CHANGED
+from .footprints import Footprint, Take
+
+
+@dataclass(frozen=True)
+class _Done:
+    """An operation applied, and how to take it back."""
+
+    edit: Edit
+    inverse: Edit | None  # the operation restoring what it changed; None for a delete
+    removed: Footprint | None  # a delete's footprint: undoing it puts this very footprint back
+
+
+class TakeEditor:
+    """The operations applied to ``take`` in this session, in order, with undo and redo.
+
+    Args:
+        take: the take edited in place.
+        dispatch: ``dispatch(event, *args)`` tells the views (``penwalk.take.events``):
+            ``on_footprint_changed(fp, "edited" | "removed")``, ``on_footprint(fp)`` for a
+            footprint inserted (or a delete undone).
+        stem: the take's stem, whose ``STEM.edits.json`` ``save`` writes (None: kept in memory).
+
+    Attributes:
+        edits: the operations applied and not undone, in order (what ``TAKE.edits.json`` holds).
+        changed: an operation was applied or undone since the take began.
+    """
+
+    def __init__(self, take: Take, dispatch: Callable[..., Any], stem: str | os.PathLike[str] | None = None) -> None:
+        self.take, self._dispatch, self.stem = take, dispatch, stem
+        self.edits: list[Edit] = []
+        self._done: list[_Done] = []
+        self._undone: list[_Done] = []
+        self.changed = False
+        self._written = False  # save wrote the file: it is kept up to date, even when every edit is undone
+
+    @property
+    def can_undo(self) -> bool:
+        """Whether there is an operation to undo."""
+        return bool(self._done)
+
+    @property
+    def can_redo(self) -> bool:
+        """Whether there is an undone operation to apply again."""
+        return bool(self._undone)
+
+    def apply(self, edit: Edit) -> str | None:
+        """Apply one operation; returns why it was not applied (it matched nothing), or None."""
+        done = self._do(edit)
+        if isinstance(done, str):
+            return done
+        self._done.append(done)
+        self._undone.clear()
+        self._changed()
+        return None
+
+    def undo(self) -> bool:
+        """Take the last operation back; False when there is none."""
+        if not self._done:
+            return False
+        done = self._done.pop()
+        take = self.take
+        if done.removed is not None:
+            take.footprints.append(done.removed)
+            take.sort_and_index()
+            self._dispatch("on_footprint", done.removed)
+        elif done.inverse is not None:
+            target = find_footprint(take, done.inverse.foot, done.inverse.start)
+            apply_edits(take, [done.inverse])
+            if target is not None:
+                self._dispatch(FOOTPRINT_CHANGED, target, "removed" if done.inverse.op == "delete" else "edited")
+        self._undone.append(done)
+        self._changed()
+        return True
+
+    def redo(self) -> bool:
+        """Apply the last undone operation again; False when there is none (or it no longer matches)."""
+        if not self._undone:
+            return False
+        done = self._do(self._undone[-1].edit)
+        if isinstance(done, str):
+            return False
+        self._undone.pop()
+        self._done.append(done)
+        self._changed()
+        return True
+
+    def _do(self, edit: Edit) -> _Done | str:
+        take = self.take
+        fp = find_footprint(take, edit.foot, edit.start) if edit.op != "insert" else None
+        before = None if fp is None else (fp.x_mm, fp.y_mm, fp.heading_deg, fp.start, fp.end)
+        unmatched = apply_edits(take, [edit])
+        if unmatched:
+            return str(unmatched[0])
+        if edit.op == "insert":
+            new = find_footprint(take, edit.foot, edit.start)
+            self._dispatch("on_footprint", new)
+            return _Done(edit, Edit("delete", edit.foot, edit.start), None)
+        assert fp is not None and before is not None  # apply_edits matched it
+        if edit.op == "delete":
+            self._dispatch(FOOTPRINT_CHANGED, fp, "removed")
+            return _Done(edit, None, fp)
+        x, y, heading, start, end = before
+        inverse = {
+            "move": Edit("move", fp.foot, fp.start, {"x_mm": x, "y_mm": y}),
+            "turn": Edit("turn", fp.foot, fp.start, {"heading_deg": heading}),
+            "retime": Edit("retime", fp.foot, fp.start, {"new_start": start, "new_end": end}),
+        }[edit.op]
+        self._dispatch(FOOTPRINT_CHANGED, fp, "edited")
+        return _Done(edit, inverse, None)
+
+    def _changed(self) -> None:
+        """Keep ``edits`` and the take's record of them (its footprints JSON's ``source.edits``) in step."""
+        self.changed = True
+        self.edits = [d.edit for d in self._done]
+        if self.edits:
+            # The footprints JSON says its footprints carry these, so an export of it does not apply them again.
+            name = edits_path(self.stem).name if self.stem is not None else None
+            self.take.source["edits"] = {"file": name, "applied": len(self.edits), "unmatched": 0}
+        else:
+            self.take.source.pop("edits", None)
+
+    def to_json(self) -> dict[str, Any]:
+        """``TAKE.edits.json`` of the operations applied."""
+        return edits_to_json(self.edits)
+
+    def save(self) -> Path | None:
+        """Write ``STEM.edits.json`` (atomically; staged in the active ``OutputPlan``) when there are edits.
+
+        Returns the path written, or None: no stem, or nothing to write (no edit, or every
+        edit undone before any save).
+        """
+        if self.stem is None or not (self.edits or self._written):
+            return None
+        from ..formats.jsonfile import write_json
+        from ..run.fileio import atomic_open
+
+        path = edits_path(self.stem)
+        self._written = True
+        with atomic_open(path, "w") as f:
+            write_json(f.write, self.to_json(), os.fspath(path))
+            f.write("\n")
+        return path
