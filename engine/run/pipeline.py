@@ -47,8 +47,8 @@ from .._dtypes import SAMPLE_DTYPE
 from ..errors import CaptureFormatError, TakeFormatError
 from ..segment import Segmenter, SegmenterParams
 from ..tablets import TabletSpec
-from ..take.edits import Edit, edits_path
 from ..take.editor import TakeEditor
+from ..take.edits import Edit, edits_path
 from ..take.events import ENGINE_EVENTS, EventDispatcher
 from ..take.footprints import Footprint, Take
 from ..take.status import LiveStatus
@@ -423,8 +423,8 @@ class TakeSession(EventDispatcher):
 
     def _edit(self, edit: Edit) -> str | None:
         stem = self.config.output
-        plan = getattr(self, "output_plan", None)
-        if not self.editor.changed and stem is not None and edits_path(stem).exists() and not getattr(plan, "force", True):
+        force = getattr(getattr(self, "output_plan", None), "force", True)  # no plan: a library caller's take
+        if not self.editor.changed and stem is not None and edits_path(stem).exists() and not force:
             return (f"{edits_path(stem)} exists (edits made before); not replaced without --force "
                     "(`penwalk replay` applies it)")
         return self.editor.apply(edit)

@@ -38,8 +38,8 @@ from ..fullframe.samples import take_stem
 from ..run.record import save_checked_take
 from ..segment import PenState, State  # the engine's own live pen state; StaticSession keeps the same
 from ..tablets import TabletSpec, tablet_by_model
-from ..take.edits import Edit
 from ..take.editor import TakeEditor
+from ..take.edits import Edit
 from ..take.events import ENGINE_EVENTS, EventDispatcher
 from ..take.footprints import Foot, Footprint, Take
 from ..take.stride import StrideChecker
