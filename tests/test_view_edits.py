@@ -12,10 +12,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from test_view_render import draw  # the frame read back, as the window's render tests read it
 
 from penwalk.take.footprints import Footprint
 from penwalk.view import palette
-from penwalk.view.editing import DOUBLE_CLICK_S, pointed_heading
+from penwalk.view.editing import pointed_heading
 from penwalk.view.footshape import sole_length_px
 from penwalk.view.layout import heading_vector
 from penwalk.view.session import StaticSession
@@ -28,32 +29,8 @@ W, H = 800, 600
 STEPS = [("left", 140.0, 150.0), ("right", 150.0, 130.0), ("left", 140.0, 110.0)]
 
 
-class Frame:
-    """RGBA pixels of the colour buffer, addressed in window coordinates (y up)."""
-
-    def __init__(self, image):
-        self.w, self.h = image.width, image.height
-        self.data = image.get_data("RGBA", image.width * 4)
-
-    def __call__(self, x, y):
-        i = (int(round(y)) * self.w + int(round(x))) * 4
-        return tuple(self.data[i:i + 4])
-
-
 def close_to(a, b, tol=12):
     return all(abs(int(p) - int(q)) <= tol for p, q in zip(a[:3], b[:3], strict=True))
-
-
-def draw(win):
-    """Step the window once (its queued events handled) and read back the frame drawn."""
-    import pyglet
-
-    win.window.switch_to()
-    win.window.dispatch_events()
-    win.draw()
-    frame = Frame(pyglet.image.get_buffer_manager().get_color_buffer().get_image_data())
-    win.window.flip()
-    return frame
 
 
 @pytest.fixture
@@ -229,7 +206,6 @@ def test_c_inserts_the_closing_step_and_a_double_click_inserts_a_step_at_the_poi
     assert added is not None and added in take.footprints and len(ops(win)) == 2
     assert (added.x_mm, added.y_mm) == pytest.approx(lay.to_tablet(round(px), round(py)), abs=1e-3)
     assert added.foot == "left" and added.start > closing.start  # the other foot's next step
-    assert DOUBLE_CLICK_S > 0
     win.edits.select(None)
     assert close_to(draw(win)(round(px), round(py)), palette.LEFT)
     press_key(win, key.Z, key.MOD_CTRL)

@@ -288,6 +288,8 @@ class TakeSession(EventDispatcher):
             t_end = self.t0_ns + int(self.now * 1e9) if self.t0_ns is not None else 0
             self.segmenter.finish(t_end)
             self.segmenter.raise_deferred()
+        if self.editor.edits:  # a footstep inserted or retimed while the take ran: its footprints in time order again
+            self.take.sort_and_index()
         self.take.duration = max(self.now, self.take.duration)  # an inserted footprint may end later
 
     async def consume(self, source: Any) -> None:

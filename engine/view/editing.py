@@ -119,6 +119,7 @@ class EditControls:
         self._knob = pyglet.shapes.Circle(0, 0, HANDLE_PX, color=c, batch=batch, group=lines)
         self._bar = pyglet.shapes.Box(0, 0, 1, 1, thickness=2.0, color=c, batch=batch, group=lines)
         self._shapes = (self._ring, self._arm, self._knob, self._bar)
+        self._shown = True
         self._show(False)
 
     # -- what is where -------------------------------------------------------------------
@@ -292,6 +293,9 @@ class EditControls:
     # -- overlay -------------------------------------------------------------------------
 
     def _show(self, visible: bool) -> None:
+        if visible == self._shown:
+            return
+        self._shown = visible
         for shape in self._shapes:
             shape.visible = visible
         if not visible and self._sole is not None:
@@ -335,8 +339,7 @@ class EditControls:
         row = timeline.rows[fp.foot]
         axis = timeline.axis(float(self.win.session.now))
         x0, x1 = max(axis.x(s), row.x), min(axis.x(e), row.right)
-        for shape in (self._ring, self._arm, self._knob):
-            shape.visible = True
+        self._show(True)
         self._bar.visible = x1 > x0
         if x1 > x0:
             self._bar.position = (x0 - 2, row.y - 2)
@@ -345,5 +348,8 @@ class EditControls:
     def delete(self) -> None:
         """Free the overlay's shapes."""
         self._show(False)
+        if self._sole is not None:
+            self._sole.delete()
+            self._sole = None
         for shape in self._shapes:
             shape.delete()

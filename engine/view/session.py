@@ -207,25 +207,21 @@ class StaticSession(EventDispatcher):
 
     def edit(self, edit: Edit) -> str | None:
         """Apply a footstep edit to the take (``penwalk.take.editor``)."""
-        self.calls.append("edit")
-        try:
-            return self.editor.apply(edit)
-        finally:
-            self.raise_deferred()
+        return self._editing("edit", self.editor.apply, edit)
 
     def undo_edit(self) -> bool:
         """Take the last footstep edit back."""
-        self.calls.append("undo_edit")
-        try:
-            return self.editor.undo()
-        finally:
-            self.raise_deferred()
+        return self._editing("undo_edit", self.editor.undo)
 
     def redo_edit(self) -> bool:
         """Apply the last undone footstep edit again."""
-        self.calls.append("redo_edit")
+        return self._editing("redo_edit", self.editor.redo)
+
+    def _editing(self, name: str, operation: Any, *args: Any) -> Any:
+        """Run one of the editor's operations as the window's control ``name`` (its events' errors raised after)."""
+        self.calls.append(name)
         try:
-            return self.editor.redo()
+            return operation(*args)
         finally:
             self.raise_deferred()
 
