@@ -178,3 +178,38 @@ def test_an_edit_during_a_take_lands_in_it_and_the_take_goes_on(tmp_path):
     assert len(done.take.footprints) == len(plain.footprints)  # the take went on: every later step came
     assert [e.op for e in load_edits(f"{stem}.edits.json")] == ["move"]
     assert load_take(f"{stem}.footprints.json").footprints[0].x_mm == pytest.approx(fp.x_mm)
+
+
+def test_a_kept_window_stays_open_after_the_take_for_edits_until_esc(tmp_path):
+    walk = simulate_walk(path="straight", steps=4, seed=3)
+    config = TakeConfig(output=tmp_path / "walk")
+    session = TakeSession(walk.spec, config)
+    seen = {}
+
+    class KeptWindow(PenwalkWindow):
+        """Fixes a footstep once the take is over, then closes with Esc."""
+
+        def take_ended(self) -> None:
+            super().take_ended()
+            seen["footprints"] = len(self.session.take.footprints)
+            seen["banner"] = self.scene.hud.banner
+
+        def step(self) -> None:
+            super().step()
+            if "footprints" in seen and "moved" not in seen and not self.closed:
+                fp = self.session.take.footprints[-1]
+                seen["moved"] = (fp, fp.x_mm)
+                move_by_mouse(self, fp, 0, 20)
+                self.dispatch_event("on_key_press", key.ESCAPE, 0)
+
+    done = run_take_beside_window(MemoryReplaySource(walk.events), walk.spec, config, session=session,
+                                  make_window=lambda s: KeptWindow(s, width=800, height=600, headless=True,
+                                                                   tone=CountingTone()),
+                                  save=False, hold=True)  # as the CLI runs it: the files once the window closed
+    assert "take is over" in seen["banner"] and seen["footprints"] == len(done.take.footprints)
+    fp, x = seen["moved"]
+    assert fp.x_mm == pytest.approx(x, abs=1e-3) and [e.op for e in done.editor.edits] == ["move"]
+    with OutputPlan(stem=config.output):  # what the CLI writes once the window closed
+        write_take_files(done)
+    assert load_take(tmp_path / "walk.footprints.json").footprints[-1].y_mm == pytest.approx(fp.y_mm)
+    assert [e.op for e in load_edits(tmp_path / "walk.edits.json")] == ["move"]

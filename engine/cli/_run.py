@@ -224,7 +224,8 @@ def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: An
                     from ..view.window import PenwalkWindow
 
                     run_take_beside_window(source, spec, config, session=session, save=False,
-                                           make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan))
+                                           make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan),
+                                           hold=bool(getattr(args, "keep_window", False)))
                 else:
                     asyncio.run(run_take(source, spec, config, session=session, save=False))
             except KeyboardInterrupt:

@@ -51,6 +51,9 @@ def add_take_arguments(p: argparse.ArgumentParser, *, output_required: bool = Tr
     add_motion_arguments(p)
     p.add_argument("--full-frame", action="store_true", help="keep every sample (TAKE.samples.npz)")
     p.add_argument("--no-window", action="store_true", help="run headless, without the window")
+    p.add_argument("--keep-window", action="store_true",
+                   help="keep the window open when the take ends, to fix footsteps in it (docs/edits.md); "
+                        "Esc saves the take and closes it")
     p.add_argument("--screenshot", metavar="F.png", help="render the take's final frame to a PNG (name ends in .png)")
     p.add_argument("--screenshot-view", choices=("board", "3d"), default="board",
                    help="what --screenshot shows: the board with the take framed (default) or the 3D preview "

@@ -32,7 +32,7 @@ T = TypeVar("T")
 
 def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Coroutine[Any, Any, T]],
                       make_window: Callable[[TakeSession], Any], *, fps: float = 60.0,
-                      before_close: Callable[[Any], None] | None = None) -> T:
+                      before_close: Callable[[Any], None] | None = None, hold: bool = False) -> T:
     """Run the engine on a thread of its own (its own asyncio loop) and the window on this one.
 
     Rendering never slows the engine (README "How it works").  On one loop every frame (a few
@@ -49,6 +49,8 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Coroutin
         make_window: builds the window for the session (on this thread).
         fps: the window's frame rate.
         before_close: passed to ``run_window`` (e.g. a final screenshot).
+        hold: when the take ends, the window stays open (``PenwalkWindow.take_ended``: its
+            footsteps can still be fixed, docs/edits.md) until the user closes it (Esc).
 
     Returns:
         What the engine's coroutine returned.  Its exception, if any, is raised here;
@@ -71,7 +73,14 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Coroutin
         loop = ui.get("loop")
         if loop is not None:
             with contextlib.suppress(RuntimeError):  # the window's loop already closed
-                loop.call_soon_threadsafe(ui["stop"].set)
+                loop.call_soon_threadsafe(end_of_take)
+
+    def end_of_take() -> None:  # on the window's loop
+        window = ui.get("window")
+        if hold and window is not None and not window.has_exit:
+            window.take_ended()
+        else:
+            ui["stop"].set()
 
     def run_engine() -> None:
         try:
@@ -90,9 +99,10 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Coroutin
     async def run_ui(session: TakeSession) -> None:
         ui["stop"] = asyncio.Event()
         ui["loop"] = asyncio.get_running_loop()
+        window = ui["window"] = make_window(session)
         if ended.is_set():  # the engine was done before this loop existed
-            ui["stop"].set()
-        await run_window(make_window(session), ui["stop"], fps=fps, before_close=before_close)
+            end_of_take()
+        await run_window(window, ui["stop"], fps=fps, before_close=before_close)
         if not ended.is_set():  # the user closed the window: end the take as well
             session.request_quit()
 

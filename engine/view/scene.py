@@ -163,6 +163,11 @@ class Scene:
         self._banner_until = max(float(self.session.now if now is None else now), fp.end) + BANNER_S
         self._banner_frames = BANNER_MIN_FRAMES
 
+    def notify(self, text: str) -> None:
+        """Show ``text`` on the banner until something else takes it (not a footprint's: it stays)."""
+        self.hud.show_banner(text)
+        self._banner_key = None
+
     def _hide_banner(self) -> None:
         self.hud.show_banner("")
         self._banner_key = None

@@ -219,6 +219,10 @@ class PenwalkWindow:
             return False
         return True
 
+    def take_ended(self) -> None:
+        """The take is over and the window stays open (``--keep-window``): say so; Esc closes it."""
+        self.scene.notify("The take is over: fix its footsteps (docs/edits.md); Esc saves and closes")
+
     def on_close(self) -> bool:
         """The window's close button: quit the session too."""
         self._quit()
