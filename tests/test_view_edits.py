@@ -244,3 +244,16 @@ def test_a_drag_on_the_free_floor_still_pans_and_edits_nothing(win):
     win.dispatch_event("on_mouse_release", 150, 480, mouse.LEFT, 0)
     draw(win)
     assert win.view != view and ops(win) == [] and math.isfinite(win.view[0])
+
+
+def test_a_bar_dragged_into_its_foots_next_step_stops_at_it(win):
+    take = win.session.take
+    fp, later = take.footprints[0], take.footprints[2]  # both left: 0.0-0.7 and 1.2-1.9
+    timeline = win.scene.timeline
+    row = timeline.rows["left"]
+    axis = timeline.axis(win.session.now)
+    bx, by = axis.x(0.35), row.y + row.height / 2
+    drag(win, bx, by, bx + axis.width * 2.0 / axis.span_s, by)  # 2 s later: past the next left step
+    draw(win)
+    assert fp.end == pytest.approx(later.start, abs=1e-6) and fp.start == pytest.approx(later.start - 0.7, abs=1e-6)
+    assert fp.index < later.index  # still the step before it

@@ -26,6 +26,7 @@ glsetup.configure()
 import pyglet  # noqa: E402 - pyglet's options must be set first (glsetup)
 from pyglet.window import key  # noqa: E402
 
+from .._math import wrap_deg  # noqa: E402
 from ..take.edits import Edit  # noqa: E402
 from ..take.footprints import Footprint, Take  # noqa: E402
 from ..take.stance import DEFAULT_SWING_S, MIN_STAND_S, closing_step  # noqa: E402
@@ -153,8 +154,21 @@ class EditControls:
             h = pointed_heading(d.x - cx, d.y - cy)
         else:
             dt = self.win.scene.timeline.axis(float(self.win.session.now)).seconds(d.x - d.x0)
+            dt = self._within_neighbours(fp, dt)
             s, e = s + dt, e + dt
         return x, y, h, s, e
+
+    def _within_neighbours(self, fp: Footprint, dt: float) -> float:
+        """``dt`` limited so that ``fp`` retimed by it stays between its foot's steps before and after.
+
+        A foot is down once at a time: the bar stops at its neighbours' bars (where the gap
+        between them is too short for it, it is left as dragged).
+        """
+        same = [f for f in self.take.footprints if f.foot == fp.foot and f is not fp]
+        before = max((f.end for f in same if f.start < fp.start), default=-math.inf)
+        after = min((f.start for f in same if f.start > fp.start), default=math.inf)
+        lo, hi = before - fp.start, after - fp.end
+        return min(max(dt, lo), hi) if lo <= hi else dt
 
     def handle_at(self, fp: Footprint) -> tuple[float, float]:
         """The window pixel of ``fp``'s turning handle."""
@@ -254,8 +268,8 @@ class EditControls:
             if self.submit(Edit("delete", fp.foot, fp.start)):
                 self.selected = None
         elif symbol == key.R and fp is not None:
-            self.submit(Edit("turn", fp.foot, fp.start,
-                             {"heading_deg": round(fp.heading_deg + (-TURN_STEP_DEG if shift else TURN_STEP_DEG), 3)}))
+            turned = wrap_deg(fp.heading_deg + (-TURN_STEP_DEG if shift else TURN_STEP_DEG))
+            self.submit(Edit("turn", fp.foot, fp.start, {"heading_deg": round(turned, 3)}))
         elif symbol == key.C:
             closing = closing_step(self.take)
             if closing is None:
