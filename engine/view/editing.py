@@ -195,6 +195,7 @@ class EditControls:
     def press(self, x: float, y: float) -> bool:
         """A left press: take the handle, select (and start dragging) a footprint or its bar, or insert."""
         lay = self.win.layout()
+        self.message = ""  # what the last operation could not do is said until the next press
         fp = self._still_there()
         if fp is not None:
             hx, hy = self.handle_at(fp)
