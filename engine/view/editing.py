@@ -115,7 +115,7 @@ class EditControls:
         self._sole_pose: tuple[Any, ...] | None = None
         lines = pyglet.graphics.Group(order=2, parent=group)
         c = palette.SELECTED
-        self._ring = pyglet.shapes.Arc(0, 0, 1, thickness=2.0, color=c, batch=batch, group=lines)
+        self._ring = pyglet.shapes.Arc(0, 0, 1, segments=48, thickness=2.0, color=c, batch=batch, group=lines)
         self._arm = pyglet.shapes.Line(0, 0, 1, 1, thickness=2.0, color=c, batch=batch, group=lines)
         self._knob = pyglet.shapes.Circle(0, 0, HANDLE_PX, color=c, batch=batch, group=lines)
         self._bar = pyglet.shapes.Box(0, 0, 1, 1, thickness=2.0, color=c, batch=batch, group=lines)
