@@ -46,10 +46,22 @@ def move_by_mouse(window, fp, dx, dy):
     handle(window)
 
 
+def retime_by_mouse(window, fp, dx):
+    """Drag ``fp``'s bar on the gait timeline by ``dx`` pixels."""
+    timeline = window.scene.timeline
+    row, axis = timeline.rows[fp.foot], timeline.axis(window.session.now)
+    x, y = round(axis.x((fp.start + fp.end) / 2)), round(row.y + row.height / 2)
+    window.dispatch_event("on_mouse_press", x, y, mouse.LEFT, 0)
+    window.dispatch_event("on_mouse_drag", x + dx, y, dx, 0, mouse.LEFT, 0)
+    window.dispatch_event("on_mouse_release", x + dx, y, mouse.LEFT, 0)
+    handle(window)
+
+
 def edit_in_window(window):
-    """Move the second footprint, delete the fourth, turn the sixth and add the closing step."""
+    """Move the second footprint, retime the third, delete the fourth, turn the sixth, add the closing step."""
     take = window.session.take
     move_by_mouse(window, take.footprints[1], 25, -15)
+    retime_by_mouse(window, take.footprints[2], -4)
     window.edits.select(take.footprints[3])
     window.dispatch_event("on_key_press", key.DELETE, 0)
     handle(window)
@@ -88,7 +100,7 @@ def test_ctrl_s_saves_the_edits_beside_the_take_and_export_of_the_capture_applie
         window.frame_take()
         handle(window)
         edit_in_window(window)
-        assert [e.op for e in session.editor.edits] == ["move", "delete", "turn", "insert"]
+        assert [e.op for e in session.editor.edits] == ["move", "retime", "delete", "turn", "insert"]
         window.dispatch_event("on_key_press", key.S, key.MOD_CTRL)
         handle(window)
     finally:
@@ -97,11 +109,11 @@ def test_ctrl_s_saves_the_edits_beside_the_take_and_export_of_the_capture_applie
     assert saved == session.editor.edits
     assert json.loads((walk / "walk.edits.json").read_text())["format"] == "penwalk.edits"
     saved_take = load_take(walk / "walk.footprints.json")
-    assert saved_take.source["edits"] == {"file": "walk.edits.json", "applied": 4, "unmatched": 0}
+    assert saved_take.source["edits"] == {"file": "walk.edits.json", "applied": 5, "unmatched": 0}
 
     capsys.readouterr()
     assert main(["export", "walk.hid", "--keyframes", "from_capture.json"]) == 0
-    assert "4 of 4 edits applied" in capsys.readouterr().err
+    assert "5 of 5 edits applied" in capsys.readouterr().err
     assert main(["export", "walk.footprints.json", "--keyframes", "from_window.json"]) == 0
     assert "edits applied" not in capsys.readouterr().err  # the saved take has them already
     assert main(["export", "walk.hid", "--keyframes", "plain.json", "--no-edits"]) == 0
@@ -130,9 +142,9 @@ def test_a_take_saves_its_edits_through_its_plan_and_never_replaces_edits_it_did
         window.close()
     with plan:  # the end of the take: its own earlier save is replaced
         write_take_files(session)
-    assert [e.op for e in first] == ["move", "delete", "turn", "insert"]
-    assert [e.op for e in load_edits(f"{stem}.edits.json")] == ["move", "delete", "turn"]
-    assert load_take(f"{stem}.footprints.json").source["edits"]["applied"] == 3
+    assert [e.op for e in first] == ["move", "retime", "delete", "turn", "insert"]
+    assert [e.op for e in load_edits(f"{stem}.edits.json")] == ["move", "retime", "delete", "turn"]
+    assert load_take(f"{stem}.footprints.json").source["edits"]["applied"] == 4
 
     # Another take of that name, without --force: the file of edits made before is not replaced.
     other = TakeSession(walk.spec, TakeConfig(output=stem))
