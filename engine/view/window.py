@@ -191,8 +191,8 @@ class PenwalkWindow:
         """The keys of README "The window"; returns True (handled) so pyglet's Esc-closes default stays out."""
         s = self.session
         accel = modifiers & (key.MOD_ACCEL | key.MOD_CTRL)
-        if self.edits.key(symbol, modifiers):
-            return True  # footstep editing (docs/edits.md)
+        if not self.preview.active and self.edits.key(symbol, modifiers):
+            return True  # footstep editing (docs/edits.md), on the board the preview would hide
         if symbol == key.SPACE:
             s.toggle_recording()
         elif symbol == key.F and not accel:
