@@ -63,16 +63,6 @@ class TakeEditor:
         self.changed = False
         self._written = False  # save wrote the file: it is kept up to date, even when every edit is undone
 
-    @property
-    def can_undo(self) -> bool:
-        """Whether there is an operation to undo."""
-        return bool(self._done)
-
-    @property
-    def can_redo(self) -> bool:
-        """Whether there is an undone operation to apply again."""
-        return bool(self._undone)
-
     def apply(self, edit: Edit) -> str | None:
         """Apply one operation; returns why it was not applied (it matched nothing), or None."""
         done = self._do(edit)
