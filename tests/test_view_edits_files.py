@@ -20,7 +20,7 @@ from penwalk.run.pipeline import TakeConfig, TakeSession, run_take
 from penwalk.run.record import write_take_files
 from penwalk.simulate.intuos import simulate_walk
 from penwalk.sources import MemoryReplaySource
-from penwalk.take.edits import load_edits
+from penwalk.take.edits import Edit, load_edits
 from penwalk.take.footprints import load_take
 from penwalk.view.beside import run_take_beside_window
 from penwalk.view.session import StaticSession
@@ -152,8 +152,6 @@ def test_a_take_saves_its_edits_through_its_plan_and_never_replaces_edits_it_did
     asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, other.config, session=other, save=False))
     before = (tmp_path / "walk.edits.json").read_bytes()
     fp = other.take.footprints[0]
-    from penwalk.take.edits import Edit
-
     reason = other.edit(Edit("delete", fp.foot, fp.start))
     assert reason is not None and "exists" in reason and "--force" in reason
     assert fp in other.take.footprints
@@ -225,3 +223,59 @@ def test_a_kept_window_stays_open_after_the_take_for_edits_until_esc(tmp_path):
         write_take_files(done)
     assert load_take(tmp_path / "walk.footprints.json").footprints[-1].y_mm == pytest.approx(fp.y_mm)
     assert [e.op for e in load_edits(tmp_path / "walk.edits.json")] == ["move"]
+
+
+def test_a_second_session_fixes_more_footsteps_after_the_edits_made_before(walk, capsys):
+    # The first session: two edits saved beside the take.
+    first = StaticSession(load_take(walk / "walk.footprints.json"), save_path=str(walk / "walk.footprints.json"))
+    window = PenwalkWindow(first, width=800, height=600, headless=True, tone=CountingTone())
+    try:
+        window.frame_take()
+        handle(window)
+        move_by_mouse(window, first.take.footprints[1], 25, -15)
+        window.edits.select(first.take.footprints[3])
+        window.dispatch_event("on_key_press", key.DELETE, 0)
+        handle(window)
+        first.save()
+    finally:
+        window.close()
+    assert [e.op for e in load_edits(walk / "walk.edits.json")] == ["move", "delete"]
+
+    # The second: the capture replayed again (as `penwalk replay walk.hid --force --keep-window` runs it).
+    from penwalk.sources import open_capture
+
+    capture = open_capture(walk / "walk.hid")
+    config = TakeConfig(output=walk / "walk")
+    session = TakeSession(capture.spec, config)
+    plan = OutputPlan(stem=config.output, force=True)
+    plan.add(walk / "walk.footprints.json", "-o")
+    session.output_plan = plan
+    session.editor.load_base(walk / "walk.edits.json", lambda line: print(line))
+    seen = {}
+
+    class SecondWindow(PenwalkWindow):
+        def step(self) -> None:
+            super().step()
+            editor = self.session.editor
+            if not self.closed and "during" not in seen and editor.waiting and self.session.take.footprints:
+                fp = self.session.take.footprints[0]
+                seen["during"] = self.session.edit(Edit("delete", fp.foot, fp.start))
+
+        def take_ended(self) -> None:
+            super().take_ended()
+            self.dispatch_event("on_key_press", key.C, 0)  # the closing step, after the edits made before
+            self.dispatch_event("on_key_press", key.ESCAPE, 0)
+
+    done = run_take_beside_window(capture.source(speed=4.0), capture.spec, config, session=session,
+                                  make_window=lambda s: SecondWindow(s, width=800, height=600, headless=True,
+                                                                     tone=CountingTone()),
+                                  save=False, hold=True)
+    assert "applies when the replay ends" in seen["during"]  # no window edit while the edits made before wait
+    assert "2 of 2 edits applied" in capsys.readouterr().out
+    assert [e.op for e in done.editor.edits] == ["move", "delete", "insert"]
+    with plan:
+        write_take_files(done)
+    assert [e.op for e in load_edits(walk / "walk.edits.json")] == ["move", "delete", "insert"]
+    assert main(["export", "walk.hid", "--keyframes", "from_capture.json"]) == 0
+    assert main(["export", "walk.footprints.json", "--keyframes", "from_window.json"]) == 0
+    same_footsteps(footsteps(walk / "from_capture.json"), footsteps(walk / "from_window.json"))

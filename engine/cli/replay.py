@@ -28,7 +28,7 @@ from typing import Any
 
 from ..run.fileio import same_file
 from ..sources import parse_speed
-from ..take.edits import apply_edits_beside, edits_path, load_edits
+from ..take.edits import edits_path, load_edits
 from ._capture_args import add_capture_arguments, open_capture
 from ._run import (
     add_output_arguments,
@@ -87,15 +87,22 @@ def run(args: argparse.Namespace) -> int:
 
         def take_ended(session: Any) -> None:
             report_truncation(source, args.capture)
-            if not args.no_edits:  # the take's footstep edits (docs/edits.md); the capture stays as it was
-                apply_edits_beside(session.take, args.output, lambda line: print(f"penwalk: {line}", file=sys.stderr))
             if in_place:
                 record_replay_extent(session.take, args.capture, source,
                                      ended_early=session.quit_requested or stop is not None)
 
+        def configure(session: Any) -> None:
+            bind = getattr(source, "bind_session", None)  # a browser take's actions
+            if bind is not None:
+                bind(session)
+            if not args.no_edits and edits_path(args.output).is_file():
+                # The take's footstep edits (docs/edits.md), applied when the replay ends (the capture stays
+                # as it was); the window's follow them.
+                session.editor.load_base(edits_path(args.output), lambda line: print(f"penwalk: {line}",
+                                                                                      file=sys.stderr))
+
         _, status = run_take_command(source, spec, config, args, device=f"replay of {args.capture}", plan=plan,
-                                     configure=getattr(source, "bind_session", None),  # a browser take's actions
-                                     on_take_end=take_ended)
+                                     configure=configure, on_take_end=take_ended)
     return status
 
 

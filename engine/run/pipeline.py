@@ -288,6 +288,7 @@ class TakeSession(EventDispatcher):
             t_end = self.t0_ns + int(self.now * 1e9) if self.t0_ns is not None else 0
             self.segmenter.finish(t_end)
             self.segmenter.raise_deferred()
+        self.editor.apply_base()  # a replayed take's edits made before (docs/edits.md)
         if self.editor.edits:  # a footstep inserted or retimed while the take ran: its footprints in time order again
             self.take.sort_and_index()
         self.take.duration = max(self.now, self.take.duration)  # an inserted footprint may end later
@@ -424,12 +425,13 @@ class TakeSession(EventDispatcher):
         return self.engine.call(self._edit, edit)
 
     def _edit(self, edit: Edit) -> str | None:
-        stem = self.config.output
+        stem, editor = self.config.output, self.editor
+        if editor.waiting:
+            return (f"{editor.base} applies when the replay ends: edit then (--keep-window keeps the window open)")
         force = getattr(getattr(self, "output_plan", None), "force", True)  # no plan: a library caller's take
-        if not self.editor.changed and stem is not None and edits_path(stem).exists() and not force:
-            return (f"{edits_path(stem)} exists (edits made before); not replaced without --force "
-                    "(`penwalk replay` applies it)")
-        return self.editor.apply(edit)
+        if not editor.changed and stem is not None and edits_path(stem).exists() and not force:
+            return f"{edits_path(stem)} exists (edits made before); it is replaced only with --force"
+        return editor.apply(edit)
 
     def undo_edit(self) -> bool:
         """Take the last footstep edit back (Ctrl+Z); False when there is none."""

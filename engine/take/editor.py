@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .edits import Edit, apply_edits, edits_path, edits_to_json, find_footprint
+from .edits import Edit, apply_edits, edits_path, edits_record, edits_to_json, find_footprint, load_edits
 from .events import FOOTPRINT_CHANGED
 from .footprints import Footprint, Take
 
@@ -38,6 +38,7 @@ class _Done:
     edit: Edit
     inverse: Edit | None  # the operation restoring what it changed; None for a delete
     removed: Footprint | None  # a delete's footprint: undoing it puts this very footprint back
+    applied: bool = True  # False: an edit made before that matched nothing here (kept in the list)
 
 
 class TakeEditor:
@@ -51,8 +52,9 @@ class TakeEditor:
         stem: the take's stem, whose ``STEM.edits.json`` ``save`` writes (None: kept in memory).
 
     Attributes:
-        edits: the operations applied and not undone, in order (what ``TAKE.edits.json`` holds).
-        changed: an operation was applied or undone since the take began.
+        edits: the operations applied and not undone, in order (what ``TAKE.edits.json`` holds):
+            the edits made before (``load_base``), then this session's.
+        changed: this session applied, undid or redid an operation.
     """
 
     def __init__(self, take: Take, dispatch: Callable[..., Any], stem: str | os.PathLike[str] | None = None) -> None:
@@ -62,6 +64,40 @@ class TakeEditor:
         self._undone: list[_Done] = []
         self.changed = False
         self._written = False  # save wrote the file: it is kept up to date, even when every edit is undone
+        self.base: Path | None = None  # the edits file made before, when there is one (load_base)
+        self._base: list[Edit] | None = None  # its operations, until apply_base applies them
+        self._say: Callable[[str], Any] = print
+
+    def load_base(self, path: str | os.PathLike[str], say: Callable[[str], Any]) -> None:
+        """Read the edits made before (``TAKE.edits.json`` of a replayed take); ``apply_base`` applies them.
+
+        This session's edits follow them, and ``save`` writes the whole list back.
+        ``say(line)`` is told of each one that matches nothing, and of the count.
+
+        Raises:
+            TakeFormatError: the file is malformed.
+        """
+        self._base, self.base, self._say = load_edits(path), Path(path), say
+
+    @property
+    def waiting(self) -> bool:
+        """Edits made before are read and not yet applied (the take is still being replayed)."""
+        return self._base is not None
+
+    def apply_base(self) -> None:
+        """Apply the edits made before (at the end of the replay), each undoable like this session's."""
+        base, self._base = self._base, None
+        if base is None:
+            return
+        for edit in base:
+            done = self._do(edit)
+            if isinstance(done, str):
+                self._say(f"{self.base}: not applied: {done}")
+                done = _Done(edit, None, None, applied=False)
+            self._done.append(done)
+        applied = sum(d.applied for d in self._done)
+        self._say(f"{self.base}: {applied} of {len(base)} edits applied (--no-edits leaves them out)")
+        self._record()
 
     def apply(self, edit: Edit) -> str | None:
         """Apply one operation; returns why it was not applied (it matched nothing), or None."""
@@ -79,7 +115,9 @@ class TakeEditor:
             return False
         done = self._done.pop()
         take = self.take
-        if done.removed is not None:
+        if not done.applied:
+            pass  # it changed nothing here: it only leaves the list
+        elif done.removed is not None:
             take.footprints.append(done.removed)
             take.sort_and_index()
             self._dispatch("on_footprint", done.removed)
@@ -129,13 +167,17 @@ class TakeEditor:
         return _Done(edit, inverse, None)
 
     def _changed(self) -> None:
-        """Keep ``edits`` and the take's record of them (its footprints JSON's ``source.edits``) in step."""
         self.changed = True
+        self._record()
+
+    def _record(self) -> None:
+        """Keep ``edits`` and the take's record of them (its footprints JSON's ``source.edits``) in step."""
         self.edits = [d.edit for d in self._done]
         if self.edits:
             # The footprints JSON says its footprints carry these, so an export of it does not apply them again.
-            name = edits_path(self.stem).name if self.stem is not None else None
-            self.take.source["edits"] = {"file": name, "applied": len(self.edits), "unmatched": 0}
+            applied = sum(d.applied for d in self._done)
+            path = self.base or (edits_path(self.stem) if self.stem is not None else None)
+            self.take.source["edits"] = edits_record(path, applied, len(self.edits) - applied)
         else:
             self.take.source.pop("edits", None)
 
@@ -146,10 +188,10 @@ class TakeEditor:
     def save(self) -> Path | None:
         """Write ``STEM.edits.json`` (atomically; staged in the active ``OutputPlan``) when there are edits.
 
-        Returns the path written, or None: no stem, or nothing to write (no edit, or every
-        edit undone before any save).
+        Returns the path written, or None: no stem, nothing edited in this session, or
+        nothing to write (every edit undone, and no file of edits before or of this session's saves).
         """
-        if self.stem is None or not (self.edits or self._written):
+        if self.stem is None or not self.changed or not (self.edits or self._written or self.base):
             return None
         from ..formats.jsonfile import write_json
         from ..run.fileio import atomic_open

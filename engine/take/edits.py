@@ -208,5 +208,10 @@ def apply_edits_beside(take: Take, stem: str | os.PathLike[str], say: Any) -> bo
     for miss in unmatched:
         say(f"{path}: not applied: {miss}")
     say(f"{path}: {len(edits) - len(unmatched)} of {len(edits)} edits applied (--no-edits leaves them out)")
-    take.source["edits"] = {"file": path.name, "applied": len(edits) - len(unmatched), "unmatched": len(unmatched)}
+    take.source["edits"] = edits_record(path, len(edits) - len(unmatched), len(unmatched))
     return True
+
+
+def edits_record(path: str | os.PathLike[str] | None, applied: int, unmatched: int) -> dict[str, Any]:
+    """What a take's footprints JSON records of the edits it carries (``"source": {"edits": ...}``)."""
+    return {"file": None if path is None else Path(path).name, "applied": applied, "unmatched": unmatched}
