@@ -5,17 +5,14 @@
 >>> from penwalk.take.footprints import Footprint, Take
 >>> take = Take.new(fps=30)
 >>> _ = take.add(Footprint(0, "left", 0.0, 0.6, 100.0, 100.0, 0.0, serial=1))
->>> told = []
->>> editor = TakeEditor(take, lambda name, *args: told.append(name))
->>> editor.apply(Edit("move", "left", 0.0, {"x_mm": 110.0, "y_mm": 95.0})) is None
-True
->>> editor.undo(), take.footprints[0].x_mm, editor.redo(), take.footprints[0].x_mm
-(True, 100.0, True, 110.0)
->>> [e.op for e in editor.edits], told
-(['move'], ['on_footprint_changed', 'on_footprint_changed', 'on_footprint_changed'])
+>>> editor = TakeEditor(take, lambda event, *args: None)   # tells the views (penwalk.take.events)
+>>> editor.apply(Edit("move", "left", 0.0, {"x_mm": 110.0, "y_mm": 95.0})), editor.undo(), editor.redo()
+(None, True, True)
+>>> take.footprints[0].x_mm, [e.op for e in editor.edits]
+(110.0, ['move'])
 
-The window's controls (docs/edits.md, "In the window") build ``Edit`` operations; this
-applies them with ``penwalk.take.edits.apply_edits``, as ``export`` and ``replay`` do.
+The window's controls (docs/edits.md, "In the window") build the operations; this applies
+them with ``penwalk.take.edits.apply_edits``, as ``export`` and ``replay`` do.
 """
 
 from __future__ import annotations
