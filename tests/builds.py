@@ -56,6 +56,7 @@ BUILD_INDEPENDENT: dict[str, str] = {
     "test_view_preview": "the 3D preview drawn under EGL, from hand-made keys",
     "test_view_render": "the window drawn under EGL, from hand-made state",
     "test_view_edits": "footstep editing in the window under EGL, from hand-made state",
+    "test_take_editor": "footstep edits applied to hand-made takes",
     "test_view_tone": "the stride tone (pyglet.media)",
 }
 
