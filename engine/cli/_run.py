@@ -254,7 +254,8 @@ def run_verb_take(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, 
                     from ..view.window import PenwalkWindow
 
                     run_take_beside_window(source, spec, config, session=session, save=False,
-                                           make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan))
+                                           make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan),
+                                           hold=bool(getattr(args, "keep_window", False)))
                 else:
                     asyncio.run(run_take(source, spec, config, session=session, save=False))
             except KeyboardInterrupt:
