@@ -21,6 +21,7 @@ import pytest
 from polling import WAIT_S, wait_until
 from test_web_source import SPEC, run_session, walk_messages
 
+from penwalk.formats.pointerlog import PointerLogWriter
 from penwalk.run.pipeline import TakeConfig, TakeSession, replay_capture, run_take
 from penwalk.segment import SegmenterParams
 from penwalk.simulate.evdev import simulate_evdev_walk
@@ -28,7 +29,6 @@ from penwalk.simulate.intuos import simulate_walk
 from penwalk.sources import CaptureReplaySource, EvemuReplaySource, open_capture
 from penwalk.sources.web import PointerLogReplaySource
 from penwalk.take.footprints import load_take
-from penwalk.web.pointerlog import PointerLogWriter
 
 FORMATS = ("hid", "touch.evemu", "pen.evemu", "pointer.jsonl")
 TIME_TOL_S = 1e-6

@@ -3,9 +3,9 @@
 No module of the engine imports the window (penwalk.view) or pyglet: a headless take must
 run where pyglet cannot even be imported; only the CLI (which opens the window when asked)
 and the window's own benchmark reach into ``penwalk.view``.  The inputs never import the
-recorder, the CLI, the exporters or the window (the recorder hands a source its
-``sources.ReportSink``); the data model never imports what is made from it (exports, the
-motion model, the checks); calibration never imports the simulator; and where the Linux
+run stage (the recorder, the pipeline), the CLI, the exporters or the window (the recorder
+hands a source its ``sources.ReportSink``); the data model never imports what is made from
+it (exports, the motion model, the checks); calibration never imports the simulator; and where the Linux
 calls are missing, a replay and an export still run (``test_portable_*``).
 """
 
@@ -98,7 +98,7 @@ def test_the_motion_model_imports_no_exporter_check_or_window():
 ONE_WAY = (
     ("formats", ("penwalk.run", "penwalk.sources", "penwalk.take", "penwalk.cli", "penwalk.export", "penwalk.view")),
     ("devices", ("penwalk.run", "penwalk.sources", "penwalk.take", "penwalk.cli", "penwalk.export", "penwalk.view")),
-    ("sources", ("penwalk.run.record", "penwalk.cli", "penwalk.export", "penwalk.view", "penwalk.motion")),
+    ("sources", ("penwalk.run", "penwalk.cli", "penwalk.export", "penwalk.view", "penwalk.motion")),
     ("take/footprints.py", ("penwalk.export", "penwalk.motion", "penwalk.take.checks", "penwalk.run.record")),
     ("fullframe/calib.py", ("penwalk.simulate",)),
     ("take/heading.py", ("penwalk.take.footprints",)),  # angle folding comes from penwalk._math, below the data model

@@ -1,7 +1,7 @@
 """The longest take (issue 20, outcome 5): ``record`` ends and saves there; longer inputs exit 2, nothing written.
 
 Hand-made captures of every format, and a footprints file, whose times run past
-``penwalk.run.pipeline.MAX_TAKE_S``; ``record`` on the fake tablet with the limit lowered (the
+``penwalk.take.span.MAX_TAKE_S``; ``record`` on the fake tablet with the limit lowered (the
 reports are stamped as they arrive, so a real two-day take cannot be played).
 """
 
@@ -17,13 +17,14 @@ from test_web_source import SPEC, run_session, walk_messages
 
 from penwalk.cli.main import main
 from penwalk.devices import wacom as device
+from penwalk.formats.pointerlog import PointerLogWriter
 from penwalk.run import pipeline
-from penwalk.run.pipeline import MAX_TAKE_S, segment_capture
+from penwalk.run.pipeline import segment_capture
 from penwalk.simulate.evdev import simulate_evdev_walk
 from penwalk.simulate.intuos import simulate_walk
 from penwalk.sources import open_capture
 from penwalk.take.footprints import load_take, save_take
-from penwalk.web.pointerlog import PointerLogWriter
+from penwalk.take.span import MAX_TAKE_S
 
 PAST_S = round(MAX_TAKE_S) + 30  # a time just beyond the longest take (whole seconds)
 

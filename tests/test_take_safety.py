@@ -25,8 +25,9 @@ from penwalk.cli import export as export_cli
 from penwalk.cli.main import main
 from penwalk.devices import wacom as device
 from penwalk.errors import OutputError
+from penwalk.formats.guarded import GuardedWriter
 from penwalk.run import fileio
-from penwalk.run.fileio import GuardedWriter, OutputPlan, atomic_write_text
+from penwalk.run.fileio import OutputPlan, atomic_write_text
 from penwalk.run.pipeline import TakeSession
 from penwalk.simulate.intuos import simulate_walk
 from penwalk.take.footprints import load_take

@@ -21,7 +21,7 @@ from test_web_source import SPEC, run_messages, walk_messages
 from webpage import RecordWeb
 
 from penwalk.cli._web import announce
-from penwalk.web.pointerlog import PointerLogWriter
+from penwalk.formats.pointerlog import PointerLogWriter
 
 
 def _penwalk(*args, **kw):

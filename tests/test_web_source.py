@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from penwalk._dtypes import SAMPLE_DTYPE, Kind
+from penwalk.formats.pointerlog import PointerLogWriter, is_pointer_log, read_pointer_log
 from penwalk.run.pipeline import TakeConfig, TakeSession, run_take, segment_capture
 from penwalk.segment import SegmenterParams
 from penwalk.sources.web import PointerDecoder, PointerLogReplaySource, WebSource, virtual_tablet
 from penwalk.take.heading import tilt_heading
 from penwalk.web.clock import ClockOffset
-from penwalk.web.pointerlog import PointerLogWriter, is_pointer_log, read_pointer_log
 
 MS = 1_000_000
 SPEC = virtual_tablet()

@@ -96,8 +96,8 @@ def pointer_log_walk(path: str | os.PathLike[str], steps: int) -> Path:
     The messages are what the page sends (docs/web.md: one ``pointers`` message a frame,
     here one event each); the arrival times step with the page's.
     """
+    from ..formats.pointerlog import PointerLogWriter
     from ..sources.web import virtual_tablet
-    from ..web.pointerlog import PointerLogWriter
 
     page0, at0 = 1_797_000_000_000.0, 7_000_000_000_000  # the page's clock (ms), the engine's (ns)
     with PointerLogWriter(path, tablet=virtual_tablet().to_json(), feet="alternate") as log:

@@ -22,7 +22,7 @@ import threading
 from typing import Any, TextIO
 
 from ..errors import OutputError, ParameterError
-from ..run.fileio import GuardedWriter
+from ..formats.guarded import GuardedWriter
 from ._run import run_take_command
 from ._takeopts import config_from_args
 
@@ -88,8 +88,8 @@ def run_web(args: argparse.Namespace) -> int:
     beside an old take with ``--force``) and grows as the take goes, and the take's other
     files are written all or none when it ends.
     """
+    from ..formats.pointerlog import PointerLogWriter
     from ..sources.web import WebSource, virtual_tablet
-    from ..web.pointerlog import PointerLogWriter
     from ..web.server import WebServer, bind_socket, is_loopback
     from ._run import plan_take_outputs
     from .record import _disk_full_error

@@ -444,7 +444,7 @@ def run(args: argparse.Namespace) -> int:
 
             apply_edits_beside(take, take_stem(args.take), lambda line: print(f"penwalk: {line}", file=sys.stderr))
         fps = float(args.fps) if args.fps is not None else float(take.fps or 30.0)
-    from ..run.pipeline import check_take_span, take_span_s
+    from ..take.span import check_take_span, take_span_s
 
     check_take_span(take_span_s(take), args.take, capture=False)  # a longer take is refused, nothing written
     character = None

@@ -31,8 +31,9 @@ from typing import IO, Any, cast
 
 from ..devices.hidraw_info import device_header_for
 from ..errors import OutputError, ParameterError
+from ..formats.guarded import GuardedWriter
 from ..formats.hidrecord import CaptureWriter
-from ..run.fileio import GuardedWriter, OutputPlan, output_error
+from ..run.fileio import OutputPlan, output_error
 from ..run.record import CaptureTee, mark_pauses, save_checked_take
 from ..sources import FdSource, HidapiSource
 from . import _evdevcli

@@ -24,7 +24,7 @@ A take is at most ``MAX_TAKE_S`` long (docs/architecture.md, "The longest take")
 take ends by itself, and is saved, ``RECORD_END_MARGIN_S`` before it (so the reports
 still on their way keep its capture within the limit, and the capture replays); a
 replay of a longer capture, or an export of a longer take, is refused (exit 2) before
-anything is written (``check_take_span``; ``penwalk.sources.open_capture`` reads a
+anything is written (``penwalk.take.span.check_take_span``; ``penwalk.sources.open_capture`` reads a
 capture's span up front from its first and last events).
 """
 
@@ -44,11 +44,12 @@ from typing import Any, Final
 import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE
-from ..errors import CaptureFormatError, TakeFormatError
+from ..errors import CaptureFormatError
 from ..segment import Segmenter, SegmenterParams
 from ..tablets import TabletSpec
 from ..take.events import ENGINE_EVENTS, EventDispatcher
 from ..take.footprints import Footprint, Take
+from ..take.span import MAX_TAKE_S, check_take_span, hours
 from ..take.status import LiveStatus
 from ..take.stride import StrideChecker
 from .engine_loop import EngineLoop
@@ -56,40 +57,8 @@ from .record import write_take_files
 
 STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
 
-MAX_TAKE_S: Final = 48 * 3600.0
-"""The longest take, in seconds (two days): far beyond any session (hours), and a bound on what a
-take may cost: a 200 Hz tablet's capture of it is about 1.7 GB, its full-frame samples 1.7 GB."""
-
 RECORD_END_MARGIN_S: Final = 60.0
 """A live take ends this much before ``MAX_TAKE_S``: the reports read meanwhile fit under the limit."""
-
-
-def hours(seconds: float) -> str:
-    """``48 h``, ``2.5 h``: a long duration for messages."""
-    return f"{seconds / 3600:g} h"
-
-
-def check_take_span(span_s: float, where: str, *, capture: bool) -> None:
-    """Refuse a capture (``capture``) or a footprints file spanning more than ``MAX_TAKE_S``.
-
-    Raises:
-        CaptureFormatError / TakeFormatError: ``span_s`` is beyond the limit (exit status 2).
-    """
-    if span_s <= MAX_TAKE_S:
-        return
-    reason = (f"spans {span_s:.0f} s ({hours(span_s)}), longer than the longest take penwalk reads "
-              f"({hours(MAX_TAKE_S)}, docs/architecture.md)")
-    hint = "cut it into takes of at most that length" if capture else "re-record or split the take"
-    if capture:
-        raise CaptureFormatError(where, 0, reason, hint=hint)
-    raise TakeFormatError(f"{where}: {reason}", hint=hint)
-
-
-def take_span_s(take: Take) -> float:
-    """How long a take lasts: from its start (or an earlier footprint) to its end or last footprint's end."""
-    start = min((fp.start for fp in take.footprints), default=0.0)
-    end = max((fp.end for fp in take.footprints), default=0.0)
-    return max(take.duration, end) - min(0.0, start)
 
 
 # A record's ``t_ns``: SAMPLE_DTYPE's first field, a little-endian int64 (``struct`` code "<q").

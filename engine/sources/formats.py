@@ -20,7 +20,7 @@ under ``penwalk.sources`` and one line here.
 ``penwalk.run.pipeline.replay_capture`` behind ``export`` and full-frame): its format, the
 tablet it was recorded from, the device of a multi-device capture, the paused spans
 ``penwalk record`` marked in it, and a replay source that drops a cut-off last line.
-A capture spanning more than the longest take (``penwalk.run.pipeline.MAX_TAKE_S``, from
+A capture spanning more than the longest take (``penwalk.take.span.MAX_TAKE_S``, from
 its first to its last event, read from the file's head and tail) is refused there,
 before anything is written.
 
@@ -43,13 +43,14 @@ from typing import Any, Final, cast
 import numpy as np
 
 from ..devices.evframes import MEASURED_UNITS
-from ..errors import ParameterError, UnsupportedTabletError
+from ..errors import CaptureFormatError, ParameterError, UnsupportedTabletError
 from ..formats.evemu import SUFFIX as EVEMU_SUFFIX
 from ..formats.evemu import EvemuReader, looks_like_evemu
 from ..formats.hidrecord import CaptureHeader, CaptureReader, read_pause_spans
 from ..formats.input_files import input_error, open_input
+from ..formats.jsonfile import shown_value
 from ..tablets import EVDEV_HINT, TabletSpec, find_tablet, tablet_for_capture
-from ..take.binding import FeetMode
+from ..take.binding import FEET_MODES, FeetMode
 from .evemu import EvemuReplaySource, evemu_spec, iter_evemu_samples
 from .replay import CaptureReplaySource
 
@@ -201,16 +202,21 @@ def _hid_samples(path: Path, device_index: int | None = None) -> Iterator[np.nda
 
 
 def _pointer_sniff(head: bytes) -> bool:
-    from ..web.pointerlog import FORMAT
+    from ..formats.pointerlog import FORMAT
 
     text = head[:256].lstrip().decode("utf-8", "replace")
     return text.startswith("{") and f'"format":"{FORMAT}"' in text.replace(" ", "")
 
 
 def _pointer_header(path: Path) -> dict[str, Any]:
-    from ..web.pointerlog import read_pointer_log_header
+    from ..formats.pointerlog import LINE_HINT, read_pointer_log_header
 
-    return read_pointer_log_header(path)
+    header = read_pointer_log_header(path)
+    feet = header.get("feet", "alternate")  # a browser take binds feet its own way
+    if feet not in FEET_MODES:
+        raise CaptureFormatError(os.fspath(path), 1, f"header: feet must be one of {', '.join(FEET_MODES)}, "
+                                 f"not {shown_value(feet)}", hint=LINE_HINT)  # fmt: skip
+    return header
 
 
 def _pointer_spec(path: Path, tablet: str | None, device_index: int | None,
@@ -416,7 +422,7 @@ def open_capture(path: Path, *, tablet: str | None = None, device_index: int | N
         UnsupportedTabletError: the device is not a tablet penwalk reads.
         CaptureFormatError: the capture spans more than the longest take (``MAX_TAKE_S``).
     """
-    from ..run.pipeline import check_take_span
+    from ..take.span import check_take_span
 
     fmt = capture_format(path)
     if description is not None:

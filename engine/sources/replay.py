@@ -71,7 +71,7 @@ class InputLines:
     """The lines of a replay's input file, and how far into the file the lines read so far go.
 
     A reader is handed this in place of its file (``penwalk.formats.evemu.EvemuReader``,
-    ``penwalk.web.pointerlog.read_pointer_log``) and reads its lines as bytes, as from the
+    ``penwalk.formats.pointerlog.read_pointer_log``) and reads its lines as bytes, as from the
     file, while its replay source notes ``end`` after each whole unit it fed the take: the
     take's copy of its capture is then the file's first ``end`` bytes
     (``penwalk.run.record.copy_replayed_part``).

@@ -61,7 +61,7 @@ down is lifted at its last time.
 ``message`` and ``disconnect``; each pushes its records into the ring and wakes the
 consumer in ``penwalk.sources.base``, exactly as a tablet's reader thread does.  With a
 ``log`` every accepted input is also written to ``TAKE.pointer.jsonl``
-(``penwalk.web.pointerlog``), and ``PointerLogReplaySource`` feeds such a file through
+(``penwalk.formats.pointerlog``), and ``PointerLogReplaySource`` feeds such a file through
 the same decoder, so a replay gives the same samples, hence the same footprints.
 Controls from the page (pause, undo, swap, finish) take effect after the samples that
 arrived before them and are logged with that position, so a replay applies them at
@@ -453,7 +453,7 @@ def pointer_log_spec(header: dict[str, Any]) -> TabletSpec:
 
 def iter_pointer_log_samples(path: str | os.PathLike[str]) -> Iterator[np.ndarray]:
     """A pointer log's samples, decoded without a take (message by message, as the replay does)."""
-    from ..web.pointerlog import read_pointer_log
+    from ..formats.pointerlog import read_pointer_log
 
     header, entries = read_pointer_log(path)
     decoder = PointerDecoder(pointer_log_spec(header))
@@ -483,7 +483,7 @@ class PointerLogReplaySource(WebSource):
 
     def __init__(self, path: str | os.PathLike[str], *, speed: str | float = "max", **kwargs: Any) -> None:
         from ..formats.input_files import open_input
-        from ..web.pointerlog import read_pointer_log
+        from ..formats.pointerlog import read_pointer_log
         from .replay import InputLines, parse_speed
 
         self.path = os.fspath(path)

@@ -7,7 +7,7 @@
 1
 
 * ``footprints``: ``Take`` and ``Footprint``, the canonical footprints JSON (``load_take``, ``save_take``).
-* ``checks``, ``stride``: the warnings a take carries (stride, reach), pauses.
+* ``checks``, ``stride``: the warnings a take carries (stride, reach), pauses; ``span``: the longest take.
 * ``binding``, ``heading``, ``world``: feet binding, headings, tablet -> world.
 * ``edits``, ``stance``, ``contacts``, ``status``, ``events``: edits and undo, the closing
   stance, contact numbers, the live status, events in pyglet's shape without pyglet.

@@ -1,51 +1,16 @@
-r"""``TAKE.pointer.jsonl``: every message of a browser take, as it arrived (docs/web.md).
+r"""The pointer log ``TAKE.pointer.jsonl``, read and written: every message of a browser take.
 
->>> import io, json
->>> from penwalk.web.pointerlog import PointerLogWriter, read_pointer_log
+>>> import io
+>>> from penwalk.formats.pointerlog import PointerLogWriter, read_pointer_log
 >>> buf = io.StringIO()
->>> log = PointerLogWriter(buf, tablet={"model": "XD-0912-U"})
->>> log.write({"at": 5_000_000, "open": {"ua": "test"}})       # True: the line is in the log
+>>> log = PointerLogWriter(buf, tablet={"model": "XD-0912-U", "x_max": 30480, "y_max": 24060})
+>>> log.write({"at": 5_100_000, "msg": {"type": "ping", "t": 1000.0, "id": 1}})  # in the log
 True
->>> log.write({"at": 5_100_000, "msg": {"type": "ping", "t": 1000.0, "id": 1}})
-True
->>> print(buf.getvalue(), end="")
-{"format":"penwalk.pointer","version":1,"tablet":{"model":"XD-0912-U"}}
-{"at":5000000,"open":{"ua":"test"}}
-{"at":5100000,"msg":{"type":"ping","t":1000.0,"id":1}}
->>> read_pointer_log(io.StringIO(buf.getvalue()))  # a tablet without its area
-Traceback (most recent call last):
-...
-penwalk.errors.CaptureFormatError: <stream>:1: header: tablet.x_max is missing (the area's size in counts)
->>> area = '{"model":"XD-0912-U","x_max":30480,"y_max":24060}'
->>> header, entries = read_pointer_log(io.StringIO(buf.getvalue().replace('{"model":"XD-0912-U"}', area)))
+>>> header, entries = read_pointer_log(io.StringIO(buf.getvalue()))
 >>> header["version"], [sorted(e) for e in entries]
-(1, [['at', 'open'], ['at', 'msg']])
+(1, [['at', 'msg']])
 
-One JSON object a line.  The first is the header (``format`` ``"penwalk.pointer"``,
-``version``, the virtual ``tablet``, and ``feet``: the feet mode of the take, which a
-replay uses unless told otherwise); every other line has ``at``, the arrival time on
-the engine's ``CLOCK_MONOTONIC`` (ns), and one of:
-
-* ``open``: a performer's connection was accepted (its ``hello``: ``{"ua": ...}``);
-* ``msg``: one accepted message, as validated (``penwalk.web.messages``);
-* ``close``: the connection ended (why); its pointers still down were lifted;
-* ``action``: a control took effect (``pause``, ``resume``, ``undo``, ``swap``,
-  ``finish``) after ``after`` samples had been delivered, so a replay applies it at
-  the same place in the stream.
-
-Lines are written as they happen, each handed to the OS at once (a crash loses nothing
-written), and the file is fsynced on close.  A live take writes through a
-``penwalk.run.fileio.GuardedWriter``: when a line does not fit (a full disk) the file is cut
-back to its last whole line and the log stops there for good, so it holds a prefix of the
-take (a replay gives the footprints up to that point); ``error`` says why.  Reading
-validates every line again (a file is as untrusted as the network); a malformed line
-raises ``CaptureFormatError`` naming file and line, except a last line cut off
-without its newline (a crash mid-write), which is dropped.
-
-``read_pointer_log`` says what reading checks.  A message whose time no clock of its
-page can give (a ``ping`` stamped years ahead) is refused too, not skipped: decoded it
-would have ruined the take's timing (``_PageClock``), skipped it would make the replay
-differ from the live take, which decoded it; the hint says to delete the line.
+The format, what reading checks, a full disk: docs/web.md, "TAKE.pointer.jsonl".
 """
 
 from __future__ import annotations
@@ -58,10 +23,9 @@ from typing import IO, Any, Final
 
 from .. import tablets
 from ..errors import CaptureFormatError
-from ..formats import input_files, jsonfile
-from ..run.fileio import GuardedWriter
-from ..take.binding import FEET_MODES
-from .messages import MessageError, validate
+from ..web.messages import MessageError, validate
+from . import input_files, jsonfile
+from .guarded import GuardedWriter
 
 FORMAT: Final = "penwalk.pointer"
 VERSION: Final = 1
@@ -285,9 +249,9 @@ def _header(first: bytes | str, name: str) -> dict[str, Any]:
         tablets.check_tablet_json(header["tablet"])
     except ValueError as exc:
         raise CaptureFormatError(name, 1, f"header: {exc}", hint=LINE_HINT) from None
-    feet = header.get("feet", "alternate")  # a browser take's own mode (penwalk.sources.formats)
-    if not isinstance(feet, str) or feet not in FEET_MODES:
-        raise CaptureFormatError(name, 1, f"header: feet must be one of {', '.join(FEET_MODES)}, not "
+    feet = header.get("feet", "alternate")  # a browser take's own mode, checked where it is used
+    if not isinstance(feet, str):
+        raise CaptureFormatError(name, 1, f"header: feet must be a feet mode's name, not "
                                  f"{jsonfile.shown_value(feet)}", hint=LINE_HINT)  # fmt: skip
     return header
 
