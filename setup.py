@@ -31,7 +31,7 @@ PACKAGES = ["penwalk"] + ["penwalk." + p for p in find_packages("engine")]
 
 
 def extensions():
-    """`penwalk._intuos` and `penwalk.segment.machine`, unless the pure-Python build was asked for."""
+    """`penwalk._intuos`, `_bench`, `_jsonfmt` and `penwalk.segment.machine`, unless the pure build was asked for."""
     if os.environ.get("PENWALK_PUREPYTHON") == "1" or not os.path.exists("ext/_intuos.pyx"):
         return []
     import numpy
@@ -40,8 +40,7 @@ def extensions():
 
     ext = Extension(
         "penwalk._intuos",
-        sources=["ext/_intuos.pyx", "ext/parse_intuos.c", "ext/reader.c", "ext/hidrecord.c",
-                 "ext/bench_producer.c"],
+        sources=["ext/_intuos.pyx", "ext/parse_intuos.c", "ext/reader.c", "ext/hidrecord.c"],
         # Headers and the .pxd: rebuild when they change, and ship them in the sdist.
         depends=sorted(glob.glob("ext/*.h")) + ["ext/intuos.pxd", "ext/_intuos.pyx"],
         include_dirs=["ext", numpy.get_include()],
@@ -49,6 +48,19 @@ def extensions():
         extra_compile_args=["-O3", "-std=gnu11", "-Wall", "-Wextra", "-Wno-unused-function"],
         libraries=["pthread"],
     )
+    # Beside the realtime core, not in it: the ring's benchmark producer (a native thread
+    # pushing into a penwalk._intuos.Ring, for the ring's tests and benchmark) and the
+    # keyframes JSON writer's row formatter.
+    bench = Extension(
+        "penwalk._bench",
+        sources=["ext/_bench.pyx", "ext/bench_producer.c"],
+        depends=["ext/bench_producer.h", "ext/ring.h", "ext/sample.h"],
+        include_dirs=["ext", numpy.get_include()],
+        define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")],
+        extra_compile_args=["-O3", "-std=gnu11", "-Wall", "-Wextra", "-Wno-unused-function"],
+        libraries=["pthread"],
+    )
+    jsonfmt = Extension("penwalk._jsonfmt", sources=["ext/_jsonfmt.pyx"], extra_compile_args=["-O3"])
     # The pen state machines: engine/segment/machine.py itself, typed by machine.pxd beside it
     # (Cython's pure Python mode).  Its types come from the .pxd only, not from annotations.
     # Cython looks a module's .pxd up by the module's name, and engine/ is installed as
@@ -69,7 +81,7 @@ def extensions():
     directives = {"language_level": "3", "embedsignature": True, "boundscheck": False, "wraparound": False}
     annotate = os.environ.get("PENWALK_ANNOTATE") == "1"
     return [
-        *cythonize([ext], include_path=["ext"], compiler_directives=directives, annotate=annotate),
+        *cythonize([ext, bench, jsonfmt], include_path=["ext"], compiler_directives=directives, annotate=annotate),
         *cythonize([machine], include_path=[pxd_dir], compiler_directives={**directives, "annotation_typing": False},
                    annotate=annotate),
     ]

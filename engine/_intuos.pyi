@@ -13,7 +13,7 @@ producer; a second one raises ``RuntimeError``) and one consumer (``drain_into``
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from typing import Any, Final
 
 import numpy as np
@@ -154,26 +154,15 @@ class Ring:
     def stats(self) -> dict[str, int]:
         """``written``, ``dropped``, ``high_water`` (most slots in use), ``fill``, ``capacity``."""
 
-    def _bench_produce(self, n: int, *, wait_when_full: bool = False, rate: float = 0.0) -> _Producer:
-        """Start a native producer thread pushing ``bench_samples(0, n)`` one at a time.
+    def _native_producer(self, who: object) -> object:
+        """Claim the producer side for ``who``, a native producer of another extension: the ring's C struct.
 
-        For the ring test and benchmark.  ``wait_when_full``: spin until there is room
-        instead of dropping (a test mode; the reader never waits).  ``rate``: offered
-        samples/s (0 = flat out).  The ring is held as producer until ``join()``.
+        For ``penwalk._bench.Producer``: a capsule named ``"penwalk._intuos.pw_ring"``.
+        Raises ``RuntimeError`` if another producer holds the ring.
         """
 
-class _Producer:
-    """Handle of a ``Ring._bench_produce`` thread."""
-
-    @property
-    def done(self) -> bool:
-        """The thread has pushed (or dropped) all its samples."""
-
-    def join(self) -> dict[str, Any]:
-        """Wait for the thread; ``pushed``, ``dropped`` and ``seconds`` (its own clock)."""
-
-def bench_samples(start: int, n: int) -> np.ndarray:
-    """The samples the benchmark producer pushes, indices ``start .. start+n-1``."""
+    def _native_producer_done(self, who: object) -> None:
+        """``who`` no longer produces (a no-op if it did not hold the ring)."""
 
 def feed_reports(
     ring: Ring,
@@ -370,25 +359,4 @@ def format_raw_reports(records: npt.NDArray[Any], n: int, t0_ns: int, last_rel_n
     Raises:
         ValueError: ``records`` is not such an array or holds fewer than ``n``, a ``len`` exceeds ``itemsize - 10``
             or 64, or a time minus ``t0_ns`` overflows int64.
-    """
-
-def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[Any, ...]], sep: str) -> str | None:
-    """Rows of values as ``sep.join(template % row for row in rows)``, in one text.
-
-    ``template`` is ``pieces[0] + %c0 + pieces[1] + ... + %c(k-1) + pieces[k]`` with the
-    conversions ``c`` of ``conversions`` (``"r"`` or ``"s"``, one per value).  An exact
-    finite float (``%r``) is written by ``PyOS_double_to_string(x, 'r', 0,
-    Py_DTSF_ADD_DOT_0, NULL)``, the call behind ``float.__repr__``; an exact int as its
-    decimal digits (``%r`` and ``%s`` alike); an ASCII str (``%s``) as it is.  A value
-    met again in the same row (the same object, the same conversion) has its text copied,
-    not formatted twice.  Holds the GIL throughout.
-
-    Returns:
-        The text, or None if a row is not a tuple of ``len(conversions)`` values or holds
-        anything else (NaN, infinity, a bool, a float subclass, a NumPy scalar, a str
-        for ``%r``): the caller then writes the rows its own way.
-
-    Raises:
-        ValueError: ``pieces`` is not one longer than ``conversions``, or a conversion
-            is not ``r`` / ``s``; UnicodeEncodeError: a piece or ``sep`` is not ASCII.
     """

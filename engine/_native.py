@@ -35,11 +35,11 @@ from .devices.decode import FEATURE5_LENGTH, REPORT_ID_CURRENT_TOOL, ReferenceDe
 try:
     if os.environ.get("PENWALK_PUREPYTHON") == "1":
         raise ImportError("PENWALK_PUREPYTHON=1")
-    from . import _intuos  # type: ignore[attr-defined]
+    from . import _intuos, _jsonfmt  # type: ignore[attr-defined]
 
     NATIVE = True
 except ImportError:
-    _intuos = None  # type: ignore[assignment]
+    _intuos = _jsonfmt = None  # type: ignore[assignment]
     NATIVE = False
 
 WAKE_WORD: Final = (1).to_bytes(8, sys.byteorder)  # an eventfd's 1 (a host-order uint64), also a pipe wake's word
@@ -525,7 +525,7 @@ def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[An
     """
     if not NATIVE:
         return None
-    return cast("str | None", _intuos.format_rows(pieces, conversions, rows, sep))
+    return cast("str | None", _jsonfmt.format_rows(pieces, conversions, rows, sep))
 
 
 def quantize_times(samples: np.ndarray, first_ns: int) -> None:

@@ -114,19 +114,6 @@ cdef extern from "reader.h":
     int pw_reader_take_mode_lost(pw_reader *r) nogil
 
 
-cdef extern from "bench_producer.h":
-    cdef struct pw_bench_producer:
-        uint64_t n
-        int64_t t_start_ns
-        int64_t t_end_ns
-    int pw_bench_producer_start(pw_bench_producer *p, pw_ring *ring, uint64_t n, int wait_when_full,
-                                double rate) nogil
-    void pw_bench_producer_join(pw_bench_producer *p) nogil
-    int pw_bench_producer_done "pw_bench_producer_done"(pw_bench_producer *p) nogil
-    uint64_t pw_bench_producer_pushed(pw_bench_producer *p) nogil
-    uint64_t pw_bench_producer_dropped(pw_bench_producer *p) nogil
-
-
 cdef extern from "hidrecord.h":
     enum:
         PW_HIDRECORD_MAX_REPORT

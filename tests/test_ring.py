@@ -1,5 +1,6 @@
 """The SPSC rings: order, content, drops (both builds), and a real two-thread run of >= 5 million samples (native)."""
 
+import importlib
 import os
 import select
 
@@ -14,6 +15,7 @@ from penwalk.devices.decode import ReferenceDecoder
 _intuos, NATIVE_SKIP = native_extension("ring")
 needs_native = pytest.mark.skipif(NATIVE_SKIP is not None, reason=NATIVE_SKIP or "")
 Ring = _intuos.Ring if _intuos is not None else None  # the native-only tests below
+_bench = importlib.import_module("penwalk._bench") if _intuos is not None else None  # their producer thread
 
 
 @pytest.fixture(params=[pytest.param("native", marks=needs_native), "python"])
@@ -98,7 +100,7 @@ def test_drain_limits_and_argument_checks(ring_class):
 
 def _check_bench_content(chunk):
     """The benchmark producer's samples are a pure function of their index (t_ns)."""
-    expected = _intuos.bench_samples(0, 0)  # dtype only
+    expected = _bench.bench_samples(0, 0)  # dtype only
     i = chunk["t_ns"].astype(np.uint64)
     assert (chunk["serial"] == (i * np.uint64(2654435761)).astype(np.uint32)).all()
     assert (chunk["x"] == (i % np.uint64(30480)).astype(np.int32)).all()
@@ -133,7 +135,7 @@ def test_two_threads_five_million_samples_no_loss_when_consumer_keeps_up():
     ring = Ring(1 << 16)
     # wait_when_full: the native producer waits for room instead of dropping, so the consumer
     # (Python, checking content as it drains) always "keeps up" and every sample must arrive.
-    producer = ring._bench_produce(N_TWO_THREAD, wait_when_full=True)
+    producer = _bench.Producer(ring, N_TWO_THREAD, wait_when_full=True)
     total, last = _consume(ring, producer)
     res = producer.join()
     assert total == N_TWO_THREAD and last == N_TWO_THREAD - 1
@@ -146,7 +148,7 @@ def test_two_threads_five_million_samples_no_loss_when_consumer_keeps_up():
 @needs_native
 def test_two_threads_dropping_producer_loses_nothing_silently():
     ring = Ring(1 << 12)  # small: this producer never waits, so it overruns the consumer
-    producer = ring._bench_produce(N_TWO_THREAD)
+    producer = _bench.Producer(ring, N_TWO_THREAD)
     total, _ = _consume(ring, producer)  # checks order (strictly increasing) and content
     res = producer.join()
     st = ring.stats()
@@ -157,7 +159,7 @@ def test_two_threads_dropping_producer_loses_nothing_silently():
 @needs_native
 def test_ring_is_single_producer():
     ring = Ring(1 << 10)
-    producer = ring._bench_produce(1 << 20, wait_when_full=True)
+    producer = _bench.Producer(ring, 1 << 20, wait_when_full=True)
     try:
         with pytest.raises(RuntimeError, match="single-producer"):
             ring.push(samples(0, 1))

@@ -5,7 +5,7 @@
 >>> result["dropped"]["threads_paced"]  # doctest: +SKIP
 0
 
-A native producer thread (``Ring._bench_produce``, ext/bench_producer.c) pushes one
+A native producer thread (``penwalk._bench.Producer``, ext/bench_producer.c) pushes one
 48-byte sample at a time, as the reader thread does, while this thread drains the
 ring into a preallocated array in batches (``drain_into``) and checks order and
 count.  Rows, side by side in one run:
@@ -43,10 +43,12 @@ TARGET_RATE = 10_000_000.0
 
 def _two_threads(intuos: Any, n: int, *, wait: bool, rate: float = 0.0) -> dict[str, Any]:
     """Run one producer thread against this thread's drain loop; throughput and losses."""
+    from .. import _bench  # built beside the native extension
+
     ring = intuos.Ring(RING_CAPACITY)
     out = np.empty(DRAIN_BATCH, SAMPLE_DTYPE)
     t0 = time.perf_counter()
-    producer = ring._bench_produce(n, wait_when_full=wait, rate=rate)
+    producer = _bench.Producer(ring, n, wait_when_full=wait, rate=rate)
     received, last, in_order = 0, -1, True
     t_ns = out["t_ns"]
     while True:

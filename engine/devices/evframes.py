@@ -8,91 +8,13 @@
 ...     absinfo={ec.ABS_MT_SLOT: AbsAxis(0, 9), ec.ABS_MT_TRACKING_ID: AbsAxis(-1, 65535),
 ...              ec.ABS_MT_POSITION_X: AbsAxis(0, 4095, resolution=10),
 ...              ec.ABS_MT_POSITION_Y: AbsAxis(0, 2303, resolution=10)})
->>> frames = FrameDecoder(touch)
->>> frames.kind, frames.spec.width_mm
-('touchscreen', 409.5)
->>> records = frames.feed([(0, ec.EV_ABS, ec.ABS_MT_TRACKING_ID, 7), (0, ec.EV_ABS, ec.ABS_MT_POSITION_X, 1500),
-...                        (0, ec.EV_ABS, ec.ABS_MT_POSITION_Y, 900), (0, ec.EV_SYN, ec.SYN_REPORT, 0),
-...                        (8_000_000, ec.EV_ABS, ec.ABS_MT_POSITION_X, 1510),
-...                        (8_000_000, ec.EV_SYN, ec.SYN_REPORT, 0)])
->>> [(int(r["kind"]), int(r["serial"]), int(r["x"]), int(r["y"]), int(r["pressure"])) for r in records]
-[(1, 1, 0, 0, 0), (3, 1, 15000, 9000, 1023), (3, 1, 15100, 9000, 1023)]
+>>> A, SYN = ec.EV_ABS, (0, ec.EV_SYN, ec.SYN_REPORT, 0)
+>>> records = FrameDecoder(touch).feed([(0, A, ec.ABS_MT_TRACKING_ID, 7), (0, A, ec.ABS_MT_POSITION_X, 1500), SYN])
+>>> [(int(r["kind"]), int(r["x"])) for r in records]   # ENTER, then a sample in 1/100 mm
+[(1, 0), (3, 15000)]
 
-The live evdev source (``penwalk.sources.evdev``) and the evemu replay feed the same
-``FrameDecoder`` the same ``(t_ns, type, code, value)`` events, so a replayed take is
-the live take.  Each ``SYN_REPORT`` closes a frame and turns it into ``SAMPLE_DTYPE``
-records (``penwalk._dtypes``), as the Intuos decoder's: ``ENTER`` when a tool comes,
-``PEN`` (or ``MOUSE`` / ``LENS`` for pucks) for each tool in range, ``EXIT`` when it
-leaves.  Downstream nothing knows the records came from evdev.
-
-**State between frames.**  The kernel sends only values that changed
-(Documentation/input/input.rst, "event interface"; input_handle_abs_event drops
-repeats), so every key and axis value, and every multi-touch slot's values, are
-kept from frame to frame and a record always carries the full state.
-
-**Units** from absinfo (Documentation/input/event-codes.rst: ABS_X/Y resolution in
-units per millimetre): x and y become hundredths of a millimetre from the axis
-minimum (``COUNTS_PER_MM`` = 100, as on an Intuos), so the segmenter's millimetres
-hold for every device.  An axis without a resolution (evemu 1.0/1.1 descriptions, some
-drivers) spans its model's real size from ``penwalk.tablets.sizes`` (vendor:product;
-penwalk's tablet table, then libwacom's data files); a model in neither is assumed
-``ASSUMED_WIDTH_MM`` wide (with square units), and the take's ``tablet.source``
-(``FrameDecoder.units``, noted on stderr by every verb) says which.  A range longer
-than any device (``-2**31 .. 2**31 - 1`` is legal) gives an area of ``MAX_AREA_MM``
-from the value nearest 0 (``_Scale``).
-Pressure is normalised by its range onto 0..1023
-(``PRESSURE_MAX``), so the contact thresholds of docs/segmentation.md section 3 apply as on an Intuos.
-Tilt becomes degrees as libinput computes them (``_Tilt``: by the axis's resolution when its
-range is centred on 0, else by its range, centred on the range's midpoint, the ends at
-±64°), so a 0..127 axis (kernels before the signed range) and a −64..63 one give the same
-heading, and an Intuos' units, 57 per radian, stay about a degree each as on the hidraw
-route.  The kernel's sign is kept: positive ``ABS_TILT_X`` / ``ABS_TILT_Y``
-means the pen's top leans toward the tablet's right / bottom edge.  Sources: libinput,
-which passes the evdev sign on (libinput.h, ``libinput_event_tablet_tool_get_tilt_x``
-/ ``_y``: "if the top tilts towards the logical bottom/right of the tablet, the x/y
-tilt angles are positive"; its documentation, "Tablet support", "Special axes on tablet
-tools"), and OpenTabletDriver's maintainers for what a Linux tablet driver must send
-(OpenTabletDriver/OpenTabletDriver pull request 1841: "negative for tilt to the left or
-up, positive for tilt to the right or down").  The kernel's wacom driver reports the
-Intuos' own tilt centred on 0 and otherwise unchanged (kernel commit "HID: wacom:
-Report ABS_TILT_{X,Y} as signed values", 2014), so evdev and hidraw samples agree;
-``tests/fixtures/pen-tilt-top-edge.evemu`` pins it.  Times are the events' kernel
-timestamps.
-
-**Pens** (``BTN_TOOL_PEN`` ... ``BTN_TOOL_LENS``): the tool is the ``BTN_TOOL_*`` key
-that is down; its identity the frame's ``MSC_SERIAL`` where the device sends one (a
-dual-track Intuos1/2 reports both tools on one node, every frame carrying its tool's
-``MSC_SERIAL`` and ``ABS_MISC`` tool id), else the tool's key code.  A frame whose
-``BTN_TOOL_*`` goes to 0 is that tool leaving; the other tool stays.  Side switches:
-``BTN_STYLUS`` = lower, ``BTN_STYLUS2`` = upper (the undo button).  A pen without tool
-keys (``BTN_TOUCH`` with a pressure axis, tilt or stylus buttons: hid-generic tablets) is
-one ``BTN_TOOL_PEN``, in range from its first frame.  Contact (docs/segmentation.md
-section 3): the pressure thresholds where the pen has a pressure axis, else ``BTN_TOUCH``
-(the record's ``Flag.CONTACT_BY_TOUCH``).
-
-**Multi-touch** (protocol type B, Documentation/input/multi-touch-protocol.rst):
-``ABS_MT_SLOT`` selects a slot, ``ABS_MT_TRACKING_ID`` >= 0 starts a contact there and
--1 lifts it.  Each contact is a tool of its own (a serial counted from 1 per take):
-in contact as long as its tracking id lives, whatever its pressure (``Flag.CONTACT_BY_TOUCH``
-with ``Flag.TOUCH``), except while a ``ABS_MT_TOUCH_MAJOR`` of 0 or an ``ABS_MT_DISTANCE``
-above 0 says it hovers (multi-touch-protocol.rst, ABS_MT_DISTANCE: zero distance is
-touching the surface, a positive one hovering above it).  ``ABS_MT_PRESSURE`` is data,
-normalised like a pen's (full scale without one).  A tracking id used again later is a
-new contact.  Type A (no slots): each frame's SYN_MT_REPORT packets are matched to the
-live contacts by nearest position (``_match_packets``).  Single-touch screens and
-touchpads: one contact while ``BTN_TOUCH`` (else ``BTN_TOOL_FINGER``) is down.  At most
-``MAX_FINGERS`` contacts are fed at once: one that starts while two are down is ignored
-for its whole life (``stats["ignored_contacts"]``).
-``ABS_MT_ORIENTATION`` is the contact ellipse's orientation, not where the toes
-point: it is not read.  A touchpad is read the same way, in its own coordinates.
-
-**SYN_DROPPED** (the client's buffer overran): every tool in range leaves at once
-(its footprint ends at its last sample; nothing is interpolated), events up to and
-including the next ``SYN_REPORT`` are ignored, as the kernel documentation says, and
-the count goes to ``stats["syn_dropped"]``.  The live source then re-reads the device
-state and feeds it as one more frame (``resync_events``), which it also writes to the
-capture, so replays see it too.  Multi-touch slots cannot be re-read through
-python-evdev: a slot stays without a contact until its next tracking id.
+Live evdev, evemu and libinput record replays feed it alike; its rules (state between
+frames, units, pens, multi-touch, SYN_DROPPED) are docs/evdev.md.
 """
 
 from __future__ import annotations

@@ -15,58 +15,8 @@
 >>> bool(np.allclose(ankle, pose.legs.position[:, 4], atol=1e-12))   # the legs are rig.py's IK, exactly
 True
 
-What this module owns: the humanoid figure every character export writes (the BVH of
-``penwalk.export.bvh``; the glTF's skinned figure, ``penwalk.export.gltf``), its joints and their VRM 1.0 names
-(``JOINTS``), its rest pose (a T-pose) and proportions, its mesh (``figure_boxes``: a box
-per bone, bound rigidly, for ``rig.box_mesh``), and ``pose_frames``, which poses it on
-the motion model's tracks.  It never recomputes the motion: the pelvis and the two
-foot targets are evaluated from an ``Animation`` (``rig.sample_targets``), whatever rule
-made them, and the legs are ``rig.pose_targets``' two-bone IK, so the legs of every output
-are one IK.
-
-Names: the VRM 1.0 humanoid bones ("VRMC_vrm 1.0, Humanoid, List of Humanoid Bones",
-github.com/vrm-c/vrm-specification, specification/VRMC_vrm-1.0/humanoid.md), which follow
-Unity's ``HumanBodyBones`` (Unity Scripting API, "HumanBodyBones": Hips, Spine, Chest,
-Neck, Head, LeftUpperLeg, LeftLowerLeg, LeftFoot, LeftToes, LeftUpperArm, LeftLowerArm,
-LeftHand, ...).  Every bone VRM requires is here (hips, spine, head, the arms' and legs'
-upper, lower and end bones); of the optional ones chest, neck and toes (no shoulders,
-upper chest, eyes or fingers).  Parents follow the spec's hierarchy (upperArm under
-chest, the shoulder being optional).  docs/character.md lists them with the Mixamo and
-Rigify names retargeters map them to.
-
-Conventions (world, as in ``penwalk.export.rig``): metres, X right, Y forward, Z up; the
-character's left is -X in the rest pose.  Rest pose: heading 0, T-pose (arms along -X and
-+X), legs straight down, the ankles ``ankle_height_m`` above the floor; every joint's rest
-frame is the world's, so a joint's rotation is its rotation away from the T-pose.
-
-Proportions (``Figure``): the leg (hip joint to ankle), hip width and ankle height are the
-motion model's (``KeyframeParams``; the ankle height 0 until the model has one: today's
-foot target is the ankle on the floor); everything else scales with the body height
-``H = leg_length_m / LEG_FRACTION`` by the segment lengths of Drillis and Contini as
-tabulated by Winter ("Biomechanics and Motor Control of Human Movement", 4th ed., fig.
-4.1: hip joint 0.530 H, ankle 0.039 H, shoulder 0.818 H, chin 0.870 H, shoulder width
-0.259 H, upper arm 0.186 H, forearm 0.146 H, hand 0.108 H, foot length 0.152 H),
-``PROPORTIONS`` below.  The thigh/shin split is the leg model's (``LegModel.thigh_fraction``).
-
-Secondary motion (``pose_frames``), all from the legs, vectorised over frames:
-
-* **phase**: ``d`` = how far the left ankle is ahead of the right along the pelvis's
-  forward axis, metres; ``s = tanh(d / (SWING_SPAN x leg_length_m))``, in -1..1.
-* **arms counter-swing**: each upper arm hangs ``ARM_HANG_DEG`` from the T-pose (a little
-  away from the body) and swings about the chest's lateral axis by ``-/+ ARM_SWING_DEG x s``
-  (left arm back when the left foot is ahead); the elbow flexes ``ELBOW_FLEX_DEG`` plus
-  half of the forward swing; the hand follows the forearm.
-* **chest counter-rotates**: the chest's yaw against the pelvis is ``CHEST_TWIST_DEG x s``
-  (the right shoulder forward with the left foot), half of it taken at the spine joint.
-* **head steadied**: the neck takes the twist back, so the head keeps the pelvis's heading
-  (level and facing the way the pelvis does) while the chest turns under it.
-
-The amplitudes are the figure's choices, inside the ranges measured on normal walkers:
-arm swing at the shoulder about 30-40 degrees peak to peak (Murray, Sepic and Barnard,
-"Patterns of sagittal rotation of the upper limbs in walking", Phys. Ther. 47, 1967) and
-a thorax turning a few degrees against the pelvis, in opposite phase (Murray, Drought and
-Kory, "Walking patterns of normal men", J. Bone Joint Surg. 46-A, 1964).  The foot bones
-take the foot targets' headings (flat); the toes follow the foot.
+The figure every character export writes (BVH, the glTF's skinned figure): its VRM 1.0
+joints, T-pose, proportions, box mesh and ``pose_frames``: docs/character.md, "The skeleton".
 """
 
 from __future__ import annotations

@@ -6,62 +6,13 @@ r"""Read and write captures in the hid-recorder text format (docs/protocol.md se
 >>> with CaptureWriter(buf, b"\x05\x01", "Tablet XD-0912-U", bus=3, vendor_id=0x56A, product_id=0x43) as w:
 ...     w.write(1_000_000_000, bytes.fromhex("02c28521234567800000"))
 ...     w.write(1_005_000_000, bytes.fromhex("02e027b01fb880166300"))
->>> print(buf.getvalue().decode(), end="")
-D: 0
-R: 2 05 01
-N: Tablet XD-0912-U
-I: 3 056a 0043
-D: 0
-E: 0.000000 10 02 c2 85 21 23 45 67 80 00 00
-E: 0.005000 10 02 e0 27 b0 1f b8 80 16 63 00
 >>> reader = CaptureReader(io.BytesIO(buf.getvalue()))
->>> reader.header.name, hex(reader.header.product_id)
-('Tablet XD-0912-U', '0x43')
->>> [(t, report.hex()[:4]) for t, report in reader]
-[(0, '02c2'), (5000000, '02e0')]
+>>> reader.header.name, [(t, report.hex()[:4]) for t, report in reader]
+('Tablet XD-0912-U', [(0, '02c2'), (5000000, '02e0')])
 
-A capture is a header (``D:`` device index, ``R:`` report descriptor, ``N:`` name,
-optional ``P:`` physical path, ``I:`` bus / vendor / product) followed by ``E:`` lines,
-one input report each, report-ID byte first.  ``#`` comments (after optional spaces
-or tabs, as hid-tools' replay strips its lines) and blank lines are allowed anywhere.
-A capture of several devices (hid-recorder given several hidraw nodes) has a ``D:``
-line before each device's header and before each run of that device's events; the
-reader reads one device (``device_index``, or the one penwalk knows) and skips the
-others' lines.
-
-Reading streams: ``CaptureReader`` parses the header when it opens the file, then
-``iter_events()`` yields ``(t_ns, report)`` line by line, and
-``iter_event_arrays(chunk_reports)`` yields ``(times_ns int64[N], reports uint8[N, 64],
-lengths uint16[N])`` chunks parsed from fixed-size blocks of the file, so a one-hour
-capture is never held in memory.  Times count from the first report.  The block
-parser is ``penwalk._intuos.parse_hidrecord_events`` when the extension has it (and
-``PENWALK_PUREPYTHON=1`` is not set), else ``parse_hidrecord_events`` below (same
-contract, same error reasons).
-
-Every malformed line raises ``penwalk.errors.CaptureFormatError(path, line, reason)``:
-an unknown prefix (a JSON file is named as such), a length that differs from the byte count, a byte that is not two
-hex digits, a bad timestamp, a time before the previous report's, a header line
-after the first event, a missing header, or a last line cut off without its newline
-(``allow_truncated_tail=True`` drops such a line instead: a take that crashed
-mid-write stays replayable).  A path that is not a regular file, or that cannot be
-opened or read (``EIO``), raises ``penwalk.errors.InputFileError``
-(``penwalk.formats.input_files``).  Parsing is linear in the file's size, however long its
-lines: numbers are checked for length before ``int()`` and a line longer than a block
-is parsed once, when its newline arrives.
-
-Event-line grammar (shared with ``ext/hidrecord.c``): ``E:`` at the start of the
-line, then spaces or tabs; ``<sec>.<usec>`` with decimal seconds at most
-9 000 000 000, zero-padded (hid-tools) or not (C hid-recorder), and exactly six
-digits of microseconds; the length in decimal, at most 64; then that many bytes of
-two hex digits (either case), separated by spaces or tabs.  Trailing spaces and a CR
-before the newline are allowed.
-
-``CaptureWriter`` writes what the C hid-recorder writes (unpadded seconds, ``D: 0``
-before the header and before the first event) incrementally, flushing to the OS at
-least once per second of wall time (checked on every write, or by
-``flush_if_due()``), and fsyncs on ``close()``.  ``write_raw`` appends a capture tee's
-drained batch in one call and one write, the bytes ``write`` would give one report at a time
-(``event_line`` is the line's one rule; ext/hidrecord.c formats the same bytes natively).
+Streams both ways (``iter_event_arrays`` parses fixed-size blocks, natively when built);
+the header, the event-line grammar shared with ext/hidrecord.c and every error a
+malformed line raises are docs/protocol.md section 8.
 """
 
 from __future__ import annotations

@@ -10,83 +10,8 @@
 >>> sorted(walk.truth["pens"])
 ['left', 'right']
 
-``simulate_walk`` plays an animator walking two Intuos2 grip pens (tool 0x852, one
-serial per pen: the left one and the right one) over the tablet, and returns the
-10-byte reports the tablet would send (``.events``), the ground truth of what was
-intended (``.truth``: the footprints JSON described below), and the noise-free pen
-motion at every report (``.pen_path(serial)``).  ``.write("walk.hid")`` writes the
-capture (hid-recorder format, the real XD-0912-U descriptor) and ``walk.truth.json``.
-
-What the simulation models, and why:
-
-* **Report stream.**  One report per 5 ms frame at 200 reports/s for the whole
-  device (docs/protocol.md 1); frames alternate between channel 0 and channel 1, so each
-  tool gets about 100 reports/s (7: "expected upper bound", UNVERIFIED on hardware);
-  a frame whose channel holds no tool sends nothing.  A tool arriving takes the
-  lowest free channel (KTF: a lone tool enters on channel 0), so a pen that leaves
-  and returns while the other pen is also away may come back on the other channel:
-  the serial, not the channel, is the tool.  The enter packet uses the tool's frame
-  before its first data packet; the first frame that finds the pen above the
-  proximity height sends the exit packet.
-* **Timestamps.**  The tablet's crystal drifts (up to +-100 ppm); Linux xHCI polls
-  the 5 ms endpoint every 4 ms (docs/protocol.md 1, xhci_parse_frame_interval), so reports
-  arrive on a 4 ms grid (intervals of 4 or 8 ms), plus 50-350 us of host latency.
-* **Pens.**  Each pen comes down from out of range (distance field from 31 down to
-  0, the hover approach), presses with a raised-cosine pressure ramp of 20-40 ms up
-  and down to a plateau of 30-60 % with a slow weight-shift wobble and sensor noise,
-  holds its footprint with +-1.5 counts of position noise and occasional slips (a
-  short excursion of under 3 mm that returns, so the footprint's median stays on the
-  anchor), leans toward the toes (tilt magnitude 25-40 units, +-1.5 units of noise),
-  swings to its next footprint on a hover arc (apex 3-7 mm: visible in the distance
-  field), and now and then lifts high above the proximity height between steps (exit
-  and enter packets).  After its last footprint it rises out of range.  In walks of
-  six or more steps the animator pauses once, after a left footprint mid-walk,
-  lifting both pens out of range for about a second; the right pen comes back first,
-  takes channel 0, and the pens have swapped channels (``pause=False`` turns it off).
-* **Heading and tilt** (docs/segmentation.md section 1): heading 0 = toes toward the tablet's top edge
-  (-y), positive counterclockwise seen from above; the pen top leans toward the toes,
-  and a tilt points along tablet (tilt_x, tilt_y) (+y = toward the user, the kernel /
-  libinput sign: ``penwalk.take.heading``), so tilt (x, y) ~ (-sin h, -cos h) x magnitude:
-  walking toward the top edge gives tilt_y < 0.  Toes turn out by 4 degrees.
-
-Paths (``path=``), all inside the active area:
-
-* ``straight``: along ``heading_deg``, centred on the tablet; at an edge the walker
-  turns on the spot toward the centre and walks on.
-* ``curve``: a left-turning circle of radius 0.38 x the tablet's shorter side around
-  the centre (or through ``start``), so any number of steps stays on the tablet.
-* ``turn``: turning on the spot, 35 degrees left per step.
-* ``slide``: short shuffling steps; in every contact the pen slides 3.4 x the slide
-  threshold forward, so the slide rule (docs/segmentation.md section 4) cuts several footprints per contact.
-* ``run``: 1.1 m steps, short contacts (60 % of the step time) with a flight phase
-  with both pens up, high swings; along the tour loop.
-* ``tour``: a counterclockwise loop around the tablet centre (``tour_loop``: a
-  rounded rectangle, for the demo's floor plan).
-
-Heights: ``distance_from_height`` / ``height_from_distance`` (``penwalk.fullframe.calib``) are the documented
-calibration: linear, 0 at the surface, 31 at ``PROXIMITY_HEIGHT_MM``; above that the
-pen is out of proximity.  No public source gives the Intuos2 curve, so this is a
-model (UNVERIFIED), and full-frame mode's default calibration.
-
-Truth (``.truth``, written as ``<stem>.truth.json``)::
-
-    {"format": "penwalk.truth", "version": 1, "path", "steps", "seed", "tablet",
-     "scale", "pens": {"left": serial, "right": serial},
-     "params": {"press_on", "press_off", "slide_threshold_mm"},
-     "footprints": [{"foot", "start", "end", "x_mm", "y_mm", "heading_deg",
-                     "serial", "slide", "median_x_mm", "median_y_mm"}, ...]}
-
-Footprints are in start order; times are seconds on the capture's clock (0 = first
-report).  ``start`` is the instant the noise-free pressure crosses ``press_on``
-upward and ``end`` the instant it crosses ``press_off`` downward; ``x_mm``/``y_mm``
-is the planted anchor and ``heading_deg`` the intended toe direction.  The slide
-rule is applied to the noise-free path at the pen's actual report times, with
-contact decided by the press_on / press_off hysteresis at those times: when a
-contact sample lies more than ``slide_threshold_mm`` from the current anchor, the
-footprint ends at that sample's time and a new one (``slide: true``) starts there,
-anchored at that sample.  ``median_x_mm``/``median_y_mm`` is the median of the
-footprint's noise-free contact samples (what a segmenter's robust centre should
-find).  Non-slide paths give exactly ``steps`` footprints.
+What the simulation models (report stream, timestamps, pens, heading and tilt), the
+paths, heights and the truth file: docs/simulation.md.
 """
 
 from __future__ import annotations

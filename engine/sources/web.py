@@ -2,70 +2,21 @@
 
 >>> import asyncio
 >>> from penwalk.sources.web import WebSource, virtual_tablet
->>> spec = virtual_tablet()
->>> ms = 1_000_000
->>> def frame(t, *ev):                      # one animation frame's message
-...     return {"type": "pointers", "t": t, "ev": [list(e) for e in ev]}
+>>> def frame(t, kind, p):                  # one animation frame's message: one touch event
+...     return {"type": "pointers", "t": t, "ev": [[kind, 7, "touch", t, 0.5, 0.5, p, 0, 0]]}
 >>> async def take():
-...     records = []
-...     async with WebSource(spec) as source:
-...         source.connect(5_000 * ms, {"ua": "doctest"})
-...         source.message(frame(1000.0, ("down", 7, "touch", 1000.0, 0.5, 0.5, 0.5, 0, 0)), 5_001 * ms)
-...         source.message(frame(1100.0, ("up", 7, "touch", 1100.0, 0.5, 0.5, 0.0, 0, 0)), 5_101 * ms)
+...     async with WebSource(virtual_tablet()) as source:
+...         source.connect(5_000_000_000, {"ua": "doctest"})
+...         source.message(frame(1000.0, "down", 0.5), 5_001_000_000)
+...         source.message(frame(1100.0, "up", 0.0), 5_101_000_000)
 ...         source.request_stop()
-...         async for batch in source:
-...             records.extend(batch[["kind", "serial", "x", "pressure"]].tolist())
-...     return records
->>> for r in asyncio.run(take()):
-...     print(r)
-(1, 1, 15240, 0)
-(3, 1, 15240, 1023)
-(3, 1, 15240, 0)
-(2, 1, 15240, 0)
+...         return [r for batch in [b async for b in source] for r in batch[["kind", "x", "pressure"]].tolist()]
+>>> asyncio.run(take())                     # ENTER, down at full pressure, up, EXIT
+[(1, 15240, 0), (3, 15240, 1023), (3, 15240, 0), (2, 15240, 0)]
 
-``PointerDecoder`` turns validated messages (``penwalk.web.messages``) into
-``SAMPLE_DTYPE`` records of a *virtual tablet* (``virtual_tablet()``: the floor plan
-spans the active area of penwalk's default tablet, so ``--scale`` means the same as on
-a real one): x and y are the plan fractions times the area, in the records' counts
-(100 per mm), y toward the user.  A pointer is a tool with a serial of its own:
-
-* **touch** (and mouse): every ``down`` starts a new tool (a new serial, so one
-  pointer id is one contact only, as ``--feet alternate`` expects); ``ENTER``, then
-  pen records at full pressure while it is down, then one at zero pressure and
-  ``EXIT`` at ``up`` / ``cancel``: a contact lasts until the record that ends it
-  (docs/segmentation.md section 3), so a finger held still, which sends no moves, was
-  down until its ``up``.  Contact is the pointer being down: W3C Pointer
-  Events give a touch without a pressure sensor ``pressure`` 0.5 while down
-  (https://www.w3.org/TR/pointerevents3/#dom-pointerevent-pressure), which is no
-  measurement, so the segmenter's pressure thresholds never see it.
-* **pen**: one tool while in range (hover moves are in-range records at zero
-  pressure); ``pressure`` is used, with the thresholds, once the pen has reported a
-  value other than the spec's 0 / 0.5 placeholders (a pen with real pressure); until
-  then contact is down / up, as for touch.  ``tiltX`` / ``tiltY`` go to ``tilt_x`` /
-  ``tilt_y`` with their sign unchanged: the W3C spec's positive tiltX is the pen's top
-  toward +x and positive tiltY toward the user, which is the kernel's ABS_TILT_X/Y
-  convention as libinput documents it
-  (https://wayland.freedesktop.org/libinput/doc/latest/tablet-support.html, "tilt":
-  positive y tilt = top of the tool toward the bottom of the tablet).  W3C tilt is in
-  degrees and Wacom Intuos tilt is about one unit per degree (the kernel gives
-  ABS_TILT_X/Y a resolution of 57 units per radian, drivers/hid/wacom_wac.c), so the
-  degrees are kept, clamped to the Intuos range -64..63.
-
-Times: each message's send time feeds ``penwalk.web.clock.ClockOffset``; every event's
-page time is mapped through it to the engine's monotonic clock.  Events of a message
-are taken in time order.  When the performer's connection ends, every pointer still
-down is lifted at its last time.
-
-``WebSource`` is the ``penwalk.sources.Source`` of a live browser take: the server
-(``penwalk.web.server``, started here on the engine's own loop) calls ``connect``,
-``message`` and ``disconnect``; each pushes its records into the ring and wakes the
-consumer in ``penwalk.sources.base``, exactly as a tablet's reader thread does.  With a
-``log`` every accepted input is also written to ``TAKE.pointer.jsonl``
-(``penwalk.formats.pointerlog``), and ``PointerLogReplaySource`` feeds such a file through
-the same decoder, so a replay gives the same samples, hence the same footprints.
-Controls from the page (pause, undo, swap, finish) take effect after the samples that
-arrived before them and are logged with that position, so a replay applies them at
-the same place.
+``PointerDecoder`` (messages to records of a virtual tablet), ``WebSource`` (a live take,
+served by ``penwalk.web.server``) and ``PointerLogReplaySource`` (its pointer log, replayed
+alike); the rules: docs/web.md, "Geometry and units", "Contacts, pressure, tilt, feet", "Time".
 """
 
 from __future__ import annotations

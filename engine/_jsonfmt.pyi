@@ -1,0 +1,27 @@
+"""The keyframes JSON writer's row formatter (ext/_jsonfmt.pyx): its API documentation (PEP 484 stub)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[Any, ...]], sep: str) -> str | None:
+    """Rows of values as ``sep.join(template % row for row in rows)``, in one text.
+
+    ``template`` is ``pieces[0] + %c0 + pieces[1] + ... + %c(k-1) + pieces[k]`` with the
+    conversions ``c`` of ``conversions`` (``"r"`` or ``"s"``, one per value).  An exact
+    finite float (``%r``) is written by ``PyOS_double_to_string(x, 'r', 0,
+    Py_DTSF_ADD_DOT_0, NULL)``, the call behind ``float.__repr__``; an exact int as its
+    decimal digits (``%r`` and ``%s`` alike); an ASCII str (``%s``) as it is.  A value
+    met again in the same row (the same object, the same conversion) has its text copied,
+    not formatted twice.  Holds the GIL throughout.
+
+    Returns:
+        The text, or None if a row is not a tuple of ``len(conversions)`` values or holds
+        anything else (NaN, infinity, a bool, a float subclass, a NumPy scalar, a str
+        for ``%r``): the caller then writes the rows its own way.
+
+    Raises:
+        ValueError: ``pieces`` is not one longer than ``conversions``, or a conversion
+            is not ``r`` / ``s``; UnicodeEncodeError: a piece or ``sep`` is not ASCII.
+    """
