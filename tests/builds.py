@@ -32,6 +32,7 @@ BUILD_INDEPENDENT: dict[str, str] = {
     "test_float_tests": "an AST scan of the tests and tests/float_values.py",
     "test_suite_rules": "the suite's own markers and tests/cpu_dispatch.py",
     "test_doc_citations": "the docs and what they cite",
+    "test_docstrings": "an AST scan of the module docstrings",
     "test_bench_readme": "README's figures from a saved bench run (tools/bench_readme.py)",
     "test_tiers": "the skip-or-fail rule of tests/tiers.py",
     "test_install_fallback": "builds wheels of its own, with a compiler and with a failing one",

@@ -5,57 +5,9 @@
 >>> len(reports), reports[0][:2].hex()
 (40, '02c2')
 
-Latency: a writer process sends reports into one end of a SOCK_SEQPACKET socketpair
-(standing in for hidraw, which keeps report boundaries the same way) at a fixed rate;
-the native reader thread on the other end stamps, decodes and publishes them; the
-asyncio consumer feeds the segmenter, whose ``on_foot_down`` handler notes the time.
-Latency = handler time - write time of the report that put the foot down, both on
-CLOCK_MONOTONIC.  The stream is two pens stepping in place (contacts of a few
-reports), so a run of 10 000 reports yields hundreds of foot-down events.  Runs at
-200 and 1000 reports/s, without and with the window (drawing on the main thread beside
-the engine's thread, as ``penwalk record`` runs them), with ``penwalk record``'s process
-tuning for the take (``penwalk.cli._tuning``: the heap frozen, and with the window the
-GIL handed over sooner); beside the 1000/s run with the window, the same run without the
-one (``no-gc-freeze``) and without the other (``no-gil-handover``): their gc pauses and
-latencies show what each buys.
-
-Control, in the same run: right after each report the writer also writes its index to
-a second socketpair, on which a separate process that runs no penwalk code waits; its
-write -> awake latency is the floor the machine's scheduler sets for one wake (the
-live path has two: the reader thread, then the event loop).  A control wake later than
-``STALL_MS`` marks a stall of the machine itself (on this 2-core VM, steal time); the
-table shows the footprint-event percentiles of all events, how many overlapped such a
-stall, and the percentiles of the others, side by side (nothing is dropped).  The headline
-columns are Δp50 and Δp99: per footprint event, its latency minus the control's wake on the
-very report that put the foot down (the same writer at the same instant), and the percentiles
-of those differences, checked against ``DELTA_P99_TARGET_MS`` (issue 13: 0.5 ms headless, one
-60 Hz frame with the window).  The JSON keeps the difference of the two distributions'
-percentiles beside it (``delta_of_percentiles_ms``).
-
-Every latency run and the headline CPU run drive the source the way ``penwalk record``
-does, its capture tee writing every report to a capture (in a temporary folder:
-``_recording_source``, record's own wiring); the CPU run without the tee is shown beside it,
-labelled, for comparison only.
-
-CPU per report (``measure_cpu``): the engine loop thread's CPU time per report while
-recording at 200 reports/s, beside the same batches fed back to back, the control's CPU
-per wake, and two floors from the same rig: the loop thread's CPU per wake with
-``os.eventfd_read`` itself as the ``add_reader`` callback on the reader's eventfd (one
-asyncio wake per report, no Python code of ours: ``_wake_floor``) and with the live
-source's consumer feeding an empty sink (``_wake_and_drain``); and the idle engine's CPU
-share (``measure_idle``).
-
-Per report, the time is split into stages (``_stages``): write -> reader stamp (kernel
-and the reader thread's wake), stamp -> consumer wake (eventfd, event loop), wake ->
-``TakeSession.feed`` (asyncio hand-off, drain, copy), and feed itself (the segmenter).
-Each report later than ``STALL_MS`` is given a cause (``_stages``): a stall the
-control saw, a garbage collection, the event loop thread waiting for a CPU
-(``/proc/thread-self/schedstat``), the loop thread "on CPU" far longer than a report
-costs (window frames, or its vCPU not run by the hypervisor: this guest reports no
-steal for that), or else the reader's side.  The run's machine-wide CPU busy and
-steal shares (``/proc/stat``) are shown too.
-
-Whole-pipeline replay throughput is measured by ``penwalk.benchmarks.segment``.
+A writer process feeds a socketpair at a fixed rate, the native reader and the consumer run
+as ``penwalk record`` runs them, and a control process gives the machine's own wake floor;
+what is measured and how: docs/performance.md, "How the latency benchmark measures".
 """
 
 from __future__ import annotations

@@ -1,12 +1,8 @@
 """Tablet I/O through hidapi: find, open, mode-switch and read a Wacom Intuos / Intuos2.
 
->>> from penwalk.devices.wacom import udev_rule_path, install_commands, MODE_SWITCH_RETRIES
->>> udev_rule_path().name
-'99-penwalk-wacom.rules'
->>> install_commands().startswith("sudo cp ")
-True
->>> MODE_SWITCH_RETRIES
-5
+>>> from penwalk.devices.wacom import udev_rule_path, MODE_SWITCH_RETRIES
+>>> udev_rule_path().name, MODE_SWITCH_RETRIES
+('99-penwalk-wacom.rules', 5)
 >>> from penwalk.devices.wacom import list_tablets, open_tablet
 >>> for info in list_tablets():  # doctest: +SKIP
 ...     print(info.model, info.node, info.readable)
@@ -14,40 +10,9 @@ XD-0912-U /dev/hidraw3 True
 >>> with open_tablet() as tablet:  # doctest: +SKIP
 ...     report = tablet.read(timeout_ms=100)
 
-Backend (docs/protocol.md section 1): on Linux hidapi's **hidraw** backend (``import hidraw``), never
-the libusb one (``import hid``), which detaches the kernel driver; elsewhere ``hid``.
-Both expose the same module surface (``enumerate()``, ``device()`` with ``open_path``,
-``send_feature_report``, ``get_feature_report``, ``read``, ``close``; trezor/cython-hidapi
-``hid.pyx``).  Every function takes ``backend=`` so tests can pass a fake of that surface
-(``tests/fakehid.py``); a backend may also offer ``open_fd(node) -> int``, which then
-replaces ``os.open`` for :meth:`Tablet.fileno` (the fake hands out a socketpair end).
-
-What happens on open (docs/protocol.md section 2): a settle delay while the node is younger
-than 1 s (the kernel waits that long after probe before switching; :func:`settle_delay`),
-then for every ``init_features`` entry of the tablet's JSON (``02 02`` on every
-Intuos/Intuos2) SET_FEATURE and GET_FEATURE read-back until
-``buf[1]`` holds the value, at most :data:`MODE_SWITCH_RETRIES` retries, else
-:class:`~penwalk.errors.ModeSwitchError`.  OpenTabletDriver's ``04 00`` (maybe 200 Hz,
-maybe at the cost of dual track; UNVERIFIED) is sent only with ``fast_rate=True`` and its
-read-back value is kept in :attr:`Tablet.feature4` so it can be recorded with a capture.
-
-Reading: on Linux the engine's native reader thread reads :meth:`Tablet.fileno` (its own
-non-blocking descriptor on the hidraw node; hidraw gives every open file every report),
-while the hidapi handle serves feature reports.  :class:`HidapiReadLoop` is the portable
-fallback: a thread calling :meth:`Tablet.read` and handing ``(t_ns, report)`` to a
-callback.  An unplug or read error never crashes: it becomes a
-:class:`~penwalk.errors.DeviceDisconnectedError` kept in :attr:`Tablet.lost` and passed to
-the loop's ``on_lost``.  A 5-byte report 1 after the switch means the tablet fell back to
-boot-mouse mode (docs/protocol.md section 7): call :meth:`Tablet.redo_mode_switch` (the loop
-does it itself).  Data on a channel with no known tool: :meth:`Tablet.recover_tools`
-answers the decoder's GET_FEATURE 5 requests.
-
-Permissions: a node that exists but may not be opened read-write raises
-:class:`~penwalk.errors.DevicePermissionError` naming the node and the fix, the udev rule
-shipped as ``penwalk/data/99-penwalk-wacom.rules`` (``penwalk devices --udev-rule``).  The
-check is ``os.access`` with effective ids, so ACLs granted by udev's ``uaccess`` count;
-as root it always passes (root may open anything), which is why the tests check it
-from a subprocess running as ``nobody``.
+On Linux hidapi's hidraw backend (every function takes ``backend=`` for tests' fakes); the
+backend, the mode switch on open, reading, unplug and permissions: docs/protocol.md
+sections 1, 2 and 7.
 """
 
 from __future__ import annotations

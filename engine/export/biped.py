@@ -13,38 +13,8 @@
 >>> validate(steps)
 []
 
-Character Studio accepts a footstep sequence only if it obeys these rules (docs/cli.md,
-"Outputs and export options"; the 3ds Max help, "Creating Footsteps Manually": a footstep may not be
-created at the same time as an existing footstep on the same side):
-
-1. footsteps are numbered from 0 in time order (start frame, then left before right);
-2. every footstep lasts at least ``MIN_FOOTSTEP_FRAMES`` (2) frames, end frame inclusive,
-   so ``end_frame - start_frame + 1 >= 2``;
-3. between two footsteps of the same foot lies at least ``MIN_SAME_FOOT_GAP_FRAMES`` (1)
-   free frame: ``next.start_frame - previous.end_frame - 1 >= 1``;
-4. no footstep starts before frame 0;
-5. times are whole frames at the chosen fps; 3ds Max counts 4800 ticks per second and
-   a frame must be a whole number of ticks, so fps must divide 4800.
-
-Footprint times (seconds) become frames by rounding to the nearest frame (halves up).
-With ``repair=True`` (the default) a take that breaks a rule is repaired, in this
-documented order, and every repaired footstep lists what was done in ``repairs``:
-
-a. **shift**: if a footstep would start before frame 0, the whole take moves later so
-   that the earliest footstep starts at frame 0 (relative timing is kept);
-b. **stretch**: a footstep shorter than 2 frames gets its end frame moved to
-   ``start + 1``;
-c. **trim or delay**, per foot in time order: if a footstep starts less than 2 frames
-   after the previous one of the same foot ended, the previous one is trimmed to end 2
-   frames before it, provided that leaves it 2 frames long; otherwise the later one is
-   delayed to start 2 frames after the previous end (keeping its length, at least 2
-   frames), which may cascade to the following footsteps of that foot;
-d. **renumber** in time order.
-
-With ``repair=False`` a take that breaks any rule raises ``ParameterError`` naming the
-footprints (their indices in the footprints JSON) and the rule.  ``validate`` checks
-any footstep list (for example one read back from an STP file) and returns the
-problems found, empty when the sequence is legal.
+The rules Character Studio accepts, and the documented repairs of a take that breaks
+one: docs/STP.md, "Rules both sides enforce".
 """
 
 from __future__ import annotations

@@ -14,42 +14,8 @@
 >>> [line for line in text if line.startswith("Frame")]
 ['Frames: 34', 'Frame Time: 0.0333333333']
 
-Format (Biovision Hierarchy, as Meredith and Maddock describe it in "Motion Capture File
-Formats Explained", University of Sheffield, 2001, and as Blender's own importer reads it,
-``io_anim_bvh/import_bvh.py``): a ``HIERARCHY`` of joints, each with an ``OFFSET`` from its
-parent in the rest pose and its ``CHANNELS``, leaves ending in an ``End Site``; then
-``MOTION``, ``Frames: N``, ``Frame Time: 1/fps`` and one line of channel values per frame.
-
-* **Skeleton**: ``skeleton.JOINTS`` (VRM 1.0 humanoid names), rest pose the T-pose of the
-  take's figure (its leg length, hip width, ankle height; docs/character.md).  The root
-  ``hips`` has 6 channels (its position channels are its world position; its ``OFFSET``
-  is 0, so readers that add the offset to them and readers that do not agree), every
-  other joint 3.
-* **Axes: Y up**, right-handed, the character facing -Z at heading 0: penwalk's world
-  ``(x, y, z)`` (Z up, Y forward) is BVH ``(x, z, -y)``, a turn of -90 degrees about X.
-  Blender's BVH importer's defaults (Forward -Z, Up Y) turn it back, so an import lands
-  where the take's glTF and add-on import do.
-* **Units: metres.**  Blender's importer (Scale 1.0 by default) then gives the figure its
-  true size; for tools that take BVH as centimetres (MotionBuilder, Maya's default) import
-  with a scale of 100.
-* **Rotations**: ``Zrotation Xrotation Yrotation`` in degrees, each joint's rotation in its
-  parent's frame away from the rest pose: ``R = Rz(z) Rx(x) Ry(y)`` acting on column
-  vectors, the channels' order being the order of the product (the convention of both
-  references above).  Each angle is unwrapped along the frames (no 360-degree jumps).
-* **Frames**: frame ``k`` is the take's ``t = k / fps`` (``skeleton.frame_times``), from
-  t = 0 to the last key, the frame numbering of the glTF and of the add-on's import.
-  Positions are written to 1 micrometre, angles to 1e-5 degrees; frames are posed and
-  written ``CHUNK_FRAMES`` at a time, so a long take is never held whole in memory.
-* **Idle spans** (``frame_timeline``): BVH's frames are evenly spaced, so a span longer
-  than ``IDLE_SPAN_S`` with no key of any track (the take's keyed idle spans,
-  ``keyframes.idle_spans``, e.g. a pause of a day; or a wait before the first key) is
-  shortened to ``IDLE_SPAN_S`` of frames by the one rule full-frame mode uses
-  (``penwalk.export.timeline``): the figure goes through it at the pace that makes it that
-  long, and frames after it are ``t = k / fps`` of the shortened time line.  So a BVH's
-  size follows the take's activity, never its idle time.  BVH's grammar has no comments
-  (bvhio refuses any line it does not know; Blender's importer reads every line after
-  ``Frame Time`` as a frame), so the cuts are said on stderr by the export (``shortened_text``)
-  and the take's summary counts the idle spans (docs/character.md, "Idle spans").
+The format as written (skeleton, Y-up axes, metres, ZXY rotations, frames, idle spans
+shortened): docs/character.md, "BVH".
 """
 
 from __future__ import annotations

@@ -12,47 +12,8 @@
 >>> [n["name"] for n in doc["nodes"]], doc["animations"][0]["samplers"][0]["interpolation"]
 (['left_foot', 'right_foot', 'pelvis'], 'CUBICSPLINE')
 
-What is written (glTF 2.0 specification, Khronos, sections 3.11 "Animations" and
-appendix C "Interpolation"):
-
-* one scene with three named nodes, ``left_foot``, ``right_foot`` and ``pelvis``
-  (the track names of ``penwalk.motion.keyframes``), without meshes: they are
-  targets for the user's own rig; each node's rest transform is its first key;
-* one animation ``penwalk`` with, per node, a ``translation`` and a ``rotation``
-  channel, each with its own CUBICSPLINE sampler.  A sampler's output holds, per
-  key, the triplet (in-tangent, value, out-tangent); tangents are per second and
-  the player multiplies them by the key interval (appendix C), which is exactly
-  the convention of ``keyframes.evaluate``, so the translation curves are the
-  synthesised curves, arcs included.  A track with a single key gets a STEP
-  sampler (CUBICSPLINE needs two keys).
-* Axes: penwalk's world is Z-up (X right, Y forward); glTF is Y-up with +Z toward
-  the viewer (spec section 3.4), so world (X, Y, Z) becomes glTF (X, Z, -Y) - a
-  proper rotation, the one Blender's glTF importer undoes.  Tangent vectors map
-  the same way.
-* Rotation: a heading ``h`` about world +Z is the rotation by ``h`` about glTF +Y,
-  the unit quaternion (x, y, z, w) = (0, sin(h/2), 0, cos(h/2)).  Headings are
-  unwrapped along each track, so consecutive quaternions stay in one hemisphere
-  and players never spin the long way.  Players blend quaternion components with
-  the cubic and then normalise (appendix C), which only approximates a curve in
-  the angle; so the rotation sampler has extra keys, at most
-  ``MAX_ROTATION_STEP_DEG`` apart, each with the exact quaternion and its exact
-  time derivative ``dq/dt = (0, cos(h/2), 0, -sin(h/2)) / 2 * dh/dt`` as tangents.
-  The player's quaternion then matches ``evaluate``'s heading to float32
-  precision (components within 1e-6; about 3e-5 degrees).
-* **Sampled animations** (full-frame mode, ``penwalk.fullframe.synthesis``: one key per
-  frame) are written with ``sampled=True``: LINEAR samplers holding each key's
-  position and heading quaternion, no tangents and no rotation sub-keys.  Between
-  two frames players interpolate linearly (spherical for the quaternions, spec
-  appendix C), which is the recorded motion at the frame rate.
-* Binary data are little-endian float32 (spec 3.6); animation inputs carry the
-  min/max the spec requires; key times must stay strictly increasing in float32.
-* **The figure** (``rig=LegModel(...)`` or a ``skeleton.Figure``, ``add_rig``): the
-  skinned humanoid of ``penwalk.export.skeleton`` (hips, spine, chest, neck, head,
-  arms, legs, feet, toes; VRM 1.0 humanoid bone names, docs/character.md), its legs
-  posed per frame by the motion model's two-bone IK on the three targets
-  (``penwalk.export.rig``) and its upper body by the skeleton's secondary motion,
-  baked as LINEAR samplers, so any glTF viewer plays the walk.  Mesh data add
-  unsigned byte joints and unsigned short indices to the float32 buffer.
+What is written (nodes, CUBICSPLINE or sampled LINEAR channels, axes, rotation sub-keys, the
+skinned figure): docs/keyframes.md, "glTF 2.0".
 """
 
 from __future__ import annotations

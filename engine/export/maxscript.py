@@ -12,46 +12,8 @@ r"""MAXScript export: a script that builds a take's footsteps on a selected 3ds 
 >>> data.units, data.fps, data.rows[1]
 ('cm', 30, (1, 'right', 12, 30, 25.0, 62.5, 0.0))
 
-The script, run in 3ds Max (MAXScript > Run Script) with the Biped's centre of mass
-(``Bip001``) selected:
-
-1. checks that exactly one object is selected and that its transform controller is a
-   Biped body controller (``Vertical_Horizontal_Turn``), and says so in a message box
-   otherwise; warns when the scene's system unit or frame rate differ from the export's
-   (offering to set the frame rate); refuses a Biped that already has footsteps;
-2. inside one undo block: appends one footprint per footstep with
-   ``biped.addFootprint`` (side chosen with ``biped.fsAddSide``; transform built row by
-   row: the footstep's Y axis along the toes, X to their right, at the footprint's
-   position), then sets each
-   footstep's time and duration through its ``BipedFSKey`` (``biped.getKey`` on the
-   footsteps controller), and creates the keys for the new, inactive footsteps
-   (``biped.newFootprintKeys``);
-3. offers to save a native ``.stp`` with ``getSaveFileName`` and ``biped.saveStpFile``.
-
-Only calls from the MAXScript reference are used; ``DOCUMENTED_CALLS`` lists each with
-the page it is documented on, and the script cites that page in a comment where the
-call is made.  The footstep data is one array literal between ``-- penwalk:data-begin``
-and ``-- penwalk:data-end``: one row ``#(index, #left|#right, start_frame, end_frame, x,
-y, heading_deg)`` per footstep, frames at the export fps with end frames inclusive, x/y
-in the chosen system unit, heading in degrees counterclockwise from +Y seen from above.
-``read_data`` parses it back.  Footsteps follow Biped's rules (``penwalk.export.biped``).
-
-No text from the take becomes code: every string the script holds that is not a
-constant of this module (the take's source, the unit name) is written by
-``maxscript_string`` as one MAXScript string literal, and no such text goes into a
-comment.  The escapes are the documented ones (MAXScript reference, "String
-Literals": ``\"`` a double quote, ``\\`` a backslash, ``\n`` newline, ``\r``
-carriage return, ``\t`` TAB; a backslash before any other character stays a
-backslash, which is why every backslash is doubled).  The script is plain ASCII: any
-other character (controls, NUL, non-ASCII) becomes ``?``, and a text longer than
-``MAX_TEXT`` characters is shortened, since the string is only informative.
-
-Known limits, to check in 3ds Max: the page listing ``biped.newFootprintKeys`` was seen
-only in part (its name is confirmed by the MAXScript function list and the SDK's
-``IBipMaster::NewFprintKeys``); the script sets a footstep's ``duration`` to its frame
-count (``end - start + 1``), the reading of "the number of frames in each footstep" in
-the ``BipedFSKey`` reference; and it assumes a footstep's local +Y axis points along
-its toes.
+What the script does in 3ds Max, its data block, how take text is escaped and the known
+limits: docs/maxscript.md.
 """
 
 from __future__ import annotations

@@ -14,38 +14,8 @@
 >>> bool(np.allclose(ankle[pose.reached["left"]], pose.targets.feet["left"][pose.reached["left"]], atol=1e-9))
 True
 
-What this module owns: the figure that the glTF export skins (``penwalk.export.gltf``)
-and the window's 3D preview draws (``penwalk.view.preview``) -- its joints, their rest
-offsets, its box mesh -- posed by the motion's inverse kinematics (``penwalk.motion.ik``).  It never
-recomputes the synthesis: the pelvis and the two foot targets are read from an
-``Animation`` (``penwalk.motion.keyframes.evaluate``), whatever rule made them.
-
-Conventions (world, as in ``penwalk.motion.keyframes``): metres, X right, Y forward,
-Z up, right-handed; a heading ``h`` (degrees) is a turn about +Z, counterclockwise
-seen from above, 0 = toes along +Y, so the toe direction is ``(-sin h, cos h, 0)``
-and the character's right is ``(cos h, sin h, 0)``.  Matrices act on column vectors
-and have their frame's axes as columns.
-
-Skeleton (``JOINTS``, parents in ``PARENTS``): ``hips`` (the pelvis target: its
-position and heading), ``spine`` (a stub above it), and per leg ``thigh`` (at the
-hip joint), ``shin`` (at the knee) and ``foot`` (at the ankle).  The hip joints sit
-at the pelvis -/+ ``hip_width_m / 2`` along the pelvis's own right axis (left leg
-on the -X side); the thigh is ``thigh_m`` long and the shin ``shin_m``; the foot
-target (the foot node's origin) is the ankle.  Rest pose (the bind pose of the
-glTF skin): heading 0, legs straight down, pelvis at ``leg_length_m`` above the
-origin, so the ankles stand on the floor; every joint's frame is then the world's,
-and a bone's local -Z runs along the bone, +Y toward the toes, +X is the knee's
-hinge axis.
-
-IK: ``penwalk.motion.ik.solve_leg`` per leg and frame, the knee toward the foot target's
-toes, falling back to the pelvis's forward.  The foot joint takes the foot target's heading (flat on the floor).
-
-Sampling: ``bake_times`` gives a pose per frame at the animation's ``params.fps``
-from its first key to its last (the last key added when it falls between frames),
-but inside idle spans (``keyframes.idle_grid``: held between their end frames).
-The glTF export writes these poses with LINEAR samplers (spherical interpolation
-of the joint rotations between frames, glTF 2.0 appendix C), so the ankles sit
-exactly on the targets at every frame and close to them in between.
+The figure the glTF export skins and the window's 3D preview draws, posed per frame by
+``penwalk.motion.ik`` (conventions and IK: docs/motion.md; in the .glb: docs/keyframes.md).
 """
 
 from __future__ import annotations

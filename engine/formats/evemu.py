@@ -8,42 +8,14 @@ r"""Read and write evemu-record captures: a kernel input device's description an
 >>> buf = io.BytesIO()
 >>> with EvemuWriter(buf, pen) as w:
 ...     w.write(5_000_000_000, 3, 0x1B, -3)
-...     w.write(5_000_000_000, 0, 0, 0)
-...     w.write(5_007_000_000, 3, 0x1B, -4)
->>> print(buf.getvalue().decode().split("\n")[-4:-1])  # doctest: +NORMALIZE_WHITESPACE
-['E: 0.000000 0003 001b -003\t# EV_ABS / ABS_TILT_Y  -3',
- 'E: 0.000000 0000 0000 0000\t# ------------ SYN_REPORT (0) ---------- +0ms',
- 'E: 0.007000 0003 001b -004\t# EV_ABS / ABS_TILT_Y  -4']
+...     w.write(5_007_000_000, 0, 0, 0)
+>>> buf.getvalue().decode().splitlines()[-1]
+'E: 0.007000 0000 0000 0000\t# ------------ SYN_REPORT (0) ---------- +7ms'
 >>> reader = EvemuReader(io.BytesIO(buf.getvalue()))
->>> reader.description.name, reader.description.absinfo[0x1B]
-('Wacom Intuos Pen', AbsAxis(minimum=-64, maximum=63, fuzz=0, flat=0, resolution=57))
->>> list(reader)
-[(0, 3, 27, -3), (0, 0, 0, 0), (7000000, 3, 27, -4)]
+>>> reader.description.absinfo[0x1B].resolution, list(reader)
+(57, [(0, 3, 27, -3), (7000000, 0, 0, 0)])
 
-The format is evemu's (``evemu-record`` / ``evemu-describe`` / ``evemu-play``, version
-1.3; what libinput and linuxwacom bug reports attach):
-
-* a header of ``#`` comment lines and ``N:`` name, ``I:`` bus vendor product version
-  (hex), ``P:`` property bytes, ``B:`` event type then bitmask bytes (a type's bytes
-  may run over several lines, in order), ``A:`` absinfo ``code min max fuzz flat
-  resolution`` (code hex, the rest decimal; resolution is absent before evemu 1.2),
-  ``L:`` / ``S:`` LED and switch states (read past);
-* then one ``E: sec.usec type code value`` line per event: six digits of
-  microseconds, type and code in hex (evemu writes ``%04x``), the value decimal and
-  zero-padded to four characters, sign included (``-003``), optionally followed by
-  spaces or a tab and a ``# comment``.  ``#`` lines may appear between events.
-
-Times are read as nanoseconds relative to the capture's first event (evemu-record
-writes the first event at ``0.000000``); a time before the previous event's is an
-error.  What the kernel cannot send is an error too: a value or an absinfo field
-beyond 32 bits (``__s32`` in linux/input.h), or an axis the ``B:`` bits declare
-without the ``A:`` line that gives its range (evemu writes one for every axis).
-Every malformed line raises ``penwalk.errors.CaptureFormatError(path, line,
-reason)`` (exit status 2 in the CLI), while streaming: the file is never loaded whole.
-
-``EvemuWriter`` writes what evemu-record writes, the first event at ``0.000000``, with
-evemu's comment after each event, flushing to the OS at least once per
-``flush_interval_s`` (on writes and ``flush_if_due()``) and fsyncing on ``close()``.
+The format (header, event lines, what is refused) and the writer: docs/evdev.md, "The evemu capture format".
 """
 
 from __future__ import annotations

@@ -9,41 +9,8 @@
 >>> choose_left(a, b, h)
 2
 
-Pens are bound to feet by tool serial (never channel or arrival order).  When no
-binding is known for either pen, the segmenter waits until both pens have made a
-footprint and then calls :func:`choose_left` on their first footprints.
-
-**Walking direction**, in order of preference:
-
-1. the circular mean of the *own* headings of the two first footprints, those
-   measured from the pen itself (tilt, or a 4D mouse's rotation) -- one is enough;
-2. if neither has one, the direction of travel from a pen's first footprint to its
-   second footprint (whichever pen makes a second footprint first);
-3. at the end of a take with neither, heading 0 (toward the tablet's top edge).
-
-Headings derived from travel between the two pens' footprints are never used: the
-step from one foot to the other is mostly sideways, which is exactly what this rule
-must tell apart.
-
-**Left of it**: with ``L`` the unit vector 90 degrees counterclockwise of the walking
-direction, the pen whose first footprint lies further along ``L`` is the left foot;
-an exact tie goes to the pen that stepped first.
-
-**Feet modes** (``--feet``, :data:`FEET_MODES`): ``serial`` binds pens to feet as above;
-``alternate`` gives each new footprint a foot of its own, for one pen or for fingers
-(:func:`alternate_foot`): the foot that is not down, else the other foot than the
-latest footprint's.  The first footprint's foot is the same rule's ("left of the
-walking direction"), applied to the first two footprints of different feet: a
-footprint of each foot plays the part of a pen's first footprint above.  ``auto`` is
-``serial`` when the take has two pens and ``alternate`` otherwise (decided in
-``penwalk.segment``).
-
->>> alternate_foot(down=set(), last=None)
-'left'
->>> alternate_foot(down={"left"}, last="left")
-'right'
->>> alternate_foot(down={"left", "right"}, last="right")
-'left'
+Pens are bound to feet by tool serial; the walking direction, "left of it" and the feet
+modes (``serial``, ``alternate``, ``auto``): docs/segmentation.md section 8.
 """
 
 from __future__ import annotations

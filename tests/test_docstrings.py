@@ -1,0 +1,44 @@
+"""Module docstrings stay short: what the module owns and an example; rules live once, in docs/.
+
+Issue 21.5: a module docstring is at most about 15 lines (``MAX_LINES`` allows a little
+slack), so the docs/ page that owns a rule is its only copy and the docstring cites it.
+"""
+
+import ast
+from pathlib import Path
+
+import penwalk
+
+ENGINE = Path(penwalk.__file__).resolve().parent
+MAX_LINES = 18
+
+# engine/motion/ is being rewritten by the motion issue's engineer; the lead removes this
+# exemption after merging that work (its docstrings are trimmed there).
+EXEMPT_PACKAGES = ("motion",)
+
+# Trimmed next (issue 21.5 is not finished for these): each still restates a docs/ page.
+# Remove a name when its docstring is cut; the list only ever shrinks.
+PENDING: frozenset[str] = frozenset()
+
+
+def _docstring_lines(path: Path) -> int:
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")), clean=False)
+    return len(doc.splitlines()) if doc else 0
+
+
+def test_every_module_docstring_is_short():
+    long = []
+    for path in sorted(ENGINE.rglob("*.py")):
+        rel = path.relative_to(ENGINE)
+        if rel.parts[0] in EXEMPT_PACKAGES or rel.as_posix() in PENDING:
+            continue
+        n = _docstring_lines(path)
+        if n > MAX_LINES:
+            long.append(f"{rel}: {n} lines")
+    assert not long, f"module docstrings over {MAX_LINES} lines (move the rules to docs/, cite them): {long}"
+
+
+def test_the_pending_list_only_names_long_docstrings():
+    """A module cut short leaves PENDING, so the list cannot hide a regression."""
+    stale = sorted(name for name in PENDING if _docstring_lines(ENGINE / name) <= MAX_LINES)
+    assert not stale, f"remove from PENDING (now short): {stale}"
