@@ -10,32 +10,8 @@
 the armature's legs are 0.820 m (hip joint to ankle), the take was made for 0.900 m: export it with
 --leg-length 0.820 so the feet do not slide
 
-The add-on's "Drive Armature" (``drive``) needs, per armature, the bones of nine roles
-(``ROLES``): the hips, and per leg thigh, shin, foot and toes; and, for an armature whose
-legs are driven through IK controls of its own (Rigify), the control bones that the
-walk moves instead (``CONTROL_ROLES``: the root control standing for the hips, the foot IK
-controls).  ``map_bones`` finds them by name among an armature's bones:
-
-* **Mixamo** (``mixamorig:Hips``, ``LeftUpLeg``, ``LeftLeg``, ``LeftFoot``, ``LeftToeBase``;
-  any ``prefix:`` such as ``mixamorig1:`` is accepted);
-* **Rigify**, the generated rig (not the metarig): the deform bones ``DEF-thigh.L``,
-  ``DEF-shin.L``, ``DEF-foot.L``, ``DEF-toe.L`` (``ORG-`` ones where those are missing) say
-  where the legs are, and the walk drives the rig's own IK controls, ``foot_ik.L`` /
-  ``foot_ik.R``, and the root control ``torso`` (Rigify's "Generated rig" bone names;
-  Blender manual, Rigify, "Basic Human (Meta-Rig)");
-* **VRM 1.0 / Unity Humanoid** (``hips``, ``leftUpperLeg``, ``leftLowerLeg``, ``leftFoot``,
-  ``leftToes``: the names of ``penwalk.export.skeleton``, any case, also VRoid's
-  ``J_Bip_L_UpperLeg`` style);
-* **Blender's own** ``.L``/``.R`` names (``thigh.L``, ``shin.L``, ``foot.L``, ``toe.L``: the
-  metarig's and penwalk's leg rig's).
-
-Names are compared without case, spaces, ``_``, ``-`` and ``.``, and without a ``prefix:``.
-What is not found is left for the user to pick in the panel.
-
-``proportions_warning`` compares the armature's leg length (hip joint to ankle along the
-leg chain) and hip width (between the thighs' heads) with those the take was made for (its
-``penwalk_params``, the keyframes JSON's ``params``): the motion is made in penwalk for a
-character's proportions, so a different armature needs the take exported again for it.
+The roles, the naming schemes recognised (Mixamo, Rigify, VRM / Unity, Blender's .L/.R) and
+the proportions check: docs/character.md, "Your own armature's bones".
 """
 
 from __future__ import annotations

@@ -9,41 +9,9 @@
 ...     print(exc)
 --scale must be > 0 and <= 100000 (1 tablet mm = N world mm), not 1e+308
 
-``penwalk.cli.main`` calls ``validate_args`` on the parsed arguments of every verb
-before the verb runs, so an option out of range or an input file that cannot be read
-stops the run before a take starts or a file is written.  An option is known by its
-``argparse`` destination: ``--scale`` means the same in ``replay``, ``export`` and
-``simulate``, so it has one range here (``RANGES``), the single place it is checked.
-
-Ranges (also in each option's ``--help``):
-
-====================  ===============================  =====================================
-option                range                            why the bounds
-====================  ===============================  =====================================
---scale               0 < N <= 100 000                 world positions stay finite in float32
---fps                 1 <= N <= 1000                   frame counts and key times stay sane
---speed               realtime, max, 0.01 .. 1000      replay pacing divides times by it
---pelvis-height       0 <= M <= 100 (metres)           float32 glTF positions
---lift                0 <= M <= 10 (metres)            float32 glTF positions
---leg-length          0 < M <= 100 (metres)            stride feedback
---slide-threshold     0 < MM <= 1000                   larger than any tablet
---duration            0 < S <= 604 800 (a week)        a timer needs a finite delay
---steps               1 .. 100 000                     simulated walk held in memory
---seed                0 .. 2**64 - 1                   numpy seeds are non-negative
---heading             -360 .. 360 (degrees)            finite
---device-index        0 .. 999 999                     hid-recorder's D: index
---hip-width           0 <= M <= 10 (metres)            float32 glTF positions
---max-flight          0 <= S <= 3600                   a pause longer than an hour is no gait
---weight-dip          0 <= M <= 10 (metres)            float32 glTF positions
---jump-lift           0 <= M <= 10 (metres)            float32 glTF positions
---indent              0 .. 16 (spaces)                 a readable file, not a padded one
---screenshot          a name ending in .png            the frame is RGBA (PNG keeps it)
-====================  ===============================  =====================================
-
-Input files (the verb's capture or take, ``--floorplan``, ``--samples``,
-``--calibration``) must be regular files that can be opened (``penwalk.formats.input_files``);
-a floor plan must also be a PNG or JPEG image (checked with Pillow), a calibration a
-valid calibration JSON, ``--tablet`` a known model.
+``penwalk.cli.main`` calls ``validate_args`` before every verb: one range per option
+(``RANGES``, by ``argparse`` destination) and every input file; the table and its reasons:
+docs/cli.md, "Option ranges".
 """
 
 from __future__ import annotations

@@ -13,35 +13,8 @@ True
 >>> again.tracks["left_foot"].keys[1].out_tangent    # 4 * 0.08 m / 0.5 s upward
 (0.0, 0.0, 0.64)
 
-Format version 1 (documented in docs/keyframes.md)::
-
-    {"format": "penwalk.keyframes", "version": 1,
-     "units": "m", "up": "Z", "heading": "deg, about +Z, counterclockwise, 0 = +Y",
-     "interpolation": "cubic-hermite", "tangents": "per second",
-     "fps": 30.0,
-     "params": {"lift_m", "pelvis_phase", "pelvis_weight", "pelvis_height_m", "pelvis_mode",
-                "leg_length_m", "hip_width_m", "max_flight_s", "pause", "weight_dip_m",
-                "jump_lift_m", "fps"},            # pelvis_mode: "reach" or "fixed"
-     "source": {...},                              # optional provenance, e.g. the take file
-     "pauses": [{"start", "end", "landing", "held", "jump"}],        # optional on reading
-     "footsteps": [{"footprint", "foot", "start", "end", "pressure_peak",
-                    "pelvis_dip_m", "jump"}],      # optional on reading
-     "shortened": [{"start", "end", "at", "kept_s"}],  # per-frame idle spans cut short; only when any
-     "tracks": {"left_foot" | "right_foot" | "pelvis":
-                {"keys": [{"t", "position": [x, y, z], "heading_deg",
-                           "in_tangent": [dx, dy, dz], "out_tangent": [dx, dy, dz],
-                           "heading_in_tangent", "heading_out_tangent", "footprint"}]}}}
-
-The file is compact (no whitespace) unless an ``indent`` is asked for
-(``penwalk export --indent N``); either way it is streamed to disk in chunks of
-keys, never held whole in memory (compact keys formatted directly: the text
-``dumps_json`` gives, without a dict per key; by ``penwalk._native.format_rows``
-when the extension is built).  Values are written with full float
-precision, so reading a file gives back the very keys that were written.  Between
-keys ``t0`` and ``t1`` (``dt = t1 - t0``, ``s = (t - t0) / dt``) each coordinate is the cubic Hermite
-``p0 + (p1 - p0)(3s^2 - 2s^3) + dt (m0 (s^3 - 2s^2 + s) + m1 (s^3 - s^2))``
-with ``m0`` the first key's ``out_tangent`` and ``m1`` the second's ``in_tangent``:
-the convention of glTF's CUBICSPLINE; outside the keys the value holds.
+Format version 1, its Hermite convention, compact streaming and what reading checks:
+docs/keyframes.md, "Keyframes JSON, version 1".
 """
 
 from __future__ import annotations

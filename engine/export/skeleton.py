@@ -15,8 +15,7 @@
 >>> bool(np.allclose(ankle, pose.legs.position[:, 4], atol=1e-12))   # the legs are rig.py's IK, exactly
 True
 
-The figure every character export writes (BVH, the glTF's skinned figure): its VRM 1.0
-joints, T-pose, proportions, box mesh and ``pose_frames``: docs/character.md, "The skeleton".
+The figure of every character export (BVH, the glTF's skin): docs/character.md, "The skeleton".
 """
 
 from __future__ import annotations

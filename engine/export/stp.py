@@ -1,13 +1,5 @@
 r"""STP (Character Studio step file) writer and reader, in penwalk's documented grammar.
 
-**UNVERIFIED**: Autodesk documents the STP grammar only in ``stp.rtf``, a file shipped
-with 3ds Max (``cstudio\docs``), which this project has not seen.  The grammar below is
-penwalk's own, written from what the public 3ds Max help says about STP files (ASCII;
-footstep timing and location; no body keys) and documented in ``docs/STP.md``.  It has
-not been checked against a file saved by 3ds Max, and 3ds Max may not load it.  For a
-native .stp, run the MAXScript export (``penwalk.export.maxscript``) in 3ds Max and save
-the step file from there.
-
 >>> import os, tempfile
 >>> from penwalk.take.footprints import Footprint, Take
 >>> from penwalk.export.stp import read_stp, write_stp
@@ -16,34 +8,13 @@ the step file from there.
 >>> _ = take.add(Footprint(0, "right", 0.4, 1.0, 162.4, 95.3, 0.0, serial=2))
 >>> path = os.path.join(tempfile.mkdtemp(), "walk.stp")
 >>> written = write_stp(take, path, fps=30, units="cm")
->>> print(open(path).read().splitlines()[6])
-FS 0 L 0 15 0 2400 0 12.5 0 10
 >>> back = read_stp(path)
 >>> back.fps, back.units, [(f.foot, f.start_frame, f.end_frame) for f in back.footsteps]
 (30, 'cm', [('left', 0, 15), ('right', 12, 30)])
 
-Grammar (line oriented, ASCII, one record per line, fields separated by blanks; lines
-starting with ``;`` are comments, blank lines are ignored)::
-
-    STP penwalk 1                     magic, writer, grammar version
-    UNITS <inches|feet|mm|cm|m>       unit of the positions
-    FPS <n>                           frame rate of the frame numbers (divides 4800)
-    TICKS_PER_FRAME <4800/n>          3ds Max ticks per frame, for cross-checking
-    FOOTSTEPS <count>
-    FS <index> <L|R> <start_frame> <end_frame> <start_tick> <end_tick> <x> <y> <z> <heading_deg>
-    ...                               exactly <count> FS lines, index 0, 1, 2 ...
-    END
-
-``end_frame`` is inclusive (the lift frame); ticks are ``frame * TICKS_PER_FRAME``;
-``heading_deg`` is degrees counterclockwise from +Y seen from above; ``z`` is 0 (the
-footprints lie on the floor).  Both the writer and the reader run the Biped validator
-(``penwalk.export.biped.validate``): the writer only writes legal sequences, and the
-reader rejects a file whose footsteps break a rule.
-
-Nothing from the take but numbers reaches the file, and every record goes through
-``_record``, which accepts only fields of the grammar's alphabet (``FIELD``: letters,
-digits, ``_ . + -``; no blank, no line break, no ``;``) and finite numbers, so no value can
-split a record, start a comment or add a line.
+**UNVERIFIED** against a file saved by 3ds Max (for a native .stp, run the MAXScript
+export in 3ds Max); the grammar, what reading refuses and why no value can add a line:
+docs/STP.md.
 """
 
 from __future__ import annotations

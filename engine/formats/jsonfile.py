@@ -12,28 +12,8 @@ Traceback (most recent call last):
 ...
 penwalk.errors.ParameterError: cannot write walk.keyframes.json: fps is inf, and JSON has no NaN or infinities
 
-Python's ``json`` module accepts more than JSON (RFC 8259) and fails in ways that are
-not input errors: it reads ``NaN``/``Infinity`` and writes them back, reads ``1e999``
-as an infinity, raises ``ValueError`` for an integer of more than 4300 digits (the
-interpreter's int limit), ``RecursionError`` for a deeply nested document and
-``UnicodeDecodeError`` for bytes that are not UTF-8 (RFC 8259 section 8.1 requires
-UTF-8).  ``read_json`` / ``loads_json`` turn every one of these into one
-``TakeFormatError`` line naming the file and the field, with a hint; ``dumps_json``
-refuses NaN and infinities (``allow_nan=False``) naming the field.
-
-Limits (RFC 8259 section 9 lets a parser set them):
-
-* numbers: finite; integers within +-(2**53 - 1), the range RFC 8259 section 6 calls
-  interoperable (every penwalk integer - serials, indices, counts - is far smaller);
-* nesting: at most ``MAX_DEPTH`` levels (penwalk's formats use at most 6);
-* strings: at most ``MAX_STRING`` characters.
-
-The string limit is for what penwalk reads (a hostile file's megabyte field name):
-what penwalk writes is its own data and is never held to it, so a ``.gltf`` of any
-take keeps its embedded buffer, a data URI of megabytes, in one string.
-
-This module uses the standard library only: the Blender add-on vendors it (with
-``penwalk.errors``) into its zip, as it does ``penwalk.motion.keyframes``.
+What Python's json module gets wrong, the limits (RFC 8259 section 9) and why the module is
+standard-library only: docs/outputs.md, "JSON, strictly".
 """
 
 from __future__ import annotations

@@ -11,31 +11,13 @@ r"""Read and write ``libinput record`` captures: the YAML libinput's bug reports
 ...     w.write(7_000_000_000, 3, 0x39, 12)
 ...     w.write(7_000_000_000, 0, 0, 0)
 ...     w.write(7_011_149_000, 0, 0, 0)
->>> text = buf.getvalue().decode()
->>> looks_like_libinput_record(buf.getvalue()), text.splitlines()[-1]
-(True, '    - [  0,  11149,   0,   0,      0] # ------------ SYN_REPORT (0) ---------- +11ms')
+>>> looks_like_libinput_record(buf.getvalue())
+True
 >>> reader = LibinputRecordReader(io.BytesIO(buf.getvalue()))
 >>> reader.description.name, reader.description.absinfo[0x35].resolution, list(reader)
 ('Touch', 10, [(0, 3, 57, 12), (0, 0, 0, 0), (11149000, 0, 0, 0)])
 
-The format is ``libinput record``'s (tools/libinput-record.c, file version 1; the
-libinput-record(1) manual, "FILE FORMAT"): a YAML document with ``version``,
-``ndevices``, ``libinput`` and ``system`` mappings, then ``devices:``, a list with one
-entry per recorded device: ``node``, an ``evdev`` mapping (``name``, ``id: [bus, vendor,
-product, version]``, ``codes: {type: [code, ...]}``, ``absinfo: {code: [min, max, fuzz,
-flat, resolution]}``, ``properties: [...]``), ``hid``, ``udev`` and ``quirks``, and
-``events:``, a list of frames, each ``- evdev:`` with one ``[sec, usec, type, code,
-value]`` flow sequence per event (all decimal), the times counted from the recording's
-start.  Entries of other kinds in ``events`` (``- libinput:`` with ``--with-libinput``)
-are read past.  A file may hold several devices (``libinput record --multiple``):
-``device_index`` chooses one (0-based, in file order; default: the first that
-``penwalk.devices.evframes`` can read).
-
-It is read line by line in the layout libinput writes, like the evemu reader: the file
-is never loaded whole, times become nanoseconds from the device's first event, and
-every malformed line raises ``penwalk.errors.CaptureFormatError(path, line, reason)``.
-The events are the kernel's, so they replay exactly like the same events in evemu form
-(the same ``penwalk.devices.evframes.FrameDecoder``).  ``LibinputRecordWriter`` writes one device.
+The format and how it is read: docs/evdev.md, "The libinput record capture format".
 """
 
 from __future__ import annotations

@@ -14,9 +14,8 @@
 >>> min(k.position[2] for k in keys) >= 0.0, max(k.position[2] for k in keys) > 0.05   # hover arcs, world m
 (True, True)
 
-Every decoded sample of both pens resampled at the output frame rate, as an ``Animation``
-of keyframe mode's classes (one key per frame); ``write_fullframe_exports`` writes
-``TAKE.fullframe.glb`` and ``.keyframes.json``.  The rules: docs/fullframe.md section 2.
+Both pens' samples resampled at the frame rate, one key per frame (``write_fullframe_exports``
+writes the ``TAKE.fullframe.*`` files); the rules: docs/fullframe.md section 2.
 """
 
 from __future__ import annotations

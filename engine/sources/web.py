@@ -14,9 +14,8 @@
 >>> asyncio.run(take())                     # ENTER, down at full pressure, up, EXIT
 [(1, 15240, 0), (3, 15240, 1023), (3, 15240, 0), (2, 15240, 0)]
 
-``PointerDecoder`` (messages to records of a virtual tablet), ``WebSource`` (a live take,
-served by ``penwalk.web.server``) and ``PointerLogReplaySource`` (its pointer log, replayed
-alike); the rules: docs/web.md, "Geometry and units", "Contacts, pressure, tilt, feet", "Time".
+``PointerDecoder``, ``WebSource`` (a live take) and ``PointerLogReplaySource`` (its pointer
+log); the rules: docs/web.md, "Geometry and units", "Contacts, pressure, tilt, feet", "Time".
 """
 
 from __future__ import annotations

@@ -11,33 +11,8 @@
 >>> again.footprints[0].world.y      # 29.7 mm below the centre line at 1:25
 -0.7425
 
-File format (version 1)::
-
-    {"format": "penwalk.footprints", "version": 1,
-     "tablet": {"model", "name", "vendor_id", "product_id", "counts_per_mm",
-                "x_max", "y_max", "width_mm", "height_mm", "pressure_max", "distance_max"},
-     "scale": 25.0,            # 1 tablet mm = scale world mm
-     "fps": 30.0,              # frame rate the exporters default to
-     "params": {...},          # segmentation parameters used (SegmenterParams)
-     "bindings": {"<serial>": "left" | "right"},
-     "source": {"capture": "walk.hid", ...},     # optional provenance
-     "duration": 12.34,        # seconds from t0 to the last report
-     "pauses": [{"start", "end", "landing", "held", "jump"}],   # both feet in the air too long
-     "footprints": [{"index", "foot", "start", "end", "x_mm", "y_mm", "heading_deg",
-                     "serial", "slide", "truncated",
-                     "pressure_peak", "pressure_mean",   # normalised 0..1, null without pressure
-                     "jump",                             # lower side switch at touch-down
-                     "synthetic",                        # optional: true for a step penwalk made (--close-stance)
-                     "warnings": ["stride: ...", "reach: ..."],
-                     "world": {"x", "y", "heading_deg"}}]}
-
-Times are seconds since the take's t0 (a capture's first report); positions are
-tablet millimetres (x right, y toward the user) and world metres (penwalk.take.world).
-Footprints are stored in start-time order and indexed from 0.  ``pauses``,
-``pressure_peak``, ``pressure_mean``, ``jump`` and ``warnings`` are optional on reading
-(files written before them load with none, null, false and none); ``params`` also holds
-the motion parameters the warnings and pauses were computed with (``pelvis_mode``,
-``leg_length_m``...; ``penwalk.take.checks``).
+The file format (version 1), its units and what is optional on reading: docs/segmentation.md
+section 11.
 """
 
 from __future__ import annotations

@@ -13,31 +13,8 @@ True
 >>> travel_heading((100.0, 100.0), (100.0, 70.0))          # stepped 30 mm toward the top edge
 0.0
 
-Conventions (docs/segmentation.md sections 1 and 6, docs/protocol.md 4.4): tablet x grows to the right and y
-toward the user; heading 0 = toes toward the tablet's top edge (-y), positive
-counterclockwise seen from above, so heading 90 points to -x.
-
-Tilt sign: ``tilt_x`` > 0 means the top of the pen leans right (+x) and ``tilt_y`` > 0
-that it leans toward the tablet's *bottom* edge, toward the user (+y).  Two
-independent public sources agree:
-
-* the Linux kernel's ``drivers/hid/wacom_wac.c`` (``wacom_intuos_general``, general
-  pen packet) reports ``(((data[7] << 1) & 0x7e) | (data[8] >> 7)) - 64`` and
-  ``(data[8] & 0x7f) - 64`` unchanged as ``ABS_TILT_X`` / ``ABS_TILT_Y``, and
-  libinput's documentation (Tablet support, "Special axes on tablet tools", and
-  ``libinput_event_tablet_tool_get_tilt_y``) states that the tilt is positive when
-  the tool's top tilts toward the logical bottom/right of the tablet;
-* the W3C Pointer Events specification defines ``tiltY`` as positive for a tilt
-  toward the user and ``tiltX`` as positive for a tilt to the right (Apple's
-  ``NSEvent.tilt`` uses the same sense).
-
-So a pen whose top leans toward the top edge reports ``tilt_y`` < 0.  A tilt vector
-(tx, ty) points along tablet (tx, ty), like a travel vector (dx, dy) in tablet
-millimetres: both have the heading ``atan2(-x, -y)`` (:func:`direction_heading_deg`,
-the one place this rule lives).  tests/test_heading_convention.py pins it with
-hand-built reports, independently of the simulator.
-
-Every result is folded into (-180, 180] degrees and is a plain ``float``.
+Conventions and the tilt sign (two public sources, cited at ``direction_heading_deg``, the one
+place the rule lives): docs/segmentation.md sections 1 and 6.  Results are folded into (-180, 180].
 """
 
 from __future__ import annotations
@@ -129,6 +106,18 @@ def heading_of_resultant(sum_x: float, sum_y: float, n: int, *, backward: bool =
     return _fold(heading + 180.0 if backward else heading)
 
 
+# The tilt sign, from two independent public sources: tilt_x > 0 means the pen's top leans
+# right (+x), tilt_y > 0 toward the tablet's bottom edge, toward the user (+y).
+# * The Linux kernel's drivers/hid/wacom_wac.c (wacom_intuos_general, general pen packet)
+#   reports (((data[7] << 1) & 0x7e) | (data[8] >> 7)) - 64 and (data[8] & 0x7f) - 64 unchanged
+#   as ABS_TILT_X / ABS_TILT_Y, and libinput's documentation (Tablet support, "Special axes on
+#   tablet tools"; libinput_event_tablet_tool_get_tilt_y) says the tilt is positive when the
+#   tool's top tilts toward the logical bottom/right of the tablet.
+# * The W3C Pointer Events specification: tiltY positive for a tilt toward the user, tiltX
+#   positive to the right (Apple's NSEvent.tilt uses the same sense).
+# So a tilt vector (tx, ty) points along tablet (tx, ty), like a travel vector in tablet mm:
+# both have the heading atan2(-x, -y).  tests/test_heading_convention.py pins it with
+# hand-built reports, independently of the simulator.
 def direction_heading_deg(x: ArrayLike, y: ArrayLike) -> Any:
     """Heading (degrees, unfolded) of a direction in tablet coordinates, per element.
 

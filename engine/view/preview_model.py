@@ -7,39 +7,15 @@
 ...     _ = take.add(Footprint(0, ("left", "right")[i % 2], 0.5 * i, 0.5 * i + 0.7,
 ...                            148.0 + 8.0 * (i % 2), 150.0 - 12.0 * i, 0.0, serial=1 + i % 2))
 >>> model = PreviewModel()
->>> model.refresh(take)                       # synthesised from the committed footprints
-True
->>> model.refresh(take)                       # nothing new: nothing done
-False
+>>> model.refresh(take), model.refresh(take)  # synthesised from the committed footprints, once
+(True, False)
 >>> model.time(now=2.2)                       # one step (0.5 s) behind the performance
 1.7000000000000002
 >>> frame = model.frame(2.2)
 >>> frame.vertices.shape == (len(model.mesh.positions), 3), frame.camera.up
 (True, (0.0, 0.0, 1.0))
 
-The preview is the paper's missing piece ("no real-time 3D display ... because the
-height has to be estimated afterwards"): the motion is final only once the next
-footprint is known, so the preview plays the take one step behind the performance.
-
-* **Motion**: ``penwalk.motion.keyframes.synthesize`` on the committed footprints
-  and ``penwalk.export.rig`` (two-bone IK, the same figure the glTF export skins), so
-  the preview is the export.  To stay cheap on long takes only the last
-  ``PREVIEW_FOOTPRINTS`` footprints are synthesised, again only when the committed
-  footprints change (added, undone, feet swapped): a key's curve depends on its
-  neighbouring keys only (cubic Hermite segments between keys, tangents from the
-  neighbours), so the last footprints give the same motion near the end of the
-  take as the whole take does.
-* **Clock**: the preview's instant is ``now`` minus one step, a step being the
-  median time between the starts of the last committed footprints
-  (``DEFAULT_STEP_S`` before there are two), held within the keyed range.
-* **Camera** (``Camera``): looks at a point ``CAMERA_TARGET_Z`` above the floor
-  under the pelvis, from a fixed direction (``CAMERA_OFFSET``: to the right,
-  behind and above, in world axes), so the view follows the figure without
-  spinning when it turns; world Z is up.
-* **Geometry** (``Frame``): the figure's box mesh (``rig.figure_boxes``) moved by
-  the pose (``rig.skinned_vertices``), each face shaded by a fixed light
-  (``shade``); the floor is the tablet's active area in world metres, with grid
-  lines every ``GRID_STEP_M``; the synthesised footprints lie on it as soles.
+Motion, clock (one step behind the performance), camera, geometry: docs/window.md, "The 3D preview".
 """
 
 from __future__ import annotations

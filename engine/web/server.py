@@ -7,38 +7,9 @@
 True
 >>> sock.close()
 
-Routes (nothing else is served; there is no directory route, so no path can reach
-outside the bundle):
-
-* ``GET /`` the page (``penwalk/web/page/index.html``); ``GET /index.js``, ``/index.css``,
-  ``/link.js`` (the WebSocket and the canvas, run in a worker where the browser can);
-* ``GET /floorplan`` the ``--floorplan`` image (404 without one: the page draws the grid);
-* ``GET /ws`` the WebSocket of the performer (``penwalk.web.messages`` inbound; outbound
-  ``welcome``, ``footprint``, ``removed``, ``stride``, ``foot_down``, ``state``,
-  ``saved``, ``pong``, ``busy``, ``finished``, documented in docs/web.md).
-
-**Access**: every request needs the take's random token, in the query (``?token=``,
-as the printed URL has it) or in the ``penwalk_token`` cookie the page is served with
-(HttpOnly, SameSite=Strict); the ``Host`` must be an address the server is bound to.
-Otherwise the answer is 403 with nothing else.  The WebSocket's ``Origin`` must be this
-very server (``http://`` + its Host), which stops another site's page in the same
-browser from connecting (RFC 6455 section 10.2: servers check Origin).
-
-**One performer**: a second WebSocket gets ``{"type": "busy"}`` and is closed (code
-4409) unless it asks to take over (``/ws?takeover=1``, token required like any
-request); the first is then closed (4001) and its pointers are lifted.  A message over
-``MAX_MESSAGE_BYTES`` (close 1009 with the size; beyond ``FRAME_CAP_BYTES`` aiohttp's
-``max_msg_size`` closes it unread), a flood beyond the
-token-bucket ``RateLimit``, malformed JSON (1007) or a value out of range (1008)
-closes that connection with the reason; the take goes on and the page may reconnect.
-
-**Clients without the token** cost the performer nothing: the accept path is
-``penwalk.web.guard.ConnectionGuard``'s (idle connections time out, connections are
-capped below the descriptor limit, a request with the token always has a slot, accept
-errors pause accepting and are said once); a request without the token is answered 403
-and its connection closed; aiohttp's errors (a request it cannot parse) are one line on
-stderr, never a traceback (``ServerLog``).  The page's files are read once, at ``start``,
-so serving them needs no descriptor.
+Routes (the page, ``/floorplan``, the performer's ``/ws``; no directory route), the token,
+Origin and Host checks, one performer, message limits and clients without the token:
+docs/web.md, "Messages" and "Security".
 """
 
 from __future__ import annotations
