@@ -8,30 +8,8 @@
 >>> sorted(fields)[:3]
 ['buttons', 'channel', 'distance']
 
-Input: a large synthetic dual-pen report array (``make_reports``): two enter packets,
-then the two pens' general pen packets interleaved at 200 reports/s in total, with
-random-walk position, pressure, tilt and hover distance, and every 10 000 reports
-one pen leaving and coming back (exit + enter), as on the wire.
-
-Contenders, side by side in one run:
-
-* ``reference`` -- ``penwalk.devices.decode.ReferenceDecoder.decode_many`` (pure Python), on a
-  prefix of the array (it is slow);
-* ``numpy`` -- ``numpy_decode``: the fastest thing a Python user could write in an
-  afternoon, column slicing over the ``(N, 10)`` uint8 array; stateless (no tool
-  identity, no packet types, no error handling), pen fields only, one array each;
-* ``native`` -- ``penwalk._intuos.Decoder.decode_array``: full stateful decoding into
-  48-byte ``SAMPLE_DTYPE`` records, GIL released.
-
-Each is timed on the whole array and in chunks of 65 536 reports (what replay
-feeds); ``out=`` rows decode into one reused output array.  The native records are
-48 bytes per report against about 16 for the baseline's arrays, so on a large whole
-array the fresh output memory (the kernel zeroing new pages) can cost more than the
-decoding itself; the ``out=`` row shows the decoding alone.  Times are
-the best of several repeats (the machine is shared and noisy); ratios compare rows
-of the same shape.  Targets (issue 2): native >= 50x reference, native >= numpy.
-
-Run: ``python -m penwalk.benchmarks.decode [--quick]`` or ``penwalk bench``.
+Input, contenders (reference, a NumPy baseline, native) and targets: docs/performance.md,
+"How the decode benchmark measures".  Run: ``python -m penwalk.benchmarks.decode [--quick]``.
 """
 
 from __future__ import annotations

@@ -10,29 +10,10 @@
 >>> [round(c, 6) for c in z[1].right]              # leaving the floor: 1/3 of the gap, tangent * dt / 3
 [21.0, 0.106667]
 
-Inside Blender this module is ``penwalk_blender.parse`` and its siblings
-``penwalk_blender.keyframes``, ``.jsonfile`` and ``.errors`` are copies of
-``penwalk.motion.keyframes``, ``penwalk.formats.jsonfile`` and ``penwalk.errors`` put into the
-add-on zip when it is built (``penwalk blender-addon``): the keyframe synthesis and the
-strict JSON reading (non-UTF-8, NaN, huge numbers, deep nesting, wrong types, ranges)
-are those modules', not repeated here.  Under pytest the same code imports the
-``penwalk`` modules instead.
-
-* ``load_footprints`` reads a ``*.footprints.json`` (format ``penwalk.footprints``,
-  version 1; see ``penwalk.take.footprints``) and ``load_keyframes`` a ``*.keyframes.json``
-  (format ``penwalk.keyframes``, version 1; see ``penwalk.export.keyframes_json``).
-  Anything wrong raises ``ParseError`` with a one-line message naming the file and the
-  field, which the operator shows with ``self.report({'ERROR'}, ...)``.
-* ``world_footprints`` gives each footprint's world pose, optionally at another floor-plan
-  scale (1 tablet mm = ``scale`` world mm, about the centre of the active area as in
-  ``penwalk.take.world``).
-* ``bezier_channels`` turns the cubic Hermite keys into Blender Bezier keyframes.  A
-  Hermite segment from ``(t0, p0)`` with out-tangent ``m0`` to ``(t1, p1)`` with in-tangent
-  ``m1`` (units per second, ``dt = t1 - t0``) is exactly the cubic Bezier with control
-  points ``p0``, ``p0 + m0 dt / 3``, ``p1 - m1 dt / 3``, ``p1``; placing the handles at a
-  third of the segment in time too makes the time parametrisation linear, so Blender's
-  F-curve evaluates to the same curve.  Frames are ``start_frame + t * fps``; headings
-  (degrees about +Z) become ``rotation_euler[2]`` in radians.
+Inside Blender it is ``penwalk_blender.parse`` beside vendored copies of the motion model,
+``jsonfile`` and ``errors`` (docs/character.md, "The Blender add-on"); ``load_footprints`` and
+``load_keyframes`` read the two formats, ``bezier_channels`` turns Hermite keys into Bezier
+keyframes (docs/keyframes.md, "Keyframes JSON": the handles).
 """
 
 from __future__ import annotations

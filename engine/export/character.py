@@ -12,28 +12,8 @@
 >>> round(hero.leg_length_m, 6), round(hero.hip_width_m, 6), round(hero.ankle_height_m, 6), hero.style
 (0.84, 0.24, 0.0, 'vrm')
 
-penwalk makes the motion for a character's legs (the leg model of ``penwalk.motion.legs``:
-leg length, hip width; the ankle height of the motion model once it has one), so that
-nothing slides once the walk is on that character.  ``read_character`` measures them on
-the character's own skeleton in its rest pose:
-
-* the bones are found by name (``penwalk.blender_addon.retarget.map_bones``: Mixamo,
-  Rigify, VRM 1.0 / Unity Humanoid, Blender's ``.L``/``.R`` names);
-* **leg length**: hip joint (the thigh's head) to knee plus knee to ankle (the foot's
-  head), averaged over both legs; **hip width**: between the thighs' heads; **ankle
-  height**: the ankles above the lowest point of the skeleton (its joints and end sites:
-  the floor the rest pose stands on), averaged;
-* **glTF** (``.glb``, ``.gltf``): the nodes' rest transforms (``matrix`` or ``translation``,
-  ``rotation``, ``scale``), composed down the node tree (glTF 2.0 specification, 3.5.2-3.5.3
-  "Transformations"); Y up, metres (glTF 2.0 specification, 3.4 "Coordinate System and
-  Units");
-* **BVH**: the joints' ``OFFSET`` s summed down the hierarchy, Y up (Meredith and Maddock,
-  "Motion Capture File Formats Explained", 2001).  BVH states no unit: a skeleton taller
-  than ``CENTIMETRE_FIGURE`` units is read as centimetres (as Mixamo and MotionBuilder
-  write them), else as metres (as penwalk writes it).
-
-Anything it cannot read raises ``CharacterError`` (a ``ParameterError``: one line and a
-hint on the command line).
+What is measured (leg length, hip width, ankle height) on a glTF or BVH skeleton, and the
+units: docs/character.md, "The character sets the proportions".  Raises ``CharacterError``.
 """
 
 from __future__ import annotations

@@ -13,24 +13,8 @@
 ...             print(len(batch), "samples")
 >>> asyncio.run(take(device))                  # doctest: +SKIP
 
-``EvdevSource`` wraps an open ``evdev.InputDevice`` (python-evdev, PyPI ``evdev``; it is
-Linux-only and imported only when a device is opened).  Its fd is registered once with
-``loop.add_reader``, as python-evdev's own async reading does; each wake reads every
-pending event with ``InputDevice.read()``, tees them to the take's evemu capture
-(``penwalk.formats.evemu.EvemuWriter``, flushed at least once a second), and feeds them to the
-``penwalk.devices.evframes.FrameDecoder`` the evemu replay uses too, whose sample records go
-through the ring to the same consumer as every other source's.
-
-* **Clock**: the events' timestamps are the kernel's.  ``EVIOCSCLOCKID`` switches
-  them to ``CLOCK_MONOTONIC`` (include/uapi/linux/input.h), the clock of every other
-  penwalk timestamp; python-evdev has no call for it, so it is the one ioctl made here.
-* **SYN_DROPPED**: the decoder closes what was in range; once the kernel's next
-  ``SYN_REPORT`` has ended the lost span, the device state is re-read with python-evdev
-  (``active_keys()``, ``absinfo(code).value``) and fed, and written to the capture, as
-  one frame of the differences (``FrameDecoder.resync_events``); counted in ``stats()``.
-* **Grab**: only with ``grab=True`` (``--grab``): otherwise the desktop keeps the
-  device too (a pen still moves the cursor).
-* **Unplug**: a read error ends the take as a state (``source.lost``).
+How the fd is read and teed, the clock (``EVIOCSCLOCKID``), SYN_DROPPED, grab and unplug:
+docs/evdev.md, "The live source".
 """
 
 from __future__ import annotations

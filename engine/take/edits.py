@@ -15,24 +15,7 @@
 >>> [str(e) for e in unmatched]
 ['turn of the left footprint at 2.000 s: no left footprint touches down within 1 frame (0.033 s) of it']
 
-A take is the record of a performance; an edit fixes what the performance got wrong (a
-slip, a mis-touch, a missing closing step) without touching the capture.  Each
-operation addresses one footprint by its foot and touch-down time, which survive a
-re-segmentation, unlike indices; a footprint matches when it touches down within one
-frame of the take's frame rate (``TOLERANCE_FRAMES``).  Operations, applied in order:
-
-* ``move``: ``x_mm``, ``y_mm`` (tablet millimetres) -- where the footprint is;
-* ``turn``: ``heading_deg`` -- which way its toes point;
-* ``delete``: the footprint goes;
-* ``insert``: a new footprint, ``foot``, ``start``, ``end``, ``x_mm``, ``y_mm``,
-  ``heading_deg`` (no footprint of that foot may touch down within a frame of it);
-* ``retime``: ``new_start``, ``new_end`` -- when it touches down and lifts off.
-
-An operation that matches no footprint (the take was segmented differently) is
-reported, never guessed; the others apply.  ``penwalk replay`` and ``penwalk export``
-apply ``TAKE.edits.json`` when it is there (``--no-edits`` leaves it out); the
-footprints JSON they write records that it did (``"source": {"edits": ...}``), so an
-export of that file does not apply them twice.  Format in docs/edits.md.
+Each operation addresses a footprint by foot and touch-down time; the format: docs/edits.md.
 """
 
 from __future__ import annotations

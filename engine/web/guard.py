@@ -7,32 +7,10 @@
 >>> ConnectionLimits.for_fd_limit(20_000, in_use=30).total   # never more than MAX_CONNECTIONS
 1024
 
-``ConnectionGuard`` owns the accept path of ``penwalk.web.server`` (the listening socket's
-reader on the engine's loop; each accepted socket is handed to aiohttp through
-``loop.connect_accepted_socket``), so every connection is counted before it costs more than
-its descriptor:
-
-* **Idle connections time out**: ``IDLE_TIMEOUT_S`` (5 s) without a whole request, before the
-  first one or between two (aiohttp's ``keepalive_timeout``, armed when the connection is
-  made); uvicorn's keep-alive default is 5 s too (``--timeout-keep-alive``), gunicorn's 2 s.
-* **Capped below the descriptor limit**: at most ``ConnectionLimits.total`` connections, derived
-  from ``RLIMIT_NOFILE`` (what is open already and ``RESERVED_FDS`` for the take's own files
-  are kept free); of them at most ``untrusted`` have not yet shown the token, and at most
-  ``per_peer`` of those come from one address.
-* **The token always has a slot**: a connection whose request carries the take's token is
-  *trusted* (``trust``) and is never closed to make room.  A new connection over a cap is
-  not refused: the oldest untrusted one makes room for it (of that address, for the per-address
-  cap), one that has sent nothing yet before one that has begun a request.  So the performer,
-  whose page sends its request at once, gets in even when a flood shares its address (one
-  Wi-Fi NAT); only when every slot holds a trusted connection is a new one closed at once.
-* **Accept errors** (``EMFILE`` and the like): accepting pauses ``ACCEPT_PAUSE_S`` (1 s, as
-  asyncio's own ``ACCEPT_RETRY_DELAY``; nginx disables its accept events for
-  ``accept_mutex_delay``, 500 ms, src/event/ngx_event_accept.c), told once.
-
-``ServerLog`` says what happened on stderr, one line per kind of event and at most one per
-``LOG_INTERVAL_S`` for each (then with the count since), never a traceback: aiohttp's own
-logger (``logger``, e.g. a request it cannot parse) and the loop's exception handler for
-this server's transports go through it.
+``ConnectionGuard`` owns the server's accept path (idle time-outs, caps below the descriptor
+limit, a slot for the token, accept errors); ``ServerLog`` says what happened on stderr at
+most once per ``LOG_INTERVAL_S`` per kind, never a traceback.  The rules: docs/web.md,
+"Clients without the token".
 """
 
 from __future__ import annotations

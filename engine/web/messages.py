@@ -11,26 +11,8 @@
 ...     print(exc.code, exc)
 1008 event 0: x 7 outside [-1, 2]
 
-Every message is one JSON object (a WebSocket text frame) with a ``type``:
-
-* ``hello``: ``{"type": "hello", "v": 1, "t": T, "ua": str}`` first, once per connection.
-* ``pointers``: ``{"type": "pointers", "t": T, "ev": [EVENT, ...]}``, one per animation
-  frame; ``EVENT = [type, pointerId, pointerType, t, x, y, pressure, tiltX, tiltY]`` with
-  ``type`` one of ``down move up cancel leave``, ``pointerType`` one of ``touch pen mouse``,
-  ``x``/``y`` the position as a fraction of the floor plan's width/height (0..1 on the
-  plan, y toward the user), and ``pressure``, ``tiltX``/``tiltY`` as the W3C Pointer
-  Events define them (https://www.w3.org/TR/pointerevents3/: pressure 0..1, tilt in
-  degrees -90..90, positive tiltX = the pen's top toward +x, positive tiltY = toward
-  the user).
-* ``control``: ``{"type": "control", "t": T, "action": "pause|undo|swap|save|finish"}``.
-* ``ping``: ``{"type": "ping", "t": T, "id": N}`` (answered with ``pong``).
-
-``T`` and an event's ``t`` are the page's high-resolution clock in milliseconds
-(``performance.timeOrigin + performance.now()`` / ``+ event.timeStamp``).  A message
-that breaks any rule raises ``MessageError`` whose ``code`` is the WebSocket close code
-the server closes that connection with (RFC 6455 section 7.4.1: 1007 for data that is
-not valid JSON, 1008 for a policy violation such as an out-of-range value); nothing of
-a rejected message reaches the take.
+The four message types, their fields and ranges, and the close code (``MessageError.code``,
+RFC 6455 7.4.1) a message breaking a rule gets: docs/web.md, "Messages" and "Security".
 """
 
 from __future__ import annotations
