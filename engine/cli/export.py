@@ -6,30 +6,11 @@
     penwalk export walk.footprints.json --full-frame   # per-frame motion from walk.samples.npz
     penwalk export walk.samples.npz --keyframes walk.fullframe.keyframes.json
 
-A *.json input is read as a footprints JSON; anything else is a capture
-(hid-recorder text, docs/protocol.md section 8) segmented with default parameters at
---scale.  Without any output option every default export is written beside
-the input: TAKE.glb, TAKE.keyframes.json and TAKE.ms (TAKE.stp and TAKE.bvh only when
-asked for, --stp F, --bvh F).  The STP grammar is UNVERIFIED against files saved by 3ds Max
-(see penwalk.export.stp); the MAXScript is the route into 3ds Max: it builds the
-footsteps through documented calls and can save a native .stp from inside 3ds Max.
-A capture whose last line was cut off (a take that ended mid-write) is read up to it.
-
-Outputs (docs/outputs.md): every option and output is checked before anything is
-written; an output that exists is refused (exit 2) unless --force, and one that is an
-input always is.  The files are staged and renamed together: all of them are written,
-or none (a failed or interrupted export leaves every file as it was; Ctrl-C exits 130,
-SIGTERM 143, SIGHUP 129); one that another run wrote meanwhile is never replaced (the
-export is kept whole as TAKE-2.*, exit 2).
-
-Full-frame (docs/fullframe.md, penwalk.fullframe.synthesis): ``--full-frame`` reads the take's
-sample table (``TAKE.samples.npz`` beside the footprints JSON, or ``--samples F``;
-a ``*.samples.npz`` input reads the footprints JSON beside it; a capture is replayed
-in full-frame mode) and the glTF, keyframes JSON and plot then hold one key per frame
-at ``--fps`` (default 60) -- the pens' recorded motion, heights from the distance
-field through ``--calibration F`` (default: the simulator's documented model).
-MAXScript and STP stay footstep exports of the footprints.  Default outputs:
-TAKE.fullframe.glb, TAKE.fullframe.keyframes.json and TAKE.ms.
+A *.json input is read as a footprints JSON, anything else as a capture (segmented with
+default parameters at --scale).  Without an output option every default export is written
+beside the input: TAKE.glb, TAKE.keyframes.json and TAKE.ms (--stp F, --bvh F on request).
+Outputs and options: docs/cli.md, "Outputs and export options"; every output checked, staged
+and written all or none: docs/outputs.md; --full-frame: docs/fullframe.md section 4.
 """
 
 from __future__ import annotations

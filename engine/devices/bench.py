@@ -11,26 +11,8 @@
 >>> print(format_device_report(result).splitlines()[0])
 device bench: 100 reports in 1.000 s (100.0 reports/s)
 
-What is measured, from real reports read for ``seconds`` (docs/protocol.md sections 1 and 7):
-
-* per pen, keyed by tool serial: its data reports, its rate while in proximity
-  (intervals / time they span), and the p50 / p99 / max of its report intervals.  An
-  interval is measured between consecutive data reports of the same serial; leaving
-  proximity ends the run, so time out of proximity is never a gap.
-* gaps: intervals longer than twice the pen's nominal interval (its median interval,
-  unless ``nominal_ms`` is given), and an estimate of the reports they lost.
-* decoder drops and errors (``penwalk._dtypes.DECODER_COUNTERS``): data dropped for want
-  of a known tool, boot-mouse reports, malformed reports.
-* the device: boot-mouse reports redo the mode switch and GET_FEATURE 5 requests are
-  answered during the run, as during a take; an unplug ends the run early and is
-  reported in ``disconnected``, it never raises.
-
-The source is a :class:`penwalk.devices.wacom.Tablet` (read through hidapi, each report stamped
-with ``clock()`` as it returns; the Python stamp adds scheduling noise of the order of
-tens of microseconds to each interval, small beside the tablet's 5 ms) or any iterable
-of ``(t_ns, report)``, e.g. a capture or the native reader's stamps; its time then comes
-from the stamps.  Expectations: one tool alone up to 200 reports/s (100 after ``02 02``
-only, per OpenTabletDriver contributors); two tools share that (docs/protocol.md section 7).
+What is measured per pen (rate, interval percentiles), gaps, decoder drops and the device's
+events, and what to expect: docs/performance.md, "A tablet's own report rate".
 """
 
 from __future__ import annotations

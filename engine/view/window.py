@@ -12,24 +12,8 @@
 >>> Image.open(path).size
 (640, 480)
 
-How it runs: asyncio owns the process; ``run_window`` is a task that
-steps the window at display rate -- per frame: ``switch_to()``,
-``dispatch_events()`` (keys, resize, close), the scene reads the session's latest
-state, one batched draw, ``flip()``, ``pyglet.clock.tick()`` -- and sleeps until
-the next frame.  The engine never waits for the window: it only dispatches
-footprint events, which the scene turns into shapes.  Pen input never comes from
-``pyglet.input`` (a TabletCanvas carries one cursor; penwalk reads the tablet itself).
-
-Keys (README "The window"): space -> ``toggle_recording()``, F -> ``toggle_full_frame()``,
-S -> ``swap_feet()``, backspace -> ``undo()``, Ctrl+S (Cmd+S on macOS) -> ``save()``,
-Esc (or closing the window) -> ``request_quit()``, and the window closes.  V toggles the
-window's own 3D preview over the active area (``penwalk.view.preview``; the session is
-not told).  Z frames the take (the board fits the footprints so far) or goes back to the
-whole tablet; the mouse wheel zooms about the pointer and dragging pans.  A screenshot
-(``render_screenshot``) frames the take.
-
-Screenshots render the scene into an offscreen framebuffer, so they work the same
-headless (EGL) and on a desktop, visible window or not.
+How the window steps on asyncio, its keys, and headless screenshots: docs/window.md,
+"The window and its keys".
 """
 
 from __future__ import annotations
