@@ -4,32 +4,8 @@
 >>> percentile([1.0, 2.0, 3.0, 4.0], 50)
 2.5
 
-``run(quick)`` opens a headless 1024x768 window on a ``StaticSession`` with the
-demo floor plan, commits ``footprints`` footprints through the session's events
-(as the engine does), then steps frames while two live pens move and the timeline
-scrolls.  Each frame is ``window.step()`` (events, one batched draw, flip) followed
-by ``glFinish()``, so the time includes the rasterizer's work (Mesa llvmpipe here).
-Side by side, in the same run:
-
-* ``frame_mean_ms`` / ``frame_p99_ms`` / ``frame_max_ms`` -- steady frames with all
-  footprints on screen (target, issue 13: a mean of at most ``FRAME_MEAN_TARGET_MS``);
-* ``uncached_frame_mean_ms`` -- the same scene's frames with the board cache off
-  (``FootprintLayer.cached``: the floor and every footprint shape drawn each frame), what
-  every frame would cost without the board texture (penwalk.view.marks);
-* ``commit_us_per_footprint`` -- the engine's side of a footprint event with the
-  window subscribed (the handler only notes it);
-* ``build_us_per_footprint`` -- the window's side, at its next frame: the shapes;
-* ``first_flush_ms`` -- drawing all of them into the board texture once;
-* ``rebuild_ms`` -- an undo: the board redrawn from every footprint;
-* ``preview_mean_ms`` / ``preview_p99_ms`` -- steady frames with the 3D preview on
-  (key V, penwalk.view.preview): the figure posed and drawn every frame;
-* ``preview_commit_ms`` -- the preview's frame after a new footprint: it re-synthesises
-  the latest footprints (a fixed number, however long the take);
-* ``lag_p99_ms`` (``lag_idle_p99_ms``) -- how late a 1 ms asyncio timer fires with
-  the window task running at 60 fps (without it): the delay the window can add to the
-  engine's consumer, which shares the event loop; it must stay within one frame.
-
-Run: ``penwalk bench --only window`` or ``python -m penwalk.benchmarks.window [--quick]``.
+The scene, the frame loop and every row (frames, board cache, commit and build per footprint,
+preview, timer lag): docs/performance.md, "How the window benchmark measures".
 """
 
 from __future__ import annotations

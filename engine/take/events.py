@@ -10,24 +10,8 @@
 >>> seen
 ['fp0']
 
-The engine's events (README "How it works") and their arguments:
-
-==========================  ==================================================
-``on_pen_enter(pen)``       a tool came into proximity (``penwalk.segment.PenState``)
-``on_pen_leave(pen)``       it left
-``on_foot_down(fp)``        contact began: a provisional ``Footprint`` (end = start)
-``on_foot_up(fp)``          contact ended (the committed footprint follows)
-``on_footprint(fp)``        footprint committed (a ``penwalk.take.footprints.Footprint``)
-``on_footprint_changed(fp, change)`` a committed footprint changed: ``change`` is
-                            ``"edited"`` (its fields changed in place: feet swapped,
-                            a heading corrected afterwards) or ``"removed"`` (undo)
-``on_stride_warning(fp, stride_m, low_m, high_m)`` stride outside the range
-``on_disconnect(reason)``   the device was lost; the take is being saved
-==========================  ==================================================
-
-Handlers run in the asyncio consumer.  A handler that raises does not leave the
-ring half drained: the dispatcher keeps calling the other handlers of the batch
-and the consumer re-raises it afterwards as ``HandlerError``.
+The events, their arguments and what a raising handler does: docs/architecture.md,
+"The engine's events".
 """
 
 from __future__ import annotations

@@ -10,25 +10,8 @@ True
 >>> round(lay.area.width / lay.area.height, 4) == round(304.8 / 240.6, 4)
 True
 
-A ``view`` (tablet millimetres: left, top, width, height) zooms the area onto part of the
-tablet: the part is fitted into the area and centred, and everything drawn through the
-layout follows (``fit_view`` frames a take's footprints; the window pans and zooms it
-with the mouse).  Without one the area shows the whole tablet.
-
->>> zoomed = Layout(1024, 768, width_mm=304.8, height_mm=240.6, view=(140.0, 110.0, 30.48, 24.06))
->>> round(zoomed.px_per_mm / lay.px_per_mm, 6)      # a tenth of the tablet: ten times the pixels per mm
-10.0
->>> [round(v, 6) for v in zoomed.to_screen(155.24, 122.03)] == [zoomed.area.x + zoomed.area.width / 2,
-...                                                               zoomed.area.y + zoomed.area.height / 2]
-True
-
-The window is split, top to bottom, into the status line, the tablet's active area
-(fitted with its own aspect ratio and centred) and the gait timeline strip.  Window
-coordinates are pyglet's: pixels, origin at the bottom-left, y up.  Tablet
-coordinates are millimetres, origin at the active area's top-left, y toward the user
-(docs/segmentation.md section 1), so y flips.  Headings (degrees, 0 = toes toward the tablet's top
-edge, counterclockwise positive seen from above; docs/segmentation.md section 1) need no flip: the
-screen shows the tablet seen from above.
+The split (status line, active area, timeline), the two coordinate systems, and a ``view``
+zooming onto part of the tablet: docs/window.md, "Layout".
 """
 
 from __future__ import annotations

@@ -10,23 +10,8 @@
 >>> clock.to_engine(1_010 * ms) // ms                  # a pointer event stamped by the page
 5011
 
-Every message carries the page's send time ``t`` (``performance.timeOrigin +
-performance.now()``, milliseconds).  Its arrival time on the engine's
-``CLOCK_MONOTONIC`` is later by the unknown clock offset plus the network delay, which
-is never negative.  So ``arrival - t`` over many messages is bounded below by the
-offset, and its minimum is the offset plus the *fastest* delivery in the window: the
-estimate used here is that minimum over the messages of the last ``window_ns``
-(10 s), which follows a slow drift between the two clocks and forgets a message that
-was stuck.
-
-Jitter bound: a sample's engine time is its page time plus the current estimate, so
-its error is the smallest delay seen in the window (sub-millisecond on a LAN,
-microseconds on loopback) and, between two samples, the change of the estimate,
-which only moves when a faster message arrives or the fastest one leaves the window.
-The times handed out are kept non-decreasing (``to_engine``), so a lowered estimate
-never puts a sample before one already delivered.  Durations within a stretch of one
-estimate are the page's own, exactly: the take's times are the performance's times,
-not the network's.
+The offset is the minimum of ``arrival - t`` over the last ``window_ns`` (10 s); times handed out
+never go back.  Why that bounds the jitter: docs/web.md, "Time".
 """
 
 from __future__ import annotations
