@@ -5,28 +5,15 @@
 >>> from penwalk.sources import MemoryReplaySource
 >>> walk = simulate_walk(path="straight", steps=2, seed=1)
 >>> async def count():
-...     n = 0
 ...     async with MemoryReplaySource(walk.events, speed="max") as source:
-...         async for batch in source:
-...             n += len(batch)
-...     return n
+...         return sum([len(batch) async for batch in source])
 >>> asyncio.run(count()) > 100
 True
 
-Every source has the same shape (the ``Source`` protocol below): entered with
-``async with``, iterated with ``async for batch in source`` (``SAMPLE_DTYPE`` arrays,
-copies), ``stats()`` for its counters, ``lost`` for why a device went away, and
-``aclose()``.  Downstream of a source nothing knows which input it was.
-
-| module | input |
-|---|---|
-| ``base`` | the consumer all share: ring, wake (eventfd, or a pipe elsewhere), ``loop.add_reader`` drain |
-| ``native`` | a hidraw fd read by the native reader thread (``ext/reader.c``) |
-| ``hidapi`` | a hidapi read thread (the portable path) |
-| ``replay`` | captures and in-memory report lists, at recorded speed, a factor or flat out |
-| ``evdev`` | a Linux evdev node (pen tablet, touch screen, touchpad) read with python-evdev on the loop |
-| ``evemu`` | evemu-record captures, through the evdev source's frame decoder |
-| ``formats`` | the capture formats (evemu, hid-recorder), told apart by content |
+Every source is a ``Source`` (below): ``async with``, ``async for batch in source``, ``stats()``,
+``lost``, ``aclose()``.  ``base``: the consumer all share; live inputs ``native`` (hidraw, the
+native reader), ``hidapi``, ``evdev``, ``web``; replays ``replay``, ``evemu``; ``formats``: the
+capture formats, told apart by content.
 """
 
 from __future__ import annotations

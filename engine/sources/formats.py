@@ -7,26 +7,11 @@
 >>> capture_format(resources.files("penwalk.data") / "demo.hid").name
 'hid-recorder'
 >>> touch = open_capture(resources.files("penwalk.data") / "touch-walk.evemu")
->>> touch.format.name, touch.format.suffix, touch.spec.family
-('evemu', '.evemu', 'evdev-touchscreen')
+>>> touch.format.name, touch.format.suffix, touch.spec.family, touch.paused
+('evemu', '.evemu', 'evdev-touchscreen', [])
 
-``replay``, ``decode`` and ``export`` accept any capture in this table wherever they
-accept one; the first format whose ``sniff`` accepts the start of the file is used,
-never the file's name.  hid-recorder is last and takes anything else, so a damaged
-file still gets hid-recorder's line-numbered errors.  A new format is one module
-under ``penwalk.sources`` and one line here.
-
-``open_capture`` is the one way into a capture for every caller (``penwalk replay``,
-``penwalk.run.pipeline.replay_capture`` behind ``export`` and full-frame): its format, the
-tablet it was recorded from, the device of a multi-device capture, the paused spans
-``penwalk record`` marked in it, and a replay source that drops a cut-off last line.
-A capture spanning more than the longest take (``penwalk.take.span.MAX_TAKE_S``, from
-its first to its last event, read from the file's head and tail) is refused there,
-before anything is written.
-
->>> capture = open_capture(resources.files("penwalk.data") / "demo.hid")
->>> capture.format.name, capture.spec.model, capture.device_index, capture.paused
-('hid-recorder', 'XD-0912-U', 0, [])
+``open_capture`` is the one way into a capture for every caller; how formats are told apart
+and what opening checks (the longest take included): docs/architecture.md, "An input".
 """
 
 from __future__ import annotations

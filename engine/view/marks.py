@@ -5,28 +5,8 @@
 >>> mark_key(Footprint(3, "left", 1.25, 1.9, 100.0, 80.0, 10.0, serial=7))
 (3, 'left', 1.25)
 
-The floor never changes and footprints only arrive, get a red outline, or go (undo), so the
-board keeps their shapes in batches of its own and draws them into an offscreen
-texture (a pyglet ``Framebuffer`` the size of the active area); each frame copies
-that texture into the frame with ``glBlitFramebuffer`` (``blit``, before the window's
-batch draws), texel for pixel.  A frame's cost therefore does not grow with the number
-of footprints, and the floor plan is not resampled every frame: a full-area textured
-quad is the dearest thing a software rasterizer such as Mesa's llvmpipe draws, and a
-same-format, unscaled blit spares even the one quad a sprite of the texture would be.
-With ``cached`` False, ``blit`` draws the floor and every shape straight into the frame
-instead (what a frame would cost without the board cache: ``penwalk bench --only window``).
-
-New footprints go into a small "fresh" batch; a flush draws the fresh batch on top
-of the texture (its older members again, harmlessly: same pixels, and newer
-footprints still end on top).  When ``BULK`` footprints have gathered, the fresh
-batch is sealed and a new one begins -- shapes never move between batches.  A warning
-(stride, README "The window") gives a footprint a red outline -- its sole grown by
-``OUTLINE_PX`` in red, drawn under the sole, which keeps its foot's colour so left and
-right stay readable -- and redraws its batch on top; an undo or a resize
-redraws the texture from the floor batch and every sealed batch.  Footprints outside
-the active area are clipped at its edge.
-Footprints are matched by ``mark_key`` (index, foot, start), so an undo event may
-carry a copy of the footprint.
+Why the board is a texture, its fresh and sealed batches, warnings' outlines and undo:
+docs/window.md, "The board".
 """
 
 from __future__ import annotations

@@ -14,19 +14,8 @@
 >>> session.toggle_recording(); session.status["recording"], session.calls
 (True, ['toggle_recording'])
 
-The engine (penwalk's pipeline) implements ``Session``; the window holds one and,
-each frame, reads the latest ``pens``, ``take``, ``status`` and ``now`` -- it never
-waits for the engine and the engine never waits for it.  Footprint events arrive
-through ``push_handlers`` (an ``on_*`` dispatcher, penwalk.take.events): ``on_footprint``,
-``on_footprint_changed`` (undone or edited) and ``on_stride_warning``.
-
-``status`` keys: ``device`` (str), ``reports_per_s`` (dict: foot name or tool serial
--> reports/s), ``dropped`` (int), ``latency_p99_ms`` (float or None), ``recording``
-(bool), ``full_frame`` (bool).  Missing keys read as unknown.
-
-``StaticSession`` is a complete, real session without a tablet: tests, the
-benchmark and screenshots of a saved take feed it footprints and pen states by
-hand, and it records which control methods the window called.
+The ``Session`` protocol (what the window reads each frame, the ``status`` keys) and
+``StaticSession``: docs/window.md, "The session the window reads".
 """
 
 from __future__ import annotations
