@@ -12,20 +12,7 @@
 >>> render_plot(anim, os.path.join(folder, "walk.svg")), render_plot(anim, os.path.join(folder, "walk.pdf"))
 ('svg', 'pdf')
 
-For humans (docs/cli.md shows one): the upper panel plots each foot's height over time
-(seconds against metres), so the arcs between footprints and the still stances show; the
-lower panel is the floor seen from above (world X right, Y forward up the page, equal
-scale, ticks in metres and a one-metre scale bar), with each foot's path, a marker and a
-heading tick at every key (the toes' direction), and the pelvis path in grey.  The feet
-have the window's colours (``penwalk.export.colours``), so a picture and a screenshot read
-alike.  Full-frame takes carry a key per frame: their markers are thinned to at most
-``MAX_MARKERS`` per foot, the curves are not.  The curves are sampled from
-``keyframes.evaluate_many`` (``evaluate``'s floats), so the picture shows exactly what the
-exporters write; a take's idle spans are sampled sparsely (``keyframes.idle_grid``), so the
-samples go to its walking.
-
-The format follows the file's extension (``.png``, ``.svg``, ``.pdf``); matplotlib draws
-on its Agg canvas without pyplot, so no display and no global figure state are involved.
+What the two panels show, the colours and the sampling: docs/keyframes.md, "The plot".
 """
 
 from __future__ import annotations

@@ -12,20 +12,10 @@
 >>> os.path.exists(out + ".footprints.json")
 True
 
-``TakeSession`` is the engine's face: it consumes a source's batches, feeds the
-segmenter, checks strides and re-dispatches every engine event to its own subscribers.
-It implements the window's session protocol (``tablet``, ``take``, ``pens``, ``status``,
-``now`` and the control methods the keys call) by delegating: report rates and latency
-to ``penwalk.take.status.LiveStatus``, running a key's control on the engine's own thread to
-``penwalk.run.engine_loop.EngineLoop``.  ``run_take`` drives one take and always saves what was recorded, also
-after an unplug, an error or Ctrl-C (nothing recorded is lost).
-
-A take is at most ``MAX_TAKE_S`` long (docs/architecture.md, "The longest take"): a live
-take ends by itself, and is saved, ``RECORD_END_MARGIN_S`` before it (so the reports
-still on their way keep its capture within the limit, and the capture replays); a
-replay of a longer capture, or an export of a longer take, is refused (exit 2) before
-anything is written (``penwalk.take.span.check_take_span``; ``penwalk.sources.open_capture`` reads a
-capture's span up front from its first and last events).
+``TakeSession`` is the engine's face (the window's session protocol: docs/window.md, "The
+session the window reads"); ``run_take`` drives one take and always saves what was recorded,
+also after an unplug, an error or Ctrl-C.  A take is at most ``MAX_TAKE_S`` long (live takes
+end ``RECORD_END_MARGIN_S`` before it): docs/architecture.md, "The longest take".
 """
 
 from __future__ import annotations

@@ -12,19 +12,8 @@
 >>> checker.check(take, left) is None                   # the first step has nothing to compare
 True
 
-The measure is the **step length**: the world distance (metres, penwalk.take.world) from
-the new footprint to the previous footprint of the *other* foot, the one that touched
-down last before it.  A step is fine when it lies in ``[low, high] x leg_length_m``
-(default 0.3 to 1.0 times a 0.9 m leg, per step).  A normal walking step is about
-0.4 leg lengths (slow) to 0.9 (brisk), so the default range flags only the
-implausible: feet nearly on top of each other, or a leap.
-
-Footprints begun by the slide rule (``fp.slide``, docs/segmentation.md section 4) continue a step
-rather than start one, and so are never checked.  ``check`` returns a
-``StrideResult`` only for a warning and None otherwise; ``check_all`` checks a whole
-take headless; ``measure`` gives the step length of any footprint.  The engine calls
-``check`` for each committed footprint and dispatches
-``on_stride_warning(fp, stride_m, low_m, high_m)`` (penwalk.take.events).
+``check`` (one new footprint; None unless a warning), ``check_all`` (a whole take) and
+``measure``; the rule: docs/keyframes.md, "Warnings".
 """
 
 from __future__ import annotations

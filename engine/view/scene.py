@@ -4,28 +4,8 @@
 >>> GROUP_ORDER
 ('board', 'timeline', 'trail', 'pens', 'banner', 'text')
 
-A ``Scene`` owns the batch and its layers, one ``pyglet.graphics.Group`` each, drawn
-in ``GROUP_ORDER``: the board (``marks``: the floor layer ``floor`` and the footprints,
-cached in one texture -- see penwalk.view.marks), ``timeline``, ``trail`` (in full-frame
-mode, the lifted feet's recorded paths -- penwalk.view.trail), ``pens`` and ``hud``.
-It is the subscriber of the session's events:
-
-* ``on_footprint(fp)`` -- the footprint appears (drawn once into the footprint texture);
-* ``on_footprint_changed(fp, change)`` -- it disappears (``"removed"``: undo; a banner
-  about it goes too) or is drawn again (``"edited"``: feet swapped...);
-* ``on_stride_warning(fp, stride_m, low_m, high_m)`` -- it turns red, the banner
-  shows, and the tone plays;
-* ``on_disconnect(reason)`` -- the banner says the device was lost (and stays).
-
-The handlers only note the event (an append to a deque): they run inside the
-engine's consumer, and building shapes there would slow it.  Each frame
-``update()`` applies the noted events -- at most ``EVENTS_PER_FRAME``, so a burst
-(a replay at full speed) cannot stall a frame; ``update(complete=True)`` applies all,
-for a screenshot -- and reads the session's latest pens, take, status and ``now``;
-``draw()`` makes one ``batch.draw()`` call.  A banner stays ``BANNER_S`` seconds of take time and at
-least ``BANNER_MIN_FRAMES`` frames, so a replay at full speed still shows it.
-A scene built for a take that already has footprints shows them; given a
-``StrideChecker`` it also restores their red marks and the latest banner.
+The layers, how footprint events are noted and applied per frame, banners: docs/window.md,
+"The scene and the footprint events".
 """
 
 from __future__ import annotations
