@@ -1,30 +1,10 @@
 """Drive the user's own armature with an imported take: IK on the foot targets, hips on the pelvis (needs bpy).
 
-The 3D View's sidebar gets a **penwalk** tab (``VIEW3D_PT_penwalk``).  With an armature
-active it shows the bones of each role (``retarget.ROLES``: hips, thighs, shins, feet,
-toes), found by name (``retarget.map_bones``: Mixamo, Rigify's generated rig, VRM/Unity,
-Blender's ``.L``/``.R``) or picked by the user, the take to follow (a collection an import
-made), and three buttons:
-
-* **Map Bones** (``penwalk.map_bones``) fills the roles from the bone names;
-* **Drive Armature** (``penwalk.drive_armature``) makes the armature walk the take, live:
-  per role a *follower* empty, child of the take's pelvis or foot empty, holds the pose
-  the bone (or its IK control) has in the rest pose relative to that empty at rest; so the
-  bone moves rigidly with the empty.  The hips (Rigify: the ``torso`` control) copy their
-  follower's transform; each shin gets an IK constraint (chain 2) to the ankle's follower
-  with a pole ahead of the foot, and the foot copies its follower's rotation (Rigify: the
-  ``foot_ik`` control copies its follower's transform and the rig's own IK does the rest,
-  the leg switched to IK).  The armature's rest pose must stand on the floor (z = 0),
-  facing the way its toes point; its ankles sit at their rest height above the take's foot
-  targets (the motion model's ankle height, 0 today), its hip joints as far above the
-  take's pelvis.
-* **Bake** (``penwalk.bake_armature``) turns the driven pose into keyframes over the
-  scene's frame range (visual keying) and removes what Drive Armature added.
-
-Drive Armature warns (``{'WARNING'}``) when the armature's leg length or hip width differs
-from those the take was made for (``retarget.proportions_warning``): penwalk makes the
-motion for a character's legs, so export (or import) the take again with the armature's.
-Everything it adds is named ``penwalk drive ...`` and removed again by a new Drive or Bake.
+The 3D View sidebar's **penwalk** tab (``VIEW3D_PT_penwalk``) with three operators:
+``penwalk.map_bones`` (roles by bone name, ``retarget.map_bones``), ``penwalk.drive_armature``
+(followers, IK on the shins, hips on the pelvis; Rigify through its own IK controls) and
+``penwalk.bake_armature`` (visual keying, then the drive removed).  What each does and what the
+armature needs: docs/character.md, "From a take to your character in Blender".
 """
 
 from __future__ import annotations

@@ -11,19 +11,11 @@
 >>> [os.path.basename(p) for p in write_take_files(session)]
 ['walk.footprints.json']
 
-What a take leaves on disk, in one place:
-
-* ``CaptureTee``: every raw report of a live source, pushed by the reader thread into a
-  ring of its own and written into the take's capture (``penwalk.formats.hidrecord.CaptureWriter``)
-  by the consumer, so disk writes never touch the reader.
-* ``mark_pauses``: space pauses and resumes a take; the pause is marked in the capture
-  (a comment line) so a replay of the capture gives the same footprints.
-* ``write_take_files``: the footprints JSON (checked first: ``save_checked_take``), a
-  replay's copy of exactly what was replayed (``copy_replayed_part``, for every capture
-  format), and full-frame mode's sample table; staged with the exports when an
-  ``OutputPlan`` (``penwalk.run.fileio``) is active.
-
-The stage is fed by the engine (``penwalk.run.pipeline``) and never reaches back into it.
+What a take leaves on disk, in one place: ``CaptureTee`` (the live capture, written by the
+consumer so disk writes never touch the reader), ``mark_pauses`` (pause marks a replay
+follows) and ``write_take_files`` (the footprints JSON, checked first by ``save_checked_take``,
+a replay's copy of what was replayed, the sample table; staged with the exports in an
+``OutputPlan``).  Fed by ``penwalk.run.pipeline``; never reaches back into it.
 """
 
 from __future__ import annotations

@@ -10,21 +10,8 @@
 >>> [fp["foot"] for fp in pen.truth["footprints"]]
 ['left', 'right', 'left']
 
-``simulate_evdev_walk(device, steps, seed)`` walks toward the device's top edge from
-near its bottom edge, feet alternating left and right of the centre line, and
-returns the kernel's events (``.events``: ``(t_ns, type, code, value)``, only changed
-values, as the input core sends them), the device (``.description``) and the ground
-truth (``.truth``: the intended footprints, times in seconds from the first event).
-``.write("walk.evemu")`` writes the evemu capture and ``walk.truth.json``.
-
-* ``touch``: a touch screen with multi-touch slots and **no pressure axis** (as most
-  have); each step is a new touch (a new tracking id, the lowest free slot) that lands
-  before the previous one lifts (double support), at 100 frames/s, with +-0.2 mm of
-  position noise.
-* ``pen-evdev``: one pen (Wacom-like axes: pressure 0..4095, tilt -64..63 at 57
-  units/rad, distance, ``MSC_SERIAL``) hovering from footprint to footprint at 200
-  frames/s; the pen's top leans toward the toes, with the kernel's tilt sign
-  (``ABS_TILT_Y`` < 0 = toward the top edge: heading 0 has ``ABS_TILT_Y`` < 0).
+What each device sends (touch: multi-touch slots, no pressure; pen-evdev: Wacom-like axes,
+the kernel's tilt sign) and the truth: docs/simulation.md, "Simulated evdev devices".
 """
 
 from __future__ import annotations

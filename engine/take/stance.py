@@ -11,19 +11,8 @@
 >>> close_stance(take) is None          # already standing: nothing more to add
 True
 
-A walk ends mid-stride: the last footprint is one foot's, and the other foot stays
-where it last pushed off, a stride behind.  ``close_stance`` appends one footprint
-for that trailing foot, beside the last one (the hip width apart, on its own side
-of the last footprint's heading, facing the same way), touching down one swing after
-its previous lift-off and held to the end of the take, so an exported walk ends
-standing.  It is marked ``synthetic`` (``"synthetic": true`` in the footprints JSON,
-docs/segmentation.md section 11): nobody walked it.
-
-Sides (tablet mm, x right, y toward the user, heading 0 = toward the top edge, CCW
-positive; docs/segmentation.md section 1): the right of a heading h is
-(cos h, -sin h), as ``penwalk.simulate.intuos`` walks its feet and as the world right
-(cos h, sin h) of ``penwalk.motion.legs.lateral_axis`` is with the tablet's y turned
-over; ``tests/test_stance.py`` pins it on hand-made takes.
+The closing footprint (``synthetic``) and its side convention: docs/segmentation.md section 11;
+``tests/test_stance.py`` pins it on hand-made takes.
 """
 
 from __future__ import annotations
