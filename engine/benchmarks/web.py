@@ -4,26 +4,8 @@
 >>> percentiles([1.0, 2.0, 3.0, 4.0])
 (2.5, 3.97)
 
-Engine (loopback): an aiohttp client on this machine plays the page: a two-finger walk
-of short steps over one WebSocket to a ``penwalk.web.server.WebServer`` feeding a
-``WebSource`` and a ``TakeSession`` on one asyncio loop, exactly as ``record --web``
-runs them.  Rows: client send of the message with a finger's ``up`` -> the engine's
-``on_footprint`` for that footprint (both ``CLOCK_MONOTONIC``; the client is another
-process, so the kernel's loopback and both event loops are in it), and -> the
-``footprint`` message back at the client (the round trip).
-
-Page (a real headless Chromium, when installed, with its default features and frame
-rate: ``penwalk.web.browserwalk.open_page``): the page walks by DevTools touch events;
-for each footprint the page itself measures (``performance``, ms) from sending the
-message with the lift to the footprint it got back arriving (``window.penwalk.arrivalsMs``)
-and being drawn into the canvas (``roundTripsMs``; the compositor shows it at its next
-frame), and from the ``pointerup`` event's own time to drawn (``liftToDrawnMs``: with the
-browser's input delivery, DevTools-dispatched touches here, and the page's handling).  The
-page sends a lift at once and its link (link.js) runs in a worker that owns the canvas;
-the last row runs the link on the page's main thread (``NO_WORKER_CANVAS``, as in a
-browser without a worker canvas), where Chromium holds the footprint's message back after
-the lift until its next frame (``kDeferRendererTasksAfterInput``).  The target is a p50
-under 5 ms on loopback for lift sent -> footprint drawn.
+The engine rows (an aiohttp client on loopback) and the page rows (headless Chromium's own
+``performance`` times): docs/web.md, "How the browser latency is measured".
 """
 
 from __future__ import annotations

@@ -5,24 +5,16 @@
 >>> from penwalk.sources.evemu import EvemuReplaySource
 >>> walk = resources.files("penwalk.data") / "touch-walk.evemu"
 >>> async def count():
-...     n = 0
 ...     async with EvemuReplaySource(walk, speed="max") as source:
-...         async for batch in source:
-...             n += len(batch)
+...         n = sum([len(batch) async for batch in source])
 ...     return n, source.spec.family, source.decoder_stats()["frames"] > 0
 >>> samples, family, framed = asyncio.run(count())
 >>> samples > 100, family, framed
 (True, 'evdev-touchscreen', True)
 
-The events are read line by line (``penwalk.formats.evemu.EvemuReader``) on a producer thread,
-turned into samples by ``penwalk.devices.evframes.FrameDecoder`` (the live evdev source's own
-decoder) and pushed into the ring the consumer drains, at the capture's pace, a
-factor of it, or flat out.  Like every replay it waits for room in the ring instead
-of dropping.  Sample times are the capture's own (``first_report_ns`` = its first
-event), so footprint times are the capture's timestamps.  It feeds whole frames (a
-run of them flat out) and, after each, notes how far into the file they go
-(``fed_end``): a replay stopped early (``request_stop``) ends after the frames it was
-feeding, and the take's copy of the capture is the file up to there.
+Read by ``EvemuReader`` on a producer thread, decoded by the live source's ``FrameDecoder``, at
+the capture's pace, a factor or flat out, never dropping; ``fed_end`` is how far into the file
+the fed frames go, so a replay stopped early copies the capture up to there (docs/evdev.md).
 """
 
 from __future__ import annotations

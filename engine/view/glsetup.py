@@ -8,20 +8,8 @@ False
 >>> want_headless({"DISPLAY": ":0", "PENWALK_HEADLESS": "1"}, "linux")
 True
 
-pyglet decides at import time whether it talks to a display server or renders
-headless through EGL (``pyglet.options['headless']``, pyglet 2.x
-``pyglet/__init__.py``), and which audio drivers it tries
-(``pyglet.options['audio']``).  Every penwalk module that imports pyglet's GL side
-calls ``configure()`` first, so the choice is made once, here:
-
-* headless when ``PENWALK_HEADLESS=1``, or on Linux/BSD when neither ``DISPLAY``
-  nor ``WAYLAND_DISPLAY`` is set; ``PENWALK_HEADLESS=0`` forces a display;
-* audio drivers in the order of ``AUDIO_DRIVERS`` -- real devices first, pyglet's
-  silent driver last, so a machine without sound still "plays" the stride tone
-  without blocking -- or the comma list in ``PENWALK_AUDIO`` (e.g. ``silent``).
-
-Windows use an 8-bit RGBA double-buffered config (``gl_config()``), which pyglet's
-EGL path supports on Mesa's llvmpipe.
+When the window renders headless (EGL) and which audio drivers it tries (``PENWALK_HEADLESS``,
+``PENWALK_AUDIO``): docs/window.md, "Headless or on a display, and sound".
 """
 
 from __future__ import annotations
