@@ -1,27 +1,11 @@
 """Print every decoded report of a capture, one line each (raw device units).
 
-``penwalk decode CAPTURE`` prints an aligned table; ``--csv`` prints
+    penwalk decode walk.hid
+    penwalk decode walk.evemu --csv -o walk.csv
 
-    t,channel,kind,serial,tool_id,x,y,pressure,tilt_x,tilt_y,distance,buttons,proximity
-
-A hid-recorder capture gives its decoded reports; an evemu capture or a pointer log
-(told by content) its sample records, in the same columns.
-
-t: seconds from the capture's first report (6 decimals); kind: enter, exit, pen,
-airbrush, mouse4d, rotation, mouse, lens or other; serial and tool_id in decimal
-(the table shows tool_id in hex); buttons: for pens bit 0 is the lower side switch
-and bit 1 the upper one, for pucks bits 0..4 are left, middle, right, extra, side.
-A report can give two lines (an enter that replaces a tool gives an implicit exit
-first) or none (a malformed report).  The decoder's counters, errors by cause, go
-to stderr at the end.  The capture is streamed, never loaded whole; a malformed
-line stops the run with its line number.  A capture of a device penwalk does not
-know is refused before any line is printed (``--tablet MODEL`` decodes it anyway),
-and one none of whose reports decode is not an Intuos capture.  Every such error
-exits with status 2, as ``export`` and ``replay`` do.
-
-``-o FILE`` writes the table (or CSV) to a file instead of stdout, by the rules of
-every output (docs/outputs.md): refused if it exists (unless --force) or is the
-capture, written whole or not at all (a run that fails leaves no file).
+A hid-recorder capture gives its decoded reports; an evemu capture or a pointer log its
+sample records, in the same columns.  The columns, the counters on stderr and what is
+refused: docs/cli.md, "penwalk decode"; -o FILE follows docs/outputs.md.
 """
 
 from __future__ import annotations

@@ -13,15 +13,8 @@ no-such-take.hid: no such capture file
 ...     print(exc, "/", exc.exit_status)
 /: is a directory, not a capture file / 2
 
-Every input (captures, footprints, sample tables, calibrations, floor plans) goes
-through ``open_input`` or ``check_input`` before anything reads it.  The file is
-opened with ``O_NONBLOCK`` so a FIFO (or a device node) cannot block the open
-(fifo(7): opening a FIFO for reading blocks until a writer opens it), then
-``fstat`` on the open descriptor decides: anything but a regular file is refused
-without reading from it, and the check and the read are of the same file (no race
-between a ``stat`` of the name and the ``open``).  Blocking mode is restored for the
-reads.  ``OSError`` from the open or from later reads (``EIO`` from a failing disk)
-becomes ``penwalk.errors.InputFileError`` (exit status 2) naming the file.
+Opened non-blocking and checked on the open descriptor (no FIFO, device or directory; no
+race), every ``OSError`` one ``InputFileError``: docs/cli.md, "Option ranges" (input files).
 """
 
 from __future__ import annotations

@@ -11,11 +11,9 @@ r"""Read and write ``libinput record`` captures: the YAML libinput's bug reports
 ...     w.write(7_000_000_000, 3, 0x39, 12)
 ...     w.write(7_000_000_000, 0, 0, 0)
 ...     w.write(7_011_149_000, 0, 0, 0)
->>> looks_like_libinput_record(buf.getvalue())
-True
 >>> reader = LibinputRecordReader(io.BytesIO(buf.getvalue()))
->>> reader.description.name, reader.description.absinfo[0x35].resolution, list(reader)
-('Touch', 10, [(0, 3, 57, 12), (0, 0, 0, 0), (11149000, 0, 0, 0)])
+>>> looks_like_libinput_record(buf.getvalue()), reader.description.absinfo[0x35].resolution, list(reader)
+(True, 10, [(0, 3, 57, 12), (0, 0, 0, 0), (11149000, 0, 0, 0)])
 
 The format and how it is read: docs/evdev.md, "The libinput record capture format".
 """

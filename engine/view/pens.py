@@ -8,19 +8,8 @@
 >>> pen_marker(PenState(state="IN_RANGE", distance=20)).halo_px > pen_marker(PenState(state="IN_RANGE")).halo_px
 True
 
-Each pen in proximity (``IN_RANGE`` or ``IN_CONTACT``) shows, in its foot's colour
-(grey while unbound):
-
-* a core dot at the pen's position;
-* a ring whose radius grows with pressure (``RING_MIN_PX`` at none,
-  ``RING_MIN_PX + RING_GAIN_PX`` at full pressure), drawn only in contact;
-* a tilt line toward where the pen's top leans, long in proportion to the tilt,
-  hidden below 10 units (no direction, docs/segmentation.md section 6).  + tilt_x leans right and
-  + tilt_y toward the tablet's bottom edge, the user (the kernel / libinput sign,
-  ``penwalk.take.heading``); the window shows the tablet's top edge up (``Layout.to_screen``
-  flips y), so the line is screen (tilt_x, -tilt_y);
-* while hovering, a halo whose radius grows and whose opacity fades with the hover
-  distance (0..31, larger = higher).
+The marker (core dot, pressure ring, tilt line, hover halo) and the tilt's screen sign:
+docs/window.md, "The live pens".
 """
 
 from __future__ import annotations

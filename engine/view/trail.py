@@ -9,18 +9,8 @@
 >>> trail.segments(now=1.35)                                          # older than span_s: gone
 [((40.0, 0.0), (50.0, 0.0))]
 
-Full-frame mode records the lifted foot's path (docs/fullframe.md), so while it is on
-the window draws, for every pen, a polyline through the positions it had in the air
-(``IN_RANGE``) over the last ``TRAIL_S`` seconds of take time, in the foot's colour
-(grey while unbound), under the pen markers.  Contact ends a stretch of trail (the
-footprint itself is drawn by the footprint layer), and so does leaving proximity: no
-line is drawn across a gap the pen was not seen in.
-
-The window samples the session's latest pen state once per frame (it never waits for
-the engine, README "How it works"), so the trail has a point per displayed frame.  Drawing is
-incremental: each new point adds one ``pyglet.shapes.Line`` from a per-pen pool and
-expired segments are hidden, so a frame costs a couple of shape updates, not a
-rebuild.  ``AirTrail`` is the pure bookkeeping, ``TrailLayer`` the shapes.
+What is drawn, when a stretch ends and why drawing is incremental: docs/window.md,
+"The lifted feet's trails".
 """
 
 from __future__ import annotations
