@@ -5,22 +5,8 @@
 >>> result["dropped"]["threads_paced"]  # doctest: +SKIP
 0
 
-A native producer thread (``penwalk._bench.Producer``, ext/bench_producer.c) pushes one
-48-byte sample at a time, as the reader thread does, while this thread drains the
-ring into a preallocated array in batches (``drain_into``) and checks order and
-count.  Rows, side by side in one run:
-
-* ``same thread`` -- push and drain in turn from Python, batches of 4096 (no
-  concurrency: the cost of the ring operations alone);
-* ``two threads, producer waits`` -- the producer waits for room instead of
-  dropping: the most the pair can move (never loses anything by construction);
-* ``two threads, flat out`` -- the producer never waits (the realtime rule): how
-  fast it can go, and what a consumer that cannot keep up loses;
-* ``two threads, paced at 12 M/s`` -- the producer offers 12 million samples/s
-  and never waits; the consumer keeps up, so the losses must be zero.
-
-Target (issue 2): >= 10 million samples/s with zero loss while the consumer keeps
-up.  Run: ``python -m penwalk.benchmarks.ring [--quick]`` or ``penwalk bench``.
+A native producer thread (``penwalk._bench.Producer``) against this thread's drain; the rows and
+the target: docs/performance.md, "How the ring benchmark measures".
 """
 
 from __future__ import annotations

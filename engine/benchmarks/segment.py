@@ -6,21 +6,8 @@
 >>> footprints > 5
 True
 
-Two inputs: a dense synthetic two-pen walk built with NumPy (interleaved records as on
-the wire, 0.6 s contacts, tilt noise, a slide every tenth step: about 70 samples per
-footprint, the hard case), and a realistic one, the simulator's tour walk decoded
-(about 115 samples per footprint).  Decoding is not timed: the figures measure the
-segmenter alone (best of three), in wall-clock seconds and in the CPU seconds of the
-thread that ran it (``time.thread_time``).  Batch 65536 is what a replay at max speed
-feeds; batches of 1-2 are what the live consumer sees at 200 reports/s (there the
-per-batch cost shows).  Beside them, the whole pipeline (``measure_replay``): a long
-simulated capture replayed the way ``penwalk replay --speed max`` does
-(``penwalk.run.pipeline.replay_capture``: the capture opened by its content,
-``CaptureReplaySource``, the ring, the consumer and the whole ``TakeSession``), checked
-against issue 13's 1.4 M samples/s, beside its replay source alone (drained into nothing:
-``penwalk.benchmarks.replay_formats.source_rate``), so the source's share shows, and a
-shorter one replayed in live-sized batches.
-Run: ``python -m penwalk.benchmarks.segment``.
+The two inputs, the batch sizes and the whole-pipeline replay beside its source alone:
+docs/performance.md, "How the segmenter and replay benchmark measures".
 """
 
 from __future__ import annotations

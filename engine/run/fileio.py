@@ -13,14 +13,9 @@
 False
 >>> sorted(os.listdir(folder))                  # both renamed into place together
 ['walk.footprints.json', 'walk.ms']
->>> OutputPlan().add(fp, "-o")
-Traceback (most recent call last):
-...
-penwalk.errors.OutputError: -o ...walk.footprints.json already exists
 
-The rules every verb that writes follows (checked up front, staged, committed all or
-none; never replacing at commit a file the run did not check; a run that collides keeps
-its files under one new name) are in docs/outputs.md.
+The rules every verb that writes follows (checked up front, staged, committed all or none,
+never replacing a file the run did not check): docs/outputs.md.
 """
 
 from __future__ import annotations

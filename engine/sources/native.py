@@ -6,21 +6,16 @@
 >>> reports = [r for _, r in simulate_walk(path="straight", steps=1, seed=1).events[:40]]
 >>> tablet, ours = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # stands in for hidraw
 >>> async def take():
-...     n = 0
 ...     async with FdSource(ours.fileno()) as source:
-...         for report in reports:
-...             tablet.send(report)
+...         [tablet.send(report) for report in reports]
 ...         tablet.close()                      # the tablet is unplugged
-...         async for batch in source:
-...             n += len(batch)
+...         n = sum([len(batch) async for batch in source])
 ...     return n > 0, source.lost
->>> asyncio.run(take())
-(True, 'device closed (unplugged?)')
->>> ours.close()
+>>> asyncio.run(take()), ours.close()
+((True, 'device closed (unplugged?)'), None)
 
-The reader thread stamps each report with CLOCK_MONOTONIC, decodes it in C and publishes
-the samples to the ring without Python; a read error or EOF ends the take as a state
-(``source.lost``), never as an exception on the reader thread.
+The reader thread stamps, decodes and publishes each report without Python; a read error
+or EOF ends the take as a state (``source.lost``), never as an exception (docs/protocol.md 1).
 """
 
 from __future__ import annotations

@@ -7,20 +7,8 @@
 >>> tablet_by_model("XD-0912-U").product_id == 0x43
 True
 
-Each tablet is one JSON file under ``tablets/wacom/``, its facts taken from the
-Linux wacom driver's ``wacom_features_0x..`` entries (``wacom_wac.c``; each file's
-``source`` names the copy and entry it was read from; docs/protocol.md section 6).
-Adding a model means adding a file written by :func:`canonical_json`; the udev rule
-is generated from this table (``penwalk.devices.wacom.udev_rule_text``), and
-``tests/test_tablets.py`` checks every file is canonical, no (vendor, product, report
-length) is claimed twice, the sizes agree with the model names and the shipped rule
-is the generated one.
-
-The table names no parser: every model here speaks the one Intuos protocol (tool
-report 2, 10 bytes) that ``penwalk.devices.decode`` and ``ext/parse_intuos.c`` decode, so
-``report_id`` and ``report_length`` record that format and the test holds them equal
-to the decoder's.  A model with another protocol adds a parser field together with
-its second decoder.
+One JSON file per model under ``tablets/wacom/``, read from the kernel's wacom driver; how to
+add one and what the tests hold: docs/protocol.md section 6.
 """
 
 from __future__ import annotations
