@@ -1,25 +1,8 @@
 """Scene building for the Blender add-on: empties with Bezier F-curves and the leg rig (needs bpy).
 
-Everything created is collected in ``Built.ids`` so a failure half-way can remove it
-again (``Built.remove``): the operator then leaves the scene as it found it.
-
-Each foot empty gets a child arrow (``SINGLE_ARROW``, which Blender draws along the
-empty's local +Z) turned -90 degrees about X, so it points along the foot's local +Y,
-the toes (docs/segmentation.md section 10: heading 0 = toes along +Y); the foot empty's own rotation stays
-the heading about Z, as keyed.
-
-The leg rig follows the leg model of ``penwalk.motion.legs`` (the same the synthesis
-lowers the pelvis for): an armature riding on the pelvis empty, hips ``hip_width_m / 2``
-either side along its X (the pelvis's lateral axis), thigh and shin of
-``leg_length_m / 2`` each with the knee bent forward, an IK constraint on each shin
-targeting its foot empty with a pole target (an empty in front of the foot, child of
-the foot empty, so the knee points the way the toes do), and a foot bone from the ankle
-toward the toes that copies the foot empty's rotation.
-
-F-curves are made with ``Action.fcurve_ensure_for_datablock`` (Blender 4.4+ layered
-actions: it creates the action's layer, strip, slot and channelbag as needed) and filled
-with ``keyframe_points.add``; every key is BEZIER with FREE handles placed by
-``parse.bezier_channels``, so Blender keeps them where the Hermite tangents put them.
+The empties (with an arrow along the toes), their Bezier F-curves and the leg rig, every
+object collected in ``Built.ids`` so a failed import removes what it made: docs/character.md,
+"What an import builds".
 """
 
 from __future__ import annotations

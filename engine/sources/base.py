@@ -9,17 +9,13 @@
 ...     async with MemoryReplaySource(walk.events, speed="max") as source:
 ...         async for batch in source:      # each wake drains everything the producer published
 ...             sizes.append(len(batch))
-...     stats = source.stats()
-...     return sum(sizes) == source.drained, stats["dropped"]
+...     return sum(sizes) == source.drained, source.stats()["dropped"]
 >>> asyncio.run(drain())                # a replay waits for room: nothing is ever dropped
 (True, 0)
 
-A producer (the native reader thread, a hidapi read thread, a replay thread) writes
-fixed-size sample records into a single-producer / single-consumer ring and writes its
-wake (``make_wake``); ``RingSource`` registered the wake with ``loop.add_reader`` once and, on
-each wake, drains everything into a NumPy batch.  ``async for batch in source`` yields
-``SAMPLE_DTYPE`` arrays (copies: keep them as long as you like) until the producer ends;
-``source.lost`` then says whether the device went away and why.
+Producers write fixed-size records into the SPSC ring and its wake (``make_wake``); ``RingSource``
+drains on each wake (``loop.add_reader``) into ``SAMPLE_DTYPE`` batches (copies) until the
+producer ends, then ``source.lost`` says why (docs/architecture.md).
 """
 
 from __future__ import annotations

@@ -7,19 +7,13 @@
 >>> parse_speed("realtime"), parse_speed("max"), parse_speed("2.5")
 (1.0, 0.0, 2.5)
 >>> async def count():
-...     n = 0
 ...     async with CaptureReplaySource(demo, speed="max") as source:
-...         async for batch in source:
-...             n += len(batch)
-...     return n, source.reports
->>> samples, reports = asyncio.run(count())
->>> samples > 0 and reports > 0
-True
+...         return sum([len(batch) async for batch in source]) > 0, source.reports > 0
+>>> asyncio.run(count())
+(True, True)
 
-Replay goes through the same ring and consumer as a live tablet, so what is tested on
-captures is what runs on the device.  Live producers never block (a full ring drops and
-counts); replay instead waits for room, since a file can wait and a dropped sample would
-make replays differ.
+Replay goes through the same ring and consumer as a live tablet, but waits for room where a
+live producer drops and counts: a file can wait, and a dropped sample would make replays differ.
 """
 
 from __future__ import annotations

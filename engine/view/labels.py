@@ -10,16 +10,8 @@
 >>> placer.add_sole(80.0, 100.0, 0.0, 40.0)            # a later sole over that number: it gives way
 ['number 1']
 
-A sole is kept clear as three discs along its axis (heel, middle, toes; radius a fifth
-of its length), a number as its text's box.  ``place`` tries the spots around a sole
-in order -- its outer side, its inner side, past the toes, behind the heel, the four
-diagonals, then the same farther out, up to a sole's length -- and takes the first that
-overlaps nothing placed; a sole added later over a number takes its place (``add_sole``
-returns the numbers it covers, which the window places again); when none is free
-(a dense turn in place, seen tablet-wide) the number is left out: zooming in (the
-window's view) gives the soles room and their numbers come back.  Things are found
-through a grid of cells, so a take of thousands of footprints places each number in
-constant time.
+Where a number goes, when it gives way and when it is left out: docs/window.md,
+"Footprint numbers".
 """
 
 from __future__ import annotations

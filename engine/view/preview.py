@@ -4,22 +4,8 @@
 >>> PREVIEW_HELP
 '3D preview, one step behind  |  V: floor plan'
 
-``PreviewLayer`` draws what ``penwalk.view.preview_model`` computes (the synthesis and
-the rig of the exports, one step behind the performance) with pyglet 2.1's shader
-API: one ``ShaderProgram`` (position and colour per vertex, one model-view-projection
-uniform), groups in a batch of its own -- the floor (the tablet's area: the floor
-plan image stretched over it as in the plan view, through a second, textured program,
-or paper with a grid every 0.5 m; then the soles; drawn first without depth testing:
-everything else stands on it) and the figure (depth-tested boxes) -- rendered into
-an offscreen texture with a depth renderbuffer, the size of the active area.  The window's batch shows that texture
-as one opaque sprite over the active area, above the board, the trail and the pens
-and below the banner and the status text, so warnings stay visible.  The matrices are
-pyglet's ``Mat4.look_at`` and ``Mat4.perspective_projection`` (the conventions of
-gluLookAt and gluPerspective: right-handed eye space looking down -Z).
-
-While the preview is off nothing is computed or drawn.  Rendering saves and restores
-the framebuffer binding and viewport it found, so it works inside the window's
-offscreen screenshots (``PenwalkWindow.snapshot``) as on screen.
+How the preview is drawn (one shader program, an offscreen texture shown as one sprite, the
+matrices' conventions) and what it costs when off: docs/window.md, "Drawing the 3D preview".
 """
 
 from __future__ import annotations
