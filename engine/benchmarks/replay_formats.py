@@ -9,17 +9,8 @@
 >>> alone["samples"] > 0 and alone["samples_per_s"] > 0
 True
 
-Each capture goes through what ``penwalk replay --speed max`` runs: the format's
-replay source (reader thread, decoder, ring), the consumer, the segmenter and the
-take, flat out, with no window and no outputs.  The figure is input units per second
-of wall time: evemu *events* (several per kernel frame) for evemu, *reports* for
-hid-recorder, with samples per second beside them.  Beside it, the source alone
-(``source_rate``): the same replay source drained at ``--speed max`` into nothing, so
-the part of a replay's time the reading, parsing, decoding and ring take shows apart
-from the segmenter's.  Inputs: simulated walks written to a temporary directory (the
-hid-recorder one by ``penwalk.simulate.intuos``, the evemu ones by ``penwalk.simulate.evdev``, the
-browser take by ``pointer_log_walk``), repeated to reach a few seconds of work.  Run:
-``python -m penwalk.benchmarks.replay_formats``.
+What runs, the units per format and the source alone beside it: docs/performance.md,
+"How the replay-by-format benchmark measures".
 """
 
 from __future__ import annotations

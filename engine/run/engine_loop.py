@@ -3,8 +3,6 @@
 >>> import asyncio, threading
 >>> from penwalk.run.engine_loop import EngineLoop
 >>> engine = EngineLoop()
->>> engine.call(lambda: "same thread, no engine loop yet: run here")
-'same thread, no engine loop yet: run here'
 >>> async def main():
 ...     engine.bind(asyncio.get_running_loop())
 ...     answer = []
@@ -15,10 +13,8 @@
 >>> asyncio.run(main())              # the call ran on the engine's thread
 True
 
-With a window the engine runs on a thread and asyncio loop of its own and the window
-on the main thread (``penwalk.view.beside``).  The window's keys then call the take's
-controls from the main thread; ``call`` runs each on the engine's loop and waits for it,
-so the segmenter and the take are only ever touched by the engine's thread.
+With a window the engine has a thread and loop of its own (``penwalk.view.beside``); ``call``
+runs a key's control there and waits, so only the engine's thread touches the take.
 """
 
 from __future__ import annotations

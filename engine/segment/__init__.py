@@ -15,10 +15,7 @@ footprint 0 left 0.01 0.5
 >>> print(seg.pens[0x1234].state, seg.take.footprints[0].heading_deg, seg.counts["touch_down"])
 IN_RANGE 0.0 1
 
-The ``Segmenter`` owns what concerns more than one pen: feet (section 8), commit order,
-undo (section 9) and the travel-direction fallback (section 6).  Each pen's records go
-through its own state machine, one record at a time (``penwalk.segment.machine``:
-native when built); batches may be cut anywhere.  Events: ``penwalk.take.events``.
+The ``Segmenter``: feet, commit order, undo, the travel fallback; one ``machine`` per pen.
 """
 
 from __future__ import annotations

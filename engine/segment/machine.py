@@ -13,12 +13,8 @@
 >>> machine.state, machine.piece.start_ns, len(machine.piece.xs)
 (<State.IN_CONTACT: 'IN_CONTACT'>, 10000000, 2)
 
-This file is plain Python.  The native build compiles it with Cython, typed by
-``machine.pxd`` beside it (Cython's "pure Python mode"): the states and the open
-footprint become C fields and each record a C struct (``Sample``, the layout of
-``SAMPLE_DTYPE``).  The pure build (``PENWALK_PUREPYTHON=1``) runs it as it is.
-What concerns more than one pen (feet, commit order, undo, the travel-direction
-fallback) is the ``Segmenter``'s: a machine tells it each footprint it begins and ends.
+Plain Python: the native build compiles it with Cython, typed by ``machine.pxd`` beside it (pure
+Python mode); what concerns more than one pen is the ``Segmenter``'s.
 """
 
 from __future__ import annotations

@@ -11,14 +11,9 @@
 >>> result.warnings, len(take.pauses), result.summary()
 (3, 1, '3 warnings, 1 pause (1 held)')
 
-``check_take`` sets each footprint's ``warnings`` afresh (``stride: ...`` from
-``penwalk.take.stride``, ``reach: ...`` from ``penwalk.motion.keyframes.reach_check`` on the
-take's synthesised keyframes, ``take_animation``: made once and shared with the take's
-exports) and the take's ``pauses``, and writes the motion
-parameters it used into ``take.params``, so the footprints JSON says what made them.
-The recorder stage runs it before every save (``penwalk.run.record.save_checked_take``), so
-every saved take carries them (``penwalk.take.footprints.save_take`` only serialises);
-``penwalk export`` and the CLI summary count them.
+``check_take`` sets each footprint's ``warnings`` afresh (stride, reach on the take's keyframes)
+and the take's ``pauses``, and records the motion parameters it used; the recorder stage runs
+it before every save (``penwalk.run.record.save_checked_take``).  Rules: docs/keyframes.md, "Warnings".
 """
 
 from __future__ import annotations
