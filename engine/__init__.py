@@ -6,11 +6,7 @@
 >>> penwalk.Kind(int(rec["kind"][0])).label
 'enter'
 
-``penwalk.Decoder`` is the native (Cython) decoder when the extension is built, and
-the pure-Python reference otherwise or when ``PENWALK_PUREPYTHON=1`` is set.
-``penwalk.NATIVE`` says which one is in use.
-
-A whole take from Python, without a tablet:
+``penwalk.Decoder`` is native when built (``penwalk.NATIVE``).  A whole take, without a tablet:
 
 >>> import asyncio
 >>> from penwalk.sources import MemoryReplaySource

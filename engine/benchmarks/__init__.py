@@ -6,18 +6,8 @@
 >>> select(["ring"])
 ['penwalk.benchmarks.ring']
 
-Each benchmark is a module exposing ``run(quick: bool) -> dict``.  The dict holds the
-figures (JSON-serialisable) and, for the table, ``title``, ``columns``, ``rows`` and
-optional ``notes`` (see ``penwalk.benchmarks.table``); a module may instead offer
-``print_table(result)``.  To add a benchmark, write such a module and append its
-name to ``BENCHMARKS``: ``penwalk bench`` runs them in this order, prints one table
-each (or JSON with ``--json``) and shows progress on stderr.  A listed module that
-is not present in this installation is left out.
-
-Shared by the benchmark modules: ``native_extension()`` (the compiled extension the
-engine uses, or None), ``NATIVE_MISSING`` (the note a benchmark adds when it skips the
-native rows) and ``command_line`` (the ``python -m penwalk.benchmarks.<name> [--quick]``
-entry point).
+Each benchmark is a module with ``run(quick) -> dict``, listed in ``BENCHMARKS`` (docs/architecture.md,
+"A benchmark"); shared here: ``native_extension()``, ``NATIVE_MISSING`` and ``command_line``.
 """
 
 from __future__ import annotations

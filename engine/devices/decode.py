@@ -9,15 +9,9 @@
 >>> [int(pen[f][0]) for f in ("x", "y", "pressure", "tilt_x", "tilt_y")]
 [10160, 8120, 512, -20, 35]
 
-This module is the readable specification of the decoder: the Cython decoder in
-``ext/`` must produce bit-identical records (``tests/test_decoder.py``).
-Contract shared by both: one report's bytes in, zero to two ``SAMPLE_DTYPE``
-records out, no I/O.  Malformed input is counted per cause (``stats``) and skipped.
-
-Per-channel state follows docs/protocol.md section 7: an enter packet fills the slot of
-its channel (replacing a tool emits an implicit exit first), data packets are
-decoded with the slot's tool, data on an empty slot is dropped and asks for a
-GET_FEATURE 5 recovery (``take_feature5_requests``), an exit clears the slot.
+The readable specification of the decoder: ``ext/`` produces bit-identical records
+(``tests/test_decoder.py``).  One report in, zero to two ``SAMPLE_DTYPE`` records out, malformed
+input counted per cause (``stats``); per-channel state: docs/protocol.md section 7.
 """
 
 from __future__ import annotations

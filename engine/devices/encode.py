@@ -8,16 +8,9 @@
 >>> encode.exit(1).hex(" ")
 '02 81 00 00 00 00 00 00 00 00'
 
-Each function returns the bytes a hidraw ``read()`` gives for that packet, report-ID
-byte first (docs/protocol.md sections 3 and 4); feeding them to
-``penwalk.devices.decode.ReferenceDecoder`` gives back the same field values.  Unused bits are
-zero, as in a real tablet's packets (KTF bit maps).  Every argument is range-checked:
-a value that does not fit its wire field raises ``ValueError`` naming the field, so a
-simulator bug can never wrap around silently.
-
-Button arguments use the decoder's normalised bits (``penwalk.Button``): pens take
-``lower`` / ``upper`` flags, pucks a mask of LEFT, MIDDLE, RIGHT, EXTRA, SIDE.
-``pen_many`` builds a whole array of pen packets at once with NumPy.
+The bytes a hidraw ``read()`` gives, report-ID first (docs/protocol.md sections 3 and 4), the
+exact inverse of ``ReferenceDecoder``; a value that does not fit its wire field raises ``ValueError``;
+buttons use the decoder's bits (``penwalk.Button``); ``pen_many`` builds arrays with NumPy.
 """
 
 from __future__ import annotations
