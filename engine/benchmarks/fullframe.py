@@ -5,18 +5,8 @@
 >>> seconds >= 20.0, len(table.samples) > 3000, len(take.footprints) > 20
 (True, True, True)
 
-The take is a simulated walk (``simulate_walk("tour", ...)``: two pens at 200
-reports/s, hover arcs, lifts out of range, a pause) of about ten minutes (one in
-``--quick``), replayed through the real pipeline in full-frame mode, so the sample
-table is what ``penwalk replay --full-frame`` keeps.  Then, each timed on its own:
-``synthesize_fullframe`` at 60 fps, the sampled glTF (``.glb``, LINEAR samplers), the
-keyframes JSON, and ``write_fullframe_exports`` (synthesis + both files) -- the work
-``penwalk export --full-frame`` does.  Each figure is the best of ``REPEATS`` rounds
-(one in ``--quick``): the machine is shared and noisy.  Both wall time (``seconds``) and
-the process's CPU time (``cpu_seconds``: without the waits for the disk, e.g. the
-fsyncs of the atomic writes, and for other processes) are given.  Files go to a
-temporary directory.
-Run: ``python -m penwalk.benchmarks.fullframe [--quick]``.
+A simulated ten-minute tour replayed in full-frame mode, then synthesis and each export timed
+(best of ``REPEATS``; wall and CPU seconds): docs/fullframe.md section 6.
 """
 
 from __future__ import annotations

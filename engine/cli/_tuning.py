@@ -8,15 +8,8 @@
 >>> gc.get_freeze_count(), sys.getswitchinterval() == before
 (0, True)
 
-Both are process-wide, so library code never does them; ``run_take_command`` does, for
-the take only.  ``freeze`` (a live take): a full collection walks every tracked object
-(pyglet, NumPy, the window: several ms on this machine) and can come in the middle of a
-take; collected once and frozen (``gc.freeze``, Python docs "gc"), the objects that exist
-when the take starts are never walked again.  ``handover`` (the window beside the engine,
-``penwalk.view.beside``): GL calls release the GIL, and a lower switch interval
-(``sys.setswitchinterval``) gives it back to the engine thread within ``GIL_HANDOVER_S`` of
-the window's Python work.  ``penwalk bench --only latency`` shows what each buys: runs
-without one or the other beside the 1000/s run with the window.
+Why each pays (and what ``penwalk bench --only latency`` shows it buys): docs/performance.md,
+"Process tuning for a live take".
 """
 
 from __future__ import annotations

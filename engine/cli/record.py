@@ -1,22 +1,11 @@
 """Record a take on a real tablet: footprints live, every report kept.
 
 Opens the Wacom Intuos/Intuos2 (``-d NODE``, or the only one connected), switches it to
-Wacom mode, and runs the native reader thread on its hidraw node: the window shows the
-pens and footprints live; TAKE.hid receives every report as it arrives (flushed at
-least once a second, so a crash loses at most a second); TAKE.footprints.json and the
-exports (TAKE.glb, TAKE.keyframes.json, TAKE.ms; TAKE.stp with --stp) are written when
-the take ends: Esc or Ctrl-C, --duration, SIGTERM or SIGHUP, or an unplug (the take so
-far is saved and you are told).  With --web the take comes from a page on a
-touch screen instead (penwalk.cli._web; docs/web.md).
-
-A take that exists is never overwritten (docs/outputs.md): record refuses (exit 2,
-before the tablet is opened) unless --force, which records into a new file beside the
-old take and replaces the whole take when it ends; a file another run wrote under the
-take's name meanwhile is never replaced (the take is saved whole as TAKE-2.*, exit 2).
-Exit status: 0; 1 after an unplug; 2 when a file could not be written; 143 after
-SIGTERM, 129 after SIGHUP (the files are written first).
-A full disk does not end the take: the capture keeps what fitted (replay and export
-read it), the footprints stay in memory and are written when the take ends, if they fit.
+Wacom mode and reads it natively: the window shows the pens and footprints live; TAKE.hid
+receives every report as it arrives; the footprints and exports are written when the take
+ends (Esc or Ctrl-C, --duration, SIGTERM or SIGHUP, an unplug).  With --web the take comes
+from a page on a touch screen (docs/web.md).  A take that exists is never overwritten
+(docs/outputs.md); --force, interrupts, a full disk and the exit statuses: docs/cli.md.
 """
 
 from __future__ import annotations

@@ -5,15 +5,13 @@
 >>> from penwalk.sources import CallbackSource
 >>> events = simulate_walk(path="straight", steps=1, seed=1).events[:40]
 >>> async def take():
-...     n = 0
 ...     async with CallbackSource() as source:
 ...         def read_loop():                    # what HidapiReadLoop does with hid.read()
 ...             for _, report in events:
 ...                 source.push_report(time.monotonic_ns(), report)
 ...             source.end()
 ...         threading.Thread(target=read_loop).start()
-...         async for batch in source:
-...             n += len(batch)
+...         n = sum([len(batch) async for batch in source])
 ...     return n > 0, source.lost
 >>> asyncio.run(take())
 (True, None)
