@@ -4,17 +4,10 @@
 >>> main(["--version"])  # doctest: +SKIP
 penwalk 0.1.0
 
-Each verb is a module ``penwalk.cli.<name>`` with ``add_arguments(parser)`` and
-``run(args) -> int`` (its docstring's first line is the verb's help).  Verbs are
-imported lazily so ``penwalk decode`` never loads pyglet.  Data goes to stdout or
-files, messages to stderr.  A ``PenwalkError`` becomes one line ``penwalk: error:
-<reason>`` plus a ``hint:`` line and the error's exit status; so does a failed write
-to stdout (closed, ``/dev/full``, a full disk): exit 2, never a traceback.
-
-Signals (``penwalk.cli._signals``): a take (``record``, ``replay``, ``demo``) ended by
-Ctrl-C, SIGTERM or SIGHUP writes its files and exits 0 (Ctrl-C) or 128 + the signal's
-number (143, 129).  Any other verb interrupted by one writes no file (its outputs are
-staged) and exits 130, 143 or 129.
+Each verb is a module ``penwalk.cli.<name>`` with ``add_arguments(parser)`` and ``run(args) -> int``
+(its docstring is the verb's help), imported lazily so ``penwalk decode`` never loads pyglet.
+Errors are one line and a ``hint:`` (docs/outputs.md); signals and exit statuses: docs/cli.md,
+"Interrupts".
 """
 
 from __future__ import annotations

@@ -1,21 +1,12 @@
 """Replay a capture through the whole pipeline (footprints, exports, window).
 
-Reads a hid-recorder capture (docs/protocol.md section 8) at recorded speed, a factor or as
-fast as possible, through the same ring, consumer and segmenter as a live tablet, and
-writes TAKE.hid (a copy of what was replayed), TAKE.footprints.json and the exports
-(TAKE.glb, TAKE.keyframes.json, TAKE.ms; TAKE.stp with --stp).  Without ``-o`` the take
-is named after the capture (``penwalk replay walk.hid`` writes walk.footprints.json and
-the exports beside it); a take named after its capture has the input itself as its
-capture, which is never copied onto itself nor refused.
+    penwalk replay walk.hid                     # walk.footprints.json and the exports beside it
+    penwalk replay take.evemu --speed max -o again --no-window
 
-A take that exists is never overwritten: the replay refuses (exit 2) unless --force,
-which replaces the whole take; no output may be the input.  Every file is written
-at the end, all or none.  Ctrl-C, SIGTERM or SIGHUP end the replay early and write the
-take so far: TAKE.hid then holds exactly the reports that were replayed; a take whose
-capture is the input records in its footprints JSON how far it got (``source``
-``replayed_reports``), and a replay or export of that take stops there.  Exit
-status 0, or 128 + the signal's number for SIGTERM (143) and SIGHUP (129).  A capture
-whose last line was cut off (a take that ended mid-write) is replayed up to it.
+Reads a capture (any format ``penwalk.sources.formats`` tells apart) at recorded speed, a
+factor or flat out, through the same ring, consumer and segmenter as a live tablet, and
+writes the take's capture, footprints and exports.  Naming, --force, interrupts and a
+replay ended early: docs/cli.md; every output all or none: docs/outputs.md.
 """
 
 from __future__ import annotations

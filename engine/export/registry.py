@@ -8,14 +8,9 @@
 >>> default_exports(stp=True)[-1], default_exports(bvh=True)[2], default_exports(full_frame=True)[0]
 (('.stp', 'stp'), ('.bvh', 'bvh'), ('.fullframe.glb', 'gltf'))
 
-Each ``Exporter`` names its option (``--<kind> F``), its help text, the file it writes
-beside a take (``suffix``; ``default``: without being asked; ``ON_REQUEST``: the ones a
-take verb writes beside it when asked, ``--stp``/``--bvh``), the name it gets in
-full-frame mode, whether it needs Character Studio's whole frame rate, a check run
-before anything is written, and the function that writes it.  ``penwalk export`` adds
-one option per entry, plans and writes the requested (or default) ones, and the take
-verbs write the defaults beside every take: a new format is one module in
-``penwalk.export`` and one entry here.
+Each ``Exporter`` names its option, help, suffix (``default`` or ``ON_REQUEST``), full-frame name,
+fps needs, up-front check and writer; a new format is one module and one entry here
+(docs/architecture.md, "An exporter").
 """
 
 from __future__ import annotations

@@ -8,14 +8,8 @@
 >>> device_size_mm(0x1234, 0x5678) is None
 True
 
-An evemu description from evemu 1.0 or 1.1 has no resolution field, and some drivers
-report none (Documentation/input/event-codes.rst: resolution is optional), so the
-millimetres of such a device come from its model: penwalk's own tablet table
-(``penwalk.tablets``, from the kernel's wacom driver) first, then ``LIBWACOM``, sizes
-from libwacom's data files (https://github.com/linuxwacom/libwacom, ``data/*.tablet``:
-``DeviceMatch=usb:VVVV:PPPP``, ``Width`` and ``Height`` in inches, the tablet's
-physical size rounded to an inch).  A device in neither keeps its counts at a stated,
-assumed scale (``penwalk.devices.evframes``).
+For devices whose axes give no resolution (evemu 1.0/1.1, some drivers): penwalk's own table
+first, then ``LIBWACOM`` (libwacom's ``data/*.tablet``, inches); docs/evdev.md, "Units".
 """
 
 from __future__ import annotations

@@ -8,12 +8,7 @@
 >>> contact_numbers(steps)
 [1, 2, 1, 3]
 
-A footprint is a piece of a contact: the slide rule (docs/segmentation.md section 4)
-ends a footprint where the pressed pen moved too far and begins a ``slide`` one that
-continues the same contact, so a sliding foot is one contact of several pieces.  The
-window, the browser page and the plot label contacts, not pieces, and count them from
-1 as a person does; a footprint's ``index`` in the footprints JSON stays 0-based, and
-Character Studio's footsteps keep their own 0-based numbers (``penwalk.export.biped``).
+Views label contacts, not slide pieces, counted from 1: docs/segmentation.md section 4.
 """
 
 from __future__ import annotations

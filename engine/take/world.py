@@ -9,12 +9,7 @@
 >>> m.to_tablet(*m.to_world(10.0, 20.0))
 (10.0, 20.0)
 
-Tablet: millimetres, x right, y toward the user, origin at the active area's
-top-left.  World: metres, X right, Y forward (toward the tablet's top edge), Z up,
-right-handed, origin at the centre of the active area; 1 tablet mm is ``scale``
-world mm.  Headings need no conversion: both frames measure them from the top
-edge, counterclockwise seen from above, and the map is a translation, a scale and
-a flip of y that keeps "seen from above" the same way up.
+The two frames, the map and why headings need no conversion: docs/segmentation.md section 10.
 """
 
 from __future__ import annotations
