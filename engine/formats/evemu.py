@@ -381,7 +381,6 @@ class EvemuWriter(LineWriter):
         clock: monotonic seconds, for the flush policy (tests inject their own).
 
     Attributes:
-        events_written: ``E:`` lines written.
         clamped: events whose time was before the previous one's, written at the previous time.
     """
 
@@ -392,7 +391,6 @@ class EvemuWriter(LineWriter):
         if "\n" in description.name or "\r" in description.name:
             raise ValueError(f"device name must be one line, got {description.name!r}")
         super().__init__(target, flush_interval_s=flush_interval_s, clock=clock)
-        self.events_written = 0
         self._last_syn_us = 0
         self._write_header(header_text(description).encode("utf-8"))
 
@@ -410,7 +408,6 @@ class EvemuWriter(LineWriter):
         self._file.write(b"E: %d.%06d %04x %04x %04d\t# %s\n" % (
             us // 1_000_000, us % 1_000_000, ev_type, code, value,
             event_comment(ev_type, code, value, since).encode()))  # fmt: skip
-        self.events_written += 1
         self.flush_if_due()
 
 

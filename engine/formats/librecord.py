@@ -246,7 +246,6 @@ class LibinputRecordWriter(LineWriter):
         if "\n" in description.name or '"' in description.name:
             raise ValueError(f"device name must be one line without quotes, got {description.name!r}")
         super().__init__(target, flush_interval_s=flush_interval_s)
-        self.events_written = 0
         self._frame_open = False
         self._last_syn_us = 0
         self._write_header(header_text(description).encode("utf-8"))
@@ -266,7 +265,6 @@ class LibinputRecordWriter(LineWriter):
         lines += b"    - [%3d, %6d, %3d, %3d, %6d] # %s\n" % (
             us // 1_000_000, us % 1_000_000, ev_type, code, value, event_comment(ev_type, code, value, since).encode())
         self._file.write(lines)
-        self.events_written += 1
         self.flush_if_due()
 
 

@@ -5,7 +5,8 @@
 ...          Footprint(1, "right", 0.4, 0.9, 110.0, 90.0, 0.0, serial=2),
 ...          Footprint(2, "left", 0.5, 0.7, 100.0, 94.0, 0.0, serial=1, slide=True),  # the left foot slides on
 ...          Footprint(3, "left", 1.0, 1.5, 100.0, 80.0, 0.0, serial=1)]
->>> contact_numbers(steps)
+>>> numbering = ContactNumbers()
+>>> [numbering.number(fp) for fp in steps]
 [1, 2, 1, 3]
 
 Views label contacts, not slide pieces, counted from 1: docs/segmentation.md section 4.
@@ -13,7 +14,6 @@ Views label contacts, not slide pieces, counted from 1: docs/segmentation.md sec
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from typing import Any
 
 
@@ -32,8 +32,3 @@ class ContactNumbers:
         self._current[fp.foot] = self.count
         return self.count
 
-
-def contact_numbers(footprints: Iterable[Any]) -> list[int]:
-    """The contact number (from 1) of each footprint of a take, in its order."""
-    numbering = ContactNumbers()
-    return [numbering.number(fp) for fp in footprints]
