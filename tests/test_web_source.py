@@ -318,6 +318,18 @@ def test_a_bad_pointer_log_line_names_file_and_line(tmp_path, line, reason):
     assert ":3:" in str(info.value)
 
 
+@pytest.mark.parametrize("feet", ["bogus", 7])
+def test_a_pointer_log_of_an_unknown_feet_mode_is_refused_on_its_header_line(tmp_path, feet):
+    from penwalk.errors import CaptureFormatError
+    from penwalk.sources.formats import open_capture
+
+    path = tmp_path / "feet.pointer.jsonl"
+    PointerLogWriter(path, tablet=SPEC.to_json(), feet=feet).close()
+    with pytest.raises(CaptureFormatError, match="header: feet must be") as info:
+        open_capture(path)  # checked where the feet mode is used, naming the header's line
+    assert f"{path}:1:" in str(info.value)
+
+
 def test_a_last_line_cut_off_by_a_crash_is_dropped(tmp_path):
     path = tmp_path / "crash.pointer.jsonl"
     buf = io.StringIO()
