@@ -7,7 +7,7 @@
 ['penwalk.benchmarks.ring']
 
 Each benchmark is a module with ``run(quick) -> dict``, listed in ``BENCHMARKS`` (docs/architecture.md,
-"A benchmark"); shared here: ``native_extension()``, ``NATIVE_MISSING`` and ``command_line``.
+"Where to change what"); shared here: ``native_extension()``, ``NATIVE_MISSING`` and ``command_line``.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ penwalk 0.1.0
 Each verb is a module ``penwalk.cli.<name>`` with ``add_arguments(parser)`` and ``run(args) -> int``
 (its docstring is the verb's help), imported lazily so ``penwalk decode`` never loads pyglet.
 Errors are one line and a ``hint:`` (docs/outputs.md); signals and exit statuses: docs/cli.md,
-"Interrupts".
+"Verbs and options".
 """
 
 from __future__ import annotations

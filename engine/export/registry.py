@@ -10,7 +10,7 @@
 
 Each ``Exporter`` names its option, help, suffix (``default`` or ``ON_REQUEST``), full-frame name,
 fps needs, up-front check and writer; a new format is one module and one entry here
-(docs/architecture.md, "An exporter").
+(docs/architecture.md, "Where to change what").
 """
 
 from __future__ import annotations

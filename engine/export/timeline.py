@@ -9,7 +9,7 @@
 What this module owns: the one rule by which every output that is per frame by nature
 (full-frame mode's exports, ``penwalk.fullframe.synthesis``; the BVH, ``penwalk.export.bvh``) goes
 through a take's idle time, so that no such file grows with it (issue 20, outcome 5;
-docs/fullframe.md and docs/character.md, "Idle spans"): ``timeline`` maps the exports'
+docs/fullframe.md and docs/character.md, "BVH"): ``timeline`` maps the exports'
 evenly spaced frames to the take instants they show, and lists each span it cut short
 (``Timeline.shortened``, written to the files that can hold it and said in the summary).
 ``frame_times`` is the frames without idle spans, bounded by ``MAX_FRAMES``.

@@ -11,7 +11,7 @@
 ('evemu', '.evemu', 'evdev-touchscreen', [])
 
 ``open_capture`` is the one way into a capture for every caller; how formats are told apart
-and what opening checks (the longest take included): docs/architecture.md, "An input".
+and what opening checks (the longest take included): docs/architecture.md, "Where to change what".
 """
 
 from __future__ import annotations
