@@ -16,10 +16,6 @@ MAX_LINES = 18
 # exemption after merging that work (its docstrings are trimmed there).
 EXEMPT_PACKAGES = ("motion",)
 
-# Trimmed next (issue 21.5 is not finished for these): each still restates a docs/ page.
-# Remove a name when its docstring is cut; the list only ever shrinks.
-PENDING: frozenset[str] = frozenset()
-
 
 def _docstring_lines(path: Path) -> int:
     doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")), clean=False)
@@ -30,15 +26,10 @@ def test_every_module_docstring_is_short():
     long = []
     for path in sorted(ENGINE.rglob("*.py")):
         rel = path.relative_to(ENGINE)
-        if rel.parts[0] in EXEMPT_PACKAGES or rel.as_posix() in PENDING:
+        if rel.parts[0] in EXEMPT_PACKAGES:
             continue
         n = _docstring_lines(path)
         if n > MAX_LINES:
             long.append(f"{rel}: {n} lines")
     assert not long, f"module docstrings over {MAX_LINES} lines (move the rules to docs/, cite them): {long}"
 
-
-def test_the_pending_list_only_names_long_docstrings():
-    """A module cut short leaves PENDING, so the list cannot hide a regression."""
-    stale = sorted(name for name in PENDING if _docstring_lines(ENGINE / name) <= MAX_LINES)
-    assert not stale, f"remove from PENDING (now short): {stale}"
