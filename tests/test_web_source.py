@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from penwalk._dtypes import SAMPLE_DTYPE, Kind
+from penwalk.formats.pointerlog import PointerLogWriter, is_pointer_log, read_pointer_log
 from penwalk.run.pipeline import TakeConfig, TakeSession, run_take, segment_capture
 from penwalk.segment import SegmenterParams
 from penwalk.sources.web import PointerDecoder, PointerLogReplaySource, WebSource, virtual_tablet
 from penwalk.take.heading import tilt_heading
 from penwalk.web.clock import ClockOffset
-from penwalk.web.pointerlog import PointerLogWriter, is_pointer_log, read_pointer_log
 
 MS = 1_000_000
 SPEC = virtual_tablet()
@@ -316,6 +316,18 @@ def test_a_bad_pointer_log_line_names_file_and_line(tmp_path, line, reason):
     with pytest.raises(CaptureFormatError, match=reason) as info:
         list(entries)
     assert ":3:" in str(info.value)
+
+
+@pytest.mark.parametrize("feet", ["bogus", 7])
+def test_a_pointer_log_of_an_unknown_feet_mode_is_refused_on_its_header_line(tmp_path, feet):
+    from penwalk.errors import CaptureFormatError
+    from penwalk.sources.formats import open_capture
+
+    path = tmp_path / "feet.pointer.jsonl"
+    PointerLogWriter(path, tablet=SPEC.to_json(), feet=feet).close()
+    with pytest.raises(CaptureFormatError, match="header: feet must be") as info:
+        open_capture(path)  # checked where the feet mode is used, naming the header's line
+    assert f"{path}:1:" in str(info.value)
 
 
 def test_a_last_line_cut_off_by_a_crash_is_dropped(tmp_path):

@@ -11,31 +11,11 @@ r"""Read and write ``libinput record`` captures: the YAML libinput's bug reports
 ...     w.write(7_000_000_000, 3, 0x39, 12)
 ...     w.write(7_000_000_000, 0, 0, 0)
 ...     w.write(7_011_149_000, 0, 0, 0)
->>> text = buf.getvalue().decode()
->>> looks_like_libinput_record(buf.getvalue()), text.splitlines()[-1]
-(True, '    - [  0,  11149,   0,   0,      0] # ------------ SYN_REPORT (0) ---------- +11ms')
 >>> reader = LibinputRecordReader(io.BytesIO(buf.getvalue()))
->>> reader.description.name, reader.description.absinfo[0x35].resolution, list(reader)
-('Touch', 10, [(0, 3, 57, 12), (0, 0, 0, 0), (11149000, 0, 0, 0)])
+>>> looks_like_libinput_record(buf.getvalue()), reader.description.absinfo[0x35].resolution, list(reader)
+(True, 10, [(0, 3, 57, 12), (0, 0, 0, 0), (11149000, 0, 0, 0)])
 
-The format is ``libinput record``'s (tools/libinput-record.c, file version 1; the
-libinput-record(1) manual, "FILE FORMAT"): a YAML document with ``version``,
-``ndevices``, ``libinput`` and ``system`` mappings, then ``devices:``, a list with one
-entry per recorded device: ``node``, an ``evdev`` mapping (``name``, ``id: [bus, vendor,
-product, version]``, ``codes: {type: [code, ...]}``, ``absinfo: {code: [min, max, fuzz,
-flat, resolution]}``, ``properties: [...]``), ``hid``, ``udev`` and ``quirks``, and
-``events:``, a list of frames, each ``- evdev:`` with one ``[sec, usec, type, code,
-value]`` flow sequence per event (all decimal), the times counted from the recording's
-start.  Entries of other kinds in ``events`` (``- libinput:`` with ``--with-libinput``)
-are read past.  A file may hold several devices (``libinput record --multiple``):
-``device_index`` chooses one (0-based, in file order; default: the first that
-``penwalk.devices.evframes`` can read).
-
-It is read line by line in the layout libinput writes, like the evemu reader: the file
-is never loaded whole, times become nanoseconds from the device's first event, and
-every malformed line raises ``penwalk.errors.CaptureFormatError(path, line, reason)``.
-The events are the kernel's, so they replay exactly like the same events in evemu form
-(the same ``penwalk.devices.evframes.FrameDecoder``).  ``LibinputRecordWriter`` writes one device.
+The format and how it is read: docs/evdev.md, "The libinput record capture format".
 """
 
 from __future__ import annotations
@@ -266,7 +246,6 @@ class LibinputRecordWriter(LineWriter):
         if "\n" in description.name or '"' in description.name:
             raise ValueError(f"device name must be one line without quotes, got {description.name!r}")
         super().__init__(target, flush_interval_s=flush_interval_s)
-        self.events_written = 0
         self._frame_open = False
         self._last_syn_us = 0
         self._write_header(header_text(description).encode("utf-8"))
@@ -286,7 +265,6 @@ class LibinputRecordWriter(LineWriter):
         lines += b"    - [%3d, %6d, %3d, %3d, %6d] # %s\n" % (
             us // 1_000_000, us % 1_000_000, ev_type, code, value, event_comment(ev_type, code, value, since).encode())
         self._file.write(lines)
-        self.events_written += 1
         self.flush_if_due()
 
 

@@ -7,26 +7,11 @@
 >>> capture_format(resources.files("penwalk.data") / "demo.hid").name
 'hid-recorder'
 >>> touch = open_capture(resources.files("penwalk.data") / "touch-walk.evemu")
->>> touch.format.name, touch.format.suffix, touch.spec.family
-('evemu', '.evemu', 'evdev-touchscreen')
+>>> touch.format.name, touch.format.suffix, touch.spec.family, touch.paused
+('evemu', '.evemu', 'evdev-touchscreen', [])
 
-``replay``, ``decode`` and ``export`` accept any capture in this table wherever they
-accept one; the first format whose ``sniff`` accepts the start of the file is used,
-never the file's name.  hid-recorder is last and takes anything else, so a damaged
-file still gets hid-recorder's line-numbered errors.  A new format is one module
-under ``penwalk.sources`` and one line here.
-
-``open_capture`` is the one way into a capture for every caller (``penwalk replay``,
-``penwalk.run.pipeline.replay_capture`` behind ``export`` and full-frame): its format, the
-tablet it was recorded from, the device of a multi-device capture, the paused spans
-``penwalk record`` marked in it, and a replay source that drops a cut-off last line.
-A capture spanning more than the longest take (``penwalk.run.pipeline.MAX_TAKE_S``, from
-its first to its last event, read from the file's head and tail) is refused there,
-before anything is written.
-
->>> capture = open_capture(resources.files("penwalk.data") / "demo.hid")
->>> capture.format.name, capture.spec.model, capture.device_index, capture.paused
-('hid-recorder', 'XD-0912-U', 0, [])
+``open_capture`` is the one way into a capture for every caller; how formats are told apart
+and what opening checks (the longest take included): docs/architecture.md, "Where to change what".
 """
 
 from __future__ import annotations
@@ -43,13 +28,14 @@ from typing import Any, Final, cast
 import numpy as np
 
 from ..devices.evframes import MEASURED_UNITS
-from ..errors import ParameterError, UnsupportedTabletError
+from ..errors import CaptureFormatError, ParameterError, UnsupportedTabletError
 from ..formats.evemu import SUFFIX as EVEMU_SUFFIX
 from ..formats.evemu import EvemuReader, looks_like_evemu
 from ..formats.hidrecord import CaptureHeader, CaptureReader, read_pause_spans
 from ..formats.input_files import input_error, open_input
+from ..formats.jsonfile import shown_value
 from ..tablets import EVDEV_HINT, TabletSpec, find_tablet, tablet_for_capture
-from ..take.binding import FeetMode
+from ..take.binding import FEET_MODES, FeetMode
 from .evemu import EvemuReplaySource, evemu_spec, iter_evemu_samples
 from .replay import CaptureReplaySource
 
@@ -201,16 +187,21 @@ def _hid_samples(path: Path, device_index: int | None = None) -> Iterator[np.nda
 
 
 def _pointer_sniff(head: bytes) -> bool:
-    from ..web.pointerlog import FORMAT
+    from ..formats.pointerlog import FORMAT
 
     text = head[:256].lstrip().decode("utf-8", "replace")
     return text.startswith("{") and f'"format":"{FORMAT}"' in text.replace(" ", "")
 
 
 def _pointer_header(path: Path) -> dict[str, Any]:
-    from ..web.pointerlog import read_pointer_log_header
+    from ..formats.pointerlog import LINE_HINT, read_pointer_log_header
 
-    return read_pointer_log_header(path)
+    header = read_pointer_log_header(path)
+    feet = header.get("feet", "alternate")  # a browser take binds feet its own way
+    if feet not in FEET_MODES:
+        raise CaptureFormatError(os.fspath(path), 1, f"header: feet must be one of {', '.join(FEET_MODES)}, "
+                                 f"not {shown_value(feet)}", hint=LINE_HINT)  # fmt: skip
+    return header
 
 
 def _pointer_spec(path: Path, tablet: str | None, device_index: int | None,
@@ -416,7 +407,7 @@ def open_capture(path: Path, *, tablet: str | None = None, device_index: int | N
         UnsupportedTabletError: the device is not a tablet penwalk reads.
         CaptureFormatError: the capture spans more than the longest take (``MAX_TAKE_S``).
     """
-    from ..run.pipeline import check_take_span
+    from ..take.span import check_take_span
 
     fmt = capture_format(path)
     if description is not None:
