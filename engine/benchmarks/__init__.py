@@ -44,6 +44,7 @@ BENCHMARKS: Final = (
     "penwalk.benchmarks.fullframe",  # full-frame synthesis and export of a 10-minute take
     "penwalk.benchmarks.take",  # a whole 2.5-hour take: replay + default exports beside a line split
     "penwalk.benchmarks.web",  # browser path: message -> footprint event, page round trip
+    "penwalk.benchmarks.gait",  # penwalk's motion against human motion capture (CMU walks and a run)
 )
 
 NATIVE_MISSING: Final = "native extension not in use (not built, or PENWALK_PUREPYTHON=1): native rows skipped"

@@ -214,6 +214,11 @@ class FootPrint:
     pitch_strike_deg: float
     pitch_off_deg: float
 
+    @property
+    def mid(self) -> float:
+        """Mid-stance: the middle of the contact, seconds."""
+        return 0.5 * (self.start + self.end)
+
 
 @dataclass
 class Clip:

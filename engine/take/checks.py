@@ -39,6 +39,7 @@ from ..motion.keyframes import (
     reach_check,
 )
 from .footprints import Footprint, Take, WorldPose
+from .gait import classify
 from .stride import StrideChecker
 
 # The synthesis parameters a take records (its own ``fps`` is the take's).
@@ -68,8 +69,8 @@ def _reach_failures(anim: Animation) -> list[ReachFailure]:
     return _last_reach[0][1]
 
 
-# Every field of a footprint but the warnings a check writes: whatever a check may read of it.
-_FOOTPRINT_STATE = attrgetter(*(f.name for f in dataclasses.fields(Footprint) if f.name != "warnings"))
+# Every field of a footprint but the warnings and the gait a check writes: whatever a check may read of it.
+_FOOTPRINT_STATE = attrgetter(*(f.name for f in dataclasses.fields(Footprint) if f.name not in ("warnings", "gait")))
 _POSE_STATE = attrgetter(*(f.name for f in dataclasses.fields(WorldPose)))
 
 # The last check: (the state of the take it checked, its counts, the warnings and pauses it set).
@@ -163,6 +164,8 @@ def check_take(take: Take, params: KeyframeParams | None = None) -> TakeCheck:
         params: the motion parameters; default ``motion_params(take)``.
     """
     params = params or motion_params(take)
+    for fp, gait in zip(take.footprints, classify(take.footprints, params.max_flight_s), strict=True):
+        fp.gait = gait  # before the stride check, whose limits follow the gait
     state = _check_state(take, params)
     last = _last_check[0]  # one read: another thread may replace it meanwhile
     if state is not None and last is not None and last[0] == state:

@@ -68,6 +68,7 @@ from ..formats.jsonfile import (
 from ..formats.jsonfile import shown_text as _shown_text
 from ..run.fileio import atomic_open
 from ..tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
+from .gait import GAITS
 from .world import DEFAULT_SCALE, WorldMapping
 
 FORMAT: Final = "penwalk.footprints"
@@ -106,6 +107,7 @@ class Footprint:
     jump: bool = False  # the pen's lower side switch held at touch-down: a jump landing
     warnings: list[str] = field(default_factory=list)  # stride and reach checks (penwalk.take.checks)
     synthetic: bool = False  # made by penwalk, not walked (the closing step of --close-stance, penwalk.take.stance)
+    gait: str | None = None  # walk, run, hop or jump, from contact timing (penwalk.take.gait; the take checks set it)
 
     @property
     def duration(self) -> float:
@@ -136,6 +138,7 @@ class Footprint:
             "jump": self.jump,
             "warnings": list(self.warnings),
             **({"synthetic": True} if self.synthetic else {}),  # absent for every walked footprint
+            **({"gait": self.gait} if self.gait is not None else {}),  # absent until the take is checked
             "world": {
                 "x": round(self.world.x, 6),
                 "y": round(self.world.y, 6),
@@ -293,6 +296,7 @@ def take_from_json(data: Any, where: str = "<json>") -> Take:
             jump=f.boolean("jump", default=False),
             warnings=_texts(f, "warnings"),
             synthetic=f.boolean("synthetic", default=False),
+            gait=None if f.obj.get("gait") is None else f.text("gait", choices=GAITS),
         )
         if not fp.end >= fp.start:
             raise TakeFormatError(f"{where}: footprints[{i}]: end {fp.end} is before start {fp.start}", hint=READ_HINT)

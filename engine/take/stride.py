@@ -35,6 +35,18 @@ from dataclasses import dataclass
 
 from ..errors import ParameterError
 from .footprints import Footprint, Take
+from .gait import classify
+
+# The longest fine step of each gait other than a walk, in leg lengths (a walk's is the
+# checker's ``high``). Runners of 3.0-4.1 m/s keep about 85 strides a minute and lengthen their
+# strides with speed (Lieberman et al., J. Exp. Biol. 218 (2015) 3406-3414: 84.8 strides/min
+# optimal at 3.0 m/s; Cavanagh & Kram, Med. Sci. Sports Exerc. 21 (1989) 467-479: +28 % stride
+# length, +4 % frequency from 3.15 to 4.12 m/s): steps of 1.05-1.45 m, 1.2-1.6 lengths of a
+# 0.9 m leg. 2.0 leaves room for faster runs; a hop or a jump may land as far, or in place.
+GAIT_HIGH = {"run": 2.0, "hop": 2.0, "jump": 2.0}
+GAIT_LOW = {"hop": 0.0, "jump": 0.0}  # landing in place is a hop or a jump, not a shuffle
+# Footprints the live check looks back over to tell a step's gait (penwalk.take.gait).
+_GAIT_CONTEXT = 6
 
 
 @dataclass(frozen=True)
@@ -45,8 +57,9 @@ class StrideResult:
         footprint: the new footprint.
         previous: the other foot's footprint it was measured from.
         stride_m: the step length in world metres.
-        low_m: the shortest fine step (``low x leg_length_m``).
-        high_m: the longest fine step (``high x leg_length_m``).
+        low_m: the shortest fine step of its gait (``low x leg_length_m`` for a walk).
+        high_m: the longest fine step of its gait (``high x leg_length_m`` for a walk).
+        gait: the step's gait (``penwalk.take.gait``), which set the limits.
     """
 
     footprint: Footprint
@@ -54,6 +67,7 @@ class StrideResult:
     stride_m: float
     low_m: float
     high_m: float
+    gait: str = "walk"
 
     @property
     def too_long(self) -> bool:
@@ -71,7 +85,8 @@ class StrideResult:
             bound = f"longer than {self.high_m:.2f} m"
         else:
             bound = f"shorter than {self.low_m:.2f} m"
-        return f"step {self.footprint.index}: {self.stride_m:.2f} m, {bound}"
+        of_gait = "" if self.gait == "walk" else f" for a {self.gait}"
+        return f"step {self.footprint.index}: {self.stride_m:.2f} m, {bound}{of_gait}"
 
     def warning(self) -> str:
         """The footprint's warning text, e.g. ``stride: 1.58 m, longer than 0.90 m``."""
@@ -109,6 +124,21 @@ class StrideChecker:
         """Longest fine step in metres."""
         return round(self.high * self.leg_length_m, 9)
 
+    def limits_m(self, gait: str) -> tuple[float, float]:
+        """The shortest and longest fine step of a gait, metres (a walk's are ``low_m``, ``high_m``)."""
+        low = GAIT_LOW.get(gait, self.low)
+        high = max(GAIT_HIGH.get(gait, self.high), self.high)
+        return round(low * self.leg_length_m, 9), round(high * self.leg_length_m, 9)
+
+    @staticmethod
+    def step_gait(take: Take, fp: Footprint) -> str:
+        """``fp``'s gait: as the take's check recorded it, else told from the footprints just before it."""
+        if fp.gait is not None:
+            return fp.gait
+        # Live, the footprints after it are not there yet; those just before it suffice.
+        recent = [f for f in take.footprints[-_GAIT_CONTEXT:] if f is not fp and f.start <= fp.start]
+        return classify([*recent, fp])[-1]
+
     @staticmethod
     def previous_other(take: Take, fp: Footprint) -> Footprint | None:
         """The other foot's footprint that touched down last before ``fp`` (None if none).
@@ -145,16 +175,22 @@ class StrideChecker:
         window showed live.
         """
         results = []
-        for fp, prev in zip(take.footprints, _previous_others(take), strict=True):
-            result = self.check(take, fp, prev) if prev is not None else None
+        if any(fp.gait is None for fp in take.footprints):
+            gaits = classify(take.footprints)
+        else:
+            gaits = [str(fp.gait) for fp in take.footprints]
+        for fp, prev, gait in zip(take.footprints, _previous_others(take), gaits, strict=True):
+            result = self.check(take, fp, prev, gait) if prev is not None else None
             if result is not None:
                 results.append(result)
         return results
 
-    def check(self, take: Take, fp: Footprint, prev: Footprint | None = None) -> StrideResult | None:
-        """A ``StrideResult`` when ``fp``'s step is out of range; None when fine or not a step.
+    def check(self, take: Take, fp: Footprint, prev: Footprint | None = None,
+              gait: str | None = None) -> StrideResult | None:  # fmt: skip
+        """A ``StrideResult`` when ``fp``'s step is out of range for its gait; None when fine or not a step.
 
-        ``prev``: the footprint it is measured from, when the caller knows it (``previous_other``'s).
+        ``prev``: the footprint it is measured from, when the caller knows it (``previous_other``'s);
+        ``gait``: the step's gait when the caller knows it (default ``step_gait``).
         """
         if fp.slide or fp.synthetic:  # a closing step brings the feet together: a stance, not a stride
             return None
@@ -162,9 +198,11 @@ class StrideChecker:
         if measured is None:
             return None
         stride_m, prev = measured
-        if self.low_m <= stride_m <= self.high_m:
+        gait = gait if gait is not None else self.step_gait(take, fp)
+        low_m, high_m = self.limits_m(gait)
+        if low_m <= stride_m <= high_m:
             return None
-        return StrideResult(fp, prev, stride_m, self.low_m, self.high_m)
+        return StrideResult(fp, prev, stride_m, low_m, high_m, gait)
 
 
 def _previous_others(take: Take) -> list[Footprint | None]:
