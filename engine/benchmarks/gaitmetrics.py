@@ -6,8 +6,8 @@
 >>> z = 0.02 * np.cos(2 * np.pi * t / 0.5)            # 2 cm, one cycle per 0.5 s step
 >>> round(float(np.median(rise_and_fall(t, z, [0.0, 0.5, 1.0, 1.5]))), 3)
 0.04
->>> round(peak_vertical_acceleration(z, 30.0), 1)     # 0.02 (2 pi / 0.5)^2, smoothed by the average
-2.8
+>>> round(peak_vertical_acceleration(z, 30.0), 1)     # 0.02 (2 pi / 0.5)^2 = 3.2, less the averaging
+2.9
 
 Every function takes plain arrays (times in seconds, metres, degrees) and returns numbers or
 arrays of them; none knows where the samples came from, so the same code measures the human
@@ -38,9 +38,10 @@ def peak_vertical_acceleration(z: np.ndarray, fps: float) -> float:
     return float(np.max(np.abs(a))) if len(a) else float("nan")
 
 
-def _steps(t: np.ndarray, strikes: Sequence[float]) -> list[np.ndarray]:
-    """The sample indices of each step, from one heel strike to the next (both included)."""
-    return [np.flatnonzero((t >= a - 1e-9) & (t <= b + 1e-9)) for a, b in zip(strikes, strikes[1:], strict=False)]
+def _steps(t: np.ndarray, strikes: Sequence[float], closed: bool = True) -> list[np.ndarray]:
+    """The sample indices of each step, from one heel strike to the next (included when ``closed``)."""
+    last = 1e-9 if closed else -1e-9
+    return [np.flatnonzero((t >= a - 1e-9) & (t <= b + last)) for a, b in zip(strikes, strikes[1:], strict=False)]
 
 
 def rise_and_fall(t: np.ndarray, z: np.ndarray, strikes: Sequence[float]) -> np.ndarray:
@@ -49,8 +50,8 @@ def rise_and_fall(t: np.ndarray, z: np.ndarray, strikes: Sequence[float]) -> np.
 
 
 def low_times(t: np.ndarray, z: np.ndarray, strikes: Sequence[float]) -> np.ndarray:
-    """Per step, the seconds from its heel strike to the lowest ``z`` within it."""
-    return np.array([float(t[i[np.argmin(z[i])]] - t[i[0]]) for i in _steps(t, strikes) if len(i) > 1])
+    """Per step, the seconds from its heel strike to the lowest ``z`` before the next one."""
+    return np.array([float(t[i[np.argmin(z[i])]] - t[i[0]]) for i in _steps(t, strikes, closed=False) if len(i) > 1])
 
 
 def correlation(a: np.ndarray, b: np.ndarray) -> float:

@@ -3,9 +3,9 @@
 >>> from penwalk.benchmarks.mocap import load_clip
 >>> clip = load_clip("35_05")
 >>> round(clip.leg_length_m, 3), round(clip.hip_width_m, 3), clip.fps
-(0.866, 0.19, 30.0)
->>> [fp.foot for fp in clip.footprints][:3]
-['right', 'left', 'right']
+(0.873, 0.19, 30.0)
+>>> [(fp.foot, round(fp.start, 2)) for fp in clip.footprints if fp.start > 0]
+[('left', 0.53), ('right', 1.1)]
 
 ``read_bvh`` parses a BVH file (hierarchy and motion), ``forward_kinematics`` places every
 joint at every frame; ``load_clip`` reads one of the trimmed CMU clips in ``penwalk/data/mocap``
@@ -265,7 +265,7 @@ def floor_plane(points: Sequence[np.ndarray], rounds: int = 4) -> np.ndarray:
     for _ in range(rounds):
         slope, height = np.polyfit(along[keep], lowest[keep, 2], 1)
         residual = lowest[:, 2] - (height + slope * along)
-        keep = residual <= np.median(residual[keep])
+        keep = residual <= np.percentile(residual, FLOOR_PERCENTILE) + CONTACT_HEIGHT_M
     b, c = slope * direction
     return np.array([height - b * centre[0] - c * centre[1], b, c])
 
