@@ -49,6 +49,8 @@ BUILD_INDEPENDENT: dict[str, str] = {
     "test_keyframes": _EXPORTERS,
     "test_take_export_shortcuts": _EXPORTERS,
     "test_stride": _EXPORTERS,
+    "test_gait": "gaits, stride limits and the footprints JSON's gait from hand-made footprints: one code",
+    "test_gaitbench": "the gait bench's BVH reader, extraction, measures and penwalk's synthesis: one code",
     "test_plot": _EXPORTERS,
     "test_status": "report rates and latency percentiles of hand-made times",
     "test_view_layout": "the window's geometry and text, from hand-made state",

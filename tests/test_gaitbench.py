@@ -167,7 +167,8 @@ def test_correlation_of_curves():
 
 
 def test_offset_along_the_path_and_sway_toward_the_stance_foot():
-    assert gm.along_path_offsets(np.array([[-0.1, 0.0]]), np.array([[0.0, 0.0]]), np.array([90.0])) == pytest.approx([0.1])
+    ahead = gm.along_path_offsets(np.array([[-0.1, 0.0]]), np.array([[0.0, 0.0]]), np.array([90.0]))
+    assert ahead == pytest.approx([0.1])  # facing -X, 0.1 m along it
     feet = np.array([[-0.1, 0.0], [0.1, 0.7], [-0.1, 1.4], [0.1, 2.1]])  # alternating, along +Y
     pelvis = np.array([[-0.025, 0.0], [0.025, 0.7], [-0.025, 1.4], [0.025, 2.1]])  # 2.5 cm toward each
     offsets = gm.sway_offsets(pelvis, feet)
@@ -185,7 +186,7 @@ def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channe
     assert result["columns"] == ["measure"] + [f"{c} {w}" for c in CLIPS for w in ("human", "penwalk")]
     assert len(result["rows"]) == len(bench.ROWS) and all(len(r) == 1 + 2 * len(CLIPS) for r in result["rows"])
     by_clip = {r["clip"]: r for r in result["clips"]}
-    for name, r in by_clip.items():
+    for r in by_clip.values():
         assert r["human"]["correlation"] == 1.0 and -1.0 <= r["penwalk"]["correlation"] <= 1.0
         assert set(r["targets"]) >= {"rise", "accel", "correlation"}
     # Real human motion, classified from its contacts: the walks walk, the run runs.

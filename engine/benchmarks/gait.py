@@ -84,7 +84,7 @@ def take_of(clip: Clip, footprints: list[FootPrint], rotation: np.ndarray, origi
 
 
 def motion_params(clip: Clip) -> Any:
-    """penwalk's motion parameters with the performer's proportions (fields the model has, at its defaults)."""
+    """The motion parameters of penwalk with the performer's proportions (fields the model has, at its defaults)."""
     from ..motion.keyframes import KeyframeParams
 
     names = {f.name for f in dataclasses.fields(KeyframeParams)}

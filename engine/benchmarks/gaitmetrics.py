@@ -63,7 +63,7 @@ def correlation(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def forward_of(heading_deg: float | np.ndarray) -> np.ndarray:
-    """penwalk's forward unit vector of a heading: ``(-sin h, cos h)``."""
+    """The forward unit vector of a heading (penwalk's convention): ``(-sin h, cos h)``."""
     h = np.radians(heading_deg)
     return np.stack([-np.sin(h), np.cos(h)], axis=-1)
 

@@ -228,7 +228,7 @@ class Clip:
     fps: float
     times: np.ndarray
     pelvis: np.ndarray  # frames x 3: the midpoint of the hip joints, its height above the ankles' foot-flat level
-    feet: dict[str, dict[str, np.ndarray]]  # per foot: "heel", "ankle", "ball", "toe" (frames x 3), heights as the pelvis's
+    feet: dict[str, dict[str, np.ndarray]]  # per foot: "heel", "ankle", "ball", "toe" (frames x 3), as the pelvis
     leg_length_m: float
     hip_width_m: float
     footprints: list[FootPrint] = field(default_factory=list)
@@ -304,7 +304,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def heading_of(direction: np.ndarray) -> float:
-    """penwalk's heading (degrees CCW from +Y) of a horizontal direction (dx, dy)."""
+    """The heading (penwalk's: degrees CCW from +Y) of a horizontal direction (dx, dy)."""
     return math.degrees(math.atan2(-direction[0], direction[1]))
 
 

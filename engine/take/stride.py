@@ -175,8 +175,9 @@ class StrideChecker:
         window showed live.
         """
         results = []
+        gaits: list[str]
         if any(fp.gait is None for fp in take.footprints):
-            gaits = classify(take.footprints)
+            gaits = list(classify(take.footprints))
         else:
             gaits = [str(fp.gait) for fp in take.footprints]
         for fp, prev, gait in zip(take.footprints, _previous_others(take), gaits, strict=True):
