@@ -421,7 +421,9 @@ def test_footprints_json_new_fields_round_trip_and_old_files_load(tmp_path):
     again = load_take(tmp_path / "t.footprints.json")
     a, b = again.footprints
     assert (a.pressure_peak, a.pressure_mean, a.jump, b.pressure_peak, b.jump) == (0.8, 0.5, False, None, True)
-    assert b.warnings[0] == "stride: 1.58 m, longer than 0.90 m"  # (and the legs cannot reach across it)
+    # A jump landing may be 1.58 m away (the stride check's limits follow the gait, docs/keyframes.md
+    # "Warnings"); the legs still cannot reach across it.
+    assert (a.gait, b.gait) == ("walk", "jump") and [w.split(":")[0] for w in b.warnings] == ["reach"]
     assert again.params["pelvis_mode"] == "reach" and again.params["leg_length_m"] == 0.9
     # A file from before issue 12: no pressure, jump, warnings or pauses.
     data = json.loads((tmp_path / "t.footprints.json").read_text())
