@@ -156,6 +156,8 @@ def test_rise_and_fall_and_the_time_of_the_low_per_step():
     strikes = [0.0, 0.5, 1.0, 1.5]
     assert gm.rise_and_fall(t, z, strikes) == pytest.approx([0.03] * 3, abs=1e-6)
     assert gm.low_times(t, z, strikes) == pytest.approx([0.25] * 3, abs=1 / 60)
+    late = 0.9 - 0.015 * np.cos(2 * np.pi * (t + 0.1) / 0.5)  # lowest 0.1 s before each strike
+    assert gm.low_times(t, late, strikes) == pytest.approx([-0.1] * 3, abs=1 / 60)
 
 
 def test_correlation_of_curves():

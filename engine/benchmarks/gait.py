@@ -52,7 +52,7 @@ ROWS: Final = (
     ("correlation", "correlation of pelvis height with the human's", 1.0),
     ("offset", "pelvis along the path, ahead of the support, cm", 100.0),
     ("sway", "pelvis side-to-side sway, cm", 100.0),
-    ("low", "pelvis low after heel strike, ms", 1000.0),
+    ("low", "pelvis low from heel strike (+ after), ms", 1000.0),
     ("ankle", "ankle rise in swing, cm", 100.0),
     ("pitch_strike", "foot pitch at heel strike, deg", 1.0),
     ("pitch_off", "foot pitch at toe-off, deg", 1.0),

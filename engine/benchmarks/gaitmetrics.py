@@ -50,8 +50,17 @@ def rise_and_fall(t: np.ndarray, z: np.ndarray, strikes: Sequence[float]) -> np.
 
 
 def low_times(t: np.ndarray, z: np.ndarray, strikes: Sequence[float]) -> np.ndarray:
-    """Per step, the seconds from its heel strike to the lowest ``z`` before the next one."""
-    return np.array([float(t[i[np.argmin(z[i])]] - t[i[0]]) for i in _steps(t, strikes, closed=False) if len(i) > 1])
+    """Per step, the seconds from the nearest heel strike to the lowest ``z`` of the step.
+
+    Positive after the strike that begins the step, negative before the one that ends it
+    (a low in the step's second half): a pelvis lowest at double support is near 0 either way.
+    """
+    out = []
+    for (a, b), i in zip(zip(strikes, strikes[1:], strict=False), _steps(t, strikes, closed=False), strict=True):
+        if len(i) > 1:
+            after = float(t[i[np.argmin(z[i])]] - a)
+            out.append(after if after <= 0.5 * (b - a) else after - (b - a))
+    return np.array(out)
 
 
 def correlation(a: np.ndarray, b: np.ndarray) -> float:
