@@ -20,8 +20,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 from penwalk.benchmarks import gait as bench
 from penwalk.benchmarks.mocap import load_clip
 from penwalk.export.gltf import write_gltf
@@ -55,12 +53,14 @@ def _figure(name: str, workdir: Path) -> tuple[Path, list[int], float, str]:
 
 def _render(glb: Path, frame: int, png: Path, workdir: Path) -> None:
     results = png.with_suffix(".json")
-    proc = subprocess.run([str(BLENDER_PYTHON), str(RENDER), "--gltf", str(glb), "--fps", str(FPS), "--frame",
-                           str(frame), "--png", str(png), "--view", "side", "--size", str(SIZE), "--out", str(results)],
-                          capture_output=True, text=True, env={**os.environ, "HOME": str(workdir)}, timeout=600)  # fmt: skip
+    command = [str(BLENDER_PYTHON), str(RENDER), "--gltf", str(glb), "--fps", str(FPS), "--frame", str(frame),
+               "--png", str(png), "--view", "side", "--size", str(SIZE), "--out", str(results)]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "HOME": str(workdir)},
+                          timeout=600)  # fmt: skip
     report = json.loads(results.read_text()) if results.exists() else {"error": proc.stderr[-2000:]}
     if proc.returncode != 0 or "error" in report:
-        raise RuntimeError(f"Blender failed at frame {frame} of {glb.name}:\n{report.get('error', proc.stderr[-2000:])}")
+        why = report.get("error", proc.stderr[-2000:])
+        raise RuntimeError(f"Blender failed at frame {frame} of {glb.name}:\n{why}")
 
 
 def _row_y(z: float) -> int:

@@ -5,7 +5,7 @@
 >>> round(clip.leg_length_m, 3), round(clip.hip_width_m, 3), clip.fps
 (0.873, 0.19, 30.0)
 >>> [(fp.foot, round(fp.start, 2)) for fp in clip.footprints if fp.start > 0]
-[('left', 0.53), ('right', 1.1)]
+[('left', 0.53), ('right', 1.1), ('left', 1.73)]
 
 ``read_bvh`` parses a BVH file (hierarchy and motion), ``forward_kinematics`` places every
 joint at every frame; ``load_clip`` reads one of the trimmed CMU clips in ``penwalk/data/mocap``
