@@ -202,12 +202,18 @@ def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channe
 def test_a_pitch_channel_is_read_when_the_model_carries_one(monkeypatch):
     from penwalk.motion import keyframes
 
+    monkeypatch.delattr(keyframes, "evaluate_pitch_many", raising=False)
     original = keyframes.evaluate_many
 
-    def with_pitch(track, times):
+    def with_pitch(track, times):  # a fifth column
         values = original(track, times)
         return np.column_stack([values, np.full(len(values), 7.0)])
 
     monkeypatch.setattr(keyframes, "evaluate_many", with_pitch)
     row = bench.compare_clip("07_11")
     assert row["pitch_carried"] and row["penwalk"]["pitch_strike"] == pytest.approx(7.0)
+    monkeypatch.setattr(keyframes, "evaluate_many", original)  # or a function of its own
+    monkeypatch.setattr(keyframes, "evaluate_pitch_many", lambda track, times: np.full(len(times), -3.0),
+                        raising=False)  # fmt: skip
+    row = bench.compare_clip("07_11")
+    assert row["pitch_carried"] and row["penwalk"]["pitch_off"] == pytest.approx(-3.0)

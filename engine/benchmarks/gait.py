@@ -97,10 +97,16 @@ def motion_params(clip: Clip) -> Any:
 
 
 def _pitch(track: Any, times: np.ndarray) -> np.ndarray | None:
-    """A foot track's pitch (degrees, toes up positive) at ``times``, or None when the model carries none."""
-    from ..motion.keyframes import evaluate_many
+    """A foot track's pitch (degrees, toes up positive) at ``times``, or None when the model carries none.
 
-    values = evaluate_many(track, times)
+    A model with a pitch channel offers ``evaluate_pitch_many`` (or a fifth column of ``evaluate_many``).
+    """
+    from ..motion import keyframes
+
+    pitch_many = getattr(keyframes, "evaluate_pitch_many", None)
+    if pitch_many is not None:
+        return np.asarray(pitch_many(track, times), dtype=np.float64).reshape(-1)
+    values = keyframes.evaluate_many(track, times)
     return values[:, 4] if values.shape[1] > 4 else None
 
 
