@@ -192,7 +192,8 @@ def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channe
         assert r["human"]["correlation"] == 1.0 and -1.0 <= r["penwalk"]["correlation"] <= 1.0
         assert set(r["targets"]) >= {"rise", "accel", "correlation"}
     # Real human motion, classified from its contacts: the walks walk, the run runs.
-    assert set(by_clip["35_05"]["gaits"]) == {"walk"} and set(by_clip["07_11"]["gaits"]) == {"walk"}
+    assert all(set(by_clip[c]["gaits"]) == {"walk"} for c in ("35_05", "07_11", "39_03"))
+    assert 1.3 < by_clip["39_03"]["human"]["speed"] < 1.6  # issue 22.8: walks of 1.3-1.6 m/s
     assert set(by_clip["35_26"]["gaits"]) == {"run"}
     assert 1.1 < by_clip["35_05"]["human"]["speed"] < 1.8 and by_clip["35_26"]["human"]["speed"] > 2.5
     assert 0.015 < by_clip["35_05"]["human"]["rise"] < 0.07 and by_clip["35_05"]["human"]["pitch_strike"] > 10
