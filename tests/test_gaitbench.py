@@ -183,6 +183,16 @@ def test_the_ankle_rises_above_its_stance_level_in_swing():
     assert gm.swing_rises(t, z, [(0.0, 0.6), (1.0, 1.6)]) == pytest.approx([0.12], abs=0.005)
 
 
+def test_turned_footprints_travel_along_plus_y_and_their_headings_turn_with_them():
+    for name in CLIPS:
+        clip = load_clip(name)
+        turned = bench.turned_footprints(clip)
+        ys = [f.y for f in turned]
+        assert ys == sorted(ys) and ys[-1] - ys[0] > 1.0  # forward is +Y ...
+        assert all(abs((f.heading_deg + 180.0) % 360.0 - 180.0) < 25.0 for f in turned)  # ... heel to toe too
+        assert [(f.foot, f.start, f.end) for f in turned] == [(f.foot, f.start, f.end) for f in clip.footprints]
+
+
 def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channel():
     result = bench.run()
     assert result["columns"] == ["measure"] + [f"{c} {w}" for c in CLIPS for w in ("human", "penwalk")]
@@ -194,6 +204,8 @@ def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channe
     # Real human motion, classified from its contacts: the walks walk, the run runs.
     assert all(set(by_clip[c]["gaits"]) == {"walk"} for c in ("35_05", "07_11", "39_03"))
     assert 1.3 < by_clip["39_03"]["human"]["speed"] < 1.6  # issue 22.8: walks of 1.3-1.6 m/s
+    # At the middle of the contact people's pelvis has passed over the ankle (push-off is behind them).
+    assert all(0.03 < by_clip[c]["human"]["offset"] < 0.15 for c in CLIPS)
     assert set(by_clip["35_26"]["gaits"]) == {"run"}
     assert 1.1 < by_clip["35_05"]["human"]["speed"] < 1.8 and by_clip["35_26"]["human"]["speed"] > 2.5
     assert 0.015 < by_clip["35_05"]["human"]["rise"] < 0.07 and by_clip["35_05"]["human"]["pitch_strike"] > 10

@@ -38,8 +38,7 @@ FPS = int(bench.FPS)
 def _figure(name: str, workdir: Path) -> tuple[Path, list[int], float, str]:
     """The clip's .glb, the frames of one stride to render, the standing pelvis height and a caption."""
     clip = load_clip(name)
-    rotation = bench._rotation(clip)
-    take = bench.take_of(clip, clip.footprints, rotation, clip.pelvis[0, :2].copy())
+    take = bench.take_of(clip, bench.turned_footprints(clip))
     anim = synthesize(take, bench.motion_params(clip))
     glb = workdir / f"{name}.glb"
     write_gltf(anim, glb, rig=anim.params.legs)

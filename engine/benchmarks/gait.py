@@ -59,24 +59,35 @@ ROWS: Final = (
 )
 
 
-def _rotation(clip: Clip) -> np.ndarray:
-    """The rotation (2 x 2) that turns the clip's direction of travel to penwalk's forward, +Y."""
+def _turn_deg(clip: Clip) -> float:
+    """The turn (degrees, counterclockwise) that points the clip's direction of travel along penwalk's forward, +Y."""
     d = clip.pelvis[-1, :2] - clip.pelvis[0, :2]
-    angle = math.atan2(d[0], d[1])  # from +Y toward +X; rotate by it counterclockwise
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s], [s, c]])
+    return math.degrees(math.atan2(d[0], d[1]))
 
 
-def take_of(clip: Clip, footprints: list[FootPrint], rotation: np.ndarray, origin: np.ndarray) -> Any:
-    """The footprints as a penwalk take (tablet mm at the default scale), as the segmenter would have made it."""
+def _turned_xy(clip: Clip, xy: np.ndarray) -> np.ndarray:
+    """World positions (N x 2) turned by ``_turn_deg`` about the clip's first pelvis position."""
+    a = math.radians(_turn_deg(clip))
+    rotation = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    return (np.asarray(xy, dtype=np.float64).reshape(-1, 2) - clip.pelvis[0, :2]) @ rotation.T
+
+
+def turned_footprints(clip: Clip) -> list[FootPrint]:
+    """The clip's footprints turned to travel along +Y from its first pelvis position: positions and headings alike."""
+    xy = _turned_xy(clip, np.array([[f.x, f.y] for f in clip.footprints]))
+    turn = _turn_deg(clip)
+    return [dataclasses.replace(f, x=float(x), y=float(y), heading_deg=f.heading_deg + turn)
+            for f, (x, y) in zip(clip.footprints, xy, strict=True)]  # fmt: skip
+
+
+def take_of(clip: Clip, footprints: list[FootPrint]) -> Any:
+    """The (turned) footprints as a penwalk take (tablet mm at the default scale), as the segmenter makes one."""
     from ..take.footprints import Footprint, Take
 
     take = Take.new(fps=FPS, source={"capture": f"CMU mocap {clip.name}"})
-    turn = math.degrees(math.atan2(rotation[1, 0], rotation[0, 0]))
     for fp in footprints:
-        x, y = rotation @ (np.array([fp.x, fp.y]) - origin)
-        x_mm, y_mm = take.mapping.to_tablet(float(x), float(y))
-        take.add(Footprint(0, fp.foot, fp.start, fp.end, x_mm, y_mm, fp.heading_deg + turn,  # type: ignore[arg-type]
+        x_mm, y_mm = take.mapping.to_tablet(fp.x, fp.y)
+        take.add(Footprint(0, fp.foot, fp.start, fp.end, x_mm, y_mm, fp.heading_deg,  # type: ignore[arg-type]
                            serial=1 if fp.foot == "left" else 2))  # fmt: skip
     take.bindings = {1: "left", 2: "right"}
     take.duration = float(clip.times[-1])
@@ -144,21 +155,13 @@ def compare_clip(name: str) -> dict[str, Any]:
     clip = load_clip(name)
     step = max(1, round(clip.fps / FPS))
     t = clip.times[::step]
-    rotation = _rotation(clip)
-    origin = clip.pelvis[0, :2].copy()
-
-    def turned(points: np.ndarray) -> np.ndarray:
-        out = points.copy()
-        out[:, :2] = (points[:, :2] - origin) @ rotation.T
-        return out
-
-    footprints = clip.footprints
+    footprints = turned_footprints(clip)
     end = float(clip.times[-1])
     # Contacts cut by the clip's ends give the take its support but are not measured.
     complete = [f for f in footprints if f.start > 0 and f.end < end]
     strikes = sorted(f.start for f in footprints if f.start > 0)
-    xy = np.array([rotation @ (np.array([f.x, f.y]) - origin) for f in footprints])
-    human_pelvis = turned(clip.pelvis)[::step]
+    xy = np.array([[f.x, f.y] for f in footprints])
+    human_pelvis = np.column_stack([_turned_xy(clip, clip.pelvis[:, :2]), clip.pelvis[:, 2]])[::step]
     human_feet = {foot: clip.feet[foot]["ankle"][::step, 2] for foot in clip.feet}
     strike_pitch = [f.pitch_strike_deg for f in complete] or [float("nan")]
     off_pitch = [f.pitch_off_deg for f in complete] or [float("nan")]
@@ -167,7 +170,7 @@ def compare_clip(name: str) -> dict[str, Any]:
     human["speed"] = clip.speed_m_s
     human["correlation"] = 1.0
 
-    take = take_of(clip, footprints, rotation, origin)
+    take = take_of(clip, footprints)
     params = motion_params(clip)
     anim = synthesize(take, params)
     pelvis = evaluate_many(anim.tracks["pelvis"], t)[:, :3]
