@@ -35,6 +35,7 @@ BENCHMARKS: Final = (
     "penwalk.benchmarks.take",  # a whole 2.5-hour take: replay + default exports beside a line split
     "penwalk.benchmarks.web",  # browser path: message -> footprint event, page round trip
     "penwalk.benchmarks.blender_live",  # live link: committed footprint -> its marker in headless Blender
+    "penwalk.benchmarks.gait",  # penwalk's motion against human motion capture (CMU walks and a run)
 )
 
 NATIVE_MISSING: Final = "native extension not in use (not built, or PENWALK_PUREPYTHON=1): native rows skipped"
