@@ -391,10 +391,12 @@ def _tp_clear(cls):
 
 @needs_native
 def test_thread_owners_have_no_tp_clear_so_gc_cannot_free_their_ring_before_the_join():
-    # gc calls tp_clear on the objects of an unreachable cycle; on a Reader or _Producer it
+    # gc calls tp_clear on the objects of an unreachable cycle; on a Reader or a bench Producer it
     # would drop the ring the running thread writes before __dealloc__ joined it.
     assert _tp_clear(_intuos.Reader) is None
-    assert _tp_clear(_intuos._Producer) is None
+    from penwalk import _bench  # the benchmark producer's own extension (docs/performance.md)
+
+    assert _tp_clear(_bench.Producer) is None
     assert _tp_clear(_intuos.Ring) is not None  # the cycle is broken at the ring instead
 
 

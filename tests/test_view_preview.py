@@ -254,9 +254,8 @@ def test_the_preview_without_footprints_shows_the_empty_floor(window):
 def test_readme_and_window_name_the_v_key():
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     assert "| V | 3D preview" in readme
-    import penwalk.view.window as window_module
-
-    assert "V toggles" in window_module.__doc__
+    window_doc = (Path(__file__).resolve().parents[1] / "docs" / "window.md").read_text(encoding="utf-8")
+    assert "V toggles" in window_doc  # the window's module docstring cites docs/window.md for its keys
 
 
 def test_the_floor_plan_lies_on_the_3d_floor(window):

@@ -15,6 +15,7 @@ Not part of the add-on zip (docs/blender-live.md).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -30,9 +31,10 @@ TRACKS = ("left_foot", "right_foot", "pelvis")
 
 
 def _write(path: str, data: Any) -> None:
-    """``data`` as JSON, renamed into place: a reader never sees half a file."""
+    """``data`` as strict JSON (the add-on's own writer), renamed into place: a reader never sees half a file."""
+    jsonfile = importlib.import_module(f"{ADDON}.jsonfile")  # installed by main() before anything is written
     with open(path + ".tmp", "w", encoding="utf-8") as f:
-        json.dump(data, f)
+        f.write(jsonfile.dumps_json(data, os.path.basename(path)))
     os.replace(path + ".tmp", path)
 
 
