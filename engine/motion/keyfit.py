@@ -1,0 +1,133 @@
+"""Key reduction: a densely sampled curve -> the fewest keys that reproduce it within tolerances (docs/keyframes.md).
+
+>>> import numpy as np
+>>> from penwalk.motion.keyfit import fit_keys
+>>> t = np.linspace(0.0, 2.0, 61)                       # a knot every 1/30 s
+>>> values = np.column_stack([np.sin(t), 10 * t])       # metres, degrees
+>>> slopes = np.column_stack([np.cos(t), np.full_like(t, 10.0)])
+>>> kept = fit_keys(t, values, [1e-3, 0.5], slopes=slopes)       # Hermite keys, the curve's own tangents
+>>> kept.tolist()
+[0, 16, 31, 45, 60]
+>>> len(fit_keys(t, values, [1e-3, 0.5])) > len(kept)   # LINEAR keys need more
+True
+
+What it owns: which of a curve's samples become keys (``fit_keys``), by adaptive
+subdivision with every sample and every midpoint between two samples checked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, cast
+
+import numpy as np
+
+try:
+    from .._math import hermite
+except ImportError:  # the Blender add-on's zip, where _math.py is vendored beside this module
+    from ._math import hermite  # type: ignore[import-not-found, no-redef]
+
+# Reference points checked at once (memory, not results).
+_POINTS = 1 << 20
+# A failing segment is split at its worst sample, but never within this share of its length of
+# its ends: each split shrinks a segment by a fixed factor, so a kink costs O(log n) passes.
+_EDGE = 0.1
+
+
+def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *, slopes: Any = None,
+             keep: Any = None, max_step: Sequence[float] | np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """The indices of the samples to keep as keys (sorted; the first and last always).
+
+    Args:
+        times: sample times, strictly increasing, shape (n,).
+        values: the curve at each sample, shape (n, c).
+        tolerance: per column, the largest error allowed (> 0).
+        slopes: d(values)/dt at each sample, shape (n, c): the kept keys are Hermite keys with
+            these tangents, and between two samples the curve is their Hermite (checked at the
+            midpoint).  None: the kept keys are LINEAR keys, the curve between samples linear.
+        keep: samples that must be keys (a boolean mask or indices), e.g. a footprint's own key.
+        max_step: per column, the most a value may change from one kept key to the next
+            (``inf``: no limit), e.g. a heading a quaternion interpolates.
+
+    Returns:
+        Indices into ``times``, increasing.
+
+    Each segment between two kept samples is checked at every sample inside it and at every
+    midpoint between two of them; where the keyed curve strays beyond ``tolerance`` the worst
+    sample becomes a key.  A segment's curve depends on its two ends only, so a segment once
+    within tolerance is done: the work is O(n log n).
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    n = len(t)
+    v = np.asarray(values, dtype=np.float64).reshape(n, -1)
+    tol = np.broadcast_to(np.asarray(tolerance, dtype=np.float64), (v.shape[1],))
+    if not (tol > 0).all():
+        raise ValueError(f"fit_keys: tolerances must be > 0, not {tol.tolist()}")
+    m = None if slopes is None else np.asarray(slopes, dtype=np.float64).reshape(n, -1)
+    if n <= 2:
+        return np.arange(n)
+    kept = np.zeros(n, dtype=bool)
+    kept[[0, -1]] = True
+    if keep is not None:
+        kept[np.asarray(keep).reshape(-1)] = True
+    step = None if max_step is None else np.broadcast_to(np.asarray(max_step, dtype=np.float64), (v.shape[1],))
+    # The reference between samples: midpoints of the samples' own curve.
+    mid_t = 0.5 * (t[:-1] + t[1:])
+    if m is None:
+        mid_v = 0.5 * (v[:-1] + v[1:])
+    else:
+        dt = (t[1:] - t[:-1])[:, None]
+        mid_v = cast(np.ndarray, hermite(v[:-1], m[:-1], v[1:], m[1:], dt, 0.5))
+    k = np.flatnonzero(kept)
+    lo, hi = k[:-1], k[1:]
+    while len(lo):
+        lo, hi = lo[hi - lo > 1], hi[hi - lo > 1]  # adjacent samples: the curve itself
+        split = np.empty(0, dtype=np.intp)
+        owner = np.empty(0, dtype=np.intp)
+        for part in _pieces(2 * (hi - lo) - 1):
+            s, o = _worst(t, v, m, mid_t, mid_v, tol, step, lo[part], hi[part])
+            split, owner = np.concatenate([split, s]), np.concatenate([owner, o + part.start])
+        kept[split] = True
+        lo, hi = np.concatenate([lo[owner], split]), np.concatenate([split, hi[owner]])
+    return np.flatnonzero(kept)
+
+
+def _pieces(points: np.ndarray) -> list[slice]:
+    """Runs of segments whose reference points (``points`` each) are at most about ``_POINTS`` together."""
+    ends = np.cumsum(points)
+    cuts = np.searchsorted(ends, np.arange(_POINTS, int(ends[-1]) if len(ends) else 0, _POINTS), side="left")
+    bounds = [0, *sorted(set((cuts + 1).tolist())), len(points)]
+    return [slice(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
+
+
+def _worst(t: np.ndarray, v: np.ndarray, m: np.ndarray | None, mid_t: np.ndarray, mid_v: np.ndarray,
+           tol: np.ndarray, step: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The sample to split each failing segment ``[lo, hi]`` at, and which segment it splits."""
+    count = 2 * (hi - lo) - 1  # reference points inside: samples lo+1 .. hi-1 and the midpoints between
+    seg = np.repeat(np.arange(len(lo)), count)
+    first = np.cumsum(count) - count
+    f = 2 * lo[seg] + 1 + (np.arange(len(seg)) - first[seg])  # fine index: 2i sample i, 2i + 1 the midpoint after it
+    sample = f % 2 == 0
+    i = f // 2
+    ref_t = np.where(sample, t[i], mid_t[i])
+    ref_v = np.where(sample[:, None], v[i], mid_v[i])
+    a, b = lo[seg], hi[seg]
+    dt = (t[b] - t[a])[:, None]
+    s = ((ref_t - t[a]) / dt[:, 0])[:, None]
+    if m is None:
+        keyed = v[a] + (v[b] - v[a]) * s
+    else:
+        keyed = cast(Callable[..., np.ndarray], hermite)(v[a], m[a], v[b], m[b], dt, s)
+    error = np.max(np.abs(keyed - ref_v) / tol, axis=1)
+    worst = np.maximum.reduceat(error, first) if len(seg) else np.empty(0)
+    fails = worst > 1.0
+    if step is not None:
+        fails |= (np.abs(v[hi] - v[lo]) > step).any(axis=1)
+    # The worst point of each segment (the first of equal ones), as a sample strictly inside it.
+    hits = np.flatnonzero(error == worst[seg])  # ``seg`` is sorted: the first hit of each segment
+    at = hits[np.searchsorted(seg[hits], np.arange(len(lo)))]
+    where = np.where(sample[at], i[at], i[at] + (i[at] == lo))  # a midpoint: the sample beside it inside
+    margin = np.floor(_EDGE * (hi - lo)).astype(np.intp)
+    where = np.clip(where, lo + np.maximum(1, margin), hi - np.maximum(1, margin))
+    failing = np.flatnonzero(fails)
+    return where[failing], failing
