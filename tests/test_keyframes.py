@@ -8,6 +8,7 @@ import pytest
 
 from penwalk import _math
 from penwalk.motion import keyframes as kf
+from penwalk.motion import keyfit
 from penwalk.motion import legs
 from penwalk.motion.keyframes import KeyframeParams, evaluate, evaluate_velocity, synthesize
 from penwalk.take.footprints import Footprint, Take
@@ -32,7 +33,7 @@ def frange(a, b, n):
 THREE = [fp("left", 0.0, 0.5, -0.1, 0.0), fp("right", 0.4, 1.0, 0.1, 0.3), fp("left", 0.9, 1.5, -0.1, 0.6)]
 
 
-@pytest.mark.parametrize("module", [kf, legs, _math])
+@pytest.mark.parametrize("module", [kf, legs, keyfit, _math])
 def test_module_uses_only_the_standard_library_and_numpy(module):
     """The Blender add-on vendors keyframes.py, legs.py and _math.py: they import nothing but the stdlib and NumPy.
 
@@ -48,8 +49,9 @@ def test_module_uses_only_the_standard_library_and_numpy(module):
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 # keyframes.py's vendored siblings: legs.py, and _math.py (``from .._math`` in penwalk)
-                assert (module, node.level, node.module) in ((kf, 1, "legs"), (kf, 2, "_math"), (kf, 1, "_math")), \
-                    "only keyframes.py's `from .legs` and `from .._math`"
+                assert (module, node.level, node.module) in ((kf, 1, "legs"), (kf, 1, "keyfit"), (kf, 2, "_math"),
+                                                             (kf, 1, "_math"), (keyfit, 2, "_math"), (keyfit, 1, "_math")), \
+                    "only keyframes.py's `from .legs`, `from .keyfit` and `from .._math`"
                 continue
             imported.add(node.module.split(".")[0])
     stdlib = {"__future__", "bisect", "math", "collections", "dataclasses", "operator", "typing"}

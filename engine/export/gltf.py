@@ -70,16 +70,14 @@ from urllib.parse import quote
 import numpy as np
 
 from ..formats.jsonfile import dumps_json
-from ..motion.keyframes import TRACK_NAMES, Animation, Track, hermite, hermite_slope, track_columns
+from ..motion.keyfit import POSE_TOLERANCE, fit_keys
+from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, hermite_slope, track_columns
 from ..run.fileio import atomic_open, atomic_write_bytes, atomic_write_text
 from . import rig as rig_model
 from . import skeleton as sk
 from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
-MAX_ROTATION_STEP_DEG: Final = 2.0
-# Shortest rotation sub-key interval; keeps float32 times distinct on long takes.
-MIN_ROTATION_STEP_S: Final = 1e-3
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
 BAKE_FRAMES: Final = 2048
 
@@ -109,13 +107,6 @@ def heading_quaternion(heading_deg: float) -> tuple[float, float, float, float]:
     return (0.0, math.sin(half), 0.0, math.cos(half))
 
 
-def heading_quaternion_rate(heading_deg: float, rate_deg_s: float) -> tuple[float, float, float, float]:
-    """d/dt of ``heading_quaternion`` when the heading turns at ``rate_deg_s``."""
-    half = math.radians(heading_deg) / 2
-    k = 0.5 * math.radians(rate_deg_s)
-    return (0.0, k * math.cos(half), 0.0, -k * math.sin(half))
-
-
 def quaternion_heading(q: Sequence[float]) -> float:
     """The heading in degrees of a (normalised or not) quaternion about glTF +Y."""
     return math.degrees(2 * math.atan2(q[1], q[3]))
@@ -130,102 +121,8 @@ def _world_to_gltf_rows(v: np.ndarray) -> np.ndarray:
     return np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1)
 
 
-def _translation_rows(track: Track) -> tuple[np.ndarray, Iterator[np.ndarray]]:
-    """Key times and the (in-tangent, position, out-tangent) rows of a CUBICSPLINE translation.
-
-    The rows come ``_ADD_ROWS`` keys at a time (a long take's pelvis: tens of megabytes whole).
-    """
-    columns = track_columns(track)
-
-    def rows() -> Iterator[np.ndarray]:
-        for start in range(0, len(columns.times), _ADD_ROWS):
-            part = slice(start, start + _ADD_ROWS)
-            triplets = np.stack([columns.in_tangents[part, :3], columns.values[part, :3],
-                                 columns.out_tangents[part, :3]], axis=1)  # fmt: skip
-            yield _world_to_gltf_rows(triplets.reshape(-1, 3))
-
-    return columns.times, rows()
-
-
-# The 65 points along a segment where the heading rate is sampled for its fastest part.
-_RATE_PROBES: Final = np.arange(65) / 64
-# Segments whose probes are evaluated at once (``_rotation_samples``): memory, not results.
-_PROBE_SEGMENTS: Final = 4096
 # Rows ``_Buffer.add`` converts to float32 at once: memory, not results.
 _ADD_ROWS: Final = 1 << 16
-
-
-def _rotation_samples(track: Track) -> tuple[np.ndarray, Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
-    """The times of every rotation key (each key and its sub-keys), and their (heading, rate in, rate out).
-
-    Each key interval gets enough equal-time sub-segments that its fastest turning
-    part (the largest heading rate, sampled finely along the cubic) moves at most
-    ``MAX_ROTATION_STEP_DEG``, and none shorter than ``MIN_ROTATION_STEP_S``.  The
-    times are made whole (the sampler's input, checked and bounded before its rows);
-    the values ``_PROBE_SEGMENTS`` key intervals at a time, in the same order.
-    """
-    columns = track_columns(track)
-    t, h, rate_in, rate_out = columns.times, columns.values[:, 3], columns.in_tangents[:, 3], columns.out_tangents[:, 3]
-    if len(t) == 1:
-        return t, iter([(h, rate_in, rate_out)])
-    t0, dt = t[:-1], t[1:] - t[:-1]
-    p0, m0, p1, m1 = h[:-1], rate_out[:-1], h[1:], rate_in[1:]
-    # keyframes.hermite and hermite_slope are plain arithmetic: on arrays they do, element by element,
-    # the very IEEE 754 operations they do on floats, so every value is the one the scalar route gives.
-    slope_of = cast(Callable[..., np.ndarray], hermite_slope)  # annotated for floats; the same arithmetic on arrays
-    fastest = np.empty(len(dt))
-    pieces = [slice(start, start + _PROBE_SEGMENTS) for start in range(0, len(dt), _PROBE_SEGMENTS)]
-    for part in pieces:  # a piece at a time: the probes of every segment are large
-        probes = slope_of(p0[part, None], m0[part, None], p1[part, None], m1[part, None], dt[part, None],
-                          _RATE_PROBES[None, :])  # fmt: skip
-        fastest[part] = np.max(np.abs(probes), axis=1) * dt[part]
-    with np.errstate(invalid="ignore"):  # a non-finite heading is refused when the buffer is packed
-        n = np.maximum(1, np.minimum(np.maximum(1, np.ceil(fastest / MAX_ROTATION_STEP_DEG)),
-                                     np.trunc(dt / MIN_ROTATION_STEP_S)))  # fmt: skip
-    n = np.where(np.isfinite(n), n, 1).astype(np.int64)
-
-    def sub_keys(part: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(key interval, step within it, its parameter s) of each sample of the key intervals ``part``."""
-        counts = n[part]
-        segment = np.repeat(np.arange(part.start, part.start + len(counts)), counts)  # the key interval of each sample
-        j = np.arange(len(segment)) - np.repeat(np.cumsum(counts) - counts, counts)  # 0 = the interval's first key
-        return segment, j, j / n[segment]
-
-    def sample_times(part: slice) -> np.ndarray:
-        segment, j, s = sub_keys(part)
-        return np.where(j == 0, t0[segment], t0[segment] + s * dt[segment])
-
-    def values() -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        for part in pieces:
-            segment, j, s = sub_keys(part)
-            args = (p0[segment], m0[segment], p1[segment], m1[segment], dt[segment])
-            value, slope = cast(Callable[..., np.ndarray], hermite)(*args, s), slope_of(*args, s)
-            first = j == 0
-            yield (np.where(first, p0[segment], value), np.where(first, rate_in[:-1][segment], slope),
-                   np.where(first, m0[segment], slope))  # fmt: skip
-        yield h[-1:], rate_in[-1:], rate_out[-1:]
-
-    return np.concatenate([*(sample_times(part) for part in pieces), t[-1:]]), values()
-
-
-def _rotation_rows(track: Track) -> tuple[np.ndarray, Iterator[np.ndarray]]:
-    """Key times and the (d/dt in, quaternion, d/dt out) rows of a CUBICSPLINE rotation, a piece at a time.
-
-    ``heading_quaternion`` and ``heading_quaternion_rate`` on arrays, the same operations.
-    """
-    times, samples = _rotation_samples(track)
-
-    def rows() -> Iterator[np.ndarray]:
-        for heading, rate_in, rate_out in samples:
-            sin, cos = _half_heading(heading)
-            k_in, k_out = 0.5 * (rate_in * (math.pi / 180)), 0.5 * (rate_out * (math.pi / 180))
-            piece = np.zeros((len(heading), 3, 4))  # per key: d/dt in, quaternion, d/dt out; x and z stay 0
-            piece[:, 0, 1], piece[:, 0, 3] = k_in * cos, -k_in * sin
-            piece[:, 1, 1], piece[:, 1, 3] = sin, cos
-            piece[:, 2, 1], piece[:, 2, 3] = k_out * cos, -k_out * sin
-            yield piece.reshape(-1, 4)
-
-    return times, rows()
 
 
 def _half_heading(heading_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -349,6 +246,66 @@ def _check_times(name: str, path: str, times: Sequence[float] | np.ndarray) -> N
         )
 
 
+# Dense samples per frame the LINEAR keys are chosen among (``linear_keys``), and at most per key interval.
+LINEAR_SAMPLES_PER_FRAME: Final = 8
+_LINEAR_MOST: Final = 512
+# The most a heading turns from one LINEAR rotation key to the next: players blend quaternion
+# components and normalise (Blender), or slerp (spec appendix C); 10 degrees apart the two differ
+# by less than 0.01 degree, so the keys, fitted to the heading, hold for either.
+MAX_LINEAR_TURN_DEG: Final = 10.0
+# Key intervals whose dense samples are made and fitted at once (memory, not results).
+_LINEAR_INTERVALS: Final = 4096
+
+
+def linear_keys(track: Track, fps: float) -> Track:
+    """The track as the fewest LINEAR keys that follow its curve within ``keyfit.POSE_TOLERANCE``.
+
+    The curve is sampled ``LINEAR_SAMPLES_PER_FRAME`` times per frame within each key interval
+    (a still interval, equal ends and no tangents, not at all; a long one at most
+    ``_LINEAR_MOST`` times), every key of the track kept (its kinks: a touch-down, a
+    lift-off), and ``keyfit.fit_keys`` picks the samples to keep (docs/keyframes.md, "glTF 2.0").
+    The keys carry values only (no tangents): a sampler's LINEAR rows.
+    """
+    c = track_columns(track)
+    t, n_keys = c.times, len(c.times)
+    width = c.values.shape[1]
+    if n_keys < 2:
+        return Track(track.name, KeyColumns(c, np.full(n_keys, -1, dtype=np.int64)))
+    tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
+    turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
+    times, values = [], []
+    for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
+        part = np.arange(start, min(start + _LINEAR_INTERVALS, n_keys - 1))
+        a, b = part, part + 1
+        dt = t[b] - t[a]
+        still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
+                 & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
+        with np.errstate(invalid="ignore"):  # a non-finite time is refused when the times are checked
+            count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
+        count = np.where(np.isfinite(count), count, 1).astype(np.int64)
+        seg = np.repeat(np.arange(len(part)), count)
+        j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
+        s = (j / count[seg])[:, None]
+        ia, ib = a[seg], b[seg]
+        args = (c.values[ia], c.out_tangents[ia], c.values[ib], c.in_tangents[ib], dt[seg][:, None])
+        curve, slope = cast(Callable[..., np.ndarray], hermite), cast(Callable[..., np.ndarray], hermite_slope)
+        dense_v = np.where(j[:, None] == 0, c.values[ia], curve(*args, s))
+        dense_m = np.where(j[:, None] == 0, c.out_tangents[ia], slope(*args, s))
+        dense_t = np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg])
+        # The piece's last key closes it (and begins the next piece: kept once, below).
+        dense_t = np.append(dense_t, t[b[-1]])
+        dense_v = np.vstack([dense_v, c.values[b[-1]]])
+        dense_m = np.vstack([dense_m, c.in_tangents[b[-1]]])
+        own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
+        kept = fit_keys(dense_t, dense_v, tolerance, slopes=dense_m, keep=own, max_step=turn, linear=True)
+        kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
+        times.append(dense_t[kept])
+        values.append(dense_v[kept])
+    out_t, out_v = np.concatenate(times), np.vstack(values)
+    zero = np.zeros_like(out_v)
+    return Track(track.name, KeyColumns(type(c)(out_t, out_v, zero, zero), np.full(len(out_t), -1, dtype=np.int64)))
+
+
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
     """Key times and values only (LINEAR samplers of a sampled animation).
 
@@ -408,8 +365,12 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
         nodes.append(node)
         if not track.keys:
             continue
+        keyed = track if sampled else linear_keys(track, anim.params.fps)
+        times = None  # the key times' accessor, shared by the node's two samplers
         for path in ("translation", "rotation"):
-            samplers.append(_add_sampler(buf, name, track, path, sampled))
+            sampler = _add_sampler(buf, name, keyed, path, times)
+            times = sampler["input"]
+            samplers.append(sampler)
             channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": path}})
     buffer: dict[str, Any] = {"byteLength": len(buf.data)}
     if buffer_uri is not None:
@@ -444,28 +405,21 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
     return doc, buf
 
 
-def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, sampled: bool) -> dict[str, Any]:
-    """Track ``name``'s ``translation`` or ``rotation`` keys in the buffer, as a sampler (``_build``).
+def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, times_accessor: int | None) -> dict[str, Any]:
+    """Track ``name``'s ``translation`` or ``rotation`` keys in the buffer, as a LINEAR sampler (``_build``).
 
-    A function of its own, so that a long take's rows are gone before the next ones
-    (and the figure's bake) are made.
+    ``times_accessor``: the key times already in the buffer (the node's other sampler), or
+    None to add them.  A function of its own, so that a long take's rows are gone before the
+    next ones (and the figure's bake) are made.
     """
-    times: Any  # lists (sampled) or arrays (keyed): buf.add takes either
-    rows: Any  # rows, or an iterator of blocks of rows (keyed: a long take's are made a piece at a time)
-    if sampled:
-        times, rows = _sampled_rows(track, path)
-        interpolation = "LINEAR" if len(times) > 1 else "STEP"
-    else:
-        times, rows = (_translation_rows if path == "translation" else _rotation_rows)(track)
-        interpolation = "CUBICSPLINE"
-        if len(times) == 1:  # CUBICSPLINE needs >= 2 keys: hold the one value
-            whole = np.concatenate(list(rows)) if isinstance(rows, Iterator) else rows
-            rows, interpolation = [whole[1]], "STEP"
-    _check_times(name, path, times)
+    times, rows = _sampled_rows(track, path)
+    if times_accessor is None:
+        _check_times(name, path, times)
+        times_accessor = buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True)
     return {
-        "input": buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True),
+        "input": times_accessor,
         "output": buf.add(rows, "VEC3" if path == "translation" else "VEC4", f"track {name!r} {path}"),
-        "interpolation": interpolation,
+        "interpolation": "LINEAR" if len(times) > 1 else "STEP",
     }
 
 

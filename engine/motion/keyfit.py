@@ -18,7 +18,7 @@ subdivision with every sample and every midpoint between two samples checked.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any, cast
+from typing import Any, Final, cast
 
 import numpy as np
 
@@ -26,6 +26,13 @@ try:
     from .._math import hermite
 except ImportError:  # the Blender add-on's zip, where _math.py is vendored beside this module
     from ._math import hermite  # type: ignore[import-not-found, no-redef]
+
+POSE_TOLERANCE: Final = (5e-4, 5e-4, 5e-4, 0.25)
+"""Per column of a pose track (x, y, z metres, heading degrees): the most a kept curve strays.
+
+Half a millimetre per axis (at most 0.87 mm in space) and a quarter degree: within issue 22's
+1 mm and 0.5 degrees with half to spare for float32 files and the players' own interpolation;
+the reach lowering's 1 mm margin covers the half millimetre a reduced pelvis may rise."""
 
 # Reference points checked at once (memory, not results).
 _POINTS = 1 << 20
@@ -35,19 +42,21 @@ _EDGE = 0.1
 
 
 def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *, slopes: Any = None,
-             keep: Any = None, max_step: Sequence[float] | np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+             keep: Any = None, max_step: Sequence[float] | np.ndarray | None = None,
+             linear: bool = False) -> np.ndarray:  # fmt: skip
     """The indices of the samples to keep as keys (sorted; the first and last always).
 
     Args:
         times: sample times, strictly increasing, shape (n,).
         values: the curve at each sample, shape (n, c).
         tolerance: per column, the largest error allowed (> 0).
-        slopes: d(values)/dt at each sample, shape (n, c): the kept keys are Hermite keys with
-            these tangents, and between two samples the curve is their Hermite (checked at the
-            midpoint).  None: the kept keys are LINEAR keys, the curve between samples linear.
+        slopes: d(values)/dt at each sample, shape (n, c): between two samples the curve is
+            their Hermite (checked at the midpoint), and kept keys are Hermite keys with these
+            tangents.  None: the curve between samples is linear, and so are the kept keys.
         keep: samples that must be keys (a boolean mask or indices), e.g. a footprint's own key.
         max_step: per column, the most a value may change from one kept key to the next
             (``inf``: no limit), e.g. a heading a quaternion interpolates.
+        linear: the kept keys are LINEAR keys (a glTF LINEAR sampler), whatever ``slopes``.
 
     Returns:
         Indices into ``times``, increasing.
@@ -85,7 +94,7 @@ def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *
         split = np.empty(0, dtype=np.intp)
         owner = np.empty(0, dtype=np.intp)
         for part in _pieces(2 * (hi - lo) - 1):
-            s, o = _worst(t, v, m, mid_t, mid_v, tol, step, lo[part], hi[part])
+            s, o = _worst(t, v, None if linear else m, mid_t, mid_v, tol, step, lo[part], hi[part])
             split, owner = np.concatenate([split, s]), np.concatenate([owner, o + part.start])
         kept[split] = True
         lo, hi = np.concatenate([lo[owner], split]), np.concatenate([split, hi[owner]])
@@ -100,8 +109,8 @@ def _pieces(points: np.ndarray) -> list[slice]:
     return [slice(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
 
 
-def _worst(t: np.ndarray, v: np.ndarray, m: np.ndarray | None, mid_t: np.ndarray, mid_v: np.ndarray,
-           tol: np.ndarray, step: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _worst(t: np.ndarray, v: np.ndarray, m: np.ndarray | None, mid_t: np.ndarray, mid_v: np.ndarray, tol: np.ndarray,
+           step: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The sample to split each failing segment ``[lo, hi]`` at, and which segment it splits."""
     count = 2 * (hi - lo) - 1  # reference points inside: samples lo+1 .. hi-1 and the midpoints between
     seg = np.repeat(np.arange(len(lo)), count)

@@ -111,6 +111,7 @@ from typing import Any, Final, cast
 
 import numpy as np
 
+from .keyfit import POSE_TOLERANCE, fit_keys  # the add-on's zip holds keyfit.py beside it
 from .legs import LegModel, hip_positions, hip_to_foot, max_hip_height  # the add-on's zip holds legs.py beside it
 
 try:
@@ -998,6 +999,9 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
             dip = _Columns(key_t, dip_z, slopes, slopes)
             values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
             tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
+    if len(times) > len(merged):  # dense knots (the reach lowering): the fewest keys that give the same curve
+        kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents, keep=footprints >= 0)
+        times, values, tangents, footprints = times[kept], values[kept], tangents[kept], footprints[kept]
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
 
 
