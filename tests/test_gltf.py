@@ -13,7 +13,7 @@ import pytest
 from tiers import missing_tool
 
 from penwalk.export.gltf import (
-    MAX_ROTATION_STEP_DEG,
+    MAX_LINEAR_TURN_DEG,
     build_gltf,
     heading_quaternion,
     quaternion_heading,
@@ -103,6 +103,12 @@ def sample(curve, t):
     if interpolation == "STEP":
         return out[0]
     n = len(times)
+    if interpolation == "LINEAR":  # component-wise (a quaternion normalised by the reader)
+        if t <= times[0] or t >= times[-1]:
+            return out[0 if t <= times[0] else -1]
+        k = max(i for i in range(n - 1) if times[i] <= t)
+        s = (t - times[k]) / (times[k + 1] - times[k])
+        return tuple(a + (b - a) * s for a, b in zip(out[k], out[k + 1], strict=True))
     if t <= times[0]:
         return out[1]
     if t >= times[-1]:
@@ -167,23 +173,24 @@ def test_exported_curves_equal_evaluate(tmp_path, anim, kind):
     gltf, curves = read_gltf(path)
     assert [n.name for n in gltf.nodes] == ["left_foot", "right_foot", "pelvis"]
     assert gltf.scenes[gltf.scene].nodes == [0, 1, 2]
-    assert all(c[0] == "CUBICSPLINE" for c in curves.values())
+    # LINEAR keys, as every player (Blender's importer too) plays them; CUBICSPLINE tangents Blender ignores.
+    assert all(c[0] == "LINEAR" for c in curves.values())
     t_end = anim.end_s + 0.5
     worst_pos = worst_q = worst_deg = 0.0
     for name, track in anim.tracks.items():
-        for i in range(1201):
-            t = -0.25 + (t_end + 0.25) * i / 1200
+        for i in range(2401):
+            t = -0.25 + (t_end + 0.25) * i / 2400
             x, y, z, heading = evaluate(track, t)
             pos = sample(curves[(name, "translation")], t)
-            worst_pos = max(worst_pos, *(abs(a - b) for a, b in zip(pos, world_to_gltf((x, y, z)), strict=True)))
+            worst_pos = max(worst_pos, math.dist(pos, world_to_gltf((x, y, z))))
             q = normalise(sample(curves[(name, "rotation")], t))
             expected = heading_quaternion(heading)
             worst_q = max(worst_q, *(abs(a - b) for a, b in zip(q, expected, strict=True)))  # same sign: no flips
             worst_deg = max(worst_deg, abs((quaternion_heading(q) - heading + 180) % 360 - 180))
-    assert worst_pos < 1e-6
-    assert worst_q < 1e-6
-    # float32 quaternion components (about 6e-8 each) limit the angle to ~3e-5 degrees.
-    assert worst_deg < 1e-4
+    # Issue 22: within 1 mm and 0.5 degrees (keyfit.POSE_TOLERANCE: 0.5 mm per axis, 0.25 degrees).
+    assert worst_pos < 1e-3
+    assert worst_deg < 0.5
+    assert worst_q < math.radians(0.5) / 2
 
 
 def test_axes_and_arcs_in_gltf_frame(tmp_path):
@@ -196,7 +203,7 @@ def test_axes_and_arcs_in_gltf_frame(tmp_path):
     write_gltf(synthesize(steps, KeyframeParams(lift_m=0.08)), path)
     gltf, curves = read_gltf(path)
     mid = sample(curves[("left_foot", "translation")], 0.75)
-    assert mid == pytest.approx((0.25, 0.08, -0.5), abs=1e-7)
+    assert mid == pytest.approx((0.25, 0.08, -0.5), abs=1e-3)  # LINEAR keys within 1 mm of the arc
     # Heading +90 (toes to world -X, turning left) is +90 about glTF +Y.
     q = sample(curves[("left_foot", "rotation")], 0.25)
     assert q == pytest.approx((0.0, math.sqrt(0.5), 0.0, math.sqrt(0.5)), abs=1e-7)
@@ -209,7 +216,7 @@ def test_axes_and_arcs_in_gltf_frame(tmp_path):
     assert node.translation == pytest.approx([0.25, 0.0, 0.0]) and node.rotation == pytest.approx(q)
 
 
-def test_rotation_subkeys_are_spaced_and_tangents_are_exact(tmp_path):
+def test_rotation_keys_turn_at_most_ten_degrees_and_stances_have_no_inner_keys(tmp_path):
     steps = [
         {"foot": "right", "start": 0.0, "end": 0.5, "x": 0, "y": 0, "heading_deg": 0.0},
         {"foot": "right", "start": 1.0, "end": 1.5, "x": 0, "y": 0.5, "heading_deg": 90.0},
@@ -218,17 +225,15 @@ def test_rotation_subkeys_are_spaced_and_tangents_are_exact(tmp_path):
     write_gltf(synthesize(steps), path)
     _, curves = read_gltf(path)
     _, times, out = curves[("right_foot", "rotation")]
-    headings = [quaternion_heading(out[3 * k + 1]) for k in range(len(times))]
+    headings = [quaternion_heading(q) for q in out]
     steps_deg = [b - a for a, b in zip(headings, headings[1:], strict=False)]
-    assert max(steps_deg) <= MAX_ROTATION_STEP_DEG * 1.01
-    assert min(steps_deg) >= -1e-6  # monotone turn, no sub-key in the stances' still parts
+    assert max(steps_deg) <= MAX_LINEAR_TURN_DEG + 1e-4
+    assert min(steps_deg) >= -1e-6  # a monotone turn
     assert headings[0] == 0.0 and headings[-1] == pytest.approx(90.0, abs=1e-5)
-    # Finite-difference check of a tangent in the middle of the turn.
-    k = len(times) // 2
-    dt = 1e-4
-    ahead, behind = (normalise(sample(curves[("right_foot", "rotation")], times[k] + d)) for d in (dt, -dt))
-    fd = [(a - b) / (2 * dt) for a, b in zip(ahead, behind, strict=True)]
-    assert fd == pytest.approx(out[3 * k + 2], abs=1e-3)
+    # The stances are held by their two keys; the swing between them by a few.
+    assert times[:2] == [0.0, 0.5] and times[-2:] == [1.0, 1.5]
+    assert 10 <= len(times) <= 40
+    assert curves[("right_foot", "translation")][1] == times  # one times accessor for both channels
 
 
 def test_single_key_tracks_use_step(tmp_path):
@@ -240,7 +245,7 @@ def test_single_key_tracks_use_step(tmp_path):
     assert curves[("right_foot", "translation")][0] == "STEP"  # the foot that never stepped: one key
     assert curves[("pelvis", "translation")][0] == "STEP"
     assert sample(curves[("right_foot", "translation")], 0.0) == pytest.approx((1, 0, -2))
-    assert curves[("left_foot", "translation")][0] == "CUBICSPLINE"
+    assert curves[("left_foot", "translation")][0] == "LINEAR"
 
 
 def test_refusals(tmp_path, anim):

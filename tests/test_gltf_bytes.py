@@ -17,43 +17,15 @@ import pytest
 from float_values import assert_close, gltf_values
 
 from penwalk.export import gltf
-from penwalk.motion.keyframes import KeyframeParams, hermite, hermite_slope, synthesize
+from penwalk.motion.keyframes import KeyframeParams, synthesize
 
 
-def _ref_translation_rows(track):
+def _ref_sampled_rows(track, path):
+    """The LINEAR rows of a track's keys, one ``Key`` at a time through ``world_to_gltf`` / ``heading_quaternion``."""
     times = [k.time_s for k in track.keys]
-    rows = []
-    for k in track.keys:
-        rows += [gltf.world_to_gltf(k.in_tangent), gltf.world_to_gltf(k.position), gltf.world_to_gltf(k.out_tangent)]
-    return times, rows
-
-
-def _ref_rotation_subkeys(k0, k1):
-    dt = k1.time_s - k0.time_s
-    args = (k0.heading_deg, k0.heading_out_tangent, k1.heading_deg, k1.heading_in_tangent, dt)
-    fastest = max(abs(hermite_slope(*args, i / 64)) for i in range(65)) * dt
-    n = max(1, math.ceil(fastest / gltf.MAX_ROTATION_STEP_DEG))
-    n = max(1, min(n, int(dt / gltf.MIN_ROTATION_STEP_S)))
-    out = [(k0.time_s, k0.heading_deg, k0.heading_in_tangent, k0.heading_out_tangent)]
-    for j in range(1, n):
-        s = j / n
-        rate = hermite_slope(*args, s)
-        out.append((k0.time_s + s * dt, hermite(*args, s), rate, rate))
-    return out
-
-
-def _ref_rotation_rows(track):
-    keys = track.keys
-    samples = []
-    for k0, k1 in zip(keys, keys[1:], strict=False):
-        samples += _ref_rotation_subkeys(k0, k1)
-    last = keys[-1]
-    samples.append((last.time_s, last.heading_deg, last.heading_in_tangent, last.heading_out_tangent))
-    rows = []
-    for _t, h, rate_in, rate_out in samples:
-        rows += [gltf.heading_quaternion_rate(h, rate_in), gltf.heading_quaternion(h),
-                 gltf.heading_quaternion_rate(h, rate_out)]  # fmt: skip
-    return [s[0] for s in samples], rows
+    if path == "translation":
+        return times, [gltf.world_to_gltf(k.position) for k in track.keys]
+    return times, [gltf.heading_quaternion(k.heading_deg) for k in track.keys]
 
 
 def _f32(x):
@@ -101,14 +73,13 @@ def test_glb_values_equal_the_per_key_reference(name, monkeypatch):
     anim = synthesize(TAKES[name](), KeyframeParams(fps=30.0))
     new = gltf.glb_bytes(*gltf.build_gltf(anim, rig=None))
     with monkeypatch.context() as m:
-        m.setattr(gltf, "_translation_rows", _ref_translation_rows)
-        m.setattr(gltf, "_rotation_rows", _ref_rotation_rows)
+        m.setattr(gltf, "_sampled_rows", _ref_sampled_rows)
         m.setattr(gltf._Buffer, "add", _ref_add)
         reference = gltf.glb_bytes(*gltf.build_gltf(anim, rig=None))
     assert_close(gltf_values(new), gltf_values(reference))
-    if name.startswith("fast"):  # the case where sub-keys matter: there are many
-        times, _ = gltf._rotation_rows(anim.tracks["left_foot"])
-        assert len(times) > 3 * len(anim.tracks["left_foot"].keys)
+    if name.startswith("fast"):  # fast turns: LINEAR rotation keys at most MAX_LINEAR_TURN_DEG apart, many
+        keys = gltf.linear_keys(anim.tracks["left_foot"], 30.0).keys
+        assert len(keys) > 3 * len(anim.tracks["left_foot"].keys)
 
 
 @pytest.mark.float_dispatch

@@ -7,9 +7,8 @@ from pathlib import Path
 import pytest
 
 from penwalk import _math
+from penwalk.motion import keyfit, legs
 from penwalk.motion import keyframes as kf
-from penwalk.motion import keyfit
-from penwalk.motion import legs
 from penwalk.motion.keyframes import KeyframeParams, evaluate, evaluate_velocity, synthesize
 from penwalk.take.footprints import Footprint, Take
 

@@ -99,11 +99,17 @@ def gltf_curves(path):
 
 
 def play(curve, t):
-    """CUBICSPLINE (or STEP) value at t, glTF 2.0 appendix C."""
+    """LINEAR, CUBICSPLINE or STEP value at t, glTF 2.0 appendix C (quaternions component-wise)."""
     interpolation, times, out = curve
     if interpolation == "STEP":
         return out[0]
     n = len(times)
+    if interpolation == "LINEAR":
+        if t <= times[0] or t >= times[-1]:
+            return out[0 if t <= times[0] else -1]
+        k = int(np.searchsorted(times, t, side="right")) - 1
+        s = (t - times[k]) / (times[k + 1] - times[k])
+        return tuple(a + (b - a) * s for a, b in zip(out[k], out[k + 1], strict=True))
     if t <= times[0]:
         return out[1]
     if t >= times[-1]:

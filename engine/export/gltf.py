@@ -267,12 +267,23 @@ def linear_keys(track: Track, fps: float) -> Track:
     The keys carry values only (no tangents): a sampler's LINEAR rows.
     """
     c = track_columns(track)
-    t, n_keys = c.times, len(c.times)
+    n_keys = len(c.times)
     width = c.values.shape[1]
     if n_keys < 2:
         return Track(track.name, KeyColumns(c, np.full(n_keys, -1, dtype=np.int64)))
     tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
     turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
+    with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
+        times, values = _linear_pieces(c, fps, tolerance, turn)
+    out_t, out_v = np.concatenate(times), np.vstack(values)
+    zero = np.zeros_like(out_v)
+    return Track(track.name, KeyColumns(type(c)(out_t, out_v, zero, zero), np.full(len(out_t), -1, dtype=np.int64)))
+
+
+def _linear_pieces(c: Any, fps: float, tolerance: np.ndarray,
+                   turn: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
+    """``linear_keys``' kept times and values, ``_LINEAR_INTERVALS`` key intervals at a time."""
+    t, n_keys = c.times, len(c.times)
     times, values = [], []
     for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
         part = np.arange(start, min(start + _LINEAR_INTERVALS, n_keys - 1))
@@ -280,8 +291,7 @@ def linear_keys(track: Track, fps: float) -> Track:
         dt = t[b] - t[a]
         still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
                  & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
-        with np.errstate(invalid="ignore"):  # a non-finite time is refused when the times are checked
-            count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
+        count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
         count = np.where(np.isfinite(count), count, 1).astype(np.int64)
         seg = np.repeat(np.arange(len(part)), count)
         j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
@@ -301,9 +311,7 @@ def linear_keys(track: Track, fps: float) -> Track:
         kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
         times.append(dense_t[kept])
         values.append(dense_v[kept])
-    out_t, out_v = np.concatenate(times), np.vstack(values)
-    zero = np.zeros_like(out_v)
-    return Track(track.name, KeyColumns(type(c)(out_t, out_v, zero, zero), np.full(len(out_t), -1, dtype=np.int64)))
+    return times, values
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
