@@ -48,8 +48,9 @@ def test_module_uses_only_the_standard_library_and_numpy(module):
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 # keyframes.py's vendored siblings: legs.py, and _math.py (``from .._math`` in penwalk)
-                assert (module, node.level, node.module) in ((kf, 1, "legs"), (kf, 1, "keyfit"), (kf, 2, "_math"),
-                                                             (kf, 1, "_math"), (keyfit, 2, "_math"), (keyfit, 1, "_math")), \
+                allowed = ((kf, 1, "legs"), (kf, 1, "keyfit"), (kf, 2, "_math"), (kf, 1, "_math"),
+                           (keyfit, 2, "_math"), (keyfit, 1, "_math"))
+                assert (module, node.level, node.module) in allowed, \
                     "only keyframes.py's `from .legs`, `from .keyfit` and `from .._math`"
                 continue
             imported.add(node.module.split(".")[0])

@@ -18,10 +18,10 @@ import pytest
 from penwalk.cli.main import main
 from penwalk.export import rig
 from penwalk.export import skeleton as sk
-from penwalk.export.gltf import build_gltf, write_gltf
+from penwalk.export.gltf import build_gltf, heading_quaternion, world_to_gltf, write_gltf
 from penwalk.export.rig import LegModel, bake_times, continuous, pose_animation, quaternions
 from penwalk.motion.ik import rot_z, solve_leg
-from penwalk.motion.keyframes import KeyframeParams, synthesize
+from penwalk.motion.keyframes import KeyframeParams, evaluate, synthesize
 from penwalk.take.footprints import Footprint, Take, save_take
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -193,14 +193,16 @@ def test_baked_ankles_lie_on_the_foot_targets(tmp_path):
     for k, t in enumerate(times):
         joints = gltf_fk(gltf, curves, k)
         for foot in ("left", "right"):
-            target = np.array(sample(curves[(f"{foot}_foot", "translation")], t))
+            # The figure is posed on the model's targets (the glTF's LINEAR target keys within 1 mm of them).
+            target = np.array(world_to_gltf(evaluate(anim.tracks[f"{foot}_foot"], t)[:3]))
+            assert np.linalg.norm(target - sample(curves[(f"{foot}_foot", "translation")], t)) < 1e-3
             hip = joints[f"{foot}UpperLeg"][:3, 3]
             knee = joints[f"{foot}LowerLeg"][:3, 3]
             ankle = joints[f"{foot}Foot"][:3, 3]
             assert np.linalg.norm(knee - hip) == pytest.approx(legs.thigh_m, abs=1e-5)
             assert np.linalg.norm(ankle - knee) == pytest.approx(legs.shin_m, abs=1e-5)
             # The hips sit at the pelvis -/+ hip width / 2 along the pelvis's own right axis.
-            pelvis = np.array(sample(curves[("pelvis", "translation")], t))
+            pelvis = np.array(world_to_gltf(evaluate(anim.tracks["pelvis"], t)[:3]))
             right = joints["hips"][:3, 0]
             side = -1 if foot == "left" else 1
             assert hip == pytest.approx(pelvis + side * legs.hip_width_m / 2 * right, abs=1e-5)
@@ -208,7 +210,8 @@ def test_baked_ankles_lie_on_the_foot_targets(tmp_path):
             if reach <= legs.leg_length_m - 1e-5:
                 worst = max(worst, float(np.linalg.norm(ankle - target)))
                 # The knee bends toward the toes: glTF -Z rotated by the foot target's rotation.
-                toes = quat_matrix(np.array(sample(curves[(f"{foot}_foot", "rotation")], t))) @ [0, 0, -1]
+                heading = evaluate(anim.tracks[f"{foot}_foot"], t)[3]
+                toes = quat_matrix(np.array(heading_quaternion(heading))) @ [0, 0, -1]
                 d = (target - hip) / reach
                 bend = (knee - hip) - np.dot(knee - hip, d) * d
                 assert np.dot(bend, toes - np.dot(toes, d) * d) > 0

@@ -291,7 +291,7 @@ def pose_animation(anim: Animation, times: Any, legs: LegModel) -> Pose:
 
 
 def bake_times(anim: Animation) -> np.ndarray:
-    """Frame times at ``anim.params.fps`` from the first key to the last (the last key included), idle spans thinned.
+    """The take's frame times ``k / fps`` from the first key to the last (both keys included), idle spans thinned.
 
     Inside an idle span (``keyframes.idle_spans``: a key interval longer than
     ``keyframes.IDLE_SPAN_S``) only the frames near its ends are kept, and a bounded
@@ -304,12 +304,17 @@ def bake_times(anim: Animation) -> np.ndarray:
     if not any(t.keys for t in anim.tracks.values()):
         raise ValueError("the animation has no keys to pose the figure on")
     start, end, fps = anim.start_s, anim.end_s, anim.params.fps
-    n = int(math.floor((end - start) * fps + 1e-6))
+    # On the take's own frames k / fps (where a player such as Blender shows it: glTF time t at
+    # frame t * fps), so every frame shown is a pose, not a blend of two.
+    first = math.ceil(start * fps - 1e-6)
+    n = max(0, int(math.floor(end * fps + 1e-6)) - first)
     # Idle spans thinned (``keyframes.idle_grid``): a still one holds between its end frames
     # (LINEAR between equal poses), a moving one gets a bounded count of poses.
-    frames = idle_grid(anim.tracks.values(), n, lambda t: (t - start) * fps, fps)
-    times = start + frames / fps
-    if end - times[-1] > 1e-3:  # the last key between frames; closer would merge in float32 times
+    frames = idle_grid(anim.tracks.values(), n, lambda t: t * fps - first, fps)
+    times = (first + frames) / fps
+    if times[0] - start > 1e-3:  # the first key between frames; closer would merge in float32 times
+        times = np.insert(times, 0, start)
+    if end - times[-1] > 1e-3:  # the last key between frames
         times = np.append(times, end)
     return times
 

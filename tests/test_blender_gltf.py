@@ -1,0 +1,82 @@
+"""The .glb as Blender's own glTF importer plays it (no add-on): feet stand on their footprints.
+
+Blender 5.0's importer keeps a CUBICSPLINE sampler's values but not its tangents (it gives
+the keys AUTO Bezier handles: io_scene_gltf2/blender/imp/animation_node.py, "TODO manage
+tangent?"), so penwalk writes LINEAR samplers of adaptively placed keys (docs/keyframes.md,
+"glTF 2.0").  Here real Blender (tests/test_blender_addon.py's venv) imports a curved walk's
+.glb and samples every frame: each foot target, and the skinned figure's foot bone, stays
+within 1 mm of its footprint wherever penwalk's own model has the ankle there.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from penwalk.export.gltf import write_gltf
+from penwalk.motion import keyframes as kf
+from penwalk.run.pipeline import TakeConfig, run_take
+from penwalk.simulate.intuos import simulate_walk
+from penwalk.sources import MemoryReplaySource
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_blender_addon import require_blender, run_blender_script  # noqa: E402
+
+SCRIPT = Path(__file__).parent / "blender" / "check_gltf_feet.py"
+FPS = 30.0
+
+
+@pytest.fixture(scope="module")
+def played(tmp_path_factory):
+    require_blender()  # before the costly set-up
+    d = tmp_path_factory.mktemp("gltffeet")
+    walk = simulate_walk("curve", steps=16, seed=3)
+    session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig()))
+    take = session.take
+    anim = kf.synthesize(take, kf.KeyframeParams(fps=FPS))
+    write_gltf(anim, d / "walk.glb", rig=anim.params.legs)
+    frames = int(anim.end_s * FPS) + 1
+    first = anim.tracks["left_foot"].keys[0].time_s
+    results, _ = run_blender_script(SCRIPT, d, "--glb", str(d / "walk.glb"), "--fps", str(FPS),
+                                    "--first-key", repr(first), "--frames", str(frames))  # fmt: skip
+    return results, anim, take, frames
+
+
+def test_blender_imports_the_targets_as_linear_keys(played):
+    results, *_ = played
+    assert results["result"] == ["FINISHED"]
+    assert results["interpolations"] == ["LINEAR"]
+
+
+@pytest.mark.parametrize("foot", ["left", "right"])
+def test_every_frame_in_blender_is_the_model_within_a_millimetre(played, foot):
+    results, anim, _take, frames = played
+    times = np.arange(frames) / FPS
+    want = kf.evaluate_many(anim.tracks[f"{foot}_foot"], times)[:, :3]
+    got = np.array(results["samples"][f"{foot}_target"])
+    assert np.linalg.norm(got - want, axis=1).max() < 1e-3
+
+
+@pytest.mark.parametrize("foot", ["left", "right"])
+def test_targets_and_figure_feet_stay_on_their_footprints_through_each_stance(played, foot):
+    results, anim, take, frames = played
+    times = np.arange(frames) / FPS
+    model = kf.evaluate_many(anim.tracks[f"{foot}_foot"], times)[:, :3]
+    target = np.array(results["samples"][f"{foot}_target"])
+    bone = np.array(results["samples"][f"{foot}_bone"])
+    checked = 0
+    for fp in (f for f in take.footprints if f.foot == foot):
+        inside = (times >= fp.start) & (times <= fp.end)
+        print_ = np.array([fp.world.x, fp.world.y, 0.0])
+        # Where the model has the ankle on the footprint (foot-flat: a rolling foot's ankle moves by design).
+        flat = inside & (np.linalg.norm(model - print_, axis=1) < 1e-6)
+        if not flat.any():
+            continue
+        checked += int(flat.sum())
+        assert np.linalg.norm(target[flat] - print_, axis=1).max() < 1e-3, fp
+        assert np.linalg.norm(bone[flat] - print_, axis=1).max() < 1e-3, fp
+    assert checked > 0.25 * frames
