@@ -329,7 +329,7 @@ def _write_exports(session: TakeSession, args: Any) -> None:
     if cfg.output is not None:
         stem = Path(os.fspath(cfg.output))
         write_default_exports(session.take, stem, fps=cfg.fps, stp=bool(getattr(args, "stp", False)),
-                              bvh=bool(getattr(args, "bvh", False)))
+                              bvh=bool(getattr(args, "bvh", False)), bake=bool(getattr(args, "bake", False)))
         if session.has_samples:
             from ..fullframe.synthesis import write_fullframe_exports
 

@@ -75,6 +75,9 @@ def add_motion_arguments(p: argparse.ArgumentParser) -> None:
                    help="pelvis dip at a footstep pressed twice the median pressure, metres (default 0.03)")
     p.add_argument("--jump-lift", type=float, default=None, metavar="M",
                    help="apex of the swing into a jump landing (lower switch held), metres (default 0.3)")
+    p.add_argument("--bake", action="store_true",
+                   help="the glTF and keyframes JSON get one key per frame, for tools that want that (default: "
+                        "the fewest keys that reproduce the motion within 1 mm and 0.5 degrees; docs/keyframes.md)")
 
 
 def motion_from_args(args: argparse.Namespace) -> dict[str, Any]:

@@ -232,6 +232,15 @@ def _synthesize(take: Take, params: KeyframeParams, where: str) -> Animation:
         raise TakeFormatError(f"{where}: {exc}") from exc
 
 
+def _baked(anim: Animation, where: str) -> Animation:
+    from ..export.bake import bake
+
+    try:
+        return bake(anim)
+    except ValueError as exc:
+        raise ParameterError(f"--bake: {where}: {exc}") from exc
+
+
 def _jobs(ctx: ExportContext, outputs: dict[str, str], fps: float) -> list[tuple[str, Callable[[], list[Path]]]]:
     """(label, writer) per requested output, each checked before anything is written."""
     jobs: list[tuple[str, Callable[[], list[Path]]]] = []
@@ -262,6 +271,7 @@ def export_take(
     source: dict[str, Any] | None = None,
     rig: bool = True,
     indent: int | None = None,
+    bake: bool = False,
 ) -> list[Path]:
     """Write the requested exports of a take.
 
@@ -278,6 +288,7 @@ def export_take(
         source: extra provenance for the keyframes JSON.
         rig: the glTF also holds the skinned figure (``penwalk.export.rig``).
         indent: the keyframes JSON's indentation (None: compact).
+        bake: one key per frame (``--bake``, ``penwalk.export.bake``); full-frame keys are already.
 
     Returns:
         The files written.
@@ -290,14 +301,19 @@ def export_take(
         raise ParameterError(f"{where} has no footprints: nothing to export")
     cache: list[Animation] = []
 
+    baked = bake and animation is None  # full-frame keys are one per frame already
+
     def anim() -> Animation:
         if not cache:
-            cache.append(animation() if animation is not None else _synthesize(take, params, where))
+            made = animation() if animation is not None else _synthesize(take, params, where)
+            cache.append(_baked(made, where) if baked else made)
         return cache[0]
 
     provenance = {"take": where, **(take.source or {}), **(source or {})}  # plus the capture it came from, if any
-    ctx = ExportContext(take, anim, params, units, gltf_bin=gltf_bin, sampled=animation is not None, rig=rig,
-                        source=provenance, indent=indent)  # fmt: skip
+    if baked:
+        provenance["interpolation"] = "one key per frame (--bake)"
+    ctx = ExportContext(take, anim, params, units, gltf_bin=gltf_bin, sampled=animation is not None or baked,
+                        rig=rig, source=provenance, indent=indent)  # fmt: skip
     jobs = _jobs(ctx, outputs, params.fps)
     from tqdm import tqdm
 
@@ -325,6 +341,7 @@ def write_default_exports(
     units: str = DEFAULT_UNITS,
     stp: bool = False,
     bvh: bool = False,
+    bake: bool = False,
 ) -> list[Path]:
     """Every default export beside a take stem (``walk`` -> walk.glb, .keyframes.json, .ms; .stp, .bvh if asked).
 
@@ -345,7 +362,7 @@ def write_default_exports(
     for suffix, kind in default_exports(stp=stp, bvh=bvh):
         path = stem.with_name(stem.name + suffix)
         try:
-            written += export_take(take, {kind: str(path)}, params, units=units, where=str(stem))
+            written += export_take(take, {kind: str(path)}, params, units=units, where=str(stem), bake=bake)
         except (ParameterError, TakeFormatError) as exc:
             print(f"penwalk: skipped {path.name}: {exc}", file=sys.stderr)
     return written
@@ -483,6 +500,7 @@ def run(args: argparse.Namespace) -> int:
             source=extra_source,
             rig=args.rig,
             indent=args.indent,
+            bake=args.bake,
         )
     what = f"{len(take.footprints)} footprints" + (f" and every frame at {fps:g} fps" if full_frame else "")
     checked = check_take(take, params)  # the export's own warnings and pauses (the file is not changed)
