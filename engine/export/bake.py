@@ -39,8 +39,14 @@ def bake(anim: kf.Animation) -> kf.Animation:
             continue
         columns = kf.track_columns(track)
         values = kf._evaluate_columns(columns, take_s)
-        slopes = kf._evaluate_columns(columns, take_s, velocity=True) * pace[:, None]
+        arriving = kf._evaluate_columns(columns, take_s, velocity=True)
+        leaving = arriving.copy()
+        # A frame on one of the track's keys (a touch-down on a frame) keeps that key's two tangents.
+        at = np.clip(np.searchsorted(columns.times, take_s), 0, len(columns.times) - 1)
+        on = columns.times[at] == take_s
+        arriving[on], leaving[on] = columns.in_tangents[at[on]], columns.out_tangents[at[on]]
         footprints = kf._footprints_at(track, columns, take_s)
-        tracks[name] = kf.Track(name, kf._keys_of(frame_s.copy(), values, slopes, footprints))
+        keys = kf._Columns(frame_s.copy(), values, arriving * pace[:, None], leaving * pace[:, None])
+        tracks[name] = kf.Track(name, kf.KeyColumns(keys, footprints))
     return kf.Animation(tracks, anim.params, list(anim.pauses), list(anim.footsteps),
                         [*anim.shortened, *line.shortened])  # fmt: skip
