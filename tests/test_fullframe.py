@@ -12,6 +12,7 @@ import asyncio
 import json
 import math
 import warnings
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ import pytest
 from penwalk._dtypes import SAMPLE_DTYPE, Kind
 from penwalk.devices.decode import ReferenceDecoder
 from penwalk.errors import InputFileError, ParameterError, TakeFormatError
+from penwalk.fullframe import synthesis
 from penwalk.fullframe.calib import PROXIMITY_HEIGHT_MM, HeightCalibration, height_from_distance
 from penwalk.fullframe.samples import SampleTable, load_samples, samples_path_for, save_samples
 from penwalk.fullframe.synthesis import (
@@ -51,10 +53,15 @@ class Walked:
         self.take = self.session.take
         self.params = FullFrameParams(fps=fps)
         self.anim = synthesize_fullframe(self.session, self.take, self.params)
+        # The feet as the pens moved them, before they are planted where a pen only hovered (before the
+        # first footprint, after the last, through a held pause: test_fullframe_planted.py): what
+        # the pen-following tests below compare with the simulator's pen paths.
+        with mock.patch.object(synthesis, "_planted", lambda track, keyed, held: track):
+            self.followed = synthesize_fullframe(self.session, self.take, self.params)
         self.k = self.take.mapping.metres_per_mm
 
     def frames(self, foot):
-        keys = self.anim.tracks[f"{foot}_foot"].keys
+        keys = self.followed.tracks[f"{foot}_foot"].keys
         t = np.array([k.time_s for k in keys])
         p = np.array([k.position for k in keys])
         h = np.array([k.heading_deg for k in keys])
@@ -217,8 +224,9 @@ def test_calibration_json_round_trip_and_errors(tmp_path):
 
 def test_a_replaced_calibration_sets_the_heights(straight):
     table = HeightCalibration((0, 31), (0.0, 31.0), 40.0, "1 mm per unit")
-    anim = synthesize_fullframe(straight.session, straight.take, FullFrameParams(calibration=table))
-    z_default = np.array([k.position[2] for k in straight.anim.tracks["left_foot"].keys])
+    with mock.patch.object(synthesis, "_planted", lambda track, keyed, held: track):  # the pens' own heights
+        anim = synthesize_fullframe(straight.session, straight.take, FullFrameParams(calibration=table))
+    z_default = np.array([k.position[2] for k in straight.followed.tracks["left_foot"].keys])
     z_table = np.array([k.position[2] for k in anim.tracks["left_foot"].keys])
     gaps = _gap_mask(straight, "left")
     air = (z_default > 0) & ~gaps

@@ -128,6 +128,8 @@ class FullFrameParams:
         calibration: distance field -> height.
         leg_length_m: the figure's legs, hip joint to ankle (``--leg-length``; docs/motion.md).
         hip_width_m: distance between its hip joints (``--hip-width``).
+        max_flight_s: both feet in the air longer than this is a pause (``--max-flight``).
+        pause: ``hold`` plants the feet through a pause (``--pause``); ``flight`` follows the pens.
     """
 
     fps: float = DEFAULT_FPS
@@ -140,6 +142,8 @@ class FullFrameParams:
     calibration: HeightCalibration = field(default_factory=HeightCalibration.default)
     leg_length_m: float = kf.KeyframeParams.leg_length_m
     hip_width_m: float = kf.KeyframeParams.hip_width_m
+    max_flight_s: float = kf.KeyframeParams.max_flight_s
+    pause: str = kf.KeyframeParams.pause
 
     def __post_init__(self) -> None:
         for name in ("heading_window_s", "heading_blend_s", "max_gap_s"):
@@ -151,7 +155,8 @@ class FullFrameParams:
     def keyframe_params(self) -> kf.KeyframeParams:
         """The ``KeyframeParams`` stored with the animation (and checked by it)."""
         motion = kf.KeyframeParams(pelvis_phase=self.pelvis_phase, pelvis_weight=self.pelvis_weight, fps=self.fps,
-                                   leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m)  # fmt: skip
+                                   leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m,
+                                   max_flight_s=self.max_flight_s, pause=self.pause)  # fmt: skip
         if self.pelvis_height_m is None:  # the legs' standing height, as KeyframeParams derives it
             return motion
         return dataclasses.replace(motion, pelvis_height_m=self.pelvis_height_m)
@@ -161,7 +166,7 @@ class FullFrameParams:
         """The full-frame parameters of a take's motion options (its pelvis rule and its figure)."""
         return cls(fps=motion.fps, pelvis_phase=motion.pelvis_phase, pelvis_weight=motion.pelvis_weight,
                    pelvis_height_m=motion.pelvis_height_m, leg_length_m=motion.leg_length_m,
-                   hip_width_m=motion.hip_width_m,
+                   hip_width_m=motion.hip_width_m, max_flight_s=motion.max_flight_s, pause=motion.pause,
                    calibration=calibration if calibration is not None else HeightCalibration.default())  # fmt: skip
 
 
@@ -485,12 +490,20 @@ def synthesize_fullframe(
         wx = (frames.x_mm - mapping.width_mm / 2) * k
         wy = (mapping.height_mm / 2 - frames.y_mm) * k
         feet[name] = _track(name, times, (wx, wy, frames.height_mm * k), frames.heading_deg, frames.footprint)
+    kparams = params.keyframe_params()
+    steps = kf._steps(take)
+    pauses = kf._pauses(steps, kparams)
+    held = [p for p in pauses if p.held]
+    swing_s = kf._typical_swing_s([[s for s in steps if s.foot == f] for f in kf.FEET], pauses, 1.0 / kparams.fps)
+    # Planted where the pen only hovered (before its first footprint, after its last, in a held pause).
+    feet = {name: _planted(track, kf._foot_track(name, [s for s in steps if s.foot == name.split("_")[0]], kparams,
+                                                   held, swing_s), held)
+            for name, track in feet.items()}  # fmt: skip
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:  # as keyframe mode: stand where the other foot starts
             first = feet[other].keys[0]
             feet[name].keys.append(kf.Key(first.time_s, first.position, first.heading_deg))
-    kparams = params.keyframe_params()
-    pelvis_keys = kf._pelvis_track(kf._steps(take), feet, kparams)
+    pelvis_keys = kf._pelvis_track(steps, feet, kparams, held, swing_s)
     pelvis = kf.Track("pelvis")
     if pelvis_keys.keys:
         # All frames at once: the floats ``kf.evaluate`` gives one instant at a time.
@@ -500,6 +513,48 @@ def synthesize_fullframe(
     if line.shortened:  # the same frames, keyed at the exports' frame times
         tracks = {name: _rekeyed(track, frame_s) for name, track in tracks.items()}
     return kf.Animation(tracks, kparams, shortened=line.shortened)
+
+
+def _planted(track: kf.Track, keyed: kf.Track, held: list[kf.Pause]) -> kf.Track:
+    """A per-frame foot planted where its pen only hovered: before its first footprint, after its last, in held pauses.
+
+    There the foot is keyframe mode's (``keyed``: standing on its footprint, lifting off a
+    swing before its next touch-down), offset to meet the pen's own frames on each side,
+    the offset eased linearly across the span, so the foot is continuous (docs/fullframe.md,
+    "Planted feet").
+    """
+    if not isinstance(track.keys, kf.KeyColumns) or not keyed.keys:
+        return track
+    c = track.keys.columns
+    times, values, fp = c.times, c.values.copy(), track.keys.footprints.copy()
+    contact = np.flatnonzero(fp >= 0)
+    if not len(contact):
+        return track
+    spans = [(0, int(contact[0])), (int(contact[-1]) + 1, len(times))]  # [a, b): frames to plant
+    gaps = np.flatnonzero(np.diff(contact) > 1)
+    for a, b in zip((contact[gaps] + 1).tolist(), contact[gaps + 1].tolist(), strict=True):
+        if any(times[a - 1] < p.end_s and times[b] > p.start_s for p in held):
+            spans.append((a, b))
+    model = kf._columns(keyed)
+    for a, b in spans:
+        if b <= a:
+            continue
+        at = times[a:b]
+        planted = kf._evaluate_columns(model, at)
+        offset = np.zeros((len(at), values.shape[1]))
+        if a > 0 and b < len(times):  # between two contacts: the offsets at both ends, eased across
+            w = (at - times[a - 1]) / (times[b] - times[a - 1])
+            ends = [(a - 1, 1.0 - w), (b, w)]
+        else:  # before the first contact, or after the last: the offset where the pen touches
+            ends = [(b if a == 0 else a - 1, np.ones(len(at)))]
+        for k, w in ends:
+            delta = values[k] - kf._evaluate_columns(model, times[k:k + 1])[0]
+            delta[3] = kf.wrap_deg(delta[3])  # the same heading, whatever its turns
+            offset += w[:, None] * delta
+        values[a:b] = planted + offset
+        fp[a:b] = kf._footprints_at(keyed, model, at)
+    values[:, 3] = np.unwrap(values[:, 3], period=360.0)
+    return _track(track.name, times, (values[:, 0], values[:, 1], values[:, 2]), values[:, 3], fp)
 
 
 def _rekeyed(track: kf.Track, frame_s: np.ndarray) -> kf.Track:
