@@ -37,6 +37,7 @@ BUILD_INDEPENDENT: dict[str, str] = {
     "test_install_fallback": "builds wheels of its own, with a compiler and with a failing one",
     "test_blender_addon": f"the add-on in real Blender {_SAME_FILES}",
     "test_fullframe_blender": f"the add-on in real Blender {_SAME_FILES}",
+    "test_blender_gltf": f"Blender's own glTF importer in real Blender {_SAME_FILES}",
     "test_web_browser": "the page in real Chromium; the browser route's engine side runs in test_web_source/server/cli",
     "test_web_browser_disk": "the page's full-disk notice in real Chromium; the engine side runs in test_web_cli",
     "test_json_input": "footprints JSON refused before any twin runs",

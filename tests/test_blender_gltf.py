@@ -80,3 +80,36 @@ def test_targets_and_figure_feet_stay_on_their_footprints_through_each_stance(pl
         assert np.linalg.norm(target[flat] - print_, axis=1).max() < 1e-3, fp
         assert np.linalg.norm(bone[flat] - print_, axis=1).max() < 1e-3, fp
     assert checked > 0.25 * frames
+
+
+@pytest.fixture(scope="module")
+def fullframe(tmp_path_factory):
+    require_blender()
+    d = tmp_path_factory.mktemp("ffgltffeet")
+    from penwalk.fullframe.synthesis import FullFrameParams, synthesize_fullframe, write_fullframe_exports
+
+    fps = 60.0
+    walk = simulate_walk("straight", steps=10, seed=7)  # a held pause mid-walk
+    session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(full_frame=True)))
+    written = write_fullframe_exports(session, session.take, d / "walk", fps)
+    glb = next(p for p in written if p.suffix == ".glb")
+    anim = synthesize_fullframe(session, session.take, FullFrameParams(fps=fps))
+    frames = len(anim.tracks["left_foot"].keys)
+    results, _ = run_blender_script(SCRIPT, d, "--glb", str(glb), "--fps", str(fps), "--first-key", "0.0",
+                                    "--frames", str(frames))  # fmt: skip
+    return results, anim, session.take, fps
+
+
+def test_a_fullframe_figure_stands_on_the_floor_at_the_start_the_end_and_through_a_held_pause(fullframe):
+    results, anim, take, fps = fullframe
+    times = kf.track_columns(anim.tracks["left_foot"]).times
+    (pause,) = kf.find_pauses(take)
+    for foot in ("left", "right"):
+        mine = sorted((f for f in take.footprints if f.foot == foot), key=lambda f: f.start)
+        planted = (times < mine[0].start) | (times > mine[-1].end) | ((times > pause.start_s)
+                                                                      & (times < pause.end_s - 0.5))  # fmt: skip
+        model = kf.evaluate_many(anim.tracks[f"{foot}_foot"], times)[:, :3]
+        for what in ("target", "bone"):
+            got = np.array(results["samples"][f"{foot}_{what}"])
+            assert np.abs(got[planted, 2]).max() < 1e-3, (foot, what)  # on the floor, not 0.37 m up
+            assert np.linalg.norm(got[planted] - model[planted], axis=1).max() < 1e-3, (foot, what)

@@ -542,8 +542,8 @@ def _planted(track: kf.Track, keyed: kf.Track, held: list[kf.Pause]) -> kf.Track
         at = times[a:b]
         planted = kf._evaluate_columns(model, at)
         offset = np.zeros((len(at), values.shape[1]))
-        if a > 0 and b < len(times):  # between two contacts: the offsets at both ends, eased across
-            w = (at - times[a - 1]) / (times[b] - times[a - 1])
+        if a > 0 and b < len(times):  # between two contacts: the offsets at both ends, eased along the swing
+            w = _travelled(kf._evaluate_columns(model, times[a - 1:b + 1]), times[a - 1:b + 1])[1:-1]
             ends = [(a - 1, 1.0 - w), (b, w)]
         else:  # before the first contact, or after the last: the offset where the pen touches
             ends = [(b if a == 0 else a - 1, np.ones(len(at)))]
@@ -555,6 +555,19 @@ def _planted(track: kf.Track, keyed: kf.Track, held: list[kf.Pause]) -> kf.Track
         fp[a:b] = kf._footprints_at(keyed, model, at)
     values[:, 3] = np.unwrap(values[:, 3], period=360.0)
     return _track(track.name, times, (values[:, 0], values[:, 1], values[:, 2]), values[:, 3], fp)
+
+
+def _travelled(poses: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """0 .. 1 along a foot's path (rows of x, y, z, heading): its share of the way travelled, heading included.
+
+    Standing still it does not grow, so an offset eased by it moves the foot only while it
+    swings; a foot that turns or moves not at all is eased over time instead.
+    """
+    step = np.linalg.norm(np.diff(poses[:, :3], axis=0), axis=1) + np.abs(np.diff(poses[:, 3])) * (math.pi / 180)
+    way = np.concatenate([[0.0], np.cumsum(step)])
+    if way[-1] > 0:
+        return way / way[-1]
+    return (times - times[0]) / (times[-1] - times[0])
 
 
 def _rekeyed(track: kf.Track, frame_s: np.ndarray) -> kf.Track:
