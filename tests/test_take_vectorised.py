@@ -241,7 +241,7 @@ def test_a_take_past_17_minutes_keeps_float32_key_times_increasing(tmp_path):
     # farther apart than _SAME_TIME_S but one float32 value (spacing 2**-12 s there).
     steps += [fp("left", 2399.88 - 0.55e-4, -0.1, 3.0), fp("right", 2399.88 + 0.55e-4, 0.1, 3.1),
               fp("left", 2401.0, -0.1, 3.4), fp("right", 2401.5, 0.1, 3.7)]  # fmt: skip
-    anim = synthesize(steps)
+    anim = synthesize(steps, KeyframeParams(pelvis_phase=0.2))  # the two footprints' pelvis keys either side of 2400 s
     for track in anim.tracks.values():
         f32 = np.array([k.time_s for k in track.keys], dtype=np.float32)
         assert (np.diff(f32) > 0).all(), track.name
