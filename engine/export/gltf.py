@@ -10,7 +10,7 @@
 ['walk.bin', 'walk.gltf']
 >>> doc = json.load(open(os.path.join(folder, "walk.gltf")))
 >>> [n["name"] for n in doc["nodes"]], doc["animations"][0]["samplers"][0]["interpolation"]
-(['left_foot', 'right_foot', 'pelvis'], 'CUBICSPLINE')
+(['left_foot', 'right_foot', 'pelvis'], 'LINEAR')
 
 What is written (glTF 2.0 specification, Khronos, sections 3.11 "Animations" and
 appendix C "Interpolation"):
@@ -19,26 +19,18 @@ appendix C "Interpolation"):
   (the track names of ``penwalk.motion.keyframes``), without meshes: they are
   targets for the user's own rig; each node's rest transform is its first key;
 * one animation ``penwalk`` with, per node, a ``translation`` and a ``rotation``
-  channel, each with its own CUBICSPLINE sampler.  A sampler's output holds, per
-  key, the triplet (in-tangent, value, out-tangent); tangents are per second and
-  the player multiplies them by the key interval (appendix C), which is exactly
-  the convention of ``keyframes.evaluate``, so the translation curves are the
-  synthesised curves, arcs included.  A track with a single key gets a STEP
-  sampler (CUBICSPLINE needs two keys).
+  channel, LINEAR samplers sharing their key times: the fewest keys that follow the
+  synthesised curves within ``keyfit.POSE_TOLERANCE`` (``linear_keys``), because
+  players that ignore CUBICSPLINE tangents (Blender's importer) would not play those
+  curves (docs/keyframes.md, "glTF 2.0").  A track with a single key gets a STEP sampler.
 * Axes: penwalk's world is Z-up (X right, Y forward); glTF is Y-up with +Z toward
   the viewer (spec section 3.4), so world (X, Y, Z) becomes glTF (X, Z, -Y) - a
   proper rotation, the one Blender's glTF importer undoes.  Tangent vectors map
   the same way.
 * Rotation: a heading ``h`` about world +Z is the rotation by ``h`` about glTF +Y,
-  the unit quaternion (x, y, z, w) = (0, sin(h/2), 0, cos(h/2)).  Headings are
-  unwrapped along each track, so consecutive quaternions stay in one hemisphere
-  and players never spin the long way.  Players blend quaternion components with
-  the cubic and then normalise (appendix C), which only approximates a curve in
-  the angle; so the rotation sampler has extra keys, at most
-  ``MAX_ROTATION_STEP_DEG`` apart, each with the exact quaternion and its exact
-  time derivative ``dq/dt = (0, cos(h/2), 0, -sin(h/2)) / 2 * dh/dt`` as tangents.
-  The player's quaternion then matches ``evaluate``'s heading to float32
-  precision (components within 1e-6; about 3e-5 degrees).
+  the unit quaternion (x, y, z, w) = (0, sin(h/2), 0, cos(h/2)); consecutive keys at
+  most ``MAX_LINEAR_TURN_DEG`` apart, so blending components (and normalising) or
+  slerping gives the same heading.
 * **Sampled animations** (full-frame mode, ``penwalk.fullframe.synthesis``: one key per
   frame) are written with ``sampled=True``: LINEAR samplers holding each key's
   position and heading quaternion, no tangents and no rotation sub-keys.  Between

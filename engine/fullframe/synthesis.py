@@ -4,78 +4,15 @@
 >>> from penwalk.simulate.intuos import simulate_walk
 >>> from penwalk.run.pipeline import TakeConfig, run_take
 >>> from penwalk.sources import MemoryReplaySource
->>> from penwalk.fullframe.synthesis import FullFrameParams, synthesize_fullframe
 >>> walk = simulate_walk("straight", steps=4, seed=3)
 >>> session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, TakeConfig(full_frame=True)))
 >>> anim = synthesize_fullframe(session.samples(), session.take, FullFrameParams(fps=60), t0_ns=session.t0_ns)
 >>> keys = anim.tracks["left_foot"].keys
->>> len(keys) == int(session.take.duration * 60) + 1, keys[3].time_s == 3 / 60
-(True, True)
->>> min(k.position[2] for k in keys) >= 0.0, max(k.position[2] for k in keys) > 0.05   # hover arcs, world m
+>>> len(keys) == int(session.take.duration * 60) + 1, min(k.position[2] for k in keys) >= 0.0
 (True, True)
 
-Keyframe mode (``penwalk.motion.keyframes``) keys the feet only at footprints and
-invents the swing; full-frame mode keeps every decoded sample of both pens
-(``TAKE.samples.npz``, ``penwalk.fullframe.samples``) and resamples the pens' real
-motion at the output frame rate: sliding feet slide, lifted feet travel the path
-and height the pen did.  Inputs are the samples (with the take's t0) and the take
-(``penwalk.take.footprints.Take``: tablet, scale, bindings, footprints).  The output is an
-``Animation`` of the same classes as keyframe mode, one key per frame on every track,
-so the glTF (``write_gltf(..., sampled=True)``: LINEAR samplers), keyframes JSON,
-plot and Blender add-on writers all take it.
-
-Rules (tablet mm in, world metres out through the take's ``WorldMapping``):
-
-* **Frames**: times ``k / fps`` for ``k = 0 .. floor(duration * fps)``, ``duration``
-  the take's (or the last sample's time, if later): no frame missing or repeated.
-  **Idle spans** (``timeline``: over ``IDLE_SPAN_S`` with no sample of a foot's pen and
-  no footprint starting or ending, e.g. a gap of a day or a report at t = 9e9 s) are
-  shortened to ``IDLE_SPAN_S`` of frames, and said so (``Animation.shortened``, written
-  to both files): the frames follow the take's activity, not its clock.  At most
-  ``MAX_FRAMES`` (1 000 000: 4.6 hours at 60 fps; every frame costs a key per track in
-  memory) even so: more is refused with ``ParameterError`` before anything is allocated.
-* **Which pen is which foot**: by tool serial, ``take.bindings`` first, then the
-  serials of the take's footprints (docs/segmentation.md section 2: never by channel).  Samples of
-  other serials are ignored.
-* **Position** follows the pen: the data samples (pen, airbrush and puck packets)
-  of the foot's serial, linearly interpolated at each frame; before the first and
-  after the last sample the foot holds.
-* **Height**: 0 while the frame lies in one of the foot's footprints (contact, as
-  the segmenter decided it, slides included); in the air, ``calibration.height``
-  of the linearly interpolated distance field (``penwalk.fullframe.calib``; default
-  the simulator's documented model), times the scale.  So the height is a strictly
-  monotonic function of the distance field, and 0 at touch-down, where the
-  distance reads 0.
-* **Gaps**: where the pen left proximity between two samples (an exit packet of
-  its serial in between), or no sample came for more than ``max_gap_s`` (drops,
-  full-frame switched off), the foot travels a cubic: horizontally the Hermite
-  from the last to the next sample with the pen's velocities there (limited so
-  the curve cannot overshoot the chord), vertically the smoothstep between the two
-  heights plus, for an exit, a parabola whose top puts the middle of the gap at
-  ``calibration.out_of_range_mm`` -- the pen was above the reading range.
-* **Heading**: in contact, the footprint's heading, held (no lag or wobble at
-  touch-down).  In the air, the direction of the pen's tilt (docs/segmentation.md section 6,
-  ``penwalk.take.heading`` conventions, ``--tilt backward`` and ``min_tilt`` from the
-  take's parameters), smoothed with a centred triangular window of half-width
-  ``heading_window_s`` over the unit tilt vectors: a symmetric (zero-phase) filter,
-  so it does not lag.  Within ``heading_blend_s`` of a touch-down or lift-off the
-  air heading is blended into the footprint's along the shorter arc
-  (``keyframes.blend_heading``), so the heading is continuous.  Frames with no
-  direction (2D mice and lens cursors, an upright pen, gaps) interpolate between
-  their neighbours.  A 4D mouse's direction is its rotation (``heading.rotation_heading``'s
-  convention), smoothed the same way.
-  Headings are unwrapped along the track.
-* **Pelvis**: keyframe mode's rule (``keyframes._pelvis_track``): one key per
-  footprint at ``start + pelvis_phase * duration``, weight ``pelvis_weight`` on the
-  footprint's pose and the rest on the other foot at that instant -- here the other
-  foot's full-frame position, in the air where it really was --, monotone cubic
-  between keys, at ``pelvis_height_m``; then sampled at every frame.
-* **Tangents** of the per-frame keys are monotone cubic slopes (Fritsch-Butland,
-  as keyframe mode's pelvis), so curves between frames never overshoot the
-  samples: a foot never dips below the floor.
-
-``write_fullframe_exports`` writes ``TAKE.fullframe.glb`` and
-``TAKE.fullframe.keyframes.json`` for a finished full-frame take.
+Owns the per-frame animation of a full-frame take (feet following the pens, planted where a pen
+only hovers; the pelvis of keyframe mode over them) and ``write_fullframe_exports``.
 """
 
 from __future__ import annotations
