@@ -220,6 +220,8 @@ def test_keys_of_a_gap_are_the_same_whatever_its_length(mode):
 def test_thinning_changes_no_key_of_a_still_span_and_no_reach_of_a_moving_one(mode, monkeypatch):
     """The thinned grid against the whole one (no idle spans at all), on a 10-minute gap (one path, one machine)."""
     take, _cut = gapped(600.0, mode)
+    # The grids themselves, not the fewest keys made of them (penwalk.motion.keyfit, tests/test_keyfit.py).
+    monkeypatch.setattr(kf, "fit_keys", lambda times, *args, **kw: np.arange(len(times)))
     thinned = kf.synthesize(take)
     monkeypatch.setattr(kf, "IDLE_SPAN_S", math.inf)
     whole = kf.synthesize(take)

@@ -245,6 +245,8 @@ _LINEAR_MOST: Final = 512
 # components and normalise (Blender), or slerp (spec appendix C); 10 degrees apart the two differ
 # by less than 0.01 degree, so the keys, fitted to the heading, hold for either.
 MAX_LINEAR_TURN_DEG: Final = 10.0
+# The fewest float32 steps (at the interval's end) between two dense samples: their times stay apart in the file.
+_F32_STEPS_APART: Final = 3
 # Key intervals whose dense samples are made and fitted at once (memory, not results).
 _LINEAR_INTERVALS: Final = 4096
 
@@ -284,6 +286,9 @@ def _linear_pieces(c: Any, fps: float, tolerance: np.ndarray,
         still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
                  & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
         count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
+        # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
+        fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
+        count = np.clip(np.minimum(count, fewest), 1, None)
         count = np.where(np.isfinite(count), count, 1).astype(np.int64)
         seg = np.repeat(np.arange(len(part)), count)
         j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
