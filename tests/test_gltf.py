@@ -233,7 +233,7 @@ def test_rotation_keys_turn_at_most_ten_degrees_and_stances_have_no_inner_keys(t
     # The stances are held by their two keys; the swing between them by a few.
     assert times[:2] == [0.0, 0.5] and times[-2:] == [1.0, 1.5]
     assert 10 <= len(times) <= 40
-    assert curves[("right_foot", "translation")][1] == times  # one times accessor for both channels
+    assert len(curves[("right_foot", "translation")][1]) > len(times)  # each channel its own keys: a turn needs few
 
 
 def test_single_key_tracks_use_step(tmp_path):

@@ -19,8 +19,8 @@ appendix C "Interpolation"):
   (the track names of ``penwalk.motion.keyframes``), without meshes: they are
   targets for the user's own rig; each node's rest transform is its first key;
 * one animation ``penwalk`` with, per node, a ``translation`` and a ``rotation``
-  channel, LINEAR samplers sharing their key times: the fewest keys that follow the
-  synthesised curves within ``keyfit.POSE_TOLERANCE`` (``linear_keys``), because
+  channel, LINEAR samplers, each of the fewest keys that follow its synthesised curve
+  within ``keyfit.POSE_TOLERANCE`` (``linear_keys``), because
   players that ignore CUBICSPLINE tangents (Blender's importer) would not play those
   curves (docs/keyframes.md, "glTF 2.0").  A track with a single key gets a STEP sampler.
 * Axes: penwalk's world is Z-up (X right, Y forward); glTF is Y-up with +Z toward
@@ -251,8 +251,11 @@ _F32_STEPS_APART: Final = 3
 _LINEAR_INTERVALS: Final = 4096
 
 
-def linear_keys(track: Track, fps: float) -> Track:
+def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     """The track as the fewest LINEAR keys that follow its curve within ``keyfit.POSE_TOLERANCE``.
+
+    ``path``: ``translation`` fits the position alone, ``rotation`` the angles alone (each
+    sampler its own keys: a heading turns far less often than a foot moves); ``""`` both.
 
     The curve is sampled ``LINEAR_SAMPLES_PER_FRAME`` times per frame within each key interval
     (a still interval, equal ends and no tangents, not at all; a long one at most
@@ -266,7 +269,11 @@ def linear_keys(track: Track, fps: float) -> Track:
     if n_keys < 2:
         return Track(track.name, KeyColumns(c, np.full(n_keys, -1, dtype=np.int64)))
     tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
+    if path:  # the other columns may stray as far as they like: they are not this sampler's
+        fitted = np.arange(width) < 3 if path == "translation" else np.arange(width) >= 3
+        tolerance = np.where(fitted, tolerance, math.inf)
     turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
+    turn = turn if path != "translation" else np.full(width, math.inf)
     with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
         times, values = _linear_pieces(c, fps, tolerance, turn)
     out_t, out_v = np.concatenate(times), np.vstack(values)
@@ -370,11 +377,11 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
         nodes.append(node)
         if not track.keys:
             continue
-        keyed = track if sampled else linear_keys(track, anim.params.fps)
-        times = None  # the key times' accessor, shared by the node's two samplers
+        times = None  # a sampled track's key times' accessor, shared by the node's two samplers
         for path in ("translation", "rotation"):
+            keyed = track if sampled else linear_keys(track, anim.params.fps, path)
             sampler = _add_sampler(buf, name, keyed, path, times)
-            times = sampler["input"]
+            times = sampler["input"] if sampled else None
             samplers.append(sampler)
             channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": path}})
     buffer: dict[str, Any] = {"byteLength": len(buf.data)}
