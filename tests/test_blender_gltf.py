@@ -52,22 +52,24 @@ def test_blender_imports_the_targets_as_linear_keys(played):
     assert results["interpolations"] == ["LINEAR"]
 
 
-@pytest.mark.parametrize("foot", ["left", "right"])
-def test_every_frame_in_blender_is_the_model_within_a_millimetre(played, foot):
+def in_blender(played, foot):
+    """Every frame's instant, the model's foot target there, and Blender's target and foot bone."""
     results, anim, _take, frames = played
     times = np.arange(frames) / FPS
-    want = kf.evaluate_many(anim.tracks[f"{foot}_foot"], times)[:, :3]
-    got = np.array(results["samples"][f"{foot}_target"])
-    assert np.linalg.norm(got - want, axis=1).max() < 1e-3
+    model = kf.evaluate_many(anim.tracks[f"{foot}_foot"], times)[:, :3]
+    return times, model, np.array(results["samples"][f"{foot}_target"]), np.array(results["samples"][f"{foot}_bone"])
+
+
+@pytest.mark.parametrize("foot", ["left", "right"])
+def test_every_frame_in_blender_is_the_model_within_a_millimetre(played, foot):
+    _times, model, target, _bone = in_blender(played, foot)
+    assert np.linalg.norm(target - model, axis=1).max() < 1e-3
 
 
 @pytest.mark.parametrize("foot", ["left", "right"])
 def test_targets_and_figure_feet_stay_on_their_footprints_through_each_stance(played, foot):
-    results, anim, take, frames = played
-    times = np.arange(frames) / FPS
-    model = kf.evaluate_many(anim.tracks[f"{foot}_foot"], times)[:, :3]
-    target = np.array(results["samples"][f"{foot}_target"])
-    bone = np.array(results["samples"][f"{foot}_bone"])
+    take, frames = played[2], played[3]
+    times, model, target, bone = in_blender(played, foot)
     checked = 0
     for fp in (f for f in take.footprints if f.foot == foot):
         inside = (times >= fp.start) & (times <= fp.end)
