@@ -189,8 +189,8 @@ def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
     names = build_zip(tmp_path / "a.zip")
     assert sorted(names) == [
         f"penwalk_blender/{n}"
-        for n in ("__init__.py", "_math.py", "drive.py", "errors.py", "jsonfile.py", "keyframes.py", "legs.py",
-                  "operators.py", "parse.py", "retarget.py", "scene.py")  # fmt: skip
+        for n in ("__init__.py", "_math.py", "drive.py", "errors.py", "jsonfile.py", "keyfit.py", "keyframes.py",
+                  "legs.py", "operators.py", "parse.py", "retarget.py", "scene.py")  # fmt: skip
     ]
     with zipfile.ZipFile(tmp_path / "a.zip") as zf:
         vendored = zf.read("penwalk_blender/keyframes.py")

@@ -80,6 +80,17 @@ def test_empties_are_at_the_synthesised_pose_on_and_between_frames(imported):
             assert math.remainder(got[3] - math.radians(heading), 2 * math.pi) == pytest.approx(0.0, abs=1e-4)
 
 
+def _planted_spans(take, foot):
+    """Where a full-frame foot is planted, not following its pen (before its first footprint, after its last,
+    across its swings that overlap a held pause)."""
+    mine = sorted((f for f in take.footprints if f.foot == foot), key=lambda f: f.start)
+    spans = [(-math.inf, mine[0].start), (mine[-1].end, math.inf)]
+    for p in (p for p in kf.find_pauses(take) if p.held):
+        spans += [(a.end, b.start) for a, b in zip(mine, mine[1:], strict=False)
+                  if a.end < p.end_s and b.start > p.start_s]  # fmt: skip
+    return spans
+
+
 def test_feet_follow_the_recorded_samples(imported):
     r, session, walk = imported["r"], imported["session"], imported["walk"]
     take = session.take
@@ -94,16 +105,19 @@ def test_feet_follow_the_recorded_samples(imported):
         exits = (own["t_ns"][own["kind"] == Kind.EXIT] - session.t0_ns) / 1e9
         got = np.array(r["poses"][f"{foot}_foot"])
         checked = 0
+        planted = _planted_spans(take, foot)
         for t, pose in zip(times, got, strict=True):
             i = np.searchsorted(ts, t)
             if i == 0 or i == len(ts) or ((exits > ts[i - 1]) & (exits < ts[i])).any():
                 continue  # outside the pen's samples, or in an out-of-proximity arc
+            if any(a < t < b for a, b in planted):
+                continue  # the foot stands where the pen only hovered (tests/test_fullframe_planted.py)
             x_mm, y_mm = mapping.to_tablet(pose[0], pose[1])
             ex = np.interp(t, ts, data["x"] / 100.0)
             ey = np.interp(t, ts, data["y"] / 100.0)
             assert math.hypot(x_mm - ex, y_mm - ey) < 1.0, (foot, t)  # within 1 tablet mm of the samples
             checked += 1
-        assert checked > 0.5 * len(times)
+        assert checked > 0.3 * len(times)  # a six-step walk: its planted start, end and pause are much of it
 
 
 def test_blenders_gltf_importer_plays_the_sampled_gltf_frame_by_frame(imported):
