@@ -33,7 +33,7 @@ appendix C "Interpolation"):
   slerping gives the same heading.
 * **Sampled animations** (full-frame mode, ``penwalk.fullframe.synthesis``: one key per
   frame) are written with ``sampled=True``: LINEAR samplers holding each key's
-  position and heading quaternion, no tangents and no rotation sub-keys.  Between
+  position and heading quaternion, no key of their own.  Between
   two frames players interpolate linearly (spherical for the quaternions, spec
   appendix C), which is the recorded motion at the frame rate.
 * Binary data are little-endian float32 (spec 3.6); animation inputs carry the
@@ -342,8 +342,8 @@ def build_gltf(
         anim: the synthesised keyframes.
         buffer_uri: the buffer's ``uri`` (a data URI or a side-car file name);
             None leaves it out, as a GLB's buffer requires (spec section 4.4).
-        sampled: one key per frame (full-frame mode): LINEAR samplers of the key
-            values instead of CUBICSPLINE with tangents.
+        sampled: one key per frame (full-frame mode, ``--bake``): LINEAR samplers of the
+            keys themselves, instead of the fewest LINEAR keys that follow the curves (``linear_keys``).
         rig: also the skinned humanoid with these legs, or of this figure
             (``add_rig``); None: the three target nodes only.
 
