@@ -269,21 +269,19 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     if n_keys < 2:
         return Track(track.name, KeyColumns(c, np.full(n_keys, -1, dtype=np.int64)))
     tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
-    if path:  # the other columns may stray as far as they like: they are not this sampler's
-        fitted = np.arange(width) < 3 if path == "translation" else np.arange(width) >= 3
-        tolerance = np.where(fitted, tolerance, math.inf)
     turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
-    turn = turn if path != "translation" else np.full(width, math.inf)
+    # The columns this sampler holds (the others are another sampler's, fitted there).
+    fitted = np.arange(width) if not path else np.arange(3) if path == "translation" else np.arange(3, width)
     with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
-        times, values = _linear_pieces(c, fps, tolerance, turn)
+        times, values = _linear_pieces(c, fps, fitted, tolerance[fitted], turn[fitted])
     out_t, out_v = np.concatenate(times), np.vstack(values)
     zero = np.zeros_like(out_v)
     return Track(track.name, KeyColumns(type(c)(out_t, out_v, zero, zero), np.full(len(out_t), -1, dtype=np.int64)))
 
 
-def _linear_pieces(c: Any, fps: float, tolerance: np.ndarray,
+def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
                    turn: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
-    """``linear_keys``' kept times and values, ``_LINEAR_INTERVALS`` key intervals at a time."""
+    """``linear_keys``' kept times and values, ``_LINEAR_INTERVALS`` key intervals at a time (columns ``fitted``)."""
     t, n_keys = c.times, len(c.times)
     times, values = [], []
     for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
@@ -311,7 +309,8 @@ def _linear_pieces(c: Any, fps: float, tolerance: np.ndarray,
         dense_v = np.vstack([dense_v, c.values[b[-1]]])
         dense_m = np.vstack([dense_m, c.in_tangents[b[-1]]])
         own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
-        kept = fit_keys(dense_t, dense_v, tolerance, slopes=dense_m, keep=own, max_step=turn, linear=True)
+        kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m[:, fitted], keep=own, max_step=turn,
+                        linear=True)  # fmt: skip
         kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
         times.append(dense_t[kept])
         values.append(dense_v[kept])

@@ -18,7 +18,7 @@ subdivision with every sample and every midpoint between two samples checked.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any, Final, cast
+from typing import Any, Final, NamedTuple, cast
 
 import numpy as np
 
@@ -80,13 +80,20 @@ def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *
     if keep is not None:
         kept[np.asarray(keep).reshape(-1)] = True
     step = None if max_step is None else np.broadcast_to(np.asarray(max_step, dtype=np.float64), (v.shape[1],))
-    # The reference between samples: midpoints of the samples' own curve.
-    mid_t = 0.5 * (t[:-1] + t[1:])
-    if m is None:
-        mid_v = 0.5 * (v[:-1] + v[1:])
+    # The reference points: each sample (fine index 2i) and the midpoint after it (2i + 1) of the
+    # samples' own curve; values in units of their tolerance, so an error is the largest column's.
+    scaled = v / tol
+    slopes_scaled = None if m is None else m / tol
+    fine_t = np.empty(2 * n - 1)
+    fine_t[0::2], fine_t[1::2] = t, 0.5 * (t[:-1] + t[1:])
+    fine_v = np.empty((2 * n - 1, v.shape[1]))
+    fine_v[0::2] = scaled
+    if slopes_scaled is None:
+        fine_v[1::2] = 0.5 * (scaled[:-1] + scaled[1:])
     else:
         dt = (t[1:] - t[:-1])[:, None]
-        mid_v = cast(np.ndarray, hermite(v[:-1], m[:-1], v[1:], m[1:], dt, 0.5))
+        fine_v[1::2] = hermite(scaled[:-1], slopes_scaled[:-1], scaled[1:], slopes_scaled[1:], dt, 0.5)
+    curve = _Curve(t, scaled, None if linear else slopes_scaled, fine_t, fine_v)
     k = np.flatnonzero(kept)
     lo, hi = k[:-1], k[1:]
     while len(lo):
@@ -94,11 +101,25 @@ def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *
         split = np.empty(0, dtype=np.intp)
         owner = np.empty(0, dtype=np.intp)
         for part in _pieces(2 * (hi - lo) - 1):
-            s, o = _worst(t, v, None if linear else m, mid_t, mid_v, tol, step, lo[part], hi[part])
-            split, owner = np.concatenate([split, s]), np.concatenate([owner, o + part.start])
+            at, o = _worst(curve, lo[part], hi[part])
+            split, owner = np.concatenate([split, at]), np.concatenate([owner, o + part.start])
+        if step is not None:  # too far a step for the player, though within tolerance: split in the middle
+            wide = np.flatnonzero((np.abs(v[hi] - v[lo]) > step).any(axis=1))
+            wide = wide[~np.isin(wide, owner)]
+            split, owner = np.concatenate([split, (lo[wide] + hi[wide]) // 2]), np.concatenate([owner, wide])
         kept[split] = True
         lo, hi = np.concatenate([lo[owner], split]), np.concatenate([split, hi[owner]])
     return np.flatnonzero(kept)
+
+
+class _Curve(NamedTuple):
+    """A curve being fitted: sample times, values and slopes (tolerance units), its reference points."""
+
+    t: np.ndarray
+    v: np.ndarray
+    m: np.ndarray | None  # None: the kept keys are LINEAR
+    fine_t: np.ndarray
+    fine_v: np.ndarray
 
 
 def _pieces(points: np.ndarray) -> list[slice]:
@@ -109,34 +130,30 @@ def _pieces(points: np.ndarray) -> list[slice]:
     return [slice(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
 
 
-def _worst(t: np.ndarray, v: np.ndarray, m: np.ndarray | None, mid_t: np.ndarray, mid_v: np.ndarray, tol: np.ndarray,
-           step: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _worst(c: _Curve, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The sample to split each failing segment ``[lo, hi]`` at, and which segment it splits."""
     count = 2 * (hi - lo) - 1  # reference points inside: samples lo+1 .. hi-1 and the midpoints between
     seg = np.repeat(np.arange(len(lo)), count)
     first = np.cumsum(count) - count
-    f = 2 * lo[seg] + 1 + (np.arange(len(seg)) - first[seg])  # fine index: 2i sample i, 2i + 1 the midpoint after it
-    sample = f % 2 == 0
-    i = f // 2
-    ref_t = np.where(sample, t[i], mid_t[i])
-    ref_v = np.where(sample[:, None], v[i], mid_v[i])
-    a, b = lo[seg], hi[seg]
-    dt = (t[b] - t[a])[:, None]
-    s = ((ref_t - t[a]) / dt[:, 0])[:, None]
-    if m is None:
-        keyed = v[a] + (v[b] - v[a]) * s
+    f = np.arange(len(seg)) + np.repeat(2 * lo + 1 - first, count)  # the fine index of each point
+    ref_t, ref_v = c.fine_t.take(f), c.fine_v.take(f, axis=0)
+    t0 = c.t.take(lo)
+    dt = c.t.take(hi) - t0
+    since = ref_t - np.repeat(t0, count)
+    v0, v1 = c.v.take(lo, axis=0), c.v.take(hi, axis=0)
+    if c.m is None:
+        keyed = np.repeat(v0, count, axis=0) + np.repeat((v1 - v0) / dt[:, None], count, axis=0) * since[:, None]
     else:
-        keyed = cast(Callable[..., np.ndarray], hermite)(v[a], m[a], v[b], m[b], dt, s)
-    error = np.max(np.abs(keyed - ref_v) / tol, axis=1)
+        m0, m1 = c.m.take(lo, axis=0), c.m.take(hi, axis=0)
+        args = (np.repeat(a, count, axis=0) for a in (v0, m0, v1, m1, dt[:, None]))
+        keyed = cast(Callable[..., np.ndarray], hermite)(*args, (since / np.repeat(dt, count))[:, None])
+    error = np.abs(keyed - ref_v).max(axis=1)
     worst = np.maximum.reduceat(error, first) if len(seg) else np.empty(0)
-    fails = worst > 1.0
-    if step is not None:
-        fails |= (np.abs(v[hi] - v[lo]) > step).any(axis=1)
-    # The worst point of each segment (the first of equal ones), as a sample strictly inside it.
+    failing = np.flatnonzero(worst > 1.0)
+    # The worst point of each failing segment (the first of equal ones), as a sample strictly inside it.
     hits = np.flatnonzero(error == worst[seg])  # ``seg`` is sorted: the first hit of each segment
-    at = hits[np.searchsorted(seg[hits], np.arange(len(lo)))]
-    where = np.where(sample[at], i[at], i[at] + (i[at] == lo))  # a midpoint: the sample beside it inside
-    margin = np.floor(_EDGE * (hi - lo)).astype(np.intp)
-    where = np.clip(where, lo + np.maximum(1, margin), hi - np.maximum(1, margin))
-    failing = np.flatnonzero(fails)
-    return where[failing], failing
+    at = f[hits[np.searchsorted(seg[hits], failing)]]
+    lo, hi = lo[failing], hi[failing]
+    where = at // 2 + (at % 2) * (at // 2 == lo)  # a midpoint: the sample beside it inside the segment
+    margin = np.maximum(1, np.floor(_EDGE * (hi - lo)).astype(np.intp))
+    return np.clip(where, lo + margin, hi - margin), failing
