@@ -10,27 +10,8 @@
 >>> HeightCalibration.from_json(table.to_json()) == table
 True
 
-The tablet reports how far the pen is above the surface as a distance field, 0..31,
-larger = farther (docs/protocol.md section 4.4).  How many millimetres one unit is, and
-whether the curve is linear, no public source says for the Intuos2, so the mapping is
-data: a ``HeightCalibration`` is a table of (distance, height in tablet mm) points,
-interpolated linearly and held constant beyond its ends.  Heights must increase
-strictly with distance, so the height is a strictly monotonic function of the
-distance field.  ``out_of_range_mm`` is the apex of the arc that bridges a gap in
-which the pen left the proximity range (it was higher than the last table point).
-
-The default is the documented model the simulator also draws its readings with
-(``height_from_distance``, linear, 0 at the surface and ``PROXIMITY_HEIGHT_MM`` = 10 mm
-at 31; UNVERIFIED on hardware) with an out-of-range apex of 1.5 x that height.  To
-calibrate a real tablet, hold the pen at known heights, note the distance field
-(``penwalk decode``) and write the points as JSON::
-
-    {"format": "penwalk.height-calibration", "version": 1,
-     "distance": [0, 8, 16, 31], "height_mm": [0.0, 2.1, 4.6, 9.4],
-     "out_of_range_mm": 14.0, "source": "XD-0912-U, grip pen, ruler"}
-
-and pass it to ``penwalk export --full-frame --calibration FILE``.  World heights are
-these tablet millimetres times the take's floor-plan scale (docs/segmentation.md section 10).
+Owns the distance field -> height mapping (a table of points, linear between them, held
+beyond them; the simulator's documented default) and its JSON (docs/fullframe.md section 3).
 """
 
 from __future__ import annotations

@@ -1,7 +1,6 @@
 """The full-frame sample table ``TAKE.samples.npz``: every decoded sample of a take.
 
->>> import os, tempfile
->>> import numpy as np
+>>> import os, tempfile, numpy as np
 >>> from penwalk._dtypes import SAMPLE_DTYPE, Kind
 >>> from penwalk.fullframe.samples import load_samples, save_samples
 >>> rows = np.zeros(3, SAMPLE_DTYPE)
@@ -13,24 +12,7 @@
 >>> len(table.samples), table.t0_ns, table.tablet["model"], float(table.seconds[-1])
 (3, 1000000000, 'XD-0912-U', 0.01)
 
-File layout (NumPy ``.npz``, ``numpy.savez_compressed``; read with
-``numpy.load(path, allow_pickle=False)``; documented in docs/fullframe.md):
-
-* ``samples``: a 1-D structured array of ``penwalk._dtypes.SAMPLE_DTYPE`` records
-  (the 48-byte ``struct pen_sample`` of ext/sample.h): every record the decoder
-  produced while full-frame recording was on, both pens, in arrival order -- enter,
-  data and exit packets alike.  Columns: ``t_ns`` (CLOCK_MONOTONIC ns; captures: the
-  recorded time), ``serial``, ``tool_id``, ``x``/``y`` (counts, 100 per mm, y toward
-  the user), ``pressure`` (raw), ``tilt_x``/``tilt_y`` (-64..63), ``wheel``,
-  ``rotation``, ``buttons``, ``channel``, ``kind`` (``Kind``), ``tool_class``,
-  ``distance`` (0..31, larger = farther), ``proximity``, ``flags``.
-* ``t0_ns``: int64 scalar, the take's t0; take times are ``(t_ns - t0_ns) / 1e9`` s.
-* ``tablet`` (optional): a unicode scalar holding the tablet's JSON object (the
-  ``tablet`` of the footprints JSON).  Without it the tablet is the one of the
-  footprints JSON beside the file.
-
-``load_samples`` checks all of this and raises ``TakeFormatError`` naming the file
-and the first thing that is wrong.
+Owns ``TAKE.samples.npz`` (its layout and checks: docs/fullframe.md section 1).
 """
 
 from __future__ import annotations
