@@ -1,7 +1,6 @@
 """The full-frame sample table ``TAKE.samples.npz``: every decoded sample of a take.
 
->>> import os, tempfile
->>> import numpy as np
+>>> import os, tempfile, numpy as np
 >>> from penwalk._dtypes import SAMPLE_DTYPE, Kind
 >>> from penwalk.fullframe.samples import load_samples, save_samples
 >>> rows = np.zeros(3, SAMPLE_DTYPE)

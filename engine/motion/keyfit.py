@@ -1,0 +1,159 @@
+"""Key reduction: a densely sampled curve -> the fewest keys that reproduce it within tolerances (docs/keyframes.md).
+
+>>> import numpy as np
+>>> from penwalk.motion.keyfit import fit_keys
+>>> t = np.linspace(0.0, 2.0, 61)                       # a knot every 1/30 s
+>>> values = np.column_stack([np.sin(t), 10 * t])       # metres, degrees
+>>> slopes = np.column_stack([np.cos(t), np.full_like(t, 10.0)])
+>>> kept = fit_keys(t, values, [1e-3, 0.5], slopes=slopes)       # Hermite keys, the curve's own tangents
+>>> kept.tolist()
+[0, 16, 31, 45, 60]
+>>> len(fit_keys(t, values, [1e-3, 0.5])) > len(kept)   # LINEAR keys need more
+True
+
+What it owns: which of a curve's samples become keys (``fit_keys``), by adaptive
+subdivision with every sample and every midpoint between two samples checked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, Final, NamedTuple, cast
+
+import numpy as np
+
+try:
+    from .._math import hermite
+except ImportError:  # the Blender add-on's zip, where _math.py is vendored beside this module
+    from ._math import hermite  # type: ignore[import-not-found, no-redef]
+
+POSE_TOLERANCE: Final = (5e-4, 5e-4, 5e-4, 0.25)
+"""Per column of a pose track (x, y, z metres, heading degrees): the most a kept curve strays.
+
+Half a millimetre per axis (at most 0.87 mm in space) and a quarter degree: within issue 22's
+1 mm and 0.5 degrees with half to spare for float32 files and the players' own interpolation;
+the reach lowering's 1 mm margin covers the half millimetre a reduced pelvis may rise."""
+
+# Reference points checked at once (memory, not results).
+_POINTS = 1 << 20
+# A failing segment is split at its worst sample, but never within this share of its length of
+# its ends: each split shrinks a segment by a fixed factor, so a kink costs O(log n) passes.
+_EDGE = 0.1
+
+
+def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *, slopes: Any = None,
+             keep: Any = None, max_step: Sequence[float] | np.ndarray | None = None,
+             linear: bool = False) -> np.ndarray:  # fmt: skip
+    """The indices of the samples to keep as keys (sorted; the first and last always).
+
+    Args:
+        times: sample times, strictly increasing, shape (n,).
+        values: the curve at each sample, shape (n, c).
+        tolerance: per column, the largest error allowed (> 0).
+        slopes: d(values)/dt at each sample, shape (n, c): between two samples the curve is
+            their Hermite (checked at the midpoint), and kept keys are Hermite keys with these
+            tangents.  None: the curve between samples is linear, and so are the kept keys.
+        keep: samples that must be keys (a boolean mask or indices), e.g. a footprint's own key.
+        max_step: per column, the most a value may change from one kept key to the next
+            (``inf``: no limit), e.g. a heading a quaternion interpolates.
+        linear: the kept keys are LINEAR keys (a glTF LINEAR sampler), whatever ``slopes``.
+
+    Returns:
+        Indices into ``times``, increasing.
+
+    Each segment between two kept samples is checked at every sample inside it and at every
+    midpoint between two of them; where the keyed curve strays beyond ``tolerance`` the worst
+    sample becomes a key.  A segment's curve depends on its two ends only, so a segment once
+    within tolerance is done: the work is O(n log n).
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    n = len(t)
+    v = np.asarray(values, dtype=np.float64).reshape(n, -1)
+    tol = np.broadcast_to(np.asarray(tolerance, dtype=np.float64), (v.shape[1],))
+    if not (tol > 0).all():
+        raise ValueError(f"fit_keys: tolerances must be > 0, not {tol.tolist()}")
+    m = None if slopes is None else np.asarray(slopes, dtype=np.float64).reshape(n, -1)
+    if n <= 2:
+        return np.arange(n)
+    kept = np.zeros(n, dtype=bool)
+    kept[[0, -1]] = True
+    if keep is not None:
+        kept[np.asarray(keep).reshape(-1)] = True
+    step = None if max_step is None else np.broadcast_to(np.asarray(max_step, dtype=np.float64), (v.shape[1],))
+    # The reference points: each sample (fine index 2i) and the midpoint after it (2i + 1) of the
+    # samples' own curve; values in units of their tolerance, so an error is the largest column's.
+    scaled = v / tol
+    slopes_scaled = None if m is None else m / tol
+    fine_t = np.empty(2 * n - 1)
+    fine_t[0::2], fine_t[1::2] = t, 0.5 * (t[:-1] + t[1:])
+    fine_v = np.empty((2 * n - 1, v.shape[1]))
+    fine_v[0::2] = scaled
+    if slopes_scaled is None:
+        fine_v[1::2] = 0.5 * (scaled[:-1] + scaled[1:])
+    else:
+        dt = (t[1:] - t[:-1])[:, None]
+        fine_v[1::2] = hermite(scaled[:-1], slopes_scaled[:-1], scaled[1:], slopes_scaled[1:], dt, 0.5)
+    curve = _Curve(t, scaled, None if linear else slopes_scaled, fine_t, fine_v)
+    k = np.flatnonzero(kept)
+    lo, hi = k[:-1], k[1:]
+    while len(lo):
+        lo, hi = lo[hi - lo > 1], hi[hi - lo > 1]  # adjacent samples: the curve itself
+        split = np.empty(0, dtype=np.intp)
+        owner = np.empty(0, dtype=np.intp)
+        for part in _pieces(2 * (hi - lo) - 1):
+            at, o = _worst(curve, lo[part], hi[part])
+            split, owner = np.concatenate([split, at]), np.concatenate([owner, o + part.start])
+        if step is not None:  # too far a step for the player, though within tolerance: split in the middle
+            wide = np.flatnonzero((np.abs(v[hi] - v[lo]) > step).any(axis=1))
+            wide = wide[~np.isin(wide, owner)]
+            split, owner = np.concatenate([split, (lo[wide] + hi[wide]) // 2]), np.concatenate([owner, wide])
+        kept[split] = True
+        lo, hi = np.concatenate([lo[owner], split]), np.concatenate([split, hi[owner]])
+    return np.flatnonzero(kept)
+
+
+class _Curve(NamedTuple):
+    """A curve being fitted: sample times, values and slopes (tolerance units), its reference points."""
+
+    t: np.ndarray
+    v: np.ndarray
+    m: np.ndarray | None  # None: the kept keys are LINEAR
+    fine_t: np.ndarray
+    fine_v: np.ndarray
+
+
+def _pieces(points: np.ndarray) -> list[slice]:
+    """Runs of segments whose reference points (``points`` each) are at most about ``_POINTS`` together."""
+    ends = np.cumsum(points)
+    cuts = np.searchsorted(ends, np.arange(_POINTS, int(ends[-1]) if len(ends) else 0, _POINTS), side="left")
+    bounds = [0, *sorted(set((cuts + 1).tolist())), len(points)]
+    return [slice(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
+
+
+def _worst(c: _Curve, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sample to split each failing segment ``[lo, hi]`` at, and which segment it splits."""
+    count = 2 * (hi - lo) - 1  # reference points inside: samples lo+1 .. hi-1 and the midpoints between
+    seg = np.repeat(np.arange(len(lo)), count)
+    first = np.cumsum(count) - count
+    f = np.arange(len(seg)) + np.repeat(2 * lo + 1 - first, count)  # the fine index of each point
+    ref_t, ref_v = c.fine_t.take(f), c.fine_v.take(f, axis=0)
+    t0 = c.t.take(lo)
+    dt = c.t.take(hi) - t0
+    since = ref_t - np.repeat(t0, count)
+    v0, v1 = c.v.take(lo, axis=0), c.v.take(hi, axis=0)
+    if c.m is None:
+        keyed = np.repeat(v0, count, axis=0) + np.repeat((v1 - v0) / dt[:, None], count, axis=0) * since[:, None]
+    else:
+        m0, m1 = c.m.take(lo, axis=0), c.m.take(hi, axis=0)
+        args = (np.repeat(a, count, axis=0) for a in (v0, m0, v1, m1, dt[:, None]))
+        keyed = cast(Callable[..., np.ndarray], hermite)(*args, (since / np.repeat(dt, count))[:, None])
+    error = np.abs(keyed - ref_v).max(axis=1)
+    worst = np.maximum.reduceat(error, first) if len(seg) else np.empty(0)
+    failing = np.flatnonzero(worst > 1.0)
+    # The worst point of each failing segment (the first of equal ones), as a sample strictly inside it.
+    hits = np.flatnonzero(error == worst[seg])  # ``seg`` is sorted: the first hit of each segment
+    at = f[hits[np.searchsorted(seg[hits], failing)]]
+    lo, hi = lo[failing], hi[failing]
+    where = at // 2 + (at % 2) * (at // 2 == lo)  # a midpoint: the sample beside it inside the segment
+    margin = np.maximum(1, np.floor(_EDGE * (hi - lo)).astype(np.intp))
+    return np.clip(where, lo + margin, hi - margin), failing
