@@ -17,6 +17,7 @@ from penwalk.errors import HandlerError
 from penwalk.run.pipeline import TakeConfig, TakeSession, run_take, segment_capture
 from penwalk.sources import FdSource, MemoryReplaySource, parse_speed
 from penwalk.tablets import tablet_by_model
+from penwalk.take.checks import check_take
 from penwalk.take.footprints import load_take
 
 SPEC = tablet_by_model("XD-0912-U")
@@ -161,6 +162,7 @@ def test_ctrl_c_finishes_the_files_and_exits_0(capture, tmp_path):
 
 def test_segment_capture_matches_replay(capture, tmp_path):
     take = segment_capture(capture)
+    check_take(take)  # the saved take is the checked one (its warnings and gaits)
     assert main(["replay", str(capture), "-o", str(tmp_path / "r"), "--no-window"]) == 0
     replayed = load_take(tmp_path / "r.footprints.json")
     assert [f.to_json() for f in take.footprints] == [f.to_json() for f in replayed.footprints]

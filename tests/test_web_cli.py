@@ -22,6 +22,7 @@ from webpage import RecordWeb
 
 from penwalk.cli._web import announce
 from penwalk.formats.pointerlog import PointerLogWriter
+from penwalk.take.checks import check_take
 
 
 def _penwalk(*args, **kw):
@@ -158,6 +159,7 @@ def test_replay_and_export_accept_a_pointer_log_told_by_its_content(tmp_path):
     r = _penwalk("replay", str(log_path), "--no-window", "-o", str(tmp_path / "again"))
     assert r.returncode == 0, r.stderr
     again = json.loads((tmp_path / "again.footprints.json").read_text())["footprints"]
+    check_take(live)  # the saved take is the checked one (its warnings and gaits)
     assert json.dumps(again) == json.dumps([fp.to_json() for fp in live.footprints])
     r = _penwalk("export", str(log_path), "--keyframes", str(tmp_path / "k.json"))
     assert r.returncode == 0, r.stderr
