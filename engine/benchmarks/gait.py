@@ -26,6 +26,7 @@ import numpy as np
 
 from . import command_line
 from .gaitmetrics import (
+    along_path_leads,
     along_path_offsets,
     correlation,
     low_times,
@@ -45,12 +46,24 @@ SWAY_RATIO: Final = (0.5, 1.5)
 ACCEL_RATIO: Final = 2.0
 OFFSET_M: Final = 0.05
 LOW_S: Final = 0.060
+# The direction of travel a pelvis is measured along: the human's over half a stride either way.
+PATH_HALF_WINDOW_S: Final = 0.5
+# Issue 22's targets: (measure, the rule as printed, applies to runs). Walks: 22.3; runs: 22.4.
+TARGETS: Final = (
+    ("rise", f"{RISE_RATIO[0]}-{RISE_RATIO[1]}x the human's", False),
+    ("accel", f"at most {ACCEL_RATIO:g}x the human's", True),
+    ("correlation", "at least {minimum}", True),
+    ("offset", f"within {OFFSET_M * 100:g} cm of the human's", False),
+    ("sway", f"{SWAY_RATIO[0]}-{SWAY_RATIO[1]}x the human's", False),
+    ("low", f"within {LOW_S * 1000:g} ms of the human's", False),
+)
 ROWS: Final = (
     ("speed", "speed, m/s", 1.0),
     ("rise", "pelvis rise and fall per step, cm", 100.0),
     ("accel", "peak vertical acceleration of the pelvis, m/s^2", 1.0),
     ("correlation", "correlation of pelvis height with the human's", 1.0),
-    ("offset", "pelvis along the path, ahead of the support, cm", 100.0),
+    ("offset", "pelvis along the path, ahead of the human's (per frame, mean), cm", 100.0),
+    ("ahead", "pelvis ahead of the stance ankle at mid-contact, cm", 100.0),
     ("sway", "pelvis side-to-side sway, cm", 100.0),
     ("low", "pelvis low from heel strike (+ after), ms", 1000.0),
     ("ankle", "ankle rise in swing, cm", 100.0),
@@ -138,13 +151,54 @@ def _measures(t: np.ndarray, pelvis: np.ndarray, feet_z: dict[str, np.ndarray], 
     return {
         "rise": float(np.median(rise_and_fall(t, pelvis[:, 2], strikes))),
         "accel": peak_vertical_acceleration(pelvis[window, 2], FPS),
-        "offset": float(np.mean(along_path_offsets(at_mid, complete_xy, headings))),
+        "ahead": float(np.mean(along_path_offsets(at_mid, complete_xy, headings))),
         "sway": 2.0 * float(np.mean(sway_offsets(every_mid, xy))) if len(footprints) > 2 else float("nan"),
         "low": float(np.mean(low_times(t, pelvis[:, 2], strikes))),
         "ankle": float(np.median(rises)) if len(rises) else float("nan"),
         "pitch_strike": pitch[0],
         "pitch_off": pitch[1],
     }
+
+
+def _ratio(ours: float, human: float) -> float:
+    """``ours / human``, NaN when the human's value is not positive (no ratio target can be met then)."""
+    return ours / human if human > 0 else float("nan")
+
+
+def target_met(key: str, human: float, ours: float, run: bool) -> bool:
+    """Whether penwalk's value of one measure meets issue 22's target against the human's (NaN never does)."""
+    if key == "rise":
+        return RISE_RATIO[0] <= _ratio(ours, human) <= RISE_RATIO[1]
+    if key == "accel":
+        return ours <= ACCEL_RATIO * human
+    if key == "correlation":
+        return ours >= (RUN_CORRELATION if run else WALK_CORRELATION)
+    if key == "offset":
+        return abs(ours - human) <= OFFSET_M
+    if key == "sway":
+        return SWAY_RATIO[0] <= _ratio(ours, human) <= SWAY_RATIO[1]
+    if key == "low":
+        return abs(ours - human) <= LOW_S
+    raise KeyError(key)
+
+
+def verdicts(human: dict[str, float], ours: dict[str, float], run: bool) -> list[dict[str, Any]]:
+    """Per target of issue 22 that applies to the clip's gait: the rule, both values and met or not."""
+    minimum = RUN_CORRELATION if run else WALK_CORRELATION
+    return [{"target": key, "rule": rule.format(minimum=minimum), "human": human[key], "penwalk": ours[key],
+             "met": target_met(key, human[key], ours[key], run)}
+            for key, rule, for_runs in TARGETS if for_runs or not run]  # fmt: skip
+
+
+def summary(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """How many clips meet each target, and how many of all the verdicts are met."""
+    per: dict[str, list[bool]] = {}
+    for r in results:
+        for v in r["verdicts"]:
+            per.setdefault(v["target"], []).append(v["met"])
+    every = [m for ms in per.values() for m in ms]
+    return {"targets": {k: {"met": sum(ms), "of": len(ms)} for k, ms in per.items()},
+            "met": sum(every), "of": len(every), "all_met": all(every)}  # fmt: skip
 
 
 def compare_clip(name: str) -> dict[str, Any]:
@@ -188,21 +242,16 @@ def compare_clip(name: str) -> dict[str, Any]:
     ours["speed"] = clip.speed_m_s
     window = (t >= strikes[0]) & (t <= strikes[-1]) if len(strikes) > 1 else np.ones(len(t), dtype=bool)
     ours["correlation"] = correlation(human_pelvis[window, 2], pelvis[window, 2])
+    # Along the path: penwalk's pelvis against the human's at the same frame (docs/motion.md).
+    human["offset"] = 0.0
+    ours["offset"] = float(np.mean(along_path_leads(t[window], pelvis[window, :2], human_pelvis[window, :2],
+                                                    PATH_HALF_WINDOW_S)))  # fmt: skip
     gaits = classify(take.footprints)
     run = gaits.count("run") > len(gaits) / 2
-    targets = {
-        "rise": RISE_RATIO[0] <= ours["rise"] / human["rise"] <= RISE_RATIO[1],
-        "accel": ours["accel"] <= ACCEL_RATIO * human["accel"],
-        "correlation": ours["correlation"] >= (RUN_CORRELATION if run else WALK_CORRELATION),
-    }
-    if not run:
-        targets.update({
-            "offset": abs(ours["offset"]) <= OFFSET_M,
-            "sway": SWAY_RATIO[0] <= ours["sway"] / human["sway"] <= SWAY_RATIO[1],
-            "low": abs(ours["low"] - human["low"]) <= LOW_S,
-        })
-    return {"clip": name, "human": human, "penwalk": ours, "gaits": gaits, "pitch_carried": carried,
-            "steps": max(len(strikes) - 1, 0), "targets": targets}  # fmt: skip
+    judged = verdicts(human, ours, run)
+    return {"clip": name, "gait": "run" if run else "walk", "human": human, "penwalk": ours, "gaits": gaits,
+            "pitch_carried": carried, "steps": max(len(strikes) - 1, 0), "verdicts": judged,
+            "targets": {v["target"]: v["met"] for v in judged}}  # fmt: skip
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -216,14 +265,25 @@ def run(quick: bool = False) -> dict[str, Any]:
         for r in results:
             row += [round(r["human"][key] * scale, 3), round(r["penwalk"][key] * scale, 3)]
         rows.append(row)
-    notes = [f"{r['clip']} ({'run' if r['gaits'].count('run') > len(r['gaits']) / 2 else 'walk'}, "
-             f"{r['steps']} steps, gaits {' '.join(r['gaits'])}): {targets_note(r['targets'])}" for r in results]
+    scales = {key: scale for key, _, scale in ROWS}
+    verdict_rows: list[list[Any]] = [
+        [r["clip"], r["gait"], v["target"], v["rule"], round(v["human"] * scales[v["target"]], 3),
+         round(v["penwalk"] * scales[v["target"]], 3), "met" if v["met"] else "MISSED"]
+        for r in results for v in r["verdicts"]]  # fmt: skip
+    total = summary(results)
+    verdict_rows.append(["all clips", "", "summary", f"{total['met']} of {total['of']} met", "", "",
+                         " ".join(f"{k} {c['met']}/{c['of']}" for k, c in total["targets"].items())])  # fmt: skip
+    notes = [f"{r['clip']} ({r['gait']}, {r['steps']} steps, gaits {' '.join(r['gaits'])}): "
+             f"{targets_note(r['targets'])}" for r in results]  # fmt: skip
     if not all(r["pitch_carried"] for r in results):
         notes.append("penwalk's foot tracks carry no pitch channel: its pitch is 0 (flat from strike to toe-off)")
     notes.append("CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu; funded by NSF EIA-0196217), "
                  "clips in penwalk/data/mocap")  # fmt: skip
     return {"name": "gait", "title": "gait: penwalk's motion against human motion capture (30 fps)",
-            "columns": columns, "rows": rows, "notes": notes, "clips": results}  # fmt: skip
+            "columns": columns, "rows": rows, "notes": notes, "clips": results, "summary": total,
+            "tables": [{"title": "gait targets (issue 22.3, 22.4): per clip, the human's value, penwalk's, the verdict",
+                        "columns": ["clip", "gait", "target", "rule", "human", "penwalk", "verdict"],
+                        "rows": verdict_rows}]}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

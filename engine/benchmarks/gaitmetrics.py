@@ -82,6 +82,26 @@ def along_path_offsets(pelvis_xy: np.ndarray, footprint_xy: np.ndarray, headings
     return np.einsum("ij,ij->i", np.asarray(pelvis_xy) - np.asarray(footprint_xy), forward_of(headings_deg))
 
 
+def travel_directions(t: np.ndarray, xy: np.ndarray, half_window_s: float) -> np.ndarray:
+    """Per sample, the unit direction of travel of a horizontal track: from ``half_window_s`` before to after.
+
+    The window is clipped at the track's ends; half a stride or more smooths out the sway.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    xy = np.asarray(xy, dtype=np.float64)
+    ahead = np.column_stack([np.interp(np.minimum(t + half_window_s, t[-1]), t, xy[:, k]) for k in (0, 1)])
+    behind = np.column_stack([np.interp(np.maximum(t - half_window_s, t[0]), t, xy[:, k]) for k in (0, 1)])
+    d = ahead - behind
+    norm = np.hypot(d[:, 0], d[:, 1])
+    return d / np.where(norm > 0, norm, np.nan)[:, None]
+
+
+def along_path_leads(t: np.ndarray, ours_xy: np.ndarray, reference_xy: np.ndarray, half_window_s: float) -> np.ndarray:
+    """Per sample, how far ``ours_xy`` is ahead of ``reference_xy`` along the reference's direction of travel, metres."""
+    directions = travel_directions(t, reference_xy, half_window_s)
+    return np.einsum("ij,ij->i", np.asarray(ours_xy, dtype=np.float64) - np.asarray(reference_xy), directions)
+
+
 def sway_offsets(pelvis_xy: np.ndarray, footprint_xy: np.ndarray) -> np.ndarray:
     """Per inner footprint of an alternating sequence, the pelvis's offset toward it from the walking line.
 

@@ -61,7 +61,9 @@ def targets_note(targets: dict[str, bool]) -> str:
 
 
 def format_result(result: dict[str, Any]) -> str:
-    """The table of a benchmark result dict, followed by its ``notes`` lines, if any."""
+    """The table of a benchmark result dict, then any further ``tables`` (dicts of their own), then its ``notes``."""
     text = format_table(result.get("title", "benchmark"), result["columns"], result["rows"])
+    for extra in result.get("tables") or []:
+        text += "\n\n" + format_table(extra.get("title", ""), extra["columns"], extra["rows"])
     notes = result.get("notes") or []
     return text + "".join(f"\n  {n}" for n in notes)
