@@ -200,12 +200,16 @@ def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channe
     by_clip = {r["clip"]: r for r in result["clips"]}
     for r in by_clip.values():
         assert r["human"]["correlation"] == 1.0 and -1.0 <= r["penwalk"]["correlation"] <= 1.0
-        assert set(r["targets"]) >= {"rise", "accel", "correlation"}
+        assert set(r["targets"]) >= {"accel", "correlation"}  # a run's targets (issue 22.4); walks have all six
     # Real human motion, classified from its contacts: the walks walk, the run runs.
-    assert all(set(by_clip[c]["gaits"]) == {"walk"} for c in ("35_05", "07_11", "39_03"))
+    assert all(set(by_clip[c]["gaits"]) == {"walk"} for c in ("35_05", "07_11", "39_03", "07_01", "39_10"))
+    assert all(len(by_clip[c]["targets"]) == 6 for c in ("35_05", "07_11", "39_03", "07_01", "39_10"))
     assert 1.3 < by_clip["39_03"]["human"]["speed"] < 1.6  # issue 22.8: walks of 1.3-1.6 m/s
+    assert all(1.3 < by_clip[c]["human"]["speed"] < 1.6 for c in ("39_03", "07_01", "39_10"))
     # At the middle of the contact people's pelvis has passed over the ankle (push-off is behind them).
-    assert all(0.03 < by_clip[c]["human"]["offset"] < 0.15 for c in CLIPS)
+    assert all(0.03 < by_clip[c]["human"]["ahead"] < 0.15 for c in CLIPS)
+    # The human is the reference of the along-path offset: its own offset is 0 by definition.
+    assert all(by_clip[c]["human"]["offset"] == 0.0 for c in CLIPS)
     assert set(by_clip["35_26"]["gaits"]) == {"run"}
     assert 1.1 < by_clip["35_05"]["human"]["speed"] < 1.8 and by_clip["35_26"]["human"]["speed"] > 2.5
     assert 0.015 < by_clip["35_05"]["human"]["rise"] < 0.07 and by_clip["35_05"]["human"]["pitch_strike"] > 10
@@ -230,3 +234,69 @@ def test_a_pitch_channel_is_read_when_the_model_carries_one(monkeypatch):
                         raising=False)  # fmt: skip
     row = bench.compare_clip("07_11")
     assert row["pitch_carried"] and row["penwalk"]["pitch_off"] == pytest.approx(-3.0)
+
+
+def test_verdicts_follow_issue_22s_targets_on_hand_built_numbers():
+    met = bench.target_met
+    assert met("rise", 0.03, 0.0181, run=False) and met("rise", 0.03, 0.0479, run=False)  # 0.6x-1.6x
+    assert not met("rise", 0.03, 0.017, run=False) and not met("rise", 0.03, 0.049, run=False)
+    assert not met("rise", 0.0, 0.01, run=False)  # no ratio to a human who does not rise
+    assert met("accel", 3.0, 6.0, run=False) and not met("accel", 3.0, 6.1, run=False)
+    assert met("correlation", 1.0, 0.8, run=False) and not met("correlation", 1.0, 0.79, run=False)
+    assert met("correlation", 1.0, 0.6, run=True) and not met("correlation", 1.0, 0.59, run=True)
+    assert met("offset", 0.0, -0.05, run=False) and not met("offset", 0.0, 0.051, run=False)
+    assert met("sway", 0.05, 0.025, run=False) and met("sway", 0.05, 0.075, run=False)
+    assert not met("sway", 0.05, 0.024, run=False) and not met("sway", -0.01, -0.01, run=False)
+    assert met("low", 0.05, 0.109, run=False) and met("low", 0.05, -0.009, run=False)  # within 60 ms
+    assert not met("low", 0.05, 0.111, run=False)
+    assert not met("accel", 3.0, float("nan"), run=False)  # a measure that could not be taken is not met
+    with pytest.raises(KeyError):
+        met("pitch", 1.0, 1.0, run=False)
+
+
+def test_a_run_is_judged_on_issue_22_4s_targets_and_the_summary_counts_them():
+    human = {"rise": 0.03, "accel": 3.0, "correlation": 1.0, "offset": 0.0, "sway": 0.05, "low": 0.05}
+    ours = {"rise": 0.04, "accel": 7.0, "correlation": 0.7, "offset": -0.1, "sway": 0.05, "low": 0.05}
+    walk = bench.verdicts(human, ours, run=False)
+    run = bench.verdicts(human, ours, run=True)
+    assert [v["target"] for v in walk] == ["rise", "accel", "correlation", "offset", "sway", "low"]
+    assert [(v["target"], v["met"]) for v in run] == [("accel", False), ("correlation", True)]
+    assert {v["target"]: v["met"] for v in walk} == {"rise": True, "accel": False, "correlation": False,
+                                                      "offset": False, "sway": True, "low": True}  # fmt: skip
+    assert walk[2]["rule"] == "at least 0.8" and run[1]["rule"] == "at least 0.6"
+    total = bench.summary([{"verdicts": walk}, {"verdicts": run}])
+    assert total["targets"]["accel"] == {"met": 0, "of": 2} and total["targets"]["rise"] == {"met": 1, "of": 1}
+    assert (total["met"], total["of"], total["all_met"]) == (4, 8, False)
+
+
+def test_along_path_lead_is_measured_against_the_reference_along_its_travel():
+    t = np.arange(0, 3, 1 / 30)
+    sway = 0.025 * np.sin(np.pi * t / 0.55)
+    reference = np.column_stack([sway, 1.3 * t])  # along +Y, swaying side to side
+    behind = reference - np.array([0.0, 0.03])
+    assert gm.along_path_leads(t, behind, reference, 0.5) == pytest.approx(np.full(len(t), -0.03), abs=1e-3)
+    sideways = reference + np.array([0.04, 0.0])  # beside the reference is not ahead of it
+    inner = slice(15, -15)  # half a second from the ends, where the window is whole
+    assert gm.along_path_leads(t, sideways, reference, 0.5)[inner] == pytest.approx(np.zeros(60), abs=2e-3)
+    angle = 1.3 * t / 5.0  # a curve of radius 5 m, counterclockwise
+    circle = 5.0 * np.column_stack([np.cos(angle), np.sin(angle)])
+    later = 5.0 * np.column_stack([np.cos(angle + 0.01), np.sin(angle + 0.01)])  # 5 cm ahead on the arc
+    assert gm.along_path_leads(t, later, circle, 0.5)[5:-5] == pytest.approx(0.05, abs=1e-3)
+
+
+def test_the_bench_prints_a_verdict_table_and_its_json_carries_the_verdicts():
+    import json
+
+    from penwalk.benchmarks.table import format_result
+
+    result = bench.run()
+    table = result["tables"][0]
+    assert table["columns"] == ["clip", "gait", "target", "rule", "human", "penwalk", "verdict"]
+    judged = sum(len(r["verdicts"]) for r in result["clips"])
+    assert len(table["rows"]) == judged + 1 and table["rows"][-1][2] == "summary"
+    assert {row[6] for row in table["rows"][:-1]} <= {"met", "MISSED"}
+    assert result["summary"]["of"] == judged
+    text = format_result(result)
+    assert table["title"] in text and "summary" in text
+    decoded = json.loads(json.dumps(result))
+    assert decoded["clips"][0]["verdicts"][0].keys() >= {"target", "rule", "human", "penwalk", "met"}
