@@ -57,18 +57,18 @@ def figures_block(results: dict[str, Any]) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def replace_block(readme: str, block: str) -> str:
+def replace_block(readme: str, block: str, begin: str = BEGIN, end: str = END) -> str:
     """``readme`` (the figures' document) with the text between the marker lines replaced by ``block``.
 
     Raises:
         ValueError: the markers are missing or out of order.
     """
     try:
-        head, rest = readme.split(BEGIN + "\n", 1)
-        _, tail = rest.split(END, 1)
+        head, rest = readme.split(begin + "\n", 1)
+        _, tail = rest.split(end, 1)
     except ValueError:
-        raise ValueError(f"the document has no {BEGIN} ... {END} block") from None
-    return f"{head}{BEGIN}\n{block}{END}{tail}"
+        raise ValueError(f"the document has no {begin} ... {end} block") from None
+    return f"{head}{begin}\n{block}{end}{tail}"
 
 
 def main(argv: list[str] | None = None) -> int:
