@@ -1,9 +1,9 @@
-"""Regenerate docs/motion.md's gait table (human motion capture against penwalk) from one ``penwalk bench --only gait --json`` run.
+"""Regenerate docs/motion.md's gait table (human motion capture against penwalk) from one gait bench run.
 
 Usage (from the repository root):
 
     .venv/bin/python tools/gait_table.py                  # runs the gait bench once, then writes the table
-    .venv/bin/python tools/gait_table.py --json run.json  # from a saved run (penwalk bench --only gait --json > run.json)
+    .venv/bin/python tools/gait_table.py --json run.json  # a saved `penwalk bench --only gait --json > run.json`
 
 The text between ``<!-- gait:begin -->`` and ``<!-- gait:end -->`` in docs/motion.md is replaced by
 the run's date and commit, the measures of every clip (human and penwalk) and the verdicts on
@@ -89,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
 
     text = replace_block(args.doc.read_text(encoding="utf-8"), gait_block(results, head.stdout.strip()), BEGIN, END)
     atomic_write_text(args.doc, text)
-    print(f"gait_table: wrote the run of {results.get('machine', {}).get('date', '?')} into {args.doc}", file=sys.stderr)
+    date = results.get("machine", {}).get("date", "?")
+    print(f"gait_table: wrote the run of {date} into {args.doc}", file=sys.stderr)
     return 0
 
 

@@ -96,8 +96,9 @@ def travel_directions(t: np.ndarray, xy: np.ndarray, half_window_s: float) -> np
     return d / np.where(norm > 0, norm, np.nan)[:, None]
 
 
-def along_path_leads(t: np.ndarray, ours_xy: np.ndarray, reference_xy: np.ndarray, half_window_s: float) -> np.ndarray:
-    """Per sample, how far ``ours_xy`` is ahead of ``reference_xy`` along the reference's direction of travel, metres."""
+def along_path_leads(t: np.ndarray, ours_xy: np.ndarray, reference_xy: np.ndarray,
+                     half_window_s: float) -> np.ndarray:  # fmt: skip
+    """Per sample, how far ``ours_xy`` is ahead of ``reference_xy`` along the reference's travel, metres."""
     directions = travel_directions(t, reference_xy, half_window_s)
     return np.einsum("ij,ij->i", np.asarray(ours_xy, dtype=np.float64) - np.asarray(reference_xy), directions)
 
