@@ -4,12 +4,11 @@ import asyncio
 import json
 import signal
 import socket
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
+from polling import signal_once_fed
 
 from penwalk.cli.main import main
 from penwalk.devices import encode
@@ -145,17 +144,13 @@ def test_parse_speed():
 
 
 @pytest.mark.slow
-def test_ctrl_c_finishes_the_files_and_exits_0(capture, tmp_path):
+def test_ctrl_c_finishes_the_files_and_exits_0(capture, tmp_path, monkeypatch, capsys):
     out = tmp_path / "int"
-    proc = subprocess.Popen([sys.executable, "-m", "penwalk", "replay", str(capture), "-o", str(out),
-                             "--no-window", "--speed", "realtime"], stderr=subprocess.PIPE, text=True)
-    first = proc.stderr.readline()  # the replay has started (a slow start must not eat the interrupt)
-    assert "replaying" in first, first
-    time.sleep(2.0)  # about a third of the walk, at recorded speed
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err
-    assert "interrupted" in err
+    total = sum(1 for line in capture.read_bytes().splitlines() if line.startswith(b"E:"))
+    killer = signal_once_fed(monkeypatch, total // 3, signal.SIGINT)  # about a third of the walk, at recorded speed
+    assert main(["replay", str(capture), "-o", str(out), "--no-window", "--speed", "realtime"]) == 0
+    killer.join()
+    assert "interrupted" in capsys.readouterr().err
     take = load_take(out.with_suffix(".footprints.json"))
     assert 0 < len(take.footprints) < 8
 
