@@ -260,6 +260,8 @@ def test_one_performer_a_second_device_is_busy_and_takes_over_only_when_asked():
      "malformed JSON"),
     ('{"type": "control", "t": 1e12, "action": "format-disk"}', 1008, "action must be"),
     ('{"type": "hello", "v": 1, "t": 1e12, "ua": "again"}', 1008, "hello sent twice"),
+    # a page time far ahead of the page's own clock would stamp the take's later samples in the past
+    ('{"type": "ping", "t": 9e13, "id": 1}', 1008, "ahead of its arrival on the page's clock"),
     (b"\x00\x01binary", 1003, "binary"),
 ])
 @pytest.mark.slow

@@ -17,6 +17,7 @@ from penwalk.segment import SegmenterParams
 from penwalk.sources.web import PointerDecoder, PointerLogReplaySource, WebSource, virtual_tablet
 from penwalk.take.heading import tilt_heading
 from penwalk.web.clock import ClockOffset
+from penwalk.web.messages import MessageError, validate
 
 MS = 1_000_000
 SPEC = virtual_tablet()
@@ -163,6 +164,32 @@ def test_mapped_times_never_go_backwards_when_the_estimate_drops():
     clock.observe(20 * MS, BASE_NS + 21 * MS)  # a faster message: the estimate drops 9 ms
     assert clock.to_engine(6 * MS) == first  # not before what was handed out
     assert clock.to_engine(30 * MS) == BASE_NS + 31 * MS
+
+
+def test_a_new_connection_estimates_the_pages_clock_afresh_and_times_never_go_back():
+    clock = ClockOffset()
+    clock.observe(0, BASE_NS + 10 * MS)
+    handed = clock.to_engine(100 * MS)
+    clock.restart()  # a reconnecting page, whose clock may be another
+    clock.observe(10**9 * MS, BASE_NS + 300 * MS)
+    assert clock.to_engine(10**9 * MS + 5 * MS) == BASE_NS + 305 * MS > handed
+    clock.restart()
+    clock.observe(0, BASE_NS + 10 * MS)  # a clock far behind the last: held at what was handed out
+    assert clock.to_engine(5 * MS) == BASE_NS + 305 * MS
+
+
+def test_a_message_from_no_clock_of_its_page_is_refused_live_and_nothing_of_it_is_taken():
+    source = WebSource(SPEC)
+    at = lambda page_ms: BASE_NS + round((page_ms - PAGE0 + 0.5) * MS)  # noqa: E731 - its arrival
+    source.connect(at(PAGE0), {"ua": "test"})
+    source.message(validate({"type": "hello", "v": 1, "t": PAGE0, "ua": "test"}), at(PAGE0))
+    lies = validate({"type": "ping", "t": PAGE0 + 10**9, "id": 1})  # a ping stamped 11 days ahead
+    with pytest.raises(MessageError, match="ahead of its arrival on the page's clock"):
+        source.message(lies, at(PAGE0 + 20))
+    assert source.messages == 1 and source.decoder.clock.offset_ns == at(PAGE0) - round(PAGE0 * MS)
+    source.connect(at(PAGE0 + 10**9), {"ua": "test"})  # a new connection is a new page clock
+    source.message(lies, at(PAGE0 + 10**9))
+    assert source.messages == 2
 
 
 def test_footprint_times_are_the_pages_not_the_networks():

@@ -23,6 +23,7 @@ from typing import IO, Any, Final
 
 from .. import tablets
 from ..errors import CaptureFormatError
+from ..web.clock import PageClock
 from ..web.messages import MessageError, validate
 from . import input_files, jsonfile
 from .guarded import GuardedWriter
@@ -123,49 +124,7 @@ class PointerLogWriter:
         self.close()
 
 
-MAX_CLOCK_LEAD_NS: Final = 60_000_000_000
-"""How far a message's page time may go back, or run ahead of its arrival (``_PageClock``)."""
 LINE_HINT: Final = "the log is damaged or was not written by penwalk; repair or delete that line (docs/web.md)"
-
-
-class _PageClock:
-    """The page's clock against arrivals, one connection at a time: a message that breaks it is refused.
-
-    The page stamps every message with ``performance.timeOrigin + performance.now()``
-    when it sends it (engine/web/page/link.js), from one worker, over one WebSocket:
-    within a connection the times do not go back.  And nothing arrives before it was
-    sent: ``arrival - t`` is the clock offset plus a delay that is never negative, so
-    no message can undercut the smallest difference seen so far by more than that
-    message's delay (milliseconds on a LAN) plus the clocks' drift.  A message that
-    goes back, or undercuts it, by more than ``MAX_CLOCK_LEAD_NS`` (60 s: room for
-    stalls, drift and hand-made logs) carries a time from no clock of that page (a
-    ``ping`` stamped years ahead); decoded, it would pull the clock estimate
-    (``penwalk.web.clock``) so far that every sample of the next 10 s fell on one
-    instant and the take lost its footprints.  Such a line is refused, naming it; the
-    hint says to delete it, after which the take replays.
-    """
-
-    def __init__(self) -> None:
-        self.restart()
-
-    def restart(self) -> None:
-        """A new connection: a new page clock."""
-        self.min_diff: int | None = None
-        self.last_t: float | None = None
-        self.last_line = 0
-
-    def check(self, msg: dict[str, Any], at: int, line: int) -> None:
-        """Raise ValueError (the reason) unless message ``msg``, arrived ``at`` on ``line``, fits the clock."""
-        t = msg["t"]
-        if self.last_t is not None and (self.last_t - t) * 1_000_000 > MAX_CLOCK_LEAD_NS:
-            raise ValueError(f"message time t={t:.3f} ms is {(self.last_t - t) / 1000:.6g} s before line "
-                             f"{self.last_line}'s: a page's clock does not go back within a connection")
-        diff = at - round(t * 1_000_000)
-        if self.min_diff is not None and self.min_diff - diff > MAX_CLOCK_LEAD_NS:
-            raise ValueError(f"message time t={t:.3f} ms is {(self.min_diff - diff) / 1e9:.6g} s ahead of its "
-                             f"arrival on the page's clock (at most {MAX_CLOCK_LEAD_NS / 1e9:g} s)")
-        self.min_diff = diff if self.min_diff is None else min(self.min_diff, diff)
-        self.last_t, self.last_line = t, line
 
 
 def _check_entry(entry: Any) -> dict[str, Any]:
@@ -263,7 +222,7 @@ def read_pointer_log(source: str | os.PathLike[str] | IO[str] | IO[bytes], *,
     Every line is checked as the network's messages are (``penwalk.web.messages``) and
     more: UTF-8, strict JSON (no NaN, nothing nested deeper than JSON's limits), the
     header's ``tablet`` (``penwalk.tablets.check_tablet_json``) and each
-    connection's page clock (``_PageClock``).
+    connection's page clock (``penwalk.web.clock.PageClock``).
 
     Args:
         source: a path (opened as ``penwalk.formats.input_files.open_input`` does: a regular
@@ -291,7 +250,7 @@ def read_pointer_log(source: str | os.PathLike[str] | IO[str] | IO[bytes], *,
         raise
 
     def entries() -> Iterator[dict[str, Any]]:
-        clock = _PageClock()
+        clock = PageClock()
         lines = iter(f)
         number = 1
         try:

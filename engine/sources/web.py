@@ -32,7 +32,7 @@ import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE, Kind, ToolClass
 from ..tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
-from ..web.clock import ClockOffset
+from ..web.clock import ClockOffset, PageClock
 from .base import RingSource
 
 NS_PER_MS: Final = 1_000_000
@@ -109,6 +109,10 @@ class PointerDecoder:
         if rows:
             out[:] = rows
         return out
+
+    def connect(self) -> None:
+        """A new connection: its page's clock is estimated afresh (``ClockOffset.restart``)."""
+        self.clock.restart()
 
     def observe(self, msg: dict[str, Any], arrival_ns: int) -> None:
         """A message's send time, for the clock offset."""
@@ -216,6 +220,7 @@ class WebSource(RingSource):
         self.server = server
         self.log = log
         self.decoder = PointerDecoder(spec)
+        self._page_clock = PageClock()  # what a pointer log may hold is what this route takes
         self.pushed = 0  # records pushed into the ring
         self.delivered = 0  # records handed to the consumer
         self.messages = 0
@@ -246,10 +251,22 @@ class WebSource(RingSource):
 
     def connect(self, arrival_ns: int, hello: dict[str, Any]) -> None:
         """A performer's connection was accepted."""
+        self.decoder.connect()
+        self._page_clock.restart()
         self._log({"at": arrival_ns, "open": hello})
 
     def message(self, msg: dict[str, Any], arrival_ns: int) -> None:
-        """One validated message from the performer's page: decoded, then logged (the log holds what the take has)."""
+        """One validated message from the performer's page: decoded, then logged (the log holds what the take has).
+
+        Raises:
+            MessageError: its time comes from no clock of its page (``PageClock``): nothing of it is taken.
+        """
+        try:
+            self._page_clock.check(msg, arrival_ns, self.messages + 1)
+        except ValueError as exc:
+            from ..web.messages import MessageError  # the web stage's refusal: the server closes that connection
+
+            raise MessageError(str(exc)) from None
         self.messages += 1
         records = self.decoder.decode(msg, arrival_ns)
         self._log({"at": arrival_ns, "msg": msg})
@@ -408,6 +425,9 @@ def iter_pointer_log_samples(path: str | os.PathLike[str]) -> Iterator[np.ndarra
     header, entries = read_pointer_log(path)
     decoder = PointerDecoder(pointer_log_spec(header))
     for entry in entries:
+        if "open" in entry:
+            decoder.connect()
+            continue
         if "msg" in entry:
             records = decoder.decode(entry["msg"], entry["at"])
         elif "close" in entry:
@@ -469,10 +489,11 @@ class PointerLogReplaySource(WebSource):
                     await asyncio.sleep(0)  # let the consumer drain: a replay waits, never drops
                 if self._stopped:  # asked after every wait: nothing is fed once the take has ended
                     return
-                if "msg" in entry:
-                    msg = entry["msg"]
+                if "open" in entry:
+                    self.decoder.connect()
+                elif "msg" in entry:
                     self.messages += 1
-                    self._push(self.decoder.decode(msg, at))
+                    self._push(self.decoder.decode(entry["msg"], at))
                 elif "close" in entry:
                     self._push(self.decoder.disconnect())
                 elif "action" in entry and entry["action"] != "finish":

@@ -11,15 +11,18 @@
 5011
 
 The offset is the minimum of ``arrival - t`` over the last ``window_ns`` (10 s); times handed out
-never go back.  Why that bounds the jitter: docs/web.md, "Time".
+never go back; each connection starts its own estimate (``restart``).  ``PageClock`` refuses a
+message whose time no clock of its page gave.  Why: docs/web.md, "Time".
 """
 
 from __future__ import annotations
 
 from collections import deque
-from typing import Final
+from typing import Any, Final
 
 DEFAULT_WINDOW_NS: Final = 10_000_000_000
+MAX_CLOCK_LEAD_NS: Final = 60_000_000_000
+"""How far a message's page time may go back, or run ahead of its arrival (``PageClock``)."""
 
 
 class ClockOffset:
@@ -48,6 +51,10 @@ class ClockOffset:
             raise ValueError("no message observed yet")
         return self._candidates[0][1]
 
+    def restart(self) -> None:
+        """A new connection: estimate afresh (its page may have another clock); times still never go back."""
+        self._candidates.clear()
+
     def observe(self, page_ns: int, arrival_ns: int) -> None:
         """One message sent at ``page_ns`` (page clock) arrived at ``arrival_ns`` (monotonic)."""
         diff = arrival_ns - page_ns
@@ -66,3 +73,44 @@ class ClockOffset:
             t = self._last_out
         self._last_out = t
         return t
+
+
+class PageClock:
+    """The page's clock against arrivals, one connection at a time: a message that breaks it is refused.
+
+    The page stamps every message with ``performance.timeOrigin + performance.now()``
+    when it sends it (engine/web/page/link.js), from one worker, over one WebSocket:
+    within a connection the times do not go back.  And nothing arrives before it was
+    sent: ``arrival - t`` is the clock offset plus a delay that is never negative, so
+    no message can undercut the smallest difference seen so far by more than that
+    message's delay (milliseconds on a LAN) plus the clocks' drift.  A message that
+    goes back, or undercuts it, by more than ``MAX_CLOCK_LEAD_NS`` (60 s: room for
+    stalls, drift and hand-made logs) carries a time from no clock of that page (a
+    ``ping`` stamped years ahead); taken, it would pull the clock estimate
+    (``ClockOffset``) so far that every sample of the next 10 s fell on one instant and
+    the take lost its footprints.  The live route refuses such a message (closing that
+    connection, ``penwalk.sources.web``), and the pointer log's reader such a line,
+    naming it (``penwalk.formats.pointerlog``): a log holds what the live route took.
+    """
+
+    def __init__(self) -> None:
+        self.restart()
+
+    def restart(self) -> None:
+        """A new connection: a new page clock."""
+        self.min_diff: int | None = None
+        self.last_t: float | None = None
+        self.last_line = 0
+
+    def check(self, msg: dict[str, Any], at: int, line: int) -> None:
+        """Raise ValueError (the reason) unless message ``msg``, arrived ``at`` on ``line``, fits the clock."""
+        t = msg["t"]
+        if self.last_t is not None and (self.last_t - t) * 1_000_000 > MAX_CLOCK_LEAD_NS:
+            raise ValueError(f"message time t={t:.3f} ms is {(self.last_t - t) / 1000:.6g} s before line "
+                             f"{self.last_line}'s: a page's clock does not go back within a connection")
+        diff = at - round(t * 1_000_000)
+        if self.min_diff is not None and self.min_diff - diff > MAX_CLOCK_LEAD_NS:
+            raise ValueError(f"message time t={t:.3f} ms is {(self.min_diff - diff) / 1e9:.6g} s ahead of its "
+                             f"arrival on the page's clock (at most {MAX_CLOCK_LEAD_NS / 1e9:g} s)")
+        self.min_diff = diff if self.min_diff is None else min(self.min_diff, diff)
+        self.last_t, self.last_line = t, line

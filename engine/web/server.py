@@ -315,13 +315,24 @@ class WebServer:
                     break
                 greeted = True
                 self.source.connect(arrival, {"ua": msg["ua"]})
-                self.source.message(msg, arrival)
+                if not await self._take(conn, msg, arrival):
+                    break
                 self._queue(conn, {"type": "welcome", "v": PROTOCOL_VERSION, **self.page_config,
                                    "floorplan": self.floorplan is not None, **self.source.welcome()})
                 continue
-            self.source.message(msg, arrival)
+            if not await self._take(conn, msg, arrival):
+                break
             if msg["type"] == "ping":
                 self._queue(conn, {"type": "pong", "id": msg["id"], "t": msg["t"]})
+
+    async def _take(self, conn: _Connection, msg: dict[str, Any], arrival: int) -> bool:
+        """Hand a checked message to the take; a refused one (its time runs ahead) closes the connection."""
+        try:
+            self.source.message(msg, arrival)
+        except MessageError as exc:
+            await self._close(conn, exc.code, str(exc))
+            return False
+        return True
 
     def _end(self, conn: _Connection, reason: str) -> None:
         """The connection is no longer the performer's: lift its pointers (once)."""
