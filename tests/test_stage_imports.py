@@ -170,8 +170,9 @@ def test_portable_a_replay_an_export_and_a_browser_take_run_without_the_linux_ca
 import asyncio
 from penwalk.cli.main import main
 from penwalk.sources.base import make_wake
-write, watch = make_wake()
-assert write != watch  # a pipe, not an eventfd
+wake = make_wake()
+assert wake.kind == "pipe"  # a pipe, not an eventfd
+wake.close()
 assert main(["replay", {str(capture)!r}, "-o", {str(take)!r}, "--speed", "max", "--no-window"]) == 0
 assert main(["export", {str(take) + ".footprints.json"!r}, "--gltf", {str(glb)!r}]) == 0
 

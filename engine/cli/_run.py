@@ -13,7 +13,6 @@ saves the take without the exports not yet finished.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import os
 import signal
@@ -23,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ..export.registry import BY_KIND, ON_REQUEST, default_exports
+from ..run.engine_loop import run_engine
 from ..run.fileio import OutputCollisionError, OutputPlan, check_output_name, same_file
 from ..run.pipeline import TakeConfig, TakeSession, run_take
 from ..sources.formats import CAPTURE_FORMATS
@@ -226,7 +226,7 @@ def run_take_command(source: Any, spec: TabletSpec, config: TakeConfig, args: An
                     run_take_beside_window(source, spec, config, session=session, save=False,
                                            make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan))
                 else:
-                    asyncio.run(run_take(source, spec, config, session=session, save=False))
+                    run_engine(run_take(source, spec, config, session=session, save=False))
             except KeyboardInterrupt:
                 print("penwalk: interrupted", file=sys.stderr)
                 if not signals.received:

@@ -23,7 +23,9 @@ import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# The signals that end a take; SIGHUP where there is one (not on Windows).
+_HANGUP: tuple[signal.Signals, ...] = (signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, *_HANGUP)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -119,5 +121,5 @@ def signals_interrupt() -> Iterator[None]:
     def handler(signum: int, frame: object) -> None:
         raise Interrupted(signum)
 
-    with _handlers(handler, (signal.SIGTERM, signal.SIGHUP)):
+    with _handlers(handler, (signal.SIGTERM, *_HANGUP)):
         yield

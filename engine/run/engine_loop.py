@@ -24,9 +24,12 @@ so the segmenter and the take are only ever touched by the engine's thread.
 from __future__ import annotations
 
 import asyncio
+import sys
 import threading
-from collections.abc import Callable
-from typing import Any, Final
+from collections.abc import Callable, Coroutine
+from typing import Any, Final, TypeVar
+
+_T = TypeVar("_T")
 
 CONTROL_TIMEOUT_S: Final = 5.0  # a key's control waits at most this long for the engine's loop
 
@@ -64,3 +67,20 @@ class EngineLoop:
             return asyncio.run_coroutine_threadsafe(run(), loop).result(timeout=CONTROL_TIMEOUT_S)
         except RuntimeError:  # the loop closed meanwhile: the take is over, run it here
             return fn(*args)
+
+
+def new_engine_loop() -> asyncio.AbstractEventLoop:
+    """A new event loop for the engine's thread: one that watches the consumer's wake (``add_reader``).
+
+    Windows' default loop (Proactor) has no ``add_reader``; its selector loop has, for sockets
+    (``sources.base.make_wake`` gives a socket pair there).  Elsewhere asyncio's default loop.
+    """
+    if sys.platform == "win32":
+        return asyncio.SelectorEventLoop()
+    return asyncio.new_event_loop()
+
+
+def run_engine(main: Coroutine[Any, Any, _T]) -> _T:
+    """``asyncio.run(main)`` on ``new_engine_loop()``: how the CLI, replays and the window's engine thread run takes."""
+    with asyncio.Runner(loop_factory=new_engine_loop) as runner:
+        return runner.run(main)

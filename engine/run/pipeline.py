@@ -51,7 +51,7 @@ from ..take.events import ENGINE_EVENTS, EventDispatcher
 from ..take.footprints import Footprint, Take
 from ..take.status import LiveStatus
 from ..take.stride import StrideChecker
-from .engine_loop import EngineLoop
+from .engine_loop import EngineLoop, run_engine
 from .record import write_take_files
 
 STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
@@ -519,7 +519,7 @@ def replay_capture(path: str | os.PathLike[str], config: TakeConfig, *, tablet: 
     bind = getattr(source, "bind_session", None)  # a browser take's page actions (undo, swap, pause)
     if bind is not None:
         bind(session)
-    session = asyncio.run(run_take(source, capture.spec, config, session=session))
+    session = run_engine(run_take(source, capture.spec, config, session=session))
     if getattr(source, "truncated_tail", False) and on_truncated is not None:
         on_truncated(source.reports)
     session.take.source = {"capture": os.fspath(path)}

@@ -25,8 +25,11 @@ each wake, drains everything into a NumPy batch.  ``async for batch in source`` 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import functools
 import os
+import socket
+import sys
 import threading
 import time
 from collections.abc import AsyncIterator, Callable, Sequence
@@ -84,17 +87,14 @@ class RingSource:
             # The live consumer asks on every batch: the native counter read by a C-level call
             # (no Python frame, which a cold live wake pays several microseconds for).
             self.dropped = functools.partial(getattr, self._native_ring, "dropped")  # type: ignore[method-assign]
-        # The consumer's wake: ``wake_fd`` is written (a producer thread, in C or Python),
-        # ``_watch_fd`` watched by the loop: one eventfd where the OS has it (Linux), else a pipe.
-        self.wake_fd, self._watch_fd = make_wake()
-        self._write_wake: Callable[[], object]
-        self._read_wake: Callable[[], object]
-        if self.wake_fd == self._watch_fd:
-            self._write_wake = functools.partial(os.eventfd_write, self.wake_fd, 1)
-            self._read_wake = functools.partial(os.eventfd_read, self.wake_fd)
-        else:
-            self._write_wake = functools.partial(os.write, self.wake_fd, WAKE_WORD)
-            self._read_wake = functools.partial(os.read, self._watch_fd, _WAKE_READ)
+        # The consumer's wake (``make_wake``): ``wake_fd`` is written (a producer thread, in C or
+        # Python), ``_watch_fd`` watched by the loop.  ``_wake_in_c``: a producer in C may write
+        # ``wake_fd`` itself (an eventfd or a pipe; a socket pair's end is woken by ``wake()`` only).
+        self._wake = make_wake()
+        self.wake_fd, self._watch_fd = self._wake.write_fd, self._wake.watch_fd
+        self._wake_in_c = self._wake.kind != "socket"
+        self._write_wake: Callable[[], object] = self._wake.write
+        self._read_wake: Callable[[], object] = self._wake.read
         # The fd number is closed only when nothing can use it any more: wake() holds this
         # lock to write it, aclose() to close it (a closed number may already be reused by
         # another file, so a late write must not reach it), and the loop's reader callback
@@ -157,7 +157,7 @@ class RingSource:
             if self.wake_fd >= 0:
                 try:
                     self._write_wake()
-                except BlockingIOError:  # a full pipe: wakes are pending already
+                except BlockingIOError:  # a full pipe or socket: wakes are pending already
                     pass
 
     def request_stop(self) -> None:
@@ -358,10 +358,8 @@ class RingSource:
     def _stop_and_close(self) -> None:
         self._stop()
         with self._wake_lock:
-            fd, self.wake_fd = self.wake_fd, -1
-        os.close(fd)
-        if self._watch_fd != fd:
-            os.close(self._watch_fd)
+            self.wake_fd = -1
+        self._wake.close()
 
     async def __aenter__(self) -> RingSource:
         return self
@@ -370,19 +368,58 @@ class RingSource:
         await self.aclose()
 
 
-def make_wake() -> tuple[int, int]:
-    """The consumer's wake: (the fd producers write ``WAKE_WORD`` to, the fd the loop watches), non-blocking.
+@dataclasses.dataclass(frozen=True)
+class Wake:
+    """The consumer's wake, non-blocking at both ends (``BlockingIOError``: nothing to do).
 
-    One eventfd where the OS has it (Linux: the native reader writes and reads it in C);
-    elsewhere a pipe, which the same 8-byte writes wake.
+    ``write()`` wakes the consumer (any thread); the loop watches ``watch_fd`` (``add_reader``)
+    and its callback calls ``read()``; ``close()`` releases both ends (once).  ``kind``:
+    ``"eventfd"`` (Linux: one fd, which the native reader writes and reads in C), ``"pipe"``
+    (other POSIX systems: the 8-byte writes of an eventfd fill it) or ``"socket"`` (Windows,
+    where the loop's selector watches sockets only: a socket pair, written by ``write()``).
     """
+
+    kind: str
+    write_fd: int
+    watch_fd: int
+    write: Callable[[], object]
+    read: Callable[[], object]
+    close: Callable[[], None]
+
+
+def pipes_selectable() -> bool:
+    """Whether an event loop can watch a pipe: everywhere but Windows, whose ``select`` takes sockets only."""
+    return sys.platform != "win32"
+
+
+def make_wake() -> Wake:
+    """The consumer's wake: an eventfd where the OS has one, else a pipe, else (Windows) a socket pair."""
     if hasattr(os, "eventfd"):
         fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
-        return fd, fd
-    watch, write = os.pipe()  # close-on-exec by default (PEP 446)
-    os.set_blocking(watch, False)
-    os.set_blocking(write, False)
-    return write, watch
+        return Wake("eventfd", fd, fd, functools.partial(os.eventfd_write, fd, 1),
+                    functools.partial(os.eventfd_read, fd), functools.partial(os.close, fd))
+    if pipes_selectable():
+        watch, write = os.pipe()  # close-on-exec by default (PEP 446)
+        os.set_blocking(watch, False)
+        os.set_blocking(write, False)
+
+        def close_pipe() -> None:
+            os.close(write)
+            os.close(watch)
+
+        return Wake("pipe", write, watch, functools.partial(os.write, write, WAKE_WORD),
+                    functools.partial(os.read, watch, _WAKE_READ), close_pipe)
+    # Bound methods of the sockets (they keep them, and so their fds, open until close()).
+    ours, theirs = socket.socketpair()
+    ours.setblocking(False)
+    theirs.setblocking(False)
+
+    def close_sockets() -> None:
+        ours.close()
+        theirs.close()
+
+    return Wake("socket", ours.fileno(), theirs.fileno(), functools.partial(ours.send, WAKE_WORD),
+                functools.partial(theirs.recv, _WAKE_READ), close_sockets)
 
 
 class _ThreadedFeedSource(RingSource):

@@ -56,9 +56,8 @@ class FdSource(RingSource):
     def __init__(self, fd: int, *, hidraw: bool = False, tee: ReportSink | None = None,
                  service: Callable[[FdSource], None] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        if self.wake_fd != self._watch_fd:  # no eventfd here: not Linux, so no hidraw node either
-            os.close(self.wake_fd)
-            os.close(self._watch_fd)
+        if self._wake.kind != "eventfd":  # no eventfd here: not Linux, so no hidraw node either
+            self._wake.close()
             raise OSError(errno.ENOSYS, "the native reader needs Linux (an eventfd to wake the consumer)")
         self.fd = fd
         self.service = service  # device upkeep on each wake (GET_FEATURE 5 answers, mode switch)

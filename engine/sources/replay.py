@@ -201,8 +201,11 @@ class ReplaySource(ReplayThreadSource):
                     return
                 continue
             n = min(len(t) - done, max(1, room // 2))  # each report yields at most 2 samples
-            _native.feed_reports(self.ring, self.decoder, reports[done : done + n], lengths[done : done + n],
-                                 t[done : done + n], self.wake_fd)
+            # The wake written in C where it is an fd C may write (an eventfd, a pipe), else here.
+            pushed = _native.feed_reports(self.ring, self.decoder, reports[done : done + n], lengths[done : done + n],
+                                          t[done : done + n], self.wake_fd if self._wake_in_c else -1)
+            if pushed and not self._wake_in_c:
+                self.wake()
             done += n
             self.reports += n
 

@@ -24,6 +24,7 @@ import threading
 from collections.abc import Callable, Coroutine
 from typing import Any, TypeVar
 
+from ..run.engine_loop import run_engine as run_on_engine_loop
 from ..run.pipeline import TakeConfig, TakeSession, run_take
 from ..tablets import TabletSpec
 
@@ -75,7 +76,7 @@ def run_beside_window(engine: Callable[[Callable[[TakeSession], None]], Coroutin
 
     def run_engine() -> None:
         try:
-            holder["result"] = asyncio.run(engine(announce))
+            holder["result"] = run_on_engine_loop(engine(announce))
         except BaseException as exc:  # noqa: BLE001 - re-raised on the calling thread
             holder["error"] = exc
         finally:

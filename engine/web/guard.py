@@ -42,7 +42,6 @@ import contextlib
 import errno
 import logging
 import os
-import resource
 import socket
 import sys
 import time
@@ -59,6 +58,7 @@ RESERVED_FDS: Final = 64  # descriptors kept for the take's own files (Save, the
 MAX_CONNECTIONS: Final = 1024  # one performer's page needs a handful
 TRUSTED_RESERVE: Final = 8  # slots untrusted connections never fill: the page, its files, the WebSocket
 LOG_INTERVAL_S: Final = 30.0
+_WINDOWS_FD_LIMIT: Final = 512  # _getmaxstdio()'s default (Microsoft C runtime docs): where there is no rlimit
 # accept(2), Linux: these are network errors of the pending connection, "treat them like EAGAIN by retrying".
 _RETRY_ACCEPT: Final = frozenset({errno.ENETDOWN, errno.EPROTO, errno.ENOPROTOOPT, errno.EHOSTDOWN,
                                   errno.EHOSTUNREACH, errno.EOPNOTSUPP, errno.ENETUNREACH, errno.ECONNABORTED}
@@ -85,6 +85,10 @@ class ConnectionLimits:
     @classmethod
     def from_rlimit(cls) -> ConnectionLimits:
         """The limits for this process now (``RLIMIT_NOFILE``'s soft limit, the descriptors open)."""
+        try:
+            import resource  # POSIX only
+        except ImportError:  # Windows: no RLIMIT_NOFILE; its C runtime's default stdio limit
+            return cls.for_fd_limit(_WINDOWS_FD_LIMIT, in_use=_open_descriptors())
         soft, _ = resource.getrlimit(resource.RLIMIT_NOFILE)
         if soft == resource.RLIM_INFINITY:
             soft = 1 << 20
