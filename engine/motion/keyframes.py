@@ -571,6 +571,18 @@ def _time_of(key: Key) -> float:
     return key.time_s
 
 
+def _has_instant(sorted_times: list[float], t: float) -> bool:
+    """Whether ``sorted_times`` holds a time at the same instant as ``t`` (``_same_instant``): O(log n)."""
+    # Two times one float32 apart are at most a float32 spacing apart: look no farther.
+    reach = _SAME_TIME_S + 2.0 * float(np.spacing(np.float32(2.0 * abs(t))))
+    i = bisect.bisect_left(sorted_times, t - reach)
+    while i < len(sorted_times) and sorted_times[i] <= t + reach:
+        if _same_instant(t, sorted_times[i]):
+            return True
+        i += 1
+    return False
+
+
 # A segment's ends (``_segment``): first key's values and out tangent, second key's values and in tangent
 # (rows of x, y, z, heading), the segment's duration and the instant's parameter in it.
 _Ends = tuple[list[float], list[float], list[float], list[float], float, float]
@@ -800,13 +812,30 @@ def _pauses(steps: list[_Step], params: KeyframeParams) -> list[Pause]:
     return pauses
 
 
+class _Spans:
+    """Pauses sorted by start with the latest end so far: whether one overlaps a span, in O(log n)."""
+
+    def __init__(self, pauses: Iterable[Pause]) -> None:
+        spans = sorted((p.start_s, p.end_s) for p in pauses)
+        self._starts = [start for start, _ in spans]
+        self._latest_end: list[float] = []
+        for _, end in spans:
+            self._latest_end.append(max(end, self._latest_end[-1]) if self._latest_end else end)
+
+    def overlap(self, a: float, b: float) -> bool:
+        """Whether a pause ``p`` has ``a < p.end_s and b > p.start_s``."""
+        i = bisect.bisect_left(self._starts, b)  # the pauses starting before b
+        return i > 0 and self._latest_end[i - 1] > a
+
+
 def _typical_swing_s(feet_steps: list[list[_Step]], pauses: list[Pause], frame_s: float) -> float:
     """The median swing of the take outside its pauses (``_DEFAULT_SWING_S`` when there is none)."""
     swings = []
+    spans = _Spans(pauses)
     for steps in feet_steps:
         for a, b in zip(steps, steps[1:], strict=False):
             gap = b.start - a.end
-            if gap >= frame_s and not b.slide and not any(a.end < p.end_s and b.start > p.start_s for p in pauses):
+            if gap >= frame_s and not b.slide and not spans.overlap(a.end, b.start):
                 swings.append(gap)
     if not swings:
         return _DEFAULT_SWING_S
@@ -819,9 +848,10 @@ def _hold(steps: list[_Step], times: list[tuple[float, float]], held: list[Pause
           swing_s: float) -> list[tuple[float, float]]:  # fmt: skip
     """Key times with each swing across a held pause starting only ``swing_s`` before its touch-down."""
     out = list(times)
+    spans = _Spans(held)
     for i in range(len(steps) - 1):
         a1, b0 = out[i][1], out[i + 1][0]
-        if any(a1 < p.end_s and b0 > p.start_s for p in held):
+        if spans.overlap(a1, b0):
             out[i] = (out[i][0], max(a1, b0 - swing_s))
     return out
 
@@ -952,14 +982,23 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     raw: list[tuple[float, float, float, float, int | None]] = [  # t, x, y, heading, footprint
         (*pose, s.index) for pose, s in zip(_footprint_poses(steps, feet, params), steps, strict=True)]  # fmt: skip
     # A held pause: the pelvis stays over the planted feet until the first swing out of it.
+    # Searched in sorted lists (pauses x steps would be quadratic in a long take).
+    by_end = sorted(range(len(steps)), key=lambda i: steps[i].end)  # stable: equal ends in step order
+    ends = [steps[i].end for i in by_end]
+    key_times = sorted(r[0] for r in raw)
+    added: list[float] = []  # the pause keys made so far, sorted
     for p in held:
-        last = max((s for s in steps if s.end <= p.start_s + _SAME_TIME_S), key=lambda s: s.end)
+        before = bisect.bisect_right(ends, p.start_s + _SAME_TIME_S)
+        if before == 0:
+            raise ValueError(f"no footprint ends before the pause at {p.start_s} s")
+        last = steps[by_end[bisect.bisect_left(ends, ends[before - 1])]]  # the latest end, first in step order
         current = feet[f"{last.foot}_foot"]
         other = feet["right_foot" if last.foot == "left" else "left_foot"]
         for t in (p.start_s, p.end_s - swing_s):
-            if p.start_s <= t and not any(_same_instant(t, r[0]) for r in raw):
+            if p.start_s <= t and not _has_instant(key_times, t) and not _has_instant(added, t):
                 cx, cy, _cz, ch = evaluate(current, t)
                 raw.append((t, *_pelvis_pose(cx, cy, ch, other, t, w), None))
+                bisect.insort(added, t)
     # Steps are in start order but keys are at start + phase * duration: re-sort,
     # then merge footprints keyed at one instant (glTF needs increasing times).
     raw.sort(key=lambda r: r[0])

@@ -626,6 +626,8 @@ class Segmenter(EventDispatcher):
             foot = self.take.bindings.get(fp.serial)
             if fp.serial != newcomer and foot is not None and latest[foot] == -math.inf:
                 latest[foot] = fp.start
+                if -math.inf not in latest.values():  # both found: the older footprints cannot change them
+                    break
         return "left" if latest["left"] <= latest["right"] else "right"
 
     def _step(self, piece: machine.Piece) -> FirstStep:
