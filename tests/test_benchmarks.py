@@ -8,6 +8,7 @@ import pytest
 
 from penwalk import _native
 from penwalk.benchmarks import NATIVE_MISSING, command_line, native_extension
+from penwalk.benchmarks.stages import STAGES
 from penwalk.benchmarks.table import targets_note
 
 
@@ -90,15 +91,37 @@ def test_bench_unknown_name_is_exit_2_listing_the_known(fake_benchmarks, capsys)
 
 
 def test_take_benchmark_caches_its_capture_and_replays_it_with_every_export(tmp_path, monkeypatch):
-    from penwalk.benchmarks import take
+    from penwalk.benchmarks import scaling, take
 
-    monkeypatch.setattr(take.tempfile, "tempdir", str(tmp_path))
-    path, made = take.ensure_capture(6)
+    monkeypatch.setattr(scaling.tempfile, "tempdir", str(tmp_path))
+    path, made = scaling.pausing_capture(2)
     assert made and path.parent == tmp_path and "\nE: " in path.read_text()  # hid-recorder events
     before = path.stat().st_mtime_ns
-    assert take.ensure_capture(6) == (path, False) and path.stat().st_mtime_ns == before  # reused, not rewritten
+    assert scaling.pausing_capture(2) == (path, False) and path.stat().st_mtime_ns == before  # reused, not rewritten
     assert [p.name for p in tmp_path.iterdir()] == [path.name]  # no staging file left
-    assert take.line_split_seconds(path) > 0
+    assert take.hex_loop_seconds(path) > 0
     child = take.replay_in_child(path, tmp_path / "out" / "walk")
-    assert child["status"] == 0 and child["max_rss_kib"] > 10_000
+    assert child["status"] == 0 and child["peak_rss_mib"] > 10
     assert {p.name for p in (tmp_path / "out").iterdir()} >= {"walk.glb", "walk.keyframes.json", "walk.ms"}
+    stages = child["stages"]
+    assert set(stages) == set(STAGES) and stages["segment"] > 0 and stages["synthesis"] > 0 and stages["glTF"] > 0
+    assert sum(stages.values()) == pytest.approx(child["seconds"])  # every second in one stage
+
+
+def test_the_pausing_take_pauses_between_walks_with_the_same_two_pens_and_lands_jumps(tmp_path, monkeypatch):
+    from penwalk.benchmarks import scaling
+    from penwalk.run.pipeline import TakeConfig, replay_capture
+    from penwalk.take.checks import check_take
+
+    monkeypatch.setattr(scaling.tempfile, "tempdir", str(tmp_path))
+    walks = scaling.JUMP_EVERY + 1
+    path, _ = scaling.pausing_capture(walks)
+    take = replay_capture(path, TakeConfig()).take
+    check_take(take)  # sets its pauses
+    assert len(take.bindings) == 2  # two pens all along
+    assert len(take.pauses) == walks - 1  # one between each two walks
+    jumps = [fp for fp in take.footprints if fp.jump]
+    landing = take.pauses[scaling.JUMP_EVERY - 2]["landing"]  # the pause before the 4th walk
+    assert jumps and take.footprints[landing].jump and not take.pauses[scaling.JUMP_EVERY - 2]["held"]
+    assert take.pauses[0]["held"]  # an ordinary landing: held
+    assert {fp.slide for fp in take.footprints} == {True, False}  # slides among the steps

@@ -42,7 +42,8 @@ BENCHMARKS: Final = (
     "penwalk.benchmarks.replay_formats",  # whole-pipeline replay: evemu beside hid-recorder
     "penwalk.benchmarks.window",  # window frame time with 10 000 footprints (headless GL)
     "penwalk.benchmarks.fullframe",  # full-frame synthesis and export of a 10-minute take
-    "penwalk.benchmarks.take",  # a whole 2.5-hour take: replay + default exports beside a line split
+    "penwalk.benchmarks.scaling",  # a take's cost by its size: 1x, 4x, 16x, stage by stage
+    "penwalk.benchmarks.take",  # a whole 2.5-hour take with many pauses: replay + default exports beside a hex loop
     "penwalk.benchmarks.web",  # browser path: message -> footprint event, page round trip
 )
 

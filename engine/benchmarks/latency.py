@@ -79,6 +79,7 @@ from .._dtypes import SAMPLE_DTYPE
 from ..devices import encode
 from ..devices.hidraw_info import device_header_for
 from ..formats.hidrecord import CaptureWriter
+from ..run.engine_loop import available_loops, run_engine
 from ..run.fileio import OutputPlan
 from ..run.pipeline import TakeConfig, TakeSession, run_take
 from ..run.record import CaptureTee, mark_pauses
@@ -114,6 +115,8 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
 # Issue 13: penwalk's own share of the p99 (event minus control): 0.5 ms headless, one 60 Hz frame with the window.
 DELTA_P99_TARGET_MS = {"headless": 0.5, "window": 1000.0 / 60.0}
 CPU_PER_REPORT_TARGET_US = 50.0  # issue 13: engine loop CPU per report, p50, recording at 200 reports/s
+FLOOR_RATIO_TARGET = 1.5  # issue 26: the engine loop's CPU per report at most 1.5x its loop's bare wake
+CPU_RATES_HZ = (200.0, 1000.0)
 IDLE_CORE_SHARE_TARGET = 0.01  # issue 13: the idle engine (no pen in proximity) uses at most 1 % of a core
 STALL_MS = 1.0  # a control wake this late means the machine itself stalled (its p50 is ~0.05-0.1 ms)
 
@@ -656,7 +659,7 @@ async def _wake_and_drain(n_reports: int, rate_hz: float, tee: bool) -> tuple[fl
     return _per_report_p50(marks), cpu / max(source.drained, 1) / 1e3
 
 
-def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True) -> dict[str, Any]:
+def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True, loop: str = "asyncio") -> dict[str, Any]:
     """CPU per report while recording (issue 13: the engine loop's p50 at most 50 us at 200 reports/s).
 
     The engine loop thread's CPU (``CLOCK_THREAD_CPUTIME_ID``) from one batch leaving
@@ -672,8 +675,12 @@ def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True) -> 
     With ``tee`` (the default) the source runs as ``penwalk record`` runs it, its capture tee
     writing every report to a capture in a temporary folder (``_recording_source``); without,
     the source alone (no capture written: what no real recording does, shown for comparison).
+    ``loop``: the event loop (``penwalk.run.engine_loop.available_loops``), the floors on the same one.
     """
-    return asyncio.run(_cpu(n_reports, rate_hz, tee))
+    result = run_engine(_cpu(n_reports, rate_hz, tee), loop)
+    result["loop"] = loop
+    result["floor_ratio"] = result["loop_us_per_report_mean"] / result["asyncio_floor_us_per_wake_mean"]
+    return result
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -689,12 +696,23 @@ def run(quick: bool = False) -> dict[str, Any]:
                 runs.append(measure_latency(n, rate, window=window, frozen=False))
                 runs.append(measure_latency(n, rate, window=window, handover=False))
     idle = measure_idle(1.0 if quick else 5.0)
-    cpu = measure_cpu(2000 if quick else 6000)  # the headline: as penwalk record runs, capture tee included
+    # CPU per report as penwalk record runs (capture tee included), at each rate on each loop, each
+    # beside its own loop's bare wake measured in the same run; the first is the headline.
+    cpu_runs = [measure_cpu(2000 if quick else 6000, rate, loop=kind) for rate in CPU_RATES_HZ
+                for kind in available_loops()]  # fmt: skip
+    cpu = cpu_runs[0]
     cpu_no_tee = measure_cpu(2000 if quick else 6000, tee=False)  # beside it: the source alone, no capture
     targets_cpu = {
         f"cpu/report p50<={CPU_PER_REPORT_TARGET_US:g}us": cpu["loop_us_per_report_p50"] <= CPU_PER_REPORT_TARGET_US,
+        **{f"{c['rate_hz']:.0f}/s {c['loop']} cpu<={FLOOR_RATIO_TARGET:g}x floor":
+           c["floor_ratio"] <= FLOOR_RATIO_TARGET for c in cpu_runs},  # fmt: skip
         "idle<=1%core": idle["core_share"] <= IDLE_CORE_SHARE_TARGET,
     }
+    floor_rows = [[f"{c['rate_hz']:.0f}/s", c["loop"], c["batches"], c["loop_us_per_report_mean"],
+                   c["loop_us_per_report_p50"], c["wake_us_per_report_p50"], c["feed_us_per_report_p50"],
+                   c["asyncio_floor_us_per_wake_mean"], c["source_alone_us_per_report_mean"],
+                   f"{c['floor_ratio']:.2f}x"]
+                  for c in cpu_runs]  # fmt: skip
     rows = []
     targets: dict[str, bool] = {}
     for r in runs:
@@ -772,6 +790,13 @@ def run(quick: bool = False) -> dict[str, Any]:
                 ["rate", *stage_names, "late", *CAUSES, "gc max", "busy", "steal"],
                 stage_rows,
             ).splitlines(),
+            *format_table(
+                "CPU per report on the engine loop thread (us), as penwalk record runs (capture tee on), beside "
+                "the bare floor on the same loop in the same run (add_reader whose callback is os.eventfd_read)",
+                ["rate", "loop", "batches", "mean", "p50", "wake+drain p50", "feed p50", "floor mean",
+                 "source alone mean", "mean / floor"],
+                floor_rows,
+            ).splitlines(),
             _cpu_note(cpu, "with the capture tee, as penwalk record runs (the headline)"),
             _cpu_note(cpu_no_tee, "without the capture tee (no capture written: for comparison only)"),
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
@@ -780,6 +805,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "idle": idle,
         "cpu": cpu,
         "cpu_without_tee": cpu_no_tee,
+        "cpu_vs_floor": cpu_runs,
         "latency": runs,
         "targets": {**targets, **targets_cpu},
     }

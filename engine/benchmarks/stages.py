@@ -64,7 +64,8 @@ def install(clock: StageClock) -> None:
     from ..run import pipeline, record
     from ..take import checks
 
-    # The replay (parse, decode and the consumer) on the engine's loop; the segmenter's work inside it.
+    # The replay (parse, decode and the consumer) on the engine's loop; the segmenter's work inside it
+    # is its own stage (the clock takes nested stages out).
     _run.run_engine = clock.wrap("parse and decode", _run.run_engine)  # type: ignore[attr-defined]
     pipeline.TakeSession.feed = clock.wrap("segment", pipeline.TakeSession.feed)  # type: ignore[method-assign]
     checks.check_take = record.check_take = clock.wrap("checks", checks.check_take)  # record imported it by name
@@ -109,7 +110,6 @@ def main(argv: list[str] | None = None) -> int:
         status = penwalk_main(["replay", capture, "--no-window", "--speed", "max", "-o", stem])
         seconds = time.perf_counter() - t0
         stages = dict(clock.seconds)
-        stages["parse and decode"] -= stages["segment"]  # the replay's own time, its segmenter taken out
         stages["other"] = seconds - sum(stages.values())
         out = {"status": status, "seconds": seconds, "stages": stages}
     out["peak_rss_mib"] = peak_rss_mib()

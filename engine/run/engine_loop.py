@@ -69,18 +69,34 @@ class EngineLoop:
             return fn(*args)
 
 
-def new_engine_loop() -> asyncio.AbstractEventLoop:
+def available_loops() -> tuple[str, ...]:
+    """The event loops a take may run on here: ``"asyncio"`` always, ``"uvloop"`` when it is installed."""
+    try:
+        import uvloop  # noqa: F401 - optional (an asyncio loop on libuv)
+    except ImportError:
+        return ("asyncio",)
+    return ("asyncio", "uvloop")
+
+
+def new_engine_loop(kind: str = "asyncio") -> asyncio.AbstractEventLoop:
     """A new event loop for the engine's thread: one that watches the consumer's wake (``add_reader``).
 
-    Windows' default loop (Proactor) has no ``add_reader``; its selector loop has, for sockets
-    (``sources.base.make_wake`` gives a socket pair there).  Elsewhere asyncio's default loop.
+    ``kind`` is one of ``available_loops()``.  Windows' default asyncio loop (Proactor) has
+    no ``add_reader``; its selector loop has, for sockets (``sources.base.make_wake`` gives a
+    socket pair there).  Elsewhere asyncio's default loop.
     """
+    if kind == "uvloop":
+        import uvloop
+
+        return uvloop.new_event_loop()
+    if kind != "asyncio":
+        raise ValueError(f"unknown event loop {kind!r}; choose one of {', '.join(available_loops())}")
     if sys.platform == "win32":
         return asyncio.SelectorEventLoop()
     return asyncio.new_event_loop()
 
 
-def run_engine(main: Coroutine[Any, Any, _T]) -> _T:
-    """``asyncio.run(main)`` on ``new_engine_loop()``: how the CLI, replays and the window's engine thread run takes."""
-    with asyncio.Runner(loop_factory=new_engine_loop) as runner:
+def run_engine(main: Coroutine[Any, Any, _T], kind: str = "asyncio") -> _T:
+    """``asyncio.run(main)`` on ``new_engine_loop(kind)``: how the CLI, replays and the window's engine thread run."""
+    with asyncio.Runner(loop_factory=lambda: new_engine_loop(kind)) as runner:
         return runner.run(main)
