@@ -34,6 +34,15 @@ def test_the_block_between_the_markers_is_replaced_and_the_rest_kept(tmp_path):
     assert text.endswith(f"{bench_readme.END}\n\n## Next\n")
 
 
+def test_a_note_on_the_run_follows_the_machine(tmp_path):
+    readme = tmp_path / "performance.md"
+    readme.write_text(f"{bench_readme.BEGIN}\nold\n{bench_readme.END}\n")
+    saved = tmp_path / "run.json"
+    saved.write_text(json.dumps(RESULTS))
+    assert bench_readme.main(["--json", str(saved), "--readme", str(readme), "--note", "Two cores shared."]) == 0
+    assert "Regenerated from that one run by `tools/bench_readme.py`. Two cores shared.\n" in readme.read_text()
+
+
 def test_a_readme_without_markers_is_left_alone(tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text("# x\nno markers\n")

@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FIGURES = ROOT / "docs" / "performance.md"  # README's "Performance" links here
 
 
-def figures_block(results: dict[str, Any]) -> str:
-    """The figures block (without the marker lines) for a ``penwalk bench --json`` result."""
+def figures_block(results: dict[str, Any], note: str = "") -> str:
+    """The figures block (no marker lines) for a ``penwalk bench --json`` result, ``note`` after the machine."""
     import importlib
 
     from penwalk import benchmarks
@@ -40,7 +40,7 @@ def figures_block(results: dict[str, Any]) -> str:
         f"Measured by `penwalk bench` on {machine.get('date', 'an unknown date')}: {machine.get('cpu', '?')}, "
         f"{machine.get('cores', '?')} cores{memory}, {machine.get('system', '?')}, "
         f"Python {machine.get('python', '?')}, NumPy {machine.get('numpy', '?')}, {native}. "
-        "Regenerated from that one run by `tools/bench_readme.py`.",
+        "Regenerated from that one run by `tools/bench_readme.py`." + (f" {note}" if note else ""),
         "",
     ]
     for name, result in results.items():
@@ -78,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--doc", "--readme", dest="readme", type=Path, default=FIGURES,
                         help="the document holding the figures block (default docs/performance.md)")
     parser.add_argument("--quick", action="store_true", help="run `penwalk bench --quick` (a rough check)")
+    parser.add_argument("--note", default="", help="a sentence on the run after the machine (e.g. that it was shared)")
     args = parser.parse_args(argv)
     if args.json is not None:
         results = json.loads(args.json.read_text(encoding="utf-8"))
@@ -91,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         results = json.loads(run.stdout)
     from penwalk.run.fileio import atomic_write_text
 
-    text = replace_block(args.readme.read_text(encoding="utf-8"), figures_block(results))
+    text = replace_block(args.readme.read_text(encoding="utf-8"), figures_block(results, args.note))
     atomic_write_text(args.readme, text)
     print(f"bench_readme: wrote the figures of {results.get('machine', {}).get('date', '?')} into {args.readme}",
           file=sys.stderr)
