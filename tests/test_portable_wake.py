@@ -13,15 +13,14 @@ import socket
 import sys
 
 import pytest
+from webtouches import four_touch_take
 
 from penwalk.cli.main import main
 from penwalk.run.engine_loop import new_engine_loop, run_engine
 from penwalk.run.pipeline import TakeConfig, TakeSession, run_take
-from penwalk.segment import SegmenterParams
 from penwalk.simulate.intuos import simulate_walk
 from penwalk.sources import FdSource, MemoryReplaySource, base
 from penwalk.sources.base import WAKE_WORD, make_wake
-from penwalk.sources.web import WebSource, virtual_tablet
 from penwalk.take.footprints import load_take
 
 
@@ -148,26 +147,7 @@ def test_on_windows_a_replay_an_export_and_a_browser_take_run_on_the_socket_wake
     assert len(made) == 2 and [w.kind for w in kinds] == ["socket"] * 2
 
     # The browser route: a page's touches through the web source and a take.
-    spec = virtual_tablet()
-    config = TakeConfig(params=SegmenterParams(feet="alternate"))
-
-    async def web_take():
-        source = WebSource(spec)
-        task = asyncio.create_task(run_take(source, spec, config, session=TakeSession(spec, config), save=False))
-        source.connect(10**12, {"ua": "test"})
-        page_ms = 1.7e12
-        for k in range(4):
-            u, v = 0.45 + 0.1 * (k % 2), 0.8 - 0.08 * k
-            for i in range(21):
-                t = page_ms + k * 250 + i * 16
-                kind = "down" if i == 0 else "up" if i == 20 else "move"
-                ev = [kind, k + 1, "touch", t, u, v, 0.5 if kind != "up" else 0.0, 0, 0]
-                source.message({"type": "pointers", "t": t, "ev": [ev]}, 10**12 + round((t - page_ms + 1) * 1e6))
-                await asyncio.sleep(0)
-        source.request_stop()
-        return await task
-
-    session = run_engine(web_take())
+    session = run_engine(four_touch_take())
     assert len(session.take.footprints) == 4 and len(made) == 3 and kinds[-1].kind == "socket"
 
 

@@ -177,28 +177,9 @@ assert main(["replay", {str(capture)!r}, "-o", {str(take)!r}, "--speed", "max", 
 assert main(["export", {str(take) + ".footprints.json"!r}, "--gltf", {str(glb)!r}]) == 0
 
 # The browser route: a page's touches through the web source and a take, on the portable wake.
-from penwalk.run.pipeline import TakeConfig, TakeSession, run_take
-from penwalk.segment import SegmenterParams
-from penwalk.sources.web import WebSource, virtual_tablet
-spec = virtual_tablet()
-async def web_take():
-    source = WebSource(spec)
-    config = TakeConfig(params=SegmenterParams(feet="alternate"))
-    session = TakeSession(spec, config)
-    task = asyncio.create_task(run_take(source, spec, config, session=session, save=False))
-    source.connect(10**12, {{"ua": "test"}})
-    page_ms = 1.7e12
-    for k in range(4):
-        u, v = 0.45 + 0.1 * (k % 2), 0.8 - 0.08 * k
-        for i in range(21):
-            t = page_ms + k * 250 + i * 16
-            kind = "down" if i == 0 else "up" if i == 20 else "move"
-            ev = [kind, k + 1, "touch", t, u, v, 0.5 if kind != "up" else 0.0, 0, 0]
-            source.message({{"type": "pointers", "t": t, "ev": [ev]}}, 10**12 + round((t - page_ms + 1) * 1e6))
-            await asyncio.sleep(0)
-    source.request_stop()
-    return await task
-session = asyncio.run(web_take())
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from webtouches import four_touch_take
+session = asyncio.run(four_touch_take())
 assert len(session.take.footprints) == 4, session.take.footprints
 assert "pyglet" not in sys.modules and "fcntl" not in sys.modules
 """

@@ -25,7 +25,7 @@ from typing import Final
 import numpy as np
 
 from . import command_line
-from .stages import STAGES, outputs, run_child
+from .stages import STAGES, outputs, replay_summary, run_child
 from .table import targets_note
 
 WALK_STEPS: Final = 12  # footprints between pauses
@@ -123,11 +123,6 @@ def replay_row(capture: Path) -> dict:
     return child
 
 
-def _summary(stderr: str) -> str:
-    """The replay's summary line (footprints, pauses)."""
-    return next((line.removeprefix("penwalk: ") for line in stderr.splitlines() if " footprints (" in line), "")
-
-
 def run(quick: bool = False) -> dict:
     """Replay takes of 1x, 4x and 16x the size, less a zero-size run's start-up."""
     zero = run_child("--zero")
@@ -145,7 +140,7 @@ def run(quick: bool = False) -> dict:
         top = sorted((s for s in STAGES if s != "other"), key=lambda s: -stages[s])[:3]
         rows.append([f"{size}x", base * size * WALK_STEPS, seconds, per_1x, rss,
                      ", ".join(f"{s} {stages[s]:.2f}" for s in top)])  # fmt: skip
-        notes.append(f"{size}x: {_summary(child['stderr'])}" + (" (capture simulated now)" if made else ""))
+        notes.append(f"{size}x: {replay_summary(child)}" + (" (capture simulated now)" if made else ""))
     ratio = figures[-1]["seconds"] / figures[0]["seconds"] if figures[0]["seconds"] > 0 else float("nan")
     targets = {f"16x_le_{TARGET_RATIO:g}x_the_1x": bool(ratio <= TARGET_RATIO)}
     per_stage = {s: [f["stages"][s] for f in figures] for s in STAGES}

@@ -132,6 +132,12 @@ def run_child(*args: str) -> dict[str, Any]:
     return result
 
 
+def replay_summary(child: dict[str, Any]) -> str:
+    """The child replay's summary line (footprints, samples, warnings, pauses), from its stderr."""
+    lines = child["stderr"].splitlines()
+    return next((line.removeprefix("penwalk: ") for line in lines if " footprints (" in line), "")
+
+
 def outputs(folder: Path) -> Iterator[tuple[str, int]]:
     """(name, bytes) of the files a run wrote in ``folder``."""
     for path in sorted(folder.iterdir()):

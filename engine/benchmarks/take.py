@@ -20,7 +20,7 @@ from typing import Any, Final
 
 from . import command_line
 from .scaling import PAUSE_S, WALK_STEPS, pausing_capture
-from .stages import STAGES, outputs, run_child
+from .stages import STAGES, outputs, replay_summary, run_child
 from .table import format_table, targets_note
 
 WALKS: Final = {False: 925, True: 16}  # ~2.5 hours of pausing walks; quick: about 4 minutes
@@ -64,8 +64,6 @@ def run(quick: bool = False) -> dict[str, Any]:
         written = dict(outputs(Path(folder)))
     replay_s, rss_mb = float(child["seconds"]), float(child["peak_rss_mib"])
     ratio = replay_s / hex_s
-    summary = next((line.removeprefix("penwalk: ") for line in child["stderr"].splitlines()
-                    if " footprints (" in line), "")  # fmt: skip
     size_mb = capture.stat().st_size / 1e6
     rows = [
         ["penwalk replay + default exports", replay_s, f"{ratio:.2f}x the hex loop", f"{rss_mb:.0f} MiB"],
@@ -79,7 +77,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         f"capture: {capture.name}, {size_mb:.0f} MB: {walks} simulated walks of {WALK_STEPS} steps, "
         f"{PAUSE_S:g} s pauses between them"
         + (f" (simulated now in {made_s:.0f} s, kept for the next run)" if made else " (reused)"),
-        f"the take: {summary}",
+        f"the take: {replay_summary(child)}",
         "written: " + ", ".join(f"{name} {size / 1e6:.1f} MB" for name, size in written.items()),
         *_profile_table(child["stages"], replay_s),
         targets_note(targets),
