@@ -6,8 +6,8 @@
 
 ``python -m penwalk.benchmarks.stages CAPTURE STEM`` runs ``penwalk replay CAPTURE --no-window
 --speed max -o STEM`` and prints one JSON line: its status, wall seconds, its own peak RSS
-(``VmHWM``) and the seconds of each of ``STAGES`` (each stage's own time: a stage called
-inside another counts once, in the inner one); ``--zero`` imports what a replay imports and
+(``VmHWM``), and the seconds of each of ``STAGES`` and how far each raised the peak
+(``StageClock``); ``--zero`` imports what a replay imports and
 writes nothing, the start-up a benchmark subtracts.  Used by ``penwalk.benchmarks.scaling``
 and ``penwalk.benchmarks.take``.
 """
@@ -31,10 +31,15 @@ _EXPORT_STAGES: Final = {"gltf": "glTF", "keyframes": "keyframes JSON", "maxscri
 
 
 class StageClock:
-    """Seconds per stage on the calling threads, each stage's own (nested stages are taken out)."""
+    """Seconds per stage on the calling threads, and how far each raised the peak RSS; each stage's own.
+
+    A stage called inside another counts once, in the inner one (its time and peak growth are
+    taken out of the outer one's).
+    """
 
     def __init__(self) -> None:
         self.seconds = dict.fromkeys(STAGES, 0.0)
+        self.peak_mib = dict.fromkeys(STAGES, 0.0)  # MiB each stage raised the process's peak RSS by
         self._local = threading.local()
 
     def wrap(self, stage: str, fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -43,15 +48,18 @@ class StageClock:
         @functools.wraps(fn)
         def timed(*args: Any, **kwargs: Any) -> Any:
             stack: list[list[float]] = self._local.__dict__.setdefault("stack", [])
-            stack.append([time.perf_counter(), 0.0])  # start, time of the stages inside it
+            # start, seconds of the stages inside it, peak RSS at the start, peak growth inside it
+            stack.append([time.perf_counter(), 0.0, peak_rss_mib(), 0.0])
             try:
                 return fn(*args, **kwargs)
             finally:
-                start, inner = stack.pop()
-                spent = time.perf_counter() - start
+                start, inner, peak, inner_peak = stack.pop()
+                spent, grown = time.perf_counter() - start, peak_rss_mib() - peak
                 self.seconds[stage] += spent - inner
+                self.peak_mib[stage] += grown - inner_peak
                 if stack:
                     stack[-1][1] += spent
+                    stack[-1][3] += grown
 
         return timed
 
@@ -102,16 +110,19 @@ def main(argv: list[str] | None = None) -> int:
         from ..motion import keyframes  # noqa: F401
         from ..sources import open_capture  # noqa: F401
 
-        out: dict[str, Any] = {"status": 0, "seconds": time.perf_counter() - t0, "stages": {}}
+        out: dict[str, Any] = {"status": 0, "seconds": time.perf_counter() - t0, "stages": {}, "stage_peak_mib": {}}
     else:
         capture, stem = argv
         clock = StageClock()
         install(clock)
+        peak0 = peak_rss_mib()
         status = penwalk_main(["replay", capture, "--no-window", "--speed", "max", "-o", stem])
         seconds = time.perf_counter() - t0
-        stages = dict(clock.seconds)
+        stages, peaks = dict(clock.seconds), dict(clock.peak_mib)
         stages["other"] = seconds - sum(stages.values())
-        out = {"status": status, "seconds": seconds, "stages": stages}
+        peaks["other"] = peak_rss_mib() - peak0 - sum(peaks.values())
+        out = {"status": status, "seconds": seconds, "stages": stages, "stage_peak_mib": peaks,
+               "start_peak_mib": peak0}  # fmt: skip
     out["peak_rss_mib"] = peak_rss_mib()
     print(json.dumps(out))
     return 0

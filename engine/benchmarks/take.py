@@ -46,10 +46,12 @@ def replay_in_child(capture: Path, stem: Path) -> dict[str, Any]:
     return run_child(str(capture), str(stem))
 
 
-def _profile_table(stages: dict[str, float], seconds: float) -> list[str]:
-    rows = [[stage, stages[stage], f"{100 * stages[stage] / seconds:.0f} %"] for stage in STAGES]
-    return format_table("where the replay's time goes (each stage's own seconds; penwalk.benchmarks.stages)",
-                        ["stage", "seconds", "share"], rows).splitlines()  # fmt: skip
+def _profile_table(child: dict[str, Any]) -> list[str]:
+    stages, peaks, seconds = child["stages"], child["stage_peak_mib"], child["seconds"]
+    rows = [[stage, stages[stage], f"{100 * stages[stage] / seconds:.0f} %", peaks[stage]] for stage in STAGES]
+    return format_table(f"where the replay's time and memory go (each stage's own; penwalk.benchmarks.stages; "
+                        f"{child['start_peak_mib']:.0f} MiB peak before the replay)",
+                        ["stage", "seconds", "share", "raised peak MiB"], rows).splitlines()  # fmt: skip
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -79,7 +81,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         + (f" (simulated now in {made_s:.0f} s, kept for the next run)" if made else " (reused)"),
         f"the take: {replay_summary(child)}",
         "written: " + ", ".join(f"{name} {size / 1e6:.1f} MB" for name, size in written.items()),
-        *_profile_table(child["stages"], replay_s),
+        *_profile_table(child),
         targets_note(targets),
     ]
     return {
@@ -93,6 +95,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "ratio": ratio,
         "peak_rss_mib": rss_mb,
         "stages": child["stages"],
+        "stage_peak_mib": child["stage_peak_mib"],
         "outputs": written,
         "targets": targets,
         "notes": notes,
