@@ -97,9 +97,7 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
 
     Reports alternate between the pens, so each pen gets ``rate_hz / 2`` reports/s.
     """
-    per_pen_hz = rate_hz / 2
-    down = max(3, int(np.ceil(0.045 * per_pen_hz)))  # 45 ms of contact: above the 30 ms minimum
-    up = max(2, int(np.ceil(0.02 * per_pen_hz)))
+    down, up = _step_cycle(rate_hz)
     out = [encode.enter(0, PEN_ID, SERIALS[0]), encode.enter(1, PEN_ID, SERIALS[1])]
     k = 0
     while len(out) < n_reports:
@@ -110,6 +108,25 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
         out.append(encode.pen(channel, x, 12000, pressure, 0, 30, 0 if pressure else 4))
         k += 1
     return out[:n_reports]
+
+
+def _step_cycle(rate_hz: float) -> tuple[int, int]:
+    """Each pen's reports down and up in one step of ``stepping_stream``: 45 ms down (> 30 ms), 20 ms up."""
+    per_pen_hz = rate_hz / 2
+    return max(3, int(np.ceil(0.045 * per_pen_hz))), max(2, int(np.ceil(0.02 * per_pen_hz)))
+
+
+def reports_for_events(events: int, rate_hz: float) -> int:
+    """Reports of ``stepping_stream`` that put a foot down at least ``events`` times (5 % to spare).
+
+    >>> reports_for_events(2000, 200.0), reports_for_events(2000, 1000.0)
+    (14702, 69302)
+    """
+    down, up = _step_cycle(rate_hz)  # the pens alternate: one foot-down per cycle of reports
+    return int(np.ceil(events * (down + up) * 1.05)) + 2
+
+
+LATENCY_EVENTS = 2000  # issue 26: at least this many footprint events per latency row
 
 
 # Issue 13: penwalk's own share of the p99 (event minus control): 0.5 ms headless, one 60 Hz frame with the window.
@@ -685,12 +702,12 @@ def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True, loo
 
 def run(quick: bool = False) -> dict[str, Any]:
     """Latency at 200 and 1000 reports/s with and without the window, and CPU per report."""
-    n = 2000 if quick else 10_000
     runs = []
     for window in (False, True):
         for rate in (200.0, 1000.0):
             if window and quick and rate == 200.0:
                 continue
+            n = 2000 if quick else reports_for_events(LATENCY_EVENTS, rate)
             runs.append(measure_latency(n, rate, window=window))
             if window and rate == 1000.0:  # beside it, the same run without each of penwalk record's tunings
                 runs.append(measure_latency(n, rate, window=window, frozen=False))
