@@ -31,6 +31,7 @@ from .._dtypes import SAMPLE_DTYPE
 from ..devices import encode
 from ..devices.hidraw_info import device_header_for
 from ..formats.hidrecord import CaptureWriter
+from ..run.engine_loop import available_loops, run_engine
 from ..run.fileio import OutputPlan
 from ..run.pipeline import TakeConfig, TakeSession, run_take
 from ..run.record import CaptureTee, mark_pauses
@@ -48,9 +49,7 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
 
     Reports alternate between the pens, so each pen gets ``rate_hz / 2`` reports/s.
     """
-    per_pen_hz = rate_hz / 2
-    down = max(3, int(np.ceil(0.045 * per_pen_hz)))  # 45 ms of contact: above the 30 ms minimum
-    up = max(2, int(np.ceil(0.02 * per_pen_hz)))
+    down, up = _step_cycle(rate_hz)
     out = [encode.enter(0, PEN_ID, SERIALS[0]), encode.enter(1, PEN_ID, SERIALS[1])]
     k = 0
     while len(out) < n_reports:
@@ -63,9 +62,30 @@ def stepping_stream(n_reports: int, rate_hz: float) -> list[bytes]:
     return out[:n_reports]
 
 
+def _step_cycle(rate_hz: float) -> tuple[int, int]:
+    """Each pen's reports down and up in one step of ``stepping_stream``: 45 ms down (> 30 ms), 20 ms up."""
+    per_pen_hz = rate_hz / 2
+    return max(3, int(np.ceil(0.045 * per_pen_hz))), max(2, int(np.ceil(0.02 * per_pen_hz)))
+
+
+def reports_for_events(events: int, rate_hz: float) -> int:
+    """Reports of ``stepping_stream`` that put a foot down at least ``events`` times (5 % to spare).
+
+    >>> reports_for_events(2000, 200.0), reports_for_events(2000, 1000.0)
+    (14702, 69302)
+    """
+    down, up = _step_cycle(rate_hz)  # the pens alternate: one foot-down per cycle of reports
+    return int(np.ceil(events * (down + up) * 1.05)) + 2
+
+
+LATENCY_EVENTS = 2000  # issue 26: at least this many footprint events per latency row
+
+
 # Issue 13: penwalk's own share of the p99 (event minus control): 0.5 ms headless, one 60 Hz frame with the window.
 DELTA_P99_TARGET_MS = {"headless": 0.5, "window": 1000.0 / 60.0}
 CPU_PER_REPORT_TARGET_US = 50.0  # issue 13: engine loop CPU per report, p50, recording at 200 reports/s
+FLOOR_RATIO_TARGET = 1.5  # issue 26: the engine loop's CPU per report at most 1.5x its loop's bare wake
+CPU_RATES_HZ = (200.0, 1000.0)
 IDLE_CORE_SHARE_TARGET = 0.01  # issue 13: the idle engine (no pen in proximity) uses at most 1 % of a core
 STALL_MS = 1.0  # a control wake this late means the machine itself stalled (its p50 is ~0.05-0.1 ms)
 
@@ -608,7 +628,7 @@ async def _wake_and_drain(n_reports: int, rate_hz: float, tee: bool) -> tuple[fl
     return _per_report_p50(marks), cpu / max(source.drained, 1) / 1e3
 
 
-def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True) -> dict[str, Any]:
+def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True, loop: str = "asyncio") -> dict[str, Any]:
     """CPU per report while recording (issue 13: the engine loop's p50 at most 50 us at 200 reports/s).
 
     The engine loop thread's CPU (``CLOCK_THREAD_CPUTIME_ID``) from one batch leaving
@@ -624,29 +644,44 @@ def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True) -> 
     With ``tee`` (the default) the source runs as ``penwalk record`` runs it, its capture tee
     writing every report to a capture in a temporary folder (``_recording_source``); without,
     the source alone (no capture written: what no real recording does, shown for comparison).
+    ``loop``: the event loop (``penwalk.run.engine_loop.available_loops``), the floors on the same one.
     """
-    return asyncio.run(_cpu(n_reports, rate_hz, tee))
+    result = run_engine(_cpu(n_reports, rate_hz, tee), loop)
+    result["loop"] = loop
+    result["floor_ratio"] = result["loop_us_per_report_mean"] / result["asyncio_floor_us_per_wake_mean"]
+    return result
 
 
 def run(quick: bool = False) -> dict[str, Any]:
     """Latency at 200 and 1000 reports/s with and without the window, and CPU per report."""
-    n = 2000 if quick else 10_000
     runs = []
     for window in (False, True):
         for rate in (200.0, 1000.0):
             if window and quick and rate == 200.0:
                 continue
+            n = 2000 if quick else reports_for_events(LATENCY_EVENTS, rate)
             runs.append(measure_latency(n, rate, window=window))
             if window and rate == 1000.0:  # beside it, the same run without each of penwalk record's tunings
                 runs.append(measure_latency(n, rate, window=window, frozen=False))
                 runs.append(measure_latency(n, rate, window=window, handover=False))
     idle = measure_idle(1.0 if quick else 5.0)
-    cpu = measure_cpu(2000 if quick else 6000)  # the headline: as penwalk record runs, capture tee included
+    # CPU per report as penwalk record runs (capture tee included), at each rate on each loop, each
+    # beside its own loop's bare wake measured in the same run; the first is the headline.
+    cpu_runs = [measure_cpu(2000 if quick else 6000, rate, loop=kind) for rate in CPU_RATES_HZ
+                for kind in available_loops()]  # fmt: skip
+    cpu = cpu_runs[0]
     cpu_no_tee = measure_cpu(2000 if quick else 6000, tee=False)  # beside it: the source alone, no capture
     targets_cpu = {
         f"cpu/report p50<={CPU_PER_REPORT_TARGET_US:g}us": cpu["loop_us_per_report_p50"] <= CPU_PER_REPORT_TARGET_US,
+        **{f"{c['rate_hz']:.0f}/s {c['loop']} cpu<={FLOOR_RATIO_TARGET:g}x floor":
+           c["floor_ratio"] <= FLOOR_RATIO_TARGET for c in cpu_runs},  # fmt: skip
         "idle<=1%core": idle["core_share"] <= IDLE_CORE_SHARE_TARGET,
     }
+    floor_rows = [[f"{c['rate_hz']:.0f}/s", c["loop"], c["batches"], c["loop_us_per_report_mean"],
+                   c["loop_us_per_report_p50"], c["wake_us_per_report_p50"], c["feed_us_per_report_p50"],
+                   c["asyncio_floor_us_per_wake_mean"], c["source_alone_us_per_report_mean"],
+                   f"{c['floor_ratio']:.2f}x"]
+                  for c in cpu_runs]  # fmt: skip
     rows = []
     targets: dict[str, bool] = {}
     for r in runs:
@@ -724,6 +759,13 @@ def run(quick: bool = False) -> dict[str, Any]:
                 ["rate", *stage_names, "late", *CAUSES, "gc max", "busy", "steal"],
                 stage_rows,
             ).splitlines(),
+            *format_table(
+                "CPU per report on the engine loop thread (us), as penwalk record runs (capture tee on), beside "
+                "the bare floor on the same loop in the same run (add_reader whose callback is os.eventfd_read)",
+                ["rate", "loop", "batches", "mean", "p50", "wake+drain p50", "feed p50", "floor mean",
+                 "source alone mean", "mean / floor"],
+                floor_rows,
+            ).splitlines(),
             _cpu_note(cpu, "with the capture tee, as penwalk record runs (the headline)"),
             _cpu_note(cpu_no_tee, "without the capture tee (no capture written: for comparison only)"),
             f"idle engine (no reports for {idle['seconds']:.1f} s): {idle['cpu_s'] * 1e3:.1f} ms CPU = "
@@ -732,6 +774,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "idle": idle,
         "cpu": cpu,
         "cpu_without_tee": cpu_no_tee,
+        "cpu_vs_floor": cpu_runs,
         "latency": runs,
         "targets": {**targets, **targets_cpu},
     }

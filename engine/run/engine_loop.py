@@ -20,9 +20,12 @@ runs a key's control there and waits, so only the engine's thread touches the ta
 from __future__ import annotations
 
 import asyncio
+import sys
 import threading
-from collections.abc import Callable
-from typing import Any, Final
+from collections.abc import Callable, Coroutine
+from typing import Any, Final, TypeVar
+
+_T = TypeVar("_T")
 
 CONTROL_TIMEOUT_S: Final = 5.0  # a key's control waits at most this long for the engine's loop
 
@@ -60,3 +63,36 @@ class EngineLoop:
             return asyncio.run_coroutine_threadsafe(run(), loop).result(timeout=CONTROL_TIMEOUT_S)
         except RuntimeError:  # the loop closed meanwhile: the take is over, run it here
             return fn(*args)
+
+
+def available_loops() -> tuple[str, ...]:
+    """The event loops a take may run on here: ``"asyncio"`` always, ``"uvloop"`` when it is installed."""
+    try:
+        import uvloop  # noqa: F401 - optional (an asyncio loop on libuv)
+    except ImportError:
+        return ("asyncio",)
+    return ("asyncio", "uvloop")
+
+
+def new_engine_loop(kind: str = "asyncio") -> asyncio.AbstractEventLoop:
+    """A new event loop for the engine's thread: one that watches the consumer's wake (``add_reader``).
+
+    ``kind`` is one of ``available_loops()``.  Windows' default asyncio loop (Proactor) has
+    no ``add_reader``; its selector loop has, for sockets (``sources.base.make_wake`` gives a
+    socket pair there).  Elsewhere asyncio's default loop.
+    """
+    if kind == "uvloop":
+        import uvloop
+
+        return uvloop.new_event_loop()
+    if kind != "asyncio":
+        raise ValueError(f"unknown event loop {kind!r}; choose one of {', '.join(available_loops())}")
+    if sys.platform == "win32":
+        return asyncio.SelectorEventLoop()
+    return asyncio.new_event_loop()
+
+
+def run_engine(main: Coroutine[Any, Any, _T], kind: str = "asyncio") -> _T:
+    """``asyncio.run(main)`` on ``new_engine_loop(kind)``: how the CLI, replays and the window's engine thread run."""
+    with asyncio.Runner(loop_factory=lambda: new_engine_loop(kind)) as runner:
+        return runner.run(main)
