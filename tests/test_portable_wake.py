@@ -52,8 +52,14 @@ def _drain(source, route):
 
 @pytest.fixture
 def windows(no_eventfd, monkeypatch):
-    """Where pipes cannot be selected and the default loop has no add_reader: Windows."""
+    """Where pipes cannot be selected and the default loop has no add_reader: Windows.
+
+    Its os module has no O_CLOEXEC, O_NONBLOCK or pipe2 either (Python's os documentation, "open()
+    flag constants"): a route that still names one of them fails here.
+    """
     monkeypatch.setattr(sys, "platform", "win32")
+    for name in ("O_CLOEXEC", "O_NONBLOCK", "pipe2"):
+        monkeypatch.delattr(os, name, raising=False)
 
 
 def test_without_an_eventfd_the_wake_is_a_non_blocking_pipe(no_eventfd):

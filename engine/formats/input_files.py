@@ -26,6 +26,13 @@ from typing import BinaryIO, Final
 
 from ..errors import InputFileError
 
+# os.open flags that exist only on some systems (cited: Python's os module documentation, "open()
+# flag constants": O_CLOEXEC and O_NONBLOCK are Unix only; O_BINARY and O_NOINHERIT Windows only).
+# Windows needs O_BINARY for bytes to be written and read as given, O_NOINHERIT for close-on-exec.
+O_CLOEXEC: Final = getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOINHERIT", 0)
+O_NONBLOCK: Final = getattr(os, "O_NONBLOCK", 0)
+O_BINARY: Final = getattr(os, "O_BINARY", 0)
+
 _REASONS: Final = {
     errno.ENOENT: "no such {what} file",
     errno.EACCES: "permission denied (cannot read this {what} file)",
@@ -77,7 +84,7 @@ def open_input(path: str | os.PathLike[str], what: str = "input") -> BinaryIO:
             cannot be opened.
     """
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+        fd = os.open(path, os.O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_BINARY)
     except OSError as exc:
         raise input_error(path, exc, what) from None
     try:

@@ -221,8 +221,9 @@ def read_json(path: str | os.PathLike[str], where: str | None = None) -> Any:
     """
     where = one_line(os.fspath(path)) if where is None else where  # a file name may hold a line break
     try:
-        # O_NONBLOCK: a FIFO planted as the input opens at once (and is refused below).
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        # O_NONBLOCK: a FIFO planted as the input opens at once (and is refused below).  getattr: the flags
+        # of other systems (penwalk.formats.input_files; this module is vendored alone into the add-on).
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
         if not stat.S_ISREG(os.fstat(fd).st_mode):
             os.close(fd)
             raise TakeFormatError(f"{where}: not a regular file", hint="give the path of a .json file")

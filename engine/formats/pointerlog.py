@@ -68,7 +68,7 @@ class PointerLogWriter:
             self.path = str(getattr(target, "name", "<stream>"))
         else:
             self.path = os.fspath(target)
-            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
+            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | input_files.O_CLOEXEC | input_files.O_BINARY, 0o666)
             self._sink = GuardedWriter(fd, self.path)
         self.lines = 0
         self.messages = 0

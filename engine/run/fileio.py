@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import IO, NoReturn
 
 from ..errors import OutputError
+from ..formats.input_files import O_BINARY, O_CLOEXEC
 
 # The plan whose `with` block is running in this context (atomic_open stages into it).
 _ACTIVE: contextvars.ContextVar[OutputPlan | None] = contextvars.ContextVar("penwalk_output_plan", default=None)
@@ -166,7 +167,7 @@ def rename_noreplace(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -
 
 def _copy_exclusive(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> None:
     """``src``'s bytes into a new file ``dst`` (``O_EXCL``); removed again if the copy fails."""
-    fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, stat.S_IMODE(os.stat(src).st_mode))
+    fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL | O_CLOEXEC | O_BINARY, stat.S_IMODE(os.stat(src).st_mode))
     try:
         with os.fdopen(fd, "wb") as out, open(src, "rb") as inp:
             shutil.copyfileobj(inp, out)
@@ -428,7 +429,7 @@ class OutputPlan:
         try:
             self._make_folder(target.parent)
             if not self.force or not os.path.lexists(target):
-                fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
+                fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | O_CLOEXEC | O_BINARY, 0o666)
                 self._in_place.append(target)
                 self._mine[Path(os.path.abspath(target))] = os.fstat(fd).st_dev, os.fstat(fd).st_ino
                 return fd, target
