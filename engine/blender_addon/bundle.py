@@ -25,6 +25,7 @@ ADDON_FILES: Final = ("__init__.py", "parse.py", "operators.py", "scene.py", "re
 VENDORED: Final = {
     "keyframes.py": HERE.parent / "motion" / "keyframes.py",
     "legs.py": HERE.parent / "motion" / "legs.py",  # the leg model keyframes.py imports
+    "gait.py": HERE.parent / "motion" / "gait.py",  # the feet and the pelvis's ride keyframes.py imports
     "_math.py": HERE.parent / "_math.py",  # angle folding and the Hermite segment keyframes.py imports
     "jsonfile.py": HERE.parent / "formats" / "jsonfile.py",  # strict JSON reading, shared with penwalk
     "errors.py": HERE.parent / "errors.py",  # jsonfile's exceptions

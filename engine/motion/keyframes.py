@@ -105,12 +105,24 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from operator import attrgetter, itemgetter
 from typing import Any, Final, cast
 
 import numpy as np
 
+from .gait import (  # the add-on's zip holds gait.py beside it
+    FOOT_FLAT_AT,
+    GRAVITY_M_S2,
+    LOW_AT,
+    REACH_MARGIN_M,
+    HEEL_OFF_AT,
+    HEEL_STRIKE_PITCH_DEG,
+    TOE_OFF_PITCH_DEG,
+    FootModel,
+    c2_slopes,
+    transition_gaits,
+)
 from .legs import LegModel, hip_positions, hip_to_foot, max_hip_height  # the add-on's zip holds legs.py beside it
 
 try:
@@ -144,7 +156,7 @@ At mid-stance the pelvis is ``(2w - 1) / 2`` of the feet's lateral spacing towar
 foot, a side-to-side sway of ``(2w - 1)`` times that spacing: 5 cm for feet 0.2 m apart, as
 people walk (docs/motion.md)."""
 
-PELVIS_MODES = ("reach", "fixed")
+PELVIS_MODES = ("ride", "reach", "fixed")
 PAUSE_MODES = ("hold", "flight")
 # Text parameters (the others are numbers): their allowed values.
 _TEXT_PARAMS = {"pelvis_mode": PELVIS_MODES, "pause": PAUSE_MODES}
@@ -196,14 +208,18 @@ class KeyframeParams:
             ``None`` (the default) derives it from the legs: the figure standing with a natural
             knee flex (``LegModel.standing_hip_height_m``, 0.8863 m for 0.9 m legs).
         fps: output frame rate; one frame is the shortest foot transition.
-        pelvis_mode: ``reach`` lowers the pelvis smoothly where a leg could not reach its
-            foot; ``fixed`` keeps the paper's fixed height.
+        pelvis_mode: ``ride`` (the default) rides the pelvis over the support (an inverted-pendulum
+            walk, a ballistic run; docs/motion.md), lowered where a leg would not reach; ``reach``
+            keeps the earlier constant height lowered where a leg could not reach its foot;
+            ``fixed`` keeps the paper's fixed height.
         leg_length_m: the character's leg, hip joint to ankle (``penwalk.motion.legs``).
         hip_width_m: distance between the hip joints.
         max_flight_s: both feet in the air longer than this is a pause, seconds.
         pause: ``hold`` keeps the feet planted through a pause; ``flight`` keys it as walked.
         weight_dip_m: the pelvis's extra dip at a footstep pressed hardest, metres (>= 0).
         jump_lift_m: apex of the swing into a jump landing, metres (>= 0).
+        ankle_height_m: the ankle above the sole at foot flat (``--ankle-height``); ``None``
+            derives it from the legs (``penwalk.motion.gait.ANKLE_FRACTION``, 0.0715 m for 0.9 m legs).
     """
 
     lift_m: float = 0.08
@@ -211,19 +227,24 @@ class KeyframeParams:
     pelvis_weight: float = PELVIS_WEIGHT
     pelvis_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
     fps: float = 30.0
-    pelvis_mode: str = "reach"
+    pelvis_mode: str = "ride"
     leg_length_m: float = 0.9
     hip_width_m: float = 0.2
     max_flight_s: float = 0.25
     pause: str = "hold"
     weight_dip_m: float = 0.03
     jump_lift_m: float = 0.3
+    ankle_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
 
     def __post_init__(self) -> None:
-        if self.pelvis_height_m is None and isinstance(self.leg_length_m, int | float) and self.leg_length_m > 0:
-            # The figure's own standing height (frozen: set once, here); a bad leg is named below.
+        leg_ok = isinstance(self.leg_length_m, int | float) and self.leg_length_m > 0
+        if self.ankle_height_m is None and leg_ok:
+            object.__setattr__(self, "ankle_height_m", FootModel.of_leg(self.leg_length_m).ankle_height_m)
+        if self.pelvis_height_m is None and leg_ok:
+            # The figure's own standing height over its ankles (frozen: set once, here); a bad leg is named below.
             standing = LegModel(self.leg_length_m, max(self.hip_width_m, 0.0)).standing_hip_height_m
-            object.__setattr__(self, "pelvis_height_m", standing)
+            ankle = self.ankle_height_m if isinstance(self.ankle_height_m, int | float) else 0.0
+            object.__setattr__(self, "pelvis_height_m", standing + ankle)
         for name, choices in _TEXT_PARAMS.items():
             if getattr(self, name) not in choices:
                 shown = getattr(self, name)
@@ -240,6 +261,8 @@ class KeyframeParams:
             ("max_flight_s", self.max_flight_s >= 0 and math.isfinite(self.max_flight_s), "must be >= 0"),
             ("weight_dip_m", self.weight_dip_m >= 0 and math.isfinite(self.weight_dip_m), "must be >= 0"),
             ("jump_lift_m", self.jump_lift_m >= 0 and math.isfinite(self.jump_lift_m), "must be >= 0"),
+            ("ankle_height_m", isinstance(self.ankle_height_m, int | float) and math.isfinite(self.ankle_height_m)
+             and 0 <= self.ankle_height_m < self.leg_length_m, "must be >= 0 and below the leg length"),
         )
         for name, ok, why in checks:
             if not ok:  # also catches NaN, for which every comparison is False
@@ -265,7 +288,13 @@ class KeyframeParams:
             "weight_dip_m": self.weight_dip_m,
             "jump_lift_m": self.jump_lift_m,
             "fps": self.fps,
+            "ankle_height_m": self.ankle_height_m,
         }
+
+    @property
+    def foot(self) -> FootModel:
+        """The rigid foot of these parameters (``penwalk.motion.gait``)."""
+        return FootModel.of_leg(self.leg_length_m, self.ankle_height_m)
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any], what: str = "params") -> KeyframeParams:
@@ -328,6 +357,9 @@ class Key:
         heading_in_tangent: d(heading)/dt arriving, degrees per second.
         heading_out_tangent: d(heading)/dt leaving, degrees per second.
         footprint: index of the footprint this key comes from (None if none).
+        pitch_deg: a foot's pitch about its own lateral axis, degrees, toes up positive (0: flat; the pelvis's 0).
+        pitch_in_tangent: d(pitch)/dt arriving, degrees per second.
+        pitch_out_tangent: d(pitch)/dt leaving, degrees per second.
     """
 
     time_s: float
@@ -338,6 +370,9 @@ class Key:
     heading_in_tangent: float = 0.0
     heading_out_tangent: float = 0.0
     footprint: int | None = None
+    pitch_deg: float = 0.0
+    pitch_in_tangent: float = 0.0
+    pitch_out_tangent: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         """The key as a keyframes-JSON key object (docs/keyframes.md; ``animation_from_json`` reads it)."""
@@ -828,33 +863,115 @@ def _hold(steps: list[_Step], times: list[tuple[float, float]], held: list[Pause
 
 def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
                 held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
-    """Keys of one foot from its own footprints (time order)."""
+    """Keys of one foot from its own footprints (time order): rolling stances, arcing swings (docs/keyframes.md)."""
     frame_s = 1.0 / params.fps
     times = _foot_times(steps, frame_s, name.split("_")[0])
     if held:
         times = _hold(steps, times, list(held), swing_s)
+    foot = params.foot
     headings: list[float] = []
     for s in steps:
         headings.append(s.heading_deg if not headings else unwrap_near(s.heading_deg, headings[-1]))
-    # Vertical tangent leaving footprint i (and, negated, arriving at i + 1).
-    rise: list[float] = []
-    for i in range(len(steps) - 1):
-        gap = times[i + 1][0] - times[i][1]
-        slide = steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s
-        lift = params.jump_lift_m if steps[i + 1].jump else params.lift_m
-        rise.append(0.0 if slide else 4.0 * lift / gap)
+    n = len(steps)
+    slides = [steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s for i in range(n - 1)]
+    # Each footprint's roll in (heel strike / ball landing) and out (toe-off / heel), from how the foot moves.
+    arrive = [0.0 if i == 0 or slides[i - 1] else _roll(steps[i - 1], steps[i], steps[i], foot) for i in range(n)]
+    leave = [0.0 if i == n - 1 or slides[i] else _roll(steps[i], steps[i + 1], steps[i], foot) for i in range(n)]
+    stances = [_stance_keys(s, times[i], headings[i], arrive[i], leave[i], foot) for i, s in enumerate(steps)]
     keys: list[Key] = []
-    for i, s in enumerate(steps):
-        pos = (s.x, s.y, 0.0)
-        arrive = (0.0, 0.0, -rise[i - 1]) if i > 0 else ZERO
-        leave = (0.0, 0.0, rise[i]) if i < len(rise) else ZERO
-        t0, t1 = times[i]
-        if _same_instant(t0, t1):  # zero-length footprint: one key, arc in and arc out
-            keys.append(Key(t0, pos, headings[i], arrive, leave, footprint=s.index))
-        else:
-            keys.append(Key(t0, pos, headings[i], arrive, ZERO, footprint=s.index))
-            keys.append(Key(t1, pos, headings[i], ZERO, leave, footprint=s.index))
+    for i, stance in enumerate(stances):
+        if i > 0:
+            last, first = keys.pop(), stance[0]
+            lift = 0.0 if slides[i - 1] else params.jump_lift_m if steps[i].jump else params.lift_m
+            keys.extend(_swing_keys(last, first, foot.ankle_height_m + lift, lift > 0))
+            stance = stance[1:]
+        keys.extend(stance)
     return Track(name, keys)
+
+
+# A footprint this long or longer (seconds) rolls heel to toe; a shorter one (a tap, a slide) stands flat.
+_ROLL_MIN_CONTACT_S = 0.1
+
+
+def _roll(before: _Step, after: _Step, on: _Step, foot: FootModel) -> float:
+    """The pitch of the foot on ``on`` as it lands (``on`` is ``after``) or leaves (``on`` is ``before``).
+
+    Forward along ``on``'s toes: heel strike toes up, toe-off heel up; backward: the
+    mirror (ball first, heel last).  Only when the move along the toes is at least half
+    the foot's length and outweighs the sideways one: a side step or a turn on the spot
+    has no roll that fits, and stands flat.
+    """
+    h = math.radians(on.heading_deg)
+    dx, dy = after.x - before.x, after.y - before.y
+    along, across = -math.sin(h) * dx + math.cos(h) * dy, math.cos(h) * dx + math.sin(h) * dy
+    if abs(along) < 0.5 * (foot.heel_m + foot.ball_m) or abs(along) < abs(across):
+        return 0.0
+    pitch = HEEL_STRIKE_PITCH_DEG if on is after else TOE_OFF_PITCH_DEG
+    return pitch if along > 0 else -pitch
+
+
+def _rolled_key(s: _Step, heading: float, t: float, pitch: float, rate: float, foot: FootModel) -> Key:
+    """The ankle's key at ``t`` with the foot pitched ``pitch`` (degrees) and turning at ``rate`` (degrees/s)."""
+    h = math.radians(s.heading_deg)
+    fx, fy = -math.sin(h), math.cos(h)
+    ahead, up = foot.ankle_offset(pitch)
+    dahead, dup = foot.ankle_rate(pitch)
+    tangent = (fx * dahead * rate, fy * dahead * rate, dup * rate)
+    return Key(t, (s.x + fx * ahead, s.y + fy * ahead, up), heading, tangent, tangent, footprint=s.index,
+               pitch_deg=pitch, pitch_in_tangent=rate, pitch_out_tangent=rate)  # fmt: skip
+
+
+def _stance_keys(s: _Step, span: tuple[float, float], heading: float, arrive: float, leave: float,
+                 foot: FootModel) -> list[Key]:  # fmt: skip
+    """A footprint's keys: landing at ``arrive`` degrees, rolling flat, flat, rolling off to ``leave`` degrees.
+
+    Each roll is a smoothstep of the pitch about the pivot (heel or ball) with a key at its
+    middle, the ankle on its arc with the exact rate there: the pivot stays where it landed.
+    """
+    t0, t1 = span
+    duration = s.end - s.start
+    if _same_instant(t0, t1) or duration < _ROLL_MIN_CONTACT_S or t1 - t0 < 0.5 * duration:
+        arrive = leave = 0.0
+    flat_from = t0 + FOOT_FLAT_AT * duration if arrive else t0
+    flat_to = t1 - (1.0 - HEEL_OFF_AT) * duration if leave else t1
+    keys = []
+    if arrive:
+        keys.append(_rolled_key(s, heading, t0, arrive, 0.0, foot))
+        keys.append(_rolled_key(s, heading, 0.5 * (t0 + flat_from), 0.5 * arrive, -1.5 * arrive / (flat_from - t0), foot))
+    keys.append(_rolled_key(s, heading, flat_from, 0.0, 0.0, foot))
+    if not _same_instant(flat_from, flat_to):
+        keys.append(_rolled_key(s, heading, flat_to, 0.0, 0.0, foot))
+    if leave:
+        keys.append(_rolled_key(s, heading, 0.5 * (flat_to + t1), 0.5 * leave, 1.5 * leave / (t1 - flat_to), foot))
+        keys.append(_rolled_key(s, heading, t1, leave, 0.0, foot))
+    return keys
+
+
+def _swing_keys(last: Key, first: Key, apex_z: float, lifted: bool) -> list[Key]:
+    """The keys from a stance's last key to the next one's first: eased across, arcing up to ``apex_z`` at the middle.
+
+    The horizontal move, the heading and the pitch are smoothsteps (zero tangents at both
+    ends) split at the middle by a key with their exact value and slope there; the height
+    rises as a parabola to ``apex_z`` (zero slope there) and falls as one to the landing.
+    A slide (not ``lifted``) keeps the smoothstep in height too, without a middle key.
+    """
+    t0, t1 = last.time_s, first.time_s
+    if not lifted:
+        return [replace(last, out_tangent=ZERO, pitch_out_tangent=0.0),
+                replace(first, in_tangent=ZERO, pitch_in_tangent=0.0)]
+    half = 0.5 * (t1 - t0)
+    apex = max(apex_z, last.position[2], first.position[2])
+    rise = 2.0 * (apex - last.position[2]) / half
+    fall = -2.0 * (apex - first.position[2]) / half
+    (x0, y0, _z0), (x1, y1, _z1) = last.position, first.position
+    slope = 1.5 / (t1 - t0)
+    middle = Key(t0 + half, (0.5 * (x0 + x1), 0.5 * (y0 + y1), apex), 0.5 * (last.heading_deg + first.heading_deg),
+                 (slope * (x1 - x0), slope * (y1 - y0), 0.0), (slope * (x1 - x0), slope * (y1 - y0), 0.0),
+                 slope * (first.heading_deg - last.heading_deg), slope * (first.heading_deg - last.heading_deg),
+                 first.footprint, 0.5 * (last.pitch_deg + first.pitch_deg),
+                 slope * (first.pitch_deg - last.pitch_deg), slope * (first.pitch_deg - last.pitch_deg))  # fmt: skip
+    return [replace(last, out_tangent=(0.0, 0.0, rise), pitch_out_tangent=0.0), middle,
+            replace(first, in_tangent=(0.0, 0.0, fall), pitch_in_tangent=0.0)]
 
 
 # ---------------------------------------------------------------------------
@@ -948,7 +1065,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
     w = params.pelvis_weight
     # The weight dips shape the reach pelvis; the fixed one is the paper's height exactly.
-    dips = _weight_dips(steps, params) if params.pelvis_mode == "reach" else {}
+    dips = _weight_dips(steps, params) if params.pelvis_mode != "fixed" else {}
     raw: list[tuple[float, float, float, float, int | None]] = [  # t, x, y, heading, footprint
         (*pose, s.index) for pose, s in zip(_footprint_poses(steps, feet, params), steps, strict=True)]  # fmt: skip
     # A held pause: the pelvis stays over the planted feet until the first swing out of it.
@@ -985,7 +1102,11 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
                                 _pchip_slopes(times, hs)]).reshape(-1, 4)  # fmt: skip
     footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
-    if params.pelvis_mode == "reach" and merged:
+    if params.pelvis_mode == "ride" and merged:
+        times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
+                                                      feet, params)  # fmt: skip
+        tangents = tangents.copy()
+    if params.pelvis_mode != "fixed" and merged:
         times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
                                                        feet, params)  # fmt: skip
         if any(deepest):
@@ -1439,9 +1560,18 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     knot_v = values[kept].reshape(-1, 1)
     slopes = _pchip_slopes(knot_t, values[kept]).reshape(-1, 1)
     lowering = _Columns(knot_t, knot_v, slopes, slopes)
-    # The union of the pelvis's keys and the knots not at one of them; a pelvis key keeps
-    # its exact values and tangents, a knot takes the pelvis's curve there.
-    own_t = pelvis.times
+    return _with_height(pelvis, footprints, lowering, -1.0)
+
+
+def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
+                 sign: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The pelvis keyed on the union of its keys and ``height``'s (a z curve, one column): z plus ``sign`` x it.
+
+    ``sign`` 0 replaces the pelvis's z by the curve.  A pelvis key keeps its exact values and
+    tangents, a curve's key takes the pelvis's cubic there (value and slope: each piece
+    exactly); the height is the curve's value and slope at every key of the union.
+    """
+    own_t, knot_t = pelvis.times, height.times
     union = np.sort(np.concatenate([own_t, knot_t[~_near_any(knot_t, own_t)]]))
     where = np.clip(np.searchsorted(own_t, union), 0, len(own_t) - 1)
     own = own_t[where] == union
@@ -1449,9 +1579,162 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     tangents_at = _evaluate_columns(pelvis, union, velocity=True)
     values_at[own] = pelvis.values[where[own]]
     tangents_at[own] = pelvis.out_tangents[where[own]]
-    values_at[:, 2] -= _evaluate_columns(lowering, union)[:, 0]
-    tangents_at[:, 2] -= _evaluate_columns(lowering, union, velocity=True)[:, 0]
+    z, dz = _evaluate_columns(height, union)[:, 0], _evaluate_columns(height, union, velocity=True)[:, 0]
+    if sign == 0.0:
+        values_at[:, 2], tangents_at[:, 2] = z, dz
+    else:
+        values_at[:, 2] += sign * z
+        tangents_at[:, 2] += sign * dz
     return union, values_at, tangents_at, np.where(own, footprints.take(where), -1)
+
+
+# Instants sampled per double support for the reach ceiling under its low (``_ridden``).
+_RIDE_SAMPLES = 33
+
+
+def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
+            params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The pelvis riding over its support (docs/motion.md, "The pelvis rides"): its height from the legs' geometry.
+
+    Walking (double support between contacts), the pelvis is at its standing height over
+    each mid-stance and, just after each heel strike, as high as both legs reach over the
+    rolling feet (the lowest reach ceiling across the double support, less
+    ``REACH_MARGIN_M``): an inverted-pendulum walk, keyed as a C2 spline (continuous
+    acceleration).  Running (a flight between contacts), the pelvis flies ballistically
+    (``GRAVITY_M_S2``) from toe-off to landing and compresses to its lowest at mid-stance.
+    """
+    model = params.legs
+    at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
+    if not at_feet:
+        return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
+
+    def ceiling(t: np.ndarray) -> np.ndarray:
+        return _ceiling(_evaluate_columns(pelvis, t), at_feet, model, t)
+
+    top = params.pelvis_height_m
+    foot = params.foot
+    leg = top - foot.ankle_height_m  # the standing leg, hip to ankle: the pendulum
+    arcs: dict[int, float] = {}  # per walking low key: its pendulum's rise
+    contacts = [(s.start, s.end) for s in steps]
+    gaits = transition_gaits(contacts, params.max_flight_s)
+    by_index = {s.index: k for k, s in enumerate(steps)}
+    running = np.zeros(len(steps), dtype=bool)
+    for k, g in enumerate(gaits):
+        if g == "flight":
+            running[k] = running[k + 1] = True
+    # The pelvis's own keys: standing height over the support (or a run's compression, below).
+    z_t = pelvis.times.tolist()
+    z_v = np.minimum(top, ceiling(pelvis.times) - _LOWER_MARGIN_M).tolist()
+    fixed_slope: dict[float, float] = {}
+    kinds = ["high"] * len(z_t)
+    for j, fp in enumerate(footprints.tolist()):
+        if fp >= 0 and fp in by_index and running[by_index[fp]]:
+            kinds[j] = "run"
+    ground_until = -math.inf
+    for k, g in enumerate(gaits):
+        ground_until = max(ground_until, steps[k].end)
+        nxt = steps[k + 1].start
+        if g == "double":
+            # The lowest ceiling between the two mid-stances: the double support, and the swing into it.
+            a, b = (s.start + params.pelvis_phase * (s.end - s.start) for s in (steps[k], steps[k + 1]))
+            window = np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES)
+            low_t = nxt + LOW_AT * (ground_until - nxt)
+            arc = pendulum_rise(steps[k], steps[k + 1], float(_evaluate_columns(pelvis, np.array([low_t]))[0, 3]),
+                                leg, foot)  # fmt: skip
+            z_t.append(low_t)
+            z_v.append(min(top - arc, float(ceiling(window).min()) - REACH_MARGIN_M))
+            kinds.append("low")
+            arcs[len(z_t) - 1] = arc
+        elif g == "flight":
+            flight = nxt - ground_until
+            rise = 0.5 * GRAVITY_M_S2 * flight
+            ends = np.array([ground_until, nxt])
+            level = min(top, float(ceiling(ends).min()) - REACH_MARGIN_M)
+            for t, slope in ((ground_until, rise), (nxt, -rise)):
+                z_t.append(t)
+                z_v.append(level)
+                kinds.append("flight")
+                fixed_slope[t] = slope
+    _cap_highs(z_t, z_v, kinds, arcs)
+    order = np.argsort(np.asarray(z_t), kind="stable")
+    t_all = np.asarray(z_t)[order]
+    v_all = np.asarray(z_v)[order]
+    kind_all = [kinds[i] for i in order.tolist()]
+    keep = _distinct(t_all, v_all, kind_all)
+    t_all, v_all, kind_all = t_all[keep], v_all[keep], [kind_all[i] for i in np.flatnonzero(keep).tolist()]
+    slopes = c2_slopes(t_all, v_all)
+    for i, kind in enumerate(kind_all):
+        if kind == "flight":
+            slopes[i] = fixed_slope.get(float(t_all[i]), slopes[i])
+    _compress_runs(t_all, v_all, slopes, kind_all)
+    height = _Columns(t_all, v_all.reshape(-1, 1), slopes.reshape(-1, 1), slopes.reshape(-1, 1))
+    return _with_height(pelvis, footprints, height, 0.0)
+
+
+def pendulum_rise(a: Any, b: Any, heading_deg: float, leg_m: float, foot: FootModel) -> float:
+    """How far the pelvis rises from double support between footprints ``a`` and ``b`` to mid-stance, metres.
+
+    An inverted pendulum of the standing leg (hip to ankle, ``leg_m``) over a pivot that
+    rolls from heel to ball through the stance: the centre of pressure's progression
+    (Perry & Burnfield 2010, "Foot and ankle": heel, ankle and forefoot rockers; Hansen,
+    Childress & Knox, "Roll-over shapes of human locomotor systems", Clin. Biomech. 19
+    (2004) 407-414), so the hip swings over half the step less half the heel-to-ball
+    length: ``leg - sqrt(leg^2 - u^2)``.  Along the pelvis's heading (``heading_deg``).
+    """
+    h = math.radians(heading_deg)
+    along = abs(-math.sin(h) * (b.x - a.x) + math.cos(h) * (b.y - a.y))
+    u = min(max(0.0, 0.5 * along - 0.5 * (foot.heel_m + foot.ball_m)), leg_m)
+    return leg_m - math.sqrt(leg_m * leg_m - u * u)
+
+
+def _cap_highs(times: list[float], values: list[float], kinds: list[str], arcs: dict[int, float]) -> None:
+    """Each walking mid-stance key at most its pendulum's rise above the lows beside it (the mean of both; in place)."""
+    lows = sorted((times[i], values[i] + arc) for i, arc in arcs.items())
+    if not lows:
+        return
+    low_t = [t for t, _ in lows]
+    for i, kind in enumerate(kinds):
+        if kind != "high":
+            continue
+        j = bisect.bisect_left(low_t, times[i])
+        near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < 2.0]
+        if near:
+            values[i] = min(values[i], sum(near) / len(near))
+
+
+def _distinct(times: np.ndarray, values: np.ndarray, kinds: list[str]) -> np.ndarray:
+    """Which height keys to keep: one per instant (the first), and no walking low above both keys beside it."""
+    keep = np.ones(len(times), dtype=bool)
+    for i in range(1, len(times)):
+        if _same_instant(float(times[i]), float(times[i - 1])):
+            keep[i] = False
+    for i, kind in enumerate(kinds):
+        if kind == "low" and keep[i]:
+            near = [values[j] for j in (i - 1, i + 1) if 0 <= j < len(values)]
+            if near and values[i] >= max(near) - 1e-9:
+                keep[i] = False
+    return keep
+
+
+def _compress_runs(times: np.ndarray, values: np.ndarray, slopes: np.ndarray, kinds: list[str]) -> None:
+    """A run's mid-stance keys: the landing's fall stopped at the lowest point, zero slope (in place).
+
+    The pelvis lands at ``v`` m/s downward and stops half a contact later: as a quarter of
+    a spring's oscillation, it sinks ``v x tau x 2 / pi`` (the spring-mass run: Blickhan,
+    "The spring-mass model for running and hopping", J. Biomech. 22 (1989) 1217-1227).
+    """
+    for i, kind in enumerate(kinds):
+        if kind != "run":
+            continue
+        before = [j for j in range(i - 1, -1, -1) if kinds[j] == "flight"][:1]
+        after = [j for j in range(i + 1, len(kinds)) if kinds[j] == "flight"][:1]
+        sinks = []
+        for j in before + after:
+            tau = abs(float(times[i] - times[j]))
+            sinks.append((values[j], abs(float(slopes[j])) * tau * 2.0 / math.pi))
+        if sinks:
+            values[i] = min(values[i], min(level - sink for level, sink in sinks))
+        slopes[i] = 0.0
 
 
 def _knot_samples(grid: np.ndarray, t0: float, fine: float) -> Iterator[np.ndarray]:
@@ -1651,7 +1934,7 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
         if not feet[name].keys and feet[other].keys:
             first = feet[other].keys[0]
             feet[name].keys.append(Key(first.time_s, first.position, first.heading_deg))
-    dips = _weight_dips(steps, params) if params.pelvis_mode == "reach" else {}
+    dips = _weight_dips(steps, params) if params.pelvis_mode != "fixed" else {}
     footsteps = [{"footprint": s.index, "foot": s.foot, "start": s.start, "end": s.end,
                   "pressure_peak": s.pressure_peak, "pelvis_dip_m": dips.get(s.index, 0.0), "jump": s.jump}
                  for s in steps]  # fmt: skip

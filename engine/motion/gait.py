@@ -1,0 +1,143 @@
+"""The gait model: rolling feet, the riding pelvis's height keys, each contact change's gait (docs/motion.md).
+
+>>> foot = FootModel.of_leg(0.9)
+>>> round(foot.ankle_height_m, 4), [round(c, 4) for c in foot.ankle_offset(0.0)]
+(0.0715, [0.0, 0.0715])
+>>> [round(c, 4) for c in foot.ankle_offset(25.0)]     # heel strike: on the heel, toes up
+[-0.0357, 0.0939]
+>>> transition_gaits([(0.0, 0.7), (0.6, 1.3), (1.4, 1.6)], max_flight_s=0.25)
+['double', 'flight']
+
+Standard library and NumPy only: the Blender add-on vendors this file beside ``keyframes.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+GRAVITY_M_S2: Final = 9.81
+"""Standard gravity (ISO 80000-3), the run's flight."""
+ANKLE_FRACTION: Final = 0.039 / (0.530 - 0.039)
+"""Ankle height per hip-to-ankle leg length (Winter 2009, fig. 4.1: ankle 0.039, hip 0.530 of body height)."""
+FOOT_FRACTION: Final = 0.152 / (0.530 - 0.039)
+"""Foot length per leg length (Winter 2009, fig. 4.1: foot 0.152 of body height)."""
+HEEL_FRACTION: Final = 0.25
+"""The heel behind the ankle, as a fraction of the foot length (``penwalk.export.skeleton``'s)."""
+BALL_FRACTION: Final = 0.55
+"""The ball of the foot ahead of the ankle, as a fraction of the foot length (``penwalk.export.skeleton``'s)."""
+HEEL_STRIKE_PITCH_DEG: Final = 25.0
+"""The foot's pitch at heel strike, toes up (people: +24...34 degrees, docs/motion.md)."""
+TOE_OFF_PITCH_DEG: Final = -30.0
+"""The foot's pitch at toe-off, heel up (people: -21...-40 degrees)."""
+FOOT_FLAT_AT: Final = 0.15
+"""Foot flat, as a fraction of the contact after heel strike (Perry & Burnfield: loading response, 0-10 % of the cycle)."""
+HEEL_OFF_AT: Final = 0.5
+"""Heel rise, as a fraction of the contact (Perry & Burnfield: terminal stance from 31 % of the cycle, stance 62 %)."""
+LOW_AT: Final = 0.5
+"""The walking pelvis's low, as a fraction of the double support after heel strike."""
+REACH_MARGIN_M: Final = 0.01
+"""The riding pelvis's lows stay this far under the reach ceiling (the spline between keys rises from them)."""
+
+
+@dataclass(frozen=True)
+class FootModel:
+    """A rigid heel-ankle-ball foot (docs/motion.md, "Feet").
+
+    Attributes:
+        ankle_height_m: the ankle above the sole at foot flat, metres (``--ankle-height``).
+        heel_m: the heel behind the ankle along the foot, metres.
+        ball_m: the ball ahead of the ankle along the foot, metres.
+    """
+
+    ankle_height_m: float
+    heel_m: float
+    ball_m: float
+
+    @classmethod
+    def of_leg(cls, leg_length_m: float, ankle_height_m: float | None = None) -> FootModel:
+        """The foot of a ``leg_length_m`` leg (Winter's proportions); ``ankle_height_m`` given: that one."""
+        foot = FOOT_FRACTION * leg_length_m
+        ankle = ANKLE_FRACTION * leg_length_m if ankle_height_m is None else ankle_height_m
+        return cls(ankle, HEEL_FRACTION * foot, BALL_FRACTION * foot)
+
+    def ankle_offset(self, pitch_deg: float) -> tuple[float, float]:
+        """(forward, up) of the ankle from its footprint, the foot pitched ``pitch_deg`` on its heel (>0) or ball (<0).
+
+        The footprint is the ankle's ground projection at foot flat; the pivot (the heel
+        below and behind, the ball below and ahead) stays where foot flat puts it.
+        """
+        th = math.radians(pitch_deg)
+        c, s = math.cos(th), math.sin(th)
+        a = self.ankle_height_m
+        pivot = -self.heel_m if pitch_deg >= 0 else self.ball_m
+        # The ankle relative to its pivot, (-pivot, a) at foot flat, turned by the pitch about the lateral axis.
+        return (pivot - pivot * c - a * s, -pivot * s + a * c)
+
+    def ankle_rate(self, pitch_deg: float) -> tuple[float, float]:
+        """d(``ankle_offset``)/d(pitch) at ``pitch_deg``, metres per degree."""
+        th = math.radians(pitch_deg)
+        c, s = math.cos(th), math.sin(th)
+        a = self.ankle_height_m
+        pivot = -self.heel_m if pitch_deg >= 0 else self.ball_m
+        k = math.pi / 180.0
+        return (k * (pivot * s - a * c), k * (-pivot * c - a * s))
+
+    def contact_point(self, pitch_deg: float) -> float:
+        """Where the foot touches the floor, forward of the footprint: the heel, the sole (0: the ankle) or the ball."""
+        if pitch_deg > 0:
+            return -self.heel_m
+        if pitch_deg < 0:
+            return self.ball_m
+        return 0.0
+
+
+def transition_gaits(contacts: list[tuple[float, float]], max_flight_s: float) -> list[str]:
+    """Per change of support between consecutive contacts (start, end; in start order): its gait.
+
+    ``double`` (a walk: the next contact starts before the last one ends), ``flight``
+    (a run or hop: both feet up at most ``max_flight_s``) or ``pause`` (longer). One
+    small rule, the one the synthesis asks; the footprints JSON's per-step gait
+    (``penwalk bench --only gait``'s classifier) may replace it.
+    """
+    out = []
+    ground_until = -math.inf
+    for (s0, e0), (s1, _e1) in zip(contacts, contacts[1:], strict=False):
+        ground_until = max(ground_until, e0)
+        gap = s1 - ground_until
+        out.append("double" if gap < 0 else "flight" if gap <= max_flight_s else "pause")
+    return out
+
+
+def c2_slopes(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Slopes of the C2 cubic spline through ``values`` at ``times``, zero at both ends (clamped).
+
+    Keyed as cubic Hermite with these tangents, the curve's acceleration is continuous
+    at every key (de Boor, "A Practical Guide to Splines", 2001, ch. IV: the slope
+    equations of the complete cubic spline interpolant).  Thomas's tridiagonal sweep.
+    """
+    n = len(times)
+    m = np.zeros(n)
+    if n < 3:
+        return m
+    h = np.diff(times)
+    d = np.diff(values) / h
+    # Row i (1 .. n-2): h[i] m[i-1] + 2 (h[i-1] + h[i]) m[i] + h[i-1] m[i+1] = 3 (h[i] d[i-1] + h[i-1] d[i]).
+    lower = h[1:].tolist()
+    diag = (2.0 * (h[:-1] + h[1:])).tolist()
+    upper = h[:-1].tolist()
+    rhs = (3.0 * (h[1:] * d[:-1] + h[:-1] * d[1:])).tolist()
+    k = n - 2
+    for i in range(1, k):
+        w = lower[i] / diag[i - 1]
+        diag[i] -= w * upper[i - 1]
+        rhs[i] -= w * rhs[i - 1]
+    out = [0.0] * k
+    out[-1] = rhs[-1] / diag[-1]
+    for i in range(k - 2, -1, -1):
+        out[i] = (rhs[i] - upper[i] * out[i + 1]) / diag[i]
+    m[1:-1] = out
+    return m
