@@ -8,7 +8,7 @@ import pytest
 
 from penwalk import _math
 from penwalk.motion import keyframes as kf
-from penwalk.motion import legs
+from penwalk.motion import gait, legs
 from penwalk.motion.keyframes import KeyframeParams, evaluate, evaluate_velocity, synthesize
 from penwalk.take.footprints import Footprint, Take
 
@@ -18,7 +18,10 @@ def fp(foot, start, end, x, y, heading=0.0, **extra):
 
 
 # The paper's rule exactly (docs/keyframes.md, "Synthesis"): fixed pelvis height, flights keyed as walked.
-PAPER = {"pelvis_mode": "fixed", "pause": "flight", "pelvis_height_m": 0.9}  # the paper: a fixed 0.9 m pelvis
+PAPER = {"pelvis_mode": "fixed", "pause": "flight", "pelvis_height_m": 0.9, "foot_mode": "flat"}  # a fixed 0.9 m pelvis
+# The feet of the paper's rule (the ankle on the floor from strike to toe-off) under the reach pelvis: the
+# hand-computed foot rules below; the rolling feet and the riding pelvis are tests/test_motion.py's.
+FLAT = {"foot_mode": "flat", "pelvis_mode": "reach"}
 
 
 def smoothstep(s):
@@ -32,7 +35,7 @@ def frange(a, b, n):
 THREE = [fp("left", 0.0, 0.5, -0.1, 0.0), fp("right", 0.4, 1.0, 0.1, 0.3), fp("left", 0.9, 1.5, -0.1, 0.6)]
 
 
-@pytest.mark.parametrize("module", [kf, legs, _math])
+@pytest.mark.parametrize("module", [kf, legs, gait, _math])
 def test_module_uses_only_the_standard_library_and_numpy(module):
     """The Blender add-on vendors keyframes.py, legs.py and _math.py: they import nothing but the stdlib and NumPy.
 
@@ -48,8 +51,9 @@ def test_module_uses_only_the_standard_library_and_numpy(module):
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 # keyframes.py's vendored siblings: legs.py, and _math.py (``from .._math`` in penwalk)
-                assert (module, node.level, node.module) in ((kf, 1, "legs"), (kf, 2, "_math"), (kf, 1, "_math")), \
-                    "only keyframes.py's `from .legs` and `from .._math`"
+                assert (module, node.level, node.module) in ((kf, 1, "legs"), (kf, 1, "gait"), (kf, 2, "_math"),
+                                                            (kf, 1, "_math")), \
+                    "only keyframes.py's `from .legs`, `from .gait` and `from .._math`"
                 continue
             imported.add(node.module.split(".")[0])
     stdlib = {"__future__", "bisect", "math", "collections", "dataclasses", "operator", "typing"}
@@ -114,7 +118,7 @@ def test_three_footprints_hand_computed():
 @pytest.mark.parametrize("lift", [0.02, 0.08, 0.3])
 def test_apex_within_ten_percent_of_lift(gap, lift):
     steps = [fp("right", 0.2, 0.8, 0.2, 0.0, 10.0), fp("right", 0.8 + gap, 1.4 + gap, 0.25, 0.7, -20.0)]
-    track = synthesize(steps, KeyframeParams(lift_m=lift)).tracks["right_foot"]
+    track = synthesize(steps, KeyframeParams(lift_m=lift, **FLAT)).tracks["right_foot"]
     zs = [evaluate(track, t)[2] for t in frange(0.8, 0.8 + gap, 2000)]
     assert abs(max(zs) - lift) <= 0.1 * lift
     assert min(zs) >= -1e-12  # never below the floor
@@ -124,7 +128,7 @@ def test_apex_within_ten_percent_of_lift(gap, lift):
 
 def test_stance_foot_does_not_move():
     steps = [fp("left", 0.0, 0.7, 0.3, -0.2, 33.0), fp("left", 1.1, 1.9, 0.1, 0.5, 350.0), fp("right", 0.5, 1.3, 1, 1)]
-    track = synthesize(steps).tracks["left_foot"]
+    track = synthesize(steps, KeyframeParams(**FLAT)).tracks["left_foot"]
     for start, end, pose in ((0.0, 0.7, (0.3, -0.2, 0.0, 33.0)), (1.1, 1.9, (0.1, 0.5, 0.0, 33.0 + (350 - 33 - 360)))):
         for t in frange(start, end, 300):
             assert evaluate(track, t) == pose
@@ -137,7 +141,7 @@ def test_stance_foot_does_not_move():
 
 def test_vertical_tangent_matches_the_curve():
     steps = [fp("left", 0.0, 0.5, 0, 0), fp("left", 1.0, 1.5, 0, 0.5)]
-    track = synthesize(steps, KeyframeParams(lift_m=0.1)).tracks["left_foot"]
+    track = synthesize(steps, KeyframeParams(lift_m=0.1, **FLAT)).tracks["left_foot"]
     assert evaluate_velocity(track, 0.5)[2] == pytest.approx(0.8)  # leaves upward at 4 * 0.1 / 0.5
     assert evaluate_velocity(track, 1.0 - 1e-9)[2] == pytest.approx(-0.8, rel=1e-6)
     assert evaluate_velocity(track, 0.5)[:2] == (0.0, 0.0)  # horizontal motion eased
@@ -205,7 +209,7 @@ def test_headings_unwrap_across_the_seam():
         fp("left", 1.6, 2.0, 0, 1.0, -150.0),
         fp("right", 0.4, 0.8, 0.2, 0.25, 175.0),
     ]
-    anim = synthesize(steps)
+    anim = synthesize(steps, KeyframeParams(**FLAT))
     assert [k.heading_deg for k in anim.tracks["left_foot"].keys] == [170, 170, 190, 190, 210, 210]
     assert evaluate(anim.tracks["left_foot"], 0.6)[3] == pytest.approx(180.0)  # through 180, not through 0
     hs = [k.heading_deg for k in anim.tracks["pelvis"].keys]
@@ -230,7 +234,7 @@ def test_double_support_and_pelvis_monotone():
 
 def test_slide_stays_on_the_floor_and_short_gaps_widen_to_one_frame():
     steps = [fp("left", 0.0, 0.5, 0, 0), fp("left", 0.5, 1.0, 0, 0.2, slide=True), fp("left", 1.01, 1.5, 0, 0.4)]
-    track = synthesize(steps, KeyframeParams(fps=25.0)).tracks["left_foot"]
+    track = synthesize(steps, KeyframeParams(fps=25.0, **FLAT)).tracks["left_foot"]
     times = track.times
     # Gap 0 -> [0.48, 0.52]; gap 0.01 -> [0.985, 1.025]: one frame (0.04 s) around each middle.
     assert times == pytest.approx([0.0, 0.48, 0.52, 0.985, 1.025, 1.5])
@@ -242,12 +246,12 @@ def test_slide_stays_on_the_floor_and_short_gaps_widen_to_one_frame():
 def test_same_foot_overlap_is_rejected_naming_the_footprints():
     steps = [fp("left", 0.0, 1.0, 0, 0, index=4), fp("left", 0.0, 1.0, 0, 1, index=5)]
     with pytest.raises(ValueError, match="footprints 4 and 5 of the left foot overlap"):
-        synthesize(steps)
+        synthesize(steps, KeyframeParams(**FLAT))
 
 
 def test_zero_length_footprint_gives_one_key():
     steps = [fp("right", 0.0, 0.3, 0, 0), fp("right", 0.6, 0.6, 0, 0.3), fp("right", 0.9, 1.2, 0, 0.6)]
-    keys = synthesize(steps).tracks["right_foot"].keys
+    keys = synthesize(steps, KeyframeParams(**FLAT)).tracks["right_foot"].keys
     assert [k.time_s for k in keys] == [0.0, 0.3, 0.6, 0.9, 1.2]
     mid = keys[2]
     assert mid.in_tangent[2] == pytest.approx(-4 * 0.08 / 0.3)
@@ -288,7 +292,7 @@ def test_input_order_does_not_matter_and_take_objects_work():
                 serial=1 if foot == "left" else 2,
             )
         )
-    from_take = synthesize(take)
+    from_take = synthesize(take, KeyframeParams(**FLAT))
     dicts = [
         {
             "foot": f.foot,
@@ -299,11 +303,11 @@ def test_input_order_does_not_matter_and_take_objects_work():
         }
         for f in reversed(take.footprints)
     ]
-    from_dicts = synthesize(dicts)
+    from_dicts = synthesize(dicts, KeyframeParams(**FLAT))
     for name in kf.TRACK_NAMES:
         assert from_take.tracks[name].keys == from_dicts.tracks[name].keys
     # The parsed footprints JSON works too (its footprints carry nested "world" poses).
-    from_json = synthesize(take.to_json())
+    from_json = synthesize(take.to_json(), KeyframeParams(**FLAT))
     for name in kf.TRACK_NAMES:  # to_json rounds world coordinates to micrometres
         pairs = list(zip(from_json.tracks[name].keys, from_take.tracks[name].keys, strict=True))
         assert all(a.time_s == b.time_s and a.position == pytest.approx(b.position, abs=1e-6) for a, b in pairs)

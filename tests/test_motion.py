@@ -41,6 +41,9 @@ from penwalk.take.footprints import Footprint, load_take, save_take, take_from_j
 LEG, HIPS = 0.9, 0.2
 REACH = 0.99 * LEG
 RATE_HZ = 250.0
+# The earlier model (issue 12): the paper's flat feet, the ankle on the floor from strike to toe-off, and the
+# constant pelvis lowered where a leg would not reach.  The rolling feet and the riding pelvis: section 1c.
+FLAT = {"foot_mode": "flat", "pelvis_mode": "reach"}
 
 
 @pytest.fixture(scope="module")
@@ -151,12 +154,12 @@ def test_hip_positions_along_the_pelvis_lateral_axis():
 
 
 def test_reach_bound_holds_on_every_sample_of_the_exported_gltf_and_keyframes_json(demo, tmp_path):
-    anim = synthesize(demo)  # the default: --pelvis reach, --pause hold
-    assert anim.params.pelvis_mode == "reach"
+    anim = synthesize(demo)  # the default: --pelvis ride, --pause hold
+    assert anim.params.pelvis_mode == "ride"
     write_gltf(anim, tmp_path / "demo.glb")
     write_keyframes(anim, tmp_path / "demo.keyframes.json")
     again = read_keyframes(tmp_path / "demo.keyframes.json")
-    assert again.params.pelvis_mode == "reach"
+    assert again.params.pelvis_mode == "ride"
 
     def json_pose(name, t):
         return evaluate(again.tracks[name], t)
@@ -164,15 +167,15 @@ def test_reach_bound_holds_on_every_sample_of_the_exported_gltf_and_keyframes_js
     worst, n = worst_reach(json_pose, anim.start_s - 0.5, anim.end_s + 0.5)
     assert n >= RATE_HZ * 11 and worst <= REACH + 1e-9, worst
     gltf, curves = gltf_curves(tmp_path / "demo.glb")
-    assert gltf.asset.extras["penwalk"]["pelvis_mode"] == "reach"
-    assert gltf.asset.extras["penwalk"]["params"]["pelvis_mode"] == "reach"
+    assert gltf.asset.extras["penwalk"]["pelvis_mode"] == "ride"
+    assert gltf.asset.extras["penwalk"]["params"]["pelvis_mode"] == "ride"
     worst, n = worst_reach(lambda name, t: gltf_pose(curves, name, t), anim.start_s - 0.5, anim.end_s + 0.5)
     assert worst <= REACH + 2e-6, worst  # float32 positions in the .glb
     assert reach_check(anim) == []
 
 
 def test_fixed_pelvis_is_the_paper_rule_and_does_not_reach(demo, tmp_path):
-    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed", pelvis_height_m=0.9))  # the paper's 0.9 m
+    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed", pelvis_height_m=0.9, foot_mode="flat"))  # the paper's
     assert {k.position[2] for k in fixed.tracks["pelvis"].keys} == {0.9}
     worst, _n = worst_reach(lambda name, t: evaluate(fixed.tracks[name], t), fixed.start_s, fixed.end_s)
     assert worst > REACH + 0.04  # heel strikes more than 4 cm short: what --pelvis reach fixes
@@ -183,8 +186,8 @@ def test_fixed_pelvis_is_the_paper_rule_and_does_not_reach(demo, tmp_path):
 
 
 def test_reach_pelvis_is_c1_and_keeps_the_paper_x_y_heading(demo):
-    reach = synthesize(demo)
-    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed"))
+    reach = synthesize(demo, KeyframeParams(**FLAT))
+    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed", foot_mode="flat"))
     pelvis = reach.tracks["pelvis"]
     for k in pelvis.keys:  # C1: one tangent at each key
         assert k.in_tangent == k.out_tangent and k.heading_in_tangent == k.heading_out_tangent
@@ -202,13 +205,13 @@ def test_reach_pelvis_is_c1_and_keeps_the_paper_x_y_heading(demo):
 def test_reach_lowers_only_where_needed():
     # Long legs reach everywhere: the reach pelvis is the fixed one, key for key.
     steps = walk()
-    long_legs = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9))
-    fixed = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, pelvis_mode="fixed"))
+    long_legs = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, **FLAT))
+    fixed = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, pelvis_mode="fixed", foot_mode="flat"))
     assert long_legs.tracks["pelvis"].keys == fixed.tracks["pelvis"].keys
     # Longer strides: lowered at double support (feet far apart), untouched mid-stance.
     steps = walk(step=0.55)
-    reach = synthesize(steps, KeyframeParams(pelvis_height_m=0.84))
-    fixed = synthesize(steps, KeyframeParams(pelvis_height_m=0.84, pelvis_mode="fixed"))
+    reach = synthesize(steps, KeyframeParams(pelvis_height_m=0.84, **FLAT))
+    fixed = synthesize(steps, KeyframeParams(pelvis_height_m=0.84, pelvis_mode="fixed", foot_mode="flat"))
     lowered_at, needed_at = [], []
     for t in frange(0.0, reach.end_s, 500):
         lh, rh = hips_of(*evaluate(fixed.tracks["pelvis"], t))
@@ -230,17 +233,22 @@ def test_the_default_pelvis_is_the_legs_standing_height_with_a_20_degree_knee():
     # Hand-computed: thigh = shin = 0.45 m, knee flexed 20 degrees (inner angle 160):
     # hip to ankle = sqrt(0.45^2 + 0.45^2 + 2 * 0.45 * 0.45 * cos 20) = 0.9 cos 10 = 0.886327 m.
     assert legs.STANDING_KNEE_FLEX_DEG == 20.0
-    assert KeyframeParams().pelvis_height_m == pytest.approx(0.9 * math.cos(math.radians(10)), abs=1e-12)
-    assert KeyframeParams().pelvis_height_m < REACH  # standing, the default figure reaches its feet
+    # Over its ankles: 0.039 / 0.491 of the leg high (Winter's ankle and hip heights), 0.0715 m for 0.9 m legs.
+    ankle = 0.9 * 0.039 / 0.491
+    assert KeyframeParams().ankle_height_m == pytest.approx(ankle, abs=1e-12)
+    assert KeyframeParams().pelvis_height_m == pytest.approx(0.9 * math.cos(math.radians(10)) + ankle, abs=1e-12)
+    assert KeyframeParams().pelvis_height_m - ankle < REACH  # standing, the default figure reaches its feet
+    # The paper's flat feet: the ankle on the floor, the earlier 0.8863 m.
+    assert KeyframeParams(foot_mode="flat").pelvis_height_m == pytest.approx(0.9 * math.cos(math.radians(10)), abs=1e-12)
     # Another leg: its own standing height; a pelvis height given is kept as given.
-    assert KeyframeParams(leg_length_m=1.2).pelvis_height_m == pytest.approx(1.2 * math.cos(math.radians(10)))
+    assert KeyframeParams(leg_length_m=1.2, foot_mode="flat").pelvis_height_m == pytest.approx(1.2 * math.cos(math.radians(10)))
     assert KeyframeParams(pelvis_height_m=0.9).pelvis_height_m == 0.9
     # Thigh and shin unequal: the law of cosines, and never beyond 0.999 of the reach.
     odd = legs.LegModel(1.0, 0.2, thigh_fraction=0.3)
     assert odd.standing_hip_height_m == pytest.approx(math.sqrt(0.09 + 0.49 + 0.42 * math.cos(math.radians(20))))
     assert legs.LegModel(1.0, 0.2, thigh_fraction=0.02).standing_hip_height_m == pytest.approx(0.999 * 0.99)
     # The parameters a file records hold the number, not "derived".
-    assert KeyframeParams().to_json()["pelvis_height_m"] == pytest.approx(0.886327, abs=1e-6)
+    assert KeyframeParams().to_json()["pelvis_height_m"] == pytest.approx(0.886327 + ankle, abs=1e-6)
 
 
 def test_a_figure_standing_on_its_feet_needs_no_lowering():
@@ -251,7 +259,7 @@ def test_a_figure_standing_on_its_feet_needs_no_lowering():
     assert [k.footprint for k in standing.tracks["pelvis"].keys] == [0, 1]
     assert {k.position[2] for k in standing.tracks["pelvis"].keys} == {KeyframeParams().pelvis_height_m}
     assert not reach_check(standing)
-    old = synthesize(still, KeyframeParams(pelvis_height_m=0.9))
+    old = synthesize(still, KeyframeParams(pelvis_height_m=0.9, **FLAT))
     assert max(k.position[2] for k in old.tracks["pelvis"].keys) < 0.9 - 0.01
 
 
@@ -264,11 +272,12 @@ def test_reach_is_guaranteed_for_any_figure(leg, hips):
         steps = walk(step=step)
         for s in steps:
             s["x"] = math.copysign(hips / 2, s["x"])
-        anim = synthesize(steps, KeyframeParams(leg_length_m=leg, hip_width_m=hips))
-        assert reach_check(anim, rate_hz=200.0) == []
-        assert {k.position[2] for k in anim.tracks["pelvis"].keys if k.footprint is not None} <= {
-            anim.params.pelvis_height_m} or anim.params.pelvis_height_m == pytest.approx(
-            legs.LegModel(leg, hips).standing_hip_height_m)
+        for extra in ({}, FLAT):  # the riding pelvis on rolling feet (the default), and the earlier model
+            anim = synthesize(steps, KeyframeParams(leg_length_m=leg, hip_width_m=hips, **extra))
+            assert reach_check(anim, rate_hz=200.0) == []
+            ankle = anim.params.ankle_height_m if anim.params.foot_mode == "roll" else 0.0
+            assert anim.params.pelvis_height_m == pytest.approx(legs.LegModel(leg, hips).standing_hip_height_m + ankle)
+            assert max(k.position[2] for k in anim.tracks["pelvis"].keys) <= anim.params.pelvis_height_m + 1e-12
 
 
 def normal_walk(step=0.7, speed=1.3, n=12):
@@ -308,15 +317,16 @@ def test_demo_pause_is_found_and_held(demo):
     held = synthesize(demo)
     flight = synthesize(demo, KeyframeParams(pause="flight"))
     mid = pause.start_s + 0.4
+    ankle = held.params.ankle_height_m
     for name in ("left_foot", "right_foot"):
-        assert evaluate(held.tracks[name], mid)[2] == 0.0  # planted
+        assert evaluate(held.tracks[name], mid)[2] == ankle  # planted, flat
     assert max(evaluate(flight.tracks[name], mid)[2] for name in ("left_foot", "right_foot")) > 0.02  # floating
     # Held until the next touch-down is near: each foot planted where it last stood.
     for name in ("left_foot", "right_foot"):
         track = held.tracks[name]
         before = evaluate(track, pause.start_s + 1e-3)
-        assert before[2] == 0.0
-        for t in frange(pause.start_s, pause.start_s + 0.6, 100):
+        assert before[2] == ankle
+        for t in frange(pause.start_s, pause.start_s + 0.5, 100):  # (then the heel rises before the swing)
             assert evaluate(track, t) == before
 
 
@@ -337,9 +347,10 @@ def test_jump_landing_arcs_high_and_is_never_held():
     swing = anim.tracks["right_foot"]
     t0, t1 = steps[3]["end"], steps[5]["start"]
     apex = max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000))
-    assert apex == pytest.approx(0.3, rel=1e-3)
+    ankle = anim.params.ankle_height_m  # the apex: above the ankle's height at foot flat
+    assert apex == pytest.approx(ankle + 0.3, rel=1e-3)
     t0, t1 = steps[1]["end"], steps[3]["start"]
-    assert max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000)) == pytest.approx(0.08, rel=1e-3)
+    assert max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000)) == pytest.approx(ankle + 0.08, rel=1e-3)
     # Without the jump the same flight is a held pause.
     steps[5]["jump"] = False
     assert find_pauses(steps)[0].held
@@ -422,7 +433,7 @@ def test_footprints_json_new_fields_round_trip_and_old_files_load(tmp_path):
     a, b = again.footprints
     assert (a.pressure_peak, a.pressure_mean, a.jump, b.pressure_peak, b.jump) == (0.8, 0.5, False, None, True)
     assert b.warnings[0] == "stride: 1.58 m, longer than 0.90 m"  # (and the legs cannot reach across it)
-    assert again.params["pelvis_mode"] == "reach" and again.params["leg_length_m"] == 0.9
+    assert again.params["pelvis_mode"] == "ride" and again.params["leg_length_m"] == 0.9
     # A file from before issue 12: no pressure, jump, warnings or pauses.
     data = json.loads((tmp_path / "t.footprints.json").read_text())
     del data["pauses"]
@@ -464,7 +475,7 @@ def test_maxscript_states_the_mode_and_notes_each_footstep(tmp_path):
     path = tmp_path / "t.ms"
     write_maxscript(take, path, fps=30, params=KeyframeParams())
     text = path.read_text()
-    assert "-- Motion: --pelvis reach (leg 0.9 m, hips 0.2 m, height 0.886327 m), --pause hold" in text
+    assert "-- Motion: --pelvis ride (leg 0.9 m, hips 0.2 m, height 0.957814 m), --pause hold" in text
     assert "#(1, #right, 15, 33, " in text
     assert "-- footprint 1: pressure peak 0.80, pelvis dip 3.0 cm, jump landing (swing apex 0.30 m)" in text
     assert [row[0] for row in read_data(text).rows] == [0, 1, 2]  # the notes do not disturb the data

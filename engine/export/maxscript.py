@@ -289,7 +289,7 @@ def footstep_notes(take: Take, params: KeyframeParams) -> dict[int, str]:
     >>> footstep_notes(take, KeyframeParams())
     {0: 'footprint 0: pressure peak 0.80, pelvis dip 0.0 cm, jump landing (swing apex 0.30 m)'}
     """
-    dips = weight_dips(take, params) if params.pelvis_mode == "reach" else {}
+    dips = weight_dips(take, params) if params.pelvis_mode != "fixed" else {}
     notes = {}
     for fp in take.footprints:
         parts = []

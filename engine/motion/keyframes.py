@@ -158,8 +158,9 @@ people walk (docs/motion.md)."""
 
 PELVIS_MODES = ("ride", "reach", "fixed")
 PAUSE_MODES = ("hold", "flight")
+FOOT_MODES = ("roll", "flat")
 # Text parameters (the others are numbers): their allowed values.
-_TEXT_PARAMS = {"pelvis_mode": PELVIS_MODES, "pause": PAUSE_MODES}
+_TEXT_PARAMS = {"pelvis_mode": PELVIS_MODES, "pause": PAUSE_MODES, "foot_mode": FOOT_MODES}
 # A footprint's weight dip saturates at this many medians above the take's median pressure.
 _DIP_FULL_AT = 1.0
 # Reach mode never lowers the pelvis below this fraction of the leg length: a foot that even
@@ -220,6 +221,8 @@ class KeyframeParams:
         jump_lift_m: apex of the swing into a jump landing, metres (>= 0).
         ankle_height_m: the ankle above the sole at foot flat (``--ankle-height``); ``None``
             derives it from the legs (``penwalk.motion.gait.ANKLE_FRACTION``, 0.0715 m for 0.9 m legs).
+        foot_mode: ``roll`` (the default) rolls each foot heel to toe on its ankle height; ``flat`` is
+            the paper's foot, the ankle on the floor from strike to toe-off (``--foot``).
     """
 
     lift_m: float = 0.08
@@ -235,15 +238,17 @@ class KeyframeParams:
     weight_dip_m: float = 0.03
     jump_lift_m: float = 0.3
     ankle_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
+    foot_mode: str = "roll"
 
     def __post_init__(self) -> None:
         leg_ok = isinstance(self.leg_length_m, int | float) and self.leg_length_m > 0
         if self.ankle_height_m is None and leg_ok:
-            object.__setattr__(self, "ankle_height_m", FootModel.of_leg(self.leg_length_m).ankle_height_m)
+            derived = FootModel.of_leg(self.leg_length_m).ankle_height_m if self.foot_mode == "roll" else 0.0
+            object.__setattr__(self, "ankle_height_m", derived)
         if self.pelvis_height_m is None and leg_ok:
             # The figure's own standing height over its ankles (frozen: set once, here); a bad leg is named below.
             standing = LegModel(self.leg_length_m, max(self.hip_width_m, 0.0)).standing_hip_height_m
-            ankle = self.ankle_height_m if isinstance(self.ankle_height_m, int | float) else 0.0
+            ankle = self.ankle_height_m if self.foot_mode == "roll" and isinstance(self.ankle_height_m, int | float) else 0.0
             object.__setattr__(self, "pelvis_height_m", standing + ankle)
         for name, choices in _TEXT_PARAMS.items():
             if getattr(self, name) not in choices:
@@ -289,6 +294,7 @@ class KeyframeParams:
             "jump_lift_m": self.jump_lift_m,
             "fps": self.fps,
             "ankle_height_m": self.ankle_height_m,
+            "foot_mode": self.foot_mode,
         }
 
     @property
@@ -868,6 +874,8 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     times = _foot_times(steps, frame_s, name.split("_")[0])
     if held:
         times = _hold(steps, times, list(held), swing_s)
+    if params.foot_mode == "flat":
+        return _flat_foot_track(name, steps, params, held, swing_s)
     foot = params.foot
     headings: list[float] = []
     for s in steps:
@@ -886,6 +894,37 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
             keys.extend(_swing_keys(last, first, foot.ankle_height_m + lift, lift > 0))
             stance = stance[1:]
         keys.extend(stance)
+    return Track(name, keys)
+
+
+def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
+                held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
+    """Keys of one foot standing flat, its ankle on the floor from strike to toe-off (``foot_mode="flat"``: the paper's)."""
+    frame_s = 1.0 / params.fps
+    times = _foot_times(steps, frame_s, name.split("_")[0])
+    if held:
+        times = _hold(steps, times, list(held), swing_s)
+    headings: list[float] = []
+    for s in steps:
+        headings.append(s.heading_deg if not headings else unwrap_near(s.heading_deg, headings[-1]))
+    # Vertical tangent leaving footprint i (and, negated, arriving at i + 1).
+    rise: list[float] = []
+    for i in range(len(steps) - 1):
+        gap = times[i + 1][0] - times[i][1]
+        slide = steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s
+        lift = params.jump_lift_m if steps[i + 1].jump else params.lift_m
+        rise.append(0.0 if slide else 4.0 * lift / gap)
+    keys: list[Key] = []
+    for i, s in enumerate(steps):
+        pos = (s.x, s.y, 0.0)
+        arrive = (0.0, 0.0, -rise[i - 1]) if i > 0 else ZERO
+        leave = (0.0, 0.0, rise[i]) if i < len(rise) else ZERO
+        t0, t1 = times[i]
+        if _same_instant(t0, t1):  # zero-length footprint: one key, arc in and arc out
+            keys.append(Key(t0, pos, headings[i], arrive, leave, footprint=s.index))
+        else:
+            keys.append(Key(t0, pos, headings[i], arrive, ZERO, footprint=s.index))
+            keys.append(Key(t1, pos, headings[i], ZERO, leave, footprint=s.index))
     return Track(name, keys)
 
 
@@ -1642,7 +1681,9 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
             arc = pendulum_rise(steps[k], steps[k + 1], float(_evaluate_columns(pelvis, np.array([low_t]))[0, 3]),
                                 leg, foot)  # fmt: skip
             z_t.append(low_t)
-            z_v.append(min(top - arc, float(ceiling(window).min()) - REACH_MARGIN_M))
+            lowest = float(ceiling(window).min())
+            # The pendulum's low where both legs reach it; else the legs' own (with room for the curve).
+            z_v.append(top - arc if top - arc <= lowest - _LOWER_MARGIN_M else lowest - REACH_MARGIN_M)
             kinds.append("low")
             arcs[len(z_t) - 1] = arc
         elif g == "flight":
