@@ -24,7 +24,7 @@ from penwalk.cli.main import main
 from penwalk.export.gltf import write_gltf
 from penwalk.export.keyframes_json import read_keyframes, write_keyframes
 from penwalk.export.maxscript import read_data, write_maxscript
-from penwalk.motion import legs
+from penwalk.motion import gait, keyframes, legs
 from penwalk.motion.keyframes import (
     KeyframeParams,
     evaluate,
@@ -305,6 +305,143 @@ def test_the_pelvis_rides_over_the_stance_foot_and_sways_toward_it():
     old = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_phase=0.2, pelvis_weight=0.5))
     s = steps[5]
     assert evaluate(old.tracks["pelvis"], (s["start"] + s["end"]) / 2)[1] < s["y"] - 0.05  # behind, before
+    assert not reach_check(anim)
+
+
+# -- 1c. the riding pelvis over rolling feet (issue 22.2, 22.3, 22.4) -------------------------
+
+
+def pelvis_heights(anim, t0, t1, fps=30.0):
+    """Issue 22's measure: the pelvis height sampled at 30 fps, as a 3-frame moving average, and its acceleration."""
+    t = np.arange(t0, t1, 1.0 / fps)
+    z = np.array([evaluate(anim.tracks["pelvis"], float(ti))[2] for ti in t])
+    smooth = np.convolve(z, np.ones(3) / 3, mode="valid")
+    accel = (smooth[2:] - 2 * smooth[1:-1] + smooth[:-2]) * fps * fps
+    return t[1:-1], smooth, accel
+
+
+def test_the_pelvis_rides_like_an_inverted_pendulum_over_the_rolling_feet():
+    # Issue 22.3's hand-built walk (0.7 m steps at 1.3 m/s, 0.87 m legs): rise and fall 1.5-5 cm per
+    # step (people: 2.4-3.9 cm), peak vertical acceleration at most 6 m/s^2 (people: 2.8-3.9; the
+    # earlier rule: 10.6 cm and 13.9 m/s^2), highest near mid-stance, lowest just after heel strike.
+    steps = normal_walk()
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    t, z, accel = pelvis_heights(anim, steps[2]["start"], steps[-3]["start"])
+    assert np.abs(accel).max() <= 6.0
+    for a, b in zip(steps[2:-4], steps[3:-3], strict=True):  # each step: mid-stance to mid-stance
+        mid_a, mid_b = (a["start"] + a["end"]) / 2, (b["start"] + b["end"]) / 2
+        inside = (t >= mid_a) & (t <= mid_b)
+        assert 0.015 <= np.ptp(z[inside]) <= 0.05
+        low = t[inside][np.argmin(z[inside])]
+        assert b["start"] <= low <= a["end"] + 1 / 30  # in the double support, after heel strike
+    for s in steps[3:-3]:
+        mid = (s["start"] + s["end"]) / 2
+        near = (t >= mid - 0.2) & (t <= mid + 0.2)
+        assert abs(t[near][np.argmax(z[near])] - mid) <= 1.5 / 30  # the high: mid-stance
+    # Continuous acceleration: the keyed curve's second derivative agrees across every key.
+    pelvis = anim.tracks["pelvis"]
+    for k in pelvis.keys[2:-2]:
+        before = (evaluate_velocity(pelvis, k.time_s - 1e-6)[2] - evaluate_velocity(pelvis, k.time_s - 2e-6)[2]) / 1e-6
+        after = (evaluate_velocity(pelvis, k.time_s + 2e-6)[2] - evaluate_velocity(pelvis, k.time_s + 1e-6)[2]) / 1e-6
+        assert before == pytest.approx(after, abs=0.05)
+    # A few keys per step, none added to reach (22.5: a normal walk needs no lowering) and every leg reaching.
+    assert len(pelvis.keys) <= 2 * len(steps) + 2
+    assert not reach_check(anim)
+    # The paper's rule stays: --pelvis fixed is one height throughout.
+    fixed = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_mode="fixed"))
+    assert {k.position[2] for k in fixed.tracks["pelvis"].keys} == {fixed.params.pelvis_height_m}
+
+
+def foot_frame(heading_deg):
+    """The forward unit vector (x, y) of a foot facing ``heading_deg`` (0 = +Y, counterclockwise)."""
+    h = math.radians(heading_deg)
+    return -math.sin(h), math.cos(h)
+
+
+def pivots(ankle, pitch_deg, forward, foot):
+    """The heel and the ball of a rigid foot from its ankle and pitch (toes up positive), world (x, y, z)."""
+    th = math.radians(pitch_deg)
+    a, hb, bf = foot.ankle_height_m, foot.heel_m, foot.ball_m
+    # Foot frame (along the toes, up): heel at (-hb, -a), ball at (+bf, -a) from the ankle, turned by the pitch.
+    out = []
+    for along, up in ((-hb, -a), (bf, -a)):
+        da, du = along * math.cos(th) - up * math.sin(th), along * math.sin(th) + up * math.cos(th)
+        out.append((ankle[0] + forward[0] * da, ankle[1] + forward[1] * da, ankle[2] + du))
+    return out
+
+
+# How far a rolling foot's pivot may drift: the cubic keys' error on the pivot's arc (0.1 mm measured).
+SLIP = 2.5e-4
+
+
+@pytest.mark.parametrize("heading", [0.0, 37.0])
+def test_feet_roll_heel_to_toe_and_the_contact_never_slides(heading):
+    steps = normal_walk()
+    fx, fy = foot_frame(heading)
+    for s in steps:  # the walk turned to face ``heading``
+        along, across = s["y"], s["x"]  # along the forward, across along the right (fy, -fx)
+        s["x"], s["y"], s["heading_deg"] = along * fx + across * fy, along * fy - across * fx, heading
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    foot = anim.params.foot
+    ankle_h = anim.params.ankle_height_m
+    assert ankle_h == pytest.approx(0.87 * 0.039 / 0.491)
+    for s in steps[2:-2]:  # (each foot's first footprint lands flat, its last stays flat: the take's ends)
+        track = anim.tracks[f"{s['foot']}_foot"]
+        d = s["end"] - s["start"]
+        flat_from, flat_to = s["start"] + 0.15 * d, s["start"] + 0.5 * d
+        pitch = dict(zip(("strike", "off"), keyframes.evaluate_pitch_many(track, [s["start"], s["end"]]).tolist()))
+        assert pitch["strike"] == pytest.approx(25.0) and pitch["off"] == pytest.approx(-30.0)
+        heel0 = pivots(evaluate(track, s["start"]), pitch["strike"], (fx, fy), foot)[0]
+        ball1 = pivots(evaluate(track, s["end"]), pitch["off"], (fx, fy), foot)[1]
+        for t in frange(s["start"], s["end"], 400):
+            ankle = evaluate(track, t)
+            p = float(keyframes.evaluate_pitch_many(track, [t])[0])
+            heel, ball = pivots(ankle, p, (fx, fy), foot)
+            if t <= flat_from:  # on the heel: it stays where it struck, on the floor
+                assert math.dist(heel, heel0) <= SLIP and abs(heel[2]) <= SLIP and p >= -1e-9
+            elif t <= flat_to:  # flat: the ankle over its footprint at its height, heel and ball on the floor
+                assert ankle[:3] == pytest.approx((s["x"], s["y"], ankle_h), abs=1e-9) and p == pytest.approx(0.0)
+            else:  # on the ball: it stays where it will push off from
+                assert math.dist(ball, ball1) <= SLIP and abs(ball[2]) <= SLIP and p <= 1e-9
+        # The footprint is the ankle's ground projection at foot flat: the heel behind it, the ball ahead.
+        assert math.dist(heel0[:2], (s["x"] - foot.heel_m * fx, s["y"] - foot.heel_m * fy)) <= 1e-4
+
+
+def test_backward_steps_land_on_the_ball_and_side_steps_stay_flat():
+    back = [fp("left" if i % 2 == 0 else "right", 0.6 * i, 0.6 * i + 0.7, -0.1 if i % 2 == 0 else 0.1, -0.4 * i)
+            for i in range(6)]  # fmt: skip
+    anim = synthesize(back, KeyframeParams())
+    s = back[2]
+    track = anim.tracks["left_foot"]
+    assert keyframes.evaluate_pitch_many(track, [s["start"], s["end"]]).tolist() == pytest.approx([-25.0, 30.0])
+    side = [fp("left" if i % 2 == 0 else "right", 0.6 * i, 0.6 * i + 0.7, 0.3 * i, 0.0) for i in range(6)]
+    anim = synthesize(side, KeyframeParams())
+    for name in ("left_foot", "right_foot"):
+        assert {k.pitch_deg for k in anim.tracks[name].keys} == {0.0}
+        stance = [k for k in anim.tracks[name].keys if k.footprint is not None and k.position[2] == anim.params.ankle_height_m]
+        assert stance
+
+
+def test_a_run_flies_ballistically_and_is_lowest_at_mid_stance():
+    # 1.0 m steps at 3.0 m/s, contacts of 0.8 step periods: a flight of 67 ms between contacts.
+    period = 1.0 / 3.0
+    run = [fp("left" if i % 2 == 0 else "right", i * period, i * period + 0.8 * period, -0.1 if i % 2 == 0 else 0.1,
+              1.0 * i) for i in range(12)]  # fmt: skip
+    assert gait.transition_gaits([(s["start"], s["end"]) for s in run], 0.25) == ["flight"] * 11
+    anim = synthesize(run, KeyframeParams(leg_length_m=0.87))
+    pelvis = anim.tracks["pelvis"]
+    for a, b in zip(run[3:-4], run[4:-3], strict=True):
+        up, down = a["end"], b["start"]
+        flight = frange(up, down, 600)
+        z = [evaluate(pelvis, t)[2] for t in flight]
+        # Ballistic: a parabola of -9.81 m/s^2, rising after toe-off, falling into the landing.
+        h = flight[1] - flight[0]
+        for k in range(1, len(z) - 1):
+            assert (z[k + 1] - 2 * z[k] + z[k - 1]) / (h * h) == pytest.approx(-9.81, abs=1e-6)
+        assert evaluate_velocity(pelvis, up + 1e-6)[2] > 0 > evaluate_velocity(pelvis, down - 1e-6)[2]
+        mid = (b["start"] + b["end"]) / 2
+        stance = frange(b["start"], b["end"], 1000)
+        assert min(stance, key=lambda t: evaluate(pelvis, t)[2]) == pytest.approx(mid, abs=0.002)
     assert not reach_check(anim)
 
 

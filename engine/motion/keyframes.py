@@ -1368,6 +1368,26 @@ def evaluate_many(track: Track, times: Any) -> np.ndarray:
     return _evaluate_columns(_columns(track), np.asarray(times, dtype=np.float64).reshape(-1))
 
 
+def evaluate_pitch_many(track: Track, times: Any) -> np.ndarray:
+    """A foot's pitch (degrees, toes up positive) at each of ``times``: the cubic Hermite of its keys' pitch channel.
+
+    Constant outside the keys, as every channel; 0 for a track without pitch (the pelvis, the paper's flat feet).
+
+    >>> track = Track("t", [Key(0.0, (0.0, 0.0, 0.0), 0.0, pitch_deg=20.0), Key(1.0, (0.0, 0.0, 0.0), 0.0)])
+    >>> evaluate_pitch_many(track, [0.0, 0.5, 2.0]).tolist()
+    [20.0, 10.0, 0.0]
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    keys = track.keys
+    if isinstance(keys, KeyColumns) or not keys:
+        return np.zeros(len(t))
+    columns = _Columns(np.array([k.time_s for k in keys], dtype=np.float64),
+                       np.array([k.pitch_deg for k in keys], dtype=np.float64).reshape(-1, 1),
+                       np.array([k.pitch_in_tangent for k in keys], dtype=np.float64).reshape(-1, 1),
+                       np.array([k.pitch_out_tangent for k in keys], dtype=np.float64).reshape(-1, 1))  # fmt: skip
+    return _evaluate_columns(columns, t)[:, 0]
+
+
 def _positions(columns: _Columns) -> _Columns:
     """The x, y and z columns of a track's keys, without the heading.
 
@@ -1689,8 +1709,11 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
         elif g == "flight":
             flight = nxt - ground_until
             rise = 0.5 * GRAVITY_M_S2 * flight
-            ends = np.array([ground_until, nxt])
-            level = min(top, float(ceiling(ends).min()) - REACH_MARGIN_M)
+            # Take-off and landing as high as the legs reach around them (the feet roll off and onto their pivots).
+            around = np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
+                                 nxt + 0.5 * FOOT_FLAT_AT * (steps[k + 1].end - steps[k + 1].start) + flight,
+                                 _RIDE_SAMPLES)  # fmt: skip
+            level = min(top, float(ceiling(around).min()) - REACH_MARGIN_M)
             for t, slope in ((ground_until, rise), (nxt, -rise)):
                 z_t.append(t)
                 z_v.append(level)
