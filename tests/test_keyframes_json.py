@@ -1,6 +1,7 @@
 """Keyframes JSON: versioned, documented, exact round trip, clear errors."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -45,7 +46,7 @@ def test_file_layout(tmp_path, anim):
     path = tmp_path / "walk.keyframes.json"
     write_keyframes(anim, path, source={"take": "walk.footprints.json"})
     data = json.loads(path.read_text())
-    assert (data["format"], data["version"], data["units"], data["up"]) == ("penwalk.keyframes", 1, "m", "Z")
+    assert (data["format"], data["version"], data["units"], data["up"]) == ("penwalk.keyframes", 2, "m", "Z")
     assert data["fps"] == 24.0 and data["params"]["pelvis_weight"] == 0.55
     assert data["source"] == {"take": "walk.footprints.json"}
     assert list(data["tracks"]) == ["left_foot", "right_foot", "pelvis"]
@@ -59,9 +60,16 @@ def test_file_layout(tmp_path, anim):
         "heading_in_tangent",
         "heading_out_tangent",
         "footprint",
+        "pitch_deg",
+        "pitch_in_tangent",
+        "pitch_out_tangent",
     }
-    assert key["t"] == 0.6 and key["footprint"] == 0
-    assert key["out_tangent"] == [0.0, 0.0, pytest.approx(4 * 0.07 / 0.3)]  # gap 0.6 .. 0.9
+    # The first footprint lands flat; its foot flat ends half-way through (0.3 s), then the heel rises.
+    assert key["t"] == 0.3 and key["footprint"] == 0 and key["pitch_deg"] == 0.0
+    # Lift-off: the walk faces about -Y (175 degrees) while stepping +Y, backward: it leaves from the heel, toes up.
+    off = data["tracks"]["left_foot"]["keys"][3]
+    assert (off["t"], off["pitch_deg"]) == (0.6, 30.0)
+    assert off["out_tangent"][2] > 0 and off["pitch_out_tangent"] == 0.0
 
 
 def test_documented_fields_match_the_doc():
@@ -87,7 +95,8 @@ def corrupt(tmp_path, anim, change):
     "change, message",
     [
         (lambda d: d.update(format="penwalk.footprints"), "not a penwalk keyframes file"),
-        (lambda d: d.update(version=2), "unsupported version 2"),
+        (lambda d: d.update(version=3), "unsupported version 3"),
+        (lambda d: d.update(version=True), "unsupported version True"),
         (lambda d: d.update(up="Y"), "up must be 'Z'"),
         (lambda d: d["tracks"].pop("pelvis"), "track 'pelvis' is missing"),
         (lambda d: d.pop("tracks"), "missing field 'tracks'"),
@@ -115,7 +124,31 @@ def test_invalid_json_names_the_line(tmp_path):
 
 
 def test_constants():
-    assert (FORMAT, VERSION) == ("penwalk.keyframes", 1)
+    assert (FORMAT, VERSION) == ("penwalk.keyframes", 2)
+
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "keyframes_v1"
+
+
+@pytest.mark.parametrize("name", ["walk.keyframes.json", "fixed.keyframes.json"])
+def test_version_1_files_written_by_the_earlier_penwalk_still_load(tmp_path, name):
+    # Written by penwalk at main 20625ef (before the pitch channel): every key reads with pitch 0, the
+    # params as the paper's flat feet (what made them), and a re-export writes them as version 2.
+    path = FIXTURES / name
+    old = json.loads(path.read_text())
+    assert old["version"] == 1 and "pitch_deg" not in old["tracks"]["left_foot"]["keys"][0]
+    anim = read_keyframes(path)
+    assert anim.params.foot_mode == "flat" and anim.params.ankle_height_m == 0.0
+    assert anim.params.pelvis_mode == old["params"]["pelvis_mode"]
+    for track_name, track in anim.tracks.items():
+        keys = old["tracks"][track_name]["keys"]
+        assert [k.time_s for k in track.keys] == [k["t"] for k in keys]
+        assert [list(k.position) for k in track.keys] == [k["position"] for k in keys]
+        assert {(k.pitch_deg, k.pitch_in_tangent, k.pitch_out_tangent) for k in track.keys} <= {(0.0, 0.0, 0.0)}
+    again = tmp_path / name
+    write_keyframes(anim, again)
+    assert json.loads(again.read_text())["version"] == 2
+    assert read_keyframes(again).tracks == anim.tracks
 
 
 def _long_anim():

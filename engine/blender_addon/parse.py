@@ -53,6 +53,8 @@ except ImportError:  # inside the penwalk package
 FOOTPRINTS_FORMAT = "penwalk.footprints"
 KEYFRAMES_FORMAT = "penwalk.keyframes"
 VERSION = 1
+# The versions read of each format: keyframes files of version 1 (no pitch: flat feet) and 2 (docs/keyframes.md).
+READ_VERSIONS: dict[str, tuple[int, ...]] = {FOOTPRINTS_FORMAT: (1,), KEYFRAMES_FORMAT: (1, 2)}
 TRACK_NAMES: tuple[str, ...] = tuple(kf.TRACK_NAMES)
 CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2))
 
@@ -128,7 +130,7 @@ def take_name(path: str | os.PathLike[str]) -> str:
 
 
 def _read_json(path: str | os.PathLike[str], fmt: str) -> tuple[dict[str, Any], str]:
-    """The checked top-level object of a version-1 ``fmt`` file, and the file's name for messages."""
+    """The checked top-level object of a ``fmt`` file of a version it reads, and the file's name for messages."""
     where = jsonfile.one_line(os.path.basename(os.fspath(path)))
     try:
         data = jsonfile.read_json(path, where)
@@ -136,9 +138,11 @@ def _read_json(path: str | os.PathLike[str], fmt: str) -> tuple[dict[str, Any], 
         raise ParseError(str(exc)) from exc
     if not isinstance(data, dict) or data.get("format") != fmt:
         raise ParseError(f'{where}: not a {fmt} file (its "format" must be {fmt!r})')
-    if data.get("version") != VERSION:
-        shown = jsonfile.one_line(repr(data.get("version")), 40)
-        raise ParseError(f"{where}: unsupported version {shown} (this add-on reads {VERSION})")
+    version = data.get("version")
+    readable = READ_VERSIONS[fmt]
+    if isinstance(version, bool) or version not in readable:
+        shown = jsonfile.one_line(repr(version), 40)
+        raise ParseError(f"{where}: unsupported version {shown} (this add-on reads {' and '.join(map(str, readable))})")
     return data, where
 
 

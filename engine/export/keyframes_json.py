@@ -68,7 +68,9 @@ from ..run.fileio import atomic_open
 from ..take.footprints import shown
 
 FORMAT: Final = "penwalk.keyframes"
-VERSION: Final = 1
+VERSION: Final = 2
+# The versions this penwalk reads: 1 (before the feet's pitch channel; read with pitch 0) and 2.
+READ_VERSIONS: Final = (1, 2)
 HEADER: Final = {
     "units": "m",
     "up": "Z",
@@ -79,7 +81,7 @@ HEADER: Final = {
 
 
 def keyframes_to_json(anim: Animation, source: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The animation as the version-1 keyframes JSON object.
+    """The animation as the version-2 keyframes JSON object (docs/keyframes.md).
 
     Args:
         anim: the synthesised keyframes.
@@ -159,7 +161,8 @@ def _write_tracks(write: Callable[[str], Any], anim: Animation, where: str, inde
 # ``Key.to_json`` compact, as ``dumps_json`` writes it: floats and ints as their ``repr``
 # (what the json module writes for them), the footprint an int or null.
 _KEY_TEXT = ('{"t":%r,"position":[%r,%r,%r],"heading_deg":%r,"in_tangent":[%r,%r,%r],"out_tangent":[%r,%r,%r],'
-             '"heading_in_tangent":%r,"heading_out_tangent":%r,"footprint":%s}')  # fmt: skip
+             '"heading_in_tangent":%r,"heading_out_tangent":%r,"footprint":%s,'
+             '"pitch_deg":%r,"pitch_in_tangent":%r,"pitch_out_tangent":%r}')  # fmt: skip
 # In a chunk of ``_KEY_TEXT``: a NaN or infinity (``nan``, ``inf``), a bool (``True``), a NumPy
 # scalar (``np.float64(...)``): texts the json module writes otherwise, or refuses.
 _NOT_JSON = ("nan", "inf", "True", "False", "(")
@@ -211,7 +214,8 @@ def _chunk_rows(keys: list[Key] | KeyColumns, start: int, stop: int) -> Iterable
     if isinstance(keys, KeyColumns):  # straight from its arrays: the floats its keys would hold
         return _column_rows(keys, start, stop)
     return ((k.time_s, *k.position, k.heading_deg, *k.in_tangent, *k.out_tangent, k.heading_in_tangent,
-             k.heading_out_tangent, "null" if k.footprint is None else int(k.footprint))
+             k.heading_out_tangent, "null" if k.footprint is None else int(k.footprint), k.pitch_deg,
+             k.pitch_in_tangent, k.pitch_out_tangent)
             for k in keys[start:stop])  # fmt: skip
 
 
@@ -246,7 +250,9 @@ def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
     i = [texts(into[:, k]) for k in range(4)]
     o = i if shared else [texts(arrays[3][:, k]) for k in range(4)]
     footprints = ["null" if f < 0 else str(f) for f in keys.footprints[part].tolist()]
-    columns = (times, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], footprints)
+    flat = [0.0 if NATIVE else "0.0"] * len(footprints)  # arrays of keys have no pitch (the pelvis's): 0
+    columns = (times, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], footprints,
+               flat, flat, flat)
     if NATIVE:  # shared tangents are the same float objects in a row: format_rows writes their text once
         return format_rows(_KEY_PIECES, _KEY_CONVERSIONS, zip(*columns, strict=True), ",")
     return ",".join(map(_KEY_FIELDS.__mod__, zip(*columns, strict=True)))
@@ -258,7 +264,7 @@ def _column_rows(keys: KeyColumns, start: int, stop: int) -> list[tuple[Any, ...
     times = c.times[start:stop].tolist()
     values, into, out = (a[start:stop].tolist() for a in (c.values, c.in_tangents, c.out_tangents))
     footprints = ["null" if f < 0 else f for f in keys.footprints[start:stop].tolist()]
-    return [(t, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], f)
+    return [(t, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], f, 0.0, 0.0, 0.0)
             for t, v, i, o, f in zip(times, values, into, out, footprints, strict=True)]  # fmt: skip
 
 
@@ -273,9 +279,10 @@ def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise TakeFormatError(f"{where}: not a penwalk keyframes file (format must be {FORMAT!r})",
                               hint="give a TAKE.keyframes.json written by penwalk export")  # fmt: skip
-    if data.get("version") != VERSION:
-        version = shown(data.get("version"))
-        raise TakeFormatError(f"{where}: unsupported version {version} (this penwalk reads {VERSION})", hint=READ_HINT)
+    version = data.get("version")
+    if isinstance(version, bool) or version not in READ_VERSIONS:
+        raise TakeFormatError(f"{where}: unsupported version {shown(version)} (this penwalk reads 1 and 2)",
+                              hint=READ_HINT)  # fmt: skip
     for field, value in HEADER.items():
         if field in ("units", "up") and data.get(field) != value:
             raise TakeFormatError(f"{where}: {field} must be {value!r}, not {shown(data.get(field))}", hint=READ_HINT)
@@ -293,7 +300,7 @@ def read_keyframes(path: str | os.PathLike[str]) -> Animation:
 
     Raises:
         TakeFormatError: unreadable, not UTF-8, invalid JSON (naming the line) or not a
-            version-1 keyframes file.
+            version 1 or 2 keyframes file (version 1: every key's pitch 0).
     """
     where = one_line(os.fspath(path))
     return keyframes_from_json(read_json(path, where), where)

@@ -292,9 +292,9 @@ class KeyframeParams:
             "pause": self.pause,
             "weight_dip_m": self.weight_dip_m,
             "jump_lift_m": self.jump_lift_m,
-            "fps": self.fps,
             "ankle_height_m": self.ankle_height_m,
             "foot_mode": self.foot_mode,
+            "fps": self.fps,
         }
 
     @property
@@ -306,12 +306,19 @@ class KeyframeParams:
     def from_json(cls, data: Mapping[str, Any], what: str = "params") -> KeyframeParams:
         """Parameters from ``to_json``'s dict; absent ones take their defaults (older files).
 
+        A dict that names its pelvis rule but no ``foot_mode`` was written before the rolling
+        feet (keyframes JSON version 1, a take recorded then): its feet were the paper's
+        flat ones, and stay so (``foot_mode="flat"``), so the file replays as it was made.
+
         Raises:
             ValueError: a bad value, naming it (``params.fps``).
             TypeError: an unknown parameter.
         """
         values: dict[str, Any] = {}
-        for k, v in dict(data).items():
+        data = dict(data)
+        if "pelvis_mode" in data and "foot_mode" not in data:
+            data["foot_mode"] = "flat"
+        for k, v in data.items():
             if k in _TEXT_PARAMS:
                 if not isinstance(v, str):
                     raise ValueError(f"{what}.{k} must be a text, not {v!r}")
@@ -391,6 +398,9 @@ class Key:
             "heading_in_tangent": self.heading_in_tangent,
             "heading_out_tangent": self.heading_out_tangent,
             "footprint": self.footprint,
+            "pitch_deg": self.pitch_deg,
+            "pitch_in_tangent": self.pitch_in_tangent,
+            "pitch_out_tangent": self.pitch_out_tangent,
         }
 
 
@@ -486,6 +496,10 @@ def _key_from_json(k: Any, what: str) -> Key:
         heading_in_tangent=json_number(k.get("heading_in_tangent", 0.0), f"{what}.heading_in_tangent"),
         heading_out_tangent=json_number(k.get("heading_out_tangent", 0.0), f"{what}.heading_out_tangent"),
         footprint=footprint,
+        # Version 1 files have no pitch: flat feet (docs/keyframes.md, "Versions").
+        pitch_deg=json_number(k.get("pitch_deg", 0.0), f"{what}.pitch_deg"),
+        pitch_in_tangent=json_number(k.get("pitch_in_tangent", 0.0), f"{what}.pitch_in_tangent"),
+        pitch_out_tangent=json_number(k.get("pitch_out_tangent", 0.0), f"{what}.pitch_out_tangent"),
     )
 
 

@@ -113,6 +113,8 @@ def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> Key
     given = {k: v for k, v in overrides.items() if v is not None}
     if "leg_length_m" in given and "pelvis_height_m" not in given:
         del values["pelvis_height_m"]  # other legs: their own standing height (KeyframeParams derives it)
+    if "leg_length_m" in given and "ankle_height_m" not in given:
+        del values["ankle_height_m"]  # and their own ankle height
     values.update(given)
     values["fps"] = float(fps if fps is not None else take.fps or 30.0)
     return KeyframeParams.from_json(values)
