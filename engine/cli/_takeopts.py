@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..motion.keyframes import PAUSE_MODES, PELVIS_MODES
+from ..motion.keyframes import FOOT_MODES, PAUSE_MODES, PELVIS_MODES
 from ..run.pipeline import TakeConfig
 from ..segment import SegmenterParams
 from ..take.binding import FEET_MODES
@@ -63,8 +63,15 @@ def add_motion_arguments(p: argparse.ArgumentParser) -> None:
     Their defaults are None: a take keeps what it recorded, else the synthesis defaults.
     """
     p.add_argument("--pelvis", choices=PELVIS_MODES, default=None,
-                   help="reach: lower the pelvis smoothly where a leg would not reach (default); "
-                        "fixed: the paper's fixed --pelvis-height")
+                   help="ride: the pelvis rides over the support, an inverted-pendulum walk and a ballistic run "
+                        "(default; docs/motion.md); reach: the earlier constant height, lowered smoothly where a "
+                        "leg would not reach; fixed: the paper's fixed --pelvis-height")
+    p.add_argument("--foot", choices=FOOT_MODES, default=None, dest="foot_mode",
+                   help="roll: each foot rolls heel to toe (default; docs/motion.md, \"Feet\"); flat: the paper's "
+                        "foot, the ankle on the floor from strike to toe-off")
+    p.add_argument("--ankle-height", type=float, default=None, metavar="M",
+                   help="the ankle above the sole at foot flat, metres (default 0.039 / 0.491 of the leg: "
+                        "0.0715 for 0.9 m legs; docs/motion.md)")
     p.add_argument("--hip-width", type=float, default=None, metavar="M",
                    help="distance between the hip joints, metres (default 0.2)")
     p.add_argument("--max-flight", type=float, default=None, metavar="S",
@@ -87,7 +94,8 @@ def motion_from_args(args: argparse.Namespace) -> dict[str, Any]:
 
     values: dict[str, Any] = {}
     for option, name in (("hip_width", "hip_width_m"), ("max_flight", "max_flight_s"),
-                         ("weight_dip", "weight_dip_m"), ("jump_lift", "jump_lift_m")):  # fmt: skip
+                         ("weight_dip", "weight_dip_m"), ("jump_lift", "jump_lift_m"),
+                         ("ankle_height", "ankle_height_m")):  # fmt: skip
         value = getattr(args, option, None)
         if value is not None:
             check_range(option, value)  # the one range of each option (penwalk.cli._validate.RANGES)
@@ -96,6 +104,8 @@ def motion_from_args(args: argparse.Namespace) -> dict[str, Any]:
         values["pelvis_mode"] = args.pelvis
     if getattr(args, "pause", None) is not None:
         values["pause"] = args.pause
+    if getattr(args, "foot_mode", None) is not None:
+        values["foot_mode"] = args.foot_mode
     leg = getattr(args, "leg_length", None)
     if leg is not None:
         check_range("leg_length", leg)

@@ -108,6 +108,7 @@ RANGES: Final[dict[str, Range]] = {
     "max_flight": Range(0, 3600, "seconds"),
     "weight_dip": Range(0, 10, "metres"),
     "jump_lift": Range(0, 10, "metres"),
+    "ankle_height": Range(0, 1, "metres"),
 }
 """Numeric options by argparse destination."""
 
