@@ -193,7 +193,7 @@ def test_axes_and_arcs_in_gltf_frame(tmp_path):
         {"foot": "left", "start": 1.0, "end": 1.5, "x": 0.25, "y": 1.0, "heading_deg": 90.0},
     ]
     path = tmp_path / "arc.gltf"
-    write_gltf(synthesize(steps, KeyframeParams(lift_m=0.08)), path)
+    write_gltf(synthesize(steps, KeyframeParams(lift_m=0.08, foot_mode="flat")), path)  # the ankle on the floor
     gltf, curves = read_gltf(path)
     mid = sample(curves[("left_foot", "translation")], 0.75)
     assert mid == pytest.approx((0.25, 0.08, -0.5), abs=1e-7)
@@ -233,7 +233,8 @@ def test_rotation_subkeys_are_spaced_and_tangents_are_exact(tmp_path):
 
 def test_single_key_tracks_use_step(tmp_path):
     path = tmp_path / "one.glb"
-    write_gltf(synthesize([{"foot": "left", "start": 0.25, "end": 0.75, "x": 1, "y": 2, "heading_deg": 10}]), path)
+    one = [{"foot": "left", "start": 0.25, "end": 0.75, "x": 1, "y": 2, "heading_deg": 10}]
+    write_gltf(synthesize(one, KeyframeParams(foot_mode="flat")), path)  # the ankle on the floor
     (report,) = validate(path)
     assert_clean(report)
     _, curves = read_gltf(path)

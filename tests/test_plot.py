@@ -27,7 +27,7 @@ def _near(img, col, row, colour, radius=3, tol=40):
 
 
 def test_side_view_shows_the_swing_apex_in_the_foot_colour_and_the_stance_on_the_floor():
-    anim = synthesize(STEPS, KeyframeParams(lift_m=0.08))
+    anim = synthesize(STEPS, KeyframeParams(lift_m=0.08, foot_mode="flat"))  # the ankle on the floor in stance
     fig = plot_figure(anim, size=(800, 600))
     fig.canvas.draw()
     img = np.asarray(fig.canvas.buffer_rgba())[:, :, :3]

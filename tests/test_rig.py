@@ -147,7 +147,8 @@ def reaching_walk():
         y += 1.3 if i == 5 else 0.3
         steps.append({"foot": foot, "start": 0.5 * i, "end": 0.5 * i + 0.7, "heading_deg": 12.0 * i,
                       "x": (-0.1 if foot == "left" else 0.1) + 0.03 * i, "y": y})  # fmt: skip
-    return synthesize(steps, KeyframeParams(pelvis_height_m=0.8, fps=24.0))
+    # The paper's flat feet (the ankle on the floor): the lunge's legs cannot reach (the rolling feet reach further).
+    return synthesize(steps, KeyframeParams(pelvis_height_m=0.8, fps=24.0, foot_mode="flat", pelvis_mode="reach"))
 
 
 def gltf_fk(gltf, curves, frame):

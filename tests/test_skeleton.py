@@ -63,7 +63,9 @@ def test_rest_pose_has_the_figures_legs_and_winters_proportions():
 
 def test_figure_for_takes_the_motion_parameters_legs():
     figure = sk.figure_for(KeyframeParams(leg_length_m=0.8, hip_width_m=0.25))
-    assert figure.legs == LegModel(leg_length_m=0.8, hip_width_m=0.25) and figure.ankle_height_m == 0.0
+    assert figure.legs == LegModel(leg_length_m=0.8, hip_width_m=0.25)
+    assert figure.ankle_height_m == pytest.approx(0.8 * 0.039 / 0.491)  # the motion's rolling feet (Winter)
+    assert sk.figure_for(KeyframeParams(foot_mode="flat")).ankle_height_m == 0.0  # the paper's: on the floor
     assert figure.to_json()["leg_length_m"] == 0.8
 
 
