@@ -107,7 +107,8 @@ def test_bvhio_reads_the_file_and_finds_the_feet_on_the_footprints(tmp_path):
     for foot, frame, (x, y) in foot_flat_frames(take, FPS):
         root.loadPose(frame)
         p = root.filter(f"{foot}Foot")[0].PositionWorld  # BVH axes: (x, up, -forward)
-        assert math.dist((p.x, -p.z, p.y), (x, y, 0.0)) < FOOT_FLAT_TOLERANCE_M, (foot, frame)
+        ankle = anim.params.ankle_height_m  # the ankle over its footprint at foot flat, at its height
+        assert math.dist((p.x, -p.z, p.y), (x, y, ankle)) < FOOT_FLAT_TOLERANCE_M, (foot, frame)
 
 
 def test_a_long_take_is_written_in_pieces_that_join(tmp_path, monkeypatch):
@@ -168,7 +169,8 @@ def test_blender_puts_the_feet_on_the_footprints_at_foot_flat(blender_bvh):
     heads = blender_bvh["heads"]
     for foot, frame, (x, y) in foot_flat_frames(blender_bvh["_take"], FPS):
         got = heads[f"{foot}Foot"][frame]  # scene frame frame + 1 is list index frame
-        assert math.dist(got, (x, y, 0.0)) < FOOT_FLAT_TOLERANCE_M, (foot, frame, got)
+        ankle = blender_bvh["_anim"].params.ankle_height_m  # the ankle over its footprint at foot flat
+        assert math.dist(got, (x, y, ankle)) < FOOT_FLAT_TOLERANCE_M, (foot, frame, got)
 
 
 def test_blender_shows_the_same_figure_as_the_skeleton(blender_bvh):

@@ -300,7 +300,9 @@ def test_capture_input_is_segmented_then_exported(tmp_path):
         pytest.skip("penwalk.run.pipeline.segment_capture is not available")
     capture = tmp_path / "walk.hid"
     write_walk_capture(capture)
-    assert run_cli(capture, "--keyframes", tmp_path / "k.json", "--gltf", tmp_path / "walk.glb", "--scale", "25") == 0
+    # The paper's flat feet and the earlier reach pelvis (--foot, --pelvis): the key counts below by hand.
+    assert run_cli(capture, "--keyframes", tmp_path / "k.json", "--gltf", tmp_path / "walk.glb", "--scale", "25",
+                   "--foot", "flat", "--pelvis", "reach") == 0
     anim = read_keyframes(tmp_path / "k.json")
     assert json.loads((tmp_path / "k.json").read_text())["source"] == {"take": str(capture), "capture": str(capture)}
     # One pelvis key per footprint (--pelvis reach adds keys of its lowering, footprint None).
@@ -311,7 +313,8 @@ def test_capture_input_is_segmented_then_exported(tmp_path):
     assert left[0].position == pytest.approx((-0.31, -0.7425, 0.0))
     assert left[0].time_s == pytest.approx(0.1, abs=0.02)
     assert all(k.heading_deg == pytest.approx(0.0, abs=1.0) for k in left)
-    expected = synthesize(pipeline.segment_capture(capture, None, scale=25.0, fps=30.0))
+    expected = synthesize(pipeline.segment_capture(capture, None, scale=25.0, fps=30.0),
+                          KeyframeParams(foot_mode="flat", pelvis_mode="reach"))
     assert anim.tracks["left_foot"].keys == expected.tracks["left_foot"].keys
     (report,) = validate(tmp_path / "walk.glb")
     assert_clean(report)
