@@ -220,9 +220,12 @@ def test_keys_of_a_gap_are_the_same_whatever_its_length(mode):
 def test_thinning_changes_no_key_of_a_still_span_and_no_reach_of_a_moving_one(mode, monkeypatch):
     """The thinned grid against the whole one (no idle spans at all), on a 10-minute gap (one path, one machine)."""
     take, _cut = gapped(600.0, mode)
-    thinned = kf.synthesize(take)
+    # The lowering's grid on the earlier model (flat feet, the constant pelvis lowered where needed: knots every
+    # 1/30 s); the riding pelvis on rolling feet needs a few knots at most.
+    lowering = kf.KeyframeParams(foot_mode="flat", pelvis_mode="reach")
+    thinned = kf.synthesize(take, lowering)
     monkeypatch.setattr(kf, "IDLE_SPAN_S", math.inf)
-    whole = kf.synthesize(take)
+    whole = kf.synthesize(take, lowering)
     monkeypatch.undo()
     a, b = (kf.track_columns(anim.tracks["pelvis"]) for anim in (thinned, whole))
     if mode == "pause":  # held: every track still across the gap, the very keys of the whole grid
@@ -420,4 +423,5 @@ def test_the_bvh_of_a_day_long_pause_reads_back_with_the_feet_on_their_footprint
         at = fp.mid if fp.mid <= span["start"] else fp.mid - removed
         root.loadPose(round(at * 30))
         p = root.filter(f"{fp.foot}Foot")[0].PositionWorld  # BVH axes: (x, up, -forward)
-        assert math.dist((p.x, -p.z, p.y), (fp.world.x, fp.world.y, 0.0)) < 0.01, (fp.foot, fp.mid)
+        ankle = params.ankle_height_m  # the ankle over its footprint at foot flat, at its height
+        assert math.dist((p.x, -p.z, p.y), (fp.world.x, fp.world.y, ankle)) < 0.01, (fp.foot, fp.mid)

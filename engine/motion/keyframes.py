@@ -942,6 +942,8 @@ def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     return Track(name, keys)
 
 
+# The longest contact (seconds) whose rolls scale with it; a longer one rolls as this one (``_stance_keys``).
+_ROLL_SPAN_S = 1.0
 # A footprint this long or longer (seconds) rolls heel to toe; a shorter one (a tap, a slide) stands flat.
 _ROLL_MIN_CONTACT_S = 0.1
 
@@ -985,8 +987,10 @@ def _stance_keys(s: _Step, span: tuple[float, float], heading: float, arrive: fl
     duration = s.end - s.start
     if _same_instant(t0, t1) or duration < _ROLL_MIN_CONTACT_S or t1 - t0 < 0.5 * duration:
         arrive = leave = 0.0
-    flat_from = t0 + FOOT_FLAT_AT * duration if arrive else t0
-    flat_to = t1 - (1.0 - HEEL_OFF_AT) * duration if leave else t1
+    # The rolls of a long contact (a stance across a pause, an idle span) take as long as a 1 s contact's.
+    span = min(duration, _ROLL_SPAN_S)
+    flat_from = t0 + FOOT_FLAT_AT * span if arrive else t0
+    flat_to = t1 - (1.0 - HEEL_OFF_AT) * span if leave else t1
     keys = []
     if arrive:
         keys.append(_rolled_key(s, heading, t0, arrive, 0.0, foot))
@@ -1150,6 +1154,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     hs: list[float] = []
     for r in merged:
         hs.append(r[3] if not hs else unwrap_near(r[3], hs[-1]))
+    _hold_still(merged, xs, ys, hs)
     z = params.pelvis_height_m
     values = np.column_stack([xs, ys, np.full(len(merged), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
@@ -1173,6 +1178,18 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
             values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
             tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
+
+
+def _hold_still(merged: list[tuple[float, float, float, float, int | None]], xs: list[float], ys: list[float],
+                hs: list[float]) -> None:  # fmt: skip
+    """A held pause's two pelvis keys (no footprint, one after the other): the second in the first's pose (in place).
+
+    Over planted feet the pelvis keeps its pose; a rolling foot already lifting its heel at
+    the second key's instant would otherwise draw the pelvis along across the whole pause.
+    """
+    for j in range(1, len(merged)):
+        if merged[j][4] is None and merged[j - 1][4] is None:
+            xs[j], ys[j], hs[j] = xs[j - 1], ys[j - 1], hs[j - 1]
 
 
 def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: np.ndarray) -> KeyColumns:
@@ -1663,6 +1680,10 @@ def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
 
 # Instants sampled per double support for the reach ceiling under its low (``_ridden``).
 _RIDE_SAMPLES = 33
+# The walking low at most this long after heel strike (seconds): a long double support holds after it.
+_LOW_AFTER_S = 0.1
+# Height keys farther apart than this (seconds; longer than any step's half) start a new spline (``_ridden``).
+_RIDE_RUN_S = 2.0
 
 
 def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
@@ -1698,6 +1719,10 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     # The pelvis's own keys: standing height over the support (or a run's compression, below).
     z_t = pelvis.times.tolist()
     z_v = np.minimum(top, ceiling(pelvis.times) - _LOWER_MARGIN_M).tolist()
+    # A held pause's keys (no footprint, one pose over the planted feet): one height, the lower, held across it.
+    held = footprints < 0
+    for j in np.flatnonzero(held[:-1] & held[1:]).tolist():
+        z_v[j] = z_v[j + 1] = min(z_v[j], z_v[j + 1])
     fixed_slope: dict[float, float] = {}
     kinds = ["high"] * len(z_t)
     for j, fp in enumerate(footprints.tolist()):
@@ -1711,7 +1736,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
             # The lowest ceiling between the two mid-stances: the double support, and the swing into it.
             a, b = (s.start + params.pelvis_phase * (s.end - s.start) for s in (steps[k], steps[k + 1]))
             window = np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES)
-            low_t = nxt + LOW_AT * (ground_until - nxt)
+            low_t = nxt + min(LOW_AT * (ground_until - nxt), _LOW_AFTER_S)
             arc = pendulum_rise(steps[k], steps[k + 1], float(_evaluate_columns(pelvis, np.array([low_t]))[0, 3]),
                                 leg, foot)  # fmt: skip
             z_t.append(low_t)
@@ -1740,7 +1765,12 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     kind_all = [kinds[i] for i in order.tolist()]
     keep = _distinct(t_all, v_all, kind_all)
     t_all, v_all, kind_all = t_all[keep], v_all[keep], [kind_all[i] for i in np.flatnonzero(keep).tolist()]
-    slopes = c2_slopes(t_all, v_all)
+    slopes = np.zeros(len(t_all))
+    # One C2 spline per run of keys closer than ``_RIDE_RUN_S``: across a pause or an idle span the
+    # height holds (zero slopes at both ends), never a cubic bulging over the gap's length.
+    cuts = np.flatnonzero(np.diff(t_all) > _RIDE_RUN_S) + 1
+    for a, b in zip([0, *cuts.tolist()], [*cuts.tolist(), len(t_all)], strict=True):
+        slopes[a:b] = c2_slopes(t_all[a:b], v_all[a:b])
     for i, kind in enumerate(kind_all):
         if kind == "flight":
             slopes[i] = fixed_slope.get(float(t_all[i]), slopes[i])
@@ -1775,7 +1805,7 @@ def _cap_highs(times: list[float], values: list[float], kinds: list[str], arcs: 
         if kind != "high":
             continue
         j = bisect.bisect_left(low_t, times[i])
-        near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < 2.0]
+        near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < _RIDE_RUN_S]
         if near:
             values[i] = min(values[i], sum(near) / len(near))
 
