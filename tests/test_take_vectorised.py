@@ -6,7 +6,8 @@ keys formatted directly (penwalk at commit 8b10ff7: tests/fixtures/take_exports_
 taken from files that still had that commit's sha256 digests; compared with the tolerances
 of tests/float_values.py, as NumPy's SIMD kernels write other last bits on other CPUs;
 ``python tests/test_take_vectorised.py`` pins them again; re-pinned when a contact's end
-became the time of the record that ends it, issue 24, which moves every footprint's end); the pieces agree with their
+became the time of the record that ends it, issue 24, which moves every footprint's end, and when the feet
+rolled and the pelvis rode, issue 22); the pieces agree with their
 one-at-a-time forms (``math.hypot``, ``evaluate``, the line-by-line capture copy,
 ``previous_other``); a take synthesises once however many readers its keys have; and a
 take longer than 17 minutes exports a glTF whose key times stay strictly increasing in
@@ -58,7 +59,7 @@ BEFORE = {
     ("run", 40, ()): [],
     ("slide", 30, (("pause", "flight"), ("hip_width_m", 0.3))): [],
     ("turn", 60, (("leg_length_m", 1.0), ("weight_dip_m", 0.05))): [],
-    ("curve", 50, (("pelvis_mode", "fixed"),)): [
+    ("curve", 50, (("pelvis_mode", "fixed"), ("foot_mode", "flat"))): [  # the paper's rule and feet
         "reach: right leg 5.5 cm short at 0.31 s", "reach: left leg 5.5 cm short at 1.07 s",
         "reach: left leg 10.8 cm short at 1.55 s"],
 }  # fmt: skip
@@ -241,7 +242,7 @@ def test_a_take_past_17_minutes_keeps_float32_key_times_increasing(tmp_path):
     # farther apart than _SAME_TIME_S but one float32 value (spacing 2**-12 s there).
     steps += [fp("left", 2399.88 - 0.55e-4, -0.1, 3.0), fp("right", 2399.88 + 0.55e-4, 0.1, 3.1),
               fp("left", 2401.0, -0.1, 3.4), fp("right", 2401.5, 0.1, 3.7)]  # fmt: skip
-    anim = synthesize(steps)
+    anim = synthesize(steps, KeyframeParams(pelvis_phase=0.2))  # the pelvis keys at 0.2 of each contact, as said
     for track in anim.tracks.values():
         f32 = np.array([k.time_s for k in track.keys], dtype=np.float32)
         assert (np.diff(f32) > 0).all(), track.name
