@@ -75,8 +75,8 @@ def test_a_penwalk_bvh_gives_back_its_legs(tmp_path):
     write_bvh(synthesize(STEPS, KeyframeParams(leg_length_m=0.84, hip_width_m=0.24)), tmp_path / "hero.bvh")
     hero = read_character(tmp_path / "hero.bvh")
     # The ankle at the motion's rolling-foot height, 0.039 / 0.491 of the leg (Winter).
-    assert (hero.leg_length_m, hero.hip_width_m, hero.ankle_height_m) == pytest.approx((0.84, 0.24, 0.84 * 0.039 / 0.491),
-                                                                                       abs=1e-6)
+    want = (0.84, 0.24, 0.84 * 0.039 / 0.491)
+    assert (hero.leg_length_m, hero.hip_width_m, hero.ankle_height_m) == pytest.approx(want, abs=1e-6)
     assert hero.style == "vrm" and hero.bones["foot.L"] == "leftFoot"
 
 

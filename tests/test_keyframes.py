@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from penwalk import _math
-from penwalk.motion import keyframes as kf
 from penwalk.motion import gait, legs
+from penwalk.motion import keyframes as kf
 from penwalk.motion.keyframes import KeyframeParams, evaluate, evaluate_velocity, synthesize
 from penwalk.take.footprints import Footprint, Take
 

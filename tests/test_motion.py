@@ -206,7 +206,8 @@ def test_reach_lowers_only_where_needed():
     # Long legs reach everywhere: the reach pelvis is the fixed one, key for key.
     steps = walk()
     long_legs = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, **FLAT))
-    fixed = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, pelvis_mode="fixed", foot_mode="flat"))
+    paper = {"pelvis_mode": "fixed", "foot_mode": "flat"}
+    fixed = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, **paper))
     assert long_legs.tracks["pelvis"].keys == fixed.tracks["pelvis"].keys
     # Longer strides: lowered at double support (feet far apart), untouched mid-stance.
     steps = walk(step=0.55)
@@ -239,9 +240,11 @@ def test_the_default_pelvis_is_the_legs_standing_height_with_a_20_degree_knee():
     assert KeyframeParams().pelvis_height_m == pytest.approx(0.9 * math.cos(math.radians(10)) + ankle, abs=1e-12)
     assert KeyframeParams().pelvis_height_m - ankle < REACH  # standing, the default figure reaches its feet
     # The paper's flat feet: the ankle on the floor, the earlier 0.8863 m.
-    assert KeyframeParams(foot_mode="flat").pelvis_height_m == pytest.approx(0.9 * math.cos(math.radians(10)), abs=1e-12)
+    flat = KeyframeParams(foot_mode="flat").pelvis_height_m
+    assert flat == pytest.approx(0.9 * math.cos(math.radians(10)), abs=1e-12)
     # Another leg: its own standing height; a pelvis height given is kept as given.
-    assert KeyframeParams(leg_length_m=1.2, foot_mode="flat").pelvis_height_m == pytest.approx(1.2 * math.cos(math.radians(10)))
+    other = KeyframeParams(leg_length_m=1.2, foot_mode="flat").pelvis_height_m
+    assert other == pytest.approx(1.2 * math.cos(math.radians(10)))
     assert KeyframeParams(pelvis_height_m=0.9).pelvis_height_m == 0.9
     # Thigh and shin unequal: the law of cosines, and never beyond 0.999 of the reach.
     odd = legs.LegModel(1.0, 0.2, thigh_fraction=0.3)
@@ -389,7 +392,8 @@ def test_feet_roll_heel_to_toe_and_the_contact_never_slides(heading):
         track = anim.tracks[f"{s['foot']}_foot"]
         d = s["end"] - s["start"]
         flat_from, flat_to = s["start"] + 0.15 * d, s["start"] + 0.5 * d
-        pitch = dict(zip(("strike", "off"), keyframes.evaluate_pitch_many(track, [s["start"], s["end"]]).tolist()))
+        ends = keyframes.evaluate_pitch_many(track, [s["start"], s["end"]]).tolist()
+        pitch = dict(zip(("strike", "off"), ends, strict=True))
         assert pitch["strike"] == pytest.approx(25.0) and pitch["off"] == pytest.approx(-30.0)
         heel0 = pivots(evaluate(track, s["start"]), pitch["strike"], (fx, fy), foot)[0]
         ball1 = pivots(evaluate(track, s["end"]), pitch["off"], (fx, fy), foot)[1]
@@ -418,8 +422,8 @@ def test_backward_steps_land_on_the_ball_and_side_steps_stay_flat():
     anim = synthesize(side, KeyframeParams())
     for name in ("left_foot", "right_foot"):
         assert {k.pitch_deg for k in anim.tracks[name].keys} == {0.0}
-        stance = [k for k in anim.tracks[name].keys if k.footprint is not None and k.position[2] == anim.params.ankle_height_m]
-        assert stance
+        down = [k for k in anim.tracks[name].keys if any(k.time_s in (f["start"], f["end"]) for f in side)]
+        assert down and all(k.position[2] == anim.params.ankle_height_m for k in down)  # flat on the floor
 
 
 def test_a_run_flies_ballistically_and_is_lowest_at_mid_stance():

@@ -3,7 +3,7 @@
 >>> from penwalk.blender_addon.parse import bezier_channels, synthesize_footprints
 >>> steps = [{"foot": "left", "start": 0.0, "end": 0.5, "world": {"x": -0.1, "y": 0.0, "heading_deg": 0.0}},
 ...          {"foot": "left", "start": 1.0, "end": 1.5, "world": {"x": -0.1, "y": 0.6, "heading_deg": 0.0}}]
->>> anim = synthesize_footprints(steps, lift_m=0.08, fps=30)
+>>> anim = synthesize_footprints(steps, lift_m=0.08, fps=30, foot_mode="flat")
 >>> z = bezier_channels(anim, fps=30, start_frame=1)["left_foot"][("location", 2)]
 >>> [p.co for p in z]                              # keys at frames 1, 16, 31, 46, all on the floor
 [(1.0, 0.0), (16.0, 0.0), (31.0, 0.0), (46.0, 0.0)]

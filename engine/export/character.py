@@ -10,7 +10,7 @@
 >>> _ = write_bvh(anim, path)
 >>> hero = read_character(path)
 >>> round(hero.leg_length_m, 6), round(hero.hip_width_m, 6), round(hero.ankle_height_m, 6), hero.style
-(0.84, 0.24, 0.0, 'vrm')
+(0.84, 0.24, 0.066721, 'vrm')
 
 penwalk makes the motion for a character's legs (the leg model of ``penwalk.motion.legs``:
 leg length, hip width; the ankle height of the motion model once it has one), so that

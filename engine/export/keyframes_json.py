@@ -10,8 +10,8 @@
 >>> again = read_keyframes(path)
 >>> again.tracks["left_foot"].keys == anim.tracks["left_foot"].keys
 True
->>> again.tracks["left_foot"].keys[1].out_tangent    # 4 * 0.08 m / 0.5 s upward
-(0.0, 0.0, 0.64)
+>>> again.tracks["left_foot"].keys[3].pitch_deg    # toe-off: the heel up
+-30.0
 
 Format version 1 (documented in docs/keyframes.md)::
 

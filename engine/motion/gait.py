@@ -4,7 +4,7 @@
 >>> round(foot.ankle_height_m, 4), [round(c, 4) for c in foot.ankle_offset(0.0)]
 (0.0715, [0.0, 0.0715])
 >>> [round(c, 4) for c in foot.ankle_offset(25.0)]     # heel strike: on the heel, toes up
-[-0.0357, 0.0939]
+[-0.0367, 0.0942]
 >>> transition_gaits([(0.0, 0.7), (0.6, 1.3), (1.4, 1.6)], max_flight_s=0.25)
 ['double', 'flight']
 
@@ -34,7 +34,7 @@ HEEL_STRIKE_PITCH_DEG: Final = 25.0
 TOE_OFF_PITCH_DEG: Final = -30.0
 """The foot's pitch at toe-off, heel up (people: -21...-40 degrees)."""
 FOOT_FLAT_AT: Final = 0.15
-"""Foot flat, as a fraction of the contact after heel strike (Perry & Burnfield: loading response, 0-10 % of the cycle)."""
+"""Foot flat, as a fraction of the contact after heel strike (Perry & Burnfield: loading response, 0-10 %)."""
 HEEL_OFF_AT: Final = 0.5
 """Heel rise, as a fraction of the contact (Perry & Burnfield: terminal stance from 31 % of the cycle, stance 62 %)."""
 LOW_AT: Final = 0.5
@@ -105,7 +105,7 @@ def transition_gaits(contacts: list[tuple[float, float]], max_flight_s: float) -
     """
     out = []
     ground_until = -math.inf
-    for (s0, e0), (s1, _e1) in zip(contacts, contacts[1:], strict=False):
+    for (_s0, e0), (s1, _e1) in zip(contacts, contacts[1:], strict=False):
         ground_until = max(ground_until, e0)
         gap = s1 - ground_until
         out.append("double" if gap < 0 else "flight" if gap <= max_flight_s else "pause")

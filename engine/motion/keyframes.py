@@ -7,15 +7,15 @@
 ...     {"foot": "left", "start": 0.9, "end": 1.5, "x": -0.1, "y": 0.6, "heading_deg": 0.0},
 ... ]
 >>> anim = synthesize(steps, KeyframeParams(lift_m=0.08))
->>> [k.time_s for k in anim.tracks["left_foot"].keys]
-[0.0, 0.5, 0.9, 1.5]
->>> x, y, z, heading = evaluate(anim.tracks["left_foot"], 0.7)   # mid-swing
->>> round(y, 6), round(z, 6)
-(0.3, 0.08)
+>>> [(round(k.time_s, 3), k.pitch_deg) for k in anim.tracks["left_foot"].keys][3:6]  # toe-off, swing, heel strike
+[(0.5, -30.0), (0.7, -2.5), (0.9, 25.0)]
+>>> x, y, z, heading = evaluate(anim.tracks["left_foot"], 0.7)   # mid-swing: lift over the ankle height
+>>> round(z - anim.params.ankle_height_m, 6)
+0.08
 >>> [round(c, 6) for c in evaluate(anim.tracks["pelvis"], 0.25)]  # left mid-stance: swayed toward it
-[-0.025, 0.1125, 0.869689, 0.0]
+[-0.025, 0.1125, 0.933015, 0.0]
 >>> paper = synthesize(steps, KeyframeParams(lift_m=0.08, pelvis_mode="fixed", pelvis_height_m=0.9,
-...                                          pelvis_phase=0.2, pelvis_weight=0.5))
+...                                          pelvis_phase=0.2, pelvis_weight=0.5, foot_mode="flat"))
 >>> [round(c, 6) for c in evaluate(paper.tracks["pelvis"], 0.1)]          # the paper's fixed height
 [0.0, 0.15, 0.9, 0.0]
 >>> reach_check(paper)[0].describe()        # whose legs would not reach at 0.9 m
@@ -114,10 +114,10 @@ import numpy as np
 from .gait import (  # the add-on's zip holds gait.py beside it
     FOOT_FLAT_AT,
     GRAVITY_M_S2,
-    LOW_AT,
-    REACH_MARGIN_M,
     HEEL_OFF_AT,
     HEEL_STRIKE_PITCH_DEG,
+    LOW_AT,
+    REACH_MARGIN_M,
     TOE_OFF_PITCH_DEG,
     FootModel,
     c2_slopes,
@@ -248,7 +248,8 @@ class KeyframeParams:
         if self.pelvis_height_m is None and leg_ok:
             # The figure's own standing height over its ankles (frozen: set once, here); a bad leg is named below.
             standing = LegModel(self.leg_length_m, max(self.hip_width_m, 0.0)).standing_hip_height_m
-            ankle = self.ankle_height_m if self.foot_mode == "roll" and isinstance(self.ankle_height_m, int | float) else 0.0
+            rolls = self.foot_mode == "roll" and isinstance(self.ankle_height_m, int | float)
+            ankle = self.ankle_height_m if rolls else 0.0
             object.__setattr__(self, "pelvis_height_m", standing + ankle)
         for name, choices in _TEXT_PARAMS.items():
             if getattr(self, name) not in choices:
@@ -913,7 +914,7 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
 
 def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
                 held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
-    """Keys of one foot standing flat, its ankle on the floor from strike to toe-off (``foot_mode="flat"``: the paper's)."""
+    """One foot's keys standing flat, the ankle on the floor from strike to toe-off (``foot_mode="flat"``)."""
     frame_s = 1.0 / params.fps
     times = _foot_times(steps, frame_s, name.split("_")[0])
     if held:
@@ -988,13 +989,14 @@ def _stance_keys(s: _Step, span: tuple[float, float], heading: float, arrive: fl
     if _same_instant(t0, t1) or duration < _ROLL_MIN_CONTACT_S or t1 - t0 < 0.5 * duration:
         arrive = leave = 0.0
     # The rolls of a long contact (a stance across a pause, an idle span) take as long as a 1 s contact's.
-    span = min(duration, _ROLL_SPAN_S)
-    flat_from = t0 + FOOT_FLAT_AT * span if arrive else t0
-    flat_to = t1 - (1.0 - HEEL_OFF_AT) * span if leave else t1
+    rolling = min(duration, _ROLL_SPAN_S)
+    flat_from = t0 + FOOT_FLAT_AT * rolling if arrive else t0
+    flat_to = t1 - (1.0 - HEEL_OFF_AT) * rolling if leave else t1
     keys = []
     if arrive:
         keys.append(_rolled_key(s, heading, t0, arrive, 0.0, foot))
-        keys.append(_rolled_key(s, heading, 0.5 * (t0 + flat_from), 0.5 * arrive, -1.5 * arrive / (flat_from - t0), foot))
+        rate = -1.5 * arrive / (flat_from - t0)  # the smoothstep's slope at its middle
+        keys.append(_rolled_key(s, heading, 0.5 * (t0 + flat_from), 0.5 * arrive, rate, foot))
     keys.append(_rolled_key(s, heading, flat_from, 0.0, 0.0, foot))
     if not _same_instant(flat_from, flat_to):
         keys.append(_rolled_key(s, heading, flat_to, 0.0, 0.0, foot))
