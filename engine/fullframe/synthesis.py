@@ -150,8 +150,10 @@ class FullFrameParams:
 
     def keyframe_params(self) -> kf.KeyframeParams:
         """The ``KeyframeParams`` stored with the animation (and checked by it)."""
+        # The pens mark the ankles themselves (no roll to synthesise): the paper's flat feet, the ankle on the floor.
         motion = kf.KeyframeParams(pelvis_phase=self.pelvis_phase, pelvis_weight=self.pelvis_weight, fps=self.fps,
-                                   leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m)  # fmt: skip
+                                   leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m,
+                                   foot_mode="flat", pelvis_mode="reach")  # fmt: skip
         if self.pelvis_height_m is None:  # the legs' standing height, as KeyframeParams derives it
             return motion
         return dataclasses.replace(motion, pelvis_height_m=self.pelvis_height_m)
@@ -159,8 +161,11 @@ class FullFrameParams:
     @classmethod
     def of_motion(cls, motion: kf.KeyframeParams, calibration: HeightCalibration | None = None) -> FullFrameParams:
         """The full-frame parameters of a take's motion options (its pelvis rule and its figure)."""
+        # A height derived for rolling feet stands over the ankle's height; the pens' ankles are on the floor.
+        derived = dataclasses.replace(motion, pelvis_height_m=None)
+        height = None if motion.pelvis_height_m == derived.pelvis_height_m else motion.pelvis_height_m
         return cls(fps=motion.fps, pelvis_phase=motion.pelvis_phase, pelvis_weight=motion.pelvis_weight,
-                   pelvis_height_m=motion.pelvis_height_m, leg_length_m=motion.leg_length_m,
+                   pelvis_height_m=height, leg_length_m=motion.leg_length_m,
                    hip_width_m=motion.hip_width_m,
                    calibration=calibration if calibration is not None else HeightCalibration.default())  # fmt: skip
 
