@@ -33,6 +33,13 @@ BLENDER_PYTHON = Path(os.environ.get("PENWALK_BLENDER_PYTHON", ROOT / ".venv-ble
 CHECK = ROOT / "tests" / "blender" / "check_import.py"
 DRIVE_CHECK = ROOT / "tests" / "blender" / "check_drive.py"
 FPS = 30
+# The ankle's height over its footprint at foot flat (the default legs' rolling feet, docs/motion.md "Feet").
+ANKLE = kf.KeyframeParams().ankle_height_m
+
+
+def at_ankle(point):
+    """A footprint's (x, y, 0) as the ankle stands over it at foot flat: (x, y, ankle height)."""
+    return [point[0], point[1], ANKLE]
 
 
 def walk_take() -> Take:
@@ -189,8 +196,8 @@ def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
     names = build_zip(tmp_path / "a.zip")
     assert sorted(names) == [
         f"penwalk_blender/{n}"
-        for n in ("__init__.py", "_math.py", "drive.py", "errors.py", "jsonfile.py", "keyframes.py", "legs.py",
-                  "operators.py", "parse.py", "retarget.py", "scene.py")  # fmt: skip
+        for n in ("__init__.py", "_math.py", "drive.py", "errors.py", "gait.py", "jsonfile.py", "keyframes.py",
+                  "legs.py", "operators.py", "parse.py", "retarget.py", "scene.py")  # fmt: skip
     ]
     with zipfile.ZipFile(tmp_path / "a.zip") as zf:
         vendored = zf.read("penwalk_blender/keyframes.py")
@@ -306,7 +313,7 @@ def test_feet_stand_on_their_footprints_at_mid_times(blender):
     mids = blender["footprints"]["mids"]
     assert len(mids) == 10
     for m in mids:
-        assert m["got"] == pytest.approx(m["expected"], abs=1e-3), m
+        assert m["got"] == pytest.approx(at_ankle(m["expected"]), abs=1e-3), m
 
 
 def test_feet_rise_between_footprints(blender):
@@ -314,8 +321,8 @@ def test_feet_rise_between_footprints(blender):
     assert len(swings) == 8
     for s in swings:
         assert s["got"][2] > 0.0, s
-    # the apex is the lift (0.08 m) at the middle of the gap
-    assert max(s["got"][2] for s in swings) == pytest.approx(0.08, abs=1e-3)
+    # the apex is the lift (0.08 m) over the ankle's height at the middle of the gap
+    assert max(s["got"][2] for s in swings) == pytest.approx(ANKLE + 0.08, abs=1e-3)
 
 
 def test_fcurves_are_bezier_with_free_handles_at_thirds(blender):
@@ -340,7 +347,7 @@ def test_rig_option_makes_an_armature_with_ik_legs_on_the_foot_targets(blender):
     iks = sorted((c["bone"], c["target"], c["chain_count"]) for c in rig["constraints"] if c["type"] == "IK")
     assert iks == [("shin.L", "left_foot", 2), ("shin.R", "right_foot", 2)]
     foot = blender["footprints"]["rig_foot"]
-    assert foot["got"] == pytest.approx(foot["expected"], abs=0.01)  # the IK'd leg reaches its footprint
+    assert foot["got"] == pytest.approx(at_ankle(foot["expected"]), abs=0.01)  # the IK'd leg reaches its footprint
 
 
 def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
@@ -363,8 +370,8 @@ def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
     take.scale = 50.0
     for m, f in zip(r["mids"], take.footprints, strict=True):
         x, y = take.mapping.to_world(f.x_mm, f.y_mm)
-        assert m["got"] == pytest.approx([x, y, 0.0], abs=1e-3), m
-    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(0.12, abs=1e-3)
+        assert m["got"] == pytest.approx([x, y, ANKLE], abs=1e-3), m
+    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(ANKLE + 0.12, abs=1e-3)
     assert r["pelvis_z"] == pytest.approx(1.1, abs=1e-6)
     assert r["frame_end"] >= 101 + take.footprints[-1].end * 24
 
@@ -391,7 +398,7 @@ def test_keyframes_import_gives_the_same_positions(blender):
     r = blender["keyframes"]
     assert r["result"] == ["FINISHED"] and r["tracks"] == ["left_foot", "pelvis", "right_foot"]
     for m in r["mids"]:
-        assert m["got"] == pytest.approx(m["expected"], abs=1e-3), m
+        assert m["got"] == pytest.approx(at_ankle(m["expected"]), abs=1e-3), m
     for a, b in zip(r["swings"], blender["footprints"]["swings"], strict=True):
         assert a["got"] == pytest.approx(b["got"], abs=1e-6)
 
@@ -465,7 +472,7 @@ def test_rig_has_foot_bones_and_pole_targets(motion):
 
 def test_import_uses_the_takes_frame_rate(motion):
     assert motion["scene_fps"] == [MOTION_FPS, 1.0]  # the scene was at 60 fps before the import
-    assert motion["params"]["fps"] == MOTION_FPS and motion["params"]["pelvis_mode"] == "reach"
+    assert motion["params"]["fps"] == MOTION_FPS and motion["params"]["pelvis_mode"] == "ride"
 
 
 def test_the_ik_reaches_every_frame_through_the_pause_and_the_jump(motion):
@@ -504,13 +511,14 @@ def test_pause_is_held_and_the_jump_arcs_high_in_blender(motion):
     take = motion["_take"]
     (pause, leap) = motion["pauses"]
     assert pause["held"] and not pause["jump"] and leap["jump"] and not leap["held"] and leap["landing"] == 9
-    during = [p for p in motion["probes"] if pause["start"] + 0.05 < p["t"] < pause["start"] + 0.6]
-    assert during and all(p[f]["target"][2] == pytest.approx(0.0, abs=1e-6) for p in during
+    # Planted until the heel rises for the swing out of the pause (half a contact before its lift-off).
+    during = [p for p in motion["probes"] if pause["start"] + 0.05 < p["t"] < pause["start"] + 0.35]
+    assert during and all(p[f]["target"][2] == pytest.approx(ANKLE, abs=1e-6) for p in during
                           for f in ("left_foot", "right_foot"))  # fmt: skip
     jump = take.footprints[9]
     before = take.footprints[7]  # the same foot's previous footprint
     swing = [p[f"{jump.foot}_foot"]["target"][2] for p in motion["probes"] if before.end < p["t"] < jump.start]
-    assert max(swing) == pytest.approx(0.3, abs=0.01)  # --jump-lift
+    assert max(swing) == pytest.approx(ANKLE + 0.3, abs=0.01)  # --jump-lift over the ankle's height
     assert [f["jump"] for f in motion["footsteps"]] == [i == 9 for i in range(12)]
 
 

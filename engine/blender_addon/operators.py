@@ -103,15 +103,17 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
         max=1.0,
     )
     pelvis_height: FloatProperty(
-        name="Pelvis Height", description="Height of the pelvis (reach: at most); 0.886: 0.9 m legs standing",
-        default=0.8863269777109873, min=0.0,
+        name="Pelvis Height",
+        description="Height of the pelvis (ride, reach: at most); 0.958: 0.9 m legs standing on their ankles",
+        default=0.9578137394217816, min=0.0,
         unit="LENGTH",
     )
     pelvis_mode: EnumProperty(
         name="Pelvis",
-        items=(("reach", "Reach", "Lower the pelvis smoothly where a leg would not reach its foot"),
+        items=(("ride", "Ride", "Ride over the support: an inverted-pendulum walk, a ballistic run (docs/motion.md)"),
+               ("reach", "Reach", "Lower the pelvis smoothly where a leg would not reach its foot"),
                ("fixed", "Fixed", "The paper's fixed pelvis height")),
-        default="reach",
+        default="ride",
     )  # fmt: skip
     leg_length: FloatProperty(
         name="Leg Length", description="Hip joint to ankle (0: the take's, else 0.9 m)", default=0.0, min=0.0,
