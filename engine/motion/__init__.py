@@ -7,6 +7,7 @@
 
 * ``keyframes``: the synthesis (feet, pelvis, pauses, reach) and the keyed curves it makes.
 * ``legs``: the leg model (hips, reach) the synthesis, the figures and the checks share.
+* ``gait``: the rolling foot, the riding pelvis's spline and each change of support's gait.
 * ``ik``: the targets sampled at instants and the two-bone leg IK that poses a figure on them.
 
 Exporters (``penwalk.export``), the take checks (``penwalk.take.checks``), full-frame

@@ -1,4 +1,4 @@
-"""Two-bone leg IK and the targets it poses on (pure NumPy; docs/motion.md "Legs").
+"""Two-bone leg IK and the targets it poses on (pure NumPy; docs/motion.md "Knees: two-bone IK").
 
 >>> from penwalk.motion.ik import solve_leg
 >>> s = solve_leg([[0, 0, 1.0]], [[0, 0, 0.1]], [[0, 1, 0]], 0.5, 0.5)   # hip 1 m up, ankle 0.1 m up
@@ -6,25 +6,9 @@
 ([0.0, 0.217945, 0.55], True)
 
 What this module owns: the motion's targets sampled at some instants (``sample_targets``:
-the pelvis and the two ankles of an ``Animation``, ``penwalk.motion.keyframes``) and the
-analytic two-bone IK that places a knee for a hip and an ankle target (``solve_leg``).
-The figures that are skinned on it (``penwalk.export.rig``'s two legs, and any other
-skeleton) take joints and meshes from their own module.
-
-Conventions (world, as in ``penwalk.motion.keyframes``): metres, X right, Y forward,
-Z up, right-handed; a heading ``h`` (degrees) is a turn about +Z, counterclockwise
-seen from above, 0 = toes along +Y, so the toe direction is ``(-sin h, cos h, 0)``.
-Matrices act on column vectors and have their frame's axes as columns.
-
-IK, per leg and instant, vectorised: ``d`` = target - hip, ``L = |d|`` clamped to the
-reachable range ``[|thigh - shin|, thigh + shin]``; by the law of cosines the angle at
-the hip between ``d`` and the thigh is ``acos((thigh^2 + L^2 - shin^2) / (2 thigh L))``.
-The knee bends in the plane of ``d`` and the pole (the toe direction made perpendicular
-to ``d``), toward the pole -- the role of the pole target of Blender's IK constraint
-(Blender manual, "Inverse Kinematics Constraint").  The hinge axis ``d x pole`` is the
-bones' local X, so the knee is a pure hinge.  A target out of reach gets a straight leg
-pointing at it (``reached`` False, ``shortfall`` by how much); a pole along ``d`` falls
-back to ``fallback_pole`` (the pelvis's forward), then up.
+the pelvis and the two ankles of an ``Animation``) and the analytic two-bone IK that places
+a knee for a hip and an ankle target (``solve_leg``; the law of cosines, the knee toward
+the toes).  The figures skinned on it take joints and meshes from their own modules.
 """
 
 from __future__ import annotations

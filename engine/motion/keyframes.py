@@ -1,103 +1,17 @@
-"""Keyframe synthesis: footprints -> keyed foot targets and pelvis (docs/keyframes.md).
+"""Keyframe synthesis: footprints -> keyed foot targets and pelvis; the keyed curves (docs/keyframes.md, motion.md).
 
->>> from penwalk.motion.keyframes import KeyframeParams, evaluate, reach_check, synthesize
->>> steps = [
-...     {"foot": "left", "start": 0.0, "end": 0.5, "x": -0.1, "y": 0.0, "heading_deg": 0.0},
-...     {"foot": "right", "start": 0.4, "end": 1.0, "x": 0.1, "y": 0.3, "heading_deg": 0.0},
-...     {"foot": "left", "start": 0.9, "end": 1.5, "x": -0.1, "y": 0.6, "heading_deg": 0.0},
-... ]
+>>> from penwalk.motion.keyframes import KeyframeParams, evaluate, synthesize
+>>> steps = [{"foot": f, "start": 0.5 * i, "end": 0.5 * i + 0.6, "x": 0.1 * (-1) ** (i + 1), "y": 0.3 * i,
+...           "heading_deg": 0.0} for i, f in enumerate(("left", "right", "left"))]
 >>> anim = synthesize(steps, KeyframeParams(lift_m=0.08))
 >>> [(round(k.time_s, 3), k.pitch_deg) for k in anim.tracks["left_foot"].keys][3:6]  # toe-off, swing, heel strike
-[(0.5, -30.0), (0.7, -2.5), (0.9, 25.0)]
->>> x, y, z, heading = evaluate(anim.tracks["left_foot"], 0.7)   # mid-swing: lift over the ankle height
->>> round(z - anim.params.ankle_height_m, 6)
+[(0.6, -30.0), (0.8, -2.5), (1.0, 25.0)]
+>>> round(evaluate(anim.tracks["left_foot"], 0.8)[2] - anim.params.ankle_height_m, 6)  # mid-swing: the lift
 0.08
->>> [round(c, 6) for c in evaluate(anim.tracks["pelvis"], 0.25)]  # left mid-stance: swayed toward it
-[-0.025, 0.1125, 0.933015, 0.0]
->>> paper = synthesize(steps, KeyframeParams(lift_m=0.08, pelvis_mode="fixed", pelvis_height_m=0.9,
-...                                          pelvis_phase=0.2, pelvis_weight=0.5, foot_mode="flat"))
->>> [round(c, 6) for c in evaluate(paper.tracks["pelvis"], 0.1)]          # the paper's fixed height
-[0.0, 0.15, 0.9, 0.0]
->>> reach_check(paper)[0].describe()        # whose legs would not reach at 0.9 m
-'reach: right leg 2.1 cm short at 0.00 s'
 
-This module is the single source of the animation maths: glTF, the keyframes
-JSON and the Blender add-on all use it.  It depends on the Python standard
-library, NumPy and its sibling ``legs`` only, because the add-on vendors both files
-into its zip and runs them inside Blender, whose Python has NumPy (``penwalk.motion.legs``).
-The reach lowering and the reach check evaluate the tracks at many instants at once
-with NumPy (``_evaluate_columns``), giving the very floats of ``evaluate`` one
-instant at a time.
-
-Input: any iterable of footprints, each an object or a dict with ``foot``
-(``"left"``/``"right"``), ``start`` and ``end`` (seconds) and a world pose, either
-nested as ``world`` (with ``x``, ``y``, ``heading_deg``; as
-``penwalk.take.footprints.Footprint`` has it) or flat (``x``, ``y``, ``heading_deg``).
-World: metres, X right, Y forward, Z up; heading in degrees, 0 = toes along +Y,
-counterclockwise positive (docs/segmentation.md section 10).  A ``Take`` is accepted too (its
-``footprints`` are used).  Optional fields: ``slide`` (began by the slide rule),
-``index``, ``pressure_peak`` (0..1 or None) and ``jump``.
-
-Output: an ``Animation`` with three ``Track`` s, ``left_foot``, ``right_foot`` and
-``pelvis``.  A track is a list of ``Key`` s with strictly increasing times; each
-key carries a position, a heading and their cubic Hermite in/out tangents in
-units per second (the convention of glTF's CUBICSPLINE sampler, glTF 2.0 spec
-appendix C).  ``evaluate(track, t)`` is the curve: cubic Hermite between keys,
-constant before the first key and after the last.
-
-Rules (docs/keyframes.md, "Synthesis"):
-
-* **Foot**: a key at the start and one at the end of each of its footprints,
-  at z = 0, all tangents zero inside a stance, so the foot stands still.  Between
-  two footprints (gap ``T`` seconds) the horizontal motion and the heading are
-  eased (zero tangents: smoothstep), and the vertical tangents are bent upward:
-  ``+m`` leaving the first footprint, ``-m`` arriving at the next.  A cubic
-  Hermite with z = 0 at both ends is then ``z(s) = m T s (1 - s)`` (s in 0..1), whose
-  apex at ``s = 1/2`` is ``m T / 4``; so ``m = 4 lift / T`` puts the apex exactly at
-  ``lift_m``.  A footprint that began by the slide rule (``slide``), or a gap
-  shorter than one frame at ``fps``, is a slide: the foot stays on the floor.
-  Key times must increase strictly (glTF requires it), so a gap shorter than
-  one frame is widened to one frame around its middle, borrowing at most half of
-  each neighbouring stance; a zero-length footprint gives one key.
-* **Pelvis**: one key per footprint at ``start + pelvis_phase * duration``, at
-  ``pelvis_height_m``.  Its x, y and heading are the weighted average of the
-  current foot (the footprint's own pose, weight ``pelvis_weight``) and the other
-  foot at that instant on its own keyed path (weight ``1 - pelvis_weight``).
-  Headings are averaged on the circle, along the shorter arc:
-  ``a + (1 - w) * wrap(b - a)``; two feet at 170 and -170 degrees average to 180, not 0.
-  Pelvis tangents are monotone cubic (Fritsch-Butland / PCHIP, the scheme of
-  SciPy's ``PchipInterpolator``) so the pelvis never overshoots its keys; zero at
-  the first and last key.  Keys that fall at the same instant are merged.
-* **Reach** (``pelvis_mode="reach"``, the default; ``"fixed"`` is the rule above
-  exactly): with the legs of ``penwalk.motion.legs`` (hips at the pelvis's height,
-  ``hip_width_m / 2`` either side along its lateral axis, reach 0.99 x ``leg_length_m``)
-  the pelvis height is lowered, C1 and only where needed, so that at every instant
-  both hips reach their foot targets (``_lowered``: a monotone-cubic lowering on a
-  1/30 s grid, each knot covering the largest need on both its segments; it never
-  goes below half the leg length); then each footprint's weight dip (below) is taken
-  off at its pelvis key, a monotone cubic between them.  ``reach_check`` samples any
-  animation and names the footprints whose leg does not reach.
-* **Idle spans** (``idle_spans``: keys more than ``IDLE_SPAN_S`` apart, e.g. a long
-  pause) are held by the keys at their ends; every grid over the take (the lowering,
-  the reach check, the figure's poses) is thinned there (``idle_grid``), so no cost
-  grows with idle time.
-* **Pauses**: both feet in the air longer than ``max_flight_s`` (``find_pauses``; only
-  in takes where both feet step).  With ``pause="hold"`` (default) the feet stay on
-  their last footprints and lift off only the take's median swing time before their
-  next touch-down, and the pelvis keeps over them until then; a pause ending in a
-  jump landing is never held.  Shorter flights (running) are keyed as walked.
-* **Pressure and buttons**: a footprint's ``pressure_peak`` (normalised, from the
-  segmenter) dips the pelvis at its key by ``weight_dips``: ``weight_dip_m x
-  min(1, max(0, peak / median - 1))``, so a stamp reads heavier and a take without
-  pressure is untouched; a footprint marked ``jump`` (the pen's lower switch held at
-  touch-down) is a jump landing: the swing into it arcs to ``jump_lift_m``.
-* **Headings** of every track are unwrapped (each key within 180 degrees of the
-  one before), so no track spins through 360 degrees at the +-180 seam; values
-  may therefore leave (-180, 180].
-* **Missing feet**: before a foot's first footprint it holds its first pose, after
-  its last it holds its last (constant extrapolation).  A foot with no footprints
-  at all gets one key, standing at the other foot's first footprint, and the
-  pelvis then follows the feet that exist.  An empty input gives empty tracks.
+The one source of the animation maths for the glTF, the keyframes JSON, the checks and the
+Blender add-on, which vendors this file with ``legs.py`` and ``gait.py``: the standard library
+and NumPy only.  The rules (feet, pelvis, reach, pauses, idle spans) are docs/keyframes.md's.
 """
 
 from __future__ import annotations

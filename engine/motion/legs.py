@@ -1,37 +1,15 @@
-"""The leg model: where the hips are and how far a leg reaches (issue 12, docs/keyframes.md).
+"""The leg model: where the hips are and how far a leg reaches (docs/motion.md, "Legs").
 
 >>> from penwalk.motion.legs import LegModel, hip_positions, max_hip_height
 >>> model = LegModel(leg_length_m=0.9, hip_width_m=0.2)
->>> left, right = hip_positions((0.0, 0.0, 0.85), 0.0, model)    # facing +Y
->>> left, right
+>>> hip_positions((0.0, 0.0, 0.85), 0.0, model)                   # facing +Y
 ((-0.1, 0.0, 0.85), (0.1, 0.0, 0.85))
->>> [tuple(round(c, 6) + 0.0 for c in hip) for hip in hip_positions((0.0, 0.0, 0.85), 90.0, model)]
-[(0.0, -0.1, 0.85), (0.0, 0.1, 0.85)]
->>> round(model.reach_m, 3)                                       # 0.99 x the leg length
-0.891
->>> round(max_hip_height((0.1, 0.0), (0.1, 0.4, 0.0), model), 4) # a foot 0.4 m ahead
-0.7962
+>>> round(model.reach_m, 3), round(max_hip_height((0.1, 0.0), (0.1, 0.4, 0.0), model), 4)  # a foot 0.4 m ahead
+(0.891, 0.7962)
 
-A leg is a straight segment from its hip joint to its foot target.  The hip joints sit
-at the pelvis's height, ``hip_width_m / 2`` either side of the pelvis along the
-pelvis's own lateral axis (its right, from its heading); the foot target is the foot
-node's origin, the ankle.  A leg *reaches* when the hip-to-target distance is at most
-``reach_m`` = ``REACH_FRACTION`` x ``leg_length_m``: a two-bone chain of that length
-then never straightens fully, so an IK solver (Blender's, or the baked glTF rig) has
-a defined knee direction and the foot lands exactly on its target.
-
-Conventions (docs/segmentation.md section 10, the same as ``penwalk.motion.keyframes``): world
-metres, X right, Y forward, Z up; heading in degrees about +Z, counterclockwise seen
-from above, 0 = toes along +Y.  Facing heading ``h`` the forward vector is
-``(-sin h, cos h)`` and the right (lateral) vector ``(cos h, sin h)``: at 0 the
-right is +X, at 90 (facing -X) it is +Y.
-
-The standard library and NumPy only: the Blender add-on vendors this file beside the
-keyframe synthesis, which uses it, and Blender's Python has NumPy (the ``bpy`` wheel
-on PyPI requires it; Blender's own glTF add-on imports it).  The functions take floats
-or NumPy arrays of them (one value per instant); on arrays they give exactly the floats
-they give one at a time (``hypot``), so a synthesis vectorised over a long take is the
-synthesis of the short one.
+Floats or NumPy arrays (one value per instant), the very floats either way (``hypot``), so a
+synthesis vectorised over a long take is the short one's.  The standard library and NumPy
+only: the Blender add-on vendors this file beside the keyframe synthesis.
 """
 
 from __future__ import annotations
