@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pygltflib
 import pytest
+from test_gltf import assert_clean, validate
 
 from penwalk import SAMPLE_DTYPE, Button, Kind, Take, ToolClass
 from penwalk.cli.main import main
@@ -409,6 +410,30 @@ def test_feet_roll_heel_to_toe_and_the_contact_never_slides(heading):
                 assert math.dist(ball, ball1) <= SLIP and abs(ball[2]) <= SLIP and p <= 1e-9
         # The footprint is the ankle's ground projection at foot flat: the heel behind it, the ball ahead.
         assert math.dist(heel0[:2], (s["x"] - foot.heel_m * fx, s["y"] - foot.heel_m * fy)) <= 1e-4
+
+
+def test_the_glb_foot_nodes_turn_by_heading_then_pitch(tmp_path):
+    # Issue 22.2: the foot targets' glTF rotation is the heading about glTF +Y, then the pitch about the
+    # foot's own lateral axis (+X): q = q_y(h) q_x(p); decoded here from the player's normalised quaternion.
+    steps = normal_walk()
+    for s in steps:
+        s["heading_deg"] = 20.0
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    write_gltf(anim, tmp_path / "roll.glb")
+    (report,) = validate(tmp_path / "roll.glb")
+    assert_clean(report)
+    _gltf, curves = gltf_curves(tmp_path / "roll.glb")
+    for name in ("left_foot", "right_foot"):
+        track = anim.tracks[name]
+        for t in frange(anim.start_s, anim.end_s, 120):
+            q = np.array(play(curves[(name, "rotation")], t))
+            x, y, z, w = q / np.linalg.norm(q)
+            heading, pitch = math.degrees(2 * math.atan2(y, w)), math.degrees(2 * math.atan2(x, w))
+            assert pitch == pytest.approx(keyframes.evaluate_pitch_many(track, [t])[0], abs=0.01)
+            assert heading == pytest.approx(evaluate(track, t)[3], abs=0.01)
+            assert z == pytest.approx(-math.tan(math.radians(heading) / 2) * x, abs=1e-5)  # no roll about the toes
+    strikes = [keyframes.evaluate_pitch_many(anim.tracks["left_foot"], [s["start"]])[0] for s in steps[2:-2:2]]
+    assert strikes == pytest.approx([25.0] * len(strikes))
 
 
 def test_backward_steps_land_on_the_ball_and_side_steps_stay_flat():

@@ -70,7 +70,7 @@ from urllib.parse import quote
 import numpy as np
 
 from ..formats.jsonfile import dumps_json
-from ..motion.keyframes import TRACK_NAMES, Animation, Track, hermite, hermite_slope, track_columns
+from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, hermite_slope, track_columns
 from ..run.fileio import atomic_open, atomic_write_bytes, atomic_write_text
 from . import rig as rig_model
 from . import skeleton as sk
@@ -166,6 +166,9 @@ def _rotation_samples(track: Track) -> tuple[np.ndarray, Iterator[tuple[np.ndarr
     """
     columns = track_columns(track)
     t, h, rate_in, rate_out = columns.times, columns.values[:, 3], columns.in_tangents[:, 3], columns.out_tangents[:, 3]
+    pitch = _pitch_columns(track)
+    if pitch is not None:  # a rolling foot: its pitch and heading one curve of (heading, pitch) pairs
+        return _pitched_samples(t, (h, rate_in, rate_out), pitch)  # type: ignore[return-value]
     if len(t) == 1:
         return t, iter([(h, rate_in, rate_out)])
     t0, dt = t[:-1], t[1:] - t[:-1]
@@ -208,12 +211,89 @@ def _rotation_samples(track: Track) -> tuple[np.ndarray, Iterator[tuple[np.ndarr
     return np.concatenate([*(sample_times(part) for part in pieces), t[-1:]]), values()
 
 
+def _pitch_columns(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A foot track's pitch (degrees), its in and out rates per key; None when every key is flat (0)."""
+    keys = track.keys
+    if isinstance(keys, KeyColumns) or not any(k.pitch_deg or k.pitch_in_tangent or k.pitch_out_tangent for k in keys):
+        return None
+    return tuple(np.array([getattr(k, f) for k in keys], dtype=np.float64)
+                 for f in ("pitch_deg", "pitch_in_tangent", "pitch_out_tangent"))  # type: ignore[return-value]
+
+
+_Channel = tuple[np.ndarray, np.ndarray, np.ndarray]  # per key: a value, its rate in and out
+
+
+def _pitched_samples(t: np.ndarray, heading: _Channel,
+                     pitch: _Channel) -> tuple[np.ndarray, Iterator[tuple[np.ndarray, ...]]]:  # fmt: skip
+    """``_rotation_samples`` of a pitching foot: sub-keys as fine as the faster of its heading and pitch turns.
+
+    Yields (heading, its rate in, out, pitch, its rate in, out) at every key and sub-key.
+    """
+    if len(t) == 1:
+        return t, iter([(*heading, *pitch)])
+    slope_of = cast(Callable[..., np.ndarray], hermite_slope)
+    value_of = cast(Callable[..., np.ndarray], hermite)
+    dt = np.diff(t)
+    ends = [(v[:-1], out[:-1], v[1:], into[1:]) for v, into, out in (heading, pitch)]
+    fastest = np.zeros(len(dt))
+    for p0, m0, p1, m1 in ends:
+        for s in _RATE_PROBES:
+            fastest = np.maximum(fastest, np.abs(slope_of(p0, m0, p1, m1, dt, s)) * dt)
+    n = np.maximum(1, np.minimum(np.ceil(fastest / MAX_ROTATION_STEP_DEG), np.trunc(dt / MIN_ROTATION_STEP_S)))
+    n = np.where(np.isfinite(n), n, 1).astype(np.int64)
+    segment = np.repeat(np.arange(len(dt)), n)
+    j = np.arange(len(segment)) - np.repeat(np.cumsum(n) - n, n)
+    s = j / n[segment]
+    first = j == 0
+    times = np.concatenate([np.where(first, t[:-1][segment], t[:-1][segment] + s * dt[segment]), t[-1:]])
+    out: list[np.ndarray] = []
+    for (v, into, _out), (p0, m0, p1, m1) in zip((heading, pitch), ends, strict=True):
+        args = (p0[segment], m0[segment], p1[segment], m1[segment], dt[segment])
+        value, slope = value_of(*args, s), slope_of(*args, s)
+        out += [np.append(np.where(first, p0[segment], value), v[-1]),
+                np.append(np.where(first, into[:-1][segment], slope), into[-1]),
+                np.append(np.where(first, m0[segment], slope), _out[-1])]  # fmt: skip
+    return times, iter([tuple(out)])
+
+
+def pitched_quaternion(heading_deg: Any, pitch_deg: Any) -> tuple[Any, Any, Any, Any]:
+    """The glTF rotation (x, y, z, w) of a foot: its heading about glTF +Y, then its pitch about its own +X.
+
+    ``q_y(h) q_x(p)``; toes up is a positive pitch (the toes, glTF -Z at rest, turn toward +Y).
+    Floats or arrays.
+
+    >>> [round(c, 6) for c in pitched_quaternion(0.0, 90.0)]
+    [0.707107, 0.0, -0.0, 0.707107]
+    """
+    sy, cy = np.sin(np.radians(heading_deg) / 2), np.cos(np.radians(heading_deg) / 2)
+    sx, cx = np.sin(np.radians(pitch_deg) / 2), np.cos(np.radians(pitch_deg) / 2)
+    return (cy * sx, cx * sy, -sy * sx, cy * cx)
+
+
+def _pitched_rows(samples: Iterator[tuple[np.ndarray, ...]]) -> Iterator[np.ndarray]:
+    """(d/dt in, quaternion, d/dt out) rows of ``pitched_quaternion`` with its exact derivatives."""
+    for h, h_in, h_out, p, p_in, p_out in samples:
+        x, y, z, w = pitched_quaternion(h, p)
+        sy, cy = np.sin(np.radians(h) / 2), np.cos(np.radians(h) / 2)
+        sx, cx = np.sin(np.radians(p) / 2), np.cos(np.radians(p) / 2)
+        piece = np.zeros((len(h), 3, 4))
+        piece[:, 1] = np.column_stack([x, y, z, w])
+        for row, rh, rp in ((0, h_in, p_in), (2, h_out, p_out)):
+            kh, kp = 0.5 * np.radians(rh), 0.5 * np.radians(rp)  # d(half angle)/dt
+            piece[:, row] = np.column_stack([-sy * kh * sx + cy * cx * kp, -sx * kp * sy + cx * cy * kh,
+                                             -(cy * kh * sx + sy * cx * kp), -sy * kh * cx - cy * sx * kp])  # fmt: skip
+        yield piece.reshape(-1, 4)
+
+
 def _rotation_rows(track: Track) -> tuple[np.ndarray, Iterator[np.ndarray]]:
     """Key times and the (d/dt in, quaternion, d/dt out) rows of a CUBICSPLINE rotation, a piece at a time.
 
-    ``heading_quaternion`` and ``heading_quaternion_rate`` on arrays, the same operations.
+    ``heading_quaternion`` and ``heading_quaternion_rate`` on arrays, the same operations; a
+    rolling foot's pitch composed after its heading (``pitched_quaternion``).
     """
     times, samples = _rotation_samples(track)
+    if _pitch_columns(track) is not None:
+        return times, _pitched_rows(cast(Iterator[tuple[np.ndarray, ...]], samples))
 
     def rows() -> Iterator[np.ndarray]:
         for heading, rate_in, rate_out in samples:
@@ -404,7 +484,9 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
         if track.keys:
             first = track.keys[0]
             node["translation"] = list(world_to_gltf(first.position))
-            node["rotation"] = list(heading_quaternion(first.heading_deg))
+            rest = heading_quaternion(first.heading_deg) if not first.pitch_deg else pitched_quaternion(
+                first.heading_deg, first.pitch_deg)  # fmt: skip
+            node["rotation"] = [float(c) for c in rest]
         nodes.append(node)
         if not track.keys:
             continue
