@@ -436,6 +436,21 @@ def test_the_glb_foot_nodes_turn_by_heading_then_pitch(tmp_path):
     assert strikes == pytest.approx([25.0] * len(strikes))
 
 
+def test_the_figures_foot_bone_pitches_with_the_foot():
+    # The figure's foot joint (glTF figure, BVH, preview) takes the target's heading, then its pitch:
+    # the toes (+Y of the joint's frame) rise 25 degrees at heel strike and sink 30 at toe-off.
+    from penwalk.export import rig
+
+    steps = normal_walk()
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    s = steps[4]
+    pose = rig.pose_animation(anim, [s["start"], (s["start"] + s["end"]) / 2, s["end"]], anim.params.legs)
+    toes = pose.rotation[:, rig.JOINTS.index("foot.L")] @ np.array([0.0, 1.0, 0.0])
+    pitch = np.degrees(np.arcsin(toes[:, 2]))
+    assert pitch.tolist() == pytest.approx([25.0, 0.0, -30.0], abs=1e-6)
+    assert pose.reached["left"].all()
+
+
 def test_backward_steps_land_on_the_ball_and_side_steps_stay_flat():
     back = [fp("left" if i % 2 == 0 else "right", 0.6 * i, 0.6 * i + 0.7, -0.1 if i % 2 == 0 else 0.1, -0.4 * i)
             for i in range(6)]  # fmt: skip

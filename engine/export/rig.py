@@ -56,7 +56,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import TINY, Targets, rot_z, sample_targets, solve_leg, toe_direction, unit
+from ..motion.ik import TINY, Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction, unit
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color
@@ -276,7 +276,7 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
         leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
         rot[:, thigh], pos[:, thigh] = leg.thigh, hip
         rot[:, shin], pos[:, shin] = leg.shin, leg.knee
-        rot[:, ankle], pos[:, ankle] = rot_z(heading), leg.ankle
+        rot[:, ankle], pos[:, ankle] = rot_z(heading) @ rot_x(targets.pitch(foot)), leg.ankle  # heading, then pitch
         reached[foot], shortfall[foot] = leg.reached, leg.shortfall
     local = rot.copy()
     for j, parent in enumerate(PARENTS):

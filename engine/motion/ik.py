@@ -13,12 +13,12 @@ the toes).  The figures skinned on it take joints and meshes from their own modu
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Final
 
 import numpy as np
 
-from .keyframes import Animation, evaluate_many
+from .keyframes import Animation, evaluate_many, evaluate_pitch_many
 
 # Closer than this (metres) counts as "no direction" in the IK's normalisations.
 TINY: Final = 1e-9
@@ -59,6 +59,7 @@ class Targets:
         pelvis_heading_deg: (N,) pelvis headings.
         feet: foot ("left"/"right") -> (N, 3) ankle targets.
         foot_heading_deg: foot -> (N,) headings.
+        foot_pitch_deg: foot -> (N,) pitches about the foot's own lateral axis, toes up positive (0: flat).
     """
 
     times: np.ndarray
@@ -66,6 +67,26 @@ class Targets:
     pelvis_heading_deg: np.ndarray
     feet: dict[str, np.ndarray]
     foot_heading_deg: dict[str, np.ndarray]
+    foot_pitch_deg: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def pitch(self, foot: str) -> np.ndarray:
+        """The foot's pitch at each time, degrees (zeros where none was sampled)."""
+        return self.foot_pitch_deg.get(foot, np.zeros(len(self.times)))
+
+
+def rot_x(pitch_deg: np.ndarray) -> np.ndarray:
+    """Rotations by ``pitch_deg`` about +X, shape (..., 3, 3): a foot frame's toes (+Y) turn up toward +Z.
+
+    >>> np.round(rot_x(np.array([90.0])) @ [0.0, 1.0, 0.0], 12)
+    array([[0., 0., 1.]])
+    """
+    p = np.radians(np.asarray(pitch_deg, dtype=float))
+    c, s = np.cos(p), np.sin(p)
+    out = np.zeros((*p.shape, 3, 3))
+    out[..., 0, 0] = 1.0
+    out[..., 1, 1], out[..., 1, 2] = c, -s
+    out[..., 2, 1], out[..., 2, 2] = s, c
+    return out
 
 
 def sample_targets(anim: Animation, times: Any) -> Targets:
@@ -80,8 +101,9 @@ def sample_targets(anim: Animation, times: Any) -> Targets:
         return evaluate_many(anim.tracks[name], t)
 
     pelvis, left, right = track("pelvis"), track("left_foot"), track("right_foot")
+    pitch = {foot: evaluate_pitch_many(anim.tracks[f"{foot}_foot"], t) for foot in ("left", "right")}
     return Targets(t, pelvis[:, :3], pelvis[:, 3], {"left": left[:, :3], "right": right[:, :3]},
-                   {"left": left[:, 3], "right": right[:, 3]})  # fmt: skip
+                   {"left": left[:, 3], "right": right[:, 3]}, pitch)  # fmt: skip
 
 
 @dataclass(frozen=True)
