@@ -492,10 +492,14 @@ def test_foot_arrows_and_foot_bones_point_along_the_toes(motion):
     assert motion["arrows"] == {"left_foot.toes": ["SINGLE_ARROW", "left_foot"],
                                 "right_foot.toes": ["SINGLE_ARROW", "right_foot"]}  # fmt: skip
     take = motion["_take"]
+    anim = motion["_anim"]
     for p in motion["probes"]:
         for foot in ("left_foot", "right_foot"):
             q = p[foot]
-            toes = (-math.sin(q["target_heading"]), math.cos(q["target_heading"]), 0.0)
+            # The heading, then the foot's pitch about its own lateral axis (toes up positive): Blender's XYZ Euler.
+            pitch = math.radians(float(kf.evaluate_pitch_many(anim.tracks[foot], [p["t"]])[0]))
+            h = q["target_heading"]
+            toes = (-math.sin(h) * math.cos(pitch), math.cos(h) * math.cos(pitch), math.sin(pitch))
             assert q["arrow_axis"] == pytest.approx(list(toes), abs=1e-5)
             bone = [b - a for a, b in zip(q["ankle"], q["toe"], strict=True)]
             norm = math.hypot(*bone)
@@ -503,8 +507,8 @@ def test_foot_arrows_and_foot_bones_point_along_the_toes(motion):
     # At a footprint's middle the arrow has its heading (docs/segmentation.md section 10: heading 0 = toes along +Y).
     fp = take.footprints[4]
     probe = min(motion["probes"], key=lambda p: abs(p["t"] - fp.mid))
-    h = math.radians(fp.world.heading_deg)
-    assert probe[f"{fp.foot}_foot"]["arrow_axis"][:2] == pytest.approx([-math.sin(h), math.cos(h)], abs=1e-5)
+    h = math.radians(fp.world.heading_deg)  # (mid-stance: foot flat)
+    assert probe[f"{fp.foot}_foot"]["arrow_axis"] == pytest.approx([-math.sin(h), math.cos(h), 0.0], abs=1e-5)
 
 
 def test_pause_is_held_and_the_jump_arcs_high_in_blender(motion):

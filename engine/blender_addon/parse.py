@@ -56,7 +56,10 @@ VERSION = 1
 # The versions read of each format: keyframes files of version 1 (no pitch: flat feet) and 2 (docs/keyframes.md).
 READ_VERSIONS: dict[str, tuple[int, ...]] = {FOOTPRINTS_FORMAT: (1,), KEYFRAMES_FORMAT: (1, 2)}
 TRACK_NAMES: tuple[str, ...] = tuple(kf.TRACK_NAMES)
-CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2))
+# The heading is the Z Euler angle and a foot's pitch the X one: Blender's XYZ Euler is Rz Ry Rx, the heading
+# after the pitch about the foot's own lateral axis, as in the glTF (docs/keyframes.md).
+CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2),
+                                         ("rotation_euler", 0))
 
 
 class ParseError(ValueError):
@@ -325,6 +328,8 @@ def _channel_keys(track: Any, channel: tuple[str, int]) -> list[tuple[float, flo
     if path == "location":
         return [(k.time_s, k.position[i], k.in_tangent[i], k.out_tangent[i]) for k in track.keys]
     r = math.pi / 180.0
+    if i == 0:  # a foot's pitch (0 on the pelvis and on version-1 files)
+        return [(k.time_s, k.pitch_deg * r, k.pitch_in_tangent * r, k.pitch_out_tangent * r) for k in track.keys]
     return [(k.time_s, k.heading_deg * r, k.heading_in_tangent * r, k.heading_out_tangent * r) for k in track.keys]
 
 

@@ -126,7 +126,8 @@ def build(
                 last = max(last, points[-1].co[0])
             first = anim.tracks[track_name].keys[0]
             obj.location = first.position
-            obj.rotation_euler = (0.0, 0.0, first.heading_deg * 3.141592653589793 / 180.0)
+            obj.rotation_euler = (first.pitch_deg * 3.141592653589793 / 180.0, 0.0,
+                                  first.heading_deg * 3.141592653589793 / 180.0)  # fmt: skip
         if rig:
             built.rig = _build_rig(context, built, name, anim.params.legs)
         scene.frame_end = max(scene.frame_end, int(last + 0.999999))

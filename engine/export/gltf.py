@@ -262,7 +262,7 @@ def pitched_quaternion(heading_deg: Any, pitch_deg: Any) -> tuple[Any, Any, Any,
     ``q_y(h) q_x(p)``; toes up is a positive pitch (the toes, glTF -Z at rest, turn toward +Y).
     Floats or arrays.
 
-    >>> [round(c, 6) for c in pitched_quaternion(0.0, 90.0)]
+    >>> [round(float(c), 6) for c in pitched_quaternion(0.0, 90.0)]
     [0.707107, 0.0, -0.0, 0.707107]
     """
     sy, cy = np.sin(np.radians(heading_deg) / 2), np.cos(np.radians(heading_deg) / 2)
