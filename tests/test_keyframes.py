@@ -63,7 +63,7 @@ def test_module_uses_only_the_standard_library_and_numpy(module):
 def test_two_footprints_hand_computed():
     # One foot, two footprints 0.5 s apart, turning 0 -> 90 degrees.
     steps = [fp("left", 0.0, 0.5, 0.0, 0.0, 0.0), fp("left", 1.0, 1.5, 0.0, 0.5, 90.0)]
-    anim = synthesize(steps, KeyframeParams(pelvis_phase=0.2, pelvis_weight=0.5, **PAPER))
+    anim = synthesize(steps, KeyframeParams(lift_m=0.08, pelvis_phase=0.2, pelvis_weight=0.5, **PAPER))
     keys = anim.tracks["left_foot"].keys
     assert [k.time_s for k in keys] == [0.0, 0.5, 1.0, 1.5]
     assert [k.position for k in keys] == [(0, 0, 0), (0, 0, 0), (0, 0.5, 0), (0, 0.5, 0)]
@@ -223,7 +223,7 @@ def test_double_support_and_pelvis_monotone():
     for i in range(8):
         foot = "left" if i % 2 == 0 else "right"
         steps.append(fp(foot, 0.5 * i, 0.5 * i + 0.7, -0.1 if foot == "left" else 0.1, 0.3 * i))
-    anim = synthesize(steps, KeyframeParams(pelvis_phase=0.2, pelvis_weight=0.5, **PAPER))
+    anim = synthesize(steps, KeyframeParams(lift_m=0.08, pelvis_phase=0.2, pelvis_weight=0.5, **PAPER))
     pelvis = anim.tracks["pelvis"]
     ys = [evaluate(pelvis, t)[1] for t in frange(0, 4.5, 900)]
     assert all(b >= a - 1e-12 for a, b in zip(ys, ys[1:], strict=False))  # never walks backwards
@@ -251,7 +251,7 @@ def test_same_foot_overlap_is_rejected_naming_the_footprints():
 
 def test_zero_length_footprint_gives_one_key():
     steps = [fp("right", 0.0, 0.3, 0, 0), fp("right", 0.6, 0.6, 0, 0.3), fp("right", 0.9, 1.2, 0, 0.6)]
-    keys = synthesize(steps, KeyframeParams(**FLAT)).tracks["right_foot"].keys
+    keys = synthesize(steps, KeyframeParams(lift_m=0.08, **FLAT)).tracks["right_foot"].keys
     assert [k.time_s for k in keys] == [0.0, 0.3, 0.6, 0.9, 1.2]
     mid = keys[2]
     assert mid.in_tangent[2] == pytest.approx(-4 * 0.08 / 0.3)

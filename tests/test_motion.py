@@ -451,6 +451,21 @@ def test_the_figures_foot_bone_pitches_with_the_foot():
     assert pose.reached["left"].all()
 
 
+def test_the_swing_rises_with_the_stride_and_lift_overrides_it():
+    # Issue 22.4: the ankle's rise over its foot-flat height follows the step (0.12 of the foot's travel:
+    # people's 18 cm over a 1.4-1.6 m stride), not a constant; --lift sets one.
+    for step, speed in ((0.5, 1.0), (0.7, 1.3), (1.0, 3.0)):
+        steps = normal_walk(step=step, speed=speed)
+        for lift, want in ((None, 0.12 * 2 * step), (0.08, 0.08)):
+            anim = synthesize(steps, KeyframeParams(leg_length_m=0.87, lift_m=lift))
+            a, b = steps[2], steps[4]  # the left foot's swing between them
+            apex = max(evaluate(anim.tracks["left_foot"], t)[2] for t in frange(a["end"], b["start"], 2000))
+            assert apex - anim.params.ankle_height_m == pytest.approx(want, abs=1e-6)
+    assert gait.swing_lift(0.0) == 0.02 and gait.swing_lift(10.0) == 0.3  # a toe's clearance, a high-knee run
+    assert KeyframeParams().to_json()["lift_m"] is None  # recorded as derived, read back so
+    assert KeyframeParams.from_json({"lift_m": None}).lift_m is None
+
+
 def test_backward_steps_land_on_the_ball_and_side_steps_stay_flat():
     back = [fp("left" if i % 2 == 0 else "right", 0.6 * i, 0.6 * i + 0.7, -0.1 if i % 2 == 0 else 0.1, -0.4 * i)
             for i in range(6)]  # fmt: skip

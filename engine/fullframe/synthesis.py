@@ -162,7 +162,7 @@ class FullFrameParams:
     def of_motion(cls, motion: kf.KeyframeParams, calibration: HeightCalibration | None = None) -> FullFrameParams:
         """The full-frame parameters of a take's motion options (its pelvis rule and its figure)."""
         # A height derived for rolling feet stands over the ankle's height; the pens' ankles are on the floor.
-        derived = dataclasses.replace(motion, pelvis_height_m=None)
+        derived = dataclasses.replace(motion, pelvis_height_m=None)  # type: ignore[arg-type]  # None: derived
         height = None if motion.pelvis_height_m == derived.pelvis_height_m else motion.pelvis_height_m
         return cls(fps=motion.fps, pelvis_phase=motion.pelvis_phase, pelvis_weight=motion.pelvis_weight,
                    pelvis_height_m=height, leg_length_m=motion.leg_length_m,

@@ -39,6 +39,12 @@ HEEL_OFF_AT: Final = 0.5
 """Heel rise, as a fraction of the contact (Perry & Burnfield: terminal stance from 31 % of the cycle, stance 62 %)."""
 LOW_AT: Final = 0.5
 """The walking pelvis's low, as a fraction of the double support after heel strike."""
+LIFT_PER_STRIDE: Final = 0.12
+"""A swing's apex over the ankle's height per metre the foot travels (people: the ankle rises 18 cm in a
+1.3-1.6 m/s walk's 1.4-1.6 m strides, issue 22's motion capture, with the heel's rise at toe-off)."""
+LIFT_BOUNDS_M: Final = (0.02, 0.3)
+"""The derived swing apex stays within these, metres: a toe clearance's 2 cm (Winter 2009: 1-2 cm
+minimum toe clearance), at most a high-knee run's 30 cm."""
 REACH_MARGIN_M: Final = 0.01
 """The riding pelvis's lows stay this far under the reach ceiling (the spline between keys rises from them)."""
 
@@ -93,6 +99,17 @@ class FootModel:
         if pitch_deg < 0:
             return self.ball_m
         return 0.0
+
+
+def swing_lift(travel_m: float) -> float:
+    """The apex of a swing over ``travel_m`` metres, over the ankle's height at foot flat (``--lift`` overrides).
+
+    It follows the step: a longer stride (a faster walk, a run) swings higher.
+
+    >>> swing_lift(1.4), swing_lift(0.0)
+    (0.168, 0.02)
+    """
+    return round(min(max(LIFT_PER_STRIDE * travel_m, LIFT_BOUNDS_M[0]), LIFT_BOUNDS_M[1]), 12)
 
 
 def transition_gaits(contacts: list[tuple[float, float]], max_flight_s: float) -> list[str]:

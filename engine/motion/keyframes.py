@@ -35,6 +35,7 @@ from .gait import (  # the add-on's zip holds gait.py beside it
     TOE_OFF_PITCH_DEG,
     FootModel,
     c2_slopes,
+    swing_lift,
     transition_gaits,
 )
 from .legs import LegModel, hip_positions, hip_to_foot, max_hip_height  # the add-on's zip holds legs.py beside it
@@ -116,7 +117,8 @@ class KeyframeParams:
     """Parameters of the synthesis (the defaults of docs/keyframes.md; issue 12's motion controls).
 
     Attributes:
-        lift_m: apex height of a foot between footprints, world metres (>= 0).
+        lift_m: apex of a foot's swing over its ankle height, world metres (>= 0); ``None`` (the
+            default) follows the step (``penwalk.motion.gait.swing_lift``).
         pelvis_phase: where in each footprint the pelvis key falls, 0 = start, 1 = end.
         pelvis_weight: weight of the current foot in the pelvis average, 0..1.
         pelvis_height_m: the pelvis's height (``fixed``: always; ``reach``: at most), world metres;
@@ -139,7 +141,7 @@ class KeyframeParams:
             the paper's foot, the ankle on the floor from strike to toe-off (``--foot``).
     """
 
-    lift_m: float = 0.08
+    lift_m: float | None = None
     pelvis_phase: float = PELVIS_PHASE
     pelvis_weight: float = PELVIS_WEIGHT
     pelvis_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
@@ -170,7 +172,7 @@ class KeyframeParams:
                 shown = getattr(self, name)
                 raise ValueError(f"KeyframeParams.{name} must be one of {', '.join(choices)}, not {shown!r}")
         checks = (
-            ("lift_m", self.lift_m >= 0, "must be >= 0"),
+            ("lift_m", self.lift_m is None or self.lift_m >= 0, "must be >= 0"),
             ("pelvis_phase", 0 <= self.pelvis_phase <= 1, "must be between 0 and 1"),
             ("pelvis_weight", 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
             ("fps", self.fps > 0 and math.isfinite(self.fps), "must be > 0"),
@@ -193,7 +195,7 @@ class KeyframeParams:
         """The leg model of these parameters."""
         return LegModel(leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m)
 
-    def to_json(self) -> dict[str, float | str]:
+    def to_json(self) -> dict[str, float | str | None]:
         """The parameters as a plain dict (``pelvis_mode`` says which pelvis rule made the keys)."""
         return {
             "lift_m": self.lift_m,
@@ -234,7 +236,9 @@ class KeyframeParams:
         if "pelvis_mode" in data and "foot_mode" not in data:
             data["foot_mode"] = "flat"
         for k, v in data.items():
-            if k in _TEXT_PARAMS:
+            if k == "lift_m" and v is None:  # derived from each step (null in the file)
+                values[k] = None
+            elif k in _TEXT_PARAMS:
                 if not isinstance(v, str):
                     raise ValueError(f"{what}.{k} must be a text, not {v!r}")
                 values[k] = v
@@ -819,7 +823,7 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     for i, stance in enumerate(stances):
         if i > 0:
             last, first = keys.pop(), stance[0]
-            lift = 0.0 if slides[i - 1] else params.jump_lift_m if steps[i].jump else params.lift_m
+            lift = 0.0 if slides[i - 1] else _lift(steps[i - 1], steps[i], params)
             keys.extend(_swing_keys(last, first, foot.ankle_height_m + lift, lift > 0))
             stance = stance[1:]
         keys.extend(stance)
@@ -841,7 +845,7 @@ def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     for i in range(len(steps) - 1):
         gap = times[i + 1][0] - times[i][1]
         slide = steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s
-        lift = params.jump_lift_m if steps[i + 1].jump else params.lift_m
+        lift = _lift(steps[i], steps[i + 1], params)
         rise.append(0.0 if slide else 4.0 * lift / gap)
     keys: list[Key] = []
     for i, s in enumerate(steps):
@@ -855,6 +859,15 @@ def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
             keys.append(Key(t0, pos, headings[i], arrive, ZERO, footprint=s.index))
             keys.append(Key(t1, pos, headings[i], ZERO, leave, footprint=s.index))
     return Track(name, keys)
+
+
+def _lift(before: _Step, after: _Step, params: KeyframeParams) -> float:
+    """The apex of the swing from ``before`` to ``after``: the jump's, ``--lift``, or the step's own (``swing_lift``)."""
+    if after.jump:
+        return params.jump_lift_m
+    if params.lift_m is not None:
+        return params.lift_m
+    return swing_lift(math.hypot(after.x - before.x, after.y - before.y))
 
 
 # The longest contact (seconds) whose rolls scale with it; a longer one rolls as this one (``_stance_keys``).
