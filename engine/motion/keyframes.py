@@ -862,7 +862,7 @@ def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
 
 
 def _lift(before: _Step, after: _Step, params: KeyframeParams) -> float:
-    """The apex of the swing from ``before`` to ``after``: the jump's, ``--lift``, or the step's own (``swing_lift``)."""
+    """The apex of the swing from ``before`` to ``after``: the jump's, ``--lift`` or the step's (``swing_lift``)."""
     if after.jump:
         return params.jump_lift_m
     if params.lift_m is not None:
