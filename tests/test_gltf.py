@@ -127,7 +127,8 @@ def normalise(q):
 
 @pytest.fixture(scope="module")
 def anim():
-    return synthesize(walk(), KeyframeParams(lift_m=0.08, pelvis_weight=0.6))
+    # The paper's flat feet: the rotation is the heading alone (a rolling foot's pitch: tests/test_motion.py).
+    return synthesize(walk(), KeyframeParams(lift_m=0.08, pelvis_weight=0.6, foot_mode="flat"))
 
 
 @pytest.mark.parametrize("kind", ["embedded", "separate", "glb"])

@@ -98,7 +98,8 @@ TAKES = {
 @pytest.mark.float_dispatch
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if "long" in n else n for n in TAKES])
 def test_glb_values_equal_the_per_key_reference(name, monkeypatch):
-    anim = synthesize(TAKES[name](), KeyframeParams(fps=30.0))
+    # Flat feet: the reference writes headings alone (a rolling foot's pitch: tests/test_motion.py).
+    anim = synthesize(TAKES[name](), KeyframeParams(fps=30.0, foot_mode="flat"))
     new = gltf.glb_bytes(*gltf.build_gltf(anim, rig=None))
     with monkeypatch.context() as m:
         m.setattr(gltf, "_translation_rows", _ref_translation_rows)

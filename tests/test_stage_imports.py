@@ -92,8 +92,8 @@ def test_the_motion_model_imports_no_exporter_check_or_window():
         if bad:
             offenders.append(f"{path.relative_to(ENGINE)}: {', '.join(bad)}")
     assert not offenders, offenders
-    assert sorted(p.name for p in (ENGINE / "motion").glob("*.py")) == ["__init__.py", "ik.py", "keyframes.py",
-                                                                        "legs.py"]  # fmt: skip
+    assert sorted(p.name for p in (ENGINE / "motion").glob("*.py")) == ["__init__.py", "gait.py", "ik.py",
+                                                                        "keyframes.py", "legs.py"]  # fmt: skip
 # (the modules of a stage, the stages after it that they must never import)
 ONE_WAY = (
     ("formats", ("penwalk.run", "penwalk.sources", "penwalk.take", "penwalk.cli", "penwalk.export", "penwalk.view")),

@@ -101,13 +101,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--pelvis-height", type=float, default=None, metavar="M",
                    help="pelvis height, metres (default: the take's, else the legs' standing height with a "
-                        "20-degree knee flex, 0.886 m for 0.9 m legs; docs/motion.md)")
+                        "20-degree knee flex over the ankle, 0.958 m for 0.9 m legs; docs/motion.md)")
     p.add_argument(
         "--lift",
         type=float,
-        default=0.08,
+        default=None,
         metavar="M",
-        help="apex height of a foot between footprints, metres (default 0.08)",
+        help="apex of a foot's swing over its ankle height, metres (default: the take's, else 0.12 of the foot's "
+             "travel between footprints, 2-30 cm; docs/motion.md)",
     )
     p.add_argument("--fps", type=float, default=None, metavar="N", help="frame rate (default: the take's, else 30)")
     p.add_argument("--leg-length", type=float, default=None, metavar="M",
@@ -161,7 +162,7 @@ def keyframe_params(args: argparse.Namespace, fps: float, take: Take | None = No
            f"--pelvis-weight must be between 0 and 1, not {args.pelvis_weight}")
     _check(args.pelvis_phase is None or 0 <= args.pelvis_phase <= 1,
            f"--pelvis-phase must be between 0 and 1, not {args.pelvis_phase}")
-    _check(finite(args.lift) and args.lift >= 0, f"--lift must be >= 0 metres, not {args.lift}")
+    _check(args.lift is None or (finite(args.lift) and args.lift >= 0), f"--lift must be >= 0 metres, not {args.lift}")
     _check(args.pelvis_height is None or finite(args.pelvis_height),
            f"--pelvis-height must be a number of metres, not {args.pelvis_height}")
     _check(finite(fps) and fps > 0, f"--fps must be positive, not {fps}")
