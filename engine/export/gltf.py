@@ -239,7 +239,9 @@ def _pitched_samples(t: np.ndarray, heading: _Channel,
     for p0, m0, p1, m1 in ends:
         for s in _RATE_PROBES:
             fastest = np.maximum(fastest, np.abs(slope_of(p0, m0, p1, m1, dt, s)) * dt)
-    n = np.maximum(1, np.minimum(np.ceil(fastest / MAX_ROTATION_STEP_DEG), np.trunc(dt / MIN_ROTATION_STEP_S)))
+    # No two sub-keys closer than two float32 steps of their time: the glTF's key times stay strictly increasing.
+    room = np.trunc(dt / np.maximum(MIN_ROTATION_STEP_S, 2.0 * np.spacing(np.abs(t[1:]).astype(np.float32))))
+    n = np.maximum(1, np.minimum(np.ceil(fastest / MAX_ROTATION_STEP_DEG), room))
     n = np.where(np.isfinite(n), n, 1).astype(np.int64)
     segment = np.repeat(np.arange(len(dt)), n)
     j = np.arange(len(segment)) - np.repeat(np.cumsum(n) - n, n)
