@@ -8,6 +8,7 @@ interpreter) and skips, saying so, when that venv is missing.
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import math
 import os
@@ -180,9 +181,13 @@ def test_bezier_handles_reproduce_the_hermite_curves_exactly():
             t = t_end * i / 399
             x, y, z, heading = kf.evaluate(track, t)
             frame = start + t * FPS
-            got = [_bezier_value(channels[name][ch], frame) for ch in parse.CHANNELS]
+            got = [_bezier_value(channels[name][ch], frame) for ch in parse.CHANNELS if ch in channels[name]]
             assert got[:3] == pytest.approx([x, y, z], abs=1e-9)
             assert got[3] == pytest.approx(math.radians(heading), abs=1e-9)
+            if name != "pelvis":  # a rolling foot's pitch, the X Euler angle (the pelvis has none: no channel)
+                pitch = kf.evaluate_pitch_many(track, [t])[0]
+                assert got[4] == pytest.approx(math.radians(pitch), abs=1e-9)
+    assert parse.PITCH not in channels["pelvis"]
 
 
 def test_addon_package_imports_without_bpy_and_matches_penwalk_version():
@@ -321,8 +326,12 @@ def test_feet_rise_between_footprints(blender):
     assert len(swings) == 8
     for s in swings:
         assert s["got"][2] > 0.0, s
-    # the apex is the lift (0.08 m) over the ankle's height at the middle of the gap
-    assert max(s["got"][2] for s in swings) == pytest.approx(ANKLE + 0.08, abs=1e-3)
+    # the apex over the ankle's height at the middle of the gap follows the step (0.12 of the foot's travel)
+    take = walk_take()
+    world = {id(f): take.mapping.to_world(f.x_mm, f.y_mm) for f in take.footprints}
+    travel = max(math.dist(world[id(a)], world[id(b)]) for foot in ("left", "right")
+                 for a, b in itertools.pairwise([f for f in take.footprints if f.foot == foot]))  # fmt: skip
+    assert max(s["got"][2] for s in swings) == pytest.approx(ANKLE + 0.12 * travel, abs=1e-3)
 
 
 def test_fcurves_are_bezier_with_free_handles_at_thirds(blender):

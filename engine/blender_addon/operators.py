@@ -89,7 +89,12 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
         min=0.0,
     )
     lift: FloatProperty(
-        name="Lift", description="Apex height of a foot between footprints", default=0.08, min=0.0, unit="LENGTH"
+        name="Lift", description="Apex of every swing over the ankle height (with Lift From Step off)", default=0.08,
+        min=0.0, unit="LENGTH",
+    )
+    lift_from_step: BoolProperty(
+        name="Lift From Step", description="Each swing's apex follows its step (0.12 of the foot's travel; docs/motion.md)",
+        default=True,
     )
     pelvis_phase: FloatProperty(
         name="Pelvis Phase", description="Where in each footprint the pelvis key falls (0.5: mid-stance)",
@@ -149,7 +154,7 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
             leg = self.leg_length if self.leg_length > 0 else recorded_leg
             anim = parse.synthesize_footprints(
                 parse.world_footprints(take, self.scale),
-                lift_m=self.lift,
+                lift_m=None if self.lift_from_step else self.lift,
                 pelvis_phase=self.pelvis_phase,
                 pelvis_weight=self.pelvis_weight,
                 pelvis_height_m=self.pelvis_height,

@@ -60,6 +60,7 @@ TRACK_NAMES: tuple[str, ...] = tuple(kf.TRACK_NAMES)
 # after the pitch about the foot's own lateral axis, as in the glTF (docs/keyframes.md).
 CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2),
                                          ("rotation_euler", 0))
+PITCH = ("rotation_euler", 0)  # keyed only on a track that pitches (a rolling foot)
 
 
 class ParseError(ValueError):
@@ -225,7 +226,7 @@ def world_footprints(take: FootprintsFile, scale: float = 0.0) -> list[dict[str,
 def synthesize_footprints(
     footprints: list[dict[str, Any]],
     *,
-    lift_m: float = 0.08,
+    lift_m: float | None = 0.08,
     pelvis_phase: float = 0.2,
     pelvis_weight: float = 0.5,
     pelvis_height_m: float = 0.9,
@@ -363,6 +364,7 @@ def bezier_channels(
         track = anim.tracks[name]
         out[name] = {
             ch: hermite_to_bezier(_channel_keys(track, ch), fps=fps, start_frame=start_frame) for ch in CHANNELS
+            if ch != PITCH or any(k.pitch_deg or k.pitch_in_tangent or k.pitch_out_tangent for k in track.keys)
         }
     return out
 

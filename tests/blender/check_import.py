@@ -185,7 +185,8 @@ def check_options(
     fresh_scene()
     op = bpy.ops.import_anim.penwalk_footprints
     props = sorted(p.identifier for p in op.get_rna_type().properties if p.identifier != "rna_type")
-    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift, pelvis_height=pelvis_height,
+    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift, lift_from_step=False,
+                pelvis_height=pelvis_height,
                 pelvis_mode="fixed")  # fmt: skip
     objs = find_tracks(by_property=True)
     out = {
