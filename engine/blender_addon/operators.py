@@ -93,8 +93,8 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
         min=0.0, unit="LENGTH",
     )
     lift_from_step: BoolProperty(
-        name="Lift From Step", description="Each swing's apex follows its step (0.12 of the foot's travel; docs/motion.md)",
-        default=True,
+        name="Lift From Step", default=True,
+        description="Each swing's apex follows its step (0.12 of the foot's travel; docs/motion.md)",
     )
     pelvis_phase: FloatProperty(
         name="Pelvis Phase", description="Where in each footprint the pelvis key falls (0.5: mid-stance)",
