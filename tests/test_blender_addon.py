@@ -8,6 +8,7 @@ interpreter) and skips, saying so, when that venv is missing.
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import math
 import os
@@ -33,6 +34,13 @@ BLENDER_PYTHON = Path(os.environ.get("PENWALK_BLENDER_PYTHON", ROOT / ".venv-ble
 CHECK = ROOT / "tests" / "blender" / "check_import.py"
 DRIVE_CHECK = ROOT / "tests" / "blender" / "check_drive.py"
 FPS = 30
+# The ankle's height over its footprint at foot flat (the default legs' rolling feet, docs/motion.md "Feet").
+ANKLE = kf.KeyframeParams().ankle_height_m
+
+
+def at_ankle(point):
+    """A footprint's (x, y, 0) as the ankle stands over it at foot flat: (x, y, ankle height)."""
+    return [point[0], point[1], ANKLE]
 
 
 def walk_take() -> Take:
@@ -173,9 +181,13 @@ def test_bezier_handles_reproduce_the_hermite_curves_exactly():
             t = t_end * i / 399
             x, y, z, heading = kf.evaluate(track, t)
             frame = start + t * FPS
-            got = [_bezier_value(channels[name][ch], frame) for ch in parse.CHANNELS]
+            got = [_bezier_value(channels[name][ch], frame) for ch in parse.CHANNELS if ch in channels[name]]
             assert got[:3] == pytest.approx([x, y, z], abs=1e-9)
             assert got[3] == pytest.approx(math.radians(heading), abs=1e-9)
+            if name != "pelvis":  # a rolling foot's pitch, the X Euler angle (the pelvis has none: no channel)
+                pitch = kf.evaluate_pitch_many(track, [t])[0]
+                assert got[4] == pytest.approx(math.radians(pitch), abs=1e-9)
+    assert parse.PITCH not in channels["pelvis"]
 
 
 def test_addon_package_imports_without_bpy_and_matches_penwalk_version():
@@ -189,9 +201,9 @@ def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
     names = build_zip(tmp_path / "a.zip")
     assert sorted(names) == [
         f"penwalk_blender/{n}"
-        for n in ("__init__.py", "_math.py", "drive.py", "errors.py", "jsonfile.py", "keyfit.py", "keyframes.py",
-                  "legs.py", "listener.py", "live.py", "livelink.py", "operators.py", "parse.py", "retarget.py",
-                  "scene.py")  # fmt: skip
+        for n in ("__init__.py", "_math.py", "drive.py", "errors.py", "gait.py", "jsonfile.py", "keyfit.py",
+                  "keyframes.py", "legs.py", "listener.py", "live.py", "livelink.py", "operators.py", "parse.py",
+                  "retarget.py", "scene.py")  # fmt: skip
     ]
     with zipfile.ZipFile(tmp_path / "a.zip") as zf:
         vendored = zf.read("penwalk_blender/keyframes.py")
@@ -307,7 +319,7 @@ def test_feet_stand_on_their_footprints_at_mid_times(blender):
     mids = blender["footprints"]["mids"]
     assert len(mids) == 10
     for m in mids:
-        assert m["got"] == pytest.approx(m["expected"], abs=1e-3), m
+        assert m["got"] == pytest.approx(at_ankle(m["expected"]), abs=1e-3), m
 
 
 def test_feet_rise_between_footprints(blender):
@@ -315,8 +327,12 @@ def test_feet_rise_between_footprints(blender):
     assert len(swings) == 8
     for s in swings:
         assert s["got"][2] > 0.0, s
-    # the apex is the lift (0.08 m) at the middle of the gap
-    assert max(s["got"][2] for s in swings) == pytest.approx(0.08, abs=1e-3)
+    # the apex over the ankle's height at the middle of the gap follows the step (0.12 of the foot's travel)
+    take = walk_take()
+    world = {id(f): take.mapping.to_world(f.x_mm, f.y_mm) for f in take.footprints}
+    travel = max(math.dist(world[id(a)], world[id(b)]) for foot in ("left", "right")
+                 for a, b in itertools.pairwise([f for f in take.footprints if f.foot == foot]))  # fmt: skip
+    assert max(s["got"][2] for s in swings) == pytest.approx(ANKLE + 0.12 * travel, abs=1e-3)
 
 
 def test_fcurves_are_bezier_with_free_handles_at_thirds(blender):
@@ -341,7 +357,7 @@ def test_rig_option_makes_an_armature_with_ik_legs_on_the_foot_targets(blender):
     iks = sorted((c["bone"], c["target"], c["chain_count"]) for c in rig["constraints"] if c["type"] == "IK")
     assert iks == [("shin.L", "left_foot", 2), ("shin.R", "right_foot", 2)]
     foot = blender["footprints"]["rig_foot"]
-    assert foot["got"] == pytest.approx(foot["expected"], abs=0.01)  # the IK'd leg reaches its footprint
+    assert foot["got"] == pytest.approx(at_ankle(foot["expected"]), abs=0.01)  # the IK'd leg reaches its footprint
 
 
 def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
@@ -364,8 +380,8 @@ def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
     take.scale = 50.0
     for m, f in zip(r["mids"], take.footprints, strict=True):
         x, y = take.mapping.to_world(f.x_mm, f.y_mm)
-        assert m["got"] == pytest.approx([x, y, 0.0], abs=1e-3), m
-    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(0.12, abs=1e-3)
+        assert m["got"] == pytest.approx([x, y, ANKLE], abs=1e-3), m
+    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(ANKLE + 0.12, abs=1e-3)
     assert r["pelvis_z"] == pytest.approx(1.1, abs=1e-6)
     assert r["frame_end"] >= 101 + take.footprints[-1].end * 24
 
@@ -392,7 +408,7 @@ def test_keyframes_import_gives_the_same_positions(blender):
     r = blender["keyframes"]
     assert r["result"] == ["FINISHED"] and r["tracks"] == ["left_foot", "pelvis", "right_foot"]
     for m in r["mids"]:
-        assert m["got"] == pytest.approx(m["expected"], abs=1e-3), m
+        assert m["got"] == pytest.approx(at_ankle(m["expected"]), abs=1e-3), m
     for a, b in zip(r["swings"], blender["footprints"]["swings"], strict=True):
         assert a["got"] == pytest.approx(b["got"], abs=1e-6)
 
@@ -466,7 +482,7 @@ def test_rig_has_foot_bones_and_pole_targets(motion):
 
 def test_import_uses_the_takes_frame_rate(motion):
     assert motion["scene_fps"] == [MOTION_FPS, 1.0]  # the scene was at 60 fps before the import
-    assert motion["params"]["fps"] == MOTION_FPS and motion["params"]["pelvis_mode"] == "reach"
+    assert motion["params"]["fps"] == MOTION_FPS and motion["params"]["pelvis_mode"] == "ride"
 
 
 def test_the_ik_reaches_every_frame_through_the_pause_and_the_jump(motion):
@@ -486,10 +502,14 @@ def test_foot_arrows_and_foot_bones_point_along_the_toes(motion):
     assert motion["arrows"] == {"left_foot.toes": ["SINGLE_ARROW", "left_foot"],
                                 "right_foot.toes": ["SINGLE_ARROW", "right_foot"]}  # fmt: skip
     take = motion["_take"]
+    anim = motion["_anim"]
     for p in motion["probes"]:
         for foot in ("left_foot", "right_foot"):
             q = p[foot]
-            toes = (-math.sin(q["target_heading"]), math.cos(q["target_heading"]), 0.0)
+            # The heading, then the foot's pitch about its own lateral axis (toes up positive): Blender's XYZ Euler.
+            pitch = math.radians(float(kf.evaluate_pitch_many(anim.tracks[foot], [p["t"]])[0]))
+            h = q["target_heading"]
+            toes = (-math.sin(h) * math.cos(pitch), math.cos(h) * math.cos(pitch), math.sin(pitch))
             assert q["arrow_axis"] == pytest.approx(list(toes), abs=1e-5)
             bone = [b - a for a, b in zip(q["ankle"], q["toe"], strict=True)]
             norm = math.hypot(*bone)
@@ -497,21 +517,22 @@ def test_foot_arrows_and_foot_bones_point_along_the_toes(motion):
     # At a footprint's middle the arrow has its heading (docs/segmentation.md section 10: heading 0 = toes along +Y).
     fp = take.footprints[4]
     probe = min(motion["probes"], key=lambda p: abs(p["t"] - fp.mid))
-    h = math.radians(fp.world.heading_deg)
-    assert probe[f"{fp.foot}_foot"]["arrow_axis"][:2] == pytest.approx([-math.sin(h), math.cos(h)], abs=1e-5)
+    h = math.radians(fp.world.heading_deg)  # (mid-stance: foot flat)
+    assert probe[f"{fp.foot}_foot"]["arrow_axis"] == pytest.approx([-math.sin(h), math.cos(h), 0.0], abs=1e-5)
 
 
 def test_pause_is_held_and_the_jump_arcs_high_in_blender(motion):
     take = motion["_take"]
     (pause, leap) = motion["pauses"]
     assert pause["held"] and not pause["jump"] and leap["jump"] and not leap["held"] and leap["landing"] == 9
-    during = [p for p in motion["probes"] if pause["start"] + 0.05 < p["t"] < pause["start"] + 0.6]
-    assert during and all(p[f]["target"][2] == pytest.approx(0.0, abs=1e-6) for p in during
+    # Planted until the heel rises for the swing out of the pause (half a contact before its lift-off).
+    during = [p for p in motion["probes"] if pause["start"] + 0.05 < p["t"] < pause["start"] + 0.35]
+    assert during and all(p[f]["target"][2] == pytest.approx(ANKLE, abs=1e-6) for p in during
                           for f in ("left_foot", "right_foot"))  # fmt: skip
     jump = take.footprints[9]
     before = take.footprints[7]  # the same foot's previous footprint
     swing = [p[f"{jump.foot}_foot"]["target"][2] for p in motion["probes"] if before.end < p["t"] < jump.start]
-    assert max(swing) == pytest.approx(0.3, abs=0.01)  # --jump-lift
+    assert max(swing) == pytest.approx(ANKLE + 0.3, abs=0.01)  # --jump-lift over the ankle's height
     assert [f["jump"] for f in motion["footsteps"]] == [i == 9 for i in range(12)]
 
 

@@ -133,7 +133,8 @@ def normalise(q):
 
 @pytest.fixture(scope="module")
 def anim():
-    return synthesize(walk(), KeyframeParams(lift_m=0.08, pelvis_weight=0.6))
+    # The paper's flat feet: the rotation is the heading alone (a rolling foot's pitch: tests/test_motion.py).
+    return synthesize(walk(), KeyframeParams(lift_m=0.08, pelvis_weight=0.6, foot_mode="flat"))
 
 
 @pytest.mark.parametrize("kind", ["embedded", "separate", "glb"])
@@ -200,7 +201,7 @@ def test_axes_and_arcs_in_gltf_frame(tmp_path):
         {"foot": "left", "start": 1.0, "end": 1.5, "x": 0.25, "y": 1.0, "heading_deg": 90.0},
     ]
     path = tmp_path / "arc.gltf"
-    write_gltf(synthesize(steps, KeyframeParams(lift_m=0.08)), path)
+    write_gltf(synthesize(steps, KeyframeParams(lift_m=0.08, foot_mode="flat")), path)  # the ankle on the floor
     gltf, curves = read_gltf(path)
     mid = sample(curves[("left_foot", "translation")], 0.75)
     assert mid == pytest.approx((0.25, 0.08, -0.5), abs=1e-3)  # LINEAR keys within 1 mm of the arc
@@ -222,7 +223,7 @@ def test_rotation_keys_turn_at_most_ten_degrees_and_stances_have_no_inner_keys(t
         {"foot": "right", "start": 1.0, "end": 1.5, "x": 0, "y": 0.5, "heading_deg": 90.0},
     ]
     path = tmp_path / "turn.gltf"
-    write_gltf(synthesize(steps), path)
+    write_gltf(synthesize(steps, KeyframeParams(foot_mode="flat")), path)  # flat feet: a heading alone turns
     _, curves = read_gltf(path)
     _, times, out = curves[("right_foot", "rotation")]
     headings = [quaternion_heading(q) for q in out]
@@ -238,7 +239,8 @@ def test_rotation_keys_turn_at_most_ten_degrees_and_stances_have_no_inner_keys(t
 
 def test_single_key_tracks_use_step(tmp_path):
     path = tmp_path / "one.glb"
-    write_gltf(synthesize([{"foot": "left", "start": 0.25, "end": 0.75, "x": 1, "y": 2, "heading_deg": 10}]), path)
+    one = [{"foot": "left", "start": 0.25, "end": 0.75, "x": 1, "y": 2, "heading_deg": 10}]
+    write_gltf(synthesize(one, KeyframeParams(foot_mode="flat")), path)  # the ankle on the floor
     (report,) = validate(path)
     assert_clean(report)
     _, curves = read_gltf(path)

@@ -94,7 +94,9 @@ def long_walk(n=80, step=0.7, period=0.55, stance=0.66):
 
 def test_the_reach_pelvis_is_a_few_keys_per_step_and_the_same_curve(monkeypatch):
     steps = long_walk()
-    params = kf.KeyframeParams(fps=30.0, pelvis_height_m=0.9)  # high enough for the reach rule to lower it
+    # The earlier model (flat feet, the constant pelvis lowered where needed), high enough for the reach rule
+    # to lower it: its knots every 1/30 s (the riding pelvis needs a few keys per step by itself).
+    params = kf.KeyframeParams(fps=30.0, pelvis_height_m=0.9, foot_mode="flat", pelvis_mode="reach")
     reduced = kf.synthesize(steps, params)
     with monkeypatch.context() as m:
         m.setattr(kf, "fit_keys", lambda times, *a, **k: np.arange(len(times)))

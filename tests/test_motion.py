@@ -18,13 +18,14 @@ from pathlib import Path
 import numpy as np
 import pygltflib
 import pytest
+from test_gltf import assert_clean, validate
 
 from penwalk import SAMPLE_DTYPE, Button, Kind, Take, ToolClass
 from penwalk.cli.main import main
 from penwalk.export.gltf import write_gltf
 from penwalk.export.keyframes_json import read_keyframes, write_keyframes
 from penwalk.export.maxscript import read_data, write_maxscript
-from penwalk.motion import legs
+from penwalk.motion import gait, keyframes, legs
 from penwalk.motion.keyframes import (
     KeyframeParams,
     evaluate,
@@ -41,6 +42,9 @@ from penwalk.take.footprints import Footprint, load_take, save_take, take_from_j
 LEG, HIPS = 0.9, 0.2
 REACH = 0.99 * LEG
 RATE_HZ = 250.0
+# The earlier model (issue 12): the paper's flat feet, the ankle on the floor from strike to toe-off, and the
+# constant pelvis lowered where a leg would not reach.  The rolling feet and the riding pelvis: section 1c.
+FLAT = {"foot_mode": "flat", "pelvis_mode": "reach"}
 
 
 @pytest.fixture(scope="module")
@@ -157,12 +161,12 @@ def test_hip_positions_along_the_pelvis_lateral_axis():
 
 
 def test_reach_bound_holds_on_every_sample_of_the_exported_gltf_and_keyframes_json(demo, tmp_path):
-    anim = synthesize(demo)  # the default: --pelvis reach, --pause hold
-    assert anim.params.pelvis_mode == "reach"
+    anim = synthesize(demo)  # the default: --pelvis ride, --pause hold
+    assert anim.params.pelvis_mode == "ride"
     write_gltf(anim, tmp_path / "demo.glb")
     write_keyframes(anim, tmp_path / "demo.keyframes.json")
     again = read_keyframes(tmp_path / "demo.keyframes.json")
-    assert again.params.pelvis_mode == "reach"
+    assert again.params.pelvis_mode == "ride"
 
     def json_pose(name, t):
         return evaluate(again.tracks[name], t)
@@ -170,15 +174,15 @@ def test_reach_bound_holds_on_every_sample_of_the_exported_gltf_and_keyframes_js
     worst, n = worst_reach(json_pose, anim.start_s - 0.5, anim.end_s + 0.5)
     assert n >= RATE_HZ * 11 and worst <= REACH + 1e-9, worst
     gltf, curves = gltf_curves(tmp_path / "demo.glb")
-    assert gltf.asset.extras["penwalk"]["pelvis_mode"] == "reach"
-    assert gltf.asset.extras["penwalk"]["params"]["pelvis_mode"] == "reach"
+    assert gltf.asset.extras["penwalk"]["pelvis_mode"] == "ride"
+    assert gltf.asset.extras["penwalk"]["params"]["pelvis_mode"] == "ride"
     worst, n = worst_reach(lambda name, t: gltf_pose(curves, name, t), anim.start_s - 0.5, anim.end_s + 0.5)
     assert worst <= REACH + 2e-6, worst  # float32 positions in the .glb
     assert reach_check(anim) == []
 
 
 def test_fixed_pelvis_is_the_paper_rule_and_does_not_reach(demo, tmp_path):
-    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed", pelvis_height_m=0.9))  # the paper's 0.9 m
+    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed", pelvis_height_m=0.9, foot_mode="flat"))  # the paper's
     assert {k.position[2] for k in fixed.tracks["pelvis"].keys} == {0.9}
     worst, _n = worst_reach(lambda name, t: evaluate(fixed.tracks[name], t), fixed.start_s, fixed.end_s)
     assert worst > REACH + 0.04  # heel strikes more than 4 cm short: what --pelvis reach fixes
@@ -189,8 +193,8 @@ def test_fixed_pelvis_is_the_paper_rule_and_does_not_reach(demo, tmp_path):
 
 
 def test_reach_pelvis_is_c1_and_keeps_the_paper_x_y_heading(demo):
-    reach = synthesize(demo)
-    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed"))
+    reach = synthesize(demo, KeyframeParams(**FLAT))
+    fixed = synthesize(demo, KeyframeParams(pelvis_mode="fixed", foot_mode="flat"))
     pelvis = reach.tracks["pelvis"]
     for k in pelvis.keys:  # C1: one tangent at each key
         assert k.in_tangent == k.out_tangent and k.heading_in_tangent == k.heading_out_tangent
@@ -208,13 +212,14 @@ def test_reach_pelvis_is_c1_and_keeps_the_paper_x_y_heading(demo):
 def test_reach_lowers_only_where_needed():
     # Long legs reach everywhere: the reach pelvis is the fixed one, key for key.
     steps = walk()
-    long_legs = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9))
-    fixed = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, pelvis_mode="fixed"))
+    long_legs = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, **FLAT))
+    paper = {"pelvis_mode": "fixed", "foot_mode": "flat"}
+    fixed = synthesize(steps, KeyframeParams(leg_length_m=1.3, pelvis_height_m=0.9, **paper))
     assert long_legs.tracks["pelvis"].keys == fixed.tracks["pelvis"].keys
     # Longer strides: lowered at double support (feet far apart), untouched mid-stance.
     steps = walk(step=0.55)
-    reach = synthesize(steps, KeyframeParams(pelvis_height_m=0.84))
-    fixed = synthesize(steps, KeyframeParams(pelvis_height_m=0.84, pelvis_mode="fixed"))
+    reach = synthesize(steps, KeyframeParams(pelvis_height_m=0.84, **FLAT))
+    fixed = synthesize(steps, KeyframeParams(pelvis_height_m=0.84, pelvis_mode="fixed", foot_mode="flat"))
     lowered_at, needed_at = [], []
     for t in frange(0.0, reach.end_s, 500):
         lh, rh = hips_of(*evaluate(fixed.tracks["pelvis"], t))
@@ -236,17 +241,24 @@ def test_the_default_pelvis_is_the_legs_standing_height_with_a_20_degree_knee():
     # Hand-computed: thigh = shin = 0.45 m, knee flexed 20 degrees (inner angle 160):
     # hip to ankle = sqrt(0.45^2 + 0.45^2 + 2 * 0.45 * 0.45 * cos 20) = 0.9 cos 10 = 0.886327 m.
     assert legs.STANDING_KNEE_FLEX_DEG == 20.0
-    assert KeyframeParams().pelvis_height_m == pytest.approx(0.9 * math.cos(math.radians(10)), abs=1e-12)
-    assert KeyframeParams().pelvis_height_m < REACH  # standing, the default figure reaches its feet
+    # Over its ankles: 0.039 / 0.491 of the leg high (Winter's ankle and hip heights), 0.0715 m for 0.9 m legs.
+    ankle = 0.9 * 0.039 / 0.491
+    assert KeyframeParams().ankle_height_m == pytest.approx(ankle, abs=1e-12)
+    assert KeyframeParams().pelvis_height_m == pytest.approx(0.9 * math.cos(math.radians(10)) + ankle, abs=1e-12)
+    assert KeyframeParams().pelvis_height_m - ankle < REACH  # standing, the default figure reaches its feet
+    # The paper's flat feet: the ankle on the floor, the earlier 0.8863 m.
+    flat = KeyframeParams(foot_mode="flat").pelvis_height_m
+    assert flat == pytest.approx(0.9 * math.cos(math.radians(10)), abs=1e-12)
     # Another leg: its own standing height; a pelvis height given is kept as given.
-    assert KeyframeParams(leg_length_m=1.2).pelvis_height_m == pytest.approx(1.2 * math.cos(math.radians(10)))
+    other = KeyframeParams(leg_length_m=1.2, foot_mode="flat").pelvis_height_m
+    assert other == pytest.approx(1.2 * math.cos(math.radians(10)))
     assert KeyframeParams(pelvis_height_m=0.9).pelvis_height_m == 0.9
     # Thigh and shin unequal: the law of cosines, and never beyond 0.999 of the reach.
     odd = legs.LegModel(1.0, 0.2, thigh_fraction=0.3)
     assert odd.standing_hip_height_m == pytest.approx(math.sqrt(0.09 + 0.49 + 0.42 * math.cos(math.radians(20))))
     assert legs.LegModel(1.0, 0.2, thigh_fraction=0.02).standing_hip_height_m == pytest.approx(0.999 * 0.99)
     # The parameters a file records hold the number, not "derived".
-    assert KeyframeParams().to_json()["pelvis_height_m"] == pytest.approx(0.886327, abs=1e-6)
+    assert KeyframeParams().to_json()["pelvis_height_m"] == pytest.approx(0.886327 + ankle, abs=1e-6)
 
 
 def test_a_figure_standing_on_its_feet_needs_no_lowering():
@@ -257,7 +269,7 @@ def test_a_figure_standing_on_its_feet_needs_no_lowering():
     assert [k.footprint for k in standing.tracks["pelvis"].keys] == [0, 1]
     assert {k.position[2] for k in standing.tracks["pelvis"].keys} == {KeyframeParams().pelvis_height_m}
     assert not reach_check(standing)
-    old = synthesize(still, KeyframeParams(pelvis_height_m=0.9))
+    old = synthesize(still, KeyframeParams(pelvis_height_m=0.9, **FLAT))
     assert max(k.position[2] for k in old.tracks["pelvis"].keys) < 0.9 - 0.01
 
 
@@ -270,11 +282,12 @@ def test_reach_is_guaranteed_for_any_figure(leg, hips):
         steps = walk(step=step)
         for s in steps:
             s["x"] = math.copysign(hips / 2, s["x"])
-        anim = synthesize(steps, KeyframeParams(leg_length_m=leg, hip_width_m=hips))
-        assert reach_check(anim, rate_hz=200.0) == []
-        assert {k.position[2] for k in anim.tracks["pelvis"].keys if k.footprint is not None} <= {
-            anim.params.pelvis_height_m} or anim.params.pelvis_height_m == pytest.approx(
-            legs.LegModel(leg, hips).standing_hip_height_m)
+        for extra in ({}, FLAT):  # the riding pelvis on rolling feet (the default), and the earlier model
+            anim = synthesize(steps, KeyframeParams(leg_length_m=leg, hip_width_m=hips, **extra))
+            assert reach_check(anim, rate_hz=200.0) == []
+            ankle = anim.params.ankle_height_m if anim.params.foot_mode == "roll" else 0.0
+            assert anim.params.pelvis_height_m == pytest.approx(legs.LegModel(leg, hips).standing_hip_height_m + ankle)
+            assert max(k.position[2] for k in anim.tracks["pelvis"].keys) <= anim.params.pelvis_height_m + 1e-12
 
 
 def normal_walk(step=0.7, speed=1.3, n=12):
@@ -305,6 +318,199 @@ def test_the_pelvis_rides_over_the_stance_foot_and_sways_toward_it():
     assert not reach_check(anim)
 
 
+# -- 1c. the riding pelvis over rolling feet (issue 22.2, 22.3, 22.4) -------------------------
+
+
+def pelvis_heights(anim, t0, t1, fps=30.0):
+    """Issue 22's measure: the pelvis height sampled at 30 fps, as a 3-frame moving average, and its acceleration."""
+    t = np.arange(t0, t1, 1.0 / fps)
+    z = np.array([evaluate(anim.tracks["pelvis"], float(ti))[2] for ti in t])
+    smooth = np.convolve(z, np.ones(3) / 3, mode="valid")
+    accel = (smooth[2:] - 2 * smooth[1:-1] + smooth[:-2]) * fps * fps
+    return t[1:-1], smooth, accel
+
+
+def test_the_pelvis_rides_like_an_inverted_pendulum_over_the_rolling_feet():
+    # Issue 22.3's hand-built walk (0.7 m steps at 1.3 m/s, 0.87 m legs): rise and fall 1.5-5 cm per
+    # step (people: 2.4-3.9 cm), peak vertical acceleration at most 6 m/s^2 (people: 2.8-3.9; the
+    # earlier rule: 10.6 cm and 13.9 m/s^2), highest near mid-stance, lowest just after heel strike.
+    steps = normal_walk()
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    t, z, accel = pelvis_heights(anim, steps[2]["start"], steps[-3]["start"])
+    assert np.abs(accel).max() <= 6.0
+    for a, b in zip(steps[2:-4], steps[3:-3], strict=True):  # each step: mid-stance to mid-stance
+        mid_a, mid_b = (a["start"] + a["end"]) / 2, (b["start"] + b["end"]) / 2
+        inside = (t >= mid_a) & (t <= mid_b)
+        assert 0.015 <= np.ptp(z[inside]) <= 0.05
+        low = t[inside][np.argmin(z[inside])]
+        assert b["start"] <= low <= a["end"] + 1 / 30  # in the double support, after heel strike
+    for s in steps[3:-3]:
+        mid = (s["start"] + s["end"]) / 2
+        near = (t >= mid - 0.2) & (t <= mid + 0.2)
+        assert abs(t[near][np.argmax(z[near])] - mid) <= 1.5 / 30  # the high: mid-stance
+    # Continuous acceleration: the keyed curve's second derivative agrees across every key.
+    pelvis = anim.tracks["pelvis"]
+    for k in pelvis.keys[2:-2]:
+        before = (evaluate_velocity(pelvis, k.time_s - 1e-6)[2] - evaluate_velocity(pelvis, k.time_s - 2e-6)[2]) / 1e-6
+        after = (evaluate_velocity(pelvis, k.time_s + 2e-6)[2] - evaluate_velocity(pelvis, k.time_s + 1e-6)[2]) / 1e-6
+        assert before == pytest.approx(after, abs=0.05)
+    # A few keys per step, none added to reach (22.5: a normal walk needs no lowering) and every leg reaching.
+    assert len(pelvis.keys) <= 2 * len(steps) + 2
+    assert not reach_check(anim)
+    # The paper's rule stays: --pelvis fixed is one height throughout.
+    fixed = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_mode="fixed"))
+    assert {k.position[2] for k in fixed.tracks["pelvis"].keys} == {fixed.params.pelvis_height_m}
+
+
+def foot_frame(heading_deg):
+    """The forward unit vector (x, y) of a foot facing ``heading_deg`` (0 = +Y, counterclockwise)."""
+    h = math.radians(heading_deg)
+    return -math.sin(h), math.cos(h)
+
+
+def pivots(ankle, pitch_deg, forward, foot):
+    """The heel and the ball of a rigid foot from its ankle and pitch (toes up positive), world (x, y, z)."""
+    th = math.radians(pitch_deg)
+    a, hb, bf = foot.ankle_height_m, foot.heel_m, foot.ball_m
+    # Foot frame (along the toes, up): heel at (-hb, -a), ball at (+bf, -a) from the ankle, turned by the pitch.
+    out = []
+    for along, up in ((-hb, -a), (bf, -a)):
+        da, du = along * math.cos(th) - up * math.sin(th), along * math.sin(th) + up * math.cos(th)
+        out.append((ankle[0] + forward[0] * da, ankle[1] + forward[1] * da, ankle[2] + du))
+    return out
+
+
+# How far a rolling foot's pivot may drift: the cubic keys' error on the pivot's arc (0.1 mm measured).
+SLIP = 2.5e-4
+
+
+@pytest.mark.parametrize("heading", [0.0, 37.0])
+def test_feet_roll_heel_to_toe_and_the_contact_never_slides(heading):
+    steps = normal_walk()
+    fx, fy = foot_frame(heading)
+    for s in steps:  # the walk turned to face ``heading``
+        along, across = s["y"], s["x"]  # along the forward, across along the right (fy, -fx)
+        s["x"], s["y"], s["heading_deg"] = along * fx + across * fy, along * fy - across * fx, heading
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    foot = anim.params.foot
+    ankle_h = anim.params.ankle_height_m
+    assert ankle_h == pytest.approx(0.87 * 0.039 / 0.491)
+    for s in steps[2:-2]:  # (each foot's first footprint lands flat, its last stays flat: the take's ends)
+        track = anim.tracks[f"{s['foot']}_foot"]
+        d = s["end"] - s["start"]
+        flat_from, flat_to = s["start"] + 0.15 * d, s["start"] + 0.5 * d
+        ends = keyframes.evaluate_pitch_many(track, [s["start"], s["end"]]).tolist()
+        pitch = dict(zip(("strike", "off"), ends, strict=True))
+        assert pitch["strike"] == pytest.approx(25.0) and pitch["off"] == pytest.approx(-30.0)
+        heel0 = pivots(evaluate(track, s["start"]), pitch["strike"], (fx, fy), foot)[0]
+        ball1 = pivots(evaluate(track, s["end"]), pitch["off"], (fx, fy), foot)[1]
+        for t in frange(s["start"], s["end"], 400):
+            ankle = evaluate(track, t)
+            p = float(keyframes.evaluate_pitch_many(track, [t])[0])
+            heel, ball = pivots(ankle, p, (fx, fy), foot)
+            if t <= flat_from:  # on the heel: it stays where it struck, on the floor
+                assert math.dist(heel, heel0) <= SLIP and abs(heel[2]) <= SLIP and p >= -1e-9
+            elif t <= flat_to:  # flat: the ankle over its footprint at its height, heel and ball on the floor
+                assert ankle[:3] == pytest.approx((s["x"], s["y"], ankle_h), abs=1e-9) and p == pytest.approx(0.0)
+            else:  # on the ball: it stays where it will push off from
+                assert math.dist(ball, ball1) <= SLIP and abs(ball[2]) <= SLIP and p <= 1e-9
+        # The footprint is the ankle's ground projection at foot flat: the heel behind it, the ball ahead.
+        assert math.dist(heel0[:2], (s["x"] - foot.heel_m * fx, s["y"] - foot.heel_m * fy)) <= 1e-4
+
+
+def test_the_glb_foot_nodes_turn_by_heading_then_pitch(tmp_path):
+    # Issue 22.2: the foot targets' glTF rotation is the heading about glTF +Y, then the pitch about the
+    # foot's own lateral axis (+X): q = q_y(h) q_x(p); decoded here from the player's normalised quaternion.
+    steps = normal_walk()
+    for s in steps:
+        s["heading_deg"] = 20.0
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    write_gltf(anim, tmp_path / "roll.glb")
+    (report,) = validate(tmp_path / "roll.glb")
+    assert_clean(report)
+    _gltf, curves = gltf_curves(tmp_path / "roll.glb")
+    for name in ("left_foot", "right_foot"):
+        track = anim.tracks[name]
+        for t in frange(anim.start_s, anim.end_s, 120):
+            q = np.array(play(curves[(name, "rotation")], t))
+            x, y, z, w = q / np.linalg.norm(q)
+            heading, pitch = math.degrees(2 * math.atan2(y, w)), math.degrees(2 * math.atan2(x, w))
+            # LINEAR keys fitted within keyfit.POSE_TOLERANCE's angle (0.25 degrees; docs/keyframes.md, "glTF 2.0")
+            assert pitch == pytest.approx(keyframes.evaluate_pitch_many(track, [t])[0], abs=0.26)
+            assert heading == pytest.approx(evaluate(track, t)[3], abs=0.26)
+            assert z == pytest.approx(-math.tan(math.radians(heading) / 2) * x, abs=1e-5)  # no roll about the toes
+    strikes = [keyframes.evaluate_pitch_many(anim.tracks["left_foot"], [s["start"]])[0] for s in steps[2:-2:2]]
+    assert strikes == pytest.approx([25.0] * len(strikes))
+
+
+def test_the_figures_foot_bone_pitches_with_the_foot():
+    # The figure's foot joint (glTF figure, BVH, preview) takes the target's heading, then its pitch:
+    # the toes (+Y of the joint's frame) rise 25 degrees at heel strike and sink 30 at toe-off.
+    from penwalk.export import rig
+
+    steps = normal_walk()
+    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    s = steps[4]
+    pose = rig.pose_animation(anim, [s["start"], (s["start"] + s["end"]) / 2, s["end"]], anim.params.legs)
+    toes = pose.rotation[:, rig.JOINTS.index("foot.L")] @ np.array([0.0, 1.0, 0.0])
+    pitch = np.degrees(np.arcsin(toes[:, 2]))
+    assert pitch.tolist() == pytest.approx([25.0, 0.0, -30.0], abs=1e-6)
+    assert pose.reached["left"].all()
+
+
+def test_the_swing_rises_with_the_stride_and_lift_overrides_it():
+    # Issue 22.4: the ankle's rise over its foot-flat height follows the step (0.12 of the foot's travel:
+    # people's 18 cm over a 1.4-1.6 m stride), not a constant; --lift sets one.
+    for step, speed in ((0.5, 1.0), (0.7, 1.3), (1.0, 3.0)):
+        steps = normal_walk(step=step, speed=speed)
+        for lift, want in ((None, 0.12 * 2 * step), (0.08, 0.08)):
+            anim = synthesize(steps, KeyframeParams(leg_length_m=0.87, lift_m=lift))
+            a, b = steps[2], steps[4]  # the left foot's swing between them
+            apex = max(evaluate(anim.tracks["left_foot"], t)[2] for t in frange(a["end"], b["start"], 2000))
+            assert apex - anim.params.ankle_height_m == pytest.approx(want, abs=1e-6)
+    assert gait.swing_lift(0.0) == 0.02 and gait.swing_lift(10.0) == 0.3  # a toe's clearance, a high-knee run
+    assert KeyframeParams().to_json()["lift_m"] is None  # recorded as derived, read back so
+    assert KeyframeParams.from_json({"lift_m": None}).lift_m is None
+
+
+def test_backward_steps_land_on_the_ball_and_side_steps_stay_flat():
+    back = [fp("left" if i % 2 == 0 else "right", 0.6 * i, 0.6 * i + 0.7, -0.1 if i % 2 == 0 else 0.1, -0.4 * i)
+            for i in range(6)]  # fmt: skip
+    anim = synthesize(back, KeyframeParams())
+    s = back[2]
+    track = anim.tracks["left_foot"]
+    assert keyframes.evaluate_pitch_many(track, [s["start"], s["end"]]).tolist() == pytest.approx([-25.0, 30.0])
+    side = [fp("left" if i % 2 == 0 else "right", 0.6 * i, 0.6 * i + 0.7, 0.3 * i, 0.0) for i in range(6)]
+    anim = synthesize(side, KeyframeParams())
+    for name in ("left_foot", "right_foot"):
+        assert {k.pitch_deg for k in anim.tracks[name].keys} == {0.0}
+        down = [k for k in anim.tracks[name].keys if any(k.time_s in (f["start"], f["end"]) for f in side)]
+        assert down and all(k.position[2] == anim.params.ankle_height_m for k in down)  # flat on the floor
+
+
+def test_a_run_flies_ballistically_and_is_lowest_at_mid_stance():
+    # 1.0 m steps at 3.0 m/s, contacts of 0.8 step periods: a flight of 67 ms between contacts.
+    period = 1.0 / 3.0
+    run = [fp("left" if i % 2 == 0 else "right", i * period, i * period + 0.8 * period, -0.1 if i % 2 == 0 else 0.1,
+              1.0 * i) for i in range(12)]  # fmt: skip
+    assert gait.transition_gaits([(s["start"], s["end"]) for s in run], 0.25) == ["flight"] * 11
+    anim = synthesize(run, KeyframeParams(leg_length_m=0.87))
+    pelvis = anim.tracks["pelvis"]
+    for a, b in zip(run[3:-4], run[4:-3], strict=True):
+        up, down = a["end"], b["start"]
+        flight = frange(up, down, 600)
+        z = [evaluate(pelvis, t)[2] for t in flight]
+        # Ballistic: a parabola of -9.81 m/s^2, rising after toe-off, falling into the landing.
+        h = flight[1] - flight[0]
+        for k in range(1, len(z) - 1):
+            assert (z[k + 1] - 2 * z[k] + z[k - 1]) / (h * h) == pytest.approx(-9.81, abs=1e-6)
+        assert evaluate_velocity(pelvis, up + 1e-6)[2] > 0 > evaluate_velocity(pelvis, down - 1e-6)[2]
+        mid = (b["start"] + b["end"]) / 2
+        stance = frange(b["start"], b["end"], 1000)
+        assert min(stance, key=lambda t: evaluate(pelvis, t)[2]) == pytest.approx(mid, abs=0.002)
+    assert not reach_check(anim)
+
+
 # -- 2. pauses ------------------------------------------------------------------------
 
 
@@ -314,15 +520,16 @@ def test_demo_pause_is_found_and_held(demo):
     held = synthesize(demo)
     flight = synthesize(demo, KeyframeParams(pause="flight"))
     mid = pause.start_s + 0.4
+    ankle = held.params.ankle_height_m
     for name in ("left_foot", "right_foot"):
-        assert evaluate(held.tracks[name], mid)[2] == 0.0  # planted
+        assert evaluate(held.tracks[name], mid)[2] == ankle  # planted, flat
     assert max(evaluate(flight.tracks[name], mid)[2] for name in ("left_foot", "right_foot")) > 0.02  # floating
     # Held until the next touch-down is near: each foot planted where it last stood.
     for name in ("left_foot", "right_foot"):
         track = held.tracks[name]
         before = evaluate(track, pause.start_s + 1e-3)
-        assert before[2] == 0.0
-        for t in frange(pause.start_s, pause.start_s + 0.6, 100):
+        assert before[2] == ankle
+        for t in frange(pause.start_s, pause.start_s + 0.5, 100):  # (then the heel rises before the swing)
             assert evaluate(track, t) == before
 
 
@@ -343,9 +550,10 @@ def test_jump_landing_arcs_high_and_is_never_held():
     swing = anim.tracks["right_foot"]
     t0, t1 = steps[3]["end"], steps[5]["start"]
     apex = max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000))
-    assert apex == pytest.approx(0.3, rel=1e-3)
+    ankle = anim.params.ankle_height_m  # the apex: above the ankle's height at foot flat
+    assert apex == pytest.approx(ankle + 0.3, rel=1e-3)
     t0, t1 = steps[1]["end"], steps[3]["start"]
-    assert max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000)) == pytest.approx(0.08, rel=1e-3)
+    assert max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000)) == pytest.approx(ankle + 0.08, rel=1e-3)
     # Without the jump the same flight is a held pause.
     steps[5]["jump"] = False
     assert find_pauses(steps)[0].held
@@ -430,7 +638,7 @@ def test_footprints_json_new_fields_round_trip_and_old_files_load(tmp_path):
     # A jump landing may be 1.58 m away (the stride check's limits follow the gait, docs/keyframes.md
     # "Warnings"); the legs still cannot reach across it.
     assert (a.gait, b.gait) == ("walk", "jump") and [w.split(":")[0] for w in b.warnings] == ["reach"]
-    assert again.params["pelvis_mode"] == "reach" and again.params["leg_length_m"] == 0.9
+    assert again.params["pelvis_mode"] == "ride" and again.params["leg_length_m"] == 0.9
     # A file from before issue 12: no pressure, jump, warnings or pauses.
     data = json.loads((tmp_path / "t.footprints.json").read_text())
     del data["pauses"]
@@ -472,7 +680,7 @@ def test_maxscript_states_the_mode_and_notes_each_footstep(tmp_path):
     path = tmp_path / "t.ms"
     write_maxscript(take, path, fps=30, params=KeyframeParams())
     text = path.read_text()
-    assert "-- Motion: --pelvis reach (leg 0.9 m, hips 0.2 m, height 0.886327 m), --pause hold" in text
+    assert "-- Motion: --pelvis ride (leg 0.9 m, hips 0.2 m, height 0.957814 m), --pause hold" in text
     assert "#(1, #right, 15, 33, " in text
     assert "-- footprint 1: pressure peak 0.80, pelvis dip 3.0 cm, jump landing (swing apex 0.30 m)" in text
     assert [row[0] for row in read_data(text).rows] == [0, 1, 2]  # the notes do not disturb the data

@@ -89,7 +89,12 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
         min=0.0,
     )
     lift: FloatProperty(
-        name="Lift", description="Apex height of a foot between footprints", default=0.08, min=0.0, unit="LENGTH"
+        name="Lift", description="Apex of every swing over the ankle height (with Lift From Step off)", default=0.08,
+        min=0.0, unit="LENGTH",
+    )
+    lift_from_step: BoolProperty(
+        name="Lift From Step", default=True,
+        description="Each swing's apex follows its step (0.12 of the foot's travel; docs/motion.md)",
     )
     pelvis_phase: FloatProperty(
         name="Pelvis Phase", description="Where in each footprint the pelvis key falls (0.5: mid-stance)",
@@ -103,15 +108,17 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
         max=1.0,
     )
     pelvis_height: FloatProperty(
-        name="Pelvis Height", description="Height of the pelvis (reach: at most); 0.886: 0.9 m legs standing",
-        default=0.8863269777109873, min=0.0,
+        name="Pelvis Height",
+        description="Height of the pelvis (ride, reach: at most); 0.958: 0.9 m legs standing on their ankles",
+        default=0.9578137394217816, min=0.0,
         unit="LENGTH",
     )
     pelvis_mode: EnumProperty(
         name="Pelvis",
-        items=(("reach", "Reach", "Lower the pelvis smoothly where a leg would not reach its foot"),
+        items=(("ride", "Ride", "Ride over the support: an inverted-pendulum walk, a ballistic run (docs/motion.md)"),
+               ("reach", "Reach", "Lower the pelvis smoothly where a leg would not reach its foot"),
                ("fixed", "Fixed", "The paper's fixed pelvis height")),
-        default="reach",
+        default="ride",
     )  # fmt: skip
     leg_length: FloatProperty(
         name="Leg Length", description="Hip joint to ankle (0: the take's, else 0.9 m)", default=0.0, min=0.0,
@@ -147,7 +154,7 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
             leg = self.leg_length if self.leg_length > 0 else recorded_leg
             anim = parse.synthesize_footprints(
                 parse.world_footprints(take, self.scale),
-                lift_m=self.lift,
+                lift_m=None if self.lift_from_step else self.lift,
                 pelvis_phase=self.pelvis_phase,
                 pelvis_weight=self.pelvis_weight,
                 pelvis_height_m=self.pelvis_height,

@@ -3,7 +3,7 @@
 >>> from penwalk.blender_addon.parse import bezier_channels, synthesize_footprints
 >>> steps = [{"foot": "left", "start": 0.0, "end": 0.5, "world": {"x": -0.1, "y": 0.0, "heading_deg": 0.0}},
 ...          {"foot": "left", "start": 1.0, "end": 1.5, "world": {"x": -0.1, "y": 0.6, "heading_deg": 0.0}}]
->>> anim = synthesize_footprints(steps, lift_m=0.08, fps=30)
+>>> anim = synthesize_footprints(steps, lift_m=0.08, fps=30, foot_mode="flat")
 >>> z = bezier_channels(anim, fps=30, start_frame=1)["left_foot"][("location", 2)]
 >>> [p.co for p in z]                              # keys at frames 1, 16, 31, 46, all on the floor
 [(1.0, 0.0), (16.0, 0.0), (31.0, 0.0), (46.0, 0.0)]
@@ -34,8 +34,14 @@ except ImportError:  # inside the penwalk package
 FOOTPRINTS_FORMAT = "penwalk.footprints"
 KEYFRAMES_FORMAT = "penwalk.keyframes"
 VERSION = 1
+# The versions read of each format: keyframes files of version 1 (no pitch: flat feet) and 2 (docs/keyframes.md).
+READ_VERSIONS: dict[str, tuple[int, ...]] = {FOOTPRINTS_FORMAT: (1,), KEYFRAMES_FORMAT: (1, 2)}
 TRACK_NAMES: tuple[str, ...] = tuple(kf.TRACK_NAMES)
-CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2))
+# The heading is the Z Euler angle and a foot's pitch the X one: Blender's XYZ Euler is Rz Ry Rx, the heading
+# after the pitch about the foot's own lateral axis, as in the glTF (docs/keyframes.md).
+CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2),
+                                         ("rotation_euler", 0))
+PITCH = ("rotation_euler", 0)  # keyed only on a track that pitches (a rolling foot)
 
 
 class ParseError(ValueError):
@@ -109,7 +115,7 @@ def take_name(path: str | os.PathLike[str]) -> str:
 
 
 def _read_json(path: str | os.PathLike[str], fmt: str) -> tuple[dict[str, Any], str]:
-    """The checked top-level object of a version-1 ``fmt`` file, and the file's name for messages."""
+    """The checked top-level object of a ``fmt`` file of a version it reads, and the file's name for messages."""
     where = jsonfile.one_line(os.path.basename(os.fspath(path)))
     try:
         data = jsonfile.read_json(path, where)
@@ -117,9 +123,11 @@ def _read_json(path: str | os.PathLike[str], fmt: str) -> tuple[dict[str, Any], 
         raise ParseError(str(exc)) from exc
     if not isinstance(data, dict) or data.get("format") != fmt:
         raise ParseError(f'{where}: not a {fmt} file (its "format" must be {fmt!r})')
-    if data.get("version") != VERSION:
-        shown = jsonfile.one_line(repr(data.get("version")), 40)
-        raise ParseError(f"{where}: unsupported version {shown} (this add-on reads {VERSION})")
+    version = data.get("version")
+    readable = READ_VERSIONS[fmt]
+    if isinstance(version, bool) or version not in readable:
+        shown = jsonfile.one_line(repr(version), 40)
+        raise ParseError(f"{where}: unsupported version {shown} (this add-on reads {' and '.join(map(str, readable))})")
     return data, where
 
 
@@ -199,7 +207,7 @@ def world_footprints(take: FootprintsFile, scale: float = 0.0) -> list[dict[str,
 def synthesize_footprints(
     footprints: list[dict[str, Any]],
     *,
-    lift_m: float = 0.08,
+    lift_m: float | None = 0.08,
     pelvis_phase: float = 0.2,
     pelvis_weight: float = 0.5,
     pelvis_height_m: float = 0.9,
@@ -302,6 +310,8 @@ def _channel_keys(track: Any, channel: tuple[str, int]) -> list[tuple[float, flo
     if path == "location":
         return [(k.time_s, k.position[i], k.in_tangent[i], k.out_tangent[i]) for k in track.keys]
     r = math.pi / 180.0
+    if i == 0:  # a foot's pitch (0 on the pelvis and on version-1 files)
+        return [(k.time_s, k.pitch_deg * r, k.pitch_in_tangent * r, k.pitch_out_tangent * r) for k in track.keys]
     return [(k.time_s, k.heading_deg * r, k.heading_in_tangent * r, k.heading_out_tangent * r) for k in track.keys]
 
 
@@ -335,6 +345,7 @@ def bezier_channels(
         track = anim.tracks[name]
         out[name] = {
             ch: hermite_to_bezier(_channel_keys(track, ch), fps=fps, start_frame=start_frame) for ch in CHANNELS
+            if ch != PITCH or any(k.pitch_deg or k.pitch_in_tangent or k.pitch_out_tangent for k in track.keys)
         }
     return out
 

@@ -10,7 +10,7 @@
 >>> _ = write_bvh(anim, path)
 >>> hero = read_character(path)
 >>> round(hero.leg_length_m, 6), round(hero.hip_width_m, 6), round(hero.ankle_height_m, 6), hero.style
-(0.84, 0.24, 0.0, 'vrm')
+(0.84, 0.24, 0.066721, 'vrm')
 
 What is measured (leg length, hip width, ankle height) on a glTF or BVH skeleton, and the
 units: docs/character.md, "The character sets the proportions".  Raises ``CharacterError``.

@@ -86,6 +86,29 @@ def _world_to_gltf_rows(v: np.ndarray) -> np.ndarray:
 _ADD_ROWS: Final = 1 << 16
 
 
+def _pitch_columns(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A foot track's pitch (degrees), its in and out rates per key; None when every key is flat (0)."""
+    keys = track.keys
+    if isinstance(keys, KeyColumns) or not any(k.pitch_deg or k.pitch_in_tangent or k.pitch_out_tangent for k in keys):
+        return None
+    return tuple(np.array([getattr(k, f) for k in keys], dtype=np.float64)
+                 for f in ("pitch_deg", "pitch_in_tangent", "pitch_out_tangent"))  # type: ignore[return-value]
+
+
+def pitched_quaternion(heading_deg: Any, pitch_deg: Any) -> tuple[Any, Any, Any, Any]:
+    """The glTF rotation (x, y, z, w) of a foot: its heading about glTF +Y, then its pitch about its own +X.
+
+    ``q_y(h) q_x(p)``; toes up is a positive pitch (the toes, glTF -Z at rest, turn toward +Y).
+    Floats or arrays.
+
+    >>> [round(float(c), 6) for c in pitched_quaternion(0.0, 90.0)]
+    [0.707107, 0.0, -0.0, 0.707107]
+    """
+    sy, cy = np.sin(np.radians(heading_deg) / 2), np.cos(np.radians(heading_deg) / 2)
+    sx, cx = np.sin(np.radians(pitch_deg) / 2), np.cos(np.radians(pitch_deg) / 2)
+    return (cy * sx, cx * sy, -sy * sx, cy * cx)
+
+
 def _half_heading(heading_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The sine and cosine of half of each heading: ``heading_quaternion``'s operations on an array."""
     half = heading_deg * (math.pi / 180) / 2  # math.radians: x * (pi / 180)
@@ -232,7 +255,7 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     lift-off), and ``keyfit.fit_keys`` picks the samples to keep (docs/keyframes.md, "glTF 2.0").
     The keys carry values only (no tangents): a sampler's LINEAR rows.
     """
-    c = track_columns(track)
+    c = _with_pitch(track)
     n_keys = len(c.times)
     width = c.values.shape[1]
     if n_keys < 2:
@@ -246,6 +269,17 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     out_t, out_v = np.concatenate(times), np.vstack(values)
     zero = np.zeros_like(out_v)
     return Track(track.name, KeyColumns(type(c)(out_t, out_v, zero, zero), np.full(len(out_t), -1, dtype=np.int64)))
+
+
+def _with_pitch(track: Track) -> Any:
+    """``track_columns``, with a rolling foot's pitch as a fifth column (x, y, z, heading, pitch)."""
+    c = track_columns(track)
+    pitch = _pitch_columns(track)
+    if pitch is None:
+        return c
+    value, rate_in, rate_out = (p.reshape(-1, 1) for p in pitch)
+    return type(c)(c.times, np.hstack([c.values, value]), np.hstack([c.in_tangents, rate_in]),
+                   np.hstack([c.out_tangents, rate_out]))  # fmt: skip
 
 
 def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
@@ -296,6 +330,8 @@ def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
     columns = track_columns(track)
     if path == "translation":
         return columns.times, _world_to_gltf_rows(columns.values[:, :3])
+    if columns.values.shape[1] > 4:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
+        return columns.times, np.column_stack(pitched_quaternion(columns.values[:, 3], columns.values[:, 4]))
     rows = np.zeros((len(columns.times), 4))  # x and z stay 0
     rows[:, 1], rows[:, 3] = _half_heading(columns.values[:, 3])
     return columns.times, rows
@@ -341,7 +377,9 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
         if track.keys:
             first = track.keys[0]
             node["translation"] = list(world_to_gltf(first.position))
-            node["rotation"] = list(heading_quaternion(first.heading_deg))
+            rest = heading_quaternion(first.heading_deg) if not first.pitch_deg else pitched_quaternion(
+                first.heading_deg, first.pitch_deg)  # fmt: skip
+            node["rotation"] = [float(c) for c in rest]
         nodes.append(node)
         if not track.keys:
             continue

@@ -1,4 +1,4 @@
-"""Two-bone leg IK and the targets it poses on (pure NumPy; docs/motion.md "Legs").
+"""Two-bone leg IK and the targets it poses on (pure NumPy; docs/motion.md "Knees: two-bone IK").
 
 >>> from penwalk.motion.ik import solve_leg
 >>> s = solve_leg([[0, 0, 1.0]], [[0, 0, 0.1]], [[0, 1, 0]], 0.5, 0.5)   # hip 1 m up, ankle 0.1 m up
@@ -6,35 +6,19 @@
 ([0.0, 0.217945, 0.55], True)
 
 What this module owns: the motion's targets sampled at some instants (``sample_targets``:
-the pelvis and the two ankles of an ``Animation``, ``penwalk.motion.keyframes``) and the
-analytic two-bone IK that places a knee for a hip and an ankle target (``solve_leg``).
-The figures that are skinned on it (``penwalk.export.rig``'s two legs, and any other
-skeleton) take joints and meshes from their own module.
-
-Conventions (world, as in ``penwalk.motion.keyframes``): metres, X right, Y forward,
-Z up, right-handed; a heading ``h`` (degrees) is a turn about +Z, counterclockwise
-seen from above, 0 = toes along +Y, so the toe direction is ``(-sin h, cos h, 0)``.
-Matrices act on column vectors and have their frame's axes as columns.
-
-IK, per leg and instant, vectorised: ``d`` = target - hip, ``L = |d|`` clamped to the
-reachable range ``[|thigh - shin|, thigh + shin]``; by the law of cosines the angle at
-the hip between ``d`` and the thigh is ``acos((thigh^2 + L^2 - shin^2) / (2 thigh L))``.
-The knee bends in the plane of ``d`` and the pole (the toe direction made perpendicular
-to ``d``), toward the pole -- the role of the pole target of Blender's IK constraint
-(Blender manual, "Inverse Kinematics Constraint").  The hinge axis ``d x pole`` is the
-bones' local X, so the knee is a pure hinge.  A target out of reach gets a straight leg
-pointing at it (``reached`` False, ``shortfall`` by how much); a pole along ``d`` falls
-back to ``fallback_pole`` (the pelvis's forward), then up.
+the pelvis and the two ankles of an ``Animation``) and the analytic two-bone IK that places
+a knee for a hip and an ankle target (``solve_leg``; the law of cosines, the knee toward
+the toes).  The figures skinned on it take joints and meshes from their own modules.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Final
 
 import numpy as np
 
-from .keyframes import Animation, evaluate_many
+from .keyframes import Animation, evaluate_many, evaluate_pitch_many
 
 # Closer than this (metres) counts as "no direction" in the IK's normalisations.
 TINY: Final = 1e-9
@@ -75,6 +59,7 @@ class Targets:
         pelvis_heading_deg: (N,) pelvis headings.
         feet: foot ("left"/"right") -> (N, 3) ankle targets.
         foot_heading_deg: foot -> (N,) headings.
+        foot_pitch_deg: foot -> (N,) pitches about the foot's own lateral axis, toes up positive (0: flat).
     """
 
     times: np.ndarray
@@ -82,6 +67,26 @@ class Targets:
     pelvis_heading_deg: np.ndarray
     feet: dict[str, np.ndarray]
     foot_heading_deg: dict[str, np.ndarray]
+    foot_pitch_deg: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def pitch(self, foot: str) -> np.ndarray:
+        """The foot's pitch at each time, degrees (zeros where none was sampled)."""
+        return self.foot_pitch_deg.get(foot, np.zeros(len(self.times)))
+
+
+def rot_x(pitch_deg: np.ndarray) -> np.ndarray:
+    """Rotations by ``pitch_deg`` about +X, shape (..., 3, 3): a foot frame's toes (+Y) turn up toward +Z.
+
+    >>> np.round(rot_x(np.array([90.0])) @ [0.0, 1.0, 0.0], 12)
+    array([[0., 0., 1.]])
+    """
+    p = np.radians(np.asarray(pitch_deg, dtype=float))
+    c, s = np.cos(p), np.sin(p)
+    out = np.zeros((*p.shape, 3, 3))
+    out[..., 0, 0] = 1.0
+    out[..., 1, 1], out[..., 1, 2] = c, -s
+    out[..., 2, 1], out[..., 2, 2] = s, c
+    return out
 
 
 def sample_targets(anim: Animation, times: Any) -> Targets:
@@ -96,8 +101,9 @@ def sample_targets(anim: Animation, times: Any) -> Targets:
         return evaluate_many(anim.tracks[name], t)
 
     pelvis, left, right = track("pelvis"), track("left_foot"), track("right_foot")
+    pitch = {foot: evaluate_pitch_many(anim.tracks[f"{foot}_foot"], t) for foot in ("left", "right")}
     return Targets(t, pelvis[:, :3], pelvis[:, 3], {"left": left[:, :3], "right": right[:, :3]},
-                   {"left": left[:, 3], "right": right[:, 3]})  # fmt: skip
+                   {"left": left[:, 3], "right": right[:, 3]}, pitch)  # fmt: skip
 
 
 @dataclass(frozen=True)

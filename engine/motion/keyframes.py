@@ -1,103 +1,17 @@
-"""Keyframe synthesis: footprints -> keyed foot targets and pelvis (docs/keyframes.md).
+"""Keyframe synthesis: footprints -> keyed foot targets and pelvis; the keyed curves (docs/keyframes.md, motion.md).
 
->>> from penwalk.motion.keyframes import KeyframeParams, evaluate, reach_check, synthesize
->>> steps = [
-...     {"foot": "left", "start": 0.0, "end": 0.5, "x": -0.1, "y": 0.0, "heading_deg": 0.0},
-...     {"foot": "right", "start": 0.4, "end": 1.0, "x": 0.1, "y": 0.3, "heading_deg": 0.0},
-...     {"foot": "left", "start": 0.9, "end": 1.5, "x": -0.1, "y": 0.6, "heading_deg": 0.0},
-... ]
+>>> from penwalk.motion.keyframes import KeyframeParams, evaluate, synthesize
+>>> steps = [{"foot": f, "start": 0.5 * i, "end": 0.5 * i + 0.6, "x": 0.1 * (-1) ** (i + 1), "y": 0.3 * i,
+...           "heading_deg": 0.0} for i, f in enumerate(("left", "right", "left"))]
 >>> anim = synthesize(steps, KeyframeParams(lift_m=0.08))
->>> [k.time_s for k in anim.tracks["left_foot"].keys]
-[0.0, 0.5, 0.9, 1.5]
->>> x, y, z, heading = evaluate(anim.tracks["left_foot"], 0.7)   # mid-swing
->>> round(y, 6), round(z, 6)
-(0.3, 0.08)
->>> [round(c, 6) for c in evaluate(anim.tracks["pelvis"], 0.25)]  # left mid-stance: swayed toward it
-[-0.025, 0.1125, 0.869689, 0.0]
->>> paper = synthesize(steps, KeyframeParams(lift_m=0.08, pelvis_mode="fixed", pelvis_height_m=0.9,
-...                                          pelvis_phase=0.2, pelvis_weight=0.5))
->>> [round(c, 6) for c in evaluate(paper.tracks["pelvis"], 0.1)]          # the paper's fixed height
-[0.0, 0.15, 0.9, 0.0]
->>> reach_check(paper)[0].describe()        # whose legs would not reach at 0.9 m
-'reach: right leg 2.1 cm short at 0.00 s'
+>>> [(round(k.time_s, 3), k.pitch_deg) for k in anim.tracks["left_foot"].keys][3:6]  # toe-off, swing, heel strike
+[(0.6, -30.0), (0.8, -2.5), (1.0, 25.0)]
+>>> round(evaluate(anim.tracks["left_foot"], 0.8)[2] - anim.params.ankle_height_m, 6)  # mid-swing: the lift
+0.08
 
-This module is the single source of the animation maths: glTF, the keyframes
-JSON and the Blender add-on all use it.  It depends on the Python standard
-library, NumPy and its sibling ``legs`` only, because the add-on vendors both files
-into its zip and runs them inside Blender, whose Python has NumPy (``penwalk.motion.legs``).
-The reach lowering and the reach check evaluate the tracks at many instants at once
-with NumPy (``_evaluate_columns``), giving the very floats of ``evaluate`` one
-instant at a time.
-
-Input: any iterable of footprints, each an object or a dict with ``foot``
-(``"left"``/``"right"``), ``start`` and ``end`` (seconds) and a world pose, either
-nested as ``world`` (with ``x``, ``y``, ``heading_deg``; as
-``penwalk.take.footprints.Footprint`` has it) or flat (``x``, ``y``, ``heading_deg``).
-World: metres, X right, Y forward, Z up; heading in degrees, 0 = toes along +Y,
-counterclockwise positive (docs/segmentation.md section 10).  A ``Take`` is accepted too (its
-``footprints`` are used).  Optional fields: ``slide`` (began by the slide rule),
-``index``, ``pressure_peak`` (0..1 or None) and ``jump``.
-
-Output: an ``Animation`` with three ``Track`` s, ``left_foot``, ``right_foot`` and
-``pelvis``.  A track is a list of ``Key`` s with strictly increasing times; each
-key carries a position, a heading and their cubic Hermite in/out tangents in
-units per second (the convention of glTF's CUBICSPLINE sampler, glTF 2.0 spec
-appendix C).  ``evaluate(track, t)`` is the curve: cubic Hermite between keys,
-constant before the first key and after the last.
-
-Rules (docs/keyframes.md, "Synthesis"):
-
-* **Foot**: a key at the start and one at the end of each of its footprints,
-  at z = 0, all tangents zero inside a stance, so the foot stands still.  Between
-  two footprints (gap ``T`` seconds) the horizontal motion and the heading are
-  eased (zero tangents: smoothstep), and the vertical tangents are bent upward:
-  ``+m`` leaving the first footprint, ``-m`` arriving at the next.  A cubic
-  Hermite with z = 0 at both ends is then ``z(s) = m T s (1 - s)`` (s in 0..1), whose
-  apex at ``s = 1/2`` is ``m T / 4``; so ``m = 4 lift / T`` puts the apex exactly at
-  ``lift_m``.  A footprint that began by the slide rule (``slide``), or a gap
-  shorter than one frame at ``fps``, is a slide: the foot stays on the floor.
-  Key times must increase strictly (glTF requires it), so a gap shorter than
-  one frame is widened to one frame around its middle, borrowing at most half of
-  each neighbouring stance; a zero-length footprint gives one key.
-* **Pelvis**: one key per footprint at ``start + pelvis_phase * duration``, at
-  ``pelvis_height_m``.  Its x, y and heading are the weighted average of the
-  current foot (the footprint's own pose, weight ``pelvis_weight``) and the other
-  foot at that instant on its own keyed path (weight ``1 - pelvis_weight``).
-  Headings are averaged on the circle, along the shorter arc:
-  ``a + (1 - w) * wrap(b - a)``; two feet at 170 and -170 degrees average to 180, not 0.
-  Pelvis tangents are monotone cubic (Fritsch-Butland / PCHIP, the scheme of
-  SciPy's ``PchipInterpolator``) so the pelvis never overshoots its keys; zero at
-  the first and last key.  Keys that fall at the same instant are merged.
-* **Reach** (``pelvis_mode="reach"``, the default; ``"fixed"`` is the rule above
-  exactly): with the legs of ``penwalk.motion.legs`` (hips at the pelvis's height,
-  ``hip_width_m / 2`` either side along its lateral axis, reach 0.99 x ``leg_length_m``)
-  the pelvis height is lowered, C1 and only where needed, so that at every instant
-  both hips reach their foot targets (``_lowered``: a monotone-cubic lowering on a
-  1/30 s grid, each knot covering the largest need on both its segments; it never
-  goes below half the leg length); then each footprint's weight dip (below) is taken
-  off at its pelvis key, a monotone cubic between them.  ``reach_check`` samples any
-  animation and names the footprints whose leg does not reach.
-* **Idle spans** (``idle_spans``: keys more than ``IDLE_SPAN_S`` apart, e.g. a long
-  pause) are held by the keys at their ends; every grid over the take (the lowering,
-  the reach check, the figure's poses) is thinned there (``idle_grid``), so no cost
-  grows with idle time.
-* **Pauses**: both feet in the air longer than ``max_flight_s`` (``find_pauses``; only
-  in takes where both feet step).  With ``pause="hold"`` (default) the feet stay on
-  their last footprints and lift off only the take's median swing time before their
-  next touch-down, and the pelvis keeps over them until then; a pause ending in a
-  jump landing is never held.  Shorter flights (running) are keyed as walked.
-* **Pressure and buttons**: a footprint's ``pressure_peak`` (normalised, from the
-  segmenter) dips the pelvis at its key by ``weight_dips``: ``weight_dip_m x
-  min(1, max(0, peak / median - 1))``, so a stamp reads heavier and a take without
-  pressure is untouched; a footprint marked ``jump`` (the pen's lower switch held at
-  touch-down) is a jump landing: the swing into it arcs to ``jump_lift_m``.
-* **Headings** of every track are unwrapped (each key within 180 degrees of the
-  one before), so no track spins through 360 degrees at the +-180 seam; values
-  may therefore leave (-180, 180].
-* **Missing feet**: before a foot's first footprint it holds its first pose, after
-  its last it holds its last (constant extrapolation).  A foot with no footprints
-  at all gets one key, standing at the other foot's first footprint, and the
-  pelvis then follows the feet that exist.  An empty input gives empty tracks.
+The one source of the animation maths for the glTF, the keyframes JSON, the checks and the
+Blender add-on, which vendors this file with ``legs.py`` and ``gait.py``: the standard library
+and NumPy only.  The rules (feet, pelvis, reach, pauses, idle spans) are docs/keyframes.md's.
 """
 
 from __future__ import annotations
@@ -105,12 +19,25 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from operator import attrgetter, itemgetter
 from typing import Any, Final, cast
 
 import numpy as np
 
+from .gait import (  # the add-on's zip holds gait.py beside it
+    FOOT_FLAT_AT,
+    GRAVITY_M_S2,
+    HEEL_OFF_AT,
+    HEEL_STRIKE_PITCH_DEG,
+    LOW_AT,
+    REACH_MARGIN_M,
+    TOE_OFF_PITCH_DEG,
+    FootModel,
+    c2_slopes,
+    swing_lift,
+    transition_gaits,
+)
 from .keyfit import POSE_TOLERANCE, fit_keys  # the add-on's zip holds keyfit.py beside it
 from .legs import LegModel, hip_positions, hip_to_foot, max_hip_height  # the add-on's zip holds legs.py beside it
 
@@ -145,10 +72,11 @@ At mid-stance the pelvis is ``(2w - 1) / 2`` of the feet's lateral spacing towar
 foot, a side-to-side sway of ``(2w - 1)`` times that spacing: 5 cm for feet 0.2 m apart, as
 people walk (docs/motion.md)."""
 
-PELVIS_MODES = ("reach", "fixed")
+PELVIS_MODES = ("ride", "reach", "fixed")
 PAUSE_MODES = ("hold", "flight")
+FOOT_MODES = ("roll", "flat")
 # Text parameters (the others are numbers): their allowed values.
-_TEXT_PARAMS = {"pelvis_mode": PELVIS_MODES, "pause": PAUSE_MODES}
+_TEXT_PARAMS = {"pelvis_mode": PELVIS_MODES, "pause": PAUSE_MODES, "foot_mode": FOOT_MODES}
 # A footprint's weight dip saturates at this many medians above the take's median pressure.
 _DIP_FULL_AT = 1.0
 # Reach mode never lowers the pelvis below this fraction of the leg length: a foot that even
@@ -190,47 +118,62 @@ class KeyframeParams:
     """Parameters of the synthesis (the defaults of docs/keyframes.md; issue 12's motion controls).
 
     Attributes:
-        lift_m: apex height of a foot between footprints, world metres (>= 0).
+        lift_m: apex of a foot's swing over its ankle height, world metres (>= 0); ``None`` (the
+            default) follows the step (``penwalk.motion.gait.swing_lift``).
         pelvis_phase: where in each footprint the pelvis key falls, 0 = start, 1 = end.
         pelvis_weight: weight of the current foot in the pelvis average, 0..1.
         pelvis_height_m: the pelvis's height (``fixed``: always; ``reach``: at most), world metres;
             ``None`` (the default) derives it from the legs: the figure standing with a natural
             knee flex (``LegModel.standing_hip_height_m``, 0.8863 m for 0.9 m legs).
         fps: output frame rate; one frame is the shortest foot transition.
-        pelvis_mode: ``reach`` lowers the pelvis smoothly where a leg could not reach its
-            foot; ``fixed`` keeps the paper's fixed height.
+        pelvis_mode: ``ride`` (the default) rides the pelvis over the support (an inverted-pendulum
+            walk, a ballistic run; docs/motion.md), lowered where a leg would not reach; ``reach``
+            keeps the earlier constant height lowered where a leg could not reach its foot;
+            ``fixed`` keeps the paper's fixed height.
         leg_length_m: the character's leg, hip joint to ankle (``penwalk.motion.legs``).
         hip_width_m: distance between the hip joints.
         max_flight_s: both feet in the air longer than this is a pause, seconds.
         pause: ``hold`` keeps the feet planted through a pause; ``flight`` keys it as walked.
         weight_dip_m: the pelvis's extra dip at a footstep pressed hardest, metres (>= 0).
         jump_lift_m: apex of the swing into a jump landing, metres (>= 0).
+        ankle_height_m: the ankle above the sole at foot flat (``--ankle-height``); ``None``
+            derives it from the legs (``penwalk.motion.gait.ANKLE_FRACTION``, 0.0715 m for 0.9 m legs).
+        foot_mode: ``roll`` (the default) rolls each foot heel to toe on its ankle height; ``flat`` is
+            the paper's foot, the ankle on the floor from strike to toe-off (``--foot``).
     """
 
-    lift_m: float = 0.08
+    lift_m: float | None = None
     pelvis_phase: float = PELVIS_PHASE
     pelvis_weight: float = PELVIS_WEIGHT
     pelvis_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
     fps: float = 30.0
-    pelvis_mode: str = "reach"
+    pelvis_mode: str = "ride"
     leg_length_m: float = 0.9
     hip_width_m: float = 0.2
     max_flight_s: float = 0.25
     pause: str = "hold"
     weight_dip_m: float = 0.03
     jump_lift_m: float = 0.3
+    ankle_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
+    foot_mode: str = "roll"
 
     def __post_init__(self) -> None:
-        if self.pelvis_height_m is None and isinstance(self.leg_length_m, int | float) and self.leg_length_m > 0:
-            # The figure's own standing height (frozen: set once, here); a bad leg is named below.
+        leg_ok = isinstance(self.leg_length_m, int | float) and self.leg_length_m > 0
+        if self.ankle_height_m is None and leg_ok:
+            derived = FootModel.of_leg(self.leg_length_m).ankle_height_m if self.foot_mode == "roll" else 0.0
+            object.__setattr__(self, "ankle_height_m", derived)
+        if self.pelvis_height_m is None and leg_ok:
+            # The figure's own standing height over its ankles (frozen: set once, here); a bad leg is named below.
             standing = LegModel(self.leg_length_m, max(self.hip_width_m, 0.0)).standing_hip_height_m
-            object.__setattr__(self, "pelvis_height_m", standing)
+            rolls = self.foot_mode == "roll" and isinstance(self.ankle_height_m, int | float)
+            ankle = self.ankle_height_m if rolls else 0.0
+            object.__setattr__(self, "pelvis_height_m", standing + ankle)
         for name, choices in _TEXT_PARAMS.items():
             if getattr(self, name) not in choices:
                 shown = getattr(self, name)
                 raise ValueError(f"KeyframeParams.{name} must be one of {', '.join(choices)}, not {shown!r}")
         checks = (
-            ("lift_m", self.lift_m >= 0, "must be >= 0"),
+            ("lift_m", self.lift_m is None or self.lift_m >= 0, "must be >= 0"),
             ("pelvis_phase", 0 <= self.pelvis_phase <= 1, "must be between 0 and 1"),
             ("pelvis_weight", 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
             ("fps", self.fps > 0 and math.isfinite(self.fps), "must be > 0"),
@@ -241,6 +184,8 @@ class KeyframeParams:
             ("max_flight_s", self.max_flight_s >= 0 and math.isfinite(self.max_flight_s), "must be >= 0"),
             ("weight_dip_m", self.weight_dip_m >= 0 and math.isfinite(self.weight_dip_m), "must be >= 0"),
             ("jump_lift_m", self.jump_lift_m >= 0 and math.isfinite(self.jump_lift_m), "must be >= 0"),
+            ("ankle_height_m", isinstance(self.ankle_height_m, int | float) and math.isfinite(self.ankle_height_m)
+             and 0 <= self.ankle_height_m < self.leg_length_m, "must be >= 0 and below the leg length"),
         )
         for name, ok, why in checks:
             if not ok:  # also catches NaN, for which every comparison is False
@@ -251,7 +196,7 @@ class KeyframeParams:
         """The leg model of these parameters."""
         return LegModel(leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m)
 
-    def to_json(self) -> dict[str, float | str]:
+    def to_json(self) -> dict[str, float | str | None]:
         """The parameters as a plain dict (``pelvis_mode`` says which pelvis rule made the keys)."""
         return {
             "lift_m": self.lift_m,
@@ -265,20 +210,36 @@ class KeyframeParams:
             "pause": self.pause,
             "weight_dip_m": self.weight_dip_m,
             "jump_lift_m": self.jump_lift_m,
+            "ankle_height_m": self.ankle_height_m,
+            "foot_mode": self.foot_mode,
             "fps": self.fps,
         }
+
+    @property
+    def foot(self) -> FootModel:
+        """The rigid foot of these parameters (``penwalk.motion.gait``)."""
+        return FootModel.of_leg(self.leg_length_m, self.ankle_height_m)
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any], what: str = "params") -> KeyframeParams:
         """Parameters from ``to_json``'s dict; absent ones take their defaults (older files).
+
+        A dict that names its pelvis rule but no ``foot_mode`` was written before the rolling
+        feet (keyframes JSON version 1, a take recorded then): its feet were the paper's
+        flat ones, and stay so (``foot_mode="flat"``), so the file replays as it was made.
 
         Raises:
             ValueError: a bad value, naming it (``params.fps``).
             TypeError: an unknown parameter.
         """
         values: dict[str, Any] = {}
-        for k, v in dict(data).items():
-            if k in _TEXT_PARAMS:
+        data = dict(data)
+        if "pelvis_mode" in data and "foot_mode" not in data:
+            data["foot_mode"] = "flat"
+        for k, v in data.items():
+            if k == "lift_m" and v is None:  # derived from each step (null in the file)
+                values[k] = None
+            elif k in _TEXT_PARAMS:
                 if not isinstance(v, str):
                     raise ValueError(f"{what}.{k} must be a text, not {v!r}")
                 values[k] = v
@@ -329,6 +290,9 @@ class Key:
         heading_in_tangent: d(heading)/dt arriving, degrees per second.
         heading_out_tangent: d(heading)/dt leaving, degrees per second.
         footprint: index of the footprint this key comes from (None if none).
+        pitch_deg: a foot's pitch about its own lateral axis, degrees, toes up positive (0: flat; the pelvis's 0).
+        pitch_in_tangent: d(pitch)/dt arriving, degrees per second.
+        pitch_out_tangent: d(pitch)/dt leaving, degrees per second.
     """
 
     time_s: float
@@ -339,6 +303,9 @@ class Key:
     heading_in_tangent: float = 0.0
     heading_out_tangent: float = 0.0
     footprint: int | None = None
+    pitch_deg: float = 0.0
+    pitch_in_tangent: float = 0.0
+    pitch_out_tangent: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         """The key as a keyframes-JSON key object (docs/keyframes.md; ``animation_from_json`` reads it)."""
@@ -351,6 +318,9 @@ class Key:
             "heading_in_tangent": self.heading_in_tangent,
             "heading_out_tangent": self.heading_out_tangent,
             "footprint": self.footprint,
+            "pitch_deg": self.pitch_deg,
+            "pitch_in_tangent": self.pitch_in_tangent,
+            "pitch_out_tangent": self.pitch_out_tangent,
         }
 
 
@@ -446,6 +416,10 @@ def _key_from_json(k: Any, what: str) -> Key:
         heading_in_tangent=json_number(k.get("heading_in_tangent", 0.0), f"{what}.heading_in_tangent"),
         heading_out_tangent=json_number(k.get("heading_out_tangent", 0.0), f"{what}.heading_out_tangent"),
         footprint=footprint,
+        # Version 1 files have no pitch: flat feet (docs/keyframes.md, "Versions").
+        pitch_deg=json_number(k.get("pitch_deg", 0.0), f"{what}.pitch_deg"),
+        pitch_in_tangent=json_number(k.get("pitch_in_tangent", 0.0), f"{what}.pitch_in_tangent"),
+        pitch_out_tangent=json_number(k.get("pitch_out_tangent", 0.0), f"{what}.pitch_out_tangent"),
     )
 
 
@@ -859,7 +833,37 @@ def _hold(steps: list[_Step], times: list[tuple[float, float]], held: list[Pause
 
 def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
                 held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
-    """Keys of one foot from its own footprints (time order)."""
+    """Keys of one foot from its own footprints (time order): rolling stances, arcing swings (docs/keyframes.md)."""
+    frame_s = 1.0 / params.fps
+    times = _foot_times(steps, frame_s, name.split("_")[0])
+    if held:
+        times = _hold(steps, times, list(held), swing_s)
+    if params.foot_mode == "flat":
+        return _flat_foot_track(name, steps, params, held, swing_s)
+    foot = params.foot
+    headings: list[float] = []
+    for s in steps:
+        headings.append(s.heading_deg if not headings else unwrap_near(s.heading_deg, headings[-1]))
+    n = len(steps)
+    slides = [steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s for i in range(n - 1)]
+    # Each footprint's roll in (heel strike / ball landing) and out (toe-off / heel), from how the foot moves.
+    arrive = [0.0 if i == 0 or slides[i - 1] else _roll(steps[i - 1], steps[i], steps[i], foot) for i in range(n)]
+    leave = [0.0 if i == n - 1 or slides[i] else _roll(steps[i], steps[i + 1], steps[i], foot) for i in range(n)]
+    stances = [_stance_keys(s, times[i], headings[i], arrive[i], leave[i], foot) for i, s in enumerate(steps)]
+    keys: list[Key] = []
+    for i, stance in enumerate(stances):
+        if i > 0:
+            last, first = keys.pop(), stance[0]
+            lift = 0.0 if slides[i - 1] else _lift(steps[i - 1], steps[i], params)
+            keys.extend(_swing_keys(last, first, foot.ankle_height_m + lift, lift > 0))
+            stance = stance[1:]
+        keys.extend(stance)
+    return Track(name, keys)
+
+
+def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
+                held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
+    """One foot's keys standing flat, the ankle on the floor from strike to toe-off (``foot_mode="flat"``)."""
     frame_s = 1.0 / params.fps
     times = _foot_times(steps, frame_s, name.split("_")[0])
     if held:
@@ -872,7 +876,7 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     for i in range(len(steps) - 1):
         gap = times[i + 1][0] - times[i][1]
         slide = steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s
-        lift = params.jump_lift_m if steps[i + 1].jump else params.lift_m
+        lift = _lift(steps[i], steps[i + 1], params)
         rise.append(0.0 if slide else 4.0 * lift / gap)
     keys: list[Key] = []
     for i, s in enumerate(steps):
@@ -886,6 +890,105 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
             keys.append(Key(t0, pos, headings[i], arrive, ZERO, footprint=s.index))
             keys.append(Key(t1, pos, headings[i], ZERO, leave, footprint=s.index))
     return Track(name, keys)
+
+
+def _lift(before: _Step, after: _Step, params: KeyframeParams) -> float:
+    """The apex of the swing from ``before`` to ``after``: the jump's, ``--lift`` or the step's (``swing_lift``)."""
+    if after.jump:
+        return params.jump_lift_m
+    if params.lift_m is not None:
+        return params.lift_m
+    return swing_lift(math.hypot(after.x - before.x, after.y - before.y))
+
+
+# The longest contact (seconds) whose rolls scale with it; a longer one rolls as this one (``_stance_keys``).
+_ROLL_SPAN_S = 1.0
+# A footprint this long or longer (seconds) rolls heel to toe; a shorter one (a tap, a slide) stands flat.
+_ROLL_MIN_CONTACT_S = 0.1
+
+
+def _roll(before: _Step, after: _Step, on: _Step, foot: FootModel) -> float:
+    """The pitch of the foot on ``on`` as it lands (``on`` is ``after``) or leaves (``on`` is ``before``).
+
+    Forward along ``on``'s toes: heel strike toes up, toe-off heel up; backward: the
+    mirror (ball first, heel last).  Only when the move along the toes is at least half
+    the foot's length and outweighs the sideways one: a side step or a turn on the spot
+    has no roll that fits, and stands flat.
+    """
+    h = math.radians(on.heading_deg)
+    dx, dy = after.x - before.x, after.y - before.y
+    along, across = -math.sin(h) * dx + math.cos(h) * dy, math.cos(h) * dx + math.sin(h) * dy
+    if abs(along) < 0.5 * (foot.heel_m + foot.ball_m) or abs(along) < abs(across):
+        return 0.0
+    pitch = HEEL_STRIKE_PITCH_DEG if on is after else TOE_OFF_PITCH_DEG
+    return pitch if along > 0 else -pitch
+
+
+def _rolled_key(s: _Step, heading: float, t: float, pitch: float, rate: float, foot: FootModel) -> Key:
+    """The ankle's key at ``t`` with the foot pitched ``pitch`` (degrees) and turning at ``rate`` (degrees/s)."""
+    h = math.radians(s.heading_deg)
+    fx, fy = -math.sin(h), math.cos(h)
+    ahead, up = foot.ankle_offset(pitch)
+    dahead, dup = foot.ankle_rate(pitch)
+    tangent = (fx * dahead * rate, fy * dahead * rate, dup * rate)
+    return Key(t, (s.x + fx * ahead, s.y + fy * ahead, up), heading, tangent, tangent, footprint=s.index,
+               pitch_deg=pitch, pitch_in_tangent=rate, pitch_out_tangent=rate)  # fmt: skip
+
+
+def _stance_keys(s: _Step, span: tuple[float, float], heading: float, arrive: float, leave: float,
+                 foot: FootModel) -> list[Key]:  # fmt: skip
+    """A footprint's keys: landing at ``arrive`` degrees, rolling flat, flat, rolling off to ``leave`` degrees.
+
+    Each roll is a smoothstep of the pitch about the pivot (heel or ball) with a key at its
+    middle, the ankle on its arc with the exact rate there: the pivot stays where it landed.
+    """
+    t0, t1 = span
+    duration = s.end - s.start
+    if _same_instant(t0, t1) or duration < _ROLL_MIN_CONTACT_S or t1 - t0 < 0.5 * duration:
+        arrive = leave = 0.0
+    # The rolls of a long contact (a stance across a pause, an idle span) take as long as a 1 s contact's.
+    rolling = min(duration, _ROLL_SPAN_S)
+    flat_from = t0 + FOOT_FLAT_AT * rolling if arrive else t0
+    flat_to = t1 - (1.0 - HEEL_OFF_AT) * rolling if leave else t1
+    keys = []
+    if arrive:
+        keys.append(_rolled_key(s, heading, t0, arrive, 0.0, foot))
+        rate = -1.5 * arrive / (flat_from - t0)  # the smoothstep's slope at its middle
+        keys.append(_rolled_key(s, heading, 0.5 * (t0 + flat_from), 0.5 * arrive, rate, foot))
+    keys.append(_rolled_key(s, heading, flat_from, 0.0, 0.0, foot))
+    if not _same_instant(flat_from, flat_to):
+        keys.append(_rolled_key(s, heading, flat_to, 0.0, 0.0, foot))
+    if leave:
+        keys.append(_rolled_key(s, heading, 0.5 * (flat_to + t1), 0.5 * leave, 1.5 * leave / (t1 - flat_to), foot))
+        keys.append(_rolled_key(s, heading, t1, leave, 0.0, foot))
+    return keys
+
+
+def _swing_keys(last: Key, first: Key, apex_z: float, lifted: bool) -> list[Key]:
+    """The keys from a stance's last key to the next one's first: eased across, arcing up to ``apex_z`` at the middle.
+
+    The horizontal move, the heading and the pitch are smoothsteps (zero tangents at both
+    ends) split at the middle by a key with their exact value and slope there; the height
+    rises as a parabola to ``apex_z`` (zero slope there) and falls as one to the landing.
+    A slide (not ``lifted``) keeps the smoothstep in height too, without a middle key.
+    """
+    t0, t1 = last.time_s, first.time_s
+    if not lifted:
+        return [replace(last, out_tangent=ZERO, pitch_out_tangent=0.0),
+                replace(first, in_tangent=ZERO, pitch_in_tangent=0.0)]
+    half = 0.5 * (t1 - t0)
+    apex = max(apex_z, last.position[2], first.position[2])
+    rise = 2.0 * (apex - last.position[2]) / half
+    fall = -2.0 * (apex - first.position[2]) / half
+    (x0, y0, _z0), (x1, y1, _z1) = last.position, first.position
+    slope = 1.5 / (t1 - t0)
+    middle = Key(t0 + half, (0.5 * (x0 + x1), 0.5 * (y0 + y1), apex), 0.5 * (last.heading_deg + first.heading_deg),
+                 (slope * (x1 - x0), slope * (y1 - y0), 0.0), (slope * (x1 - x0), slope * (y1 - y0), 0.0),
+                 slope * (first.heading_deg - last.heading_deg), slope * (first.heading_deg - last.heading_deg),
+                 first.footprint, 0.5 * (last.pitch_deg + first.pitch_deg),
+                 slope * (first.pitch_deg - last.pitch_deg), slope * (first.pitch_deg - last.pitch_deg))  # fmt: skip
+    return [replace(last, out_tangent=(0.0, 0.0, rise), pitch_out_tangent=0.0), middle,
+            replace(first, in_tangent=(0.0, 0.0, fall), pitch_in_tangent=0.0)]
 
 
 # ---------------------------------------------------------------------------
@@ -979,7 +1082,7 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
     w = params.pelvis_weight
     # The weight dips shape the reach pelvis; the fixed one is the paper's height exactly.
-    dips = _weight_dips(steps, params) if params.pelvis_mode == "reach" else {}
+    dips = _weight_dips(steps, params) if params.pelvis_mode != "fixed" else {}
     raw: list[tuple[float, float, float, float, int | None]] = [  # t, x, y, heading, footprint
         (*pose, s.index) for pose, s in zip(_footprint_poses(steps, feet, params), steps, strict=True)]  # fmt: skip
     # A held pause: the pelvis stays over the planted feet until the first swing out of it.
@@ -1020,12 +1123,17 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     hs: list[float] = []
     for r in merged:
         hs.append(r[3] if not hs else unwrap_near(r[3], hs[-1]))
+    _hold_still(merged, xs, ys, hs)
     z = params.pelvis_height_m
     values = np.column_stack([xs, ys, np.full(len(merged), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
                                 _pchip_slopes(times, hs)]).reshape(-1, 4)  # fmt: skip
     footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
-    if params.pelvis_mode == "reach" and merged:
+    if params.pelvis_mode == "ride" and merged:
+        times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
+                                                      feet, params)  # fmt: skip
+        tangents = tangents.copy()
+    if params.pelvis_mode != "fixed" and merged:
         times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
                                                        feet, params)  # fmt: skip
         if any(deepest):
@@ -1042,6 +1150,18 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
         kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents, keep=footprints >= 0)
         times, values, tangents, footprints = times[kept], values[kept], tangents[kept], footprints[kept]
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
+
+
+def _hold_still(merged: list[tuple[float, float, float, float, int | None]], xs: list[float], ys: list[float],
+                hs: list[float]) -> None:  # fmt: skip
+    """A held pause's two pelvis keys (no footprint, one after the other): the second in the first's pose (in place).
+
+    Over planted feet the pelvis keeps its pose; a rolling foot already lifting its heel at
+    the second key's instant would otherwise draw the pelvis along across the whole pause.
+    """
+    for j in range(1, len(merged)):
+        if merged[j][4] is None and merged[j - 1][4] is None:
+            xs[j], ys[j], hs[j] = xs[j - 1], ys[j - 1], hs[j - 1]
 
 
 def _keys_of(times: np.ndarray, values: np.ndarray, tangents: np.ndarray, footprints: np.ndarray) -> KeyColumns:
@@ -1249,6 +1369,26 @@ def evaluate_many(track: Track, times: Any) -> np.ndarray:
     if not track.keys:
         raise ValueError(f"track {track.name!r} has no keys to evaluate")
     return _evaluate_columns(_columns(track), np.asarray(times, dtype=np.float64).reshape(-1))
+
+
+def evaluate_pitch_many(track: Track, times: Any) -> np.ndarray:
+    """A foot's pitch (degrees, toes up positive) at each of ``times``: the cubic Hermite of its keys' pitch channel.
+
+    Constant outside the keys, as every channel; 0 for a track without pitch (the pelvis, the paper's flat feet).
+
+    >>> track = Track("t", [Key(0.0, (0.0, 0.0, 0.0), 0.0, pitch_deg=20.0), Key(1.0, (0.0, 0.0, 0.0), 0.0)])
+    >>> evaluate_pitch_many(track, [0.0, 0.5, 2.0]).tolist()
+    [20.0, 10.0, 0.0]
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    keys = track.keys
+    if isinstance(keys, KeyColumns) or not keys:
+        return np.zeros(len(t))
+    columns = _Columns(np.array([k.time_s for k in keys], dtype=np.float64),
+                       np.array([k.pitch_deg for k in keys], dtype=np.float64).reshape(-1, 1),
+                       np.array([k.pitch_in_tangent for k in keys], dtype=np.float64).reshape(-1, 1),
+                       np.array([k.pitch_out_tangent for k in keys], dtype=np.float64).reshape(-1, 1))  # fmt: skip
+    return _evaluate_columns(columns, t)[:, 0]
 
 
 def _positions(columns: _Columns) -> _Columns:
@@ -1482,9 +1622,18 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     knot_v = values[kept].reshape(-1, 1)
     slopes = _pchip_slopes(knot_t, values[kept]).reshape(-1, 1)
     lowering = _Columns(knot_t, knot_v, slopes, slopes)
-    # The union of the pelvis's keys and the knots not at one of them; a pelvis key keeps
-    # its exact values and tangents, a knot takes the pelvis's curve there.
-    own_t = pelvis.times
+    return _with_height(pelvis, footprints, lowering, -1.0)
+
+
+def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
+                 sign: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The pelvis keyed on the union of its keys and ``height``'s (a z curve, one column): z plus ``sign`` x it.
+
+    ``sign`` 0 replaces the pelvis's z by the curve.  A pelvis key keeps its exact values and
+    tangents, a curve's key takes the pelvis's cubic there (value and slope: each piece
+    exactly); the height is the curve's value and slope at every key of the union.
+    """
+    own_t, knot_t = pelvis.times, height.times
     union = np.sort(np.concatenate([own_t, knot_t[~_near_any(knot_t, own_t)]]))
     where = np.clip(np.searchsorted(own_t, union), 0, len(own_t) - 1)
     own = own_t[where] == union
@@ -1492,9 +1641,180 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     tangents_at = _evaluate_columns(pelvis, union, velocity=True)
     values_at[own] = pelvis.values[where[own]]
     tangents_at[own] = pelvis.out_tangents[where[own]]
-    values_at[:, 2] -= _evaluate_columns(lowering, union)[:, 0]
-    tangents_at[:, 2] -= _evaluate_columns(lowering, union, velocity=True)[:, 0]
+    z, dz = _evaluate_columns(height, union)[:, 0], _evaluate_columns(height, union, velocity=True)[:, 0]
+    if sign == 0.0:
+        values_at[:, 2], tangents_at[:, 2] = z, dz
+    else:
+        values_at[:, 2] += sign * z
+        tangents_at[:, 2] += sign * dz
     return union, values_at, tangents_at, np.where(own, footprints.take(where), -1)
+
+
+# Instants sampled per double support for the reach ceiling under its low (``_ridden``).
+_RIDE_SAMPLES = 33
+# The walking low at most this long after heel strike (seconds): a long double support holds after it.
+_LOW_AFTER_S = 0.1
+# Height keys farther apart than this (seconds; longer than any step's half) start a new spline (``_ridden``).
+_RIDE_RUN_S = 2.0
+
+
+def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
+            params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The pelvis riding over its support (docs/motion.md, "The pelvis rides"): its height from the legs' geometry.
+
+    Walking (double support between contacts), the pelvis is at its standing height over
+    each mid-stance and, just after each heel strike, as high as both legs reach over the
+    rolling feet (the lowest reach ceiling across the double support, less
+    ``REACH_MARGIN_M``): an inverted-pendulum walk, keyed as a C2 spline (continuous
+    acceleration).  Running (a flight between contacts), the pelvis flies ballistically
+    (``GRAVITY_M_S2``) from toe-off to landing and compresses to its lowest at mid-stance.
+    """
+    model = params.legs
+    at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
+    if not at_feet:
+        return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
+
+    def ceiling(t: np.ndarray) -> np.ndarray:
+        return _ceiling(_evaluate_columns(pelvis, t), at_feet, model, t)
+
+    top = params.pelvis_height_m
+    foot = params.foot
+    leg = top - foot.ankle_height_m  # the standing leg, hip to ankle: the pendulum
+    arcs: dict[int, float] = {}  # per walking low key: its pendulum's rise
+    contacts = [(s.start, s.end) for s in steps]
+    gaits = transition_gaits(contacts, params.max_flight_s)
+    by_index = {s.index: k for k, s in enumerate(steps)}
+    running = np.zeros(len(steps), dtype=bool)
+    for k, g in enumerate(gaits):
+        if g == "flight":
+            running[k] = running[k + 1] = True
+    # The pelvis's own keys: standing height over the support (or a run's compression, below).
+    z_t = pelvis.times.tolist()
+    z_v = np.minimum(top, ceiling(pelvis.times) - _LOWER_MARGIN_M).tolist()
+    # A held pause's keys (no footprint, one pose over the planted feet): one height, the lower, held across it.
+    held = footprints < 0
+    for j in np.flatnonzero(held[:-1] & held[1:]).tolist():
+        z_v[j] = z_v[j + 1] = min(z_v[j], z_v[j + 1])
+    fixed_slope: dict[float, float] = {}
+    kinds = ["high"] * len(z_t)
+    for j, fp in enumerate(footprints.tolist()):
+        if fp >= 0 and fp in by_index and running[by_index[fp]]:
+            kinds[j] = "run"
+    ground_until = -math.inf
+    for k, g in enumerate(gaits):
+        ground_until = max(ground_until, steps[k].end)
+        nxt = steps[k + 1].start
+        if g == "double":
+            # The lowest ceiling between the two mid-stances: the double support, and the swing into it.
+            a, b = (s.start + params.pelvis_phase * (s.end - s.start) for s in (steps[k], steps[k + 1]))
+            window = np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES)
+            low_t = nxt + min(LOW_AT * (ground_until - nxt), _LOW_AFTER_S)
+            arc = pendulum_rise(steps[k], steps[k + 1], float(_evaluate_columns(pelvis, np.array([low_t]))[0, 3]),
+                                leg, foot)  # fmt: skip
+            z_t.append(low_t)
+            lowest = float(ceiling(window).min())
+            # The pendulum's low where both legs reach it; else the legs' own (with room for the curve).
+            z_v.append(top - arc if top - arc <= lowest - _LOWER_MARGIN_M else lowest - REACH_MARGIN_M)
+            kinds.append("low")
+            arcs[len(z_t) - 1] = arc
+        elif g == "flight":
+            flight = nxt - ground_until
+            rise = 0.5 * GRAVITY_M_S2 * flight
+            # Take-off and landing as high as the legs reach around them (the feet roll off and onto their pivots).
+            around = np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
+                                 nxt + 0.5 * FOOT_FLAT_AT * (steps[k + 1].end - steps[k + 1].start) + flight,
+                                 _RIDE_SAMPLES)  # fmt: skip
+            level = min(top, float(ceiling(around).min()) - REACH_MARGIN_M)
+            for t, slope in ((ground_until, rise), (nxt, -rise)):
+                z_t.append(t)
+                z_v.append(level)
+                kinds.append("flight")
+                fixed_slope[t] = slope
+    _cap_highs(z_t, z_v, kinds, arcs)
+    order = np.argsort(np.asarray(z_t), kind="stable")
+    t_all = np.asarray(z_t)[order]
+    v_all = np.asarray(z_v)[order]
+    kind_all = [kinds[i] for i in order.tolist()]
+    keep = _distinct(t_all, v_all, kind_all)
+    t_all, v_all, kind_all = t_all[keep], v_all[keep], [kind_all[i] for i in np.flatnonzero(keep).tolist()]
+    slopes = np.zeros(len(t_all))
+    # One C2 spline per run of keys closer than ``_RIDE_RUN_S``: across a pause or an idle span the
+    # height holds (zero slopes at both ends), never a cubic bulging over the gap's length.
+    cuts = np.flatnonzero(np.diff(t_all) > _RIDE_RUN_S) + 1
+    for a, b in zip([0, *cuts.tolist()], [*cuts.tolist(), len(t_all)], strict=True):
+        slopes[a:b] = c2_slopes(t_all[a:b], v_all[a:b])
+    for i, kind in enumerate(kind_all):
+        if kind == "flight":
+            slopes[i] = fixed_slope.get(float(t_all[i]), slopes[i])
+    _compress_runs(t_all, v_all, slopes, kind_all)
+    height = _Columns(t_all, v_all.reshape(-1, 1), slopes.reshape(-1, 1), slopes.reshape(-1, 1))
+    return _with_height(pelvis, footprints, height, 0.0)
+
+
+def pendulum_rise(a: Any, b: Any, heading_deg: float, leg_m: float, foot: FootModel) -> float:
+    """How far the pelvis rises from double support between footprints ``a`` and ``b`` to mid-stance, metres.
+
+    An inverted pendulum of the standing leg (hip to ankle, ``leg_m``) over a pivot that
+    rolls from heel to ball through the stance: the centre of pressure's progression
+    (Perry & Burnfield 2010, "Foot and ankle": heel, ankle and forefoot rockers; Hansen,
+    Childress & Knox, "Roll-over shapes of human locomotor systems", Clin. Biomech. 19
+    (2004) 407-414), so the hip swings over half the step less half the heel-to-ball
+    length: ``leg - sqrt(leg^2 - u^2)``.  Along the pelvis's heading (``heading_deg``).
+    """
+    h = math.radians(heading_deg)
+    along = abs(-math.sin(h) * (b.x - a.x) + math.cos(h) * (b.y - a.y))
+    u = min(max(0.0, 0.5 * along - 0.5 * (foot.heel_m + foot.ball_m)), leg_m)
+    return leg_m - math.sqrt(leg_m * leg_m - u * u)
+
+
+def _cap_highs(times: list[float], values: list[float], kinds: list[str], arcs: dict[int, float]) -> None:
+    """Each walking mid-stance key at most its pendulum's rise above the lows beside it (the mean of both; in place)."""
+    lows = sorted((times[i], values[i] + arc) for i, arc in arcs.items())
+    if not lows:
+        return
+    low_t = [t for t, _ in lows]
+    for i, kind in enumerate(kinds):
+        if kind != "high":
+            continue
+        j = bisect.bisect_left(low_t, times[i])
+        near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < _RIDE_RUN_S]
+        if near:
+            values[i] = min(values[i], sum(near) / len(near))
+
+
+def _distinct(times: np.ndarray, values: np.ndarray, kinds: list[str]) -> np.ndarray:
+    """Which height keys to keep: one per instant (the first), and no walking low above both keys beside it."""
+    keep = np.ones(len(times), dtype=bool)
+    for i in range(1, len(times)):
+        if _same_instant(float(times[i]), float(times[i - 1])):
+            keep[i] = False
+    for i, kind in enumerate(kinds):
+        if kind == "low" and keep[i]:
+            near = [values[j] for j in (i - 1, i + 1) if 0 <= j < len(values)]
+            if near and values[i] >= max(near) - 1e-9:
+                keep[i] = False
+    return keep
+
+
+def _compress_runs(times: np.ndarray, values: np.ndarray, slopes: np.ndarray, kinds: list[str]) -> None:
+    """A run's mid-stance keys: the landing's fall stopped at the lowest point, zero slope (in place).
+
+    The pelvis lands at ``v`` m/s downward and stops half a contact later: as a quarter of
+    a spring's oscillation, it sinks ``v x tau x 2 / pi`` (the spring-mass run: Blickhan,
+    "The spring-mass model for running and hopping", J. Biomech. 22 (1989) 1217-1227).
+    """
+    for i, kind in enumerate(kinds):
+        if kind != "run":
+            continue
+        before = [j for j in range(i - 1, -1, -1) if kinds[j] == "flight"][:1]
+        after = [j for j in range(i + 1, len(kinds)) if kinds[j] == "flight"][:1]
+        sinks = []
+        for j in before + after:
+            tau = abs(float(times[i] - times[j]))
+            sinks.append((values[j], abs(float(slopes[j])) * tau * 2.0 / math.pi))
+        if sinks:
+            values[i] = min(values[i], min(level - sink for level, sink in sinks))
+        slopes[i] = 0.0
 
 
 def _knot_samples(grid: np.ndarray, t0: float, fine: float) -> Iterator[np.ndarray]:
@@ -1694,7 +2014,7 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
         if not feet[name].keys and feet[other].keys:
             first = feet[other].keys[0]
             feet[name].keys.append(Key(first.time_s, first.position, first.heading_deg))
-    dips = _weight_dips(steps, params) if params.pelvis_mode == "reach" else {}
+    dips = _weight_dips(steps, params) if params.pelvis_mode != "fixed" else {}
     footsteps = [{"footprint": s.index, "foot": s.foot, "start": s.start, "end": s.end,
                   "pressure_peak": s.pressure_peak, "pelvis_dip_m": dips.get(s.index, 0.0), "jump": s.jump}
                  for s in steps]  # fmt: skip

@@ -7,7 +7,7 @@
 ...     _ = take.add(Footprint(i, foot, t, t + 0.6, 140.0 + 20 * (foot == "right"), y_mm, 0.0, serial=1 + i % 2))
 >>> result = check_take(take, motion_params(take))
 >>> take.footprints[1].warnings                     # a stride no 0.9 m legs can reach across
-['stride: 1.58 m, longer than 0.90 m', 'reach: right leg 17.0 cm short at 0.00 s']
+['stride: 1.58 m, longer than 0.90 m', 'reach: right leg 14.2 cm short at 0.00 s']
 >>> result.warnings, len(take.pauses), result.summary()
 (3, 1, '3 warnings, 1 pause (1 held)')
 
@@ -109,6 +109,8 @@ def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> Key
     given = {k: v for k, v in overrides.items() if v is not None}
     if "leg_length_m" in given and "pelvis_height_m" not in given:
         del values["pelvis_height_m"]  # other legs: their own standing height (KeyframeParams derives it)
+    if "leg_length_m" in given and "ankle_height_m" not in given:
+        del values["ankle_height_m"]  # and their own ankle height
     values.update(given)
     values["fps"] = float(fps if fps is not None else take.fps or 30.0)
     return KeyframeParams.from_json(values)
