@@ -68,12 +68,13 @@ def test_every_frame_in_blender_is_the_model_within_a_millimetre(played, foot):
 
 @pytest.mark.parametrize("foot", ["left", "right"])
 def test_targets_and_figure_feet_stay_on_their_footprints_through_each_stance(played, foot):
-    take, frames = played[2], played[3]
+    anim, take, frames = played[1], played[2], played[3]
     times, model, target, bone = in_blender(played, foot)
     checked = 0
     for fp in (f for f in take.footprints if f.foot == foot):
         inside = (times >= fp.start) & (times <= fp.end)
-        print_ = np.array([fp.world.x, fp.world.y, 0.0])
+        # At foot-flat the ankle stands over its footprint at the ankle's height (docs/motion.md).
+        print_ = np.array([fp.world.x, fp.world.y, anim.params.ankle_height_m])
         # Where the model has the ankle on the footprint (foot-flat: a rolling foot's ankle moves by design).
         flat = inside & (np.linalg.norm(model - print_, axis=1) < 1e-6)
         if not flat.any():

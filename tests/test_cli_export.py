@@ -103,7 +103,8 @@ def test_every_exporter_end_to_end(tmp_path, take_file, capsys):
     assert_clean(report)
     _, curves = read_gltf(out / "walk.glb")
     x, y, z, _h = evaluate(expected.tracks["pelvis"], 1.3)
-    assert sample(curves[("pelvis", "translation")], 1.3) == pytest.approx((x, z, -y), abs=1e-6)
+    # LINEAR keys within keyfit.POSE_TOLERANCE (0.5 mm per axis; docs/keyframes.md, "glTF 2.0")
+    assert sample(curves[("pelvis", "translation")], 1.3) == pytest.approx((x, z, -y), abs=5.1e-4)
     # Character Studio: the other helper's readers parse what we asked for.
     from penwalk.export.maxscript import read_data
     from penwalk.export.stp import read_stp
