@@ -27,7 +27,7 @@ def replayed_session():
 
 def test_the_event_is_one_of_the_engine_events_with_its_changes():
     assert FOOTPRINT_CHANGED in ENGINE_EVENTS and "on_footprint_removed" not in ENGINE_EVENTS
-    assert FOOTPRINT_CHANGES == ("edited", "removed")
+    assert FOOTPRINT_CHANGES == ("edited", "removed", "inserted")
 
 
 def test_the_segmenter_raises_it_for_an_undo_and_for_each_footprint_a_swap_relabels():
@@ -57,7 +57,8 @@ def test_the_page_and_a_session_handler_hear_the_same_changes():
     n = len(session.take.footprints)
     assert handler == [(i, "edited") for i in range(n)]
     # The page (and its live link, which applies the same messages) replaces each footprint by index.
-    assert told == [{"type": "footprint", "fp": footprint_message(fp)} for fp in session.take.footprints]
+    assert told == [{"type": "footprint", "fp": footprint_message(fp), "change": "edited", "before": fp.index}
+                    for fp in session.take.footprints]
     told.clear()
     session.undo()
     assert handler[-1] == (n - 1, "removed")

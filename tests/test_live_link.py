@@ -287,6 +287,48 @@ def test_the_link_sends_footprints_undo_pause_and_the_keys_of_the_take(listener)
     assert out.getvalue().splitlines() == [f"penwalk: linked to Blender at 127.0.0.1:{listener.port}"]
 
 
+def test_edits_that_renumber_the_take_reach_the_listener_marker_for_marker(listener):
+    """A delete, an insert and a retime that reorders renumber the take: Blender's markers, by index, follow."""
+    from penwalk.run.blender_link import footprint_snapshot
+    from penwalk.take.edits import Edit
+
+    session = _session()
+    link = blender_link.link_for_session(session, str(listener.address), out=io.StringIO())
+    markers: dict[int, dict] = {}  # what the add-on keeps (live.LiveTake: a marker per index)
+    events: list = []
+
+    def shown() -> list:
+        for kind, _, m in listener.take_events():
+            events.append((kind, m))
+            if kind == "message" and m["type"] == "footprint":
+                markers[m["fp"]["index"]] = m["fp"]
+            elif kind == "message" and m["type"] == "removed":
+                markers.pop(m["index"], None)
+        return [markers[i] for i in sorted(markers)]
+
+    def in_step(what: str) -> None:
+        wait_until(lambda: shown() == [footprint_snapshot(fp) for fp in session.take.footprints], what)
+        assert link.state == "linked", link.problem
+
+    for i in range(6):
+        _commit(session, i)
+    in_step("six markers")
+    assert session.edit(Edit("delete", "right", 0.5)) is None
+    in_step("the delete of step 2, the later ones renumbered")
+    assert session.edit(Edit("insert", "right", 0.25, {"end": 0.4, "x_mm": 160.0, "y_mm": 199.0,
+                                                        "heading_deg": 3.0})) is None
+    in_step("the insert before step 2")
+    assert session.edit(Edit("retime", "left", 0.0, {"new_start": 0.3, "new_end": 0.9})) is None
+    assert session.take.footprints[0].start == 0.25  # the retimed step went later in the take's order
+    in_step("the retime that reordered the take")
+    assert session.undo_edit() and session.undo_edit() and session.undo_edit()
+    in_step("three undos")
+    link.finish(session.take)
+    link.close()
+    wait_until(lambda: shown() is not None and events[-1][0] == "closed", "the take's end at the listener")
+    assert len(markers) == 6 and [m for kind, m in events if kind == "message"][-1]["footprints"] == 6
+
+
 # --- the command line: checked before anything is written -------------------------------------
 
 

@@ -19,7 +19,7 @@ def make_take():
 def test_each_undo_restores_the_take_and_tells_the_views():
     take = make_take()
     told = []
-    editor = TakeEditor(take, lambda event, *args: told.append((event, args[-1] if len(args) > 1 else None)))
+    editor = TakeEditor(take, lambda event, *args: told.append((event, args[1])))
     deleted = take.footprints[1]
     before = [(f.foot, f.start, f.end, f.x_mm, f.y_mm, f.heading_deg) for f in take.footprints]
     for edit in [Edit("retime", "left", 1.0, {"new_start": 1.1, "new_end": 1.8}),
@@ -30,7 +30,7 @@ def test_each_undo_restores_the_take_and_tells_the_views():
     assert [f.foot for f in take.footprints] == ["left", "left", "right"]
     assert take.source["edits"] == {"file": None, "applied": 4, "unmatched": 0}
     assert told == [("on_footprint_changed", "edited"), ("on_footprint_changed", "removed"),
-                    ("on_footprint", None), ("on_footprint_changed", "edited")]
+                    ("on_footprint_changed", "inserted"), ("on_footprint_changed", "edited")]
     refused = editor.apply(Edit("insert", "left", 1.11, {"end": 1.5, "x_mm": 1.0, "y_mm": 1.0, "heading_deg": 0.0}))
     assert refused is not None and "touches down there already" in refused and len(editor.edits) == 4
     while editor.undo():

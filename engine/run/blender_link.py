@@ -29,6 +29,7 @@ from typing import Any, Final, TextIO
 
 from ..formats import livelink as wire
 from ..motion import keyframes as kf
+from ..take.events import index_change
 
 QUEUE_SIZE: Final = 10_000  # events the take may be ahead of the link (a footprint is one)
 CONNECT_TIMEOUT_S: Final = 2.0
@@ -101,8 +102,14 @@ class BlenderLink:
     def _committed(self, fp: Any) -> None:
         self._put(("footprint", footprint_snapshot(fp)))
 
-    def _changed(self, fp: Any, change: str) -> None:
-        self._put(("removed", int(fp.index)) if change == "removed" else ("footprint", footprint_snapshot(fp)))
+    def _changed(self, fp: Any, change: str, before: int | None = None) -> None:
+        out, into = index_change(fp, change, before)
+        if into is None and out is not None:
+            self._put(("removed", out))
+        elif out == into:
+            self._put(("footprint", footprint_snapshot(fp)))
+        else:  # an edit renumbered the take (penwalk.take.events.index_change)
+            self._put(("moved", out, footprint_snapshot(fp)))
 
     def _put(self, event: tuple[Any, ...]) -> None:
         if self._dead.is_set():
@@ -224,8 +231,9 @@ class BlenderLink:
                 self._mirror[event[1]["index"]] = event[1]
                 self._touched.add(event[1]["index"])
             elif kind == "removed":
-                self._mirror.pop(event[1], None)
-                self._touched.add(event[1])
+                self._move(event[1], None)
+            elif kind == "moved":
+                self._move(event[1], event[2])
             elif kind == "pause":
                 self._send({"type": "pause", "paused": event[1], "t": event[2]})
             elif kind == "end":
@@ -235,6 +243,23 @@ class BlenderLink:
             elif kind == "close":
                 return False
         return None
+
+    def _move(self, out: int | None, fp: dict[str, Any] | None) -> None:
+        """The take renumbered (``index_change``): ``fp`` left index ``out`` (None: it is new) for ``fp["index"]``.
+
+        Blender's markers are by index: every index from the first that moved is touched, so
+        ``_sync`` sends those whose footprint is another now (and removes the last, if the take shrank).
+        """
+        order = [self._mirror[i] for i in sorted(self._mirror)]
+        length = len(order)
+        if out is not None and out < len(order):
+            del order[out]
+        into = None if fp is None else min(fp["index"], len(order))
+        if fp is not None and into is not None:
+            order.insert(into, fp)
+        first = min(i for i in (out, into) if i is not None)
+        self._mirror = {i: s if s["index"] == i else {**s, "index": i} for i, s in enumerate(order)}
+        self._touched |= set(range(first, max(length, len(order))))
 
     def _sync(self, *, whole: bool = False) -> kf.Animation | None:
         """Send the footprints that changed, then the keys that changed; the animation synthesised.

@@ -32,6 +32,7 @@ import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE, Kind, ToolClass
 from ..tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
+from ..take.events import index_change
 from ..web.clock import ClockOffset
 from .base import RingSource
 
@@ -318,11 +319,14 @@ class WebSource(RingSource):
         def footprint(fp: Any) -> None:
             self._tell({"type": "footprint", "fp": footprint_message(fp)})
 
+        def changed(fp: Any, change: str, before: int | None = None) -> None:
+            out, into = index_change(fp, change, before)  # the page renumbers its copy by the same rule
+            self._tell({"type": "removed", "index": out} if into is None
+                       else {"type": "footprint", "fp": footprint_message(fp), "change": change, "before": out})
+
         session.push_handlers(
             on_footprint=footprint,
-            on_footprint_changed=lambda fp, change: self._tell(
-                {"type": "removed", "index": fp.index} if change == "removed"
-                else {"type": "footprint", "fp": footprint_message(fp)}),  # the page replaces it by index
+            on_footprint_changed=changed,
             on_stride_warning=lambda fp, stride, lo, hi: self._tell(
                 {"type": "stride", "index": fp.index, "stride_m": round(stride, 4), "low_m": lo, "high_m": hi}),
             on_foot_down=lambda fp: self._tell({"type": "foot_down", "serial": fp.serial, "foot": fp.foot}),

@@ -44,8 +44,9 @@ class TakeEditor:
     Args:
         take: the take edited in place.
         dispatch: ``dispatch(event, *args)`` tells the views (``penwalk.take.events``):
-            ``on_footprint_changed(fp, "edited" | "removed")``, ``on_footprint(fp)`` for a
-            footprint inserted (or a delete undone).
+            ``on_footprint_changed(fp, change, before)`` with ``change`` ``"edited"``,
+            ``"removed"`` or ``"inserted"`` (a delete undone too) and ``before`` the index
+            ``fp`` had before (None for one inserted): ``index_change`` says what moved.
         stem: the take's stem, whose ``STEM.edits.json`` ``save`` writes (None: kept in memory).
 
     Attributes:
@@ -117,12 +118,14 @@ class TakeEditor:
         elif done.removed is not None:
             take.footprints.append(done.removed)
             take.sort_and_index()
-            self._dispatch("on_footprint", done.removed)
+            self._dispatch(FOOTPRINT_CHANGED, done.removed, "inserted", None)
         elif done.inverse is not None:
             target = find_footprint(take, done.inverse.foot, done.inverse.start)
+            before = None if target is None else target.index
             apply_edits(take, [done.inverse])
             if target is not None:
-                self._dispatch(FOOTPRINT_CHANGED, target, "removed" if done.inverse.op == "delete" else "edited")
+                self._dispatch(FOOTPRINT_CHANGED, target, "removed" if done.inverse.op == "delete" else "edited",
+                               before)
         self._undone.append(done)
         self._changed()
         return True
@@ -143,16 +146,17 @@ class TakeEditor:
         take = self.take
         fp = find_footprint(take, edit.foot, edit.start) if edit.op != "insert" else None
         before = None if fp is None else (fp.x_mm, fp.y_mm, fp.heading_deg, fp.start, fp.end)
+        index = None if fp is None else fp.index  # a delete or a retime renumbers the take
         unmatched = apply_edits(take, [edit])
         if unmatched:
             return str(unmatched[0])
         if edit.op == "insert":
             new = find_footprint(take, edit.foot, edit.start)
-            self._dispatch("on_footprint", new)
+            self._dispatch(FOOTPRINT_CHANGED, new, "inserted", None)
             return _Done(edit, Edit("delete", edit.foot, edit.start), None)
         assert fp is not None and before is not None  # apply_edits matched it
         if edit.op == "delete":
-            self._dispatch(FOOTPRINT_CHANGED, fp, "removed")
+            self._dispatch(FOOTPRINT_CHANGED, fp, "removed", index)
             return _Done(edit, None, fp)
         x, y, heading, start, end = before
         inverse = {
@@ -160,7 +164,7 @@ class TakeEditor:
             "turn": Edit("turn", fp.foot, fp.start, {"heading_deg": heading}),
             "retime": Edit("retime", fp.foot, fp.start, {"new_start": start, "new_end": end}),
         }[edit.op]
-        self._dispatch(FOOTPRINT_CHANGED, fp, "edited")
+        self._dispatch(FOOTPRINT_CHANGED, fp, "edited", index)
         return _Done(edit, inverse, None)
 
     def _changed(self) -> None:

@@ -34,11 +34,29 @@ ENGINE_EVENTS = (
 
 
 FOOTPRINT_CHANGED: Final = "on_footprint_changed"
-# What ``on_footprint_changed`` says happened: the one event every consumer of a take hears for
-# any change to a footprint it was already told of (the window, the page and its live link, the
-# take's files), whoever made it (the segmenter, the take's session).
-FootprintChange = Literal["edited", "removed"]
-FOOTPRINT_CHANGES: Final = ("edited", "removed")
+# What ``on_footprint_changed(fp, change, before=None)`` says happened: the one event every consumer
+# of a take hears for any change to its footprints after they were committed (the window, the page,
+# its live link, the take's files), whoever made it (the segmenter, the take's editor).
+FootprintChange = Literal["edited", "removed", "inserted"]
+FOOTPRINT_CHANGES: Final = ("edited", "removed", "inserted")
+
+
+def index_change(fp: Any, change: str, before: int | None = None) -> tuple[int | None, int | None]:
+    """How a change moved the take's footprints: ``(out, into)``, the rule every index-keyed copy follows.
+
+    The footprint left the take's list at index ``out`` (None: it is new) and entered it at
+    ``into`` (None: it left); the footprints after ``out`` moved down by one, then those from
+    ``into`` on up by one.  ``before`` is the index an edited footprint had before the edit
+    (None: where it is; a retime may move it in the take's time order).
+
+    >>> from types import SimpleNamespace as Fp
+    >>> index_change(Fp(index=3), "edited"), index_change(Fp(index=1), "edited", 4)
+    ((3, 3), (4, 1))
+    >>> index_change(Fp(index=2), "removed"), index_change(Fp(index=0), "inserted")
+    ((2, None), (None, 0))
+    """
+    out = None if change == "inserted" else (fp.index if before is None else before)
+    return out, None if change == "removed" else fp.index
 
 
 class EventDispatcher:

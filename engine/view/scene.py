@@ -83,9 +83,9 @@ class Scene:
         """A footprint was committed: it appears at the next frame."""
         self._events.append(("add", fp, ()))
 
-    def on_footprint_changed(self, fp: Footprint, change: str) -> None:
-        """A footprint was undone (it disappears at the next frame) or edited (it is drawn again)."""
-        self._events.append(("remove" if change == "removed" else "redraw", fp, ()))
+    def on_footprint_changed(self, fp: Footprint, change: str, before: int | None = None) -> None:
+        """A footprint was undone or deleted (it disappears at the next frame), edited (drawn again) or inserted."""
+        self._events.append(({"removed": "remove", "inserted": "add"}.get(change, "redraw"), fp, ()))
 
     def on_stride_warning(self, fp: Footprint, stride_m: float, low_m: float, high_m: float) -> None:
         """A footprint's stride is out of range: at the next frame, red footprint, banner, tone."""

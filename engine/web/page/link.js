@@ -18,13 +18,16 @@ function applyTakeMessage(take, msg) {
       take.recording = msg.recording;
       take.footprints = msg.footprints.slice();
       return true;
-    case "footprint":
+    case "footprint":   // committed (new, or replacing its index), or changed: `change` and `before` (below)
+      if (msg.change && msg.before !== msg.fp.index) {
+        if (msg.before !== null) takeOut(take, msg.before);
+        makeRoom(take, msg.fp.index);
+      }
       take.footprints = take.footprints.filter((f) => f.index !== msg.fp.index);
       take.footprints.push(msg.fp);
       return true;
     case "removed":
-      take.footprints = take.footprints.filter((f) => f.index !== msg.index);
-      delete take.warnings[msg.index];
+      takeOut(take, msg.index);
       return true;
     case "stride":
       take.warnings[msg.index] = msg;
@@ -36,6 +39,24 @@ function applyTakeMessage(take, msg) {
       return false;
   }
 }
+
+// A change renumbers the take as penwalk.take.events.index_change says: the footprint leaves the
+// list at `before` (those after it move down by one) and enters it at its index (those from
+// there on move up by one).  The take's stride warnings, kept by index, move with them.
+function renumber(take, shift) {
+  const warnings = {};
+  for (const [i, w] of Object.entries(take.warnings)) {
+    const to = shift(Number(i));
+    if (to !== null) warnings[to] = { ...w, index: to };
+  }
+  take.warnings = warnings;
+  take.footprints = take.footprints.filter((f) => shift(f.index) !== null)
+    .map((f) => (shift(f.index) === f.index ? f : { ...f, index: shift(f.index) }));
+}
+
+function takeOut(take, at) { renumber(take, (i) => (i === at ? null : i > at ? i - 1 : i)); }
+
+function makeRoom(take, at) { renumber(take, (i) => (i >= at ? i + 1 : i)); }
 
 // -- the plan on the screen (one rule for the page's input and the link's drawing) ---------
 // `plan` is the plan's rectangle on the screen in CSS px ({x, y, w, h}) and whether it is drawn
@@ -281,7 +302,7 @@ function penwalkLink(post) {
   function receive(msg) {
     const arrived = now();
     // A footprint of a new index, while recording, goes on top of the others: drawn alone.
-    const fresh = msg.type === "footprint" && take.recording && !!background
+    const fresh = msg.type === "footprint" && !msg.change && take.recording && !!background
       && !take.footprints.some((f) => f.index === msg.fp.index);
     const changed = applyTakeMessage(take, msg);
     let timing = null;
