@@ -32,6 +32,7 @@ import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE, Kind, ToolClass
 from ..tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
+from ..take.edits import Edit
 from ..take.events import index_change
 from ..web.clock import ClockOffset
 from .base import RingSource
@@ -224,6 +225,7 @@ class WebSource(RingSource):
         self._actions: deque[tuple[int, str]] = deque()  # (after records, action) not yet applied
         self.on_action: Callable[[str], None] | None = None  # the take's controls (bind_session)
         self.on_output: Callable[[dict[str, Any]], None] | None = None  # what the page is told
+        self.on_edit: Callable[[Edit], None] | None = None  # the page's footstep edits (bind_session)
         self.session: Any = None  # the take it drives (bind_session)
         self.serving = asyncio.Event()  # set once the server accepts connections
         self.log_stopped: dict[str, Any] | None = None  # why the log stopped (a full disk) and what it kept
@@ -250,7 +252,15 @@ class WebSource(RingSource):
         self._log({"at": arrival_ns, "open": hello})
 
     def message(self, msg: dict[str, Any], arrival_ns: int) -> None:
-        """One validated message from the performer's page: decoded, then logged (the log holds what the take has)."""
+        """One validated message from the performer's page: decoded, then logged (the log holds what the take has).
+
+        A footstep edit is the take's editor's (``bind_session``), applied now and never logged:
+        edits live in ``TAKE.edits.json``, so a replay of the log does not make them again.
+        """
+        if msg["type"] == "edit":
+            if self.on_edit is not None:
+                self.on_edit(Edit(msg["op"], msg["foot"], msg["start"]))
+            return
         self.messages += 1
         records = self.decoder.decode(msg, arrival_ns)
         self._log({"at": arrival_ns, "msg": msg})
@@ -305,6 +315,13 @@ class WebSource(RingSource):
                     session.toggle_recording()
 
         self.on_action = act
+
+        def edit(operation: Edit) -> None:
+            reason = session.edit(operation)  # the window's own route: penwalk.take.editor, TAKE.edits.json
+            if reason is not None:
+                self._tell({"type": "edit_refused", "reason": reason})
+
+        self.on_edit = edit
         previous = session.on_pause_change
 
         def pause_changed(paused: bool, t: float) -> None:

@@ -11,7 +11,7 @@
 ...     print(exc.code, exc)
 1008 event 0: x 7 outside [-1, 2]
 
-The four message types, their fields and ranges, and the close code (``MessageError.code``,
+The message types, their fields and ranges, and the close code (``MessageError.code``,
 RFC 6455 7.4.1) a message breaking a rule gets: docs/web.md, "Messages" and "Security".
 """
 
@@ -20,6 +20,9 @@ from __future__ import annotations
 import json
 import math
 from typing import Any, Final
+
+from ..take.footprints import FEET
+from ..take.span import MAX_TAKE_S
 
 PROTOCOL_VERSION: Final = 1
 MAX_MESSAGE_BYTES: Final = 64 * 1024
@@ -34,7 +37,10 @@ RATE_BURST: Final = 250
 EVENT_TYPES: Final = frozenset({"down", "move", "up", "cancel", "leave"})
 POINTER_TYPES: Final = frozenset({"touch", "pen", "mouse"})
 CONTROL_ACTIONS: Final = frozenset({"pause", "undo", "swap", "save", "finish"})
-MESSAGE_TYPES: Final = frozenset({"hello", "pointers", "control", "ping"})
+MESSAGE_TYPES: Final = frozenset({"hello", "pointers", "control", "ping", "edit"})
+EDIT_OPERATIONS: Final = frozenset({"delete"})
+"""The footstep edits the page makes (docs/edits.md, "On the page"): the selected footprint deleted."""
+
 POSITION_RANGE: Final = (-1.0, 2.0)
 """Plan fractions accepted (a finger may stray beyond the plan; it is clamped to the edge)."""
 MAX_PAGE_TIME_MS: Final = 1e14
@@ -130,6 +136,13 @@ def validate(msg: Any) -> dict[str, Any]:
         if not isinstance(action, str) or action not in CONTROL_ACTIONS:
             raise MessageError(f"action must be one of {', '.join(sorted(CONTROL_ACTIONS))}, not {json.dumps(action)}")
         out["action"] = action
+    elif kind == "edit":
+        op, foot = msg.get("op"), msg.get("foot")
+        if not isinstance(op, str) or op not in EDIT_OPERATIONS:
+            raise MessageError(f"op must be one of {', '.join(sorted(EDIT_OPERATIONS))}, not {json.dumps(op)}")
+        if not isinstance(foot, str) or foot not in FEET:
+            raise MessageError(f"foot must be left or right, not {json.dumps(foot)}")
+        out.update(op=op, foot=foot, start=_number(msg.get("start"), "start", 0.0, MAX_TAKE_S))
     else:  # ping
         out["id"] = _integer(msg.get("id"), "id", 0, 2**53)
     return out

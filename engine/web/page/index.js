@@ -31,7 +31,7 @@
     connected: false, config: null, footprints: [], warnings: {}, recording: true, closed: null,
     contacts: {}, arrivalsMs: [], roundTripsMs: [], liftToDrawnMs: [], drawnFrames: 0, sentEvents: 0,
     busy: false, ready: false, floorplanLoaded: false, linkInWorker: false, logStopped: null,
-    hint: null, offPlan: 0,
+    hint: null, offPlan: 0, selecting: false, selected: null, editRefused: null,
   };
 
   let queue = [], plan = null, audio = null, frameRequested = false, hintTimer = null;
@@ -189,6 +189,7 @@
   // A message from the engine, after the link has drawn what it changes (timing: of a footprint).
   function receive(msg, timing) {
     applyTakeMessage(state, msg);
+    keepSelection();
     switch (msg.type) {
       case "welcome":
         state.connected = true;
@@ -209,7 +210,11 @@
         break;
       case "removed":
       case "state":
-        updateStatus();
+        if (!state.selected) updateStatus();
+        break;
+      case "edit_refused":
+        state.editRefused = msg.reason;
+        setStatus(msg.reason, true);
         break;
       case "stride":
         setStatus(`step ${msg.stride_m.toFixed(2)} m: outside ${msg.low_m.toFixed(2)}–${msg.high_m.toFixed(2)} m`, true);
@@ -263,10 +268,75 @@
     if (queue.length) flush(lift);
   }
 
+  // -- Select mode: a touch picks the footprint under it instead of stepping ----------------
+  // (docs/edits.md, "On the page"): Delete then deletes it through the take's editor, as the
+  // window's Delete key does.
+  const selectButton = document.getElementById("select"), deleteButton = document.getElementById("delete");
+
+  function setSelecting(on) {
+    if (on) liftAll();                             // what is down is lifted where it is: no step is half made
+    state.selecting = on;
+    selectButton.classList.toggle("on", on);
+    selectButton.setAttribute("aria-pressed", String(on));
+    if (!on) select(null);
+  }
+
+  function select(fp) {
+    state.selected = fp ? { index: fp.index, foot: fp.foot, start: fp.start } : null;
+    deleteButton.disabled = !fp;
+    toLink({ op: "select", index: fp ? fp.index : null });
+    if (fp) setStatus(`step ${contactNumber(fp)} selected: Delete deletes it`);
+    else updateStatus();
+  }
+
+  // The number the plan shows on a footprint (link.js: contacts from 1; a slide piece shares its contact's).
+  function contactNumber(fp) {
+    let count = 0;
+    const last = {};
+    for (const f of [...state.footprints].sort((a, b) => a.index - b.index)) {
+      if (!(f.slide && last[f.foot])) count++;
+      last[f.foot] = true;
+      if (f.index === fp.index) return count;
+    }
+    return fp.index + 1;
+  }
+
+  // The footprint nearest a touch (CSS px), within a sole's length of its centre (link.js soleLength).
+  function footprintAt(x, y) {
+    const cfg = state.config;
+    if (!cfg || !plan) return null;
+    const reach = Math.max(18, 260 / cfg.scale / cfg.width_mm * (plan.rotated ? plan.h : plan.w));
+    let best = null, bestD = reach;
+    for (const fp of state.footprints) {
+      const [fx, fy] = planToScreen(plan, fp.x_mm / cfg.width_mm, fp.y_mm / cfg.height_mm);
+      const d = Math.hypot(fx - x, fy - y);
+      if (d <= bestD) { best = fp; bestD = d; }
+    }
+    return best;
+  }
+
+  function onSelectPointer(e) {
+    if (e.type !== "pointerdown") return;
+    const rect = canvas.getBoundingClientRect();
+    const hit = footprintAt(e.clientX - rect.left, e.clientY - rect.top);
+    if (hit) select(hit);
+    else { select(null); hint("No footprint there: touch one to select it"); }
+  }
+
+  // The selection follows the take: the same footprint (foot and touch-down) after a renumbering, or none.
+  function keepSelection() {
+    const s = state.selected;
+    if (!s) return;
+    const fp = state.footprints.find((f) => f.foot === s.foot && f.start === s.start);
+    if (!fp) select(null);
+    else if (fp.index !== s.index) select(fp);
+  }
+
   function onPointer(e) {
     e.preventDefault();
     unlockAudio();
     if (!plan) return;
+    if (state.selecting) { onSelectPointer(e); return; }
     const type = EVENT_TYPES[e.type];
     const pointerType = e.pointerType === "pen" || e.pointerType === "mouse" ? e.pointerType : "touch";
     if (type === "down") canvas.setPointerCapture(e.pointerId);
@@ -371,6 +441,11 @@
   document.getElementById("swap").onclick = control("swap");
   document.getElementById("save").onclick = control("save");
   document.getElementById("finish").onclick = control("finish");
+  selectButton.onclick = () => setSelecting(!state.selecting);
+  deleteButton.onclick = () => {
+    const s = state.selected;
+    if (s) toLink({ op: "edit", edit: { op: "delete", foot: s.foot, start: s.start } });
+  };
   document.getElementById("fullscreen").onclick = () => {
     const el = document.documentElement;
     const request = el.requestFullscreen || el.webkitRequestFullscreen;

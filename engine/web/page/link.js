@@ -98,6 +98,7 @@ function penwalkLink(post) {
   const LEFT = "rgb(40,110,230)", RIGHT = "rgb(240,140,20)", UNBOUND = "rgb(150,150,150)";
   const WARNING = "rgb(220,20,30)", PAPER = "rgb(250,250,246)", GRID = "rgb(205,208,214)";
   const GRID_MAJOR = "rgb(150,156,168)", BACKGROUND = "rgb(48,50,56)", NUMBER = "rgb(15,15,20)";
+  const SELECTED = "rgb(255,170,0)";   // penwalk.view.palette.SELECTED
   const PING_MS = 2000;
   // On connecting, a burst of pings gives the engine's clock estimate (penwalk/web/clock.py:
   // the fastest message's delay) a good minimum before the first touch.
@@ -107,6 +108,7 @@ function penwalkLink(post) {
   let canvas = null, ctx = null, view = null, plan = null, image = null, background = null;
   let ws = null, connected = false, pingId = 0, drawnFrames = 0, ua = "";
   let lastUp = null;   // the latest lift: when its message was sent and the pointerup's own time
+  let selected = null; // the index of the footprint Select mode picked, ringed on the plan
   // Page time: performance.timeOrigin is on the clock the page's event times are on (W3C High
   // Resolution Time, https://www.w3.org/TR/hr-time-3/#dom-performance-timeorigin), in a worker too.
   const now = () => performance.timeOrigin + performance.now();
@@ -215,6 +217,16 @@ function penwalkLink(post) {
     ctx.fillText(String(contact.number), x + length * 0.45, y - length * 0.3);
   }
 
+  // The selection's ring (the window's amber, penwalk.view.palette.SELECTED).
+  function drawSelection(fp) {
+    const [x, y] = toScreen(fp.x_mm, fp.y_mm);
+    ctx.strokeStyle = SELECTED;
+    ctx.lineWidth = 3;
+    ctx.beginPath();
+    ctx.arc(x, y, soleLength() * 0.62, 0, 2 * Math.PI);
+    ctx.stroke();
+  }
+
   // The plan (image or grid) is drawn once per layout into a canvas of its own; each drawing
   // copies it (one blit) and draws the footprints over it.
   function drawBackground() {
@@ -246,6 +258,8 @@ function penwalkLink(post) {
     if (take.config) {
       const shown = contacts();
       for (const fp of take.footprints) drawFootprint(fp, shown.get(fp.index));
+      const picked = take.footprints.find((f) => f.index === selected);
+      if (picked) drawSelection(picked);
     }
     if (!take.recording) {
       ctx.fillStyle = "rgba(220,20,30,0.9)";
@@ -357,6 +371,13 @@ function penwalkLink(post) {
       }
       case "control":
         send({ type: "control", t: now(), action: m.action });
+        break;
+      case "select":       // the footprint Select mode picked (index.js), ringed; null: none
+        selected = m.index;
+        draw();
+        break;
+      case "edit":         // a footstep edit of the selected footprint: {op, foot, start}
+        send({ type: "edit", t: now(), op: m.edit.op, foot: m.edit.foot, start: m.edit.start });
         break;
       default:
         break;
