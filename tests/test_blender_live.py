@@ -146,6 +146,34 @@ def flood(address: wire.Address, stop: threading.Event) -> int:
     return n
 
 
+def assert_scene_is_the_import(live: dict, imported: dict, footprints: list[dict]) -> None:
+    """The live take's collection (Blender's dump) is the import's: keys, recorded properties, a marker per footprint."""
+    assert live["live"] == "ended" and live["rig"] and imported["rig"]
+    # the keys: every F-curve of the three empties, point for point, handles and all
+    assert set(live["tracks"]) == {"left_foot", "right_foot", "pelvis"}
+    for name, curves in imported["tracks"].items():
+        assert [c[:2] for c in live["tracks"][name]] == [c[:2] for c in curves], name
+        assert curves and all(c[2] for c in curves)
+        for mine, theirs in zip(live["tracks"][name], curves, strict=True):
+            assert len(mine[2]) == len(theirs[2]), (name, mine[:2])
+            for a, b in zip(mine[2], theirs[2], strict=True):
+                assert a[3:] == b[3:]  # interpolation and handle types
+                for pa, pb in zip(a[:3], b[:3], strict=True):
+                    assert pa == pytest.approx(pb, abs=1e-6)  # Blender stores float32 either way
+    assert set(live["props"]) == set(imported["props"]) == {"penwalk_params", "penwalk_pauses", "penwalk_footsteps"}
+    for key, value in imported["props"].items():
+        assert json.loads(live["props"][key]) == json.loads(value), key  # the same values through JSON both ways
+    assert live["unreachable"] == imported["unreachable"]
+    assert_markers_on(live["markers"], footprints)
+
+
+def assert_markers_on(markers: list, footprints: list[dict]) -> None:
+    """A marker per footprint, by index, on its world pose."""
+    assert [m[:2] for m in markers] == [[f["index"], f["foot"]] for f in footprints]
+    for m, f in zip(markers, footprints, strict=True):
+        assert m[2][:2] == pytest.approx([f["world"]["x"], f["world"]["y"]], abs=1e-4)
+
+
 def test_a_replay_streams_the_walk_and_the_scene_equals_the_import(walk, blender):
     address = wire.parse_address(blender.address)
     stop = threading.Event()
@@ -167,26 +195,7 @@ def test_a_replay_streams_the_walk_and_the_scene_equals_the_import(walk, blender
     scene = blender.dump([walk / "live" / "walk.keyframes.json"])
     live = scene["penwalk walk"]
     imported = next(v for k, v in scene.items() if k.startswith("penwalk walk.") and v.get("live") is None)
-    assert live["live"] == "ended" and live["rig"] and imported["rig"]
-    # the keys: every F-curve of the three empties, point for point, handles and all
-    assert set(live["tracks"]) == {"left_foot", "right_foot", "pelvis"}
-    for name, curves in imported["tracks"].items():
-        assert [c[:2] for c in live["tracks"][name]] == [c[:2] for c in curves], name
-        assert curves and all(c[2] for c in curves)
-        for mine, theirs in zip(live["tracks"][name], curves, strict=True):
-            assert len(mine[2]) == len(theirs[2]), (name, mine[:2])
-            for a, b in zip(mine[2], theirs[2], strict=True):
-                assert a[3:] == b[3:]  # interpolation and handle types
-                for pa, pb in zip(a[:3], b[:3], strict=True):
-                    assert pa == pytest.approx(pb, abs=1e-6)  # Blender stores float32 either way
-    assert set(live["props"]) == set(imported["props"]) == {"penwalk_params", "penwalk_pauses", "penwalk_footsteps"}
-    for key, value in imported["props"].items():
-        assert json.loads(live["props"][key]) == json.loads(value), key  # the same values through JSON both ways
-    assert live["unreachable"] == imported["unreachable"]
-    # a marker per footprint, on its world pose
-    assert [m[:2] for m in live["markers"]] == [[f["index"], f["foot"]] for f in take["footprints"]]
-    for m, f in zip(live["markers"], take["footprints"], strict=True):
-        assert m[2][:2] == pytest.approx([f["world"]["x"], f["world"]["y"]], abs=1e-4)
+    assert_scene_is_the_import(live, imported, take["footprints"])
     notes = " ".join(blender.progress()["notes"])
     assert "refused" in notes  # the flood was turned away, and said so in the panel
 
@@ -220,6 +229,56 @@ def test_an_undo_in_penwalk_removes_the_marker_in_blender(blender):
     blender.wait_take("undo", "ended")
     scene = blender.dump([])
     assert [m[0] for m in scene["penwalk undo"]["markers"]] == [0, 1]
+
+
+def test_edits_during_the_take_reach_blender_and_its_end_equals_the_import(blender, tmp_path):
+    """Edits in the window while the take runs (a delete and an insert that renumber it, a move, an undo)
+    reach Blender's markers as they are made; at the end the scene equals importing the edited take's files."""
+    from penwalk.run.record import save_checked_take
+    from penwalk.take.edits import Edit
+
+    session = TakeSession(tablet_by_model("XD-0912-U"), TakeConfig(output=str(tmp_path / "edited")))
+    link = link_for_session(session, blender.address)
+    for i in range(6):
+        fp = Footprint(0, "left" if i % 2 == 0 else "right", 0.5 * i, 0.5 * i + 0.6, 150 + (4 if i % 2 else -4),
+                       200 - 14 * i, 0.0, serial=1 if i % 2 == 0 else 2)  # fmt: skip
+        session.take.add(fp)
+        session.dispatch_event("on_footprint", fp)
+
+    def in_step(what: str) -> None:
+        want = [f.to_json() for f in session.take.footprints]
+        wait_until(lambda: _markers_match(blender.dump([]).get("penwalk edited", {}).get("markers"), want), what,
+                   timeout_s=60, poll_s=0.1)
+
+    in_step("six markers")
+    assert session.edit(Edit("delete", "right", 0.5)) is None  # what the window's Delete key sends
+    in_step("the delete, the later markers renumbered")
+    assert session.edit(Edit("insert", "right", 0.6, {"end": 0.9, "x_mm": 156.0, "y_mm": 190.0,
+                                                       "heading_deg": 4.0})) is None  # fmt: skip
+    in_step("the insert in the middle")
+    assert session.edit(Edit("move", "left", 2.0, {"x_mm": 140.0, "y_mm": 150.0})) is None
+    assert session.edit(Edit("turn", "right", 1.5, {"heading_deg": 20.0})) is None
+    assert session.undo_edit()  # the turn taken back
+    in_step("the move and the undone turn")
+    save_checked_take(session.take, tmp_path / "edited.footprints.json")
+    assert cli_main(["export", str(tmp_path / "edited.footprints.json"), "--keyframes",
+                     str(tmp_path / "edited.keyframes.json")]) == 0
+    link.finish(session.take)
+    link.close()
+    blender.wait_take("edited", "ended")
+    scene = blender.dump([tmp_path / "edited.keyframes.json"])
+    imported = next(v for k, v in scene.items() if k.startswith("penwalk edited.") and v.get("live") is None)
+    take = json.loads((tmp_path / "edited.footprints.json").read_text())
+    assert [f["start"] for f in take["footprints"]] == [0.0, 0.6, 1.0, 1.5, 2.0, 2.5]
+    assert_scene_is_the_import(scene["penwalk edited"], imported, take["footprints"])
+
+
+def _markers_match(markers: list | None, footprints: list[dict]) -> bool:
+    try:
+        assert_markers_on(markers or [], footprints)
+    except AssertionError:
+        return False
+    return True
 
 
 def test_a_killed_blender_leaves_the_take_as_it_would_be(walk, tmp_path):

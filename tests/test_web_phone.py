@@ -150,7 +150,7 @@ def test_the_page_uses_phone_and_tablet_screens_and_its_bar_fits(tmp_path):
             assert safe["top"] <= r["top"] and r["bottom"] <= safe["bottom"], (name, button)
         assert not _overlap(state["bar"], plan), name
         labels = [b["label"] for b in state["buttons"]]
-        assert labels == ["Pause", "Undo", "Swap feet", "Save", "Finish", "Full screen"], name
+        assert labels == ["Pause", "Undo", "Swap feet", "Save", "Finish", "Full screen", "Select", "Delete"], name
         for button in state["buttons"]:
             r = button["rect"]
             assert _inside(r, width, height) and not button["cut"], (name, button)
