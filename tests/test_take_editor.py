@@ -63,3 +63,30 @@ def test_edits_made_before_apply_first_stay_in_the_list_when_they_match_nothing_
     assert editor.undo() and editor.undo() and editor.undo()  # the edits made before are undoable too
     assert take.footprints[0].x_mm == 100.0 and editor.save() is not None
     assert load_edits(tmp_path / "walk.edits.json") == []
+
+
+def test_sorting_the_take_at_its_end_tells_each_move_so_an_index_keyed_copy_follows():
+    """A closing step inserted during the take, then steps walked before its time: at the end the take is
+    sorted, and each footprint that moved is told as ``index_change`` says (the page's and the link's rule)."""
+    from penwalk.take.events import index_change
+
+    take = make_take()
+    copy: list = []  # what the page and the live link keep: the footprints by index
+
+    def told(event, fp, change, before=None):
+        out, into = index_change(fp, change, before)
+        if out is not None:
+            copy.pop(out)
+        if into is not None:
+            copy.insert(into, (fp.foot, fp.start))
+
+    editor = TakeEditor(take, told)
+    copy[:] = [(f.foot, f.start) for f in take.footprints]
+    assert editor.apply(Edit("insert", "right", 3.0, {"end": 3.5, "x_mm": 150.0, "y_mm": 90.0,
+                                                      "heading_deg": 0.0})) is None
+    for start in (1.5, 2.0):  # walked after the insert, committed at the end of the list (the segmenter's Take.add)
+        take.add(Footprint(0, "left" if start == 2.0 else "right", start, start + 0.4, 150.0, 100.0, 0.0, serial=1))
+        copy.append((take.footprints[-1].foot, start))
+    assert [s for _, s in copy] == [0.0, 0.5, 1.0, 3.0, 1.5, 2.0]
+    editor.sort_take()
+    assert copy == [(f.foot, f.start) for f in take.footprints] and [s for _, s in copy] == [0.0, 0.5, 1.0, 1.5, 2.0, 3.0]

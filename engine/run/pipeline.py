@@ -249,7 +249,7 @@ class TakeSession(EventDispatcher):
             self.segmenter.raise_deferred()
         self.editor.apply_base()  # a replayed take's edits made before (docs/edits.md)
         if self.editor.edits:  # a footstep inserted or retimed while the take ran: its footprints in time order again
-            self.take.sort_and_index()
+            self.editor.sort_take()
         self.take.duration = max(self.now, self.take.duration)  # an inserted footprint may end later
 
     async def consume(self, source: Any) -> None:

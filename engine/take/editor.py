@@ -142,6 +142,20 @@ class TakeEditor:
         self._changed()
         return True
 
+    def sort_take(self) -> None:
+        """Put the take in time order again, telling the views each footprint that moved (``index_change``).
+
+        A step inserted ahead of the walk (a closing step during the take) is followed by the
+        steps walked after it, committed at the end of the list; at the take's end they go before it.
+        """
+        shown = list(self.take.footprints)  # the order the views know
+        self.take.sort_and_index()
+        for i, fp in enumerate(self.take.footprints):
+            at = next(j for j in range(i, len(shown)) if shown[j] is fp)
+            if at != i:
+                shown.insert(i, shown.pop(at))
+                self._dispatch(FOOTPRINT_CHANGED, fp, "edited", at)
+
     def _do(self, edit: Edit) -> _Done | str:
         take = self.take
         fp = find_footprint(take, edit.foot, edit.start) if edit.op != "insert" else None
