@@ -147,7 +147,7 @@ def flood(address: wire.Address, stop: threading.Event) -> int:
 
 
 def assert_scene_is_the_import(live: dict, imported: dict, footprints: list[dict]) -> None:
-    """The live take's collection (Blender's dump) is the import's: keys, recorded properties, a marker per footprint."""
+    """The live take's collection (Blender's dump) is the import's: keys, recorded properties, a marker a footprint."""
     assert live["live"] == "ended" and live["rig"] and imported["rig"]
     # the keys: every F-curve of the three empties, point for point, handles and all
     assert set(live["tracks"]) == {"left_foot", "right_foot", "pelvis"}

@@ -89,4 +89,5 @@ def test_sorting_the_take_at_its_end_tells_each_move_so_an_index_keyed_copy_foll
         copy.append((take.footprints[-1].foot, start))
     assert [s for _, s in copy] == [0.0, 0.5, 1.0, 3.0, 1.5, 2.0]
     editor.sort_take()
-    assert copy == [(f.foot, f.start) for f in take.footprints] and [s for _, s in copy] == [0.0, 0.5, 1.0, 1.5, 2.0, 3.0]
+    assert copy == [(f.foot, f.start) for f in take.footprints]
+    assert [s for _, s in copy] == [0.0, 0.5, 1.0, 1.5, 2.0, 3.0]

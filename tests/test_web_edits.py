@@ -44,7 +44,8 @@ def test_an_edit_message_is_checked_field_by_field(message, match):
 
 
 def _screen_xy(state: dict, fp: dict) -> tuple[int, int]:
-    x, y = plan_point(state["plan"], fp["x_mm"] / state["config"]["width_mm"], fp["y_mm"] / state["config"]["height_mm"])
+    cfg = state["config"]
+    x, y = plan_point(state["plan"], fp["x_mm"] / cfg["width_mm"], fp["y_mm"] / cfg["height_mm"])
     return round(x), round(y)
 
 
