@@ -7,7 +7,7 @@
 ``EditControls`` turns the window's mouse and keys into ``penwalk.take.edits.Edit``
 operations and hands each to the session (``Session.edit``), which applies it to the
 take with the code ``export`` and ``replay`` use (``penwalk.take.editor``); the take's
-``on_footprint_changed`` and ``on_footprint`` events then tell the views.  While a drag
+``on_footprint_changed`` event then tells the views.  While a drag
 lasts only this overlay moves; the take is edited once, on release, so a live take's
 consumer is not held up.  The controls: docs/edits.md, "In the window".
 """
