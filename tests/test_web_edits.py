@@ -112,6 +112,16 @@ async def _window_edits_on_the_page(tmp_path):
                 # an undo in the window (Ctrl+Z) takes the move back there too
                 assert await asyncio.to_thread(session.undo_edit)
                 await page_follows(page)
+                # a retime that puts a step after the other foot's next one: the two swap indices
+                f, g = session.take.footprints[2], session.take.footprints[3]
+                h = next(x for x in session.take.footprints[3:] if x.foot == f.foot)
+                new_start = g.start + 0.02
+                await asyncio.to_thread(window, Edit("retime", f.foot, f.start, {
+                    "new_start": round(new_start, 6), "new_end": round(min(h.start - 0.01, new_start + 0.15), 6)}))
+                assert session.take.footprints[3] is f and session.take.footprints[2] is g
+                await page_follows(page)
+                assert await asyncio.to_thread(session.undo_edit)
+                await page_follows(page)
                 # The page's own Select mode: a touch selects (and steps nowhere), Delete deletes.
                 await page.click("#select")
                 target = next(f for f in shown if f["index"] == 4)
