@@ -215,3 +215,35 @@ def test_the_page_deletes_a_selected_footprint_into_the_edits_file_and_the_log_r
     assert "1 of 1 edits applied" in again.stderr  # the edit applied once, from TAKE.edits.json
     replayed = json.loads((tmp_path / "walk.footprints.json").read_text())
     assert json.dumps(replayed["footprints"]) == json.dumps(data["footprints"])  # bytes-ok: one path, one machine
+
+
+def test_the_page_edit_goes_to_the_take_s_editor_is_never_logged_and_a_refusal_is_said():
+    from penwalk.run.pipeline import TakeConfig, TakeSession
+    from penwalk.sources.web import WebSource, virtual_tablet
+    from penwalk.take.footprints import Footprint
+
+    spec = virtual_tablet()
+    session = TakeSession(spec, TakeConfig())
+    for i in range(3):
+        session.take.add(Footprint(0, "left" if i % 2 == 0 else "right", 0.5 * i, 0.5 * i + 0.4, 100.0 + 5 * i,
+                                   100.0, 0.0, serial=1))  # fmt: skip
+
+    class Log:
+        def __init__(self):
+            self.lines: list = []
+
+        def write(self, entry):
+            self.lines.append(entry)
+            return True
+
+    log = Log()
+    source = WebSource(spec, log=log)
+    told: list = []
+    source.on_output = told.append
+    source.bind_session(session)
+    source.message(parse_message('{"type": "edit", "t": 1000, "op": "delete", "foot": "right", "start": 0.5}'), 1)
+    assert [f.start for f in session.take.footprints] == [0.0, 1.0] and session.editor.edits[-1].op == "delete"
+    assert told == [{"type": "removed", "index": 1}]  # the page hears the take's own event, renumbering after it
+    source.message(parse_message('{"type": "edit", "t": 1001, "op": "delete", "foot": "right", "start": 9}'), 2)
+    assert told[-1]["type"] == "edit_refused" and "no right footprint touches down" in told[-1]["reason"]
+    assert log.lines == [] and source.messages == 0  # edits live in TAKE.edits.json, not in the pointer log

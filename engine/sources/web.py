@@ -258,6 +258,8 @@ class WebSource(RingSource):
         edits live in ``TAKE.edits.json``, so a replay of the log does not make them again.
         """
         if msg["type"] == "edit":
+            # At once, not queued as the controls are: it edits a footprint already committed, and
+            # a queued one would cut the batches where a replay of the log (which has no edit) does not.
             if self.on_edit is not None:
                 self.on_edit(Edit(msg["op"], msg["foot"], msg["start"]))
             return
