@@ -304,6 +304,7 @@ def test_pointer_log_is_told_by_content_not_name(tmp_path):
     ('{"at": -1, "close": "x"}', "'at'"),
     ("not json", "JSON"),
     ('{"at": 1, "action": "explode", "after": 0}', "unknown action"),
+    ('{"at": 1, "msg": {"type": "edit", "t": 1.0, "op": "delete", "foot": "left", "start": 0.5}}', "TAKE.edits.json"),
 ])
 def test_a_bad_pointer_log_line_names_file_and_line(tmp_path, line, reason):
     from penwalk.errors import CaptureFormatError

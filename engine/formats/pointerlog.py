@@ -181,6 +181,8 @@ def _check_entry(entry: Any) -> dict[str, Any]:
             msg = validate(entry["msg"])
         except MessageError as exc:
             raise ValueError(f"message: {exc}") from None
+        if msg["type"] == "edit":  # never logged: a page's footstep edits live in TAKE.edits.json
+            raise ValueError("a footstep edit is not a pointer log's (edits live in TAKE.edits.json)")
         extra = set(entry["msg"]) - set(msg)
         if extra:  # the writer logs a message as validated: exactly its schema's fields
             raise ValueError(f"message: unknown field {jsonfile.shown_text(str(min(extra)))}")
