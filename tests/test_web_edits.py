@@ -1,7 +1,8 @@
 """Footstep edits and the page, in a real headless Chromium: the window's edits reach it, its own Select and Delete.
 
-An edit in the window during a browser take (a delete and an insert that renumber the take, a
-move) shows on the page as it is made; the page's Select mode picks a footprint with a touch
+An edit in the window during a browser take (a real headless window's click and Delete key; an
+insert, a move and a reordering retime as its controls make them, from the window's thread)
+shows on the page as it is made; the page's Select mode picks a footprint with a touch
 and its Delete deletes it through the take's editor (``TAKE.edits.json``), never through the
 pointer log, so a replay of the log does not delete it twice.  docs/edits.md, "On the page".
 """
@@ -66,6 +67,34 @@ def _in_process_take():
     return sock, server, source, session, config, spec
 
 
+def window_deletes(session, fp) -> int:
+    """In a headless window on ``session`` (on this thread, the engine on its own): click ``fp``, press Delete.
+
+    Returns the footprints the window's board shows afterwards.
+    """
+    pytest.importorskip("pyglet")
+    from test_view_render import draw
+
+    from penwalk.view.window import PenwalkWindow
+
+    from pyglet.window import key, mouse  # isort: skip  # after penwalk.view.window has configured pyglet
+
+    win = PenwalkWindow(session, width=800, height=600, headless=True)
+    try:
+        win.frame_take()
+        draw(win)
+        x, y = (round(v) for v in win.layout().to_screen(fp.x_mm, fp.y_mm))
+        win.dispatch_event("on_mouse_press", x, y, mouse.LEFT, 0)
+        win.dispatch_event("on_mouse_release", x, y, mouse.LEFT, 0)
+        draw(win)  # the window's events are handled as it steps
+        assert win.edits.selected is fp
+        win.dispatch_event("on_key_press", key.DELETE, 0)
+        draw(win)
+        return len(win.scene.marks)
+    finally:
+        win.close()
+
+
 async def _window_edits_on_the_page(tmp_path):
     from playwright.async_api import async_playwright
 
@@ -95,7 +124,9 @@ async def _window_edits_on_the_page(tmp_path):
                 fps = session.take.footprints
                 gone, moved = fps[1], fps[3]
                 gone_at = (gone.x_mm, gone.y_mm)
-                await asyncio.to_thread(window, Edit("delete", gone.foot, gone.start))
+                # The window's own Delete: a real (headless) window, a click on the footprint, the Delete key.
+                shown_in_window = await asyncio.to_thread(window_deletes, session, gone)
+                assert shown_in_window == STEPS - 1 and session.editor.edits == [Edit("delete", gone.foot, gone.start)]
                 await asyncio.to_thread(window, Edit("insert", "left", fps[0].start + 0.05, {
                     "end": fps[0].start + 0.1, "x_mm": 40.0, "y_mm": 40.0, "heading_deg": 0.0}))
                 await asyncio.to_thread(window, Edit("move", moved.foot, moved.start,
