@@ -273,6 +273,70 @@ def test_edits_during_the_take_reach_blender_and_its_end_equals_the_import(blend
     assert_scene_is_the_import(scene["penwalk edited"], imported, take["footprints"])
 
 
+def test_an_edit_in_the_window_during_a_browser_take_reaches_blender(blender, tmp_path):
+    """A browser take in Chromium streamed to Blender; the window deletes a step (its Delete key) and
+    inserts the closing step while the take runs: Blender's markers follow; its end equals importing the files."""
+    import asyncio
+
+    from test_web_edits import STEPS, _in_process_take, window_deletes
+    from webpage import require_browser
+
+    from penwalk.run.pipeline import run_take
+    from penwalk.run.record import save_checked_take
+    from penwalk.take.stance import closing_step
+    from penwalk.view.editing import insert_edit
+    from penwalk.web.browserwalk import open_page, plan_walk, walk_in_browser
+
+    require_browser()
+
+    def blender_shows(what: str) -> None:
+        want = [f.to_json() for f in session.take.footprints]
+        wait_until(lambda: _markers_match(blender.dump([]).get("penwalk take", {}).get("markers"), want), what,
+                   timeout_s=60, poll_s=0.1)
+
+    sock, server, source, session, config, spec = _in_process_take()
+    link = link_for_session(session, blender.address)
+
+    async def main() -> None:
+        from playwright.async_api import async_playwright
+
+        session.bind_engine_loop(asyncio.get_running_loop())
+        take = asyncio.create_task(run_take(source, spec, config, session=session, save=False))
+        await source.serving.wait()
+        try:
+            async with async_playwright() as p:
+                browser, page, cdp = await open_page(p, server.url)
+                try:
+                    await walk_in_browser(page, cdp, plan_walk(STEPS, v0=0.85, step_v=0.12))
+                    await asyncio.to_thread(blender_shows, "the walk's markers")
+                    assert await asyncio.to_thread(window_deletes, session, session.take.footprints[1]) == STEPS - 1
+                    closing = closing_step(session.take)  # what the window's C key inserts
+                    assert closing is not None
+                    assert await asyncio.to_thread(session.edit, insert_edit(closing)) is None
+                    await asyncio.to_thread(blender_shows, "the delete and the insert, renumbered")
+                finally:
+                    await browser.close()
+        finally:
+            source.request_stop()
+            await take
+
+    try:
+        asyncio.run(main())
+    finally:
+        sock.close()
+    save_checked_take(session.take, tmp_path / "take.footprints.json")
+    assert cli_main(["export", str(tmp_path / "take.footprints.json"), "--keyframes",
+                     str(tmp_path / "take.keyframes.json")]) == 0
+    link.finish(session.take)
+    link.close()
+    blender.wait_take("take", "ended")
+    scene = blender.dump([tmp_path / "take.keyframes.json"])
+    imported = next(v for k, v in scene.items() if k.startswith("penwalk take.") and v.get("live") is None)
+    take = json.loads((tmp_path / "take.footprints.json").read_text())
+    assert len(take["footprints"]) == STEPS and take["source"]["edits"]["applied"] == 2
+    assert_scene_is_the_import(scene["penwalk take"], imported, take["footprints"])
+
+
 def _markers_match(markers: list | None, footprints: list[dict]) -> bool:
     try:
         assert_markers_on(markers or [], footprints)

@@ -121,11 +121,22 @@ class BlenderLink:
                        "keeps what it has; the take and its files are unaffected")
 
     def finish(self, take: Any) -> None:
-        """The take ended: send it as it is now (edits and a closing step included), then the end."""
+        """The take ended: send it as its footprints JSON reads back (edits and a closing step included), then the end.
+
+        Read back, as an import of the take's files reads it: a browser take's times are not whole
+        microseconds, and the file keeps six decimals, so the last keys are exactly the file's.
+        """
         if self._dead.is_set():
             return
+        from ..errors import TakeFormatError
+        from ..take.footprints import take_from_json
+
+        try:
+            footprints = take_from_json(take.to_json(), "the take").footprints
+        except TakeFormatError:  # a take its own file would refuse (none penwalk makes): sent as it is
+            footprints = take.footprints
         with contextlib.suppress(queue.Full):
-            self._queue.put(("end", [footprint_snapshot(fp) for fp in take.footprints]), timeout=1.0)
+            self._queue.put(("end", [footprint_snapshot(fp) for fp in footprints]), timeout=1.0)
 
     def close(self, timeout: float = CLOSE_TIMEOUT_S) -> None:
         """Wait up to ``timeout`` for the link's last messages, then close it."""
