@@ -160,6 +160,8 @@ async def _window_edits_on_the_page(tmp_path):
                 await page.wait_for_function("window.penwalk.selected !== null")
                 selected = await page.evaluate("window.penwalk.selected")
                 assert selected == {"index": 4, "foot": target["foot"], "start": target["start"]}
+                status = await page.evaluate("document.getElementById('status').textContent")
+                assert status.startswith("step 5 selected"), status  # numbered from 1, as on the plan
                 image = Image.open(io.BytesIO(await page.screenshot())).convert("RGB")
                 x, y = _screen_xy(state, target)
                 ring = 0.62 * max(18, 260 / 25.0 / state["config"]["width_mm"] * state["plan"]["w"])

@@ -40,7 +40,6 @@ CONTROL_ACTIONS: Final = frozenset({"pause", "undo", "swap", "save", "finish"})
 MESSAGE_TYPES: Final = frozenset({"hello", "pointers", "control", "ping", "edit"})
 EDIT_OPERATIONS: Final = frozenset({"delete"})
 """The footstep edits the page makes (docs/edits.md, "On the page"): the selected footprint deleted."""
-
 POSITION_RANGE: Final = (-1.0, 2.0)
 """Plan fractions accepted (a finger may stray beyond the plan; it is clamped to the edge)."""
 MAX_PAGE_TIME_MS: Final = 1e14

@@ -289,17 +289,8 @@
     else updateStatus();
   }
 
-  // The number the plan shows on a footprint (link.js: contacts from 1; a slide piece shares its contact's).
-  function contactNumber(fp) {
-    let count = 0;
-    const last = {};
-    for (const f of [...state.footprints].sort((a, b) => a.index - b.index)) {
-      if (!(f.slide && last[f.foot])) count++;
-      last[f.foot] = true;
-      if (f.index === fp.index) return count;
-    }
-    return fp.index + 1;
-  }
+  // The number the plan shows on a footprint (link.js contactNumbers).
+  function contactNumber(fp) { return contactNumbers(state.footprints).get(fp.index).number; }
 
   // The footprint nearest a touch (CSS px), within a sole's length of its centre (link.js soleLength).
   function footprintAt(x, y) {

@@ -58,6 +58,27 @@ function takeOut(take, at) { renumber(take, (i) => (i === at ? null : i > at ? i
 
 function makeRoom(take, at) { renumber(take, (i) => (i >= at ? i + 1 : i)); }
 
+// Contacts are numbered from 1, as in the window (penwalk.take.contacts): a slide piece (the slide
+// rule's next footprint of a contact) shares its contact's number and is drawn as its path.
+// index -> {number, from: the piece before a slide piece, or null}; the page's status line says them too.
+function contactNumbers(footprints) {
+  const shown = new Map();
+  const current = {};        // foot -> {number, fp} of its latest piece
+  let count = 0;
+  for (const fp of [...footprints].sort((a, b) => a.index - b.index)) {
+    const before = current[fp.foot];
+    if (fp.slide && before) {
+      shown.set(fp.index, { number: before.number, from: before.fp });
+      current[fp.foot] = { number: before.number, fp };
+    } else {
+      count++;
+      shown.set(fp.index, { number: count, from: null });
+      current[fp.foot] = { number: count, fp };
+    }
+  }
+  return shown;
+}
+
 // -- the plan on the screen (one rule for the page's input and the link's drawing) ---------
 // `plan` is the plan's rectangle on the screen in CSS px ({x, y, w, h}) and whether it is drawn
 // turned a quarter turn clockwise (`rotated`: where the screen is taller than wide, the
@@ -160,25 +181,7 @@ function penwalkLink(post) {
 
   function footColor(foot) { return foot === "left" ? LEFT : foot === "right" ? RIGHT : UNBOUND; }
 
-  // Contacts are numbered from 1, as in the window (penwalk.take.contacts): a slide piece (the slide
-  // rule's next footprint of a contact) shares its contact's number and is drawn as its path.
-  function contacts() {
-    const shown = new Map();   // index -> {number, from: the piece before a slide piece, or null}
-    const current = {};        // foot -> {number, fp} of its latest piece
-    let count = 0;
-    for (const fp of [...take.footprints].sort((a, b) => a.index - b.index)) {
-      const before = current[fp.foot];
-      if (fp.slide && before) {
-        shown.set(fp.index, { number: before.number, from: before.fp });
-        current[fp.foot] = { number: before.number, fp };
-      } else {
-        count++;
-        shown.set(fp.index, { number: count, from: null });
-        current[fp.foot] = { number: count, fp };
-      }
-    }
-    return shown;
-  }
+  function contacts() { return contactNumbers(take.footprints); }
 
   function soleLength() {
     const cfg = take.config;
