@@ -234,7 +234,6 @@ def test_an_undo_in_penwalk_removes_the_marker_in_blender(blender):
 def test_edits_during_the_take_reach_blender_and_its_end_equals_the_import(blender, tmp_path):
     """Edits in the window while the take runs (a delete and an insert that renumber it, a move, an undo)
     reach Blender's markers as they are made; at the end the scene equals importing the edited take's files."""
-    from penwalk.run.record import save_checked_take
     from penwalk.take.edits import Edit
 
     session = TakeSession(tablet_by_model("XD-0912-U"), TakeConfig(output=str(tmp_path / "edited")))
@@ -246,9 +245,7 @@ def test_edits_during_the_take_reach_blender_and_its_end_equals_the_import(blend
         session.dispatch_event("on_footprint", fp)
 
     def in_step(what: str) -> None:
-        want = [f.to_json() for f in session.take.footprints]
-        wait_until(lambda: _markers_match(blender.dump([]).get("penwalk edited", {}).get("markers"), want), what,
-                   timeout_s=60, poll_s=0.1)
+        wait_markers(blender, "edited", session, what)
 
     in_step("six markers")
     assert session.edit(Edit("delete", "right", 0.5)) is None  # what the window's Delete key sends
@@ -260,17 +257,8 @@ def test_edits_during_the_take_reach_blender_and_its_end_equals_the_import(blend
     assert session.edit(Edit("turn", "right", 1.5, {"heading_deg": 20.0})) is None
     assert session.undo_edit()  # the turn taken back
     in_step("the move and the undone turn")
-    save_checked_take(session.take, tmp_path / "edited.footprints.json")
-    assert cli_main(["export", str(tmp_path / "edited.footprints.json"), "--keyframes",
-                     str(tmp_path / "edited.keyframes.json")]) == 0
-    link.finish(session.take)
-    link.close()
-    blender.wait_take("edited", "ended")
-    scene = blender.dump([tmp_path / "edited.keyframes.json"])
-    imported = next(v for k, v in scene.items() if k.startswith("penwalk edited.") and v.get("live") is None)
-    take = json.loads((tmp_path / "edited.footprints.json").read_text())
+    take = end_and_import(blender, link, session, tmp_path / "edited")
     assert [f["start"] for f in take["footprints"]] == [0.0, 0.6, 1.0, 1.5, 2.0, 2.5]
-    assert_scene_is_the_import(scene["penwalk edited"], imported, take["footprints"])
 
 
 def test_an_edit_in_the_window_during_a_browser_take_reaches_blender(blender, tmp_path):
@@ -282,7 +270,6 @@ def test_an_edit_in_the_window_during_a_browser_take_reaches_blender(blender, tm
     from webpage import require_browser
 
     from penwalk.run.pipeline import run_take
-    from penwalk.run.record import save_checked_take
     from penwalk.take.stance import closing_step
     from penwalk.view.editing import insert_edit
     from penwalk.web.browserwalk import open_page, plan_walk, walk_in_browser
@@ -290,9 +277,7 @@ def test_an_edit_in_the_window_during_a_browser_take_reaches_blender(blender, tm
     require_browser()
 
     def blender_shows(what: str) -> None:
-        want = [f.to_json() for f in session.take.footprints]
-        wait_until(lambda: _markers_match(blender.dump([]).get("penwalk take", {}).get("markers"), want), what,
-                   timeout_s=60, poll_s=0.1)
+        wait_markers(blender, "take", session, what)
 
     sock, server, source, session, config, spec = _in_process_take()
     link = link_for_session(session, blender.address)
@@ -324,17 +309,34 @@ def test_an_edit_in_the_window_during_a_browser_take_reaches_blender(blender, tm
         asyncio.run(main())
     finally:
         sock.close()
-    save_checked_take(session.take, tmp_path / "take.footprints.json")
-    assert cli_main(["export", str(tmp_path / "take.footprints.json"), "--keyframes",
-                     str(tmp_path / "take.keyframes.json")]) == 0
+    take = end_and_import(blender, link, session, tmp_path / "take")
+    assert len(take["footprints"]) == STEPS and take["source"]["edits"]["applied"] == 2
+
+
+def end_and_import(blender: Blender, link, session, stem: Path) -> dict:
+    """End the linked take as the CLI does (its files first, then the link's end); check the scene is the import.
+
+    Returns the take's footprints JSON.
+    """
+    from penwalk.run.record import save_checked_take
+
+    save_checked_take(session.take, f"{stem}.footprints.json")
+    assert cli_main(["export", f"{stem}.footprints.json", "--keyframes", f"{stem}.keyframes.json"]) == 0
     link.finish(session.take)
     link.close()
-    blender.wait_take("take", "ended")
-    scene = blender.dump([tmp_path / "take.keyframes.json"])
-    imported = next(v for k, v in scene.items() if k.startswith("penwalk take.") and v.get("live") is None)
-    take = json.loads((tmp_path / "take.footprints.json").read_text())
-    assert len(take["footprints"]) == STEPS and take["source"]["edits"]["applied"] == 2
-    assert_scene_is_the_import(scene["penwalk take"], imported, take["footprints"])
+    blender.wait_take(stem.name, "ended")
+    scene = blender.dump([Path(f"{stem}.keyframes.json")])
+    imported = next(v for k, v in scene.items() if k.startswith(f"penwalk {stem.name}.") and v.get("live") is None)
+    take = json.loads(Path(f"{stem}.footprints.json").read_text())
+    assert_scene_is_the_import(scene[f"penwalk {stem.name}"], imported, take["footprints"])
+    return take
+
+
+def wait_markers(blender: Blender, name: str, session, what: str) -> None:
+    """Wait until the live take's markers stand on the session's footprints, by index."""
+    want = [f.to_json() for f in session.take.footprints]
+    wait_until(lambda: _markers_match(blender.dump([]).get(f"penwalk {name}", {}).get("markers"), want), what,
+               timeout_s=60, poll_s=0.1)
 
 
 def _markers_match(markers: list | None, footprints: list[dict]) -> bool:
