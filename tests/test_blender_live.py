@@ -146,6 +146,34 @@ def flood(address: wire.Address, stop: threading.Event) -> int:
     return n
 
 
+def assert_scene_is_the_import(live: dict, imported: dict, footprints: list[dict]) -> None:
+    """The live take's collection (Blender's dump) is the import's: keys, recorded properties, a marker a footprint."""
+    assert live["live"] == "ended" and live["rig"] and imported["rig"]
+    # the keys: every F-curve of the three empties, point for point, handles and all
+    assert set(live["tracks"]) == {"left_foot", "right_foot", "pelvis"}
+    for name, curves in imported["tracks"].items():
+        assert [c[:2] for c in live["tracks"][name]] == [c[:2] for c in curves], name
+        assert curves and all(c[2] for c in curves)
+        for mine, theirs in zip(live["tracks"][name], curves, strict=True):
+            assert len(mine[2]) == len(theirs[2]), (name, mine[:2])
+            for a, b in zip(mine[2], theirs[2], strict=True):
+                assert a[3:] == b[3:]  # interpolation and handle types
+                for pa, pb in zip(a[:3], b[:3], strict=True):
+                    assert pa == pytest.approx(pb, abs=1e-6)  # Blender stores float32 either way
+    assert set(live["props"]) == set(imported["props"]) == {"penwalk_params", "penwalk_pauses", "penwalk_footsteps"}
+    for key, value in imported["props"].items():
+        assert json.loads(live["props"][key]) == json.loads(value), key  # the same values through JSON both ways
+    assert live["unreachable"] == imported["unreachable"]
+    assert_markers_on(live["markers"], footprints)
+
+
+def assert_markers_on(markers: list, footprints: list[dict]) -> None:
+    """A marker per footprint, by index, on its world pose."""
+    assert [m[:2] for m in markers] == [[f["index"], f["foot"]] for f in footprints]
+    for m, f in zip(markers, footprints, strict=True):
+        assert m[2][:2] == pytest.approx([f["world"]["x"], f["world"]["y"]], abs=1e-4)
+
+
 def test_a_replay_streams_the_walk_and_the_scene_equals_the_import(walk, blender):
     address = wire.parse_address(blender.address)
     stop = threading.Event()
@@ -167,26 +195,7 @@ def test_a_replay_streams_the_walk_and_the_scene_equals_the_import(walk, blender
     scene = blender.dump([walk / "live" / "walk.keyframes.json"])
     live = scene["penwalk walk"]
     imported = next(v for k, v in scene.items() if k.startswith("penwalk walk.") and v.get("live") is None)
-    assert live["live"] == "ended" and live["rig"] and imported["rig"]
-    # the keys: every F-curve of the three empties, point for point, handles and all
-    assert set(live["tracks"]) == {"left_foot", "right_foot", "pelvis"}
-    for name, curves in imported["tracks"].items():
-        assert [c[:2] for c in live["tracks"][name]] == [c[:2] for c in curves], name
-        assert curves and all(c[2] for c in curves)
-        for mine, theirs in zip(live["tracks"][name], curves, strict=True):
-            assert len(mine[2]) == len(theirs[2]), (name, mine[:2])
-            for a, b in zip(mine[2], theirs[2], strict=True):
-                assert a[3:] == b[3:]  # interpolation and handle types
-                for pa, pb in zip(a[:3], b[:3], strict=True):
-                    assert pa == pytest.approx(pb, abs=1e-6)  # Blender stores float32 either way
-    assert set(live["props"]) == set(imported["props"]) == {"penwalk_params", "penwalk_pauses", "penwalk_footsteps"}
-    for key, value in imported["props"].items():
-        assert json.loads(live["props"][key]) == json.loads(value), key  # the same values through JSON both ways
-    assert live["unreachable"] == imported["unreachable"]
-    # a marker per footprint, on its world pose
-    assert [m[:2] for m in live["markers"]] == [[f["index"], f["foot"]] for f in take["footprints"]]
-    for m, f in zip(live["markers"], take["footprints"], strict=True):
-        assert m[2][:2] == pytest.approx([f["world"]["x"], f["world"]["y"]], abs=1e-4)
+    assert_scene_is_the_import(live, imported, take["footprints"])
     notes = " ".join(blender.progress()["notes"])
     assert "refused" in notes  # the flood was turned away, and said so in the panel
 
@@ -220,6 +229,122 @@ def test_an_undo_in_penwalk_removes_the_marker_in_blender(blender):
     blender.wait_take("undo", "ended")
     scene = blender.dump([])
     assert [m[0] for m in scene["penwalk undo"]["markers"]] == [0, 1]
+
+
+def test_edits_during_the_take_reach_blender_and_its_end_equals_the_import(blender, tmp_path):
+    """Edits in the window while the take runs (a delete and an insert that renumber it, a move, an undo)
+    reach Blender's markers as they are made; at the end the scene equals importing the edited take's files."""
+    from penwalk.take.edits import Edit
+
+    session = TakeSession(tablet_by_model("XD-0912-U"), TakeConfig(output=str(tmp_path / "edited")))
+    link = link_for_session(session, blender.address)
+    for i in range(6):
+        fp = Footprint(0, "left" if i % 2 == 0 else "right", 0.5 * i, 0.5 * i + 0.6, 150 + (4 if i % 2 else -4),
+                       200 - 14 * i, 0.0, serial=1 if i % 2 == 0 else 2)  # fmt: skip
+        session.take.add(fp)
+        session.dispatch_event("on_footprint", fp)
+
+    def in_step(what: str) -> None:
+        wait_markers(blender, "edited", session, what)
+
+    in_step("six markers")
+    assert session.edit(Edit("delete", "right", 0.5)) is None  # what the window's Delete key sends
+    in_step("the delete, the later markers renumbered")
+    assert session.edit(Edit("insert", "right", 0.6, {"end": 0.9, "x_mm": 156.0, "y_mm": 190.0,
+                                                       "heading_deg": 4.0})) is None  # fmt: skip
+    in_step("the insert in the middle")
+    assert session.edit(Edit("move", "left", 2.0, {"x_mm": 140.0, "y_mm": 150.0})) is None
+    assert session.edit(Edit("turn", "right", 1.5, {"heading_deg": 20.0})) is None
+    assert session.undo_edit()  # the turn taken back
+    in_step("the move and the undone turn")
+    take = end_and_import(blender, link, session, tmp_path / "edited")
+    assert [f["start"] for f in take["footprints"]] == [0.0, 0.6, 1.0, 1.5, 2.0, 2.5]
+
+
+def test_an_edit_in_the_window_during_a_browser_take_reaches_blender(blender, tmp_path):
+    """A browser take in Chromium streamed to Blender; the window deletes a step (its Delete key) and
+    inserts the closing step while the take runs: Blender's markers follow; its end equals importing the files."""
+    import asyncio
+
+    from test_web_edits import STEPS, _in_process_take, window_deletes
+    from webpage import require_browser
+
+    from penwalk.run.pipeline import run_take
+    from penwalk.take.stance import closing_step
+    from penwalk.view.editing import insert_edit
+    from penwalk.web.browserwalk import open_page, plan_walk, walk_in_browser
+
+    require_browser()
+
+    def blender_shows(what: str) -> None:
+        wait_markers(blender, "take", session, what)
+
+    sock, server, source, session, config, spec = _in_process_take()
+    link = link_for_session(session, blender.address)
+
+    async def main() -> None:
+        from playwright.async_api import async_playwright
+
+        session.bind_engine_loop(asyncio.get_running_loop())
+        take = asyncio.create_task(run_take(source, spec, config, session=session, save=False))
+        await source.serving.wait()
+        try:
+            async with async_playwright() as p:
+                browser, page, cdp = await open_page(p, server.url)
+                try:
+                    await walk_in_browser(page, cdp, plan_walk(STEPS, v0=0.85, step_v=0.12))
+                    await asyncio.to_thread(blender_shows, "the walk's markers")
+                    assert await asyncio.to_thread(window_deletes, session, session.take.footprints[1]) == STEPS - 1
+                    closing = closing_step(session.take)  # what the window's C key inserts
+                    assert closing is not None
+                    assert await asyncio.to_thread(session.edit, insert_edit(closing)) is None
+                    await asyncio.to_thread(blender_shows, "the delete and the insert, renumbered")
+                finally:
+                    await browser.close()
+        finally:
+            source.request_stop()
+            await take
+
+    try:
+        asyncio.run(main())
+    finally:
+        sock.close()
+    take = end_and_import(blender, link, session, tmp_path / "take")
+    assert len(take["footprints"]) == STEPS and take["source"]["edits"]["applied"] == 2
+
+
+def end_and_import(blender: Blender, link, session, stem: Path) -> dict:
+    """End the linked take as the CLI does (its files first, then the link's end); check the scene is the import.
+
+    Returns the take's footprints JSON.
+    """
+    from penwalk.run.record import save_checked_take
+
+    save_checked_take(session.take, f"{stem}.footprints.json")
+    assert cli_main(["export", f"{stem}.footprints.json", "--keyframes", f"{stem}.keyframes.json"]) == 0
+    link.finish(session.take)
+    link.close()
+    blender.wait_take(stem.name, "ended")
+    scene = blender.dump([Path(f"{stem}.keyframes.json")])
+    imported = next(v for k, v in scene.items() if k.startswith(f"penwalk {stem.name}.") and v.get("live") is None)
+    take = json.loads(Path(f"{stem}.footprints.json").read_text())
+    assert_scene_is_the_import(scene[f"penwalk {stem.name}"], imported, take["footprints"])
+    return take
+
+
+def wait_markers(blender: Blender, name: str, session, what: str) -> None:
+    """Wait until the live take's markers stand on the session's footprints, by index."""
+    want = [f.to_json() for f in session.take.footprints]
+    wait_until(lambda: _markers_match(blender.dump([]).get(f"penwalk {name}", {}).get("markers"), want), what,
+               timeout_s=60, poll_s=0.1)
+
+
+def _markers_match(markers: list | None, footprints: list[dict]) -> bool:
+    try:
+        assert_markers_on(markers or [], footprints)
+    except AssertionError:
+        return False
+    return True
 
 
 def test_a_killed_blender_leaves_the_take_as_it_would_be(walk, tmp_path):

@@ -32,6 +32,8 @@ import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE, Kind, ToolClass
 from ..tablets import DEFAULT_TABLET_MODEL, TabletSpec, tablet_by_model
+from ..take.edits import Edit
+from ..take.events import index_change
 from ..web.clock import ClockOffset, PageClock
 from .base import RingSource
 
@@ -228,6 +230,7 @@ class WebSource(RingSource):
         self._actions: deque[tuple[int, str]] = deque()  # (after records, action) not yet applied
         self.on_action: Callable[[str], None] | None = None  # the take's controls (bind_session)
         self.on_output: Callable[[dict[str, Any]], None] | None = None  # what the page is told
+        self.on_edit: Callable[[Edit], None] | None = None  # the page's footstep edits (bind_session)
         self.session: Any = None  # the take it drives (bind_session)
         self.serving = asyncio.Event()  # set once the server accepts connections
         self.log_stopped: dict[str, Any] | None = None  # why the log stopped (a full disk) and what it kept
@@ -258,9 +261,19 @@ class WebSource(RingSource):
     def message(self, msg: dict[str, Any], arrival_ns: int) -> None:
         """One validated message from the performer's page: decoded, then logged (the log holds what the take has).
 
+        A footstep edit is the take's editor's (``bind_session``), applied now and never logged:
+        edits live in ``TAKE.edits.json``, so a replay of the log does not make them again (nor
+        does its time count for the page's clock: the log's reader checks the clock without it).
+
         Raises:
             MessageError: its time comes from no clock of its page (``PageClock``): nothing of it is taken.
         """
+        if msg["type"] == "edit":
+            # At once, not queued as the controls are: it edits a footprint already committed, and
+            # a queued one would cut the batches where a replay of the log (which has no edit) does not.
+            if self.on_edit is not None:
+                self.on_edit(Edit(msg["op"], msg["foot"], msg["start"]))
+            return
         try:
             self._page_clock.check(msg, arrival_ns, self.messages + 1)
         except ValueError as exc:
@@ -321,6 +334,13 @@ class WebSource(RingSource):
                     session.toggle_recording()
 
         self.on_action = act
+
+        def edit(operation: Edit) -> None:
+            reason = session.edit(operation)  # the window's own route: penwalk.take.editor, TAKE.edits.json
+            if reason is not None:
+                self._tell({"type": "edit_refused", "reason": reason})
+
+        self.on_edit = edit
         previous = session.on_pause_change
 
         def pause_changed(paused: bool, t: float) -> None:
@@ -335,11 +355,14 @@ class WebSource(RingSource):
         def footprint(fp: Any) -> None:
             self._tell({"type": "footprint", "fp": footprint_message(fp)})
 
+        def changed(fp: Any, change: str, before: int | None = None) -> None:
+            out, into = index_change(fp, change, before)  # the page renumbers its copy by the same rule
+            self._tell({"type": "removed", "index": out} if into is None
+                       else {"type": "footprint", "fp": footprint_message(fp), "change": change, "before": out})
+
         session.push_handlers(
             on_footprint=footprint,
-            on_footprint_changed=lambda fp, change: self._tell(
-                {"type": "removed", "index": fp.index} if change == "removed"
-                else {"type": "footprint", "fp": footprint_message(fp)}),  # the page replaces it by index
+            on_footprint_changed=changed,
             on_stride_warning=lambda fp, stride, lo, hi: self._tell(
                 {"type": "stride", "index": fp.index, "stride_m": round(stride, 4), "low_m": lo, "high_m": hi}),
             on_foot_down=lambda fp: self._tell({"type": "foot_down", "serial": fp.serial, "foot": fp.foot}),

@@ -18,13 +18,16 @@ function applyTakeMessage(take, msg) {
       take.recording = msg.recording;
       take.footprints = msg.footprints.slice();
       return true;
-    case "footprint":
+    case "footprint":   // committed (new, or replacing its index), or changed: `change` and `before` (below)
+      if (msg.change && msg.before !== msg.fp.index) {
+        if (msg.before !== null) takeOut(take, msg.before);
+        makeRoom(take, msg.fp.index);
+      }
       take.footprints = take.footprints.filter((f) => f.index !== msg.fp.index);
       take.footprints.push(msg.fp);
       return true;
     case "removed":
-      take.footprints = take.footprints.filter((f) => f.index !== msg.index);
-      delete take.warnings[msg.index];
+      takeOut(take, msg.index);
       return true;
     case "stride":
       take.warnings[msg.index] = msg;
@@ -35,6 +38,45 @@ function applyTakeMessage(take, msg) {
     default:
       return false;
   }
+}
+
+// A change renumbers the take as penwalk.take.events.index_change says: the footprint leaves the
+// list at `before` (those after it move down by one) and enters it at its index (those from
+// there on move up by one).  The take's stride warnings, kept by index, move with them.
+function renumber(take, shift) {
+  const warnings = {};
+  for (const [i, w] of Object.entries(take.warnings)) {
+    const to = shift(Number(i));
+    if (to !== null) warnings[to] = { ...w, index: to };
+  }
+  take.warnings = warnings;
+  take.footprints = take.footprints.filter((f) => shift(f.index) !== null)
+    .map((f) => (shift(f.index) === f.index ? f : { ...f, index: shift(f.index) }));
+}
+
+function takeOut(take, at) { renumber(take, (i) => (i === at ? null : i > at ? i - 1 : i)); }
+
+function makeRoom(take, at) { renumber(take, (i) => (i >= at ? i + 1 : i)); }
+
+// Contacts are numbered from 1, as in the window (penwalk.take.contacts): a slide piece (the slide
+// rule's next footprint of a contact) shares its contact's number and is drawn as its path.
+// index -> {number, from: the piece before a slide piece, or null}; the page's status line says them too.
+function contactNumbers(footprints) {
+  const shown = new Map();
+  const current = {};        // foot -> {number, fp} of its latest piece
+  let count = 0;
+  for (const fp of [...footprints].sort((a, b) => a.index - b.index)) {
+    const before = current[fp.foot];
+    if (fp.slide && before) {
+      shown.set(fp.index, { number: before.number, from: before.fp });
+      current[fp.foot] = { number: before.number, fp };
+    } else {
+      count++;
+      shown.set(fp.index, { number: count, from: null });
+      current[fp.foot] = { number: count, fp };
+    }
+  }
+  return shown;
 }
 
 // -- the plan on the screen (one rule for the page's input and the link's drawing) ---------
@@ -77,6 +119,7 @@ function penwalkLink(post) {
   const LEFT = "rgb(40,110,230)", RIGHT = "rgb(240,140,20)", UNBOUND = "rgb(150,150,150)";
   const WARNING = "rgb(220,20,30)", PAPER = "rgb(250,250,246)", GRID = "rgb(205,208,214)";
   const GRID_MAJOR = "rgb(150,156,168)", BACKGROUND = "rgb(48,50,56)", NUMBER = "rgb(15,15,20)";
+  const SELECTED = "rgb(255,170,0)";   // penwalk.view.palette.SELECTED
   const PING_MS = 2000;
   // On connecting, a burst of pings gives the engine's clock estimate (penwalk/web/clock.py:
   // the fastest message's delay) a good minimum before the first touch.
@@ -86,6 +129,7 @@ function penwalkLink(post) {
   let canvas = null, ctx = null, view = null, plan = null, image = null, background = null;
   let ws = null, connected = false, pingId = 0, drawnFrames = 0, ua = "";
   let lastUp = null;   // the latest lift: when its message was sent and the pointerup's own time
+  let selected = null; // the index of the footprint Select mode picked, ringed on the plan
   // Page time: performance.timeOrigin is on the clock the page's event times are on (W3C High
   // Resolution Time, https://www.w3.org/TR/hr-time-3/#dom-performance-timeorigin), in a worker too.
   const now = () => performance.timeOrigin + performance.now();
@@ -137,25 +181,7 @@ function penwalkLink(post) {
 
   function footColor(foot) { return foot === "left" ? LEFT : foot === "right" ? RIGHT : UNBOUND; }
 
-  // Contacts are numbered from 1, as in the window (penwalk.take.contacts): a slide piece (the slide
-  // rule's next footprint of a contact) shares its contact's number and is drawn as its path.
-  function contacts() {
-    const shown = new Map();   // index -> {number, from: the piece before a slide piece, or null}
-    const current = {};        // foot -> {number, fp} of its latest piece
-    let count = 0;
-    for (const fp of [...take.footprints].sort((a, b) => a.index - b.index)) {
-      const before = current[fp.foot];
-      if (fp.slide && before) {
-        shown.set(fp.index, { number: before.number, from: before.fp });
-        current[fp.foot] = { number: before.number, fp };
-      } else {
-        count++;
-        shown.set(fp.index, { number: count, from: null });
-        current[fp.foot] = { number: count, fp };
-      }
-    }
-    return shown;
-  }
+  function contacts() { return contactNumbers(take.footprints); }
 
   function soleLength() {
     const cfg = take.config;
@@ -194,6 +220,16 @@ function penwalkLink(post) {
     ctx.fillText(String(contact.number), x + length * 0.45, y - length * 0.3);
   }
 
+  // The selection's ring (the window's amber, penwalk.view.palette.SELECTED).
+  function drawSelection(fp) {
+    const [x, y] = toScreen(fp.x_mm, fp.y_mm);
+    ctx.strokeStyle = SELECTED;
+    ctx.lineWidth = 3;
+    ctx.beginPath();
+    ctx.arc(x, y, soleLength() * 0.62, 0, 2 * Math.PI);
+    ctx.stroke();
+  }
+
   // The plan (image or grid) is drawn once per layout into a canvas of its own; each drawing
   // copies it (one blit) and draws the footprints over it.
   function drawBackground() {
@@ -225,6 +261,8 @@ function penwalkLink(post) {
     if (take.config) {
       const shown = contacts();
       for (const fp of take.footprints) drawFootprint(fp, shown.get(fp.index));
+      const picked = take.footprints.find((f) => f.index === selected);
+      if (picked) drawSelection(picked);
     }
     if (!take.recording) {
       ctx.fillStyle = "rgba(220,20,30,0.9)";
@@ -281,7 +319,7 @@ function penwalkLink(post) {
   function receive(msg) {
     const arrived = now();
     // A footprint of a new index, while recording, goes on top of the others: drawn alone.
-    const fresh = msg.type === "footprint" && take.recording && !!background
+    const fresh = msg.type === "footprint" && !msg.change && take.recording && !!background
       && !take.footprints.some((f) => f.index === msg.fp.index);
     const changed = applyTakeMessage(take, msg);
     let timing = null;
@@ -336,6 +374,13 @@ function penwalkLink(post) {
       }
       case "control":
         send({ type: "control", t: now(), action: m.action });
+        break;
+      case "select":       // the footprint Select mode picked (index.js), ringed; null: none
+        selected = m.index;
+        draw();
+        break;
+      case "edit":         // a footstep edit of the selected footprint: {op, foot, start}
+        send({ type: "edit", t: now(), op: m.edit.op, foot: m.edit.foot, start: m.edit.start });
         break;
       default:
         break;
