@@ -12,10 +12,6 @@ import penwalk
 ENGINE = Path(penwalk.__file__).resolve().parent
 MAX_LINES = 18
 
-# engine/motion/ is being rewritten by the motion issue's engineer; the lead removes this
-# exemption after merging that work (its docstrings are trimmed there).
-EXEMPT_PACKAGES = ("motion",)
-
 
 def _docstring_lines(path: Path) -> int:
     doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")), clean=False)
@@ -26,8 +22,6 @@ def test_every_module_docstring_is_short():
     long = []
     for path in sorted(ENGINE.rglob("*.py")):
         rel = path.relative_to(ENGINE)
-        if rel.parts[0] in EXEMPT_PACKAGES:
-            continue
         n = _docstring_lines(path)
         if n > MAX_LINES:
             long.append(f"{rel}: {n} lines")
