@@ -257,3 +257,54 @@ def test_a_bar_dragged_into_its_foots_next_step_stops_at_it(win):
     draw(win)
     assert fp.end == pytest.approx(later.start, abs=1e-6) and fp.start == pytest.approx(later.start - 0.7, abs=1e-6)
     assert fp.index < later.index  # still the step before it
+
+
+def test_an_insert_overlapping_its_foots_step_is_refused_in_the_status_line_and_changes_nothing():
+    """The feet together, the right one standing long: a double-click's step (the right foot, one swing after
+    the last lift-off) would overlap it, so the editor refuses it (docs/edits.md, "One footprint at a time")."""
+    from penwalk.take.stance import closing_step
+
+    session = StaticSession()
+    for i, (foot, x, y) in enumerate(STEPS):
+        session.add_footprint(Footprint(i, foot, 0.6 * i, 0.6 * i + 0.7, x, y, 0.0, serial=1 if foot == "left" else 2))
+    take = session.take
+    beside = closing_step(take)
+    right = take.footprints[1]
+    right.x_mm, right.y_mm, right.end = beside.x_mm, beside.y_mm, 4.0  # standing beside the last left step
+    right.world = take.world_pose(right.x_mm, right.y_mm, right.heading_deg)
+    assert closing_step(take) is None  # the feet are together
+    window = PenwalkWindow(session, width=W, height=H, headless=True, tone=CountingTone())
+    try:
+        window.frame_take()
+        draw(window)
+        before = [(f.foot, f.start, f.end, f.x_mm, f.y_mm) for f in take.footprints]
+        px, py = (round(v) for v in window.layout().to_screen(170.0, 140.0))
+        for _ in range(2):
+            window.dispatch_event("on_mouse_press", px, py, mouse.LEFT, 0)
+            window.dispatch_event("on_mouse_release", px, py, mouse.LEFT, 0)
+        draw(window)
+        assert "would overlap the right footprint at 0.600-4.000 s" in window.scene.hud.status_text
+        assert [(f.foot, f.start, f.end, f.x_mm, f.y_mm) for f in take.footprints] == before
+        assert ops(window) == [] and window.edits.selected is None
+        assert "no footstep edit to undo" in (press_key(window, key.Z, key.MOD_CTRL) and window.edits.message)
+    finally:
+        window.close()
+
+
+def test_backspace_after_an_insert_deletes_it_through_the_editor_and_undo_brings_it_back(win):
+    take = win.session.take
+    press_key(win, key.C)
+    closing = take.footprints[-1]
+    win.edits.select(None)
+    press_key(win, key.BACKSPACE)  # nothing selected: the last footprint, an edit's, goes by a delete edit
+    assert closing not in take.footprints and len(take.footprints) == 3
+    assert [op[:2] for op in ops(win)] == [("insert", "right"), ("delete", "right")]
+    assert ops(win)[1][2] == pytest.approx(closing.start)
+    assert not close_to(draw(win)(*centre(win, closing)), palette.RIGHT)
+    press_key(win, key.Z, key.MOD_CTRL)
+    assert take.footprints[-1] is closing and [op[0] for op in ops(win)] == ["insert"]
+    assert close_to(draw(win)(*centre(win, closing)), palette.RIGHT)
+    press_key(win, key.Z, key.MOD_CTRL)
+    win.edits.select(None)
+    press_key(win, key.BACKSPACE)  # the performance's last footprint: the segmenter's undo, as before
+    assert len(take.footprints) == 2 and ops(win) == [] and win.session.calls[-1] == "undo"

@@ -737,12 +737,30 @@ _last_steps: list[tuple[list[tuple[tuple[Any, ...], tuple[Any, ...]]], list[_Ste
 
 
 def _foot_times(steps: list[_Step], frame_s: float, foot: str) -> list[tuple[float, float]]:
-    """Key times (contact start, end) per footprint, gaps widened to one frame.
+    """Key times (contact start, end) per footprint, gaps widened to one frame (``widen_foot_gaps``)."""
+    times, clash = widen_foot_gaps([(s.start, s.end) for s in steps], frame_s)
+    if clash is not None:
+        (a0, a1), (b0, b1) = ((s.start, s.end) for s in steps[clash:clash + 2])
+        raise ValueError(
+            f"footprints {steps[clash].index} and {steps[clash + 1].index} of the {foot} foot overlap in time "
+            f"({a0}-{a1} s and {b0}-{b1} s); a foot can make one footprint at a time"
+        )
+    return times
+
+
+def widen_foot_gaps(times: list[tuple[float, float]], frame_s: float) -> tuple[list[tuple[float, float]], int | None]:
+    """One foot's contacts (start, end) in time order, each gap shorter than a frame widened to one frame.
 
     A gap shorter than a frame (or an overlap) is widened symmetrically around its
-    middle, taking at most half of each neighbouring stance.
+    middle, taking at most half of each neighbouring stance.  Returns the widened times
+    and the first ``i`` whose contact and the next cannot be keyed apart that way (None:
+    every one can): the take's rule of one footprint at a time, which footstep edits
+    keep too (``penwalk.take.edits``).
+
+    >>> widen_foot_gaps([(0.0, 0.5), (0.5, 1.0)], 0.1)[1], widen_foot_gaps([(0.0, 1.0), (0.4, 0.6)], 0.1)[1]
+    (None, 0)
     """
-    times = [(s.start, s.end) for s in steps]
+    times = list(times)
     for i in range(len(times) - 1):
         (a0, a1), (b0, b1) = times[i], times[i + 1]
         if b0 - a1 >= frame_s:
@@ -751,13 +769,10 @@ def _foot_times(steps: list[_Step], frame_s: float, foot: str) -> list[tuple[flo
         new_a1 = max(middle - 0.5 * frame_s, 0.5 * (a0 + a1))
         new_b0 = min(middle + 0.5 * frame_s, 0.5 * (b0 + b1))
         if new_b0 - new_a1 <= _SAME_TIME_S:
-            raise ValueError(
-                f"footprints {steps[i].index} and {steps[i + 1].index} of the {foot} foot overlap in time "
-                f"({a0}-{a1} s and {b0}-{b1} s); a foot can make one footprint at a time"
-            )
+            return times, i
         times[i] = (a0, new_a1)
         times[i + 1] = (new_b0, b1)
-    return times
+    return times, None
 
 
 def find_pauses(footprints: Any, params: KeyframeParams | None = None) -> list[Pause]:

@@ -367,10 +367,18 @@ class TakeSession(EventDispatcher):
             self.engine.call(self.segmenter.swap_feet)
 
     def undo(self) -> Footprint | None:
-        """Remove the last footprint (backspace)."""
+        """Remove the last footprint (backspace): an edit's by a ``delete`` edit (docs/edits.md), else the segmenter's undo."""
+        return self.engine.call(self._undo)
+
+    def _undo(self) -> Footprint | None:
+        held = self.segmenter is not None and self.segmenter.holding  # a step walked after it: undone first
+        edit = None if held else self.editor.backspace()
+        if edit is not None:
+            last = self.take.footprints[-1]
+            return last if self._edit(edit) is None else None
         if self.segmenter is None:
-            return self.engine.call(self._undo_without_segmenter)
-        return self.engine.call(self.segmenter.undo)
+            return self._undo_without_segmenter()
+        return self.segmenter.undo()
 
     def _undo_without_segmenter(self) -> Footprint | None:
         """Undo before any sample made a segmenter: the take's own change, told as the segmenter tells its."""

@@ -276,6 +276,11 @@ class Segmenter(EventDispatcher):
         self._commit()
         self.take.duration = max(self.take.duration, self._seconds(int(t_ns)))
 
+    @property
+    def holding(self) -> bool:
+        """A finished footprint is held, not yet committed: ``undo`` removes it first."""
+        return bool(self._pending)
+
     def undo(self) -> Footprint | None:
         """Remove the most recent footprint (held or committed); None if there is none."""
         if self._pending:

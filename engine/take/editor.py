@@ -36,6 +36,7 @@ class _Done:
     inverse: Edit | None  # the operation restoring what it changed; None for a delete
     removed: Footprint | None  # a delete's footprint: undoing it puts this very footprint back
     applied: bool = True  # False: an edit made before that matched nothing here (kept in the list)
+    added: Footprint | None = None  # an insert's footprint
 
 
 class TakeEditor:
@@ -142,6 +143,17 @@ class TakeEditor:
         self._changed()
         return True
 
+    def backspace(self) -> Edit | None:
+        """The ``delete`` Backspace makes with nothing selected, when an operation inserted the take's last footprint.
+
+        None: the last footprint is the performance's, removed by the segmenter's undo
+        (docs/segmentation.md section 9), which ``TAKE.edits.json`` knows nothing of.
+        """
+        last = self.take.footprints[-1] if self.take.footprints else None
+        if last is None or not any(d.added is last for d in self._done):
+            return None
+        return Edit("delete", last.foot, last.start)
+
     def sort_take(self) -> None:
         """Put the take in time order again, telling the views each footprint that moved (``index_change``).
 
@@ -167,7 +179,7 @@ class TakeEditor:
         if edit.op == "insert":
             new = find_footprint(take, edit.foot, edit.start)
             self._dispatch(FOOTPRINT_CHANGED, new, "inserted", None)
-            return _Done(edit, Edit("delete", edit.foot, edit.start), None)
+            return _Done(edit, Edit("delete", edit.foot, edit.start), None, added=new)
         assert fp is not None and before is not None  # apply_edits matched it
         if edit.op == "delete":
             self._dispatch(FOOTPRINT_CHANGED, fp, "removed", index)

@@ -115,23 +115,32 @@ def load_edits(path: str | os.PathLike[str]) -> list[Edit]:
 
 
 def apply_edits(take: Take, edits: list[Edit]) -> list[Unmatched]:
-    """Apply the operations in order to ``take`` (renumbered after); returns those that matched nothing."""
+    """Apply the operations in order to ``take`` (renumbered after); returns those not applied.
+
+    An operation is not applied when it matches nothing, or when it would leave a foot with
+    two footprints it cannot make one at a time (``refusal``).
+    """
     tolerance = tolerance_s(take)
     unmatched = []
     for edit in edits:
         fp = find_footprint(take, edit.foot, edit.start)
-        if edit.op == "insert":
-            if fp is not None:
-                unmatched.append(Unmatched(edit, f"a {edit.foot} footprint touches down there already"))
-                continue
-            v = edit.values
-            take.add(Footprint(index=0, foot=edit.foot, start=edit.start, end=v["end"], x_mm=v["x_mm"],  # type: ignore[arg-type]
-                               y_mm=v["y_mm"], heading_deg=v["heading_deg"], serial=_serial(take, edit.foot)))
-        elif fp is None:
+        if edit.op == "insert" and fp is not None:
+            unmatched.append(Unmatched(edit, f"a {edit.foot} footprint touches down there already"))
+            continue
+        if edit.op != "insert" and fp is None:
             unmatched.append(Unmatched(edit, f"no {edit.foot} footprint touches down within 1 frame "
                                              f"({tolerance:.3f} s) of it"))
             continue
+        reason = refusal(take, edit, fp)
+        if reason is not None:
+            unmatched.append(Unmatched(edit, reason))
+            continue
+        if edit.op == "insert":
+            v = edit.values
+            take.add(Footprint(index=0, foot=edit.foot, start=edit.start, end=v["end"], x_mm=v["x_mm"],  # type: ignore[arg-type]
+                               y_mm=v["y_mm"], heading_deg=v["heading_deg"], serial=_serial(take, edit.foot)))
         else:
+            assert fp is not None  # matched above
             if edit.op == "delete":
                 take.footprints.remove(fp)
             elif edit.op == "move":
@@ -144,6 +153,46 @@ def apply_edits(take: Take, edits: list[Edit]) -> list[Unmatched]:
         take.sort_and_index()
         take.duration = max([take.duration, *(fp.end for fp in take.footprints)])
     return unmatched
+
+
+def refusal(take: Take, edit: Edit, fp: Footprint | None) -> str | None:
+    """Why ``edit`` (on ``fp``, its footprint; None for an insert) may not apply: it breaks one footprint at a time.
+
+    The rule (docs/edits.md): a footprint inserted or retimed may not overlap another of
+    its foot in time nor touch down within a frame of one; and no operation may leave the
+    foot's footprints so that ``penwalk export`` refuses the take (its own test,
+    ``penwalk.motion.keyframes.widen_foot_gaps``, at the take's frame rate), unless the
+    take broke that already.  None: it may apply.
+    """
+    if edit.op not in ("insert", "retime", "delete"):
+        return None  # a move or a turn keeps every time
+    from ..motion.keyframes import widen_foot_gaps
+
+    frame_s = tolerance_s(take)
+    own = sorted((f for f in take.footprints if f.foot == edit.foot), key=lambda f: (f.start, f.index))
+    after: list[tuple[float, float, Footprint | None]] = [(f.start, f.end, f) for f in own if f is not fp]
+    if edit.op != "delete":
+        v = edit.values
+        start, end = (edit.start, v["end"]) if edit.op == "insert" else (v["new_start"], v["new_end"])
+        for f in own:
+            if f is fp:
+                continue
+            if abs(f.start - start) <= frame_s:
+                return f"it would touch down within a frame of the {edit.foot} footprint at {f.start:.3f} s" + _ONCE
+            if f.start < end - SAME_TIME_S and start < f.end - SAME_TIME_S:
+                return f"it would overlap the {edit.foot} footprint at {f.start:.3f}-{f.end:.3f} s in time" + _ONCE
+        after.append((start, end, None))
+        after.sort(key=lambda t: t[0])  # stable: an equal start follows the take's order, as the keys sort
+    _, clash = widen_foot_gaps([(a, b) for a, b, _ in after], frame_s)
+    if clash is None or widen_foot_gaps([(f.start, f.end) for f in own], frame_s)[1] is not None:
+        return None
+    what = " and ".join(f"{a:.3f}-{b:.3f} s" for a, b, _ in after[clash:clash + 2])
+    return f"the {edit.foot} footprints at {what} would overlap in time" + _ONCE
+
+
+SAME_TIME_S: Final = 1e-6
+"""Times this close are one instant to ``refusal`` (the window rounds the times of its edits to microseconds)."""
+_ONCE: Final = ": a foot makes one footprint at a time (penwalk export refuses a take that breaks it)"
 
 
 def tolerance_s(take: Take) -> float:

@@ -75,7 +75,10 @@ class Session(Protocol):
         """S: swap the left/right binding of the two pens."""
 
     def undo(self) -> None:
-        """Backspace: remove the last footprint (the engine dispatches on_footprint_changed)."""
+        """Backspace: remove the last footprint (the engine dispatches on_footprint_changed).
+
+        A footprint a footstep edit inserted is removed by a ``delete`` edit (docs/edits.md).
+        """
 
     def edit(self, edit: Edit) -> str | None:
         """A footstep edit made in the window (docs/edits.md); returns why it was not applied, or None."""
@@ -187,8 +190,12 @@ class StaticSession(EventDispatcher):
         self.take.bindings = {s: other[f] for s, f in self.take.bindings.items()}
 
     def undo(self) -> None:
-        """Remove the last footprint and dispatch ``on_footprint_changed`` (``"removed"``)."""
+        """Remove the last footprint and dispatch ``on_footprint_changed`` (``"removed"``); an edit's by the editor."""
         self.calls.append("undo")
+        edit = self.editor.backspace()
+        if edit is not None:
+            self._editing("edit", self.editor.apply, edit)
+            return
         fp = self.take.remove_last()
         if fp is not None:
             self.dispatch_event("on_footprint_changed", fp, "removed")
