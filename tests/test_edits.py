@@ -110,3 +110,70 @@ def test_operations_check_their_fields():
         {"op": "insert", "foot": "left", "start": 1.02, "end": 1.4, "x_mm": 0.0, "y_mm": 0.0, "heading_deg": 0.0}]})
     assert [str(u) for u in apply_edits(take, clash)] == [
         "insert of the left footprint at 1.020 s: a left footprint touches down there already"]
+
+
+def test_an_edit_overlapping_its_foots_step_is_not_applied_and_the_take_still_exports(take, tmp_path, capsys):
+    left = [f for f in take.footprints if f.foot == "left"]
+    a, b = left[1], left[2]
+    write_edits(tmp_path / "walk.edits.json",
+                {"op": "insert", "foot": "left", "start": a.start + 0.1, "end": a.end, "x_mm": 90.0, "y_mm": 90.0,
+                 "heading_deg": 0.0},  # down while a is
+                {"op": "retime", "foot": "left", "start": b.start, "new_start": (a.start + a.end) / 2,
+                 "new_end": b.end},  # back into a
+                {"op": "retime", "foot": "left", "start": b.start, "new_start": b.start + 0.05,
+                 "new_end": b.end + 0.05})  # clear of it: applies
+    capsys.readouterr()
+    assert main(["replay", "walk.hid", "--no-window", "--force"]) == 0
+    err = capsys.readouterr().err
+    assert (f"not applied: insert of the left footprint at {a.start + 0.1:.3f} s: it would overlap the left "
+            f"footprint at {a.start:.3f}-{a.end:.3f} s in time: a foot makes one footprint at a time") in err
+    assert f"not applied: retime of the left footprint at {b.start:.3f} s: it would overlap" in err
+    assert "1 of 3 edits applied" in err
+    assert main(["export", "walk.hid", "--keyframes", "k.json"]) == 0  # what the edits made, the export takes
+
+
+def test_no_edit_the_rule_accepts_makes_a_take_the_export_refuses():
+    """The rule holds the export's own test (penwalk.motion.keyframes.widen_foot_gaps): every retime and insert
+    it lets through synthesises, and every one after which synthesis fails is refused."""
+    import copy
+
+    from penwalk.motion.keyframes import synthesize
+    from penwalk.take.edits import Edit
+    from penwalk.take.footprints import Footprint, Take
+
+    take = Take.new(fps=30)
+    for i, (foot, start, end) in enumerate([("left", 0.0, 0.6), ("right", 0.4, 1.0), ("left", 0.8, 1.3),
+                                             ("left", 1.3, 1.5), ("right", 1.4, 2.0), ("left", 1.9, 2.5)]):
+        take.add(Footprint(i, foot, start, end, 100.0 + 10 * i, 100.0, 0.0, serial=1 if foot == "left" else 2))
+    take.sort_and_index()
+
+    def exports(t):
+        try:
+            synthesize(t)
+        except ValueError as exc:
+            assert "overlap in time" in str(exc)
+            return False
+        return True
+
+    seen = {"applied": 0, "refused": 0, "export refuses": 0}
+    for i, fp in enumerate(take.footprints):
+        for shift in [k / 60 for k in range(-60, 61, 5)]:
+            for stretch in (0.0, 0.2):
+                start, end = round(fp.start + shift, 6), round(fp.end + shift + stretch, 6)
+                for edit in (Edit("retime", fp.foot, fp.start, {"new_start": start, "new_end": end}),
+                             Edit("insert", fp.foot, start, {"end": end, "x_mm": 0.0, "y_mm": 0.0,
+                                                            "heading_deg": 0.0})):
+                    forced = copy.deepcopy(take)  # the edit made regardless of the rule
+                    if edit.op == "insert":
+                        forced.add(Footprint(0, fp.foot, start, end, 0.0, 0.0, 0.0, serial=1))
+                    else:
+                        forced.footprints[i].start, forced.footprints[i].end = start, end
+                    forced.sort_and_index()
+                    trial = copy.deepcopy(take)
+                    applied = apply_edits(trial, [edit]) == []
+                    seen["applied" if applied else "refused"] += 1
+                    if applied:
+                        assert exports(trial), edit
+                    elif not exports(forced):
+                        seen["export refuses"] += 1
+    assert min(seen.values()) > 20, seen

@@ -91,3 +91,20 @@ def test_sorting_the_take_at_its_end_tells_each_move_so_an_index_keyed_copy_foll
     editor.sort_take()
     assert copy == [(f.foot, f.start) for f in take.footprints]
     assert [s for _, s in copy] == [0.0, 0.5, 1.0, 1.5, 2.0, 3.0]
+
+
+def test_an_edit_breaking_one_footprint_at_a_time_is_refused_and_leaves_undo_and_redo_as_they_were():
+    take = make_take()
+    told = []
+    editor = TakeEditor(take, lambda *event: told.append(event))
+    assert editor.apply(Edit("turn", "left", 0.0, {"heading_deg": 20.0})) is None
+    assert editor.apply(Edit("move", "right", 0.5, {"x_mm": 125.0, "y_mm": 100.0})) is None
+    assert editor.undo()  # the move can be redone
+    before, told[:] = [(f.foot, f.start, f.end) for f in take.footprints], []
+    for edit in (Edit("insert", "left", 0.3, {"end": 0.9, "x_mm": 1.0, "y_mm": 1.0, "heading_deg": 0.0}),
+                 Edit("retime", "left", 1.0, {"new_start": 0.4, "new_end": 1.2})):
+        reason = editor.apply(edit)
+        assert reason is not None and "would overlap the left footprint at 0.000-0.600 s" in reason
+    assert [(f.foot, f.start, f.end) for f in take.footprints] == before and told == []
+    assert [e.op for e in editor.edits] == ["turn"]
+    assert editor.redo() and [e.op for e in editor.edits] == ["turn", "move"]  # the redo survived the refusals

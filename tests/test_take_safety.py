@@ -100,6 +100,43 @@ def test_replay_refuses_an_existing_take_and_force_replaces_it_whole(capture, tm
     assert no_temporaries(tmp_path)
 
 
+def test_a_new_recording_over_an_old_take_never_inherits_its_footstep_edits(capture, tmp_path, monkeypatch, capsys):
+    """``TAKE.edits.json`` fixes one performance: ``record`` refuses it without --force and removes it with it,
+    in the commit of the new take; a replay of the take keeps and applies it (docs/edits.md)."""
+    stem = tmp_path / "r"
+    edits = tmp_path / "r.edits.json"
+    assert replay(capture, stem) == 0
+    first = load_take(tmp_path / "r.footprints.json").footprints[0]
+    edits.write_text(json.dumps({"format": "penwalk.edits", "version": 1, "edits": [
+        {"op": "delete", "foot": first.foot, "start": first.start}]}))
+    assert replay(tmp_path / "r.hid", stem, "--force") == 0  # the same take replayed: its edits apply and stay
+    assert "1 of 1 edits applied" in capsys.readouterr().err and edits.is_file()
+    walk = simulate_walk(path="straight", steps=3, seed=5, pause=False)
+
+    tablet = FakeIntuos2(b"/dev/fakehidraw0")
+    backend = FakeHidapi(tablet)
+    monkeypatch.setattr(device, "_backend", lambda platform=None: backend)
+
+    # Only the edits file is left of the old take: a new take of that name is still refused without --force.
+    for path in tmp_path.iterdir():
+        if path.name.startswith("r.") and path != edits:
+            path.unlink()
+    before = snapshot(tmp_path)
+    capsys.readouterr()
+    assert main(["record", "-o", str(stem), "--no-window"]) == 2  # refused before the tablet is opened
+    refused(capsys, "r.edits.json already exists")
+    assert snapshot(tmp_path) == before
+    # With --force the new take's commit removes it: the next replay has no edits of another performance to apply.
+    player, _ = play_reports(tablet, walk.events)
+    assert main(["record", "-o", str(stem), "--no-window", "--force"]) == 1  # the fake tablet goes at the walk's end
+    player.join()
+    err = capsys.readouterr().err
+    assert f"removed {edits} (of the take it replaced)" in err and not edits.exists()
+    assert "edits" not in load_take(tmp_path / "r.footprints.json").source
+    assert replay(tmp_path / "r.hid", stem, "--force") == 0
+    assert "edits applied" not in capsys.readouterr().err and no_temporaries(tmp_path)
+
+
 def test_export_refuses_existing_outputs_unless_force(capture, tmp_path, capsys):
     assert replay(capture, tmp_path / "t") == 0
     before = snapshot(tmp_path)

@@ -279,3 +279,39 @@ def test_a_second_session_fixes_more_footsteps_after_the_edits_made_before(walk,
     assert main(["export", "walk.hid", "--keyframes", "from_capture.json"]) == 0
     assert main(["export", "walk.footprints.json", "--keyframes", "from_window.json"]) == 0
     same_footsteps(footsteps(walk / "from_capture.json"), footsteps(walk / "from_window.json"))
+
+
+def test_backspace_after_an_insert_leaves_the_edits_file_true(tmp_path, capsys):
+    """Backspace with nothing selected removes the closing step C inserted by a ``delete`` edit, so
+    ``TAKE.edits.json`` says what the take holds and an export of the capture gives the window's footprints."""
+    walk = simulate_walk(path="straight", steps=8, seed=3)
+    walk.write(tmp_path / "walk.hid")
+    stem = tmp_path / "walk"
+    config = TakeConfig(output=stem)
+    session = asyncio.run(run_take(MemoryReplaySource(walk.events), walk.spec, config, save=False))
+    plain = [(f.foot, f.start) for f in session.take.footprints]
+    window = PenwalkWindow(session, width=800, height=600, headless=True, tone=CountingTone())
+    try:
+        window.frame_take()
+        handle(window)
+        window.dispatch_event("on_key_press", key.C, 0)
+        handle(window)
+        closing = window.edits.selected
+        assert closing is not None and closing is session.take.footprints[-1]
+        window.edits.select(None)
+        window.dispatch_event("on_key_press", key.BACKSPACE, 0)
+        handle(window)
+    finally:
+        window.close()
+    assert [(f.foot, f.start) for f in session.take.footprints] == plain  # the walked steps all stay
+    assert [e.op for e in session.editor.edits] == ["insert", "delete"]
+    with OutputPlan(stem=stem):
+        write_take_files(session)
+    assert [e.op for e in load_edits(tmp_path / "walk.edits.json")] == ["insert", "delete"]
+    capsys.readouterr()
+    assert main(["export", str(tmp_path / "walk.hid"), "--keyframes", str(tmp_path / "from_capture.json")]) == 0
+    assert "2 of 2 edits applied" in capsys.readouterr().err
+    assert main(["export", str(tmp_path / "walk.footprints.json"), "--keyframes",
+                 str(tmp_path / "from_window.json")]) == 0
+    same_footsteps(footsteps(tmp_path / "from_capture.json"), footsteps(tmp_path / "from_window.json"))
+    assert len(footsteps(tmp_path / "from_window.json")) == len(plain)

@@ -27,6 +27,7 @@ from ..run.fileio import OutputCollisionError, OutputPlan, check_output_name, sa
 from ..run.pipeline import TakeConfig, TakeSession, run_take
 from ..sources.formats import CAPTURE_FORMATS
 from ..tablets import TabletSpec
+from ..take.edits import edits_path
 from ._signals import Interrupted, SignalLog, exit_status, signals_deferred, signals_raise, take_stop_signals
 from ._takeopts import display_available, take_params_from_args
 from ._tuning import live_tuning
@@ -55,7 +56,7 @@ def take_file(stem: str | os.PathLike[str], suffix: str) -> Path:
 
 
 def plan_take_outputs(config: TakeConfig, args: Any, *, inputs: Iterable[str | os.PathLike[str]] = (),
-                      force: bool | None = None) -> OutputPlan:
+                      force: bool | None = None, keeps_edits: bool = False) -> OutputPlan:
     """Check every file the take may write, before anything runs.
 
     Args:
@@ -63,6 +64,9 @@ def plan_take_outputs(config: TakeConfig, args: Any, *, inputs: Iterable[str | o
         args: the verb's options (``footprints``, ``screenshot``, ``stp``, ``bvh``, ``force``).
         inputs: the take's input files (the capture, the floor plan).
         force: overrides ``args.force`` (the demo's own folder).
+        keeps_edits: the take is the one ``TAKE.edits.json`` was made on (a replay), so the
+            file stays and applies; else (a new performance) it is one of the take's outputs,
+            refused when it exists without --force and, with it, removed unless the take writes it.
 
     Raises:
         OutputError: an output exists (without --force), is an input, is not a regular
@@ -85,6 +89,8 @@ def plan_take_outputs(config: TakeConfig, args: Any, *, inputs: Iterable[str | o
         if suffix in captures and any(same_file(target, p) for p in inputs):
             continue  # replaying a capture under its own name: the input is the take's capture, never written
         plan.add(target, "-o")
+    if not keeps_edits:  # the old take's footstep edits (docs/edits.md) are not a new performance's
+        plan.add(edits_path(stem), "-o")
     if getattr(args, "screenshot", None) is not None:
         plan.add(args.screenshot, "--screenshot")
     # Replaced as a whole: an old take's files the new one does not write go too.

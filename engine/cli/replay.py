@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
                               capture_suffix=capture.format.suffix)
     config = dataclasses.replace(config, params=dataclasses.replace(config.params,
                                                                     feet=capture.feet_for(config.params.feet)))
-    plan = plan_take_outputs(config, args, inputs=[args.capture, args.floorplan])
+    plan = plan_take_outputs(config, args, inputs=[args.capture, args.floorplan], keeps_edits=True)
     if not args.no_edits and edits_path(args.output).is_file():
         load_edits(edits_path(args.output))  # a malformed edits file is refused before the take runs
     # Re-replaying a take that was ended early (its capture kept whole) stops where it stopped.
