@@ -367,7 +367,7 @@ class TakeSession(EventDispatcher):
             self.engine.call(self.segmenter.swap_feet)
 
     def undo(self) -> Footprint | None:
-        """Remove the last footprint (backspace): an edit's by a ``delete`` edit (docs/edits.md), else the segmenter's undo."""
+        """Remove the last footprint (backspace); an edit's goes by a ``delete`` edit (docs/edits.md)."""
         return self.engine.call(self._undo)
 
     def _undo(self) -> Footprint | None:
