@@ -127,7 +127,8 @@ async def _window_edits_on_the_page(tmp_path):
                 # The window's own Delete: a real (headless) window, a click on the footprint, the Delete key.
                 shown_in_window = await asyncio.to_thread(window_deletes, session, gone)
                 assert shown_in_window == STEPS - 1 and session.editor.edits == [Edit("delete", gone.foot, gone.start)]
-                await asyncio.to_thread(window, Edit("insert", "left", fps[0].start + 0.05, {
+                other = "right" if fps[0].foot == "left" else "left"  # the foot down then would overlap itself
+                await asyncio.to_thread(window, Edit("insert", other, fps[0].start + 0.05, {
                     "end": fps[0].start + 0.1, "x_mm": 40.0, "y_mm": 40.0, "heading_deg": 0.0}))
                 await asyncio.to_thread(window, Edit("move", moved.foot, moved.start,
                                                      {"x_mm": 250.0, "y_mm": 60.0}))
