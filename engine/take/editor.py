@@ -99,7 +99,11 @@ class TakeEditor:
         self._record()
 
     def apply(self, edit: Edit) -> str | None:
-        """Apply one operation; returns why it was not applied (it matched nothing), or None."""
+        """Apply one operation; returns why it was not applied (nothing changed, undo and redo kept), or None.
+
+        Not applied: it matched nothing, or it would break one footprint at a time
+        (``penwalk.take.edits.refusal``).
+        """
         done = self._do(edit)
         if isinstance(done, str):
             return done

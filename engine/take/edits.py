@@ -53,7 +53,7 @@ class Edit:
 
 @dataclass(frozen=True)
 class Unmatched:
-    """An operation that found no footprint to apply to (or, for ``insert``, found one in its place)."""
+    """An operation not applied: it matched nothing (an ``insert``: found one there), or ``refusal`` refused it."""
 
     edit: Edit
     reason: str

@@ -162,7 +162,7 @@ class EditControls:
         """``dt`` limited so that ``fp`` retimed by it stays between its foot's steps before and after.
 
         A foot is down once at a time: the bar stops at its neighbours' bars (where the gap
-        between them is too short for it, it is left as dragged).
+        between them is too short for it, it is left as dragged, and the editor refuses it).
         """
         same = [f for f in self.take.footprints if f.foot == fp.foot and f is not fp]
         before = max((f.end for f in same if f.start < fp.start), default=-math.inf)
