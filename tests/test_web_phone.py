@@ -447,3 +447,43 @@ def test_full_screen_on_a_phone_or_where_there_is_none_the_page_says_what_to_do(
         run.kill()
     assert full
     assert hint == "No full screen in this browser: add the page to the home screen"
+
+
+async def _walk_twice(url: str, u: float, v: float) -> dict[str, Any]:
+    """The same four steps walked twice on an upright phone: soles over soles, numbers that need room."""
+    from playwright.async_api import async_playwright
+
+    async with async_playwright() as p:
+        browser = await launch(p)
+        try:
+            _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
+            plan = await page.evaluate("window.penwalk.plan")
+            await _walk(page, cdp, plan, u, v, 2)
+            await _walk(page, cdp, plan, u, v, 6)
+            await page.evaluate("penwalk.drawnFrames")
+            state = await page.evaluate("({numbers: penwalk.numbers, footprints: penwalk.footprints})")
+            png = await page.screenshot()
+            await _finish(page)
+        finally:
+            await browser.close()
+    return {"state": state, "png": png}
+
+
+@pytest.mark.slow
+def test_the_pages_numbers_never_cover_a_sole_or_each_other(tmp_path):
+    # Issue 25.3 on the page as in the window (docs/window.md, "Footprint numbers"): a path walked
+    # twice puts soles on soles; each number is beside its sole or left out, never over a sole
+    # (no foot-coloured pixel inside its box) and never over another number.
+    require_browser()
+    status, err, seen = _take(tmp_path / "t", lambda url: _walk_twice(url, 0.3, 0.7))
+    assert status == 0, err
+    numbers = seen["state"]["numbers"]
+    assert 2 <= len(numbers) <= len(seen["state"]["footprints"])
+    for i, (_, *a) in enumerate(numbers):
+        for _, *b in numbers[i + 1:]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1], (a, b)
+    image, dpr = _device(seen["png"], PHONE_PORTRAIT)
+    soles = {palette.LEFT[:3], palette.RIGHT[:3], palette.WARNING[:3]}
+    for _, x0, y0, x1, y1 in numbers:
+        inside = {_pixel(image, dpr, x, y) for x in np.arange(x0 + 1, x1 - 1, 0.5) for y in np.arange(y0 + 1, y1 - 1, 0.5)}
+        assert not inside & soles, (x0, y0, x1, y1)

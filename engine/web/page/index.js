@@ -68,6 +68,7 @@
         break;
       case "drawn":
         state.drawnFrames = m.frames;
+        state.numbers = m.numbers;  // [index, x0, y0, x1, y1] of each number shown (screen px; for the tests)
         break;
       case "ready":
         state.ready = true;

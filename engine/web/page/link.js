@@ -79,6 +79,72 @@ function contactNumbers(footprints) {
   return shown;
 }
 
+// Where a footprint's number goes: beside its sole, never over a sole or another number, else
+// left out (a dense turn in place) -- the window's rule, penwalk.view.labels.LabelPlacer
+// (docs/window.md, "Footprint numbers"): a sole is three discs along its axis (radius a fifth of
+// its length), a number its text's box; the spots around a sole are tried in order (outer side,
+// inner side, past the toes, behind the heel, the diagonals, then farther out) and the first free
+// one taken.  Screen px; things are filed in a grid of cells, so each number costs constant time.
+function makeLabelPlacer() {
+  const CELL = 32, GAP = 2;
+  const discs = new Map(), boxes = new Map();
+  const cells = (x0, y0, x1, y1, visit) => {
+    for (let i = Math.floor(x0 / CELL); i <= Math.floor(x1 / CELL); i++)
+      for (let j = Math.floor(y0 / CELL); j <= Math.floor(y1 / CELL); j++) visit(i + "," + j);
+  };
+  const file = (map, key, item) => { if (!map.has(key)) map.set(key, []); map.get(key).push(item); };
+  const discHits = ([cx, cy, r], b) =>
+    Math.hypot(cx - Math.min(Math.max(cx, b[0]), b[2]), cy - Math.min(Math.max(cy, b[1]), b[3])) < r + GAP;
+  const boxesMeet = (a, b) =>
+    a[0] < b[2] + GAP && b[0] < a[2] + GAP && a[1] < b[3] + GAP && b[1] < a[3] + GAP;
+  // (fx, fy): the toes' direction on the screen (y down).
+  const soleDiscs = (x, y, fx, fy, length) => [-0.3, 0, 0.3].map((t) => [x + fx * t * length, y + fy * t * length, 0.2 * length]);
+  return {
+    // A sole kept clear of numbers; true if it covers a number placed before (then draw all again).
+    addSole(x, y, fx, fy, length) {
+      let covers = false;
+      for (const d of soleDiscs(x, y, fx, fy, length)) {
+        cells(d[0] - d[2], d[1] - d[2], d[0] + d[2], d[1] + d[2], (key) => {
+          file(discs, key, d);
+          if ((boxes.get(key) || []).some((b) => discHits(d, b))) covers = true;
+        });
+      }
+      return covers;
+    },
+    free(box) {
+      let ok = true;
+      cells(box[0] - GAP, box[1] - GAP, box[2] + GAP, box[3] + GAP, (key) => {
+        if (ok && ((discs.get(key) || []).some((d) => discHits(d, box))
+                   || (boxes.get(key) || []).some((b) => boxesMeet(b, box)))) ok = false;
+      });
+      return ok;
+    },
+    // The centre of the first free spot for a number of size (w, h), taken; null: none is free.
+    place(x, y, fx, fy, length, foot, w, h) {
+      const side = foot === "right" ? 1 : -1;
+      const ox = -side * fy, oy = side * fx;               // toward the foot's outer side
+      const reach = 0.2 * length + GAP + 0.5 * Math.hypot(w, h) * 0.75;
+      const along = 0.5 * length + GAP + 0.5 * h;
+      const r2 = Math.SQRT1_2;
+      const diag = [[(ox + fx) * r2, (oy + fy) * r2], [(ox - fx) * r2, (oy - fy) * r2]];
+      diag.push(...diag.map(([a, b]) => [-a, -b]));
+      for (const far of [0, 0.5 * Math.max(w, h) + GAP, 0.35 * length, 0.7 * length, 1.1 * length]) {
+        const spots = [[ox * (reach + far), oy * (reach + far)], [-ox * (reach + far), -oy * (reach + far)],
+                       [fx * (along + far), fy * (along + far)], [-fx * (along + far), -fy * (along + far)],
+                       ...diag.map(([a, b]) => [a * (reach + far), b * (reach + far)])];
+        for (const [dx, dy] of spots) {
+          const cx = x + dx, cy = y + dy, box = [cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2];
+          if (this.free(box)) {
+            cells(...box, (key) => file(boxes, key, box));
+            return [cx, cy];
+          }
+        }
+      }
+      return null;
+    },
+  };
+}
+
 // -- the plan on the screen (one rule for the page's input and the link's drawing) ---------
 // `plan` is the plan's rectangle on the screen in CSS px ({x, y, w, h}) and whether it is drawn
 // turned a quarter turn clockwise (`rotated`: where the screen is taller than wide, the
@@ -128,6 +194,7 @@ function penwalkLink(post) {
   const take = { config: null, footprints: [], warnings: {}, recording: true };
   let canvas = null, ctx = null, view = null, plan = null, image = null, background = null;
   let ws = null, connected = false, pingId = 0, drawnFrames = 0, ua = "";
+  let labels = null, numberBoxes = [];  // the numbers' placer of the last whole drawing, and their boxes
   let lastUp = null;   // the latest lift: when its message was sent and the pointerup's own time
   let selected = null; // the index of the footprint Select mode picked, ringed on the plan
   // Page time: performance.timeOrigin is on the clock the page's event times are on (W3C High
@@ -189,6 +256,33 @@ function penwalkLink(post) {
     return Math.max(18, 260 / cfg.scale / cfg.width_mm * planSize(plan)[0]);
   }
 
+  // The sole's centre on the screen, its toes' direction (y down) and its rotation for drawing.
+  function soleOnScreen(fp) {
+    const [x, y] = toScreen(fp.x_mm, fp.y_mm);
+    // Heading 0 = toes toward the plan's top edge, counterclockwise positive (penwalk's
+    // convention); on a turned plan that edge is the screen's right one.
+    const a = (-fp.heading_deg + (plan.rotated ? 90 : 0)) * Math.PI / 180;
+    return { x, y, a, fx: Math.sin(a), fy: -Math.cos(a) };
+  }
+
+  const NUMBER_FONT = "bold 12px system-ui, sans-serif", NUMBER_H = 12;
+
+  // Its number, where the placer finds room (none: left out); the box is kept for the tests.
+  function drawNumber(fp, contact) {
+    if (contact.from) return;                                // a slide's later piece: the contact's number is shown once
+    const { x, y, fx, fy } = soleOnScreen(fp);
+    ctx.font = NUMBER_FONT;
+    const text = String(contact.number), w = ctx.measureText(text).width;
+    const spot = labels.place(x, y, fx, fy, soleLength(), fp.foot, w, NUMBER_H);
+    if (!spot) return;
+    ctx.fillStyle = NUMBER;
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.fillText(text, spot[0], spot[1]);
+    ctx.textBaseline = "alphabetic";
+    numberBoxes.push([fp.index, spot[0] - w / 2, spot[1] - NUMBER_H / 2, spot[0] + w / 2, spot[1] + NUMBER_H / 2]);
+  }
+
   function drawFootprint(fp, contact) {
     const [x, y] = toScreen(fp.x_mm, fp.y_mm);
     const length = soleLength();
@@ -199,9 +293,7 @@ function penwalkLink(post) {
       ctx.beginPath(); ctx.moveTo(bx, by); ctx.lineTo(x, y); ctx.stroke();
       return;
     }
-    // Heading 0 = toes toward the plan's top edge, counterclockwise positive (penwalk's
-    // convention); on a turned plan that edge is the screen's right one.
-    const a = (-fp.heading_deg + (plan.rotated ? 90 : 0)) * Math.PI / 180;
+    const { a } = soleOnScreen(fp);
     ctx.save();
     ctx.translate(x, y);
     ctx.rotate(a);
@@ -214,10 +306,6 @@ function penwalkLink(post) {
     ctx.moveTo(0, -length * 0.48); ctx.lineTo(length * 0.12, -length * 0.28); ctx.lineTo(-length * 0.12, -length * 0.28);
     ctx.closePath(); ctx.fill();
     ctx.restore();
-    ctx.fillStyle = NUMBER;
-    ctx.font = "bold 12px system-ui, sans-serif";
-    ctx.textAlign = "center";
-    ctx.fillText(String(contact.number), x + length * 0.45, y - length * 0.3);
   }
 
   // The selection's ring (the window's amber, penwalk.view.palette.SELECTED).
@@ -260,7 +348,14 @@ function penwalkLink(post) {
     ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
     if (take.config) {
       const shown = contacts();
+      labels = makeLabelPlacer();
+      numberBoxes = [];
       for (const fp of take.footprints) drawFootprint(fp, shown.get(fp.index));
+      for (const fp of take.footprints) {                   // every sole first: no number goes under a later one
+        const { x, y, fx, fy } = soleOnScreen(fp);
+        if (!shown.get(fp.index).from) labels.addSole(x, y, fx, fy, soleLength());
+      }
+      for (const fp of take.footprints) drawNumber(fp, shown.get(fp.index));
       const picked = take.footprints.find((f) => f.index === selected);
       if (picked) drawSelection(picked);
     }
@@ -276,14 +371,20 @@ function penwalkLink(post) {
   // A new footprint over what is drawn: the same pixels as drawing them all (it is the last one,
   // drawn on top), without the copy of the whole plan.
   function drawNew(fp) {
+    const contact = contacts().get(fp.index), { x, y, fx, fy } = soleOnScreen(fp);
+    if (!labels || (!contact.from && labels.addSole(x, y, fx, fy, soleLength()))) {
+      draw();                                                // the new sole covers a number: place them all again
+      return;
+    }
     ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
-    drawFootprint(fp, contacts().get(fp.index));
+    drawFootprint(fp, contact);
+    drawNumber(fp, contact);
     drawn();
   }
 
   function drawn() {
     drawnFrames++;
-    post({ op: "drawn", frames: drawnFrames });
+    post({ op: "drawn", frames: drawnFrames, numbers: numberBoxes });
   }
 
   // The --floorplan image, fetched with the page's cookie (same origin).
