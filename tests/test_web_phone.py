@@ -101,6 +101,12 @@ async def _screens(url: str, shots: Path) -> dict[str, tuple[dict[str, Any], byt
                     before = await page.evaluate("window.penwalk.drawnFrames")
                     await cdp.send("Emulation.setSafeAreaInsetsOverride", {"insets": insets})
                     await page.wait_for_function(f"window.penwalk.drawnFrames > {before}")  # laid out again
+                    # ... clear of the insets (a draw may come between the two layouts of a change), and painted
+                    t, b, left, r = (insets[k] for k in ("top", "bottom", "left", "right"))
+                    await page.wait_for_function(
+                        f"(p => p.y >= {t} && p.y + p.h <= innerHeight - {b} && p.x >= {left}"
+                        f" && p.x + p.w <= innerWidth - {r})(window.penwalk.plan)")
+                    await page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
                 state = await page.evaluate(PAGE_STATE)
                 png = await page.screenshot()
                 (shots / f"{name.replace(' ', '-')}.png").write_bytes(png)
@@ -485,5 +491,6 @@ def test_the_pages_numbers_never_cover_a_sole_or_each_other(tmp_path):
     image, dpr = _device(seen["png"], PHONE_PORTRAIT)
     soles = {palette.LEFT[:3], palette.RIGHT[:3], palette.WARNING[:3]}
     for _, x0, y0, x1, y1 in numbers:
-        inside = {_pixel(image, dpr, x, y) for x in np.arange(x0 + 1, x1 - 1, 0.5) for y in np.arange(y0 + 1, y1 - 1, 0.5)}
+        inside = {_pixel(image, dpr, x, y) for x in np.arange(x0 + 1, x1 - 1, 0.5)
+                  for y in np.arange(y0 + 1, y1 - 1, 0.5)}
         assert not inside & soles, (x0, y0, x1, y1)
