@@ -493,7 +493,7 @@ def test_a_run_flies_ballistically_and_is_lowest_at_mid_stance():
     period = 1.0 / 3.0
     run = [fp("left" if i % 2 == 0 else "right", i * period, i * period + 0.8 * period, -0.1 if i % 2 == 0 else 0.1,
               1.0 * i) for i in range(12)]  # fmt: skip
-    assert gait.transition_gaits([(s["start"], s["end"]) for s in run], 0.25) == ["flight"] * 11
+    assert gait.transition_gaits(run, 0.25) == ["flight"] * 11
     anim = synthesize(run, KeyframeParams(leg_length_m=0.87))
     pelvis = anim.tracks["pelvis"]
     for a, b in zip(run[3:-4], run[4:-3], strict=True):

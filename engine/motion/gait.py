@@ -5,8 +5,10 @@
 (0.0715, [0.0, 0.0715])
 >>> [round(c, 4) for c in foot.ankle_offset(25.0)]     # heel strike: on the heel, toes up
 [-0.0367, 0.0942]
->>> transition_gaits([(0.0, 0.7), (0.6, 1.3), (1.4, 1.6)], max_flight_s=0.25)
-['double', 'flight']
+>>> steps = [{"foot": "left", "start": 0.0, "end": 0.7}, {"foot": "right", "start": 0.6, "end": 1.3},
+...          {"foot": "left", "start": 1.4, "end": 1.6}]
+>>> classify(steps), transition_gaits(steps)
+(['walk', 'walk', 'run'], ['double', 'flight'])
 
 Standard library and NumPy only: the Blender add-on vendors this file beside ``keyframes.py``.
 """
@@ -15,7 +17,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Final
+from collections.abc import Iterable, Sequence
+from typing import Any, Final, Literal
 
 import numpy as np
 
@@ -45,6 +48,14 @@ LIFT_PER_STRIDE: Final = 0.12
 LIFT_BOUNDS_M: Final = (0.02, 0.3)
 """The derived swing apex stays within these, metres: a toe clearance's 2 cm (Winter 2009: 1-2 cm
 minimum toe clearance), at most a high-knee run's 30 cm."""
+Gait = Literal["walk", "run", "hop", "jump"]
+GAITS: Final = ("walk", "run", "hop", "jump")
+"""Each step's gait (``classify``; the footprints JSON's ``gait``, docs/segmentation.md section 11)."""
+TOGETHER_S: Final = 1.0 / 30.0
+"""Two feet touching down this close together land together (one frame at 30 fps)."""
+MAX_FLIGHT_S: Final = 0.25
+"""Both feet up longer than this is a pause, not a run's flight (``KeyframeParams.max_flight_s``, docs/keyframes.md "Pauses")."""
+_SAME_INSTANT_S: Final = 1e-9
 REACH_MARGIN_M: Final = 0.01
 """The riding pelvis's lows stay this far under the reach ceiling (the spline between keys rises from them)."""
 
@@ -112,20 +123,77 @@ def swing_lift(travel_m: float) -> float:
     return round(min(max(LIFT_PER_STRIDE * travel_m, LIFT_BOUNDS_M[0]), LIFT_BOUNDS_M[1]), 12)
 
 
-def transition_gaits(contacts: list[tuple[float, float]], max_flight_s: float) -> list[str]:
-    """Per change of support between consecutive contacts (start, end; in start order): its gait.
+def _get(fp: Any, name: str, default: Any = None) -> Any:
+    if isinstance(fp, dict):
+        return fp.get(name, default)
+    return getattr(fp, name, default)
 
-    ``double`` (a walk: the next contact starts before the last one ends), ``flight``
-    (a run or hop: both feet up at most ``max_flight_s``) or ``pause`` (longer). One
-    small rule, the one the synthesis asks; the footprints JSON's per-step gait
-    (``penwalk bench --only gait``'s classifier) may replace it.
+
+def classify(footprints: Iterable[Any], max_flight_s: float = MAX_FLIGHT_S) -> list[Gait]:
+    """The gait of each footprint's step, in the order given (the rules: docs/segmentation.md section 11).
+
+    Args:
+        footprints: footprints (``foot``, ``start``, ``end``, optional ``jump``; attributes
+            or keys), any order.
+        max_flight_s: both feet up longer than this before a touch-down is a pause; the
+            step after it walks (a take's ``params.max_flight_s``).
     """
+    items: Sequence[Any] = list(footprints)
+    n = len(items)
+    start = [float(_get(fp, "start")) for fp in items]
+    end = [float(_get(fp, "end")) for fp in items]
+    foot = [_get(fp, "foot") for fp in items]
+    order = sorted(range(n), key=lambda i: (start[i], i))
+    gaits: list[Gait | None] = [None] * n
+    support_end = float("-inf")  # the latest lift-off of the footprints begun before the window
+    last_foot: Any = None  # the foot of the latest of those touch-downs
+    k = 0  # order[:k] began more than TOGETHER_S before the footprint at hand
+    for rank, i in enumerate(order):
+        while k < rank and start[order[k]] < start[i] - TOGETHER_S:
+            support_end = max(support_end, end[order[k]])
+            last_foot = foot[order[k]]
+            k += 1
+        together = any(foot[j] != foot[i] and abs(start[j] - start[i]) <= TOGETHER_S
+                       for j in order[max(rank - 3, 0):rank + 4] if j != i)  # fmt: skip
+        if _get(items[i], "jump", False):
+            gaits[i] = "jump"
+        elif support_end >= start[i] - _SAME_INSTANT_S:
+            gaits[i] = "walk"  # a foot is still down: double support
+        elif k == 0:
+            gaits[i] = None  # nothing before it (a take's first steps): its successor's gait, below
+        elif together:
+            gaits[i] = "jump"  # both feet land together after a flight
+        elif start[i] - support_end > max_flight_s:
+            gaits[i] = "walk"  # a pause, not a flight
+        elif last_foot == foot[i]:
+            gaits[i] = "hop"
+        else:
+            gaits[i] = "run"
+    for rank, i in enumerate(order):
+        if gaits[i] is None:
+            following = next((gaits[j] for j in order[rank + 1:] if gaits[j] is not None), None)
+            gaits[i] = following if following in ("run", "hop") else "walk"
+    return [g if g is not None else "walk" for g in gaits]
+
+
+def transition_gaits(footprints: Sequence[Any], max_flight_s: float = MAX_FLIGHT_S) -> list[str]:
+    """Per change of support between consecutive footprints (in start order): what the pelvis does.
+
+    ``double`` (a foot is still down when the next touches down: a walk), ``flight`` (both
+    feet up, and ``classify`` calls the landing a run, a hop or a jump: at most
+    ``max_flight_s``) or ``pause`` (both feet up longer). The same rule as the footprints
+    JSON's gait, ``classify``.
+    """
+    gaits = classify(footprints, max_flight_s)
     out = []
     ground_until = -math.inf
-    for (_s0, e0), (s1, _e1) in zip(contacts, contacts[1:], strict=False):
-        ground_until = max(ground_until, e0)
-        gap = s1 - ground_until
-        out.append("double" if gap < 0 else "flight" if gap <= max_flight_s else "pause")
+    for a, b, g in zip(footprints, footprints[1:], gaits[1:], strict=False):
+        ground_until = max(ground_until, float(_get(a, "end")))
+        gap = float(_get(b, "start")) - ground_until
+        if gap > max_flight_s:
+            out.append("pause")
+        else:  # a landing ``classify`` walks (a foot still down, to within an instant) changes support on the ground
+            out.append("double" if gap < 0 or g == "walk" else "flight")
     return out
 
 

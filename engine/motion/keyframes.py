@@ -31,6 +31,7 @@ from .gait import (  # the add-on's zip holds gait.py beside it
     HEEL_OFF_AT,
     HEEL_STRIKE_PITCH_DEG,
     LOW_AT,
+    MAX_FLIGHT_S,
     REACH_MARGIN_M,
     TOE_OFF_PITCH_DEG,
     FootModel,
@@ -150,7 +151,7 @@ class KeyframeParams:
     pelvis_mode: str = "ride"
     leg_length_m: float = 0.9
     hip_width_m: float = 0.2
-    max_flight_s: float = 0.25
+    max_flight_s: float = MAX_FLIGHT_S
     pause: str = "hold"
     weight_dip_m: float = 0.03
     jump_lift_m: float = 0.3
@@ -1681,8 +1682,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     foot = params.foot
     leg = top - foot.ankle_height_m  # the standing leg, hip to ankle: the pendulum
     arcs: dict[int, float] = {}  # per walking low key: its pendulum's rise
-    contacts = [(s.start, s.end) for s in steps]
-    gaits = transition_gaits(contacts, params.max_flight_s)
+    gaits = transition_gaits(steps, params.max_flight_s)
     by_index = {s.index: k for k, s in enumerate(steps)}
     running = np.zeros(len(steps), dtype=bool)
     for k, g in enumerate(gaits):
