@@ -511,6 +511,33 @@ def test_a_run_flies_ballistically_and_is_lowest_at_mid_stance():
     assert not reach_check(anim)
 
 
+
+def test_a_take_starts_and_ends_with_the_feet_together_not_a_stride_apart():
+    """Before a foot's first footprint it stands beside the other's first; after its last, beside the other's last."""
+    period = 1.0 / 3.0  # a run cut out of a longer one: 1.0 m steps, 67 ms flights
+    run = [fp("left" if i % 2 == 0 else "right", i * period, i * period + 0.8 * period, -0.1 if i % 2 == 0 else 0.1,
+              1.0 * i) for i in range(5)]  # fmt: skip
+    params = KeyframeParams(leg_length_m=0.87)
+    anim = synthesize(run, params)
+    right, left, pelvis = (anim.tracks[n] for n in ("right_foot", "left_foot", "pelvis"))
+    # At the take's start the right foot stands beside the left's first footprint (its own spacing, 0.2 m).
+    assert evaluate(right, 0.0)[:3] == pytest.approx((0.1, 0.0, params.ankle_height_m))
+    assert evaluate(right, run[1]["start"])[:2] == pytest.approx((0.1, 1.0))  # and lands on its own first
+    # At the end the right foot, lifting off its last footprint 1 m behind, comes to stand beside the left's last.
+    end = run[-1]["end"]
+    assert evaluate(right, run[-2]["end"])[:2] == pytest.approx((0.1, 3.0))
+    assert evaluate(right, end)[:3] == pytest.approx((0.1, 4.0, params.ankle_height_m))
+    assert all(k.footprint is None for k in right.keys if k.time_s > run[-2]["end"] + 1e-9)
+    assert evaluate(left, 0.0)[:2] == pytest.approx((-0.1, 0.0)) and evaluate(left, end)[:2] == pytest.approx((-0.1, 4.0))
+    # Standing together, the legs reach without the hips dropping: no lower than the run's own compression.
+    lowest_running = min(evaluate(pelvis, t)[2] for t in frange(run[1]["start"], run[3]["end"], 400))
+    assert min(evaluate(pelvis, t)[2] for t in frange(0.0, end, 400)) >= lowest_running - 0.01
+    assert not reach_check(anim)
+    # The paper's flat feet (--foot flat) keep holding their first and last poses.
+    flat = synthesize(run, KeyframeParams(leg_length_m=0.87, foot_mode="flat"))
+    assert evaluate(flat.tracks["right_foot"], 0.0)[:2] == pytest.approx((0.1, 1.0))
+
+
 # -- 2. pauses ------------------------------------------------------------------------
 
 

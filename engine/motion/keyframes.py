@@ -2009,6 +2009,8 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
     swing_s = _typical_swing_s(by_foot, pauses, 1.0 / params.fps)
     feet = {f"{foot}_foot": _foot_track(f"{foot}_foot", own, params, held, swing_s)
             for foot, own in zip(FEET, by_foot, strict=True)}  # fmt: skip
+    if params.foot_mode == "roll":  # the paper's flat feet (``--foot flat``) hold their first and last poses
+        _lead_in_and_out(by_foot, feet, params, swing_s)
     pelvis = _pelvis_track(steps, feet, params, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
@@ -2020,6 +2022,51 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
                  for s in steps]  # fmt: skip
     return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params,
                      pauses, footsteps)  # fmt: skip
+
+
+def _beside(foot: _Step, of: _Step) -> tuple[float, float, float]:
+    """(x, y, heading) of ``foot`` standing beside ``of``: ``foot``'s own sideways spacing from it, ``of``'s heading."""
+    h = math.radians(of.heading_deg)
+    rx, ry = math.cos(h), math.sin(h)
+    across = rx * (foot.x - of.x) + ry * (foot.y - of.y)
+    return of.x + rx * across, of.y + ry * across, of.heading_deg
+
+
+def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params: KeyframeParams,
+                     swing_s: float) -> None:  # fmt: skip
+    """A take's start and end (docs/motion.md, "A take's start and end"): the feet stand together (in place).
+
+    Before a foot's first footprint it stands beside the other foot's first one and swings
+    in (a typical swing, ``swing_s``); after its last it swings to stand beside the other
+    foot's last one. Without this a foot would wait, or stay behind, at a footprint a
+    stride away, and the legs reach that split stance only with the hips lowered.
+    """
+    frame_s = 1.0 / params.fps
+    for k, mine in enumerate(by_foot):
+        other = by_foot[1 - k]
+        track = feet[f"{FEET[k]}_foot"]
+        if not mine or not other or not track.keys:
+            continue
+        first, last, keys = mine[0], mine[-1], track.keys
+        if other[0].start < first.start:  # the other foot is down first: this one swings in from beside it
+            lift = max(min(first.start - swing_s, other[0].end), other[0].start)
+            x, y, h = _beside(first, other[0])
+            if first.start - lift >= frame_s and math.hypot(first.x - x, first.y - y) > params.foot.heel_m:
+                start = keys[0]
+                stand = Key(lift, (x, y, start.position[2]), unwrap_near(h, start.heading_deg))
+                keys[:1] = _swing_keys(stand, start, params.foot.ankle_height_m + _lead_lift(first, x, y, params), True)
+        if other[-1].end > last.end:  # the other foot leaves last: this one swings out to stand beside it
+            land = min(max(last.end + swing_s, other[-1].start), other[-1].end)
+            x, y, h = _beside(last, other[-1])
+            if land - last.end >= frame_s and math.hypot(last.x - x, last.y - y) > params.foot.heel_m:
+                end = keys[-1]
+                stand = Key(land, (x, y, end.position[2]), unwrap_near(h, end.heading_deg))
+                keys[-1:] = _swing_keys(end, stand, params.foot.ankle_height_m + _lead_lift(last, x, y, params), True)
+
+
+def _lead_lift(step: _Step, x: float, y: float, params: KeyframeParams) -> float:
+    """The apex of a lead-in or lead-out swing between ``step`` and (``x``, ``y``): ``--lift`` or the step's."""
+    return params.lift_m if params.lift_m is not None else swing_lift(math.hypot(step.x - x, step.y - y))
 
 
 class SynthesisCache:
