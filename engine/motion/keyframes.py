@@ -1017,6 +1017,28 @@ def _pchip_slopes(times: Any, values: Any) -> np.ndarray:
     return slopes
 
 
+def _moving_ends(times: Any, values: Any, slopes: np.ndarray) -> np.ndarray:
+    """``slopes`` with the end slopes of the shape-preserving three-point formula (in place; Moler 2004, ``pchip``).
+
+    A take that starts or ends in mid-stride moves at its ends; one that starts or ends
+    standing (keys close together) gets about zero there.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    if len(values) < 3:
+        return slopes
+    for i, j, k in ((0, 1, 2), (-1, -2, -3)):
+        h0, h1 = abs(times[j] - times[i]), abs(times[k] - times[j])
+        d0, d1 = (values[j] - values[i]) / (times[j] - times[i]), (values[k] - values[j]) / (times[k] - times[j])
+        m = ((2 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
+        if m * d0 <= 0:
+            m = 0.0
+        elif d0 * d1 <= 0 and abs(m) > abs(3 * d0):
+            m = 3 * d0
+        slopes[i] = m
+    return slopes
+
+
 def weight_dips(footprints: Any, params: KeyframeParams | None = None) -> dict[int, float]:
     """The pelvis's extra dip at each footprint (index -> metres) from its peak pressure.
 
@@ -1125,11 +1147,24 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     for r in merged:
         hs.append(r[3] if not hs else unwrap_near(r[3], hs[-1]))
     _hold_still(merged, xs, ys, hs)
-    z = params.pelvis_height_m
-    values = np.column_stack([xs, ys, np.full(len(merged), z), hs]).reshape(-1, 4)
-    tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
-                                _pchip_slopes(times, hs)]).reshape(-1, 4)  # fmt: skip
+    sx, sy = _pchip_slopes(times, xs), _pchip_slopes(times, ys)
     footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
+    if params.pelvis_mode == "ride" and len(merged) > 2:
+        sx, sy = _moving_ends(times, xs, sx), _moving_ends(times, ys, sy)
+        # Moving at its first or last key, the pelvis carries on at that speed to the take's start or end
+        # (at most one key interval away) and starts or stops there, not at a key within the take.
+        t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
+        for i, t in ((0, max(t0, 2.0 * times[0] - times[1])), (-1, min(t1, 2.0 * times[-1] - times[-2]))):
+            if abs(t - times[i]) * params.fps >= 1.0 and (sx[i] or sy[i]):
+                at, dt = (0 if i == 0 else len(times)), t - times[i]
+                xs.insert(at, xs[i] + sx[i] * dt)
+                ys.insert(at, ys[i] + sy[i] * dt)
+                hs.insert(at, hs[i])
+                times, footprints = np.insert(times, at, t), np.insert(footprints, at, -1)
+                sx, sy = np.insert(sx, at, sx[i]), np.insert(sy, at, sy[i])
+    z = params.pelvis_height_m
+    values = np.column_stack([xs, ys, np.full(len(times), z), hs]).reshape(-1, 4)
+    tangents = np.column_stack([sx, sy, np.zeros(len(times)), _pchip_slopes(times, hs)]).reshape(-1, 4)
     if params.pelvis_mode == "ride" and merged:
         times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
                                                       feet, params)  # fmt: skip
