@@ -1018,9 +1018,10 @@ def _pchip_slopes(times: Any, values: Any) -> np.ndarray:
 
 
 def _moving_ends(times: Any, values: Any, slopes: np.ndarray) -> np.ndarray:
-    """``slopes`` with the end slopes of the shape-preserving three-point formula (in place; Moler 2004, ``pchip``).
+    """``slopes`` with the end slopes of PCHIP's shape-preserving three-point formula (in place).
 
-    A take that starts or ends in mid-stride moves at its ends; one that starts or ends
+    As Moler, "Numerical Computing with MATLAB" (2004), ch. 3, ``pchip``, and SciPy's
+    ``PchipInterpolator`` end them.  A take that starts or ends in mid-stride moves at its ends; one that starts or ends
     standing (keys close together) gets about zero there.
     """
     times = np.asarray(times, dtype=np.float64)
