@@ -528,7 +528,8 @@ def test_a_take_starts_and_ends_with_the_feet_together_not_a_stride_apart():
     assert evaluate(right, run[-2]["end"])[:2] == pytest.approx((0.1, 3.0))
     assert evaluate(right, end)[:3] == pytest.approx((0.1, 4.0, params.ankle_height_m))
     assert all(k.footprint is None for k in right.keys if k.time_s > run[-2]["end"] + 1e-9)
-    assert evaluate(left, 0.0)[:2] == pytest.approx((-0.1, 0.0)) and evaluate(left, end)[:2] == pytest.approx((-0.1, 4.0))
+    assert evaluate(left, 0.0)[:2] == pytest.approx((-0.1, 0.0))
+    assert evaluate(left, end)[:2] == pytest.approx((-0.1, 4.0))
     # Standing together, the legs reach without the hips dropping: no lower than the run's own compression.
     lowest_running = min(evaluate(pelvis, t)[2] for t in frange(run[1]["start"], run[3]["end"], 400))
     assert min(evaluate(pelvis, t)[2] for t in frange(0.0, end, 400)) >= lowest_running - 0.01

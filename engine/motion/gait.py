@@ -16,8 +16,8 @@ Standard library and NumPy only: the Blender add-on vendors this file beside ``k
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any, Final, Literal
 
 import numpy as np
@@ -54,7 +54,7 @@ GAITS: Final = ("walk", "run", "hop", "jump")
 TOGETHER_S: Final = 1.0 / 30.0
 """Two feet touching down this close together land together (one frame at 30 fps)."""
 MAX_FLIGHT_S: Final = 0.25
-"""Both feet up longer than this is a pause, not a run's flight (``KeyframeParams.max_flight_s``, docs/keyframes.md "Pauses")."""
+"""Both feet up longer than this is a pause, not a run's flight (``KeyframeParams.max_flight_s``; docs/keyframes.md)."""
 _SAME_INSTANT_S: Final = 1e-9
 REACH_MARGIN_M: Final = 0.01
 """The riding pelvis's lows stay this far under the reach ceiling (the spline between keys rises from them)."""

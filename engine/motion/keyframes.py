@@ -2083,7 +2083,7 @@ def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params:
         track = feet[f"{FEET[k]}_foot"]
         if not mine or not other or not track.keys:
             continue
-        first, last, keys = mine[0], mine[-1], track.keys
+        first, last, keys = mine[0], mine[-1], list(track.keys)
         if other[0].start < first.start:  # the other foot is down first: this one swings in from beside it
             lift = max(min(first.start - swing_s, other[0].end), other[0].start)
             x, y, h = _beside(first, other[0])
@@ -2098,6 +2098,7 @@ def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params:
                 end = keys[-1]
                 stand = Key(land, (x, y, end.position[2]), unwrap_near(h, end.heading_deg))
                 keys[-1:] = _swing_keys(end, stand, params.foot.ankle_height_m + _lead_lift(last, x, y, params), True)
+        track.keys = keys
 
 
 def _lead_lift(step: _Step, x: float, y: float, params: KeyframeParams) -> float:
