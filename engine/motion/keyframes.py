@@ -31,6 +31,7 @@ from .gait import (  # the add-on's zip holds gait.py beside it
     HEEL_OFF_AT,
     HEEL_STRIKE_PITCH_DEG,
     LOW_AT,
+    MAX_FLIGHT_S,
     REACH_MARGIN_M,
     TOE_OFF_PITCH_DEG,
     FootModel,
@@ -150,7 +151,7 @@ class KeyframeParams:
     pelvis_mode: str = "ride"
     leg_length_m: float = 0.9
     hip_width_m: float = 0.2
-    max_flight_s: float = 0.25
+    max_flight_s: float = MAX_FLIGHT_S
     pause: str = "hold"
     weight_dip_m: float = 0.03
     jump_lift_m: float = 0.3
@@ -1031,6 +1032,29 @@ def _pchip_slopes(times: Any, values: Any) -> np.ndarray:
     return slopes
 
 
+def _moving_ends(times: Any, values: Any, slopes: np.ndarray) -> np.ndarray:
+    """``slopes`` with the end slopes of PCHIP's shape-preserving three-point formula (in place).
+
+    As Moler, "Numerical Computing with MATLAB" (2004), ch. 3, ``pchip``, and SciPy's
+    ``PchipInterpolator`` end them.  A take that starts or ends in mid-stride moves at its ends; one that starts or ends
+    standing (keys close together) gets about zero there.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    if len(values) < 3:
+        return slopes
+    for i, j, k in ((0, 1, 2), (-1, -2, -3)):
+        h0, h1 = abs(times[j] - times[i]), abs(times[k] - times[j])
+        d0, d1 = (values[j] - values[i]) / (times[j] - times[i]), (values[k] - values[j]) / (times[k] - times[j])
+        m = ((2 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
+        if m * d0 <= 0:
+            m = 0.0
+        elif d0 * d1 <= 0 and abs(m) > abs(3 * d0):
+            m = 3 * d0
+        slopes[i] = m
+    return slopes
+
+
 def weight_dips(footprints: Any, params: KeyframeParams | None = None) -> dict[int, float]:
     """The pelvis's extra dip at each footprint (index -> metres) from its peak pressure.
 
@@ -1139,11 +1163,24 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     for r in merged:
         hs.append(r[3] if not hs else unwrap_near(r[3], hs[-1]))
     _hold_still(merged, xs, ys, hs)
-    z = params.pelvis_height_m
-    values = np.column_stack([xs, ys, np.full(len(merged), z), hs]).reshape(-1, 4)
-    tangents = np.column_stack([_pchip_slopes(times, xs), _pchip_slopes(times, ys), np.zeros(len(merged)),
-                                _pchip_slopes(times, hs)]).reshape(-1, 4)  # fmt: skip
+    sx, sy = _pchip_slopes(times, xs), _pchip_slopes(times, ys)
     footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
+    if params.pelvis_mode == "ride" and len(merged) > 2:
+        sx, sy = _moving_ends(times, xs, sx), _moving_ends(times, ys, sy)
+        # Moving at its first or last key, the pelvis carries on at that speed to the take's start or end
+        # (at most one key interval away) and starts or stops there, not at a key within the take.
+        t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
+        for i, t in ((0, max(t0, 2.0 * times[0] - times[1])), (-1, min(t1, 2.0 * times[-1] - times[-2]))):
+            if abs(t - times[i]) * params.fps >= 1.0 and (sx[i] or sy[i]):
+                at, dt = (0 if i == 0 else len(times)), t - times[i]
+                xs.insert(at, xs[i] + sx[i] * dt)
+                ys.insert(at, ys[i] + sy[i] * dt)
+                hs.insert(at, hs[i])
+                times, footprints = np.insert(times, at, t), np.insert(footprints, at, -1)
+                sx, sy = np.insert(sx, at, sx[i]), np.insert(sy, at, sy[i])
+    z = params.pelvis_height_m
+    values = np.column_stack([xs, ys, np.full(len(times), z), hs]).reshape(-1, 4)
+    tangents = np.column_stack([sx, sy, np.zeros(len(times)), _pchip_slopes(times, hs)]).reshape(-1, 4)
     if params.pelvis_mode == "ride" and merged:
         times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
                                                       feet, params)  # fmt: skip
@@ -1696,8 +1733,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     foot = params.foot
     leg = top - foot.ankle_height_m  # the standing leg, hip to ankle: the pendulum
     arcs: dict[int, float] = {}  # per walking low key: its pendulum's rise
-    contacts = [(s.start, s.end) for s in steps]
-    gaits = transition_gaits(contacts, params.max_flight_s)
+    gaits = transition_gaits(steps, params.max_flight_s)
     by_index = {s.index: k for k, s in enumerate(steps)}
     running = np.zeros(len(steps), dtype=bool)
     for k, g in enumerate(gaits):
@@ -2024,6 +2060,8 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
     swing_s = _typical_swing_s(by_foot, pauses, 1.0 / params.fps)
     feet = {f"{foot}_foot": _foot_track(f"{foot}_foot", own, params, held, swing_s)
             for foot, own in zip(FEET, by_foot, strict=True)}  # fmt: skip
+    if params.foot_mode == "roll":  # the paper's flat feet (``--foot flat``) hold their first and last poses
+        _lead_in_and_out(by_foot, feet, params, swing_s)
     pelvis = _pelvis_track(steps, feet, params, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
@@ -2035,6 +2073,52 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
                  for s in steps]  # fmt: skip
     return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params,
                      pauses, footsteps)  # fmt: skip
+
+
+def _beside(foot: _Step, of: _Step) -> tuple[float, float, float]:
+    """(x, y, heading) of ``foot`` standing beside ``of``: ``foot``'s own sideways spacing from it, ``of``'s heading."""
+    h = math.radians(of.heading_deg)
+    rx, ry = math.cos(h), math.sin(h)
+    across = rx * (foot.x - of.x) + ry * (foot.y - of.y)
+    return of.x + rx * across, of.y + ry * across, of.heading_deg
+
+
+def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params: KeyframeParams,
+                     swing_s: float) -> None:  # fmt: skip
+    """A take's start and end (docs/motion.md, "A take's start and end"): the feet stand together (in place).
+
+    Before a foot's first footprint it stands beside the other foot's first one and swings
+    in (a typical swing, ``swing_s``); after its last it swings to stand beside the other
+    foot's last one. Without this a foot would wait, or stay behind, at a footprint a
+    stride away, and the legs reach that split stance only with the hips lowered.
+    """
+    frame_s = 1.0 / params.fps
+    for k, mine in enumerate(by_foot):
+        other = by_foot[1 - k]
+        track = feet[f"{FEET[k]}_foot"]
+        if not mine or not other or not track.keys:
+            continue
+        first, last, keys = mine[0], mine[-1], list(track.keys)
+        if other[0].start < first.start:  # the other foot is down first: this one swings in from beside it
+            lift = max(min(first.start - swing_s, other[0].end), other[0].start)
+            x, y, h = _beside(first, other[0])
+            if first.start - lift >= frame_s and math.hypot(first.x - x, first.y - y) > params.foot.heel_m:
+                start = keys[0]
+                stand = Key(lift, (x, y, start.position[2]), unwrap_near(h, start.heading_deg))
+                keys[:1] = _swing_keys(stand, start, params.foot.ankle_height_m + _lead_lift(first, x, y, params), True)
+        if other[-1].end > last.end:  # the other foot leaves last: this one swings out to stand beside it
+            land = min(max(last.end + swing_s, other[-1].start), other[-1].end)
+            x, y, h = _beside(last, other[-1])
+            if land - last.end >= frame_s and math.hypot(last.x - x, last.y - y) > params.foot.heel_m:
+                end = keys[-1]
+                stand = Key(land, (x, y, end.position[2]), unwrap_near(h, end.heading_deg))
+                keys[-1:] = _swing_keys(end, stand, params.foot.ankle_height_m + _lead_lift(last, x, y, params), True)
+        track.keys = keys
+
+
+def _lead_lift(step: _Step, x: float, y: float, params: KeyframeParams) -> float:
+    """The apex of a lead-in or lead-out swing between ``step`` and (``x``, ``y``): ``--lift`` or the step's."""
+    return params.lift_m if params.lift_m is not None else swing_lift(math.hypot(step.x - x, step.y - y))
 
 
 class SynthesisCache:
