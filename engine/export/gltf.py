@@ -31,6 +31,7 @@ from urllib.parse import quote
 import numpy as np
 
 from ..formats.jsonfile import dumps_json
+from ..motion.ik import sample_pitch
 from ..motion.keyfit import POSE_TOLERANCE, fit_keys
 from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, hermite_slope, track_columns
 from ..run.fileio import atomic_open, atomic_write_bytes, atomic_write_text
@@ -723,9 +724,11 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
     shortfall: dict[str, float] = {}
     previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
     sign = np.ones((n_joints, 1))
+    pitch = sample_pitch(anim, times)  # once: a track's pitch keys cost as much to read as to sample
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
-        pose = sk.pose_targets(rig_model.sample_targets(anim, times[part]), figure)
+        targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
+        pose = sk.pose_targets(targets, figure)
         raw = rig_model.quaternions(_rotations_to_gltf(pose.local_rotation))  # the same rotations, in glTF's axes
         signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
         piece = (signed if previous is None else signed[1:]) * sign

@@ -89,8 +89,12 @@ def rot_x(pitch_deg: np.ndarray) -> np.ndarray:
     return out
 
 
-def sample_targets(anim: Animation, times: Any) -> Targets:
+def sample_targets(anim: Animation, times: Any, pitch: dict[str, np.ndarray] | None = None) -> Targets:
     """The animation's pelvis and foot targets at ``times`` (``keyframes.evaluate_many``: ``evaluate``'s floats).
+
+    ``pitch``: each foot's pitch at ``times`` when already sampled (``sample_pitch``; a bake
+    samples it once for all its frames, as reading a track's pitch keys costs as much as
+    sampling them); None: sampled here.
 
     Raises:
         ValueError: a track has no keys.
@@ -101,9 +105,15 @@ def sample_targets(anim: Animation, times: Any) -> Targets:
         return evaluate_many(anim.tracks[name], t)
 
     pelvis, left, right = track("pelvis"), track("left_foot"), track("right_foot")
-    pitch = {foot: evaluate_pitch_many(anim.tracks[f"{foot}_foot"], t) for foot in ("left", "right")}
+    pitch = sample_pitch(anim, t) if pitch is None else pitch
     return Targets(t, pelvis[:, :3], pelvis[:, 3], {"left": left[:, :3], "right": right[:, :3]},
                    {"left": left[:, 3], "right": right[:, 3]}, pitch)  # fmt: skip
+
+
+def sample_pitch(anim: Animation, times: Any) -> dict[str, np.ndarray]:
+    """Each foot's pitch (degrees) at ``times`` (``keyframes.evaluate_pitch_many``), as ``sample_targets`` reads it."""
+    t = np.atleast_1d(np.asarray(times, dtype=float))
+    return {foot: evaluate_pitch_many(anim.tracks[f"{foot}_foot"], t) for foot in ("left", "right")}
 
 
 @dataclass(frozen=True)
