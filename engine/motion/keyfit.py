@@ -35,7 +35,7 @@ Half a millimetre per axis (at most 0.87 mm in space) and a quarter degree: with
 the reach lowering's 1 mm margin covers the half millimetre a reduced pelvis may rise."""
 
 # Reference points checked at once (memory, not results).
-_POINTS = 1 << 20
+_POINTS = 1 << 18
 # A failing segment is split at its worst sample, but never within this share of its length of
 # its ends: each split shrinks a segment by a fixed factor, so a kink costs O(log n) passes.
 _EDGE = 0.1
@@ -93,7 +93,9 @@ def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *
     else:
         dt = (t[1:] - t[:-1])[:, None]
         fine_v[1::2] = hermite(scaled[:-1], slopes_scaled[:-1], scaled[1:], slopes_scaled[1:], dt, 0.5)
-    curve = _Curve(t, scaled, None if linear else slopes_scaled, fine_t, fine_v)
+    # Column by column (contiguous): the error is each column's in turn, no (points, columns) temporaries.
+    curve = _Curve(t, scaled, None if linear else slopes_scaled, fine_t, fine_v, np.ascontiguousarray(scaled.T),
+                   np.ascontiguousarray(fine_v.T))  # fmt: skip
     k = np.flatnonzero(kept)
     lo, hi = k[:-1], k[1:]
     while len(lo):
@@ -120,6 +122,8 @@ class _Curve(NamedTuple):
     m: np.ndarray | None  # None: the kept keys are LINEAR
     fine_t: np.ndarray
     fine_v: np.ndarray
+    columns: np.ndarray  # ``v`` transposed: one row per column
+    fine_columns: np.ndarray  # ``fine_v`` transposed
 
 
 def _pieces(points: np.ndarray) -> list[slice]:
@@ -136,18 +140,23 @@ def _worst(c: _Curve, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.nd
     seg = np.repeat(np.arange(len(lo)), count)
     first = np.cumsum(count) - count
     f = np.arange(len(seg)) + np.repeat(2 * lo + 1 - first, count)  # the fine index of each point
-    ref_t, ref_v = c.fine_t.take(f), c.fine_v.take(f, axis=0)
+    ref_t = c.fine_t.take(f)
     t0 = c.t.take(lo)
     dt = c.t.take(hi) - t0
     since = ref_t - np.repeat(t0, count)
-    v0, v1 = c.v.take(lo, axis=0), c.v.take(hi, axis=0)
     if c.m is None:
-        keyed = np.repeat(v0, count, axis=0) + np.repeat((v1 - v0) / dt[:, None], count, axis=0) * since[:, None]
+        error = np.zeros(len(f))  # the largest column's |keyed - reference|, a column at a time (NaN carries)
+        for column, fine in zip(c.columns, c.fine_columns, strict=True):
+            v0, v1 = column.take(lo), column.take(hi)
+            off = np.repeat(v0, count) + np.repeat((v1 - v0) / dt, count) * since
+            off -= fine.take(f)
+            np.maximum(error, np.abs(off, out=off), out=error)
     else:
+        ref_v, v0, v1 = c.fine_v.take(f, axis=0), c.v.take(lo, axis=0), c.v.take(hi, axis=0)
         m0, m1 = c.m.take(lo, axis=0), c.m.take(hi, axis=0)
         args = (np.repeat(a, count, axis=0) for a in (v0, m0, v1, m1, dt[:, None]))
         keyed = cast(Callable[..., np.ndarray], hermite)(*args, (since / np.repeat(dt, count))[:, None])
-    error = np.abs(keyed - ref_v).max(axis=1)
+        error = np.abs(keyed - ref_v).max(axis=1)
     worst = np.maximum.reduceat(error, first) if len(seg) else np.empty(0)
     failing = np.flatnonzero(worst > 1.0)
     # The worst point of each failing segment (the first of equal ones), as a sample strictly inside it.
