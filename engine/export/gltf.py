@@ -286,39 +286,48 @@ def _with_pitch(track: Track) -> Any:
 def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
                    turn: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
     """``linear_keys``' kept times and values, ``_LINEAR_INTERVALS`` key intervals at a time (columns ``fitted``)."""
-    t, n_keys = c.times, len(c.times)
+    n_keys = len(c.times)
     times, values = [], []
     for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
         part = np.arange(start, min(start + _LINEAR_INTERVALS, n_keys - 1))
-        a, b = part, part + 1
-        dt = t[b] - t[a]
-        still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
-                 & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
-        count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
-        # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
-        fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
-        count = np.clip(np.minimum(count, fewest), 1, None)
-        count = np.where(np.isfinite(count), count, 1).astype(np.int64)
-        seg = np.repeat(np.arange(len(part)), count)
-        j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
-        s = (j / count[seg])[:, None]
-        ia, ib = a[seg], b[seg]
-        args = (c.values[ia], c.out_tangents[ia], c.values[ib], c.in_tangents[ib], dt[seg][:, None])
-        curve, slope = cast(Callable[..., np.ndarray], hermite), cast(Callable[..., np.ndarray], hermite_slope)
-        dense_v = np.where(j[:, None] == 0, c.values[ia], curve(*args, s))
-        dense_m = np.where(j[:, None] == 0, c.out_tangents[ia], slope(*args, s))
-        dense_t = np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg])
-        # The piece's last key closes it (and begins the next piece: kept once, below).
-        dense_t = np.append(dense_t, t[b[-1]])
-        dense_v = np.vstack([dense_v, c.values[b[-1]]])
-        dense_m = np.vstack([dense_m, c.in_tangents[b[-1]]])
-        own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
+        dense_t, dense_v, dense_m, own = _dense_samples(c, part, fps)
         kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m[:, fitted], keep=own, max_step=turn,
                         linear=True)  # fmt: skip
         kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
         times.append(dense_t[kept])
         values.append(dense_v[kept])
     return times, values
+
+
+def _dense_samples(c: Any, part: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The dense samples of key intervals ``part`` (``linear_keys``): times, values, slopes, the keys' own samples.
+
+    A function of its own so that its temporaries (the interval ends per sample) are gone
+    before the samples are fitted.
+    """
+    t = c.times
+    a, b = part, part + 1
+    dt = t[b] - t[a]
+    still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
+             & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
+    count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
+    # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
+    fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
+    count = np.clip(np.minimum(count, fewest), 1, None)
+    count = np.where(np.isfinite(count), count, 1).astype(np.int64)
+    seg = np.repeat(np.arange(len(part)), count)
+    j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
+    s = (j / count[seg])[:, None]
+    ia, ib = a[seg], b[seg]
+    args = (c.values[ia], c.out_tangents[ia], c.values[ib], c.in_tangents[ib], dt[seg][:, None])
+    curve, slope = cast(Callable[..., np.ndarray], hermite), cast(Callable[..., np.ndarray], hermite_slope)
+    first = j[:, None] == 0
+    # The piece's last key closes it (and begins the next piece: kept once, by ``_linear_pieces``).
+    dense_v = np.vstack([np.where(first, args[0], curve(*args, s)), c.values[b[-1]]])
+    dense_m = np.vstack([np.where(first, args[1], slope(*args, s)), c.in_tangents[b[-1]]])
+    dense_t = np.append(np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg]), t[b[-1]])
+    own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
+    return dense_t, dense_v, dense_m, own
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:

@@ -93,9 +93,10 @@ def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *
     else:
         dt = (t[1:] - t[:-1])[:, None]
         fine_v[1::2] = hermite(scaled[:-1], slopes_scaled[:-1], scaled[1:], slopes_scaled[1:], dt, 0.5)
-    # Column by column (contiguous): the error is each column's in turn, no (points, columns) temporaries.
-    curve = _Curve(t, scaled, None if linear else slopes_scaled, fine_t, fine_v, np.ascontiguousarray(scaled.T),
-                   np.ascontiguousarray(fine_v.T))  # fmt: skip
+    keyed_slopes = None if linear else slopes_scaled
+    if keyed_slopes is None:  # LINEAR keys: checked column by column (``_worst``), so the columns are contiguous
+        scaled, fine_v = np.ascontiguousarray(scaled.T).T, np.ascontiguousarray(fine_v.T).T
+    curve = _Curve(t, scaled, keyed_slopes, fine_t, fine_v)
     k = np.flatnonzero(kept)
     lo, hi = k[:-1], k[1:]
     while len(lo):
@@ -122,8 +123,6 @@ class _Curve(NamedTuple):
     m: np.ndarray | None  # None: the kept keys are LINEAR
     fine_t: np.ndarray
     fine_v: np.ndarray
-    columns: np.ndarray  # ``v`` transposed: one row per column
-    fine_columns: np.ndarray  # ``fine_v`` transposed
 
 
 def _pieces(points: np.ndarray) -> list[slice]:
@@ -146,7 +145,7 @@ def _worst(c: _Curve, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.nd
     since = ref_t - np.repeat(t0, count)
     if c.m is None:
         error = np.zeros(len(f))  # the largest column's |keyed - reference|, a column at a time (NaN carries)
-        for column, fine in zip(c.columns, c.fine_columns, strict=True):
+        for column, fine in zip(c.v.T, c.fine_v.T, strict=True):  # contiguous rows (``fit_keys``)
             v0, v1 = column.take(lo), column.take(hi)
             off = np.repeat(v0, count) + np.repeat((v1 - v0) / dt, count) * since
             off -= fine.take(f)
