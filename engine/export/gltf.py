@@ -290,8 +290,8 @@ def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray
     times, values = [], []
     for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
         part = np.arange(start, min(start + _LINEAR_INTERVALS, n_keys - 1))
-        dense_t, dense_v, dense_m, own = _dense_samples(c, part, fps)
-        kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m[:, fitted], keep=own, max_step=turn,
+        dense_t, dense_v, dense_m, own = _dense_samples(c, part, fps, fitted)
+        kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m, keep=own, max_step=turn,
                         linear=True)  # fmt: skip
         kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
         times.append(dense_t[kept])
@@ -299,11 +299,13 @@ def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray
     return times, values
 
 
-def _dense_samples(c: Any, part: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The dense samples of key intervals ``part`` (``linear_keys``): times, values, slopes, the keys' own samples.
+def _dense_samples(c: Any, part: np.ndarray, fps: float, fitted: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The dense samples of key intervals ``part`` (``linear_keys``): times, values, slopes of columns ``fitted``,
+    which samples are the keys' own.
 
     A function of its own so that its temporaries (the interval ends per sample) are gone
-    before the samples are fitted.
+    before the samples are fitted.  The slopes only guide the fit: of its columns alone.
     """
     t = c.times
     a, b = part, part + 1
@@ -324,7 +326,8 @@ def _dense_samples(c: Any, part: np.ndarray, fps: float) -> tuple[np.ndarray, np
     first = j[:, None] == 0
     # The piece's last key closes it (and begins the next piece: kept once, by ``_linear_pieces``).
     dense_v = np.vstack([np.where(first, args[0], curve(*args, s)), c.values[b[-1]]])
-    dense_m = np.vstack([np.where(first, args[1], slope(*args, s)), c.in_tangents[b[-1]]])
+    args = tuple(a[:, fitted] for a in args[:4]) + args[4:]
+    dense_m = np.vstack([np.where(first, args[1], slope(*args, s)), c.in_tangents[b[-1], fitted]])
     dense_t = np.append(np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg]), t[b[-1]])
     own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
     return dense_t, dense_v, dense_m, own
