@@ -301,8 +301,7 @@ def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray
 
 def _dense_samples(c: Any, part: np.ndarray, fps: float, fitted: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """The dense samples of key intervals ``part`` (``linear_keys``): times, values, slopes of columns ``fitted``,
-    which samples are the keys' own.
+    """Key intervals ``part`` densely sampled (``linear_keys``): times, values, slopes of ``fitted``, the keys' own.
 
     A function of its own so that its temporaries (the interval ends per sample) are gone
     before the samples are fitted.  The slopes only guide the fit: of its columns alone.
