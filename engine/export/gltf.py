@@ -31,6 +31,7 @@ from urllib.parse import quote
 import numpy as np
 
 from ..formats.jsonfile import dumps_json
+from ..motion.ik import sample_pitch
 from ..motion.keyfit import POSE_TOLERANCE, fit_keys
 from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, hermite_slope, track_columns
 from ..run.fileio import atomic_open, atomic_write_bytes, atomic_write_text
@@ -285,39 +286,50 @@ def _with_pitch(track: Track) -> Any:
 def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
                    turn: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
     """``linear_keys``' kept times and values, ``_LINEAR_INTERVALS`` key intervals at a time (columns ``fitted``)."""
-    t, n_keys = c.times, len(c.times)
+    n_keys = len(c.times)
     times, values = [], []
     for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
         part = np.arange(start, min(start + _LINEAR_INTERVALS, n_keys - 1))
-        a, b = part, part + 1
-        dt = t[b] - t[a]
-        still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
-                 & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
-        count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
-        # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
-        fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
-        count = np.clip(np.minimum(count, fewest), 1, None)
-        count = np.where(np.isfinite(count), count, 1).astype(np.int64)
-        seg = np.repeat(np.arange(len(part)), count)
-        j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
-        s = (j / count[seg])[:, None]
-        ia, ib = a[seg], b[seg]
-        args = (c.values[ia], c.out_tangents[ia], c.values[ib], c.in_tangents[ib], dt[seg][:, None])
-        curve, slope = cast(Callable[..., np.ndarray], hermite), cast(Callable[..., np.ndarray], hermite_slope)
-        dense_v = np.where(j[:, None] == 0, c.values[ia], curve(*args, s))
-        dense_m = np.where(j[:, None] == 0, c.out_tangents[ia], slope(*args, s))
-        dense_t = np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg])
-        # The piece's last key closes it (and begins the next piece: kept once, below).
-        dense_t = np.append(dense_t, t[b[-1]])
-        dense_v = np.vstack([dense_v, c.values[b[-1]]])
-        dense_m = np.vstack([dense_m, c.in_tangents[b[-1]]])
-        own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
-        kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m[:, fitted], keep=own, max_step=turn,
+        dense_t, dense_v, dense_m, own = _dense_samples(c, part, fps, fitted)
+        kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m, keep=own, max_step=turn,
                         linear=True)  # fmt: skip
         kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
         times.append(dense_t[kept])
         values.append(dense_v[kept])
     return times, values
+
+
+def _dense_samples(c: Any, part: np.ndarray, fps: float, fitted: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Key intervals ``part`` densely sampled (``linear_keys``): times, values, slopes of ``fitted``, the keys' own.
+
+    A function of its own so that its temporaries (the interval ends per sample) are gone
+    before the samples are fitted.  The slopes only guide the fit: of its columns alone.
+    """
+    t = c.times
+    a, b = part, part + 1
+    dt = t[b] - t[a]
+    still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
+             & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
+    count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
+    # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
+    fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
+    count = np.clip(np.minimum(count, fewest), 1, None)
+    count = np.where(np.isfinite(count), count, 1).astype(np.int64)
+    seg = np.repeat(np.arange(len(part)), count)
+    j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
+    s = (j / count[seg])[:, None]
+    ia, ib = a[seg], b[seg]
+    args = (c.values[ia], c.out_tangents[ia], c.values[ib], c.in_tangents[ib], dt[seg][:, None])
+    curve, slope = cast(Callable[..., np.ndarray], hermite), cast(Callable[..., np.ndarray], hermite_slope)
+    first = j[:, None] == 0
+    # The piece's last key closes it (and begins the next piece: kept once, by ``_linear_pieces``).
+    dense_v = np.vstack([np.where(first, args[0], curve(*args, s)), c.values[b[-1]]])
+    args = tuple(a[:, fitted] for a in args[:4]) + args[4:]
+    dense_m = np.vstack([np.where(first, args[1], slope(*args, s)), c.in_tangents[b[-1], fitted]])
+    dense_t = np.append(np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg]), t[b[-1]])
+    own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
+    return dense_t, dense_v, dense_m, own
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
@@ -723,9 +735,11 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
     shortfall: dict[str, float] = {}
     previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
     sign = np.ones((n_joints, 1))
+    pitch = sample_pitch(anim, times)  # once: a track's pitch keys cost as much to read as to sample
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
-        pose = sk.pose_targets(rig_model.sample_targets(anim, times[part]), figure)
+        targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
+        pose = sk.pose_targets(targets, figure)
         raw = rig_model.quaternions(_rotations_to_gltf(pose.local_rotation))  # the same rotations, in glTF's axes
         signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
         piece = (signed if previous is None else signed[1:]) * sign
