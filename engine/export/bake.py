@@ -45,7 +45,7 @@ def bake(anim: kf.Animation) -> kf.Animation:
         at = np.clip(np.searchsorted(columns.times, take_s), 0, len(columns.times) - 1)
         on = columns.times[at] == take_s
         arriving[on], leaving[on] = columns.in_tangents[at[on]], columns.out_tangents[at[on]]
-        footprints = kf._footprints_at(track, columns, take_s)
+        footprints = kf._footprints_at(kf._footprint_index(track), columns, take_s)
         keys = kf._Columns(frame_s.copy(), values, arriving * pace[:, None], leaving * pace[:, None])
         tracks[name] = kf.Track(name, kf.KeyColumns(keys, footprints))
     return kf.Animation(tracks, anim.params, list(anim.pauses), list(anim.footsteps),

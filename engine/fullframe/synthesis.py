@@ -477,6 +477,7 @@ def _planted(track: kf.Track, keyed: kf.Track, held: list[kf.Pause]) -> kf.Track
         if any(times[a - 1] < p.end_s and times[b] > p.start_s for p in held):
             spans.append((a, b))
     model = kf._columns(keyed)
+    model_footprints = kf._footprint_index(keyed)
     for a, b in spans:
         if b <= a:
             continue
@@ -493,7 +494,7 @@ def _planted(track: kf.Track, keyed: kf.Track, held: list[kf.Pause]) -> kf.Track
             delta[3] = kf.wrap_deg(delta[3])  # the same heading, whatever its turns
             offset += w[:, None] * delta
         values[a:b] = planted + offset
-        fp[a:b] = kf._footprints_at(keyed, model, at)
+        fp[a:b] = kf._footprints_at(model_footprints, model, at)
     values[:, 3] = np.unwrap(values[:, 3], period=360.0)
     return _track(track.name, times, (values[:, 0], values[:, 1], values[:, 2]), values[:, 3], fp)
 

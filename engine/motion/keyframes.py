@@ -1854,11 +1854,25 @@ def _compress_runs(times: np.ndarray, values: np.ndarray, slopes: np.ndarray, ki
     a spring's oscillation, it sinks ``v x tau x 2 / pi`` (the spring-mass run: Blickhan,
     "The spring-mass model for running and hopping", J. Biomech. 22 (1989) 1217-1227).
     """
+    # The nearest flight key before and after each key, in two passes (a search from each run key
+    # would be quadratic in a long run).
+    n = len(kinds)
+    last_flight, next_flight = [-1] * n, [-1] * n
+    seen = -1
+    for i, kind in enumerate(kinds):
+        last_flight[i] = seen
+        if kind == "flight":
+            seen = i
+    seen = -1
+    for i in range(n - 1, -1, -1):
+        next_flight[i] = seen
+        if kinds[i] == "flight":
+            seen = i
     for i, kind in enumerate(kinds):
         if kind != "run":
             continue
-        before = [j for j in range(i - 1, -1, -1) if kinds[j] == "flight"][:1]
-        after = [j for j in range(i + 1, len(kinds)) if kinds[j] == "flight"][:1]
+        before = [last_flight[i]] if last_flight[i] >= 0 else []
+        after = [next_flight[i]] if next_flight[i] >= 0 else []
         sinks = []
         for j in before + after:
             tau = abs(float(times[i] - times[j]))
@@ -1965,6 +1979,7 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
         return []
     at_pelvis = _columns(pelvis)
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
+    footprint_of = {name: _footprint_index(feet[name]) for name in at_feet}
     # Per foot, every failing sample: its time, excess and footprint (-1: none).  An instant
     # sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
     failing: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {name: [] for name in at_feet}
@@ -1985,7 +2000,7 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
             bad = maybe[excess > tolerance_m]
             if len(bad):
                 failing[name].append((t[bad], excess[excess > tolerance_m],
-                                      _footprints_at(feet[name], at_feet[name], t[bad])))  # fmt: skip
+                                      _footprints_at(footprint_of[name], at_feet[name], t[bad])))  # fmt: skip
     found: list[tuple[float, float, int, ReachFailure]] = []  # (worst time, first failure, foot order, failure)
     for order, (name, parts) in enumerate(failing.items()):
         if not parts:
@@ -2019,13 +2034,16 @@ def _maybe_beyond(hip: tuple[np.ndarray, np.ndarray, np.ndarray], foot: np.ndarr
         return np.flatnonzero(~(rough <= limit - _ROUGH_SLACK * (1.0 + rough)))
 
 
-def _footprints_at(track: Track, columns: _Columns, t: np.ndarray) -> np.ndarray:
-    """The footprint a foot stands on at each of ``t``, or is swinging to (-1: none)."""
+def _footprint_index(track: Track) -> np.ndarray:
+    """Each key's footprint (-1: none), as an array (made once per check: a track has a key per footprint)."""
     keys = track.keys
     if isinstance(keys, KeyColumns):  # its footprints are an array already (a full-frame foot: a key per frame)
-        index = keys.footprints
-    else:
-        index = np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
+        return keys.footprints
+    return np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
+
+
+def _footprints_at(index: np.ndarray, columns: _Columns, t: np.ndarray) -> np.ndarray:
+    """The footprint a foot stands on at each of ``t``, or swings to (-1: none); ``index``: ``_footprint_index``."""
     times = columns.times
     at = np.clip(np.searchsorted(times, t, side="right"), 0, len(times) - 1)  # the key that ends the segment
     at[t <= times[0]] = 0
