@@ -10,9 +10,10 @@ position the same either way, and touches off the plan not made footprints.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import io
 import json
-from collections.abc import Awaitable, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
@@ -231,41 +232,48 @@ async def _walk(page: Any, cdp: Any, plan: dict[str, Any], u: float, v: float, c
                                  f" && window.penwalk.roundTripsMs.length >= {committed}")
 
 
-async def _turn_the_phone(url: str, u: float, v: float, shots: Path) -> dict[str, Any]:
+@contextlib.asynccontextmanager
+async def _upright_phone(url: str) -> AsyncIterator[tuple[Any, Any]]:
+    """The page on an upright phone (``PHONE_PORTRAIT``): its page and DevTools session; the browser closed after."""
     from playwright.async_api import async_playwright
 
     async with async_playwright() as p:
         browser = await launch(p)
         try:
             _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
-            upright = await page.evaluate("window.penwalk.plan")
-            await _walk(page, cdp, upright, u, v, 2)
-            upright_state = await page.evaluate("({footprints: penwalk.footprints, warnings: penwalk.warnings})")
-            upright_png = await page.screenshot()
-            (shots / "upright.png").write_bytes(upright_png)
-            # a tap below the turned plan, between it and the bar: no footprint, and the page says so
-            await play(cdp, _touch(upright["x"] + upright["w"] / 2, upright["y"] + upright["h"] + 20))
-            await page.wait_for_function("window.penwalk.offPlan === 1 && window.penwalk.hint !== null")
-            hint = await page.evaluate("[penwalk.hint, document.getElementById('hint').hidden,"
-                                       " document.getElementById('hint').getBoundingClientRect().toJSON()]")
-            (shots / "off-plan.png").write_bytes(await page.screenshot())
-            # the phone turned sideways: the same walk from the same world point
-            sideways = await _turn_sideways(page)
-            await _walk(page, cdp, sideways, u, v, 6)
-            sideways_state = await page.evaluate("({footprints: penwalk.footprints, warnings: penwalk.warnings})")
-            sideways_png = await page.screenshot()
-            (shots / "sideways.png").write_bytes(sideways_png)
-            # a finger sliding off the plan's bottom edge: lifted at the edge, the page says so
-            x, y = plan_point(sideways, 0.2, 0.99)  # 2.4 mm from the edge: less than a slide
-            await play(cdp, _touch(x, y, to=(x, sideways["y"] + sideways["h"] + 10), touch_id=51, ms=320))
-            await page.wait_for_function("window.penwalk.hint !== null && window.penwalk.hint.startsWith('Lifted')")
-            # the bar's buttons answer a finger: Undo takes that footprint back, Pause pauses
-            await page.tap("#undo")
-            await page.tap("#pause")
-            await page.wait_for_function("window.penwalk.recording === false")
-            await _finish(page)
+            yield page, cdp
         finally:
             await browser.close()
+
+
+async def _turn_the_phone(url: str, u: float, v: float, shots: Path) -> dict[str, Any]:
+    async with _upright_phone(url) as (page, cdp):
+        upright = await page.evaluate("window.penwalk.plan")
+        await _walk(page, cdp, upright, u, v, 2)
+        upright_state = await page.evaluate("({footprints: penwalk.footprints, warnings: penwalk.warnings})")
+        upright_png = await page.screenshot()
+        (shots / "upright.png").write_bytes(upright_png)
+        # a tap below the turned plan, between it and the bar: no footprint, and the page says so
+        await play(cdp, _touch(upright["x"] + upright["w"] / 2, upright["y"] + upright["h"] + 20))
+        await page.wait_for_function("window.penwalk.offPlan === 1 && window.penwalk.hint !== null")
+        hint = await page.evaluate("[penwalk.hint, document.getElementById('hint').hidden,"
+                                   " document.getElementById('hint').getBoundingClientRect().toJSON()]")
+        (shots / "off-plan.png").write_bytes(await page.screenshot())
+        # the phone turned sideways: the same walk from the same world point
+        sideways = await _turn_sideways(page)
+        await _walk(page, cdp, sideways, u, v, 6)
+        sideways_state = await page.evaluate("({footprints: penwalk.footprints, warnings: penwalk.warnings})")
+        sideways_png = await page.screenshot()
+        (shots / "sideways.png").write_bytes(sideways_png)
+        # a finger sliding off the plan's bottom edge: lifted at the edge, the page says so
+        x, y = plan_point(sideways, 0.2, 0.99)  # 2.4 mm from the edge: less than a slide
+        await play(cdp, _touch(x, y, to=(x, sideways["y"] + sideways["h"] + 10), touch_id=51, ms=320))
+        await page.wait_for_function("window.penwalk.hint !== null && window.penwalk.hint.startsWith('Lifted')")
+        # the bar's buttons answer a finger: Undo takes that footprint back, Pause pauses
+        await page.tap("#undo")
+        await page.tap("#pause")
+        await page.wait_for_function("window.penwalk.recording === false")
+        await _finish(page)
     return {"upright": (upright, upright_state, upright_png), "sideways": (sideways, sideways_state, sideways_png),
             "hint": hint}
 
@@ -346,20 +354,13 @@ async def _pen_stroke(cdp: Any, plan: dict[str, Any], u: float, v: float, tilt: 
 
 
 async def _pen_both_ways(url: str) -> None:
-    from playwright.async_api import async_playwright
-
-    async with async_playwright() as p:
-        browser = await launch(p)
-        try:
-            _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
-            upright = await page.evaluate("window.penwalk.plan")
-            await _pen_stroke(cdp, upright, 0.3, 0.5, (30, 0))  # leaning toward the screen's right
-            await page.wait_for_function("window.penwalk.sentEvents >= 5")
-            sideways = await _turn_sideways(page)
-            await _pen_stroke(cdp, sideways, 0.7, 0.5, (0, -30))  # leaning toward the screen's top
-            await _finish(page)
-        finally:
-            await browser.close()
+    async with _upright_phone(url) as (page, cdp):
+        upright = await page.evaluate("window.penwalk.plan")
+        await _pen_stroke(cdp, upright, 0.3, 0.5, (30, 0))  # leaning toward the screen's right
+        await page.wait_for_function("window.penwalk.sentEvents >= 5")
+        sideways = await _turn_sideways(page)
+        await _pen_stroke(cdp, sideways, 0.7, 0.5, (0, -30))  # leaning toward the screen's top
+        await _finish(page)
 
 
 @pytest.mark.slow
@@ -384,25 +385,18 @@ def test_a_pen_leans_the_same_way_on_the_turned_plan_and_hovering_off_it_is_out_
 
 
 async def _turn_under_a_finger(url: str, u: float, v: float) -> None:
-    from playwright.async_api import async_playwright
-
-    async with async_playwright() as p:
-        browser = await launch(p)
-        try:
-            _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
-            upright = await page.evaluate("window.penwalk.plan")
-            x, y = plan_point(upright, u, v)
-            down = _touch(x, y, ms=160)[:-1]  # down and held (no touchEnd)
-            await play(cdp, down)
-            await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 1")
-            # the phone turns under the finger: the plan moves, the finger is lifted where it was
-            await _turn_sideways(page)
-            await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 0")
-            await play(cdp, [(0, "touchMove", [{"x": x + 40, "y": y, "id": 50}]),
-                             (40, "touchEnd", [{"x": x + 40, "y": y, "id": 50}])])
-            await _finish(page)
-        finally:
-            await browser.close()
+    async with _upright_phone(url) as (page, cdp):
+        upright = await page.evaluate("window.penwalk.plan")
+        x, y = plan_point(upright, u, v)
+        down = _touch(x, y, ms=160)[:-1]  # down and held (no touchEnd)
+        await play(cdp, down)
+        await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 1")
+        # the phone turns under the finger: the plan moves, the finger is lifted where it was
+        await _turn_sideways(page)
+        await page.wait_for_function("Object.keys(window.penwalk.contacts).length === 0")
+        await play(cdp, [(0, "touchMove", [{"x": x + 40, "y": y, "id": 50}]),
+                         (40, "touchEnd", [{"x": x + 40, "y": y, "id": 50}])])
+        await _finish(page)
 
 
 @pytest.mark.slow
@@ -457,21 +451,13 @@ def test_full_screen_on_a_phone_or_where_there_is_none_the_page_says_what_to_do(
 
 async def _walk_twice(url: str, u: float, v: float) -> dict[str, Any]:
     """The same four steps walked twice on an upright phone: soles over soles, numbers that need room."""
-    from playwright.async_api import async_playwright
-
-    async with async_playwright() as p:
-        browser = await launch(p)
-        try:
-            _, page, cdp = await open_context(browser, url, PHONE_PORTRAIT)
-            plan = await page.evaluate("window.penwalk.plan")
-            await _walk(page, cdp, plan, u, v, 2)
-            await _walk(page, cdp, plan, u, v, 6)
-            await page.evaluate("penwalk.drawnFrames")
-            state = await page.evaluate("({numbers: penwalk.numbers, footprints: penwalk.footprints})")
-            png = await page.screenshot()
-            await _finish(page)
-        finally:
-            await browser.close()
+    async with _upright_phone(url) as (page, cdp):
+        plan = await page.evaluate("window.penwalk.plan")
+        await _walk(page, cdp, plan, u, v, 2)
+        await _walk(page, cdp, plan, u, v, 6)
+        state = await page.evaluate("({numbers: penwalk.numbers, footprints: penwalk.footprints})")
+        png = await page.screenshot()
+        await _finish(page)
     return {"state": state, "png": png}
 
 
