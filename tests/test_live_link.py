@@ -426,18 +426,9 @@ def test_during_a_long_take_only_the_tail_is_sent_again_and_the_end_is_exact(lis
 @pytest.mark.slow
 def test_record_streams_a_take_walked_on_the_page(tmp_path, listener):
     """``record --web --blender``: a live take's footprints reach the listener as they are walked, then its end."""
-    import asyncio
+    from test_web_cli import record_four_steps
 
-    from test_web_cli import walk_the_page
-    from test_web_source import walk_messages
-    from webpage import RecordWeb
-
-    run = RecordWeb(tmp_path / "w", "--blender", str(listener.address))
-    try:
-        code, _ = asyncio.run(asyncio.wait_for(walk_the_page(run.url, walk_messages(4)), 60))
-        status, err = run.finish()
-    finally:
-        run.kill()
+    code, status, err = record_four_steps(tmp_path / "w", "--blender", str(listener.address))
     assert code == 1001 and status == 0, err
     assert err.count("linked to Blender") == 1, err
     events: list = []

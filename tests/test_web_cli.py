@@ -103,14 +103,20 @@ async def walk_the_page(url, msgs, *, finish=True):
             return ws.close_code, got
 
 
-@pytest.mark.slow
-def test_the_pages_finish_button_ends_the_take(tmp_path):
-    run = RecordWeb(tmp_path / "f", "--full-frame", "--screenshot", str(tmp_path / "f.png"))
+def record_four_steps(stem, *options):
+    """``record --web`` with ``options``, four steps walked on its page, Finish: (close code, exit status, stderr)."""
+    run = RecordWeb(stem, *options)
     try:
         code, _ = asyncio.run(asyncio.wait_for(walk_the_page(run.url, walk_messages(4)), 60))
         status, err = run.finish()
     finally:
         run.kill()
+    return code, status, err
+
+
+@pytest.mark.slow
+def test_the_pages_finish_button_ends_the_take(tmp_path):
+    code, status, err = record_four_steps(tmp_path / "f", "--full-frame", "--screenshot", str(tmp_path / "f.png"))
     assert code == 1001 and status == 0, err
     data = json.loads((tmp_path / "f.footprints.json").read_text())
     assert [fp["foot"] for fp in data["footprints"]] == ["left", "right", "left", "right"]
