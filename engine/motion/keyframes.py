@@ -854,12 +854,12 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     times = _foot_times(steps, frame_s, name.split("_")[0])
     if held:
         times = _hold(steps, times, list(held), swing_s)
-    if params.foot_mode == "flat":
-        return _flat_foot_track(name, steps, params, held, swing_s)
-    foot = params.foot
     headings: list[float] = []
     for s in steps:
         headings.append(s.heading_deg if not headings else unwrap_near(s.heading_deg, headings[-1]))
+    if params.foot_mode == "flat":
+        return _flat_foot_track(name, steps, params, times, headings)
+    foot = params.foot
     n = len(steps)
     slides = [steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s for i in range(n - 1)]
     # Each footprint's roll in (heel strike / ball landing) and out (toe-off / heel), from how the foot moves.
@@ -877,16 +877,13 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     return Track(name, keys)
 
 
-def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams,
-                held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
-    """One foot's keys standing flat, the ankle on the floor from strike to toe-off (``foot_mode="flat"``)."""
+def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams, times: list[tuple[float, float]],
+                     headings: list[float]) -> Track:  # fmt: skip
+    """One foot's keys standing flat, the ankle on the floor from strike to toe-off (``foot_mode="flat"``).
+
+    ``times``: each footprint's key times (``_foot_times``, held pauses applied); ``headings``: unwrapped.
+    """
     frame_s = 1.0 / params.fps
-    times = _foot_times(steps, frame_s, name.split("_")[0])
-    if held:
-        times = _hold(steps, times, list(held), swing_s)
-    headings: list[float] = []
-    for s in steps:
-        headings.append(s.heading_deg if not headings else unwrap_near(s.heading_deg, headings[-1]))
     # Vertical tangent leaving footprint i (and, negated, arriving at i + 1).
     rise: list[float] = []
     for i in range(len(steps) - 1):
