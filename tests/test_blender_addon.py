@@ -76,18 +76,38 @@ def test_load_footprints_matches_the_take(tmp_path):
         assert p["world"]["y"] == pytest.approx(f.world.y, abs=1e-6)
 
 
-def test_scale_option_maps_tablet_mm_again(tmp_path):
+def test_the_keyframes_beside_a_take_and_the_command_that_makes_them(tmp_path):
+    assert parse.keyframes_beside(tmp_path / "walk.footprints.json") == str(tmp_path / "walk.keyframes.json")
+    assert parse.keyframes_beside("walk.json") == "walk.keyframes.json"
+    line = parse.missing_keyframes(tmp_path / "my walk.footprints.json", 10)
+    assert "\n" not in line and line.startswith("penwalk: imported the 10 footprint markers only: ")
+    assert "my walk.keyframes.json is not beside them" in line
+    # the command, pasted as it is, is the one that writes that file (penwalk export's own flag)
+    command = line.split("run: ", 1)[1]
+    assert command == (f"penwalk export '{tmp_path}/my walk.footprints.json' "
+                       f"--keyframes '{tmp_path}/my walk.keyframes.json'")  # fmt: skip
+    import shlex
+
     take = walk_take()
-    save_take(take, tmp_path / "walk.footprints.json")
-    parsed = parse.load_footprints(tmp_path / "walk.footprints.json")
-    same = parse.world_footprints(parsed, 0.0)
-    assert [f["world"] for f in same] == [f["world"] for f in parsed.footprints]
-    double = parse.world_footprints(parsed, 50.0)
-    take.scale = 50.0
-    for p, f in zip(double, take.footprints, strict=True):
-        x, y = take.mapping.to_world(f.x_mm, f.y_mm)
-        # the file keeps x_mm, y_mm to 4 decimals: 0.05 um, 2.5 um of world at 1:50
-        assert p["world"]["x"] == pytest.approx(x, abs=1e-5) and p["world"]["y"] == pytest.approx(y, abs=1e-5)
+    save_take(take, tmp_path / "my walk.footprints.json")
+    assert cli_main(shlex.split(command)[1:]) == 0
+    parsed = parse.load_footprints(tmp_path / "my walk.footprints.json")
+    anim = parse.load_keyframes(tmp_path / "my walk.keyframes.json")
+    assert parse.footprints_differ(parsed, anim) is None
+
+
+def test_keyframes_made_from_other_footprints_are_named():
+    take = walk_take()
+    anim = kf.synthesize(take, kf.KeyframeParams(fps=FPS))
+    moved = walk_take()
+    moved.footprints[3].start += 0.05
+    parsed = parse.FootprintsFile("walk", [f.to_json() | {"index": i} for i, f in enumerate(moved.footprints)],
+                                  25.0, FPS, 300.0, 200.0)  # fmt: skip
+    assert "is not footprint 3" in parse.footprints_differ(parsed, anim)
+    fewer = parse.FootprintsFile("walk", parsed.footprints[:-1], 25.0, FPS, 300.0, 200.0)
+    assert parse.footprints_differ(fewer, anim) == "10 footsteps for 9 footprints"
+    anim.footsteps.clear()  # a file without footsteps (full-frame, older) is not compared
+    assert parse.footprints_differ(fewer, anim) is None
 
 
 @pytest.mark.parametrize(
@@ -122,7 +142,8 @@ def test_load_keyframes_reads_what_keyframes_json_writes(tmp_path):
     back = parse.load_keyframes(tmp_path / "walk.keyframes.json")
     for name in kf.TRACK_NAMES:
         assert back.tracks[name].keys == anim.tracks[name].keys
-    assert back.params == anim.params
+    assert back.params.to_json() == anim.params.to_json()  # the file's params as they are
+    assert back.params.legs == anim.params.legs and back.params.fps == FPS
     (tmp_path / "bad.keyframes.json").write_text('{"format": "penwalk.keyframes", "version": 1, "tracks": {}}')
     with pytest.raises(parse.ParseError, match="bad.keyframes.json: malformed keyframes"):
         parse.load_keyframes(tmp_path / "bad.keyframes.json")
@@ -135,12 +156,12 @@ def test_load_keyframes_reads_what_keyframes_json_writes(tmp_path):
         (lambda d: d["tracks"]["left_foot"]["keys"][1].update(footprint="7"), "keys[1].footprint must be an integer"),
         (lambda d: d["tracks"]["left_foot"]["keys"][1].update(t=-1.0), "keys[1].t -1.0 is not after"),
         (lambda d: d["tracks"]["pelvis"]["keys"][0].update(position=[0, 0]), "keys[0].position must be a list of 3"),
-        (lambda d: d["params"].update(lift_m="0.1"), "params.lift_m must be a finite number"),
-        (lambda d: d["params"].update(spin=1.0), "spin"),
+        (lambda d: d["params"].update(leg_length_m="0.9"), "params.leg_length_m must be a finite number"),
+        (lambda d: d["params"].update(hip_width_m=-0.1), "hip_width_m must be >= 0, not -0.1"),
     ],
 )
 def test_add_on_and_engine_reject_bad_keyframes_for_the_same_reason(tmp_path, mutate, reason):
-    # One reader (keyframes.animation_from_json) serves both; only the error class differs.
+    # One reader (animation.read_animation) serves both; only the error class differs.
     from penwalk.errors import TakeFormatError
     from penwalk.export.keyframes_json import keyframes_to_json, read_keyframes
 
@@ -154,6 +175,22 @@ def test_add_on_and_engine_reject_bad_keyframes_for_the_same_reason(tmp_path, mu
         read_keyframes(path)
     assert reason in str(addon_err.value) and reason in str(engine_err.value)
     assert str(addon_err.value).startswith("bad.keyframes.json: malformed keyframes (")
+
+
+def test_the_add_on_keeps_the_params_it_does_not_use(tmp_path):
+    """A file with a motion option this penwalk lacks still imports: the add-on reads the legs and frame rate only."""
+    from penwalk.errors import TakeFormatError
+    from penwalk.export.keyframes_json import keyframes_to_json, read_keyframes
+
+    data = keyframes_to_json(kf.synthesize(walk_take(), kf.KeyframeParams(fps=FPS, leg_length_m=0.8)))
+    data["params"]["spin"] = 1
+    path = tmp_path / "newer.keyframes.json"
+    path.write_text(json.dumps(data))
+    anim = parse.load_keyframes(path)
+    assert anim.params.get("spin") == 1.0 and anim.params.to_json()["pelvis_mode"] == "ride"
+    assert anim.params.legs.leg_length_m == 0.8
+    with pytest.raises(TakeFormatError, match="spin"):  # penwalk itself reads them as the synthesis's parameters
+        read_keyframes(path)
 
 
 def _bezier_value(points: list[parse.BezierPoint], frame: float) -> float:
@@ -197,40 +234,56 @@ def test_addon_package_imports_without_bpy_and_matches_penwalk_version():
     assert "bpy" not in sys.modules or not sys.modules["bpy"]  # nothing here pulled in bpy
 
 
-def test_zip_layout_vendors_keyframes_and_is_reproducible(tmp_path):
+def test_zip_layout_vendors_the_readers_and_is_reproducible(tmp_path):
     names = build_zip(tmp_path / "a.zip")
     assert sorted(names) == [
         f"penwalk_blender/{n}"
-        for n in ("__init__.py", "_math.py", "drive.py", "errors.py", "gait.py", "jsonfile.py", "keyfit.py",
-                  "keyframes.py", "legs.py", "listener.py", "live.py", "livelink.py", "operators.py", "parse.py",
-                  "retarget.py", "scene.py")  # fmt: skip
-    ]
+        for n in ("__init__.py", "_math.py", "animation.py", "drive.py", "errors.py", "jsonfile.py", "legs.py",
+                  "listener.py", "live.py", "livelink.py", "operators.py", "parse.py", "retarget.py", "scene.py")
+    ]  # fmt: skip
     with zipfile.ZipFile(tmp_path / "a.zip") as zf:
-        vendored = zf.read("penwalk_blender/keyframes.py")
-        vendored_legs = zf.read("penwalk_blender/legs.py")
-        vendored_math = zf.read("penwalk_blender/_math.py")
-    assert vendored == (ROOT / "engine" / "motion" / "keyframes.py").read_bytes()  # bytes-ok: source files
-    assert vendored_legs == (ROOT / "engine" / "motion" / "legs.py").read_bytes()  # bytes-ok: source files
-    assert vendored_math == (ROOT / "engine" / "_math.py").read_bytes()  # bytes-ok: source files
+        for name, src in (("animation.py", "motion/animation.py"), ("legs.py", "motion/legs.py"),
+                          ("_math.py", "_math.py")):  # fmt: skip
+            assert zf.read(f"penwalk_blender/{name}") == (ROOT / "engine" / src).read_bytes()  # bytes-ok: source files
     assert (tmp_path / "a.zip").read_bytes() == addon_zip_bytes()  # bytes-ok: a zip of source files
 
 
-def test_unzipped_addon_parses_with_its_vendored_keyframes(tmp_path):
-    """Outside penwalk, as in Blender: parse must find keyframes next to itself."""
+def test_zip_holds_readers_only_and_they_import_nothing_outside_it(tmp_path):
+    """No synthesis in the zip; its bpy-free modules import the zip's own, the standard library and NumPy only."""
+    with zipfile.ZipFile(io.BytesIO(addon_zip_bytes())) as zf:
+        names = zf.namelist()
+        zf.extractall(tmp_path / "addons")
+    assert not {f"penwalk_blender/{n}" for n in ("keyframes.py", "keyfit.py", "gait.py", "ik.py")} & set(names)
+    code = (
+        "import sys, sysconfig, os; sys.path[:0] = [sys.argv[1]];"
+        "import numpy, penwalk_blender.parse, penwalk_blender.retarget, penwalk_blender.listener;"
+        "import penwalk_blender.animation, penwalk_blender.legs, penwalk_blender.livelink;"
+        "roots = [os.path.realpath(p) for p in (sys.argv[1], sysconfig.get_paths()['stdlib'],"
+        " sysconfig.get_paths()['platstdlib'], os.path.dirname(numpy.__file__))];"
+        "files = [os.path.realpath(m.__file__) for m in list(sys.modules.values()) if getattr(m, '__file__', None)];"
+        "print([f for f in files if not any(f.startswith(r + os.sep) for r in roots)])"
+    )
+    out = subprocess.run([sys.executable, "-I", "-c", code, str(tmp_path / "addons")], capture_output=True,
+                         text=True, check=True)  # fmt: skip
+    assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_unzipped_addon_reads_keyframes_with_its_vendored_reader(tmp_path):
+    """Outside penwalk, as in Blender: parse finds its readers next to itself."""
     with zipfile.ZipFile(io.BytesIO(addon_zip_bytes())) as zf:
         zf.extractall(tmp_path / "addons")
     save_take(walk_take(), tmp_path / "walk.footprints.json")
+    write_keyframes(kf.synthesize(walk_take(), kf.KeyframeParams(fps=FPS)), tmp_path / "walk.keyframes.json")
     code = (
         "import sys; sys.path.insert(0, sys.argv[1]); import penwalk_blender, penwalk_blender.parse as p;"
-        "assert p.kf.__name__ == 'penwalk_blender.keyframes', p.kf.__name__;"
-        "t = p.load_footprints(sys.argv[2]); a = p.synthesize_footprints(t.footprints);"
-        # one pelvis key per footprint (--pelvis reach adds keys of its lowering, footprint None)
-        "print(sum(k.footprint is not None for k in a.tracks['pelvis'].keys), 'penwalk' in sys.modules,"
-        " 'bpy' in sys.modules)"
+        "assert p.animation.__name__ == 'penwalk_blender.animation', p.animation.__name__;"
+        "t = p.load_footprints(sys.argv[2]); a = p.load_keyframes(p.keyframes_beside(sys.argv[2]));"
+        "print(sum(k.footprint is not None for k in a.tracks['left_foot'].keys) > 0, p.footprints_differ(t, a),"
+        " p.unreachable_frames(a, a.params.legs, fps=30, start_frame=1), 'penwalk' in sys.modules, 'bpy' in sys.modules)"
     )
     args = [sys.executable, "-I", "-c", code, str(tmp_path / "addons"), str(tmp_path / "walk.footprints.json")]
     out = subprocess.run(args, capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["10", "False", "False"]
+    assert out.stdout.split() == ["True", "None", "[]", "False", "False"]
 
 
 def test_cli_writes_the_zip(tmp_path, capsys):

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from penwalk import _math
-from penwalk.motion import gait, keyfit, legs
+from penwalk.motion import animation, legs
 from penwalk.motion import keyframes as kf
 from penwalk.motion.keyframes import KeyframeParams, evaluate, evaluate_velocity, synthesize
 from penwalk.take.footprints import Footprint, Take
@@ -35,13 +35,13 @@ def frange(a, b, n):
 THREE = [fp("left", 0.0, 0.5, -0.1, 0.0), fp("right", 0.4, 1.0, 0.1, 0.3), fp("left", 0.9, 1.5, -0.1, 0.6)]
 
 
-@pytest.mark.parametrize("module", [kf, legs, keyfit, gait, _math])
+@pytest.mark.parametrize("module", [animation, legs, _math])
 def test_module_uses_only_the_standard_library_and_numpy(module):
-    """The Blender add-on vendors keyframes.py, legs.py and _math.py: they import nothing but the stdlib and NumPy.
+    """The Blender add-on vendors animation.py, legs.py and _math.py: they import nothing but the stdlib and NumPy.
 
     Blender's Python has NumPy (the bpy wheel requires it; tests/test_blender_addon.py runs
-    the vendored files in it).  The one relative import allowed is keyframes.py's of its
-    vendored sibling legs.py.
+    the vendored files in it).  The relative imports allowed are animation.py's of its
+    vendored siblings legs.py and _math.py (``from .._math`` in penwalk, ``from ._math`` in the zip).
     """
     tree = ast.parse(Path(module.__file__).read_text())
     imported = set()
@@ -50,11 +50,9 @@ def test_module_uses_only_the_standard_library_and_numpy(module):
             imported |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                # keyframes.py's vendored siblings: legs.py, and _math.py (``from .._math`` in penwalk)
-                allowed = ((kf, 1, "legs"), (kf, 1, "keyfit"), (kf, 1, "gait"), (kf, 2, "_math"), (kf, 1, "_math"),
-                           (keyfit, 2, "_math"), (keyfit, 1, "_math"), (gait, 2, "_math"), (gait, 1, "_math"))
+                allowed = ((animation, 1, "legs"), (animation, 2, "_math"), (animation, 1, "_math"))
                 assert (module, node.level, node.module) in allowed, \
-                    "only keyframes.py's `from .legs`, `from .keyfit`, `from .gait` and `from .._math`"
+                    "only animation.py's `from .legs` and `from .._math`"
                 continue
             imported.add(node.module.split(".")[0])
     stdlib = {"__future__", "bisect", "math", "collections", "dataclasses", "operator", "typing"}

@@ -1,11 +1,14 @@
 """Build the installable add-on zip (``penwalk blender-addon``); standard library only.
 
-The zip holds one folder, ``penwalk_blender/``, with this package's add-on modules and
-copies of ``penwalk/motion/keyframes.py`` (the keyframe synthesis), ``penwalk/motion/legs.py``
-(its leg model), ``penwalk/_math.py`` (angle folding, the Hermite segment), ``penwalk/formats/jsonfile.py``
-(strict JSON reading) and ``penwalk/errors.py`` (its exceptions), all stdlib-only, beside them,
-so the add-on runs inside Blender without penwalk installed.  Files are stored with a fixed
-timestamp, so the same sources give the same zip bytes.
+>>> from penwalk.blender_addon.bundle import addon_sources
+>>> sorted(n for n in addon_sources() if n.endswith(("animation.py", "keyframes.py")))
+['penwalk_blender/animation.py']
+
+The zip holds one folder, ``penwalk_blender/``, with this package's add-on modules and, beside
+them, copies of penwalk's readers (``VENDORED``): the keys' data model, reader and evaluation,
+the figure's leg geometry, strict JSON reading, its exceptions and the live link's wire format.
+No synthesis: the add-on imports the animation ``penwalk export`` made.  Files are stored with
+a fixed timestamp, so the same sources give the same zip bytes.
 """
 
 from __future__ import annotations
@@ -24,11 +27,9 @@ HERE: Final = Path(__file__).resolve().parent
 ADDON_FILES: Final = ("__init__.py", "parse.py", "operators.py", "scene.py", "retarget.py", "drive.py",
                       "listener.py", "live.py")
 VENDORED: Final = {
-    "keyframes.py": HERE.parent / "motion" / "keyframes.py",
-    "legs.py": HERE.parent / "motion" / "legs.py",  # the leg model keyframes.py imports
-    "keyfit.py": HERE.parent / "motion" / "keyfit.py",  # the key reducer keyframes.py imports
-    "gait.py": HERE.parent / "motion" / "gait.py",  # the feet and the pelvis's ride keyframes.py imports
-    "_math.py": HERE.parent / "_math.py",  # angle folding and the Hermite segment keyframes.py imports
+    "animation.py": HERE.parent / "motion" / "animation.py",  # the keys: data model, JSON reader, evaluation
+    "legs.py": HERE.parent / "motion" / "legs.py",  # the figure's leg geometry (the rig, the reach check)
+    "_math.py": HERE.parent / "_math.py",  # the Hermite segment animation.py evaluates
     "jsonfile.py": HERE.parent / "formats" / "jsonfile.py",  # strict JSON reading, shared with penwalk
     "errors.py": HERE.parent / "errors.py",  # jsonfile's exceptions
     "livelink.py": HERE.parent / "formats" / "livelink.py",  # the live link's wire format, shared with penwalk

@@ -27,7 +27,6 @@ from . import listener, parse, scene
 
 TICK_S: Final = listener.TICK_S
 TICK_BUDGET_S: Final = 0.02  # the most a tick spends applying messages: the UI stays responsive
-MARKER_SIZE: Final = 0.06
 _state: dict[str, Any] = {"listener": None, "takes": {}, "latest": None}
 
 
@@ -37,19 +36,16 @@ class LiveTake:
     def __init__(self, context: Any, hello: dict[str, Any]) -> None:
         self.name = parse.blender_name(hello["take"])
         self.fps, self.start_frame = hello["fps"], hello["start_frame"]
-        self.params = parse.kf.KeyframeParams.from_json({**hello["params"], "fps": self.fps})
+        self.params = parse.animation.ParamsRecord.from_json({**hello["params"], "fps": self.fps})
         self.keys: dict[str, list[dict[str, Any]]] = {name: [] for name in parse.TRACK_NAMES}
-        self.markers: dict[int, Any] = {}
         self.ended = False
         self.paused = False
         self.footprints = 0
-        empty = parse.kf.animation_from_json({"params": self.params.to_json(),
-                                              "tracks": {n: {"keys": []} for n in parse.TRACK_NAMES}})  # fmt: skip
+        empty = parse.read_animation({"params": self.params.to_json(),
+                                      "tracks": {n: {"keys": []} for n in parse.TRACK_NAMES}})  # fmt: skip
         self.built = scene.build(context, self.name, empty, fps=self.fps, start_frame=self.start_frame, rig=True,
-                                 pelvis_height_m=self.params.pelvis_height_m)
-        self.marks = bpy.data.collections.new(f"penwalk {self.name} footprints")
-        self.built.ids.append(self.marks)
-        self.built.collection.children.link(self.marks)
+                                 footprints=[])  # fmt: skip
+        self.markers = self.built.marker_of
         self.built.collection["penwalk_live"] = "linked"
         context.scene.render.fps, context.scene.render.fps_base = parse.scene_frame_rate(self.fps)
 
@@ -69,7 +65,7 @@ class LiveTake:
         elif kind == "removed":
             index = message.get("index")
             obj = self.markers.pop(index, None) if isinstance(index, int) else None
-            if _alive(obj):
+            if scene.alive(obj):
                 bpy.data.objects.remove(obj)
         elif kind == "keys":
             track = message.get("track")
@@ -85,21 +81,11 @@ class LiveTake:
 
     def _marker(self, context: Any, fp: dict[str, Any]) -> None:
         index = fp["index"]
-        obj: Any = self.markers.get(index)
-        if not _alive(obj):
-            obj = bpy.data.objects.new(f"{self.name} step {index}", None)
-            obj.empty_display_type = "CIRCLE"
-            obj.empty_display_size = MARKER_SIZE
-            obj["penwalk_footprint"] = index
-            self.marks.objects.link(obj)
-            self.markers[index] = obj
+        new = not scene.alive(self.markers.get(index))
+        scene.marker(self.built, self.name, fp)
+        if new:
             self.footprints = max(self.footprints, index + 1)
             context.scene.frame_current = int(round(self.frame(fp["start"])))  # the figure on its latest step
-        obj["penwalk_foot"] = fp["foot"]
-        obj["penwalk_start"], obj["penwalk_end"] = float(fp["start"]), float(fp["end"])  # seconds of the take
-        world = fp["world"]
-        obj.location = (world["x"], world["y"], 0.0)
-        obj.rotation_euler = (0.0, 0.0, math.radians(world["heading_deg"]))
 
     def rebuild(self, context: Any, dirty: dict[str, int]) -> None:
         """Key the tracks in ``dirty`` again from their first changed key on (the import's Bezier keys).
@@ -117,7 +103,7 @@ class LiveTake:
             if 0 < first < len(keys) and not keys[first]["t"] > keys[first - 1]["t"]:
                 raise ValueError(f"{name}: key {first} is not after the key before it")
             start, keep = max(0, first - 2), max(0, first - 1)  # keys read, F-curve points kept
-            tail = parse.kf.animation_from_json({"params": self.params.to_json(), "tracks": {
+            tail = parse.read_animation({"params": self.params.to_json(), "tracks": {
                 n: {"keys": keys[start:] if n == name else []} for n in parse.TRACK_NAMES}})  # fmt: skip
             channels = parse.bezier_channels(tail, fps=self.fps, start_frame=self.start_frame)[name]
             obj = self.built.empties[name]
@@ -140,12 +126,12 @@ class LiveTake:
     def _end(self, context: Any, message: dict[str, Any]) -> None:
         """The take ended: what the import records on the collection, from the take's final keys."""
         coll = self.built.collection
-        params = parse.kf.KeyframeParams.from_json(message.get("params") or {})
+        params = parse.animation.ParamsRecord.from_json(message.get("params") or {})
         for key, value in (("params", params.to_json()), ("pauses", message.get("pauses", [])),
                            ("footsteps", message.get("footsteps", []))):  # fmt: skip
             coll[f"penwalk_{key}"] = parse.jsonfile.dumps_json(value, f"penwalk_{key}", compact=True)
-        anim = parse.kf.animation_from_json({"params": params.to_json(),
-                                             "tracks": {n: {"keys": self.keys[n]} for n in parse.TRACK_NAMES}})
+        anim = parse.read_animation({"params": params.to_json(),
+                                     "tracks": {n: {"keys": self.keys[n]} for n in parse.TRACK_NAMES}})
         coll["penwalk_unreachable_frames"] = parse.unreachable_frames(anim, params.legs, fps=self.fps,
                                                                       start_frame=self.start_frame)
         coll["penwalk_live"] = "ended"
@@ -176,14 +162,6 @@ def _window_context() -> Any:
     if not windows:
         return contextlib.nullcontext()
     return bpy.context.temp_override(window=windows[0], screen=windows[0].screen)
-
-
-def _alive(obj: Any) -> bool:
-    """Whether a data-block the link made still exists (the user may delete it, or undo past it)."""
-    try:
-        return obj is not None and obj.name is not None
-    except ReferenceError:
-        return False
 
 
 def _report(text: str) -> None:
@@ -320,9 +298,9 @@ class VIEW3D_PT_penwalk_connect(bpy.types.Panel):
         row.operator(PENWALK_OT_live_copy.bl_idname)
         row.operator(PENWALK_OT_live_stop.bl_idname)
         take = _state["latest"]
-        if take is not None and _alive(take.built.collection):
+        if take is not None and scene.alive(take.built.collection):
             state = take.built.collection.get("penwalk_live", "")
-            layout.label(text=f"{take.name}: {sum(map(_alive, take.markers.values()))} footprints, {state}")
+            layout.label(text=f"{take.name}: {sum(map(scene.alive, take.markers.values()))} footprints, {state}")
         for note in list(lst.notes)[-3:]:
             layout.label(text=note)
 

@@ -1,23 +1,21 @@
 """The add-on's import operators and File > Import menu entries (needs bpy).
 
-Both operators parse and check the whole file first (``parse``, no bpy) and touch the
-scene only when that succeeded; if building fails half-way, what was built is removed.
-So an error leaves the scene unchanged, and a success is one undo step
-(``bl_options = {'REGISTER', 'UNDO'}``).  Errors are reported with
-``self.report({'ERROR'}, message)`` and the operator returns ``{'CANCELLED'}``.
-
-Frame rate: by default (``fps`` 0) the take's own (the footprints JSON's ``fps``, the
-keyframes JSON's), set on the scene (``render.fps`` / ``render.fps_base``).  After a
-successful import the frames at which a leg of the leg model cannot reach its foot
-target are reported (``{'WARNING'}``, and the collection's ``penwalk_unreachable_frames``).
+File > Import > penwalk footprints (``walk.footprints.json``) places a marker per footprint and
+keys the take's animation from ``walk.keyframes.json`` beside it (``penwalk export`` makes it;
+without it, the markers alone and a warning naming the command); penwalk keyframes imports a
+keyframes file alone.  Each parses the whole file first (``parse``), then builds (``scene``): an
+error leaves the scene unchanged and is one ERROR report; a success is one undo step.  Options:
+start frame, frame rate (0: the file's, set on the scene), the leg rig (docs/character.md,
+"The Blender add-on").
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from . import parse, scene
@@ -43,26 +41,25 @@ class _PenwalkImport(ImportHelper):
         default=True,  # a first import shows legs walking, not three empties alone
     )
 
-    def _finish(self, context: Any, name: str, anim: Any, fps: float, pelvis_height: float) -> set[str]:
+    def _finish(self, context: Any, name: str, anim: Any, fps: float,
+                footprints: list[dict[str, Any]] | None = None) -> set[str]:  # fmt: skip
+        """Build ``anim`` (None: the markers of ``footprints`` alone) and report; a failure reports and cancels."""
         try:
-            built = scene.build(
-                context,
-                name,
-                anim,
-                fps=fps,
-                start_frame=float(self.start_frame),
-                rig=self.create_rig,
-                pelvis_height_m=pelvis_height,
-            )
+            built = scene.build(context, name, anim, fps=fps, start_frame=float(self.start_frame),
+                                rig=self.create_rig, footprints=footprints)  # fmt: skip
         except Exception as exc:  # noqa: BLE001 - any Blender failure becomes a report, not a traceback
             self.report({"ERROR"}, f"penwalk: could not build the scene ({type(exc).__name__}: {exc})")
             return {"CANCELLED"}
         # Only now: a failed import leaves the scene's frame rate alone.
         context.scene.render.fps, context.scene.render.fps_base = parse.scene_frame_rate(fps)
+        if anim is None:
+            return {"FINISHED"}
         keys = sum(len(t.keys) for t in anim.tracks.values())
         held = sum(p.held for p in anim.pauses)
-        self.report({"INFO"}, f"penwalk: imported {name} ({keys} keys on 3 empties, {fps:g} fps, "
-                              f"pelvis {anim.params.pelvis_mode}, {len(anim.pauses)} pauses, {held} held)")  # fmt: skip
+        marks = f"{len(footprints)} footprint markers, " if footprints is not None else ""
+        self.report({"INFO"}, f"penwalk: imported {name} ({marks}{keys} keys on 3 empties, {fps:g} fps, "
+                              f"pelvis {anim.params.get('pelvis_mode', 'as recorded')}, {len(anim.pauses)} pauses, "
+                              f"{held} held)")  # fmt: skip
         unreachable = parse.unreachable_frames(anim, anim.params.legs, fps=fps, start_frame=float(self.start_frame))
         built.collection["penwalk_unreachable_frames"] = unreachable
         if unreachable:
@@ -73,7 +70,7 @@ class _PenwalkImport(ImportHelper):
 
 
 class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
-    """Import a penwalk take (.footprints.json) as keyed foot and pelvis empties."""
+    """Import a penwalk take (.footprints.json): its footprint markers and its .keyframes.json animation."""
 
     bl_idname = "import_anim.penwalk_footprints"
     bl_label = "Import penwalk footprints"
@@ -82,95 +79,28 @@ class IMPORT_ANIM_OT_penwalk_footprints(bpy.types.Operator, _PenwalkImport):
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.footprints.json;*.json", options={"HIDDEN"})
 
-    scale: FloatProperty(
-        name="Floor-Plan Scale",
-        description="1 tablet mm = this many world mm (0: the take's own scale)",
-        default=0.0,
-        min=0.0,
-    )
-    lift: FloatProperty(
-        name="Lift", description="Apex of every swing over the ankle height (with Lift From Step off)", default=0.08,
-        min=0.0, unit="LENGTH",
-    )
-    lift_from_step: BoolProperty(
-        name="Lift From Step", default=True,
-        description="Each swing's apex follows its step (0.12 of the foot's travel; docs/motion.md)",
-    )
-    pelvis_phase: FloatProperty(
-        name="Pelvis Phase", description="Where in each footprint the pelvis key falls (0.5: mid-stance)",
-        default=0.5, min=0.0, max=1.0
-    )
-    pelvis_weight: FloatProperty(
-        name="Pelvis Weight",
-        description="Weight of the current foot in the pelvis position (0.625: a 5 cm sway; 0.5 none)",
-        default=0.625,
-        min=0.0,
-        max=1.0,
-    )
-    pelvis_height: FloatProperty(
-        name="Pelvis Height",
-        description="Height of the pelvis (ride, reach: at most); 0.958: 0.9 m legs standing on their ankles",
-        default=0.9578137394217816, min=0.0,
-        unit="LENGTH",
-    )
-    pelvis_mode: EnumProperty(
-        name="Pelvis",
-        items=(("ride", "Ride", "Ride over the support: an inverted-pendulum walk, a ballistic run (docs/motion.md)"),
-               ("reach", "Reach", "Lower the pelvis smoothly where a leg would not reach its foot"),
-               ("fixed", "Fixed", "The paper's fixed pelvis height")),
-        default="ride",
-    )  # fmt: skip
-    leg_length: FloatProperty(
-        name="Leg Length", description="Hip joint to ankle (0: the take's, else 0.9 m)", default=0.0, min=0.0,
-        unit="LENGTH",
-    )
-    hip_width: FloatProperty(
-        name="Hip Width", description="Distance between the hip joints", default=0.2, min=0.0, unit="LENGTH"
-    )
-    pause: EnumProperty(
-        name="Pauses",
-        items=(("hold", "Hold", "Feet stay planted while both are in the air longer than Max Flight"),
-               ("flight", "Flight", "Keyed as walked")),
-        default="hold",
-    )  # fmt: skip
-    max_flight: FloatProperty(
-        name="Max Flight", description="Both feet in the air longer than this is a pause (seconds)", default=0.25,
-        min=0.0,
-    )
-    weight_dip: FloatProperty(
-        name="Weight Dip", description="Pelvis dip at a footstep pressed twice the median pressure", default=0.03,
-        min=0.0, unit="LENGTH",
-    )
-    jump_lift: FloatProperty(
-        name="Jump Lift", description="Apex of the swing into a jump landing", default=0.3, min=0.0, unit="LENGTH"
-    )
-
     def execute(self, context: Any) -> set[str]:
-        """Parse, synthesise, then build; report errors instead of raising."""
+        """Parse the footprints and the keyframes beside them, then build; report errors instead of raising."""
+        keyframes = parse.keyframes_beside(self.filepath)
         try:
             take = parse.load_footprints(self.filepath)
-            fps = _frame_rate(self.fps, take.fps)
-            recorded_leg = (take.params or {}).get("leg_length_m")
-            leg = self.leg_length if self.leg_length > 0 else recorded_leg
-            anim = parse.synthesize_footprints(
-                parse.world_footprints(take, self.scale),
-                lift_m=None if self.lift_from_step else self.lift,
-                pelvis_phase=self.pelvis_phase,
-                pelvis_weight=self.pelvis_weight,
-                pelvis_height_m=self.pelvis_height,
-                fps=fps,
-                pelvis_mode=self.pelvis_mode,
-                leg_length_m=leg if isinstance(leg, int | float) and not isinstance(leg, bool) and leg > 0 else 0.9,
-                hip_width_m=self.hip_width,
-                pause=self.pause,
-                max_flight_s=self.max_flight,
-                weight_dip_m=self.weight_dip,
-                jump_lift_m=self.jump_lift,
-            )
+            anim = parse.load_keyframes(keyframes) if os.path.isfile(keyframes) else None
         except parse.ParseError as exc:
             self.report({"ERROR"}, f"penwalk: {exc}")
             return {"CANCELLED"}
-        return self._finish(context, take.name, anim, fps, self.pelvis_height)
+        fps = _frame_rate(self.fps, (anim.params.fps or take.fps) if anim is not None else take.fps)
+        if anim is None:
+            warning = parse.missing_keyframes(self.filepath, len(take.footprints))
+        elif (differ := parse.footprints_differ(take, anim)) is not None:
+            warning = (f"penwalk: {parse.jsonfile.one_line(os.path.basename(keyframes))} does not match these "
+                       f"footprints ({differ}: edits applied by penwalk export, or another take); the markers are "
+                       f"this file's footprints, the animation that file's")  # fmt: skip
+        else:
+            warning = None
+        done = self._finish(context, take.name, anim, fps, take.footprints)
+        if warning is not None and done == {"FINISHED"}:
+            self.report({"WARNING"}, warning)
+        return done
 
 
 class IMPORT_ANIM_OT_penwalk_keyframes(bpy.types.Operator, _PenwalkImport):
@@ -190,8 +120,8 @@ class IMPORT_ANIM_OT_penwalk_keyframes(bpy.types.Operator, _PenwalkImport):
         except parse.ParseError as exc:
             self.report({"ERROR"}, f"penwalk: {exc}")
             return {"CANCELLED"}
-        fps = _frame_rate(self.fps, anim.params.fps)
-        return self._finish(context, parse.take_name(self.filepath), anim, fps, anim.params.pelvis_height_m)
+        fps = _frame_rate(self.fps, anim.params.fps or context.scene.render.fps / context.scene.render.fps_base)
+        return self._finish(context, parse.take_name(self.filepath), anim, fps)
 
 
 def _menu_footprints(self: Any, context: Any) -> None:

@@ -1,42 +1,43 @@
 """File parsing and curve maths of the Blender add-on, free of bpy (runs under plain pytest).
 
->>> from penwalk.blender_addon.parse import bezier_channels, synthesize_footprints
->>> steps = [{"foot": "left", "start": 0.0, "end": 0.5, "world": {"x": -0.1, "y": 0.0, "heading_deg": 0.0}},
-...          {"foot": "left", "start": 1.0, "end": 1.5, "world": {"x": -0.1, "y": 0.6, "heading_deg": 0.0}}]
->>> anim = synthesize_footprints(steps, lift_m=0.08, fps=30, foot_mode="flat")
->>> z = bezier_channels(anim, fps=30, start_frame=1)["left_foot"][("location", 2)]
->>> [p.co for p in z]                              # keys at frames 1, 16, 31, 46, all on the floor
-[(1.0, 0.0), (16.0, 0.0), (31.0, 0.0), (46.0, 0.0)]
->>> [round(c, 6) for c in z[1].right]              # leaving the floor: 1/3 of the gap, tangent * dt / 3
-[21.0, 0.106667]
+>>> from penwalk.blender_addon.parse import bezier_channels, keyframes_beside, read_animation
+>>> keyframes_beside("takes/walk.footprints.json")                    # the animation the import takes
+'takes/walk.keyframes.json'
+>>> anim = read_animation({"params": {"fps": 30}, "tracks": {"pelvis": {"keys": []}, "right_foot": {"keys": []},
+...     "left_foot": {"keys": [{"t": 0, "position": [0, 0, 0], "heading_deg": 0, "out_tangent": [0, 0, 0.32]},
+...                            {"t": 0.5, "position": [0, 0.6, 0], "heading_deg": 0}]}}})
+>>> [p.co for p in bezier_channels(anim, fps=30, start_frame=1)["left_foot"][("location", 2)]]
+[(1.0, 0.0), (16.0, 0.0)]
 
-Inside Blender it is ``penwalk_blender.parse`` beside vendored copies of the motion model,
-``jsonfile`` and ``errors`` (docs/character.md, "The Blender add-on"); ``load_footprints`` and
-``load_keyframes`` read the two formats, ``bezier_channels`` turns Hermite keys into Bezier
-keyframes (docs/keyframes.md, "Keyframes JSON": the handles).
+Inside Blender it is ``penwalk_blender.parse`` beside vendored copies of penwalk's readers
+(``animation``, ``legs``, ``jsonfile``, ``errors``; no synthesis): docs/character.md, "The
+Blender add-on".
 """
 
 from __future__ import annotations
 
 import math
 import os
+import shlex
 from dataclasses import dataclass
 from typing import Any
 
 try:  # inside penwalk_blender.zip: the copies vendored next to this file
-    from . import jsonfile, legs  # type: ignore[attr-defined]  # the vendored copies exist only in the zip
-    from . import keyframes as kf  # type: ignore[attr-defined]
+    from . import animation, jsonfile, legs  # type: ignore[attr-defined]  # the vendored copies exist only in the zip
 except ImportError:  # inside the penwalk package
     from ..formats import jsonfile
-    from ..motion import keyframes as kf
-    from ..motion import legs
+    from ..motion import animation, legs
+
+read_animation = animation.read_animation  # a keyframes JSON object's tracks, their params as a ParamsRecord
 
 FOOTPRINTS_FORMAT = "penwalk.footprints"
 KEYFRAMES_FORMAT = "penwalk.keyframes"
 VERSION = 1
+# Footstep times this far from the footprints' are theirs (both files round seconds to 6 decimals).
+TIME_SLACK_S = 2e-6
 # The versions read of each format: keyframes files of version 1 (no pitch: flat feet) and 2 (docs/keyframes.md).
 READ_VERSIONS: dict[str, tuple[int, ...]] = {FOOTPRINTS_FORMAT: (1,), KEYFRAMES_FORMAT: (1, 2)}
-TRACK_NAMES: tuple[str, ...] = tuple(kf.TRACK_NAMES)
+TRACK_NAMES: tuple[str, ...] = tuple(animation.TRACK_NAMES)
 # The heading is the Z Euler angle and a foot's pitch the X one: Blender's XYZ Euler is Rz Ry Rx, the heading
 # after the pitch about the foot's own lateral axis, as in the glTF (docs/keyframes.md).
 CHANNELS: tuple[tuple[str, int], ...] = (("location", 0), ("location", 1), ("location", 2), ("rotation_euler", 2),
@@ -60,7 +61,7 @@ class FootprintsFile:
         fps: the take's frame rate.
         width_mm: tablet active-area width.
         height_mm: tablet active-area height.
-        params: the take's recorded parameters (the motion ones are ``KeyframeParams`` fields).
+        params: the take's recorded parameters (the motion options it was recorded with).
     """
 
     name: str
@@ -102,16 +103,55 @@ def blender_name(text: str, limit: int = MAX_TAKE_NAME_BYTES) -> str:
     return safe.encode("utf-8")[:limit].decode("utf-8", "ignore") or "take"
 
 
+def _stem(base: str) -> str:
+    """A take file's name without ``.footprints.json``, ``.keyframes.json`` or ``.json`` (the take's stem)."""
+    for suffix in (".footprints.json", ".keyframes.json", ".json"):
+        if base.lower().endswith(suffix) and len(base) > len(suffix):
+            return base[: -len(suffix)]
+    return base
+
+
 def take_name(path: str | os.PathLike[str]) -> str:
     """The take name of a file: its base name without ``.footprints.json`` etc.
 
     Made a safe Blender name part by ``blender_name``.
     """
-    base = os.path.basename(os.fspath(path))
-    for suffix in (".footprints.json", ".keyframes.json", ".json"):
-        if base.endswith(suffix):
-            return blender_name(base[: -len(suffix)] or base)
-    return blender_name(base)
+    return blender_name(_stem(os.path.basename(os.fspath(path))))
+
+
+def keyframes_beside(footprints_path: str | os.PathLike[str]) -> str:
+    """``TAKE.keyframes.json`` beside ``TAKE.footprints.json``: where ``penwalk export`` writes it by default."""
+    folder, base = os.path.split(os.fspath(footprints_path))
+    return os.path.join(folder, _stem(base) + ".keyframes.json")
+
+
+def missing_keyframes(footprints_path: str | os.PathLike[str], count: int) -> str:
+    """The report of a footprints import without its keyframes: what is missing and the command that makes it."""
+    footprints, keyframes = (shlex.quote(jsonfile.one_line(p, 300))
+                             for p in (os.fspath(footprints_path), keyframes_beside(footprints_path)))  # fmt: skip
+    name = jsonfile.one_line(os.path.basename(keyframes_beside(footprints_path)))
+    return (f"penwalk: imported the {count} footprint markers only: {name} is not beside them; for the animation "
+            f"run: penwalk export {footprints} --keyframes {keyframes}")  # fmt: skip
+
+
+def footprints_differ(take: FootprintsFile, anim: Any) -> str | None:
+    """How a keyframes file's footsteps differ from the footprints beside it (edits applied, a newer take); None: not.
+
+    A file without ``footsteps`` (full-frame, older ones) is not compared.
+    """
+    steps = [(f.get("start"), f.get("foot"), f.get("end")) for f in anim.footsteps]
+    if not steps:
+        return None
+    if len(steps) != len(take.footprints):
+        return f"{len(steps)} footsteps for {len(take.footprints)} footprints"
+    if not all(isinstance(start, float) and isinstance(end, float) for start, _, end in steps):
+        return "footsteps without their times"
+    prints = sorted(take.footprints, key=lambda f: (f["start"], f["foot"]))
+    steps.sort(key=lambda s: (s[0], str(s[1])))
+    for i, ((start, foot, end), f) in enumerate(zip(steps, prints, strict=True)):
+        if foot != f["foot"] or abs(start - f["start"]) > TIME_SLACK_S or abs(end - f["end"]) > TIME_SLACK_S:
+            return f"footstep {i} is not footprint {f['index']} ({f['foot']} {f['start']:g}-{f['end']:g} s)"
+    return None
 
 
 def _read_json(path: str | os.PathLike[str], fmt: str) -> tuple[dict[str, Any], str]:
@@ -183,52 +223,6 @@ def load_footprints(path: str | os.PathLike[str]) -> FootprintsFile:
     return FootprintsFile(take_name(path), prints, scale, fps, width, height, params)
 
 
-def world_footprints(take: FootprintsFile, scale: float = 0.0) -> list[dict[str, Any]]:
-    """The footprints with their world poses, at the take's scale or at ``scale`` (> 0).
-
-    A different scale maps the tablet millimetres again, as ``penwalk.take.world`` does: X =
-    (x_mm - width/2) * k, Y = (height/2 - y_mm) * k with k = scale / 1000 metres per mm.
-    """
-    if scale <= 0:
-        return [dict(f) for f in take.footprints]
-    k = scale / 1000.0
-    out = []
-    for f in take.footprints:
-        g = dict(f)
-        g["world"] = {
-            "x": (f["x_mm"] - take.width_mm / 2) * k,
-            "y": (take.height_mm / 2 - f["y_mm"]) * k,
-            "heading_deg": f["world"]["heading_deg"],
-        }
-        out.append(g)
-    return out
-
-
-def synthesize_footprints(
-    footprints: list[dict[str, Any]],
-    *,
-    lift_m: float | None = 0.08,
-    pelvis_phase: float = 0.2,
-    pelvis_weight: float = 0.5,
-    pelvis_height_m: float = 0.9,
-    fps: float = 30.0,
-    **motion: Any,
-) -> Any:
-    """The keyframes of ``penwalk.motion.keyframes.synthesize`` for these footprints.
-
-    ``motion``: further ``KeyframeParams`` fields (``pelvis_mode``, ``leg_length_m``,
-    ``hip_width_m``, ``max_flight_s``, ``pause``, ``weight_dip_m``, ``jump_lift_m``).
-
-    Raises:
-        ParseError: a parameter is out of range or a footprint is unusable.
-    """
-    try:
-        params = kf.KeyframeParams(lift_m, pelvis_phase, pelvis_weight, pelvis_height_m, fps, **motion)
-        return kf.synthesize(footprints, params)
-    except (TypeError, ValueError) as exc:
-        raise ParseError(str(exc)) from exc
-
-
 def scene_frame_rate(fps: float) -> tuple[int, float]:
     """Blender's ``(render.fps, render.fps_base)`` for a frame rate: ``fps / fps_base`` is it.
 
@@ -255,10 +249,10 @@ def unreachable_frames(anim: Any, model: Any, *, fps: float, start_frame: float,
     out = []
     for frame in range(first, last + 1):
         t = (frame - start_frame) / fps
-        x, y, z, h = kf.evaluate(tracks["pelvis"], t)
+        x, y, z, h = animation.evaluate(tracks["pelvis"], t)
         hips = legs.hip_positions((x, y, z), h, model)
         for hip, name in zip(hips, ("left_foot", "right_foot"), strict=True):
-            if legs.hip_to_foot(hip, kf.evaluate(tracks[name], t)[:3]) > model.reach_m + tolerance_m:
+            if legs.hip_to_foot(hip, animation.evaluate(tracks[name], t)[:3]) > model.reach_m + tolerance_m:
                 out.append(frame)
                 break
     return out
@@ -281,7 +275,7 @@ def frame_list(frames: list[int], limit: int = 8) -> str:
 
 
 def load_keyframes(path: str | os.PathLike[str]) -> Any:
-    """Read and check a ``*.keyframes.json`` into a ``keyframes.Animation``.
+    """Read and check a ``*.keyframes.json`` into an ``animation.Animation`` (its params a ``ParamsRecord``).
 
     Raises:
         ParseError: unreadable, not JSON, not a version-1 keyframes file, or a bad key.
@@ -294,7 +288,7 @@ def load_keyframes(path: str | os.PathLike[str]) -> Any:
     try:
         if data.get("units") != "m" or data.get("up") != "Z":
             raise ValueError(f"units must be 'm' and up 'Z', not {data.get('units')!r} / {data.get('up')!r}")
-        anim = kf.animation_from_json(data)
+        anim = read_animation(data)
     except KeyError as exc:
         raise ParseError(f"{where}: malformed keyframes (missing field {exc})") from exc
     except (TypeError, ValueError) as exc:

@@ -1,15 +1,17 @@
-"""Scene building for the Blender add-on: empties with Bezier F-curves and the leg rig (needs bpy).
+"""Scene building for the Blender add-on: empties with Bezier F-curves, the leg rig, footprint markers (needs bpy).
 
-The empties (with an arrow along the toes), their Bezier F-curves and the leg rig, every
-object collected in ``Built.ids`` so a failed import removes what it made: docs/character.md,
-"What an import builds".
+``build(context, "walk", anim, fps=30, start_frame=1, rig=True, footprints=take.footprints)`` makes
+the collection ``penwalk walk``: the empties (with an arrow along the toes), their Bezier F-curves,
+the leg rig and a child collection of one marker per footprint (``marker``, also the live link's);
+``anim`` None: the markers alone.  Every object is collected in ``Built.ids``, so a failed import
+removes what it made: docs/character.md, "What an import builds".
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Final
 
 import bpy
 
@@ -26,6 +28,7 @@ POLE_UP = 0.5  # ... at this fraction of the leg length above it
 # hip-ankle line, toward the toes, on every frame.
 POLE_ANGLE = math.pi / 2
 SIDES = (("L", "left_foot"), ("R", "right_foot"))
+MARKER_SIZE: Final = 0.06  # a footprint marker's circle, metres across
 
 
 @dataclass
@@ -36,6 +39,8 @@ class Built:
     empties: dict[str, Any] = field(default_factory=dict)
     rig: Any = None
     ids: list[Any] = field(default_factory=list)
+    markers: Any = None  # the child collection of the footprint markers
+    marker_of: dict[int, Any] = field(default_factory=dict)  # footprint index -> its marker
 
     def remove(self) -> None:
         """Delete every datablock this import created (newest first)."""
@@ -66,17 +71,18 @@ def _fill_fcurve(fcurve: Any, points: list[parse.BezierPoint]) -> None:
     fcurve.update()
 
 
-def build(
-    context: Any, name: str, anim: Any, *, fps: float, start_frame: float, rig: bool, pelvis_height_m: float
-) -> Built:
+def build(context: Any, name: str, anim: Any, *, fps: float, start_frame: float, rig: bool,
+          footprints: list[dict[str, Any]] | None = None) -> Built:  # fmt: skip
     """Create the collection, the three keyed empties, their heading arrows and optionally the leg rig.
 
     The collection records the synthesis parameters (``penwalk_params``, with the pelvis
     mode), the pauses and what the motion controls did per footprint (``penwalk_pauses``,
-    ``penwalk_footsteps``: JSON texts, as in the keyframes JSON).
+    ``penwalk_footsteps``: JSON texts, as in the keyframes JSON).  ``footprints`` (not None):
+    the child collection ``penwalk NAME footprints`` with a marker per footprint; ``anim`` None:
+    those markers only (no empties, no parameters).
 
     Raises:
-        Exception: whatever Blender raises; the caller removes ``Built.ids`` then.
+        Exception: whatever Blender raises; the removal of ``Built.ids`` is done here then.
     """
     built = Built()
     try:
@@ -84,6 +90,14 @@ def build(
         built.collection = bpy.data.collections.new(f"penwalk {name}")
         built.ids.append(built.collection)
         scene.collection.children.link(built.collection)
+        if footprints is not None:
+            built.markers = bpy.data.collections.new(f"penwalk {name} footprints")
+            built.ids.append(built.markers)
+            built.collection.children.link(built.markers)
+            for fp in footprints:
+                marker(built, name, fp)
+        if anim is None:
+            return built
         for key, value in (("params", anim.params.to_json()), ("pauses", [p.to_json() for p in anim.pauses]),
                            ("footsteps", anim.footsteps)):  # fmt: skip
             built.collection[f"penwalk_{key}"] = parse.jsonfile.dumps_json(value, f"penwalk_{key}", compact=True)
@@ -118,6 +132,38 @@ def build(
     except Exception:
         built.remove()
         raise
+
+
+def marker(built: Built, name: str, fp: dict[str, Any]) -> Any:
+    """The marker of footprint ``fp`` (``index``, ``foot``, ``start``, ``end``, ``world``), made or moved in ``built``.
+
+    A circle on the floor at the footprint's world position, turned to its heading, with the
+    footprint's index, foot and take seconds as properties (``penwalk_footprint``, ...).
+    """
+    index = fp["index"]
+    obj = built.marker_of.get(index)
+    if obj is None or not alive(obj):
+        obj = bpy.data.objects.new(f"{name} step {index}", None)
+        built.ids.append(obj)
+        obj.empty_display_type = "CIRCLE"
+        obj.empty_display_size = MARKER_SIZE
+        obj["penwalk_footprint"] = index
+        built.markers.objects.link(obj)
+        built.marker_of[index] = obj
+    obj["penwalk_foot"] = fp["foot"]
+    obj["penwalk_start"], obj["penwalk_end"] = float(fp["start"]), float(fp["end"])  # seconds of the take
+    world = fp["world"]
+    obj.location = (world["x"], world["y"], 0.0)
+    obj.rotation_euler = (0.0, 0.0, math.radians(world["heading_deg"]))
+    return obj
+
+
+def alive(obj: Any) -> bool:
+    """Whether a data-block the add-on made still exists (the user may delete it, or undo past it)."""
+    try:
+        return obj is not None and obj.name is not None
+    except ReferenceError:
+        return False
 
 
 def _heading_arrow(built: Built, foot: Any) -> Any:

@@ -22,10 +22,7 @@ from typing import Any, Final, NamedTuple, cast
 
 import numpy as np
 
-try:
-    from .._math import hermite
-except ImportError:  # the Blender add-on's zip, where _math.py is vendored beside this module
-    from ._math import hermite  # type: ignore[import-not-found, no-redef]
+from .._math import hermite
 
 POSE_TOLERANCE: Final = (5e-4, 5e-4, 5e-4, 0.25)
 """Per column of a pose track (x, y, z metres, heading degrees): the most a kept curve strays.
