@@ -336,6 +336,8 @@ def blender(tmp_path_factory):
     anim = kf.synthesize(take, kf.KeyframeParams(fps=FPS))
     write_keyframes(anim, d / "walk.keyframes.json")
     write_gltf(anim, d / "walk.gltf")
+    (d / "alone").mkdir()
+    save_take(take, d / "alone" / "walk.footprints.json")  # no walk.keyframes.json beside it
     (d / "truncated.footprints.json").write_text('{"format": "penwalk.footprints", "version": 1, "footprints": [')
     (d / "badfoot.footprints.json").write_text(
         '{"format": "penwalk.footprints", "version": 1, "tablet": {"width_mm": 300, "height_mm": 200},'
@@ -349,7 +351,9 @@ def blender(tmp_path_factory):
         "--fps", str(FPS),
         "--start-frame", "1",
         "--malformed", str(d / "truncated.footprints.json"), str(d / "badfoot.footprints.json"),
+        "--markers-only", str(d / "alone" / "walk.footprints.json"),
     )  # fmt: skip
+    results["_dir"] = d
     results["_stderr"] = stderr
     results["_anim"] = anim
     return results
@@ -366,6 +370,33 @@ def test_footprints_import_creates_three_empties(blender):
     assert r["result"] == ["FINISHED"]
     assert r["tracks"] == ["left_foot", "pelvis", "right_foot"]
     assert r["before"]["objects"] == [] and r["scene_fps"] == FPS
+    assert r["after"]["collections"] == ["penwalk walk", "penwalk walk footprints"]
+    (kinds, message), = r["reports"]  # one INFO line, no warning: walk.keyframes.json is the take's
+    assert kinds == ["INFO"] and message.startswith("penwalk: imported walk (10 footprint markers, "), message
+
+
+def test_footprints_import_places_a_marker_per_footprint(blender):
+    take = walk_take()
+    marks = blender["footprints"]["markers"]
+    assert [m["index"] for m in marks] == list(range(10))
+    for m, f in zip(marks, take.footprints, strict=True):
+        assert (m["foot"], m["collection"], m["parent"]) == (f.foot, "penwalk walk footprints", "penwalk walk")
+        assert [m["start"], m["end"]] == pytest.approx([f.start, f.end], abs=1e-6)
+        assert m["location"] == pytest.approx([f.world.x, f.world.y, 0.0], abs=1e-6)
+        assert m["heading"] == pytest.approx(math.radians(f.world.heading_deg), abs=1e-6)
+
+
+def test_a_take_without_its_keyframes_imports_the_markers_and_names_the_command(blender):
+    r = blender["markers_only"]
+    assert r["result"] == ["FINISHED"] and r["before"]["objects"] == []
+    assert len(r["markers"]) == 10 and r["after"]["collections"] == ["penwalk walk", "penwalk walk footprints"]
+    assert r["after"]["actions"] == [] and r["after"]["armatures"] == []  # nothing animated, no rig
+    alone = blender["_dir"] / "alone"
+    (kinds, message), = r["reports"]
+    assert kinds == ["WARNING"] and "\n" not in message
+    assert message == (f"penwalk: imported the 10 footprint markers only: walk.keyframes.json is not beside them; "
+                       f"for the animation run: penwalk export {alone}/walk.footprints.json "
+                       f"--keyframes {alone}/walk.keyframes.json")  # fmt: skip
 
 
 def test_feet_stand_on_their_footprints_at_mid_times(blender):
@@ -413,29 +444,17 @@ def test_rig_option_makes_an_armature_with_ik_legs_on_the_foot_targets(blender):
     assert foot["got"] == pytest.approx(at_ankle(foot["expected"]), abs=0.01)  # the IK'd leg reaches its footprint
 
 
-def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
-    r = blender["options"]  # imported with scale 50, start frame 101, 24 fps, lift 0.12, pelvis 1.1 m
+def test_operator_options_start_frame_fps_rig_and_no_motion_options(blender):
+    r = blender["options"]  # imported with start frame 101, 24 fps, no rig
     assert r["result"] == ["FINISHED"]
     assert r["bl_options"] == ["REGISTER", "UNDO"]
-    assert set(r["properties"]) >= {
-        "filepath",
-        "scale",
-        "start_frame",
-        "fps",
-        "lift",
-        "pelvis_phase",
-        "pelvis_weight",
-        "pelvis_height",
-        "create_rig",
-    }
-    assert r["scene_fps"] == 24
+    # The motion is penwalk export's (its --lift, --pelvis, --leg-length ...): the import keys the file as made.
+    assert set(r["properties"]) == {"filepath", "filter_glob", "start_frame", "fps", "create_rig"}
+    assert r["scene_fps"] == 24 and r["armatures"] == []
     take = walk_take()
-    take.scale = 50.0
     for m, f in zip(r["mids"], take.footprints, strict=True):
         x, y = take.mapping.to_world(f.x_mm, f.y_mm)
         assert m["got"] == pytest.approx([x, y, ANKLE], abs=1e-3), m
-    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(ANKLE + 0.12, abs=1e-3)
-    assert r["pelvis_z"] == pytest.approx(1.1, abs=1e-6)
     assert r["frame_end"] >= 101 + take.footprints[-1].end * 24
 
 
@@ -513,6 +532,7 @@ def motion(tmp_path_factory):
     take = pause_jump_take()
     save_take(take, d / "pj.footprints.json")
     anim = kf.synthesize(take, kf.KeyframeParams(fps=MOTION_FPS))
+    write_keyframes(anim, d / "pj.keyframes.json")  # what the footprints import keys
     probes = [round(x * 0.04, 6) for x in range(int(anim.end_s / 0.04) + 1)]  # every frame
     (d / "probes.json").write_text(json.dumps(probes))
     results, _ = run_blender_check(d, "--motion", str(d / "pj.footprints.json"), "--probe-times",
@@ -643,10 +663,12 @@ def driven(tmp_path_factory):
     d = tmp_path_factory.mktemp("drive")
     take = walk_take()
     save_take(take, d / "walk.footprints.json")
+    write_keyframes(kf.synthesize(take, kf.KeyframeParams(fps=FPS)), d / "walk.keyframes.json")  # the default legs'
     frames = [round(1 + f.mid * FPS) for f in take.footprints]  # foot-flat (mid-stance) of every footprint
     (d / "frames.json").write_text(json.dumps(frames))
+    penwalk = json.dumps([sys.executable, "-m", "penwalk"])  # the export for the armature's legs, run from Blender
     results, _ = run_blender_check(d, "--footprints", str(d / "walk.footprints.json"), "--frames",
-                                   str(d / "frames.json"), script=DRIVE_CHECK)  # fmt: skip
+                                   str(d / "frames.json"), "--penwalk", penwalk, script=DRIVE_CHECK)  # fmt: skip
     return results | {"_take": take}
 
 

@@ -243,10 +243,12 @@ def test_add_on_imports_hostile_files_with_safe_names_in_real_blender(takes, tmp
         stem = parse.take_name(o["path"])
         assert stem.isprintable() and "\n" not in stem
         after = o["after"]
-        # the empties, their heading arrows, the rig and its knee poles
-        assert sorted(after["objects"]) == ["left_foot", "left_foot.knee_pole", "left_foot.toes", "pelvis",
-                                            "penwalk_rig", "right_foot", "right_foot.knee_pole", "right_foot.toes"]
-        assert after["collections"] == [f"penwalk {stem}"]
+        # the empties, their heading arrows, the rig and its knee poles; a footprints import its markers too
+        marks = [f"{stem} step {i}" for i in range(len(benign["footprints"]))] if o["kind"] == "footprints" else []
+        assert sorted(after["objects"]) == sorted(["left_foot", "left_foot.knee_pole", "left_foot.toes", "pelvis",
+                                                   "penwalk_rig", "right_foot", "right_foot.knee_pole",
+                                                   "right_foot.toes", *marks])  # fmt: skip
+        assert after["collections"] == [f"penwalk {stem}"] + ([f"penwalk {stem} footprints"] if marks else [])
         assert sorted(after["actions"]) == sorted(f"{stem} {t}" for t in ("left_foot", "pelvis", "right_foot"))
         assert after["armatures"] == [f"{stem} legs"]
         for names in after.values():

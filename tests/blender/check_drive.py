@@ -3,16 +3,16 @@
 Usage (from tests/test_blender_addon.py)::
 
     .venv-blender/bin/python tests/blender/check_drive.py --zip penwalk_blender.zip \
-        --footprints walk.footprints.json --out results.json
+        --footprints walk.footprints.json --penwalk '[".venv/bin/python", "-m", "penwalk"]' --out results.json
 
 For a Mixamo-named armature built here (legs 0.81 m, hips 0.18 m apart, ankles 8 cm up,
 facing -Y as Mixamo characters stand in Blender; once in metres, once as the FBX importer
 brings Mixamo in: Y-up centimetres under an object turned 90 degrees and scaled 0.01) and
 a Rigify rig generated here from Blender's human metarig scaled to 0.85 (the rigify
 add-on that ships with bpy), each in a factory-empty scene: Map Bones; the take imported
-with the default figure and driven (the proportions warning); then imported for the
-armature's own legs (the footprints operator's Leg Length and Hip Width, what ``penwalk
-export --leg-length`` does) and driven; the legs' joints at the given frames; baked, and
+with the default figure and driven (the proportions warning); then exported for the
+armature's own legs (``penwalk export --keyframes --leg-length L --hip-width W``, as the
+warning says, run by ``--penwalk``), imported and driven; the legs' joints at the given frames; baked, and
 read again.  Also what a first import with the operator's defaults makes.  Writes one
 JSON object to ``--out``; the pytest side makes the assertions.
 """
@@ -22,7 +22,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import traceback
 
 import bpy
@@ -88,8 +92,8 @@ def build_rigify() -> object:
     return rig
 
 
-def import_take(path: str, **options) -> object:
-    result = bpy.ops.import_anim.penwalk_footprints(filepath=path, **options)
+def import_take(path: str) -> object:
+    result = bpy.ops.import_anim.penwalk_footprints(filepath=path)
     assert result == {"FINISHED"}, result
     from penwalk_blender import drive
 
@@ -108,7 +112,17 @@ def feet(obj, names: dict[str, str], frames: list[int]) -> dict[str, list[list[f
     return out
 
 
-def check(build, path: str, frames: list[int]) -> dict:
+def export_for(penwalk: list[str], path: str, leg_length_m: float, hip_width_m: float) -> str:
+    """The take copied to a folder of its own with its keyframes made for these legs (``penwalk export``)."""
+    folder = tempfile.mkdtemp(dir=os.path.dirname(os.path.abspath(path)))
+    take = shutil.copy(path, folder)
+    keyframes = os.path.join(folder, os.path.basename(path).replace(".footprints.json", ".keyframes.json"))
+    subprocess.run([*penwalk, "export", take, "--keyframes", keyframes, "--leg-length", repr(leg_length_m),
+                    "--hip-width", repr(hip_width_m)], check=True, capture_output=True)  # fmt: skip
+    return take
+
+
+def check(build, path: str, frames: list[int], penwalk: list[str]) -> dict:
     from penwalk_blender import drive
 
     fresh_scene()
@@ -123,7 +137,7 @@ def check(build, path: str, frames: list[int]) -> dict:
     bpy.context.view_layer.objects.active = obj
     out["default_drive"] = sorted(bpy.ops.penwalk.drive_armature())
     out["default_warning"] = obj["penwalk_warning"]
-    made_for = import_take(path, leg_length=rest["leg_length_m"], hip_width=rest["hip_width_m"])  # for this armature
+    made_for = import_take(export_for(penwalk, path, rest["leg_length_m"], rest["hip_width_m"]))  # for this armature
     bpy.context.view_layer.objects.active = obj
     out["drive"] = sorted(bpy.ops.penwalk.drive_armature(take=made_for.name))
     out["warning"] = obj["penwalk_warning"]
@@ -151,6 +165,7 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--zip", required=True)
     ap.add_argument("--footprints", required=True)
+    ap.add_argument("--penwalk", required=True, help="JSON list: the command that runs penwalk")
     ap.add_argument("--frames", required=True, help="JSON list of scene frames to read the feet at")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
@@ -161,9 +176,10 @@ def main(argv: list[str]) -> int:
         bpy.ops.wm.read_factory_settings(use_empty=True)
         bpy.ops.extensions.package_install_files(filepath=args.zip, repo="user_default", enable_on_install=True)
         results["first_import"] = first_import(args.footprints)
-        results["mixamo"] = check(build_mixamo, args.footprints, frames)
-        results["mixamo_fbx"] = check(lambda: build_mixamo(fbx=True), args.footprints, frames)
-        results["rigify"] = check(build_rigify, args.footprints, frames)
+        penwalk = json.loads(args.penwalk)
+        results["mixamo"] = check(build_mixamo, args.footprints, frames, penwalk)
+        results["mixamo_fbx"] = check(lambda: build_mixamo(fbx=True), args.footprints, frames, penwalk)
+        results["rigify"] = check(build_rigify, args.footprints, frames, penwalk)
     except Exception:  # report, so the pytest side shows what failed inside Blender
         results["error"] = traceback.format_exc()
     with open(args.out, "w", encoding="utf-8") as f:

@@ -4,7 +4,7 @@ Usage (from tests/test_blender_addon.py)::
 
     .venv-blender/bin/python tests/blender/check_import.py --zip penwalk_blender.zip \
         --footprints walk.footprints.json --keyframes walk.keyframes.json --gltf walk.gltf \
-        --malformed bad1.json bad2.json --out results.json
+        --malformed bad1.json bad2.json --markers-only alone/walk.footprints.json --out results.json
 
 and from tests/test_hostile_strings.py (files with hostile names and strings; the
 data-block names each import made are reported)::
@@ -104,15 +104,56 @@ def sample(objs: dict[str, object], footprints: list[dict], fps: float, offset: 
     return {"mids": mids, "swings": swings}
 
 
+def reported(call) -> tuple[object, list[list[str]]]:
+    """``call()``'s result and the reports its operator made ([types, message] each).
+
+    ``bpy.ops`` writes an operator's reports other than errors to the process's stdout
+    (``Warning: ...``, ``Info: ...``): that file descriptor goes to a file while ``call`` runs.
+    """
+    import ctypes
+    import os
+    import tempfile
+
+    libc = ctypes.CDLL(None)
+    with tempfile.TemporaryFile("w+", encoding="utf-8") as f:
+        sys.stdout.flush()
+        libc.fflush(None)
+        saved = os.dup(1)
+        os.dup2(f.fileno(), 1)
+        try:
+            result = call()
+        finally:
+            sys.stdout.flush()
+            libc.fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+        f.seek(0)
+        lines = f.read().splitlines()
+    kinds = {"Warning": "WARNING", "Info": "INFO", "Error": "ERROR"}
+    said = [[[kinds[k]], text] for k, _, text in (line.partition(": ") for line in lines) if k in kinds]
+    return result, said
+
+
+def markers() -> list[dict]:
+    """The footprint markers in the scene, by footprint index."""
+    found = [o for o in bpy.data.objects if "penwalk_footprint" in o]
+    return [{"index": o["penwalk_footprint"], "foot": o["penwalk_foot"], "start": o["penwalk_start"],
+             "end": o["penwalk_end"], "location": list(o.location), "heading": o.rotation_euler[2],
+             "collection": o.users_collection[0].name, "parent": next(
+                 (c.name for c in bpy.data.collections if o.users_collection[0].name in c.children), None)}
+            for o in sorted(found, key=lambda o: o["penwalk_footprint"])]  # fmt: skip
+
+
 def check_footprints(path: str, footprints: list[dict], fps: float, start_frame: int, key_times: dict) -> dict:
     fresh_scene()
     before = snapshot()
-    result = bpy.ops.import_anim.penwalk_footprints(
-        filepath=path, create_rig=True, fps=int(fps), start_frame=start_frame
-    )
+    result, said = reported(lambda: bpy.ops.import_anim.penwalk_footprints(
+        filepath=path, create_rig=True, fps=int(fps), start_frame=start_frame))  # fmt: skip
     objs = find_tracks(by_property=True)
     out = {
         "result": sorted(result),
+        "reports": said,
+        "markers": markers(),
         "before": before,
         "after": snapshot(),
         "tracks": sorted(objs),
@@ -178,16 +219,12 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
     return out
 
 
-def check_options(
-    path: str, footprints: list[dict], *, scale: float, start_frame: int, fps: int, lift: float, pelvis_height: float
-) -> dict:
-    """Import again with non-default options; positions in the pytest side's terms."""
+def check_options(path: str, footprints: list[dict], *, start_frame: int, fps: int) -> dict:
+    """Import again with non-default options and no rig; positions in the pytest side's terms."""
     fresh_scene()
     op = bpy.ops.import_anim.penwalk_footprints
     props = sorted(p.identifier for p in op.get_rna_type().properties if p.identifier != "rna_type")
-    result = op(filepath=path, scale=scale, start_frame=start_frame, fps=fps, lift=lift, lift_from_step=False,
-                pelvis_height=pelvis_height,
-                pelvis_mode="fixed")  # fmt: skip
+    result = op(filepath=path, start_frame=start_frame, fps=fps, create_rig=False)
     objs = find_tracks(by_property=True)
     out = {
         "result": sorted(result),
@@ -195,11 +232,18 @@ def check_options(
         "properties": props,
         "scene_fps": bpy.context.scene.render.fps,
         "frame_end": bpy.context.scene.frame_end,
+        "armatures": sorted(a.name for a in bpy.data.armatures),
     }
     out.update(sample(objs, footprints, fps, start_frame))
-    f = footprints[0]
-    out["pelvis_z"] = world_position(objs["pelvis"], start_frame + f["start"] * fps)[2]
     return out
+
+
+def check_markers_only(path: str) -> dict:
+    """Import a footprints JSON that has no keyframes JSON beside it: the markers alone, and a warning."""
+    fresh_scene()
+    before = snapshot()
+    result, said = reported(lambda: bpy.ops.import_anim.penwalk_footprints(filepath=path, create_rig=True))
+    return {"result": sorted(result), "reports": said, "markers": markers(), "before": before, "after": snapshot()}
 
 
 def check_malformed(paths: list[str]) -> list[dict]:
@@ -395,6 +439,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--malformed", nargs="*", default=[])
     ap.add_argument("--hostile", nargs="*", default=[], help="footprints JSONs with hostile names or strings")
     ap.add_argument("--hostile-keyframes", nargs="*", default=[], help="keyframes JSONs with hostile names or strings")
+    ap.add_argument("--markers-only", help="footprints JSON without a keyframes JSON beside it")
     ap.add_argument("--motion", help="footprints JSON with a pause and a jump, imported with the rig")
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--start-frame", type=int, default=1)
@@ -421,9 +466,9 @@ def main(argv: list[str]) -> int:
             results["footprints"] = check_footprints(args.footprints, footprints, args.fps, args.start_frame, key_times)
             results["malformed"] = check_malformed(args.malformed)
             results["build_failure"] = check_build_failure(args.footprints)
-            results["options"] = check_options(
-                args.footprints, footprints, scale=50.0, start_frame=101, fps=24, lift=0.12, pelvis_height=1.1
-            )
+            results["options"] = check_options(args.footprints, footprints, start_frame=101, fps=24)
+        if args.markers_only:
+            results["markers_only"] = check_markers_only(args.markers_only)
         if args.hostile or args.hostile_keyframes:
             results["hostile"] = check_hostile(args.hostile, args.hostile_keyframes)
         if args.malformed and not args.footprints:
