@@ -279,7 +279,8 @@ def test_unzipped_addon_reads_keyframes_with_its_vendored_reader(tmp_path):
         "assert p.animation.__name__ == 'penwalk_blender.animation', p.animation.__name__;"
         "t = p.load_footprints(sys.argv[2]); a = p.load_keyframes(p.keyframes_beside(sys.argv[2]));"
         "print(sum(k.footprint is not None for k in a.tracks['left_foot'].keys) > 0, p.footprints_differ(t, a),"
-        " p.unreachable_frames(a, a.params.legs, fps=30, start_frame=1), 'penwalk' in sys.modules, 'bpy' in sys.modules)"
+        " p.unreachable_frames(a, a.params.legs, fps=30, start_frame=1),"
+        " 'penwalk' in sys.modules, 'bpy' in sys.modules)"
     )
     args = [sys.executable, "-I", "-c", code, str(tmp_path / "addons"), str(tmp_path / "walk.footprints.json")]
     out = subprocess.run(args, capture_output=True, text=True, check=True)

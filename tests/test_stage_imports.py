@@ -93,7 +93,26 @@ def test_the_motion_model_imports_no_exporter_check_or_window():
             offenders.append(f"{path.relative_to(ENGINE)}: {', '.join(bad)}")
     assert not offenders, offenders
     assert sorted(p.name for p in (ENGINE / "motion").glob("*.py")) == [
-        "__init__.py", "gait.py", "ik.py", "keyfit.py", "keyframes.py", "legs.py"]  # fmt: skip
+        "__init__.py", "animation.py", "gait.py", "ik.py", "keyfit.py", "keyframes.py", "legs.py"]  # fmt: skip
+
+
+# The motion model's synthesis: what the Blender add-on never bundles (it reads the keys penwalk export made).
+SYNTHESIS = ("penwalk.motion.keyframes", "penwalk.motion.keyfit", "penwalk.motion.gait", "penwalk.motion.ik")
+
+
+def test_the_add_on_imports_the_readers_not_the_synthesis():
+    """The add-on's modules (those in its zip) import the keys' reader (penwalk.motion.animation), not the synthesis."""
+    from penwalk.blender_addon.bundle import ADDON_FILES
+
+    offenders = []
+    for name in ADDON_FILES:
+        bad = sorted(n for n in _imports(ENGINE / "blender_addon" / name) if n.startswith(SYNTHESIS))
+        if bad:
+            offenders.append(f"blender_addon/{name}: {', '.join(bad)}")
+    assert not offenders, offenders
+    assert "penwalk.motion.animation" in _imports(ENGINE / "blender_addon" / "parse.py")
+
+
 # (the modules of a stage, the stages after it that they must never import)
 ONE_WAY = (
     ("formats", ("penwalk.run", "penwalk.sources", "penwalk.take", "penwalk.cli", "penwalk.export", "penwalk.view")),
@@ -103,6 +122,7 @@ ONE_WAY = (
     ("fullframe/calib.py", ("penwalk.simulate",)),
     ("take/heading.py", ("penwalk.take.footprints",)),  # angle folding comes from penwalk._math, below the data model
     ("_math.py", ("penwalk.",)),  # the lowest module: everyone imports it, it imports nothing of penwalk
+    ("motion/animation.py", SYNTHESIS),  # the keys' model and reader: the add-on vendors it without the synthesis
 )
 
 
