@@ -371,7 +371,7 @@ def test_footprints_import_creates_three_empties(blender):
     assert r["result"] == ["FINISHED"]
     assert r["tracks"] == ["left_foot", "pelvis", "right_foot"]
     assert r["before"]["objects"] == [] and r["scene_fps"] == FPS
-    assert r["after"]["collections"] == ["penwalk walk", "penwalk walk footprints"]
+    assert r["after"]["collections"] == ["penwalk walk", "walk footprints"]
     (kinds, message), = r["reports"]  # one INFO line, no warning: walk.keyframes.json is the take's
     assert kinds == ["INFO"] and message.startswith("penwalk: imported walk (10 footprint markers, "), message
 
@@ -381,7 +381,7 @@ def test_footprints_import_places_a_marker_per_footprint(blender):
     marks = blender["footprints"]["markers"]
     assert [m["index"] for m in marks] == list(range(10))
     for m, f in zip(marks, take.footprints, strict=True):
-        assert (m["foot"], m["collection"], m["parent"]) == (f.foot, "penwalk walk footprints", "penwalk walk")
+        assert (m["foot"], m["collection"], m["parent"]) == (f.foot, "walk footprints", "penwalk walk")
         assert [m["start"], m["end"]] == pytest.approx([f.start, f.end], abs=1e-6)
         assert m["location"] == pytest.approx([f.world.x, f.world.y, 0.0], abs=1e-6)
         assert m["heading"] == pytest.approx(math.radians(f.world.heading_deg), abs=1e-6)
@@ -390,7 +390,7 @@ def test_footprints_import_places_a_marker_per_footprint(blender):
 def test_a_take_without_its_keyframes_imports_the_markers_and_names_the_command(blender):
     r = blender["markers_only"]
     assert r["result"] == ["FINISHED"] and r["before"]["objects"] == []
-    assert len(r["markers"]) == 10 and r["after"]["collections"] == ["penwalk walk", "penwalk walk footprints"]
+    assert len(r["markers"]) == 10 and r["after"]["collections"] == ["penwalk walk", "walk footprints"]
     assert r["after"]["actions"] == [] and r["after"]["armatures"] == []  # nothing animated, no rig
     alone = blender["_dir"] / "alone"
     (kinds, message), = r["reports"]

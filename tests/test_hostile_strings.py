@@ -248,7 +248,7 @@ def test_add_on_imports_hostile_files_with_safe_names_in_real_blender(takes, tmp
         assert sorted(after["objects"]) == sorted(["left_foot", "left_foot.knee_pole", "left_foot.toes", "pelvis",
                                                    "penwalk_rig", "right_foot", "right_foot.knee_pole",
                                                    "right_foot.toes", *marks])  # fmt: skip
-        assert after["collections"] == [f"penwalk {stem}"] + ([f"penwalk {stem} footprints"] if marks else [])
+        assert after["collections"] == sorted([f"penwalk {stem}"] + ([f"{stem} footprints"] if marks else []))
         assert sorted(after["actions"]) == sorted(f"{stem} {t}" for t in ("left_foot", "pelvis", "right_foot"))
         assert after["armatures"] == [f"{stem} legs"]
         for names in after.values():

@@ -78,7 +78,7 @@ def build(context: Any, name: str, anim: Any, *, fps: float, start_frame: float,
     The collection records the synthesis parameters (``penwalk_params``, with the pelvis
     mode), the pauses and what the motion controls did per footprint (``penwalk_pauses``,
     ``penwalk_footsteps``: JSON texts, as in the keyframes JSON).  ``footprints`` (not None):
-    the child collection ``penwalk NAME footprints`` with a marker per footprint; ``anim`` None:
+    the child collection ``NAME footprints`` with a marker per footprint; ``anim`` None:
     those markers only (no empties, no parameters).
 
     Raises:
@@ -91,7 +91,7 @@ def build(context: Any, name: str, anim: Any, *, fps: float, start_frame: float,
         built.ids.append(built.collection)
         scene.collection.children.link(built.collection)
         if footprints is not None:
-            built.markers = bpy.data.collections.new(f"penwalk {name} footprints")
+            built.markers = bpy.data.collections.new(f"{name} footprints")  # as long as "{name} right_foot"
             built.ids.append(built.markers)
             built.collection.children.link(built.markers)
             for fp in footprints:
