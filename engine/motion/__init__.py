@@ -6,6 +6,7 @@
 ['left_foot', 'pelvis', 'right_foot']
 
 * ``keyframes``: the synthesis (feet, pelvis, pauses, reach) and the keyed curves it makes.
+* ``animation``: the keys it makes: data model, keyframes JSON reader, evaluation (the add-on's copy).
 * ``legs``: the leg model (hips, reach) the synthesis, the figures and the checks share.
 * ``gait``: the rolling foot, the riding pelvis's spline and each change of support's gait.
 * ``ik``: the targets sampled at instants and the two-bone leg IK that poses a figure on them.
