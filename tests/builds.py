@@ -55,6 +55,7 @@ BUILD_INDEPENDENT: dict[str, str] = {
     "test_gait": "gaits, stride limits and the footprints JSON's gait from hand-made footprints: one code",
     "test_gaitbench": "the gait bench's BVH reader, extraction, measures and penwalk's synthesis: one code",
     "test_gait_table": "tools/gait_table.py formats one gait bench run into docs/motion.md: one code path",
+    "test_trim_bvh": "tools/trim_bvh.py copies text tokens of a BVH: one code path",
     "test_plot": _EXPORTERS,
     "test_status": "report rates and latency percentiles of hand-made times",
     "test_view_layout": "the window's geometry and text, from hand-made state",

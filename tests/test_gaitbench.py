@@ -184,10 +184,16 @@ def test_the_ankle_rises_above_its_stance_level_in_swing():
     assert gm.swing_rises(t, z, [(0.0, 0.6), (1.0, 1.6)]) == pytest.approx([0.12], abs=0.005)
 
 
+# Issue 22.8's walks of 1.3-1.6 m/s (subjects 39, 7 and 8), and the walks either side of that range.
+IN_RANGE_WALKS = ("39_03", "07_01", "39_10", "08_02")
+WALKS = ("35_05", "07_11", *IN_RANGE_WALKS, "16_58")
+
+
 def test_the_walks_in_issue_22s_range_mark_alternating_human_steps():
-    # Each walk of 1.3-1.6 m/s (issue 22.8) gives its pens left, right, left ... with steps of
-    # 0.6-0.9 m (the 35_05 walk at 1.2 m/s steps 0.67-0.72 m, the 07_11 walk at 1.7 m/s 0.85-0.91 m).
-    for name in ("39_03", "07_01", "39_10", "08_02"):
+    # Each walk of 1.3-1.6 m/s (issue 22.8), and subject 16's at 1.29 m/s, gives its pens left,
+    # right, left ... with steps of 0.6-0.9 m (the 35_05 walk at 1.2 m/s steps 0.67-0.72 m, the
+    # 07_11 walk at 1.7 m/s 0.85-0.91 m).
+    for name in (*IN_RANGE_WALKS, "16_58"):
         prints = load_clip(name).footprints
         pairs = list(itertools.pairwise(prints))
         assert len(prints) >= 4 and all(a.foot != b.foot for a, b in pairs)
@@ -214,11 +220,13 @@ def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channe
         assert r["human"]["correlation"] == 1.0 and -1.0 <= r["penwalk"]["correlation"] <= 1.0
         assert set(r["targets"]) >= {"accel", "correlation"}  # a run's targets (issue 22.4); walks have all six
     # Real human motion, classified from its contacts: the walks walk, the run runs.
-    walks = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02")
-    assert all(set(by_clip[c]["gaits"]) == {"walk"} for c in walks)
-    assert all(len(by_clip[c]["targets"]) == 6 for c in walks)
-    # Issue 22.8: walks of 1.3-1.6 m/s, of several people (subjects 39, 7 and 8).
-    assert all(1.3 < by_clip[c]["human"]["speed"] < 1.6 for c in ("39_03", "07_01", "39_10", "08_02"))
+    assert set(WALKS) | {"35_26"} == set(CLIPS)
+    assert all(set(by_clip[c]["gaits"]) == {"walk"} for c in WALKS)
+    assert all(len(by_clip[c]["targets"]) == 6 for c in WALKS)
+    # Issue 22.8: walks of 1.3-1.6 m/s, of several people (subjects 39, 7 and 8); subject 16's
+    # whole straight trial is just below (1.29 m/s) and measured over 4 steps.
+    assert all(1.3 < by_clip[c]["human"]["speed"] < 1.6 for c in IN_RANGE_WALKS)
+    assert 1.25 < by_clip["16_58"]["human"]["speed"] < 1.3 and by_clip["16_58"]["steps"] >= 4
     # At the middle of the contact people's pelvis has passed over the ankle (push-off is behind them).
     assert all(0.03 < by_clip[c]["human"]["ahead"] < 0.15 for c in CLIPS)
     # The human is the reference of the along-path offset: its own offset is 0 by definition.

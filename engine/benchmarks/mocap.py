@@ -31,7 +31,7 @@ import numpy as np
 # hip-to-ankle legs are 15.34 units = 0.866 m (docs/motion.md, "Units").
 CMU_METRES_PER_UNIT: Final = 0.0254 / 0.45
 # The trimmed clips in penwalk/data/mocap (their README: trial, speed, frames kept).
-CLIPS: Final = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02", "35_26")
+CLIPS: Final = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02", "16_58", "35_26")
 
 # Contact (docs/motion.md, "Footprints from the capture"): a foot point within this height
 # of its own foot-flat level and slower than this speed touches the floor.
