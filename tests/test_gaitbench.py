@@ -122,6 +122,18 @@ def test_footprints_are_the_contacts_a_pen_would_mark():
     assert stances[0].pitch_off_deg == pytest.approx(-30.0, abs=1e-6)
 
 
+def test_a_contact_missing_one_frame_is_one_footprint_but_two_frames_part_it():
+    t, foot = _stepping_foot()
+    i = int(np.searchsorted(t, 0.75))  # mid-stance of the first contact (0.5-1.0 s)
+    parted = [(0.5, round(t[i - 1], 3)), (round(t[i + 2], 3), 1.0), (1.5, 2.0)]
+    for gap, expected in ((1, [(0.5, 1.0), (1.5, 2.0)]), (2, parted)):
+        lifted = {k: p.copy() for k, p in foot.items()}
+        for p in lifted.values():
+            p[i : i + gap, 2] += 0.1  # the foot off the floor for ``gap`` frames
+        prints = [p for p in extract_footprints(t, {"left": lifted}) if p.start >= 0.4]
+        assert [(round(p.start, 3), round(p.end, 3)) for p in prints] == expected
+
+
 def test_headings_and_a_sloping_floor():
     assert heading_of(np.array([0.0, 1.0])) == pytest.approx(0.0)
     assert heading_of(np.array([-1.0, 0.0])) == pytest.approx(90.0)  # facing -X, counterclockwise

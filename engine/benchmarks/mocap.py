@@ -37,6 +37,8 @@ CLIPS: Final = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02", "16_58", "
 # of its own foot-flat level and slower than this speed touches the floor.
 CONTACT_HEIGHT_M: Final = 0.03
 CONTACT_SPEED_M_S: Final = 0.8
+# A pen does not lift for one frame: a contact interrupted by this many frames is one contact.
+CONTACT_GAP_FRAMES: Final = 1
 # The capture has no heel joint: the heel point sits behind the ankle by this share of the
 # ankle-to-ball length, at the ball's height, fixed in the foot (docs/motion.md).
 HEEL_BACK: Final = 0.35
@@ -298,10 +300,16 @@ def contact_mask(points: Sequence[np.ndarray], dt: float, height_m: float = CONT
     return down
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """The (first, last) frame of each run of True."""
+def _runs(mask: np.ndarray, bridge: int = 0) -> list[tuple[int, int]]:
+    """The (first, last) frame of each run of True, runs at most ``bridge`` frames apart joined."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    runs: list[tuple[int, int]] = []
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if runs and a - runs[-1][1] - 1 <= bridge:
+            runs[-1] = (runs[-1][0], int(b) - 1)
+        else:
+            runs.append((int(a), int(b) - 1))
+    return runs
 
 
 def heading_of(direction: np.ndarray) -> float:
@@ -314,7 +322,8 @@ def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]]
     """The footprints a walker's pens would mark, in start order (docs/motion.md).
 
     Per foot: a contact is a run of at least ``min_frames`` frames of ``contact_mask`` over the
-    heel, ball and toe; it starts at its first frame and ends at its last. Its position is the
+    heel, ball and toe (a gap of ``CONTACT_GAP_FRAMES`` left in it); it starts at its first frame
+    and ends at its last. Its position is the
     ankle's ground projection at foot-flat (the contact's frames with the heel and the ball
     both down; the frame where the foot moves least when none is), its heading the direction
     from the ankle to the toe there, and its pitch at strike and toe-off the sole's (ankle →
@@ -329,7 +338,7 @@ def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]]
         sole = ball - ankle
         pitch = np.degrees(np.arctan2(sole[:, 2], np.hypot(sole[:, 0], sole[:, 1])))
         motion = _speeds(ankle, dt) + _speeds(ball, dt)
-        for a, b in _runs(down):
+        for a, b in _runs(down, CONTACT_GAP_FRAMES):
             if b - a + 1 < min_frames:
                 continue
             frames = np.arange(a, b + 1)
