@@ -31,7 +31,7 @@ import numpy as np
 # hip-to-ankle legs are 15.34 units = 0.866 m (docs/motion.md, "Units").
 CMU_METRES_PER_UNIT: Final = 0.0254 / 0.45
 # The trimmed clips in penwalk/data/mocap (their README: trial, speed, frames kept).
-CLIPS: Final = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02", "16_58", "35_26")
+CLIPS: Final = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02", "16_58", "16_47", "35_26")
 
 # Contact (docs/motion.md, "Footprints from the capture"): a foot point within this height
 # of its own foot-flat level and slower than this speed touches the floor.
@@ -319,7 +319,8 @@ def heading_of(direction: np.ndarray) -> float:
 
 def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]],
                        min_frames: int = 2) -> list[FootPrint]:  # fmt: skip
-    """The footprints a walker's pens would mark, in start order (docs/motion.md).
+    """The footprints a walker's pens would mark, in start order (docs/motion.md; contacts
+    starting together, both cut by the clip's first frame, in the order they end).
 
     Per foot: a contact is a run of at least ``min_frames`` frames of ``contact_mask`` over the
     heel, ball and toe (a gap of ``CONTACT_GAP_FRAMES`` left in it); it starts at its first frame
@@ -350,7 +351,8 @@ def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]]
             level = float(np.mean(pitch[flat_frames]))
             out.append(FootPrint(foot, float(times[a]), float(times[b]), float(where[0]), float(where[1]),
                                  heading_of(toward), float(pitch[a] - level), float(pitch[b] - level)))  # fmt: skip
-    return sorted(out, key=lambda f: (f.start, f.foot))
+    # Two contacts can only start together at the clip's first frame: the foot that lifts first was struck first.
+    return sorted(out, key=lambda f: (f.start, f.end, f.foot))
 
 
 def clip_text(name: str) -> str:
