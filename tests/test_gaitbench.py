@@ -122,6 +122,18 @@ def test_footprints_are_the_contacts_a_pen_would_mark():
     assert stances[0].pitch_off_deg == pytest.approx(-30.0, abs=1e-6)
 
 
+def test_two_contacts_cut_by_the_first_frame_are_in_the_order_they_end():
+    # A clip starting in double support: the trailing foot (down until 0.1 s) struck before the
+    # leading one (down until 0.3 s), whatever the feet are called.
+    t, trailing = _stepping_foot(x=0.5, shift=0.1)
+    _, leading = _stepping_foot(x=0.3, shift=0.3)
+    for names in (("right", "left"), ("left", "right")):
+        prints = extract_footprints(t, dict(zip(names, (trailing, leading), strict=True)))
+        first = [(p.foot, p.start, round(p.end, 3)) for p in prints[:2]]
+        assert first == [(names[0], 0.0, 0.1), (names[1], 0.0, 0.3)]
+        assert all(a.foot != b.foot for a, b in itertools.pairwise(prints))
+
+
 def test_a_contact_missing_one_frame_is_one_footprint_but_two_frames_part_it():
     t, foot = _stepping_foot()
     i = int(np.searchsorted(t, 0.75))  # mid-stance of the first contact (0.5-1.0 s)
@@ -196,13 +208,13 @@ def test_the_ankle_rises_above_its_stance_level_in_swing():
     assert gm.swing_rises(t, z, [(0.0, 0.6), (1.0, 1.6)]) == pytest.approx([0.12], abs=0.005)
 
 
-# Issue 22.8's walks of 1.3-1.6 m/s (subjects 39, 7 and 8), and the walks either side of that range.
-IN_RANGE_WALKS = ("39_03", "07_01", "39_10", "08_02")
+# Issue 22.8's walks of 1.3-1.6 m/s (subjects 39, 7, 8 and 16), and the walks either side of that range.
+IN_RANGE_WALKS = ("39_03", "07_01", "39_10", "08_02", "16_47")
 WALKS = ("35_05", "07_11", *IN_RANGE_WALKS, "16_58")
 
 
 def test_the_walks_in_issue_22s_range_mark_alternating_human_steps():
-    # Each walk of 1.3-1.6 m/s (issue 22.8), and subject 16's at 1.29 m/s, gives its pens left,
+    # Each walk of 1.3-1.6 m/s (issue 22.8), and subject 16's other at 1.29 m/s, gives its pens left,
     # right, left ... with steps of 0.6-0.9 m (the 35_05 walk at 1.2 m/s steps 0.67-0.72 m, the
     # 07_11 walk at 1.7 m/s 0.85-0.91 m).
     for name in (*IN_RANGE_WALKS, "16_58"):
@@ -235,9 +247,11 @@ def test_the_bench_table_compares_each_clip_and_tolerates_a_missing_pitch_channe
     assert set(WALKS) | {"35_26"} == set(CLIPS)
     assert all(set(by_clip[c]["gaits"]) == {"walk"} for c in WALKS)
     assert all(len(by_clip[c]["targets"]) == 6 for c in WALKS)
-    # Issue 22.8: walks of 1.3-1.6 m/s, of several people (subjects 39, 7 and 8); subject 16's
-    # whole straight trial is just below (1.29 m/s) and measured over 4 steps.
+    # Issue 22.8: walks of 1.3-1.6 m/s, of four people (subjects 39, 7, 8 and 16: a clip's
+    # subject is its name's first number); subject 16's whole straight trials are measured over
+    # 5 steps (16_47, 1.31 m/s) and 4 (16_58, just below the range at 1.29 m/s).
     assert all(1.3 < by_clip[c]["human"]["speed"] < 1.6 for c in IN_RANGE_WALKS)
+    assert len({c.split("_")[0] for c in IN_RANGE_WALKS}) == 4 and by_clip["16_47"]["steps"] >= 5
     assert 1.25 < by_clip["16_58"]["human"]["speed"] < 1.3 and by_clip["16_58"]["steps"] >= 4
     # At the middle of the contact people's pelvis has passed over the ankle (push-off is behind them).
     assert all(0.03 < by_clip[c]["human"]["ahead"] < 0.15 for c in CLIPS)

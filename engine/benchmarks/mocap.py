@@ -319,8 +319,7 @@ def heading_of(direction: np.ndarray) -> float:
 
 def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]],
                        min_frames: int = 2) -> list[FootPrint]:  # fmt: skip
-    """The footprints a walker's pens would mark, in start order (docs/motion.md; contacts
-    starting together, both cut by the clip's first frame, in the order they end).
+    """The footprints a walker's pens would mark, in start order (docs/motion.md).
 
     Per foot: a contact is a run of at least ``min_frames`` frames of ``contact_mask`` over the
     heel, ball and toe (a gap of ``CONTACT_GAP_FRAMES`` left in it); it starts at its first frame
@@ -328,7 +327,8 @@ def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]]
     ankle's ground projection at foot-flat (the contact's frames with the heel and the ball
     both down; the frame where the foot moves least when none is), its heading the direction
     from the ankle to the toe there, and its pitch at strike and toe-off the sole's (ankle →
-    ball) angle above its foot-flat angle, degrees (toes up positive).
+    ball) angle above its foot-flat angle, degrees (toes up positive). Contacts starting
+    together (both cut by the clip's first frame) are in the order they end.
     """
     dt = float(times[1] - times[0])
     out = []
