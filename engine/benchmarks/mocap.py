@@ -31,12 +31,14 @@ import numpy as np
 # hip-to-ankle legs are 15.34 units = 0.866 m (docs/motion.md, "Units").
 CMU_METRES_PER_UNIT: Final = 0.0254 / 0.45
 # The trimmed clips in penwalk/data/mocap (their README: trial, speed, frames kept).
-CLIPS: Final = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02", "35_26")
+CLIPS: Final = ("35_05", "07_11", "39_03", "07_01", "39_10", "08_02", "16_58", "16_47", "35_26")
 
 # Contact (docs/motion.md, "Footprints from the capture"): a foot point within this height
 # of its own foot-flat level and slower than this speed touches the floor.
 CONTACT_HEIGHT_M: Final = 0.03
 CONTACT_SPEED_M_S: Final = 0.8
+# A pen does not lift for one frame: a contact interrupted by this many frames is one contact.
+CONTACT_GAP_FRAMES: Final = 1
 # The capture has no heel joint: the heel point sits behind the ankle by this share of the
 # ankle-to-ball length, at the ball's height, fixed in the foot (docs/motion.md).
 HEEL_BACK: Final = 0.35
@@ -298,10 +300,16 @@ def contact_mask(points: Sequence[np.ndarray], dt: float, height_m: float = CONT
     return down
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """The (first, last) frame of each run of True."""
+def _runs(mask: np.ndarray, bridge: int = 0) -> list[tuple[int, int]]:
+    """The (first, last) frame of each run of True, runs at most ``bridge`` frames apart joined."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    runs: list[tuple[int, int]] = []
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if runs and a - runs[-1][1] - 1 <= bridge:
+            runs[-1] = (runs[-1][0], int(b) - 1)
+        else:
+            runs.append((int(a), int(b) - 1))
+    return runs
 
 
 def heading_of(direction: np.ndarray) -> float:
@@ -314,11 +322,13 @@ def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]]
     """The footprints a walker's pens would mark, in start order (docs/motion.md).
 
     Per foot: a contact is a run of at least ``min_frames`` frames of ``contact_mask`` over the
-    heel, ball and toe; it starts at its first frame and ends at its last. Its position is the
+    heel, ball and toe (a gap of ``CONTACT_GAP_FRAMES`` left in it); it starts at its first frame
+    and ends at its last. Its position is the
     ankle's ground projection at foot-flat (the contact's frames with the heel and the ball
     both down; the frame where the foot moves least when none is), its heading the direction
     from the ankle to the toe there, and its pitch at strike and toe-off the sole's (ankle →
-    ball) angle above its foot-flat angle, degrees (toes up positive).
+    ball) angle above its foot-flat angle, degrees (toes up positive). Contacts starting
+    together (both cut by the clip's first frame) are in the order they end.
     """
     dt = float(times[1] - times[0])
     out = []
@@ -329,7 +339,7 @@ def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]]
         sole = ball - ankle
         pitch = np.degrees(np.arctan2(sole[:, 2], np.hypot(sole[:, 0], sole[:, 1])))
         motion = _speeds(ankle, dt) + _speeds(ball, dt)
-        for a, b in _runs(down):
+        for a, b in _runs(down, CONTACT_GAP_FRAMES):
             if b - a + 1 < min_frames:
                 continue
             frames = np.arange(a, b + 1)
@@ -341,7 +351,8 @@ def extract_footprints(times: np.ndarray, feet: dict[str, dict[str, np.ndarray]]
             level = float(np.mean(pitch[flat_frames]))
             out.append(FootPrint(foot, float(times[a]), float(times[b]), float(where[0]), float(where[1]),
                                  heading_of(toward), float(pitch[a] - level), float(pitch[b] - level)))  # fmt: skip
-    return sorted(out, key=lambda f: (f.start, f.foot))
+    # Two contacts can only start together at the clip's first frame: the foot that lifts first was struck first.
+    return sorted(out, key=lambda f: (f.start, f.end, f.foot))
 
 
 def clip_text(name: str) -> str:
