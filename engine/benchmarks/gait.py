@@ -5,7 +5,7 @@
 >>> row["human"]["correlation"], row["gaits"][:2]
 (1.0, ['walk', 'walk'])
 
-For each clip of ``penwalk.benchmarks.mocap.CLIPS`` (CMU walks of three performers and a run):
+For each clip of ``penwalk.benchmarks.mocap.CLIPS`` (CMU walks of five performers and a run):
 the footprints a walker's pens would have marked are extracted from the capture, made a take
 (``penwalk.take.footprints``) and exported with penwalk's motion for the performer's own leg
 length, pelvis height and hip width (``penwalk.motion.keyframes``: ``synthesize``,

@@ -26,6 +26,8 @@ from typing import Final
 
 import numpy as np
 
+from ..take.footprints import FEET
+
 # CMU's ASF skeletons are in units of 1/0.45 inch (their header's "length 0.45"), kept by
 # the BVH conversions: 0.0254 / 0.45 m per unit. Checked on the data: subject 35's
 # hip-to-ankle legs are 15.34 units = 0.866 m (docs/motion.md, "Units").
@@ -44,7 +46,6 @@ CONTACT_GAP_FRAMES: Final = 1
 HEEL_BACK: Final = 0.35
 # A foot point's foot-flat level: this low percentile of its heights over the clip.
 FLOOR_PERCENTILE: Final = 5.0
-FEET: Final = ("left", "right")
 _SIDE: Final = {"left": "Left", "right": "Right"}
 _AXES: Final = {"X": 0, "Y": 1, "Z": 2}
 
