@@ -32,16 +32,20 @@ HEEL_FRACTION: Final = 0.25
 """The heel behind the ankle, as a fraction of the foot length (``penwalk.export.skeleton``'s)."""
 BALL_FRACTION: Final = 0.55
 """The ball of the foot ahead of the ankle, as a fraction of the foot length (``penwalk.export.skeleton``'s)."""
+TOE_FRACTION: Final = 0.75
+"""The toe tip ahead of the ankle, as a fraction of the foot length (``penwalk.export.skeleton``'s): the push-off's pivot."""
 HEEL_STRIKE_PITCH_DEG: Final = 25.0
 """The foot's pitch at heel strike, toes up (people: +24...34 degrees, docs/motion.md)."""
-TOE_OFF_PITCH_DEG: Final = -30.0
-"""The foot's pitch at toe-off, heel up (people: -21...-40 degrees)."""
+TOE_OFF_PITCH_DEG: Final = -50.0
+"""The foot's pitch at toe-off, heel up, on its toe tip (people: -52...-60 degrees, the CMU walks; docs/motion.md)."""
+BACKWARD_OFF_PITCH_DEG: Final = 30.0
+"""A backward step's foot leaves from its heel at this pitch, toes up (docs/motion.md, "Feet")."""
 FOOT_FLAT_AT: Final = 0.15
 """Foot flat, as a fraction of the contact after heel strike (Perry & Burnfield: loading response, 0-10 %)."""
-HEEL_OFF_AT: Final = 0.5
-"""Heel rise, as a fraction of the contact (Perry & Burnfield: terminal stance from 31 % of the cycle, stance 62 %)."""
-LOW_AT: Final = 0.5
-"""The walking pelvis's low, as a fraction of the double support after heel strike."""
+HEEL_OFF_AT: Final = 0.4
+"""Heel rise, as a fraction of the contact (the CMU walks: the heel 1 cm up at 0.36-0.45 of it; docs/motion.md)."""
+LOW_AT: Final = 0.8
+"""The walking pelvis's low, as a fraction of the double support after heel strike (the CMU walks: 56-83 ms after it)."""
 LIFT_PER_STRIDE: Final = 0.12
 """A swing's apex over the ankle's height per metre the foot travels (people: the ankle rises 18 cm in a
 1.3-1.6 m/s walk's 1.4-1.6 m strides, issue 22's motion capture, with the heel's rise at toe-off)."""
@@ -68,18 +72,20 @@ class FootModel:
         ankle_height_m: the ankle above the sole at foot flat, metres (``--ankle-height``).
         heel_m: the heel behind the ankle along the foot, metres.
         ball_m: the ball ahead of the ankle along the foot, metres.
+        toe_m: the toe tip ahead of the ankle along the foot, metres: the pivot of a heel-up foot.
     """
 
     ankle_height_m: float
     heel_m: float
     ball_m: float
+    toe_m: float
 
     @classmethod
     def of_leg(cls, leg_length_m: float, ankle_height_m: float | None = None) -> FootModel:
         """The foot of a ``leg_length_m`` leg (Winter's proportions); ``ankle_height_m`` given: that one."""
         foot = FOOT_FRACTION * leg_length_m
         ankle = ANKLE_FRACTION * leg_length_m if ankle_height_m is None else ankle_height_m
-        return cls(ankle, HEEL_FRACTION * foot, BALL_FRACTION * foot)
+        return cls(ankle, HEEL_FRACTION * foot, BALL_FRACTION * foot, TOE_FRACTION * foot)
 
     def ankle_offset(self, pitch_deg: float) -> tuple[float, float]:
         """(forward, up) of the ankle from its footprint, the foot pitched ``pitch_deg`` on its heel (>0) or ball (<0).
@@ -90,7 +96,7 @@ class FootModel:
         th = math.radians(pitch_deg)
         c, s = math.cos(th), math.sin(th)
         a = self.ankle_height_m
-        pivot = -self.heel_m if pitch_deg >= 0 else self.ball_m
+        pivot = -self.heel_m if pitch_deg >= 0 else self.toe_m
         # The ankle relative to its pivot, (-pivot, a) at foot flat, turned by the pitch about the lateral axis.
         return (pivot - pivot * c - a * s, -pivot * s + a * c)
 
@@ -99,7 +105,7 @@ class FootModel:
         th = math.radians(pitch_deg)
         c, s = math.cos(th), math.sin(th)
         a = self.ankle_height_m
-        pivot = -self.heel_m if pitch_deg >= 0 else self.ball_m
+        pivot = -self.heel_m if pitch_deg >= 0 else self.toe_m
         k = math.pi / 180.0
         return (k * (pivot * s - a * c), k * (-pivot * c - a * s))
 
@@ -108,7 +114,7 @@ class FootModel:
         if pitch_deg > 0:
             return -self.heel_m
         if pitch_deg < 0:
-            return self.ball_m
+            return self.toe_m
         return 0.0
 
 

@@ -26,6 +26,7 @@ from typing import Any, Final, cast
 import numpy as np
 
 from .gait import (  # the add-on's zip holds gait.py beside it
+    BACKWARD_OFF_PITCH_DEG,
     FOOT_FLAT_AT,
     GRAVITY_M_S2,
     HEEL_OFF_AT,
@@ -66,6 +67,8 @@ PELVIS_PHASE = 0.5
 
 There the other foot is half way through its swing, level with the stance foot along the
 path, so the pelvis key (the weighted average below) is over the support, not behind it."""
+PELVIS_LEAD = 0.1
+"""The riding pelvis's key this share of the contact before ``pelvis_phase`` (docs/motion.md, "The pelvis over the support")."""
 PELVIS_WEIGHT = 0.625
 """Default ``pelvis_weight``: the pelvis sways toward the stance foot by a quarter of the feet's spacing.
 
@@ -848,8 +851,13 @@ def _hold(steps: list[_Step], times: list[tuple[float, float]], held: list[Pause
 
 
 def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
-                held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
-    """Keys of one foot from its own footprints (time order): rolling stances, arcing swings (docs/keyframes.md)."""
+                held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S,  # type: ignore[assignment]
+                ends: tuple[_Spot | None, _Spot | None] = (None, None)) -> Track:  # fmt: skip
+    """Keys of one foot from its own footprints (time order): rolling stances, arcing swings (docs/keyframes.md).
+
+    ``ends``: where the foot stands before its first footprint and after its last (``_lead_spots``):
+    the first lands, and the last leaves, rolling as from and to a footprint there.
+    """
     frame_s = 1.0 / params.fps
     times = _foot_times(steps, frame_s, name.split("_")[0])
     if held:
@@ -863,8 +871,12 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
     n = len(steps)
     slides = [steps[i + 1].slide or (steps[i + 1].start - steps[i].end) < frame_s for i in range(n - 1)]
     # Each footprint's roll in (heel strike / ball landing) and out (toe-off / heel), from how the foot moves.
-    arrive = [0.0 if i == 0 or slides[i - 1] else _roll(steps[i - 1], steps[i], steps[i], foot) for i in range(n)]
-    leave = [0.0 if i == n - 1 or slides[i] else _roll(steps[i], steps[i + 1], steps[i], foot) for i in range(n)]
+    before: list[_Step | _Spot | None] = [ends[0], *steps[:-1]]
+    after: list[_Step | _Spot | None] = [*steps[1:], ends[1]]
+    arrive = [0.0 if b is None or (i > 0 and slides[i - 1]) else _roll(b, steps[i], steps[i], foot)
+              for i, b in enumerate(before)]  # fmt: skip
+    leave = [0.0 if a is None or (i < n - 1 and slides[i]) else _roll(steps[i], a, steps[i], foot)
+             for i, a in enumerate(after)]  # fmt: skip
     stances = [_stance_keys(s, times[i], headings[i], arrive[i], leave[i], foot) for i, s in enumerate(steps)]
     keys: list[Key] = []
     for i, stance in enumerate(stances):
@@ -920,7 +932,7 @@ _ROLL_SPAN_S = 1.0
 _ROLL_MIN_CONTACT_S = 0.1
 
 
-def _roll(before: _Step, after: _Step, on: _Step, foot: FootModel) -> float:
+def _roll(before: _Step | _Spot, after: _Step | _Spot, on: _Step, foot: FootModel) -> float:
     """The pitch of the foot on ``on`` as it lands (``on`` is ``after``) or leaves (``on`` is ``before``).
 
     Forward along ``on``'s toes: heel strike toes up, toe-off heel up; backward: the
@@ -933,8 +945,9 @@ def _roll(before: _Step, after: _Step, on: _Step, foot: FootModel) -> float:
     along, across = -math.sin(h) * dx + math.cos(h) * dy, math.cos(h) * dx + math.sin(h) * dy
     if abs(along) < 0.5 * (foot.heel_m + foot.ball_m) or abs(along) < abs(across):
         return 0.0
-    pitch = HEEL_STRIKE_PITCH_DEG if on is after else TOE_OFF_PITCH_DEG
-    return pitch if along > 0 else -pitch
+    if on is after:  # landing: on the heel forward, on the toes backward
+        return HEEL_STRIKE_PITCH_DEG if along > 0 else -HEEL_STRIKE_PITCH_DEG
+    return TOE_OFF_PITCH_DEG if along > 0 else BACKWARD_OFF_PITCH_DEG
 
 
 def _rolled_key(s: _Step, heading: float, t: float, pitch: float, rate: float, foot: FootModel) -> Key:
@@ -1160,6 +1173,8 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     for r in merged:
         hs.append(r[3] if not hs else unwrap_near(r[3], hs[-1]))
     _hold_still(merged, xs, ys, hs)
+    if params.pelvis_mode == "ride" and len(merged) > 2:
+        xs, ys = _led(times, xs, ys, [r[4] for r in merged], steps)
     sx, sy = _pchip_slopes(times, xs), _pchip_slopes(times, ys)
     footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
     if params.pelvis_mode == "ride" and len(merged) > 2:
@@ -1199,6 +1214,34 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
         kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents, keep=footprints >= 0)
         times, values, tangents, footprints = times[kept], values[kept], tangents[kept], footprints[kept]
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
+
+
+def _led(times: np.ndarray, xs: list[float], ys: list[float], footprints: list[int | None],
+         steps: list[_Step]) -> tuple[list[float], list[float]]:  # fmt: skip
+    """The riding pelvis's footprint keys ahead of their stance foot by ``PELVIS_LEAD`` of their contact (new lists).
+
+    Along its own velocity ``v`` there (the slopes of its keys, moving at the take's ends) a
+    key is ``|v| x PELVIS_LEAD x contact`` ahead of its footprint, or where it is if already
+    farther ahead (the first key of a take whose other foot swings in from beside it): the
+    pelvis passes over the stance foot that much before the key's phase (docs/motion.md,
+    "The pelvis over the support").  Across the velocity (the sway) nothing moves; a key
+    without a footprint (a held pause) and a pelvis standing still do not move.
+    """
+    by_index = {s.index: s for s in steps}
+    vx = _moving_ends(times, xs, _pchip_slopes(times, xs))
+    vy = _moving_ends(times, ys, _pchip_slopes(times, ys))
+    out_x, out_y = list(xs), list(ys)
+    for j, fp in enumerate(footprints):
+        speed = math.hypot(vx[j], vy[j])
+        if fp is None or speed == 0.0:
+            continue
+        s = by_index[fp]
+        ux, uy = vx[j] / speed, vy[j] / speed
+        ahead = ux * (xs[j] - s.x) + uy * (ys[j] - s.y)
+        lead = speed * PELVIS_LEAD * (s.end - s.start)
+        move = max(0.0, min(lead, 2.0 * lead - ahead))
+        out_x[j], out_y[j] = xs[j] + ux * move, ys[j] + uy * move
+    return out_x, out_y
 
 
 def _hold_still(merged: list[tuple[float, float, float, float, int | None]], xs: list[float], ys: list[float],
@@ -1683,6 +1726,8 @@ def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
     exactly); the height is the curve's value and slope at every key of the union.
     """
     own_t, knot_t = pelvis.times, height.times
+    # Beyond its own keys the pelvis holds: a knot there would bend its moving end key's tangent into an overshoot.
+    knot_t = knot_t[(knot_t > own_t[0]) & (knot_t < own_t[-1])]
     union = np.sort(np.concatenate([own_t, knot_t[~_near_any(knot_t, own_t)]]))
     where = np.clip(np.searchsorted(own_t, union), 0, len(own_t) - 1)
     own = own_t[where] == union
@@ -1761,8 +1806,11 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
                                 leg, foot)  # fmt: skip
             z_t.append(low_t)
             lowest = float(ceiling(window).min())
-            # The pendulum's low where both legs reach it; else the legs' own (with room for the curve).
-            z_v.append(top - arc if top - arc <= lowest - _LOWER_MARGIN_M else lowest - REACH_MARGIN_M)
+            # The pendulum's low where both legs reach it with room for the curve rising from it (a foot
+            # that does not step forward, arc 0, stands at the standing height where they reach it); else
+            # the legs' own, with that room.
+            room = REACH_MARGIN_M if arc > 0 else _LOWER_MARGIN_M
+            z_v.append(top - arc if top - arc <= lowest - room else lowest - REACH_MARGIN_M)
             kinds.append("low")
             arcs[len(z_t) - 1] = arc
         elif g == "flight":
@@ -1811,7 +1859,7 @@ def pendulum_rise(a: Any, b: Any, heading_deg: float, leg_m: float, foot: FootMo
     """
     h = math.radians(heading_deg)
     along = abs(-math.sin(h) * (b.x - a.x) + math.cos(h) * (b.y - a.y))
-    u = min(max(0.0, 0.5 * along - 0.5 * (foot.heel_m + foot.ball_m)), leg_m)
+    u = min(max(0.0, 0.5 * along - 0.5 * (foot.heel_m + foot.toe_m)), leg_m)
     return leg_m - math.sqrt(leg_m * leg_m - u * u)
 
 
@@ -2073,10 +2121,12 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
     held = [p for p in pauses if p.held]
     by_foot = [[s for s in steps if s.foot == foot] for foot in FEET]
     swing_s = _typical_swing_s(by_foot, pauses, 1.0 / params.fps)
-    feet = {f"{foot}_foot": _foot_track(f"{foot}_foot", own, params, held, swing_s)
-            for foot, own in zip(FEET, by_foot, strict=True)}  # fmt: skip
-    if params.foot_mode == "roll":  # the paper's flat feet (``--foot flat``) hold their first and last poses
-        _lead_in_and_out(by_foot, feet, params, swing_s)
+    # The paper's flat feet (``--foot flat``) hold their first and last poses; rolling ones stand together.
+    spots = _lead_spots(by_foot, params, swing_s) if params.foot_mode == "roll" else [(None, None)] * len(FEET)
+    feet = {f"{foot}_foot": _foot_track(f"{foot}_foot", own, params, held, swing_s, ends)
+            for foot, own, ends in zip(FEET, by_foot, spots, strict=True)}  # fmt: skip
+    if params.foot_mode == "roll":
+        _lead_in_and_out(by_foot, feet, params, spots)
     pelvis = _pelvis_track(steps, feet, params, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
@@ -2098,36 +2148,73 @@ def _beside(foot: _Step, of: _Step) -> tuple[float, float, float]:
     return of.x + rx * across, of.y + ry * across, of.heading_deg
 
 
-def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params: KeyframeParams,
-                     swing_s: float) -> None:  # fmt: skip
-    """A take's start and end (docs/motion.md, "A take's start and end"): the feet stand together (in place).
+@dataclass(frozen=True)
+class _Spot:
+    """Where a foot stands before its first footprint or after its last (``_lead_spots``), and when it leaves or lands."""
 
-    Before a foot's first footprint it stands beside the other foot's first one and swings
-    in (a typical swing, ``swing_s``); after its last it swings to stand beside the other
-    foot's last one. Without this a foot would wait, or stay behind, at a footprint a
-    stride away, and the legs reach that split stance only with the hips lowered.
+    time_s: float
+    x: float
+    y: float
+    heading_deg: float
+
+
+def _lead_spots(by_foot: list[list[_Step]], params: KeyframeParams,
+                swing_s: float) -> list[tuple[_Spot | None, _Spot | None]]:  # fmt: skip
+    """Per foot (``FEET`` order): the spot it swings in from before its first footprint and out to after its last.
+
+    Before a foot's first footprint it stands beside the other foot's first one and leaves
+    a typical swing (``swing_s``) before its own, no later than the other foot's first one
+    ends; after its last it lands beside the other foot's last one a swing later, no earlier
+    than that one starts.  None where the other foot is not down first (last), where no
+    frame is left for the swing, or where the foot already stands within a heel's length of the spot.
     """
     frame_s = 1.0 / params.fps
+    out: list[tuple[_Spot | None, _Spot | None]] = []
     for k, mine in enumerate(by_foot):
         other = by_foot[1 - k]
+        lead_in = lead_out = None
+        if mine and other:
+            first, last = mine[0], mine[-1]
+            if other[0].start < first.start:  # the other foot is down first: this one swings in from beside it
+                lift = max(min(first.start - swing_s, other[0].end), other[0].start)
+                x, y, h = _beside(first, other[0])
+                if first.start - lift >= frame_s and math.hypot(first.x - x, first.y - y) > params.foot.heel_m:
+                    lead_in = _Spot(lift, x, y, h)
+            if other[-1].end > last.end:  # the other foot leaves last: this one swings out to stand beside it
+                land = min(max(last.end + swing_s, other[-1].start), other[-1].end)
+                x, y, h = _beside(last, other[-1])
+                if land - last.end >= frame_s and math.hypot(last.x - x, last.y - y) > params.foot.heel_m:
+                    lead_out = _Spot(land, x, y, h)
+        out.append((lead_in, lead_out))
+    return out
+
+
+def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params: KeyframeParams,
+                     spots: list[tuple[_Spot | None, _Spot | None]]) -> None:  # fmt: skip
+    """A take's start and end (docs/motion.md, "A take's start and end"): the feet stand together (in place).
+
+    Before a foot's first footprint it stands at its ``_lead_spots`` spot and swings in;
+    after its last it swings out to stand at the other. Without this a foot would wait, or
+    stay behind, at a footprint a stride away, and the legs reach that split stance only
+    with the hips lowered.
+    """
+    for k, (mine, (lead_in, lead_out)) in enumerate(zip(by_foot, spots, strict=True)):
         track = feet[f"{FEET[k]}_foot"]
-        if not mine or not other or not track.keys:
+        if not mine or not track.keys:
             continue
-        first, last, keys = mine[0], mine[-1], list(track.keys)
-        if other[0].start < first.start:  # the other foot is down first: this one swings in from beside it
-            lift = max(min(first.start - swing_s, other[0].end), other[0].start)
-            x, y, h = _beside(first, other[0])
-            if first.start - lift >= frame_s and math.hypot(first.x - x, first.y - y) > params.foot.heel_m:
-                start = keys[0]
-                stand = Key(lift, (x, y, start.position[2]), unwrap_near(h, start.heading_deg))
-                keys[:1] = _swing_keys(stand, start, params.foot.ankle_height_m + _lead_lift(first, x, y, params), True)
-        if other[-1].end > last.end:  # the other foot leaves last: this one swings out to stand beside it
-            land = min(max(last.end + swing_s, other[-1].start), other[-1].end)
-            x, y, h = _beside(last, other[-1])
-            if land - last.end >= frame_s and math.hypot(last.x - x, last.y - y) > params.foot.heel_m:
-                end = keys[-1]
-                stand = Key(land, (x, y, end.position[2]), unwrap_near(h, end.heading_deg))
-                keys[-1:] = _swing_keys(end, stand, params.foot.ankle_height_m + _lead_lift(last, x, y, params), True)
+        keys = list(track.keys)
+        if lead_in is not None:
+            start = keys[0]
+            stand = Key(lead_in.time_s, (lead_in.x, lead_in.y, params.foot.ankle_height_m),
+                        unwrap_near(lead_in.heading_deg, start.heading_deg))  # fmt: skip
+            lift = _lead_lift(mine[0], lead_in.x, lead_in.y, params)
+            keys[:1] = _swing_keys(stand, start, params.foot.ankle_height_m + lift, True)
+        if lead_out is not None:
+            end = keys[-1]
+            stand = Key(lead_out.time_s, (lead_out.x, lead_out.y, params.foot.ankle_height_m),
+                        unwrap_near(lead_out.heading_deg, end.heading_deg))  # fmt: skip
+            lift = _lead_lift(mine[-1], lead_out.x, lead_out.y, params)
+            keys[-1:] = _swing_keys(end, stand, params.foot.ankle_height_m + lift, True)
         track.keys = keys
 
 
