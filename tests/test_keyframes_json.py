@@ -64,8 +64,8 @@ def test_file_layout(tmp_path, anim):
         "pitch_in_tangent",
         "pitch_out_tangent",
     }
-    # The first footprint lands flat; its foot flat ends half-way through (0.3 s), then the heel rises.
-    assert key["t"] == 0.3 and key["footprint"] == 0 and key["pitch_deg"] == 0.0
+    # The first footprint lands flat; its foot flat ends at 0.4 of it (0.24 s), then the heel rises.
+    assert key["t"] == pytest.approx(0.24) and key["footprint"] == 0 and key["pitch_deg"] == 0.0
     # Lift-off: the walk faces about -Y (175 degrees) while stepping +Y, backward: it leaves from the heel, toes up.
     off = data["tracks"]["left_foot"]["keys"][3]
     assert (off["t"], off["pitch_deg"]) == (0.6, 30.0)

@@ -298,23 +298,26 @@ def normal_walk(step=0.7, speed=1.3, n=12):
 
 
 def test_the_pelvis_rides_over_the_stance_foot_and_sways_toward_it():
-    # Issue 22.3 on hand-built footprints with 0.87 m legs: at each mid-stance the pelvis is over
-    # the stance foot along the path (people: over the support; the old phase 0.2 / weight 0.5
-    # rule put it 9 cm behind) and a quarter of the feet's 0.2 m spacing toward it: a 5 cm
-    # side-to-side sway (people: 4.7-5.6 cm; the old rule: 0).
+    # Issue 22.3 on hand-built footprints with 0.87 m legs: the pelvis passes over the stance foot
+    # before mid-stance, so at mid-stance it is ahead of it along the path as people's is (5.9-11.1 cm
+    # in the CMU walks, docs/motion.md; the old phase 0.2 / weight 0.5 rule put it 9 cm behind): the
+    # keys lead by PELVIS_LEAD (0.1) of the contact at 1.3 m/s, 8.4 cm, on the weighted pose (1.7 cm
+    # ahead: the swinging foot leaves from its toe tip, ahead of its footprint); and a quarter of the
+    # feet's 0.2 m spacing toward it: a 5 cm side-to-side sway (people: 4.7-5.6 cm; the old rule: 0).
     steps = normal_walk()
     anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
     pelvis = anim.tracks["pelvis"]
+    lead = keyframes.PELVIS_LEAD * (steps[0]["end"] - steps[0]["start"]) * 1.3
     for s in steps[2:-2]:
         x, y, _z, _h = evaluate(pelvis, (s["start"] + s["end"]) / 2)
-        assert abs(y - s["y"]) <= 0.005
+        assert lead <= y - s["y"] <= lead + 0.02
         assert x == pytest.approx(s["x"] * 0.25, abs=1e-3)  # (2 x 0.625 - 1) / 2 of the way to x = -/+0.1
     mid = [t for t in frange(steps[2]["start"], steps[-3]["end"], 30)]
     sway = np.ptp([evaluate(pelvis, t)[0] for t in mid])
     assert 0.045 <= sway <= 0.055
-    old = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_phase=0.2, pelvis_weight=0.5))
+    old = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_phase=0.2, pelvis_weight=0.5, pelvis_mode="reach"))
     s = steps[5]
-    assert evaluate(old.tracks["pelvis"], (s["start"] + s["end"]) / 2)[1] < s["y"] - 0.05  # behind, before
+    assert evaluate(old.tracks["pelvis"], (s["start"] + s["end"]) / 2)[1] < s["y"] - 0.02  # behind, before
     assert not reach_check(anim)
 
 
@@ -369,10 +372,10 @@ def foot_frame(heading_deg):
 
 
 def pivots(ankle, pitch_deg, forward, foot):
-    """The heel and the ball of a rigid foot from its ankle and pitch (toes up positive), world (x, y, z)."""
+    """The heel and the toe tip of a rigid foot from its ankle and pitch (toes up positive), world (x, y, z)."""
     th = math.radians(pitch_deg)
-    a, hb, bf = foot.ankle_height_m, foot.heel_m, foot.ball_m
-    # Foot frame (along the toes, up): heel at (-hb, -a), ball at (+bf, -a) from the ankle, turned by the pitch.
+    a, hb, bf = foot.ankle_height_m, foot.heel_m, foot.toe_m
+    # Foot frame (along the toes, up): heel at (-hb, -a), toe tip at (+bf, -a) from the ankle, turned by the pitch.
     out = []
     for along, up in ((-hb, -a), (bf, -a)):
         da, du = along * math.cos(th) - up * math.sin(th), along * math.sin(th) + up * math.cos(th)
@@ -398,10 +401,10 @@ def test_feet_roll_heel_to_toe_and_the_contact_never_slides(heading):
     for s in steps[2:-2]:  # (each foot's first footprint lands flat, its last stays flat: the take's ends)
         track = anim.tracks[f"{s['foot']}_foot"]
         d = s["end"] - s["start"]
-        flat_from, flat_to = s["start"] + 0.15 * d, s["start"] + 0.5 * d
+        flat_from, flat_to = s["start"] + 0.15 * d, s["start"] + 0.4 * d
         ends = keyframes.evaluate_pitch_many(track, [s["start"], s["end"]]).tolist()
         pitch = dict(zip(("strike", "off"), ends, strict=True))
-        assert pitch["strike"] == pytest.approx(25.0) and pitch["off"] == pytest.approx(-30.0)
+        assert pitch["strike"] == pytest.approx(25.0) and pitch["off"] == pytest.approx(-50.0)
         heel0 = pivots(evaluate(track, s["start"]), pitch["strike"], (fx, fy), foot)[0]
         ball1 = pivots(evaluate(track, s["end"]), pitch["off"], (fx, fy), foot)[1]
         for t in frange(s["start"], s["end"], 400):
@@ -412,7 +415,7 @@ def test_feet_roll_heel_to_toe_and_the_contact_never_slides(heading):
                 assert math.dist(heel, heel0) <= SLIP and abs(heel[2]) <= SLIP and p >= -1e-9
             elif t <= flat_to:  # flat: the ankle over its footprint at its height, heel and ball on the floor
                 assert ankle[:3] == pytest.approx((s["x"], s["y"], ankle_h), abs=1e-9) and p == pytest.approx(0.0)
-            else:  # on the ball: it stays where it will push off from
+            else:  # on the toe tip: it stays where it will push off from
                 assert math.dist(ball, ball1) <= SLIP and abs(ball[2]) <= SLIP and p <= 1e-9
         # The footprint is the ankle's ground projection at foot flat: the heel behind it, the ball ahead.
         assert math.dist(heel0[:2], (s["x"] - foot.heel_m * fx, s["y"] - foot.heel_m * fy)) <= 1e-4
@@ -445,25 +448,31 @@ def test_the_glb_foot_nodes_turn_by_heading_then_pitch(tmp_path):
 
 def test_the_figures_foot_bone_pitches_with_the_foot():
     # The figure's foot joint (glTF figure, BVH, preview) takes the target's heading, then its pitch:
-    # the toes (+Y of the joint's frame) rise 25 degrees at heel strike and sink 30 at toe-off.
+    # the toes (+Y of the joint's frame) rise 25 degrees at heel strike, lie flat in mid-stance
+    # (0.3 of the contact: foot flat from 0.15 to 0.4) and sink 50 at toe-off.
     from penwalk.export import rig
 
     steps = normal_walk()
     anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
     s = steps[4]
-    pose = rig.pose_animation(anim, [s["start"], (s["start"] + s["end"]) / 2, s["end"]], anim.params.legs)
+    pose = rig.pose_animation(anim, [s["start"], s["start"] + 0.3 * (s["end"] - s["start"]), s["end"]],
+                              anim.params.legs)  # fmt: skip
     toes = pose.rotation[:, rig.JOINTS.index("foot.L")] @ np.array([0.0, 1.0, 0.0])
     pitch = np.degrees(np.arcsin(toes[:, 2]))
-    assert pitch.tolist() == pytest.approx([25.0, 0.0, -30.0], abs=1e-6)
+    assert pitch.tolist() == pytest.approx([25.0, 0.0, -50.0], abs=1e-6)
     assert pose.reached["left"].all()
 
 
 def test_the_swing_rises_with_the_stride_and_lift_overrides_it():
     # Issue 22.4: the ankle's rise over its foot-flat height follows the step (0.12 of the foot's travel:
     # people's 18 cm over a 1.4-1.6 m stride), not a constant; --lift sets one.
+    # A swing never dips below its start: the ankle leaves from its toe-off height (the foot on its toe
+    # tip at -50 degrees, 13 cm over foot flat with 0.87 m legs), the apex where the lift is lower.
+    toe_off = KeyframeParams(leg_length_m=0.87).foot.ankle_offset(gait.TOE_OFF_PITCH_DEG)[1]
+    toe_off -= KeyframeParams(leg_length_m=0.87).ankle_height_m
     for step, speed in ((0.5, 1.0), (0.7, 1.3), (1.0, 3.0)):
         steps = normal_walk(step=step, speed=speed)
-        for lift, want in ((None, 0.12 * 2 * step), (0.08, 0.08)):
+        for lift, want in ((None, max(0.12 * 2 * step, toe_off)), (0.08, max(0.08, toe_off))):
             anim = synthesize(steps, KeyframeParams(leg_length_m=0.87, lift_m=lift))
             a, b = steps[2], steps[4]  # the left foot's swing between them
             apex = max(evaluate(anim.tracks["left_foot"], t)[2] for t in frange(a["end"], b["start"], 2000))
@@ -522,10 +531,14 @@ def test_a_take_starts_and_ends_with_the_feet_together_not_a_stride_apart():
     right, left, pelvis = (anim.tracks[n] for n in ("right_foot", "left_foot", "pelvis"))
     # At the take's start the right foot stands beside the left's first footprint (its own spacing, 0.2 m).
     assert evaluate(right, 0.0)[:3] == pytest.approx((0.1, 0.0, params.ankle_height_m))
-    assert evaluate(right, run[1]["start"])[:2] == pytest.approx((0.1, 1.0))  # and lands on its own first
+    flat = [s["start"] + 0.3 * (s["end"] - s["start"]) for s in run]  # foot flat: from 0.15 to 0.4 of a contact
+    assert evaluate(right, flat[1])[:2] == pytest.approx((0.1, 1.0))  # and lands on its own first
+    # Swinging in, it lands on its heel, and swinging out it leaves from its toe tip, as from any footprint.
+    pitches = keyframes.evaluate_pitch_many(right, [run[1]["start"], run[-2]["end"]]).tolist()
+    assert pitches == pytest.approx([gait.HEEL_STRIKE_PITCH_DEG, gait.TOE_OFF_PITCH_DEG])
     # At the end the right foot, lifting off its last footprint 1 m behind, comes to stand beside the left's last.
     end = run[-1]["end"]
-    assert evaluate(right, run[-2]["end"])[:2] == pytest.approx((0.1, 3.0))
+    assert evaluate(right, flat[-2])[:2] == pytest.approx((0.1, 3.0))
     assert evaluate(right, end)[:3] == pytest.approx((0.1, 4.0, params.ankle_height_m))
     assert all(k.footprint is None for k in right.keys if k.time_s > run[-2]["end"] + 1e-9)
     assert evaluate(left, 0.0)[:2] == pytest.approx((-0.1, 0.0))
@@ -580,8 +593,11 @@ def test_jump_landing_arcs_high_and_is_never_held():
     apex = max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000))
     ankle = anim.params.ankle_height_m  # the apex: above the ankle's height at foot flat
     assert apex == pytest.approx(ankle + 0.3, rel=1e-3)
+    # A walking swing's 0.08 m is under its toe-off height (the foot on its toe tip): it starts there, its apex.
+    toe_off = anim.params.foot.ankle_offset(gait.TOE_OFF_PITCH_DEG)[1]
     t0, t1 = steps[1]["end"], steps[3]["start"]
-    assert max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000)) == pytest.approx(ankle + 0.08, rel=1e-3)
+    assert max(evaluate(swing, t)[2] for t in frange(t0, t1, 2000)) == pytest.approx(max(ankle + 0.08, toe_off),
+                                                                                      rel=1e-3)  # fmt: skip
     # Without the jump the same flight is a held pause.
     steps[5]["jump"] = False
     assert find_pauses(steps)[0].held

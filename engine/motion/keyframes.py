@@ -965,8 +965,8 @@ def _stance_keys(s: _Step, span: tuple[float, float], heading: float, arrive: fl
                  foot: FootModel) -> list[Key]:  # fmt: skip
     """A footprint's keys: landing at ``arrive`` degrees, rolling flat, flat, rolling off to ``leave`` degrees.
 
-    Each roll is a smoothstep of the pitch about the pivot (heel or ball) with a key at its
-    middle, the ankle on its arc with the exact rate there: the pivot stays where it landed.
+    Each roll is a smoothstep of the pitch about the pivot (heel or toe tip) with keys inside
+    it (``_roll_keys``), the ankle on its arc with the exact rate at each: the pivot stays where it landed.
     """
     t0, t1 = span
     duration = s.end - s.start
@@ -978,15 +978,34 @@ def _stance_keys(s: _Step, span: tuple[float, float], heading: float, arrive: fl
     flat_to = t1 - (1.0 - HEEL_OFF_AT) * rolling if leave else t1
     keys = []
     if arrive:
-        keys.append(_rolled_key(s, heading, t0, arrive, 0.0, foot))
-        rate = -1.5 * arrive / (flat_from - t0)  # the smoothstep's slope at its middle
-        keys.append(_rolled_key(s, heading, 0.5 * (t0 + flat_from), 0.5 * arrive, rate, foot))
+        keys.extend(_roll_keys(s, heading, t0, flat_from, arrive, 0.0, foot)[:-1])
     keys.append(_rolled_key(s, heading, flat_from, 0.0, 0.0, foot))
     if not _same_instant(flat_from, flat_to):
         keys.append(_rolled_key(s, heading, flat_to, 0.0, 0.0, foot))
     if leave:
-        keys.append(_rolled_key(s, heading, 0.5 * (flat_to + t1), 0.5 * leave, 1.5 * leave / (t1 - flat_to), foot))
-        keys.append(_rolled_key(s, heading, t1, leave, 0.0, foot))
+        keys.extend(_roll_keys(s, heading, flat_to, t1, 0.0, leave, foot)[1:])
+    return keys
+
+
+# Keys inside a roll of at most this many degrees: one at its middle; a larger one (the push-off) gets
+# one at each quarter, so the cubic keys keep its pivot within 0.1 mm of its arc.
+_ROLL_ONE_KEY_DEG = 30.0
+
+
+def _roll_keys(s: _Step, heading: float, ta: float, tb: float, pa: float, pb: float, foot: FootModel) -> list[Key]:
+    """The keys of one roll from pitch ``pa`` at ``ta`` to ``pb`` at ``tb``: a smoothstep, both ends included.
+
+    The smoothstep ``3u^2 - 2u^3`` is a cubic, so keyed with its exact value and slope at each
+    key the pitch curve is the smoothstep itself; the ankle, on the pivot's arc at each key
+    with its exact rate, follows the arc to within the cubic's error between keys.
+    """
+    pieces = 2 if abs(pb - pa) <= _ROLL_ONE_KEY_DEG else 4
+    keys = []
+    for k in range(pieces + 1):
+        u = k / pieces
+        pitch = pa + (pb - pa) * (3.0 * u * u - 2.0 * u ** 3)
+        rate = (pb - pa) * 6.0 * u * (1.0 - u) / (tb - ta)
+        keys.append(_rolled_key(s, heading, ta + u * (tb - ta), pitch, rate, foot))
     return keys
 
 
