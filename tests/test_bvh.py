@@ -18,6 +18,7 @@ from test_blender_addon import require_blender, run_blender_script
 from penwalk.cli.main import main
 from penwalk.export import bvh
 from penwalk.export import skeleton as sk
+from penwalk.motion import gait
 from penwalk.motion.keyframes import KeyframeParams, synthesize
 from penwalk.take.footprints import Footprint, Take, save_take
 
@@ -44,8 +45,12 @@ def curve_take(fps: float = FPS) -> Take:
 
 
 def foot_flat_frames(take: Take, fps: float) -> list[tuple[str, int, tuple[float, float]]]:
-    """(foot, frame nearest mid-stance, footprint xy) of every footprint."""
-    return [(f.foot, round(f.mid * fps), (f.world.x, f.world.y)) for f in take.footprints]
+    """(foot, frame nearest the middle of its foot flat, footprint xy) of every footprint.
+
+    Foot flat, not mid-stance: the heel rises from 0.4 of the contact (``gait.foot_flat``).
+    """
+    return [(f.foot, round(0.5 * sum(gait.foot_flat(f.start, f.end, f.end - f.start)) * fps), (f.world.x, f.world.y))
+            for f in take.footprints]  # fmt: skip
 
 
 # --- conventions, by hand ----------------------------------------------------------------------

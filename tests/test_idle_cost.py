@@ -408,6 +408,7 @@ def test_the_bvh_of_a_day_long_pause_reads_back_with_the_feet_on_their_footprint
     import bvhio
 
     from penwalk.export.bvh import frame_timeline
+    from penwalk.motion.gait import foot_flat
 
     take, cut = gapped(GAPS[0], "pause")
     params = motion_params(take, 30.0)
@@ -422,8 +423,9 @@ def test_the_bvh_of_a_day_long_pause_reads_back_with_the_feet_on_their_footprint
     root = bvhio.readAsHierarchy(str(path))
     removed = span["end"] - span["start"] - span["kept_s"]
     for fp in take.footprints:  # before the span at their own time, after it IDLE_SPAN_S after its start
-        at = fp.mid if fp.mid <= span["start"] else fp.mid - removed
+        flat = 0.5 * sum(foot_flat(fp.start, fp.end, fp.end - fp.start))  # the middle of foot flat
+        at = flat if flat <= span["start"] else flat - removed
         root.loadPose(round(at * 30))
         p = root.filter(f"{fp.foot}Foot")[0].PositionWorld  # BVH axes: (x, up, -forward)
         ankle = params.ankle_height_m  # the ankle over its footprint at foot flat, at its height
-        assert math.dist((p.x, -p.z, p.y), (fp.world.x, fp.world.y, ankle)) < 0.01, (fp.foot, fp.mid)
+        assert math.dist((p.x, -p.z, p.y), (fp.world.x, fp.world.y, ankle)) < 0.01, (fp.foot, flat)

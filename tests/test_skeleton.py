@@ -9,6 +9,7 @@ import pytest
 
 from penwalk.export import rig
 from penwalk.export import skeleton as sk
+from penwalk.motion import gait
 from penwalk.motion.keyframes import KeyframeParams, synthesize
 from penwalk.motion.legs import LegModel
 
@@ -121,7 +122,8 @@ def test_arms_counter_swing_the_chest_counter_rotates_and_the_head_is_steady():
     shoulders = pose.position[:, J("rightUpperArm")] - pose.position[:, J("leftUpperArm")]
     turned = np.degrees(np.arcsin(np.sum(shoulders * forward, axis=-1) / np.linalg.norm(shoulders, axis=-1)))
     assert np.all(np.sign(turned[moving]) == np.sign(feet[moving]))
-    assert 4.0 < np.max(np.abs(turned)) <= sk.CHEST_TWIST_DEG + 1e-9
+    # (3 degrees: the ankles split less than the footprints, the trailing one pushing off on its toe tip.)
+    assert 3.0 < np.max(np.abs(turned)) <= sk.CHEST_TWIST_DEG + 1e-9
     # The head keeps the pelvis's heading: level, facing forward.
     head = pose.rotation[:, J("head")]
     np.testing.assert_allclose(head @ [0.0, 1.0, 0.0], forward, atol=1e-12)
@@ -170,8 +172,8 @@ def test_the_figures_boxes_follow_their_bones_and_the_soles_stand_on_the_floor()
     mesh = rig.box_mesh(boxes)
     times = sk.frame_times(anim)
     pose = sk.pose_frames(anim, times, figure)
-    for step in walk(heading=20.0):
-        frame = int(round((step["start"] + step["end"]) / 2 * 30))
+    for step in walk(heading=20.0):  # the middle of foot flat (the heel rises from 0.4 of the contact)
+        frame = int(round(0.5 * sum(gait.foot_flat(step["start"], step["end"], step["end"] - step["start"])) * 30))
         v = sk.skinned_vertices(pose, mesh, figure, frame)
         foot = mesh.joints == sk.JOINTS.index(f"{step['foot']}Foot")
         assert float(v[foot, 2].min()) == pytest.approx(0.0, abs=1e-9)  # the sole on the floor, flat

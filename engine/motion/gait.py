@@ -118,6 +118,24 @@ class FootModel:
         return 0.0
 
 
+ROLL_SPAN_S: Final = 1.0
+"""The longest contact (seconds) whose rolls scale with it; a longer one (a stance across a pause) rolls as this one."""
+
+
+def foot_flat(t0: float, t1: float, duration: float, arrive: bool = True, leave: bool = True) -> tuple[float, float]:
+    """From when to when a foot keyed from ``t0`` to ``t1`` on a contact of ``duration`` stands flat.
+
+    Foot flat begins ``FOOT_FLAT_AT`` of the contact after a rolled landing (``arrive``) and
+    ends ``1 - HEEL_OFF_AT`` of it before a rolled lift-off (``leave``); a contact longer than
+    ``ROLL_SPAN_S`` rolls as one that long.
+
+    >>> [round(t, 3) for t in foot_flat(0.0, 0.7, 0.7)]
+    [0.105, 0.28]
+    """
+    rolling = min(duration, ROLL_SPAN_S)
+    return (t0 + FOOT_FLAT_AT * rolling if arrive else t0, t1 - (1.0 - HEEL_OFF_AT) * rolling if leave else t1)
+
+
 def swing_lift(travel_m: float) -> float:
     """The apex of a swing over ``travel_m`` metres, over the ankle's height at foot flat (``--lift`` overrides).
 

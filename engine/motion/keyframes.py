@@ -37,6 +37,7 @@ from .gait import (  # the add-on's zip holds gait.py beside it
     TOE_OFF_PITCH_DEG,
     FootModel,
     c2_slopes,
+    foot_flat,
     swing_lift,
     transition_gaits,
 )
@@ -926,8 +927,6 @@ def _lift(before: _Step, after: _Step, params: KeyframeParams) -> float:
     return swing_lift(math.hypot(after.x - before.x, after.y - before.y))
 
 
-# The longest contact (seconds) whose rolls scale with it; a longer one rolls as this one (``_stance_keys``).
-_ROLL_SPAN_S = 1.0
 # A footprint this long or longer (seconds) rolls heel to toe; a shorter one (a tap, a slide) stands flat.
 _ROLL_MIN_CONTACT_S = 0.1
 
@@ -972,10 +971,7 @@ def _stance_keys(s: _Step, span: tuple[float, float], heading: float, arrive: fl
     duration = s.end - s.start
     if _same_instant(t0, t1) or duration < _ROLL_MIN_CONTACT_S or t1 - t0 < 0.5 * duration:
         arrive = leave = 0.0
-    # The rolls of a long contact (a stance across a pause, an idle span) take as long as a 1 s contact's.
-    rolling = min(duration, _ROLL_SPAN_S)
-    flat_from = t0 + FOOT_FLAT_AT * rolling if arrive else t0
-    flat_to = t1 - (1.0 - HEEL_OFF_AT) * rolling if leave else t1
+    flat_from, flat_to = foot_flat(t0, t1, duration, bool(arrive), bool(leave))
     keys = []
     if arrive:
         keys.extend(_roll_keys(s, heading, t0, flat_from, arrive, 0.0, foot)[:-1])
