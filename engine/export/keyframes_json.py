@@ -10,8 +10,8 @@
 >>> again = read_keyframes(path)
 >>> again.tracks["left_foot"].keys == anim.tracks["left_foot"].keys
 True
->>> again.tracks["left_foot"].keys[3].pitch_deg    # toe-off: the heel up
--30.0
+>>> again.tracks["left_foot"].keys[5].pitch_deg    # toe-off: the heel up
+-50.0
 
 Format version 1, its Hermite convention, compact streaming and what reading checks:
 docs/keyframes.md, "Keyframes JSON, version 1".

@@ -33,7 +33,7 @@ HEEL_FRACTION: Final = 0.25
 BALL_FRACTION: Final = 0.55
 """The ball of the foot ahead of the ankle, as a fraction of the foot length (``penwalk.export.skeleton``'s)."""
 TOE_FRACTION: Final = 0.75
-"""The toe tip ahead of the ankle, as a fraction of the foot length (``penwalk.export.skeleton``'s): the push-off's pivot."""
+"""The toe tip ahead of the ankle, per foot length (``penwalk.export.skeleton``'s): the push-off's pivot."""
 HEEL_STRIKE_PITCH_DEG: Final = 25.0
 """The foot's pitch at heel strike, toes up (people: +24...34 degrees, docs/motion.md)."""
 TOE_OFF_PITCH_DEG: Final = -50.0
@@ -45,7 +45,7 @@ FOOT_FLAT_AT: Final = 0.15
 HEEL_OFF_AT: Final = 0.4
 """Heel rise, as a fraction of the contact (the CMU walks: the heel 1 cm up at 0.36-0.45 of it; docs/motion.md)."""
 LOW_AT: Final = 0.8
-"""The walking pelvis's low, as a fraction of the double support after heel strike (the CMU walks: 56-83 ms after it)."""
+"""The walking pelvis's low, as a fraction of the double support after heel strike (the CMU walks: 56-83 ms)."""
 LIFT_PER_STRIDE: Final = 0.12
 """A swing's apex over the ankle's height per metre the foot travels (people: the ankle rises 18 cm in a
 1.3-1.6 m/s walk's 1.4-1.6 m strides, issue 22's motion capture, with the heel's rise at toe-off)."""

@@ -3,11 +3,11 @@
 >>> from penwalk.motion.keyframes import KeyframeParams, evaluate, synthesize
 >>> steps = [{"foot": f, "start": 0.5 * i, "end": 0.5 * i + 0.6, "x": 0.1 * (-1) ** (i + 1), "y": 0.3 * i,
 ...           "heading_deg": 0.0} for i, f in enumerate(("left", "right", "left"))]
->>> anim = synthesize(steps, KeyframeParams(lift_m=0.08))
->>> [(round(k.time_s, 3), k.pitch_deg) for k in anim.tracks["left_foot"].keys][3:6]  # toe-off, swing, heel strike
-[(0.6, -30.0), (0.8, -2.5), (1.0, 25.0)]
+>>> anim = synthesize(steps, KeyframeParams(lift_m=0.2))
+>>> [(round(k.time_s, 3), k.pitch_deg) for k in anim.tracks["left_foot"].keys][5:8]  # toe-off, swing, heel strike
+[(0.6, -50.0), (0.8, -12.5), (1.0, 25.0)]
 >>> round(evaluate(anim.tracks["left_foot"], 0.8)[2] - anim.params.ankle_height_m, 6)  # mid-swing: the lift
-0.08
+0.2
 
 The one source of the animation maths for the glTF, the keyframes JSON, the checks and the
 Blender add-on, which vendors this file with ``legs.py`` and ``gait.py``: the standard library
@@ -69,7 +69,10 @@ PELVIS_PHASE = 0.5
 There the other foot is half way through its swing, level with the stance foot along the
 path, so the pelvis key (the weighted average below) is over the support, not behind it."""
 PELVIS_LEAD = 0.1
-"""The riding pelvis's key this share of the contact before ``pelvis_phase`` (docs/motion.md, "The pelvis over the support")."""
+"""Riding, each footprint's pelvis key leads its stance foot by this share of the contact, in time.
+
+People's pelvis passes over the stance ankle at 0.4 of the contact (the CMU walks, docs/motion.md,
+"The pelvis over the support"), not at its middle: ``_led``."""
 PELVIS_WEIGHT = 0.625
 """Default ``pelvis_weight``: the pelvis sways toward the stance foot by a quarter of the feet's spacing.
 
@@ -2137,7 +2140,8 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
     by_foot = [[s for s in steps if s.foot == foot] for foot in FEET]
     swing_s = _typical_swing_s(by_foot, pauses, 1.0 / params.fps)
     # The paper's flat feet (``--foot flat``) hold their first and last poses; rolling ones stand together.
-    spots = _lead_spots(by_foot, params, swing_s) if params.foot_mode == "roll" else [(None, None)] * len(FEET)
+    none: list[tuple[_Spot | None, _Spot | None]] = [(None, None)] * len(FEET)
+    spots = _lead_spots(by_foot, params, swing_s) if params.foot_mode == "roll" else none
     feet = {f"{foot}_foot": _foot_track(f"{foot}_foot", own, params, held, swing_s, ends)
             for foot, own, ends in zip(FEET, by_foot, spots, strict=True)}  # fmt: skip
     if params.foot_mode == "roll":
@@ -2165,7 +2169,7 @@ def _beside(foot: _Step, of: _Step) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class _Spot:
-    """Where a foot stands before its first footprint or after its last (``_lead_spots``), and when it leaves or lands."""
+    """Where a foot stands before its first footprint or after its last (``_lead_spots``); when it leaves or lands."""
 
     time_s: float
     x: float
