@@ -316,8 +316,8 @@ def test_long_turning_take_stays_valid_and_continuous(tmp_path):
     assert_clean(report)
     _, curves = read_gltf(path)
     for name in ("left_foot", "right_foot", "pelvis"):
-        out = curves[(name, "rotation")][2]
-        values = out[1::3]
+        interpolation, _times, out = curves[(name, "rotation")]
+        values = out[1::3] if interpolation == "CUBICSPLINE" else out  # a LINEAR sampler: one value per key
         assert all(
             sum(a * b for a, b in zip(p, q, strict=True)) > 0.99 for p, q in zip(values, values[1:], strict=False)
         )
