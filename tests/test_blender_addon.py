@@ -26,6 +26,7 @@ from penwalk.blender_addon.bundle import addon_zip_bytes, build_zip
 from penwalk.cli.main import main as cli_main
 from penwalk.export.gltf import write_gltf
 from penwalk.export.keyframes_json import write_keyframes
+from penwalk.motion import gait
 from penwalk.motion import keyframes as kf
 from penwalk.take.footprints import Footprint, Take, save_take
 
@@ -327,12 +328,14 @@ def test_feet_rise_between_footprints(blender):
     assert len(swings) == 8
     for s in swings:
         assert s["got"][2] > 0.0, s
-    # the apex over the ankle's height at the middle of the gap follows the step (0.12 of the foot's travel)
+    # the apex over the ankle's height at the middle of the gap follows the step (0.12 of the foot's travel),
+    # or is the toe-off height where that is higher (the swing never dips below its start)
     take = walk_take()
     world = {id(f): take.mapping.to_world(f.x_mm, f.y_mm) for f in take.footprints}
     travel = max(math.dist(world[id(a)], world[id(b)]) for foot in ("left", "right")
                  for a, b in itertools.pairwise([f for f in take.footprints if f.foot == foot]))  # fmt: skip
-    assert max(s["got"][2] for s in swings) == pytest.approx(ANKLE + 0.12 * travel, abs=1e-3)
+    toe_off = kf.KeyframeParams().foot.ankle_offset(gait.TOE_OFF_PITCH_DEG)[1]
+    assert max(s["got"][2] for s in swings) == pytest.approx(max(ANKLE + 0.12 * travel, toe_off), abs=1e-3)
 
 
 def test_fcurves_are_bezier_with_free_handles_at_thirds(blender):
@@ -381,7 +384,8 @@ def test_operator_options_scale_start_frame_fps_lift_pelvis_height(blender):
     for m, f in zip(r["mids"], take.footprints, strict=True):
         x, y = take.mapping.to_world(f.x_mm, f.y_mm)
         assert m["got"] == pytest.approx([x, y, ANKLE], abs=1e-3), m
-    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(ANKLE + 0.12, abs=1e-3)
+    toe_off = kf.KeyframeParams().foot.ankle_offset(gait.TOE_OFF_PITCH_DEG)[1]
+    assert max(s["got"][2] for s in r["swings"]) == pytest.approx(max(ANKLE + 0.12, toe_off), abs=1e-3)
     assert r["pelvis_z"] == pytest.approx(1.1, abs=1e-6)
     assert r["frame_end"] >= 101 + take.footprints[-1].end * 24
 

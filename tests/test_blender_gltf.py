@@ -82,7 +82,8 @@ def test_targets_and_figure_feet_stay_on_their_footprints_through_each_stance(pl
         checked += int(flat.sum())
         assert np.linalg.norm(target[flat] - print_, axis=1).max() < 1e-3, fp
         assert np.linalg.norm(bone[flat] - print_, axis=1).max() < 1e-3, fp
-    assert checked > 0.25 * frames
+    # Foot flat is 0.15-0.4 of each contact (the heel rises from 0.4, docs/motion.md "Feet"): a sixth of the frames.
+    assert checked > 0.15 * frames
 
 
 @pytest.fixture(scope="module")

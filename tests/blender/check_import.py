@@ -27,6 +27,7 @@ Positions are read from the evaluated depsgraph after ``scene.frame_set`` at the
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -80,11 +81,15 @@ def sample_keys(objs: dict[str, object], key_times: dict[str, list[float]], fps:
 
 
 def sample(objs: dict[str, object], footprints: list[dict], fps: float, offset: float) -> dict[str, list]:
-    """Positions at footprint mid-times and at the middle of each same-foot gap."""
+    """Positions in the middle of each footprint's foot flat and at the middle of each same-foot gap.
+
+    Foot flat by the add-on's own copy of the rule (``gait.foot_flat``): the heel rises before mid-stance.
+    """
+    foot_flat = importlib.import_module(f"{ADDON}.gait").foot_flat
     mids, swings = [], []
     for i, f in enumerate(footprints):
         obj = objs.get(f"{f['foot']}_foot")
-        mid = 0.5 * (f["start"] + f["end"])
+        mid = 0.5 * sum(foot_flat(f["start"], f["end"], f["end"] - f["start"]))
         if obj is not None:
             mids.append(
                 {
@@ -164,12 +169,13 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
         }
         for rig in rigs
     ]
-    # the rig follows: at a footprint mid-time the IK'd shin ends where the foot target is
+    # the rig follows: at a footprint's foot flat the IK'd shin ends where the foot target is
     if rigs:
         rig = rigs[0]
         f = footprints[len(footprints) // 2]
         side = "L" if f["foot"] == "left" else "R"
-        frame = start_frame + 0.5 * (f["start"] + f["end"]) * fps
+        foot_flat = importlib.import_module(f"{ADDON}.gait").foot_flat
+        frame = start_frame + 0.5 * sum(foot_flat(f["start"], f["end"], f["end"] - f["start"])) * fps
         world_position(rig, frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         ev = rig.evaluated_get(depsgraph)
