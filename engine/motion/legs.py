@@ -9,7 +9,7 @@
 
 Floats or NumPy arrays (one value per instant), the very floats either way (``hypot``), so a
 synthesis vectorised over a long take is the short one's.  The standard library and NumPy
-only: the Blender add-on vendors this file beside the keyframe synthesis.
+only: the Blender add-on vendors this file (the figure's geometry) beside the keyframes reader.
 """
 
 from __future__ import annotations

@@ -27,10 +27,13 @@ Positions are read from the evaluated depsgraph after ``scene.frame_set`` at the
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.util
 import json
 import math
 import sys
 import traceback
+from pathlib import Path
 
 import bpy
 
@@ -79,12 +82,26 @@ def sample_keys(objs: dict[str, object], key_times: dict[str, list[float]], fps:
     }
 
 
+def _foot_flat():
+    """penwalk's ``motion.gait.foot_flat`` loaded from the source tree (the add-on bundles readers, not the model)."""
+    path = Path(__file__).resolve().parents[2] / "engine" / "motion" / "gait.py"
+    spec = importlib.util.spec_from_file_location("penwalk_gait_rule", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module.foot_flat
+
+
 def sample(objs: dict[str, object], footprints: list[dict], fps: float, offset: float) -> dict[str, list]:
-    """Positions at footprint mid-times and at the middle of each same-foot gap."""
+    """Positions in the middle of each footprint's foot flat and at the middle of each same-foot gap.
+
+    Foot flat by penwalk's own rule (``gait.foot_flat``, see ``_foot_flat``): the heel rises before mid-stance.
+    """
+    foot_flat = _foot_flat()
     mids, swings = [], []
     for i, f in enumerate(footprints):
         obj = objs.get(f"{f['foot']}_foot")
-        mid = 0.5 * (f["start"] + f["end"])
+        mid = 0.5 * sum(foot_flat(f["start"], f["end"], f["end"] - f["start"]))
         if obj is not None:
             mids.append(
                 {
@@ -205,12 +222,13 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
         }
         for rig in rigs
     ]
-    # the rig follows: at a footprint mid-time the IK'd shin ends where the foot target is
+    # the rig follows: at a footprint's foot flat the IK'd shin ends where the foot target is
     if rigs:
         rig = rigs[0]
         f = footprints[len(footprints) // 2]
         side = "L" if f["foot"] == "left" else "R"
-        frame = start_frame + 0.5 * (f["start"] + f["end"]) * fps
+        foot_flat = _foot_flat()
+        frame = start_frame + 0.5 * sum(foot_flat(f["start"], f["end"], f["end"] - f["start"])) * fps
         world_position(rig, frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         ev = rig.evaluated_get(depsgraph)
