@@ -27,15 +27,13 @@ Positions are read from the evaluated depsgraph after ``scene.frame_set`` at the
 from __future__ import annotations
 
 import argparse
-import importlib
-import importlib.util
 import json
 import math
 import sys
 import traceback
-from pathlib import Path
 
 import bpy
+from foot_flat import mid_foot_flat  # the script's folder is on sys.path
 
 ADDON = "penwalk_blender"
 TRACKS = ("left_foot", "right_foot", "pelvis")
@@ -82,26 +80,15 @@ def sample_keys(objs: dict[str, object], key_times: dict[str, list[float]], fps:
     }
 
 
-def _foot_flat():
-    """penwalk's ``motion.gait.foot_flat`` loaded from the source tree (the add-on bundles readers, not the model)."""
-    path = Path(__file__).resolve().parents[2] / "engine" / "motion" / "gait.py"
-    spec = importlib.util.spec_from_file_location("penwalk_gait_rule", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module.foot_flat
-
-
 def sample(objs: dict[str, object], footprints: list[dict], fps: float, offset: float) -> dict[str, list]:
     """Positions in the middle of each footprint's foot flat and at the middle of each same-foot gap.
 
-    Foot flat by penwalk's own rule (``gait.foot_flat``, see ``_foot_flat``): the heel rises before mid-stance.
+    Foot flat by penwalk's own rule (``foot_flat.py`` beside this script): the heel rises before mid-stance.
     """
-    foot_flat = _foot_flat()
     mids, swings = [], []
     for i, f in enumerate(footprints):
         obj = objs.get(f"{f['foot']}_foot")
-        mid = 0.5 * sum(foot_flat(f["start"], f["end"], f["end"] - f["start"]))
+        mid = mid_foot_flat(f["start"], f["end"])
         if obj is not None:
             mids.append(
                 {
@@ -227,8 +214,7 @@ def check_footprints(path: str, footprints: list[dict], fps: float, start_frame:
         rig = rigs[0]
         f = footprints[len(footprints) // 2]
         side = "L" if f["foot"] == "left" else "R"
-        foot_flat = _foot_flat()
-        frame = start_frame + 0.5 * sum(foot_flat(f["start"], f["end"], f["end"] - f["start"])) * fps
+        frame = start_frame + mid_foot_flat(f["start"], f["end"]) * fps
         world_position(rig, frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         ev = rig.evaluated_get(depsgraph)

@@ -14,6 +14,7 @@ import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from check_drive import build_mixamo, feet  # noqa: E402 - beside this file
+from foot_flat import mid_foot_flat  # noqa: E402 - beside this file
 
 state: dict = {"armature": None, "drive": None}
 
@@ -39,7 +40,7 @@ def report() -> dict:
                      for o in bpy.data.objects if "penwalk_footprint" in o)  # fmt: skip
     scene = bpy.context.scene
     fps = scene.render.fps / scene.render.fps_base
-    frames = [round(1 + fps * (start + end) / 2) for _, _, _, start, end in markers]
+    frames = [round(1 + fps * mid_foot_flat(start, end)) for _, _, _, start, end in markers]
     found = drive.bone_map_of(obj)
     rest = drive.measure(obj, found)
     ankles = feet(obj, {"L": found.bones["foot.L"], "R": found.bones["foot.R"]}, frames)
