@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from penwalk.errors import ParameterError, TakeFormatError
-from penwalk.export import gltf, keyframes_json
+from penwalk.export import gltf, keyframes_json, rig, skeleton
 from penwalk.formats import jsonfile
-from penwalk.motion import keyframes
+from penwalk.motion import ik, keyframes
 from penwalk.motion.keyframes import Key, KeyColumns, Track, _Columns, evaluate, evaluate_velocity, synthesize
 
 AWKWARD = [0.0, -0.0, 5e-324, -2.2250738585072014e-308, 1e-17, -1e-5, 0.1, 1 / 3, 2.0**53, 1e16, -1.5e300, 123456.789]
@@ -128,12 +128,11 @@ def test_float32_accessors_made_a_block_at_a_time_are_the_same_bytes(monkeypatch
         gltf._Buffer().add(rows, "VEC4", "rows")
 
 
-def test_rotations_seen_in_gltf_axes_are_the_matmuls_floats() -> None:
+def test_quaternions_seen_in_gltf_axes_are_those_of_the_converted_matrices() -> None:
     rng = np.random.default_rng(6)
-    m = rng.standard_normal((500, 8, 3, 3))
-    m[rng.random(m.shape) < 0.25] = 0.0
-    m[rng.random(m.shape) < 0.25] = -0.0
+    angles = rng.uniform(-180.0, 180.0, (3, 500, 8))
+    m = ik.rot_z(angles[0]) @ ik.rot_x(angles[1]) @ skeleton.rot_y(np.radians(angles[2]))  # any rotations
     c = gltf._WORLD_TO_GLTF
-    expected = c @ m @ c.T
-    # bytes-ok: products by 0 and +-1 and sums with zeros are exact in any order
-    assert np.array_equal(gltf._rotations_to_gltf(m).view(np.int64), expected.view(np.int64))  # signs of zero too
+    expected = rig.quaternions(c @ m @ c.T)
+    got = gltf._quaternions_to_gltf(rig.quaternions(m))
+    np.testing.assert_allclose(got * np.sign(np.sum(got * expected, axis=-1, keepdims=True)), expected, atol=1e-12)

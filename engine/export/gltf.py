@@ -544,17 +544,25 @@ _PART_NAMES: Final = {"body": "figure body", "left": "figure left side", "right"
 # ``_GLTF_SIGNS[i]`` times the unit vector along world axis ``_GLTF_AXES[i]``.
 _GLTF_AXES: Final = np.argmax(np.abs(_WORLD_TO_GLTF), axis=1)
 _GLTF_SIGNS: Final = _WORLD_TO_GLTF[np.arange(3), _GLTF_AXES]
+# The figure's joints that turn in their parent: each has a rotation channel (``skeleton.RIGID_JOINTS`` do not).
+_MOVING_JOINTS: Final = [j for j, name in enumerate(sk.JOINTS) if name not in sk.RIGID_JOINTS]
 
 
-def _rotations_to_gltf(m: np.ndarray) -> np.ndarray:
-    """``_WORLD_TO_GLTF @ m @ _WORLD_TO_GLTF.T`` for matrices ``m`` (..., 3, 3), the very floats, without matmuls.
+assert np.linalg.det(_WORLD_TO_GLTF) == 1.0, "a proper rotation: quaternions convert by their vector part"
 
-    Each element of that product is one element of ``m`` times +-1 (the other products
-    are by exact zeros); the matmul adds those zeros to it, which changes nothing but a
-    -0.0 into 0.0, hence the ``+ 0.0``.  A stack of 3x3 matmuls is several times slower.
+
+def _quaternions_to_gltf(q: np.ndarray) -> np.ndarray:
+    """Quaternions (x, y, z, w) (..., 4) of world rotations R as those of ``_WORLD_TO_GLTF @ R @ _WORLD_TO_GLTF.T``.
+
+    Conjugating a rotation by the proper rotation C turns its axis by C and keeps its angle,
+    so the quaternion's vector part is C times it and w stays (Shoemake, "Animating rotation
+    with quaternion curves", SIGGRAPH 1985; Kuipers, "Quaternions and Rotation Sequences",
+    5.10): C reorders axes and signs, so no product is formed.
     """
-    picked = m.take(_GLTF_AXES, axis=-2).take(_GLTF_AXES, axis=-1)
-    return picked * (_GLTF_SIGNS[:, None] * _GLTF_SIGNS[None, :]) + 0.0
+    out = np.empty_like(q)
+    out[..., :3] = q[..., _GLTF_AXES] * _GLTF_SIGNS
+    out[..., 3] = q[..., 3]
+    return out
 
 
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
@@ -687,8 +695,7 @@ def _add_figure(doc: dict[str, Any], buf: _Buffer, anim: Animation, figure: sk.F
     interpolation = "LINEAR" if len(times) > 1 else "STEP"
     time_accessor = _add_array(buf, times, "SCALAR", _FLOAT, "figure frame times", bounds=True)
     animation = doc["animations"][0]
-    rigid = {sk.JOINTS.index(name) for name in sk.RIGID_JOINTS}
-    channels = [(0, "translation")] + [(j, "rotation") for j in range(len(sk.JOINTS)) if j not in rigid]
+    channels = [(0, "translation")] + [(j, "rotation") for j in _MOVING_JOINTS]
     for j, path in channels:
         kind = "VEC3" if path == "translation" else "VEC4"
         values = root_path if path == "translation" else rotations(j)  # one joint's frames at a time
@@ -723,34 +730,38 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
     the document.
 
     Returns:
-        (joint -> its quaternions (frames, 4) float32, read back from ``scratch``; the first
-        frame's (joints, 4); root path; frames out of reach; worst shortfall).
+        (joint with a channel -> its quaternions (frames, 4) float32, read back from ``scratch``;
+        the first frame's (joints, 4); root path; frames out of reach; worst shortfall).
     """
     c = _WORLD_TO_GLTF
     n_joints = len(sk.JOINTS)
+    moving = _MOVING_JOINTS  # the joints with a channel: only theirs are stored per frame
+    slot = {j: k for k, j in enumerate(moving)}
     frames, quaternion = len(times), 4 * np.dtype(np.float32).itemsize  # bytes of one stored quaternion
     first = np.empty((n_joints, 4))
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
     shortfall: dict[str, float] = {}
     previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
-    sign = np.ones((n_joints, 1))
+    sign = np.ones((len(moving), 1))
     pitch = sample_pitch(anim, times)  # once: a track's pitch keys cost as much to read as to sample
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
         pose = sk.pose_targets(targets, figure)
-        raw = rig_model.quaternions(_rotations_to_gltf(pose.local_rotation))  # the same rotations, in glTF's axes
-        signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
-        piece = (signed if previous is None else signed[1:]) * sign
-        if previous is None:
-            first[:] = piece[0]
+        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
+        if previous is None:  # every joint's rest rotation in the document: the first frame's
+            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
+        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
+        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
+                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
+        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
         stored = piece.astype(np.float32)
-        for j in range(n_joints):  # joint j's frames are at [j * frames, (j + 1) * frames)
-            scratch.seek((j * frames + start) * quaternion)
-            scratch.write(np.ascontiguousarray(stored[:, j]).tobytes())
-        previous = raw[-1]
-        sign = np.where(np.sum(piece[-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
+        for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
+            scratch.seek((k * frames + start) * quaternion)
+            scratch.write(np.ascontiguousarray(stored[:, k]).tobytes())
+        previous = raw[:, -1]
+        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
         for foot, ok in pose.legs.reached.items():
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
@@ -758,7 +769,7 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
 
     def rotations(j: int) -> np.ndarray:
-        scratch.seek(j * frames * quaternion)
+        scratch.seek(slot[j] * frames * quaternion)
         data = scratch.read(frames * quaternion)
         if len(data) != frames * quaternion:
             raise OSError(f"glTF export: the figure's scratch file gave {len(data)} bytes, not {frames * quaternion}")

@@ -20,6 +20,7 @@ The figure the glTF export skins and the window's 3D preview draws, posed per fr
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Final
@@ -212,7 +213,6 @@ class Pose:
         targets: what it was posed from.
         rotation: (N, J, 3, 3) world rotation of each joint's frame.
         position: (N, J, 3) world position of each joint.
-        local_rotation: (N, J, 3, 3) each joint's rotation in its parent's frame.
         reached: foot -> (N,) the ankle is on its target.
         shortfall: foot -> (N,) metres from the ankle to its target.
     """
@@ -220,9 +220,13 @@ class Pose:
     targets: Targets
     rotation: np.ndarray
     position: np.ndarray
-    local_rotation: np.ndarray
     reached: dict[str, np.ndarray]
     shortfall: dict[str, np.ndarray]
+
+    @functools.cached_property
+    def local_rotation(self) -> np.ndarray:
+        """(N, J, 3, 3) each joint's rotation in its parent's frame (made when first read: the humanoid does not)."""
+        return np.moveaxis(local_rotations(np.moveaxis(self.rotation, 1, 0), PARENTS), 0, 1)
 
     def unreachable(self) -> dict[str, list[int]]:
         """Foot -> the frame numbers (indices into ``targets.times``) where the target is out of reach."""
@@ -233,26 +237,38 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
     """Pose the skeleton on sampled targets by two-bone IK."""
     n = len(targets.times)
     offsets = rest_offsets(legs)
-    rot = np.zeros((n, len(JOINTS), 3, 3))
-    pos = np.zeros((n, len(JOINTS), 3))
+    # Joint-major (J, N, ...): each joint's frames one contiguous block, so the stacked 3x3
+    # products below run on contiguous operands; the Pose holds (N, J, ...) views of them.
+    rot = np.empty((len(JOINTS), n, 3, 3))
+    pos = np.empty((len(JOINTS), n, 3))
     hips_rot = rot_z(targets.pelvis_heading_deg)
-    rot[:, 0], pos[:, 0] = hips_rot, targets.pelvis
-    rot[:, 1], pos[:, 1] = hips_rot, targets.pelvis + hips_rot @ offsets[1]
+    rot[0], pos[0] = hips_rot, targets.pelvis
+    rot[1], pos[1] = hips_rot, targets.pelvis + hips_rot @ offsets[1]
     forward = toe_direction(targets.pelvis_heading_deg)
     reached, shortfall = {}, {}
     for foot, (thigh, shin, ankle) in LEG_JOINTS.items():
         hip = targets.pelvis + hips_rot @ offsets[thigh]
         heading = targets.foot_heading_deg[foot]
         leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
-        rot[:, thigh], pos[:, thigh] = leg.thigh, hip
-        rot[:, shin], pos[:, shin] = leg.shin, leg.knee
-        rot[:, ankle], pos[:, ankle] = rot_z(heading) @ rot_x(targets.pitch(foot)), leg.ankle  # heading, then pitch
+        rot[thigh], pos[thigh] = leg.thigh, hip
+        rot[shin], pos[shin] = leg.shin, leg.knee
+        rot[ankle], pos[ankle] = rot_z(heading) @ rot_x(targets.pitch(foot)), leg.ankle  # heading, then pitch
         reached[foot], shortfall[foot] = leg.reached, leg.shortfall
-    local = rot.copy()
-    for j, parent in enumerate(PARENTS):
+    return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
+
+
+def local_rotations(world: np.ndarray, parents: tuple[int, ...]) -> np.ndarray:
+    """Each joint's rotation in its parent's frame, ``R_parent^T R_joint``, of joint-major world rotations (J, N, 3, 3).
+
+    The root's is its world rotation.
+    """
+    local = np.empty_like(world)
+    for j, parent in enumerate(parents):
         if parent >= 0:
-            local[:, j] = np.swapaxes(rot[:, parent], -1, -2) @ rot[:, j]
-    return Pose(targets, rot, pos, local, reached, shortfall)
+            np.matmul(np.swapaxes(world[parent], -1, -2), world[j], out=local[j])
+        else:
+            local[j] = world[j]
+    return local
 
 
 def pose_animation(anim: Animation, times: Any, legs: LegModel) -> Pose:

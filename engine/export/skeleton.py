@@ -244,42 +244,40 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
     legs = rig.pose_targets(targets, figure.legs)
     n = len(targets.times)
     offsets = rest_offsets(figure)
-    rot = np.zeros((n, len(JOINTS), 3, 3))
-    pos = np.zeros((n, len(JOINTS), 3))
-    hips = legs.rotation[:, 0]  # the pelvis's heading
-    rot[:, 0], pos[:, 0] = hips, targets.pelvis
+    # Joint-major (J, N, ...) as ``rig.pose_targets``: contiguous operands; the pose holds (N, J, ...) views.
+    rot = np.empty((len(JOINTS), n, 3, 3))
+    pos = np.empty((len(JOINTS), n, 3))
+    leg_rot, leg_pos = np.moveaxis(legs.rotation, 1, 0), np.moveaxis(legs.position, 1, 0)  # rig's own blocks
+    hips = leg_rot[0]  # the pelvis's heading
+    rot[0], pos[0] = hips, targets.pelvis
     s = swing_phase(targets, figure.legs)
     twist = rig.rot_z(CHEST_TWIST_DEG * s)
     half_twist = rig.rot_z(0.5 * CHEST_TWIST_DEG * s)
-    world = {"spine": hips @ half_twist, "chest": hips @ twist, "neck": hips @ half_twist, "head": hips}
-    for name, r in world.items():
-        rot[:, JOINTS.index(name)] = r
+    spine, chest, neck, head = (JOINTS.index(name) for name in ("spine", "chest", "neck", "head"))
+    np.matmul(hips, half_twist, out=rot[spine])
+    np.matmul(hips, twist, out=rot[chest])
+    rot[neck], rot[head] = rot[spine], hips
     for side, (upper, lower, foot, toes) in LEG_JOINTS.items():
         thigh, shin, ankle = rig.LEG_JOINTS[side]
-        rot[:, upper], rot[:, lower], rot[:, foot] = legs.rotation[:, thigh], legs.rotation[:, shin], \
-            legs.rotation[:, ankle]  # fmt: skip
-        rot[:, toes] = legs.rotation[:, ankle]
-    chest = rot[:, JOINTS.index("chest")]
+        rot[upper], rot[lower], rot[foot], rot[toes] = leg_rot[thigh], leg_rot[shin], leg_rot[ankle], leg_rot[ankle]
     for side, sign in (("left", -1.0), ("right", 1.0)):
         upper, lower, hand = ARM_JOINTS[side]
         swing = sign * ARM_SWING_DEG * s * _D  # the right arm forward while the left foot is ahead
         hang = rot_y(np.full(n, sign * ARM_HANG_DEG * _D))  # arm from the T-pose down beside the body
-        rot[:, upper] = chest @ rot_x(swing) @ hang
+        rot[upper] = rot[chest] @ rot_x(swing) @ hang
         elbow = ELBOW_FLEX_DEG * _D + 0.5 * np.maximum(swing, 0.0)
-        rot[:, lower] = chest @ rot_x(swing + elbow) @ hang
-        rot[:, hand] = rot[:, lower]
+        rot[lower] = rot[chest] @ rot_x(swing + elbow) @ hang
+        rot[hand] = rot[lower]
     # Positions down the tree from the rotations (each child at its parent's rotation of its rest offset).
     for j, parent in enumerate(PARENTS):
         if parent >= 0:
-            pos[:, j] = pos[:, parent] + rot[:, parent] @ offsets[j]
+            np.add(pos[parent], rot[parent] @ offsets[j], out=pos[j])
     for side, (upper, lower, foot, _toes) in LEG_JOINTS.items():  # the IK's very joints, not re-derived
         thigh, shin, ankle = rig.LEG_JOINTS[side]
-        pos[:, upper], pos[:, lower], pos[:, foot] = (legs.position[:, k] for k in (thigh, shin, ankle))
-    local = rot.copy()
-    for j, parent in enumerate(PARENTS):
-        if parent >= 0:
-            local[:, j] = np.swapaxes(rot[:, parent], -1, -2) @ rot[:, j]
-    return HumanoidPose(targets.times, rot, pos, local, legs)
+        pos[upper], pos[lower], pos[foot] = leg_pos[thigh], leg_pos[shin], leg_pos[ankle]
+    local = rig.local_rotations(rot, PARENTS)
+    return HumanoidPose(targets.times, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), np.moveaxis(local, 0, 1),
+                        legs)  # fmt: skip
 
 
 # Half the thickness of each bone's box, metres (a mannequin's limbs and trunk, not a body scan).
