@@ -117,6 +117,55 @@ def test_the_reach_pelvis_is_a_few_keys_per_step_and_the_same_curve(monkeypatch)
     assert own == set(range(len(steps)))
 
 
+def _random_cubics(rng, pieces=400, columns=2):
+    """Cubic pieces in s (c0, c1, c2, c3) that join: each piece begins where the one before ends."""
+    c = rng.normal(0.0, 1.0, (pieces, 4, columns)) * np.array([1.0, 0.2, 0.05, 0.03])[:, None]
+    for i in range(1, pieces):
+        c[i, 0] = c[i - 1].sum(axis=0)
+    return c
+
+
+def _chords_at(cubics, counts, piece, j, s_at):
+    """The straight lines through the kept samples (and the chain's last), at ``s_at`` of each piece."""
+    x_kept = np.append(piece + j / counts[piece], len(counts))  # piece + s: a position along the chain
+    y_kept = np.vstack([keyfit._cubic_at(cubics[piece], (j / counts[piece])[:, None])[:, 0],
+                        cubics[-1].sum(axis=0)])  # fmt: skip
+    x = (np.arange(len(counts))[:, None] + s_at[None, :]).reshape(-1)
+    return x, np.column_stack([np.interp(x, x_kept, y_kept[:, k]) for k in range(cubics.shape[2])])
+
+
+def test_cubic_chords_stay_within_tolerance_everywhere_not_only_at_the_samples():
+    rng = np.random.default_rng(22)
+    cubics = _random_cubics(rng)
+    counts = rng.integers(60, 400, len(cubics))  # samples close enough that the chord between two is within tolerance
+    tol = np.array([1e-3, 2e-3])
+    piece, j = keyfit.fit_cubic_chords(cubics, counts, tol)
+    assert (np.diff(piece + j / counts[piece]) > 0).all()  # in order, each sample once
+    assert (j[np.searchsorted(piece, np.arange(len(cubics)))] == 0).all()  # every piece's start is kept
+    s_at = np.linspace(0.0, 1.0, 2001)
+    x, chords = _chords_at(cubics, counts, piece, j, s_at)
+    model = keyfit._cubic_at(cubics, np.broadcast_to(s_at, (len(cubics), len(s_at)))).reshape(-1, 2)
+    assert (np.abs(chords - model) <= tol * (1 + 1e-9)).all()
+    # Fewer keys than samples, and fewer with a looser tolerance.
+    assert len(piece) < 0.5 * counts.sum()
+    assert len(keyfit.fit_cubic_chords(cubics, counts, 4 * tol)[0]) < len(piece)
+
+
+def test_cubic_chords_keep_a_straight_piece_whole_and_bound_the_steps():
+    line = np.zeros((1, 4, 2))
+    line[0, 1] = (1.0, 40.0)  # straight lines in s: no error anywhere
+    piece, j = keyfit.fit_cubic_chords(line, [512], [1e-3, 0.25])
+    assert piece.tolist() == [0] and j.tolist() == [0]
+    piece, j = keyfit.fit_cubic_chords(line, [512], [1e-3, 0.25], max_step=[math.inf, 10.0])
+    values = np.append(j / 512 * 40.0, 40.0)
+    assert np.abs(np.diff(values)).max() <= 10.0 and len(j) == 4
+    nan = line.copy()
+    nan[0, 2, 0] = math.nan  # a non-finite piece ends (the exporter refuses its key, naming it)
+    assert keyfit.fit_cubic_chords(nan, [64], [1e-3, 0.25])[1].tolist() == [0]
+    with pytest.raises(ValueError, match="tolerances"):
+        keyfit.fit_cubic_chords(line, [8], [0.0, 1.0])
+
+
 def test_gltf_linear_keys_follow_the_model_within_tolerance():
     anim = kf.synthesize(long_walk(30), kf.KeyframeParams(fps=30.0))
     at = np.linspace(0.0, anim.end_s, 30001)

@@ -7,7 +7,8 @@ taken from files that still had that commit's sha256 digests; compared with the 
 of tests/float_values.py, as NumPy's SIMD kernels write other last bits on other CPUs;
 ``python tests/test_take_vectorised.py`` pins them again; re-pinned when a contact's end
 became the time of the record that ends it, issue 24, which moves every footprint's end, and when the feet
-rolled and the pelvis rode, issue 22); the pieces agree with their
+rolled and the pelvis rode, issue 22, and when the glTF's LINEAR keys were fitted on each key interval's
+cubic in closed form, issue 26, which moves the .glb's key times); the pieces agree with their
 one-at-a-time forms (``math.hypot``, ``evaluate``, the line-by-line capture copy,
 ``previous_other``); a take synthesises once however many readers its keys have; and a
 take longer than 17 minutes exports a glTF whose key times stay strictly increasing in

@@ -32,8 +32,8 @@ import numpy as np
 
 from ..formats.jsonfile import dumps_json
 from ..motion.ik import sample_pitch
-from ..motion.keyfit import POSE_TOLERANCE, fit_keys
-from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, hermite_slope, track_columns
+from ..motion.keyfit import POSE_TOLERANCE, fit_cubic_chords
+from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, track_columns
 from ..run.fileio import atomic_open, atomic_write_bytes, atomic_write_text
 from . import rig as rig_model
 from . import skeleton as sk
@@ -231,17 +231,17 @@ def _check_times(name: str, path: str, times: Sequence[float] | np.ndarray) -> N
         )
 
 
-# Dense samples per frame the LINEAR keys are chosen among (``linear_keys``), and at most per key interval.
+# Samples per frame the LINEAR keys are chosen among (``linear_keys``), and at most per key interval.
 LINEAR_SAMPLES_PER_FRAME: Final = 8
 _LINEAR_MOST: Final = 512
 # The most a heading turns from one LINEAR rotation key to the next: players blend quaternion
 # components and normalise (Blender), or slerp (spec appendix C); 10 degrees apart the two differ
 # by less than 0.01 degree, so the keys, fitted to the heading, hold for either.
 MAX_LINEAR_TURN_DEG: Final = 10.0
-# The fewest float32 steps (at the interval's end) between two dense samples: their times stay apart in the file.
+# The fewest float32 steps (at the interval's end) between two samples: their times stay apart in the file.
 _F32_STEPS_APART: Final = 3
-# Key intervals whose dense samples are made and fitted at once (memory, not results).
-_LINEAR_INTERVALS: Final = 4096
+# Kept samples evaluated at once (``_linear_samples``): memory, not results.
+_LINEAR_ROWS: Final = 1 << 16
 
 
 def linear_keys(track: Track, fps: float, path: str = "") -> Track:
@@ -250,11 +250,11 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     ``path``: ``translation`` fits the position alone, ``rotation`` the angles alone (each
     sampler its own keys: a heading turns far less often than a foot moves); ``""`` both.
 
-    The curve is sampled ``LINEAR_SAMPLES_PER_FRAME`` times per frame within each key interval
-    (a still interval, equal ends and no tangents, not at all; a long one at most
+    The keys are chosen among samples ``LINEAR_SAMPLES_PER_FRAME`` times per frame within each
+    key interval (a still interval, equal ends and no tangents, not at all; a long one at most
     ``_LINEAR_MOST`` times), every key of the track kept (its kinks: a touch-down, a
-    lift-off), and ``keyfit.fit_keys`` picks the samples to keep (docs/keyframes.md, "glTF 2.0").
-    The keys carry values only (no tangents): a sampler's LINEAR rows.
+    lift-off), by ``keyfit.fit_cubic_chords`` on each interval's cubic (docs/keyframes.md,
+    "glTF 2.0").  The keys carry values only (no tangents): a sampler's LINEAR rows.
     """
     c = _with_pitch(track)
     n_keys = len(c.times)
@@ -266,10 +266,9 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     # The columns this sampler holds (the others are another sampler's, fitted there).
     fitted = np.arange(width) if not path else np.arange(3) if path == "translation" else np.arange(3, width)
     with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
-        times, values = _linear_pieces(c, fps, fitted, tolerance[fitted], turn[fitted])
-    out_t, out_v = np.concatenate(times), np.vstack(values)
-    zero = np.zeros_like(out_v)
-    return Track(track.name, KeyColumns(type(c)(out_t, out_v, zero, zero), np.full(len(out_t), -1, dtype=np.int64)))
+        times, values = _linear_samples(c, fps, fitted, tolerance[fitted], turn[fitted])
+    zero = np.zeros(values.shape)  # no tangents (pages of zeros the system hands out untouched)
+    return Track(track.name, KeyColumns(type(c)(times, values, zero, zero), np.full(len(times), -1, dtype=np.int64)))
 
 
 def _with_pitch(track: Track) -> Any:
@@ -283,31 +282,12 @@ def _with_pitch(track: Track) -> Any:
                    np.hstack([c.out_tangents, rate_out]))  # fmt: skip
 
 
-def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
-                   turn: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
-    """``linear_keys``' kept times and values, ``_LINEAR_INTERVALS`` key intervals at a time (columns ``fitted``)."""
-    n_keys = len(c.times)
-    times, values = [], []
-    for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
-        part = np.arange(start, min(start + _LINEAR_INTERVALS, n_keys - 1))
-        dense_t, dense_v, dense_m, own = _dense_samples(c, part, fps, fitted)
-        kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m, keep=own, max_step=turn,
-                        linear=True)  # fmt: skip
-        kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
-        times.append(dense_t[kept])
-        values.append(dense_v[kept])
-    return times, values
-
-
-def _dense_samples(c: Any, part: np.ndarray, fps: float, fitted: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Key intervals ``part`` densely sampled (``linear_keys``): times, values, slopes of ``fitted``, the keys' own.
-
-    A function of its own so that its temporaries (the interval ends per sample) are gone
-    before the samples are fitted.  The slopes only guide the fit: of its columns alone.
-    """
+def _linear_samples(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
+                    turn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``linear_keys``' kept times and values (every column), fitted on the columns ``fitted``."""
     t = c.times
-    a, b = part, part + 1
+    a = np.arange(len(t) - 1)
+    b = a + 1
     dt = t[b] - t[a]
     still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
              & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
@@ -316,20 +296,23 @@ def _dense_samples(c: Any, part: np.ndarray, fps: float, fitted: np.ndarray
     fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
     count = np.clip(np.minimum(count, fewest), 1, None)
     count = np.where(np.isfinite(count), count, 1).astype(np.int64)
-    seg = np.repeat(np.arange(len(part)), count)
-    j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
-    s = (j / count[seg])[:, None]
-    ia, ib = a[seg], b[seg]
-    args = (c.values[ia], c.out_tangents[ia], c.values[ib], c.in_tangents[ib], dt[seg][:, None])
-    curve, slope = cast(Callable[..., np.ndarray], hermite), cast(Callable[..., np.ndarray], hermite_slope)
-    first = j[:, None] == 0
-    # The piece's last key closes it (and begins the next piece: kept once, by ``_linear_pieces``).
-    dense_v = np.vstack([np.where(first, args[0], curve(*args, s)), c.values[b[-1]]])
-    args = tuple(a[:, fitted] for a in args[:4]) + args[4:]
-    dense_m = np.vstack([np.where(first, args[1], slope(*args, s)), c.in_tangents[b[-1], fitted]])
-    dense_t = np.append(np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg]), t[b[-1]])
-    own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
-    return dense_t, dense_v, dense_m, own
+    # Each interval's Hermite as a cubic in s (hermite's polynomial; tangents per second, scaled by dt).
+    p0, p1 = c.values[a][:, fitted], c.values[b][:, fitted]
+    m0, m1 = c.out_tangents[a][:, fitted] * dt[:, None], c.in_tangents[b][:, fitted] * dt[:, None]
+    cubics = np.stack([p0, m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1], axis=1)
+    piece, j = fit_cubic_chords(cubics, count, tolerance, max_step=turn)
+    del cubics, p0, p1, m0, m1
+    times, values = np.empty(len(piece) + 1), np.empty((len(piece) + 1, c.values.shape[1]))
+    times[-1], values[-1] = t[-1], c.values[-1]
+    curve = cast(Callable[..., np.ndarray], hermite)
+    for start in range(0, len(piece), _LINEAR_ROWS):  # the keys' values a block at a time: memory, not results
+        part = slice(start, min(start + _LINEAR_ROWS, len(piece)))
+        at, jj = piece[part], j[part]
+        s = (jj / count[at])[:, None]
+        inner = curve(c.values[at], c.out_tangents[at], c.values[at + 1], c.in_tangents[at + 1], dt[at][:, None], s)
+        values[part] = np.where(jj[:, None] == 0, c.values[at], inner)  # a key's own value, exactly
+        times[part] = np.where(jj == 0, t[at], t[at] + s[:, 0] * dt[at])
+    return times, values
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:

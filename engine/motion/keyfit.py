@@ -17,6 +17,7 @@ subdivision with every sample and every midpoint between two samples checked.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any, Final, NamedTuple, cast
 
@@ -35,7 +36,9 @@ Half a millimetre per axis (at most 0.87 mm in space) and a quarter degree: with
 the reach lowering's 1 mm margin covers the half millimetre a reduced pelvis may rise."""
 
 # Reference points checked at once (memory, not results).
-_POINTS = 1 << 18
+_POINTS: Final = 1 << 18
+# Chords checked at once (``fit_cubic_chords``; memory, not results).
+_CHORDS: Final = 1 << 15
 # A failing segment is split at its worst sample, but never within this share of its length of
 # its ends: each split shrinks a segment by a fixed factor, so a kink costs O(log n) passes.
 _EDGE = 0.1
@@ -165,3 +168,104 @@ def _worst(c: _Curve, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.nd
     where = at // 2 + (at % 2) * (at // 2 == lo)  # a midpoint: the sample beside it inside the segment
     margin = np.maximum(1, np.floor(_EDGE * (hi - lo)).astype(np.intp))
     return np.clip(where, lo + margin, hi - margin), failing
+
+
+def fit_cubic_chords(cubics: Any, counts: Any, tolerance: Sequence[float] | np.ndarray, *,
+                     max_step: Sequence[float] | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The fewest samples of a chain of cubic pieces that LINEAR keys (straight lines) may hold within ``tolerance``.
+
+    Args:
+        cubics: shape (pieces, 4, c): piece i is ``c0 + c1 s + c2 s^2 + c3 s^3`` per column,
+            ``s`` in 0..1 (``cubics[i] = (c0, c1, c2, c3)``); each piece ends where the next begins.
+        counts: samples per piece (>= 1): piece i's samples are at ``s = j / counts[i]``,
+            ``j = 0 .. counts[i]``.
+        tolerance: per column, the largest error allowed (> 0).
+        max_step: per column, the most a value may change from one kept sample to the next.
+
+    Returns:
+        (piece, j) of each kept sample, in order: every piece's first (``j = 0``: the pieces'
+        joints are keys); a piece's last is the next one's first, and the chain's last is the caller's.
+
+    Each piece is fitted by adaptive subdivision (a failing chord split at its worst sample,
+    never within ``_EDGE`` of its length of its ends), the chord's error found in closed form:
+    the straight line through ``p(a)`` and ``p(b)`` strays from the cubic by
+    ``e(s) = (s - a)(s - b)(c3 (s + a + b) + c2)``, largest where ``e'(s) = 0`` (a quadratic),
+    so every instant between two keys is within tolerance, not only the samples.  Work
+    O(keys log n) in the samples, none per sample (docs/keyframes.md, "glTF 2.0").
+    """
+    cubic = np.asarray(cubics, dtype=np.float64)
+    n_pieces, width = cubic.shape[0], cubic.shape[2]
+    tol = np.broadcast_to(np.asarray(tolerance, dtype=np.float64), (width,))
+    if not (tol > 0).all():
+        raise ValueError(f"fit_cubic_chords: tolerances must be > 0, not {tol.tolist()}")
+    count = np.asarray(counts, dtype=np.int64).reshape(n_pieces)
+    step = np.broadcast_to(np.asarray(math.inf if max_step is None else max_step, dtype=np.float64), (width,))
+    limited = np.isfinite(step)  # the columns whose steps are bounded
+    c2, c3 = cubic[:, 2] / tol, cubic[:, 3] / tol  # errors in units of their tolerance
+    kept_piece, kept_j = [np.arange(n_pieces)], [np.zeros(n_pieces, dtype=np.int64)]
+    piece, lo, hi = np.arange(n_pieces), np.zeros(n_pieces, dtype=np.int64), count.copy()
+    while True:
+        inner = hi - lo > 1  # adjacent samples: a chord of the curve's own sampling
+        piece, lo, hi = piece[inner], lo[inner], hi[inner]
+        if not len(piece):
+            break
+        failing, at = np.empty(len(piece), dtype=bool), np.empty(len(piece), dtype=np.int64)
+        for block in range(0, len(piece), _CHORDS):
+            part = slice(block, block + _CHORDS)
+            failing[part], at[part] = _split(cubic, c2, c3, count, piece[part], lo[part], hi[part], step, limited)
+        piece, lo, hi, at = piece[failing], lo[failing], hi[failing], at[failing]
+        kept_piece.append(piece)
+        kept_j.append(at)
+        piece, lo, hi = np.concatenate([piece, piece]), np.concatenate([lo, at]), np.concatenate([at, hi])
+    pieces, js = np.concatenate(kept_piece), np.concatenate(kept_j)
+    order = np.lexsort((js, pieces))
+    return pieces[order], js[order]
+
+
+def _split(cubic: np.ndarray, c2: np.ndarray, c3: np.ndarray, count: np.ndarray, piece: np.ndarray, lo: np.ndarray,
+           hi: np.ndarray, step: np.ndarray, limited: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``fit_cubic_chords``' chords ``[lo, hi]`` of pieces ``piece``: which fail, and the sample each is split at."""
+    n = count[piece]
+    worst, u = _chord_error(c2[piece], c3[piece], lo / n, hi / n)
+    failing = worst > 1.0
+    span = hi - lo
+    margin = np.maximum(1, np.floor(_EDGE * span).astype(np.int64))
+    at = np.clip(lo + np.rint(u * span).astype(np.int64), lo + margin, hi - margin)
+    if limited.any():  # too far a step for the player, though within tolerance: split in the middle
+        ends = _cubic_at(cubic[piece][:, :, limited], np.stack([lo / n, hi / n], axis=1))
+        wide = ~failing & (np.abs(ends[:, 1] - ends[:, 0]) > step[limited]).any(axis=1)
+        at = np.where(wide, (lo + hi) // 2, at)
+        failing |= wide
+    return failing, at
+
+
+def _chord_error(c2: np.ndarray, c3: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The largest |cubic - chord| over each chord ``[a, b]`` (the largest column's) and where, as 0..1 of it.
+
+    With ``s = a + h u``: ``e = h^2 u (u - 1) (A + B u)``, ``A = c2 + c3 (2a + b)``, ``B = c3 h``;
+    ``de/du = 0`` at the roots of ``3B u^2 + 2(A - B) u - A`` (always real: its discriminant is
+    ``4 (A^2 + AB + B^2) >= 0``), taken in the cancellation-free form (Press et al., Numerical
+    Recipes, 3rd ed., 5.6).  NaN carries (a non-finite key is refused by the caller).
+    """
+    h = (b - a)[:, None]
+    big_a = c2 + c3 * (2 * a + b)[:, None]
+    big_b = c3 * h
+    half_b = big_a - big_b  # the linear coefficient over 2
+    q = -(half_b + np.copysign(np.sqrt(big_a * big_a + big_a * big_b + big_b * big_b), half_b))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        roots = np.stack([q / (3 * big_b), -big_a / q])  # B = 0: the first is infinite, the second 1/2
+    u = np.clip(np.nan_to_num(roots, nan=0.5, posinf=1.0, neginf=0.0), 0.0, 1.0)
+    error = np.abs(h * h * u * (u - 1) * (big_a + big_b * u))  # (2, chords, columns)
+    second = error[1] > error[0]  # NaN stays (both roots' errors are NaN then)
+    error, u = np.where(second, error[1], error[0]), np.where(second, u[1], u[0])
+    if error.shape[1] == 1:
+        return error[:, 0], u[:, 0]
+    rows, column = np.arange(len(error)), np.argmax(error, axis=1)  # argmax: NaN is the largest
+    return error[rows, column], u[rows, column]
+
+
+def _cubic_at(cubic: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Pieces ``cubic`` (k, 4, c) at ``s`` (k, m) each: (k, m, c), by Horner's rule."""
+    s = s[:, :, None]
+    c0, c1, c2, c3 = (cubic[:, None, i] for i in range(4))
+    return c0 + s * (c1 + s * (c2 + s * c3))
