@@ -64,21 +64,30 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     # 4 q_i^2 for i = w, x, y, z, from the diagonal.
     four = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
     pick = np.argmax(four, axis=-1)
-    r = 0.5 * np.sqrt(np.maximum(np.take_along_axis(four, pick[..., None], -1)[..., 0], TINY))  # the largest |q_i|
     a = m[..., 2, 1] - m[..., 1, 2]  # 4 w x
     b = m[..., 0, 2] - m[..., 2, 0]  # 4 w y
     c = m[..., 1, 0] - m[..., 0, 1]  # 4 w z
     xy = m[..., 0, 1] + m[..., 1, 0]  # 4 x y
     xz = m[..., 0, 2] + m[..., 2, 0]
     yz = m[..., 1, 2] + m[..., 2, 1]
-    k = 0.25 / r
-    ak, bk, ck, xyk, xzk, yzk = a * k, b * k, c * k, xy * k, xz * k, yz * k
-    # Each row: the quaternion from w, x, y or z; the one ``pick`` says is taken.
-    rows = ((ak, bk, ck, r), (r, xyk, xzk, ak), (xyk, r, yzk, bk), (xzk, yzk, r, ck))
-    q = np.empty((*r.shape, 4))
+    fw, fx, fy, fz = (four[..., i] for i in range(4))
+    # Each row: 4 q_i times the quaternion, from the largest |q_i| (i = w, x, y, z; ``pick`` says which),
+    # made a unit quaternion below: no root and no division by a small number.
+    rows = ((a, b, c, fw), (fx, xy, xz, a), (xy, fy, yz, b), (xz, yz, fz, c))
+    q = np.empty((*pick.shape, 4))
     for component in range(4):  # each component chosen among its four candidates (no stack of them all)
         q[..., component] = np.choose(pick, [row[component] for row in rows])
     return unit(q)[0]
+
+
+def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``rotations @ m`` for a stack of 3x3 matrices (..., 3, 3) and one vector (3,) or matrix (3, 3) ``m``.
+
+    As one matrix product of all their rows (BLAS), several times faster than NumPy's
+    stacked 3x3 products; the same sums of three products each.
+    """
+    rows = np.ascontiguousarray(rotations).reshape(-1, 3) @ m
+    return rows.reshape(rotations.shape[:-1] if m.ndim == 1 else rotations.shape)
 
 
 def continuous(q: np.ndarray) -> np.ndarray:
@@ -243,11 +252,11 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
     pos = np.empty((len(JOINTS), n, 3))
     hips_rot = rot_z(targets.pelvis_heading_deg)
     rot[0], pos[0] = hips_rot, targets.pelvis
-    rot[1], pos[1] = hips_rot, targets.pelvis + hips_rot @ offsets[1]
+    rot[1], pos[1] = hips_rot, targets.pelvis + times_constant(hips_rot, offsets[1])
     forward = toe_direction(targets.pelvis_heading_deg)
     reached, shortfall = {}, {}
     for foot, (thigh, shin, ankle) in LEG_JOINTS.items():
-        hip = targets.pelvis + hips_rot @ offsets[thigh]
+        hip = targets.pelvis + times_constant(hips_rot, offsets[thigh])
         heading = targets.foot_heading_deg[foot]
         leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
         rot[thigh], pos[thigh] = leg.thigh, hip
@@ -257,14 +266,16 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
     return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
 
 
-def local_rotations(world: np.ndarray, parents: tuple[int, ...]) -> np.ndarray:
+def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = ()) -> np.ndarray:
     """Each joint's rotation in its parent's frame, ``R_parent^T R_joint``, of joint-major world rotations (J, N, 3, 3).
 
-    The root's is its world rotation.
+    The root's is its world rotation; the ``rigid`` joints' (turned as their parents are) the identity.
     """
     local = np.empty_like(world)
     for j, parent in enumerate(parents):
-        if parent >= 0:
+        if j in rigid:
+            local[j] = np.eye(3)
+        elif parent >= 0:
             np.matmul(np.swapaxes(world[parent], -1, -2), world[j], out=local[j])
         else:
             local[j] = world[j]

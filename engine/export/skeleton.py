@@ -54,6 +54,7 @@ ARM_JOINTS: Final = {"left": (13, 14, 15), "right": (16, 17, 18)}
 """(upper arm, lower arm, hand) joint indices of each arm."""
 RIGID_JOINTS: Final = ("leftToes", "rightToes", "leftHand", "rightHand")
 """Joints that never turn in their parent (the toes follow the foot, the hand the forearm): no glTF channel."""
+_RIGID: Final = tuple(JOINTS.index(name) for name in RIGID_JOINTS)
 END_SITES: Final = {"head": "headTop", "leftToes": "leftToeTip", "rightToes": "rightToeTip",
                     "leftHand": "leftFingerTip", "rightHand": "rightFingerTip"}  # fmt: skip
 """The leaves and the end points they reach to (BVH's ``End Site``)."""
@@ -263,19 +264,19 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
     for side, sign in (("left", -1.0), ("right", 1.0)):
         upper, lower, hand = ARM_JOINTS[side]
         swing = sign * ARM_SWING_DEG * s * _D  # the right arm forward while the left foot is ahead
-        hang = rot_y(np.full(n, sign * ARM_HANG_DEG * _D))  # arm from the T-pose down beside the body
-        rot[upper] = rot[chest] @ rot_x(swing) @ hang
+        hang = rot_y(np.array(sign * ARM_HANG_DEG * _D))  # arm from the T-pose down beside the body
+        np.matmul(rot[chest], rig.times_constant(rot_x(swing), hang), out=rot[upper])
         elbow = ELBOW_FLEX_DEG * _D + 0.5 * np.maximum(swing, 0.0)
-        rot[lower] = rot[chest] @ rot_x(swing + elbow) @ hang
+        np.matmul(rot[chest], rig.times_constant(rot_x(swing + elbow), hang), out=rot[lower])
         rot[hand] = rot[lower]
     # Positions down the tree from the rotations (each child at its parent's rotation of its rest offset).
     for j, parent in enumerate(PARENTS):
         if parent >= 0:
-            np.add(pos[parent], rot[parent] @ offsets[j], out=pos[j])
+            np.add(pos[parent], rig.times_constant(rot[parent], offsets[j]), out=pos[j])
     for side, (upper, lower, foot, _toes) in LEG_JOINTS.items():  # the IK's very joints, not re-derived
         thigh, shin, ankle = rig.LEG_JOINTS[side]
         pos[upper], pos[lower], pos[foot] = leg_pos[thigh], leg_pos[shin], leg_pos[ankle]
-    local = rig.local_rotations(rot, PARENTS)
+    local = rig.local_rotations(rot, PARENTS, _RIGID)
     return HumanoidPose(targets.times, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), np.moveaxis(local, 0, 1),
                         legs)  # fmt: skip
 
