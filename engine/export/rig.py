@@ -27,7 +27,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import TINY, Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction, unit
+from ..motion.ik import Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction, unit
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color

@@ -171,8 +171,9 @@ def _worst(c: _Curve, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def fit_cubic_chords(cubics: Any, counts: Any, tolerance: Sequence[float] | np.ndarray, *,
-                     max_step: Sequence[float] | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """The fewest samples of a chain of cubic pieces that LINEAR keys (straight lines) may hold within ``tolerance``.
+                     max_step: Sequence[float] | np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The fewest samples of a chain of cubic pieces that straight lines (LINEAR keys) follow within ``tolerance``.
 
     Args:
         cubics: shape (pieces, 4, c): piece i is ``c0 + c1 s + c2 s^2 + c3 s^3`` per column,
