@@ -28,6 +28,11 @@ def _ref_sampled_rows(track, path):
     return times, [gltf.heading_quaternion(k.heading_deg) for k in track.keys]
 
 
+def _ref_linear_rows(track, fps, path):
+    """The fewest LINEAR keys (``linear_keys``, a track of ``Key`` s), their rows one ``Key`` at a time."""
+    return _ref_sampled_rows(gltf.linear_keys(track, fps, path), path)
+
+
 def _f32(x):
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
@@ -75,6 +80,7 @@ def test_glb_values_equal_the_per_key_reference(name, monkeypatch):
     new = gltf.glb_bytes(*gltf.build_gltf(anim, rig=None))
     with monkeypatch.context() as m:
         m.setattr(gltf, "_sampled_rows", _ref_sampled_rows)
+        m.setattr(gltf, "_linear_rows", _ref_linear_rows)
         m.setattr(gltf._Buffer, "add", _ref_add)
         reference = gltf.glb_bytes(*gltf.build_gltf(anim, rig=None))
     assert_close(gltf_values(new), gltf_values(reference))

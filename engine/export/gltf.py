@@ -25,7 +25,7 @@ import struct
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import IO, Any, Final, cast
+from typing import IO, Any, Final, NamedTuple, cast
 from urllib.parse import quote
 
 import numpy as np
@@ -240,7 +240,7 @@ _LINEAR_MOST: Final = 512
 MAX_LINEAR_TURN_DEG: Final = 10.0
 # The fewest float32 steps (at the interval's end) between two samples: their times stay apart in the file.
 _F32_STEPS_APART: Final = 3
-# Kept samples evaluated at once (``_linear_samples``): memory, not results.
+# Kept samples evaluated at once (``_LinearFit.values``): memory, not results.
 _LINEAR_ROWS: Final = 1 << 16
 
 
@@ -256,19 +256,40 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     lift-off), by ``keyfit.fit_cubic_chords`` on each interval's cubic (docs/keyframes.md,
     "glTF 2.0").  The keys carry values only (no tangents): a sampler's LINEAR rows.
     """
+    fit = _linear_fit(track, fps, path)
+    if fit is None:  # one key (or none): the track as it is
+        c = _with_pitch(track)
+        return Track(track.name, KeyColumns(c, np.full(len(c.times), -1, dtype=np.int64)))
+    times, values = fit.times(), np.vstack(list(fit.values()))
+    zero = np.zeros(values.shape)  # no tangents
+    return Track(track.name, KeyColumns(type(fit.columns)(times, values, zero, zero),
+                                        np.full(len(times), -1, dtype=np.int64)))  # fmt: skip
+
+
+def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Iterator[np.ndarray]] | None:
+    """``linear_keys``' key times and the sampler's rows (``_sampled_rows``' of them), the rows a block at a time.
+
+    What ``_add_sampler`` writes: a long take's keys are never all made at once.  None: a track of one key.
+    """
+    fit = _linear_fit(track, fps, path)
+    if fit is None:
+        return None
+    return fit.times(), (_rows(values, path) for values in fit.values())
+
+
+def _linear_fit(track: Track, fps: float, path: str) -> _LinearFit | None:
+    """``linear_keys``' fit: which samples of which key intervals are kept (None: fewer than two keys)."""
     c = _with_pitch(track)
     n_keys = len(c.times)
     width = c.values.shape[1]
     if n_keys < 2:
-        return Track(track.name, KeyColumns(c, np.full(n_keys, -1, dtype=np.int64)))
+        return None
     tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
     turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
     # The columns this sampler holds (the others are another sampler's, fitted there).
     fitted = np.arange(width) if not path else np.arange(3) if path == "translation" else np.arange(3, width)
     with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
-        times, values = _linear_samples(c, fps, fitted, tolerance[fitted], turn[fitted])
-    zero = np.zeros(values.shape)  # no tangents (pages of zeros the system hands out untouched)
-    return Track(track.name, KeyColumns(type(c)(times, values, zero, zero), np.full(len(times), -1, dtype=np.int64)))
+        return _LinearFit.of(c, fps, fitted, tolerance[fitted], turn[fitted])
 
 
 def _with_pitch(track: Track) -> Any:
@@ -282,37 +303,53 @@ def _with_pitch(track: Track) -> Any:
                    np.hstack([c.out_tangents, rate_out]))  # fmt: skip
 
 
-def _linear_samples(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
-                    turn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """``linear_keys``' kept times and values (every column), fitted on the columns ``fitted``."""
-    t = c.times
-    a = np.arange(len(t) - 1)
-    b = a + 1
-    dt = t[b] - t[a]
-    still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
-             & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
-    count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
-    # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
-    fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
-    count = np.clip(np.minimum(count, fewest), 1, None)
-    count = np.where(np.isfinite(count), count, 1).astype(np.int64)
-    # Each interval's Hermite as a cubic in s (hermite's polynomial; tangents per second, scaled by dt).
-    p0, p1 = c.values[a][:, fitted], c.values[b][:, fitted]
-    m0, m1 = c.out_tangents[a][:, fitted] * dt[:, None], c.in_tangents[b][:, fitted] * dt[:, None]
-    cubics = np.stack([p0, m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1], axis=1)
-    piece, j = fit_cubic_chords(cubics, count, tolerance, max_step=turn)
-    del cubics, p0, p1, m0, m1
-    times, values = np.empty(len(piece) + 1), np.empty((len(piece) + 1, c.values.shape[1]))
-    times[-1], values[-1] = t[-1], c.values[-1]
-    curve = cast(Callable[..., np.ndarray], hermite)
-    for start in range(0, len(piece), _LINEAR_ROWS):  # the keys' values a block at a time: memory, not results
-        part = slice(start, min(start + _LINEAR_ROWS, len(piece)))
-        at, jj = piece[part], j[part]
-        s = (jj / count[at])[:, None]
-        inner = curve(c.values[at], c.out_tangents[at], c.values[at + 1], c.in_tangents[at + 1], dt[at][:, None], s)
-        values[part] = np.where(jj[:, None] == 0, c.values[at], inner)  # a key's own value, exactly
-        times[part] = np.where(jj == 0, t[at], t[at] + s[:, 0] * dt[at])
-    return times, values
+class _LinearFit(NamedTuple):
+    """The samples ``linear_keys`` keeps: key k is sample ``j[k]`` of key interval ``piece[k]``."""
+
+    columns: Any  # the track's columns (``_with_pitch``)
+    piece: np.ndarray
+    j: np.ndarray
+    count: np.ndarray
+    dt: np.ndarray
+
+    @classmethod
+    def of(cls, c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray, turn: np.ndarray) -> _LinearFit:
+        """The fit of the columns ``fitted`` of the track's columns ``c``."""
+        t = c.times
+        a = np.arange(len(t) - 1)
+        b = a + 1
+        dt = t[b] - t[a]
+        still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
+                 & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
+        count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
+        # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
+        fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
+        count = np.clip(np.minimum(count, fewest), 1, None)
+        count = np.where(np.isfinite(count), count, 1).astype(np.int64)
+        # Each interval's Hermite as a cubic in s (hermite's polynomial; tangents per second, scaled by dt).
+        p0, p1 = c.values[a][:, fitted], c.values[b][:, fitted]
+        m0, m1 = c.out_tangents[a][:, fitted] * dt[:, None], c.in_tangents[b][:, fitted] * dt[:, None]
+        cubics = np.stack([p0, m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1], axis=1)
+        piece, j = fit_cubic_chords(cubics, count, tolerance, max_step=turn)
+        return cls(c, piece, j, count, dt)
+
+    def times(self) -> np.ndarray:
+        """The kept samples' times, and the last key's."""
+        t, piece, j = self.columns.times, self.piece, self.j
+        inner = t[piece] + (j / self.count[piece]) * self.dt[piece]
+        return np.append(np.where(j == 0, t[piece], inner), t[-1])
+
+    def values(self) -> Iterator[np.ndarray]:
+        """The kept samples' values (all columns; a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's."""
+        c, curve = self.columns, cast(Callable[..., np.ndarray], hermite)
+        for start in range(0, len(self.piece), _LINEAR_ROWS):
+            at, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
+            s = (j / self.count[at])[:, None]
+            with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
+                inner = curve(c.values[at], c.out_tangents[at], c.values[at + 1], c.in_tangents[at + 1],
+                              self.dt[at][:, None], s)  # fmt: skip
+            yield np.where(j[:, None] == 0, c.values[at], inner)
+        yield c.values[-1:]
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
@@ -323,13 +360,18 @@ def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
     ``heading_quaternion`` on arrays, the same operations (``_rotation_rows``).
     """
     columns = track_columns(track)
+    return columns.times, _rows(columns.values, path)
+
+
+def _rows(values: np.ndarray, path: str) -> np.ndarray:
+    """A sampler's rows of keys' values (x, y, z, heading[, pitch]): glTF translations, or rotation quaternions."""
     if path == "translation":
-        return columns.times, _world_to_gltf_rows(columns.values[:, :3])
-    if columns.values.shape[1] > 4:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
-        return columns.times, np.column_stack(pitched_quaternion(columns.values[:, 3], columns.values[:, 4]))
-    rows = np.zeros((len(columns.times), 4))  # x and z stay 0
-    rows[:, 1], rows[:, 3] = _half_heading(columns.values[:, 3])
-    return columns.times, rows
+        return _world_to_gltf_rows(values[:, :3])
+    if values.shape[1] > 4:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
+        return np.column_stack(pitched_quaternion(values[:, 3], values[:, 4]))
+    rows = np.zeros((len(values), 4))  # x and z stay 0
+    rows[:, 1], rows[:, 3] = _half_heading(values[:, 3])
+    return rows
 
 
 def build_gltf(
@@ -380,8 +422,7 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
             continue
         times = None  # a sampled track's key times' accessor, shared by the node's two samplers
         for path in ("translation", "rotation"):
-            keyed = track if sampled else linear_keys(track, anim.params.fps, path)
-            sampler = _add_sampler(buf, name, keyed, path, times)
+            sampler = _add_sampler(buf, name, track, path, times, None if sampled else anim.params.fps)
             times = sampler["input"] if sampled else None
             samplers.append(sampler)
             channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": path}})
@@ -418,14 +459,17 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
     return doc, buf
 
 
-def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, times_accessor: int | None) -> dict[str, Any]:
+def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, times_accessor: int | None,
+                 fps: float | None) -> dict[str, Any]:  # fmt: skip
     """Track ``name``'s ``translation`` or ``rotation`` keys in the buffer, as a LINEAR sampler (``_build``).
 
     ``times_accessor``: the key times already in the buffer (the node's other sampler), or
-    None to add them.  A function of its own, so that a long take's rows are gone before the
-    next ones (and the figure's bake) are made.
+    None to add them.  ``fps``: the fewest keys that follow the curve (``linear_keys``, their
+    rows made a block at a time); None: the track's own keys.  A function of its own, so that
+    a long take's rows are gone before the next ones (and the figure's bake) are made.
     """
-    times, rows = _sampled_rows(track, path)
+    fitted = None if fps is None else _linear_rows(track, fps, path)
+    times, rows = _sampled_rows(track, path) if fitted is None else fitted
     if times_accessor is None:
         _check_times(name, path, times)
         times_accessor = buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True)
