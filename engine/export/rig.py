@@ -27,7 +27,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction, unit
+from ..motion.ik import Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color
@@ -60,24 +60,31 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     >>> [round(float(c), 6) for c in quaternions(rot_z(np.array(90.0)))]
     [0.0, 0.0, 0.707107, 0.707107]
     """
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
-    # 4 q_i^2 for i = w, x, y, z, from the diagonal.
-    four = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
-    pick = np.argmax(four, axis=-1)
-    a = m[..., 2, 1] - m[..., 1, 2]  # 4 w x
-    b = m[..., 0, 2] - m[..., 2, 0]  # 4 w y
-    c = m[..., 1, 0] - m[..., 0, 1]  # 4 w z
-    xy = m[..., 0, 1] + m[..., 1, 0]  # 4 x y
-    xz = m[..., 0, 2] + m[..., 2, 0]
-    yz = m[..., 1, 2] + m[..., 2, 1]
-    fw, fx, fy, fz = (four[..., i] for i in range(4))
+    shape = m.shape[:-2]
+    # Element by element, each a contiguous row of all the matrices (strided element access is several times slower).
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = np.ascontiguousarray(np.reshape(m, (-1, 9)).T)
+    # 4 q_i^2 for i = w, x, y, z, from the diagonal; the largest of them (the first of equal ones).
+    four = (1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22)
+    pick, best = np.zeros(len(m00), dtype=np.int8), four[0]
+    for i in (1, 2, 3):
+        larger = four[i] > best
+        pick, best = np.where(larger, np.int8(i), pick), np.where(larger, four[i], best)
+    a = m21 - m12  # 4 w x
+    b = m02 - m20  # 4 w y
+    c = m10 - m01  # 4 w z
+    xy = m01 + m10  # 4 x y
+    xz = m02 + m20
+    yz = m12 + m21
+    fw, fx, fy, fz = four
     # Each row: 4 q_i times the quaternion, from the largest |q_i| (i = w, x, y, z; ``pick`` says which),
     # made a unit quaternion below: no root and no division by a small number.
     rows = ((a, b, c, fw), (fx, xy, xz, a), (xy, fy, yz, b), (xz, yz, fz, c))
-    q = np.empty((*pick.shape, 4))
-    for component in range(4):  # each component chosen among its four candidates (no stack of them all)
-        q[..., component] = np.choose(pick, [row[component] for row in rows])
-    return unit(q)[0]
+    is_x, is_y, is_z = pick == 1, pick == 2, pick == 3
+    q = np.empty((4, len(m00)))
+    for k in range(4):  # each component the picked row's: the very float, no arithmetic on it
+        q[k] = np.where(is_z, rows[3][k], np.where(is_y, rows[2][k], np.where(is_x, rows[1][k], rows[0][k])))
+    q /= np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])  # unit (the picked 4 q_i^2 >= 1: no zero)
+    return np.ascontiguousarray(q.T).reshape(*shape, 4)
 
 
 def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
