@@ -336,7 +336,8 @@ class _LinearFit(NamedTuple):
     def times(self) -> np.ndarray:
         """The kept samples' times, and the last key's."""
         t, piece, j = self.columns.times, self.piece, self.j
-        inner = t[piece] + (j / self.count[piece]) * self.dt[piece]
+        with np.errstate(all="ignore"):  # a non-finite time is refused, naming it, by ``_check_times``
+            inner = t[piece] + (j / self.count[piece]) * self.dt[piece]
         return np.append(np.where(j == 0, t[piece], inner), t[-1])
 
     def values(self) -> Iterator[np.ndarray]:
