@@ -171,6 +171,8 @@ def solve_leg(hip: Any, target: Any, pole: Any, thigh_m: float, shin_m: float,
     bend, size = across(pole)
     for candidate in (fallback_pole, (0.0, 0.0, 1.0)):  # the pole along the leg: the pelvis's forward, then up
         along = size <= 1e-6
+        if not along.any():  # the usual case: no frame needs another pole
+            break
         alt, alt_size = across(candidate)
         bend = np.where(along[:, None], alt, bend)
         size = np.where(along, alt_size, size)
