@@ -309,7 +309,7 @@ class _LinearFit(NamedTuple):
     columns: Any  # the track's columns (``_with_pitch``)
     piece: np.ndarray
     j: np.ndarray
-    count: np.ndarray
+    counts: np.ndarray  # samples per key interval
     dt: np.ndarray
 
     @classmethod
@@ -337,7 +337,7 @@ class _LinearFit(NamedTuple):
         """The kept samples' times, and the last key's."""
         t, piece, j = self.columns.times, self.piece, self.j
         with np.errstate(all="ignore"):  # a non-finite time is refused, naming it, by ``_check_times``
-            inner = t[piece] + (j / self.count[piece]) * self.dt[piece]
+            inner = t[piece] + (j / self.counts[piece]) * self.dt[piece]
         return np.append(np.where(j == 0, t[piece], inner), t[-1])
 
     def values(self) -> Iterator[np.ndarray]:
@@ -345,7 +345,7 @@ class _LinearFit(NamedTuple):
         c, curve = self.columns, cast(Callable[..., np.ndarray], hermite)
         for start in range(0, len(self.piece), _LINEAR_ROWS):
             at, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
-            s = (j / self.count[at])[:, None]
+            s = (j / self.counts[at])[:, None]
             with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
                 inner = curve(c.values[at], c.out_tangents[at], c.values[at + 1], c.in_tangents[at + 1],
                               self.dt[at][:, None], s)  # fmt: skip
