@@ -95,3 +95,16 @@ def test_sampled_glb_is_unchanged_by_the_vectorised_buffer(monkeypatch):
     new = gltf.glb_bytes(*gltf.build_gltf(anim, sampled=True, rig=None))
     monkeypatch.setattr(gltf._Buffer, "add", _ref_add)
     assert_close(gltf_values(new), gltf_values(gltf.glb_bytes(*gltf.build_gltf(anim, sampled=True, rig=None))))
+
+
+def test_a_track_of_one_key_keeps_its_pitch():
+    """A one-key foot track gets its key's own row, its pitch too (as ``linear_keys`` gives the track itself)."""
+    import dataclasses
+
+    from penwalk.motion.keyframes import Track
+
+    anim = synthesize([{"foot": "left", "start": 0.0, "end": 0.5, "x": 0.0, "y": 0.0, "heading_deg": 30.0}])
+    key = dataclasses.replace(anim.tracks["right_foot"].keys[0], pitch_deg=12.0)
+    times, rows = gltf._linear_rows(Track("right_foot", [key]), 30.0, "rotation")
+    np.testing.assert_allclose(np.vstack(list(rows)), [gltf.pitched_quaternion(key.heading_deg, 12.0)], atol=1e-15)
+    assert times.tolist() == [key.time_s]

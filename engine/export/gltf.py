@@ -266,14 +266,15 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
                                         np.full(len(times), -1, dtype=np.int64)))  # fmt: skip
 
 
-def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Iterator[np.ndarray]] | None:
+def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Iterator[np.ndarray]]:
     """``linear_keys``' key times and the sampler's rows (``_sampled_rows``' of them), the rows a block at a time.
 
-    What ``_add_sampler`` writes: a long take's keys are never all made at once.  None: a track of one key.
+    What ``_add_sampler`` writes: a long take's keys are never all made at once.
     """
     fit = _linear_fit(track, fps, path)
-    if fit is None:
-        return None
+    if fit is None:  # one key: its own row (a rolling foot's pitch too)
+        c = _with_pitch(track)
+        return c.times, iter([_rows(c.values, path)])
     return fit.times(), (_rows(values, path) for values in fit.values())
 
 
@@ -469,8 +470,7 @@ def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, times_accesso
     rows made a block at a time); None: the track's own keys.  A function of its own, so that
     a long take's rows are gone before the next ones (and the figure's bake) are made.
     """
-    fitted = None if fps is None else _linear_rows(track, fps, path)
-    times, rows = _sampled_rows(track, path) if fitted is None else fitted
+    times, rows = _sampled_rows(track, path) if fps is None else _linear_rows(track, fps, path)
     if times_accessor is None:
         _check_times(name, path, times)
         times_accessor = buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True)
