@@ -13,6 +13,7 @@ Targets (issue 26): at most 2x the hex loop, peak RSS <= 150 MB; docs/performanc
 
 from __future__ import annotations
 
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -28,22 +29,43 @@ TARGET_RATIO: Final = 2.0
 TARGET_RSS_MB: Final = 150.0
 
 
-def hex_loop_seconds(path: Path) -> float:
+def hex_loop_seconds(path: Path, cpu: list[float] | None = None) -> float:
     """Seconds for plain Python to read ``path`` and turn each event line's hex into bytes.
 
     The floor any reader of the text format pays: ``E: <seconds> <length> <hex bytes>``.
+    ``cpu``: gets the loop's CPU seconds appended (this process's).
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with open(path, encoding="ascii") as f:
         for line in f:
             if line.startswith("E:"):
                 bytes.fromhex(line.split(maxsplit=3)[3])
+    if cpu is not None:
+        cpu.append(time.process_time() - c0)
     return time.perf_counter() - t0
 
 
 def replay_in_child(capture: Path, stem: Path) -> dict[str, Any]:
-    """``penwalk replay`` with every default export in a fresh interpreter, stage by stage (``stages``)."""
-    return run_child(str(capture), str(stem))
+    """``penwalk replay`` with every default export in a fresh interpreter, stage by stage (``stages``).
+
+    Its JSON line, and ``cpu_s``: the child's CPU seconds (user and system, ``getrusage``).
+    """
+    before = _children_cpu_s()
+    child = run_child(str(capture), str(stem))
+    child["cpu_s"] = _children_cpu_s() - before
+    return child
+
+
+def start_up_cpu_s() -> float:
+    """CPU seconds of a child that imports what a replay imports and replays nothing (``stages --zero``)."""
+    before = _children_cpu_s()
+    run_child("--zero")
+    return _children_cpu_s() - before
+
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _profile_table(child: dict[str, Any]) -> list[str]:
@@ -60,10 +82,12 @@ def run(quick: bool = False) -> dict[str, Any]:
     made_s = time.perf_counter()
     capture, made = pausing_capture(walks)
     made_s = time.perf_counter() - made_s
-    hex_s = hex_loop_seconds(capture)
+    hex_cpu: list[float] = []
+    hex_s = hex_loop_seconds(capture, hex_cpu)
     with tempfile.TemporaryDirectory(prefix="penwalk-bench-take-") as folder:
         child = replay_in_child(capture, Path(folder) / "take")
         written = dict(outputs(Path(folder)))
+    replay_cpu_s = child["cpu_s"] - start_up_cpu_s()
     replay_s, rss_mb = float(child["seconds"]), float(child["peak_rss_mib"])
     ratio = replay_s / hex_s
     size_mb = capture.stat().st_size / 1e6
@@ -80,6 +104,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         f"{PAUSE_S:g} s pauses between them"
         + (f" (simulated now in {made_s:.0f} s, kept for the next run)" if made else " (reused)"),
         f"the take: {replay_summary(child)}",
+        # CPU seconds beside the wall's: on a machine others share, the wall time holds their load too.
+        f"CPU seconds: the replay {replay_cpu_s:.3g} (less a child's that imports and replays nothing), the hex "
+        f"loop {hex_cpu[0]:.3g}: {replay_cpu_s / hex_cpu[0]:.2f}x (the targets are the wall times')",
         "written: " + ", ".join(f"{name} {size / 1e6:.1f} MB" for name, size in written.items()),
         *_profile_table(child),
         targets_note(targets),
@@ -92,6 +119,8 @@ def run(quick: bool = False) -> dict[str, Any]:
         "rows": rows,
         "replay_s": replay_s,
         "hex_loop_s": hex_s,
+        "replay_cpu_s": replay_cpu_s,
+        "hex_loop_cpu_s": hex_cpu[0],
         "ratio": ratio,
         "peak_rss_mib": rss_mb,
         "stages": child["stages"],
