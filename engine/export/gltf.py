@@ -25,15 +25,15 @@ import struct
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import IO, Any, Final, cast
+from typing import IO, Any, Final, NamedTuple, cast
 from urllib.parse import quote
 
 import numpy as np
 
 from ..formats.jsonfile import dumps_json
 from ..motion.ik import sample_pitch
-from ..motion.keyfit import POSE_TOLERANCE, fit_keys
-from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, hermite_slope, track_columns
+from ..motion.keyfit import POSE_TOLERANCE, fit_cubic_chords
+from ..motion.keyframes import TRACK_NAMES, Animation, KeyColumns, Track, hermite, track_columns
 from ..run.fileio import atomic_open, atomic_write_bytes, atomic_write_text
 from . import rig as rig_model
 from . import skeleton as sk
@@ -231,17 +231,17 @@ def _check_times(name: str, path: str, times: Sequence[float] | np.ndarray) -> N
         )
 
 
-# Dense samples per frame the LINEAR keys are chosen among (``linear_keys``), and at most per key interval.
+# Samples per frame the LINEAR keys are chosen among (``linear_keys``), and at most per key interval.
 LINEAR_SAMPLES_PER_FRAME: Final = 8
 _LINEAR_MOST: Final = 512
 # The most a heading turns from one LINEAR rotation key to the next: players blend quaternion
 # components and normalise (Blender), or slerp (spec appendix C); 10 degrees apart the two differ
 # by less than 0.01 degree, so the keys, fitted to the heading, hold for either.
 MAX_LINEAR_TURN_DEG: Final = 10.0
-# The fewest float32 steps (at the interval's end) between two dense samples: their times stay apart in the file.
+# The fewest float32 steps (at the interval's end) between two samples: their times stay apart in the file.
 _F32_STEPS_APART: Final = 3
-# Key intervals whose dense samples are made and fitted at once (memory, not results).
-_LINEAR_INTERVALS: Final = 4096
+# Kept samples evaluated at once (``_LinearFit.values``): memory, not results.
+_LINEAR_ROWS: Final = 1 << 16
 
 
 def linear_keys(track: Track, fps: float, path: str = "") -> Track:
@@ -250,26 +250,47 @@ def linear_keys(track: Track, fps: float, path: str = "") -> Track:
     ``path``: ``translation`` fits the position alone, ``rotation`` the angles alone (each
     sampler its own keys: a heading turns far less often than a foot moves); ``""`` both.
 
-    The curve is sampled ``LINEAR_SAMPLES_PER_FRAME`` times per frame within each key interval
-    (a still interval, equal ends and no tangents, not at all; a long one at most
+    The keys are chosen among samples ``LINEAR_SAMPLES_PER_FRAME`` times per frame within each
+    key interval (a still interval, equal ends and no tangents, not at all; a long one at most
     ``_LINEAR_MOST`` times), every key of the track kept (its kinks: a touch-down, a
-    lift-off), and ``keyfit.fit_keys`` picks the samples to keep (docs/keyframes.md, "glTF 2.0").
-    The keys carry values only (no tangents): a sampler's LINEAR rows.
+    lift-off), by ``keyfit.fit_cubic_chords`` on each interval's cubic (docs/keyframes.md,
+    "glTF 2.0").  The keys carry values only (no tangents): a sampler's LINEAR rows.
     """
+    fit = _linear_fit(track, fps, path)
+    if fit is None:  # one key (or none): the track as it is
+        c = _with_pitch(track)
+        return Track(track.name, KeyColumns(c, np.full(len(c.times), -1, dtype=np.int64)))
+    times, values = fit.times(), np.vstack(list(fit.values()))
+    zero = np.zeros(values.shape)  # no tangents
+    return Track(track.name, KeyColumns(type(fit.columns)(times, values, zero, zero),
+                                        np.full(len(times), -1, dtype=np.int64)))  # fmt: skip
+
+
+def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Iterator[np.ndarray]]:
+    """``linear_keys``' key times and the sampler's rows (``_sampled_rows``' of them), the rows a block at a time.
+
+    What ``_add_sampler`` writes: a long take's keys are never all made at once.
+    """
+    fit = _linear_fit(track, fps, path)
+    if fit is None:  # one key: its own row (a rolling foot's pitch too)
+        c = _with_pitch(track)
+        return c.times, iter([_rows(c.values, path)])
+    return fit.times(), (_rows(values, path) for values in fit.values())
+
+
+def _linear_fit(track: Track, fps: float, path: str) -> _LinearFit | None:
+    """``linear_keys``' fit: which samples of which key intervals are kept (None: fewer than two keys)."""
     c = _with_pitch(track)
     n_keys = len(c.times)
     width = c.values.shape[1]
     if n_keys < 2:
-        return Track(track.name, KeyColumns(c, np.full(n_keys, -1, dtype=np.int64)))
+        return None
     tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
     turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
     # The columns this sampler holds (the others are another sampler's, fitted there).
     fitted = np.arange(width) if not path else np.arange(3) if path == "translation" else np.arange(3, width)
     with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
-        times, values = _linear_pieces(c, fps, fitted, tolerance[fitted], turn[fitted])
-    out_t, out_v = np.concatenate(times), np.vstack(values)
-    zero = np.zeros_like(out_v)
-    return Track(track.name, KeyColumns(type(c)(out_t, out_v, zero, zero), np.full(len(out_t), -1, dtype=np.int64)))
+        return _LinearFit.of(c, fps, fitted, tolerance[fitted], turn[fitted])
 
 
 def _with_pitch(track: Track) -> Any:
@@ -283,53 +304,54 @@ def _with_pitch(track: Track) -> Any:
                    np.hstack([c.out_tangents, rate_out]))  # fmt: skip
 
 
-def _linear_pieces(c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray,
-                   turn: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
-    """``linear_keys``' kept times and values, ``_LINEAR_INTERVALS`` key intervals at a time (columns ``fitted``)."""
-    n_keys = len(c.times)
-    times, values = [], []
-    for start in range(0, n_keys - 1, _LINEAR_INTERVALS):
-        part = np.arange(start, min(start + _LINEAR_INTERVALS, n_keys - 1))
-        dense_t, dense_v, dense_m, own = _dense_samples(c, part, fps, fitted)
-        kept = fit_keys(dense_t, dense_v[:, fitted], tolerance, slopes=dense_m, keep=own, max_step=turn,
-                        linear=True)  # fmt: skip
-        kept = kept if start + len(part) == n_keys - 1 else kept[:-1]
-        times.append(dense_t[kept])
-        values.append(dense_v[kept])
-    return times, values
+class _LinearFit(NamedTuple):
+    """The samples ``linear_keys`` keeps: key k is sample ``j[k]`` of key interval ``piece[k]``."""
 
+    columns: Any  # the track's columns (``_with_pitch``)
+    piece: np.ndarray
+    j: np.ndarray
+    counts: np.ndarray  # samples per key interval
+    dt: np.ndarray
 
-def _dense_samples(c: Any, part: np.ndarray, fps: float, fitted: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Key intervals ``part`` densely sampled (``linear_keys``): times, values, slopes of ``fitted``, the keys' own.
+    @classmethod
+    def of(cls, c: Any, fps: float, fitted: np.ndarray, tolerance: np.ndarray, turn: np.ndarray) -> _LinearFit:
+        """The fit of the columns ``fitted`` of the track's columns ``c``."""
+        t = c.times
+        a = np.arange(len(t) - 1)
+        b = a + 1
+        dt = t[b] - t[a]
+        still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
+                 & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
+        count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
+        # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
+        fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
+        count = np.clip(np.minimum(count, fewest), 1, None)
+        count = np.where(np.isfinite(count), count, 1).astype(np.int64)
+        # Each interval's Hermite as a cubic in s (hermite's polynomial; tangents per second, scaled by dt).
+        p0, p1 = c.values[a][:, fitted], c.values[b][:, fitted]
+        m0, m1 = c.out_tangents[a][:, fitted] * dt[:, None], c.in_tangents[b][:, fitted] * dt[:, None]
+        cubics = np.stack([p0, m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1], axis=1)
+        piece, j = fit_cubic_chords(cubics, count, tolerance, max_step=turn)
+        return cls(c, piece, j, count, dt)
 
-    A function of its own so that its temporaries (the interval ends per sample) are gone
-    before the samples are fitted.  The slopes only guide the fit: of its columns alone.
-    """
-    t = c.times
-    a, b = part, part + 1
-    dt = t[b] - t[a]
-    still = ((c.values[a] == c.values[b]).all(axis=1) & (c.out_tangents[a] == 0).all(axis=1)
-             & (c.in_tangents[b] == 0).all(axis=1))  # fmt: skip
-    count = np.where(still, 1, np.clip(np.ceil(dt * fps * LINEAR_SAMPLES_PER_FRAME), 1, _LINEAR_MOST))
-    # Samples (and so keys) stay distinct float32 times: a few float32 steps apart, far into a long take.
-    fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
-    count = np.clip(np.minimum(count, fewest), 1, None)
-    count = np.where(np.isfinite(count), count, 1).astype(np.int64)
-    seg = np.repeat(np.arange(len(part)), count)
-    j = np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
-    s = (j / count[seg])[:, None]
-    ia, ib = a[seg], b[seg]
-    args = (c.values[ia], c.out_tangents[ia], c.values[ib], c.in_tangents[ib], dt[seg][:, None])
-    curve, slope = cast(Callable[..., np.ndarray], hermite), cast(Callable[..., np.ndarray], hermite_slope)
-    first = j[:, None] == 0
-    # The piece's last key closes it (and begins the next piece: kept once, by ``_linear_pieces``).
-    dense_v = np.vstack([np.where(first, args[0], curve(*args, s)), c.values[b[-1]]])
-    args = tuple(a[:, fitted] for a in args[:4]) + args[4:]
-    dense_m = np.vstack([np.where(first, args[1], slope(*args, s)), c.in_tangents[b[-1], fitted]])
-    dense_t = np.append(np.where(j == 0, t[ia], t[ia] + s[:, 0] * dt[seg]), t[b[-1]])
-    own = np.append(np.flatnonzero(j == 0), len(dense_t) - 1)
-    return dense_t, dense_v, dense_m, own
+    def times(self) -> np.ndarray:
+        """The kept samples' times, and the last key's."""
+        t, piece, j = self.columns.times, self.piece, self.j
+        with np.errstate(all="ignore"):  # a non-finite time is refused, naming it, by ``_check_times``
+            inner = t[piece] + (j / self.counts[piece]) * self.dt[piece]
+        return np.append(np.where(j == 0, t[piece], inner), t[-1])
+
+    def values(self) -> Iterator[np.ndarray]:
+        """The kept samples' values (all columns; a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's."""
+        c, curve = self.columns, cast(Callable[..., np.ndarray], hermite)
+        for start in range(0, len(self.piece), _LINEAR_ROWS):
+            at, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
+            s = (j / self.counts[at])[:, None]
+            with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
+                inner = curve(c.values[at], c.out_tangents[at], c.values[at + 1], c.in_tangents[at + 1],
+                              self.dt[at][:, None], s)  # fmt: skip
+            yield np.where(j[:, None] == 0, c.values[at], inner)
+        yield c.values[-1:]
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
@@ -340,13 +362,18 @@ def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
     ``heading_quaternion`` on arrays, the same operations (``_rotation_rows``).
     """
     columns = track_columns(track)
+    return columns.times, _rows(columns.values, path)
+
+
+def _rows(values: np.ndarray, path: str) -> np.ndarray:
+    """A sampler's rows of keys' values (x, y, z, heading[, pitch]): glTF translations, or rotation quaternions."""
     if path == "translation":
-        return columns.times, _world_to_gltf_rows(columns.values[:, :3])
-    if columns.values.shape[1] > 4:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
-        return columns.times, np.column_stack(pitched_quaternion(columns.values[:, 3], columns.values[:, 4]))
-    rows = np.zeros((len(columns.times), 4))  # x and z stay 0
-    rows[:, 1], rows[:, 3] = _half_heading(columns.values[:, 3])
-    return columns.times, rows
+        return _world_to_gltf_rows(values[:, :3])
+    if values.shape[1] > 4:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
+        return np.column_stack(pitched_quaternion(values[:, 3], values[:, 4]))
+    rows = np.zeros((len(values), 4))  # x and z stay 0
+    rows[:, 1], rows[:, 3] = _half_heading(values[:, 3])
+    return rows
 
 
 def build_gltf(
@@ -397,8 +424,7 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
             continue
         times = None  # a sampled track's key times' accessor, shared by the node's two samplers
         for path in ("translation", "rotation"):
-            keyed = track if sampled else linear_keys(track, anim.params.fps, path)
-            sampler = _add_sampler(buf, name, keyed, path, times)
+            sampler = _add_sampler(buf, name, track, path, times, None if sampled else anim.params.fps)
             times = sampler["input"] if sampled else None
             samplers.append(sampler)
             channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": path}})
@@ -435,14 +461,16 @@ def _build(anim: Animation, *, buffer_uri: str | None, sampled: bool, rig: LegMo
     return doc, buf
 
 
-def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, times_accessor: int | None) -> dict[str, Any]:
+def _add_sampler(buf: _Buffer, name: str, track: Track, path: str, times_accessor: int | None,
+                 fps: float | None) -> dict[str, Any]:  # fmt: skip
     """Track ``name``'s ``translation`` or ``rotation`` keys in the buffer, as a LINEAR sampler (``_build``).
 
     ``times_accessor``: the key times already in the buffer (the node's other sampler), or
-    None to add them.  A function of its own, so that a long take's rows are gone before the
-    next ones (and the figure's bake) are made.
+    None to add them.  ``fps``: the fewest keys that follow the curve (``linear_keys``, their
+    rows made a block at a time); None: the track's own keys.  A function of its own, so that
+    a long take's rows are gone before the next ones (and the figure's bake) are made.
     """
-    times, rows = _sampled_rows(track, path)
+    times, rows = _sampled_rows(track, path) if fps is None else _linear_rows(track, fps, path)
     if times_accessor is None:
         _check_times(name, path, times)
         times_accessor = buf.add(times, "SCALAR", f"track {name!r} key times", bounds=True)
@@ -544,17 +572,25 @@ _PART_NAMES: Final = {"body": "figure body", "left": "figure left side", "right"
 # ``_GLTF_SIGNS[i]`` times the unit vector along world axis ``_GLTF_AXES[i]``.
 _GLTF_AXES: Final = np.argmax(np.abs(_WORLD_TO_GLTF), axis=1)
 _GLTF_SIGNS: Final = _WORLD_TO_GLTF[np.arange(3), _GLTF_AXES]
+# The figure's joints that turn in their parent: each has a rotation channel (``skeleton.RIGID_JOINTS`` do not).
+_MOVING_JOINTS: Final = [j for j, name in enumerate(sk.JOINTS) if name not in sk.RIGID_JOINTS]
 
 
-def _rotations_to_gltf(m: np.ndarray) -> np.ndarray:
-    """``_WORLD_TO_GLTF @ m @ _WORLD_TO_GLTF.T`` for matrices ``m`` (..., 3, 3), the very floats, without matmuls.
+assert np.linalg.det(_WORLD_TO_GLTF) == 1.0, "a proper rotation: quaternions convert by their vector part"
 
-    Each element of that product is one element of ``m`` times +-1 (the other products
-    are by exact zeros); the matmul adds those zeros to it, which changes nothing but a
-    -0.0 into 0.0, hence the ``+ 0.0``.  A stack of 3x3 matmuls is several times slower.
+
+def _quaternions_to_gltf(q: np.ndarray) -> np.ndarray:
+    """Quaternions (x, y, z, w) (..., 4) of world rotations R as those of ``_WORLD_TO_GLTF @ R @ _WORLD_TO_GLTF.T``.
+
+    Conjugating a rotation by the proper rotation C turns its axis by C and keeps its angle,
+    so the quaternion's vector part is C times it and w stays (Shoemake, "Animating rotation
+    with quaternion curves", SIGGRAPH 1985; Kuipers, "Quaternions and Rotation Sequences",
+    5.10): C reorders axes and signs, so no product is formed.
     """
-    picked = m.take(_GLTF_AXES, axis=-2).take(_GLTF_AXES, axis=-1)
-    return picked * (_GLTF_SIGNS[:, None] * _GLTF_SIGNS[None, :]) + 0.0
+    out = np.empty_like(q)
+    out[..., :3] = q[..., _GLTF_AXES] * _GLTF_SIGNS
+    out[..., 3] = q[..., 3]
+    return out
 
 
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
@@ -687,8 +723,7 @@ def _add_figure(doc: dict[str, Any], buf: _Buffer, anim: Animation, figure: sk.F
     interpolation = "LINEAR" if len(times) > 1 else "STEP"
     time_accessor = _add_array(buf, times, "SCALAR", _FLOAT, "figure frame times", bounds=True)
     animation = doc["animations"][0]
-    rigid = {sk.JOINTS.index(name) for name in sk.RIGID_JOINTS}
-    channels = [(0, "translation")] + [(j, "rotation") for j in range(len(sk.JOINTS)) if j not in rigid]
+    channels = [(0, "translation")] + [(j, "rotation") for j in _MOVING_JOINTS]
     for j, path in channels:
         kind = "VEC3" if path == "translation" else "VEC4"
         values = root_path if path == "translation" else rotations(j)  # one joint's frames at a time
@@ -723,34 +758,38 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
     the document.
 
     Returns:
-        (joint -> its quaternions (frames, 4) float32, read back from ``scratch``; the first
-        frame's (joints, 4); root path; frames out of reach; worst shortfall).
+        (joint with a channel -> its quaternions (frames, 4) float32, read back from ``scratch``;
+        the first frame's (joints, 4); root path; frames out of reach; worst shortfall).
     """
     c = _WORLD_TO_GLTF
     n_joints = len(sk.JOINTS)
+    moving = _MOVING_JOINTS  # the joints with a channel: only theirs are stored per frame
+    slot = {j: k for k, j in enumerate(moving)}
     frames, quaternion = len(times), 4 * np.dtype(np.float32).itemsize  # bytes of one stored quaternion
     first = np.empty((n_joints, 4))
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
     shortfall: dict[str, float] = {}
     previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
-    sign = np.ones((n_joints, 1))
+    sign = np.ones((len(moving), 1))
     pitch = sample_pitch(anim, times)  # once: a track's pitch keys cost as much to read as to sample
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
         pose = sk.pose_targets(targets, figure)
-        raw = rig_model.quaternions(_rotations_to_gltf(pose.local_rotation))  # the same rotations, in glTF's axes
-        signed = rig_model.continuous(raw if previous is None else np.concatenate([previous[None], raw]))
-        piece = (signed if previous is None else signed[1:]) * sign
-        if previous is None:
-            first[:] = piece[0]
+        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
+        if previous is None:  # every joint's rest rotation in the document: the first frame's
+            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
+        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
+        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
+                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
+        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
         stored = piece.astype(np.float32)
-        for j in range(n_joints):  # joint j's frames are at [j * frames, (j + 1) * frames)
-            scratch.seek((j * frames + start) * quaternion)
-            scratch.write(np.ascontiguousarray(stored[:, j]).tobytes())
-        previous = raw[-1]
-        sign = np.where(np.sum(piece[-1] * raw[-1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
+        for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
+            scratch.seek((k * frames + start) * quaternion)
+            scratch.write(np.ascontiguousarray(stored[:, k]).tobytes())
+        previous = raw[:, -1]
+        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
         for foot, ok in pose.legs.reached.items():
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
@@ -758,7 +797,7 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
 
     def rotations(j: int) -> np.ndarray:
-        scratch.seek(j * frames * quaternion)
+        scratch.seek(slot[j] * frames * quaternion)
         data = scratch.read(frames * quaternion)
         if len(data) != frames * quaternion:
             raise OSError(f"glTF export: the figure's scratch file gave {len(data)} bytes, not {frames * quaternion}")

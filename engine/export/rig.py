@@ -20,13 +20,14 @@ The figure the glTF export skins and the window's 3D preview draws, posed per fr
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import TINY, Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction, unit
+from ..motion.ik import Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color
@@ -59,25 +60,41 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     >>> [round(float(c), 6) for c in quaternions(rot_z(np.array(90.0)))]
     [0.0, 0.0, 0.707107, 0.707107]
     """
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
-    # 4 q_i^2 for i = w, x, y, z, from the diagonal.
-    four = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
-    pick = np.argmax(four, axis=-1)
-    r = 0.5 * np.sqrt(np.maximum(np.take_along_axis(four, pick[..., None], -1)[..., 0], TINY))  # the largest |q_i|
-    a = m[..., 2, 1] - m[..., 1, 2]  # 4 w x
-    b = m[..., 0, 2] - m[..., 2, 0]  # 4 w y
-    c = m[..., 1, 0] - m[..., 0, 1]  # 4 w z
-    xy = m[..., 0, 1] + m[..., 1, 0]  # 4 x y
-    xz = m[..., 0, 2] + m[..., 2, 0]
-    yz = m[..., 1, 2] + m[..., 2, 1]
-    k = 0.25 / r
-    ak, bk, ck, xyk, xzk, yzk = a * k, b * k, c * k, xy * k, xz * k, yz * k
-    # Each row: the quaternion from w, x, y or z; the one ``pick`` says is taken.
-    rows = ((ak, bk, ck, r), (r, xyk, xzk, ak), (xyk, r, yzk, bk), (xzk, yzk, r, ck))
-    q = np.empty((*r.shape, 4))
-    for component in range(4):  # each component chosen among its four candidates (no stack of them all)
-        q[..., component] = np.choose(pick, [row[component] for row in rows])
-    return unit(q)[0]
+    shape = m.shape[:-2]
+    # Element by element, each a contiguous row of all the matrices (strided element access is several times slower).
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = np.ascontiguousarray(np.reshape(m, (-1, 9)).T)
+    # 4 q_i^2 for i = w, x, y, z, from the diagonal; the largest of them (the first of equal ones).
+    four = (1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22)
+    pick, best = np.zeros(len(m00), dtype=np.int8), four[0]
+    for i in (1, 2, 3):
+        larger = four[i] > best
+        pick, best = np.where(larger, np.int8(i), pick), np.where(larger, four[i], best)
+    a = m21 - m12  # 4 w x
+    b = m02 - m20  # 4 w y
+    c = m10 - m01  # 4 w z
+    xy = m01 + m10  # 4 x y
+    xz = m02 + m20
+    yz = m12 + m21
+    fw, fx, fy, fz = four
+    # Each row: 4 q_i times the quaternion, from the largest |q_i| (i = w, x, y, z; ``pick`` says which),
+    # made a unit quaternion below: no root and no division by a small number.
+    rows = ((a, b, c, fw), (fx, xy, xz, a), (xy, fy, yz, b), (xz, yz, fz, c))
+    is_x, is_y, is_z = pick == 1, pick == 2, pick == 3
+    q = np.empty((4, len(m00)))
+    for k in range(4):  # each component the picked row's: the very float, no arithmetic on it
+        q[k] = np.where(is_z, rows[3][k], np.where(is_y, rows[2][k], np.where(is_x, rows[1][k], rows[0][k])))
+    q /= np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])  # unit (the picked 4 q_i^2 >= 1: no zero)
+    return np.ascontiguousarray(q.T).reshape(*shape, 4)
+
+
+def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``rotations @ m`` for a stack of 3x3 matrices (..., 3, 3) and one vector (3,) or matrix (3, 3) ``m``.
+
+    As one matrix product of all their rows (BLAS), several times faster than NumPy's
+    stacked 3x3 products; the same sums of three products each.
+    """
+    rows = np.ascontiguousarray(rotations).reshape(-1, 3) @ m
+    return rows.reshape(rotations.shape[:-1] if m.ndim == 1 else rotations.shape)
 
 
 def continuous(q: np.ndarray) -> np.ndarray:
@@ -212,7 +229,6 @@ class Pose:
         targets: what it was posed from.
         rotation: (N, J, 3, 3) world rotation of each joint's frame.
         position: (N, J, 3) world position of each joint.
-        local_rotation: (N, J, 3, 3) each joint's rotation in its parent's frame.
         reached: foot -> (N,) the ankle is on its target.
         shortfall: foot -> (N,) metres from the ankle to its target.
     """
@@ -220,9 +236,13 @@ class Pose:
     targets: Targets
     rotation: np.ndarray
     position: np.ndarray
-    local_rotation: np.ndarray
     reached: dict[str, np.ndarray]
     shortfall: dict[str, np.ndarray]
+
+    @functools.cached_property
+    def local_rotation(self) -> np.ndarray:
+        """(N, J, 3, 3) each joint's rotation in its parent's frame (made when first read: the humanoid does not)."""
+        return np.moveaxis(local_rotations(np.moveaxis(self.rotation, 1, 0), PARENTS), 0, 1)
 
     def unreachable(self) -> dict[str, list[int]]:
         """Foot -> the frame numbers (indices into ``targets.times``) where the target is out of reach."""
@@ -233,26 +253,40 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
     """Pose the skeleton on sampled targets by two-bone IK."""
     n = len(targets.times)
     offsets = rest_offsets(legs)
-    rot = np.zeros((n, len(JOINTS), 3, 3))
-    pos = np.zeros((n, len(JOINTS), 3))
+    # Joint-major (J, N, ...): each joint's frames one contiguous block, so the stacked 3x3
+    # products below run on contiguous operands; the Pose holds (N, J, ...) views of them.
+    rot = np.empty((len(JOINTS), n, 3, 3))
+    pos = np.empty((len(JOINTS), n, 3))
     hips_rot = rot_z(targets.pelvis_heading_deg)
-    rot[:, 0], pos[:, 0] = hips_rot, targets.pelvis
-    rot[:, 1], pos[:, 1] = hips_rot, targets.pelvis + hips_rot @ offsets[1]
+    rot[0], pos[0] = hips_rot, targets.pelvis
+    rot[1], pos[1] = hips_rot, targets.pelvis + times_constant(hips_rot, offsets[1])
     forward = toe_direction(targets.pelvis_heading_deg)
     reached, shortfall = {}, {}
     for foot, (thigh, shin, ankle) in LEG_JOINTS.items():
-        hip = targets.pelvis + hips_rot @ offsets[thigh]
+        hip = targets.pelvis + times_constant(hips_rot, offsets[thigh])
         heading = targets.foot_heading_deg[foot]
         leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
-        rot[:, thigh], pos[:, thigh] = leg.thigh, hip
-        rot[:, shin], pos[:, shin] = leg.shin, leg.knee
-        rot[:, ankle], pos[:, ankle] = rot_z(heading) @ rot_x(targets.pitch(foot)), leg.ankle  # heading, then pitch
+        rot[thigh], pos[thigh] = leg.thigh, hip
+        rot[shin], pos[shin] = leg.shin, leg.knee
+        rot[ankle], pos[ankle] = rot_z(heading) @ rot_x(targets.pitch(foot)), leg.ankle  # heading, then pitch
         reached[foot], shortfall[foot] = leg.reached, leg.shortfall
-    local = rot.copy()
-    for j, parent in enumerate(PARENTS):
-        if parent >= 0:
-            local[:, j] = np.swapaxes(rot[:, parent], -1, -2) @ rot[:, j]
-    return Pose(targets, rot, pos, local, reached, shortfall)
+    return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
+
+
+def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = ()) -> np.ndarray:
+    """Each joint's rotation in its parent's frame, ``R_parent^T R_joint``, of joint-major world rotations (J, N, 3, 3).
+
+    The root's is its world rotation; the ``rigid`` joints' (turned as their parents are) the identity.
+    """
+    local = np.empty_like(world)
+    for j, parent in enumerate(parents):
+        if j in rigid:
+            local[j] = np.eye(3)
+        elif parent >= 0:
+            np.matmul(np.swapaxes(world[parent], -1, -2), world[j], out=local[j])
+        else:
+            local[j] = world[j]
+    return local
 
 
 def pose_animation(anim: Animation, times: Any, legs: LegModel) -> Pose:
