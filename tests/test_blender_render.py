@@ -6,6 +6,8 @@ PNG by pixels: the floor plan, soles of both feet's colours, and the figure's li
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import subprocess
 from pathlib import Path
@@ -40,7 +42,11 @@ def test_the_demo_take_renders_in_blender_with_its_soles_and_figure(tmp_path, mo
         cwd=tmp_path, env={**os.environ, "HOME": str(tmp_path / "home")}, capture_output=True, text=True,
         timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "wrote render.png (frame 360" in proc.stdout  # the take's last frame: 11.92 s at 30 fps, from frame 1
+    # The take's last frame, from frame 1: its last key (the importer's frame_end, blender_addon/scene.py).
+    keyframes = json.loads((tmp_path / "penwalk-demo" / "demo.keyframes.json").read_text(encoding="utf-8"))
+    fps = keyframes["params"]["fps"]
+    last = max(track["keys"][-1]["t"] for track in keyframes["tracks"].values() if track["keys"])
+    assert f"wrote render.png (frame {math.ceil(1 + last * fps - 1e-6)}," in proc.stdout
     image = np.asarray(Image.open(tmp_path / "render.png").convert("RGB"))
     assert image.shape == (270, 480, 3)
     total = image.shape[0] * image.shape[1]
