@@ -1765,6 +1765,113 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
 
 
 def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
+    whole = _uncut(steps) if params.foot_mode == "roll" and params.pelvis_mode == "ride" else steps
+    anim = _synthesize_steps(whole, params)
+    if whole is not steps:  # the contacts the take cut run on beyond it: the tracks end where the take does
+        t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
+        for track in anim.tracks.values():
+            _trim(track, t0, t1)
+        real = {s.index: s for s in steps}
+        anim.footsteps = [dict(f, start=real[f["footprint"]].start, end=real[f["footprint"]].end)
+                          for f in anim.footsteps]  # fmt: skip
+    return anim
+
+
+def _median(values: list[float]) -> float:
+    values = sorted(values)
+    n = len(values)
+    return values[n // 2] if n % 2 else 0.5 * (values[n // 2 - 1] + values[n // 2])
+
+
+def _uncut(steps: list[_Step]) -> list[_Step]:
+    """The steps with each contact the take's start or end cut in a walk lengthened to the take's median contact.
+
+    A foot's first footprint that starts with the take, is shorter than the take's median
+    contact (of the footprints inside it) and overlaps the other foot's contact (double
+    support: walking) began before the take: it is taken to have lasted the median, and so
+    its roll and its pelvis key are a walking stride's, not a standing start's; the same for a
+    last footprint ending with the take (docs/motion.md, "A take's start and end").  The
+    steps themselves when none is cut (a new list otherwise).
+    """
+    if len(steps) < 3:
+        return steps
+    t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
+    inside = [s.end - s.start for s in steps if s.start > t0 + _SAME_TIME_S and s.end < t1 - _SAME_TIME_S]
+    if not inside:
+        return steps
+    median = _median(inside)
+    out = list(steps)
+
+    def overlaps(s: _Step) -> bool:
+        return any(o.foot != s.foot and o.start < s.end and o.end > s.start for o in steps)
+
+    for foot in FEET:
+        own = [i for i, s in enumerate(steps) if s.foot == foot]
+        if not own:
+            continue
+        first, last = own[0], own[-1]
+        s = out[first]
+        if abs(s.start - t0) <= _SAME_TIME_S and s.end - s.start < median and overlaps(s):
+            out[first] = replace(s, start=s.end - median)
+        s = out[last]
+        if abs(s.end - t1) <= _SAME_TIME_S and s.end - s.start < median and overlaps(s):
+            out[last] = replace(s, end=s.start + median)
+    if all(a is b for a, b in zip(out, steps, strict=True)):
+        return steps
+    out.sort(key=lambda s: (s.start, s.foot, s.index))
+    return out
+
+
+def _trim(track: Track, t0: float, t1: float) -> None:
+    """The track from ``t0`` to ``t1`` only (in place): keys outside dropped, each end keyed on the curve.
+
+    A key at an end has the curve's value and slope there (pitch too), so the cubic piece it
+    splits is the same curve: within the span nothing moves.
+    """
+    keys = track.keys
+    if len(keys) < 2:
+        return
+    columns = _columns(track)
+    times = columns.times
+    if times[0] >= t0 - _SAME_TIME_S and times[-1] <= t1 + _SAME_TIME_S:
+        return
+    at = np.array([max(t0, times[0]), min(t1, times[-1])])
+    value = _evaluate_columns(columns, at)
+    slope = _evaluate_columns(columns, at, velocity=True)
+    inside = np.flatnonzero((times > at[0] + _SAME_TIME_S) & (times < at[1] - _SAME_TIME_S))
+    if isinstance(keys, KeyColumns):
+        prints = np.concatenate([[-1], keys.footprints[inside], [-1]])
+        if times[0] >= t0 - _SAME_TIME_S:
+            prints[0] = keys.footprints[0]
+        if times[-1] <= t1 + _SAME_TIME_S:
+            prints[-1] = keys.footprints[-1]
+        rows = (np.vstack([value[:1], columns.values[inside], value[1:]]),
+                np.vstack([slope[:1], columns.in_tangents[inside], slope[1:]]),
+                np.vstack([slope[:1], columns.out_tangents[inside], slope[1:]]))
+        track.keys = KeyColumns(_Columns(np.concatenate([at[:1], times[inside], at[1:]]), *rows), prints)
+        return
+    pitch = _Columns(times, np.array([k.pitch_deg for k in keys]).reshape(-1, 1),
+                     np.array([k.pitch_in_tangent for k in keys]).reshape(-1, 1),
+                     np.array([k.pitch_out_tangent for k in keys]).reshape(-1, 1))  # fmt: skip
+    p, dp = _evaluate_columns(pitch, at)[:, 0], _evaluate_columns(pitch, at, velocity=True)[:, 0]
+    ends = []
+    for e, piece in enumerate((int(np.searchsorted(times, at[0], side="right")) - 1,
+                               int(np.searchsorted(times, at[1], side="left")))):  # fmt: skip
+        piece = min(max(piece, 0), len(keys) - 1)
+        near = keys[piece]
+        if abs(near.time_s - at[e]) <= _SAME_TIME_S:
+            ends.append(near)
+            continue
+        other = keys[min(piece + 1, len(keys) - 1)] if e == 0 else keys[max(piece - 1, 0)]
+        footprint = near.footprint if near.footprint is not None else other.footprint
+        x, y, z, h = value[e].tolist()
+        vx, vy, vz, vh = slope[e].tolist()
+        ends.append(Key(float(at[e]), (x, y, z), h, (vx, vy, vz), (vx, vy, vz), vh, vh, footprint,
+                        float(p[e]), float(dp[e]), float(dp[e])))  # fmt: skip
+    track.keys = [ends[0], *(keys[i] for i in inside.tolist()), ends[1]]
+
+
+def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
     pauses = _pauses(steps, params)
     held = [p for p in pauses if p.held]
     by_foot = [[s for s in steps if s.foot == foot] for foot in FEET]
