@@ -926,10 +926,12 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     z = params.pelvis_height_m
     values = np.column_stack([xs, ys, np.full(len(times), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([sx, sy, np.zeros(len(times)), _pchip_slopes(times, hs)]).reshape(-1, 4)
+    ridden = np.empty(0)  # the ride's keys: its height spline's knots among them, kept (C2 there)
     if params.pelvis_mode == "ride" and merged:
         times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
                                                       feet, params)  # fmt: skip
         tangents = tangents.copy()
+        ridden = times
     if params.pelvis_mode != "fixed" and merged:
         times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
                                                        feet, params)  # fmt: skip
@@ -944,7 +946,8 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
             values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
             tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
     if len(times) > len(merged):  # dense knots (the reach lowering): the fewest keys that give the same curve
-        kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents, keep=footprints >= 0)
+        kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents,
+                        keep=(footprints >= 0) | np.isin(times, ridden))  # fmt: skip
         times, values, tangents, footprints = times[kept], values[kept], tangents[kept], footprints[kept]
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
 
@@ -1430,8 +1433,9 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
         if g == "flight":
             running[k] = running[k + 1] = True
     # The pelvis's own keys: standing height over the support (or a run's compression, below).
-    z_t = pelvis.times.tolist()
-    z_v = np.minimum(top, ceiling(pelvis.times) - _LOWER_MARGIN_M).tolist()
+    over = _over_pivots(steps, pelvis, footprints, by_index, gaits, foot)
+    z_t = over.tolist()
+    z_v = np.minimum(top, ceiling(over) - _LOWER_MARGIN_M).tolist()
     # A held pause's keys (no footprint, one pose over the planted feet): one height, the lower, held across it.
     held = footprints < 0
     for j in np.flatnonzero(held[:-1] & held[1:]).tolist():
@@ -1493,6 +1497,36 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     _compress_runs(t_all, v_all, slopes, kind_all)
     height = _Columns(t_all, v_all.reshape(-1, 1), slopes.reshape(-1, 1), slopes.reshape(-1, 1))
     return _with_height(pelvis, footprints, height, 0.0)
+
+
+def _over_pivots(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, by_index: dict[int, int],
+                 gaits: list[str], foot: FootModel) -> np.ndarray:  # fmt: skip
+    """Per pelvis key, the instant of its height key: walking, when the pelvis passes over its stance foot's pivot.
+
+    The pendulum is highest over its pivot, the centre of pressure, which rolls at a steady
+    rate from the heel at heel strike to the toe tip at toe-off (``pendulum_rise``'s pivot);
+    the pelvis moves on at its key's velocity.  Where they meet inside the contact is the
+    high (docs/motion.md, "The pelvis rides").  Only a stance between two double supports
+    vaults so: a key without a footprint, a take's first or last footprint's, a run's, or one
+    whose pelvis does not outpace the pivot keeps its own instant.
+    """
+    over = pelvis.times.copy()
+    for j, fp in enumerate(footprints.tolist()):
+        k = by_index.get(fp, -1) if fp >= 0 else -1
+        if not 0 < k < len(steps) - 1 or gaits[k - 1] != "double" or gaits[k] != "double":
+            continue
+        s = steps[by_index[fp]]
+        duration = s.end - s.start
+        vx, vy = float(pelvis.out_tangents[j, 0]), float(pelvis.out_tangents[j, 1])
+        speed = math.hypot(vx, vy)
+        roll = (foot.heel_m + foot.toe_m) / duration if duration > 0 else math.inf  # the pivot's speed, m/s
+        if speed <= roll:
+            continue
+        ahead = (vx * (pelvis.values[j, 0] - s.x) + vy * (pelvis.values[j, 1] - s.y)) / speed
+        # ahead + speed (t - t_key) = -heel + roll (t - start)
+        t = (speed * over[j] - ahead - foot.heel_m - roll * s.start) / (speed - roll)
+        over[j] = min(max(t, s.start), s.end)
+    return over
 
 
 def pendulum_rise(a: Any, b: Any, heading_deg: float, leg_m: float, foot: FootModel) -> float:
@@ -1765,7 +1799,7 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
 
 
 def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
-    whole = _uncut(steps) if params.foot_mode == "roll" and params.pelvis_mode == "ride" else steps
+    whole = _uncut(steps, 1.0 / params.fps) if params.foot_mode == "roll" and params.pelvis_mode == "ride" else steps
     anim = _synthesize_steps(whole, params)
     if whole is not steps:  # the contacts the take cut run on beyond it: the tracks end where the take does
         t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
@@ -1783,11 +1817,11 @@ def _median(values: list[float]) -> float:
     return values[n // 2] if n % 2 else 0.5 * (values[n // 2 - 1] + values[n // 2])
 
 
-def _uncut(steps: list[_Step]) -> list[_Step]:
+def _uncut(steps: list[_Step], frame_s: float) -> list[_Step]:
     """The steps with each contact the take's start or end cut in a walk lengthened to the take's median contact.
 
     A foot's first footprint that starts with the take, is shorter than the take's median
-    contact (of the footprints inside it) and overlaps the other foot's contact (double
+    contact (of the footprints inside it) by a frame (``frame_s``) or more and overlaps the other foot's contact (double
     support: walking) began before the take: it is taken to have lasted the median, and so
     its roll and its pelvis key are a walking stride's, not a standing start's; the same for a
     last footprint ending with the take (docs/motion.md, "A take's start and end").  The
@@ -1800,6 +1834,7 @@ def _uncut(steps: list[_Step]) -> list[_Step]:
     if not inside:
         return steps
     median = _median(inside)
+    short = median - frame_s
     out = list(steps)
 
     def overlaps(s: _Step) -> bool:
@@ -1811,10 +1846,10 @@ def _uncut(steps: list[_Step]) -> list[_Step]:
             continue
         first, last = own[0], own[-1]
         s = out[first]
-        if abs(s.start - t0) <= _SAME_TIME_S and s.end - s.start < median and overlaps(s):
+        if abs(s.start - t0) <= _SAME_TIME_S and s.end - s.start <= short and overlaps(s):
             out[first] = replace(s, start=s.end - median)
         s = out[last]
-        if abs(s.end - t1) <= _SAME_TIME_S and s.end - s.start < median and overlaps(s):
+        if abs(s.end - t1) <= _SAME_TIME_S and s.end - s.start <= short and overlaps(s):
             out[last] = replace(s, end=s.start + median)
     if all(a is b for a, b in zip(out, steps, strict=True)):
         return steps
