@@ -302,19 +302,27 @@ def test_the_pelvis_rides_over_the_stance_foot_and_sways_toward_it():
     # before mid-stance, so at mid-stance it is ahead of it along the path as people's is (5.9-11.1 cm
     # in the CMU walks, docs/motion.md; the old phase 0.2 / weight 0.5 rule put it 9 cm behind): the
     # keys lead by PELVIS_LEAD (0.1) of the contact at 1.3 m/s, 8.4 cm, on the weighted pose (1.7 cm
-    # ahead: the swinging foot leaves from its toe tip, ahead of its footprint); and a quarter of the
-    # feet's 0.2 m spacing toward it: a 5 cm side-to-side sway (people: 4.7-5.6 cm; the old rule: 0).
+    # ahead: the swinging foot leaves from its toe tip, ahead of its footprint); and toward it by the
+    # lateral inverted pendulum's share of the feet's 0.2 m spacing (the old rule: 0).
     steps = normal_walk()
-    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    params = KeyframeParams(leg_length_m=0.87)
+    anim = synthesize(steps, params)
     pelvis = anim.tracks["pelvis"]
     lead = keyframes.PELVIS_LEAD * (steps[0]["end"] - steps[0]["start"]) * 1.3
+    # The share by hand: 0.7 m steps at 1.3 m/s take T = 0.538 s; the pendulum is the standing leg,
+    # hip over ankle, l = 0.87 cos 10 deg; 1 - 1 / cosh(T / 2 sqrt(g / l)) (Hof et al. 2005).
+    share = 1 - 1 / math.cosh(0.7 / 1.3 / 2 * math.sqrt(9.81 / (0.87 * math.cos(math.radians(10)))))
+    assert share == pytest.approx(0.31, abs=0.005)
+    assert keyframes.pelvis_weight_of(steps, params) == pytest.approx((1 + share) / 2, abs=1e-3)
     for s in steps[2:-2]:
         x, y, _z, _h = evaluate(pelvis, (s["start"] + s["end"]) / 2)
         assert lead <= y - s["y"] <= lead + 0.02
-        assert x == pytest.approx(s["x"] * 0.25, abs=1e-3)  # (2 x 0.625 - 1) / 2 of the way to x = -/+0.1
+        assert x == pytest.approx(s["x"] * share, abs=1e-3)  # share / 2 of the way to x = -/+0.1
     mid = [t for t in frange(steps[2]["start"], steps[-3]["end"], 30)]
     sway = np.ptp([evaluate(pelvis, t)[0] for t in mid])
-    assert 0.045 <= sway <= 0.055
+    assert share * 0.2 - 0.005 <= sway <= share * 0.2 + 0.005  # 6.2 cm for feet 0.2 m apart
+    # A slower walk (steps of 0.75 s) sways more, a faster one (0.4 s) less.
+    assert gait.sway_share(0.75, 0.86) > share > gait.sway_share(0.4, 0.86)
     old = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_phase=0.2, pelvis_weight=0.5, pelvis_mode="reach"))
     s = steps[5]
     assert evaluate(old.tracks["pelvis"], (s["start"] + s["end"]) / 2)[1] < s["y"] - 0.02  # behind, before

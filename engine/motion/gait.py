@@ -147,6 +147,24 @@ def swing_lift(travel_m: float) -> float:
     return round(min(max(LIFT_PER_STRIDE * travel_m, LIFT_BOUNDS_M[0]), LIFT_BOUNDS_M[1]), 12)
 
 
+def sway_share(step_s: float, pendulum_m: float) -> float:
+    """The pelvis's side-to-side sway per the feet's lateral spacing, for steps of ``step_s`` seconds.
+
+    The linear inverted pendulum of the lateral motion (Hof, Gazendam & Sinke, "The condition
+    for dynamic stability", J. Biomech. 38 (2005) 1-8; Kajita et al., "The 3D linear inverted
+    pendulum mode", IROS 2001): over a stance foot at ``b / 2`` the pelvis obeys
+    ``x'' = w0^2 (x - b / 2)``, ``w0 = sqrt(g / l)``; crossing the midline at each change of
+    support, it is ``b / 2 (1 - 1 / cosh(w0 T / 2))`` toward the foot at mid-step: the slower
+    the steps, the more it sways (docs/motion.md, "Sway toward the stance foot").
+
+    >>> round(sway_share(0.54, 0.86), 3)
+    0.308
+    """
+    if not (step_s > 0 and pendulum_m > 0):
+        return 0.0
+    return 1.0 - 1.0 / math.cosh(0.5 * step_s * math.sqrt(GRAVITY_M_S2 / pendulum_m))
+
+
 def _get(fp: Any, name: str, default: Any = None) -> Any:
     if isinstance(fp, dict):
         return fp.get(name, default)

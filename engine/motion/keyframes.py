@@ -57,6 +57,7 @@ from .gait import (
     FootModel,
     c2_slopes,
     foot_flat,
+    sway_share,
     swing_lift,
     transition_gaits,
 )
@@ -84,11 +85,11 @@ PELVIS_LEAD = 0.1
 People's pelvis passes over the stance ankle at 0.4 of the contact (the CMU walks, docs/motion.md,
 "The pelvis over the support"), not at its middle: ``_led``."""
 PELVIS_WEIGHT = 0.625
-"""Default ``pelvis_weight``: the pelvis sways toward the stance foot by a quarter of the feet's spacing.
+"""The ``pelvis_weight`` of a take with no step time to derive one from (a single footprint): a quarter of the spacing.
 
 At mid-stance the pelvis is ``(2w - 1) / 2`` of the feet's lateral spacing toward the stance
-foot, a side-to-side sway of ``(2w - 1)`` times that spacing: 5 cm for feet 0.2 m apart, as
-people walk (docs/motion.md)."""
+foot, a side-to-side sway of ``(2w - 1)`` times that spacing.  By default the weight is derived
+from the take's step time (``gait.sway_share``, docs/motion.md, "Sway toward the stance foot")."""
 
 PELVIS_MODES = ("ride", "reach", "fixed")
 PAUSE_MODES = ("hold", "flight")
@@ -139,7 +140,8 @@ class KeyframeParams:
         lift_m: apex of a foot's swing over its ankle height, world metres (>= 0); ``None`` (the
             default) follows the step (``penwalk.motion.gait.swing_lift``).
         pelvis_phase: where in each footprint the pelvis key falls, 0 = start, 1 = end.
-        pelvis_weight: weight of the current foot in the pelvis average, 0..1.
+        pelvis_weight: weight of the current foot in the pelvis average, 0..1; ``None`` (the
+            default) derives it from the take's step time and the legs (``pelvis_weight_of``).
         pelvis_height_m: the pelvis's height (``fixed``: always; ``reach``: at most), world metres;
             ``None`` (the default) derives it from the legs: the figure standing with a natural
             knee flex (``LegModel.standing_hip_height_m``, 0.8863 m for 0.9 m legs).
@@ -162,7 +164,7 @@ class KeyframeParams:
 
     lift_m: float | None = None
     pelvis_phase: float = PELVIS_PHASE
-    pelvis_weight: float = PELVIS_WEIGHT
+    pelvis_weight: float | None = None
     pelvis_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
     fps: float = 30.0
     pelvis_mode: str = "ride"
@@ -193,7 +195,7 @@ class KeyframeParams:
         checks = (
             ("lift_m", self.lift_m is None or self.lift_m >= 0, "must be >= 0"),
             ("pelvis_phase", 0 <= self.pelvis_phase <= 1, "must be between 0 and 1"),
-            ("pelvis_weight", 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
+            ("pelvis_weight", self.pelvis_weight is None or 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
             ("fps", self.fps > 0 and math.isfinite(self.fps), "must be > 0"),
             ("leg_length_m", self.leg_length_m > 0 and math.isfinite(self.leg_length_m), "must be > 0"),
             ("hip_width_m", self.hip_width_m >= 0 and math.isfinite(self.hip_width_m), "must be >= 0"),
@@ -255,7 +257,7 @@ class KeyframeParams:
         if "pelvis_mode" in data and "foot_mode" not in data:
             data["foot_mode"] = "flat"
         for k, v in data.items():
-            if k == "lift_m" and v is None:  # derived from each step (null in the file)
+            if k in ("lift_m", "pelvis_weight") and v is None:  # derived from the steps (null in the file)
                 values[k] = None
             elif k in _TEXT_PARAMS:
                 if not isinstance(v, str):
@@ -912,17 +914,20 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
     if params.pelvis_mode == "ride" and len(merged) > 2:
         sx, sy = _moving_ends(times, xs, sx), _moving_ends(times, ys, sy)
-        # Moving at its first or last key, the pelvis carries on at that speed to the take's start or end
-        # (at most one key interval away) and starts or stops there, not at a key within the take.
+        # Moving at its first or last key, the pelvis carries on at that speed along its heading to the take's
+        # start or end (at most one key interval away) and starts or stops there, not at a key within the
+        # take; the sway, an oscillation, is not carried on.
         t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
         for i, t in ((0, max(t0, 2.0 * times[0] - times[1])), (-1, min(t1, 2.0 * times[-1] - times[-2]))):
             if abs(t - times[i]) * params.fps >= 1.0 and (sx[i] or sy[i]):
                 at, dt = (0 if i == 0 else len(times)), t - times[i]
-                xs.insert(at, xs[i] + sx[i] * dt)
-                ys.insert(at, ys[i] + sy[i] * dt)
+                fx, fy = -math.sin(math.radians(hs[i])), math.cos(math.radians(hs[i]))
+                ahead = sx[i] * fx + sy[i] * fy
+                xs.insert(at, xs[i] + ahead * fx * dt)
+                ys.insert(at, ys[i] + ahead * fy * dt)
                 hs.insert(at, hs[i])
                 times, footprints = np.insert(times, at, t), np.insert(footprints, at, -1)
-                sx, sy = np.insert(sx, at, sx[i]), np.insert(sy, at, sy[i])
+                sx, sy = np.insert(sx, at, ahead * fx), np.insert(sy, at, ahead * fy)
     z = params.pelvis_height_m
     values = np.column_stack([xs, ys, np.full(len(times), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([sx, sy, np.zeros(len(times)), _pchip_slopes(times, hs)]).reshape(-1, 4)
@@ -1918,7 +1923,8 @@ def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
             for foot, own, ends in zip(FEET, by_foot, spots, strict=True)}  # fmt: skip
     if params.foot_mode == "roll":
         _lead_in_and_out(by_foot, feet, params, spots)
-    pelvis = _pelvis_track(steps, feet, params, held, swing_s)
+    weighted = params if params.pelvis_weight is not None else replace(params, pelvis_weight=_pelvis_weight(steps, params))
+    pelvis = _pelvis_track(steps, feet, weighted, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
             first = feet[other].keys[0]
@@ -1929,6 +1935,30 @@ def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
                  for s in steps]  # fmt: skip
     return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params,
                      pauses, footsteps)  # fmt: skip
+
+
+def pelvis_weight_of(footprints: Any, params: KeyframeParams | None = None) -> float:
+    """The ``pelvis_weight`` the synthesis uses for these footprints: the given one, or derived (docs/motion.md).
+
+    >>> steps = [{"foot": "left" if i % 2 == 0 else "right", "start": 0.54 * i, "end": 0.54 * i + 0.65,
+    ...           "x": 0.1 if i % 2 else -0.1, "y": 0.7 * i, "heading_deg": 0.0} for i in range(6)]
+    >>> round(pelvis_weight_of(steps, KeyframeParams(leg_length_m=0.87)), 3)
+    0.654
+    """
+    params = params or KeyframeParams()
+    return params.pelvis_weight if params.pelvis_weight is not None else _pelvis_weight(_steps(footprints), params)
+
+
+def _pelvis_weight(steps: list[_Step], params: KeyframeParams) -> float:
+    """The derived ``pelvis_weight``: ``(1 + gait.sway_share(T, l)) / 2`` for the take's median step time ``T``.
+
+    ``l`` the standing leg, hip to ankle (the pendulum of the ride); ``PELVIS_WEIGHT`` without a step.
+    """
+    times = [b.start - a.start for a, b in zip(steps, steps[1:], strict=False) if b.foot != a.foot]
+    if not times:
+        return PELVIS_WEIGHT
+    leg = params.pelvis_height_m - (params.ankle_height_m if params.foot_mode == "roll" else 0.0)
+    return 0.5 * (1.0 + sway_share(_median(times), leg))
 
 
 def _beside(foot: _Step, of: _Step) -> tuple[float, float, float]:
