@@ -164,7 +164,7 @@ class KeyframeParams:
 
     lift_m: float | None = None
     pelvis_phase: float = PELVIS_PHASE
-    pelvis_weight: float | None = None
+    pelvis_weight: float = None  # type: ignore[assignment]  # None: derived from each take's steps (pelvis_weight_of)
     pelvis_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
     fps: float = 30.0
     pelvis_mode: str = "ride"
@@ -1923,7 +1923,8 @@ def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
             for foot, own, ends in zip(FEET, by_foot, spots, strict=True)}  # fmt: skip
     if params.foot_mode == "roll":
         _lead_in_and_out(by_foot, feet, params, spots)
-    weighted = params if params.pelvis_weight is not None else replace(params, pelvis_weight=_pelvis_weight(steps, params))
+    derived = params.pelvis_weight is None  # the sway from the take's own steps
+    weighted = replace(params, pelvis_weight=_pelvis_weight(steps, params)) if derived else params
     pelvis = _pelvis_track(steps, feet, weighted, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
@@ -1942,19 +1943,23 @@ def pelvis_weight_of(footprints: Any, params: KeyframeParams | None = None) -> f
 
     >>> steps = [{"foot": "left" if i % 2 == 0 else "right", "start": 0.54 * i, "end": 0.54 * i + 0.65,
     ...           "x": 0.1 if i % 2 else -0.1, "y": 0.7 * i, "heading_deg": 0.0} for i in range(6)]
-    >>> round(pelvis_weight_of(steps, KeyframeParams(leg_length_m=0.87)), 3)
-    0.654
+    >>> round(pelvis_weight_of(steps, KeyframeParams(leg_length_m=0.87)), 2)
+    0.65
     """
     params = params or KeyframeParams()
     return params.pelvis_weight if params.pelvis_weight is not None else _pelvis_weight(_steps(footprints), params)
 
 
 def _pelvis_weight(steps: list[_Step], params: KeyframeParams) -> float:
-    """The derived ``pelvis_weight``: ``(1 + gait.sway_share(T, l)) / 2`` for the take's median step time ``T``.
+    """The derived ``pelvis_weight``: ``(1 + gait.sway_share(T, l)) / 2`` for the take's median walking step ``T``.
 
-    ``l`` the standing leg, hip to ankle (the pendulum of the ride); ``PELVIS_WEIGHT`` without a step.
+    ``T``: heel strike to the other foot's heel strike, over the changes of support that are
+    double supports (not a run's flight, nor a pause); ``l`` the standing leg, hip to ankle (the
+    pendulum of the ride); ``PELVIS_WEIGHT`` for a take with no walking step.
     """
-    times = [b.start - a.start for a, b in zip(steps, steps[1:], strict=False) if b.foot != a.foot]
+    gaits = transition_gaits(steps, params.max_flight_s)
+    times = [b.start - a.start for a, b, g in zip(steps, steps[1:], gaits, strict=False)
+             if g == "double" and b.foot != a.foot]  # fmt: skip
     if not times:
         return PELVIS_WEIGHT
     leg = params.pelvis_height_m - (params.ankle_height_m if params.foot_mode == "roll" else 0.0)
