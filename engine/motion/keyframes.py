@@ -864,6 +864,8 @@ def _footprint_poses(steps: list[_Step], feet: dict[str, Track],
 
 def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams,
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
+    if params.pelvis_weight is None:  # the sway from the take's own steps
+        params = replace(params, pelvis_weight=_pelvis_weight(steps, params))
     w = params.pelvis_weight
     # The weight dips shape the reach pelvis; the fixed one is the paper's height exactly.
     dips = _weight_dips(steps, params) if params.pelvis_mode != "fixed" else {}
@@ -1923,9 +1925,7 @@ def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
             for foot, own, ends in zip(FEET, by_foot, spots, strict=True)}  # fmt: skip
     if params.foot_mode == "roll":
         _lead_in_and_out(by_foot, feet, params, spots)
-    derived = params.pelvis_weight is None  # the sway from the take's own steps
-    weighted = replace(params, pelvis_weight=_pelvis_weight(steps, params)) if derived else params
-    pelvis = _pelvis_track(steps, feet, weighted, held, swing_s)
+    pelvis = _pelvis_track(steps, feet, params, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
             first = feet[other].keys[0]
