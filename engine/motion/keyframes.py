@@ -552,11 +552,7 @@ def _typical_swing_s(feet_steps: list[list[_Step]], pauses: list[Pause], frame_s
             gap = b.start - a.end
             if gap >= frame_s and not b.slide and not spans.overlap(a.end, b.start):
                 swings.append(gap)
-    if not swings:
-        return _DEFAULT_SWING_S
-    swings.sort()
-    n = len(swings)
-    return swings[n // 2] if n % 2 else 0.5 * (swings[n // 2 - 1] + swings[n // 2])
+    return _median(swings) if swings else _DEFAULT_SWING_S
 
 
 def _hold(steps: list[_Step], times: list[tuple[float, float]], held: list[Pause],
@@ -822,8 +818,7 @@ def _weight_dips(steps: list[_Step], params: KeyframeParams) -> dict[int, float]
     peaks = sorted(s.pressure_peak for s in steps if s.pressure_peak is not None)
     if not peaks or params.weight_dip_m == 0:
         return {s.index: 0.0 for s in steps}
-    n = len(peaks)
-    median = peaks[n // 2] if n % 2 else 0.5 * (peaks[n // 2 - 1] + peaks[n // 2])
+    median = _median(peaks)
     dips = {}
     for s in steps:
         if s.pressure_peak is None or median <= 0:
@@ -1819,6 +1814,7 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
 
 
 def _median(values: list[float]) -> float:
+    """The median of a non-empty list (the mean of the middle two of an even count)."""
     values = sorted(values)
     n = len(values)
     return values[n // 2] if n % 2 else 0.5 * (values[n // 2 - 1] + values[n // 2])
