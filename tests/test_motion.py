@@ -341,6 +341,34 @@ def pelvis_heights(anim, t0, t1, fps=30.0):
     return t[1:-1], smooth, accel
 
 
+def test_a_take_cut_in_mid_walk_walks_through_its_cut_contacts():
+    # Issue 22's hand-built walk cut in its fourth heel strike's double support, as CMU clips are: both feet
+    # down at the take's start, the trailing one lifting 0.1 s later. Its cut contacts are walked
+    # through (docs/motion.md, "A contact the take cut"): the pelvis rides at the height it has
+    # inside the walk, not dropped to reach a 0.1 s "standing" pose, and the tracks keep the take's span.
+    whole = normal_walk()
+    cut_at, end_at = whole[3]["start"] + 0.035, whole[-3]["end"] - 0.3  # in a double support; in mid-stance
+    cut = [dict(f, start=max(f["start"], cut_at), end=min(f["end"], end_at)) for f in whole
+           if f["end"] > cut_at and f["start"] < end_at]  # fmt: skip
+    assert cut[0]["end"] - cut[0]["start"] < 0.1 and cut[1]["start"] == cut[0]["start"]
+    params = KeyframeParams(leg_length_m=0.87)
+    anim = synthesize(cut, params)
+    for track in anim.tracks.values():
+        assert track.keys[0].time_s == pytest.approx(cut_at) and track.keys[-1].time_s <= end_at + 1e-9
+    assert [(f["start"], f["end"]) for f in anim.footsteps] == [(f["start"], f["end"]) for f in cut]
+    t = np.arange(cut_at, end_at, 1 / 200)
+    z = np.array([evaluate(anim.tracks["pelvis"], float(ti))[2] for ti in t])
+    walked = synthesize(whole, params)
+    inside = np.array([evaluate(walked.tracks["pelvis"], float(ti))[2] for ti in t])
+    # Through its first half the cut take rides as the whole walk does (it ends by bringing the trailing
+    # foot in beside the last one, a stop: "Feet together"); before, 21 cm lower just after its start.
+    assert np.abs(z - inside)[: len(t) // 2].max() < 0.005
+    assert not reach_check(anim)
+    # Ankles on their footprints at foot flat inside the take; the cut contacts' feet are walking ones.
+    first = anim.tracks[f"{cut[0]['foot']}_foot"]
+    assert keyframes.evaluate_pitch_many(first, [cut_at])[0] < -20  # the trailing foot already on its toe tip
+
+
 def test_the_pelvis_rides_like_an_inverted_pendulum_over_the_rolling_feet():
     # Issue 22.3's hand-built walk (0.7 m steps at 1.3 m/s, 0.87 m legs): rise and fall 1.5-5 cm per
     # step (people: 2.4-3.9 cm), peak vertical acceleration at most 6 m/s^2 (people: 2.8-3.9; the
