@@ -302,19 +302,27 @@ def test_the_pelvis_rides_over_the_stance_foot_and_sways_toward_it():
     # before mid-stance, so at mid-stance it is ahead of it along the path as people's is (5.9-11.1 cm
     # in the CMU walks, docs/motion.md; the old phase 0.2 / weight 0.5 rule put it 9 cm behind): the
     # keys lead by PELVIS_LEAD (0.1) of the contact at 1.3 m/s, 8.4 cm, on the weighted pose (1.7 cm
-    # ahead: the swinging foot leaves from its toe tip, ahead of its footprint); and a quarter of the
-    # feet's 0.2 m spacing toward it: a 5 cm side-to-side sway (people: 4.7-5.6 cm; the old rule: 0).
+    # ahead: the swinging foot leaves from its toe tip, ahead of its footprint); and toward it by the
+    # lateral inverted pendulum's share of the feet's 0.2 m spacing (the old rule: 0).
     steps = normal_walk()
-    anim = synthesize(steps, KeyframeParams(leg_length_m=0.87))
+    params = KeyframeParams(leg_length_m=0.87)
+    anim = synthesize(steps, params)
     pelvis = anim.tracks["pelvis"]
     lead = keyframes.PELVIS_LEAD * (steps[0]["end"] - steps[0]["start"]) * 1.3
+    # The share by hand: 0.7 m steps at 1.3 m/s take T = 0.538 s; the pendulum is the standing leg,
+    # hip over ankle, l = 0.87 cos 10 deg; 1 - 1 / cosh(T / 2 sqrt(g / l)) (Hof et al. 2005).
+    share = 1 - 1 / math.cosh(0.7 / 1.3 / 2 * math.sqrt(9.81 / (0.87 * math.cos(math.radians(10)))))
+    assert share == pytest.approx(0.31, abs=0.005)
+    assert keyframes.pelvis_weight_of(steps, params) == pytest.approx((1 + share) / 2, abs=1e-3)
     for s in steps[2:-2]:
         x, y, _z, _h = evaluate(pelvis, (s["start"] + s["end"]) / 2)
         assert lead <= y - s["y"] <= lead + 0.02
-        assert x == pytest.approx(s["x"] * 0.25, abs=1e-3)  # (2 x 0.625 - 1) / 2 of the way to x = -/+0.1
+        assert x == pytest.approx(s["x"] * share, abs=1e-3)  # share / 2 of the way to x = -/+0.1
     mid = [t for t in frange(steps[2]["start"], steps[-3]["end"], 30)]
     sway = np.ptp([evaluate(pelvis, t)[0] for t in mid])
-    assert 0.045 <= sway <= 0.055
+    assert share * 0.2 - 0.005 <= sway <= share * 0.2 + 0.005  # 6.2 cm for feet 0.2 m apart
+    # A slower walk (steps of 0.75 s) sways more, a faster one (0.4 s) less.
+    assert gait.sway_share(0.75, 0.86) > share > gait.sway_share(0.4, 0.86)
     old = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_phase=0.2, pelvis_weight=0.5, pelvis_mode="reach"))
     s = steps[5]
     assert evaluate(old.tracks["pelvis"], (s["start"] + s["end"]) / 2)[1] < s["y"] - 0.02  # behind, before
@@ -331,6 +339,34 @@ def pelvis_heights(anim, t0, t1, fps=30.0):
     smooth = np.convolve(z, np.ones(3) / 3, mode="valid")
     accel = (smooth[2:] - 2 * smooth[1:-1] + smooth[:-2]) * fps * fps
     return t[1:-1], smooth, accel
+
+
+def test_a_take_cut_in_mid_walk_walks_through_its_cut_contacts():
+    # Issue 22's hand-built walk cut in its fourth heel strike's double support, as CMU clips are: both feet
+    # down at the take's start, the trailing one lifting 0.1 s later. Its cut contacts are walked
+    # through (docs/motion.md, "A contact the take cut"): the pelvis rides at the height it has
+    # inside the walk, not dropped to reach a 0.1 s "standing" pose, and the tracks keep the take's span.
+    whole = normal_walk()
+    cut_at, end_at = whole[3]["start"] + 0.035, whole[-3]["end"] - 0.3  # in a double support; in mid-stance
+    cut = [dict(f, start=max(f["start"], cut_at), end=min(f["end"], end_at)) for f in whole
+           if f["end"] > cut_at and f["start"] < end_at]  # fmt: skip
+    assert cut[0]["end"] - cut[0]["start"] < 0.1 and cut[1]["start"] == cut[0]["start"]
+    params = KeyframeParams(leg_length_m=0.87)
+    anim = synthesize(cut, params)
+    for track in anim.tracks.values():
+        assert track.keys[0].time_s == pytest.approx(cut_at) and track.keys[-1].time_s <= end_at + 1e-9
+    assert [(f["start"], f["end"]) for f in anim.footsteps] == [(f["start"], f["end"]) for f in cut]
+    t = np.arange(cut_at, end_at, 1 / 200)
+    z = np.array([evaluate(anim.tracks["pelvis"], float(ti))[2] for ti in t])
+    walked = synthesize(whole, params)
+    inside = np.array([evaluate(walked.tracks["pelvis"], float(ti))[2] for ti in t])
+    # Through its first half the cut take rides as the whole walk does (it ends by bringing the trailing
+    # foot in beside the last one, a stop: "Feet together"); before, 21 cm lower just after its start.
+    assert np.abs(z - inside)[: len(t) // 2].max() < 0.005
+    assert not reach_check(anim)
+    # Ankles on their footprints at foot flat inside the take; the cut contacts' feet are walking ones.
+    first = anim.tracks[f"{cut[0]['foot']}_foot"]
+    assert keyframes.evaluate_pitch_many(first, [cut_at])[0] < -20  # the trailing foot already on its toe tip
 
 
 def test_the_pelvis_rides_like_an_inverted_pendulum_over_the_rolling_feet():
@@ -357,8 +393,9 @@ def test_the_pelvis_rides_like_an_inverted_pendulum_over_the_rolling_feet():
         before = (evaluate_velocity(pelvis, k.time_s - 1e-6)[2] - evaluate_velocity(pelvis, k.time_s - 2e-6)[2]) / 1e-6
         after = (evaluate_velocity(pelvis, k.time_s + 2e-6)[2] - evaluate_velocity(pelvis, k.time_s + 1e-6)[2]) / 1e-6
         assert before == pytest.approx(after, abs=0.05)
-    # A few keys per step, none added to reach (22.5: a normal walk needs no lowering) and every leg reaching.
-    assert len(pelvis.keys) <= 2 * len(steps) + 2
+    # A few keys per step (its footprint's, the high over the pivot, the low), none added to reach
+    # (22.5: a normal walk needs no lowering) and every leg reaching.
+    assert len(pelvis.keys) <= 3 * len(steps) + 2
     assert not reach_check(anim)
     # The paper's rule stays: --pelvis fixed is one height throughout.
     fixed = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_mode="fixed"))

@@ -57,6 +57,7 @@ from .gait import (
     FootModel,
     c2_slopes,
     foot_flat,
+    sway_share,
     swing_lift,
     transition_gaits,
 )
@@ -84,11 +85,11 @@ PELVIS_LEAD = 0.1
 People's pelvis passes over the stance ankle at 0.4 of the contact (the CMU walks, docs/motion.md,
 "The pelvis over the support"), not at its middle: ``_led``."""
 PELVIS_WEIGHT = 0.625
-"""Default ``pelvis_weight``: the pelvis sways toward the stance foot by a quarter of the feet's spacing.
+"""The ``pelvis_weight`` of a take with no step time to derive one from (a single footprint): a quarter of the spacing.
 
 At mid-stance the pelvis is ``(2w - 1) / 2`` of the feet's lateral spacing toward the stance
-foot, a side-to-side sway of ``(2w - 1)`` times that spacing: 5 cm for feet 0.2 m apart, as
-people walk (docs/motion.md)."""
+foot, a side-to-side sway of ``(2w - 1)`` times that spacing.  By default the weight is derived
+from the take's step time (``gait.sway_share``, docs/motion.md, "Sway toward the stance foot")."""
 
 PELVIS_MODES = ("ride", "reach", "fixed")
 PAUSE_MODES = ("hold", "flight")
@@ -139,7 +140,8 @@ class KeyframeParams:
         lift_m: apex of a foot's swing over its ankle height, world metres (>= 0); ``None`` (the
             default) follows the step (``penwalk.motion.gait.swing_lift``).
         pelvis_phase: where in each footprint the pelvis key falls, 0 = start, 1 = end.
-        pelvis_weight: weight of the current foot in the pelvis average, 0..1.
+        pelvis_weight: weight of the current foot in the pelvis average, 0..1; ``None`` (the
+            default) derives it from the take's step time and the legs (``pelvis_weight_of``).
         pelvis_height_m: the pelvis's height (``fixed``: always; ``reach``: at most), world metres;
             ``None`` (the default) derives it from the legs: the figure standing with a natural
             knee flex (``LegModel.standing_hip_height_m``, 0.8863 m for 0.9 m legs).
@@ -162,7 +164,7 @@ class KeyframeParams:
 
     lift_m: float | None = None
     pelvis_phase: float = PELVIS_PHASE
-    pelvis_weight: float = PELVIS_WEIGHT
+    pelvis_weight: float = None  # type: ignore[assignment]  # None: derived from each take's steps (pelvis_weight_of)
     pelvis_height_m: float = None  # type: ignore[assignment]  # None: derived in __post_init__, a float after
     fps: float = 30.0
     pelvis_mode: str = "ride"
@@ -193,7 +195,7 @@ class KeyframeParams:
         checks = (
             ("lift_m", self.lift_m is None or self.lift_m >= 0, "must be >= 0"),
             ("pelvis_phase", 0 <= self.pelvis_phase <= 1, "must be between 0 and 1"),
-            ("pelvis_weight", 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
+            ("pelvis_weight", self.pelvis_weight is None or 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
             ("fps", self.fps > 0 and math.isfinite(self.fps), "must be > 0"),
             ("leg_length_m", self.leg_length_m > 0 and math.isfinite(self.leg_length_m), "must be > 0"),
             ("hip_width_m", self.hip_width_m >= 0 and math.isfinite(self.hip_width_m), "must be >= 0"),
@@ -255,7 +257,7 @@ class KeyframeParams:
         if "pelvis_mode" in data and "foot_mode" not in data:
             data["foot_mode"] = "flat"
         for k, v in data.items():
-            if k == "lift_m" and v is None:  # derived from each step (null in the file)
+            if k in ("lift_m", "pelvis_weight") and v is None:  # derived from the steps (null in the file)
                 values[k] = None
             elif k in _TEXT_PARAMS:
                 if not isinstance(v, str):
@@ -550,11 +552,7 @@ def _typical_swing_s(feet_steps: list[list[_Step]], pauses: list[Pause], frame_s
             gap = b.start - a.end
             if gap >= frame_s and not b.slide and not spans.overlap(a.end, b.start):
                 swings.append(gap)
-    if not swings:
-        return _DEFAULT_SWING_S
-    swings.sort()
-    n = len(swings)
-    return swings[n // 2] if n % 2 else 0.5 * (swings[n // 2 - 1] + swings[n // 2])
+    return _median(swings) if swings else _DEFAULT_SWING_S
 
 
 def _hold(steps: list[_Step], times: list[tuple[float, float]], held: list[Pause],
@@ -820,8 +818,7 @@ def _weight_dips(steps: list[_Step], params: KeyframeParams) -> dict[int, float]
     peaks = sorted(s.pressure_peak for s in steps if s.pressure_peak is not None)
     if not peaks or params.weight_dip_m == 0:
         return {s.index: 0.0 for s in steps}
-    n = len(peaks)
-    median = peaks[n // 2] if n % 2 else 0.5 * (peaks[n // 2 - 1] + peaks[n // 2])
+    median = _median(peaks)
     dips = {}
     for s in steps:
         if s.pressure_peak is None or median <= 0:
@@ -862,6 +859,8 @@ def _footprint_poses(steps: list[_Step], feet: dict[str, Track],
 
 def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams,
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
+    if params.pelvis_weight is None:  # the sway from the take's own steps
+        params = replace(params, pelvis_weight=_pelvis_weight(steps, params))
     w = params.pelvis_weight
     # The weight dips shape the reach pelvis; the fixed one is the paper's height exactly.
     dips = _weight_dips(steps, params) if params.pelvis_mode != "fixed" else {}
@@ -912,24 +911,29 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     footprints = np.array([-1 if r[4] is None else r[4] for r in merged], dtype=np.int64)  # per key, -1: none
     if params.pelvis_mode == "ride" and len(merged) > 2:
         sx, sy = _moving_ends(times, xs, sx), _moving_ends(times, ys, sy)
-        # Moving at its first or last key, the pelvis carries on at that speed to the take's start or end
-        # (at most one key interval away) and starts or stops there, not at a key within the take.
+        # Moving at its first or last key, the pelvis carries on at that speed along its heading to the take's
+        # start or end (at most one key interval away) and starts or stops there, not at a key within the
+        # take; the sway, an oscillation, is not carried on.
         t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
         for i, t in ((0, max(t0, 2.0 * times[0] - times[1])), (-1, min(t1, 2.0 * times[-1] - times[-2]))):
             if abs(t - times[i]) * params.fps >= 1.0 and (sx[i] or sy[i]):
                 at, dt = (0 if i == 0 else len(times)), t - times[i]
-                xs.insert(at, xs[i] + sx[i] * dt)
-                ys.insert(at, ys[i] + sy[i] * dt)
+                fx, fy = -math.sin(math.radians(hs[i])), math.cos(math.radians(hs[i]))
+                ahead = sx[i] * fx + sy[i] * fy
+                xs.insert(at, xs[i] + ahead * fx * dt)
+                ys.insert(at, ys[i] + ahead * fy * dt)
                 hs.insert(at, hs[i])
                 times, footprints = np.insert(times, at, t), np.insert(footprints, at, -1)
-                sx, sy = np.insert(sx, at, sx[i]), np.insert(sy, at, sy[i])
+                sx, sy = np.insert(sx, at, ahead * fx), np.insert(sy, at, ahead * fy)
     z = params.pelvis_height_m
     values = np.column_stack([xs, ys, np.full(len(times), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([sx, sy, np.zeros(len(times)), _pchip_slopes(times, hs)]).reshape(-1, 4)
+    ridden = np.empty(0)  # the ride's keys: its height spline's knots among them, kept (C2 there)
     if params.pelvis_mode == "ride" and merged:
         times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
                                                       feet, params)  # fmt: skip
         tangents = tangents.copy()
+        ridden = times
     if params.pelvis_mode != "fixed" and merged:
         times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
                                                        feet, params)  # fmt: skip
@@ -944,7 +948,8 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
             values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
             tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
     if len(times) > len(merged):  # dense knots (the reach lowering): the fewest keys that give the same curve
-        kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents, keep=footprints >= 0)
+        kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents,
+                        keep=(footprints >= 0) | np.isin(times, ridden))  # fmt: skip
         times, values, tangents, footprints = times[kept], values[kept], tangents[kept], footprints[kept]
     return Track("pelvis", _keys_of(times, values, tangents, footprints))
 
@@ -1430,8 +1435,9 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
         if g == "flight":
             running[k] = running[k + 1] = True
     # The pelvis's own keys: standing height over the support (or a run's compression, below).
-    z_t = pelvis.times.tolist()
-    z_v = np.minimum(top, ceiling(pelvis.times) - _LOWER_MARGIN_M).tolist()
+    over = _over_pivots(steps, pelvis, footprints, by_index, gaits, foot)
+    z_t = over.tolist()
+    z_v = np.minimum(top, ceiling(over) - _LOWER_MARGIN_M).tolist()
     # A held pause's keys (no footprint, one pose over the planted feet): one height, the lower, held across it.
     held = footprints < 0
     for j in np.flatnonzero(held[:-1] & held[1:]).tolist():
@@ -1493,6 +1499,36 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     _compress_runs(t_all, v_all, slopes, kind_all)
     height = _Columns(t_all, v_all.reshape(-1, 1), slopes.reshape(-1, 1), slopes.reshape(-1, 1))
     return _with_height(pelvis, footprints, height, 0.0)
+
+
+def _over_pivots(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, by_index: dict[int, int],
+                 gaits: list[str], foot: FootModel) -> np.ndarray:  # fmt: skip
+    """Per pelvis key, the instant of its height key: walking, when the pelvis passes over its stance foot's pivot.
+
+    The pendulum is highest over its pivot, the centre of pressure, which rolls at a steady
+    rate from the heel at heel strike to the toe tip at toe-off (``pendulum_rise``'s pivot);
+    the pelvis moves on at its key's velocity.  Where they meet inside the contact is the
+    high (docs/motion.md, "The pelvis rides").  Only a stance between two double supports
+    vaults so: a key without a footprint, a take's first or last footprint's, a run's, or one
+    whose pelvis does not outpace the pivot keeps its own instant.
+    """
+    over = pelvis.times.copy()
+    for j, fp in enumerate(footprints.tolist()):
+        k = by_index.get(fp, -1) if fp >= 0 else -1
+        if not 0 < k < len(steps) - 1 or gaits[k - 1] != "double" or gaits[k] != "double":
+            continue
+        s = steps[by_index[fp]]
+        duration = s.end - s.start
+        vx, vy = float(pelvis.out_tangents[j, 0]), float(pelvis.out_tangents[j, 1])
+        speed = math.hypot(vx, vy)
+        roll = (foot.heel_m + foot.toe_m) / duration if duration > 0 else math.inf  # the pivot's speed, m/s
+        if speed <= roll:
+            continue
+        ahead = (vx * (pelvis.values[j, 0] - s.x) + vy * (pelvis.values[j, 1] - s.y)) / speed
+        # ahead + speed (t - t_key) = -heel + roll (t - start)
+        t = (speed * over[j] - ahead - foot.heel_m - roll * s.start) / (speed - roll)
+        over[j] = min(max(t, s.start), s.end)
+    return over
 
 
 def pendulum_rise(a: Any, b: Any, heading_deg: float, leg_m: float, foot: FootModel) -> float:
@@ -1765,6 +1801,115 @@ def synthesize(footprints: Any, params: KeyframeParams | None = None) -> Animati
 
 
 def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
+    whole = _uncut(steps, 1.0 / params.fps) if params.foot_mode == "roll" and params.pelvis_mode == "ride" else steps
+    anim = _synthesize_steps(whole, params)
+    if whole is not steps:  # the contacts the take cut run on beyond it: the tracks end where the take does
+        t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
+        for track in anim.tracks.values():
+            _trim(track, t0, t1)
+        real = {s.index: s for s in steps}
+        anim.footsteps = [dict(f, start=real[f["footprint"]].start, end=real[f["footprint"]].end)
+                          for f in anim.footsteps]  # fmt: skip
+    return anim
+
+
+def _median(values: list[float]) -> float:
+    """The median of a non-empty list (the mean of the middle two of an even count)."""
+    values = sorted(values)
+    n = len(values)
+    return values[n // 2] if n % 2 else 0.5 * (values[n // 2 - 1] + values[n // 2])
+
+
+def _uncut(steps: list[_Step], frame_s: float) -> list[_Step]:
+    """The steps with each contact the take's start or end cut in a walk lengthened to the take's median contact.
+
+    A foot's first footprint that starts with the take, is shorter than the take's median
+    contact (of the footprints inside it) by a frame (``frame_s``) or more and overlaps the other foot's contact (double
+    support: walking) began before the take: it is taken to have lasted the median, and so
+    its roll and its pelvis key are a walking stride's, not a standing start's; the same for a
+    last footprint ending with the take (docs/motion.md, "A take's start and end").  The
+    steps themselves when none is cut (a new list otherwise).
+    """
+    if len(steps) < 3:
+        return steps
+    t0, t1 = min(s.start for s in steps), max(s.end for s in steps)
+    inside = [s.end - s.start for s in steps if s.start > t0 + _SAME_TIME_S and s.end < t1 - _SAME_TIME_S]
+    if not inside:
+        return steps
+    median = _median(inside)
+    short = median - frame_s
+    out = list(steps)
+
+    def overlaps(s: _Step) -> bool:
+        return any(o.foot != s.foot and o.start < s.end and o.end > s.start for o in steps)
+
+    for foot in FEET:
+        own = [i for i, s in enumerate(steps) if s.foot == foot]
+        if not own:
+            continue
+        first, last = own[0], own[-1]
+        s = out[first]
+        if abs(s.start - t0) <= _SAME_TIME_S and s.end - s.start <= short and overlaps(s):
+            out[first] = replace(s, start=s.end - median)
+        s = out[last]
+        if abs(s.end - t1) <= _SAME_TIME_S and s.end - s.start <= short and overlaps(s):
+            out[last] = replace(s, end=s.start + median)
+    if all(a is b for a, b in zip(out, steps, strict=True)):
+        return steps
+    out.sort(key=lambda s: (s.start, s.foot, s.index))
+    return out
+
+
+def _trim(track: Track, t0: float, t1: float) -> None:
+    """The track from ``t0`` to ``t1`` only (in place): keys outside dropped, each end keyed on the curve.
+
+    A key at an end has the curve's value and slope there (pitch too), so the cubic piece it
+    splits is the same curve: within the span nothing moves.
+    """
+    keys = track.keys
+    if len(keys) < 2:
+        return
+    columns = _columns(track)
+    times = columns.times
+    if times[0] >= t0 - _SAME_TIME_S and times[-1] <= t1 + _SAME_TIME_S:
+        return
+    at = np.array([max(t0, times[0]), min(t1, times[-1])])
+    value = _evaluate_columns(columns, at)
+    slope = _evaluate_columns(columns, at, velocity=True)
+    inside = np.flatnonzero((times > at[0] + _SAME_TIME_S) & (times < at[1] - _SAME_TIME_S))
+    if isinstance(keys, KeyColumns):
+        prints = np.concatenate([[-1], keys.footprints[inside], [-1]])
+        if times[0] >= t0 - _SAME_TIME_S:
+            prints[0] = keys.footprints[0]
+        if times[-1] <= t1 + _SAME_TIME_S:
+            prints[-1] = keys.footprints[-1]
+        rows = (np.vstack([value[:1], columns.values[inside], value[1:]]),
+                np.vstack([slope[:1], columns.in_tangents[inside], slope[1:]]),
+                np.vstack([slope[:1], columns.out_tangents[inside], slope[1:]]))
+        track.keys = KeyColumns(_Columns(np.concatenate([at[:1], times[inside], at[1:]]), *rows), prints)
+        return
+    pitch = _Columns(times, np.array([k.pitch_deg for k in keys]).reshape(-1, 1),
+                     np.array([k.pitch_in_tangent for k in keys]).reshape(-1, 1),
+                     np.array([k.pitch_out_tangent for k in keys]).reshape(-1, 1))  # fmt: skip
+    p, dp = _evaluate_columns(pitch, at)[:, 0], _evaluate_columns(pitch, at, velocity=True)[:, 0]
+    ends = []
+    for e, piece in enumerate((int(np.searchsorted(times, at[0], side="right")) - 1,
+                               int(np.searchsorted(times, at[1], side="left")))):  # fmt: skip
+        piece = min(max(piece, 0), len(keys) - 1)
+        near = keys[piece]
+        if abs(near.time_s - at[e]) <= _SAME_TIME_S:
+            ends.append(near)
+            continue
+        other = keys[min(piece + 1, len(keys) - 1)] if e == 0 else keys[max(piece - 1, 0)]
+        footprint = near.footprint if near.footprint is not None else other.footprint
+        x, y, z, h = value[e].tolist()
+        vx, vy, vz, vh = slope[e].tolist()
+        ends.append(Key(float(at[e]), (x, y, z), h, (vx, vy, vz), (vx, vy, vz), vh, vh, footprint,
+                        float(p[e]), float(dp[e]), float(dp[e])))  # fmt: skip
+    track.keys = [ends[0], *(keys[i] for i in inside.tolist()), ends[1]]
+
+
+def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
     pauses = _pauses(steps, params)
     held = [p for p in pauses if p.held]
     by_foot = [[s for s in steps if s.foot == foot] for foot in FEET]
@@ -1787,6 +1932,34 @@ def _synthesize(steps: list[_Step], params: KeyframeParams) -> Animation:
                  for s in steps]  # fmt: skip
     return Animation({"left_foot": feet["left_foot"], "right_foot": feet["right_foot"], "pelvis": pelvis}, params,
                      pauses, footsteps)  # fmt: skip
+
+
+def pelvis_weight_of(footprints: Any, params: KeyframeParams | None = None) -> float:
+    """The ``pelvis_weight`` the synthesis uses for these footprints: the given one, or derived (docs/motion.md).
+
+    >>> steps = [{"foot": "left" if i % 2 == 0 else "right", "start": 0.54 * i, "end": 0.54 * i + 0.65,
+    ...           "x": 0.1 if i % 2 else -0.1, "y": 0.7 * i, "heading_deg": 0.0} for i in range(6)]
+    >>> round(pelvis_weight_of(steps, KeyframeParams(leg_length_m=0.87)), 2)
+    0.65
+    """
+    params = params or KeyframeParams()
+    return params.pelvis_weight if params.pelvis_weight is not None else _pelvis_weight(_steps(footprints), params)
+
+
+def _pelvis_weight(steps: list[_Step], params: KeyframeParams) -> float:
+    """The derived ``pelvis_weight``: ``(1 + gait.sway_share(T, l)) / 2`` for the take's median walking step ``T``.
+
+    ``T``: heel strike to the other foot's heel strike, over the changes of support that are
+    double supports (not a run's flight, nor a pause); ``l`` the standing leg, hip to ankle (the
+    pendulum of the ride); ``PELVIS_WEIGHT`` for a take with no walking step.
+    """
+    gaits = transition_gaits(steps, params.max_flight_s)
+    times = [b.start - a.start for a, b, g in zip(steps, steps[1:], gaits, strict=False)
+             if g == "double" and b.foot != a.foot]  # fmt: skip
+    if not times:
+        return PELVIS_WEIGHT
+    leg = params.pelvis_height_m - (params.ankle_height_m if params.foot_mode == "roll" else 0.0)
+    return 0.5 * (1.0 + sway_share(_median(times), leg))
 
 
 def _beside(foot: _Step, of: _Step) -> tuple[float, float, float]:
