@@ -29,7 +29,7 @@ from ..errors import ParameterError, TakeFormatError
 from ..export.registry import BY_KIND, EXPORTERS, ExportContext, default_exports
 from ..fullframe.samples import take_stem
 from ..fullframe.synthesis import DEFAULT_FPS
-from ..motion.keyframes import PELVIS_PHASE, PELVIS_WEIGHT, Animation, KeyframeParams
+from ..motion.keyframes import PELVIS_PHASE, Animation, KeyframeParams
 from ..run.fileio import OutputPlan
 from ..take.checks import check_take, motion_params, take_animation
 from ..take.footprints import Take, load_take
@@ -77,8 +77,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="W",
-        help=f"weight of the current foot in the pelvis, 0 (other foot) .. 1 (current foot); default: the "
-             f"take's, else {PELVIS_WEIGHT:g}, a 5 cm sway toward the stance foot (docs/motion.md)",
+        help="weight of the current foot in the pelvis, 0 (other foot) .. 1 (current foot); default: the "
+             "take's, else derived from its step time, the sway of a lateral inverted pendulum (docs/motion.md)",
     )
     p.add_argument("--pelvis-height", type=float, default=None, metavar="M",
                    help="pelvis height, metres (default: the take's, else the legs' standing height with a "
