@@ -17,6 +17,7 @@ reach, pauses, idle spans) are docs/keyframes.md's.
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
@@ -1447,19 +1448,33 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     for j, fp in enumerate(footprints.tolist()):
         if fp >= 0 and fp in by_index and running[by_index[fp]]:
             kinds[j] = "run"
-    ground_until = -math.inf
+    # Each double support's and flight's window of instants, all reach-checked in one call (the
+    # windows depend on the steps alone): one vectorised ceiling, not one per step of a long take.
+    grounds = list(itertools.accumulate((s.end for s in steps[:-1]), max))
+    windows, low_times = [], []
     for k, g in enumerate(gaits):
-        ground_until = max(ground_until, steps[k].end)
-        nxt = steps[k + 1].start
+        ground_until, nxt = grounds[k], steps[k + 1].start
         if g == "double":
             # The lowest ceiling between the two mid-stances: the double support, and the swing into it.
             a, b = (s.start + params.pelvis_phase * (s.end - s.start) for s in (steps[k], steps[k + 1]))
-            window = np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES)
-            low_t = nxt + min(LOW_AT * (ground_until - nxt), _LOW_AFTER_S)
-            arc = pendulum_rise(steps[k], steps[k + 1], float(_evaluate_columns(pelvis, np.array([low_t]))[0, 3]),
-                                leg, foot)  # fmt: skip
+            windows.append(np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES))
+            low_times.append(nxt + min(LOW_AT * (ground_until - nxt), _LOW_AFTER_S))
+        elif g == "flight":
+            # Take-off and landing as high as the legs reach around them (the feet roll off and onto their pivots).
+            windows.append(np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
+                                       nxt + 0.5 * FOOT_FLAT_AT * (steps[k + 1].end - steps[k + 1].start)
+                                       + (nxt - ground_until), _RIDE_SAMPLES))  # fmt: skip
+    lowest_in = iter(ceiling(np.concatenate(windows)).reshape(-1, _RIDE_SAMPLES).min(axis=1).tolist()
+                     if windows else [])  # fmt: skip
+    heading_at_low = iter(_evaluate_columns(pelvis, np.asarray(low_times))[:, 3].tolist() if low_times else [])
+    lows = iter(low_times)
+    for k, g in enumerate(gaits):
+        ground_until, nxt = grounds[k], steps[k + 1].start
+        if g == "double":
+            low_t = next(lows)
+            arc = pendulum_rise(steps[k], steps[k + 1], next(heading_at_low), leg, foot)
             z_t.append(low_t)
-            lowest = float(ceiling(window).min())
+            lowest = next(lowest_in)
             # The pendulum's low where both legs reach it with room for the curve rising from it (a foot
             # that does not step forward, arc 0, stands at the standing height where they reach it); else
             # the legs' own, with that room.
@@ -1468,13 +1483,8 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
             kinds.append("low")
             arcs[len(z_t) - 1] = arc
         elif g == "flight":
-            flight = nxt - ground_until
-            rise = 0.5 * GRAVITY_M_S2 * flight
-            # Take-off and landing as high as the legs reach around them (the feet roll off and onto their pivots).
-            around = np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
-                                 nxt + 0.5 * FOOT_FLAT_AT * (steps[k + 1].end - steps[k + 1].start) + flight,
-                                 _RIDE_SAMPLES)  # fmt: skip
-            level = min(top, float(ceiling(around).min()) - REACH_MARGIN_M)
+            rise = 0.5 * GRAVITY_M_S2 * (nxt - ground_until)
+            level = min(top, next(lowest_in) - REACH_MARGIN_M)
             for t, slope in ((ground_until, rise), (nxt, -rise)):
                 z_t.append(t)
                 z_v.append(level)
