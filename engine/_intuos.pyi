@@ -274,6 +274,17 @@ class Reader:
             ValueError: ``max_n`` below 0.
         """
 
+    def tee_lines(self, lines: CaptureLines) -> None:
+        """Let every ``wake_take`` run ``lines`` (a ``CaptureLines`` on this reader's ``raw_ring``).
+
+        After taking the samples, ``wake_take`` then drains the raw ring into ``lines`` and
+        truncates the batch's times to the capture's microseconds from its first report
+        (``quantize_times``): a recording's whole wake in one call.
+
+        Raises:
+            ValueError: ``lines`` formats another ring.
+        """
+
     @property
     def ended(self) -> bool:
         """Whether the thread had ended (``"device_lost"`` or ``"stopped"``) at the latest ``wake_take``."""
@@ -342,6 +353,66 @@ def quantize_times(samples: npt.NDArray[Any], first_ns: int) -> None:
     Raises:
         ValueError: ``samples`` is not a writeable one-dimensional C-contiguous array.
     """
+
+
+LINES_DUE_BYTES: int  # CaptureLines are due once this many bytes are held
+
+
+class CaptureLines:
+    """A capture tee's raw reports (``RAW_DTYPE`` in a ring's sample slots) as ``E:`` lines, held until taken.
+
+    The consumer's half of the capture tee in C: ``drain`` (or a ``Reader.wake_take`` the
+    lines are given to, ``Reader.tee_lines``) formats what the ring holds as
+    ``format_raw_reports`` does, times relative to the first report ever drained (or
+    ``t0_ns``) and never back; the text waits here, without a Python object per wake, until
+    ``take`` hands it on.  ``due`` says when that is: ``interval_s`` after the previous take,
+    or once ``LINES_DUE_BYTES`` are held.
+    """
+
+    def __init__(self, ring: Ring, interval_s: float, t0_ns: int | None = None, last_rel_ns: int = 0) -> None: ...
+
+    @property
+    def ring(self) -> Ring:
+        """The raw reports' ring (this is its consumer)."""
+
+    @property
+    def started(self) -> bool:
+        """Whether the first report is known."""
+
+    @property
+    def first_report_ns(self) -> int | None:
+        """``t_ns`` of the first report (the lines are relative to it), or None before it."""
+
+    @property
+    def last_rel_ns(self) -> int:
+        """The latest line's time relative to the first report."""
+
+    @property
+    def lines(self) -> int:
+        """Lines held (since the last ``take``)."""
+
+    @property
+    def clamped(self) -> int:
+        """Of those, lines whose time went back and was written as the previous one."""
+
+    @property
+    def pending(self) -> int:
+        """Bytes held."""
+
+    @property
+    def due(self) -> bool:
+        """As the latest drain found them: held for ``interval_s`` since the last take, or ``LINES_DUE_BYTES`` held."""
+
+    def drain(self) -> bool:
+        """Format everything the ring holds; returns ``due``.
+
+        Raises:
+            ValueError: a record's length exceeds its slot, or a time minus the first overflows.
+            RuntimeError: the ring is being drained meanwhile.
+        """
+
+    def take(self) -> tuple[bytes, int, int]:
+        """``(text, lines, clamped)`` held since the last take; holding starts afresh."""
 
 
 def format_raw_reports(records: npt.NDArray[Any], n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:

@@ -476,6 +476,13 @@ def make_ring(capacity: int) -> SampleRing:
     return _intuos.Ring(capacity) if NATIVE else PyRing(capacity)
 
 
+def make_capture_lines(ring: SampleRing, interval_s: float, t0_ns: int | None, last_rel_ns: int) -> Any:
+    """The native formatter of a capture tee's ``ring`` (``_intuos.CaptureLines``), or None without the extension."""
+    if NATIVE and isinstance(ring, _intuos.Ring):
+        return _intuos.CaptureLines(ring, interval_s, t0_ns, last_rel_ns)
+    return None
+
+
 def make_decoder() -> Any:
     """A fresh decoder: native if built."""
     return _intuos.Decoder() if NATIVE else ReferenceDecoder()

@@ -19,12 +19,14 @@ the JSON row formatter ``penwalk._jsonfmt``.  The API documentation lives in eng
 cimport cython
 cimport numpy as cnp
 from libc.stdint cimport int64_t, uint8_t, uint16_t, uint64_t
-from libc.stdlib cimport free, malloc
+from libc.stdlib cimport free, malloc, realloc
 from libc.string cimport memcpy, memset
 
 cimport intuos as c
 from cpython.object cimport PyObject
+from cpython.bytes cimport PyBytes_FromStringAndSize
 from cpython.pycapsule cimport PyCapsule_New
+from posix.time cimport CLOCK_MONOTONIC, clock_gettime, timespec
 from cpython.ref cimport Py_INCREF
 
 import numpy as np
@@ -493,6 +495,7 @@ cdef class Reader:
     cdef c.pw_reader *r
     cdef Ring ring
     cdef Ring raw_ring
+    cdef CaptureLines lines  # the capture tee's formatter, run on raw_ring by wake_take
     cdef bint claimed
     cdef readonly bint ended  # as the latest wake_take saw the thread: device lost or stopped
     cdef readonly int64_t wake_ns  # CLOCK_MONOTONIC ns of the latest wake_take
@@ -581,12 +584,26 @@ cdef class Reader:
     def errno(self):
         return c.pw_reader_errno(self.r)
 
+    def tee_lines(self, CaptureLines lines not None):
+        if lines.ring is not self.raw_ring:
+            raise ValueError("the lines must format this reader's raw_ring")
+        self.lines = lines
+
     def wake_take(self, Py_ssize_t max_n):
-        # One C call for what the consumer's wake callback did in five Python calls (stamp,
-        # eventfd read, state, drain): at a live wake every call finds the caches cold.
+        # One C call for what the consumer's wake callback did in a dozen Python calls (stamp,
+        # eventfd read, state, drain; the capture tee's drain, lines and times): at a live
+        # wake every call finds the caches cold.
         cdef int state = c.pw_reader_acknowledge_wake(self.r, &self.wake_ns)
         self.ended = state == c.PW_READER_DEVICE_LOST or state == c.PW_READER_STOPPED
-        return self.ring._take(max_n)
+        batch = self.ring._take(max_n)
+        cdef CaptureLines lines = self.lines
+        if lines is not None:
+            # After the samples: the thread pushes a report's raw copy before its samples, so
+            # the lines then hold the report of every sample taken (and the take's first one).
+            lines._drain(self.wake_ns)
+            if batch is not None and lines.started:
+                _quantize(<cnp.ndarray>batch, lines.t0)
+        return batch
 
     def stats(self):
         cdef uint64_t v[c.PW_READER_NCOUNTERS]
@@ -683,6 +700,11 @@ def quantize_times(cnp.ndarray samples, int64_t first_ns):
     usable = usable and cnp.PyArray_ITEMSIZE(samples) >= 8 and cnp.PyArray_ISWRITEABLE(samples)
     if not usable:
         raise ValueError("samples must be a writeable one-dimensional C-contiguous array")
+    _quantize(samples, first_ns)
+
+
+cdef void _quantize(cnp.ndarray samples, int64_t first_ns) noexcept:
+    # quantize_times on an array known to be usable (Ring.take's, or checked).
     cdef Py_ssize_t stride = cnp.PyArray_ITEMSIZE(samples)
     cdef Py_ssize_t n = cnp.PyArray_DIM(samples, 0)
     cdef char *p = <char *>cnp.PyArray_DATA(samples)
@@ -694,3 +716,106 @@ def quantize_times(cnp.ndarray samples, int64_t first_ns):
         q = rel // 1000  # cython.cdivision off: Python's floor, as the NumPy twin
         t = first_ns + q * 1000
         memcpy(p + i * stride, &t, 8)
+
+
+cdef inline int64_t _monotonic_ns() noexcept nogil:
+    cdef timespec ts
+    clock_gettime(CLOCK_MONOTONIC, &ts)
+    return <int64_t>ts.tv_sec * 1000000000 + ts.tv_nsec
+
+
+# CaptureLines formats this many raw records per step, from a buffer on the stack.
+cdef enum:
+    _LINES_CHUNK = 64
+    _LINES_DUE_BYTES = 1 << 16  # held lines are due once this many bytes wait (GuardedWriter's buffer)
+LINES_DUE_BYTES = _LINES_DUE_BYTES
+
+
+cdef class CaptureLines:
+    """A capture tee's raw reports as ``E:`` lines, formatted in C and held until taken (documented in _intuos.pyi)."""
+
+    cdef readonly Ring ring
+    cdef char *text
+    cdef size_t length, capacity
+    cdef int64_t t0
+    cdef readonly bint started
+    cdef readonly int64_t last_rel_ns
+    cdef readonly uint64_t lines  # held since the last take
+    cdef readonly uint64_t clamped  # of those
+    cdef readonly bint due  # as the latest drain found them: the interval passed, or LINES_DUE_BYTES wait
+    cdef int64_t interval_ns
+    cdef int64_t taken_ns
+
+    def __cinit__(self, Ring ring not None, double interval_s, t0_ns=None, int64_t last_rel_ns=0):
+        if not interval_s >= 0:
+            raise ValueError(f"interval_s must be >= 0, not {interval_s}")
+        if last_rel_ns < 0:
+            raise ValueError(f"last_rel_ns must be >= 0, not {last_rel_ns}")
+        self.ring = ring
+        self.interval_ns = <int64_t>(interval_s * 1e9)
+        self.started = t0_ns is not None
+        self.t0 = t0_ns if t0_ns is not None else 0
+        self.last_rel_ns = last_rel_ns
+        self.taken_ns = _monotonic_ns()
+
+    def __dealloc__(self):
+        free(self.text)
+
+    @property
+    def first_report_ns(self):
+        return self.t0 if self.started else None
+
+    @property
+    def pending(self):
+        return self.length
+
+    def drain(self):
+        self._drain(_monotonic_ns())
+        return self.due
+
+    cdef int _drain(self, int64_t now_ns) except -1:
+        cdef c.pen_sample chunk[_LINES_CHUNK]
+        cdef size_t n, need, grown, clamped
+        cdef long written
+        cdef char *bigger
+        cdef int64_t last
+        if self.ring.draining:
+            raise RuntimeError("CaptureLines.drain: the ring is being drained by another thread")
+        while True:
+            n = c.pw_ring_drain(self.ring.ring, chunk, _LINES_CHUNK)
+            if n == 0:
+                break
+            if not self.started:
+                memcpy(&self.t0, chunk, 8)  # the take's first report (t_ns first, ext/sample.h)
+                self.started = True
+            need = self.length + n * c.PW_HIDRECORD_LINE_MAX
+            if need > self.capacity:
+                grown = max(need, 2 * self.capacity, <size_t>8192)
+                bigger = <char *>realloc(self.text, grown)
+                if bigger == NULL:
+                    raise MemoryError()
+                self.text, self.capacity = bigger, grown
+            clamped = 0
+            last = self.last_rel_ns
+            written = c.pw_hidrecord_format_raw(<const uint8_t *>chunk, n, sizeof(c.pen_sample), self.t0, &last,
+                                                &clamped, self.text + self.length)
+            if written < 0:
+                raise ValueError("a raw report longer than its slot, or a time too far from the first")
+            self.last_rel_ns = last
+            self.length += <size_t>written
+            self.lines += n
+            self.clamped += clamped
+            if n < _LINES_CHUNK:
+                break
+        self.due = self.length >= _LINES_DUE_BYTES or (self.length > 0 and now_ns - self.taken_ns >= self.interval_ns)
+        return 0
+
+    def take(self):
+        text = PyBytes_FromStringAndSize(self.text, <Py_ssize_t>self.length)
+        out = (text, self.lines, self.clamped)
+        self.length = 0
+        self.lines = 0
+        self.clamped = 0
+        self.due = False
+        self.taken_ns = _monotonic_ns()
+        return out

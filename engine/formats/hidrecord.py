@@ -812,6 +812,20 @@ class LineWriter:
         self._last_rel = 0
         self._last_flush = clock()
         self._closed = False
+        self._held: Callable[[], None] | None = None
+
+    def hold(self, collect: Callable[[], None]) -> None:
+        """Lines are formatted and held elsewhere: ``collect()`` appends what is held (a ``CaptureTee``'s).
+
+        Called before a comment or a line is written here, at every flush and at close,
+        so the file keeps the order of the take, and held lines reach the OS no later
+        than this writer's own would.
+        """
+        self._held = collect
+
+    def _collect_held(self) -> None:
+        if self._held is not None:
+            self._held()
 
     def _write_header(self, data: bytes) -> None:
         """Write and flush the header; on failure (a full disk) close a file of our own first."""
@@ -847,6 +861,7 @@ class LineWriter:
     def comment(self, text: str) -> None:
         """Write ``# text`` lines (every reader of these formats skips them)."""
         self._check_open()
+        self._collect_held()
         for line in text.splitlines() or [""]:
             self._file.write(b"# " + line.encode("utf-8") + b"\n")
 
@@ -859,6 +874,7 @@ class LineWriter:
 
     def flush(self) -> None:
         """Hand everything written so far to the operating system."""
+        self._collect_held()
         self._file.flush()
         self._last_flush = self._clock()
 
@@ -866,14 +882,17 @@ class LineWriter:
         """Flush, fsync (when this writer opened the file) and close; idempotent."""
         if self._closed:
             return
-        self._closed = True
         try:
-            self.flush()
-            if self._owns:
-                os.fsync(self._file.fileno())
+            self._collect_held()  # while still open: the held lines are the take's last
         finally:
-            if self._owns:
-                self._file.close()  # also when the flush or the fsync failed (a full disk): no leaked file
+            self._closed = True
+            try:
+                self.flush()
+                if self._owns:
+                    os.fsync(self._file.fileno())
+            finally:
+                if self._owns:
+                    self._file.close()  # also when the flush or the fsync failed (a full disk): no leaked file
 
 
 class CaptureWriter(LineWriter):
@@ -938,6 +957,7 @@ class CaptureWriter(LineWriter):
             ValueError: the report is longer than 64 bytes, or the writer is closed.
         """
         self._check_open()
+        self._collect_held()
         n = len(report)
         if n > MAX_REPORT:
             raise ValueError(f"report of {n} bytes exceeds {MAX_REPORT}")
@@ -962,6 +982,7 @@ class CaptureWriter(LineWriter):
         self._check_open()
         if not n:
             return
+        self._collect_held()
         if self._t0 is None:
             self._t0 = int(raw["t_ns"][0])
         text, self._last_rel, clamped = _native.format_raw_reports(raw, n, self._t0, self._last_rel)
@@ -969,3 +990,27 @@ class CaptureWriter(LineWriter):
         self._file.write(text)
         self.reports_written += n
         self.flush_if_due()
+
+    def held_lines_state(self) -> tuple[int | None, int]:
+        """``(first report's t_ns or None, last line's relative time)``: where lines formatted elsewhere go on from."""
+        return self._t0, self._last_rel
+
+    def append_lines(self, text: bytes, n: int, t0_ns: int | None, last_rel_ns: int, clamped: int) -> None:
+        """Append ``n`` ``E:`` lines formatted elsewhere by ``write_raw``'s rules (a ``CaptureTee``'s held lines).
+
+        ``t0_ns`` and ``last_rel_ns`` are the formatter's state after them (it went on from
+        ``held_lines_state``), ``clamped`` how many of them went back in time.  No flush
+        here: the caller decides when (``hold``).
+
+        Raises:
+            ValueError: the writer is closed.
+        """
+        self._check_open()
+        if not n:
+            return
+        if self._t0 is None:
+            self._t0 = t0_ns
+        self._last_rel = last_rel_ns
+        self.clamped += clamped
+        self._file.write(text)
+        self.reports_written += n

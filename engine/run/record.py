@@ -48,34 +48,63 @@ class CaptureTee:
 
     The producer (the native reader thread, or the hidapi read thread) pushes each
     report as read, stamped like its samples, into ``ring`` (``RAW_DTYPE`` records in
-    sample-sized slots); the consumer empties it into the ``CaptureWriter`` on each wake,
-    so disk writes never touch the producer.  ``quantize`` truncates sample times to the
-    capture's whole microseconds from its first report, so that replaying the capture
-    reproduces the take exactly.
+    sample-sized slots); the consumer empties it on each wake, so disk writes never touch
+    the producer.  With the extension the lines are formatted and held in C (``lines``, a
+    ``penwalk._intuos.CaptureLines``, which the native reader runs in its own wake call)
+    and handed to the ``CaptureWriter`` when due (``hand_on``: at the writer's flush
+    interval, or before anything else is written to it); else each drain writes them.
+    ``quantize`` truncates sample times to the capture's whole microseconds from its first
+    report, so that replaying the capture reproduces the take exactly.
     """
 
     def __init__(self, writer: Any, capacity: int = DEFAULT_RING_CAPACITY) -> None:
         self.writer = writer
         self.ring = _native.make_ring(capacity)
-        self.first_report_ns: int | None = None
-        self._buffer = np.zeros(min(capacity, TEE_BATCH), SAMPLE_DTYPE)
-        self._raw = self._buffer.view(RAW_DTYPE)  # made once: a view per wake costs more than the write
+        self.lines: Any = None
+        if hasattr(writer, "append_lines"):  # a CaptureWriter (tests may hand a writer of their own)
+            self.lines = _native.make_capture_lines(self.ring, writer.flush_interval_s, *writer.held_lines_state())
+        if self.lines is not None:
+            writer.hold(self._collect)
+        else:
+            self._buffer = np.zeros(min(capacity, TEE_BATCH), SAMPLE_DTYPE)
+            self._raw = self._buffer.view(RAW_DTYPE)  # made once: a view per wake costs more than the write
+            self._first_report_ns: int | None = None
+
+    @property
+    def first_report_ns(self) -> int | None:
+        """The take's first report's time, once drained."""
+        return self.lines.first_report_ns if self.lines is not None else self._first_report_ns
 
     def drain(self) -> None:
-        """Write every report waiting in the ring (consumer side)."""
+        """Write every report waiting in the ring (consumer side); held lines only when due."""
+        if self.lines is not None:
+            if self.lines.drain():
+                self.hand_on()
+            return
         while True:
             n = self.ring.drain_into(self._buffer)
             if not n:
                 break
-            if self.first_report_ns is None:
-                self.first_report_ns = int(self._raw["t_ns"][0])
+            if self._first_report_ns is None:
+                self._first_report_ns = int(self._raw["t_ns"][0])
             self.writer.write_raw(self._raw, n)  # the batch's lines in one call and one write
         self.writer.flush_if_due()
 
+    def hand_on(self) -> None:
+        """Write the held lines and flush the capture (the lines said they are due)."""
+        self.writer.flush()  # which collects them first (``CaptureWriter.hold``)
+
+    def _collect(self) -> None:
+        lines = self.lines
+        if lines.pending:
+            text, n, clamped = lines.take()
+            self.writer.append_lines(text, n, lines.first_report_ns, lines.last_rel_ns, clamped)
+
     def quantize(self, batch: np.ndarray) -> np.ndarray:
         """Sample times in the capture's resolution (whole microseconds from its first report)."""
-        if self.first_report_ns is not None:
-            _native.quantize_times(batch, self.first_report_ns)
+        first = self.first_report_ns
+        if first is not None:
+            _native.quantize_times(batch, first)
         return batch
 
 

@@ -62,6 +62,11 @@ class FdSource(RingSource):
         # The native reader (``penwalk._intuos.Reader``: its one-call wake ``wake_take``), None for
         # the pure-Python reader.
         self._native_reader: Any = self.reader if hasattr(self.reader, "wake_take") else None
+        # The tee's native lines (``penwalk._intuos.CaptureLines``), run by the native reader's
+        # own wake call, which also quantizes the batch: then only their ``due`` is asked per wake.
+        self._tee_lines: Any = getattr(self.tee, "lines", None) if self._native_reader is not None else None
+        if self._tee_lines is not None:
+            self._native_reader.tee_lines(self._tee_lines)
         self._upkeep = service is not None or self.tee is not None  # _on_wake has work on each wake
 
     @property
@@ -93,6 +98,15 @@ class FdSource(RingSource):
         batch = reader.wake_take(self._batch_size)
         self.wake_ns = reader.wake_ns
         self._producer_ended = reader.ended and self._producer_done()  # the lost message, set once it ended
+        lines = self._tee_lines
+        if lines is not None:  # the tee drained and the batch quantized by wake_take
+            if self.service is not None:
+                self.service(self)
+            if lines.due:
+                self.tee.hand_on()  # type: ignore[union-attr]  # the lines are the tee's
+            if batch is not None:
+                self.drained += len(batch)
+            return batch
         if self._upkeep:
             self._on_wake()
         if batch is None:
