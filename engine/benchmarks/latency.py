@@ -645,8 +645,13 @@ def measure_cpu(n_reports: int, rate_hz: float = 200.0, *, tee: bool = True, loo
     writing every report to a capture in a temporary folder (``_recording_source``); without,
     the source alone (no capture written: what no real recording does, shown for comparison).
     ``loop``: the event loop (``penwalk.run.engine_loop.available_loops``), the floors on the same one.
+    The run, floors included, has ``penwalk record``'s process tuning (``penwalk.cli._tuning``).
     """
-    result = run_engine(_cpu(n_reports, rate_hz, tee), loop)
+    from ..cli._tuning import live_tuning
+
+    # penwalk record's process tuning for a headless take (the heap frozen), the floors inside it too.
+    with live_tuning(freeze=True, handover=False):
+        result = run_engine(_cpu(n_reports, rate_hz, tee), loop)
     result["loop"] = loop
     result["floor_ratio"] = result["loop_us_per_report_mean"] / result["asyncio_floor_us_per_wake_mean"]
     return result

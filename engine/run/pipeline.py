@@ -189,7 +189,7 @@ class TakeSession(EventDispatcher):
         n = len(batch)
         if not n:
             return
-        if n == 1 and batch.dtype is SAMPLE_DTYPE and batch.flags.c_contiguous:
+        if n == 1 and batch.dtype is SAMPLE_DTYPE:  # one record: always contiguous
             # Live batches hold one record: its stamp read from its bytes (a NumPy field view
             # and index cost several times more with the cold caches a wake finds).
             t_first = t_last = _STAMP.unpack_from(batch)[0]  # type: ignore[arg-type]  # an ndarray is a buffer
@@ -207,13 +207,14 @@ class TakeSession(EventDispatcher):
             self._past_longest_take()
         if self.full_frame:
             self._frames.append(batch)
-        self.live_status.observe(batch, latency_ms=(time.monotonic_ns() - t_last) / 1e6 if self.live else None,
-                                 t_last_ns=t_last)
+        self.live_status.observe(batch, (time.monotonic_ns() - t_last) / 1e6 if self.live else None, t_last)
         if self.engine.bound and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
             self._publish_status()
-        # Handler errors were deferred so the batch was finished; surface them now.
-        seg.raise_deferred()
-        self.raise_deferred()
+        # Handler errors were deferred so the batch was finished; surface them now (asked
+        # here first: on a live wake two calls that find nothing cost more than the rest).
+        if seg.deferred_error is not None or self.deferred_error is not None:
+            seg.raise_deferred()
+            self.raise_deferred()
 
     def _past_longest_take(self) -> None:
         """A live take ends here (and is saved); a replay's capture is refused (nothing is written).

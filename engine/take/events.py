@@ -69,7 +69,8 @@ class EventDispatcher:
         # without copying them (a handler may push or remove handlers meanwhile), and an
         # event nobody handles costs one dict lookup (a replay dispatches several per footprint).
         self._handlers: dict[str, tuple[Callable[..., Any], ...]] = {}
-        self._deferred_error: BaseException | None = None
+        # The first handler exception since the last ``raise_deferred`` (None: nothing to raise).
+        self.deferred_error: BaseException | None = None
 
     def push_handlers(self, *objects: object, **handlers: Callable[..., Any]) -> None:
         """Register handlers: objects' ``on_*`` methods and/or keyword callables."""
@@ -109,8 +110,8 @@ class EventDispatcher:
             try:
                 fn(*args)
             except Exception as exc:  # noqa: BLE001 - deferred, re-raised by raise_deferred
-                if self._deferred_error is None:
-                    self._deferred_error = exc
+                if self.deferred_error is None:
+                    self.deferred_error = exc
 
     def raise_deferred(self) -> None:
         """Raise the first handler exception since the last call, as HandlerError.
@@ -118,6 +119,6 @@ class EventDispatcher:
         Raises:
             HandlerError: chained to the handler's exception.
         """
-        exc, self._deferred_error = self._deferred_error, None
+        exc, self.deferred_error = self.deferred_error, None
         if exc is not None:
             raise HandlerError(f"an event handler raised {type(exc).__name__}: {exc}") from exc

@@ -40,27 +40,35 @@ class LiveStatus:
 
     def __init__(self) -> None:
         # The batches fed since the status last asked, as (last stamp, batch); what is older
-        # than RATE_WINDOW_S is let go as it comes.  Then per pen the stamps of its last second.
+        # than RATE_WINDOW_S is let go a window at a time.  Then per pen the stamps of its last second.
         self._recent: deque[tuple[int, np.ndarray]] = deque()
         self._rates: dict[int, np.ndarray] = {}
         self._rate_t_ns: int | None = None  # the newest stamp fed
+        self._trim_after_ns: int | None = None  # past this newest stamp, the batches older than a window go
         self._latency_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
 
-    def observe(self, batch: np.ndarray, *, latency_ms: float | None = None, t_last_ns: int | None = None) -> None:
+    def observe(self, batch: np.ndarray, latency_ms: float | None = None, t_last_ns: int | None = None) -> None:
         """Note one non-empty batch (and, live, the latency of its newest sample).
 
         ``t_last_ns``: the batch's newest stamp, when the caller has it already (it is
         read from the batch otherwise): a NumPy index costs more than the rest of this
-        on a live batch of one record.
+        on a live batch of one record.  Called on every live wake, so the batches older
+        than RATE_WINDOW_S are let go in bulk, once the oldest is two windows old
+        (``reports_per_s`` counts only the last window).
         """
         t_last = int(batch["t_ns"][-1]) if t_last_ns is None else t_last_ns
         if latency_ms is not None:
             self._latency_ms.append(latency_ms)
-        recent = self._recent
-        recent.append((t_last, batch))
+        self._recent.append((t_last, batch))
         self._rate_t_ns = t_last
+        if self._trim_after_ns is None or t_last > self._trim_after_ns:
+            self._trim(t_last)
+
+    def _trim(self, t_last: int) -> None:
+        recent = self._recent
         while recent[0][0] <= t_last - _RATE_WINDOW_NS:  # the newest batch always stays
             recent.popleft()
+        self._trim_after_ns = recent[0][0] + 2 * _RATE_WINDOW_NS
 
     def reports_per_s(self, known: Iterable[int]) -> dict[int, float]:
         """Data reports per second of each pen over the last RATE_WINDOW_S (``known`` pens: 0 if none).
@@ -74,6 +82,7 @@ class LiveStatus:
         if self._recent:
             batches = [b for _, b in self._recent]
             self._recent.clear()
+            self._trim_after_ns = None
             t = np.concatenate([b["t_ns"] for b in batches])
             mine = _DATA_KIND[np.concatenate([b["kind"] for b in batches])]
             serials = np.concatenate([b["serial"] for b in batches])[mine]
