@@ -496,6 +496,8 @@ cdef class Reader:
     cdef Ring ring
     cdef Ring raw_ring
     cdef CaptureLines lines  # the capture tee's formatter, run on raw_ring by wake_take
+    cdef object on_due, on_end, on_service  # wake_batch's calls back into Python (wake_calls)
+    cdef readonly uint64_t taken  # samples wake_batch handed out
     cdef bint claimed
     cdef readonly bint ended  # as the latest wake_take saw the thread: device lost or stopped
     cdef readonly int64_t wake_ns  # CLOCK_MONOTONIC ns of the latest wake_take
@@ -590,6 +592,9 @@ cdef class Reader:
         self.lines = lines
 
     def wake_take(self, Py_ssize_t max_n):
+        return self._wake_take(max_n)
+
+    cdef object _wake_take(self, Py_ssize_t max_n):
         # One C call for what the consumer's wake callback did in a dozen Python calls (stamp,
         # eventfd read, state, drain; the capture tee's drain, lines and times): at a live
         # wake every call finds the caches cold.
@@ -603,6 +608,22 @@ cdef class Reader:
             lines._drain(self.wake_ns)
             if batch is not None and lines.started:
                 _quantize(<cnp.ndarray>batch, lines.t0)
+        return batch
+
+    def wake_calls(self, on_due=None, on_end=None, on_service=None):
+        self.on_due, self.on_end, self.on_service = on_due, on_end, on_service
+
+    def wake_batch(self, Py_ssize_t max_n):
+        # wake_take and what the live consumer does around it, Python called only when it has work.
+        batch = self._wake_take(max_n)
+        if batch is not None:
+            self.taken += <uint64_t>cnp.PyArray_DIM(<cnp.ndarray>batch, 0)
+        if self.on_service is not None and c.pw_reader_wants_service(self.r):
+            self.on_service()
+        if self.on_due is not None and self.lines is not None and self.lines.due:
+            self.on_due()
+        if self.ended and self.on_end is not None:
+            self.on_end()
         return batch
 
     def stats(self):

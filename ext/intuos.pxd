@@ -112,6 +112,7 @@ cdef extern from "reader.h":
     int pw_reader_errno(pw_reader *r) nogil
     unsigned pw_reader_take_feature5_requests(pw_reader *r) nogil
     int pw_reader_take_mode_lost(pw_reader *r) nogil
+    int pw_reader_wants_service(pw_reader *r) nogil
 
 
 cdef extern from "hidrecord.h":

@@ -383,6 +383,12 @@ int pw_reader_take_mode_lost(struct pw_reader *r)
     return atomic_exchange_explicit(&r->mode_lost_flag, 0, memory_order_acq_rel);
 }
 
+int pw_reader_wants_service(struct pw_reader *r)
+{
+    return atomic_load_explicit(&r->feature5_wanted, memory_order_acquire) != 0
+           || atomic_load_explicit(&r->mode_lost_flag, memory_order_acquire) != 0;
+}
+
 _Static_assert(sizeof(struct pw_reader_counters) == PW_READER_NCOUNTERS * sizeof(uint64_t),
                "pw_reader_get_counters reads the counters as one array");
 _Static_assert(sizeof(struct pw_decoder_stats) == PW_DECODER_NCOUNTERS * sizeof(uint64_t),

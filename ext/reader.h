@@ -117,5 +117,7 @@ int pw_reader_errno(struct pw_reader *r);
 unsigned pw_reader_take_feature5_requests(struct pw_reader *r);
 /* 1 once after a boot-mouse report (the device layer redoes the mode switch). */
 int pw_reader_take_mode_lost(struct pw_reader *r);
+/* Whether Python has upkeep to do: a GET_FEATURE 5 request waits, or the mode was lost (nothing cleared). */
+int pw_reader_wants_service(struct pw_reader *r);
 
 #endif

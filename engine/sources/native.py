@@ -21,6 +21,7 @@ or EOF ends the take as a state (``source.lost``), never as an exception (docs/p
 from __future__ import annotations
 
 import errno
+import functools
 import os
 from collections.abc import Callable
 from typing import Any
@@ -44,8 +45,9 @@ class FdSource(RingSource):
         fd: the open descriptor (not closed by the source).
         hidraw: the fd is a real hidraw node (the reader may then issue GET_FEATURE 5 itself).
         tee: where every raw report goes (a ``ReportSink``), or None.
-        service: called with the source on every wake, in the consumer (e.g. to answer
-            the reader's GET_FEATURE 5 requests or redo a lost mode switch).
+        service: called with the source in the consumer (to answer the reader's GET_FEATURE 5
+            requests or redo a lost mode switch): with the native reader on a wake where it
+            has one of those waiting, else on every wake.
     """
 
     def __init__(self, fd: int, *, hidraw: bool = False, tee: ReportSink | None = None,
@@ -63,11 +65,47 @@ class FdSource(RingSource):
         # the pure-Python reader.
         self._native_reader: Any = self.reader if hasattr(self.reader, "wake_take") else None
         # The tee's native lines (``penwalk._intuos.CaptureLines``), run by the native reader's
-        # own wake call, which also quantizes the batch: then only their ``due`` is asked per wake.
+        # own wake call, which also quantizes the batch.
         self._tee_lines: Any = getattr(self.tee, "lines", None) if self._native_reader is not None else None
-        if self._tee_lines is not None:
-            self._native_reader.tee_lines(self._tee_lines)
         self._upkeep = service is not None or self.tee is not None  # _on_wake has work on each wake
+        self._drained_before = 0  # drained, less what the native reader's wake_batch took
+        if self._native_reader is not None and (self.tee is None or self._tee_lines is not None):
+            # The whole wake in one C call (``Reader.wake_batch``), which calls back into Python
+            # only for work: the lines due, the device's upkeep, the end.  The live consumer's
+            # wake then runs no Python frame of the source's (each costs microseconds, caches cold).
+            if self._tee_lines is not None:
+                self._native_reader.tee_lines(self._tee_lines)
+            self._native_reader.wake_calls(on_due=self.tee.hand_on if self.tee is not None else None,
+                                           on_end=self._note_end,
+                                           on_service=functools.partial(service, self) if service else None)
+            self._wake_batch = functools.partial(self._native_reader.wake_batch, self._batch_size)  # type: ignore[method-assign]
+
+    @property
+    def drained(self) -> int:  # type: ignore[override]
+        """Samples handed to the consumer (``wake_batch``'s counted by the reader)."""
+        return self._drained_before + self._taken()
+
+    @drained.setter
+    def drained(self, value: int) -> None:
+        self._drained_before = value - self._taken()
+
+    @property
+    def wake_ns(self) -> int:  # type: ignore[override]
+        """CLOCK_MONOTONIC time of the consumer's latest wake (the native reader stamps its own)."""
+        reader = getattr(self, "_native_reader", None)
+        return max(reader.wake_ns, self._wake_ns) if reader is not None else self._wake_ns
+
+    @wake_ns.setter
+    def wake_ns(self, value: int) -> None:
+        self._wake_ns = value
+
+    def _taken(self) -> int:
+        reader = getattr(self, "_native_reader", None)
+        return int(reader.taken) if reader is not None else 0
+
+    def _note_end(self) -> None:
+        """The reader's thread was seen ended at a wake (``wake_batch``): the lost message, if any."""
+        self._producer_ended = self._producer_done()
 
     @property
     def first_report_ns(self) -> int | None:
@@ -83,30 +121,18 @@ class FdSource(RingSource):
     def _wake_batch(self) -> np.ndarray | None:
         """``RingSource._wake_batch`` with the native reader: stamp, eventfd read, state and drain in one call.
 
-        At a live wake (every 5 ms, caches cold) on this project's 2-core VM the separate
-        calls (stamp, eventfd read, state, drain into a new array) cost the event loop thread
-        about 55 us, this one call (with ``Ring.take``'s arrays handed out again) about 20
-        (stage marks of ``penwalk bench --only latency``'s "CPU per report" run).  The
-        upkeep (``_on_wake``: the capture tee, the device's service) runs after the drain
-        here: the reader pushes a report's raw copy to the tee before its samples, so the
-        tee then holds the report of every sample taken, and knows the take's first
-        report before its first batch is fed.
+        With a tee whose lines are not native (its writer is not a ``CaptureWriter``);
+        otherwise ``Reader.wake_batch`` stands in for this (``__init__``).  The upkeep
+        (``_on_wake``: the capture tee, the device's service) runs after the drain here:
+        the reader pushes a report's raw copy to the tee before its samples, so the tee then
+        holds the report of every sample taken, and knows the take's first report before
+        its first batch is fed.
         """
         reader = self._native_reader
         if reader is None:
             return super()._wake_batch()
         batch = reader.wake_take(self._batch_size)
-        self.wake_ns = reader.wake_ns
         self._producer_ended = reader.ended and self._producer_done()  # the lost message, set once it ended
-        lines = self._tee_lines
-        if lines is not None:  # the tee drained and the batch quantized by wake_take
-            if self.service is not None:
-                self.service(self)
-            if lines.due:
-                self.tee.hand_on()  # type: ignore[union-attr]  # the lines are the tee's
-            if batch is not None:
-                self.drained += len(batch)
-            return batch
         if self._upkeep:
             self._on_wake()
         if batch is None:
