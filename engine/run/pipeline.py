@@ -36,6 +36,7 @@ import numpy as np
 from .._dtypes import SAMPLE_DTYPE
 from ..errors import CaptureFormatError
 from ..segment import Segmenter, SegmenterParams
+from ..segment.machine import feed as feed_records
 from ..tablets import TabletSpec
 from ..take.editor import TakeEditor
 from ..take.edits import Edit, edits_path
@@ -141,11 +142,18 @@ class TakeSession(EventDispatcher):
         self.engine = EngineLoop()
         self._status_snapshot: dict[str, Any] | None = None
         self._status_published = 0.0
+        # What ``feed`` asks the live source ``consume`` drains when not told (set by ``consume``).
+        self._dropped_of: Callable[[], int] = lambda: self.dropped
+        self._t0_of: Callable[[], int | None] = lambda: None
 
     # -- engine side ------------------------------------------------------------------
 
-    def _ensure_segmenter(self, t0_ns: int) -> Segmenter:
+    def _ensure_segmenter(self, t0_ns: int | None, t_first: int) -> Segmenter:
         if self.segmenter is None:
+            if t0_ns is None:
+                t0_ns = self._t0_of()  # a live source's first report, if it knows it
+            if t0_ns is None:
+                t0_ns = t_first
             self.t0_ns = t0_ns
             self.segmenter = Segmenter(self.take, self.config.params, t0_ns)
             self.segmenter.accept = self._recorded
@@ -177,33 +185,41 @@ class TakeSession(EventDispatcher):
         if result is not None:
             self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)
 
-    def feed(self, batch: np.ndarray, *, dropped_total: int = 0, t0_ns: int | None = None) -> None:
+    def feed(self, batch: np.ndarray, *, dropped_total: int | None = None, t0_ns: int | None = None) -> None:
         """Consume one batch of samples (called by ``consume`` for each batch).
 
         Args:
             batch: ``SAMPLE_DTYPE`` records in order.
-            dropped_total: the source's drop count so far (new drops close open footprints).
-            t0_ns: the take's t0 (the first report's time) if the source knows it; else the
-                first sample's time.
+            dropped_total: the source's drop count so far (new drops close open footprints);
+                None: asked of the live source ``consume`` drains (none dropped otherwise).
+            t0_ns: the take's t0 (the first report's time) if the source knows it (None: asked
+                of the live source ``consume`` drains, for the first batch); else the first
+                sample's time.
         """
         n = len(batch)
         if not n:
             return
-        if n == 1 and batch.dtype is SAMPLE_DTYPE:  # one record: always contiguous
+        plain = batch.dtype is SAMPLE_DTYPE
+        if n == 1 and plain:  # one record: always contiguous
             # Live batches hold one record: its stamp read from its bytes (a NumPy field view
             # and index cost several times more with the cold caches a wake finds).
             t_first = t_last = _STAMP.unpack_from(batch)[0]  # type: ignore[arg-type]  # an ndarray is a buffer
         else:
             t = batch["t_ns"]
             t_first, t_last = int(t[0]), int(t[-1])
-        seg = self.segmenter or self._ensure_segmenter(t_first if t0_ns is None else t0_ns)
+        seg = self.segmenter or self._ensure_segmenter(t0_ns, t_first)
+        if dropped_total is None:
+            dropped_total = self._dropped_of()
         if dropped_total > self.dropped:
             seg.note_dropped(dropped_total - self.dropped, t_first)
             self.dropped = dropped_total
-        seg.feed(batch)
+        if plain:
+            feed_records(seg, batch)  # Segmenter.feed without its dtype check, done here
+        else:
+            seg.feed(batch)
         self.samples_seen += n
-        self.now = (t_last - (self.t0_ns or 0)) / 1e9
-        if self.now > self._end_s:
+        self.now = now = (t_last - (self.t0_ns or 0)) / 1e9
+        if now > self._end_s:
             self._past_longest_take()
         if self.full_frame:
             self._frames.append(batch)
@@ -260,18 +276,11 @@ class TakeSession(EventDispatcher):
         dropped_of = getattr(source, "dropped", None) or (lambda: int(source.stats().get("dropped", 0)))
         consume_each = getattr(source, "consume_each", None) if self.live else None
         if consume_each is not None:
-            # Live: each batch fed from the wake callback itself (no task switch per report).
-            feed = self.feed
-
-            def feed_live(batch: np.ndarray) -> None:
-                # t0 counts only until the segmenter exists (the first batch): asked only then,
-                # the source's property is one Python call less on every later wake.
-                if self.segmenter is not None:
-                    feed(batch, dropped_total=dropped_of())
-                else:
-                    feed(batch, dropped_total=dropped_of(), t0_ns=getattr(source, "first_report_ns", None))
-
-            await consume_each(feed_live)
+            # Live: each batch fed from the wake callback itself (no task switch per report),
+            # ``feed`` asking the source's drop count, and its t0 for the first batch.
+            self._dropped_of = dropped_of
+            self._t0_of = lambda: getattr(source, "first_report_ns", None)
+            await consume_each(self.feed)
         else:
             async for batch in source:
                 dropped = dropped_of() if self.live else 0
