@@ -13,7 +13,7 @@ producer; a second one raises ``RuntimeError``) and one consumer (``drain_into``
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any, Final
 
 import numpy as np
@@ -353,6 +353,23 @@ def quantize_times(samples: npt.NDArray[Any], first_ns: int) -> None:
     Raises:
         ValueError: ``samples`` is not a writeable one-dimensional C-contiguous array.
     """
+
+
+class LiveWake:
+    """``RingSource.consume_each``'s ``add_reader`` callback, in C: no Python frame of its own per wake.
+
+    Each call (unless ``done`` is done): ``batch = wake_batch()``; whether the source is
+    finished (``source._closed or source._producer_ended``, asked before the batch is
+    handed on); ``sink(batch)`` unless it is None, then ``drain_all()`` if it was a full
+    batch (``batch_size``); an ``Exception`` from any of them goes to ``fail(exc)`` and ends
+    the call; else, finished, ``finish()``.  ``penwalk._native.live_wake`` is its twin.
+    """
+
+    def __init__(self, source: Any, wake_batch: Callable[[], Any], sink: Callable[[Any], None],
+                 drain_all: Callable[[], None], done: Any, fail: Callable[[BaseException], None],
+                 finish: Callable[[], None], batch_size: int) -> None: ...
+
+    def __call__(self) -> None: ...
 
 
 LINES_DUE_BYTES: int  # CaptureLines are due once this many bytes are held

@@ -24,7 +24,7 @@ import select
 import sys
 import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, Final, Literal, Protocol, cast, runtime_checkable
 
 import numpy as np
@@ -481,6 +481,34 @@ def make_capture_lines(ring: SampleRing, interval_s: float, t0_ns: int | None, l
     if NATIVE and isinstance(ring, _intuos.Ring):
         return _intuos.CaptureLines(ring, interval_s, t0_ns, last_rel_ns)
     return None
+
+
+def live_wake(source: Any, wake_batch: Callable[[], np.ndarray | None], sink: Callable[[np.ndarray], None],
+              drain_all: Callable[[], None], done: Any, fail: Callable[[BaseException], None],
+              finish: Callable[[], None], batch_size: int) -> Callable[[], None]:
+    """``RingSource.consume_each``'s wake callback: ``_intuos.LiveWake`` (in C), else this Python twin."""
+    if NATIVE:
+        return cast("Callable[[], None]", _intuos.LiveWake(source, wake_batch, sink, drain_all, done, fail, finish,
+                                                          batch_size))
+
+    def on_wake() -> None:
+        if done.done():
+            return
+        try:
+            batch = wake_batch()
+            # Asked before the drain: whatever the producer pushed before it ended is drained now.
+            finished = source._closed or source._producer_ended
+            if batch is not None:
+                sink(batch)
+                if len(batch) == batch_size:  # a full batch: the ring may hold more
+                    drain_all()
+        except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer by fail
+            fail(exc)
+            return
+        if finished:
+            finish()
+
+    return on_wake
 
 
 def make_decoder() -> Any:

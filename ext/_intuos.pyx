@@ -840,3 +840,32 @@ cdef class CaptureLines:
         self.due = False
         self.taken_ns = _monotonic_ns()
         return out
+
+
+cdef class LiveWake:
+    """``RingSource.consume_each``'s wake callback, in C (documented in _intuos.pyi)."""
+
+    cdef object source, wake_batch, sink, drain_all, done, fail, finish
+    cdef Py_ssize_t batch_size
+
+    def __cinit__(self, source, wake_batch, sink, drain_all, done, fail, finish, Py_ssize_t batch_size):
+        self.source, self.wake_batch, self.sink, self.drain_all = source, wake_batch, sink, drain_all
+        self.done, self.fail, self.finish, self.batch_size = done, fail, finish, batch_size
+
+    def __call__(self):
+        if self.done.done():
+            return
+        cdef bint finished
+        try:
+            batch = self.wake_batch()
+            # Asked before the drain: whatever the producer pushed before it ended is drained now.
+            finished = self.source._closed or self.source._producer_ended
+            if batch is not None:
+                self.sink(batch)
+                if len(batch) == self.batch_size:  # a full batch: the ring may hold more
+                    self.drain_all()
+        except Exception as exc:
+            self.fail(exc)
+            return
+        if finished:
+            self.finish()

@@ -264,25 +264,17 @@ class RingSource:
                 if len(batch) < batch_size:  # not a full batch: the ring held no more
                     return
 
-        def on_wake() -> None:
-            if done.done():
-                return
-            try:
-                batch = wake_batch()
-                # Asked before the drain: whatever the producer pushed before it ended is drained now.
-                finished = self._closed or self._producer_ended
-                if batch is not None:
-                    sink(batch)
-                    if len(batch) == batch_size:  # a full batch: the ring may hold more
-                        drain_all()
-            except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer below
-                self._unwatch_wake_fd()
-                done.set_exception(exc)
-                return
-            if finished:
-                self._unwatch_wake_fd()
-                done.set_result(None)
+        def fail(exc: BaseException) -> None:
+            self._unwatch_wake_fd()
+            done.set_exception(exc)
 
+        def finish() -> None:
+            self._unwatch_wake_fd()
+            done.set_result(None)
+
+        # Each wake: wake_batch, sink, and a full batch's drain_all (``_native.live_wake``: in C
+        # with the extension, so a wake runs no frame of its own).
+        on_wake = _native.live_wake(self, wake_batch, sink, drain_all, done, fail, finish, batch_size)
         loop.add_reader(self._watch_fd, on_wake)
         self._wake_loop = loop
         self._waiter = done  # aclose() completes it: then a last drain, as batches() does
