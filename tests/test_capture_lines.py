@@ -1,4 +1,4 @@
-"""The capture tee's lines held in C (``_intuos.CaptureLines``): the bytes, the order and the flushes of the Python route.
+"""The capture tee's lines held in C (``_intuos.CaptureLines``): their bytes, their order, their flushes.
 
 Hand-made raw records go through a ``CaptureTee`` on a ``CaptureWriter`` with the extension's
 held lines, and the capture must be the one ``CaptureWriter.write`` per report makes, pause

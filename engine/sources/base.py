@@ -52,11 +52,18 @@ class ReportSink(Protocol):
     the recorder (docs/architecture.md).  The producer thread pushes each report, stamped
     like its samples, into ``ring`` (``RAW_DTYPE`` records, a ring of the sink's own, which
     the native reader fills without Python); the consumer calls ``drain`` on each wake and
-    ``quantize`` on each batch before it is handed on.
+    ``quantize`` on each batch before it is handed on.  A sink may also have ``lines``, a
+    native ``penwalk._intuos.CaptureLines`` on ``ring``: the native reader then drains into
+    it and quantizes in its own wake call, and calls ``hand_on()`` when they are due
+    (``FdSource``).
     """
 
     ring: Any
-    first_report_ns: int | None
+
+    @property
+    def first_report_ns(self) -> int | None:
+        """The first report's time, once the consumer has drained it."""
+        ...
 
     def drain(self) -> None:
         """Take what the producer pushed (consumer side)."""

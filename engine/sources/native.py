@@ -69,16 +69,17 @@ class FdSource(RingSource):
         self._tee_lines: Any = getattr(self.tee, "lines", None) if self._native_reader is not None else None
         self._upkeep = service is not None or self.tee is not None  # _on_wake has work on each wake
         self._drained_before = 0  # drained, less what the native reader's wake_batch took
-        if self._native_reader is not None and (self.tee is None or self._tee_lines is not None):
+        native: Any = self._native_reader
+        if native is not None and (self.tee is None or self._tee_lines is not None):
             # The whole wake in one C call (``Reader.wake_batch``), which calls back into Python
             # only for work: the lines due, the device's upkeep, the end.  The live consumer's
             # wake then runs no Python frame of the source's (each costs microseconds, caches cold).
             if self._tee_lines is not None:
-                self._native_reader.tee_lines(self._tee_lines)
-            self._native_reader.wake_calls(on_due=self.tee.hand_on if self.tee is not None else None,
-                                           on_end=self._note_end,
-                                           on_service=functools.partial(service, self) if service else None)
-            self._wake_batch = functools.partial(self._native_reader.wake_batch, self._batch_size)  # type: ignore[method-assign]
+                native.tee_lines(self._tee_lines)
+            sink: Any = self.tee  # a sink with lines has hand_on (ReportSink)
+            native.wake_calls(on_due=sink.hand_on if sink is not None else None, on_end=self._note_end,
+                              on_service=functools.partial(service, self) if service else None)
+            self._wake_batch = functools.partial(native.wake_batch, self._batch_size)  # type: ignore[method-assign]
 
     @property
     def drained(self) -> int:  # type: ignore[override]
