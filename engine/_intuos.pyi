@@ -382,8 +382,8 @@ class CaptureLines:
     lines are given to, ``Reader.tee_lines``) formats what the ring holds as
     ``format_raw_reports`` does, times relative to the first report ever drained (or
     ``t0_ns``) and never back; the text waits here, without a Python object per wake, until
-    ``take`` hands it on.  ``due`` says when that is: ``interval_s`` after the previous take,
-    or once ``LINES_DUE_BYTES`` are held.
+    ``take`` hands it on.  ``due`` says when the file must be flushed: lines held
+    ``interval_s`` after the latest ``flushed()`` (or the start), or ``LINES_DUE_BYTES`` held.
     """
 
     def __init__(self, ring: Ring, interval_s: float, t0_ns: int | None = None, last_rel_ns: int = 0) -> None: ...
@@ -418,7 +418,7 @@ class CaptureLines:
 
     @property
     def due(self) -> bool:
-        """As the latest drain found them: held for ``interval_s`` since the last take, or ``LINES_DUE_BYTES`` held."""
+        """As the latest drain found them: lines held ``interval_s`` after ``flushed()``, or ``LINES_DUE_BYTES``."""
 
     def drain(self) -> bool:
         """Format everything the ring holds; returns ``due``.
@@ -430,6 +430,9 @@ class CaptureLines:
 
     def take(self) -> tuple[bytes, int, int]:
         """``(text, lines, clamped)`` held since the last take; holding starts afresh."""
+
+    def flushed(self) -> None:
+        """The file was flushed now: the interval counts from here (``due`` is False until then)."""
 
 
 def format_raw_reports(records: npt.NDArray[Any], n: int, t0_ns: int, last_rel_ns: int) -> tuple[bytes, int, int]:

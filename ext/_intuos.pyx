@@ -765,7 +765,7 @@ cdef class CaptureLines:
     cdef readonly uint64_t clamped  # of those
     cdef readonly bint due  # as the latest drain found them: the interval passed, or LINES_DUE_BYTES wait
     cdef int64_t interval_ns
-    cdef int64_t taken_ns
+    cdef int64_t flushed_ns  # the latest flushed(): the interval counts from it
 
     def __cinit__(self, Ring ring not None, double interval_s, t0_ns=None, int64_t last_rel_ns=0):
         if not interval_s >= 0:
@@ -777,7 +777,7 @@ cdef class CaptureLines:
         self.started = t0_ns is not None
         self.t0 = t0_ns if t0_ns is not None else 0
         self.last_rel_ns = last_rel_ns
-        self.taken_ns = _monotonic_ns()
+        self.flushed_ns = _monotonic_ns()
 
     def __dealloc__(self):
         free(self.text)
@@ -828,7 +828,7 @@ cdef class CaptureLines:
             self.clamped += clamped
             if n < _LINES_CHUNK:
                 break
-        self.due = self.length >= _LINES_DUE_BYTES or (self.length > 0 and now_ns - self.taken_ns >= self.interval_ns)
+        self.due = self.length >= _LINES_DUE_BYTES or (self.length > 0 and now_ns - self.flushed_ns >= self.interval_ns)
         return 0
 
     def take(self):
@@ -838,8 +838,11 @@ cdef class CaptureLines:
         self.lines = 0
         self.clamped = 0
         self.due = False
-        self.taken_ns = _monotonic_ns()
         return out
+
+    def flushed(self):
+        self.flushed_ns = _monotonic_ns()
+        self.due = False
 
 
 cdef class LiveWake:

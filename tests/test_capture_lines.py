@@ -73,7 +73,7 @@ def test_held_lines_wait_for_the_interval_then_reach_the_file_in_one_flush():
 
 
 @needs_native
-def test_lines_are_due_at_once_with_a_zero_interval_and_the_source_hands_them_on():
+def test_lines_are_due_at_once_with_a_zero_interval():
     from penwalk._intuos import CaptureLines, Ring
 
     ring = Ring(64)
@@ -84,6 +84,22 @@ def test_lines_are_due_at_once_with_a_zero_interval_and_the_source_hands_them_on
     text, n, clamped = lines.take()
     assert (text, n, clamped) == (b"E: 0.000000 2 01 02\n", 1, 0)
     assert (lines.pending, lines.due, lines.first_report_ns) == (0, False, 7_000)
+
+
+@needs_native
+def test_the_interval_counts_from_the_flush_not_from_a_comments_collect():
+    out = _Flushes()
+    writer = CaptureWriter(out, *HEADER, flush_interval_s=3600.0)
+    tee = CaptureTee(writer, capacity=64)
+    _push(tee, BATCHES[0])
+    tee.drain()
+    writer.comment("paused 5.01")  # the held lines go first, into the writer's buffer: no flush
+    flushes = len(out.flushed)
+    _push(tee, BATCHES[1])
+    assert not tee.lines.drain() and len(out.flushed) == flushes  # still within the interval of the last flush
+    tee.hand_on()  # as the source does when due: everything reaches the file, the interval restarts
+    assert out.flushed[-1] == len(out.getvalue()) and not tee.lines.due
+    writer.close()
 
 
 @needs_native

@@ -93,6 +93,7 @@ class CaptureTee:
     def hand_on(self) -> None:
         """Write the held lines and flush the capture (the lines said they are due)."""
         self.writer.flush()  # which collects them first (``CaptureWriter.hold``)
+        self.lines.flushed()  # the second counts from the flush, as the writer's own policy
 
     def _collect(self) -> None:
         lines = self.lines

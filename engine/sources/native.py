@@ -156,6 +156,11 @@ class FdSource(RingSource):
     def _stop(self) -> None:
         self.reader.stop()
 
+    def _stop_and_close(self) -> None:
+        super()._stop_and_close()
+        if self._native_reader is not None:
+            self._native_reader.wake_calls()  # no wake comes any more: no cycle through the reader either
+
     def stop_reading(self) -> None:
         """End the take from any thread: stop the reader, then wake the consumer to finish."""
         self.reader.stop()
