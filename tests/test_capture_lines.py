@@ -19,7 +19,7 @@ from penwalk.formats.hidrecord import CaptureWriter
 from penwalk.run.record import CaptureTee
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_capture_tee_batch import BATCHES, HEADER, _one_by_one  # noqa: E402
+from test_capture_tee_batch import BATCHES, HEADER, _Flushes, _one_by_one  # noqa: E402
 
 needs_native = pytest.mark.skipif(not _native.NATIVE, reason="the extension is not built")
 
@@ -46,15 +46,6 @@ def test_the_tee_writes_what_one_write_per_report_writes_comments_in_place():
     assert buf.getvalue() == expected  # bytes-ok: integer text, one code path on one machine
     assert (writer.clamped, writer.reports_written) == (clamped, written)
     assert tee.first_report_ns == BATCHES[0][0][0]
-
-
-class _Flushes(io.BytesIO):
-    def __init__(self):
-        super().__init__()
-        self.flushed = []
-
-    def flush(self):
-        self.flushed.append(len(self.getvalue()))
 
 
 @needs_native
