@@ -133,3 +133,43 @@ def test_the_live_consumer_drains_every_report_and_sees_the_end():
     pen = records[records["x"] > 0]
     assert pen["x"].tolist() == [1000 + i for i in range(50)]
     assert source.wake_ns > 0
+
+
+async def _until(predicate, what: str) -> None:
+    """``polling.wait_until`` on the running loop (the consumer runs while this waits)."""
+    deadline = time.monotonic() + WAIT_S
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out after {WAIT_S:g} s waiting for {what}"
+        await asyncio.sleep(0.001)
+
+
+def test_the_device_service_runs_on_the_wakes_that_need_it():
+    """The native reader runs the service only when it lost the mode or wants a reply; the pure one on every wake."""
+    tablet, ours = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    calls: list[bool] = []
+
+    def service(source: FdSource) -> None:
+        calls.append(source.reader.take_mode_lost())
+
+    async def take() -> FdSource:
+        async with FdSource(ours.fileno(), service=service) as source:
+            done = asyncio.create_task(source.consume_each(lambda batch: None))
+            tablet.send(encode.enter(0, PEN_ID, SERIAL))
+            for i in range(5):
+                tablet.send(encode.pen(0, 1000 + i, 2000, 300, 0, 30, 0))
+            await _until(lambda: source.drained >= 6, "the pen's samples drained")
+            tablet.send(encode.boot_mouse())  # the tablet fell back to boot-mouse mode
+            await _until(lambda: True in calls, "the service told of the mode lost")
+            tablet.close()
+            await asyncio.wait_for(done, WAIT_S)
+        return source
+
+    try:
+        source = asyncio.run(take())
+    finally:
+        ours.close()
+    if NATIVE_SKIP is None:
+        assert calls == [True]  # one wake needed it; the pen's wakes ran no Python for it
+    else:
+        assert True in calls and len(calls) > 1  # the pure-Python reader: every wake
+    assert source.lost == "device closed (unplugged?)"
