@@ -57,7 +57,7 @@ class FdSource(RingSource):
             self._wake.close()
             raise OSError(errno.ENOSYS, "the native reader needs Linux (an eventfd to wake the consumer)")
         self.fd = fd
-        self.service = service  # device upkeep on each wake (GET_FEATURE 5 answers, mode switch)
+        self.service = service  # device upkeep (GET_FEATURE 5 answers, mode switch), on the wakes that need it
         self.tee = tee
         self.reader = _native.make_reader(fd, self.ring, self.wake_fd, hidraw=hidraw,
                                           raw_ring=self.tee.ring if self.tee else None)
