@@ -52,11 +52,18 @@ class ReportSink(Protocol):
     the recorder (docs/architecture.md).  The producer thread pushes each report, stamped
     like its samples, into ``ring`` (``RAW_DTYPE`` records, a ring of the sink's own, which
     the native reader fills without Python); the consumer calls ``drain`` on each wake and
-    ``quantize`` on each batch before it is handed on.
+    ``quantize`` on each batch before it is handed on.  A sink may also have ``lines``, a
+    native ``penwalk._intuos.CaptureLines`` on ``ring``: the native reader then drains into
+    it and quantizes in its own wake call, and calls ``hand_on()`` when they are due
+    (``FdSource``).
     """
 
     ring: Any
-    first_report_ns: int | None
+
+    @property
+    def first_report_ns(self) -> int | None:
+        """The first report's time, once the consumer has drained it."""
+        ...
 
     def drain(self) -> None:
         """Take what the producer pushed (consumer side)."""
@@ -264,25 +271,17 @@ class RingSource:
                 if len(batch) < batch_size:  # not a full batch: the ring held no more
                     return
 
-        def on_wake() -> None:
-            if done.done():
-                return
-            try:
-                batch = wake_batch()
-                # Asked before the drain: whatever the producer pushed before it ended is drained now.
-                finished = self._closed or self._producer_ended
-                if batch is not None:
-                    sink(batch)
-                    if len(batch) == batch_size:  # a full batch: the ring may hold more
-                        drain_all()
-            except Exception as exc:  # noqa: BLE001 - handed to the awaiting consumer below
-                self._unwatch_wake_fd()
-                done.set_exception(exc)
-                return
-            if finished:
-                self._unwatch_wake_fd()
-                done.set_result(None)
+        def fail(exc: BaseException) -> None:
+            self._unwatch_wake_fd()
+            done.set_exception(exc)
 
+        def finish() -> None:
+            self._unwatch_wake_fd()
+            done.set_result(None)
+
+        # Each wake: wake_batch, sink, and a full batch's drain_all (``_native.live_wake``: in C
+        # with the extension, so a wake runs no frame of its own).
+        on_wake = _native.live_wake(self, wake_batch, sink, drain_all, done, fail, finish, batch_size)
         loop.add_reader(self._watch_fd, on_wake)
         self._wake_loop = loop
         self._waiter = done  # aclose() completes it: then a last drain, as batches() does
