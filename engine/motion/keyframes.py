@@ -1400,6 +1400,8 @@ def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
 
 # Instants sampled per double support for the reach ceiling under its low (``_ridden``).
 _RIDE_SAMPLES = 33
+# Windows reach-checked in one vectorised call (``_ridden``): 33 000 instants, a few MB of temporaries.
+_RIDE_BLOCK = 1000
 # The walking low at most this long after heel strike (seconds): a long double support holds after it.
 _LOW_AFTER_S = 0.1
 # Height keys farther apart than this (seconds; longer than any step's half) start a new spline (``_ridden``).
@@ -1464,8 +1466,10 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
             windows.append(np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
                                        nxt + 0.5 * FOOT_FLAT_AT * (steps[k + 1].end - steps[k + 1].start)
                                        + (nxt - ground_until), _RIDE_SAMPLES))  # fmt: skip
-    lowest_in = iter(ceiling(np.concatenate(windows)).reshape(-1, _RIDE_SAMPLES).min(axis=1).tolist()
-                     if windows else [])  # fmt: skip
+    # A block of windows at a time: the temporaries of one call stay a few MB on a long take.
+    lowest_in = iter([low for block in range(0, len(windows), _RIDE_BLOCK)
+                      for low in ceiling(np.concatenate(windows[block:block + _RIDE_BLOCK]))
+                      .reshape(-1, _RIDE_SAMPLES).min(axis=1).tolist()])  # fmt: skip
     heading_at_low = iter(_evaluate_columns(pelvis, np.asarray(low_times))[:, 3].tolist() if low_times else [])
     lows = iter(low_times)
     for k, g in enumerate(gaits):
