@@ -407,7 +407,7 @@ def test_touch_down_heading_is_continuous(turn):
 
 def test_pelvis_follows_the_keyframe_weighting_rule_with_full_frame_feet(straight):
     anim, p = straight.anim, straight.params
-    w, f = p.pelvis_weight, p.pelvis_phase
+    w, f = kf.pelvis_weight_of(straight.take.footprints, p.keyframe_params()), p.pelvis_phase
     for fp in straight.take.footprints:
         t = fp.start + f * (fp.end - fp.start)
         other = anim.tracks["right_foot" if fp.foot == "left" else "left_foot"]

@@ -56,7 +56,8 @@ class FullFrameParams:
     Attributes:
         fps: output frame rate (docs/fullframe.md: 60 by default in full-frame mode).
         pelvis_phase: pelvis key at start + phase x duration of each footprint.
-        pelvis_weight: weight of the current foot in the pelvis, 0..1.
+        pelvis_weight: weight of the current foot in the pelvis, 0..1; None (the default) derives it
+            from the take's step time, as the motion model does (``keyframes.pelvis_weight_of``).
         pelvis_height_m: the pelvis's fixed height, world metres (None: the legs' standing height,
             ``penwalk.motion.legs.LegModel.standing_hip_height_m``).
         heading_window_s: half-width of the centred triangular heading filter.
@@ -71,7 +72,7 @@ class FullFrameParams:
 
     fps: float = DEFAULT_FPS
     pelvis_phase: float = kf.PELVIS_PHASE
-    pelvis_weight: float = kf.PELVIS_WEIGHT
+    pelvis_weight: float | None = None
     pelvis_height_m: float | None = None
     heading_window_s: float = 0.06
     heading_blend_s: float = 0.12
@@ -92,7 +93,9 @@ class FullFrameParams:
     def keyframe_params(self) -> kf.KeyframeParams:
         """The ``KeyframeParams`` stored with the animation (and checked by it)."""
         # The pens mark the ankles themselves (no roll to synthesise): the paper's flat feet, the ankle on the floor.
-        motion = kf.KeyframeParams(pelvis_phase=self.pelvis_phase, pelvis_weight=self.pelvis_weight, fps=self.fps,
+        # pelvis_weight None is KeyframeParams's own default (derived from the steps), typed float there.
+        weight: Any = self.pelvis_weight
+        motion = kf.KeyframeParams(pelvis_phase=self.pelvis_phase, pelvis_weight=weight, fps=self.fps,
                                    leg_length_m=self.leg_length_m, hip_width_m=self.hip_width_m,
                                    max_flight_s=self.max_flight_s, pause=self.pause,
                                    foot_mode="flat", pelvis_mode="reach")  # fmt: skip
