@@ -46,6 +46,8 @@ HEEL_OFF_AT: Final = 0.4
 """Heel rise, as a fraction of the contact (the CMU walks: the heel 1 cm up at 0.36-0.45 of it; docs/motion.md)."""
 LOW_AT: Final = 0.8
 """The walking pelvis's low, as a fraction of the double support after heel strike (the CMU walks: 56-83 ms)."""
+LOW_AFTER_S: Final = 0.06
+"""The walking low at most this long after heel strike, seconds (the CMU walks' lows: -17...83 ms, median 57)."""
 LIFT_PER_STRIDE: Final = 0.12
 """A swing's apex over the ankle's height per metre the foot travels (people: the ankle rises 18 cm in a
 1.3-1.6 m/s walk's 1.4-1.6 m strides, issue 22's motion capture, with the heel's rise at toe-off)."""

@@ -51,6 +51,7 @@ from .gait import (
     GRAVITY_M_S2,
     HEEL_OFF_AT,
     HEEL_STRIKE_PITCH_DEG,
+    LOW_AFTER_S,
     LOW_AT,
     MAX_FLIGHT_S,
     REACH_MARGIN_M,
@@ -1402,8 +1403,6 @@ def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
 _RIDE_SAMPLES = 33
 # Windows reach-checked in one vectorised call (``_ridden``): 33 000 instants, a few MB of temporaries.
 _RIDE_BLOCK = 1000
-# The walking low at most this long after heel strike (seconds): a long double support holds after it.
-_LOW_AFTER_S = 0.1
 # Height keys farther apart than this (seconds; longer than any step's half) start a new spline (``_ridden``).
 _RIDE_RUN_S = 2.0
 
@@ -1460,7 +1459,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
             # The lowest ceiling between the two mid-stances: the double support, and the swing into it.
             a, b = (s.start + params.pelvis_phase * (s.end - s.start) for s in (steps[k], steps[k + 1]))
             windows.append(np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES))
-            low_times.append(nxt + min(LOW_AT * (ground_until - nxt), _LOW_AFTER_S))
+            low_times.append(nxt + min(LOW_AT * (ground_until - nxt), LOW_AFTER_S))
         elif g == "flight":
             # Take-off and landing as high as the legs reach around them (the feet roll off and onto their pivots).
             windows.append(np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
