@@ -384,9 +384,11 @@ def test_the_pelvis_rides_like_an_inverted_pendulum_over_the_rolling_feet():
         low = t[inside][np.argmin(z[inside])]
         assert b["start"] <= low <= a["end"] + 1 / 30  # in the double support, after heel strike
     for s in steps[3:-3]:
-        mid = (s["start"] + s["end"]) / 2
+        mid, contact = (s["start"] + s["end"]) / 2, s["end"] - s["start"]
         near = (t >= mid - 0.2) & (t <= mid + 0.2)
-        assert abs(t[near][np.argmax(z[near])] - mid) <= 1.5 / 30  # the high: mid-stance
+        # The high: mid-stance, the knee's extension past the ankle (docs/motion.md, "The pelvis rides"),
+        # within the CMU walkers' 0.32-0.65 of the contact.
+        assert 0.32 <= (t[near][np.argmax(z[near])] - s["start"]) / contact <= 0.65
     # Continuous acceleration: the keyed curve's second derivative agrees across every key.
     pelvis = anim.tracks["pelvis"]
     for k in pelvis.keys[2:-2]:

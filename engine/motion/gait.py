@@ -46,6 +46,9 @@ HEEL_OFF_AT: Final = 0.4
 """Heel rise, as a fraction of the contact (the CMU walks: the heel 1 cm up at 0.36-0.45 of it; docs/motion.md)."""
 LOW_AT: Final = 0.8
 """The walking pelvis's low, as a fraction of the double support after heel strike (the CMU walks: 56-83 ms)."""
+KNEE_EXTENSION_SPAN: Final = 0.45
+"""The stance knee extends from its loading-response flexion (12 % of the gait cycle) to its terminal-stance
+extension (40 %) over this share of a contact (a 62 % stance; Perry & Burnfield 2010, "Knee"; docs/motion.md)."""
 LOW_AFTER_S: Final = 0.06
 """The walking low at most this long after heel strike, seconds (the CMU walks' lows: -17...83 ms, median 57)."""
 LIFT_PER_STRIDE: Final = 0.12

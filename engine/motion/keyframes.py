@@ -51,6 +51,7 @@ from .gait import (
     GRAVITY_M_S2,
     HEEL_OFF_AT,
     HEEL_STRIKE_PITCH_DEG,
+    KNEE_EXTENSION_SPAN,
     LOW_AFTER_S,
     LOW_AT,
     MAX_FLIGHT_S,
@@ -1437,7 +1438,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
         if g == "flight":
             running[k] = running[k + 1] = True
     # The pelvis's own keys: standing height over the support (or a run's compression, below).
-    over = _over_pivots(steps, pelvis, footprints, by_index, gaits, foot)
+    over = _over_pivots(steps, pelvis, footprints, by_index, gaits, params)
     z_t = over.tolist()
     z_v = np.minimum(top, ceiling(over) - _LOWER_MARGIN_M).tolist()
     # A held pause's keys (no footprint, one pose over the planted feet): one height, the lower, held across it.
@@ -1515,31 +1516,33 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
 
 
 def _over_pivots(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, by_index: dict[int, int],
-                 gaits: list[str], foot: FootModel) -> np.ndarray:  # fmt: skip
-    """Per pelvis key, the instant of its height key: walking, when the pelvis passes over its stance foot's pivot.
+                 gaits: list[str], params: KeyframeParams) -> np.ndarray:  # fmt: skip
+    """Per pelvis key, the instant of its height key: walking, the high of the stance leg's vault.
 
-    The pendulum is highest over its pivot, the centre of pressure, which rolls at a steady
-    rate from the heel at heel strike to the toe tip at toe-off (``pendulum_rise``'s pivot);
-    the pelvis moves on at its key's velocity.  Where they meet inside the contact is the
-    high (docs/motion.md, "The pelvis rides").  Only a stance between two double supports
-    vaults so: a key without a footprint, a take's first or last footprint's, a run's, or one
-    whose pelvis does not outpace the pivot keeps its own instant.
+    Over the foot flat the leg pivots about its ankle (Perry & Burnfield's ankle rocker) while
+    its knee extends from the stance flexion (the standing height's) to straight (the reach)
+    over ``KNEE_EXTENSION_SPAN`` of the contact: the hip's height ``sqrt(l^2 - d^2)`` is
+    highest where the pelvis is ``l l' / v`` ahead of the ankle (``l'`` the leg's lengthening
+    rate, ``v`` the pelvis's speed at its key, which it keeps; docs/motion.md, "The pelvis
+    rides").  Only a stance between two double supports vaults so: a key without a footprint,
+    a take's first or last footprint's, a run's, or a pelvis standing still keeps its instant.
     """
     over = pelvis.times.copy()
+    leg = params.pelvis_height_m - params.foot.ankle_height_m  # the stance leg, hip to ankle
+    straight = params.legs.reach_m
     for j, fp in enumerate(footprints.tolist()):
         k = by_index.get(fp, -1) if fp >= 0 else -1
         if not 0 < k < len(steps) - 1 or gaits[k - 1] != "double" or gaits[k] != "double":
             continue
-        s = steps[by_index[fp]]
+        s = steps[k]
         duration = s.end - s.start
         vx, vy = float(pelvis.out_tangents[j, 0]), float(pelvis.out_tangents[j, 1])
         speed = math.hypot(vx, vy)
-        roll = (foot.heel_m + foot.toe_m) / duration if duration > 0 else math.inf  # the pivot's speed, m/s
-        if speed <= roll:
+        if speed == 0.0 or duration <= 0.0:
             continue
         ahead = (vx * (pelvis.values[j, 0] - s.x) + vy * (pelvis.values[j, 1] - s.y)) / speed
-        # ahead + speed (t - t_key) = -heel + roll (t - start)
-        t = (speed * over[j] - ahead - foot.heel_m - roll * s.start) / (speed - roll)
+        lengthening = max(0.0, straight - leg) / (KNEE_EXTENSION_SPAN * duration)  # l', m/s
+        t = over[j] + (leg * lengthening / speed - ahead) / speed
         over[j] = min(max(t, s.start), s.end)
     return over
 
