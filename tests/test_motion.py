@@ -395,9 +395,9 @@ def test_the_pelvis_rides_like_an_inverted_pendulum_over_the_rolling_feet():
         before = (evaluate_velocity(pelvis, k.time_s - 1e-6)[2] - evaluate_velocity(pelvis, k.time_s - 2e-6)[2]) / 1e-6
         after = (evaluate_velocity(pelvis, k.time_s + 2e-6)[2] - evaluate_velocity(pelvis, k.time_s + 1e-6)[2]) / 1e-6
         assert before == pytest.approx(after, abs=0.05)
-    # A few keys per step (its footprint's, the high over the pivot, the low), none added to reach
-    # (22.5: a normal walk needs no lowering) and every leg reaching.
-    assert len(pelvis.keys) <= 3 * len(steps) + 2
+    # A few keys per step (its footprint's, the high, the low and the two shoulders on the pendulum's
+    # arc between them), none added to reach (22.5: a normal walk needs no lowering) and every leg reaching.
+    assert len(pelvis.keys) <= 5 * len(steps) + 2
     assert not reach_check(anim)
     # The paper's rule stays: --pelvis fixed is one height throughout.
     fixed = synthesize(steps, KeyframeParams(leg_length_m=0.87, pelvis_mode="fixed"))

@@ -1501,6 +1501,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     kind_all = [kinds[i] for i in order.tolist()]
     keep = _distinct(t_all, v_all, kind_all)
     t_all, v_all, kind_all = t_all[keep], v_all[keep], [kind_all[i] for i in np.flatnonzero(keep).tolist()]
+    t_all, v_all, kind_all = _shoulders(t_all, v_all, kind_all, {z_t[i]: arc for i, arc in arcs.items()}, leg)
     slopes = np.zeros(len(t_all))
     # One C2 spline per run of keys closer than ``_RIDE_RUN_S``: across a pause or an idle span the
     # height holds (zero slopes at both ends), never a cubic bulging over the gap's length.
@@ -1576,6 +1577,37 @@ def _cap_highs(times: list[float], values: list[float], kinds: list[str], arcs: 
         near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < _RIDE_RUN_S]
         if near:
             values[i] = min(values[i], sum(near) / len(near))
+
+
+def _shoulders(times: np.ndarray, values: np.ndarray, kinds: list[str], arcs: dict[float, float],
+               leg: float) -> tuple[np.ndarray, np.ndarray, list[str]]:  # fmt: skip
+    """The height keys with a key half way between each walking low and the high beside it, on the pendulum's arc.
+
+    The stance leg vaults as an inverted pendulum: its hip on a circle about the ankle, highest
+    over it and falling ever faster away from it, so the height is sharp at the low between two
+    arcs and round at the high.  Through a low, a high and their slopes alone the C2 spline is
+    a sinusoid, round at both; half way between them (in time: the pelvis moves on at about
+    its speed) the arc of a leg ``leg`` swinging ``u`` from the low's ``leg - arc`` is
+    ``(sqrt(leg^2 - u^2 / 4) - (leg - arc)) / arc`` (about 3/4) of the way up
+    (docs/motion.md, "The pelvis rides").
+    """
+    out_t, out_v, out_k = [], [], []
+    for i in range(len(times)):
+        out_t.append(float(times[i]))
+        out_v.append(float(values[i]))
+        out_k.append(kinds[i])
+        if i + 1 == len(times) or {kinds[i], kinds[i + 1]} != {"high", "low"}:
+            continue
+        low, high = (i, i + 1) if kinds[i] == "low" else (i + 1, i)
+        arc = arcs.get(float(times[low]), 0.0)
+        if arc <= 0.0 or times[i + 1] - times[i] > _RIDE_RUN_S or values[high] <= values[low]:
+            continue
+        u_sq = leg * leg - (leg - arc) ** 2
+        share = (math.sqrt(leg * leg - 0.25 * u_sq) - (leg - arc)) / arc
+        out_t.append(0.5 * float(times[i] + times[i + 1]))
+        out_v.append(float(values[low] + share * (values[high] - values[low])))
+        out_k.append("shoulder")
+    return np.asarray(out_t), np.asarray(out_v), out_k
 
 
 def _distinct(times: np.ndarray, values: np.ndarray, kinds: list[str]) -> np.ndarray:

@@ -7,7 +7,7 @@
 ...     _ = take.add(Footprint(i, foot, t, t + 0.6, 140.0 + 20 * (foot == "right"), y_mm, 0.0, serial=1 + i % 2))
 >>> result = check_take(take, motion_params(take))
 >>> take.footprints[1].warnings                     # a stride no 0.9 m legs can reach across
-['stride: 1.58 m, longer than 0.90 m', 'reach: right leg 0.3 cm short at 0.47 s']
+['stride: 1.58 m, longer than 0.90 m', 'reach: right leg 0.1 cm short at 0.46 s']
 >>> result.warnings, len(take.pauses), result.summary()
 (3, 1, '3 warnings, 1 pause (1 held)')
 
