@@ -51,6 +51,8 @@ from .gait import (
     GRAVITY_M_S2,
     HEEL_OFF_AT,
     HEEL_STRIKE_PITCH_DEG,
+    KNEE_EXTENSION_SPAN,
+    LOW_AFTER_S,
     LOW_AT,
     MAX_FLIGHT_S,
     REACH_MARGIN_M,
@@ -1402,8 +1404,6 @@ def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
 _RIDE_SAMPLES = 33
 # Windows reach-checked in one vectorised call (``_ridden``): 33 000 instants, a few MB of temporaries.
 _RIDE_BLOCK = 1000
-# The walking low at most this long after heel strike (seconds): a long double support holds after it.
-_LOW_AFTER_S = 0.1
 # Height keys farther apart than this (seconds; longer than any step's half) start a new spline (``_ridden``).
 _RIDE_RUN_S = 2.0
 
@@ -1438,7 +1438,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
         if g == "flight":
             running[k] = running[k + 1] = True
     # The pelvis's own keys: standing height over the support (or a run's compression, below).
-    over = _over_pivots(steps, pelvis, footprints, by_index, gaits, foot)
+    over = _over_pivots(steps, pelvis, footprints, by_index, gaits, params)
     z_t = over.tolist()
     z_v = np.minimum(top, ceiling(over) - _LOWER_MARGIN_M).tolist()
     # A held pause's keys (no footprint, one pose over the planted feet): one height, the lower, held across it.
@@ -1460,7 +1460,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
             # The lowest ceiling between the two mid-stances: the double support, and the swing into it.
             a, b = (s.start + params.pelvis_phase * (s.end - s.start) for s in (steps[k], steps[k + 1]))
             windows.append(np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES))
-            low_times.append(nxt + min(LOW_AT * (ground_until - nxt), _LOW_AFTER_S))
+            low_times.append(nxt + min(LOW_AT * (ground_until - nxt), LOW_AFTER_S))
         elif g == "flight":
             # Take-off and landing as high as the legs reach around them (the feet roll off and onto their pivots).
             windows.append(np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
@@ -1501,6 +1501,7 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     kind_all = [kinds[i] for i in order.tolist()]
     keep = _distinct(t_all, v_all, kind_all)
     t_all, v_all, kind_all = t_all[keep], v_all[keep], [kind_all[i] for i in np.flatnonzero(keep).tolist()]
+    t_all, v_all, kind_all = _shoulders(t_all, v_all, kind_all, {z_t[i]: arc for i, arc in arcs.items()}, leg)
     slopes = np.zeros(len(t_all))
     # One C2 spline per run of keys closer than ``_RIDE_RUN_S``: across a pause or an idle span the
     # height holds (zero slopes at both ends), never a cubic bulging over the gap's length.
@@ -1516,31 +1517,33 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
 
 
 def _over_pivots(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, by_index: dict[int, int],
-                 gaits: list[str], foot: FootModel) -> np.ndarray:  # fmt: skip
-    """Per pelvis key, the instant of its height key: walking, when the pelvis passes over its stance foot's pivot.
+                 gaits: list[str], params: KeyframeParams) -> np.ndarray:  # fmt: skip
+    """Per pelvis key, the instant of its height key: walking, the high of the stance leg's vault.
 
-    The pendulum is highest over its pivot, the centre of pressure, which rolls at a steady
-    rate from the heel at heel strike to the toe tip at toe-off (``pendulum_rise``'s pivot);
-    the pelvis moves on at its key's velocity.  Where they meet inside the contact is the
-    high (docs/motion.md, "The pelvis rides").  Only a stance between two double supports
-    vaults so: a key without a footprint, a take's first or last footprint's, a run's, or one
-    whose pelvis does not outpace the pivot keeps its own instant.
+    Over the foot flat the leg pivots about its ankle (Perry & Burnfield's ankle rocker) while
+    its knee extends from the stance flexion (the standing height's) to straight (the reach)
+    over ``KNEE_EXTENSION_SPAN`` of the contact: the hip's height ``sqrt(l^2 - d^2)`` is
+    highest where the pelvis is ``l l' / v`` ahead of the ankle (``l'`` the leg's lengthening
+    rate, ``v`` the pelvis's speed at its key, which it keeps; docs/motion.md, "The pelvis
+    rides").  Only a stance between two double supports vaults so: a key without a footprint,
+    a take's first or last footprint's, a run's, or a pelvis standing still keeps its instant.
     """
     over = pelvis.times.copy()
+    leg = params.pelvis_height_m - params.foot.ankle_height_m  # the stance leg, hip to ankle
+    straight = params.legs.reach_m
     for j, fp in enumerate(footprints.tolist()):
         k = by_index.get(fp, -1) if fp >= 0 else -1
         if not 0 < k < len(steps) - 1 or gaits[k - 1] != "double" or gaits[k] != "double":
             continue
-        s = steps[by_index[fp]]
+        s = steps[k]
         duration = s.end - s.start
         vx, vy = float(pelvis.out_tangents[j, 0]), float(pelvis.out_tangents[j, 1])
         speed = math.hypot(vx, vy)
-        roll = (foot.heel_m + foot.toe_m) / duration if duration > 0 else math.inf  # the pivot's speed, m/s
-        if speed <= roll:
+        if speed == 0.0 or duration <= 0.0:
             continue
         ahead = (vx * (pelvis.values[j, 0] - s.x) + vy * (pelvis.values[j, 1] - s.y)) / speed
-        # ahead + speed (t - t_key) = -heel + roll (t - start)
-        t = (speed * over[j] - ahead - foot.heel_m - roll * s.start) / (speed - roll)
+        lengthening = max(0.0, straight - leg) / (KNEE_EXTENSION_SPAN * duration)  # l', m/s
+        t = over[j] + (leg * lengthening / speed - ahead) / speed
         over[j] = min(max(t, s.start), s.end)
     return over
 
@@ -1574,6 +1577,37 @@ def _cap_highs(times: list[float], values: list[float], kinds: list[str], arcs: 
         near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < _RIDE_RUN_S]
         if near:
             values[i] = min(values[i], sum(near) / len(near))
+
+
+def _shoulders(times: np.ndarray, values: np.ndarray, kinds: list[str], arcs: dict[float, float],
+               leg: float) -> tuple[np.ndarray, np.ndarray, list[str]]:  # fmt: skip
+    """The height keys with a key half way between each walking low and the high beside it, on the pendulum's arc.
+
+    The stance leg vaults as an inverted pendulum: its hip on a circle about the ankle, highest
+    over it and falling ever faster away from it, so the height is sharp at the low between two
+    arcs and round at the high.  Through a low, a high and their slopes alone the C2 spline is
+    a sinusoid, round at both; half way between them (in time: the pelvis moves on at about
+    its speed) the arc of a leg ``leg`` swinging ``u`` from the low's ``leg - arc`` is
+    ``(sqrt(leg^2 - u^2 / 4) - (leg - arc)) / arc`` (about 3/4) of the way up
+    (docs/motion.md, "The pelvis rides").
+    """
+    out_t, out_v, out_k = [], [], []
+    for i in range(len(times)):
+        out_t.append(float(times[i]))
+        out_v.append(float(values[i]))
+        out_k.append(kinds[i])
+        if i + 1 == len(times) or {kinds[i], kinds[i + 1]} != {"high", "low"}:
+            continue
+        low, high = (i, i + 1) if kinds[i] == "low" else (i + 1, i)
+        arc = arcs.get(float(times[low]), 0.0)
+        if arc <= 0.0 or times[i + 1] - times[i] > _RIDE_RUN_S or values[high] <= values[low]:
+            continue
+        u_sq = leg * leg - (leg - arc) ** 2
+        share = (math.sqrt(leg * leg - 0.25 * u_sq) - (leg - arc)) / arc
+        out_t.append(0.5 * float(times[i] + times[i + 1]))
+        out_v.append(float(values[low] + share * (values[high] - values[low])))
+        out_k.append("shoulder")
+    return np.asarray(out_t), np.asarray(out_v), out_k
 
 
 def _distinct(times: np.ndarray, values: np.ndarray, kinds: list[str]) -> np.ndarray:
