@@ -90,7 +90,11 @@ _ADD_ROWS: Final = 1 << 16
 def _pitch_columns(track: Track) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """A foot track's pitch (degrees), its in and out rates per key; None when every key is flat (0)."""
     keys = track.keys
-    if isinstance(keys, KeyColumns) or not any(k.pitch_deg or k.pitch_in_tangent or k.pitch_out_tangent for k in keys):
+    if isinstance(keys, KeyColumns):  # a foot's arrays hold their pitch; the pelvis's none
+        if keys.pitch is None or not keys.pitch.any():
+            return None
+        return keys.pitch[:, 0].copy(), keys.pitch[:, 1].copy(), keys.pitch[:, 2].copy()
+    if not any(k.pitch_deg or k.pitch_in_tangent or k.pitch_out_tangent for k in keys):
         return None
     return tuple(np.array([getattr(k, f) for k in keys], dtype=np.float64)
                  for f in ("pitch_deg", "pitch_in_tangent", "pitch_out_tangent"))  # type: ignore[return-value]

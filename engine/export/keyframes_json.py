@@ -211,7 +211,8 @@ def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
     part = slice(start, stop)
     shared = c.in_tangents is c.out_tangents
     arrays = (c.times[part], c.values[part], c.in_tangents[part], *(() if shared else (c.out_tangents[part],)))
-    if not all(np.isfinite(a).all() for a in arrays):
+    pitch = None if keys.pitch is None else keys.pitch[part]
+    if not all(np.isfinite(a).all() for a in (*arrays, *(() if pitch is None else (pitch,)))):
         return None
 
     def texts(column: np.ndarray) -> list[Any]:
@@ -223,9 +224,10 @@ def _column_text(keys: KeyColumns, start: int, stop: int) -> str | None:
     i = [texts(into[:, k]) for k in range(4)]
     o = i if shared else [texts(arrays[3][:, k]) for k in range(4)]
     footprints = ["null" if f < 0 else str(f) for f in keys.footprints[part].tolist()]
-    flat = [0.0 if NATIVE else "0.0"] * len(footprints)  # arrays of keys have no pitch (the pelvis's): 0
+    flat = [0.0 if NATIVE else "0.0"] * len(footprints)  # keys without pitch (the pelvis's): 0
+    p = [flat] * 3 if pitch is None else [texts(pitch[:, k]) for k in range(3)]
     columns = (times, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], footprints,
-               flat, flat, flat)
+               p[0], p[1], p[2])
     if NATIVE:  # shared tangents are the same float objects in a row: format_rows writes their text once
         return format_rows(_KEY_PIECES, _KEY_CONVERSIONS, zip(*columns, strict=True), ",")
     return ",".join(map(_KEY_FIELDS.__mod__, zip(*columns, strict=True)))
@@ -237,8 +239,9 @@ def _column_rows(keys: KeyColumns, start: int, stop: int) -> list[tuple[Any, ...
     times = c.times[start:stop].tolist()
     values, into, out = (a[start:stop].tolist() for a in (c.values, c.in_tangents, c.out_tangents))
     footprints = ["null" if f < 0 else f for f in keys.footprints[start:stop].tolist()]
-    return [(t, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], f, 0.0, 0.0, 0.0)
-            for t, v, i, o, f in zip(times, values, into, out, footprints, strict=True)]  # fmt: skip
+    pitch = [(0.0, 0.0, 0.0)] * len(times) if keys.pitch is None else keys.pitch[start:stop].tolist()
+    return [(t, v[0], v[1], v[2], v[3], i[0], i[1], i[2], o[0], o[1], o[2], i[3], o[3], f, p[0], p[1], p[2])
+            for t, v, i, o, f, p in zip(times, values, into, out, footprints, pitch, strict=True)]  # fmt: skip
 
 
 def keyframes_from_json(data: Any, where: str = "<json>") -> Animation:

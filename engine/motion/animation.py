@@ -173,9 +173,38 @@ class KeyColumns(Sequence[Key]):
 
     __hash__ = None  # type: ignore[assignment]  # compared by value, as a list
 
-    def __init__(self, columns: _Columns, footprints: np.ndarray) -> None:
+    def __init__(self, columns: _Columns, footprints: np.ndarray, pitch: np.ndarray | None = None) -> None:
         self.columns = columns
         self.footprints = footprints  # per key, -1: none
+        # per key its pitch_deg, pitch_in_tangent and pitch_out_tangent, shape (n, 3); None: all 0 (the pelvis's)
+        self.pitch = pitch
+
+    @classmethod
+    def from_keys(cls, keys: Sequence[Key]) -> KeyColumns:
+        """``keys`` (a foot's, pitch and all) as arrays: the very floats, a few dozen bytes a key instead of ~500."""
+        n = len(keys)
+        rows = np.array([(k.time_s, *k.position, k.heading_deg, *k.in_tangent, k.heading_in_tangent,
+                          *k.out_tangent, k.heading_out_tangent, k.pitch_deg, k.pitch_in_tangent,
+                          k.pitch_out_tangent) for k in keys], dtype=np.float64).reshape(n, 16)  # fmt: skip
+        footprints = np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
+        columns = _Columns(rows[:, 0].copy(), rows[:, 1:5].copy(), rows[:, 5:9].copy(), rows[:, 9:13].copy())
+        return cls(columns, footprints, rows[:, 13:16].copy())
+
+    def taken(self, index: np.ndarray) -> KeyColumns:
+        """The keys at ``index`` (an integer array), as arrays."""
+        c = self.columns
+        return KeyColumns(_Columns(c.times[index], c.values[index], c.in_tangents[index], c.out_tangents[index]),
+                          self.footprints[index], None if self.pitch is None else self.pitch[index])  # fmt: skip
+
+    @classmethod
+    def joined(cls, parts: Sequence[KeyColumns]) -> KeyColumns:
+        """The keys of ``parts`` one after another (a pitch of 0 for a part without one)."""
+        pitch = None
+        if any(p.pitch is not None for p in parts):
+            pitch = np.concatenate([np.zeros((len(p), 3)) if p.pitch is None else p.pitch for p in parts])
+        columns = _Columns(*(np.concatenate([getattr(p.columns, f) for p in parts])
+                             for f in ("times", "values", "in_tangents", "out_tangents")))  # fmt: skip
+        return cls(columns, np.concatenate([p.footprints for p in parts]), pitch)
 
     def __len__(self) -> int:
         return len(self.columns.times)
@@ -186,7 +215,9 @@ class KeyColumns(Sequence[Key]):
         ix, iy, iz, ih = c.in_tangents[i].tolist()
         ox, oy, oz, oh = c.out_tangents[i].tolist()
         fp = int(self.footprints[i])
-        return Key(c.times[i].item(), (x, y, z), h, (ix, iy, iz), (ox, oy, oz), ih, oh, None if fp < 0 else fp)
+        p, pi, po = (0.0, 0.0, 0.0) if self.pitch is None else self.pitch[i].tolist()
+        return Key(c.times[i].item(), (x, y, z), h, (ix, iy, iz), (ox, oy, oz), ih, oh, None if fp < 0 else fp,
+                   p, pi, po)  # fmt: skip
 
     def __getitem__(self, i: Any) -> Any:
         if isinstance(i, slice):
@@ -203,6 +234,10 @@ class KeyColumns(Sequence[Key]):
         c.in_tangents[j] = (*key.in_tangent, key.heading_in_tangent)
         c.out_tangents[j] = (*key.out_tangent, key.heading_out_tangent)
         self.footprints[j] = -1 if key.footprint is None else key.footprint
+        if self.pitch is None and (key.pitch_deg or key.pitch_in_tangent or key.pitch_out_tangent):
+            self.pitch = np.zeros((len(self), 3))
+        if self.pitch is not None:
+            self.pitch[j] = (key.pitch_deg, key.pitch_in_tangent, key.pitch_out_tangent)
 
     def append(self, key: Key) -> None:
         """Add ``key`` at the end (the arrays are made anew: for a few keys, not a track's worth)."""
@@ -212,6 +247,10 @@ class KeyColumns(Sequence[Key]):
                                 np.vstack([c.in_tangents, (*key.in_tangent, key.heading_in_tangent)]),
                                 np.vstack([c.out_tangents, (*key.out_tangent, key.heading_out_tangent)]))  # fmt: skip
         self.footprints = np.append(self.footprints, -1 if key.footprint is None else key.footprint)
+        pitch = (key.pitch_deg, key.pitch_in_tangent, key.pitch_out_tangent)
+        if self.pitch is not None or any(pitch):
+            before = np.zeros((len(self) - 1, 3)) if self.pitch is None else self.pitch
+            self.pitch = np.vstack([before, pitch])
 
     def __iter__(self) -> Iterator[Key]:
         return (self._key(j) for j in range(len(self)))

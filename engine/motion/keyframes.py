@@ -1127,14 +1127,25 @@ def evaluate_pitch_many(track: Track, times: Any) -> np.ndarray:
     [20.0, 10.0, 0.0]
     """
     t = np.asarray(times, dtype=np.float64).reshape(-1)
-    keys = track.keys
-    if isinstance(keys, KeyColumns) or not keys:
+    columns = _pitch_columns(track)
+    if columns is None:
         return np.zeros(len(t))
-    columns = _Columns(np.array([k.time_s for k in keys], dtype=np.float64),
-                       np.array([k.pitch_deg for k in keys], dtype=np.float64).reshape(-1, 1),
-                       np.array([k.pitch_in_tangent for k in keys], dtype=np.float64).reshape(-1, 1),
-                       np.array([k.pitch_out_tangent for k in keys], dtype=np.float64).reshape(-1, 1))  # fmt: skip
     return _evaluate_columns(columns, t)[:, 0]
+
+
+def _pitch_columns(track: Track) -> _Columns | None:
+    """The pitch channel of a track's keys (one column); None for keys without pitch (the pelvis's) or none."""
+    keys = track.keys
+    if not keys:
+        return None
+    if isinstance(keys, KeyColumns):
+        if keys.pitch is None:
+            return None
+        return _Columns(keys.columns.times, *(np.ascontiguousarray(keys.pitch[:, k:k + 1]) for k in range(3)))
+    return _Columns(np.array([k.time_s for k in keys], dtype=np.float64),
+                    np.array([k.pitch_deg for k in keys], dtype=np.float64).reshape(-1, 1),
+                    np.array([k.pitch_in_tangent for k in keys], dtype=np.float64).reshape(-1, 1),
+                    np.array([k.pitch_out_tangent for k in keys], dtype=np.float64).reshape(-1, 1))  # fmt: skip
 
 
 def _positions(columns: _Columns) -> _Columns:
@@ -1891,7 +1902,7 @@ def _trim(track: Track, t0: float, t1: float) -> None:
     value = _evaluate_columns(columns, at)
     slope = _evaluate_columns(columns, at, velocity=True)
     inside = np.flatnonzero((times > at[0] + _SAME_TIME_S) & (times < at[1] - _SAME_TIME_S))
-    if isinstance(keys, KeyColumns):
+    if isinstance(keys, KeyColumns) and keys.pitch is None:  # the pelvis's
         prints = np.concatenate([[-1], keys.footprints[inside], [-1]])
         if times[0] >= t0 - _SAME_TIME_S:
             prints[0] = keys.footprints[0]
@@ -1902,9 +1913,7 @@ def _trim(track: Track, t0: float, t1: float) -> None:
                 np.vstack([slope[:1], columns.out_tangents[inside], slope[1:]]))
         track.keys = KeyColumns(_Columns(np.concatenate([at[:1], times[inside], at[1:]]), *rows), prints)
         return
-    pitch = _Columns(times, np.array([k.pitch_deg for k in keys]).reshape(-1, 1),
-                     np.array([k.pitch_in_tangent for k in keys]).reshape(-1, 1),
-                     np.array([k.pitch_out_tangent for k in keys]).reshape(-1, 1))  # fmt: skip
+    pitch = cast(_Columns, _pitch_columns(track))  # keys with a pitch here (the pelvis's returned above)
     p, dp = _evaluate_columns(pitch, at)[:, 0], _evaluate_columns(pitch, at, velocity=True)[:, 0]
     ends = []
     for e, piece in enumerate((int(np.searchsorted(times, at[0], side="right")) - 1,
@@ -1920,6 +1929,10 @@ def _trim(track: Track, t0: float, t1: float) -> None:
         vx, vy, vz, vh = slope[e].tolist()
         ends.append(Key(float(at[e]), (x, y, z), h, (vx, vy, vz), (vx, vy, vz), vh, vh, footprint,
                         float(p[e]), float(dp[e]), float(dp[e])))  # fmt: skip
+    if isinstance(keys, KeyColumns):  # a foot's: kept as arrays
+        track.keys = KeyColumns.joined([KeyColumns.from_keys(ends[:1]), keys.taken(inside),
+                                        KeyColumns.from_keys(ends[1:])])  # fmt: skip
+        return
     track.keys = [ends[0], *(keys[i] for i in inside.tolist()), ends[1]]
 
 
@@ -1935,6 +1948,8 @@ def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
             for foot, own, ends in zip(FEET, by_foot, spots, strict=True)}  # fmt: skip
     if params.foot_mode == "roll":
         _lead_in_and_out(by_foot, feet, params, spots)
+    for track in feet.values():  # as arrays: a long take's feet as ``Key`` objects are tens of MB (docs/performance.md)
+        track.keys = KeyColumns.from_keys(track.keys)
     pelvis = _pelvis_track(steps, feet, params, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
