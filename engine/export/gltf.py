@@ -244,8 +244,10 @@ _LINEAR_MOST: Final = 512
 MAX_LINEAR_TURN_DEG: Final = 10.0
 # The fewest float32 steps (at the interval's end) between two samples: their times stay apart in the file.
 _F32_STEPS_APART: Final = 3
+# Key intervals fitted at once (``_LinearFit.of``): memory, not results.
+_FIT_PIECES: Final = 1 << 13
 # Kept samples evaluated at once (``_LinearFit.values``): memory, not results.
-_LINEAR_ROWS: Final = 1 << 16
+_LINEAR_ROWS: Final = 1 << 13
 
 
 def linear_keys(track: Track, fps: float, path: str = "") -> Track:
@@ -331,19 +333,33 @@ class _LinearFit(NamedTuple):
         fewest = np.floor(dt / (_F32_STEPS_APART * np.spacing(np.abs(t[b]).astype(np.float32)).astype(np.float64)))
         count = np.clip(np.minimum(count, fewest), 1, None)
         count = np.where(np.isfinite(count), count, 1).astype(np.int64)
-        # Each interval's Hermite as a cubic in s (hermite's polynomial; tangents per second, scaled by dt).
-        p0, p1 = c.values[a][:, fitted], c.values[b][:, fitted]
-        m0, m1 = c.out_tangents[a][:, fitted] * dt[:, None], c.in_tangents[b][:, fitted] * dt[:, None]
-        cubics = np.stack([p0, m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1], axis=1)
-        piece, j = fit_cubic_chords(cubics, count, tolerance, max_step=turn)
+        # Each interval's Hermite as a cubic in s (hermite's polynomial; tangents per second, scaled by dt),
+        # fitted ``_FIT_PIECES`` intervals at a time (each interval's fit is its own): a long take's
+        # cubics and the fit's temporaries for every interval at once are tens of MB.
+        kept: list[tuple[np.ndarray, np.ndarray]] = []
+        for start in range(0, len(a), _FIT_PIECES):
+            ia, ib = a[start:start + _FIT_PIECES], b[start:start + _FIT_PIECES]
+            h = dt[ia][:, None]
+            p0, p1 = c.values[ia][:, fitted], c.values[ib][:, fitted]
+            m0, m1 = c.out_tangents[ia][:, fitted] * h, c.in_tangents[ib][:, fitted] * h
+            cubics = np.stack([p0, m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1], axis=1)
+            piece, j = fit_cubic_chords(cubics, count[ia], tolerance, max_step=turn)
+            kept.append((piece + start, j))
+        piece = np.concatenate([np.empty(0, dtype=np.int64), *(p for p, _ in kept)])
+        j = np.concatenate([np.empty(0, dtype=np.int64), *(j for _, j in kept)])
         return cls(c, piece, j, count, dt)
 
     def times(self) -> np.ndarray:
         """The kept samples' times, and the last key's."""
-        t, piece, j = self.columns.times, self.piece, self.j
-        with np.errstate(all="ignore"):  # a non-finite time is refused, naming it, by ``_check_times``
-            inner = t[piece] + (j / self.counts[piece]) * self.dt[piece]
-        return np.append(np.where(j == 0, t[piece], inner), t[-1])
+        t = self.columns.times
+        out = np.empty(len(self.piece) + 1)
+        out[-1] = t[-1]
+        for start in range(0, len(self.piece), _LINEAR_ROWS):  # the temporaries a block at a time (memory)
+            piece, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
+            with np.errstate(all="ignore"):  # a non-finite time is refused, naming it, by ``_check_times``
+                inner = t[piece] + (j / self.counts[piece]) * self.dt[piece]
+            out[start:start + len(piece)] = np.where(j == 0, t[piece], inner)
+        return out
 
     def values(self) -> Iterator[np.ndarray]:
         """The kept samples' values (all columns; a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's."""
