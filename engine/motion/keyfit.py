@@ -33,7 +33,7 @@ Half a millimetre per axis (at most 0.87 mm in space) and a quarter degree: with
 the reach lowering's 1 mm margin covers the half millimetre a reduced pelvis may rise."""
 
 # Reference points checked at once (memory, not results).
-_POINTS: Final = 1 << 18
+_POINTS: Final = 1 << 15
 # Chords checked at once (``fit_cubic_chords``; memory, not results).
 _CHORDS: Final = 1 << 15
 # A failing segment is split at its worst sample, but never within this share of its length of
@@ -92,7 +92,11 @@ def fit_keys(times: Any, values: Any, tolerance: Sequence[float] | np.ndarray, *
         fine_v[1::2] = 0.5 * (scaled[:-1] + scaled[1:])
     else:
         dt = (t[1:] - t[:-1])[:, None]
-        fine_v[1::2] = hermite(scaled[:-1], slopes_scaled[:-1], scaled[1:], slopes_scaled[1:], dt, 0.5)
+        middles = fine_v[1::2]
+        for a in range(0, n - 1, _POINTS):  # the midpoints a block at a time: the temporaries (memory)
+            b = min(a + _POINTS, n - 1)
+            middles[a:b] = hermite(scaled[a:b], slopes_scaled[a:b], scaled[a + 1:b + 1], slopes_scaled[a + 1:b + 1],
+                                   dt[a:b], 0.5)  # fmt: skip
     keyed_slopes = None if linear else slopes_scaled
     if keyed_slopes is None:  # LINEAR keys: checked column by column (``_worst``), so the columns are contiguous
         scaled, fine_v = np.ascontiguousarray(scaled.T).T, np.ascontiguousarray(fine_v.T).T
