@@ -595,16 +595,25 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
               for i, b in enumerate(before)]  # fmt: skip
     leave = [0.0 if a is None or (i < n - 1 and slides[i]) else _roll(steps[i], a, steps[i], foot)
              for i, a in enumerate(after)]  # fmt: skip
-    stances = [_stance_keys(s, times[i], headings[i], arrive[i], leave[i], foot) for i, s in enumerate(steps)]
-    keys: list[Key] = []
-    for i, stance in enumerate(stances):
+    # Kept as arrays ``_KEY_BLOCK`` keys at a time: a long take's foot as ``Key`` objects is tens of MB.
+    done: list[KeyColumns] = []
+    keys: list[Key] = []  # the keys not yet in ``done``: the last one waits for the swing that replaces it
+    for i, s in enumerate(steps):
+        stance = _stance_keys(s, times[i], headings[i], arrive[i], leave[i], foot)
         if i > 0:
             last, first = keys.pop(), stance[0]
             lift = 0.0 if slides[i - 1] else _lift(steps[i - 1], steps[i], params)
             keys.extend(_swing_keys(last, first, foot.ankle_height_m + lift, lift > 0))
             stance = stance[1:]
         keys.extend(stance)
-    return Track(name, keys)
+        if len(keys) > _KEY_BLOCK:
+            done.append(KeyColumns.from_keys(keys[:-1]))
+            keys = keys[-1:]
+    return Track(name, KeyColumns.joined([*done, KeyColumns.from_keys(keys)]))
+
+
+# Keys of a foot made as ``Key`` objects before they are stored as arrays (``_foot_track``): memory, not results.
+_KEY_BLOCK = 4096
 
 
 def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams, times: list[tuple[float, float]],
@@ -632,7 +641,7 @@ def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams, time
         else:
             keys.append(Key(t0, pos, headings[i], arrive, ZERO, footprint=s.index))
             keys.append(Key(t1, pos, headings[i], ZERO, leave, footprint=s.index))
-    return Track(name, keys)
+    return Track(name, KeyColumns.from_keys(keys))
 
 
 def _lift(before: _Step, after: _Step, params: KeyframeParams) -> float:
@@ -1948,8 +1957,6 @@ def _synthesize_steps(steps: list[_Step], params: KeyframeParams) -> Animation:
             for foot, own, ends in zip(FEET, by_foot, spots, strict=True)}  # fmt: skip
     if params.foot_mode == "roll":
         _lead_in_and_out(by_foot, feet, params, spots)
-    for track in feet.values():  # as arrays: a long take's feet as ``Key`` objects are tens of MB (docs/performance.md)
-        track.keys = KeyColumns.from_keys(track.keys)
     pelvis = _pelvis_track(steps, feet, params, held, swing_s)
     for name, other in (("left_foot", "right_foot"), ("right_foot", "left_foot")):
         if not feet[name].keys and feet[other].keys:
@@ -2053,19 +2060,20 @@ def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params:
         track = feet[f"{FEET[k]}_foot"]
         if not mine or not track.keys:
             continue
-        keys = list(track.keys)
+        keys = track.keys if isinstance(track.keys, KeyColumns) else KeyColumns.from_keys(track.keys)
         if lead_in is not None:
             start = keys[0]
             stand = Key(lead_in.time_s, (lead_in.x, lead_in.y, params.foot.ankle_height_m),
                         unwrap_near(lead_in.heading_deg, start.heading_deg))  # fmt: skip
             lift = _lead_lift(mine[0], lead_in.x, lead_in.y, params)
-            keys[:1] = _swing_keys(stand, start, params.foot.ankle_height_m + lift, True)
+            keys = keys.spliced(0, 1, _swing_keys(stand, start, params.foot.ankle_height_m + lift, True))
         if lead_out is not None:
             end = keys[-1]
             stand = Key(lead_out.time_s, (lead_out.x, lead_out.y, params.foot.ankle_height_m),
                         unwrap_near(lead_out.heading_deg, end.heading_deg))  # fmt: skip
             lift = _lead_lift(mine[-1], lead_out.x, lead_out.y, params)
-            keys[-1:] = _swing_keys(end, stand, params.foot.ankle_height_m + lift, True)
+            keys = keys.spliced(len(keys) - 1, len(keys), _swing_keys(end, stand, params.foot.ankle_height_m + lift,
+                                                                      True))  # fmt: skip
         track.keys = keys
 
 
