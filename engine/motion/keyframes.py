@@ -1370,8 +1370,11 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
         for seg in _segments_of((t - t0) / step, grid):
             ok = (seg >= 0) & (seg < n_segments)
             np.maximum.at(need, seg[ok], amount[ok])
+    del at_feet, keyed  # the buffers no longer needed go before the next are made (a long take's: MBs each)
     padded = np.concatenate([[0.0], need, [0.0]])
+    del need
     values = np.maximum(padded[:-1], padded[1:])  # knot j: the segments on both sides
+    del padded
     if not values.any():
         return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
     if (values == values[0]).all():  # one constant lowering (a take standing still): no new keys
@@ -1386,7 +1389,8 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     knot_t = t0 + grid[kept] * step
     # The lowering keyed in z only (one column: the other three would be zeros, evaluated for nothing).
     knot_v = values[kept].reshape(-1, 1)
-    slopes = _pchip_slopes(knot_t, values[kept]).reshape(-1, 1)
+    del grid, flat, kept, values
+    slopes = _pchip_slopes(knot_t, knot_v[:, 0]).reshape(-1, 1)
     lowering = _Columns(knot_t, knot_v, slopes, slopes)
     return _with_height(pelvis, footprints, lowering, -1.0)
 
