@@ -22,7 +22,7 @@ import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from operator import attrgetter, itemgetter
-from typing import Any, Final, cast
+from typing import Any, Final, NamedTuple, cast
 
 import numpy as np
 
@@ -1747,9 +1747,10 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
     at_pelvis = _columns(pelvis)
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
     footprint_of = {name: _footprint_index(feet[name]) for name in at_feet}
-    # Per foot, every failing sample: its time, excess and footprint (-1: none).  An instant
-    # sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
-    failing: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {name: [] for name in at_feet}
+    # Per foot and piece of instants, each failing footprint's worst sample (``_worst_per_footprint``):
+    # a long take out of reach fails at millions of samples, far more than it has footprints.  An
+    # instant sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
+    failing: dict[str, list[_Worst]] = {name: [] for name in at_feet}
     for t in _sample_pieces([pelvis, *feet.values()], 1.0 / rate_hz):
         pose = _evaluate_columns(at_pelvis, t)
         hips = hip_positions((pose[:, 0], pose[:, 1], pose[:, 2]), pose[:, 3], model)
@@ -1766,24 +1767,43 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
             excess -= model.reach_m
             bad = maybe[excess > tolerance_m]
             if len(bad):
-                failing[name].append((t[bad], excess[excess > tolerance_m],
-                                      _footprints_at(footprint_of[name], at_feet[name], t[bad])))  # fmt: skip
+                index = _footprints_at(footprint_of[name], at_feet[name], t[bad])
+                held = index >= 0  # out of reach where no footprint holds the foot: not a footprint's failure
+                tb = t[bad][held]
+                failing[name].append(_worst_per_footprint(_Worst(index[held], tb, excess[excess > tolerance_m][held],
+                                                                 tb)))  # fmt: skip
     found: list[tuple[float, float, int, ReachFailure]] = []  # (worst time, first failure, foot order, failure)
     for order, (name, parts) in enumerate(failing.items()):
         if not parts:
             continue
-        t, excess, index = (np.concatenate(column) for column in zip(*parts, strict=True))
-        t, excess, index = t[index >= 0], excess[index >= 0], index[index >= 0]
-        if not len(t):  # out of reach only where no footprint holds the foot
-            continue
-        by = np.lexsort((t, -excess, index))  # per footprint: the largest excess first, of equal ones the earliest
-        first = np.flatnonzero(np.r_[True, index[by][1:] != index[by][:-1]])
-        earliest = np.minimum.reduceat(t[by], first)
-        for k, e in zip(by[first].tolist(), earliest.tolist(), strict=True):
-            failure = ReachFailure(int(index[k]), name.split("_")[0], float(t[k]), float(excess[k]))
+        worst = _worst_per_footprint(_Worst(*(np.concatenate(column) for column in zip(*parts, strict=True))))
+        for k, t, excess, e in zip(*(column.tolist() for column in worst), strict=True):
+            failure = ReachFailure(int(k), name.split("_")[0], float(t), float(excess))
             found.append((failure.time_s, e, order, failure))
     found.sort(key=lambda f: f[:3])
     return [f[3] for f in found]
+
+
+class _Worst(NamedTuple):
+    """Failing samples of one foot (``reach_check``): footprint, time, excess and the footprint's earliest failure."""
+
+    index: np.ndarray
+    t: np.ndarray
+    excess: np.ndarray
+    earliest: np.ndarray
+
+
+def _worst_per_footprint(rows: _Worst) -> _Worst:
+    """Per footprint of ``rows`` its worst row (the largest excess, of equal ones the earliest) and earliest failure.
+
+    Picks rows, computes nothing: the worst of pieces' worsts is the worst of all their rows.
+    """
+    if not len(rows.index):
+        return rows
+    by = np.lexsort((rows.t, -rows.excess, rows.index))  # per footprint: the largest excess first, then the earliest
+    first = np.flatnonzero(np.r_[True, rows.index[by][1:] != rows.index[by][:-1]])
+    pick = by[first]
+    return _Worst(rows.index[pick], rows.t[pick], rows.excess[pick], np.minimum.reduceat(rows.earliest[by], first))
 
 
 def _maybe_beyond(hip: tuple[np.ndarray, np.ndarray, np.ndarray], foot: np.ndarray, limit: float) -> np.ndarray:
