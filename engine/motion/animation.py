@@ -182,13 +182,24 @@ class KeyColumns(Sequence[Key]):
     @classmethod
     def from_keys(cls, keys: Sequence[Key]) -> KeyColumns:
         """``keys`` (a foot's, pitch and all) as arrays: the very floats, a few dozen bytes a key instead of ~500."""
-        n = len(keys)
-        rows = np.array([(k.time_s, *k.position, k.heading_deg, *k.in_tangent, k.heading_in_tangent,
-                          *k.out_tangent, k.heading_out_tangent, k.pitch_deg, k.pitch_in_tangent,
-                          k.pitch_out_tangent) for k in keys], dtype=np.float64).reshape(n, 16)  # fmt: skip
+
+        def column(value: Callable[[Key], Any], width: int) -> np.ndarray:  # one field at a time: no rows of objects
+            return np.array([value(k) for k in keys], dtype=np.float64).reshape(len(keys), width)
+
+        columns = _Columns(column(_time_of, 1).reshape(-1), column(_values_of, 4), column(_in_of, 4), column(_out_of, 4))
         footprints = np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
-        columns = _Columns(rows[:, 0].copy(), rows[:, 1:5].copy(), rows[:, 5:9].copy(), rows[:, 9:13].copy())
-        return cls(columns, footprints, rows[:, 13:16].copy())
+        return cls(columns, footprints, column(_pitch_of, 3))
+
+    def spliced(self, start: int, stop: int, keys: Sequence[Key]) -> KeyColumns:
+        """These keys with those from ``start`` to ``stop`` replaced by ``keys`` (a list's ``[start:stop] = keys``)."""
+        return KeyColumns.joined([self._rows(slice(0, start)), KeyColumns.from_keys(keys),
+                                  self._rows(slice(stop, len(self)))])  # fmt: skip
+
+    def _rows(self, part: slice) -> KeyColumns:
+        """The keys of ``part`` as views of these arrays (no copy: ``joined`` copies them once)."""
+        c = self.columns
+        return KeyColumns(_Columns(c.times[part], c.values[part], c.in_tangents[part], c.out_tangents[part]),
+                          self.footprints[part], None if self.pitch is None else self.pitch[part])  # fmt: skip
 
     def taken(self, index: np.ndarray) -> KeyColumns:
         """The keys at ``index`` (an integer array), as arrays."""
@@ -469,6 +480,22 @@ def hermite_slope(p0: float, m0: float, p1: float, m1: float, dt: float, s: floa
 
 def _time_of(key: Key) -> float:
     return key.time_s
+
+
+def _values_of(key: Key) -> tuple[float, float, float, float]:
+    return (*key.position, key.heading_deg)
+
+
+def _in_of(key: Key) -> tuple[float, float, float, float]:
+    return (*key.in_tangent, key.heading_in_tangent)
+
+
+def _out_of(key: Key) -> tuple[float, float, float, float]:
+    return (*key.out_tangent, key.heading_out_tangent)
+
+
+def _pitch_of(key: Key) -> tuple[float, float, float]:
+    return (key.pitch_deg, key.pitch_in_tangent, key.pitch_out_tangent)
 
 
 # A segment's ends (``_segment``): first key's values and out tangent, second key's values and in tangent
