@@ -90,7 +90,7 @@ class Track:
     """The keys of one animated object, in strictly increasing time."""
 
     name: str
-    keys: list[Key] | KeyColumns = field(default_factory=list)  # KeyColumns: the pelvis's, as arrays
+    keys: list[Key] | KeyColumns = field(default_factory=list)  # KeyColumns: the synthesis's, as arrays
 
     @property
     def times(self) -> list[float]:
@@ -160,10 +160,11 @@ class Pause:
 class KeyColumns(Sequence[Key]):
     """A track's keys held as arrays, read as a sequence of ``Key`` s (made when asked for).
 
-    The reach pelvis of a long take has a key every ``_LOWER_STEP_S``: hundreds of
-    thousands, which as one ``Key`` object each would be most of a replay's memory.
-    Indexing, slicing, iterating, comparing with a list of ``Key`` s, setting a key and
-    appending one behave as that list would (a set key is stored in the arrays).
+    The synthesis's tracks (the pelvis's and the feet's) and the per-frame ones: a long
+    take's keys as one ``Key`` object each (~500 bytes) would be most of a replay's memory.
+    A foot's keys have a pitch (``pitch``); the pelvis's none (0).  Indexing, slicing,
+    iterating, comparing with a list of ``Key`` s, setting a key and appending one behave
+    as that list would (a set key is stored in the arrays).
 
     >>> cols = _Columns(np.array([0.0, 1.0]), np.zeros((2, 4)), np.zeros((2, 4)), np.zeros((2, 4)))
     >>> keys = KeyColumns(cols, np.array([3, -1]))
