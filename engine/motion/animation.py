@@ -187,7 +187,8 @@ class KeyColumns(Sequence[Key]):
         def column(value: Callable[[Key], Any], width: int) -> np.ndarray:  # one field at a time: no rows of objects
             return np.array([value(k) for k in keys], dtype=np.float64).reshape(len(keys), width)
 
-        columns = _Columns(column(_time_of, 1).reshape(-1), column(_values_of, 4), column(_in_of, 4), column(_out_of, 4))
+        columns = _Columns(column(_time_of, 1).reshape(-1), column(_values_of, 4), column(_in_of, 4),
+                           column(_out_of, 4))  # fmt: skip
         footprints = np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
         return cls(columns, footprints, column(_pitch_of, 3))
 

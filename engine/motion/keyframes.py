@@ -741,8 +741,7 @@ def _swing_keys(last: Key, first: Key, apex_z: float, lifted: bool) -> list[Key]
     """
     t0, t1 = last.time_s, first.time_s
     if not lifted:
-        return [replace(last, out_tangent=ZERO, pitch_out_tangent=0.0),
-                replace(first, in_tangent=ZERO, pitch_in_tangent=0.0)]
+        return [_leaving(last, ZERO), _arriving(first, ZERO)]
     half = 0.5 * (t1 - t0)
     apex = max(apex_z, last.position[2], first.position[2])
     rise = 2.0 * (apex - last.position[2]) / half
@@ -754,8 +753,19 @@ def _swing_keys(last: Key, first: Key, apex_z: float, lifted: bool) -> list[Key]
                  slope * (first.heading_deg - last.heading_deg), slope * (first.heading_deg - last.heading_deg),
                  first.footprint, 0.5 * (last.pitch_deg + first.pitch_deg),
                  slope * (first.pitch_deg - last.pitch_deg), slope * (first.pitch_deg - last.pitch_deg))  # fmt: skip
-    return [replace(last, out_tangent=(0.0, 0.0, rise), pitch_out_tangent=0.0), middle,
-            replace(first, in_tangent=(0.0, 0.0, fall), pitch_in_tangent=0.0)]
+    return [_leaving(last, (0.0, 0.0, rise)), middle, _arriving(first, (0.0, 0.0, fall))]
+
+
+def _leaving(key: Key, tangent: Vec3) -> Key:
+    """``key`` leaving along ``tangent``, its pitch's rate leaving 0 (``dataclasses.replace``, without its cost)."""
+    return Key(key.time_s, key.position, key.heading_deg, key.in_tangent, tangent, key.heading_in_tangent,
+               key.heading_out_tangent, key.footprint, key.pitch_deg, key.pitch_in_tangent, 0.0)  # fmt: skip
+
+
+def _arriving(key: Key, tangent: Vec3) -> Key:
+    """``key`` arriving along ``tangent``, its pitch's rate arriving 0 (``dataclasses.replace``, without its cost)."""
+    return Key(key.time_s, key.position, key.heading_deg, tangent, key.out_tangent, key.heading_in_tangent,
+               key.heading_out_tangent, key.footprint, key.pitch_deg, 0.0, key.pitch_out_tangent)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
@@ -1787,7 +1797,7 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
 class _Worst(NamedTuple):
     """Failing samples of one foot (``reach_check``): footprint, time, excess and the footprint's earliest failure."""
 
-    index: np.ndarray
+    footprint: np.ndarray
     t: np.ndarray
     excess: np.ndarray
     earliest: np.ndarray
@@ -1798,12 +1808,12 @@ def _worst_per_footprint(rows: _Worst) -> _Worst:
 
     Picks rows, computes nothing: the worst of pieces' worsts is the worst of all their rows.
     """
-    if not len(rows.index):
+    if not len(rows.footprint):
         return rows
-    by = np.lexsort((rows.t, -rows.excess, rows.index))  # per footprint: the largest excess first, then the earliest
-    first = np.flatnonzero(np.r_[True, rows.index[by][1:] != rows.index[by][:-1]])
+    by = np.lexsort((rows.t, -rows.excess, rows.footprint))  # per footprint: the largest excess, then the earliest
+    first = np.flatnonzero(np.r_[True, rows.footprint[by][1:] != rows.footprint[by][:-1]])
     pick = by[first]
-    return _Worst(rows.index[pick], rows.t[pick], rows.excess[pick], np.minimum.reduceat(rows.earliest[by], first))
+    return _Worst(rows.footprint[pick], rows.t[pick], rows.excess[pick], np.minimum.reduceat(rows.earliest[by], first))
 
 
 def _maybe_beyond(hip: tuple[np.ndarray, np.ndarray, np.ndarray], foot: np.ndarray, limit: float) -> np.ndarray:
