@@ -1171,11 +1171,10 @@ def _positions(columns: _Columns) -> _Columns:
     """The x, y and z columns of a track's keys, without the heading.
 
     For readers of positions only (the reach lowering and check read the feet so): one
-    column in four less to evaluate, each element the same floats.  Copied contiguous
-    (far fewer keys than the instants evaluated): rows are gathered from them many times.
+    column in four less to evaluate, each element the same floats.  Views of the keys'
+    arrays, not copies: a long take's feet are read so while the pelvis is made, its peak.
     """
-    return _Columns(columns.times, *(np.ascontiguousarray(c[:, :3])
-                                     for c in (columns.values, columns.in_tangents, columns.out_tangents)))  # fmt: skip
+    return _Columns(columns.times, *(c[:, :3] for c in (columns.values, columns.in_tangents, columns.out_tangents)))
 
 
 def _chunks(n: int) -> Iterable[slice]:
