@@ -90,7 +90,7 @@ class Track:
     """The keys of one animated object, in strictly increasing time."""
 
     name: str
-    keys: list[Key] | KeyColumns = field(default_factory=list)  # KeyColumns: the pelvis's, as arrays
+    keys: list[Key] | KeyColumns = field(default_factory=list)  # KeyColumns: the synthesis's, as arrays
 
     @property
     def times(self) -> list[float]:
@@ -160,10 +160,11 @@ class Pause:
 class KeyColumns(Sequence[Key]):
     """A track's keys held as arrays, read as a sequence of ``Key`` s (made when asked for).
 
-    The reach pelvis of a long take has a key every ``_LOWER_STEP_S``: hundreds of
-    thousands, which as one ``Key`` object each would be most of a replay's memory.
-    Indexing, slicing, iterating, comparing with a list of ``Key`` s, setting a key and
-    appending one behave as that list would (a set key is stored in the arrays).
+    The synthesis's tracks (the pelvis's and the feet's) and the per-frame ones: a long
+    take's keys as one ``Key`` object each (~500 bytes) would be most of a replay's memory.
+    A foot's keys have a pitch (``pitch``); the pelvis's none (0).  Indexing, slicing,
+    iterating, comparing with a list of ``Key`` s, setting a key and appending one behave
+    as that list would (a set key is stored in the arrays).
 
     >>> cols = _Columns(np.array([0.0, 1.0]), np.zeros((2, 4)), np.zeros((2, 4)), np.zeros((2, 4)))
     >>> keys = KeyColumns(cols, np.array([3, -1]))
@@ -173,9 +174,50 @@ class KeyColumns(Sequence[Key]):
 
     __hash__ = None  # type: ignore[assignment]  # compared by value, as a list
 
-    def __init__(self, columns: _Columns, footprints: np.ndarray) -> None:
+    def __init__(self, columns: _Columns, footprints: np.ndarray, pitch: np.ndarray | None = None) -> None:
         self.columns = columns
         self.footprints = footprints  # per key, -1: none
+        # per key its pitch_deg, pitch_in_tangent and pitch_out_tangent, shape (n, 3); None: all 0 (the pelvis's)
+        self.pitch = pitch
+
+    @classmethod
+    def from_keys(cls, keys: Sequence[Key]) -> KeyColumns:
+        """``keys`` (a foot's, pitch and all) as arrays: the very floats, a few dozen bytes a key instead of ~500."""
+
+        def column(value: Callable[[Key], Any], width: int) -> np.ndarray:  # one field at a time: no rows of objects
+            return np.array([value(k) for k in keys], dtype=np.float64).reshape(len(keys), width)
+
+        columns = _Columns(column(_time_of, 1).reshape(-1), column(_values_of, 4), column(_in_of, 4),
+                           column(_out_of, 4))  # fmt: skip
+        footprints = np.array([-1 if k.footprint is None else k.footprint for k in keys], dtype=np.int64)
+        return cls(columns, footprints, column(_pitch_of, 3))
+
+    def spliced(self, start: int, stop: int, keys: Sequence[Key]) -> KeyColumns:
+        """These keys with those from ``start`` to ``stop`` replaced by ``keys`` (a list's ``[start:stop] = keys``)."""
+        return KeyColumns.joined([self._rows(slice(0, start)), KeyColumns.from_keys(keys),
+                                  self._rows(slice(stop, len(self)))])  # fmt: skip
+
+    def _rows(self, part: slice) -> KeyColumns:
+        """The keys of ``part`` as views of these arrays (no copy: ``joined`` copies them once)."""
+        c = self.columns
+        return KeyColumns(_Columns(c.times[part], c.values[part], c.in_tangents[part], c.out_tangents[part]),
+                          self.footprints[part], None if self.pitch is None else self.pitch[part])  # fmt: skip
+
+    def taken(self, index: np.ndarray) -> KeyColumns:
+        """The keys at ``index`` (an integer array), as arrays."""
+        c = self.columns
+        return KeyColumns(_Columns(c.times[index], c.values[index], c.in_tangents[index], c.out_tangents[index]),
+                          self.footprints[index], None if self.pitch is None else self.pitch[index])  # fmt: skip
+
+    @classmethod
+    def joined(cls, parts: Sequence[KeyColumns]) -> KeyColumns:
+        """The keys of ``parts`` one after another (a pitch of 0 for a part without one)."""
+        pitch = None
+        if any(p.pitch is not None for p in parts):
+            pitch = np.concatenate([np.zeros((len(p), 3)) if p.pitch is None else p.pitch for p in parts])
+        columns = _Columns(*(np.concatenate([getattr(p.columns, f) for p in parts])
+                             for f in ("times", "values", "in_tangents", "out_tangents")))  # fmt: skip
+        return cls(columns, np.concatenate([p.footprints for p in parts]), pitch)
 
     def __len__(self) -> int:
         return len(self.columns.times)
@@ -186,7 +228,9 @@ class KeyColumns(Sequence[Key]):
         ix, iy, iz, ih = c.in_tangents[i].tolist()
         ox, oy, oz, oh = c.out_tangents[i].tolist()
         fp = int(self.footprints[i])
-        return Key(c.times[i].item(), (x, y, z), h, (ix, iy, iz), (ox, oy, oz), ih, oh, None if fp < 0 else fp)
+        p, pi, po = (0.0, 0.0, 0.0) if self.pitch is None else self.pitch[i].tolist()
+        return Key(c.times[i].item(), (x, y, z), h, (ix, iy, iz), (ox, oy, oz), ih, oh, None if fp < 0 else fp,
+                   p, pi, po)  # fmt: skip
 
     def __getitem__(self, i: Any) -> Any:
         if isinstance(i, slice):
@@ -203,6 +247,10 @@ class KeyColumns(Sequence[Key]):
         c.in_tangents[j] = (*key.in_tangent, key.heading_in_tangent)
         c.out_tangents[j] = (*key.out_tangent, key.heading_out_tangent)
         self.footprints[j] = -1 if key.footprint is None else key.footprint
+        if self.pitch is None and (key.pitch_deg or key.pitch_in_tangent or key.pitch_out_tangent):
+            self.pitch = np.zeros((len(self), 3))
+        if self.pitch is not None:
+            self.pitch[j] = (key.pitch_deg, key.pitch_in_tangent, key.pitch_out_tangent)
 
     def append(self, key: Key) -> None:
         """Add ``key`` at the end (the arrays are made anew: for a few keys, not a track's worth)."""
@@ -212,6 +260,10 @@ class KeyColumns(Sequence[Key]):
                                 np.vstack([c.in_tangents, (*key.in_tangent, key.heading_in_tangent)]),
                                 np.vstack([c.out_tangents, (*key.out_tangent, key.heading_out_tangent)]))  # fmt: skip
         self.footprints = np.append(self.footprints, -1 if key.footprint is None else key.footprint)
+        pitch = (key.pitch_deg, key.pitch_in_tangent, key.pitch_out_tangent)
+        if self.pitch is not None or any(pitch):
+            before = np.zeros((len(self) - 1, 3)) if self.pitch is None else self.pitch
+            self.pitch = np.vstack([before, pitch])
 
     def __iter__(self) -> Iterator[Key]:
         return (self._key(j) for j in range(len(self)))
@@ -430,6 +482,22 @@ def hermite_slope(p0: float, m0: float, p1: float, m1: float, dt: float, s: floa
 
 def _time_of(key: Key) -> float:
     return key.time_s
+
+
+def _values_of(key: Key) -> tuple[float, float, float, float]:
+    return (*key.position, key.heading_deg)
+
+
+def _in_of(key: Key) -> tuple[float, float, float, float]:
+    return (*key.in_tangent, key.heading_in_tangent)
+
+
+def _out_of(key: Key) -> tuple[float, float, float, float]:
+    return (*key.out_tangent, key.heading_out_tangent)
+
+
+def _pitch_of(key: Key) -> tuple[float, float, float]:
+    return (key.pitch_deg, key.pitch_in_tangent, key.pitch_out_tangent)
 
 
 # A segment's ends (``_segment``): first key's values and out tangent, second key's values and in tangent

@@ -22,7 +22,7 @@ import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from operator import attrgetter, itemgetter
-from typing import Any, Final, cast
+from typing import Any, Final, NamedTuple, cast
 
 import numpy as np
 
@@ -597,16 +597,25 @@ def _foot_track(name: str, steps: list[_Step], params: KeyframeParams,
               for i, b in enumerate(before)]  # fmt: skip
     leave = [0.0 if a is None or (i < n - 1 and slides[i]) else _roll(steps[i], a, steps[i], foot)
              for i, a in enumerate(after)]  # fmt: skip
-    stances = [_stance_keys(s, times[i], headings[i], arrive[i], leave[i], foot) for i, s in enumerate(steps)]
-    keys: list[Key] = []
-    for i, stance in enumerate(stances):
+    # Kept as arrays ``_KEY_BLOCK`` keys at a time: a long take's foot as ``Key`` objects is tens of MB.
+    done: list[KeyColumns] = []
+    keys: list[Key] = []  # the keys not yet in ``done``: the last one waits for the swing that replaces it
+    for i, s in enumerate(steps):
+        stance = _stance_keys(s, times[i], headings[i], arrive[i], leave[i], foot)
         if i > 0:
             last, first = keys.pop(), stance[0]
             lift = 0.0 if slides[i - 1] else _lift(steps[i - 1], steps[i], params)
             keys.extend(_swing_keys(last, first, foot.ankle_height_m + lift, lift > 0))
             stance = stance[1:]
         keys.extend(stance)
-    return Track(name, keys)
+        if len(keys) > _KEY_BLOCK:
+            done.append(KeyColumns.from_keys(keys[:-1]))
+            keys = keys[-1:]
+    return Track(name, KeyColumns.joined([*done, KeyColumns.from_keys(keys)]))
+
+
+# Keys of a foot made as ``Key`` objects before they are stored as arrays (``_foot_track``): memory, not results.
+_KEY_BLOCK = 4096
 
 
 def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams, times: list[tuple[float, float]],
@@ -634,7 +643,7 @@ def _flat_foot_track(name: str, steps: list[_Step], params: KeyframeParams, time
         else:
             keys.append(Key(t0, pos, headings[i], arrive, ZERO, footprint=s.index))
             keys.append(Key(t1, pos, headings[i], ZERO, leave, footprint=s.index))
-    return Track(name, keys)
+    return Track(name, KeyColumns.from_keys(keys))
 
 
 def _lift(before: _Step, after: _Step, params: KeyframeParams) -> float:
@@ -734,8 +743,7 @@ def _swing_keys(last: Key, first: Key, apex_z: float, lifted: bool) -> list[Key]
     """
     t0, t1 = last.time_s, first.time_s
     if not lifted:
-        return [replace(last, out_tangent=ZERO, pitch_out_tangent=0.0),
-                replace(first, in_tangent=ZERO, pitch_in_tangent=0.0)]
+        return [_leaving(last, ZERO), _arriving(first, ZERO)]
     half = 0.5 * (t1 - t0)
     apex = max(apex_z, last.position[2], first.position[2])
     rise = 2.0 * (apex - last.position[2]) / half
@@ -747,8 +755,19 @@ def _swing_keys(last: Key, first: Key, apex_z: float, lifted: bool) -> list[Key]
                  slope * (first.heading_deg - last.heading_deg), slope * (first.heading_deg - last.heading_deg),
                  first.footprint, 0.5 * (last.pitch_deg + first.pitch_deg),
                  slope * (first.pitch_deg - last.pitch_deg), slope * (first.pitch_deg - last.pitch_deg))  # fmt: skip
-    return [replace(last, out_tangent=(0.0, 0.0, rise), pitch_out_tangent=0.0), middle,
-            replace(first, in_tangent=(0.0, 0.0, fall), pitch_in_tangent=0.0)]
+    return [_leaving(last, (0.0, 0.0, rise)), middle, _arriving(first, (0.0, 0.0, fall))]
+
+
+def _leaving(key: Key, tangent: Vec3) -> Key:
+    """``key`` leaving along ``tangent``, its pitch's rate leaving 0 (``dataclasses.replace``, without its cost)."""
+    return Key(key.time_s, key.position, key.heading_deg, key.in_tangent, tangent, key.heading_in_tangent,
+               key.heading_out_tangent, key.footprint, key.pitch_deg, key.pitch_in_tangent, 0.0)  # fmt: skip
+
+
+def _arriving(key: Key, tangent: Vec3) -> Key:
+    """``key`` arriving along ``tangent``, its pitch's rate arriving 0 (``dataclasses.replace``, without its cost)."""
+    return Key(key.time_s, key.position, key.heading_deg, tangent, key.out_tangent, key.heading_in_tangent,
+               key.heading_out_tangent, key.footprint, key.pitch_deg, 0.0, key.pitch_out_tangent)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
@@ -1129,25 +1148,35 @@ def evaluate_pitch_many(track: Track, times: Any) -> np.ndarray:
     [20.0, 10.0, 0.0]
     """
     t = np.asarray(times, dtype=np.float64).reshape(-1)
-    keys = track.keys
-    if isinstance(keys, KeyColumns) or not keys:
+    columns = _pitch_columns(track)
+    if columns is None:
         return np.zeros(len(t))
-    columns = _Columns(np.array([k.time_s for k in keys], dtype=np.float64),
-                       np.array([k.pitch_deg for k in keys], dtype=np.float64).reshape(-1, 1),
-                       np.array([k.pitch_in_tangent for k in keys], dtype=np.float64).reshape(-1, 1),
-                       np.array([k.pitch_out_tangent for k in keys], dtype=np.float64).reshape(-1, 1))  # fmt: skip
     return _evaluate_columns(columns, t)[:, 0]
+
+
+def _pitch_columns(track: Track) -> _Columns | None:
+    """The pitch channel of a track's keys (one column); None for keys without pitch (the pelvis's) or none."""
+    keys = track.keys
+    if not keys:
+        return None
+    if isinstance(keys, KeyColumns):
+        if keys.pitch is None:
+            return None
+        return _Columns(keys.columns.times, *(np.ascontiguousarray(keys.pitch[:, k:k + 1]) for k in range(3)))
+    return _Columns(np.array([k.time_s for k in keys], dtype=np.float64),
+                    np.array([k.pitch_deg for k in keys], dtype=np.float64).reshape(-1, 1),
+                    np.array([k.pitch_in_tangent for k in keys], dtype=np.float64).reshape(-1, 1),
+                    np.array([k.pitch_out_tangent for k in keys], dtype=np.float64).reshape(-1, 1))  # fmt: skip
 
 
 def _positions(columns: _Columns) -> _Columns:
     """The x, y and z columns of a track's keys, without the heading.
 
     For readers of positions only (the reach lowering and check read the feet so): one
-    column in four less to evaluate, each element the same floats.  Copied contiguous
-    (far fewer keys than the instants evaluated): rows are gathered from them many times.
+    column in four less to evaluate, each element the same floats.  Views of the keys'
+    arrays, not copies: a long take's feet are read so while the pelvis is made, its peak.
     """
-    return _Columns(columns.times, *(np.ascontiguousarray(c[:, :3])
-                                     for c in (columns.values, columns.in_tangents, columns.out_tangents)))  # fmt: skip
+    return _Columns(columns.times, *(c[:, :3] for c in (columns.values, columns.in_tangents, columns.out_tangents)))
 
 
 def _chunks(n: int) -> Iterable[slice]:
@@ -1352,8 +1381,11 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
         for seg in _segments_of((t - t0) / step, grid):
             ok = (seg >= 0) & (seg < n_segments)
             np.maximum.at(need, seg[ok], amount[ok])
+    del at_feet, keyed  # the buffers no longer needed go before the next are made (a long take's: MBs each)
     padded = np.concatenate([[0.0], need, [0.0]])
+    del need
     values = np.maximum(padded[:-1], padded[1:])  # knot j: the segments on both sides
+    del padded
     if not values.any():
         return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
     if (values == values[0]).all():  # one constant lowering (a take standing still): no new keys
@@ -1368,7 +1400,8 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     knot_t = t0 + grid[kept] * step
     # The lowering keyed in z only (one column: the other three would be zeros, evaluated for nothing).
     knot_v = values[kept].reshape(-1, 1)
-    slopes = _pchip_slopes(knot_t, values[kept]).reshape(-1, 1)
+    del grid, flat, kept, values
+    slopes = _pchip_slopes(knot_t, knot_v[:, 0]).reshape(-1, 1)
     lowering = _Columns(knot_t, knot_v, slopes, slopes)
     return _with_height(pelvis, footprints, lowering, -1.0)
 
@@ -1757,9 +1790,10 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
     at_pelvis = _columns(pelvis)
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
     footprint_of = {name: _footprint_index(feet[name]) for name in at_feet}
-    # Per foot, every failing sample: its time, excess and footprint (-1: none).  An instant
-    # sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
-    failing: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {name: [] for name in at_feet}
+    # Per foot and piece of instants, each failing footprint's worst sample (``_worst_per_footprint``):
+    # a long take out of reach fails at millions of samples, far more than it has footprints.  An
+    # instant sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
+    failing: dict[str, list[_Worst]] = {name: [] for name in at_feet}
     for t in _sample_pieces([pelvis, *feet.values()], 1.0 / rate_hz):
         pose = _evaluate_columns(at_pelvis, t)
         hips = hip_positions((pose[:, 0], pose[:, 1], pose[:, 2]), pose[:, 3], model)
@@ -1776,24 +1810,43 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
             excess -= model.reach_m
             bad = maybe[excess > tolerance_m]
             if len(bad):
-                failing[name].append((t[bad], excess[excess > tolerance_m],
-                                      _footprints_at(footprint_of[name], at_feet[name], t[bad])))  # fmt: skip
+                index = _footprints_at(footprint_of[name], at_feet[name], t[bad])
+                held = index >= 0  # out of reach where no footprint holds the foot: not a footprint's failure
+                tb = t[bad][held]
+                failing[name].append(_worst_per_footprint(_Worst(index[held], tb, excess[excess > tolerance_m][held],
+                                                                 tb)))  # fmt: skip
     found: list[tuple[float, float, int, ReachFailure]] = []  # (worst time, first failure, foot order, failure)
     for order, (name, parts) in enumerate(failing.items()):
         if not parts:
             continue
-        t, excess, index = (np.concatenate(column) for column in zip(*parts, strict=True))
-        t, excess, index = t[index >= 0], excess[index >= 0], index[index >= 0]
-        if not len(t):  # out of reach only where no footprint holds the foot
-            continue
-        by = np.lexsort((t, -excess, index))  # per footprint: the largest excess first, of equal ones the earliest
-        first = np.flatnonzero(np.r_[True, index[by][1:] != index[by][:-1]])
-        earliest = np.minimum.reduceat(t[by], first)
-        for k, e in zip(by[first].tolist(), earliest.tolist(), strict=True):
-            failure = ReachFailure(int(index[k]), name.split("_")[0], float(t[k]), float(excess[k]))
+        worst = _worst_per_footprint(_Worst(*(np.concatenate(column) for column in zip(*parts, strict=True))))
+        for k, t, excess, e in zip(*(column.tolist() for column in worst), strict=True):
+            failure = ReachFailure(int(k), name.split("_")[0], float(t), float(excess))
             found.append((failure.time_s, e, order, failure))
     found.sort(key=lambda f: f[:3])
     return [f[3] for f in found]
+
+
+class _Worst(NamedTuple):
+    """Failing samples of one foot (``reach_check``): footprint, time, excess and the footprint's earliest failure."""
+
+    footprint: np.ndarray
+    t: np.ndarray
+    excess: np.ndarray
+    earliest: np.ndarray
+
+
+def _worst_per_footprint(rows: _Worst) -> _Worst:
+    """Per footprint of ``rows`` its worst row (the largest excess, of equal ones the earliest) and earliest failure.
+
+    Picks rows, computes nothing: the worst of pieces' worsts is the worst of all their rows.
+    """
+    if not len(rows.footprint):
+        return rows
+    by = np.lexsort((rows.t, -rows.excess, rows.footprint))  # per footprint: the largest excess, then the earliest
+    first = np.flatnonzero(np.r_[True, rows.footprint[by][1:] != rows.footprint[by][:-1]])
+    pick = by[first]
+    return _Worst(rows.footprint[pick], rows.t[pick], rows.excess[pick], np.minimum.reduceat(rows.earliest[by], first))
 
 
 def _maybe_beyond(hip: tuple[np.ndarray, np.ndarray, np.ndarray], foot: np.ndarray, limit: float) -> np.ndarray:
@@ -1925,7 +1978,7 @@ def _trim(track: Track, t0: float, t1: float) -> None:
     value = _evaluate_columns(columns, at)
     slope = _evaluate_columns(columns, at, velocity=True)
     inside = np.flatnonzero((times > at[0] + _SAME_TIME_S) & (times < at[1] - _SAME_TIME_S))
-    if isinstance(keys, KeyColumns):
+    if isinstance(keys, KeyColumns) and keys.pitch is None:  # the pelvis's
         prints = np.concatenate([[-1], keys.footprints[inside], [-1]])
         if times[0] >= t0 - _SAME_TIME_S:
             prints[0] = keys.footprints[0]
@@ -1936,9 +1989,7 @@ def _trim(track: Track, t0: float, t1: float) -> None:
                 np.vstack([slope[:1], columns.out_tangents[inside], slope[1:]]))
         track.keys = KeyColumns(_Columns(np.concatenate([at[:1], times[inside], at[1:]]), *rows), prints)
         return
-    pitch = _Columns(times, np.array([k.pitch_deg for k in keys]).reshape(-1, 1),
-                     np.array([k.pitch_in_tangent for k in keys]).reshape(-1, 1),
-                     np.array([k.pitch_out_tangent for k in keys]).reshape(-1, 1))  # fmt: skip
+    pitch = cast(_Columns, _pitch_columns(track))  # keys with a pitch here (the pelvis's returned above)
     p, dp = _evaluate_columns(pitch, at)[:, 0], _evaluate_columns(pitch, at, velocity=True)[:, 0]
     ends = []
     for e, piece in enumerate((int(np.searchsorted(times, at[0], side="right")) - 1,
@@ -1954,6 +2005,10 @@ def _trim(track: Track, t0: float, t1: float) -> None:
         vx, vy, vz, vh = slope[e].tolist()
         ends.append(Key(float(at[e]), (x, y, z), h, (vx, vy, vz), (vx, vy, vz), vh, vh, footprint,
                         float(p[e]), float(dp[e]), float(dp[e])))  # fmt: skip
+    if isinstance(keys, KeyColumns):  # a foot's: kept as arrays
+        track.keys = KeyColumns.joined([KeyColumns.from_keys(ends[:1]), keys.taken(inside),
+                                        KeyColumns.from_keys(ends[1:])])  # fmt: skip
+        return
     track.keys = [ends[0], *(keys[i] for i in inside.tolist()), ends[1]]
 
 
@@ -2072,19 +2127,20 @@ def _lead_in_and_out(by_foot: list[list[_Step]], feet: dict[str, Track], params:
         track = feet[f"{FEET[k]}_foot"]
         if not mine or not track.keys:
             continue
-        keys = list(track.keys)
+        keys = track.keys if isinstance(track.keys, KeyColumns) else KeyColumns.from_keys(track.keys)
         if lead_in is not None:
             start = keys[0]
             stand = Key(lead_in.time_s, (lead_in.x, lead_in.y, params.foot.ankle_height_m),
                         unwrap_near(lead_in.heading_deg, start.heading_deg))  # fmt: skip
             lift = _lead_lift(mine[0], lead_in.x, lead_in.y, params)
-            keys[:1] = _swing_keys(stand, start, params.foot.ankle_height_m + lift, True)
+            keys = keys.spliced(0, 1, _swing_keys(stand, start, params.foot.ankle_height_m + lift, True))
         if lead_out is not None:
             end = keys[-1]
             stand = Key(lead_out.time_s, (lead_out.x, lead_out.y, params.foot.ankle_height_m),
                         unwrap_near(lead_out.heading_deg, end.heading_deg))  # fmt: skip
             lift = _lead_lift(mine[-1], lead_out.x, lead_out.y, params)
-            keys[-1:] = _swing_keys(end, stand, params.foot.ankle_height_m + lift, True)
+            keys = keys.spliced(len(keys) - 1, len(keys), _swing_keys(end, stand, params.foot.ankle_height_m + lift,
+                                                                      True))  # fmt: skip
         track.keys = keys
 
 
