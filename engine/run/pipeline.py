@@ -24,7 +24,6 @@ import asyncio
 import contextlib
 import dataclasses
 import os
-import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -48,15 +47,12 @@ from ..take.stride import StrideChecker
 from .engine_loop import EngineLoop, run_engine
 from .record import write_take_files
 
+_monotonic_ns = time.monotonic_ns  # asked on every live batch: one global, not a module attribute
+
 STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
 
 RECORD_END_MARGIN_S: Final = 60.0
 """A live take ends this much before ``MAX_TAKE_S``: the reports read meanwhile fit under the limit."""
-
-
-# A record's ``t_ns``: SAMPLE_DTYPE's first field, a little-endian int64 (``struct`` code "<q").
-_STAMP = struct.Struct("<q")
-assert SAMPLE_DTYPE.fields is not None and SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0), "t_ns at offset 0"
 
 
 @dataclass
@@ -127,6 +123,7 @@ class TakeSession(EventDispatcher):
         self.lost: str | None = None
         self.samples_seen = 0
         self.t0_ns: int | None = None
+        self._t0 = 0  # t0_ns once known (the first batch's), for the time of each batch
         self.now = 0.0
         # Past this (seconds since t0) a live take ends by itself and a replay is refused (MAX_TAKE_S).
         self._end_s = MAX_TAKE_S - RECORD_END_MARGIN_S if live else MAX_TAKE_S
@@ -154,7 +151,7 @@ class TakeSession(EventDispatcher):
                 t0_ns = self._t0_of()  # a live source's first report, if it knows it
             if t0_ns is None:
                 t0_ns = t_first
-            self.t0_ns = t0_ns
+            self.t0_ns = self._t0 = t0_ns
             self.segmenter = Segmenter(self.take, self.config.params, t0_ns)
             self.segmenter.accept = self._recorded
             forward = {name: self._forwarder(name) for name in ENGINE_EVENTS}
@@ -199,31 +196,21 @@ class TakeSession(EventDispatcher):
         n = len(batch)
         if not n:
             return
-        plain = batch.dtype is SAMPLE_DTYPE
-        if n == 1 and plain:  # one record: always contiguous
-            # Live batches hold one record: its stamp read from its bytes (a NumPy field view
-            # and index cost several times more with the cold caches a wake finds).
-            t_first = t_last = _STAMP.unpack_from(batch)[0]  # type: ignore[arg-type]  # an ndarray is a buffer
-        else:
-            t = batch["t_ns"]
-            t_first, t_last = int(t[0]), int(t[-1])
-        seg = self.segmenter or self._ensure_segmenter(t0_ns, t_first)
+        seg = self.segmenter
         if dropped_total is None:
             dropped_total = self._dropped_of()
-        if dropped_total > self.dropped:
-            seg.note_dropped(dropped_total - self.dropped, t_first)
-            self.dropped = dropped_total
-        if plain:
-            feed_records(seg, batch)  # Segmenter.feed without its dtype check, done here
-        else:
-            seg.feed(batch)
+        if seg is None or dropped_total > self.dropped or batch.dtype is not SAMPLE_DTYPE:
+            seg = self._before_batch(batch, dropped_total, t0_ns)
+            t_last = seg.feed(batch)  # with its dtype check: a batch in another layout is converted
+        else:  # a live wake's batch: Segmenter.feed without its dtype check, done here
+            t_last = feed_records(seg, batch)
         self.samples_seen += n
-        self.now = now = (t_last - (self.t0_ns or 0)) / 1e9
+        self.now = now = (t_last - self._t0) / 1e9
         if now > self._end_s:
             self._past_longest_take()
         if self.full_frame:
             self._frames.append(batch)
-        self.live_status.observe(batch, (time.monotonic_ns() - t_last) / 1e6 if self.live else None, t_last)
+        self.live_status.observe(batch, (_monotonic_ns() - t_last) / 1e6 if self.live else None, t_last)
         if self.engine.bound and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
             self._publish_status()
         # Handler errors were deferred so the batch was finished; surface them now (asked
@@ -231,6 +218,15 @@ class TakeSession(EventDispatcher):
         if seg.deferred_error is not None or self.deferred_error is not None:
             seg.raise_deferred()
             self.raise_deferred()
+
+    def _before_batch(self, batch: np.ndarray, dropped_total: int, t0_ns: int | None) -> Segmenter:
+        """What a batch needs first, now and then: the segmenter (the first batch), drops noted; the segmenter."""
+        t_first = int(batch["t_ns"][0])
+        seg = self.segmenter or self._ensure_segmenter(t0_ns, t_first)
+        if dropped_total > self.dropped:
+            seg.note_dropped(dropped_total - self.dropped, t_first)
+            self.dropped = dropped_total
+        return seg
 
     def _past_longest_take(self) -> None:
         """A live take ends here (and is saved); a replay's capture is refused (nothing is written).

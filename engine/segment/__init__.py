@@ -240,11 +240,11 @@ class Segmenter(EventDispatcher):
         """Live state per serial (pens that left stay, as OUT_OF_RANGE)."""
         return {s: m.pen for s, m in self._machines.items()}
 
-    def feed(self, batch: np.ndarray) -> None:
-        """Process a batch of SAMPLE_DTYPE records (in time order), dispatching events."""
+    def feed(self, batch: np.ndarray) -> int:
+        """Process a batch of SAMPLE_DTYPE records (in time order), dispatching events; returns its last ``t_ns``."""
         if batch.dtype is not SAMPLE_DTYPE and batch.dtype != SAMPLE_DTYPE:
             batch = batch.astype(SAMPLE_DTYPE)  # e.g. packed by a concatenate: the layout machine.feed reads
-        machine.feed(self, batch)
+        return machine.feed(self, batch)
 
     def note_dropped(self, n: int, t_ns: int) -> None:
         """Samples were lost before the next batch: close open contacts as truncated.

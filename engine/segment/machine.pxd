@@ -86,5 +86,5 @@ cdef double _median(list values)
 
 
 @cython.locals(records="const Sample[:]", i=cython.Py_ssize_t, r=Sample, machine=PenMachine, serial=int64_t,
-               touched=list)
-cpdef feed(segmenter, batch)
+               touched=list, t_last=int64_t)
+cpdef int64_t feed(segmenter, batch) except? -1

@@ -45,16 +45,22 @@ COMPILED = not __file__.endswith(".py")
 _Record = collections.namedtuple("_Record", SAMPLE_FIELDS)  # type: ignore[misc]
 
 
-def feed(segmenter: Any, batch: Any) -> None:
-    """Run each ``SAMPLE_DTYPE`` record of ``batch``, in order, through its pen's machine."""
+def feed(segmenter: Any, batch: Any) -> int:
+    """Run each ``SAMPLE_DTYPE`` record of ``batch``, in order, through its pen's machine.
+
+    Returns the last record's ``t_ns`` (0 for an empty batch): the live consumer's clock,
+    read here where the records are typed already (no second look into the batch).
+    """
     records: Any = batch if COMPILED else list(map(_Record._make, batch.tolist()))
     machines = segmenter._machines
     touched = []
     machine = None
     serial = -1
+    t_last = 0
     try:
         for i in range(len(batch)):
             r = records[i]
+            t_last = r.t_ns
             if machine is None or r.serial != serial:
                 serial = r.serial
                 machine = machines.get(serial)
@@ -68,6 +74,7 @@ def feed(segmenter: Any, batch: Any) -> None:
         for machine in touched:
             machine.touched = False
             machine.publish()
+    return t_last
 
 
 class Piece:
