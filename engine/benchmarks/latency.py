@@ -494,6 +494,13 @@ def measure_idle(seconds: float) -> dict[str, Any]:
 
 
 async def _cpu(n_reports: int, rate_hz: float, tee: bool) -> dict[str, Any]:
+    result = await _cpu_take(n_reports, rate_hz, tee, _cpu_run)
+    result["loop_us_per_report_mean"] = await _cpu_take(n_reports, rate_hz, tee, _cpu_bare)
+    return result
+
+
+async def _cpu_take(n_reports: int, rate_hz: float, tee: bool, run: Callable[..., Any]) -> Any:
+    """``run(rig, reports, spec, session, source, rate_hz, tee)`` on a take as ``penwalk record`` runs it."""
     reports = stepping_stream(n_reports, rate_hz)
     rig = _WriterAndControl(reports, rate_hz)
     spec = tablet_by_model("XD-0912-U")
@@ -501,7 +508,23 @@ async def _cpu(n_reports: int, rate_hz: float, tee: bool) -> dict[str, Any]:
     with contextlib.ExitStack() as stack:
         source = (stack.enter_context(_recording_source(rig.source_fd, spec, session)) if tee
                   else FdSource(rig.source_fd))
-        return await _cpu_run(rig, reports, spec, session, source, rate_hz, tee)
+        return await run(rig, reports, spec, session, source, rate_hz, tee)
+
+
+async def _cpu_bare(rig: _WriterAndControl, reports: list[bytes], spec: Any, session: TakeSession, source: FdSource,
+                    rate_hz: float, tee: bool) -> float:
+    """The take with nothing of the benchmark's on the loop: its thread CPU over the run per report, us.
+
+    The headline: ``_cpu_run``'s marks (two clock reads, a list append and a copy per batch)
+    would count against the engine, which the floor's wakes do not carry.
+    """
+    rig.start()
+    rig.go()
+    cpu0 = time.thread_time_ns()
+    await run_take(source, spec, TakeConfig(), session=session)
+    cpu = time.thread_time_ns() - cpu0
+    rig.join()
+    return cpu / max(session.samples_seen, 1) / 1e3
 
 
 async def _cpu_run(rig: _WriterAndControl, reports: list[bytes], spec: Any, session: TakeSession, source: FdSource,
@@ -552,7 +575,8 @@ async def _cpu_run(rig: _WriterAndControl, reports: list[bytes], spec: Any, sess
         "reports": session.samples_seen,
         "batches": len(marks),
         "loop_us_per_report_p50": float(np.median(per_report_us)) if len(per_report_us) else float("nan"),
-        "loop_us_per_report_mean": cpu / n / 1e3,
+        "loop_us_per_report_mean": cpu / n / 1e3,  # replaced by _cpu with a run without these marks
+        "marked_loop_us_per_report_mean": cpu / n / 1e3,
         "wake_us_per_report_p50": float(np.median(wake_us)) if len(wake_us) else float("nan"),
         "feed_us_per_report_p50": float(np.median(feed_us)) if len(feed_us) else float("nan"),
         "process_us_per_report_mean": process / n / 1e3,
