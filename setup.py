@@ -31,7 +31,7 @@ PACKAGES = ["penwalk"] + ["penwalk." + p for p in find_packages("engine")]
 
 
 def extensions():
-    """`penwalk._intuos`, `_bench`, `_jsonfmt` and `penwalk.segment.machine`, unless the pure build was asked for."""
+    """`penwalk._intuos`, `_bench`, `_jsonfmt`, `penwalk.segment.machine` and `penwalk.run.livefeed`, unless pure."""
     if os.environ.get("PENWALK_PUREPYTHON") == "1" or not os.path.exists("ext/_intuos.pyx"):
         return []
     import numpy
@@ -61,28 +61,28 @@ def extensions():
         libraries=["pthread"],
     )
     jsonfmt = Extension("penwalk._jsonfmt", sources=["ext/_jsonfmt.pyx"], extra_compile_args=["-O3"])
-    # The pen state machines: engine/segment/machine.py itself, typed by machine.pxd beside it
-    # (Cython's pure Python mode).  Its types come from the .pxd only, not from annotations.
+    # Plain Python compiled in place, typed by the .pxd beside it (Cython's pure Python mode):
+    # the pen state machines (engine/segment/machine.py) and a take's per-batch work
+    # (engine/run/livefeed.py).  Their types come from the .pxd only, not from annotations.
     # Cython looks a module's .pxd up by the module's name, and engine/ is installed as
-    # penwalk: so the build hands it machine.pxd in a package tree of that name.
+    # penwalk: so the build hands each .pxd over in a package tree of that name.
     pxd_dir = os.path.join("build", "pxd")
-    package = os.path.join(pxd_dir, "penwalk", "segment")
-    os.makedirs(package, exist_ok=True)
-    for init in (os.path.join(pxd_dir, "penwalk", "__init__.pxd"), os.path.join(package, "__init__.pxd")):
-        with open(init, "a"):  # empty: it marks the directory a package
-            pass
-    shutil.copy2("engine/segment/machine.pxd", os.path.join(package, "machine.pxd"))
-    machine = Extension(
-        "penwalk.segment.machine",
-        sources=["engine/segment/machine.py"],
-        depends=["engine/segment/machine.pxd"],
-        extra_compile_args=["-O3"],
-    )
+    pure_mode = []
+    for module in ("segment.machine", "run.livefeed"):
+        package, name = module.split(".")
+        tree = os.path.join(pxd_dir, "penwalk", package)
+        os.makedirs(tree, exist_ok=True)
+        for init in (os.path.join(pxd_dir, "penwalk", "__init__.pxd"), os.path.join(tree, "__init__.pxd")):
+            with open(init, "a"):  # empty: it marks the directory a package
+                pass
+        shutil.copy2(f"engine/{package}/{name}.pxd", os.path.join(tree, f"{name}.pxd"))
+        pure_mode.append(Extension(f"penwalk.{module}", sources=[f"engine/{package}/{name}.py"],
+                                   depends=[f"engine/{package}/{name}.pxd"], extra_compile_args=["-O3"]))
     directives = {"language_level": "3", "embedsignature": True, "boundscheck": False, "wraparound": False}
     annotate = os.environ.get("PENWALK_ANNOTATE") == "1"
     return [
         *cythonize([ext, bench, jsonfmt], include_path=["ext"], compiler_directives=directives, annotate=annotate),
-        *cythonize([machine], include_path=[pxd_dir], compiler_directives={**directives, "annotation_typing": False},
+        *cythonize(pure_mode, include_path=[pxd_dir], compiler_directives={**directives, "annotation_typing": False},
                    annotate=annotate),
     ]
 
@@ -133,6 +133,6 @@ class OptionalBuildExt(build_ext):
         warnings.warn(FALLBACK_WARNING.format(reason=reason), stacklevel=2)
 
 
-# The C file Cython writes beside engine/segment/machine.py is a build product, not package data.
+# The C files Cython writes beside engine/segment/machine.py and engine/run/livefeed.py are build products.
 setup(packages=PACKAGES, package_dir={"penwalk": "engine"}, ext_modules=extensions(),
-      exclude_package_data={"penwalk.segment": ["*.c"]}, cmdclass={"build_ext": OptionalBuildExt})
+      exclude_package_data={"penwalk.segment": ["*.c"], "penwalk.run": ["*.c"]}, cmdclass={"build_ext": OptionalBuildExt})

@@ -461,6 +461,22 @@ class PyReader:
                 self._handle_report(data, t_ns)
 
 
+def load_source_twin(name: str, path: str) -> None:
+    """Import the module ``name`` from its source ``path`` (the pure build), not the compiled module beside it.
+
+    The native build compiles some modules of plain Python in place (Cython's pure Python
+    mode: ``penwalk.segment.machine``, ``penwalk.run.livefeed``); an extension module shadows
+    the ``.py`` of the same name, so under ``PENWALK_PUREPYTHON=1`` their packages load the source.
+    """
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+
+
 def raw_record(t_ns: int, data: bytes) -> np.ndarray:
     """One report as a ``RAW_DTYPE`` record in a sample-sized array (the capture tee's slot)."""
     out = np.zeros(1, SAMPLE_DTYPE)

@@ -378,7 +378,7 @@ async def _measure(n_reports: int, rate_hz: float,
             cpu1, wait1 = sched.read()
             batches.append((batch["t_ns"].copy(), source.wake_ns, drained, done, cpu0, wait0, cpu1, wait1))
 
-        session.feed = feed  # type: ignore[method-assign]
+        session.feed = feed  # type: ignore[method-assign, assignment]
         rig.start()
         if announce is not None:
             announce(session)  # the window is made on the calling thread, beside this loop
@@ -543,7 +543,7 @@ async def _cpu_run(rig: _WriterAndControl, reports: list[bytes], spec: Any, sess
         # out again (``Ring.take``), which a take does not keep either.
         kept.append(batch.tobytes())
 
-    session.feed = feed  # type: ignore[method-assign]
+    session.feed = feed  # type: ignore[method-assign, assignment]
     rig.start()
     rig.go()
     cpu0, process0 = time.thread_time_ns(), time.process_time_ns()

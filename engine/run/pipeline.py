@@ -35,7 +35,6 @@ import numpy as np
 from .._dtypes import SAMPLE_DTYPE
 from ..errors import CaptureFormatError
 from ..segment import Segmenter, SegmenterParams
-from ..segment.machine import feed as feed_records
 from ..tablets import TabletSpec
 from ..take.editor import TakeEditor
 from ..take.edits import Edit, edits_path
@@ -45,11 +44,13 @@ from ..take.span import MAX_TAKE_S, check_take_span, hours
 from ..take.status import LiveStatus
 from ..take.stride import StrideChecker
 from .engine_loop import EngineLoop, run_engine
+
+if os.environ.get("PENWALK_PUREPYTHON") == "1":  # the pure build, even where the native one is installed
+    from .._native import load_source_twin
+
+    load_source_twin(f"{__package__}.livefeed", os.path.join(os.path.dirname(__file__), "livefeed.py"))
+from .livefeed import LiveFeed  # noqa: E402  (compiled by the native build: it shadows livefeed.py)
 from .record import write_take_files
-
-_monotonic_ns = time.monotonic_ns  # asked on every live batch: one global, not a module attribute
-
-STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
 
 RECORD_END_MARGIN_S: Final = 60.0
 """A live take ends this much before ``MAX_TAKE_S``: the reports read meanwhile fit under the limit."""
@@ -94,13 +95,14 @@ class TakeConfig:
         return Path(self.footprints) if self.footprints is not None else self.path(".footprints.json")
 
 
-class TakeSession(EventDispatcher):
-    """The running take: what the consumer updates and the window reads."""
+class TakeSession(LiveFeed, EventDispatcher):
+    """The running take: what the consumer updates and the window reads (``feed``: ``LiveFeed``'s)."""
 
     event_types = ENGINE_EVENTS
 
     def __init__(self, spec: TabletSpec, config: TakeConfig, *, device: str = "", live: bool = False) -> None:
-        super().__init__()
+        LiveFeed.__init__(self)
+        EventDispatcher.__init__(self)
         self.tablet = spec
         self.config = config
         self.device = device or spec.name
@@ -121,15 +123,10 @@ class TakeSession(EventDispatcher):
         self.full_frame = config.full_frame
         self.quit_requested = False
         self.lost: str | None = None
-        self.samples_seen = 0
         self.t0_ns: int | None = None
-        self._t0 = 0  # t0_ns once known (the first batch's), for the time of each batch
-        self.now = 0.0
         # Past this (seconds since t0) a live take ends by itself and a replay is refused (MAX_TAKE_S).
         self._end_s = MAX_TAKE_S - RECORD_END_MARGIN_S if live else MAX_TAKE_S
         self.end_reason: str | None = None  # why the take ended by itself (its longest duration), for the summary
-        self.dropped = 0
-        self._frames: list[np.ndarray] = []  # full-frame mode: every batch, kept
         self.live_status = LiveStatus()
         self.on_save: Callable[[], None] | None = None
         self._source: Any = None
@@ -138,7 +135,6 @@ class TakeSession(EventDispatcher):
         # a snapshot the engine publishes, so the window never races the consumer.
         self.engine = EngineLoop()
         self._status_snapshot: dict[str, Any] | None = None
-        self._status_published = 0.0
         # What ``feed`` asks the live source ``consume`` drains when not told (set by ``consume``).
         self._dropped_of: Callable[[], int] = lambda: self.dropped
         self._t0_of: Callable[[], int | None] = lambda: None
@@ -182,43 +178,6 @@ class TakeSession(EventDispatcher):
         if result is not None:
             self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)
 
-    def feed(self, batch: np.ndarray, *, dropped_total: int | None = None, t0_ns: int | None = None) -> None:
-        """Consume one batch of samples (called by ``consume`` for each batch).
-
-        Args:
-            batch: ``SAMPLE_DTYPE`` records in order.
-            dropped_total: the source's drop count so far (new drops close open footprints);
-                None: asked of the live source ``consume`` drains (none dropped otherwise).
-            t0_ns: the take's t0 (the first report's time) if the source knows it (None: asked
-                of the live source ``consume`` drains, for the first batch); else the first
-                sample's time.
-        """
-        n = len(batch)
-        if not n:
-            return
-        seg = self.segmenter
-        if dropped_total is None:
-            dropped_total = self._dropped_of()
-        if seg is None or dropped_total > self.dropped or batch.dtype is not SAMPLE_DTYPE:
-            seg = self._before_batch(batch, dropped_total, t0_ns)
-            t_last = seg.feed(batch)  # with its dtype check: a batch in another layout is converted
-        else:  # a live wake's batch: Segmenter.feed without its dtype check, done here
-            t_last = feed_records(seg, batch)
-        self.samples_seen += n
-        self.now = now = (t_last - self._t0) / 1e9
-        if now > self._end_s:
-            self._past_longest_take()
-        if self.full_frame:
-            self._frames.append(batch)
-        self.live_status.observe(batch, (_monotonic_ns() - t_last) / 1e6 if self.live else None, t_last)
-        if self.engine.bound and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
-            self._publish_status()
-        # Handler errors were deferred so the batch was finished; surface them now (asked
-        # here first: on a live wake two calls that find nothing cost more than the rest).
-        if seg.deferred_error is not None or self.deferred_error is not None:
-            seg.raise_deferred()
-            self.raise_deferred()
-
     def _before_batch(self, batch: np.ndarray, dropped_total: int, t0_ns: int | None) -> Segmenter:
         """What a batch needs first, now and then: the segmenter (the first batch), drops noted; the segmenter."""
         t_first = int(batch["t_ns"][0])
@@ -227,6 +186,11 @@ class TakeSession(EventDispatcher):
             seg.note_dropped(dropped_total - self.dropped, t_first)
             self.dropped = dropped_total
         return seg
+
+    def _raise_deferred(self, seg: Segmenter) -> None:
+        """Handler errors were deferred so the batch was finished; surface them now."""
+        seg.raise_deferred()
+        self.raise_deferred()
 
     def _past_longest_take(self) -> None:
         """A live take ends here (and is saved); a replay's capture is refused (nothing is written).
@@ -431,8 +395,6 @@ class TakeSession(EventDispatcher):
 
     def samples(self) -> np.ndarray:
         """Every sample kept in full-frame mode, in order."""
-        from .._dtypes import SAMPLE_DTYPE
-
         out = np.zeros(sum(len(f) for f in self._frames), SAMPLE_DTYPE)
         if self._frames:
             # Into a SAMPLE_DTYPE array: a plain concatenate would pack the records (no padding).

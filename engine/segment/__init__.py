@@ -21,10 +21,8 @@ The ``Segmenter``: feet, commit order, undo, the travel fallback; one ``machine`
 from __future__ import annotations
 
 import bisect
-import importlib.util
 import math
 import os
-import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Final, Literal
@@ -32,6 +30,7 @@ from typing import Any, Final, Literal
 import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE
+from .._native import load_source_twin
 from ..errors import ParameterError
 from ..take.binding import (
     DEFAULT_WALKING_DIRECTION,
@@ -47,19 +46,8 @@ from ..take.footprints import Foot, Footprint, Take
 from ..take.heading import travel_heading
 from .states import IN_CONTACT, OUT_OF_RANGE, TRANSITIONS, PenState, State
 
-
-def _load_machine_source() -> None:
-    """Import machine.py itself as ``penwalk.segment.machine``, not the native build's module beside it."""
-    name = f"{__name__}.machine"
-    spec = importlib.util.spec_from_file_location(name, os.path.join(os.path.dirname(__file__), "machine.py"))
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-
-
 if os.environ.get("PENWALK_PUREPYTHON") == "1":  # the pure build, even where the native one is installed
-    _load_machine_source()
+    load_source_twin(f"{__name__}.machine", os.path.join(os.path.dirname(__file__), "machine.py"))
 from . import machine  # noqa: E402  (compiled by the native build: it shadows machine.py)
 
 NATIVE: Final = machine.COMPILED
@@ -240,11 +228,11 @@ class Segmenter(EventDispatcher):
         """Live state per serial (pens that left stay, as OUT_OF_RANGE)."""
         return {s: m.pen for s, m in self._machines.items()}
 
-    def feed(self, batch: np.ndarray) -> int:
-        """Process a batch of SAMPLE_DTYPE records (in time order), dispatching events; returns its last ``t_ns``."""
+    def feed(self, batch: np.ndarray) -> None:
+        """Process a batch of SAMPLE_DTYPE records (in time order), dispatching events."""
         if batch.dtype is not SAMPLE_DTYPE and batch.dtype != SAMPLE_DTYPE:
             batch = batch.astype(SAMPLE_DTYPE)  # e.g. packed by a concatenate: the layout machine.feed reads
-        return machine.feed(self, batch)
+        machine.feed(self, batch)
 
     def note_dropped(self, n: int, t_ns: int) -> None:
         """Samples were lost before the next batch: close open contacts as truncated.
