@@ -264,9 +264,10 @@ def test_status_latency_is_the_99th_percentile_of_the_recent_batches(n):
     session = TakeSession(SPEC, TakeConfig(), live=True)
     for i in range(n):
         session.feed(_pen_records(0x1111_0001, [i]))
+    p99 = session.status["latency_p99_ms"]  # asked first: the status counts in the batches noted since it settled
     latencies = list(session.live_status._latency_ms)
     assert len(latencies) == n
-    assert session.status["latency_p99_ms"] == pytest.approx(np.percentile(latencies, 99), rel=1e-12)
+    assert p99 == pytest.approx(np.percentile(latencies, 99), rel=1e-12)
 
 
 def test_a_take_leaves_the_processs_garbage_collector_alone(walk):

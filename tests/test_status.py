@@ -35,3 +35,14 @@ def test_latency_is_none_until_a_live_batch_brings_one():
     assert status.latency_p99_ms() is None
     status.observe(_batch(1, [10]), latency_ms=1.5)
     assert status.latency_p99_ms() == 1.5
+
+
+def test_batches_noted_and_settled_later_count_as_batches_observed_one_by_one():
+    """A live take notes each batch (``note``, one C call) and settles them in bulk: the same status."""
+    observed, noted = LiveStatus(), LiveStatus()
+    for i in range(3000):  # three seconds at 1000 reports/s, noted without a settle
+        batch = _batch(1, [i])
+        observed.observe(batch, latency_ms=0.001 * (i % 97))
+        noted.note((int(batch["t_ns"][-1]), batch, 0.001 * (i % 97)))
+    assert noted.reports_per_s([1]) == observed.reports_per_s([1]) == {1: 1000.0}
+    assert noted.latency_p99_ms() == observed.latency_p99_ms()

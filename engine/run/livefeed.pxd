@@ -4,8 +4,8 @@ from libc.stdint cimport int64_t
 
 
 cdef class LiveFeed:
-    cdef public object segmenter, live_status, engine, _dropped_of, deferred_error
-    cdef public int64_t samples_seen, dropped, _t0
+    cdef public object segmenter, live_status, engine, _dropped_of, deferred_error, _note
+    cdef public int64_t samples_seen, dropped, _t0, _unsettled
     cdef public double now, _end_s, _status_published
     cdef public bint live, full_frame
     cdef public list _frames

@@ -23,6 +23,7 @@ from typing import Any
 
 from .._dtypes import SAMPLE_DTYPE
 from ..segment.machine import feed as feed_records
+from ..take.status import SETTLE_RECORDS
 
 STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
 
@@ -45,6 +46,8 @@ class LiveFeed:
         self._end_s = 0.0  # past this (seconds since t0) the take ends (``_past_longest_take``)
         self._frames: list[Any] = []  # full-frame mode: every batch, kept
         self._status_published = 0.0
+        self._note: Any = None  # the status's ``LiveStatus.note``
+        self._unsettled = 0  # records noted since the status last settled
         # What ``feed`` asks the live source ``consume`` drains when not told (set by ``consume``).
         self._dropped_of: Any = None
         self.deferred_error: BaseException | None = None  # EventDispatcher's (TakeSession's other base)
@@ -79,7 +82,12 @@ class LiveFeed:
             self._past_longest_take()
         if self.full_frame:
             self._frames.append(batch)
-        self.live_status.observe(batch, (time.monotonic_ns() - t_last) / 1e6 if self.live else None, t_last)
+        # The status notes the batch (one C call); what observing it costs is paid in bulk.
+        self._note((t_last, batch, (time.monotonic_ns() - t_last) / 1e6 if self.live else None))
+        self._unsettled += n
+        if self._unsettled >= SETTLE_RECORDS:
+            self._unsettled = 0
+            self.live_status.settle()
         if self.engine.bound and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
             self._publish_status()
         # Handler errors were deferred so the batch was finished; surface them now.

@@ -128,6 +128,7 @@ class TakeSession(LiveFeed, EventDispatcher):
         self._end_s = MAX_TAKE_S - RECORD_END_MARGIN_S if live else MAX_TAKE_S
         self.end_reason: str | None = None  # why the take ended by itself (its longest duration), for the summary
         self.live_status = LiveStatus()
+        self._note = self.live_status.note
         self.on_save: Callable[[], None] | None = None
         self._source: Any = None
         # Bound when the engine runs on a thread of its own beside the window (penwalk.view.beside):

@@ -13,8 +13,9 @@
 >>> status.latency_p99_ms()
 0.3
 
-The consumer calls ``observe`` for each batch (cheap: it only queues the batch); the
-counting happens when the status is asked for, at display rate, over the batches since
+The consumer notes each batch (``note``: a deque's append, one C call on a live wake) and
+``settle``s now and then (every ``SETTLE_RECORDS`` records); ``observe`` is the two at once.
+The counting happens when the status is asked for, at display rate, over the batches since
 the last ask.  Nothing here touches the segmenter or the take.
 """
 
@@ -33,6 +34,8 @@ LATENCY_WINDOW: Final = 2000  # the p99 is over this many latest batches
 _RATE_WINDOW_NS: Final = int(RATE_WINDOW_S * 1e9)
 _DATA_KIND = np.zeros(256, bool)  # records that count as a pen's reports: data, not enter/exit
 _DATA_KIND[int(Kind.PEN):] = True
+SETTLE_RECORDS: Final = 1024
+"""The consumer settles the batches it noted once they hold this many records (a live take: every few seconds)."""
 
 
 class LiveStatus:
@@ -46,23 +49,39 @@ class LiveStatus:
         self._rate_t_ns: int | None = None  # the newest stamp fed
         self._trim_after_ns: int | None = None  # past this newest stamp, the batches older than a window go
         self._latency_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        # Noted, not yet settled: (newest stamp, batch, latency ms or None) per batch.
+        self._noted: deque[tuple[int, np.ndarray, float | None]] = deque()
+        self.note = self._noted.append
+        """``note((t_last_ns, batch, latency_ms))``: one non-empty batch, its newest stamp and (live) latency.
+
+        A live wake's whole share of the status (no Python frame); ``settle`` once the noted
+        batches hold ``SETTLE_RECORDS`` records, so they never pile up.
+        """
 
     def observe(self, batch: np.ndarray, latency_ms: float | None = None, t_last_ns: int | None = None) -> None:
-        """Note one non-empty batch (and, live, the latency of its newest sample).
+        """Note one non-empty batch (and, live, the latency of its newest sample), and settle it.
 
         ``t_last_ns``: the batch's newest stamp, when the caller has it already (it is
-        read from the batch otherwise): a NumPy index costs more than the rest of this
-        on a live batch of one record.  Called on every live wake, so the batches older
-        than RATE_WINDOW_S are let go in bulk, once the oldest is two windows old
-        (``reports_per_s`` counts only the last window).
+        read from the batch otherwise).
         """
-        t_last = int(batch["t_ns"][-1]) if t_last_ns is None else t_last_ns
-        if latency_ms is not None:
-            self._latency_ms.append(latency_ms)
-        self._recent.append((t_last, batch))
-        self._rate_t_ns = t_last
-        if self._trim_after_ns is None or t_last > self._trim_after_ns:
-            self._trim(t_last)
+        self.note((int(batch["t_ns"][-1]) if t_last_ns is None else t_last_ns, batch, latency_ms))
+        self.settle()
+
+    def settle(self) -> None:
+        """Count in the noted batches: their latencies, and the batches of the rate window.
+
+        The batches older than RATE_WINDOW_S are let go in bulk, once the oldest is two
+        windows old (``reports_per_s`` counts only the last window).
+        """
+        noted, latencies, recent = self._noted, self._latency_ms, self._recent
+        while noted:
+            t_last, batch, latency_ms = noted.popleft()
+            if latency_ms is not None:
+                latencies.append(latency_ms)
+            recent.append((t_last, batch))
+            self._rate_t_ns = t_last
+            if self._trim_after_ns is None or t_last > self._trim_after_ns:
+                self._trim(t_last)
 
     def _trim(self, t_last: int) -> None:
         recent = self._recent
@@ -76,6 +95,7 @@ class LiveStatus:
         Counted over the samples of the last second up to the newest one (enter/exit
         records do not count).
         """
+        self.settle()
         if self._rate_t_ns is None:
             return {}
         horizon = self._rate_t_ns - _RATE_WINDOW_NS
@@ -99,6 +119,7 @@ class LiveStatus:
 
     def latency_p99_ms(self) -> float | None:
         """The 99th percentile of the latest latencies (None before any live batch)."""
+        self.settle()
         return p99(self._latency_ms) if self._latency_ms else None
 
 
