@@ -357,3 +357,21 @@ def test_pause_toggles_are_marked_for_the_capture(walk):
     session.toggle_recording()
     assert marks == [(True, 1.5), (False, 2.25)]
     assert session.take.source["paused"] == [[1.5, 2.25]]
+
+
+def test_the_native_build_runs_the_take_s_feed_compiled_and_the_pure_build_runs_livefeed_py():
+    """One source, engine/run/livefeed.py (TakeSession.feed): compiled by Cython in the native build,
+    imported as it is under PENWALK_PUREPYTHON=1 (even where the compiled module is installed beside it)."""
+    import os
+
+    from penwalk import _native
+    from penwalk.run import livefeed
+
+    assert TakeSession.feed is livefeed.LiveFeed.feed
+    if os.environ.get("PENWALK_PUREPYTHON") == "1":
+        assert not livefeed.COMPILED and livefeed.__file__.endswith(os.path.join("run", "livefeed.py"))
+    elif _native.NATIVE:  # the extension is built: the feed is too (setup.py builds both)
+        assert livefeed.COMPILED and not livefeed.__file__.endswith(".py")
+        session = TakeSession(SPEC, TakeConfig(), live=True)
+        with pytest.raises(TypeError):  # a C field (livefeed.pxd): an int, not any object
+            session.samples_seen = "many"
