@@ -72,7 +72,7 @@ class LiveFeed:
         if seg is None or dropped_total > self.dropped or batch.dtype is not SAMPLE_DTYPE:
             seg = self._before_batch(batch, dropped_total, t0_ns)
             seg.feed(batch)  # with its dtype check: a batch in another layout is converted
-            t_last = int(batch["t_ns"][-1])
+            t_last = int(batch["t_ns"][n - 1])  # not [-1]: compiled without wraparound
         else:  # a live wake's batch: Segmenter.feed without its dtype check, done here
             t_last = feed_records(seg, batch)
         self.samples_seen += n
