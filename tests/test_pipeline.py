@@ -264,9 +264,10 @@ def test_status_latency_is_the_99th_percentile_of_the_recent_batches(n):
     session = TakeSession(SPEC, TakeConfig(), live=True)
     for i in range(n):
         session.feed(_pen_records(0x1111_0001, [i]))
+    p99 = session.status["latency_p99_ms"]  # asked first: the status counts in the batches noted since it settled
     latencies = list(session.live_status._latency_ms)
     assert len(latencies) == n
-    assert session.status["latency_p99_ms"] == pytest.approx(np.percentile(latencies, 99), rel=1e-12)
+    assert p99 == pytest.approx(np.percentile(latencies, 99), rel=1e-12)
 
 
 def test_a_take_leaves_the_processs_garbage_collector_alone(walk):
@@ -356,3 +357,21 @@ def test_pause_toggles_are_marked_for_the_capture(walk):
     session.toggle_recording()
     assert marks == [(True, 1.5), (False, 2.25)]
     assert session.take.source["paused"] == [[1.5, 2.25]]
+
+
+def test_the_native_build_runs_the_take_s_feed_compiled_and_the_pure_build_runs_livefeed_py():
+    """One source, engine/run/livefeed.py (TakeSession.feed): compiled by Cython in the native build,
+    imported as it is under PENWALK_PUREPYTHON=1 (even where the compiled module is installed beside it)."""
+    import os
+
+    from penwalk import _native
+    from penwalk.run import livefeed
+
+    assert TakeSession.feed is livefeed.LiveFeed.feed
+    if os.environ.get("PENWALK_PUREPYTHON") == "1":
+        assert not livefeed.COMPILED and livefeed.__file__.endswith(os.path.join("run", "livefeed.py"))
+    elif _native.NATIVE:  # the extension is built: the feed is too (setup.py builds both)
+        assert livefeed.COMPILED and not livefeed.__file__.endswith(".py")
+        session = TakeSession(SPEC, TakeConfig(), live=True)
+        with pytest.raises(TypeError):  # a C field (livefeed.pxd): an int, not any object
+            session.samples_seen = "many"

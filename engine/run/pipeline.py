@@ -24,7 +24,6 @@ import asyncio
 import contextlib
 import dataclasses
 import os
-import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,7 +35,6 @@ import numpy as np
 from .._dtypes import SAMPLE_DTYPE
 from ..errors import CaptureFormatError
 from ..segment import Segmenter, SegmenterParams
-from ..segment.machine import feed as feed_records
 from ..tablets import TabletSpec
 from ..take.editor import TakeEditor
 from ..take.edits import Edit, edits_path
@@ -46,17 +44,16 @@ from ..take.span import MAX_TAKE_S, check_take_span, hours
 from ..take.status import LiveStatus
 from ..take.stride import StrideChecker
 from .engine_loop import EngineLoop, run_engine
-from .record import write_take_files
 
-STATUS_PERIOD_S = 0.1  # the engine publishes the window's status this often (engine on its own thread)
+if os.environ.get("PENWALK_PUREPYTHON") == "1":  # the pure build, even where the native one is installed
+    from .._native import load_source_twin
+
+    load_source_twin(f"{__package__}.livefeed", os.path.join(os.path.dirname(__file__), "livefeed.py"))
+from .livefeed import LiveFeed  # noqa: E402  (compiled by the native build: it shadows livefeed.py)
+from .record import write_take_files
 
 RECORD_END_MARGIN_S: Final = 60.0
 """A live take ends this much before ``MAX_TAKE_S``: the reports read meanwhile fit under the limit."""
-
-
-# A record's ``t_ns``: SAMPLE_DTYPE's first field, a little-endian int64 (``struct`` code "<q").
-_STAMP = struct.Struct("<q")
-assert SAMPLE_DTYPE.fields is not None and SAMPLE_DTYPE.fields["t_ns"] == (np.dtype("<i8"), 0), "t_ns at offset 0"
 
 
 @dataclass
@@ -98,13 +95,14 @@ class TakeConfig:
         return Path(self.footprints) if self.footprints is not None else self.path(".footprints.json")
 
 
-class TakeSession(EventDispatcher):
-    """The running take: what the consumer updates and the window reads."""
+class TakeSession(LiveFeed, EventDispatcher):
+    """The running take: what the consumer updates and the window reads (``feed``: ``LiveFeed``'s)."""
 
     event_types = ENGINE_EVENTS
 
     def __init__(self, spec: TabletSpec, config: TakeConfig, *, device: str = "", live: bool = False) -> None:
-        super().__init__()
+        LiveFeed.__init__(self)
+        EventDispatcher.__init__(self)
         self.tablet = spec
         self.config = config
         self.device = device or spec.name
@@ -125,15 +123,12 @@ class TakeSession(EventDispatcher):
         self.full_frame = config.full_frame
         self.quit_requested = False
         self.lost: str | None = None
-        self.samples_seen = 0
         self.t0_ns: int | None = None
-        self.now = 0.0
         # Past this (seconds since t0) a live take ends by itself and a replay is refused (MAX_TAKE_S).
         self._end_s = MAX_TAKE_S - RECORD_END_MARGIN_S if live else MAX_TAKE_S
         self.end_reason: str | None = None  # why the take ended by itself (its longest duration), for the summary
-        self.dropped = 0
-        self._frames: list[np.ndarray] = []  # full-frame mode: every batch, kept
         self.live_status = LiveStatus()
+        self._note = self.live_status.note
         self.on_save: Callable[[], None] | None = None
         self._source: Any = None
         # Bound when the engine runs on a thread of its own beside the window (penwalk.view.beside):
@@ -141,7 +136,6 @@ class TakeSession(EventDispatcher):
         # a snapshot the engine publishes, so the window never races the consumer.
         self.engine = EngineLoop()
         self._status_snapshot: dict[str, Any] | None = None
-        self._status_published = 0.0
         # What ``feed`` asks the live source ``consume`` drains when not told (set by ``consume``).
         self._dropped_of: Callable[[], int] = lambda: self.dropped
         self._t0_of: Callable[[], int | None] = lambda: None
@@ -154,7 +148,7 @@ class TakeSession(EventDispatcher):
                 t0_ns = self._t0_of()  # a live source's first report, if it knows it
             if t0_ns is None:
                 t0_ns = t_first
-            self.t0_ns = t0_ns
+            self.t0_ns = self._t0 = t0_ns
             self.segmenter = Segmenter(self.take, self.config.params, t0_ns)
             self.segmenter.accept = self._recorded
             forward = {name: self._forwarder(name) for name in ENGINE_EVENTS}
@@ -185,52 +179,19 @@ class TakeSession(EventDispatcher):
         if result is not None:
             self.dispatch_event("on_stride_warning", fp, result.stride_m, result.low_m, result.high_m)
 
-    def feed(self, batch: np.ndarray, *, dropped_total: int | None = None, t0_ns: int | None = None) -> None:
-        """Consume one batch of samples (called by ``consume`` for each batch).
-
-        Args:
-            batch: ``SAMPLE_DTYPE`` records in order.
-            dropped_total: the source's drop count so far (new drops close open footprints);
-                None: asked of the live source ``consume`` drains (none dropped otherwise).
-            t0_ns: the take's t0 (the first report's time) if the source knows it (None: asked
-                of the live source ``consume`` drains, for the first batch); else the first
-                sample's time.
-        """
-        n = len(batch)
-        if not n:
-            return
-        plain = batch.dtype is SAMPLE_DTYPE
-        if n == 1 and plain:  # one record: always contiguous
-            # Live batches hold one record: its stamp read from its bytes (a NumPy field view
-            # and index cost several times more with the cold caches a wake finds).
-            t_first = t_last = _STAMP.unpack_from(batch)[0]  # type: ignore[arg-type]  # an ndarray is a buffer
-        else:
-            t = batch["t_ns"]
-            t_first, t_last = int(t[0]), int(t[-1])
+    def _before_batch(self, batch: np.ndarray, dropped_total: int, t0_ns: int | None) -> Segmenter:
+        """What a batch needs first, now and then: the segmenter (the first batch), drops noted; the segmenter."""
+        t_first = int(batch["t_ns"][0])
         seg = self.segmenter or self._ensure_segmenter(t0_ns, t_first)
-        if dropped_total is None:
-            dropped_total = self._dropped_of()
         if dropped_total > self.dropped:
             seg.note_dropped(dropped_total - self.dropped, t_first)
             self.dropped = dropped_total
-        if plain:
-            feed_records(seg, batch)  # Segmenter.feed without its dtype check, done here
-        else:
-            seg.feed(batch)
-        self.samples_seen += n
-        self.now = now = (t_last - (self.t0_ns or 0)) / 1e9
-        if now > self._end_s:
-            self._past_longest_take()
-        if self.full_frame:
-            self._frames.append(batch)
-        self.live_status.observe(batch, (time.monotonic_ns() - t_last) / 1e6 if self.live else None, t_last)
-        if self.engine.bound and time.monotonic() - self._status_published >= STATUS_PERIOD_S:
-            self._publish_status()
-        # Handler errors were deferred so the batch was finished; surface them now (asked
-        # here first: on a live wake two calls that find nothing cost more than the rest).
-        if seg.deferred_error is not None or self.deferred_error is not None:
-            seg.raise_deferred()
-            self.raise_deferred()
+        return seg
+
+    def _raise_deferred(self, seg: Segmenter) -> None:
+        """Handler errors were deferred so the batch was finished; surface them now."""
+        seg.raise_deferred()
+        self.raise_deferred()
 
     def _past_longest_take(self) -> None:
         """A live take ends here (and is saved); a replay's capture is refused (nothing is written).
@@ -435,8 +396,6 @@ class TakeSession(EventDispatcher):
 
     def samples(self) -> np.ndarray:
         """Every sample kept in full-frame mode, in order."""
-        from .._dtypes import SAMPLE_DTYPE
-
         out = np.zeros(sum(len(f) for f in self._frames), SAMPLE_DTYPE)
         if self._frames:
             # Into a SAMPLE_DTYPE array: a plain concatenate would pack the records (no padding).
