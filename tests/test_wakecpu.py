@@ -123,16 +123,21 @@ def test_the_live_consumer_drains_every_report_and_sees_the_end():
             await asyncio.wait_for(consumer, WAIT_S)
         return source
 
-    try:
-        source = asyncio.run(take())
-    finally:
-        ours.close()
+    source = _run_closing(take, ours)
     records = np.concatenate(got)
     assert source.lost == "device closed (unplugged?)"
     assert source.drained == len(records) == source.stats()["written"]
     pen = records[records["x"] > 0]
     assert pen["x"].tolist() == [1000 + i for i in range(50)]
     assert source.wake_ns > 0
+
+
+def _run_closing(take, ours: socket.socket) -> FdSource:
+    """Run the coroutine function ``take`` to its end, then close our end of the tablet's socket."""
+    try:
+        return asyncio.run(take())
+    finally:
+        ours.close()
 
 
 async def _until(predicate, what: str) -> None:
@@ -164,10 +169,7 @@ def test_the_device_service_runs_on_the_wakes_that_need_it():
             await asyncio.wait_for(done, WAIT_S)
         return source
 
-    try:
-        source = asyncio.run(take())
-    finally:
-        ours.close()
+    source = _run_closing(take, ours)
     if NATIVE_SKIP is None:
         assert calls == [True]  # one wake needed it; the pen's wakes ran no Python for it
     else:
