@@ -13,10 +13,9 @@
 >>> status.latency_p99_ms()
 0.3
 
-The consumer notes each batch (``note``: a deque's append, one C call on a live wake) and
-``settle``s now and then (every ``SETTLE_RECORDS`` records); ``observe`` is the two at once.
-The counting happens when the status is asked for, at display rate, over the batches since
-the last ask.  Nothing here touches the segmenter or the take.
+The consumer notes each batch (``note``: one C-level append on a live wake) and ``settle``s
+every ``SETTLE_RECORDS`` records or when asked, at display rate (``observe``: both at once).
+Nothing here touches the segmenter or the take.
 """
 
 from __future__ import annotations
