@@ -63,7 +63,7 @@ def _is_hidraw(fd: int) -> bool:
 
 
 def device_service(tablet: Any) -> Any:
-    """Upkeep run on each wake: answer GET_FEATURE 5 requests, redo a lost mode switch."""
+    """Upkeep on the wakes that need it (each wake in the pure build): answer GET_FEATURE 5, redo a lost mode switch."""
 
     def service(source: FdSource) -> None:
         reader = source.reader
