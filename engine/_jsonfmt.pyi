@@ -27,6 +27,16 @@ def format_rows(pieces: Sequence[str], conversions: str, rows: Iterable[tuple[An
             is not ``r`` / ``s``; UnicodeEncodeError: a piece or ``sep`` is not ASCII.
     """
 
+def plain_document(data: Any, max_depth: int) -> bool:
+    """Whether ``write_indented`` writes ``data`` (it holds nothing else).
+
+    Only exact dicts (str keys), lists, tuples, strs, ints, finite floats, bools and None,
+    at most ``max_depth`` containers deep.
+
+    ``penwalk.formats.jsonfile``'s writers ask it first: a plain document needs no walk in
+    Python to name a field JSON cannot hold (it has none).
+    """
+
 def write_indented(write: Callable[[str], Any], data: Any, indent: int, max_depth: int, flush: int = 1 << 20) -> bool:
     """Give ``json.dumps(data, indent=indent)``'s text to ``write``, ``flush`` bytes or so a piece.
 

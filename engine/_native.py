@@ -584,6 +584,10 @@ write_indented: Callable[[Callable[[str], Any], Any, int, int], bool] | None = N
     _jsonfmt.write_indented)
 
 
+# ``_jsonfmt.plain_document`` (the native build only): whether a document holds only what JSON writes.
+plain_document: Callable[[Any, int], bool] | None = None if _jsonfmt is None else _jsonfmt.plain_document
+
+
 def quantize_times(samples: np.ndarray, first_ns: int) -> None:
     """Truncate ``SAMPLE_DTYPE`` samples' ``t_ns`` in place to whole microseconds from ``first_ns``.
 

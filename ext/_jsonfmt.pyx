@@ -354,6 +354,11 @@ cdef int _put_indented(_TextBuf *b, object value, const _Layout *layout, Py_ssiz
     return _put(b, b"]", 1)
 
 
+def plain_document(data, int max_depth):
+    """Whether ``write_indented`` would write ``data`` (documented in _jsonfmt.pyi)."""
+    return _writable(data, 0, max_depth)
+
+
 def write_indented(write, data, Py_ssize_t indent, int max_depth, Py_ssize_t flush=1 << 20):
     """Give ``json.dumps(data, indent=indent)``'s text to ``write`` in pieces (documented in _jsonfmt.pyi)."""
     if indent < 0:

@@ -228,3 +228,23 @@ def test_write_json_writes_the_text_json_writes_in_either_build():
     pieces = []
     write_json(pieces.append, doc, "doc.json")
     assert "".join(pieces) == json.dumps(doc, indent=1)
+
+
+@native_only
+def test_the_plain_check_accepts_what_write_indented_writes_and_nothing_else():
+    # dumps_json's fast path (``_check_writable``) asks it before walking the document in
+    # Python; it must refuse every document write_indented refuses.
+    assert _native.plain_document(awkward_document(), 32) is True
+    for value in [float("nan"), float("inf"), np.float64(0.5), {1: "int key"}, {"a": {"b": {}}}, object()]:
+        assert _native.plain_document({"ok": [1.0, "x"], "bad": [value]}, 3) is False, value
+
+
+@pytest.mark.parametrize("bad, message", [(float("nan"), r"is nan"), (float("-inf"), r"is -inf"),
+                                          (np.float64("nan"), r"is np\.float64\(nan\)")])  # fmt: skip
+def test_dumps_json_names_the_field_json_cannot_hold_in_either_build(bad, message):
+    from penwalk.errors import ParameterError
+    from penwalk.formats.jsonfile import dumps_json
+
+    with pytest.raises(ParameterError, match=r"cannot write take.json: tracks\.pelvis\[1\] " + message):
+        dumps_json({"tracks": {"pelvis": [0.0, bad]}}, "take.json")
+    assert dumps_json(awkward_document(), "take.json") == json.dumps(awkward_document(), indent=1)
