@@ -42,7 +42,7 @@ from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
-BAKE_FRAMES: Final = 512
+BAKE_FRAMES: Final = 2048
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
