@@ -115,8 +115,11 @@ def _levers(group: Group) -> list[float]:
 
 def nlerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Blender's play of LINEAR quaternion keys (4, m): each component blended (its f-curves), then normalised."""
-    q = q0 + s * (q1 - q0)
-    return q / np.sqrt(_dot(q, q))
+    q = q1 - q0  # q0 + s (q1 - q0), in place: one temporary, not four (the same operations)
+    q *= s
+    q += q0
+    q /= np.sqrt(_dot(q, q))
+    return q
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -155,9 +158,9 @@ def group_error(group: Group, rotations: dict[int, np.ndarray], baked: np.ndarra
     levers = np.array(_levers(group))[:, None]
 
     def error(f: Frames, lo: Frames, hi: Frames, s: np.ndarray) -> np.ndarray:
-        q0, q1 = stacked[:, :, lo], stacked[:, :, hi]
+        q0, q1 = _at(stacked, lo), _at(stacked, hi)
         q = nlerp(q0, q1, s)
-        cosine = np.minimum(np.abs(_dot(q, stacked[:, :, f])), 1.0)  # cos(angle / 2), (joints, m)
+        cosine = np.minimum(np.abs(_dot(q, _at(stacked, f))), 1.0)  # cos(angle / 2), (joints, m)
         # The angle measure is monotonic in the angle (sqrt(1 - cos(a / 2)) ~ a / sqrt(8)).
         worst = np.sqrt((1.0 - np.min(cosine, axis=0)) / angle_unit)
         too_far = (_apart(q0, q1) > wide).any(axis=0)
@@ -176,16 +179,31 @@ def group_error(group: Group, rotations: dict[int, np.ndarray], baked: np.ndarra
         np.maximum(worst, np.minimum(bound, tolerance) / tolerance, out=worst)
         if not len(need):
             return worst
-        fn, qs = (f if isinstance(f, np.ndarray) else np.arange(f.start, f.stop))[need], [q[:, need] for q in quats]
+        # A run of frames (the neighbours' pass) mostly needing them: posed at every frame of it, on views
+        # (gathering the points costs more than posing the few frames that need none); else those only.
+        whole = isinstance(f, slice) and 2 * len(need) > len(worst)
+        fn: Frames = f if whole else (f if isinstance(f, np.ndarray) else np.arange(f.start, f.stop))[need]
+        qs = quats if whole else [q[:, need] for q in quats]
         if group.translation and root is not None and world is not None:
-            off = moved[:, need][:, None] + rotate(qs[0][:, None], baked[:, :, fn]) - world[:, :, fn]
+            off = rotate(qs[0][:, None], _at(baked, fn))
+            off += (moved if whole else moved[:, need])[:, None]
+            off -= _at(world, fn)
         else:
-            off = chain_points(group.offsets, qs, group.points) - baked[:, :, fn]
-        distance = np.sqrt(np.max(np.sum(off * off, axis=0), axis=0))
+            off = chain_points(group.offsets, qs, group.points)
+            off -= _at(baked, fn)
+        off *= off
+        distance = np.sqrt(np.max(np.sum(off, axis=0), axis=0))
+        if whole:
+            distance = distance[need]
         worst[need] = np.maximum(worst[need], distance / tolerance)
         return worst
 
     return error
+
+
+def _at(a: np.ndarray, frames: Frames) -> np.ndarray:
+    """``a[:, :, frames]``: a slice's view, or a ``take`` of indices (gathered faster than by indexing)."""
+    return a[:, :, frames] if isinstance(frames, slice) else np.take(a, frames, axis=2)
 
 
 def _player_times(times: np.ndarray) -> np.ndarray:
