@@ -156,8 +156,12 @@ def solve_leg(hip: Any, target: Any, pole: Any, thigh_m: float, shin_m: float,
     """
     hip = np.atleast_2d(np.asarray(hip, dtype=float))
     target = np.atleast_2d(np.asarray(target, dtype=float))
-    d_hat, dist = unit(target - hip)
-    d_hat = np.where(dist[:, None] > TINY, d_hat, (0.0, 0.0, -1.0))  # target at the hip: straight down
+    # Component by component, (3, N) rows: the same sums and products as ``unit`` and ``np.cross`` on
+    # (N, 3) rows, without their per-call reshapes and temporaries (the bake solves every frame).
+    d, dist = _unit_rows((target - hip).T)
+    far = dist > TINY
+    for k, down in enumerate((0.0, 0.0, -1.0)):  # target at the hip: straight down
+        d[k] = np.where(far, d[k], down)
     reach, least = thigh_m + shin_m, abs(thigh_m - shin_m)
     length = np.clip(dist, least, reach)
     # Law of cosines: the angle at the hip between the hip-to-target line and the thigh.
@@ -165,8 +169,9 @@ def solve_leg(hip: Any, target: Any, pole: Any, thigh_m: float, shin_m: float,
     sin_hip = np.sqrt(1.0 - cos_hip**2)
 
     def across(p: Any) -> tuple[np.ndarray, np.ndarray]:
-        p = np.broadcast_to(np.asarray(p, dtype=float), d_hat.shape)
-        return unit(p - np.sum(p * d_hat, axis=1)[:, None] * d_hat)
+        p = np.broadcast_to(np.asarray(p, dtype=float), d.T.shape).T
+        along = p[0] * d[0] + p[1] * d[1] + p[2] * d[2]
+        return _unit_rows(p - along * d)
 
     bend, size = across(pole)
     for candidate in (fallback_pole, (0.0, 0.0, 1.0)):  # the pole along the leg: the pelvis's forward, then up
@@ -174,18 +179,32 @@ def solve_leg(hip: Any, target: Any, pole: Any, thigh_m: float, shin_m: float,
         if not along.any():  # the usual case: no frame needs another pole
             break
         alt, alt_size = across(candidate)
-        bend = np.where(along[:, None], alt, bend)
+        bend = np.where(along, alt, bend)
         size = np.where(along, alt_size, size)
-    knee = hip + thigh_m * (cos_hip[:, None] * d_hat + sin_hip[:, None] * bend)
-    ankle = hip + length[:, None] * d_hat
-    hinge = np.cross(d_hat, bend)
+    knee = hip.T + thigh_m * (cos_hip * d + sin_hip * bend)
+    ankle = hip.T + length * d
+    hinge = _cross_rows(d, bend)
 
     def frame(bone: np.ndarray, size_m: float) -> np.ndarray:
         z = -(bone / size_m)
-        return np.stack([hinge, np.cross(z, hinge), z], axis=-1)  # columns X, Y, Z
+        out = np.empty((bone.shape[1], 3, 3))
+        out[:, :, 0], out[:, :, 1], out[:, :, 2] = hinge.T, _cross_rows(z, hinge).T, z.T  # columns X, Y, Z
+        return out
 
     reached = dist <= reach * (1 + 1e-12)
-    shortfall = np.linalg.norm(target - ankle, axis=1)
-    return LegSolution(knee, ankle, frame(knee - hip, thigh_m), frame(ankle - knee, shin_m), reached, shortfall)
+    off = target.T - ankle
+    shortfall = np.sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2])
+    return LegSolution(knee.T, ankle.T, frame(knee - hip.T, thigh_m), frame(ankle - knee, shin_m), reached, shortfall)
+
+
+def _unit_rows(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``unit`` of (3, N) component rows: the vectors scaled to length 1 (zero ones stay zero), and their lengths."""
+    n = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return v / np.where(n > TINY, n, 1.0), n
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of (3, N) component rows."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
