@@ -81,10 +81,16 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """
     x, y, z, w = q
     xx, yy, zz, xy, xz, yz, wx, wy, wz = x * x, y * y, z * z, x * y, x * z, y * z, w * x, w * y, w * z
+    matrix = ((1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)),
+              (2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)),
+              (2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)))  # fmt: skip
     vx, vy, vz = v
-    return np.stack([(1.0 - 2.0 * (yy + zz)) * vx + 2.0 * (xy - wz) * vy + 2.0 * (xz + wy) * vz,
-                     2.0 * (xy + wz) * vx + (1.0 - 2.0 * (xx + zz)) * vy + 2.0 * (yz - wx) * vz,
-                     2.0 * (xz - wy) * vx + 2.0 * (yz + wx) * vy + (1.0 - 2.0 * (xx + yy)) * vz])  # fmt: skip
+    out = np.empty(np.broadcast_shapes((3, *vx.shape), (3, *x.shape)))
+    for row, (a, b, c) in zip(out, matrix, strict=True):  # a vx + b vy + c vz, summed in place (one temporary)
+        np.multiply(a, vx, out=row)
+        row += b * vy
+        row += c * vz
+    return out
 
 
 def chain_points(offsets: Sequence[np.ndarray], quats: Sequence[np.ndarray], points: Sequence[np.ndarray]
