@@ -101,6 +101,8 @@ def chain_points(offsets: Sequence[np.ndarray], quats: Sequence[np.ndarray], poi
     """
     m = quats[0].shape[1]
     p: np.ndarray = np.zeros((3, 0, m))
+    if not any(own.shape[1] for own in points):  # no points (the trunk, an arm): nothing to turn
+        return p
     for offset, q, own in zip(reversed(offsets), reversed(quats), reversed(points), strict=True):
         here = np.broadcast_to(own[:, :, None], (3, own.shape[1], m))
         p = rotate(q[:, None, :], np.concatenate([here, p], axis=1)) + offset[:, None, None]
