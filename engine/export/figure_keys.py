@@ -273,9 +273,10 @@ def fewest_frames(times: np.ndarray, error: Error, still: tuple[np.ndarray, np.n
         count = (hi - lo - 1) // stride
         first = np.cumsum(count) - count
         seg = np.repeat(np.arange(len(lo)), count)
-        f = lo[seg] + stride[seg] * (np.arange(len(seg)) - first[seg] + 1)
         a, b = lo[seg], hi[seg]
-        s = (t[f] - t[a]) / (t[b] - t[a])
+        f = a + stride[seg] * (np.arange(len(seg)) - first[seg] + 1)
+        ta = t[a]
+        s = (t[f] - ta) / (t[b] - ta)
         e = np.concatenate([np.empty(0), *(error(f[c:c + _CHUNK], a[c:c + _CHUNK], b[c:c + _CHUNK], s[c:c + _CHUNK])
                                            for c in range(0, len(f), _CHUNK))])  # fmt: skip
         e[np.isnan(e)] = np.inf  # a non-finite pose fails (and is refused, naming it, when written)

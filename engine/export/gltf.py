@@ -822,10 +822,11 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
         signed = rig_model.continuous(np.moveaxis(raw if previous is None else
                                                   np.concatenate([previous[:, None], raw], axis=1), 1, 0))
         piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
-        stored = piece.astype(np.float32)
+        stored = np.empty((len(moving), len(piece), 4), dtype=np.float32)  # joint-major: each block written as is
+        stored[...] = np.moveaxis(piece, 1, 0)
         for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
             scratch.seek((k * frames + start) * quaternion)
-            scratch.write(np.ascontiguousarray(stored[:, k]).tobytes())
+            scratch.write(stored[k].data)
         previous = raw[:, -1]
         sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
