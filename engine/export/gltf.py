@@ -282,7 +282,12 @@ def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Itera
     if fit is None:  # one key: its own row (a rolling foot's pitch too)
         c = _with_pitch(track)
         return c.times, iter([_rows(c.values, path)])
-    return fit.times(), (_rows(values, path) for values in fit.values())
+    return fit.times(), (_rows(values, path) for values in fit.values(_path_columns(path)))
+
+
+def _path_columns(path: str) -> slice:
+    """The columns (x, y, z, heading[, pitch]) a sampler of ``path`` holds; ``""``: all of them."""
+    return slice(None) if not path else slice(0, 3) if path == "translation" else slice(3, None)
 
 
 def _linear_fit(track: Track, fps: float, path: str) -> _LinearFit | None:
@@ -294,8 +299,7 @@ def _linear_fit(track: Track, fps: float, path: str) -> _LinearFit | None:
         return None
     tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
     turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
-    # The columns this sampler holds (the others are another sampler's, fitted there).
-    fitted = np.arange(width) if not path else np.arange(3) if path == "translation" else np.arange(3, width)
+    fitted = np.arange(width)[_path_columns(path)]  # the others are another sampler's, fitted there
     with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
         return _LinearFit.of(c, fps, fitted, tolerance[fitted], turn[fitted])
 
@@ -362,16 +366,23 @@ class _LinearFit(NamedTuple):
             out[start:start + len(piece)] = np.where(j == 0, t[piece], inner)
         return out
 
-    def values(self) -> Iterator[np.ndarray]:
-        """The kept samples' values (all columns; a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's."""
+    def values(self, columns: slice = slice(None)) -> Iterator[np.ndarray]:
+        """The kept samples' values (a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's.
+
+        ``columns``: those evaluated (a sampler's own, ``_path_columns``); the others hold the
+        key interval's first key's values.
+        """
         c, curve = self.columns, cast(Callable[..., np.ndarray], hermite)
         for start in range(0, len(self.piece), _LINEAR_ROWS):
             at, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
             s = (j / self.counts[at])[:, None]
+            out = c.values[at]
+            first = out[:, columns]
             with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
-                inner = curve(c.values[at], c.out_tangents[at], c.values[at + 1], c.in_tangents[at + 1],
-                              self.dt[at][:, None], s)  # fmt: skip
-            yield np.where(j[:, None] == 0, c.values[at], inner)
+                inner = curve(first, c.out_tangents[at, columns], c.values[at + 1, columns],
+                              c.in_tangents[at + 1, columns], self.dt[at][:, None], s)  # fmt: skip
+            out[:, columns] = np.where(j[:, None] == 0, first, inner)
+            yield out
         yield c.values[-1:]
 
 
