@@ -42,7 +42,7 @@ from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
-BAKE_FRAMES: Final = 2048
+BAKE_FRAMES: Final = 1024
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
@@ -826,25 +826,29 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
         pose = sk.pose_targets(targets, figure)
-        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
-        if previous is None:  # every joint's rest rotation in the document: the first frame's
-            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
-        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
-        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
-                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
-        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
-        stored = np.empty((len(moving), len(piece), 4), dtype=np.float32)  # joint-major: each block written as is
-        stored[...] = np.moveaxis(piece, 1, 0)
-        for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
-            scratch.seek((k * frames + start) * quaternion)
-            scratch.write(stored[k].data)
-        previous = raw[:, -1]
-        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
         for foot, ok in pose.legs.reached.items():
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
             worst = float(np.max(pose.legs.shortfall[foot]))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
+        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
+        del targets, pose  # the pose's other arrays gone before the quaternions' temporaries come (memory)
+        if previous is None:  # every joint's rest rotation in the document: the first frame's
+            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
+        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
+        del local
+        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
+                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
+        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
+        del signed
+        stored = np.empty((len(moving), len(piece), 4), dtype=np.float32)  # joint-major: each block written as is
+        stored[...] = np.moveaxis(piece, 1, 0)
+        for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
+            scratch.seek((k * frames + start) * quaternion)
+            scratch.write(stored[k].data)
+        previous = raw[:, -1].copy()
+        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
+        del raw, piece, stored  # gone before the next block's pose is made (memory)
 
     def rotations(j: int, start: int, stop: int) -> np.ndarray:
         scratch.seek((slot[j] * frames + start) * quaternion)
