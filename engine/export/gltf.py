@@ -42,7 +42,7 @@ from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
-BAKE_FRAMES: Final = 512
+BAKE_FRAMES: Final = 1024
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
@@ -282,7 +282,12 @@ def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Itera
     if fit is None:  # one key: its own row (a rolling foot's pitch too)
         c = _with_pitch(track)
         return c.times, iter([_rows(c.values, path)])
-    return fit.times(), (_rows(values, path) for values in fit.values())
+    return fit.times(), (_rows(values, path) for values in fit.values(_path_columns(path)))
+
+
+def _path_columns(path: str) -> slice:
+    """The columns (x, y, z, heading[, pitch]) a sampler of ``path`` holds; ``""``: all of them."""
+    return slice(None) if not path else slice(0, 3) if path == "translation" else slice(3, None)
 
 
 def _linear_fit(track: Track, fps: float, path: str) -> _LinearFit | None:
@@ -294,8 +299,7 @@ def _linear_fit(track: Track, fps: float, path: str) -> _LinearFit | None:
         return None
     tolerance = np.array([*POSE_TOLERANCE[:3], *([POSE_TOLERANCE[3]] * (width - 3))])  # positions, then angles
     turn = np.array([math.inf] * 3 + [MAX_LINEAR_TURN_DEG] * (width - 3))
-    # The columns this sampler holds (the others are another sampler's, fitted there).
-    fitted = np.arange(width) if not path else np.arange(3) if path == "translation" else np.arange(3, width)
+    fitted = np.arange(width)[_path_columns(path)]  # the others are another sampler's, fitted there
     with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
         return _LinearFit.of(c, fps, fitted, tolerance[fitted], turn[fitted])
 
@@ -362,16 +366,23 @@ class _LinearFit(NamedTuple):
             out[start:start + len(piece)] = np.where(j == 0, t[piece], inner)
         return out
 
-    def values(self) -> Iterator[np.ndarray]:
-        """The kept samples' values (all columns; a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's."""
+    def values(self, columns: slice = slice(None)) -> Iterator[np.ndarray]:
+        """The kept samples' values (a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's.
+
+        ``columns``: those evaluated (a sampler's own, ``_path_columns``); the others hold the
+        key interval's first key's values.
+        """
         c, curve = self.columns, cast(Callable[..., np.ndarray], hermite)
         for start in range(0, len(self.piece), _LINEAR_ROWS):
             at, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
             s = (j / self.counts[at])[:, None]
+            out = c.values[at]
+            first = out[:, columns]
             with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
-                inner = curve(c.values[at], c.out_tangents[at], c.values[at + 1], c.in_tangents[at + 1],
-                              self.dt[at][:, None], s)  # fmt: skip
-            yield np.where(j[:, None] == 0, c.values[at], inner)
+                inner = curve(first, c.out_tangents[at, columns], c.values[at + 1, columns],
+                              c.in_tangents[at + 1, columns], self.dt[at][:, None], s)  # fmt: skip
+            out[:, columns] = np.where(j[:, None] == 0, first, inner)
+            yield out
         yield c.values[-1:]
 
 
@@ -815,24 +826,29 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
         pose = sk.pose_targets(targets, figure)
-        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
-        if previous is None:  # every joint's rest rotation in the document: the first frame's
-            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
-        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
-        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
-                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
-        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
-        stored = piece.astype(np.float32)
-        for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
-            scratch.seek((k * frames + start) * quaternion)
-            scratch.write(np.ascontiguousarray(stored[:, k]).tobytes())
-        previous = raw[:, -1]
-        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
         root_path[part] = pose.position[:, 0] @ c.T
         for foot, ok in pose.legs.reached.items():
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
             worst = float(np.max(pose.legs.shortfall[foot]))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
+        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
+        del targets, pose  # the pose's other arrays gone before the quaternions' temporaries come (memory)
+        if previous is None:  # every joint's rest rotation in the document: the first frame's
+            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
+        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
+        del local
+        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
+                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
+        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
+        del signed
+        stored = np.empty((len(moving), len(piece), 4), dtype=np.float32)  # joint-major: each block written as is
+        stored[...] = np.moveaxis(piece, 1, 0)
+        for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
+            scratch.seek((k * frames + start) * quaternion)
+            scratch.write(stored[k].data)
+        previous = raw[:, -1].copy()
+        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
+        del raw, piece, stored  # gone before the next block's pose is made (memory)
 
     def rotations(j: int, start: int, stop: int) -> np.ndarray:
         scratch.seek((slot[j] * frames + start) * quaternion)
