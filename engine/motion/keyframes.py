@@ -912,6 +912,44 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
     if params.pelvis_weight is None:  # the sway from the take's own steps
         params = replace(params, pelvis_weight=_pelvis_weight(steps, params))
+    # The keys made in a frame of their own: their lists (a long take's hold 100 000s of floats)
+    # are gone before the ride and the lowering make their arrays (the peak of a long take's synthesis).
+    times, values, tangents, footprints, keyed, dip = _pelvis_keys(steps, feet, params, held, swing_s)
+    ridden = np.empty(0)  # the ride's keys: its height spline's knots among them, kept (C2 there)
+    if params.pelvis_mode == "ride" and keyed:
+        times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
+                                                      feet, params)  # fmt: skip
+        tangents = tangents.copy()
+        ridden = times
+    if params.pelvis_mode != "fixed" and keyed:
+        times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
+                                                       feet, params)  # fmt: skip
+        if dip is not None:
+            # The dips on top of the lowering (lower is always within reach), exact on the lowered
+            # track's keys, which include the pelvis keys they are keyed at.
+            values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
+            tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
+    if len(times) > keyed:  # dense knots (the reach lowering): the fewest keys that give the same curve
+        kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents,
+                        keep=(footprints >= 0) | np.isin(times, ridden))  # fmt: skip
+        times, values, tangents, footprints = times[kept], values[kept], tangents[kept], footprints[kept]
+    return Track("pelvis", _keys_of(times, values, tangents, footprints))
+
+
+class _PelvisKeys(NamedTuple):
+    """The pelvis's keys at its standing height (``_pelvis_keys``), before the ride and the lowering."""
+
+    times: np.ndarray
+    values: np.ndarray  # rows of x, y, z, heading
+    tangents: np.ndarray  # in and out the same
+    footprints: np.ndarray  # per key, -1: none
+    keyed: int  # the keys of the footprints and held pauses (merged at an instant), before a moving end's
+    dip: _Columns | None  # the weight dips (a z curve, one column); None: none dips
+
+
+def _pelvis_keys(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams, held: list[Pause],
+                 swing_s: float) -> _PelvisKeys:  # fmt: skip
+    """``_pelvis_track``'s keys over the footprints and held pauses, swaying, led and carried on at moving ends."""
     w = params.pelvis_weight
     # The weight dips shape the reach pelvis; the fixed one is the paper's height exactly.
     dips = _weight_dips(steps, params) if params.pelvis_mode != "fixed" else {}
@@ -979,30 +1017,14 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
     z = params.pelvis_height_m
     values = np.column_stack([xs, ys, np.full(len(times), z), hs]).reshape(-1, 4)
     tangents = np.column_stack([sx, sy, np.zeros(len(times)), _pchip_slopes(times, hs)]).reshape(-1, 4)
-    ridden = np.empty(0)  # the ride's keys: its height spline's knots among them, kept (C2 there)
-    if params.pelvis_mode == "ride" and merged:
-        times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
-                                                      feet, params)  # fmt: skip
-        tangents = tangents.copy()
-        ridden = times
-    if params.pelvis_mode != "fixed" and merged:
-        times, values, tangents, footprints = _lowered(_Columns(times, values, tangents, tangents), footprints,
-                                                       feet, params)  # fmt: skip
-        if any(deepest):
-            # The dips on top of the lowering (lower is always within reach): a monotone cubic
-            # through the pelvis keys, exact on the lowered track's keys, which include them all.
-            # Keyed in z alone, as the lowering (its other columns would be zeros, evaluated for nothing).
-            key_t = np.array([r[0] for r in merged], dtype=np.float64)
-            dip_z = np.array(deepest, dtype=np.float64).reshape(-1, 1)
-            slopes = _pchip_slopes(key_t, deepest).reshape(-1, 1)
-            dip = _Columns(key_t, dip_z, slopes, slopes)
-            values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
-            tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
-    if len(times) > len(merged):  # dense knots (the reach lowering): the fewest keys that give the same curve
-        kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents,
-                        keep=(footprints >= 0) | np.isin(times, ridden))  # fmt: skip
-        times, values, tangents, footprints = times[kept], values[kept], tangents[kept], footprints[kept]
-    return Track("pelvis", _keys_of(times, values, tangents, footprints))
+    dip = None
+    if params.pelvis_mode != "fixed" and merged and any(deepest):
+        # A monotone cubic through the pelvis keys, as deep as each; keyed in z alone, as the
+        # lowering (its other columns would be zeros, evaluated for nothing).
+        key_t = np.array([r[0] for r in merged], dtype=np.float64)
+        slopes = _pchip_slopes(key_t, deepest).reshape(-1, 1)
+        dip = _Columns(key_t, np.array(deepest, dtype=np.float64).reshape(-1, 1), slopes, slopes)
+    return _PelvisKeys(times, values, tangents, footprints, len(merged), dip)
 
 
 def _led(times: np.ndarray, xs: list[float], ys: list[float], footprints: list[int | None],
@@ -1417,7 +1439,8 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     n_segments = len(grid) - 1
     fine = step / _LOWER_SAMPLES
     need = np.zeros(n_segments)  # need[k]: the largest need in segment [knot k, knot k + 1], ends included
-    for t in (t for group in (_knot_samples(grid, t0, fine), [keyed]) for t in group):  # a piece at a time
+    key_pieces = (keyed[part] for part in _chunks(len(keyed)))  # the feet's keys too: a long take's are 100 000s
+    for t in (t for group in (_knot_samples(grid, t0, fine), key_pieces) for t in group):  # a piece at a time
         pose = _evaluate_columns(pelvis, t)
         excess = pose[:, 2] - _ceiling(pose, at_feet, model, t)
         wanted = excess > -_LOWER_MARGIN_M
@@ -1496,10 +1519,18 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     acceleration).  Running (a flight between contacts), the pelvis flies ballistically
     (``GRAVITY_M_S2``) from toe-off to landing and compresses to its lowest at mid-stance.
     """
+    if not any(track.keys for track in feet.values()):
+        return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
+    # The height made in a frame of its own: its lists (a long take's hold 100 000s of floats)
+    # are gone before the keys of the union are made (the peak of a long take's synthesis).
+    return _with_height(pelvis, footprints, _ride_height(steps, pelvis, footprints, feet, params), 0.0)
+
+
+def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
+                 params: KeyframeParams) -> _Columns:  # fmt: skip
+    """``_ridden``'s height keys (a z curve, one column), for feet of which one at least has keys."""
     model = params.legs
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
-    if not at_feet:
-        return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
 
     def ceiling(t: np.ndarray) -> np.ndarray:
         return _ceiling(_evaluate_columns(pelvis, t), at_feet, model, t)
@@ -1530,24 +1561,27 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     # Each double support's and flight's window of instants, all reach-checked in one call (the
     # windows depend on the steps alone): one vectorised ceiling, not one per step of a long take.
     grounds = list(itertools.accumulate((s.end for s in steps[:-1]), max))
-    windows: list[np.ndarray] = []
+    firsts: list[float] = []  # each window's first and last instant (``_linspaces``)
+    lasts: list[float] = []
     doubles: list[tuple[_Step, _Step, float]] = []
     for k, g in enumerate(gaits):
         ground_until, nxt = grounds[k], steps[k + 1].start
         if g == "double":
             # The lowest ceiling between the two mid-stances: the double support, and the swing into it.
             a, b = (s.start + params.pelvis_phase * (s.end - s.start) for s in (steps[k], steps[k + 1]))
-            windows.append(np.linspace(min(a, nxt), max(b, ground_until), _RIDE_SAMPLES))
+            firsts.append(min(a, nxt))
+            lasts.append(max(b, ground_until))
             doubles.append((steps[k], steps[k + 1], ground_until))
         elif g == "flight":
             # Take-off and landing as high as the legs reach around them (the feet roll off and onto their pivots).
-            windows.append(np.linspace(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT),
-                                       nxt + 0.5 * FOOT_FLAT_AT * (steps[k + 1].end - steps[k + 1].start)
-                                       + (nxt - ground_until), _RIDE_SAMPLES))  # fmt: skip
+            firsts.append(ground_until - 0.5 * (steps[k].end - steps[k].start) * (1.0 - HEEL_OFF_AT))
+            lasts.append(nxt + 0.5 * FOOT_FLAT_AT * (steps[k + 1].end - steps[k + 1].start) + (nxt - ground_until))
     # A block of windows at a time: the temporaries of one call stay a few MB on a long take.
-    lowest_in = iter([low for block in range(0, len(windows), _RIDE_BLOCK)
-                      for low in ceiling(np.concatenate(windows[block:block + _RIDE_BLOCK]))
+    lowest_in = iter([low for block in range(0, len(firsts), _RIDE_BLOCK)
+                      for low in ceiling(_linspaces(firsts[block:block + _RIDE_BLOCK], lasts[block:block + _RIDE_BLOCK],
+                                                    _RIDE_SAMPLES).reshape(-1))
                       .reshape(-1, _RIDE_SAMPLES).min(axis=1).tolist()])  # fmt: skip
+    del firsts, lasts
     low_times = _low_instants(doubles, pelvis, leg, foot)
     heading_at_low = iter(_evaluate_columns(pelvis, np.asarray(low_times))[:, 3].tolist() if low_times else [])
     lows = iter(low_times)
@@ -1591,8 +1625,20 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
         if kind == "flight":
             slopes[i] = fixed_slope.get(float(t_all[i]), slopes[i])
     _compress_runs(t_all, v_all, slopes, kind_all)
-    height = _Columns(t_all, v_all.reshape(-1, 1), slopes.reshape(-1, 1), slopes.reshape(-1, 1))
-    return _with_height(pelvis, footprints, height, 0.0)
+    return _Columns(t_all, v_all.reshape(-1, 1), slopes.reshape(-1, 1), slopes.reshape(-1, 1))
+
+
+def _linspaces(firsts: list[float], lasts: list[float], num: int) -> np.ndarray:
+    """Row ``k``: ``np.linspace(firsts[k], lasts[k], num)``, the very floats, without an array per row.
+
+    NumPy's own formula for finite ends: ``first + i * ((last - first) / (num - 1))``, the last
+    point ``last`` itself (a zero step gives ``first`` both ways).
+    """
+    first, last = np.asarray(firsts, dtype=np.float64), np.asarray(lasts, dtype=np.float64)
+    rows = np.arange(num, dtype=np.float64)[None, :] * ((last - first) / (num - 1))[:, None]
+    rows += first[:, None]
+    rows[:, -1] = last
+    return rows
 
 
 def _over_pivots(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, by_index: dict[int, int],
@@ -1803,14 +1849,15 @@ def _knot_samples(grid: np.ndarray, t0: float, fine: float) -> Iterator[np.ndarr
     """
     per = _LOWER_SAMPLES
     within = np.arange(per, dtype=np.float64)
-    width = np.diff(grid)
-    whole = np.flatnonzero(width == 1.0)
-    for start in range(0, len(whole), _CHUNK // per):  # ``_CHUNK`` instants a piece (memory)
-        lo = grid[whole[start:start + _CHUNK // per]]
+    block = _CHUNK // per  # segments a piece: ``_CHUNK`` instants at most (memory: a long take's grid is 100 000s)
+    for a in range(0, len(grid) - 1, block):
+        part = grid[a:a + block + 1]
+        width = part[1:] - part[:-1]
+        lo = part[:-1][width == 1.0]
         yield t0 + (per * lo[:, None] + within[None, :]).reshape(-1) * fine
-    for k in np.flatnonzero(width != 1.0).tolist():  # few: an idle span's middle
-        count = per * min(_IDLE_MIDDLE, max(1, math.ceil(width[k])))
-        yield t0 + (per * grid[k] + per * width[k] * np.arange(count, dtype=np.float64) / count) * fine
+        for k in np.flatnonzero(width != 1.0).tolist():  # few: an idle span's middle
+            count = per * min(_IDLE_MIDDLE, max(1, math.ceil(width[k])))
+            yield t0 + (per * part[k] + per * width[k] * np.arange(count, dtype=np.float64) / count) * fine
     yield t0 + np.array([per * grid[-1]]) * fine
 
 
