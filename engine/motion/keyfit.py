@@ -35,7 +35,7 @@ the reach lowering's 1 mm margin covers the half millimetre a reduced pelvis may
 # Reference points checked at once (memory, not results): their temporaries are ~300 bytes each.
 _POINTS: Final = 1 << 13
 # Chords checked at once (``fit_cubic_chords``; memory, not results).
-_CHORDS: Final = 1 << 15
+_CHORDS: Final = 1 << 12
 # A failing segment is split at its worst sample, but never within this share of its length of
 # its ends: each split shrinks a segment by a fixed factor, so a kink costs O(log n) passes.
 _EDGE = 0.1
