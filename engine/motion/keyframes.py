@@ -21,7 +21,7 @@ import itertools
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
-from operator import attrgetter, itemgetter
+from operator import add, attrgetter, itemgetter
 from typing import Any, Final, NamedTuple, cast, overload
 
 import numpy as np
@@ -416,10 +416,11 @@ _PLAIN_FIELDS = itemgetter(0, 1, 2, 3, 5, 6, 7)
 IMMUTABLE_TYPES: Final = frozenset((str, int, float, bool, type(None)))
 
 
-def _snapshot(footprints: Any) -> list[tuple[tuple[Any, ...], tuple[Any, ...]]] | None:
+def _snapshot(footprints: Any) -> list[Any] | None:
     """The fields the synthesis reads of each footprint, as values that cannot change in place; None: not readable so.
 
-    Per footprint: (its own fields but ``world``, its pose's x, y and heading).
+    Per footprint, one after another in one flat list: its own fields but ``world``, then its
+    pose's x, y and heading (ten values each: no tuples per footprint, kept for a whole replay).
 
     Only footprint objects whose every field is an attribute (penwalk's ``Footprint``)
     and whose pose (its ``world``, else its own x, y, heading_deg) is an object too: a
@@ -430,7 +431,7 @@ def _snapshot(footprints: Any) -> list[tuple[tuple[Any, ...], tuple[Any, ...]]] 
     >>> fp = Obj(index=0, foot="left", start=0.0, end=0.4, world=Obj(x=1.0, y=2.0, heading_deg=0.0),
     ...          pressure_peak=None, slide=False, jump=False)
     >>> _snapshot([fp]), _snapshot([{"foot": "left"}])
-    ([((0, 'left', 0.0, 0.4, None, False, False), (1.0, 2.0, 0.0))], None)
+    ([0, 'left', 0.0, 0.4, None, False, False, 1.0, 2.0, 0.0], None)
     """
     items = footprints if isinstance(footprints, list) else getattr(footprints, "footprints", None)
     if not isinstance(items, list):
@@ -444,7 +445,7 @@ def _snapshot(footprints: Any) -> list[tuple[tuple[Any, ...], tuple[Any, ...]]] 
     fields = list(map(_PLAIN_FIELDS, rows))
     if not {type(v) for row in fields for v in row} | {type(v) for pose in poses for v in pose} <= IMMUTABLE_TYPES:
         return None
-    return list(zip(fields, poses, strict=True))
+    return list(itertools.chain.from_iterable(map(add, fields, poses)))
 
 
 def _steps(footprints: Any) -> list[_Step]:
@@ -465,7 +466,7 @@ def _steps(footprints: Any) -> list[_Step]:
 
 
 # The last footprints read as steps by ``_steps``: (their ``_snapshot``, the steps), or None.
-_last_steps: list[tuple[list[tuple[tuple[Any, ...], tuple[Any, ...]]], list[_Step]] | None] = [None]
+_last_steps: list[tuple[list[Any], list[_Step]] | None] = [None]
 
 
 # ---------------------------------------------------------------------------

@@ -80,7 +80,9 @@ def _check_state(take: Take, params: KeyframeParams) -> tuple[Any, ...] | None:
     """What a check of ``take`` reads (its footprints, tablet, scale; the parameters), as values; None: not so readable.
 
     Only takes of ``Footprint`` s whose every field (but the warnings) is a plain value and
-    whose world pose is one of plain values: nothing in it can change unseen in place.
+    whose world pose is one of plain values: nothing in it can change unseen in place.  The
+    footprints' fields and the poses' are kept in two flat lists (no tuple per footprint: the
+    state is kept for a whole replay).
     """
     try:
         rows = list(map(_FOOTPRINT_STATE, take.footprints))
@@ -93,7 +95,7 @@ def _check_state(take: Take, params: KeyframeParams) -> tuple[Any, ...] | None:
     if not (set(map(type, values(rows))) <= IMMUTABLE_TYPES | {WorldPose}
             and pose_and_tablet_types <= IMMUTABLE_TYPES and type(take.scale) in IMMUTABLE_TYPES):  # fmt: skip
         return None
-    return (params, take.scale, tablet, rows, poses)
+    return (params, take.scale, tablet, list(chain.from_iterable(rows)), list(chain.from_iterable(poses)))
 
 
 def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
@@ -192,11 +194,14 @@ def check_take(take: Take, params: KeyframeParams | None = None) -> TakeCheck:
 
 def _find(take: Take, params: KeyframeParams
           ) -> tuple[dict[int, list[str]], list[dict[str, Any]], tuple[int, int, int]]:  # fmt: skip
-    """``check_take``'s findings: warnings per footprint index, the pauses (JSON), (stride, reach, idle) counts."""
-    warnings: dict[int, list[str]] = {fp.index: [] for fp in take.footprints}
+    """``check_take``'s findings: warnings per footprint index, the pauses (JSON), (stride, reach, idle) counts.
+
+    Only footprints with a warning are in the dict (it is kept for the next check: no empty list per footprint).
+    """
+    warnings: dict[int, list[str]] = {}
     stride = StrideChecker(leg_length_m=params.leg_length_m).check_all(take)
     for result in stride:
-        warnings[result.footprint.index].append(result.warning())
+        warnings.setdefault(result.footprint.index, []).append(result.warning())
     reach = []
     pauses = []
     idle = 0
