@@ -49,3 +49,41 @@ def test_a_takes_footprints_json_is_each_footprints_own():
     document = take.to_json()["footprints"]
     each = [fp.to_json() for fp in take.footprints]
     assert json.dumps(document) == json.dumps(each)  # the same text: the same numbers, of the same types
+
+
+def awkward_take(n=1300):
+    """``n`` footprints (several of ``save_take``'s chunks) with warnings, a gait and a synthetic one."""
+    take = Take.new(model="XD-0912-U", scale=25, fps=30)
+    rng = np.random.default_rng(8)
+    for i in range(n):
+        start = i * 0.6 + float(rng.uniform(0, 0.1))
+        fp = take.add(Footprint(i, "left" if i % 2 else "right", start, start + 0.45, float(rng.uniform(-10, 310)),
+                                float(rng.uniform(0, 240)), float(rng.normal(0, 90)), serial=1 + i % 2))  # fmt: skip
+        fp.warnings = ["stride: 1.9 m, \"long\"\n"] if i % 97 == 0 else []
+        fp.gait = "walk" if i % 3 else None
+        fp.synthetic = i == 700
+    take.pauses = [{"start": 1.0, "end": 2.5, "held": True}]
+    return take
+
+
+def test_a_saved_take_is_the_text_of_its_document_its_footprints_streamed(tmp_path):
+    from penwalk.formats.jsonfile import dumps_json
+    from penwalk.take.footprints import save_take
+
+    take = awkward_take()
+    save_take(take, tmp_path / "t.footprints.json")
+    assert (tmp_path / "t.footprints.json").read_text() == dumps_json(take.to_json(), "t.json") + "\n"
+    empty = Take.new(model="XD-0912-U")
+    save_take(empty, tmp_path / "e.footprints.json")
+    assert (tmp_path / "e.footprints.json").read_text() == dumps_json(empty.to_json(), "e.json") + "\n"
+
+
+def test_a_footprint_json_cannot_hold_in_a_late_chunk_is_named_and_nothing_is_written(tmp_path):
+    from penwalk.errors import ParameterError
+    from penwalk.take.footprints import save_take
+
+    take = awkward_take()
+    take.footprints[1100].x_mm = math.nan
+    with pytest.raises(ParameterError, match=r"footprints\[1100\]\.x_mm is nan"):
+        save_take(take, tmp_path / "t.footprints.json")
+    assert list(tmp_path.iterdir()) == []

@@ -326,13 +326,14 @@ def write_json_list(
     level: int,
     chunk: int = 512,
 ) -> None:
-    """Stream a JSON list of numeric records, ``chunk`` items per ``json.dumps`` call.
+    """Stream a JSON list of records, ``chunk`` items per ``json.dumps`` call.
 
     The text is exactly what ``dumps_json`` gives for that list inside its document
     (compact separators when ``indent`` is None), so a whole file can be written piece
-    by piece without ever holding its text.  Meant for records of numbers (no texts):
-    the C encoder itself refuses NaN and infinities, and only then is the chunk walked
-    to name the field.
+    by piece without ever holding its text or its items.  The encoder itself refuses NaN
+    and infinities, and only then is the chunk walked to name the field.  Indented, a
+    chunk of plain JSON values is laid out by the native writer where it is built
+    (``write_json``), which gives the same text as the json module's Python encoder.
 
     >>> out = []
     >>> write_json_list(out.append, ({"t": i / 2} for i in range(3)), "k.json", path=("keys",),
@@ -356,8 +357,12 @@ def write_json_list(
     source = iter(items)
     done = 0
     while part := list(itertools.islice(source, chunk)):
+        pieces: list[str] = []
         try:
-            if indent is None:
+            if indent is not None and _write_indented is not None and _write_indented(
+                    pieces.append, part, indent, MAX_DEPTH - level):  # fmt: skip
+                body = "".join(pieces)[1:-2].replace("\n", pad)
+            elif indent is None:
                 body = json.dumps(part, allow_nan=False, separators=(",", ":"))[1:-1]
             else:  # "[\n  item,\n  item\n]" without its brackets, shifted right to this level
                 body = json.dumps(part, allow_nan=False, indent=indent)[1:-2].replace("\n", pad)
@@ -368,6 +373,29 @@ def write_json_list(
         write(("," if done else "[") + body)
         done += len(part)
     write(pad + "]" if done else "[]")
+
+
+def write_json_ending_in_list(write: Callable[[str], Any], head: dict[str, Any], name: str, items: Iterable[Any],
+                             where: str, *, indent: int = 1) -> None:  # fmt: skip
+    """``write_json`` of ``{**head, name: list(items)}``, the list streamed (``write_json_list``).
+
+    The same text, but neither the list nor its text is ever held whole: a long take's
+    footprints JSON is mostly its footprints.
+
+    >>> out = []
+    >>> write_json_ending_in_list(out.append, {"fps": 30.0}, "feet", iter(["left"]), "t.json")
+    >>> "".join(out) == dumps_json({"fps": 30.0, "feet": ["left"]}, "t.json")
+    True
+
+    Raises:
+        ParameterError: naming the field that is NaN, infinite, or nested too deeply.
+    """
+    pieces: list[str] = []
+    write_json(pieces.append, head, where, indent=indent)  # checks the head
+    opened = "".join(pieces)[:-1].rstrip()  # all but its closing brace: the list comes last
+    write(opened + ("," if head else "") + "\n" + " " * indent + dumps_json(name, where) + ": ")
+    write_json_list(write, items, where, path=(name,), indent=indent, level=1)
+    write("\n}")
 
 
 # --- typed fields of a checked document ---------------------------------------------------

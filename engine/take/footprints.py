@@ -18,6 +18,7 @@ section 11.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Final, Literal
 
@@ -40,7 +41,7 @@ from ..formats.jsonfile import (
     field_name,
     one_line,
     read_json,
-    write_json,
+    write_json_ending_in_list,
 )
 from ..formats.jsonfile import shown_text as _shown_text
 from ..run.fileio import atomic_open
@@ -214,6 +215,10 @@ class Take:
 
     def to_json(self) -> dict[str, Any]:
         """The whole take as the version-1 JSON object."""
+        return {**self.json_head(), "footprints": self._footprints_json(self.footprints)}
+
+    def json_head(self) -> dict[str, Any]:
+        """``to_json`` but its last field, the footprints (``save_take`` streams them)."""
         return {
             "format": FORMAT,
             "version": VERSION,
@@ -225,12 +230,16 @@ class Take:
             "source": self.source,
             "duration": round(self.duration, 6),
             "pauses": [dict(p) for p in self.pauses],
-            "footprints": self._footprints_json(),
         }
 
-    def _footprints_json(self) -> list[dict[str, Any]]:
-        """``[f.to_json() for f in self.footprints]``, each column rounded at once (a long take's are many)."""
-        fps = self.footprints
+    def footprints_json(self, chunk: int = 512) -> Iterator[dict[str, Any]]:
+        """``to_json``'s footprints one by one, made ``chunk`` at a time (a long take's are many)."""
+        for start in range(0, len(self.footprints), chunk):
+            yield from self._footprints_json(self.footprints[start:start + chunk])
+
+    @staticmethod
+    def _footprints_json(fps: list[Footprint]) -> list[dict[str, Any]]:
+        """``[f.to_json() for f in fps]``, each column rounded at once."""
         columns = [_rounded([getattr(f, name) for f in fps], digits) for name, digits in _ROUNDED]
         columns += [_rounded([getattr(f.world, name) for f in fps], digits) for name, digits in _WORLD_ROUNDED]
         return [f._json(*values) for f, *values in zip(fps, *columns, strict=True)]
@@ -250,10 +259,10 @@ def save_take(take: Take, path: str | os.PathLike[str]) -> None:
     Raises:
         ParameterError: a value is NaN or infinite (JSON has none), naming the field.
     """
-    document = take.to_json()
     where = os.fspath(path)
-    with atomic_open(path, "w") as f:  # streamed: the text ``dumps_json`` gives, never held whole
-        write_json(f.write, document, where)
+    head = take.json_head()
+    with atomic_open(path, "w") as f:  # streamed: the text ``dumps_json`` gives of ``to_json``, never held whole
+        write_json_ending_in_list(f.write, head, "footprints", take.footprints_json(), where)
         f.write("\n")
 
 
