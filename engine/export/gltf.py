@@ -770,9 +770,10 @@ def _add_figure(doc: dict[str, Any], buf: _Buffer, anim: Animation, figure: sk.F
             what = "figure frame times" if group is None else f"figure {group.name} key times"
             accessors[k] = _add_array(buf, times[frames], "SCALAR", _FLOAT, what, bounds=True)
         kind = "VEC3" if path == "translation" else "VEC4"
-        # One joint's frames at a time, read back from the bake's scratch file.
-        values = root_path[frames] if path == "translation" else rotations(j, 0, len(times))[frames]
-        output = _add_array(buf, values, kind, _FLOAT, f"figure {sk.JOINTS[j]} {path}")
+        buf.data += b"\0" * (-len(buf.data) % 4)  # after the mesh's bytes: on a 4-byte boundary, as _add_array
+        # One joint's frames, ``_ADD_ROWS`` keys at a time, read back from the bake's scratch file: a long take's
+        # whole channel (and its gathered copy and check) would be the export's peak of memory.
+        output = buf.add(_channel_blocks(j, path, frames, root_path, rotations), kind, f"figure {sk.JOINTS[j]} {path}")
         animation["samplers"].append({"input": accessors[k], "output": output,
                                       "interpolation": "LINEAR" if len(frames) > 1 else "STEP"})  # fmt: skip
         animation["channels"].append({"sampler": len(animation["samplers"]) - 1,
@@ -789,6 +790,17 @@ def _add_figure(doc: dict[str, Any], buf: _Buffer, anim: Animation, figure: sk.F
         "out_of_reach_frames": {f"{foot}_foot": n for foot, n in out_of_reach.items()},
         "max_shortfall_m": {f"{foot}_foot": round(m, 6) for foot, m in shortfall.items()},
     }
+
+
+def _channel_blocks(j: int, path: str, frames: np.ndarray, root_path: np.ndarray,
+                    rotations: Callable[[int, int, int], np.ndarray]) -> Iterator[np.ndarray]:  # fmt: skip
+    """Joint ``j``'s ``path`` at ``frames`` (ascending), ``_ADD_ROWS`` at a time: the root's path or its quaternions."""
+    for start in range(0, len(frames), _ADD_ROWS):
+        keyed = frames[start:start + _ADD_ROWS]
+        if path == "translation":  # the root's
+            yield root_path[keyed]
+        else:  # only the span of frames these keys lie in is read back
+            yield rotations(j, int(keyed[0]), int(keyed[-1]) + 1)[keyed - keyed[0]]
 
 
 def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: IO[bytes]
