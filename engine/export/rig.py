@@ -273,17 +273,27 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
     return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
 
 
-def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = ()) -> np.ndarray:
+def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = (),
+                    same: dict[int, int] | None = None) -> np.ndarray:
     """Each joint's rotation in its parent's frame, ``R_parent^T R_joint``, of joint-major world rotations (J, N, 3, 3).
 
     The root's is its world rotation; the ``rigid`` joints' (turned as their parents are) the identity.
+    ``same``: joint -> an earlier joint whose world rotation it copies; a product ``R_b^T R_a`` whose
+    ``R_a^T R_b`` is already made is taken transposed (each entry the same products summed in the same order).
     """
+    same = same or {}
     local = np.empty_like(world)
+    made: dict[tuple[int, int], int] = {}  # (parent's rotation, joint's rotation) -> the joint it was made for
     for j, parent in enumerate(parents):
         if j in rigid:
             local[j] = np.eye(3)
         elif parent >= 0:
-            np.matmul(np.swapaxes(world[parent], -1, -2), world[j], out=local[j])
+            key = (same.get(parent, parent), same.get(j, j))
+            if key[::-1] in made:
+                local[j] = np.swapaxes(local[made[key[::-1]]], -1, -2)
+            else:
+                np.matmul(np.swapaxes(world[parent], -1, -2), world[j], out=local[j])
+                made[key] = j
         else:
             local[j] = world[j]
     return local

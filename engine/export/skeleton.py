@@ -55,6 +55,8 @@ ARM_JOINTS: Final = {"left": (13, 14, 15), "right": (16, 17, 18)}
 RIGID_JOINTS: Final = ("leftToes", "rightToes", "leftHand", "rightHand")
 """Joints that never turn in their parent (the toes follow the foot, the hand the forearm): no glTF channel."""
 _RIGID: Final = tuple(JOINTS.index(name) for name in RIGID_JOINTS)
+_SHARED: Final = {JOINTS.index("neck"): JOINTS.index("spine"), JOINTS.index("head"): JOINTS.index("hips")}
+"""Joints turned as another joint is (the neck as the spine, the head as the hips): one world rotation copied."""
 END_SITES: Final = {"head": "headTop", "leftToes": "leftToeTip", "rightToes": "rightToeTip",
                     "leftHand": "leftFingerTip", "rightHand": "rightFingerTip"}  # fmt: skip
 """The leaves and the end points they reach to (BVH's ``End Site``)."""
@@ -254,10 +256,11 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
     s = swing_phase(targets, figure.legs)
     twist = rig.rot_z(CHEST_TWIST_DEG * s)
     half_twist = rig.rot_z(0.5 * CHEST_TWIST_DEG * s)
-    spine, chest, neck, head = (JOINTS.index(name) for name in ("spine", "chest", "neck", "head"))
+    spine, chest = JOINTS.index("spine"), JOINTS.index("chest")
     np.matmul(hips, half_twist, out=rot[spine])
     np.matmul(hips, twist, out=rot[chest])
-    rot[neck], rot[head] = rot[spine], hips
+    for j, like in _SHARED.items():
+        rot[j] = rot[like]
     for side, (upper, lower, foot, toes) in LEG_JOINTS.items():
         thigh, shin, ankle = rig.LEG_JOINTS[side]
         rot[upper], rot[lower], rot[foot], rot[toes] = leg_rot[thigh], leg_rot[shin], leg_rot[ankle], leg_rot[ankle]
@@ -276,7 +279,7 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
     for side, (upper, lower, foot, _toes) in LEG_JOINTS.items():  # the IK's very joints, not re-derived
         thigh, shin, ankle = rig.LEG_JOINTS[side]
         pos[upper], pos[lower], pos[foot] = leg_pos[thigh], leg_pos[shin], leg_pos[ankle]
-    local = rig.local_rotations(rot, PARENTS, _RIGID)
+    local = rig.local_rotations(rot, PARENTS, _RIGID, _SHARED)
     return HumanoidPose(targets.times, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), np.moveaxis(local, 0, 1),
                         legs)  # fmt: skip
 
