@@ -127,6 +127,26 @@ def test_quaternions_round_trip_and_stay_continuous():
     assert np.all(np.sum(smooth[1:] * smooth[:-1], axis=1) > 0.99)
 
 
+def test_heading_then_pitch_is_the_product_of_the_two_turns():
+    headings = np.array([0.0, -0.0, 90.0, -90.0, 180.0, 33.0, -725.0])
+    pitches = np.array([0.0, -0.0, 0.0, 45.0, -60.0, 12.5, 90.0])
+    m = rig.heading_then_pitch(headings, pitches)
+    expected = np.array([rot_z(h) @ rot_x(p) for h, p in zip(headings, pitches, strict=True)])
+    assert np.allclose(m, expected, rtol=0, atol=1e-15)
+    assert not np.signbit(m[m == 0]).any()  # zeros +0, as a matrix product gives them
+
+
+def test_local_rotations_of_a_shared_rotation_are_the_transposes():
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(2, 50, 4))
+    q /= np.linalg.norm(q, axis=-1)[..., None]
+    a, b = (np.array([quat_matrix(v) for v in part]) for part in q)
+    world = np.stack([a, b, a])  # joint 2 (child of 1) turned as the root is
+    local = rig.local_rotations(world, (-1, 0, 1), same={2: 0})
+    assert np.allclose(local[1], np.swapaxes(a, 1, 2) @ b, rtol=0, atol=1e-15)
+    assert np.allclose(local[2], np.swapaxes(b, 1, 2) @ a, rtol=0, atol=1e-15)
+
+
 def test_leg_model_refuses_bad_values():
     with pytest.raises(ValueError, match="LegModel.leg_length_m must be > 0"):
         LegModel(leg_length_m=0.0)

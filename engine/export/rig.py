@@ -27,7 +27,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction
+from ..motion.ik import Targets, rot_z, sample_targets, solve_leg, toe_direction
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color
@@ -95,6 +95,22 @@ def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
     """
     rows = np.ascontiguousarray(rotations).reshape(-1, 3) @ m
     return rows.reshape(rotations.shape[:-1] if m.ndim == 1 else rotations.shape)
+
+
+def heading_then_pitch(heading_deg: np.ndarray, pitch_deg: np.ndarray) -> np.ndarray:
+    """``rot_z(heading_deg) @ rot_x(pitch_deg)``, shape (N, 3, 3): a foot's frame, turned, then pitched.
+
+    Written out: each entry of the product is one product of theirs (the other terms are
+    exact zeros), so the same floats as the stacked product, its zeros +0 as it gives them.
+    """
+    h, p = np.radians(np.asarray(heading_deg, dtype=float)), np.radians(np.asarray(pitch_deg, dtype=float))
+    c, s, cp, sp = np.cos(h), np.sin(h), np.cos(p), np.sin(p)
+    m = np.empty((len(h), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = c, -s * cp, -s * -sp
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = s, c * cp, c * -sp
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 0.0, sp, cp
+    m += 0.0  # -0 -> +0
+    return m
 
 
 def continuous(q: np.ndarray) -> np.ndarray:
@@ -268,7 +284,7 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
         leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
         rot[thigh], pos[thigh] = leg.thigh, hip
         rot[shin], pos[shin] = leg.shin, leg.knee
-        rot[ankle], pos[ankle] = rot_z(heading) @ rot_x(targets.pitch(foot)), leg.ankle  # heading, then pitch
+        rot[ankle], pos[ankle] = heading_then_pitch(heading, targets.pitch(foot)), leg.ankle
         reached[foot], shortfall[foot] = leg.reached, leg.shortfall
     return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
 
