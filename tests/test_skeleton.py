@@ -70,6 +70,15 @@ def test_figure_for_takes_the_motion_parameters_legs():
     assert figure.to_json()["leg_length_m"] == 0.8
 
 
+def test_an_arms_swing_then_hang_is_the_product_of_the_two_turns():
+    angles = np.array([0.0, -0.0, 0.3, -1.2, math.pi / 2])
+    for sign in (-1.0, 1.0):
+        hang = sk.rot_y(np.array(sign * sk.ARM_HANG_DEG * math.pi / 180))
+        m = sk._x_then_y(angles, hang)
+        assert np.allclose(m, sk.rot_x(angles) @ hang, rtol=0, atol=1e-15)
+        assert not np.signbit(m[m == 0]).any()  # zeros +0, as a matrix product gives them
+
+
 def test_legs_are_the_rigs_ik_and_the_feet_stand_on_their_targets():
     anim = synthesize(walk(), KeyframeParams(fps=30))
     figure = sk.figure_for(anim.params)

@@ -235,6 +235,22 @@ def rot_y(angle_rad: np.ndarray) -> np.ndarray:
     return m
 
 
+def _x_then_y(angle_rad: np.ndarray, about_y: np.ndarray) -> np.ndarray:
+    """``rot_x(angle_rad) @ about_y`` (N, 3, 3) for one turn about +Y ``about_y`` (``rot_y``'s matrix).
+
+    Written out: each entry of the product is one product of theirs (the other terms are
+    exact zeros), so the same floats as the matrix product, its zeros +0 as it gives them.
+    """
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    cy, sy, minus_sy = about_y[0, 0], about_y[0, 2], about_y[2, 0]
+    m = np.empty((len(c), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = cy, 0.0, sy
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = -s * minus_sy, c, -s * cy
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = c * minus_sy, s, c * cy
+    m += 0.0  # -0 -> +0
+    return m
+
+
 def swing_phase(targets: rig.Targets, legs: LegModel) -> np.ndarray:
     """``s`` of the module docstring: -1..1, positive while the left foot is ahead of the right."""
     forward = rig.toe_direction(targets.pelvis_heading_deg)
@@ -268,9 +284,9 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
         upper, lower, hand = ARM_JOINTS[side]
         swing = sign * ARM_SWING_DEG * s * _D  # the right arm forward while the left foot is ahead
         hang = rot_y(np.array(sign * ARM_HANG_DEG * _D))  # arm from the T-pose down beside the body
-        np.matmul(rot[chest], rig.times_constant(rot_x(swing), hang), out=rot[upper])
+        np.matmul(rot[chest], _x_then_y(swing, hang), out=rot[upper])
         elbow = ELBOW_FLEX_DEG * _D + 0.5 * np.maximum(swing, 0.0)
-        np.matmul(rot[chest], rig.times_constant(rot_x(swing + elbow), hang), out=rot[lower])
+        np.matmul(rot[chest], _x_then_y(swing + elbow, hang), out=rot[lower])
         rot[hand] = rot[lower]
     # Positions down the tree from the rotations (each child at its parent's rotation of its rest offset).
     for j, parent in enumerate(PARENTS):
