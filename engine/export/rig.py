@@ -79,12 +79,19 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     # Each row: 4 q_i times the quaternion, from the largest |q_i| (i = w, x, y, z; ``pick`` says which),
     # made a unit quaternion below: no root and no division by a small number.
     rows = ((a, b, c, fw), (fx, xy, xz, a), (xy, fy, yz, b), (xz, yz, fz, c))
-    is_x, is_y, is_z = pick == 1, pick == 2, pick == 3
-    q = np.empty((4, len(m00)))
-    for k in range(4):  # each component the picked row's: the very float, no arithmetic on it
-        q[k] = np.where(is_z, rows[3][k], np.where(is_y, rows[2][k], np.where(is_x, rows[1][k], rows[0][k])))
-    q /= np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])  # unit (the picked 4 q_i^2 >= 1: no zero)
-    return np.ascontiguousarray(q.T).reshape(*shape, 4)
+    # Each component the picked row's: the very float, no arithmetic on it.  Frame-major as returned
+    # (no transposing copy); the w row's everywhere, then the others' frames (rotations of a
+    # few degrees, most of a figure's, pick w) put over it.
+    q = np.empty((len(m00), 4))
+    for k in range(4):
+        q[:, k] = rows[0][k]
+    for i in (1, 2, 3):
+        frames = np.flatnonzero(pick == i)
+        for k in range(4) if len(frames) else ():
+            q[frames, k] = rows[i][k][frames]
+    sq = q * q
+    q /= np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2] + sq[:, 3])[:, None]  # unit (the picked 4 q_i^2 >= 1: no zero)
+    return q.reshape(*shape, 4)
 
 
 def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
