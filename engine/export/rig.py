@@ -126,10 +126,12 @@ def continuous(q: np.ndarray) -> np.ndarray:
     q and -q are one rotation; players interpolate component-wise or along the arc
     between neighbours, so a sign change between frames would spin the joint round.
     """
-    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    products = q[1:] * q[:-1]
+    dots = products[..., 0] + products[..., 1] + products[..., 2] + products[..., 3]  # np.sum's order
     flips = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=0)
-    out = q.copy()
-    out[1:] *= flips[..., None]
+    out = np.empty(q.shape, q.dtype)
+    out[0] = q[0]
+    np.multiply(q[1:], flips[..., None], out=out[1:])  # no copy of q to flip in place
     return out
 
 
