@@ -27,7 +27,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import Targets, rot_x, rot_z, sample_targets, solve_leg, toe_direction
+from ..motion.ik import Targets, rot_z, sample_targets, solve_leg, toe_direction
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color
@@ -79,12 +79,19 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     # Each row: 4 q_i times the quaternion, from the largest |q_i| (i = w, x, y, z; ``pick`` says which),
     # made a unit quaternion below: no root and no division by a small number.
     rows = ((a, b, c, fw), (fx, xy, xz, a), (xy, fy, yz, b), (xz, yz, fz, c))
-    is_x, is_y, is_z = pick == 1, pick == 2, pick == 3
-    q = np.empty((4, len(m00)))
-    for k in range(4):  # each component the picked row's: the very float, no arithmetic on it
-        q[k] = np.where(is_z, rows[3][k], np.where(is_y, rows[2][k], np.where(is_x, rows[1][k], rows[0][k])))
-    q /= np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])  # unit (the picked 4 q_i^2 >= 1: no zero)
-    return np.ascontiguousarray(q.T).reshape(*shape, 4)
+    # Each component the picked row's: the very float, no arithmetic on it.  Frame-major as returned
+    # (no transposing copy); the w row's everywhere, then the others' frames (rotations of a
+    # few degrees, most of a figure's, pick w) put over it.
+    q = np.empty((len(m00), 4))
+    for k in range(4):
+        q[:, k] = rows[0][k]
+    for i in (1, 2, 3):
+        frames = np.flatnonzero(pick == i)
+        for k in range(4) if len(frames) else ():
+            q[frames, k] = rows[i][k][frames]
+    sq = q * q
+    q /= np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2] + sq[:, 3])[:, None]  # unit (the picked 4 q_i^2 >= 1: no zero)
+    return q.reshape(*shape, 4)
 
 
 def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -97,16 +104,34 @@ def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
     return rows.reshape(rotations.shape[:-1] if m.ndim == 1 else rotations.shape)
 
 
+def heading_then_pitch(heading_deg: np.ndarray, pitch_deg: np.ndarray) -> np.ndarray:
+    """``rot_z(heading_deg) @ rot_x(pitch_deg)``, shape (N, 3, 3): a foot's frame, turned, then pitched.
+
+    Written out: each entry of the product is one product of theirs (the other terms are
+    exact zeros), so the same floats as the stacked product, its zeros +0 as it gives them.
+    """
+    h, p = np.radians(np.asarray(heading_deg, dtype=float)), np.radians(np.asarray(pitch_deg, dtype=float))
+    c, s, cp, sp = np.cos(h), np.sin(h), np.cos(p), np.sin(p)
+    m = np.empty((len(h), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = c, -s * cp, -s * -sp
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = s, c * cp, c * -sp
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 0.0, sp, cp
+    m += 0.0  # -0 -> +0
+    return m
+
+
 def continuous(q: np.ndarray) -> np.ndarray:
     """Quaternions (frames, ..., 4) with signs flipped so each is within 90 degrees of the one before.
 
     q and -q are one rotation; players interpolate component-wise or along the arc
     between neighbours, so a sign change between frames would spin the joint round.
     """
-    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    products = q[1:] * q[:-1]
+    dots = products[..., 0] + products[..., 1] + products[..., 2] + products[..., 3]  # np.sum's order
     flips = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=0)
-    out = q.copy()
-    out[1:] *= flips[..., None]
+    out = np.empty(q.shape, q.dtype)
+    out[0] = q[0]
+    np.multiply(q[1:], flips[..., None], out=out[1:])  # no copy of q to flip in place
     return out
 
 
@@ -268,22 +293,32 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
         leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
         rot[thigh], pos[thigh] = leg.thigh, hip
         rot[shin], pos[shin] = leg.shin, leg.knee
-        rot[ankle], pos[ankle] = rot_z(heading) @ rot_x(targets.pitch(foot)), leg.ankle  # heading, then pitch
+        rot[ankle], pos[ankle] = heading_then_pitch(heading, targets.pitch(foot)), leg.ankle
         reached[foot], shortfall[foot] = leg.reached, leg.shortfall
     return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
 
 
-def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = ()) -> np.ndarray:
+def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = (),
+                    same: dict[int, int] | None = None) -> np.ndarray:
     """Each joint's rotation in its parent's frame, ``R_parent^T R_joint``, of joint-major world rotations (J, N, 3, 3).
 
     The root's is its world rotation; the ``rigid`` joints' (turned as their parents are) the identity.
+    ``same``: joint -> an earlier joint whose world rotation it copies; a product ``R_b^T R_a`` whose
+    ``R_a^T R_b`` is already made is taken transposed (each entry the same products summed in the same order).
     """
+    same = same or {}
     local = np.empty_like(world)
+    made: dict[tuple[int, int], int] = {}  # (parent's rotation, joint's rotation) -> the joint it was made for
     for j, parent in enumerate(parents):
         if j in rigid:
             local[j] = np.eye(3)
         elif parent >= 0:
-            np.matmul(np.swapaxes(world[parent], -1, -2), world[j], out=local[j])
+            key = (same.get(parent, parent), same.get(j, j))
+            if key[::-1] in made:
+                local[j] = np.swapaxes(local[made[key[::-1]]], -1, -2)
+            else:
+                np.matmul(np.swapaxes(world[parent], -1, -2), world[j], out=local[j])
+                made[key] = j
         else:
             local[j] = world[j]
     return local

@@ -55,6 +55,8 @@ ARM_JOINTS: Final = {"left": (13, 14, 15), "right": (16, 17, 18)}
 RIGID_JOINTS: Final = ("leftToes", "rightToes", "leftHand", "rightHand")
 """Joints that never turn in their parent (the toes follow the foot, the hand the forearm): no glTF channel."""
 _RIGID: Final = tuple(JOINTS.index(name) for name in RIGID_JOINTS)
+_SHARED: Final = {JOINTS.index("neck"): JOINTS.index("spine"), JOINTS.index("head"): JOINTS.index("hips")}
+"""Joints turned as another joint is (the neck as the spine, the head as the hips): one world rotation copied."""
 END_SITES: Final = {"head": "headTop", "leftToes": "leftToeTip", "rightToes": "rightToeTip",
                     "leftHand": "leftFingerTip", "rightHand": "rightFingerTip"}  # fmt: skip
 """The leaves and the end points they reach to (BVH's ``End Site``)."""
@@ -233,6 +235,22 @@ def rot_y(angle_rad: np.ndarray) -> np.ndarray:
     return m
 
 
+def _x_then_y(angle_rad: np.ndarray, about_y: np.ndarray) -> np.ndarray:
+    """``rot_x(angle_rad) @ about_y`` (N, 3, 3) for one turn about +Y ``about_y`` (``rot_y``'s matrix).
+
+    Written out: each entry of the product is one product of theirs (the other terms are
+    exact zeros), so the same floats as the matrix product, its zeros +0 as it gives them.
+    """
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    cy, sy, minus_sy = about_y[0, 0], about_y[0, 2], about_y[2, 0]
+    m = np.empty((len(c), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = cy, 0.0, sy
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = -s * minus_sy, c, -s * cy
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = c * minus_sy, s, c * cy
+    m += 0.0  # -0 -> +0
+    return m
+
+
 def swing_phase(targets: rig.Targets, legs: LegModel) -> np.ndarray:
     """``s`` of the module docstring: -1..1, positive while the left foot is ahead of the right."""
     forward = rig.toe_direction(targets.pelvis_heading_deg)
@@ -254,10 +272,11 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
     s = swing_phase(targets, figure.legs)
     twist = rig.rot_z(CHEST_TWIST_DEG * s)
     half_twist = rig.rot_z(0.5 * CHEST_TWIST_DEG * s)
-    spine, chest, neck, head = (JOINTS.index(name) for name in ("spine", "chest", "neck", "head"))
+    spine, chest = JOINTS.index("spine"), JOINTS.index("chest")
     np.matmul(hips, half_twist, out=rot[spine])
     np.matmul(hips, twist, out=rot[chest])
-    rot[neck], rot[head] = rot[spine], hips
+    for j, like in _SHARED.items():
+        rot[j] = rot[like]
     for side, (upper, lower, foot, toes) in LEG_JOINTS.items():
         thigh, shin, ankle = rig.LEG_JOINTS[side]
         rot[upper], rot[lower], rot[foot], rot[toes] = leg_rot[thigh], leg_rot[shin], leg_rot[ankle], leg_rot[ankle]
@@ -265,9 +284,9 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
         upper, lower, hand = ARM_JOINTS[side]
         swing = sign * ARM_SWING_DEG * s * _D  # the right arm forward while the left foot is ahead
         hang = rot_y(np.array(sign * ARM_HANG_DEG * _D))  # arm from the T-pose down beside the body
-        np.matmul(rot[chest], rig.times_constant(rot_x(swing), hang), out=rot[upper])
+        np.matmul(rot[chest], _x_then_y(swing, hang), out=rot[upper])
         elbow = ELBOW_FLEX_DEG * _D + 0.5 * np.maximum(swing, 0.0)
-        np.matmul(rot[chest], rig.times_constant(rot_x(swing + elbow), hang), out=rot[lower])
+        np.matmul(rot[chest], _x_then_y(swing + elbow, hang), out=rot[lower])
         rot[hand] = rot[lower]
     # Positions down the tree from the rotations (each child at its parent's rotation of its rest offset).
     for j, parent in enumerate(PARENTS):
@@ -276,7 +295,7 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
     for side, (upper, lower, foot, _toes) in LEG_JOINTS.items():  # the IK's very joints, not re-derived
         thigh, shin, ankle = rig.LEG_JOINTS[side]
         pos[upper], pos[lower], pos[foot] = leg_pos[thigh], leg_pos[shin], leg_pos[ankle]
-    local = rig.local_rotations(rot, PARENTS, _RIGID)
+    local = rig.local_rotations(rot, PARENTS, _RIGID, _SHARED)
     return HumanoidPose(targets.times, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), np.moveaxis(local, 0, 1),
                         legs)  # fmt: skip
 
