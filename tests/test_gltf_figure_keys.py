@@ -205,3 +205,17 @@ def test_the_baked_figure_keeps_one_key_per_frame_on_one_time_line(both):
     inputs = {gltf.animations[0].samplers[c.sampler].input for c in gltf.animations[0].channels
               if gltf.nodes[c.target.node].name in sk.JOINTS}  # fmt: skip
     assert len(inputs) == 1  # one time line for every channel of the per-frame figure, as before
+
+
+def test_the_figures_channels_written_a_few_keys_at_a_time_are_the_same_file(tmp_path, monkeypatch):
+    # A long take's channels are appended ``_ADD_ROWS`` keys at a time, each block read back from
+    # the bake's scratch over its keys' span only: blocks of 7 keys (spans starting mid-take) give
+    # the file that blocks larger than the take give.
+    from penwalk.export import gltf
+
+    anim = synthesize(mixed_steps(), KeyframeParams(fps=FPS))
+    whole, blocks = tmp_path / "whole.glb", tmp_path / "blocks.glb"
+    write_gltf(anim, whole, rig=anim.params.legs)
+    monkeypatch.setattr(gltf, "_ADD_ROWS", 7)
+    write_gltf(anim, blocks, rig=anim.params.legs)
+    assert blocks.read_bytes() == whole.read_bytes()  # bytes-ok: one path, one machine; blocking only

@@ -158,6 +158,10 @@ class _Buffer:
         self.views: list[dict[str, Any]] = []
         self.accessors: list[dict[str, Any]] = []
 
+    def align(self) -> None:
+        """Pad the buffer to a 4-byte boundary, where every accessor and vertex attribute starts (spec 3.6.2.4)."""
+        self.data += b"\0" * (-len(self.data) % 4)
+
     def add(self, rows: Sequence[Sequence[float]] | Sequence[float] | np.ndarray | Iterator[np.ndarray], kind: str,
             what: str, bounds: bool = False) -> int:  # fmt: skip
         """One float32 accessor of ``rows`` (an iterator: blocks of rows, ``_add_blocks``); its index."""
@@ -636,7 +640,7 @@ def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what:
     if component == _FLOAT and not np.all(np.abs(array) <= np.finfo(np.float32).max):  # also false for NaN
         raise ValueError(f"glTF export: {what}: a value is not a finite float32")
     raw = np.ascontiguousarray(array, dtype=dtype)
-    buf.data += b"\0" * (-len(buf.data) % 4)
+    buf.align()
     view: dict[str, Any] = {"buffer": 0, "byteOffset": len(buf.data), "byteLength": raw.nbytes}
     if target is not None:
         view["target"] = target
@@ -770,7 +774,7 @@ def _add_figure(doc: dict[str, Any], buf: _Buffer, anim: Animation, figure: sk.F
             what = "figure frame times" if group is None else f"figure {group.name} key times"
             accessors[k] = _add_array(buf, times[frames], "SCALAR", _FLOAT, what, bounds=True)
         kind = "VEC3" if path == "translation" else "VEC4"
-        buf.data += b"\0" * (-len(buf.data) % 4)  # after the mesh's bytes: on a 4-byte boundary, as _add_array
+        buf.align()  # after the mesh's bytes, as ``_add_array``
         # One joint's frames, ``_ADD_ROWS`` keys at a time, read back from the bake's scratch file: a long take's
         # whole channel (and its gathered copy and check) would be the export's peak of memory.
         output = buf.add(_channel_blocks(j, path, frames, root_path, rotations), kind, f"figure {sk.JOINTS[j]} {path}")

@@ -105,10 +105,14 @@ def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
 
 
 def heading_then_pitch(heading_deg: np.ndarray, pitch_deg: np.ndarray) -> np.ndarray:
-    """``rot_z(heading_deg) @ rot_x(pitch_deg)``, shape (N, 3, 3): a foot's frame, turned, then pitched.
+    """A foot's frame, shape (N, 3, 3): pitched about +X (the toes, +Y, up toward +Z), then turned about +Z.
 
-    Written out: each entry of the product is one product of theirs (the other terms are
-    exact zeros), so the same floats as the stacked product, its zeros +0 as it gives them.
+    ``rot_z(heading_deg) @ R_x(pitch_deg)`` written out: each entry of the product is one
+    product of theirs (the other terms are exact zeros), so the same floats as the stacked
+    product, its zeros +0 as it gives them.
+
+    >>> np.round(heading_then_pitch(np.array([0.0]), np.array([90.0])) @ [0.0, 1.0, 0.0], 12)
+    array([[0., 0., 1.]])
     """
     h, p = np.radians(np.asarray(heading_deg, dtype=float)), np.radians(np.asarray(pitch_deg, dtype=float))
     c, s, cp, sp = np.cos(h), np.sin(h), np.cos(p), np.sin(p)

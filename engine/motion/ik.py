@@ -24,12 +24,6 @@ from .keyframes import Animation, evaluate_many, evaluate_pitch_many
 TINY: Final = 1e-9
 
 
-def unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of ``v`` scaled to length 1, and their lengths (zero rows stay zero)."""
-    n = np.linalg.norm(v, axis=-1)
-    return v / np.where(n > TINY, n, 1.0)[..., None], n
-
-
 def rot_z(heading_deg: np.ndarray) -> np.ndarray:
     """Rotations by ``heading_deg`` about +Z, shape (..., 3, 3).
 
@@ -72,21 +66,6 @@ class Targets:
     def pitch(self, foot: str) -> np.ndarray:
         """The foot's pitch at each time, degrees (zeros where none was sampled)."""
         return self.foot_pitch_deg.get(foot, np.zeros(len(self.times)))
-
-
-def rot_x(pitch_deg: np.ndarray) -> np.ndarray:
-    """Rotations by ``pitch_deg`` about +X, shape (..., 3, 3): a foot frame's toes (+Y) turn up toward +Z.
-
-    >>> np.round(rot_x(np.array([90.0])) @ [0.0, 1.0, 0.0], 12)
-    array([[0., 0., 1.]])
-    """
-    p = np.radians(np.asarray(pitch_deg, dtype=float))
-    c, s = np.cos(p), np.sin(p)
-    out = np.zeros((*p.shape, 3, 3))
-    out[..., 0, 0] = 1.0
-    out[..., 1, 1], out[..., 1, 2] = c, -s
-    out[..., 2, 1], out[..., 2, 2] = s, c
-    return out
 
 
 def sample_targets(anim: Animation, times: Any, pitch: dict[str, np.ndarray] | None = None) -> Targets:
@@ -156,8 +135,8 @@ def solve_leg(hip: Any, target: Any, pole: Any, thigh_m: float, shin_m: float,
     """
     hip = np.atleast_2d(np.asarray(hip, dtype=float))
     target = np.atleast_2d(np.asarray(target, dtype=float))
-    # Component by component, (3, N) rows: the same sums and products as ``unit`` and ``np.cross`` on
-    # (N, 3) rows, without their per-call reshapes and temporaries (the bake solves every frame).
+    # Component by component, (3, N) rows: the sums and products of a row norm and ``np.cross``,
+    # without their per-call reshapes and temporaries (the bake solves every frame).
     d, dist = _unit_rows((target - hip).T)
     far = dist > TINY
     for k, down in enumerate((0.0, 0.0, -1.0)):  # target at the hip: straight down
@@ -198,7 +177,7 @@ def solve_leg(hip: Any, target: Any, pole: Any, thigh_m: float, shin_m: float,
 
 
 def _unit_rows(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``unit`` of (3, N) component rows: the vectors scaled to length 1 (zero ones stay zero), and their lengths."""
+    """(3, N) component rows scaled to length 1 (zero ones stay zero), and their lengths."""
     n = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     return v / np.where(n > TINY, n, 1.0), n
 
