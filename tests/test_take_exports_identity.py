@@ -131,7 +131,8 @@ def test_float32_accessors_made_a_block_at_a_time_are_the_same_bytes(monkeypatch
 def test_quaternions_seen_in_gltf_axes_are_those_of_the_converted_matrices() -> None:
     rng = np.random.default_rng(6)
     angles = rng.uniform(-180.0, 180.0, (3, 500, 8))
-    m = ik.rot_z(angles[0]) @ ik.rot_x(angles[1]) @ skeleton.rot_y(np.radians(angles[2]))  # any rotations
+    x, y = skeleton.rot_x(np.radians(angles[1])), skeleton.rot_y(np.radians(angles[2]))
+    m = ik.rot_z(angles[0]) @ x @ y  # any rotations
     c = gltf._WORLD_TO_GLTF
     expected = rig.quaternions(c @ m @ c.T)
     got = gltf._quaternions_to_gltf(rig.quaternions(m))
