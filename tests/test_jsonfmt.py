@@ -239,8 +239,9 @@ def test_the_plain_check_accepts_what_write_indented_writes_and_nothing_else():
         assert _native.plain_document({"ok": [1.0, "x"], "bad": [value]}, 3) is False, value
 
 
-@pytest.mark.parametrize("bad, message", [(float("nan"), r"is nan"), (float("-inf"), r"is -inf"),
-                                          (np.float64("nan"), r"is np\.float64\(nan\)")])  # fmt: skip
+# A NumPy float is named as a float: the user reads "nan", not NumPy's repr "np.float64(nan)".
+@pytest.mark.parametrize("bad, message", [(float("nan"), r"is nan,"), (float("-inf"), r"is -inf,"),
+                                          (np.float64("nan"), r"is nan,")])
 def test_dumps_json_names_the_field_json_cannot_hold_in_either_build(bad, message):
     from penwalk.errors import ParameterError
     from penwalk.formats.jsonfile import dumps_json

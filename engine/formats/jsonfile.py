@@ -153,7 +153,7 @@ def _problem(path: tuple[str | int, ...], v: Any, max_string: float = MAX_STRING
     if isinstance(v, _Rejected):
         return v.reason
     if isinstance(v, float) and not math.isfinite(v):
-        return f"is {v!r}"
+        return f"is {float(v)!r}"  # nan, inf or -inf, also of a NumPy float (whose repr names its type)
     if isinstance(v, str) and len(v) > max_string:
         return f"a text of {len(v)} characters (at most {MAX_STRING})"
     return None
@@ -312,7 +312,7 @@ def _check_writable(data: Any, where: str, prefix: tuple[str | int, ...] = ()) -
         reason = _problem(path, v, max_string=math.inf)
         if reason:
             if isinstance(v, float):
-                reason = f"is {v!r}, and JSON has no NaN or infinities"
+                reason = f"is {float(v)!r}, and JSON has no NaN or infinities"
             raise ParameterError(f"cannot write {where}: {field_name(prefix + path)} {reason}", hint=WRITE_HINT)
 
 
