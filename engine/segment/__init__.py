@@ -337,48 +337,35 @@ class Segmenter(EventDispatcher):
         return (t_ns - self.t0_ns) / 1e9
 
     def _down(self, m: machine.PenMachine, piece: machine.Piece) -> None:
-        cpm = self._counts_per_mm
+        serial = m.serial
         if self.feet_mode == "serial":
-            foot = self._foot_of(m.serial)
+            foot = self._foot_of(serial)
         else:
-            foot = self._alternate_foot_of(m.serial, piece)
+            foot = self._alternate_foot_of(serial, piece)
             m.pen.foot = foot
-        start = self._seconds(piece.start_ns)
-        piece.fp = Footprint(
-            index=-1,
-            foot=foot,
-            start=start,
-            end=start,
-            x_mm=piece.ax / cpm,
-            y_mm=piece.ay / cpm,
-            heading_deg=piece.first_heading if piece.first_heading is not None else 0.0,
-            serial=m.serial,
-            slide=piece.slide,
-            truncated=piece.truncated,
-            jump=piece.jump,
-        )
         self._seq += 1
-        piece.seq = self._seq
-        self._open[m.serial] = piece
-        self.dispatch_event("on_foot_down", piece.fp)
+        fp = m.open_footprint(piece, foot, self._seq)
+        self._open[serial] = piece
+        self.dispatch_event("on_foot_down", fp)
 
     def _up(self, m: machine.PenMachine, piece: machine.Piece) -> None:
         fp = piece.fp
         assert fp is not None
+        serial = m.serial
         open_pieces = self._open
-        if open_pieces.get(m.serial) is piece:
-            del open_pieces[m.serial]
-        fp.end = self._seconds(piece.end_ns)
-        fp.truncated = piece.truncated
+        if open_pieces.get(serial) is piece:
+            del open_pieces[serial]
         m.close_piece(piece)
-        fp.heading_deg = piece.own_heading if piece.own_heading is not None else self._fallback_heading(fp)
+        own = piece.own_heading
+        fp.heading_deg = own if own is not None else self._fallback_heading(fp)
         self.dispatch_event("on_foot_up", fp)
-        if piece.status == "confirmed":
+        status = piece.status
+        if status == "confirmed":
             self._to_history(piece)
-        elif piece.status == "pending":
-            self._parked.setdefault(m.serial, []).append(piece)
+        elif status == "pending":
+            self._parked.setdefault(serial, []).append(piece)
         else:  # short: noise, with any earlier pieces of the same contact
-            self._parked.pop(m.serial, None)
+            self._parked.pop(serial, None)
         self._commit()
 
     def _newest_first(self) -> Iterator[Footprint]:

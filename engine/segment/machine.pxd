@@ -84,10 +84,13 @@ cdef class PenMachine:
     cdef (double, double) unit_tilt(self, int tilt_x, int tilt_y)
     @cython.locals(ux=double, uy=double)
     cdef sample_heading(self, Sample r)
+    @cython.locals(start=double)
+    cpdef open_footprint(self, Piece piece, str foot, int64_t seq)
     @cython.locals(cpm=double)
     cpdef close_piece(self, Piece piece)
     @cython.locals(shown=Shown)
     cpdef publish(self)
+    cdef double seconds(self, int64_t t_ns)
 
 
 @cython.locals(ordered=list, n=cython.Py_ssize_t, mid=cython.Py_ssize_t)

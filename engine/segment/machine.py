@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .._dtypes import SAMPLE_DTYPE, SAMPLE_FIELDS, Button, Flag, Kind, ToolClass
+from ..take.footprints import Foot, Footprint
 from ..take.heading import heading_of_resultant, rotation_heading
 from .states import IN_CONTACT, OUT_OF_RANGE, TRANSITIONS, PenState
 
@@ -123,7 +124,7 @@ class Piece:
         self.pressure_sum = 0
         self.pressures = 0
         self.status = "open"  # then "confirmed" | "pending" (contact not yet long enough) | "short"
-        self.fp: Any = None  # the Footprint the segmenter made for it
+        self.fp: Any = None  # its Footprint (``PenMachine.open_footprint``, on the segmenter's foot)
         self.own_heading: float | None = None
         self.seq = 0  # the segmenter's order of touch-downs
 
@@ -415,10 +416,27 @@ class PenMachine:
         self.headings[key] = heading
         return heading
 
+    def open_footprint(self, piece: Piece, foot: Foot, seq: int) -> Footprint:
+        """``piece``'s Footprint as it begins, on ``foot``, the ``seq``-th touch-down (the segmenter's); returns it.
+
+        Here, not in the segmenter: the piece's fields are C fields in the native build (a
+        Python caller would box each one).
+        """
+        start = self.seconds(piece.start_ns)
+        fp = Footprint(index=-1, foot=foot, start=start, end=start, x_mm=piece.ax / self.counts_per_mm,
+                       y_mm=piece.ay / self.counts_per_mm,
+                       heading_deg=piece.first_heading if piece.first_heading is not None else 0.0,
+                       serial=self.serial, slide=piece.slide, truncated=piece.truncated, jump=piece.jump)
+        piece.fp = fp
+        piece.seq = seq
+        return fp
+
     def close_piece(self, piece: Piece) -> None:
-        """Position (section 5), own heading (sections 6, 7) and pressures of a closed footprint."""
+        """End, position (section 5), own heading (sections 6, 7) and pressures of a closed footprint."""
         cpm = self.counts_per_mm
         fp = piece.fp
+        fp.end = self.seconds(piece.end_ns)
+        fp.truncated = piece.truncated
         if piece.xs:
             fp.x_mm = _median(piece.xs) / cpm
             fp.y_mm = _median(piece.ys) / cpm
@@ -469,7 +487,11 @@ class PenMachine:
             pen.distance = self.distance
             pen.buttons = self.buttons
         pen.reports = self.reports
-        pen.t = (self.last_ns - self.t0_ns) / 1e9
+        pen.t = self.seconds(self.last_ns)
+
+    def seconds(self, t_ns: int) -> float:
+        """A record time as seconds since the take's t0 (footprint and pen times)."""
+        return (t_ns - self.t0_ns) / 1e9
 
 
 class Shown:
