@@ -209,6 +209,35 @@ def test_pausing_keeps_the_pens_live_but_commits_no_footprint_that_touches_down_
     assert session.pens  # the pens were still tracked while paused
 
 
+def test_a_handler_registered_mid_take_hears_the_segmenter_s_events_from_then_on(walk):
+    """The session forwards a segmenter event once it has a handler of that name (none: the segmenter has none)."""
+    from penwalk.devices.decode import ReferenceDecoder
+
+    samples = ReferenceDecoder().decode_many([r for _, r in walk.events], [t for t, _ in walk.events])
+    half = len(samples) // 2
+    session = TakeSession(SPEC, TakeConfig())
+    session.feed(samples[:half], t0_ns=0)
+    assert session.segmenter is not None and not any(session.segmenter._handlers.values())  # nobody listens
+    downs, committed, strides = [], [], []
+    session.push_handlers(on_foot_down=downs.append, on_stride_warning=lambda fp, *limits: strides.append(fp))
+    session.push_handlers(on_footprint=committed.append, on_foot_down=downs.append)  # two of one name: one forwarder
+    before = len(session.take.footprints)
+    session.feed(samples[half:])
+    session.finish()
+    assert sorted(session.segmenter._handlers) == ["on_foot_down", "on_footprint"]
+    assert all(len(handlers) == 1 for handlers in session.segmenter._handlers.values())
+    assert committed == session.take.footprints[before:] and committed
+    heard = downs[::2]
+    assert heard == downs[1::2] and heard  # each down told to both its handlers
+    listening = TakeSession(SPEC, TakeConfig())  # from the start: the same events, the first half's too
+    all_downs: list = []
+    listening.push_handlers(on_foot_down=all_downs.append)
+    listening.feed(samples, t0_ns=0)
+    listening.finish()
+    assert heard == all_downs[-len(heard):] and len(heard) < len(all_downs)
+    assert all(any(fp is c for c in committed) for fp in strides)
+
+
 def test_full_frame_replay_keeps_every_sample_and_writes_the_sampled_exports(capture, tmp_path, walk):
     from penwalk.fullframe.samples import load_samples
 

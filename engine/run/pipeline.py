@@ -24,6 +24,7 @@ import asyncio
 import contextlib
 import dataclasses
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -110,6 +111,8 @@ class TakeSession(LiveFeed, EventDispatcher):
         self.take = Take.new(spec=spec, scale=config.scale, fps=config.fps,
                              params=dataclasses.asdict(config.params))
         self.segmenter: Segmenter | None = None
+        self._forwarded: set[str] = set()  # the segmenter's events passed on to this session's handlers (_forward)
+        self._forwarding = threading.Lock()
         self.stride = StrideChecker(leg_length_m=config.leg_length_m)
         # Footstep edits made in the window (docs/edits.md), saved with the take as TAKE.edits.json.
         self.editor = TakeEditor(self.take, self.dispatch_event, stem=config.output)
@@ -151,13 +154,34 @@ class TakeSession(LiveFeed, EventDispatcher):
             self.t0_ns = self._t0 = t0_ns
             self.segmenter = Segmenter(self.take, self.config.params, t0_ns)
             self.segmenter.accept = self._recorded
-            forward = {name: self._forwarder(name) for name in ENGINE_EVENTS}
-            self.segmenter.push_handlers(**forward)
+            for name, handlers in list(self._handlers.items()):  # a copy: the window's thread may add one
+                if handlers:
+                    self._forward(name)
         return self.segmenter
 
+    def _add(self, name: str, fn: Callable[..., Any]) -> None:
+        """Register a handler (``EventDispatcher``'s), and forward the segmenter's events of its name."""
+        super()._add(name, fn)
+        if self.segmenter is not None:
+            self._forward(name)
+
+    def _forward(self, name: str) -> None:
+        """From now on, pass the segmenter's ``name`` events on to this session's handlers.
+
+        Only once the session has a handler for them: a take nobody listens to (a headless
+        record or replay) then dispatches each of the segmenter's events to no one, with no
+        forwarder's call (several events per footprint).  A stride warning's handler needs
+        the committed footprints (``_check_stride``).
+        """
+        name = "on_footprint" if name == "on_stride_warning" else name
+        with self._forwarding:  # once, whichever thread adds a handler first (the engine's, the window's)
+            if name not in self._forwarded:
+                assert self.segmenter is not None
+                self._forwarded.add(name)
+                self.segmenter.push_handlers(**{name: self._forwarder(name)})
+
     def _forwarder(self, name: str) -> Callable[..., None]:
-        # A headless replay has no subscribers: a segmenter event then costs a dict lookup
-        # here, not a dispatch (several events per footprint).
+        # A handler may be removed meanwhile: a segmenter event then costs a dict lookup here, not a dispatch.
         if name == "on_footprint":
             def forward_footprint(fp: Footprint) -> None:
                 if self._handlers.get(name):
