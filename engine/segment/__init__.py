@@ -346,7 +346,8 @@ class Segmenter(EventDispatcher):
         self._seq += 1
         fp = m.open_footprint(piece, foot, self._seq)
         self._open[serial] = piece
-        self.dispatch_event("on_foot_down", fp)
+        if self._handlers.get("on_foot_down"):  # no listener (a headless take): no call (so in _up, _commit)
+            self.dispatch_event("on_foot_down", fp)
 
     def _up(self, m: machine.PenMachine, piece: machine.Piece) -> None:
         fp = piece.fp
@@ -358,7 +359,8 @@ class Segmenter(EventDispatcher):
         m.close_piece(piece)
         own = piece.own_heading
         fp.heading_deg = own if own is not None else self._fallback_heading(fp)
-        self.dispatch_event("on_foot_up", fp)
+        if self._handlers.get("on_foot_up"):
+            self.dispatch_event("on_foot_up", fp)
         status = piece.status
         if status == "confirmed":
             self._to_history(piece)
@@ -687,4 +689,5 @@ class Segmenter(EventDispatcher):
                 counts["not_accepted"] += 1
                 continue
             add(fp)
-            self.dispatch_event("on_footprint", fp)
+            if self._handlers.get("on_footprint"):
+                self.dispatch_event("on_footprint", fp)
