@@ -423,13 +423,10 @@ class PenMachine:
         Python caller would box each one).
         """
         start = self.seconds(piece.start_ns)
-        # By position (index, foot, start, end, x_mm, y_mm, heading_deg, serial, slide, truncated), jump
-        # set after: a class called with keywords has them packed into a dict and unpacked again.
-        fp = Footprint(-1, foot, start, start, piece.ax / self.counts_per_mm, piece.ay / self.counts_per_mm,
-                       piece.first_heading if piece.first_heading is not None else 0.0, self.serial, piece.slide,
-                       piece.truncated)
-        if piece.jump:
-            fp.jump = True
+        fp = Footprint(index=-1, foot=foot, start=start, end=start, x_mm=piece.ax / self.counts_per_mm,
+                       y_mm=piece.ay / self.counts_per_mm,
+                       heading_deg=piece.first_heading if piece.first_heading is not None else 0.0,
+                       serial=self.serial, slide=piece.slide, truncated=piece.truncated, jump=piece.jump)
         piece.fp = fp
         piece.seq = seq
         return fp
