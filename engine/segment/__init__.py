@@ -262,7 +262,7 @@ class Segmenter(EventDispatcher):
         self._bind_at_finish()
         self._direct_the_rest()
         self._commit()
-        self.take.duration = max(self.take.duration, self._seconds(int(t_ns)))
+        self.take.duration = max(self.take.duration, machine.seconds_since(int(t_ns), self.t0_ns))
 
     @property
     def holding(self) -> bool:
@@ -332,9 +332,6 @@ class Segmenter(EventDispatcher):
             for piece in parked:
                 self._to_history(piece)
             self._commit()
-
-    def _seconds(self, t_ns: int) -> float:
-        return (t_ns - self.t0_ns) / 1e9
 
     def _down(self, m: machine.PenMachine, piece: machine.Piece) -> None:
         serial = m.serial

@@ -90,7 +90,9 @@ cdef class PenMachine:
     cpdef close_piece(self, Piece piece)
     @cython.locals(shown=Shown)
     cpdef publish(self)
-    cdef double seconds(self, int64_t t_ns)
+
+
+cpdef double seconds_since(int64_t t_ns, int64_t t0_ns)
 
 
 @cython.locals(ordered=list, n=cython.Py_ssize_t, mid=cython.Py_ssize_t)

@@ -99,6 +99,11 @@ def _samples(batch: Any) -> Any:
     return np.ascontiguousarray(batch)
 
 
+def seconds_since(t_ns: int, t0_ns: int) -> float:
+    """A record time as seconds since the take's t0: footprint, pen and take times (the segmenter's too)."""
+    return (t_ns - t0_ns) / 1e9
+
+
 class Piece:
     """One footprint while it is being built (its samples kept until it closes)."""
 
@@ -422,7 +427,7 @@ class PenMachine:
         Here, not in the segmenter: the piece's fields are C fields in the native build (a
         Python caller would box each one).
         """
-        start = self.seconds(piece.start_ns)
+        start = seconds_since(piece.start_ns, self.t0_ns)
         fp = Footprint(index=-1, foot=foot, start=start, end=start, x_mm=piece.ax / self.counts_per_mm,
                        y_mm=piece.ay / self.counts_per_mm,
                        heading_deg=piece.first_heading if piece.first_heading is not None else 0.0,
@@ -435,7 +440,7 @@ class PenMachine:
         """End, position (section 5), own heading (sections 6, 7) and pressures of a closed footprint."""
         cpm = self.counts_per_mm
         fp = piece.fp
-        fp.end = self.seconds(piece.end_ns)
+        fp.end = seconds_since(piece.end_ns, self.t0_ns)
         fp.truncated = piece.truncated
         if piece.xs:
             fp.x_mm = _median(piece.xs) / cpm
@@ -487,11 +492,7 @@ class PenMachine:
             pen.distance = self.distance
             pen.buttons = self.buttons
         pen.reports = self.reports
-        pen.t = self.seconds(self.last_ns)
-
-    def seconds(self, t_ns: int) -> float:
-        """A record time as seconds since the take's t0 (footprint and pen times)."""
-        return (t_ns - self.t0_ns) / 1e9
+        pen.t = seconds_since(self.last_ns, self.t0_ns)
 
 
 class Shown:
