@@ -555,3 +555,20 @@ def test_a_pointer_log_of_a_machine_up_for_years_replays(tmp_path, capsys):
     log.write_text("".join(shifted))
     assert main(["replay", str(log), "--no-window", "-o", str(tmp_path / "again")]) == 0, capsys.readouterr().err
     assert len(load_take(tmp_path / "again.footprints.json").footprints) == 4
+
+# --- a take in range whose motion's maths overflowed ----------------------------------------------------------------
+
+
+def test_a_take_of_minutes_long_steps_or_tiny_legs_exports(work, capsys):
+    """The pelvis's sway (gait.sway_share) overflowed math.cosh: a traceback instead of the exports."""
+    take = json.loads((work / "walk.footprints.json").read_text())
+    for fp in take["footprints"]:  # each footprint held 3000 times as long: steps of half an hour
+        fp["start"], fp["end"] = fp["start"] * 3000, fp["end"] * 3000
+    for pause in take["pauses"]:
+        pause["start"], pause["end"] = pause["start"] * 3000, pause["end"] * 3000
+    take["duration"] *= 3000
+    (work / "slow.footprints.json").write_text(json.dumps(take))
+    assert main(["export", str(work / "slow.footprints.json"), "--keyframes", str(work / "slow.json")]) == 0
+    assert main(["export", str(work / "walk.footprints.json"), "--leg-length", "1e-6", "--keyframes",
+                 str(work / "tiny.json")]) == 0  # fmt: skip
+    assert "Traceback" not in capsys.readouterr().err

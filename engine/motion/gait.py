@@ -177,7 +177,9 @@ def sway_share(step_s: float, pendulum_m: float) -> float:
     """
     if not (step_s > 0 and pendulum_m > 0):
         return 0.0
-    return 1.0 - 1.0 / math.cosh(0.5 * step_s * math.sqrt(GRAVITY_M_S2 / pendulum_m))
+    w0_t_half = 0.5 * step_s * math.sqrt(GRAVITY_M_S2 / pendulum_m)
+    # math.cosh overflows past 710 (steps of minutes, or a tiny leg); 1 - 1 / cosh is already 1.0 from 38 on.
+    return 1.0 if w0_t_half > 700 else 1.0 - 1.0 / math.cosh(w0_t_half)
 
 
 def _get(fp: Any, name: str, default: Any = None) -> Any:
