@@ -159,6 +159,9 @@ BAD_OPTIONS = [
     (["simulate", "-o", "{w}/s.hid", "--press-on", "0.5"], "press_on <= 0.42"),
     (["simulate", "-o", "{w}/s.hid", "--steps", "100000000000000000000000"], "--steps must be >= 1 and <= 100000"),
     (["record", "-o", "{out}", "--no-window", "--duration", "inf"], "--duration must be > 0"),
+    # Checked before the tablet is opened (it was not checked at all: NaN measured forever).
+    (["bench", "--device", "{w}/no-such-tablet", "--seconds", "nan"], "--seconds must be > 0 and <= 604800"),
+    (["bench", "--only", "nope"], "unknown benchmark nope; known: "),  # it had no hint line
     # Options in range one by one but not together (the ankle below the leg), refused before a take runs,
     # on every verb that takes them; export checks them against the take's own legs.
     (["replay", "{cap}", "-o", "{out}", "--no-window", "--leg-length", "0.3", "--ankle-height", "0.9"],

@@ -67,6 +67,7 @@ RANGES: Final[dict[str, Range]] = {
     "leg_length": Range(0, 100, "metres", lo_open=True),
     "slide_threshold": Range(0, 1000, "tablet mm", lo_open=True),
     "duration": Range(0, 604_800, "seconds", lo_open=True),
+    "seconds": Range(0, 604_800, "seconds", lo_open=True),
     "steps": Range(1, 100_000, "footprints", integer=True),
     "seed": Range(0, 2**64 - 1, "a random seed", integer=True),
     "heading": Range(-360, 360, "degrees"),

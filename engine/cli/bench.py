@@ -21,6 +21,7 @@ import traceback
 from typing import Any
 
 from .. import benchmarks
+from ..errors import ParameterError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,8 +51,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         modules = benchmarks.select(args.only)
     except ValueError as exc:
-        print(f"penwalk: error: {exc}", file=sys.stderr)
-        return 2
+        raise ParameterError(str(exc), hint="give --only one of those names (`penwalk bench --help`)") from None
     results: dict[str, Any] = {}
     failed = False
     for i, module in enumerate(modules):
