@@ -162,6 +162,8 @@ BAD_OPTIONS = [
     # Checked before the tablet is opened (it was not checked at all: NaN measured forever).
     (["bench", "--device", "{w}/no-such-tablet", "--seconds", "nan"], "--seconds must be > 0 and <= 604800"),
     (["bench", "--only", "nope"], "unknown benchmark nope; known: "),  # it had no hint line
+    # 1000 / 1e-320 tablet mm per world metre is inf: the walk's positions were NaN (a traceback).
+    (["simulate", "-o", "{w}/s.hid", "--scale", "1e-320"], "scale 1e-320 is too small"),
     # Options in range one by one but not together (the ankle below the leg), refused before a take runs,
     # on every verb that takes them; export checks them against the take's own legs.
     (["replay", "{cap}", "-o", "{out}", "--no-window", "--leg-length", "0.3", "--ankle-height", "0.9"],

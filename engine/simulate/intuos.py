@@ -366,6 +366,8 @@ def _check_params(path: str, steps: int, scale: float, report_rate: float, slide
         raise ParameterError(f"steps must be a positive whole number, not {steps!r}")
     if not scale > 0:
         raise ParameterError(f"scale must be positive, not {scale!r}")
+    if not math.isfinite(1000.0 / scale):  # tablet mm per world metre: inf would make every position NaN
+        raise ParameterError(f"scale {scale!r} is too small: a world metre would be infinitely long on the tablet")
     if not 10.0 <= report_rate <= 1000.0:
         raise ParameterError(f"report_rate must be between 10 and 1000 reports/s, not {report_rate!r}")
     if usb_poll_ms < 0 or (usb_poll_ms > 0 and 1000.0 / report_rate < usb_poll_ms):
