@@ -577,3 +577,28 @@ def test_a_take_of_minutes_long_steps_or_tiny_legs_exports(work, capsys):
     assert main(["export", str(work / "walk.footprints.json"), "--leg-length", "1e-6", "--keyframes",
                  str(work / "tiny.json")]) == 0  # fmt: skip
     assert "Traceback" not in capsys.readouterr().err
+
+
+
+# --- the files a run reads beside its input, and the inputs of --character ------------------------------------------
+
+
+def _edits(work: Path, stem: str) -> Path:
+    """``STEM.edits.json`` moving the take's second footprint (docs/edits.md)."""
+    second = load_take(work / "walk.footprints.json").footprints[1]
+    path = work / f"{stem}.edits.json"
+    path.write_text(json.dumps({"format": "penwalk.edits", "version": 1, "edits": [
+        {"op": "move", "foot": second.foot, "start": second.start, "x_mm": 150.0, "y_mm": 100.0}]}))
+    return path
+
+
+def test_the_edits_a_run_applies_are_never_one_of_its_outputs(work, capsys):
+    """--force replaced the edits file export and replay had just applied with a keyframes or footprints JSON."""
+    edits = _edits(work, "walk")
+    line = refused(["export", work / "walk.footprints.json", "--keyframes", edits, "--force"], work, capsys)
+    assert f"--keyframes {edits} would overwrite the input {edits}" in line
+    line = refused(["replay", work / "walk.hid", "--no-window", "--footprints", edits, "--force"], work, capsys)
+    assert f"--footprints {edits} is the take's footstep edits {edits}" in line
+    # Not applied (--no-edits), the file is an ordinary output: --force replaces it.
+    assert main(["export", str(work / "walk.footprints.json"), "--keyframes", str(edits), "--force",
+                 "--no-edits"]) == 0  # fmt: skip

@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..errors import OutputError
 from ..export.registry import BY_KIND, ON_REQUEST, default_exports
 from ..run.engine_loop import run_engine
 from ..run.fileio import OutputCollisionError, OutputPlan, check_output_name, same_file
@@ -69,8 +70,8 @@ def plan_take_outputs(config: TakeConfig, args: Any, *, inputs: Iterable[str | o
             refused when it exists without --force and, with it, removed unless the take writes it.
 
     Raises:
-        OutputError: an output exists (without --force), is an input, is not a regular
-            file, or cannot be written.
+        OutputError: an output exists (without --force), is an input (a replay's edits
+            too), is not a regular file, or cannot be written.
     """
     stem = check_output_name(os.fspath(config.output) if config.output is not None else "", "-o")
     inputs = [p for p in [*inputs, getattr(args, "character", None)] if p]  # a character file is never written over
@@ -93,9 +94,19 @@ def plan_take_outputs(config: TakeConfig, args: Any, *, inputs: Iterable[str | o
         plan.add(edits_path(stem), "-o")
     if getattr(args, "screenshot", None) is not None:
         plan.add(args.screenshot, "--screenshot")
+    if keeps_edits:  # the take's own edits: read by the replay, written only by its window's editor
+        _refuse_edits_as_output(edits_path(stem), [(args.footprints, "--footprints"),
+                                                   (getattr(args, "screenshot", None), "--screenshot")])
     # Replaced as a whole: an old take's files the new one does not write go too.
     plan.remove_if_stale([*plan.outputs, *(take_file(stem, BY_KIND[kind].suffix) for kind in ON_REQUEST)])
     return plan
+
+
+def _refuse_edits_as_output(edits: Path, named: Iterable[tuple[str | None, str]]) -> None:
+    for path, option in named:
+        if path is not None and (os.path.abspath(path) == os.path.abspath(edits) or same_file(path, edits)):
+            raise OutputError(f"{option} {path} is the take's footstep edits {edits} (docs/edits.md)",
+                              hint=f"write {option} under another name")
 
 
 def capture_stem(capture: str | os.PathLike[str]) -> Path:

@@ -403,9 +403,12 @@ def plan_outputs(args: argparse.Namespace, full_frame: bool) -> tuple[dict[str, 
     outputs = {kind: getattr(args, kind) for kind in OUTPUT_KINDS if getattr(args, kind) is not None}
     if args.gltf_bin and "gltf" not in outputs:
         raise ParameterError("--gltf-bin needs --gltf F.gltf")
+    from ..take.edits import edits_path
+
     stem = take_stem(args.take)
     inputs = [args.take, args.samples, args.calibration, args.character, samples_path_for(args.take),
-              stem.with_name(stem.name + ".footprints.json") if args.take.lower().endswith(".samples.npz") else None]
+              stem.with_name(stem.name + ".footprints.json") if args.take.lower().endswith(".samples.npz") else None,
+              edits_path(stem) if not (full_frame or args.no_edits) else None]  # the edits `run` applies
     plan = OutputPlan(inputs=[p for p in inputs if p], force=args.force, stem=stem)
     if outputs:
         for kind, path in outputs.items():
