@@ -129,7 +129,7 @@ def test_bad_character_files_say_what_is_wrong(tmp_path, text, name, message):
     with pytest.raises(CharacterError, match=message) as err:
         read_character(tmp_path / name)
     assert isinstance(err.value, ParameterError) and err.value.hint
-    with pytest.raises(CharacterError, match="no such file"):
+    with pytest.raises(CharacterError, match="no such character file"):
         read_character(tmp_path / "missing.bvh")
 
 
@@ -221,7 +221,7 @@ def test_take_verbs_refuse_a_bad_character_before_anything_runs(capture, tmp_pat
         assert "no bone for thigh.L" in err and "hint:" in err and "Traceback" not in err, (verb, err)
     assert main(["replay", str(capture), "-o", str(tmp_path / "t"), "--no-window", "--character",
                  str(tmp_path / "missing.glb")]) == 2  # fmt: skip
-    assert "no such file" in capsys.readouterr().err
+    assert "no such character file" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     # The take never writes over its character: TAKE.glb here is the character's file.
     write_gltf(synthesize(STEPS), tmp_path / "hero.glb", rig=LegModel())

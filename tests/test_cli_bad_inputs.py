@@ -602,3 +602,46 @@ def test_the_edits_a_run_applies_are_never_one_of_its_outputs(work, capsys):
     # Not applied (--no-edits), the file is an ordinary output: --force replaces it.
     assert main(["export", str(work / "walk.footprints.json"), "--keyframes", str(edits), "--force",
                  "--no-edits"]) == 0  # fmt: skip
+
+
+def _glb(doc: object, cut: int = 0) -> bytes:
+    chunk = json.dumps(doc).encode()
+    chunk += b" " * (-len(chunk) % 4)
+    data = b"glTF" + (2).to_bytes(4, "little") + (20 + len(chunk)).to_bytes(4, "little")
+    data += len(chunk).to_bytes(4, "little") + b"JSON" + chunk
+    return data[:len(data) - cut]
+
+
+BAD_CHARACTERS = {  # name -> (content, what the error line says)
+    "a list": (b"[]", "its JSON is not an object"),
+    "nodes a text": (b'{"nodes": "abc"}', "nodes is not a list of objects"),
+    "nodes numbers": (b'{"nodes": [1, 2]}', "nodes is not a list of objects"),
+    "a name a number": (b'{"nodes": [{"name": 5}]}', "nodes[0].name is not a text"),
+    "its own child": (b'{"nodes": [{"name": "a", "children": [0]}]}', "nodes[0].children is not a list of"),
+    "a child out of range": (b'{"nodes": [{"children": [7]}]}', "nodes[0].children is not a list of"),
+    "translation of 1": (b'{"nodes": [{"name": "a", "translation": [1]}]}', "nodes[0].translation is not 3 numbers"),
+    "rotation NaN": (b'{"nodes": [{"rotation": [NaN, 0, 0, 1]}]}', "NaN is not a JSON number"),
+    "skins a dict": (b'{"nodes": [], "skins": {"a": 1}}', "skins is not a list of objects"),
+    "joints out of range": (b'{"nodes": [{}], "skins": [{"joints": [3]}]}', "a skin's joints are not a list"),
+    "deep": (b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_CHARACTERS))
+def test_a_malformed_gltf_character_is_one_line_naming_it(work, capsys, case):
+    content, message = BAD_CHARACTERS[case]
+    (work / "hero.gltf").write_bytes(content)
+    line = refused(["export", work / "walk.footprints.json", "--character", work / "hero.gltf", "--keyframes",
+                    work / "k.json"], work, capsys)  # fmt: skip
+    assert f"--character {work / 'hero.gltf'}: cannot read its skeleton (" in line and message in line
+
+
+def test_a_glb_character_cut_off_or_a_directory_is_refused(work, capsys):
+    (work / "hero.glb").write_bytes(_glb({"nodes": []}, cut=3))
+    line = refused(["replay", work / "walk.hid", "-o", work / "t", "--no-window", "--character", work / "hero.glb"],
+                   work, capsys)  # fmt: skip
+    assert "the GLB is cut off or damaged: its header says" in line
+    (work / "adir.glb").mkdir()
+    line = refused(["export", work / "walk.footprints.json", "--character", work / "adir.glb", "--keyframes",
+                    work / "k.json"], work, capsys)  # fmt: skip
+    assert f"--character {work / 'adir.glb'}: is a directory, not a character file" in line

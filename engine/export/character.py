@@ -29,7 +29,8 @@ from typing import Any, Final
 import numpy as np
 
 from ..blender_addon.retarget import map_bones
-from ..errors import ParameterError
+from ..errors import InputFileError, ParameterError
+from ..formats.input_files import read_input
 
 CENTIMETRE_FIGURE: Final = 3.0
 """A BVH skeleton taller than this (in its own units) is in centimetres."""
@@ -78,20 +79,23 @@ def read_character(path: str | os.PathLike[str]) -> Character:
         CharacterError: not a file, an unknown kind, malformed, or no legs found.
     """
     where = os.fspath(path)
-    if not os.path.isfile(where):
-        raise CharacterError(f"--character {where}: no such file", hint=_HINT)
+    try:
+        data = read_input(where, "character")  # missing, a directory, a FIFO, unreadable: said as for any input
+    except InputFileError as exc:
+        raise CharacterError(f"--character {exc}", hint=exc.hint) from None
     lower = where.lower()
     try:
         if lower.endswith(".bvh"):
-            positions, up = _bvh_rest(where)
+            positions, up = _bvh_rest(where, data.decode("utf-8"))
         elif lower.endswith((".glb", ".gltf")):
-            positions, up = _gltf_rest(where)
+            positions, up = _gltf_rest(data)
         else:
             raise CharacterError(f"--character {where}: not a .glb, .gltf or .bvh file", hint=_HINT)
-    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, IndexError, struct.error) as exc:
+    except (UnicodeDecodeError, ValueError, KeyError, TypeError, IndexError, struct.error, RecursionError) as exc:
         if isinstance(exc, CharacterError):
             raise
-        raise CharacterError(f"--character {where}: cannot read its skeleton ({exc})", hint=_HINT) from exc
+        reason = "nested too deeply" if isinstance(exc, RecursionError) else exc
+        raise CharacterError(f"--character {where}: cannot read its skeleton ({reason})", hint=_HINT) from exc
     return measure(where, positions, up)
 
 
@@ -124,10 +128,9 @@ def measure(where: str, positions: Mapping[str, np.ndarray], up: int, floor: flo
     return character
 
 
-def _bvh_rest(path: str) -> tuple[dict[str, np.ndarray], int]:
+def _bvh_rest(path: str, text: str) -> tuple[dict[str, np.ndarray], int]:
     """Rest positions of a BVH's joints and end sites (end sites keyed by a NUL and a number), in metres; Y up."""
-    with open(path, encoding="utf-8") as f:
-        words = f.read().split("MOTION", 1)[0].split()
+    words = text.split("MOTION", 1)[0].split()
     if not words or words[0] != "HIERARCHY":
         raise CharacterError(f"--character {path}: not a BVH file (no HIERARCHY)", hint=_HINT)
     positions: dict[str, np.ndarray] = {}
@@ -163,18 +166,17 @@ def _bvh_rest(path: str) -> tuple[dict[str, np.ndarray], int]:
     return {name: p * scale for name, p in positions.items()}, 1
 
 
-def _gltf_rest(path: str) -> tuple[dict[str, np.ndarray], int]:
+def _gltf_rest(data: bytes) -> tuple[dict[str, np.ndarray], int]:
     """World rest positions of a glTF's named nodes, metres; Y up."""
-    with open(path, "rb") as f:
-        data = f.read()
     if data[:4] == b"glTF":  # GLB: 12-byte header, then chunks; the first is the JSON (glTF 2.0, 4.4)
-        length, kind = struct.unpack_from("<II", data, 12)
+        total, length, kind = struct.unpack_from("<III", data, 8)
+        if total != len(data) or 20 + length > total:
+            raise ValueError(f"the GLB is cut off or damaged: its header says {total} bytes, the file has {len(data)}")
         if kind != 0x4E4F534A:
             raise ValueError("the GLB's first chunk is not JSON")
-        doc = json.loads(data[20:20 + length].decode("utf-8"))
-    else:
-        doc = json.loads(data.decode("utf-8"))
-    nodes = doc.get("nodes", [])
+        data = data[20:20 + length]
+    doc = json.loads(data.decode("utf-8"), parse_constant=_no_constant)
+    nodes, joints = _gltf_nodes(doc)
     parent = {child: i for i, node in enumerate(nodes) for child in node.get("children", [])}
     world: dict[int, np.ndarray] = {}
 
@@ -196,6 +198,46 @@ def _gltf_rest(path: str) -> tuple[dict[str, np.ndarray], int]:
         world[i] = (matrix(parent[i]) @ local) if i in parent else local
         return world[i]
 
-    joints = {j for skin in doc.get("skins", []) for j in skin.get("joints", [])} or set(range(len(nodes)))
     positions = {nodes[i].get("name", f"\0{i}"): matrix(i)[:3, 3] for i in sorted(joints)}
     return positions, 1
+
+
+def _no_constant(text: str) -> float:
+    raise ValueError(f"{text} is not a JSON number")
+
+
+# What _gltf_rest reads of a node: its numbers, as glTF 2.0 (5.25, "node") sizes them.
+_NODE_NUMBERS: Final = {"translation": 3, "rotation": 4, "scale": 3, "matrix": 16}
+
+
+def _gltf_nodes(doc: Any) -> tuple[list[dict[str, Any]], set[int]]:
+    """The glTF's nodes and the joints to measure, each of the shape ``_gltf_rest`` reads.
+
+    Raises:
+        ValueError: naming the first node, skin or field that is not.
+    """
+    if not isinstance(doc, dict):
+        raise ValueError("its JSON is not an object")
+    nodes = doc.get("nodes", [])
+    skins = doc.get("skins", [])
+    if not (isinstance(nodes, list) and all(isinstance(node, dict) for node in nodes)):
+        raise ValueError("nodes is not a list of objects")
+    if not (isinstance(skins, list) and all(isinstance(skin, dict) for skin in skins)):
+        raise ValueError("skins is not a list of objects")
+
+    def indices(value: Any) -> bool:
+        return isinstance(value, list) and all(type(i) is int and 0 <= i < len(nodes) for i in value)
+
+    for i, node in enumerate(nodes):
+        if not isinstance(node.get("name", ""), str):
+            raise ValueError(f"nodes[{i}].name is not a text")
+        if not indices(node.get("children", [])) or i in node.get("children", []):
+            raise ValueError(f"nodes[{i}].children is not a list of other nodes' indices")
+        for key, size in _NODE_NUMBERS.items():
+            value = node.get(key, [0.0] * size)
+            if not (isinstance(value, list) and len(value) == size
+                    and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
+                raise ValueError(f"nodes[{i}].{key} is not {size} numbers")
+    if not all(indices(skin.get("joints", [])) for skin in skins):
+        raise ValueError("a skin's joints are not a list of node indices")
+    return nodes, {j for skin in skins for j in skin.get("joints", [])} or set(range(len(nodes)))
