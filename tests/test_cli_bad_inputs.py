@@ -580,6 +580,15 @@ def test_a_take_of_minutes_long_steps_or_tiny_legs_exports(work, capsys):
 
 
 
+def test_a_take_recording_a_leg_past_the_longest_is_refused(work, capsys):
+    """params.leg_length_m 1e160 overflowed the knee's law of cosines (ik.solve_leg): a traceback."""
+    take = json.loads((work / "walk.footprints.json").read_text())
+    take["params"]["leg_length_m"] = 1e160
+    (work / "long.footprints.json").write_text(json.dumps(take))
+    line = refused(["export", work / "long.footprints.json", "--gltf", work / "long.glb"], work, capsys)
+    assert "the take's params: KeyframeParams.leg_length_m must be > 0 and <= 100, not 1e+160" in line
+
+
 # --- the files a run reads beside its input, and the inputs of --character ------------------------------------------
 
 

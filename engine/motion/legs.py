@@ -27,6 +27,10 @@ REACH_FRACTION = 0.99
 
 LEG_NAMES = ("left", "right")
 
+MAX_LEG_LENGTH_M = 100.0
+"""The longest leg, metres: ``--leg-length``'s bound and a take's (its squares, the knee's law of
+cosines, stay far from overflow; docs/cli.md, "Option ranges")."""
+
 STANDING_KNEE_FLEX_DEG = 20.0
 """The knee flexion of the figure's standing pelvis height (``LegModel.standing_hip_height_m``).
 
@@ -61,7 +65,8 @@ class LegModel:
             Movement", segment lengths after Drillis and Contini).
 
     Raises:
-        ValueError: a length that is not a positive finite number (hip width may be 0).
+        ValueError: a length that is not a positive finite number (hip width may be 0), a leg
+            longer than ``MAX_LEG_LENGTH_M``.
     """
 
     leg_length_m: float = 0.9
@@ -69,9 +74,9 @@ class LegModel:
     thigh_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.leg_length_m, int | float) and math.isfinite(self.leg_length_m)
-                and self.leg_length_m > 0):  # fmt: skip
-            raise ValueError(f"LegModel.leg_length_m must be > 0, not {self.leg_length_m!r}")
+        if not (isinstance(self.leg_length_m, int | float) and 0 < self.leg_length_m <= MAX_LEG_LENGTH_M):
+            raise ValueError(f"LegModel.leg_length_m must be > 0 and <= {MAX_LEG_LENGTH_M:g}, "
+                             f"not {self.leg_length_m!r}")
         if not (isinstance(self.hip_width_m, int | float) and math.isfinite(self.hip_width_m)
                 and self.hip_width_m >= 0):  # fmt: skip
             raise ValueError(f"LegModel.hip_width_m must be >= 0, not {self.hip_width_m!r}")
