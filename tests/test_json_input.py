@@ -77,6 +77,10 @@ BAD_FILES = {
     "binding-key": (mutated(("bindings",), '{"left pen\\n": "left"}').encode(), "bindings: key 'left pen\\n' is not"),
     "binding-foot": (mutated(("bindings",), '{"1": "middle"}').encode(), "bindings['1'] must be 'left' or 'right'"),
     "params-object": (mutated(("params",), '{"tilt": {"a": 1}}').encode(), "params.tilt must be a number, text"),
+    # What full-frame synthesis reads of the segmentation's params (float(None) was a traceback there).
+    "min-tilt-null": (mutated(("params", "min_tilt"), "null").encode(), "params.min_tilt must be a number, not null"),
+    "tilt-sideways": (mutated(("params", "tilt"), '"sideways"').encode(),
+                      "params.tilt must be 'forward' or 'backward', not 'sideways'"),
     "width-zero": (mutated(("tablet", "width_mm"), "0").encode(), "tablet.width_mm is 0"),
     "version-text": (mutated(("version",), '"1\\nDOSCommand"').encode(), "unsupported version '1\\nDOSCommand'"),
     "truncated": (text_of(GOOD)[:-40].encode(), "invalid JSON"),

@@ -289,11 +289,18 @@ def take_from_json(data: Any, where: str = "<json>") -> Take:
         tablet.number("counts_per_mm", lo=0, hi=1e5, above=True)
     if "model" in tablet.obj:
         tablet.text("model")
+    params = top.scalars("params", default={})
+    # What full-frame synthesis reads of the segmentation's params (the motion's: KeyframeParams.from_json).
+    seg = top.object("params", default={})
+    if "min_tilt" in params:
+        seg.number("min_tilt", lo=0, hi=1e6)
+    if "tilt" in params:
+        seg.text("tilt", choices=("forward", "backward"))
     take = Take(
         tablet=dict(tablet.obj),
         scale=top.number("scale", lo=0, hi=MAX_SCALE, above=True, default=DEFAULT_SCALE),
         fps=top.number("fps", lo=0, hi=MAX_FPS, above=True, default=30.0),
-        params=top.scalars("params", default={}),
+        params=params,
         source=dict(top.object("source", default={}).obj),
         duration=top.number("duration", lo=0, hi=MAX_SECONDS, default=0.0),
     )
