@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from penwalk.cli.main import main
@@ -654,3 +655,19 @@ def test_a_glb_character_cut_off_or_a_directory_is_refused(work, capsys):
     line = refused(["export", work / "walk.footprints.json", "--character", work / "adir.glb", "--keyframes",
                     work / "k.json"], work, capsys)  # fmt: skip
     assert f"--character {work / 'adir.glb'}: is a directory, not a character file" in line
+
+
+def test_a_full_frame_export_refuses_the_samples_of_another_take(work, capsys):
+    """No sample of the take's pens gave both feet empty tracks: a traceback ("no keys to evaluate")."""
+    simulate_walk(path="straight", steps=4, seed=1).write(work / "other.hid")  # other pens (other serials)
+    for stem in ("walk", "other"):
+        assert main(["replay", str(work / f"{stem}.hid"), "-o", str(work / f"{stem}-ff"), "--no-window",
+                     "--full-frame"]) == 0  # fmt: skip
+    line = refused(["export", work / "walk-ff.footprints.json", "--full-frame", "--samples",
+                    work / "other-ff.samples.npz", "--keyframes", work / "k.json"], work, capsys)  # fmt: skip
+    assert f"{work / 'other-ff.samples.npz'}: not one position of the take's pens (" in line
+    np.save(work / "bare.npy", np.zeros(3))  # one array, not an .npz: np.load gave the array (a traceback)
+    (work / "bare.npy").rename(work / "bare.samples.npz")
+    line = refused(["export", work / "walk-ff.footprints.json", "--full-frame", "--samples",
+                    work / "bare.samples.npz", "--keyframes", work / "k.json"], work, capsys)  # fmt: skip
+    assert "not a penwalk sample table (one .npy array, not an .npz of arrays)" in line

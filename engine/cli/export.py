@@ -387,7 +387,7 @@ def _full_frame_input(args: argparse.Namespace) -> tuple[Take, Any, str]:
             take, table = record_capture(part, scale=args.scale, fps=args.fps or DEFAULT_FPS, tablet=args.tablet,
                                          device_index=args.device_index, description=args.description)
         return take, table, os.path.basename(path)
-    table = load_samples(samples_path)
+    table = load_samples(samples_path, take)
     return take, table, samples_path.name
 
 

@@ -22,16 +22,23 @@ import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
-from .._dtypes import SAMPLE_DTYPE, SAMPLE_FIELDS
+from .._dtypes import SAMPLE_DTYPE, SAMPLE_FIELDS, Kind
 from ..errors import ParameterError, TakeFormatError
 from ..formats.jsonfile import dumps_json, loads_json
 from ..run.fileio import atomic_open
 
 SUFFIX = ".samples.npz"
+
+# Packets that carry a position (docs/protocol.md 4.3-4.7): pens, airbrush and pucks, both
+# 4D mouse packets included ("x, y, distance as in 4.3 in both", 4.6); enter and exit
+# packets carry none.
+POSITION_KINDS: Final = np.array(
+    [Kind.PEN, Kind.AIRBRUSH, Kind.MOUSE4D, Kind.ROTATION, Kind.MOUSE, Kind.LENS], dtype=np.uint8
+)
 
 
 @dataclass(frozen=True)
@@ -72,13 +79,13 @@ def save_samples(
         np.savez_compressed(f, **arrays)
 
 
-def load_samples(path: str | os.PathLike[str]) -> SampleTable:
-    """Read and check a ``TAKE.samples.npz``.
+def load_samples(path: str | os.PathLike[str], take: Any = None) -> SampleTable:
+    """Read and check a ``TAKE.samples.npz`` (the samples of ``take``, when given).
 
     Raises:
         ParameterError: the file does not exist.
-        TakeFormatError: not an .npz, an array missing or of the wrong type, or
-            samples out of time order; the message names the file.
+        TakeFormatError: not an .npz, an array missing or of the wrong type, samples out
+            of time order, or not one sample of ``take``'s pens; the message names the file.
     """
     where = os.fspath(path)
     if not Path(where).is_file():
@@ -86,7 +93,10 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
             f"{where}: no such file", hint="record or replay with --full-frame to get TAKE.samples.npz"
         )
     try:
-        with np.load(where, allow_pickle=False) as npz:
+        loaded = np.load(where, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy array: np.load gives the array itself
+            raise TakeFormatError(f"{where}: not a penwalk sample table (one .npy array, not an .npz of arrays)")
+        with loaded as npz:
             names = set(npz.files)
             for name in ("samples", "t0_ns"):
                 if name not in names:
@@ -125,6 +135,13 @@ def load_samples(path: str | os.PathLike[str]) -> SampleTable:
         tablet = loads_json(tablet_text, f"{where} (array 'tablet')")
         if not isinstance(tablet, dict):
             raise TakeFormatError(f"{where}: 'tablet' must be a JSON object")
+    pens = sorted({int(fp.serial) for fp in take.footprints}) if take is not None else []
+    positions = samples[np.isin(samples["kind"], POSITION_KINDS)]
+    if pens and not np.isin(positions["serial"], np.array(pens, dtype=positions["serial"].dtype)).any():
+        # Another take's table: no foot of the take would have a frame (an empty track, a traceback).
+        raise TakeFormatError(f"{where}: not one position of the take's pens ({', '.join(map(str, pens))}): "
+                              "the sample table of another take?",
+                              hint="give the TAKE.samples.npz recorded with the take (--samples F)")
     return SampleTable(np.ascontiguousarray(samples), int(t0), tablet)
 
 

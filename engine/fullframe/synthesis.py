@@ -36,17 +36,10 @@ from ..motion import keyframes as kf
 from ..take.footprints import Footprint, Take
 from ..take.heading import direction_heading_deg
 from .calib import HeightCalibration
-from .samples import SampleTable
+from .samples import POSITION_KINDS, SampleTable
 
 DEFAULT_FPS: Final = 60.0
 FULLFRAME_SUFFIXES: Final = (FULLFRAME_GLB, FULLFRAME_KEYFRAMES)  # the names penwalk.export.registry gives them
-
-# Packets that carry a position (docs/protocol.md 4.3-4.7): pens, airbrush and pucks, both
-# 4D mouse packets included ("x, y, distance as in 4.3 in both", 4.6); enter and exit
-# packets carry none.
-_POSITION_KINDS: Final = np.array(
-    [Kind.PEN, Kind.AIRBRUSH, Kind.MOUSE4D, Kind.ROTATION, Kind.MOUSE, Kind.LENS], dtype=np.uint8
-)
 
 
 @dataclass(frozen=True)
@@ -210,7 +203,7 @@ def pen_frames(
     Returns:
         The frames, or None when the pen has no data sample.
     """
-    data = samples[np.isin(samples["kind"], _POSITION_KINDS)]
+    data = samples[np.isin(samples["kind"], POSITION_KINDS)]
     if len(data) == 0:
         return None
     ts = (data["t_ns"] - t0_ns) / 1e9
