@@ -165,6 +165,9 @@ BAD_OPTIONS = [
     (["bench", "--only", "nope"], "unknown benchmark nope; known: "),  # it had no hint line
     # 1000 / 1e-320 tablet mm per world metre is inf: the walk's positions were NaN (a traceback).
     (["simulate", "-o", "{w}/s.hid", "--scale", "1e-320"], "scale 1e-320 is too small"),
+    # The evdev walks go straight up the device whatever --path said, without a word.
+    (["simulate", "-o", "{w}/s.evemu", "--device", "touch", "--path", "curve", "--no-pause"],
+     "--path, --no-pause: options of the Intuos2 walk, not of --device touch"),
     # Options in range one by one but not together (the ankle below the leg), refused before a take runs,
     # on every verb that takes them; export checks them against the take's own legs.
     (["replay", "{cap}", "-o", "{out}", "--no-window", "--leg-length", "0.3", "--ankle-height", "0.9"],

@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import OutputError
+from ..errors import OutputError, ParameterError
 from ..formats.evemu import SUFFIX as EVEMU_SUFFIX
 from ..run.fileio import OutputPlan, check_output_name
 from ..simulate.evdev import DEVICES
@@ -27,22 +27,30 @@ from . import _evdevcli
 
 HID_SUFFIX = ".hid"  # a hid-recorder capture (sources.formats: hid-recorder)
 
+# The options of the Intuos2 walk alone (penwalk.simulate.intuos), by argparse destination, with their
+# defaults: the evdev walks (penwalk.simulate.evdev) take --steps and --seed only.
+INTUOS2_DEFAULTS = {"path": "straight", "scale": 25.0, "tablet": DEFAULT_TABLET_MODEL, "heading": 0.0,
+                    "slide_threshold": 5.0, "press_on": 0.08, "press_off": 0.04, "no_pause": False}
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk simulate``."""
+    only = INTUOS2_DEFAULTS
     p.add_argument("-o", "--output", required=True, metavar="CAPTURE", help="capture to write (e.g. walk.hid)")
-    p.add_argument("--path", choices=PATHS, default="straight", help="what the walker does (default: straight)")
+    p.add_argument("--path", choices=PATHS, default=only["path"], help="what the walker does (default: straight)")
     p.add_argument("--steps", type=int, default=10, help="footprints to plant (default: 10)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    p.add_argument("--scale", type=float, default=25.0, help="floor-plan scale: 1 tablet mm = N world mm (default 25)")
-    p.add_argument("--tablet", default=DEFAULT_TABLET_MODEL, metavar="MODEL", help="tablet model (%(default)s)")
-    p.add_argument("--heading", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--scale", type=float, default=only["scale"],
+                   help="floor-plan scale: 1 tablet mm = N world mm (default 25)")
+    p.add_argument("--tablet", default=only["tablet"], metavar="MODEL", help="tablet model (%(default)s)")
+    p.add_argument("--heading", type=float, default=only["heading"], metavar="DEG",
                    help="initial heading, 0 = toward the top edge, + = counterclockwise")  # fmt: skip
-    p.add_argument(
-        "--slide-threshold", type=float, default=5.0, metavar="MM", help="slide rule threshold for the truth"
-    )
-    p.add_argument("--press-on", type=float, default=0.08, metavar="P", help="contact threshold for the truth")
-    p.add_argument("--press-off", type=float, default=0.04, metavar="P", help="release threshold for the truth")
+    p.add_argument("--slide-threshold", type=float, default=only["slide_threshold"], metavar="MM",
+                   help="slide rule threshold for the truth")
+    p.add_argument("--press-on", type=float, default=only["press_on"], metavar="P",
+                   help="contact threshold for the truth")
+    p.add_argument("--press-off", type=float, default=only["press_off"], metavar="P",
+                   help="release threshold for the truth")
     p.add_argument("--no-pause", action="store_true", help="no mid-walk pause with both pens lifted away")
     p.add_argument("--device", choices=("intuos2", *DEVICES), default="intuos2",
                    help="intuos2: a hid-recorder capture of two pens (default); touch: an evemu capture of two "
@@ -70,6 +78,11 @@ def plan_outputs(args: argparse.Namespace) -> OutputPlan:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; 0 on success."""
+    given = [f"--{dest.replace('_', '-')}" for dest, default in INTUOS2_DEFAULTS.items()
+             if args.device != "intuos2" and getattr(args, dest) != default]  # fmt: skip
+    if given:  # the evdev walks would leave them out without a word
+        raise ParameterError(f"{', '.join(given)}: options of the Intuos2 walk, not of --device {args.device}",
+                             hint=f"--device {args.device} takes --steps and --seed (docs/simulation.md)")
     plan = plan_outputs(args)
     if args.device != "intuos2":
         return _evdevcli.simulate(args, plan)
