@@ -160,6 +160,11 @@ BAD_OPTIONS = [
     (["simulate", "-o", "{w}/s.hid", "--press-on", "0.5"], "press_on <= 0.42"),
     (["simulate", "-o", "{w}/s.hid", "--steps", "100000000000000000000000"], "--steps must be >= 1 and <= 100000"),
     (["record", "-o", "{out}", "--no-window", "--duration", "inf"], "--duration must be > 0"),
+    # Options of one input with another's were left out without a word (the page served, -d unread).
+    (["record", "-o", "{out}", "--no-window", "--web", "--port", "0", "--duration", "0.2", "-d", "{cap}", "--grab"],
+     "-d, --grab go with a device, not with --web"),
+    (["record", "-o", "{out}", "--no-window", "-d", "{w}/no-such-tablet", "--port", "0"],
+     "--port goes with --web, which is not given"),
     # Checked before the tablet is opened (it was not checked at all: NaN measured forever).
     (["bench", "--device", "{w}/no-such-tablet", "--seconds", "nan"], "--seconds must be > 0 and <= 604800"),
     (["bench", "--only", "nope"], "unknown benchmark nope; known: "),  # it had no hint line

@@ -29,7 +29,7 @@ from . import _evdevcli
 from ._blender import add_blender_argument
 from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, config_from_args, warn_unknown_left_serial
-from ._web import add_web_arguments
+from ._web import DEFAULT_HOST, DEFAULT_PORT, add_web_arguments
 
 # The system call the capture is written with (tests swap in one that fills the disk).
 capture_write = os.write
@@ -84,10 +84,38 @@ def _count_reports(path: str) -> int:
     return data.count(b"\nE:") + data.startswith(b"E:")
 
 
+# The options that choose a device or how it is read (argparse destination -> option): a --web take has none.
+_DEVICE_OPTIONS = {"device": "-d", "device_name": "--device-name", "hidapi": "--hidapi", "fast_rate": "--fast-rate",
+                   "grab": "--grab"}
+
+
+def check_input_options(args: argparse.Namespace) -> None:
+    """Refuse the options of one input given with another's: they would be left out without a word.
+
+    Raises:
+        ParameterError: a device option with ``--web`` (the page is the input), or ``--host`` or
+            ``--port`` without it.
+    """
+    if args.web:
+        given = [option for dest, option in _DEVICE_OPTIONS.items() if getattr(args, dest) not in (None, False)]
+        if given:
+            raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with a device, not with "
+                                 "--web (the page is the take's input)",
+                                 hint="leave them out with --web, or leave --web out to record from the device")
+    else:
+        web = (("--host", args.host != DEFAULT_HOST), ("--port", args.port != DEFAULT_PORT))
+        given = [option for option, changed in web if changed]
+        if given:
+            raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with --web, "
+                                 "which is not given",
+                                 hint="add --web to record from a page on a touch screen (docs/web.md)")
+
+
 def run(args: argparse.Namespace) -> int:
     """Record until the user stops, the duration ends or the tablet goes away."""
     from ..devices import wacom as device
 
+    check_input_options(args)
     if args.web:  # the take comes from a page on a touch screen, not from a tablet
         from ._web import run_web
 
