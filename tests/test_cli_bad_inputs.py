@@ -172,7 +172,7 @@ BAD_OPTIONS = [
     (["simulate", "-o", "{w}/s.hid", "--scale", "1e-320"], "scale 1e-320 is too small"),
     # The evdev walks go straight up the device whatever --path said, without a word.
     (["simulate", "-o", "{w}/s.evemu", "--device", "touch", "--path", "curve", "--no-pause"],
-     "--path, --no-pause: options of the Intuos2 walk, not of --device touch"),
+     "--path, --no-pause go with the Intuos2 walk, not with --device touch"),
     # Options in range one by one but not together (the ankle below the leg), refused before a take runs,
     # on every verb that takes them; export checks them against the take's own legs.
     (["replay", "{cap}", "-o", "{out}", "--no-window", "--leg-length", "0.3", "--ankle-height", "0.9"],

@@ -28,9 +28,10 @@ from . import _evdevcli
 HID_SUFFIX = ".hid"  # a hid-recorder capture (sources.formats: hid-recorder)
 
 # The options of the Intuos2 walk alone (penwalk.simulate.intuos), by argparse destination, with their
-# defaults: the evdev walks (penwalk.simulate.evdev) take --steps and --seed only.
-INTUOS2_DEFAULTS = {"path": "straight", "scale": 25.0, "tablet": DEFAULT_TABLET_MODEL, "heading": 0.0,
-                    "slide_threshold": 5.0, "press_on": 0.08, "press_off": 0.04, "no_pause": False}
+# defaults (and --tablet's, DEFAULT_TABLET_MODEL): the evdev walks (penwalk.simulate.evdev) take --steps
+# and --seed only.
+INTUOS2_DEFAULTS = {"path": "straight", "scale": 25.0, "heading": 0.0, "slide_threshold": 5.0, "press_on": 0.08,
+                    "press_off": 0.04, "no_pause": False}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -42,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     p.add_argument("--scale", type=float, default=only["scale"],
                    help="floor-plan scale: 1 tablet mm = N world mm (default 25)")
-    p.add_argument("--tablet", default=only["tablet"], metavar="MODEL", help="tablet model (%(default)s)")
+    p.add_argument("--tablet", default=DEFAULT_TABLET_MODEL, metavar="MODEL", help="tablet model (%(default)s)")
     p.add_argument("--heading", type=float, default=only["heading"], metavar="DEG",
                    help="initial heading, 0 = toward the top edge, + = counterclockwise")  # fmt: skip
     p.add_argument("--slide-threshold", type=float, default=only["slide_threshold"], metavar="MM",
@@ -78,10 +79,12 @@ def plan_outputs(args: argparse.Namespace) -> OutputPlan:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; 0 on success."""
-    given = [f"--{dest.replace('_', '-')}" for dest, default in INTUOS2_DEFAULTS.items()
+    defaults = {**INTUOS2_DEFAULTS, "tablet": DEFAULT_TABLET_MODEL}
+    given = [f"--{dest.replace('_', '-')}" for dest, default in defaults.items()
              if args.device != "intuos2" and getattr(args, dest) != default]  # fmt: skip
     if given:  # the evdev walks would leave them out without a word
-        raise ParameterError(f"{', '.join(given)}: options of the Intuos2 walk, not of --device {args.device}",
+        raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with the Intuos2 walk, "
+                             f"not with --device {args.device}",
                              hint=f"--device {args.device} takes --steps and --seed (docs/simulation.md)")
     plan = plan_outputs(args)
     if args.device != "intuos2":
