@@ -153,6 +153,8 @@ BAD_OPTIONS = [
     (["export", "{fp}", "--pelvis-height", "1e308"], "--pelvis-height must be >= 0 and <= 100"),
     (["export", "{fp}", "--fps", "1e308"], "--fps must be >= 1"),
     (["export", "{cap}", "--scale", "1e308"], "--scale must be > 0"),
+    # A take keeps its own scale and tablet: these were left out without a word.
+    (["export", "{fp}", "--scale", "50", "--tablet", "GD-0405-U"], "--scale, --tablet go with a capture, not with"),
     (["export", "{fp}", "--full-frame", "--calibration", "{bin}"], "not a calibration JSON"),
     (["export", "{fp}", "--full-frame", "--calibration", "{cap}"], "invalid JSON"),
     (["simulate", "-o", "{w}/s.hid", "--seed", "-1"], "--seed must be >= 0"),

@@ -33,6 +33,7 @@ from ..motion.keyframes import PELVIS_PHASE, Animation, KeyframeParams
 from ..run.fileio import OutputPlan
 from ..take.checks import check_take, motion_params, take_animation
 from ..take.footprints import Take, load_take
+from ..take.world import DEFAULT_SCALE
 from ._capture_args import add_capture_arguments, open_capture
 from ._takeopts import add_motion_arguments, motion_from_args, option_error, options_named
 
@@ -104,7 +105,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="3ds Max system unit for --maxscript/--stp: inches (default), feet, mm, cm, m",
     )
     p.add_argument(
-        "--scale", type=float, default=25.0, metavar="N", help="for a capture: 1 tablet mm = N world mm (default 25)"
+        "--scale", type=float, default=None, metavar="N", help="for a capture: 1 tablet mm = N world mm (default 25)"
     )
     p.add_argument(
         "--full-frame",
@@ -425,6 +426,16 @@ def plan_outputs(args: argparse.Namespace, full_frame: bool) -> tuple[dict[str, 
 
 def run(args: argparse.Namespace) -> int:
     """Check the outputs, load the take, validate the options, write the exports (all or none)."""
+    if args.take.lower().endswith((".json", ".npz")):  # a take keeps the scale and tablet it was recorded with
+        given = [option for option, value in (("--scale", args.scale), ("--tablet", args.tablet),
+                                              ("--device-index", args.device_index),
+                                              ("--description", args.description)) if value is not None]
+        if given:  # they would be left out without a word
+            raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with a capture, "
+                                 f"not with the take {args.take}",
+                                 hint="export the take's capture to segment it with them again")
+    if args.scale is None:
+        args.scale = DEFAULT_SCALE
     full_frame = bool(args.full_frame or args.samples or args.take.lower().endswith(".samples.npz"))
     if not args.take.lower().endswith((".json", ".npz")):
         open_capture(args.take, args)  # a capture: its device and tablet, refused early when unknown
