@@ -479,7 +479,8 @@ def _penwalk(args: list[str], **kwargs) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize("argv", [["devices", "--json"], ["decode", "CAPTURE"], ["bench", "--only", "decode",
-                                                                                   "--quick", "--json"]])
+                                                                                   "--quick", "--json"],
+                                  ["--version"], ["export", "--help"]])  # argparse dropped their write's error
 @pytest.mark.slow
 def test_stdout_full_or_closed_is_one_error_line(argv, capture):
     argv = [str(capture) if a == "CAPTURE" else a for a in argv]

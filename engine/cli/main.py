@@ -20,7 +20,7 @@ import importlib.util
 import os
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from .. import __version__
 from ..errors import OutputError, PenwalkError
@@ -52,6 +52,11 @@ class _Parser(argparse.ArgumentParser):
     value is a bad input like any other (docs/outputs.md, "Errors").  The subparsers are of this
     class too (``add_subparsers`` makes its parsers of the parent's class).
     """
+
+    def _print_message(self, message: str, file: Any = None) -> None:
+        # argparse's own drops an OSError: `penwalk --help >&-` would exit 0 having written nothing.
+        if message:
+            (file or sys.stderr).write(message)
 
     def error(self, message: str) -> NoReturn:
         verb = self.prog.removeprefix("penwalk").strip()
@@ -132,6 +137,14 @@ def _stdout_error(exc: OSError) -> OutputError:
                        hint="write to a file or a pipe that can take it (`> out.txt`)")
 
 
+def _help_not_written(exc: OSError) -> int:
+    """``--help`` or ``--version`` could not reach stdout: as a verb's output (a reader gone is no error)."""
+    if isinstance(exc, BrokenPipeError):
+        sys.stderr.close()
+        return 0
+    return _report(_stdout_error(exc))
+
+
 def _report(exc: PenwalkError, verb: str | None = None) -> int:
     print(f"penwalk: error: {exc}", file=sys.stderr)
     # Every error comes with a hint; one raised without its own points to the verb's options.
@@ -144,7 +157,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``penwalk`` command line; returns the exit status."""
     _guard_standard_streams()
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit:  # --help, --version (or a refusal): what they printed must reach stdout
+        try:
+            sys.stdout.flush()
+        except OSError as exc:
+            return _help_not_written(exc)
+        raise
+    except OSError as exc:  # their write to stdout failed (a closed stdout)
+        return _help_not_written(exc)
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return 2
