@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from penwalk.cli.main import main
@@ -152,6 +153,8 @@ BAD_OPTIONS = [
     (["export", "{fp}", "--pelvis-height", "1e308"], "--pelvis-height must be >= 0 and <= 100"),
     (["export", "{fp}", "--fps", "1e308"], "--fps must be >= 1"),
     (["export", "{cap}", "--scale", "1e308"], "--scale must be > 0"),
+    # A take keeps its own scale and tablet: these were left out without a word.
+    (["export", "{fp}", "--scale", "50", "--tablet", "GD-0405-U"], "--scale, --tablet go with a capture, not with"),
     (["export", "{fp}", "--full-frame", "--calibration", "{bin}"], "not a calibration JSON"),
     (["export", "{fp}", "--full-frame", "--calibration", "{cap}"], "invalid JSON"),
     (["simulate", "-o", "{w}/s.hid", "--seed", "-1"], "--seed must be >= 0"),
@@ -159,6 +162,19 @@ BAD_OPTIONS = [
     (["simulate", "-o", "{w}/s.hid", "--press-on", "0.5"], "press_on <= 0.42"),
     (["simulate", "-o", "{w}/s.hid", "--steps", "100000000000000000000000"], "--steps must be >= 1 and <= 100000"),
     (["record", "-o", "{out}", "--no-window", "--duration", "inf"], "--duration must be > 0"),
+    # Options of one input with another's were left out without a word (the page served, -d unread).
+    (["record", "-o", "{out}", "--no-window", "--web", "--port", "0", "--duration", "0.2", "-d", "{cap}", "--grab"],
+     "-d, --grab go with a device, not with --web"),
+    (["record", "-o", "{out}", "--no-window", "-d", "{w}/no-such-tablet", "--port", "0"],
+     "--port goes with --web, which is not given"),
+    # Checked before the tablet is opened (it was not checked at all: NaN measured forever).
+    (["bench", "--device", "{w}/no-such-tablet", "--seconds", "nan"], "--seconds must be > 0 and <= 604800"),
+    (["bench", "--only", "nope"], "unknown benchmark nope; known: "),  # it had no hint line
+    # 1000 / 1e-320 tablet mm per world metre is inf: the walk's positions were NaN (a traceback).
+    (["simulate", "-o", "{w}/s.hid", "--scale", "1e-320"], "scale 1e-320 is too small"),
+    # The evdev walks go straight up the device whatever --path said, without a word.
+    (["simulate", "-o", "{w}/s.evemu", "--device", "touch", "--path", "curve", "--no-pause"],
+     "--path, --no-pause go with the Intuos2 walk, not with --device touch"),
     # Options in range one by one but not together (the ankle below the leg), refused before a take runs,
     # on every verb that takes them; export checks them against the take's own legs.
     (["replay", "{cap}", "-o", "{out}", "--no-window", "--leg-length", "0.3", "--ankle-height", "0.9"],
@@ -555,3 +571,113 @@ def test_a_pointer_log_of_a_machine_up_for_years_replays(tmp_path, capsys):
     log.write_text("".join(shifted))
     assert main(["replay", str(log), "--no-window", "-o", str(tmp_path / "again")]) == 0, capsys.readouterr().err
     assert len(load_take(tmp_path / "again.footprints.json").footprints) == 4
+
+# --- a take in range whose motion's maths overflowed ----------------------------------------------------------------
+
+
+def test_a_take_of_minutes_long_steps_or_tiny_legs_exports(work, capsys):
+    """The pelvis's sway (gait.sway_share) overflowed math.cosh: a traceback instead of the exports."""
+    take = json.loads((work / "walk.footprints.json").read_text())
+    for fp in take["footprints"]:  # each footprint held 3000 times as long: steps of half an hour
+        fp["start"], fp["end"] = fp["start"] * 3000, fp["end"] * 3000
+    for pause in take["pauses"]:
+        pause["start"], pause["end"] = pause["start"] * 3000, pause["end"] * 3000
+    take["duration"] *= 3000
+    (work / "slow.footprints.json").write_text(json.dumps(take))
+    assert main(["export", str(work / "slow.footprints.json"), "--keyframes", str(work / "slow.json")]) == 0
+    assert main(["export", str(work / "walk.footprints.json"), "--leg-length", "1e-6", "--keyframes",
+                 str(work / "tiny.json")]) == 0  # fmt: skip
+    assert "Traceback" not in capsys.readouterr().err
+
+
+
+def test_a_take_recording_a_leg_past_the_longest_is_refused(work, capsys):
+    """params.leg_length_m 1e160 overflowed the knee's law of cosines (ik.solve_leg): a traceback."""
+    take = json.loads((work / "walk.footprints.json").read_text())
+    take["params"]["leg_length_m"] = 1e160
+    (work / "long.footprints.json").write_text(json.dumps(take))
+    line = refused(["export", work / "long.footprints.json", "--gltf", work / "long.glb"], work, capsys)
+    assert "the take's params: KeyframeParams.leg_length_m must be > 0 and <= 100, not 1e+160" in line
+
+
+# --- the files a run reads beside its input, and the inputs of --character ------------------------------------------
+
+
+def _edits(work: Path, stem: str) -> Path:
+    """``STEM.edits.json`` moving the take's second footprint (docs/edits.md)."""
+    second = load_take(work / "walk.footprints.json").footprints[1]
+    path = work / f"{stem}.edits.json"
+    path.write_text(json.dumps({"format": "penwalk.edits", "version": 1, "edits": [
+        {"op": "move", "foot": second.foot, "start": second.start, "x_mm": 150.0, "y_mm": 100.0}]}))
+    return path
+
+
+def test_the_edits_a_run_applies_are_never_one_of_its_outputs(work, capsys):
+    """--force replaced the edits file export and replay had just applied with a keyframes or footprints JSON."""
+    edits = _edits(work, "walk")
+    line = refused(["export", work / "walk.footprints.json", "--keyframes", edits, "--force"], work, capsys)
+    assert f"--keyframes {edits} would overwrite the input {edits}" in line
+    line = refused(["replay", work / "walk.hid", "--no-window", "--footprints", edits, "--force"], work, capsys)
+    assert f"--footprints {edits} is the take's footstep edits {edits}" in line
+    # Not applied (--no-edits), the file is an ordinary output: --force replaces it.
+    assert main(["export", str(work / "walk.footprints.json"), "--keyframes", str(edits), "--force",
+                 "--no-edits"]) == 0  # fmt: skip
+
+
+def _glb(doc: object, cut: int = 0) -> bytes:
+    chunk = json.dumps(doc).encode()
+    chunk += b" " * (-len(chunk) % 4)
+    data = b"glTF" + (2).to_bytes(4, "little") + (20 + len(chunk)).to_bytes(4, "little")
+    data += len(chunk).to_bytes(4, "little") + b"JSON" + chunk
+    return data[:len(data) - cut]
+
+
+BAD_CHARACTERS = {  # name -> (content, what the error line says)
+    "a list": (b"[]", "its JSON is not an object"),
+    "nodes a text": (b'{"nodes": "abc"}', "nodes is not a list of objects"),
+    "nodes numbers": (b'{"nodes": [1, 2]}', "nodes is not a list of objects"),
+    "a name a number": (b'{"nodes": [{"name": 5}]}', "nodes[0].name is not a text"),
+    "its own child": (b'{"nodes": [{"name": "a", "children": [0]}]}', "nodes[0].children is not a list of"),
+    "a child out of range": (b'{"nodes": [{"children": [7]}]}', "nodes[0].children is not a list of"),
+    "translation of 1": (b'{"nodes": [{"name": "a", "translation": [1]}]}', "nodes[0].translation is not 3 numbers"),
+    "rotation NaN": (b'{"nodes": [{"rotation": [NaN, 0, 0, 1]}]}', "NaN is not a JSON number"),
+    "skins a dict": (b'{"nodes": [], "skins": {"a": 1}}', "skins is not a list of objects"),
+    "joints out of range": (b'{"nodes": [{}], "skins": [{"joints": [3]}]}', "a skin's joints are not a list"),
+    "deep": (b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_CHARACTERS))
+def test_a_malformed_gltf_character_is_one_line_naming_it(work, capsys, case):
+    content, message = BAD_CHARACTERS[case]
+    (work / "hero.gltf").write_bytes(content)
+    line = refused(["export", work / "walk.footprints.json", "--character", work / "hero.gltf", "--keyframes",
+                    work / "k.json"], work, capsys)  # fmt: skip
+    assert f"--character {work / 'hero.gltf'}: cannot read its skeleton (" in line and message in line
+
+
+def test_a_glb_character_cut_off_or_a_directory_is_refused(work, capsys):
+    (work / "hero.glb").write_bytes(_glb({"nodes": []}, cut=3))
+    line = refused(["replay", work / "walk.hid", "-o", work / "t", "--no-window", "--character", work / "hero.glb"],
+                   work, capsys)  # fmt: skip
+    assert "the GLB is cut off or damaged: its header says" in line
+    (work / "adir.glb").mkdir()
+    line = refused(["export", work / "walk.footprints.json", "--character", work / "adir.glb", "--keyframes",
+                    work / "k.json"], work, capsys)  # fmt: skip
+    assert f"--character {work / 'adir.glb'}: is a directory, not a character file" in line
+
+
+def test_a_full_frame_export_refuses_the_samples_of_another_take(work, capsys):
+    """No sample of the take's pens gave both feet empty tracks: a traceback ("no keys to evaluate")."""
+    simulate_walk(path="straight", steps=4, seed=1).write(work / "other.hid")  # other pens (other serials)
+    for stem in ("walk", "other"):
+        assert main(["replay", str(work / f"{stem}.hid"), "-o", str(work / f"{stem}-ff"), "--no-window",
+                     "--full-frame"]) == 0  # fmt: skip
+    line = refused(["export", work / "walk-ff.footprints.json", "--full-frame", "--samples",
+                    work / "other-ff.samples.npz", "--keyframes", work / "k.json"], work, capsys)  # fmt: skip
+    assert f"{work / 'other-ff.samples.npz'}: not one position of the take's pens (" in line
+    np.save(work / "bare.npy", np.zeros(3))  # one array, not an .npz: np.load gave the array (a traceback)
+    (work / "bare.npy").rename(work / "bare.samples.npz")
+    line = refused(["export", work / "walk-ff.footprints.json", "--full-frame", "--samples",
+                    work / "bare.samples.npz", "--keyframes", work / "k.json"], work, capsys)  # fmt: skip
+    assert "not a penwalk sample table (one .npy array, not an .npz of arrays)" in line
