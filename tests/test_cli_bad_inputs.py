@@ -585,9 +585,16 @@ def test_a_take_of_minutes_long_steps_or_tiny_legs_exports(work, capsys):
     take["duration"] *= 3000
     (work / "slow.footprints.json").write_text(json.dumps(take))
     assert main(["export", str(work / "slow.footprints.json"), "--keyframes", str(work / "slow.json")]) == 0
-    assert main(["export", str(work / "walk.footprints.json"), "--leg-length", "1e-6", "--keyframes",
-                 str(work / "tiny.json")]) == 0  # fmt: skip
+    assert main(["export", str(work / "walk.footprints.json"), "--leg-length", "0.001", "--keyframes",
+                 str(work / "tiny.json")]) == 0  # fmt: skip  (the shortest leg: legs.MIN_LEG_LENGTH_M)
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_leg_shorter_than_the_shortest_is_refused(work, capsys):
+    """--leg-length 1e-320 was in range (> 0): its squares underflowed to NaN rotations."""
+    line = refused(["export", work / "walk.footprints.json", "--leg-length", "1e-320", "--gltf", work / "t.glb"],
+                   work, capsys)
+    assert "--leg-length must be >= 0.001 and <= 100" in line
 
 
 
@@ -597,7 +604,7 @@ def test_a_take_recording_a_leg_past_the_longest_is_refused(work, capsys):
     take["params"]["leg_length_m"] = 1e160
     (work / "long.footprints.json").write_text(json.dumps(take))
     line = refused(["export", work / "long.footprints.json", "--gltf", work / "long.glb"], work, capsys)
-    assert "the take's params: KeyframeParams.leg_length_m must be > 0 and <= 100, not 1e+160" in line
+    assert "the take's params: KeyframeParams.leg_length_m must be >= 0.001 and <= 100, not 1e+160" in line
 
 
 # --- the files a run reads beside its input, and the inputs of --character ------------------------------------------

@@ -148,8 +148,10 @@ def test_local_rotations_of_a_shared_rotation_are_the_transposes():
 
 
 def test_leg_model_refuses_bad_values():
-    with pytest.raises(ValueError, match="LegModel.leg_length_m must be > 0"):
-        LegModel(leg_length_m=0.0)
+    for metres in (0.0, 1e-320, 100.5, math.nan):  # outside legs.MIN_LEG_LENGTH_M..MAX_LEG_LENGTH_M
+        with pytest.raises(ValueError, match=r"LegModel.leg_length_m must be >= 0.001 and <= 100"):
+            LegModel(leg_length_m=metres)
+    assert LegModel(leg_length_m=0.001).leg_length_m == 0.001
     with pytest.raises(ValueError, match="LegModel.thigh_fraction"):
         LegModel(thigh_fraction=1.0)
     with pytest.raises(ValueError, match="LegModel.hip_width_m"):

@@ -24,7 +24,7 @@ from typing import Any, Final
 
 from ..errors import InputFileError, ParameterError
 from ..formats.input_files import check_input, input_error, open_input
-from ..motion.legs import MAX_LEG_LENGTH_M
+from ..motion.legs import MAX_LEG_LENGTH_M, MIN_LEG_LENGTH_M
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ RANGES: Final[dict[str, Range]] = {
     "fps": Range(1, 1000, "frames per second"),
     "pelvis_height": Range(0, 100, "metres"),
     "lift": Range(0, 10, "metres"),
-    "leg_length": Range(0, MAX_LEG_LENGTH_M, "metres", lo_open=True),
+    "leg_length": Range(MIN_LEG_LENGTH_M, MAX_LEG_LENGTH_M, "metres"),
     "slide_threshold": Range(0, 1000, "tablet mm", lo_open=True),
     "duration": Range(0, 604_800, "seconds", lo_open=True),
     "seconds": Range(0, 604_800, "seconds", lo_open=True),

@@ -67,7 +67,7 @@ from .gait import (
     transition_gaits,
 )
 from .keyfit import POSE_TOLERANCE, fit_keys
-from .legs import MAX_LEG_LENGTH_M, LegModel, hip_positions, hip_to_foot, max_hip_height
+from .legs import LEG_LENGTH_RULE, LegModel, hip_positions, hip_to_foot, leg_length_ok, max_hip_height
 
 FEET = ("left", "right")
 
@@ -202,7 +202,7 @@ class KeyframeParams:
             ("pelvis_phase", 0 <= self.pelvis_phase <= 1, "must be between 0 and 1"),
             ("pelvis_weight", self.pelvis_weight is None or 0 <= self.pelvis_weight <= 1, "must be between 0 and 1"),
             ("fps", self.fps > 0 and math.isfinite(self.fps), "must be > 0"),
-            ("leg_length_m", 0 < self.leg_length_m <= MAX_LEG_LENGTH_M, f"must be > 0 and <= {MAX_LEG_LENGTH_M:g}"),
+            ("leg_length_m", leg_length_ok(self.leg_length_m), LEG_LENGTH_RULE),
             ("hip_width_m", self.hip_width_m >= 0 and math.isfinite(self.hip_width_m), "must be >= 0"),
             ("pelvis_height_m", isinstance(self.pelvis_height_m, int | float) and math.isfinite(self.pelvis_height_m),
              "must be a finite number"),

@@ -27,9 +27,18 @@ REACH_FRACTION = 0.99
 
 LEG_NAMES = ("left", "right")
 
+MIN_LEG_LENGTH_M = 0.001
+"""The shortest leg, metres (a figure a millimetre tall still walks; far shorter ones lost the
+knee's law of cosines to underflow: NaN rotations at 1e-320 m)."""
 MAX_LEG_LENGTH_M = 100.0
 """The longest leg, metres: ``--leg-length``'s bound and a take's (its squares, the knee's law of
 cosines, stay far from overflow; docs/cli.md, "Option ranges")."""
+LEG_LENGTH_RULE = f"must be >= {MIN_LEG_LENGTH_M:g} and <= {MAX_LEG_LENGTH_M:g}"
+
+
+def leg_length_ok(metres: object) -> bool:
+    """Whether ``metres`` is a leg length the motion takes (a number in MIN_LEG_LENGTH_M..MAX_LEG_LENGTH_M)."""
+    return isinstance(metres, int | float) and MIN_LEG_LENGTH_M <= metres <= MAX_LEG_LENGTH_M
 
 STANDING_KNEE_FLEX_DEG = 20.0
 """The knee flexion of the figure's standing pelvis height (``LegModel.standing_hip_height_m``).
@@ -66,7 +75,7 @@ class LegModel:
 
     Raises:
         ValueError: a length that is not a positive finite number (hip width may be 0), a leg
-            longer than ``MAX_LEG_LENGTH_M``.
+            outside ``MIN_LEG_LENGTH_M``..``MAX_LEG_LENGTH_M``.
     """
 
     leg_length_m: float = 0.9
@@ -74,9 +83,8 @@ class LegModel:
     thigh_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.leg_length_m, int | float) and 0 < self.leg_length_m <= MAX_LEG_LENGTH_M):
-            raise ValueError(f"LegModel.leg_length_m must be > 0 and <= {MAX_LEG_LENGTH_M:g}, "
-                             f"not {self.leg_length_m!r}")
+        if not leg_length_ok(self.leg_length_m):
+            raise ValueError(f"LegModel.leg_length_m {LEG_LENGTH_RULE}, not {self.leg_length_m!r}")
         if not (isinstance(self.hip_width_m, int | float) and math.isfinite(self.hip_width_m)
                 and self.hip_width_m >= 0):  # fmt: skip
             raise ValueError(f"LegModel.hip_width_m must be >= 0, not {self.hip_width_m!r}")
