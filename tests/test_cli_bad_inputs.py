@@ -167,6 +167,8 @@ BAD_OPTIONS = [
      "-d, --grab go with a device, not with --web"),
     (["record", "-o", "{out}", "--no-window", "-d", "{w}/no-such-tablet", "--port", "0"],
      "--port goes with --web, which is not given"),
+    (["record", "-o", "{out}", "--no-window", "-d", "{w}/no-such-tablet", "--host", "127.0.0.1"],  # the default
+     "--host goes with --web, which is not given"),
     # Checked before the tablet is opened (it was not checked at all: NaN measured forever).
     (["bench", "--device", "{w}/no-such-tablet", "--seconds", "nan"], "--seconds must be > 0 and <= 604800"),
     (["bench", "--only", "nope"], "unknown benchmark nope; known: "),  # it had no hint line

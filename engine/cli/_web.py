@@ -40,10 +40,11 @@ def add_web_arguments(p: argparse.ArgumentParser) -> None:
     """``--web``, ``--host``, ``--port`` of ``penwalk record``."""
     p.add_argument("--web", action="store_true",
                    help="record from a browser on a touch screen: serve the floor plan page (penwalk.web)")
-    p.add_argument("--host", default=DEFAULT_HOST, metavar="ADDR",
+    # None when not given (DEFAULT_HOST/PORT then): record refuses either typed without --web, the default too.
+    p.add_argument("--host", metavar="ADDR",
                    help=f"with --web: address to serve on (default {DEFAULT_HOST}, this machine only; "
                         "0.0.0.0 for a phone or tablet on the same network)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT, metavar="N",
+    p.add_argument("--port", type=int, metavar="N",
                    help=f"with --web: TCP port (default {DEFAULT_PORT}; 0 = any free port)")
 
 
@@ -94,17 +95,19 @@ def run_web(args: argparse.Namespace) -> int:
     from ._run import plan_take_outputs
     from .record import _disk_full_error
 
-    if not 0 <= args.port <= 65535:
-        raise ParameterError(f"--port must be 0..65535, not {args.port}")
+    host = DEFAULT_HOST if args.host is None else args.host
+    port = DEFAULT_PORT if args.port is None else args.port
+    if not 0 <= port <= 65535:
+        raise ParameterError(f"--port must be 0..65535, not {port}")
     feet = web_feet(args.feet)
     config = _with_feet(config_from_args(args, capture_suffix=POINTER_LOG_SUFFIX), feet)
     plan = plan_take_outputs(config, args, inputs=[args.floorplan])  # before the server is even started
     log_path = config.path(POINTER_LOG_SUFFIX)
     assert log_path is not None  # -o is required
     try:
-        sock = bind_socket(args.host, args.port)
+        sock = bind_socket(host, port)
     except OSError as exc:
-        raise ParameterError(f"--host {args.host} --port {args.port}: cannot serve there ({exc.strerror or exc})",
+        raise ParameterError(f"--host {host} --port {port}: cannot serve there ({exc.strerror or exc})",
                              hint="pick another --port (0 = any free one) or an address of this machine") from None
     spec = virtual_tablet()
     server = WebServer(sock, token=secrets.token_urlsafe(18), floorplan=args.floorplan, page_config={

@@ -29,7 +29,7 @@ from . import _evdevcli
 from ._blender import add_blender_argument
 from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, config_from_args, warn_unknown_left_serial
-from ._web import DEFAULT_HOST, DEFAULT_PORT, add_web_arguments
+from ._web import add_web_arguments
 
 # The system call the capture is written with (tests swap in one that fills the disk).
 capture_write = os.write
@@ -103,8 +103,7 @@ def check_input_options(args: argparse.Namespace) -> None:
                                  "--web (the page is the take's input)",
                                  hint="leave them out with --web, or leave --web out to record from the device")
     else:
-        web = (("--host", args.host != DEFAULT_HOST), ("--port", args.port != DEFAULT_PORT))
-        given = [option for option, changed in web if changed]
+        given = [option for option, value in (("--host", args.host), ("--port", args.port)) if value is not None]
         if given:
             raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with --web, "
                                  "which is not given",
