@@ -169,6 +169,9 @@ BAD_OPTIONS = [
      "--port goes with --web, which is not given"),
     (["record", "-o", "{out}", "--no-window", "-d", "{w}/no-such-tablet", "--host", "127.0.0.1"],  # the default
      "--host goes with --web, which is not given"),
+    # Options that only work with another were left out without a word.
+    (["replay", "{cap}", "-o", "{out}", "--no-window", "--keep-window"], "--keep-window keeps the window open"),
+    (["demo", "-o", "{out}", "--no-window", "--screenshot-view", "3d"], "--screenshot-view goes with --screenshot"),
     # Checked before the tablet is opened (it was not checked at all: NaN measured forever).
     (["bench", "--device", "{w}/no-such-tablet", "--seconds", "nan"], "--seconds must be > 0 and <= 604800"),
     (["bench", "--only", "nope"], "unknown benchmark nope; known: "),  # it had no hint line

@@ -386,7 +386,7 @@ def _write_exports(session: TakeSession, args: Any) -> None:
         from ..view.window import render_screenshot
 
         render_screenshot(session, args.screenshot, floorplan=args.floorplan,
-                          view=getattr(args, "screenshot_view", "board"))
+                          view=getattr(args, "screenshot_view", None) or "board")
 
 
 def check_summary(take: Any) -> str:

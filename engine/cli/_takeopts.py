@@ -55,7 +55,7 @@ def add_take_arguments(p: argparse.ArgumentParser, *, output_required: bool = Tr
                    help="keep the window open when the take ends, to fix footsteps in it (docs/edits.md); "
                         "Esc saves the take and closes it")
     p.add_argument("--screenshot", metavar="F.png", help="render the take's final frame to a PNG (name ends in .png)")
-    p.add_argument("--screenshot-view", choices=("board", "3d"), default="board",
+    p.add_argument("--screenshot-view", choices=("board", "3d"),  # None when not given: board (_run)
                    help="what --screenshot shows: the board with the take framed (default) or the 3D preview "
                         "(V in the window); both render headless")
 
@@ -230,6 +230,10 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> TakeConfig:
     Raises:
         ParameterError: naming the option that is out of range.
     """
+    # Options that only work with another: refused rather than left out without a word.
+    _check(not (args.keep_window and args.no_window), "--keep-window keeps the window open, and --no-window has none")
+    _check(args.screenshot_view is None or bool(args.screenshot),
+           "--screenshot-view goes with --screenshot, which is not given")
     apply_character(args)  # its legs set --leg-length and --hip-width where not given
     _check(0 < args.press_on <= 1, f"--press-on must be in (0, 1], not {args.press_on}")
     _check(0 < args.press_off <= args.press_on,
