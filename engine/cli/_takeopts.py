@@ -232,8 +232,11 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> TakeConfig:
     """
     # Options that only work with another: refused rather than left out without a word.
     _check(not (args.keep_window and args.no_window), "--keep-window keeps the window open, and --no-window has none")
-    _check(args.screenshot_view is None or bool(args.screenshot),
-           "--screenshot-view goes with --screenshot, which is not given")
+    from ._validate import refuse_given
+
+    if not args.screenshot:
+        refuse_given(["--screenshot-view"] if args.screenshot_view is not None else [],
+                     "--screenshot, which is not given", hint="add --screenshot F.png, or leave --screenshot-view out")
     apply_character(args)  # its legs set --leg-length and --hip-width where not given
     _check(0 < args.press_on <= 1, f"--press-on must be in (0, 1], not {args.press_on}")
     _check(0 < args.press_off <= args.press_on,

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -88,8 +89,21 @@ SPEED_RANGE: Final = Range(0.01, 1000, "times the recorded speed")
 INPUT_FILES: Final = {"capture": "capture", "take": "take or capture", "samples": "sample table"}
 
 
-def _option(dest: str) -> str:
+def option_name(dest: str) -> str:
+    """The option of an argparse destination: ``slide_threshold`` -> ``--slide-threshold``."""
     return "--" + dest.replace("_", "-")
+
+
+def refuse_given(given: Sequence[str], goes_with: str, hint: str) -> None:
+    """Refuse options given where they do nothing (left out, they would be dropped without a word).
+
+    ``refuse_given(["--scale", "--tablet"], "a capture", ...)`` says "--scale, --tablet go with a capture".
+
+    Raises:
+        ParameterError: when ``given`` names any.
+    """
+    if given:
+        raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with {goes_with}", hint=hint)
 
 
 def check_range(dest: str, value: Any) -> None:
@@ -97,8 +111,8 @@ def check_range(dest: str, value: Any) -> None:
     rule = RANGES[dest]
     if not rule.contains(value):
         shown = f"{value:g}" if isinstance(value, float) else str(value)
-        raise ParameterError(f"{_option(dest)} must be {rule.describe()} ({rule.unit}), not {shown}",
-                             hint=f"see `penwalk VERB --help`; {_option(dest)} is {rule.unit}")
+        raise ParameterError(f"{option_name(dest)} must be {rule.describe()} ({rule.unit}), not {shown}",
+                             hint=f"see `penwalk VERB --help`; {option_name(dest)} is {rule.unit}")
 
 
 def check_speed(text: str) -> float:

@@ -36,6 +36,7 @@ from ..take.footprints import Take, load_take
 from ..take.world import DEFAULT_SCALE
 from ._capture_args import add_capture_arguments, open_capture
 from ._takeopts import add_motion_arguments, motion_from_args, option_error, options_named
+from ._validate import option_name, refuse_given
 
 DEFAULT_UNITS: Final = "inches"
 # Takes with at least this many footprints count as "long": the progress bar shows.
@@ -427,13 +428,10 @@ def plan_outputs(args: argparse.Namespace, full_frame: bool) -> tuple[dict[str, 
 def run(args: argparse.Namespace) -> int:
     """Check the outputs, load the take, validate the options, write the exports (all or none)."""
     if args.take.lower().endswith((".json", ".npz")):  # a take keeps the scale and tablet it was recorded with
-        given = [option for option, value in (("--scale", args.scale), ("--tablet", args.tablet),
-                                              ("--device-index", args.device_index),
-                                              ("--description", args.description)) if value is not None]
-        if given:  # they would be left out without a word
-            raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with a capture, "
-                                 f"not with the take {args.take}",
-                                 hint="export the take's capture to segment it with them again")
+        refuse_given([option_name(dest) for dest in ("scale", "tablet", "device_index", "description")
+                      if getattr(args, dest) is not None],
+                     f"a capture, not with the take {args.take}",
+                     hint="export the take's capture to segment it with them again")
     if args.scale is None:
         args.scale = DEFAULT_SCALE
     full_frame = bool(args.full_frame or args.samples or args.take.lower().endswith(".samples.npz"))

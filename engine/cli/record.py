@@ -29,6 +29,7 @@ from . import _evdevcli
 from ._blender import add_blender_argument
 from ._run import add_output_arguments, plan_take_outputs, run_take_command
 from ._takeopts import add_take_arguments, config_from_args, warn_unknown_left_serial
+from ._validate import option_name, refuse_given
 from ._web import add_web_arguments
 
 # The system call the capture is written with (tests swap in one that fills the disk).
@@ -97,17 +98,13 @@ def check_input_options(args: argparse.Namespace) -> None:
             ``--port`` without it.
     """
     if args.web:
-        given = [option for dest, option in _DEVICE_OPTIONS.items() if getattr(args, dest) not in (None, False)]
-        if given:
-            raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with a device, not with "
-                                 "--web (the page is the take's input)",
-                                 hint="leave them out with --web, or leave --web out to record from the device")
+        refuse_given([option for dest, option in _DEVICE_OPTIONS.items() if getattr(args, dest) not in (None, False)],
+                     "a device, not with --web (the page is the take's input)",
+                     hint="leave them out with --web, or leave --web out to record from the device")
     else:
-        given = [option for option, value in (("--host", args.host), ("--port", args.port)) if value is not None]
-        if given:
-            raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with --web, "
-                                 "which is not given",
-                                 hint="add --web to record from a page on a touch screen (docs/web.md)")
+        refuse_given([option_name(dest) for dest in ("host", "port") if getattr(args, dest) is not None],
+                     "--web, which is not given",
+                     hint="add --web to record from a page on a touch screen (docs/web.md)")
 
 
 def run(args: argparse.Namespace) -> int:

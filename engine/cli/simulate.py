@@ -17,13 +17,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import OutputError, ParameterError
+from ..errors import OutputError
 from ..formats.evemu import SUFFIX as EVEMU_SUFFIX
 from ..run.fileio import OutputPlan, check_output_name
 from ..simulate.evdev import DEVICES
 from ..simulate.intuos import PATHS, simulate_walk, truth_path_for
 from ..tablets import DEFAULT_TABLET_MODEL
 from . import _evdevcli
+from ._validate import option_name, refuse_given
 
 HID_SUFFIX = ".hid"  # a hid-recorder capture (sources.formats: hid-recorder)
 
@@ -80,12 +81,10 @@ def plan_outputs(args: argparse.Namespace) -> OutputPlan:
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; 0 on success."""
     defaults = {**INTUOS2_DEFAULTS, "tablet": DEFAULT_TABLET_MODEL}
-    given = [f"--{dest.replace('_', '-')}" for dest, default in defaults.items()
-             if args.device != "intuos2" and getattr(args, dest) != default]  # fmt: skip
-    if given:  # the evdev walks would leave them out without a word
-        raise ParameterError(f"{', '.join(given)} {'go' if len(given) > 1 else 'goes'} with the Intuos2 walk, "
-                             f"not with --device {args.device}",
-                             hint=f"--device {args.device} takes --steps and --seed (docs/simulation.md)")
+    refuse_given([option_name(dest) for dest, default in defaults.items()
+                  if args.device != "intuos2" and getattr(args, dest) != default],
+                 f"the Intuos2 walk, not with --device {args.device}",
+                 hint=f"--device {args.device} takes --steps and --seed (docs/simulation.md)")
     plan = plan_outputs(args)
     if args.device != "intuos2":
         return _evdevcli.simulate(args, plan)
