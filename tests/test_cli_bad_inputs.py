@@ -191,6 +191,12 @@ BAD_OPTIONS = [
     (["export", "{fp}", "--leg-length", "0.3", "--ankle-height", "0.9"], "the legs are 0.3 m (--leg-length)"),
     (["export", "{fp}", "--full-frame", "--foot", "roll", "--ankle-height", "0.05"],
      "the motion options (--ankle-height, --foot) go with keyframe exports, not with --full-frame"),
+    # A format's own options with no output of that format were left out without a word.
+    (["export", "{fp}", "--gltf", "{w}/t.glb", "--units", "cm"], "--units goes with --maxscript or --stp"),
+    (["export", "{fp}", "--gltf", "{w}/t.glb", "--units", "inches"], "--units goes with"),  # the default's value
+    (["export", "{fp}", "--maxscript", "{w}/t.ms", "--indent", "2"], "--indent goes with --keyframes"),
+    (["export", "{fp}", "--keyframes", "{w}/t.json", "--no-rig"], "--no-rig goes with --gltf"),
+    (["export", "{fp}", "--bvh", "{w}/t.bvh", "--rig"], "--rig goes with --gltf"),
 ]
 
 
@@ -693,3 +699,14 @@ def test_a_full_frame_export_refuses_the_samples_of_another_take(work, capsys):
     line = refused(["export", work / "walk-ff.footprints.json", "--full-frame", "--samples",
                     work / "bare.samples.npz", "--keyframes", work / "k.json"], work, capsys)  # fmt: skip
     assert "not a penwalk sample table (one .npy array, not an .npz of arrays)" in line
+
+
+def test_a_formats_own_options_still_work_with_its_output(work, capsys):
+    fp = str(work / "walk.footprints.json")
+    argv = ["export", fp, "--maxscript", str(work / "t.ms"), "--units", "cm", "--keyframes",
+            str(work / "t.json"), "--indent", "2", "--gltf", str(work / "t.glb"), "--no-rig"]
+    assert main(argv) == 0, capsys.readouterr().err
+    assert 'pwUnitName = "cm"' in (work / "t.ms").read_text()  # the unit given reached the MAXScript
+    assert (work / "t.json").read_text().startswith('{\n  "')  # indented by 2
+    # The default exports write every format: their options stay accepted without an output named.
+    assert main(["export", fp, "--units", "mm", "--indent", "1", "--no-rig", "--force"]) == 0

@@ -61,7 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="with --gltf F.gltf: write the buffer to a side-car F.bin instead of embedding it",
     )
-    p.add_argument("--rig", action=argparse.BooleanOptionalAction, default=True,
+    p.add_argument("--rig", action=argparse.BooleanOptionalAction, default=None,
                    help="the glTF also holds a skinned two-leg figure posed on the targets (default; --no-rig: "
                         "the three target nodes only)")  # fmt: skip
     p.add_argument("--indent", type=int, default=None, metavar="N",
@@ -101,7 +101,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_motion_arguments(p)
     p.add_argument(
         "--units",
-        default=DEFAULT_UNITS,
+        default=None,
         metavar="U",
         help="3ds Max system unit for --maxscript/--stp: inches (default), feet, mm, cm, m",
     )
@@ -422,7 +422,27 @@ def plan_outputs(args: argparse.Namespace, full_frame: bool) -> tuple[dict[str, 
             plan.add(path, "export")
     if args.gltf_bin and Path(outputs["gltf"]).suffix.lower() == ".gltf":
         plan.add(Path(outputs["gltf"]).with_suffix(".bin"), "--gltf-bin")
+    _refuse_unused_format_options(args, outputs)
     return outputs, plan
+
+
+# An output format's own options, and the outputs that read them: given without one, they would do nothing.
+_FORMAT_OPTIONS: Final = (("units", ("maxscript", "stp"), "--maxscript or --stp"),
+                          ("indent", ("keyframes",), "--keyframes"),
+                          ("rig", ("gltf",), "--gltf"))  # fmt: skip
+
+
+def _refuse_unused_format_options(args: argparse.Namespace, outputs: dict[str, str]) -> None:
+    """Refuse ``--units``, ``--indent`` or ``--[no-]rig`` when no output of this run reads it.
+
+    Raises:
+        ParameterError: naming the option and the outputs it goes with.
+    """
+    for dest, kinds, goes_with in _FORMAT_OPTIONS:
+        if getattr(args, dest) is not None and not any(kind in outputs for kind in kinds):
+            option = "--no-rig" if args.rig is False and dest == "rig" else option_name(dest)
+            refuse_given([option], goes_with, hint=f"add {goes_with.split()[0]} F to write that output, or leave "
+                                                   f"{option} out (the default exports write every format)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -491,13 +511,13 @@ def run(args: argparse.Namespace) -> int:
             take,
             outputs,
             params,
-            units=args.units,
+            units=DEFAULT_UNITS if args.units is None else args.units,
             gltf_bin=args.gltf_bin,
             progress=progress,
             where=args.take,
             animation=animation,
             source=extra_source,
-            rig=args.rig,
+            rig=args.rig is not False,
             indent=args.indent,
             bake=args.bake,
         )
