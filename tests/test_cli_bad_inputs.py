@@ -180,6 +180,8 @@ BAD_OPTIONS = [
     # The evdev walks go straight up the device whatever --path said, without a word.
     (["simulate", "-o", "{w}/s.evemu", "--device", "touch", "--path", "curve", "--no-pause"],
      "--path, --no-pause go with the Intuos2 walk, not with --device touch"),
+    (["simulate", "-o", "{w}/s.evemu", "--device", "pen-evdev", "--scale", "25", "--tablet", "XD-0912-U"],
+     "--scale, --tablet go with the Intuos2 walk, not with --device pen-evdev"),  # the defaults' values, typed
     # Options in range one by one but not together (the ankle below the leg), refused before a take runs,
     # on every verb that takes them; export checks them against the take's own legs.
     (["replay", "{cap}", "-o", "{out}", "--no-window", "--leg-length", "0.3", "--ankle-height", "0.9"],

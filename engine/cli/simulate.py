@@ -30,30 +30,30 @@ HID_SUFFIX = ".hid"  # a hid-recorder capture (sources.formats: hid-recorder)
 
 # The options of the Intuos2 walk alone (penwalk.simulate.intuos), by argparse destination, with their
 # defaults (and --tablet's, DEFAULT_TABLET_MODEL): the evdev walks (penwalk.simulate.evdev) take --steps
-# and --seed only.
+# and --seed only.  The options themselves default to None, so one given with its default's value is
+# seen as given (and refused with another device); ``run`` fills the defaults in.
 INTUOS2_DEFAULTS = {"path": "straight", "scale": 25.0, "heading": 0.0, "slide_threshold": 5.0, "press_on": 0.08,
-                    "press_off": 0.04, "no_pause": False}
+                    "press_off": 0.04, "no_pause": False, "tablet": DEFAULT_TABLET_MODEL}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk simulate``."""
-    only = INTUOS2_DEFAULTS
     p.add_argument("-o", "--output", required=True, metavar="CAPTURE", help="capture to write (e.g. walk.hid)")
-    p.add_argument("--path", choices=PATHS, default=only["path"], help="what the walker does (default: straight)")
+    p.add_argument("--path", choices=PATHS, default=None, help="what the walker does (default: straight)")
     p.add_argument("--steps", type=int, default=10, help="footprints to plant (default: 10)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    p.add_argument("--scale", type=float, default=only["scale"],
+    p.add_argument("--scale", type=float, default=None,
                    help="floor-plan scale: 1 tablet mm = N world mm (default 25)")
-    p.add_argument("--tablet", default=DEFAULT_TABLET_MODEL, metavar="MODEL", help="tablet model (%(default)s)")
-    p.add_argument("--heading", type=float, default=only["heading"], metavar="DEG",
+    p.add_argument("--tablet", default=None, metavar="MODEL", help=f"tablet model ({DEFAULT_TABLET_MODEL})")
+    p.add_argument("--heading", type=float, default=None, metavar="DEG",
                    help="initial heading, 0 = toward the top edge, + = counterclockwise")  # fmt: skip
-    p.add_argument("--slide-threshold", type=float, default=only["slide_threshold"], metavar="MM",
+    p.add_argument("--slide-threshold", type=float, default=None, metavar="MM",
                    help="slide rule threshold for the truth")
-    p.add_argument("--press-on", type=float, default=only["press_on"], metavar="P",
+    p.add_argument("--press-on", type=float, default=None, metavar="P",
                    help="contact threshold for the truth")
-    p.add_argument("--press-off", type=float, default=only["press_off"], metavar="P",
+    p.add_argument("--press-off", type=float, default=None, metavar="P",
                    help="release threshold for the truth")
-    p.add_argument("--no-pause", action="store_true", help="no mid-walk pause with both pens lifted away")
+    p.add_argument("--no-pause", action="store_true", default=None, help="no mid-walk pause with both pens lifted away")
     p.add_argument("--device", choices=("intuos2", *DEVICES), default="intuos2",
                    help="intuos2: a hid-recorder capture of two pens (default); touch: an evemu capture of two "
                         "fingers on a touch screen; pen-evdev: an evemu capture of one pen on a modern tablet")
@@ -80,11 +80,13 @@ def plan_outputs(args: argparse.Namespace) -> OutputPlan:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; 0 on success."""
-    defaults = {**INTUOS2_DEFAULTS, "tablet": DEFAULT_TABLET_MODEL}
-    refuse_given([option_name(dest) for dest, default in defaults.items()
-                  if args.device != "intuos2" and getattr(args, dest) != default],
+    refuse_given([option_name(dest) for dest in INTUOS2_DEFAULTS
+                  if args.device != "intuos2" and getattr(args, dest) is not None],
                  f"the Intuos2 walk, not with --device {args.device}",
                  hint=f"--device {args.device} takes --steps and --seed (docs/simulation.md)")
+    for dest, default in INTUOS2_DEFAULTS.items():
+        if getattr(args, dest) is None:
+            setattr(args, dest, default)
     plan = plan_outputs(args)
     if args.device != "intuos2":
         return _evdevcli.simulate(args, plan)
