@@ -315,6 +315,34 @@ def test_a_take_leaves_the_processs_garbage_collector_alone(walk):
         assert seen and set(seen) == {(True, 0, before)}
 
 
+def test_batch_work_collects_young_objects_seldom_and_gives_the_threshold_back(capture, tmp_path, monkeypatch):
+    """A headless replay, a take's files and ``penwalk export`` collect young objects every
+    ``BATCH_GC_YOUNG`` (a young collection every 700 walked the 2.5-hour take's footprints and keys
+    over a thousand times: penwalk.cli._tuning); the process's own threshold is back afterwards."""
+    import gc
+
+    from penwalk.cli import _run, export
+    from penwalk.cli._tuning import BATCH_GC_YOUNG
+
+    before = gc.get_threshold()
+    seen: dict[str, int] = {}
+
+    def noting(name, fn):
+        def noted(*args, **kwargs):
+            seen[name] = gc.get_threshold()[0]
+            return fn(*args, **kwargs)
+        return noted
+
+    monkeypatch.setattr(_run, "run_engine", noting("take", _run.run_engine))
+    monkeypatch.setattr(_run, "finish_outputs", noting("files", _run.finish_outputs))
+    monkeypatch.setattr(export, "export_take", noting("export", export.export_take))
+    assert main(["replay", str(capture), "-o", str(tmp_path / "one"), "--no-window", "--speed", "max"]) == 0
+    assert gc.get_threshold() == before
+    assert main(["export", str(tmp_path / "one.footprints.json"), "--gltf", str(tmp_path / "two.glb")]) == 0
+    assert seen == {"take": BATCH_GC_YOUNG, "files": BATCH_GC_YOUNG, "export": BATCH_GC_YOUNG}
+    assert gc.get_threshold() == before
+
+
 def test_a_wake_while_the_consumer_is_busy_is_not_lost():
     """Each report is pushed while the consumer is suspended in its loop body; it must still come."""
     from penwalk.sources import CallbackSource

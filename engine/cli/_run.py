@@ -31,7 +31,7 @@ from ..tablets import TabletSpec
 from ..take.edits import edits_path
 from ._signals import Interrupted, SignalLog, exit_status, signals_deferred, signals_raise, take_stop_signals
 from ._takeopts import display_available, take_params_from_args
-from ._tuning import live_tuning
+from ._tuning import batch_tuning, live_tuning
 
 # Files named after the take stem, besides the footprints JSON, the capture (TakeConfig.capture_suffix)
 # and the exports.
@@ -264,7 +264,8 @@ def run_verb_take(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, 
 
     signals = SignalLog()
     try:
-        with take_stop_signals(stop) as signals, live_tuning(freeze=live, handover=windowed):
+        with (take_stop_signals(stop) as signals, live_tuning(freeze=live, handover=windowed),
+              batch_tuning() if not (live or windowed) else contextlib.nullcontext()):
             try:
                 if windowed:
                     from ..view.beside import run_take_beside_window
@@ -294,7 +295,8 @@ def run_verb_take(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, 
         if getattr(args, "close_stance", None):
             close_take_stance(session.take)
     try:
-        written, cut = finish_outputs(session, args, plan, signals)
+        with batch_tuning():  # the take has ended: its files are batch work
+            written, cut = finish_outputs(session, args, plan, signals)
     except OutputCollisionError as exc:
         summarize(session, exc.written)  # saved, under another name: the error that follows says why
         raise

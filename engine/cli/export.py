@@ -36,6 +36,7 @@ from ..take.footprints import Take, load_take
 from ..take.world import DEFAULT_SCALE
 from ._capture_args import add_capture_arguments, open_capture
 from ._takeopts import add_motion_arguments, motion_from_args, option_error, options_named
+from ._tuning import batch_tuning
 from ._validate import option_name, refuse_given
 
 DEFAULT_UNITS: Final = "inches"
@@ -447,6 +448,11 @@ def _refuse_unused_format_options(args: argparse.Namespace, outputs: dict[str, s
 
 def run(args: argparse.Namespace) -> int:
     """Check the outputs, load the take, validate the options, write the exports (all or none)."""
+    with batch_tuning():  # nobody waits on it frame by frame (penwalk.cli._tuning)
+        return _export(args)
+
+
+def _export(args: argparse.Namespace) -> int:
     if args.take.lower().endswith((".json", ".npz")):  # a take keeps the scale and tablet it was recorded with
         refuse_given([option_name(dest) for dest in ("scale", "tablet", "device_index", "description")
                       if getattr(args, dest) is not None],
