@@ -6,15 +6,17 @@
 
 ``python -m penwalk.benchmarks.stages CAPTURE STEM`` runs ``penwalk replay CAPTURE --no-window
 --speed max -o STEM`` and prints one JSON line: its status, wall seconds, its own peak RSS
-(``VmHWM``), and the seconds of each of ``STAGES`` and how far each raised the peak
-(``StageClock``); ``--zero`` imports what a replay imports and
-writes nothing, the start-up a benchmark subtracts.  Used by ``penwalk.benchmarks.scaling``
-and ``penwalk.benchmarks.take``.
+(``VmHWM``), the seconds of each of ``STAGES`` and how far each raised the peak
+(``StageClock``), and the garbage collector's collections and seconds within them
+(``CollectorClock``); ``--zero`` imports what a replay imports and writes nothing, the
+start-up a benchmark subtracts.  Used by ``penwalk.benchmarks.scaling`` and
+``penwalk.benchmarks.take``.
 """
 
 from __future__ import annotations
 
 import functools
+import gc
 import json
 import os
 import subprocess
@@ -86,6 +88,23 @@ def install(clock: StageClock) -> None:
             object.__setattr__(exporter, "write", clock.wrap(stage, exporter.write))  # a frozen dataclass
 
 
+class CollectorClock:
+    """The garbage collector's collections and seconds while installed (``gc.callbacks``), on every thread."""
+
+    def __init__(self) -> None:
+        self.collections = 0
+        self.seconds = 0.0
+        self._started = 0.0  # collections never overlap: the collector holds the GIL throughout
+
+    def __call__(self, phase: str, info: dict[str, Any]) -> None:
+        """A ``gc.callbacks`` callback: a collection starts or stops."""
+        if phase == "start":
+            self._started = time.perf_counter()
+        else:
+            self.collections += 1
+            self.seconds += time.perf_counter() - self._started
+
+
 def peak_rss_mib() -> float:
     """This process's own peak resident set (VmHWM, proc(5)), MiB; NaN where there is no procfs.
 
@@ -113,16 +132,19 @@ def main(argv: list[str] | None = None) -> int:
         out: dict[str, Any] = {"status": 0, "seconds": time.perf_counter() - t0, "stages": {}, "stage_peak_mib": {}}
     else:
         capture, stem = argv
-        clock = StageClock()
+        clock, collector = StageClock(), CollectorClock()
         install(clock)
         peak0 = peak_rss_mib()
+        gc.callbacks.append(collector)
         status = penwalk_main(["replay", capture, "--no-window", "--speed", "max", "-o", stem])
+        gc.callbacks.remove(collector)
         seconds = time.perf_counter() - t0
         stages, peaks = dict(clock.seconds), dict(clock.peak_mib)
         stages["other"] = seconds - sum(stages.values())
         peaks["other"] = peak_rss_mib() - peak0 - sum(peaks.values())
         out = {"status": status, "seconds": seconds, "stages": stages, "stage_peak_mib": peaks,
-               "start_peak_mib": peak0}  # fmt: skip
+               "start_peak_mib": peak0, "gc_collections": collector.collections,
+               "gc_seconds": collector.seconds}  # fmt: skip
     out["peak_rss_mib"] = peak_rss_mib()
     print(json.dumps(out))
     return 0

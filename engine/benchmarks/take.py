@@ -71,9 +71,11 @@ def _children_cpu_s() -> float:
 def _profile_table(child: dict[str, Any]) -> list[str]:
     stages, peaks, seconds = child["stages"], child["stage_peak_mib"], child["seconds"]
     rows = [[stage, stages[stage], f"{100 * stages[stage] / seconds:.0f} %", peaks[stage]] for stage in STAGES]
-    return format_table(f"where the replay's time and memory go (each stage's own; penwalk.benchmarks.stages; "
-                        f"{child['start_peak_mib']:.0f} MiB peak before the replay)",
-                        ["stage", "seconds", "share", "raised peak MiB"], rows).splitlines()  # fmt: skip
+    return [*format_table(f"where the replay's time and memory go (each stage's own; penwalk.benchmarks.stages; "
+                          f"{child['start_peak_mib']:.0f} MiB peak before the replay)",
+                          ["stage", "seconds", "share", "raised peak MiB"], rows).splitlines(),
+            f"the garbage collector within those stages: {child['gc_collections']} collections, "
+            f"{child['gc_seconds']:.3g} s (penwalk.cli._tuning.batch_tuning)"]  # fmt: skip
 
 
 def run(quick: bool = False) -> dict[str, Any]:
