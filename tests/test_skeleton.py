@@ -199,3 +199,20 @@ def test_the_figures_boxes_follow_their_bones_and_the_soles_stand_on_the_floor()
             k = mesh.joints == j
             np.testing.assert_allclose(np.linalg.norm(v[k] - v[k][0], axis=1),
                                        np.linalg.norm(mesh.positions[k] - mesh.positions[k][0], axis=1), atol=1e-9)
+
+
+@pytest.mark.parametrize("heading", [0.0, 170.0])
+def test_local_quaternions_are_the_poses_local_rotations(heading):
+    # The glTF bake's quaternions, made from the pose's angles, against the matrices' (each q or -q).
+    anim = synthesize(walk(heading=heading), KeyframeParams(fps=30))
+    figure = sk.Figure(anim.params.legs, 0.08)
+    targets = rig.sample_targets(anim, sk.frame_times(anim))
+    assert any(p.any() for p in targets.foot_pitch_deg.values())  # rolling feet: the ankles' pitch counts
+    joints = list(range(len(sk.JOINTS)))
+    q, legs = sk.local_quaternions(targets, figure, joints)
+    pose = sk.pose_targets(targets, figure)
+    expected = rig.quaternions(np.moveaxis(pose.local_rotation, 1, 0))  # (joints, frames, 4)
+    got = np.swapaxes(q, 1, 2)
+    got = got * np.where(np.sum(got * expected, axis=-1) < 0, -1.0, 1.0)[..., None]
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+    np.testing.assert_allclose(legs.shortfall["left"], pose.legs.shortfall["left"], atol=1e-12)

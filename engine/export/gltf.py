@@ -42,7 +42,7 @@ from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
-BAKE_FRAMES: Final = 1024
+BAKE_FRAMES: Final = 4096
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
@@ -615,18 +615,38 @@ _MOVING_JOINTS: Final = [j for j, name in enumerate(sk.JOINTS) if name not in sk
 assert np.linalg.det(_WORLD_TO_GLTF) == 1.0, "a proper rotation: quaternions convert by their vector part"
 
 
-def _quaternions_to_gltf(q: np.ndarray) -> np.ndarray:
+def _quaternions_to_gltf(q: np.ndarray, axis: int = -1) -> np.ndarray:
     """Quaternions (x, y, z, w) (..., 4) of world rotations R as those of ``_WORLD_TO_GLTF @ R @ _WORLD_TO_GLTF.T``.
+
+    ``axis``: the one of the components (1: rows (joints, 4, frames)).
 
     Conjugating a rotation by the proper rotation C turns its axis by C and keeps its angle,
     so the quaternion's vector part is C times it and w stays (Shoemake, "Animating rotation
     with quaternion curves", SIGGRAPH 1985; Kuipers, "Quaternions and Rotation Sequences",
     5.10): C reorders axes and signs, so no product is formed.
     """
+    q = np.moveaxis(q, axis, -1)
     out = np.empty_like(q)
     out[..., :3] = q[..., _GLTF_AXES] * _GLTF_SIGNS
     out[..., 3] = q[..., 3]
-    return out
+    return np.moveaxis(out, -1, axis)
+
+
+def _continuous_flips(q: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """``rig.continuous``'s signs (+-1, (joints, frames)) of quaternion rows (joints, 4, frames).
+
+    Each frame within 90 degrees of the one before (``previous``, (joints, 4): the frame
+    before the first, None: the first frame kept); the same products summed in the same order.
+    """
+    products = q[:, :, 1:] * q[:, :, :-1]
+    dots = np.empty(q.shape[::2])
+    dots[:, 1:] = products[:, 0] + products[:, 1] + products[:, 2] + products[:, 3]
+    if previous is None:
+        dots[:, 0] = 1.0
+    else:
+        p = q[:, :, 0] * previous
+        dots[:, 0] = p[:, 0] + p[:, 1] + p[:, 2] + p[:, 3]
+    return np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=1)
 
 
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
@@ -812,9 +832,10 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
                            dict[str, float]]:  # fmt: skip
     """The humanoid's continuous joint quaternions (glTF axes), root path, frames out of reach and worst shortfall.
 
-    Posed ``BAKE_FRAMES`` frames at a time (``skeleton.pose_targets``), the targets
+    Posed ``BAKE_FRAMES`` frames at a time (``skeleton.local_quaternions``: the joints'
+    rotations of ``skeleton.pose_targets`` as quaternions, without its matrices), the targets
     sampled per piece too (each frame's pose is its own; only the quaternions' signs
-    carry over, ``rig.continuous`` across the pieces), so a long take's bake never holds
+    carry over, ``rig.continuous``'s across the pieces), so a long take's bake never holds
     every frame's targets or rotation matrices at once.  The quaternions are kept as
     float32, the precision the buffer stores (the same rounding as ``_add_array``'s),
     each joint's frames one after the other in ``scratch`` (a binary file), not in
@@ -835,36 +856,37 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
     shortfall: dict[str, float] = {}
-    previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
-    sign = np.ones((len(moving), 1))
+    previous: np.ndarray | None = None  # the last frame's quaternions as computed (moving joints, 4)
+    sign = np.ones((len(moving), 1))  # and the sign each was given
     pitch = sample_pitch(anim, times)  # once: a track's pitch keys cost as much to read as to sample
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
-        pose = sk.pose_targets(targets, figure)
-        root_path[part] = pose.position[:, 0] @ c.T
-        for foot, ok in pose.legs.reached.items():
+        local, legs = sk.local_quaternions(targets, figure, moving)  # (moving joints, 4, frames)
+        root_path[part] = targets.pelvis @ c.T  # the root joint is at the pelvis target (``pose_targets``)
+        for foot, ok in legs.reached.items():
             out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
-            worst = float(np.max(pose.legs.shortfall[foot]))
+            worst = float(np.max(legs.shortfall[foot]))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
-        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
-        del targets, pose  # the pose's other arrays gone before the quaternions' temporaries come (memory)
-        if previous is None:  # every joint's rest rotation in the document: the first frame's
-            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
-        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
+        del targets, legs  # the IK's arrays gone before the quaternions' temporaries come (memory)
+        raw = _quaternions_to_gltf(local, axis=1)  # the same rotations, in glTF's axes
         del local
-        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
-                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
-        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
-        del signed
-        stored = np.empty((len(moving), len(piece), 4), dtype=np.float32)  # joint-major: each block written as is
-        stored[...] = np.moveaxis(piece, 1, 0)
+        if previous is None:  # every joint's rest rotation in the document: the first frame's, from its matrices
+            pose = sk.pose_targets(rig_model.sample_targets(anim, times[:1], {f: p[:1] for f, p in pitch.items()}),
+                                   figure)  # fmt: skip
+            first[:] = _quaternions_to_gltf(rig_model.quaternions(pose.local_rotation[0]))
+            # Each joint's signs as its matrix's quaternion at the first frame (the rest
+            # rotation's), from where the signs are carried on frame to frame.
+            raw *= np.where(np.sum(raw[:, :, 0] * first[moving], axis=-1) < 0, -1.0, 1.0)[:, None, None]
+        flips = _continuous_flips(raw, previous) * sign  # (moving joints, frames)
+        stored = np.empty((len(moving), raw.shape[2], 4), dtype=np.float32)  # joint-major: each block written as is
+        stored[...] = np.swapaxes(raw * flips[:, None], 1, 2)
         for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
             scratch.seek((k * frames + start) * quaternion)
             scratch.write(stored[k].data)
-        previous = raw[:, -1].copy()
-        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
-        del raw, piece, stored  # gone before the next block's pose is made (memory)
+        previous = raw[:, :, -1].copy()
+        sign = flips[:, -1:]
+        del raw, flips, stored  # gone before the next block's pose is made (memory)
 
     def rotations(j: int, start: int, stop: int) -> np.ndarray:
         scratch.seek((slot[j] * frames + start) * quaternion)

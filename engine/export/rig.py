@@ -50,8 +50,8 @@ PART_COLOURS: Final[dict[str, Color]] = {"body": (160, 164, 172, 255), **FOOT_RG
 # small vectorised maths
 
 
-def quaternions(m: np.ndarray) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) of rotation matrices (..., 3, 3).
+def quaternions(m: np.ndarray, rows_out: bool = False) -> np.ndarray:
+    """Unit quaternions (x, y, z, w) of rotation matrices (..., 3, 3); ``rows_out``: as rows (4, n) of the n matrices.
 
     The largest of the four ``|q_i|`` is taken from the diagonal first, so no
     division is by a small number (Shepperd, "Quaternion from rotation matrix",
@@ -79,19 +79,19 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     # Each row: 4 q_i times the quaternion, from the largest |q_i| (i = w, x, y, z; ``pick`` says which),
     # made a unit quaternion below: no root and no division by a small number.
     rows = ((a, b, c, fw), (fx, xy, xz, a), (xy, fy, yz, b), (xz, yz, fz, c))
-    # Each component the picked row's: the very float, no arithmetic on it.  Frame-major as returned
-    # (no transposing copy); the w row's everywhere, then the others' frames (rotations of a
+    # Each component the picked row's: the very float, no arithmetic on it.  Component-major (each
+    # component one contiguous row); the w row's everywhere, then the others' frames (rotations of a
     # few degrees, most of a figure's, pick w) put over it.
-    q = np.empty((len(m00), 4))
+    q = np.empty((4, len(m00)))
     for k in range(4):
-        q[:, k] = rows[0][k]
+        q[k] = rows[0][k]
     for i in (1, 2, 3):
         frames = np.flatnonzero(pick == i)
         for k in range(4) if len(frames) else ():
-            q[frames, k] = rows[i][k][frames]
+            q[k, frames] = rows[i][k][frames]
     sq = q * q
-    q /= np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2] + sq[:, 3])[:, None]  # unit (the picked 4 q_i^2 >= 1: no zero)
-    return q.reshape(*shape, 4)
+    q /= np.sqrt(sq[0] + sq[1] + sq[2] + sq[3])  # unit (the picked 4 q_i^2 >= 1: no zero)
+    return q if rows_out else q.T.reshape(*shape, 4)
 
 
 def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:

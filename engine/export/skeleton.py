@@ -21,6 +21,7 @@ The figure of every character export (BVH, the glTF's skin): docs/character.md, 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -282,10 +283,9 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
         rot[upper], rot[lower], rot[foot], rot[toes] = leg_rot[thigh], leg_rot[shin], leg_rot[ankle], leg_rot[ankle]
     for side, sign in (("left", -1.0), ("right", 1.0)):
         upper, lower, hand = ARM_JOINTS[side]
-        swing = sign * ARM_SWING_DEG * s * _D  # the right arm forward while the left foot is ahead
-        hang = rot_y(np.array(sign * ARM_HANG_DEG * _D))  # arm from the T-pose down beside the body
+        swing, elbow, hang_rad = _arm_angles(s, sign)
+        hang = rot_y(np.array(hang_rad))
         np.matmul(rot[chest], _x_then_y(swing, hang), out=rot[upper])
-        elbow = ELBOW_FLEX_DEG * _D + 0.5 * np.maximum(swing, 0.0)
         np.matmul(rot[chest], _x_then_y(swing + elbow, hang), out=rot[lower])
         rot[hand] = rot[lower]
     # Positions down the tree from the rotations (each child at its parent's rotation of its rest offset).
@@ -298,6 +298,77 @@ def pose_targets(targets: rig.Targets, figure: Figure) -> HumanoidPose:
     local = rig.local_rotations(rot, PARENTS, _RIGID, _SHARED)
     return HumanoidPose(targets.times, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), np.moveaxis(local, 0, 1),
                         legs)  # fmt: skip
+
+
+def _arm_angles(s: np.ndarray, sign: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """An arm's swing about +X and its elbow's flex (radians, per frame), and its hang about +Y, at swing phase ``s``.
+
+    ``sign``: -1 the left arm, +1 the right.  The upper arm's world rotation is the chest's
+    times ``rot_x(swing) @ rot_y(hang)``, the forearm's the chest's times ``rot_x(swing + elbow) @ rot_y(hang)``.
+    """
+    swing = sign * ARM_SWING_DEG * s * _D  # the right arm forward while the left foot is ahead
+    elbow = ELBOW_FLEX_DEG * _D + 0.5 * np.maximum(swing, 0.0)
+    return swing, elbow, sign * ARM_HANG_DEG * _D  # the hang: the arm from the T-pose down beside the body
+
+
+def _about(axis: int, angle_rad: Any) -> np.ndarray:
+    """Unit quaternions as rows (4, N) (x, y, z, w) of turns by ``angle_rad`` (N,) about world axis ``axis``."""
+    half = np.asarray(angle_rad, dtype=float) / 2
+    q = np.zeros((4, *half.shape))
+    q[axis], q[3] = np.sin(half), np.cos(half)
+    return q
+
+
+def quaternion_product(a: np.ndarray, b: np.ndarray, conjugate_a: bool = False) -> np.ndarray:
+    """Hamilton products ``a b`` of quaternions as rows (4, ...) (x, y, z, w): the rotation ``R_a @ R_b``.
+
+    ``conjugate_a``: ``a^* b`` (``R_a^T @ R_b`` of unit quaternions: a joint's rotation in its parent's).
+    """
+    ax, ay, az, aw = a
+    if conjugate_a:
+        ax, ay, az = -ax, -ay, -az
+    bx, by, bz, bw = b
+    return np.array([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])  # fmt: skip
+
+
+def local_quaternions(targets: rig.Targets, figure: Figure, joints: Sequence[int]) -> tuple[np.ndarray, rig.Pose]:
+    """``joints``' rotations in their parents' frames (``pose_targets``' ``local_rotation``) as quaternions.
+
+    Returns (joints, 4, N) unit quaternions as rows (x, y, z, w), each ``q`` or ``-q`` of
+    the matrix's (a sign per frame, not chosen), and the leg IK (``rig.pose_targets``).
+    Made from the same angles as ``pose_targets`` (each turn about one axis a quaternion of
+    its angle, the IK's thigh and shin from their matrices, ``rig.quaternions``), without
+    its matrices and positions: the glTF bake's per-frame cost (tests/test_skeleton.py pins the two equal).
+    """
+    legs = rig.pose_targets(targets, figure.legs)
+    hips = _about(2, np.radians(targets.pelvis_heading_deg))  # ``rig.rot_z``'s turn
+    s = swing_phase(targets, figure.legs)
+    half_twist = _about(2, np.radians(0.5 * CHEST_TWIST_DEG * s))  # the spine in the hips, the chest in the spine
+    local: dict[int, np.ndarray] = {0: hips, JOINTS.index("spine"): half_twist, JOINTS.index("chest"): half_twist}
+    back = half_twist * np.array([-1.0, -1.0, -1.0, 1.0])[:, None]  # the neck in the chest, the head in the neck
+    local[JOINTS.index("neck")] = local[JOINTS.index("head")] = back
+    for side, (upper, lower, foot, _toes) in LEG_JOINTS.items():
+        thigh, shin, _ankle = rig.LEG_JOINTS[side]
+        if not {upper, lower, foot} & set(joints):
+            continue
+        q_thigh = rig.quaternions(legs.rotation[:, thigh], rows_out=True)
+        q_shin = rig.quaternions(legs.rotation[:, shin], rows_out=True)
+        q_ankle = quaternion_product(_about(2, np.radians(targets.foot_heading_deg[side])),
+                                     _about(0, np.radians(targets.pitch(side))))  # ``rig.heading_then_pitch``
+        local[upper] = quaternion_product(hips, q_thigh, conjugate_a=True)
+        local[lower] = quaternion_product(q_thigh, q_shin, conjugate_a=True)
+        local[foot] = quaternion_product(q_shin, q_ankle, conjugate_a=True)
+    for side, sign in (("left", -1.0), ("right", 1.0)):
+        upper, lower, _hand = ARM_JOINTS[side]
+        swing, elbow, hang_rad = _arm_angles(s, sign)
+        hang = _about(1, np.array([hang_rad]))  # one turn for every frame (broadcast)
+        local[upper] = quaternion_product(_about(0, swing), hang)  # rot_x(swing) @ rot_y(hang)
+        local[lower] = quaternion_product(quaternion_product(hang, _about(0, elbow), conjugate_a=True), hang)
+    out = np.empty((len(joints), 4, len(targets.times)))
+    for k, j in enumerate(joints):
+        out[k] = local[j] if j not in _RIGID else np.array([0.0, 0.0, 0.0, 1.0])[:, None]
+    return out, legs
 
 
 # Half the thickness of each bone's box, metres (a mannequin's limbs and trunk, not a body scan).
