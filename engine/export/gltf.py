@@ -250,7 +250,7 @@ MAX_LINEAR_TURN_DEG: Final = 10.0
 # The fewest float32 steps (at the interval's end) between two samples: their times stay apart in the file.
 _F32_STEPS_APART: Final = 3
 # Key intervals fitted at once (``_LinearFit.of``): memory, not results.
-_FIT_PIECES: Final = 1 << 13
+_FIT_PIECES: Final = 1 << 15
 # Kept samples evaluated at once (``_LinearFit.values``): memory, not results.
 _LINEAR_ROWS: Final = 1 << 13
 
