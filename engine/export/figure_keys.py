@@ -160,7 +160,10 @@ def group_error(group: Group, rotations: dict[int, np.ndarray], baked: np.ndarra
     """
     angle_unit, wide = _apart_of(ANGLE_TOLERANCE_DEG), _apart_of(max_turn_deg)
     tolerance = group.tolerance_m
-    stacked = np.stack([rotations[j] for j in group.joints], axis=1)  # (4, joints, n): the joints at once
+    channels = [rotations[j] for j in group.joints]
+    if not baked.shape[1]:  # the angles alone: a joint turning as another does (the trunk's) errs as it does
+        channels = _distinct(channels)
+    stacked = np.stack(channels, axis=1)  # (4, joints, n): the joints at once
     # How far a joint's turn by an angle a can move a point at most: 2 sin(a / 2) times its lever.
     reach = np.sqrt(np.max(np.sum(baked * baked, axis=0), axis=0)) if group.translation else None
     levers = np.array(_levers(group))[:, None]
@@ -207,6 +210,20 @@ def group_error(group: Group, rotations: dict[int, np.ndarray], baked: np.ndarra
         return worst
 
     return error
+
+
+def _distinct(channels: list[np.ndarray]) -> list[np.ndarray]:
+    """The quaternion channels (4, n) but those equal to an earlier one, or to its inverse, either sign.
+
+    Their angles' errors are the same floats (negating a component is exact, and the
+    dot products' terms are the same products), so the largest is found without them.
+    """
+    kept: list[np.ndarray] = []
+    for q in channels:
+        if not any(np.array_equal(q[:3], k[:3] * sign) and np.array_equal(q[3], k[3] * (sign * flip))
+                   for k in kept for sign in (1.0, -1.0) for flip in (1.0, -1.0)):  # fmt: skip
+            kept.append(q)
+    return kept
 
 
 def _at(a: np.ndarray, frames: Frames) -> np.ndarray:
