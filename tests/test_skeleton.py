@@ -215,4 +215,5 @@ def test_local_quaternions_are_the_poses_local_rotations(heading):
     got = np.swapaxes(q, 1, 2)
     got = got * np.where(np.sum(got * expected, axis=-1) < 0, -1.0, 1.0)[..., None]
     np.testing.assert_allclose(got, expected, atol=1e-12)
-    np.testing.assert_allclose(legs.shortfall["left"], pose.legs.shortfall["left"], atol=1e-12)
+    for side, (_hip, leg) in legs.items():
+        np.testing.assert_allclose(leg.shortfall, pose.legs.shortfall[side], atol=1e-12)

@@ -864,9 +864,9 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
         targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
         local, legs = sk.local_quaternions(targets, figure, moving)  # (moving joints, 4, frames)
         root_path[part] = targets.pelvis @ c.T  # the root joint is at the pelvis target (``pose_targets``)
-        for foot, ok in legs.reached.items():
-            out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
-            worst = float(np.max(legs.shortfall[foot]))
+        for foot, (_hip, leg) in legs.items():
+            out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~leg.reached))
+            worst = float(np.max(leg.shortfall))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
         del targets, legs  # the IK's arrays gone before the quaternions' temporaries come (memory)
         raw = _quaternions_to_gltf(local, axis=1)  # the same rotations, in glTF's axes

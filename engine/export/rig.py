@@ -27,7 +27,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import Targets, rot_z, sample_targets, solve_leg, toe_direction
+from ..motion.ik import LegSolution, Targets, rot_z, sample_targets, solve_leg, toe_direction
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color
@@ -289,17 +289,32 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
     hips_rot = rot_z(targets.pelvis_heading_deg)
     rot[0], pos[0] = hips_rot, targets.pelvis
     rot[1], pos[1] = hips_rot, targets.pelvis + times_constant(hips_rot, offsets[1])
-    forward = toe_direction(targets.pelvis_heading_deg)
     reached, shortfall = {}, {}
-    for foot, (thigh, shin, ankle) in LEG_JOINTS.items():
-        hip = targets.pelvis + times_constant(hips_rot, offsets[thigh])
-        heading = targets.foot_heading_deg[foot]
-        leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
+    for foot, (hip, leg) in solve_legs(targets, legs, hips_rot).items():
+        thigh, shin, ankle = LEG_JOINTS[foot]
         rot[thigh], pos[thigh] = leg.thigh, hip
         rot[shin], pos[shin] = leg.shin, leg.knee
-        rot[ankle], pos[ankle] = heading_then_pitch(heading, targets.pitch(foot)), leg.ankle
+        rot[ankle], pos[ankle] = heading_then_pitch(targets.foot_heading_deg[foot], targets.pitch(foot)), leg.ankle
         reached[foot], shortfall[foot] = leg.reached, leg.shortfall
     return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
+
+
+def solve_legs(targets: Targets, legs: LegModel, hips_rot: np.ndarray | None = None
+               ) -> dict[str, tuple[np.ndarray, LegSolution]]:  # fmt: skip
+    """Each foot's hip joint (N, 3) and its two-bone IK (``pose_targets``' legs, without the other joints).
+
+    ``hips_rot``: ``rot_z`` of the pelvis headings when already made.
+    """
+    offsets = rest_offsets(legs)
+    hips_rot = rot_z(targets.pelvis_heading_deg) if hips_rot is None else hips_rot
+    forward = toe_direction(targets.pelvis_heading_deg)
+    out = {}
+    for foot, (thigh, _shin, _ankle) in LEG_JOINTS.items():
+        hip = targets.pelvis + times_constant(hips_rot, offsets[thigh])
+        heading = targets.foot_heading_deg[foot]
+        out[foot] = hip, solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m,
+                                   forward)  # fmt: skip
+    return out
 
 
 def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = (),

@@ -332,16 +332,18 @@ def quaternion_product(a: np.ndarray, b: np.ndarray, conjugate_a: bool = False) 
                      aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])  # fmt: skip
 
 
-def local_quaternions(targets: rig.Targets, figure: Figure, joints: Sequence[int]) -> tuple[np.ndarray, rig.Pose]:
+def local_quaternions(targets: rig.Targets, figure: Figure, joints: Sequence[int]
+                      ) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, rig.LegSolution]]]:  # fmt: skip
     """``joints``' rotations in their parents' frames (``pose_targets``' ``local_rotation``) as quaternions.
 
     Returns (joints, 4, N) unit quaternions as rows (x, y, z, w), each ``q`` or ``-q`` of
-    the matrix's (a sign per frame, not chosen), and the leg IK (``rig.pose_targets``).
+    the matrix's (a sign per frame, not chosen), and the legs' IK (``rig.solve_legs``: foot ->
+    hip joint and ``LegSolution``, its reach and shortfall).
     Made from the same angles as ``pose_targets`` (each turn about one axis a quaternion of
     its angle, the IK's thigh and shin from their matrices, ``rig.quaternions``), without
     its matrices and positions: the glTF bake's per-frame cost (tests/test_skeleton.py pins the two equal).
     """
-    legs = rig.pose_targets(targets, figure.legs)
+    legs = rig.solve_legs(targets, figure.legs)
     hips = _about(2, np.radians(targets.pelvis_heading_deg))  # ``rig.rot_z``'s turn
     s = swing_phase(targets, figure.legs)
     half_twist = _about(2, np.radians(0.5 * CHEST_TWIST_DEG * s))  # the spine in the hips, the chest in the spine
@@ -349,11 +351,10 @@ def local_quaternions(targets: rig.Targets, figure: Figure, joints: Sequence[int
     back = half_twist * np.array([-1.0, -1.0, -1.0, 1.0])[:, None]  # the neck in the chest, the head in the neck
     local[JOINTS.index("neck")] = local[JOINTS.index("head")] = back
     for side, (upper, lower, foot, _toes) in LEG_JOINTS.items():
-        thigh, shin, _ankle = rig.LEG_JOINTS[side]
         if not {upper, lower, foot} & set(joints):
             continue
-        q_thigh = rig.quaternions(legs.rotation[:, thigh], rows_out=True)
-        q_shin = rig.quaternions(legs.rotation[:, shin], rows_out=True)
+        leg = legs[side][1]
+        q_thigh, q_shin = rig.quaternions(leg.thigh, rows_out=True), rig.quaternions(leg.shin, rows_out=True)
         q_ankle = quaternion_product(_about(2, np.radians(targets.foot_heading_deg[side])),
                                      _about(0, np.radians(targets.pitch(side))))  # ``rig.heading_then_pitch``
         local[upper] = quaternion_product(hips, q_thigh, conjugate_a=True)
