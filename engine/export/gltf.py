@@ -625,11 +625,12 @@ def _quaternions_to_gltf(q: np.ndarray, axis: int = -1) -> np.ndarray:
     with quaternion curves", SIGGRAPH 1985; Kuipers, "Quaternions and Rotation Sequences",
     5.10): C reorders axes and signs, so no product is formed.
     """
-    q = np.moveaxis(q, axis, -1)
+    q = np.moveaxis(q, axis, 0)  # component by component: each a block of its own when ``axis`` is a leading one
     out = np.empty_like(q)
-    out[..., :3] = q[..., _GLTF_AXES] * _GLTF_SIGNS
-    out[..., 3] = q[..., 3]
-    return np.moveaxis(out, -1, axis)
+    for k in range(3):
+        np.multiply(q[_GLTF_AXES[k]], _GLTF_SIGNS[k], out=out[k])
+    out[3] = q[3]
+    return np.moveaxis(out, 0, axis)
 
 
 def _continuous_flips(q: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
@@ -879,13 +880,14 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
             # rotation's), from where the signs are carried on frame to frame.
             raw *= np.where(np.sum(raw[:, :, 0] * first[moving], axis=-1) < 0, -1.0, 1.0)[:, None, None]
         flips = _continuous_flips(raw, previous) * sign  # (moving joints, frames)
+        previous = raw[:, :, -1].copy()
+        sign = flips[:, -1:]
+        raw *= flips[:, None]
         stored = np.empty((len(moving), raw.shape[2], 4), dtype=np.float32)  # joint-major: each block written as is
-        stored[...] = np.swapaxes(raw * flips[:, None], 1, 2)
+        stored[...] = np.swapaxes(raw, 1, 2)
         for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
             scratch.seek((k * frames + start) * quaternion)
             scratch.write(stored[k].data)
-        previous = raw[:, :, -1].copy()
-        sign = flips[:, -1:]
         del raw, flips, stored  # gone before the next block's pose is made (memory)
 
     def rotations(j: int, start: int, stop: int) -> np.ndarray:
