@@ -207,12 +207,17 @@ class _Buffer:
         count = 0
         for piece in pieces:
             values = np.asarray(piece, dtype=np.float64).reshape(-1, width)
-            finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
-            if not finite.all():
-                bad = int(np.argmin(finite.all(axis=1)))
-                shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
-                raise ValueError(f"glTF export: {what}: element {count + bad} is not a finite float32 ({shown!r})")
-            self.data += values.astype("<f4").data
+            with np.errstate(over="ignore"):  # a value beyond float32 becomes infinite, and is refused below
+                stored = values.astype("<f4")
+            # Within float32's finite range at once from the stored floats' extremes (NaN compares false);
+            # one at the range's ends may be a rounded larger one, so then the float64 values decide.
+            if stored.size and not (-FLOAT32_MAX < stored.min() and stored.max() < FLOAT32_MAX):
+                finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
+                if not finite.all():
+                    bad = int(np.argmin(finite.all(axis=1)))
+                    shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
+                    raise ValueError(f"glTF export: {what}: element {count + bad} is not a finite float32 ({shown!r})")
+            self.data += stored.data
             count += len(values)
         view["byteLength"] = count * width * 4
         self.views.append(view)
@@ -286,7 +291,8 @@ def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Itera
     if fit is None:  # one key: its own row (a rolling foot's pitch too)
         c = _with_pitch(track)
         return c.times, iter([_rows(c.values, path)])
-    return fit.times(), (_rows(values, path) for values in fit.values(_path_columns(path)))
+    columns = _path_columns(path)
+    return fit.times(), (_path_rows(values, path) for values in fit.values(columns, whole=False))
 
 
 def _path_columns(path: str) -> slice:
@@ -370,24 +376,28 @@ class _LinearFit(NamedTuple):
             out[start:start + len(piece)] = np.where(j == 0, t[piece], inner)
         return out
 
-    def values(self, columns: slice = slice(None)) -> Iterator[np.ndarray]:
+    def values(self, columns: slice = slice(None), whole: bool = True) -> Iterator[np.ndarray]:
         """The kept samples' values (a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's.
 
         ``columns``: those evaluated (a sampler's own, ``_path_columns``); the others hold the
-        key interval's first key's values.
+        key interval's first key's values, or are left out (not ``whole``).
         """
         c, curve = self.columns, cast(Callable[..., np.ndarray], hermite)
         for start in range(0, len(self.piece), _LINEAR_ROWS):
             at, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
             s = (j / self.counts[at])[:, None]
-            out = c.values[at]
-            first = out[:, columns]
+            first = c.values[at, columns]
             with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
                 inner = curve(first, c.out_tangents[at, columns], c.values[at + 1, columns],
                               c.in_tangents[at + 1, columns], self.dt[at][:, None], s)  # fmt: skip
-            out[:, columns] = np.where(j[:, None] == 0, first, inner)
-            yield out
-        yield c.values[-1:]
+            mine = np.where(j[:, None] == 0, first, inner)
+            if whole:
+                out = c.values[at]
+                out[:, columns] = mine
+                yield out
+            else:
+                yield mine
+        yield c.values[-1:] if whole else c.values[-1:, columns]
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
@@ -403,12 +413,17 @@ def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _rows(values: np.ndarray, path: str) -> np.ndarray:
     """A sampler's rows of keys' values (x, y, z, heading[, pitch]): glTF translations, or rotation quaternions."""
+    return _path_rows(values[:, _path_columns(path)], path)
+
+
+def _path_rows(values: np.ndarray, path: str) -> np.ndarray:
+    """``_rows`` of a sampler's own columns of the values (``_path_columns``: x, y, z, or heading[, pitch])."""
     if path == "translation":
-        return _world_to_gltf_rows(values[:, :3])
-    if values.shape[1] > 4:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
-        return np.column_stack(pitched_quaternion(values[:, 3], values[:, 4]))
+        return _world_to_gltf_rows(values)
+    if values.shape[1] > 1:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
+        return np.column_stack(pitched_quaternion(values[:, 0], values[:, 1]))
     rows = np.zeros((len(values), 4))  # x and z stay 0
-    rows[:, 1], rows[:, 3] = _half_heading(values[:, 3])
+    rows[:, 1], rows[:, 3] = _half_heading(values[:, 0])
     return rows
 
 
