@@ -365,6 +365,8 @@ def local_quaternions(targets: rig.Targets, figure: Figure, joints: Sequence[int
         swing, elbow, hang_rad = _arm_angles(s, sign)
         hang = _about(1, np.array([hang_rad]))  # one turn for every frame (broadcast)
         local[upper] = quaternion_product(_about(0, swing), hang)  # rot_x(swing) @ rot_y(hang)
+        # The forearm in the upper arm, rot_y(hang)^T rot_x(elbow) rot_y(hang) (the swing cancels):
+        # exactly still while the elbow holds (the arm swung back), so a still span keys its ends.
         local[lower] = quaternion_product(quaternion_product(hang, _about(0, elbow), conjugate_a=True), hang)
     out = np.empty((len(joints), 4, len(targets.times)))
     for k, j in enumerate(joints):
