@@ -42,7 +42,7 @@ from .rig import LegModel
 
 GENERATOR: Final = "penwalk glTF exporter"
 # Frames of the figure posed at a time (``_baked_pose``): memory, not results.
-BAKE_FRAMES: Final = 1024
+BAKE_FRAMES: Final = 4096
 
 _FLOAT: Final = 5126  # GL_FLOAT, the only component type glTF allows for animation input (spec 3.11)
 FLOAT32_MAX: Final = 3.4028234663852886e38  # largest finite IEEE 754 binary32 (glTF stores float32, spec 3.6)
@@ -207,12 +207,17 @@ class _Buffer:
         count = 0
         for piece in pieces:
             values = np.asarray(piece, dtype=np.float64).reshape(-1, width)
-            finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
-            if not finite.all():
-                bad = int(np.argmin(finite.all(axis=1)))
-                shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
-                raise ValueError(f"glTF export: {what}: element {count + bad} is not a finite float32 ({shown!r})")
-            self.data += values.astype("<f4").data
+            with np.errstate(over="ignore"):  # a value beyond float32 becomes infinite, and is refused below
+                stored = values.astype("<f4")
+            # Within float32's finite range at once from the stored floats' extremes (NaN compares false);
+            # one at the range's ends may be a rounded larger one, so then the float64 values decide.
+            if stored.size and not (-FLOAT32_MAX < stored.min() and stored.max() < FLOAT32_MAX):
+                finite = np.abs(values) <= FLOAT32_MAX  # also false for NaN
+                if not finite.all():
+                    bad = int(np.argmin(finite.all(axis=1)))
+                    shown = values[bad, 0].item() if kind == "SCALAR" else tuple(values[bad].tolist())
+                    raise ValueError(f"glTF export: {what}: element {count + bad} is not a finite float32 ({shown!r})")
+            self.data += stored.data
             count += len(values)
         view["byteLength"] = count * width * 4
         self.views.append(view)
@@ -250,7 +255,7 @@ MAX_LINEAR_TURN_DEG: Final = 10.0
 # The fewest float32 steps (at the interval's end) between two samples: their times stay apart in the file.
 _F32_STEPS_APART: Final = 3
 # Key intervals fitted at once (``_LinearFit.of``): memory, not results.
-_FIT_PIECES: Final = 1 << 13
+_FIT_PIECES: Final = 1 << 15
 # Kept samples evaluated at once (``_LinearFit.values``): memory, not results.
 _LINEAR_ROWS: Final = 1 << 13
 
@@ -286,7 +291,8 @@ def _linear_rows(track: Track, fps: float, path: str) -> tuple[np.ndarray, Itera
     if fit is None:  # one key: its own row (a rolling foot's pitch too)
         c = _with_pitch(track)
         return c.times, iter([_rows(c.values, path)])
-    return fit.times(), (_rows(values, path) for values in fit.values(_path_columns(path)))
+    columns = _path_columns(path)
+    return fit.times(), (_path_rows(values, path) for values in fit.values(columns, whole=False))
 
 
 def _path_columns(path: str) -> slice:
@@ -370,24 +376,28 @@ class _LinearFit(NamedTuple):
             out[start:start + len(piece)] = np.where(j == 0, t[piece], inner)
         return out
 
-    def values(self, columns: slice = slice(None)) -> Iterator[np.ndarray]:
+    def values(self, columns: slice = slice(None), whole: bool = True) -> Iterator[np.ndarray]:
         """The kept samples' values (a key's own exactly), ``_LINEAR_ROWS`` at a time; the last key's.
 
         ``columns``: those evaluated (a sampler's own, ``_path_columns``); the others hold the
-        key interval's first key's values.
+        key interval's first key's values, or are left out (not ``whole``).
         """
         c, curve = self.columns, cast(Callable[..., np.ndarray], hermite)
         for start in range(0, len(self.piece), _LINEAR_ROWS):
             at, j = self.piece[start:start + _LINEAR_ROWS], self.j[start:start + _LINEAR_ROWS]
             s = (j / self.counts[at])[:, None]
-            out = c.values[at]
-            first = out[:, columns]
+            first = c.values[at, columns]
             with np.errstate(all="ignore"):  # a non-finite key is refused, naming it, when the buffer is packed
                 inner = curve(first, c.out_tangents[at, columns], c.values[at + 1, columns],
                               c.in_tangents[at + 1, columns], self.dt[at][:, None], s)  # fmt: skip
-            out[:, columns] = np.where(j[:, None] == 0, first, inner)
-            yield out
-        yield c.values[-1:]
+            mine = np.where(j[:, None] == 0, first, inner)
+            if whole:
+                out = c.values[at]
+                out[:, columns] = mine
+                yield out
+            else:
+                yield mine
+        yield c.values[-1:] if whole else c.values[-1:, columns]
 
 
 def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
@@ -403,12 +413,17 @@ def _sampled_rows(track: Track, path: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _rows(values: np.ndarray, path: str) -> np.ndarray:
     """A sampler's rows of keys' values (x, y, z, heading[, pitch]): glTF translations, or rotation quaternions."""
+    return _path_rows(values[:, _path_columns(path)], path)
+
+
+def _path_rows(values: np.ndarray, path: str) -> np.ndarray:
+    """``_rows`` of a sampler's own columns of the values (``_path_columns``: x, y, z, or heading[, pitch])."""
     if path == "translation":
-        return _world_to_gltf_rows(values[:, :3])
-    if values.shape[1] > 4:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
-        return np.column_stack(pitched_quaternion(values[:, 3], values[:, 4]))
+        return _world_to_gltf_rows(values)
+    if values.shape[1] > 1:  # a rolling foot: heading, then pitch (``pitched_quaternion``)
+        return np.column_stack(pitched_quaternion(values[:, 0], values[:, 1]))
     rows = np.zeros((len(values), 4))  # x and z stay 0
-    rows[:, 1], rows[:, 3] = _half_heading(values[:, 3])
+    rows[:, 1], rows[:, 3] = _half_heading(values[:, 0])
     return rows
 
 
@@ -615,18 +630,39 @@ _MOVING_JOINTS: Final = [j for j, name in enumerate(sk.JOINTS) if name not in sk
 assert np.linalg.det(_WORLD_TO_GLTF) == 1.0, "a proper rotation: quaternions convert by their vector part"
 
 
-def _quaternions_to_gltf(q: np.ndarray) -> np.ndarray:
+def _quaternions_to_gltf(q: np.ndarray, axis: int = -1) -> np.ndarray:
     """Quaternions (x, y, z, w) (..., 4) of world rotations R as those of ``_WORLD_TO_GLTF @ R @ _WORLD_TO_GLTF.T``.
+
+    ``axis``: the one of the components (1: rows (joints, 4, frames)).
 
     Conjugating a rotation by the proper rotation C turns its axis by C and keeps its angle,
     so the quaternion's vector part is C times it and w stays (Shoemake, "Animating rotation
     with quaternion curves", SIGGRAPH 1985; Kuipers, "Quaternions and Rotation Sequences",
     5.10): C reorders axes and signs, so no product is formed.
     """
+    q = np.moveaxis(q, axis, 0)  # component by component: each a block of its own when ``axis`` is a leading one
     out = np.empty_like(q)
-    out[..., :3] = q[..., _GLTF_AXES] * _GLTF_SIGNS
-    out[..., 3] = q[..., 3]
-    return out
+    for k in range(3):
+        np.multiply(q[_GLTF_AXES[k]], _GLTF_SIGNS[k], out=out[k])
+    out[3] = q[3]
+    return np.moveaxis(out, 0, axis)
+
+
+def _continuous_flips(q: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """``rig.continuous``'s signs (+-1, (joints, frames)) of quaternion rows (joints, 4, frames).
+
+    Each frame within 90 degrees of the one before (``previous``, (joints, 4): the frame
+    before the first, None: the first frame kept); the same products summed in the same order.
+    """
+    products = q[:, :, 1:] * q[:, :, :-1]
+    dots = np.empty(q.shape[::2])
+    dots[:, 1:] = products[:, 0] + products[:, 1] + products[:, 2] + products[:, 3]
+    if previous is None:
+        dots[:, 0] = 1.0
+    else:
+        p = q[:, :, 0] * previous
+        dots[:, 0] = p[:, 0] + p[:, 1] + p[:, 2] + p[:, 3]
+    return np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=1)
 
 
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
@@ -812,9 +848,10 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
                            dict[str, float]]:  # fmt: skip
     """The humanoid's continuous joint quaternions (glTF axes), root path, frames out of reach and worst shortfall.
 
-    Posed ``BAKE_FRAMES`` frames at a time (``skeleton.pose_targets``), the targets
+    Posed ``BAKE_FRAMES`` frames at a time (``skeleton.local_quaternions``: the joints'
+    rotations of ``skeleton.pose_targets`` as quaternions, without its matrices), the targets
     sampled per piece too (each frame's pose is its own; only the quaternions' signs
-    carry over, ``rig.continuous`` across the pieces), so a long take's bake never holds
+    carry over, ``rig.continuous``'s across the pieces), so a long take's bake never holds
     every frame's targets or rotation matrices at once.  The quaternions are kept as
     float32, the precision the buffer stores (the same rounding as ``_add_array``'s),
     each joint's frames one after the other in ``scratch`` (a binary file), not in
@@ -835,36 +872,38 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
     root_path = np.empty((len(times), 3))
     out_of_reach: dict[str, int] = {}
     shortfall: dict[str, float] = {}
-    previous: np.ndarray | None = None  # the last frame's quaternions as computed, and the sign they were given
-    sign = np.ones((len(moving), 1))
+    previous: np.ndarray | None = None  # the last frame's quaternions as computed (moving joints, 4)
+    sign = np.ones((len(moving), 1))  # and the sign each was given
     pitch = sample_pitch(anim, times)  # once: a track's pitch keys cost as much to read as to sample
     for start in range(0, len(times), BAKE_FRAMES):
         part = slice(start, min(start + BAKE_FRAMES, len(times)))
         targets = rig_model.sample_targets(anim, times[part], {foot: p[part] for foot, p in pitch.items()})
-        pose = sk.pose_targets(targets, figure)
-        root_path[part] = pose.position[:, 0] @ c.T
-        for foot, ok in pose.legs.reached.items():
-            out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~ok))
-            worst = float(np.max(pose.legs.shortfall[foot]))
+        local, legs = sk.local_quaternions(targets, figure, moving)  # (moving joints, 4, frames)
+        root_path[part] = targets.pelvis @ c.T  # the root joint is at the pelvis target (``pose_targets``)
+        for foot, (_hip, leg) in legs.items():
+            out_of_reach[foot] = out_of_reach.get(foot, 0) + int(np.sum(~leg.reached))
+            worst = float(np.max(leg.shortfall))
             shortfall[foot] = worst if foot not in shortfall else max(shortfall[foot], worst)
-        local = np.moveaxis(pose.local_rotation, 1, 0)  # (joints, frames, 3, 3): the pose's own blocks
-        del targets, pose  # the pose's other arrays gone before the quaternions' temporaries come (memory)
-        if previous is None:  # every joint's rest rotation in the document: the first frame's
-            first[:] = _quaternions_to_gltf(rig_model.quaternions(local[:, 0]))
-        raw = _quaternions_to_gltf(rig_model.quaternions(local[moving]))  # the same rotations, in glTF's axes
+        del targets, legs  # the IK's arrays gone before the quaternions' temporaries come (memory)
+        raw = _quaternions_to_gltf(local, axis=1)  # the same rotations, in glTF's axes
         del local
-        signed = rig_model.continuous(np.moveaxis(raw if previous is None else
-                                                  np.concatenate([previous[:, None], raw], axis=1), 1, 0))
-        piece = (signed if previous is None else signed[1:]) * sign  # (frames, moving joints, 4)
-        del signed
-        stored = np.empty((len(moving), len(piece), 4), dtype=np.float32)  # joint-major: each block written as is
-        stored[...] = np.moveaxis(piece, 1, 0)
+        if previous is None:  # every joint's rest rotation in the document: the first frame's, from its matrices
+            pose = sk.pose_targets(rig_model.sample_targets(anim, times[:1], {f: p[:1] for f, p in pitch.items()}),
+                                   figure)  # fmt: skip
+            first[:] = _quaternions_to_gltf(rig_model.quaternions(pose.local_rotation[0]))
+            # Each joint's signs as its matrix's quaternion at the first frame (the rest
+            # rotation's), from where the signs are carried on frame to frame.
+            raw *= np.where(np.sum(raw[:, :, 0] * first[moving], axis=-1) < 0, -1.0, 1.0)[:, None, None]
+        flips = _continuous_flips(raw, previous) * sign  # (moving joints, frames)
+        previous = raw[:, :, -1].copy()
+        sign = flips[:, -1:]
+        raw *= flips[:, None]
+        stored = np.empty((len(moving), raw.shape[2], 4), dtype=np.float32)  # joint-major: each block written as is
+        stored[...] = np.swapaxes(raw, 1, 2)
         for k in range(len(moving)):  # the k-th moving joint's frames are at [k * frames, (k + 1) * frames)
             scratch.seek((k * frames + start) * quaternion)
             scratch.write(stored[k].data)
-        previous = raw[:, -1].copy()
-        sign = np.where(np.sum(piece[-1] * raw[:, -1], axis=-1, keepdims=True) < 0, -1.0, 1.0)  # +-1 per joint
-        del raw, piece, stored  # gone before the next block's pose is made (memory)
+        del raw, flips, stored  # gone before the next block's pose is made (memory)
 
     def rotations(j: int, start: int, stop: int) -> np.ndarray:
         scratch.seek((slot[j] * frames + start) * quaternion)

@@ -27,7 +27,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..motion.ik import Targets, rot_z, sample_targets, solve_leg, toe_direction
+from ..motion.ik import LegSolution, Targets, rot_z, sample_targets, solve_leg, toe_direction
 from ..motion.keyframes import Animation, idle_grid
 from ..motion.legs import LegModel  # one leg model for the pelvis synthesis, the figure and the add-on
 from .colours import FOOT_RGBA, Color
@@ -50,8 +50,8 @@ PART_COLOURS: Final[dict[str, Color]] = {"body": (160, 164, 172, 255), **FOOT_RG
 # small vectorised maths
 
 
-def quaternions(m: np.ndarray) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) of rotation matrices (..., 3, 3).
+def quaternions(m: np.ndarray, rows_out: bool = False) -> np.ndarray:
+    """Unit quaternions (x, y, z, w) of rotation matrices (..., 3, 3); ``rows_out``: as rows (4, n) of the n matrices.
 
     The largest of the four ``|q_i|`` is taken from the diagonal first, so no
     division is by a small number (Shepperd, "Quaternion from rotation matrix",
@@ -79,19 +79,19 @@ def quaternions(m: np.ndarray) -> np.ndarray:
     # Each row: 4 q_i times the quaternion, from the largest |q_i| (i = w, x, y, z; ``pick`` says which),
     # made a unit quaternion below: no root and no division by a small number.
     rows = ((a, b, c, fw), (fx, xy, xz, a), (xy, fy, yz, b), (xz, yz, fz, c))
-    # Each component the picked row's: the very float, no arithmetic on it.  Frame-major as returned
-    # (no transposing copy); the w row's everywhere, then the others' frames (rotations of a
+    # Each component the picked row's: the very float, no arithmetic on it.  Component-major (each
+    # component one contiguous row); the w row's everywhere, then the others' frames (rotations of a
     # few degrees, most of a figure's, pick w) put over it.
-    q = np.empty((len(m00), 4))
+    q = np.empty((4, len(m00)))
     for k in range(4):
-        q[:, k] = rows[0][k]
+        q[k] = rows[0][k]
     for i in (1, 2, 3):
         frames = np.flatnonzero(pick == i)
         for k in range(4) if len(frames) else ():
-            q[frames, k] = rows[i][k][frames]
+            q[k, frames] = rows[i][k][frames]
     sq = q * q
-    q /= np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2] + sq[:, 3])[:, None]  # unit (the picked 4 q_i^2 >= 1: no zero)
-    return q.reshape(*shape, 4)
+    q /= np.sqrt(sq[0] + sq[1] + sq[2] + sq[3])  # unit (the picked 4 q_i^2 >= 1: no zero)
+    return q if rows_out else q.T.reshape(*shape, 4)
 
 
 def times_constant(rotations: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -289,17 +289,32 @@ def pose_targets(targets: Targets, legs: LegModel) -> Pose:
     hips_rot = rot_z(targets.pelvis_heading_deg)
     rot[0], pos[0] = hips_rot, targets.pelvis
     rot[1], pos[1] = hips_rot, targets.pelvis + times_constant(hips_rot, offsets[1])
-    forward = toe_direction(targets.pelvis_heading_deg)
     reached, shortfall = {}, {}
-    for foot, (thigh, shin, ankle) in LEG_JOINTS.items():
-        hip = targets.pelvis + times_constant(hips_rot, offsets[thigh])
-        heading = targets.foot_heading_deg[foot]
-        leg = solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m, forward)
+    for foot, (hip, leg) in solve_legs(targets, legs, hips_rot).items():
+        thigh, shin, ankle = LEG_JOINTS[foot]
         rot[thigh], pos[thigh] = leg.thigh, hip
         rot[shin], pos[shin] = leg.shin, leg.knee
-        rot[ankle], pos[ankle] = heading_then_pitch(heading, targets.pitch(foot)), leg.ankle
+        rot[ankle], pos[ankle] = heading_then_pitch(targets.foot_heading_deg[foot], targets.pitch(foot)), leg.ankle
         reached[foot], shortfall[foot] = leg.reached, leg.shortfall
     return Pose(targets, np.moveaxis(rot, 0, 1), np.moveaxis(pos, 0, 1), reached, shortfall)
+
+
+def solve_legs(targets: Targets, legs: LegModel, hips_rot: np.ndarray | None = None
+               ) -> dict[str, tuple[np.ndarray, LegSolution]]:  # fmt: skip
+    """Each foot's hip joint (N, 3) and its two-bone IK (``pose_targets``' legs, without the other joints).
+
+    ``hips_rot``: ``rot_z`` of the pelvis headings when already made.
+    """
+    offsets = rest_offsets(legs)
+    hips_rot = rot_z(targets.pelvis_heading_deg) if hips_rot is None else hips_rot
+    forward = toe_direction(targets.pelvis_heading_deg)
+    out = {}
+    for foot, (thigh, _shin, _ankle) in LEG_JOINTS.items():
+        hip = targets.pelvis + times_constant(hips_rot, offsets[thigh])
+        heading = targets.foot_heading_deg[foot]
+        out[foot] = hip, solve_leg(hip, targets.feet[foot], toe_direction(heading), legs.thigh_m, legs.shin_m,
+                                   forward)  # fmt: skip
+    return out
 
 
 def local_rotations(world: np.ndarray, parents: tuple[int, ...], rigid: tuple[int, ...] = (),
