@@ -19,7 +19,7 @@ from penwalk.cli.main import main
 from penwalk.export import rig
 from penwalk.export import skeleton as sk
 from penwalk.export.gltf import build_gltf, heading_quaternion, world_to_gltf, write_gltf
-from penwalk.export.rig import LegModel, bake_times, continuous, pose_animation, quaternions
+from penwalk.export.rig import LegModel, bake_times, continuous_flips, pose_animation, quaternions
 from penwalk.motion.ik import rot_z, solve_leg
 from penwalk.motion.keyframes import KeyframeParams, evaluate, synthesize
 from penwalk.take.footprints import Footprint, Take, save_take
@@ -123,8 +123,14 @@ def test_quaternions_round_trip_and_stay_continuous():
     assert np.abs(np.abs(np.sum(back * q, axis=1)) - 1).max() < 1e-12  # the same rotation (q or -q)
     assert quaternions(rot_z(np.array([90.0])))[0] == pytest.approx([0, 0, math.sqrt(0.5), math.sqrt(0.5)])
     turning = quaternions(rot_z(np.arange(0.0, 1080.0, 10.0)))  # three turns: w changes sign on the way
-    smooth = continuous(turning)
+    rows = turning.T[None]  # one joint's rows (1, 4, frames)
+    smooth = (rows * continuous_flips(rows, None)[:, None, :])[0].T
     assert np.all(np.sum(smooth[1:] * smooth[:-1], axis=1) > 0.99)
+    assert np.array_equal(smooth[0], turning[0])  # bytes-ok: the first frame kept as it is (signs of +-1)
+    # Baked a piece at a time: the second piece carries on from the first's last frame.
+    tail = rows[:, :, 60:]
+    carried = (tail * continuous_flips(tail, smooth[59][None])[:, None, :])[0].T
+    assert np.allclose(carried, smooth[60:], rtol=0, atol=1e-15)
 
 
 def test_heading_then_pitch_is_the_product_of_the_two_turns():

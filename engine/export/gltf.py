@@ -648,23 +648,6 @@ def _quaternions_to_gltf(q: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.moveaxis(out, 0, axis)
 
 
-def _continuous_flips(q: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
-    """``rig.continuous``'s signs (+-1, (joints, frames)) of quaternion rows (joints, 4, frames).
-
-    Each frame within 90 degrees of the one before (``previous``, (joints, 4): the frame
-    before the first, None: the first frame kept); the same products summed in the same order.
-    """
-    products = q[:, :, 1:] * q[:, :, :-1]
-    dots = np.empty(q.shape[::2])
-    dots[:, 1:] = products[:, 0] + products[:, 1] + products[:, 2] + products[:, 3]
-    if previous is None:
-        dots[:, 0] = 1.0
-    else:
-        p = q[:, :, 0] * previous
-        dots[:, 0] = p[:, 0] + p[:, 1] + p[:, 2] + p[:, 3]
-    return np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=1)
-
-
 def _add_array(buf: _Buffer, array: np.ndarray, kind: str, component: int, what: str, *,
                target: int | None = None, bounds: bool = False) -> int:  # fmt: skip
     """Append one accessor of any component type (``_Buffer.add`` writes float32 only).
@@ -851,7 +834,7 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
     Posed ``BAKE_FRAMES`` frames at a time (``skeleton.local_quaternions``: the joints'
     rotations of ``skeleton.pose_targets`` as quaternions, without its matrices), the targets
     sampled per piece too (each frame's pose is its own; only the quaternions' signs
-    carry over, ``rig.continuous``'s across the pieces), so a long take's bake never holds
+    carry over, ``rig.continuous_flips``' across the pieces), so a long take's bake never holds
     every frame's targets or rotation matrices at once.  The quaternions are kept as
     float32, the precision the buffer stores (the same rounding as ``_add_array``'s),
     each joint's frames one after the other in ``scratch`` (a binary file), not in
@@ -894,7 +877,7 @@ def _baked_pose(anim: Animation, times: np.ndarray, figure: sk.Figure, scratch: 
             # Each joint's signs as its matrix's quaternion at the first frame (the rest
             # rotation's), from where the signs are carried on frame to frame.
             raw *= np.where(np.sum(raw[:, :, 0] * first[moving], axis=-1) < 0, -1.0, 1.0)[:, None, None]
-        flips = _continuous_flips(raw, previous) * sign  # (moving joints, frames)
+        flips = rig_model.continuous_flips(raw, previous) * sign  # (moving joints, frames)
         previous = raw[:, :, -1].copy()
         sign = flips[:, -1:]
         raw *= flips[:, None]

@@ -55,7 +55,7 @@ def quaternions(m: np.ndarray, rows_out: bool = False) -> np.ndarray:
 
     The largest of the four ``|q_i|`` is taken from the diagonal first, so no
     division is by a small number (Shepperd, "Quaternion from rotation matrix",
-    J. Guidance and Control 1(3), 1978); w >= 0 is not enforced (see ``continuous``).
+    J. Guidance and Control 1(3), 1978); w >= 0 is not enforced (see ``continuous_flips``).
 
     >>> [round(float(c), 6) for c in quaternions(rot_z(np.array(90.0)))]
     [0.0, 0.0, 0.707107, 0.707107]
@@ -124,19 +124,23 @@ def heading_then_pitch(heading_deg: np.ndarray, pitch_deg: np.ndarray) -> np.nda
     return m
 
 
-def continuous(q: np.ndarray) -> np.ndarray:
-    """Quaternions (frames, ..., 4) with signs flipped so each is within 90 degrees of the one before.
+def continuous_flips(q: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """The signs (+-1, (joints, frames)) that make quaternion rows (joints, 4, frames) continuous.
 
     q and -q are one rotation; players interpolate component-wise or along the arc
-    between neighbours, so a sign change between frames would spin the joint round.
+    between neighbours, so a sign change between frames would spin the joint round: each
+    frame is kept within 90 degrees of the one before (``previous``, (joints, 4): the frame
+    before the first, so a take baked a piece at a time carries on; None: the first frame kept).
     """
-    products = q[1:] * q[:-1]
-    dots = products[..., 0] + products[..., 1] + products[..., 2] + products[..., 3]  # np.sum's order
-    flips = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=0)
-    out = np.empty(q.shape, q.dtype)
-    out[0] = q[0]
-    np.multiply(q[1:], flips[..., None], out=out[1:])  # no copy of q to flip in place
-    return out
+    products = q[:, :, 1:] * q[:, :, :-1]
+    dots = np.empty(q.shape[::2])
+    dots[:, 1:] = products[:, 0] + products[:, 1] + products[:, 2] + products[:, 3]
+    if previous is None:
+        dots[:, 0] = 1.0
+    else:
+        p = q[:, :, 0] * previous
+        dots[:, 0] = p[:, 0] + p[:, 1] + p[:, 2] + p[:, 3]
+    return np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=1)
 
 
 # ---------------------------------------------------------------------------
