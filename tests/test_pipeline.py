@@ -343,6 +343,23 @@ def test_batch_work_collects_young_objects_seldom_and_gives_the_threshold_back(c
     assert gc.get_threshold() == before
 
 
+def test_the_command_freezes_what_is_left_so_the_exit_does_not_walk_it(monkeypatch):
+    """``penwalk`` (the console script, ``python -m penwalk``) ends with the heap frozen: the
+    interpreter's last collection does not walk a long take's caches; ``main`` itself does not."""
+    import gc
+
+    from penwalk.cli import main as cli_main
+
+    monkeypatch.setattr(cli_main.sys, "argv", ["penwalk", "devices", "--udev-rule"])
+    assert gc.get_freeze_count() == 0
+    try:
+        assert cli_main.command() == 0
+        assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
+    assert main(["devices", "--udev-rule"]) == 0 and gc.get_freeze_count() == 0
+
+
 def test_a_wake_while_the_consumer_is_busy_is_not_lost():
     """Each report is pushed while the consumer is suspended in its loop body; it must still come."""
     from penwalk.sources import CallbackSource

@@ -263,55 +263,58 @@ def run_verb_take(source: Any, spec: TabletSpec, config: TakeConfig, args: Any, 
             source.request_stop()
 
     signals = SignalLog()
-    try:
-        with (take_stop_signals(stop) as signals, live_tuning(freeze=live, handover=windowed),
-              batch_tuning() if not (live or windowed) else contextlib.nullcontext()):
-            try:
-                if windowed:
-                    from ..view.beside import run_take_beside_window
-                    from ..view.window import PenwalkWindow
+    with contextlib.ExitStack() as batch:
+        if not (live or windowed):  # a headless replay is batch work from its first report (cli._tuning)
+            batch.enter_context(batch_tuning())
+        try:
+            with take_stop_signals(stop) as signals, live_tuning(freeze=live, handover=windowed):
+                try:
+                    if windowed:
+                        from ..view.beside import run_take_beside_window
+                        from ..view.window import PenwalkWindow
 
-                    run_take_beside_window(source, spec, config, session=session, save=False,
-                                           make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan),
-                                           hold=bool(getattr(args, "keep_window", False)))
-                else:
-                    run_engine(run_take(source, spec, config, session=session, save=False))
-            except KeyboardInterrupt:
-                print("penwalk: interrupted", file=sys.stderr)
-                if not signals.received:
-                    signals.received.append(2)  # Ctrl-C seen as KeyboardInterrupt (no handler of ours)
-    except BaseException:
-        # The take failed (a damaged input, a bug): none of its files is written, every file stays as it was.
+                        run_take_beside_window(source, spec, config, session=session, save=False,
+                                               make_window=lambda s: PenwalkWindow(s, floorplan=args.floorplan),
+                                               hold=bool(getattr(args, "keep_window", False)))
+                    else:
+                        run_engine(run_take(source, spec, config, session=session, save=False))
+                except KeyboardInterrupt:
+                    print("penwalk: interrupted", file=sys.stderr)
+                    if not signals.received:
+                        signals.received.append(2)  # Ctrl-C seen as KeyboardInterrupt (no handler of ours)
+        except BaseException:
+            # The take failed (a damaged input, a bug): none of its files is written, every file stays as it was.
+            with signals_deferred(signals):
+                if on_take_end is not None:
+                    with contextlib.suppress(Exception):
+                        on_take_end(session)
+                plan.abort()
+                say_kept(plan)
+            raise
         with signals_deferred(signals):
             if on_take_end is not None:
-                with contextlib.suppress(Exception):
-                    on_take_end(session)
-            plan.abort()
-            say_kept(plan)
-        raise
-    with signals_deferred(signals):
-        if on_take_end is not None:
-            on_take_end(session)
-        if getattr(args, "close_stance", None):
-            close_take_stance(session.take)
-    try:
-        with batch_tuning():  # the take has ended: its files are batch work
+                on_take_end(session)
+            if getattr(args, "close_stance", None):
+                close_take_stance(session.take)
+        if live or windowed:
+            batch.enter_context(batch_tuning())  # the take has ended: its files and summary are batch work
+        try:
             written, cut = finish_outputs(session, args, plan, signals)
-    except OutputCollisionError as exc:
-        summarize(session, exc.written)  # saved, under another name: the error that follows says why
-        raise
-    except BaseException:
-        summarize(session, [])  # what the take found, before the error that follows
-        say_kept(plan)
-        raise
-    summarize(session, written, plan.removed)
-    if cut is not None:
-        print(f"penwalk: interrupted ({signal.Signals(cut).name}) while writing the exports: the take is saved; "
-              f"the exports not yet finished were dropped (`penwalk export {session.config.footprints_path}` "
-              "writes them)", file=sys.stderr)
-        return session, exit_status(cut)
-    first = signals.first
-    return session, 0 if first in (None, 2) else exit_status(first)
+        except OutputCollisionError as exc:
+            summarize(session, exc.written)  # saved, under another name: the error that follows says why
+            raise
+        except BaseException:
+            summarize(session, [])  # what the take found, before the error that follows
+            say_kept(plan)
+            raise
+        summarize(session, written, plan.removed)
+        if cut is not None:
+            print(f"penwalk: interrupted ({signal.Signals(cut).name}) while writing the exports: the take is saved; "
+                  f"the exports not yet finished were dropped (`penwalk export {session.config.footprints_path}` "
+                  "writes them)", file=sys.stderr)
+            return session, exit_status(cut)
+        first = signals.first
+        return session, 0 if first in (None, 2) else exit_status(first)
 
 
 def close_take_stance(take: Any) -> None:

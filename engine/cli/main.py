@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
+import gc
 import importlib
 import importlib.util
 import os
@@ -151,6 +152,19 @@ def _report(exc: PenwalkError, verb: str | None = None) -> int:
     hint = exc.hint or f"see `penwalk {verb or ''} --help`".replace("  ", " ")
     print(f"hint: {hint}", file=sys.stderr)
     return exc.exit_status
+
+
+def command() -> int:
+    """The ``penwalk`` console script and ``python -m penwalk``: ``main``, then the process ends.
+
+    What is left when ``main`` returns (imported modules, the caches a take filled) is frozen
+    (``gc.freeze``), so the interpreter's last collection at exit does not walk all of it: a
+    long take's was about 0.1 s of the command's time.  Only here, not in ``main``: a caller
+    that goes on (the tests, a script calling ``main``) keeps its collector as it was.
+    """
+    status = main()
+    gc.freeze()
+    return status
 
 
 def main(argv: Sequence[str] | None = None) -> int:
