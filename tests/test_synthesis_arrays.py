@@ -2,8 +2,8 @@
 
 What the keys are is pinned by the take fixtures (tests/test_take_vectorised.py,
 tests/test_fullframe_digests.py, tests/test_keyframes.py); here, how they are made: a rolling
-foot's keys straight into ``KeyColumns``, the rows of a view gathered as the rows of its
-array, and the key reducer's reference points made a block at a time.
+foot's keys straight into ``KeyColumns``, many instants evaluated at once as each one alone,
+and the key reducer's reference points made a block at a time.
 """
 
 from __future__ import annotations
@@ -67,16 +67,6 @@ def test_swings_arc_to_the_lift_and_slides_do_not():
     assert between and all(k.position[2] == pytest.approx(anim.params.ankle_height_m, abs=1e-12) for k in between)
 
 
-@pytest.mark.parametrize("columns", [slice(0, 3), slice(1, 4), slice(0, 4)])
-def test_rows_of_a_view_are_gathered_as_take_gathers_them(columns):
-    rows = np.arange(40.0).reshape(10, 4) * 0.1
-    view = rows[:, columns]
-    index = np.array([0, 3, 3, 9, 1])
-    # bytes-ok: a gather copies the floats, it computes nothing
-    assert np.array_equal(kf._rows_at(view, index), view.take(index, axis=0))
-    assert np.array_equal(kf._rows_at(rows[::2, :3], index[:3]), rows[::2, :3].take(index[:3], axis=0))
-
-
 def test_the_key_reducer_keeps_its_temporaries_to_blocks_of_a_long_curve():
     n = 200_000  # a 2.5-hour take's pelvis knots are of this order
     t = np.arange(n) / 30.0
@@ -93,3 +83,31 @@ def test_the_key_reducer_keeps_its_temporaries_to_blocks_of_a_long_curve():
     # all of them at once (one segment spans the curve at first) were 130 MB here.
     assert peak < 2 * values.nbytes, peak
     assert kept[0] == 0 and kept[-1] == n - 1 and len(kept) < n / 4
+
+
+def test_many_instants_evaluate_as_one_at_a_time_in_or_out_of_order():
+    # A track evaluated at many instants, as columns or rows, values and velocities found together,
+    # is each instant's own evaluation (sorted instants are counted from the keys' side: another path).
+    from penwalk.motion.animation import Key, Track, evaluate, evaluate_velocity
+
+    rng = np.random.default_rng(7)
+    times = np.cumsum(rng.uniform(0.05, 0.4, 40))
+    keys = [Key(float(t), tuple(rng.normal(size=3)), float(rng.normal()), in_tangent=tuple(rng.normal(size=3)),
+                out_tangent=tuple(rng.normal(size=3)), heading_in_tangent=float(rng.normal()),
+                heading_out_tangent=float(rng.normal())) for t in times]  # fmt: skip
+    track = Track("t", keys)
+    columns = kf.track_columns(track)
+    inside = np.sort(rng.uniform(times[0] - 1.0, times[-1] + 1.0, 300))
+    cases = [inside, inside[::-1].copy(), np.r_[inside[:5], times[3], times[3], times[-1] + 2.0],
+             np.array([times[0] - 3.0, times[0] - 2.0]), np.array([times[-1] + 1.0]), times.copy()]
+    for t in cases:
+        want = np.array([evaluate(track, x) for x in t.tolist()])
+        want_v = np.array([evaluate_velocity(track, x) for x in t.tolist()])
+        values, velocities = kf._evaluate_pair(columns, t)
+        np.testing.assert_allclose(values, want, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(velocities, want_v, rtol=0, atol=1e-12)
+        by_column = kf._evaluate_columns(kf._positions(columns), t, by_column=True)
+        np.testing.assert_allclose(by_column, want[:, :3], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(kf._evaluate_columns(columns, t, velocity=True, by_column=True), want_v,
+                                   rtol=0, atol=1e-12)  # fmt: skip
+    assert np.isnan(kf._evaluate_columns(columns, np.array([1.0, np.nan]))[1]).all()

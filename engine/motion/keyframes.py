@@ -27,7 +27,8 @@ from typing import Any, Final, NamedTuple, cast, overload
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .._math import hermite, wrap_deg
+from .._math import hermite as hermite  # re-exported: the glTF writer reads it here
+from .._math import wrap_deg
 
 # The data model and its reader live in .animation; names imported "as" themselves are re-exported.
 from .animation import TRACK_NAMES as TRACK_NAMES
@@ -40,7 +41,6 @@ from .animation import (
     Track,
     _Columns,
     evaluate,
-    hermite_slope,
     json_number,
     read_animation,
 )
@@ -928,8 +928,9 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
         if dip is not None:
             # The dips on top of the lowering (lower is always within reach), exact on the lowered
             # track's keys, which include the pelvis keys they are keyed at.
-            values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
-            tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
+            dip_z, dip_dz = _evaluate_pair(dip, times)
+            values[:, 2] -= dip_z[:, 0]
+            tangents[:, 2] -= dip_dz[:, 0]
     if len(times) > keyed:  # dense knots (the reach lowering): the fewest keys that give the same curve
         kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents,
                         keep=(footprints >= 0) | np.isin(times, ridden))  # fmt: skip
@@ -1116,78 +1117,151 @@ def _keep_columns(track: Track, columns: _Columns) -> None:
     track.__dict__["_columns"] = (track.keys, len(track.keys), columns)
 
 
-def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False) -> np.ndarray:
+def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False, by_column: bool = False) -> np.ndarray:
     """``evaluate`` (``velocity``: ``evaluate_velocity``) at each instant of ``t``: rows of the same floats.
 
     The same segment (the last key at or before ``t``), parameter and ``hermite`` polynomial
-    as one instant at a time; constant (velocity zero) outside the keyed range.
+    as one instant at a time; constant (velocity zero) outside the keyed range.  ``by_column``:
+    the rows as a view of an array of columns (each column contiguous, the array not): for
+    readers of whole columns (the reach lowering and check), no transposing copy.
     """
+    return _evaluate_pair(track, t, value=not velocity, velocity=velocity, by_column=by_column)[int(velocity)]
+
+
+def _evaluate_pair(track: _Columns, t: np.ndarray, *, value: bool = True, velocity: bool = True,
+                   by_column: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``_evaluate_columns``' values and velocities (each only if asked; else empty), their segments found once."""
     times = track.times
     n = len(times)
     if not n:
         raise ValueError("a track with no keys cannot be evaluated")
-    out = np.empty((len(t), track.values.shape[1]))  # four columns, or fewer (``_positions``, the reach lowering)
+    width = track.values.shape[1]  # four columns, or fewer (``_positions``, the reach lowering)
+    shape = (width, len(t)) if by_column else (len(t), width)
+    empty = np.empty((0, width))
+    out = [np.empty(shape) if wanted else empty for wanted in (value, velocity)]
     if n == 1:
-        out[:] = 0.0 if velocity else track.values[0]
-        return out
+        if value:
+            out[0][:] = track.values[0][:, None] if by_column else track.values[0]
+        if velocity:
+            out[1][:] = 0.0
+        return (out[0].T, out[1].T) if by_column else (out[0], out[1])
     for part in _chunks(len(t)):  # the temporaries a chunk at a time: a long take's instants are many
-        out[part] = _evaluate_piece(track, t[part], velocity)
-    return out
+        pieces = _evaluate_piece(track, t[part], value, velocity)
+        for whole, piece, wanted in zip(out, pieces, (value, velocity), strict=True):
+            if wanted:
+                if by_column:
+                    whole[:, part] = piece
+                else:
+                    whole[part] = piece.T
+    return (out[0].T, out[1].T) if by_column else (out[0], out[1])
 
 
-def _evaluate_piece(track: _Columns, t: np.ndarray, velocity: bool) -> np.ndarray:
-    """``_evaluate_columns`` of a track of two keys or more at the instants ``t``."""
+def _evaluate_piece(track: _Columns, t: np.ndarray, value: bool, velocity: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Values and velocities (each if asked) of a track of two keys or more at ``t``, as columns: shape (width, len(t)).
+
+    ``hermite``'s and ``hermite_slope``'s very operations, in their order, on each column:
+    the keys of the segments ``t`` falls in are copied as columns (a few hundred of a long
+    take's keys per piece), and gathered and computed on as whole columns.  Rows of four (or
+    three) broadcast against one value per instant are several times slower in NumPy, and
+    that was most of a long take's synthesis.
+    """
     times = track.times
-    i = np.clip(_segment_ends(times, t) - 1, 0, len(times) - 2)
+    n = len(times)
+    i, lo, hi = _segment_span(times, t)
+    i -= 1  # the last key at or before each instant
+    np.clip(i, 0, n - 2, out=i)
+    first = min(max(lo - 1, 0), n - 2)  # the keys of those segments, both ends: first .. last - 1
+    last = max(min(hi + 1, n), first + 2)
     j = i + 1
     t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
-    dt = times.take(j) - t0
-    s = (t - t0) / dt
-    # ``hermite`` is annotated for floats; on arrays it does the same arithmetic element by element.
-    curve = cast(Callable[..., np.ndarray], hermite_slope if velocity else hermite)
-    # Whole rows at once, ``dt`` and ``s`` broadcast over the four columns: each element
-    # is the same operations on the same floats as one column (or one instant) at a time.
-    out = np.asarray(curve(_rows_at(track.values, i), _rows_at(track.out_tangents, i),
-                           _rows_at(track.values, j), _rows_at(track.in_tangents, j),
-                           dt[:, None], s[:, None]), dtype=np.float64)  # fmt: skip
+    dt = times.take(j)
+    dt -= t0
+    s = t - t0
+    s /= dt
+    s2 = s * s
+    i -= first
+    j -= first
+
+    def column_keys(rows: np.ndarray, at: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(rows[first:last].T).take(at, axis=1)
+
+    values = np.ascontiguousarray(track.values[first:last].T)
+    p0, p1 = values.take(i, axis=1), values.take(j, axis=1)
+    m0, m1 = column_keys(track.out_tangents, i), column_keys(track.in_tangents, j)
     before, after = t <= times[0], t >= times[-1]
+    out = slope = np.empty((p0.shape[0], 0))
     if velocity:
-        out[before | after] = 0.0
-    else:
-        out[before] = track.values[0]
-        out[after] = track.values[-1]
-    return out
-
-
-def _rows_at(rows: np.ndarray, i: np.ndarray) -> np.ndarray:
-    """``rows.take(i, axis=0)``: the same floats, taken as whole rows when ``rows`` are a wider array's first columns.
-
-    NumPy gathers strided rows (``_positions``' views) tens of times slower than contiguous
-    ones (3 ms against 60 us for 16 384 rows of a long take's foot): the whole rows are
-    gathered, and their first columns viewed.
-    """
-    base = rows.base
-    if (rows.flags.c_contiguous or not isinstance(base, np.ndarray) or base.ndim != 2 or not base.flags.c_contiguous
-            or base.shape[0] != rows.shape[0] or base.strides != rows.strides
-            or base.ctypes.data != rows.ctypes.data):  # fmt: skip
-        return rows.take(i, axis=0)
-    return base.take(i, axis=0)[:, : rows.shape[1]]
+        # (p1 - p0) / dt * (6 s - 6 s^2) + m0 (3 s^2 - 4 s + 1) + m1 (3 s^2 - 2 s), as ``hermite_slope``
+        three = 3 * s2
+        a = 6 * s
+        a -= 6 * s2
+        b = three - 4 * s
+        b += 1
+        c = np.subtract(three, 2 * s, out=three)
+        slope = p1 - p0
+        slope /= dt
+        slope *= a
+        term = m0 * b
+        slope += term
+        slope += np.multiply(m1, c, out=term)
+        outside = before | after
+        if outside.any():
+            slope[:, outside] = 0.0
+    if value:
+        # p0 + (p1 - p0) (3 s^2 - 2 s^3) + dt (m0 (s^3 - 2 s^2 + s) + m1 (s^3 - s^2)), as ``hermite``
+        s3 = s2 * s
+        h01 = 3 * s2
+        h01 -= 2 * s3
+        h10 = s3 - 2 * s2
+        h10 += s
+        h11 = np.subtract(s3, s2, out=s3)
+        # The gathered columns are this call's own (``take`` copies): computed on in place, the slope made.
+        out = p1
+        out -= p0
+        out *= h01
+        out += p0
+        m0 *= h10
+        m1 *= h11
+        m0 += m1
+        m0 *= dt
+        out += m0
+        if before.any():
+            out[:, before] = track.values[0][:, None]
+        if after.any():
+            out[:, after] = track.values[-1][:, None]
+    return out, slope
 
 
 def _segment_ends(times: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``np.searchsorted(times, t, side="right")``, searched among the keys between ``t``'s least and greatest only.
+    """``np.searchsorted(times, t, side="right")`` (``_segment_span``)."""
+    return _segment_span(times, t)[0]
+
+
+def _segment_span(times: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """``np.searchsorted(times, t, side="right")``, and ``lo, hi``: the keys of ``times[lo:hi]`` alone are counted.
 
     A piece of a long take's instants spans a few of its hundreds of thousands of keys:
     every key before that span is at or before each instant, every key after it later,
-    so counting within the span and adding the keys before it is the same count.
+    so counting within the span and adding the keys before it is the same count.  Instants
+    in order (the grids' and a track's key times) are counted from the keys' side: each of
+    the few keys found among the instants, their counts summed up, in place of a search per
+    instant (several times faster when the instants are many more than the keys).
     """
     if not len(t):
-        return np.searchsorted(times, t, side="right")
+        return np.searchsorted(times, t, side="right"), 0, len(times)
     least, greatest = t.min(), t.max()
     if not least <= greatest:  # a NaN instant: NumPy sorts it after every key; searched among them all
-        return np.searchsorted(times, t, side="right")
+        return np.searchsorted(times, t, side="right"), 0, len(times)
     lo, hi = np.searchsorted(times, [least, greatest], side="right").tolist()
-    return np.searchsorted(times[lo:hi], t, side="right") + lo
+    if len(t) > 1 and (t[1:] >= t[:-1]).all():
+        # Key k is at or before instant q from the first instant at or after it on: each key's first instant
+        # counted, and summed up to each instant.
+        firsts = np.searchsorted(t, times[lo:hi], side="left")
+        ends = np.bincount(firsts, minlength=len(t) + 1)[: len(t)].cumsum()
+    else:
+        ends = np.searchsorted(times[lo:hi], t, side="right")
+    ends += lo
+    return ends, lo, hi
 
 
 def evaluate_many(track: Track, times: Any) -> np.ndarray:
@@ -1396,7 +1470,7 @@ def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: 
     for hip, name in zip(hips, ("left_foot", "right_foot"), strict=True):
         if name not in feet:
             continue
-        foot = _evaluate_columns(feet[name], t)
+        foot = _evaluate_columns(feet[name], t, by_column=True)
         top = max_hip_height((hip[0], hip[1]), (foot[:, 0], foot[:, 1], foot[:, 2]), model)
         ceiling = np.minimum(ceiling, np.where(np.isnan(top), lowest, np.maximum(top, lowest)))
     return ceiling
@@ -1442,7 +1516,7 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
     need = np.zeros(n_segments)  # need[k]: the largest need in segment [knot k, knot k + 1], ends included
     key_pieces = (keyed[part] for part in _chunks(len(keyed)))  # the feet's keys too: a long take's are 100 000s
     for t in (t for group in (_knot_samples(grid, t0, fine), key_pieces) for t in group):  # a piece at a time
-        pose = _evaluate_columns(pelvis, t)
+        pose = _evaluate_columns(pelvis, t, by_column=True)
         excess = pose[:, 2] - _ceiling(pose, at_feet, model, t)
         wanted = excess > -_LOWER_MARGIN_M
         t, amount = t[wanted], excess[wanted] + _LOWER_MARGIN_M
@@ -1488,11 +1562,10 @@ def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
     union = np.sort(np.concatenate([own_t, knot_t[~_near_any(knot_t, own_t)]]))
     where = np.clip(np.searchsorted(own_t, union), 0, len(own_t) - 1)
     own = own_t[where] == union
-    values_at = _evaluate_columns(pelvis, union)
-    tangents_at = _evaluate_columns(pelvis, union, velocity=True)
+    values_at, tangents_at = _evaluate_pair(pelvis, union)
     values_at[own] = pelvis.values[where[own]]
     tangents_at[own] = pelvis.out_tangents[where[own]]
-    z, dz = _evaluate_columns(height, union)[:, 0], _evaluate_columns(height, union, velocity=True)[:, 0]
+    z, dz = (column[:, 0] for column in _evaluate_pair(height, union))
     if sign == 0.0:
         values_at[:, 2], tangents_at[:, 2] = z, dz
     else:
@@ -1534,7 +1607,7 @@ def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, f
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
 
     def ceiling(t: np.ndarray) -> np.ndarray:
-        return _ceiling(_evaluate_columns(pelvis, t), at_feet, model, t)
+        return _ceiling(_evaluate_columns(pelvis, t, by_column=True), at_feet, model, t)
 
     top = params.pelvis_height_m
     foot = params.foot
@@ -1936,22 +2009,20 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
     if not pelvis.keys:
         return []
     at_pelvis = _columns(pelvis)
-    # The feet's whole rows (x, y, z and the heading, unused): gathering rows of ``_positions``' strided
-    # views is several times slower than of the contiguous arrays (the check gathers millions), and
-    # a contiguous copy of the positions would be a long take's megabytes more at the peak.
-    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
+    # The feet's positions (their heading unused): evaluated as columns, a few keys' worth copied at a time.
+    at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
     footprint_of = {name: _footprint_index(feet[name]) for name in at_feet}
     # Per foot and piece of instants, each failing footprint's worst sample (``_worst_per_footprint``):
     # a long take out of reach fails at millions of samples, far more than it has footprints.  An
     # instant sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
     failing: dict[str, list[_Worst]] = {name: [] for name in at_feet}
     for t in _sample_pieces([pelvis, *feet.values()], 1.0 / rate_hz):
-        pose = _evaluate_columns(at_pelvis, t)
+        pose = _evaluate_columns(at_pelvis, t, by_column=True)
         hips = hip_positions((pose[:, 0], pose[:, 1], pose[:, 2]), pose[:, 3], model)
         for hip, name in zip(hips, feet, strict=True):
             if name not in at_feet:
                 continue
-            foot = _evaluate_columns(at_feet[name], t)
+            foot = _evaluate_columns(at_feet[name], t, by_column=True)
             # The correctly rounded distance (``hip_to_foot``) only where a plain root says it may fail.
             maybe = _maybe_beyond(hip, foot, model.reach_m + tolerance_m)
             if not len(maybe):
