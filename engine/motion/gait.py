@@ -188,6 +188,13 @@ def _get(fp: Any, name: str, default: Any = None) -> Any:
     return getattr(fp, name, default)
 
 
+def _fields(items: Sequence[Any], name: str, default: Any = None) -> list[Any]:
+    """``_get(fp, name, default)`` of each footprint: one pass of ``getattr`` when none is a dict (takes are long)."""
+    if any(isinstance(fp, dict) for fp in items):
+        return [_get(fp, name, default) for fp in items]
+    return [getattr(fp, name, default) for fp in items]
+
+
 def classify(footprints: Iterable[Any], max_flight_s: float = MAX_FLIGHT_S) -> list[Gait]:
     """The gait of each footprint's step, in the order given (the rules: docs/segmentation.md section 11).
 
@@ -199,10 +206,13 @@ def classify(footprints: Iterable[Any], max_flight_s: float = MAX_FLIGHT_S) -> l
     """
     items: Sequence[Any] = list(footprints)
     n = len(items)
-    start = [float(_get(fp, "start")) for fp in items]
-    end = [float(_get(fp, "end")) for fp in items]
-    foot = [_get(fp, "foot") for fp in items]
-    order = sorted(range(n), key=lambda i: (start[i], i))
+    start = [float(v) for v in _fields(items, "start")]
+    end = [float(v) for v in _fields(items, "end")]
+    foot = _fields(items, "foot")
+    jump = _fields(items, "jump", False)
+    # In start order, equal starts in the order given: a stable sort by start alone (a NaN compares by index too).
+    order = (sorted(range(n), key=start.__getitem__) if all(map(math.isfinite, start))
+             else sorted(range(n), key=lambda i: (start[i], i)))  # fmt: skip
     gaits: list[Gait | None] = [None] * n
     support_end = float("-inf")  # the latest lift-off of the footprints begun before the window
     last_foot: Any = None  # the foot of the latest of those touch-downs
@@ -212,7 +222,7 @@ def classify(footprints: Iterable[Any], max_flight_s: float = MAX_FLIGHT_S) -> l
             support_end = max(support_end, end[order[k]])
             last_foot = foot[order[k]]
             k += 1
-        if _get(items[i], "jump", False):
+        if jump[i]:
             gaits[i] = "jump"
         elif support_end >= start[i] - _SAME_INSTANT_S:
             gaits[i] = "walk"  # a foot is still down: double support
@@ -245,9 +255,10 @@ def transition_gaits(footprints: Sequence[Any], max_flight_s: float = MAX_FLIGHT
     gaits = classify(footprints, max_flight_s)
     out = []
     ground_until = -math.inf
-    for a, b, g in zip(footprints, footprints[1:], gaits[1:], strict=False):
-        ground_until = max(ground_until, float(_get(a, "end")))
-        gap = float(_get(b, "start")) - ground_until
+    ends, starts = _fields(footprints, "end"), _fields(footprints, "start")
+    for end, start, g in zip(ends, starts[1:], gaits[1:], strict=False):
+        ground_until = max(ground_until, float(end))
+        gap = float(start) - ground_until
         if gap > max_flight_s:
             out.append("pause")
         else:  # a landing ``classify`` walks (a foot still down, to within an instant) changes support on the ground

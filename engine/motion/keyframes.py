@@ -457,12 +457,34 @@ def _steps(footprints: Any) -> list[_Step]:
     last = _last_steps[0]  # one read: another thread may replace it meanwhile
     if seen is not None and last is not None and last[0] == seen:
         return list(last[1])
-    items = _field(footprints, "footprints", None) if not isinstance(footprints, list | tuple) else None
-    source: Iterable[Any] = items if items is not None else footprints
-    steps = [_as_step(obj, i) for i, obj in enumerate(source)]
+    steps = _plain_steps(seen) if seen is not None else None
+    if steps is None:
+        items = _field(footprints, "footprints", None) if not isinstance(footprints, list | tuple) else None
+        source: Iterable[Any] = items if items is not None else footprints
+        steps = [_as_step(obj, i) for i, obj in enumerate(source)]
     steps.sort(key=lambda s: (s.start, s.foot, s.index))
     _last_steps[0] = None if seen is None else (seen, steps)
     return list(steps)
+
+
+def _plain_steps(seen: list[Any]) -> list[_Step] | None:
+    """The steps ``_as_step`` makes of a ``_snapshot``'s footprints, checked a field at a time; None: not all plain.
+
+    Plain: integer indices, a foot of ``FEET``, finite float times and poses, no end before its
+    start, pressure peaks None or finite floats >= 0: what ``_as_step`` accepts and reads as
+    they are.  Anything else (an error to name, a value to convert) is left to ``_as_step``.
+    """
+    index, foot, start, end, peak, slide, jump, x, y, heading = (seen[k::10] for k in range(10))
+    numbers = [start, end, x, y, heading]
+    peaks = [p for p in peak if p is not None]
+    if not (set(map(type, index)) <= {int} and set(foot) <= set(FEET)
+            and all(set(map(type, column)) <= {float} for column in [*numbers, peaks])):  # fmt: skip
+        return None
+    with np.errstate(invalid="ignore"):
+        if not (np.isfinite(np.array(numbers)).all() and (np.array(end) >= np.array(start)).all()
+                and (np.array(peaks) >= 0.0).all() and np.isfinite(np.array(peaks)).all()):  # fmt: skip
+            return None
+    return list(map(_Step, index, foot, start, end, x, y, heading, map(bool, slide), peak, map(bool, jump)))
 
 
 # The last footprints read as steps by ``_steps``: (their ``_snapshot``, the steps), or None.
@@ -911,15 +933,18 @@ def _footprint_poses(steps: list[_Step], feet: dict[str, Track],
 
 def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams,
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
+    # Per change of support, what the pelvis does: read by the derived weight and the ride, found once.
+    needed = params.pelvis_weight is None or params.pelvis_mode == "ride"
+    gaits = transition_gaits(steps, params.max_flight_s) if needed else []
     if params.pelvis_weight is None:  # the sway from the take's own steps
-        params = replace(params, pelvis_weight=_pelvis_weight(steps, params))
+        params = replace(params, pelvis_weight=_pelvis_weight(steps, params, gaits))
     # The keys made in a frame of their own: their lists (a long take's hold 100 000s of floats)
     # are gone before the ride and the lowering make their arrays (the peak of a long take's synthesis).
     times, values, tangents, footprints, keyed, dip = _pelvis_keys(steps, feet, params, held, swing_s)
     ridden = np.empty(0)  # the ride's keys: its height spline's knots among them, kept (C2 there)
     if params.pelvis_mode == "ride" and keyed:
         times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
-                                                      feet, params)  # fmt: skip
+                                                      feet, params, gaits)  # fmt: skip
         tangents = tangents.copy()
         ridden = times
     if params.pelvis_mode != "fixed" and keyed:
@@ -1583,7 +1608,8 @@ _RIDE_RUN_S = 2.0
 
 
 def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
-            params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+            params: KeyframeParams, gaits: list[str]
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """The pelvis riding over its support (docs/motion.md, "The pelvis rides"): its height from the legs' geometry.
 
     Walking (double support between contacts), the pelvis is at its standing height over
@@ -1592,17 +1618,21 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     ``REACH_MARGIN_M``): an inverted-pendulum walk, keyed as a C2 spline (continuous
     acceleration).  Running (a flight between contacts), the pelvis flies ballistically
     (``GRAVITY_M_S2``) from toe-off to landing and compresses to its lowest at mid-stance.
+    ``gaits``: the steps' ``transition_gaits``.
     """
     if not any(track.keys for track in feet.values()):
         return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
     # The height made in a frame of its own: its lists (a long take's hold 100 000s of floats)
     # are gone before the keys of the union are made (the peak of a long take's synthesis).
-    return _with_height(pelvis, footprints, _ride_height(steps, pelvis, footprints, feet, params), 0.0)
+    return _with_height(pelvis, footprints, _ride_height(steps, pelvis, footprints, feet, params, gaits), 0.0)
 
 
 def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
-                 params: KeyframeParams) -> _Columns:  # fmt: skip
-    """``_ridden``'s height keys (a z curve, one column), for feet of which one at least has keys."""
+                 params: KeyframeParams, gaits: list[str]) -> _Columns:  # fmt: skip
+    """``_ridden``'s height keys (a z curve, one column), for feet of which one at least has keys.
+
+    ``gaits``: the steps' ``transition_gaits``.
+    """
     model = params.legs
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
 
@@ -1613,7 +1643,6 @@ def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, f
     foot = params.foot
     leg = top - foot.ankle_height_m  # the standing leg, hip to ankle: the pendulum
     arcs: dict[int, float] = {}  # per walking low key: its pendulum's rise
-    gaits = transition_gaits(steps, params.max_flight_s)
     by_index = {s.index: k for k, s in enumerate(steps)}
     running = np.zeros(len(steps), dtype=bool)
     for k, g in enumerate(gaits):
@@ -2271,14 +2300,14 @@ def pelvis_weight_of(footprints: Any, params: KeyframeParams | None = None) -> f
     return params.pelvis_weight if params.pelvis_weight is not None else _pelvis_weight(_steps(footprints), params)
 
 
-def _pelvis_weight(steps: list[_Step], params: KeyframeParams) -> float:
+def _pelvis_weight(steps: list[_Step], params: KeyframeParams, gaits: list[str] | None = None) -> float:
     """The derived ``pelvis_weight``: ``(1 + gait.sway_share(T, l)) / 2`` for the take's median walking step ``T``.
 
     ``T``: heel strike to the other foot's heel strike, over the changes of support that are
     double supports (not a run's flight, nor a pause); ``l`` the standing leg, hip to ankle (the
     pendulum of the ride); ``PELVIS_WEIGHT`` for a take with no walking step.
     """
-    gaits = transition_gaits(steps, params.max_flight_s)
+    gaits = transition_gaits(steps, params.max_flight_s) if gaits is None else gaits  # given: the steps' own
     times = [b.start - a.start for a, b, g in zip(steps, steps[1:], gaits, strict=False)
              if g == "double" and b.foot != a.foot]  # fmt: skip
     if not times:

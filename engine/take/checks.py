@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from itertools import chain
-from operator import attrgetter
+from itertools import chain, compress, repeat
+from operator import attrgetter, is_
 from typing import Any
 
 from ..motion.keyframes import (
@@ -84,18 +84,19 @@ def _check_state(take: Take, params: KeyframeParams) -> tuple[Any, ...] | None:
     footprints' fields and the poses' are kept in two flat lists (no tuple per footprint: the
     state is kept for a whole replay).
     """
+    values = chain.from_iterable  # every value, and the types of each, at C speed: a long take's footprints are many
     try:
-        rows = list(map(_FOOTPRINT_STATE, take.footprints))
-        poses = [_POSE_STATE(pose) for pose in (v for row in rows for v in row if type(v) is WorldPose)]
+        fields = list(values(map(_FOOTPRINT_STATE, take.footprints)))
+        types = list(map(type, fields))
+        poses = list(map(_POSE_STATE, compress(fields, map(is_, types, repeat(WorldPose)))))
     except AttributeError:
         return None
     tablet = tuple(take.tablet.items())
-    values = chain.from_iterable  # the types over every value at C speed: a long take's footprints are many
     pose_and_tablet_types = set(map(type, values(poses))) | set(map(type, values(tablet)))
-    if not (set(map(type, values(rows))) <= IMMUTABLE_TYPES | {WorldPose}
+    if not (set(types) <= IMMUTABLE_TYPES | {WorldPose}
             and pose_and_tablet_types <= IMMUTABLE_TYPES and type(take.scale) in IMMUTABLE_TYPES):  # fmt: skip
         return None
-    return (params, take.scale, tablet, list(chain.from_iterable(rows)), list(chain.from_iterable(poses)))
+    return (params, take.scale, tablet, fields, list(values(poses)))
 
 
 def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
