@@ -21,7 +21,7 @@ import itertools
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
-from operator import add, attrgetter, itemgetter
+from operator import add, attrgetter, is_, itemgetter
 from typing import Any, Final, NamedTuple, cast, overload
 
 import numpy as np
@@ -438,12 +438,17 @@ def _snapshot(footprints: Any) -> list[Any] | None:
         return None
     try:
         rows = list(map(_STEP_FIELDS, items))
-        poses = [_POSE_FIELDS(obj if row[4] is None else row[4]) for obj, row in zip(items, rows, strict=True)]
+        worlds = list(map(itemgetter(4), rows))
+        if any(map(is_, worlds, itertools.repeat(None))):  # some footprints are their own pose
+            poses = [_POSE_FIELDS(obj if world is None else world) for obj, world in zip(items, worlds, strict=True)]
+        else:
+            poses = list(map(_POSE_FIELDS, worlds))
     except AttributeError:
         return None
-    # Every value's type, gathered into one set (not an ``all`` over a generator: a long take's footprints are many).
+    # Every value's type, gathered into one set at C speed (a long take's footprints are many).
     fields = list(map(_PLAIN_FIELDS, rows))
-    if not {type(v) for row in fields for v in row} | {type(v) for pose in poses for v in pose} <= IMMUTABLE_TYPES:
+    values = itertools.chain.from_iterable
+    if not set(map(type, values(fields))) | set(map(type, values(poses))) <= IMMUTABLE_TYPES:
         return None
     return list(itertools.chain.from_iterable(map(add, fields, poses)))
 
@@ -1006,12 +1011,16 @@ def _pelvis_keys(steps: list[_Step], feet: dict[str, Track], params: KeyframePar
     merged: list[tuple[float, float, float, float, int | None]] = []
     # The weight dips: merged keys dip as deep as the deepest footprint among them.
     deepest: list[float] = []
-    for r in raw:
-        if merged and _same_instant(r[0], merged[-1][0]):
+    # ``_same_instant`` of each key and the merged key before it, with every time's float32 made at once.
+    as_f32 = np.array([r[0] for r in raw], dtype=np.float64).astype(np.float32).tolist()
+    merged_f32 = 0.0
+    for r, f32 in zip(raw, as_f32, strict=True):
+        if merged and (abs(r[0] - merged[-1][0]) <= _SAME_TIME_S or f32 == merged_f32):
             pt, px, py, ph, pi = merged[-1]
             merged[-1] = (pt, 0.5 * (px + r[1]), 0.5 * (py + r[2]), blend_heading(ph, r[3], 0.5), pi)
         else:
             merged.append(r)
+            merged_f32 = f32
             deepest.append(0.0)
         deepest[-1] = max(deepest[-1], 0.0 if r[4] is None else dips.get(r[4], 0.0))
     times = np.array([r[0] for r in merged], dtype=np.float64)
@@ -1789,6 +1798,8 @@ def _pendulum_swing(along_m: Any, leg_m: float, foot: FootModel) -> Any:
     hip is half the step, less half the heel-to-toe length, from each (``pendulum_rise``).
     Steps may be an array.
     """
+    if isinstance(along_m, float):  # one step (``pendulum_rise``, per double support): no array of one
+        return min(max(0.5 * along_m - 0.5 * (foot.heel_m + foot.toe_m), 0.0), leg_m)
     return np.clip(0.5 * np.asarray(along_m) - 0.5 * (foot.heel_m + foot.toe_m), 0.0, leg_m)
 
 

@@ -174,10 +174,23 @@ def hypot(*components: Any) -> Any:
 
 def _square_error(a: np.ndarray, square: np.ndarray) -> np.ndarray:
     """``a * a - square`` exactly, ``square`` being the rounded ``a * a`` (Dekker's product)."""
+    # ((hi hi - square) + 2 hi lo) + lo lo, its temporaries reused (the reach lowering's arrays are long)
     t = _SPLIT * a
-    hi = t - (t - a)
+    if not isinstance(t, np.ndarray):  # 0-d: NumPy scalars, nothing to reuse
+        hi = t - (t - a)
+        lo = a - hi
+        return ((hi * hi - square) + 2.0 * hi * lo) + lo * lo
+    hi = t - a
+    np.subtract(t, hi, out=hi)  # hi = t - (t - a)
     lo = a - hi
-    return ((hi * hi - square) + 2.0 * hi * lo) + lo * lo
+    error = np.multiply(hi, hi, out=t)
+    error -= square
+    hi *= 2.0
+    hi *= lo
+    error += hi
+    lo *= lo
+    error += lo
+    return error
 
 
 def lateral_axis(heading_deg: Any) -> tuple[Any, Any]:
