@@ -67,7 +67,7 @@ from .gait import (
     transition_gaits,
 )
 from .keyfit import POSE_TOLERANCE, fit_keys
-from .legs import LEG_LENGTH_RULE, LegModel, hip_positions, hip_to_foot, leg_length_ok, max_hip_height
+from .legs import LEG_LENGTH_RULE, LegModel, hip_positions, hip_to_foot, hypot, leg_length_ok
 
 FEET = ("left", "right")
 
@@ -115,6 +115,8 @@ _LOWER_MARGIN_M = 1e-3
 # How far (relative) a plain root's distance may be from the correctly rounded one and
 # still be trusted to say a leg reaches (``_maybe_beyond``): far above its few units in the last place.
 _ROUGH_SLACK = 1e-9
+# How near the reach (relative) a plain root's horizontal distance is left to the correctly rounded one (``_ceiling``).
+_ROUGH_REACH = 1e-9
 # Instants evaluated at once by the reach lowering and check (a long take's are cut into pieces: memory).
 _CHUNK = 1 << 14
 # A held foot's swing when the take has no ordinary swing to measure one from, seconds.
@@ -1201,27 +1203,39 @@ def _evaluate_piece(track: _Columns, t: np.ndarray, value: bool, velocity: bool)
     """
     times = track.times
     n = len(times)
-    i, lo, hi = _segment_span(times, t)
-    i -= 1  # the last key at or before each instant
-    np.clip(i, 0, n - 2, out=i)
+    lo, hi, runs = _segment_runs(times, t)
     first = min(max(lo - 1, 0), n - 2)  # the keys of those segments, both ends: first .. last - 1
     last = max(min(hi + 1, n), first + 2)
-    j = i + 1
-    t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
-    dt = times.take(j)
+    if runs is not None:
+        # Instants in order: run r (``runs[r]`` of them, maybe none) is in segment ``lo + r - 1``
+        # (clipped to the keyed ones), so each is the run's segment's keys repeated.
+        segments = np.arange(lo - 1, hi)
+        np.clip(segments, 0, n - 2, out=segments)
+        t0 = np.repeat(times.take(segments), runs)
+        dt = np.repeat(times.take(segments + 1), runs)
+        segments -= first
+
+        def gather(columns: np.ndarray, shift: int) -> np.ndarray:
+            return np.repeat(columns.take(segments + shift, axis=1), runs, axis=1)
+    else:
+        i = np.searchsorted(times[lo:hi], t, side="right")
+        i += lo - 1  # the last key at or before each instant
+        np.clip(i, 0, n - 2, out=i)
+        t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
+        dt = times.take(i + 1)
+        i -= first
+
+        def gather(columns: np.ndarray, shift: int) -> np.ndarray:
+            return columns.take(i + shift, axis=1)
+
     dt -= t0
     s = t - t0
     s /= dt
     s2 = s * s
-    i -= first
-    j -= first
-
-    def column_keys(rows: np.ndarray, at: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(rows[first:last].T).take(at, axis=1)
-
-    values = np.ascontiguousarray(track.values[first:last].T)
-    p0, p1 = values.take(i, axis=1), values.take(j, axis=1)
-    m0, m1 = column_keys(track.out_tangents, i), column_keys(track.in_tangents, j)
+    values = np.ascontiguousarray(track.values[first:last].T)  # the keys as columns: a few hundred of them
+    p0, p1 = gather(values, 0), gather(values, 1)
+    m0 = gather(np.ascontiguousarray(track.out_tangents[first:last].T), 0)
+    m1 = gather(np.ascontiguousarray(track.in_tangents[first:last].T), 1)
     before, after = t <= times[0], t >= times[-1]
     out = slope = np.empty((p0.shape[0], 0))
     if velocity:
@@ -1267,35 +1281,34 @@ def _evaluate_piece(track: _Columns, t: np.ndarray, value: bool, velocity: bool)
 
 
 def _segment_ends(times: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``np.searchsorted(times, t, side="right")`` (``_segment_span``)."""
-    return _segment_span(times, t)[0]
+    """``np.searchsorted(times, t, side="right")``, from ``_segment_runs``."""
+    lo, hi, runs = _segment_runs(times, t)
+    if runs is None:
+        return np.searchsorted(times[lo:hi], t, side="right") + lo
+    return np.repeat(np.arange(lo, hi + 1), runs)
 
 
-def _segment_span(times: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, int, int]:
-    """``np.searchsorted(times, t, side="right")``, and ``lo, hi``: the keys of ``times[lo:hi]`` alone are counted.
+def _segment_runs(times: np.ndarray, t: np.ndarray) -> tuple[int, int, np.ndarray | None]:
+    """``lo, hi, runs``: ``np.searchsorted(times, t, side="right")`` is ``lo`` plus the count among ``times[lo:hi]``.
 
     A piece of a long take's instants spans a few of its hundreds of thousands of keys:
-    every key before that span is at or before each instant, every key after it later,
-    so counting within the span and adding the keys before it is the same count.  Instants
-    in order (the grids' and a track's key times) are counted from the keys' side: each of
-    the few keys found among the instants, their counts summed up, in place of a search per
-    instant (several times faster when the instants are many more than the keys).
+    every key before that span is at or before each instant, every key after it later.
+    Instants in order (the grids' and a track's key times) are counted from the keys' side:
+    ``runs[r]`` instants (the ``r``-th run, maybe empty) have ``lo + r`` keys at or before
+    them, found by a search per key in place of one per instant (several times faster when
+    the instants are many more than the keys); ``runs`` None: instants out of order.
     """
     if not len(t):
-        return np.searchsorted(times, t, side="right"), 0, len(times)
+        return 0, len(times), None
     least, greatest = t.min(), t.max()
     if not least <= greatest:  # a NaN instant: NumPy sorts it after every key; searched among them all
-        return np.searchsorted(times, t, side="right"), 0, len(times)
+        return 0, len(times), None
     lo, hi = np.searchsorted(times, [least, greatest], side="right").tolist()
-    if len(t) > 1 and (t[1:] >= t[:-1]).all():
-        # Key k is at or before instant q from the first instant at or after it on: each key's first instant
-        # counted, and summed up to each instant.
-        firsts = np.searchsorted(t, times[lo:hi], side="left")
-        ends = np.bincount(firsts, minlength=len(t) + 1)[: len(t)].cumsum()
-    else:
-        ends = np.searchsorted(times[lo:hi], t, side="right")
-    ends += lo
-    return ends, lo, hi
+    if len(t) > 1 and not (t[1:] >= t[:-1]).all():
+        return lo, hi, None
+    # Key k is at or before instant q from the first instant at or after it on: the runs lie between those.
+    firsts = np.searchsorted(t, times[lo:hi], side="left")
+    return lo, hi, np.diff(firsts, prepend=0, append=len(t))
 
 
 def evaluate_many(track: Track, times: Any) -> np.ndarray:
@@ -1496,18 +1509,57 @@ def _sample_pieces(tracks: Iterable[Track], step_s: float) -> Iterator[np.ndarra
         yield keyed[part]
 
 
-def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: np.ndarray) -> np.ndarray:
-    """The highest the pelvis (rows of x, y, z, heading) may be at ``t`` with both legs reaching (the floor if not)."""
+def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: np.ndarray,
+             exact: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:  # fmt: skip
+    """The highest the pelvis (rows of x, y, z, heading) may be at ``t`` with both legs reaching (the floor if not).
+
+    ``exact``: given the ceilings from plain roots (each within ``_ceiling_slack`` of the
+    correctly rounded one's, or marked unsure and made exactly), the instants whose exact
+    value the caller reads; the others keep the plain one (what the caller reads of them
+    holds for both: say, below a need, or above a window's least).  The correctly rounded
+    distance (``legs.hypot``) is the ceiling's dearest part, and few instants come near a limit.
+    """
     lowest = _LOWEST_PELVIS * model.leg_length_m
-    ceiling = np.full(len(t), math.inf)
+    reach = model.reach_m
     hips = hip_positions((pelvis[:, 0], pelvis[:, 1], 0.0), pelvis[:, 3], model)
+    offsets = []  # per foot: its x and y from the hip, and its z (``max_hip_height``'s operands)
     for hip, name in zip(hips, ("left_foot", "right_foot"), strict=True):
-        if name not in feet:
-            continue
-        foot = _evaluate_columns(feet[name], t, by_column=True)
-        top = max_hip_height((hip[0], hip[1]), (foot[:, 0], foot[:, 1], foot[:, 2]), model)
-        ceiling = np.minimum(ceiling, np.where(np.isnan(top), lowest, np.maximum(top, lowest)))
+        if name in feet:
+            foot = _evaluate_columns(feet[name], t, by_column=True)
+            offsets.append((foot[:, 0] - hip[0], foot[:, 1] - hip[1], foot[:, 2]))
+
+    def lowest_top(horizontals: list[np.ndarray], zs: list[np.ndarray], n: int) -> np.ndarray:
+        ceiling = np.full(n, math.inf)
+        for horizontal, z in zip(horizontals, zs, strict=True):
+            with np.errstate(invalid="ignore"):  # farther than the reach: NaN, the floor (``max_hip_height``)
+                top = np.where(horizontal >= reach, np.nan, z + np.sqrt(reach * reach - horizontal * horizontal))
+            ceiling = np.minimum(ceiling, np.where(np.isnan(top), lowest, np.maximum(top, lowest)))
+        return ceiling
+
+    zs = [z for _, _, z in offsets]
+    if exact is None:
+        return lowest_top([hypot(dx, dy) for dx, dy, _ in offsets], zs, len(t))
+    with np.errstate(over="ignore", invalid="ignore"):
+        plain = [np.sqrt(dx * dx + dy * dy) for dx, dy, _ in offsets]
+    ceiling = lowest_top(plain, zs, len(t))
+    unsure = np.zeros(len(t), dtype=bool)
+    for horizontal in plain:  # near the reach a root's last bits can make a foot reachable or not
+        unsure |= np.abs(horizontal - reach) <= _ROUGH_REACH * reach
+    # The unsure made exact first: what the caller reads of the others (a window's least) is then within the slack.
+    for at in (np.flatnonzero(unsure), None):
+        if at is None:
+            at = np.flatnonzero(exact(ceiling) & ~unsure)
+        ceiling[at] = lowest_top([hypot(dx[at], dy[at]) for dx, dy, _ in offsets], [z[at] for z in zs], len(at))
     return ceiling
+
+
+def _ceiling_slack(model: LegModel) -> float:
+    """How far (metres) a ceiling from plain roots may be from the correctly rounded one's, with room to spare.
+
+    Away from the reach (``_ROUGH_REACH``), ``sqrt(reach^2 - d^2)`` moves by under 1e-10
+    reach when ``d`` moves by its last bits; a foot's height or a pelvis's adds its own last bit.
+    """
+    return 1e-6 + 1e-8 * model.reach_m
 
 
 def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
@@ -1547,11 +1599,14 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
                      spacing_s=2 * IDLE_SPAN_S)  # fmt: skip
     n_segments = len(grid) - 1
     fine = step / _LOWER_SAMPLES
+    slack = _ceiling_slack(model)
     need = np.zeros(n_segments)  # need[k]: the largest need in segment [knot k, knot k + 1], ends included
     key_pieces = (keyed[part] for part in _chunks(len(keyed)))  # the feet's keys too: a long take's are 100 000s
     for t in (t for group in (_knot_samples(grid, t0, fine), key_pieces) for t in group):  # a piece at a time
         pose = _evaluate_columns(pelvis, t, by_column=True)
-        excess = pose[:, 2] - _ceiling(pose, at_feet, model, t)
+        # Only an instant within reach of the need (or near it) needs its exact ceiling: the others are not wanted.
+        z = pose[:, 2]
+        excess = z - _ceiling(pose, at_feet, model, t, lambda plain, z=z: z - plain > -_LOWER_MARGIN_M - slack)
         wanted = excess > -_LOWER_MARGIN_M
         t, amount = t[wanted], excess[wanted] + _LOWER_MARGIN_M
         for seg in _segments_of((t - t0) / step, grid):
@@ -1645,8 +1700,14 @@ def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, f
     model = params.legs
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
 
-    def ceiling(t: np.ndarray) -> np.ndarray:
-        return _ceiling(_evaluate_columns(pelvis, t, by_column=True), at_feet, model, t)
+    slack = _ceiling_slack(model)
+
+    def ceiling(t: np.ndarray, exact: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+        return _ceiling(_evaluate_columns(pelvis, t, by_column=True), at_feet, model, t, exact)
+
+    def near_least(plain: np.ndarray) -> np.ndarray:  # of each window's instants, those that may be its least
+        least = plain.reshape(-1, _RIDE_SAMPLES).min(axis=1)
+        return plain <= np.repeat(least, _RIDE_SAMPLES) + 2.0 * slack
 
     top = params.pelvis_height_m
     foot = params.foot
@@ -1691,7 +1752,7 @@ def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, f
     # A block of windows at a time: the temporaries of one call stay a few MB on a long take.
     lowest_in = iter([low for block in range(0, len(firsts), _RIDE_BLOCK)
                       for low in ceiling(_linspaces(firsts[block:block + _RIDE_BLOCK], lasts[block:block + _RIDE_BLOCK],
-                                                    _RIDE_SAMPLES).reshape(-1))
+                                                    _RIDE_SAMPLES).reshape(-1), near_least)
                       .reshape(-1, _RIDE_SAMPLES).min(axis=1).tolist()])  # fmt: skip
     del firsts, lasts
     low_times = _low_instants(doubles, pelvis, leg, foot)
