@@ -21,7 +21,7 @@ import itertools
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
-from operator import add, attrgetter, is_, itemgetter
+from operator import attrgetter, is_
 from typing import Any, Final, NamedTuple, cast, overload
 
 import numpy as np
@@ -408,11 +408,9 @@ def _as_step(obj: Any, position: int) -> _Step:
     return _Step(index, foot, start, end, x, y, heading, slide, peak, jump)
 
 
-# Every field ``_as_step`` reads of a footprint object and of its ``world`` pose.
-_STEP_FIELDS = attrgetter("index", "foot", "start", "end", "world", "pressure_peak", "slide", "jump")
-_POSE_FIELDS = attrgetter("x", "y", "heading_deg")
-# ``_STEP_FIELDS`` but its ``world`` (read as ``_POSE_FIELDS``), and the types a snapshot may hold.
-_PLAIN_FIELDS = itemgetter(0, 1, 2, 3, 5, 6, 7)
+# Every field ``_as_step`` reads of a footprint object but its ``world``, and of its pose (the ``world``, else itself).
+_STEP_FIELDS = ("index", "foot", "start", "end", "pressure_peak", "slide", "jump")
+_POSE_FIELDS = ("x", "y", "heading_deg")
 # The types of values that cannot change in place: a snapshot of them (``_snapshot``,
 # ``penwalk.take.checks``) compares equal only to the same values.
 IMMUTABLE_TYPES: Final = frozenset((str, int, float, bool, type(None)))
@@ -421,8 +419,10 @@ IMMUTABLE_TYPES: Final = frozenset((str, int, float, bool, type(None)))
 def _snapshot(footprints: Any) -> list[Any] | None:
     """The fields the synthesis reads of each footprint, as values that cannot change in place; None: not readable so.
 
-    Per footprint, one after another in one flat list: its own fields but ``world``, then its
-    pose's x, y and heading (ten values each: no tuples per footprint, kept for a whole replay).
+    Field by field in one flat list: every footprint's value of a field, then of the next; its
+    own fields but ``world``, then its pose's x, y and heading (ten columns).  No tuple per
+    footprint: kept for a whole replay, and a long take's hundred thousand made the cyclic
+    collector walk the replay's heap several times per snapshot.
 
     Only footprint objects whose every field is an attribute (penwalk's ``Footprint``)
     and whose pose (its ``world``, else its own x, y, heading_deg) is an object too: a
@@ -439,20 +439,17 @@ def _snapshot(footprints: Any) -> list[Any] | None:
     if not isinstance(items, list):
         return None
     try:
-        rows = list(map(_STEP_FIELDS, items))
-        worlds = list(map(itemgetter(4), rows))
+        worlds = list(map(attrgetter("world"), items))
+        poses = worlds
         if any(map(is_, worlds, itertools.repeat(None))):  # some footprints are their own pose
-            poses = [_POSE_FIELDS(obj if world is None else world) for obj, world in zip(items, worlds, strict=True)]
-        else:
-            poses = list(map(_POSE_FIELDS, worlds))
+            poses = [obj if world is None else world for obj, world in zip(items, worlds, strict=True)]
+        seen = list(itertools.chain.from_iterable([*(map(attrgetter(name), items) for name in _STEP_FIELDS),
+                                                   *(map(attrgetter(name), poses) for name in _POSE_FIELDS)]))
     except AttributeError:
         return None
-    # Every value's type, gathered into one set at C speed (a long take's footprints are many).
-    fields = list(map(_PLAIN_FIELDS, rows))
-    values = itertools.chain.from_iterable
-    if not set(map(type, values(fields))) | set(map(type, values(poses))) <= IMMUTABLE_TYPES:
+    if not set(map(type, seen)) <= IMMUTABLE_TYPES:  # every value's type, gathered at C speed
         return None
-    return list(itertools.chain.from_iterable(map(add, fields, poses)))
+    return seen
 
 
 def _steps(footprints: Any) -> list[_Step]:
@@ -481,7 +478,8 @@ def _plain_steps(seen: list[Any]) -> list[_Step] | None:
     start, pressure peaks None or finite floats >= 0: what ``_as_step`` accepts and reads as
     they are.  Anything else (an error to name, a value to convert) is left to ``_as_step``.
     """
-    index, foot, start, end, peak, slide, jump, x, y, heading = (seen[k::10] for k in range(10))
+    n = len(seen) // 10
+    index, foot, start, end, peak, slide, jump, x, y, heading = (seen[k * n:(k + 1) * n] for k in range(10))
     numbers = [start, end, x, y, heading]
     peaks = [p for p in peak if p is not None]
     if not (set(map(type, index)) <= {int} and set(foot) <= set(FEET)

@@ -67,7 +67,7 @@ def _reach_failures(anim: Animation) -> list[ReachFailure]:
 
 # Every field of a footprint but the warnings and the gait a check writes: whatever a check may read of it.
 _FOOTPRINT_STATE = attrgetter(*(f.name for f in dataclasses.fields(Footprint) if f.name not in ("warnings", "gait")))
-_POSE_STATE = attrgetter(*(f.name for f in dataclasses.fields(WorldPose)))
+_POSE_FIELDS = tuple(f.name for f in dataclasses.fields(WorldPose))
 
 # The last check: (the state of the take it checked, its counts, the warnings and pauses it set,
 # the footprints' gaits).  A take saved is checked again for the CLI's summary: unchanged, it is
@@ -88,15 +88,17 @@ def _check_state(take: Take, params: KeyframeParams) -> tuple[Any, ...] | None:
     try:
         fields = list(values(map(_FOOTPRINT_STATE, take.footprints)))
         types = list(map(type, fields))
-        poses = list(map(_POSE_STATE, compress(fields, map(is_, types, repeat(WorldPose)))))
+        pose_objects = list(compress(fields, map(is_, types, repeat(WorldPose))))
+        # Field by field (no tuple per pose: a long take's many would set the cyclic collector walking the heap).
+        poses = list(values([map(attrgetter(name), pose_objects) for name in _POSE_FIELDS]))
     except AttributeError:
         return None
     tablet = tuple(take.tablet.items())
-    pose_and_tablet_types = set(map(type, values(poses))) | set(map(type, values(tablet)))
+    pose_and_tablet_types = set(map(type, poses)) | set(map(type, values(tablet)))
     if not (set(types) <= IMMUTABLE_TYPES | {WorldPose}
             and pose_and_tablet_types <= IMMUTABLE_TYPES and type(take.scale) in IMMUTABLE_TYPES):  # fmt: skip
         return None
-    return (params, take.scale, tablet, fields, list(values(poses)))
+    return (params, take.scale, tablet, fields, poses)
 
 
 def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
