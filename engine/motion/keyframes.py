@@ -1921,14 +1921,23 @@ def _cap_highs(times: list[float], values: list[float], kinds: list[str], arcs: 
     lows = sorted((times[i], values[i] + arc) for i, arc in arcs.items())
     if not lows:
         return
-    low_t = [t for t, _ in lows]
-    for i, kind in enumerate(kinds):
-        if kind != "high":
-            continue
-        j = bisect.bisect_left(low_t, times[i])
-        near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < _RIDE_RUN_S]
-        if near:
-            values[i] = min(values[i], sum(near) / len(near))
+    low_t = np.array([t for t, _ in lows])
+    low_v = np.array([v for _, v in lows])
+    high = np.array([i for i, kind in enumerate(kinds) if kind == "high"], dtype=np.int64)
+    if not len(high):
+        return
+    t = np.array(times)[high]
+    j = np.searchsorted(low_t, t, side="left")
+    # The lows just before and from each high on, those within a run's reach of it: their mean, as ``sum`` / count.
+    k0, k1 = np.maximum(j - 1, 0), np.minimum(j, len(lows) - 1)
+    near0 = (j >= 1) & (np.abs(low_t[k0] - t) < _RIDE_RUN_S)
+    near1 = (j < len(lows)) & (np.abs(low_t[k1] - t) < _RIDE_RUN_S)
+    both = near0 & near1
+    mean = np.where(both, (low_v[k0] + low_v[k1]) / 2, np.where(near0, low_v[k0], low_v[k1]))
+    own = np.array(values)[high]
+    capped = np.where((near0 | near1) & (mean < own), mean, own)
+    for i, v in zip(high.tolist(), capped.tolist(), strict=True):
+        values[i] = v
 
 
 def _shoulders(times: np.ndarray, values: np.ndarray, kinds: list[str], arcs: dict[float, float],
@@ -1965,14 +1974,16 @@ def _shoulders(times: np.ndarray, values: np.ndarray, kinds: list[str], arcs: di
 def _distinct(times: np.ndarray, values: np.ndarray, kinds: list[str]) -> np.ndarray:
     """Which height keys to keep: one per instant (the first), and no walking low above both keys beside it."""
     keep = np.ones(len(times), dtype=bool)
-    for i in range(1, len(times)):
-        if _same_instant(float(times[i]), float(times[i - 1])):
-            keep[i] = False
-    for i, kind in enumerate(kinds):
-        if kind == "low" and keep[i]:
-            near = [values[j] for j in (i - 1, i + 1) if 0 <= j < len(values)]
-            if near and values[i] >= max(near) - 1e-9:
-                keep[i] = False
+    keep[1:] = ~_same_instant(times[1:], times[:-1])  # each key against the one before it, kept or not
+    low = np.flatnonzero(np.array([kind == "low" for kind in kinds], dtype=bool) & keep)
+    if len(values) > 1 and len(low):
+        # The higher of the keys beside each (the one there, at an end), as ``max`` picks it: the first unless exceeded.
+        before = values[np.maximum(low - 1, 0)]
+        after = values[np.minimum(low + 1, len(values) - 1)]
+        before = np.where(low == 0, after, before)
+        after = np.where(low == len(values) - 1, before, after)
+        highest = np.where(after > before, after, before)
+        keep[low[values[low] >= highest - 1e-9]] = False
     return keep
 
 
