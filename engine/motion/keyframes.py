@@ -1827,20 +1827,26 @@ def _over_pivots(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, b
     over = pelvis.times.copy()
     leg = params.pelvis_height_m - params.foot.ankle_height_m  # the stance leg, hip to ankle
     straight = params.legs.reach_m
-    for j, fp in enumerate(footprints.tolist()):
-        k = by_index.get(fp, -1) if fp >= 0 else -1
-        if not 0 < k < len(steps) - 1 or gaits[k - 1] != "double" or gaits[k] != "double":
-            continue
-        s = steps[k]
-        duration = s.end - s.start
-        vx, vy = float(pelvis.out_tangents[j, 0]), float(pelvis.out_tangents[j, 1])
-        speed = math.hypot(vx, vy)
-        if speed == 0.0 or duration <= 0.0:
-            continue
-        ahead = (vx * (pelvis.values[j, 0] - s.x) + vy * (pelvis.values[j, 1] - s.y)) / speed
-        lengthening = max(0.0, straight - leg) / (KNEE_EXTENSION_SPAN * duration)  # l', m/s
-        t = over[j] + (leg * lengthening / speed - ahead) / speed
-        over[j] = min(max(t, s.start), s.end)
+    last = len(steps) - 1
+    ks = [by_index.get(fp, -1) if fp >= 0 else -1 for fp in footprints.tolist()]
+    rows = [(j, k) for j, k in enumerate(ks) if 0 < k < last and gaits[k - 1] == "double" and gaits[k] == "double"]
+    if not rows:
+        return over
+    j = np.array([r[0] for r in rows], dtype=np.int64)
+    stance = [steps[k] for _, k in rows]
+    sx, sy, start, end = (np.array([getattr(st, name) for st in stance], dtype=np.float64)
+                          for name in ("x", "y", "start", "end"))  # fmt: skip
+    duration = end - start
+    vx, vy = pelvis.out_tangents[j, 0], pelvis.out_tangents[j, 1]
+    speed = hypot(vx, vy)  # correctly rounded, as ``math.hypot``
+    moving = ~(speed == 0.0) & ~(duration <= 0.0)
+    j, sx, sy, start, duration, vx, vy, speed = (c[moving] for c in (j, sx, sy, start, duration, vx, vy, speed))
+    end = end[moving]
+    ahead = (vx * (pelvis.values[j, 0] - sx) + vy * (pelvis.values[j, 1] - sy)) / speed
+    lengthening = max(0.0, straight - leg) / (KNEE_EXTENSION_SPAN * duration)  # l', m/s
+    t = over[j] + (leg * lengthening / speed - ahead) / speed
+    t = np.where(start > t, start, t)  # ``min(max(t, start), end)``, as floats compare
+    over[j] = np.where(end < t, end, t)
     return over
 
 
@@ -1952,23 +1958,23 @@ def _shoulders(times: np.ndarray, values: np.ndarray, kinds: list[str], arcs: di
     ``(sqrt(leg^2 - u^2 / 4) - (leg - arc)) / arc`` (about 3/4) of the way up
     (docs/motion.md, "The pelvis rides").
     """
-    out_t, out_v, out_k = [], [], []
-    for i in range(len(times)):
-        out_t.append(float(times[i]))
-        out_v.append(float(values[i]))
-        out_k.append(kinds[i])
-        if i + 1 == len(times) or {kinds[i], kinds[i + 1]} != {"high", "low"}:
-            continue
-        low, high = (i, i + 1) if kinds[i] == "low" else (i + 1, i)
-        arc = arcs.get(float(times[low]), 0.0)
-        if arc <= 0.0 or times[i + 1] - times[i] > _RIDE_RUN_S or values[high] <= values[low]:
-            continue
-        u_sq = leg * leg - (leg - arc) ** 2
-        share = (math.sqrt(leg * leg - 0.25 * u_sq) - (leg - arc)) / arc
-        out_t.append(0.5 * float(times[i] + times[i + 1]))
-        out_v.append(float(values[low] + share * (values[high] - values[low])))
-        out_k.append("shoulder")
-    return np.asarray(out_t), np.asarray(out_v), out_k
+    kind = np.array(kinds, dtype=object)
+    is_high, is_low = kind == "high", kind == "low"
+    i = np.flatnonzero((is_high[:-1] & is_low[1:]) | (is_low[:-1] & is_high[1:]))  # a low and a high, in either order
+    low = np.where(is_low[i], i, i + 1)
+    high = np.where(is_low[i], i + 1, i)
+    arc = np.array([arcs.get(t, 0.0) for t in times[low].tolist()], dtype=np.float64)
+    rising = ~(arc <= 0.0) & ~(times[i + 1] - times[i] > _RIDE_RUN_S) & ~(values[high] <= values[low])
+    i, low, high = i[rising], low[rising], high[rising]
+    shares = []
+    for a in arc[rising].tolist():  # each as floats, one at a time (``math``'s roots and powers)
+        u_sq = leg * leg - (leg - a) ** 2
+        shares.append((math.sqrt(leg * leg - 0.25 * u_sq) - (leg - a)) / a)
+    share = np.array(shares, dtype=np.float64)
+    at = i + 1  # each shoulder after the first of its two keys
+    out_t = np.insert(times, at, 0.5 * (times[i] + times[i + 1]))
+    out_v = np.insert(values, at, values[low] + share * (values[high] - values[low]))
+    return out_t, out_v, np.insert(kind, at, "shoulder").tolist()
 
 
 def _distinct(times: np.ndarray, values: np.ndarray, kinds: list[str]) -> np.ndarray:
