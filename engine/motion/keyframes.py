@@ -1077,18 +1077,24 @@ def _led(times: np.ndarray, xs: list[float], ys: list[float], footprints: list[i
     by_index = {s.index: s for s in steps}
     vx = _moving_ends(times, xs, _pchip_slopes(times, xs))
     vy = _moving_ends(times, ys, _pchip_slopes(times, ys))
-    out_x, out_y = list(xs), list(ys)
-    for j, fp in enumerate(footprints):
-        speed = math.hypot(vx[j], vy[j])
-        if fp is None or speed == 0.0:
-            continue
-        s = by_index[fp]
-        ux, uy = vx[j] / speed, vy[j] / speed
-        ahead = ux * (xs[j] - s.x) + uy * (ys[j] - s.y)
-        lead = speed * PELVIS_LEAD * (s.end - s.start)
-        move = max(0.0, min(lead, 2.0 * lead - ahead))
-        out_x[j], out_y[j] = xs[j] + ux * move, ys[j] + uy * move
-    return out_x, out_y
+    out_x, out_y = np.array(xs, dtype=np.float64), np.array(ys, dtype=np.float64)
+    speed = hypot(np.asarray(vx, dtype=np.float64), np.asarray(vy, dtype=np.float64))  # as ``math.hypot``
+    j = np.array([j for j, fp in enumerate(footprints) if fp is not None], dtype=np.int64)
+    j = j[~(speed[j] == 0.0)]
+    if not len(j):
+        return out_x.tolist(), out_y.tolist()
+    stance = [by_index[footprints[k]] for k in j.tolist()]
+    sx, sy, start, end = (np.array([getattr(st, name) for st in stance], dtype=np.float64)
+                          for name in ("x", "y", "start", "end"))  # fmt: skip
+    ux, uy = vx[j] / speed[j], vy[j] / speed[j]
+    x, y = out_x[j], out_y[j]
+    ahead = ux * (x - sx) + uy * (y - sy)
+    lead = speed[j] * PELVIS_LEAD * (end - start)
+    move = 2.0 * lead - ahead
+    move = np.where(move < lead, move, lead)  # ``max(0.0, min(lead, 2 lead - ahead))``, as floats compare
+    move = np.where(move > 0.0, move, 0.0)
+    out_x[j], out_y[j] = x + ux * move, y + uy * move
+    return out_x.tolist(), out_y.tolist()
 
 
 def _hold_still(merged: list[tuple[float, float, float, float, int | None]], xs: list[float], ys: list[float],
