@@ -1308,11 +1308,14 @@ def _segment_runs(times: np.ndarray, t: np.ndarray) -> tuple[int, int, np.ndarra
     if not least <= greatest:  # a NaN instant: NumPy sorts it after every key; searched among them all
         return 0, len(times), None
     lo, hi = np.searchsorted(times, [least, greatest], side="right").tolist()
-    if len(t) > 1 and not (t[1:] >= t[:-1]).all():
+    if hi < lo or (len(t) > 1 and not (t[1:] >= t[:-1]).all()):  # keys or instants out of order
         return lo, hi, None
     # Key k is at or before instant q from the first instant at or after it on: the runs lie between those.
     firsts = np.searchsorted(t, times[lo:hi], side="left")
-    return lo, hi, np.diff(firsts, prepend=0, append=len(t))
+    runs = np.diff(firsts, prepend=0, append=len(t))
+    if len(runs) and runs.min() < 0:  # keys out of order (a take the synthesis refuses later): as NumPy searches
+        return lo, hi, None
+    return lo, hi, runs
 
 
 def evaluate_many(track: Track, times: Any) -> np.ndarray:
@@ -1610,7 +1613,11 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
         pose = _evaluate_columns(pelvis, t, by_column=True)
         # Only an instant within reach of the need (or near it) needs its exact ceiling: the others are not wanted.
         z = pose[:, 2]
-        excess = z - _ceiling(pose, at_feet, model, t, lambda plain, z=z: z - plain > -_LOWER_MARGIN_M - slack)
+
+        def near_need(plain: np.ndarray, z: np.ndarray = z) -> np.ndarray:
+            return cast(np.ndarray, z - plain > -_LOWER_MARGIN_M - slack)
+
+        excess = z - _ceiling(pose, at_feet, model, t, near_need)
         wanted = excess > -_LOWER_MARGIN_M
         t, amount = t[wanted], excess[wanted] + _LOWER_MARGIN_M
         for seg in _segments_of((t - t0) / step, grid):
