@@ -111,3 +111,33 @@ def test_many_instants_evaluate_as_one_at_a_time_in_or_out_of_order():
         np.testing.assert_allclose(kf._evaluate_columns(columns, t, velocity=True, by_column=True), want_v,
                                    rtol=0, atol=1e-12)  # fmt: skip
     assert np.isnan(kf._evaluate_columns(columns, np.array([1.0, np.nan]))[1]).all()
+
+
+def test_reach_ceilings_from_plain_roots_read_as_the_exact_ones_where_read():
+    # The lowering reads which instants need it (and by how much), a ride window its least ceiling: from plain
+    # roots first and correctly rounded ones only near those readings, they read as from correctly rounded ones.
+    from penwalk.motion.legs import LegModel
+
+    rng = np.random.default_rng(11)
+    model = LegModel(0.9)
+    n = 33 * 40
+    t = np.sort(rng.uniform(0.0, 10.0, n))
+    pose = np.column_stack([rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n), np.zeros(n), rng.uniform(-180, 180, n)])
+    key_t = np.linspace(-1.0, 11.0, 30)
+    feet = {name: kf._Columns(key_t, np.column_stack([rng.normal(0.0, 0.6, (30, 2)), rng.uniform(0, 0.2, 30)]),
+                              rng.normal(0.0, 0.5, (30, 3)), rng.normal(0.0, 0.5, (30, 3)))
+            for name in ("left_foot", "right_foot")}  # fmt: skip
+    exact = kf._ceiling(pose, feet, model, t)
+    slack = kf._ceiling_slack(model)
+    z = exact + rng.uniform(-0.002, 0.002, n)  # pelvis heights about the ceilings: some need lowering, some not
+    wanted = z - exact > -kf._LOWER_MARGIN_M
+    plain = kf._ceiling(pose, feet, model, t, lambda p: z - p > -kf._LOWER_MARGIN_M - slack)
+    assert wanted.any() and not wanted.all()
+    np.testing.assert_array_equal(z - plain > -kf._LOWER_MARGIN_M, wanted)
+    np.testing.assert_allclose(plain[wanted], exact[wanted], rtol=0, atol=1e-15)
+
+    def near_least(p):
+        return p <= np.repeat(p.reshape(-1, 33).min(axis=1), 33) + 2.0 * slack
+
+    least = kf._ceiling(pose, feet, model, t, near_least).reshape(-1, 33).min(axis=1)
+    np.testing.assert_allclose(least, exact.reshape(-1, 33).min(axis=1), rtol=0, atol=1e-15)
