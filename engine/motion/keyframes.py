@@ -21,13 +21,14 @@ import itertools
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
-from operator import add, attrgetter, itemgetter
+from operator import attrgetter, is_
 from typing import Any, Final, NamedTuple, cast, overload
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .._math import hermite, wrap_deg
+from .._math import hermite as hermite  # re-exported: the glTF writer reads it here
+from .._math import wrap_deg
 
 # The data model and its reader live in .animation; names imported "as" themselves are re-exported.
 from .animation import TRACK_NAMES as TRACK_NAMES
@@ -40,7 +41,6 @@ from .animation import (
     Track,
     _Columns,
     evaluate,
-    hermite_slope,
     json_number,
     read_animation,
 )
@@ -67,7 +67,7 @@ from .gait import (
     transition_gaits,
 )
 from .keyfit import POSE_TOLERANCE, fit_keys
-from .legs import LEG_LENGTH_RULE, LegModel, hip_positions, hip_to_foot, leg_length_ok, max_hip_height
+from .legs import LEG_LENGTH_RULE, LegModel, hip_positions, hip_to_foot, hypot, leg_length_ok
 
 FEET = ("left", "right")
 
@@ -115,6 +115,8 @@ _LOWER_MARGIN_M = 1e-3
 # How far (relative) a plain root's distance may be from the correctly rounded one and
 # still be trusted to say a leg reaches (``_maybe_beyond``): far above its few units in the last place.
 _ROUGH_SLACK = 1e-9
+# How near the reach (relative) a plain root's horizontal distance is left to the correctly rounded one (``_ceiling``).
+_ROUGH_REACH = 1e-9
 # Instants evaluated at once by the reach lowering and check (a long take's are cut into pieces: memory).
 _CHUNK = 1 << 14
 # A held foot's swing when the take has no ordinary swing to measure one from, seconds.
@@ -406,11 +408,9 @@ def _as_step(obj: Any, position: int) -> _Step:
     return _Step(index, foot, start, end, x, y, heading, slide, peak, jump)
 
 
-# Every field ``_as_step`` reads of a footprint object and of its ``world`` pose.
-_STEP_FIELDS = attrgetter("index", "foot", "start", "end", "world", "pressure_peak", "slide", "jump")
-_POSE_FIELDS = attrgetter("x", "y", "heading_deg")
-# ``_STEP_FIELDS`` but its ``world`` (read as ``_POSE_FIELDS``), and the types a snapshot may hold.
-_PLAIN_FIELDS = itemgetter(0, 1, 2, 3, 5, 6, 7)
+# Every field ``_as_step`` reads of a footprint object but its ``world``, and of its pose (the ``world``, else itself).
+_STEP_FIELDS = ("index", "foot", "start", "end", "pressure_peak", "slide", "jump")
+_POSE_FIELDS = ("x", "y", "heading_deg")
 # The types of values that cannot change in place: a snapshot of them (``_snapshot``,
 # ``penwalk.take.checks``) compares equal only to the same values.
 IMMUTABLE_TYPES: Final = frozenset((str, int, float, bool, type(None)))
@@ -419,8 +419,10 @@ IMMUTABLE_TYPES: Final = frozenset((str, int, float, bool, type(None)))
 def _snapshot(footprints: Any) -> list[Any] | None:
     """The fields the synthesis reads of each footprint, as values that cannot change in place; None: not readable so.
 
-    Per footprint, one after another in one flat list: its own fields but ``world``, then its
-    pose's x, y and heading (ten values each: no tuples per footprint, kept for a whole replay).
+    Field by field in one flat list: every footprint's value of a field, then of the next; its
+    own fields but ``world``, then its pose's x, y and heading (ten columns).  No tuple per
+    footprint: kept for a whole replay, and a long take's hundred thousand made the cyclic
+    collector walk the replay's heap several times per snapshot.
 
     Only footprint objects whose every field is an attribute (penwalk's ``Footprint``)
     and whose pose (its ``world``, else its own x, y, heading_deg) is an object too: a
@@ -437,15 +439,17 @@ def _snapshot(footprints: Any) -> list[Any] | None:
     if not isinstance(items, list):
         return None
     try:
-        rows = list(map(_STEP_FIELDS, items))
-        poses = [_POSE_FIELDS(obj if row[4] is None else row[4]) for obj, row in zip(items, rows, strict=True)]
+        worlds = list(map(attrgetter("world"), items))
+        poses = worlds
+        if any(map(is_, worlds, itertools.repeat(None))):  # some footprints are their own pose
+            poses = [obj if world is None else world for obj, world in zip(items, worlds, strict=True)]
+        seen = list(itertools.chain.from_iterable([*(map(attrgetter(name), items) for name in _STEP_FIELDS),
+                                                   *(map(attrgetter(name), poses) for name in _POSE_FIELDS)]))
     except AttributeError:
         return None
-    # Every value's type, gathered into one set (not an ``all`` over a generator: a long take's footprints are many).
-    fields = list(map(_PLAIN_FIELDS, rows))
-    if not {type(v) for row in fields for v in row} | {type(v) for pose in poses for v in pose} <= IMMUTABLE_TYPES:
+    if not set(map(type, seen)) <= IMMUTABLE_TYPES:  # every value's type, gathered at C speed
         return None
-    return list(itertools.chain.from_iterable(map(add, fields, poses)))
+    return seen
 
 
 def _steps(footprints: Any) -> list[_Step]:
@@ -457,12 +461,35 @@ def _steps(footprints: Any) -> list[_Step]:
     last = _last_steps[0]  # one read: another thread may replace it meanwhile
     if seen is not None and last is not None and last[0] == seen:
         return list(last[1])
-    items = _field(footprints, "footprints", None) if not isinstance(footprints, list | tuple) else None
-    source: Iterable[Any] = items if items is not None else footprints
-    steps = [_as_step(obj, i) for i, obj in enumerate(source)]
+    steps = _plain_steps(seen) if seen is not None else None
+    if steps is None:
+        items = _field(footprints, "footprints", None) if not isinstance(footprints, list | tuple) else None
+        source: Iterable[Any] = items if items is not None else footprints
+        steps = [_as_step(obj, i) for i, obj in enumerate(source)]
     steps.sort(key=lambda s: (s.start, s.foot, s.index))
     _last_steps[0] = None if seen is None else (seen, steps)
     return list(steps)
+
+
+def _plain_steps(seen: list[Any]) -> list[_Step] | None:
+    """The steps ``_as_step`` makes of a ``_snapshot``'s footprints, checked a field at a time; None: not all plain.
+
+    Plain: integer indices, a foot of ``FEET``, finite float times and poses, no end before its
+    start, pressure peaks None or finite floats >= 0: what ``_as_step`` accepts and reads as
+    they are.  Anything else (an error to name, a value to convert) is left to ``_as_step``.
+    """
+    n = len(seen) // 10
+    index, foot, start, end, peak, slide, jump, x, y, heading = (seen[k * n:(k + 1) * n] for k in range(10))
+    numbers = [start, end, x, y, heading]
+    peaks = [p for p in peak if p is not None]
+    if not (set(map(type, index)) <= {int} and set(foot) <= set(FEET)
+            and all(set(map(type, column)) <= {float} for column in [*numbers, peaks])):  # fmt: skip
+        return None
+    with np.errstate(invalid="ignore"):
+        if not (np.isfinite(np.array(numbers)).all() and (np.array(end) >= np.array(start)).all()
+                and (np.array(peaks) >= 0.0).all() and np.isfinite(np.array(peaks)).all()):  # fmt: skip
+            return None
+    return list(map(_Step, index, foot, start, end, x, y, heading, map(bool, slide), peak, map(bool, jump)))
 
 
 # The last footprints read as steps by ``_steps``: (their ``_snapshot``, the steps), or None.
@@ -911,15 +938,18 @@ def _footprint_poses(steps: list[_Step], feet: dict[str, Track],
 
 def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframeParams,
                   held: list[Pause] = (), swing_s: float = _DEFAULT_SWING_S) -> Track:  # type: ignore[assignment]  # fmt: skip
+    # Per change of support, what the pelvis does: read by the derived weight and the ride, found once.
+    needed = params.pelvis_weight is None or params.pelvis_mode == "ride"
+    gaits = transition_gaits(steps, params.max_flight_s) if needed else []
     if params.pelvis_weight is None:  # the sway from the take's own steps
-        params = replace(params, pelvis_weight=_pelvis_weight(steps, params))
+        params = replace(params, pelvis_weight=_pelvis_weight(steps, params, gaits))
     # The keys made in a frame of their own: their lists (a long take's hold 100 000s of floats)
     # are gone before the ride and the lowering make their arrays (the peak of a long take's synthesis).
     times, values, tangents, footprints, keyed, dip = _pelvis_keys(steps, feet, params, held, swing_s)
     ridden = np.empty(0)  # the ride's keys: its height spline's knots among them, kept (C2 there)
     if params.pelvis_mode == "ride" and keyed:
         times, values, tangents, footprints = _ridden(steps, _Columns(times, values, tangents, tangents), footprints,
-                                                      feet, params)  # fmt: skip
+                                                      feet, params, gaits)  # fmt: skip
         tangents = tangents.copy()
         ridden = times
     if params.pelvis_mode != "fixed" and keyed:
@@ -928,8 +958,9 @@ def _pelvis_track(steps: list[_Step], feet: dict[str, Track], params: KeyframePa
         if dip is not None:
             # The dips on top of the lowering (lower is always within reach), exact on the lowered
             # track's keys, which include the pelvis keys they are keyed at.
-            values[:, 2] -= _evaluate_columns(dip, times)[:, 0]
-            tangents[:, 2] -= _evaluate_columns(dip, times, velocity=True)[:, 0]
+            dip_z, dip_dz = _evaluate_pair(dip, times)
+            values[:, 2] -= dip_z[:, 0]
+            tangents[:, 2] -= dip_dz[:, 0]
     if len(times) > keyed:  # dense knots (the reach lowering): the fewest keys that give the same curve
         kept = fit_keys(times, values, POSE_TOLERANCE, slopes=tangents,
                         keep=(footprints >= 0) | np.isin(times, ridden))  # fmt: skip
@@ -980,12 +1011,16 @@ def _pelvis_keys(steps: list[_Step], feet: dict[str, Track], params: KeyframePar
     merged: list[tuple[float, float, float, float, int | None]] = []
     # The weight dips: merged keys dip as deep as the deepest footprint among them.
     deepest: list[float] = []
-    for r in raw:
-        if merged and _same_instant(r[0], merged[-1][0]):
+    # ``_same_instant`` of each key and the merged key before it, with every time's float32 made at once.
+    as_f32 = np.array([r[0] for r in raw], dtype=np.float64).astype(np.float32).tolist()
+    merged_f32 = 0.0
+    for r, f32 in zip(raw, as_f32, strict=True):
+        if merged and (abs(r[0] - merged[-1][0]) <= _SAME_TIME_S or f32 == merged_f32):
             pt, px, py, ph, pi = merged[-1]
             merged[-1] = (pt, 0.5 * (px + r[1]), 0.5 * (py + r[2]), blend_heading(ph, r[3], 0.5), pi)
         else:
             merged.append(r)
+            merged_f32 = f32
             deepest.append(0.0)
         deepest[-1] = max(deepest[-1], 0.0 if r[4] is None else dips.get(r[4], 0.0))
     times = np.array([r[0] for r in merged], dtype=np.float64)
@@ -1042,18 +1077,24 @@ def _led(times: np.ndarray, xs: list[float], ys: list[float], footprints: list[i
     by_index = {s.index: s for s in steps}
     vx = _moving_ends(times, xs, _pchip_slopes(times, xs))
     vy = _moving_ends(times, ys, _pchip_slopes(times, ys))
-    out_x, out_y = list(xs), list(ys)
-    for j, fp in enumerate(footprints):
-        speed = math.hypot(vx[j], vy[j])
-        if fp is None or speed == 0.0:
-            continue
-        s = by_index[fp]
-        ux, uy = vx[j] / speed, vy[j] / speed
-        ahead = ux * (xs[j] - s.x) + uy * (ys[j] - s.y)
-        lead = speed * PELVIS_LEAD * (s.end - s.start)
-        move = max(0.0, min(lead, 2.0 * lead - ahead))
-        out_x[j], out_y[j] = xs[j] + ux * move, ys[j] + uy * move
-    return out_x, out_y
+    out_x, out_y = np.array(xs, dtype=np.float64), np.array(ys, dtype=np.float64)
+    speed = hypot(np.asarray(vx, dtype=np.float64), np.asarray(vy, dtype=np.float64))  # as ``math.hypot``
+    j = np.array([j for j, fp in enumerate(footprints) if fp is not None], dtype=np.int64)
+    j = j[~(speed[j] == 0.0)]
+    if not len(j):
+        return out_x.tolist(), out_y.tolist()
+    stance = [by_index[footprints[k]] for k in j.tolist()]
+    sx, sy, start, end = (np.array([getattr(st, name) for st in stance], dtype=np.float64)
+                          for name in ("x", "y", "start", "end"))  # fmt: skip
+    ux, uy = vx[j] / speed[j], vy[j] / speed[j]
+    x, y = out_x[j], out_y[j]
+    ahead = ux * (x - sx) + uy * (y - sy)
+    lead = speed[j] * PELVIS_LEAD * (end - start)
+    move = 2.0 * lead - ahead
+    move = np.where(move < lead, move, lead)  # ``max(0.0, min(lead, 2 lead - ahead))``, as floats compare
+    move = np.where(move > 0.0, move, 0.0)
+    out_x[j], out_y[j] = x + ux * move, y + uy * move
+    return out_x.tolist(), out_y.tolist()
 
 
 def _hold_still(merged: list[tuple[float, float, float, float, int | None]], xs: list[float], ys: list[float],
@@ -1116,78 +1157,165 @@ def _keep_columns(track: Track, columns: _Columns) -> None:
     track.__dict__["_columns"] = (track.keys, len(track.keys), columns)
 
 
-def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False) -> np.ndarray:
+def _evaluate_columns(track: _Columns, t: np.ndarray, *, velocity: bool = False, by_column: bool = False) -> np.ndarray:
     """``evaluate`` (``velocity``: ``evaluate_velocity``) at each instant of ``t``: rows of the same floats.
 
     The same segment (the last key at or before ``t``), parameter and ``hermite`` polynomial
-    as one instant at a time; constant (velocity zero) outside the keyed range.
+    as one instant at a time; constant (velocity zero) outside the keyed range.  ``by_column``:
+    the rows as a view of an array of columns (each column contiguous, the array not): for
+    readers of whole columns (the reach lowering and check), no transposing copy.
     """
+    return _evaluate_pair(track, t, value=not velocity, velocity=velocity, by_column=by_column)[int(velocity)]
+
+
+def _evaluate_pair(track: _Columns, t: np.ndarray, *, value: bool = True, velocity: bool = True,
+                   by_column: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``_evaluate_columns``' values and velocities (each only if asked; else empty), their segments found once."""
     times = track.times
     n = len(times)
     if not n:
         raise ValueError("a track with no keys cannot be evaluated")
-    out = np.empty((len(t), track.values.shape[1]))  # four columns, or fewer (``_positions``, the reach lowering)
+    width = track.values.shape[1]  # four columns, or fewer (``_positions``, the reach lowering)
+    shape = (width, len(t)) if by_column else (len(t), width)
+    empty = np.empty((0, width))
+    out = [np.empty(shape) if wanted else empty for wanted in (value, velocity)]
     if n == 1:
-        out[:] = 0.0 if velocity else track.values[0]
-        return out
+        if value:
+            out[0][:] = track.values[0][:, None] if by_column else track.values[0]
+        if velocity:
+            out[1][:] = 0.0
+        return (out[0].T, out[1].T) if by_column else (out[0], out[1])
     for part in _chunks(len(t)):  # the temporaries a chunk at a time: a long take's instants are many
-        out[part] = _evaluate_piece(track, t[part], velocity)
-    return out
+        pieces = _evaluate_piece(track, t[part], value, velocity)
+        for whole, piece, wanted in zip(out, pieces, (value, velocity), strict=True):
+            if wanted:
+                if by_column:
+                    whole[:, part] = piece
+                else:
+                    whole[part] = piece.T
+    return (out[0].T, out[1].T) if by_column else (out[0], out[1])
 
 
-def _evaluate_piece(track: _Columns, t: np.ndarray, velocity: bool) -> np.ndarray:
-    """``_evaluate_columns`` of a track of two keys or more at the instants ``t``."""
-    times = track.times
-    i = np.clip(_segment_ends(times, t) - 1, 0, len(times) - 2)
-    j = i + 1
-    t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
-    dt = times.take(j) - t0
-    s = (t - t0) / dt
-    # ``hermite`` is annotated for floats; on arrays it does the same arithmetic element by element.
-    curve = cast(Callable[..., np.ndarray], hermite_slope if velocity else hermite)
-    # Whole rows at once, ``dt`` and ``s`` broadcast over the four columns: each element
-    # is the same operations on the same floats as one column (or one instant) at a time.
-    out = np.asarray(curve(_rows_at(track.values, i), _rows_at(track.out_tangents, i),
-                           _rows_at(track.values, j), _rows_at(track.in_tangents, j),
-                           dt[:, None], s[:, None]), dtype=np.float64)  # fmt: skip
-    before, after = t <= times[0], t >= times[-1]
-    if velocity:
-        out[before | after] = 0.0
-    else:
-        out[before] = track.values[0]
-        out[after] = track.values[-1]
-    return out
+def _evaluate_piece(track: _Columns, t: np.ndarray, value: bool, velocity: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Values and velocities (each if asked) of a track of two keys or more at ``t``, as columns: shape (width, len(t)).
 
-
-def _rows_at(rows: np.ndarray, i: np.ndarray) -> np.ndarray:
-    """``rows.take(i, axis=0)``: the same floats, taken as whole rows when ``rows`` are a wider array's first columns.
-
-    NumPy gathers strided rows (``_positions``' views) tens of times slower than contiguous
-    ones (3 ms against 60 us for 16 384 rows of a long take's foot): the whole rows are
-    gathered, and their first columns viewed.
+    ``hermite``'s and ``hermite_slope``'s very operations, in their order, on each column:
+    the keys of the segments ``t`` falls in are copied as columns (a few hundred of a long
+    take's keys per piece), and gathered and computed on as whole columns.  Rows of four (or
+    three) broadcast against one value per instant are several times slower in NumPy, and
+    that was most of a long take's synthesis.
     """
-    base = rows.base
-    if (rows.flags.c_contiguous or not isinstance(base, np.ndarray) or base.ndim != 2 or not base.flags.c_contiguous
-            or base.shape[0] != rows.shape[0] or base.strides != rows.strides
-            or base.ctypes.data != rows.ctypes.data):  # fmt: skip
-        return rows.take(i, axis=0)
-    return base.take(i, axis=0)[:, : rows.shape[1]]
+    times = track.times
+    n = len(times)
+    lo, hi, runs = _segment_runs(times, t)
+    first = min(max(lo - 1, 0), n - 2)  # the keys of those segments, both ends: first .. last - 1
+    last = max(min(hi + 1, n), first + 2)
+    if runs is not None:
+        # Instants in order: run r (``runs[r]`` of them, maybe none) is in segment ``lo + r - 1``
+        # (clipped to the keyed ones), so each is the run's segment's keys repeated.
+        segments = np.arange(lo - 1, hi)
+        np.clip(segments, 0, n - 2, out=segments)
+        t0 = np.repeat(times.take(segments), runs)
+        dt = np.repeat(times.take(segments + 1), runs)
+        segments -= first
+
+        def gather(columns: np.ndarray, shift: int) -> np.ndarray:
+            return np.repeat(columns.take(segments + shift, axis=1), runs, axis=1)
+    else:
+        i = np.searchsorted(times[lo:hi], t, side="right")
+        i += lo - 1  # the last key at or before each instant
+        np.clip(i, 0, n - 2, out=i)
+        t0 = times.take(i)  # ``take``: the same elements as ``times[i]``, gathered several times faster
+        dt = times.take(i + 1)
+        i -= first
+
+        def gather(columns: np.ndarray, shift: int) -> np.ndarray:
+            return columns.take(i + shift, axis=1)
+
+    dt -= t0
+    s = t - t0
+    s /= dt
+    s2 = s * s
+    values = np.ascontiguousarray(track.values[first:last].T)  # the keys as columns: a few hundred of them
+    p0, p1 = gather(values, 0), gather(values, 1)
+    m0 = gather(np.ascontiguousarray(track.out_tangents[first:last].T), 0)
+    m1 = gather(np.ascontiguousarray(track.in_tangents[first:last].T), 1)
+    before, after = t <= times[0], t >= times[-1]
+    out = slope = np.empty((p0.shape[0], 0))
+    if velocity:
+        # (p1 - p0) / dt * (6 s - 6 s^2) + m0 (3 s^2 - 4 s + 1) + m1 (3 s^2 - 2 s), as ``hermite_slope``
+        three = 3 * s2
+        a = 6 * s
+        a -= 6 * s2
+        b = three - 4 * s
+        b += 1
+        c = np.subtract(three, 2 * s, out=three)
+        slope = p1 - p0
+        slope /= dt
+        slope *= a
+        term = m0 * b
+        slope += term
+        slope += np.multiply(m1, c, out=term)
+        outside = before | after
+        if outside.any():
+            slope[:, outside] = 0.0
+    if value:
+        # p0 + (p1 - p0) (3 s^2 - 2 s^3) + dt (m0 (s^3 - 2 s^2 + s) + m1 (s^3 - s^2)), as ``hermite``
+        s3 = s2 * s
+        h01 = 3 * s2
+        h01 -= 2 * s3
+        h10 = s3 - 2 * s2
+        h10 += s
+        h11 = np.subtract(s3, s2, out=s3)
+        # The gathered columns are this call's own (``take`` copies): computed on in place, the slope made.
+        out = p1
+        out -= p0
+        out *= h01
+        out += p0
+        m0 *= h10
+        m1 *= h11
+        m0 += m1
+        m0 *= dt
+        out += m0
+        if before.any():
+            out[:, before] = track.values[0][:, None]
+        if after.any():
+            out[:, after] = track.values[-1][:, None]
+    return out, slope
 
 
 def _segment_ends(times: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``np.searchsorted(times, t, side="right")``, searched among the keys between ``t``'s least and greatest only.
+    """``np.searchsorted(times, t, side="right")``, from ``_segment_runs``."""
+    lo, hi, runs = _segment_runs(times, t)
+    if runs is None:
+        return np.searchsorted(times[lo:hi], t, side="right") + lo
+    return np.repeat(np.arange(lo, hi + 1), runs)
+
+
+def _segment_runs(times: np.ndarray, t: np.ndarray) -> tuple[int, int, np.ndarray | None]:
+    """``lo, hi, runs``: ``np.searchsorted(times, t, side="right")`` is ``lo`` plus the count among ``times[lo:hi]``.
 
     A piece of a long take's instants spans a few of its hundreds of thousands of keys:
-    every key before that span is at or before each instant, every key after it later,
-    so counting within the span and adding the keys before it is the same count.
+    every key before that span is at or before each instant, every key after it later.
+    Instants in order (the grids' and a track's key times) are counted from the keys' side:
+    ``runs[r]`` instants (the ``r``-th run, maybe empty) have ``lo + r`` keys at or before
+    them, found by a search per key in place of one per instant (several times faster when
+    the instants are many more than the keys); ``runs`` None: instants out of order.
     """
     if not len(t):
-        return np.searchsorted(times, t, side="right")
+        return 0, len(times), None
     least, greatest = t.min(), t.max()
     if not least <= greatest:  # a NaN instant: NumPy sorts it after every key; searched among them all
-        return np.searchsorted(times, t, side="right")
+        return 0, len(times), None
     lo, hi = np.searchsorted(times, [least, greatest], side="right").tolist()
-    return np.searchsorted(times[lo:hi], t, side="right") + lo
+    if hi < lo or (len(t) > 1 and not (t[1:] >= t[:-1]).all()):  # keys or instants out of order
+        return lo, hi, None
+    # Key k is at or before instant q from the first instant at or after it on: the runs lie between those.
+    firsts = np.searchsorted(t, times[lo:hi], side="left")
+    runs = np.diff(firsts, prepend=0, append=len(t))
+    if len(runs) and runs.min() < 0:  # keys out of order (a take the synthesis refuses later): as NumPy searches
+        return lo, hi, None
+    return lo, hi, runs
 
 
 def evaluate_many(track: Track, times: Any) -> np.ndarray:
@@ -1388,18 +1516,57 @@ def _sample_pieces(tracks: Iterable[Track], step_s: float) -> Iterator[np.ndarra
         yield keyed[part]
 
 
-def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: np.ndarray) -> np.ndarray:
-    """The highest the pelvis (rows of x, y, z, heading) may be at ``t`` with both legs reaching (the floor if not)."""
+def _ceiling(pelvis: np.ndarray, feet: dict[str, _Columns], model: LegModel, t: np.ndarray,
+             exact: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:  # fmt: skip
+    """The highest the pelvis (rows of x, y, z, heading) may be at ``t`` with both legs reaching (the floor if not).
+
+    ``exact``: given the ceilings from plain roots (each within ``_ceiling_slack`` of the
+    correctly rounded one's, or marked unsure and made exactly), the instants whose exact
+    value the caller reads; the others keep the plain one (what the caller reads of them
+    holds for both: say, below a need, or above a window's least).  The correctly rounded
+    distance (``legs.hypot``) is the ceiling's dearest part, and few instants come near a limit.
+    """
     lowest = _LOWEST_PELVIS * model.leg_length_m
-    ceiling = np.full(len(t), math.inf)
+    reach = model.reach_m
     hips = hip_positions((pelvis[:, 0], pelvis[:, 1], 0.0), pelvis[:, 3], model)
+    offsets = []  # per foot: its x and y from the hip, and its z (``max_hip_height``'s operands)
     for hip, name in zip(hips, ("left_foot", "right_foot"), strict=True):
-        if name not in feet:
-            continue
-        foot = _evaluate_columns(feet[name], t)
-        top = max_hip_height((hip[0], hip[1]), (foot[:, 0], foot[:, 1], foot[:, 2]), model)
-        ceiling = np.minimum(ceiling, np.where(np.isnan(top), lowest, np.maximum(top, lowest)))
+        if name in feet:
+            foot = _evaluate_columns(feet[name], t, by_column=True)
+            offsets.append((foot[:, 0] - hip[0], foot[:, 1] - hip[1], foot[:, 2]))
+
+    def lowest_top(horizontals: list[np.ndarray], zs: list[np.ndarray], n: int) -> np.ndarray:
+        ceiling = np.full(n, math.inf)
+        for horizontal, z in zip(horizontals, zs, strict=True):
+            with np.errstate(invalid="ignore"):  # farther than the reach: NaN, the floor (``max_hip_height``)
+                top = np.where(horizontal >= reach, np.nan, z + np.sqrt(reach * reach - horizontal * horizontal))
+            ceiling = np.minimum(ceiling, np.where(np.isnan(top), lowest, np.maximum(top, lowest)))
+        return ceiling
+
+    zs = [z for _, _, z in offsets]
+    if exact is None:
+        return lowest_top([hypot(dx, dy) for dx, dy, _ in offsets], zs, len(t))
+    with np.errstate(over="ignore", invalid="ignore"):
+        plain = [np.sqrt(dx * dx + dy * dy) for dx, dy, _ in offsets]
+    ceiling = lowest_top(plain, zs, len(t))
+    unsure = np.zeros(len(t), dtype=bool)
+    for horizontal in plain:  # near the reach a root's last bits can make a foot reachable or not
+        unsure |= np.abs(horizontal - reach) <= _ROUGH_REACH * reach
+    # The unsure made exact first: what the caller reads of the others (a window's least) is then within the slack.
+    for at in (np.flatnonzero(unsure), None):
+        if at is None:
+            at = np.flatnonzero(exact(ceiling) & ~unsure)
+        ceiling[at] = lowest_top([hypot(dx[at], dy[at]) for dx, dy, _ in offsets], [z[at] for z in zs], len(at))
     return ceiling
+
+
+def _ceiling_slack(model: LegModel) -> float:
+    """How far (metres) a ceiling from plain roots may be from the correctly rounded one's, with room to spare.
+
+    Away from the reach (``_ROUGH_REACH``), ``sqrt(reach^2 - d^2)`` moves by under 1e-10
+    reach when ``d`` moves by its last bits; a foot's height or a pelvis's adds its own last bit.
+    """
+    return 1e-6 + 1e-8 * model.reach_m
 
 
 def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
@@ -1439,11 +1606,18 @@ def _lowered(pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
                      spacing_s=2 * IDLE_SPAN_S)  # fmt: skip
     n_segments = len(grid) - 1
     fine = step / _LOWER_SAMPLES
+    slack = _ceiling_slack(model)
     need = np.zeros(n_segments)  # need[k]: the largest need in segment [knot k, knot k + 1], ends included
     key_pieces = (keyed[part] for part in _chunks(len(keyed)))  # the feet's keys too: a long take's are 100 000s
     for t in (t for group in (_knot_samples(grid, t0, fine), key_pieces) for t in group):  # a piece at a time
-        pose = _evaluate_columns(pelvis, t)
-        excess = pose[:, 2] - _ceiling(pose, at_feet, model, t)
+        pose = _evaluate_columns(pelvis, t, by_column=True)
+        # Only an instant within reach of the need (or near it) needs its exact ceiling: the others are not wanted.
+        z = pose[:, 2]
+
+        def near_need(plain: np.ndarray, z: np.ndarray = z) -> np.ndarray:
+            return cast(np.ndarray, z - plain > -_LOWER_MARGIN_M - slack)
+
+        excess = z - _ceiling(pose, at_feet, model, t, near_need)
         wanted = excess > -_LOWER_MARGIN_M
         t, amount = t[wanted], excess[wanted] + _LOWER_MARGIN_M
         for seg in _segments_of((t - t0) / step, grid):
@@ -1488,11 +1662,10 @@ def _with_height(pelvis: _Columns, footprints: np.ndarray, height: _Columns,
     union = np.sort(np.concatenate([own_t, knot_t[~_near_any(knot_t, own_t)]]))
     where = np.clip(np.searchsorted(own_t, union), 0, len(own_t) - 1)
     own = own_t[where] == union
-    values_at = _evaluate_columns(pelvis, union)
-    tangents_at = _evaluate_columns(pelvis, union, velocity=True)
+    values_at, tangents_at = _evaluate_pair(pelvis, union)
     values_at[own] = pelvis.values[where[own]]
     tangents_at[own] = pelvis.out_tangents[where[own]]
-    z, dz = _evaluate_columns(height, union)[:, 0], _evaluate_columns(height, union, velocity=True)[:, 0]
+    z, dz = (column[:, 0] for column in _evaluate_pair(height, union))
     if sign == 0.0:
         values_at[:, 2], tangents_at[:, 2] = z, dz
     else:
@@ -1510,7 +1683,8 @@ _RIDE_RUN_S = 2.0
 
 
 def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
-            params: KeyframeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+            params: KeyframeParams, gaits: list[str]
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """The pelvis riding over its support (docs/motion.md, "The pelvis rides"): its height from the legs' geometry.
 
     Walking (double support between contacts), the pelvis is at its standing height over
@@ -1519,28 +1693,37 @@ def _ridden(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: 
     ``REACH_MARGIN_M``): an inverted-pendulum walk, keyed as a C2 spline (continuous
     acceleration).  Running (a flight between contacts), the pelvis flies ballistically
     (``GRAVITY_M_S2``) from toe-off to landing and compresses to its lowest at mid-stance.
+    ``gaits``: the steps' ``transition_gaits``.
     """
     if not any(track.keys for track in feet.values()):
         return pelvis.times, pelvis.values.copy(), pelvis.out_tangents.copy(), footprints
     # The height made in a frame of its own: its lists (a long take's hold 100 000s of floats)
     # are gone before the keys of the union are made (the peak of a long take's synthesis).
-    return _with_height(pelvis, footprints, _ride_height(steps, pelvis, footprints, feet, params), 0.0)
+    return _with_height(pelvis, footprints, _ride_height(steps, pelvis, footprints, feet, params, gaits), 0.0)
 
 
 def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, feet: dict[str, Track],
-                 params: KeyframeParams) -> _Columns:  # fmt: skip
-    """``_ridden``'s height keys (a z curve, one column), for feet of which one at least has keys."""
+                 params: KeyframeParams, gaits: list[str]) -> _Columns:  # fmt: skip
+    """``_ridden``'s height keys (a z curve, one column), for feet of which one at least has keys.
+
+    ``gaits``: the steps' ``transition_gaits``.
+    """
     model = params.legs
     at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
 
-    def ceiling(t: np.ndarray) -> np.ndarray:
-        return _ceiling(_evaluate_columns(pelvis, t), at_feet, model, t)
+    slack = _ceiling_slack(model)
+
+    def ceiling(t: np.ndarray, exact: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+        return _ceiling(_evaluate_columns(pelvis, t, by_column=True), at_feet, model, t, exact)
+
+    def near_least(plain: np.ndarray) -> np.ndarray:  # of each window's instants, those that may be its least
+        least = plain.reshape(-1, _RIDE_SAMPLES).min(axis=1)
+        return plain <= np.repeat(least, _RIDE_SAMPLES) + 2.0 * slack
 
     top = params.pelvis_height_m
     foot = params.foot
     leg = top - foot.ankle_height_m  # the standing leg, hip to ankle: the pendulum
     arcs: dict[int, float] = {}  # per walking low key: its pendulum's rise
-    gaits = transition_gaits(steps, params.max_flight_s)
     by_index = {s.index: k for k, s in enumerate(steps)}
     running = np.zeros(len(steps), dtype=bool)
     for k, g in enumerate(gaits):
@@ -1580,7 +1763,7 @@ def _ride_height(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, f
     # A block of windows at a time: the temporaries of one call stay a few MB on a long take.
     lowest_in = iter([low for block in range(0, len(firsts), _RIDE_BLOCK)
                       for low in ceiling(_linspaces(firsts[block:block + _RIDE_BLOCK], lasts[block:block + _RIDE_BLOCK],
-                                                    _RIDE_SAMPLES).reshape(-1))
+                                                    _RIDE_SAMPLES).reshape(-1), near_least)
                       .reshape(-1, _RIDE_SAMPLES).min(axis=1).tolist()])  # fmt: skip
     del firsts, lasts
     low_times = _low_instants(doubles, pelvis, leg, foot)
@@ -1657,20 +1840,26 @@ def _over_pivots(steps: list[_Step], pelvis: _Columns, footprints: np.ndarray, b
     over = pelvis.times.copy()
     leg = params.pelvis_height_m - params.foot.ankle_height_m  # the stance leg, hip to ankle
     straight = params.legs.reach_m
-    for j, fp in enumerate(footprints.tolist()):
-        k = by_index.get(fp, -1) if fp >= 0 else -1
-        if not 0 < k < len(steps) - 1 or gaits[k - 1] != "double" or gaits[k] != "double":
-            continue
-        s = steps[k]
-        duration = s.end - s.start
-        vx, vy = float(pelvis.out_tangents[j, 0]), float(pelvis.out_tangents[j, 1])
-        speed = math.hypot(vx, vy)
-        if speed == 0.0 or duration <= 0.0:
-            continue
-        ahead = (vx * (pelvis.values[j, 0] - s.x) + vy * (pelvis.values[j, 1] - s.y)) / speed
-        lengthening = max(0.0, straight - leg) / (KNEE_EXTENSION_SPAN * duration)  # l', m/s
-        t = over[j] + (leg * lengthening / speed - ahead) / speed
-        over[j] = min(max(t, s.start), s.end)
+    last = len(steps) - 1
+    ks = [by_index.get(fp, -1) if fp >= 0 else -1 for fp in footprints.tolist()]
+    rows = [(j, k) for j, k in enumerate(ks) if 0 < k < last and gaits[k - 1] == "double" and gaits[k] == "double"]
+    if not rows:
+        return over
+    j = np.array([r[0] for r in rows], dtype=np.int64)
+    stance = [steps[k] for _, k in rows]
+    sx, sy, start, end = (np.array([getattr(st, name) for st in stance], dtype=np.float64)
+                          for name in ("x", "y", "start", "end"))  # fmt: skip
+    duration = end - start
+    vx, vy = pelvis.out_tangents[j, 0], pelvis.out_tangents[j, 1]
+    speed = hypot(vx, vy)  # correctly rounded, as ``math.hypot``
+    moving = ~(speed == 0.0) & ~(duration <= 0.0)
+    j, sx, sy, start, duration, vx, vy, speed = (c[moving] for c in (j, sx, sy, start, duration, vx, vy, speed))
+    end = end[moving]
+    ahead = (vx * (pelvis.values[j, 0] - sx) + vy * (pelvis.values[j, 1] - sy)) / speed
+    lengthening = max(0.0, straight - leg) / (KNEE_EXTENSION_SPAN * duration)  # l', m/s
+    t = over[j] + (leg * lengthening / speed - ahead) / speed
+    t = np.where(start > t, start, t)  # ``min(max(t, start), end)``, as floats compare
+    over[j] = np.where(end < t, end, t)
     return over
 
 
@@ -1687,6 +1876,8 @@ def _pendulum_swing(along_m: Any, leg_m: float, foot: FootModel) -> Any:
     hip is half the step, less half the heel-to-toe length, from each (``pendulum_rise``).
     Steps may be an array.
     """
+    if isinstance(along_m, float):  # one step (``pendulum_rise``, per double support): no array of one
+        return min(max(0.5 * along_m - 0.5 * (foot.heel_m + foot.toe_m), 0.0), leg_m)
     return np.clip(0.5 * np.asarray(along_m) - 0.5 * (foot.heel_m + foot.toe_m), 0.0, leg_m)
 
 
@@ -1749,14 +1940,23 @@ def _cap_highs(times: list[float], values: list[float], kinds: list[str], arcs: 
     lows = sorted((times[i], values[i] + arc) for i, arc in arcs.items())
     if not lows:
         return
-    low_t = [t for t, _ in lows]
-    for i, kind in enumerate(kinds):
-        if kind != "high":
-            continue
-        j = bisect.bisect_left(low_t, times[i])
-        near = [lows[k][1] for k in (j - 1, j) if 0 <= k < len(lows) and abs(low_t[k] - times[i]) < _RIDE_RUN_S]
-        if near:
-            values[i] = min(values[i], sum(near) / len(near))
+    low_t = np.array([t for t, _ in lows])
+    low_v = np.array([v for _, v in lows])
+    high = np.array([i for i, kind in enumerate(kinds) if kind == "high"], dtype=np.int64)
+    if not len(high):
+        return
+    t = np.array(times)[high]
+    j = np.searchsorted(low_t, t, side="left")
+    # The lows just before and from each high on, those within a run's reach of it: their mean, as ``sum`` / count.
+    k0, k1 = np.maximum(j - 1, 0), np.minimum(j, len(lows) - 1)
+    near0 = (j >= 1) & (np.abs(low_t[k0] - t) < _RIDE_RUN_S)
+    near1 = (j < len(lows)) & (np.abs(low_t[k1] - t) < _RIDE_RUN_S)
+    both = near0 & near1
+    mean = np.where(both, (low_v[k0] + low_v[k1]) / 2, np.where(near0, low_v[k0], low_v[k1]))
+    own = np.array(values)[high]
+    capped = np.where((near0 | near1) & (mean < own), mean, own)
+    for i, v in zip(high.tolist(), capped.tolist(), strict=True):
+        values[i] = v
 
 
 def _shoulders(times: np.ndarray, values: np.ndarray, kinds: list[str], arcs: dict[float, float],
@@ -1771,36 +1971,38 @@ def _shoulders(times: np.ndarray, values: np.ndarray, kinds: list[str], arcs: di
     ``(sqrt(leg^2 - u^2 / 4) - (leg - arc)) / arc`` (about 3/4) of the way up
     (docs/motion.md, "The pelvis rides").
     """
-    out_t, out_v, out_k = [], [], []
-    for i in range(len(times)):
-        out_t.append(float(times[i]))
-        out_v.append(float(values[i]))
-        out_k.append(kinds[i])
-        if i + 1 == len(times) or {kinds[i], kinds[i + 1]} != {"high", "low"}:
-            continue
-        low, high = (i, i + 1) if kinds[i] == "low" else (i + 1, i)
-        arc = arcs.get(float(times[low]), 0.0)
-        if arc <= 0.0 or times[i + 1] - times[i] > _RIDE_RUN_S or values[high] <= values[low]:
-            continue
-        u_sq = leg * leg - (leg - arc) ** 2
-        share = (math.sqrt(leg * leg - 0.25 * u_sq) - (leg - arc)) / arc
-        out_t.append(0.5 * float(times[i] + times[i + 1]))
-        out_v.append(float(values[low] + share * (values[high] - values[low])))
-        out_k.append("shoulder")
-    return np.asarray(out_t), np.asarray(out_v), out_k
+    kind = np.array(kinds, dtype=object)
+    is_high, is_low = kind == "high", kind == "low"
+    i = np.flatnonzero((is_high[:-1] & is_low[1:]) | (is_low[:-1] & is_high[1:]))  # a low and a high, in either order
+    low = np.where(is_low[i], i, i + 1)
+    high = np.where(is_low[i], i + 1, i)
+    arc = np.array([arcs.get(t, 0.0) for t in times[low].tolist()], dtype=np.float64)
+    rising = ~(arc <= 0.0) & ~(times[i + 1] - times[i] > _RIDE_RUN_S) & ~(values[high] <= values[low])
+    i, low, high = i[rising], low[rising], high[rising]
+    shares = []
+    for a in arc[rising].tolist():  # each as floats, one at a time (``math``'s roots and powers)
+        u_sq = leg * leg - (leg - a) ** 2
+        shares.append((math.sqrt(leg * leg - 0.25 * u_sq) - (leg - a)) / a)
+    share = np.array(shares, dtype=np.float64)
+    at = i + 1  # each shoulder after the first of its two keys
+    out_t = np.insert(times, at, 0.5 * (times[i] + times[i + 1]))
+    out_v = np.insert(values, at, values[low] + share * (values[high] - values[low]))
+    return out_t, out_v, np.insert(kind, at, "shoulder").tolist()
 
 
 def _distinct(times: np.ndarray, values: np.ndarray, kinds: list[str]) -> np.ndarray:
     """Which height keys to keep: one per instant (the first), and no walking low above both keys beside it."""
     keep = np.ones(len(times), dtype=bool)
-    for i in range(1, len(times)):
-        if _same_instant(float(times[i]), float(times[i - 1])):
-            keep[i] = False
-    for i, kind in enumerate(kinds):
-        if kind == "low" and keep[i]:
-            near = [values[j] for j in (i - 1, i + 1) if 0 <= j < len(values)]
-            if near and values[i] >= max(near) - 1e-9:
-                keep[i] = False
+    keep[1:] = ~_same_instant(times[1:], times[:-1])  # each key against the one before it, kept or not
+    low = np.flatnonzero(np.array([kind == "low" for kind in kinds], dtype=bool) & keep)
+    if len(values) > 1 and len(low):
+        # The higher of the keys beside each (the one there, at an end), as ``max`` picks it: the first unless exceeded.
+        before = values[np.maximum(low - 1, 0)]
+        after = values[np.minimum(low + 1, len(values) - 1)]
+        before = np.where(low == 0, after, before)
+        after = np.where(low == len(values) - 1, before, after)
+        highest = np.where(after > before, after, before)
+        keep[low[values[low] >= highest - 1e-9]] = False
     return keep
 
 
@@ -1936,22 +2138,20 @@ def reach_check(anim: Animation, model: LegModel | None = None, rate_hz: float =
     if not pelvis.keys:
         return []
     at_pelvis = _columns(pelvis)
-    # The feet's whole rows (x, y, z and the heading, unused): gathering rows of ``_positions``' strided
-    # views is several times slower than of the contiguous arrays (the check gathers millions), and
-    # a contiguous copy of the positions would be a long take's megabytes more at the peak.
-    at_feet = {name: _columns(track) for name, track in feet.items() if track.keys}
+    # The feet's positions (their heading unused): evaluated as columns, a few keys' worth copied at a time.
+    at_feet = {name: _positions(_columns(track)) for name, track in feet.items() if track.keys}
     footprint_of = {name: _footprint_index(feet[name]) for name in at_feet}
     # Per foot and piece of instants, each failing footprint's worst sample (``_worst_per_footprint``):
     # a long take out of reach fails at millions of samples, far more than it has footprints.  An
     # instant sampled twice (a key on the grid) fails twice alike: the same worst instant is found.
     failing: dict[str, list[_Worst]] = {name: [] for name in at_feet}
     for t in _sample_pieces([pelvis, *feet.values()], 1.0 / rate_hz):
-        pose = _evaluate_columns(at_pelvis, t)
+        pose = _evaluate_columns(at_pelvis, t, by_column=True)
         hips = hip_positions((pose[:, 0], pose[:, 1], pose[:, 2]), pose[:, 3], model)
         for hip, name in zip(hips, feet, strict=True):
             if name not in at_feet:
                 continue
-            foot = _evaluate_columns(at_feet[name], t)
+            foot = _evaluate_columns(at_feet[name], t, by_column=True)
             # The correctly rounded distance (``hip_to_foot``) only where a plain root says it may fail.
             maybe = _maybe_beyond(hip, foot, model.reach_m + tolerance_m)
             if not len(maybe):
@@ -2200,14 +2400,14 @@ def pelvis_weight_of(footprints: Any, params: KeyframeParams | None = None) -> f
     return params.pelvis_weight if params.pelvis_weight is not None else _pelvis_weight(_steps(footprints), params)
 
 
-def _pelvis_weight(steps: list[_Step], params: KeyframeParams) -> float:
+def _pelvis_weight(steps: list[_Step], params: KeyframeParams, gaits: list[str] | None = None) -> float:
     """The derived ``pelvis_weight``: ``(1 + gait.sway_share(T, l)) / 2`` for the take's median walking step ``T``.
 
     ``T``: heel strike to the other foot's heel strike, over the changes of support that are
     double supports (not a run's flight, nor a pause); ``l`` the standing leg, hip to ankle (the
     pendulum of the ride); ``PELVIS_WEIGHT`` for a take with no walking step.
     """
-    gaits = transition_gaits(steps, params.max_flight_s)
+    gaits = transition_gaits(steps, params.max_flight_s) if gaits is None else gaits  # given: the steps' own
     times = [b.start - a.start for a, b, g in zip(steps, steps[1:], gaits, strict=False)
              if g == "double" and b.foot != a.foot]  # fmt: skip
     if not times:

@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from itertools import chain
-from operator import attrgetter
+from itertools import chain, compress, repeat
+from operator import attrgetter, is_
 from typing import Any
 
 from ..motion.keyframes import (
@@ -67,7 +67,7 @@ def _reach_failures(anim: Animation) -> list[ReachFailure]:
 
 # Every field of a footprint but the warnings and the gait a check writes: whatever a check may read of it.
 _FOOTPRINT_STATE = attrgetter(*(f.name for f in dataclasses.fields(Footprint) if f.name not in ("warnings", "gait")))
-_POSE_STATE = attrgetter(*(f.name for f in dataclasses.fields(WorldPose)))
+_POSE_FIELDS = tuple(f.name for f in dataclasses.fields(WorldPose))
 
 # The last check: (the state of the take it checked, its counts, the warnings and pauses it set,
 # the footprints' gaits).  A take saved is checked again for the CLI's summary: unchanged, it is
@@ -84,18 +84,21 @@ def _check_state(take: Take, params: KeyframeParams) -> tuple[Any, ...] | None:
     footprints' fields and the poses' are kept in two flat lists (no tuple per footprint: the
     state is kept for a whole replay).
     """
+    values = chain.from_iterable  # every value, and the types of each, at C speed: a long take's footprints are many
     try:
-        rows = list(map(_FOOTPRINT_STATE, take.footprints))
-        poses = [_POSE_STATE(pose) for pose in (v for row in rows for v in row if type(v) is WorldPose)]
+        fields = list(values(map(_FOOTPRINT_STATE, take.footprints)))
+        types = list(map(type, fields))
+        pose_objects = list(compress(fields, map(is_, types, repeat(WorldPose))))
+        # Field by field (no tuple per pose: a long take's many would set the cyclic collector walking the heap).
+        poses = list(values([map(attrgetter(name), pose_objects) for name in _POSE_FIELDS]))
     except AttributeError:
         return None
     tablet = tuple(take.tablet.items())
-    values = chain.from_iterable  # the types over every value at C speed: a long take's footprints are many
-    pose_and_tablet_types = set(map(type, values(poses))) | set(map(type, values(tablet)))
-    if not (set(map(type, values(rows))) <= IMMUTABLE_TYPES | {WorldPose}
+    pose_and_tablet_types = set(map(type, poses)) | set(map(type, values(tablet)))
+    if not (set(types) <= IMMUTABLE_TYPES | {WorldPose}
             and pose_and_tablet_types <= IMMUTABLE_TYPES and type(take.scale) in IMMUTABLE_TYPES):  # fmt: skip
         return None
-    return (params, take.scale, tablet, list(chain.from_iterable(rows)), list(chain.from_iterable(poses)))
+    return (params, take.scale, tablet, fields, poses)
 
 
 def motion_params(take: Take, fps: float | None = None, **overrides: Any) -> KeyframeParams:
