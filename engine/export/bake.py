@@ -38,8 +38,7 @@ def bake(anim: kf.Animation) -> kf.Animation:
             tracks[name] = track
             continue
         columns = kf.track_columns(track)
-        values = kf._evaluate_columns(columns, take_s)
-        arriving = kf._evaluate_columns(columns, take_s, velocity=True)
+        values, arriving = kf._evaluate_pair(columns, take_s)  # their segments found once
         leaving = arriving.copy()
         # A frame on one of the track's keys (a touch-down on a frame) keeps that key's two tangents.
         at = np.clip(np.searchsorted(columns.times, take_s), 0, len(columns.times) - 1)

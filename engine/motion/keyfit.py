@@ -208,6 +208,7 @@ def fit_cubic_chords(cubics: Any, counts: Any, tolerance: Sequence[float] | np.n
     count = np.asarray(counts, dtype=np.int64).reshape(n_pieces)
     step = np.broadcast_to(np.asarray(math.inf if max_step is None else max_step, dtype=np.float64), (width,))
     limited = np.isfinite(step)  # the columns whose steps are bounded
+    bounded = cubic[:, :, limited] if limited.any() else None  # their pieces, gathered once, not per pass
     c2, c3 = cubic[:, 2] / tol, cubic[:, 3] / tol  # errors in units of their tolerance
     kept_piece, kept_j = [np.arange(n_pieces)], [np.zeros(n_pieces, dtype=np.int64)]
     piece, lo, hi = np.arange(n_pieces), np.zeros(n_pieces, dtype=np.int64), count.copy()
@@ -219,7 +220,7 @@ def fit_cubic_chords(cubics: Any, counts: Any, tolerance: Sequence[float] | np.n
         failing, at = np.empty(len(piece), dtype=bool), np.empty(len(piece), dtype=np.int64)
         for block in range(0, len(piece), _CHORDS):
             part = slice(block, block + _CHORDS)
-            failing[part], at[part] = _split(cubic, c2, c3, count, piece[part], lo[part], hi[part], step, limited)
+            failing[part], at[part] = _split(bounded, c2, c3, count, piece[part], lo[part], hi[part], step[limited])
         piece, lo, hi, at = piece[failing], lo[failing], hi[failing], at[failing]
         kept_piece.append(piece)
         kept_j.append(at)
@@ -229,18 +230,21 @@ def fit_cubic_chords(cubics: Any, counts: Any, tolerance: Sequence[float] | np.n
     return pieces[order], js[order]
 
 
-def _split(cubic: np.ndarray, c2: np.ndarray, c3: np.ndarray, count: np.ndarray, piece: np.ndarray, lo: np.ndarray,
-           hi: np.ndarray, step: np.ndarray, limited: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """``fit_cubic_chords``' chords ``[lo, hi]`` of pieces ``piece``: which fail, and the sample each is split at."""
+def _split(bounded: np.ndarray | None, c2: np.ndarray, c3: np.ndarray, count: np.ndarray, piece: np.ndarray,
+           lo: np.ndarray, hi: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``fit_cubic_chords``' chords ``[lo, hi]`` of pieces ``piece``: which fail, and the sample each is split at.
+
+    ``bounded``: the pieces' columns whose steps are bounded (by ``step``), None when none is.
+    """
     n = count[piece]
     worst, u = _chord_error(c2[piece], c3[piece], lo / n, hi / n)
     failing = worst > 1.0
     span = hi - lo
     margin = np.maximum(1, np.floor(_EDGE * span).astype(np.int64))
     at = np.clip(lo + np.rint(u * span).astype(np.int64), lo + margin, hi - margin)
-    if limited.any():  # too far a step for the player, though within tolerance: split in the middle
-        ends = _cubic_at(cubic[piece][:, :, limited], np.stack([lo / n, hi / n], axis=1))
-        wide = ~failing & (np.abs(ends[:, 1] - ends[:, 0]) > step[limited]).any(axis=1)
+    if bounded is not None:  # too far a step for the player, though within tolerance: split in the middle
+        ends = _cubic_at(bounded[piece], np.stack([lo / n, hi / n], axis=1))
+        wide = ~failing & (np.abs(ends[:, 1] - ends[:, 0]) > step).any(axis=1)
         at = np.where(wide, (lo + hi) // 2, at)
         failing |= wide
     return failing, at
