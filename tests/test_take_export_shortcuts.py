@@ -16,6 +16,14 @@ from penwalk.motion import keyframes as kf
 from penwalk.motion.legs import hip_to_foot
 
 
+def _segment_ends(times, t):
+    """What ``kf._segment_runs`` says of each instant: the keys at or before it (``_evaluate_piece`` reads it so)."""
+    lo, hi, runs = kf._segment_runs(times, t)
+    if runs is None:
+        return np.searchsorted(times[lo:hi], t, side="right") + lo
+    return np.repeat(np.arange(lo, hi + 1), runs)
+
+
 def test_segment_ends_is_searchsorted():
     rng = np.random.default_rng(3)
     times = np.sort(rng.uniform(0.0, 100.0, 500))
@@ -24,7 +32,7 @@ def test_segment_ends_is_searchsorted():
              np.array([]), np.array([times[0], times[-1]]), np.array([-np.inf, 50.0, np.inf]),
              np.array([10.0, np.nan, 20.0]), np.array([np.nan])]  # fmt: skip
     for t in cases:
-        assert np.array_equal(kf._segment_ends(times, t), np.searchsorted(times, t, side="right")), t
+        assert np.array_equal(_segment_ends(times, t), np.searchsorted(times, t, side="right")), t
 
 
 def test_maybe_beyond_keeps_every_row_the_exact_distance_puts_beyond():

@@ -23,6 +23,7 @@ from ..run.fileio import OutputPlan, check_output_name
 from ..simulate.evdev import DEVICES
 from ..simulate.intuos import PATHS, simulate_walk, truth_path_for
 from ..tablets import DEFAULT_TABLET_MODEL
+from ..take.world import DEFAULT_SCALE
 from . import _evdevcli
 from ._validate import option_name, refuse_given
 
@@ -32,18 +33,19 @@ HID_SUFFIX = ".hid"  # a hid-recorder capture (sources.formats: hid-recorder)
 # defaults (and --tablet's, DEFAULT_TABLET_MODEL): the evdev walks (penwalk.simulate.evdev) take --steps
 # and --seed only.  The options themselves default to None, so one given with its default's value is
 # seen as given (and refused with another device); ``run`` fills the defaults in.
-INTUOS2_DEFAULTS = {"path": "straight", "scale": 25.0, "heading": 0.0, "slide_threshold": 5.0, "press_on": 0.08,
-                    "press_off": 0.04, "no_pause": False, "tablet": DEFAULT_TABLET_MODEL}
+INTUOS2_DEFAULTS = {"path": "straight", "scale": DEFAULT_SCALE, "heading": 0.0, "slide_threshold": 5.0,
+                    "press_on": 0.08, "press_off": 0.04, "no_pause": False, "tablet": DEFAULT_TABLET_MODEL}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``penwalk simulate``."""
     p.add_argument("-o", "--output", required=True, metavar="CAPTURE", help="capture to write (e.g. walk.hid)")
-    p.add_argument("--path", choices=PATHS, default=None, help="what the walker does (default: straight)")
+    only = INTUOS2_DEFAULTS  # their defaults, applied by ``run``
+    p.add_argument("--path", choices=PATHS, default=None, help=f"what the walker does (default: {only['path']})")
     p.add_argument("--steps", type=int, default=10, help="footprints to plant (default: 10)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     p.add_argument("--scale", type=float, default=None,
-                   help="floor-plan scale: 1 tablet mm = N world mm (default 25)")
+                   help=f"floor-plan scale: 1 tablet mm = N world mm (default {only['scale']:g})")
     p.add_argument("--tablet", default=None, metavar="MODEL", help=f"tablet model ({DEFAULT_TABLET_MODEL})")
     p.add_argument("--heading", type=float, default=None, metavar="DEG",
                    help="initial heading, 0 = toward the top edge, + = counterclockwise")  # fmt: skip

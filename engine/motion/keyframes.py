@@ -1284,14 +1284,6 @@ def _evaluate_piece(track: _Columns, t: np.ndarray, value: bool, velocity: bool)
     return out, slope
 
 
-def _segment_ends(times: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``np.searchsorted(times, t, side="right")``, from ``_segment_runs``."""
-    lo, hi, runs = _segment_runs(times, t)
-    if runs is None:
-        return np.searchsorted(times[lo:hi], t, side="right") + lo
-    return np.repeat(np.arange(lo, hi + 1), runs)
-
-
 def _segment_runs(times: np.ndarray, t: np.ndarray) -> tuple[int, int, np.ndarray | None]:
     """``lo, hi, runs``: ``np.searchsorted(times, t, side="right")`` is ``lo`` plus the count among ``times[lo:hi]``.
 
